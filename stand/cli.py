@@ -1,0 +1,39 @@
+"""`stand`: the steering stand's console script (dispatcher only; each subcommand lives in its module)."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Sequence
+
+from stand.cli_common import dispatch, make_parser
+
+# (module, description) per subcommand; a module missing or failing to import is left out of the help.
+SUBCOMMANDS = [
+    "stand.crossing",
+    "stand.scenario_cmd",
+    "stand.compare",
+    "stand.console",
+    "bus.sniff",
+    "bus.record",
+]
+
+
+def build_parser():  # type: ignore[no-untyped-def]
+    parser, subparsers = make_parser("stand", "Software-in-the-loop steering stand for ship autopilots.")
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        module.add_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return dispatch(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
