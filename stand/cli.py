@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Sequence
 
-from stand.cli_common import dispatch, make_parser
+from bus.cli_common import dispatch, make_parser
 
 # (module, description) per subcommand; a module missing or failing to import is left out of the help.
 SUBCOMMANDS = [
