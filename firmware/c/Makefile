@@ -1,0 +1,67 @@
+# The C port of the autopilot firmware core.
+#
+#   make host      build/host/ap_run          the vector runner, gcc -std=c99 -Wall -Wextra -Werror -O2
+#   make lib       build/host/libapcore.so    the same core as a shared library (the ctypes harness)
+#   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
+#   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
+#   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
+#   make all       all of the above;  make clean
+#
+# The control core is ap_fixed.c + ap_core.c (+ the generated tables in gen/). ap_record.c,
+# ap_core_records.c and ap_run.c are the test harness around it; m4/ is the board support for QEMU.
+
+CC       ?= gcc
+ARM_CC   ?= arm-none-eabi-gcc
+ARM_SIZE ?= arm-none-eabi-size
+QEMU     ?= qemu-system-arm
+
+WARN     := -std=c99 -Wall -Wextra -Werror -Wshadow -Wconversion -Wsign-conversion -Wstrict-prototypes
+CFLAGS_HOST := $(WARN) -O2 -Igen -I.
+CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,address \
+               -fno-sanitize-recover=all -Igen -I.
+CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
+               -DAP_TARGET_M4
+
+CORE_SRC    := ap_fixed.c ap_core.c
+HARNESS_SRC := ap_record.c ap_core_records.c
+HEADERS     := $(wildcard *.h gen/*.h)
+
+.PHONY: all host lib san m4 size clean
+all: host lib san m4
+
+host: build/host/ap_run
+lib: build/host/libapcore.so
+san: build/san/ap_run
+m4: build/m4/ap_run.elf
+
+build/host/ap_run: $(CORE_SRC) $(HARNESS_SRC) ap_run.c $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) $(CORE_SRC) $(HARNESS_SRC) ap_run.c -o $@
+
+build/host/libapcore.so: $(CORE_SRC) $(HARNESS_SRC) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -fPIC -shared $(CORE_SRC) $(HARNESS_SRC) -o $@
+
+build/san/ap_run: $(CORE_SRC) $(HARNESS_SRC) ap_run.c $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_SAN) $(CORE_SRC) $(HARNESS_SRC) ap_run.c -o $@
+
+build/m4/%.o: %.c $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -c $< -o $@
+
+build/m4/startup.o: m4/startup.c
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -c $< -o $@
+
+M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC) $(HARNESS_SRC) ap_run.c) build/m4/startup.o
+
+build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
+	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
+	    $(M4_OBJ) -o $@
+
+size: $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
+	$(ARM_SIZE) -t $^
+
+clean:
+	rm -rf build
