@@ -7,7 +7,7 @@
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
 #   make all       all of the above;  make clean
 #
-# The control core is ap_fixed.c + ap_core.c (+ the generated tables in gen/). ap_record.c,
+# The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
 # ap_core_records.c and ap_run.c are the test harness around it; m4/ is the board support for QEMU.
 
 CC       ?= gcc
@@ -22,8 +22,8 @@ CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,addre
 CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
                -DAP_TARGET_M4
 
-CORE_SRC    := ap_fixed.c ap_core.c
-HARNESS_SRC := ap_record.c ap_core_records.c
+CORE_SRC    := ap_core.c
+HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
 .PHONY: all host lib san m4 size clean

@@ -1,0 +1,178 @@
+/* Saturating fixed-point integer arithmetic: the port of firmware/core/fixed.py, function for function.
+ *
+ * Every helper returns exactly what the Python function returns for arguments in the stated C types
+ * (checked by tests/firmware/test_c_fixed.py with random and boundary inputs). No operation here has
+ * undefined behaviour on any argument: sums and products that could overflow are checked first (or made
+ * in a wider type) and saturate; no signed value is shifted left; a signed right shift is written as a
+ * floor that does not depend on the compiler's choice for negative operands (GCC and Clang compile it to
+ * one ASR).
+ *
+ * Rounding rule (the Python core's, everywhere): a right shift by s > 0 rounds half up,
+ * (x + 2^(s-1)) >> s with a flooring shift; ties go toward +infinity.
+ *
+ * Everything is static inline: the control step keeps its calls in registers. ap_fixed_export.c gives
+ * each function an external symbol for the test harness. */
+#ifndef AP_FIXED_H
+#define AP_FIXED_H
+
+#include <stdint.h>
+
+#define AP_INT16_MIN (-32767 - 1)
+#define AP_INT16_MAX 32767
+#define AP_UINT16_MAX 65535
+#define AP_INT32_MIN (-2147483647L - 1L)
+#define AP_INT32_MAX 2147483647L
+#define AP_INT64_MIN (-INT64_C(9223372036854775807) - 1)
+#define AP_INT64_MAX INT64_C(9223372036854775807)
+
+/* Clamp to int16 / uint16 / int32. */
+static inline int16_t ap_sat16(int64_t x)
+{
+    return (int16_t)(x > AP_INT16_MAX ? AP_INT16_MAX : (x < AP_INT16_MIN ? AP_INT16_MIN : x));
+}
+
+static inline uint16_t ap_satu16(int64_t x)
+{
+    return (uint16_t)(x > AP_UINT16_MAX ? AP_UINT16_MAX : (x < 0 ? 0 : x));
+}
+
+static inline int32_t ap_sat32(int64_t x)
+{
+    return (int32_t)(x > AP_INT32_MAX ? AP_INT32_MAX : (x < AP_INT32_MIN ? AP_INT32_MIN : x));
+}
+
+static inline int16_t ap_add16(int16_t a, int16_t b) { return ap_sat16((int64_t)a + b); }
+static inline int16_t ap_sub16(int16_t a, int16_t b) { return ap_sat16((int64_t)a - b); }
+static inline int32_t ap_add32(int32_t a, int32_t b) { return ap_sat32((int64_t)a + b); }
+static inline int32_t ap_sub32(int32_t a, int32_t b) { return ap_sat32((int64_t)a - b); }
+
+/* int32 x int32 -> int32, saturated (the product is exact in int64). */
+static inline int32_t ap_mul32(int32_t a, int32_t b) { return ap_sat32((int64_t)a * b); }
+
+static inline int64_t ap_add64(int64_t a, int64_t b)
+{
+    if (b > 0 && a > AP_INT64_MAX - b) {
+        return AP_INT64_MAX;
+    }
+    if (b < 0 && a < AP_INT64_MIN - b) {
+        return AP_INT64_MIN;
+    }
+    return a + b;
+}
+
+static inline int64_t ap_sub64(int64_t a, int64_t b)
+{
+    if (b < 0 && a > AP_INT64_MAX + b) {
+        return AP_INT64_MAX;
+    }
+    if (b > 0 && a < AP_INT64_MIN + b) {
+        return AP_INT64_MIN;
+    }
+    return a - b;
+}
+
+/* int64 x int64 -> int64, saturated. */
+static inline int64_t ap_mul64(int64_t a, int64_t b)
+{
+#if defined(__GNUC__)
+    int64_t p;
+    if (__builtin_mul_overflow(a, b, &p)) {
+        return ((a < 0) != (b < 0)) ? AP_INT64_MIN : AP_INT64_MAX;
+    }
+    return p;
+#else
+    /* Portable: compare magnitudes against the limit of the result's sign. */
+    uint64_t ua, ub, lim;
+    int neg;
+    if (a == 0 || b == 0) {
+        return 0;
+    }
+    neg = (a < 0) != (b < 0);
+    ua = a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a;
+    ub = b < 0 ? (uint64_t)0 - (uint64_t)b : (uint64_t)b;
+    lim = neg ? (uint64_t)AP_INT64_MAX + 1u : (uint64_t)AP_INT64_MAX;
+    if (ua > lim / ub) {
+        return neg ? AP_INT64_MIN : AP_INT64_MAX;
+    }
+    ua *= ub;
+    return neg ? (ua == (uint64_t)AP_INT64_MAX + 1u ? AP_INT64_MIN : -(int64_t)ua) : (int64_t)ua;
+#endif
+}
+
+/* floor(x / 2^s) for s in 0..63, whatever the compiler does with >> on negative values
+ * (~x == -x - 1 is exact for int64_t, which <stdint.h> makes two's complement). */
+static inline int64_t ap_asr64(int64_t x, int s)
+{
+    return x >= 0 ? (x >> s) : ~((~x) >> s);
+}
+
+/* x shifted right by s (0..62) with round-half-up; s <= 0 returns x. */
+static inline int64_t ap_rshift_round(int64_t x, int s)
+{
+    if (s <= 0) {
+        return x;
+    }
+    return ap_asr64(ap_add64(x, INT64_C(1) << (s - 1)), s);
+}
+
+/* x shifted left by s (0..31), saturated to int32 (a product: a negative value is never shifted). */
+static inline int32_t ap_lshift32(int32_t x, int s)
+{
+    return ap_sat32((int64_t)x * (INT64_C(1) << s));
+}
+
+/* x shifted left by s (0..62), saturated to int64. */
+static inline int64_t ap_lshift64(int64_t x, int s)
+{
+    if (s <= 0) {
+        return x;
+    }
+    if (x > (AP_INT64_MAX >> s)) {
+        return AP_INT64_MAX;
+    }
+    if (x < -(INT64_C(1) << (63 - s))) {
+        return AP_INT64_MIN;
+    }
+    return x * (INT64_C(1) << s);
+}
+
+/* a * m * 2^-s rounded half up, saturated to int32; a, m int32, s 0..62 (coefficient = m / 2^s). */
+static inline int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
+{
+    return ap_sat32(ap_rshift_round((int64_t)a * m, s));
+}
+
+/* Like ap_mul_shift32 but saturated to int64. */
+static inline int64_t ap_mul_shift64(int64_t a, int64_t m, int s)
+{
+    return ap_rshift_round(ap_mul64(a, m), s);
+}
+
+/* Saturating absolute value and negation: ap_abs32(INT32_MIN) == INT32_MAX. */
+static inline int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x) : x; }
+static inline int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
+
+/* Clamp to [lo, hi] (lo <= hi), no narrowing. */
+static inline int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
+{
+    return x > hi ? hi : (x < lo ? lo : x);
+}
+
+static inline int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)
+{
+    return x > hi ? hi : (x < lo ? lo : x);
+}
+
+/* Quotient truncated toward zero (C99's /); b == 0 gives 0; INT64_MIN / -1 saturates to INT64_MAX. */
+static inline int64_t ap_div_trunc(int64_t a, int64_t b)
+{
+    if (b == 0) {
+        return 0;
+    }
+    if (a == AP_INT64_MIN && b == -1) {
+        return AP_INT64_MAX;
+    }
+    return a / b;
+}
+
+#endif
