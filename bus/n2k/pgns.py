@@ -1,0 +1,477 @@
+"""NMEA 2000 PGN layouts as data, and one compiled raw-integer codec.
+
+Each PGN is a `PgnDef`: a tuple of `Field` rows copied from canboat's field tables (canboat field ids as
+names, bit offsets counted LSB first from bit 0 of byte 0, little-endian). The codec works on raw field
+integers only (bit operations on one Python int; no floats), so the firmware HAL uses it as is and its
+fixed-point units are the wire units. Engineering units live one layer up, in `bus.n2k.units`.
+
+Rules (canboat and the NMEA 2000 practice, see ``shared/reference/nmea2000.md`` section 5):
+
+* reserved bits are sent as ones, spare bits as zeros, padding bytes as 0xFF;
+* a field left out of `encode_raw` gets its "not available" value: the largest positive value of its type
+  (all ones unsigned, 0x7F.. signed); lookups all ones;
+* every value is range-checked against its bit width (`EncodeError`), unknown names are errors;
+* `decode_raw` returns numbers and lookups (signed ones sign-extended), not reserved or spare bits; fixed
+  strings come from `decode_text`.
+
+Sentinels of a NUMBER field of 4 bits or more: max = not available, max - 1 = error (out of range),
+max - 2 = reserved; see `na_value`, `error_value`, `max_valid`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+from typing import Final
+
+__all__ = [
+    "NUMBER",
+    "LOOKUP",
+    "RESERVED",
+    "SPARE",
+    "STRING_FIX",
+    "PGN_FIELD",
+    "Field",
+    "PgnDef",
+    "PGNS",
+    "FAST_PACKET_PGNS",
+    "EncodeError",
+    "DecodeError",
+    "get",
+    "encode_raw",
+    "decode_raw",
+    "decode_text",
+    "na_value",
+    "error_value",
+    "max_valid",
+    "min_valid",
+]
+
+NUMBER: Final = "number"
+LOOKUP: Final = "lookup"
+RESERVED: Final = "reserved"
+SPARE: Final = "spare"
+STRING_FIX: Final = "string_fix"
+PGN_FIELD: Final = "pgn"  #: a 24-bit PGN number (59904, 59392); behaves as an unsigned number
+
+
+class EncodeError(ValueError):
+    """A value does not fit its field, a field name is unknown, or the PGN is not in the table."""
+
+
+class DecodeError(ValueError):
+    """A payload too short for its PGN, or a PGN not in the table."""
+
+
+@dataclass(frozen=True, slots=True)
+class Field:
+    """One field of a PGN (canboat id, bit offset and length, signedness, resolution, unit, kind)."""
+
+    name: str
+    offset: int
+    length: int
+    signed: bool = False
+    resolution: float = 1.0
+    unit: str = ""
+    kind: str = NUMBER
+    lookup: str = ""
+    label: str = ""
+
+    @property
+    def mask(self) -> int:
+        return (1 << self.length) - 1
+
+
+def na_value(f: Field) -> int:
+    """The raw "not available" value of a field: the largest positive value of its type."""
+    if f.signed:
+        return (1 << (f.length - 1)) - 1
+    return f.mask
+
+
+def error_value(f: Field) -> int | None:
+    """The raw "error / out of range" value (max - 1), for numbers of 4 bits or more; else None."""
+    if f.kind not in (NUMBER,) or f.length < 4:
+        return None
+    return na_value(f) - 1
+
+
+def max_valid(f: Field) -> int:
+    """The largest raw value that carries data (below the reserved, error and n/a sentinels)."""
+    if f.kind == NUMBER and f.length >= 4:
+        return na_value(f) - 3
+    if f.kind in (NUMBER, LOOKUP) and f.length >= 2:
+        return na_value(f) - 1
+    return na_value(f)
+
+
+def min_valid(f: Field) -> int:
+    return -(1 << (f.length - 1)) if f.signed else 0
+
+
+@dataclass(frozen=True, slots=True)
+class PgnDef:
+    """One PGN: number, canboat id, description, fields, payload length, fast-packet flag, priority."""
+
+    pgn: int
+    id: str
+    description: str
+    fields: tuple[Field, ...]
+    length: int
+    fast: bool = False
+    priority: int = 6
+    interval: float | None = None  #: default transmission interval, s
+    # compiled codec (filled in __post_init__)
+    _by_name: dict[str, Field] = dc_field(default_factory=dict, repr=False, compare=False)
+    _decode_ops: tuple[tuple[str, int, int, int], ...] = dc_field(default=(), repr=False, compare=False)
+    _ones: int = dc_field(default=0, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        by_name: dict[str, Field] = {}
+        covered = 0
+        for f in self.fields:
+            if f.name in by_name:
+                raise ValueError(f"{self.pgn}: duplicate field {f.name}")
+            if f.offset + f.length > 8 * self.length:
+                raise ValueError(f"{self.pgn}: field {f.name} beyond {self.length} bytes")
+            bits = f.mask << f.offset
+            if covered & bits:
+                raise ValueError(f"{self.pgn}: field {f.name} overlaps another")
+            covered |= bits
+            by_name[f.name] = f
+        ops = tuple(
+            (f.name, f.offset, f.mask, (1 << (f.length - 1)) if f.signed else 0)
+            for f in self.fields
+            if f.kind in (NUMBER, LOOKUP, PGN_FIELD)
+        )
+        # every bit not owned by a data field is one (reserved, padding), except spare bits (zero)
+        ones = (1 << (8 * self.length)) - 1
+        for f in self.fields:
+            if f.kind != RESERVED:
+                ones &= ~(f.mask << f.offset)
+        # not-available defaults of data fields, strings all 0xFF
+        for f in self.fields:
+            if f.kind in (NUMBER, LOOKUP, PGN_FIELD):
+                ones |= (na_value(f) & f.mask) << f.offset
+            elif f.kind == STRING_FIX:
+                ones |= f.mask << f.offset
+        object.__setattr__(self, "_by_name", by_name)
+        object.__setattr__(self, "_decode_ops", ops)
+        object.__setattr__(self, "_ones", ones)
+
+    def field(self, name: str) -> Field:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(f"PGN {self.pgn} ({self.id}) has no field {name!r}") from None
+
+    @property
+    def data_fields(self) -> tuple[Field, ...]:
+        return tuple(f for f in self.fields if f.kind in (NUMBER, LOOKUP, PGN_FIELD, STRING_FIX))
+
+    def encode(self, values: Mapping[str, int | str]) -> bytes:
+        acc = self._ones
+        by_name = self._by_name
+        for name, v in values.items():
+            f = by_name.get(name)
+            if f is None or f.kind in (RESERVED, SPARE):
+                raise EncodeError(f"PGN {self.pgn} ({self.id}) has no field {name!r}")
+            if f.kind == STRING_FIX:
+                if not isinstance(v, str):
+                    raise EncodeError(f"{self.pgn}.{name}: expected a string, got {v!r}")
+                raw = v.encode("ascii", errors="replace")
+                n = f.length // 8
+                if len(raw) > n:
+                    raise EncodeError(f"{self.pgn}.{name}: {len(raw)} characters, at most {n}")
+                raw = raw + b"\xff" * (n - len(raw))
+                iv = int.from_bytes(raw, "little")
+            else:
+                if type(v) is not int:
+                    if isinstance(v, bool) or not isinstance(v, int):
+                        raise EncodeError(f"{self.pgn}.{name}: raw values are integers, got {v!r}")
+                    v = int(v)
+                if f.signed:
+                    lim = 1 << (f.length - 1)
+                    if not -lim <= v < lim:
+                        raise EncodeError(f"{self.pgn}.{name}: {v} outside {-lim}..{lim - 1}")
+                    iv = v & f.mask
+                else:
+                    if not 0 <= v <= f.mask:
+                        raise EncodeError(f"{self.pgn}.{name}: {v} outside 0..{f.mask}")
+                    iv = v
+            acc = (acc & ~(f.mask << f.offset)) | (iv << f.offset)
+        return acc.to_bytes(self.length, "little")
+
+    def decode(self, payload: bytes) -> dict[str, int]:
+        if len(payload) < self.length:
+            raise DecodeError(f"PGN {self.pgn} ({self.id}): {len(payload)} bytes, expected {self.length}")
+        x = int.from_bytes(payload[: self.length], "little")
+        out: dict[str, int] = {}
+        for name, shift, mask, sign in self._decode_ops:
+            v = (x >> shift) & mask
+            if sign and v & sign:
+                v -= mask + 1
+            out[name] = v
+        return out
+
+    def decode_text(self, payload: bytes) -> dict[str, str]:
+        if len(payload) < self.length:
+            raise DecodeError(f"PGN {self.pgn} ({self.id}): {len(payload)} bytes, expected {self.length}")
+        out: dict[str, str] = {}
+        for f in self.fields:
+            if f.kind == STRING_FIX:
+                start = f.offset // 8
+                raw = bytes(payload[start : start + f.length // 8])
+                out[f.name] = raw.rstrip(b"\xff\x00").decode("ascii", errors="replace")
+        return out
+
+    def reserved_ok(self, payload: bytes) -> bool:
+        """True if every reserved bit is one and every spare bit zero (a receiver need not check)."""
+        x = int.from_bytes(payload[: self.length], "little")
+        for f in self.fields:
+            v = (x >> f.offset) & f.mask
+            if f.kind == RESERVED and v != f.mask:
+                return False
+            if f.kind == SPARE and v != 0:
+                return False
+        return True
+
+
+# --- the tables -------------------------------------------------------------------------------------------
+
+RAD = "rad"
+U, S = False, True
+
+
+def _n(
+    name: str, off: int, bits: int, signed: bool = False, res: float = 1.0, unit: str = "", label: str = ""
+) -> Field:
+    return Field(name, off, bits, signed, res, unit, NUMBER, "", label)
+
+
+def _l(name: str, off: int, bits: int, lookup: str, label: str = "") -> Field:
+    return Field(name, off, bits, False, 1.0, "", LOOKUP, lookup, label)
+
+
+def _r(name: str, off: int, bits: int) -> Field:
+    return Field(name, off, bits, False, 1.0, "", RESERVED, "", "Reserved")
+
+
+_TABLE: tuple[PgnDef, ...] = (
+    PgnDef(59392, "isoAcknowledgement", "ISO Acknowledgement", (
+        _l("control", 0, 8, "ISO_CONTROL", "Control"),
+        _n("groupFunction", 8, 8, label="Group Function"),
+        _r("reserved", 16, 24),
+        Field("pgn", 40, 24, kind=PGN_FIELD, label="PGN"),
+    ), 8, priority=6),
+    PgnDef(59904, "isoRequest", "ISO Request", (
+        Field("pgn", 0, 24, kind=PGN_FIELD, label="PGN"),
+    ), 3, priority=6),
+    PgnDef(60928, "isoAddressClaim", "ISO Address Claim", (
+        _n("uniqueNumber", 0, 21, label="Unique Number"),
+        _l("manufacturerCode", 21, 11, "MANUFACTURER_CODE", "Manufacturer Code"),
+        _n("deviceInstanceLower", 32, 3, label="Device Instance Lower"),
+        _n("deviceInstanceUpper", 35, 5, label="Device Instance Upper"),
+        _l("deviceFunction", 40, 8, "DEVICE_FUNCTION", "Device Function"),
+        Field("spare", 48, 1, kind=SPARE, label="Spare"),
+        _l("deviceClass", 49, 7, "DEVICE_CLASS", "Device Class"),
+        _n("systemInstance", 56, 4, label="System Instance"),
+        _l("industryGroup", 60, 3, "INDUSTRY_CODE", "Industry Group"),
+        _l("arbitraryAddressCapable", 63, 1, "YES_NO", "Arbitrary address capable"),
+    ), 8, priority=6),
+    PgnDef(126992, "systemTime", "System Time", (
+        _n("sid", 0, 8, label="SID"),
+        _l("source", 8, 4, "TIME_SOURCE", "Source"),
+        _r("reserved", 12, 4),
+        _n("date", 16, 16, res=1.0, unit="d", label="Date"),
+        _n("time", 32, 32, res=0.0001, unit="s", label="Time"),
+    ), 8, priority=3, interval=1.0),
+    PgnDef(126993, "heartbeat", "Heartbeat", (
+        _n("dataTransmitOffset", 0, 16, res=0.001, unit="s", label="Data transmit offset"),
+        _n("sequenceCounter", 16, 8, label="Sequence Counter"),
+        _l("controller1State", 24, 2, "CONTROLLER_STATE", "Controller 1 State"),
+        _l("controller2State", 26, 2, "CONTROLLER_STATE", "Controller 2 State"),
+        _l("equipmentStatus", 28, 2, "EQUIPMENT_STATUS", "Equipment Status"),
+        _r("reserved", 30, 34),
+    ), 8, priority=7, interval=60.0),
+    PgnDef(126996, "productInformation", "Product Information", (
+        _n("nmea2000Version", 0, 16, res=0.001, label="NMEA 2000 Version"),
+        _n("productCode", 16, 16, label="Product Code"),
+        Field("modelId", 32, 256, kind=STRING_FIX, label="Model ID"),
+        Field("softwareVersionCode", 288, 256, kind=STRING_FIX, label="Software Version Code"),
+        Field("modelVersion", 544, 256, kind=STRING_FIX, label="Model Version"),
+        Field("modelSerialCode", 800, 256, kind=STRING_FIX, label="Model Serial Code"),
+        _l("certificationLevel", 1056, 8, "CERTIFICATION_LEVEL", "Certification Level"),
+        _n("loadEquivalency", 1064, 8, label="Load Equivalency"),
+    ), 134, fast=True, priority=6),
+    PgnDef(127237, "headingTrackControl", "Heading/Track control", (
+        _l("rudderLimitExceeded", 0, 2, "YES_NO", "Rudder Limit Exceeded"),
+        _l("offHeadingLimitExceeded", 2, 2, "YES_NO", "Off-Heading Limit Exceeded"),
+        _l("offTrackLimitExceeded", 4, 2, "YES_NO", "Off-Track Limit Exceeded"),
+        _l("override", 6, 2, "YES_NO", "Override"),
+        _l("steeringMode", 8, 3, "STEERING_MODE", "Steering Mode"),
+        _l("turnMode", 11, 3, "TURN_MODE", "Turn Mode"),
+        _l("headingReference", 14, 2, "DIRECTION_REFERENCE", "Heading Reference"),
+        _r("reserved", 16, 5),
+        _l("commandedRudderDirection", 21, 3, "DIRECTION_RUDDER", "Commanded Rudder Direction"),
+        _n("commandedRudderAngle", 24, 16, S, 0.0001, RAD, "Commanded Rudder Angle"),
+        _n("headingToSteerCourse", 40, 16, U, 0.0001, RAD, "Heading-To-Steer (Course)"),
+        _n("track", 56, 16, U, 0.0001, RAD, "Track"),
+        _n("rudderLimit", 72, 16, U, 0.0001, RAD, "Rudder Limit"),
+        _n("offHeadingLimit", 88, 16, U, 0.0001, RAD, "Off-Heading Limit"),
+        _n("radiusOfTurnOrder", 104, 16, S, 1.0, "m", "Radius of Turn Order"),
+        _n("rateOfTurnOrder", 120, 16, S, 3.125e-5, "rad/s", "Rate of Turn Order"),
+        _n("offTrackLimit", 136, 16, S, 1.0, "m", "Off-Track Limit"),
+        _n("vesselHeading", 152, 16, U, 0.0001, RAD, "Vessel Heading"),
+    ), 21, fast=True, priority=2, interval=0.25),
+    PgnDef(127245, "rudder", "Rudder", (
+        _n("instance", 0, 8, label="Instance"),
+        _l("directionOrder", 8, 3, "DIRECTION_RUDDER", "Direction Order"),
+        _r("reserved", 11, 5),
+        _n("angleOrder", 16, 16, S, 0.0001, RAD, "Angle Order"),
+        _n("position", 32, 16, S, 0.0001, RAD, "Position"),
+        _r("reserved6", 48, 16),
+    ), 8, priority=2, interval=0.1),
+    PgnDef(127250, "vesselHeading", "Vessel Heading", (
+        _n("sid", 0, 8, label="SID"),
+        _n("heading", 8, 16, U, 0.0001, RAD, "Heading"),
+        _n("deviation", 24, 16, S, 0.0001, RAD, "Deviation"),
+        _n("variation", 40, 16, S, 0.0001, RAD, "Variation"),
+        _l("reference", 56, 2, "DIRECTION_REFERENCE", "Reference"),
+        _r("reserved", 58, 6),
+    ), 8, priority=2, interval=0.1),
+    PgnDef(127251, "rateOfTurn", "Rate of Turn", (
+        _n("sid", 0, 8, label="SID"),
+        _n("rate", 8, 32, S, 3.125e-8, "rad/s", "Rate"),
+        _r("reserved", 40, 24),
+    ), 8, priority=2, interval=0.1),
+    PgnDef(127488, "engineParametersRapidUpdate", "Engine Parameters, Rapid Update", (
+        _l("instance", 0, 8, "ENGINE_INSTANCE", "Instance"),
+        _n("speed", 8, 16, U, 0.25 / 60.0, "Hz", "Speed"),
+        _n("boostPressure", 24, 16, U, 100.0, "Pa", "Boost Pressure"),
+        _n("tiltTrim", 40, 8, S, 0.01, "ratio", "Tilt/Trim"),
+        _r("reserved", 48, 16),
+    ), 8, priority=2, interval=0.1),
+    PgnDef(128259, "speed", "Speed", (
+        _n("sid", 0, 8, label="SID"),
+        _n("speedWaterReferenced", 8, 16, U, 0.01, "m/s", "Speed Water Referenced"),
+        _n("speedGroundReferenced", 24, 16, U, 0.01, "m/s", "Speed Ground Referenced"),
+        _l("speedWaterReferencedType", 40, 8, "WATER_REFERENCE", "Speed Water Referenced Type"),
+        _n("speedDirection", 48, 4, label="Speed Direction"),
+        _r("reserved", 52, 12),
+    ), 8, priority=2, interval=1.0),
+    PgnDef(129025, "positionRapidUpdate", "Position, Rapid Update", (
+        _n("latitude", 0, 32, S, 1e-7, "deg", "Latitude"),
+        _n("longitude", 32, 32, S, 1e-7, "deg", "Longitude"),
+    ), 8, priority=2, interval=0.1),
+    PgnDef(129026, "cogSogRapidUpdate", "COG & SOG, Rapid Update", (
+        _n("sid", 0, 8, label="SID"),
+        _l("cogReference", 8, 2, "DIRECTION_REFERENCE", "COG Reference"),
+        _r("reserved", 10, 6),
+        _n("cog", 16, 16, U, 0.0001, RAD, "COG"),
+        _n("sog", 32, 16, U, 0.01, "m/s", "SOG"),
+        _r("reserved6", 48, 16),
+    ), 8, priority=2, interval=0.25),
+    PgnDef(130306, "windData", "Wind Data", (
+        _n("sid", 0, 8, label="SID"),
+        _n("windSpeed", 8, 16, U, 0.01, "m/s", "Wind Speed"),
+        _n("windAngle", 24, 16, U, 0.0001, RAD, "Wind Angle"),
+        _l("reference", 40, 3, "WIND_REFERENCE", "Reference"),
+        _r("reserved", 43, 21),
+    ), 8, priority=2, interval=0.1),
+)
+
+PGNS: Final[dict[int, PgnDef]] = {d.pgn: d for d in _TABLE}
+FAST_PACKET_PGNS: Final[frozenset[int]] = frozenset(d.pgn for d in _TABLE if d.fast) | {
+    126208,  # group function
+    126464,  # PGN list
+    126720,  # proprietary addressed fast packet
+}
+
+# Lookup tables (canboat names and codes); the raw codec does not need them, the tools print the labels.
+LOOKUPS: Final[dict[str, dict[int, str]]] = {
+    "DIRECTION_REFERENCE": {0: "True", 1: "Magnetic", 2: "Error"},
+    "DIRECTION_RUDDER": {0: "No Order", 1: "Move to starboard", 2: "Move to port"},
+    "YES_NO": {0: "No", 1: "Yes"},
+    "STEERING_MODE": {
+        0: "Main Steering",
+        1: "Non-Follow-Up Device",
+        2: "Follow-Up Device",
+        3: "Heading Control Standalone",
+        4: "Heading Control",
+        5: "Track Control",
+    },
+    "TURN_MODE": {0: "Rudder limit controlled", 1: "Turn rate controlled", 2: "Radius controlled"},
+    "WATER_REFERENCE": {
+        0: "Paddle wheel",
+        1: "Pitot tube",
+        2: "Doppler",
+        3: "Correlation (ultra sound)",
+        4: "Electro Magnetic",
+    },
+    "WIND_REFERENCE": {
+        0: "True (ground referenced to North)",
+        1: "Magnetic (ground referenced to Magnetic North)",
+        2: "Apparent",
+        3: "True (boat referenced)",
+        4: "True (water referenced)",
+    },
+    "ENGINE_INSTANCE": {0: "Single Engine or Dual Engine Port", 1: "Dual Engine Starboard"},
+    "TIME_SOURCE": {
+        0: "GPS",
+        1: "GLONASS",
+        2: "Radio Station",
+        3: "Local Cesium clock",
+        4: "Local Rubidium clock",
+        5: "Local Crystal clock",
+    },
+    "CONTROLLER_STATE": {0: "Error Active", 1: "Error Passive", 2: "Bus Off"},
+    "EQUIPMENT_STATUS": {0: "Operational", 1: "Fault"},
+    "CERTIFICATION_LEVEL": {0: "Level A", 1: "Level B"},
+    "ISO_CONTROL": {0: "ACK", 1: "NAK", 2: "Access Denied", 3: "Address Busy"},
+    "INDUSTRY_CODE": {
+        0: "Global",
+        1: "Highway",
+        2: "Agriculture",
+        3: "Construction",
+        4: "Marine",
+        5: "Industrial",
+    },
+    "DEVICE_CLASS": {
+        25: "Internetwork device",
+        40: "Steering and Control surfaces",
+        50: "Propulsion",
+        60: "Navigation",
+        120: "Display",
+    },
+}
+
+
+def get(pgn: int) -> PgnDef:
+    """The `PgnDef` of `pgn` (KeyError if the project has no layout for it)."""
+    return PGNS[pgn]
+
+
+def encode_raw(pgn: int, fields: Mapping[str, int | str]) -> bytes:
+    """The payload of `pgn` from raw field integers (fixed strings as str); missing fields are n/a."""
+    d = PGNS.get(pgn)
+    if d is None:
+        raise EncodeError(f"no layout for PGN {pgn}")
+    return d.encode(fields)
+
+
+def decode_raw(pgn: int, payload: bytes) -> dict[str, int]:
+    """Raw field integers of a payload (signed fields sign-extended; reserved, spare and strings left out)."""
+    d = PGNS.get(pgn)
+    if d is None:
+        raise DecodeError(f"no layout for PGN {pgn}")
+    return d.decode(payload)
+
+
+def decode_text(pgn: int, payload: bytes) -> dict[str, str]:
+    """Fixed-string fields of a payload (0xFF and NUL padding stripped)."""
+    d = PGNS.get(pgn)
+    if d is None:
+        raise DecodeError(f"no layout for PGN {pgn}")
+    return d.decode_text(payload)
