@@ -1,0 +1,184 @@
+"""The composite plant: ship (container or paper Nomoto) + steering gear + engine + sea + sensors + WGS-84.
+
+Pure physics: no I/O, no bus, no clock. ``plant_emulator/node.py`` puts it on the bus.
+
+    plant = Plant(PlantConfig(model="container", sea="moderate", seed=1))
+    state = plant.step(math.radians(5))          # rudder order (rad, + = starboard), or None to keep it
+    for reading in plant.sensor_readings():      # Reading(kind, t, values) due at plant.t
+        ...
+
+Failures are injected through the sensor and gear objects (``plant.sensors["gyro"].fail("freeze")``,
+``plant.gear.fail("stuck")``) or ``plant.inject(target, mode, ...)``; never by editing the state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import geo
+from .container import ContainerShip
+from .nomoto import U_NOM, NomotoShip
+from .sea import Sea, SeaState
+from .sensors import Reading, Sensor, default_suite
+from .steering_gear import GearProfile, check_finite
+
+MODELS = ("container", "paper")
+DEFAULT_SPEED = {"container": 7.0, "paper": U_NOM}
+DEFAULT_STEERING = {"container": "mss", "paper": "paper"}
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class PlantConfig:
+    model: str = "container"  # "container" (Son & Nomoto) | "paper" (Table 1 Nomoto)
+    h: float = 0.1  # s, fixed step
+    steering: str | GearProfile | None = None  # "mss" | "paper" | GearProfile; default per model
+    speed: float | None = None  # m/s, initial steady speed (default 7.0 container, 12.75 paper)
+    rpm: float | None = None  # or the initial shaft speed (rpm), overrides speed
+    heading: float = 0.0  # rad, true
+    lat: float = 35.71  # deg (Oran roads)
+    lon: float = -0.64  # deg
+    sea: str | SeaState = "calm"
+    wind_from: float = 0.0  # rad, true, where the wind blows from
+    current_set: float = 0.0  # rad, true, where the current flows to
+    current_drift: float = 0.0  # m/s
+    seed: int = 0
+    ideal_sensors: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class PlantState:
+    t: float  # s
+    heading: float  # rad, true, 0..2pi
+    rot: float  # rad/s, + = to starboard
+    roll: float  # rad, + = starboard down
+    u: float  # m/s surge through water
+    v: float  # m/s sway through water
+    stw: float  # m/s speed through water (longitudinal, what a log reads)
+    sog: float  # m/s speed over ground
+    cog: float  # rad, true, 0..2pi
+    lat: float  # deg
+    lon: float  # deg
+    north: float  # m from the start
+    east: float  # m from the start
+    rudder: float  # rad, actual angle
+    rudder_sensor: float  # rad, what the rudder angle sensor measures (incl. its offset failure)
+    rudder_order: float  # rad, as limited by the gear
+    rpm: float  # shaft speed
+    rpm_order: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {name: getattr(self, name) for name in self.__slots__}  # type: ignore[attr-defined]
+
+
+class Plant:
+    def __init__(self, config: PlantConfig | None = None, **overrides: Any) -> None:
+        cfg = config or PlantConfig()
+        for k, v in overrides.items():
+            if not hasattr(cfg, k):
+                raise ValueError(f"unknown plant setting {k!r}")
+            setattr(cfg, k, v)
+        self.config = cfg
+        if cfg.model not in MODELS:
+            raise ValueError(f"unknown plant model {cfg.model!r} (choose from {', '.join(MODELS)})")
+        h = check_finite("h", cfg.h)
+        if h <= 0:
+            raise ValueError(f"h must be > 0, got {cfg.h!r}")
+        self.h = h
+        steering = cfg.steering or DEFAULT_STEERING[cfg.model]
+        speed = DEFAULT_SPEED[cfg.model] if cfg.speed is None else cfg.speed
+        ship_cls = ContainerShip if cfg.model == "container" else NomotoShip
+        self.ship: ContainerShip | NomotoShip = ship_cls(speed=speed, rpm=cfg.rpm, heading=cfg.heading,
+                                                         gear=steering)
+        self.gear = self.ship.gear
+        self.engine = self.ship.engine
+        self.sea = Sea(cfg.sea, wind_from=cfg.wind_from, current_set=cfg.current_set,
+                       current_drift=cfg.current_drift, seed=cfg.seed, ship_length=self.ship.length)
+        lat, lon = check_finite("lat", cfg.lat), check_finite("lon", cfg.lon)
+        if not -89.0 <= lat <= 89.0:
+            raise ValueError(f"lat must be within +-89 deg, got {lat!r}")
+        self._lat = math.radians(lat)
+        self._lon = math.radians(lon)
+        # sensors get their own stream, independent of the sea's
+        self.sensors: dict[str, Sensor] = default_suite(np.random.default_rng([cfg.seed, 1]), cfg.ideal_sensors)
+        self.t = 0.0
+        self._k = 0
+        self._loads = self.sea.loads(h, self.ship.u, self.ship.state[1], self.ship.state[5])
+        self.state = self._snapshot()
+
+    # --------------------------------------------------------------------------------------------------
+    def step(self, rudder_order: float | None = None, rpm_order: float | None = None,
+             speed_order: float | None = None) -> PlantState:
+        """Advance one fixed step h. None orders keep the previous ones. NaN/inf orders raise ValueError."""
+        if rudder_order is not None:
+            self.gear.set_order(rudder_order)
+        if rpm_order is not None and speed_order is not None:
+            raise ValueError("give rpm_order or speed_order, not both")
+        if rpm_order is not None:
+            self.engine.set_rpm_order(rpm_order)
+        elif speed_order is not None:
+            self.engine.set_speed_order(speed_order)
+        s = self.ship.state
+        x0, y0 = float(s[3]), float(s[4])
+        loads = self.sea.loads(self.h, float(s[0]), float(s[1]), float(s[5]))
+        self._loads = loads
+        self.ship.step(self.h, None, None, loads)
+        self._lat, self._lon = geo.advance(self._lat, self._lon, float(s[3]) - x0, float(s[4]) - y0)
+        self._k += 1
+        self.t = self._k * self.h
+        self.state = self._snapshot()
+        return self.state
+
+    def _snapshot(self) -> PlantState:
+        s = self.ship.state
+        u, v, psi, phi = float(s[0]), float(s[1]), float(s[5]), float(s[7])
+        c, sn = math.cos(psi), math.sin(psi)
+        cphi = math.cos(phi)
+        loads = self._loads
+        vn = u * c - v * sn * cphi + loads.current_n
+        ve = u * sn + v * c * cphi + loads.current_e
+        gear = self.gear
+        return PlantState(
+            t=self.t, heading=psi % TWO_PI, rot=float(s[2]) * cphi, roll=phi, u=u, v=v, stw=u,
+            sog=math.hypot(vn, ve), cog=math.atan2(ve, vn) % TWO_PI,
+            lat=math.degrees(self._lat), lon=math.degrees(self._lon), north=float(s[3]), east=float(s[4]),
+            rudder=gear.angle, rudder_sensor=gear.sensor_angle(), rudder_order=gear.order, rpm=float(s[9]),
+            rpm_order=self.engine.rpm_order)
+
+    def sensor_readings(self) -> list[Reading]:
+        """The readings due at the current time (a failed sensor may give none, stale, spiked or NaN)."""
+        out = []
+        truth = self.state
+        for sensor in self.sensors.values():
+            if sensor.due(self.t):
+                reading = sensor.sample(truth, self.t)
+                if reading is not None:
+                    out.append(reading)
+        return out
+
+    # failures -----------------------------------------------------------------------------------------
+    def inject(self, target: str, mode: str, **params: Any) -> None:
+        """Inject a failure: target ``gear`` (stuck/slow/offset) or a sensor kind (dropout/freeze/spike/nan)."""
+        if target == "gear":
+            self.gear.fail(mode, params.get("value"))
+        elif target in self.sensors:
+            self.sensors[target].fail(mode, **params)
+        else:
+            raise ValueError(f"unknown failure target {target!r} (gear, {', '.join(self.sensors)})")
+
+    def clear(self, target: str, mode: str | None = None) -> None:
+        if target == "gear":
+            self.gear.clear(mode)
+        elif target in self.sensors:
+            self.sensors[target].clear()
+        else:
+            raise ValueError(f"unknown failure target {target!r}")
+
+    @property
+    def length(self) -> float:
+        return self.ship.length

@@ -1,0 +1,183 @@
+"""Sensor models: each samples the true plant state at its own rate, with its own imperfections.
+
+| sensor | kind | rate | values | imperfections (defaults, 1 sigma) |
+|---|---|---|---|---|
+| gyro compass | ``gyro`` | 10 Hz | heading (rad, true, 0..2pi), rot (rad/s) | heading noise 0.05 deg, bias 0, quantum 0.01 deg; rot noise 0.01 deg/s, quantum 1e-5 rad/s |
+| speed log | ``log`` | 1 Hz | stw (m/s, through water) | noise 0.02 m/s, quantum 0.01 m/s |
+| GNSS | ``gnss`` | 1 Hz | lat, lon (deg), cog (rad), sog (m/s) | position noise 1.5 m per axis, velocity noise 0.03 m/s per axis |
+| rudder angle | ``rudder`` | 10 Hz | angle (rad, + = starboard) | noise 0.05 deg, quantum 0.1 deg, plus the gear's sensor offset failure |
+
+Failures (``sensor.fail(mode, ...)``, ``sensor.clear()``): ``dropout`` (no reading), ``freeze`` (the values of
+the last reading before the failure, with new times), ``spike`` (one reading, or `count` readings, offset
+by `magnitude` on every value, or on the fields of a dict magnitude), ``nan`` (every value NaN).
+`ideal=True` gives noise-free, unquantised, unbiased sensors (the failures still work).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .geo import metres_per_degree
+
+FAILURE_MODES = ("dropout", "freeze", "spike", "nan")
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Reading:
+    kind: str
+    t: float
+    values: dict[str, float] = field(default_factory=dict)
+
+
+def _quantise(x: float, q: float) -> float:
+    return round(x / q) * q if q > 0.0 else x
+
+
+class Sensor:
+    """Base class: scheduling and failures. Subclasses implement `measure(truth) -> dict`."""
+
+    kind = "sensor"
+
+    def __init__(self, rate_hz: float, rng: np.random.Generator, ideal: bool = False) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"{self.kind} rate must be finite and > 0 Hz, got {rate_hz!r}")
+        self.period = 1.0 / rate_hz
+        self.rng = rng
+        self.ideal = ideal
+        self._k = 0  # index of the next due sample: due at k * period
+        self.failure: str | None = None
+        self._spike: dict[str, float] | float = 0.0
+        self._spike_count = 0
+        self._frozen: dict[str, float] | None = None
+        self._last: dict[str, float] | None = None
+        self.count = 0  # readings produced
+
+    def noise(self, sigma: float) -> float:
+        return 0.0 if self.ideal or sigma == 0.0 else sigma * float(self.rng.standard_normal())
+
+    def measure(self, truth: Any) -> dict[str, float]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def fail(self, mode: str, magnitude: float | dict[str, float] = 0.0, count: int = 1) -> None:
+        if mode not in FAILURE_MODES:
+            raise ValueError(f"unknown sensor failure {mode!r} (choose from {', '.join(FAILURE_MODES)})")
+        self.failure = mode
+        if mode == "freeze":
+            self._frozen = None if self._last is None else dict(self._last)
+        elif mode == "spike":
+            if count < 1:
+                raise ValueError(f"spike count must be >= 1, got {count!r}")
+            self._spike = magnitude
+            self._spike_count = count
+
+    def clear(self) -> None:
+        self.failure = None
+        self._frozen = None
+
+    def due(self, t: float) -> bool:
+        return t + 1e-9 >= self._k * self.period
+
+    def sample(self, truth: Any, t: float) -> Reading | None:
+        """The reading due at time t, or None if none is due or the sensor drops out."""
+        if not self.due(t):
+            return None
+        while t + 1e-9 >= self._k * self.period:
+            self._k += 1
+        values = self.measure(truth)
+        mode = self.failure
+        if mode == "dropout":
+            return None
+        if mode == "freeze":
+            if self._frozen is None:
+                self._frozen = dict(values)
+            values = dict(self._frozen)
+        elif mode == "nan":
+            values = {k: math.nan for k in values}
+        elif mode == "spike":
+            spike = self._spike
+            values = {k: v + (spike.get(k, 0.0) if isinstance(spike, dict) else spike) for k, v in values.items()}
+            self._spike_count -= 1
+            if self._spike_count <= 0:
+                self.failure = None
+        if mode != "nan":
+            self._last = values
+        self.count += 1
+        return Reading(self.kind, t, values)
+
+
+class Gyro(Sensor):
+    kind = "gyro"
+
+    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 10.0,
+                 heading_noise: float = math.radians(0.05), heading_bias: float = 0.0,
+                 heading_quantum: float = math.radians(0.01), rot_noise: float = math.radians(0.01),
+                 rot_bias: float = 0.0, rot_quantum: float = 1e-5) -> None:
+        super().__init__(rate_hz, rng, ideal)
+        self.heading_noise, self.heading_bias, self.heading_quantum = heading_noise, heading_bias, heading_quantum
+        self.rot_noise, self.rot_bias, self.rot_quantum = rot_noise, rot_bias, rot_quantum
+
+    def measure(self, truth: Any) -> dict[str, float]:
+        if self.ideal:
+            return {"heading": truth.heading % TWO_PI, "rot": truth.rot}
+        hdg = truth.heading + self.heading_bias + self.noise(self.heading_noise)
+        hdg = _quantise(hdg % TWO_PI, self.heading_quantum) % TWO_PI
+        rot = _quantise(truth.rot + self.rot_bias + self.noise(self.rot_noise), self.rot_quantum)
+        return {"heading": hdg, "rot": rot}
+
+
+class SpeedLog(Sensor):
+    kind = "log"
+
+    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 1.0,
+                 noise: float = 0.02, bias: float = 0.0, quantum: float = 0.01) -> None:
+        super().__init__(rate_hz, rng, ideal)
+        self.sigma, self.bias, self.quantum = noise, bias, quantum
+
+    def measure(self, truth: Any) -> dict[str, float]:
+        if self.ideal:
+            return {"stw": truth.stw}
+        return {"stw": _quantise(truth.stw + self.bias + self.noise(self.sigma), self.quantum)}
+
+
+class Gnss(Sensor):
+    kind = "gnss"
+
+    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 1.0,
+                 position_noise: float = 1.5, velocity_noise: float = 0.03) -> None:
+        super().__init__(rate_hz, rng, ideal)
+        self.position_noise, self.velocity_noise = position_noise, velocity_noise
+
+    def measure(self, truth: Any) -> dict[str, float]:
+        vn = truth.sog * math.cos(truth.cog) + self.noise(self.velocity_noise)
+        ve = truth.sog * math.sin(truth.cog) + self.noise(self.velocity_noise)
+        lat, lon = truth.lat, truth.lon
+        if not self.ideal and self.position_noise > 0.0:
+            mn, me = metres_per_degree(lat)
+            lat += self.noise(self.position_noise) / mn
+            lon += self.noise(self.position_noise) / me
+        return {"lat": lat, "lon": lon, "cog": math.atan2(ve, vn) % TWO_PI, "sog": math.hypot(vn, ve)}
+
+
+class RudderSensor(Sensor):
+    kind = "rudder"
+
+    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 10.0,
+                 noise: float = math.radians(0.05), quantum: float = math.radians(0.1)) -> None:
+        super().__init__(rate_hz, rng, ideal)
+        self.sigma, self.quantum = noise, quantum
+
+    def measure(self, truth: Any) -> dict[str, float]:
+        angle = truth.rudder_sensor
+        if self.ideal:
+            return {"angle": angle}
+        return {"angle": _quantise(angle + self.noise(self.sigma), self.quantum)}
+
+
+def default_suite(rng: np.random.Generator, ideal: bool = False) -> dict[str, Sensor]:
+    return {"gyro": Gyro(rng, ideal), "log": SpeedLog(rng, ideal), "gnss": Gnss(rng, ideal),
+            "rudder": RudderSensor(rng, ideal)}
