@@ -1,0 +1,126 @@
+"""report.md of a run folder: what was run, the legs beside the paper, course changes, rudder use, the
+controller switches, the alarms, and the plots."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from stand.route import PAPER_LEGS, bearing_to_math
+
+
+def _v(x: Any, fmt: str = "{:.2f}", none: str = "–") -> str:
+    if x is None:
+        return none
+    if isinstance(x, float) and x != x:
+        return none
+    try:
+        return fmt.format(x)
+    except (ValueError, TypeError):
+        return str(x)
+
+
+def hm(hours: float | None) -> str:
+    if hours is None:
+        return "–"
+    total = int(round(hours * 60))
+    return f"{total // 60} h {total % 60:02d} min"
+
+
+def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
+    legs = metrics.get("legs", [])
+    rows = [
+        "| | " + " | ".join(f"{lg['from']} → {lg['to']}" for lg in legs) + " |",
+        "|---|" + "---|" * len(legs),
+    ]
+
+    def row(name: str, vals: Sequence[str]) -> None:
+        rows.append(f"| {name} | " + " | ".join(vals) + " |")
+
+    match = paper and len(legs) == 3 and [lg["from"] for lg in legs] == [p["from"] for p in PAPER_LEGS]
+    row("distance sailed [km]", [_v(lg.get("distance_km"), "{:.1f}") for lg in legs])
+    if match:
+        row("paper: distance [km]", [_v(p["distance_km"], "{:.0f}") for p in PAPER_LEGS])
+    row("mean speed over ground [m/s]", [_v(lg.get("mean_speed_m_s")) for lg in legs])
+    if match:
+        row("paper: mean speed (distance / time) [m/s]",
+            [_v(float(p["distance_km"]) * 1000 / (float(p["time_h"]) * 3600)) for p in PAPER_LEGS])
+    row("time", [hm(lg.get("time_h")) + ("" if lg.get("arrived", True) else " (not arrived)") for lg in legs])
+    if match:
+        row("paper: time", [hm(float(p["time_h"])) for p in PAPER_LEGS])
+    if "initial_bearing_deg" in (legs[0] if legs else {}):
+        row("initial course [deg true]", [_v(lg.get("initial_bearing_deg"), "{:.1f}") for lg in legs])
+        row("same, as the paper's angle (ccw from East) [deg]",
+            [_v(bearing_to_math(lg["initial_bearing_deg"]), "{:.1f}") if lg.get("initial_bearing_deg")
+             is not None else "–" for lg in legs])
+        if match:
+            row("paper: angle (ccw from East) [deg]", [_v(p["angle_deg"], "{:.1f}") for p in PAPER_LEGS])
+    row("heading error RMS, straight legs [deg]", [_v(lg.get("heading_rms_deg"), "{:.2f}") for lg in legs])
+    row("heading error max, straight legs [deg]", [_v(lg.get("heading_max_deg"), "{:.2f}") for lg in legs])
+    if "max_overshoot_deg" in (legs[0] if legs else {}):
+        row("largest overshoot at a course change [deg]",
+            [_v(lg.get("max_overshoot_deg"), "{:.2f}") for lg in legs])
+    row("rudder: mean |angle| [deg]", [_v(lg.get("rudder_mean_abs_deg"), "{:.2f}") for lg in legs])
+    row("rudder: total travel [deg]", [_v(lg.get("rudder_travel_deg"), "{:.0f}") for lg in legs])
+    row("controllers used", [", ".join(str(c) for c in lg.get("controllers_used", [])) or "–" for lg in legs])
+    if match:
+        row("paper: time is for", ["16 h", "20 h 32 min", "19 h 28 min"])
+    return rows
+
+
+def write_report(folder: Path, metrics: Mapping[str, Any], *, title: str, setup: Mapping[str, Any],
+                 plots: Sequence[Path], notes: Sequence[str] = (), events: Sequence[Mapping[str, Any]] = (),
+                 paper: bool = True) -> Path:
+    lines = [f"# {title}", ""]
+    lines += ["## Set-up", "", "| | |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in setup.items()]
+    lines += ["", "## Summary", ""]
+    lines += [
+        f"- simulated time {metrics.get('sim_time_s', 0) / 3600:.2f} h in {metrics.get('wall_time_s', 0):.1f} s "
+        f"of wall time (real-time factor {_v(metrics.get('real_time_factor'), '{:.0f}')}), "
+        f"{metrics.get('ticks', 0)} control periods",
+        f"- heading error on straight legs: RMS {_v(metrics.get('heading_rms_deg'))} deg, "
+        f"max {_v(metrics.get('heading_max_deg'))} deg",
+        f"- course changes: {len(metrics.get('course_changes', []))}, largest overshoot "
+        f"{_v(metrics.get('max_overshoot_deg'))} deg",
+        f"- rudder: max angle {_v(metrics.get('max_rudder_deg'))} deg, max rate "
+        f"{_v(metrics.get('max_rudder_rate_deg_s'))} deg/s, mean |angle| "
+        f"{_v(metrics.get('rudder_mean_abs_deg'))} deg, total travel {_v(metrics.get('rudder_travel_deg'), '{:.0f}')} deg",
+        f"- controllers used: {', '.join(str(c) for c in metrics.get('controllers_used', [])) or 'none'}; "
+        f"switches: {metrics.get('switches', 0)}",
+        f"- alarms raised: {sum(1 for a in metrics.get('alarms', []) if a.get('state') == 'raised')}",
+    ]
+    lines += notes and ["", *[f"- {n}" for n in notes]] or []
+    lines += ["", "## Legs" + (" beside the paper" if paper else ""), ""]
+    lines += legs_table(metrics, paper)
+    lines += ["", "## Plots", ""]
+    for p in plots:
+        lines += [f"![{p.stem}](plots/{p.name})", ""]
+    changes = metrics.get("course_changes", [])
+    lines += ["## Course changes", ""]
+    if changes:
+        lines += ["| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] |",
+                  "|---|---|---|---|---|---|"]
+        for c in changes:
+            lines.append(f"| {c['t_s'] / 3600:.3f} | {c['from_deg']:.1f} | {c['to_deg']:.1f} | "
+                         f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} |")
+    else:
+        lines.append("none")
+    lines += ["", "## Alarms", ""]
+    alarms = metrics.get("alarms", [])
+    if alarms:
+        lines += ["| t [s] | alarm | |", "|---|---|---|"]
+        lines += [f"| {a['t_s']:.1f} | {a['alarm']} | {a.get('state', '')} |" for a in alarms[:200]]
+        if len(alarms) > 200:
+            lines.append(f"| … | {len(alarms) - 200} more | |")
+    else:
+        lines.append("none")
+    if events:
+        lines += ["", "## Timeline (applied)", "", "| t [s] | event |", "|---|---|"]
+        lines += [f"| {e['t_s']:.1f} | {e['event']} |" for e in events[:400]]
+        if len(events) > 400:
+            lines.append(f"| … | {len(events) - 400} more |")
+    path = folder / "report.md"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path

@@ -1,0 +1,302 @@
+"""The paper's voyage Oran -> Barcelona -> La Spezia -> Tunis, its navigator and its speed profile.
+
+Geodesy is WGS-84 (Karney, geographiclib). Headings here are TRUE BEARINGS, clockwise from North (the project's
+convention). The paper (Hammoud) gives its leg "headings" as math angles, counter-clockwise from East
+(70.4 deg, 28.4 deg, -86.1 deg); they are converted exactly once, here, by ``bearing = 90 deg - theta``
+(:func:`paper_angle_to_bearing`): 19.6 deg, 61.6 deg, 176.1 deg, within 1 deg of the geodesic initial bearings
+(20.5 deg, 61.5 deg, 177.0 deg).
+
+The waypoints come from ../shared/reference/route.md section 6: harbour entrances and intermediate points
+that keep the track off land (the gulf of La Spezia, east of Gorgona, between Capraia and Elba, NE of Cap
+Farina). They are approximate and NOT from a chart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from geographiclib.geodesic import Geodesic
+
+WGS84 = Geodesic.WGS84
+KN = 1852.0 / 3600.0
+
+
+def paper_angle_to_bearing(theta_deg: float) -> float:
+    """The paper's counter-clockwise-from-East angle -> true bearing (clockwise from North), 0..360."""
+    return (90.0 - theta_deg) % 360.0
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    name: str
+    lat: float
+    lon: float
+    port: bool = False  # a port: the end of a leg
+
+
+# Port reference points (route.md section 1) and the waypoints of section 6.
+ORAN = Waypoint("Oran", 35.70528, -0.64167, port=True)
+BARCELONA = Waypoint("Barcelona", 41.35000, 2.16667, port=True)
+LA_SPEZIA = Waypoint("La Spezia", 44.099197, 9.830854, port=True)
+TUNIS = Waypoint("Tunis", 36.81806, 10.30500, port=True)
+
+CROSSING: tuple[Waypoint, ...] = (
+    ORAN,
+    Waypoint("Oran entrance", 35.713, -0.630),
+    Waypoint("Barcelona entrance", 41.370, 2.190),
+    BARCELONA,
+    Waypoint("Gulf of La Spezia mouth", 44.020, 9.900),
+    Waypoint("Diga foranea west passage", 44.062, 9.840),
+    LA_SPEZIA,
+    Waypoint("Diga foranea west passage", 44.062, 9.840),
+    Waypoint("Gulf of La Spezia mouth", 44.020, 9.900),
+    Waypoint("East of Gorgona", 43.430, 10.050),
+    Waypoint("Between Capraia and Elba", 42.750, 9.950),
+    Waypoint("NE of Cap Farina", 37.300, 10.500),
+    Waypoint("Gulf of Tunis", 36.840, 10.420),
+    TUNIS,
+)
+
+# The paper's figures per leg: distance (km), angle (counter-clockwise from East, deg), time (h).
+PAPER_LEGS = (
+    {"from": "Oran", "to": "Barcelona", "distance_km": 648.0, "angle_deg": 70.4, "time_h": 16.0},
+    {"from": "Barcelona", "to": "La Spezia", "distance_km": 699.0, "angle_deg": 28.4, "time_h": 20.0 + 32 / 60},
+    {"from": "La Spezia", "to": "Tunis", "distance_km": 802.0, "angle_deg": -86.1, "time_h": 19.0 + 28 / 60},
+)
+
+
+def inverse(lat1: float, lon1: float, lat2: float, lon2: float) -> tuple[float, float, float]:
+    """(distance m, initial true bearing deg 0..360, final true bearing deg 0..360)."""
+    g = WGS84.Inverse(lat1, lon1, lat2, lon2)
+    return g["s12"], g["azi1"] % 360.0, g["azi2"] % 360.0
+
+
+def direct(lat: float, lon: float, bearing_deg: float, dist_m: float) -> tuple[float, float]:
+    g = WGS84.Direct(lat, lon, bearing_deg, dist_m)
+    return g["lat2"], g["lon2"]
+
+
+def legs(waypoints: tuple[Waypoint, ...] | list[Waypoint]) -> list[list[Waypoint]]:
+    """Split a route at its ports: each leg runs from one port to the next, both included."""
+    out: list[list[Waypoint]] = []
+    cur: list[Waypoint] = []
+    for wp in waypoints:
+        cur.append(wp)
+        if wp.port and len(cur) > 1:
+            out.append(cur)
+            cur = [wp]
+    if len(cur) > 1:
+        out.append(cur)
+    return out
+
+
+def leg_distance_m(leg: list[Waypoint]) -> float:
+    return sum(inverse(a.lat, a.lon, b.lat, b.lon)[0] for a, b in zip(leg, leg[1:], strict=False))
+
+
+def scaled(waypoints: tuple[Waypoint, ...] | list[Waypoint], scale: float) -> list[Waypoint]:
+    """The same route with every segment shortened to ``scale`` of its length, bearings kept.
+
+    Starts at the first waypoint and chains the segments, so the course changes stay those of the voyage.
+    For quick tests (``stand crossing --duration-scale``); scale 1 returns the route itself.
+    """
+    if scale >= 1.0:
+        return list(waypoints)
+    out = [waypoints[0]]
+    lat, lon = waypoints[0].lat, waypoints[0].lon
+    for a, b in zip(waypoints, waypoints[1:], strict=False):
+        dist, az, _ = inverse(a.lat, a.lon, b.lat, b.lon)
+        lat, lon = direct(lat, lon, az, dist * scale)
+        out.append(Waypoint(b.name, lat, lon, b.port))
+    return out
+
+
+# --- speed profile ---------------------------------------------------------------------------------------
+
+# Fractions of U_nom by leg, chosen so that the paper's four controller bands (<=0.5, 0.5-0.8, 0.8-1.2,
+# >1.2 U_nom) are all used, as in the paper's Figure 9: slow ahead (0.4 U_nom, controller 1) in the harbour
+# approaches; legs 1 and 3 at sea speed in the controller-3 band (the paper's implied 0.88 and 0.90 U_nom)
+# with a fast stretch (1.3 U_nom, controller 4) in the middle of leg 1 and leg 3; leg 2 in the controller-2
+# band (0.74 U_nom, as the paper's 20 h 32 min implies).
+HARBOUR_KM = 12.0  # slow-ahead zone around each port
+SEA_FRACTION = (0.88, 0.74, 0.90)
+FAST_FRACTION = 1.3
+FAST_SPAN = (0.35, 0.55)  # share of the leg's distance sailed at FAST_FRACTION (legs 1 and 3)
+HARBOUR_FRACTION = 0.4
+
+
+@dataclass
+class SpeedProfile:
+    """Speed order as a function of the leg and the distance sailed along it."""
+
+    u_nom: float
+    kind: str = "paper"  # "paper" or "constant"
+    harbour_m: float = HARBOUR_KM * 1000.0
+
+    def fraction(self, leg: int, along_m: float, leg_m: float) -> float:
+        if self.kind == "constant":
+            return 1.0
+        to_go = leg_m - along_m
+        if along_m < self.harbour_m or to_go < self.harbour_m:
+            return HARBOUR_FRACTION
+        share = along_m / leg_m if leg_m > 0 else 0.0
+        if leg != 1 and FAST_SPAN[0] <= share < FAST_SPAN[1]:
+            return FAST_FRACTION
+        return SEA_FRACTION[leg % len(SEA_FRACTION)]
+
+    def order(self, leg: int, along_m: float, leg_m: float) -> float:
+        return self.fraction(leg, along_m, leg_m) * self.u_nom
+
+
+# --- the navigator ---------------------------------------------------------------------------------------
+
+
+@dataclass
+class Order:
+    """What the officer of the watch does: a new heading and/or a new speed order, and why."""
+
+    heading_deg: float | None = None
+    speed_m_s: float | None = None
+    note: str = ""
+
+
+@dataclass
+class LegRecord:
+    index: int
+    start: str
+    end: str
+    planned_m: float
+    t_start: float
+    t_end: float | None = None
+
+
+@dataclass
+class Navigator:
+    """Gives the heading to the next waypoint and, on arrival inside the arrival circle, the next one.
+
+    It also gives the speed order from a :class:`SpeedProfile` (when one is set) and keeps the legs' start
+    and end times. ``update`` is called with the position at most every few seconds; it returns an ``Order``
+    only when something changes, as the officer of the watch turns the preset-heading knob.
+    """
+
+    waypoints: list[Waypoint]
+    arrival_radius_m: float = 2000.0
+    profile: SpeedProfile | None = None
+    reorder_deg: float = 1.0  # re-aim at the waypoint when the bearing to it drifts this much (current)
+    target: int = 1
+    leg: int = 0
+    along_m: float = 0.0
+    done: bool = False
+    legs: list[LegRecord] = field(default_factory=list)
+    _heading: float | None = None
+    _speed: float | None = None
+    _leg_m: list[float] = field(default_factory=list)
+    _last: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.waypoints) < 2:
+            raise ValueError("a route needs at least two waypoints")
+        self._leg_m = [leg_distance_m(leg) for leg in legs(self.waypoints)]
+        first = self.waypoints[0]
+        self.legs.append(LegRecord(0, first.name, self._next_port_name(0), self._leg_m[0], 0.0))
+
+    def _next_port_name(self, start: int) -> str:
+        for wp in self.waypoints[start + 1:]:
+            if wp.port:
+                return wp.name
+        return self.waypoints[-1].name
+
+    @property
+    def leg_lengths_m(self) -> list[float]:
+        return list(self._leg_m)
+
+    def initial_heading_deg(self) -> float:
+        a, b = self.waypoints[0], self.waypoints[1]
+        return inverse(a.lat, a.lon, b.lat, b.lon)[1]
+
+    def update(self, t: float, lat: float, lon: float) -> Order | None:
+        if self.done:
+            return None
+        if self._last is not None:
+            self.along_m += inverse(self._last[0], self._last[1], lat, lon)[0]
+        self._last = (lat, lon)
+        note = ""
+        wp = self.waypoints[self.target]
+        dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)
+        # Arrival: inside the circle, or past the waypoint (the bearing to it is more than 90 deg off the
+        # course; a ship that misses the circle by a little does not turn back for it).
+        passed = self._heading is not None and dist < 4 * self.arrival_radius_m and \
+            abs((bearing - self._heading + 180.0) % 360.0 - 180.0) > 90.0
+        while dist < self.arrival_radius_m or passed:
+            passed = False
+            note = f"arrived at {wp.name}"
+            if wp.port:
+                self.legs[-1].t_end = t
+                if self.target == len(self.waypoints) - 1:
+                    self.done = True
+                    self._heading = None
+                    return Order(None, 0.0, f"arrived at {wp.name}: end of the voyage")
+                self.leg += 1
+                self.along_m = 0.0
+                self.legs.append(LegRecord(self.leg, wp.name, self._next_port_name(self.target),
+                                           self._leg_m[self.leg], t))
+            self.target += 1
+            wp = self.waypoints[self.target]
+            dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)
+        order = Order(note=note)
+        if self._heading is None or abs((bearing - self._heading + 180.0) % 360.0 - 180.0) >= \
+                (0.0 if note else self.reorder_deg):
+            if note or self._heading is None or dist > 3 * self.arrival_radius_m:
+                order.heading_deg = round(bearing, 1) % 360.0
+                self._heading = order.heading_deg
+                if not note:
+                    order.note = f"course to {wp.name}"
+        if self.profile is not None:
+            speed = self.profile.order(self.leg, self.along_m, self._leg_m[self.leg])
+            if self._speed is None or abs(speed - self._speed) > 1e-6:
+                order.speed_m_s = speed
+                self._speed = speed
+        if order.heading_deg is None and order.speed_m_s is None:
+            return None
+        return order
+
+    def distance_to_go_m(self, lat: float, lon: float) -> float:
+        wp = self.waypoints[self.target]
+        total = inverse(lat, lon, wp.lat, wp.lon)[0]
+        for a, b in zip(self.waypoints[self.target:], self.waypoints[self.target + 1:], strict=False):
+            total += inverse(a.lat, a.lon, b.lat, b.lon)[0]
+        return total
+
+
+def describe() -> list[dict[str, float | str]]:
+    """The three legs: planned distance and initial true bearing, beside the paper's figures."""
+    out: list[dict[str, float | str]] = []
+    for i, leg in enumerate(legs(CROSSING)):
+        a, b = leg[0], leg[-1]
+        _, az, _ = inverse(a.lat, a.lon, b.lat, b.lon)
+        p = PAPER_LEGS[i]
+        out.append({
+            "from": a.name, "to": b.name,
+            "route_km": leg_distance_m(leg) / 1000.0,
+            "port_to_port_km": inverse(a.lat, a.lon, b.lat, b.lon)[0] / 1000.0,
+            "bearing_deg": az,
+            "paper_km": float(p["distance_km"]),  # type: ignore[arg-type]
+            "paper_angle_deg": float(p["angle_deg"]),  # type: ignore[arg-type]
+            "paper_bearing_deg": paper_angle_to_bearing(float(p["angle_deg"])),  # type: ignore[arg-type]
+        })
+    return out
+
+
+def wrap180(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def bearing_to_math(bearing_deg: float) -> float:
+    """True bearing -> the paper's angle (counter-clockwise from East), -180..180."""
+    return wrap180(90.0 - bearing_deg)
+
+
+__all__ = [
+    "CROSSING", "PAPER_LEGS", "Navigator", "Order", "SpeedProfile", "Waypoint", "describe", "direct",
+    "inverse", "legs", "paper_angle_to_bearing", "scaled", "wrap180", "bearing_to_math",
+]

@@ -1,0 +1,565 @@
+"""Scenario files: a TOML description of one stand run, validated on load.
+
+The format is documented in docs/stand.md. Every error names the file, the line and the key, e.g.
+``crossing.toml:12: plant.model: must be one of container, paper (got 'tanker')``. tomllib reports no line
+numbers for keys, so :func:`key_lines` finds them in the text itself (tables, arrays of tables, dotted keys).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bus.cli_common import UsageError
+
+PLANTS = ("container", "paper")
+CLOCKS = ("lockstep", "realtime")
+WIRINGS = ("n0183", "n2k")
+SENSORS = ("gyro", "log", "gnss", "rudder")
+SENSOR_FAULTS = ("dropout", "freeze", "spike", "nan")
+BUS_FAULTS = ("loss", "delay", "duplicate", "reorder")
+OTHER_FAULTS = ("node_restart", "gear_failure")
+FAULTS = SENSOR_FAULTS + BUS_FAULTS + OTHER_FAULTS
+ACTIONS = (
+    "heading",  # preset heading (heading_deg), sent by the bridge panel
+    "heading_change",  # relative change (delta_deg) of the current preset heading
+    "speed",  # speed order (speed_m_s or speed_kn), engine telegraph
+    "rpm",  # shaft speed order (rpm)
+    "waypoint",  # append a waypoint to the navigator (lat, lon, optional speed and name)
+    "engage",  # mode change: AUTO (heading control)
+    "standby",  # mode change: STANDBY (no rudder orders)
+    "rudder_limit",  # operator action: rudder limit (limit_deg)
+    "ack",  # operator action: acknowledge alarms
+    "fault",  # inject a fault (fault = one of FAULTS, with its parameters; optional duration_s)
+    "clear",  # clear a fault (fault = ...)
+)
+KN = 1852.0 / 3600.0
+
+
+class ScenarioError(UsageError):
+    """A scenario file that cannot be run; the message names the file, the line and the key."""
+
+
+# --- line numbers of keys ------------------------------------------------------------------------------
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+_KEY = re.compile(r"^\s*((?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*'))*)\s*=")
+
+
+def _split_dotted(text: str) -> list[str]:
+    parts = re.findall(r"\"[^\"]*\"|'[^']*'|[A-Za-z0-9_-]+", text)
+    return [p[1:-1] if p[:1] in "\"'" else p for p in parts]
+
+
+def key_lines(text: str) -> dict[tuple[Any, ...], int]:
+    """Map each key path to the 1-based line that defines it.
+
+    Paths are tuples: ``("plant", "model")``; arrays of tables count their entries:
+    ``("event", 2, "action")`` is the key ``action`` of the third ``[[event]]``. A table header maps too:
+    ``("plant",)``, ``("event", 2)``. Keys inside multi-line arrays or inline tables map to the line of the key
+    that holds them.
+    """
+    lines: dict[tuple[Any, ...], int] = {}
+    counters: dict[tuple[Any, ...], int] = {}
+    prefix: tuple[Any, ...] = ()
+    depth = 0  # open brackets of a multi-line value
+    in_string = False
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw
+        if in_string:
+            if '"""' in line or "'''" in line:
+                in_string = False
+            continue
+        if depth == 0:
+            m = _HEADER.match(line)
+            if m and "=" not in m.group(2):
+                path = tuple(_split_dotted(m.group(2)))
+                if m.group(1) == "[[":
+                    idx = counters.get(path, -1) + 1
+                    counters[path] = idx
+                    prefix = path + (idx,)
+                else:
+                    prefix = path
+                lines.setdefault(prefix, number)
+                continue
+            k = _KEY.match(line)
+            if k:
+                path = prefix + tuple(_split_dotted(k.group(1)))
+                lines.setdefault(path, number)
+                value = line[k.end():]
+                if value.count('"""') == 1 or value.count("'''") == 1:
+                    in_string = True
+                    continue
+                depth += _bracket_balance(value)
+        else:
+            depth += _bracket_balance(line)
+        depth = max(depth, 0)
+    return lines
+
+
+def _bracket_balance(value: str) -> int:
+    value = re.sub(r"\"(?:\\.|[^\"\\])*\"|'[^']*'", "", value)
+    value = value.split("#", 1)[0]
+    return value.count("[") + value.count("{") - value.count("]") - value.count("}")
+
+
+# --- the scenario ---------------------------------------------------------------------------------------
+
+
+@dataclass
+class Event:
+    """One timeline entry: at sim time ``t`` (s), do ``action`` with ``params``."""
+
+    t: float
+    action: str
+    params: dict[str, Any] = field(default_factory=dict)
+    line: int = 0
+
+
+@dataclass
+class Scenario:
+    name: str = "scenario"
+    description: str = ""
+    duration_s: float | None = None  # None: until the route's last waypoint (a route is then required)
+    seed: int = 1
+    plant: str = "container"
+    steering: str = "default"
+    bank: str = "linearized"
+    beta: float | None = None
+    switching: str | None = None
+    wiring: str = "n0183"
+    can: str | None = None
+    nmea: str | None = None
+    clock: str = "lockstep"
+    h: float = 0.1
+    ts: float = 0.1
+    sea_state: int = 0
+    current_m_s: float = 0.0
+    current_dir_deg: float = 0.0
+    wind_m_s: float = 0.0
+    wind_dir_deg: float = 0.0
+    initial: dict[str, float] = field(default_factory=dict)  # lat, lon, heading_deg, speed_m_s
+    route: str | None = None  # a named route ("crossing") or None
+    waypoints: list[dict[str, Any]] = field(default_factory=list)  # lat, lon, name, speed_m_s
+    arrival_radius_m: float = 2000.0
+    speed_profile: str = "paper"  # for a named route: "paper" (all four controllers) or "constant"
+    duration_scale: float = 1.0
+    record_every_s: float = 1.0
+    events: list[Event] = field(default_factory=list)
+    source: str = "<string>"
+    text: str = ""
+
+    @property
+    def has_route(self) -> bool:
+        return self.route is not None or bool(self.waypoints) or any(e.action == "waypoint" for e in self.events)
+
+
+class _Checker:
+    def __init__(self, source: str, text: str):
+        self.source = source
+        self.lines = key_lines(text)
+
+    def line_of(self, path: tuple[Any, ...]) -> int:
+        while path:
+            if path in self.lines:
+                return self.lines[path]
+            path = path[:-1]
+        return 1
+
+    def fail(self, path: tuple[Any, ...], message: str) -> ScenarioError:
+        name = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in path).replace(".[", "[")
+        return ScenarioError(f"{self.source}:{self.line_of(path)}: {name}: {message}")
+
+    def table(self, data: dict[str, Any], path: tuple[Any, ...], key: str) -> dict[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            raise self.fail(path + (key,), "must be a table")
+        return value
+
+    def unknown(self, data: dict[str, Any], path: tuple[Any, ...], allowed: tuple[str, ...]) -> None:
+        for key in data:
+            if key not in allowed:
+                raise self.fail(path + (key,), f"unknown key (allowed: {', '.join(allowed)})")
+
+    def number(
+        self, data: dict[str, Any], path: tuple[Any, ...], key: str, default: float | None,
+        lo: float | None = None, hi: float | None = None, required: bool = False,
+    ) -> float | None:
+        if key not in data:
+            if required:
+                raise self.fail(path + (key,), "missing (required)")
+            return default
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(path + (key,), f"must be a number (got {value!r})")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(path + (key,), "must be finite")
+        if lo is not None and value < lo:
+            raise self.fail(path + (key,), f"must be >= {lo:g} (got {value:g})")
+        if hi is not None and value > hi:
+            raise self.fail(path + (key,), f"must be <= {hi:g} (got {value:g})")
+        return value
+
+    def string(
+        self, data: dict[str, Any], path: tuple[Any, ...], key: str, default: str | None,
+        choices: tuple[str, ...] | None = None,
+    ) -> str | None:
+        if key not in data:
+            return default
+        value = data[key]
+        if not isinstance(value, str):
+            raise self.fail(path + (key,), f"must be a string (got {value!r})")
+        if choices is not None and value not in choices:
+            raise self.fail(path + (key,), f"must be one of {', '.join(choices)} (got {value!r})")
+        return value
+
+
+def parse_time(value: Any) -> float:
+    """Seconds from a number or a string "[[HH:]MM:]SS" or "1h30m", "90s", "2.5h"."""
+    if isinstance(value, bool):
+        raise ValueError("not a time")
+    if isinstance(value, int | float):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError("not a time")
+    text = value.strip()
+    if ":" in text:
+        parts = [float(p) for p in text.split(":")]
+        if len(parts) > 3:
+            raise ValueError("too many fields")
+        total = 0.0
+        for p in parts:
+            total = total * 60.0 + p
+        return total
+    m = re.fullmatch(r"(?:(\d+(?:\.\d+)?)h)?\s*(?:(\d+(?:\.\d+)?)min)?\s*(?:(\d+(?:\.\d+)?)m)?\s*"
+                     r"(?:(\d+(?:\.\d+)?)s)?", text)
+    if not m or not any(m.groups()):
+        raise ValueError(f"cannot read {value!r} as a time")
+    h, mi, m2, s = (float(g) if g else 0.0 for g in m.groups())
+    return h * 3600.0 + (mi + m2) * 60.0 + s
+
+
+_EVENT_PARAMS: dict[str, tuple[str, ...]] = {
+    "heading": ("heading_deg",),
+    "heading_change": ("delta_deg",),
+    "speed": ("speed_m_s", "speed_kn"),
+    "rpm": ("rpm",),
+    "waypoint": ("lat", "lon", "name", "speed_m_s", "speed_kn"),
+    "engage": ("heading_deg",),
+    "standby": (),
+    "rudder_limit": ("limit_deg",),
+    "ack": (),
+    "fault": ("fault", "sensor", "duration_s", "percent", "delay_ms", "value", "magnitude", "node",
+              "mode", "period_s"),
+    "clear": ("fault", "sensor"),
+}
+
+
+def _event(c: _Checker, raw: Any, i: int) -> Event:
+    path: tuple[Any, ...] = ("event", i)
+    if not isinstance(raw, dict):
+        raise c.fail(path, "must be a table ([[event]])")
+    if "t" not in raw:
+        raise c.fail(path + ("t",), "missing (required): the sim time of the event, s or \"HH:MM:SS\"")
+    try:
+        t = parse_time(raw["t"])
+    except (ValueError, TypeError) as exc:
+        raise c.fail(path + ("t",), f"not a time ({exc})") from None
+    if t < 0 or not math.isfinite(t):
+        raise c.fail(path + ("t",), "must be >= 0")
+    action = c.string(raw, path, "action", None, ACTIONS)
+    if action is None:
+        raise c.fail(path + ("action",), f"missing (required): one of {', '.join(ACTIONS)}")
+    allowed = ("t", "action") + _EVENT_PARAMS[action]
+    c.unknown(raw, path, allowed)
+    params = {k: v for k, v in raw.items() if k not in ("t", "action")}
+    if action == "heading":
+        c.number(raw, path, "heading_deg", None, 0.0, 360.0, required=True)
+    elif action == "heading_change":
+        c.number(raw, path, "delta_deg", None, -180.0, 180.0, required=True)
+    elif action == "speed":
+        if ("speed_m_s" in raw) == ("speed_kn" in raw):
+            raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
+        kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
+        ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
+        params = {"speed_m_s": ms if ms is not None else float(kn or 0.0) * KN}
+    elif action == "rpm":
+        c.number(raw, path, "rpm", None, -200.0, 200.0, required=True)
+    elif action == "waypoint":
+        c.number(raw, path, "lat", None, -85.0, 85.0, required=True)
+        c.number(raw, path, "lon", None, -180.0, 180.0, required=True)
+        c.string(raw, path, "name", None)
+        kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
+        ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
+        params.pop("speed_kn", None)
+        if ms is not None or kn is not None:
+            params["speed_m_s"] = ms if ms is not None else float(kn or 0.0) * KN
+    elif action == "engage":
+        c.number(raw, path, "heading_deg", None, 0.0, 360.0)
+    elif action == "rudder_limit":
+        c.number(raw, path, "limit_deg", None, 0.5, 45.0, required=True)
+    elif action in ("fault", "clear"):
+        fault = c.string(raw, path, "fault", None, FAULTS)
+        if fault is None:
+            raise c.fail(path + ("fault",), f"missing (required): one of {', '.join(FAULTS)}")
+        if fault in SENSOR_FAULTS:
+            sensor = c.string(raw, path, "sensor", None, SENSORS)
+            if sensor is None:
+                raise c.fail(path + ("sensor",), f"missing (required for {fault}): one of {', '.join(SENSORS)}")
+        elif "sensor" in raw:
+            raise c.fail(path + ("sensor",), f"not used by fault {fault!r}")
+        if action == "fault":
+            c.number(raw, path, "duration_s", None, 0.0)
+            if fault == "loss":
+                c.number(raw, path, "percent", None, 0.0, 100.0, required=True)
+            if fault == "delay":
+                c.number(raw, path, "delay_ms", None, 0.0, 60000.0, required=True)
+            if fault == "spike":
+                c.number(raw, path, "magnitude", None, required=True)
+                c.number(raw, path, "period_s", None, 0.0)
+            if fault == "node_restart":
+                c.string(raw, path, "node", "autopilot", ("autopilot", "plant"))
+            if fault == "gear_failure":
+                c.string(raw, path, "mode", "stuck", ("stuck", "slow", "hardover"))
+            for k in ("percent", "delay_ms", "magnitude", "period_s", "value"):
+                if k in raw and fault not in {"percent": ("loss",), "delay_ms": ("delay",),
+                                              "magnitude": ("spike",), "period_s": ("spike",),
+                                              "value": ("freeze", "gear_failure")}[k]:
+                    raise c.fail(path + (k,), f"not used by fault {fault!r}")
+            if "node" in raw and fault != "node_restart":
+                raise c.fail(path + ("node",), f"not used by fault {fault!r}")
+            if "mode" in raw and fault != "gear_failure":
+                raise c.fail(path + ("mode",), f"not used by fault {fault!r}")
+        else:
+            c.unknown(raw, path, ("t", "action", "fault", "sensor"))
+    return Event(t=t, action=action, params=params, line=c.line_of(path + ("t",)))
+
+
+_TOP = ("name", "description", "duration", "duration_s", "seed", "plant", "autopilot", "bus", "clock",
+        "sea", "initial", "route", "record", "event")
+
+
+def loads(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate a scenario from TOML text; raise ScenarioError naming line and key."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        if m:
+            where = f"{source}:{m.group(1)}"
+        elif "end of document" in str(exc):
+            where = f"{source}:{max(len(text.splitlines()), 1)}"
+        else:
+            where = source
+        raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    c = _Checker(source, text)
+    c.unknown(data, (), _TOP)
+    sc = Scenario(source=source, text=text)
+    sc.name = c.string(data, (), "name", Path(source).stem if source != "<string>" else "scenario") or ""
+    sc.description = c.string(data, (), "description", "") or ""
+    if "duration" in data and "duration_s" in data:
+        raise c.fail(("duration",), "give one of duration, duration_s")
+    if "duration" in data:
+        try:
+            sc.duration_s = parse_time(data["duration"])
+        except (ValueError, TypeError) as exc:
+            raise c.fail(("duration",), f"not a time ({exc})") from None
+    else:
+        sc.duration_s = c.number(data, (), "duration_s", None, 0.0)
+    if sc.duration_s is not None and sc.duration_s <= 0:
+        raise c.fail(("duration_s",), "must be > 0")
+    seed = data.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise c.fail(("seed",), f"must be a non-negative integer (got {seed!r})")
+    sc.seed = seed
+
+    plant = c.table(data, (), "plant")
+    c.unknown(plant, ("plant",), ("model", "steering"))
+    sc.plant = c.string(plant, ("plant",), "model", "container", PLANTS) or "container"
+    sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
+
+    ap = c.table(data, (), "autopilot")
+    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching"))
+    sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
+    sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
+    sc.switching = c.string(ap, ("autopilot",), "switching", None)
+
+    bus = c.table(data, (), "bus")
+    c.unknown(bus, ("bus",), ("wiring", "can", "nmea"))
+    sc.wiring = c.string(bus, ("bus",), "wiring", "n0183", WIRINGS) or "n0183"
+    sc.can = c.string(bus, ("bus",), "can", None)
+    sc.nmea = c.string(bus, ("bus",), "nmea", None)
+    for key in ("can", "nmea"):
+        spec = getattr(sc, key)
+        if spec is not None and not re.fullmatch(r"[a-z0-9-]+(:.*)?", spec):
+            raise c.fail(("bus", key), f"not a transport spec (got {spec!r})")
+
+    clock = c.table(data, (), "clock")
+    c.unknown(clock, ("clock",), ("mode", "h", "ts"))
+    sc.clock = c.string(clock, ("clock",), "mode", "lockstep", CLOCKS) or "lockstep"
+    sc.h = c.number(clock, ("clock",), "h", 0.1, 0.001, 1.0) or 0.1
+    sc.ts = c.number(clock, ("clock",), "ts", 0.1, 0.01, 1.0) or 0.1
+
+    sea = c.table(data, (), "sea")
+    c.unknown(sea, ("sea",), ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s",
+                              "wind_dir_deg"))
+    state = sea.get("state", 0)
+    if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state <= 9:
+        raise c.fail(("sea", "state"), f"must be an integer sea state 0..9 (got {state!r})")
+    sc.sea_state = state
+    if "current_m_s" in sea and "current_kn" in sea:
+        raise c.fail(("sea", "current_kn"), "give one of current_m_s, current_kn")
+    kn = c.number(sea, ("sea",), "current_kn", None, 0.0, 10.0)
+    sc.current_m_s = kn * KN if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
+    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
+    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
+
+    ini = c.table(data, (), "initial")
+    c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
+    for key, lo, hi in (("lat", -85.0, 85.0), ("lon", -180.0, 180.0), ("heading_deg", 0.0, 360.0),
+                        ("speed_m_s", 0.0, 20.0), ("speed_kn", 0.0, 40.0)):
+        v = c.number(ini, ("initial",), key, None, lo, hi)
+        if v is not None:
+            sc.initial[key] = v
+    if "speed_kn" in sc.initial:
+        if "speed_m_s" in sc.initial:
+            raise c.fail(("initial", "speed_kn"), "give one of speed_m_s, speed_kn")
+        sc.initial["speed_m_s"] = sc.initial.pop("speed_kn") * KN
+
+    route = c.table(data, (), "route")
+    c.unknown(route, ("route",), ("name", "waypoints", "arrival_radius_m", "speed_profile", "duration_scale"))
+    sc.route = c.string(route, ("route",), "name", None, ("crossing",))
+    sc.arrival_radius_m = c.number(route, ("route",), "arrival_radius_m", 2000.0, 10.0, 50000.0) or 2000.0
+    sc.speed_profile = c.string(route, ("route",), "speed_profile", "paper", ("paper", "constant")) or "paper"
+    sc.duration_scale = c.number(route, ("route",), "duration_scale", 1.0, 0.001, 1.0) or 1.0
+    wps = route.get("waypoints", [])
+    if not isinstance(wps, list):
+        raise c.fail(("route", "waypoints"), "must be an array of [lat, lon] or {lat, lon, name, speed_kn}")
+    for i, wp in enumerate(wps):
+        where = ("route", "waypoints")
+        if isinstance(wp, list) and len(wp) == 2 and all(isinstance(x, int | float) for x in wp):
+            wp = {"lat": wp[0], "lon": wp[1]}
+        if not isinstance(wp, dict):
+            raise c.fail(where, f"entry {i}: must be [lat, lon] or {{lat, lon, ...}}")
+        for key in wp:
+            if key not in ("lat", "lon", "name", "speed_kn", "speed_m_s"):
+                raise c.fail(where, f"entry {i}: unknown key {key!r}")
+        entry: dict[str, Any] = {}
+        for key, lo, hi in (("lat", -85.0, 85.0), ("lon", -180.0, 180.0)):
+            v = wp.get(key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+                raise c.fail(where, f"entry {i}: {key} must be a number in {lo:g}..{hi:g} (got {v!r})")
+            entry[key] = float(v)
+        if "name" in wp:
+            entry["name"] = str(wp["name"])
+        if "speed_kn" in wp:
+            entry["speed_m_s"] = float(wp["speed_kn"]) * KN
+        elif "speed_m_s" in wp:
+            entry["speed_m_s"] = float(wp["speed_m_s"])
+        sc.waypoints.append(entry)
+
+    rec = c.table(data, (), "record")
+    c.unknown(rec, ("record",), ("every_s",))
+    sc.record_every_s = c.number(rec, ("record",), "every_s", 1.0, 0.01, 3600.0) or 1.0
+
+    events = data.get("event", [])
+    if not isinstance(events, list):
+        raise c.fail(("event",), "must be an array of tables ([[event]])")
+    sc.events = [_event(c, raw, i) for i, raw in enumerate(events)]
+    sc.events.sort(key=lambda e: e.t)  # stable: same-time events keep their file order
+    if sc.duration_s is None and not sc.has_route:
+        raise c.fail(("duration_s",), "missing (required unless a route gives the end of the run)")
+    if sc.duration_s is not None:
+        for e in sc.events:
+            if e.t > sc.duration_s:
+                raise ScenarioError(f"{source}:{e.line}: event t={e.t:g} s is after the end of the run "
+                                    f"(duration {sc.duration_s:g} s)")
+    return sc
+
+
+def load(path: str | Path) -> Scenario:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{p}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{p}: cannot read ({exc})") from None
+    return loads(text, str(p))
+
+
+def shipped_dir() -> Path:
+    return Path(__file__).with_name("scenarios")
+
+
+def shipped() -> list[Path]:
+    return sorted(shipped_dir().glob("*.toml"))
+
+
+def resolve(name: str) -> Path:
+    """A path, or the name of a shipped scenario ("crossing", "fault-gyro-dropout.toml")."""
+    p = Path(name)
+    if p.exists():
+        return p
+    for cand in (shipped_dir() / name, shipped_dir() / f"{name}.toml"):
+        if cand.exists():
+            return cand
+    raise ScenarioError(f"{name}: no such scenario file (shipped: "
+                        f"{', '.join(s.stem for s in shipped()) or 'none'})")
+
+
+# --- writing a scenario back (the run folder's scenario.toml: "as run, seed included") -------------------
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else "nan"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def dumps(s: Scenario) -> str:
+    """The scenario as TOML in the documented format; ``loads(dumps(s))`` gives the same run."""
+    out = [f"# scenario as run (from {s.source})", f"name = {_toml_value(s.name)}"]
+    if s.description:
+        out.append(f"description = {_toml_value(s.description)}")
+    if s.duration_s is not None:
+        out.append(f"duration_s = {_toml_value(float(s.duration_s))}")
+    out.append(f"seed = {s.seed}")
+
+    def table(name: str, items: dict[str, Any]) -> None:
+        items = {k: v for k, v in items.items() if v is not None}
+        if items:
+            out.extend(["", f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in items.items()])
+
+    table("plant", {"model": s.plant, "steering": s.steering})
+    table("autopilot", {"bank": s.bank, "beta": s.beta, "switching": s.switching})
+    table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})
+    table("clock", {"mode": s.clock, "h": s.h, "ts": s.ts})
+    table("sea", {"state": s.sea_state, "current_m_s": s.current_m_s, "current_dir_deg": s.current_dir_deg,
+                  "wind_m_s": s.wind_m_s, "wind_dir_deg": s.wind_dir_deg})
+    table("initial", dict(s.initial))
+    if s.route or s.waypoints:
+        table("route", {"name": s.route, "waypoints": s.waypoints or None, "arrival_radius_m": s.arrival_radius_m,
+                        "speed_profile": s.speed_profile,
+                        "duration_scale": s.duration_scale if s.duration_scale != 1.0 else None})
+    table("record", {"every_s": s.record_every_s})
+    for e in s.events:
+        out.extend(["", "[[event]]", f"t = {_toml_value(float(e.t))}", f"action = {_toml_value(e.action)}"])
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in e.params.items())
+    return "\n".join(out) + "\n"
