@@ -1,0 +1,221 @@
+"""The core's records: inputs, outputs, configuration and state; all fixed-size records of ints.
+
+Mirrored field for field by the C port (``firmware/c/ap_core.h``). Units (wire units, NMEA 2000):
+
+* heading, heading to steer, setpoint: uint16, 0.0001 rad, 0..62831 (one turn = ``HEADING_FULL`` = 62832)
+* rudder (order, feedback, limit): int16, 0.0001 rad, positive = starboard
+* rate of turn: int32, 3.125e-8 rad/s, positive = turning to starboard
+* speed through water: uint16, 0.01 m/s
+
+Internally the core works in *fine* units: heading and rudder angles in 0.0001 rad / 2**FINE_SHIFT
+(int32), the integrator in fine / 2**ISHIFT (int64). See docs/firmware.md for the full Q-format table.
+"""
+
+from __future__ import annotations
+
+# --- sizes and scalings ----------------------------------------------------------------------------------
+MAX_POINTS = 6  # working points (controllers) per bank; tables are padded with zeros
+FINE_SHIFT = 12  # fine unit = 0.0001 rad / 4096 (about 2.4e-8 rad)
+ISHIFT = 16  # integrator state = fine / 65536 (int64)
+HEADING_FULL = 62832  # wire units per turn (2*pi / 0.0001 = 62831.85, rounded up)
+HEADING_HALF = 31416
+FULL_FINE = HEADING_FULL << FINE_SHIFT  # 257 359 872, fits int32
+HALF_FINE = HEADING_HALF << FINE_SHIFT
+AGE_MAX = 65535  # ages saturate here (ticks)
+COUNT_MAX = 2147483647
+
+# --- operator commands (Inputs.cmd); cmd_arg in wire units -----------------------------------------------
+CMD_NONE = 0
+CMD_ENGAGE = 1  # STANDBY/OVERRIDE -> AUTO; the actual heading becomes the heading to steer (arg unused)
+CMD_STANDBY = 2  # -> STANDBY (no rudder orders)
+CMD_SET_HEADING = 3  # arg: heading to steer, 0.0001 rad (0..62831); AUTO/TURN only
+CMD_CHANGE_HEADING = 4  # arg: signed change, 0.0001 rad, positive = to starboard; AUTO/TURN only
+CMD_SET_RUDDER_LIMIT = 5  # arg: 0.0001 rad, clamped to [RUDDER_LIMIT_MIN, cfg.rudder_max]
+CMD_SET_OFF_HEADING_LIMIT = 6  # arg: 0.0001 rad, clamped to [OFF_HEADING_MIN, HEADING_HALF]
+CMD_OVERRIDE_RUDDER = 7  # arg: rudder order, 0.0001 rad; enters OVERRIDE (manual passthrough)
+CMD_ACK = 8  # acknowledge all alarms (latched bits of alarms no longer active are cleared)
+CMD_SET_ROT = 9  # arg: preset rate of turn, 3.125e-8 rad/s (magnitude used)
+CMD_SET_OFF_HEADING_DELAY = 10  # arg: delay in 0.1 s
+CMD_COUNT = 11
+
+RUDDER_LIMIT_MIN = 175  # 1 degree
+OFF_HEADING_MIN = 175
+
+# --- modes (Outputs.mode) --------------------------------------------------------------------------------
+MODE_STANDBY = 0
+MODE_AUTO = 1  # heading hold
+MODE_TURN = 2  # course change at the preset rate of turn (returns to AUTO when the ramp reaches the target)
+MODE_OVERRIDE = 3  # manual rudder order passthrough
+
+# --- alarm bits (Outputs.alarms, Outputs.alarms_unacked) -------------------------------------------------
+ALARM_OFF_HEADING = 1 << 0
+ALARM_HEADING_LOST = 1 << 1
+ALARM_SPEED_LOST = 1 << 2  # a warning: the current controller is kept
+ALARM_STEERING_FAILURE = 1 << 3
+ALARM_TASK_OVERRUN = 1 << 4
+ALARM_SETTINGS_CORRUPT = 1 << 5  # raised at boot by the settings store (passed to reset())
+ALARM_COUNT = 6
+
+# --- status bits (Outputs.status) ------------------------------------------------------------------------
+STATUS_HEADING_VALID = 1 << 0
+STATUS_SPEED_VALID = 1 << 1
+STATUS_RUDDER_VALID = 1 << 2
+STATUS_INTEGRATOR_FROZEN = 1 << 3
+STATUS_ENGAGE_REFUSED = 1 << 4  # ENGAGE this tick without a valid heading
+STATUS_TURNING = 1 << 5
+STATUS_TWO_DOF = 1 << 6
+
+
+class Inputs:
+    """One tick's inputs. ``*_fresh`` = 1 when the HAL got a new valid sample since the previous tick."""
+
+    __slots__ = (
+        "heading", "heading_fresh", "rot", "rot_fresh", "stw", "stw_fresh",
+        "rudder", "rudder_fresh", "cmd", "cmd_arg", "overrun",
+    )
+
+    def __init__(self) -> None:
+        self.heading = 0  # uint16, 0.0001 rad
+        self.heading_fresh = 0
+        self.rot = 0  # int32, 3.125e-8 rad/s
+        self.rot_fresh = 0
+        self.stw = 0  # uint16, 0.01 m/s
+        self.stw_fresh = 0
+        self.rudder = 0  # int16, 0.0001 rad (feedback)
+        self.rudder_fresh = 0
+        self.cmd = CMD_NONE
+        self.cmd_arg = 0  # int32
+        self.overrun = 0  # 1: the previous tick overran its period (HAL)
+
+
+class Outputs:
+    """One tick's outputs. ``rudder_order_valid = 0`` (STANDBY): the HAL sends no rudder order."""
+
+    __slots__ = (
+        "rudder_order", "rudder_order_valid", "mode", "controller", "heading_to_steer", "setpoint",
+        "alarms", "alarms_unacked", "rudder_limit", "rudder_limit_exceeded", "off_heading_limit",
+        "off_heading_exceeded", "switches", "settings_dirty", "status", "off_heading_delay", "rot_preset",
+        "heading_error",
+    )
+
+    def __init__(self) -> None:
+        self.rudder_order = 0  # int16, 0.0001 rad
+        self.rudder_order_valid = 0
+        self.mode = MODE_STANDBY
+        self.controller = 0  # active working point, 0..n_points-1
+        self.heading_to_steer = 0  # uint16, preset heading
+        self.setpoint = 0  # uint16, the reference the feedback loop follows (after the setpoint path)
+        self.alarms = 0  # bits: active or not yet acknowledged
+        self.alarms_unacked = 0  # bits: latched, not yet acknowledged
+        self.rudder_limit = 0  # int16, 0.0001 rad
+        self.rudder_limit_exceeded = 0  # 1: the controller asked for more than the limit (order clamped)
+        self.off_heading_limit = 0  # 0.0001 rad
+        self.off_heading_exceeded = 0  # 1: |setpoint - heading| above the limit now (before the delay)
+        self.switches = 0  # controller switch events since boot
+        self.settings_dirty = 0  # 1 on a tick where a persistent setting changed (the node saves)
+        self.status = 0  # STATUS_* bits
+        self.off_heading_delay = 0  # 0.1 s
+        self.rot_preset = 0  # 3.125e-8 rad/s
+        self.heading_error = 0  # int32, setpoint - heading, 0.0001 rad (wrapped)
+
+
+class Config:
+    """Constant configuration: the generated tables of the active bank plus the boot settings.
+
+    Built by ``firmware.design.config.build_config`` (design side, floats allowed there); ``const`` in C.
+    Each coefficient is a mantissa ``*_m`` (int32) and a right shift ``*_s`` (value = m / 2**s), one per
+    working point, padded to MAX_POINTS.
+    """
+
+    __slots__ = (
+        "ts_ms", "n_points", "default_point", "thr", "hyst", "dwell_ticks",
+        "kp_m", "kp_s", "ki_m", "ki_s", "kd_m", "kd_s", "da_m", "da_s", "db_m", "db_s",
+        "pf_m", "pf_s", "cap_m", "cap_s",
+        "rudder_max", "rudder_limit", "off_heading_limit", "off_heading_delay", "rot_preset", "two_dof",
+        "heading_timeout", "stw_timeout", "rudder_timeout",
+        "steer_rate", "steer_tol", "steer_delay",
+    )
+
+    def __init__(self) -> None:
+        z = (0, 0, 0, 0, 0, 0)
+        self.ts_ms = 100  # task period, ms
+        self.n_points = 1
+        self.default_point = 0  # controller used before the first valid speed
+        self.thr = z  # stw thresholds, 0.01 m/s: point i chosen for stw <= thr[i] (i < n_points-1)
+        self.hyst = 0  # hysteresis on each threshold, 0.01 m/s
+        self.dwell_ticks = 0  # a new controller must be indicated this many ticks before the switch
+        self.kp_m = z  # Kp (dimensionless)
+        self.kp_s = z
+        self.ki_m = z  # Ki*Ts/2 (trapezoidal integrator), per tick
+        self.ki_s = z
+        self.kd_m = z  # Kd, s
+        self.kd_s = z
+        self.da_m = z  # derivative filter pole a = (2g - Ts)/(2g + Ts)
+        self.da_s = z
+        self.db_m = z  # derivative filter gain b = 2/(2g + Ts), 1/s
+        self.db_s = z
+        self.pf_m = z  # prefilter 1/(1 + 3*beta*s): alpha = 1 - exp(-Ts/(3 beta))
+        self.pf_s = z
+        self.cap_m = z  # turning capability: fine units per tick per 0.0001 rad of rudder limit
+        self.cap_s = z
+        self.rudder_max = 6109  # gear's mechanical limit, 0.0001 rad (35 deg)
+        self.rudder_limit = 3491  # boot rudder limit, 0.0001 rad (20 deg)
+        self.off_heading_limit = 1745  # 0.0001 rad (10 deg)
+        self.off_heading_delay = 100  # 0.1 s (10 s)
+        self.rot_preset = 167552  # 3.125e-8 rad/s (0.3 deg/s)
+        self.two_dof = 1  # 1: setpoint path (preset rate of turn + prefilter); 0: the paper's 1-DOF
+        self.heading_timeout = 10  # ticks without a fresh heading before "heading lost"
+        self.stw_timeout = 50  # ticks without a fresh speed before "speed log lost"
+        self.rudder_timeout = 20  # ticks without a fresh rudder feedback before "steering failure"
+        self.steer_rate = 0  # slowest acceptable gear rate, fine units per tick
+        self.steer_tol = 349  # 0.0001 rad (2 deg): feedback may lag the slow-gear model by this much
+        self.steer_delay = 30  # ticks the lag must persist before "steering failure"
+
+
+class State:
+    """The controller's whole mutable state (RAM): a fixed number of int fields (the C struct < 256 bytes)."""
+
+    __slots__ = (
+        "mode", "point", "cand", "cand_ticks", "switches",
+        "hts", "ramp", "pf", "e_prev", "ed", "integ", "u", "order", "frozen",
+        "heading", "heading_age", "rot", "rot_age", "stw", "stw_age", "rudder", "rudder_age",
+        "offh_ticks", "steer_model", "steer_ticks", "active", "unacked",
+        "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
+        "rot_step", "ticks",
+    )
+
+    def __init__(self) -> None:
+        self.mode = MODE_STANDBY
+        self.point = 0  # active controller
+        self.cand = 0  # candidate controller indicated by the speed
+        self.cand_ticks = 0  # ticks the candidate has been indicated
+        self.switches = 0
+        self.hts = 0  # heading to steer, uint16 wire
+        self.ramp = 0  # rate-limited heading to steer, fine (0..FULL_FINE-1)
+        self.pf = 0  # prefiltered setpoint, fine (0..FULL_FINE-1)
+        self.e_prev = 0  # previous error, fine
+        self.ed = 0  # filtered error derivative, fine per second
+        self.integ = 0  # integrator, fine / 2**ISHIFT (int64)
+        self.u = 0  # last clamped controller output, fine
+        self.order = 0  # last rudder order, wire
+        self.frozen = 0  # integrator frozen (heading lost)
+        self.heading = 0
+        self.heading_age = AGE_MAX
+        self.rot = 0
+        self.rot_age = AGE_MAX
+        self.stw = 0
+        self.stw_age = AGE_MAX
+        self.rudder = 0
+        self.rudder_age = AGE_MAX
+        self.offh_ticks = 0
+        self.steer_model = 0  # slow-gear model position, fine
+        self.steer_ticks = 0
+        self.active = 0  # alarm conditions active now
+        self.unacked = 0  # alarms latched, not acknowledged
+        self.rudder_limit = 0  # runtime settings (initialised from cfg by reset())
+        self.off_heading_limit = 0
+        self.off_heading_delay = 0  # 0.1 s
+        self.offh_delay_ticks = 0
+        self.rot_preset = 0
+        self.rot_step = 0  # preset rate of turn, fine units per tick
+        self.ticks = 0  # ticks since boot (saturating)

@@ -1,0 +1,208 @@
+"""Persistent settings: an EEPROM emulation with two alternating slots, each with a version and a CRC32.
+
+Layout (little endian), ``SLOT_SIZE`` bytes per slot, slot A at offset 0 and slot B at ``SLOT_SIZE``::
+
+    0   4  magic  b"APST"
+    4   2  format version (FORMAT_VERSION)
+    6   4  sequence number (uint32, +1 per save, serial-number arithmetic decides "newer")
+    10  .. the fields of ``Settings`` (FIELDS: name, struct code), then the bank name
+           (BANK_NAME_LEN bytes, UTF-8, NUL padded)
+    ..  4  CRC32 (zlib / IEEE 802.3) of everything before it
+
+A save writes the slot *not* holding the newest valid copy, completely, then flushes: a kill at any moment
+leaves the other slot intact. At boot the newest valid slot wins; with no valid slot (missing, torn, corrupt,
+other version) the defaults are used and ``ALARM_SETTINGS_CORRUPT`` is raised; never an exception. The
+firmware always boots in STANDBY whatever the store holds (nothing in it is a mode).
+
+The CRC and the byte layout live here, outside the core (the core sees only the resulting Config).
+``Eeprom`` is the HAL-like storage adapter: ``FileEeprom`` over a file, ``MemEeprom`` in memory (tests).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Protocol
+
+MAGIC = b"APST"
+FORMAT_VERSION = 1
+SLOT_SIZE = 64
+BANK_NAME_LEN = 24
+_HEADER = struct.Struct("<4sHI")
+
+# Every persistent setting: (name, struct code); the index is the identity (append only, as AP_Param).
+FIELDS: tuple[tuple[str, str], ...] = (
+    ("rudder_limit", "h"),  # 0.0001 rad
+    ("off_heading_limit", "H"),  # 0.0001 rad
+    ("off_heading_delay", "H"),  # 0.1 s
+    ("beta", "H"),  # 0.1 s; 0 = the bank's own beta
+    ("hysteresis", "H"),  # 0.01 m/s
+    ("dwell", "H"),  # 0.1 s
+    ("rot", "I"),  # 3.125e-8 rad/s, preset rate of turn
+    ("two_dof", "B"),  # 1 = setpoint path on
+)
+_BODY = struct.Struct("<" + "".join(code for _, code in FIELDS) + f"{BANK_NAME_LEN}s")
+_CRC = struct.Struct("<I")
+_USED = _HEADER.size + _BODY.size + _CRC.size
+assert _USED <= SLOT_SIZE
+
+
+@dataclass(frozen=True)
+class Settings:
+    rudder_limit: int = 3491  # 20 deg
+    off_heading_limit: int = 1745  # 10 deg
+    off_heading_delay: int = 100  # 10 s
+    beta: int = 0  # the bank's own (paper: 40 s)
+    hysteresis: int = 20  # 0.2 m/s
+    dwell: int = 100  # 10 s
+    rot: int = 167552  # 0.3 deg/s
+    two_dof: int = 1
+    bank: str = "paper"
+
+    def with_changes(self, **kw: int | str) -> Settings:
+        return replace(self, **kw)  # type: ignore[arg-type]
+
+    def as_dict(self) -> dict[str, int | str]:
+        return asdict(self)
+
+
+DEFAULTS = Settings()
+
+
+class Eeprom(Protocol):
+    """The storage HAL: a fixed-size byte array (as AP_HAL Storage: read_block / write_block)."""
+
+    size: int
+
+    def read(self, offset: int, n: int) -> bytes: ...
+
+    def write(self, offset: int, data: bytes) -> None: ...
+
+
+class MemEeprom:
+    def __init__(self, size: int = 2 * SLOT_SIZE, fill: int = 0xFF) -> None:
+        self.size = size
+        self.data = bytearray([fill]) * size
+
+    def read(self, offset: int, n: int) -> bytes:
+        return bytes(self.data[offset : offset + n])
+
+    def write(self, offset: int, data: bytes) -> None:
+        self.data[offset : offset + len(data)] = data
+
+
+class FileEeprom:
+    """EEPROM emulation over a file (erased = 0xFF); a missing or short file reads as erased."""
+
+    def __init__(self, path: str | Path, size: int = 2 * SLOT_SIZE) -> None:
+        self.path = Path(path)
+        self.size = size
+
+    def read(self, offset: int, n: int) -> bytes:
+        try:
+            with self.path.open("rb") as fh:
+                fh.seek(offset)
+                got = fh.read(n)
+        except OSError:
+            got = b""
+        return got + b"\xff" * (n - len(got))
+
+    def write(self, offset: int, data: bytes) -> None:
+        if not self.path.exists() or self.path.stat().st_size < self.size:
+            old = self.read(0, self.size)
+            with self.path.open("wb") as fh:
+                fh.write(old)
+        with self.path.open("r+b") as fh:
+            fh.seek(offset)
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def encode_slot(s: Settings, seq: int) -> bytes:
+    vals = [int(getattr(s, name)) for name, _ in FIELDS]
+    name = s.bank.encode("utf-8")[:BANK_NAME_LEN]
+    body = _HEADER.pack(MAGIC, FORMAT_VERSION, seq & 0xFFFFFFFF) + _BODY.pack(*vals, name)
+    raw = body + _CRC.pack(zlib.crc32(body) & 0xFFFFFFFF)
+    return raw + b"\xff" * (SLOT_SIZE - len(raw))
+
+
+def decode_slot(raw: bytes) -> tuple[Settings, int] | None:
+    """(settings, sequence) of a valid slot, else None."""
+    if len(raw) < _USED:
+        return None
+    body = raw[: _HEADER.size + _BODY.size]
+    (crc,) = _CRC.unpack_from(raw, len(body))
+    if zlib.crc32(body) & 0xFFFFFFFF != crc:
+        return None
+    magic, version, seq = _HEADER.unpack_from(body, 0)
+    if magic != MAGIC or version != FORMAT_VERSION:
+        return None
+    vals = _BODY.unpack_from(body, _HEADER.size)
+    kw: dict[str, int | str] = {name: int(v) for (name, _), v in zip(FIELDS, vals[:-1], strict=True)}
+    try:
+        kw["bank"] = vals[-1].rstrip(b"\x00").decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    try:
+        s = Settings(**kw)  # type: ignore[arg-type]
+    except TypeError:
+        return None
+    return s, seq
+
+
+def _newer(a: int, b: int) -> bool:
+    """Serial-number arithmetic on uint32: a is newer than b."""
+    return a != b and ((a - b) & 0xFFFFFFFF) < 0x80000000
+
+
+@dataclass
+class LoadResult:
+    settings: Settings
+    slot: int  # 0 or 1, -1 = defaults
+    seq: int
+    corrupt: bool  # no valid slot: defaults used, raise ALARM_SETTINGS_CORRUPT
+    valid_slots: int
+
+
+class SettingsStore:
+    """Two alternating slots on an Eeprom."""
+
+    def __init__(self, eeprom: Eeprom) -> None:
+        self.eeprom = eeprom
+        self._slot = -1
+        self._seq = 0
+
+    def load(self) -> LoadResult:
+        best: tuple[Settings, int, int] | None = None
+        valid = 0
+        for slot in (0, 1):
+            try:
+                got = decode_slot(self.eeprom.read(slot * SLOT_SIZE, SLOT_SIZE))
+            except (OSError, struct.error, ValueError):
+                got = None
+            if got is None:
+                continue
+            valid += 1
+            if best is None or _newer(got[1], best[2]):
+                best = (got[0], slot, got[1])
+        if best is None:
+            self._slot, self._seq = -1, 0
+            return LoadResult(DEFAULTS, -1, 0, True, 0)
+        self._slot, self._seq = best[1], best[2]
+        return LoadResult(best[0], best[1], best[2], False, valid)
+
+    def save(self, s: Settings) -> int:
+        """Write ``s`` into the other slot; returns the slot written."""
+        slot = 1 if self._slot == 0 else 0
+        seq = (self._seq + 1) & 0xFFFFFFFF
+        self.eeprom.write(slot * SLOT_SIZE, encode_slot(s, seq))
+        self._slot, self._seq = slot, seq
+        return slot
+
+
+def field_names() -> list[str]:
+    return [f.name for f in fields(Settings)]
