@@ -1,0 +1,156 @@
+"""CAN log files: candump lines (`-L`/`-l` log format and the default text format) and python-can formats.
+
+* `format_candump(msg, iface)`: one candump ``-L`` line such as
+  ``(1700000000.010000) vcan0 09F11223#012154FF7F4CFEFC``: 29-bit ids as 8 hex digits, data upper-case,
+  **no trailing R/T** (canboat's candump2analyzer and PyPI nmea2000 read such lines; python-can's own
+  ``.log`` writer appends R/T, which breaks both).
+* `parse_candump(line)`: a `can.Message` from a candump ``-L`` line (optional R/T suffix, as python-can
+  writes it), from the default format (``  can0  09F11223   [8]  01 21 ...``) or its timestamped variant
+  (``(1700000000.010000)  can0  09F11223   [8]  01 ...``); None for comments and blank lines;
+  `LogFormatError` otherwise.
+* `read_can_log(path)`: messages of a log file: ``.asc``, ``.blf``, ``.trc``, ``.csv``, ``.db``,
+  ``.mf4`` through `can.LogReader`; anything else (``.log``, ``.txt``, no suffix) as candump lines.
+  Bad lines are skipped and counted in `LogStats`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+
+__all__ = [
+    "LogFormatError",
+    "LogStats",
+    "format_candump",
+    "parse_candump",
+    "read_can_log",
+    "PYTHON_CAN_SUFFIXES",
+]
+
+PYTHON_CAN_SUFFIXES = frozenset({".asc", ".blf", ".trc", ".csv", ".db", ".mf4"})
+
+
+class LogFormatError(ValueError):
+    """A line that is no candump line."""
+
+
+def format_candump(msg: can.Message, iface: str = "can0") -> str:
+    ts = msg.timestamp if msg.timestamp else 0.0
+    sec = int(ts)
+    usec = int(round((ts - sec) * 1_000_000))
+    if usec >= 1_000_000:
+        sec += 1
+        usec -= 1_000_000
+    ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+    if msg.is_remote_frame:
+        body = "R" if not msg.dlc else f"R{msg.dlc}"
+        return f"({sec:010d}.{usec:06d}) {iface} {ident}#{body}"
+    data = bytes(msg.data).hex().upper()
+    if msg.is_fd:
+        flags = (1 if msg.bitrate_switch else 0) | (2 if msg.error_state_indicator else 0)
+        return f"({sec:010d}.{usec:06d}) {iface} {ident}##{flags:X}{data}"
+    return f"({sec:010d}.{usec:06d}) {iface} {ident}#{data}"
+
+
+_LOG_RE = re.compile(
+    r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{1,8})#(#?)([0-9A-Fa-fRr.]*)(?:\s+[RT])?\s*$"
+)
+_TEXT_RE = re.compile(
+    r"^(?:\((\d+(?:\.\d+)?)\)\s+)?(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})\s+\[(\d{1,2})\]((?:\s+[0-9A-Fa-f]{2})*)\s*$"
+)
+
+
+def parse_candump(line: str) -> can.Message | None:
+    s = line.strip()
+    if not s or s[0] in "#;":
+        return None
+    m = _LOG_RE.match(s)
+    if m:
+        ts, iface, ident, fd, body = m.groups()
+        ext = len(ident) > 3
+        arb = int(ident, 16)
+        if body[:1] in ("R", "r"):
+            dlc = int(body[1:]) if body[1:].isdigit() else 0
+            return can.Message(
+                timestamp=float(ts),
+                arbitration_id=arb,
+                is_extended_id=ext,
+                is_remote_frame=True,
+                dlc=dlc,
+                channel=iface,
+            )
+        if fd:
+            if not body:
+                raise LogFormatError(f"CAN FD line without flags: {line.strip()!r}")
+            flags = int(body[0], 16)
+            body = body[1:]
+        body = body.replace(".", "")
+        if len(body) % 2:
+            raise LogFormatError(f"odd number of hex digits: {line.strip()!r}")
+        data = bytes.fromhex(body)
+        if fd:
+            return can.Message(
+                timestamp=float(ts),
+                arbitration_id=arb,
+                is_extended_id=ext,
+                data=data,
+                is_fd=True,
+                bitrate_switch=bool(flags & 1),
+                error_state_indicator=bool(flags & 2),
+                channel=iface,
+            )
+        if len(data) > 8:
+            raise LogFormatError(f"{len(data)} data bytes in a classic CAN frame: {line.strip()!r}")
+        return can.Message(
+            timestamp=float(ts), arbitration_id=arb, is_extended_id=ext, data=data, channel=iface
+        )
+    m = _TEXT_RE.match(s)
+    if m:
+        ts, iface, ident, dlc_text, body = m.groups()
+        data = bytes.fromhex(body.replace(" ", "").replace("\t", "")) if body else b""
+        if len(data) != int(dlc_text) or len(data) > 8:
+            raise LogFormatError(f"DLC {dlc_text} but {len(data)} bytes: {line.strip()!r}")
+        return can.Message(
+            timestamp=float(ts) if ts else 0.0,
+            arbitration_id=int(ident, 16),
+            is_extended_id=len(ident) > 3,
+            data=data,
+            channel=iface,
+        )
+    raise LogFormatError(f"not a candump line: {line.strip()[:60]!r}")
+
+
+@dataclass
+class LogStats:
+    lines: int = 0
+    frames: int = 0
+    bad_lines: int = 0
+    first_error: str = ""
+
+
+def read_can_log(path: str | Path, stats: LogStats | None = None) -> Iterator[can.Message]:
+    """Frames of a CAN log file (format by suffix; see the module doc). Raises OSError if unreadable."""
+    p = Path(path)
+    st = stats if stats is not None else LogStats()
+    if p.suffix.lower() in PYTHON_CAN_SUFFIXES:
+        for msg in can.LogReader(str(p)):
+            st.frames += 1
+            yield msg
+        return
+    with p.open("r", encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            st.lines += 1
+            try:
+                parsed = parse_candump(line)
+            except (LogFormatError, ValueError) as exc:
+                st.bad_lines += 1
+                if not st.first_error:
+                    st.first_error = f"line {st.lines}: {exc}"
+                continue
+            if parsed is not None:
+                st.frames += 1
+                yield parsed
