@@ -31,6 +31,7 @@ __all__ = [
     "describe_name",
     "AddressClaimer",
     "CLAIM_WAIT",
+    "NameTable",
 ]
 
 #: an unassigned manufacturer code (0-2044, not in canboat's list); a real product needs an NMEA one
@@ -240,3 +241,36 @@ class AddressClaimer:
             return []
         self.counters["claims_sent"] += 1
         return [(self.address if self.state != CANNOT_CLAIM else NULL, self.name.to_bytes())]
+
+
+class NameTable:
+    """Passive map of source address <-> NAME, filled from the 60928 claims seen on a bus (the sniffer's)."""
+
+    def __init__(self) -> None:
+        self._by_addr: dict[int, int] = {}
+
+    def on_claim(self, src: int, name_value: int) -> None:
+        for a, v in list(self._by_addr.items()):
+            if v == name_value or (a == src and v != name_value):
+                del self._by_addr[a]
+        if src <= MAX_ADDRESS:
+            self._by_addr[src] = name_value
+
+    def name_of(self, src: int) -> Name | None:
+        v = self._by_addr.get(src)
+        return None if v is None else Name.from_int(v)
+
+    def node_name(self, src: int) -> str:
+        """The sender's node name for people ("autopilot#1001"), or "?" before its claim was seen."""
+        n = self.name_of(src)
+        return "?" if n is None else describe_name(n)
+
+    def address_of(self, name: Name | int) -> int | None:
+        value = name.value if isinstance(name, Name) else name
+        for a, v in self._by_addr.items():
+            if v == value:
+                return a
+        return None
+
+    def items(self) -> list[tuple[int, Name]]:
+        return [(a, Name.from_int(v)) for a, v in sorted(self._by_addr.items())]
