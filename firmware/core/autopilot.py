@@ -10,6 +10,7 @@ from .angle import diff_fine, fine_to_wire, norm_fine, norm_wire
 from .bank import indicated_point
 from .fixed import (
     abs32,
+    add32,
     clamp,
     div_trunc,
     lshift64,
@@ -18,6 +19,7 @@ from .fixed import (
     sat16,
     sat32,
     satu16,
+    sub32,
 )
 from .io import (
     AGE_MAX,
@@ -190,7 +192,10 @@ def _schedule(cfg: Config, st: State) -> int:
         st.cand = st.point
         st.cand_ticks = 0
         return 0
-    c = indicated_point(cfg, st.point, st.stw)
+    hyst = cfg.hyst
+    if st.mode == MODE_STANDBY:
+        hyst = 0
+    c = indicated_point(cfg, st.point, st.stw, hyst)
     if c == st.point:
         st.cand = c
         st.cand_ticks = 0
@@ -237,20 +242,20 @@ def _steering_check(cfg: Config, st: State) -> int:
     order = st.order << FINE_SHIFT
     fb = st.rudder << FINE_SHIFT
     m = st.steer_model
-    d = order - m
+    d = sub32(order, m)
     if d > cfg.steer_rate:
-        m = m + cfg.steer_rate
+        m = add32(m, cfg.steer_rate)
     elif d < -cfg.steer_rate:
-        m = m - cfg.steer_rate
+        m = sub32(m, cfg.steer_rate)
     else:
         m = order
-    lag_fb = abs32(sat32(order - fb))
-    lag_m = abs32(sat32(order - m))
+    lag_fb = abs32(sub32(order, fb))
+    lag_m = abs32(sub32(order, m))
     if lag_fb < lag_m:
         m = fb
         lag_m = lag_fb
     st.steer_model = m
-    if lag_fb > lag_m + (cfg.steer_tol << FINE_SHIFT):
+    if lag_fb > add32(lag_m, cfg.steer_tol << FINE_SHIFT):
         st.steer_ticks = clamp(st.steer_ticks + 1, 0, COUNT_MAX)
     else:
         st.steer_ticks = 0

@@ -137,7 +137,7 @@ class Config:
     )
 
     def __init__(self) -> None:
-        z = (0, 0, 0, 0, 0, 0)
+        z: tuple[int, ...] = (0, 0, 0, 0, 0, 0)
         self.ts_ms = 100  # task period, ms
         self.n_points = 1
         self.default_point = 0  # controller used before the first valid speed
