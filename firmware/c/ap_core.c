@@ -1,12 +1,537 @@
+/* The autopilot firmware core: a line-by-line port of firmware/core/ (angle.py, bank.py, pid.py,
+ * autopilot.py), bit-exact with it (firmware/c/run-equivalence checks it on the host and on a Cortex-M4).
+ *
+ * Where the Python core computes with unbounded integers, the C port computes in a type wide enough for
+ * the exact value (int64_t) and narrows only where the Python core saturates or where the value is known
+ * to fit (comments say why). Integer only, no division on the tick's path except in the two command
+ * conversions the Python core also divides in (div_trunc), no loops over data, no globals. */
 #include "ap_core.h"
-void ap_config_default(ap_config_t *cfg) { cfg->kp = 3; cfg->limit = 3000; }
-void ap_init(const ap_config_t *cfg, ap_state_t *st) { (void)cfg; st->acc = 0; st->hist[0] = st->hist[1] = st->hist[2] = 0; st->ticks = 0; }
-void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_outputs_t *out) {
-  int32_t e = (int32_t)in->heading - 31416;
-  int32_t u = e * cfg->kp + (in->rot >> 10);
-  if (u > cfg->limit) u = cfg->limit;
-  if (u < -cfg->limit) u = -cfg->limit;
-  st->acc += u; st->hist[2] = st->hist[1]; st->hist[1] = st->hist[0]; st->hist[0] = (int16_t)u;
-  st->ticks = (uint16_t)(st->ticks + 1u);
-  out->rudder_order = (int16_t)u; out->mode = in->heading_fresh;
+
+#include "ap_fixed.h"
+
+#define FINE(x) ((int32_t)(x) * (1 << AP_FINE_SHIFT)) /* wire -> fine (|x| <= 2^16: fits int32) */
+
+const ap_config_t ap_config_default_table = AP_CONFIG_DEFAULT_INIT;
+
+void ap_config_default(ap_config_t *cfg) { *cfg = ap_config_default_table; }
+
+/* ---- firmware/core/angle.py ---------------------------------------------------------------------- */
+
+static int32_t norm_wire(int32_t h)
+{
+    if (h >= AP_HEADING_FULL) {
+        return h - AP_HEADING_FULL;
+    }
+    if (h < 0) {
+        return h + AP_HEADING_FULL;
+    }
+    return h;
+}
+
+static int64_t norm_fine(int64_t x)
+{
+    if (x >= AP_FULL_FINE) {
+        return x - AP_FULL_FINE;
+    }
+    if (x < 0) {
+        return x + AP_FULL_FINE;
+    }
+    return x;
+}
+
+static int64_t diff_fine(int64_t a, int64_t b)
+{
+    int64_t d = a - b; /* both within int32: no overflow */
+    if (d > AP_HALF_FINE) {
+        return d - AP_FULL_FINE;
+    }
+    if (d <= -AP_HALF_FINE) {
+        return d + AP_FULL_FINE;
+    }
+    return d;
+}
+
+static uint16_t fine_to_wire(int32_t x)
+{
+    /* x in 0..FULL_FINE-1: the rounded value is 0..HEADING_FULL, norm_wire brings it to a uint16 */
+    return (uint16_t)norm_wire((int32_t)ap_rshift_round(x, AP_FINE_SHIFT));
+}
+
+/* ---- firmware/core/bank.py ----------------------------------------------------------------------- */
+
+static int32_t indicated_point(const ap_config_t *cfg, int32_t cur, int32_t stw, int32_t hyst)
+{
+    int32_t i = cur;
+    int32_t n = 0;
+    while (n < AP_MAX_POINTS && i < (int32_t)cfg->n_points - 1 &&
+           stw > (int32_t)cfg->thr[i] + hyst) {
+        i = i + 1;
+        n = n + 1;
+    }
+    n = 0;
+    while (n < AP_MAX_POINTS && i > 0 && stw <= (int32_t)cfg->thr[i - 1] - hyst) {
+        i = i - 1;
+        n = n + 1;
+    }
+    return i;
+}
+
+/* ---- firmware/core/pid.py ------------------------------------------------------------------------ */
+
+/* add32(a, b) of the Python core where b is an int64 value (rshift_round of the integrator): the exact
+ * sum, saturated to int32 (saturating first to int64 changes nothing: |a| < 2^31). */
+static int32_t add32_64(int32_t a, int64_t b) { return ap_sat32(ap_add64(a, b)); }
+
+static void pid_derivative(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e)
+{
+    int32_t de = ap_sub32(e, st->e_prev);
+    st->ed = ap_add32(ap_mul_shift32(st->ed, cfg->da_m[p], cfg->da_s[p]),
+                      ap_mul_shift32(de, cfg->db_m[p], cfg->db_s[p]));
+}
+
+static void pid_bumpless(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e)
+{
+    int64_t lim = ap_lshift64(FINE(st->rudder_limit), AP_ISHIFT);
+    int32_t pterm = ap_mul_shift32(e, cfg->kp_m[p], cfg->kp_s[p]);
+    int32_t dterm = ap_mul_shift32(st->ed, cfg->kd_m[p], cfg->kd_s[p]);
+    st->integ = ap_clamp64(ap_lshift64(ap_sub32(ap_sub32(st->u, pterm), dterm), AP_ISHIFT), -lim, lim);
+}
+
+static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e, int integrate)
+{
+    int32_t lim = FINE(st->rudder_limit);
+    int32_t pterm = ap_mul_shift32(e, cfg->kp_m[p], cfg->kp_s[p]);
+    int32_t dterm = ap_mul_shift32(st->ed, cfg->kd_m[p], cfg->kd_s[p]);
+    int32_t u;
+    if (integrate != 0) {
+        int32_t esum = ap_add32(e, st->e_prev);
+        int s = (int)cfg->ki_s[p] - AP_ISHIFT;
+        int64_t inc;
+        int32_t pre;
+        if (s >= 0) {
+            inc = ap_mul_shift64(esum, cfg->ki_m[p], s);
+        } else {
+            inc = ap_lshift64((int64_t)esum * cfg->ki_m[p], -s);
+        }
+        pre = ap_add32(add32_64(pterm, ap_rshift_round(st->integ, AP_ISHIFT)), dterm);
+        if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
+            int64_t ilim = ap_lshift64(lim, AP_ISHIFT);
+            st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
+        }
+    }
+    u = ap_add32(add32_64(pterm, ap_rshift_round(st->integ, AP_ISHIFT)), dterm);
+    st->u = ap_clamp32(u, -lim, lim);
+    st->e_prev = e;
+    return u;
+}
+
+/* ---- firmware/core/autopilot.py ------------------------------------------------------------------ */
+
+static int32_t rot_step(int32_t rot, uint16_t ts_ms)
+{
+    /* rot * ts_ms * 4 / 3125, truncated; |rot| < 2^31, ts_ms < 2^16: the product fits int64 */
+    int32_t step = ap_sat32(ap_div_trunc((int64_t)rot * ts_ms * 4, 3125));
+    if (step < 1) {
+        return 1;
+    }
+    return step;
+}
+
+static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
+{
+    int32_t t = ap_sat32(ap_div_trunc((int64_t)delay_ds * 100, ts_ms));
+    if (t < 1) {
+        return 1;
+    }
+    return t;
+}
+
+void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
+{
+    st->mode = AP_MODE_STANDBY;
+    st->point = (uint8_t)ap_clamp32(cfg->default_point, 0, (int32_t)cfg->n_points - 1);
+    st->cand = st->point;
+    st->cand_ticks = 0;
+    st->switches = 0;
+    st->hts = 0;
+    st->ramp = 0;
+    st->pf = 0;
+    st->e_prev = 0;
+    st->ed = 0;
+    st->integ = 0;
+    st->u = 0;
+    st->order = 0;
+    st->frozen = 0;
+    st->heading = 0;
+    st->heading_age = AP_AGE_MAX;
+    st->rot = 0;
+    st->rot_age = AP_AGE_MAX;
+    st->stw = 0;
+    st->stw_age = AP_AGE_MAX;
+    st->rudder = 0;
+    st->rudder_age = AP_AGE_MAX;
+    st->offh_ticks = 0;
+    st->steer_model = 0;
+    st->steer_ticks = 0;
+    st->active = 0;
+    st->unacked = boot_alarms;
+    st->rudder_limit = (int16_t)ap_clamp32(cfg->rudder_limit, AP_RUDDER_LIMIT_MIN, cfg->rudder_max);
+    st->off_heading_limit = (uint16_t)ap_clamp32(cfg->off_heading_limit, AP_OFF_HEADING_MIN, AP_HEADING_HALF);
+    st->off_heading_delay = (uint16_t)ap_clamp32(cfg->off_heading_delay, 0, AP_OFF_HEADING_DELAY_MAX);
+    st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
+    st->rot_preset = ap_clamp32(cfg->rot_preset, AP_ROT_MIN, AP_ROT_MAX);
+    st->rot_step = rot_step(st->rot_preset, cfg->ts_ms);
+    st->ticks = 0;
+}
+
+static void engage(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t rud, lim;
+    st->mode = AP_MODE_AUTO;
+    st->hts = st->heading;
+    st->ramp = FINE(st->heading);
+    st->pf = st->ramp;
+    st->e_prev = 0;
+    st->ed = 0;
+    st->frozen = 0;
+    rud = st->order;
+    if (st->rudder_age <= cfg->rudder_timeout) {
+        rud = st->rudder;
+    }
+    lim = st->rudder_limit;
+    rud = ap_clamp32(rud, -lim, lim);
+    st->u = FINE(rud);
+    st->integ = ap_lshift64(st->u, AP_ISHIFT);
+    st->order = (int16_t)rud; /* |rud| <= rudder_limit <= rudder_max: an int16 */
+    st->offh_ticks = 0;
+    st->steer_model = st->u;
+    st->steer_ticks = 0;
+}
+
+static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out)
+{
+    int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN;
+    switch (cmd) {
+    case AP_CMD_ENGAGE:
+        if (st->mode != AP_MODE_AUTO && st->mode != AP_MODE_TURN) {
+            if (st->heading_age <= cfg->heading_timeout) {
+                engage(cfg, st);
+            } else {
+                out->status = (uint8_t)(out->status | AP_STATUS_ENGAGE_REFUSED);
+            }
+        }
+        break;
+    case AP_CMD_STANDBY:
+        st->mode = AP_MODE_STANDBY;
+        break;
+    case AP_CMD_SET_HEADING:
+        if (autom) {
+            st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+        }
+        break;
+    case AP_CMD_CHANGE_HEADING:
+        if (autom) {
+            st->hts = (uint16_t)norm_wire(st->hts + ap_clamp32(arg, 1 - AP_HEADING_HALF, AP_HEADING_HALF - 1));
+        }
+        break;
+    case AP_CMD_SET_RUDDER_LIMIT:
+        st->rudder_limit = (int16_t)ap_clamp32(arg, AP_RUDDER_LIMIT_MIN, cfg->rudder_max);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_OFF_HEADING_LIMIT:
+        st->off_heading_limit = (uint16_t)ap_clamp32(arg, AP_OFF_HEADING_MIN, AP_HEADING_HALF);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_OVERRIDE_RUDDER:
+        st->mode = AP_MODE_OVERRIDE;
+        st->order = (int16_t)ap_clamp32(arg, -cfg->rudder_max, cfg->rudder_max);
+        st->u = FINE(st->order);
+        break;
+    case AP_CMD_ACK:
+        st->unacked = 0;
+        break;
+    case AP_CMD_SET_ROT:
+        st->rot_preset = ap_clamp32(ap_abs32(arg), AP_ROT_MIN, AP_ROT_MAX);
+        st->rot_step = rot_step(st->rot_preset, cfg->ts_ms);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_OFF_HEADING_DELAY:
+        st->off_heading_delay = (uint16_t)ap_clamp32(arg, 0, AP_OFF_HEADING_DELAY_MAX);
+        st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
+        out->settings_dirty = 1;
+        break;
+    default:
+        break;
+    }
+}
+
+/* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters */
+static int32_t count_up(int32_t n) { return (int32_t)ap_clamp64((int64_t)n + 1, 0, AP_COUNT_MAX); }
+
+static int schedule(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t c, hyst;
+    if (st->stw_age > cfg->stw_timeout) {
+        st->cand = st->point;
+        st->cand_ticks = 0;
+        return 0;
+    }
+    hyst = cfg->hyst;
+    if (st->mode == AP_MODE_STANDBY) {
+        hyst = 0;
+    }
+    c = indicated_point(cfg, st->point, st->stw, hyst);
+    if (c == st->point) {
+        st->cand = (uint8_t)c;
+        st->cand_ticks = 0;
+        return 0;
+    }
+    if (c == st->cand) {
+        st->cand_ticks = count_up(st->cand_ticks);
+    } else {
+        st->cand = (uint8_t)c;
+        st->cand_ticks = 1;
+    }
+    if (st->cand_ticks >= cfg->dwell_ticks || st->mode == AP_MODE_STANDBY) {
+        st->point = (uint8_t)c;
+        st->cand_ticks = 0;
+        st->switches = count_up(st->switches);
+        return 1;
+    }
+    return 0;
+}
+
+static void setpoint_path(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t target = FINE(st->hts);
+    int p = st->point;
+    int32_t step, cap;
+    int64_t d;
+    if (cfg->two_dof == 0) {
+        st->ramp = target;
+        st->pf = target;
+        return;
+    }
+    step = st->rot_step;
+    cap = ap_mul_shift32(st->rudder_limit, cfg->cap_m[p], cfg->cap_s[p]);
+    if (cap > 0 && cap < step) {
+        step = cap;
+    }
+    d = diff_fine(target, st->ramp);
+    if (d > step) {
+        st->ramp = (int32_t)norm_fine((int64_t)st->ramp + step); /* step < d <= HALF_FINE */
+    } else if (d < -(int64_t)step) {
+        st->ramp = (int32_t)norm_fine((int64_t)st->ramp - step);
+    } else {
+        st->ramp = target;
+    }
+    /* ramp, pf in 0..FULL_FINE-1 and a prefilter gain below 1: the sum is within one turn */
+    st->pf = (int32_t)norm_fine(
+        (int64_t)st->pf + ap_mul_shift32((int32_t)diff_fine(st->ramp, st->pf), cfg->pf_m[p], cfg->pf_s[p]));
+}
+
+static int steering_check(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t order, fb, m, d, lag_fb, lag_m;
+    if (st->rudder_age > cfg->rudder_timeout) {
+        return 1;
+    }
+    order = FINE(st->order);
+    fb = FINE(st->rudder);
+    m = st->steer_model;
+    d = ap_sub32(order, m);
+    if (d > cfg->steer_rate) {
+        m = ap_add32(m, cfg->steer_rate);
+    } else if ((int64_t)d < -(int64_t)cfg->steer_rate) {
+        m = ap_sub32(m, cfg->steer_rate);
+    } else {
+        m = order;
+    }
+    lag_fb = ap_abs32(ap_sub32(order, fb));
+    lag_m = ap_abs32(ap_sub32(order, m));
+    if (lag_fb < lag_m) {
+        m = fb;
+        lag_m = lag_fb;
+    }
+    st->steer_model = m;
+    if (lag_fb > ap_add32(lag_m, FINE(cfg->steer_tol))) {
+        st->steer_ticks = count_up(st->steer_ticks);
+    } else {
+        st->steer_ticks = 0;
+    }
+    if (st->steer_ticks > cfg->steer_delay) {
+        return 1;
+    }
+    return 0;
+}
+
+void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_outputs_t *out)
+{
+    int heading_ok, switched;
+    uint8_t mode, active = 0, exceeded = 0, offh = 0, status;
+    int32_t e = 0, err_wire;
+
+    out->status = 0;
+    out->settings_dirty = 0;
+    st->ticks = count_up(st->ticks);
+
+    /* 1. input ages (the core's own clock is the tick count) */
+    if (in->heading_fresh != 0) {
+        st->heading = (uint16_t)norm_wire(in->heading);
+        st->heading_age = 0;
+    } else if (st->heading_age < AP_AGE_MAX) {
+        st->heading_age = (uint16_t)(st->heading_age + 1);
+    }
+    if (in->rot_fresh != 0) {
+        st->rot = in->rot;
+        st->rot_age = 0;
+    } else if (st->rot_age < AP_AGE_MAX) {
+        st->rot_age = (uint16_t)(st->rot_age + 1);
+    }
+    if (in->stw_fresh != 0) {
+        st->stw = in->stw;
+        st->stw_age = 0;
+    } else if (st->stw_age < AP_AGE_MAX) {
+        st->stw_age = (uint16_t)(st->stw_age + 1);
+    }
+    if (in->rudder_fresh != 0) {
+        st->rudder = in->rudder;
+        st->rudder_age = 0;
+    } else if (st->rudder_age < AP_AGE_MAX) {
+        st->rudder_age = (uint16_t)(st->rudder_age + 1);
+    }
+    heading_ok = st->heading_age <= cfg->heading_timeout;
+
+    /* 2. operator command */
+    if (in->cmd != 0) {
+        command(cfg, st, in->cmd, in->cmd_arg, out);
+    }
+
+    /* 3. speed scheduling */
+    switched = schedule(cfg, st);
+
+    /* 4-5. setpoint path and control law */
+    mode = st->mode;
+    if (mode == AP_MODE_STANDBY) {
+        if (heading_ok) {
+            st->hts = st->heading;
+            st->ramp = FINE(st->heading);
+            st->pf = st->ramp;
+        }
+        st->integ = 0;
+        st->ed = 0;
+        st->e_prev = 0;
+        st->u = 0;
+        st->frozen = 0;
+        st->offh_ticks = 0;
+        st->steer_ticks = 0;
+        st->steer_model = FINE(st->rudder);
+        st->order = 0;
+    } else if (mode == AP_MODE_OVERRIDE) {
+        st->integ = 0;
+        st->ed = 0;
+        st->offh_ticks = 0;
+    } else {
+        setpoint_path(cfg, st);
+        if (heading_ok) {
+            int p;
+            int32_t u, lim;
+            e = (int32_t)diff_fine(st->pf, FINE(st->heading));
+            if (st->frozen != 0) {
+                st->e_prev = e;
+                st->ed = 0;
+                st->frozen = 0;
+            }
+            p = st->point;
+            pid_derivative(cfg, st, p, e);
+            if (switched != 0) {
+                pid_bumpless(cfg, st, p, e);
+                u = pid_output(cfg, st, p, e, 0);
+            } else {
+                u = pid_output(cfg, st, p, e, 1);
+            }
+            lim = FINE(st->rudder_limit);
+            if (u > lim || u < -lim) {
+                exceeded = 1;
+            }
+            st->order = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->u, AP_FINE_SHIFT)), -st->rudder_limit,
+                                            st->rudder_limit);
+        } else {
+            /* heading lost: integrator frozen, rudder to midships */
+            st->frozen = 1;
+            st->u = 0;
+            st->order = 0;
+            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+        }
+        if (st->ramp != FINE(st->hts)) {
+            st->mode = AP_MODE_TURN;
+        } else {
+            st->mode = AP_MODE_AUTO;
+        }
+    }
+
+    /* 6. supervision */
+    err_wire = (int32_t)ap_rshift_round(e, AP_FINE_SHIFT); /* |e| <= HALF_FINE */
+    if (st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN) {
+        if (heading_ok && ap_abs32(err_wire) > st->off_heading_limit) {
+            offh = 1;
+            st->offh_ticks = count_up(st->offh_ticks);
+        } else {
+            st->offh_ticks = 0;
+        }
+        if (st->offh_ticks > st->offh_delay_ticks) {
+            active = (uint8_t)(active | AP_ALARM_OFF_HEADING);
+        }
+        if (st->stw_age > cfg->stw_timeout) {
+            active = (uint8_t)(active | AP_ALARM_SPEED_LOST);
+        }
+    }
+    if (st->mode != AP_MODE_STANDBY) {
+        if (steering_check(cfg, st) != 0) {
+            active = (uint8_t)(active | AP_ALARM_STEERING_FAILURE);
+        }
+    }
+    if (in->overrun != 0) {
+        active = (uint8_t)(active | AP_ALARM_TASK_OVERRUN);
+    }
+    st->unacked = (uint8_t)(st->unacked | ((unsigned)active & ~(unsigned)st->active));
+    st->active = active;
+
+    /* 7. outputs */
+    out->rudder_order = st->order;
+    out->rudder_order_valid = st->mode == AP_MODE_STANDBY ? 0 : 1;
+    out->mode = st->mode;
+    out->controller = st->point;
+    out->heading_to_steer = st->hts;
+    out->setpoint = fine_to_wire(st->pf);
+    out->alarms = (uint8_t)(active | st->unacked);
+    out->alarms_unacked = st->unacked;
+    out->rudder_limit = st->rudder_limit;
+    out->rudder_limit_exceeded = exceeded;
+    out->off_heading_limit = st->off_heading_limit;
+    out->off_heading_exceeded = offh;
+    out->switches = st->switches;
+    out->off_heading_delay = st->off_heading_delay;
+    out->rot_preset = st->rot_preset;
+    out->heading_error = err_wire;
+    status = out->status;
+    if (heading_ok) {
+        status = (uint8_t)(status | AP_STATUS_HEADING_VALID);
+    }
+    if (st->stw_age <= cfg->stw_timeout) {
+        status = (uint8_t)(status | AP_STATUS_SPEED_VALID);
+    }
+    if (st->rudder_age <= cfg->rudder_timeout) {
+        status = (uint8_t)(status | AP_STATUS_RUDDER_VALID);
+    }
+    if (st->frozen != 0) {
+        status = (uint8_t)(status | AP_STATUS_INTEGRATOR_FROZEN);
+    }
+    if (st->mode == AP_MODE_TURN) {
+        status = (uint8_t)(status | AP_STATUS_TURNING);
+    }
+    if (cfg->two_dof != 0) {
+        status = (uint8_t)(status | AP_STATUS_TWO_DOF);
+    }
+    out->status = status;
 }

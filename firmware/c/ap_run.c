@@ -5,11 +5,11 @@
  *   ap_run VECTORS OUTPUT [REPEAT]
  *
  * VECTORS (little-endian):   "APVEC01\n", u32 n_ticks, u32 config_bytes (0: the built-in default
- *                            configuration from ap_tables.h), u32 input_bytes, u32 0,
+ *                            configuration from ap_tables.h), u32 input_bytes, u32 boot_alarms,
  *                            config (wire form), n_ticks x inputs (wire form).
  * OUTPUT:                    "APOUT01\n", u32 n_ticks, u32 output_bytes, u32 state_bytes, u32 0,
- *                            state after ap_init, then per tick: outputs, state (wire form).
- * REPEAT (default 1):        the input sequence is stepped REPEAT times (each pass from ap_init) to time
+ *                            state after ap_reset, then per tick: outputs, state (wire form).
+ * REPEAT (default 1):        the input sequence is stepped REPEAT times (each pass from ap_reset) to time
  *                            the step; only the first pass is written.
  *
  * Last line on stdout, one JSON object: ticks stepped, and the step's cost: on the Cortex-M4 instructions
@@ -97,6 +97,7 @@ int main(int argc, char **argv)
     FILE *fi, *fo;
     uint8_t hdr[24];
     uint32_t n_ticks, cfg_bytes, in_bytes, t, repeat = 1, pass;
+    uint8_t boot_alarms;
     ap_inputs_t *inputs;
 
     if (argc < 3) {
@@ -123,6 +124,7 @@ int main(int argc, char **argv)
     n_ticks = get_u32(hdr + 8);
     cfg_bytes = get_u32(hdr + 12);
     in_bytes = get_u32(hdr + 16);
+    boot_alarms = (uint8_t)get_u32(hdr + 20);
     if (in_bytes != ap_record_inputs.wire_size ||
         (cfg_bytes != 0u && cfg_bytes != ap_record_config.wire_size)) {
         fclose(fi);
@@ -177,7 +179,7 @@ int main(int argc, char **argv)
             overhead += timer_elapsed(a, b);
         }
         for (pass = 0; pass < repeat; ++pass) {
-            ap_init(&cfg, &state);
+            ap_reset(&cfg, &state, boot_alarms);
             if (pass == 0u && write_state_and(fo, NULL) != 0) {
                 fclose(fo);
                 return fail("write failed", argv[2]);
@@ -217,7 +219,7 @@ int main(int argc, char **argv)
         uint64_t ns = 0;
         for (pass = 0; pass < repeat; ++pass) {
             uint64_t t0;
-            ap_init(&cfg, &state);
+            ap_reset(&cfg, &state, boot_alarms);
             if (pass == 0u) {
                 if (write_state_and(fo, NULL) != 0) {
                     fclose(fo);

@@ -173,7 +173,7 @@ def _record_from_c(desc: _Record) -> Record:
 
 
 class CCore:
-    """The C core in the shared library: ``config_default``, ``init``, ``step`` on ctypes records."""
+    """The C core in the shared library: ``config_default``, ``reset``, ``step`` on ctypes records."""
 
     def __init__(self, lib_path: Path = LIB_PATH) -> None:
         self.lib = ctypes.CDLL(str(lib_path))
@@ -187,7 +187,8 @@ class CCore:
         self.inputs: Record = recs["inputs"]
         self.outputs: Record = recs["outputs"]
         self.lib.ap_step.restype = None
-        self.lib.ap_init.restype = None
+        self.lib.ap_reset.restype = None
+        self.lib.ap_reset.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint8]
         self.lib.ap_config_default.restype = None
 
     def config_default(self) -> ctypes.Structure:
@@ -195,9 +196,9 @@ class CCore:
         self.lib.ap_config_default(ctypes.byref(cfg))
         return cfg
 
-    def init(self, cfg: ctypes.Structure) -> ctypes.Structure:
+    def reset(self, cfg: ctypes.Structure, boot_alarms: int = 0) -> ctypes.Structure:
         st = self.state.ctype()
-        self.lib.ap_init(ctypes.byref(cfg), ctypes.byref(st))
+        self.lib.ap_reset(ctypes.addressof(cfg), ctypes.addressof(st), boot_alarms)
         return st
 
     def step(self, cfg: ctypes.Structure, st: ctypes.Structure, inp: ctypes.Structure,
@@ -213,7 +214,7 @@ def load(build: bool = True) -> CCore:
 
 
 def write_vectors(path: Path, core: CCore, inputs: Iterable[Sequence[int]],
-                  config: Sequence[int] | None = None) -> int:
+                  config: Sequence[int] | None = None, boot_alarms: int = 0) -> int:
     """Write a vector file (``ap_run``'s input); ``config=None`` means the built-in default. Returns ticks."""
     body = bytearray()
     n = 0
@@ -222,18 +223,25 @@ def write_vectors(path: Path, core: CCore, inputs: Iterable[Sequence[int]],
         n += 1
     cfg = b"" if config is None else core.config.pack(config)
     with open(path, "wb") as fh:
-        fh.write(VEC_MAGIC + struct.pack("<IIII", n, len(cfg), core.inputs.wire_size, 0))
+        fh.write(VEC_MAGIC + struct.pack("<IIII", n, len(cfg), core.inputs.wire_size, boot_alarms))
         fh.write(cfg)
         fh.write(body)
     return n
 
 
-def read_vectors(path: Path, core: CCore) -> tuple[tuple[int, ...] | None, list[tuple[int, ...]]]:
-    """(config or None for the default, inputs per tick) of a vector file."""
+@dataclass(frozen=True)
+class Vectors:
+    config: tuple[int, ...] | None  # None: the C build's default (gen/ap_tables.h)
+    boot_alarms: int
+    inputs: list[tuple[int, ...]]
+
+
+def read_vectors(path: Path, core: CCore) -> Vectors:
+    """A vector file's configuration, boot alarms and inputs per tick."""
     data = Path(path).read_bytes()
     if data[:8] != VEC_MAGIC:
         raise ValueError(f"{path}: not a vector file")
-    n, cfg_bytes, in_bytes, _ = struct.unpack_from("<IIII", data, 8)
+    n, cfg_bytes, in_bytes, boot = struct.unpack_from("<IIII", data, 8)
     if in_bytes != core.inputs.wire_size or cfg_bytes not in (0, core.config.wire_size):
         raise ValueError(f"{path}: record sizes do not match this build of the C core")
     pos = 24
@@ -242,14 +250,14 @@ def read_vectors(path: Path, core: CCore) -> tuple[tuple[int, ...] | None, list[
     if len(data) != pos + n * in_bytes:
         raise ValueError(f"{path}: truncated or overlong")
     ins = [core.inputs.unpack(data[pos + k * in_bytes: pos + (k + 1) * in_bytes]) for k in range(n)]
-    return cfg, ins
+    return Vectors(cfg, boot, ins)
 
 
 Tick = tuple[tuple[int, ...], tuple[int, ...]]
 
 
 def read_outputs(path: Path, core: CCore) -> tuple[tuple[int, ...], list[Tick]]:
-    """(state after init, [(outputs, state) per tick]) of an ``ap_run`` output file."""
+    """(state after reset, [(outputs, state) per tick]) of an ``ap_run`` output file."""
     data = Path(path).read_bytes()
     if data[:8] != OUT_MAGIC:
         raise ValueError(f"{path}: not an ap_run output file")

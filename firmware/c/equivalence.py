@@ -1,0 +1,547 @@
+"""Equivalence of the C port with the Python core: identical inputs, identical outputs and state per tick.
+
+Three ways to compare, one reference (``firmware.core.autopilot``):
+
+* ``Lockstep``: the C core through ctypes beside the Python core, in the same process, tick by tick;
+* ``check_runner``: a vector file through an ``ap_run`` executable (the host build, the sanitizer build,
+  or the Cortex-M4 build under QEMU), its output file against the Python core over the same vectors.
+
+Input sequences (``sources``): random ones over the whole range of each C input type, scripted fault
+sequences (sensor dropouts and freezes, steering failure, overruns, command storms, extreme arguments,
+speed chatter across the bank thresholds), and a closed loop of the Python core steering a Nomoto ship
+(the paper's working points) through heading changes and speed changes. A recorded crossing feeds the same
+path once one is recorded (``inputs_from_vectors``).
+
+Run as a script for the long fuzz run: ``python -m firmware.c.equivalence --ticks 1000000``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from firmware.core import autopilot as pycore
+from firmware.core import io
+
+from . import harness
+from .harness import CCore, Record
+
+INPUT_NAMES = io.Inputs.__slots__
+# wire-unit helpers for the generators
+RAD = 10000.0  # wire units per rad (heading, rudder)
+ROT_UNIT = 3.125e-8
+
+
+# ---- mapping between the Python records and the C records --------------------------------------------------
+
+def py_values(rec: Record, obj: object) -> tuple[int, ...]:
+    """A Python core record (io.Config/State/Inputs/Outputs) flattened in the C record's wire order."""
+    vals: list[int] = []
+    for f in rec.fields:
+        v = getattr(obj, f.name)
+        if f.count == 1:
+            vals.append(v)
+        else:
+            if len(v) != f.count:
+                raise ValueError(f"{rec.name}.{f.name}: {len(v)} elements, C has {f.count}")
+            vals.extend(v)
+    return tuple(vals)
+
+
+def check_layout(core: CCore) -> None:
+    """The C records have the Python records' fields, in the same order (field for field)."""
+    for rec, cls in ((core.config, io.Config), (core.state, io.State), (core.inputs, io.Inputs),
+                     (core.outputs, io.Outputs)):
+        if rec.names() != tuple(cls.__slots__):
+            raise AssertionError(f"C {rec.name} fields {rec.names()} differ from Python {cls.__slots__}")
+
+
+def out_of_type(rec: Record, vals: Sequence[int]) -> list[str]:
+    """Fields whose Python value does not fit the C type (a port that could not be exact)."""
+    bad = []
+    i = 0
+    for f in rec.fields:
+        for k in range(f.count):
+            if not f.lo <= vals[i + k] <= f.hi:
+                bad.append(f"{f.name}[{k}]={vals[i + k]}" if f.count > 1 else f"{f.name}={vals[i + k]}")
+        i += f.count
+    return bad
+
+
+def default_config() -> io.Config:
+    """The design's default configuration (the one gen/ap_tables.h was exported from)."""
+    from firmware.design.export_c import build_default_config
+
+    return build_default_config()
+
+
+def config_from_values(core: CCore, vals: Sequence[int]) -> io.Config:
+    cfg = io.Config()
+    i = 0
+    for f in core.config.fields:
+        if f.count == 1:
+            setattr(cfg, f.name, vals[i])
+        else:
+            setattr(cfg, f.name, tuple(vals[i:i + f.count]))
+        i += f.count
+    return cfg
+
+
+@dataclass
+class Mismatch:
+    tick: int
+    record: str  # "outputs" | "state" | "reset"
+    fields: dict[str, tuple[int, int]]  # name -> (python, c)
+
+    def __str__(self) -> str:
+        diffs = ", ".join(f"{k}: python {p} c {c}" for k, (p, c) in list(self.fields.items())[:6])
+        return f"tick {self.tick}: {self.record} differ ({diffs})"
+
+
+def diff_fields(rec: Record, py: Sequence[int], c: Sequence[int]) -> dict[str, tuple[int, int]]:
+    out: dict[str, tuple[int, int]] = {}
+    i = 0
+    for f in rec.fields:
+        for k in range(f.count):
+            if py[i + k] != c[i + k]:
+                out[f.name if f.count == 1 else f"{f.name}[{k}]"] = (py[i + k], c[i + k])
+        i += f.count
+    return out
+
+
+@dataclass
+class Result:
+    ticks: int = 0
+    mismatched_ticks: int = 0
+    first: list[Mismatch] = field(default_factory=list)  # the first few mismatches
+
+    def add(self, m: Mismatch, keep: int = 5) -> None:
+        if len(self.first) < keep:
+            self.first.append(m)
+
+    def merge(self, other: Result) -> None:
+        self.ticks += other.ticks
+        self.mismatched_ticks += other.mismatched_ticks
+        for m in other.first:
+            self.add(m)
+
+
+# ---- the lockstep comparison (host, ctypes) ----------------------------------------------------------------
+
+class Lockstep:
+    """The Python core and the C core side by side, fed identical inputs."""
+
+    def __init__(self, core: CCore, cfg: io.Config, boot_alarms: int = 0) -> None:
+        self.core = core
+        self.cfg = cfg
+        cfg_vals = py_values(core.config, cfg)
+        bad = out_of_type(core.config, cfg_vals)
+        if bad:
+            raise ValueError(f"configuration does not fit the C record: {bad}")
+        self.c_cfg = core.config.from_values(cfg_vals)
+        self.st = io.State()
+        pycore.reset(cfg, self.st, boot_alarms)
+        self.c_st = core.reset(self.c_cfg, boot_alarms)
+        self.inp = io.Inputs()
+        self.out = io.Outputs()
+        self.c_inp = core.inputs.ctype()
+        self.c_out = core.outputs.ctype()
+        self._step = core.lib.ap_step
+        self._step.argtypes = [ctypes.c_void_p] * 4
+        self._args = tuple(ctypes.addressof(x) for x in (self.c_cfg, self.c_st, self.c_inp, self.c_out))
+        self.tick = 0
+        self.result = Result()
+        d = diff_fields(core.state, py_values(core.state, self.st), core.state.to_values(self.c_st))
+        if d:
+            self.result.add(Mismatch(0, "reset", d))
+            self.result.mismatched_ticks += 1
+
+    def step(self, vals: Sequence[int]) -> bool:
+        """One tick on both cores; True when outputs and state are identical."""
+        inp, c_inp = self.inp, self.c_inp
+        for name, v in zip(INPUT_NAMES, vals, strict=True):
+            setattr(inp, name, v)
+            setattr(c_inp, name, v)
+        pycore.step(self.cfg, self.st, inp, self.out)
+        self._step(*self._args)
+        self.tick += 1
+        self.result.ticks += 1
+        core = self.core
+        po, co = py_values(core.outputs, self.out), core.outputs.to_values(self.c_out)
+        ps, cs = py_values(core.state, self.st), core.state.to_values(self.c_st)
+        if po == co and ps == cs:
+            return True
+        self.result.mismatched_ticks += 1
+        if len(self.result.first) < 5:
+            if po != co:
+                self.result.add(Mismatch(self.tick, "outputs", diff_fields(core.outputs, po, co)))
+            if ps != cs:
+                self.result.add(Mismatch(self.tick, "state", diff_fields(core.state, ps, cs)))
+        return False
+
+
+# ---- input sources ---------------------------------------------------------------------------------------
+# A source yields input tuples (INPUT_NAMES order); a closed-loop source reads the Python core's outputs of
+# the previous tick from the lockstep it is given.
+
+Source = Callable[[random.Random, int, "Lockstep | None"], Iterator[tuple[int, ...]]]
+
+
+def _inputs(**kw: int) -> tuple[int, ...]:
+    return tuple(kw.get(n, 0) for n in INPUT_NAMES)
+
+
+def _wild_arg(rng: random.Random) -> int:
+    r = rng.random()
+    if r < 0.15:
+        return rng.choice((-(1 << 31), (1 << 31) - 1, 0, -1, 1, 62831, 62832, 31416, -31416, 32767, -32768))
+    if r < 0.4:
+        return rng.randint(-(1 << 31), (1 << 31) - 1)
+    return rng.randint(-70000, 70000)
+
+
+def random_inputs(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
+    """Random walks with random freshness, random commands, and now and then any value of each C type."""
+    hdg = rng.randrange(62832)
+    rot = 0
+    stw = rng.randrange(0, 2000)
+    rud = 0
+    p_stale = rng.choice((0.0, 0.05, 0.3, 0.9))
+    for _ in range(n):
+        hdg = (hdg + rng.randint(-300, 300)) % 62832
+        rot = max(-(1 << 31), min((1 << 31) - 1, rot + rng.randint(-50000, 50000)))
+        stw = max(0, min(65535, stw + rng.randint(-30, 30)))
+        rud = max(-32768, min(32767, rud + rng.randint(-200, 200)))
+        h, r, s, d = hdg, rot, stw, rud
+        if rng.random() < 0.02:  # anything the C type holds
+            h = rng.randrange(65536)
+            r = rng.randint(-(1 << 31), (1 << 31) - 1)
+            s = rng.randrange(65536)
+            d = rng.randint(-32768, 32767)
+        cmd, arg = 0, 0
+        x = rng.random()
+        if x < 0.03:
+            cmd = rng.randrange(1, io.CMD_COUNT)
+            arg = _wild_arg(rng)
+        elif x < 0.035:
+            cmd = rng.randrange(256)
+            arg = _wild_arg(rng)
+        fresh = [0 if rng.random() < p_stale else (1 if rng.random() < 0.95 else rng.randrange(256))
+                 for _ in range(4)]
+        yield _inputs(heading=h, heading_fresh=fresh[0], rot=r, rot_fresh=fresh[1], stw=s, stw_fresh=fresh[2],
+                      rudder=d, rudder_fresh=fresh[3], cmd=cmd, cmd_arg=arg,
+                      overrun=1 if rng.random() < 0.01 else 0)
+
+
+def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
+    """Scripted faults on an engaged autopilot: dropouts, freezes, steering failure, overruns, commands."""
+    t = 0
+    while t < n:
+        kind = rng.choice(("heading_loss", "speed_loss", "rudder_stuck", "overrun", "chatter", "storm",
+                           "override", "limits", "extreme"))
+        hdg = rng.randrange(62832)
+        stw = rng.choice((300, 637, 638, 639, 658, 659, 1000, 1020, 1040, 1530, 1551, 2000))
+        rud = 0
+        seg = rng.randint(50, 600)
+        for k in range(seg):
+            fresh = [1, 1, 1, 1]
+            cmd, arg, over = 0, 0, 0
+            if k == 0:
+                cmd = io.CMD_ENGAGE
+            elif k == 5:
+                cmd, arg = io.CMD_CHANGE_HEADING, rng.randint(-20000, 20000)
+            hdg = (hdg + rng.randint(-20, 20)) % 62832
+            rud_cmd = rud
+            if kind == "heading_loss" and 20 <= k < 20 + rng.randint(5, 200):
+                fresh[0] = 0
+                fresh[1] = 0
+            elif kind == "speed_loss" and k >= 20:
+                fresh[2] = 0
+            elif kind == "rudder_stuck" and k >= 10:
+                rud_cmd = 1500 if k % 97 else -1500  # feedback does not follow
+                fresh[3] = 1 if k < 150 else 0
+            elif kind == "overrun" and rng.random() < 0.2:
+                over = 1
+            elif kind == "chatter":
+                stw = rng.choice((637, 638, 639, 657, 658, 659, 1019, 1020, 1021, 1040, 1041))
+            elif kind == "storm" and rng.random() < 0.5:
+                cmd, arg = rng.randrange(1, io.CMD_COUNT), _wild_arg(rng)
+            elif kind == "override" and k % 40 == 10:
+                cmd, arg = rng.choice(((io.CMD_OVERRIDE_RUDDER, rng.randint(-40000, 40000)),
+                                       (io.CMD_ENGAGE, 0), (io.CMD_STANDBY, 0), (io.CMD_ACK, 0)))
+            elif kind == "limits" and k % 25 == 3:
+                cmd = rng.choice((io.CMD_SET_RUDDER_LIMIT, io.CMD_SET_OFF_HEADING_LIMIT, io.CMD_SET_ROT,
+                                  io.CMD_SET_OFF_HEADING_DELAY))
+                arg = _wild_arg(rng)
+            elif kind == "extreme":
+                hdg = rng.choice((0, 62831, 62832, 65535, 31415, 31416))
+                stw = rng.choice((0, 65535))
+                rud_cmd = rng.choice((-32768, 32767, 0))
+            yield _inputs(heading=hdg, heading_fresh=fresh[0], rot=rng.randint(-200000, 200000),
+                          rot_fresh=fresh[1], stw=stw, stw_fresh=fresh[2], rudder=rud_cmd,
+                          rudder_fresh=fresh[3], cmd=cmd, cmd_arg=arg, overrun=over)
+            t += 1
+            if t >= n:
+                return
+
+
+# The paper's working points (starboard-positive K, 1/s; T, s) at 0.5, 0.8, 1.2, 1.5 x 12.75 m/s
+_NOMOTO = ((0.5 * 12.75, 0.0129, 6.6299), (0.8 * 12.75, 0.0254, 12.1056), (1.2 * 12.75, 0.0553, 20.7414),
+           (1.5 * 12.75, 0.1046, 33.2830))
+
+
+def closed_loop(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
+    """The Python core steering a first-order Nomoto ship (K, T interpolated in speed) with a rate-limited
+    steering gear: heading changes, speed changes across the bank thresholds, sensor noise and dropouts.
+    Needs the lockstep (it reads the Python core's rudder order)."""
+    if ls is None:
+        raise ValueError("closed_loop needs the lockstep")
+    ts = ls.cfg.ts_ms / 1000.0
+    psi = rng.uniform(0, 2 * math.pi)
+    r = 0.0
+    delta = 0.0
+    u = rng.uniform(5.0, 19.0)
+    u_target = u
+    rate = math.radians(2.5)
+    for k in range(n):
+        if k % 1500 == 0:
+            u_target = rng.uniform(4.0, 20.0)
+        u += max(-0.01, min(0.01, u_target - u))
+        speeds = [p[0] for p in _NOMOTO]
+        j = max(0, min(len(_NOMOTO) - 2, sum(1 for s in speeds[1:-1] if u > s)))
+        (u0, k0, t0), (u1, k1, t1) = _NOMOTO[j], _NOMOTO[j + 1]
+        a = max(0.0, min(1.0, (u - u0) / (u1 - u0)))
+        kk, tt = k0 + a * (k1 - k0), t0 + a * (t1 - t0)
+        out = ls.out
+        order = out.rudder_order / RAD if out.rudder_order_valid else delta
+        delta += max(-rate * ts, min(rate * ts, order - delta))
+        r += ts * (kk * delta - r) / tt
+        psi = (psi + ts * r) % (2 * math.pi)
+        cmd, arg = 0, 0
+        if k == 5:
+            cmd = io.CMD_ENGAGE
+        elif k % 900 == 450:
+            cmd, arg = io.CMD_CHANGE_HEADING, rng.choice((-1, 1)) * rng.randint(500, 15000)
+        elif k % 4000 == 2000:
+            cmd, arg = io.CMD_ACK, 0
+        hdg = int(round((psi + rng.gauss(0, 0.0005)) * RAD)) % 62832
+        yield _inputs(
+            heading=hdg, heading_fresh=0 if rng.random() < 0.01 else 1,
+            rot=max(-(1 << 31), min((1 << 31) - 1, int(round(r / ROT_UNIT)))), rot_fresh=1,
+            stw=max(0, min(65535, int(round((u + rng.gauss(0, 0.02)) * 100)))),
+            stw_fresh=1 if k % 10 == 0 else 0,
+            rudder=max(-32768, min(32767, int(round(delta * RAD)))), rudder_fresh=1,
+            cmd=cmd, cmd_arg=arg, overrun=0)
+
+
+SOURCES: dict[str, Source] = {
+    "random": random_inputs,
+    "faults": fault_sequences,
+    "closed_loop": closed_loop,
+}
+
+
+def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config:
+    """A valid configuration around the design's: random bank size, thresholds, gains and settings, each in
+    the domain the design produces (filter pole and prefilter gain in [0, 1), shifts 0..62)."""
+    cfg = config_from_values(core, py_values(core.config, base))
+    n = rng.randint(1, io.MAX_POINTS)
+    cfg.n_points = n
+    cfg.default_point = rng.randrange(n)
+    thr = sorted(rng.sample(range(100, 3000), n - 1)) if n > 1 else []
+    cfg.thr = tuple(thr + [0] * (io.MAX_POINTS - len(thr)))
+    cfg.hyst = rng.choice((0, 5, 20, 50))
+    cfg.dwell_ticks = rng.choice((0, 1, 10, 100))
+
+    def mant() -> int:
+        return rng.choice((-1, 1)) * rng.randint(1 << 29, (1 << 30) - 1)
+
+    for name in ("kp", "ki", "kd", "db", "cap"):
+        ms = [mant() if rng.random() < 0.95 else 0 for _ in range(io.MAX_POINTS)]
+        ss = [rng.randint(20, 62) for _ in range(io.MAX_POINTS)]
+        if name == "cap":
+            ms = [abs(m) for m in ms]
+        setattr(cfg, name + "_m", tuple(ms))
+        setattr(cfg, name + "_s", tuple(ss))
+    for name in ("da", "pf"):  # |value| < 1: m < 2^30 with s >= 30
+        setattr(cfg, name + "_m", tuple(rng.randint(0, (1 << 30) - 1) for _ in range(io.MAX_POINTS)))
+        setattr(cfg, name + "_s", tuple(rng.randint(30, 62) for _ in range(io.MAX_POINTS)))
+    cfg.rudder_limit = rng.randint(0, 7000)
+    cfg.off_heading_limit = rng.randint(0, 40000)
+    cfg.off_heading_delay = rng.randint(0, 7000)
+    cfg.rot_preset = rng.randint(0, 3_000_000)
+    cfg.two_dof = rng.randrange(2)
+    cfg.heading_timeout = rng.randint(0, 30)
+    cfg.stw_timeout = rng.randint(0, 100)
+    cfg.rudder_timeout = rng.randint(0, 40)
+    cfg.steer_rate = rng.randint(0, 400000)
+    cfg.steer_tol = rng.randint(0, 1000)
+    cfg.steer_delay = rng.randint(0, 60)
+    return cfg
+
+
+@dataclass
+class Segment:
+    source: str
+    ticks: int
+    seed: int
+    config: str  # "default" | "random"
+
+
+def plan(total: int, seed: int, segment: int = 5000) -> list[Segment]:
+    """Split ``total`` ticks into segments: a third closed loop, a third faults, a third random; one
+    segment in four on a random configuration."""
+    rng = random.Random(seed)
+    out: list[Segment] = []
+    names = ("closed_loop", "faults", "random")
+    i = 0
+    while sum(s.ticks for s in out) < total:
+        n = min(segment, total - sum(s.ticks for s in out))
+        out.append(Segment(names[i % 3], n, rng.randrange(1 << 30), "random" if i % 4 == 3 else "default"))
+        i += 1
+    return out
+
+
+def run_lockstep(core: CCore, segments: Sequence[Segment], progress: Callable[[int], None] | None = None,
+                 record: list[tuple[io.Config | None, list[tuple[int, ...]]]] | None = None) -> Result:
+    """Every segment from a fresh reset; ``record`` collects (config or None for the default, inputs)."""
+    base = default_config()
+    total = Result()
+    for seg in segments:
+        rng = random.Random(seg.seed)
+        cfg = random_config(core, rng, base) if seg.config == "random" else base
+        boot = rng.choice((0, 0, 0, io.ALARM_SETTINGS_CORRUPT))
+        ls = Lockstep(core, cfg, boot)
+        ins: list[tuple[int, ...]] = []
+        for vals in SOURCES[seg.source](rng, seg.ticks, ls):
+            ls.step(vals)
+            if record is not None:
+                ins.append(vals)
+        if record is not None:
+            record.append((None if seg.config == "default" else cfg, ins))
+        total.merge(ls.result)
+        if progress:
+            progress(seg.ticks)
+    return total
+
+
+# ---- the runners (ap_run on the host, with sanitizers, on the Cortex-M4) -----------------------------------
+
+def python_reference(core: CCore, cfg: io.Config, boot: int,
+                     inputs: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], list[harness.Tick]]:
+    """The Python core over a vector sequence: (state after reset, [(outputs, state) per tick])."""
+    st, inp, out = io.State(), io.Inputs(), io.Outputs()
+    pycore.reset(cfg, st, boot)
+    init = py_values(core.state, st)
+    ticks = []
+    for vals in inputs:
+        for name, v in zip(INPUT_NAMES, vals, strict=True):
+            setattr(inp, name, v)
+        pycore.step(cfg, st, inp, out)
+        ticks.append((py_values(core.outputs, out), py_values(core.state, st)))
+    return init, ticks
+
+
+def compare_output_file(core: CCore, vectors: Path, output: Path) -> Result:
+    vec = harness.read_vectors(vectors, core)
+    cfg = default_config() if vec.config is None else config_from_values(core, vec.config)
+    ref_init, ref = python_reference(core, cfg, vec.boot_alarms, vec.inputs)
+    init, got = harness.read_outputs(output, core)
+    res = Result(ticks=len(vec.inputs))
+    if init != ref_init:
+        res.mismatched_ticks += 1
+        res.add(Mismatch(0, "reset", diff_fields(core.state, ref_init, init)))
+    if len(got) != len(ref):
+        raise ValueError(f"{output}: {len(got)} ticks, expected {len(ref)}")
+    for k, ((po, ps), (co, cs)) in enumerate(zip(ref, got, strict=True), start=1):
+        if po != co or ps != cs:
+            res.mismatched_ticks += 1
+            if po != co:
+                res.add(Mismatch(k, "outputs", diff_fields(core.outputs, po, co)))
+            if ps != cs:
+                res.add(Mismatch(k, "state", diff_fields(core.state, ps, cs)))
+    return res
+
+
+def run_runner(target: str, vectors: Path, output: Path, repeat: int = 1, timeout: float = 600.0) -> dict:
+    """Run ``ap_run`` for ``target`` ("host", "san" or "cortex-m4"); returns its JSON summary line."""
+    if target == "cortex-m4":
+        cmd = harness.qemu_command(vectors, output, repeat)
+    else:
+        exe = harness.HOST_RUNNER if target == "host" else harness.SAN_RUNNER
+        cmd = [str(exe), str(vectors), str(output), str(repeat)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=harness.runner_env(),
+                          check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(
+            f"{target} runner exited {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-4000:]}")
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if not lines:
+        raise RuntimeError(f"{target} runner printed no summary:\n{proc.stdout[-2000:]}")
+    summary: dict = json.loads(lines[-1])
+    return summary
+
+
+def check_runner(core: CCore, target: str, vectors: Path, repeat: int = 1) -> tuple[Result, dict]:
+    with tempfile.TemporaryDirectory(prefix="ap_run_") as tmp:
+        out = Path(tmp) / "out.bin"
+        summary = run_runner(target, vectors, out, repeat)
+        return compare_output_file(core, vectors, out), summary
+
+
+def write_segment_vectors(core: CCore, path: Path, cfg: io.Config | None, inputs: Sequence[Sequence[int]],
+                          boot: int = 0) -> int:
+    cfg_vals = None if cfg is None else py_values(core.config, cfg)
+    return harness.write_vectors(path, core, inputs, cfg_vals, boot)
+
+
+# ---- the fuzz script ---------------------------------------------------------------------------------------
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m firmware.c.equivalence",
+        description="Fuzz the C port against the Python core (host, ctypes, lockstep).")
+    parser.add_argument("--ticks", type=int, default=1_000_000, help="ticks to compare (default 1,000,000)")
+    parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    parser.add_argument("--no-build", action="store_true", help="use the existing build/host/libapcore.so")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    if args.ticks <= 0:
+        print("equivalence: error: --ticks must be positive", file=sys.stderr)
+        return 2
+    core = harness.load(build=not args.no_build)
+    check_layout(core)
+    t0 = time.monotonic()
+    done = [0]
+
+    def progress(n: int) -> None:
+        done[0] += n
+        if not args.json and sys.stderr.isatty():
+            print(f"\r{done[0]:>10,} / {args.ticks:,} ticks", end="", file=sys.stderr)
+
+    res = run_lockstep(core, plan(args.ticks, args.seed), progress)
+    dt = time.monotonic() - t0
+    if not args.json and sys.stderr.isatty():
+        print(file=sys.stderr)
+    if args.json:
+        print(json.dumps({"ticks": res.ticks, "mismatched_ticks": res.mismatched_ticks,
+                          "seconds": round(dt, 1), "first": [str(m) for m in res.first]}))
+    else:
+        for m in res.first:
+            print(m)
+        print(f"host (ctypes lockstep): {res.ticks} ticks, {res.mismatched_ticks} mismatches ({dt:.0f} s)")
+    return 0 if res.mismatched_ticks == 0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
