@@ -36,6 +36,9 @@ except Exception:  # pragma: no cover - the firmware part is not there
     ALARM_NAMES = {1: "off_heading", 2: "heading_lost", 4: "speed_lost", 8: "steering_failure",
                    16: "task_overrun", 32: "settings_corrupt"}
 
+# Controllers are numbered 1..n as in the paper (Table 1, Figure 9): the firmware core's 0-based `controller`
+# output + 1, in the time series, the metrics, the plots and the report.
+CONTROLLER_BASE = 1
 COURSE_CHANGE_MIN_DEG = 5.0
 SETTLE_BAND_DEG = 2.0
 SETTLE_HOLD_S = 60.0
@@ -159,7 +162,7 @@ class Recorder:
             self.max_rudder_order = abs(float(ro))
         ctrl = snap.get("controller")
         if ctrl is not None and ctrl == ctrl and engaged(snap.get("mode")):
-            ctrl = int(ctrl)
+            ctrl = int(ctrl) + CONTROLLER_BASE
             self.controllers.add(ctrl)
             if self._last_ctrl is not None and ctrl != self._last_ctrl:
                 self.switches += 1
@@ -188,7 +191,8 @@ class Recorder:
             round(float(snap.get("t", 0.0)), 3), hd % 360.0 if hd == hd else hd,
             hts % 360.0 if hts == hts else hts, _deg(snap.get("setpoint")) % 360.0, err,
             _deg(snap.get("rudder_order")), _deg(snap.get("rudder_angle")), _f(snap.get("stw")),
-            _f(snap.get("rpm")), int(ctrl) if ctrl is not None and ctrl == ctrl else -1, mode_name(mode),
+            _f(snap.get("rpm")), int(ctrl) + CONTROLLER_BASE if ctrl is not None and ctrl == ctrl else -1,
+            mode_name(mode),
             bits, _f(snap.get("lat")), _f(snap.get("lon")), leg, _f(speed_order),
         ))
 
@@ -333,7 +337,7 @@ def compute(rec: Recorder, legs: list[dict[str, Any]] | None = None, sim_time_s:
         speeds = [cols["stw_m_s"][i] for i in sel if cols["stw_m_s"][i] == cols["stw_m_s"][i]]
         la = rec.leg_abs.get(k, [0.0, 0.0]) if len(legs) > 1 else [rec.abs_sum, float(rec.ticks)]
         ctrl = sorted({int(cols["controller"][i]) for i in sel
-                       if cols["controller"][i] >= 0 and cols["mode"][i] in ("AUTO", "TURN")})
+                       if cols["controller"][i] >= CONTROLLER_BASE and cols["mode"][i] in ("AUTO", "TURN")})
         out_legs.append({
             "from": leg.get("from", "start"), "to": leg.get("to", "end"),
             "distance_km": _r(dist / 1000.0, 2),

@@ -98,11 +98,11 @@ def plot_rudder(cols: dict[str, list[Any]], path: Path, limit_deg: float | None,
 def plot_controller(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
     x, xl = _time_axis(cols["t"])
     c = np.asarray(cols["controller"], dtype=float)
-    c[c < 0] = np.nan
-    base = 1 if np.nanmin(c, initial=1) == 0 else 0  # show controllers 1..n like the paper
+    c[c < 1] = np.nan  # controllers are numbered 1..n as in the paper (stand.metrics.CONTROLLER_BASE)
+    base = 0
     fig, ax = plt.subplots(figsize=(9, 2.8), dpi=110)
     ax.step(x, c + base, where="post", lw=1.2)
-    top = int(np.nanmax(c, initial=3)) + base
+    top = int(np.nanmax(c, initial=4)) if not np.all(np.isnan(c)) else 4
     ax.set_yticks(range(1, max(top, 4) + 1))
     ax.set_ylim(0.5, max(top, 4) + 0.5)
     ax.set_ylabel("active controller")

@@ -49,23 +49,22 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
     row("time", [hm(lg.get("time_h")) + ("" if lg.get("arrived", True) else " (not arrived)") for lg in legs])
     if match:
         row("paper: time", [hm(float(p["time_h"])) for p in PAPER_LEGS])
-    if "initial_bearing_deg" in (legs[0] if legs else {}):
-        row("initial course [deg true]", [_v(lg.get("initial_bearing_deg"), "{:.1f}") for lg in legs])
+    if "port_bearing_deg" in (legs[0] if legs else {}):
+        row("port-to-port initial bearing [deg true]", [_v(lg.get("port_bearing_deg"), "{:.1f}") for lg in legs])
         row("same, as the paper's angle (ccw from East) [deg]",
-            [_v(bearing_to_math(lg["initial_bearing_deg"]), "{:.1f}") if lg.get("initial_bearing_deg")
+            [_v(bearing_to_math(lg["port_bearing_deg"]), "{:.1f}") if lg.get("port_bearing_deg")
              is not None else "–" for lg in legs])
         if match:
             row("paper: angle (ccw from East) [deg]", [_v(p["angle_deg"], "{:.1f}") for p in PAPER_LEGS])
+        row("first course steered [deg true]", [_v(lg.get("initial_bearing_deg"), "{:.1f}") for lg in legs])
     row("heading error RMS, straight legs [deg]", [_v(lg.get("heading_rms_deg"), "{:.2f}") for lg in legs])
     row("heading error max, straight legs [deg]", [_v(lg.get("heading_max_deg"), "{:.2f}") for lg in legs])
     if "max_overshoot_deg" in (legs[0] if legs else {}):
         row("largest overshoot at a course change [deg]",
             [_v(lg.get("max_overshoot_deg"), "{:.2f}") for lg in legs])
-    row("rudder: mean |angle| [deg]", [_v(lg.get("rudder_mean_abs_deg"), "{:.2f}") for lg in legs])
+    row("rudder: mean absolute angle [deg]", [_v(lg.get("rudder_mean_abs_deg"), "{:.2f}") for lg in legs])
     row("rudder: total travel [deg]", [_v(lg.get("rudder_travel_deg"), "{:.0f}") for lg in legs])
     row("controllers used", [", ".join(str(c) for c in lg.get("controllers_used", [])) or "–" for lg in legs])
-    if match:
-        row("paper: time is for", ["16 h", "20 h 32 min", "19 h 28 min"])
     return rows
 
 
@@ -85,7 +84,7 @@ def write_report(folder: Path, metrics: Mapping[str, Any], *, title: str, setup:
         f"- course changes: {len(metrics.get('course_changes', []))}, largest overshoot "
         f"{_v(metrics.get('max_overshoot_deg'))} deg",
         f"- rudder: max angle {_v(metrics.get('max_rudder_deg'))} deg, max rate "
-        f"{_v(metrics.get('max_rudder_rate_deg_s'))} deg/s, mean |angle| "
+        f"{_v(metrics.get('max_rudder_rate_deg_s'))} deg/s, mean abs. angle "
         f"{_v(metrics.get('rudder_mean_abs_deg'))} deg, total travel {_v(metrics.get('rudder_travel_deg'), '{:.0f}')} deg",
         f"- controllers used: {', '.join(str(c) for c in metrics.get('controllers_used', [])) or 'none'}; "
         f"switches: {metrics.get('switches', 0)}",

@@ -230,9 +230,10 @@ class Navigator:
         while dist < self.arrival_radius_m or passed:
             passed = False
             note = f"arrived at {wp.name}"
-            if wp.port:
+            last = self.target == len(self.waypoints) - 1
+            if wp.port or last:
                 self.legs[-1].t_end = t
-                if self.target == len(self.waypoints) - 1:
+                if last:
                     self.done = True
                     self._heading = None
                     return Order(None, 0.0, f"arrived at {wp.name}: end of the voyage")
@@ -259,6 +260,16 @@ class Navigator:
         if order.heading_deg is None and order.speed_m_s is None:
             return None
         return order
+
+    def append(self, wp: Waypoint) -> None:
+        """A waypoint added on the way (a scenario's waypoint event): the voyage goes on to it."""
+        self.waypoints.append(wp)
+        self._leg_m[-1] += inverse(self.waypoints[-2].lat, self.waypoints[-2].lon, wp.lat, wp.lon)[0]
+        self.legs[-1].planned_m = self._leg_m[-1]
+        if self.done:
+            self.done = False
+            self.target = len(self.waypoints) - 1
+            self.legs[-1].t_end = None
 
     def distance_to_go_m(self, lat: float, lon: float) -> float:
         wp = self.waypoints[self.target]

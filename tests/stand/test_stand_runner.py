@@ -1,0 +1,97 @@
+"""The run loop on a stand double: timeline through the Stand API, the run folder, metrics keys."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from stand import runner
+from stand.scenario import loads
+
+from stand_fakes import factory
+
+KEYS = {"legs", "course_changes", "max_rudder_deg", "max_rudder_rate_deg_s", "controllers_used", "switches",
+        "alarms", "sim_time_s", "wall_time_s"}
+LEG_KEYS = {"from", "to", "distance_km", "time_h", "heading_rms_deg", "heading_max_deg"}
+
+STEPS = """
+name = "t"
+duration = "00:20:00"
+[initial]
+heading_deg = 90
+speed_m_s = 7
+[[event]]
+t = 0
+action = "engage"
+heading_deg = 90
+[[event]]
+t = 120
+action = "heading"
+heading_deg = 120
+[[event]]
+t = 300
+action = "fault"
+fault = "dropout"
+sensor = "gyro"
+duration_s = 20
+[[event]]
+t = 400
+action = "speed"
+speed_m_s = 3
+[[event]]
+t = 900
+action = "ack"
+"""
+
+
+def test_scenario_run_writes_the_folder(tmp_path):
+    made = []
+    sc = loads(STEPS, "t.toml")
+    m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(made)))
+    s = made[0]
+    assert s.closed
+    sent = [name for name, _ in s.panel.sent]
+    assert sent[:2] == ["engage", "set_heading"] and "ack" in sent
+    assert s.injected == [("dropout", {"sensor": "gyro"})] and s.cleared == ["dropout"]
+    assert KEYS <= set(m) and LEG_KEYS <= set(m["legs"][0])
+    assert m["sim_time_s"] == pytest.approx(1200.0, abs=0.2)
+    assert len(m["course_changes"]) == 1 and m["course_changes"][0]["change_deg"] == pytest.approx(30.0)
+    assert m["course_changes"][0]["overshoot_deg"] >= 0.0
+    assert m["max_rudder_deg"] <= 10.0 + 1e-6 and m["max_rudder_deg"] > 1.0
+    assert m["max_rudder_rate_deg_s"] <= 5.0 + 1e-6
+    assert m["switches"] >= 1 and 2 in m["controllers_used"]
+    for name in ("timeseries.csv", "metrics.json", "report.md", "scenario.toml"):
+        assert (tmp_path / name).exists(), name
+    assert json.loads((tmp_path / "metrics.json").read_text())["switches"] == m["switches"]
+    for p in ("yaw", "rudder", "controller", "speed", "track"):
+        assert (tmp_path / "plots" / f"{p}.png").stat().st_size > 5000
+    report = (tmp_path / "report.md").read_text()
+    assert "![yaw](plots/yaw.png)" in report and "| 0.033 | 90.0 | 120.0 | +30.0 |" in report
+    again = loads((tmp_path / "scenario.toml").read_text(), "again.toml")
+    assert [e.action for e in again.events] == [e.action for e in sc.events]
+
+
+def test_quick_crossing_sails_three_legs(tmp_path):
+    sc = loads('[route]\nname = "crossing"\nduration_scale = 0.004\n[[event]]\nt = 0\naction = "engage"\n', "c.toml")
+    m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
+    assert [(lg["from"], lg["to"]) for lg in m["legs"]] == [
+        ("Oran", "Barcelona"), ("Barcelona", "La Spezia"), ("La Spezia", "Tunis")]
+    assert all(lg["arrived"] for lg in m["legs"])
+    assert m["legs"][0]["initial_bearing_deg"] == pytest.approx(20.5, abs=2.0)
+    assert m["legs"][0]["distance_km"] == pytest.approx(678.6 * 0.004, rel=0.35)
+    report = (tmp_path / "report.md").read_text()
+    assert "paper: time | 16 h 00 min | 20 h 32 min | 19 h 28 min" in report
+
+
+def test_fault_mapping_for_the_runtime():
+    assert runner.fault_call("loss", {"percent": 20}) == ("loss", {"value": 0.2})
+    assert runner.fault_call("delay", {"delay_ms": 300}) == ("delay", {"value": 0.3})
+    assert runner.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20}) == (
+        "spike", {"sensor": "gyro", "magnitude": 30.0, "period": 20.0})
+    assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear_failure", {"mode": "stuck"})
+    assert runner.sea_preset(0) == "calm" and runner.sea_preset(4) == "moderate" and runner.sea_preset(7) == "rough"
+    assert math.isclose(runner.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"),
+                                                   __import__("pathlib").Path("."), {})["current_set"],
+                        math.pi / 2)
