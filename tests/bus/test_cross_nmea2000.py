@@ -25,13 +25,28 @@ SENT = [
     (128259, {"sid": 3, "speedWaterReferenced": 7.25, "speedWaterReferencedType": 0}),
     (129025, {"latitude": 35.7123456, "longitude": -0.6543210}),
     (129026, {"sid": 3, "cogReference": 0, "cog": 3.1001, "sog": 7.11}),
-    (127237, {  # autopilot status
-        "rudderLimitExceeded": 1, "offHeadingLimitExceeded": 0, "offTrackLimitExceeded": None, "override": 0,
-        "steeringMode": 4, "turnMode": 0, "headingReference": 0, "commandedRudderDirection": 1,
-        "commandedRudderAngle": 0.0873, "headingToSteerCourse": 0.7854, "track": None, "rudderLimit": 0.6109,
-        "offHeadingLimit": 0.3491, "radiusOfTurnOrder": None, "rateOfTurnOrder": None, "offTrackLimit": None,
-        "vesselHeading": 0.7,
-    }),
+    (
+        127237,
+        {  # autopilot status
+            "rudderLimitExceeded": 1,
+            "offHeadingLimitExceeded": 0,
+            "offTrackLimitExceeded": None,
+            "override": 0,
+            "steeringMode": 4,
+            "turnMode": 0,
+            "headingReference": 0,
+            "commandedRudderDirection": 1,
+            "commandedRudderAngle": 0.0873,
+            "headingToSteerCourse": 0.7854,
+            "track": None,
+            "rudderLimit": 0.6109,
+            "offHeadingLimit": 0.3491,
+            "radiusOfTurnOrder": None,
+            "rateOfTurnOrder": None,
+            "offTrackLimit": None,
+            "vesselHeading": 0.7,
+        },
+    ),
     (127237, {"steeringMode": 3, "headingToSteerCourse": 6.2, "rudderLimit": 0.35}),  # panel command
     (126992, {"sid": 7, "source": 5, "date": 20435, "time": 45296.1234}),
 ]
@@ -39,8 +54,14 @@ SENT = [
 
 def _frames(new_bus, clock, sends):
     tx, spy = new_bus(), new_bus()
-    node = N2kNode(tx, make_name("autopilot", 4242), 42, clock=clock, heartbeat_interval=1.0,
-                   product_info=ProductInfo(model_id="AP model", software_version="1.2.3", serial_code="S1"))
+    node = N2kNode(
+        tx,
+        make_name("autopilot", 4242),
+        42,
+        clock=clock,
+        heartbeat_interval=1.0,
+        product_info=ProductInfo(model_id="AP model", software_version="1.2.3", serial_code="S1"),
+    )
     node.start()
     clock.advance(0.3)
     node.poll()
@@ -142,8 +163,15 @@ def test_random_values_agree_with_nmea2000(heading, rate, rudder, hts, mode):
         (127250, {"sid": 1, "heading": heading, "reference": 0}),
         (127251, {"sid": 1, "rate": rate}),
         (127245, {"instance": 0, "angleOrder": rudder, "position": -rudder}),
-        (127237, {"steeringMode": mode, "headingToSteerCourse": hts, "commandedRudderAngle": rudder,
-                  "vesselHeading": heading}),
+        (
+            127237,
+            {
+                "steeringMode": mode,
+                "headingToSteerCourse": hts,
+                "commandedRudderAngle": rudder,
+                "vesselHeading": heading,
+            },
+        ),
     ]
     for pgn, si in cases:
         payload = pgns.encode_raw(pgn, units.from_si(pgn, si))

@@ -95,9 +95,20 @@ def test_missing_fields_are_not_available_and_reserved_bits_ones():
     assert p.hex().upper() == "FFFFFF7F97FCFFFF"
     raw = decode_raw(127245, p)
     assert raw["angleOrder"] == 0x7FFF and raw["instance"] == 255 and raw["directionOrder"] == 7
-    p = encode_raw(60928, {"uniqueNumber": 0, "manufacturerCode": 0, "deviceInstanceLower": 0,
-                           "deviceInstanceUpper": 0, "deviceFunction": 0, "deviceClass": 0, "systemInstance": 0,
-                           "industryGroup": 0, "arbitraryAddressCapable": 0})
+    p = encode_raw(
+        60928,
+        {
+            "uniqueNumber": 0,
+            "manufacturerCode": 0,
+            "deviceInstanceLower": 0,
+            "deviceInstanceUpper": 0,
+            "deviceFunction": 0,
+            "deviceClass": 0,
+            "systemInstance": 0,
+            "industryGroup": 0,
+            "arbitraryAddressCapable": 0,
+        },
+    )
     assert p == bytes(8)  # the spare bit stays zero
     assert len(encode_raw(59904, {"pgn": 60928})) == 3
 
@@ -129,7 +140,9 @@ def test_decode_errors():
         decode_raw(127250, b"\x01\x02")
     with pytest.raises(DecodeError):
         decode_raw(12345, bytes(8))
-    assert decode_raw(127250, bytes.fromhex("012154FF7F4CFEFC") + b"\xff")["heading"] == 21537  # excess ignored
+    assert (
+        decode_raw(127250, bytes.fromhex("012154FF7F4CFEFC") + b"\xff")["heading"] == 21537
+    )  # excess ignored
 
 
 def test_signed_sign_extension_boundaries():

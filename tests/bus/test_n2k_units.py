@@ -76,5 +76,8 @@ def test_system_time_fields():
 
 
 def test_lookup_and_strings_pass():
-    assert to_si(126996, {"modelId": "x", "certificationLevel": 1}) == {"modelId": "x", "certificationLevel": 1}
+    assert to_si(126996, {"modelId": "x", "certificationLevel": 1}) == {
+        "modelId": "x",
+        "certificationLevel": 1,
+    }
     assert units.raw_to_si(127237, {"steeringMode": 7}) == {"steeringMode": None}
