@@ -69,7 +69,7 @@ def _run_linearize(args: argparse.Namespace) -> int:
         raise UsageError(f"u-nom must be > 0 m/s, got {args.u_nom!r}")
     speeds = args.speeds
     if speeds is None:  # the bank's four working points by default, the reference table's five otherwise
-        speeds = ([r * args.u_nom for r in BANK_RATIOS] if args.bank_toml else speed_list(DEFAULT_SPEEDS))
+        speeds = ([round(r * args.u_nom, 9) for r in BANK_RATIOS] if args.bank_toml else speed_list(DEFAULT_SPEEDS))
     for s in speeds:
         if s > 11.5:
             raise UsageError(f"speed {s!r} m/s is beyond the engine's 160 rpm (about 11.6 m/s)")
