@@ -1,0 +1,274 @@
+"""python-can interface ``zenoh``: a CAN bus carried over Eclipse Zenoh.
+
+Registered through the entry point group ``can.interface`` (see pyproject.toml), so that every python-can
+tool works on it::
+
+    python -m can.logger -i zenoh -c vcan0 --bus-kwargs connect=tcp/127.0.0.1:7447
+
+Each frame is published under the key ``<key_prefix>/<channel>`` (default ``stand/can/<channel>``), one
+Zenoh sample per frame, packed as (all big-endian)::
+
+    offset  size  field
+    0       4     can_id: bits 0..28 identifier, bit 31 extended (EFF), bit 30 remote (RTR),
+                  bit 29 error frame (ERR) -- the SocketCAN ``can_id`` layout
+    4       1     data length in bytes (0..8, or 0..64 for CAN FD)
+    5       1     flags: bit 0 CAN FD, bit 1 bit-rate switch (BRS), bit 2 error-state indicator (ESI)
+    6       n     data
+
+so a classic 8-byte frame is a 14-byte sample. Samples that do not parse are dropped and counted in
+``stats["rx_malformed"]``.
+
+Semantics follow SocketCAN: a bus does not receive its own frames unless ``receive_own_messages=True``
+(then they come back with ``is_rx=False``); other `ZenohBus` objects, in this or another process, do.
+Received frames are time-stamped on arrival (``time.time()``, as candump does). Filtering is python-can's
+software filtering. Sending blocks rather than drops under congestion (as a CAN controller waits for the
+bus); Zenoh delivery is reliable and in order per publisher.
+
+Session layout (loopback, no multicast, no gossip): see `bus.transports.zenoh_config`. In short, with no
+endpoints the first process becomes a router on ``tcp/127.0.0.1:7447`` and the later ones its clients;
+``endpoint=E`` does the same on another endpoint; ``connect=ENDPOINT[,ENDPOINT]`` joins an existing
+router, ``listen=ENDPOINT`` makes this one a router.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import struct
+import threading
+import time
+from typing import Any
+
+import can
+import zenoh
+from can.typechecking import CanFilters
+
+from bus.transports.zenoh_config import (
+    ZenohConfigError,
+    ZenohLink,
+    as_bool,
+    check_key_chunk,
+    check_key_prefix,
+    open_session,
+)
+
+log = logging.getLogger(__name__)
+
+DEFAULT_CHANNEL = "vcan0"
+DEFAULT_KEY_PREFIX = "stand/can"
+
+CAN_EFF_FLAG = 0x80000000
+CAN_RTR_FLAG = 0x40000000
+CAN_ERR_FLAG = 0x20000000
+CAN_EFF_MASK = 0x1FFFFFFF
+CAN_SFF_MASK = 0x000007FF
+
+FLAG_FD = 0x01
+FLAG_BRS = 0x02
+FLAG_ESI = 0x04
+
+_HEADER = struct.Struct(">IBB")
+HEADER_SIZE = _HEADER.size  # 6
+
+
+def pack_frame(msg: can.Message) -> bytes:
+    """A `can.Message` as the compact sample payload described in the module docstring."""
+    can_id = msg.arbitration_id & (CAN_EFF_MASK if msg.is_extended_id else CAN_SFF_MASK)
+    if msg.is_extended_id:
+        can_id |= CAN_EFF_FLAG
+    if msg.is_remote_frame:
+        can_id |= CAN_RTR_FLAG
+    if msg.is_error_frame:
+        can_id |= CAN_ERR_FLAG
+    flags = (FLAG_FD if msg.is_fd else 0) | (FLAG_BRS if msg.bitrate_switch else 0) | (
+        FLAG_ESI if msg.error_state_indicator else 0)
+    data = bytes(msg.data) if not msg.is_remote_frame else b""
+    length = msg.dlc if msg.is_remote_frame else len(data)
+    return _HEADER.pack(can_id, length, flags) + data
+
+
+def unpack_frame(payload: bytes, channel: str | None = None, timestamp: float | None = None) -> can.Message:
+    """The inverse of `pack_frame`; raises ValueError on a malformed payload."""
+    if len(payload) < HEADER_SIZE:
+        raise ValueError(f"zenoh CAN sample too short ({len(payload)} bytes)")
+    can_id, length, flags = _HEADER.unpack_from(payload)
+    data = payload[HEADER_SIZE:]
+    is_fd = bool(flags & FLAG_FD)
+    is_remote = bool(can_id & CAN_RTR_FLAG)
+    if flags & ~(FLAG_FD | FLAG_BRS | FLAG_ESI):
+        raise ValueError(f"zenoh CAN sample: unknown flags 0x{flags:02x}")
+    if is_remote:
+        if data or length > 8:
+            raise ValueError("zenoh CAN sample: bad remote frame")
+    elif length != len(data) or length > (64 if is_fd else 8):
+        raise ValueError(f"zenoh CAN sample: length {length} does not match {len(data)} data bytes")
+    extended = bool(can_id & CAN_EFF_FLAG)
+    return can.Message(
+        timestamp=time.time() if timestamp is None else timestamp,
+        arbitration_id=can_id & (CAN_EFF_MASK if extended else CAN_SFF_MASK),
+        is_extended_id=extended,
+        is_remote_frame=is_remote,
+        is_error_frame=bool(can_id & CAN_ERR_FLAG),
+        is_fd=is_fd,
+        bitrate_switch=bool(flags & FLAG_BRS),
+        error_state_indicator=bool(flags & FLAG_ESI),
+        dlc=length,
+        data=None if is_remote else data,
+        channel=channel,
+        is_rx=True,
+        check=False,
+    )
+
+
+class ZenohBus(can.BusABC):
+    """A CAN bus over Zenoh (python-can interface ``zenoh``).
+
+    :param channel: the bus name, one key chunk (``vcan0``, ``n2k``, ...); default ``vcan0``.
+    :param mode: ``auto`` (default), ``peer``, ``client`` or ``router`` (see `bus.transports.zenoh_config`).
+    :param endpoint: in ``auto`` mode without listen/connect: listen here as a router if possible, else
+        connect to it as a client (default ``tcp/127.0.0.1:7447``).
+    :param listen: endpoint(s) to listen on, comma-separated (``tcp/127.0.0.1:7447``).
+    :param connect: endpoint(s) to connect to, comma-separated.
+    :param config: a Zenoh JSON5 configuration file used as the base instead of the loopback defaults.
+    :param key_prefix: key-expression prefix, default ``stand/can``.
+    :param receive_own_messages: also receive the frames this bus sends (default False).
+    :param rx_queue_size: bound of the receive queue (0 = unbounded); when full, new frames are dropped
+        and counted in ``stats["rx_overflow"]``.
+    :param connect_timeout: seconds to keep retrying to reach a router in client mode.
+    """
+
+    def __init__(
+        self,
+        channel: Any = DEFAULT_CHANNEL,
+        can_filters: CanFilters | None = None,
+        *,
+        mode: str = "auto",
+        endpoint: str | None = None,
+        listen: str | list[str] | None = None,
+        connect: str | list[str] | None = None,
+        config: str | None = None,
+        key_prefix: str = DEFAULT_KEY_PREFIX,
+        receive_own_messages: bool | str = False,
+        rx_queue_size: int = 0,
+        connect_timeout: float = 3.0,
+        **kwargs: Any,
+    ) -> None:
+        if channel is None or channel == "":
+            channel = DEFAULT_CHANNEL
+        try:
+            self._channel = check_key_chunk(str(channel), "zenoh CAN channel")
+            self._key = f"{check_key_prefix(key_prefix)}/{self._channel}"
+            self.receive_own_messages = as_bool(receive_own_messages)
+            session, link = open_session(mode, listen, connect, config, float(connect_timeout), endpoint)
+        except (ZenohConfigError, ConnectionError) as exc:
+            raise can.CanInitializationError(str(exc)) from exc
+        self._session: zenoh.Session | None = session
+        self.link: ZenohLink = link
+        self._queue: queue.Queue[can.Message] = queue.Queue(maxsize=max(0, int(rx_queue_size)))
+        self._lock = threading.Lock()
+        self.stats: dict[str, int] = {"tx": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
+        self.channel_info = f"Zenoh CAN channel {self._channel!r} on key {self._key} ({link.describe()})"
+        try:
+            self._publisher = session.declare_publisher(
+                self._key,
+                express=True,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                allowed_destination=zenoh.Locality.REMOTE,
+            )
+            self._subscriber = session.declare_subscriber(
+                self._key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
+            )
+        except zenoh.ZError as exc:
+            session.close()
+            raise can.CanInitializationError(f"zenoh declaration on {self._key} failed: {exc}") from exc
+        super().__init__(channel=self._channel, can_filters=can_filters, **kwargs)
+
+    # -- receive ---------------------------------------------------------------------------------------
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        """Runs on a Zenoh thread: parse and hand over through the thread-safe queue."""
+        try:
+            msg = unpack_frame(sample.payload.to_bytes(), self._channel)
+        except ValueError:
+            with self._lock:
+                self.stats["rx_malformed"] += 1
+            return
+        self._enqueue(msg)
+
+    def _enqueue(self, msg: can.Message) -> None:
+        try:
+            self._queue.put_nowait(msg)
+        except queue.Full:
+            with self._lock:
+                self.stats["rx_overflow"] += 1
+            return
+        with self._lock:
+            self.stats["rx"] += 1
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        self._check_if_open()
+        try:
+            if timeout is not None and timeout <= 0:
+                return self._queue.get_nowait(), False
+            return self._queue.get(timeout=timeout), False
+        except queue.Empty:
+            return None, False
+
+    # -- send ------------------------------------------------------------------------------------------
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self._check_if_open()
+        payload = pack_frame(msg)
+        try:
+            self._publisher.put(payload)
+        except zenoh.ZError as exc:
+            raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
+        with self._lock:
+            self.stats["tx"] += 1
+        if self.receive_own_messages:
+            own = unpack_frame(payload, self._channel)
+            own.is_rx = False
+            self._enqueue(own)
+
+    def wait_for_receivers(self, timeout: float = 2.0) -> bool:
+        """Wait until some other bus subscribes to this channel (Zenoh matching status); True if one does.
+
+        Useful before the first frame of a run: frames sent while nobody listens are gone, as on CAN.
+        """
+        self._check_if_open()
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                status: Any = self._publisher.matching_status
+                if bool(getattr(status, "matching", status)):
+                    return True
+            except zenoh.ZError:  # pragma: no cover
+                return False
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.005)
+
+    # -- life cycle ------------------------------------------------------------------------------------
+    def _check_if_open(self) -> None:
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
+
+    def shutdown(self) -> None:
+        if self._is_shutdown:
+            return
+        super().shutdown()
+        session, self._session = self._session, None
+        if session is None:
+            return
+        for entity in (self._subscriber, self._publisher):
+            try:
+                entity.undeclare()
+            except Exception:  # pragma: no cover - already gone with the session
+                pass
+        try:
+            session.close()
+        except Exception as exc:  # pragma: no cover
+            log.debug("zenoh session close: %s", exc)
+
+    @staticmethod
+    def _detect_available_configs() -> list[can.typechecking.AutoDetectedConfig]:
+        """The default loopback channel (Zenoh has no registry of channels to list without a session)."""
+        return [{"interface": "zenoh", "channel": DEFAULT_CHANNEL}]

@@ -1,0 +1,195 @@
+"""Zenoh session configuration shared by the CAN interface (`zenoh_bus`) and the NMEA 0183 port.
+
+Loopback by default, and never any multicast: multicast and gossip scouting are switched off, and the
+processes find each other through explicit TCP endpoints.
+
+How processes find each other (``mode="auto"``, the default):
+
+* ``endpoint`` (default ``tcp/127.0.0.1:7447``, used when neither ``listen`` nor ``connect`` is given):
+  the session tries to become a *router* listening on that endpoint; if it cannot (the address is taken
+  because another stand process got there first, or it is not an address of this machine), it opens as a
+  *client* connecting to it instead. So the first process listens and every later one connects, without any
+  scouting. The router forwards between all its clients, so a third process (``python -m can.logger``,
+  a console) sees the traffic of the two nodes.
+* only ``connect`` given: a client of the router(s) at those endpoints (retried up to ``connect_timeout``
+  seconds, so start order does not matter within that time).
+* ``listen`` given (with or without ``connect``): a router on those endpoints (and linked to the routers
+  it connects to: this is how several machines are joined, one router per machine).
+
+``mode="peer" | "client" | "router"`` is passed to Zenoh as given. Note that with gossip scouting off a
+*peer* does not relay between two other peers: with more than two processes use the router/client
+layout above (the default).
+
+A ``config`` JSON5 file is taken as the base (for example a LAN set-up that enables scouting); ``mode``,
+``listen`` and ``connect`` given explicitly override its keys.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+DEFAULT_PORT = 7447
+DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
+MODES = ("auto", "peer", "client", "router")
+
+_ENDPOINT_RE = re.compile(r"^[a-z][a-z0-9-]*/\S+$")
+
+
+class ZenohConfigError(ValueError):
+    """A bad endpoint, mode or configuration file (a user's mistake)."""
+
+
+@dataclass(frozen=True)
+class ZenohLink:
+    """How a session was opened: the resolved mode and endpoints."""
+
+    mode: str
+    listen: tuple[str, ...]
+    connect: tuple[str, ...]
+
+    def describe(self) -> str:
+        parts = [self.mode]
+        if self.listen:
+            parts.append("listen=" + ",".join(self.listen))
+        if self.connect:
+            parts.append("connect=" + ",".join(self.connect))
+        return " ".join(parts)
+
+
+def parse_endpoints(value: str | Sequence[str] | None) -> tuple[str, ...]:
+    """Endpoints from a comma-separated string or a sequence; ``tcp/HOST:PORT`` form checked."""
+    if value is None:
+        return ()
+    items = value.split(",") if isinstance(value, str) else list(value)
+    out: list[str] = []
+    for item in items:
+        if not isinstance(item, str):
+            raise ZenohConfigError(f"zenoh endpoint must be a string, got {item!r}")
+        item = item.strip()
+        if not item:
+            continue
+        if not _ENDPOINT_RE.match(item):
+            raise ZenohConfigError(f"bad zenoh endpoint {item!r} (expected e.g. tcp/127.0.0.1:7447)")
+        out.append(item)
+    return tuple(out)
+
+
+def make_config(
+    mode: str,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    config_file: str | Path | None = None,
+) -> zenoh.Config:
+    """A `zenoh.Config`: loopback-safe defaults (no multicast, no gossip) unless a file is given."""
+    if mode not in ("peer", "client", "router"):
+        raise ZenohConfigError(f"bad zenoh mode {mode!r} (expected peer, client or router)")
+    if config_file is not None:
+        try:
+            cfg = zenoh.Config.from_file(str(config_file))
+        except Exception as exc:  # zenoh.ZError, OSError
+            raise ZenohConfigError(f"cannot read zenoh config {config_file}: {exc}") from exc
+        cfg.insert_json5("mode", json.dumps(mode))
+        if listen:
+            cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        return cfg
+    doc: dict[str, Any] = {
+        "mode": mode,
+        "listen": {"endpoints": list(listen)},
+        "connect": {"endpoints": list(connect)},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+    }
+    return zenoh.Config.from_json5(json.dumps(doc))
+
+
+def _open(mode: str, listen: Sequence[str], connect: Sequence[str], config_file: str | Path | None,
+          connect_timeout: float) -> zenoh.Session:
+    cfg = make_config(mode, listen, connect, config_file)
+    deadline = time.monotonic() + max(0.0, connect_timeout)
+    while True:
+        try:
+            return zenoh.open(cfg)
+        except zenoh.ZError:
+            # A client whose router is not up yet: retry until the deadline. Anything else fails at once.
+            if mode != "client" or time.monotonic() >= deadline:
+                raise
+            time.sleep(0.1)
+            cfg = make_config(mode, listen, connect, config_file)
+
+
+def open_session(
+    mode: str = "auto",
+    listen: str | Sequence[str] | None = None,
+    connect: str | Sequence[str] | None = None,
+    config: str | Path | None = None,
+    connect_timeout: float = 3.0,
+    endpoint: str | None = None,
+) -> tuple[zenoh.Session, ZenohLink]:
+    """Open a Zenoh session as described in the module docstring; returns it and how it was opened.
+
+    Raises `ZenohConfigError` for bad arguments and `ConnectionError` when no session could be opened
+    (address in use for an explicit listen, or no router reachable within ``connect_timeout``).
+    """
+    if mode not in MODES:
+        raise ZenohConfigError(f"bad zenoh mode {mode!r} (expected one of {', '.join(MODES)})")
+    lis = parse_endpoints(listen)
+    con = parse_endpoints(connect)
+    auto = parse_endpoints(endpoint) or (DEFAULT_ENDPOINT,)
+    if len(auto) != 1:
+        raise ZenohConfigError(f"one zenoh endpoint expected, got {endpoint!r}")
+    try:
+        if mode == "auto":
+            if lis:
+                link = ZenohLink("router", lis, con)
+            elif con:
+                link = ZenohLink("client", (), con)
+            else:
+                try:
+                    session = zenoh.open(make_config("router", auto, (), config))
+                    return session, ZenohLink("router", auto, ())
+                except zenoh.ZError:
+                    link = ZenohLink("client", (), auto)
+        else:
+            link = ZenohLink(mode, lis, con)
+        return _open(link.mode, link.listen, link.connect, config, connect_timeout), link
+    except zenoh.ZError as exc:
+        first = str(exc).split(" at /")[0]
+        raise ConnectionError(f"zenoh session ({ZenohLink(mode, lis, con).describe()}) failed: {first}") \
+            from exc
+
+
+def as_bool(value: object) -> bool:
+    """Booleans from python-can's ``--bus-kwargs`` (which may hand over strings)."""
+    if isinstance(value, str):
+        low = value.strip().lower()
+        if low in ("1", "true", "yes", "on"):
+            return True
+        if low in ("0", "false", "no", "off", ""):
+            return False
+        raise ZenohConfigError(f"expected a boolean, got {value!r}")
+    return bool(value)
+
+
+def check_key_chunk(name: str, what: str) -> str:
+    """A single Zenoh key chunk (a CAN channel or NMEA port name): no '/', wildcards or empty chunk."""
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise ZenohConfigError(f"bad {what} {name!r} (letters, digits, '_', '-', '.' only)")
+    return name
+
+
+def check_key_prefix(prefix: str) -> str:
+    """A key-expression prefix such as ``stand/can`` (chunks as in `check_key_chunk`)."""
+    if not isinstance(prefix, str) or not prefix:
+        raise ZenohConfigError(f"bad zenoh key prefix {prefix!r}")
+    for chunk in prefix.split("/"):
+        check_key_chunk(chunk, "zenoh key prefix chunk")
+    return prefix
