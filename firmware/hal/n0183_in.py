@@ -1,0 +1,211 @@
+"""NMEA 0183 input driver: sentences -> validated wire-unit samples and commands in the `InputLatch`.
+
+The driver has its own lean sentence splitter (framing, checksum, length, talker, field count) instead of
+building a pynmea2 object per sentence: it is on the per-tick path, and it is what a microcontroller port
+would do. Its rules are those of `bus.nmea0183` (IEC 61162-1): `$`, a 2-letter talker and a 3-letter
+formatter, comma-separated fields, `*hh` checksum (XOR of the characters between `$` and `*`) required and
+checked, at most 82 characters including CR LF, printable ASCII only. Anything else is dropped and counted
+(`n0183.<reason>`), logged at a limited rate, and never reaches the core.
+
+| sentence | use | validation |
+|---|---|---|
+| HDT, THS | heading (`--heading-from n0183`) | 0..360°, `T` / status A |
+| ROT | rate of turn (°/min) | status A, within ±1 rad/s |
+| VHW | speed through water (kn, else km/h) | 0..30 m/s |
+| RSA | rudder feedback, only with `rudder=True` | status A, within ±45° |
+| HTC | commands, only from accepted ports | steering mode S/H = engage, M = standby; limits, heading to steer |
+| ACN | acknowledge (command `A`), only from accepted ports | |
+| PSSTK | the lockstep tick marker (`$PSSTK,<tick>*hh`), see docs/nodes.md | |
+
+Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.skipped` and skipped.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from firmware.hal import wire
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.inputs import InputLatch
+
+MAX_LEN = 82  # including CR LF
+TICK_MARKER = "PSSTK"
+
+
+def checksum(body: str) -> int:
+    c = 0
+    for ch in body.encode("ascii"):
+        c ^= ch
+    return c
+
+
+def split_sentence(line: str) -> tuple[str, list[str]] | str:
+    """(address, fields) of a checked sentence, or the reason it is rejected (a str)."""
+    line = line.rstrip("\r\n")
+    if len(line) + 2 > MAX_LEN:
+        return "too_long"
+    if not line.startswith("$"):
+        return "framing"
+    star = line.find("*")
+    if star < 0:
+        return "no_checksum"
+    if len(line) != star + 3:
+        return "framing"
+    body = line[1:star]
+    try:
+        given = int(line[star + 1 :], 16)
+        raw = body.encode("ascii")
+    except (ValueError, UnicodeEncodeError):
+        return "framing"
+    c = 0
+    for ch in raw:
+        if ch < 32 or ch > 126 or ch in (36, 33, 42):  # control characters, '$', '!', '*'
+            return "framing"
+        c ^= ch
+    if c != given:
+        return "checksum"
+    parts = body.split(",")
+    return parts[0], parts[1:]
+
+
+def _num(s: str) -> float | None:
+    if not s:
+        return None
+    try:
+        return float(s)
+    except ValueError:
+        return None
+
+
+_STEERING_ENGAGE = ("S", "H")
+_STEERING_STANDBY = ("M",)
+
+
+class N0183Input:
+    """Feeds NMEA 0183 lines into an `InputLatch`. One instance per autopilot; `feed(line, port)`."""
+
+    def __init__(self, latch: InputLatch, codes: Any, policy: AcceptPolicy, *, heading: bool, speed: bool,
+                 rudder: bool = False) -> None:
+        self.latch = latch
+        self.codes = codes
+        self.policy = policy
+        self.last_marker = -1  # lockstep tick marker seen last
+        h: dict[str, Any] = {"HTC": self._htc, "ACN": self._acn}
+        if heading:
+            h["HDT"] = self._hdt
+            h["THS"] = self._ths
+            h["ROT"] = self._rot
+        if speed:
+            h["VHW"] = self._vhw
+        if rudder:
+            h["RSA"] = self._rsa
+        self.handlers = h
+
+    def feed(self, line: str, port: str = "") -> None:
+        r = split_sentence(line)
+        if type(r) is str:
+            self.latch.drop("n0183." + r, repr(line[:90]))
+            return
+        address, fields = r  # type: ignore[misc]
+        if address == TICK_MARKER:
+            try:
+                self.last_marker = int(fields[0])
+            except (ValueError, IndexError):
+                self.latch.drop("n0183.fields", repr(line))
+            return
+        if len(address) != 5 or not address.isalpha() or not address.isupper():
+            self.latch.drop("n0183.address", repr(line))
+            return
+        h = self.handlers.get(address[2:])
+        if h is None:
+            self.latch.skipped[address[2:]] += 1
+            return
+        try:
+            h(fields, port, line)
+        except IndexError:
+            self.latch.drop("n0183.fields", repr(line))
+
+    # ---- sensors ----------------------------------------------------------------------------------------
+    def _hdt(self, f: list[str], port: str, line: str) -> None:
+        if f[1] != "T":
+            self.latch.drop("heading.reference", repr(line))
+            return
+        v = _num(f[0])
+        self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
+                                 "empty" if v is None else "range")
+
+    def _ths(self, f: list[str], port: str, line: str) -> None:
+        if f[1] != "A":
+            self.latch.drop("heading.status", repr(line))
+            return
+        v = _num(f[0])
+        self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
+                                 "empty" if v is None else "range")
+
+    def _rot(self, f: list[str], port: str, line: str) -> None:
+        if f[1] != "A":
+            self.latch.drop("rot.status", repr(line))
+            return
+        v = _num(f[0])
+        self.latch.offer_rot(None if v is None else wire.rot_from_deg_per_min(v),
+                             "empty" if v is None else "range")
+
+    def _vhw(self, f: list[str], port: str, line: str) -> None:
+        kn = _num(f[4])
+        if kn is None:
+            kmh = _num(f[6])
+            kn = None if kmh is None else kmh / 1.852
+        self.latch.offer_stw(None if kn is None else wire.stw_from_knots(kn), "empty" if kn is None else "range")
+
+    def _rsa(self, f: list[str], port: str, line: str) -> None:
+        if f[1] != "A":
+            self.latch.drop("rudder.status", repr(line))
+            return
+        v = _num(f[0])
+        self.latch.offer_rudder(None if v is None else wire.rudder_from_deg(v),
+                                "empty" if v is None else "range")
+
+    # ---- commands ---------------------------------------------------------------------------------------
+    def _port_ok(self, port: str, what: str, line: str) -> bool:
+        if self.policy.port_ok(port):
+            return True
+        self.latch.ignore_command(f"n0183.{what}", f"{line.strip()!r} on port {port!r}")
+        return False
+
+    def _htc(self, f: list[str], port: str, line: str) -> None:
+        if not self._port_ok(port, "HTC", line):
+            return
+        c = self.codes
+        off = self.latch.offer_command
+        mode = f[3]
+        rl = _num(f[5])
+        if rl is not None:
+            raw = wire.rudder_from_deg(rl)
+            if raw is None or raw <= 0:
+                self.latch.drop("command.range", repr(line))
+            else:
+                off(c.SET_RUDDER_LIMIT, raw)
+        ohl = _num(f[6])
+        if ohl is not None:
+            raw = wire.heading_from_deg(ohl) if 0 < ohl <= 180 else None
+            if raw is None:
+                self.latch.drop("command.range", repr(line))
+            else:
+                off(c.SET_OFF_HEADING_LIMIT, raw)
+        if mode in _STEERING_ENGAGE:
+            off(c.ENGAGE, 0)
+        elif mode in _STEERING_STANDBY:
+            off(c.STANDBY, 0)
+        hts = _num(f[9])
+        if hts is not None:
+            raw = wire.heading_from_deg(hts)
+            if raw is None:
+                self.latch.drop("command.range", repr(line))
+            else:
+                off(c.SET_HEADING, raw)
+
+    def _acn(self, f: list[str], port: str, line: str) -> None:
+        if not self._port_ok(port, "ACN", line):
+            return
+        if f[4] == "A":
+            self.latch.offer_command(self.codes.ACK, 0)

@@ -1,0 +1,204 @@
+"""NMEA 2000 input driver: bus messages -> validated wire-unit samples and commands in the `InputLatch`.
+
+Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
+
+| PGN | use | validation |
+|---|---|---|
+| 127250 Vessel Heading | heading (`--heading-from n2k`) | reference True, not n/a or error, 0..62831, SID not repeated |
+| 127251 Rate of Turn | rate of turn (`--heading-from n2k`) | not n/a or error, within ±1 rad/s, SID not repeated |
+| 128259 Speed | speed through water (`--speed-from n2k`) | not n/a or error, 0..30 m/s, SID not repeated |
+| 127245 Rudder | rudder feedback (Position, instance 0) | not n/a or error, within ±45° |
+| 127237 Heading/Track control | operator commands, only from accepted sources | fields n/a = no change |
+| 65301 (proprietary, `status_pgn.COMMAND_PGN`) | acknowledge, only from accepted sources | manufacturer code ours |
+| 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
+| 126992 System Time | the lockstep tick (handled by the node) | |
+
+A repeated SID from the same source means the same sample again (a duplicated frame or a frozen sensor
+cycle): it is dropped as stale. Undecodable payloads (too short) are dropped and counted as
+`n2k.undecodable`.
+
+127237 as a command (from the panel): Steering Mode 3 or 4 = engage (heading control), 0..2 = standby
+(main steering / follow-up / non-follow-up: the helm takes over), 7 = no change; Heading-To-Steer,
+Rudder Limit and Off-Heading Limit, when available, set those. Applied in the order limits, mode, heading,
+so that "engage on 090°" in one frame engages and then steers 090°.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bus.n2k.pgns import DecodeError, decode_raw
+from firmware.hal import status_pgn, wire
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.inputs import InputLatch
+
+PGN_HEADING = 127250
+PGN_ROT = 127251
+PGN_SPEED = 128259
+PGN_RUDDER = 127245
+PGN_HTC = 127237
+PGN_CLAIM = 60928
+PGN_TIME = 126992
+
+_NO_SID = 255
+
+
+class N2kInput:
+    """Feeds NMEA 2000 messages into an `InputLatch`; `heading`/`speed` say which quantities it owns."""
+
+    def __init__(self, latch: InputLatch, codes: Any, policy: AcceptPolicy, *, heading: bool,
+                 speed: bool, rudder: bool = True, name_table: dict[int, int] | None = None) -> None:
+        self.latch = latch
+        self.codes = codes
+        self.policy = policy
+        # source address -> NAME value, from the claims seen (pass N2kNode.claimer.table to share it)
+        self.name_of: dict[int, int] = {} if name_table is None else name_table
+        self.last_sid: dict[tuple[int, int], int] = {}
+        self.handlers: dict[int, Any] = {PGN_CLAIM: self._claim, PGN_HTC: self._htc,
+                                         status_pgn.COMMAND_PGN: self._proprietary_cmd}
+        if heading:
+            self.handlers[PGN_HEADING] = self._heading
+            self.handlers[PGN_ROT] = self._rot
+        if speed:
+            self.handlers[PGN_SPEED] = self._speed
+        if rudder:
+            self.handlers[PGN_RUDDER] = self._rudder
+
+    def feed(self, pgn: int, src: int, payload: bytes, raw: dict[str, int] | None = None) -> None:
+        """One message; `raw` = its decoded raw fields if the caller has them (N2kMessage.raw)."""
+        h = self.handlers.get(pgn)
+        if h is None:
+            return
+        try:
+            h(src, payload if raw is None else raw)
+        except DecodeError:
+            self.latch.drop("n2k.undecodable", f"PGN {pgn} from {src}: {bytes(payload).hex()}")
+
+    # ---- helpers ----------------------------------------------------------------------------------------
+    def _stale(self, pgn: int, src: int, sid: int) -> bool:
+        if sid == _NO_SID:
+            return False
+        key = (pgn, src)
+        if self.last_sid.get(key) == sid:
+            return True
+        self.last_sid[key] = sid
+        return False
+
+    # ---- sensors ----------------------------------------------------------------------------------------
+    def _heading(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_HEADING, payload)
+        h = f["heading"]
+        if h == wire.U16_NA:
+            self.latch.drop("heading.na")
+        elif h == wire.U16_ERR:
+            self.latch.drop("heading.error")
+        elif f["reference"] != 0:
+            self.latch.drop("heading.reference", f"reference {f['reference']} (not True)")
+        elif self._stale(PGN_HEADING, src, f["sid"]):
+            self.latch.drop("heading.stale", f"SID {f['sid']} repeated by {src}")
+        else:
+            self.latch.offer_heading(h)
+
+    def _rot(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_ROT, payload)
+        r = f["rate"]
+        if r == wire.S32_NA:
+            self.latch.drop("rot.na")
+        elif r == wire.S32_ERR:
+            self.latch.drop("rot.error")
+        elif self._stale(PGN_ROT, src, f["sid"]):
+            self.latch.drop("rot.stale", f"SID {f['sid']} repeated by {src}")
+        else:
+            self.latch.offer_rot(r)
+
+    def _speed(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_SPEED, payload)
+        v = f["speedWaterReferenced"]
+        if v == wire.U16_NA:
+            self.latch.drop("stw.na")
+        elif v == wire.U16_ERR:
+            self.latch.drop("stw.error")
+        elif self._stale(PGN_SPEED, src, f["sid"]):
+            self.latch.drop("stw.stale", f"SID {f['sid']} repeated by {src}")
+        else:
+            self.latch.offer_stw(v)
+
+    def _rudder(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_RUDDER, payload)
+        if f["instance"] != 0:
+            return
+        p = f["position"]
+        if p == wire.S16_NA:
+            # an order frame (another autopilot, or a follow-up lever): not feedback
+            self.latch.drop("rudder.na")
+        elif p == wire.S16_ERR:
+            self.latch.drop("rudder.error")
+        else:
+            self.latch.offer_rudder(p)
+
+    # ---- network management -----------------------------------------------------------------------------
+    def _claim(self, src: int, payload: bytes) -> None:
+        if len(payload) < 8:
+            raise DecodeError("short claim")
+        name = int.from_bytes(payload[:8], "little")
+        for a, n in list(self.name_of.items()):
+            if n == name and a != src:
+                del self.name_of[a]
+        if src <= 251:
+            self.name_of[src] = name
+        else:
+            for a in [a for a, n in self.name_of.items() if n == name]:
+                del self.name_of[a]
+
+    # ---- commands ---------------------------------------------------------------------------------------
+    def _source_ok(self, src: int, what: str) -> bool:
+        if self.policy.n2k_ok(src, self.name_of):
+            return True
+        name = self.name_of.get(src)
+        who = f"address {src}" + (f" (NAME 0x{name:016X})" if name is not None else " (no claim seen)")
+        self.latch.ignore_command(f"n2k.{what}", f"{what} from {who}")
+        return False
+
+    def _htc(self, src: int, payload: Any) -> None:
+        if not self._source_ok(src, "127237"):
+            return
+        f = payload if type(payload) is dict else decode_raw(PGN_HTC, payload)
+        c = self.codes
+        off = self.latch.offer_command
+        rl = f["rudderLimit"]
+        if rl < wire.U16_ERR - 1:
+            if rl <= wire.RUDDER_MAX:
+                off(c.SET_RUDDER_LIMIT, rl)
+            else:
+                self.latch.drop("command.range", f"rudder limit {rl}")
+        ohl = f["offHeadingLimit"]
+        if ohl < wire.U16_ERR - 1:
+            if ohl <= wire.HEADING_FULL // 2:
+                off(c.SET_OFF_HEADING_LIMIT, ohl)
+            else:
+                self.latch.drop("command.range", f"off-heading limit {ohl}")
+        mode = f["steeringMode"]
+        if mode in (3, 4):
+            off(c.ENGAGE, 0)
+        elif mode in (0, 1, 2):
+            off(c.STANDBY, 0)
+        hts = f["headingToSteerCourse"]
+        if hts < wire.U16_ERR - 1:
+            if hts <= wire.HEADING_MAX:
+                off(c.SET_HEADING, hts)
+            else:
+                self.latch.drop("command.range", f"heading to steer {hts}")
+
+    def _proprietary_cmd(self, src: int, payload: bytes) -> None:
+        cmd = status_pgn.decode_command(payload)
+        if cmd is None:
+            return  # another manufacturer's proprietary frame: not ours
+        if not self._source_ok(src, "command"):
+            return
+        code, arg = cmd
+        if code == status_pgn.CMD_ACK:
+            self.latch.offer_command(self.codes.ACK, 0)
+        elif code == status_pgn.CMD_CHANGE_HEADING:
+            self.latch.offer_command(self.codes.CHANGE_HEADING, arg)
+        else:
+            self.latch.drop("command.unknown", f"proprietary command {code}")

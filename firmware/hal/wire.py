@@ -1,0 +1,110 @@
+"""Wire units of the firmware core (NMEA 2000 raw integers) and the HAL's validity limits.
+
+The core works in NMEA 2000 wire units (docs/architecture.md, "Firmware core I/O"):
+
+| quantity | unit | valid raw range accepted by the HAL |
+|---|---|---|
+| heading | 0.0001 rad, uint16 | 0 .. 62831 (62832 = 2π wraps to 0) |
+| rate of turn | 3.125e-8 rad/s, int32 | ±`ROT_MAX` (1 rad/s, far beyond any ship) |
+| speed through water | 0.01 m/s, uint16 | 0 .. `STW_MAX` (30 m/s, 58 kn) |
+| rudder angle | 0.0001 rad, int16 | ±`RUDDER_MAX` (45°) |
+
+The HAL converts NMEA 0183 text (degrees, knots, degrees per minute) to these units, and checks NMEA 2000
+raw values against the same limits; anything else (NaN, infinite, out of range, "not available" or "error"
+sentinels) is dropped and counted before it can reach the core. Floats are allowed here (the HAL is not
+the core); a microcontroller port would parse the decimal text into integers the same way.
+"""
+
+from __future__ import annotations
+
+import math
+
+HEADING_RES = 1e-4  # rad
+RUDDER_RES = 1e-4  # rad
+ROT_RES = 3.125e-8  # rad/s
+STW_RES = 0.01  # m/s
+ROT_ORDER_RES = 3.125e-5  # rad/s (127237 rate-of-turn order)
+
+HEADING_FULL = 62832  # 2π in 0.0001 rad, rounded: values reaching it wrap to 0
+HEADING_MAX = 62831
+ROT_MAX = 32_000_000  # 1 rad/s
+STW_MAX = 3000  # 30 m/s
+RUDDER_MAX = 7854  # 45 deg
+
+# NMEA 2000 sentinels of the fields used
+U16_NA = 0xFFFF
+U16_ERR = 0xFFFE
+S16_NA = 0x7FFF
+S16_ERR = 0x7FFE
+S32_NA = 0x7FFFFFFF
+S32_ERR = 0x7FFFFFFE
+
+KNOT = 1852.0 / 3600.0  # m/s
+DEG = math.pi / 180.0
+
+_ROUND = round
+
+
+def heading_from_rad(rad: float) -> int | None:
+    """0.0001 rad integer of a true heading in rad, wrapped to 0..62831; None for NaN/inf."""
+    if not math.isfinite(rad):
+        return None
+    raw = _ROUND(rad * 1e4) % HEADING_FULL
+    return raw
+
+
+def heading_from_deg(deg: float) -> int | None:
+    """A heading in degrees (NMEA 0183) to 0.0001 rad, None if not finite or outside 0..360."""
+    if not (0.0 <= deg <= 360.0):  # also False for NaN
+        return None
+    return _ROUND(deg * DEG * 1e4) % HEADING_FULL
+
+
+def rot_from_deg_per_min(dpm: float) -> int | None:
+    """Rate of turn in °/min (NMEA 0183 ROT, '-' = bow to port) to 3.125e-8 rad/s; None if invalid."""
+    if not math.isfinite(dpm):
+        return None
+    raw = _ROUND(dpm * (DEG / 60.0) / ROT_RES)
+    if -ROT_MAX <= raw <= ROT_MAX:
+        return raw
+    return None
+
+
+def stw_from_knots(kn: float) -> int | None:
+    """Speed through water in knots to 0.01 m/s; None if not finite, negative or beyond STW_MAX."""
+    if not (kn >= 0.0):
+        return None
+    raw = _ROUND(kn * KNOT * 100.0)
+    return raw if raw <= STW_MAX else None
+
+
+def rudder_from_deg(deg: float) -> int | None:
+    """Rudder angle in degrees (NMEA 0183 RSA, '-' = port) to 0.0001 rad; None if invalid."""
+    if not math.isfinite(deg):
+        return None
+    raw = _ROUND(deg * DEG * 1e4)
+    return raw if -RUDDER_MAX <= raw <= RUDDER_MAX else None
+
+
+def heading_to_deg(raw: int) -> float:
+    return raw * HEADING_RES / DEG
+
+
+def rudder_to_deg(raw: int) -> float:
+    return raw * RUDDER_RES / DEG
+
+
+def valid_heading_raw(raw: int) -> bool:
+    return 0 <= raw <= HEADING_MAX
+
+
+def valid_rot_raw(raw: int) -> bool:
+    return -ROT_MAX <= raw <= ROT_MAX
+
+
+def valid_stw_raw(raw: int) -> bool:
+    return 0 <= raw <= STW_MAX
+
+
+def valid_rudder_raw(raw: int) -> bool:
+    return -RUDDER_MAX <= raw <= RUDDER_MAX

@@ -1,0 +1,434 @@
+"""`autopilot run`: the firmware process on the bus.
+
+    HAL in (n0183_in / n2k_in -> InputLatch) -> core.step() -> HAL out (127245, 127237 + 65300, HTD/ALR/TXT)
+
+`AutopilotNode` owns an `N2kNode` (NAME class 40 function 150, autopilot) on a python-can bus, its NMEA 0183
+line ports, the core's records and the settings store. Two clocks:
+
+* `lockstep`: the node steps once for each System Time 126992 it receives (the plant is the time master)
+  and answers with its 127245 (an order, or "no order" in STANDBY) and, when due, its status frames. Its
+  clock is the simulated time carried by the 126992 frames, never the wall clock.
+* `realtime`: a fixed-rate task loop on the monotonic clock, deadline based (the next deadline is the
+  previous one plus Ts, not "now plus Ts", so jitter does not accumulate); lateness (jitter) and overruns
+  are measured, an overrun is passed to the core (`Inputs.overrun`, task-overrun alarm) and the missed
+  periods are skipped, not caught up in a burst.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from bus.cli_common import UsageError, print_json
+from bus.n2k.claim import Name, make_name
+from bus.n2k.node import N2kNode, ProductInfo
+from firmware.core import io as core_io
+from firmware.core.autopilot import reset as core_reset
+from firmware.core.autopilot import step as core_step
+from firmware.hal import outputs, status_pgn
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.inputs import InputLatch
+from firmware.hal.n0183_in import N0183Input
+from firmware.hal.n2k_in import PGN_TIME, N2kInput
+from firmware.hal.nmea_io import LinePort, open_line_port
+
+DEFAULT_ADDRESS = 20
+DEFAULT_UNIQUE = 0x0A0001
+DEFAULT_NAME = make_name("autopilot", DEFAULT_UNIQUE)
+STATUS_PERIOD_MS = 250
+HTD_PERIOD_MS = 1000
+
+
+class Codes:
+    """Command codes of the core, by the names the HAL drivers use."""
+
+    NONE = core_io.CMD_NONE
+    ENGAGE = core_io.CMD_ENGAGE
+    STANDBY = core_io.CMD_STANDBY
+    SET_HEADING = core_io.CMD_SET_HEADING
+    CHANGE_HEADING = core_io.CMD_CHANGE_HEADING
+    SET_RUDDER_LIMIT = core_io.CMD_SET_RUDDER_LIMIT
+    SET_OFF_HEADING_LIMIT = core_io.CMD_SET_OFF_HEADING_LIMIT
+    OVERRIDE_RUDDER = core_io.CMD_OVERRIDE_RUDDER
+    ACK = core_io.CMD_ACK
+
+
+class TaskStats:
+    """Jitter (lateness of each tick against its deadline) and overruns of the task loop."""
+
+    def __init__(self) -> None:
+        self.lateness: list[float] = []
+        self.exec_time: list[float] = []
+        self.overruns = 0
+        self.skipped = 0
+
+    def summary(self) -> dict[str, Any]:
+        def pct(xs: list[float], q: float) -> float | None:
+            if not xs:
+                return None
+            s = sorted(xs)
+            return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))] * 1e6
+
+        return {
+            "jitter_us_median": pct(self.lateness, 0.5),
+            "jitter_us_p99": pct(self.lateness, 0.99),
+            "jitter_us_max": (max(self.lateness) * 1e6) if self.lateness else None,
+            "exec_us_median": pct(self.exec_time, 0.5),
+            "exec_us_p99": pct(self.exec_time, 0.99),
+            "overruns": self.overruns,
+            "skipped_periods": self.skipped,
+        }
+
+
+class AutopilotNode:
+    """The autopilot on its buses: HAL drivers around the integer core."""
+
+    def __init__(
+        self,
+        can_bus: can.BusABC,
+        ports: list[LinePort],
+        cfg: core_io.Config,
+        *,
+        clock: Callable[[], float] | None = None,
+        lockstep: bool = True,
+        heading_from: str = "n0183",
+        speed_from: str = "n0183",
+        policy: AcceptPolicy | None = None,
+        name: Name = DEFAULT_NAME,
+        address: int = DEFAULT_ADDRESS,
+        boot_alarms: int = 0,
+        settings: Any = None,
+        wait_marker: bool = False,
+        marker_timeout: float = 1.0,
+        nmea_out: bool = True,
+    ) -> None:
+        if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
+            raise ValueError("heading_from / speed_from must be n0183 or n2k")
+        self.cfg = cfg
+        self.lockstep = lockstep
+        self.ts_ms = cfg.ts_ms
+        self.ts = cfg.ts_ms / 1000.0
+        self._sim_t = 0.0
+        self.clock: Callable[[], float] = clock if clock is not None else (
+            self._lockstep_clock if lockstep else time.monotonic)
+        self.policy = policy or AcceptPolicy()
+        self.n2k = N2kNode(can_bus, name, address, clock=self.clock,
+                           product_info=ProductInfo(model_id="steering-stand autopilot", product_code=150))
+        self.ports = ports
+        self.latch = InputLatch()
+        self.n2k_in = N2kInput(self.latch, Codes, self.policy, heading=heading_from == "n2k",
+                               speed=speed_from == "n2k", name_table=self.n2k.claimer.table)
+        self.n0183_in = N0183Input(self.latch, Codes, self.policy, heading=heading_from == "n0183",
+                                   speed=speed_from == "n0183")
+        self.inp = core_io.Inputs()
+        self.out = core_io.Outputs()
+        self.state = core_io.State()
+        core_reset(cfg, self.state, boot_alarms)
+        self.settings = settings
+        self.wait_marker = wait_marker
+        self.marker_timeout = marker_timeout
+        self.nmea_out = nmea_out and bool(ports)
+        self.ticks = 0
+        self.time_frames = 0
+        self.marker_waits_failed = 0
+        self._status_acc = STATUS_PERIOD_MS  # first status on the first tick
+        self._htd_acc = HTD_PERIOD_MS
+        self._overrun_next = 0
+        self.alarms = outputs.AlarmTracker()
+        self.stats = TaskStats()
+        self.settings_saves = 0
+
+    # ---- clocks -------------------------------------------------------------------------------------
+    def _lockstep_clock(self) -> float:
+        return self._sim_t
+
+    # ---- start ----------------------------------------------------------------------------------------
+    def start(self) -> None:
+        self.n2k.start()
+        for line in outputs.txt_sentences("steering-stand autopilot boot, STANDBY"):
+            self._write(line)
+
+    def _write(self, line: str) -> None:
+        for p in self.ports:
+            p.write_line(line)
+
+    # ---- input ----------------------------------------------------------------------------------------
+    def read_nmea(self) -> None:
+        feed = self.n0183_in.feed
+        for p in self.ports:
+            lines = p.read_lines()
+            if lines:
+                name = p.name
+                for line in lines:
+                    feed(line, name)
+
+    def service(self, timeout: float = 0.0) -> int:
+        """Read everything waiting on the ports and the CAN bus; in lockstep step once per 126992.
+
+        Returns the number of steps taken."""
+        self.read_nmea()
+        msgs = self.n2k.poll(timeout)
+        steps = 0
+        feed = self.n2k_in.feed
+        for m in msgs:
+            if m.pgn == PGN_TIME:
+                self.time_frames += 1
+                if self.lockstep:
+                    raw = m.raw
+                    if raw is not None and raw["time"] < 0xFFFFFFFD and raw["date"] < 0xFFFD:
+                        self._sim_t = raw["date"] * 86400.0 + raw["time"] * 1e-4
+                        if self.wait_marker:
+                            self._await_marker(raw["sid"])
+                        self.step()
+                        steps += 1
+                    else:
+                        self.latch.drop("time.na")
+            else:
+                feed(m.pgn, m.src, m.payload, m.raw)
+        return steps
+
+    def _await_marker(self, sid: int) -> None:
+        """Lockstep over a non-synchronous NMEA 0183 port: wait for the plant's `$PSSTK,<sid>` marker,
+        sent after the tick's sentences, so that they are all in before the step."""
+        if self.n0183_in.last_marker == sid:
+            return
+        deadline = time.monotonic() + self.marker_timeout
+        while True:
+            self.read_nmea()
+            if self.n0183_in.last_marker == sid:
+                return
+            if time.monotonic() > deadline:
+                self.marker_waits_failed += 1
+                return
+            time.sleep(0.00005)
+
+    # ---- the task ---------------------------------------------------------------------------------------
+    def step(self) -> None:
+        out = self.out
+        self.latch.fill(self.inp, core_io.CMD_NONE)
+        self.inp.overrun = self._overrun_next
+        self._overrun_next = 0
+        core_step(self.cfg, self.state, self.inp, out)
+        self.ticks += 1
+        n2k = self.n2k
+        if out.rudder_order_valid:
+            n2k.send_payload(127245, outputs.rudder_order_payload(out.rudder_order))
+        elif self.lockstep:
+            n2k.send_payload(127245, outputs.NO_ORDER_PAYLOAD)
+        self._status_acc += self.ts_ms
+        if self._status_acc >= STATUS_PERIOD_MS:
+            self._status_acc -= STATUS_PERIOD_MS
+            hv = bool(out.status & core_io.STATUS_HEADING_VALID)
+            n2k.send_payload(127237, outputs.htc_status_payload(out, self.latch.heading, hv))
+            n2k.send_payload(status_pgn.STATUS_PGN, outputs.status_ext_payload(out), prio=status_pgn.PRIORITY)
+        if self.nmea_out:
+            self._htd_acc += self.ts_ms
+            if self._htd_acc >= HTD_PERIOD_MS:
+                self._htd_acc -= HTD_PERIOD_MS
+                hv = bool(out.status & core_io.STATUS_HEADING_VALID)
+                self._write(outputs.htd_sentence(out, self.latch.heading, hv))
+        if out.alarms != self.alarms.active or out.alarms_unacked != self.alarms.unacked:
+            for line in self.alarms.changes(self.clock(), out.alarms, out.alarms_unacked):
+                if self.nmea_out:
+                    self._write(line)
+        if out.settings_dirty and self.settings is not None:
+            self.settings.save_from(out)
+            self.settings_saves += 1
+
+    def run_realtime(self, duration: float | None, stop: Callable[[], bool]) -> None:
+        """Deadline-based fixed-rate loop on the monotonic clock."""
+        ts = self.ts
+        t_start = time.monotonic()
+        next_t = t_start
+        stats = self.stats
+        while not stop():
+            now = time.monotonic()
+            if duration is not None and now - t_start >= duration:
+                break
+            if now < next_t:
+                self.service(min(next_t - now, 0.05))
+                continue
+            late = now - next_t
+            stats.lateness.append(late)
+            self.service(0.0)
+            t0 = time.monotonic()
+            self.step()
+            t1 = time.monotonic()
+            stats.exec_time.append(t1 - t0)
+            next_t += ts
+            if t1 > next_t:  # the step ended after the next deadline: overrun, skip the missed periods
+                stats.overruns += 1
+                self._overrun_next = 1
+                missed = math.floor((t1 - next_t) / ts) + 1
+                stats.skipped += missed
+                next_t += missed * ts
+
+    def run_lockstep(self, idle_timeout: float, max_ticks: int | None, stop: Callable[[], bool]) -> None:
+        last = time.monotonic()
+        while not stop():
+            n = self.service(0.01)
+            now = time.monotonic()
+            if n:
+                last = now
+                if max_ticks is not None and self.ticks >= max_ticks:
+                    break
+            elif now - last > idle_timeout:
+                break
+
+    def summary(self) -> dict[str, Any]:
+        out = self.out
+        return {
+            "ticks": self.ticks,
+            "clock": "lockstep" if self.lockstep else "realtime",
+            "address": self.n2k.address,
+            "name": f"0x{self.n2k.name.value:016X}",
+            "mode": out.mode,
+            "controller": out.controller,
+            "switches": out.switches,
+            "alarms": out.alarms,
+            "alarms_unacked": out.alarms_unacked,
+            "heading_to_steer": out.heading_to_steer,
+            "rudder_order": out.rudder_order,
+            "time_frames": self.time_frames,
+            "marker_waits_failed": self.marker_waits_failed,
+            "settings_saves": self.settings_saves,
+            "hal": self.latch.counters(),
+            "n2k": self.n2k.counters,
+            "task": self.stats.summary() if not self.lockstep else None,
+            "accept_from": self.policy.describe(),
+        }
+
+
+# ---- console ---------------------------------------------------------------------------------------------
+def open_can_spec(spec: str) -> can.BusABC:
+    """A python-can bus from `socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]`."""
+    try:
+        from bus.transports.can_spec import open_can
+    except ImportError:
+        open_can = None
+    if open_can is not None:
+        return open_can(spec)
+    kind, _, chan = spec.partition(":")
+    if kind == "virtual":
+        return can.Bus(interface="virtual", channel=chan or "stand")
+    if kind == "socketcan":
+        return can.Bus(interface="socketcan", channel=chan or "vcan0")
+    raise UsageError(f"unsupported --can {spec!r}")
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--nmea", action="append", metavar="SPEC",
+                   help="NMEA 0183 port (repeatable): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
+                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME (default udp:127.0.0.1:10110)")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+    p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
+    p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
+    p.add_argument("--bank", help="controller bank: paper | linearized | FILE.toml (default: the stored one)")
+    p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
+    p.add_argument("--accept-from", action="append", metavar="SRC",
+                   help="command source (repeatable): name:0xNAME | addr:N | port:SPEC | any")
+    p.add_argument("--address", type=int, default=DEFAULT_ADDRESS, help="preferred NMEA 2000 address")
+    p.add_argument("--unique", type=lambda s: int(s, 0), default=DEFAULT_UNIQUE,
+                   help="NAME unique number (default 0x0A0001)")
+    p.add_argument("--duration", type=float, help="stop after this many seconds (wall clock in realtime)")
+    p.add_argument("--ticks", type=int, help="stop after this many steps")
+    p.add_argument("--idle-timeout", type=float, default=10.0,
+                   help="lockstep: stop when no System Time arrives for this long, s (default 10)")
+    p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
+                   help="lockstep: wait for the plant's $PSSTK tick marker on NMEA 0183 (auto: when the "
+                        "heading or speed comes over a non-local port)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
+
+
+def build_config(bank: str | None, beta: float | None, ts: float, settings: Any) -> core_io.Config:
+    from firmware.design.banks import BankError
+    from firmware.design.config import design_for
+
+    if not (0.02 <= ts <= 1.0) or not math.isfinite(ts):
+        raise UsageError(f"--ts {ts} outside 0.02..1 s")
+    if beta is not None and not (math.isfinite(beta) and beta > 0):
+        raise UsageError(f"--beta {beta} must be a positive number of seconds")
+    try:
+        name = bank if bank is not None else settings.bank
+        if name.endswith(".toml"):
+            from firmware.design.banks import load_bank_toml
+            from firmware.design.config import build_design
+
+            return build_design(load_bank_toml(name).with_beta(beta), settings, ts).config
+        return design_for(name, ts, settings, beta).config
+    except (BankError, OSError, ValueError) as exc:
+        raise UsageError(f"bank: {exc}") from None
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    from firmware.hal.settings_file import SettingsFile
+
+    store = SettingsFile(args.settings) if args.settings else None
+    settings = store.settings if store is not None else SettingsFile.defaults()
+    boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if (store is not None and store.corrupt) else 0
+    cfg = build_config(args.bank, args.beta, args.ts, settings)
+    if store is not None and args.bank and args.bank != settings.bank:
+        store.set_bank(args.bank)
+    policy = AcceptPolicy.parse(args.accept_from)
+    if args.ticks is not None and args.ticks <= 0:
+        raise UsageError("--ticks must be positive")
+    if args.duration is not None and not (args.duration > 0):
+        raise UsageError("--duration must be positive")
+    specs = args.nmea or ["udp:127.0.0.1:10110"]
+    try:
+        bus = open_can_spec(args.can)
+    except (ValueError, OSError, can.CanError) as exc:
+        raise UsageError(f"--can {args.can}: {exc}") from None
+    ports: list[LinePort] = []
+    try:
+        for spec in specs:
+            try:
+                ports.append(open_line_port(spec))
+            except (ValueError, OSError) as exc:
+                raise UsageError(f"--nmea {spec}: {exc}") from None
+        lockstep = args.clock == "lockstep"
+        uses_0183 = args.heading_from == "n0183" or args.speed_from == "n0183"
+        wait_marker = args.marker == "on" or (
+            args.marker == "auto" and lockstep and uses_0183 and not all(s.startswith("local:") for s in specs))
+        node = AutopilotNode(
+            bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
+            policy=policy, name=make_name("autopilot", args.unique), address=args.address,
+            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker)
+        stopping = [False]
+
+        def _stop(signum: int, frame: Any) -> None:
+            stopping[0] = True
+
+        signal.signal(signal.SIGTERM, _stop)
+        signal.signal(signal.SIGINT, _stop)
+        node.start()
+        if lockstep:
+            node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
+        else:
+            if args.ticks is not None:
+                lim = args.ticks
+                node.run_realtime(args.duration, lambda: stopping[0] or node.ticks >= lim)
+            else:
+                node.run_realtime(args.duration, lambda: stopping[0])
+        summary = node.summary()
+    finally:
+        for p in ports:
+            p.close()
+        bus.shutdown()
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"autopilot: {summary['ticks']} ticks, mode {summary['mode']}, "
+              f"{summary['hal']['dropped_total']} inputs dropped", file=sys.stderr)
+    return 0

@@ -1,0 +1,579 @@
+"""`ship-plant run`: the plant process on the bus, and the lockstep time master.
+
+`PlantNode` puts a `Plant` on a python-can bus and an NMEA 0183 line port:
+
+| device | NMEA 2000 NAME (class / function) | address | NMEA 2000 | NMEA 0183 |
+|---|---|---|---|---|
+| gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT (`n0183`) |
+| steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA |
+| speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
+| GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG |
+
+Each device is its own `N2kNode` (own NAME, own claimed address, heartbeat, ISO requests answered); in one
+process they share one python-can handle: frames read from it go to the nodes that need them (network
+management frames and frames addressed to a node to every node, 127245 to the gear), which keeps the
+per-tick path short.
+
+Each sensor publishes at its own rate (the plant's `sensor_readings()` gives what is due); values are sent as
+measured, NaN and spikes included (an NaN heading goes out as the text `nan` in HDT, as the "error"
+sentinel in 127250): the autopilot's HAL must cope. RSA uses the talker RC (propulsion/steering remote
+control, as seen in NAVIS manuals): there is no talker for a rudder angle sensor.
+
+The steering gear follows 127245 Angle Orders only from the address the autopilot's NAME has claimed (the
+gear's address table, from the 60928 claims; it asks for them with a 59904 request at start). Orders from any
+other source are ignored and counted (`orders_ignored`).
+
+Lockstep (the plant is the time master), tick k: publish the sensor frames and sentences due at t_k, send
+System Time 126992 (SID = k mod 253, time = the simulated time), and `$PSSTK,<SID>` after the tick's
+sentences when the NMEA 0183 link is not synchronous; wait for the autopilot's answer (its 127245, an order
+or "no order") up to `answer_timeout`; a missing answer is a missed tick (counted, the gear keeps the last
+order); step the plant to t_{k+1}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from bus.cli_common import UsageError, print_json
+from bus.n2k.claim import Name, make_name
+from bus.n2k.node import N2kNode, ProductInfo
+from bus.n2k.pgns import PGNS
+
+from .plant import Plant, PlantConfig
+
+# the autopilot's default NAME (firmware.node.DEFAULT_NAME; a test checks they agree: no import across)
+AUTOPILOT_NAME = make_name("autopilot", 0x0A0001).value
+AUTOPILOT_ADDRESS = 20
+
+DEVICES: dict[str, tuple[str, int, int]] = {  # kind -> (role, unique number, preferred address)
+    "gyro": ("heading", 0x0B0001, 10),
+    "gear": ("rudder", 0x0B0002, 11),
+    "log": ("speed", 0x0B0003, 12),
+    "gnss": ("gnss", 0x0B0004, 13),
+}
+EPOCH0 = 1_780_272_000.0  # 2026-06-01T00:00:00Z: simulated time 0 of a run
+PGN_RUDDER = 127245
+PGN_TIME = 126992
+
+_HEADING = PGNS[127250]
+_ROT = PGNS[127251]
+_SPEED = PGNS[128259]
+_RUDDER = PGNS[127245]
+_POS = PGNS[129025]
+_COGSOG = PGNS[129026]
+_TIME = PGNS[126992]
+
+RAD2DEG = 180.0 / math.pi
+MS2KN = 3600.0 / 1852.0
+
+
+def nmea(body: str) -> str:
+    c = 0
+    for ch in body.encode("ascii"):
+        c ^= ch
+    return f"${body}*{c:02X}"
+
+
+def _u16(x: float, res: float) -> int:
+    """Raw uint16 of a physical value: n/a stays n/a, NaN -> error sentinel, out of range -> error."""
+    if x != x or x in (math.inf, -math.inf):
+        return 0xFFFE
+    r = round(x / res)
+    return r if 0 <= r <= 0xFFFC else 0xFFFE
+
+
+def _s16(x: float, res: float) -> int:
+    if x != x or x in (math.inf, -math.inf):
+        return 0x7FFE
+    r = round(x / res)
+    return r if -0x8000 <= r <= 0x7FFC else 0x7FFE
+
+
+def _s32(x: float, res: float) -> int:
+    if x != x or x in (math.inf, -math.inf):
+        return 0x7FFFFFFE
+    r = round(x / res)
+    return r if -0x80000000 <= r <= 0x7FFFFFFC else 0x7FFFFFFE
+
+
+class _SharedHandle(can.BusABC):
+    """One N2kNode's view of the plant's shared python-can handle: sends go to the real bus; it receives
+    only what the plant's dispatcher puts into its inbox."""
+
+    def __init__(self, real: can.BusABC) -> None:
+        self.real = real
+        self.inbox: deque[can.Message] = deque()
+        super().__init__(channel=getattr(real, "channel_info", "shared"))
+        self.channel_info = f"shared({getattr(real, 'channel_info', '?')})"
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.real.send(msg, timeout)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        if self.inbox:
+            return self.inbox.popleft(), False
+        return None, False
+
+    def shutdown(self) -> None:
+        super().shutdown()
+
+
+class TransportLinePort:
+    """`read_lines()` / `write_line()` over a `bus.transports.nmea_ports` port (the nodes' line interface)."""
+
+    def __init__(self, spec: str, port: Any) -> None:
+        self.name = spec
+        self.port = port
+
+    def read_lines(self) -> list[str]:
+        p = self.port
+        if hasattr(p, "read_lines"):
+            return [ln.rstrip("\r\n") for ln in p.read_lines()]
+        return [ln.rstrip("\r\n") for ln in p.readlines()]
+
+    def write_line(self, line: str) -> None:
+        p = self.port
+        if hasattr(p, "write_line"):
+            p.write_line(line)
+        else:
+            p.write((line + "\r\n").encode("ascii"))
+
+    def close(self) -> None:
+        c = getattr(self.port, "close", None)
+        if c is not None:
+            c()
+
+
+def open_line_port(spec: str) -> TransportLinePort:
+    from bus.transports import nmea_ports
+
+    return TransportLinePort(spec, nmea_ports.open_port(spec))
+
+
+class PlantNode:
+    """The plant's devices on a CAN bus and an NMEA 0183 port."""
+
+    def __init__(
+        self,
+        plant: Plant,
+        can_bus: can.BusABC,
+        port: Any = None,
+        *,
+        clock: Callable[[], float] | None = None,
+        ts: float = 0.1,
+        heading_from: str = "n0183",
+        speed_from: str = "n0183",
+        autopilot_name: int = AUTOPILOT_NAME,
+        marker: bool = False,
+        nmea_rudder: bool = True,
+        gnss_nmea: bool = True,
+        answer_timeout: float = 1.0,
+    ) -> None:
+        if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
+            raise ValueError("heading_from / speed_from must be n0183 or n2k")
+        self.plant = plant
+        self.bus = can_bus
+        self.port = port
+        self.ts = ts
+        n = ts / plant.h
+        self.substeps = max(1, int(round(n)))
+        if abs(self.substeps * plant.h - ts) > 1e-9:
+            raise ValueError(f"task period {ts} s is not a multiple of the plant step {plant.h} s")
+        self.k = 0  # tick
+        self.sim_t = 0.0  # simulated time of tick k (s from the start of the run)
+        self.clock: Callable[[], float] = clock if clock is not None else (lambda: EPOCH0 + self.sim_t)
+        self.heading_n2k = heading_from == "n2k"
+        self.speed_n2k = speed_from == "n2k"
+        self.marker = marker and port is not None
+        self.nmea_rudder = nmea_rudder and port is not None
+        self.gnss_nmea = gnss_nmea and port is not None
+        self.autopilot_name = autopilot_name
+        self.answer_timeout = answer_timeout
+        self.handles: dict[str, _SharedHandle] = {}
+        self.nodes: dict[str, N2kNode] = {}
+        for kind, (role, unique, addr) in DEVICES.items():
+            h = _SharedHandle(can_bus)
+            self.handles[kind] = h
+            self.nodes[kind] = N2kNode(h, make_name(role, unique), addr, clock=self.clock,
+                                       product_info=ProductInfo(model_id=f"steering-stand {role}",
+                                                                product_code=unique & 0xFFFF))
+        self.gear = self.nodes["gear"]
+        self._sid = {"gyro": 0, "log": 0, "gnss": 0}
+        self._pub = {"gyro": self._pub_gyro, "log": self._pub_log, "gnss": self._pub_gnss,
+                     "rudder": self._pub_rudder}
+        self.order: float | None = None  # last accepted order, rad
+        self._new_order: float | None = None
+        self.answered = False
+        self.pending_speed: float | None = None
+        self.pending_rpm: float | None = None
+        self.counters = {"ticks": 0, "missed_ticks": 0, "orders": 0, "no_orders": 0, "orders_ignored": 0,
+                         "orders_invalid": 0, "frames_in": 0, "sentences_out": 0}
+        self._ap_addr: int | None = None
+
+    # ---- start ------------------------------------------------------------------------------------------
+    def start(self) -> None:
+        for node in self.nodes.values():
+            node.start()
+
+    def request_claims(self) -> None:
+        """Ask every node for its address claim (the gear learns where the autopilot is)."""
+        self.gear.request(60928)
+
+    def autopilot_address(self) -> int | None:
+        a = self.gear.address_of(self.autopilot_name)
+        self._ap_addr = a
+        return a
+
+    # ---- NMEA 0183 --------------------------------------------------------------------------------------
+    def _say(self, body: str) -> None:
+        self.port.write_line(nmea(body))
+        self.counters["sentences_out"] += 1
+
+    # ---- publishers ---------------------------------------------------------------------------------------
+    def _next_sid(self, kind: str) -> int:
+        s = self._sid[kind]
+        self._sid[kind] = (s + 1) % 253
+        return s
+
+    def _pub_gyro(self, v: dict[str, float]) -> None:
+        hdg = v["heading"]
+        rot = v["rot"]
+        if self.heading_n2k:
+            sid = self._next_sid("gyro")
+            node = self.nodes["gyro"]
+            node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _u16(hdg, 1e-4), "reference": 0}))
+            node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _s32(rot, 3.125e-8)}))
+        if self.port is not None and not self.heading_n2k:
+            self._say(f"HEHDT,{hdg * RAD2DEG:.2f},T")
+            self._say(f"HEROT,{rot * RAD2DEG * 60.0:.2f},A")
+
+    def _pub_log(self, v: dict[str, float]) -> None:
+        stw = v["stw"]
+        if self.speed_n2k:
+            self.nodes["log"].send_payload(128259, _SPEED.encode(
+                {"sid": self._next_sid("log"), "speedWaterReferenced": _u16(stw, 0.01),
+                 "speedWaterReferencedType": 0}))
+        if self.port is not None and not self.speed_n2k:
+            self._say(f"VWVHW,,T,,M,{stw * MS2KN:.2f},N,{stw * 3.6:.2f},K")
+
+    def _pub_gnss(self, v: dict[str, float]) -> None:
+        lat, lon, cog, sog = v["lat"], v["lon"], v["cog"], v["sog"]
+        node = self.nodes["gnss"]
+        node.send_payload(129025, _POS.encode({"latitude": _s32(lat, 1e-7), "longitude": _s32(lon, 1e-7)}))
+        node.send_payload(129026, _COGSOG.encode({"sid": self._next_sid("gnss"), "cogReference": 0,
+                                                 "cog": _u16(cog, 1e-4), "sog": _u16(sog, 0.01)}))
+        if self.gnss_nmea:
+            t = self.clock()
+            tod = t % 86400.0
+            hh, mm, ss = int(tod // 3600), int(tod % 3600 // 60), tod % 60
+            day = time.gmtime(t)
+            date = f"{day.tm_mday:02d}{day.tm_mon:02d}{day.tm_year % 100:02d}"
+            if lat == lat and lon == lon:
+                la, lo = abs(lat), abs(lon)
+                pos = (f"{int(la):02d}{(la - int(la)) * 60:07.4f},{'N' if lat >= 0 else 'S'},"
+                       f"{int(lo):03d}{(lo - int(lo)) * 60:07.4f},{'E' if lon >= 0 else 'W'}")
+                status = "A"
+            else:
+                pos, status = ",,,", "V"
+            self._say(f"GPRMC,{hh:02d}{mm:02d}{ss:05.2f},{status},{pos},{sog * MS2KN:.2f},"
+                      f"{cog * RAD2DEG:.1f},{date},,,A")
+            self._say(f"GPVTG,{cog * RAD2DEG:.1f},T,,M,{sog * MS2KN:.2f},N,{sog * 3.6:.2f},K,A")
+
+    def _pub_rudder(self, v: dict[str, float]) -> None:
+        a = v["angle"]
+        self.gear.send_payload(PGN_RUDDER, _RUDDER.encode({"instance": 0, "position": _s16(a, 1e-4)}))
+        if self.nmea_rudder:
+            self._say(f"RCRSA,{a * RAD2DEG:.1f},A,,V")
+
+    def publish(self) -> None:
+        """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker."""
+        for r in self.plant.sensor_readings():
+            self._pub[r.kind](r.values)
+        self._send_time()
+
+    def _send_time(self) -> None:
+        t = self.clock()
+        day = int(t // 86400.0)
+        tod = round((t - day * 86400.0) * 1e4)
+        sid = self.k % 253
+        self.nodes["gnss"].send_payload(PGN_TIME, _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod}))
+        if self.marker:
+            self._say(f"PSSTK,{sid}")
+
+    # ---- receiving ----------------------------------------------------------------------------------------
+    def dispatch(self, timeout: float = 0.0) -> None:
+        """Read the shared handle; hand each frame to the nodes that need it."""
+        bus = self.bus
+        gear_in = self.handles["gear"].inbox
+        msg = bus.recv(timeout)
+        n = 0
+        while msg is not None:
+            n += 1
+            aid = msg.arbitration_id
+            pf = (aid >> 16) & 0xFF
+            if pf == 0xF1 and (aid >> 8) & 0xFF == 0x0D and aid & 0x1000000:  # 127245 Rudder
+                gear_in.append(msg)
+            elif pf < 240:  # PDU1: requests, claims, acknowledgements, addressed messages
+                for h in self.handles.values():
+                    h.inbox.append(msg)
+            msg = bus.recv(0.0)
+        self.counters["frames_in"] += n
+        if n:
+            for kind, h in self.handles.items():
+                if h.inbox:
+                    msgs = self.nodes[kind].poll(0.0)
+                    if kind == "gear":
+                        for m in msgs:
+                            if m.pgn == PGN_RUDDER:
+                                self._on_rudder(m)
+
+    def _on_rudder(self, m: Any) -> None:
+        raw = m.raw
+        if raw is None or raw["instance"] != 0:
+            return
+        ap = self._ap_addr
+        if ap is None or m.src != ap:
+            ap = self.autopilot_address()
+        if m.src != ap:
+            if raw["angleOrder"] != 0x7FFF:
+                self.counters["orders_ignored"] += 1
+            return
+        self.answered = True
+        a = raw["angleOrder"]
+        if a == 0x7FFF:
+            self.counters["no_orders"] += 1
+            return
+        if a >= 0x7FFD or raw["directionOrder"] == 7:
+            self.counters["orders_invalid"] += 1
+            return
+        self.counters["orders"] += 1
+        self._new_order = a * 1e-4
+
+    # ---- stepping -----------------------------------------------------------------------------------------
+    def wait_answer(self, timeout: float) -> bool:
+        """Poll until the autopilot's 127245 for this tick arrives or `timeout` (wall) s pass."""
+        self.dispatch(0.0)
+        if self.answered or timeout <= 0.0:
+            return self.answered
+        deadline = time.monotonic() + timeout
+        while not self.answered:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            self.dispatch(min(left, 0.05))
+        return self.answered
+
+    def advance(self) -> None:
+        """Close tick k (count a missing answer) and step the plant to t_{k+1}."""
+        if not self.answered:
+            self.counters["missed_ticks"] += 1
+        self.answered = False
+        order = self._new_order
+        self._new_order = None
+        if order is not None:
+            self.order = order
+        plant = self.plant
+        sp, rpm = self.pending_speed, self.pending_rpm
+        self.pending_speed = self.pending_rpm = None
+        plant.step(order, rpm_order=rpm, speed_order=sp)
+        for _ in range(self.substeps - 1):
+            plant.step(None)
+        self.k += 1
+        self.sim_t = self.k * self.ts
+        self.counters["ticks"] += 1
+
+    def lockstep_tick(self) -> bool:
+        self.publish()
+        ok = self.wait_answer(self.answer_timeout)
+        self.advance()
+        return ok
+
+    def close(self) -> None:
+        for h in self.handles.values():
+            h.shutdown()
+
+    def summary(self) -> dict[str, Any]:
+        s = self.plant.state
+        return {
+            **self.counters,
+            "sim_time": self.sim_t,
+            "autopilot_address": self._ap_addr,
+            "addresses": {k: n.address for k, n in self.nodes.items()},
+            "state": {"heading": s.heading, "rot": s.rot, "stw": s.stw, "rudder": s.rudder, "lat": s.lat,
+                      "lon": s.lon, "rpm": s.rpm},
+        }
+
+
+# ---- console ---------------------------------------------------------------------------------------------
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--nmea", default="udp:127.0.0.1:10110", metavar="SPEC",
+                   help="NMEA 0183 port: udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | serial:DEVICE | "
+                        "zenoh[:ENDPOINT] | local:NAME | none (default udp:127.0.0.1:10110)")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183",
+                   help="where the autopilot takes the heading from: NMEA 0183 HDT/ROT or NMEA 2000 127250/127251")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
+                   help="NMEA 0183 VHW or NMEA 2000 128259")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+    p.add_argument("--model", choices=("container", "paper"), default="container")
+    p.add_argument("--steering", choices=("mss", "paper"), help="steering-gear profile (default per model)")
+    p.add_argument("--sea", default="calm", help="sea state: calm | moderate | rough")
+    p.add_argument("--speed", type=float, help="initial speed, m/s")
+    p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--h", type=float, default=0.1, help="plant step, s (default 0.1)")
+    p.add_argument("--ts", type=float, default=0.1, help="tick (control period), s; a multiple of h")
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds to run (default 60)")
+    p.add_argument("--answer-timeout", type=float, default=1.0,
+                   help="lockstep: wall seconds to wait for the autopilot's answer before a missed tick")
+    p.add_argument("--wait-autopilot", type=float, default=10.0,
+                   help="wall seconds to wait at start for the autopilot's address claim (default 10)")
+    p.add_argument("--autopilot-name", type=lambda s: int(s, 0), default=AUTOPILOT_NAME,
+                   help="NAME whose 127245 orders the steering gear follows (default the autopilot's)")
+    p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
+                   help="lockstep: send $PSSTK tick markers after each tick's sentences (auto: non-local port)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
+
+
+def _finite(name: str, v: float | None, positive: bool = False) -> None:
+    if v is None:
+        return
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise UsageError(f"--{name} {v!r} must be a finite{' positive' if positive else ''} number")
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    for n in ("h", "ts", "duration", "answer_timeout"):
+        _finite(n.replace("_", "-"), getattr(args, n), positive=True)
+    _finite("heading", args.heading)
+    _finite("speed", args.speed, positive=True)
+    try:
+        plant = Plant(PlantConfig(model=args.model, h=args.h, steering=args.steering, speed=args.speed,
+                                  heading=math.radians(args.heading) % (2 * math.pi), sea=args.sea,
+                                  seed=args.seed))
+    except (ValueError, KeyError) as exc:
+        raise UsageError(str(exc)) from None
+    return _run(args, plant)
+
+
+def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
+    try:
+        from bus.transports.can_spec import open_can
+    except ImportError:
+        open_can = None
+    try:
+        if open_can is not None:
+            bus = open_can(args.can)
+        else:
+            kind, _, chan = args.can.partition(":")
+            if kind != "virtual":
+                raise UsageError(f"unsupported --can {args.can!r}")
+            bus = can.Bus(interface="virtual", channel=chan or "stand")
+    except (ValueError, OSError, can.CanError) as exc:
+        raise UsageError(f"--can {args.can}: {exc}") from None
+    port = None
+    if args.nmea != "none":
+        try:
+            port = open_line_port(args.nmea)
+        except (ValueError, OSError) as exc:
+            bus.shutdown()
+            raise UsageError(f"--nmea {args.nmea}: {exc}") from None
+    return bus, port
+
+
+def _run(args: argparse.Namespace, plant: Plant) -> int:
+    bus, port = _open(args)
+    lockstep = args.clock == "lockstep"
+    uses_0183 = args.heading_from == "n0183" or args.speed_from == "n0183"
+    marker = args.marker == "on" or (args.marker == "auto" and lockstep and uses_0183
+                                     and not args.nmea.startswith("local:"))
+    stopping = [False]
+
+    def _stop(signum: int, frame: Any) -> None:
+        stopping[0] = True
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    try:
+        t_wall0 = time.monotonic()
+        if lockstep:
+            node = PlantNode(plant, bus, port, ts=args.ts, heading_from=args.heading_from,
+                             speed_from=args.speed_from, autopilot_name=args.autopilot_name, marker=marker,
+                             answer_timeout=args.answer_timeout)
+            # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)
+            node.sim_t = -0.5
+            node.start()
+            deadline = time.monotonic() + args.wait_autopilot
+            last_req = -1.0
+            while node.sim_t < 0.0 or node.autopilot_address() is None:
+                if node.sim_t < 0.0:
+                    node.sim_t = min(0.0, node.sim_t + 0.1)
+                now = time.monotonic()
+                if node.gear.claimed and now - last_req > 0.2:
+                    node.request_claims()
+                    last_req = now
+                node.dispatch(0.02)
+                if now > deadline or stopping[0]:
+                    break
+            n_ticks = int(round(args.duration / args.ts))
+            t_run0 = time.monotonic()
+            for _ in range(n_ticks):
+                if stopping[0]:
+                    break
+                node.lockstep_tick()
+            wall = time.monotonic() - t_run0
+        else:
+            node = PlantNode(plant, bus, port, ts=plant.h, heading_from=args.heading_from,
+                             speed_from=args.speed_from, autopilot_name=args.autopilot_name,
+                             clock=lambda: time.time())
+            node.start()
+            n_ticks = int(round(args.duration / plant.h))
+            t_run0 = time.monotonic()
+            next_t = t_run0
+            last_req = -1.0
+            for _ in range(n_ticks):
+                if stopping[0]:
+                    break
+                while True:
+                    now = time.monotonic()
+                    if now >= next_t:
+                        break
+                    node.dispatch(min(next_t - now, 0.05))
+                if node.gear.claimed and node.autopilot_address() is None and now - last_req > 1.0:
+                    node.request_claims()
+                    last_req = now
+                node.publish()
+                node.dispatch(0.0)
+                node.answered = True  # no handshake in real time
+                node.advance()
+                next_t += plant.h
+            wall = time.monotonic() - t_run0
+        summary = node.summary()
+        summary["wall_s"] = wall
+        summary["ticks_per_s"] = summary["ticks"] / wall if wall > 0 else None
+        summary["clock"] = args.clock
+        summary["wait_s"] = t_run0 - t_wall0
+    finally:
+        if "node" in locals():
+            node.close()
+        if port is not None:
+            port.close()
+        bus.shutdown()
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"ship-plant: {summary['ticks']} ticks, {summary['missed_ticks']} missed", file=sys.stderr)
+    return 0
+
+
+__all__ = ["PlantNode", "add_run_arguments", "run_cli", "DEVICES", "AUTOPILOT_NAME", "EPOCH0", "Name"]

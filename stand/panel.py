@@ -1,0 +1,179 @@
+"""The bridge panel: an NMEA 2000 node (NAME class 40, function 140 "mode controller") that commands the
+autopilot and shows its status, exactly as `stand console` does.
+
+Commands go over the bus, never into the firmware's memory:
+
+* engage / standby / heading to steer / rudder limit / off-heading limit: 127237 Heading/Track control
+  with only the fields that change (the others "not available", which the autopilot reads as "no change");
+* acknowledge and change-heading-by: the proprietary 65301 command (`firmware/hal/status_pgn.py`, DBC in
+  `firmware/hal/steering_stand.dbc`); NMEA 2000 has no acknowledge in 127237;
+* with an NMEA 0183 port (`via="n0183"`), the same as HTC and ACN sentences (talker II).
+
+`service()` reads the bus and decodes the autopilot's 127237 and 65300 status into `status` (SI units) and
+its 127245 orders into `rudder_order`; only frames from the address the autopilot's NAME has claimed count.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from bus.n2k.claim import make_name
+from bus.n2k.node import N2kNode, ProductInfo
+from bus.n2k.pgns import PGNS
+from firmware.hal import status_pgn
+
+PANEL_NAME = make_name("panel", 0x0C0001)
+PANEL_ADDRESS = 30
+_HTC = PGNS[127237]
+U16_NA = 0xFFFF
+S16_NA = 0x7FFF
+
+
+def _wire(rad: float) -> int:
+    if not math.isfinite(rad):
+        raise ValueError(f"angle must be finite, got {rad!r}")
+    return int(round(rad * 1e4))
+
+
+def _nmea(body: str) -> str:
+    c = 0
+    for ch in body.encode("ascii"):
+        c ^= ch
+    return f"${body}*{c:02X}"
+
+
+class BridgePanel:
+    def __init__(self, can_bus: can.BusABC, clock: Callable[[], float], autopilot_name: int, *,
+                 port: Any = None, via: str = "n2k", name: Any = PANEL_NAME,
+                 address: int = PANEL_ADDRESS) -> None:
+        if via not in ("n2k", "n0183"):
+            raise ValueError("via must be n2k or n0183")
+        if via == "n0183" and port is None:
+            raise ValueError("an NMEA 0183 panel needs a port")
+        self.node = N2kNode(can_bus, name, address, clock=clock,
+                            product_info=ProductInfo(model_id="steering-stand bridge panel", product_code=140))
+        self.clock = clock
+        self.autopilot_name = autopilot_name
+        self.port = port
+        self.via = via
+        self.status: dict[str, Any] = {}
+        self.ext: dict[str, Any] = {}
+        self.rudder_order: float | None = None
+        self.status_frames = 0
+        self.ext_frames = 0
+        self.sent = 0
+        self.history: list[dict[str, Any]] = []  # (t, controller, mode) at each change, from 65300
+        self.keep_history = True
+
+    @property
+    def name(self) -> Any:
+        return self.node.name
+
+    def start(self) -> None:
+        self.node.start()
+
+    # ---- commands ---------------------------------------------------------------------------------------
+    def _htc(self, **fields: int) -> bool:
+        ok = self.node.send_payload(127237, _HTC.encode(fields))
+        self.sent += 1
+        return ok
+
+    def _htc_0183(self, mode: str = "", rudder_limit: str = "", off_heading: str = "", hts: str = "") -> bool:
+        self.port.write_line(_nmea(f"IIHTC,V,,,{mode},,{rudder_limit},{off_heading},,,{hts},,,T"))
+        self.sent += 1
+        return True
+
+    def engage(self) -> bool:
+        if self.via == "n0183":
+            return self._htc_0183(mode="S")
+        return self._htc(steeringMode=3)
+
+    def standby(self) -> bool:
+        if self.via == "n0183":
+            return self._htc_0183(mode="M")
+        return self._htc(steeringMode=0)
+
+    def set_heading(self, rad: float) -> bool:
+        raw = _wire(rad % (2 * math.pi)) % 62832
+        if self.via == "n0183":
+            return self._htc_0183(hts=f"{math.degrees(raw * 1e-4):.1f}")
+        return self._htc(headingToSteerCourse=raw)
+
+    def set_rudder_limit(self, rad: float) -> bool:
+        if not 0 < rad <= math.radians(45):
+            raise ValueError(f"rudder limit {rad!r} rad outside (0, 45 deg]")
+        if self.via == "n0183":
+            return self._htc_0183(rudder_limit=f"{math.degrees(rad):.1f}")
+        return self._htc(rudderLimit=_wire(rad))
+
+    def set_off_heading_limit(self, rad: float) -> bool:
+        if not 0 < rad <= math.pi:
+            raise ValueError(f"off-heading limit {rad!r} rad outside (0, 180 deg]")
+        if self.via == "n0183":
+            return self._htc_0183(off_heading=f"{math.degrees(rad):.1f}")
+        return self._htc(offHeadingLimit=_wire(rad))
+
+    def change_heading(self, rad: float) -> bool:
+        ok = self.node.send_payload(status_pgn.COMMAND_PGN,
+                                    status_pgn.encode_command(status_pgn.CMD_CHANGE_HEADING, _wire(rad)),
+                                    prio=status_pgn.PRIORITY)
+        self.sent += 1
+        return ok
+
+    def ack(self) -> bool:
+        if self.via == "n0183":
+            t = self.clock() % 86400.0
+            hh, mm, ss = int(t // 3600), int(t % 3600 // 60), t % 60
+            self.port.write_line(_nmea(f"IIACN,{hh:02d}{mm:02d}{ss:05.2f},,,,A,C"))
+            self.sent += 1
+            return True
+        ok = self.node.send_payload(status_pgn.COMMAND_PGN, status_pgn.encode_command(status_pgn.CMD_ACK),
+                                    prio=status_pgn.PRIORITY)
+        self.sent += 1
+        return ok
+
+    # ---- status -----------------------------------------------------------------------------------------
+    def autopilot_address(self) -> int | None:
+        return self.node.address_of(self.autopilot_name)
+
+    def service(self, timeout: float = 0.0) -> None:
+        msgs = self.node.poll(timeout)
+        if not msgs:
+            return
+        ap = self.autopilot_address()
+        for m in msgs:
+            if m.src != ap:
+                continue
+            pgn = m.pgn
+            if pgn == 127237 and m.raw is not None:
+                r = m.raw
+                self.status_frames += 1
+                self.status = {
+                    "steering_mode": r["steeringMode"],
+                    "heading_to_steer": None if r["headingToSteerCourse"] == U16_NA
+                    else r["headingToSteerCourse"] * 1e-4,
+                    "commanded_rudder": None if r["commandedRudderAngle"] == S16_NA
+                    else r["commandedRudderAngle"] * 1e-4,
+                    "rudder_limit": None if r["rudderLimit"] == U16_NA else r["rudderLimit"] * 1e-4,
+                    "rudder_limit_exceeded": r["rudderLimitExceeded"] == 1,
+                    "off_heading_limit": None if r["offHeadingLimit"] == U16_NA else r["offHeadingLimit"] * 1e-4,
+                    "off_heading_exceeded": r["offHeadingLimitExceeded"] == 1,
+                    "vessel_heading": None if r["vesselHeading"] == U16_NA else r["vesselHeading"] * 1e-4,
+                }
+            elif pgn == status_pgn.STATUS_PGN:
+                d = status_pgn.decode_status(m.payload)
+                if d is None:
+                    continue
+                self.ext_frames += 1
+                if self.keep_history and (not self.ext or d["controller"] != self.ext.get("controller")
+                                          or d["mode"] != self.ext.get("mode")):
+                    self.history.append({"t": m.timestamp, "controller": d["controller"], "mode": d["mode"]})
+                d["setpoint_rad"] = d["setpoint"] * 1e-4
+                self.ext = d
+            elif pgn == 127245 and m.raw is not None:
+                a = m.raw["angleOrder"]
+                self.rudder_order = None if a == S16_NA else a * 1e-4

@@ -1,0 +1,470 @@
+"""The stand runtime: one API drives a stand run, whatever the transports (docs/architecture.md).
+
+    stand = Stand(StandConfig(plant="paper", run_dir="runs/x"))
+    stand.panel.engage(); stand.panel.set_heading(math.radians(30))
+    for _ in range(6000):
+        stand.tick()
+    print(stand.snapshot()); stand.close()
+
+Embedded default (`can="virtual"`, `nmea="local"`): the plant node (time master), the autopilot node and
+the bridge panel run in this process, in one loop, over a python-can `virtual` bus (three handles: plant,
+autopilot, panel) and in-process NMEA 0183 line ports (`local:`; synchronous: a sentence written is readable
+at once). Every frame and sentence is encoded and decoded; nothing bypasses the bus. With real transports
+(`can="socketcan:vcan0"`, `"zenoh"`, ...) the autopilot runs as its own `autopilot run` process and this
+process hosts the plant node and the panel.
+
+Lockstep tick (in process): plant publishes the sensor frames due and 126992 -> the autopilot reads its
+ports (sentences first: they were written before the 126992) and steps on the 126992 -> the panel reads the
+status -> the plant takes the answer (127245) and steps. Real time in process: the same loop paced on the
+monotonic clock with the autopilot on its own task deadline (no 126992 handshake).
+
+Taps: every frame put on the wire by one of the stand's handles is written to `candump.log` (candump `-L`,
+no trailing R/T, simulated epoch timestamps); every NMEA 0183 sentence written to `nmea0183.log`
+(`(timestamp) port sentence`). Faults: `inject("bus", loss=.., delay=.., duplicate=.., reorder=..,
+target="autopilot"|"plant"|"panel")` through `stand.faultbus.FaultyBus`; sensor and gear failures through
+the plant (`inject("gyro", mode="dropout")`, `inject("gear", mode="stuck")`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import can
+
+from firmware.core import io as core_io
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.nmea_io import LocalPort
+from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
+from firmware.node import AutopilotNode, build_config
+from plant_emulator.node import EPOCH0, PlantNode
+from plant_emulator.plant import Plant, PlantConfig
+from stand.faultbus import FaultyBus
+from stand.panel import BridgePanel
+
+_ids = itertools.count(1)
+SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
+
+
+@dataclass
+class StandConfig:
+    plant: str = "container"  # container | paper
+    steering: str | None = None  # mss | paper (default per plant)
+    bank: str | None = None  # paper | linearized | FILE.toml (default: paper for the paper plant, else linearized)
+    beta: float | None = None
+    wiring: str = "n0183"  # n0183: heading and speed as NMEA 0183; n2k: all NMEA 2000
+    can: str = "virtual"  # virtual | virtual:NAME | socketcan:vcan0 | zenoh[:ENDPOINT]
+    nmea: str = "local"  # local | local:NAME | udp:HOST:PORT | ... (the autopilot's sensor port)
+    clock: str = "lockstep"  # lockstep | realtime
+    seed: int = 0
+    sea: str = "calm"
+    current_set: float = 0.0  # rad, where the current flows to
+    current_drift: float = 0.0  # m/s
+    h: float = 0.1  # plant step, s
+    ts: float = 0.1  # task period, s
+    speed: float | None = None  # initial speed, m/s
+    heading: float = 0.0  # initial heading, rad true
+    lat: float = 35.71
+    lon: float = -0.64
+    run_dir: str | Path | None = None
+    settings_file: str | None = None
+    panel_via: str = "n2k"  # n2k | n0183
+    answer_timeout: float = 1.0  # lockstep, external autopilot: wall s before a missed tick
+    autopilot_extra: list[str] = field(default_factory=list)  # extra `autopilot run` options
+    ideal_sensors: bool = False
+
+
+class Tap:
+    """candump -L and NMEA 0183 log writers (simulated epoch timestamps)."""
+
+    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0") -> None:
+        self.clock = clock
+        self.channel = channel
+        self.can_fh: TextIO | None = None
+        self.nmea_fh: TextIO | None = None
+        self.frames = 0
+        self.sentences = 0
+        if run_dir is not None:
+            run_dir.mkdir(parents=True, exist_ok=True)
+            self.can_fh = open(run_dir / "candump.log", "w", buffering=1 << 16)  # noqa: SIM115
+            self.nmea_fh = open(run_dir / "nmea0183.log", "w", buffering=1 << 16)  # noqa: SIM115
+
+    def frame(self, msg: can.Message) -> None:
+        self.frames += 1
+        fh = self.can_fh
+        if fh is not None:
+            fh.write(f"({self.clock():.6f}) {self.channel} {msg.arbitration_id:08X}#{bytes(msg.data).hex().upper()}\n")
+
+    def sentence(self, port: str, line: str) -> None:
+        self.sentences += 1
+        fh = self.nmea_fh
+        if fh is not None:
+            fh.write(f"({self.clock():.6f}) {port} {line}\n")
+
+    def close(self) -> None:
+        for fh in (self.can_fh, self.nmea_fh):
+            if fh is not None:
+                fh.close()
+        self.can_fh = self.nmea_fh = None
+
+
+class _TappedBus(FaultyBus):
+    """A FaultyBus that also hands every frame it puts on the wire to the tap."""
+
+    def __init__(self, inner: can.BusABC, clock: Any, seed: int, tap: Tap) -> None:
+        super().__init__(inner, clock, seed)
+        self._tap = tap
+        real_send = inner.send
+
+        def send_and_tap(msg: can.Message, timeout: float | None = None) -> None:
+            real_send(msg, timeout)
+            tap.frame(msg)
+
+        self._wire_send = send_and_tap
+        self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
+
+
+class _SendProxy:
+    def __init__(self, inner: can.BusABC, send: Any) -> None:
+        self._inner = inner
+        self.send = send
+        self.recv = inner.recv
+        self.channel_info = getattr(inner, "channel_info", "?")
+
+    def shutdown(self) -> None:
+        self._inner.shutdown()
+
+
+class _TappedPort:
+    """Line port wrapper that logs what this end writes."""
+
+    def __init__(self, port: Any, tap: Tap) -> None:
+        self.port = port
+        self.name = port.name
+        self._tap = tap
+        self.read_lines = port.read_lines
+
+    def write_line(self, line: str) -> None:
+        self.port.write_line(line)
+        self._tap.sentence(self.name, line)
+
+    def close(self) -> None:
+        self.port.close()
+
+
+class StandError(RuntimeError):
+    pass
+
+
+class Stand:
+    """A steering stand: plant node, autopilot node (in process or external) and bridge panel."""
+
+    def __init__(self, config: StandConfig | None = None, **overrides: Any) -> None:
+        cfg = config or StandConfig()
+        for k, v in overrides.items():
+            if not hasattr(cfg, k):
+                raise ValueError(f"unknown stand setting {k!r}")
+            setattr(cfg, k, v)
+        if cfg.wiring not in ("n0183", "n2k"):
+            raise ValueError(f"wiring must be n0183 or n2k, not {cfg.wiring!r}")
+        if cfg.clock not in ("lockstep", "realtime"):
+            raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
+        self.config = cfg
+        self.lockstep = cfg.clock == "lockstep"
+        uid = next(_ids)
+        self.run_dir = Path(cfg.run_dir) if cfg.run_dir is not None else None
+        self.plant = Plant(PlantConfig(model=cfg.plant, h=cfg.h, steering=cfg.steering, speed=cfg.speed,
+                                       heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
+                                       current_set=cfg.current_set, current_drift=cfg.current_drift,
+                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
+        self._sim_t = -0.5  # boot runs from -0.5 s to 0
+        self.clock = self._clock
+        self.tap = Tap(self.run_dir, self.clock)
+        src = "n2k" if cfg.wiring == "n2k" else "n0183"
+        self.embedded = cfg.can.startswith("virtual") and cfg.nmea.startswith("local")
+        self._procs: list[subprocess.Popen[bytes]] = []
+        self.buses: dict[str, FaultyBus] = {}
+        if self.embedded:
+            chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
+            hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
+            for role in ("plant", "autopilot", "panel"):
+                raw = can.Bus(interface="virtual", channel=chan, receive_own_messages=False)
+                self.buses[role] = _TappedBus(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
+            p_sens = _TappedPort(LocalPort(f"{hub}-sensors"), self.tap)
+            a_sens = _TappedPort(LocalPort(f"{hub}-sensors"), self.tap)
+            p_panel = _TappedPort(LocalPort(f"{hub}-panel"), self.tap)
+            a_panel = _TappedPort(LocalPort(f"{hub}-panel"), self.tap)
+            self._ports = [p_sens, a_sens, p_panel, a_panel]
+            settings = None
+            boot_alarms = 0
+            if cfg.settings_file:
+                from firmware.hal.settings_file import SettingsFile
+
+                settings = SettingsFile(cfg.settings_file)
+                boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if settings.corrupt else 0
+                stored = settings.settings
+            else:
+                from firmware.settings import DEFAULTS as stored
+            bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
+            self.core_config = build_config(bank, cfg.beta, cfg.ts, stored)
+            policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
+            self.autopilot: AutopilotNode | None = AutopilotNode(
+                self.buses["autopilot"], [a_sens, a_panel], self.core_config, clock=self.clock,
+                lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy,
+                boot_alarms=boot_alarms, settings=settings)
+            self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value, port=p_panel,
+                                     via=cfg.panel_via)
+            self.plant_node = PlantNode(self.plant, self.buses["plant"], p_sens, clock=self.clock, ts=cfg.ts,
+                                        heading_from=src, speed_from=src, answer_timeout=0.0)
+        else:
+            self._start_external(cfg, src, uid)
+        self.plant_node.sim_t = self._sim_t
+        self._boot()
+
+    # ---- clock ----------------------------------------------------------------------------------------
+    def _clock(self) -> float:
+        return EPOCH0 + self._sim_t
+
+    @property
+    def sim_time(self) -> float:
+        return self._sim_t
+
+    # ---- external autopilot ---------------------------------------------------------------------------
+    def _start_external(self, cfg: StandConfig, src: str, uid: int) -> None:
+        from plant_emulator.node import open_line_port
+
+        try:
+            from bus.transports.can_spec import open_can
+        except ImportError as exc:
+            raise StandError(f"real transports need bus.transports: {exc}") from None
+        chan_plant = open_can(cfg.can)
+        chan_panel = open_can(cfg.can)
+        self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap)
+        self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
+        nmea_spec = cfg.nmea
+        port = _TappedPort(open_line_port(nmea_spec), self.tap) if src == "n0183" or True else None
+        self._ports = [port]
+        self.autopilot = None
+        self.core_config = None
+        self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value)
+        marker = self.lockstep and src == "n0183" and not nmea_spec.startswith("local")
+        self.plant_node = PlantNode(self.plant, self.buses["plant"], port, clock=self.clock, ts=cfg.ts,
+                                    heading_from=src, speed_from=src, marker=marker,
+                                    answer_timeout=cfg.answer_timeout)
+        ap_nmea = _peer_spec(nmea_spec)
+        bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
+        cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
+               "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
+               "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}", "--idle-timeout", "5",
+               "--json"]
+        if cfg.beta is not None:
+            cmd += ["--beta", str(cfg.beta)]
+        if cfg.settings_file:
+            cmd += ["--settings", cfg.settings_file]
+        cmd += cfg.autopilot_extra
+        self.autopilot_cmd = cmd
+        log = open(self.run_dir / "autopilot.stderr", "wb") if self.run_dir else subprocess.DEVNULL  # noqa: SIM115
+        self._procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log))
+
+    # ---- boot -------------------------------------------------------------------------------------------
+    def _service_all(self, timeout: float = 0.0) -> None:
+        if self.autopilot is not None:
+            self.autopilot.service(0.0)
+        self.panel.service(0.0)
+        self.plant_node.dispatch(timeout)
+
+    def _boot(self) -> None:
+        """Address claims at -0.5 s; 0.5 s of simulated time for the claims; find the autopilot."""
+        self.plant_node.start()
+        self.panel.start()
+        if self.autopilot is not None:
+            self.autopilot.start()
+        for _ in range(5):
+            self._service_all()
+            self._sim_t = round(self._sim_t + 0.1, 9)
+            self.plant_node.sim_t = self._sim_t
+        self._sim_t = 0.0
+        self.plant_node.sim_t = 0.0
+        self._service_all()
+        self.plant_node.request_claims()
+        self._service_all()
+        if self.autopilot is None:
+            deadline = time.monotonic() + 30.0
+            last = 0.0
+            while self.plant_node.autopilot_address() is None:
+                if time.monotonic() > deadline:
+                    raise StandError("the autopilot process did not claim an address within 30 s")
+                if self._procs[0].poll() is not None:
+                    raise StandError(f"the autopilot process exited with {self._procs[0].returncode}")
+                if time.monotonic() - last > 0.2:
+                    self.plant_node.request_claims()
+                    last = time.monotonic()
+                self._service_all(0.02)
+        elif self.plant_node.autopilot_address() is None:
+            raise StandError("the autopilot did not claim an address")
+        self._t_wall = time.monotonic()
+
+    # ---- the tick ---------------------------------------------------------------------------------------
+    def tick(self) -> None:
+        """One control period."""
+        pn = self.plant_node
+        ap = self.autopilot
+        if not self.lockstep:
+            target = self._t_wall + self._sim_t + self.config.ts
+            while True:
+                left = target - time.monotonic()
+                if left <= 0:
+                    break
+                time.sleep(min(left, 0.01))
+        pn.publish()
+        if ap is not None:
+            ap.service(0.0)
+            if not self.lockstep:
+                ap.step()
+                pn.answered = True
+        self.panel.service(0.0)
+        if ap is None:
+            pn.wait_answer(self.config.answer_timeout if self.lockstep else 0.0)
+            if not self.lockstep:
+                pn.answered = True
+        else:
+            pn.dispatch(0.0)
+        pn.advance()
+        self._sim_t = pn.sim_t
+        for b in self.buses.values():
+            if b.active or b._tx_delayed or b._rx_delayed:
+                b.pump()
+
+    def run(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.config.ts))):
+            self.tick()
+
+    # ---- operator and engine ------------------------------------------------------------------------------
+    def set_speed_order(self, m_s: float) -> None:
+        if not math.isfinite(m_s):
+            raise ValueError(f"speed order must be finite, got {m_s!r}")
+        self.plant_node.pending_speed = m_s
+
+    def set_rpm_order(self, rpm: float) -> None:
+        if not math.isfinite(rpm):
+            raise ValueError(f"rpm order must be finite, got {rpm!r}")
+        self.plant_node.pending_rpm = rpm
+
+    # ---- faults -------------------------------------------------------------------------------------------
+    def inject(self, kind: str, **params: Any) -> None:
+        """`inject("bus", loss=0.1, delay=0.05, duplicate=0.01, reorder=0.01, target="autopilot")`;
+        `inject("gyro" | "log" | "gnss" | "rudder", mode="dropout" | "freeze" | "spike" | "nan", ...)`;
+        `inject("gear", mode="stuck" | "slow" | "offset", value=...)`."""
+        if kind == "bus":
+            target = params.pop("target", "autopilot" if self.autopilot is not None else "plant")
+            direction = params.pop("direction", None)
+            bus = self.buses.get(target)
+            if bus is None:
+                raise ValueError(f"no bus handle {target!r} (one of {', '.join(self.buses)})")
+            if not params:
+                raise ValueError("bus fault needs loss=, delay=, duplicate= or reorder=")
+            for k, v in params.items():
+                bus.set_fault(k, v, direction)
+        elif kind in SENSOR_FAULTS or kind == "gear":
+            p = dict(params)
+            mode = p.pop("mode", None)
+            if mode is None:
+                raise ValueError(f"{kind} fault needs mode=")
+            self.plant.inject(kind, mode, **p)
+        else:
+            raise ValueError(f"unknown fault kind {kind!r} (bus, gear, {', '.join(SENSOR_FAULTS)})")
+
+    def clear(self, kind: str) -> None:
+        if kind == "bus":
+            for b in self.buses.values():
+                b.clear()
+        else:
+            self.plant.clear(kind)
+
+    # ---- state ------------------------------------------------------------------------------------------
+    def snapshot(self) -> dict[str, Any]:
+        """SI values: the autopilot's from what was decoded off the bus, the ship's from the plant."""
+        s = self.plant.state
+        st = self.panel.status
+        ext = self.panel.ext
+        return {
+            "t": self._sim_t,
+            "heading": s.heading,
+            "setpoint": ext.get("setpoint_rad"),
+            "heading_to_steer": st.get("heading_to_steer"),
+            "rudder_order": self.plant_node.order,
+            "rudder_angle": s.rudder,
+            "stw": s.stw,
+            "rpm": s.rpm,
+            "controller": ext.get("controller"),
+            "mode": ext.get("mode"),
+            "alarms": ext.get("alarms"),
+            "alarms_unacked": ext.get("alarmsUnacked"),
+            "lat": s.lat,
+            "lon": s.lon,
+        }
+
+    def counters(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"plant": dict(self.plant_node.counters), "tap": {"frames": self.tap.frames,
+                                                                                  "sentences": self.tap.sentences}}
+        out["faults"] = {k: dict(b.counters) for k, b in self.buses.items()}
+        if self.autopilot is not None:
+            out["autopilot"] = self.autopilot.summary()
+        return out
+
+    def close(self) -> dict[str, Any] | None:
+        """Flush and close the logs and buses; stop an external autopilot (its JSON summary is returned)."""
+        summary = None
+        for p in self._procs:
+            if p.poll() is None:
+                p.terminate()
+            try:
+                outb, _ = p.communicate(timeout=10)
+                text = outb.decode(errors="replace").strip().splitlines()
+                if text:
+                    import json
+
+                    summary = json.loads(text[-1])
+            except (subprocess.TimeoutExpired, ValueError):
+                p.kill()
+        self._procs.clear()
+        self.tap.close()
+        self.plant_node.close()
+        for port in self._ports:
+            if port is not None:
+                port.close()
+        for b in self.buses.values():
+            b.shutdown()
+        self.buses.clear()
+        return summary
+
+    def __enter__(self) -> Stand:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _panel_name() -> int:
+    from stand.panel import PANEL_NAME
+
+    return PANEL_NAME.value
+
+
+def _peer_spec(spec: str) -> str:
+    """The autopilot's side of a transport spec (a TCP server becomes a client and so on)."""
+    if spec.startswith("tcp-server:"):
+        return "tcp:" + spec[len("tcp-server:"):]
+    return spec
+
+
+def quote(cmd: list[str]) -> str:
+    return " ".join(shlex.quote(c) for c in cmd)
