@@ -1,0 +1,271 @@
+"""ZenohBus: the python-can interface `zenoh`, in one process, across two processes, and under can.logger."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from bus.transports.zenoh_bus import HEADER_SIZE, ZenohBus, pack_frame, unpack_frame
+from bus.transports.zenoh_config import ZenohConfigError, open_session, parse_endpoints
+
+TIMEOUT = 3.0
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+@pytest.fixture
+def pair():
+    ep = endpoint()
+    a = can.Bus(interface="zenoh", channel="t", listen=ep, ignore_config=True)
+    b = can.Bus(interface="zenoh", channel="t", connect=ep, ignore_config=True)
+    assert a.wait_for_receivers(TIMEOUT) and b.wait_for_receivers(TIMEOUT)
+    yield a, b
+    a.shutdown()
+    b.shutdown()
+
+
+def test_entry_point_gives_zenoh_bus(pair):
+    a, b = pair
+    assert isinstance(a, ZenohBus) and isinstance(b, ZenohBus)
+    assert a.link.mode == "router" and b.link.mode == "client"
+    assert "stand/can/t" in a.channel_info
+
+
+def test_frames_both_ways_and_not_own(pair):
+    a, b = pair
+    sent = can.Message(arbitration_id=0x09F10D23, data=bytes(range(8)))
+    a.send(sent)
+    got = b.recv(TIMEOUT)
+    assert got is not None
+    assert got.arbitration_id == 0x09F10D23 and got.is_extended_id and bytes(got.data) == bytes(range(8))
+    assert got.is_rx and got.channel == "t"
+    assert abs(got.timestamp - time.time()) < 5
+    assert a.recv(0.1) is None  # a bus does not hear itself
+    b.send(can.Message(arbitration_id=0x123, is_extended_id=False, data=b"\x01\x02"))
+    back = a.recv(TIMEOUT)
+    assert back is not None and back.arbitration_id == 0x123 and not back.is_extended_id
+    assert bytes(back.data) == b"\x01\x02"
+    assert a.stats["tx"] == 1 and a.stats["rx"] == 1
+
+
+def test_order_kept_over_a_burst(pair):
+    a, b = pair
+    for i in range(200):
+        a.send(can.Message(arbitration_id=0x18EEFF00 | (i & 0xFF), data=i.to_bytes(2, "big")))
+    ids = []
+    for _ in range(200):
+        m = b.recv(TIMEOUT)
+        assert m is not None
+        ids.append(int.from_bytes(m.data, "big"))
+    assert ids == list(range(200))
+
+
+def test_receive_own_messages_and_channels_apart():
+    ep = endpoint()
+    a = ZenohBus("x", listen=ep, receive_own_messages=True)
+    b = ZenohBus("x", connect=ep)
+    other = ZenohBus("y", connect=ep)
+    try:
+        assert a.wait_for_receivers(TIMEOUT)
+        a.send(can.Message(arbitration_id=0x1F, data=b"\xaa"))
+        own = a.recv(TIMEOUT)
+        assert own is not None and not own.is_rx and bytes(own.data) == b"\xaa"
+        assert b.recv(TIMEOUT) is not None
+        assert other.recv(0.2) is None  # channel y is another key
+    finally:
+        for bus in (a, b, other):
+            bus.shutdown()
+
+
+def test_software_filters(pair):
+    a, b = pair
+    b.set_filters([{"can_id": 0x1F10D00, "can_mask": 0x1FFFF00, "extended": True}])
+    a.send(can.Message(arbitration_id=0x09F11223, data=b"\x00"))
+    a.send(can.Message(arbitration_id=0x09F10D23, data=b"\x01"))
+    got = b.recv(TIMEOUT)
+    assert got is not None and got.arbitration_id == 0x09F10D23
+
+
+def test_pack_layout_and_round_trips():
+    msg = can.Message(arbitration_id=0x09F10D23, data=b"\x01\x02\x03")
+    raw = pack_frame(msg)
+    assert raw[:4] == (0x80000000 | 0x09F10D23).to_bytes(4, "big")
+    assert raw[4] == 3 and raw[5] == 0 and raw[6:] == b"\x01\x02\x03" and HEADER_SIZE == 6
+    for m in (
+        can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b""),
+        can.Message(arbitration_id=0x1ABCDE, is_remote_frame=True, dlc=4),
+        can.Message(arbitration_id=0x100, is_fd=True, bitrate_switch=True, data=bytes(64)),
+        can.Message(arbitration_id=0x4, is_error_frame=True, data=bytes(8)),
+    ):
+        back = unpack_frame(pack_frame(m), "c")
+        assert back.equals(m, timestamp_delta=None, check_channel=False, check_direction=False)
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [
+        b"",
+        b"\x80\x00\x00\x01\x09",
+        b"\x80\x00\x00\x01\x02\x00\x01",
+        b"\x80\x00\x00\x01\x09\x00" + bytes(9),
+        b"\x80\x00\x00\x01\x00\x80",
+    ],
+)
+def test_malformed_samples_rejected(payload):
+    with pytest.raises(ValueError):
+        unpack_frame(payload)
+
+
+def test_malformed_sample_counted_not_delivered(pair):
+    a, b = pair
+    b._on_sample(type("S", (), {"payload": type("P", (), {"to_bytes": lambda self: b"\x01"})()})())
+    assert b.stats["rx_malformed"] == 1
+    assert b.recv(0.05) is None
+
+
+def test_shutdown_idempotent_and_closed_bus_refuses():
+    bus = ZenohBus("z", listen=endpoint())
+    bus.shutdown()
+    bus.shutdown()
+    with pytest.raises(can.CanOperationError):
+        bus.send(can.Message(arbitration_id=1, data=b""))
+
+
+def test_auto_mode_first_listens_then_connects():
+    ep = endpoint()
+    a = ZenohBus("auto", endpoint=ep)
+    b = ZenohBus("auto", endpoint=ep)
+    try:
+        assert a.link.mode == "router" and a.link.listen == (ep,)
+        assert b.link.mode == "client" and b.link.connect == (ep,)
+        assert b.wait_for_receivers(TIMEOUT)
+        b.send(can.Message(arbitration_id=5, data=b"\x05"))
+        assert a.recv(TIMEOUT) is not None
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+def test_bad_arguments_are_initialization_errors():
+    with pytest.raises(can.CanInitializationError, match="mode"):
+        can.Bus(interface="zenoh", channel="c", mode="bogus", ignore_config=True)
+    with pytest.raises(can.CanInitializationError, match="channel"):
+        can.Bus(interface="zenoh", channel="a/b", ignore_config=True)
+    with pytest.raises(can.CanInitializationError, match="endpoint"):
+        can.Bus(interface="zenoh", channel="c", connect="127.0.0.1:7447", ignore_config=True)
+    t0 = time.monotonic()
+    with pytest.raises(can.CanInitializationError, match="failed"):
+        can.Bus(interface="zenoh", channel="c", connect=endpoint(), connect_timeout=0.3, ignore_config=True)
+    assert time.monotonic() - t0 < 5
+
+
+def test_config_helpers():
+    assert parse_endpoints("tcp/127.0.0.1:1, tcp/127.0.0.1:2") == ("tcp/127.0.0.1:1", "tcp/127.0.0.1:2")
+    with pytest.raises(ZenohConfigError):
+        parse_endpoints("nonsense")
+    with pytest.raises(ZenohConfigError):
+        open_session(mode="mesh")
+    session, link = open_session(listen=endpoint())
+    try:
+        assert link.mode == "router"
+    finally:
+        session.close()
+
+
+ECHO = textwrap.dedent(
+    """
+    import sys, can
+    bus = can.Bus(interface="zenoh", channel="echo", connect=sys.argv[1], ignore_config=True)
+    print("ready", flush=True)
+    n = 0
+    while n < int(sys.argv[2]):
+        m = bus.recv(10.0)
+        if m is None:
+            break
+        bus.send(can.Message(arbitration_id=m.arbitration_id + 1, data=m.data))
+        n += 1
+    bus.shutdown()
+    print("done", n, flush=True)
+    """
+)
+
+
+def test_two_processes_echo():
+    ep = endpoint()
+    bus = ZenohBus("echo", listen=ep)
+    proc = subprocess.Popen([sys.executable, "-c", ECHO, ep, "20"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+        assert bus.wait_for_receivers(TIMEOUT)
+        for i in range(20):
+            bus.send(can.Message(arbitration_id=0x0DF01000 + 2 * i, data=bytes([i] * 8)))
+            m = bus.recv(TIMEOUT)
+            assert m is not None, f"no echo for frame {i}"
+            assert m.arbitration_id == 0x0DF01000 + 2 * i + 1 and bytes(m.data) == bytes([i] * 8)
+        out, _ = proc.communicate(timeout=10)
+        assert "done 20" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        bus.shutdown()
+
+
+def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
+    ep = endpoint()
+    bus = ZenohBus("vcan0", listen=ep)
+    log = tmp_path / "sniff.log"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "can.logger",
+            "-i",
+            "zenoh",
+            "-c",
+            "vcan0",
+            "--bus-kwargs",
+            f"connect={ep}",
+            "-f",
+            str(log),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        assert bus.wait_for_receivers(15.0), "can.logger did not subscribe"
+        frames = [
+            can.Message(arbitration_id=0x09F11223 + i, data=bytes([i, 1, 2, 3, 4, 5, 6, 7])) for i in range(5)
+        ]
+        for f in frames:
+            bus.send(f)
+        time.sleep(0.5)  # let the logger write them before it is interrupted
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        bus.shutdown()
+    got = list(can.LogReader(str(log)))
+    assert [m.arbitration_id for m in got] == [f.arbitration_id for f in frames]
+    assert [bytes(m.data) for m in got] == [bytes(f.data) for f in frames]
