@@ -142,13 +142,21 @@ def run_course_change(
     engage_tick: int = 2,
     change_tick: int = 10,
     limit_deg: float = 20.0,
+    ship_factory: Callable[[float], NomotoShip] | None = None,
 ) -> RunResult:
-    """Engage, then a course change of ``change_deg`` (CHANGE_HEADING), then hold for the rest."""
+    """Engage, then a course change of ``change_deg`` (CHANGE_HEADING), then hold for the rest.
+
+    ``ship_factory(psi0)`` may supply another plant with the NomotoShip interface (``psi``, ``delta``,
+    ``order``, ``advance(ts, disturbance)``), e.g. an adapter of plant_emulator's paper plant in the tests.
+    """
     ctl = make_controller()
     sea = sea or Sea.calm()
     n = int(round(duration / ts))
     waves, dist = sea.series(n, ts)
-    ship = NomotoShip(K, T, psi=math.radians(start_deg))
+    if ship_factory is None:
+        ship = NomotoShip(K, T, psi=math.radians(start_deg))
+    else:
+        ship = ship_factory(math.radians(start_deg))
     hd = np.zeros(n)
     ro = np.zeros(n)
     rr = np.zeros(n)
@@ -187,4 +195,31 @@ def step_metrics(res: RunResult, change_deg: float, band_deg: float = 1.0) -> di
         "max_rudder_deg": float(np.max(np.abs(res.rudder_order))),
         "rudder_travel_deg": float(np.sum(np.abs(np.diff(res.rudder)))),
         "rms_rudder_deg": float(np.sqrt(np.mean(res.rudder_order**2))),
+    }
+
+
+def twin_comparison(design: Design, point: int, change_deg: float = 30.0, hold_s: float = 3600.0,
+                    turn_s: float = 900.0, sea: Sea | None = None) -> dict[str, float]:
+    """Fixed-point core vs float twin in the same closed loop: a course change, then heading keeping in a
+    moderate sea. Returns the largest differences of rudder order and heading (deg) and both rudder RMS."""
+    from firmware.twin import Twin
+
+    p = design.bank.points[point]
+    sea = sea or Sea.moderate(seed=100 + point)
+    dur = turn_s + hold_s
+    fx = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea)
+    fl = run_course_change(lambda: Twin(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea)
+    dr = np.abs(fx.rudder_order - fl.rudder_order)
+    dh = np.abs(fx.heading - fl.heading)
+    hold = fx.t >= turn_s
+    return {
+        "point": float(point),
+        "max_rudder_diff_deg": float(np.max(dr)),
+        "max_heading_diff_deg": float(np.max(dh)),
+        "rms_rudder_diff_deg": float(np.sqrt(np.mean(dr**2))),
+        "max_rudder_diff_hold_deg": float(np.max(dr[hold])),
+        "max_heading_diff_hold_deg": float(np.max(dh[hold])),
+        "rms_rudder_fixed_deg": float(np.sqrt(np.mean(fx.rudder_order[hold] ** 2))),
+        "rms_rudder_float_deg": float(np.sqrt(np.mean(fl.rudder_order[hold] ** 2))),
+        "rms_heading_err_deg": float(np.sqrt(np.mean((fx.heading[hold] - change_deg) ** 2))),
     }

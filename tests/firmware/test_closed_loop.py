@@ -1,0 +1,84 @@
+"""Closed loop on the paper plant (plant_emulator.nomoto) at all four working points, 10/30/90 deg changes.
+
+With the setpoint path: overshoot <= 1 deg and the rudder never beyond its limit. The paper's 1-DOF design is
+run beside it (its overshoot is what the setpoint path removes). The same runs on the design-time plant of
+firmware/design/sim.py (the figures in docs/firmware.md) must agree with the paper plant.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from firmware.design.config import design_for
+from firmware.design.sim import CoreController, run_course_change, step_metrics
+from firmware.settings import DEFAULTS
+
+nomoto = pytest.importorskip("plant_emulator.nomoto")
+
+DURATION = 1000.0
+
+
+class PaperPlant:
+    """plant_emulator's paper plant behind the design sim's ship interface."""
+
+    def __init__(self, speed: float, psi0: float) -> None:
+        self.ship = nomoto.NomotoShip(speed=speed, heading=psi0, gear="paper")
+        self.order = 0.0
+
+    @property
+    def psi(self) -> float:
+        return float(self.ship.state[5])
+
+    @property
+    def delta(self) -> float:
+        return float(self.ship.gear.angle)
+
+    def advance(self, ts: float, disturbance: float) -> None:
+        assert disturbance == 0.0
+        self.ship.step(ts, self.order)
+
+
+DESIGN_2DOF = design_for("paper")
+DESIGN_1DOF = design_for("paper", settings=DEFAULTS.with_changes(two_dof=0))
+
+
+def _run(design, point: int, change: float, paper_plant: bool = True):  # type: ignore[no-untyped-def]
+    p = design.bank.points[point]
+    factory = (lambda psi0: PaperPlant(p.speed, psi0)) if paper_plant else None
+    res = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change, design.ts, DURATION,
+                            ship_factory=factory)
+    return res, step_metrics(res, change)
+
+
+@pytest.mark.parametrize("point", [0, 1, 2, 3])
+@pytest.mark.parametrize("change", [10.0, 30.0, 90.0])
+def test_course_change_without_overshoot(point: int, change: float) -> None:
+    res, m = _run(DESIGN_2DOF, point, change)
+    limit = DESIGN_2DOF.config.rudder_limit * 1e-4
+    assert m["overshoot_deg"] <= 1.0, m
+    assert m["max_rudder_deg"] <= math.degrees(limit) + 1e-9
+    assert abs(res.heading[-1] - change) < 1.0, "settled at the new heading"
+    assert m["settling_s"] < DURATION
+
+
+@pytest.mark.parametrize("point", [0, 3])
+def test_course_change_to_port(point: int) -> None:
+    _, m = _run(DESIGN_2DOF, point, -30.0)
+    assert m["overshoot_deg"] <= 1.0
+
+
+@pytest.mark.parametrize("point", [0, 1, 2, 3])
+def test_paper_1dof_design_overshoots(point: int) -> None:
+    """The paper's design (no setpoint path) overshoots: the comparison is meaningful."""
+    _, m = _run(DESIGN_1DOF, point, 30.0)
+    assert m["overshoot_deg"] > 1.0
+
+
+def test_design_sim_agrees_with_paper_plant() -> None:
+    for point in range(4):
+        a, _ = _run(DESIGN_2DOF, point, 30.0, paper_plant=True)
+        b, _ = _run(DESIGN_2DOF, point, 30.0, paper_plant=False)
+        assert abs(a.heading - b.heading).max() < 0.05
+        assert abs(a.rudder_order - b.rudder_order).max() < 0.05

@@ -1,0 +1,41 @@
+"""Fixed point vs the float twin in closed loop: 30 deg course change, then an hour in a moderate sea."""
+
+from __future__ import annotations
+
+import pytest
+
+from firmware.core import io
+from firmware.design.config import design_for
+from firmware.design.sim import twin_comparison
+from firmware.twin import Twin
+
+DESIGN = design_for("paper")
+
+
+@pytest.mark.parametrize("point", [0, 1, 2, 3])
+def test_fixed_point_close_to_float_twin(point: int) -> None:
+    r = twin_comparison(DESIGN, point, change_deg=30.0, hold_s=3600.0)
+    assert r["max_rudder_diff_deg"] <= 0.05, r
+    assert r["max_heading_diff_deg"] <= 0.02, r
+    assert r["rms_rudder_fixed_deg"] > 0.05  # the sea really works the rudder
+
+
+def test_twin_is_not_trivially_equal() -> None:
+    """A twin with a 1 % different gain drifts beyond the bounds: the comparison can fail."""
+    import dataclasses
+
+    d = DESIGN
+    bad = dataclasses.replace(d, discrete=tuple(dataclasses.replace(x, kp=x.kp * 1.05) for x in d.discrete))
+    from firmware.design import sim
+
+    p = d.bank.points[2]
+    fx = sim.run_course_change(lambda: sim.CoreController(d), p.K, p.T, p.speed, 30.0, d.ts, 600.0)
+    fl = sim.run_course_change(lambda: Twin(bad), p.K, p.T, p.speed, 30.0, d.ts, 600.0)
+    assert abs(fx.rudder_order - fl.rudder_order).max() > 0.05
+
+
+def test_twin_standby_and_engage() -> None:
+    t = Twin(DESIGN)
+    assert t.tick(1.0, 12.75, 0.0) is None
+    assert t.tick(1.0, 12.75, 0.01, io.CMD_ENGAGE) == pytest.approx(0.01)
+    assert t.mode == io.MODE_AUTO
