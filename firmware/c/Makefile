@@ -21,6 +21,8 @@ CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,addre
                -fno-sanitize-recover=all -Igen -I.
 CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
                -DAP_TARGET_M4
+# The control core on the M4 is built for size (-Os: within 4 KiB of flash); M4_CORE_OPT=-O2 for speed.
+M4_CORE_OPT ?= -Os
 
 CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
@@ -49,6 +51,10 @@ build/san/ap_run: $(CORE_SRC) $(HARNESS_SRC) ap_run.c $(HEADERS)
 build/m4/%.o: %.c $(HEADERS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(CFLAGS_M4) -c $< -o $@
+
+build/m4/ap_core.o: ap_core.c $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) $(M4_CORE_OPT) -c $< -o $@
 
 build/m4/startup.o: m4/startup.c
 	@mkdir -p $(@D)

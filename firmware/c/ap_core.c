@@ -9,6 +9,13 @@
 
 #include "ap_fixed.h"
 
+/* The two command conversions divide (64-bit): kept out of line, once each. */
+#if defined(__GNUC__)
+#define AP_NOINLINE __attribute__((noinline))
+#else
+#define AP_NOINLINE
+#endif
+
 #define FINE(x) ((int32_t)(x) * (1 << AP_FINE_SHIFT)) /* wire -> fine (|x| <= 2^16: fits int32) */
 
 const ap_config_t ap_config_default_table = AP_CONFIG_DEFAULT_INIT;
@@ -28,7 +35,9 @@ static int32_t norm_wire(int32_t h)
     return h;
 }
 
-static int64_t norm_fine(int64_t x)
+/* Fine headings (ramp, prefilter, heading << FINE_SHIFT) stay in 0..FULL_FINE-1 < 2^28 by construction,
+ * and a step or a correction is below half a turn: these sums and differences fit int32. */
+static int32_t norm_fine(int32_t x)
 {
     if (x >= AP_FULL_FINE) {
         return x - AP_FULL_FINE;
@@ -39,9 +48,9 @@ static int64_t norm_fine(int64_t x)
     return x;
 }
 
-static int64_t diff_fine(int64_t a, int64_t b)
+static int32_t diff_fine(int32_t a, int32_t b)
 {
-    int64_t d = a - b; /* both within int32: no overflow */
+    int32_t d = a - b;
     if (d > AP_HALF_FINE) {
         return d - AP_FULL_FINE;
     }
@@ -127,7 +136,7 @@ static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t
 
 /* ---- firmware/core/autopilot.py ------------------------------------------------------------------ */
 
-static int32_t rot_step(int32_t rot, uint16_t ts_ms)
+AP_NOINLINE static int32_t rot_step(int32_t rot, uint16_t ts_ms)
 {
     /* rot * ts_ms * 4 / 3125, truncated; |rot| < 2^31, ts_ms < 2^16: the product fits int64 */
     int32_t step = ap_sat32(ap_div_trunc((int64_t)rot * ts_ms * 4, 3125));
@@ -137,7 +146,7 @@ static int32_t rot_step(int32_t rot, uint16_t ts_ms)
     return step;
 }
 
-static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
+AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
 {
     int32_t t = ap_sat32(ap_div_trunc((int64_t)delay_ds * 100, ts_ms));
     if (t < 1) {
@@ -305,8 +314,7 @@ static void setpoint_path(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t target = FINE(st->hts);
     int p = st->point;
-    int32_t step, cap;
-    int64_t d;
+    int32_t step, cap, d;
     if (cfg->two_dof == 0) {
         st->ramp = target;
         st->pf = target;
@@ -319,15 +327,14 @@ static void setpoint_path(const ap_config_t *cfg, ap_state_t *st)
     }
     d = diff_fine(target, st->ramp);
     if (d > step) {
-        st->ramp = (int32_t)norm_fine((int64_t)st->ramp + step); /* step < d <= HALF_FINE */
-    } else if (d < -(int64_t)step) {
-        st->ramp = (int32_t)norm_fine((int64_t)st->ramp - step);
+        st->ramp = norm_fine(st->ramp + step); /* 0 < step < d <= HALF_FINE */
+    } else if (d < -step) {                    /* step >= 1: -step cannot overflow */
+        st->ramp = norm_fine(st->ramp - step);
     } else {
         st->ramp = target;
     }
-    /* ramp, pf in 0..FULL_FINE-1 and a prefilter gain below 1: the sum is within one turn */
-    st->pf = (int32_t)norm_fine(
-        (int64_t)st->pf + ap_mul_shift32((int32_t)diff_fine(st->ramp, st->pf), cfg->pf_m[p], cfg->pf_s[p]));
+    /* a prefilter gain in [0, 1): the correction is below half a turn */
+    st->pf = norm_fine(st->pf + ap_mul_shift32(diff_fine(st->ramp, st->pf), cfg->pf_m[p], cfg->pf_s[p]));
 }
 
 static int steering_check(const ap_config_t *cfg, ap_state_t *st)
@@ -436,7 +443,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         if (heading_ok) {
             int p;
             int32_t u, lim;
-            e = (int32_t)diff_fine(st->pf, FINE(st->heading));
+            e = diff_fine(st->pf, FINE(st->heading));
             if (st->frozen != 0) {
                 st->e_prev = e;
                 st->ed = 0;

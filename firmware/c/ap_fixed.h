@@ -99,11 +99,19 @@ static inline int64_t ap_mul64(int64_t a, int64_t b)
 #endif
 }
 
-/* floor(x / 2^s) for s in 0..63, whatever the compiler does with >> on negative values
- * (~x == -x - 1 is exact for int64_t, which <stdint.h> makes two's complement). */
+/* floor(x / 2^s) for s in 0..63. C99 leaves >> of a negative value implementation-defined; every
+ * compiler we target (GCC, Clang, IAR, Arm Compiler) documents it as an arithmetic shift, and the
+ * typedef below refuses to compile where it is not. Define AP_PORTABLE_ASR for a floor that does not
+ * rely on it (~x == -x - 1 is exact for the two's complement int64_t). */
+typedef char ap_assert_arithmetic_shift[((-INT64_C(3)) >> 1) == -INT64_C(2) ? 1 : -1];
+
 static inline int64_t ap_asr64(int64_t x, int s)
 {
+#ifdef AP_PORTABLE_ASR
     return x >= 0 ? (x >> s) : ~((~x) >> s);
+#else
+    return x >> s;
+#endif
 }
 
 /* x shifted right by s (0..62) with round-half-up; s <= 0 returns x. */
@@ -136,10 +144,15 @@ static inline int64_t ap_lshift64(int64_t x, int s)
     return x * (INT64_C(1) << s);
 }
 
-/* a * m * 2^-s rounded half up, saturated to int32; a, m int32, s 0..62 (coefficient = m / 2^s). */
+/* a * m * 2^-s rounded half up, saturated to int32; a, m int32, s 0..62 (coefficient = m / 2^s).
+ * |a * m| <= 2^62 and the rounding half is at most 2^61: the sum cannot overflow, no check needed. */
 static inline int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
 {
-    return ap_sat32(ap_rshift_round((int64_t)a * m, s));
+    int64_t p = (int64_t)a * m;
+    if (s <= 0) {
+        return ap_sat32(p);
+    }
+    return ap_sat32(ap_asr64(p + (INT64_C(1) << (s - 1)), s));
 }
 
 /* Like ap_mul_shift32 but saturated to int64. */

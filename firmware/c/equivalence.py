@@ -120,10 +120,49 @@ def diff_fields(rec: Record, py: Sequence[int], c: Sequence[int]) -> dict[str, t
 
 
 @dataclass
+class Coverage:
+    """What the compared ticks exercised (so a test can require that a sequence reaches each behaviour)."""
+
+    modes: set[int] = field(default_factory=set)
+    alarms: int = 0  # OR of Outputs.alarms
+    status: int = 0  # OR of Outputs.status
+    commands: set[int] = field(default_factory=set)
+    switches: int = 0  # controller switches, summed over runs
+    limit_exceeded: int = 0  # ticks with rudder_limit_exceeded
+    settings_dirty: int = 0
+
+    def see(self, inp: io.Inputs, out: io.Outputs) -> None:
+        self.modes.add(out.mode)
+        self.alarms |= out.alarms
+        self.status |= out.status
+        if inp.cmd:
+            self.commands.add(inp.cmd)
+        self.limit_exceeded += out.rudder_limit_exceeded
+        self.settings_dirty += out.settings_dirty
+
+    def merge(self, other: Coverage) -> None:
+        self.modes |= other.modes
+        self.alarms |= other.alarms
+        self.status |= other.status
+        self.commands |= other.commands
+        self.switches += other.switches
+        self.limit_exceeded += other.limit_exceeded
+        self.settings_dirty += other.settings_dirty
+
+    def summary(self) -> str:
+        known = sorted(c for c in self.commands if c < io.CMD_COUNT)
+        unknown = len(self.commands) - len(known)
+        return (f"modes {sorted(self.modes)}, alarm bits {self.alarms:#04x}, status bits {self.status:#04x}, "
+                f"commands {known} + {unknown} unknown codes, {self.switches} controller switches, "
+                f"{self.limit_exceeded} ticks at the rudder limit")
+
+
+@dataclass
 class Result:
     ticks: int = 0
     mismatched_ticks: int = 0
     first: list[Mismatch] = field(default_factory=list)  # the first few mismatches
+    coverage: Coverage = field(default_factory=Coverage)
 
     def add(self, m: Mismatch, keep: int = 5) -> None:
         if len(self.first) < keep:
@@ -134,6 +173,7 @@ class Result:
         self.mismatched_ticks += other.mismatched_ticks
         for m in other.first:
             self.add(m)
+        self.coverage.merge(other.coverage)
 
 
 # ---- the lockstep comparison (host, ctypes) ----------------------------------------------------------------
@@ -176,6 +216,7 @@ class Lockstep:
         self._step(*self._args)
         self.tick += 1
         self.result.ticks += 1
+        self.result.coverage.see(inp, self.out)
         core = self.core
         po, co = py_values(core.outputs, self.out), core.outputs.to_values(self.c_out)
         ps, cs = py_values(core.state, self.st), core.state.to_values(self.c_st)
@@ -248,7 +289,7 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
     t = 0
     while t < n:
         kind = rng.choice(("heading_loss", "speed_loss", "rudder_stuck", "overrun", "chatter", "storm",
-                           "override", "limits", "extreme"))
+                           "override", "limits", "extreme", "no_heading_engage"))
         hdg = rng.randrange(62832)
         stw = rng.choice((300, 637, 638, 639, 658, 659, 1000, 1020, 1040, 1530, 1551, 2000))
         rud = 0
@@ -262,7 +303,11 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
                 cmd, arg = io.CMD_CHANGE_HEADING, rng.randint(-20000, 20000)
             hdg = (hdg + rng.randint(-20, 20)) % 62832
             rud_cmd = rud
-            if kind == "heading_loss" and 20 <= k < 20 + rng.randint(5, 200):
+            if kind == "no_heading_engage":  # engage refused until the heading comes back
+                fresh[0] = 1 if k > seg // 2 else 0
+                if k % 7 == 0:
+                    cmd = io.CMD_ENGAGE if k % 14 else io.CMD_STANDBY
+            elif kind == "heading_loss" and 20 <= k < 20 + rng.randint(5, 200):
                 fresh[0] = 0
                 fresh[1] = 0
             elif kind == "speed_loss" and k >= 20:
@@ -429,6 +474,7 @@ def run_lockstep(core: CCore, segments: Sequence[Segment], progress: Callable[[i
                 ins.append(vals)
         if record is not None:
             record.append((None if seg.config == "default" else cfg, ins))
+        ls.result.coverage.switches += ls.st.switches
         total.merge(ls.result)
         if progress:
             progress(seg.ticks)
@@ -539,6 +585,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for m in res.first:
             print(m)
+        print(f"covered: {res.coverage.summary()}")
         print(f"host (ctypes lockstep): {res.ticks} ticks, {res.mismatched_ticks} mismatches ({dt:.0f} s)")
     return 0 if res.mismatched_ticks == 0 else 1
 

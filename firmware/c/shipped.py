@@ -1,0 +1,100 @@
+"""The shipped vectors (``firmware/c/vectors/``): generate them, and check a port's output against them.
+
+Each ``NAME.apv`` is an input-vector file for ``ap_run`` (default configuration, the C build's
+``gen/ap_tables.h``); ``manifest.json`` gives, per file, the ticks and the SHA-256 of the output file the
+Python core produces over it (``ap_run``'s output format: state after reset, then outputs and state per tick,
+wire form). A port that writes the same bytes is bit-exact with the Python core on those vectors:
+
+    ap_run vectors/closed_loop.apv out.bin && sha256sum out.bin     # compare with manifest.json
+    python -m firmware.c.shipped check vectors/closed_loop.apv out.bin   # or let Python say where it differs
+    python -m firmware.c.shipped write                                 # regenerate (after a core change)
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import random
+import sys
+from pathlib import Path
+
+from . import equivalence as eq
+from . import harness
+
+VECTORS_DIR = harness.C_DIR / "vectors"
+MANIFEST = VECTORS_DIR / "manifest.json"
+# (name, source, ticks, seed): small enough to keep in the repository, long enough to switch controllers,
+# turn, lose sensors and raise every alarm
+SETS = (
+    ("closed_loop", "closed_loop", 3000, 101),
+    ("faults", "faults", 2000, 102),
+    ("random", "random", 1500, 103),
+)
+
+
+def expected_bytes(core: harness.CCore, vectors: Path) -> bytes:
+    """The output file the Python core produces over ``vectors`` (``ap_run``'s format)."""
+    import struct
+
+    vec = harness.read_vectors(vectors, core)
+    cfg = eq.default_config() if vec.config is None else eq.config_from_values(core, vec.config)
+    init, ticks = eq.python_reference(core, cfg, vec.boot_alarms, vec.inputs)
+    head = struct.pack("<IIII", len(ticks), core.outputs.wire_size, core.state.wire_size, 0)
+    parts = [harness.OUT_MAGIC, head, core.state.pack(init)]
+    for o, s in ticks:
+        parts.append(core.outputs.pack(o))
+        parts.append(core.state.pack(s))
+    return b"".join(parts)
+
+
+def write(core: harness.CCore) -> dict[str, dict[str, object]]:
+    VECTORS_DIR.mkdir(exist_ok=True)
+    manifest: dict[str, dict[str, object]] = {}
+    for name, source, ticks, seed in SETS:
+        rng = random.Random(seed)
+        ls = eq.Lockstep(core, eq.default_config())
+        ins = []
+        for vals in eq.SOURCES[source](rng, ticks, ls):
+            ls.step(vals)
+            ins.append(vals)
+        if ls.result.mismatched_ticks:
+            raise RuntimeError(f"{name}: the C core differs from the Python core: {ls.result.first[0]}")
+        path = VECTORS_DIR / f"{name}.apv"
+        harness.write_vectors(path, core, ins)
+        manifest[path.name] = {"ticks": ticks, "source": source, "seed": seed,
+                               "expected_sha256": hashlib.sha256(expected_bytes(core, path)).hexdigest()}
+    MANIFEST.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return manifest
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m firmware.c.shipped", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("write", help="regenerate vectors/*.apv and manifest.json")
+    chk = sub.add_parser("check", help="compare a port's ap_run output file with the Python core")
+    chk.add_argument("vectors", type=Path)
+    chk.add_argument("output", type=Path)
+    args = parser.parse_args(argv)
+    core = harness.load()
+    if args.cmd == "write":
+        for name, row in write(core).items():
+            print(f"{name}: {row['ticks']} ticks, expected output sha256 {row['expected_sha256']}")
+        return 0
+    for p in (args.vectors, args.output):
+        if not p.is_file():
+            print(f"shipped: error: no such file {p}", file=sys.stderr)
+            return 2
+    try:
+        res = eq.compare_output_file(core, args.vectors, args.output)
+    except ValueError as exc:
+        print(f"shipped: error: {exc}", file=sys.stderr)
+        return 2
+    for m in res.first:
+        print(m)
+    print(f"{args.output}: {res.ticks} ticks, {res.mismatched_ticks} mismatches")
+    return 0 if res.mismatched_ticks == 0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,161 @@
+"""The C port against the Python core: records field for field, the generated tables, a 20,000-tick
+lockstep on the host, the sanitizer build and the Cortex-M4 build on the shipped vectors.
+
+The long runs are firmware/c/run-equivalence (CI) and ``python -m firmware.c.equivalence`` (1,000,000
+ticks)."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import random
+import shutil
+from pathlib import Path
+
+import pytest
+
+from firmware.core import autopilot, io
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None or shutil.which("make") is None,
+                                reason="needs gcc and make")
+
+
+@pytest.fixture(scope="module")
+def core():  # type: ignore[no-untyped-def]
+    from firmware.c import harness
+
+    return harness.load()
+
+
+def test_records_mirror_python_field_for_field(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+
+    eq.check_layout(core)
+    assert core.state.struct_size <= 256, f"state is {core.state.struct_size} bytes"
+    assert core.inputs.names() == io.Inputs.__slots__
+
+
+def test_default_config_is_the_design(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+
+    cfg = eq.default_config()
+    assert cfg.n_points == 4 and cfg.kp_m[0] != 0  # the paper bank, not the record's empty defaults
+    assert core.config.to_values(core.config_default()) == eq.py_values(core.config, cfg)
+
+
+def test_generated_header_is_current(tmp_path: Path) -> None:
+    from firmware.c import harness
+    from firmware.design import export_c
+
+    parser = argparse.ArgumentParser()
+    export_c.add_arguments(parser)
+    assert export_c.run(parser.parse_args([str(tmp_path)])) == 0
+    fresh = (tmp_path / "ap_tables.h").read_text()
+    assert "#define AP_FINE_SHIFT 12" in fresh and "AP_CONFIG_DEFAULT_INIT" in fresh
+    assert fresh == (harness.C_DIR / "gen" / "ap_tables.h").read_text(), \
+        "firmware/c/gen/ap_tables.h is stale: run `autopilot export-c firmware/c/gen`"
+
+
+def test_export_c_user_error_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from firmware.design import export_c
+
+    assert export_c.main([str(tmp_path), "--bank", str(tmp_path / "missing.toml")]) == 2
+    assert "error" in capsys.readouterr().out
+
+
+def test_reset_matches_with_boot_alarms(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+
+    ls = eq.Lockstep(core, eq.default_config(), io.ALARM_SETTINGS_CORRUPT)
+    assert ls.result.mismatched_ticks == 0
+    assert ls.c_st.unacked == io.ALARM_SETTINGS_CORRUPT
+
+
+def test_lockstep_20000_ticks(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+
+    res = eq.run_lockstep(core, eq.plan(20_000, seed=2024, segment=2500))
+    assert res.ticks == 20_000
+    assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+    cov = res.coverage
+    assert cov.modes == {io.MODE_STANDBY, io.MODE_AUTO, io.MODE_TURN, io.MODE_OVERRIDE}
+    assert cov.alarms == (1 << io.ALARM_COUNT) - 1, f"alarm bits {cov.alarms:#x}"
+    assert set(range(1, io.CMD_COUNT)) <= cov.commands
+    assert cov.switches > 0 and cov.limit_exceeded > 0
+
+
+def test_a_difference_is_reported(core, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The comparison can fail: a perturbed C state and a corrupted output file are both caught."""
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    ls = eq.Lockstep(core, eq.default_config())
+    vals = next(eq.random_inputs(random.Random(1), 1))
+    assert ls.step(vals)
+    ls.c_st.ticks += 1  # the tick counter survives every mode (the integrator is cleared in STANDBY)
+    assert not ls.step(vals)
+    assert any("ticks" in m.fields for m in ls.result.first)
+
+    vec = harness.C_DIR / "vectors" / "faults.apv"
+    harness.make("host")
+    out = tmp_path / "out.bin"
+    eq.run_runner("host", vec, out)
+    data = bytearray(out.read_bytes())
+    data[-5] ^= 0x01  # a bit of the last tick's state
+    out.write_bytes(bytes(data))
+    res = eq.compare_output_file(core, vec, out)
+    assert res.mismatched_ticks == 1 and res.first[0].tick == res.ticks
+
+
+def _shipped() -> list[Path]:
+    from firmware.c import harness
+
+    return sorted((harness.C_DIR / "vectors").glob("*.apv"))
+
+
+def test_shipped_vectors_manifest_matches_python_core(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import harness, shipped
+
+    manifest = json.loads((harness.C_DIR / "vectors" / "manifest.json").read_text())
+    assert sorted(manifest) == [p.name for p in _shipped()]
+    for p in _shipped():
+        exp = shipped.expected_bytes(core, p)
+        assert hashlib.sha256(exp).hexdigest() == manifest[p.name]["expected_sha256"], \
+            f"{p.name}: the Python core changed; regenerate with python -m firmware.c.shipped write"
+
+
+def test_sanitizer_build_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    try:
+        harness.make("san")
+    except harness.BuildError as exc:  # a compiler without libasan/libubsan
+        pytest.skip(str(exc).splitlines()[0])
+    for p in _shipped():
+        res, summary = eq.check_runner(core, "san", p)
+        assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+        assert summary["ticks"] == res.ticks > 0
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
+                    reason="needs gcc-arm-none-eabi and qemu-system-arm (scripts/setup installs them)")
+def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    harness.make("m4")
+    for p in _shipped():
+        res, summary = eq.check_runner(core, "cortex-m4", p)
+        assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+        assert summary["target"] == "cortex-m4"
+        assert 0 < summary["insns_per_step"] <= 2000
+
+
+def test_python_core_is_what_the_port_follows() -> None:
+    """The port follows firmware/core's step()/reset() signatures; a change there shows up here first."""
+    import inspect
+
+    assert list(inspect.signature(autopilot.step).parameters) == ["cfg", "st", "inp", "out"]
+    assert list(inspect.signature(autopilot.reset).parameters) == ["cfg", "st", "boot_alarms"]
