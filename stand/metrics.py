@@ -29,12 +29,19 @@ try:  # names of modes and alarm bits from the firmware core (the stand may impo
     from firmware.core import io as _io
 
     MODE_NAMES = {getattr(_io, n): n[5:] for n in dir(_io) if n.startswith("MODE_")}
-    ALARM_NAMES = {getattr(_io, n): n[6:].lower() for n in dir(_io)
-                   if n.startswith("ALARM_") and n != "ALARM_COUNT"}
+    ALARM_NAMES = {
+        getattr(_io, n): n[6:].lower() for n in dir(_io) if n.startswith("ALARM_") and n != "ALARM_COUNT"
+    }
 except Exception:  # pragma: no cover - the firmware part is not there
     MODE_NAMES = {0: "STANDBY", 1: "AUTO", 2: "TURN", 3: "OVERRIDE"}
-    ALARM_NAMES = {1: "off_heading", 2: "heading_lost", 4: "speed_lost", 8: "steering_failure",
-                   16: "task_overrun", 32: "settings_corrupt"}
+    ALARM_NAMES = {
+        1: "off_heading",
+        2: "heading_lost",
+        4: "speed_lost",
+        8: "steering_failure",
+        16: "task_overrun",
+        32: "settings_corrupt",
+    }
 
 # Controllers are numbered 1..n as in the paper (Table 1, Figure 9): the firmware core's 0-based `controller`
 # output + 1, in the time series, the metrics, the plots and the report.
@@ -45,9 +52,24 @@ SETTLE_HOLD_S = 60.0
 SETTLE_MAX_S = 1800.0
 DEG = 180.0 / math.pi
 
-COLUMNS = ("t", "heading_deg", "heading_to_steer_deg", "setpoint_deg", "error_deg", "rudder_order_deg",
-           "rudder_angle_deg", "stw_m_s", "rpm", "controller", "mode", "alarms", "lat", "lon", "leg",
-           "speed_order_m_s")
+COLUMNS = (
+    "t",
+    "heading_deg",
+    "heading_to_steer_deg",
+    "setpoint_deg",
+    "error_deg",
+    "rudder_order_deg",
+    "rudder_angle_deg",
+    "stw_m_s",
+    "rpm",
+    "controller",
+    "mode",
+    "alarms",
+    "lat",
+    "lon",
+    "leg",
+    "speed_order_m_s",
+)
 
 
 def wrap180(deg: float) -> float:
@@ -90,8 +112,9 @@ def alarm_bits(alarms: Any) -> int:
 
 
 def alarm_list(bits: int) -> list[str]:
-    return [name for bit, name in sorted(ALARM_NAMES.items()) if bits & bit] + \
-        (["unknown"] if bits & ~sum(ALARM_NAMES) else [])
+    return [name for bit, name in sorted(ALARM_NAMES.items()) if bits & bit] + (
+        ["unknown"] if bits & ~sum(ALARM_NAMES) else []
+    )
 
 
 def _f(v: Any) -> float:
@@ -187,14 +210,26 @@ class Recorder:
         mode = snap.get("mode")
         err = wrap180(hd - hts) if engaged(mode) and hd == hd and hts == hts else math.nan
         ctrl = snap.get("controller")
-        self.rows.append((
-            round(float(snap.get("t", 0.0)), 3), hd % 360.0 if hd == hd else hd,
-            hts % 360.0 if hts == hts else hts, _deg(snap.get("setpoint")) % 360.0, err,
-            _deg(snap.get("rudder_order")), _deg(snap.get("rudder_angle")), _f(snap.get("stw")),
-            _f(snap.get("rpm")), int(ctrl) + CONTROLLER_BASE if ctrl is not None and ctrl == ctrl else -1,
-            mode_name(mode),
-            bits, _f(snap.get("lat")), _f(snap.get("lon")), leg, _f(speed_order),
-        ))
+        self.rows.append(
+            (
+                round(float(snap.get("t", 0.0)), 3),
+                hd % 360.0 if hd == hd else hd,
+                hts % 360.0 if hts == hts else hts,
+                _deg(snap.get("setpoint")) % 360.0,
+                err,
+                _deg(snap.get("rudder_order")),
+                _deg(snap.get("rudder_angle")),
+                _f(snap.get("stw")),
+                _f(snap.get("rpm")),
+                int(ctrl) + CONTROLLER_BASE if ctrl is not None and ctrl == ctrl else -1,
+                mode_name(mode),
+                bits,
+                _f(snap.get("lat")),
+                _f(snap.get("lon")),
+                leg,
+                _f(speed_order),
+            )
+        )
 
     # --- output ------------------------------------------------------------------------------------------
 
@@ -210,8 +245,12 @@ class Recorder:
             w = csv.writer(fh)
             w.writerow(COLUMNS)
             for row in self.rows:
-                w.writerow(["" if isinstance(v, float) and v != v else
-                            (f"{v:.6g}" if isinstance(v, float) else v) for v in row])
+                w.writerow(
+                    [
+                        "" if isinstance(v, float) and v != v else (f"{v:.6g}" if isinstance(v, float) else v)
+                        for v in row
+                    ]
+                )
 
 
 def read_csv(path: Path) -> dict[str, list[Any]]:
@@ -231,10 +270,15 @@ def read_csv(path: Path) -> dict[str, list[Any]]:
 # --- metrics -----------------------------------------------------------------------------------------------
 
 
-def course_changes(t: list[float], hts: list[float], heading: list[float], err: list[float]) -> list[dict[str, Any]]:
+def course_changes(
+    t: list[float], hts: list[float], heading: list[float], err: list[float]
+) -> list[dict[str, Any]]:
     """Steps of the heading to steer and their overshoot, time to settle."""
-    idx = [i for i in range(1, len(t))
-           if hts[i] == hts[i] and hts[i - 1] == hts[i - 1] and abs(wrap180(hts[i] - hts[i - 1])) >= 1e-6]
+    idx = [
+        i
+        for i in range(1, len(t))
+        if hts[i] == hts[i] and hts[i - 1] == hts[i - 1] and abs(wrap180(hts[i] - hts[i - 1])) >= 1e-6
+    ]
     steps: list[tuple[int, float, float]] = []  # (index, from, to) merged over small re-aims
     for i in idx:
         steps.append((i, hts[i - 1], hts[i]))
@@ -259,11 +303,16 @@ def course_changes(t: list[float], hts: list[float], heading: list[float], err: 
                     settle = inside_since - t[i]
             else:
                 inside_since = None
-        out.append({
-            "t_s": round(t[i], 3), "from_deg": round(a % 360.0, 2), "to_deg": round(b % 360.0, 2),
-            "change_deg": round(change, 2), "overshoot_deg": round(max(over, 0.0), 3),
-            "settle_s": None if settle is None else round(settle, 1),
-        })
+        out.append(
+            {
+                "t_s": round(t[i], 3),
+                "from_deg": round(a % 360.0, 2),
+                "to_deg": round(b % 360.0, 2),
+                "change_deg": round(change, 2),
+                "overshoot_deg": round(max(over, 0.0), 3),
+                "settle_s": None if settle is None else round(settle, 1),
+            }
+        )
     return out
 
 
@@ -306,8 +355,13 @@ def _r(v: float | None, nd: int = 3) -> float | None:
     return None if v is None or v != v else round(v, nd)
 
 
-def compute(rec: Recorder, legs: list[dict[str, Any]] | None = None, sim_time_s: float = 0.0,
-            wall_time_s: float = 0.0, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def compute(
+    rec: Recorder,
+    legs: list[dict[str, Any]] | None = None,
+    sim_time_s: float = 0.0,
+    wall_time_s: float = 0.0,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """The metrics object. `legs`: [{"index", "from", "to", "t_start", "t_end", "distance_km"?}] or None
     (the whole run is then one leg from "start" to "end")."""
     from stand.route import inverse
@@ -316,8 +370,15 @@ def compute(rec: Recorder, legs: list[dict[str, Any]] | None = None, sim_time_s:
     t, hd, hts, err = cols["t"], cols["heading_deg"], cols["heading_to_steer_deg"], cols["error_deg"]
     mask = straight_mask(t, hts, err)
     if not legs:
-        legs = [{"index": 0, "from": "start", "to": "end", "t_start": t[0] if t else 0.0,
-                 "t_end": t[-1] if t else 0.0}]
+        legs = [
+            {
+                "index": 0,
+                "from": "start",
+                "to": "end",
+                "t_start": t[0] if t else 0.0,
+                "t_end": t[-1] if t else 0.0,
+            }
+        ]
     out_legs = []
     for leg in legs:
         k = int(leg.get("index", 0))
@@ -336,21 +397,31 @@ def compute(rec: Recorder, legs: list[dict[str, Any]] | None = None, sim_time_s:
         errs = [err[i] for i in sel if mask[i]]
         speeds = [cols["stw_m_s"][i] for i in sel if cols["stw_m_s"][i] == cols["stw_m_s"][i]]
         la = rec.leg_abs.get(k, [0.0, 0.0]) if len(legs) > 1 else [rec.abs_sum, float(rec.ticks)]
-        ctrl = sorted({int(cols["controller"][i]) for i in sel
-                       if cols["controller"][i] >= CONTROLLER_BASE and cols["mode"][i] in ("AUTO", "TURN")})
-        out_legs.append({
-            "from": leg.get("from", "start"), "to": leg.get("to", "end"),
-            "distance_km": _r(dist / 1000.0, 2),
-            "time_h": _r((t1 - t0) / 3600.0, 4),
-            "arrived": leg.get("t_end") is not None,
-            "mean_speed_m_s": _r((dist / (t1 - t0)) if t1 > t0 else None, 3),
-            "mean_stw_m_s": _r(sum(speeds) / len(speeds) if speeds else None, 3),
-            "heading_rms_deg": _r(_rms(errs)),
-            "heading_max_deg": _r(max((abs(e) for e in errs), default=None) if errs else None),
-            "rudder_mean_abs_deg": _r(la[0] / la[1] * DEG if la[1] else None),
-            "rudder_travel_deg": _r((rec.leg_travel.get(k, 0.0) if len(legs) > 1 else rec.travel) * DEG, 1),
-            "controllers_used": ctrl,
-        })
+        ctrl = sorted(
+            {
+                int(cols["controller"][i])
+                for i in sel
+                if cols["controller"][i] >= CONTROLLER_BASE and cols["mode"][i] in ("AUTO", "TURN")
+            }
+        )
+        out_legs.append(
+            {
+                "from": leg.get("from", "start"),
+                "to": leg.get("to", "end"),
+                "distance_km": _r(dist / 1000.0, 2),
+                "time_h": _r((t1 - t0) / 3600.0, 4),
+                "arrived": leg.get("t_end") is not None,
+                "mean_speed_m_s": _r((dist / (t1 - t0)) if t1 > t0 else None, 3),
+                "mean_stw_m_s": _r(sum(speeds) / len(speeds) if speeds else None, 3),
+                "heading_rms_deg": _r(_rms(errs)),
+                "heading_max_deg": _r(max((abs(e) for e in errs), default=None) if errs else None),
+                "rudder_mean_abs_deg": _r(la[0] / la[1] * DEG if la[1] else None),
+                "rudder_travel_deg": _r(
+                    (rec.leg_travel.get(k, 0.0) if len(legs) > 1 else rec.travel) * DEG, 1
+                ),
+                "controllers_used": ctrl,
+            }
+        )
     changes = course_changes(t, hts, hd, err)
     straight = [e for e, m in zip(err, mask, strict=True) if m]
     metrics: dict[str, Any] = {

@@ -76,14 +76,22 @@ def plot_yaw(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
 def plot_rudder(cols: dict[str, list[Any]], path: Path, limit_deg: float | None, title: str = "") -> None:
     x, xl = _time_axis(cols["t"])
     fig, ax = plt.subplots(figsize=(9, 3.6), dpi=110)
-    ax.plot(x, np.asarray(cols["rudder_order_deg"], dtype=float), lw=0.6, color="tab:orange", alpha=0.8,
-            label="rudder order")
-    ax.plot(x, np.asarray(cols["rudder_angle_deg"], dtype=float), lw=0.8, color="tab:blue",
-            label="rudder angle")
+    ax.plot(
+        x,
+        np.asarray(cols["rudder_order_deg"], dtype=float),
+        lw=0.6,
+        color="tab:orange",
+        alpha=0.8,
+        label="rudder order",
+    )
+    ax.plot(
+        x, np.asarray(cols["rudder_angle_deg"], dtype=float), lw=0.8, color="tab:blue", label="rudder angle"
+    )
     if limit_deg:
         for s in (1, -1):
-            ax.axhline(s * limit_deg, color="tab:red", ls="--", lw=0.8,
-                       label="rudder limit" if s == 1 else None)
+            ax.axhline(
+                s * limit_deg, color="tab:red", ls="--", lw=0.8, label="rudder limit" if s == 1 else None
+            )
         ax.set_ylim(-1.25 * limit_deg, 1.25 * limit_deg)
     ax.set_ylabel("rudder [deg, + = starboard]")
     ax.set_xlabel(xl)
@@ -150,7 +158,9 @@ def _coastline(ax: Any, lat0: float, lat1: float, lon0: float, lon1: float) -> b
     return True
 
 
-def plot_track(cols: dict[str, list[Any]], path: Path, waypoints: Sequence[Any] = (), title: str = "") -> None:
+def plot_track(
+    cols: dict[str, list[Any]], path: Path, waypoints: Sequence[Any] = (), title: str = ""
+) -> None:
     lat = np.asarray(cols["lat"], dtype=float)
     lon = np.asarray(cols["lon"], dtype=float)
     pts_lat = [w.lat for w in waypoints] + [v for v in lat if v == v]
@@ -166,8 +176,16 @@ def plot_track(cols: dict[str, list[Any]], path: Path, waypoints: Sequence[Any] 
         ax.set_ylim(la0, la1)
         ax.set_aspect(1.0 / math.cos(math.radians((la0 + la1) / 2)))
     if waypoints:
-        ax.plot([w.lon for w in waypoints], [w.lat for w in waypoints], ls=":", lw=0.8, color="grey",
-                marker=".", ms=4, label="planned route")
+        ax.plot(
+            [w.lon for w in waypoints],
+            [w.lat for w in waypoints],
+            ls=":",
+            lw=0.8,
+            color="grey",
+            marker=".",
+            ms=4,
+            label="planned route",
+        )
         for w in waypoints:
             if getattr(w, "port", False):
                 ax.plot(w.lon, w.lat, "s", color="tab:red", ms=6, zorder=5)
@@ -183,8 +201,14 @@ def plot_track(cols: dict[str, list[Any]], path: Path, waypoints: Sequence[Any] 
     plt.close(fig)
 
 
-def plot_all(cols: dict[str, list[Any]], folder: Path, *, waypoints: Sequence[Any] = (),
-             rudder_limit_deg: float | None = None, u_nom: float | None = None) -> list[Path]:
+def plot_all(
+    cols: dict[str, list[Any]],
+    folder: Path,
+    *,
+    waypoints: Sequence[Any] = (),
+    rudder_limit_deg: float | None = None,
+    u_nom: float | None = None,
+) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     if not cols["t"]:
         return []

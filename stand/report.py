@@ -44,39 +44,61 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
         row("paper: distance [km]", [_v(p["distance_km"], "{:.0f}") for p in PAPER_LEGS])
     row("mean speed over ground [m/s]", [_v(lg.get("mean_speed_m_s")) for lg in legs])
     if match:
-        row("paper: mean speed (distance / time) [m/s]",
-            [_v(float(p["distance_km"]) * 1000 / (float(p["time_h"]) * 3600)) for p in PAPER_LEGS])
+        row(
+            "paper: mean speed (distance / time) [m/s]",
+            [_v(float(p["distance_km"]) * 1000 / (float(p["time_h"]) * 3600)) for p in PAPER_LEGS],
+        )
     row("time", [hm(lg.get("time_h")) + ("" if lg.get("arrived", True) else " (not arrived)") for lg in legs])
     if match:
         row("paper: time", [hm(float(p["time_h"])) for p in PAPER_LEGS])
     if "port_bearing_deg" in (legs[0] if legs else {}):
-        row("port-to-port initial bearing [deg true]", [_v(lg.get("port_bearing_deg"), "{:.1f}") for lg in legs])
-        row("same, as the paper's angle (ccw from East) [deg]",
-            [_v(bearing_to_math(lg["port_bearing_deg"]), "{:.1f}") if lg.get("port_bearing_deg")
-             is not None else "–" for lg in legs])
+        row(
+            "port-to-port initial bearing [deg true]",
+            [_v(lg.get("port_bearing_deg"), "{:.1f}") for lg in legs],
+        )
+        row(
+            "same, as the paper's angle (ccw from East) [deg]",
+            [
+                _v(bearing_to_math(lg["port_bearing_deg"]), "{:.1f}")
+                if lg.get("port_bearing_deg") is not None
+                else "–"
+                for lg in legs
+            ],
+        )
         if match:
             row("paper: angle (ccw from East) [deg]", [_v(p["angle_deg"], "{:.1f}") for p in PAPER_LEGS])
         row("first course steered [deg true]", [_v(lg.get("initial_bearing_deg"), "{:.1f}") for lg in legs])
     row("heading error RMS, straight legs [deg]", [_v(lg.get("heading_rms_deg"), "{:.2f}") for lg in legs])
     row("heading error max, straight legs [deg]", [_v(lg.get("heading_max_deg"), "{:.2f}") for lg in legs])
     if "max_overshoot_deg" in (legs[0] if legs else {}):
-        row("largest overshoot at a course change [deg]",
-            [_v(lg.get("max_overshoot_deg"), "{:.2f}") for lg in legs])
+        row(
+            "largest overshoot at a course change [deg]",
+            [_v(lg.get("max_overshoot_deg"), "{:.2f}") for lg in legs],
+        )
     row("rudder: mean absolute angle [deg]", [_v(lg.get("rudder_mean_abs_deg"), "{:.2f}") for lg in legs])
     row("rudder: total travel [deg]", [_v(lg.get("rudder_travel_deg"), "{:.0f}") for lg in legs])
     row("controllers used", [", ".join(str(c) for c in lg.get("controllers_used", [])) or "–" for lg in legs])
     return rows
 
 
-def write_report(folder: Path, metrics: Mapping[str, Any], *, title: str, setup: Mapping[str, Any],
-                 plots: Sequence[Path], notes: Sequence[str] = (), events: Sequence[Mapping[str, Any]] = (),
-                 paper: bool = True) -> Path:
+def write_report(
+    folder: Path,
+    metrics: Mapping[str, Any],
+    *,
+    title: str,
+    setup: Mapping[str, Any],
+    plots: Sequence[Path],
+    notes: Sequence[str] = (),
+    events: Sequence[Mapping[str, Any]] = (),
+    paper: bool = True,
+) -> Path:
     lines = [f"# {title}", ""]
     lines += ["## Set-up", "", "| | |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in setup.items()]
     lines += ["", "## Summary", ""]
     lines += [
-        f"- simulated time {metrics.get('sim_time_s', 0) / 3600:.2f} h in {metrics.get('wall_time_s', 0):.1f} s "
+        f"- simulated time {metrics.get('sim_time_s', 0) / 3600:.2f} h in "
+        f"{metrics.get('wall_time_s', 0):.1f} s "
         f"of wall time (real-time factor {_v(metrics.get('real_time_factor'), '{:.0f}')}), "
         f"{metrics.get('ticks', 0)} control periods",
         f"- heading error on straight legs: RMS {_v(metrics.get('heading_rms_deg'))} deg, "
@@ -85,7 +107,8 @@ def write_report(folder: Path, metrics: Mapping[str, Any], *, title: str, setup:
         f"{_v(metrics.get('max_overshoot_deg'))} deg",
         f"- rudder: max angle {_v(metrics.get('max_rudder_deg'))} deg, max rate "
         f"{_v(metrics.get('max_rudder_rate_deg_s'))} deg/s, mean abs. angle "
-        f"{_v(metrics.get('rudder_mean_abs_deg'))} deg, total travel {_v(metrics.get('rudder_travel_deg'), '{:.0f}')} deg",
+        f"{_v(metrics.get('rudder_mean_abs_deg'))} deg, total travel "
+        f"{_v(metrics.get('rudder_travel_deg'), '{:.0f}')} deg",
         f"- controllers used: {', '.join(str(c) for c in metrics.get('controllers_used', [])) or 'none'}; "
         f"switches: {metrics.get('switches', 0)}",
         f"- alarms raised: {sum(1 for a in metrics.get('alarms', []) if a.get('state') == 'raised')}",
@@ -99,11 +122,15 @@ def write_report(folder: Path, metrics: Mapping[str, Any], *, title: str, setup:
     changes = metrics.get("course_changes", [])
     lines += ["## Course changes", ""]
     if changes:
-        lines += ["| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] |",
-                  "|---|---|---|---|---|---|"]
+        lines += [
+            "| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] |",
+            "|---|---|---|---|---|---|",
+        ]
         for c in changes:
-            lines.append(f"| {c['t_s'] / 3600:.3f} | {c['from_deg']:.1f} | {c['to_deg']:.1f} | "
-                         f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} |")
+            lines.append(
+                f"| {c['t_s'] / 3600:.3f} | {c['from_deg']:.1f} | {c['to_deg']:.1f} | "
+                f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} |"
+            )
     else:
         lines.append("none")
     lines += ["", "## Alarms", ""]

@@ -1,7 +1,8 @@
 """The paper's voyage Oran -> Barcelona -> La Spezia -> Tunis, its navigator and its speed profile.
 
-Geodesy is WGS-84 (Karney, geographiclib). Headings here are TRUE BEARINGS, clockwise from North (the project's
-convention). The paper (Hammoud) gives its leg "headings" as math angles, counter-clockwise from East
+Geodesy is WGS-84 (Karney, geographiclib). Headings here are TRUE BEARINGS, clockwise from North (the
+project's convention). The paper (Hammoud) gives its leg "headings" as math angles, counter-clockwise
+from East
 (70.4 deg, 28.4 deg, -86.1 deg); they are converted exactly once, here, by ``bearing = 90 deg - theta``
 (:func:`paper_angle_to_bearing`): 19.6 deg, 61.6 deg, 176.1 deg, within 1 deg of the geodesic initial bearings
 (20.5 deg, 61.5 deg, 177.0 deg).
@@ -60,7 +61,13 @@ CROSSING: tuple[Waypoint, ...] = (
 # The paper's figures per leg: distance (km), angle (counter-clockwise from East, deg), time (h).
 PAPER_LEGS = (
     {"from": "Oran", "to": "Barcelona", "distance_km": 648.0, "angle_deg": 70.4, "time_h": 16.0},
-    {"from": "Barcelona", "to": "La Spezia", "distance_km": 699.0, "angle_deg": 28.4, "time_h": 20.0 + 32 / 60},
+    {
+        "from": "Barcelona",
+        "to": "La Spezia",
+        "distance_km": 699.0,
+        "angle_deg": 28.4,
+        "time_h": 20.0 + 32 / 60,
+    },
     {"from": "La Spezia", "to": "Tunis", "distance_km": 802.0, "angle_deg": -86.1, "time_h": 19.0 + 28 / 60},
 )
 
@@ -201,7 +208,7 @@ class Navigator:
         self.legs.append(LegRecord(0, first.name, self._next_port_name(0), self._leg_m[0], 0.0))
 
     def _next_port_name(self, start: int) -> str:
-        for wp in self.waypoints[start + 1:]:
+        for wp in self.waypoints[start + 1 :]:
             if wp.port:
                 return wp.name
         return self.waypoints[-1].name
@@ -225,8 +232,11 @@ class Navigator:
         dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)
         # Arrival: inside the circle, or past the waypoint (the bearing to it is more than 90 deg off the
         # course; a ship that misses the circle by a little does not turn back for it).
-        passed = self._heading is not None and dist < 4 * self.arrival_radius_m and \
-            abs((bearing - self._heading + 180.0) % 360.0 - 180.0) > 90.0
+        passed = (
+            self._heading is not None
+            and dist < 4 * self.arrival_radius_m
+            and abs((bearing - self._heading + 180.0) % 360.0 - 180.0) > 90.0
+        )
         while dist < self.arrival_radius_m or passed:
             passed = False
             note = f"arrived at {wp.name}"
@@ -239,14 +249,16 @@ class Navigator:
                     return Order(None, 0.0, f"arrived at {wp.name}: end of the voyage")
                 self.leg += 1
                 self.along_m = 0.0
-                self.legs.append(LegRecord(self.leg, wp.name, self._next_port_name(self.target),
-                                           self._leg_m[self.leg], t))
+                self.legs.append(
+                    LegRecord(self.leg, wp.name, self._next_port_name(self.target), self._leg_m[self.leg], t)
+                )
             self.target += 1
             wp = self.waypoints[self.target]
             dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)
         order = Order(note=note)
-        if self._heading is None or abs((bearing - self._heading + 180.0) % 360.0 - 180.0) >= \
-                (0.0 if note else self.reorder_deg):
+        if self._heading is None or abs((bearing - self._heading + 180.0) % 360.0 - 180.0) >= (
+            0.0 if note else self.reorder_deg
+        ):
             if note or self._heading is None or dist > 3 * self.arrival_radius_m:
                 order.heading_deg = round(bearing, 1) % 360.0
                 self._heading = order.heading_deg
@@ -274,7 +286,7 @@ class Navigator:
     def distance_to_go_m(self, lat: float, lon: float) -> float:
         wp = self.waypoints[self.target]
         total = inverse(lat, lon, wp.lat, wp.lon)[0]
-        for a, b in zip(self.waypoints[self.target:], self.waypoints[self.target + 1:], strict=False):
+        for a, b in zip(self.waypoints[self.target :], self.waypoints[self.target + 1 :], strict=False):
             total += inverse(a.lat, a.lon, b.lat, b.lon)[0]
         return total
 
@@ -286,15 +298,18 @@ def describe() -> list[dict[str, float | str]]:
         a, b = leg[0], leg[-1]
         _, az, _ = inverse(a.lat, a.lon, b.lat, b.lon)
         p = PAPER_LEGS[i]
-        out.append({
-            "from": a.name, "to": b.name,
-            "route_km": leg_distance_m(leg) / 1000.0,
-            "port_to_port_km": inverse(a.lat, a.lon, b.lat, b.lon)[0] / 1000.0,
-            "bearing_deg": az,
-            "paper_km": float(p["distance_km"]),  # type: ignore[arg-type]
-            "paper_angle_deg": float(p["angle_deg"]),  # type: ignore[arg-type]
-            "paper_bearing_deg": paper_angle_to_bearing(float(p["angle_deg"])),  # type: ignore[arg-type]
-        })
+        out.append(
+            {
+                "from": a.name,
+                "to": b.name,
+                "route_km": leg_distance_m(leg) / 1000.0,
+                "port_to_port_km": inverse(a.lat, a.lon, b.lat, b.lon)[0] / 1000.0,
+                "bearing_deg": az,
+                "paper_km": float(p["distance_km"]),  # type: ignore[arg-type]
+                "paper_angle_deg": float(p["angle_deg"]),  # type: ignore[arg-type]
+                "paper_bearing_deg": paper_angle_to_bearing(float(p["angle_deg"])),  # type: ignore[arg-type]
+            }
+        )
     return out
 
 
@@ -308,6 +323,18 @@ def bearing_to_math(bearing_deg: float) -> float:
 
 
 __all__ = [
-    "CROSSING", "PAPER_LEGS", "Navigator", "Order", "SpeedProfile", "Waypoint", "describe", "direct",
-    "inverse", "legs", "paper_angle_to_bearing", "scaled", "wrap180", "bearing_to_math",
+    "CROSSING",
+    "PAPER_LEGS",
+    "Navigator",
+    "Order",
+    "SpeedProfile",
+    "Waypoint",
+    "describe",
+    "direct",
+    "inverse",
+    "legs",
+    "paper_angle_to_bearing",
+    "scaled",
+    "wrap180",
+    "bearing_to_math",
 ]

@@ -47,15 +47,36 @@ def sea_preset(state: int) -> str:
 def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> dict[str, Any]:
     """Every setting of the scenario under the names the runtime's StandConfig may use."""
     v: dict[str, Any] = {
-        "plant": sc.plant, "model": sc.plant, "steering": None if sc.steering == "default" else sc.steering,
-        "bank": sc.bank, "beta": sc.beta, "switching": sc.switching,
-        "wiring": sc.wiring, "can": sc.can, "can_spec": sc.can, "nmea": sc.nmea, "nmea_spec": sc.nmea,
-        "clock": sc.clock, "seed": sc.seed, "h": sc.h, "ts": sc.ts, "Ts": sc.ts, "period": sc.ts,
-        "sea": sea_preset(sc.sea_state), "sea_state": sea_preset(sc.sea_state),
-        "current_drift": sc.current_m_s, "current": sc.current_m_s, "current_speed": sc.current_m_s,
-        "current_set": sc.current_dir_deg * RAD, "current_dir": sc.current_dir_deg * RAD,
-        "wind_from": sc.wind_dir_deg * RAD, "wind_speed": sc.wind_m_s or None,
-        "run_dir": run_dir, "folder": run_dir, "out": run_dir, "run_folder": run_dir,
+        "plant": sc.plant,
+        "model": sc.plant,
+        "steering": None if sc.steering == "default" else sc.steering,
+        "bank": sc.bank,
+        "beta": sc.beta,
+        "switching": sc.switching,
+        "wiring": sc.wiring,
+        "can": sc.can,
+        "can_spec": sc.can,
+        "nmea": sc.nmea,
+        "nmea_spec": sc.nmea,
+        "clock": sc.clock,
+        "seed": sc.seed,
+        "h": sc.h,
+        "ts": sc.ts,
+        "Ts": sc.ts,
+        "period": sc.ts,
+        "sea": sea_preset(sc.sea_state),
+        "sea_state": sea_preset(sc.sea_state),
+        "current_drift": sc.current_m_s,
+        "current": sc.current_m_s,
+        "current_speed": sc.current_m_s,
+        "current_set": sc.current_dir_deg * RAD,
+        "current_dir": sc.current_dir_deg * RAD,
+        "wind_from": sc.wind_dir_deg * RAD,
+        "wind_speed": sc.wind_m_s or None,
+        "run_dir": run_dir,
+        "folder": run_dir,
+        "out": run_dir,
+        "run_folder": run_dir,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]
@@ -72,7 +93,7 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
     """Build `stand.runtime.Stand` from a scenario (only the settings its StandConfig knows are passed)."""
     try:
         from stand import runtime
-    except ModuleNotFoundError as exc:  # the runtime part has not landed
+    except ImportError as exc:  # the runtime part has not landed
         raise ScenarioError(f"the stand runtime is not available ({exc})") from None
     cfg_cls = runtime.StandConfig
     values = stand_config_values(sc, run_dir, initial)
@@ -165,10 +186,13 @@ def route_of(sc: Scenario) -> list[R.Waypoint] | None:
     if sc.route == "crossing":
         wps = R.scaled(R.CROSSING, sc.duration_scale)
     if sc.waypoints:
-        extra = [R.Waypoint(w.get("name", f"WP{i + 1}"), w["lat"], w["lon"]) for i, w in enumerate(sc.waypoints)]
+        extra = [
+            R.Waypoint(w.get("name", f"WP{i + 1}"), w["lat"], w["lon"]) for i, w in enumerate(sc.waypoints)
+        ]
         if not wps:
-            start = R.Waypoint("start", sc.initial.get("lat", extra[0].lat), sc.initial.get("lon", extra[0].lon),
-                               port=True)
+            start = R.Waypoint(
+                "start", sc.initial.get("lat", extra[0].lat), sc.initial.get("lon", extra[0].lon), port=True
+            )
             wps = [start] if "lat" in sc.initial else []
         wps += extra
         wps[-1] = dataclasses.replace(wps[-1], port=True)
@@ -187,21 +211,34 @@ class _Progress:
         from rich.progress import BarColumn, Progress, TextColumn
 
         self.p = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(),
-            TextColumn("sim {task.fields[sim]}"), TextColumn("wall {task.fields[wall]}"),
-            TextColumn("x{task.fields[ratio]} real time"), TextColumn("{task.fields[info]}"),
-            console=Console(file=sys.stderr), transient=False, refresh_per_second=4,
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("sim {task.fields[sim]}"),
+            TextColumn("wall {task.fields[wall]}"),
+            TextColumn("x{task.fields[ratio]} real time"),
+            TextColumn("{task.fields[info]}"),
+            console=Console(file=sys.stderr),
+            transient=False,
+            refresh_per_second=4,
         )
         self.p.start()
-        self.task = self.p.add_task(name, total=total_s or None, sim="0:00:00", wall="0.0 s", ratio="-", info="")
+        self.task = self.p.add_task(
+            name, total=total_s or None, sim="0:00:00", wall="0.0 s", ratio="-", info=""
+        )
 
     def update(self, sim: float, wall: float, info: str = "", total: float | None = None) -> None:
         if self.p is None:
             return
         h, rem = divmod(int(sim), 3600)
-        self.p.update(self.task, completed=sim, sim=f"{h}:{rem // 60:02d}:{rem % 60:02d}",
-                      wall=f"{wall:.1f} s", ratio=f"{sim / wall:.0f}" if wall > 0 else "-", info=info,
-                      **({"total": total} if total else {}))
+        self.p.update(
+            self.task,
+            completed=sim,
+            sim=f"{h}:{rem // 60:02d}:{rem % 60:02d}",
+            wall=f"{wall:.1f} s",
+            ratio=f"{sim / wall:.0f}" if wall > 0 else "-",
+            info=info,
+            **({"total": total} if total else {}),
+        )
 
     def stop(self) -> None:
         if self.p is not None:
@@ -228,9 +265,17 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     limit_deg = rudder_limit_of(sc, stand)
     if wps and sc.speed_profile == "paper":
         initial.setdefault("speed_m_s", R.HARBOUR_FRACTION * u_nom)
-    nav = R.Navigator(list(wps), arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
-                      if sc.duration_scale < 1.0 else sc.arrival_radius_m,
-                      profile=R.SpeedProfile(u_nom, sc.speed_profile)) if wps else None
+    nav = (
+        R.Navigator(
+            list(wps),
+            arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
+            if sc.duration_scale < 1.0
+            else sc.arrival_radius_m,
+            profile=R.SpeedProfile(u_nom, sc.speed_profile),
+        )
+        if wps
+        else None
+    )
     rec = M.Recorder(every_s=sc.record_every_s)
 
     events = collections.deque(sc.events)
@@ -261,9 +306,13 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         p = e.params
         a = e.action
         if a == "heading":
-            actions.append(("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg"))
+            actions.append(
+                ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg")
+            )
         elif a == "heading_change":
-            actions.append(("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g} deg"))
+            actions.append(
+                ("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g} deg")
+            )
         elif a == "speed":
             speed_order = float(p["speed_m_s"])
             stand.set_speed_order(speed_order)
@@ -273,18 +322,25 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             note(f"rpm order {p['rpm']:g}")
         elif a == "waypoint":
             if nav is None:
-                raise ScenarioError(f"{sc.source}:{e.line}: a waypoint event needs a route or a start position")
-            nav.append(R.Waypoint(str(p.get("name", f"WP{len(nav.waypoints)}")), float(p["lat"]),
-                                  float(p["lon"])))
+                raise ScenarioError(
+                    f"{sc.source}:{e.line}: a waypoint event needs a route or a start position"
+                )
+            nav.append(
+                R.Waypoint(str(p.get("name", f"WP{len(nav.waypoints)}")), float(p["lat"]), float(p["lon"]))
+            )
             note(f"waypoint {p.get('name', '')} {p['lat']:.4f}, {p['lon']:.4f}")
         elif a == "engage":
             actions.append(("engage", None, "engage (AUTO)"))
             if "heading_deg" in p:
-                actions.append(("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg"))
+                actions.append(
+                    ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg")
+                )
         elif a == "standby":
             actions.append(("standby", None, "standby"))
         elif a == "rudder_limit":
-            actions.append(("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g} deg"))
+            actions.append(
+                ("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g} deg")
+            )
         elif a == "ack":
             actions.append(("ack", None, "acknowledge alarms"))
         elif a == "fault":
@@ -346,25 +402,40 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
                     if order is not None:
                         if order.heading_deg is not None:
                             leg_courses.setdefault(nav.leg, order.heading_deg)
-                            actions.append(("set_heading", order.heading_deg,
-                                            f"navigator: {order.note}, heading {order.heading_deg:.1f} deg"))
+                            actions.append(
+                                (
+                                    "set_heading",
+                                    order.heading_deg,
+                                    f"navigator: {order.note}, heading {order.heading_deg:.1f} deg",
+                                )
+                            )
                         if order.speed_m_s is not None and not (nav.done and not setup.stop_on_arrival):
                             speed_order = order.speed_m_s
                             stand.set_speed_order(speed_order)
-                            note(f"navigator: speed order {speed_order:.2f} m/s "
-                                 f"({speed_order / u_nom:.2f} U_nom)")
+                            note(
+                                f"navigator: speed order {speed_order:.2f} m/s "
+                                f"({speed_order / u_nom:.2f} U_nom)"
+                            )
                     # the officer of the watch checks the display: re-send a preset heading that did not take
                     hts = last.get("heading_to_steer")
                     h_nav = nav._heading
-                    if (h_nav is not None and not actions and M.engaged(last.get("mode")) and hts is not None
-                            and abs(M.wrap180(float(hts) / RAD - h_nav)) > 0.2):
+                    if (
+                        h_nav is not None
+                        and not actions
+                        and M.engaged(last.get("mode"))
+                        and hts is not None
+                        and abs(M.wrap180(float(hts) / RAD - h_nav)) > 0.2
+                    ):
                         actions.append(("set_heading", h_nav, f"navigator: heading {h_nav:.1f} deg (again)"))
             if nav is not None and nav.done and setup.stop_on_arrival:
                 break
             if actions:
                 do_action(*actions.popleft())
-            if (engage_state["want"] and not M.engaged(last.get("mode")) and
-                    t - engage_state["since"] >= ENGAGE_RETRY_S):
+            if (
+                engage_state["want"]
+                and not M.engaged(last.get("mode"))
+                and t - engage_state["since"] >= ENGAGE_RETRY_S
+            ):
                 if engage_state["tries"] < ENGAGE_TRIES:
                     actions.appendleft(("engage", None, "engage again (not engaged after 2 s)"))
                 else:
@@ -400,13 +471,26 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     sim_time = t_now()
     legs = None
     if nav is not None:
-        legs = [{"index": lg.index, "from": lg.start, "to": lg.end, "t_start": lg.t_start, "t_end": lg.t_end}
-                for lg in nav.legs]
+        legs = [
+            {"index": lg.index, "from": lg.start, "to": lg.end, "t_start": lg.t_start, "t_end": lg.t_end}
+            for lg in nav.legs
+        ]
     extra: dict[str, Any] = {
-        "scenario": sc.name, "plant": sc.plant, "bank": sc.bank, "beta": sc.beta, "switching": sc.switching,
-        "wiring": sc.wiring, "can": sc.can or "virtual (in-process)", "nmea": sc.nmea or "local (in-process)",
-        "clock": sc.clock, "seed": sc.seed, "sea_state": sc.sea_state, "current_m_s": sc.current_m_s,
-        "u_nom_m_s": u_nom, "rudder_limit_deg": limit_deg, "events": rec.events[:2000],
+        "scenario": sc.name,
+        "plant": sc.plant,
+        "bank": sc.bank,
+        "beta": sc.beta,
+        "switching": sc.switching,
+        "wiring": sc.wiring,
+        "can": sc.can or "virtual (in-process)",
+        "nmea": sc.nmea or "local (in-process)",
+        "clock": sc.clock,
+        "seed": sc.seed,
+        "sea_state": sc.sea_state,
+        "current_m_s": sc.current_m_s,
+        "u_nom_m_s": u_nom,
+        "rudder_limit_deg": limit_deg,
+        "events": rec.events[:2000],
     }
     if stats:
         extra["stand_stats"] = stats
@@ -419,12 +503,18 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
                 a, b = ports[i][0], ports[i][-1]
                 lg["port_bearing_deg"] = round(R.inverse(a.lat, a.lon, b.lat, b.lon)[1], 2)
             lg["planned_km"] = round(nav.leg_lengths_m[i] / 1000.0, 2) if i < len(nav.leg_lengths_m) else None
-            cc = [c for c in metrics["course_changes"]
-                  if legs and legs[i]["t_start"] <= c["t_s"] < (legs[i]["t_end"] or math.inf)]
+            cc = [
+                c
+                for c in metrics["course_changes"]
+                if legs and legs[i]["t_start"] <= c["t_s"] < (legs[i]["t_end"] or math.inf)
+            ]
             lg["course_changes"] = len(cc)
             lg["max_overshoot_deg"] = max((c["overshoot_deg"] for c in cc), default=None)
-            lg["switches"] = sum(1 for s in rec.switch_times
-                                 if legs and legs[i]["t_start"] <= s[0] < (legs[i]["t_end"] or math.inf))
+            lg["switches"] = sum(
+                1
+                for s in rec.switch_times
+                if legs and legs[i]["t_start"] <= s[0] < (legs[i]["t_end"] or math.inf)
+            )
     write_outputs(out_dir, rec, metrics, sc, wps, u_nom, limit_deg, setup)
     return metrics
 
@@ -445,30 +535,53 @@ def _stats(stand: Any) -> dict[str, Any] | None:
     return None
 
 
-def write_outputs(out_dir: Path, rec: M.Recorder, metrics: dict[str, Any], sc: Scenario,
-                  wps: list[R.Waypoint] | None, u_nom: float, limit_deg: float, setup: RunSetup) -> None:
+def write_outputs(
+    out_dir: Path,
+    rec: M.Recorder,
+    metrics: dict[str, Any],
+    sc: Scenario,
+    wps: list[R.Waypoint] | None,
+    u_nom: float,
+    limit_deg: float,
+    setup: RunSetup,
+) -> None:
     from stand import plots
     from stand.report import write_report
 
     rec.write_csv(out_dir / "timeseries.csv")
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n",
-                                          encoding="utf-8")
+    (out_dir / "metrics.json").write_text(
+        json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
+    )
     cols = rec.columns()
     pl = plots.plot_all(cols, out_dir / "plots", waypoints=wps or (), rudder_limit_deg=limit_deg, u_nom=u_nom)
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
-        "plant": sc.plant, "steering gear": sc.steering, "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s"
-                                                                                 if sc.beta else ""),
-        "switching": sc.switching or "default", "U_nom": f"{u_nom:g} m/s",
-        "wiring": sc.wiring, "CAN": sc.can or "in-process virtual bus (every frame encoded and decoded)",
-        "NMEA 0183": sc.nmea or "in-process local port", "clock": sc.clock,
+        "plant": sc.plant,
+        "steering gear": sc.steering,
+        "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s" if sc.beta else ""),
+        "switching": sc.switching or "default",
+        "U_nom": f"{u_nom:g} m/s",
+        "wiring": sc.wiring,
+        "CAN": sc.can or "in-process virtual bus (every frame encoded and decoded)",
+        "NMEA 0183": sc.nmea or "in-process local port",
+        "clock": sc.clock,
         "sea": f"state {sc.sea_state} ({sea_preset(sc.sea_state)}), current {sc.current_m_s:.2f} m/s "
-               f"towards {sc.current_dir_deg:g} deg, wind {sc.wind_m_s:g} m/s from {sc.wind_dir_deg:g} deg",
+        f"towards {sc.current_dir_deg:g} deg, wind {sc.wind_m_s:g} m/s from {sc.wind_dir_deg:g} deg",
         "seed": sc.seed,
     }
     notes = list(setup.notes)
     if wps:
-        notes.append("Headings are true bearings, clockwise from North; the paper gives its legs as angles "
-                     "counter-clockwise from East (theta = 90 deg - bearing); both are shown in the legs table.")
-    write_report(out_dir, metrics, title=setup.title or f"Stand run: {sc.name}", setup=setup_rows, plots=pl,
-                 notes=notes, events=rec.events, paper=setup.paper_table)
+        notes.append(
+            "Headings are true bearings, clockwise from North; the paper gives its legs as angles "
+            "counter-clockwise from East (theta = 90 deg - bearing); both are shown in the legs table."
+        )
+    write_report(
+        out_dir,
+        metrics,
+        title=setup.title or f"Stand run: {sc.name}",
+        setup=setup_rows,
+        plots=pl,
+        notes=notes,
+        events=rec.events,
+        paper=setup.paper_table,
+    )

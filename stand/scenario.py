@@ -47,7 +47,9 @@ class ScenarioError(UsageError):
 # --- line numbers of keys ------------------------------------------------------------------------------
 
 _HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
-_KEY = re.compile(r"^\s*((?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*'))*)\s*=")
+_KEY = re.compile(
+    r"^\s*((?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*'))*)\s*="
+)
 
 
 def _split_dotted(text: str) -> list[str]:
@@ -60,8 +62,8 @@ def key_lines(text: str) -> dict[tuple[Any, ...], int]:
 
     Paths are tuples: ``("plant", "model")``; arrays of tables count their entries:
     ``("event", 2, "action")`` is the key ``action`` of the third ``[[event]]``. A table header maps too:
-    ``("plant",)``, ``("event", 2)``. Keys inside multi-line arrays or inline tables map to the line of the key
-    that holds them.
+    ``("plant",)``, ``("event", 2)``. Keys inside multi-line arrays or inline tables map to the line of
+    the key that holds them.
     """
     lines: dict[tuple[Any, ...], int] = {}
     counters: dict[tuple[Any, ...], int] = {}
@@ -90,7 +92,7 @@ def key_lines(text: str) -> dict[tuple[Any, ...], int]:
             if k:
                 path = prefix + tuple(_split_dotted(k.group(1)))
                 lines.setdefault(path, number)
-                value = line[k.end():]
+                value = line[k.end() :]
                 if value.count('"""') == 1 or value.count("'''") == 1:
                     in_string = True
                     continue
@@ -155,7 +157,9 @@ class Scenario:
 
     @property
     def has_route(self) -> bool:
-        return self.route is not None or bool(self.waypoints) or any(e.action == "waypoint" for e in self.events)
+        return (
+            self.route is not None or bool(self.waypoints) or any(e.action == "waypoint" for e in self.events)
+        )
 
 
 class _Checker:
@@ -186,8 +190,14 @@ class _Checker:
                 raise self.fail(path + (key,), f"unknown key (allowed: {', '.join(allowed)})")
 
     def number(
-        self, data: dict[str, Any], path: tuple[Any, ...], key: str, default: float | None,
-        lo: float | None = None, hi: float | None = None, required: bool = False,
+        self,
+        data: dict[str, Any],
+        path: tuple[Any, ...],
+        key: str,
+        default: float | None,
+        lo: float | None = None,
+        hi: float | None = None,
+        required: bool = False,
     ) -> float | None:
         if key not in data:
             if required:
@@ -206,7 +216,11 @@ class _Checker:
         return value
 
     def string(
-        self, data: dict[str, Any], path: tuple[Any, ...], key: str, default: str | None,
+        self,
+        data: dict[str, Any],
+        path: tuple[Any, ...],
+        key: str,
+        default: str | None,
         choices: tuple[str, ...] | None = None,
     ) -> str | None:
         if key not in data:
@@ -236,8 +250,11 @@ def parse_time(value: Any) -> float:
         for p in parts:
             total = total * 60.0 + p
         return total
-    m = re.fullmatch(r"(?:(\d+(?:\.\d+)?)h)?\s*(?:(\d+(?:\.\d+)?)min)?\s*(?:(\d+(?:\.\d+)?)m)?\s*"
-                     r"(?:(\d+(?:\.\d+)?)s)?", text)
+    m = re.fullmatch(
+        r"(?:(\d+(?:\.\d+)?)h)?\s*(?:(\d+(?:\.\d+)?)min)?\s*(?:(\d+(?:\.\d+)?)m)?\s*"
+        r"(?:(\d+(?:\.\d+)?)s)?",
+        text,
+    )
     if not m or not any(m.groups()):
         raise ValueError(f"cannot read {value!r} as a time")
     h, mi, m2, s = (float(g) if g else 0.0 for g in m.groups())
@@ -254,8 +271,18 @@ _EVENT_PARAMS: dict[str, tuple[str, ...]] = {
     "standby": (),
     "rudder_limit": ("limit_deg",),
     "ack": (),
-    "fault": ("fault", "sensor", "duration_s", "percent", "delay_ms", "value", "magnitude", "node",
-              "mode", "period_s"),
+    "fault": (
+        "fault",
+        "sensor",
+        "duration_s",
+        "percent",
+        "delay_ms",
+        "value",
+        "magnitude",
+        "node",
+        "mode",
+        "period_s",
+    ),
     "clear": ("fault", "sensor"),
 }
 
@@ -265,7 +292,7 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
     if not isinstance(raw, dict):
         raise c.fail(path, "must be a table ([[event]])")
     if "t" not in raw:
-        raise c.fail(path + ("t",), "missing (required): the sim time of the event, s or \"HH:MM:SS\"")
+        raise c.fail(path + ("t",), 'missing (required): the sim time of the event, s or "HH:MM:SS"')
     try:
         t = parse_time(raw["t"])
     except (ValueError, TypeError) as exc:
@@ -310,7 +337,9 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
         if fault in SENSOR_FAULTS:
             sensor = c.string(raw, path, "sensor", None, SENSORS)
             if sensor is None:
-                raise c.fail(path + ("sensor",), f"missing (required for {fault}): one of {', '.join(SENSORS)}")
+                raise c.fail(
+                    path + ("sensor",), f"missing (required for {fault}): one of {', '.join(SENSORS)}"
+                )
         elif "sensor" in raw:
             raise c.fail(path + ("sensor",), f"not used by fault {fault!r}")
         if action == "fault":
@@ -327,9 +356,17 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
             if fault == "gear_failure":
                 c.string(raw, path, "mode", "stuck", ("stuck", "slow", "hardover"))
             for k in ("percent", "delay_ms", "magnitude", "period_s", "value"):
-                if k in raw and fault not in {"percent": ("loss",), "delay_ms": ("delay",),
-                                              "magnitude": ("spike",), "period_s": ("spike",),
-                                              "value": ("freeze", "gear_failure")}[k]:
+                if (
+                    k in raw
+                    and fault
+                    not in {
+                        "percent": ("loss",),
+                        "delay_ms": ("delay",),
+                        "magnitude": ("spike",),
+                        "period_s": ("spike",),
+                        "value": ("freeze", "gear_failure"),
+                    }[k]
+                ):
                     raise c.fail(path + (k,), f"not used by fault {fault!r}")
             if "node" in raw and fault != "node_restart":
                 raise c.fail(path + ("node",), f"not used by fault {fault!r}")
@@ -340,8 +377,22 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
     return Event(t=t, action=action, params=params, line=c.line_of(path + ("t",)))
 
 
-_TOP = ("name", "description", "duration", "duration_s", "seed", "plant", "autopilot", "bus", "clock",
-        "sea", "initial", "route", "record", "event")
+_TOP = (
+    "name",
+    "description",
+    "duration",
+    "duration_s",
+    "seed",
+    "plant",
+    "autopilot",
+    "bus",
+    "clock",
+    "sea",
+    "initial",
+    "route",
+    "record",
+    "event",
+)
 
 
 def loads(text: str, source: str = "<string>") -> Scenario:
@@ -406,8 +457,9 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.ts = c.number(clock, ("clock",), "ts", 0.1, 0.01, 1.0) or 0.1
 
     sea = c.table(data, (), "sea")
-    c.unknown(sea, ("sea",), ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s",
-                              "wind_dir_deg"))
+    c.unknown(
+        sea, ("sea",), ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s", "wind_dir_deg")
+    )
     state = sea.get("state", 0)
     if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state <= 9:
         raise c.fail(("sea", "state"), f"must be an integer sea state 0..9 (got {state!r})")
@@ -415,15 +467,22 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     if "current_m_s" in sea and "current_kn" in sea:
         raise c.fail(("sea", "current_kn"), "give one of current_m_s, current_kn")
     kn = c.number(sea, ("sea",), "current_kn", None, 0.0, 10.0)
-    sc.current_m_s = kn * KN if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
+    sc.current_m_s = (
+        kn * KN if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
+    )
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
     sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
-    for key, lo, hi in (("lat", -85.0, 85.0), ("lon", -180.0, 180.0), ("heading_deg", 0.0, 360.0),
-                        ("speed_m_s", 0.0, 20.0), ("speed_kn", 0.0, 40.0)):
+    for key, lo, hi in (
+        ("lat", -85.0, 85.0),
+        ("lon", -180.0, 180.0),
+        ("heading_deg", 0.0, 360.0),
+        ("speed_m_s", 0.0, 20.0),
+        ("speed_kn", 0.0, 40.0),
+    ):
         v = c.number(ini, ("initial",), key, None, lo, hi)
         if v is not None:
             sc.initial[key] = v
@@ -478,8 +537,10 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     if sc.duration_s is not None:
         for e in sc.events:
             if e.t > sc.duration_s:
-                raise ScenarioError(f"{source}:{e.line}: event t={e.t:g} s is after the end of the run "
-                                    f"(duration {sc.duration_s:g} s)")
+                raise ScenarioError(
+                    f"{source}:{e.line}: event t={e.t:g} s is after the end of the run "
+                    f"(duration {sc.duration_s:g} s)"
+                )
     return sc
 
 
@@ -510,8 +571,9 @@ def resolve(name: str) -> Path:
     for cand in (shipped_dir() / name, shipped_dir() / f"{name}.toml"):
         if cand.exists():
             return cand
-    raise ScenarioError(f"{name}: no such scenario file (shipped: "
-                        f"{', '.join(s.stem for s in shipped()) or 'none'})")
+    raise ScenarioError(
+        f"{name}: no such scenario file (shipped: {', '.join(s.stem for s in shipped()) or 'none'})"
+    )
 
 
 # --- writing a scenario back (the run folder's scenario.toml: "as run, seed included") -------------------
@@ -551,13 +613,28 @@ def dumps(s: Scenario) -> str:
     table("autopilot", {"bank": s.bank, "beta": s.beta, "switching": s.switching})
     table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})
     table("clock", {"mode": s.clock, "h": s.h, "ts": s.ts})
-    table("sea", {"state": s.sea_state, "current_m_s": s.current_m_s, "current_dir_deg": s.current_dir_deg,
-                  "wind_m_s": s.wind_m_s, "wind_dir_deg": s.wind_dir_deg})
+    table(
+        "sea",
+        {
+            "state": s.sea_state,
+            "current_m_s": s.current_m_s,
+            "current_dir_deg": s.current_dir_deg,
+            "wind_m_s": s.wind_m_s,
+            "wind_dir_deg": s.wind_dir_deg,
+        },
+    )
     table("initial", dict(s.initial))
     if s.route or s.waypoints:
-        table("route", {"name": s.route, "waypoints": s.waypoints or None, "arrival_radius_m": s.arrival_radius_m,
-                        "speed_profile": s.speed_profile,
-                        "duration_scale": s.duration_scale if s.duration_scale != 1.0 else None})
+        table(
+            "route",
+            {
+                "name": s.route,
+                "waypoints": s.waypoints or None,
+                "arrival_radius_m": s.arrival_radius_m,
+                "speed_profile": s.speed_profile,
+                "duration_scale": s.duration_scale if s.duration_scale != 1.0 else None,
+            },
+        )
     table("record", {"every_s": s.record_every_s})
     for e in s.events:
         out.extend(["", "[[event]]", f"t = {_toml_value(float(e.t))}", f"action = {_toml_value(e.action)}"])

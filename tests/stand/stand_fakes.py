@@ -40,8 +40,14 @@ class FakePanel:
 
 
 class FakeStand:
-    def __init__(self, lat: float = 38.0, lon: float = 5.0, heading: float = 0.0, speed: float = 7.0,
-                 u_nom: float = 7.0) -> None:
+    def __init__(
+        self,
+        lat: float = 38.0,
+        lon: float = 5.0,
+        heading: float = 0.0,
+        speed: float = 7.0,
+        u_nom: float = 7.0,
+    ) -> None:
         self.sim_time = 0.0
         self.ts = 0.1
         self.lat, self.lon = lat, lon
@@ -87,7 +93,9 @@ class FakeStand:
         if self.mode == 1 and not math.isnan(g):
             err = (self.hts - g + math.pi) % (2 * math.pi) - math.pi
             self.order = max(-self.limit, min(self.limit, 2.0 * err - 40.0 * self.r))
-            self.alarms = self.alarms | 1 if abs(err) > math.radians(20) else self.alarms & ~1 | (self.alarms & 1)
+            self.alarms = (
+                self.alarms | 1 if abs(err) > math.radians(20) else self.alarms & ~1 | (self.alarms & 1)
+            )
         rate = math.radians(5) * dt
         if "gear_failure" not in self.faults:
             self.rudder += max(-rate, min(rate, self.order - self.rudder))
@@ -98,10 +106,21 @@ class FakeStand:
         self.sim_time = round(self.sim_time + dt, 6)
 
     def snapshot(self) -> dict[str, Any]:
-        return {"t": self.sim_time, "heading": self.heading, "setpoint": self.hts, "heading_to_steer": self.hts,
-                "rudder_order": self.order if self.mode else None, "rudder_angle": self.rudder, "stw": self.u,
-                "rpm": self.u * 20, "controller": self.controller(), "mode": self.mode, "alarms": self.alarms,
-                "lat": self.lat, "lon": self.lon}
+        return {
+            "t": self.sim_time,
+            "heading": self.heading,
+            "setpoint": self.hts,
+            "heading_to_steer": self.hts,
+            "rudder_order": self.order if self.mode else None,
+            "rudder_angle": self.rudder,
+            "stw": self.u,
+            "rpm": self.u * 20,
+            "controller": self.controller(),
+            "mode": self.mode,
+            "alarms": self.alarms,
+            "lat": self.lat,
+            "lon": self.lon,
+        }
 
     def stats(self) -> dict[str, Any]:
         return {"frames": int(self.sim_time * 100), "errors": 0}
@@ -112,9 +131,14 @@ class FakeStand:
 
 def factory(made: list[FakeStand] | None = None):
     def make(sc, run_dir, initial):
-        s = FakeStand(lat=initial.get("lat", 38.0), lon=initial.get("lon", 5.0),
-                      heading=math.radians(initial.get("heading_deg", 0.0)), speed=initial.get("speed_m_s", 7.0))
+        s = FakeStand(
+            lat=initial.get("lat", 38.0),
+            lon=initial.get("lon", 5.0),
+            heading=math.radians(initial.get("heading_deg", 0.0)),
+            speed=initial.get("speed_m_s", 7.0),
+        )
         if made is not None:
             made.append(s)
         return s
+
     return make

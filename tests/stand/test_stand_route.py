@@ -20,7 +20,10 @@ def test_paper_angles_are_ccw_from_east():
 def test_three_legs_port_to_port():
     ls = legs(CROSSING)
     assert [(lg[0].name, lg[-1].name) for lg in ls] == [
-        ("Oran", "Barcelona"), ("Barcelona", "La Spezia"), ("La Spezia", "Tunis")]
+        ("Oran", "Barcelona"),
+        ("Barcelona", "La Spezia"),
+        ("La Spezia", "Tunis"),
+    ]
     km = [route.leg_distance_m(lg) / 1000 for lg in ls]
     # route.md: 672.6 km straight; 710.3 km via the gulf mouth; 822.6 km via the section-6.1 waypoints
     assert km[0] == pytest.approx(678.6, abs=1)  # via the harbour entrances
@@ -84,7 +87,10 @@ def test_navigator_sails_a_scaled_crossing_and_records_legs():
     orders, t = _sail(nav, dt=2.0)
     assert nav.done
     assert [(lg.start, lg.end) for lg in nav.legs] == [
-        ("Oran", "Barcelona"), ("Barcelona", "La Spezia"), ("La Spezia", "Tunis")]
+        ("Oran", "Barcelona"),
+        ("Barcelona", "La Spezia"),
+        ("La Spezia", "Tunis"),
+    ]
     assert all(lg.t_end is not None and lg.t_end > lg.t_start for lg in nav.legs)
     headings = [o.heading_deg for _, o in orders if o.heading_deg is not None]
     assert headings[0] == pytest.approx(20.5, abs=1.5)

@@ -6,14 +6,22 @@ import json
 import math
 
 import pytest
+from stand_fakes import factory
 
 from stand import runner
 from stand.scenario import loads
 
-from stand_fakes import factory
-
-KEYS = {"legs", "course_changes", "max_rudder_deg", "max_rudder_rate_deg_s", "controllers_used", "switches",
-        "alarms", "sim_time_s", "wall_time_s"}
+KEYS = {
+    "legs",
+    "course_changes",
+    "max_rudder_deg",
+    "max_rudder_rate_deg_s",
+    "controllers_used",
+    "switches",
+    "alarms",
+    "sim_time_s",
+    "wall_time_s",
+}
 LEG_KEYS = {"from", "to", "distance_km", "time_h", "heading_rms_deg", "heading_max_deg"}
 
 STEPS = """
@@ -74,10 +82,15 @@ def test_scenario_run_writes_the_folder(tmp_path):
 
 
 def test_quick_crossing_sails_three_legs(tmp_path):
-    sc = loads('[route]\nname = "crossing"\nduration_scale = 0.004\n[[event]]\nt = 0\naction = "engage"\n', "c.toml")
+    sc = loads(
+        '[route]\nname = "crossing"\nduration_scale = 0.004\n[[event]]\nt = 0\naction = "engage"\n', "c.toml"
+    )
     m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
     assert [(lg["from"], lg["to"]) for lg in m["legs"]] == [
-        ("Oran", "Barcelona"), ("Barcelona", "La Spezia"), ("La Spezia", "Tunis")]
+        ("Oran", "Barcelona"),
+        ("Barcelona", "La Spezia"),
+        ("La Spezia", "Tunis"),
+    ]
     assert all(lg["arrived"] for lg in m["legs"])
     assert m["legs"][0]["initial_bearing_deg"] == pytest.approx(20.5, abs=2.0)
     assert m["legs"][0]["distance_km"] == pytest.approx(678.6 * 0.004, rel=0.35)
@@ -89,9 +102,43 @@ def test_fault_mapping_for_the_runtime():
     assert runner.fault_call("loss", {"percent": 20}) == ("loss", {"value": 0.2})
     assert runner.fault_call("delay", {"delay_ms": 300}) == ("delay", {"value": 0.3})
     assert runner.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20}) == (
-        "spike", {"sensor": "gyro", "magnitude": 30.0, "period": 20.0})
+        "spike",
+        {"sensor": "gyro", "magnitude": 30.0, "period": 20.0},
+    )
     assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear_failure", {"mode": "stuck"})
-    assert runner.sea_preset(0) == "calm" and runner.sea_preset(4) == "moderate" and runner.sea_preset(7) == "rough"
-    assert math.isclose(runner.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"),
-                                                   __import__("pathlib").Path("."), {})["current_set"],
-                        math.pi / 2)
+    assert (
+        runner.sea_preset(0) == "calm"
+        and runner.sea_preset(4) == "moderate"
+        and runner.sea_preset(7) == "rough"
+    )
+    assert math.isclose(
+        runner.stand_config_values(
+            loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), __import__("pathlib").Path("."), {}
+        )["current_set"],
+        math.pi / 2,
+    )
+
+
+def test_compare_two_runs(tmp_path, capsys):
+    from stand import cli
+
+    sc = loads(STEPS, "t.toml")
+    runner.run(sc, tmp_path / "a", runner.RunSetup(progress=False, stand_factory=factory()))
+    sc.events[1].params["heading_deg"] = 150.0
+    runner.run(sc, tmp_path / "b", runner.RunSetup(progress=False, stand_factory=factory()))
+    assert (
+        cli.main(
+            ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "c"), "--json"]
+        )
+        == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert out["a"]["label"] == "a" and "heading_rms_deg" in out["a"]["metrics"]
+    assert out["diff"]["max_overshoot_deg"] == pytest.approx(
+        out["b"]["metrics"]["max_overshoot_deg"] - out["a"]["metrics"]["max_overshoot_deg"]
+    )
+    md = (tmp_path / "c" / "compare.md").read_text()
+    assert "| largest overshoot at a course change [deg] |" in md
+    assert (tmp_path / "c" / "compare_error.png").stat().st_size > 5000
+    assert cli.main(["compare", str(tmp_path / "a"), str(tmp_path / "nope")]) == 2
+    assert "nope: not a run folder" in capsys.readouterr().err

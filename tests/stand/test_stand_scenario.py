@@ -78,22 +78,30 @@ def test_key_lines_finds_tables_arrays_and_dotted_keys():
 
 
 def test_key_lines_skips_multiline_arrays():
-    text = 'x = [\n  1,\n  2,\n]\ny = 3\n'
+    text = "x = [\n  1,\n  2,\n]\ny = 3\n"
     assert key_lines(text) == {("x",): 1, ("y",): 5}
 
 
 @pytest.mark.parametrize(
     ("old", "new", "needle"),
     [
-        ('model = "container"', 'model = "tanker"', "steps.toml:6: plant.model: must be one of container, paper"),
+        (
+            'model = "container"',
+            'model = "tanker"',
+            "steps.toml:6: plant.model: must be one of container, paper",
+        ),
         ("state = 4", "state = 12", "steps.toml:22: sea.state:"),
-        ("beta = 40", "beta = \"big\"", "steps.toml:11: autopilot.beta: must be a number"),
+        ("beta = 40", 'beta = "big"', "steps.toml:11: autopilot.beta: must be a number"),
         ('steering = "mss"', 'steering = "mss"\ncolour = "red"', "steps.toml:8: plant.colour: unknown key"),
         ('sensor = "gyro"', 'sensor = "sonar"', "steps.toml:39: event[2].sensor: must be one of"),
         ('action = "engage"', 'action = "dance"', "steps.toml:28: event[0].action: must be one of"),
         ('t = "00:01:00"', 't = "soon"', "steps.toml:31: event[1].t: not a time"),
         ("heading_deg = 30", "heading_deg = 400", "steps.toml:33: event[1].heading_deg: must be <= 360"),
-        ("speed_kn = 10", "speed_kn = 10\nspeed_m_s = 3", "steps.toml:46: event[3].speed_m_s: give exactly one"),
+        (
+            "speed_kn = 10",
+            "speed_kn = 10\nspeed_m_s = 3",
+            "steps.toml:46: event[3].speed_m_s: give exactly one",
+        ),
         ("duration_s = 30", "duration_s = 30\npercent = 5", "steps.toml:41: event[2].percent: not used by"),
         ("t = 300", "t = 900", "steps.toml:43: event t=900 s is after the end"),
         ("seed = 7", "seed = -1", "steps.toml:3: seed: must be a non-negative integer"),
@@ -118,7 +126,7 @@ def test_missing_required_keys():
 
 def test_toml_syntax_error_has_line():
     with pytest.raises(ScenarioError, match=r"x.toml:2: not valid TOML"):
-        loads('duration_s = 10\nplant = [\n', "x.toml")
+        loads("duration_s = 10\nplant = [\n", "x.toml")
 
 
 def test_scenario_error_is_a_usage_error():
@@ -143,18 +151,21 @@ def test_route_without_duration_is_fine():
 
 
 def test_waypoints_validation():
-    s = loads('duration_s = 10\n[route]\nwaypoints = [[40.0, 3.0], {lat = 41.0, lon = 3.5, speed_kn = 12}]\n')
+    s = loads("duration_s = 10\n[route]\nwaypoints = [[40.0, 3.0], {lat = 41.0, lon = 3.5, speed_kn = 12}]\n")
     assert s.waypoints[1]["speed_m_s"] == pytest.approx(12 * 1852 / 3600)
     with pytest.raises(ScenarioError, match=r":3: route.waypoints: entry 0: lat must be"):
-        loads('duration_s = 10\n[route]\nwaypoints = [[140.0, 3.0]]\n')
+        loads("duration_s = 10\n[route]\nwaypoints = [[140.0, 3.0]]\n")
 
 
 def test_dumps_round_trip():
     s = loads(GOOD, "steps.toml")
     again = loads(sc.dumps(s), "again.toml")
     for key in ("name", "duration_s", "seed", "plant", "bank", "beta", "sea_state", "current_m_s", "clock"):
-        assert getattr(again, key) == pytest.approx(getattr(s, key)) if isinstance(getattr(s, key), float) \
+        assert (
+            getattr(again, key) == pytest.approx(getattr(s, key))
+            if isinstance(getattr(s, key), float)
             else getattr(again, key) == getattr(s, key)
+        )
     assert [(e.t, e.action, e.params) for e in again.events] == [(e.t, e.action, e.params) for e in s.events]
 
 

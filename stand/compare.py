@@ -1,0 +1,195 @@
+"""`stand compare RUN_A RUN_B`: two run folders side by side (metrics table and overlaid plots).
+
+Writes `compare.md` and `compare_*.png` into `--out` (default: RUN_B/compare-<name of A>) and prints the
+Markdown table (or, with --json, one JSON object with both metrics and their differences).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from bus.cli_common import UsageError, print_json
+from stand.metrics import read_csv
+
+ROWS = (
+    ("sim_time_s", "simulated time [h]", 1 / 3600, "{:.2f}"),
+    ("wall_time_s", "wall time [s]", 1, "{:.1f}"),
+    ("real_time_factor", "real-time factor", 1, "{:.0f}"),
+    ("heading_rms_deg", "heading error RMS, straight legs [deg]", 1, "{:.3f}"),
+    ("heading_max_deg", "heading error max, straight legs [deg]", 1, "{:.2f}"),
+    ("max_overshoot_deg", "largest overshoot at a course change [deg]", 1, "{:.2f}"),
+    ("mean_overshoot_deg", "mean overshoot at a course change [deg]", 1, "{:.2f}"),
+    ("max_rudder_deg", "max rudder angle [deg]", 1, "{:.2f}"),
+    ("max_rudder_rate_deg_s", "max rudder rate [deg/s]", 1, "{:.2f}"),
+    ("rudder_mean_abs_deg", "mean absolute rudder angle [deg]", 1, "{:.3f}"),
+    ("rudder_travel_deg", "total rudder travel [deg]", 1, "{:.0f}"),
+    ("switches", "controller switches", 1, "{:.0f}"),
+    ("n_alarms", "alarms raised", 1, "{:.0f}"),
+)
+
+
+def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
+    p = subparsers.add_parser(
+        "compare",
+        help="two run folders side by side (metrics and plots)",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("run_a", type=Path, help="run folder A (with metrics.json and timeseries.csv)")
+    p.add_argument("run_b", type=Path, help="run folder B")
+    p.add_argument("--label-a", help="name of A in the table and plots (default: its folder name)")
+    p.add_argument("--label-b", help="name of B")
+    p.add_argument("--out", type=Path, help="where compare.md and the PNGs go (default RUN_B/compare-<A>)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.set_defaults(func=run)
+
+
+def load_run(folder: Path) -> dict[str, Any]:
+    mp = folder / "metrics.json"
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: not a run folder")
+    if not mp.exists():
+        raise UsageError(f"{folder}: no metrics.json (not a finished run folder)")
+    try:
+        m = json.loads(mp.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"{mp}: cannot read ({exc})") from None
+    if not isinstance(m, dict):
+        raise UsageError(f"{mp}: not a metrics object")
+    changes = [c.get("overshoot_deg", 0.0) for c in m.get("course_changes", [])]
+    m.setdefault("mean_overshoot_deg", sum(changes) / len(changes) if changes else None)
+    m.setdefault("max_overshoot_deg", max(changes) if changes else None)
+    m["n_alarms"] = sum(1 for a in m.get("alarms", []) if a.get("state", "raised") == "raised")
+    return m
+
+
+def _fmt(v: Any, fmt: str, scale: float) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    try:
+        return fmt.format(float(v) * scale)
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
+    rows = [f"| | {la} | {lb} | B − A |", "|---|---|---|---|"]
+    for key, name, scale, fmt in ROWS:
+        va, vb = a.get(key), b.get(key)
+        d = "–"
+        if isinstance(va, int | float) and isinstance(vb, int | float):
+            d = fmt.format((vb - va) * scale)
+            if not d.startswith("-"):
+                d = "+" + d
+        rows.append(f"| {name} | {_fmt(va, fmt, scale)} | {_fmt(vb, fmt, scale)} | {d} |")
+    rows.append(
+        f"| controllers used | {', '.join(map(str, a.get('controllers_used', [])))} | "
+        f"{', '.join(map(str, b.get('controllers_used', [])))} | |"
+    )
+    for key in ("plant", "bank", "beta", "switching", "sea_state"):
+        if a.get(key) is not None or b.get(key) is not None:
+            rows.append(f"| {key} | {a.get(key, '–')} | {b.get(key, '–')} | |")
+    la_legs, lb_legs = a.get("legs", []), b.get("legs", [])
+    if la_legs and len(la_legs) == len(lb_legs) and len(la_legs) > 1:
+        for i, (x, y) in enumerate(zip(la_legs, lb_legs, strict=True)):
+            for key, name in (("heading_rms_deg", "heading RMS"), ("time_h", "time [h]")):
+                rows.append(
+                    f"| leg {i + 1} {x.get('from')} → {x.get('to')}: {name} | "
+                    f"{_fmt(x.get(key), '{:.3f}', 1)} |"
+                    f" {_fmt(y.get(key), '{:.3f}', 1)} | |"
+                )
+    return rows
+
+
+def plots(ta: dict[str, list[Any]], tb: dict[str, list[Any]], la: str, lb: str, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    def x(t: list[float]) -> np.ndarray:
+        return np.asarray(t, dtype=float) / 3600.0
+
+    made = []
+    spec = (
+        ("error", "error_deg", "heading error [deg]"),
+        ("rudder", "rudder_angle_deg", "rudder angle [deg]"),
+        ("controller", "controller", "active controller"),
+        ("speed", "stw_m_s", "speed through water [m/s]"),
+    )
+    for name, col, ylabel in spec:
+        fig, ax = plt.subplots(figsize=(9, 3.2), dpi=110)
+        for cols, label, style in ((ta, la, "-"), (tb, lb, "--")):
+            y = np.asarray(cols[col], dtype=float)
+            if col == "controller":
+                y[y < 1] = np.nan
+                ax.step(x(cols["t"]), y, where="post", ls=style, lw=1.0, label=label)
+            else:
+                ax.plot(x(cols["t"]), y, ls=style, lw=0.8, label=label)
+        ax.set_xlabel("time [h]")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{ylabel}: {la} vs {lb}", fontsize=10)
+        fig.tight_layout()
+        p = out / f"compare_{name}.png"
+        fig.savefig(p)
+        plt.close(fig)
+        made.append(p)
+    if not all(v != v for v in ta["lat"]):
+        fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+        for cols, label, style in ((ta, la, "-"), (tb, lb, "--")):
+            ax.plot(cols["lon"], cols["lat"], ls=style, lw=1.0, label=label)
+        ax.set_xlabel("longitude [deg E]")
+        ax.set_ylabel("latitude [deg N]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = out / "compare_track.png"
+        fig.savefig(p)
+        plt.close(fig)
+        made.append(p)
+    return made
+
+
+def compare(
+    run_a: Path, run_b: Path, out: Path | None = None, label_a: str | None = None, label_b: str | None = None
+) -> dict[str, Any]:
+    a, b = load_run(run_a), load_run(run_b)
+    la = label_a or run_a.resolve().name
+    lb = label_b or run_b.resolve().name
+    out = out or (run_b / f"compare-{run_a.resolve().name}")
+    out.mkdir(parents=True, exist_ok=True)
+    rows = table(a, b, la, lb)
+    pngs: list[Path] = []
+    if (run_a / "timeseries.csv").exists() and (run_b / "timeseries.csv").exists():
+        pngs = plots(read_csv(run_a / "timeseries.csv"), read_csv(run_b / "timeseries.csv"), la, lb, out)
+    md = [f"# {la} vs {lb}", "", *rows, ""] + [f"![{p.stem}]({p.name})\n" for p in pngs]
+    (out / "compare.md").write_text("\n".join(md), encoding="utf-8")
+    diff = {
+        key: (b[key] - a[key])
+        for key, *_ in ROWS
+        if isinstance(a.get(key), int | float) and isinstance(b.get(key), int | float)
+    }
+    return {
+        "a": {"label": la, "folder": str(run_a), "metrics": a},
+        "b": {"label": lb, "folder": str(run_b), "metrics": b},
+        "diff": diff,
+        "table": rows,
+        "out": str(out),
+        "plots": [str(p) for p in pngs],
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    res = compare(args.run_a, args.run_b, args.out, args.label_a, args.label_b)
+    if args.json:
+        print_json(res)
+    else:
+        print("\n".join(res["table"]))
+        print(f"\nwritten: {Path(res['out']) / 'compare.md'}")
+    return 0

@@ -1,0 +1,405 @@
+"""`stand console`: a live terminal view of a running stand (textual).
+
+Shows heading and preset heading, rudder order against rudder angle, speed, the active controller, the mode,
+the alarms and bus statistics (frames per second, errors, estimated bus load). Keys engage and disengage,
+change the preset heading, change the speed order and acknowledge alarms. Every command goes through
+`stand.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN sentences) a bridge panel sends,
+so the console works against any autopilot node on the bus.
+
+Two sources:
+
+* ``--can SPEC`` (and ``--nmea SPEC``): join a running bus (``socketcan:vcan0``, ``zenoh[:ENDPOINT]``, ...)
+  as a bridge panel and show what the autopilot and the plant put on it. The engine telegraph is not on this
+  bus, so the speed-order keys do nothing there.
+* ``--scenario NAME`` (the default, with the shipped ``zigzag``): host a stand in this process (the scenario's
+  set-up; its timeline is not applied, you are the officer of the watch) and run it ``--speedup`` times
+  faster than real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.markup import escape
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Grid
+from textual.widgets import Footer, Header, Static
+
+from bus.cli_common import UsageError
+from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
+
+DEG = 180.0 / math.pi
+BITRATE = 250_000  # NMEA 2000
+BITS_PER_FRAME = 128  # 29-bit identifier, 8 data bytes, stuffing (estimate)
+S16_NA = 0x7FFF
+U16_NA = 0xFFFF
+
+
+class BusSource:
+    """A bridge panel on a bus: status decoded from the autopilot's 127237 / 65300 / 127245 and the plant's
+    127245 (rudder angle), 128259 (speed) and 127250 (heading)."""
+
+    can_speed = False
+
+    def __init__(self, panel: Any, clock: Any = time.monotonic) -> None:
+        self.panel = panel
+        self.clock = clock
+        self.seen: dict[str, float | None] = {"rudder_angle": None, "stw": None, "heading": None}
+        self._frames = 0
+        self._last = (clock(), 0)
+        self.fps = 0.0
+        node = panel.node
+        original = node.poll
+
+        def poll(timeout: float = 0.0) -> list[Any]:
+            msgs = original(timeout)
+            for m in msgs:
+                self._observe(m)
+            return msgs
+
+        node.poll = poll  # see every message the panel's node receives, not only the autopilot's
+
+    def _observe(self, m: Any) -> None:
+        raw = m.raw
+        n = len(m.payload)
+        self._frames += 1 if n <= 8 else 1 + math.ceil((n - 6) / 7)
+        if raw is None:
+            return
+        ap = self.panel.autopilot_address()
+        if m.pgn == 127245 and m.src != ap and raw.get("position", S16_NA) != S16_NA:
+            self.seen["rudder_angle"] = raw["position"] * 1e-4
+        elif m.pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
+            self.seen["stw"] = raw["speedWaterReferenced"] * 0.01
+        elif m.pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
+            self.seen["heading"] = raw["heading"] * 1e-4
+
+    def step(self) -> None:
+        self.panel.service(0.0)
+        now = self.clock()
+        t0, f0 = self._last
+        if now - t0 >= 1.0:
+            self.fps = (self._frames - f0) / (now - t0)
+            self._last = (now, self._frames)
+
+    def view(self) -> dict[str, Any]:
+        st, ext = self.panel.status, self.panel.ext
+        c = self.panel.node.counters
+        heading = st.get("vessel_heading")
+        return {
+            "heading": heading if heading is not None else self.seen["heading"],
+            "heading_to_steer": st.get("heading_to_steer"),
+            "rudder_order": self.panel.rudder_order,
+            "rudder_angle": self.seen["rudder_angle"],
+            "rudder_limit": st.get("rudder_limit"),
+            "stw": self.seen["stw"],
+            "controller": ext.get("controller"),
+            "mode": ext.get("mode"),
+            "alarms": ext.get("alarms"),
+            "unacked": ext.get("unacked"),
+            "fps": self.fps,
+            "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
+            "load": self.fps * BITS_PER_FRAME / BITRATE,
+            "autopilot": self.panel.autopilot_address(),
+            "sent": self.panel.sent,
+        }
+
+    def set_speed(self, m_s: float) -> bool:
+        return False
+
+    def close(self) -> None:
+        try:
+            self.panel.node.bus.shutdown()
+        except Exception:
+            pass
+
+
+class StandSource:
+    """A stand hosted in this process (`stand.runtime.Stand`), run `speedup` times faster than real time."""
+
+    can_speed = True
+
+    def __init__(self, stand: Any, speedup: float = 10.0, clock: Any = time.monotonic) -> None:
+        self.stand = stand
+        self.panel = stand.panel
+        self.speedup = speedup
+        self.clock = clock
+        self._wall0: float | None = None
+        self._sim0 = float(getattr(stand, "sim_time", 0.0))
+        self.snap: dict[str, Any] = {}
+        self.speed_order: float | None = None
+        self.fps = 0.0
+
+    def step(self, max_ticks: int = 2000) -> None:
+        now = self.clock()
+        if self._wall0 is None:
+            self._wall0 = now
+        target = self._sim0 + (now - self._wall0) * self.speedup
+        n = 0
+        while float(getattr(self.stand, "sim_time", 0.0)) < target and n < max_ticks:
+            self.stand.tick()
+            n += 1
+        if n or not self.snap:
+            self.snap = dict(self.stand.snapshot())
+
+    def view(self) -> dict[str, Any]:
+        v = dict(self.snap)
+        stats: dict[str, Any] = {}
+        fn = getattr(self.stand, "stats", None)
+        if callable(fn):
+            try:
+                stats = dict(fn())
+            except Exception:
+                stats = {}
+        v.setdefault("fps", stats.get("frames_per_s", stats.get("fps")))
+        v.setdefault("errors", stats.get("errors", stats.get("decode_errors")))
+        v.setdefault("load", stats.get("bus_load"))
+        v["sent"] = getattr(self.panel, "sent", None)
+        v["speed_order"] = self.speed_order
+        v["sim_time"] = getattr(self.stand, "sim_time", None)
+        return v
+
+    def set_speed(self, m_s: float) -> bool:
+        self.speed_order = max(0.0, m_s)
+        self.stand.set_speed_order(self.speed_order)
+        return True
+
+    def close(self) -> None:
+        self.stand.close()
+
+
+def _deg(v: Any, fmt: str = "{:6.1f}°") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "  --  "
+    return fmt.format(float(v) * DEG)
+
+
+def _bar(value: Any, limit: float, width: int = 31) -> str:
+    """A centred rudder bar: port on the left, starboard on the right."""
+    cells = [" "] * width
+    mid = width // 2
+    cells[mid] = "|"
+    if value is not None and not (isinstance(value, float) and math.isnan(value)) and limit > 0:
+        pos = mid + int(round(max(-1.0, min(1.0, float(value) / limit)) * mid))
+        cells[pos] = "#"
+    return "P [" + "".join(cells) + "] S"
+
+
+class ConsoleApp(App[None]):
+    """The live view. `source` is a BusSource or a StandSource."""
+
+    CSS = """
+    Grid { grid-size: 2; grid-gutter: 1 2; padding: 1; }
+    .box { border: round $accent; padding: 0 1; height: auto; }
+    #alarms { border: round $error; }
+    """
+    BINDINGS = [
+        Binding("e", "engage", "engage"),
+        Binding("s", "standby", "standby"),
+        Binding("right", "heading(1)", "+1°"),
+        Binding("left", "heading(-1)", "-1°"),
+        Binding("]", "heading(10)", "+10°"),
+        Binding("[", "heading(-10)", "-10°"),
+        Binding("up", "speed(0.5)", "speed +"),
+        Binding("down", "speed(-0.5)", "speed -"),
+        Binding("a", "ack", "ack alarms"),
+        Binding("q", "quit", "quit"),
+    ]
+
+    def __init__(self, source: Any, refresh_s: float = 0.25, title: str = "steering stand") -> None:
+        super().__init__()
+        self.source = source
+        self.refresh_s = refresh_s
+        self.title = title
+        self.last_view: dict[str, Any] = {}
+        self.message = ""
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Grid():
+            yield Static(id="heading", classes="box")
+            yield Static(id="rudder", classes="box")
+            yield Static(id="autopilot", classes="box")
+            yield Static(id="bus", classes="box")
+            yield Static(id="alarms", classes="box")
+            yield Static(id="message", classes="box")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.set_interval(self.refresh_s, self.refresh_view)
+        self.refresh_view()
+
+    def refresh_view(self) -> None:
+        try:
+            self.source.step()
+        except Exception as exc:  # a live view must not die on one bad tick; say what happened
+            self.message = f"source error: {exc}"
+        v = self.source.view()
+        self.last_view = v
+        limit = v.get("rudder_limit") or math.radians(10.0)
+        err = None
+        if v.get("heading") is not None and v.get("heading_to_steer") is not None:
+            err = (float(v["heading"]) - float(v["heading_to_steer"]) + math.pi) % (2 * math.pi) - math.pi
+        self.query_one("#heading", Static).update(
+            f"[b]heading[/b]         {_deg(v.get('heading'))}\n"
+            f"[b]preset heading[/b]  {_deg(v.get('heading_to_steer'))}\n"
+            f"off heading     {_deg(err, '{:+6.1f}°')}"
+        )
+        self.query_one("#rudder", Static).update(
+            f"[b]rudder order[/b] {_deg(v.get('rudder_order'), '{:+6.1f}°')}  "
+            f"{_bar(v.get('rudder_order'), limit)}\n"
+            f"[b]rudder angle[/b] {_deg(v.get('rudder_angle'), '{:+6.1f}°')}  "
+            f"{_bar(v.get('rudder_angle'), limit)}\n"
+            f"limit ±{_deg(limit, '{:.1f}°')}"
+        )
+        ctrl = v.get("controller")
+        stw = v.get("stw")
+        so = v.get("speed_order")
+        self.query_one("#autopilot", Static).update(
+            f"[b]mode[/b]        {mode_name(v.get('mode')) or '--'}\n"
+            f"[b]controller[/b]  {'--' if ctrl is None else int(ctrl) + CONTROLLER_BASE}\n"
+            f"[b]speed[/b]       {'--' if stw is None else f'{stw:5.2f} m/s ({stw / 0.5144:4.1f} kn)'}"
+            + (f"\nspeed order {so:5.2f} m/s" if so is not None else "")
+        )
+        fps, load = v.get("fps"), v.get("load")
+        sim = v.get("sim_time")
+        self.query_one("#bus", Static).update(
+            f"[b]bus[/b]  {'--' if fps is None else f'{fps:6.0f} frames/s'}   errors "
+            f"{'--' if v.get('errors') is None else v['errors']}\n"
+            f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s (est.)'}\n"
+            f"panel commands sent {v.get('sent', '--')}"
+            + (f"\nsim time {sim / 3600:6.3f} h" if sim is not None else "")
+        )
+        bits = v.get("alarms")
+        names = alarm_list(int(bits)) if isinstance(bits, int) else []
+        unacked = v.get("unacked")
+        self.query_one("#alarms", Static).update(
+            "[b]alarms[/b]  "
+            + (", ".join(names) if names else "none")
+            + (
+                f"\nunacknowledged: {', '.join(alarm_list(int(unacked)))}"
+                if isinstance(unacked, int) and unacked
+                else ""
+            )
+        )
+        self.query_one("#message", Static).update(
+            escape(
+                self.message or "keys: e engage, s standby, ←/→ ±1°, [ and ] ±10°, ↑/↓ speed, a ack, q quit"
+            )
+        )
+
+    # --- keys -> bridge panel commands ----------------------------------------------------------------------
+
+    def action_engage(self) -> None:
+        self.source.panel.engage()
+        self.message = "engage sent"
+
+    def action_standby(self) -> None:
+        self.source.panel.standby()
+        self.message = "standby sent"
+
+    def action_heading(self, delta_deg: float) -> None:
+        v = self.last_view
+        base = v.get("heading_to_steer")
+        if base is None:
+            base = v.get("heading")
+        if base is None:
+            self.message = "no heading known yet"
+            return
+        new = (float(base) + math.radians(delta_deg)) % (2 * math.pi)
+        self.source.panel.set_heading(new)
+        self.last_view["heading_to_steer"] = new  # several presses before the next status add up
+        self.message = f"preset heading {math.degrees(new):.1f}° sent"
+
+    def action_speed(self, delta: float) -> None:
+        if not self.source.can_speed:
+            self.message = "speed orders need a hosted stand (the engine telegraph is not on this bus)"
+            return
+        v = self.last_view
+        base = v.get("speed_order")
+        if base is None:
+            base = v.get("stw") or 0.0
+        self.source.set_speed(float(base) + delta)
+        self.message = f"speed order {max(0.0, float(base) + delta):.2f} m/s"
+
+    def action_ack(self) -> None:
+        self.source.panel.ack()
+        self.message = "acknowledge sent"
+
+
+def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
+    p = subparsers.add_parser(
+        "console",
+        help="live view of a running stand, with bridge-panel keys",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument(
+        "--can",
+        metavar="SPEC",
+        help="join this bus as a bridge panel: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]",
+    )
+    p.add_argument("--nmea", metavar="SPEC", help="send panel commands as NMEA 0183 (HTC/ACN) on this port")
+    p.add_argument(
+        "--autopilot-unique",
+        type=lambda s: int(s, 0),
+        default=None,
+        help="unique number of the autopilot's NAME (default: the firmware's default)",
+    )
+    p.add_argument("--scenario", help="host a stand with this scenario's set-up (default: zigzag)")
+    p.add_argument(
+        "--speedup", type=float, default=10.0, help="hosted stand: sim time / wall time (default 10)"
+    )
+    p.set_defaults(func=run)
+
+
+def make_bus_source(can_spec: str, nmea_spec: str | None = None, unique: int | None = None) -> BusSource:
+    from bus.n2k.claim import make_name
+    from bus.transports.can_spec import open_can
+    from firmware.node import DEFAULT_NAME
+    from stand.panel import BridgePanel
+
+    try:
+        bus = open_can(can_spec)
+    except (ValueError, OSError) as exc:
+        raise UsageError(f"--can {can_spec}: {exc}") from None
+    port = None
+    if nmea_spec:
+        from bus.transports.nmea_ports import open_port
+
+        try:
+            port = open_port(nmea_spec)
+        except (ValueError, OSError) as exc:
+            raise UsageError(f"--nmea {nmea_spec}: {exc}") from None
+    name = DEFAULT_NAME if unique is None else make_name("autopilot", unique)
+    panel = BridgePanel(bus, time.monotonic, name, port=port, via="n0183" if port is not None else "n2k")
+    panel.start()
+    return BusSource(panel)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.speedup <= 0:
+        raise UsageError("--speedup must be > 0")
+    if args.can:
+        source: Any = make_bus_source(args.can, args.nmea, args.autopilot_unique)
+        title = f"steering stand console: {args.can}"
+    else:
+        from stand import runner
+        from stand import scenario as S
+
+        sc = S.load(S.resolve(args.scenario or "zigzag"))
+        stand = runner.make_stand(
+            sc, Path("runs") / f"console-{time.strftime('%Y%m%d-%H%M%S')}", dict(sc.initial)
+        )
+        source = StandSource(stand, args.speedup)
+        if "speed_m_s" in sc.initial:
+            source.set_speed(sc.initial["speed_m_s"])
+        title = f"steering stand console: hosted {sc.name} x{args.speedup:g}"
+    try:
+        ConsoleApp(source, title=title).run()
+    finally:
+        source.close()
+    return 0

@@ -1,0 +1,125 @@
+"""`stand crossing`: the paper's voyage Oran -> Barcelona -> La Spezia -> Tunis, the project's main job.
+
+Default: the container ship with the `linearized` bank, in moderate sea with a current (the shipped
+scenario `crossing.toml`); `--paper`: the paper's Nomoto plant and its Table 1 bank (`crossing-paper.toml`).
+The whole voyage by default; `--duration-scale F` (or `--quick`) shortens every segment to F of its length,
+keeping the course changes, for tests and demonstrations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bus.cli_common import UsageError, print_json
+from stand import runner
+from stand import scenario as S
+from stand.scenario_cmd import default_out
+
+QUICK_SCALE = 0.01
+
+
+def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
+    p = subparsers.add_parser(
+        "crossing",
+        help="the paper's crossing Oran - Barcelona - La Spezia - Tunis",
+        description="Steer the paper's voyage Oran -> Barcelona -> La Spezia -> Tunis with the autopilot on "
+        "the "
+        "stand (lockstep, in-process bus with every frame encoded and decoded, unless --can/--nmea "
+        "name real transports) and write the run folder with the report beside the paper.",
+    )
+    p.add_argument(
+        "--paper",
+        action="store_true",
+        help="the paper's plant and bank (default: container ship, linearized bank)",
+    )
+    p.add_argument("--bank", help="controller bank (default: linearized; with --paper: paper)")
+    p.add_argument("--beta", type=float, help="IMC design parameter beta, s")
+    p.add_argument("--switching", help="switching mode, passed to the autopilot (e.g. plain, bumpless)")
+    p.add_argument("--sea", type=int, metavar="STATE", help="sea state 0..9 (default 4)")
+    p.add_argument("--can", help="CAN transport spec: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]")
+    p.add_argument(
+        "--nmea", help="NMEA 0183 port spec: udp:HOST:PORT | tcp:... | zenoh[:ENDPOINT] | local:NAME"
+    )
+    p.add_argument("--seed", type=int, help="random seed (default 1)")
+    p.add_argument(
+        "--duration-scale",
+        type=float,
+        metavar="F",
+        default=1.0,
+        help="shorten every segment of the route to F (0 < F <= 1) of its length; default 1",
+    )
+    p.add_argument("--quick", action="store_true", help=f"a short crossing: --duration-scale {QUICK_SCALE}")
+    p.add_argument("--out", type=Path, help="run folder (default runs/crossing-<time>)")
+    p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def scenario_for(args: argparse.Namespace) -> S.Scenario:
+    sc = S.load(S.resolve("crossing-paper" if args.paper else "crossing"))
+    scale = QUICK_SCALE if args.quick else args.duration_scale
+    if not 0.0 < scale <= 1.0:
+        raise UsageError(f"--duration-scale must be in (0, 1], got {scale:g}")
+    sc.duration_scale = scale
+    if args.bank:
+        sc.bank = args.bank
+    if args.beta is not None:
+        if not args.beta > 0:
+            raise UsageError("--beta must be > 0")
+        sc.beta = args.beta
+    if args.switching:
+        sc.switching = args.switching
+    if args.sea is not None:
+        if not 0 <= args.sea <= 9:
+            raise UsageError("--sea must be a sea state 0..9")
+        sc.sea_state = args.sea
+    if args.seed is not None:
+        if args.seed < 0:
+            raise UsageError("--seed must be >= 0")
+        sc.seed = args.seed
+    if args.can:
+        sc.can = args.can
+    if args.nmea:
+        sc.nmea = args.nmea
+    if scale < 1.0:
+        sc.name = f"{sc.name}-x{scale:g}"
+    return sc
+
+
+def run(args: argparse.Namespace) -> int:
+    sc = scenario_for(args)
+    out = args.out or default_out(sc.name)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    notes = []
+    if sc.duration_scale < 1.0:
+        notes.append(
+            f"Shortened crossing: every route segment at {sc.duration_scale:g} of its length "
+            "(--duration-scale); distances and times are not comparable with the paper's."
+        )
+    title = "The crossing Oran - Barcelona - La Spezia - Tunis" + (" (paper setting)" if args.paper else "")
+    metrics = runner.run(
+        sc,
+        out,
+        runner.RunSetup(
+            title=title, paper_table=True, notes=notes, progress=not args.no_progress and sys.stderr.isatty()
+        ),
+    )
+    if args.json:
+        print_json(metrics)
+    else:
+        print(f"run folder: {out}  (report: {out / 'report.md'})")
+        for lg in metrics["legs"]:
+            print(
+                f"  {lg['from']} -> {lg['to']}: {lg['distance_km']} km in {lg['time_h']} h, heading RMS "
+                f"{lg['heading_rms_deg']} deg, max {lg['heading_max_deg']} deg"
+            )
+        print(
+            f"  sim {metrics['sim_time_s'] / 3600:.2f} h in {metrics['wall_time_s']:.1f} s "
+            f"(x{metrics.get('real_time_factor') or 0:.0f} real time); "
+            f"controllers {metrics['controllers_used']}; "
+            f"switches {metrics['switches']}"
+        )
+    return 0

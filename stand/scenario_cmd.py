@@ -1,0 +1,75 @@
+"""`stand run SCENARIO.toml [--out DIR]`: run one scenario, leave a run folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from bus.cli_common import UsageError, print_json
+from stand import runner
+from stand import scenario as S
+
+
+def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
+    p = subparsers.add_parser(
+        "run",
+        help="run a scenario file (TOML) and write its run folder",
+        description="Run a scenario (a TOML file, or the name of a shipped one: "
+        + ", ".join(s.stem for s in S.shipped())
+        + ") and write the run folder: candump.log, "
+        "nmea0183.log, timeseries.csv, metrics.json, plots/*.png, report.md, scenario.toml.",
+    )
+    p.add_argument("scenario", help="scenario file or shipped scenario name")
+    p.add_argument("--out", type=Path, help="run folder (default runs/<name>-<time>)")
+    p.add_argument(
+        "--can",
+        help="CAN transport spec (socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]); "
+        "overrides the scenario's bus.can",
+    )
+    p.add_argument("--nmea", help="NMEA 0183 port spec; overrides the scenario's bus.nmea")
+    p.add_argument("--seed", type=int, help="overrides the scenario's seed")
+    p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--list", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=run)
+
+
+def default_out(name: str) -> Path:
+    return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def run(args: argparse.Namespace) -> int:
+    sc = S.load(S.resolve(args.scenario))
+    if args.can:
+        sc.can = args.can
+    if args.nmea:
+        sc.nmea = args.nmea
+    if args.seed is not None:
+        if args.seed < 0:
+            raise UsageError("--seed must be >= 0")
+        sc.seed = args.seed
+    out = args.out or default_out(sc.name)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    metrics = runner.run(
+        sc,
+        out,
+        runner.RunSetup(
+            progress=not args.no_progress and sys.stderr.isatty(),
+            paper_table=sc.route == "crossing" and sc.duration_scale == 1,
+        ),
+    )
+    if args.json:
+        print_json(metrics)
+    else:
+        print(f"run folder: {out}")
+        print(
+            f"  sim {metrics['sim_time_s'] / 3600:.2f} h in {metrics['wall_time_s']:.1f} s "
+            f"(x{metrics.get('real_time_factor') or 0:.0f} real time); heading RMS "
+            f"{metrics.get('heading_rms_deg')} deg; max overshoot {metrics.get('max_overshoot_deg')} deg; "
+            f"controllers {metrics['controllers_used']}; switches {metrics['switches']}; "
+            f"alarms {sum(1 for a in metrics['alarms'] if a.get('state') == 'raised')}"
+        )
+    return 0
