@@ -208,10 +208,11 @@ int main(int argc, char **argv)
             uint64_t milli = steps ? (gross > over ? gross - over : 0u) / steps : 0u;
             printf("{\"target\": \"cortex-m4\", \"ticks\": %lu, \"steps_timed\": %lu, "
                    "\"insns_per_step\": %lu.%03lu, \"insns_per_step_max\": %lu, "
-                   "\"timer_overhead_insns\": %lu}\n",
+                   "\"timer_overhead_insns\": %lu, \"state_bytes\": %lu, \"config_bytes\": %lu}\n",
                    (unsigned long)n_ticks, (unsigned long)steps, (unsigned long)(milli / 1000u),
                    (unsigned long)(milli % 1000u), (unsigned long)(max * TIMER_UNIT),
-                   (unsigned long)(overhead * TIMER_UNIT / 1024u));
+                   (unsigned long)(overhead * TIMER_UNIT / 1024u), (unsigned long)sizeof(ap_state_t),
+                   (unsigned long)sizeof(ap_config_t));
         }
     }
 #else
@@ -246,9 +247,10 @@ int main(int argc, char **argv)
             uint64_t steps = (uint64_t)n_ticks * (repeat - 1u);
             uint64_t milli = steps ? ns * 1000u / steps : 0u;
             printf("{\"target\": \"host\", \"ticks\": %lu, \"steps_timed\": %lu, "
-                   "\"ns_per_step\": %lu.%03lu}\n",
+                   "\"ns_per_step\": %lu.%03lu, \"state_bytes\": %lu, \"config_bytes\": %lu}\n",
                    (unsigned long)n_ticks, (unsigned long)steps, (unsigned long)(milli / 1000u),
-                   (unsigned long)(milli % 1000u));
+                   (unsigned long)(milli % 1000u), (unsigned long)sizeof(ap_state_t),
+                   (unsigned long)sizeof(ap_config_t));
         }
     }
 #endif

@@ -1,0 +1,181 @@
+"""Figures of the C port of the firmware core: flash and RAM (arm-none-eabi-size), instructions per control
+step on the Cortex-M4 (QEMU mps2-an386, -icount shift=0, SysTick), nanoseconds per step on the host, beside
+the Python core on the same inputs (the baseline).
+
+    .venv/bin/python bench/bench_c.py [--json]
+
+Goals (issue 7): flash <= 4 KiB, RAM state <= 256 bytes, <= 2,000 instructions per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from firmware.c import equivalence as eq
+from firmware.c import harness
+from firmware.core import autopilot, io
+
+C = harness.C_DIR
+CFLAGS = [
+    "-std=c99",
+    "-mcpu=cortex-m4",
+    "-mthumb",
+    "-ffunction-sections",
+    "-fdata-sections",
+    f"-I{C / 'gen'}",
+    f"-I{C}",
+]
+
+
+def arm_core_figures(opt: str, tmp: Path) -> dict[str, int]:
+    """Flash (text+data), static RAM (data+bss), const table and stack frames of ap_core.o at ``opt``."""
+    obj = tmp / f"ap_core{opt}.o"
+    subprocess.run(
+        ["arm-none-eabi-gcc", *CFLAGS, opt, "-fstack-usage", "-c", str(C / "ap_core.c"), "-o", str(obj)],
+        check=True,
+        cwd=tmp,
+    )
+    size = subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True, text=True, check=True).stdout
+    text, data, bss = (int(x) for x in size.splitlines()[1].split()[:3])
+    nm = subprocess.run(
+        ["arm-none-eabi-nm", "-S", str(obj)], capture_output=True, text=True, check=True
+    ).stdout
+    table = next(int(ln.split()[1], 16) for ln in nm.splitlines() if ln.endswith("ap_config_default_table"))
+    frames = {}
+    for ln in obj.with_suffix(".su").read_text().splitlines():
+        m = re.match(r".*:(\w+)\t(\d+)\t", ln)
+        if m:
+            frames[m.group(1)] = int(m.group(2))
+    callees = max(
+        (v for k, v in frames.items() if k not in ("ap_step", "ap_reset", "ap_config_default")), default=0
+    )
+    return {
+        "flash_bytes": text + data,
+        "code_bytes": text - table,
+        "config_table_bytes": table,
+        "static_ram_bytes": data + bss,
+        "stack_step_bytes": frames.get("ap_step", 0) + callees,
+    }
+
+
+def m4_insns(vector_files: list[Path], opt: str) -> dict[str, float]:
+    subprocess.run(
+        ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
+        check=True,
+    )
+    harness.make("m4", f"M4_CORE_OPT={opt}")
+    steps = 0
+    total = 0.0
+    worst = 0
+    state = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for p in vector_files:
+            s = eq.run_runner("cortex-m4", p, Path(tmp) / "out.bin", repeat=3)
+            steps += s["steps_timed"]
+            total += s["steps_timed"] * float(s["insns_per_step"])
+            worst = max(worst, int(s["insns_per_step_max"]))
+            state = int(s["state_bytes"])
+    subprocess.run(
+        ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
+        check=True,
+    )
+    return {
+        "insns_per_step": round(total / steps, 1),
+        "insns_per_step_max": worst,
+        "state_bytes_m4": state,
+        "steps": steps,
+    }
+
+
+def host_ns(vector_files: list[Path], repeat: int = 50, rounds: int = 5) -> float:
+    """C core on the host: the fastest of ``rounds`` runs of ``repeat`` passes, ns per step."""
+    best = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for p in vector_files:
+            runs = [
+                float(eq.run_runner("host", p, Path(tmp) / "o.bin", repeat=repeat)["ns_per_step"])
+                for _ in range(rounds)
+            ]
+            best.append(min(runs))
+    return round(sum(best) / len(best), 1)
+
+
+def python_ns(core: harness.CCore, vector_files: list[Path]) -> float:
+    """The Python core's step on the same inputs, ns per step (fastest of 3)."""
+    cfg = eq.default_config()
+    results = []
+    for p in vector_files:
+        vec = harness.read_vectors(p, core)
+        ins = []
+        for vals in vec.inputs:
+            inp = io.Inputs()
+            for name, v in zip(eq.INPUT_NAMES, vals, strict=True):
+                setattr(inp, name, v)
+            ins.append(inp)
+        runs = []
+        for _ in range(3):
+            st, out = io.State(), io.Outputs()
+            autopilot.reset(cfg, st, 0)
+            t0 = time.perf_counter_ns()
+            for inp in ins:
+                autopilot.step(cfg, st, inp, out)
+            runs.append((time.perf_counter_ns() - t0) / len(ins))
+        results.append(min(runs))
+    return round(sum(results) / len(results), 1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    harness.make("all")
+    core = harness.load(build=False)
+    vecs = sorted((C / "vectors").glob("*.apv"))
+    fig: dict[str, object] = {
+        "vectors": [p.name for p in vecs],
+        "ticks": sum(len(harness.read_vectors(p, core).inputs) for p in vecs),
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        for opt in ("-Os", "-O2"):
+            f = arm_core_figures(opt, Path(tmp))
+            f.update(m4_insns(vecs, opt))
+            fig[f"cortex-m4 {opt}"] = f
+    harness.make("m4")  # back to the default build
+    fig["state_bytes"] = core.state.struct_size
+    fig["host_c_ns_per_step"] = host_ns(vecs)
+    fig["host_python_ns_per_step"] = python_ns(core, vecs)
+    if args.json:
+        print(json.dumps(fig))
+        return 0
+    print(f"vectors: {', '.join(fig['vectors'])} ({fig['ticks']} ticks, default configuration)")  # type: ignore[arg-type]
+    print(
+        "| build | flash (code + const table) | static RAM | state | stack of a step | instructions per step "
+        "(mean / max) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for opt in ("-Os", "-O2"):
+        f = fig[f"cortex-m4 {opt}"]
+        assert isinstance(f, dict)
+        print(
+            f"| arm-none-eabi-gcc {opt} "
+            f"| {f['flash_bytes']} B ({f['code_bytes']} + {f['config_table_bytes']}) "
+            f"| {f['static_ram_bytes']} B | {f['state_bytes_m4']} B | {f['stack_step_bytes']} B "
+            f"| {f['insns_per_step']} / {f['insns_per_step_max']} |"
+        )
+    print(
+        f"host, C core (gcc -O2): {fig['host_c_ns_per_step']} ns per step; "
+        f"Python core (baseline): {fig['host_python_ns_per_step']} ns per step; "
+        f"ratio {float(fig['host_python_ns_per_step']) / float(fig['host_c_ns_per_step']):.0f}x"
+    )  # type: ignore[arg-type]
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
