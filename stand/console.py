@@ -28,6 +28,7 @@ from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Grid
+from textual.css.query import NoMatches
 from textual.widgets import Footer, Header, Static
 
 from bus.cli_common import UsageError
@@ -234,6 +235,12 @@ class ConsoleApp(App[None]):
         self.refresh_view()
 
     def refresh_view(self) -> None:
+        try:
+            self._refresh_view()
+        except NoMatches:  # the screen is being torn down
+            pass
+
+    def _refresh_view(self) -> None:
         try:
             self.source.step()
         except Exception as exc:  # a live view must not die on one bad tick; say what happened
