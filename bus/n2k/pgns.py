@@ -126,6 +126,9 @@ class PgnDef:
     _by_name: dict[str, Field] = dc_field(default_factory=dict, repr=False, compare=False)
     _decode_ops: tuple[tuple[str, int, int, int], ...] = dc_field(default=(), repr=False, compare=False)
     _ones: int = dc_field(default=0, repr=False, compare=False)
+    _encode_ops: dict[str, tuple[int, int, int, int, int, int]] = dc_field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         by_name: dict[str, Field] = {}
@@ -156,6 +159,16 @@ class PgnDef:
                 ones |= (na_value(f) & f.mask) << f.offset
             elif f.kind == STRING_FIX:
                 ones |= f.mask << f.offset
+        total = (1 << (8 * self.length)) - 1
+        enc: dict[str, tuple[int, int, int, int, int, int]] = {}
+        for f in self.fields:
+            if f.kind in (RESERVED, SPARE):
+                continue
+            lo = -(1 << (f.length - 1)) if f.signed else 0
+            hi = (1 << (f.length - 1)) - 1 if f.signed else f.mask
+            nbytes = f.length // 8 if f.kind == STRING_FIX else 0
+            enc[f.name] = (f.offset, f.mask, lo, hi, total & ~(f.mask << f.offset), nbytes)
+        object.__setattr__(self, "_encode_ops", enc)
         object.__setattr__(self, "_by_name", by_name)
         object.__setattr__(self, "_decode_ops", ops)
         object.__setattr__(self, "_ones", ones)
@@ -172,35 +185,28 @@ class PgnDef:
 
     def encode(self, values: Mapping[str, int | str]) -> bytes:
         acc = self._ones
-        by_name = self._by_name
+        ops = self._encode_ops
         for name, v in values.items():
-            f = by_name.get(name)
-            if f is None or f.kind in (RESERVED, SPARE):
+            op = ops.get(name)
+            if op is None:
                 raise EncodeError(f"PGN {self.pgn} ({self.id}) has no field {name!r}")
-            if f.kind == STRING_FIX:
+            shift, mask, lo, hi, clear, nbytes = op
+            if nbytes:
                 if not isinstance(v, str):
                     raise EncodeError(f"{self.pgn}.{name}: expected a string, got {v!r}")
                 raw = v.encode("ascii", errors="replace")
-                n = f.length // 8
-                if len(raw) > n:
-                    raise EncodeError(f"{self.pgn}.{name}: {len(raw)} characters, at most {n}")
-                raw = raw + b"\xff" * (n - len(raw))
-                iv = int.from_bytes(raw, "little")
+                if len(raw) > nbytes:
+                    raise EncodeError(f"{self.pgn}.{name}: {len(raw)} characters, at most {nbytes}")
+                iv = int.from_bytes(raw + b"\xff" * (nbytes - len(raw)), "little")
             else:
                 if type(v) is not int:
                     if isinstance(v, bool) or not isinstance(v, int):
                         raise EncodeError(f"{self.pgn}.{name}: raw values are integers, got {v!r}")
                     v = int(v)
-                if f.signed:
-                    lim = 1 << (f.length - 1)
-                    if not -lim <= v < lim:
-                        raise EncodeError(f"{self.pgn}.{name}: {v} outside {-lim}..{lim - 1}")
-                    iv = v & f.mask
-                else:
-                    if not 0 <= v <= f.mask:
-                        raise EncodeError(f"{self.pgn}.{name}: {v} outside 0..{f.mask}")
-                    iv = v
-            acc = (acc & ~(f.mask << f.offset)) | (iv << f.offset)
+                if v < lo or v > hi:
+                    raise EncodeError(f"{self.pgn}.{name}: {v} outside {lo}..{hi}")
+                iv = v & mask
+            acc = (acc & clear) | (iv << shift)
         return acc.to_bytes(self.length, "little")
 
     def decode(self, payload: bytes) -> dict[str, int]:
