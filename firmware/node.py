@@ -308,19 +308,10 @@ class AutopilotNode:
 
 # ---- console ---------------------------------------------------------------------------------------------
 def open_can_spec(spec: str) -> can.BusABC:
-    """A python-can bus from `socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]`."""
-    try:
-        from bus.transports.can_spec import open_can
-    except ImportError:
-        open_can = None
-    if open_can is not None:
-        return open_can(spec)
-    kind, _, chan = spec.partition(":")
-    if kind == "virtual":
-        return can.Bus(interface="virtual", channel=chan or "stand")
-    if kind == "socketcan":
-        return can.Bus(interface="socketcan", channel=chan or "vcan0")
-    raise UsageError(f"unsupported --can {spec!r}")
+    """A python-can bus from `socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]` (bus.transports)."""
+    from bus.transports.can_spec import open_can
+
+    return open_can(spec)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -394,7 +385,7 @@ def run_cli(args: argparse.Namespace) -> int:
     try:
         for spec in specs:
             try:
-                ports.append(open_line_port(spec))
+                ports.append(open_line_port(spec, bind=True))
             except (ValueError, OSError) as exc:
                 raise UsageError(f"--nmea {spec}: {exc}") from None
         lockstep = args.clock == "lockstep"

@@ -133,27 +133,17 @@ class TransportLinePort:
     def __init__(self, spec: str, port: Any) -> None:
         self.name = spec
         self.port = port
+        self.write_line = port.send_line
 
     def read_lines(self) -> list[str]:
-        p = self.port
-        if hasattr(p, "read_lines"):
-            return [ln.rstrip("\r\n") for ln in p.read_lines()]
-        return [ln.rstrip("\r\n") for ln in p.readlines()]
-
-    def write_line(self, line: str) -> None:
-        p = self.port
-        if hasattr(p, "write_line"):
-            p.write_line(line)
-        else:
-            p.write((line + "\r\n").encode("ascii"))
+        return self.port.recv_lines(0.0)  # type: ignore[no-any-return]
 
     def close(self) -> None:
-        c = getattr(self.port, "close", None)
-        if c is not None:
-            c()
+        self.port.close()
 
 
 def open_line_port(spec: str) -> TransportLinePort:
+    """The plant's side of an NMEA 0183 link: it talks (`udp`), the autopilot binds (`udp-listen`)."""
     from bus.transports import nmea_ports
 
     return TransportLinePort(spec, nmea_ports.open_port(spec))

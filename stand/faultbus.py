@@ -72,7 +72,8 @@ class FaultyBus(can.BusABC):
             self._rx_held = None
 
     # ---- fault pipeline -----------------------------------------------------------------------------
-    def _apply(self, msg: can.Message, delayed: list[tuple[float, int, can.Message]], rx: bool) -> list[can.Message]:
+    def _apply(self, msg: can.Message, delayed: list[tuple[float, int, can.Message]],
+               rx: bool) -> list[can.Message]:
         """Frames to pass on now for one frame entering the faulty section."""
         rng = self.rng
         if self.loss and rng.random() < self.loss:
@@ -118,6 +119,11 @@ class FaultyBus(can.BusABC):
         self.pump()
         for m in self._apply(msg, self._tx_delayed, rx=False):
             self.inner.send(m, timeout)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if not self.active and not self._rx_ready and not self._rx_delayed and not self._filters:
+            return self.inner.recv(timeout)  # pass-through: no extra layer on the per-tick path
+        return super().recv(timeout)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if self._rx_delayed:

@@ -42,12 +42,13 @@ import can
 
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
-from firmware.hal.nmea_io import LocalPort
+from firmware.hal.nmea_io import open_line_port
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
 from firmware.node import AutopilotNode, build_config
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
 from stand.faultbus import FaultyBus
+from stand.inproc_bus import InProcessBus
 from stand.panel import BridgePanel
 
 _ids = itertools.count(1)
@@ -61,7 +62,8 @@ class StandConfig:
     bank: str | None = None  # paper | linearized | FILE.toml (default: paper for the paper plant, else linearized)
     beta: float | None = None
     wiring: str = "n0183"  # n0183: heading and speed as NMEA 0183; n2k: all NMEA 2000
-    can: str = "virtual"  # virtual | virtual:NAME | socketcan:vcan0 | zenoh[:ENDPOINT]
+    # inproc[:NAME] (lean one-thread bus, default) | virtual[:NAME] (python-can's) | socketcan:vcan0 | zenoh[:EP]
+    can: str = "inproc"
     nmea: str = "local"  # local | local:NAME | udp:HOST:PORT | ... (the autopilot's sensor port)
     clock: str = "lockstep"  # lockstep | realtime
     seed: int = 0
@@ -175,6 +177,8 @@ class Stand:
             setattr(cfg, k, v)
         if cfg.wiring not in ("n0183", "n2k"):
             raise ValueError(f"wiring must be n0183 or n2k, not {cfg.wiring!r}")
+        if cfg.can.split(":")[0] not in ("inproc", "virtual", "socketcan", "zenoh"):
+            raise ValueError(f"unknown CAN transport {cfg.can!r}")
         if cfg.clock not in ("lockstep", "realtime"):
             raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
         self.config = cfg
@@ -189,19 +193,22 @@ class Stand:
         self.clock = self._clock
         self.tap = Tap(self.run_dir, self.clock)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
-        self.embedded = cfg.can.startswith("virtual") and cfg.nmea.startswith("local")
+        self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             for role in ("plant", "autopilot", "panel"):
-                raw = can.Bus(interface="virtual", channel=chan, receive_own_messages=False)
+                if cfg.can.startswith("virtual"):
+                    raw = can.Bus(interface="virtual", channel=chan, receive_own_messages=False)
+                else:
+                    raw = InProcessBus(chan, clock=self.clock)
                 self.buses[role] = _TappedBus(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
-            p_sens = _TappedPort(LocalPort(f"{hub}-sensors"), self.tap)
-            a_sens = _TappedPort(LocalPort(f"{hub}-sensors"), self.tap)
-            p_panel = _TappedPort(LocalPort(f"{hub}-panel"), self.tap)
-            a_panel = _TappedPort(LocalPort(f"{hub}-panel"), self.tap)
+            p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
+            a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
+            p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
+            a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             self._ports = [p_sens, a_sens, p_panel, a_panel]
             settings = None
             boot_alarms = 0
@@ -239,7 +246,7 @@ class Stand:
 
     # ---- external autopilot ---------------------------------------------------------------------------
     def _start_external(self, cfg: StandConfig, src: str, uid: int) -> None:
-        from plant_emulator.node import open_line_port
+        from plant_emulator.node import open_line_port as open_plant_port
 
         try:
             from bus.transports.can_spec import open_can
@@ -250,7 +257,7 @@ class Stand:
         self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap)
         self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
         nmea_spec = cfg.nmea
-        port = _TappedPort(open_line_port(nmea_spec), self.tap) if src == "n0183" or True else None
+        port = _TappedPort(open_plant_port(nmea_spec), self.tap)
         self._ports = [port]
         self.autopilot = None
         self.core_config = None

@@ -68,6 +68,15 @@ def split_sentence(line: str) -> tuple[str, list[str]] | str:
     return parts[0], parts[1:]
 
 
+def _why(v: float | None) -> str:
+    """The drop reason for a value that failed conversion: empty field, NaN/inf text, or out of range."""
+    if v is None:
+        return "empty"
+    if v != v or v in (float("inf"), float("-inf")):
+        return "nan"
+    return "range"
+
+
 def _num(s: str) -> float | None:
     if not s:
         return None
@@ -132,7 +141,7 @@ class N0183Input:
             return
         v = _num(f[0])
         self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
-                                 "empty" if v is None else "range")
+                                 _why(v))
 
     def _ths(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":
@@ -140,7 +149,7 @@ class N0183Input:
             return
         v = _num(f[0])
         self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
-                                 "empty" if v is None else "range")
+                                 _why(v))
 
     def _rot(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":
@@ -148,14 +157,14 @@ class N0183Input:
             return
         v = _num(f[0])
         self.latch.offer_rot(None if v is None else wire.rot_from_deg_per_min(v),
-                             "empty" if v is None else "range")
+                             _why(v))
 
     def _vhw(self, f: list[str], port: str, line: str) -> None:
         kn = _num(f[4])
         if kn is None:
             kmh = _num(f[6])
             kn = None if kmh is None else kmh / 1.852
-        self.latch.offer_stw(None if kn is None else wire.stw_from_knots(kn), "empty" if kn is None else "range")
+        self.latch.offer_stw(None if kn is None else wire.stw_from_knots(kn), _why(kn))
 
     def _rsa(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":
@@ -163,7 +172,7 @@ class N0183Input:
             return
         v = _num(f[0])
         self.latch.offer_rudder(None if v is None else wire.rudder_from_deg(v),
-                                "empty" if v is None else "range")
+                                _why(v))
 
     # ---- commands ---------------------------------------------------------------------------------------
     def _port_ok(self, port: str, what: str, line: str) -> bool:

@@ -72,7 +72,7 @@ def rot_from_deg_per_min(dpm: float) -> int | None:
 
 def stw_from_knots(kn: float) -> int | None:
     """Speed through water in knots to 0.01 m/s; None if not finite, negative or beyond STW_MAX."""
-    if not (kn >= 0.0):
+    if not (0.0 <= kn < 1e6):  # also False for NaN and inf
         return None
     raw = _ROUND(kn * KNOT * 100.0)
     return raw if raw <= STW_MAX else None
