@@ -5,6 +5,7 @@
 #   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
+#   make hal       the HAL header (ap_hal.h) compiles for both targets
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -28,8 +29,13 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib san m4 size clean
-all: host lib san m4
+.PHONY: all host lib san m4 size hal clean
+all: host lib san m4 hal
+
+# the HAL header compiles on its own, for both targets
+hal: ap_hal.h $(HEADERS)
+	$(CC) $(CFLAGS_HOST) -fsyntax-only -x c ap_hal.h
+	$(ARM_CC) $(CFLAGS_M4) -fsyntax-only -x c ap_hal.h
 
 host: build/host/ap_run
 lib: build/host/libapcore.so

@@ -2,15 +2,17 @@
  *
  * The core (ap_core.h) is a pure step function: no I/O, no clock, no interrupts, no storage. Everything
  * that touches the world is declared here and implemented by the board (ArduPilot's AP_HAL in spirit: the
- * logic above, one small layer per board below). The Python node (firmware/node.py, firmware/hal/) is the
- * reference implementation of the same duties on a python-can bus; a board port mirrors it:
+ * logic above, one small layer per board below). The Python node is the reference implementation of the
+ * same duties on a python-can bus; a board port mirrors it (firmware/node.py AutopilotNode.step for the
+ * tick, firmware/hal/n2k_in.py and n0183_in.py for decoding and range checks, firmware/hal/outputs.py for
+ * the frames sent, firmware/settings.py for storage):
  *
  *   timer interrupt (every cfg.ts_ms)    ->  ap_task_tick(): sample inputs, ap_step(), send outputs
  *   CAN receive (interrupt or polled)    ->  decode NMEA 2000 frames into the pending Inputs
  *   CAN transmit                         <-  rudder order 127245, autopilot status, heartbeat, ...
- *   non-volatile storage                 <-> the operator settings (rudder limit, off-heading limit,
- *                                            off-heading delay, preset rate of turn), saved when
- *                                            Outputs.settings_dirty is 1, A/B copies with a CRC
+ *   non-volatile storage                 <-> the operator settings (firmware/settings.py): read at boot
+ *                                            into the configuration, saved when
+ *                                            Outputs.settings_dirty is 1 (A/B slots with a CRC)
  *
  * Timing contract: ap_step() runs once per period from the timer; a tick that starts before the previous
  * one finished sets Inputs.overrun = 1 on the next tick (the core raises ALARM_TASK_OVERRUN). ap_step()
@@ -51,26 +53,34 @@ int ap_hal_timer_start(uint16_t period_ms);
 /* 1 if the timer fired again while ap_task_tick() was still running (an overrun), then cleared. */
 uint8_t ap_hal_timer_overrun(void);
 
-/* ---- non-volatile storage (the operator settings) ---- */
+/* ---- non-volatile storage (the operator settings) ----
+ * A small byte array (EEPROM, a flash page with wear levelling, FRAM), as firmware/settings.py's Eeprom
+ * protocol: read and write blocks at an offset; erased bytes read 0xFF. The A/B slot format above it
+ * (magic, version, sequence number, the settings, CRC-32; the newer valid slot wins, a save writes the
+ * other slot) is application code: port firmware/settings.py encode_slot / decode_slot / load as they are.
+ * Saved when Outputs.settings_dirty is 1, from Outputs.rudder_limit, off_heading_limit,
+ * off_heading_delay and rot_preset; never from the timer interrupt. */
 
-typedef struct {
-    int16_t rudder_limit;       /* 0.0001 rad */
-    uint16_t off_heading_limit; /* 0.0001 rad */
-    uint16_t off_heading_delay; /* 0.1 s */
-    int32_t rot_preset;         /* 3.125e-8 rad/s */
-} ap_settings_t;
-
-/* Read the newest valid copy (A/B slots, CRC-checked). 0 read, -1 no valid copy (the core then boots
- * on the defaults of ap_tables.h and raises ALARM_SETTINGS_CORRUPT). */
-int ap_hal_nv_load(ap_settings_t *settings);
-/* Write the other slot, then make it current; never called from the interrupt (the main loop saves when
- * the task reports Outputs.settings_dirty). 0 written. */
-int ap_hal_nv_save(const ap_settings_t *settings);
+/* Bytes available (at least 2 x 64 for the two slots). */
+uint16_t ap_hal_nv_size(void);
+/* Read n bytes at offset into buf. 0 on success, -1 on a device error (treated as erased). */
+int ap_hal_nv_read(uint16_t offset, uint8_t *buf, uint16_t n);
+/* Write n bytes at offset and wait until they are durable. 0 on success. */
+int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n);
 
 /* ---- supplied by the application, called by the HAL ---- */
 
-/* The timer interrupt's body: fill the Inputs from what the CAN side decoded since the previous tick,
- * run ap_step(), send the rudder order (when Outputs.rudder_order_valid) and the due status frames. */
+/* The timer interrupt's body, as AutopilotNode.step: fill the Inputs from what the CAN side decoded since
+ * the previous tick (fresh flags, one operator command), set Inputs.overrun from ap_hal_timer_overrun(),
+ * run ap_step(), send 127245 with the rudder order when Outputs.rudder_order_valid, and every 250 ms
+ * the status frames (127237 and the 65300 extension); flag the main loop to save the settings when
+ * Outputs.settings_dirty. */
 void ap_task_tick(void);
+
+/* Boot, as the node does: load the settings (A/B slots), build the configuration (the generated
+ * ap_config_default_table with the stored rudder limit, off-heading limit and delay, and rate of turn;
+ * a RAM copy of 272 bytes, or keep the table in flash when the defaults are used), ap_reset() with
+ * ALARM_SETTINGS_CORRUPT when no valid slot was found, then ap_hal_can_init() and
+ * ap_hal_timer_start(cfg.ts_ms). */
 
 #endif
