@@ -103,28 +103,10 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
 def open_bus_from_args(args: argparse.Namespace) -> can.BusABC | None:
     """The bus the arguments name, or None when none is given. UsageError for a bad spec."""
     if getattr(args, "can", None):
+        from bus.transports.can_spec import open_can
+
         try:
-            from bus.transports.can_spec import open_can  # type: ignore[import-not-found, unused-ignore]
-        except ImportError:
-            spec = str(args.can)
-            kind, _, rest = spec.partition(":")
-            if kind not in ("socketcan", "virtual", "zenoh"):
-                raise UsageError(
-                    f"bad --can {spec!r}: expected socketcan:IFACE, virtual:NAME or zenoh[:ENDPOINT]"
-                ) from None
-            try:
-                return can.Bus(
-                    interface=kind,
-                    channel=rest or ("vcan0" if kind != "virtual" else "stand"),
-                    ignore_config=True,
-                )
-            except (can.CanError, OSError, ImportError, NotImplementedError) as exc:
-                raise UsageError(f"cannot open CAN bus {spec!r}: {exc}") from None
-        try:
-            bus: can.BusABC = open_can(args.can)
-            return bus
-        except UsageError:
-            raise
+            return open_can(args.can)
         except (ValueError, can.CanError, OSError, ImportError, NotImplementedError) as exc:
             raise UsageError(f"cannot open CAN bus {args.can!r}: {exc}") from None
     if getattr(args, "interface", None) or getattr(args, "channel", None):

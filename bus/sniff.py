@@ -18,7 +18,6 @@ import argparse
 import datetime as dt
 import json
 import math
-import socket
 import sys
 import time
 from collections import Counter
@@ -338,68 +337,14 @@ def _sniff_file(path: Path, out: _Out, dec: N2kDecoder, gate: nmea0183.SentenceG
 
 
 def _open_nmea(spec: str) -> Any:
-    """A line source for the NMEA 0183 port: the project's ports if present, else UDP/TCP sockets here."""
+    """The NMEA 0183 port to sniff (`bus.transports.nmea_ports`): a UDP spec listens (as OpenCPN does on
+    10110), a TCP spec connects to the talker's server."""
+    from bus.transports.nmea_ports import open_port
+
     try:
-        from bus.transports.nmea_ports import open_port  # type: ignore[import-not-found, unused-ignore]
-    except ImportError:
-        open_port = None
-    if open_port is not None:
-        try:
-            return open_port(spec)
-        except UsageError:
-            raise
-        except (ValueError, OSError) as exc:
-            raise UsageError(f"cannot open NMEA 0183 port {spec!r}: {exc}") from None
-    kind, _, rest = spec.partition(":")
-    host, _, port = rest.rpartition(":")
-    if kind not in ("udp", "tcp") or not port.isdigit():
-        raise UsageError(f"bad --nmea {spec!r}: expected udp:HOST:PORT or tcp:HOST:PORT")
-    try:
-        if kind == "udp":
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            sock.bind((host or "127.0.0.1", int(port)))
-        else:
-            sock = socket.create_connection((host or "127.0.0.1", int(port)), timeout=5.0)
-    except OSError as exc:
+        return open_port(spec, bind=spec.startswith("udp"))
+    except (ValueError, OSError) as exc:
         raise UsageError(f"cannot open NMEA 0183 port {spec!r}: {exc}") from None
-    sock.settimeout(0.05)
-    return sock
-
-
-def _nmea_lines(src: Any, buf: list[bytes]) -> list[str]:
-    """Lines waiting on a port (the project's port API or a socket)."""
-    if isinstance(src, socket.socket):
-        try:
-            data = src.recv(65536)
-        except (TimeoutError, BlockingIOError):
-            return []
-        if not data:
-            return []
-        buf.append(data)
-        joined = b"".join(buf)
-        *lines, rest = joined.split(b"\n")
-        buf[:] = [rest]
-        return [ln.decode("ascii", errors="replace") for ln in lines]
-    for meth in ("recv_lines", "read_lines", "readlines"):
-        f = getattr(src, meth, None)
-        if f is not None:
-            try:
-                got = f(0.05)
-            except TypeError:
-                got = f()
-            return [g.decode("ascii", "replace") if isinstance(g, bytes) else str(g) for g in got or []]
-    for meth in ("recv_line", "readline", "recv"):
-        f = getattr(src, meth, None)
-        if f is not None:
-            try:
-                g = f(0.05)
-            except TypeError:
-                g = f()
-            if not g:
-                return []
-            return [g.decode("ascii", "replace") if isinstance(g, bytes) else str(g)]
-    raise UsageError("the NMEA 0183 port cannot be read")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -435,7 +380,6 @@ def _run(args: argparse.Namespace) -> int:
                 "name something to sniff: --can SPEC, -i INTERFACE -c CHANNEL, --nmea SPEC or --file LOG"
             )
         t0 = time.monotonic()
-        buf: list[bytes] = []
         try:
             while not out.done:
                 if args.duration is not None and time.monotonic() - t0 >= args.duration:
@@ -450,7 +394,7 @@ def _run(args: argparse.Namespace) -> int:
                             break
                         msg = bus.recv(0.0)
                 if port is not None:
-                    for line in _nmea_lines(port, buf):
+                    for line in port.recv_lines(0.05 if bus is None else 0.0):
                         v = decode_nmea_line(line, gate)
                         if v is not None:
                             out.nmea(v)
@@ -460,7 +404,7 @@ def _run(args: argparse.Namespace) -> int:
         finally:
             if bus is not None:
                 bus.shutdown()
-            if port is not None and hasattr(port, "close"):
+            if port is not None:
                 port.close()
     sys.stdout.flush()
     fp = dict(dec.reassembler.counters)

@@ -215,3 +215,40 @@ def test_gate_used_by_sniffer_is_lenient_on_sentences():
         "1700000000.1 $GPGGA,184353.07,1929.045,S,02410.506,E,1,04,2.6,100.00,M,-33.9,M,,0000*6D", gate
     )
     assert v is not None and v["type"] == "GGA"
+
+
+def test_sniff_live_nmea_port(capsys):
+    from bus.transports.nmea_ports import open_port
+
+    args = argparse.Namespace(
+        can=None,
+        interface=None,
+        channel=None,
+        nmea="local:sniff-nmea",
+        file=None,
+        jsonl=True,
+        json=False,
+        pgn=None,
+        count=2,
+        duration=5.0,
+    )
+    result: list[int] = []
+    th = threading.Thread(target=lambda: result.append(sniff.run(args)))
+    th.start()
+    time.sleep(0.3)
+    with open_port("local:sniff-nmea") as port:
+        port.send_line("$HEHDT,123.4,T*2C")  # bad checksum: dropped
+        port.send_line(nmea0183.hdt(1.0))
+        port.send_line(nmea0183.vhw(6.0))
+        th.join(10)
+    assert result == [0]
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [ln["nmea"] for ln in lines] == ["HDT", "VHW"]
+    assert lines[0]["fields"]["heading"] == pytest.approx(1.0, abs=1e-3)
+    assert lines[1]["fields"]["stw"] == pytest.approx(6.0, abs=0.003)  # 0.01 kn steps
+
+
+def test_record_and_sniff_with_can_spec(tmp_path, capsys):
+    assert stand_main(["sniff", "--can", "bogus:thing", "--count", "1"]) == 2
+    assert stand_main(["record", "--can", "nonsense", "--out", str(tmp_path / "a.log")]) == 2
+    assert "Traceback" not in capsys.readouterr().err
