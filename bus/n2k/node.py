@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import can
 
-from bus.n2k import ids, pgns
+from bus.n2k import ids, pgns, units
 from bus.n2k.claim import CLAIM_WAIT, AddressClaimer, Name
 from bus.n2k.fastpacket import FastPacketSender, Reassembler
 
@@ -50,6 +50,15 @@ class N2kMessage:
     payload: bytes
     raw: dict[str, int] | None
     timestamp: float  #: on the node's clock, when the last frame arrived
+
+    def si(self) -> dict[str, float | int | str | None]:
+        """The fields in SI units (`bus.n2k.units.to_si`); empty for a PGN without layout."""
+        if self.raw is None:
+            return {}
+        d = pgns.PGNS[self.pgn]
+        out: dict[str, float | int | str | None] = dict(units.raw_to_si(self.pgn, self.raw))
+        out.update(d.decode_text(self.payload))
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,6 +231,12 @@ class N2kNode:
     ) -> bool:
         """Encode raw field integers (`bus.n2k.pgns.encode_raw`) and send; EncodeError for bad values."""
         return self.send_payload(pgn, pgns.encode_raw(pgn, raw_fields), dst, prio)
+
+    def send_si(
+        self, pgn: int, values: Mapping[str, object], dst: int = ids.GLOBAL, prio: int | None = None
+    ) -> bool:
+        """`send` with SI values (`bus.n2k.units.from_si`: None n/a, NaN error, out of range EncodeError)."""
+        return self.send(pgn, units.from_si(pgn, values), dst, prio)
 
     def request(self, pgn: int, dst: int = ids.GLOBAL) -> bool:
         """Send an ISO request (59904) for `pgn`."""
