@@ -135,6 +135,8 @@ class ZenohBus(can.BusABC):
     :param rx_queue_size: bound of the receive queue (0 = unbounded); when full, new frames are dropped
         and counted in ``stats["rx_overflow"]``.
     :param connect_timeout: seconds to keep retrying to reach a router in client mode.
+    :param express: send each frame at once, unbatched (default True: lowest latency). False lets Zenoh
+        batch frames sent in a burst (cheaper per frame, about the same latency when the link is idle).
     """
 
     def __init__(
@@ -151,6 +153,7 @@ class ZenohBus(can.BusABC):
         receive_own_messages: bool | str = False,
         rx_queue_size: int = 0,
         connect_timeout: float = 3.0,
+        express: bool | str = True,
         **kwargs: Any,
     ) -> None:
         if channel is None or channel == "":
@@ -159,6 +162,7 @@ class ZenohBus(can.BusABC):
             self._channel = check_key_chunk(str(channel), "zenoh CAN channel")
             self._key = f"{check_key_prefix(key_prefix)}/{self._channel}"
             self.receive_own_messages = as_bool(receive_own_messages)
+            self.express = as_bool(express)
             session, link = open_session(mode, listen, connect, config, float(connect_timeout), endpoint)
         except (ZenohConfigError, ConnectionError) as exc:
             raise can.CanInitializationError(str(exc)) from exc
@@ -171,7 +175,7 @@ class ZenohBus(can.BusABC):
         try:
             self._publisher = session.declare_publisher(
                 self._key,
-                express=True,
+                express=self.express,
                 congestion_control=zenoh.CongestionControl.BLOCK,
                 allowed_destination=zenoh.Locality.REMOTE,
             )
