@@ -139,30 +139,40 @@ def rudder_limit_of(sc: Scenario, stand: Any) -> float:
 # --- faults ---------------------------------------------------------------------------------------------
 
 
+SPIKE_KEYS = {
+    "gyro": ("heading", RAD),
+    "rudder": ("angle", RAD),
+    "log": ("stw", 1.0),
+    "gnss": ("lat", 1 / 111_120.0),
+}
+
+
 def fault_call(fault: str, params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
-    """Scenario fault -> (kind, keyword arguments) of `stand.inject` (docs/architecture.md)."""
-    p: dict[str, Any] = {}
+    """Scenario fault -> (kind, keyword arguments) of `stand.inject` (stand/runtime.py):
+    sensors `inject("gyro", mode="dropout")`, the bus `inject("bus", loss=0.2)`, the gear
+    `inject("gear", mode="stuck")`. A spike's magnitude is in deg for gyro and rudder, m/s for the log and
+    m (northwards) for the GNSS; one spiked reading per injection."""
     if fault in ("dropout", "freeze", "spike", "nan"):
-        p["sensor"] = params["sensor"]
+        sensor = str(params["sensor"])
+        p: dict[str, Any] = {"mode": fault}
         if fault == "spike":
-            p["magnitude"] = float(params["magnitude"])
-            if "period_s" in params:
-                p["period"] = float(params["period_s"])
-        if fault == "freeze" and "value" in params:
-            p["value"] = params["value"]
-    elif fault == "loss":
-        p["value"] = float(params["percent"]) / 100.0
-    elif fault == "delay":
-        p["value"] = float(params["delay_ms"]) / 1000.0
-    elif fault in ("duplicate", "reorder"):
-        p["value"] = float(params.get("percent", 10.0)) / 100.0
-    elif fault == "node_restart":
-        p["node"] = params.get("node", "autopilot")
-    elif fault == "gear_failure":
-        p["mode"] = params.get("mode", "stuck")
+            key, scale = SPIKE_KEYS[sensor]
+            p["magnitude"] = {key: float(params["magnitude"]) * scale}
+        return sensor, p
+    if fault == "loss":
+        return "bus", {"loss": float(params["percent"]) / 100.0}
+    if fault == "delay":
+        return "bus", {"delay": float(params["delay_ms"]) / 1000.0}
+    if fault in ("duplicate", "reorder"):
+        return "bus", {fault: float(params.get("percent", 10.0)) / 100.0}
+    if fault == "gear_failure":
+        p = {"mode": params.get("mode", "stuck")}
         if "value" in params:
-            p["value"] = params["value"]
-    return fault, p
+            p["value"] = float(params["value"])
+        return "gear", p
+    if fault == "node_restart":
+        return "node_restart", {"node": params.get("node", "autopilot")}
+    raise ScenarioError(f"unknown fault {fault!r}")
 
 
 # --- the loop -------------------------------------------------------------------------------------------
@@ -197,6 +207,12 @@ def route_of(sc: Scenario) -> list[R.Waypoint] | None:
         wps += extra
         wps[-1] = dataclasses.replace(wps[-1], port=True)
     return wps or None
+
+
+def _resort(events: collections.deque[Event]) -> None:
+    items = sorted(events, key=lambda ev: ev.t)
+    events.clear()
+    events.extend(items)
 
 
 class _Progress:
@@ -345,14 +361,29 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             actions.append(("ack", None, "acknowledge alarms"))
         elif a == "fault":
             kind, kw = fault_call(p["fault"], p)
+            if kind == "node_restart":
+                restart = getattr(stand, "restart", None) or getattr(stand, "restart_autopilot", None)
+                if restart is None:
+                    note("fault node_restart: not supported by this stand runtime (skipped)")
+                    return
+                restart(**kw) if getattr(stand, "restart", None) else restart()
+                note(f"fault node_restart {kw}")
+                return
             stand.inject(kind, **kw)
-            note(f"fault {kind} {kw}")
-            if p.get("duration_s") is not None and kind != "node_restart":
+            note(f"fault {p['fault']}: inject({kind!r}, {kw})")
+            if p["fault"] == "spike" and p.get("period_s"):
+                end = e.t + float(p.get("duration_s") or 0.0)
+                nxt = e.t + float(p["period_s"])
+                if nxt < end:
+                    events.appendleft(dataclasses.replace(e, t=nxt, params={**p, "duration_s": end - nxt}))
+                    _resort(events)
+                return
+            if p.get("duration_s") is not None and p["fault"] != "spike":
                 heapq.heappush(clears, (e.t + float(p["duration_s"]), len(clears), kind, kw))
         elif a == "clear":
-            kind, kw = p["fault"], {k: v for k, v in p.items() if k == "sensor"}
-            stand.clear(kind, **kw)
-            note(f"clear {kind} {kw}")
+            kind, _ = fault_call(p["fault"], {**p, "percent": 0, "delay_ms": 0, "magnitude": 0})
+            stand.clear(kind)
+            note(f"clear {kind}")
 
     def do_action(name: str, arg: Any, text: str) -> None:
         panel = stand.panel
@@ -364,6 +395,8 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             engage_state["want"] = False
         elif name == "set_heading":
             panel.set_heading((arg % 360.0) * RAD)
+        elif name == "change_heading" and hasattr(panel, "change_heading"):
+            panel.change_heading(arg * RAD)
         elif name == "change_heading":
             snap_h = last.get("heading_to_steer")
             base = float(snap_h) / RAD if snap_h is not None and snap_h == snap_h else 0.0
@@ -391,7 +424,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
                 apply(events.popleft())
             while clears and clears[0][0] <= t + 1e-9:
                 _, _, kind, kw = heapq.heappop(clears)
-                stand.clear(kind, **{k: v for k, v in kw.items() if k == "sensor"})
+                stand.clear(kind)
                 note(f"clear {kind}")
             if nav is not None and t + 1e-9 >= state["nav_next"]:
                 state["nav_next"] = t + NAV_EVERY_S
@@ -520,7 +553,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
 
 
 def _stats(stand: Any) -> dict[str, Any] | None:
-    for attr in ("stats", "statistics", "bus_stats"):
+    for attr in ("counters", "stats", "statistics", "bus_stats"):
         v = getattr(stand, attr, None)
         if callable(v):
             try:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 from stand_fakes import factory
@@ -62,7 +63,7 @@ def test_scenario_run_writes_the_folder(tmp_path):
     assert s.closed
     sent = [name for name, _ in s.panel.sent]
     assert sent[:2] == ["engage", "set_heading"] and "ack" in sent
-    assert s.injected == [("dropout", {"sensor": "gyro"})] and s.cleared == ["dropout"]
+    assert s.injected == [("gyro", {"mode": "dropout"})] and s.cleared == ["gyro"]
     assert KEYS <= set(m) and LEG_KEYS <= set(m["legs"][0])
     assert m["sim_time_s"] == pytest.approx(1200.0, abs=0.2)
     assert len(m["course_changes"]) == 1 and m["course_changes"][0]["change_deg"] == pytest.approx(30.0)
@@ -99,24 +100,23 @@ def test_quick_crossing_sails_three_legs(tmp_path):
 
 
 def test_fault_mapping_for_the_runtime():
-    assert runner.fault_call("loss", {"percent": 20}) == ("loss", {"value": 0.2})
-    assert runner.fault_call("delay", {"delay_ms": 300}) == ("delay", {"value": 0.3})
-    assert runner.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20}) == (
-        "spike",
-        {"sensor": "gyro", "magnitude": 30.0, "period": 20.0},
+    assert runner.fault_call("loss", {"percent": 20}) == ("bus", {"loss": 0.2})
+    assert runner.fault_call("delay", {"delay_ms": 300}) == ("bus", {"delay": 0.3})
+    kind, kw = runner.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20})
+    assert (
+        kind == "gyro"
+        and kw["mode"] == "spike"
+        and kw["magnitude"]["heading"] == pytest.approx(math.radians(30))
     )
-    assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear_failure", {"mode": "stuck"})
+    assert runner.fault_call("nan", {"sensor": "log"}) == ("log", {"mode": "nan"})
+    assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear", {"mode": "stuck"})
     assert (
         runner.sea_preset(0) == "calm"
         and runner.sea_preset(4) == "moderate"
         and runner.sea_preset(7) == "rough"
     )
-    assert math.isclose(
-        runner.stand_config_values(
-            loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), __import__("pathlib").Path("."), {}
-        )["current_set"],
-        math.pi / 2,
-    )
+    values = runner.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), Path("."), {})
+    assert math.isclose(values["current_set"], math.pi / 2)
 
 
 def test_compare_two_runs(tmp_path, capsys):
