@@ -35,6 +35,7 @@ class Twin:
         self.hts = 0.0
         self.ramp = 0.0
         self.pf = 0.0
+        self.sp = 0.0
         self.e_prev = 0.0
         self.ed = 0.0
         self.integ = 0.0
@@ -89,7 +90,7 @@ class Twin:
             self.rudder_limit = max(cio.RUDDER_LIMIT_MIN, min(self.cfg.rudder_max, arg)) * 1e-4
         switched = self._schedule(stw)
         if self.mode == cio.MODE_STANDBY:
-            self.hts = self.ramp = self.pf = heading
+            self.hts = self.ramp = self.pf = self.sp = heading
             self.integ = self.ed = self.e_prev = self.u = 0.0
             return None
         p = self.point
@@ -112,7 +113,9 @@ class Twin:
             self.ramp = self.pf = self.hts
         # PID
         lim = self.rudder_limit
-        e = _wrap(self.pf - heading)
+        sp = (self.pf + dp.pz * _wrap(self.ramp - self.pf)) % TWO_PI
+        self.sp = sp
+        e = _wrap(sp - heading)
         self.ed = dp.a * self.ed + dp.b * (e - self.e_prev)
         pterm = dp.kp * e
         dterm = dp.kd * self.ed
@@ -133,7 +136,7 @@ class Twin:
 
     @property
     def setpoint(self) -> float:
-        return self.pf
+        return self.sp
 
     @property
     def controller(self) -> int:

@@ -235,6 +235,12 @@ def _setpoint_path(cfg: Config, st: State) -> None:
     st.pf = norm_fine(st.pf + mul_shift32(diff_fine(st.ramp, st.pf), cfg.pf_m[p], cfg.pf_s[p]))
 
 
+def _shaped_setpoint(cfg: Config, st: State) -> int:
+    """The setpoint the loop follows: the prefilter's zero, sp = pf + c (ramp - pf) (fine, 0..FULL_FINE-1)."""
+    p = st.point
+    return norm_fine(st.pf + mul_shift32(diff_fine(st.ramp, st.pf), cfg.pz_m[p], cfg.pz_s[p]))
+
+
 def _steering_check(cfg: Config, st: State) -> int:
     """1 when the rudder feedback does not follow the order as fast as the slowest acceptable gear would."""
     if st.rudder_age > cfg.rudder_timeout:
@@ -305,6 +311,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     active = 0
     exceeded = 0
     e = 0
+    sp = st.pf
     if mode == MODE_STANDBY:
         if heading_ok:
             st.hts = st.heading
@@ -325,8 +332,9 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.offh_ticks = 0
     else:
         _setpoint_path(cfg, st)
+        sp = _shaped_setpoint(cfg, st)
         if heading_ok:
-            e = diff_fine(st.pf, st.heading << FINE_SHIFT)
+            e = diff_fine(sp, st.heading << FINE_SHIFT)
             if st.frozen != 0:
                 st.e_prev = e
                 st.ed = 0
@@ -380,7 +388,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     out.mode = st.mode
     out.controller = st.point
     out.heading_to_steer = st.hts
-    out.setpoint = fine_to_wire(st.pf)
+    out.setpoint = fine_to_wire(sp)
     out.alarms = active | st.unacked
     out.alarms_unacked = st.unacked
     out.rudder_limit = st.rudder_limit

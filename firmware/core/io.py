@@ -130,7 +130,7 @@ class Config:
     __slots__ = (
         "ts_ms", "n_points", "default_point", "thr", "hyst", "dwell_ticks",
         "kp_m", "kp_s", "ki_m", "ki_s", "kd_m", "kd_s", "da_m", "da_s", "db_m", "db_s",
-        "pf_m", "pf_s", "cap_m", "cap_s",
+        "pf_m", "pf_s", "pz_m", "pz_s", "cap_m", "cap_s",
         "rudder_max", "rudder_limit", "off_heading_limit", "off_heading_delay", "rot_preset", "two_dof",
         "heading_timeout", "stw_timeout", "rudder_timeout",
         "steer_rate", "steer_tol", "steer_delay",
@@ -156,6 +156,8 @@ class Config:
         self.db_s = z
         self.pf_m = z  # prefilter 1/(1 + 3*beta*s): alpha = 1 - exp(-Ts/(3 beta))
         self.pf_s = z
+        self.pz_m = z  # prefilter zero: setpoint = pf + c (ramp - pf); c = 1/3: (1 + beta s)/(1 + 3 beta s)
+        self.pz_s = z
         self.cap_m = z  # turning capability: fine units per tick per 0.0001 rad of rudder limit
         self.cap_s = z
         self.rudder_max = 6109  # gear's mechanical limit, 0.0001 rad (35 deg)

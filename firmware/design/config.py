@@ -64,7 +64,7 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.hyst = int(settings.hysteresis)
     cfg.dwell_ticks = max(0, int(round(settings.dwell * 0.1 / ts)))
     for name, attr in (("kp", "kp"), ("ki", "ki"), ("kd", "kd"), ("da", "a"), ("db", "b"), ("pf", "alpha"),
-                       ("cap", "cap")):
+                       ("pz", "pz"), ("cap", "cap")):
         ms = [to_mant_shift(getattr(d, attr)) for d in disc]
         setattr(cfg, name + "_m", _pad([m for m, _ in ms]))
         setattr(cfg, name + "_s", _pad([s for _, s in ms]))

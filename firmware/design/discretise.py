@@ -7,8 +7,11 @@ Method (per term of the parallel form, eq. 29):
   an explicit state that can be frozen and clamped (anti-windup, bumpless transfer).
 * D: Tustin of Kd s / (1 + gamma s): ed[k] = a ed[k-1] + b (e[k] - e[k-1]), a = (2 gamma - Ts)/(2 gamma + Ts),
   b = 2 / (2 gamma + Ts), D = Kd ed (no prewarping: the corner 1/gamma is far below Nyquist).
-* Setpoint prefilter 1/(1 + 3 beta s): step invariant (exact for a piecewise-constant input),
-  x[k] = x[k-1] + alpha (r[k] - x[k-1]), alpha = 1 - exp(-Ts / (3 beta)).
+* Setpoint prefilter P(s) = (1 + beta s)/(1 + 3 beta s) = c + (1 - c)/(1 + 3 beta s), c = 1/3: step
+  invariant (exact for a piecewise-constant input), x[k] = x[k-1] + alpha (r[k] - x[k-1]),
+  alpha = 1 - exp(-Ts / (3 beta)), setpoint = x + c (r - x). P cancels the zero (3 beta s + 1) of the
+  closed loop F(s) and puts one at beta s + 1: r -> heading is 1/(1 + beta s)^2 on the nominal model,
+  critically damped (no overshoot for any monotone r).
 
 The check against the continuous C(s) (eq. 28) uses scipy.signal.freqs and the discrete response of the same
 three terms: within 1 dB and 5 degrees from 1e-4 rad/s up to a tenth of the Nyquist frequency (0.1 pi / Ts).
@@ -26,6 +29,7 @@ from .imc import PidGains, controller_tf
 
 TS_MIN = 0.02
 TS_MAX = 1.0
+PREFILTER_ZERO = 1.0  # prefilter zero time constant, in units of beta: P(s) = (1 + beta s)/(1 + 3 beta s)
 CAP_FRACTION = 0.5  # a turn may use this fraction of the rudder limit at steady rate (turning capability)
 FINE_PER_RAD = 4096.0 / 1e-4  # fine units per radian
 
@@ -41,6 +45,7 @@ class DiscretePid:
     a: float  # derivative filter pole
     b: float  # derivative filter gain, 1/s
     alpha: float  # prefilter gain per tick
+    pz: float  # prefilter zero: setpoint = x + pz (r - x)
     cap: float  # fine units of heading per tick per 0.0001 rad of rudder limit
     K: float  # starboard-positive, 1/s (for reference)
 
@@ -62,6 +67,7 @@ def discretise(g: PidGains, ts: float, prefilter_tau: float | None = None) -> Di
         a=(2.0 * g.gamma - ts) / den,
         b=2.0 / den,
         alpha=1.0 - math.exp(-ts / tau),
+        pz=PREFILTER_ZERO * g.beta / tau,
         cap=CAP_FRACTION * abs(g.K) * ts * 1e-4 * FINE_PER_RAD,
         K=g.K,
     )

@@ -1,0 +1,214 @@
+"""`autopilot`: the firmware's console script.
+
+    autopilot gains [--bank paper|linearized|FILE.toml] [--beta S] [--ts S] [--json]
+    autopilot design [--bank ...] [--ts S] [--json | --markdown]     discretisation + quantisation tables
+    autopilot closed-loop [--bank ...] [--json]                       course changes, 2-DOF beside 1-DOF
+    autopilot twin [--bank ...] [--hold S] [--json]                   fixed point vs the float twin
+    autopilot figures OUTDIR                                          the PNGs of docs/firmware.md
+    autopilot settings FILE [--json]                                  what a settings store holds
+    autopilot run ...                                                 the bus node (firmware/node.py)
+    autopilot export-c OUTDIR ...                                     the C tables (design/export_c.py)
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from bus.cli_common import UsageError, dispatch, make_parser, print_json
+
+
+def _design(args: argparse.Namespace) -> Any:
+    from firmware.design.banks import BankError
+    from firmware.design.config import design_for
+    from firmware.settings import DEFAULTS
+
+    settings = DEFAULTS
+    if getattr(args, "one_dof", False):
+        settings = settings.with_changes(two_dof=0)
+    if args.beta is not None and not (args.beta > 0 and math.isfinite(args.beta)):
+        raise UsageError(f"--beta must be a positive number of seconds, not {args.beta}")
+    try:
+        return design_for(args.bank, ts=args.ts, settings=settings, beta=args.beta)
+    except BankError as exc:
+        raise UsageError(str(exc)) from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _bank_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bank", default="paper",
+                   help="paper (Table 1), linearized (the container ship's linearisation) or a bank TOML")
+    p.add_argument("--beta", type=float, default=None,
+                   help="IMC design parameter beta in s (default: the bank's)")
+    p.add_argument("--ts", type=float, default=0.1, help="task period in s, 0.02..1 (default 0.1)")
+
+
+def cmd_gains(args: argparse.Namespace) -> int:
+    from firmware.design.report import gains_dict, gains_text
+
+    d = _design(args)
+    if args.json:
+        print_json(gains_dict(d))
+    else:
+        print(gains_text(d))
+    return 0
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from firmware.design.report import design_dict, markdown_tables
+
+    d = _design(args)
+    if args.json:
+        print_json(design_dict(d))
+    else:
+        print(markdown_tables(d), end="")
+    return 0
+
+
+def cmd_closed_loop(args: argparse.Namespace) -> int:
+    from firmware.design.figures import closed_loop_markdown, closed_loop_table
+
+    args.one_dof = False
+    d2 = _design(args)
+    args.one_dof = True
+    d1 = _design(args)
+    rows = closed_loop_table(d2, d1, duration=args.duration)
+    if args.json:
+        print_json({"bank": d2.bank.name, "ts": d2.ts, "plant": "design-time Nomoto + paper gear",
+                    "rows": rows})
+    else:
+        print(closed_loop_markdown(rows), end="")
+    return 0
+
+
+def cmd_twin(args: argparse.Namespace) -> int:
+    from firmware.design.sim import twin_comparison
+
+    d = _design(args)
+    rows = [twin_comparison(d, i, hold_s=args.hold) for i in range(len(d.bank.points))]
+    if args.json:
+        print_json({"bank": d.bank.name, "ts": d.ts, "hold_s": args.hold, "rows": rows})
+    else:
+        print("| point | max rudder diff (deg) | max heading diff (deg) | rms rudder diff (deg) "
+              "| rms rudder (deg) |")
+        print("|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {int(r['point']) + 1} | {r['max_rudder_diff_deg']:.4f} "
+                  f"| {r['max_heading_diff_deg']:.4f} | {r['rms_rudder_diff_deg']:.4f} "
+                  f"| {r['rms_rudder_fixed_deg']:.3f} |")
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from firmware.design.figures import make_figures
+
+    d = _design(args)
+    for path in make_figures(d, args.outdir):
+        print(path)
+    return 0
+
+
+def cmd_settings(args: argparse.Namespace) -> int:
+    from firmware.settings import FileEeprom, SettingsStore
+
+    r = SettingsStore(FileEeprom(args.file)).load()
+    obj = {"file": str(args.file), "corrupt": r.corrupt, "slot": r.slot, "seq": r.seq,
+           "valid_slots": r.valid_slots, "settings": r.settings.as_dict()}
+    if args.json:
+        print_json(obj)
+    else:
+        state = "no valid slot: defaults (alarm at boot)" if r.corrupt else f"slot {r.slot}, sequence {r.seq}"
+        print(f"{args.file}: {state}")
+        for k, v in r.settings.as_dict().items():
+            print(f"  {k} = {v}")
+    return 0
+
+
+def _lazy(module: str, add: str, run: str, missing: str) -> tuple[Any, Any]:
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return None, missing
+        raise
+    return getattr(mod, add), getattr(mod, run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser, sub = make_parser("autopilot", "Fixed-point ship autopilot firmware: design tools, bus node.")
+
+    p = sub.add_parser("gains", help="IMC-PID gains per working point (Table 1 layout) and their fixed point")
+    _bank_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_gains)
+
+    p = sub.add_parser("design", help="discretisation check, Q formats and quantisation errors")
+    _bank_args(p)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+    g.add_argument("--markdown", action="store_true", help="markdown tables (the default)")
+    p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("closed-loop", help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF")
+    _bank_args(p)
+    p.add_argument("--duration", type=float, default=1200.0, help="seconds per run (default 1200)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_closed_loop)
+
+    p = sub.add_parser("twin", help="fixed point vs float twin: 30 deg change then heading keeping in a sea")
+    _bank_args(p)
+    p.add_argument("--hold", type=float, default=3600.0, help="heading keeping, s (default 3600)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_twin)
+
+    p = sub.add_parser("figures", help="write the design figures (PNG) into OUTDIR")
+    _bank_args(p)
+    p.add_argument("outdir", help="output folder")
+    p.set_defaults(func=cmd_figures)
+
+    p = sub.add_parser("settings", help="show what a settings store file (EEPROM image) holds")
+    p.add_argument("file", help="the settings store file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_settings)
+
+    add, run = _lazy("firmware.node", "add_run_arguments", "run_cli",
+                     "autopilot run: the bus node is not installed")
+    p = sub.add_parser("run", help="run the autopilot as a node on the bus")
+    if add is not None:
+        add(p)
+        p.set_defaults(func=run)
+    else:
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=_missing(run))
+
+    add, run = _lazy("firmware.design.export_c", "add_arguments", "run",
+                     "autopilot export-c: the C exporter is not installed")
+    p = sub.add_parser("export-c", help="write the generated C tables for the C port")
+    if add is not None:
+        add(p)
+        p.set_defaults(func=run)
+    else:
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=_missing(run))
+    return parser
+
+
+def _missing(message: str) -> Any:
+    def fail(args: argparse.Namespace) -> int:
+        print(message, file=sys.stderr)
+        return 2
+
+    return fail
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return dispatch(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
