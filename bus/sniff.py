@@ -32,6 +32,7 @@ from bus import nmea0183
 from bus.cli_common import UsageError, print_json
 from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, parse_candump
 from bus.n2k import ids, pgns, units
+from bus.n2k.busload import NMEA2000_BITRATE, frame_bits
 from bus.n2k.claim import NameTable
 from bus.n2k.fastpacket import Reassembler
 from bus.record import add_bus_arguments, open_bus_from_args
@@ -60,6 +61,9 @@ class N2kDecoder:
         self.names = NameTable()
         self.reassembler = Reassembler(fast_packet_timeout)
         self.counters: Counter[str] = Counter()
+        self.bits = 0  #: bits on a real CAN bus, stuffing included (`bus.n2k.busload.frame_bits`)
+        self.t_first: float | None = None
+        self.t_last = 0.0
 
     def decode(self, msg: can.Message) -> Decoded | None:
         """The message completed by this frame, or None (non-NMEA 2000 frame, fast packet in progress)."""
@@ -67,6 +71,11 @@ class N2kDecoder:
             self.counters["non_n2k_frames"] += 1
             return None
         self.counters["frames"] += 1
+        if not msg.is_fd:
+            self.bits += frame_bits(msg)
+        if self.t_first is None:
+            self.t_first = float(msg.timestamp or 0.0)
+        self.t_last = float(msg.timestamp or 0.0)
         prio, pgn, src, dst = ids.split(msg.arbitration_id)
         data = bytes(msg.data)
         ts = float(msg.timestamp or 0.0)
@@ -102,6 +111,17 @@ class N2kDecoder:
             }
         self.counters["messages"] += 1
         return Decoded(ts, pgn, src, dst, prio, desc, self.names.node_name(src), fields, payload, status)
+
+    def bus_load(self) -> dict[str, float]:
+        """Bits, seconds (first to last frame) and load in % of 250 kbit/s, stuffing included."""
+        span = self.t_last - self.t_first if self.t_first is not None else 0.0
+        bps = self.bits / span if span > 0 else 0.0
+        return {
+            "bits": self.bits,
+            "seconds": span,
+            "bits_per_second": bps,
+            "percent_of_250k": 100.0 * bps / NMEA2000_BITRATE,
+        }
 
 
 # --- output -------------------------------------------------------------------------------------------
@@ -418,6 +438,7 @@ def _run(args: argparse.Namespace) -> int:
                 "fast_packet": fp,
                 "nmea0183_dropped": nmea_dropped,
                 "nodes": {str(a): str(n) for a, n in dec.names.items()},
+                "bus_load": dec.bus_load(),
                 **extra,
             }
         )

@@ -134,6 +134,7 @@ def test_sniff_summary_json_and_errors(tmp_path, golden_log, capsys):
     assert stand_main(["sniff", "--file", str(path), "--json"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["messages"] == 14 and obj["frames"] == 36 and obj["fast_packet"]["delivered"] == 2
+    assert obj["bus_load"]["bits"] > 36 * 131 and 0 < obj["bus_load"]["percent_of_250k"] < 100
     assert stand_main(["sniff", "--file", str(tmp_path / "missing.log")]) == 2
     assert stand_main(["sniff"]) == 2
     assert stand_main(["record", "--out", str(tmp_path / "x.log")]) == 2
