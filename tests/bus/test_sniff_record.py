@@ -12,9 +12,17 @@ import pytest
 from nmea2000 import NMEA2000Decoder
 
 from bus import nmea0183, record, sniff
+from bus.cli_common import dispatch, make_parser
 from bus.logfiles import LogStats, format_candump, parse_candump, read_can_log
 from bus.record import CandumpWriter
-from stand.cli import main as stand_main
+
+
+def stand_main(argv: list[str]) -> int:
+    """`stand sniff|record ...` through the same dispatcher as stand.cli, with only this part's commands."""
+    parser, sub = make_parser("stand", "test")
+    sniff.add_parser(sub)
+    record.add_parser(sub)
+    return dispatch(parser, argv)
 
 
 def _golden_messages(golden_log):
@@ -253,3 +261,15 @@ def test_record_and_sniff_with_can_spec(tmp_path, capsys):
     assert stand_main(["sniff", "--can", "bogus:thing", "--count", "1"]) == 2
     assert stand_main(["record", "--can", "nonsense", "--out", str(tmp_path / "a.log")]) == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_stand_console_script_has_sniff_and_record(tmp_path, golden_log, capsys):
+    from stand.cli import main
+
+    path = tmp_path / "g.log"
+    path.write_text("\n".join(golden_log) + "\n")
+    assert main(["sniff", "--file", str(path), "--pgn", "127250"]) == 0
+    assert "heading=123.40°" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as e:
+        main(["record", "--help"])
+    assert e.value.code == 0
