@@ -499,7 +499,8 @@ def run_in_guest(
     append = (f"console=ttyS0 panic=-1 loglevel=3 mitigations=off hil.guest={GUEST_SCRIPT} hil.job={job}"
               + (f" hil.9p={ninep}" if ninep else ""))
     qemu_cmd = [
-        prep.qemu, "-accel", "tcg", "-m", str(memory_mb), "-smp", str(cpus),
+        prep.qemu, "-accel", "tcg", "-cpu", os.environ.get("HIL_QEMU_CPU", "max"), "-m", str(memory_mb),
+        "-smp", str(cpus),
         "-nodefaults", "-no-user-config", "-display", "none", "-serial", "stdio", "-nic", "none",
         "-no-reboot", "-kernel", str(prep.kernel.vmlinuz), "-initrd", str(prep.initrd), "-append", append,
         "-virtfs", "local,path=/,mount_tag=hostroot,security_model=passthrough,id=hostroot,multidevs=remap",
