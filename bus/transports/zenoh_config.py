@@ -106,7 +106,8 @@ def make_config(
         "mode": mode,
         "listen": {"endpoints": list(listen)},
         "connect": {"endpoints": list(connect)},
-        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+        # No scouting at all, so no time set aside for it either (it costs 0.5 s per open by default).
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}, "delay": 0},
     }
     return zenoh.Config.from_json5(json.dumps(doc))
 

@@ -269,3 +269,26 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
     got = list(can.LogReader(str(log)))
     assert [m.arbitration_id for m in got] == [f.arbitration_id for f in frames]
     assert [bytes(m.data) for m in got] == [bytes(f.data) for f in frames]
+
+
+def test_client_survives_its_router_restarting():
+    ep = endpoint()
+    first = ZenohBus("r", endpoint=ep)
+    client = ZenohBus("r", endpoint=ep, express=False)
+    assert client.link.mode == "client"
+    first.shutdown()
+    second = ZenohBus("r", endpoint=ep)
+    try:
+        assert second.link.mode == "router"
+        assert client.wait_for_receivers(10.0), "the client did not reconnect"
+        client.send(can.Message(arbitration_id=0x42, data=b"\x42"))
+        got = second.recv(TIMEOUT)
+        assert got is not None and got.arbitration_id == 0x42
+    finally:
+        client.shutdown()
+        second.shutdown()
+
+
+def test_detect_available_configs_lists_zenoh():
+    configs = can.detect_available_configs(interfaces=["zenoh"])
+    assert {"interface": "zenoh", "channel": "vcan0"} in configs
