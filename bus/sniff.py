@@ -29,10 +29,10 @@ from typing import Any, TextIO
 import can
 
 from bus import nmea0183
+from bus.busload import NMEA2000_BITRATE, message_bits
 from bus.cli_common import UsageError, print_json
 from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, parse_candump
 from bus.n2k import ids, pgns, units
-from bus.n2k.busload import NMEA2000_BITRATE, frame_bits
 from bus.n2k.claim import NameTable
 from bus.n2k.fastpacket import Reassembler
 from bus.record import add_bus_arguments, open_bus_from_args
@@ -61,7 +61,7 @@ class N2kDecoder:
         self.names = NameTable()
         self.reassembler = Reassembler(fast_packet_timeout)
         self.counters: Counter[str] = Counter()
-        self.bits = 0  #: bits on a real CAN bus, stuffing included (`bus.n2k.busload.frame_bits`)
+        self.bits = 0  #: bits on a real CAN bus, stuffing included (`bus.busload.message_bits`)
         self.t_first: float | None = None
         self.t_last = 0.0
 
@@ -72,7 +72,7 @@ class N2kDecoder:
             return None
         self.counters["frames"] += 1
         if not msg.is_fd:
-            self.bits += frame_bits(msg)
+            self.bits += message_bits(msg)
         if self.t_first is None:
             self.t_first = float(msg.timestamp or 0.0)
         self.t_last = float(msg.timestamp or 0.0)
