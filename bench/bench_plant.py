@@ -146,17 +146,64 @@ def baseline_container(x: list[float], ui: list[float]) -> list[float]:
     alphaR = delta + math.atan(vR / uR)
     FN = -((6.13 * Delta) / (Delta + 2.25)) * (AR / L**2) * (uR**2 + vR**2) * math.sin(alphaR)
     T = 2 * rho * D**4 / (U**2 * L**2 * rho) * KT * n * abs(n)
-    X = (Xuu * u**2 + (1 - t) * T + Xvr * v * r + Xvv * v**2 + Xrr * r**2 + Xphiphi * phi**2
-         + cRX * FN * math.sin(delta) + (m + my) * v * r)
-    Y = (Yv * v + Yr * r + Yp * p + Yphi * phi + Yvvv * v**3 + Yrrr * r**3 + Yvvr * v**2 * r
-         + Yvrr * v * r**2 + Yvvphi * v**2 * phi + Yvphiphi * v * phi**2 + Yrrphi * r**2 * phi
-         + Yrphiphi * r * phi**2 + (1 + aH) * FN * math.cos(delta) - (m + mx) * u * r)
-    K = (Kv * v + Kr * r + Kp * p + Kphi * phi + Kvvv * v**3 + Krrr * r**3 + Kvvr * v**2 * r
-         + Kvrr * v * r**2 + Kvvphi * v**2 * phi + Kvphiphi * v * phi**2 + Krrphi * r**2 * phi
-         + Krphiphi * r * phi**2 - (1 + aH) * zR * FN * math.cos(delta) + mx * lx * u * r - W * GM * phi)
-    N = (Nv * v + Nr * r + Np * p + Nphi * phi + Nvvv * v**3 + Nrrr * r**3 + Nvvr * v**2 * r
-         + Nvrr * v * r**2 + Nvvphi * v**2 * phi + Nvphiphi * v * phi**2 + Nrrphi * r**2 * phi
-         + Nrphiphi * r * phi**2 + (xR + aH * xH) * FN * math.cos(delta))
+    X = (
+        Xuu * u**2
+        + (1 - t) * T
+        + Xvr * v * r
+        + Xvv * v**2
+        + Xrr * r**2
+        + Xphiphi * phi**2
+        + cRX * FN * math.sin(delta)
+        + (m + my) * v * r
+    )
+    Y = (
+        Yv * v
+        + Yr * r
+        + Yp * p
+        + Yphi * phi
+        + Yvvv * v**3
+        + Yrrr * r**3
+        + Yvvr * v**2 * r
+        + Yvrr * v * r**2
+        + Yvvphi * v**2 * phi
+        + Yvphiphi * v * phi**2
+        + Yrrphi * r**2 * phi
+        + Yrphiphi * r * phi**2
+        + (1 + aH) * FN * math.cos(delta)
+        - (m + mx) * u * r
+    )
+    K = (
+        Kv * v
+        + Kr * r
+        + Kp * p
+        + Kphi * phi
+        + Kvvv * v**3
+        + Krrr * r**3
+        + Kvvr * v**2 * r
+        + Kvrr * v * r**2
+        + Kvvphi * v**2 * phi
+        + Kvphiphi * v * phi**2
+        + Krrphi * r**2 * phi
+        + Krphiphi * r * phi**2
+        - (1 + aH) * zR * FN * math.cos(delta)
+        + mx * lx * u * r
+        - W * GM * phi
+    )
+    N = (
+        Nv * v
+        + Nr * r
+        + Np * p
+        + Nphi * phi
+        + Nvvv * v**3
+        + Nrrr * r**3
+        + Nvvr * v**2 * r
+        + Nvrr * v * r**2
+        + Nvvphi * v**2 * phi
+        + Nvphiphi * v * phi**2
+        + Nrrphi * r**2 * phi
+        + Nrphiphi * r * phi**2
+        + (xR + aH * xH) * FN * math.cos(delta)
+    )
     detM = m22 * m33 * m44 - m32**2 * m44 - m42**2 * m33
     return [
         X * (U**2 / L) / m11,
@@ -198,16 +245,16 @@ def baseline_nomoto(x: list[float], ui: list[float]) -> list[float]:
 
 # ---- measurement ----------------------------------------------------------------------------------------
 def rate(fn, seconds: float) -> float:  # type: ignore[no-untyped-def]
-    """Steps per second of fn(k) called repeatedly for about `seconds` (best of 3 runs)."""
+    """Steps per second of fn(k) (CPU time of this process, best of 3 runs of about seconds/3)."""
     best = 0.0
     for _ in range(3):
         n = 0
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         while True:
             for _ in range(200):
                 fn(n)
                 n += 1
-            dt = time.perf_counter() - t0
+            dt = time.process_time() - t0
             if dt >= seconds / 3:
                 break
         best = max(best, n / dt)
@@ -286,8 +333,10 @@ def main() -> int:
     r_paper_plant = rate(paper_plant_step, sec)
     import numba  # noqa: F401  (report the version)
 
-    print(f"plant steps per second at h = {h} s, one core (python {sys.version.split()[0]}, "
-          f"numba {sys.modules['numba'].__version__}, numpy {np.__version__})")
+    print(
+        f"plant steps per second at h = {h} s, one core (python {sys.version.split()[0]}, "
+        f"numba {sys.modules['numba'].__version__}, numpy {np.__version__})"
+    )
     print(f"{'what':62} {'steps/s':>12} {'x baseline':>11}")
     rows = [
         ("baseline: pure-Python transcription of container.m + RK4", r_base, r_base),

@@ -69,7 +69,9 @@ def _run_linearize(args: argparse.Namespace) -> int:
         raise UsageError(f"u-nom must be > 0 m/s, got {args.u_nom!r}")
     speeds = args.speeds
     if speeds is None:  # the bank's four working points by default, the reference table's five otherwise
-        speeds = ([round(r * args.u_nom, 9) for r in BANK_RATIOS] if args.bank_toml else speed_list(DEFAULT_SPEEDS))
+        speeds = (
+            [round(r * args.u_nom, 9) for r in BANK_RATIOS] if args.bank_toml else speed_list(DEFAULT_SPEEDS)
+        )
     for s in speeds:
         if s > 11.5:
             raise UsageError(f"speed {s!r} m/s is beyond the engine's 160 rpm (about 11.6 m/s)")
@@ -87,33 +89,52 @@ def _run_linearize(args: argparse.Namespace) -> int:
                 d[f"step_{deg}deg_rel_error"] = r / (f.K * math.radians(deg)) - 1.0
         points.append(d)
     if args.json:
-        print_json({"model": "container", "sign": "starboard-positive", "u_nom": args.u_nom, "points": points})
+        print_json(
+            {"model": "container", "sign": "starboard-positive", "u_nom": args.u_nom, "points": points}
+        )
         return 0
     print("Nomoto models of the Son & Nomoto container ship (r/delta, + rudder = bow to starboard)")
-    print("{:>6} {:>7} {:>8} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>8} {:>7}".format(
-        "U m/s", "rpm", "K 1/s", "T s", "T1 s", "T2 s", "T3 s", "K'", "T'", "K 2dof", "T 2dof"))
+    print(
+        "{:>6} {:>7} {:>8} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>8} {:>7}".format(
+            "U m/s", "rpm", "K 1/s", "T s", "T1 s", "T2 s", "T3 s", "K'", "T'", "K 2dof", "T 2dof"
+        )
+    )
     for d in points:
-        print(f"{d['speed']:6.2f} {d['rpm']:7.2f} {d['K']:8.5f} {d['T']:7.1f} {d['T1']:7.1f} {d['T2']:6.2f} "
-              f"{d['T3']:6.2f} {d['K_prime']:6.3f} {d['T_prime']:6.3f} {d['K_2dof']:8.5f} {d['T_2dof']:7.1f}")
+        print(
+            f"{d['speed']:6.2f} {d['rpm']:7.2f} {d['K']:8.5f} {d['T']:7.1f} {d['T1']:7.1f} {d['T2']:6.2f} "
+            f"{d['T3']:6.2f} {d['K_prime']:6.3f} {d['T_prime']:6.3f} {d['K_2dof']:8.5f} {d['T_2dof']:7.1f}"
+        )
         if args.check:
-            print(f"        nonlinear check: 0.1 deg step {100 * d['step_0.1deg_rel_error']:+.2f} %, "
-                  f"0.5 deg step {100 * d['step_0.5deg_rel_error']:+.2f} %")
+            print(
+                f"        nonlinear check: 0.1 deg step {100 * d['step_0.1deg_rel_error']:+.2f} %, "
+                f"0.5 deg step {100 * d['step_0.5deg_rel_error']:+.2f} %"
+            )
     return 0
 
 
 def _add_linearize(sub: Any) -> None:
-    p = sub.add_parser("linearize", help="linearise the container ship to Nomoto models at given speeds",
-                       description="Numerical linearisation of the nonlinear container ship about steady "
-                                   "straight running: Nomoto K, T (first-order equivalent) and T1, T2, T3.")
-    p.add_argument("--speeds", type=speed_list, default=None,
-                   help=f"comma-separated speeds in m/s (default {DEFAULT_SPEEDS}; with --bank-toml "
-                        "0.5, 0.8, 1.2, 1.5 x u-nom)")
+    p = sub.add_parser(
+        "linearize",
+        help="linearise the container ship to Nomoto models at given speeds",
+        description="Numerical linearisation of the nonlinear container ship about steady "
+        "straight running: Nomoto K, T (first-order equivalent) and T1, T2, T3.",
+    )
+    p.add_argument(
+        "--speeds",
+        type=speed_list,
+        default=None,
+        help=f"comma-separated speeds in m/s (default {DEFAULT_SPEEDS}; with --bank-toml "
+        "0.5, 0.8, 1.2, 1.5 x u-nom)",
+    )
     p.add_argument("--u-nom", type=finite_float, default=7.0, help="nominal speed for speed_ratio (7.0 m/s)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="one JSON object on stdout")
     out.add_argument("--bank-toml", action="store_true", help="print the firmware's `linearized` bank (TOML)")
-    p.add_argument("--check", action="store_true",
-                   help="also compare with the nonlinear model's steady yaw rate after 0.1 and 0.5 deg steps")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="also compare with the nonlinear model's steady yaw rate after 0.1 and 0.5 deg steps",
+    )
     p.set_defaults(func=_run_linearize)
 
 
@@ -136,7 +157,9 @@ def _run_steady(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"model": args.model, "rpm": rpm, "speed": speed, "speed_kn": speed * 3600 / 1852})
     else:
-        print(f"{args.model}: {rpm:.2f} rpm <-> {speed:.4f} m/s ({speed * 3600 / 1852:.2f} kn) steady straight")
+        print(
+            f"{args.model}: {rpm:.2f} rpm <-> {speed:.4f} m/s ({speed * 3600 / 1852:.2f} kn) steady straight"
+        )
     return 0
 
 
@@ -163,8 +186,10 @@ def _run_zigzag(args: argparse.Namespace) -> int:
         print_json(d)
         return 0
     a = d["angle_deg"]
-    print(f"zig-zag {a:g}/{d['heading_change_deg']:g} ({d['model']}, steering {d['steering']}, {d['rpm']:g} rpm, "
-          f"V = {d['approach_speed']:.2f} m/s, L/V = {d['L_over_V']:.1f} s)")
+    print(
+        f"zig-zag {a:g}/{d['heading_change_deg']:g} ({d['model']}, steering {d['steering']}, "
+        f"{d['rpm']:g} rpm, V = {d['approach_speed']:.2f} m/s, L/V = {d['L_over_V']:.1f} s)"
+    )
     lim1 = d["imo_limit1_deg"]
     lim2 = d["imo_limit2_deg"]
     print(f"  first overshoot   {d['overshoot1_deg']:6.2f} deg" + (f"   (IMO <= {lim1:.1f})" if lim1 else ""))
@@ -184,12 +209,17 @@ def _run_turn(args: argparse.Namespace) -> int:
     if args.json:
         print_json(d)
         return 0
-    print(f"turning circle ({d['model']}, steering {d['steering']}, rudder order {d['rudder_order_deg']:g} deg, "
-          f"applied {d['rudder_applied_deg']:.1f} deg, {d['rpm']:g} rpm, V = {d['approach_speed']:.2f} m/s)")
+    print(
+        f"turning circle ({d['model']}, steering {d['steering']}, "
+        f"rudder order {d['rudder_order_deg']:g} deg, applied {d['rudder_applied_deg']:.1f} deg, "
+        f"{d['rpm']:g} rpm, V = {d['approach_speed']:.2f} m/s)"
+    )
     print(f"  advance            {d['advance_m']:7.0f} m  {d['advance_L']:5.2f} L   (IMO <= 4.5 L)")
     print(f"  transfer           {d['transfer_m']:7.0f} m  {d['transfer_L']:5.2f} L")
-    print(f"  tactical diameter  {d['tactical_diameter_m']:7.0f} m  {d['tactical_diameter_L']:5.2f} L   "
-          f"(IMO <= 5 L)")
+    print(
+        f"  tactical diameter  {d['tactical_diameter_m']:7.0f} m  {d['tactical_diameter_L']:5.2f} L   "
+        f"(IMO <= 5 L)"
+    )
     print(f"  steady radius      {d['steady_radius_m']:7.0f} m  {d['steady_radius_L']:5.2f} L")
     print(f"  final speed        {d['final_speed']:7.2f} m/s (speed loss {d['speed_loss_pct']:.1f} %)")
     print(f"IMO MSC.137(76): {_verdict(d)}")
@@ -202,7 +232,9 @@ def _add_maneuver(sub: Any) -> None:
     msub.required = True
 
     def common(q: argparse.ArgumentParser, rpm: float) -> None:
-        q.add_argument("--rpm", type=finite_float, default=rpm, help=f"approach shaft speed (default {rpm:g})")
+        q.add_argument(
+            "--rpm", type=finite_float, default=rpm, help=f"approach shaft speed (default {rpm:g})"
+        )
         q.add_argument("--steering", choices=("mss", "paper"), default="mss", help="steering gear profile")
         q.add_argument("--model", choices=("container", "paper"), default="container", help="plant model")
         q.add_argument("--h", type=finite_float, default=0.1, help="integration step (s, default 0.1)")
@@ -247,8 +279,11 @@ def _node_available() -> bool:
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    parser, sub = make_parser("ship-plant", "The ship plant emulator: Son & Nomoto container ship and the "
-                                            "paper's Nomoto plant, steering gear, engine, sea and sensors.")
+    parser, sub = make_parser(
+        "ship-plant",
+        "The ship plant emulator: Son & Nomoto container ship and the "
+        "paper's Nomoto plant, steering gear, engine, sea and sensors.",
+    )
     _add_linearize(sub)
     _add_steady(sub)
     _add_maneuver(sub)

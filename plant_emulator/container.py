@@ -29,6 +29,7 @@ from scipy.optimize import brentq
 
 from ._jit import njit
 from .engine import N_MAX_RPM, Engine, SpeedTable
+from .geo import advance as geo_advance
 from .steering_gear import GearProfile, SteeringGear, check_finite
 
 # ---- main particulars ------------------------------------------------------------------------------------
@@ -58,11 +59,48 @@ LY = 0.0313
 # ---- hydrodynamic derivatives ----------------------------------------------------------------------------
 XUU, XVR, XVV, XRR, XPHIPHI = -0.0004226, -0.00311, -0.00386, 0.00020, -0.00020
 # order: v, r, p, phi, vvv, rrr, vvr, vrr, vvphi, vphiphi, rrphi, rphiphi
-YC = (-0.0116, 0.00242, 0.0, -0.000063, -0.109, 0.00177, 0.0214, -0.0405, 0.04605, 0.00304, 0.009325, -0.001368)
-KC = (0.0003026, -0.000063, -0.0000075, -0.000021, 0.002843, -0.0000462, -0.000588, 0.0010565, -0.0012012,
-      -0.0000793, -0.000243, 0.00003569)
-NC = (-0.0038545, -0.00222, 0.000213, -0.0001424, 0.001492, -0.00229, -0.0424, 0.00156, -0.019058,
-      -0.0053766, -0.0038592, 0.0024195)
+YC = (
+    -0.0116,
+    0.00242,
+    0.0,
+    -0.000063,
+    -0.109,
+    0.00177,
+    0.0214,
+    -0.0405,
+    0.04605,
+    0.00304,
+    0.009325,
+    -0.001368,
+)
+KC = (
+    0.0003026,
+    -0.000063,
+    -0.0000075,
+    -0.000021,
+    0.002843,
+    -0.0000462,
+    -0.000588,
+    0.0010565,
+    -0.0012012,
+    -0.0000793,
+    -0.000243,
+    0.00003569,
+)
+NC = (
+    -0.0038545,
+    -0.00222,
+    0.000213,
+    -0.0001424,
+    0.001492,
+    -0.00229,
+    -0.0424,
+    0.00156,
+    -0.019058,
+    -0.0053766,
+    -0.0038592,
+    0.0024195,
+)
 (YV, YR, YP, YPHI, YVVV, YRRR, YVVR, YVRR, YVVPHI, YVPHIPHI, YRRPHI, YRPHIPHI) = YC
 (KV, KR, KP, KPHI, KVVV, KRRR, KVVR, KVRR, KVVPHI, KVPHIPHI, KRRPHI, KRPHIPHI) = KC
 (NV, NR, NP, NPHI, NVVV, NRRR, NVVR, NVRR, NVVPHI, NVPHIPHI, NRRPHI, NRPHIPHI) = NC
@@ -116,9 +154,21 @@ IU, IV, IR, IX_, IY_, IPSI, IP, IPHI, IDELTA, IN = range(10)
 
 
 @njit
-def derivatives(uu: float, vv: float, rr: float, psi: float, pp: float, phi: float, delta: float,
-                n_rpm: float, nc_rps: float, fx: float, fy: float, fk: float, fn: float
-                ) -> tuple[float, float, float, float, float, float, float, float, float]:
+def derivatives(
+    uu: float,
+    vv: float,
+    rr: float,
+    psi: float,
+    pp: float,
+    phi: float,
+    delta: float,
+    n_rpm: float,
+    nc_rps: float,
+    fx: float,
+    fy: float,
+    fk: float,
+    fn: float,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
     """Time derivatives (du, dv, dr, dx, dy, dpsi, dp, dphi, dn[rpm/s]) at the given state, SI units.
 
     fx, fy (N) and fk, fn (N m) are external loads in body axes; nc_rps the (limited) shaft order in rps.
@@ -157,8 +207,17 @@ def derivatives(uu: float, vv: float, rr: float, psi: float, pp: float, phi: flo
     inv_f = 1.0 / (HALF_RHO_L2 * U2)
     inv_m = inv_f / L
     vr = v * r
-    X = (XUU * u * u + ONE_T * T + XVR * vr + XVV * v2 + XRR * r2 + XPHIPHI * phi2 + CRX * FN * sd
-         + MMY * vr + fx * inv_f)
+    X = (
+        XUU * u * u
+        + ONE_T * T
+        + XVR * vr
+        + XVV * v2
+        + XRR * r2
+        + XPHIPHI * phi2
+        + CRX * FN * sd
+        + MMY * vr
+        + fx * inv_f
+    )
     v3 = v2 * v
     r3 = r2 * r
     vvr = v2 * r
@@ -168,15 +227,57 @@ def derivatives(uu: float, vv: float, rr: float, psi: float, pp: float, phi: flo
     rrphi = r2 * phi
     rphiphi = r * phi2
     ur = u * r
-    Y = (YV * v + YR * r + YP * p + YPHI * phi + YVVV * v3 + YRRR * r3 + YVVR * vvr + YVRR * vrr
-         + YVVPHI * vvphi + YVPHIPHI * vphiphi + YRRPHI * rrphi + YRPHIPHI * rphiphi + Y_FN * FNc
-         - MMX * ur + fy * inv_f)
-    K = (KV * v + KR * r + KP * p + KPHI * phi + KVVV * v3 + KRRR * r3 + KVVR * vvr + KVRR * vrr
-         + KVVPHI * vvphi + KVPHIPHI * vphiphi + KRRPHI * rrphi + KRPHIPHI * rphiphi + K_FN * FNc
-         + MXLX * ur - W_GM_C / U2 * phi + fk * inv_m)
-    N = (NV * v + NR * r + NP * p + NPHI * phi + NVVV * v3 + NRRR * r3 + NVVR * vvr + NVRR * vrr
-         + NVVPHI * vvphi + NVPHIPHI * vphiphi + NRRPHI * rrphi + NRPHIPHI * rphiphi + N_FN * FNc
-         + fn * inv_m)
+    Y = (
+        YV * v
+        + YR * r
+        + YP * p
+        + YPHI * phi
+        + YVVV * v3
+        + YRRR * r3
+        + YVVR * vvr
+        + YVRR * vrr
+        + YVVPHI * vvphi
+        + YVPHIPHI * vphiphi
+        + YRRPHI * rrphi
+        + YRPHIPHI * rphiphi
+        + Y_FN * FNc
+        - MMX * ur
+        + fy * inv_f
+    )
+    K = (
+        KV * v
+        + KR * r
+        + KP * p
+        + KPHI * phi
+        + KVVV * v3
+        + KRRR * r3
+        + KVVR * vvr
+        + KVRR * vrr
+        + KVVPHI * vvphi
+        + KVPHIPHI * vphiphi
+        + KRRPHI * rrphi
+        + KRPHIPHI * rphiphi
+        + K_FN * FNc
+        + MXLX * ur
+        - W_GM_C / U2 * phi
+        + fk * inv_m
+    )
+    N = (
+        NV * v
+        + NR * r
+        + NP * p
+        + NPHI * phi
+        + NVVV * v3
+        + NRRR * r3
+        + NVVR * vvr
+        + NVRR * vrr
+        + NVVPHI * vvphi
+        + NVPHIPHI * vphiphi
+        + NRRPHI * rrphi
+        + NRPHIPHI * rphiphi
+        + N_FN * FNc
+        + fn * inv_m
+    )
 
     s = U2 / L
     sl = s / L
@@ -194,9 +295,23 @@ def derivatives(uu: float, vv: float, rr: float, psi: float, pp: float, phi: flo
 
 
 @njit
-def rk4_step(s: np.ndarray, h: float, d0: float, d1: float, nc_rps: float, fx: float, fy: float,
-             fk: float, fn: float, cn: float, ce: float) -> None:
-    """One RK4 step of h seconds, in place. Rudder d0 -> d1 (linear in the step); current (cn, ce) m/s."""
+def rk4_step(
+    s: np.ndarray,
+    h: float,
+    d0: float,
+    d1: float,
+    nc_rps: float,
+    fx: float,
+    fy: float,
+    fk: float,
+    fn: float,
+    cn: float,
+    ce: float,
+) -> bool:
+    """One RK4 step of h seconds, in place. Rudder d0 -> d1 (linear in the step); current (cn, ce) m/s.
+
+    Returns False if the ship left the model's domain (u <= 0, n <= 0 or a non-finite heading).
+    """
     u = s[0]
     v = s[1]
     r = s[2]
@@ -208,14 +323,50 @@ def rk4_step(s: np.ndarray, h: float, d0: float, d1: float, nc_rps: float, fx: f
     hh = 0.5 * h
     a0, a1, a2, a3, a4, a5, a6, a7, a8 = derivatives(u, v, r, psi, p, phi, d0, n, nc_rps, fx, fy, fk, fn)
     b0, b1, b2, b3, b4, b5, b6, b7, b8 = derivatives(
-        u + hh * a0, v + hh * a1, r + hh * a2, psi + hh * a5, p + hh * a6, phi + hh * a7, dm, n + hh * a8,
-        nc_rps, fx, fy, fk, fn)
+        u + hh * a0,
+        v + hh * a1,
+        r + hh * a2,
+        psi + hh * a5,
+        p + hh * a6,
+        phi + hh * a7,
+        dm,
+        n + hh * a8,
+        nc_rps,
+        fx,
+        fy,
+        fk,
+        fn,
+    )
     c0, c1, c2, c3, c4, c5, c6, c7, c8 = derivatives(
-        u + hh * b0, v + hh * b1, r + hh * b2, psi + hh * b5, p + hh * b6, phi + hh * b7, dm, n + hh * b8,
-        nc_rps, fx, fy, fk, fn)
+        u + hh * b0,
+        v + hh * b1,
+        r + hh * b2,
+        psi + hh * b5,
+        p + hh * b6,
+        phi + hh * b7,
+        dm,
+        n + hh * b8,
+        nc_rps,
+        fx,
+        fy,
+        fk,
+        fn,
+    )
     e0, e1, e2, e3, e4, e5, e6, e7, e8 = derivatives(
-        u + h * c0, v + h * c1, r + h * c2, psi + h * c5, p + h * c6, phi + h * c7, d1, n + h * c8,
-        nc_rps, fx, fy, fk, fn)
+        u + h * c0,
+        v + h * c1,
+        r + h * c2,
+        psi + h * c5,
+        p + h * c6,
+        phi + h * c7,
+        d1,
+        n + h * c8,
+        nc_rps,
+        fx,
+        fy,
+        fk,
+        fn,
+    )
     w = h / 6.0
     s[0] = u + w * (a0 + 2.0 * (b0 + c0) + e0)
     s[1] = v + w * (a1 + 2.0 * (b1 + c1) + e1)
@@ -227,6 +378,35 @@ def rk4_step(s: np.ndarray, h: float, d0: float, d1: float, nc_rps: float, fx: f
     s[7] = phi + w * (a7 + 2.0 * (b7 + c7) + e7)
     s[8] = d1
     s[9] = n + w * (a8 + 2.0 * (b8 + c8) + e8)
+    return s[0] > 0.0 and s[9] > 0.0 and math.isfinite(s[5])
+
+
+@njit
+def rk4_step_geo(
+    s: np.ndarray,
+    pos: np.ndarray,
+    h: float,
+    d0: float,
+    d1: float,
+    nc_rps: float,
+    fx: float,
+    fy: float,
+    fk: float,
+    fn: float,
+    cn: float,
+    ce: float,
+) -> bool:
+    """`rk4_step`, then move pos = [lat, lon] (rad) on WGS-84 by the step's north/east displacement.
+
+    Returns False if the ship left the model's domain (u <= 0, n <= 0 or a non-finite heading).
+    """
+    x0 = s[3]
+    y0 = s[4]
+    ok = rk4_step(s, h, d0, d1, nc_rps, fx, fy, fk, fn, cn, ce)
+    lat, lon = geo_advance(pos[0], pos[1], s[3] - x0, s[4] - y0)
+    pos[0] = lat
+    pos[1] = lon
+    return ok
 
 
 @njit
@@ -294,8 +474,13 @@ class ContainerShip:
     length = L
     mass = MASS
 
-    def __init__(self, speed: float = 7.0, rpm: float | None = None, heading: float = 0.0,
-                 gear: str | GearProfile | SteeringGear = "mss") -> None:
+    def __init__(
+        self,
+        speed: float = 7.0,
+        rpm: float | None = None,
+        heading: float = 0.0,
+        gear: str | GearProfile | SteeringGear = "mss",
+    ) -> None:
         if rpm is not None:
             rpm = check_finite("rpm", rpm)
             speed = steady_speed(rpm)
@@ -315,9 +500,18 @@ class ContainerShip:
         self.state[IN] = rpm
         self.t = 0.0
 
-    def step(self, dt: float, rudder_order: float | None = None, rpm_order: float | None = None,
-             loads: Loads = NO_LOADS) -> np.ndarray:
-        """Advance dt seconds (one RK4 step). None orders keep the previous ones. Returns the state."""
+    def step(
+        self,
+        dt: float,
+        rudder_order: float | None = None,
+        rpm_order: float | None = None,
+        loads: Loads = NO_LOADS,
+        pos: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Advance dt seconds (one RK4 step). None orders keep the previous ones. Returns the state.
+
+        `pos` (optional): [lat, lon] in rad, moved in place on WGS-84 with the ship.
+        """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         if rudder_order is not None:
@@ -328,9 +522,27 @@ class ContainerShip:
         d0 = gear.angle
         d1 = gear.step(dt)
         s = self.state
-        rk4_step(s, dt, d0, d1, self.engine.rpm_order / 60.0, loads.fx, loads.fy, loads.fk, loads.fn,
-                 loads.current_n, loads.current_e)
-        if not (s[IU] > 0.0 and s[IN] > 0.0 and math.isfinite(s[IPSI])):
+        nc = self.engine.rpm_order / 60.0
+        if pos is None:
+            ok = rk4_step(
+                s, dt, d0, d1, nc, loads.fx, loads.fy, loads.fk, loads.fn, loads.current_n, loads.current_e
+            )
+        else:
+            ok = rk4_step_geo(
+                s,
+                pos,
+                dt,
+                d0,
+                d1,
+                nc,
+                loads.fx,
+                loads.fy,
+                loads.fk,
+                loads.fn,
+                loads.current_n,
+                loads.current_e,
+            )
+        if not ok:
             raise FloatingPointError(f"container model left its domain (u={s[IU]!r}, n={s[IN]!r})")
         self.t += dt
         return s

@@ -16,12 +16,15 @@ import math
 
 from geographiclib.geodesic import Geodesic
 
+from ._jit import njit
+
 WGS84 = Geodesic.WGS84
 A = float(WGS84.a)
 F = float(WGS84.f)
 E2 = F * (2.0 - F)
 
 
+@njit
 def radii(lat_rad: float) -> tuple[float, float]:
     """(meridional M, prime-vertical N) radii of curvature (m) at a latitude (rad)."""
     s = math.sin(lat_rad)
@@ -30,6 +33,7 @@ def radii(lat_rad: float) -> tuple[float, float]:
     return n * (1.0 - E2) / w2, n
 
 
+@njit
 def advance(lat_rad: float, lon_rad: float, d_north: float, d_east: float) -> tuple[float, float]:
     """Move a position (rad) by a small north/east displacement (m); midpoint rule in latitude."""
     m, n = radii(lat_rad)

@@ -101,7 +101,7 @@ def _nomoto(A: np.ndarray, B: np.ndarray, out: int) -> tuple[float, float, float
 
 
 def sway_yaw(A: np.ndarray, B: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """The 2-DOF sway-yaw model with roll frozen (p = phi = 0, no roll equation), from the same derivatives."""
+    """The 2-DOF sway-yaw model with roll frozen (p = phi = 0, no roll equation), same derivatives."""
     U2 = speed * speed
     # accelerations -> nondimensional accelerations (a_v, a_p, a_r) -> forces [Y, K, N] = M a
     scale = np.diag([c.L / U2, c.L**2 / U2, c.L**2 / U2])  # rows v, p, r
@@ -121,12 +121,26 @@ def linearize(speed: float) -> NomotoFit:
     K, T, T1, T2, T3 = _nomoto(A, B, 1)
     A2, B2 = sway_yaw(A, B, speed)
     K2, Tq, T12, T22, T32 = _nomoto(A2, B2, 1)
-    return NomotoFit(speed=speed, rpm=rpm, K=K, T=T, T1=T1, T2=T2, T3=T3, K_prime=K * c.L / speed,
-                     T_prime=T * speed / c.L, K_2dof=K2, T_2dof=Tq, T1_2dof=T12, T2_2dof=T22, T3_2dof=T32)
+    return NomotoFit(
+        speed=speed,
+        rpm=rpm,
+        K=K,
+        T=T,
+        T1=T1,
+        T2=T2,
+        T3=T3,
+        K_prime=K * c.L / speed,
+        T_prime=T * speed / c.L,
+        K_2dof=K2,
+        T_2dof=Tq,
+        T1_2dof=T12,
+        T2_2dof=T22,
+        T3_2dof=T32,
+    )
 
 
 def steady_yaw_rate(speed: float, rudder: float, duration: float = 3000.0, h: float = 0.1) -> float:
-    """The nonlinear model's yaw rate after `duration` s of a rudder step (shaft held at the straight-running rpm)."""
+    """The nonlinear model's yaw rate `duration` s after a rudder step (shaft at the straight-running rpm)."""
     rpm = rpm_for_speed(speed)
     s = np.zeros(10)
     s[c.IU] = speed
@@ -145,7 +159,16 @@ def bank_toml(fits: list[NomotoFit], u_nom: float = 7.0) -> str:
         'sign = "starboard-positive"',
     ]
     for f in fits:
-        lines += ["", "[[points]]", f"speed_ratio = {round(f.speed / u_nom, 9)!r}", f"speed = {f.speed!r}",
-                  f"K = {f.K!r}   # 1/s", f"T = {f.T!r}   # s", f"rpm = {f.rpm!r}",
-                  f"T1 = {f.T1!r}", f"T2 = {f.T2!r}", f"T3 = {f.T3!r}"]
+        lines += [
+            "",
+            "[[points]]",
+            f"speed_ratio = {round(f.speed / u_nom, 9)!r}",
+            f"speed = {f.speed!r}",
+            f"K = {f.K!r}   # 1/s",
+            f"T = {f.T!r}   # s",
+            f"rpm = {f.rpm!r}",
+            f"T1 = {f.T1!r}",
+            f"T2 = {f.T2!r}",
+            f"T3 = {f.T3!r}",
+        ]
     return "\n".join(lines) + "\n"

@@ -59,18 +59,29 @@ def zigzag_limits(angle_deg: float, length: float, speed: float) -> tuple[float 
     return None, None
 
 
-def zigzag(angle_deg: float = 10.0, rpm: float = 70.0, steering: str = "mss", model: str = "container",
-           heading_change_deg: float | None = None, h: float = 0.1, max_time: float = 3600.0) -> dict[str, Any]:
+def zigzag(
+    angle_deg: float = 10.0,
+    rpm: float = 70.0,
+    steering: str = "mss",
+    model: str = "container",
+    heading_change_deg: float | None = None,
+    h: float = 0.1,
+    max_time: float = 3600.0,
+) -> dict[str, Any]:
     h = _check_h(h)
     angle_deg = check_finite("angle", angle_deg)
     if not 0 < angle_deg <= 35:
         raise ValueError(f"angle {angle_deg!r} deg outside (0, 35]")
-    change_deg = angle_deg if heading_change_deg is None else check_finite("heading change", heading_change_deg)
+    change_deg = (
+        angle_deg if heading_change_deg is None else check_finite("heading change", heading_change_deg)
+    )
     ship = make_ship(model, rpm, steering)
     gear_max = math.degrees(ship.gear.profile.max_angle)
     if angle_deg > gear_max + 1e-9:
-        raise ValueError(f"angle {angle_deg:g} deg exceeds the {ship.gear.profile.name} steering gear's "
-                         f"limit of {gear_max:g} deg")
+        raise ValueError(
+            f"angle {angle_deg:g} deg exceeds the {ship.gear.profile.name} steering gear's "
+            f"limit of {gear_max:g} deg"
+        )
     a = math.radians(angle_deg)
     chg = math.radians(change_deg)
     v0 = ship.speed
@@ -115,18 +126,35 @@ def zigzag(angle_deg: float = 10.0, rpm: float = 70.0, steering: str = "mss", mo
     if round(angle_deg, 6) == 10.0 and initial_L is not None:
         checks.append(initial_L <= 2.5)
     return {
-        "maneuver": "zigzag", "model": model, "steering": ship.gear.profile.name, "angle_deg": angle_deg,
-        "heading_change_deg": change_deg, "rpm": float(rpm), "approach_speed": v0, "L": ship.length,
+        "maneuver": "zigzag",
+        "model": model,
+        "steering": ship.gear.profile.name,
+        "angle_deg": angle_deg,
+        "heading_change_deg": change_deg,
+        "rpm": float(rpm),
+        "approach_speed": v0,
+        "L": ship.length,
         "L_over_V": ship.length / v0,
-        "overshoot1_deg": over1, "overshoot2_deg": over2, "imo_limit1_deg": lim1, "imo_limit2_deg": lim2,
-        "time_to_second_execute_s": t_exec2, "time_to_third_execute_s": t_exec3,
-        "initial_turning_L": initial_L, "imo_initial_turning_limit_L": 2.5 if round(angle_deg, 6) == 10.0 else None,
+        "overshoot1_deg": over1,
+        "overshoot2_deg": over2,
+        "imo_limit1_deg": lim1,
+        "imo_limit2_deg": lim2,
+        "time_to_second_execute_s": t_exec2,
+        "time_to_third_execute_s": t_exec3,
+        "initial_turning_L": initial_L,
+        "imo_initial_turning_limit_L": 2.5 if round(angle_deg, 6) == 10.0 else None,
         "pass": bool(checks) and all(checks),
     }
 
 
-def turning_circle(rudder_deg: float = 35.0, rpm: float = 80.0, steering: str = "mss",
-                   model: str = "container", h: float = 0.1, max_time: float = 7200.0) -> dict[str, Any]:
+def turning_circle(
+    rudder_deg: float = 35.0,
+    rpm: float = 80.0,
+    steering: str = "mss",
+    model: str = "container",
+    h: float = 0.1,
+    max_time: float = 7200.0,
+) -> dict[str, Any]:
     """Turning circle; negative rudder turns to port. Distances are positive for either side."""
     h = _check_h(h)
     rudder_deg = check_finite("rudder", rudder_deg)
@@ -162,14 +190,28 @@ def turning_circle(rudder_deg: float = 35.0, rpm: float = 80.0, steering: str = 
     L = ship.length
     applied = math.degrees(ship.gear.angle)
     return {
-        "maneuver": "turn", "model": model, "steering": ship.gear.profile.name, "rudder_order_deg": rudder_deg,
-        "rudder_applied_deg": applied, "rpm": float(rpm), "approach_speed": v0, "L": L,
-        "advance_m": advance, "transfer_m": transfer, "tactical_diameter_m": tactical,
-        "advance_L": advance / L, "transfer_L": transfer / L, "tactical_diameter_L": tactical / L,
-        "time_to_90_s": t90, "time_to_180_s": t180,
-        "steady_radius_m": final_speed / r, "steady_radius_L": final_speed / r / L,
-        "steady_yaw_rate_deg_s": math.degrees(r), "final_speed": final_speed,
+        "maneuver": "turn",
+        "model": model,
+        "steering": ship.gear.profile.name,
+        "rudder_order_deg": rudder_deg,
+        "rudder_applied_deg": applied,
+        "rpm": float(rpm),
+        "approach_speed": v0,
+        "L": L,
+        "advance_m": advance,
+        "transfer_m": transfer,
+        "tactical_diameter_m": tactical,
+        "advance_L": advance / L,
+        "transfer_L": transfer / L,
+        "tactical_diameter_L": tactical / L,
+        "time_to_90_s": t90,
+        "time_to_180_s": t180,
+        "steady_radius_m": final_speed / r,
+        "steady_radius_L": final_speed / r / L,
+        "steady_yaw_rate_deg_s": math.degrees(r),
+        "final_speed": final_speed,
         "speed_loss_pct": 100.0 * (1.0 - final_speed / v0),
-        "imo_advance_limit_L": 4.5, "imo_tactical_diameter_limit_L": 5.0,
+        "imo_advance_limit_L": 4.5,
+        "imo_tactical_diameter_limit_L": 5.0,
         "pass": advance / L <= 4.5 and tactical / L <= 5.0,
     }

@@ -29,8 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import njit
 from .container import NO_LOADS, Loads
 from .engine import N_MAX_RPM, Engine, SpeedTable
+from .geo import advance as geo_advance
 from .steering_gear import GearProfile, SteeringGear, check_finite
 
 U_NOM = 12.75  # m/s
@@ -76,6 +78,7 @@ _KP = tuple(float(x) for x in _KS)
 _TP = tuple(float(x) for x in _TS)
 
 
+@njit
 def nomoto_parameters(speed: float) -> tuple[float, float]:
     """(K [1/s], T [s]) at `speed` m/s: linear between the working points, held outside them."""
     sp = _SP
@@ -103,6 +106,60 @@ def speed_table() -> SpeedTable:
     return SpeedTable.from_model(steady_speed, rpms)
 
 
+_NO_POS = np.zeros(2)
+_HALF_RHO_L3_ND = 0.5 * RHO_PAPER * L_PAPER**3 * N_DELTA_PRIMED
+
+
+@njit
+def _nomoto_step(
+    s: np.ndarray,
+    pos: np.ndarray,
+    move: bool,
+    dt: float,
+    d0: float,
+    d1: float,
+    u_ss: float,
+    fn: float,
+    cn: float,
+    ce: float,
+) -> None:
+    u = s[0]
+    r = s[2]
+    psi = s[5]
+    if fn != 0.0:  # yaw moment as an equivalent rudder angle
+        dw = fn / (_HALF_RHO_L3_ND * u * u)
+        d0 += dw
+        d1 += dw
+    k, t = nomoto_parameters(u)
+    inv_t = 1.0 / t
+    hh = 0.5 * dt
+    dm = 0.5 * (d0 + d1)
+    # T r' + r = K delta(t), delta linear in the step (RK4); psi' = r
+    ra = (k * d0 - r) * inv_t
+    rb = (k * dm - (r + hh * ra)) * inv_t
+    rc = (k * dm - (r + hh * rb)) * inv_t
+    rd = (k * d1 - (r + dt * rc)) * inv_t
+    w = dt / 6.0
+    r1 = r + w * (ra + 2.0 * (rb + rc) + rd)
+    psi1 = psi + w * (r + 2.0 * ((r + hh * ra) + (r + hh * rb)) + (r + dt * rc))
+    # speed: first-order lag, exact
+    u1 = u_ss + (u - u_ss) * math.exp(-dt / SPEED_TIME_CONSTANT)
+    # ground track: speed and heading at the step's midpoint
+    um = 0.5 * (u + u1)
+    pm = psi + hh * r + dt * dt * ra / 8.0
+    dn = dt * (um * math.cos(pm) + cn)
+    de = dt * (um * math.sin(pm) + ce)
+    s[0] = u1
+    s[2] = r1
+    s[5] = psi1
+    s[3] += dn
+    s[4] += de
+    if move:
+        lat, lon = geo_advance(pos[0], pos[1], dn, de)
+        pos[0] = lat
+        pos[1] = lon
+
+
 class NomotoShip:
     """The paper's plant with ``step(dt, rudder_order, rpm_order, loads)``, same shape as ContainerShip.
 
@@ -113,8 +170,13 @@ class NomotoShip:
     length = L_PAPER
     mass = MASS_PAPER
 
-    def __init__(self, speed: float = U_NOM, rpm: float | None = None, heading: float = 0.0,
-                 gear: str | GearProfile | SteeringGear = "paper") -> None:
+    def __init__(
+        self,
+        speed: float = U_NOM,
+        rpm: float | None = None,
+        heading: float = 0.0,
+        gear: str | GearProfile | SteeringGear = "paper",
+    ) -> None:
         if rpm is not None:
             speed = steady_speed(check_finite("rpm", rpm))
         speed = check_finite("speed", speed)
@@ -130,9 +192,18 @@ class NomotoShip:
         self.state[9] = rpm
         self.t = 0.0
 
-    def step(self, dt: float, rudder_order: float | None = None, rpm_order: float | None = None,
-             loads: Loads = NO_LOADS) -> np.ndarray:
-        """Advance dt seconds (RK4; K, T taken at the speed at the start of the step)."""
+    def step(
+        self,
+        dt: float,
+        rudder_order: float | None = None,
+        rpm_order: float | None = None,
+        loads: Loads = NO_LOADS,
+        pos: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Advance dt seconds (RK4; K, T taken at the speed at the start of the step).
+
+        `pos` (optional): [lat, lon] in rad, moved in place on WGS-84 with the ship.
+        """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         if rudder_order is not None:
@@ -140,37 +211,22 @@ class NomotoShip:
         if rpm_order is not None:
             self.engine.set_rpm_order(rpm_order)
         s = self.state
-        u, r, psi = float(s[0]), float(s[2]), float(s[5])
         d0 = self.gear.angle
         d1 = self.gear.step(dt)
-        if loads.fn != 0.0:
-            dw = loads.fn / (0.5 * RHO_PAPER * L_PAPER**3 * u * u * N_DELTA_PRIMED)
-            d0 += dw
-            d1 += dw
-        k, t = nomoto_parameters(u)
-        a_u = (steady_speed(self.engine.rpm_order) - u) / SPEED_TIME_CONSTANT  # linear: exact below
-        inv_t = 1.0 / t
-        hh = 0.5 * dt
-        dm = 0.5 * (d0 + d1)
-        # r: T r' + r = K delta(t), delta linear in the step; psi' = r; u' linear first order.
-        ra = (k * d0 - r) * inv_t
-        rb = (k * dm - (r + hh * ra)) * inv_t
-        rc = (k * dm - (r + hh * rb)) * inv_t
-        rd = (k * d1 - (r + dt * rc)) * inv_t
-        w = dt / 6.0
-        r1 = r + w * (ra + 2.0 * (rb + rc) + rd)
-        psi1 = psi + w * (r + 2.0 * ((r + hh * ra) + (r + hh * rb)) + (r + dt * rc))
-        decay = math.exp(-dt / SPEED_TIME_CONSTANT)
-        u1 = u + a_u * SPEED_TIME_CONSTANT * (1.0 - decay)
-        # ground track: speed and heading at the step's midpoint
-        um = 0.5 * (u + u1)
-        pm = psi + hh * r + dt * dt * ra / 8.0
-        s[0] = u1
-        s[2] = r1
-        s[5] = psi1
-        s[3] += dt * (um * math.cos(pm) + loads.current_n)
-        s[4] += dt * (um * math.sin(pm) + loads.current_e)
-        s[8] = self.gear.angle
+        move = pos is not None
+        _nomoto_step(
+            s,
+            pos if move else _NO_POS,
+            move,
+            dt,
+            d0,
+            d1,
+            steady_speed(self.engine.rpm_order),
+            loads.fn,
+            loads.current_n,
+            loads.current_e,
+        )
+        s[8] = d1
         s[9] = self.engine.rpm_order
         self.t += dt
         return s

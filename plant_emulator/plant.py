@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from . import geo
 from .container import ContainerShip
 from .nomoto import U_NOM, NomotoShip
 from .sea import Sea, SeaState
@@ -51,29 +50,81 @@ class PlantConfig:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True, slots=True)
-class PlantState:
-    t: float  # s
-    heading: float  # rad, true, 0..2pi
-    rot: float  # rad/s, + = to starboard
-    roll: float  # rad, + = starboard down
-    u: float  # m/s surge through water
-    v: float  # m/s sway through water
-    stw: float  # m/s speed through water (longitudinal, what a log reads)
-    sog: float  # m/s speed over ground
-    cog: float  # rad, true, 0..2pi
-    lat: float  # deg
-    lon: float  # deg
-    north: float  # m from the start
-    east: float  # m from the start
-    rudder: float  # rad, actual angle
-    rudder_sensor: float  # rad, what the rudder angle sensor measures (incl. its offset failure)
-    rudder_order: float  # rad, as limited by the gear
-    rpm: float  # shaft speed
-    rpm_order: float
+_FIELDS = (
+    "t",
+    "heading",
+    "rot",
+    "roll",
+    "u",
+    "v",
+    "stw",
+    "sog",
+    "cog",
+    "lat",
+    "lon",
+    "north",
+    "east",
+    "rudder",
+    "rudder_sensor",
+    "rudder_order",
+    "rpm",
+    "rpm_order",
+)
+
+
+class PlantState(tuple):  # type: ignore[type-arg]
+    """The plant's state after a step, SI units (immutable; fields computed from the raw values on access).
+
+    t (s); heading (rad, true, 0..2pi); rot (rad/s, + = to starboard); roll (rad, + = starboard down);
+    u, v (m/s through water); stw (m/s, what a log reads: u); sog (m/s) and cog (rad, true, 0..2pi) over
+    ground; lat, lon (deg, WGS-84); north, east (m from the start); rudder (rad, actual), rudder_sensor (rad,
+    incl. the sensor's offset failure), rudder_order (rad, as limited by the gear); rpm, rpm_order.
+    Raw layout: the ship's 10 states [u v r x y psi p phi delta n], then t, lat, lon (rad), rudder sensor,
+    rudder order, rpm order, current north, current east.
+    """
+
+    __slots__ = ()
+
+    t = property(lambda self: self[10])
+    lat = property(lambda self: self[11] * _DEG)
+    lon = property(lambda self: self[12] * _DEG)
+    rudder = property(lambda self: self[8])
+    rudder_sensor = property(lambda self: self[13])
+    rudder_order = property(lambda self: self[14])
+    rpm_order = property(lambda self: self[15])
+    heading = property(lambda self: self[5] % TWO_PI)
+    rot = property(lambda self: self[2] * math.cos(self[7]))
+    roll = property(lambda self: self[7])
+    u = property(lambda self: self[0])
+    v = property(lambda self: self[1])
+    stw = property(lambda self: self[0])
+    north = property(lambda self: self[3])
+    east = property(lambda self: self[4])
+    rpm = property(lambda self: self[9])
+
+    def _ground(self) -> tuple[float, float]:
+        u, v, psi, phi = self[0], self[1], self[5], self[7]
+        c, sn = math.cos(psi), math.sin(psi)
+        cphi = math.cos(phi)
+        return u * c - v * sn * cphi + self[16], u * sn + v * c * cphi + self[17]
+
+    @property
+    def sog(self) -> float:
+        return math.hypot(*self._ground())
+
+    @property
+    def cog(self) -> float:
+        vn, ve = self._ground()
+        return math.atan2(ve, vn) % TWO_PI
 
     def as_dict(self) -> dict[str, float]:
-        return {name: getattr(self, name) for name in self.__slots__}  # type: ignore[attr-defined]
+        return {name: getattr(self, name) for name in _FIELDS}
+
+    def __repr__(self) -> str:
+        return "PlantState(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
+
+
+_DEG = 180.0 / math.pi
 
 
 class Plant:
@@ -93,27 +144,39 @@ class Plant:
         steering = cfg.steering or DEFAULT_STEERING[cfg.model]
         speed = DEFAULT_SPEED[cfg.model] if cfg.speed is None else cfg.speed
         ship_cls = ContainerShip if cfg.model == "container" else NomotoShip
-        self.ship: ContainerShip | NomotoShip = ship_cls(speed=speed, rpm=cfg.rpm, heading=cfg.heading,
-                                                         gear=steering)
+        self.ship: ContainerShip | NomotoShip = ship_cls(
+            speed=speed, rpm=cfg.rpm, heading=cfg.heading, gear=steering
+        )
         self.gear = self.ship.gear
         self.engine = self.ship.engine
-        self.sea = Sea(cfg.sea, wind_from=cfg.wind_from, current_set=cfg.current_set,
-                       current_drift=cfg.current_drift, seed=cfg.seed, ship_length=self.ship.length)
+        self.sea = Sea(
+            cfg.sea,
+            wind_from=cfg.wind_from,
+            current_set=cfg.current_set,
+            current_drift=cfg.current_drift,
+            seed=cfg.seed,
+            ship_length=self.ship.length,
+        )
         lat, lon = check_finite("lat", cfg.lat), check_finite("lon", cfg.lon)
         if not -89.0 <= lat <= 89.0:
             raise ValueError(f"lat must be within +-89 deg, got {lat!r}")
-        self._lat = math.radians(lat)
-        self._lon = math.radians(lon)
+        self._pos = np.array([math.radians(lat), math.radians(lon)])
         # sensors get their own stream, independent of the sea's
-        self.sensors: dict[str, Sensor] = default_suite(np.random.default_rng([cfg.seed, 1]), cfg.ideal_sensors)
+        self.sensors: dict[str, Sensor] = default_suite(
+            np.random.default_rng([cfg.seed, 1]), cfg.ideal_sensors
+        )
         self.t = 0.0
         self._k = 0
         self._loads = self.sea.loads(h, self.ship.u, self.ship.state[1], self.ship.state[5])
         self.state = self._snapshot()
 
     # --------------------------------------------------------------------------------------------------
-    def step(self, rudder_order: float | None = None, rpm_order: float | None = None,
-             speed_order: float | None = None) -> PlantState:
+    def step(
+        self,
+        rudder_order: float | None = None,
+        rpm_order: float | None = None,
+        speed_order: float | None = None,
+    ) -> PlantState:
         """Advance one fixed step h. None orders keep the previous ones. NaN/inf orders raise ValueError."""
         if rudder_order is not None:
             self.gear.set_order(rudder_order)
@@ -123,32 +186,35 @@ class Plant:
             self.engine.set_rpm_order(rpm_order)
         elif speed_order is not None:
             self.engine.set_speed_order(speed_order)
-        s = self.ship.state
-        x0, y0 = float(s[3]), float(s[4])
-        loads = self.sea.loads(self.h, float(s[0]), float(s[1]), float(s[5]))
+        sea = self.sea
+        if sea.quiet:
+            loads = sea.still
+        else:
+            s = self.ship.state
+            loads = sea.loads(self.h, s[0], s[1], s[5])
         self._loads = loads
-        self.ship.step(self.h, None, None, loads)
-        self._lat, self._lon = geo.advance(self._lat, self._lon, float(s[3]) - x0, float(s[4]) - y0)
+        self.ship.step(self.h, None, None, loads, self._pos)
         self._k += 1
         self.t = self._k * self.h
         self.state = self._snapshot()
         return self.state
 
     def _snapshot(self) -> PlantState:
-        s = self.ship.state
-        u, v, psi, phi = float(s[0]), float(s[1]), float(s[5]), float(s[7])
-        c, sn = math.cos(psi), math.sin(psi)
-        cphi = math.cos(phi)
-        loads = self._loads
-        vn = u * c - v * sn * cphi + loads.current_n
-        ve = u * sn + v * c * cphi + loads.current_e
         gear = self.gear
-        return PlantState(
-            t=self.t, heading=psi % TWO_PI, rot=float(s[2]) * cphi, roll=phi, u=u, v=v, stw=u,
-            sog=math.hypot(vn, ve), cog=math.atan2(ve, vn) % TWO_PI,
-            lat=math.degrees(self._lat), lon=math.degrees(self._lon), north=float(s[3]), east=float(s[4]),
-            rudder=gear.angle, rudder_sensor=gear.sensor_angle(), rudder_order=gear.order, rpm=float(s[9]),
-            rpm_order=self.engine.rpm_order)
+        loads = self._loads
+        pos = self._pos
+        raw = self.ship.state.tolist()
+        raw += (
+            self.t,
+            pos[0],
+            pos[1],
+            gear.angle + gear.sensor_offset,
+            gear.order,
+            self.engine.rpm_order,
+            loads.current_n,
+            loads.current_e,
+        )
+        return PlantState(raw)
 
     def sensor_readings(self) -> list[Reading]:
         """The readings due at the current time (a failed sensor may give none, stale, spiked or NaN)."""
@@ -163,7 +229,7 @@ class Plant:
 
     # failures -----------------------------------------------------------------------------------------
     def inject(self, target: str, mode: str, **params: Any) -> None:
-        """Inject a failure: target ``gear`` (stuck/slow/offset) or a sensor kind (dropout/freeze/spike/nan)."""
+        """Inject a failure: ``gear`` (stuck/slow/offset) or a sensor kind (dropout/freeze/spike/nan)."""
         if target == "gear":
             self.gear.fail(mode, params.get("value"))
         elif target in self.sensors:

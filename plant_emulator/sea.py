@@ -44,10 +44,24 @@ class SeaState:
 
 PRESETS: dict[str, SeaState] = {
     "calm": SeaState("calm", 0.0, 0.0, 20.0, 0.0, 8.0, "no wind, no waves (Beaufort 0, sea state 0)"),
-    "moderate": SeaState("moderate", 8.0, 1.5, 20.0, 1.5e6, 8.0,
-                         "Beaufort 4-5, sea state 4 (wave yaw ~ 0.5 deg of rudder at 7 m/s)"),
-    "rough": SeaState("rough", 15.0, 3.0, 15.0, 5.0e6, 10.0,
-                      "Beaufort 7, sea state 6 (wave yaw ~ 1.7 deg of rudder at 7 m/s)"),
+    "moderate": SeaState(
+        "moderate",
+        8.0,
+        1.5,
+        20.0,
+        1.5e6,
+        8.0,
+        "Beaufort 4-5, sea state 4 (wave yaw ~ 0.5 deg of rudder at 7 m/s)",
+    ),
+    "rough": SeaState(
+        "rough",
+        15.0,
+        3.0,
+        15.0,
+        5.0e6,
+        10.0,
+        "Beaufort 7, sea state 6 (wave yaw ~ 1.7 deg of rudder at 7 m/s)",
+    ),
 }
 
 
@@ -79,8 +93,16 @@ class Sea:
 
     _BLOCK = 4096
 
-    def __init__(self, state: str | SeaState = "calm", *, wind_from: float = 0.0, current_set: float = 0.0,
-                 current_drift: float = 0.0, seed: int = 0, ship_length: float = 175.0) -> None:
+    def __init__(
+        self,
+        state: str | SeaState = "calm",
+        *,
+        wind_from: float = 0.0,
+        current_set: float = 0.0,
+        current_drift: float = 0.0,
+        seed: int = 0,
+        ship_length: float = 175.0,
+    ) -> None:
         self.state = get_sea_state(state)
         self.wind_from = check_finite("wind_from", wind_from)
         self.current_set = check_finite("current_set", current_set)
@@ -102,6 +124,7 @@ class Sea:
         self.z_wind = 0.057 * ship_length
         self.wind_speed = s.wind_speed  # current value (mean + gust)
         self.wave_moment = 0.0
+        self.still = Loads(0.0, 0.0, 0.0, 0.0, self.current_n, self.current_e)
 
     def _normal(self) -> float:
         if self._i >= self._noise.size:
@@ -113,14 +136,15 @@ class Sea:
 
     @property
     def quiet(self) -> bool:
+        """No wind and no waves: the loads are the constant `still` (current only)."""
         s = self.state
         return s.wind_speed == 0.0 and s.gust_std == 0.0 and s.wave_yaw_std == 0.0
 
     def loads(self, h: float, u: float, v: float, psi: float) -> Loads:
         """Loads for the next step of h seconds for a ship at (u, v) through the water and heading psi."""
-        cn, ce = self.current_n, self.current_e
         if self.quiet:
-            return Loads(0.0, 0.0, 0.0, 0.0, cn, ce)
+            return self.still
+        cn, ce = self.current_n, self.current_e
         s = self.state
         wind = max(0.0, s.wind_speed + self.gust.step(h, self._normal()))
         self.wind_speed = wind

@@ -1,11 +1,12 @@
 """Sensor models: each samples the true plant state at its own rate, with its own imperfections.
 
-| sensor | kind | rate | values | imperfections (defaults, 1 sigma) |
-|---|---|---|---|---|
-| gyro compass | ``gyro`` | 10 Hz | heading (rad, true, 0..2pi), rot (rad/s) | heading noise 0.05 deg, bias 0, quantum 0.01 deg; rot noise 0.01 deg/s, quantum 1e-5 rad/s |
-| speed log | ``log`` | 1 Hz | stw (m/s, through water) | noise 0.02 m/s, quantum 0.01 m/s |
-| GNSS | ``gnss`` | 1 Hz | lat, lon (deg), cog (rad), sog (m/s) | position noise 1.5 m per axis, velocity noise 0.03 m/s per axis |
-| rudder angle | ``rudder`` | 10 Hz | angle (rad, + = starboard) | noise 0.05 deg, quantum 0.1 deg, plus the gear's sensor offset failure |
+* gyro compass, ``gyro``, 10 Hz: heading (rad, true, 0..2pi) with noise 0.05 deg (1 sigma), bias 0,
+  quantum 0.01 deg; rot (rad/s) with noise 0.01 deg/s, bias 0, quantum 1e-5 rad/s.
+* speed log, ``log``, 1 Hz: stw (m/s, through the water), noise 0.02 m/s, quantum 0.01 m/s.
+* GNSS, ``gnss``, 1 Hz: lat, lon (deg), cog (rad), sog (m/s); position noise 1.5 m per axis, velocity
+  noise 0.03 m/s per axis (COG and SOG from the noisy velocity).
+* rudder angle sensor, ``rudder``, 10 Hz: angle (rad, + = starboard), noise 0.05 deg, quantum 0.1 deg, plus
+  the steering gear's sensor offset failure.
 
 Failures (``sensor.fail(mode, ...)``, ``sensor.clear()``): ``dropout`` (no reading), ``freeze`` (the values of
 the last reading before the failure, with new times), ``spike`` (one reading, or `count` readings, offset
@@ -16,8 +17,7 @@ by `magnitude` on every value, or on the fields of a dict magnitude), ``nan`` (e
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -27,11 +27,10 @@ FAILURE_MODES = ("dropout", "freeze", "spike", "nan")
 TWO_PI = 2.0 * math.pi
 
 
-@dataclass(frozen=True)
-class Reading:
-    kind: str
-    t: float
-    values: dict[str, float] = field(default_factory=dict)
+class Reading(NamedTuple):
+    kind: str  # gyro | log | gnss | rudder
+    t: float  # s, plant time of the sample
+    values: dict[str, float]
 
 
 def _quantise(x: float, q: float) -> float:
@@ -56,9 +55,20 @@ class Sensor:
         self._frozen: dict[str, float] | None = None
         self._last: dict[str, float] | None = None
         self.count = 0  # readings produced
+        self._block: list[float] = []
+        self._i = self._BLOCK
+
+    _BLOCK = 1024
 
     def noise(self, sigma: float) -> float:
-        return 0.0 if self.ideal or sigma == 0.0 else sigma * float(self.rng.standard_normal())
+        if self.ideal or sigma == 0.0:
+            return 0.0
+        if self._i >= self._BLOCK:
+            self._block = self.rng.standard_normal(self._BLOCK).tolist()
+            self._i = 0
+        w = self._block[self._i]
+        self._i += 1
+        return sigma * w
 
     def measure(self, truth: Any) -> dict[str, float]:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -100,7 +110,9 @@ class Sensor:
             values = {k: math.nan for k in values}
         elif mode == "spike":
             spike = self._spike
-            values = {k: v + (spike.get(k, 0.0) if isinstance(spike, dict) else spike) for k, v in values.items()}
+            values = {
+                k: v + (spike.get(k, 0.0) if isinstance(spike, dict) else spike) for k, v in values.items()
+            }
             self._spike_count -= 1
             if self._spike_count <= 0:
                 self.failure = None
@@ -113,12 +125,24 @@ class Sensor:
 class Gyro(Sensor):
     kind = "gyro"
 
-    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 10.0,
-                 heading_noise: float = math.radians(0.05), heading_bias: float = 0.0,
-                 heading_quantum: float = math.radians(0.01), rot_noise: float = math.radians(0.01),
-                 rot_bias: float = 0.0, rot_quantum: float = 1e-5) -> None:
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        ideal: bool = False,
+        rate_hz: float = 10.0,
+        heading_noise: float = math.radians(0.05),
+        heading_bias: float = 0.0,
+        heading_quantum: float = math.radians(0.01),
+        rot_noise: float = math.radians(0.01),
+        rot_bias: float = 0.0,
+        rot_quantum: float = 1e-5,
+    ) -> None:
         super().__init__(rate_hz, rng, ideal)
-        self.heading_noise, self.heading_bias, self.heading_quantum = heading_noise, heading_bias, heading_quantum
+        self.heading_noise, self.heading_bias, self.heading_quantum = (
+            heading_noise,
+            heading_bias,
+            heading_quantum,
+        )
         self.rot_noise, self.rot_bias, self.rot_quantum = rot_noise, rot_bias, rot_quantum
 
     def measure(self, truth: Any) -> dict[str, float]:
@@ -133,8 +157,15 @@ class Gyro(Sensor):
 class SpeedLog(Sensor):
     kind = "log"
 
-    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 1.0,
-                 noise: float = 0.02, bias: float = 0.0, quantum: float = 0.01) -> None:
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        ideal: bool = False,
+        rate_hz: float = 1.0,
+        noise: float = 0.02,
+        bias: float = 0.0,
+        quantum: float = 0.01,
+    ) -> None:
         super().__init__(rate_hz, rng, ideal)
         self.sigma, self.bias, self.quantum = noise, bias, quantum
 
@@ -147,8 +178,14 @@ class SpeedLog(Sensor):
 class Gnss(Sensor):
     kind = "gnss"
 
-    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 1.0,
-                 position_noise: float = 1.5, velocity_noise: float = 0.03) -> None:
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        ideal: bool = False,
+        rate_hz: float = 1.0,
+        position_noise: float = 1.5,
+        velocity_noise: float = 0.03,
+    ) -> None:
         super().__init__(rate_hz, rng, ideal)
         self.position_noise, self.velocity_noise = position_noise, velocity_noise
 
@@ -166,8 +203,14 @@ class Gnss(Sensor):
 class RudderSensor(Sensor):
     kind = "rudder"
 
-    def __init__(self, rng: np.random.Generator, ideal: bool = False, rate_hz: float = 10.0,
-                 noise: float = math.radians(0.05), quantum: float = math.radians(0.1)) -> None:
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        ideal: bool = False,
+        rate_hz: float = 10.0,
+        noise: float = math.radians(0.05),
+        quantum: float = math.radians(0.1),
+    ) -> None:
         super().__init__(rate_hz, rng, ideal)
         self.sigma, self.quantum = noise, quantum
 
@@ -179,5 +222,9 @@ class RudderSensor(Sensor):
 
 
 def default_suite(rng: np.random.Generator, ideal: bool = False) -> dict[str, Sensor]:
-    return {"gyro": Gyro(rng, ideal), "log": SpeedLog(rng, ideal), "gnss": Gnss(rng, ideal),
-            "rudder": RudderSensor(rng, ideal)}
+    return {
+        "gyro": Gyro(rng, ideal),
+        "log": SpeedLog(rng, ideal),
+        "gnss": Gnss(rng, ideal),
+        "rudder": RudderSensor(rng, ideal),
+    }

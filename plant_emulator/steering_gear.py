@@ -53,7 +53,9 @@ def get_profile(profile: str | GearProfile) -> GearProfile:
     try:
         return PROFILES[profile]
     except KeyError:
-        raise ValueError(f"unknown steering gear profile {profile!r} (choose from {', '.join(PROFILES)})") from None
+        raise ValueError(
+            f"unknown steering gear profile {profile!r} (choose from {', '.join(PROFILES)})"
+        ) from None
 
 
 def check_finite(name: str, value: float) -> float:
@@ -68,7 +70,7 @@ def check_finite(name: str, value: float) -> float:
 
 
 def advance(delta: float, target: float, h: float, rate: float, lag: float) -> float:
-    """Exact solution over h of d(delta)/dt = sat((target - delta)/lag, +-rate) (pure rate limit if lag = 0)."""
+    """Exact solution over h of d(delta)/dt = sat((target - delta)/lag, +-rate) (lag = 0: rate limit only)."""
     e = target - delta
     ae = abs(e)
     if lag <= 0.0:
@@ -120,7 +122,7 @@ class SteeringGear:
 
     # failures ---------------------------------------------------------------------------------------
     def fail(self, kind: str, value: float | None = None) -> None:
-        """Inject a failure: ``stuck``; ``slow`` (value = rate factor, default 0.5); ``offset`` (value rad)."""
+        """Inject a failure: ``stuck``; ``slow`` (value = rate factor, default 0.5); ``offset`` (rad)."""
         if kind == "stuck":
             self.stuck = True
         elif kind == "slow":

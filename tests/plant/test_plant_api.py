@@ -6,14 +6,17 @@ from plant_emulator.plant import Plant, PlantConfig
 
 
 @pytest.mark.parametrize("model", ["container", "paper"])
-@pytest.mark.parametrize("field,kwargs", [
-    ("rudder_order", {"rudder_order": math.nan}),
-    ("rudder_order", {"rudder_order": math.inf}),
-    ("rpm_order", {"rpm_order": math.nan}),
-    ("rpm_order", {"rpm_order": -math.inf}),
-    ("speed_order", {"speed_order": math.nan}),
-    ("speed_order", {"speed_order": math.inf}),
-])
+@pytest.mark.parametrize(
+    "field,kwargs",
+    [
+        ("rudder_order", {"rudder_order": math.nan}),
+        ("rudder_order", {"rudder_order": math.inf}),
+        ("rpm_order", {"rpm_order": math.nan}),
+        ("rpm_order", {"rpm_order": -math.inf}),
+        ("speed_order", {"speed_order": math.nan}),
+        ("speed_order", {"speed_order": math.inf}),
+    ],
+)
 def test_nan_or_infinite_orders_raise_naming_the_field_and_are_not_integrated(model, field, kwargs):
     plant = Plant(PlantConfig(model=model))
     plant.step(0.01)

@@ -7,7 +7,6 @@ from plant_emulator import container as c
 from plant_emulator.plant import Plant, PlantConfig
 
 
-
 def test_straight_running_stays_straight_for_an_hour():
     plant = Plant(PlantConfig(model="container", speed=7.0, heading=0.3, ideal_sensors=True))
     psi0 = float(plant.ship.state[5])
@@ -42,8 +41,13 @@ def test_derivatives_equal_the_transcription_at_a_random_state(bench):
 
     rng = np.random.default_rng(5)
     for _ in range(20):
-        u, v, r, p, phi = 6 + rng.random(), rng.normal(0, 0.3), rng.normal(0, 0.005), rng.normal(0, 0.003), \
-            rng.normal(0, 0.05)
+        u, v, r, p, phi = (
+            6 + rng.random(),
+            rng.normal(0, 0.3),
+            rng.normal(0, 0.005),
+            rng.normal(0, 0.003),
+            rng.normal(0, 0.05),
+        )
         psi, delta, n = rng.random() * 6, rng.normal(0, 0.1), 50 + 30 * rng.random()
         ref = bench.baseline_container([u, v, r, 0, 0, psi, p, phi, delta, n], [delta, n])
         got = c.derivatives(u, v, r, psi, p, phi, delta, n, n / 60.0, 0.0, 0.0, 0.0, 0.0)

@@ -9,8 +9,11 @@ from plant_emulator.plant import Plant, PlantConfig
 
 @pytest.mark.parametrize("lat0", [35.71, 0.0, 60.0])
 def test_100_km_due_north_matches_wgs84_within_1_m(lat0):
-    plant = Plant(PlantConfig(model="container", speed=10.0, h=1.0, lat=lat0, lon=-0.64, heading=0.0,
-                              ideal_sensors=True))
+    plant = Plant(
+        PlantConfig(
+            model="container", speed=10.0, h=1.0, lat=lat0, lon=-0.64, heading=0.0, ideal_sensors=True
+        )
+    )
     while plant.state.north < 100_000.0:
         plant.step(0.0)
     north = plant.state.north

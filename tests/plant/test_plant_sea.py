@@ -9,8 +9,9 @@ from plant_emulator.sea import PRESETS, Sea
 
 def _series(seed, n=2000):
     sea = Sea("rough", seed=seed, wind_from=0.5)
-    return np.array([[getattr(sea.loads(0.1, 7.0, 0.0, 0.0), k) for k in ("fx", "fy", "fk", "fn")]
-                     for _ in range(n)])
+    return np.array(
+        [[getattr(sea.loads(0.1, 7.0, 0.0, 0.0), k) for k in ("fx", "fy", "fk", "fn")] for _ in range(n)]
+    )
 
 
 def test_reproducible_with_a_seed():

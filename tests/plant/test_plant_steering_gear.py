@@ -6,7 +6,9 @@ from hypothesis import strategies as st
 
 from plant_emulator.steering_gear import PROFILES, SteeringGear, advance
 
-orders = st.lists(st.tuples(st.floats(-1.5, 1.5, allow_nan=False), st.integers(1, 80)), min_size=1, max_size=25)
+orders = st.lists(
+    st.tuples(st.floats(-1.5, 1.5, allow_nan=False), st.integers(1, 80)), min_size=1, max_size=25
+)
 
 
 @settings(max_examples=60, deadline=None)
