@@ -144,6 +144,8 @@ class AutopilotNode:
         self.alarms = outputs.AlarmTracker()
         self.stats = TaskStats()
         self.settings_saves = 0
+        self._claims_requested = False
+        self._t_request = -1e18
 
     # ---- clocks -------------------------------------------------------------------------------------
     def _lockstep_clock(self) -> float:
@@ -218,6 +220,8 @@ class AutopilotNode:
         core_step(self.cfg, self.state, self.inp, out)
         self.ticks += 1
         n2k = self.n2k
+        if (not self._claims_requested or self.n2k_in.unknown_source) and n2k.claimed:
+            self._request_claims()
         if out.rudder_order_valid:
             n2k.send_payload(127245, outputs.rudder_order_payload(out.rudder_order))
         elif self.lockstep:
@@ -241,6 +245,17 @@ class AutopilotNode:
         if out.settings_dirty and self.settings is not None:
             self.settings.save_from(out)
             self.settings_saves += 1
+
+    def _request_claims(self) -> None:
+        """Ask the network for its address claims (once after our own claim, then when a command came from
+        an address whose claim we have not seen, at most every 2 s): the command policy goes by NAME."""
+        now = self.clock()
+        self.n2k_in.unknown_source = False
+        if self._claims_requested and now - self._t_request < 2.0:
+            return
+        self._claims_requested = True
+        self._t_request = now
+        self.n2k.request(60928)
 
     def run_realtime(self, duration: float | None, stop: Callable[[], bool]) -> None:
         """Deadline-based fixed-rate loop on the monotonic clock."""

@@ -446,6 +446,9 @@ def run_cli(args: argparse.Namespace) -> int:
     for n in ("h", "ts", "duration", "answer_timeout"):
         _finite(n.replace("_", "-"), getattr(args, n), positive=True)
     _finite("heading", args.heading)
+    n = args.ts / args.h
+    if abs(n - round(n)) > 1e-9 or round(n) < 1:
+        raise UsageError(f"--ts {args.ts} must be a multiple of --h {args.h}")
     _finite("speed", args.speed, positive=True)
     try:
         plant = Plant(PlantConfig(model=args.model, h=args.h, steering=args.steering, speed=args.speed,

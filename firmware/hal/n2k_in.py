@@ -53,6 +53,7 @@ class N2kInput:
         self.policy = policy
         # source address -> NAME value, from the claims seen (pass N2kNode.claimer.table to share it)
         self.name_of: dict[int, int] = {} if name_table is None else name_table
+        self.unknown_source = False  # a command came from an address with no claim seen: ask for claims
         self.last_sid: dict[tuple[int, int], int] = {}
         self.handlers: dict[int, Any] = {PGN_CLAIM: self._claim, PGN_HTC: self._htc,
                                          status_pgn.COMMAND_PGN: self._proprietary_cmd}
@@ -155,6 +156,8 @@ class N2kInput:
         if self.policy.n2k_ok(src, self.name_of):
             return True
         name = self.name_of.get(src)
+        if name is None:
+            self.unknown_source = True
         who = f"address {src}" + (f" (NAME 0x{name:016X})" if name is not None else " (no claim seen)")
         self.latch.ignore_command(f"n2k.{what}", f"{what} from {who}")
         return False

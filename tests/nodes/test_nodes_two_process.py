@@ -1,0 +1,41 @@
+"""Two processes: the stand (plant node, panel) here, `autopilot run` as its own process, over Zenoh
+(CAN) and UDP (NMEA 0183), lockstep with the $PSSTK tick marker. Short, with timeouts."""
+
+from __future__ import annotations
+
+import math
+import socket
+
+from firmware.core import io as core_io
+from stand.runtime import Stand, StandConfig
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_two_processes_over_zenoh_lockstep(tmp_path):
+    zport, uport = free_port(), free_port(socket.SOCK_DGRAM)
+    s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", nmea=f"udp:127.0.0.1:{uport}",
+                          run_dir=tmp_path, answer_timeout=2.0))
+    try:
+        assert s.autopilot is None  # the autopilot is the other process
+        s.run(1.0)
+        s.panel.engage()
+        s.run(1.0)
+        s.panel.set_heading(math.radians(3))
+        s.run(8.0)
+        snap = s.snapshot()
+        c = s.counters()
+    finally:
+        summary = s.close()
+    assert c["plant"]["missed_ticks"] == 0
+    assert c["plant"]["orders"] > 50
+    assert snap["mode"] in (core_io.MODE_AUTO, core_io.MODE_TURN)
+    assert abs(snap["heading_to_steer"] - math.radians(3)) < 1e-3
+    assert summary is not None and summary["ticks"] == c["plant"]["ticks"]
+    assert summary["marker_waits_failed"] == 0
+    assert summary["hal"]["accepted"]["heading"] == summary["ticks"]  # every tick's HDT in before its step
+    assert (tmp_path / "candump.log").stat().st_size > 0
