@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -292,3 +293,32 @@ def test_client_survives_its_router_restarting():
 def test_detect_available_configs_lists_zenoh():
     configs = can.detect_available_configs(interfaces=["zenoh"])
     assert {"interface": "zenoh", "channel": "vcan0"} in configs
+
+
+def test_standalone_router_joins_two_clients():
+    ep = endpoint()
+    router = subprocess.Popen([sys.executable, "-m", "bus.transports.zenoh_router", "--listen", ep, "--json"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert router.stdout is not None
+        info = json.loads(router.stdout.readline())
+        assert info["listen"] == [ep]
+        a = ZenohBus("via", connect=ep)
+        b = ZenohBus("via", connect=ep)
+        try:
+            assert a.wait_for_receivers(TIMEOUT)
+            a.send(can.Message(arbitration_id=0x77, data=b"\x77"))
+            got = b.recv(TIMEOUT)
+            assert got is not None and got.arbitration_id == 0x77
+        finally:
+            a.shutdown()
+            b.shutdown()
+        router.send_signal(signal.SIGTERM)
+        assert router.wait(timeout=10) == 0
+        busy = subprocess.run([sys.executable, "-m", "bus.transports.zenoh_router", "--listen", "nonsense"],
+                              capture_output=True, text=True, timeout=30)
+        assert busy.returncode == 2 and busy.stderr.count("\n") == 1
+    finally:
+        if router.poll() is None:
+            router.kill()
+            router.wait()
