@@ -70,11 +70,21 @@ def sub16(a: int, b: int) -> int:
 
 
 def add32(a: int, b: int) -> int:
-    return sat32(a + b)
+    x = a + b
+    if x > INT32_MAX:
+        return INT32_MAX
+    if x < INT32_MIN:
+        return INT32_MIN
+    return x
 
 
 def sub32(a: int, b: int) -> int:
-    return sat32(a - b)
+    x = a - b
+    if x > INT32_MAX:
+        return INT32_MAX
+    if x < INT32_MIN:
+        return INT32_MIN
+    return x
 
 
 def mul32(a: int, b: int) -> int:
@@ -116,9 +126,17 @@ def mul_shift32(a: int, m: int, s: int) -> int:
     """``a * m * 2**-s`` rounded half up, saturated to int32.
 
     ``a`` and ``m`` are int32, the product is exact in int64, ``s`` is 0..62. Every gain is applied so:
-    a coefficient is a mantissa ``m`` and a shift ``s`` (value = m / 2**s).
+    a coefficient is a mantissa ``m`` and a shift ``s`` (value = m / 2**s). |a * m| <= 2**62 and the
+    rounding term is at most 2**61, so the sum cannot overflow int64: no int64 saturation is needed.
     """
-    return sat32(rshift_round(a * m, s))
+    x = a * m
+    if s > 0:
+        x = (x + (1 << (s - 1))) >> s
+    if x > INT32_MAX:
+        return INT32_MAX
+    if x < INT32_MIN:
+        return INT32_MIN
+    return x
 
 
 def mul_shift64(a: int, m: int, s: int) -> int:

@@ -68,18 +68,18 @@ class NomotoShip:
     r: float = 0.0  # rad/s
     delta: float = 0.0  # rudder angle, rad
     order: float = 0.0  # last rudder order, rad
-    substeps: int = 5
+    substeps: int = 2
     gear_max: float = math.radians(GEAR_MAX_DEG)
     gear_rate: float = math.radians(GEAR_RATE_DEG_S)
 
     def advance(self, ts: float, disturbance: float) -> None:
         h = ts / self.substeps
+        ex = math.exp(-h / self.T)
+        dmax = self.gear_rate * h
+        target = max(-self.gear_max, min(self.gear_max, self.order))
         for _ in range(self.substeps):
-            target = max(-self.gear_max, min(self.gear_max, self.order))
-            dmax = self.gear_rate * h
             self.delta += max(-dmax, min(dmax, target - self.delta))
             u = self.K * (self.delta + disturbance)
-            ex = math.exp(-h / self.T)
             self.psi += u * h + (self.r - u) * self.T * (1.0 - ex)
             self.r = u + (self.r - u) * ex
 
@@ -157,28 +157,32 @@ def run_course_change(
         ship = NomotoShip(K, T, psi=math.radians(start_deg))
     else:
         ship = ship_factory(math.radians(start_deg))
-    hd = np.zeros(n)
-    ro = np.zeros(n)
-    rr = np.zeros(n)
-    sp = np.zeros(n)
+    hd: list[float] = []
+    ro: list[float] = []
+    rr: list[float] = []
+    sp: list[float] = []
     arg = int(round(math.radians(change_deg) / 1e-4))
     psi0 = ship.psi
+    wl = waves.tolist()
+    dl = dist.tolist()
+    tick = ctl.tick  # type: ignore[attr-defined]
     for k in range(n):
         cmd, a = 0, 0
         if k == engage_tick:
             cmd = cio.CMD_ENGAGE
         elif k == change_tick:
             cmd, a = cio.CMD_CHANGE_HEADING, arg
-        order = ctl.tick(ship.psi + waves[k], speed, ship.delta, cmd, a)  # type: ignore[attr-defined]
+        order = tick(ship.psi + wl[k], speed, ship.delta, cmd, a)
         if order is not None:
             ship.order = order
-        ship.advance(ts, float(dist[k]))
-        hd[k] = math.degrees(ship.psi - psi0)
-        ro[k] = math.degrees(ship.order)
-        rr[k] = math.degrees(ship.delta)
-        s = ctl.setpoint - psi0  # type: ignore[attr-defined]
-        sp[k] = math.degrees((s + math.pi) % TWO_PI - math.pi)
-    return RunResult(np.arange(n) * ts, hd, ro, rr, sp, limit_deg)
+        ship.advance(ts, dl[k])
+        hd.append(ship.psi - psi0)
+        ro.append(ship.order)
+        rr.append(ship.delta)
+        sp.append(ctl.setpoint - psi0)  # type: ignore[attr-defined]
+    spa = np.asarray(sp)
+    return RunResult(np.arange(n) * ts, np.degrees(hd), np.degrees(ro), np.degrees(rr),
+                     np.degrees((spa + math.pi) % TWO_PI - math.pi), limit_deg)
 
 
 def step_metrics(res: RunResult, change_deg: float, band_deg: float = 1.0) -> dict[str, float]:
