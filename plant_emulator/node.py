@@ -206,7 +206,7 @@ class PlantNode:
         self.pending_speed: float | None = None
         self.pending_rpm: float | None = None
         self.counters = {"ticks": 0, "missed_ticks": 0, "orders": 0, "no_orders": 0, "orders_ignored": 0,
-                         "orders_invalid": 0, "frames_in": 0, "sentences_out": 0}
+                         "orders_invalid": 0, "frames_in": 0, "sentences_out": 0, "sentences_in": 0}
         self._ap_addr: int | None = None
 
     # ---- start ------------------------------------------------------------------------------------------
@@ -380,6 +380,8 @@ class PlantNode:
         self.k += 1
         self.sim_t = self.k * self.ts
         self.counters["ticks"] += 1
+        if self.port is not None and self.k % 10 == 0:  # what the autopilot sends back (HTD, ALR, TXT)
+            self.counters["sentences_in"] += len(self.port.read_lines())
 
     def lockstep_tick(self) -> bool:
         self.publish()

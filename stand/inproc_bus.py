@@ -24,6 +24,8 @@ _CHANNELS: dict[str, list[InProcessBus]] = {}
 class InProcessBus(can.BusABC):
     def __init__(self, channel: str = "stand", clock: Any = None, **kwargs: Any) -> None:
         self._queue: deque[can.Message] = deque()
+        self._accept: Any = None
+        self.filtered = 0
         self._peers = _CHANNELS.setdefault(channel, [])
         self._peers.append(self)
         self._clock = clock
@@ -41,9 +43,18 @@ class InProcessBus(can.BusABC):
         dlc = msg.dlc
         for p in self._peers:
             if p is not self:
+                acc = p._accept
+                if acc is not None and not acc(aid):
+                    p.filtered += 1
+                    continue
                 p._queue.append(can.Message(timestamp=ts, arbitration_id=aid, is_extended_id=ext, data=data,
                                             dlc=dlc, channel=self._chan, check=False))
         self.frames_sent += 1
+
+    def set_acceptance(self, accept: Any) -> None:
+        """A hardware-style acceptance filter: `accept(arbitration_id) -> bool`, applied when a frame is
+        sent, so a rejected frame never costs this receiver a copy (None: accept all)."""
+        self._accept = accept
 
     def _check_closed(self) -> None:
         if self._is_shutdown:

@@ -66,6 +66,7 @@ class BridgePanel:
         self.status_frames = 0
         self.ext_frames = 0
         self.sent = 0
+        self.lines_in = 0
         self.history: list[dict[str, Any]] = []  # (t, controller, mode) at each change, from 65300
         self.keep_history = True
 
@@ -141,6 +142,8 @@ class BridgePanel:
         return self.node.address_of(self.autopilot_name)
 
     def service(self, timeout: float = 0.0) -> None:
+        if self.port is not None:
+            self.lines_in += len(self.port.read_lines())  # the autopilot's HTD, ALR, TXT
         msgs = self.node.poll(timeout)
         if not msgs:
             return

@@ -199,11 +199,15 @@ class Stand:
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
+            self._raw: dict[str, InProcessBus] = {}
             for role in ("plant", "autopilot", "panel"):
                 if cfg.can.startswith("virtual"):
                     raw = can.Bus(interface="virtual", channel=chan, receive_own_messages=False)
                 else:
                     raw = InProcessBus(chan, clock=self.clock)
+                    if role in _ACCEPT:
+                        raw.set_acceptance(_ACCEPT[role])
+                    self._raw[role] = raw
                 self.buses[role] = _TappedBus(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
@@ -337,7 +341,9 @@ class Stand:
             if not self.lockstep:
                 ap.step()
                 pn.answered = True
-        self.panel.service(0.0)
+        raw_panel = self._raw.get("panel") if self.embedded else None
+        if raw_panel is None or raw_panel.pending() or pn.k % 10 == 0:
+            self.panel.service(0.0)
         if ap is None:
             pn.wait_answer(self.config.answer_timeout if self.lockstep else 0.0)
             if not self.lockstep:
@@ -458,6 +464,23 @@ class Stand:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _acceptance(pgns: set[int]) -> Any:
+    """An acceptance filter: every PDU1 frame (network management, addressed) and the listed PDU2 PGNs."""
+    wanted = frozenset(pgns)
+
+    def accept(aid: int) -> bool:
+        return ((aid >> 16) & 0xFF) < 240 or ((aid >> 8) & 0x3FFFF) in wanted
+
+    return accept
+
+
+# what each in-process handle needs (hardware-style acceptance filters; the tap sees every frame anyway)
+_ACCEPT = {
+    "plant": _acceptance({127245}),
+    "panel": _acceptance({127237, 65300}),
+}
 
 
 def _panel_name() -> int:
