@@ -1,0 +1,107 @@
+"""`autopilot` console script: gains, design, settings, and the lazy run / export-c delegation."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from firmware import cli
+from firmware.design.banks import PAPER_TABLE1
+
+
+def _json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> dict:
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1
+    return json.loads(out)
+
+
+def test_gains_json_paper_sign(capsys: pytest.CaptureFixture[str]) -> None:
+    obj = _json(capsys, ["gains", "--bank", "paper", "--beta", "40", "--json"])
+    assert obj["sign"] == "paper"
+    pts = obj["points"]
+    assert len(pts) == 4
+    for i, p in enumerate(pts):
+        assert set(p) >= {"speed_ratio", "K", "T", "beta", "Kp", "Ki", "Kd", "gamma", "fixed"}
+        assert p["K"] == PAPER_TABLE1["K"][i]
+        assert p["Kp"] == pytest.approx(PAPER_TABLE1["Kp"][i], rel=0.005)
+        assert p["Kd"] == pytest.approx(PAPER_TABLE1["Kd"][i], rel=0.005)
+        assert p["Ki"] == pytest.approx(PAPER_TABLE1["Ki"][i], rel=0.01)
+        assert p["gamma"] == pytest.approx(13.33, rel=0.005)
+        f = p["fixed"]
+        assert f["kp_m"] > 0  # the core runs starboard-positive
+        assert f["kp_m"] / 2 ** f["kp_s"] == pytest.approx(-p["Kp"], rel=1e-8)
+
+
+def test_gains_linearized_and_text(capsys: pytest.CaptureFixture[str]) -> None:
+    obj = _json(capsys, ["gains", "--bank", "linearized", "--json"])
+    assert obj["sign"] == "starboard-positive" and obj["u_nom"] == 7.0
+    assert all(p["Kp"] > 0 for p in obj["points"])
+    assert cli.main(["gains"]) == 0
+    assert "Kp" in capsys.readouterr().out
+
+
+def test_design_json_and_markdown(capsys: pytest.CaptureFixture[str]) -> None:
+    obj = _json(capsys, ["design", "--json", "--ts", "0.5"])
+    assert obj["ts"] == 0.5
+    assert all(r["max_mag_err_db"] < 1 and r["max_phase_err_deg"] < 5 for r in obj["discretisation"])
+    assert len(obj["quantisation"]) == 4 * 8
+    assert max(r["rel_err"] for r in obj["quantisation"]) < 1e-8
+    assert obj["table1"][0]["Kp_rel"] < 0.005
+    assert cli.main(["design"]) == 0
+    assert "| quantity | storage |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["gains", "--bank", "/no/such.toml"], "no such bank"),
+    (["gains", "--ts", "5"], "task period"),
+    (["gains", "--beta", "-3"], "beta"),
+    (["design", "--bank", "nonsense"], "no such bank"),
+])
+def test_user_errors_exit_2(argv: list[str], msg: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_settings_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
+
+    f = tmp_path / "ee.bin"
+    obj = _json(capsys, ["settings", str(f), "--json"])
+    assert obj["corrupt"] is True
+    SettingsStore(FileEeprom(f)).save(DEFAULTS.with_changes(rudder_limit=1000))
+    obj = _json(capsys, ["settings", str(f), "--json"])
+    assert obj["corrupt"] is False and obj["settings"]["rudder_limit"] == 1000
+
+
+def test_run_and_export_c_delegate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "--help"])
+    assert exc.value.code == 0
+    assert "usage: autopilot run" in capsys.readouterr().out
+    rc = cli.main(["export-c", str(tmp_path / "gen")])
+    assert rc == 0
+    assert any((tmp_path / "gen").iterdir())
+
+
+def test_missing_node_message(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    real = cli.importlib.import_module
+
+    def fake(name: str, *a: object) -> object:
+        if name == "firmware.node":
+            raise ModuleNotFoundError(name=name)
+        return real(name)
+
+    monkeypatch.setattr(cli.importlib, "import_module", fake)
+    assert cli.main(["run"]) == 2
+    assert capsys.readouterr().err.strip() == "autopilot run: the bus node is not installed"
+
+
+def test_console_script_help() -> None:
+    r = subprocess.run([sys.executable, "-m", "firmware.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "gains" in r.stdout
