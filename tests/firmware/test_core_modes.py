@@ -222,3 +222,24 @@ def test_heading_hold_converges_without_offset() -> None:
     d.follow = True
     out = d.tick()
     assert out.rudder_order < 0  # heading drifted to starboard: port rudder
+
+
+def test_anti_windup_while_saturated() -> None:
+    d = Driver()
+    d.stw = 1300
+    d.run(2)
+    d.tick(io.CMD_ENGAGE)
+    d.follow = False
+    sp = d.heading
+    d.heading = sp - 6981  # 40 deg to port of the setpoint: the order saturates at the starboard limit
+    for _ in range(3000):  # 5 minutes at the limit
+        out = d.tick()
+        assert out.rudder_order == out.rudder_limit
+        assert out.rudder_limit_exceeded == 1
+    lim_fine = d.st.rudder_limit << io.FINE_SHIFT
+    assert abs(d.st.integ >> io.ISHIFT) < lim_fine // 10  # conditional integration: no wind-up
+    d.heading = sp + 350  # now 2 deg to starboard: the order must turn to port at once
+    d.tick()
+    out = d.tick()
+    assert out.rudder_order < 0
+    assert out.rudder_limit_exceeded == 0
