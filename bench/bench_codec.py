@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
             fns["nmea2000_decode"] = nd
         results[str(pgn)] = dict(rates(fns, args.seconds))
     if args.json:
-        print(json.dumps({"unit": "messages/s", "python": sys.version.split()[0], "results": results}))
+        print(json.dumps({"unit": "messages per CPU second", "python": sys.version.split()[0], "results": results}))
         return 0
     print(
         f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds)"
