@@ -252,11 +252,13 @@ def main(argv: list[str] | None = None) -> int:
             fns["nmea2000_decode"] = nd
         results[str(pgn)] = dict(rates(fns, args.seconds))
     if args.json:
-        print(json.dumps({"unit": "messages per CPU second", "python": sys.version.split()[0], "results": results}))
+        print(
+            json.dumps(
+                {"unit": "messages per CPU second", "python": sys.version.split()[0], "results": results}
+            )
+        )
         return 0
-    print(
-        f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds)"
-    )
+    print(f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds)")
     print(f"{'PGN':<22} {'codec':<10} {'encode':>12} {'decode':>12}")
     names = {"127250": "127250 (1 frame)", "127237": "127237 (4 frames)"}
     for pgn, row in results.items():
