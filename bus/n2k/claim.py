@@ -201,6 +201,8 @@ class AddressClaimer:
 
     def on_claim(self, src: int, name_value: int, now: float) -> list[tuple[int, bytes]]:
         """A 60928 claim from `src` carrying `name_value`: update the table, resolve a contention."""
+        if name_value == self.name.value:
+            return []  # our own claim echoed back (a bus with receive_own_messages)
         if src == NULL or src > MAX_ADDRESS:
             # a "cannot claim" or a bogus source: forget where that NAME was
             for a, v in list(self.table.items()):

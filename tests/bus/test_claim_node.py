@@ -257,3 +257,15 @@ def test_node_is_deterministic(drain):
 
     first, second = run("determinism-1"), run("determinism-2")
     assert first == second and len(first) > 40
+
+
+def test_own_claim_echoed_back_is_ignored(clock):
+    bus = can.Bus(interface="virtual", channel="echo-test", receive_own_messages=True, ignore_config=True)
+    try:
+        n = N2kNode(bus, make_name("autopilot", 1), 10, clock=clock, heartbeat_interval=None)
+        n.start()
+        clock.advance(0.3)
+        n.poll()
+        assert n.claimed and n.address == 10 and n.counters["contentions_lost"] == 0
+    finally:
+        bus.shutdown()
