@@ -167,6 +167,7 @@ class PlantNode:
         nmea_rudder: bool = True,
         gnss_nmea: bool = True,
         answer_timeout: float = 1.0,
+        lockstep: bool = True,
     ) -> None:
         if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
             raise ValueError("heading_from / speed_from must be n0183 or n2k")
@@ -188,6 +189,8 @@ class PlantNode:
         self.gnss_nmea = gnss_nmea and port is not None
         self.autopilot_name = autopilot_name
         self.answer_timeout = answer_timeout
+        self.lockstep = lockstep  # False: System Time at its default 1 s interval, no handshake
+        self._t_time = -1e18
         self.handles: dict[str, _SharedHandle] = {}
         self.nodes: dict[str, N2kNode] = {}
         for kind, (role, unique, addr) in DEVICES.items():
@@ -292,6 +295,10 @@ class PlantNode:
 
     def _send_time(self) -> None:
         t = self.clock()
+        if not self.lockstep:
+            if t - self._t_time < 1.0 - 1e-6:
+                return
+            self._t_time = t
         day = int(t // 86400.0)
         tod = round((t - day * 86400.0) * 1e4)
         sid = self.k % 253
@@ -530,7 +537,7 @@ def _run(args: argparse.Namespace, plant: Plant) -> int:
         else:
             node = PlantNode(plant, bus, port, ts=plant.h, heading_from=args.heading_from,
                              speed_from=args.speed_from, autopilot_name=args.autopilot_name,
-                             clock=lambda: time.time())
+                             clock=lambda: time.time(), lockstep=False)
             node.start()
             n_ticks = int(round(args.duration / plant.h))
             t_run0 = time.monotonic()

@@ -234,7 +234,8 @@ class Stand:
             self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value, port=p_panel,
                                      via=cfg.panel_via)
             self.plant_node = PlantNode(self.plant, self.buses["plant"], p_sens, clock=self.clock, ts=cfg.ts,
-                                        heading_from=src, speed_from=src, answer_timeout=0.0)
+                                        heading_from=src, speed_from=src, answer_timeout=0.0,
+                                        lockstep=self.lockstep)
         else:
             self._start_external(cfg, src, uid)
         self.plant_node.sim_t = self._sim_t
@@ -269,7 +270,7 @@ class Stand:
         marker = self.lockstep and src == "n0183" and not nmea_spec.startswith("local")
         self.plant_node = PlantNode(self.plant, self.buses["plant"], port, clock=self.clock, ts=cfg.ts,
                                     heading_from=src, speed_from=src, marker=marker,
-                                    answer_timeout=cfg.answer_timeout)
+                                    answer_timeout=cfg.answer_timeout, lockstep=self.lockstep)
         ap_nmea = _peer_spec(nmea_spec)
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,

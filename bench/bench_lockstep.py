@@ -1,0 +1,171 @@
+"""Lockstep ticks per second of the steering stand, in process and between two processes over Zenoh, and
+the NMEA 2000 bus load of the default wiring at real time.
+
+    .venv/bin/python bench/bench_lockstep.py [--ticks 5000] [--zenoh-ticks 3000] [--realtime 20] [--json]
+    .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
+
+1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
+   and NMEA taps off): the lean in-process bus (`inproc`, default) side by side with python-can's
+   `virtual` bus, default wiring (heading and speed as NMEA 0183) and all-NMEA 2000 wiring.
+2. Two processes over Zenoh on loopback: this process runs the plant node (the time master), the other
+   `autopilot run --clock lockstep`; all-NMEA 2000 wiring (CAN over Zenoh only), and the default wiring
+   (NMEA 0183 over UDP with the $PSSTK tick marker). Goal: >= 2000 ticks/s.
+3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
+   `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bus.busload import NMEA2000_BITRATE, bus_load  # noqa: E402
+from stand.runtime import Stand, StandConfig  # noqa: E402
+
+
+def inprocess(ticks: int, can: str, wiring: str) -> float:
+    s = Stand(StandConfig(plant="container", can=can, wiring=wiring))
+    s.run(1.0)
+    s.panel.engage()
+    s.panel.set_heading(math.radians(20))
+    s.run(10.0)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        s.tick()
+    dt = time.perf_counter() - t0
+    assert s.counters()["plant"]["missed_ticks"] == 0
+    s.close()
+    return ticks / dt
+
+
+def _free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as so:
+        so.bind(("127.0.0.1", 0))
+        return int(so.getsockname()[1])
+
+
+def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
+    from bus.transports.can_spec import open_can
+    from plant_emulator.node import PlantNode, open_line_port
+    from plant_emulator.plant import Plant, PlantConfig
+
+    zport = _free_port()
+    can_spec = f"zenoh:tcp/127.0.0.1:{zport}"
+    nmea_spec = f"udp:127.0.0.1:{_free_port(socket.SOCK_DGRAM)}"
+    bus = open_can(can_spec)
+    port = open_line_port(nmea_spec) if wiring == "n0183" else None
+    ap = subprocess.Popen(
+        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec, "--heading-from",
+         wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized", "--idle-timeout", "3",
+         "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    node = PlantNode(Plant(PlantConfig(model="container")), bus, port, heading_from=wiring, speed_from=wiring,
+                     marker=wiring == "n0183", answer_timeout=1.0)
+    try:
+        node.sim_t = -0.5
+        node.start()
+        deadline = time.monotonic() + 60
+        last = 0.0
+        while node.sim_t < 0.0 or node.autopilot_address() is None:
+            node.sim_t = min(0.0, node.sim_t + 0.1)
+            if node.gear.claimed and time.monotonic() - last > 0.2:
+                node.request_claims()
+                last = time.monotonic()
+            node.dispatch(0.02)
+            if time.monotonic() > deadline:
+                raise RuntimeError("the autopilot process did not claim an address")
+        for _ in range(200):  # warm-up
+            node.lockstep_tick()
+        missed0 = node.counters["missed_ticks"]
+        rtt = []
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            a = time.perf_counter()
+            node.lockstep_tick()
+            rtt.append(time.perf_counter() - a)
+        dt = time.perf_counter() - t0
+        missed = node.counters["missed_ticks"] - missed0
+    finally:
+        ap.terminate()
+        try:
+            ap.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            ap.kill()
+        node.close()
+        if port is not None:
+            port.close()
+        bus.shutdown()
+    rtt.sort()
+    return {"ticks_per_s": ticks / dt, "tick_us_median": rtt[len(rtt) // 2] * 1e6,
+            "tick_us_p99": rtt[int(0.99 * (len(rtt) - 1))] * 1e6, "missed_ticks": missed}
+
+
+def busload_realtime(seconds: float) -> dict[str, float | int]:
+    from bus.logfiles import read_can_log
+
+    with tempfile.TemporaryDirectory() as d:
+        s = Stand(StandConfig(plant="container", clock="realtime", run_dir=d))
+        s.panel.engage()
+        s.panel.set_heading(math.radians(20))
+        t0 = s.sim_time
+        s.run(seconds)
+        t1 = s.sim_time
+        s.close()
+        msgs = list(read_can_log(os.path.join(d, "candump.log")))
+    # the steady part: from the engage on, over the simulated (= wall) time of the run
+    msgs = [m for m in msgs if m.timestamp >= msgs[0].timestamp + 1.0 + t0]
+    load = bus_load(msgs, NMEA2000_BITRATE, duration=t1 - t0 - 1.0)
+    return load.as_dict()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--ticks", type=int, default=5000)
+    ap.add_argument("--zenoh-ticks", type=int, default=3000)
+    ap.add_argument("--realtime", type=float, default=20.0)
+    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload"))
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
+    if a.only in (None, "inprocess"):
+        rows = {}
+        for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):
+            rows[f"{can}/{wiring}"] = inprocess(a.ticks, can, wiring)
+            if not a.json:
+                print(f"in process, {can:7s} bus, {wiring:5s} wiring: {rows[f'{can}/{wiring}']:8.0f} ticks/s "
+                      f"({1e6 / rows[f'{can}/{wiring}']:.0f} us/tick)")
+        res["inprocess_ticks_per_s"] = rows
+        crossing = 56 * 3600 * 10
+        res["crossing_estimate_s"] = crossing / rows["inproc/n0183"]
+        if not a.json:
+            print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {res['crossing_estimate_s']:.0f} s")
+    if a.only in (None, "zenoh"):
+        z = {w: zenoh_two_process(a.zenoh_ticks, w) for w in ("n2k", "n0183")}
+        res["zenoh_two_process"] = z
+        if not a.json:
+            for w, r in z.items():
+                print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, tick median "
+                      f"{r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, missed {r['missed_ticks']}"
+                      f" (goal >= 2000 ticks/s)")
+    if a.only in (None, "busload"):
+        bl = busload_realtime(a.realtime)
+        res["busload_default_wiring"] = bl
+        if not a.json:
+            print(f"bus load, default wiring, real time ({a.realtime:.0f} s): {bl['frames_per_second']:.1f} frames/s, "
+                  f"{bl['bits_per_second']:.0f} bit/s incl. stuffing = {bl['load_percent']:.2f} % of 250 kbit/s")
+    if a.json:
+        print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
