@@ -245,8 +245,8 @@ PROJECT_SENTENCES: Final = frozenset(_RULES)
 def checksum(body: str) -> int:
     """XOR of the characters between "$"/"!" and "*" (the argument excludes both)."""
     c = 0
-    for ch in body:
-        c ^= ord(ch)
+    for b in body.encode("ascii", errors="replace"):
+        c ^= b
     return c
 
 
@@ -309,7 +309,7 @@ def parse_line(
     """Parse one sentence (CR LF optional). `talkers=None` accepts any talker; `sentences` limits formatters
     (default: every sentence pynmea2 or this module knows). Returns the pynmea2 sentence object."""
     if isinstance(text, bytes | bytearray):
-        if any(b > 0x7E or (b < 0x20 and b not in (0x0D, 0x0A)) for b in text):
+        if not text.isascii():
             raise NmeaError("binary", f"non-ASCII bytes in {bytes(text[:40])!r}")
         text = text.decode("ascii")
     line = text.rstrip("\r\n")
@@ -317,7 +317,7 @@ def parse_line(
         raise NmeaError("empty", "empty line")
     if len(line) + 2 > MAX_LENGTH:
         raise NmeaError("too_long", f"{len(line) + 2} characters (at most {MAX_LENGTH} with CR LF)")
-    if any(not (" " <= c <= "~") for c in line):
+    if not (line.isascii() and line.isprintable()):
         raise NmeaError("binary", f"control or non-ASCII characters in {line[:40]!r}")
     if line[0] not in "$!":
         raise NmeaError("no_start", f"no '$' or '!' at the start of {line[:40]!r}")
@@ -343,9 +343,15 @@ def parse_line(
     if len(head) != 5 or not head.isalnum():
         raise NmeaError("malformed", f"bad address field {head!r}")
     talker, formatter = head[:2].upper(), head[2:].upper()
-    if talkers is not None and talker not in set(talkers):
+    if talkers is not None and talker not in (
+        talkers if isinstance(talkers, set | frozenset) else set(talkers)
+    ):
         raise NmeaError("unknown_talker", f"talker {talker!r} in {head}")
-    allowed = None if sentences is None else set(sentences)
+    allowed: set[str] | frozenset[str] | None
+    if sentences is None or isinstance(sentences, set | frozenset):
+        allowed = sentences
+    else:
+        allowed = set(sentences)
     cls = pynmea2.TalkerSentence.sentence_types.get(formatter)
     if cls is None or (allowed is not None and formatter not in allowed):
         raise NmeaError("unknown_sentence", f"sentence {formatter!r}")
