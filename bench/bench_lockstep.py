@@ -65,8 +65,9 @@ def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
     bus = open_can(can_spec)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
-        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec, "--heading-from",
-         wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized", "--idle-timeout", "3",
+        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec,
+         "--heading-from", wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized",
+         "--idle-timeout", "3",
          "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     node = PlantNode(Plant(PlantConfig(model="container")), bus, port, heading_from=wiring, speed_from=wiring,
                      marker=wiring == "n0183", answer_timeout=1.0)
@@ -147,21 +148,23 @@ def main() -> int:
         crossing = 56 * 3600 * 10
         res["crossing_estimate_s"] = crossing / rows["inproc/n0183"]
         if not a.json:
-            print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {res['crossing_estimate_s']:.0f} s")
+            est = res["crossing_estimate_s"]
+            print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {est:.0f} s")
     if a.only in (None, "zenoh"):
         z = {w: zenoh_two_process(a.zenoh_ticks, w) for w in ("n2k", "n0183")}
         res["zenoh_two_process"] = z
         if not a.json:
             for w, r in z.items():
-                print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, tick median "
-                      f"{r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, missed {r['missed_ticks']}"
-                      f" (goal >= 2000 ticks/s)")
+                print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, "
+                      f"tick median {r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, "
+                      f"missed {r['missed_ticks']} (goal >= 2000 ticks/s)")
     if a.only in (None, "busload"):
         bl = busload_realtime(a.realtime)
         res["busload_default_wiring"] = bl
         if not a.json:
-            print(f"bus load, default wiring, real time ({a.realtime:.0f} s): {bl['frames_per_second']:.1f} frames/s, "
-                  f"{bl['bits_per_second']:.0f} bit/s incl. stuffing = {bl['load_percent']:.2f} % of 250 kbit/s")
+            print(f"bus load, default wiring, real time ({a.realtime:.0f} s): "
+                  f"{bl['frames_per_second']:.1f} frames/s, {bl['bits_per_second']:.0f} bit/s incl. stuffing "
+                  f"= {bl['load_percent']:.2f} % of 250 kbit/s")
     if a.json:
         print(json.dumps(res))
     return 0

@@ -93,7 +93,7 @@ class AutopilotNode:
     def __init__(
         self,
         can_bus: can.BusABC,
-        ports: list[LinePort],
+        ports: list[Any],
         cfg: core_io.Config,
         *,
         clock: Callable[[], float] | None = None,
@@ -406,7 +406,8 @@ def run_cli(args: argparse.Namespace) -> int:
         lockstep = args.clock == "lockstep"
         uses_0183 = args.heading_from == "n0183" or args.speed_from == "n0183"
         wait_marker = args.marker == "on" or (
-            args.marker == "auto" and lockstep and uses_0183 and not all(s.startswith("local:") for s in specs))
+            args.marker == "auto" and lockstep and uses_0183
+            and not all(s.startswith("local:") for s in specs))
         node = AutopilotNode(
             bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
             policy=policy, name=make_name("autopilot", args.unique), address=args.address,

@@ -4,7 +4,7 @@
 
 | device | NMEA 2000 NAME (class / function) | address | NMEA 2000 | NMEA 0183 |
 |---|---|---|---|---|
-| gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT (`n0183`) |
+| gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT |
 | steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
 | GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG |
@@ -243,7 +243,8 @@ class PlantNode:
         if self.heading_n2k:
             sid = self._next_sid("gyro")
             node = self.nodes["gyro"]
-            node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _u16(hdg, 1e-4), "reference": 0}))
+            node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _u16(hdg, 1e-4),
+                                                       "reference": 0}))
             node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _s32(rot, 3.125e-8)}))
         if self.port is not None and not self.heading_n2k:
             self._say(f"HEHDT,{hdg * RAD2DEG:.2f},T")
@@ -302,7 +303,8 @@ class PlantNode:
         day = int(t // 86400.0)
         tod = round((t - day * 86400.0) * 1e4)
         sid = self.k % 253
-        self.nodes["gnss"].send_payload(PGN_TIME, _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod}))
+        payload = _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod})
+        self.nodes["gnss"].send_payload(PGN_TIME, payload)
         if self.marker:
             self._say(f"PSSTK,{sid}")
 
@@ -417,10 +419,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--can", default="virtual:stand", metavar="SPEC",
                    help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
     p.add_argument("--nmea", default="udp:127.0.0.1:10110", metavar="SPEC",
-                   help="NMEA 0183 port: udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | serial:DEVICE | "
+                   help="NMEA 0183 port: udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
+                        "serial:DEVICE | "
                         "zenoh[:ENDPOINT] | local:NAME | none (default udp:127.0.0.1:10110)")
     p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183",
-                   help="where the autopilot takes the heading from: NMEA 0183 HDT/ROT or NMEA 2000 127250/127251")
+                   help="where the autopilot takes the heading from: NMEA 0183 HDT/ROT or NMEA 2000 "
+                        "127250/127251")
     p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
                    help="NMEA 0183 VHW or NMEA 2000 128259")
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
@@ -440,7 +444,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--autopilot-name", type=lambda s: int(s, 0), default=AUTOPILOT_NAME,
                    help="NAME whose 127245 orders the steering gear follows (default the autopilot's)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
-                   help="lockstep: send $PSSTK tick markers after each tick's sentences (auto: non-local port)")
+                   help="lockstep: send $PSSTK tick markers after each tick's sentences "
+                        "(auto: on a non-local port)")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
@@ -469,18 +474,10 @@ def run_cli(args: argparse.Namespace) -> int:
 
 
 def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
+    from bus.transports.can_spec import open_can
+
     try:
-        from bus.transports.can_spec import open_can
-    except ImportError:
-        open_can = None
-    try:
-        if open_can is not None:
-            bus = open_can(args.can)
-        else:
-            kind, _, chan = args.can.partition(":")
-            if kind != "virtual":
-                raise UsageError(f"unsupported --can {args.can!r}")
-            bus = can.Bus(interface="virtual", channel=chan or "stand")
+        bus = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
         raise UsageError(f"--can {args.can}: {exc}") from None
     port = None

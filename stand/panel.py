@@ -55,7 +55,8 @@ class BridgePanel:
         if via == "n0183" and port is None:
             raise ValueError("an NMEA 0183 panel needs a port")
         self.node = N2kNode(can_bus, name, address, clock=clock,
-                            product_info=ProductInfo(model_id="steering-stand bridge panel", product_code=140))
+                            product_info=ProductInfo(model_id="steering-stand bridge panel",
+                                                     product_code=140))
         self.clock = clock
         self.autopilot_name = autopilot_name
         self.port = port
@@ -163,14 +164,16 @@ class BridgePanel:
                     else r["commandedRudderAngle"] * 1e-4,
                     "rudder_limit": None if r["rudderLimit"] == U16_NA else r["rudderLimit"] * 1e-4,
                     "rudder_limit_exceeded": r["rudderLimitExceeded"] == 1,
-                    "off_heading_limit": None if r["offHeadingLimit"] == U16_NA else r["offHeadingLimit"] * 1e-4,
+                    "off_heading_limit": None if r["offHeadingLimit"] == U16_NA
+                    else r["offHeadingLimit"] * 1e-4,
                     "off_heading_exceeded": r["offHeadingLimitExceeded"] == 1,
                     "vessel_heading": None if r["vesselHeading"] == U16_NA else r["vesselHeading"] * 1e-4,
                 }
             elif pgn == status_pgn.STATUS_PGN:
-                d = status_pgn.decode_status(m.payload)
-                if d is None:
+                dec = status_pgn.decode_status(m.payload)
+                if dec is None:
                     continue
+                d: dict[str, Any] = dict(dec)
                 self.ext_frames += 1
                 if self.keep_history and (not self.ext or d["controller"] != self.ext.get("controller")
                                           or d["mode"] != self.ext.get("mode")):

@@ -59,10 +59,12 @@ SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
 class StandConfig:
     plant: str = "container"  # container | paper
     steering: str | None = None  # mss | paper (default per plant)
-    bank: str | None = None  # paper | linearized | FILE.toml (default: paper for the paper plant, else linearized)
+    bank: str | None = None  # paper | linearized | FILE.toml (default: paper for the paper plant, else
+    # linearized)
     beta: float | None = None
     wiring: str = "n0183"  # n0183: heading and speed as NMEA 0183; n2k: all NMEA 2000
-    # inproc[:NAME] (lean one-thread bus, default) | virtual[:NAME] (python-can's) | socketcan:vcan0 | zenoh[:EP]
+    # inproc[:NAME] (lean one-thread bus, default) | virtual[:NAME] (python-can's) | socketcan:vcan0
+    # | zenoh[:ENDPOINT]
     can: str = "inproc"
     nmea: str = "local"  # local | local:NAME | udp:HOST:PORT | ... (the autopilot's sensor port)
     clock: str = "lockstep"  # lockstep | realtime
@@ -103,7 +105,8 @@ class Tap:
         self.frames += 1
         fh = self.can_fh
         if fh is not None:
-            fh.write(f"({self.clock():.6f}) {self.channel} {msg.arbitration_id:08X}#{bytes(msg.data).hex().upper()}\n")
+            data = bytes(msg.data).hex().upper()
+            fh.write(f"({self.clock():.6f}) {self.channel} {msg.arbitration_id:08X}#{data}\n")
 
     def sentence(self, port: str, line: str) -> None:
         self.sentences += 1
@@ -225,7 +228,7 @@ class Stand:
             else:
                 from firmware.settings import DEFAULTS as stored
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
-            self.core_config = build_config(bank, cfg.beta, cfg.ts, stored)
+            self.core_config: core_io.Config | None = build_config(bank, cfg.beta, cfg.ts, stored)
             policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
             self.autopilot: AutopilotNode | None = AutopilotNode(
                 self.buses["autopilot"], [a_sens, a_panel], self.core_config, clock=self.clock,
@@ -427,8 +430,8 @@ class Stand:
         }
 
     def counters(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"plant": dict(self.plant_node.counters), "tap": {"frames": self.tap.frames,
-                                                                                  "sentences": self.tap.sentences}}
+        out: dict[str, Any] = {"plant": dict(self.plant_node.counters),
+                               "tap": {"frames": self.tap.frames, "sentences": self.tap.sentences}}
         out["faults"] = {k: dict(b.counters) for k, b in self.buses.items()}
         if self.autopilot is not None:
             out["autopilot"] = self.autopilot.summary()

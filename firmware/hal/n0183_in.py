@@ -13,7 +13,7 @@ checked, at most 82 characters including CR LF, printable ASCII only. Anything e
 | ROT | rate of turn (°/min) | status A, within ±1 rad/s |
 | VHW | speed through water (kn, else km/h) | 0..30 m/s |
 | RSA | rudder feedback, only with `rudder=True` | status A, within ±45° |
-| HTC | commands, only from accepted ports | steering mode S/H = engage, M = standby; limits, heading to steer |
+| HTC | commands, only from accepted ports | mode S/H = engage, M = standby; limits, heading to steer |
 | ACN | acknowledge (command `A`), only from accepted ports | |
 | PSSTK | the lockstep tick marker (`$PSSTK,<tick>*hh`), see docs/nodes.md | |
 
@@ -112,10 +112,10 @@ class N0183Input:
 
     def feed(self, line: str, port: str = "") -> None:
         r = split_sentence(line)
-        if type(r) is str:
+        if isinstance(r, str):
             self.latch.drop("n0183." + r, repr(line[:90]))
             return
-        address, fields = r  # type: ignore[misc]
+        address, fields = r
         if address == TICK_MARKER:
             try:
                 self.last_marker = int(fields[0])

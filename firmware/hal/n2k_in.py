@@ -4,12 +4,12 @@ Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
 
 | PGN | use | validation |
 |---|---|---|
-| 127250 Vessel Heading | heading (`--heading-from n2k`) | reference True, not n/a or error, 0..62831, SID not repeated |
-| 127251 Rate of Turn | rate of turn (`--heading-from n2k`) | not n/a or error, within ±1 rad/s, SID not repeated |
+| 127250 Vessel Heading | heading (`--heading-from n2k`) | reference True, not n/a/error, 0..62831, new SID |
+| 127251 Rate of Turn | rate of turn (`--heading-from n2k`) | not n/a or error, within ±1 rad/s, new SID |
 | 128259 Speed | speed through water (`--speed-from n2k`) | not n/a or error, 0..30 m/s, SID not repeated |
 | 127245 Rudder | rudder feedback (Position, instance 0) | not n/a or error, within ±45° |
 | 127237 Heading/Track control | operator commands, only from accepted sources | fields n/a = no change |
-| 65301 (proprietary, `status_pgn.COMMAND_PGN`) | acknowledge, only from accepted sources | manufacturer code ours |
+| 65301 (proprietary, `status_pgn`) | acknowledge, only from accepted sources | manufacturer code ours |
 | 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
 | 126992 System Time | the lockstep tick (handled by the node) | |
 

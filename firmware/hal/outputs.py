@@ -136,8 +136,8 @@ def hhmmss(t: float) -> str:
 
 def alr_sentence(t: float, bit: int, active: bool, acked: bool, talker: str = "AG") -> str:
     text = ALARM_TEXT.get(bit, f"ALARM {bit}")
-    return sentence(talker + "ALR", [hhmmss(t), f"{bit + 1:03d}", "A" if active else "V", "A" if acked else "V",
-                                      text])
+    return sentence(talker + "ALR", [hhmmss(t), f"{bit + 1:03d}", "A" if active else "V",
+                                      "A" if acked else "V", text])
 
 
 def txt_sentences(text: str, ident: int = 1, talker: str = "AG") -> list[str]:
@@ -145,7 +145,8 @@ def txt_sentences(text: str, ident: int = 1, talker: str = "AG") -> list[str]:
     chunks = [text[i : i + 60] for i in range(0, len(text), 60)] or [""]
     chunks = chunks[:99]
     n = len(chunks)
-    return [sentence(talker + "TXT", [f"{n:02d}", f"{i + 1:02d}", f"{ident:02d}", c]) for i, c in enumerate(chunks)]
+    return [sentence(talker + "TXT", [f"{n:02d}", f"{i + 1:02d}", f"{ident:02d}", c])
+            for i, c in enumerate(chunks)]
 
 
 class AlarmTracker:

@@ -41,7 +41,8 @@ CMD_ACK = 1
 CMD_CHANGE_HEADING = 2
 
 
-def encode_status(mode: int, controller: int, alarms: int, unacked: int, setpoint: int, switches: int) -> bytes:
+def encode_status(mode: int, controller: int, alarms: int, unacked: int, setpoint: int,
+                  switches: int) -> bytes:
     x = (
         HEADER
         | ((mode & 0xF) << 16)

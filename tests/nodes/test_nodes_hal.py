@@ -131,7 +131,8 @@ def test_127237_commands_only_from_accepted_name():
     d.feed(127237, 50, cmd)  # no claim seen at all
     assert not latch.commands and sum(latch.ignored.values()) == 2
     d.feed(127237, 30, cmd)
-    assert list(latch.commands) == [(Codes.SET_RUDDER_LIMIT, 3000), (Codes.ENGAGE, 0), (Codes.SET_HEADING, 12345)]
+    assert list(latch.commands) == [(Codes.SET_RUDDER_LIMIT, 3000), (Codes.ENGAGE, 0),
+                                    (Codes.SET_HEADING, 12345)]
     d.feed(status_pgn.COMMAND_PGN, 30, status_pgn.encode_command(status_pgn.CMD_ACK))
     assert latch.commands[-1] == (Codes.ACK, 0)
 

@@ -172,7 +172,7 @@ def test_nan_and_out_of_range_dropped_and_heading_dropout_alarm(tmp_path):
     hal = ap.latch.counters()["dropped"]
     assert hal["heading.nan"] == 5 and hal["rot.nan"] == 5 and hal["stw.nan"] == 1
     assert hal["heading.range"] == 3
-    for h, fresh, stw, sfresh in seen_inputs:
+    for h, _fresh, stw, _sfresh in seen_inputs:
         assert isinstance(h, int) and 0 <= h <= 62831 and 0 <= stw <= 3000
     assert sum(f for _, f, _, _ in seen_inputs) == len(seen_inputs) - 8
     # heading dropout: the alarm after 1 s, cleared when the heading is back and acknowledged
@@ -187,7 +187,8 @@ def test_nan_and_out_of_range_dropped_and_heading_dropout_alarm(tmp_path):
     s.run(1.0)
     assert not s.snapshot()["alarms"] & core_io.ALARM_HEADING_LOST
     s.close()
-    alr = [ln for ln in (tmp_path / "nmea0183.log").read_text().splitlines() if "ALR" in ln and "HEADING LOST" in ln]
+    log = (tmp_path / "nmea0183.log").read_text().splitlines()
+    alr = [ln for ln in log if "ALR" in ln and "HEADING LOST" in ln]
     assert any(",A,V," in ln for ln in alr) and any(",V,A," in ln for ln in alr)
 
 
