@@ -287,7 +287,9 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
             if sc.duration_scale < 1.0
             else sc.arrival_radius_m,
-            profile=R.SpeedProfile(u_nom, sc.speed_profile),
+            profile=R.SpeedProfile(
+                u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
+            ),
         )
         if wps
         else None
@@ -416,6 +418,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     if speed_order is not None and not any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events):
         stand.set_speed_order(speed_order)
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     next_progress = 0
     try:
         while True:
@@ -495,6 +498,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
                 break
     finally:
         wall_time = time.perf_counter() - wall0
+        cpu_time = time.process_time() - cpu0
         progress.update(t_now(), wall_time)
         progress.stop()
         try:
@@ -521,6 +525,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         "seed": sc.seed,
         "sea_state": sc.sea_state,
         "current_m_s": sc.current_m_s,
+        "cpu_time_s": round(cpu_time, 3),
         "u_nom_m_s": u_nom,
         "rudder_limit_deg": limit_deg,
         "events": rec.events[:2000],

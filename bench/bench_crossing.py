@@ -1,0 +1,119 @@
+"""Speed of the crossing: wall time, CPU time and real-time factor of `stand crossing`.
+
+    .venv/bin/python bench/bench_crossing.py                       # the whole voyage, embedded default
+    .venv/bin/python bench/bench_crossing.py --zenoh               # the same over Zenoh, two processes
+    .venv/bin/python bench/bench_crossing.py --duration-scale 0.05 # a shortened voyage (same RTF, less time)
+    .venv/bin/python bench/bench_crossing.py --profile 3000        # where the time of one tick goes
+
+Prints one line per figure. The whole voyage is the goal's measure (<= 120 s on the 2-core machine); the
+real-time factor (simulated seconds per wall second) is the same for a shortened voyage, so `--duration-scale`
+gives it in less time. CPU time is this process only (with --zenoh the autopilot is another process: its
+CPU is read from /proc when it exits... not available, so the wall time is the figure there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import pstats
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from stand import runner
+from stand import scenario as S
+
+
+def profile(ticks: int) -> None:
+    from stand.runtime import Stand, StandConfig
+
+    with tempfile.TemporaryDirectory() as d:
+        s = Stand(StandConfig(plant="container", run_dir=d, speed=7.0, heading=1.5, lat=38.0, lon=5.0))
+        s.panel.engage()
+        for _ in range(10):
+            s.tick()
+        s.panel.set_heading(1.7)
+        c0 = time.process_time()
+        for _ in range(ticks):
+            s.tick()
+        plain = (time.process_time() - c0) / ticks
+        pr = cProfile.Profile()
+        pr.enable()
+        for _ in range(ticks):
+            s.tick()
+            s.snapshot()
+        pr.disable()
+        s.close()
+    print(
+        f"cpu per tick (no profiler): {plain * 1e3:.3f} ms -> {1 / plain:.0f} ticks/s, "
+        f"x{0.1 / plain:.0f} real time at Ts = 0.1 s"
+    )
+    print(f"whole container crossing (~3.7 M ticks) at that rate: {3.7e6 * plain:.0f} s cpu")
+    out = io.StringIO()
+    st = pstats.Stats(pr, stream=out).sort_stats("tottime")
+    st.print_stats(20)
+    print(out.getvalue())
+    # time by package (tottime): where does a tick go?
+    by: dict[str, float] = {}
+    for (fn, _, _), (_, _, tt, _, _) in st.stats.items():  # type: ignore[attr-defined]
+        key = "other"
+        for part in (
+            "bus/n2k",
+            "bus/transports",
+            "bus/nmea0183",
+            "firmware/hal",
+            "firmware/core",
+            "firmware/node",
+            "plant_emulator",
+            "stand/",
+            "site-packages/can",
+            "numpy",
+        ):
+            if part in fn:
+                key = part
+                break
+        by[key] = by.get(key, 0.0) + tt
+    total = sum(by.values())
+    for k, v in sorted(by.items(), key=lambda kv: -kv[1]):
+        print(f"  {k:20s} {100 * v / total:5.1f} %")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--paper", action="store_true")
+    ap.add_argument(
+        "--zenoh", action="store_true", help="CAN and NMEA 0183 over Zenoh, autopilot in its own process"
+    )
+    ap.add_argument("--duration-scale", type=float, default=1.0)
+    ap.add_argument("--out", type=Path)
+    ap.add_argument("--profile", type=int, metavar="TICKS", help="profile TICKS ticks instead of a crossing")
+    args = ap.parse_args()
+    if args.profile:
+        profile(args.profile)
+        return 0
+    sc = S.load(S.resolve("crossing-paper" if args.paper else "crossing"))
+    sc.duration_scale = args.duration_scale
+    if args.zenoh:
+        sc.can = "zenoh:tcp/127.0.0.1:7463"
+        sc.nmea = "zenoh:tcp/127.0.0.1:7463"
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench-crossing-"))
+    t0 = time.perf_counter()
+    m = runner.run(sc, out, runner.RunSetup(progress=sys.stderr.isatty()))
+    total = time.perf_counter() - t0
+    transport = "zenoh, two processes" if args.zenoh else "embedded default (in-process bus, lockstep)"
+    print(f"crossing ({'paper' if args.paper else 'container'}, scale {args.duration_scale:g}, {transport})")
+    print(f"  sim time        {m['sim_time_s'] / 3600:.2f} h ({m['ticks']} ticks)")
+    print(f"  loop wall time  {m['wall_time_s']:.1f} s (whole command {total:.1f} s incl. plots)")
+    print(f"  loop cpu time   {m.get('cpu_time_s', float('nan')):.1f} s (this process)")
+    print(
+        f"  real-time factor x{m['sim_time_s'] / m['wall_time_s']:.0f} (wall), "
+        f"x{m['sim_time_s'] / max(m.get('cpu_time_s') or 1e-9, 1e-9):.0f} (cpu)"
+    )
+    print(f"  run folder      {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
