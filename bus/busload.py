@@ -119,11 +119,104 @@ def stuff_bit_count(bits: Iterable[int]) -> int:
     return count
 
 
+def _crc15_table() -> list[int]:
+    table = []
+    for byte in range(256):
+        crc = 0
+        for i in range(7, -1, -1):
+            nxt = ((byte >> i) & 1) ^ ((crc >> 14) & 1)
+            crc = (crc << 1) & 0x7FFF
+            if nxt:
+                crc ^= CRC15_POLY
+        table.append(crc)
+    return table
+
+
+_CRC_TABLE = _crc15_table()
+
+
+def _crc15_int(value: int, nbits: int) -> int:
+    """CRC-15 of the `nbits`-bit number `value` (MSB first). Leading zero bits leave a zero-initialised
+    CRC unchanged, so the value is processed as whole bytes."""
+    crc = 0
+    for byte in value.to_bytes((nbits + 7) // 8, "big"):
+        crc = ((crc << 8) & 0x7FFF) ^ _CRC_TABLE[((crc >> 7) ^ byte) & 0xFF]
+    return crc
+
+
+def _stuff_step(state: int, bit: int) -> tuple[int, int]:
+    """One bit through the stuffing state machine; state = last bit * 6 + run length (0 = nothing yet)."""
+    last, run = divmod(state, 6)
+    run = run + 1 if (run and bit == last) else 1
+    if run == 5:
+        return (1 - bit) * 6 + 1, 1  # the stuff bit starts the next run
+    return bit * 6 + run, 0
+
+
+def _stuff_table() -> list[tuple[int, int]]:
+    table: list[tuple[int, int]] = []
+    for state in range(12):
+        for byte in range(256):
+            st, count = state, 0
+            for i in range(7, -1, -1):
+                st, c = _stuff_step(st, (byte >> i) & 1)
+                count += c
+            table.append((st, count))
+    return table
+
+
+_STUFF_TABLE = _stuff_table()
+
+
+def _stuff_count_int(value: int, nbits: int) -> int:
+    """Stuff bits of the `nbits`-bit number `value` (MSB first): the first nbits % 8 bits one by one,
+    then a table lookup per byte."""
+    lead = nbits % 8
+    state, count = 0, 0
+    for i in range(nbits - 1, nbits - 1 - lead, -1):
+        state, c = _stuff_step(state, (value >> i) & 1)
+        count += c
+    for byte in (value & ((1 << (nbits - lead)) - 1)).to_bytes((nbits - lead) // 8, "big"):
+        state, c = _STUFF_TABLE[state * 256 + byte]
+        count += c
+    return count
+
+
 def frame_length_bits(arbitration_id: int, data: bytes = b"", *, is_extended: bool = True,
                       is_remote: bool = False, dlc: int | None = None, include_ifs: bool = True) -> int:
-    """The exact length of one frame on the wire, in bits, stuff bits included."""
-    bits = frame_bits(arbitration_id, data, is_extended=is_extended, is_remote=is_remote, dlc=dlc)
-    return len(bits) + stuff_bit_count(bits) + FIXED_TAIL_BITS + (IFS_BITS if include_ifs else 0)
+    """The exact length of one frame on the wire, in bits, stuff bits included.
+
+    Same result as ``len(frame_bits(...)) + stuff_bit_count(frame_bits(...))`` plus the fixed tail, built
+    with integers instead of bit lists (about ten times faster; the tests check they agree).
+    """
+    if dlc is None:
+        dlc = len(data)
+    if not 0 <= dlc <= 15:
+        raise ValueError(f"DLC {dlc} out of range 0..15")
+    if is_remote:
+        data = b""
+    elif len(data) > 8:
+        raise ValueError(f"classic CAN carries at most 8 data bytes, got {len(data)}")
+    rtr = 1 if is_remote else 0
+    if is_extended:
+        if not 0 <= arbitration_id < 1 << 29:
+            raise ValueError(f"29-bit identifier out of range: 0x{arbitration_id:X}")
+        # SOF(0) ID_A(11) SRR(1) IDE(1) ID_B(18) RTR r1 r0 DLC(4): 39 bits
+        head = ((arbitration_id >> 18) << 27) | (0b11 << 25) | ((arbitration_id & 0x3FFFF) << 7)
+        head |= (rtr << 6) | dlc
+        nhead = 39
+    else:
+        if not 0 <= arbitration_id < 1 << 11:
+            raise ValueError(f"11-bit identifier out of range: 0x{arbitration_id:X}")
+        # SOF(0) ID(11) RTR IDE(0) r0(0) DLC(4): 19 bits
+        head = (arbitration_id << 7) | (rtr << 6) | dlc
+        nhead = 19
+    n = nhead + 8 * len(data)
+    value = (head << (8 * len(data))) | int.from_bytes(data, "big")
+    value = (value << 15) | _crc15_int(value, n)
+    n += 15
+    stuffed = _stuff_count_int(value, n)
+    return n + stuffed + FIXED_TAIL_BITS + (IFS_BITS if include_ifs else 0)
 
 
 def unstuffed_length_bits(n_data: int, *, is_extended: bool = True, include_ifs: bool = True) -> int:
@@ -195,14 +288,19 @@ def bus_load(messages: Iterable[FrameLike], bitrate: int = NMEA2000_BITRATE,
     if bitrate <= 0:
         raise ValueError("bitrate must be positive")
     out = BusLoad(bitrate=bitrate)
+    memo: dict[tuple[int, bool, bool, int, bytes], int] = {}
     first: float | None = None
     last: float | None = None
     for msg in messages:
         if msg.is_fd or msg.is_error_frame:
             out.skipped += 1
             continue
-        n = message_bits(msg)
         n_data = 0 if msg.is_remote_frame else len(msg.data)
+        key = (msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_remote_frame), int(msg.dlc),
+               bytes(msg.data) if n_data else b"")
+        n = memo.get(key, -1)
+        if n < 0:
+            n = memo[key] = message_bits(msg)
         out.frames += 1
         out.bits += n
         out.unstuffed_bits += unstuffed_length_bits(n_data, is_extended=msg.is_extended_id)

@@ -87,7 +87,18 @@ def test_random_frames_against_reference_stuffing_and_bounds():
         assert all(len(set(stuffed[i:i + 6])) == 2 for i in range(len(stuffed) - 5))
         assert stuff_bit_count(bits) == len(stuffed) - len(bits)
         total = frame_length_bits(can_id, data, is_extended=ext)
+        assert total == len(stuffed) + 13  # the integer fast path agrees with the bit-list reference
         assert unstuffed_length_bits(n, is_extended=ext) <= total <= worst_case_bits(n, is_extended=ext)
+
+
+def test_fast_path_agrees_on_remote_frames_and_odd_dlc():
+    rng = random.Random(5)
+    for _ in range(200):
+        ext = rng.random() < 0.5
+        can_id = rng.randrange(1 << 29) if ext else rng.randrange(1 << 11)
+        dlc = rng.randrange(16)
+        bits = frame_bits(can_id, b"", is_extended=ext, is_remote=True, dlc=dlc)
+        assert frame_length_bits(can_id, is_extended=ext, is_remote=True, dlc=dlc) == len(stuff(bits)) + 13
 
 
 def test_known_lengths():
