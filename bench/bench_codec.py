@@ -4,6 +4,8 @@ Messages: 127250 Vessel Heading (single frame) and 127237 Heading/Track control 
 4 frames). "encode" = raw field integers -> CAN frame payloads (fast-packet split included); "decode" =
 frame payloads -> raw field integers (fast-packet reassembly included).
 
+Also NMEA 0183 HDT: our builder and strict gate (checksum, length, ranges, SI) beside plain pynmea2.
+
 Baselines, same fields, same machine, same run:
   * naive     a per-field bit-string codec (format each field as a binary string, join, int(), to_bytes)
   * cantools  cantools 45 Message.encode/decode with the same layout built in code (plus our fast-packet
@@ -234,6 +236,23 @@ def nmea2000_decode(pgn: int) -> Callable[[], Any] | None:
     return run
 
 
+def nmea0183_rates(seconds: float) -> dict[str, float]:
+    """HDT: our strict gate (parse + checks + SI) and builder, beside plain pynmea2 (parse, render)."""
+    import pynmea2
+
+    from bus import nmea0183
+
+    gate = nmea0183.SentenceGate()
+    line = nmea0183.hdt(2.1537)
+    fns: dict[str, Callable[[], Any]] = {
+        "ours_encode": lambda: nmea0183.hdt(2.1537),
+        "ours_decode": lambda: nmea0183.to_si(gate.feed(line)),
+        "pynmea2_encode": lambda: str(pynmea2.HDT("HE", "HDT", ("123.40", "T"))),
+        "pynmea2_decode": lambda: pynmea2.parse(line, check=True).heading,
+    }
+    return rates(fns, seconds)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=0.2, help="time per measurement (default 0.2)")
@@ -251,6 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         if nd:
             fns["nmea2000_decode"] = nd
         results[str(pgn)] = dict(rates(fns, args.seconds))
+    results["HDT"] = dict(nmea0183_rates(args.seconds))
     if args.json:
         print(
             json.dumps(
@@ -260,9 +280,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds)")
     print(f"{'PGN':<22} {'codec':<10} {'encode':>12} {'decode':>12}")
-    names = {"127250": "127250 (1 frame)", "127237": "127237 (4 frames)"}
+    names = {"127250": "127250 (1 frame)", "127237": "127237 (4 frames)", "HDT": "NMEA 0183 HDT"}
     for pgn, row in results.items():
-        for codec in ("ours", "naive", "cantools", "nmea2000"):
+        for codec in ("ours", "naive", "cantools", "nmea2000", "pynmea2"):
+            if f"{codec}_encode" not in row and f"{codec}_decode" not in row:
+                continue
             enc, dec = row.get(f"{codec}_encode"), row.get(f"{codec}_decode")
             fe = f"{enc:12,.0f}" if enc else f"{'-':>12}"
             fd = f"{dec:12,.0f}" if dec else f"{'-':>12}"
