@@ -5,7 +5,7 @@
 | device | NMEA 2000 NAME (class / function) | address | NMEA 2000 | NMEA 0183 |
 |---|---|---|---|---|
 | gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT |
-| steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA |
+| steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA (1 Hz) |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
 | GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG |
 
@@ -39,6 +39,8 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
+from functools import reduce
+from operator import xor
 from typing import Any
 
 import can
@@ -77,10 +79,7 @@ MS2KN = 3600.0 / 1852.0
 
 
 def nmea(body: str) -> str:
-    c = 0
-    for ch in body.encode("ascii"):
-        c ^= ch
-    return f"${body}*{c:02X}"
+    return f"${body}*{reduce(xor, body.encode('ascii'), 0):02X}"
 
 
 def _u16(x: float, res: float) -> int:
@@ -186,6 +185,8 @@ class PlantNode:
         self.speed_n2k = speed_from == "n2k"
         self.marker = marker and port is not None
         self.nmea_rudder = nmea_rudder and port is not None
+        self._rsa_every = max(1, int(round(1.0 / ts)))  # RSA for displays and the VDR at 1 Hz
+        self._rsa_n = 0
         self.gnss_nmea = gnss_nmea and port is not None
         self.autopilot_name = autopilot_name
         self.answer_timeout = answer_timeout
@@ -286,7 +287,10 @@ class PlantNode:
         a = v["angle"]
         self.gear.send_payload(PGN_RUDDER, _RUDDER.encode({"instance": 0, "position": _s16(a, 1e-4)}))
         if self.nmea_rudder:
-            self._say(f"RCRSA,{a * RAD2DEG:.1f},A,,V")
+            n = self._rsa_n
+            self._rsa_n = n + 1
+            if n % self._rsa_every == 0:
+                self._say(f"RCRSA,{a * RAD2DEG:.1f},A,,V")
 
     def publish(self) -> None:
         """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker."""

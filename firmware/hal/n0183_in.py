@@ -22,6 +22,9 @@ Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.
 
 from __future__ import annotations
 
+import re
+from functools import reduce
+from operator import xor
 from typing import Any
 
 from firmware.hal import wire
@@ -32,11 +35,11 @@ MAX_LEN = 82  # including CR LF
 TICK_MARKER = "PSSTK"
 
 
+_BAD_CHAR = re.compile(rb"[^\x20-\x7e]|[$!*]")
+
+
 def checksum(body: str) -> int:
-    c = 0
-    for ch in body.encode("ascii"):
-        c ^= ch
-    return c
+    return reduce(xor, body.encode("ascii"), 0)
 
 
 def split_sentence(line: str) -> tuple[str, list[str]] | str:
@@ -57,12 +60,9 @@ def split_sentence(line: str) -> tuple[str, list[str]] | str:
         raw = body.encode("ascii")
     except (ValueError, UnicodeEncodeError):
         return "framing"
-    c = 0
-    for ch in raw:
-        if ch < 32 or ch > 126 or ch in (36, 33, 42):  # control characters, '$', '!', '*'
-            return "framing"
-        c ^= ch
-    if c != given:
+    if _BAD_CHAR.search(raw) is not None:  # control characters, '$', '!', '*'
+        return "framing"
+    if reduce(xor, raw, 0) != given:
         return "checksum"
     parts = body.split(",")
     return parts[0], parts[1:]
