@@ -273,3 +273,42 @@ def test_stand_console_script_has_sniff_and_record(tmp_path, golden_log, capsys)
     with pytest.raises(SystemExit) as e:
         main(["record", "--help"])
     assert e.value.code == 0
+
+
+def test_python_can_reads_candump_writer_output(tmp_path, golden_log):
+    out = tmp_path / "w.log"
+    with CandumpWriter(out, iface="vcan0") as w:
+        for m in _golden_messages(golden_log):
+            w.on_message_received(m)
+    got = list(can.LogReader(str(out)))
+    assert [(g.arbitration_id, bytes(g.data), g.is_extended_id) for g in got] == [
+        (m.arbitration_id, bytes(m.data), True) for m in _golden_messages(golden_log)
+    ]
+
+
+def test_sniff_text_system_time_and_errors(tmp_path, capsys):
+    from bus.n2k import ids, pgns, systime
+
+    raw = systime.system_time_fields(1_700_000_000.25, sid=4)
+    m1 = can.Message(
+        timestamp=1.0,
+        arbitration_id=ids.compose(3, 126992, 9),
+        is_extended_id=True,
+        data=pgns.encode_raw(126992, raw),
+    )
+    m2 = can.Message(
+        timestamp=1.1,
+        arbitration_id=ids.compose(2, 127250, 9),
+        is_extended_id=True,
+        data=pgns.encode_raw(127250, {"heading": 65534}),
+    )
+    path = tmp_path / "t.log"
+    path.write_text(format_candump(m1) + "\n" + format_candump(m2) + "\n")
+    assert stand_main(["sniff", "--file", str(path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert (
+        "date=2023-11-14" in out[0]
+        and "time=22:13:20.2500" in out[0]
+        and "source=Local Crystal clock (5)" in out[0]
+    )
+    assert "heading=error" in out[1]
