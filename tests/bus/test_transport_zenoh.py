@@ -322,3 +322,25 @@ def test_standalone_router_joins_two_clients():
         if router.poll() is None:
             router.kill()
             router.wait()
+
+
+def test_python_can_player_replays_into_zenoh(tmp_path: Path):
+    frames = [can.Message(timestamp=1700000000 + 0.01 * i, arbitration_id=0x09F10D00 | i,
+                          data=bytes([i] * 8)) for i in range(10)]
+    log = tmp_path / "replay.log"
+    log.write_text("".join(f"({m.timestamp:.6f}) vcan0 {m.arbitration_id:08X}#{bytes(m.data).hex().upper()}\n"
+                           for m in frames))
+    ep = endpoint()
+    bus = ZenohBus("vcan0", listen=ep)
+    try:
+        # python-can's player: bus options before the file (what follows the file goes to the reader)
+        out = subprocess.run([sys.executable, "-m", "can.player", "-i", "zenoh", "--bus-kwargs", f"connect={ep}",
+                              "-c", "vcan0", str(log)],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+        got = []
+        while (m := bus.recv(1.0)) is not None:
+            got.append(m)
+        assert [m.arbitration_id for m in got] == [m.arbitration_id for m in frames]
+    finally:
+        bus.shutdown()
