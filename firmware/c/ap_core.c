@@ -274,8 +274,8 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
     }
 }
 
-/* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters */
-static int32_t count_up(int32_t n) { return (int32_t)ap_clamp64((int64_t)n + 1, 0, AP_COUNT_MAX); }
+/* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters (n + 1 <= 0 exactly when n < 0) */
+static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
 
 static int schedule(const ap_config_t *cfg, ap_state_t *st)
 {
@@ -337,6 +337,13 @@ static void setpoint_path(const ap_config_t *cfg, ap_state_t *st)
     st->pf = norm_fine(st->pf + ap_mul_shift32(diff_fine(st->ramp, st->pf), cfg->pf_m[p], cfg->pf_s[p]));
 }
 
+/* The setpoint the loop follows: the prefilter's zero, sp = pf + c (ramp - pf), c in [0, 1). */
+static int32_t shaped_setpoint(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int p = st->point;
+    return norm_fine(st->pf + ap_mul_shift32(diff_fine(st->ramp, st->pf), cfg->pz_m[p], cfg->pz_s[p]));
+}
+
 static int steering_check(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t order, fb, m, d, lag_fb, lag_m;
@@ -376,7 +383,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
 {
     int heading_ok, switched;
     uint8_t mode, active = 0, exceeded = 0, offh = 0, status;
-    int32_t e = 0, err_wire;
+    int32_t e = 0, err_wire, sp;
 
     out->status = 0;
     out->settings_dirty = 0;
@@ -419,6 +426,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
 
     /* 4-5. setpoint path and control law */
     mode = st->mode;
+    sp = st->pf;
     if (mode == AP_MODE_STANDBY) {
         if (heading_ok) {
             st->hts = st->heading;
@@ -440,10 +448,11 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->offh_ticks = 0;
     } else {
         setpoint_path(cfg, st);
+        sp = shaped_setpoint(cfg, st);
         if (heading_ok) {
             int p;
             int32_t u, lim;
-            e = diff_fine(st->pf, FINE(st->heading));
+            e = diff_fine(sp, FINE(st->heading));
             if (st->frozen != 0) {
                 st->e_prev = e;
                 st->ed = 0;
@@ -510,7 +519,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     out->mode = st->mode;
     out->controller = st->point;
     out->heading_to_steer = st->hts;
-    out->setpoint = fine_to_wire(st->pf);
+    out->setpoint = fine_to_wire(sp);
     out->alarms = (uint8_t)(active | st->unacked);
     out->alarms_unacked = st->unacked;
     out->rudder_limit = st->rudder_limit;

@@ -30,6 +30,7 @@
     A(int32_t, da_m, AP_MAX_POINTS) A(uint8_t, da_s, AP_MAX_POINTS)                                     \
     A(int32_t, db_m, AP_MAX_POINTS) A(uint8_t, db_s, AP_MAX_POINTS)                                     \
     A(int32_t, pf_m, AP_MAX_POINTS) A(uint8_t, pf_s, AP_MAX_POINTS)                                     \
+    A(int32_t, pz_m, AP_MAX_POINTS) A(uint8_t, pz_s, AP_MAX_POINTS)                                     \
     A(int32_t, cap_m, AP_MAX_POINTS) A(uint8_t, cap_s, AP_MAX_POINTS)                                   \
     S(int16_t, rudder_max) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                      \
     S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(uint8_t, two_dof)                           \

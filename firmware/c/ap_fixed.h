@@ -149,10 +149,10 @@ static inline int64_t ap_lshift64(int64_t x, int s)
 static inline int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
 {
     int64_t p = (int64_t)a * m;
-    if (s <= 0) {
-        return ap_sat32(p);
+    if (s > 0) {
+        p = ap_asr64(p + (INT64_C(1) << (s - 1)), s);
     }
-    return ap_sat32(ap_asr64(p + (INT64_C(1) << (s - 1)), s));
+    return ap_sat32(p);
 }
 
 /* Like ap_mul_shift32 but saturated to int64. */

@@ -182,6 +182,7 @@ class Lockstep:
     """The Python core and the C core side by side, fed identical inputs."""
 
     def __init__(self, core: CCore, cfg: io.Config, boot_alarms: int = 0) -> None:
+        check_layout(core)
         self.core = core
         self.cfg = cfg
         cfg_vals = py_values(core.config, cfg)
@@ -418,7 +419,7 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
             ms = [abs(m) for m in ms]
         setattr(cfg, name + "_m", tuple(ms))
         setattr(cfg, name + "_s", tuple(ss))
-    for name in ("da", "pf"):  # |value| < 1: m < 2^30 with s >= 30
+    for name in ("da", "pf", "pz"):  # |value| < 1: m < 2^30 with s >= 30
         setattr(cfg, name + "_m", tuple(rng.randint(0, (1 << 30) - 1) for _ in range(io.MAX_POINTS)))
         setattr(cfg, name + "_s", tuple(rng.randint(30, 62) for _ in range(io.MAX_POINTS)))
     cfg.rudder_limit = rng.randint(0, 7000)
@@ -560,6 +561,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ticks", type=int, default=1_000_000, help="ticks to compare (default 1,000,000)")
     parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     parser.add_argument("--no-build", action="store_true", help="use the existing build/host/libapcore.so")
+    parser.add_argument("--crossing", action="store_true",
+                        help="also record a stand crossing (crossing.toml, duration scale 0.001, "
+                             "about 46,000 ticks) and compare it tick by tick")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     if args.ticks <= 0:
@@ -576,6 +580,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\r{done[0]:>10,} / {args.ticks:,} ticks", end="", file=sys.stderr)
 
     res = run_lockstep(core, plan(args.ticks, args.seed), progress)
+    if args.crossing:
+        from .shipped import record_crossing
+
+        cfg, boot, ins = record_crossing()
+        ls = Lockstep(core, cfg, boot)
+        for vals in ins:
+            ls.step(vals)
+        if not args.json:
+            print(f"recorded crossing: {ls.result.ticks} ticks, {ls.result.mismatched_ticks} mismatches")
+        res.merge(ls.result)
     dt = time.monotonic() - t0
     if not args.json and sys.stderr.isatty():
         print(file=sys.stderr)

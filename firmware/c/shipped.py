@@ -17,7 +17,10 @@ import hashlib
 import json
 import random
 import sys
+import tempfile
 from pathlib import Path
+
+from firmware.core import io
 
 from . import equivalence as eq
 from . import harness
@@ -26,6 +29,7 @@ VECTORS_DIR = harness.C_DIR / "vectors"
 MANIFEST = VECTORS_DIR / "manifest.json"
 # (name, source, ticks, seed): small enough to keep in the repository, long enough to switch controllers,
 # turn, lose sensors and raise every alarm
+CROSSING_TICKS = 6000  # the first 10 minutes: engage, acceleration, controller switches
 SETS = (
     ("closed_loop", "closed_loop", 3000, 101),
     ("faults", "faults", 2000, 102),
@@ -48,9 +52,58 @@ def expected_bytes(core: harness.CCore, vectors: Path) -> bytes:
     return b"".join(parts)
 
 
-def write(core: harness.CCore) -> dict[str, dict[str, object]]:
+def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int, list[tuple[int, ...]]]:
+    """Run the stand's crossing scenario (``stand/scenarios/crossing.toml``: container ship, linearized
+    bank, sea state 4, current, the Oran - Barcelona - La Spezia - Tunis route shortened by ``scale``) and
+    record what reached the core: its configuration, boot alarms and the inputs of every tick, as the
+    autopilot node's HAL decoded them off the bus.
+
+    A harness tool, not firmware: the only place under firmware/ that imports the stand (lazily), to watch
+    the Python core at work in a full stand run."""
+    import firmware.node as node
+    from stand import runner
+    from stand import scenario as sc_mod
+
+    got: dict[str, object] = {}
+    ins: list[tuple[int, ...]] = []
+    step, reset = node.core_step, node.core_reset
+
+    def rec_step(cfg: io.Config, st: io.State, inp: io.Inputs, out: io.Outputs) -> None:
+        got["cfg"] = cfg
+        ins.append(tuple(getattr(inp, n) for n in eq.INPUT_NAMES))
+        step(cfg, st, inp, out)
+
+    def rec_reset(cfg: io.Config, st: io.State, boot: int) -> None:
+        got["boot"] = boot
+        reset(cfg, st, boot)
+
+    sc = sc_mod.load(Path(runner.__file__).resolve().parent / "scenarios" / "crossing.toml")
+    sc.duration_scale = scale
+    sc.seed = seed
+    node.core_step, node.core_reset = rec_step, rec_reset  # type: ignore[assignment]
+    try:
+        with tempfile.TemporaryDirectory(prefix="crossing_") as tmp:
+            runner.run(sc, Path(tmp), runner.RunSetup(progress=False))
+    finally:
+        node.core_step, node.core_reset = step, reset  # type: ignore[assignment]
+    cfg = got["cfg"]
+    assert isinstance(cfg, io.Config)
+    return cfg, int(got.get("boot", 0)), ins  # type: ignore[call-overload]
+
+
+def write(core: harness.CCore, crossing_ticks: int = CROSSING_TICKS) -> dict[str, dict[str, object]]:
     VECTORS_DIR.mkdir(exist_ok=True)
     manifest: dict[str, dict[str, object]] = {}
+    cfg, boot, ins = record_crossing()
+    ins = ins[:crossing_ticks]
+    path = VECTORS_DIR / "crossing.apv"
+    harness.write_vectors(path, core, ins, eq.py_values(core.config, cfg), boot)
+    manifest[path.name] = {
+        "ticks": len(ins),
+        "source": "stand crossing (crossing.toml, duration scale 0.001)",
+        "seed": 1,
+        "expected_sha256": hashlib.sha256(expected_bytes(core, path)).hexdigest(),
+    }
     for name, source, ticks, seed in SETS:
         rng = random.Random(seed)
         ls = eq.Lockstep(core, eq.default_config())
