@@ -334,8 +334,8 @@ def test_python_can_player_replays_into_zenoh(tmp_path: Path):
     bus = ZenohBus("vcan0", listen=ep)
     try:
         # python-can's player: bus options before the file (what follows the file goes to the reader)
-        out = subprocess.run([sys.executable, "-m", "can.player", "-i", "zenoh", "--bus-kwargs", f"connect={ep}",
-                              "-c", "vcan0", str(log)],
+        out = subprocess.run([sys.executable, "-m", "can.player", "-i", "zenoh",
+                              "--bus-kwargs", f"connect={ep}", "-c", "vcan0", str(log)],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 0, out.stderr
         got = []
