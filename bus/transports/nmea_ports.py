@@ -47,9 +47,7 @@ import queue
 import re
 import select
 import socket
-import threading
 import time
-import tty
 from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
@@ -676,7 +674,9 @@ class SerialPort(NmeaPort):
 
 
 def _open_pty() -> tuple[int, int, str]:
-    """A raw pseudo-terminal: (master fd, slave fd, slave path)."""
+    """A raw pseudo-terminal: (master fd, slave fd, slave path). POSIX only."""
+    import tty  # termios: not on Windows, so imported only here
+
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)
@@ -767,12 +767,16 @@ class ZenohPort(NmeaPort):
         self.key = f"{check_key_prefix(key_prefix)}/{self.name}"
         self._session, self.link = open_session(mode, listen, connect, config, connect_timeout, endpoint)
         self._queue: queue.Queue[bytes] = queue.Queue()
-        self._lock = threading.Lock()
-        self._pub = self._session.declare_publisher(
-            self.key, express=True, congestion_control=zenoh.CongestionControl.BLOCK,
-            allowed_destination=zenoh.Locality.REMOTE)
-        self._sub = self._session.declare_subscriber(
-            self.key, lambda s: self._queue.put(s.payload.to_bytes()), allowed_origin=zenoh.Locality.REMOTE)
+        try:
+            self._pub = self._session.declare_publisher(
+                self.key, express=True, congestion_control=zenoh.CongestionControl.BLOCK,
+                allowed_destination=zenoh.Locality.REMOTE)
+            self._sub = self._session.declare_subscriber(
+                self.key, lambda s: self._queue.put(s.payload.to_bytes()),
+                allowed_origin=zenoh.Locality.REMOTE)
+        except Exception as exc:  # zenoh.ZError
+            self._session.close()
+            raise ConnectionError(f"zenoh declaration on {self.key} failed: {exc}") from exc
 
     def describe(self) -> str:
         return f"zenoh:{self.key} ({self.link.describe()})"

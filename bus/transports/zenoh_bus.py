@@ -185,7 +185,11 @@ class ZenohBus(can.BusABC):
         except zenoh.ZError as exc:
             session.close()
             raise can.CanInitializationError(f"zenoh declaration on {self._key} failed: {exc}") from exc
-        super().__init__(channel=self._channel, can_filters=can_filters, **kwargs)
+        try:
+            super().__init__(channel=self._channel, can_filters=can_filters, **kwargs)
+        except Exception:
+            session.close()
+            raise
 
     # -- receive ---------------------------------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
