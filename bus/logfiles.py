@@ -6,7 +6,8 @@
   ``.log`` writer appends R/T, which breaks both).
 * `parse_candump(line)`: a `can.Message` from a candump ``-L`` line (optional R/T suffix, as python-can
   writes it), from the default format (``  can0  09F11223   [8]  01 21 ...``) or its timestamped variant
-  (``(1700000000.010000)  can0  09F11223   [8]  01 ...``); None for comments and blank lines;
+  (``(1700000000.010000)  can0  09F11223   [8]  01 ...``, as ``log2long`` prints it, with or without the
+  ASCII column); None for comments and blank lines;
   `LogFormatError` otherwise.
 * `read_can_log(path)`: messages of a log file: ``.asc``, ``.blf``, ``.trc``, ``.csv``, ``.db``,
   ``.mf4`` through `can.LogReader`; anything else (``.log``, ``.txt``, no suffix) as candump lines.
@@ -60,7 +61,8 @@ _LOG_RE = re.compile(
     r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{1,8})#(#?)([0-9A-Fa-fRr.]*)(?:\s+[RT])?\s*$"
 )
 _TEXT_RE = re.compile(
-    r"^(?:\((\d+(?:\.\d+)?)\)\s+)?(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})\s+\[(\d{1,2})\]((?:\s+[0-9A-Fa-f]{2})*)\s*$"
+    r"^(?:\((\d+(?:\.\d+)?)\)\s+)?(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})\s+\[(\d{1,2})\]((?:\s+[0-9A-Fa-f]{2})*)"
+    r"(?:\s+'.*')?\s*$"  # candump -a / log2long: the data as ASCII in quotes
 )
 
 
