@@ -34,9 +34,17 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         action="store_true",
         help="the paper's plant and bank (default: container ship, linearized bank)",
     )
-    p.add_argument("--bank", help="controller bank (default: linearized; with --paper: paper)")
+    p.add_argument(
+        "--bank",
+        help="controller bank: paper | linearized | fixed-unom | FILE.toml (default: "
+        "linearized; with --paper: paper)",
+    )
     p.add_argument("--beta", type=float, help="IMC design parameter beta, s")
-    p.add_argument("--switching", help="switching mode, passed to the autopilot (e.g. plain, bumpless)")
+    p.add_argument(
+        "--switching",
+        choices=S.SWITCHING,
+        help="plain: the paper's rule (no hysteresis, no dwell); hysteresis: the firmware's default",
+    )
     p.add_argument("--sea", type=int, metavar="STATE", help="sea state 0..9 (default 4)")
     p.add_argument("--can", help="CAN transport spec: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]")
     p.add_argument(
@@ -64,7 +72,7 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         raise UsageError(f"--duration-scale must be in (0, 1], got {scale:g}")
     sc.duration_scale = scale
     if args.bank:
-        sc.bank = args.bank
+        sc.bank = S.resolve_bank(args.bank)
     if args.beta is not None:
         if not args.beta > 0:
             raise UsageError("--beta must be > 0")

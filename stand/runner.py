@@ -104,6 +104,14 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
 
         names = set(inspect.signature(cfg_cls).parameters)
     kwargs = {k: val for k, val in values.items() if k in names and val is not None}
+    if sc.switching == "plain" and "settings_file" in names:
+        # the paper's switching rule: no hysteresis band, no dwell time (firmware settings H and dwell)
+        from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
+
+        run_dir.mkdir(parents=True, exist_ok=True)
+        path = run_dir / "settings-plain-switching.eeprom"
+        SettingsStore(FileEeprom(path)).save(DEFAULTS.with_changes(hysteresis=0, dwell=0))
+        kwargs["settings_file"] = str(path)
     try:
         cfg = cfg_cls(**kwargs)
         return runtime.Stand(cfg)
@@ -112,14 +120,15 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
 
 
 def u_nom_of(sc: Scenario, stand: Any) -> float:
+    """The ship's nominal speed (the speed profile is the ship's, whatever bank steers it)."""
     for attr in ("u_nom", "U_nom"):
         v = getattr(stand, attr, None)
         if isinstance(v, int | float) and v > 0:
             return float(v)
     try:
-        from firmware.design.banks import get_bank
+        from plant_emulator.plant import DEFAULT_SPEED
 
-        return float(get_bank(sc.bank).u_nom)
+        return float(DEFAULT_SPEED[sc.plant])
     except Exception:
         return DEFAULT_U_NOM.get(sc.plant, 7.0)
 

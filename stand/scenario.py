@@ -37,6 +37,7 @@ ACTIONS = (
     "fault",  # inject a fault (fault = one of FAULTS, with its parameters; optional duration_s)
     "clear",  # clear a fault (fault = ...)
 )
+SWITCHING = ("plain", "hysteresis")  # plain: the paper's rule (no hysteresis, no dwell); hysteresis: default
 KN = 1852.0 / 3600.0
 
 
@@ -438,7 +439,11 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     c.unknown(ap, ("autopilot",), ("bank", "beta", "switching"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
-    sc.switching = c.string(ap, ("autopilot",), "switching", None)
+    sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
+    try:
+        sc.bank = resolve_bank(sc.bank, source)
+    except ScenarioError as exc:
+        raise c.fail(("autopilot", "bank"), str(exc)) from None
 
     bus = c.table(data, (), "bus")
     c.unknown(bus, ("bus",), ("wiring", "can", "nmea"))
@@ -553,6 +558,33 @@ def load(path: str | Path) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{p}: cannot read ({exc})") from None
     return loads(text, str(p))
+
+
+def banks_dir() -> Path:
+    return Path(__file__).with_name("banks")
+
+
+def resolve_bank(name: str, source: str = "<string>") -> str:
+    """``paper``, ``linearized``, a shipped bank (``fixed-unom``, stand/banks/) or a bank TOML file (relative
+    to the scenario file, else to the working directory)."""
+    if name in ("paper", "linearized"):
+        return name
+    shipped_bank = banks_dir() / (name if name.endswith(".toml") else f"{name}.toml")
+    if shipped_bank.exists():
+        return str(shipped_bank)
+    if name.endswith(".toml"):
+        p = Path(name)
+        if not p.is_absolute() and source != "<string>":
+            cand = Path(source).parent / p
+            if cand.exists():
+                return str(cand)
+        if p.exists():
+            return str(p)
+        raise ScenarioError(f"no such bank file {name!r}")
+    raise ScenarioError(
+        f"unknown bank {name!r} (paper, linearized, "
+        f"{', '.join(b.stem for b in sorted(banks_dir().glob('*.toml')))} or a FILE.toml)"
+    )
 
 
 def shipped_dir() -> Path:

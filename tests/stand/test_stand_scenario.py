@@ -175,3 +175,14 @@ def test_every_shipped_scenario_loads():
     for f in files:
         s = sc.load(f)
         assert s.duration_s or s.has_route
+
+
+def test_banks_and_switching():
+    s = loads('duration_s = 10\n[autopilot]\nbank = "fixed-unom"\nswitching = "plain"\n')
+    assert s.bank.endswith("stand/banks/fixed-unom.toml") and s.switching == "plain"
+    with pytest.raises(ScenarioError, match=r"x.toml:3: autopilot.bank: unknown bank 'nope'"):
+        loads('duration_s = 10\n[autopilot]\nbank = "nope"\n', "x.toml")
+    with pytest.raises(
+        ScenarioError, match=r"x.toml:3: autopilot.switching: must be one of plain, hysteresis"
+    ):
+        loads('duration_s = 10\n[autopilot]\nswitching = "fuzzy"\n', "x.toml")
