@@ -518,6 +518,10 @@ class ContainerShip:
             self.gear.set_order(rudder_order)
         if rpm_order is not None:
             self.engine.set_rpm_order(rpm_order)
+        return self.advance(dt, loads, pos)
+
+    def advance(self, dt: float, loads: Loads = NO_LOADS, pos: np.ndarray | None = None) -> np.ndarray:
+        """`step` without order handling or checks of dt (the caller has validated dt once)."""
         gear = self.gear
         d0 = gear.angle
         d1 = gear.step(dt)

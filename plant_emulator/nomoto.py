@@ -122,10 +122,13 @@ def _nomoto_step(
     fn: float,
     cn: float,
     ce: float,
+    rpm: float,
 ) -> None:
     u = s[0]
     r = s[2]
     psi = s[5]
+    s[8] = d1  # the actual rudder angle (before the equivalent wave rudder is added)
+    s[9] = rpm
     if fn != 0.0:  # yaw moment as an equivalent rudder angle
         dw = fn / (_HALF_RHO_L3_ND * u * u)
         d0 += dw
@@ -210,6 +213,10 @@ class NomotoShip:
             self.gear.set_order(rudder_order)
         if rpm_order is not None:
             self.engine.set_rpm_order(rpm_order)
+        return self.advance(dt, loads, pos)
+
+    def advance(self, dt: float, loads: Loads = NO_LOADS, pos: np.ndarray | None = None) -> np.ndarray:
+        """`step` without order handling or checks of dt (the caller has validated dt once)."""
         s = self.state
         d0 = self.gear.angle
         d1 = self.gear.step(dt)
@@ -225,9 +232,8 @@ class NomotoShip:
             loads.fn,
             loads.current_n,
             loads.current_e,
+            self.engine.rpm_order,
         )
-        s[8] = d1
-        s[9] = self.engine.rpm_order
         self.t += dt
         return s
 

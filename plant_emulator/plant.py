@@ -79,15 +79,15 @@ class PlantState(tuple):  # type: ignore[type-arg]
     u, v (m/s through water); stw (m/s, what a log reads: u); sog (m/s) and cog (rad, true, 0..2pi) over
     ground; lat, lon (deg, WGS-84); north, east (m from the start); rudder (rad, actual), rudder_sensor (rad,
     incl. the sensor's offset failure), rudder_order (rad, as limited by the gear); rpm, rpm_order.
-    Raw layout: the ship's 10 states [u v r x y psi p phi delta n], then t, lat, lon (rad), rudder sensor,
+    Raw layout: the ship's 10 states [u v r x y psi p phi delta n], then lat, lon (rad), t, rudder sensor,
     rudder order, rpm order, current north, current east.
     """
 
     __slots__ = ()
 
-    t = property(lambda self: self[10])
-    lat = property(lambda self: self[11] * _DEG)
-    lon = property(lambda self: self[12] * _DEG)
+    lat = property(lambda self: self[10] * _DEG)
+    lon = property(lambda self: self[11] * _DEG)
+    t = property(lambda self: self[12])
     rudder = property(lambda self: self[8])
     rudder_sensor = property(lambda self: self[13])
     rudder_order = property(lambda self: self[14])
@@ -148,6 +148,7 @@ class Plant:
             speed=speed, rpm=cfg.rpm, heading=cfg.heading, gear=steering
         )
         self.gear = self.ship.gear
+        self._advance = self.ship.advance
         self.engine = self.ship.engine
         self.sea = Sea(
             cfg.sea,
@@ -193,7 +194,7 @@ class Plant:
             s = self.ship.state
             loads = sea.loads(self.h, s[0], s[1], s[5])
         self._loads = loads
-        self.ship.step(self.h, None, None, loads, self._pos)
+        self._advance(self.h, loads, self._pos)
         self._k += 1
         self.t = self._k * self.h
         self.state = self._snapshot()
@@ -202,12 +203,9 @@ class Plant:
     def _snapshot(self) -> PlantState:
         gear = self.gear
         loads = self._loads
-        pos = self._pos
-        raw = self.ship.state.tolist()
+        raw = self.ship.state.tolist() + self._pos.tolist()
         raw += (
             self.t,
-            pos[0],
-            pos[1],
             gear.angle + gear.sensor_offset,
             gear.order,
             self.engine.rpm_order,

@@ -124,6 +124,8 @@ class Sea:
         self.z_wind = 0.057 * ship_length
         self.wind_speed = s.wind_speed  # current value (mean + gust)
         self.wave_moment = 0.0
+        # no wind and no waves: the loads are the constant `still` (current only)
+        self.quiet = s.wind_speed == 0.0 and s.gust_std == 0.0 and s.wave_yaw_std == 0.0
         self.still = Loads(0.0, 0.0, 0.0, 0.0, self.current_n, self.current_e)
 
     def _normal(self) -> float:
@@ -133,12 +135,6 @@ class Sea:
         w = float(self._noise[self._i])
         self._i += 1
         return w
-
-    @property
-    def quiet(self) -> bool:
-        """No wind and no waves: the loads are the constant `still` (current only)."""
-        s = self.state
-        return s.wind_speed == 0.0 and s.gust_std == 0.0 and s.wave_yaw_std == 0.0
 
     def loads(self, h: float, u: float, v: float, psi: float) -> Loads:
         """Loads for the next step of h seconds for a ship at (u, v) through the water and heading psi."""

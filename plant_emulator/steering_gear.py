@@ -112,9 +112,10 @@ class SteeringGear:
 
     def step(self, h: float) -> float:
         """Advance h seconds; returns the new rudder angle (rad)."""
-        if not self.stuck:
-            self.angle = advance(self.angle, self.order, h, self.rate, self.profile.lag)
-        return self.angle
+        angle = self.angle
+        if angle != self.order and not self.stuck:
+            angle = self.angle = advance(angle, self.order, h, self.rate, self.profile.lag)
+        return angle
 
     def sensor_angle(self) -> float:
         """What the rudder angle sensor on the stock reads (rad)."""

@@ -49,3 +49,16 @@ def test_bank_toml_format():
     assert doc["name"] == "linearized" and doc["u_nom"] == 7.0 and doc["sign"] == "starboard-positive"
     assert [p["speed_ratio"] for p in doc["points"]] == [0.5, 0.8]
     assert doc["points"][0]["K"] == fits[0].K and doc["points"][1]["T"] == fits[1].T
+
+
+def test_self_propulsion_point_scales_with_speed():
+    # n is proportional to U in steady straight running: the advance ratio J, hence the slipstream's share
+    # of the rudder inflow, is the same at every speed; K' changes with speed only through the roll
+    # restoring moment W' GM' (proportional to 1/U^2 in primed form). See docs/plant.md.
+    fits = [linearize(s) for s in (3.5, 7.0, 10.5)]
+    ratios = [f.rpm / f.speed for f in fits]
+    assert max(ratios) - min(ratios) < 1e-9 * ratios[0]
+    # roll frozen: the sway-yaw model obeys plain Nomoto scaling (K' and T' constant)
+    kp = [f.K_2dof * 175.0 / f.speed for f in fits]
+    tp = [f.T_2dof * f.speed / 175.0 for f in fits]
+    assert max(kp) - min(kp) < 1e-6 * kp[0] and max(tp) - min(tp) < 1e-6 * tp[0]

@@ -44,3 +44,13 @@ def test_mirror_and_speed_lag():
     assert a.state[4] == pytest.approx(-b.state[4], rel=1e-12)
     expected = 12.75 + (8.0 - 12.75) * math.exp(-200.0 / nomoto.SPEED_TIME_CONSTANT)
     assert a.u == pytest.approx(expected, rel=1e-9)
+
+
+def test_paper_plant_in_a_rough_sea_reports_the_true_rudder():
+    from plant_emulator.plant import Plant, PlantConfig
+
+    plant = Plant(PlantConfig(model="paper", sea="rough", seed=1))
+    for _ in range(600):
+        st = plant.step(0.0)
+    assert st.rudder == 0.0 and plant.ship.state[8] == 0.0
+    assert abs(st.rot) > 0  # the waves make it yaw
