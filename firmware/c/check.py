@@ -64,6 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     core = harness.load(build=False)
     eq.check_layout(core)
     print(f"built: host, host+sanitizers, cortex-m4 ({time.monotonic() - t0:.0f} s)")
+    stale = eq.stale_tables(core)
+    if stale:
+        print("gen/ap_tables.h differs from the design's default configuration ("
+              + ", ".join(f"{k}: design {p} header {c}" for k, (p, c) in list(stale.items())[:6])
+              + "): re-export with `autopilot export-c firmware/c/gen`; the default-configuration vectors "
+              "below will differ")
 
     # host: ctypes lockstep over every source; record the first m4_ticks for the runners
     segments = eq.plan(args.ticks, args.seed)
@@ -89,15 +95,16 @@ def main(argv: list[str] | None = None) -> int:
                 p = Path(tmp) / f"recorded_{k:03d}.apv"
                 eq.write_segment_vectors(core, p, cfg, ins)  # type: ignore[arg-type]
                 files.append(p)
-            for p in files:
-                res, _ = eq.check_runner(core, "san", p)
-                san.merge(res)
-            _report("host (ap_run, -fsanitize=undefined,address)", san)
-            for p in shipped_vectors() + files:
-                res, summary = eq.check_runner(core, "cortex-m4", p)
+            for p in shipped_vectors() + files:  # one Python reference per file, for both runners
+                ref = eq.reference_for(core, p)
+                if p in files:
+                    res, _ = eq.check_runner(core, "san", p, reference=ref)
+                    san.merge(res)
+                res, summary = eq.check_runner(core, "cortex-m4", p, reference=ref)
                 m4.merge(res)
                 insns.append((summary["steps_timed"], float(summary["insns_per_step"]),
                               int(summary["insns_per_step_max"])))
+            _report("host (ap_run, -fsanitize=undefined,address)", san)
     except (RuntimeError, ValueError, OSError) as exc:
         print(f"run-equivalence: error: {exc}", file=sys.stderr)
         return 2

@@ -85,6 +85,12 @@ def default_config() -> io.Config:
     return build_default_config()
 
 
+def stale_tables(core: CCore) -> dict[str, tuple[int, int]]:
+    """Fields where the C build's default configuration (gen/ap_tables.h) differs from the design's now."""
+    return diff_fields(core.config, py_values(core.config, default_config()),
+                       core.config.to_values(core.config_default()))
+
+
 def config_from_values(core: CCore, vals: Sequence[int]) -> io.Config:
     cfg = io.Config()
     i = 0
@@ -499,12 +505,22 @@ def python_reference(core: CCore, cfg: io.Config, boot: int,
     return init, ticks
 
 
-def compare_output_file(core: CCore, vectors: Path, output: Path) -> Result:
+Reference = tuple[tuple[int, ...], list[harness.Tick]]
+
+
+def reference_for(core: CCore, vectors: Path) -> Reference:
+    """The Python core over a vector file (its configuration, or the default one)."""
     vec = harness.read_vectors(vectors, core)
     cfg = default_config() if vec.config is None else config_from_values(core, vec.config)
-    ref_init, ref = python_reference(core, cfg, vec.boot_alarms, vec.inputs)
+    return python_reference(core, cfg, vec.boot_alarms, vec.inputs)
+
+
+def compare_output_file(core: CCore, vectors: Path, output: Path,
+                        reference: Reference | None = None) -> Result:
+    """An ``ap_run`` output file against the Python core (``reference``, computed when not given)."""
+    ref_init, ref = reference if reference is not None else reference_for(core, vectors)
     init, got = harness.read_outputs(output, core)
-    res = Result(ticks=len(vec.inputs))
+    res = Result(ticks=len(ref))
     if init != ref_init:
         res.mismatched_ticks += 1
         res.add(Mismatch(0, "reset", diff_fields(core.state, ref_init, init)))
@@ -539,11 +555,12 @@ def run_runner(target: str, vectors: Path, output: Path, repeat: int = 1, timeou
     return summary
 
 
-def check_runner(core: CCore, target: str, vectors: Path, repeat: int = 1) -> tuple[Result, dict]:
+def check_runner(core: CCore, target: str, vectors: Path, repeat: int = 1,
+                 reference: Reference | None = None) -> tuple[Result, dict]:
     with tempfile.TemporaryDirectory(prefix="ap_run_") as tmp:
         out = Path(tmp) / "out.bin"
         summary = run_runner(target, vectors, out, repeat)
-        return compare_output_file(core, vectors, out), summary
+        return compare_output_file(core, vectors, out, reference), summary
 
 
 def write_segment_vectors(core: CCore, path: Path, cfg: io.Config | None, inputs: Sequence[Sequence[int]],
