@@ -263,6 +263,12 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--count", type=int, metavar="N", help="stop after N messages")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (live)")
+    p.add_argument(
+        "--query-names",
+        action="store_true",
+        help="live: send one ISO request for address claims (from the null address 254) at start, so that "
+        "nodes that claimed before the sniffer started are named too (the sniffer is passive otherwise)",
+    )
     p.set_defaults(func=run)
 
 
@@ -399,6 +405,16 @@ def _run(args: argparse.Namespace) -> int:
             raise UsageError(
                 "name something to sniff: --can SPEC, -i INTERFACE -c CHANNEL, --nmea SPEC or --file LOG"
             )
+        if bus is not None and getattr(args, "query_names", False):
+            request = can.Message(
+                arbitration_id=ids.compose(6, 59904, ids.NULL, ids.GLOBAL),
+                is_extended_id=True,
+                data=pgns.encode_raw(59904, {"pgn": 60928}),
+            )
+            try:
+                bus.send(request)
+            except can.CanError as exc:
+                print(f"sniff: could not send the name query: {exc}", file=sys.stderr)
         t0 = time.monotonic()
         try:
             while not out.done:

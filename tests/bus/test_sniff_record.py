@@ -157,6 +157,7 @@ def test_sniff_live_virtual_bus(capsys):
     from bus.n2k.node import N2kNode
 
     args = argparse.Namespace(
+        query_names=False,
         can=None,
         interface="virtual",
         channel="sniff-live",
@@ -312,3 +313,40 @@ def test_sniff_text_system_time_and_errors(tmp_path, capsys):
         and "source=Local Crystal clock (5)" in out[0]
     )
     assert "heading=error" in out[1]
+
+
+def test_sniff_query_names_learns_nodes_claimed_before(capsys):
+    from bus.n2k.claim import make_name
+    from bus.n2k.node import N2kNode
+
+    bus = can.Bus(interface="virtual", channel="sniff-names", ignore_config=True)
+    t = [0.0]
+    node = N2kNode(bus, make_name("speed", 77), 40, clock=lambda: t[0])
+    node.start()
+    t[0] = 0.3
+    node.poll()  # claimed before the sniffer exists
+    args = argparse.Namespace(
+        can=None,
+        interface="virtual",
+        channel="sniff-names",
+        nmea=None,
+        file=None,
+        jsonl=True,
+        json=False,
+        pgn=[128259],
+        count=1,
+        duration=5.0,
+        query_names=True,
+    )
+    result: list[int] = []
+    th = threading.Thread(target=lambda: result.append(sniff.run(args)))
+    th.start()
+    deadline = time.monotonic() + 5
+    while th.is_alive() and time.monotonic() < deadline:
+        node.poll(0.05)  # answers the sniffer's request with its claim
+        node.send_si(128259, {"sid": 0, "speedWaterReferenced": 6.2})
+    th.join(5)
+    bus.shutdown()
+    assert result == [0]
+    line = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert line["node"] == "speed#77" and line["fields"]["speedWaterReferenced"] == pytest.approx(6.2)
