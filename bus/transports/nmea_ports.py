@@ -219,6 +219,12 @@ class NmeaPort(ABC):
     def describe(self) -> str:
         return self.kind
 
+    def peer_spec(self) -> str:
+        """The spec the other end should open to talk to this port (e.g. for a child process's
+        ``--nmea``): ``tcp-server:H:P`` -> ``tcp:H:P``, ``udp-listen`` -> ``udp``, ``pty`` ->
+        ``serial:/dev/pts/N``; actual bound ports, so port 0 works."""
+        raise NotImplementedError(f"{self.kind} port has no peer spec")
+
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.describe()}>"
 
@@ -270,6 +276,10 @@ def _family(host: str) -> socket.AddressFamily:
         return socket.AF_INET6 if ipaddress.ip_address(host).version == 6 else socket.AF_INET
     except ValueError:
         return socket.AF_INET
+
+
+def _fmt_host(host: str) -> str:
+    return f"[{host}]" if ":" in host else host
 
 
 def _is_loopback(host: str) -> bool:
@@ -353,6 +363,9 @@ class UdpTalkerPort(_UdpBase):
     def describe(self) -> str:
         return f"udp:{self.host}:{self.port}"
 
+    def peer_spec(self) -> str:
+        return f"udp-listen:{_fmt_host(self.host)}:{self.port}"
+
     def _send(self, data: bytes) -> bool:
         return self._sendto(data, self.target)
 
@@ -377,6 +390,10 @@ class UdpListenerPort(_UdpBase):
     def describe(self) -> str:
         host, port = self.address
         return f"udp-listen:{host}:{port}"
+
+    def peer_spec(self) -> str:
+        host, port = self.address
+        return f"udp:{_fmt_host(host)}:{port}"
 
     def _on_peer(self, addr: Any) -> None:
         if addr not in self.peers:
@@ -455,6 +472,9 @@ class TcpClientPort(NmeaPort):
 
     def describe(self) -> str:
         return f"tcp:{self.host}:{self.port}"
+
+    def peer_spec(self) -> str:
+        return f"tcp-server:{_fmt_host(self.host)}:{self.port}"
 
     @property
     def connected(self) -> bool:
@@ -546,6 +566,10 @@ class TcpServerPort(NmeaPort):
     def describe(self) -> str:
         host, port = self.address
         return f"tcp-server:{host}:{port}"
+
+    def peer_spec(self) -> str:
+        host, port = self.address
+        return f"tcp:{_fmt_host(host)}:{port}"
 
     def _accept(self) -> None:
         while True:
@@ -702,6 +726,9 @@ class PtyPort(NmeaPort):
     def describe(self) -> str:
         return f"pty:{self.device}"
 
+    def peer_spec(self) -> str:
+        return f"serial:{self.device}"
+
     def _send(self, data: bytes) -> bool:
         view = memoryview(data)
         deadline = time.monotonic() + self.write_timeout
@@ -781,6 +808,10 @@ class ZenohPort(NmeaPort):
     def describe(self) -> str:
         return f"zenoh:{self.key} ({self.link.describe()})"
 
+    def peer_spec(self) -> str:
+        eps = self.link.listen or self.link.connect
+        return f"zenoh:{eps[0]}" if eps else "zenoh"
+
     def wait_for_receivers(self, timeout: float = 2.0) -> bool:
         """Wait until another port subscribes to this key (see `ZenohBus.wait_for_receivers`)."""
         deadline = time.monotonic() + timeout
@@ -855,6 +886,9 @@ class LocalPort(NmeaPort):
         _LOCAL.setdefault(name, []).append(self)
 
     def describe(self) -> str:
+        return f"local:{self.name}"
+
+    def peer_spec(self) -> str:
         return f"local:{self.name}"
 
     def _send(self, data: bytes) -> bool:

@@ -254,3 +254,25 @@ def test_unopenable_ports_raise_oserror():
     with TcpServerPort("127.0.0.1", 0) as server:
         with pytest.raises(OSError):
             open_port(f"tcp-server:127.0.0.1:{server.address[1]}")
+
+
+def test_peer_specs_open_the_other_side():
+    with open_port("tcp-server:127.0.0.1:0") as server:
+        spec = server.peer_spec()
+        assert spec == f"tcp:127.0.0.1:{server.address[1]}"
+        with open_port(spec) as client:
+            assert client.peer_spec() == f"tcp-server:127.0.0.1:{server.address[1]}"
+            assert server.wait_for_client(TIMEOUT)
+            round_trip(client, server)
+    with open_port("udp-listen:127.0.0.1:0") as lis, open_port(lis.peer_spec()) as talker:
+        round_trip(talker, lis)
+    with open_port("pty") as pty_port, open_port(pty_port.peer_spec()) as ser:
+        round_trip(pty_port, ser)
+    with open_port("local:peer") as a, open_port(a.peer_spec()) as b:
+        round_trip(a, b)
+    try:
+        v6 = UdpTalkerPort("::1", 10110)
+    except OSError:  # pragma: no cover - no IPv6 loopback here
+        return
+    with v6:
+        assert parse_nmea_spec(v6.peer_spec()).host == "::1"
