@@ -202,14 +202,19 @@ class AutopilotNode:
         if self.n0183_in.last_marker == sid:
             return
         deadline = time.monotonic() + self.marker_timeout
+        feed = self.n0183_in.feed
         while True:
             self.read_nmea()
             if self.n0183_in.last_marker == sid:
                 return
-            if time.monotonic() > deadline:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 self.marker_waits_failed += 1
                 return
-            time.sleep(0.00005)
+            # block on the first port (the sensor link) for the next line rather than spinning
+            p = self.ports[0]
+            for line in p.wait_lines(min(left, 0.005)):
+                feed(line, p.name)
 
     # ---- the task ---------------------------------------------------------------------------------------
     def step(self) -> None:

@@ -156,6 +156,7 @@ class _TappedPort:
         self.name = port.name
         self._tap = tap
         self.read_lines = port.read_lines
+        self.wait_lines = port.wait_lines
 
     def write_line(self, line: str) -> None:
         self.port.write_line(line)

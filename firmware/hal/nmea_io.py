@@ -25,6 +25,10 @@ class LinePort:
     def _read(self) -> list[str]:
         return self.port.recv_lines(0.0)  # type: ignore[no-any-return]
 
+    def wait_lines(self, timeout: float) -> list[str]:
+        """The lines waiting, blocking up to `timeout` s for the first one."""
+        return self.port.recv_lines(timeout)  # type: ignore[no-any-return]
+
     @property
     def stats(self) -> dict[str, int]:
         return dict(getattr(self.port, "stats", {}))
