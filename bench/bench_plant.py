@@ -6,7 +6,9 @@ The baseline `baseline_container` below is a line-by-line pure-Python transcript
 the corrected u_P = u*(...) inflow, its own rudder and shaft dynamics inside the derivative, constants defined
 in the function as the MATLAB file does) integrated with a textbook RK4 on lists. The baseline paper plant is
 the same kind of transcription of the first-order Nomoto model with a rate-limited rudder. Both run on one
-core in this process. The figures are printed; nothing is asserted.
+core in this process. The figures are printed; nothing is asserted. Rates are per second of this process's
+CPU time, the best of 5 interleaved rounds (baseline and candidates alternate, so a shared machine's load
+affects them alike).
 """
 
 from __future__ import annotations
@@ -244,20 +246,25 @@ def baseline_nomoto(x: list[float], ui: list[float]) -> list[float]:
 
 
 # ---- measurement ----------------------------------------------------------------------------------------
-def rate(fn, seconds: float) -> float:  # type: ignore[no-untyped-def]
-    """Steps per second of fn(k) (CPU time of this process, best of 3 runs of about seconds/3)."""
-    best = 0.0
-    for _ in range(3):
-        n = 0
-        t0 = time.process_time()
-        while True:
-            for _ in range(200):
-                fn(n)
-                n += 1
-            dt = time.process_time() - t0
-            if dt >= seconds / 3:
-                break
-        best = max(best, n / dt)
+def rate_once(fn, seconds: float) -> float:  # type: ignore[no-untyped-def]
+    """Calls of fn(k) per second of this process's CPU time, over about `seconds`."""
+    n = 0
+    t0 = time.process_time()
+    while True:
+        for _ in range(200):
+            fn(n)
+            n += 1
+        dt = time.process_time() - t0
+        if dt >= seconds:
+            return n / dt
+
+
+def rates(fns, seconds: float, rounds: int = 5) -> list[float]:  # type: ignore[no-untyped-def]
+    """Best rate of each function over `rounds` interleaved rounds (fair side by side on a shared machine)."""
+    best = [0.0] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            best[i] = max(best[i], rate_once(fn, seconds / rounds))
     return best
 
 
@@ -323,14 +330,18 @@ def main() -> int:
         paper_plant.step(order)
 
     sec = args.seconds
-    r_base = rate(base_step, sec)
-    r_ship = rate(ship_step, sec)
-    r_plant = rate(plant_step, sec)
-    r_plant_sea = rate(plant_sea_step, sec)
-    r_batch = rate(kernel_batch, sec) * 1000
-    r_base_p = rate(base_paper, sec)
-    r_paper = rate(paper_step, sec)
-    r_paper_plant = rate(paper_plant_step, sec)
+    fns = [
+        base_step,
+        ship_step,
+        plant_step,
+        plant_sea_step,
+        kernel_batch,
+        base_paper,
+        paper_step,
+        paper_plant_step,
+    ]
+    r_base, r_ship, r_plant, r_plant_sea, r_batch, r_base_p, r_paper, r_paper_plant = rates(fns, sec)
+    r_batch *= 1000
     import numba  # noqa: F401  (report the version)
 
     print(
