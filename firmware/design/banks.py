@@ -67,12 +67,11 @@ class Bank:
         return tuple(p.speed for p in self.points[:-1])
 
     def default_point(self) -> int:
-        """The point nearest the nominal speed (used until the first valid speed)."""
-        best = 0
-        for i, p in enumerate(self.points):
-            if abs(p.speed_ratio - 1.0) < abs(self.points[best].speed_ratio - 1.0):
-                best = i
-        return best
+        """The controller the paper's rule picks at the nominal speed (used until the first valid speed)."""
+        for i, s in enumerate(self.thresholds()):
+            if self.u_nom <= s:
+                return i
+        return len(self.points) - 1
 
     def with_beta(self, beta: float | None) -> Bank:
         if beta is None or beta <= 0:

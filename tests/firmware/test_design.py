@@ -159,3 +159,8 @@ def test_linearized_bank_regenerates_identically() -> None:
         assert a.K == pytest.approx(b.K, rel=1e-9)
         assert a.T == pytest.approx(b.T, rel=1e-9)
         assert a.speed == b.speed
+
+
+def test_default_point_is_the_nominal_speed_controller() -> None:
+    assert banks.paper_bank().default_point() == 2  # (0.8, 1.2] U_nom
+    assert banks.linearized_bank().default_point() == 2
