@@ -65,12 +65,22 @@ class Engine:
         self.rpm_order = 0.0
         self.set_rpm_order(rpm_order)
 
-    def set_rpm_order(self, rpm_order: float) -> None:
+    def check_rpm_order(self, rpm_order: float) -> float:
+        """The order as a float; ValueError naming `rpm_order` if NaN, infinite or outside (0, n_max]."""
         rpm = check_finite("rpm_order", rpm_order)
         if not 0.0 < rpm <= self.n_max:
             raise ValueError(f"rpm_order {rpm!r} outside (0, {self.n_max:g}] rpm (ahead only)")
-        self.rpm_order = rpm
+        return rpm
+
+    def rpm_for_speed_order(self, speed_order: float) -> float:
+        """The rpm of a speed order through the table; ValueError naming `speed_order` if not possible."""
+        rpm = self.table.rpm(check_finite("speed_order", speed_order))
+        if rpm > self.n_max:
+            raise ValueError(f"speed_order {speed_order!r} m/s needs {rpm:.1f} rpm, above {self.n_max:g}")
+        return rpm
+
+    def set_rpm_order(self, rpm_order: float) -> None:
+        self.rpm_order = self.check_rpm_order(rpm_order)
 
     def set_speed_order(self, speed_order: float) -> None:
-        speed = check_finite("speed_order", speed_order)
-        self.set_rpm_order(self.table.rpm(speed))
+        self.set_rpm_order(self.rpm_for_speed_order(speed_order))

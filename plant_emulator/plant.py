@@ -178,15 +178,25 @@ class Plant:
         rpm_order: float | None = None,
         speed_order: float | None = None,
     ) -> PlantState:
-        """Advance one fixed step h. None orders keep the previous ones. NaN/inf orders raise ValueError."""
-        if rudder_order is not None:
-            self.gear.set_order(rudder_order)
-        if rpm_order is not None and speed_order is not None:
-            raise ValueError("give rpm_order or speed_order, not both")
-        if rpm_order is not None:
-            self.engine.set_rpm_order(rpm_order)
-        elif speed_order is not None:
-            self.engine.set_speed_order(speed_order)
+        """Advance one fixed step h. None orders keep the previous ones.
+
+        NaN, infinite or out-of-range orders raise ValueError naming the field; then nothing changes (all
+        orders are checked before any is applied, and the step is not taken).
+        """
+        if rudder_order is not None or rpm_order is not None or speed_order is not None:
+            rpm = None
+            if rpm_order is not None and speed_order is not None:
+                raise ValueError("give rpm_order or speed_order, not both")
+            if rudder_order is not None:
+                rudder_order = check_finite("rudder_order", rudder_order)
+            if rpm_order is not None:
+                rpm = self.engine.check_rpm_order(rpm_order)
+            elif speed_order is not None:
+                rpm = self.engine.rpm_for_speed_order(speed_order)
+            if rudder_order is not None:
+                self.gear.set_order(rudder_order)
+            if rpm is not None:
+                self.engine.set_rpm_order(rpm)
         sea = self.sea
         if sea.quiet:
             loads = sea.still

@@ -63,3 +63,13 @@ def test_state_is_si_and_complete():
     for _ in range(1000):
         st = plant.step()
     assert st.heading < math.radians(350) and st.rot < 0
+
+
+def test_a_bad_order_leaves_the_other_orders_untouched():
+    plant = Plant(PlantConfig(model="container"))
+    plant.step(0.02, rpm_order=60.0)
+    with pytest.raises(ValueError, match="rpm_order"):
+        plant.step(0.08, rpm_order=math.nan)
+    with pytest.raises(ValueError, match="speed_order"):
+        plant.step(-0.08, speed_order=math.inf)
+    assert plant.gear.order == pytest.approx(0.02) and plant.engine.rpm_order == 60.0
