@@ -108,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
             "(--duration-scale); distances and times are not comparable with the paper's."
         )
     title = "The crossing Oran - Barcelona - La Spezia - Tunis" + (" (paper setting)" if args.paper else "")
+    runner.install_sigterm()
     metrics = runner.run(
         sc,
         out,
@@ -130,4 +131,4 @@ def run(args: argparse.Namespace) -> int:
             f"controllers {metrics['controllers_used']}; "
             f"switches {metrics['switches']}"
         )
-    return 0
+    return 130 if metrics.get("interrupted") else 0

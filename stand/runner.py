@@ -224,6 +224,19 @@ def _resort(events: collections.deque[Event]) -> None:
     events.extend(items)
 
 
+def install_sigterm() -> None:
+    """SIGTERM ends a run like Ctrl-C: the loop stops and the run folder is still written."""
+    import signal
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        pass
+
+
 class _Progress:
     """rich progress bar on stderr: sim time, wall time and their ratio."""
 
@@ -426,6 +439,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         last = {}
     if speed_order is not None and not any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events):
         stand.set_speed_order(speed_order)
+    interrupted = False
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     next_progress = 0
@@ -505,6 +519,10 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
                 if nav is not None and not nav.done:
                     note("end of the run before arrival")
                 break
+    except KeyboardInterrupt:
+        # Ctrl-C (or SIGTERM, see install_sigterm): stop here and still write the run folder of what was run
+        interrupted = True
+        note("interrupted by the user: the run folder holds the run up to here")
     finally:
         wall_time = time.perf_counter() - wall0
         cpu_time = time.process_time() - cpu0
@@ -535,6 +553,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         "sea_state": sc.sea_state,
         "current_m_s": sc.current_m_s,
         "cpu_time_s": round(cpu_time, 3),
+        "interrupted": interrupted,
         "u_nom_m_s": u_nom,
         "rudder_limit_deg": limit_deg,
         "events": rec.events[:2000],

@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or default_out(sc.name)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
+    runner.install_sigterm()
     metrics = runner.run(
         sc,
         out,
@@ -72,4 +73,4 @@ def run(args: argparse.Namespace) -> int:
             f"controllers {metrics['controllers_used']}; switches {metrics['switches']}; "
             f"alarms {sum(1 for a in metrics['alarms'] if a.get('state') == 'raised')}"
         )
-    return 0
+    return 130 if metrics.get("interrupted") else 0
