@@ -109,7 +109,10 @@ def rshift_round(x: int, s: int) -> int:
     """int64 ``x`` shifted right by ``s`` (0..62) with round-half-up; the result fits int64."""
     if s <= 0:
         return x
-    return sat64(x + (1 << (s - 1))) >> s
+    y = x + (1 << (s - 1))  # x >= INT64_MIN and the term is positive: only the top can overflow
+    if y > INT64_MAX:
+        y = INT64_MAX
+    return y >> s
 
 
 def lshift32(x: int, s: int) -> int:
@@ -141,7 +144,12 @@ def mul_shift32(a: int, m: int, s: int) -> int:
 
 def mul_shift64(a: int, m: int, s: int) -> int:
     """Like :func:`mul_shift32` but the result saturates to int64 (``a`` int64 below 2**32 in magnitude)."""
-    return rshift_round(sat64(a * m), s)
+    x = a * m
+    if x > INT64_MAX:
+        x = INT64_MAX
+    elif x < INT64_MIN:
+        x = INT64_MIN
+    return rshift_round(x, s)
 
 
 def abs32(x: int) -> int:
