@@ -109,10 +109,10 @@ def host_ns(vector_files: list[Path], repeat: int = 50, rounds: int = 5) -> floa
 
 def python_ns(core: harness.CCore, vector_files: list[Path]) -> float:
     """The Python core's step on the same inputs, ns per step (fastest of 3)."""
-    cfg = eq.default_config()
     results = []
     for p in vector_files:
         vec = harness.read_vectors(p, core)
+        cfg = eq.default_config() if vec.config is None else eq.config_from_values(core, vec.config)
         ins = []
         for vals in vec.inputs:
             inp = io.Inputs()
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(fig))
         return 0
-    print(f"vectors: {', '.join(fig['vectors'])} ({fig['ticks']} ticks, default configuration)")  # type: ignore[arg-type]
+    print(f"vectors: {', '.join(fig['vectors'])} ({fig['ticks']} ticks; crossing.apv on the stand's bank)")  # type: ignore[arg-type]
     print(
         "| build | flash (code + const table) | static RAM | state | stack of a step | instructions per step "
         "(mean / max) |"

@@ -59,7 +59,7 @@
 #define AP_CONFIG_DEFAULT_INIT { \
     .ts_ms = 100, \
     .n_points = 4, \
-    .default_point = 1, \
+    .default_point = 2, \
     .thr = {638, 1020, 1530, 0, 0, 0}, \
     .hyst = 20, \
     .dwell_ticks = 100, \
