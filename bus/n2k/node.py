@@ -130,6 +130,7 @@ class N2kNode:
             "not_for_us": 0,
             "decode_errors": 0,
             "non_n2k_frames": 0,
+            "own_frames": 0,
             "requests_answered": 0,
             "naks_sent": 0,
             "acks_received": 0,
@@ -276,6 +277,9 @@ class N2kNode:
                 self._on_claim(src, int.from_bytes(data[:8], "little"), now)
             else:
                 self._counters["decode_errors"] += 1
+            return
+        if src == self.address and self.claimer.state != "idle":
+            self._counters["own_frames"] += 1  # our own frames echoed (receive_own_messages)
             return
         if dst != ids.GLOBAL and dst != self.address and not self.promiscuous:
             self._counters["not_for_us"] += 1

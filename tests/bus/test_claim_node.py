@@ -267,5 +267,7 @@ def test_own_claim_echoed_back_is_ignored(clock):
         clock.advance(0.3)
         n.poll()
         assert n.claimed and n.address == 10 and n.counters["contentions_lost"] == 0
+        n.send(127250, {"heading": 5})
+        assert n.poll() == [] and n.counters["own_frames"] == 1  # the data frame echoed: not delivered
     finally:
         bus.shutdown()
