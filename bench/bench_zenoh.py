@@ -13,6 +13,7 @@ it as a client (the stand's default layout). Measured, in one run:
            Ticks per second over ``--ticks`` ticks. Variant ``lockstep-full``: per tick the plant also sends a
            rudder-position frame first (2 frames), the autopilot answers with 127245 and a 4-frame fast-packet
            127237 (5 frames).
+* express  the same two figures with ``express=True`` on both sides (each frame sent by itself), side by side
 * baseline the same round trip with bare Zenoh sessions (put/subscribe, no python-can), and a plain UDP echo
            between the two processes, to show what the python-can layer costs.
 
@@ -65,9 +66,9 @@ def percentiles(samples: list[float]) -> dict[str, float]:
 # child roles
 # ---------------------------------------------------------------------------------------------------------
 
-def child_bus(endpoint: str) -> int:
+def child_bus(endpoint: str, express: bool) -> int:
     """The autopilot side: echo pings; answer each System Time with the tick's rudder order (and status)."""
-    bus = ZenohBus(CHANNEL, connect=endpoint)
+    bus = ZenohBus(CHANNEL, connect=endpoint, express=express)
     print("ready", flush=True)
     try:
         while True:
@@ -90,7 +91,7 @@ def child_zenoh(endpoint: str) -> int:
     from bus.transports.zenoh_config import open_session
 
     session, _ = open_session(connect=endpoint)
-    pub = session.declare_publisher("bench/raw/pong", express=True)
+    pub = session.declare_publisher("bench/raw/pong")
     q: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     sub = session.declare_subscriber("bench/raw/ping", lambda s: q.put(s.payload.to_bytes()))
     print("ready", flush=True)
@@ -146,11 +147,11 @@ def finish(proc: subprocess.Popen[str]) -> None:
 # measurements
 # ---------------------------------------------------------------------------------------------------------
 
-def measure_bus(n: int, ticks: int, warmup: int = 50) -> dict[str, Any]:
+def measure_bus(n: int, ticks: int, express: bool, warmup: int = 50) -> dict[str, Any]:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    bus = ZenohBus(CHANNEL, listen=endpoint)
-    proc = spawn("--role", "bus", "--endpoint", endpoint)
-    out: dict[str, Any] = {"endpoint": endpoint}
+    bus = ZenohBus(CHANNEL, listen=endpoint, express=express)
+    proc = spawn("--role", "bus", "--endpoint", endpoint, *(["--express"] if express else []))
+    out: dict[str, Any] = {"endpoint": endpoint, "express": express}
     try:
         if not bus.wait_for_receivers(10.0):
             raise RuntimeError("the child never subscribed")
@@ -204,7 +205,7 @@ def measure_raw_zenoh(n: int, warmup: int = 50) -> dict[str, Any]:
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     session, _ = open_session(listen=endpoint)
-    pub = session.declare_publisher("bench/raw/ping", express=True)
+    pub = session.declare_publisher("bench/raw/ping")
     q: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     sub = session.declare_subscriber("bench/raw/pong", lambda s: q.put(s.payload.to_bytes()))
     proc = spawn("--role", "zenoh", "--endpoint", endpoint)
@@ -270,9 +271,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--role", choices=("bus", "zenoh", "udp"), help=argparse.SUPPRESS)
     ap.add_argument("--endpoint", help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--express", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.role == "bus":
-        return child_bus(args.endpoint)
+        return child_bus(args.endpoint, args.express)
     if args.role == "zenoh":
         return child_zenoh(args.endpoint)
     if args.role == "udp":
@@ -280,8 +282,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.n < 10 or args.ticks < 10:
         print("bench_zenoh: error: --n and --ticks must be at least 10", file=sys.stderr)
         return 2
-    res: dict[str, Any] = {"bus": measure_bus(args.n, args.ticks), "raw_zenoh": measure_raw_zenoh(args.n),
-                           "udp": measure_udp(args.n)}
+    res: dict[str, Any] = {"bus": measure_bus(args.n, args.ticks, express=False),
+                           "bus_express": measure_bus(args.n, args.ticks, express=True),
+                           "raw_zenoh": measure_raw_zenoh(args.n), "udp": measure_udp(args.n)}
     res["python"] = sys.version.split()[0]
     res["cpus"] = os.cpu_count()
     if args.json:
@@ -289,15 +292,17 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"two processes on loopback, {res['cpus']} CPUs, Python {res['python']}")
     print(f"{'round trip (8-byte frame)':<34}{'n':>6}{'min':>9}{'median':>9}{'p99':>9}{'max':>9}  lost  (us)")
-    rows = (("ZenohBus (python-can)", res["bus"]["rtt"]), ("bare Zenoh put/subscribe", res["raw_zenoh"]),
-            ("plain UDP echo", res["udp"]))
+    rows = (("ZenohBus (default, batched)", res["bus"]["rtt"]),
+            ("ZenohBus express=True", res["bus_express"]["rtt"]),
+            ("bare Zenoh put/subscribe", res["raw_zenoh"]), ("plain UDP echo", res["udp"]))
     for name, r in rows:
         print(f"{name:<34}{r['n']:>6}{r['min_us']:>9.0f}{r['median_us']:>9.0f}{r['p99_us']:>9.0f}"
               f"{r['max_us']:>9.0f}{r['lost']:>6}")
-    for name in ("lockstep", "lockstep_full"):
-        r = res["bus"][name]
-        print(f"{name:<14} {r['frames_per_tick']} frames/tick: {r['ticks_per_second']:8.0f} ticks/s "
-              f"({r['ticks']} ticks in {r['seconds']:.2f} s, {r['missed']} missed)")
+    for key, label in (("bus", "default"), ("bus_express", "express=True")):
+        for name in ("lockstep", "lockstep_full"):
+            r = res[key][name]
+            print(f"{name:<14} {label:<13} {r['frames_per_tick']} frames/tick: {r['ticks_per_second']:8.0f} "
+                  f"ticks/s ({r['ticks']} ticks in {r['seconds']:.2f} s, {r['missed']} missed)")
     return 0
 
 

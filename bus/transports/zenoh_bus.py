@@ -135,8 +135,10 @@ class ZenohBus(can.BusABC):
     :param rx_queue_size: bound of the receive queue (0 = unbounded); when full, new frames are dropped
         and counted in ``stats["rx_overflow"]``.
     :param connect_timeout: seconds to keep retrying to reach a router in client mode.
-    :param express: send each frame at once, unbatched (default True: lowest latency). False lets Zenoh
-        batch frames sent in a burst (cheaper per frame, about the same latency when the link is idle).
+    :param express: True sends each frame by itself, from the caller's thread. The default False hands
+        frames to Zenoh's transmit queue, which sends at once when the link is idle and batches a burst:
+        on this machine a put costs about 5 us instead of 20-50 us, and two-process round trips and
+        lockstep ticks came out better too (bench/bench_zenoh.py measures both).
     """
 
     def __init__(
@@ -153,7 +155,7 @@ class ZenohBus(can.BusABC):
         receive_own_messages: bool | str = False,
         rx_queue_size: int = 0,
         connect_timeout: float = 3.0,
-        express: bool | str = True,
+        express: bool | str = False,
         **kwargs: Any,
     ) -> None:
         if channel is None or channel == "":
