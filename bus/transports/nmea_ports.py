@@ -796,7 +796,7 @@ class ZenohPort(NmeaPort):
         self._queue: queue.Queue[bytes] = queue.Queue()
         try:
             self._pub = self._session.declare_publisher(
-                self.key, express=True, congestion_control=zenoh.CongestionControl.BLOCK,
+                self.key, congestion_control=zenoh.CongestionControl.BLOCK,
                 allowed_destination=zenoh.Locality.REMOTE)
             self._sub = self._session.declare_subscriber(
                 self.key, lambda s: self._queue.put(s.payload.to_bytes()),
