@@ -91,3 +91,22 @@ def test_reassembler_delivers_only_sent_messages(payloads, ops):
         assert p in payloads
     if not ops:
         assert got == payloads
+
+
+@FAST
+@given(
+    st.one_of(
+        st.binary(max_size=100),
+        st.text(max_size=100),
+        st.text(alphabet="$!*,.-0123456789ABCDEFHTGPRMCVWSANQ", max_size=80),
+    )
+)
+def test_parse_line_raises_only_nmea_error(line):
+    from bus.nmea0183 import NmeaError, checksum, parse_line, to_si
+
+    for candidate in (line, f"${line}*{checksum(line) if isinstance(line, str) else 0:02X}"):
+        try:
+            s = parse_line(candidate, talkers=None)
+        except NmeaError:
+            continue
+        to_si(s)  # never raises on an accepted sentence
