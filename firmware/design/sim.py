@@ -203,16 +203,20 @@ def step_metrics(res: RunResult, change_deg: float, band_deg: float = 1.0) -> di
 
 
 def twin_comparison(design: Design, point: int, change_deg: float = 30.0, hold_s: float = 3600.0,
-                    turn_s: float = 900.0, sea: Sea | None = None) -> dict[str, float]:
+                    turn_s: float = 900.0, sea: Sea | None = None,
+                    ship_factory: Callable[[float], NomotoShip] | None = None) -> dict[str, float]:
     """Fixed-point core vs float twin in the same closed loop: a course change, then heading keeping in a
-    moderate sea. Returns the largest differences of rudder order and heading (deg) and both rudder RMS."""
+    moderate sea. Returns the largest differences of rudder order and heading (deg) and both rudder RMS.
+    ``ship_factory`` as in :func:`run_course_change` (called once per run)."""
     from firmware.twin import Twin
 
     p = design.bank.points[point]
     sea = sea or Sea.moderate(seed=100 + point)
     dur = turn_s + hold_s
-    fx = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea)
-    fl = run_course_change(lambda: Twin(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea)
+    fx = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea,
+                           ship_factory=ship_factory)
+    fl = run_course_change(lambda: Twin(design), p.K, p.T, p.speed, change_deg, design.ts, dur, sea,
+                           ship_factory=ship_factory)
     dr = np.abs(fx.rudder_order - fl.rudder_order)
     dh = np.abs(fx.heading - fl.heading)
     hold = fx.t >= turn_s

@@ -15,29 +15,9 @@ from firmware.design.config import design_for
 from firmware.design.sim import CoreController, run_course_change, step_metrics
 from firmware.settings import DEFAULTS
 
-nomoto = pytest.importorskip("plant_emulator.nomoto")
+paperplant = pytest.importorskip("paperplant")
 
 DURATION = 1000.0
-
-
-class PaperPlant:
-    """plant_emulator's paper plant behind the design sim's ship interface."""
-
-    def __init__(self, speed: float, psi0: float) -> None:
-        self.ship = nomoto.NomotoShip(speed=speed, heading=psi0, gear="paper")
-        self.order = 0.0
-
-    @property
-    def psi(self) -> float:
-        return float(self.ship.state[5])
-
-    @property
-    def delta(self) -> float:
-        return float(self.ship.gear.angle)
-
-    def advance(self, ts: float, disturbance: float) -> None:
-        assert disturbance == 0.0
-        self.ship.step(ts, self.order)
 
 
 DESIGN_2DOF = design_for("paper")
@@ -46,7 +26,7 @@ DESIGN_1DOF = design_for("paper", settings=DEFAULTS.with_changes(two_dof=0))
 
 def _run(design, point: int, change: float, paper_plant: bool = True):  # type: ignore[no-untyped-def]
     p = design.bank.points[point]
-    factory = (lambda psi0: PaperPlant(p.speed, psi0)) if paper_plant else None
+    factory = paperplant.factory(p.speed) if paper_plant else None
     res = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change, design.ts, DURATION,
                             ship_factory=factory)
     return res, step_metrics(res, change)

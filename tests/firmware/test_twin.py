@@ -10,11 +10,15 @@ from firmware.design.sim import twin_comparison
 from firmware.twin import Twin
 
 DESIGN = design_for("paper")
+paperplant = pytest.importorskip("paperplant")
 
 
 @pytest.mark.parametrize("point", [0, 1, 2, 3])
 def test_fixed_point_close_to_float_twin(point: int) -> None:
-    r = twin_comparison(DESIGN, point, change_deg=30.0, hold_s=3600.0)
+    """On plant_emulator's paper plant, with the sea's yaw moment as a load."""
+    p = DESIGN.bank.points[point]
+    r = twin_comparison(DESIGN, point, change_deg=30.0, hold_s=3600.0,
+                        ship_factory=paperplant.factory(p.speed))
     assert r["max_rudder_diff_deg"] <= 0.05, r
     assert r["max_heading_diff_deg"] <= 0.02, r
     assert r["rms_rudder_fixed_deg"] > 0.05  # the sea really works the rudder

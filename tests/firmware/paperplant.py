@@ -1,0 +1,39 @@
+"""plant_emulator's paper plant (plant_emulator/nomoto.py) behind the design sim's ship interface."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+nomoto = pytest.importorskip("plant_emulator.nomoto")
+container = pytest.importorskip("plant_emulator.container")
+
+
+class PaperPlant:
+    """``psi`` (unwrapped), ``delta``, ``order``, ``advance(ts, disturbance)``; the disturbance (an equivalent
+    rudder angle, rad) enters as the yaw moment the paper plant turns back into that rudder angle."""
+
+    def __init__(self, speed: float, psi0: float) -> None:
+        self.ship: Any = nomoto.NomotoShip(speed=speed, heading=psi0, gear="paper")
+        self.order = 0.0
+
+    @property
+    def psi(self) -> float:
+        return float(self.ship.state[5])
+
+    @property
+    def delta(self) -> float:
+        return float(self.ship.gear.angle)
+
+    def advance(self, ts: float, disturbance: float) -> None:
+        if disturbance == 0.0:
+            self.ship.step(ts, self.order)
+            return
+        u = self.ship.u
+        fn = disturbance * 0.5 * nomoto.RHO_PAPER * nomoto.L_PAPER**3 * u * u * nomoto.N_DELTA_PRIMED
+        self.ship.step(ts, self.order, loads=container.Loads(fn=fn))
+
+
+def factory(speed: float):  # type: ignore[no-untyped-def]
+    return lambda psi0: PaperPlant(speed, psi0)
