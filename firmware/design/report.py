@@ -123,7 +123,7 @@ def markdown_tables(design: Design) -> str:
         lines += ["| point | Kp (ours / paper) | Ki (ours / paper) | Kd (ours / paper) "
                   "| gamma (ours / paper) |", "|---|---|---|---|---|"]
         for r in table1_comparison(design):
-            cells = [f"{r[n]:.4f} / {r[n + '_paper']:g} ({100 * r[n + '_rel']:.2f} %)"
+            cells = [f"{r[n]:.5g} / {r[n + '_paper']:g} ({100 * r[n + '_rel']:.2f} %)"
                      for n in ("Kp", "Ki", "Kd", "gamma")]
             lines.append(f"| {int(r['point'])} | " + " | ".join(cells) + " |")
         lines.append("")
