@@ -62,3 +62,15 @@ def test_design_sim_agrees_with_paper_plant() -> None:
         b, _ = _run(DESIGN_2DOF, point, 30.0, paper_plant=False)
         assert abs(a.heading - b.heading).max() < 0.05
         assert abs(a.rudder_order - b.rudder_order).max() < 0.05
+
+
+@pytest.mark.parametrize("ts", [0.05, 0.5, 1.0])
+@pytest.mark.parametrize("point", [0, 3])
+def test_other_task_periods(ts: float, point: int) -> None:
+    d = design_for("paper", ts=ts)
+    p = d.bank.points[point]
+    res = run_course_change(lambda: CoreController(d), p.K, p.T, p.speed, 30.0, ts, 700.0,
+                            engage_tick=2, change_tick=5, ship_factory=paperplant.factory(p.speed))
+    m = step_metrics(res, 30.0)
+    assert m["overshoot_deg"] <= 1.0
+    assert abs(res.heading[-1] - 30.0) < 1.0
