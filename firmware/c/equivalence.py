@@ -347,38 +347,32 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
                 return
 
 
-# The paper's working points (starboard-positive K, 1/s; T, s) at 0.5, 0.8, 1.2, 1.5 x 12.75 m/s
-_NOMOTO = ((0.5 * 12.75, 0.0129, 6.6299), (0.8 * 12.75, 0.0254, 12.1056), (1.2 * 12.75, 0.0553, 20.7414),
-           (1.5 * 12.75, 0.1046, 33.2830))
-
-
 def closed_loop(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
-    """The Python core steering a first-order Nomoto ship (K, T interpolated in speed) with a rate-limited
-    steering gear: heading changes, speed changes across the bank thresholds, sensor noise and dropouts.
-    Needs the lockstep (it reads the Python core's rudder order)."""
+    """The Python core steering the design's Nomoto ship (``firmware.design.sim.NomotoShip``, the paper's
+    steering machine) with K and T interpolated in speed between the paper bank's working points: heading
+    changes, speed changes across the bank thresholds, sensor noise and dropouts. Needs the lockstep (it
+    reads the Python core's rudder order of the previous tick)."""
+    from firmware.design.banks import paper_bank
+    from firmware.design.sim import NomotoShip
+
     if ls is None:
         raise ValueError("closed_loop needs the lockstep")
     ts = ls.cfg.ts_ms / 1000.0
-    psi = rng.uniform(0, 2 * math.pi)
-    r = 0.0
-    delta = 0.0
+    points = paper_bank().points
+    ship = NomotoShip(K=points[0].K, T=points[0].T, psi=rng.uniform(0, 2 * math.pi))
     u = rng.uniform(5.0, 19.0)
     u_target = u
-    rate = math.radians(2.5)
     for k in range(n):
         if k % 1500 == 0:
             u_target = rng.uniform(4.0, 20.0)
         u += max(-0.01, min(0.01, u_target - u))
-        speeds = [p[0] for p in _NOMOTO]
-        j = max(0, min(len(_NOMOTO) - 2, sum(1 for s in speeds[1:-1] if u > s)))
-        (u0, k0, t0), (u1, k1, t1) = _NOMOTO[j], _NOMOTO[j + 1]
-        a = max(0.0, min(1.0, (u - u0) / (u1 - u0)))
-        kk, tt = k0 + a * (k1 - k0), t0 + a * (t1 - t0)
-        out = ls.out
-        order = out.rudder_order / RAD if out.rudder_order_valid else delta
-        delta += max(-rate * ts, min(rate * ts, order - delta))
-        r += ts * (kk * delta - r) / tt
-        psi = (psi + ts * r) % (2 * math.pi)
+        j = max(0, min(len(points) - 2, sum(1 for p in points[1:-1] if u > p.speed)))
+        p0, p1 = points[j], points[j + 1]
+        a = max(0.0, min(1.0, (u - p0.speed) / (p1.speed - p0.speed)))
+        ship.K, ship.T = p0.K + a * (p1.K - p0.K), p0.T + a * (p1.T - p0.T)
+        if ls.out.rudder_order_valid:  # STANDBY: no order, the gear holds the last one
+            ship.order = ls.out.rudder_order / RAD
+        ship.advance(ts, 0.0)
         cmd, arg = 0, 0
         if k == 5:
             cmd = io.CMD_ENGAGE
@@ -386,13 +380,13 @@ def closed_loop(rng: random.Random, n: int, ls: Lockstep | None = None) -> Itera
             cmd, arg = io.CMD_CHANGE_HEADING, rng.choice((-1, 1)) * rng.randint(500, 15000)
         elif k % 4000 == 2000:
             cmd, arg = io.CMD_ACK, 0
-        hdg = int(round((psi + rng.gauss(0, 0.0005)) * RAD)) % 62832
+        hdg = int(round((ship.psi + rng.gauss(0, 0.0005)) * RAD)) % 62832
         yield _inputs(
             heading=hdg, heading_fresh=0 if rng.random() < 0.01 else 1,
-            rot=max(-(1 << 31), min((1 << 31) - 1, int(round(r / ROT_UNIT)))), rot_fresh=1,
+            rot=max(-(1 << 31), min((1 << 31) - 1, int(round(ship.r / ROT_UNIT)))), rot_fresh=1,
             stw=max(0, min(65535, int(round((u + rng.gauss(0, 0.02)) * 100)))),
             stw_fresh=1 if k % 10 == 0 else 0,
-            rudder=max(-32768, min(32767, int(round(delta * RAD)))), rudder_fresh=1,
+            rudder=max(-32768, min(32767, int(round(ship.delta * RAD)))), rudder_fresh=1,
             cmd=cmd, cmd_arg=arg, overrun=0)
 
 
