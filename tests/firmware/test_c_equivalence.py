@@ -159,3 +159,28 @@ def test_python_core_is_what_the_port_follows() -> None:
 
     assert list(inspect.signature(autopilot.step).parameters) == ["cfg", "st", "inp", "out"]
     assert list(inspect.signature(autopilot.reset).parameters) == ["cfg", "st", "boot_alarms"]
+
+
+def test_runner_refuses_bad_files(core, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """ap_run exits 2 with one line on a file that is not a vector file or does not match the build."""
+    import struct
+    import subprocess
+
+    from firmware.c import harness
+
+    harness.make("host")
+    size = core.inputs.wire_size
+    bad = {
+        "magic": b"NOTAVEC!" + bytes(16),
+        "record size": harness.VEC_MAGIC + struct.pack("<IIII", 1, 0, size + 1, 0) + bytes(size + 1),
+        "truncated": harness.VEC_MAGIC + struct.pack("<IIII", 5, 0, size, 0) + bytes(7),
+    }
+    for name, data in bad.items():
+        p = tmp_path / f"{name.replace(' ', '_')}.apv"
+        p.write_bytes(data)
+        proc = subprocess.run([str(harness.HOST_RUNNER), str(p), str(tmp_path / "o.bin")],
+                              capture_output=True, text=True, check=False)
+        assert proc.returncode == 2, name
+        assert proc.stdout.startswith("ap_run: ") and proc.stdout.count("\n") == 1, proc.stdout
+    proc = subprocess.run([str(harness.HOST_RUNNER)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2 and "usage" in proc.stdout
