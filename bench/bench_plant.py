@@ -236,8 +236,17 @@ def baseline_nomoto(x: list[float], ui: list[float]) -> list[float]:
     Ks = [0.0129, 0.0254, 0.0553, 0.1046]
     Ts = [6.6299, 12.1056, 20.7414, 33.2830]
     U = ui[1]
-    K = float(__import__("numpy").interp(U, speeds, Ks))
-    T = float(__import__("numpy").interp(U, speeds, Ts))
+    if U <= speeds[0]:
+        K, T = Ks[0], Ts[0]
+    elif U >= speeds[-1]:
+        K, T = Ks[-1], Ts[-1]
+    else:
+        i = 0
+        while U > speeds[i + 1]:
+            i += 1
+        w = (U - speeds[i]) / (speeds[i + 1] - speeds[i])
+        K = Ks[i] + w * (Ks[i + 1] - Ks[i])
+        T = Ts[i] + w * (Ts[i + 1] - Ts[i])
     delta_c = max(-math.radians(35), min(math.radians(35), ui[0]))
     e = delta_c - x[2]
     rate = math.radians(2.5)
@@ -324,6 +333,14 @@ def main() -> int:
     def paper_step(k: int) -> None:
         paper.step(h, order)
 
+    from plant_emulator import nomoto
+
+    sp = paper.state.copy()
+    nomoto.run_fixed(sp, h, 10, order, 100.0)
+
+    def paper_batch(k: int) -> None:  # counted per 1000 steps below
+        nomoto.run_fixed(sp, h, 1000, order, 100.0)
+
     paper_plant = Plant(PlantConfig(model="paper"))
 
     def paper_plant_step(k: int) -> None:
@@ -339,8 +356,12 @@ def main() -> int:
         base_paper,
         paper_step,
         paper_plant_step,
+        paper_batch,
     ]
-    r_base, r_ship, r_plant, r_plant_sea, r_batch, r_base_p, r_paper, r_paper_plant = rates(fns, sec)
+    r_base, r_ship, r_plant, r_plant_sea, r_batch, r_base_p, r_paper, r_paper_plant, r_paper_batch = rates(
+        fns, sec
+    )
+    r_paper_batch *= 1000
     r_batch *= 1000
     import numba  # noqa: F401  (report the version)
 
@@ -358,6 +379,7 @@ def main() -> int:
         ("baseline: pure-Python Nomoto + rate-limited rudder + RK4", r_base_p, r_base_p),
         ("NomotoShip.step (paper plant)", r_paper, r_base_p),
         ("Plant.step, paper plant, calm", r_paper_plant, r_base_p),
+        ("paper kernel run_fixed (compiled loop, no Python per step)", r_paper_batch, r_base_p),
     ]
     for name, r, ref in rows:
         print(f"{name:62} {r:12,.0f} {r / ref:10.1f}x")

@@ -118,7 +118,6 @@ def _nomoto_step(
     dt: float,
     d0: float,
     d1: float,
-    u_ss: float,
     fn: float,
     cn: float,
     ce: float,
@@ -146,6 +145,7 @@ def _nomoto_step(
     r1 = r + w * (ra + 2.0 * (rb + rc) + rd)
     psi1 = psi + w * (r + 2.0 * ((r + hh * ra) + (r + hh * rb)) + (r + dt * rc))
     # speed: first-order lag, exact
+    u_ss = U_NOM * rpm / RPM_AT_U_NOM  # steady_speed(rpm)
     u1 = u_ss + (u - u_ss) * math.exp(-dt / SPEED_TIME_CONSTANT)
     # ground track: speed and heading at the step's midpoint
     um = 0.5 * (u + u1)
@@ -161,6 +161,14 @@ def _nomoto_step(
         lat, lon = geo_advance(pos[0], pos[1], dn, de)
         pos[0] = lat
         pos[1] = lon
+
+
+@njit
+def run_fixed(s: np.ndarray, h: float, steps: int, delta: float, rpm: float) -> None:
+    """`steps` steps at a fixed rudder angle and shaft order, no loads, no WGS-84 (benches, checks)."""
+    pos = np.zeros(2)
+    for _ in range(steps):
+        _nomoto_step(s, pos, False, h, delta, delta, 0.0, 0.0, 0.0, rpm)
 
 
 class NomotoShip:
@@ -228,7 +236,6 @@ class NomotoShip:
             dt,
             d0,
             d1,
-            steady_speed(self.engine.rpm_order),
             loads.fn,
             loads.current_n,
             loads.current_e,
