@@ -58,6 +58,12 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         default=1.0,
         help="shorten every segment of the route to F (0 < F <= 1) of its length; default 1",
     )
+    p.add_argument(
+        "--leg",
+        type=int,
+        choices=(1, 2, 3),
+        help="sail one leg only (1 Oran-Barcelona, 2 Barcelona-La Spezia, 3 La Spezia-Tunis)",
+    )
     p.add_argument("--quick", action="store_true", help=f"a short crossing: --duration-scale {QUICK_SCALE}")
     p.add_argument("--out", type=Path, help="run folder (default runs/crossing-<time>)")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
@@ -71,6 +77,9 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
     if not 0.0 < scale <= 1.0:
         raise UsageError(f"--duration-scale must be in (0, 1], got {scale:g}")
     sc.duration_scale = scale
+    if args.leg:
+        sc.leg = args.leg
+        sc.name = f"{sc.name}-leg{args.leg}"
     if args.bank:
         sc.bank = S.resolve_bank(args.bank)
     if args.beta is not None:

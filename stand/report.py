@@ -38,19 +38,22 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
     def row(name: str, vals: Sequence[str]) -> None:
         rows.append(f"| {name} | " + " | ".join(vals) + " |")
 
-    match = paper and len(legs) == 3 and [lg["from"] for lg in legs] == [p["from"] for p in PAPER_LEGS]
+    by_name = {(p["from"], p["to"]): p for p in PAPER_LEGS}
+    paper_legs = [by_name.get((lg["from"], lg["to"])) for lg in legs]
+    match = paper and bool(legs) and all(p is not None for p in paper_legs)
+    paper_rows = [p for p in paper_legs if p is not None]
     row("distance sailed [km]", [_v(lg.get("distance_km"), "{:.1f}") for lg in legs])
     if match:
-        row("paper: distance [km]", [_v(p["distance_km"], "{:.0f}") for p in PAPER_LEGS])
+        row("paper: distance [km]", [_v(p["distance_km"], "{:.0f}") for p in paper_rows])
     row("mean speed over ground [m/s]", [_v(lg.get("mean_speed_m_s")) for lg in legs])
     if match:
         row(
             "paper: mean speed (distance / time) [m/s]",
-            [_v(float(p["distance_km"]) * 1000 / (float(p["time_h"]) * 3600)) for p in PAPER_LEGS],
+            [_v(float(p["distance_km"]) * 1000 / (float(p["time_h"]) * 3600)) for p in paper_rows],
         )
     row("time", [hm(lg.get("time_h")) + ("" if lg.get("arrived", True) else " (not arrived)") for lg in legs])
     if match:
-        row("paper: time", [hm(float(p["time_h"])) for p in PAPER_LEGS])
+        row("paper: time", [hm(float(p["time_h"])) for p in paper_rows])
     if "port_bearing_deg" in (legs[0] if legs else {}):
         row(
             "port-to-port initial bearing [deg true]",
@@ -66,7 +69,7 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
             ],
         )
         if match:
-            row("paper: angle (ccw from East) [deg]", [_v(p["angle_deg"], "{:.1f}") for p in PAPER_LEGS])
+            row("paper: angle (ccw from East) [deg]", [_v(p["angle_deg"], "{:.1f}") for p in paper_rows])
         row("first course steered [deg true]", [_v(lg.get("initial_bearing_deg"), "{:.1f}") for lg in legs])
     row("heading error RMS, straight legs [deg]", [_v(lg.get("heading_rms_deg"), "{:.2f}") for lg in legs])
     row("heading error max, straight legs [deg]", [_v(lg.get("heading_max_deg"), "{:.2f}") for lg in legs])

@@ -101,6 +101,14 @@ def leg_distance_m(leg: list[Waypoint]) -> float:
     return sum(inverse(a.lat, a.lon, b.lat, b.lon)[0] for a, b in zip(leg, leg[1:], strict=False))
 
 
+def one_leg(waypoints: tuple[Waypoint, ...] | list[Waypoint], n: int) -> list[Waypoint]:
+    """Leg n (1-based) of a route, port to port."""
+    ls = legs(waypoints)
+    if not 1 <= n <= len(ls):
+        raise ValueError(f"leg must be 1..{len(ls)}, got {n}")
+    return list(ls[n - 1])
+
+
 def scaled(waypoints: tuple[Waypoint, ...] | list[Waypoint], scale: float) -> list[Waypoint]:
     """The same route with every segment shortened to ``scale`` of its length, bearings kept.
 
@@ -190,6 +198,7 @@ class Navigator:
     arrival_radius_m: float = 2000.0
     profile: SpeedProfile | None = None
     reorder_deg: float = 1.0  # re-aim at the waypoint when the bearing to it drifts this much (current)
+    leg_offset: int = 0  # the voyage's leg number of the first leg (a one-leg run: stand crossing --leg)
     target: int = 1
     leg: int = 0
     along_m: float = 0.0
@@ -265,7 +274,7 @@ class Navigator:
                 if not note:
                     order.note = f"course to {wp.name}"
         if self.profile is not None:
-            speed = self.profile.order(self.leg, self.along_m, self._leg_m[self.leg])
+            speed = self.profile.order(self.leg + self.leg_offset, self.along_m, self._leg_m[self.leg])
             if self._speed is None or abs(speed - self._speed) > 1e-6:
                 order.speed_m_s = speed
                 self._speed = speed

@@ -203,7 +203,8 @@ class RunSetup:
 def route_of(sc: Scenario) -> list[R.Waypoint] | None:
     wps: list[R.Waypoint] = []
     if sc.route == "crossing":
-        wps = R.scaled(R.CROSSING, sc.duration_scale)
+        base = R.one_leg(R.CROSSING, sc.leg) if sc.leg else list(R.CROSSING)
+        wps = R.scaled(base, sc.duration_scale)
     if sc.waypoints:
         extra = [
             R.Waypoint(w.get("name", f"WP{i + 1}"), w["lat"], w["lon"]) for i, w in enumerate(sc.waypoints)
@@ -312,6 +313,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             profile=R.SpeedProfile(
                 u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
             ),
+            leg_offset=(sc.leg - 1) if sc.leg else 0,
         )
         if wps
         else None

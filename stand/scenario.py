@@ -151,6 +151,7 @@ class Scenario:
     arrival_radius_m: float = 2000.0
     speed_profile: str = "paper"  # for a named route: "paper" (all four controllers) or "constant"
     duration_scale: float = 1.0
+    leg: int | None = None  # one leg of the crossing only (1..3)
     record_every_s: float = 1.0
     events: list[Event] = field(default_factory=list)
     source: str = "<string>"
@@ -497,11 +498,17 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         sc.initial["speed_m_s"] = sc.initial.pop("speed_kn") * KN
 
     route = c.table(data, (), "route")
-    c.unknown(route, ("route",), ("name", "waypoints", "arrival_radius_m", "speed_profile", "duration_scale"))
+    c.unknown(
+        route, ("route",), ("name", "waypoints", "arrival_radius_m", "speed_profile", "duration_scale", "leg")
+    )
     sc.route = c.string(route, ("route",), "name", None, ("crossing",))
     sc.arrival_radius_m = c.number(route, ("route",), "arrival_radius_m", 2000.0, 10.0, 50000.0) or 2000.0
     sc.speed_profile = c.string(route, ("route",), "speed_profile", "paper", ("paper", "constant")) or "paper"
     sc.duration_scale = c.number(route, ("route",), "duration_scale", 1.0, 0.001, 1.0) or 1.0
+    leg = route.get("leg")
+    if leg is not None and (isinstance(leg, bool) or not isinstance(leg, int) or not 1 <= leg <= 3):
+        raise c.fail(("route", "leg"), f"must be 1, 2 or 3 (one leg of the crossing; got {leg!r})")
+    sc.leg = leg
     wps = route.get("waypoints", [])
     if not isinstance(wps, list):
         raise c.fail(("route", "waypoints"), "must be an array of [lat, lon] or {lat, lon, name, speed_kn}")
@@ -665,6 +672,7 @@ def dumps(s: Scenario) -> str:
                 "arrival_radius_m": s.arrival_radius_m,
                 "speed_profile": s.speed_profile,
                 "duration_scale": s.duration_scale if s.duration_scale != 1.0 else None,
+                "leg": s.leg,
             },
         )
     table("record", {"every_s": s.record_every_s})
