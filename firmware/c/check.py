@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from firmware.core import io
+
 from . import equivalence as eq
 from . import harness
 
@@ -73,11 +75,11 @@ def main(argv: list[str] | None = None) -> int:
 
     # host: ctypes lockstep over every source; record the first m4_ticks for the runners
     segments = eq.plan(args.ticks, args.seed)
-    recorded: list[tuple[object, list[tuple[int, ...]]]] = []
+    recorded: list[tuple[io.Config | None, list[tuple[int, ...]]]] = []
     rec_budget = args.m4_ticks
     host = eq.Result()
     for seg in segments:
-        rec: list = []
+        rec: list[tuple[io.Config | None, list[tuple[int, ...]]]] = []
         host.merge(eq.run_lockstep(core, [seg], record=rec if rec_budget > 0 else None))
         if rec_budget > 0:
             recorded.extend(rec)
@@ -93,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             files: list[Path] = []
             for k, (cfg, ins) in enumerate(recorded):
                 p = Path(tmp) / f"recorded_{k:03d}.apv"
-                eq.write_segment_vectors(core, p, cfg, ins)  # type: ignore[arg-type]
+                eq.write_segment_vectors(core, p, cfg, ins)
                 files.append(p)
             for p in shipped_vectors() + files:  # one Python reference per file, for both runners
                 ref = eq.reference_for(core, p)

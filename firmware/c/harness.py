@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import shutil
 import struct
 import subprocess
 from collections.abc import Iterable, Sequence
@@ -41,10 +40,6 @@ def make(*targets: str) -> None:
     )
     if proc.returncode != 0:
         raise BuildError(f"make {' '.join(targets)} failed:\n{proc.stdout}{proc.stderr}")
-
-
-def have_m4_toolchain() -> bool:
-    return shutil.which("arm-none-eabi-gcc") is not None and shutil.which("qemu-system-arm") is not None
 
 
 class _Field(ctypes.Structure):
@@ -173,7 +168,8 @@ def _record_from_c(desc: _Record) -> Record:
 
 
 class CCore:
-    """The C core in the shared library: ``config_default``, ``reset``, ``step`` on ctypes records."""
+    """The C core in the shared library: its records, ``config_default`` and ``reset`` on ctypes records
+    (``equivalence.Lockstep`` calls ``lib.ap_step`` directly)."""
 
     def __init__(self, lib_path: Path = LIB_PATH) -> None:
         self.lib = ctypes.CDLL(str(lib_path))
@@ -200,10 +196,6 @@ class CCore:
         st = self.state.ctype()
         self.lib.ap_reset(ctypes.addressof(cfg), ctypes.addressof(st), boot_alarms)
         return st
-
-    def step(self, cfg: ctypes.Structure, st: ctypes.Structure, inp: ctypes.Structure,
-             out: ctypes.Structure) -> None:
-        self.lib.ap_step(ctypes.byref(cfg), ctypes.byref(st), ctypes.byref(inp), ctypes.byref(out))
 
 
 def load(build: bool = True) -> CCore:
