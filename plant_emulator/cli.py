@@ -72,9 +72,12 @@ def _run_linearize(args: argparse.Namespace) -> int:
         speeds = (
             [round(r * args.u_nom, 9) for r in BANK_RATIOS] if args.bank_toml else speed_list(DEFAULT_SPEEDS)
         )
+    from .container import rpm_for_speed
+
     for s in speeds:
-        if s > 11.5:
-            raise UsageError(f"speed {s!r} m/s is beyond the engine's 160 rpm (about 11.6 m/s)")
+        rpm = _call(rpm_for_speed, s)
+        if rpm > 160:
+            raise UsageError(f"speed {s!r} m/s needs {rpm:.1f} rpm, above the engine's 160 rpm")
     fits = [_call(linearize, s) for s in speeds]
     if args.bank_toml:
         sys.stdout.write(bank_toml(fits, args.u_nom))

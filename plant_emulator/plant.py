@@ -14,7 +14,7 @@ Failures are injected through the sensor and gear objects (``plant.sensors["gyro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,6 @@ class PlantConfig:
     current_drift: float = 0.0  # m/s
     seed: int = 0
     ideal_sensors: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 _FIELDS = (
