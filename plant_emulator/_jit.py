@@ -10,7 +10,7 @@ try:  # pragma: no cover - depends on the environment
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
-    _numba_njit = None
+    _numba_njit = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 

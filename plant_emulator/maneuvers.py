@@ -202,7 +202,7 @@ def turning_circle(
         "transfer_m": transfer,
         "tactical_diameter_m": tactical,
         "advance_L": advance / L,
-        "transfer_L": transfer / L,
+        "transfer_L": (transfer or 0.0) / L,
         "tactical_diameter_L": tactical / L,
         "time_to_90_s": t90,
         "time_to_180_s": t180,

@@ -29,6 +29,7 @@ MODELS = ("container", "paper")
 DEFAULT_SPEED = {"container": 7.0, "paper": U_NOM}
 DEFAULT_STEERING = {"container": "mss", "paper": "paper"}
 TWO_PI = 2.0 * math.pi
+_DEG = 180.0 / math.pi
 
 
 @dataclass
@@ -123,7 +124,6 @@ class PlantState(tuple):  # type: ignore[type-arg]
         return "PlantState(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
 
 
-_DEG = 180.0 / math.pi
 
 
 class Plant:

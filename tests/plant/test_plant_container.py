@@ -71,6 +71,7 @@ def test_positive_rudder_turns_to_starboard():
     for _ in range(600):
         ship.step(0.1, math.radians(5))
     assert ship.r > 0 and ship.state[5] > 0 and ship.state[4] > 0  # yaw rate +, heading +, moved east
+    assert ship.state[7] < 0  # heels outward (to port) in a starboard turn
 
 
 def test_cannot_start_from_rest_and_rejects_bad_steps():
