@@ -124,8 +124,6 @@ class PlantState(tuple):  # type: ignore[type-arg]
         return "PlantState(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
 
 
-
-
 class Plant:
     def __init__(self, config: PlantConfig | None = None, **overrides: Any) -> None:
         cfg = config or PlantConfig()

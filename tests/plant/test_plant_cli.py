@@ -80,7 +80,7 @@ def test_human_output_has_a_pass_fail_line(capsys):
         (["steady", "--rpm", "inf"], "'inf'"),
         (["steady", "--rpm", "seventy"], "'seventy'"),
         (["steady", "--rpm", "500"], "500"),
-    (["linearize", "--speeds", "17"], "17.0 m/s"),
+        (["linearize", "--speeds", "17"], "17.0 m/s"),
         (["linearize", "--speeds", "3.5,abc"], "'abc'"),
         (["linearize", "--speeds", "3.5,-1"], "'-1'"),
         (["maneuver", "zigzag", "--h", "0"], "h must be > 0"),
