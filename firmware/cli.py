@@ -40,6 +40,17 @@ def _design(args: argparse.Namespace) -> Any:
         raise UsageError(str(exc)) from None
 
 
+def _progress(done: int, total: int, label: str) -> None:
+    """A one-line progress indication on stderr, only when it is a terminal."""
+    if not sys.stderr.isatty():
+        return
+    width = 30
+    filled = width * done // max(1, total)
+    end = "\n" if done >= total else ""
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<20}{end}")
+    sys.stderr.flush()
+
+
 def _bank_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bank", default="paper",
                    help="paper (Table 1), linearized (the container ship's linearisation) or a bank TOML")
@@ -77,7 +88,7 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     d2 = _design(args)
     args.one_dof = True
     d1 = _design(args)
-    rows = closed_loop_table(d2, d1, duration=args.duration)
+    rows = closed_loop_table(d2, d1, duration=args.duration, progress=_progress)
     if args.json:
         print_json({"bank": d2.bank.name, "ts": d2.ts, "plant": "design-time Nomoto + paper gear",
                     "rows": rows})
@@ -90,7 +101,12 @@ def cmd_twin(args: argparse.Namespace) -> int:
     from firmware.design.sim import twin_comparison
 
     d = _design(args)
-    rows = [twin_comparison(d, i, hold_s=args.hold) for i in range(len(d.bank.points))]
+    n = len(d.bank.points)
+    rows = []
+    for i in range(n):
+        _progress(i, n, f"point {i + 1}")
+        rows.append({**twin_comparison(d, i, hold_s=args.hold), "point": i + 1})
+    _progress(n, n, "done")
     if args.json:
         print_json({"bank": d.bank.name, "ts": d.ts, "hold_s": args.hold, "rows": rows})
     else:
@@ -98,7 +114,7 @@ def cmd_twin(args: argparse.Namespace) -> int:
               "| rms rudder (deg) |")
         print("|---|---|---|---|---|")
         for r in rows:
-            print(f"| {int(r['point']) + 1} | {r['max_rudder_diff_deg']:.4f} "
+            print(f"| {r['point']} | {r['max_rudder_diff_deg']:.4f} "
                   f"| {r['max_heading_diff_deg']:.4f} | {r['rms_rudder_diff_deg']:.4f} "
                   f"| {r['rms_rudder_fixed_deg']:.3f} |")
     return 0

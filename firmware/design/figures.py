@@ -22,10 +22,14 @@ def _maker(d: Design) -> Callable[[], object]:
     return lambda: CoreController(d)
 
 
-def closed_loop_table(d2: Design, d1: Design, duration: float = 1200.0) -> list[dict[str, Any]]:
-    rows = []
+def closed_loop_table(d2: Design, d1: Design, duration: float = 1200.0,
+                      progress: Callable[[int, int, str], None] | None = None) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    total = len(d2.bank.points) * len(CHANGES)
     for i, p in enumerate(d2.bank.points):
         for ch in CHANGES:
+            if progress is not None:
+                progress(len(rows), total, f"point {i + 1}, {ch:g} deg")
             row: dict[str, Any] = {"point": i + 1, "speed_ratio": p.speed_ratio, "change_deg": ch}
             for tag, d in (("2dof", d2), ("1dof", d1)):
                 r = run_course_change(_maker(d), p.K, p.T, p.speed, ch, d.ts, duration)
@@ -33,6 +37,8 @@ def closed_loop_table(d2: Design, d1: Design, duration: float = 1200.0) -> list[
                 for k, v in m.items():
                     row[f"{tag}_{k}"] = v if np.isfinite(v) else None
             rows.append(row)
+    if progress is not None:
+        progress(total, total, "done")
     return rows
 
 
