@@ -92,6 +92,7 @@ class SteeringGear:
 
     def __init__(self, profile: str | GearProfile = "mss", angle: float = 0.0) -> None:
         self.profile = get_profile(profile)
+        self._max = self.profile.max_angle
         self.angle = self._limit(check_finite("rudder angle", angle))
         self.order = self.angle
         self.stuck = False
@@ -104,7 +105,11 @@ class SteeringGear:
 
     def set_order(self, rudder_order: float) -> None:
         """A new rudder order (rad, + = starboard); limited to the profile's angle. NaN/inf -> ValueError."""
-        self.order = self._limit(check_finite("rudder_order", rudder_order))
+        v = rudder_order
+        if v.__class__ is not float or v - v != 0.0:  # fast path for finite floats (NaN, inf give NaN)
+            v = check_finite("rudder_order", v)
+        m = self._max
+        self.order = m if v > m else (-m if v < -m else v)
 
     @property
     def rate(self) -> float:
