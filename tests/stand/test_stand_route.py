@@ -104,3 +104,17 @@ def test_navigator_whole_voyage_kinematic():
     assert nav.done
     total_km = sum(route.leg_distance_m(lg) for lg in legs(CROSSING)) / 1000
     assert t * 10.0 / 1000 == pytest.approx(total_km, rel=0.02)
+
+
+def test_one_leg_and_its_speed_band():
+    leg2 = route.one_leg(CROSSING, 2)
+    assert (leg2[0].name, leg2[-1].name) == ("Barcelona", "La Spezia")
+    nav = Navigator(leg2, profile=SpeedProfile(u_nom=7.0), leg_offset=1)
+    order = nav.update(0.0, leg2[0].lat, leg2[0].lon)
+    assert order is not None and order.speed_m_s == pytest.approx(0.4 * 7.0)  # harbour
+    mid = route.direct(leg2[0].lat, leg2[0].lon, 62.0, 300_000.0)
+    nav.along_m = 300_000.0
+    order = nav.update(10000.0, *mid)
+    assert order is not None and order.speed_m_s == pytest.approx(0.74 * 7.0)  # leg 2: controller 2 band
+    with pytest.raises(ValueError):
+        route.one_leg(CROSSING, 4)
