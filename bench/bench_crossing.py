@@ -4,6 +4,10 @@
     .venv/bin/python bench/bench_crossing.py --zenoh               # the same over Zenoh, two processes
     .venv/bin/python bench/bench_crossing.py --duration-scale 0.05 # a shortened voyage (same RTF, less time)
     .venv/bin/python bench/bench_crossing.py --profile 3000        # where the time of one tick goes
+    .venv/bin/python bench/bench_crossing.py --combine L1 L2 L3 --plots DIR  # legs run apart (--leg N)
+
+`--combine` joins the run folders of `stand crossing --leg 1/2/3` (run in parallel on a loaded machine) into
+one voyage: the legs table beside the paper (Markdown) and the plots of the whole crossing.
 
 Prints one line per figure. The whole voyage is the goal's measure (<= 120 s on the 2-core machine); the
 real-time factor (simulated seconds per wall second) is the same for a shortened voyage, so `--duration-scale`
@@ -80,6 +84,44 @@ def profile(ticks: int) -> None:
         print(f"  {k:20s} {100 * v / total:5.1f} %")
 
 
+def combine(folders: list[Path], plots_dir: Path | None) -> None:
+    import json
+
+    from stand import plots
+    from stand import route as R
+    from stand.metrics import read_csv
+    from stand.report import legs_table
+
+    legs, cols_all, t_off = [], None, 0.0
+    sim = wall = cpu = 0.0
+    for f in folders:
+        m = json.loads((f / "metrics.json").read_text())
+        legs += m["legs"]
+        sim += m["sim_time_s"]
+        wall += m["wall_time_s"]
+        cpu += m.get("cpu_time_s") or 0.0
+        cols = read_csv(f / "timeseries.csv")
+        cols["t"] = [t + t_off for t in cols["t"]]
+        t_off = cols["t"][-1] if cols["t"] else t_off
+        if cols_all is None:
+            cols_all = cols
+        else:
+            for k in cols_all:
+                cols_all[k] += cols[k]
+    print("\n".join(legs_table({"legs": legs}, True)))
+    print(
+        f"\nsim {sim / 3600:.2f} h, loop wall {wall:.0f} s (sum over legs), cpu {cpu:.0f} s, "
+        f"x{sim / wall:.0f} real time per process (wall), x{sim / max(cpu, 1e-9):.0f} (cpu)"
+    )
+    if plots_dir is not None and cols_all is not None:
+        u_nom = json.loads((folders[0] / "metrics.json").read_text()).get("u_nom_m_s")
+        lim = json.loads((folders[0] / "metrics.json").read_text()).get("rudder_limit_deg")
+        made = plots.plot_all(
+            cols_all, plots_dir, waypoints=list(R.CROSSING), rudder_limit_deg=lim, u_nom=u_nom
+        )
+        print("plots:", ", ".join(str(p) for p in made))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--paper", action="store_true")
@@ -89,7 +131,12 @@ def main() -> int:
     ap.add_argument("--duration-scale", type=float, default=1.0)
     ap.add_argument("--out", type=Path)
     ap.add_argument("--profile", type=int, metavar="TICKS", help="profile TICKS ticks instead of a crossing")
+    ap.add_argument("--combine", type=Path, nargs="+", metavar="RUN", help="join leg run folders")
+    ap.add_argument("--plots", type=Path, help="with --combine: write the voyage's plots here")
     args = ap.parse_args()
+    if args.combine:
+        combine(args.combine, args.plots)
+        return 0
     if args.profile:
         profile(args.profile)
         return 0
