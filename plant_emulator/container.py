@@ -149,6 +149,13 @@ MXLX = MX * LX
 HALF_RHO_L2 = 0.5 * RHO * L * L
 HALF_RHO_L3 = 0.5 * RHO * L**3
 
+MAX_ROLL = math.radians(60.0)  # beyond this the ship has capsized for any practical purpose
+
+
+class ModelDomainError(RuntimeError):
+    """The simulated ship left the model's domain (capsized, stopped, or the numbers diverged)."""
+
+
 # state indices
 IU, IV, IR, IX_, IY_, IPSI, IP, IPHI, IDELTA, IN = range(10)
 
@@ -310,7 +317,7 @@ def rk4_step(
 ) -> bool:
     """One RK4 step of h seconds, in place. Rudder d0 -> d1 (linear in the step); current (cn, ce) m/s.
 
-    Returns False if the ship left the model's domain (u <= 0, n <= 0 or a non-finite heading).
+    Returns False if the ship left the model's domain (u <= 0, n <= 0, |roll| >= MAX_ROLL, not finite).
     """
     u = s[0]
     v = s[1]
@@ -378,7 +385,7 @@ def rk4_step(
     s[7] = phi + w * (a7 + 2.0 * (b7 + c7) + e7)
     s[8] = d1
     s[9] = n + w * (a8 + 2.0 * (b8 + c8) + e8)
-    return s[0] > 0.0 and s[9] > 0.0 and math.isfinite(s[5])
+    return s[0] > 0.0 and s[9] > 0.0 and abs(s[7]) < MAX_ROLL and math.isfinite(s[5])
 
 
 @njit
@@ -398,7 +405,7 @@ def rk4_step_geo(
 ) -> bool:
     """`rk4_step`, then move pos = [lat, lon] (rad) on WGS-84 by the step's north/east displacement.
 
-    Returns False if the ship left the model's domain (u <= 0, n <= 0 or a non-finite heading).
+    Returns False if the ship left the model's domain (u <= 0, n <= 0, |roll| >= MAX_ROLL, not finite).
     """
     x0 = s[3]
     y0 = s[4]
@@ -547,7 +554,15 @@ class ContainerShip:
                 loads.current_e,
             )
         if not ok:
-            raise FloatingPointError(f"container model left its domain (u={s[IU]!r}, n={s[IN]!r})")
+            if abs(s[IPHI]) >= MAX_ROLL:
+                raise ModelDomainError(
+                    f"the ship capsized: roll {math.degrees(s[IPHI]):.0f} deg at t = {self.t + dt:.1f} s "
+                    f"(speed {self.speed:.2f} m/s, rudder {math.degrees(s[IDELTA]):.1f} deg); the model is "
+                    "not valid beyond"
+                )
+            raise ModelDomainError(
+                f"the container model left its domain (u = {float(s[IU])!r} m/s, n = {float(s[IN])!r} rpm)"
+            )
         self.t += dt
         return s
 

@@ -103,3 +103,17 @@ def test_speed_order_reaches_that_speed():
         plant.step()
     assert plant.state.stw == pytest.approx(9.0, rel=2e-3)
     assert plant.state.rpm == pytest.approx(plant.engine.rpm_order, rel=1e-6)
+
+
+def test_hard_over_at_full_speed_capsizes_with_a_clear_error():
+    # The Son & Nomoto ship (GM = 0.3 m) heels over at 160 rpm (16.8 m/s) with 35 deg of rudder: the
+    # coupled steering and rolling of the original paper. The plant stops at 60 deg of roll.
+    ship = c.ContainerShip(rpm=160, gear="paper")
+    with pytest.raises(c.ModelDomainError, match="capsized"):
+        for _ in range(1000):
+            ship.step(0.1, math.radians(35))
+    assert abs(ship.state[7]) >= c.MAX_ROLL and np.isfinite(ship.state).all()
+    ship = c.ContainerShip(rpm=100, gear="paper")  # 10.5 m/s: heels (up to about 19 deg), survives
+    for _ in range(3000):
+        ship.step(0.1, math.radians(35))
+    assert math.radians(1) < abs(ship.state[7]) < math.radians(25)
