@@ -55,9 +55,11 @@ def _positive_h(h: float) -> float:
 
 
 def _call(func: Any, *args: Any, **kwargs: Any) -> Any:
+    from .container import ModelDomainError
+
     try:
         return func(*args, **kwargs)
-    except ValueError as exc:
+    except (ValueError, ModelDomainError) as exc:
         raise UsageError(str(exc)) from None
 
 

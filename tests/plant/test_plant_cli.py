@@ -89,6 +89,7 @@ def test_human_output_has_a_pass_fail_line(capsys):
         (["maneuver", "zigzag", "--angle", "20", "--steering", "mss"], "limit of 10"),
         (["maneuver", "zigzag", "--rpm", "0"], "rpm"),
         (["steady", "--rpm", "70", "--frobnicate"], "--frobnicate"),
+        (["maneuver", "turn", "--rpm", "160", "--steering", "paper"], "capsized"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(argv, needle, capsys):
