@@ -2,6 +2,7 @@
 #
 #   make host      build/host/ap_run          the vector runner, gcc -std=c99 -Wall -Wextra -Werror -O2
 #   make lib       build/host/libapcore.so    the same core as a shared library (the ctypes harness)
+#   make lib-portable                         the same with -DAP_PORTABLE (plain C99 arithmetic paths)
 #   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
@@ -29,7 +30,7 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib san m4 size hal clean
+.PHONY: all host lib lib-portable san m4 size hal clean
 all: host lib san m4 hal
 
 # the HAL header compiles on its own, for both targets
@@ -39,6 +40,7 @@ hal: ap_hal.h $(HEADERS)
 
 host: build/host/ap_run
 lib: build/host/libapcore.so
+lib-portable: build/host/libapcore_portable.so
 san: build/san/ap_run
 m4: build/m4/ap_run.elf
 
@@ -49,6 +51,11 @@ build/host/ap_run: $(CORE_SRC) $(HARNESS_SRC) ap_run.c $(HEADERS)
 build/host/libapcore.so: $(CORE_SRC) $(HARNESS_SRC) $(HEADERS)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS_HOST) -fPIC -shared $(CORE_SRC) $(HARNESS_SRC) -o $@
+
+# the same with -DAP_PORTABLE (no compiler builtins, no reliance on >> of negative values)
+build/host/libapcore_portable.so: $(CORE_SRC) $(HARNESS_SRC) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -DAP_PORTABLE -fPIC -shared $(CORE_SRC) $(HARNESS_SRC) -o $@
 
 build/san/ap_run: $(CORE_SRC) $(HARNESS_SRC) ap_run.c $(HEADERS)
 	@mkdir -p $(@D)

@@ -11,7 +11,8 @@
  * (x + 2^(s-1)) >> s with a flooring shift; ties go toward +infinity.
  *
  * Everything is static inline: the control step keeps its calls in registers. ap_fixed_export.c gives
- * each function an external symbol for the test harness. */
+ * each function an external symbol for the test harness. -DAP_PORTABLE selects code that relies on
+ * nothing beyond C99 (see ap_asr64, ap_mul64). */
 #ifndef AP_FIXED_H
 #define AP_FIXED_H
 
@@ -74,7 +75,7 @@ static inline int64_t ap_sub64(int64_t a, int64_t b)
 /* int64 x int64 -> int64, saturated. */
 static inline int64_t ap_mul64(int64_t a, int64_t b)
 {
-#if defined(__GNUC__)
+#if defined(__GNUC__) && !defined(AP_PORTABLE)
     int64_t p;
     if (__builtin_mul_overflow(a, b, &p)) {
         return ((a < 0) != (b < 0)) ? AP_INT64_MIN : AP_INT64_MAX;
@@ -101,13 +102,16 @@ static inline int64_t ap_mul64(int64_t a, int64_t b)
 
 /* floor(x / 2^s) for s in 0..63. C99 leaves >> of a negative value implementation-defined; every
  * compiler we target (GCC, Clang, IAR, Arm Compiler) documents it as an arithmetic shift, and the
- * typedef below refuses to compile where it is not. Define AP_PORTABLE_ASR for a floor that does not
- * rely on it (~x == -x - 1 is exact for the two's complement int64_t). */
+ * typedef below refuses to compile where it is not. Define AP_PORTABLE for a floor that does not rely
+ * on it (~x == -x - 1 is exact for the two's complement int64_t), and for the saturating multiplication
+ * without GCC's __builtin_mul_overflow; tests/firmware/test_c_fixed.py checks both builds. */
+#ifndef AP_PORTABLE
 typedef char ap_assert_arithmetic_shift[((-INT64_C(3)) >> 1) == -INT64_C(2) ? 1 : -1];
+#endif
 
 static inline int64_t ap_asr64(int64_t x, int s)
 {
-#ifdef AP_PORTABLE_ASR
+#ifdef AP_PORTABLE
     return x >= 0 ? (x >> s) : ~((~x) >> s);
 #else
     return x >> s;

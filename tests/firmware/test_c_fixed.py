@@ -22,11 +22,15 @@ I64 = (-(1 << 63), (1 << 63) - 1)
 C = {16: ctypes.c_int16, 32: ctypes.c_int32, 64: ctypes.c_int64, "u16": ctypes.c_uint16, "int": ctypes.c_int}
 
 
-@pytest.fixture(scope="module")
-def lib() -> ctypes.CDLL:
+@pytest.fixture(scope="module", params=["builtin", "portable"])
+def lib(request: pytest.FixtureRequest) -> ctypes.CDLL:
+    """The helpers as built by default (GCC builtins, arithmetic >>) and with -DAP_PORTABLE."""
     from firmware.c import harness
 
-    return harness.load().lib
+    if request.param == "builtin":
+        return harness.load().lib
+    harness.make("lib-portable")
+    return ctypes.CDLL(str(harness.LIB_PATH.with_name("libapcore_portable.so")))
 
 
 def edge_ints(lo: int, hi: int, rng: random.Random, n: int) -> list[int]:
