@@ -184,3 +184,14 @@ def test_runner_refuses_bad_files(core, tmp_path: Path) -> None:  # type: ignore
         assert proc.stdout.startswith("ap_run: ") and proc.stdout.count("\n") == 1, proc.stdout
     proc = subprocess.run([str(harness.HOST_RUNNER)], capture_output=True, text=True, check=False)
     assert proc.returncode == 2 and "usage" in proc.stdout
+
+
+def test_portable_build_lockstep() -> None:
+    """The -DAP_PORTABLE build (plain C99 arithmetic paths) is just as exact."""
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    harness.make("lib-portable")
+    portable = harness.CCore(harness.LIB_PATH.with_name("libapcore_portable.so"))
+    res = eq.run_lockstep(portable, eq.plan(6000, seed=99, segment=1500))
+    assert res.ticks == 6000 and res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
