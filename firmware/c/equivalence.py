@@ -6,13 +6,13 @@ Three ways to compare, one reference (``firmware.core.autopilot``):
 * ``check_runner``: a vector file through an ``ap_run`` executable (the host build, the sanitizer build,
   or the Cortex-M4 build under QEMU), its output file against the Python core over the same vectors.
 
-Input sequences (``sources``): random ones over the whole range of each C input type, scripted fault
+Input sequences (``SOURCES``): random ones over the whole range of each C input type, scripted fault
 sequences (sensor dropouts and freezes, steering failure, overruns, command storms, extreme arguments,
 speed chatter across the bank thresholds), and a closed loop of the Python core steering a Nomoto ship
-(the paper's working points) through heading changes and speed changes. A recorded crossing feeds the same
-path once one is recorded (``inputs_from_vectors``).
+(the paper's working points) through heading changes and speed changes; and the inputs recorded from a
+stand crossing (``shipped.record_crossing``, ``vectors/crossing.apv``).
 
-Run as a script for the long fuzz run: ``python -m firmware.c.equivalence --ticks 1000000``.
+Run as a script for the long fuzz run: ``python -m firmware.c.equivalence --ticks 1000000 --crossing``.
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ class Coverage:
         unknown = len(self.commands) - len(known)
         return (f"modes {sorted(self.modes)}, alarm bits {self.alarms:#04x}, status bits {self.status:#04x}, "
                 f"commands {known} + {unknown} unknown codes, {self.switches} controller switches, "
-                f"{self.limit_exceeded} ticks at the rudder limit")
+                f"{self.limit_exceeded} ticks at the rudder limit, {self.settings_dirty} settings changes")
 
 
 @dataclass
