@@ -19,6 +19,7 @@ import random
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from firmware.core import io
 
@@ -60,9 +61,13 @@ def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int
 
     A harness tool, not firmware: the only place under firmware/ that imports the stand (lazily), to watch
     the Python core at work in a full stand run."""
+    import importlib
+
     import firmware.node as node
-    from stand import runner
-    from stand import scenario as sc_mod
+
+    # imported by name: firmware/ does not depend on the stand (nor does mypy follow it there)
+    runner: Any = importlib.import_module("stand.runner")
+    sc_mod: Any = importlib.import_module("stand.scenario")
 
     got: dict[str, object] = {}
     ins: list[tuple[int, ...]] = []
