@@ -69,3 +69,19 @@ def test_rough_sea_makes_the_ship_yaw():
     for _ in range(3000):
         headings.append(plant.step(0.0).heading)
     assert np.ptp(headings) > math.radians(0.5)
+
+
+def test_whole_plant_is_reproducible_step_for_step():
+    def run(seed):
+        plant = Plant(
+            PlantConfig(model="container", sea="moderate", seed=seed, current_drift=0.5, wind_from=2.0)
+        )
+        out = []
+        for k in range(1500):
+            plant.step(math.radians(3.0 if (k // 300) % 2 else -3.0))
+            out += [(r.kind, r.t, tuple(r.values.values())) for r in plant.sensor_readings()]
+        return plant.state.as_dict(), out
+
+    a, b, c = run(11), run(11), run(12)
+    assert a == b
+    assert a != c
