@@ -105,3 +105,14 @@ def test_missing_node_message(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Ca
 def test_console_script_help() -> None:
     r = subprocess.run([sys.executable, "-m", "firmware.cli", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "gains" in r.stdout
+
+
+def test_closed_loop_and_twin_commands(capsys: pytest.CaptureFixture[str]) -> None:
+    obj = _json(capsys, ["closed-loop", "--duration", "60", "--json"])
+    assert len(obj["rows"]) == 12
+    assert {r["change_deg"] for r in obj["rows"]} == {10.0, 30.0, 90.0}
+    assert all(r["2dof_overshoot_deg"] == 0.0 for r in obj["rows"])
+    assert cli.main(["closed-loop", "--duration", "30"]) == 0
+    assert "| point (U/U_nom) |" in capsys.readouterr().out
+    obj = _json(capsys, ["twin", "--hold", "5", "--json"])
+    assert [r["point"] for r in obj["rows"]] == [1, 2, 3, 4]
