@@ -137,6 +137,9 @@ class TransportLinePort:
     def read_lines(self) -> list[str]:
         return self.port.recv_lines(0.0)  # type: ignore[no-any-return]
 
+    def wait_lines(self, timeout: float) -> list[str]:
+        return self.port.recv_lines(timeout)  # type: ignore[no-any-return]
+
     def close(self) -> None:
         self.port.close()
 

@@ -72,6 +72,7 @@ class StandConfig:
     sea: str = "calm"
     current_set: float = 0.0  # rad, where the current flows to
     current_drift: float = 0.0  # m/s
+    wind_from: float = 0.0  # rad, true, where the wind blows from
     h: float = 0.1  # plant step, s
     ts: float = 0.1  # task period, s
     speed: float | None = None  # initial speed, m/s
@@ -156,7 +157,7 @@ class _TappedPort:
         self.name = port.name
         self._tap = tap
         self.read_lines = port.read_lines
-        self.wait_lines = port.wait_lines
+        self.wait_lines = getattr(port, "wait_lines", None)
 
     def write_line(self, line: str) -> None:
         self.port.write_line(line)
@@ -192,6 +193,7 @@ class Stand:
         self.plant = Plant(PlantConfig(model=cfg.plant, h=cfg.h, steering=cfg.steering, speed=cfg.speed,
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
+                                       wind_from=cfg.wind_from,
                                        seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self.clock = self._clock
@@ -231,10 +233,12 @@ class Stand:
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
             self.core_config: core_io.Config | None = build_config(bank, cfg.beta, cfg.ts, stored)
             policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
+            self._bank = bank
+            self._ap_args: dict[str, Any] = dict(
+                can_bus=self.buses["autopilot"], ports=[a_sens, a_panel], clock=self.clock,
+                lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
             self.autopilot: AutopilotNode | None = AutopilotNode(
-                self.buses["autopilot"], [a_sens, a_panel], self.core_config, clock=self.clock,
-                lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy,
-                boot_alarms=boot_alarms, settings=settings)
+                cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args)
             self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value, port=p_panel,
                                      via=cfg.panel_via)
             self.plant_node = PlantNode(self.plant, self.buses["plant"], p_sens, clock=self.clock, ts=cfg.ts,
@@ -406,6 +410,31 @@ class Stand:
                 b.clear()
         else:
             self.plant.clear(kind)
+
+    def restart(self, node: str = "autopilot") -> None:
+        """Power-cycle the in-process autopilot: a new node boots (STANDBY, settings reloaded from the
+        store, a fresh address claim: it cannot answer for 250 ms, which the plant counts as missed ticks)."""
+        if node != "autopilot":
+            raise ValueError(f"only the autopilot can be restarted, not {node!r}")
+        if self.autopilot is None:
+            raise ValueError("restart needs the in-process autopilot")
+        settings = None
+        boot_alarms = 0
+        stored: Any
+        if self.config.settings_file:
+            from firmware.hal.settings_file import SettingsFile
+
+            settings = SettingsFile(self.config.settings_file)
+            boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if settings.corrupt else 0
+            stored = settings.settings
+        else:
+            from firmware.settings import DEFAULTS as stored
+        self.core_config = build_config(self._bank, self.config.beta, self.config.ts, stored)
+        assert self.core_config is not None
+        self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
+                                       **self._ap_args)
+        self.autopilot.start()
+        self.restarts = getattr(self, "restarts", 0) + 1
 
     # ---- state ------------------------------------------------------------------------------------------
     def snapshot(self) -> dict[str, Any]:

@@ -243,3 +243,19 @@ def test_bus_delay_duplicate_reorder_are_survived():
     assert c["autopilot"]["hal"]["dropped"].get("stw.stale", 0) == 0  # speed is on NMEA 0183 here
     assert c["autopilot"]["mode"] == core_io.MODE_AUTO
     s.close()
+
+
+def test_autopilot_restart_boots_in_standby_with_stored_settings(tmp_path):
+    s = Stand(StandConfig(plant="paper", settings_file=str(tmp_path / "ap.eeprom")))
+    s.run(1.0)
+    s.panel.set_rudder_limit(math.radians(15))
+    s.panel.engage()
+    s.run(2.0)
+    assert s.snapshot()["mode"] == core_io.MODE_AUTO
+    assert s.autopilot.settings_saves >= 1
+    s.restart()
+    s.run(2.0)
+    assert s.snapshot()["mode"] == core_io.MODE_STANDBY
+    assert s.autopilot.out.rudder_limit == round(math.radians(15) * 1e4)
+    assert s.counters()["plant"]["missed_ticks"] >= 2  # the claim wait after the reboot
+    s.close()
