@@ -61,13 +61,31 @@ class Codes:
 
 
 class TaskStats:
-    """Jitter (lateness of each tick against its deadline) and overruns of the task loop."""
+    """Jitter (lateness of each tick against its deadline) and overruns of the task loop.
+
+    Samples are kept in bounded lists: past `MAX_SAMPLES` every other one is dropped (the percentiles
+    stay representative of the whole run, memory stays bounded in a run of days)."""
+
+    MAX_SAMPLES = 100_000
 
     def __init__(self) -> None:
         self.lateness: list[float] = []
         self.exec_time: list[float] = []
         self.overruns = 0
         self.skipped = 0
+        self._keep = 1  # keep one sample in `_keep`
+        self._n = 0
+
+    def add(self, late: float, exec_time: float) -> None:
+        self._n += 1
+        if self._n % self._keep:
+            return
+        self.lateness.append(late)
+        self.exec_time.append(exec_time)
+        if len(self.lateness) >= self.MAX_SAMPLES:
+            del self.lateness[::2]
+            del self.exec_time[::2]
+            self._keep *= 2
 
     def summary(self) -> dict[str, Any]:
         def pct(xs: list[float], q: float) -> float | None:
@@ -276,12 +294,11 @@ class AutopilotNode:
                 self.service(min(next_t - now, 0.05))
                 continue
             late = now - next_t
-            stats.lateness.append(late)
             self.service(0.0)
             t0 = time.monotonic()
             self.step()
             t1 = time.monotonic()
-            stats.exec_time.append(t1 - t0)
+            stats.add(late, t1 - t0)
             next_t += ts
             if t1 > next_t:  # the step ended after the next deadline: overrun, skip the missed periods
                 stats.overruns += 1

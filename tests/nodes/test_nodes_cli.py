@@ -74,3 +74,15 @@ def test_two_cli_processes_lockstep_n2k_over_zenoh(tmp_path):
     asum = json.loads(a_out)
     assert ps["ticks"] == 50 and ps["missed_ticks"] == 0
     assert asum["ticks"] == 50 and asum["hal"]["accepted"]["heading"] == 50
+
+
+def test_autopilot_realtime_task_loop_reports_jitter(capsys):
+    rc = autopilot_main(["run", "--can", "virtual:rt-test", "--nmea", "local:rt-test", "--clock", "realtime",
+                         "--bank", "paper", "--duration", "1.0", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 8 <= out["ticks"] <= 11
+    task = out["task"]
+    assert task["jitter_us_median"] is not None and task["jitter_us_median"] >= 0
+    assert task["overruns"] >= 0 and task["exec_us_median"] > 0
+    assert out["hal"]["accepted"] == {}  # nothing on the bus: no input, nothing invented

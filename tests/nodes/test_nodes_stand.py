@@ -259,3 +259,18 @@ def test_autopilot_restart_boots_in_standby_with_stored_settings(tmp_path):
     assert s.autopilot.out.rudder_limit == round(math.radians(15) * 1e4)
     assert s.counters()["plant"]["missed_ticks"] >= 2  # the claim wait after the reboot
     s.close()
+
+
+def test_realtime_stand_keeps_pace():
+    import time
+
+    s = Stand(StandConfig(plant="paper", clock="realtime"))
+    s.panel.engage()
+    t0 = time.monotonic()
+    s.run(1.5)
+    wall = time.monotonic() - t0
+    assert 1.3 < wall < 3.0
+    c = s.counters()
+    assert c["plant"]["ticks"] == 15 and c["autopilot"]["ticks"] == 15
+    assert c["autopilot"]["mode"] == core_io.MODE_AUTO
+    s.close()
