@@ -274,3 +274,16 @@ def test_realtime_stand_keeps_pace():
     assert c["plant"]["ticks"] == 15 and c["autopilot"]["ticks"] == 15
     assert c["autopilot"]["mode"] == core_io.MODE_AUTO
     s.close()
+
+
+def test_stuck_gear_raises_steering_failure():
+    s = Stand(StandConfig(plant="paper"))
+    s.run(1.0)
+    s.panel.engage()
+    s.run(2.0)
+    s.inject("gear", mode="stuck")
+    s.panel.set_heading(math.radians(20))
+    s.run(45.0)
+    assert s.snapshot()["alarms"] & core_io.ALARM_STEERING_FAILURE
+    assert abs(s.plant.state.rudder) < math.radians(0.1)
+    s.close()
