@@ -85,6 +85,7 @@ class StandConfig:
     answer_timeout: float = 1.0  # lockstep, external autopilot: wall s before a missed tick
     autopilot_extra: list[str] = field(default_factory=list)  # extra `autopilot run` options
     ideal_sensors: bool = False
+    boot_timeout: float = 30.0  # wall s for an external autopilot to claim its address
 
 
 class Tap:
@@ -317,11 +318,12 @@ class Stand:
         self.plant_node.request_claims()
         self._service_all()
         if self.autopilot is None:
-            deadline = time.monotonic() + 30.0
+            deadline = time.monotonic() + self.config.boot_timeout
             last = 0.0
             while self.plant_node.autopilot_address() is None:
                 if time.monotonic() > deadline:
-                    raise StandError("the autopilot process did not claim an address within 30 s")
+                    raise StandError(f"the autopilot process did not claim an address within "
+                                     f"{self.config.boot_timeout:g} s")
                 if self._procs[0].poll() is not None:
                     raise StandError(f"the autopilot process exited with {self._procs[0].returncode}")
                 if time.monotonic() - last > 0.2:
