@@ -134,6 +134,7 @@ class StandSource:
         self.snap: dict[str, Any] = {}
         self.speed_order: float | None = None
         self.fps = 0.0
+        self._fr: tuple[float, int] | None = None
 
     def step(self, max_ticks: int = 2000) -> None:
         now = self.clock()
@@ -149,16 +150,32 @@ class StandSource:
 
     def view(self) -> dict[str, Any]:
         v = dict(self.snap)
-        stats: dict[str, Any] = {}
-        fn = getattr(self.stand, "stats", None)
+        c: dict[str, Any] = {}
+        fn = getattr(self.stand, "counters", None)
         if callable(fn):
             try:
-                stats = dict(fn())
+                c = dict(fn())
             except Exception:
-                stats = {}
-        v.setdefault("fps", stats.get("frames_per_s", stats.get("fps")))
-        v.setdefault("errors", stats.get("errors", stats.get("decode_errors")))
-        v.setdefault("load", stats.get("bus_load"))
+                c = {}
+        frames = (c.get("tap") or {}).get("frames")
+        sim = float(getattr(self.stand, "sim_time", 0.0))
+        if frames is not None:
+            if self._fr is not None and sim > self._fr[0]:
+                self.fps = (frames - self._fr[1]) / (sim - self._fr[0])  # per simulated second
+            if self._fr is None or sim - self._fr[0] >= 1.0:
+                self._fr = (sim, frames)
+            v["fps"] = self.fps
+            v["load"] = self.fps * BITS_PER_FRAME / BITRATE
+        ap = c.get("autopilot") or {}
+        n2k = ap.get("n2k") or {}
+        plant = c.get("plant") or {}
+        if ap or plant:
+            v["errors"] = (
+                int((ap.get("hal") or {}).get("dropped_total", 0))
+                + int(n2k.get("decode_errors", 0))
+                + int(n2k.get("tx_errors", 0))
+                + int(plant.get("missed_ticks", 0))
+            )
         v["sent"] = getattr(self.panel, "sent", None)
         v["speed_order"] = self.speed_order
         v["sim_time"] = getattr(self.stand, "sim_time", None)
@@ -275,7 +292,8 @@ class ConsoleApp(App[None]):
         fps, load = v.get("fps"), v.get("load")
         sim = v.get("sim_time")
         self.query_one("#bus", Static).update(
-            f"[b]bus[/b]  {'--' if fps is None else f'{fps:6.0f} frames/s'}   errors "
+            f"[b]bus[/b]  {'--' if fps is None else f'{fps:6.0f} frames/s'}"
+            f"{' (sim)' if v.get('sim_time') is not None else ''}   errors "
             f"{'--' if v.get('errors') is None else v['errors']}\n"
             f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s (est.)'}\n"
             f"panel commands sent {v.get('sent', '--')}"
