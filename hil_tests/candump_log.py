@@ -77,6 +77,28 @@ def decode_frames(frames: list[Frame]) -> list[Any]:
     return out
 
 
+def decode_timed(frames: list[Frame]) -> list[tuple[float, Any]]:
+    """(time of the message's last frame, NMEA2000Message) for the extended frames, PyPI nmea2000 (SI)."""
+    from nmea2000 import NMEA2000Decoder
+
+    dec = NMEA2000Decoder(units="si")
+    out = []
+    for fr in frames:
+        if fr.extended:
+            msg = dec.decode(fr.line())
+            if msg is not None:
+                out.append((fr.t, msg))
+    return out
+
+
+def fields_of(msg: Any) -> dict[str, Any]:
+    """{field id: value} of a decoded message (lookups as their raw code)."""
+    out = {}
+    for f in msg.fields:
+        out[f.id] = f.raw_value if isinstance(f.value, str) and isinstance(f.raw_value, int) else f.value
+    return out
+
+
 def _same(expected: Any, got: Any, tol: float = 1e-9) -> bool:
     if expected is None or got is None:
         return expected is None and got is None

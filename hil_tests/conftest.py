@@ -151,8 +151,19 @@ class Candump:
 
 
 @pytest.fixture
-def candump(can_utils: dict[str, str], tmp_path: Path) -> Iterator[Candump]:
-    rec = Candump(can_utils["candump"], tmp_path / "candump.log")
+def artifacts(request: pytest.FixtureRequest, tmp_path: Path) -> Path:
+    """A folder for a test's logs: under $HIL_ARTIFACTS (kept on the host tree by run-vcan), else tmp_path."""
+    root = os.environ.get("HIL_ARTIFACTS")
+    if not root:
+        return tmp_path
+    path = Path(root) / request.node.name
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@pytest.fixture
+def candump(can_utils: dict[str, str], artifacts: Path) -> Iterator[Candump]:
+    rec = Candump(can_utils["candump"], artifacts / "candump.log")
     yield rec
     if rec.proc is not None and rec.proc.poll() is None:
         rec.proc.kill()

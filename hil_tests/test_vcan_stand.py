@@ -1,0 +1,255 @@
+"""The stand on real vcan0 with candump in the loop (issue 6, section 2).
+
+The plant node (time master, in this process through `hil_tests.stand_harness.VcanStand`, with the bridge
+panel) and the autopilot (its own `autopilot run` process) talk over `socketcan:vcan0`; heading and
+speed go as NMEA 0183 over loopback UDP. `candump -L vcan0`, a separate process, records the bus. Lockstep:
+the guest's slowness changes wall time, not results.
+
+Scenario (paper plant, paper bank, paper steering gear: 35 deg, 2.5 deg/s): engage; a 30 deg course change
+together with a speed order from 12.75 to 7 m/s (across the bank's 10.2 m/s threshold: controller 2 -> 1);
+a 3 s gyro dropout once the ship has settled; recovery and an acknowledge.
+
+Every assertion is on the candump file, decoded with PyPI `nmea2000` (the project's codec is not used to
+judge it); the autopilot's proprietary status 65300 is decoded by hand from its documented bit layout.
+
+The replay test records a shorter run with every sensor on NMEA 2000, then `canplayer` plays the recorded
+frames of the plant and the panel (everything except the autopilot's own) into a fresh `autopilot run`
+process; its rudder orders must equal the recorded ones, tick for tick.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hil_tests.candump_log import Frame, decode_timed, fields_of, parse_line, read_frames
+
+pytestmark = pytest.mark.vcan
+
+AUTOPILOT = 20
+PLANT_DEVICES = {10: "gyro", 11: "gear", 12: "log", 13: "gnss"}
+PANEL = 30
+TS = 1.0  # control period, s (lockstep; 1 s keeps the guest run short; ship time constants ~100 s)
+GEAR_RATE = math.radians(2.5)  # paper steering gear
+WIRE = 1e-4  # rad per unit of heading/rudder
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def status_ext(fr: Frame) -> dict[str, int] | None:
+    """65300 (autopilot status extension) from its documented layout (firmware/hal/status_pgn.py doc)."""
+    if fr.pgn != 65300 or len(fr.data) < 8:
+        return None
+    x = int.from_bytes(fr.data[:8], "little")
+    if x & 0x7FF != 2000:
+        return None
+    return {"mode": (x >> 16) & 0xF, "controller": (x >> 20) & 0xF, "alarms": (x >> 24) & 0xFF,
+            "unacked": (x >> 32) & 0xFF, "setpoint": (x >> 40) & 0xFFFF, "switches": (x >> 56) & 0xFF}
+
+
+def _stand(run_dir: Path, wiring: str):
+    from hil_tests.stand_harness import VcanStand
+
+    return VcanStand(can="socketcan:vcan0", nmea=f"udp:127.0.0.1:{_free_udp_port()}", wiring=wiring,
+                     plant="paper", bank="paper", ts=TS, seed=6, run_dir=run_dir)
+
+
+def _run(stand, seconds: float) -> None:
+    for _ in range(int(round(seconds / TS))):
+        stand.tick()
+
+
+@pytest.fixture
+def scenario_run(artifacts, candump, figures):
+    """Runs the scenario once; returns the recorded frames, their decoding, the stand's counters."""
+    t_imp = time.monotonic()
+    import hil_tests.stand_harness  # noqa: F401  (the plant's numpy/scipy/numba: minutes in the guest)
+
+    import_s = time.monotonic() - t_imp
+    candump.start()
+    t0 = time.monotonic()
+    stand = _stand(artifacts / "scenario", "n0183")
+    boot_s = time.monotonic() - t0
+    try:
+        _run(stand, 2.0)
+        stand.panel.engage()
+        _run(stand, 3.0)
+        h0 = stand.heading
+        target = (h0 + math.radians(30.0)) % (2 * math.pi)
+        stand.panel.set_heading(target)
+        stand.set_speed_order(7.0)
+        _run(stand, 330.0)  # the setpoint ramps at the turning capability (~0.1 deg/s here)
+        stand.plant.inject("gyro", "dropout")
+        _run(stand, 3.0)
+        stand.plant.clear("gyro")
+        _run(stand, 5.0)
+        stand.panel.ack()
+        _run(stand, 5.0)
+        counters = {"plant": dict(stand.node.counters)}
+        ticks_s = time.monotonic() - t0 - boot_s
+    finally:
+        summary = stand.close()
+    candump.stop()
+    frames = [f for f in read_frames(candump.path) if f.extended]
+    decoded = decode_timed(frames)
+    figures.record("stand_scenario", frames_recorded=len(frames), messages_decoded=len(decoded),
+                   ticks=counters["plant"]["ticks"], missed_ticks=counters["plant"]["missed_ticks"],
+                   import_s=round(import_s, 1), stand_boot_s=round(boot_s, 1),
+                   autopilot_claimed_after_s=round(stand.boot_s, 1), ticks_wall_s=round(ticks_s, 1))
+    return {"frames": frames, "decoded": decoded, "counters": counters, "h0": h0, "target": target,
+            "summary": summary}
+
+
+def test_stand_on_vcan_scenario(scenario_run, figures):
+    frames, decoded = scenario_run["frames"], scenario_run["decoded"]
+    counters = scenario_run["counters"]
+    assert counters["plant"]["missed_ticks"] == 0, counters["plant"]
+    assert counters["plant"]["orders_ignored"] == 0
+
+    # every message on the bus decodes with the independent decoder (65300/65301 are proprietary: by hand)
+    n_props = sum(1 for f in frames if f.pgn in (65300, 65301))
+    assert len(decoded) >= len(frames) - n_props - 200  # fast-packet frames merge into fewer messages
+
+    # address claims for every node: the four plant devices, the autopilot, the panel
+    claims = {m.source: fields_of(m) for _, m in decoded if m.PGN == 60928}
+    assert set(PLANT_DEVICES) | {AUTOPILOT, PANEL} <= set(claims), sorted(claims)
+    assert claims[AUTOPILOT]["deviceFunction"] == 150 and claims[AUTOPILOT]["deviceClass"] == 40
+    names = {(c["uniqueNumber"], c["manufacturerCode"], c["deviceFunction"]) for c in claims.values()}
+    assert len(names) == len(claims), "two nodes claimed with the same NAME"
+
+    # the lockstep clock: one 126992 from the GNSS per tick, one 127245 order from the autopilot per tick
+    ticks = [t for t, m in decoded if m.PGN == 126992 and m.source == 13]
+    orders = [(t, fields_of(m)) for t, m in decoded if m.PGN == 127245 and m.source == AUTOPILOT]
+    assert len(ticks) == counters["plant"]["ticks"]
+    assert abs(len(orders) - len(ticks)) <= 2
+
+    # rudder orders within the limit the autopilot reports, never faster than the gear can follow
+    limits = {round(fields_of(m)["rudderLimit"], 4) for _, m in decoded
+              if m.PGN == 127237 and m.source == AUTOPILOT}
+    assert len(limits) == 1, limits
+    limit = limits.pop()
+    assert 0 < limit <= math.radians(35.0) + WIRE
+    angles = [f["angleOrder"] for _, f in orders if f["angleOrder"] is not None]
+    assert len(angles) > 250
+    assert max(abs(a) for a in angles) <= limit + WIRE / 2
+    steps = [abs(b - a) for a, b in zip(angles, angles[1:], strict=False)]
+    max_rate = max(steps) / TS
+    assert max_rate <= GEAR_RATE + WIRE / TS, f"order rate {math.degrees(max_rate):.2f} deg/s"
+    positions = [fields_of(m)["position"] for _, m in decoded if m.PGN == 127245 and m.source == 11]
+    pos_steps = [abs(b - a) for a, b in zip(positions, positions[1:], strict=False)
+                 if a is not None and b is not None]
+    assert max(pos_steps) / TS <= GEAR_RATE + 2 * WIRE / TS
+
+    # the heading settles on the new heading to steer (the autopilot's 127237, as it measured it)
+    htc = [(t, fields_of(m)) for t, m in decoded if m.PGN == 127237 and m.source == AUTOPILOT]
+    target = scenario_run["target"]
+    t_drop_wall = None
+    status = [(t, s) for t, s in ((f.t, status_ext(f)) for f in frames if f.source == AUTOPILOT) if s]
+    alarm_times = [t for t, s in status if s["alarms"] & 0x2]
+    assert alarm_times, "the heading-lost alarm was never raised"
+    t_drop_wall = alarm_times[0]
+    before = [f for t, f in htc if t < t_drop_wall][-20:]
+    assert len(before) == 20
+    for f in before:
+        assert abs(_wrap(f["headingToSteerCourse"] - target)) <= 2 * WIRE
+        assert abs(_wrap(f["vesselHeading"] - target)) <= math.radians(1.0), math.degrees(f["vesselHeading"])
+    settle_err = max(abs(_wrap(f["vesselHeading"] - target)) for f in before)
+
+    # heading-lost alarm raised during the dropout and cleared after recovery and the acknowledge
+    last = status[-1][1]
+    assert last["alarms"] & 0x2 == 0 and last["unacked"] & 0x2 == 0, last
+    raised = [s["alarms"] & 0x2 for _, s in status]
+    assert raised.index(2) > 0 and raised[-1] == 0
+    n_alarm_ticks = sum(1 for r in raised if r)  # 65300 every 250 ms of sim time, i.e. about 2 per tick
+    # the controller switch (speed 12.75 -> 7 m/s across the 10.2 m/s threshold) in the status frames
+    controllers = [s["controller"] for _, s in status]
+    assert controllers[0] == 2 and controllers[-1] == 1, (controllers[0], controllers[-1])
+    switch_at = controllers.index(1)
+    assert all(c == 2 for c in controllers[:switch_at])
+    assert status[-1][1]["switches"] >= 1
+    figures.record("stand_assertions", claims=sorted(claims), rudder_limit_deg=round(math.degrees(limit), 2),
+                   max_order_rate_deg_s=round(math.degrees(max_rate), 3),
+                   max_abs_order_deg=round(math.degrees(max(abs(a) for a in angles)), 2),
+                   settled_heading_error_deg=round(math.degrees(settle_err), 3),
+                   heading_lost_status_frames=n_alarm_ticks, controller_switches=status[-1][1]["switches"],
+                   orders=len(angles), status_frames=len(status))
+
+
+def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, figures):
+    # 1. a short recorded run, every sensor on NMEA 2000 (so that the CAN recording holds all the inputs)
+    candump.start()
+    stand = _stand(artifacts / "record", "n2k")
+    try:
+        _run(stand, 2.0)
+        stand.panel.engage()
+        _run(stand, 2.0)
+        stand.panel.set_heading((stand.heading + math.radians(20.0)) % (2 * math.pi))
+        _run(stand, 40.0)
+        cmd = list(stand.autopilot_cmd)
+    finally:
+        stand.close()
+    candump.stop()
+    recorded = [f for f in read_frames(candump.path) if f.extended]
+    rec_orders = [f.data for f in recorded if f.pgn == 127245 and f.source == AUTOPILOT]
+    assert len(rec_orders) >= 40
+
+    # 2. the frames of everyone but the autopilot, replayed by canplayer into a fresh autopilot process
+    replay = artifacts / "replay-in.log"
+    replay.write_text("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
+    assert cmd[:3] == [sys.executable, "-m", "firmware.cli"]
+    from hil_tests.conftest import Candump
+
+    out = Candump(can_utils["candump"], artifacts / "replay-out.log").start()
+    err = open(artifacts / "replay-autopilot.stderr", "wb")  # noqa: SIM115
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err)
+    err.close()
+    try:
+        _wait_claim(out, AUTOPILOT, proc, timeout=600.0)
+        rc = subprocess.run([can_utils["canplayer"], "-I", str(replay)], capture_output=True, timeout=600)
+        assert rc.returncode == 0, rc.stderr.decode()
+        proc.wait(timeout=60)  # --idle-timeout 5: it stops when no System Time arrives
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        out.stop()
+    replayed = [f for f in read_frames(out.path) if f.extended]
+    rep_orders = [f.data for f in replayed if f.pgn == 127245 and f.source == AUTOPILOT]
+    assert rep_orders == rec_orders, _first_difference(rec_orders, rep_orders)
+    figures.record("stand_replay", frames_replayed=sum(1 for f in recorded if f.source != AUTOPILOT),
+                   orders_recorded=len(rec_orders), orders_replayed=len(rep_orders), replay_equal=True)
+
+
+def _wait_claim(rec, address: int, proc: subprocess.Popen, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"the autopilot exited with {proc.returncode} (see replay-autopilot.stderr)")
+        for line in rec.path.read_text().splitlines():
+            fr = parse_line(line)
+            if fr is not None and fr.extended and fr.pgn == 60928 and fr.source == address:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"no address claim from {address} within {timeout:.0f} s")
+
+
+def _first_difference(a: list[bytes], b: list[bytes]) -> str:
+    for i, (x, y) in enumerate(zip(a, b, strict=False)):
+        if x != y:
+            return (f"orders differ first at tick {i}: recorded {x.hex()} replayed {y.hex()} "
+                    f"({len(a)} vs {len(b)})")
+    return f"{len(a)} recorded orders, {len(b)} replayed"
