@@ -33,19 +33,22 @@ from bus.busload import NMEA2000_BITRATE, bus_load  # noqa: E402
 from stand.runtime import Stand, StandConfig  # noqa: E402
 
 
-def inprocess(ticks: int, can: str, wiring: str) -> float:
+def inprocess(ticks: int, can: str, wiring: str) -> dict[str, float]:
+    """Wall and CPU ticks/s (one thread: the CPU figure does not depend on what else the machine runs)."""
     s = Stand(StandConfig(plant="container", can=can, wiring=wiring))
     s.run(1.0)
     s.panel.engage()
     s.panel.set_heading(math.radians(20))
     s.run(10.0)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for _ in range(ticks):
         s.tick()
     dt = time.perf_counter() - t0
+    dc = time.process_time() - c0
     assert s.counters()["plant"]["missed_ticks"] == 0
     s.close()
-    return ticks / dt
+    return {"wall": ticks / dt, "cpu": ticks / dc}
 
 
 def _free_port(kind: int = socket.SOCK_STREAM) -> int:
@@ -140,16 +143,16 @@ def main() -> int:
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):
-            rows[f"{can}/{wiring}"] = inprocess(a.ticks, can, wiring)
+            r = rows[f"{can}/{wiring}"] = inprocess(a.ticks, can, wiring)
             if not a.json:
-                print(f"in process, {can:7s} bus, {wiring:5s} wiring: {rows[f'{can}/{wiring}']:8.0f} ticks/s "
-                      f"({1e6 / rows[f'{can}/{wiring}']:.0f} us/tick)")
+                print(f"in process, {can:7s} bus, {wiring:5s} wiring: {r['wall']:6.0f} ticks/s wall, "
+                      f"{r['cpu']:6.0f} ticks/s of CPU ({1e6 / r['cpu']:.0f} us CPU per tick)")
         res["inprocess_ticks_per_s"] = rows
         crossing = 56 * 3600 * 10
-        res["crossing_estimate_s"] = crossing / rows["inproc/n0183"]
+        res["crossing_estimate_s"] = crossing / rows["inproc/n0183"]["cpu"]
         if not a.json:
             est = res["crossing_estimate_s"]
-            print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {est:.0f} s")
+            print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {est:.0f} s of CPU")
     if a.only in (None, "zenoh"):
         z = {w: zenoh_two_process(a.zenoh_ticks, w) for w in ("n2k", "n0183")}
         res["zenoh_two_process"] = z
