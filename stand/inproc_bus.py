@@ -3,8 +3,8 @@
 python-can's `virtual` interface is made for threads: every `send` deep-copies the message for each
 receiver and goes through a locked `queue.Queue`, and every `recv` through `BusABC.recv`'s filter and log
 path. In the embedded stand all nodes run in one thread, one after the other, so this bus keeps a plain
-deque per handle and hands each receiver its own light copy of the frame (a new `can.Message` with its own
-`bytearray`, never a shared mutable object). It is a full `can.BusABC` (send, recv, filters, iteration,
+deque per handle and hands the receivers one light copy of the frame (a new `can.Message` with its own
+data, never the sender's object; receivers treat received frames as read-only, as every node here does). It is a full `can.BusABC` (send, recv, filters, iteration,
 `shutdown`), so the nodes, the taps and python-can's listeners work on it unchanged. Frames are not
 looped back to the sender (as on `virtual` with `receive_own_messages=False`).
 
@@ -25,6 +25,7 @@ class InProcessBus(can.BusABC):
     def __init__(self, channel: str = "stand", clock: Any = None, **kwargs: Any) -> None:
         self._queue: deque[can.Message] = deque()
         self._accept: Any = None
+        self._memo: dict[int, bool] = {}  # arbitration id -> accepted (the filter is a pure function of it)
         self.filtered = 0
         self._peers = _CHANNELS.setdefault(channel, [])
         self._peers.append(self)
@@ -36,25 +37,29 @@ class InProcessBus(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._check_closed()
-        ts = msg.timestamp if self._clock is None else self._clock()
-        data = bytes(msg.data)
         aid = msg.arbitration_id
-        ext = msg.is_extended_id
-        dlc = msg.dlc
+        copy: can.Message | None = None
         for p in self._peers:
             if p is not self:
-                acc = p._accept
-                if acc is not None and not acc(aid):
+                memo = p._memo
+                ok = memo.get(aid)
+                if ok is None:
+                    ok = memo[aid] = p._accept is None or bool(p._accept(aid))
+                if not ok:
                     p.filtered += 1
                     continue
-                p._queue.append(can.Message(timestamp=ts, arbitration_id=aid, is_extended_id=ext, data=data,
-                                            dlc=dlc, channel=self._chan, check=False))
+                if copy is None:  # one copy of the sender's frame, shared by the receivers (read-only)
+                    ts = msg.timestamp if self._clock is None else self._clock()
+                    copy = can.Message(timestamp=ts, arbitration_id=aid, is_extended_id=msg.is_extended_id,
+                                       data=bytes(msg.data), dlc=msg.dlc, channel=self._chan, check=False)
+                p._queue.append(copy)
         self.frames_sent += 1
 
     def set_acceptance(self, accept: Any) -> None:
         """A hardware-style acceptance filter: `accept(arbitration_id) -> bool`, applied when a frame is
         sent, so a rejected frame never costs this receiver a copy (None: accept all)."""
         self._accept = accept
+        self._memo.clear()
 
     def _check_closed(self) -> None:
         if self._is_shutdown:

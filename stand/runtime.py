@@ -27,6 +27,7 @@ the plant (`inject("gyro", mode="dropout")`, `inject("gear", mode="stuck")`).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import os
@@ -197,7 +198,9 @@ class Stand:
                                        wind_from=cfg.wind_from,
                                        seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
-        self.clock = self._clock
+        self._now = EPOCH0 + self._sim_t
+        # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)
+        self.clock = functools.partial(getattr, self, "_now")
         self.tap = Tap(self.run_dir, self.clock)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
@@ -251,8 +254,9 @@ class Stand:
         self._boot()
 
     # ---- clock ----------------------------------------------------------------------------------------
-    def _clock(self) -> float:
-        return EPOCH0 + self._sim_t
+    def _set_time(self, t: float) -> None:
+        self._sim_t = t
+        self._now = EPOCH0 + t
 
     @property
     def sim_time(self) -> float:
@@ -310,9 +314,9 @@ class Stand:
             self.autopilot.start()
         for _ in range(5):
             self._service_all()
-            self._sim_t = round(self._sim_t + 0.1, 9)
+            self._set_time(round(self._sim_t + 0.1, 9))
             self.plant_node.sim_t = self._sim_t
-        self._sim_t = 0.0
+        self._set_time(0.0)
         self.plant_node.sim_t = 0.0
         self._service_all()
         self.plant_node.request_claims()
@@ -362,7 +366,7 @@ class Stand:
         else:
             pn.dispatch(0.0)
         pn.advance()
-        self._sim_t = pn.sim_t
+        self._set_time(pn.sim_t)
         for b in self.buses.values():
             if b.active or b._tx_delayed or b._rx_delayed:
                 b.pump()
