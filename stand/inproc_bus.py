@@ -5,8 +5,9 @@ receiver and goes through a locked `queue.Queue`, and every `recv` through `BusA
 path. In the embedded stand all nodes run in one thread, one after the other, so this bus keeps a plain
 deque per handle and hands the receivers one light copy of the frame (a new `can.Message` with its own
 data, never the sender's object; receivers treat received frames as read-only, as every node here does).
-It is a full `can.BusABC` (send, recv, filters, iteration, `shutdown`), so the nodes, the taps and python-can's listeners work on it unchanged. Frames are not
-looped back to the sender (as on `virtual` with `receive_own_messages=False`).
+It is a full `can.BusABC` (send, recv, filters, iteration, `shutdown`), so the nodes, the taps and
+python-can's listeners work on it unchanged. Frames are not looped back to the sender (as on `virtual`
+with `receive_own_messages=False`).
 
 Not thread-safe by design: use python-can's `virtual` (or a real transport) across threads.
 """
