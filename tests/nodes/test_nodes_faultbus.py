@@ -24,7 +24,8 @@ def pair(name: str, **kw):
 
 
 def frame(i: int) -> can.Message:
-    return can.Message(arbitration_id=0x09F11200 | (i & 0xFF), is_extended_id=True, data=bytes([i & 0xFF] * 8))
+    return can.Message(arbitration_id=0x09F11200 | (i & 0xFF), is_extended_id=True,
+                       data=bytes([i & 0xFF] * 8))
 
 
 def drain(bus) -> list[int]:
