@@ -531,6 +531,9 @@ def _run(args: argparse.Namespace, plant: Plant) -> int:
                 node.dispatch(0.02)
                 if now > deadline or stopping[0]:
                     break
+            if node.autopilot_address() is None and not stopping[0]:
+                raise UsageError(f"no autopilot (NAME 0x{args.autopilot_name:016X}) claimed an address on "
+                                 f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
             n_ticks = int(round(args.duration / args.ts))
             t_run0 = time.monotonic()
             for _ in range(n_ticks):

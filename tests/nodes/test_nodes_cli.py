@@ -86,3 +86,10 @@ def test_autopilot_realtime_task_loop_reports_jitter(capsys):
     assert task["jitter_us_median"] is not None and task["jitter_us_median"] >= 0
     assert task["overruns"] >= 0 and task["exec_us_median"] > 0
     assert out["hal"]["accepted"] == {}  # nothing on the bus: no input, nothing invented
+
+
+def test_plant_lockstep_without_autopilot_exits_2(capsys):
+    rc = plant_main(["run", "--can", "virtual:lonely", "--nmea", "none", "--clock", "lockstep",
+                     "--model", "paper", "--wait-autopilot", "0.3"])
+    assert rc == 2
+    assert "no autopilot" in capsys.readouterr().err
