@@ -2,9 +2,10 @@
 
 The driver has its own lean sentence splitter (framing, checksum, length, talker, field count) instead of
 building a pynmea2 object per sentence: it is on the per-tick path, and it is what a microcontroller port
-would do. Its rules are those of `bus.nmea0183` (IEC 61162-1): `$`, a 2-letter talker and a 3-letter
-formatter, comma-separated fields, `*hh` checksum (XOR of the characters between `$` and `*`) required and
-checked, at most 82 characters including CR LF, printable ASCII only. Anything else is dropped and counted
+would do. Its rules are those of `bus.nmea0183` (IEC 61162-1): `$`, a 2-letter talker (one of
+`bus.nmea0183.KNOWN_TALKERS`) and a 3-letter formatter, comma-separated fields, `*hh` checksum (XOR of
+the characters between `$` and `*`) required and checked, at most 82 characters including CR LF,
+printable ASCII only. Anything else is dropped and counted
 (`n0183.<reason>`), logged at a limited rate, and never reaches the core.
 
 | sentence | use | validation |
@@ -27,6 +28,7 @@ from functools import reduce
 from operator import xor
 from typing import Any
 
+from bus.nmea0183 import KNOWN_TALKERS
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
@@ -124,6 +126,9 @@ class N0183Input:
             return
         if len(address) != 5 or not address.isalpha() or not address.isupper():
             self.latch.drop("n0183.address", repr(line))
+            return
+        if address[:2] not in KNOWN_TALKERS:
+            self.latch.drop("n0183.talker", repr(line))
             return
         h = self.handlers.get(address[2:])
         if h is None:

@@ -61,6 +61,7 @@ def test_bad_sentences_dropped_and_counted_never_reach_core():
         nmea("VWVHW,,T,,M,inf,N,,K"),
         nmea("HEHDT"),  # missing fields
         nmea("HEHDT,10.0,M"),  # not true
+        nmea("QQHDT,10.0,T"),  # unknown talker
     ]
     for line in bad:
         d.feed(line, "s")
@@ -73,7 +74,7 @@ def test_bad_sentences_dropped_and_counted_never_reach_core():
     assert dr["n0183.checksum"] == 1 and dr["n0183.no_checksum"] == 1 and dr["n0183.too_long"] == 1
     assert dr["n0183.framing"] == 1 and dr["rot.status"] == 1 and dr["rot.range"] == 1
     assert dr["stw.range"] == 1 and dr["stw.nan"] == 1 and dr["n0183.fields"] == 1
-    assert dr["heading.reference"] == 1
+    assert dr["heading.reference"] == 1 and dr["n0183.talker"] == 1
     assert sum(dr.values()) == len(bad)
 
 
