@@ -274,7 +274,10 @@ class Navigator:
                 if not note:
                     order.note = f"course to {wp.name}"
         if self.profile is not None:
-            speed = self.profile.order(self.leg + self.leg_offset, self.along_m, self._leg_m[self.leg])
+            # progress along the route (not the distance sailed, which loops and drift make longer)
+            leg_m = self._leg_m[self.leg]
+            done_m = min(max(leg_m - self.leg_to_go_m(lat, lon), 0.0), leg_m)
+            speed = self.profile.order(self.leg + self.leg_offset, done_m, leg_m)
             if self._speed is None or abs(speed - self._speed) > 1e-6:
                 order.speed_m_s = speed
                 self._speed = speed
@@ -291,6 +294,17 @@ class Navigator:
             self.done = False
             self.target = len(self.waypoints) - 1
             self.legs[-1].t_end = None
+
+    def leg_to_go_m(self, lat: float, lon: float) -> float:
+        """Distance to go along the route to the end of the current leg (the next port)."""
+        wp = self.waypoints[self.target]
+        total = inverse(lat, lon, wp.lat, wp.lon)[0]
+        i = self.target
+        while not self.waypoints[i].port and i < len(self.waypoints) - 1:
+            a, b = self.waypoints[i], self.waypoints[i + 1]
+            total += inverse(a.lat, a.lon, b.lat, b.lon)[0]
+            i += 1
+        return total
 
     def distance_to_go_m(self, lat: float, lon: float) -> float:
         wp = self.waypoints[self.target]
