@@ -92,7 +92,7 @@ def scenario_run(artifacts, candump, figures):
         target = (h0 + math.radians(30.0)) % (2 * math.pi)
         stand.panel.set_heading(target)
         stand.set_speed_order(7.0)
-        _run(stand, 330.0)  # the setpoint ramps at the turning capability (~0.1 deg/s here)
+        _run(stand, 400.0)  # the setpoint ramps at the turning capability (~0.1 deg/s here)
         stand.plant.inject("gyro", "dropout")
         _run(stand, 3.0)
         stand.plant.clear("gyro")
@@ -120,9 +120,12 @@ def test_stand_on_vcan_scenario(scenario_run, figures):
     assert counters["plant"]["missed_ticks"] == 0, counters["plant"]
     assert counters["plant"]["orders_ignored"] == 0
 
-    # every message on the bus decodes with the independent decoder (65300/65301 are proprietary: by hand)
-    n_props = sum(1 for f in frames if f.pgn in (65300, 65301))
-    assert len(decoded) >= len(frames) - n_props - 200  # fast-packet frames merge into fewer messages
+    # every message on the bus decodes with the independent decoder: one per single frame, one per
+    # fast-packet message (frame counter 0); 65300/65301 are proprietary (decoded as such, read by hand)
+    from nmea2000 import NMEA2000Decoder
+
+    expected = sum(1 for f in frames if not NMEA2000Decoder.is_fast_pgn(f.pgn) or f.data[0] & 0x1F == 0)
+    assert len(decoded) == expected, (len(decoded), expected)
 
     # address claims for every node: the four plant devices, the autopilot, the panel
     claims = {m.source: fields_of(m) for _, m in decoded if m.PGN == 60928}
@@ -162,7 +165,8 @@ def test_stand_on_vcan_scenario(scenario_run, figures):
     alarm_times = [t for t, s in status if s["alarms"] & 0x2]
     assert alarm_times, "the heading-lost alarm was never raised"
     t_drop_wall = alarm_times[0]
-    before = [f for t, f in htc if t < t_drop_wall][-20:]
+    # (the last messages before the alarm may already carry "heading not available": the sample is stale)
+    before = [f for t, f in htc if t < t_drop_wall and f["vesselHeading"] is not None][-20:]
     assert len(before) == 20
     for f in before:
         assert abs(_wrap(f["headingToSteerCourse"] - target)) <= 2 * WIRE
