@@ -47,10 +47,10 @@ _ROUND = round
 
 def heading_from_rad(rad: float) -> int | None:
     """0.0001 rad integer of a true heading in rad, wrapped to 0..62831; None for NaN/inf."""
-    if not math.isfinite(rad):
+    x = rad * 1e4
+    if not math.isfinite(x):
         return None
-    raw = _ROUND(rad * 1e4) % HEADING_FULL
-    return raw
+    return _ROUND(x) % HEADING_FULL
 
 
 def heading_from_deg(deg: float) -> int | None:
@@ -62,28 +62,26 @@ def heading_from_deg(deg: float) -> int | None:
 
 def rot_from_deg_per_min(dpm: float) -> int | None:
     """Rate of turn in °/min (NMEA 0183 ROT, '-' = bow to port) to 3.125e-8 rad/s; None if invalid."""
-    if not math.isfinite(dpm):
+    x = dpm * (DEG / 60.0) / ROT_RES
+    if not (-ROT_MAX - 0.5 < x < ROT_MAX + 0.5):  # also False for NaN and for a product that overflowed
         return None
-    raw = _ROUND(dpm * (DEG / 60.0) / ROT_RES)
-    if -ROT_MAX <= raw <= ROT_MAX:
-        return raw
-    return None
+    return _ROUND(x)
 
 
 def stw_from_knots(kn: float) -> int | None:
     """Speed through water in knots to 0.01 m/s; None if not finite, negative or beyond STW_MAX."""
-    if not (0.0 <= kn < 1e6):  # also False for NaN and inf
+    x = kn * KNOT * 100.0
+    if not (0.0 <= x < STW_MAX + 0.5):  # also False for NaN, inf and negative speeds
         return None
-    raw = _ROUND(kn * KNOT * 100.0)
-    return raw if raw <= STW_MAX else None
+    return _ROUND(x)
 
 
 def rudder_from_deg(deg: float) -> int | None:
     """Rudder angle in degrees (NMEA 0183 RSA, '-' = port) to 0.0001 rad; None if invalid."""
-    if not math.isfinite(deg):
+    x = deg * DEG * 1e4
+    if not (-RUDDER_MAX - 0.5 < x < RUDDER_MAX + 0.5):  # also False for NaN and overflowed products
         return None
-    raw = _ROUND(deg * DEG * 1e4)
-    return raw if -RUDDER_MAX <= raw <= RUDDER_MAX else None
+    return _ROUND(x)
 
 
 def heading_to_deg(raw: int) -> float:

@@ -192,3 +192,15 @@ def test_wire_conversions_reject_non_finite():
     assert wire.rot_from_deg_per_min(float("inf")) is None
     assert wire.stw_from_knots(float("nan")) is None
     assert wire.rudder_from_deg(50.0) is None
+
+
+def test_huge_finite_numbers_are_dropped_not_raised():
+    latch, d = drv()
+    for body in ["VWVHW,,T,,M,inf,N,,K", "VWVHW,,T,,M,,N,1e308,K", "HEROT,1e308,A", "HEROT,-1e308,A",
+                 "HEHDT,1e308,T"]:
+        d.feed(nmea(body), "s")
+    latch2, d2 = drv(rudder=True)
+    d2.feed(nmea("RCRSA,1e308,A,,V"), "s")
+    d2.feed(nmea("IIHTC,V,,,H,R,1e308,,,,,,,T"), "local:panel")
+    assert sum(latch.drops.values()) == 5 and sum(latch2.drops.values()) == 2
+    assert not latch2.commands or latch2.commands[0][0] != Codes.SET_RUDDER_LIMIT
