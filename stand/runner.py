@@ -115,8 +115,16 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
     try:
         cfg = cfg_cls(**kwargs)
         return runtime.Stand(cfg)
-    except (ValueError, KeyError) as exc:
-        raise ScenarioError(f"{sc.source}: cannot set up the stand: {exc}") from None
+    except (ValueError, KeyError, OSError, RuntimeError) as exc:
+        # a bad transport spec, a bus that cannot be opened (no vcan0 here), an autopilot process that
+        # does not start: one line for the user, no traceback
+        raise ScenarioError(f"{sc.source}: cannot set up the stand: {type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        import can
+
+        if isinstance(exc, can.CanError):
+            raise ScenarioError(f"{sc.source}: cannot open the CAN bus: {exc}") from None
+        raise
 
 
 def u_nom_of(sc: Scenario, stand: Any) -> float:
