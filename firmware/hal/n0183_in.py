@@ -136,7 +136,7 @@ class N0183Input:
             return
         try:
             h(fields, port, line)
-        except IndexError:
+        except (IndexError, ValueError, OverflowError):  # missing fields, or numbers no range check foresaw
             self.latch.drop("n0183.fields", repr(line))
 
     # ---- sensors ----------------------------------------------------------------------------------------

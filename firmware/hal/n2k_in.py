@@ -72,7 +72,7 @@ class N2kInput:
             return
         try:
             h(src, payload if raw is None else raw)
-        except DecodeError:
+        except (DecodeError, KeyError, ValueError, TypeError):  # short payloads, malformed raw records
             self.latch.drop("n2k.undecodable", f"PGN {pgn} from {src}: {bytes(payload).hex()}")
 
     # ---- helpers ----------------------------------------------------------------------------------------
