@@ -30,6 +30,9 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     )
     p.add_argument("--nmea", help="NMEA 0183 port spec; overrides the scenario's bus.nmea")
     p.add_argument("--seed", type=int, help="overrides the scenario's seed")
+    p.add_argument("--bank", help="overrides autopilot.bank: paper | linearized | fixed-unom | FILE.toml")
+    p.add_argument("--beta", type=float, help="overrides autopilot.beta (s)")
+    p.add_argument("--switching", choices=S.SWITCHING, help="overrides autopilot.switching")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help=argparse.SUPPRESS)
@@ -50,6 +53,14 @@ def run(args: argparse.Namespace) -> int:
         if args.seed < 0:
             raise UsageError("--seed must be >= 0")
         sc.seed = args.seed
+    if args.bank:
+        sc.bank = S.resolve_bank(args.bank)
+    if args.beta is not None:
+        if not args.beta > 0:
+            raise UsageError("--beta must be > 0")
+        sc.beta = args.beta
+    if args.switching:
+        sc.switching = args.switching
     out = args.out or default_out(sc.name)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
