@@ -316,8 +316,8 @@ class AutopilotNode:
                 last = now
                 if max_ticks is not None and self.ticks >= max_ticks:
                     break
-            elif now - last > idle_timeout:
-                break
+            elif now - last > (idle_timeout if self.ticks else max(idle_timeout, 60.0)):
+                break  # before the first tick the plant may still be starting: wait at least 60 s
 
     def summary(self) -> dict[str, Any]:
         out = self.out
@@ -372,7 +372,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="stop after this many seconds (wall clock in realtime)")
     p.add_argument("--ticks", type=int, help="stop after this many steps")
     p.add_argument("--idle-timeout", type=float, default=10.0,
-                   help="lockstep: stop when no System Time arrives for this long, s (default 10)")
+                   help="lockstep: stop when no System Time arrives for this long, s (default 10; "
+                        "before the first one at least 60)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
                    help="lockstep: wait for the plant's $PSSTK tick marker on NMEA 0183 (auto: when the "
                         "heading or speed comes over a non-local port)")

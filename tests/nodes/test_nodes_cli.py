@@ -56,7 +56,7 @@ def test_two_cli_processes_lockstep_n2k_over_zenoh(tmp_path):
     plant = subprocess.Popen(
         [sys.executable, "-m", "plant_emulator.cli", "run", "--can", can_spec, "--nmea", "none", "--clock",
          "lockstep", "--model", "paper", "--heading-from", "n2k", "--speed-from", "n2k", "--duration", "5",
-         "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+         "--wait-autopilot", "60", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     ap = subprocess.Popen(
         [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", f"udp:127.0.0.1:{port}",
          "--heading-from", "n2k", "--speed-from", "n2k", "--clock", "lockstep", "--bank", "paper",
