@@ -65,7 +65,9 @@ def arm_core_figures(opt: str, tmp: Path) -> dict[str, int]:
     }
 
 
-def m4_insns(vector_files: list[Path], opt: str) -> dict[str, float]:
+def m4_insns(core: harness.CCore, vector_files: list[Path], opt: str) -> dict[str, float]:
+    """Instructions per step of the M4 runner with the core at ``opt``; its outputs are checked against the
+    Python core on the way (a build that is not bit-exact has no figures)."""
     subprocess.run(
         ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
         check=True,
@@ -75,17 +77,20 @@ def m4_insns(vector_files: list[Path], opt: str) -> dict[str, float]:
     total = 0.0
     worst = 0
     state = 0
-    with tempfile.TemporaryDirectory() as tmp:
-        for p in vector_files:
-            s = eq.run_runner("cortex-m4", p, Path(tmp) / "out.bin", repeat=3)
-            steps += s["steps_timed"]
-            total += s["steps_timed"] * float(s["insns_per_step"])
-            worst = max(worst, int(s["insns_per_step_max"]))
-            state = int(s["state_bytes"])
+    mismatches = 0
+    for p in vector_files:
+        res, s = eq.check_runner(core, "cortex-m4", p, repeat=3)
+        mismatches += res.mismatched_ticks
+        steps += s["steps_timed"]
+        total += s["steps_timed"] * float(s["insns_per_step"])
+        worst = max(worst, int(s["insns_per_step_max"]))
+        state = int(s["state_bytes"])
     subprocess.run(
         ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
         check=True,
     )
+    if mismatches:
+        raise SystemExit(f"cortex-m4 {opt}: {mismatches} ticks differ from the Python core")
     return {
         "insns_per_step": round(total / steps, 1),
         "insns_per_step_max": worst,
@@ -145,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for opt in ("-Os", "-O2"):
             f = arm_core_figures(opt, Path(tmp))
-            f.update(m4_insns(vecs, opt))
+            f.update(m4_insns(core, vecs, opt))
             fig[f"cortex-m4 {opt}"] = f
     harness.make("m4")  # back to the default build
     fig["state_bytes"] = core.state.struct_size
@@ -169,6 +174,7 @@ def main(argv: list[str] | None = None) -> int:
             f"| {f['static_ram_bytes']} B | {f['state_bytes_m4']} B | {f['stack_step_bytes']} B "
             f"| {f['insns_per_step']} / {f['insns_per_step_max']} |"
         )
+    print("both Cortex-M4 builds: outputs and state bit-exact with the Python core on every tick")
     print(
         f"host, C core (gcc -O2): {fig['host_c_ns_per_step']} ns per step; "
         f"Python core (baseline): {fig['host_python_ns_per_step']} ns per step; "
