@@ -266,6 +266,9 @@ class Stand:
     def _start_external(self, cfg: StandConfig, src: str, uid: int) -> None:
         from plant_emulator.node import open_line_port as open_plant_port
 
+        if cfg.nmea.startswith("local") and src == "n0183":
+            raise StandError("NMEA 0183 wiring with an autopilot process needs a real NMEA port "
+                             "(udp:HOST:PORT, tcp:..., zenoh...), not local")
         try:
             from bus.transports.can_spec import open_can
         except ImportError as exc:
@@ -275,7 +278,16 @@ class Stand:
         self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap)
         self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
         nmea_spec = cfg.nmea
-        port = _TappedPort(open_plant_port(nmea_spec), self.tap)
+        port: Any = None
+        if nmea_spec.startswith("local"):
+            # an in-process port cannot reach another process
+            import socket
+
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as so:
+                so.bind(("127.0.0.1", 0))
+                nmea_spec = f"udp:127.0.0.1:{so.getsockname()[1]}"  # the autopilot's (unused) NMEA output
+        else:
+            port = _TappedPort(open_plant_port(nmea_spec), self.tap)
         self._ports = [port]
         self.autopilot = None
         self.core_config = None

@@ -39,3 +39,28 @@ def test_two_processes_over_zenoh_lockstep(tmp_path):
     assert summary["marker_waits_failed"] == 0
     assert summary["hal"]["accepted"]["heading"] == summary["ticks"]  # every tick's HDT in before its step
     assert (tmp_path / "candump.log").stat().st_size > 0
+
+
+def test_external_autopilot_all_n2k_needs_no_nmea_port():
+    zport = free_port()
+    s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", wiring="n2k", answer_timeout=2.0))
+    try:
+        s.run(1.0)
+        s.panel.engage()
+        s.run(2.0)
+        c = s.counters()
+        snap = s.snapshot()
+    finally:
+        summary = s.close()
+    assert c["plant"]["missed_ticks"] == 0 and c["plant"]["sentences_out"] == 0
+    assert snap["mode"] == core_io.MODE_AUTO
+    assert summary["hal"]["accepted"]["heading"] == summary["ticks"]
+
+
+def test_external_autopilot_with_local_nmea_and_0183_wiring_is_refused():
+    import pytest
+
+    from stand.runtime import StandError
+
+    with pytest.raises(StandError):
+        Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{free_port()}", nmea="local"))
