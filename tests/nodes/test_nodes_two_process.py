@@ -43,7 +43,8 @@ def test_two_processes_over_zenoh_lockstep(tmp_path):
 
 def test_external_autopilot_all_n2k_needs_no_nmea_port():
     zport = free_port()
-    s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", wiring="n2k", answer_timeout=2.0))
+    s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", wiring="n2k",
+                          answer_timeout=2.0))
     try:
         s.run(1.0)
         s.panel.engage()
