@@ -116,6 +116,24 @@ def test_127237_frames_decode_with_pypi_nmea2000(voyage):
     assert {127245, 127237, 126992, 60928}.issubset(seen)
     htc = {f.id: f for f in seen[127237].fields}
     assert htc["rudderLimit"].value == pytest.approx(0.3491, abs=1e-4)
+    # every kind of frame the nodes sent (but the proprietary ones) decodes with the independent decoder
+    sent = {ids.split(cid).pgn for _, cid, _ in read_candump(run / "candump.log")[:4000]}
+    assert sent - {status_pgn.STATUS_PGN, status_pgn.COMMAND_PGN} <= set(seen)
+    # and to the same values as the project's codec (the rudder frames of the gear and the autopilot)
+    from bus.n2k.pgns import decode_raw
+
+    for _, cid, data in read_candump(run / "candump.log")[:400]:
+        pgn = ids.split(cid).pgn
+        if pgn == 127245:
+            ours = decode_raw(pgn, data)
+            theirs = {f.id: f.value for f in dec.decode(
+                f"(0.0) vcan0 {cid:08X}#{data.hex().upper()}").fields}
+            for k in ("angleOrder", "position"):
+                if k in ours:
+                    if ours[k] in (0x7FFF,):
+                        assert theirs[k] is None, (pgn, k)
+                    else:
+                        assert theirs[k] == pytest.approx(ours[k] * 1e-4, abs=1e-9), (pgn, k)
 
 
 def test_nmea0183_log_has_heading_and_status(voyage):
