@@ -225,7 +225,13 @@ def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, fi
         _wait_claim(out, AUTOPILOT, proc, timeout=600.0)
         rc = subprocess.run([can_utils["canplayer"], "-I", str(replay)], capture_output=True, timeout=600)
         assert rc.returncode == 0, rc.stderr.decode()
-        proc.wait(timeout=60)  # --idle-timeout 5: it stops when no System Time arrives
+        # the autopilot answers the last System Time frames a little after canplayer ends
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and _orders_in(out.path) < len(rec_orders):
+            time.sleep(0.5)
+        time.sleep(2.0)  # and nothing more comes
+        proc.terminate()
+        proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -249,6 +255,15 @@ def _wait_claim(rec, address: int, proc: subprocess.Popen, timeout: float) -> No
                 return
         time.sleep(0.2)
     raise AssertionError(f"no address claim from {address} within {timeout:.0f} s")
+
+
+def _orders_in(path: Path) -> int:
+    n = 0
+    for line in path.read_text().splitlines():
+        fr = parse_line(line)
+        if fr is not None and fr.extended and fr.pgn == 127245 and fr.source == AUTOPILOT:
+            n += 1
+    return n
 
 
 def _first_difference(a: list[bytes], b: list[bytes]) -> str:
