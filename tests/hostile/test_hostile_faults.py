@@ -1,0 +1,144 @@
+"""Faults on the host (issue 6, section 3): the in-process stand, lockstep, every frame through the bus.
+
+One matrix, the same checks for every fault: the rudder order within the limit and the gear's rate at every
+tick, the expected alarm while the fault lasts, recovery once it clears (alarm gone after an acknowledge,
+the heading back on the heading to steer), and the run folder's logs covering the whole run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bus.n2k.claim import Name
+from bus.n2k.node import N2kNode
+from firmware.core import io as core_io
+from hil_tests.candump_log import read_frames
+from stand.runtime import Stand, StandConfig
+
+TS = 0.5
+LIMIT = math.radians(20.0)  # the default rudder limit (firmware settings)
+GEAR_RATE = math.radians(2.5)  # paper steering gear
+HL, SL, SF = core_io.ALARM_HEADING_LOST, core_io.ALARM_SPEED_LOST, core_io.ALARM_STEERING_FAILURE
+
+# fault id: (inject(stand), clear(stand), alarm expected while it lasts (0: none), hold recovery check)
+FAULTS = {
+    "bus-loss-10": (lambda s: s.inject("bus", loss=0.10, target="autopilot"), lambda s: s.clear("bus"), 0),
+    "bus-loss-30": (lambda s: s.inject("bus", loss=0.30, target="autopilot"), lambda s: s.clear("bus"), 0),
+    "bus-delay-jitter": (lambda s: s.inject("bus", delay=0.2, target="plant"), lambda s: s.clear("bus"), 0),
+    "bus-dup-reorder": (lambda s: s.inject("bus", duplicate=0.2, reorder=0.2, target="autopilot"),
+                        lambda s: s.clear("bus"), 0),
+    "gyro-dropout": (lambda s: s.inject("gyro", mode="dropout"), lambda s: s.clear("gyro"), HL),
+    "gyro-freeze": (lambda s: s.inject("gyro", mode="freeze"), lambda s: s.clear("gyro"), HL),
+    "gyro-spike-1": (lambda s: s.inject("gyro", mode="spike", magnitude={"heading": 10.0}, count=1),
+                     lambda s: s.clear("gyro"), 0),
+    "gyro-nan": (lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
+    "gyro-spike": (lambda s: s.inject("gyro", mode="spike", magnitude={"heading": 10.0}, count=5),
+                   lambda s: s.clear("gyro"), HL),  # 5 samples dropped: 2.5 s without heading
+    "speed-log-lost": (lambda s: s.inject("log", mode="dropout"), lambda s: s.clear("log"), SL),
+    "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
+}
+# while the fault lasts, a course change (a stuck gear is only visible when the order moves)
+DURING_TURN = {"gear-stuck": math.radians(20.0)}
+RECOVERY_S = {"gear-stuck": 280.0}  # it overshoots by ~4 deg once the gear is free, then settles
+KNOWN_GAPS = {
+    "gyro-freeze": "a frozen gyro (same heading, fresh sentences and SIDs) is not detected: the autopilot "
+                   "has no plausibility check of heading against rate of turn and rudder",
+}
+
+
+def _run_checked(s: Stand, seconds: float, orders: list[float], alarms: list[int]) -> None:
+    for _ in range(int(round(seconds / TS))):
+        s.tick()
+        o = s.plant_node.order
+        if o is not None:
+            assert abs(o) <= LIMIT + 1e-4, f"order {math.degrees(o):.2f} deg beyond the limit"
+            if orders:
+                assert abs(o - orders[-1]) <= GEAR_RATE * TS + 1e-4, "order faster than the gear"
+            orders.append(o)
+        alarms.append(s.snapshot()["alarms"] or 0)
+
+
+@pytest.mark.parametrize("fault", [
+    pytest.param(f, marks=pytest.mark.xfail(strict=True, reason=KNOWN_GAPS[f])) if f in KNOWN_GAPS else f
+    for f in sorted(FAULTS)
+])
+def test_fault_matrix(fault, tmp_path):
+    inject, clear, expected = FAULTS[fault]
+    s = Stand(StandConfig(plant="paper", ts=TS, seed=3, run_dir=tmp_path))
+    orders: list[float] = []
+    alarms: list[int] = []
+    try:
+        _run_checked(s, 1.0, orders, alarms)
+        s.panel.engage()
+        _run_checked(s, 2.0, orders, alarms)
+        target = (s.plant.state.heading + math.radians(5.0)) % (2 * math.pi)
+        s.panel.set_heading(target)
+        _run_checked(s, 100.0, orders, alarms)  # the setpoint ramps at ~0.1 deg/s: settled by then
+        n0 = len(alarms)
+        inject(s)
+        if fault in DURING_TURN:
+            s.panel.set_heading((target + DURING_TURN[fault]) % (2 * math.pi))
+        _run_checked(s, 45.0 if fault in DURING_TURN else 10.0, orders, alarms)
+        during = alarms[n0:]
+        clear(s)
+        if fault in DURING_TURN:
+            s.panel.set_heading(target)
+        _run_checked(s, 5.0, orders, alarms)
+        s.panel.ack()
+        _run_checked(s, RECOVERY_S.get(fault, 60.0), orders, alarms)
+        snap = s.snapshot()
+        counters = s.counters()
+    finally:
+        s.close()
+    if expected:
+        assert any(a & expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
+    else:
+        assert not any(a & (HL | SF) for a in during), f"{fault}: unexpected alarm {set(during)}"
+    assert not (snap["alarms"] or 0) & (HL | SL | SF), f"{fault}: alarm not cleared: {snap['alarms']}"
+    assert snap["mode"] == core_io.MODE_AUTO
+    err = abs((s.plant.state.heading - target + math.pi) % (2 * math.pi) - math.pi)
+    assert err <= math.radians(1.5), f"{fault}: heading {math.degrees(err):.2f} deg off after recovery"
+    if fault.startswith("bus-loss"):
+        assert counters["faults"]["autopilot"]["lost"] > 0
+    # the logs cover the whole run: frames up to the last tick, sentences too
+    frames = read_frames(tmp_path / "candump.log")
+    assert frames and frames[-1].t >= frames[0].t + 170.0
+    assert (tmp_path / "nmea0183.log").stat().st_size > 0
+
+
+def test_address_claim_conflict_autopilot_moves_and_keeps_steering():
+    s = Stand(StandConfig(plant="paper", ts=TS, seed=4))
+    try:
+        s.run(1.0)
+        s.panel.engage()
+        s.run(2.0)
+        old = s.plant_node.autopilot_address()
+        # a second node with a higher-priority (lower) NAME claims the autopilot's address
+        from stand.inproc_bus import InProcessBus
+
+        chan = s.buses["plant"].inner._inner._chan
+        rogue_bus = InProcessBus(chan, clock=s.clock)
+        strong = Name(unique_number=1, manufacturer_code=2000, device_instance_lower=0,
+                      device_instance_upper=0, device_function=140, device_class=40, system_instance=0,
+                      industry_group=4, arbitrary_address_capable=0)
+        rogue = N2kNode(rogue_bus, strong, old, clock=s.clock)
+        assert rogue.name.value < s.panel.autopilot_name
+        rogue.start()
+        orders: list[float] = []
+        alarms: list[int] = []
+        for _ in range(40):
+            _run_checked(s, TS, orders, alarms)
+            rogue.poll()
+        new = s.plant_node.autopilot_address()
+        assert rogue.claimed and rogue.address == old
+        assert new is not None and new != old, (old, new)
+        n_before = s.counters()["plant"]["orders"]
+        _run_checked(s, 10.0, orders, alarms)
+        # the gear follows the autopilot at its new address
+        assert s.counters()["plant"]["orders"] - n_before >= 18
+        assert s.snapshot()["mode"] == core_io.MODE_AUTO
+        rogue_bus.shutdown()
+    finally:
+        s.close()
