@@ -70,7 +70,7 @@ REASONS = (
     "out_of_order",  # a frame counter already passed with other data, or another sequence: message discarded
     "timeout",  # the next frame came too late (or `expire` found a stale message): discarded
     "restarted",  # a new frame 0 while a message was in progress: the old one is discarded
-    "bad_length",  # frame 0 with a length above 223 or a frame shorter than its header
+    "bad_length",  # frame 0 with a length above 223, or a frame (not the last) shorter than 8 bytes
 )
 
 
@@ -122,6 +122,9 @@ class Reassembler:
                     return None
                 self.counters["delivered"] += 1
                 return chunk[:length]
+            if len(chunk) < 6:  # a frame 0 that others follow carries all six bytes, or the rest misaligns
+                self.counters["bad_length"] += 1
+                return None
             self._partial[key] = _Partial(seq, length, nframes, 1, now, [chunk])
             return None
         if part is None:
@@ -140,6 +143,9 @@ class Reassembler:
             return None
         if counter > part.next_frame:
             self._drop(key, "missing")
+            return None
+        if part.next_frame + 1 < part.nframes and len(data) < 8:
+            self._drop(key, "bad_length")  # a short frame in the middle would shift every later byte
             return None
         part.chunks.append(bytes(data[1:8]))
         part.next_frame += 1

@@ -131,3 +131,24 @@ def test_bad_lengths():
     assert r.push(1, 127237, bytes([0x00, 250, 1, 2, 3, 4, 5, 6]), 0.0) is None
     assert r.push(1, 127237, bytes([0x00, 5, 1]), 0.0) is None  # single frame shorter than its length
     assert r.counters["bad_length"] == 3 and r.counters["delivered"] == 0
+
+
+def test_short_frames_before_the_last_are_discarded_never_misaligned():
+    """A frame 0 or a middle frame with DLC < 8 would shift every later byte: the message is dropped."""
+    from bus.n2k.fastpacket import Reassembler
+
+    r = Reassembler(timeout=0.75)
+    # frame 0 of a 7-byte message cut to its two header bytes, then a full frame 1
+    assert r.push(0, 126996, bytes([0xC0, 7]), 0.0) is None
+    assert r.push(0, 126996, bytes([0xC1, 0, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF]), 0.01) is None
+    assert r.counters["bad_length"] == 1 and r.counters["delivered"] == 0
+    # a 20-byte message (3 frames) whose middle frame is short
+    payload = bytes(range(20))
+    assert r.push(1, 126996, bytes([0x20, 20]) + payload[:6], 0.0) is None
+    assert r.push(1, 126996, bytes([0x21]) + payload[6:10], 0.01) is None
+    assert r.push(1, 126996, bytes([0x22]) + payload[13:20], 0.02) is None
+    assert r.counters["delivered"] == 0 and r.in_progress == 0
+    # the same message whole is delivered
+    assert r.push(1, 126996, bytes([0x40, 20]) + payload[:6], 0.0) is None
+    assert r.push(1, 126996, bytes([0x41]) + payload[6:13], 0.01) is None
+    assert r.push(1, 126996, bytes([0x42]) + payload[13:20], 0.02) == payload
