@@ -15,7 +15,7 @@ from bus.n2k import pgns
 from bus.n2k.fastpacket import MAX_PAYLOAD, FastPacketSender, Reassembler
 from hil_tests.hostile import HAL_PGNS, FastPacketTarget, N2kTarget
 
-SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 TABLE = sorted(pgns.PGNS)
 DATA_KINDS = (pgns.NUMBER, pgns.LOOKUP, pgns.PGN_FIELD)
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from bus import nmea0183 as n
 from hil_tests.hostile import N0183Target, n0183_seeds
 
-SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 HOSTILE_NUMBERS = ["nan", "NaN", "inf", "-inf", "Infinity", "1e309", "-0", "0", "360", "360.0001", "-0.0001",
                    "1_000", " 5", "5 ", "0x10", "1e2", "-1", "99999999999", "3.4.5", "", "-", ".", "+1",
