@@ -142,3 +142,43 @@ def test_address_claim_conflict_autopilot_moves_and_keeps_steering():
         rogue_bus.shutdown()
     finally:
         s.close()
+
+
+def _free_port(kind: int) -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, kind) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path):
+    import socket
+
+    zport, uport = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
+    s = Stand(StandConfig(plant="paper", ts=TS, seed=5, can=f"zenoh:tcp/127.0.0.1:{zport}",
+                          nmea=f"udp:127.0.0.1:{uport}", run_dir=tmp_path, answer_timeout=0.5))
+    orders: list[float] = []
+    alarms: list[int] = []
+    try:
+        assert s.autopilot is None  # `autopilot run` is the other process
+        _run_checked(s, 1.0, orders, alarms)
+        s.panel.engage()
+        _run_checked(s, 2.0, orders, alarms)
+        s.inject("bus", loss=0.2, target="plant")
+        _run_checked(s, 15.0, orders, alarms)
+        missed_during = s.counters()["plant"]["missed_ticks"]
+        lost = s.counters()["faults"]["plant"]["lost"]
+        s.clear("bus")
+        _run_checked(s, 2.0, orders, alarms)  # one tick may still be waiting for a lost answer
+        before = s.counters()["plant"]["missed_ticks"]
+        _run_checked(s, 10.0, orders, alarms)
+        after = s.counters()["plant"]["missed_ticks"]
+        snap = s.snapshot()
+    finally:
+        summary = s.close()
+    assert lost > 0 and missed_during > 0  # lost System Time frames and answers are missed ticks, counted
+    assert after == before, "missed ticks after the loss cleared"
+    assert snap["mode"] == core_io.MODE_AUTO
+    assert summary is not None and summary["ticks"] > 0
+    assert (tmp_path / "candump.log").stat().st_size > 0
