@@ -179,6 +179,7 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->stw_age = AP_AGE_MAX;
     st->rudder = 0;
     st->rudder_age = AP_AGE_MAX;
+    st->freeze_ticks = 0;
     st->offh_ticks = 0;
     st->steer_model = 0;
     st->steer_ticks = 0;
@@ -217,13 +218,14 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     st->steer_ticks = 0;
 }
 
-static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out)
+static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out,
+                    int heading_ok)
 {
     int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN;
     switch (cmd) {
     case AP_CMD_ENGAGE:
         if (st->mode != AP_MODE_AUTO && st->mode != AP_MODE_TURN) {
-            if (st->heading_age <= cfg->heading_timeout) {
+            if (heading_ok) {
                 engage(cfg, st);
             } else {
                 out->status = (uint8_t)(out->status | AP_STATUS_ENGAGE_REFUSED);
@@ -344,6 +346,18 @@ static int32_t shaped_setpoint(const ap_config_t *cfg, const ap_state_t *st)
     return norm_fine(st->pf + ap_mul_shift32(diff_fine(st->ramp, st->pf), cfg->pz_m[p], cfg->pz_s[p]));
 }
 
+/* 1 when the ship must be turning: a valid |rate of turn| or |rudder feedback| above its threshold */
+static int turning(const ap_config_t *cfg, const ap_state_t *st)
+{
+    if (st->rot_age <= cfg->heading_timeout && ap_abs32(st->rot) > AP_FREEZE_ROT) {
+        return 1;
+    }
+    if (st->rudder_age <= cfg->rudder_timeout && ap_abs32(st->rudder) > AP_FREEZE_RUDDER) {
+        return 1;
+    }
+    return 0;
+}
+
 static int steering_check(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t order, fb, m, d, lag_fb, lag_m;
@@ -356,7 +370,7 @@ static int steering_check(const ap_config_t *cfg, ap_state_t *st)
     d = ap_sub32(order, m);
     if (d > cfg->steer_rate) {
         m = ap_add32(m, cfg->steer_rate);
-    } else if ((int64_t)d < -(int64_t)cfg->steer_rate) {
+    } else if (d < -cfg->steer_rate) { /* trusted configuration: 0 <= steer_rate (a rate), -steer_rate fits */
         m = ap_sub32(m, cfg->steer_rate);
     } else {
         m = order;
@@ -381,7 +395,7 @@ static int steering_check(const ap_config_t *cfg, ap_state_t *st)
 
 void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_outputs_t *out)
 {
-    int heading_ok, switched;
+    int heading_ok, switched, moved = 0, frozen_hdg;
     uint8_t mode, active = 0, exceeded = 0, offh = 0, status;
     int32_t e = 0, err_wire, sp;
 
@@ -391,7 +405,11 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
 
     /* 1. input ages (the core's own clock is the tick count) */
     if (in->heading_fresh != 0) {
-        st->heading = (uint16_t)norm_wire(in->heading);
+        uint16_t h = (uint16_t)norm_wire(in->heading);
+        if (h != st->heading) {
+            moved = 1;
+        }
+        st->heading = h;
         st->heading_age = 0;
     } else if (st->heading_age < AP_AGE_MAX) {
         st->heading_age = (uint16_t)(st->heading_age + 1);
@@ -414,11 +432,23 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     } else if (st->rudder_age < AP_AGE_MAX) {
         st->rudder_age = (uint16_t)(st->rudder_age + 1);
     }
-    heading_ok = st->heading_age <= cfg->heading_timeout;
+    /* frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must
+     * be turning; held until a fresh sample differs from the last one (freeze_ticks <= freeze_window) */
+    if (moved != 0) {
+        st->freeze_ticks = 0;
+    } else if (st->freeze_ticks < cfg->freeze_window) {
+        if (st->heading_age <= cfg->heading_timeout && turning(cfg, st) != 0) {
+            st->freeze_ticks = (uint16_t)(st->freeze_ticks + 1);
+        } else {
+            st->freeze_ticks = 0;
+        }
+    }
+    frozen_hdg = st->freeze_ticks >= cfg->freeze_window;
+    heading_ok = st->heading_age <= cfg->heading_timeout && !frozen_hdg;
 
     /* 2. operator command */
     if (in->cmd != 0) {
-        command(cfg, st, in->cmd, in->cmd_arg, out);
+        command(cfg, st, in->cmd, in->cmd_arg, out, heading_ok);
     }
 
     /* 3. speed scheduling */
@@ -473,11 +503,14 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
             st->order = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->u, AP_FINE_SHIFT)), -st->rudder_limit,
                                             st->rudder_limit);
         } else {
-            /* heading lost: integrator frozen, rudder to midships */
+            /* heading lost (or frozen): integrator frozen, rudder to midships */
             st->frozen = 1;
             st->u = 0;
             st->order = 0;
             active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            if (frozen_hdg) {
+                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+            }
         }
         if (st->ramp != FINE(st->hts)) {
             st->mode = AP_MODE_TURN;

@@ -296,11 +296,13 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
     t = 0
     while t < n:
         kind = rng.choice(("heading_loss", "speed_loss", "rudder_stuck", "overrun", "chatter", "storm",
-                           "override", "limits", "extreme", "no_heading_engage"))
+                           "override", "limits", "extreme", "no_heading_engage", "heading_freeze"))
         hdg = rng.randrange(62832)
         stw = rng.choice((300, 637, 638, 639, 658, 659, 1000, 1020, 1040, 1530, 1551, 2000))
         rud = 0
         seg = rng.randint(50, 600)
+        frz_end = 20 + rng.randint(30, 300)
+        frz = hdg
         for k in range(seg):
             fresh = [1, 1, 1, 1]
             cmd, arg, over = 0, 0, 0
@@ -314,6 +316,11 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
                 fresh[0] = 1 if k > seg // 2 else 0
                 if k % 7 == 0:
                     cmd = io.CMD_ENGAGE if k % 14 else io.CMD_STANDBY
+            elif kind == "heading_freeze" and 20 <= k < frz_end:  # same heading, fresh, rudder over
+                hdg = frz
+                rud_cmd = 1500 if k % 50 else 0
+            elif kind == "heading_freeze":
+                frz = hdg
             elif kind == "heading_loss" and 20 <= k < 20 + rng.randint(5, 200):
                 fresh[0] = 0
                 fresh[1] = 0
@@ -427,6 +434,7 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.off_heading_delay = rng.randint(0, 7000)
     cfg.rot_preset = rng.randint(0, 3_000_000)
     cfg.two_dof = rng.randrange(2)
+    cfg.freeze_window = rng.choice((1, 2, 10, 50, 255))
     cfg.heading_timeout = rng.randint(0, 30)
     cfg.stw_timeout = rng.randint(0, 100)
     cfg.rudder_timeout = rng.randint(0, 40)

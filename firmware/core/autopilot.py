@@ -23,6 +23,7 @@ from .fixed import (
 )
 from .io import (
     AGE_MAX,
+    ALARM_HEADING_FROZEN,
     ALARM_HEADING_LOST,
     ALARM_OFF_HEADING,
     ALARM_SPEED_LOST,
@@ -40,6 +41,8 @@ from .io import (
     CMD_STANDBY,
     COUNT_MAX,
     FINE_SHIFT,
+    FREEZE_ROT,
+    FREEZE_RUDDER,
     HEADING_FULL,
     HEADING_HALF,
     ISHIFT,
@@ -111,6 +114,7 @@ def reset(cfg: Config, st: State, boot_alarms: int) -> None:
     st.stw_age = AGE_MAX
     st.rudder = 0
     st.rudder_age = AGE_MAX
+    st.freeze_ticks = 0
     st.offh_ticks = 0
     st.steer_model = 0
     st.steer_ticks = 0
@@ -152,7 +156,7 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs) -> None:
     auto = st.mode == MODE_AUTO or st.mode == MODE_TURN
     if cmd == CMD_ENGAGE:
         if st.mode != MODE_AUTO and st.mode != MODE_TURN:
-            if st.heading_age <= cfg.heading_timeout:
+            if st.heading_age <= cfg.heading_timeout and st.freeze_ticks < cfg.freeze_window:
                 _engage(cfg, st)
             else:
                 out.status = out.status | STATUS_ENGAGE_REFUSED
@@ -241,6 +245,15 @@ def _shaped_setpoint(cfg: Config, st: State) -> int:
     return norm_fine(st.pf + mul_shift32(diff_fine(st.ramp, st.pf), cfg.pz_m[p], cfg.pz_s[p]))
 
 
+def _turning(cfg: Config, st: State) -> int:
+    """1 when the ship must be turning: a valid |rate of turn| or |rudder feedback| above its threshold."""
+    if st.rot_age <= cfg.heading_timeout and abs32(st.rot) > FREEZE_ROT:
+        return 1
+    if st.rudder_age <= cfg.rudder_timeout and abs32(st.rudder) > FREEZE_RUDDER:
+        return 1
+    return 0
+
+
 def _steering_check(cfg: Config, st: State) -> int:
     """1 when the rudder feedback does not follow the order as fast as the slowest acceptable gear would."""
     if st.rudder_age > cfg.rudder_timeout:
@@ -277,8 +290,12 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     st.ticks = clamp(st.ticks + 1, 0, COUNT_MAX)
 
     # 1. input ages (the core's own clock is the tick count)
+    moved = 0
     if inp.heading_fresh != 0:
-        st.heading = norm_wire(satu16(inp.heading))
+        h = norm_wire(satu16(inp.heading))
+        if h != st.heading:
+            moved = 1
+        st.heading = h
         st.heading_age = 0
     elif st.heading_age < AGE_MAX:
         st.heading_age = st.heading_age + 1
@@ -297,7 +314,17 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.rudder_age = 0
     elif st.rudder_age < AGE_MAX:
         st.rudder_age = st.rudder_age + 1
-    heading_ok = st.heading_age <= cfg.heading_timeout
+    # frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must be
+    # turning; held until a fresh sample differs from the last one (the rudder then goes to midships)
+    if moved != 0:
+        st.freeze_ticks = 0
+    elif st.freeze_ticks < cfg.freeze_window:
+        if st.heading_age <= cfg.heading_timeout and _turning(cfg, st) != 0:
+            st.freeze_ticks = st.freeze_ticks + 1
+        else:
+            st.freeze_ticks = 0
+    frozen_hdg = st.freeze_ticks >= cfg.freeze_window
+    heading_ok = st.heading_age <= cfg.heading_timeout and st.freeze_ticks < cfg.freeze_window
 
     # 2. operator command
     if inp.cmd != 0:
@@ -351,11 +378,13 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
                 exceeded = 1
             st.order = clamp(sat16(rshift_round(st.u, FINE_SHIFT)), -st.rudder_limit, st.rudder_limit)
         else:
-            # heading lost: integrator frozen, rudder to midships
+            # heading lost (or frozen): integrator frozen, rudder to midships
             st.frozen = 1
             st.u = 0
             st.order = 0
             active = active | ALARM_HEADING_LOST
+            if frozen_hdg:
+                active = active | ALARM_HEADING_FROZEN
         if st.ramp != (st.hts << FINE_SHIFT):
             st.mode = MODE_TURN
         else:

@@ -54,7 +54,12 @@ ALARM_SPEED_LOST = 1 << 2  # a warning: the current controller is kept
 ALARM_STEERING_FAILURE = 1 << 3
 ALARM_TASK_OVERRUN = 1 << 4
 ALARM_SETTINGS_CORRUPT = 1 << 5  # raised at boot by the settings store (passed to reset())
-ALARM_COUNT = 6
+ALARM_HEADING_FROZEN = 1 << 6  # fresh headings bit-identical for cfg.freeze_window ticks while turning
+ALARM_COUNT = 7
+
+# --- frozen heading plausibility: "the ship must be turning" (docs/firmware.md) ---------------------------
+FREEZE_ROT = 27925  # |rate of turn| above this, 3.125e-8 rad/s (0.05 deg/s)
+FREEZE_RUDDER = 873  # or |rudder feedback| above this, 0.0001 rad (5 deg)
 
 # --- status bits (Outputs.status) ------------------------------------------------------------------------
 STATUS_HEADING_VALID = 1 << 0
@@ -132,7 +137,7 @@ class Config:
         "kp_m", "kp_s", "ki_m", "ki_s", "kd_m", "kd_s", "da_m", "da_s", "db_m", "db_s",
         "pf_m", "pf_s", "pz_m", "pz_s", "cap_m", "cap_s",
         "rudder_max", "rudder_limit", "off_heading_limit", "off_heading_delay", "rot_preset", "two_dof",
-        "heading_timeout", "stw_timeout", "rudder_timeout",
+        "freeze_window", "heading_timeout", "stw_timeout", "rudder_timeout",
         "steer_rate", "steer_tol", "steer_delay",
     )
 
@@ -166,6 +171,7 @@ class Config:
         self.off_heading_delay = 100  # 0.1 s (10 s)
         self.rot_preset = 167552  # 3.125e-8 rad/s (0.3 deg/s)
         self.two_dof = 1  # 1: setpoint path (preset rate of turn + prefilter); 0: the paper's 1-DOF
+        self.freeze_window = 50  # ticks (<= 255) of bit-identical fresh headings while turning: "heading frozen"
         self.heading_timeout = 10  # ticks without a fresh heading before "heading lost"
         self.stw_timeout = 50  # ticks without a fresh speed before "speed log lost"
         self.rudder_timeout = 20  # ticks without a fresh rudder feedback before "steering failure"
@@ -181,7 +187,7 @@ class State:
         "mode", "point", "cand", "cand_ticks", "switches",
         "hts", "ramp", "pf", "e_prev", "ed", "integ", "u", "order", "frozen",
         "heading", "heading_age", "rot", "rot_age", "stw", "stw_age", "rudder", "rudder_age",
-        "offh_ticks", "steer_model", "steer_ticks", "active", "unacked",
+        "freeze_ticks", "offh_ticks", "steer_model", "steer_ticks", "active", "unacked",
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
     )
@@ -209,6 +215,7 @@ class State:
         self.stw_age = AGE_MAX
         self.rudder = 0
         self.rudder_age = AGE_MAX
+        self.freeze_ticks = 0  # ticks the heading has not moved while turning (held at cfg.freeze_window)
         self.offh_ticks = 0
         self.steer_model = 0  # slow-gear model position, fine
         self.steer_ticks = 0

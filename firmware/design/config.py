@@ -24,6 +24,7 @@ HEADING_TIMEOUT_S = 1.0
 STW_TIMEOUT_S = 5.0
 RUDDER_TIMEOUT_S = 2.0
 STEER_DELAY_S = 3.0
+FREEZE_WINDOW_S = 5.0  # bit-identical fresh headings while turning for this long: "heading frozen"
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,7 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.off_heading_delay = int(settings.off_heading_delay)
     cfg.rot_preset = int(settings.rot)
     cfg.two_dof = 1 if settings.two_dof else 0
+    cfg.freeze_window = min(255, _ticks(FREEZE_WINDOW_S, ts))  # a uint8 in C: 250 ticks at Ts = 0.02 s
     cfg.heading_timeout = _ticks(HEADING_TIMEOUT_S, ts)
     cfg.stw_timeout = _ticks(STW_TIMEOUT_S, ts)
     cfg.rudder_timeout = _ticks(RUDDER_TIMEOUT_S, ts)

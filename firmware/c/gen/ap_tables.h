@@ -41,7 +41,10 @@
 #define AP_ALARM_STEERING_FAILURE 8
 #define AP_ALARM_TASK_OVERRUN 16
 #define AP_ALARM_SETTINGS_CORRUPT 32
-#define AP_ALARM_COUNT 6
+#define AP_ALARM_HEADING_FROZEN 64
+#define AP_ALARM_COUNT 7
+#define AP_FREEZE_ROT 27925
+#define AP_FREEZE_RUDDER 873
 #define AP_STATUS_HEADING_VALID 1
 #define AP_STATUS_SPEED_VALID 2
 #define AP_STATUS_RUDDER_VALID 4
@@ -85,6 +88,7 @@
     .off_heading_delay = 100, \
     .rot_preset = 167552, \
     .two_dof = 1, \
+    .freeze_window = 50, \
     .heading_timeout = 10, \
     .stw_timeout = 50, \
     .rudder_timeout = 20, \
