@@ -151,12 +151,12 @@ def _engage(cfg: Config, st: State) -> None:
     st.steer_ticks = 0
 
 
-def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs) -> None:
+def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_ok: bool) -> None:
     """Apply one operator command (validated and clamped here: the core never trusts its inputs)."""
     auto = st.mode == MODE_AUTO or st.mode == MODE_TURN
     if cmd == CMD_ENGAGE:
         if st.mode != MODE_AUTO and st.mode != MODE_TURN:
-            if st.heading_age <= cfg.heading_timeout and st.freeze_ticks < cfg.freeze_window:
+            if heading_ok:
                 _engage(cfg, st)
             else:
                 out.status = out.status | STATUS_ENGAGE_REFUSED
@@ -328,7 +328,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
 
     # 2. operator command
     if inp.cmd != 0:
-        _command(cfg, st, inp.cmd, inp.cmd_arg, out)
+        _command(cfg, st, inp.cmd, inp.cmd_arg, out, heading_ok)
 
     # 3. speed scheduling
     switched = _schedule(cfg, st)

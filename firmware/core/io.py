@@ -171,7 +171,7 @@ class Config:
         self.off_heading_delay = 100  # 0.1 s (10 s)
         self.rot_preset = 167552  # 3.125e-8 rad/s (0.3 deg/s)
         self.two_dof = 1  # 1: setpoint path (preset rate of turn + prefilter); 0: the paper's 1-DOF
-        self.freeze_window = 50  # ticks (<= 255) of bit-identical fresh headings while turning: "heading frozen"
+        self.freeze_window = 50  # ticks (<= 255) of unmoved fresh headings while turning: "heading frozen"
         self.heading_timeout = 10  # ticks without a fresh heading before "heading lost"
         self.stw_timeout = 50  # ticks without a fresh speed before "speed log lost"
         self.rudder_timeout = 20  # ticks without a fresh rudder feedback before "steering failure"

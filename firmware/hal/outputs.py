@@ -42,6 +42,7 @@ ALARM_TEXT = {
     3: "STEERING FAILURE",
     4: "TASK OVERRUN",
     5: "SETTINGS CORRUPT",
+    6: "HEADING FROZEN",
 }
 
 
