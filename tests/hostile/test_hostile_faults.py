@@ -170,6 +170,9 @@ def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path)
         missed_during = s.counters()["plant"]["missed_ticks"]
         lost = s.counters()["faults"]["plant"]["lost"]
         s.clear("bus")
+        # short waits while frames are lost (each lost answer costs one wait); generous ones after, so
+        # that a slow answer on a loaded machine is not mistaken for a lost one
+        s.config.answer_timeout = 10.0
         _run_checked(s, 2.0, orders, alarms)  # one tick may still be waiting for a lost answer
         before = s.counters()["plant"]["missed_ticks"]
         _run_checked(s, 10.0, orders, alarms)
