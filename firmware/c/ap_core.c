@@ -370,7 +370,7 @@ static int steering_check(const ap_config_t *cfg, ap_state_t *st)
     d = ap_sub32(order, m);
     if (d > cfg->steer_rate) {
         m = ap_add32(m, cfg->steer_rate);
-    } else if (d < -cfg->steer_rate) { /* trusted configuration: 0 <= steer_rate (a rate), -steer_rate fits */
+    } else if (d < -cfg->steer_rate) { /* trusted configuration: steer_rate >= 0, -steer_rate fits */
         m = ap_sub32(m, cfg->steer_rate);
     } else {
         m = order;
@@ -444,7 +444,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         }
     }
     frozen_hdg = st->freeze_ticks >= cfg->freeze_window;
-    heading_ok = st->heading_age <= cfg->heading_timeout && !frozen_hdg;
+    heading_ok = st->heading_age <= cfg->heading_timeout && st->freeze_ticks < cfg->freeze_window;
 
     /* 2. operator command */
     if (in->cmd != 0) {

@@ -35,7 +35,8 @@
     A(int32_t, cap_m, AP_MAX_POINTS) A(uint8_t, cap_s, AP_MAX_POINTS)                                   \
     S(int16_t, rudder_max) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                      \
     S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(uint8_t, two_dof)                           \
-    S(uint8_t, freeze_window) S(uint16_t, heading_timeout) S(uint16_t, stw_timeout) S(uint16_t, rudder_timeout)                   \
+    S(uint8_t, freeze_window) S(uint16_t, heading_timeout) S(uint16_t, stw_timeout)                     \
+    S(uint16_t, rudder_timeout)                                                                         \
     S(int32_t, steer_rate) S(int16_t, steer_tol) S(uint16_t, steer_delay)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
@@ -45,7 +46,8 @@
     S(int64_t, integ) S(int32_t, u) S(int16_t, order) S(uint8_t, frozen)                                \
     S(uint16_t, heading) S(uint16_t, heading_age) S(int32_t, rot) S(uint16_t, rot_age)                  \
     S(uint16_t, stw) S(uint16_t, stw_age) S(int16_t, rudder) S(uint16_t, rudder_age)                    \
-    S(uint16_t, freeze_ticks) S(int32_t, offh_ticks) S(int32_t, steer_model) S(int32_t, steer_ticks) S(uint8_t, active)           \
+    S(uint16_t, freeze_ticks) S(int32_t, offh_ticks) S(int32_t, steer_model) S(int32_t, steer_ticks)    \
+    S(uint8_t, active)                                                                                  \
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)

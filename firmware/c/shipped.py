@@ -33,7 +33,7 @@ MANIFEST = VECTORS_DIR / "manifest.json"
 CROSSING_TICKS = 6000  # the first 10 minutes: engage, acceleration, controller switches
 SETS = (
     ("closed_loop", "closed_loop", 3000, 101),
-    ("faults", "faults", 2000, 102),
+    ("faults", "faults", 2000, 109),  # a seed whose faults raise every alarm but the boot-only one
     ("random", "random", 1500, 103),
 )
 
