@@ -18,22 +18,44 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bus.transports.can_spec import open_can
-from plant_emulator.node import AUTOPILOT_NAME, EPOCH0, PlantNode
-from plant_emulator.node import open_line_port as open_plant_port
-from plant_emulator.plant import Plant, PlantConfig
-from stand.panel import PANEL_NAME, BridgePanel
+# the plant's numpy/scipy/numba imports take a minute or more in the emulated guest: they are done in
+# VcanStand(), so that `autopilot_command` and `spawn_autopilot` can start the autopilot process first and
+# the two imports overlap
+EPOCH0 = 1_780_272_000.0  # plant_emulator.node.EPOCH0 (checked in VcanStand)
+PANEL_NAME_VALUE = 0xC0508C00FA0C0001  # stand.panel.PANEL_NAME (checked in VcanStand)
 
 
 class HarnessError(RuntimeError):
     pass
 
 
+def autopilot_command(*, can: str, nmea: str, wiring: str = "n0183", ts: float = 0.5,
+                      bank: str = "paper") -> list[str]:
+    """The `autopilot run` command line of a lockstep stand run (as stand.runtime builds it)."""
+    src = "n2k" if wiring == "n2k" else "n0183"
+    return [sys.executable, "-m", "firmware.cli", "run", "--can", can, "--nmea", nmea, "--heading-from", src,
+            "--speed-from", src, "--clock", "lockstep", "--ts", str(ts), "--bank", bank,
+            "--accept-from", f"name:0x{PANEL_NAME_VALUE:016X}", "--idle-timeout", "900", "--json"]
+
+
+def spawn_autopilot(cmd: list[str], stderr_path: Path) -> subprocess.Popen[bytes]:
+    stderr_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(stderr_path, "wb") as err:
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err)
+
+
 class VcanStand:
     def __init__(self, *, can: str = "socketcan:vcan0", nmea: str, wiring: str = "n0183",
                  plant: str = "paper", bank: str = "paper", ts: float = 0.5, seed: int = 0, run_dir: Path,
                  answer_timeout: float = 60.0, claim_timeout: float = 600.0,
-                 speed: float | None = None) -> None:
+                 speed: float | None = None, autopilot: subprocess.Popen[bytes] | None = None) -> None:
+        from bus.transports.can_spec import open_can
+        from plant_emulator import node as plant_node
+        from plant_emulator.plant import Plant, PlantConfig
+        from stand.panel import PANEL_NAME, BridgePanel
+
+        if plant_node.EPOCH0 != EPOCH0 or PANEL_NAME.value != PANEL_NAME_VALUE:
+            raise HarnessError("hil_tests/stand_harness.py constants disagree with the plant node / panel")
         self.ts = ts
         self.sim_t = -0.5
         self.run_dir = run_dir
@@ -42,19 +64,19 @@ class VcanStand:
         self.plant = Plant(PlantConfig(model=plant, h=0.1, speed=speed, seed=seed))
         self.bus_plant = open_can(can)
         self.bus_panel = open_can(can)
-        self.port = open_plant_port(nmea)
-        self.panel = BridgePanel(self.bus_panel, self.clock, AUTOPILOT_NAME)
-        self.node = PlantNode(self.plant, self.bus_plant, self.port, clock=self.clock, ts=ts,
-                              heading_from=src, speed_from=src, marker=src == "n0183",
-                              answer_timeout=answer_timeout)
+        self.port = plant_node.open_line_port(nmea)
+        self.panel = BridgePanel(self.bus_panel, self.clock, plant_node.AUTOPILOT_NAME)
+        self.node = plant_node.PlantNode(self.plant, self.bus_plant, self.port, clock=self.clock, ts=ts,
+                                         heading_from=src, speed_from=src, marker=src == "n0183",
+                                         answer_timeout=answer_timeout)
         self.answer_timeout = answer_timeout
-        self.autopilot_cmd = [
-            sys.executable, "-m", "firmware.cli", "run", "--can", can, "--nmea", nmea, "--heading-from", src,
-            "--speed-from", src, "--clock", "lockstep", "--ts", str(ts), "--bank", bank,
-            "--accept-from", f"name:0x{PANEL_NAME.value:016X}", "--idle-timeout", "900", "--json",
-        ]
-        self._stderr = open(run_dir / "autopilot.stderr", "wb")  # noqa: SIM115
-        self.proc = subprocess.Popen(self.autopilot_cmd, stdout=subprocess.PIPE, stderr=self._stderr)
+        self.autopilot_cmd = autopilot_command(can=can, nmea=nmea, wiring=wiring, ts=ts, bank=bank)
+        if autopilot is not None:
+            if list(autopilot.args) != self.autopilot_cmd:  # type: ignore[arg-type]
+                raise HarnessError(f"the autopilot was started as {autopilot.args}, not {self.autopilot_cmd}")
+            self.proc = autopilot
+        else:
+            self.proc = spawn_autopilot(self.autopilot_cmd, run_dir / "autopilot.stderr")
         t0 = time.monotonic()
         try:
             self._boot(claim_timeout)
@@ -129,7 +151,6 @@ class VcanStand:
         except (subprocess.TimeoutExpired, ValueError):
             self.proc.kill()
             self.proc.wait(timeout=10)
-        self._stderr.close()
         self.node.close()
         self.port.close()
         for b in (self.bus_plant, self.bus_panel):

@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -61,11 +60,20 @@ def status_ext(fr: Frame) -> dict[str, int] | None:
             "unacked": (x >> 32) & 0xFF, "setpoint": (x >> 40) & 0xFFFF, "switches": (x >> 56) & 0xFF}
 
 
-def _stand(run_dir: Path, wiring: str):
+def _start_autopilot(run_dir: Path, wiring: str, channel: str = "vcan0"):
+    """`autopilot run`, started before the plant is imported: the imports overlap (minutes in the guest)."""
+    from hil_tests.stand_harness import autopilot_command, spawn_autopilot
+
+    nmea = f"udp:127.0.0.1:{_free_udp_port()}"
+    cmd = autopilot_command(can=f"socketcan:{channel}", nmea=nmea, wiring=wiring, ts=TS, bank="paper")
+    return nmea, spawn_autopilot(cmd, run_dir / "autopilot.stderr")
+
+
+def _stand(run_dir: Path, wiring: str, nmea: str, autopilot):
     from hil_tests.stand_harness import VcanStand
 
-    return VcanStand(can="socketcan:vcan0", nmea=f"udp:127.0.0.1:{_free_udp_port()}", wiring=wiring,
-                     plant="paper", bank="paper", ts=TS, seed=6, run_dir=run_dir)
+    return VcanStand(can="socketcan:vcan0", nmea=nmea, wiring=wiring, plant="paper", bank="paper", ts=TS,
+                     seed=6, run_dir=run_dir, autopilot=autopilot)
 
 
 def _run(stand, seconds: float) -> None:
@@ -76,13 +84,14 @@ def _run(stand, seconds: float) -> None:
 @pytest.fixture
 def scenario_run(artifacts, candump, figures):
     """Runs the scenario once; returns the recorded frames, their decoding, the stand's counters."""
+    nmea, proc = _start_autopilot(artifacts / "scenario", "n0183")
     t_imp = time.monotonic()
-    import hil_tests.stand_harness  # noqa: F401  (the plant's numpy/scipy/numba: minutes in the guest)
+    import plant_emulator.node  # noqa: F401  (the plant's numpy/scipy/numba: minutes in the guest)
 
     import_s = time.monotonic() - t_imp
     candump.start()
     t0 = time.monotonic()
-    stand = _stand(artifacts / "scenario", "n0183")
+    stand = _stand(artifacts / "scenario", "n0183", nmea, proc)
     boot_s = time.monotonic() - t0
     try:
         _run(stand, 2.0)
@@ -194,53 +203,67 @@ def test_stand_on_vcan_scenario(scenario_run, figures):
 
 
 def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, figures):
-    # 1. a short recorded run, every sensor on NMEA 2000 (so that the CAN recording holds all the inputs)
-    candump.start()
-    stand = _stand(artifacts / "record", "n2k")
-    try:
-        _run(stand, 2.0)
-        stand.panel.engage()
-        _run(stand, 2.0)
-        stand.panel.set_heading((stand.heading + math.radians(20.0)) % (2 * math.pi))
-        _run(stand, 40.0)
-        cmd = list(stand.autopilot_cmd)
-    finally:
-        stand.close()
-    candump.stop()
-    recorded = [f for f in read_frames(candump.path) if f.extended]
-    rec_orders = [f.data for f in recorded if f.pgn == 127245 and f.source == AUTOPILOT]
-    assert len(rec_orders) >= 40
-
-    # 2. the frames of everyone but the autopilot, replayed by canplayer into a fresh autopilot process
-    replay = artifacts / "replay-in.log"
-    replay.write_text("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
-    assert cmd[:3] == [sys.executable, "-m", "firmware.cli"]
     from hil_tests.conftest import Candump
 
-    out = Candump(can_utils["candump"], artifacts / "replay-out.log").start()
-    err = open(artifacts / "replay-autopilot.stderr", "wb")  # noqa: SIM115
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err)
-    err.close()
+    # The fresh autopilot is started at once on vcan1 when there is one (the guest makes it), so that its
+    # start overlaps the recording on vcan0; canplayer then maps vcan0 -> vcan1. Else it starts after the
+    # recording, on vcan0.
+    fresh_bus = "vcan1" if Path("/sys/class/net/vcan1").exists() else "vcan0"
+    fresh = out = None
     try:
-        _wait_claim(out, AUTOPILOT, proc, timeout=600.0)
-        rc = subprocess.run([can_utils["canplayer"], "-I", str(replay)], capture_output=True, timeout=600)
+        if fresh_bus == "vcan1":
+            out = Candump(can_utils["candump"], artifacts / "replay-out.log", channel="vcan1").start()
+            _, fresh = _start_autopilot(artifacts / "replay", "n2k", channel="vcan1")
+        # 1. a short recorded run, every sensor on NMEA 2000 (so that the recording holds all the inputs)
+        nmea, proc = _start_autopilot(artifacts / "record", "n2k")
+        candump.start()
+        stand = _stand(artifacts / "record", "n2k", nmea, proc)
+        try:
+            _run(stand, 2.0)
+            stand.panel.engage()
+            _run(stand, 2.0)
+            stand.panel.set_heading((stand.heading + math.radians(20.0)) % (2 * math.pi))
+            _run(stand, 40.0)
+        finally:
+            stand.close()
+        candump.stop()
+        recorded = [f for f in read_frames(candump.path) if f.extended]
+        rec_orders = [f.data for f in recorded if f.pgn == 127245 and f.source == AUTOPILOT]
+        assert len(rec_orders) >= 40
+
+        # 2. the frames of everyone but the autopilot, replayed by canplayer into the fresh autopilot
+        replay = artifacts / "replay-in.log"
+        replay.write_text("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
+        if fresh is None:
+            out = Candump(can_utils["candump"], artifacts / "replay-out.log").start()
+            _, fresh = _start_autopilot(artifacts / "replay", "n2k")
+        assert out is not None
+        _wait_claim(out, AUTOPILOT, fresh, timeout=600.0)
+        player = [can_utils["canplayer"], "-I", str(replay)]
+        if fresh_bus != "vcan0":
+            player.append(f"{fresh_bus}=vcan0")
+        rc = subprocess.run(player, capture_output=True, timeout=600)
         assert rc.returncode == 0, rc.stderr.decode()
         # the autopilot answers the last System Time frames a little after canplayer ends
         deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline and _orders_in(out.path) < len(rec_orders):
             time.sleep(0.5)
         time.sleep(2.0)  # and nothing more comes
-        proc.terminate()
-        proc.wait(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=10)
+        fresh.terminate()
+        fresh.wait(timeout=60)
         out.stop()
+    finally:
+        if fresh is not None and fresh.poll() is None:
+            fresh.kill()
+            fresh.wait(timeout=10)
+        if out is not None and out.proc is not None and out.proc.poll() is None:
+            out.proc.kill()
+            out.proc.wait(timeout=10)
     replayed = [f for f in read_frames(out.path) if f.extended]
     rep_orders = [f.data for f in replayed if f.pgn == 127245 and f.source == AUTOPILOT]
     assert rep_orders == rec_orders, _first_difference(rec_orders, rep_orders)
-    figures.record("stand_replay", frames_replayed=sum(1 for f in recorded if f.source != AUTOPILOT),
+    figures.record("stand_replay", bus=fresh_bus,
+                   frames_replayed=sum(1 for f in recorded if f.source != AUTOPILOT),
                    orders_recorded=len(rec_orders), orders_replayed=len(rep_orders), replay_equal=True)
 
 
@@ -248,7 +271,7 @@ def _wait_claim(rec, address: int, proc: subprocess.Popen, timeout: float) -> No
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise AssertionError(f"the autopilot exited with {proc.returncode} (see replay-autopilot.stderr)")
+            raise AssertionError(f"the autopilot exited with {proc.returncode} (see replay/autopilot.stderr)")
         for line in rec.path.read_text().splitlines():
             fr = parse_line(line)
             if fr is not None and fr.extended and fr.pgn == 60928 and fr.source == address:

@@ -25,6 +25,8 @@ done
 ip link set lo up || fail "ip link set lo up"
 ip link add dev vcan0 type vcan || fail "ip link add dev vcan0 type vcan"
 ip link set up vcan0 || fail "ip link set up vcan0"
+# a second bus, so that a test can start a process on it while another run uses vcan0
+ip link add dev vcan1 type vcan && ip link set up vcan1
 say "vcan0 up $(cut -d' ' -f1 /proc/uptime)"
 export HOME=/root TMPDIR=/run/tmp LANG=C.UTF-8 LC_ALL=C.UTF-8
 cd "$HIL_CWD" || fail "cd $HIL_CWD"
