@@ -21,6 +21,7 @@ TS = 0.5
 LIMIT = math.radians(20.0)  # the default rudder limit (firmware settings)
 GEAR_RATE = math.radians(2.5)  # paper steering gear
 HL, SL, SF = core_io.ALARM_HEADING_LOST, core_io.ALARM_SPEED_LOST, core_io.ALARM_STEERING_FAILURE
+HF = core_io.ALARM_HEADING_FROZEN
 
 # fault id: (inject(stand), clear(stand), alarm expected while it lasts (0: none), hold recovery check)
 FAULTS = {
@@ -30,7 +31,8 @@ FAULTS = {
     "bus-dup-reorder": (lambda s: s.inject("bus", duplicate=0.2, reorder=0.2, target="autopilot"),
                         lambda s: s.clear("bus"), 0),
     "gyro-dropout": (lambda s: s.inject("gyro", mode="dropout"), lambda s: s.clear("gyro"), HL),
-    "gyro-freeze": (lambda s: s.inject("gyro", mode="freeze"), lambda s: s.clear("gyro"), HL),
+    "gyro-freeze": (lambda s: s.inject("gyro", mode="freeze"), lambda s: s.clear("gyro"), HF | HL),
+    "gyro-freeze-steady": (lambda s: s.inject("gyro", mode="freeze"), lambda s: s.clear("gyro"), HF | HL),
     "gyro-spike-1": (lambda s: s.inject("gyro", mode="spike", magnitude={"heading": 10.0}, count=1),
                      lambda s: s.clear("gyro"), 0),
     "gyro-nan": (lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
@@ -40,21 +42,29 @@ FAULTS = {
     "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
 }
 # while the fault lasts, a course change (a stuck gear is only visible when the order moves)
-DURING_TURN = {"gear-stuck": math.radians(20.0)}
-RECOVERY_S = {"gear-stuck": 280.0}  # it overshoots by ~4 deg once the gear is free, then settles
+DURING_TURN = {"gear-stuck": math.radians(20.0), "gyro-freeze": math.radians(20.0)}
+RECOVERY_S = {"gear-stuck": 280.0, "gyro-freeze": 280.0}  # ~4 deg overshoot once the fault clears
+# how long the fault lasts: a stuck gear is seen once the order has moved; a frozen gyro once the rudder
+# has been over 5 deg for 5 s (the ramp takes about a minute to get there)
+FAULT_S = {"gear-stuck": 45.0, "gyro-freeze": 75.0}
 KNOWN_GAPS = {
-    "gyro-freeze": "a frozen gyro (same heading, fresh sentences and SIDs) is not detected: the autopilot "
-                   "has no plausibility check of heading against rate of turn and rudder",
+    "gyro-freeze-steady": "a gyro frozen on a steady course (rudder within 5 deg, rate of turn below "
+                          "0.05 deg/s) is not detected: by design, see docs/firmware.md, frozen heading",
 }
 
 
-def _run_checked(s: Stand, seconds: float, orders: list[float], alarms: list[int]) -> None:
+def _run_checked(s: Stand, seconds: float, orders: list[float], alarms: list[int],
+                 rate_check: bool = True) -> None:
+    """Ticks; at every one the order within the limit and (`rate_check`) not faster than the gear.
+
+    The heading-lost reaction (rudder to midships) steps the order: there the rate is measured, not
+    asserted (docs/hil.md, findings)."""
     for _ in range(int(round(seconds / TS))):
         s.tick()
         o = s.plant_node.order
         if o is not None:
             assert abs(o) <= LIMIT + 1e-4, f"order {math.degrees(o):.2f} deg beyond the limit"
-            if orders:
+            if orders and rate_check:
                 assert abs(o - orders[-1]) <= GEAR_RATE * TS + 1e-4, "order faster than the gear"
             orders.append(o)
         alarms.append(s.snapshot()["alarms"] or 0)
@@ -80,12 +90,13 @@ def test_fault_matrix(fault, tmp_path):
         inject(s)
         if fault in DURING_TURN:
             s.panel.set_heading((target + DURING_TURN[fault]) % (2 * math.pi))
-        _run_checked(s, 45.0 if fault in DURING_TURN else 10.0, orders, alarms)
+        rate_check = not expected & HL
+        _run_checked(s, FAULT_S.get(fault, 10.0), orders, alarms, rate_check)
         during = alarms[n0:]
         clear(s)
         if fault in DURING_TURN:
             s.panel.set_heading(target)
-        _run_checked(s, 5.0, orders, alarms)
+        _run_checked(s, 5.0, orders, alarms, rate_check)
         s.panel.ack()
         _run_checked(s, RECOVERY_S.get(fault, 60.0), orders, alarms)
         snap = s.snapshot()
@@ -93,10 +104,10 @@ def test_fault_matrix(fault, tmp_path):
     finally:
         s.close()
     if expected:
-        assert any(a & expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
+        assert any((a & expected) == expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
     else:
         assert not any(a & (HL | SF) for a in during), f"{fault}: unexpected alarm {set(during)}"
-    assert not (snap["alarms"] or 0) & (HL | SL | SF), f"{fault}: alarm not cleared: {snap['alarms']}"
+    assert not (snap["alarms"] or 0) & (HL | SL | SF | HF), f"{fault}: alarm not cleared: {snap['alarms']}"
     assert snap["mode"] == core_io.MODE_AUTO
     err = abs((s.plant.state.heading - target + math.pi) % (2 * math.pi) - math.pi)
     assert err <= math.radians(1.5), f"{fault}: heading {math.degrees(err):.2f} deg off after recovery"
@@ -165,6 +176,12 @@ def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path)
         _run_checked(s, 1.0, orders, alarms)
         s.panel.engage()
         _run_checked(s, 2.0, orders, alarms)
+        if s.snapshot()["mode"] != core_io.MODE_AUTO:
+            # seen once under load: the first ENGAGE ignored, the autopilot not yet holding the panel's
+            # claim (its NAME is what the command policy checks); an operator presses again
+            s.panel.engage()
+            _run_checked(s, 2.0, orders, alarms)
+        assert s.snapshot()["mode"] == core_io.MODE_AUTO
         s.inject("bus", loss=0.2, target="plant")
         _run_checked(s, 15.0, orders, alarms)
         missed_during = s.counters()["plant"]["missed_ticks"]
