@@ -223,6 +223,10 @@ def test_autopilot_kill9_after_saving_boots_standby_with_the_persisted_settings(
 # ---- 3. part of the fault matrix over Zenoh, the autopilot in its own process ------------------------------
 ZENOH_FAULTS = {
     "gyro-nan": (lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
+    "gyro-dropout": (lambda s: s.inject("gyro", mode="dropout"), lambda s: s.clear("gyro"), HL),
+    # the plant's handle: what the plant sends (sensors, System Time) and receives (the orders)
+    "bus-dup-reorder": (lambda s: s.inject("bus", duplicate=0.2, reorder=0.2, target="plant"),
+                        lambda s: s.clear("bus"), 0),
     "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
 }
 
@@ -242,27 +246,37 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
         _run_checked(s, 10.0, orders, alarms)
         n0 = len(alarms)
         inject(s)
+        if fault.startswith("bus"):
+            s.config.answer_timeout = 0.5  # each held-back System Time costs one wait (as the loss test)
         if turn:
             s.panel.set_heading((target + math.radians(20.0)) % (2 * math.pi))
         rate_check = not expected & HL
         _run_checked(s, 45.0 if turn else 10.0, orders, alarms, rate_check)
         during = alarms[n0:]
         clear(s)
+        s.config.answer_timeout = 10.0  # generous once cleared: a slow answer is not a lost one
         if turn:
             s.panel.set_heading(target)
         _run_checked(s, 5.0, orders, alarms, rate_check)
         s.panel.ack()
+        missed_before = s.counters()["plant"]["missed_ticks"]
         _run_checked(s, 280.0 if turn else 40.0, orders, alarms)
         snap = s.snapshot()
-        missed = s.counters()["plant"]["missed_ticks"]
+        counters = s.counters()
+        missed = counters["plant"]["missed_ticks"] - missed_before
     finally:
         summary = s.close()
-    assert any((a & expected) == expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
+    if expected:
+        assert any((a & expected) == expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
+    else:
+        assert not any(a & (HL | SF) for a in during), f"{fault}: unexpected alarm {set(during)}"
+        assert counters["faults"]["plant"]["duplicated"] > 0 and counters["faults"]["plant"]["reordered"] > 0
     assert not (snap["alarms"] or 0) & (HL | SL | SF), f"{fault}: alarm not cleared: {snap['alarms']}"
     assert snap["mode"] == core_io.MODE_AUTO
     err = _heading_err(s, target)
     assert err <= math.radians(1.5), f"{fault}: heading {math.degrees(err):.2f} deg off after recovery"
-    assert missed == 0
+    # a System Time frame held back by the reorder is a missed lockstep tick (counted); none once cleared
+    assert missed == 0, f"{fault}: {missed} missed ticks after the fault cleared"
     assert max(abs(o) for o in orders) <= LIMIT + 1e-4
     assert summary is not None and summary["ticks"] > 0
     frames = read_frames(tmp_path / "candump.log")
