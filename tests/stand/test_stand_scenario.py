@@ -186,3 +186,9 @@ def test_banks_and_switching():
         ScenarioError, match=r"x.toml:3: autopilot.switching: must be one of plain, hysteresis"
     ):
         loads('duration_s = 10\n[autopilot]\nswitching = "fuzzy"\n', "x.toml")
+
+
+def test_route_leg():
+    assert loads('[route]\nname = "crossing"\nleg = 2\n').leg == 2
+    with pytest.raises(ScenarioError, match=r"x.toml:3: route.leg: must be 1, 2 or 3"):
+        loads('[route]\nname = "crossing"\nleg = 5\n', "x.toml")
