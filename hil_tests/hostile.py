@@ -33,6 +33,7 @@ from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 from firmware.hal.n0183_in import N0183Input
 from firmware.hal.n2k_in import N2kInput
+from firmware.node import Codes  # the command codes under the names the HAL drivers use
 
 QUIET = logging.getLogger("hil_tests.hostile")
 QUIET.addHandler(logging.NullHandler())
@@ -41,18 +42,6 @@ for _name in ("firmware.hal", "bus.nmea0183", "bus"):
     logging.getLogger(_name).setLevel(logging.CRITICAL)
 
 
-class Codes:
-    """The core's command codes under the names the HAL drivers use."""
-
-    NONE = core_io.CMD_NONE
-    ENGAGE = core_io.CMD_ENGAGE
-    STANDBY = core_io.CMD_STANDBY
-    SET_HEADING = core_io.CMD_SET_HEADING
-    CHANGE_HEADING = core_io.CMD_CHANGE_HEADING
-    SET_RUDDER_LIMIT = core_io.CMD_SET_RUDDER_LIMIT
-    SET_OFF_HEADING_LIMIT = core_io.CMD_SET_OFF_HEADING_LIMIT
-    OVERRIDE_RUDDER = core_io.CMD_OVERRIDE_RUDDER
-    ACK = core_io.CMD_ACK
 
 
 # what the core may receive: (lo, hi) of each sample, and of each command's argument

@@ -470,7 +470,37 @@ class Loads:
 NO_LOADS = Loads()
 
 
-class ContainerShip:
+class ShipStep:
+    """The `step(dt, rudder_order, rpm_order)` shape both ships share; each provides `advance`."""
+
+    gear: SteeringGear
+    engine: Engine
+
+    def step(
+        self,
+        dt: float,
+        rudder_order: float | None = None,
+        rpm_order: float | None = None,
+        loads: Loads = NO_LOADS,
+        pos: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Advance dt seconds (one RK4 step). None orders keep the previous ones. Returns the state.
+
+        `pos` (optional): [lat, lon] in rad, moved in place on WGS-84 with the ship.
+        """
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        if rudder_order is not None:
+            self.gear.set_order(rudder_order)
+        if rpm_order is not None:
+            self.engine.set_rpm_order(rpm_order)
+        return self.advance(dt, loads, pos)
+
+    def advance(self, dt: float, loads: Loads = NO_LOADS, pos: np.ndarray | None = None) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ContainerShip(ShipStep):
     """The nonlinear container ship with its steering gear and engine: ``step(dt, rudder_order, rpm_order)``.
 
     It cannot start from rest: it starts in steady straight running at `speed` (u = speed, n = the rpm
@@ -507,25 +537,6 @@ class ContainerShip:
         self.state[IN] = rpm
         self.t = 0.0
 
-    def step(
-        self,
-        dt: float,
-        rudder_order: float | None = None,
-        rpm_order: float | None = None,
-        loads: Loads = NO_LOADS,
-        pos: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Advance dt seconds (one RK4 step). None orders keep the previous ones. Returns the state.
-
-        `pos` (optional): [lat, lon] in rad, moved in place on WGS-84 with the ship.
-        """
-        if not (dt > 0.0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        if rudder_order is not None:
-            self.gear.set_order(rudder_order)
-        if rpm_order is not None:
-            self.engine.set_rpm_order(rpm_order)
-        return self.advance(dt, loads, pos)
 
     def advance(self, dt: float, loads: Loads = NO_LOADS, pos: np.ndarray | None = None) -> np.ndarray:
         """`step` without order handling or checks of dt (the caller has validated dt once)."""

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
-from .container import NO_LOADS, Loads
+from .container import NO_LOADS, Loads, ShipStep
 from .engine import N_MAX_RPM, Engine, SpeedTable
 from .geo import advance as geo_advance
 from .steering_gear import GearProfile, SteeringGear, check_finite
@@ -171,7 +171,7 @@ def run_fixed(s: np.ndarray, h: float, steps: int, delta: float, rpm: float) -> 
         _nomoto_step(s, pos, False, h, delta, delta, 0.0, 0.0, 0.0, rpm)
 
 
-class NomotoShip:
+class NomotoShip(ShipStep):
     """The paper's plant with ``step(dt, rudder_order, rpm_order, loads)``, same shape as ContainerShip.
 
     State: [u v r x y psi p phi delta n] like the container ship (v = p = phi = 0 always).
@@ -203,25 +203,6 @@ class NomotoShip:
         self.state[9] = rpm
         self.t = 0.0
 
-    def step(
-        self,
-        dt: float,
-        rudder_order: float | None = None,
-        rpm_order: float | None = None,
-        loads: Loads = NO_LOADS,
-        pos: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Advance dt seconds (RK4; K, T taken at the speed at the start of the step).
-
-        `pos` (optional): [lat, lon] in rad, moved in place on WGS-84 with the ship.
-        """
-        if not (dt > 0.0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        if rudder_order is not None:
-            self.gear.set_order(rudder_order)
-        if rpm_order is not None:
-            self.engine.set_rpm_order(rpm_order)
-        return self.advance(dt, loads, pos)
 
     def advance(self, dt: float, loads: Loads = NO_LOADS, pos: np.ndarray | None = None) -> np.ndarray:
         """`step` without order handling or checks of dt (the caller has validated dt once)."""
