@@ -15,7 +15,7 @@ from pathlib import Path
 from bus.cli_common import UsageError, print_json
 from stand import runner
 from stand import scenario as S
-from stand.scenario_cmd import default_out
+from stand.scenario_cmd import apply_autopilot_overrides, default_out
 
 QUICK_SCALE = 0.01
 
@@ -80,14 +80,7 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
     if args.leg:
         sc.leg = args.leg
         sc.name = f"{sc.name}-leg{args.leg}"
-    if args.bank:
-        sc.bank = S.resolve_bank(args.bank)
-    if args.beta is not None:
-        if not args.beta > 0:
-            raise UsageError("--beta must be > 0")
-        sc.beta = args.beta
-    if args.switching:
-        sc.switching = args.switching
+    apply_autopilot_overrides(sc, args)
     if args.sea is not None:
         if not 0 <= args.sea <= 9:
             raise UsageError("--sea must be a sea state 0..9")

@@ -39,6 +39,18 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.set_defaults(func=run)
 
 
+def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
+    """--bank, --beta, --switching onto a scenario (shared by `stand run` and `stand crossing`)."""
+    if args.bank:
+        sc.bank = S.resolve_bank(args.bank)
+    if args.beta is not None:
+        if not args.beta > 0:
+            raise UsageError("--beta must be > 0")
+        sc.beta = args.beta
+    if args.switching:
+        sc.switching = args.switching
+
+
 def default_out(name: str) -> Path:
     return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
@@ -53,14 +65,7 @@ def run(args: argparse.Namespace) -> int:
         if args.seed < 0:
             raise UsageError("--seed must be >= 0")
         sc.seed = args.seed
-    if args.bank:
-        sc.bank = S.resolve_bank(args.bank)
-    if args.beta is not None:
-        if not args.beta > 0:
-            raise UsageError("--beta must be > 0")
-        sc.beta = args.beta
-    if args.switching:
-        sc.switching = args.switching
+    apply_autopilot_overrides(sc, args)
     out = args.out or default_out(sc.name)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
