@@ -266,7 +266,7 @@ def _node_missing(args: argparse.Namespace) -> int:
 def _add_run(sub: Any, with_node: bool) -> None:
     help_text = "run the plant as a node on the bus (plant_emulator/node.py)"
     if with_node:
-        node = importlib.import_module("plant_emulator.node")
+        node = importlib.import_module("plant_emulator.run_cli")
         p = sub.add_parser("run", help=help_text)
         node.add_run_arguments(p)
         p.set_defaults(func=node.run_cli)
