@@ -15,7 +15,7 @@ from pathlib import Path
 from bus.cli_common import UsageError, print_json
 from stand import runner
 from stand import scenario as S
-from stand.scenario_cmd import apply_autopilot_overrides, default_out
+from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
 
 QUICK_SCALE = 0.01
 
@@ -45,6 +45,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         choices=S.SWITCHING,
         help="plain: the paper's rule (no hysteresis, no dwell); hysteresis: the firmware's default",
     )
+    add_core_options(p)
     p.add_argument("--sea", type=int, metavar="STATE", help="sea state 0..9 (default 4)")
     p.add_argument("--can", help="CAN transport spec: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]")
     p.add_argument(

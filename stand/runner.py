@@ -53,6 +53,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "bank": sc.bank,
         "beta": sc.beta,
         "switching": sc.switching,
+        "core": sc.core,
         "wiring": sc.wiring,
         "can": sc.can,
         "can_spec": sc.can,
@@ -104,14 +105,8 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
 
         names = set(inspect.signature(cfg_cls).parameters)
     kwargs = {k: val for k, val in values.items() if k in names and val is not None}
-    if sc.switching == "plain" and "settings_file" in names:
-        # the paper's switching rule: no hysteresis band, no dwell time (firmware settings H and dwell)
-        from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
-
-        run_dir.mkdir(parents=True, exist_ok=True)
-        path = run_dir / "settings-plain-switching.eeprom"
-        SettingsStore(FileEeprom(path)).save(DEFAULTS.with_changes(hysteresis=0, dwell=0))
-        kwargs["settings_file"] = str(path)
+    if "settings_file" in names:
+        kwargs["settings_file"] = str(write_settings(sc, run_dir))
     try:
         cfg = cfg_cls(**kwargs)
         return runtime.Stand(cfg)
@@ -125,6 +120,54 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
         if isinstance(exc, can.CanError):
             raise ScenarioError(f"{sc.source}: cannot open the CAN bus: {exc}") from None
         raise
+
+
+SETTINGS_FILE = "settings.eeprom"
+
+
+def autopilot_settings(sc: Scenario) -> Any:
+    """The autopilot's persisted settings for this run, as a commissioning engineer leaves them: the rudder
+    limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
+    `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time)."""
+    from firmware.settings import DEFAULTS
+
+    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    if sc.switching == "plain":
+        changes.update(hysteresis=0, dwell=0)
+        if _has_bumpless():
+            changes["bumpless"] = 0  # the new gains act on the kept integrator, no re-seeding
+    return DEFAULTS.with_changes(**changes)
+
+
+def _has_bumpless() -> bool:
+    from firmware.settings import DEFAULTS
+
+    return hasattr(DEFAULTS, "bumpless")
+
+
+def switching_rule(sc: Scenario) -> str:
+    """The controller switching the run used, in words (report, compare)."""
+    from firmware.settings import DEFAULTS
+
+    if sc.switching == "plain":
+        if _has_bumpless():
+            return "plain, as in the paper (no hysteresis, no dwell, no bumpless transfer)"
+        return "plain thresholds (no hysteresis, no dwell; the firmware still does bumpless transfer)"
+    return (
+        f"hysteresis {DEFAULTS.hysteresis / 100:g} m/s, dwell {DEFAULTS.dwell / 10:g} s, bumpless transfer "
+        "(the firmware's default)"
+    )
+
+
+def write_settings(sc: Scenario, run_dir: Path) -> Path:
+    """The settings file (EEPROM image) the autopilot boots from, in the run folder."""
+    from firmware.settings import FileEeprom, SettingsStore
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / SETTINGS_FILE
+    path.unlink(missing_ok=True)
+    SettingsStore(FileEeprom(path)).save(autopilot_settings(sc))
+    return path
 
 
 def u_nom_of(sc: Scenario, stand: Any) -> float:
@@ -555,6 +598,10 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         "bank": sc.bank,
         "beta": sc.beta,
         "switching": sc.switching,
+        "switching_rule": switching_rule(sc),
+        "core": sc.core,
+        "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
+        "gear_max_deg": round(sc.gear_max_deg, 3),
         "wiring": sc.wiring,
         "can": sc.can or "virtual (in-process)",
         "nmea": sc.nmea or "local (in-process)",
@@ -635,7 +682,12 @@ def write_outputs(
         "plant": sc.plant,
         "steering gear": sc.steering,
         "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s" if sc.beta else ""),
-        "switching": sc.switching or "default",
+        "switching": switching_rule(sc),
+        "core": "fixed point (the integer core)"
+        if sc.core == "fixed"
+        else "the float twin (firmware/twin_core.py)",
+        "rudder limit": f"{sc.autopilot_rudder_limit_deg:g} deg (autopilot setting; steering gear stops "
+        f"{sc.gear_max_deg:g} deg)",
         "U_nom": f"{u_nom:g} m/s",
         "wiring": sc.wiring,
         "CAN": sc.can or "in-process virtual bus (every frame encoded and decoded)",

@@ -87,6 +87,7 @@ class StandConfig:
     autopilot_extra: list[str] = field(default_factory=list)  # extra `autopilot run` options
     ideal_sensors: bool = False
     boot_timeout: float = 30.0  # wall s for an external autopilot to claim its address
+    core: str = "fixed"  # fixed: the integer core | twin: the float twin (firmware/twin_core.py)
 
 
 class Tap:
@@ -188,6 +189,8 @@ class Stand:
             raise ValueError(f"unknown CAN transport {cfg.can!r}")
         if cfg.clock not in ("lockstep", "realtime"):
             raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
+        if cfg.core not in ("fixed", "twin"):
+            raise ValueError(f"core must be fixed or twin, not {cfg.core!r}")
         self.config = cfg
         self.lockstep = cfg.clock == "lockstep"
         uid = next(_ids)
@@ -235,14 +238,16 @@ class Stand:
             else:
                 from firmware.settings import DEFAULTS as stored
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
-            self.core_config: core_io.Config | None = build_config(bank, cfg.beta, cfg.ts, stored)
-            policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
             self._bank = bank
+            self.core_config: core_io.Config | None
+            self.core_config, core_args = self._core(stored)
+            policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=[a_sens, a_panel], clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
             self.autopilot: AutopilotNode | None = AutopilotNode(
-                cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args)
+                cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args,
+                **core_args)
             self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value, port=p_panel,
                                      via=cfg.panel_via)
             self.plant_node = PlantNode(self.plant, self.buses["plant"], p_sens, clock=self.clock, ts=cfg.ts,
@@ -252,6 +257,20 @@ class Stand:
             self._start_external(cfg, src, uid)
         self.plant_node.sim_t = self._sim_t
         self._boot()
+
+    # ---- the autopilot's core -----------------------------------------------------------------------------
+    def _core(self, stored: Any) -> tuple[core_io.Config, dict[str, Any]]:
+        """The integer Config and, for `core="twin"`, the node's `step_fn` (docs/architecture.md, "Core
+        selection in the autopilot node"): the float twin of the same design steps in the core's place."""
+        cfg = self.config
+        if cfg.core == "fixed":
+            return build_config(self._bank, cfg.beta, cfg.ts, stored), {}
+        design = build_design_for(self._bank, cfg.beta, cfg.ts, stored)
+        try:
+            from firmware.twin_core import TwinCore
+        except ImportError as exc:
+            raise StandError(f"core twin: firmware/twin_core.py is not available ({exc})") from None
+        return design.config, {"step_fn": TwinCore(design).step}
 
     # ---- clock ----------------------------------------------------------------------------------------
     def _set_time(self, t: float) -> None:
@@ -306,6 +325,8 @@ class Stand:
             cmd += ["--beta", str(cfg.beta)]
         if cfg.settings_file:
             cmd += ["--settings", cfg.settings_file]
+        if cfg.core != "fixed":
+            cmd += ["--core", cfg.core]
         cmd += cfg.autopilot_extra
         self.autopilot_cmd = cmd
         log = open(self.run_dir / "autopilot.stderr", "wb") if self.run_dir else subprocess.DEVNULL  # noqa: SIM115
@@ -447,10 +468,9 @@ class Stand:
             stored = settings.settings
         else:
             from firmware.settings import DEFAULTS as stored
-        self.core_config = build_config(self._bank, self.config.beta, self.config.ts, stored)
-        assert self.core_config is not None
+        self.core_config, core_args = self._core(stored)
         self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
-                                       **self._ap_args)
+                                       **self._ap_args, **core_args)
         self.autopilot.start()
         self.restarts = getattr(self, "restarts", 0) + 1
 
@@ -516,6 +536,19 @@ class Stand:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def build_design_for(bank: str, beta: float | None, ts: float, settings: Any) -> Any:
+    """The `firmware.design.config.Design` that `firmware.node.build_config` takes its Config from (the
+    float twin needs the whole design: gains, discrete coefficients)."""
+    from firmware.design.config import build_design, design_for
+
+    build_config(bank, beta, ts, settings)  # the same checks and one-line errors as the fixed core
+    if bank.endswith(".toml"):
+        from firmware.design.banks import load_bank_toml
+
+        return build_design(load_bank_toml(bank).with_beta(beta), settings, ts)
+    return design_for(bank, ts, settings, beta)
 
 
 def _acceptance(pgns: set[int]) -> Any:

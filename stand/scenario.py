@@ -38,6 +38,7 @@ ACTIONS = (
     "clear",  # clear a fault (fault = ...)
 )
 SWITCHING = ("plain", "hysteresis")  # plain: the paper's rule (no hysteresis, no dwell); hysteresis: default
+CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
 KN = 1852.0 / 3600.0
 
 
@@ -134,6 +135,8 @@ class Scenario:
     bank: str = "linearized"
     beta: float | None = None
     switching: str | None = None
+    rudder_limit_deg: float | None = None  # None: the steering gear's maximum angle (gear_max_deg)
+    core: str = "fixed"
     wiring: str = "n0183"
     can: str | None = None
     nmea: str | None = None
@@ -156,6 +159,16 @@ class Scenario:
     events: list[Event] = field(default_factory=list)
     source: str = "<string>"
     text: str = ""
+
+    @property
+    def gear_max_deg(self) -> float:
+        """The maximum angle of the scenario's steering gear (its stops), deg."""
+        return gear_max_deg(self.plant, self.steering)
+
+    @property
+    def autopilot_rudder_limit_deg(self) -> float:
+        """The autopilot's rudder limit for this run: the scenario's, else the gear's stops."""
+        return self.rudder_limit_deg if self.rudder_limit_deg is not None else self.gear_max_deg
 
     @property
     def has_route(self) -> bool:
@@ -437,10 +450,21 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
 
     ap = c.table(data, (), "autopilot")
-    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching"))
+    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "core"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
+    sc.core = c.string(ap, ("autopilot",), "core", "fixed", CORES) or "fixed"
+    try:
+        gear_max = sc.gear_max_deg
+    except ValueError as exc:
+        raise c.fail(("plant", "steering"), str(exc)) from None
+    limit = c.number(ap, ("autopilot",), "rudder_limit_deg", None)
+    if limit is not None:
+        problem = check_rudder_limit(limit, gear_max)
+        if problem:
+            raise c.fail(("autopilot", "rudder_limit_deg"), problem)
+    sc.rudder_limit_deg = limit
     try:
         sc.bank = resolve_bank(sc.bank, source)
     except ScenarioError as exc:
@@ -556,6 +580,29 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     return sc
 
 
+def gear_max_deg(plant: str, steering: str = "default") -> float:
+    """The steering gear's maximum angle, deg: the named profile, or the plant's default gear."""
+    from plant_emulator.plant import DEFAULT_STEERING
+    from plant_emulator.steering_gear import get_profile
+
+    name = DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering
+    return math.degrees(get_profile(name).max_angle)
+
+
+RUDDER_LIMIT_MIN_DEG = 1.0  # the firmware clamps a smaller limit to 1 deg (firmware/core/io.py)
+
+
+def check_rudder_limit(limit_deg: float, gear_max: float) -> str | None:
+    """Why an autopilot rudder limit cannot be used with this gear (None: it can)."""
+    if not limit_deg > 0:
+        return f"must be > 0 deg (got {limit_deg:g})"
+    if limit_deg < RUDDER_LIMIT_MIN_DEG:
+        return f"must be >= {RUDDER_LIMIT_MIN_DEG:g} deg, the autopilot's smallest limit (got {limit_deg:g})"
+    if limit_deg > gear_max + 1e-9:
+        return f"must be <= {gear_max:g} deg, the steering gear's maximum angle (got {limit_deg:g})"
+    return None
+
+
 def load(path: str | Path) -> Scenario:
     p = Path(path)
     try:
@@ -649,7 +696,16 @@ def dumps(s: Scenario) -> str:
             out.extend(["", f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in items.items()])
 
     table("plant", {"model": s.plant, "steering": s.steering})
-    table("autopilot", {"bank": s.bank, "beta": s.beta, "switching": s.switching})
+    table(
+        "autopilot",
+        {
+            "bank": s.bank,
+            "beta": s.beta,
+            "switching": s.switching,
+            "rudder_limit_deg": s.rudder_limit_deg,
+            "core": s.core if s.core != "fixed" else None,
+        },
+    )
     table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})
     table("clock", {"mode": s.clock, "h": s.h, "ts": s.ts})
     table(

@@ -33,14 +33,33 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--bank", help="overrides autopilot.bank: paper | linearized | fixed-unom | FILE.toml")
     p.add_argument("--beta", type=float, help="overrides autopilot.beta (s)")
     p.add_argument("--switching", choices=S.SWITCHING, help="overrides autopilot.switching")
+    add_core_options(p)
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=run)
 
 
+def add_core_options(p: argparse.ArgumentParser) -> None:
+    """--rudder-limit and --core (shared by `stand run` and `stand crossing`)."""
+    p.add_argument(
+        "--rudder-limit",
+        type=float,
+        metavar="DEG",
+        help="the autopilot's rudder limit setting, deg (overrides autopilot.rudder_limit_deg; default: the "
+        "steering gear's maximum angle)",
+    )
+    p.add_argument(
+        "--core",
+        choices=S.CORES,
+        help="autopilot core: fixed (the integer core, default) | twin (the float twin); overrides "
+        "autopilot.core",
+    )
+
+
 def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
-    """--bank, --beta, --switching onto a scenario (shared by `stand run` and `stand crossing`)."""
+    """--bank, --beta, --switching, --rudder-limit, --core onto a scenario (shared by `stand run` and
+    `stand crossing`)."""
     if args.bank:
         sc.bank = S.resolve_bank(args.bank)
     if args.beta is not None:
@@ -49,6 +68,13 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.beta = args.beta
     if args.switching:
         sc.switching = args.switching
+    if getattr(args, "rudder_limit", None) is not None:
+        problem = S.check_rudder_limit(args.rudder_limit, sc.gear_max_deg)
+        if problem:
+            raise UsageError(f"--rudder-limit {problem}")
+        sc.rudder_limit_deg = args.rudder_limit
+    if getattr(args, "core", None):
+        sc.core = args.core
 
 
 def default_out(name: str) -> Path:

@@ -1,0 +1,144 @@
+"""The autopilot as commissioned on the stand: rudder limit at the gear stops, core, switching."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from stand import cli, runner
+from stand.scenario import ScenarioError, loads
+
+RAD = math.pi / 180.0
+
+
+def test_rudder_limit_defaults_to_the_gear_stops():
+    assert loads("duration_s = 1\n").autopilot_rudder_limit_deg == pytest.approx(10.0)  # container: mss
+    assert loads('duration_s = 1\n[plant]\nmodel = "paper"\n').autopilot_rudder_limit_deg == pytest.approx(
+        35.0
+    )
+    s = loads('duration_s = 1\n[plant]\nsteering = "paper"\n')  # container hull, the paper's gear
+    assert s.gear_max_deg == pytest.approx(35.0) and s.rudder_limit_deg is None
+    s = loads("duration_s = 1\n[autopilot]\nrudder_limit_deg = 7.5\n")
+    assert s.autopilot_rudder_limit_deg == 7.5
+
+
+@pytest.mark.parametrize(
+    "value, needle",
+    [
+        ("12", "x.toml:4: autopilot.rudder_limit_deg: must be <= 10 deg, the steering gear's maximum angle"),
+        ("0", "x.toml:4: autopilot.rudder_limit_deg: must be > 0 deg"),
+        ("-3", "x.toml:4: autopilot.rudder_limit_deg: must be > 0 deg"),
+        ("0.5", "x.toml:4: autopilot.rudder_limit_deg: must be >= 1 deg"),
+        ('"ten"', "x.toml:4: autopilot.rudder_limit_deg: must be a number"),
+    ],
+)
+def test_rudder_limit_validation_names_key_and_line(value, needle):
+    text = f'duration_s = 1\n[autopilot]\nbank = "linearized"\nrudder_limit_deg = {value}\n'
+    with pytest.raises(ScenarioError) as exc:
+        loads(text, "x.toml")
+    assert needle in str(exc.value)
+
+
+def test_rudder_limit_up_to_the_paper_gear():
+    assert loads('duration_s = 1\n[plant]\nmodel = "paper"\n[autopilot]\nrudder_limit_deg = 35\n')
+    with pytest.raises(ScenarioError, match=r"x.toml:3: plant.steering: unknown steering gear profile"):
+        loads('duration_s = 1\n[plant]\nsteering = "hydraulic"\n', "x.toml")
+
+
+def test_core_key():
+    assert loads("duration_s = 1\n").core == "fixed"
+    assert loads('duration_s = 1\n[autopilot]\ncore = "twin"\n').core == "twin"
+    with pytest.raises(ScenarioError, match=r"x.toml:3: autopilot.core: must be one of fixed, twin"):
+        loads('duration_s = 1\n[autopilot]\ncore = "analog"\n', "x.toml")
+
+
+def test_dumps_keeps_limit_and_core():
+    from stand.scenario import dumps
+
+    s = loads('duration_s = 1\n[autopilot]\nrudder_limit_deg = 8\ncore = "twin"\n')
+    again = loads(dumps(s))
+    assert again.rudder_limit_deg == 8.0 and again.core == "twin"
+
+
+def test_persisted_settings_of_a_run(tmp_path):
+    from firmware.hal.settings_file import SettingsFile
+    from firmware.settings import DEFAULTS
+
+    s = loads("duration_s = 1\n")
+    path = runner.write_settings(s, tmp_path)
+    got = SettingsFile(str(path)).settings
+    assert got.rudder_limit == round(10 * RAD / 1e-4) == 1745
+    assert (got.hysteresis, got.dwell) == (DEFAULTS.hysteresis, DEFAULTS.dwell)
+    plain = runner.autopilot_settings(loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n'))
+    assert (plain.hysteresis, plain.dwell) == (0, 0)
+    if hasattr(DEFAULTS, "bumpless"):
+        assert plain.bumpless == 0 and got.bumpless == DEFAULTS.bumpless
+        assert "no bumpless transfer" in runner.switching_rule(
+            loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n')
+        )
+    paper = runner.autopilot_settings(loads('duration_s = 1\n[plant]\nmodel = "paper"\n'))
+    assert paper.rudder_limit == round(35 * RAD / 1e-4)
+
+
+def test_cli_rudder_limit_override_and_errors(capsys):
+    from stand.crossing import scenario_for
+
+    parser_args = cli.build_parser().parse_args(["crossing", "--rudder-limit", "8", "--core", "twin"])
+    sc = scenario_for(parser_args)
+    assert sc.rudder_limit_deg == 8.0 and sc.core == "twin"
+    assert cli.main(["crossing", "--rudder-limit", "15", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--rudder-limit must be <= 10 deg" in err and "Traceback" not in err
+    assert cli.main(["run", "steps-1", "--rudder-limit", "0", "--no-progress"]) == 2
+    assert "--rudder-limit must be > 0" in capsys.readouterr().err
+
+
+SHORT = """
+name = "limit"
+duration_s = 60
+[initial]
+lat = 38.0
+lon = 5.0
+heading_deg = 90
+speed_m_s = 2.5
+[[event]]
+t = 0
+action = "engage"
+heading_deg = 90
+[[event]]
+t = 5
+action = "heading"
+heading_deg = 150
+"""
+
+
+def test_the_autopilot_boots_with_the_gear_limit(tmp_path, capsys):
+    """On the real stand, a harbour turn at 2.5 m/s: the core's limit is the gear's 10 deg (the firmware's
+    default would be 20), the orders stay inside it; --rudder-limit 6 holds them at 6 deg."""
+    f = tmp_path / "limit.toml"
+    f.write_text(SHORT)
+    out = tmp_path / "run"
+    assert cli.main(["run", str(f), "--out", str(out), "--json", "--no-progress"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["autopilot_rudder_limit_deg"] == pytest.approx(10.0) and m["core"] == "fixed"
+    assert 9.5 < m["max_rudder_order_deg"] <= 10.0 + 1e-6
+    orders = [float(r["rudder_order_deg"]) for r in _rows(out)]
+    assert max(abs(o) for o in orders) <= 10.0 + 1e-3
+    assert (out / runner.SETTINGS_FILE).exists()
+    out2 = tmp_path / "run8"
+    assert (
+        cli.main(["run", str(f), "--out", str(out2), "--json", "--no-progress", "--rudder-limit", "6"]) == 0
+    )
+    m2 = json.loads(capsys.readouterr().out)
+    assert m2["autopilot_rudder_limit_deg"] == 6.0
+    orders = [float(r["rudder_order_deg"]) for r in _rows(out2)]
+    assert 5.5 < max(abs(o) for o in orders) <= 6.0 + 1e-3
+
+
+def _rows(folder):
+    import csv
+
+    with (folder / "timeseries.csv").open() as fh:
+        return [r for r in csv.DictReader(fh) if r.get("rudder_order_deg") not in (None, "")]
