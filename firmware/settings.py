@@ -9,6 +9,11 @@ Layout (little endian), ``SLOT_SIZE`` bytes per slot, slot A at offset 0 and slo
            (BANK_NAME_LEN bytes, UTF-8, NUL padded)
     ..  4  CRC32 (zlib / IEEE 802.3) of everything before it
 
+Versions: 1 had the fields up to ``two_dof``; 2 (the present one) appends ``bumpless``. A version-1 slot
+still loads (its CRC checked over its own, shorter layout): the fields it lacks take their defaults
+(``bumpless = 1``, the behaviour before the field existed), and the next save writes version 2. Any other
+version is rejected like a corrupt slot.
+
 A save writes the slot *not* holding the newest valid copy, completely, then flushes: a kill at any moment
 leaves the other slot intact. At boot the newest valid slot wins; with no valid slot (missing, torn, corrupt,
 other version) the defaults are used and ``ALARM_SETTINGS_CORRUPT`` is raised; never an exception. The
@@ -28,7 +33,7 @@ from pathlib import Path
 from typing import Protocol
 
 MAGIC = b"APST"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 SLOT_SIZE = 64
 BANK_NAME_LEN = 24
 _HEADER = struct.Struct("<4sHI")
@@ -43,11 +48,22 @@ FIELDS: tuple[tuple[str, str], ...] = (
     ("dwell", "H"),  # 0.1 s
     ("rot", "I"),  # 3.125e-8 rad/s, preset rate of turn
     ("two_dof", "B"),  # 1 = setpoint path on
+    ("bumpless", "B"),  # 1 = bumpless controller switches; 0 = the paper's plain switching (version 2)
 )
-_BODY = struct.Struct("<" + "".join(code for _, code in FIELDS) + f"{BANK_NAME_LEN}s")
+# fields per format version (append only: version v has the first FIELDS_IN_VERSION[v] fields)
+FIELDS_IN_VERSION = {1: 8, 2: 9}
+
+
+def _body(version: int) -> struct.Struct:
+    n = FIELDS_IN_VERSION[version]
+    return struct.Struct("<" + "".join(code for _, code in FIELDS[:n]) + f"{BANK_NAME_LEN}s")
+
+
+_BODIES = {v: _body(v) for v in FIELDS_IN_VERSION}
+_BODY = _BODIES[FORMAT_VERSION]
 _CRC = struct.Struct("<I")
 _USED = _HEADER.size + _BODY.size + _CRC.size
-assert _USED <= SLOT_SIZE
+assert _USED <= SLOT_SIZE and len(FIELDS) == FIELDS_IN_VERSION[FORMAT_VERSION]
 
 
 @dataclass(frozen=True)
@@ -60,6 +76,7 @@ class Settings:
     dwell: int = 100  # 10 s
     rot: int = 167552  # 0.3 deg/s
     two_dof: int = 1
+    bumpless: int = 1  # 0: the paper's plain switching (the new gains act on the kept integrator)
     bank: str = "paper"
 
     def with_changes(self, **kw: int | str) -> Settings:
@@ -122,27 +139,34 @@ class FileEeprom:
             os.fsync(fh.fileno())
 
 
-def encode_slot(s: Settings, seq: int) -> bytes:
-    vals = [int(getattr(s, name)) for name, _ in FIELDS]
+def encode_slot(s: Settings, seq: int, version: int = FORMAT_VERSION) -> bytes:
+    """One slot image; ``version`` < FORMAT_VERSION writes an older layout (tests of the migration)."""
+    body_fmt = _BODIES[version]
+    vals = [int(getattr(s, name)) for name, _ in FIELDS[: FIELDS_IN_VERSION[version]]]
     name = s.bank.encode("utf-8")[:BANK_NAME_LEN]
-    body = _HEADER.pack(MAGIC, FORMAT_VERSION, seq & 0xFFFFFFFF) + _BODY.pack(*vals, name)
+    body = _HEADER.pack(MAGIC, version, seq & 0xFFFFFFFF) + body_fmt.pack(*vals, name)
     raw = body + _CRC.pack(zlib.crc32(body) & 0xFFFFFFFF)
     return raw + b"\xff" * (SLOT_SIZE - len(raw))
 
 
 def decode_slot(raw: bytes) -> tuple[Settings, int] | None:
-    """(settings, sequence) of a valid slot, else None."""
-    if len(raw) < _USED:
+    """(settings, sequence) of a valid slot (present format, or an older one migrated), else None."""
+    if len(raw) < _HEADER.size:
         return None
-    body = raw[: _HEADER.size + _BODY.size]
-    (crc,) = _CRC.unpack_from(raw, len(body))
+    magic, version, seq = _HEADER.unpack_from(raw, 0)
+    body_fmt = _BODIES.get(version)
+    if magic != MAGIC or body_fmt is None:
+        return None
+    n_body = _HEADER.size + body_fmt.size
+    if len(raw) < n_body + _CRC.size:
+        return None
+    body = raw[:n_body]
+    (crc,) = _CRC.unpack_from(raw, n_body)
     if zlib.crc32(body) & 0xFFFFFFFF != crc:
         return None
-    magic, version, seq = _HEADER.unpack_from(body, 0)
-    if magic != MAGIC or version != FORMAT_VERSION:
-        return None
-    vals = _BODY.unpack_from(body, _HEADER.size)
-    kw: dict[str, int | str] = {name: int(v) for (name, _), v in zip(FIELDS, vals[:-1], strict=True)}
+    vals = body_fmt.unpack_from(body, _HEADER.size)
+    names = FIELDS[: FIELDS_IN_VERSION[version]]
+    kw: dict[str, int | str] = {name: int(v) for (name, _), v in zip(names, vals[:-1], strict=True)}
     try:
         kw["bank"] = vals[-1].rstrip(b"\x00").decode("utf-8")
     except UnicodeDecodeError:

@@ -490,7 +490,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
             }
             p = st->point;
             pid_derivative(cfg, st, p, e);
-            if (switched != 0) {
+            if (switched != 0 && cfg->bumpless != 0) {
                 pid_bumpless(cfg, st, p, e);
                 u = pid_output(cfg, st, p, e, 0);
             } else {

@@ -34,7 +34,7 @@
     A(int32_t, pz_m, AP_MAX_POINTS) A(uint8_t, pz_s, AP_MAX_POINTS)                                     \
     A(int32_t, cap_m, AP_MAX_POINTS) A(uint8_t, cap_s, AP_MAX_POINTS)                                   \
     S(int16_t, rudder_max) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                      \
-    S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(uint8_t, two_dof)                           \
+    S(uint16_t, off_heading_delay) S(uint8_t, bumpless) S(int32_t, rot_preset) S(uint8_t, two_dof)      \
     S(uint8_t, freeze_window) S(uint16_t, heading_timeout) S(uint16_t, stw_timeout)                     \
     S(uint16_t, rudder_timeout)                                                                         \
     S(int32_t, steer_rate) S(int16_t, steer_tol) S(uint16_t, steer_delay)

@@ -134,6 +134,7 @@ class Coverage:
     status: int = 0  # OR of Outputs.status
     commands: set[int] = field(default_factory=set)
     switches: int = 0  # controller switches, summed over runs
+    plain_switches: int = 0  # of them: engaged (AUTO/TURN) switches on a bumpless = 0 configuration
     limit_exceeded: int = 0  # ticks with rudder_limit_exceeded
     settings_dirty: int = 0
 
@@ -152,6 +153,7 @@ class Coverage:
         self.status |= other.status
         self.commands |= other.commands
         self.switches += other.switches
+        self.plain_switches += other.plain_switches
         self.limit_exceeded += other.limit_exceeded
         self.settings_dirty += other.settings_dirty
 
@@ -159,7 +161,8 @@ class Coverage:
         known = sorted(c for c in self.commands if c < io.CMD_COUNT)
         unknown = len(self.commands) - len(known)
         return (f"modes {sorted(self.modes)}, alarm bits {self.alarms:#04x}, status bits {self.status:#04x}, "
-                f"commands {known} + {unknown} unknown codes, {self.switches} controller switches, "
+                f"commands {known} + {unknown} unknown codes, {self.switches} controller switches "
+                f"({self.plain_switches} engaged with plain switching), "
                 f"{self.limit_exceeded} ticks at the rudder limit, {self.settings_dirty} settings changes")
 
 
@@ -219,11 +222,15 @@ class Lockstep:
         for name, v in zip(INPUT_NAMES, vals, strict=True):
             setattr(inp, name, v)
             setattr(c_inp, name, v)
+        prev_switches = self.out.switches if self.tick else 0
         pycore.step(self.cfg, self.st, inp, self.out)
         self._step(*self._args)
         self.tick += 1
         self.result.ticks += 1
         self.result.coverage.see(inp, self.out)
+        if (self.cfg.bumpless == 0 and self.out.switches != prev_switches
+                and self.out.mode in (io.MODE_AUTO, io.MODE_TURN)):
+            self.result.coverage.plain_switches += 1
         core = self.core
         po, co = py_values(core.outputs, self.out), core.outputs.to_values(self.c_out)
         ps, cs = py_values(core.state, self.st), core.state.to_values(self.c_st)
@@ -434,6 +441,7 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.off_heading_delay = rng.randint(0, 7000)
     cfg.rot_preset = rng.randint(0, 3_000_000)
     cfg.two_dof = rng.randrange(2)
+    cfg.bumpless = rng.randrange(2)
     cfg.freeze_window = rng.choice((1, 2, 10, 50, 255))
     cfg.heading_timeout = rng.randint(0, 30)
     cfg.stw_timeout = rng.randint(0, 100)
@@ -444,26 +452,48 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     return cfg
 
 
+def plain_config(base: io.Config) -> io.Config:
+    """``base`` with the paper's plain switching: no hysteresis, no dwell, no bumpless re-seeding (what the
+    stand's ``switching = "plain"`` sets through the settings)."""
+    cfg = io.Config()
+    for name in io.Config.__slots__:
+        setattr(cfg, name, getattr(base, name))
+    cfg.hyst = 0
+    cfg.dwell_ticks = 0
+    cfg.bumpless = 0
+    return cfg
+
+
 @dataclass
 class Segment:
     source: str
     ticks: int
     seed: int
-    config: str  # "default" | "random"
+    config: str  # "default" | "random" | "plain"
 
 
 def plan(total: int, seed: int, segment: int = 5000) -> list[Segment]:
-    """Split ``total`` ticks into segments: a third closed loop, a third faults, a third random; one
-    segment in four on a random configuration."""
+    """Split ``total`` ticks into segments: a third closed loop, a third faults, a third random; of every
+    four segments, one on a random configuration (bumpless 0 or 1) and one on the design's configuration
+    with plain switching (``plain_config``)."""
     rng = random.Random(seed)
     out: list[Segment] = []
     names = ("closed_loop", "faults", "random")
+    kinds = ("default", "plain", "default", "random")
     i = 0
     while sum(s.ticks for s in out) < total:
         n = min(segment, total - sum(s.ticks for s in out))
-        out.append(Segment(names[i % 3], n, rng.randrange(1 << 30), "random" if i % 4 == 3 else "default"))
+        out.append(Segment(names[i % 3], n, rng.randrange(1 << 30), kinds[i % 4]))
         i += 1
     return out
+
+
+def segment_config(core: CCore, seg: Segment, rng: random.Random, base: io.Config) -> io.Config:
+    if seg.config == "random":
+        return random_config(core, rng, base)
+    if seg.config == "plain":
+        return plain_config(base)
+    return base
 
 
 def run_lockstep(core: CCore, segments: Sequence[Segment], progress: Callable[[int], None] | None = None,
@@ -473,7 +503,7 @@ def run_lockstep(core: CCore, segments: Sequence[Segment], progress: Callable[[i
     total = Result()
     for seg in segments:
         rng = random.Random(seg.seed)
-        cfg = random_config(core, rng, base) if seg.config == "random" else base
+        cfg = segment_config(core, seg, rng, base)
         boot = rng.choice((0, 0, 0, io.ALARM_SETTINGS_CORRUPT))
         ls = Lockstep(core, cfg, boot)
         ins: list[tuple[int, ...]] = []

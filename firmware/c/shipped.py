@@ -31,10 +31,13 @@ MANIFEST = VECTORS_DIR / "manifest.json"
 # (name, source, ticks, seed): small enough to keep in the repository, long enough to switch controllers,
 # turn, lose sensors and raise every alarm
 CROSSING_TICKS = 6000  # the first 10 minutes: engage, acceleration, controller switches
+# config: "default" (the C build's, not carried in the file) or "plain" (the default with the paper's plain
+# switching, hysteresis 0, dwell 0, bumpless 0: carried in the file)
 SETS = (
-    ("closed_loop", "closed_loop", 3000, 101),
-    ("faults", "faults", 2000, 109),  # a seed whose faults raise every alarm but the boot-only one
-    ("random", "random", 1500, 103),
+    ("closed_loop", "closed_loop", 3000, 101, "default"),
+    ("faults", "faults", 2000, 109, "default"),  # a seed whose faults raise every alarm but the boot-only one
+    ("random", "random", 1500, 103, "default"),
+    ("plain_switching", "closed_loop", 3000, 143, "plain"),  # engaged controller switches, no re-seeding
 )
 
 
@@ -109,9 +112,10 @@ def write(core: harness.CCore, crossing_ticks: int = CROSSING_TICKS) -> dict[str
         "seed": 1,
         "expected_sha256": hashlib.sha256(expected_bytes(core, path)).hexdigest(),
     }
-    for name, source, ticks, seed in SETS:
+    for name, source, ticks, seed, kind in SETS:
         rng = random.Random(seed)
-        ls = eq.Lockstep(core, eq.default_config())
+        cfg = eq.default_config() if kind == "default" else eq.plain_config(eq.default_config())
+        ls = eq.Lockstep(core, cfg)
         ins = []
         for vals in eq.SOURCES[source](rng, ticks, ls):
             ls.step(vals)
@@ -119,9 +123,11 @@ def write(core: harness.CCore, crossing_ticks: int = CROSSING_TICKS) -> dict[str
         if ls.result.mismatched_ticks:
             raise RuntimeError(f"{name}: the C core differs from the Python core: {ls.result.first[0]}")
         path = VECTORS_DIR / f"{name}.apv"
-        harness.write_vectors(path, core, ins)
-        manifest[path.name] = {"ticks": ticks, "source": source, "seed": seed,
+        harness.write_vectors(path, core, ins, None if kind == "default" else eq.py_values(core.config, cfg))
+        manifest[path.name] = {"ticks": ticks, "source": source, "seed": seed, "config": kind,
                                "expected_sha256": hashlib.sha256(expected_bytes(core, path)).hexdigest()}
+        if kind == "plain":
+            manifest[path.name]["engaged_switches_plain"] = ls.result.coverage.plain_switches
     MANIFEST.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     return manifest
 

@@ -368,7 +368,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
                 st.frozen = 0
             p = st.point
             pid_derivative(cfg, st, p, e)
-            if switched != 0:
+            if switched != 0 and cfg.bumpless != 0:
                 pid_bumpless(cfg, st, p, e)
                 u = pid_output(cfg, st, p, e, 0)
             else:

@@ -136,7 +136,8 @@ class Config:
         "ts_ms", "n_points", "default_point", "thr", "hyst", "dwell_ticks",
         "kp_m", "kp_s", "ki_m", "ki_s", "kd_m", "kd_s", "da_m", "da_s", "db_m", "db_s",
         "pf_m", "pf_s", "pz_m", "pz_s", "cap_m", "cap_s",
-        "rudder_max", "rudder_limit", "off_heading_limit", "off_heading_delay", "rot_preset", "two_dof",
+        "rudder_max", "rudder_limit", "off_heading_limit", "off_heading_delay", "bumpless", "rot_preset",
+        "two_dof",
         "freeze_window", "heading_timeout", "stw_timeout", "rudder_timeout",
         "steer_rate", "steer_tol", "steer_delay",
     )
@@ -169,6 +170,7 @@ class Config:
         self.rudder_limit = 3491  # boot rudder limit, 0.0001 rad (20 deg)
         self.off_heading_limit = 1745  # 0.0001 rad (10 deg)
         self.off_heading_delay = 100  # 0.1 s (10 s)
+        self.bumpless = 1  # 1: a controller switch re-seeds the integrator; 0: the paper's plain switching
         self.rot_preset = 167552  # 3.125e-8 rad/s (0.3 deg/s)
         self.two_dof = 1  # 1: setpoint path (preset rate of turn + prefilter); 0: the paper's 1-DOF
         self.freeze_window = 50  # ticks (<= 255) of unmoved fresh headings while turning: "heading frozen"

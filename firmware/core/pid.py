@@ -9,7 +9,9 @@
 Anti-windup: the integrator does not move when the output is at the rudder limit and the increment would push
 it further (conditional integration), and the integrator itself is clamped to the limit. The clamped output is
 stored (``state.u``). ``ed`` is the filtered error derivative, independent of the gains, so a switch of
-controllers only needs the integrator re-seeded (bumpless transfer, :func:`pid_bumpless`).
+controllers only needs the integrator re-seeded (bumpless transfer, :func:`pid_bumpless`; with
+``Config.bumpless = 0`` the caller skips it: the paper's plain switching, the new gains act on the kept
+state).
 """
 
 from __future__ import annotations

@@ -73,6 +73,7 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.rudder_limit = int(settings.rudder_limit)
     cfg.off_heading_limit = int(settings.off_heading_limit)
     cfg.off_heading_delay = int(settings.off_heading_delay)
+    cfg.bumpless = 1 if settings.bumpless else 0
     cfg.rot_preset = int(settings.rot)
     cfg.two_dof = 1 if settings.two_dof else 0
     cfg.freeze_window = min(255, _ticks(FREEZE_WINDOW_S, ts))  # a uint8 in C: 250 ticks at Ts = 0.02 s

@@ -195,3 +195,29 @@ def test_portable_build_lockstep() -> None:
     portable = harness.CCore(harness.LIB_PATH.with_name("libapcore_portable.so"))
     res = eq.run_lockstep(portable, eq.plan(6000, seed=99, segment=1500))
     assert res.ticks == 6000 and res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+
+
+def test_lockstep_plain_switching(core) -> None:  # type: ignore[no-untyped-def]
+    """Config.bumpless = 0 (the paper's plain switching, with hysteresis 0 and dwell 0): the C core equals
+    the Python core through engaged controller switches."""
+    from firmware.c import equivalence as eq
+
+    segs = [eq.Segment("closed_loop", 3000, seed, "plain") for seed in (143, 115)]
+    segs.append(eq.Segment("faults", 2000, 9, "plain"))
+    res = eq.run_lockstep(core, segs)
+    assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+    assert res.coverage.plain_switches >= 5, res.coverage.summary()
+    # the plan mixes plain-switching segments into every run (run-equivalence, the fuzz script)
+    assert [s.config for s in eq.plan(40_000, seed=1)].count("plain") == 2
+
+
+def test_shipped_plain_switching_vectors_carry_bumpless_0(core) -> None:  # type: ignore[no-untyped-def]
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    vec = harness.read_vectors(harness.C_DIR / "vectors" / "plain_switching.apv", core)
+    assert vec.config is not None
+    cfg = eq.config_from_values(core, vec.config)
+    assert cfg.bumpless == 0 and cfg.hyst == 0 and cfg.dwell_ticks == 0
+    manifest = json.loads((harness.C_DIR / "vectors" / "manifest.json").read_text())
+    assert manifest["plain_switching.apv"]["engaged_switches_plain"] >= 3

@@ -31,7 +31,7 @@ def test_roundtrip_and_alternation() -> None:
 def test_all_fields_persist() -> None:
     ee = S.MemEeprom()
     s = S.Settings(rudder_limit=-5, off_heading_limit=1, off_heading_delay=2, beta=3, hysteresis=4, dwell=5,
-                   rot=6, two_dof=0, bank="x" * S.BANK_NAME_LEN)
+                   rot=6, two_dof=0, bumpless=0, bank="x" * S.BANK_NAME_LEN)
     S.SettingsStore(ee).save(s)
     assert S.SettingsStore(ee).load().settings == s
 
@@ -120,3 +120,79 @@ def test_saved_settings_reach_the_core() -> None:
     step(design.config, st, inp, out)
     assert out.rudder_limit == 2500 and out.off_heading_limit == 1000
     assert out.mode == io.MODE_STANDBY
+
+
+def test_bumpless_round_trip_and_reaches_the_core() -> None:
+    ee = S.MemEeprom()
+    store = S.SettingsStore(ee)
+    plain = S.DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=0)
+    store.save(plain)
+    r = S.SettingsStore(ee).load()
+    assert not r.corrupt and r.settings == plain and r.settings.bumpless == 0
+    assert build_design(paper_bank(), r.settings).config.bumpless == 0
+    store.save(plain.with_changes(bumpless=1))
+    assert S.SettingsStore(ee).load().settings.bumpless == 1
+    assert S.DEFAULTS.bumpless == 1 and build_design(paper_bank()).config.bumpless == 1
+
+
+def _v1_slot(s: S.Settings, seq: int) -> bytes:
+    """A slot exactly as format version 1 wrote it (written here by hand, not by encode_slot)."""
+    import struct
+    import zlib
+
+    body = struct.pack("<4sHI", b"APST", 1, seq) + struct.pack(
+        "<hHHHHHIB24s", s.rudder_limit, s.off_heading_limit, s.off_heading_delay, s.beta, s.hysteresis,
+        s.dwell, s.rot, s.two_dof, s.bank.encode())
+    raw = body + struct.pack("<I", zlib.crc32(body))
+    return raw + b"\xff" * (S.SLOT_SIZE - len(raw))
+
+
+def test_version_1_slot_still_loads_with_bumpless_default() -> None:
+    """The layout change (version 2 appends ``bumpless``): an old slot migrates, it is not lost."""
+    old = S.DEFAULTS.with_changes(rudder_limit=2500, dwell=0, hysteresis=0, bank="linearized")
+    raw = _v1_slot(old, 5)
+    assert raw == S.encode_slot(old, 5, version=1)
+    ee = S.MemEeprom()
+    ee.write(0, raw)
+    store = S.SettingsStore(ee)
+    r = store.load()
+    assert not r.corrupt and r.slot == 0 and r.seq == 5
+    assert r.settings == old and r.settings.bumpless == 1  # the behaviour before the field existed
+    # the next save writes version 2 into the other slot, the v1 slot stays as the older copy
+    assert store.save(r.settings.with_changes(bumpless=0)) == 1
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x02\x00"
+    r2 = S.SettingsStore(ee).load()
+    assert r2.valid_slots == 2 and r2.slot == 1 and r2.settings.bumpless == 0
+
+
+def test_version_1_slot_newer_than_a_version_2_slot_wins() -> None:
+    ee = S.MemEeprom()
+    ee.write(0, S.encode_slot(S.DEFAULTS.with_changes(bumpless=0, dwell=1), 7))
+    ee.write(S.SLOT_SIZE, _v1_slot(S.DEFAULTS.with_changes(dwell=2), 8))
+    r = S.SettingsStore(ee).load()
+    assert r.slot == 1 and r.settings.dwell == 2 and r.settings.bumpless == 1
+
+
+def test_corrupt_version_1_slot_and_unknown_version_take_the_alarm_path() -> None:
+    for raw in (bytearray(_v1_slot(S.DEFAULTS, 1)), bytearray(S.encode_slot(S.DEFAULTS, 1))):
+        flipped = bytearray(raw)
+        flipped[20] ^= 0x01  # a field byte: the CRC (over the slot's own layout) catches it
+        ee = S.MemEeprom()
+        ee.write(0, bytes(flipped))
+        r = S.SettingsStore(ee).load()
+        assert r.corrupt and r.settings == S.DEFAULTS and r.slot == -1
+    import zlib
+
+    raw = bytearray(S.encode_slot(S.DEFAULTS, 1))
+    raw[4] = 3  # a future version this firmware does not know, with a valid CRC
+    n = S._HEADER.size + S._BODY.size
+    raw[n : n + 4] = (zlib.crc32(bytes(raw[:n])) & 0xFFFFFFFF).to_bytes(4, "little")
+    ee = S.MemEeprom()
+    ee.write(0, bytes(raw))
+    r = S.SettingsStore(ee).load()
+    assert r.corrupt and r.settings == S.DEFAULTS
+    design = build_design(paper_bank(), r.settings)
+    st, inp, out = State(), Inputs(), Outputs()
+    reset(design.config, st, io.ALARM_SETTINGS_CORRUPT)
+    step(design.config, st, inp, out)
+    assert out.mode == io.MODE_STANDBY and out.alarms & io.ALARM_SETTINGS_CORRUPT

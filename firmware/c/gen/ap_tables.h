@@ -86,6 +86,7 @@
     .rudder_limit = 3491, \
     .off_heading_limit = 1745, \
     .off_heading_delay = 100, \
+    .bumpless = 1, \
     .rot_preset = 167552, \
     .two_dof = 1, \
     .freeze_window = 50, \
