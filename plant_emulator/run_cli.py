@@ -1,4 +1,14 @@
-"""`ship-plant run`'s command line: its arguments and the run loop around `PlantNode`."""
+"""`ship-plant run`'s command line: its arguments, the run loop around `PlantNode`, and the timeline.
+
+The timeline (`--event T:ACTION[=ARG]`, `--timeline FILE`; `plant_emulator/timeline.py` has the syntax) acts
+at the first tick whose simulated time is T or later, before that tick's frames: plant events on the plant
+(speed/rpm orders through the node's pending orders, sensor and steering-gear faults through the plant's
+failure API), operator events through a bridge-panel node in this process (`stand.panel.BridgePanel`, its own
+NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as in
+`stand.runtime`; imported only when the timeline has operator events). In lockstep the plant waits until
+the panel's frames have come back on its own handle before it sends the tick's frames, so that the
+autopilot has them before that tick's System Time: the same timeline gives the same run.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +17,7 @@ import math
 import signal
 import sys
 import time
+from collections import Counter
 from typing import Any
 
 import can
@@ -15,6 +26,7 @@ from bus.cli_common import UsageError, print_json
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
+from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
 
 
 # ---- console ---------------------------------------------------------------------------------------------
@@ -49,6 +61,13 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
                    help="lockstep: send $PSSTK tick markers after each tick's sentences "
                         "(auto: on a non-local port)")
+    p.add_argument("--event", action="append", metavar="T:ACTION[=ARG]",
+                   help="timeline event at simulated time T s (repeatable), e.g. 20:engage, 40:heading=30, "
+                        "300:speed=9.0, 500:dropout=gyro,3, 600:ack; actions: speed, rpm, dropout, freeze, "
+                        "nan, spike, gear-stuck, gear-slow, clear (plant); engage, standby, heading, "
+                        "heading-change, rudder-limit, ack (bridge panel)")
+    p.add_argument("--timeline", metavar="FILE",
+                   help="timeline file (TOML, [[event]] tables with t, action, arg), before the --event ones")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
@@ -67,15 +86,238 @@ def run_cli(args: argparse.Namespace) -> int:
     if abs(n - round(n)) > 1e-9 or round(n) < 1:
         raise UsageError(f"--ts {args.ts} must be a multiple of --h {args.h}")
     _finite("speed", args.speed, positive=True)
+    events = collect(getattr(args, "event", None), getattr(args, "timeline", None))
+    step = args.ts if args.clock == "lockstep" else args.h
+    check_times(events, args.duration, step)
     try:
         plant = Plant(PlantConfig(model=args.model, h=args.h, steering=args.steering, speed=args.speed,
                                   heading=math.radians(args.heading) % (2 * math.pi), sea=args.sea,
                                   seed=args.seed))
     except (ValueError, KeyError) as exc:
         raise UsageError(str(exc)) from None
-    return _run(args, plant)
+    check_orders(events, plant)
+    return _run(args, plant, events)
 
 
+# ---- the timeline ----------------------------------------------------------------------------------------
+def check_times(events: list[Event], duration: float, step: float) -> None:
+    """Every given event must fall on a tick of the run (an automatic clear may fall after the end)."""
+    n_ticks = int(round(duration / step))
+    last = (n_ticks - 1) * step
+    for e in events:
+        if not e.derived and e.t > last + 1e-9:
+            raise TimelineError(f"{e.describe()}: at {e.t:g} s, after the run's last tick ({last:g} s; "
+                                f"--duration {duration:g})")
+
+
+def check_orders(events: list[Event], plant: Plant) -> None:
+    """Speed and rpm orders the engine cannot take are user errors before the run, not a crash in it."""
+    for e in events:
+        try:
+            if e.action == "speed":
+                plant.engine.rpm_for_speed_order(e.params["speed"])
+            elif e.action == "rpm":
+                plant.engine.check_rpm_order(e.params["rpm"])
+        except ValueError as exc:
+            raise TimelineError(f"{e.describe()}: {exc}") from None
+
+
+class EventPlayer:
+    """Applies the scheduled events at the first tick whose simulated time is theirs or later."""
+
+    def __init__(self, events: list[Event], node: Any, panel: Any = None) -> None:
+        self.events = events
+        self.node = node
+        self.panel = panel
+        self.i = 0
+        self.applied: list[dict[str, Any]] = []
+        self.commands = 0  # operator commands sent by the panel
+
+    def apply_due(self, sim_t: float) -> int:
+        """Apply what is due at `sim_t`; returns the number of operator commands sent."""
+        events = self.events
+        sent = 0
+        while self.i < len(events) and events[self.i].t <= sim_t + 1e-9:
+            e = events[self.i]
+            self.i += 1
+            self.apply(e)
+            self.applied.append({"t": round(sim_t, 6), "event": e.text})
+            if e.operator:
+                sent += 1
+        self.commands += sent
+        return sent
+
+    def apply(self, e: Event) -> None:
+        a, p = e.action, e.params
+        node = self.node
+        plant = node.plant
+        if a == "speed":
+            node.pending_speed, node.pending_rpm = p["speed"], None
+        elif a == "rpm":
+            node.pending_rpm, node.pending_speed = p["rpm"], None
+        elif a in SENSOR_FAULTS:
+            plant.inject(p["sensor"], a)
+        elif a == "spike":
+            plant.inject(p["sensor"], "spike", magnitude=p["magnitude"], count=p["count"])
+        elif a == "gear-stuck":
+            plant.inject("gear", "stuck")
+        elif a == "gear-slow":
+            plant.inject("gear", "slow", value=p["factor"])
+        elif a == "clear":
+            plant.clear(p["target"], p["mode"])
+        else:
+            panel = self.panel
+            if panel is None:  # pragma: no cover - _run opens a panel whenever there are operator events
+                raise RuntimeError(f"operator event {e.text!r} without a bridge panel")
+            if a == "engage":
+                panel.engage()
+            elif a == "standby":
+                panel.standby()
+            elif a == "ack":
+                panel.ack()
+            elif a == "heading":
+                panel.set_heading(p["rad"])
+            elif a == "heading-change":
+                panel.change_heading(p["rad"])
+            elif a == "rudder-limit":
+                panel.set_rudder_limit(p["rad"])
+            else:  # pragma: no cover - the parser knows every action
+                raise RuntimeError(f"unknown action {a!r}")
+
+
+class _Sent(can.BusABC):
+    """The panel's handle: remembers what it sent until the plant's handle has seen it come back."""
+
+    def __init__(self, real: can.BusABC, pending: Counter[tuple[int, bytes]]) -> None:
+        self.real = real
+        self.pending = pending
+        super().__init__(channel=getattr(real, "channel_info", "panel"))
+        self.channel_info = f"panel({getattr(real, 'channel_info', '?')})"
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.real.send(msg, timeout)
+        self.pending[(msg.arbitration_id, bytes(msg.data))] += 1
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        return self.real.recv(timeout)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.real.recv(timeout), True
+
+    def shutdown(self) -> None:
+        super().shutdown()
+
+
+class _Seen(can.BusABC):
+    """The plant's handle: ticks off the panel's frames as they come back."""
+
+    def __init__(self, real: can.BusABC, pending: Counter[tuple[int, bytes]]) -> None:
+        self.real = real
+        self.pending = pending
+        super().__init__(channel=getattr(real, "channel_info", "plant"))
+        self.channel_info = getattr(real, "channel_info", "plant")
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.real.send(msg, timeout)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        msg = self.real.recv(timeout)
+        pending = self.pending
+        if msg is not None and pending:
+            key = (msg.arbitration_id, bytes(msg.data))
+            n = pending.get(key)
+            if n:
+                if n == 1:
+                    del pending[key]
+                else:
+                    pending[key] = n - 1
+        return msg
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.recv(timeout), True
+
+    def shutdown(self) -> None:
+        super().shutdown()
+
+
+class PanelWatch:
+    """What the panel decoded from the autopilot's status frames, per tick, for the `--json` summary."""
+
+    def __init__(self, panel: Any, alarm_names: dict[int, str]) -> None:
+        self.panel = panel
+        self.alarm_names = alarm_names
+        self.n = 0
+        self.alarm_ticks: Counter[str] = Counter()
+        self.controllers: Counter[int] = Counter()
+        self.modes: Counter[int] = Counter()
+        self.history: list[dict[str, Any]] = []
+        self._key: tuple[int, ...] | None = None
+
+    def names(self, bits: int) -> list[str]:
+        return [name for bit, name in sorted(self.alarm_names.items()) if bits & bit] + \
+            [f"bit{b}" for b in range(8) if bits & (1 << b) and (1 << b) not in self.alarm_names]
+
+    def update(self, sim_t: float) -> None:
+        panel = self.panel
+        if panel.ext_frames == self.n:
+            return
+        self.n = panel.ext_frames
+        ext = panel.ext
+        for name in self.names(ext["alarms"]):
+            self.alarm_ticks[name] += 1
+        self.controllers[ext["controller"]] += 1
+        self.modes[ext["mode"]] += 1
+        key = (ext["mode"], ext["controller"], ext["alarms"], ext["alarmsUnacked"])
+        if key != self._key and len(self.history) < 1000:
+            self._key = key
+            self.history.append({"t": round(sim_t, 6), "mode": ext["mode"], "controller": ext["controller"],
+                                 "alarms": self.names(ext["alarms"]),
+                                 "unacked": self.names(ext["alarmsUnacked"])})
+
+    def summary(self) -> dict[str, Any]:
+        panel = self.panel
+        ext = panel.ext
+        st = panel.status
+        last = None
+        if ext:
+            last = {"mode": ext["mode"], "controller": ext["controller"], "switches": ext["switches"],
+                    "alarms": self.names(ext["alarms"]), "unacked": self.names(ext["alarmsUnacked"]),
+                    "heading_to_steer": st.get("heading_to_steer"), "rudder_limit": st.get("rudder_limit"),
+                    "vessel_heading": st.get("vessel_heading")}
+        return {"address": panel.node.address, "name": f"0x{panel.name.value:016X}",
+                "commands_sent": panel.sent, "autopilot_address": panel.autopilot_address(),
+                "status_frames": panel.status_frames, "ext_frames": panel.ext_frames,
+                "ticks_with_alarm": dict(sorted(self.alarm_ticks.items())),
+                "ticks_per_controller": {str(k): v for k, v in sorted(self.controllers.items())},
+                "ticks_per_mode": {str(k): v for k, v in sorted(self.modes.items())},
+                "last": last, "history": self.history}
+
+
+def _alarm_names() -> dict[int, str]:
+    try:
+        from firmware.core import io as core_io
+    except ImportError:  # pragma: no cover - the panel needs the firmware's HAL anyway
+        return {}
+    return {getattr(core_io, n): n[len("ALARM_"):].lower() for n in dir(core_io)
+            if n.startswith("ALARM_") and n != "ALARM_COUNT" and isinstance(getattr(core_io, n), int)}
+
+
+def _open_panel(args: argparse.Namespace, clock: Any,
+                pending: Counter[tuple[int, bytes]]) -> tuple[Any, can.BusABC]:
+    try:
+        from stand.panel import BridgePanel
+    except ImportError as exc:
+        raise UsageError(f"operator events need the bridge panel (stand.panel): {exc}") from None
+    from bus.transports.can_spec import open_can
+
+    try:
+        real = open_can(args.can)
+    except (ValueError, OSError, can.CanError) as exc:
+        raise UsageError(f"--can {args.can} (bridge panel): {exc}") from None
+    return BridgePanel(_Sent(real, pending), clock, args.autopilot_name), real
+
+
+# ---- the run -------------------------------------------------------------------------------------------
 def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
     from bus.transports.can_spec import open_can
 
@@ -93,55 +335,110 @@ def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
     return bus, port
 
 
-def _run(args: argparse.Namespace, plant: Plant) -> int:
+def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = None) -> int:
+    events = events or []
     bus, port = _open(args)
     lockstep = args.clock == "lockstep"
     uses_0183 = args.heading_from == "n0183" or args.speed_from == "n0183"
     marker = args.marker == "on" or (args.marker == "auto" and lockstep and uses_0183
                                      and not args.nmea.startswith("local:"))
     stopping = [False]
+    wants_panel = any(e.operator for e in events)
+    pending: Counter[tuple[int, bytes]] = Counter()  # the panel's frames not yet seen by the plant's handle
+    panel = panel_bus = watch = None
+    node_bus: can.BusABC = _Seen(bus, pending) if wants_panel else bus
+    settle = {"waits": 0, "timeouts": 0}
 
     def _stop(signum: int, frame: Any) -> None:
         stopping[0] = True
+
+    def _service_panel(sim_t: float) -> None:
+        if panel is not None:
+            panel.service(0.0)
+            watch.update(sim_t)  # type: ignore[union-attr]
+
+    def _settle() -> None:
+        """Lockstep: wait (at most --answer-timeout) until the panel's frames are on the bus."""
+        if not pending:
+            return
+        settle["waits"] += 1
+        deadline = time.monotonic() + args.answer_timeout
+        while pending and time.monotonic() < deadline:
+            node.dispatch(0.005)
+        if pending:
+            settle["timeouts"] += 1
+            pending.clear()
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
     try:
         t_wall0 = time.monotonic()
         if lockstep:
-            node = PlantNode(plant, bus, port, ts=args.ts, heading_from=args.heading_from,
+            node = PlantNode(plant, node_bus, port, ts=args.ts, heading_from=args.heading_from,
                              speed_from=args.speed_from, autopilot_name=args.autopilot_name, marker=marker,
                              answer_timeout=args.answer_timeout)
+        else:
+            node = PlantNode(plant, node_bus, port, ts=plant.h, heading_from=args.heading_from,
+                             speed_from=args.speed_from, autopilot_name=args.autopilot_name,
+                             clock=lambda: time.time(), lockstep=False)
+        if wants_panel:
+            panel, panel_bus = _open_panel(args, node.clock, pending)
+            panel.keep_history = False
+            watch = PanelWatch(panel, _alarm_names())
+        player = EventPlayer(events, node, panel)
+        if lockstep:
             # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)
             node.sim_t = -0.5
             node.start()
+            if panel is not None:
+                panel.start()
             deadline = time.monotonic() + args.wait_autopilot
             last_req = -1.0
-            while node.sim_t < 0.0 or node.autopilot_address() is None:
+
+            def _booting() -> bool:
+                return node.sim_t < 0.0 or node.autopilot_address() is None or (
+                    panel is not None and panel.autopilot_address() is None)
+
+            while _booting():
                 if node.sim_t < 0.0:
                     node.sim_t = min(0.0, node.sim_t + 0.1)
                 now = time.monotonic()
                 if node.gear.claimed and now - last_req > 0.2:
                     node.request_claims()
                     last_req = now
+                _service_panel(0.0)
                 node.dispatch(0.02)
                 if now > deadline or stopping[0]:
                     break
-            if node.autopilot_address() is None and not stopping[0]:
+            if _booting() and not stopping[0]:
+                if node.autopilot_address() is not None:
+                    raise UsageError(f"the bridge panel did not see the autopilot's address claim on "
+                                     f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
                 raise UsageError(f"no autopilot (NAME 0x{args.autopilot_name:016X}) claimed an address on "
                                  f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
+            if panel is not None and not stopping[0]:
+                # the autopilot goes by the panel's NAME: let it hear the panel's claim once more, now that
+                # it is listening
+                node.request_claims()
+                t_end = time.monotonic() + 0.3
+                while time.monotonic() < t_end:
+                    _service_panel(0.0)
+                    node.dispatch(0.02)
+                _settle()
             n_ticks = int(round(args.duration / args.ts))
             t_run0 = time.monotonic()
             for _ in range(n_ticks):
                 if stopping[0]:
                     break
+                if player.apply_due(node.sim_t):
+                    _settle()
                 node.lockstep_tick()
+                _service_panel(node.sim_t)
             wall = time.monotonic() - t_run0
         else:
-            node = PlantNode(plant, bus, port, ts=plant.h, heading_from=args.heading_from,
-                             speed_from=args.speed_from, autopilot_name=args.autopilot_name,
-                             clock=lambda: time.time(), lockstep=False)
             node.start()
+            if panel is not None:
+                panel.start()
             n_ticks = int(round(args.duration / plant.h))
             t_run0 = time.monotonic()
             next_t = t_run0
@@ -157,28 +454,45 @@ def _run(args: argparse.Namespace, plant: Plant) -> int:
                 if node.gear.claimed and node.autopilot_address() is None and now - last_req > 1.0:
                     node.request_claims()
                     last_req = now
+                player.apply_due(node.sim_t)
+                pending.clear()  # no lockstep: nothing to wait for
                 node.publish()
                 node.dispatch(0.0)
+                _service_panel(node.sim_t)
                 node.answered = True  # no handshake in real time
                 node.advance()
                 next_t += plant.h
             wall = time.monotonic() - t_run0
+        _service_panel(node.sim_t)
         summary = node.summary()
         summary["wall_s"] = wall
         summary["ticks_per_s"] = summary["ticks"] / wall if wall > 0 else None
         summary["clock"] = args.clock
         summary["wait_s"] = t_run0 - t_wall0
+        summary["events"] = {"given": sum(1 for e in events if not e.derived), "scheduled": len(events),
+                             "applied": len(player.applied), "operator_commands": player.commands,
+                             "settle_waits": settle["waits"], "settle_timeouts": settle["timeouts"],
+                             "log": player.applied}
+        if watch is not None:
+            summary["panel"] = watch.summary()
     finally:
         if "node" in locals():
             node.close()
+        if panel is not None:
+            panel.node.bus.shutdown()
+        if panel_bus is not None:
+            panel_bus.shutdown()
+        if node_bus is not bus:
+            node_bus.shutdown()
         if port is not None:
             port.close()
         bus.shutdown()
     if args.json:
         print_json(summary)
     else:
-        print(f"ship-plant: {summary['ticks']} ticks, {summary['missed_ticks']} missed", file=sys.stderr)
+        print(f"ship-plant: {summary['ticks']} ticks, {summary['missed_ticks']} missed, "
+              f"{summary['events']['applied']} events applied", file=sys.stderr)
     return 0
 
 
-__all__ = ["add_run_arguments", "run_cli"]
+__all__ = ["EventPlayer", "PanelWatch", "add_run_arguments", "check_orders", "check_times", "run_cli"]
