@@ -205,10 +205,17 @@ def parse_event(text: str, *, where: str = "--event", order: int = 0) -> Event:
                       order=order)
 
 
-def _event_lines(source: str) -> list[int]:
-    """The line of each `[[event]]` header, in order."""
-    return [n for n, line in enumerate(source.splitlines(), start=1)
-            if re.match(r"^\s*\[\[\s*event\s*\]\]\s*(#.*)?$", line)]
+def _event_lines(source: str) -> list[dict[str, int]]:
+    """For each `[[event]]` table in order: the line of its header ("") and of each of its keys."""
+    out: list[dict[str, int]] = []
+    for n, line in enumerate(source.splitlines(), start=1):
+        if re.match(r"^\s*\[\[\s*event\s*\]\]\s*(#.*)?$", line):
+            out.append({"": n})
+        elif re.match(r"^\s*\[", line):
+            out.append({"": n, "?": 1})  # another table: not an event (reported by load_timeline)
+        elif out and (m := re.match(r"^\s*([A-Za-z0-9_-]+)\s*=", line)):
+            out[-1].setdefault(m.group(1), n)
+    return [d for d in out if "?" not in d]
 
 
 def load_timeline(path: str | Path, *, first_order: int = 0) -> list[Event]:
@@ -231,28 +238,37 @@ def load_timeline(path: str | Path, *, first_order: int = 0) -> list[Event]:
     raw_events = data.get("event", [])
     if not isinstance(raw_events, list):
         raise TimelineError(f"{path}: 'event' must be an array of tables ([[event]])")
-    lines = _event_lines(source)
+    tables = _event_lines(source)
     out = []
     for i, raw in enumerate(raw_events):
-        line = lines[i] if i < len(lines) else 0
-        where = f"{path}:{line}"
+        lines = tables[i] if i < len(tables) else {"": 0}
+
+        def at(key: str, lines: dict[str, int] = lines) -> str:
+            return f"{path}:{lines.get(key, lines[''])}"
+
         if not isinstance(raw, dict):
-            raise TimelineError(f"{where}: an event must be a table ([[event]])")
+            raise TimelineError(f"{at('')}: an event must be a table ([[event]])")
         extra = sorted(set(raw) - {"t", "action", "arg"})
         if extra:
-            raise TimelineError(f"{where}: unknown key {extra[0]!r} in [[event]] (t, action, arg)")
+            raise TimelineError(f"{at(extra[0])}: unknown key {extra[0]!r} in [[event]] (t, action, arg)")
         if "t" not in raw or "action" not in raw:
-            raise TimelineError(f"{where}: [[event]] needs t (simulated seconds) and action")
+            raise TimelineError(f"{at('')}: [[event]] needs t (simulated seconds) and action")
         t, action, arg = raw["t"], raw["action"], raw.get("arg")
         if isinstance(t, bool) or not isinstance(t, int | float):
-            raise TimelineError(f"{where}: t = {t!r} must be a number of seconds")
+            raise TimelineError(f"{at('t')}: t = {t!r} must be a number of seconds")
         if not isinstance(action, str):
-            raise TimelineError(f"{where}: action = {action!r} must be a string")
+            raise TimelineError(f"{at('action')}: action = {action!r} must be a string")
         if arg is not None and not isinstance(arg, str):
             if isinstance(arg, bool) or not isinstance(arg, int | float):
-                raise TimelineError(f"{where}: arg = {arg!r} must be a string or a number")
+                raise TimelineError(f"{at('arg')}: arg = {arg!r} must be a string or a number")
             arg = repr(float(arg)) if isinstance(arg, float) else str(arg)
         text = f"{t:g}:{action}" + ("" if arg is None else f"={arg}")
+        if not math.isfinite(t) or t < 0:
+            where = at("t")
+        elif action not in ACTIONS or arg is None:
+            where = at("action")
+        else:
+            where = at("arg")
         out.append(make_event(float(t), action, arg, text=text, where=where, order=first_order + i))
     return out
 

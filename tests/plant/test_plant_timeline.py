@@ -1,0 +1,225 @@
+"""`ship-plant run`'s timeline: `--event T:ACTION[=ARG]` and `--timeline FILE` parsing, errors, scheduling,
+and the plant events applied to a plant (operator events end to end: tests/nodes/test_plant_timeline_run.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import can
+import pytest
+
+from plant_emulator.cli import main as plant_main
+from plant_emulator.plant import Plant, PlantConfig
+from plant_emulator.run_cli import EventPlayer, check_orders, check_times
+from plant_emulator.timeline import TimelineError, collect, load_timeline, parse_event, schedule
+
+
+def test_parse_every_action():
+    cases = {
+        "20:engage": ("engage", {}),
+        "21.5:standby": ("standby", {}),
+        "600:ack": ("ack", {}),
+        "40:heading=30": ("heading", {"rad": math.radians(30)}),
+        "41:heading-change=-15": ("heading-change", {"rad": math.radians(-15)}),
+        "42:rudder-limit=20": ("rudder-limit", {"rad": math.radians(20)}),
+        "300:speed=9.0": ("speed", {"speed": 9.0}),
+        "301:rpm=80": ("rpm", {"rpm": 80.0}),
+        "500:dropout=gyro,3": ("dropout", {"sensor": "gyro", "duration": 3.0}),
+        "501:freeze=gyro": ("freeze", {"sensor": "gyro", "duration": None}),
+        "502:nan=log,2.5": ("nan", {"sensor": "log", "duration": 2.5}),
+        "503:spike=gyro,0.5,4": ("spike", {"sensor": "gyro", "magnitude": 0.5, "count": 4}),
+        "504:spike=rudder,-0.1": ("spike", {"sensor": "rudder", "magnitude": -0.1, "count": 1}),
+        "505:gear-stuck": ("gear-stuck", {"duration": None}),
+        "506:gear-stuck=10": ("gear-stuck", {"duration": 10.0}),
+        "507:gear-slow=0.5,20": ("gear-slow", {"factor": 0.5, "duration": 20.0}),
+        "508:clear=gyro": ("clear", {"target": "gyro", "mode": None}),
+        "509:clear=gear": ("clear", {"target": "gear", "mode": None}),
+        "510:clear=gear,slow": ("clear", {"target": "gear", "mode": "slow"}),
+    }
+    for text, (action, params) in cases.items():
+        e = parse_event(text)
+        assert e.action == action, text
+        assert e.params == pytest.approx(params) if params else e.params == {}, text
+        assert e.t == float(text.split(":")[0])
+        assert e.operator == (action in ("engage", "standby", "ack", "heading", "heading-change",
+                                         "rudder-limit"))
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("engage", "expected T:ACTION"),
+    ("20:", "expected T:ACTION"),
+    ("x:engage", "time 'x' is not a number"),
+    ("nan:engage", "must be finite"),
+    ("-1:engage", ">= 0"),
+    ("20:fly", "unknown action 'fly'"),
+    ("20:engage=now", "takes no argument"),
+    ("20:heading", "needs an argument"),
+    ("20:heading=360", "[0, 360)"),
+    ("20:heading=north", "not a number"),
+    ("20:heading-change=200", "-180..180"),
+    ("20:rudder-limit=0", "(0, 45]"),
+    ("20:rudder-limit=50", "(0, 45]"),
+    ("20:speed=-3", "> 0 m/s"),
+    ("20:speed=9,10", "one argument"),
+    ("20:rpm=inf", "finite"),
+    ("20:dropout=compass", "unknown sensor 'compass'"),
+    ("20:dropout=gyro,0", "must be > 0 s"),
+    ("20:dropout=gyro,3,4", "SENSOR[,SECONDS]"),
+    ("20:spike=gyro", "SENSOR,MAGNITUDE"),
+    ("20:spike=gyro,1,0", "whole number >= 1"),
+    ("20:spike=gyro,1,2.5", "whole number >= 1"),
+    ("20:gear-slow=1.5", "(0, 1]"),
+    ("20:gear-stuck=1,2", "at most one"),
+    ("20:clear=gear,hardover", "stuck or slow"),
+    ("20:clear=engine", "unknown target 'engine'"),
+])
+def test_bad_events_name_the_event(text, fragment):
+    with pytest.raises(TimelineError) as exc:
+        parse_event(text)
+    msg = str(exc.value)
+    assert msg.startswith(f"--event {text!r}"), msg
+    assert fragment in msg, msg
+    assert "\n" not in msg
+
+
+def test_schedule_orders_by_time_with_automatic_clears_first():
+    events = [parse_event(t, order=i) for i, t in enumerate(
+        ["15:freeze=gyro", "10:dropout=gyro,5", "10:engage", "5:speed=9", "10:ack"])]
+    out = schedule(events)
+    assert [e.t for e in out] == [5, 10, 10, 10, 15, 15]
+    assert [e.action for e in out] == ["speed", "dropout", "engage", "ack", "clear", "freeze"]
+    clear = out[4]
+    assert clear.derived and clear.params == {"target": "gyro", "mode": None}
+    # a gear failure with a duration clears only that failure
+    g = schedule([parse_event("1:gear-slow=0.5,2"), parse_event("1:gear-stuck=4", order=1)])
+    assert [(e.t, e.action, e.params.get("mode")) for e in g] == [
+        (1, "gear-slow", None), (1, "gear-stuck", None), (3, "clear", "slow"), (5, "clear", "stuck")]
+
+
+TIMELINE = """\
+# the stand scenario
+[[event]]
+t = 2
+action = "engage"
+
+[[event]]
+t = 5.0
+action = "heading"
+arg = 30
+
+[[event]]
+t = 405
+action = "dropout"
+arg = "gyro,3"
+"""
+
+
+def test_timeline_file_and_events_merge(tmp_path):
+    f = tmp_path / "tl.toml"
+    f.write_text(TIMELINE)
+    evs = load_timeline(f)
+    assert [(e.t, e.action) for e in evs] == [(2, "engage"), (5, "heading"), (405, "dropout")]
+    assert evs[1].params["rad"] == pytest.approx(math.radians(30))
+    assert evs[2].where == f"{f}:14"  # the line of its arg
+    merged = collect(["5:speed=7.0", "1:standby"], str(f))
+    assert [e.text for e in merged] == ["1:standby", "2:engage", "5:heading=30", "5:speed=7.0",
+                                        "405:dropout=gyro,3", "408:clear=gyro (after 405:dropout=gyro,3)"]
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ('[[event]]\nt = 1\naction = "engage"\n\n[[event]]\nt = 2\naction = "warp"\n',
+     ":7: '2:warp': unknown action"),
+    ('[[event]]\nt = 1\n', ":1: [[event]] needs t"),
+    ('[[event]]\nt = "soon"\naction = "ack"\n', ":2: t = 'soon' must be a number"),
+    ('[[event]]\nt = -4\naction = "ack"\n', ":2: '-4:ack': time -4.0 must be"),
+    ('[[event]]\nt = 1\naction = "ack"\nwhen = 3\n', ":4: unknown key 'when'"),
+    ('[[event]]\nt = 1\naction = "heading"\narg = true\n', ":4: arg = True must be"),
+    ('[[event]]\nt = 1\naction = "heading"\n\narg = 400\n', ":5: '1:heading=400': heading '400'"),
+    ('[other]\nx = 1\n[[event]]\nt = 1\naction = "heading"\n', ":1: unknown key 'other'"),
+    ('speed = 3\n', ":1: unknown key 'speed'"),
+    ('[[event]\nt = 1\n', "not valid TOML"),
+])
+def test_bad_timeline_files_name_the_line(tmp_path, text, fragment):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(TimelineError) as exc:
+        load_timeline(f)
+    msg = str(exc.value)
+    assert msg.startswith(str(f)), msg
+    assert fragment in msg, msg
+
+
+def test_missing_timeline_file(tmp_path):
+    with pytest.raises(TimelineError, match="--timeline .*nope.toml"):
+        load_timeline(tmp_path / "nope.toml")
+
+
+def test_times_and_orders_checked_against_the_run():
+    evs = schedule([parse_event("59.9:ack"), parse_event("59:dropout=gyro,10", order=1)])
+    check_times(evs, 60.0, 0.1)  # the automatic clear may fall after the end
+    with pytest.raises(TimelineError, match=r"after the run's last tick \(59.5 s; --duration 60\)"):
+        check_times([parse_event("59.9:ack")], 60.0, 0.5)
+    plant = Plant(PlantConfig(model="paper"))
+    check_orders([parse_event("1:speed=7.0"), parse_event("2:rpm=80")], plant)
+    with pytest.raises(TimelineError, match="'3:speed=99': speed_order 99"):
+        check_orders([parse_event("3:speed=99")], plant)
+    with pytest.raises(TimelineError, match="'3:rpm=1000': rpm_order"):
+        check_orders([parse_event("3:rpm=1000")], plant)
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["--event", "20:fly"], "unknown action 'fly'"),
+    (["--event", "999:ack"], "after the run's last tick"),
+    (["--event", "2:speed=99"], "speed_order 99"),
+    (["--timeline", "/nonexistent/tl.toml"], "--timeline /nonexistent/tl.toml"),
+])
+def test_cli_bad_events_exit_2_one_line(argv, fragment, capsys):
+    rc = plant_main(["run", "--can", "virtual:tl-bad", "--nmea", "none", "--model", "paper",
+                     "--clock", "lockstep", "--wait-autopilot", "0.1", *argv])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and len(err.splitlines()) == 1, err
+
+
+def test_player_applies_plant_events_at_their_tick():
+    plant = Plant(PlantConfig(model="paper", seed=1))
+    node = SimpleNamespace(plant=plant, pending_speed=None, pending_rpm=None)
+    evs = collect(["0.2:speed=7.0", "0.2:dropout=gyro,0.3", "0.4:gear-slow=0.5", "0.4:rpm=70",
+                   "0.6:spike=log,1.0,2", "0.7:gear-stuck", "0.9:clear=gear"], None)
+    player = EventPlayer(evs, node)
+    seen = []
+    for k in range(10):
+        t = round(k * 0.1, 9)
+        player.apply_due(t)
+        seen.append((t, plant.sensors["gyro"].failure, plant.gear.rate_factor, plant.gear.stuck,
+                     node.pending_speed, node.pending_rpm))
+        node.pending_speed = node.pending_rpm = None  # as PlantNode.advance() takes them
+    assert [s[1] for s in seen] == [None, None, "dropout", "dropout", "dropout", None, None, None, None, None]
+    assert [s[2] for s in seen] == [1.0] * 4 + [0.5] * 5 + [1.0]
+    assert [s[3] for s in seen] == [False] * 7 + [True] * 2 + [False]
+    assert seen[2][4] == 7.0 and seen[4][5] == 70.0 and seen[4][4] is None
+    assert plant.sensors["log"]._spike_count == 2 and plant.sensors["log"].failure == "spike"
+    assert len(player.applied) == 8 and player.commands == 0
+    assert player.applied[0] == {"t": 0.2, "event": "0.2:speed=7.0"}
+
+
+def test_realtime_run_drops_the_gyro_frames_of_a_dropout(capsys):
+    """In-process `ship-plant run` on a virtual bus: no heading frames for exactly the dropout's ticks."""
+    with can.Bus(interface="virtual", channel="tl-rt", receive_own_messages=False) as bus:
+        rc = plant_main(["run", "--can", "virtual:tl-rt", "--nmea", "none", "--model", "paper", "--clock",
+                         "realtime", "--heading-from", "n2k", "--speed-from", "n2k", "--duration", "1.0",
+                         "--event", "0.3:dropout=gyro,0.4", "--json"])
+        assert rc == 0
+        summary = json.loads(capsys.readouterr().out)
+        heading = 0
+        while (msg := bus.recv(0.0)) is not None:
+            if (msg.arbitration_id >> 8) & 0x3FFFF == 127250:
+                heading += 1
+    assert summary["ticks"] == 10
+    assert summary["events"]["applied"] == 2 and summary["events"]["given"] == 1
+    assert [e["t"] for e in summary["events"]["log"]] == [pytest.approx(0.3), pytest.approx(0.7)]
+    assert heading == 10 - 4  # ticks 0.3, 0.4, 0.5, 0.6 without a heading
+    assert "panel" not in summary  # no operator events: no panel node
