@@ -1,11 +1,22 @@
 """The float twin: the same discretised controller as the core, in double precision, to measure what fixed
-point costs.
+point costs (and, behind ``firmware.twin_core.TwinCore``, to run a whole stand on it).
 
-Same difference equations, same order of operations, same setpoint path (preset rate of turn, turning
-capability cap, step-invariant prefilter), same speed scheduling (thresholds, hysteresis, dwell), same
-anti-windup and bumpless transfer; SI inputs (rad, m/s) without quantisation, unquantised coefficients
-(``Design.discrete``). Not modelled (they do not change the rudder order in a healthy run): alarms and
-supervision, OVERRIDE, the settings commands other than the rudder limit.
+Same difference equations, same order of operations as ``firmware.core.autopilot.step``: input ages,
+operator command, speed scheduling (thresholds, hysteresis, dwell; bumpless re-seeding or the paper's plain
+switching, ``Config.bumpless``), setpoint path (preset rate of turn, turning-capability cap, step-invariant
+prefilter and its zero), PID with anti-windup, supervision (off heading, heading lost, heading frozen,
+speed log lost, steering failure, task overrun; latched until acknowledged). SI values in floats (rad, rad/s,
+m/s) without quantisation, unquantised coefficients (``Design.discrete``). The integer-valued settings
+(rudder limit, off-heading limit and delay, preset rate of turn) are kept in their wire units as well, as the
+operator set them.
+
+Two entry points: ``tick(heading, stw, rudder, cmd, arg)`` (every sample fresh, no rate of turn; the design
+tools' interface, returns the order in rad or None in STANDBY) and ``step_si(...)`` (each sample or None
+when no fresh one arrived this tick, the rate of turn, the overrun flag: what ``TwinCore`` uses).
+
+Where the float twin may differ from the core by one tick or one wire unit: comparisons on quantities the
+core quantises (the ramp reaching the heading to steer, the off-heading limit, the steering-check model),
+and the wrap of headings at 2 pi instead of the core's 62832 wire units (1.5e-5 rad).
 """
 
 from __future__ import annotations
@@ -13,22 +24,43 @@ from __future__ import annotations
 import math
 
 from firmware.core import io as cio
+from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
+from firmware.core.io import Config
 from firmware.design.config import Design
 
 TWO_PI = 2.0 * math.pi
+WIRE_RAD = 1e-4  # heading and rudder wire unit, rad
+ROT_RAD_S = 3.125e-8  # rate-of-turn wire unit, rad/s
+STW_M_S = 0.01  # speed wire unit, m/s
+FINE_RAD = WIRE_RAD / (1 << cio.FINE_SHIFT)
+_EPS = 1e-9  # speed comparisons on the 0.01 m/s grid decide as the core's integer ones do
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % TWO_PI - math.pi
 
 
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+def _iclamp(x: int, lo: int, hi: int) -> int:
+    return lo if x < lo else hi if x > hi else x
+
+
 class Twin:
-    def __init__(self, design: Design) -> None:
+    """The float controller. ``cfg`` (default ``design.config``) gives the boot settings, thresholds,
+    timeouts and switching options; ``design.discrete`` the coefficients."""
+
+    def __init__(self, design: Design, cfg: Config | None = None, boot_alarms: int = 0) -> None:
+        cfg = design.config if cfg is None else cfg
+        if cfg.n_points != len(design.discrete):
+            raise ValueError(f"cfg has {cfg.n_points} points, the design {len(design.discrete)}")
         self.d = design
-        self.cfg = design.config
-        self.ts = design.ts
+        self.cfg = cfg
+        self.ts = cfg.ts_ms / 1000.0
         self.mode = cio.MODE_STANDBY
-        self.point = self.cfg.default_point
+        self.point = _iclamp(cfg.default_point, 0, cfg.n_points - 1)
         self.cand = self.point
         self.cand_ticks = 0
         self.switches = 0
@@ -36,29 +68,77 @@ class Twin:
         self.ramp = 0.0
         self.pf = 0.0
         self.sp = 0.0
+        self.e = 0.0
         self.e_prev = 0.0
         self.ed = 0.0
         self.integ = 0.0
         self.u = 0.0
-        self.rudder_limit = self.cfg.rudder_limit * 1e-4
-        self.rot = self.cfg.rot_preset * 3.125e-8
-        self.thr = [t * 0.01 for t in self.cfg.thr[: self.cfg.n_points - 1]]
-        self.hyst = self.cfg.hyst * 0.01
         self.order = 0.0
+        self.frozen = False
         self.exceeded = False
+        self.offh = False
+        # the latest samples (SI) and their ages in ticks
+        self.heading = 0.0
+        self.heading_age = cio.AGE_MAX
+        self.rot_in = 0.0
+        self.rot_age = cio.AGE_MAX
+        self.stw = 0.0
+        self.stw_age = cio.AGE_MAX
+        self.rudder = 0.0
+        self.rudder_age = cio.AGE_MAX
+        self.freeze_ticks = 0
+        self.offh_ticks = 0
+        self.steer_model = 0.0
+        self.steer_ticks = 0
+        self.active = 0
+        self.unacked = boot_alarms
+        self.refused = False  # ENGAGE refused this tick (no valid heading)
+        self.dirty = False  # a persistent setting changed this tick
+        self.heading_ok = False
+        # runtime settings: wire units as set, and the SI values the law uses
+        self.rudder_limit_w = _iclamp(cfg.rudder_limit, cio.RUDDER_LIMIT_MIN, cfg.rudder_max)
+        self.off_heading_limit_w = _iclamp(cfg.off_heading_limit, cio.OFF_HEADING_MIN, cio.HEADING_HALF)
+        self.off_heading_delay = _iclamp(cfg.off_heading_delay, 0, OFF_HEADING_DELAY_MAX)
+        self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
+        self.rot_preset_w = _iclamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
+        self.thr = [t * STW_M_S for t in cfg.thr[: cfg.n_points - 1]]
+        self.hyst = cfg.hyst * STW_M_S
+        self.steer_rate = cfg.steer_rate * FINE_RAD
+        self.steer_tol = cfg.steer_tol * WIRE_RAD
+        self.ticks = 0
 
+    # ---- runtime settings in SI ----------------------------------------------------------------------
+    @property
+    def rudder_limit(self) -> float:
+        return self.rudder_limit_w * WIRE_RAD
+
+    @property
+    def off_heading_limit(self) -> float:
+        return self.off_heading_limit_w * WIRE_RAD
+
+    @property
+    def rot(self) -> float:
+        return self.rot_preset_w * ROT_RAD_S
+
+    def _delay_ticks(self, delay_ds: int) -> int:
+        return max(1, int(delay_ds * 100 / self.cfg.ts_ms))
+
+    # ---- scheduling ------------------------------------------------------------------------------------
     def _indicated(self, stw: float, hyst: float) -> int:
         i = self.point
         n = self.cfg.n_points
-        while i < n - 1 and stw > self.thr[i] + hyst:
+        while i < n - 1 and stw > self.thr[i] + hyst + _EPS:
             i += 1
-        while i > 0 and stw <= self.thr[i - 1] - hyst:
+        while i > 0 and stw <= self.thr[i - 1] - hyst + _EPS:
             i -= 1
         return i
 
-    def _schedule(self, stw: float) -> bool:
+    def _schedule(self) -> bool:
+        if self.stw_age > self.cfg.stw_timeout:  # speed log lost: keep the controller
+            self.cand, self.cand_ticks = self.point, 0
+            return False
         hyst = 0.0 if self.mode == cio.MODE_STANDBY else self.hyst
-        c = self._indicated(stw, hyst)
+        c = self._indicated(self.stw, hyst)
         if c == self.point:
             self.cand, self.cand_ticks = c, 0
             return False
@@ -72,67 +152,222 @@ class Twin:
             return True
         return False
 
-    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0) -> float | None:
-        heading = heading % TWO_PI
-        if cmd == cio.CMD_ENGAGE and self.mode == cio.MODE_STANDBY:
-            self.mode = cio.MODE_AUTO
-            self.hts = self.ramp = self.pf = heading
-            self.e_prev = self.ed = 0.0
-            self.u = max(-self.rudder_limit, min(self.rudder_limit, rudder))
-            self.integ = self.u
+    # ---- commands ----------------------------------------------------------------------------------------
+    def _engage(self) -> None:
+        self.mode = cio.MODE_AUTO
+        self.hts = self.ramp = self.pf = self.heading
+        self.e_prev = self.ed = 0.0
+        self.frozen = False
+        rud = self.rudder if self.rudder_age <= self.cfg.rudder_timeout else self.order
+        lim = self.rudder_limit
+        self.u = self.integ = self.order = _clamp(rud, -lim, lim)
+        self.offh_ticks = 0
+        self.steer_model = self.u
+        self.steer_ticks = 0
+
+    def _command(self, cmd: int, arg: int) -> None:
+        auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
+        if cmd == cio.CMD_ENGAGE:
+            if not auto:
+                if self.heading_ok:
+                    self._engage()
+                else:
+                    self.refused = True
         elif cmd == cio.CMD_STANDBY:
             self.mode = cio.MODE_STANDBY
-        elif cmd == cio.CMD_SET_HEADING and self.mode != cio.MODE_STANDBY:
-            self.hts = (arg * 1e-4) % TWO_PI
-        elif cmd == cio.CMD_CHANGE_HEADING and self.mode != cio.MODE_STANDBY:
-            self.hts = (self.hts + arg * 1e-4) % TWO_PI
+        elif cmd == cio.CMD_SET_HEADING:
+            if auto:
+                self.hts = (_iclamp(arg, 0, cio.HEADING_FULL - 1) * WIRE_RAD) % TWO_PI
+        elif cmd == cio.CMD_CHANGE_HEADING:
+            if auto:
+                d = _iclamp(arg, 1 - cio.HEADING_HALF, cio.HEADING_HALF - 1)
+                self.hts = (self.hts + d * WIRE_RAD) % TWO_PI
         elif cmd == cio.CMD_SET_RUDDER_LIMIT:
-            self.rudder_limit = max(cio.RUDDER_LIMIT_MIN, min(self.cfg.rudder_max, arg)) * 1e-4
-        switched = self._schedule(stw)
-        if self.mode == cio.MODE_STANDBY:
-            self.hts = self.ramp = self.pf = self.sp = heading
-            self.integ = self.ed = self.e_prev = self.u = 0.0
-            return None
-        p = self.point
-        dp = self.d.discrete[p]
-        # setpoint path
-        if self.cfg.two_dof:
-            step = self.rot * self.ts
-            cap = dp.cap * self.rudder_limit / 1e-4 / 4096.0 * 1e-4  # fine/tick per wire unit -> rad/tick
-            if 0 < cap < step:
-                step = cap
-            dd = _wrap(self.hts - self.ramp)
-            if dd > step:
-                self.ramp = (self.ramp + step) % TWO_PI
-            elif dd < -step:
-                self.ramp = (self.ramp - step) % TWO_PI
-            else:
-                self.ramp = self.hts
-            self.pf = (self.pf + dp.alpha * _wrap(self.ramp - self.pf)) % TWO_PI
-        else:
+            self.rudder_limit_w = _iclamp(arg, cio.RUDDER_LIMIT_MIN, self.cfg.rudder_max)
+            self.dirty = True
+        elif cmd == cio.CMD_SET_OFF_HEADING_LIMIT:
+            self.off_heading_limit_w = _iclamp(arg, cio.OFF_HEADING_MIN, cio.HEADING_HALF)
+            self.dirty = True
+        elif cmd == cio.CMD_OVERRIDE_RUDDER:
+            self.mode = cio.MODE_OVERRIDE
+            self.order = _iclamp(arg, -self.cfg.rudder_max, self.cfg.rudder_max) * WIRE_RAD
+            self.u = self.order
+        elif cmd == cio.CMD_ACK:
+            self.unacked = 0
+        elif cmd == cio.CMD_SET_ROT:
+            self.rot_preset_w = _iclamp(abs(arg), ROT_MIN, ROT_MAX)
+            self.dirty = True
+        elif cmd == cio.CMD_SET_OFF_HEADING_DELAY:
+            self.off_heading_delay = _iclamp(arg, 0, OFF_HEADING_DELAY_MAX)
+            self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
+            self.dirty = True
+
+    # ---- the control law -------------------------------------------------------------------------------
+    def _setpoint_path(self) -> None:
+        dp = self.d.discrete[self.point]
+        if not self.cfg.two_dof:
             self.ramp = self.pf = self.hts
-        # PID
+            return
+        step = self.rot * self.ts
+        cap = dp.cap * self.rudder_limit_w * FINE_RAD  # fine/tick per wire unit of limit -> rad/tick
+        if 0 < cap < step:
+            step = cap
+        dd = _wrap(self.hts - self.ramp)
+        if dd > step:
+            self.ramp = (self.ramp + step) % TWO_PI
+        elif dd < -step:
+            self.ramp = (self.ramp - step) % TWO_PI
+        else:
+            self.ramp = self.hts
+        self.pf = (self.pf + dp.alpha * _wrap(self.ramp - self.pf)) % TWO_PI
+
+    def _pid(self, e: float, switched: bool) -> None:
+        dp = self.d.discrete[self.point]
         lim = self.rudder_limit
-        sp = (self.pf + dp.pz * _wrap(self.ramp - self.pf)) % TWO_PI
-        self.sp = sp
-        e = _wrap(sp - heading)
         self.ed = dp.a * self.ed + dp.b * (e - self.e_prev)
         pterm = dp.kp * e
         dterm = dp.kd * self.ed
-        if switched:
-            self.integ = max(-lim, min(lim, self.u - pterm - dterm))
+        if switched and self.cfg.bumpless:
+            self.integ = _clamp(self.u - pterm - dterm, -lim, lim)
         else:
             inc = dp.ki * (e + self.e_prev)
             pre = pterm + self.integ + dterm
             if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
-                self.integ = max(-lim, min(lim, self.integ + inc))
+                self.integ = _clamp(self.integ + inc, -lim, lim)
         u = pterm + self.integ + dterm
         self.exceeded = abs(u) > lim
-        self.u = max(-lim, min(lim, u))
+        self.u = _clamp(u, -lim, lim)
         self.e_prev = e
-        self.mode = cio.MODE_TURN if self.ramp != self.hts else cio.MODE_AUTO
         self.order = self.u
+
+    # ---- supervision ---------------------------------------------------------------------------------------
+    def _turning(self) -> bool:
+        if self.rot_age <= self.cfg.heading_timeout and abs(self.rot_in) > cio.FREEZE_ROT * ROT_RAD_S:
+            return True
+        return self.rudder_age <= self.cfg.rudder_timeout and abs(self.rudder) > cio.FREEZE_RUDDER * WIRE_RAD
+
+    def _steering_failed(self) -> bool:
+        cfg = self.cfg
+        if self.rudder_age > cfg.rudder_timeout:
+            return True
+        order, fb, m, rate = self.order, self.rudder, self.steer_model, self.steer_rate
+        d = order - m
+        if d > rate:
+            m += rate
+        elif d < -rate:
+            m -= rate
+        else:
+            m = order
+        lag_fb = abs(order - fb)
+        lag_m = abs(order - m)
+        if lag_fb < lag_m:
+            m, lag_m = fb, lag_fb
+        self.steer_model = m
+        self.steer_ticks = self.steer_ticks + 1 if lag_fb > lag_m + self.steer_tol else 0
+        return self.steer_ticks > cfg.steer_delay
+
+    # ---- one tick ------------------------------------------------------------------------------------------
+    def step_si(self, heading: float | None, stw: float | None, rudder: float | None,
+                rot: float | None = None, cmd: int = 0, arg: int = 0, overrun: bool = False) -> None:
+        """One tick: each sample (rad, m/s, rad, rad/s) or None when no fresh one arrived."""
+        cfg = self.cfg
+        self.refused = False
+        self.dirty = False
+        self.ticks += 1
+        moved = False
+        if heading is not None:
+            h = heading % TWO_PI
+            moved = h != self.heading
+            self.heading, self.heading_age = h, 0
+        elif self.heading_age < cio.AGE_MAX:
+            self.heading_age += 1
+        if rot is not None:
+            self.rot_in, self.rot_age = rot, 0
+        elif self.rot_age < cio.AGE_MAX:
+            self.rot_age += 1
+        if stw is not None:
+            self.stw, self.stw_age = stw, 0
+        elif self.stw_age < cio.AGE_MAX:
+            self.stw_age += 1
+        if rudder is not None:
+            self.rudder, self.rudder_age = rudder, 0
+        elif self.rudder_age < cio.AGE_MAX:
+            self.rudder_age += 1
+        if moved:
+            self.freeze_ticks = 0
+        elif self.freeze_ticks < cfg.freeze_window:
+            if self.heading_age <= cfg.heading_timeout and self._turning():
+                self.freeze_ticks += 1
+            else:
+                self.freeze_ticks = 0
+        frozen_hdg = self.freeze_ticks >= cfg.freeze_window
+        self.heading_ok = self.heading_age <= cfg.heading_timeout and not frozen_hdg
+
+        if cmd != 0:
+            self._command(cmd, arg)
+        switched = self._schedule()
+
+        active = 0
+        self.exceeded = False
+        self.e = 0.0
+        self.sp = self.pf
+        if self.mode == cio.MODE_STANDBY:
+            if self.heading_ok:  # the setpoint output stays the previous prefilter state (as the core's)
+                self.hts = self.ramp = self.pf = self.heading
+            self.integ = self.ed = self.e_prev = self.u = self.order = 0.0
+            self.frozen = False
+            self.offh_ticks = self.steer_ticks = 0
+            self.steer_model = self.rudder
+        elif self.mode == cio.MODE_OVERRIDE:
+            self.integ = self.ed = 0.0
+            self.offh_ticks = 0
+        else:
+            self._setpoint_path()
+            dp = self.d.discrete[self.point]
+            self.sp = (self.pf + dp.pz * _wrap(self.ramp - self.pf)) % TWO_PI
+            if self.heading_ok:
+                e = _wrap(self.sp - self.heading)
+                if self.frozen:
+                    self.e_prev, self.ed, self.frozen = e, 0.0, False
+                self._pid(e, switched)
+                self.e = e
+            else:  # heading lost (or frozen): integrator frozen, rudder to midships
+                self.frozen = True
+                self.u = self.order = 0.0
+                active |= cio.ALARM_HEADING_LOST
+                if frozen_hdg:
+                    active |= cio.ALARM_HEADING_FROZEN
+            self.mode = cio.MODE_TURN if self.ramp != self.hts else cio.MODE_AUTO
+
+        self.offh = False
+        if self.mode in (cio.MODE_AUTO, cio.MODE_TURN):
+            # the core's rule: the heading error as reported (whole wire units) above the limit (wire units)
+            if self.heading_ok and math.floor(abs(self.e) / WIRE_RAD + 0.5) > self.off_heading_limit_w:
+                self.offh = True
+                self.offh_ticks += 1
+            else:
+                self.offh_ticks = 0
+            if self.offh_ticks > self.offh_delay_ticks:
+                active |= cio.ALARM_OFF_HEADING
+            if self.stw_age > cfg.stw_timeout:
+                active |= cio.ALARM_SPEED_LOST
+        if self.mode != cio.MODE_STANDBY and self._steering_failed():
+            active |= cio.ALARM_STEERING_FAILURE
+        if overrun:
+            active |= cio.ALARM_TASK_OVERRUN
+        self.unacked |= active & ~self.active
+        self.active = active
+
+    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0) -> float | None:
+        """Every sample fresh (no rate of turn): the rudder order in rad, or None in STANDBY."""
+        self.step_si(heading, stw, rudder, None, cmd, arg)
+        if self.mode == cio.MODE_STANDBY:
+            return None
         return self.order
+
+    @property
+    def alarms(self) -> int:
+        return self.active | self.unacked
 
     @property
     def setpoint(self) -> float:
