@@ -1,5 +1,9 @@
 """Microseconds per control step: the fixed-point core vs the float twin, side by side, in CPython.
 
+Three rows: the fixed-point core (``firmware.core.autopilot.step``), the float twin (``Twin.tick``, SI in),
+and ``TwinCore.step`` (the float twin behind the core's interface: integer inputs and outputs in wire units,
+what ``autopilot run --core twin`` steps).
+
     .venv/bin/python bench/bench_firmware.py [--batches 40] [--batch 1000] [--json]
 
 Both controllers are engaged (AUTO, paper bank, point 3, Ts = 0.1 s) and fed the same pre-computed
@@ -22,9 +26,11 @@ import statistics
 import sys
 import time
 
-from firmware.core import Inputs, Outputs, State, io, reset, step
+from firmware.core import Inputs, Outputs, State, io, reset
+from firmware.core import step as core_step
 from firmware.design.config import design_for
 from firmware.twin import Twin
+from firmware.twin_core import TwinCore
 
 
 def _inputs(n: int) -> list[tuple[int, int, int]]:
@@ -36,10 +42,12 @@ def _inputs(n: int) -> list[tuple[int, int, int]]:
     return seq
 
 
-def bench_core(seq: list[tuple[int, int, int]], batches: int) -> list[float]:
+def bench_core(seq: list[tuple[int, int, int]], batches: int,
+               twin_core: bool = False) -> list[tuple[float, float]]:
     d = design_for("paper")
     cfg, st, inp, out = d.config, State(), Inputs(), Outputs()
     reset(cfg, st, 0)
+    step = TwinCore(d).step if twin_core else core_step
     inp.heading_fresh = inp.stw_fresh = inp.rudder_fresh = inp.rot_fresh = 1
     inp.heading, inp.stw = seq[0][0], seq[0][1]
     step(cfg, st, inp, out)
@@ -65,7 +73,7 @@ def bench_core(seq: list[tuple[int, int, int]], batches: int) -> list[float]:
     return per
 
 
-def bench_twin(seq: list[tuple[int, int, int]], batches: int) -> list[float]:
+def bench_twin(seq: list[tuple[int, int, int]], batches: int) -> list[tuple[float, float]]:
     d = design_for("paper")
     t = Twin(d)
     fseq = [(h * 1e-4, v * 0.01, r * 1e-4) for h, v, r in seq]
@@ -105,10 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     # interleave so that load changes on a shared machine hit both alike
     core: list[tuple[float, float]] = []
     twin: list[tuple[float, float]] = []
+    tcore: list[tuple[float, float]] = []
     for _ in range(4):
         core += bench_core(seq, a.batches // 4 or 1)
         twin += bench_twin(seq, a.batches // 4 or 1)
-    res = {"fixed_point_core": _summary(core), "float_twin": _summary(twin),
+        tcore += bench_core(seq, a.batches // 4 or 1, twin_core=True)
+    res = {"fixed_point_core": _summary(core), "float_twin": _summary(twin), "twin_core": _summary(tcore),
            "python": platform.python_version(), "machine": platform.machine(),
            "steps_per_batch": a.batch, "batches": len(core), "goal_core_median_us": 20.0,
            "load_average": list(os.getloadavg()), "cpus": os.cpu_count()}
@@ -120,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{len(core)} batches x {a.batch} steps")
         print(f"{'controller':<20}{'wall median':>12}{'p10':>8}{'p90':>8}"
               f"{'cpu median':>12}{'p10':>8}{'p90':>8}   (us/step)")
-        for name in ("fixed_point_core", "float_twin"):
+        for name in ("fixed_point_core", "float_twin", "twin_core"):
             s = res[name]
             print(f"{name:<20}{s['median_us']:>12.2f}{s['p10_us']:>8.2f}{s['p90_us']:>8.2f}"
                   f"{s['cpu_median_us']:>12.2f}{s['cpu_p10_us']:>8.2f}{s['cpu_p90_us']:>8.2f}")
