@@ -1,13 +1,14 @@
 """The stand on real vcan0 with candump in the loop (issue 6, section 2).
 
-The plant node (time master, in this process through `hil_tests.stand_harness.VcanStand`, with the bridge
-panel) and the autopilot (its own `autopilot run` process) talk over `socketcan:vcan0`; heading and
-speed go as NMEA 0183 over loopback UDP. `candump -L vcan0`, a separate process, records the bus. Lockstep:
-the guest's slowness changes wall time, not results.
+Three processes on `socketcan:vcan0`, as a user runs them: `ship-plant run` (the plant's four devices, the
+lockstep time master, and the bridge panel that sends the operator's commands of its timeline), `autopilot
+run`, and `candump -L vcan0` recording the bus to a file. Heading and speed go as NMEA 0183 over loopback
+UDP. Lockstep: the guest's slowness changes wall time, not results.
 
-Scenario (paper plant, paper bank, paper steering gear: 35 deg, 2.5 deg/s): engage; a 30 deg course change
-together with a speed order from 12.75 to 7 m/s (across the bank's 10.2 m/s threshold: controller 2 -> 1);
-a 3 s gyro dropout once the ship has settled; recovery and an acknowledge.
+Scenario (paper plant, paper bank, paper steering gear: 35 deg, 2.5 deg/s), as a `ship-plant run --timeline`
+file: engage; a 30 deg course change together with a speed order from 12.75 to 7 m/s (across the bank's
+10.2 m/s threshold: controller 2 -> 1); a 3 s gyro dropout once the ship has settled; recovery and an
+acknowledge.
 
 Every assertion is on the candump file, decoded with PyPI `nmea2000` (the project's codec is not used to
 judge it); the autopilot's proprietary status 65300 is decoded by hand from its documented bit layout.
@@ -19,9 +20,11 @@ process; its rudder orders must equal the recorded ones, tick for tick.
 
 from __future__ import annotations
 
+import json
 import math
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -37,6 +40,39 @@ PANEL = 30
 TS = 1.0  # control period, s (lockstep; 1 s keeps the guest run short; ship time constants ~100 s)
 GEAR_RATE = math.radians(2.5)  # paper steering gear
 WIRE = 1e-4  # rad per unit of heading/rudder
+PANEL_NAME = 0xC0508C00FA0C0001  # stand.panel.PANEL_NAME: the autopilot's --accept-from (checked below)
+# In the emulated guest on a shared machine, `ship-plant run` (numpy, scipy, numba) and `autopilot run` each
+# take 30-180 s to import and claim; lockstep makes that wall time only.
+WAIT_AUTOPILOT = 600.0  # s, ship-plant run --wait-autopilot
+ANSWER_TIMEOUT = 60.0  # s, ship-plant run --answer-timeout (a missed tick is counted and fails the test)
+PLANT_TIMEOUT = 1200.0  # s, the whole plant process: imports + wait + ticks
+SCENARIO = """\
+# the stand on vcan (hil_tests/test_vcan_stand.py): ship-plant run --timeline
+[[event]]
+t = 2
+action = "engage"
+
+[[event]]
+t = 5
+action = "heading"
+arg = 30            # from the initial heading 0: a 30 deg course change
+
+[[event]]
+t = 5
+action = "speed"
+arg = 7.0           # 12.75 -> 7 m/s, across the paper bank's 10.2 m/s threshold
+
+[[event]]
+t = 405
+action = "dropout"
+arg = "gyro,3"      # the heading sensor out for 3 s, then back
+
+[[event]]
+t = 413
+action = "ack"
+"""
+SCENARIO_S = 418.0
+TARGET = math.radians(30.0)
 
 
 def _free_udp_port() -> int:
@@ -60,67 +96,116 @@ def status_ext(fr: Frame) -> dict[str, int] | None:
             "unacked": (x >> 32) & 0xFF, "setpoint": (x >> 40) & 0xFFFF, "switches": (x >> 56) & 0xFF}
 
 
+def _src(wiring: str) -> list[str]:
+    src = "n2k" if wiring == "n2k" else "n0183"
+    return ["--heading-from", src, "--speed-from", src]
+
+
+def autopilot_command(channel: str, nmea: str, wiring: str) -> list[str]:
+    return [sys.executable, "-m", "firmware.cli", "run", "--can", f"socketcan:{channel}", "--nmea", nmea,
+            *_src(wiring), "--clock", "lockstep", "--ts", str(TS), "--bank", "paper",
+            "--accept-from", f"name:0x{PANEL_NAME:016X}", "--idle-timeout", "900", "--json"]
+
+
+def plant_command(nmea: str, wiring: str, duration: float, timeline: list[str]) -> list[str]:
+    return [sys.executable, "-m", "plant_emulator.cli", "run", "--can", "socketcan:vcan0", "--nmea", nmea,
+            *_src(wiring), "--clock", "lockstep", "--model", "paper", "--heading", "0", "--seed", "6",
+            "--ts", str(TS), "--duration", f"{duration:g}", "--wait-autopilot", f"{WAIT_AUTOPILOT:g}",
+            "--answer-timeout", f"{ANSWER_TIMEOUT:g}", "--json", *timeline]
+
+
+def _spawn(cmd: list[str], stderr_path: Path) -> subprocess.Popen[bytes]:
+    stderr_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(stderr_path, "wb") as err:
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err)
+
+
+def _json_of(out: bytes) -> dict | None:
+    lines = out.decode(errors="replace").strip().splitlines()
+    try:
+        return json.loads(lines[-1]) if lines else None
+    except ValueError:
+        return None
+
+
+def _tail(path: Path, n: int = 5) -> str:
+    try:
+        return " | ".join(path.read_text(errors="replace").strip().splitlines()[-n:])
+    except OSError:
+        return ""
+
+
 def _start_autopilot(run_dir: Path, wiring: str, channel: str = "vcan0"):
-    """`autopilot run`, started before the plant is imported: the imports overlap (minutes in the guest)."""
-    from hil_tests.stand_harness import autopilot_command, spawn_autopilot
-
     nmea = f"udp:127.0.0.1:{_free_udp_port()}"
-    cmd = autopilot_command(can=f"socketcan:{channel}", nmea=nmea, wiring=wiring, ts=TS, bank="paper")
-    return nmea, spawn_autopilot(cmd, run_dir / "autopilot.stderr")
+    return nmea, _spawn(autopilot_command(channel, nmea, wiring), run_dir / "autopilot.stderr")
 
 
-def _stand(run_dir: Path, wiring: str, nmea: str, autopilot):
-    from hil_tests.stand_harness import VcanStand
+def _stop(proc: subprocess.Popen[bytes] | None) -> dict | None:
+    """SIGTERM (the autopilot prints its summary and exits), or kill after 60 s; its --json summary."""
+    if proc is None:
+        return None
+    if proc.poll() is None:
+        proc.terminate()
+    try:
+        out, _ = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=10)
+        return None
+    return _json_of(out)
 
-    return VcanStand(can="socketcan:vcan0", nmea=nmea, wiring=wiring, plant="paper", bank="paper", ts=TS,
-                     seed=6, run_dir=run_dir, autopilot=autopilot)
 
-
-def _run(stand, seconds: float) -> None:
-    for _ in range(int(round(seconds / TS))):
-        stand.tick()
+def _run_stand(run_dir: Path, wiring: str, duration: float, timeline: list[str]) -> dict:
+    """`autopilot run` and `ship-plant run` on vcan0 until the plant's run ends; their summaries."""
+    t0 = time.monotonic()
+    nmea, ap = _start_autopilot(run_dir, wiring)
+    plant = _spawn(plant_command(nmea, wiring, duration, timeline), run_dir / "plant.stderr")
+    try:
+        deadline = time.monotonic() + PLANT_TIMEOUT
+        while plant.poll() is None:
+            if ap.poll() is not None:
+                raise AssertionError(f"autopilot run exited with {ap.returncode} during the run: "
+                                     f"{_tail(run_dir / 'autopilot.stderr')}")
+            if time.monotonic() > deadline:
+                raise AssertionError(f"ship-plant run did not end within {PLANT_TIMEOUT:.0f} s: "
+                                     f"{_tail(run_dir / 'plant.stderr')}")
+            time.sleep(0.5)
+        p_out, _ = plant.communicate(timeout=30)
+        wall = time.monotonic() - t0
+        assert plant.returncode == 0, (f"ship-plant run exited with {plant.returncode}: "
+                                       f"{_tail(run_dir / 'plant.stderr')}")
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+            plant.wait(timeout=10)
+        ap_summary = _stop(ap)
+    summary = _json_of(p_out)
+    assert summary is not None, f"no JSON summary from ship-plant run: {p_out[-300:]!r}"
+    (run_dir / "plant.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return {"plant": summary, "autopilot": ap_summary, "wall_s": wall}
 
 
 @pytest.fixture
 def scenario_run(artifacts, candump, figures):
-    """Runs the scenario once; returns the recorded frames, their decoding, the stand's counters."""
-    nmea, proc = _start_autopilot(artifacts / "scenario", "n0183")
-    t_imp = time.monotonic()
-    import plant_emulator.node  # noqa: F401  (the plant's numpy/scipy/numba: minutes in the guest)
-
-    import_s = time.monotonic() - t_imp
+    """Runs the scenario once; returns the recorded frames, their decoding, the processes' summaries."""
+    run_dir = artifacts / "scenario"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    timeline = run_dir / "timeline.toml"
+    timeline.write_text(SCENARIO)
     candump.start()
-    t0 = time.monotonic()
-    stand = _stand(artifacts / "scenario", "n0183", nmea, proc)
-    boot_s = time.monotonic() - t0
-    try:
-        _run(stand, 2.0)
-        stand.panel.engage()
-        _run(stand, 3.0)
-        h0 = stand.heading
-        target = (h0 + math.radians(30.0)) % (2 * math.pi)
-        stand.panel.set_heading(target)
-        stand.set_speed_order(7.0)
-        _run(stand, 400.0)  # the setpoint ramps at the turning capability (~0.1 deg/s here)
-        stand.plant.inject("gyro", "dropout")
-        _run(stand, 3.0)
-        stand.plant.clear("gyro")
-        _run(stand, 5.0)
-        stand.panel.ack()
-        _run(stand, 5.0)
-        counters = {"plant": dict(stand.node.counters)}
-        ticks_s = time.monotonic() - t0 - boot_s
-    finally:
-        summary = stand.close()
+    run = _run_stand(run_dir, "n0183", SCENARIO_S, ["--timeline", str(timeline)])
     candump.stop()
+    plant = run["plant"]
     frames = [f for f in read_frames(candump.path) if f.extended]
     decoded = decode_timed(frames)
     figures.record("stand_scenario", frames_recorded=len(frames), messages_decoded=len(decoded),
-                   ticks=counters["plant"]["ticks"], missed_ticks=counters["plant"]["missed_ticks"],
-                   import_s=round(import_s, 1), stand_boot_s=round(boot_s, 1),
-                   autopilot_claimed_after_s=round(stand.boot_s, 1), ticks_wall_s=round(ticks_s, 1))
-    return {"frames": frames, "decoded": decoded, "counters": counters, "h0": h0, "target": target,
-            "summary": summary}
+                   ticks=plant["ticks"], missed_ticks=plant["missed_ticks"],
+                   events_applied=plant["events"]["applied"],
+                   settle_timeouts=plant["events"]["settle_timeouts"],
+                   plant_wait_for_autopilot_s=round(plant["wait_s"], 1),
+                   ticks_wall_s=round(plant["wall_s"], 1), processes_wall_s=round(run["wall_s"], 1))
+    return {"frames": frames, "decoded": decoded, "counters": {"plant": plant}, "target": TARGET,
+            "summary": run["autopilot"], "plant": plant}
 
 
 def test_stand_on_vcan_scenario(scenario_run, figures):
@@ -128,6 +213,11 @@ def test_stand_on_vcan_scenario(scenario_run, figures):
     counters = scenario_run["counters"]
     assert counters["plant"]["missed_ticks"] == 0, counters["plant"]
     assert counters["plant"]["orders_ignored"] == 0
+    # the timeline acted: 5 events and the dropout's clear, the panel (the autopilot's --accept-from) sent 3
+    events = scenario_run["plant"]["events"]
+    assert events["applied"] == 6 and events["operator_commands"] == 3, events
+    assert [e["t"] for e in events["log"]] == [2.0, 5.0, 5.0, 405.0, 408.0, 413.0], events["log"]
+    assert scenario_run["plant"]["panel"]["name"] == f"0x{PANEL_NAME:016X}"
 
     # every message on the bus decodes with the independent decoder: one per single frame, one per
     # fast-packet message (frame counter 0); 65300/65301 are proprietary (decoded as such, read by hand)
@@ -215,18 +305,11 @@ def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, fi
             out = Candump(can_utils["candump"], artifacts / "replay-out.log", channel="vcan1").start()
             _, fresh = _start_autopilot(artifacts / "replay", "n2k", channel="vcan1")
         # 1. a short recorded run, every sensor on NMEA 2000 (so that the recording holds all the inputs)
-        nmea, proc = _start_autopilot(artifacts / "record", "n2k")
         candump.start()
-        stand = _stand(artifacts / "record", "n2k", nmea, proc)
-        try:
-            _run(stand, 2.0)
-            stand.panel.engage()
-            _run(stand, 2.0)
-            stand.panel.set_heading((stand.heading + math.radians(20.0)) % (2 * math.pi))
-            _run(stand, 40.0)
-        finally:
-            stand.close()
+        run = _run_stand(artifacts / "record", "n2k", 44.0,
+                         ["--event", "2:engage", "--event", "4:heading=20"])
         candump.stop()
+        assert run["plant"]["missed_ticks"] == 0 and run["plant"]["events"]["applied"] == 2
         recorded = [f for f in read_frames(candump.path) if f.extended]
         rec_orders = [f.data for f in recorded if f.pgn == 127245 and f.source == AUTOPILOT]
         assert len(rec_orders) >= 40

@@ -186,11 +186,13 @@ class EventPlayer:
 
 
 class _Sent(can.BusABC):
-    """The panel's handle: remembers what it sent until the plant's handle has seen it come back."""
+    """The panel's handle: remembers what it sent until the plant's handle has seen it come back, and shows
+    every frame it receives to `on_frame` (the `PanelWatch`)."""
 
     def __init__(self, real: can.BusABC, pending: Counter[tuple[int, bytes]]) -> None:
         self.real = real
         self.pending = pending
+        self.on_frame: Any = None
         super().__init__(channel=getattr(real, "channel_info", "panel"))
         self.channel_info = f"panel({getattr(real, 'channel_info', '?')})"
 
@@ -199,10 +201,13 @@ class _Sent(can.BusABC):
         self.pending[(msg.arbitration_id, bytes(msg.data))] += 1
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
-        return self.real.recv(timeout)
+        msg = self.real.recv(timeout)
+        if msg is not None and self.on_frame is not None:
+            self.on_frame(msg)
+        return msg
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        return self.real.recv(timeout), True
+        return self.recv(timeout), True
 
     def shutdown(self) -> None:
         super().shutdown()
@@ -241,13 +246,28 @@ class _Seen(can.BusABC):
 
 
 class PanelWatch:
-    """What the panel decoded from the autopilot's status frames, per tick, for the `--json` summary."""
+    """The autopilot's status frames as the panel receives them, for the `--json` summary.
 
-    def __init__(self, panel: Any, alarm_names: dict[int, str]) -> None:
+    Each 65300 (status extension) from the autopilot's address is counted (alarm bits, controller, mode) and
+    dated with the simulated time of the autopilot step that sent it: in lockstep the autopilot sends its
+    127245 answer and then its status in one step, so a 65300 belongs to the tick of the last 127245 before
+    it (the same run gives the same dates, however late a frame arrives). In real time: the plant's time.
+    """
+
+    def __init__(self, panel: Any, alarm_names: dict[int, str], *, ts: float, lockstep: bool,
+                 sim_time: Any) -> None:
+        from firmware.hal.status_pgn import STATUS_PGN, decode_status
+
         self.panel = panel
         self.alarm_names = alarm_names
-        self.n = 0
-        self.alarm_ticks: Counter[str] = Counter()
+        self.ts = ts
+        self.lockstep = lockstep
+        self.sim_time = sim_time
+        self._status_pgn = STATUS_PGN
+        self._decode = decode_status
+        self.answers = 0  # the autopilot's 127245 frames seen: its lockstep steps
+        self.frames = 0
+        self.alarm_frames: Counter[str] = Counter()
         self.controllers: Counter[int] = Counter()
         self.modes: Counter[int] = Counter()
         self.history: list[dict[str, Any]] = []
@@ -257,22 +277,34 @@ class PanelWatch:
         return [name for bit, name in sorted(self.alarm_names.items()) if bits & bit] + \
             [f"bit{b}" for b in range(8) if bits & (1 << b) and (1 << b) not in self.alarm_names]
 
-    def update(self, sim_t: float) -> None:
-        panel = self.panel
-        if panel.ext_frames == self.n:
+    def on_frame(self, msg: can.Message) -> None:
+        aid = msg.arbitration_id
+        if not msg.is_extended_id or (aid >> 16) & 0xFF < 240:
+            return  # the status frames are PDU2
+        pgn = (aid >> 8) & 0x3FFFF
+        if pgn != 127245 and pgn != self._status_pgn:
             return
-        self.n = panel.ext_frames
-        ext = panel.ext
-        for name in self.names(ext["alarms"]):
-            self.alarm_ticks[name] += 1
-        self.controllers[ext["controller"]] += 1
-        self.modes[ext["mode"]] += 1
-        key = (ext["mode"], ext["controller"], ext["alarms"], ext["alarmsUnacked"])
+        ap = self.panel.autopilot_address()
+        if ap is None or aid & 0xFF != ap:
+            return
+        if pgn == 127245:
+            self.answers += 1
+            return
+        d = self._decode(bytes(msg.data))
+        if d is None:
+            return
+        self.frames += 1
+        t = max(0, self.answers - 1) * self.ts if self.lockstep else self.sim_time()
+        for name in self.names(d["alarms"]):
+            self.alarm_frames[name] += 1
+        self.controllers[d["controller"]] += 1
+        self.modes[d["mode"]] += 1
+        key = (d["mode"], d["controller"], d["alarms"], d["alarmsUnacked"])
         if key != self._key and len(self.history) < 1000:
             self._key = key
-            self.history.append({"t": round(sim_t, 6), "mode": ext["mode"], "controller": ext["controller"],
-                                 "alarms": self.names(ext["alarms"]),
-                                 "unacked": self.names(ext["alarmsUnacked"])})
+            self.history.append({"t": round(t, 6), "mode": d["mode"], "controller": d["controller"],
+                                 "alarms": self.names(d["alarms"]),
+                                 "unacked": self.names(d["alarmsUnacked"])})
 
     def summary(self) -> dict[str, Any]:
         panel = self.panel
@@ -286,10 +318,10 @@ class PanelWatch:
                     "vessel_heading": st.get("vessel_heading")}
         return {"address": panel.node.address, "name": f"0x{panel.name.value:016X}",
                 "commands_sent": panel.sent, "autopilot_address": panel.autopilot_address(),
-                "status_frames": panel.status_frames, "ext_frames": panel.ext_frames,
-                "ticks_with_alarm": dict(sorted(self.alarm_ticks.items())),
-                "ticks_per_controller": {str(k): v for k, v in sorted(self.controllers.items())},
-                "ticks_per_mode": {str(k): v for k, v in sorted(self.modes.items())},
+                "status_frames": panel.status_frames, "ext_frames": self.frames,
+                "ext_frames_with_alarm": dict(sorted(self.alarm_frames.items())),
+                "ext_frames_per_controller": {str(k): v for k, v in sorted(self.controllers.items())},
+                "ext_frames_per_mode": {str(k): v for k, v in sorted(self.modes.items())},
                 "last": last, "history": self.history}
 
 
@@ -352,10 +384,9 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     def _stop(signum: int, frame: Any) -> None:
         stopping[0] = True
 
-    def _service_panel(sim_t: float) -> None:
+    def _service_panel() -> None:
         if panel is not None:
             panel.service(0.0)
-            watch.update(sim_t)  # type: ignore[union-attr]
 
     def _settle() -> None:
         """Lockstep: wait (at most --answer-timeout) until the panel's frames are on the bus."""
@@ -384,7 +415,9 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
         if wants_panel:
             panel, panel_bus = _open_panel(args, node.clock, pending)
             panel.keep_history = False
-            watch = PanelWatch(panel, _alarm_names())
+            watch = PanelWatch(panel, _alarm_names(), ts=node.ts, lockstep=lockstep,
+                               sim_time=lambda: node.sim_t)
+            panel.node.bus.on_frame = watch.on_frame
         player = EventPlayer(events, node, panel)
         if lockstep:
             # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)
@@ -406,7 +439,7 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 if node.gear.claimed and now - last_req > 0.2:
                     node.request_claims()
                     last_req = now
-                _service_panel(0.0)
+                _service_panel()
                 node.dispatch(0.02)
                 if now > deadline or stopping[0]:
                     break
@@ -422,7 +455,7 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 node.request_claims()
                 t_end = time.monotonic() + 0.3
                 while time.monotonic() < t_end:
-                    _service_panel(0.0)
+                    _service_panel()
                     node.dispatch(0.02)
                 _settle()
             n_ticks = int(round(args.duration / args.ts))
@@ -433,7 +466,7 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 if player.apply_due(node.sim_t):
                     _settle()
                 node.lockstep_tick()
-                _service_panel(node.sim_t)
+                _service_panel()
             wall = time.monotonic() - t_run0
         else:
             node.start()
@@ -458,12 +491,12 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 pending.clear()  # no lockstep: nothing to wait for
                 node.publish()
                 node.dispatch(0.0)
-                _service_panel(node.sim_t)
+                _service_panel()
                 node.answered = True  # no handshake in real time
                 node.advance()
                 next_t += plant.h
             wall = time.monotonic() - t_run0
-        _service_panel(node.sim_t)
+        _service_panel()
         summary = node.summary()
         summary["wall_s"] = wall
         summary["ticks_per_s"] = summary["ticks"] / wall if wall > 0 else None

@@ -68,13 +68,13 @@ def test_timeline_engage_heading_change_dropout_over_zenoh():
     hist = panel["history"]
     assert hist[0]["mode"] == 0  # STANDBY at boot
     engaged = next(h["t"] for h in hist if h["mode"] != 0)
-    assert 1.0 < engaged <= 2.0  # the engage acts on tick 1: seen in the status of that tick
+    assert engaged == 1.0  # the engage acts on the tick at 1 s: the autopilot's status of that tick shows it
     lost = [h for h in hist if "heading_lost" in h["alarms"]]
     assert lost, hist
-    assert 15.0 < lost[0]["t"] <= 18.5  # raised while the gyro is out
-    assert panel["ticks_with_alarm"]["heading_lost"] >= 3
+    assert 15.0 < lost[0]["t"] < 18.0  # raised while the gyro is out
+    assert panel["ext_frames_with_alarm"]["heading_lost"] >= 3
     cleared = next(h["t"] for h in hist if h["t"] > lost[0]["t"] and "heading_lost" not in h["alarms"])
-    assert cleared > 18.0
+    assert 18.0 <= cleared <= 25.0  # after the gyro is back, by the acknowledge at the latest
     last = panel["last"]
     assert last["alarms"] == [] and last["unacked"] == []
     assert last["mode"] in (1, 2)  # AUTO or TURN (the paper ship turns slowly)
@@ -89,4 +89,5 @@ def test_timeline_engage_heading_change_dropout_over_zenoh():
     ps2, asum2 = _run_pair()
     assert ps2["state"] == ps["state"]
     assert ps2["panel"]["history"] == hist
+    assert ps2["panel"]["ext_frames_with_alarm"] == panel["ext_frames_with_alarm"]
     assert asum2["rudder_order"] == asum["rudder_order"]
