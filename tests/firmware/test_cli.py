@@ -77,6 +77,10 @@ def test_settings_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     SettingsStore(FileEeprom(f)).save(DEFAULTS.with_changes(rudder_limit=1000))
     obj = _json(capsys, ["settings", str(f), "--json"])
     assert obj["corrupt"] is False and obj["settings"]["rudder_limit"] == 1000
+    assert obj["settings"]["bumpless"] == 1
+    SettingsStore(FileEeprom(f)).save(DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=0))
+    obj = _json(capsys, ["settings", str(f), "--json"])
+    assert obj["settings"]["bumpless"] == 0 and obj["settings"]["dwell"] == 0
 
 
 def test_run_and_export_c_delegate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
