@@ -9,7 +9,8 @@ Floats are fine here: this is the twin, not the core (which stays integer only).
 
 * ``cfg``: the core's configuration the node built (boot settings, thresholds, timeouts, ``bumpless``,
   ``two_dof``); its coefficients come from ``design.discrete`` unquantised, so ``cfg`` must describe the
-  same bank and task period as ``design`` (checked on the first step).
+  same bank and task period as ``design`` (checked on the first step: point count, Ts, thresholds and
+  coefficient tables; the settings may differ, e.g. a stored rudder limit).
 * ``st``: the node calls ``autopilot.reset(cfg, st, boot_alarms)`` on it before the first step; the twin
   takes the boot alarms from it (``st.unacked``, e.g. settings corrupt) on its first step. After every step
   it mirrors the integer-valued part of its state into ``st`` (mode, controller, candidate and dwell,
@@ -65,6 +66,10 @@ class TwinCore:
         if cfg.n_points != len(d.discrete) or cfg.ts_ms != int(round(d.ts * 1000)):
             raise ValueError(f"TwinCore: cfg ({cfg.n_points} points, Ts {cfg.ts_ms} ms) is not the design's "
                              f"({len(d.discrete)} points, Ts {d.ts} s)")
+        tables = [n for n in Config.__slots__ if n == "thr" or n[-2:] in ("_m", "_s")]
+        other = [n for n in tables if tuple(getattr(cfg, n)) != tuple(getattr(d.config, n))]
+        if other:
+            raise ValueError(f"TwinCore: cfg is not the design's bank (tables {', '.join(other[:4])} differ)")
         self._cfg = cfg
         self.twin = Twin(d, cfg, boot_alarms=int(st.unacked))
         return self.twin

@@ -213,3 +213,17 @@ def test_refuses_a_config_of_another_design() -> None:
     reset(other, st, 0)
     with pytest.raises(ValueError, match="not the design"):
         tc.step(other, st, inp, out)
+
+
+def test_refuses_the_tables_of_another_bank() -> None:
+    tc = TwinCore(design_for("paper"))
+    other = design_for("paper", beta=30.0).config  # same points and Ts, other gains
+    st, inp, out = State(), Inputs(), Outputs()
+    reset(other, st, 0)
+    with pytest.raises(ValueError, match="not the design's bank"):
+        tc.step(other, st, inp, out)
+    # other settings on the same bank are fine (the boot settings come from cfg)
+    cfg = design_for("paper", settings=DEFAULTS.with_changes(rudder_limit=1500)).config
+    reset(cfg, st, 0)
+    tc.step(cfg, st, inp, out)
+    assert out.rudder_limit == 1500
