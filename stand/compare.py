@@ -32,6 +32,17 @@ ROWS = (
 )
 
 
+SETUP_NAMES = {"switching_rule": "switching", "autopilot_rudder_limit_deg": "autopilot rudder limit [deg]"}
+
+# time-series differences, B - A, on the samples both runs recorded at the same time
+TRACE_DIFFS = (
+    ("heading_deg", "heading", True),
+    ("error_deg", "heading error", False),
+    ("rudder_order_deg", "rudder order", False),
+    ("rudder_angle_deg", "rudder angle", False),
+)
+
+
 def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p = subparsers.add_parser(
         "compare",
@@ -89,9 +100,10 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
         f"| controllers used | {', '.join(map(str, a.get('controllers_used', [])))} | "
         f"{', '.join(map(str, b.get('controllers_used', [])))} | |"
     )
-    for key in ("plant", "bank", "beta", "switching", "sea_state"):
+    for key in ("plant", "bank", "beta", "switching_rule", "core", "autopilot_rudder_limit_deg", "sea_state"):
         if a.get(key) is not None or b.get(key) is not None:
-            rows.append(f"| {key} | {a.get(key, '–')} | {b.get(key, '–')} | |")
+            name = SETUP_NAMES.get(key, key)
+            rows.append(f"| {name} | {a.get(key, '–')} | {b.get(key, '–')} | |")
     la_legs, lb_legs = a.get("legs", []), b.get("legs", [])
     if la_legs and len(la_legs) == len(lb_legs) and len(la_legs) > 1:
         for i, (x, y) in enumerate(zip(la_legs, lb_legs, strict=True)):
@@ -101,6 +113,51 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
                     f"{_fmt(x.get(key), '{:.3f}', 1)} |"
                     f" {_fmt(y.get(key), '{:.3f}', 1)} | |"
                 )
+    return rows
+
+
+def trace_diffs(ta: dict[str, list[Any]], tb: dict[str, list[Any]]) -> dict[str, Any]:
+    """Max and RMS of B - A per signal (heading wrapped to ±180°), over the rows recorded at the same
+    simulated time in both runs (the time series' rows, `[record] every_s`)."""
+    tb_index = {round(t, 3): i for i, t in enumerate(tb["t"]) if t == t}
+    pairs = [(i, tb_index[round(t, 3)]) for i, t in enumerate(ta["t"]) if t == t and round(t, 3) in tb_index]
+    out: dict[str, Any] = {"samples": len(pairs)}
+    for col, _, wrap in TRACE_DIFFS:
+        d = []
+        for i, j in pairs:
+            x, y = ta[col][i], tb[col][j]
+            if x == x and y == y:
+                v = y - x
+                d.append((v + 180.0) % 360.0 - 180.0 if wrap else v)
+        if d:
+            k = max(range(len(d)), key=lambda n: abs(d[n]))
+            out[col] = {
+                "max_abs": round(abs(d[k]), 6),
+                "rms": round(math.sqrt(sum(v * v for v in d) / len(d)), 6),
+                "t_max_s": ta["t"][pairs[k][0]] if pairs else None,
+            }
+        else:
+            out[col] = None
+    ca, cb = ta.get("controller", []), tb.get("controller", [])
+    out["controller_differs"] = sum(
+        1 for i, j in pairs if ca[i] == ca[i] and cb[j] == cb[j] and ca[i] != cb[j]
+    )
+    return out
+
+
+def trace_table(d: dict[str, Any]) -> list[str]:
+    rows = [
+        f"| B − A, {d['samples']} common samples | max abs | RMS | at [h] |",
+        "|---|---|---|---|",
+    ]
+    for col, name, _ in TRACE_DIFFS:
+        v = d.get(col)
+        if v:
+            rows.append(
+                f"| {name} [deg] | {v['max_abs']:.4f} | {v['rms']:.4f} | "
+                f"{(v['t_max_s'] or 0.0) / 3600:.3f} |"
+            )
+    rows.append(f"| samples with another active controller | {d['controller_differs']} | | |")
     return rows
 
 
@@ -166,9 +223,13 @@ def compare(
     out.mkdir(parents=True, exist_ok=True)
     rows = table(a, b, la, lb)
     pngs: list[Path] = []
+    traces: dict[str, Any] | None = None
     if (run_a / "timeseries.csv").exists() and (run_b / "timeseries.csv").exists():
-        pngs = plots(read_csv(run_a / "timeseries.csv"), read_csv(run_b / "timeseries.csv"), la, lb, out)
-    md = [f"# {la} vs {lb}", "", *rows, ""] + [f"![{p.stem}]({p.name})\n" for p in pngs]
+        ta, tb = read_csv(run_a / "timeseries.csv"), read_csv(run_b / "timeseries.csv")
+        traces = trace_diffs(ta, tb)
+        pngs = plots(ta, tb, la, lb, out)
+    extra = ["", *trace_table(traces)] if traces and traces["samples"] else []
+    md = [f"# {la} vs {lb}", "", *rows, *extra, ""] + [f"![{p.stem}]({p.name})\n" for p in pngs]
     (out / "compare.md").write_text("\n".join(md), encoding="utf-8")
     diff = {
         key: (b[key] - a[key])
@@ -179,7 +240,8 @@ def compare(
         "a": {"label": la, "folder": str(run_a), "metrics": a},
         "b": {"label": lb, "folder": str(run_b), "metrics": b},
         "diff": diff,
-        "table": rows,
+        "traces": traces,
+        "table": rows + extra,
         "out": str(out),
         "plots": [str(p) for p in pngs],
     }

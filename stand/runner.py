@@ -133,16 +133,10 @@ def autopilot_settings(sc: Scenario) -> Any:
 
     changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
     if sc.switching == "plain":
-        changes.update(hysteresis=0, dwell=0)
-        if _has_bumpless():
-            changes["bumpless"] = 0  # the new gains act on the kept integrator, no re-seeding
+        # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
+        # integrator (no bumpless re-seeding)
+        changes.update(hysteresis=0, dwell=0, bumpless=0)
     return DEFAULTS.with_changes(**changes)
-
-
-def _has_bumpless() -> bool:
-    from firmware.settings import DEFAULTS
-
-    return hasattr(DEFAULTS, "bumpless")
 
 
 def switching_rule(sc: Scenario) -> str:
@@ -150,9 +144,7 @@ def switching_rule(sc: Scenario) -> str:
     from firmware.settings import DEFAULTS
 
     if sc.switching == "plain":
-        if _has_bumpless():
-            return "plain, as in the paper (no hysteresis, no dwell, no bumpless transfer)"
-        return "plain thresholds (no hysteresis, no dwell; the firmware still does bumpless transfer)"
+        return "plain, as in the paper (no hysteresis, no dwell, no bumpless transfer)"
     return (
         f"hysteresis {DEFAULTS.hysteresis / 100:g} m/s, dwell {DEFAULTS.dwell / 10:g} s, bumpless transfer "
         "(the firmware's default)"

@@ -254,7 +254,19 @@ class Stand:
                                         heading_from=src, speed_from=src, answer_timeout=0.0,
                                         lockstep=self.lockstep)
         else:
-            self._start_external(cfg, src, uid)
+            try:
+                self._start_external(cfg, src, uid)
+            except BaseException:  # e.g. the autopilot process cannot start: release what was opened
+                if hasattr(self, "plant_node"):
+                    self.plant_node.close()
+                for port in getattr(self, "_ports", []):
+                    if port is not None:
+                        port.close()
+                for b in self.buses.values():
+                    b.shutdown()
+                self.buses.clear()
+                self.tap.close()
+                raise
         self.plant_node.sim_t = self._sim_t
         self._boot()
 

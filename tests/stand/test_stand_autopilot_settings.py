@@ -73,11 +73,10 @@ def test_persisted_settings_of_a_run(tmp_path):
     assert (got.hysteresis, got.dwell) == (DEFAULTS.hysteresis, DEFAULTS.dwell)
     plain = runner.autopilot_settings(loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n'))
     assert (plain.hysteresis, plain.dwell) == (0, 0)
-    if hasattr(DEFAULTS, "bumpless"):
-        assert plain.bumpless == 0 and got.bumpless == DEFAULTS.bumpless
-        assert "no bumpless transfer" in runner.switching_rule(
-            loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n')
-        )
+    assert plain.bumpless == 0 and got.bumpless == DEFAULTS.bumpless == 1
+    assert "no bumpless transfer" in runner.switching_rule(
+        loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n')
+    )
     paper = runner.autopilot_settings(loads('duration_s = 1\n[plant]\nmodel = "paper"\n'))
     assert paper.rudder_limit == round(35 * RAD / 1e-4)
 
@@ -142,3 +141,46 @@ def _rows(folder):
 
     with (folder / "timeseries.csv").open() as fh:
         return [r for r in csv.DictReader(fh) if r.get("rudder_order_deg") not in (None, "")]
+
+
+@pytest.mark.parametrize("switching, hyst, dwell, bumpless", [("plain", 0, 0, 0), (None, 20, 100, 1)])
+def test_the_booted_core_has_the_switching_rule(tmp_path, switching, hyst, dwell, bumpless):
+    """The in-process autopilot boots from the run's settings file: plain = the paper's switching."""
+    sc = loads("duration_s = 1\n" + (f'[autopilot]\nswitching = "{switching}"\n' if switching else ""))
+    stand = runner.make_stand(sc, tmp_path, {})
+    try:
+        cfg = stand.core_config
+        assert (cfg.hyst, cfg.dwell_ticks, cfg.bumpless) == (hyst, dwell, bumpless)
+        assert cfg.rudder_limit == 1745
+        stand.tick()
+        assert stand.autopilot.state.rudder_limit == 1745
+    finally:
+        stand.close()
+
+
+def test_compare_trace_differences():
+    from stand.compare import trace_diffs, trace_table
+
+    n = 5
+    a = {
+        "t": [float(i) for i in range(n)],
+        "heading_deg": [359.0, 0.0, 1.0, 2.0, 3.0],
+        "error_deg": [0.0] * n,
+        "rudder_order_deg": [1.0, 2.0, 3.0, 4.0, 5.0],
+        "rudder_angle_deg": [0.0] * n,
+        "controller": [1.0, 1.0, 2.0, 2.0, 2.0],
+    }
+    b = {k: list(v) for k, v in a.items()}
+    b["t"] = [float(i) for i in range(1, n + 1)]  # one sample later: 4 common samples (t = 1..4)
+    b["heading_deg"] = [0.5, 1.0, 2.0, 3.0, 4.0]
+    b["rudder_order_deg"] = [2.0, 3.5, 4.0, 2.0, 9.0]
+    b["controller"] = [1.0, 1.0, 2.0, 2.0, 2.0]
+    d = trace_diffs(a, b)
+    assert d["samples"] == 4
+    # common t = 1, 2, 3, 4: a's rows 1..4 against b's rows 0..3
+    assert d["heading_deg"]["max_abs"] == pytest.approx(0.5) and d["heading_deg"]["t_max_s"] == 1.0
+    assert d["rudder_order_deg"]["max_abs"] == pytest.approx(3.0) and d["rudder_order_deg"]["t_max_s"] == 4.0
+    assert d["controller_differs"] == 1  # t = 2: a 2, b 1
+    assert any("rudder order" in r for r in trace_table(d))
+    wrap = trace_diffs({**a, "t": [0.0], "heading_deg": [359.5]}, {**a, "t": [0.0], "heading_deg": [0.5]})
+    assert wrap["heading_deg"]["max_abs"] == pytest.approx(1.0)
