@@ -94,6 +94,9 @@ def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int
             runner.run(sc, Path(tmp), runner.RunSetup(progress=False))
     finally:
         node.core_step, node.core_reset = step, reset  # type: ignore[assignment]
+    if "cfg" not in got:  # the node stepped without going through firmware.node.core_step
+        raise RuntimeError("record_crossing: no tick recorded; the autopilot node must look up "
+                           "firmware.node.core_step when it is built (AutopilotNode(step_fn=None))")
     cfg = got["cfg"]
     assert isinstance(cfg, io.Config)
     return cfg, int(got.get("boot", 0)), ins  # type: ignore[call-overload]
