@@ -20,13 +20,48 @@ from typing import Any
 import can
 
 _CHANNELS: dict[str, list[InProcessBus]] = {}
+_new_message = object.__new__
+
+
+def light_copy(msg: can.Message, timestamp: float, channel: Any) -> can.Message:
+    """A received copy of a frame: a new `can.Message` with its own data, every slot set as
+    `can.Message(timestamp=, arbitration_id=, is_extended_id=, data=, dlc=, channel=, check=False)` sets
+    it, without that constructor's argument handling (a quarter of its cost; this is the hottest
+    allocation of the embedded stand, one per frame)."""
+    c: can.Message = _new_message(can.Message)
+    c.timestamp = timestamp
+    c.arbitration_id = msg.arbitration_id
+    c.is_extended_id = msg.is_extended_id
+    c.is_remote_frame = False
+    c.is_error_frame = False
+    c.channel = channel
+    c.dlc = msg.dlc
+    c.data = bytearray(msg.data)
+    c.is_fd = False
+    c.is_rx = True
+    c.bitrate_switch = False
+    c.error_state_indicator = False
+    return c
+
+
+_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
+          "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
+if set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} != _SLOTS:  # pragma: no cover
+    # another python-can's Message: use its constructor
+
+    def light_copy(msg: can.Message, timestamp: float, channel: Any) -> can.Message:  # noqa: F811
+        return can.Message(timestamp=timestamp, arbitration_id=msg.arbitration_id,
+                           is_extended_id=msg.is_extended_id, data=bytes(msg.data), dlc=msg.dlc,
+                           channel=channel, check=False)
 
 
 class InProcessBus(can.BusABC):
     def __init__(self, channel: str = "stand", clock: Any = None, **kwargs: Any) -> None:
         self._queue: deque[can.Message] = deque()
         self._accept: Any = None
-        self._memo: dict[int, bool] = {}  # arbitration id -> accepted (the filter is a pure function of it)
+        # arbitration id -> (the receivers that accept it, those that filter it out); the filters are pure
+        # functions of the id, so the route is computed once per id (cleared when a filter or a peer changes)
+        self._routes: dict[int, tuple[tuple[deque[can.Message], ...], tuple[InProcessBus, ...]]] = {}
         self.filtered = 0
         self._peers = _CHANNELS.setdefault(channel, [])
         self._peers.append(self)
@@ -35,32 +70,44 @@ class InProcessBus(can.BusABC):
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"inproc:{channel}"
         self._chan = channel
+        self._changed()
 
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._check_closed()
-        aid = msg.arbitration_id
-        copy: can.Message | None = None
+    def _changed(self) -> None:
+        for p in self._peers:
+            p._routes.clear()
+
+    def _route(self, aid: int) -> tuple[tuple[deque[can.Message], ...], tuple[InProcessBus, ...]]:
+        to: list[deque[can.Message]] = []
+        rejected: list[InProcessBus] = []
         for p in self._peers:
             if p is not self:
-                memo = p._memo
-                ok = memo.get(aid)
-                if ok is None:
-                    ok = memo[aid] = p._accept is None or bool(p._accept(aid))
-                if not ok:
-                    p.filtered += 1
-                    continue
-                if copy is None:  # one copy of the sender's frame, shared by the receivers (read-only)
-                    ts = msg.timestamp if self._clock is None else self._clock()
-                    copy = can.Message(timestamp=ts, arbitration_id=aid, is_extended_id=msg.is_extended_id,
-                                       data=bytes(msg.data), dlc=msg.dlc, channel=self._chan, check=False)
-                p._queue.append(copy)
+                if p._accept is None or bool(p._accept(aid)):
+                    to.append(p._queue)
+                else:
+                    rejected.append(p)
+        route = self._routes[aid] = (tuple(to), tuple(rejected))
+        return route
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        if self._is_shutdown:
+            raise can.CanOperationError("bus is shut down")
+        route = self._routes.get(msg.arbitration_id)
+        if route is None:
+            route = self._route(msg.arbitration_id)
+        queues, rejected = route
+        for p in rejected:
+            p.filtered += 1
+        if queues:  # one copy of the sender's frame, shared by the receivers (read-only)
+            copy = light_copy(msg, msg.timestamp if self._clock is None else self._clock(), self._chan)
+            for q in queues:
+                q.append(copy)
         self.frames_sent += 1
 
     def set_acceptance(self, accept: Any) -> None:
         """A hardware-style acceptance filter: `accept(arbitration_id) -> bool`, applied when a frame is
         sent, so a rejected frame never costs this receiver a copy (None: accept all)."""
         self._accept = accept
-        self._memo.clear()
+        self._changed()
 
     def _check_closed(self) -> None:
         if self._is_shutdown:
@@ -89,5 +136,6 @@ class InProcessBus(can.BusABC):
         super().shutdown()
         if self in self._peers:
             self._peers.remove(self)
+            self._changed()
         if not self._peers:
             _CHANNELS.pop(self._chan, None)

@@ -87,8 +87,20 @@ def mode_name(mode: Any) -> str:
         return str(mode)
 
 
+_ENGAGED: dict[Any, bool] = {}
+
+
 def engaged(mode: Any) -> bool:
-    return mode_name(mode) in ("AUTO", "TURN", "HEADING", "NAV", "TRACK")
+    try:
+        return _ENGAGED[mode]  # asked every tick, for the few values a mode takes
+    except (KeyError, TypeError):
+        pass
+    on = mode_name(mode) in ("AUTO", "TURN", "HEADING", "NAV", "TRACK")
+    try:
+        _ENGAGED[mode] = on
+    except TypeError:
+        pass
+    return on
 
 
 def alarm_bits(alarms: Any) -> int:

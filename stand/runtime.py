@@ -100,23 +100,40 @@ class Tap:
         self.nmea_fh: TextIO | None = None
         self.frames = 0
         self.sentences = 0
+        # the line heads, formatted once per tick (the clock moves once per tick) and once per CAN id
+        self._can_t = self._nmea_t = math.nan
+        self._can_head = self._nmea_head = ""
+        self._ids: dict[int, str] = {}
         if run_dir is not None:
             run_dir.mkdir(parents=True, exist_ok=True)
             self.can_fh = open(run_dir / "candump.log", "w", buffering=1 << 16)  # noqa: SIM115
             self.nmea_fh = open(run_dir / "nmea0183.log", "w", buffering=1 << 16)  # noqa: SIM115
 
     def frame(self, msg: can.Message) -> None:
+        """`(t) vcan0 IIIIIIII#DATA` (candump -L)."""
         self.frames += 1
         fh = self.can_fh
         if fh is not None:
-            data = bytes(msg.data).hex().upper()
-            fh.write(f"({self.clock():.6f}) {self.channel} {msg.arbitration_id:08X}#{data}\n")
+            now = self.clock()
+            if now != self._can_t:
+                self._can_t = now
+                self._can_head = f"({now:.6f}) {self.channel} "
+            aid = msg.arbitration_id
+            ident = self._ids.get(aid)
+            if ident is None:
+                ident = self._ids[aid] = f"{aid:08X}#"
+            fh.write(self._can_head + ident + msg.data.hex().upper() + "\n")
 
     def sentence(self, port: str, line: str) -> None:
+        """`(t) PORT SENTENCE`."""
         self.sentences += 1
         fh = self.nmea_fh
         if fh is not None:
-            fh.write(f"({self.clock():.6f}) {port} {line}\n")
+            now = self.clock()
+            if now != self._nmea_t:
+                self._nmea_t = now
+                self._nmea_head = f"({now:.6f}) "
+            fh.write(self._nmea_head + port + " " + line + "\n")
 
     def close(self) -> None:
         for fh in (self.can_fh, self.nmea_fh):
@@ -138,7 +155,16 @@ class _TappedBus(FaultyBus):
             tap.frame(msg)
 
         self._wire_send = send_and_tap
+        self._real_send = real_send
+        self._tap_frame = tap.frame
         self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        if self.active or self._tx_delayed:  # the fault section (the proxy taps what leaves it)
+            FaultyBus.send(self, msg, timeout)
+            return
+        self._real_send(msg, timeout)  # no fault: straight onto the wire and into the tap
+        self._tap_frame(msg)
 
 
 class _SendProxy:
