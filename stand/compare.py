@@ -103,7 +103,7 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
     for key in ("plant", "bank", "beta", "switching_rule", "core", "autopilot_rudder_limit_deg", "sea_state"):
         if a.get(key) is not None or b.get(key) is not None:
             name = SETUP_NAMES.get(key, key)
-            rows.append(f"| {name} | {a.get(key, '–')} | {b.get(key, '–')} | |")
+            rows.append(f"| {name} | {_setup(key, a.get(key, '–'))} | {_setup(key, b.get(key, '–'))} | |")
     la_legs, lb_legs = a.get("legs", []), b.get("legs", [])
     if la_legs and len(la_legs) == len(lb_legs) and len(la_legs) > 1:
         for i, (x, y) in enumerate(zip(la_legs, lb_legs, strict=True)):
@@ -114,6 +114,16 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
                     f" {_fmt(y.get(key), '{:.3f}', 1)} | |"
                 )
     return rows
+
+
+def _setup(key: str, v: Any) -> Any:
+    """A shipped bank by its name (stand/banks/NAME.toml), not its path."""
+    if key == "bank" and isinstance(v, str) and v.endswith(".toml"):
+        from stand.scenario import banks_dir
+
+        if Path(v).parent == banks_dir():
+            return Path(v).stem
+    return v
 
 
 def trace_diffs(ta: dict[str, list[Any]], tb: dict[str, list[Any]]) -> dict[str, Any]:
