@@ -436,7 +436,10 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 if node.sim_t < 0.0:
                     node.sim_t = min(0.0, node.sim_t + 0.1)
                 now = time.monotonic()
-                if node.gear.claimed and now - last_req > 0.2:
+                if node.sim_t >= 0.0 and now - last_req > 0.2:
+                    # (also when the gear's claim is not yet complete: sending completes it; the devices
+                    # finish their claims only when they are polled or send, and an autopilot that claimed
+                    # before this process started sends nothing until it is asked)
                     node.request_claims()
                     last_req = now
                 _service_panel()

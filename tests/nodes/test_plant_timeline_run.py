@@ -14,6 +14,7 @@ import math
 import socket
 import subprocess
 import sys
+import time
 
 from stand.panel import PANEL_NAME
 
@@ -26,7 +27,25 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _run_pair() -> tuple[dict, dict]:
+def _wait_for_claim(can_spec: str, address: int, timeout: float = 60.0) -> None:
+    """Ask the bus for address claims (an ISO request from the null address) until `address` claims."""
+    import can
+
+    from bus.transports.can_spec import open_can
+
+    request = can.Message(arbitration_id=0x18EAFFFE, is_extended_id=True, data=bytes([0x00, 0xEE, 0x00]))
+    deadline = time.monotonic() + timeout
+    with open_can(can_spec) as bus:
+        while time.monotonic() < deadline:
+            bus.send(request)
+            end = time.monotonic() + 0.5
+            while (msg := bus.recv(max(0.0, end - time.monotonic()))) is not None:
+                if (msg.arbitration_id >> 8) & 0x3FF00 == 0xEE00 and msg.arbitration_id & 0xFF == address:
+                    return
+    raise AssertionError(f"no address claim from {address} within {timeout:.0f} s")
+
+
+def _run_pair(autopilot_first: bool = False) -> tuple[dict, dict]:
     port = _free_port()
     can_spec = f"zenoh:tcp/127.0.0.1:{port}"
     plant_cmd = [sys.executable, "-m", "plant_emulator.cli", "run", "--can", can_spec, "--nmea", "none",
@@ -35,18 +54,23 @@ def _run_pair() -> tuple[dict, dict]:
                  "--json"]
     for e in EVENTS:
         plant_cmd += ["--event", e]
-    plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    ap = subprocess.Popen(
-        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", f"udp:127.0.0.1:{port}",
-         "--heading-from", "n2k", "--speed-from", "n2k", "--clock", "lockstep", "--ts", "0.5", "--bank",
-         "paper", "--accept-from", f"name:0x{PANEL_NAME.value:016X}", "--idle-timeout", "3", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    ap_cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec,
+              "--nmea", f"udp:127.0.0.1:{port}", "--heading-from", "n2k", "--speed-from", "n2k",
+              "--clock", "lockstep", "--ts", "0.5", "--bank", "paper",
+              "--accept-from", f"name:0x{PANEL_NAME.value:016X}", "--idle-timeout", "3", "--json"]
+    plant = ap = None
     try:
+        if autopilot_first:  # the autopilot up and claimed before the plant starts: it sends nothing unasked
+            ap = subprocess.Popen(ap_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            _wait_for_claim(can_spec, 20)
+        plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        if ap is None:
+            ap = subprocess.Popen(ap_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         p_out, p_err = plant.communicate(timeout=120)
         a_out, a_err = ap.communicate(timeout=30)
     finally:
         for p in (plant, ap):
-            if p.poll() is None:
+            if p is not None and p.poll() is None:
                 p.kill()
                 p.wait(timeout=10)
     assert plant.returncode == 0, p_err.decode()
@@ -85,8 +109,8 @@ def test_timeline_engage_heading_change_dropout_over_zenoh():
     assert asum["heading_to_steer"] == round(math.radians(10) * 1e4)
     assert asum["hal"]["accepted"]["command"] == 3 and asum["hal"]["ignored_commands"] == {}
 
-    # the same timeline, the same run
-    ps2, asum2 = _run_pair()
+    # the same timeline, the same run; this time with the autopilot up (and silent) before the plant starts
+    ps2, asum2 = _run_pair(autopilot_first=True)
     assert ps2["state"] == ps["state"]
     assert ps2["panel"]["history"] == hist
     assert ps2["panel"]["ext_frames_with_alarm"] == panel["ext_frames_with_alarm"]
