@@ -8,6 +8,7 @@ the heading back on the heading to steer), and the run folder's logs covering th
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 
@@ -54,12 +55,14 @@ KNOWN_GAPS = {
 
 
 def _run_checked(s: Stand, seconds: float, orders: list[float], alarms: list[int],
-                 rate_check: bool = True) -> None:
+                 rate_check: bool = True, each: Callable[[Stand], None] | None = None) -> None:
     """Ticks; at every one the order within the limit and (`rate_check`) not faster than the gear.
 
     The heading-lost reaction (rudder to midships) steps the order: there the rate is measured, not
-    asserted (docs/hil.md, findings)."""
+    asserted (docs/hil.md, findings). `each(s)` runs before every tick (e.g. a jittering delay)."""
     for _ in range(int(round(seconds / TS))):
+        if each is not None:
+            each(s)
         s.tick()
         o = s.plant_node.order
         if o is not None:
@@ -164,23 +167,14 @@ def _free_port(kind: int) -> int:
 
 
 def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path):
-    import socket
+    from tests.hostile.zenoh_stand import engage, zenoh_stand
 
-    zport, uport = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
-    s = Stand(StandConfig(plant="paper", ts=TS, seed=5, can=f"zenoh:tcp/127.0.0.1:{zport}",
-                          nmea=f"udp:127.0.0.1:{uport}", run_dir=tmp_path, answer_timeout=0.5))
+    s = zenoh_stand(tmp_path, 5, answer_timeout=0.5)
     orders: list[float] = []
     alarms: list[int] = []
     try:
         assert s.autopilot is None  # `autopilot run` is the other process
-        _run_checked(s, 1.0, orders, alarms)
-        s.panel.engage()
-        _run_checked(s, 2.0, orders, alarms)
-        if s.snapshot()["mode"] != core_io.MODE_AUTO:
-            # seen once under load: the first ENGAGE ignored, the autopilot not yet holding the panel's
-            # claim (its NAME is what the command policy checks); an operator presses again
-            s.panel.engage()
-            _run_checked(s, 2.0, orders, alarms)
+        engage(s, orders, alarms)  # one press (tests/hostile/zenoh_stand.py: the panel's claim goes first)
         assert s.snapshot()["mode"] == core_io.MODE_AUTO
         s.inject("bus", loss=0.2, target="plant")
         _run_checked(s, 15.0, orders, alarms)
@@ -201,4 +195,6 @@ def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path)
     assert after == before, "missed ticks after the loss cleared"
     assert snap["mode"] == core_io.MODE_AUTO
     assert summary is not None and summary["ticks"] > 0
+    assert summary["hal"]["ignored_commands"] == {}
+    assert s.sync_timeouts == 0
     assert (tmp_path / "candump.log").stat().st_size > 0

@@ -11,7 +11,6 @@ import math
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -24,7 +23,8 @@ from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
 from hil_tests.candump_log import read_frames
 from plant_emulator.node import PlantNode
 from stand.runtime import Stand, StandConfig
-from tests.hostile.test_hostile_faults import HL, LIMIT, SF, SL, TS, _free_port, _run_checked
+from tests.hostile.test_hostile_faults import HL, LIMIT, SF, SL, TS, _run_checked
+from tests.hostile.zenoh_stand import engage, zenoh_stand
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -191,19 +191,11 @@ def test_kill9_while_saving_settings_leaves_a_valid_slot(eeprom, tmp_path):
 
 
 def _zenoh_stand(tmp_path: Path, seed: int, **kw) -> Stand:
-    zport, uport = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
-    return Stand(StandConfig(plant="paper", ts=TS, seed=seed, can=f"zenoh:tcp/127.0.0.1:{zport}",
-                             nmea=f"udp:127.0.0.1:{uport}", run_dir=tmp_path, answer_timeout=2.0, **kw))
+    return zenoh_stand(tmp_path, seed, **kw)
 
 
 def _engage(s: Stand, orders: list[float], alarms: list[int]) -> None:
-    _run_checked(s, 1.0, orders, alarms)
-    s.panel.engage()
-    _run_checked(s, 2.0, orders, alarms)
-    if s.snapshot()["mode"] != core_io.MODE_AUTO:
-        s.panel.engage()  # the first ENGAGE can race the panel's claim (see test_hostile_faults.py)
-        _run_checked(s, 2.0, orders, alarms)
-    assert s.snapshot()["mode"] == core_io.MODE_AUTO
+    engage(s, orders, alarms)
 
 
 def test_autopilot_kill9_after_saving_boots_standby_with_the_persisted_settings(tmp_path):
@@ -239,80 +231,3 @@ def test_autopilot_kill9_after_saving_boots_standby_with_the_persisted_settings(
     assert snap["mode"] == core_io.MODE_STANDBY, snap
     assert st["rudder_limit"] is not None and abs(st["rudder_limit"] - new_limit) < 1e-3, st
     assert not (snap["alarms"] or 0) & core_io.ALARM_SETTINGS_CORRUPT
-
-
-# ---- 3. part of the fault matrix over Zenoh, the autopilot in its own process ------------------------------
-ZENOH_FAULTS = {
-    "gyro-nan": (lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
-    "gyro-dropout": (lambda s: s.inject("gyro", mode="dropout"), lambda s: s.clear("gyro"), HL),
-    # what the plant receives (the autopilot's orders and status). On what it sends (System Time and the
-    # $PSSTK tick marker) the autopilot's marker wait was seen to stay one tick behind once cleared: every
-    # tick then waits its 1 s marker timeout (orders still right, no missed tick; docs/hil.md, findings)
-    "bus-dup-reorder": (lambda s: s.inject("bus", duplicate=0.2, reorder=0.2, target="plant", direction="rx"),
-                        lambda s: s.clear("bus"), 0),
-    "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
-}
-
-
-# gear-stuck over Zenoh failed once in about twenty runs on the loaded 2-core machine, cause not yet found
-# (it passes alone every time); it is skipped until that is understood, the virtual-bus matrix covers it.
-_FLAKY = {"gear-stuck": "intermittent failure over Zenoh under load (1 in ~20 runs), cause not yet found"}
-
-
-@pytest.mark.parametrize(
-    "fault",
-    [
-        pytest.param(f, marks=pytest.mark.skip(reason=_FLAKY[f])) if f in _FLAKY else f
-        for f in sorted(ZENOH_FAULTS)
-    ],
-)
-def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path):
-    inject, clear, expected = ZENOH_FAULTS[fault]
-    s = _zenoh_stand(tmp_path, 9)
-    orders: list[float] = []
-    alarms: list[int] = []
-    turn = fault == "gear-stuck"  # a stuck gear is only visible when the order moves
-    try:
-        assert s.autopilot is None
-        _engage(s, orders, alarms)
-        target = s.plant.state.heading % (2 * math.pi)
-        s.panel.set_heading(target)
-        _run_checked(s, 10.0, orders, alarms)
-        n0 = len(alarms)
-        inject(s)
-        if fault.startswith("bus"):
-            s.config.answer_timeout = 0.5  # each held-back System Time costs one wait (as the loss test)
-        if turn:
-            s.panel.set_heading((target + math.radians(20.0)) % (2 * math.pi))
-        rate_check = not expected & HL
-        _run_checked(s, 45.0 if turn else 10.0, orders, alarms, rate_check)
-        during = alarms[n0:]
-        clear(s)
-        s.config.answer_timeout = 10.0  # generous once cleared: a slow answer is not a lost one
-        if turn:
-            s.panel.set_heading(target)
-        _run_checked(s, 5.0, orders, alarms, rate_check)
-        s.panel.ack()
-        missed_before = s.counters()["plant"]["missed_ticks"]
-        _run_checked(s, 280.0 if turn else 40.0, orders, alarms)
-        snap = s.snapshot()
-        counters = s.counters()
-        missed = counters["plant"]["missed_ticks"] - missed_before
-    finally:
-        summary = s.close()
-    if expected:
-        assert any((a & expected) == expected for a in during), f"{fault}: alarm 0x{expected:x} never raised"
-    else:
-        assert not any(a & (HL | SF) for a in during), f"{fault}: unexpected alarm {set(during)}"
-        assert counters["faults"]["plant"]["duplicated"] > 0 and counters["faults"]["plant"]["reordered"] > 0
-    assert not (snap["alarms"] or 0) & (HL | SL | SF), f"{fault}: alarm not cleared: {snap['alarms']}"
-    assert snap["mode"] == core_io.MODE_AUTO
-    err = _heading_err(s, target)
-    assert err <= math.radians(1.5), f"{fault}: heading {math.degrees(err):.2f} deg off after recovery"
-    # a System Time frame held back by the reorder is a missed lockstep tick (counted); none once cleared
-    assert missed == 0, f"{fault}: {missed} missed ticks after the fault cleared"
-    assert max(abs(o) for o in orders) <= LIMIT + 1e-4
-    assert summary is not None and summary["ticks"] > 0
-    frames = read_frames(tmp_path / "candump.log")
-    assert frames and frames[-1].t >= frames[0].t + (len(alarms) * TS) - 1.0
-    assert (tmp_path / "nmea0183.log").stat().st_size > 0
