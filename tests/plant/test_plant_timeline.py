@@ -207,19 +207,24 @@ def test_player_applies_plant_events_at_their_tick():
 
 
 def test_realtime_run_drops_the_gyro_frames_of_a_dropout(capsys):
-    """In-process `ship-plant run` on a virtual bus: no heading frames for exactly the dropout's ticks."""
+    """In-process `ship-plant run` on a virtual bus: no gyro readings for exactly the dropout's ticks.
+
+    The gyro's SID counts its readings (10 Hz, one per 0.1 s step) whether or not a frame could go out yet
+    (the first steps may fall in the address-claim window), so the last SID tells how many readings there
+    were: 20 steps, 4 of them (1.0, 1.1, 1.2, 1.3 s) without one."""
     with can.Bus(interface="virtual", channel="tl-rt", receive_own_messages=False) as bus:
         rc = plant_main(["run", "--can", "virtual:tl-rt", "--nmea", "none", "--model", "paper", "--clock",
-                         "realtime", "--heading-from", "n2k", "--speed-from", "n2k", "--duration", "1.0",
-                         "--event", "0.3:dropout=gyro,0.4", "--json"])
+                         "realtime", "--heading-from", "n2k", "--speed-from", "n2k", "--duration", "2.0",
+                         "--event", "1.0:dropout=gyro,0.4", "--json"])
         assert rc == 0
         summary = json.loads(capsys.readouterr().out)
-        heading = 0
+        sids = []
         while (msg := bus.recv(0.0)) is not None:
             if (msg.arbitration_id >> 8) & 0x3FFFF == 127250:
-                heading += 1
-    assert summary["ticks"] == 10
+                sids.append(msg.data[0])
+    assert summary["ticks"] == 20
     assert summary["events"]["applied"] == 2 and summary["events"]["given"] == 1
-    assert [e["t"] for e in summary["events"]["log"]] == [pytest.approx(0.3), pytest.approx(0.7)]
-    assert heading == 10 - 4  # ticks 0.3, 0.4, 0.5, 0.6 without a heading
+    assert [e["t"] for e in summary["events"]["log"]] == [pytest.approx(1.0), pytest.approx(1.4)]
+    assert sids and sids == list(range(sids[0], 16)), sids  # 16 readings, in order, none lost once claimed
+    assert sids[0] <= 10  # the readings after the dropout (SIDs 10..15) all went out
     assert "panel" not in summary  # no operator events: no panel node
