@@ -4,7 +4,7 @@
     ship-plant steady --rpm 70 | --speed 7.0 [--model container|paper] [--json]
     ship-plant maneuver zigzag --angle 10 --rpm 70 --steering mss [--json]
     ship-plant maneuver turn --rudder 35 --rpm 80 --steering mss [--json]
-    ship-plant run ...        (the bus node, plant_emulator/node.py, when installed)
+    ship-plant run ...        (the bus node, plant_emulator/run_cli.py, when installed)
 
 SI units in JSON (m, m/s, s, rad/s, 1/s); degrees only where a key says `_deg`.
 """
@@ -264,7 +264,7 @@ def _node_missing(args: argparse.Namespace) -> int:
 
 
 def _add_run(sub: Any, with_node: bool) -> None:
-    help_text = "run the plant as a node on the bus (plant_emulator/node.py)"
+    help_text = "run the plant as a node on the bus (plant_emulator/run_cli.py)"
     if with_node:
         node = importlib.import_module("plant_emulator.run_cli")
         p = sub.add_parser("run", help=help_text)
