@@ -44,6 +44,8 @@ DEFAULT_UNIQUE = 0x0A0001
 DEFAULT_NAME = make_name("autopilot", DEFAULT_UNIQUE)
 STATUS_PERIOD_MS = 250
 HTD_PERIOD_MS = 1000
+StepFn = Callable[[core_io.Config, core_io.State, core_io.Inputs, core_io.Outputs], None]
+STALE_WINDOW = 2.0  #: s: a System Time this much older than the last one stepped on is a stale copy
 
 
 class Codes:
@@ -126,14 +128,21 @@ class AutopilotNode:
         wait_marker: bool = False,
         marker_timeout: float = 1.0,
         nmea_out: bool = True,
+        step_fn: StepFn | None = None,
+        core: str | None = None,
     ) -> None:
         if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
             raise ValueError("heading_from / speed_from must be n0183 or n2k")
         self.cfg = cfg
+        #: the step function: None is the fixed-point core (`firmware.core.autopilot.step`, looked up at each
+        #: step, so that a recorder may wrap `firmware.node.core_step`); `TwinCore(design).step` the twin
+        self.step_fn = step_fn
+        self.core = core if core is not None else ("fixed" if step_fn is None else "custom")
         self.lockstep = lockstep
         self.ts_ms = cfg.ts_ms
         self.ts = cfg.ts_ms / 1000.0
         self._sim_t = 0.0
+        self._t_stepped = 0.0  # simulated time of the last lockstep step
         self.clock: Callable[[], float] = clock if clock is not None else (
             self._lockstep_clock if lockstep else time.monotonic)
         self.policy = policy or AcceptPolicy()
@@ -192,20 +201,40 @@ class AutopilotNode:
     def service(self, timeout: float = 0.0) -> int:
         """Read everything waiting on the ports and the CAN bus; in lockstep step once per 126992.
 
+        Resynchronisation (lockstep): a System Time no newer than the last one stepped on (a duplicate, or
+        one overtaken by a later one, up to `STALE_WINDOW` s back) is dropped (`time.stale`); of several
+        in one batch only the newest is stepped on (`time.superseded`: the plant has given up the older
+        ticks); a tick whose `$PSSTK` marker wait finds a newer tick's marker is not stepped on either
+        (`time.superseded`). So one late or doubled frame never leaves the node answering a tick behind.
+
         Returns the number of steps taken."""
         self.read_nmea()
         msgs = self.n2k.poll(timeout)
         steps = 0
         feed = self.n2k_in.feed
-        for m in msgs:
+        newest = -1
+        if self.lockstep:
+            for i, m in enumerate(msgs):
+                if m.pgn == PGN_TIME:
+                    newest = i
+        for i, m in enumerate(msgs):
             if m.pgn == PGN_TIME:
                 self.time_frames += 1
                 if self.lockstep:
                     raw = m.raw
                     if raw is not None and raw["time"] < 0xFFFFFFFD and raw["date"] < 0xFFFD:
-                        self._sim_t = raw["date"] * 86400.0 + raw["time"] * 1e-4
-                        if self.wait_marker:
-                            self._await_marker(raw["sid"])
+                        t = raw["date"] * 86400.0 + raw["time"] * 1e-4
+                        if self.ticks and 0.0 <= self._t_stepped - t <= STALE_WINDOW:
+                            self.latch.drop("time.stale")
+                            continue
+                        if i != newest:
+                            self.latch.drop("time.superseded")
+                            continue
+                        self._sim_t = t
+                        if self.wait_marker and not self._await_marker(raw["sid"]):
+                            self.latch.drop("time.superseded")
+                            continue
+                        self._t_stepped = t
                         self.step()
                         steps += 1
                     else:
@@ -214,25 +243,49 @@ class AutopilotNode:
                 feed(m.pgn, m.src, m.payload, m.raw)
         return steps
 
-    def _await_marker(self, sid: int) -> None:
+    def _marker_state(self, sid: int) -> int:
+        """1: the marker of tick `sid` has come (consumed, with the older ones); -1: a newer tick's marker
+        has come instead (the tick is stale); 0: not yet."""
+        markers = self.n0183_in.markers
+        newer = False
+        for m in markers:
+            d = (m - sid) % 253
+            if d == 0:
+                while markers and markers.popleft() != sid:
+                    pass
+                return 1
+            if d < 127:
+                newer = True
+        return -1 if newer else 0
+
+    def _await_marker(self, sid: int) -> bool:
         """Lockstep over a non-synchronous NMEA 0183 port: wait for the plant's `$PSSTK,<sid>` marker,
-        sent after the tick's sentences, so that they are all in before the step."""
-        if self.n0183_in.last_marker == sid:
-            return
+        sent after the tick's sentences, so that they are all in before the step. False if a newer tick's
+        marker came first (the plant has moved on: this tick is not stepped on); after `marker_timeout`
+        s without it the step goes ahead (`marker_waits_failed`)."""
+        state = self._marker_state(sid)
+        if state:
+            return state > 0
         deadline = time.monotonic() + self.marker_timeout
         feed = self.n0183_in.feed
+        p = self.ports[0]
         while True:
             self.read_nmea()
-            if self.n0183_in.last_marker == sid:
-                return
+            state = self._marker_state(sid)
+            if state:
+                return state > 0
             left = deadline - time.monotonic()
             if left <= 0:
                 self.marker_waits_failed += 1
-                return
+                return True
             # block on the first port (the sensor link) for the next line rather than spinning
-            p = self.ports[0]
-            for line in p.wait_lines(min(left, 0.005)):
+            lines = p.wait_lines(min(left, 0.005))
+            for line in lines:
                 feed(line, p.name)
+            if lines:
+                state = self._marker_state(sid)
+                if state:
+                    return state > 0
 
     # ---- the task ---------------------------------------------------------------------------------------
     def step(self) -> None:
@@ -240,7 +293,7 @@ class AutopilotNode:
         self.latch.fill(self.inp, core_io.CMD_NONE)
         self.inp.overrun = self._overrun_next
         self._overrun_next = 0
-        core_step(self.cfg, self.state, self.inp, out)
+        (self.step_fn or core_step)(self.cfg, self.state, self.inp, out)
         self.ticks += 1
         n2k = self.n2k
         if (not self._claims_requested or self.n2k_in.unknown_source) and n2k.claimed:
@@ -323,6 +376,7 @@ class AutopilotNode:
         out = self.out
         return {
             "ticks": self.ticks,
+            "core": self.core,
             "clock": "lockstep" if self.lockstep else "realtime",
             "address": self.n2k.address,
             "name": f"0x{self.n2k.name.value:016X}",
@@ -362,6 +416,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
     p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
     p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
+    p.add_argument("--core", choices=("fixed", "twin"), default="fixed",
+                   help="control core: fixed (the integer firmware core, default) or twin (its float twin, "
+                        "firmware/twin_core.py, behind the same step call)")
     p.add_argument("--bank", help="controller bank: paper | linearized | FILE.toml (default: the stored one)")
     p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
     p.add_argument("--accept-from", action="append", metavar="SRC",
@@ -380,7 +437,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
-def build_config(bank: str | None, beta: float | None, ts: float, settings: Any) -> core_io.Config:
+def build_design(bank: str | None, beta: float | None, ts: float, settings: Any) -> Any:
+    """The `firmware.design.config.Design` of the bank (its `config` is the core's; the twin needs it all)."""
     from firmware.design.banks import BankError
     from firmware.design.config import design_for
 
@@ -392,12 +450,30 @@ def build_config(bank: str | None, beta: float | None, ts: float, settings: Any)
         name = bank if bank is not None else settings.bank
         if name.endswith(".toml"):
             from firmware.design.banks import load_bank_toml
-            from firmware.design.config import build_design
+            from firmware.design.config import build_design as _build
 
-            return build_design(load_bank_toml(name).with_beta(beta), settings, ts).config
-        return design_for(name, ts, settings, beta).config
+            return _build(load_bank_toml(name).with_beta(beta), settings, ts)
+        return design_for(name, ts, settings, beta)
     except (BankError, OSError, ValueError) as exc:
         raise UsageError(f"bank: {exc}") from None
+
+
+def build_config(bank: str | None, beta: float | None, ts: float, settings: Any) -> core_io.Config:
+    cfg: core_io.Config = build_design(bank, beta, ts, settings).config
+    return cfg
+
+
+def make_step_fn(core: str, design: Any) -> Any:
+    """None for the fixed core (the node's default); the twin's step for `twin` (imported only then)."""
+    if core == "fixed":
+        return None
+    if core == "twin":
+        try:
+            from firmware.twin_core import TwinCore
+        except ImportError as exc:
+            raise UsageError(f"--core twin: the twin core is not available ({exc})") from None
+        return TwinCore(design).step
+    raise UsageError(f"--core {core}: fixed or twin")
 
 
 def run_cli(args: argparse.Namespace) -> int:
@@ -406,7 +482,9 @@ def run_cli(args: argparse.Namespace) -> int:
     store = SettingsFile(args.settings) if args.settings else None
     settings = store.settings if store is not None else SettingsFile.defaults()
     boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if (store is not None and store.corrupt) else 0
-    cfg = build_config(args.bank, args.beta, args.ts, settings)
+    design = build_design(args.bank, args.beta, args.ts, settings)
+    cfg: core_io.Config = design.config
+    step_fn = make_step_fn(getattr(args, "core", "fixed"), design)
     if store is not None and args.bank and args.bank != settings.bank:
         store.set_bank(args.bank)
     policy = AcceptPolicy.parse(args.accept_from)
@@ -434,7 +512,8 @@ def run_cli(args: argparse.Namespace) -> int:
         node = AutopilotNode(
             bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
             policy=policy, name=make_name("autopilot", args.unique), address=args.address,
-            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker)
+            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker, step_fn=step_fn,
+            core=getattr(args, "core", "fixed"))
         stopping = [False]
 
         def _stop(signum: int, frame: Any) -> None:

@@ -24,6 +24,7 @@ Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.
 from __future__ import annotations
 
 import re
+from collections import deque
 from functools import reduce
 from operator import xor
 from typing import Any
@@ -101,6 +102,9 @@ class N0183Input:
         self.codes = codes
         self.policy = policy
         self.last_marker = -1  # lockstep tick marker seen last
+        #: the lockstep tick markers seen lately, oldest first (a duplicate or a late one does not hide the
+        #: newer ones from the node's marker wait, as `last_marker` alone would)
+        self.markers: deque[int] = deque(maxlen=16)
         h: dict[str, Any] = {"HTC": self._htc, "ACN": self._acn}
         if heading:
             h["HDT"] = self._hdt
@@ -121,6 +125,7 @@ class N0183Input:
         if address == TICK_MARKER:
             try:
                 self.last_marker = int(fields[0])
+                self.markers.append(self.last_marker)
             except (ValueError, IndexError):
                 self.latch.drop("n0183.fields", repr(line))
             return
