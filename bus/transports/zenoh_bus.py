@@ -69,10 +69,19 @@ FLAG_ESI = 0x04
 
 _HEADER = struct.Struct(">IBB")
 HEADER_SIZE = _HEADER.size  # 6
+_unpack_header = _HEADER.unpack_from
+_FAST_MASK = CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG
+
+
+_pack_header = _HEADER.pack
 
 
 def pack_frame(msg: can.Message) -> bytes:
     """A `can.Message` as the compact sample payload described in the module docstring."""
+    if msg.is_extended_id and not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd
+                                   or msg.bitrate_switch or msg.error_state_indicator):
+        d = msg.data  # the common case (every NMEA 2000 frame): no flags
+        return _pack_header((msg.arbitration_id & CAN_EFF_MASK) | CAN_EFF_FLAG, len(d), 0) + d
     can_id = msg.arbitration_id & (CAN_EFF_MASK if msg.is_extended_id else CAN_SFF_MASK)
     if msg.is_extended_id:
         can_id |= CAN_EFF_FLAG
@@ -91,8 +100,13 @@ def unpack_frame(payload: bytes, channel: str | None = None, timestamp: float | 
     """The inverse of `pack_frame`; raises ValueError on a malformed payload."""
     if len(payload) < HEADER_SIZE:
         raise ValueError(f"zenoh CAN sample too short ({len(payload)} bytes)")
-    can_id, length, flags = _HEADER.unpack_from(payload)
+    can_id, length, flags = _unpack_header(payload)
     data = payload[HEADER_SIZE:]
+    if not flags and can_id & _FAST_MASK == CAN_EFF_FLAG and length == len(data) <= 8:
+        # the common case (an extended data frame, no flags): the same Message, built with fewer checks
+        return can.Message(timestamp=time.time() if timestamp is None else timestamp,
+                           arbitration_id=can_id & CAN_EFF_MASK, is_extended_id=True, dlc=length, data=data,
+                           channel=channel, is_rx=True, check=False)
     is_fd = bool(flags & FLAG_FD)
     is_remote = bool(can_id & CAN_RTR_FLAG)
     if flags & ~(FLAG_FD | FLAG_BRS | FLAG_ESI):
@@ -170,8 +184,12 @@ class ZenohBus(can.BusABC):
             raise can.CanInitializationError(str(exc)) from exc
         self._session: zenoh.Session | None = session
         self.link: ZenohLink = link
-        self._queue: queue.Queue[can.Message] = queue.Queue(maxsize=max(0, int(rx_queue_size)))
+        # received samples wait here as (arrival time, payload): a C-level queue (no Python-level lock or
+        # condition, cheap to wake from the Zenoh thread); they are parsed by the reading thread
+        self._rx: queue.SimpleQueue[tuple[float, Any]] = queue.SimpleQueue()
+        self._rx_max = max(0, int(rx_queue_size))
         self._lock = threading.Lock()
+        self._held: list[bytes] | None = None
         self.stats: dict[str, int] = {"tx": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
         self.channel_info = f"Zenoh CAN channel {self._channel!r} on key {self._key} ({link.describe()})"
         try:
@@ -184,6 +202,7 @@ class ZenohBus(can.BusABC):
             self._subscriber = session.declare_subscriber(
                 self._key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
             )
+            self._put = self._publisher.put
         except zenoh.ZError as exc:
             session.close()
             raise can.CanInitializationError(f"zenoh declaration on {self._key} failed: {exc}") from exc
@@ -195,48 +214,84 @@ class ZenohBus(can.BusABC):
 
     # -- receive ---------------------------------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        """Runs on a Zenoh thread: parse and hand over through the thread-safe queue."""
-        try:
-            msg = unpack_frame(sample.payload.to_bytes(), self._channel)
-        except ValueError:
-            with self._lock:
-                self.stats["rx_malformed"] += 1
-            return
-        self._enqueue(msg)
-
-    def _enqueue(self, msg: can.Message) -> None:
-        try:
-            self._queue.put_nowait(msg)
-        except queue.Full:
+        """Runs on a Zenoh thread: stamp and hand over (the reading thread parses); as short as can be, so
+        that the thread holds the GIL as briefly as possible."""
+        if self._rx_max and self._rx.qsize() >= self._rx_max:
             with self._lock:
                 self.stats["rx_overflow"] += 1
             return
-        with self._lock:
-            self.stats["rx"] += 1
+        self._rx.put((time.time(), sample.payload))
+
+    def _enqueue(self, msg: can.Message) -> None:
+        """A frame of our own (``receive_own_messages``), already a Message."""
+        if self._rx_max and self._rx.qsize() >= self._rx_max:
+            with self._lock:
+                self.stats["rx_overflow"] += 1
+            return
+        self._rx.put((msg.timestamp, msg))
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        self._check_if_open()
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
         try:
-            if timeout is not None and timeout <= 0:
-                return self._queue.get_nowait(), False
-            return self._queue.get(timeout=timeout), False
+            if timeout is None:
+                t, payload = self._rx.get()
+            elif timeout <= 0:
+                t, payload = self._rx.get_nowait()
+            else:
+                t, payload = self._rx.get(True, timeout)
         except queue.Empty:
             return None, False
+        stats = self.stats
+        if isinstance(payload, can.Message):
+            stats["rx"] += 1
+            return payload, False
+        try:
+            msg = unpack_frame(payload.to_bytes() if not isinstance(payload, bytes) else payload,
+                               self._channel, t)
+        except ValueError:
+            stats["rx_malformed"] += 1
+            return None, False  # BusABC.recv reads on until its timeout
+        stats["rx"] += 1
+        return msg, False
 
     # -- send ------------------------------------------------------------------------------------------
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._check_if_open()
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
         payload = pack_frame(msg)
-        try:
-            self._publisher.put(payload)
-        except zenoh.ZError as exc:
-            raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
-        with self._lock:
+        if self._held is not None:
+            self._held.append(payload)
+        else:
+            try:
+                self._put(payload)
+            except zenoh.ZError as exc:
+                raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
             self.stats["tx"] += 1
         if self.receive_own_messages:
             own = unpack_frame(payload, self._channel)
             own.is_rx = False
             self._enqueue(own)
+
+    def hold(self) -> None:
+        """Hold the frames sent from now on until `flush()`: a tick's frames then leave back to back, one
+        Zenoh sample each (a put on an idle link costs tens of microseconds, the ones right after it a few:
+        Zenoh batches them). Nothing is held until this is called."""
+        if self._held is None:
+            self._held = []
+
+    def flush(self) -> None:
+        """Send the held frames, in order, and stop holding."""
+        held, self._held = self._held, None
+        if not held:
+            return
+        put = self._put
+        try:
+            for payload in held:
+                put(payload)
+        except zenoh.ZError as exc:
+            raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
+        self.stats["tx"] += len(held)
 
     def wait_for_receivers(self, timeout: float = 2.0) -> bool:
         """Wait until some other bus subscribes to this channel (Zenoh matching status); True if one does.

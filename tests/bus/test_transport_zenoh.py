@@ -137,8 +137,8 @@ def test_malformed_samples_rejected(payload):
 def test_malformed_sample_counted_not_delivered(pair):
     a, b = pair
     b._on_sample(type("S", (), {"payload": type("P", (), {"to_bytes": lambda self: b"\x01"})()})())
-    assert b.stats["rx_malformed"] == 1
     assert b.recv(0.05) is None
+    assert b.stats["rx_malformed"] == 1
 
 
 def test_shutdown_idempotent_and_closed_bus_refuses():
