@@ -54,6 +54,13 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--label-a", help="name of A in the table and plots (default: its folder name)")
     p.add_argument("--label-b", help="name of B")
     p.add_argument("--out", type=Path, help="where compare.md and the PNGs go (default RUN_B/compare-<A>)")
+    p.add_argument(
+        "--orders",
+        action="store_true",
+        help="also compare every rudder order on the bus (127245 from the autopilot in both candump.log "
+        "files: "
+        "max and RMS of B - A per control period)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 
@@ -133,18 +140,20 @@ def trace_diffs(ta: dict[str, list[Any]], tb: dict[str, list[Any]]) -> dict[str,
     pairs = [(i, tb_index[round(t, 3)]) for i, t in enumerate(ta["t"]) if t == t and round(t, 3) in tb_index]
     out: dict[str, Any] = {"samples": len(pairs)}
     for col, _, wrap in TRACE_DIFFS:
-        d = []
+        d: list[float] = []
+        at: list[float] = []
         for i, j in pairs:
             x, y = ta[col][i], tb[col][j]
             if x == x and y == y:
                 v = y - x
                 d.append((v + 180.0) % 360.0 - 180.0 if wrap else v)
+                at.append(ta["t"][i])
         if d:
-            k = max(range(len(d)), key=lambda n: abs(d[n]))
+            k = max(range(len(d)), key=lambda n: round(abs(d[n]), 9))  # the first of equal maxima
             out[col] = {
                 "max_abs": round(abs(d[k]), 6),
                 "rms": round(math.sqrt(sum(v * v for v in d) / len(d)), 6),
-                "t_max_s": ta["t"][pairs[k][0]] if pairs else None,
+                "t_max_s": at[k],
             }
         else:
             out[col] = None
@@ -169,6 +178,54 @@ def trace_table(d: dict[str, Any]) -> list[str]:
             )
     rows.append(f"| samples with another active controller | {d['controller_differs']} | | |")
     return rows
+
+
+NA_S16 = 0x7FFF
+
+
+def bus_orders(candump: Path) -> dict[float, float]:
+    """Rudder orders (deg) by simulated time (s) from a run's candump.log: PGN 127245 frames whose angle
+    order is set (the autopilot's; the gear's rudder feedback leaves it n/a).
+    The last one of a tick counts."""
+    from plant_emulator.node import EPOCH0  # the candump's timestamps: EPOCH0 + simulated time
+
+    out: dict[float, float] = {}
+    with candump.open(encoding="ascii", errors="replace") as fh:
+        for line in fh:
+            # (1780272000.100000) vcan0 09F10D14#00F80000FF7FFFFF
+            hash_at = line.find("#")
+            if hash_at < 9 or line[hash_at - 6 : hash_at - 2] != "F10D":
+                continue
+            aid = int(line[hash_at - 8 : hash_at], 16)
+            if (aid >> 8) & 0x3FFFF != 127245:
+                continue
+            data = bytes.fromhex(line[hash_at + 1 :].strip())
+            if len(data) < 4:
+                continue
+            raw = int.from_bytes(data[2:4], "little", signed=True)
+            if raw == NA_S16:
+                continue
+            t = float(line[1 : line.index(")")])
+            out[round(t - EPOCH0, 3)] = math.degrees(raw * 1e-4)
+    return out
+
+
+def order_diffs(run_a: Path, run_b: Path) -> dict[str, Any]:
+    oa, ob = bus_orders(run_a / "candump.log"), bus_orders(run_b / "candump.log")
+    common = sorted(set(oa) & set(ob))
+    d = [ob[t] - oa[t] for t in common]
+    if not d:
+        return {"orders": 0}
+    k = max(range(len(d)), key=lambda n: round(abs(d[n]), 9))  # the first of equal maxima
+    return {
+        "orders": len(d),
+        "max_abs_deg": round(abs(d[k]), 6),
+        "rms_deg": round(math.sqrt(sum(v * v for v in d) / len(d)), 6),
+        "t_max_s": common[k],
+        "differing": sum(1 for v in d if v != 0.0),
+        "only_a": len(oa) - len(common),
+        "only_b": len(ob) - len(common),
+    }
 
 
 def plots(ta: dict[str, list[Any]], tb: dict[str, list[Any]], la: str, lb: str, out: Path) -> list[Path]:
@@ -224,7 +281,12 @@ def plots(ta: dict[str, list[Any]], tb: dict[str, list[Any]], la: str, lb: str, 
 
 
 def compare(
-    run_a: Path, run_b: Path, out: Path | None = None, label_a: str | None = None, label_b: str | None = None
+    run_a: Path,
+    run_b: Path,
+    out: Path | None = None,
+    label_a: str | None = None,
+    label_b: str | None = None,
+    orders: bool = False,
 ) -> dict[str, Any]:
     a, b = load_run(run_a), load_run(run_b)
     la = label_a or run_a.resolve().name
@@ -239,6 +301,21 @@ def compare(
         traces = trace_diffs(ta, tb)
         pngs = plots(ta, tb, la, lb, out)
     extra = ["", *trace_table(traces)] if traces and traces["samples"] else []
+    od: dict[str, Any] | None = None
+    if orders:
+        for f in (run_a, run_b):
+            if not (f / "candump.log").exists():
+                raise UsageError(f"{f}: no candump.log (--orders compares the rudder orders on the bus)")
+        od = order_diffs(run_a, run_b)
+        if od["orders"]:
+            extra += [
+                "",
+                f"| rudder orders on the bus (127245), B − A | {od['orders']} control periods |",
+                "|---|---|",
+                f"| max abs [deg] | {od['max_abs_deg']:.4f} (at {od['t_max_s'] / 3600:.3f} h) |",
+                f"| RMS [deg] | {od['rms_deg']:.5f} |",
+                f"| periods with a different order | {od['differing']} |",
+            ]
     md = [f"# {la} vs {lb}", "", *rows, *extra, ""] + [f"![{p.stem}]({p.name})\n" for p in pngs]
     (out / "compare.md").write_text("\n".join(md), encoding="utf-8")
     diff = {
@@ -251,6 +328,7 @@ def compare(
         "b": {"label": lb, "folder": str(run_b), "metrics": b},
         "diff": diff,
         "traces": traces,
+        "orders": od,
         "table": rows + extra,
         "out": str(out),
         "plots": [str(p) for p in pngs],
@@ -258,7 +336,7 @@ def compare(
 
 
 def run(args: argparse.Namespace) -> int:
-    res = compare(args.run_a, args.run_b, args.out, args.label_a, args.label_b)
+    res = compare(args.run_a, args.run_b, args.out, args.label_a, args.label_b, orders=args.orders)
     if args.json:
         print_json(res)
     else:

@@ -45,7 +45,7 @@ from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.nmea_io import open_line_port
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
-from firmware.node import AutopilotNode, build_config
+from firmware.node import AutopilotNode, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
 from stand.faultbus import FaultyBus
@@ -303,12 +303,8 @@ class Stand:
         cfg = self.config
         if cfg.core == "fixed":
             return build_config(self._bank, cfg.beta, cfg.ts, stored), {}
-        design = build_design_for(self._bank, cfg.beta, cfg.ts, stored)
-        try:
-            from firmware.twin_core import TwinCore
-        except ImportError as exc:
-            raise StandError(f"core twin: firmware/twin_core.py is not available ({exc})") from None
-        return design.config, {"step_fn": TwinCore(design).step}
+        design = build_design(self._bank, cfg.beta, cfg.ts, stored)
+        return design.config, {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
 
     # ---- clock ----------------------------------------------------------------------------------------
     def _set_time(self, t: float) -> None:
@@ -574,19 +570,6 @@ class Stand:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
-
-
-def build_design_for(bank: str, beta: float | None, ts: float, settings: Any) -> Any:
-    """The `firmware.design.config.Design` that `firmware.node.build_config` takes its Config from (the
-    float twin needs the whole design: gains, discrete coefficients)."""
-    from firmware.design.config import build_design, design_for
-
-    build_config(bank, beta, ts, settings)  # the same checks and one-line errors as the fixed core
-    if bank.endswith(".toml"):
-        from firmware.design.banks import load_bank_toml
-
-        return build_design(load_bank_toml(bank).with_beta(beta), settings, ts)
-    return design_for(bank, ts, settings, beta)
 
 
 def _acceptance(pgns: set[int]) -> Any:

@@ -103,3 +103,33 @@ def test_stand_run_core_twin_records_it(tmp_path, capsys):
     m = json.loads(capsys.readouterr().out)
     assert m["core"] == "twin" and m["max_rudder_deg"] > 0.5
     assert 'core = "twin"' in (tmp_path / "r" / "scenario.toml").read_text()
+
+
+def test_compare_orders_on_the_bus(tmp_path):
+    """`stand compare --orders`: the autopilot's 127245 angle orders per control period, B - A."""
+    from plant_emulator.node import EPOCH0
+    from stand.compare import bus_orders, order_diffs
+
+    def frame(t, sa, order, position):
+        data = (
+            bytes([0, 0xF8])
+            + order.to_bytes(2, "little", signed=True)
+            + position.to_bytes(2, "little", signed=True)
+        )
+        payload = (data + bytes([0xFF, 0xFF])).hex().upper()
+        return f"({EPOCH0 + t:.6f}) vcan0 09F10D{sa:02X}#{payload}\n"
+
+    for name, orders in (("a", (100, -200, 300)), ("b", (100, -150, 290))):
+        (tmp_path / name).mkdir()
+        lines = []
+        for k, o in enumerate(orders):
+            t = 0.1 * k
+            lines.append(frame(t, 0x0B, 0x7FFF, 5))  # the gear's feedback: no order
+            lines.append(f"({EPOCH0 + t:.6f}) vcan0 09F11214#FF00000000000000\n")  # another PGN
+            lines.append(frame(t, 0x14, o, 0x7FFF))
+        (tmp_path / name / "candump.log").write_text("".join(lines))
+    got = bus_orders(tmp_path / "a" / "candump.log")
+    assert list(got) == [0.0, 0.1, 0.2] and got[0.1] == pytest.approx(-200e-4 * 57.29577951308232)
+    d = order_diffs(tmp_path / "a", tmp_path / "b")
+    assert d["orders"] == 3 and d["differing"] == 2
+    assert d["max_abs_deg"] == pytest.approx(50e-4 * 57.29577951308232, rel=1e-6) and d["t_max_s"] == 0.1
