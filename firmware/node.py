@@ -173,6 +173,10 @@ class AutopilotNode:
         self.settings_saves = 0
         self._claims_requested = False
         self._t_request = -1e18
+        self._hold: Callable[[], None] | None = getattr(can_bus, "hold", None)
+        self._flush: Callable[[], None] = getattr(can_bus, "flush", lambda: None)
+        if not callable(self._hold):
+            self._hold = None
 
     # ---- clocks -------------------------------------------------------------------------------------
     def _lockstep_clock(self) -> float:
@@ -302,6 +306,18 @@ class AutopilotNode:
             n2k.send_payload(127245, outputs.rudder_order_payload(out.rudder_order))
         elif self.lockstep:
             n2k.send_payload(127245, outputs.NO_ORDER_PAYLOAD)
+        # the answer is out: what follows is off the lockstep's critical path; on a bus that can hold frames
+        # (Zenoh) they leave together at the end of the step
+        hold = self._hold
+        if hold is not None:
+            hold()
+        try:
+            self._after_order(out, n2k)
+        finally:
+            if hold is not None:
+                self._flush()
+
+    def _after_order(self, out: core_io.Outputs, n2k: N2kNode) -> None:
         self._status_acc += self.ts_ms
         if self._status_acc >= STATUS_PERIOD_MS:
             self._status_acc -= STATUS_PERIOD_MS

@@ -211,6 +211,9 @@ class PlantNode:
         self.counters = {"ticks": 0, "missed_ticks": 0, "orders": 0, "no_orders": 0, "orders_ignored": 0,
                          "orders_invalid": 0, "frames_in": 0, "sentences_out": 0, "sentences_in": 0}
         self._ap_addr: int | None = None
+        hold = getattr(can_bus, "hold", None)
+        self._hold: Callable[[], None] | None = hold if callable(hold) else None
+        self._flush: Callable[[], None] = getattr(can_bus, "flush", lambda: None)
 
     # ---- start ------------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -292,10 +295,23 @@ class PlantNode:
                 self._say(f"RCRSA,{a * RAD2DEG:.1f},A,,V")
 
     def publish(self) -> None:
-        """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker."""
-        for r in self.plant.sensor_readings():
-            self._pub[r.kind](r.values)
-        self._send_time()
+        """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker.
+
+        On a bus that can hold frames (Zenoh: `hold()` / `flush()`) the tick's CAN frames leave back to
+        back after the last one is encoded (the same frames, in the same order, one sample each)."""
+        hold = self._hold
+        if hold is None:
+            for r in self.plant.sensor_readings():
+                self._pub[r.kind](r.values)
+            self._send_time()
+            return
+        hold()
+        try:
+            for r in self.plant.sensor_readings():
+                self._pub[r.kind](r.values)
+            self._send_time()
+        finally:
+            self._flush()
 
     def _send_time(self) -> None:
         t = self.clock()
@@ -308,6 +324,8 @@ class PlantNode:
         sid = self.k % 253
         payload = _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod})
         self.nodes["gnss"].send_payload(PGN_TIME, payload)
+        if self._hold is not None:
+            self._flush()  # the tick's frames are out before its marker
         if self.marker:
             self._say(f"PSSTK,{sid}")
 

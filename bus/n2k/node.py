@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import can
 
 from bus.n2k import ids, pgns, units
-from bus.n2k.claim import CLAIM_WAIT, AddressClaimer, Name
+from bus.n2k.claim import CLAIM_WAIT, CLAIMING, AddressClaimer, Name
 from bus.n2k.fastpacket import FastPacketSender, Reassembler
 
 __all__ = ["N2kMessage", "ProductInfo", "N2kNode"]
@@ -117,6 +117,8 @@ class N2kNode:
         self._hb_seq = 0
         self._t_heartbeat: float | None = None
         self._started = False
+        self._t_ticked: float | None = None  # clock value of the last `_tick` with nothing left to do
+        self._ids: dict[tuple[int, int, int, int], int] = {}  # (prio, pgn, src, dst) -> checked identifier
         self._tx_pgns: set[int] = {PGN_ADDRESS_CLAIM, PGN_ISO_ACK, PGN_PRODUCT_INFO, PGN_PGN_LIST}
         if heartbeat_interval:
             self._tx_pgns.add(PGN_HEARTBEAT)
@@ -184,8 +186,12 @@ class N2kNode:
             self._send_frame(6, PGN_ADDRESS_CLAIM, src, ids.GLOBAL, data)
 
     def _send_frame(self, prio: int, pgn: int, src: int, dst: int, data: bytes) -> bool:
+        key = (prio, pgn, src, dst)
+        aid = self._ids.get(key)
+        if aid is None:
+            aid = self._ids[key] = ids.compose(prio, pgn, src, dst)  # checked once, then cached
         msg = can.Message(
-            arbitration_id=ids.compose(prio, pgn, src, dst),
+            arbitration_id=aid,
             is_extended_id=True,
             data=data,
             channel=self.channel,
@@ -269,7 +275,15 @@ class N2kNode:
         self._counters["rx_frames"] += 1
         for listener in self.listeners:
             listener.on_message_received(msg)
-        prio, pgn, src, dst = ids.split(msg.arbitration_id)
+        aid = msg.arbitration_id & 0x1FFFFFFF  # ids.split, inline (the hot path)
+        prio = aid >> 26
+        src = aid & 0xFF
+        if (aid >> 16) & 0xFF < 240:
+            pgn = (aid >> 8) & 0x3FF00
+            dst = (aid >> 8) & 0xFF
+        else:
+            pgn = (aid >> 8) & 0x3FFFF
+            dst = ids.GLOBAL
         data = bytes(msg.data)
         now = self.clock()
         if pgn == PGN_ADDRESS_CLAIM:
@@ -352,6 +366,8 @@ class N2kNode:
         if not self._started:
             return
         now = self.clock()
+        if now == self._t_ticked and self.claimer.state != CLAIMING:
+            return  # the clock has not moved since a tick that left nothing due
         if self.claimer.tick(now):
             log.debug("%s claimed address %d", self.name, self.address)
             if self.heartbeat_interval:
@@ -367,6 +383,7 @@ class N2kNode:
             if self._t_heartbeat <= now:  # the clock jumped: do not send a burst
                 self._t_heartbeat = now + self.heartbeat_interval
         self.reassembler.expire(now)
+        self._t_ticked = now
 
     def _send_heartbeat(self) -> None:
         assert self.heartbeat_interval is not None
