@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import math
 import pstats
 import sys
 import tempfile
@@ -39,10 +40,16 @@ def profile(ticks: int) -> None:
         for _ in range(10):
             s.tick()
         s.panel.set_heading(1.7)
-        c0 = time.process_time()
-        for _ in range(ticks):
-            s.tick()
-        plain = (time.process_time() - c0) / ticks
+        # CPU per tick without the profiler: the best of five chunks (the machine is shared: the least
+        # disturbed chunk is the closest to the code's own cost)
+        chunk = max(1, ticks // 5)
+        plain = math.inf
+        for _ in range(5):
+            c0 = time.process_time()
+            for _ in range(chunk):
+                s.tick()
+                s.snapshot()
+            plain = min(plain, (time.process_time() - c0) / chunk)
         pr = cProfile.Profile()
         pr.enable()
         for _ in range(ticks):
