@@ -248,19 +248,21 @@ class AutopilotNode:
         return steps
 
     def _marker_state(self, sid: int) -> int:
-        """1: the marker of tick `sid` has come (consumed, with the older ones); -1: a newer tick's marker
-        has come instead (the tick is stale); 0: not yet."""
+        """-1: a newer tick's marker has come (the plant has moved on: tick `sid` is stale, even if its own
+        marker came too); 1: the marker of tick `sid` has come (consumed, with the older ones); 0: not yet."""
         markers = self.n0183_in.markers
-        newer = False
+        found = False
         for m in markers:
             d = (m - sid) % 253
             if d == 0:
-                while markers and markers.popleft() != sid:
-                    pass
-                return 1
-            if d < 127:
-                newer = True
-        return -1 if newer else 0
+                found = True
+            elif d < 127:
+                return -1
+        if found:
+            while markers.popleft() != sid:
+                pass
+            return 1
+        return 0
 
     def _await_marker(self, sid: int) -> bool:
         """Lockstep over a non-synchronous NMEA 0183 port: wait for the plant's `$PSSTK,<sid>` marker,
