@@ -128,7 +128,8 @@ SETTINGS_FILE = "settings.eeprom"
 def autopilot_settings(sc: Scenario) -> Any:
     """The autopilot's persisted settings for this run, as a commissioning engineer leaves them: the rudder
     limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
-    `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time)."""
+    `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
+    transfer)."""
     from firmware.settings import DEFAULTS
 
     changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
@@ -185,7 +186,10 @@ def rudder_limit_of(sc: Scenario, stand: Any) -> float:
         v = getattr(stand, attr, None)
         if isinstance(v, int | float) and v > 0:
             return float(v) / RAD
-    return DEFAULT_RUDDER_LIMIT_DEG.get(sc.plant, 10.0)
+    try:
+        return sc.gear_max_deg  # the steering gear's stops (the plots' limits)
+    except ValueError:
+        return DEFAULT_RUDDER_LIMIT_DEG.get(sc.plant, 10.0)
 
 
 # --- faults ---------------------------------------------------------------------------------------------
