@@ -9,7 +9,10 @@ the NMEA 2000 bus load of the default wiring at real time.
    `virtual` bus, default wiring (heading and speed as NMEA 0183) and all-NMEA 2000 wiring.
 2. Two processes over Zenoh on loopback: this process runs the plant node (the time master), the other
    `autopilot run --clock lockstep`; all-NMEA 2000 wiring (CAN over Zenoh only), and the default wiring
-   (NMEA 0183 over UDP with the $PSSTK tick marker). Goal: >= 2000 ticks/s.
+   (NMEA 0183 over UDP with the $PSSTK tick marker). Goal: >= 2000 ticks/s. Beside it, in the same run,
+   the baseline: the transport's own lockstep exchange (`bench/bench_zenoh.py`'s one frame each way,
+   python-can over ZenohBus, no node), and the CPU time per tick of each side (the plant: this process;
+   the autopilot: its /proc/PID/stat, 10 ms resolution).
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -57,6 +60,26 @@ def _free_port(kind: int = socket.SOCK_STREAM) -> int:
         return int(so.getsockname()[1])
 
 
+def _proc_cpu(pid: int) -> float:
+    """CPU seconds (user + system) of a process so far, from /proc (Linux); NaN elsewhere."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return math.nan
+
+
+def transport_baseline(ticks: int) -> dict[str, float]:
+    """The transport alone: bench_zenoh's lockstep exchange (one frame each way) and its round trip."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_zenoh
+
+    r = bench_zenoh.measure_bus(500, ticks, express=False)
+    return {"ticks_per_s": r["lockstep"]["ticks_per_second"], "rtt_us_median": r["rtt"]["median_us"],
+            "rtt_us_p99": r["rtt"]["p99_us"]}
+
+
 def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
     from bus.transports.can_spec import open_can
     from plant_emulator.node import PlantNode, open_line_port
@@ -91,12 +114,14 @@ def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
             node.lockstep_tick()
         missed0 = node.counters["missed_ticks"]
         rtt = []
+        c0, ac0 = time.process_time(), _proc_cpu(ap.pid)
         t0 = time.perf_counter()
         for _ in range(ticks):
             a = time.perf_counter()
             node.lockstep_tick()
             rtt.append(time.perf_counter() - a)
         dt = time.perf_counter() - t0
+        cpu_plant, cpu_ap = time.process_time() - c0, _proc_cpu(ap.pid) - ac0
         missed = node.counters["missed_ticks"] - missed0
     finally:
         ap.terminate()
@@ -110,7 +135,9 @@ def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
         bus.shutdown()
     rtt.sort()
     return {"ticks_per_s": ticks / dt, "tick_us_median": rtt[len(rtt) // 2] * 1e6,
-            "tick_us_p99": rtt[int(0.99 * (len(rtt) - 1))] * 1e6, "missed_ticks": missed}
+            "tick_us_p99": rtt[int(0.99 * (len(rtt) - 1))] * 1e6, "missed_ticks": missed,
+            "cpu_us_per_tick_plant": cpu_plant / ticks * 1e6,
+            "cpu_us_per_tick_autopilot": cpu_ap / ticks * 1e6}
 
 
 def busload_realtime(seconds: float) -> dict[str, float | int]:
@@ -154,13 +181,21 @@ def main() -> int:
             est = res["crossing_estimate_s"]
             print(f"  -> a 56 h crossing at 10 Hz ({crossing} ticks) would take {est:.0f} s of CPU")
     if a.only in (None, "zenoh"):
+        base = transport_baseline(a.zenoh_ticks)
+        res["zenoh_transport_baseline"] = base
         z = {w: zenoh_two_process(a.zenoh_ticks, w) for w in ("n2k", "n0183")}
         res["zenoh_two_process"] = z
+        res["loadavg_1min_after"] = os.getloadavg()[0]
         if not a.json:
+            print(f"baseline, the transport alone (one frame each way, no node): "
+                  f"{base['ticks_per_s']:7.0f} ticks/s, round trip median {base['rtt_us_median']:.0f} us, p99 {base['rtt_us_p99']:.0f} us")
             for w, r in z.items():
                 print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, "
                       f"tick median {r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, "
-                      f"missed {r['missed_ticks']} (goal >= 2000 ticks/s)")
+                      f"missed {r['missed_ticks']}, CPU per tick: plant {r['cpu_us_per_tick_plant']:.0f} us, "
+                      f"autopilot {r['cpu_us_per_tick_autopilot']:.0f} us (goal >= 2000 ticks/s)")
+            print(f"load average (1 min) before / after: {res['loadavg_1min']:.2f} / "
+                  f"{res['loadavg_1min_after']:.2f}")
     if a.only in (None, "busload"):
         bl = busload_realtime(a.realtime)
         res["busload_default_wiring"] = bl
