@@ -188,7 +188,8 @@ def main() -> int:
         res["loadavg_1min_after"] = os.getloadavg()[0]
         if not a.json:
             print(f"baseline, the transport alone (one frame each way, no node): "
-                  f"{base['ticks_per_s']:7.0f} ticks/s, round trip median {base['rtt_us_median']:.0f} us, p99 {base['rtt_us_p99']:.0f} us")
+                  f"{base['ticks_per_s']:7.0f} ticks/s, round trip median {base['rtt_us_median']:.0f} us, "
+                  f"p99 {base['rtt_us_p99']:.0f} us")
             for w, r in z.items():
                 print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, "
                       f"tick median {r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, "
