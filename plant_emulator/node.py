@@ -324,10 +324,12 @@ class PlantNode:
         sid = self.k % 253
         payload = _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod})
         self.nodes["gnss"].send_payload(PGN_TIME, payload)
-        if self._hold is not None:
-            self._flush()  # the tick's frames are out before its marker
         if self.marker:
+            # after the tick's sentences (all it vouches for); with the CAN frames held, before they leave,
+            # so that it is in when the autopilot has the 126992 (no wait on the NMEA port)
             self._say(f"PSSTK,{sid}")
+        if self._hold is not None:
+            self._flush()
 
     # ---- receiving ----------------------------------------------------------------------------------------
     def dispatch(self, timeout: float = 0.0) -> None:
