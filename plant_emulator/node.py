@@ -352,7 +352,7 @@ class PlantNode:
         if n:
             for kind, h in self.handles.items():
                 if h.inbox:
-                    msgs = self.nodes[kind].poll(0.0)
+                    msgs = self.nodes[kind].feed(h.inbox)  # poll() without the python-can round trip
                     if kind == "gear":
                         for m in msgs:
                             if m.pgn == PGN_RUDDER:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
@@ -264,6 +265,17 @@ class N2kNode:
             if n >= _MAX_FRAMES_PER_POLL:
                 break
             msg = self.bus.recv(0.0)
+        self._tick()
+        return out
+
+    def feed(self, frames: deque[can.Message]) -> list[N2kMessage]:
+        """`poll()` for frames read elsewhere (a dispatcher sharing one bus handle between nodes): takes every
+        frame out of `frames`, in order, with the same timers before and after."""
+        out: list[N2kMessage] = []
+        self._tick()
+        on_frame = self.on_frame
+        while frames:
+            on_frame(frames.popleft(), out)
         self._tick()
         return out
 
