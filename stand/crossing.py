@@ -43,7 +43,8 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument(
         "--switching",
         choices=S.SWITCHING,
-        help="plain: the paper's rule (no hysteresis, no dwell); hysteresis: the firmware's default",
+        help="plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the "
+        "firmware's default (bumpless)",
     )
     add_core_options(p)
     p.add_argument("--sea", type=int, metavar="STATE", help="sea state 0..9 (default 4)")

@@ -37,7 +37,8 @@ ACTIONS = (
     "fault",  # inject a fault (fault = one of FAULTS, with its parameters; optional duration_s)
     "clear",  # clear a fault (fault = ...)
 )
-SWITCHING = ("plain", "hysteresis")  # plain: the paper's rule (no hysteresis, no dwell); hysteresis: default
+# plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
+SWITCHING = ("plain", "hysteresis")
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
 KN = 1852.0 / 3600.0
 
