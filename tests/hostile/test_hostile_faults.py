@@ -167,9 +167,9 @@ def _free_port(kind: int) -> int:
 
 
 def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path):
-    from tests.hostile.zenoh_stand import engage, zenoh_stand
+    from tests.hostile.zenoh_stand import GENEROUS, engage, zenoh_stand
 
-    s = zenoh_stand(tmp_path, 5, answer_timeout=0.5)
+    s = zenoh_stand(tmp_path, 5)
     orders: list[float] = []
     alarms: list[int] = []
     try:
@@ -177,13 +177,14 @@ def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path)
         engage(s, orders, alarms)  # one press (tests/hostile/zenoh_stand.py: the panel's claim goes first)
         assert s.snapshot()["mode"] == core_io.MODE_AUTO
         s.inject("bus", loss=0.2, target="plant")
+        s.config.answer_timeout = 0.5  # each lost System Time or answer costs one wait
         _run_checked(s, 15.0, orders, alarms)
         missed_during = s.counters()["plant"]["missed_ticks"]
         lost = s.counters()["faults"]["plant"]["lost"]
         s.clear("bus")
         # short waits while frames are lost (each lost answer costs one wait); generous ones after, so
         # that a slow answer on a loaded machine is not mistaken for a lost one
-        s.config.answer_timeout = 10.0
+        s.config.answer_timeout = GENEROUS
         _run_checked(s, 2.0, orders, alarms)  # one tick may still be waiting for a lost answer
         before = s.counters()["plant"]["missed_ticks"]
         _run_checked(s, 10.0, orders, alarms)

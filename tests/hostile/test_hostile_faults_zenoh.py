@@ -31,7 +31,14 @@ from firmware.settings import FileEeprom, SettingsStore
 from hil_tests.candump_log import read_frames
 from plant_emulator.node import PlantNode
 from tests.hostile.test_hostile_faults import HF, HL, LIMIT, SF, SL, TS, _run_checked
-from tests.hostile.zenoh_stand import ZenohStand, engage, heading_err, zenoh_stand
+from tests.hostile.zenoh_stand import (
+    GENEROUS,
+    ZenohStand,
+    answer_outstanding,
+    engage,
+    heading_err,
+    zenoh_stand,
+)
 
 ANY_ALARM = HL | SL | SF | HF
 
@@ -61,7 +68,9 @@ def _jitter(seed: int) -> Callable[[ZenohStand], None]:
 
 
 TX_BEHIND = ("known bug (firmware/node.py, being fixed): after duplicates/reordering of what the plant "
-             "sends, the autopilot's $PSSTK marker wait stays one tick behind once cleared")
+             "sends, the autopilot's $PSSTK marker wait stays one tick behind once cleared; hit by a delay "
+             "and by duplicated answers too, through the plant taking a late or duplicate answer as the "
+             "next tick's (plant_emulator/node.py); both diffs in the hostile-tests report")
 
 ZENOH_FAULTS: dict[str, ZFault] = {
     "gyro-nan": ZFault(lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
@@ -96,7 +105,8 @@ ZENOH_FAULTS: dict[str, ZFault] = {
 }
 # The known tx-side bug is hit by every fault that holds back what the plant sends (a delay as well as
 # duplicates and reordering): see the module doc of tests/hostile/zenoh_stand.py and docs/hil.md, findings
-_XFAIL = {"bus-dup-reorder-tx": TX_BEHIND, "bus-delay": TX_BEHIND, "bus-jitter": TX_BEHIND}
+_XFAIL = {"bus-dup-reorder-tx": TX_BEHIND, "bus-delay": TX_BEHIND, "bus-jitter": TX_BEHIND,
+          "bus-dup-reorder-rx": TX_BEHIND}
 
 
 @pytest.mark.parametrize("fault", [
@@ -124,10 +134,14 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
         during = alarms[n0:]
         faults = dict(s.counters()["faults"]["plant"])
         z.clear(s)
-        s.config.answer_timeout = 10.0  # generous once cleared: a slow answer is not a lost one
+        s.config.answer_timeout = GENEROUS  # generous once cleared: a slow answer is not a lost one
         if z.turn:
             s.panel.set_heading(target)
+        t0 = time.monotonic()
         _run_checked(s, 5.0, orders, alarms, rate_check)
+        pace = (time.monotonic() - t0) / (5.0 / TS)
+        # the ticks back to their pace once cleared (a marker wait timing out at every tick costs 1 s)
+        assert pace < 0.5, f"{fault}: {pace:.2f} s per tick after the fault cleared"
         s.panel.ack()
         missed_before = s.counters()["plant"]["missed_ticks"]
         t0 = time.monotonic()
@@ -136,6 +150,7 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
         snap = s.snapshot()
         counters = s.counters()
         missed = counters["plant"]["missed_ticks"] - missed_before
+        behind = answer_outstanding(s)
     finally:
         summary = s.close()
     if z.expected:
@@ -152,6 +167,8 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
     # a System Time frame lost or held back is a missed lockstep tick (counted); none once cleared, and
     # the ticks back to their pace (no marker wait timing out at every tick)
     assert missed == 0, f"{fault}: {missed} missed ticks after the fault cleared"
+    # and in step: the plant closes each tick with the autopilot's answer to that tick, not the one before
+    assert not behind, f"{fault}: the plant took each answer a tick late (an answer still came after the run)"
     assert wall_per_tick < 0.5, f"{fault}: {wall_per_tick:.2f} s per tick after the fault cleared " \
                                 f"(marker waits failed: {(summary or {}).get('marker_waits_failed')})"
     assert summary is not None and summary["ticks"] > 0
@@ -208,19 +225,22 @@ def test_plant_restart_mid_run_over_zenoh(tmp_path):
         missed_down = s.counters()["plant"]["missed_ticks"] - missed0
         old = s.plant_node
         new = PlantNode(s.plant, s.buses["plant"], s._ports[0], clock=s.clock, ts=TS, heading_from="n0183",
-                        speed_from="n0183", marker=True, answer_timeout=0.5, lockstep=True)
+                        speed_from="n0183", marker=True, answer_timeout=GENEROUS, lockstep=True)
         new.k, new.sim_t = old.k, old.sim_t
         old.close()
         s.plant_node = new
         s.watch_plant()
         new.start()
+        # short waits: the fresh devices send nothing before their claims are done (250 ms), so the first
+        # tick has no System Time and no answer (a wait past 5 s would stop the idle autopilot)
+        s.config.answer_timeout = 0.5
         for _ in range(20):  # fresh claims (250 ms), then the gear asks who is who
             _run_checked(s, TS, orders, alarms, rate_check=False)
             if new.autopilot_address() is not None:
                 break
             new.request_claims()
         assert new.autopilot_address() == old_addr  # the new gear found the autopilot again
-        new.answer_timeout = 10.0
+        s.config.answer_timeout = GENEROUS
         _run_checked(s, 5.0, orders, alarms, rate_check=False)  # the order steps back from midships
         s.panel.ack()
         missed1 = new.counters["missed_ticks"]
@@ -271,7 +291,8 @@ def test_autopilot_restart_mid_run_over_zenoh_boots_standby_with_persisted_setti
         stderr = open(tmp_path / "run" / "autopilot-restarted.stderr", "wb")  # noqa: SIM115
         s._procs[0] = subprocess.Popen(s.autopilot_cmd, stdout=subprocess.PIPE, stderr=stderr)
         stderr.close()
-        s.config.answer_timeout = 0.5
+        # each tick while it is down costs one wait; long enough that its first answer is never late
+        s.config.answer_timeout = 3.0
         deadline = time.monotonic() + 90.0
         while s.plant_node.counters["orders"] + s.plant_node.counters["no_orders"] == answers:
             assert time.monotonic() < deadline, "the restarted autopilot never answered"
@@ -279,7 +300,7 @@ def test_autopilot_restart_mid_run_over_zenoh_boots_standby_with_persisted_setti
             _run_checked(s, TS, orders, alarms)
             assert s.plant_node.order == held  # the gear holds the last order while the autopilot is down
         missed_reboot = s.plant_node.counters["missed_ticks"] - missed0
-        s.config.answer_timeout = 10.0
+        s.config.answer_timeout = GENEROUS
         _run_checked(s, 2.0, orders, alarms)
         snap = s.snapshot()
         st = dict(s.panel.status)
@@ -326,7 +347,7 @@ def test_address_claim_conflict_over_zenoh_autopilot_moves_and_keeps_steering(tm
         rogue = _node(s, strong, old)
         assert rogue.name.value < s.panel.autopilot_name
         rogue.start()
-        s.config.answer_timeout = 0.5  # while the autopilot moves, an order from its new address may come
+        s.config.answer_timeout = 2.0  # while the autopilot moves, an order from its new address may come
         deadline = time.monotonic() + 30.0  # before the gear has its new claim: a missed tick
         while s.plant_node.autopilot_address() in (None, old) or not rogue.claimed:
             assert time.monotonic() < deadline, "the autopilot never moved"
@@ -335,7 +356,7 @@ def test_address_claim_conflict_over_zenoh_autopilot_moves_and_keeps_steering(tm
         new = s.plant_node.autopilot_address()
         _run_checked(s, 2.0, orders, alarms)
         rogue.poll()
-        s.config.answer_timeout = 10.0
+        s.config.answer_timeout = GENEROUS
         n_before = s.counters()["plant"]["orders"]
         missed1 = s.counters()["plant"]["missed_ticks"]
         _run_checked(s, 10.0, orders, alarms)
@@ -394,7 +415,8 @@ def test_rogue_orders_and_commands_over_zenoh_ignored_and_counted(tmp_path):
     assert c["orders_ignored"] - ignored0 == n
     assert summary is not None and summary["hal"]["ignored_commands"] == {"n2k.127237": n}
     assert snap["mode"] == core_io.MODE_AUTO and not (snap["alarms"] or 0) & ANY_ALARM, snap
-    assert snap["heading_to_steer"] is not None and abs(snap["heading_to_steer"] - round(target, 4)) < 2e-4
+    hts = snap["heading_to_steer"]
+    assert hts is not None and abs((hts - target + math.pi) % (2 * math.pi) - math.pi) < 2e-4, hts
     assert heading_err(s, target) <= math.radians(1.5)
     assert max(abs(o) for o in orders) <= math.radians(3.0)
     assert s.sync_timeouts == 0

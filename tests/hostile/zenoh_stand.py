@@ -33,6 +33,9 @@ from tests.hostile.test_hostile_faults import TS, _free_port, _run_checked
 
 PGN_RUDDER = 127245
 SYNC_WALL = 10.0  # wall s the barrier waits for the panel's copy of the autopilot's frames
+# wall s the plant waits for an answer when no fault is on: long, but below `autopilot run --idle-timeout 5`
+# (the stand's setting), past which an autopilot without System Time stops
+GENEROUS = 4.0
 
 
 class _Counter(can.Listener):
@@ -97,9 +100,23 @@ class ZenohStand(Stand):
         self.sync()
 
 
+def answer_outstanding(s: Stand, wall: float = 0.3) -> bool:
+    """After the last tick: does an answer from the autopilot still arrive? In step, none can (no System Time
+    is out); a plant running a tick ahead of the autopilot (it closed each tick with the answer of the one
+    before) finds the last answer still on its way."""
+    pn = s.plant_node
+    pn.answered = False
+    deadline = time.monotonic() + wall
+    while time.monotonic() < deadline and not pn.answered:
+        pn.dispatch(0.02)
+    return pn.answered
+
+
 def zenoh_stand(tmp_path: Path, seed: int, **kw: Any) -> ZenohStand:
     zport, uport = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
-    kw.setdefault("answer_timeout", 2.0)
+    # generous: a slow answer on a loaded machine must not pass for a lost one (a missed tick whose answer
+    # comes later knocked the lockstep a tick off: docs/hil.md, findings); bus faults shorten it meanwhile
+    kw.setdefault("answer_timeout", GENEROUS)
     return ZenohStand(StandConfig(plant="paper", ts=TS, seed=seed, can=f"zenoh:tcp/127.0.0.1:{zport}",
                                   nmea=f"udp:127.0.0.1:{uport}", run_dir=tmp_path, **kw))
 
