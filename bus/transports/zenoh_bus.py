@@ -184,8 +184,8 @@ class ZenohBus(can.BusABC):
             raise can.CanInitializationError(str(exc)) from exc
         self._session: zenoh.Session | None = session
         self.link: ZenohLink = link
-        # received samples wait here as (arrival time, payload): a C-level queue (no Python-level lock or
-        # condition, cheap to wake from the Zenoh thread); they are parsed by the reading thread
+        # received samples wait here as (arrival time, payload bytes): a C-level queue (no Python-level lock
+        # or condition, cheap to wake from the Zenoh thread); they are parsed by the reading thread
         self._rx: queue.SimpleQueue[tuple[float, Any]] = queue.SimpleQueue()
         self._rx_max = max(0, int(rx_queue_size))
         self._lock = threading.Lock()
@@ -220,7 +220,7 @@ class ZenohBus(can.BusABC):
             with self._lock:
                 self.stats["rx_overflow"] += 1
             return
-        self._rx.put((time.time(), sample.payload))
+        self._rx.put((time.time(), sample.payload.to_bytes()))  # no Zenoh object outlives the callback
 
     def _enqueue(self, msg: can.Message) -> None:
         """A frame of our own (``receive_own_messages``), already a Message."""
@@ -247,8 +247,7 @@ class ZenohBus(can.BusABC):
             stats["rx"] += 1
             return payload, False
         try:
-            msg = unpack_frame(payload.to_bytes() if not isinstance(payload, bytes) else payload,
-                               self._channel, t)
+            msg = unpack_frame(payload, self._channel, t)
         except ValueError:
             stats["rx_malformed"] += 1
             return None, False  # BusABC.recv reads on until its timeout
