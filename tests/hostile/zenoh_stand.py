@@ -11,7 +11,7 @@ accepted but its AUTO status not yet delivered). Two fixes here, neither looseni
 * `ZenohStand.tick()` ends with a barrier: the panel has received every 127245 the plant received from the
   autopilot (counted by NAME-resolved source on both sides), so the snapshot holds every status frame the
   autopilot sent before its answer of the previous step. Bounded (`SYNC_WALL` s); a timeout is counted in
-  `sync_timeouts`, which the tests assert to be 0.
+  `sync_timeouts`, and the tick fails with both counts.
 * `introduce_panel()`: the panel's address claim is on the wire (answered to a 60928 request) before its
   first command, on the same Zenoh publisher, so the autopilot's command policy (by NAME) knows the panel
   when the command arrives; before, the first ENGAGE was often dropped as "no claim seen".
@@ -39,16 +39,23 @@ GENEROUS = 4.0
 
 
 class _Counter(can.Listener):
-    """Counts the autopilot's 127245 frames a node sees (its source resolved through `address`)."""
+    """Counts the autopilot's 127245 frames a node sees: from every address its NAME has held in the node's
+    own table (`address()`, resolved at each frame), so that both sides count the same frames while the
+    autopilot moves to a new address (an address-claim conflict)."""
 
     def __init__(self, address: Any) -> None:
         self.address = address
+        self.addresses: set[int] = set()
         self.n = 0
 
     def on_message_received(self, msg: can.Message) -> None:
         aid = msg.arbitration_id
-        if (aid >> 8) & 0x3FFFF == PGN_RUDDER and aid & 0xFF == self.address():
-            self.n += 1
+        if (aid >> 8) & 0x3FFFF == PGN_RUDDER:
+            a = self.address()
+            if a is not None:
+                self.addresses.add(a)
+            if aid & 0xFF in self.addresses:
+                self.n += 1
 
 
 class ZenohStand(Stand):
@@ -61,7 +68,7 @@ class ZenohStand(Stand):
         self.sync_wall = SYNC_WALL
         self._panel_seen = _Counter(self.panel.autopilot_address)
         self.panel.node.listeners.append(self._panel_seen)
-        self._plant_seen = _Counter(lambda: self.plant_node._ap_addr)
+        self._plant_seen = _Counter(lambda: self.plant_node.gear.address_of(self.plant_node.autopilot_name))
         self.watch_plant()
         self.introduce_panel()
 
@@ -92,7 +99,10 @@ class ZenohStand(Stand):
         while self._panel_seen.n < target:
             if time.monotonic() > deadline:
                 self.sync_timeouts += 1
-                return
+                raise AssertionError(
+                    f"the panel's view fell behind: it saw {self._panel_seen.n} answers from the autopilot "
+                    f"(at {sorted(self._panel_seen.addresses)}), the plant {target} "
+                    f"(from {sorted(self._plant_seen.addresses)})")
             self.panel.service(0.005)
 
     def tick(self) -> None:
