@@ -41,13 +41,18 @@ FAULTS = {
                    lambda s: s.clear("gyro"), HL),  # 5 samples dropped: 2.5 s without heading
     "speed-log-lost": (lambda s: s.inject("log", mode="dropout"), lambda s: s.clear("log"), SL),
     "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
+    # 1 % of the gear's rate: slower than the orders in a turn, detected; 20 %: still keeps up with them
+    "gear-slow": (lambda s: s.inject("gear", mode="slow", value=0.01), lambda s: s.clear("gear"), SF),
+    "gear-slow-20": (lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"), 0),
 }
 # while the fault lasts, a course change (a stuck gear is only visible when the order moves)
-DURING_TURN = {"gear-stuck": math.radians(20.0), "gyro-freeze": math.radians(20.0)}
-RECOVERY_S = {"gear-stuck": 280.0, "gyro-freeze": 280.0}  # ~4 deg overshoot once the fault clears
+DURING_TURN = {"gear-stuck": math.radians(20.0), "gyro-freeze": math.radians(20.0),
+               "gear-slow": math.radians(20.0), "gear-slow-20": math.radians(20.0)}
+RECOVERY_S = {"gear-stuck": 280.0, "gyro-freeze": 280.0,  # ~4 deg overshoot once the fault clears
+              "gear-slow": 280.0, "gear-slow-20": 280.0}
 # how long the fault lasts: a stuck gear is seen once the order has moved; a frozen gyro once the rudder
 # has been over 5 deg for 5 s (the ramp takes about a minute to get there)
-FAULT_S = {"gear-stuck": 45.0, "gyro-freeze": 75.0}
+FAULT_S = {"gear-stuck": 45.0, "gyro-freeze": 75.0, "gear-slow": 60.0, "gear-slow-20": 60.0}
 KNOWN_GAPS = {
     "gyro-freeze-steady": "a gyro frozen on a steady course (rudder within 5 deg, rate of turn below "
                           "0.05 deg/s) is not detected: by design, see docs/firmware.md, frozen heading",
