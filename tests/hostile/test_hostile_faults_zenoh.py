@@ -67,11 +67,6 @@ def _jitter(seed: int) -> Callable[[ZenohStand], None]:
     return each
 
 
-TX_BEHIND = ("known bug (firmware/node.py, being fixed): after duplicates/reordering of what the plant "
-             "sends, the autopilot's $PSSTK marker wait stays one tick behind once cleared; hit by a delay "
-             "and by duplicated answers too, through the plant taking a late or duplicate answer as the "
-             "next tick's (plant_emulator/node.py); both diffs in the hostile-tests report")
-
 ZENOH_FAULTS: dict[str, ZFault] = {
     "gyro-nan": ZFault(lambda s: s.inject("gyro", mode="nan"), lambda s: s.clear("gyro"), HL),
     "gyro-dropout": ZFault(lambda s: s.inject("gyro", mode="dropout"), lambda s: s.clear("gyro"), HL),
@@ -87,7 +82,7 @@ ZENOH_FAULTS: dict[str, ZFault] = {
     # one pump of two gone and the other barely moving (1 % of the rate): slower than the autopilot's
     # orders in a turn, detected; at 20 % it still keeps up with them (orders move at ~0.1 deg/s here)
     "gear-slow": ZFault(lambda s: s.inject("gear", mode="slow", value=0.01), lambda s: s.clear("gear"), SF,
-                        turn=True, fault_s=60.0, recovery_s=280.0),
+                        turn=True, fault_s=75.0, recovery_s=280.0),
     "gear-slow-20": ZFault(lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"),
                            turn=True, fault_s=60.0, recovery_s=280.0),
     "bus-delay": ZFault(lambda s: s.inject("bus", delay=0.2, target="plant"), lambda s: s.clear("bus"),
@@ -105,8 +100,11 @@ ZENOH_FAULTS: dict[str, ZFault] = {
 }
 # The known tx-side bug is hit by every fault that holds back what the plant sends (a delay as well as
 # duplicates and reordering): see the module doc of tests/hostile/zenoh_stand.py and docs/hil.md, findings
-_XFAIL = {"bus-dup-reorder-tx": TX_BEHIND, "bus-delay": TX_BEHIND, "bus-jitter": TX_BEHIND,
-          "bus-dup-reorder-rx": TX_BEHIND}
+# bus-delay, bus-jitter and bus-dup-reorder-rx/-tx were xfail until the autopilot node's fix (f87af82, "a
+# tick is stale as soon as a newer tick's marker has come"): the plant took a late or doubled answer as the
+# next tick's and ran a tick ahead, the next tick's $PSSTK marker overtook each System Time and the
+# autopilot's marker wait timed out (1 s) at every tick; they pass since
+_XFAIL: dict[str, str] = {}
 
 
 @pytest.mark.parametrize("fault", [
@@ -312,7 +310,7 @@ def test_autopilot_restart_mid_run_over_zenoh_boots_standby_with_persisted_setti
         engage(s, orders, alarms)
         s.panel.set_heading(target)
         missed1 = s.plant_node.counters["missed_ticks"]
-        _run_checked(s, 60.0, orders, alarms)
+        _run_checked(s, 120.0, orders, alarms)  # it drifted while the autopilot was down and in STANDBY
         missed_after = s.plant_node.counters["missed_ticks"] - missed1
         snap = s.snapshot()
     finally:

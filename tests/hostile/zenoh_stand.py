@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import socket
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -78,14 +79,17 @@ class ZenohStand(Stand):
         if self._plant_seen not in gear.listeners:
             gear.listeners.append(self._plant_seen)
 
-    def introduce_panel(self, wall: float = 10.0) -> None:
+    def introduce_panel(self) -> None:
+        """The panel's address claim on the wire now that the autopilot listens (the plant has its claim):
+        the gear's request for claims is handed to the panel's node at once (the same 59904 frame the bus
+        brings it a moment later), so its answer leaves before any command the panel sends next. Waiting
+        for the counter of answered requests instead was fooled by the answer to a request of the boot."""
         n = self.panel.node.counters["requests_answered"]
         self.plant_node.request_claims()
-        deadline = time.monotonic() + wall
-        while self.panel.node.counters["requests_answered"] <= n:
-            assert time.monotonic() < deadline, "the panel never answered the claim request"
-            self.panel.service(0.01)
-            self.plant_node.dispatch(0.0)
+        request = can.Message(arbitration_id=0x18EAFF00 | self.plant_node.gear.address, is_extended_id=True,
+                              data=(60928).to_bytes(3, "little"))
+        self.panel.node.feed(deque([request]))
+        assert self.panel.node.counters["requests_answered"] == n + 1, "the panel did not answer"
 
     def sync(self) -> None:
         """Wait until the panel has seen what the plant has seen of the autopilot's answers."""
