@@ -144,7 +144,10 @@ def engage(s: Stand, orders: list[float], alarms: list[int], max_s: float = 10.0
         _run_checked(s, TS, orders, alarms)
         if s.snapshot()["mode"] == core_io.MODE_AUTO:
             return n
-    raise AssertionError(f"not in AUTO {max_s:g} s after ENGAGE: {s.snapshot()}")
+    pn = s.plant_node
+    raise AssertionError(f"not in AUTO {max_s:g} s after ENGAGE: {s.snapshot()}; panel: {s.panel.sent} sent, "
+                         f"{s.panel.ext_frames} status frames, autopilot at {s.panel.autopilot_address()}; "
+                         f"plant: {pn.counters}, autopilot at {pn.autopilot_address()}")
 
 
 def heading_err(s: Stand, target: float) -> float:
