@@ -129,6 +129,7 @@ class TransportLinePort:
         self.name = spec
         self.port = port
         self.write_line = port.send_line
+        self.write_lines = port.send_lines  # a tick's sentences together (UDP: one datagram)
 
     def read_lines(self) -> list[str]:
         return self.port.recv_lines(0.0)  # type: ignore[no-any-return]
@@ -214,6 +215,10 @@ class PlantNode:
         hold = getattr(can_bus, "hold", None)
         self._hold: Callable[[], None] | None = hold if callable(hold) else None
         self._flush: Callable[[], None] = getattr(can_bus, "flush", lambda: None)
+        # a port that takes several lines at once gets a tick's sentences (and the marker) in one call
+        wl = getattr(port, "write_lines", None) if port is not None else None
+        self._write_lines: Callable[[list[str]], None] | None = wl if callable(wl) else None
+        self._said: list[str] | None = None  # the tick's sentences not sent yet (with `_write_lines`)
 
     # ---- start ------------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -231,8 +236,18 @@ class PlantNode:
 
     # ---- NMEA 0183 --------------------------------------------------------------------------------------
     def _say(self, body: str) -> None:
-        self.port.write_line(nmea(body))
+        said = self._said
+        if said is not None:
+            said.append(nmea(body))
+        else:
+            self.port.write_line(nmea(body))
         self.counters["sentences_out"] += 1
+
+    def _send_said(self) -> None:
+        said = self._said
+        if said:
+            self._said = []
+            self._write_lines(said)  # type: ignore[misc]
 
     # ---- publishers ---------------------------------------------------------------------------------------
     def _next_sid(self, kind: str) -> int:
@@ -300,18 +315,21 @@ class PlantNode:
         On a bus that can hold frames (Zenoh: `hold()` / `flush()`) the tick's CAN frames leave back to
         back after the last one is encoded (the same frames, in the same order, one sample each)."""
         hold = self._hold
-        if hold is None:
-            for r in self.plant.sensor_readings():
-                self._pub[r.kind](r.values)
-            self._send_time()
-            return
-        hold()
+        if self._write_lines is not None:
+            self._said = []
         try:
-            for r in self.plant.sensor_readings():
-                self._pub[r.kind](r.values)
-            self._send_time()
+            if hold is not None:
+                hold()
+            try:
+                for r in self.plant.sensor_readings():
+                    self._pub[r.kind](r.values)
+                self._send_time()
+            finally:
+                if hold is not None:
+                    self._flush()
         finally:
-            self._flush()
+            self._send_said()
+            self._said = None
 
     def _send_time(self) -> None:
         t = self.clock()
@@ -323,11 +341,14 @@ class PlantNode:
         tod = round((t - day * 86400.0) * 1e4)
         sid = self.k % 253
         payload = _TIME.encode({"sid": sid, "source": 0, "date": day, "time": tod})
+        if self._hold is None:
+            self._send_said()  # a bus that sends at once: the sentences before the 126992, as they were
         self.nodes["gnss"].send_payload(PGN_TIME, payload)
         if self.marker:
             # after the tick's sentences (all it vouches for); with the CAN frames held, before they leave,
             # so that it is in when the autopilot has the 126992 (no wait on the NMEA port)
             self._say(f"PSSTK,{sid}")
+        self._send_said()  # the tick's sentences and the marker, before the held CAN frames leave
         if self._hold is not None:
             self._flush()
 

@@ -5,6 +5,9 @@ Every port has the same small API:
 * ``send_line(line: str)``: writes one sentence and adds CR LF (a trailing CR/LF in ``line`` is stripped
   first; a CR or LF inside it is a caller's bug: ValueError). Characters that are not ASCII go out as ``?``.
   A line that cannot be sent (no peer, connection down, write error) is dropped and counted.
+* ``send_lines(lines)``: the same for several sentences in order; a UDP port puts them into as few
+  datagrams as it can (at most `MAX_UDP_BATCH` bytes each, whole sentences only: a reader splits a
+  datagram into its lines), the other kinds send them one by one as ``send_line`` does.
 * ``recv_lines(timeout=0.0) -> list[str]``: the whole lines received so far (without CR LF, blank lines
   skipped), waiting up to ``timeout`` seconds for the first one. Never a split sentence: a partial line
   stays buffered until its end arrives; a line longer than ``max_line`` bytes is discarded and counted in
@@ -64,6 +67,7 @@ DEFAULT_MAX_LINE = 1024
 DEFAULT_ZENOH_PREFIX = "stand/nmea0183"
 DEFAULT_ZENOH_NAME = "nmea0"
 MAX_UDP_PEERS = 16
+MAX_UDP_BATCH = 1400  # bytes of sentences per datagram in send_lines (below a 1500-byte Ethernet MTU)
 KINDS = ("udp", "udp-listen", "tcp", "tcp-server", "serial", "pty", "zenoh", "local")
 
 
@@ -193,6 +197,11 @@ class NmeaPort(ABC):
         else:
             self.stats["tx_dropped"] += 1
 
+    def send_lines(self, lines: list[str]) -> None:
+        """Several sentences in order (one call per line here; UDP batches them into datagrams)."""
+        for line in lines:
+            self.send_line(line)
+
     def recv_lines(self, timeout: float = 0.0) -> list[str]:
         if self._closed:
             raise PortClosedError(f"{self.describe()} is closed")
@@ -294,6 +303,7 @@ class _UdpBase(NmeaPort):
         super().__init__(max_line)
         self.sock = sock
         self.sock.setblocking(False)
+        self._asm = LineAssembler(self.stats, self.max_line)
 
     @property
     def address(self) -> tuple[str, int]:
@@ -315,12 +325,32 @@ class _UdpBase(NmeaPort):
             out.append((data, addr))
         return out
 
+    def send_lines(self, lines: list[str]) -> None:
+        """The sentences in order, in as few datagrams as fit `MAX_UDP_BATCH` bytes (whole sentences)."""
+        if self._closed:
+            raise PortClosedError(f"{self.describe()} is closed")
+        datas = [encode_line(line) for line in lines]
+        i, n = 0, len(datas)
+        stats = self.stats
+        while i < n:
+            j, size = i + 1, len(datas[i])
+            while j < n and size + len(datas[j]) <= MAX_UDP_BATCH:
+                size += len(datas[j])
+                j += 1
+            if self._send(b"".join(datas[i:j]) if j - i > 1 else datas[i]):
+                stats["tx_lines"] += j - i
+                stats["tx_bytes"] += size
+            else:
+                stats["tx_dropped"] += j - i
+            i = j
+
     def _drain(self) -> list[str]:
         lines: list[str] = []
+        feed = self._asm.feed
         for data, addr in self._recv_datagrams():
             self._on_peer(addr)
-            # A datagram holds whole sentences: its end ends the last one.
-            lines += LineAssembler(self.stats, self.max_line).feed(data, end_of_record=True)
+            # A datagram holds whole sentences: its end ends the last one (and resets the assembler).
+            lines += feed(data, end_of_record=True)
         return lines
 
     def _on_peer(self, addr: Any) -> None:

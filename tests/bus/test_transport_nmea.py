@@ -276,3 +276,43 @@ def test_peer_specs_open_the_other_side():
         return
     with v6:
         assert parse_nmea_spec(v6.peer_spec()).host == "::1"
+
+
+def test_udp_send_lines_batches_whole_sentences_into_datagrams():
+    """send_lines: a tick's sentences in one datagram (up to MAX_UDP_BATCH bytes, whole sentences only);
+    the reader gets every line in order; other kinds send them one by one."""
+    from bus.transports.nmea_ports import MAX_UDP_BATCH
+
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    raw.bind(("127.0.0.1", 0))
+    raw.settimeout(TIMEOUT)
+    talker = UdpTalkerPort("127.0.0.1", raw.getsockname()[1])
+    try:
+        talker.send_lines([HDT, ROT, "$PSSTK,7*54"])
+        assert raw.recv(65535) == f"{HDT}\r\n{ROT}\r\n$PSSTK,7*54\r\n".encode()
+        assert talker.stats["tx_lines"] == 3
+        many = [HDT] * (2 * MAX_UDP_BATCH // (len(HDT) + 2) + 3)
+        talker.send_lines(many)
+        got: list[bytes] = []
+        while sum(d.count(b"\n") for d in got) < len(many):
+            got.append(raw.recv(65535))
+        assert len(got) == 3 and all(len(d) <= MAX_UDP_BATCH and d.endswith(b"\r\n") for d in got)
+        assert b"".join(got) == b"".join(f"{x}\r\n".encode() for x in many)
+        talker.send_lines([])
+        assert talker.stats["tx_lines"] == 3 + len(many)
+    finally:
+        talker.close()
+        raw.close()
+    listener = open_port("udp-listen:127.0.0.1:0")
+    talker = open_port(listener.peer_spec())
+    try:
+        talker.send_lines([HDT, ROT])
+        talker.send_line(HDT)
+        assert recv_n(listener, 3) == [HDT, ROT, HDT]
+        assert listener.stats["rx_lines"] == 3
+    finally:
+        talker.close()
+        listener.close()
+    a, b = LocalPort("batch"), LocalPort("batch")
+    a.send_lines([HDT, ROT])
+    assert b.recv_lines() == [HDT, ROT]
