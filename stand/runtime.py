@@ -143,9 +143,12 @@ class Tap:
 
 
 class _TappedBus(FaultyBus):
-    """A FaultyBus that also hands every frame it puts on the wire to the tap."""
+    """A FaultyBus that also hands every frame it puts on the wire to the tap; with `rx`, every frame it
+    takes off the wire too (before any receive-side fault), as candump on the bus would see them: with an
+    autopilot process, the plant's handle is the stand's only view of the autopilot's and the panel's
+    frames."""
 
-    def __init__(self, inner: can.BusABC, clock: Any, seed: int, tap: Tap) -> None:
+    def __init__(self, inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> None:
         super().__init__(inner, clock, seed)
         self._tap = tap
         real_send = inner.send
@@ -158,6 +161,17 @@ class _TappedBus(FaultyBus):
         self._real_send = real_send
         self._tap_frame = tap.frame
         self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
+        if rx:
+            real_recv = inner.recv
+            tap_frame = tap.frame
+
+            def recv_and_tap(timeout: float | None = None) -> can.Message | None:
+                msg = real_recv(timeout)
+                if msg is not None:
+                    tap_frame(msg)
+                return msg
+
+            self.inner.recv = recv_and_tap
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if self.active or self._tx_delayed:  # the fault section (the proxy taps what leaves it)
@@ -328,7 +342,9 @@ class Stand:
             raise StandError(f"real transports need bus.transports: {exc}") from None
         chan_plant = open_can(cfg.can)
         chan_panel = open_can(cfg.can)
-        self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap)
+        # the plant's handle taps what it sends and what it receives: every frame on the bus (the panel's
+        # handle receives the same frames and is not tapped, so nothing is logged twice)
+        self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap, rx=True)
         self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
         nmea_spec = cfg.nmea
         port: Any = None
@@ -353,8 +369,9 @@ class Stand:
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
-               "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}", "--idle-timeout", "5",
-               "--json"]
+               "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
+               # the autopilot stops after this long without System Time: above the plant's answer wait
+               "--idle-timeout", f"{max(5.0, 2.0 * cfg.answer_timeout + 1.0):g}", "--json"]
         if cfg.beta is not None:
             cmd += ["--beta", str(cfg.beta)]
         if cfg.settings_file:
@@ -547,13 +564,17 @@ class Stand:
                 p.terminate()
             try:
                 outb, _ = p.communicate(timeout=10)
-                text = outb.decode(errors="replace").strip().splitlines()
-                if text:
-                    import json
+            except subprocess.TimeoutExpired:
+                p.kill()  # what it printed before the kill is still read below
+                outb, _ = p.communicate(timeout=10)
+            text = outb.decode(errors="replace").strip().splitlines() if outb else []
+            if text:
+                import json
 
+                try:
                     summary = json.loads(text[-1])
-            except (subprocess.TimeoutExpired, ValueError):
-                p.kill()
+                except ValueError:
+                    summary = None
         self._procs.clear()
         self.tap.close()
         self.plant_node.close()

@@ -424,9 +424,6 @@ def test_rogue_orders_and_commands_over_zenoh_ignored_and_counted(tmp_path):
 
 
 # ---- the run's CAN log -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=False, reason="stand/runtime.py in external mode taps only the frames the plant's "
-                   "handle sends: the autopilot's and the panel's frames are not in candump.log (diff in the "
-                   "hostile-tests report)")
 def test_candump_log_over_zenoh_records_every_node(tmp_path):
     s = zenoh_stand(tmp_path, 12)
     orders: list[float] = []
