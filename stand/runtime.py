@@ -35,6 +35,7 @@ import shlex
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -48,6 +49,7 @@ from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
 from firmware.node import AutopilotNode, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
+from stand.external_sync import ExternalSync
 from stand.faultbus import FaultyBus
 from stand.inproc_bus import InProcessBus
 from stand.panel import BridgePanel
@@ -161,6 +163,7 @@ class _TappedBus(FaultyBus):
         self._real_send = real_send
         self._tap_frame = tap.frame
         self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
+        self.on_rx: Callable[[can.Message], None] | None = None  # with `rx`: also shown every frame received
         if rx:
             real_recv = inner.recv
             tap_frame = tap.frame
@@ -169,6 +172,8 @@ class _TappedBus(FaultyBus):
                 msg = real_recv(timeout)
                 if msg is not None:
                     tap_frame(msg)
+                    if self.on_rx is not None:
+                        self.on_rx(msg)
                 return msg
 
             self.inner.recv = recv_and_tap
@@ -249,6 +254,8 @@ class Stand:
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
+        #: an autopilot process in lockstep: the panel kept in step with the ticks (stand/external_sync.py)
+        self.external_sync: ExternalSync | None = None
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
@@ -365,6 +372,16 @@ class Stand:
         self.plant_node = PlantNode(self.plant, self.buses["plant"], port, clock=self.clock, ts=cfg.ts,
                                     heading_from=src, speed_from=src, marker=marker,
                                     answer_timeout=cfg.answer_timeout, lockstep=self.lockstep)
+        if self.lockstep:
+            sync = self.external_sync = ExternalSync(self, wall=min(2.0, max(0.5, cfg.answer_timeout)))
+            self.buses["plant"].on_rx = sync.plant_received  # type: ignore[attr-defined]
+            panel_send = chan_panel.send
+
+            def send_and_note(msg: can.Message, timeout: float | None = None) -> None:
+                panel_send(msg, timeout)
+                sync.panel_sent(msg)
+
+            chan_panel.send = send_and_note  # type: ignore[method-assign]
         ap_nmea = _peer_spec(nmea_spec)
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
@@ -427,6 +444,9 @@ class Stand:
         """One control period."""
         pn = self.plant_node
         ap = self.autopilot
+        sync = self.external_sync
+        if sync is not None:
+            sync.before_tick()
         if not self.lockstep:
             target = self._t_wall + self._sim_t + self.config.ts
             while True:
@@ -454,6 +474,8 @@ class Stand:
         for b in self.buses.values():
             if b.active or b._tx_delayed or b._rx_delayed:
                 b.pump()
+        if sync is not None:
+            sync.after_tick()
 
     def run(self, seconds: float) -> None:
         for _ in range(int(round(seconds / self.config.ts))):
@@ -552,6 +574,8 @@ class Stand:
         out: dict[str, Any] = {"plant": dict(self.plant_node.counters),
                                "tap": {"frames": self.tap.frames, "sentences": self.tap.sentences}}
         out["faults"] = {k: dict(b.counters) for k, b in self.buses.items()}
+        if self.external_sync is not None:
+            out["sync"] = self.external_sync.counters()
         if self.autopilot is not None:
             out["autopilot"] = self.autopilot.summary()
         return out
