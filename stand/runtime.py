@@ -435,6 +435,15 @@ class Stand:
                     self.plant_node.request_claims()
                     last = time.monotonic()
                 self._service_all(0.02)
+            # the autopilot takes commands by the panel's NAME: it must hear the panel's claim now that it
+            # listens (the panel may have answered the boot's requests before the process was up); the
+            # first tick waits until that claim is on the bus (ExternalSync)
+            answered = self.panel.node.counters["requests_answered"]
+            self.plant_node.request_claims()
+            deadline = time.monotonic() + 2.0
+            while (self.panel.node.counters["requests_answered"] == answered
+                   and time.monotonic() < deadline):
+                self._service_all(0.01)
         elif self.plant_node.autopilot_address() is None:
             raise StandError("the autopilot did not claim an address")
         self._t_wall = time.monotonic()
