@@ -57,9 +57,10 @@ class ExternalSync:
         self.pending: Counter[tuple[int, bytes]] = Counter()  # the panel's frames not yet back
         self.panel_seen = AnswerCounter(stand.panel.autopilot_address)
         stand.panel.node.listeners.append(self.panel_seen)
-        pn = stand.plant_node
-        self.plant_seen = AnswerCounter(lambda: pn.gear.address_of(pn.autopilot_name))
-        pn.gear.listeners.append(self.plant_seen)
+        # the current plant node's gear (a plant restart replaces the node: `after_tick` follows it)
+        self.plant_seen = AnswerCounter(
+            lambda: stand.plant_node.gear.address_of(stand.plant_node.autopilot_name))
+        stand.plant_node.gear.listeners.append(self.plant_seen)
         self.offset = 0  # plant_seen - panel_seen that counts as caught up (re-based after a fault)
         self.command_waits = 0
         self.status_waits = 0
@@ -100,6 +101,9 @@ class ExternalSync:
             self.pending.clear()
 
     def after_tick(self) -> None:
+        listeners = self.stand.plant_node.gear.listeners
+        if self.plant_seen not in listeners:
+            listeners.append(self.plant_seen)
         if self._faulty():
             self.offset = -1  # re-base after the fault
             return

@@ -29,34 +29,14 @@ from typing import Any
 import can
 
 from firmware.core import io as core_io
+from stand.external_sync import AnswerCounter
 from stand.runtime import Stand, StandConfig
 from tests.hostile.test_hostile_faults import TS, _free_port, _run_checked
 
-PGN_RUDDER = 127245
 SYNC_WALL = 10.0  # wall s the barrier waits for the panel's copy of the autopilot's frames
 # wall s the plant waits for an answer when no fault is on: long, but below `autopilot run --idle-timeout 5`
 # (the stand's setting), past which an autopilot without System Time stops
 GENEROUS = 4.0
-
-
-class _Counter(can.Listener):
-    """Counts the autopilot's 127245 frames a node sees: from every address its NAME has held in the node's
-    own table (`address()`, resolved at each frame), so that both sides count the same frames while the
-    autopilot moves to a new address (an address-claim conflict)."""
-
-    def __init__(self, address: Any) -> None:
-        self.address = address
-        self.addresses: set[int] = set()
-        self.n = 0
-
-    def on_message_received(self, msg: can.Message) -> None:
-        aid = msg.arbitration_id
-        if (aid >> 8) & 0x3FFFF == PGN_RUDDER:
-            a = self.address()
-            if a is not None:
-                self.addresses.add(a)
-            if aid & 0xFF in self.addresses:
-                self.n += 1
 
 
 class ZenohStand(Stand):
@@ -67,9 +47,10 @@ class ZenohStand(Stand):
         assert self.autopilot is None, "ZenohStand is for an external autopilot"
         self.sync_timeouts = 0
         self.sync_wall = SYNC_WALL
-        self._panel_seen = _Counter(self.panel.autopilot_address)
+        self._panel_seen = AnswerCounter(self.panel.autopilot_address)
         self.panel.node.listeners.append(self._panel_seen)
-        self._plant_seen = _Counter(lambda: self.plant_node.gear.address_of(self.plant_node.autopilot_name))
+        self._plant_seen = AnswerCounter(  # the current plant node (a restart replaces it)
+            lambda: self.plant_node.gear.address_of(self.plant_node.autopilot_name))
         self.watch_plant()
         self.introduce_panel()
 
