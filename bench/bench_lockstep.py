@@ -1,7 +1,8 @@
 """Lockstep ticks per second of the steering stand, in process and between two processes over Zenoh, and
 the NMEA 2000 bus load of the default wiring at real time.
 
-    .venv/bin/python bench/bench_lockstep.py [--ticks 5000] [--zenoh-ticks 3000] [--realtime 20] [--json]
+    .venv/bin/python bench/bench_lockstep.py [--ticks 5000] [--zenoh-ticks 3000] [--pairs 3] [--realtime 20]
+                                             [--json]
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
@@ -9,10 +10,13 @@ the NMEA 2000 bus load of the default wiring at real time.
    `virtual` bus, default wiring (heading and speed as NMEA 0183) and all-NMEA 2000 wiring.
 2. Two processes over Zenoh on loopback: this process runs the plant node (the time master), the other
    `autopilot run --clock lockstep`; all-NMEA 2000 wiring (CAN over Zenoh only), and the default wiring
-   (NMEA 0183 over UDP with the $PSSTK tick marker). Goal: >= 2000 ticks/s. Beside it, in the same run,
-   the baseline: the transport's own lockstep exchange (`bench/bench_zenoh.py`'s one frame each way,
-   python-can over ZenohBus, no node), and the CPU time per tick of each side (the plant: this process;
-   the autopilot: its /proc/PID/stat, 10 ms resolution).
+   (NMEA 0183 over UDP with the $PSSTK tick marker). Goal: >= 2000 ticks/s. Each is run `--pairs` times,
+   alternating with the baseline, the same nodes with one Zenoh sample per CAN frame (`STAND_ZENOH_BATCH=0`,
+   as before a tick's frames left as one sample): median and range of each, so that the comparison does
+   not depend on how busy the machine happened to be during one of them. Beside them, in the same run, the
+   transport's own lockstep exchange (`bench/bench_zenoh.py`'s one frame each way, python-can over
+   ZenohBus, no node), and the CPU time per tick of each side (the plant: this process; the autopilot:
+   its /proc/PID/stat, 10 ms resolution).
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -80,21 +84,23 @@ def transport_baseline(ticks: int) -> dict[str, float]:
             "rtt_us_p99": r["rtt"]["p99_us"]}
 
 
-def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
+def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, float]:
     from bus.transports.can_spec import open_can
+    from bus.transports.zenoh_bus import BATCH_ENV
     from plant_emulator.node import PlantNode, open_line_port
     from plant_emulator.plant import Plant, PlantConfig
 
     zport = _free_port()
     can_spec = f"zenoh:tcp/127.0.0.1:{zport}"
     nmea_spec = f"udp:127.0.0.1:{_free_port(socket.SOCK_DGRAM)}"
-    bus = open_can(can_spec)
+    bus = open_can(can_spec, batch=batch)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
         [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec,
          "--heading-from", wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized",
          "--idle-timeout", "3",
-         "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+         "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        env={**os.environ, BATCH_ENV: "1" if batch else "0"})
     node = PlantNode(Plant(PlantConfig(model="container")), bus, port, heading_from=wiring, speed_from=wiring,
                      marker=wiring == "n0183", answer_timeout=1.0)
     try:
@@ -140,6 +146,19 @@ def zenoh_two_process(ticks: int, wiring: str) -> dict[str, float]:
             "cpu_us_per_tick_autopilot": cpu_ap / ticks * 1e6}
 
 
+def _summary(rs: list[dict[str, float]]) -> dict[str, float]:
+    """The medians of several runs (ticks/s also its range), missed ticks summed."""
+    def med(k: str) -> float:
+        xs = sorted(r[k] for r in rs)
+        return xs[len(xs) // 2] if len(xs) % 2 else (xs[len(xs) // 2 - 1] + xs[len(xs) // 2]) / 2
+
+    out = {k: med(k) for k in rs[0] if k != "missed_ticks"}
+    out.update(runs=len(rs), missed_ticks=sum(r["missed_ticks"] for r in rs),
+               ticks_per_s_min=min(r["ticks_per_s"] for r in rs),
+               ticks_per_s_max=max(r["ticks_per_s"] for r in rs))
+    return out
+
+
 def busload_realtime(seconds: float) -> dict[str, float | int]:
     from bus.logfiles import read_can_log
 
@@ -162,6 +181,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--zenoh-ticks", type=int, default=3000)
+    ap.add_argument("--pairs", type=int, default=3, help="two-process runs of each kind, alternating")
     ap.add_argument("--realtime", type=float, default=20.0)
     ap.add_argument("--only", choices=("inprocess", "zenoh", "busload"))
     ap.add_argument("--json", action="store_true")
@@ -183,18 +203,26 @@ def main() -> int:
     if a.only in (None, "zenoh"):
         base = transport_baseline(a.zenoh_ticks)
         res["zenoh_transport_baseline"] = base
-        z = {w: zenoh_two_process(a.zenoh_ticks, w) for w in ("n2k", "n0183")}
+        runs: dict[str, list[dict[str, float]]] = {}
+        for _ in range(max(1, a.pairs)):
+            for w in ("n2k", "n0183"):
+                for batch in (True, False):
+                    runs.setdefault(f"{w}/{'batched' if batch else 'per-frame'}", []).append(
+                        zenoh_two_process(a.zenoh_ticks, w, batch))
+        z = {k: _summary(v) for k, v in runs.items()}
         res["zenoh_two_process"] = z
         res["loadavg_1min_after"] = os.getloadavg()[0]
         if not a.json:
             print(f"baseline, the transport alone (one frame each way, no node): "
                   f"{base['ticks_per_s']:7.0f} ticks/s, round trip median {base['rtt_us_median']:.0f} us, "
                   f"p99 {base['rtt_us_p99']:.0f} us")
-            for w, r in z.items():
-                print(f"two processes over Zenoh, {w:5s} wiring: {r['ticks_per_s']:7.0f} ticks/s, "
+            for k, r in z.items():
+                print(f"two processes over Zenoh, {k:17s}: {r['ticks_per_s']:6.0f} ticks/s median of "
+                      f"{r['runs']} ({r['ticks_per_s_min']:.0f}-{r['ticks_per_s_max']:.0f}), "
                       f"tick median {r['tick_us_median']:.0f} us, p99 {r['tick_us_p99']:.0f} us, "
                       f"missed {r['missed_ticks']}, CPU per tick: plant {r['cpu_us_per_tick_plant']:.0f} us, "
-                      f"autopilot {r['cpu_us_per_tick_autopilot']:.0f} us (goal >= 2000 ticks/s)")
+                      f"autopilot {r['cpu_us_per_tick_autopilot']:.0f} us")
+            print("(goal >= 2000 ticks/s; per-frame = the baseline: one Zenoh sample per CAN frame)")
             print(f"load average (1 min) before / after: {res['loadavg_1min']:.2f} / "
                   f"{res['loadavg_1min_after']:.2f}")
     if a.only in (None, "busload"):

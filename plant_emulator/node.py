@@ -313,7 +313,7 @@ class PlantNode:
         """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker.
 
         On a bus that can hold frames (Zenoh: `hold()` / `flush()`) the tick's CAN frames leave back to
-        back after the last one is encoded (the same frames, in the same order, one sample each).
+        back after the last one is encoded (the same frames, in the same order; over Zenoh one sample).
 
         In lockstep with an answer wait, an answer already waiting belongs to an earlier tick (it came after
         that tick was closed: late, or a duplicate): its order is taken, but it does not answer tick k.

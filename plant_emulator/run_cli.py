@@ -23,6 +23,7 @@ from typing import Any
 import can
 
 from bus.cli_common import UsageError, print_json
+from bus.echo import EchoWatch
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
@@ -189,7 +190,7 @@ class _Sent(can.BusABC):
     """The panel's handle: remembers what it sent until the plant's handle has seen it come back, and shows
     every frame it receives to `on_frame` (the `PanelWatch`)."""
 
-    def __init__(self, real: can.BusABC, pending: Counter[tuple[int, bytes]]) -> None:
+    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
         self.real = real
         self.pending = pending
         self.on_frame: Any = None
@@ -198,7 +199,7 @@ class _Sent(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.real.send(msg, timeout)
-        self.pending[(msg.arbitration_id, bytes(msg.data))] += 1
+        self.pending.sent(msg)
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         msg = self.real.recv(timeout)
@@ -216,7 +217,7 @@ class _Sent(can.BusABC):
 class _Seen(can.BusABC):
     """The plant's handle: ticks off the panel's frames as they come back."""
 
-    def __init__(self, real: can.BusABC, pending: Counter[tuple[int, bytes]]) -> None:
+    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
         self.real = real
         self.pending = pending
         super().__init__(channel=getattr(real, "channel_info", "plant"))
@@ -227,15 +228,8 @@ class _Seen(can.BusABC):
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         msg = self.real.recv(timeout)
-        pending = self.pending
-        if msg is not None and pending:
-            key = (msg.arbitration_id, bytes(msg.data))
-            n = pending.get(key)
-            if n:
-                if n == 1:
-                    del pending[key]
-                else:
-                    pending[key] = n - 1
+        if msg is not None:
+            self.pending.seen(msg)
         return msg
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
@@ -335,7 +329,7 @@ def _alarm_names() -> dict[int, str]:
 
 
 def _open_panel(args: argparse.Namespace, clock: Any,
-                pending: Counter[tuple[int, bytes]]) -> tuple[Any, can.BusABC]:
+                pending: EchoWatch) -> tuple[Any, can.BusABC]:
     try:
         from stand.panel import BridgePanel
     except ImportError as exc:
@@ -376,7 +370,7 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                                      and not args.nmea.startswith("local:"))
     stopping = [False]
     wants_panel = any(e.operator for e in events)
-    pending: Counter[tuple[int, bytes]] = Counter()  # the panel's frames not yet seen by the plant's handle
+    pending = EchoWatch()  # the panel's frames not yet seen by the plant's handle
     panel = panel_bus = watch = None
     node_bus: can.BusABC = _Seen(bus, pending) if wants_panel else bus
     settle = {"waits": 0, "timeouts": 0}

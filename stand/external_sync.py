@@ -19,11 +19,12 @@ wait after the fault that runs out re-bases the counts (`timeouts` counts it, on
 from __future__ import annotations
 
 import time
-from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
 import can
+
+from bus.echo import EchoWatch
 
 PGN_RUDDER = 127245
 
@@ -54,7 +55,7 @@ class ExternalSync:
     def __init__(self, stand: Any, wall: float) -> None:
         self.stand = stand
         self.wall = wall
-        self.pending: Counter[tuple[int, bytes]] = Counter()  # the panel's frames not yet back
+        self.pending = EchoWatch()  # the panel's frames not yet back on the plant's handle
         self.panel_seen = AnswerCounter(stand.panel.autopilot_address)
         stand.panel.node.listeners.append(self.panel_seen)
         # the current plant node's gear (a plant restart replaces the node: `after_tick` follows it)
@@ -68,18 +69,10 @@ class ExternalSync:
 
     # ---- hooks on the two handles ---------------------------------------------------------------------
     def panel_sent(self, msg: can.Message) -> None:
-        self.pending[(msg.arbitration_id, bytes(msg.data))] += 1
+        self.pending.sent(msg)
 
     def plant_received(self, msg: can.Message) -> None:
-        pending = self.pending
-        if pending:
-            key = (msg.arbitration_id, bytes(msg.data))
-            n = pending.get(key)
-            if n:
-                if n == 1:
-                    del pending[key]
-                else:
-                    pending[key] = n - 1
+        self.pending.seen(msg)
 
     # ---- the waits ------------------------------------------------------------------------------------
     def _faulty(self) -> bool:

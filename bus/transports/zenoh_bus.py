@@ -5,8 +5,8 @@ tool works on it::
 
     python -m can.logger -i zenoh -c vcan0 --bus-kwargs connect=tcp/127.0.0.1:7447
 
-Each frame is published under the key ``<key_prefix>/<channel>`` (default ``stand/can/<channel>``), one
-Zenoh sample per frame, packed as (all big-endian)::
+Each frame is published under the key ``<key_prefix>/<channel>`` (default ``stand/can/<channel>``), packed
+as (all big-endian)::
 
     offset  size  field
     0       4     can_id: bits 0..28 identifier, bit 31 extended (EFF), bit 30 remote (RTR),
@@ -15,8 +15,12 @@ Zenoh sample per frame, packed as (all big-endian)::
     5       1     flags: bit 0 CAN FD, bit 1 bit-rate switch (BRS), bit 2 error-state indicator (ESI)
     6       n     data
 
-so a classic 8-byte frame is a 14-byte sample. Samples that do not parse are dropped and counted in
-``stats["rx_malformed"]``.
+so a classic 8-byte frame is 14 bytes. A sample carries one frame, or several packed back to back (a burst
+sent between `hold()` and `flush()`: a lockstep tick's frames leave as one sample, which costs Zenoh and
+both processes one hand-over instead of one per frame); the receiver delivers them one by one, in order,
+with the sample's arrival time, so python-can's tools see the frames exactly as sent. A sample that does
+not parse is dropped from the first frame that does not (counted in ``stats["rx_malformed"]``); the frames
+before it are delivered.
 
 Semantics follow SocketCAN: a bus does not receive its own frames unless ``receive_own_messages=True``
 (then they come back with ``is_rx=False``); other `ZenohBus` objects, in this or another process, do.
@@ -33,10 +37,12 @@ router, ``listen=ENDPOINT`` makes this one a router.
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import struct
 import threading
 import time
+from collections import deque
 from typing import Any
 
 import can
@@ -56,6 +62,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_CHANNEL = "vcan0"
 DEFAULT_KEY_PREFIX = "stand/can"
+BATCH_ENV = "STAND_ZENOH_BATCH"  #: the default of ``batch=`` when set (0 or 1)
 
 CAN_EFF_FLAG = 0x80000000
 CAN_RTR_FLAG = 0x40000000
@@ -134,6 +141,39 @@ def unpack_frame(payload: bytes, channel: str | None = None, timestamp: float | 
     )
 
 
+def unpack_frames(payload: bytes, channel: str | None = None, timestamp: float | None = None
+                  ) -> tuple[list[can.Message], bool]:
+    """Every frame of a sample (one, or several back to back), in order; True if the sample had a part that
+    does not parse (the frames before it are returned, the rest is dropped)."""
+    n = len(payload)
+    if n < HEADER_SIZE:
+        return [], True
+    t = time.time() if timestamp is None else timestamp
+    out: list[can.Message] = []
+    off = 0
+    while off < n:
+        if n - off < HEADER_SIZE:
+            return out, True
+        can_id, length, flags = _unpack_header(payload, off)
+        end = off + HEADER_SIZE + length
+        if not flags and can_id & _FAST_MASK == CAN_EFF_FLAG and length <= 8 and end <= n:
+            out.append(can.Message(timestamp=t, arbitration_id=can_id & CAN_EFF_MASK, is_extended_id=True,
+                                   dlc=length, data=payload[off + HEADER_SIZE:end], channel=channel,
+                                   is_rx=True, check=False))
+            off = end
+            continue
+        if can_id & CAN_RTR_FLAG and not flags & FLAG_FD:
+            end = off + HEADER_SIZE  # a remote frame carries no data bytes, only its DLC
+        if end > n:
+            return out, True
+        try:
+            out.append(unpack_frame(payload[off:end], channel, t))
+        except ValueError:
+            return out, True
+        off = end
+    return out, False
+
+
 class ZenohBus(can.BusABC):
     """A CAN bus over Zenoh (python-can interface ``zenoh``).
 
@@ -146,13 +186,17 @@ class ZenohBus(can.BusABC):
     :param config: a Zenoh JSON5 configuration file used as the base instead of the loopback defaults.
     :param key_prefix: key-expression prefix, default ``stand/can``.
     :param receive_own_messages: also receive the frames this bus sends (default False).
-    :param rx_queue_size: bound of the receive queue (0 = unbounded); when full, new frames are dropped
-        and counted in ``stats["rx_overflow"]``.
+    :param rx_queue_size: bound of the receive queue, in samples (0 = unbounded); when full, new ones are
+        dropped and counted in ``stats["rx_overflow"]``.
     :param connect_timeout: seconds to keep retrying to reach a router in client mode.
     :param express: True sends each frame by itself, from the caller's thread. The default False hands
         frames to Zenoh's transmit queue, which sends at once when the link is idle and batches a burst:
         on this machine a put costs about 5 us instead of 20-50 us, and two-process round trips and
         lockstep ticks came out better too (bench/bench_zenoh.py measures both).
+    :param batch: True (default) sends the frames held between `hold()` and `flush()` as one sample; False
+        one sample per frame (for a Zenoh subscriber of your own that reads a single frame per sample).
+        Receiving takes both. The default comes from the environment variable ``STAND_ZENOH_BATCH``
+        (``0`` / ``1``) when it is set, so that a whole stand (its processes inherit it) can be switched.
     """
 
     def __init__(
@@ -170,6 +214,7 @@ class ZenohBus(can.BusABC):
         rx_queue_size: int = 0,
         connect_timeout: float = 3.0,
         express: bool | str = False,
+        batch: bool | str | None = None,
         **kwargs: Any,
     ) -> None:
         if channel is None or channel == "":
@@ -179,6 +224,7 @@ class ZenohBus(can.BusABC):
             self._key = f"{check_key_prefix(key_prefix)}/{self._channel}"
             self.receive_own_messages = as_bool(receive_own_messages)
             self.express = as_bool(express)
+            self.batch = as_bool(os.environ.get(BATCH_ENV, "1") if batch is None else batch)
             session, link = open_session(mode, listen, connect, config, float(connect_timeout), endpoint)
         except (ZenohConfigError, ConnectionError) as exc:
             raise can.CanInitializationError(str(exc)) from exc
@@ -190,7 +236,8 @@ class ZenohBus(can.BusABC):
         self._rx_max = max(0, int(rx_queue_size))
         self._lock = threading.Lock()
         self._held: list[bytes] | None = None
-        self.stats: dict[str, int] = {"tx": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
+        self._pending: deque[can.Message] = deque()  # the rest of a multi-frame sample (reading thread only)
+        self.stats: dict[str, int] = {"tx": 0, "tx_samples": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
         self.channel_info = f"Zenoh CAN channel {self._channel!r} on key {self._key} ({link.describe()})"
         try:
             self._publisher = session.declare_publisher(
@@ -233,6 +280,9 @@ class ZenohBus(can.BusABC):
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if self._is_shutdown:
             raise can.CanOperationError("the zenoh bus is shut down")
+        pending = self._pending
+        if pending:
+            return pending.popleft(), False
         try:
             if timeout is None:
                 t, payload = self._rx.get()
@@ -246,13 +296,22 @@ class ZenohBus(can.BusABC):
         if isinstance(payload, can.Message):
             stats["rx"] += 1
             return payload, False
-        try:
-            msg = unpack_frame(payload, self._channel, t)
-        except ValueError:
+        if len(payload) <= HEADER_SIZE + 8:  # most likely one classic frame (else: short frames, or bad)
+            try:
+                msg = unpack_frame(payload, self._channel, t)
+                stats["rx"] += 1
+                return msg, False
+            except ValueError:
+                pass
+        msgs, bad = unpack_frames(payload, self._channel, t)
+        if bad:
             stats["rx_malformed"] += 1
+        if not msgs:
             return None, False  # BusABC.recv reads on until its timeout
-        stats["rx"] += 1
-        return msg, False
+        stats["rx"] += len(msgs)
+        if len(msgs) > 1:
+            self._pending.extend(msgs[1:])
+        return msgs[0], False
 
     # -- send ------------------------------------------------------------------------------------------
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
@@ -267,30 +326,36 @@ class ZenohBus(can.BusABC):
             except zenoh.ZError as exc:
                 raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
             self.stats["tx"] += 1
+            self.stats["tx_samples"] += 1
         if self.receive_own_messages:
             own = unpack_frame(payload, self._channel)
             own.is_rx = False
             self._enqueue(own)
 
     def hold(self) -> None:
-        """Hold the frames sent from now on until `flush()`: a tick's frames then leave back to back, one
-        Zenoh sample each (a put on an idle link costs tens of microseconds, the ones right after it a few:
-        Zenoh batches them). Nothing is held until this is called."""
+        """Hold the frames sent from now on until `flush()`, which sends them as one sample (a tick's burst:
+        one put, one wake-up of the receiving thread instead of one per frame; candump and python-can's
+        tools on the receiving side still get every frame, in order). Nothing is held until this is
+        called."""
         if self._held is None:
             self._held = []
 
     def flush(self) -> None:
-        """Send the held frames, in order, and stop holding."""
+        """Send the held frames, in order, as one sample (`batch`; else one each), and stop holding."""
         held, self._held = self._held, None
         if not held:
             return
         put = self._put
         try:
-            for payload in held:
-                put(payload)
+            if self.batch:
+                put(held[0] if len(held) == 1 else b"".join(held))
+            else:
+                for payload in held:
+                    put(payload)
         except zenoh.ZError as exc:
             raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
         self.stats["tx"] += len(held)
+        self.stats["tx_samples"] += 1 if self.batch else len(held)
 
     def wait_for_receivers(self, timeout: float = 2.0) -> bool:
         """Wait until some other bus subscribes to this channel (Zenoh matching status); True if one does.

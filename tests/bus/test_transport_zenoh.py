@@ -15,7 +15,7 @@ from pathlib import Path
 import can
 import pytest
 
-from bus.transports.zenoh_bus import HEADER_SIZE, ZenohBus, pack_frame, unpack_frame
+from bus.transports.zenoh_bus import HEADER_SIZE, ZenohBus, pack_frame, unpack_frame, unpack_frames
 from bus.transports.zenoh_config import ZenohConfigError, open_session, parse_endpoints
 
 TIMEOUT = 3.0
@@ -132,6 +132,90 @@ def test_pack_layout_and_round_trips():
 def test_malformed_samples_rejected(payload):
     with pytest.raises(ValueError):
         unpack_frame(payload)
+
+
+def _sample(payload: bytes):
+    return type("S", (), {"payload": type("P", (), {"to_bytes": lambda self: payload})()})()
+
+
+def test_unpack_frames_takes_a_burst_and_stops_at_a_bad_tail():
+    frames = [
+        can.Message(arbitration_id=0x09F10D23, data=b"\x01\x02"),
+        can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b""),
+        can.Message(arbitration_id=0x1ABCDE, is_remote_frame=True, dlc=4),
+        can.Message(arbitration_id=0x100, is_fd=True, bitrate_switch=True, data=bytes(range(64))),
+        can.Message(arbitration_id=0x18EEFF00, data=bytes(8)),
+    ]
+    payload = b"".join(pack_frame(m) for m in frames)
+    got, bad = unpack_frames(payload, "c", 5.0)
+    assert not bad and len(got) == len(frames)
+    for a, b in zip(got, frames, strict=True):
+        assert a.equals(b, timestamp_delta=None, check_channel=False, check_direction=False)
+        assert a.timestamp == 5.0 and a.is_rx
+    # a truncated last frame: the ones before it are kept, the sample is flagged
+    got, bad = unpack_frames(payload[:-3], "c", 5.0)
+    assert bad and len(got) == len(frames) - 1
+    got, bad = unpack_frames(payload + b"\x80\x00", "c", 5.0)
+    assert bad and len(got) == len(frames)
+    assert unpack_frames(b"", "c") == ([], True)
+
+
+def test_held_frames_leave_as_one_sample_and_arrive_one_by_one(pair):
+    a, b = pair
+    frames = [can.Message(arbitration_id=0x09F10100 + i, data=bytes([i] * 8)) for i in range(6)]
+    a.hold()
+    for f in frames:
+        a.send(f)
+    assert b.recv(0.05) is None  # held: nothing has left yet
+    a.flush()
+    assert a.stats["tx"] == 6 and a.stats["tx_samples"] == 1
+    got = [b.recv(TIMEOUT) for _ in frames]
+    assert [m.arbitration_id for m in got] == [f.arbitration_id for f in frames]
+    assert [bytes(m.data) for m in got] == [bytes(f.data) for f in frames]
+    assert len({m.timestamp for m in got}) == 1  # stamped on the sample's arrival
+    assert b.recv(0.05) is None and b.stats["rx"] == 6 and b.stats["rx_malformed"] == 0
+    # a burst as short as one full frame (two frames without data, 12 bytes) is still two frames
+    a.hold()
+    a.send(can.Message(arbitration_id=0x09F10200, data=b""))
+    a.send(can.Message(arbitration_id=0x09F10201, data=b""))
+    a.flush()
+    assert [b.recv(TIMEOUT).arbitration_id for _ in range(2)] == [0x09F10200, 0x09F10201]
+    assert b.stats["rx_malformed"] == 0
+
+
+def test_batch_off_sends_a_sample_per_frame(monkeypatch):
+    ep = endpoint()
+    a = ZenohBus("t", listen=ep, batch=False)
+    b = ZenohBus("t", connect=ep)
+    try:
+        assert a.wait_for_receivers(TIMEOUT)
+        a.hold()
+        for i in range(3):
+            a.send(can.Message(arbitration_id=0x100 + i, data=bytes([i])))
+        a.flush()
+        assert a.stats["tx_samples"] == 3
+        assert [b.recv(TIMEOUT).arbitration_id for _ in range(3)] == [0x100, 0x101, 0x102]
+    finally:
+        a.shutdown()
+        b.shutdown()
+    monkeypatch.setenv("STAND_ZENOH_BATCH", "0")
+    c = ZenohBus("t", listen=endpoint())
+    assert c.batch is False
+    c.shutdown()
+    monkeypatch.setenv("STAND_ZENOH_BATCH", "maybe")
+    with pytest.raises(can.CanInitializationError, match="boolean"):
+        ZenohBus("t", listen=endpoint())
+
+
+def test_malformed_tail_of_a_burst_counted_frames_before_it_delivered(pair):
+    a, b = pair
+    good = [can.Message(arbitration_id=0x09F10D23, data=b"\x01"),
+            can.Message(arbitration_id=0x09F10D24, data=b"")]
+    b._on_sample(_sample(b"".join(pack_frame(m) for m in good) + b"\x80\x00\x00\x01\x09"))
+    got = [b.recv(TIMEOUT), b.recv(TIMEOUT)]
+    assert [m.arbitration_id for m in got] == [0x09F10D23, 0x09F10D24]
+    assert b.recv(0.05) is None
+    assert b.stats["rx_malformed"] == 1 and b.stats["rx"] == 2
 
 
 def test_malformed_sample_counted_not_delivered(pair):
@@ -259,6 +343,14 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
         ]
         for f in frames:
             bus.send(f)
+        burst = [can.Message(arbitration_id=0x09F10D20 + i, data=bytes([0xA0 + i] * (i + 1)))
+                 for i in range(4)]
+        bus.hold()  # a lockstep tick's burst: one sample carrying four frames
+        for f in burst:
+            bus.send(f)
+        bus.flush()
+        assert bus.stats["tx_samples"] == len(frames) + 1
+        frames += burst
         time.sleep(0.5)  # let the logger write them before it is interrupted
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=10)
