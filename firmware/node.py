@@ -46,6 +46,7 @@ STATUS_PERIOD_MS = 250
 HTD_PERIOD_MS = 1000
 StepFn = Callable[[core_io.Config, core_io.State, core_io.Inputs, core_io.Outputs], None]
 STALE_WINDOW = 2.0  #: s: a System Time this much older than the last one stepped on is a stale copy
+PREFETCH_WAIT = 0.002  #: s: lockstep with the marker: wait this long on the sensor port before the CAN bus
 
 
 class Codes:
@@ -379,8 +380,21 @@ class AutopilotNode:
                 next_t += missed * ts
 
     def run_lockstep(self, idle_timeout: float, max_ticks: int | None, stop: Callable[[], bool]) -> None:
+        """Step on each System Time until `stop()`, `max_ticks` steps, or `idle_timeout` s without one.
+
+        With the `$PSSTK` marker wait, the loop first waits (up to `PREFETCH_WAIT` s) on the sensor port:
+        the plant sends a tick's sentences and marker just before its CAN frames, and the NMEA 0183 link
+        is the quicker path, so they are read and parsed while the CAN frames are still on their way
+        instead of after the 126992 (the step sees the same inputs: a tick's sentences are sent only
+        after the previous answer)."""
         last = time.monotonic()
+        first = self.ports[0] if (self.wait_marker and self.ports) else None
+        feed = self.n0183_in.feed
         while not stop():
+            if first is not None:
+                lines = first.wait_lines(PREFETCH_WAIT)
+                for line in lines:
+                    feed(line, first.name)
             n = self.service(0.01)
             now = time.monotonic()
             if n:

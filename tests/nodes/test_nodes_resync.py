@@ -26,7 +26,7 @@ from bus.n2k.pgns import PGNS
 from firmware.core import io as core_io
 from firmware.hal.nmea_io import open_line_port
 from firmware.hal.settings_file import SettingsFile
-from firmware.node import AutopilotNode, build_config, build_design, make_step_fn
+from firmware.node import PREFETCH_WAIT, AutopilotNode, build_config, build_design, make_step_fn
 
 TIME_ID = ids.compose(3, 126992, 13)
 DAY = 20_000
@@ -108,6 +108,28 @@ def test_normal_ticks_one_step_each_no_wait(rig):
         assert rig.answers() == 1
     assert rig.ap.marker_waits_failed == 0
     assert stepped(rig) == pytest.approx(T0 + 0.4)
+
+
+def test_lockstep_loop_reads_the_sensor_port_before_the_can_bus(rig):
+    """`run_lockstep` with the marker wait takes the tick's sentences and marker off the NMEA 0183 port
+    first (they travel the quicker link), so the 126992 finds its marker in and the step goes at once."""
+    calls: list[tuple[float, int]] = []
+    real = rig.ap_port.wait_lines
+
+    def wait_lines(timeout: float) -> list[str]:
+        lines = real(timeout)
+        calls.append((timeout, len(lines)))
+        return lines
+
+    rig.ap_port.wait_lines = wait_lines
+    rig.sentences(0)
+    rig.marker(0)
+    rig.plant_bus.send(time_frame(0))
+    rig.ap.run_lockstep(5.0, 1, lambda: False)
+    assert rig.ap.ticks == 1 and rig.ap.marker_waits_failed == 0
+    assert calls[0] == (PREFETCH_WAIT, 4)  # HDT, ROT, VHW and the marker, read before the CAN bus
+    assert rig.ap.latch.counters()["accepted"].get("heading", 0) >= 1, rig.ap.latch.counters()
+    assert rig.answers() == 1
 
 
 def test_held_back_time_frame_does_not_leave_the_autopilot_a_tick_behind(rig):
