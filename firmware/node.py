@@ -166,6 +166,7 @@ class AutopilotNode:
         self.ticks = 0
         self.time_frames = 0
         self.marker_waits_failed = 0
+        self._markers_coming = False  # the last marker wait found its marker (the prefetch pays off)
         self._status_acc = STATUS_PERIOD_MS  # first status on the first tick
         self._htd_acc = HTD_PERIOD_MS
         self._overrun_next = 0
@@ -260,6 +261,7 @@ class AutopilotNode:
             elif d < 127:
                 return -1
         if found:
+            self._markers_coming = True
             while markers.popleft() != sid:
                 pass
             return 1
@@ -284,6 +286,7 @@ class AutopilotNode:
             left = deadline - time.monotonic()
             if left <= 0:
                 self.marker_waits_failed += 1
+                self._markers_coming = False
                 return True
             # block on the first port (the sensor link) for the next line rather than spinning
             lines = p.wait_lines(min(left, 0.005))
@@ -382,16 +385,17 @@ class AutopilotNode:
     def run_lockstep(self, idle_timeout: float, max_ticks: int | None, stop: Callable[[], bool]) -> None:
         """Step on each System Time until `stop()`, `max_ticks` steps, or `idle_timeout` s without one.
 
-        With the `$PSSTK` marker wait, the loop first waits (up to `PREFETCH_WAIT` s) on the sensor port:
-        the plant sends a tick's sentences and marker just before its CAN frames, and the NMEA 0183 link
-        is the quicker path, so they are read and parsed while the CAN frames are still on their way
-        instead of after the 126992 (the step sees the same inputs: a tick's sentences are sent only
-        after the previous answer)."""
+        With the `$PSSTK` marker wait, once markers are coming (the last wait found its marker), the loop
+        first waits (up to `PREFETCH_WAIT` s) on the sensor port: the plant sends a tick's sentences and
+        marker just before its CAN frames, and the NMEA 0183 link is the quicker path, so they are read
+        and parsed while the CAN frames are still on their way instead of after the 126992 (the step sees
+        the same inputs: a tick's sentences are sent only after the previous answer). A marker wait that
+        runs out stops the prefetch until a marker comes again."""
         last = time.monotonic()
         first = self.ports[0] if (self.wait_marker and self.ports) else None
         feed = self.n0183_in.feed
         while not stop():
-            if first is not None:
+            if first is not None and self._markers_coming:
                 lines = first.wait_lines(PREFETCH_WAIT)
                 for line in lines:
                     feed(line, first.name)

@@ -122,14 +122,30 @@ def test_lockstep_loop_reads_the_sensor_port_before_the_can_bus(rig):
         return lines
 
     rig.ap_port.wait_lines = wait_lines
-    rig.sentences(0)
-    rig.marker(0)
-    rig.plant_bus.send(time_frame(0))
+    rig.tick(0)  # the first tick: no marker seen yet, no prefetch
     rig.ap.run_lockstep(5.0, 1, lambda: False)
-    assert rig.ap.ticks == 1 and rig.ap.marker_waits_failed == 0
+    assert rig.ap.ticks == 1 and calls == [] and rig.answers() == 1
+    rig.sentences(1)
+    rig.marker(1)
+    rig.plant_bus.send(time_frame(1))
+    rig.ap.run_lockstep(5.0, 2, lambda: False)
+    assert rig.ap.ticks == 2 and rig.ap.marker_waits_failed == 0
     assert calls[0] == (PREFETCH_WAIT, 4)  # HDT, ROT, VHW and the marker, read before the CAN bus
-    assert rig.ap.latch.counters()["accepted"].get("heading", 0) >= 1, rig.ap.latch.counters()
+    assert rig.ap.latch.counters()["accepted"].get("heading", 0) >= 2, rig.ap.latch.counters()
     assert rig.answers() == 1
+
+
+def test_prefetch_stops_when_markers_stop_coming():
+    r = Rig(marker_timeout=0.05)
+    try:
+        r.tick(0)
+        assert r.service()[0] == 1 and r.ap._markers_coming
+        r.sentences(1)
+        r.plant_bus.send(time_frame(1))  # no marker: the wait runs out, the step goes ahead
+        assert r.service()[0] == 1
+        assert r.ap.marker_waits_failed == 1 and not r.ap._markers_coming
+    finally:
+        r.close()
 
 
 def test_held_back_time_frame_does_not_leave_the_autopilot_a_tick_behind(rig):
