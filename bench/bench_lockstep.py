@@ -28,6 +28,7 @@ import json
 import math
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -148,11 +149,7 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, 
 
 def _summary(rs: list[dict[str, float]]) -> dict[str, float]:
     """The medians of several runs (ticks/s also its range), missed ticks summed."""
-    def med(k: str) -> float:
-        xs = sorted(r[k] for r in rs)
-        return xs[len(xs) // 2] if len(xs) % 2 else (xs[len(xs) // 2 - 1] + xs[len(xs) // 2]) / 2
-
-    out = {k: med(k) for k in rs[0] if k != "missed_ticks"}
+    out = {k: statistics.median(r[k] for r in rs) for k in rs[0] if k != "missed_ticks"}
     out.update(runs=len(rs), missed_ticks=sum(r["missed_ticks"] for r in rs),
                ticks_per_s_min=min(r["ticks_per_s"] for r in rs),
                ticks_per_s_max=max(r["ticks_per_s"] for r in rs))

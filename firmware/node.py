@@ -276,8 +276,6 @@ class AutopilotNode:
         if state:
             return state > 0
         deadline = time.monotonic() + self.marker_timeout
-        feed = self.n0183_in.feed
-        p = self.ports[0]
         while True:
             self.read_nmea()
             state = self._marker_state(sid)
@@ -289,13 +287,19 @@ class AutopilotNode:
                 self._markers_coming = False
                 return True
             # block on the first port (the sensor link) for the next line rather than spinning
-            lines = p.wait_lines(min(left, 0.005))
-            for line in lines:
-                feed(line, p.name)
-            if lines:
+            if self._wait_sensor_lines(min(left, 0.005)):
                 state = self._marker_state(sid)
                 if state:
                     return state > 0
+
+    def _wait_sensor_lines(self, timeout: float) -> bool:
+        """Block up to `timeout` s on the first port (the sensor link) for lines; feed them; True if any."""
+        p = self.ports[0]
+        lines = p.wait_lines(timeout)
+        feed = self.n0183_in.feed
+        for line in lines:
+            feed(line, p.name)
+        return bool(lines)
 
     # ---- the task ---------------------------------------------------------------------------------------
     def step(self) -> None:
@@ -392,13 +396,10 @@ class AutopilotNode:
         the same inputs: a tick's sentences are sent only after the previous answer). A marker wait that
         runs out stops the prefetch until a marker comes again."""
         last = time.monotonic()
-        first = self.ports[0] if (self.wait_marker and self.ports) else None
-        feed = self.n0183_in.feed
+        prefetch = self.wait_marker and bool(self.ports)
         while not stop():
-            if first is not None and self._markers_coming:
-                lines = first.wait_lines(PREFETCH_WAIT)
-                for line in lines:
-                    feed(line, first.name)
+            if prefetch and self._markers_coming:
+                self._wait_sensor_lines(PREFETCH_WAIT)
             n = self.service(0.01)
             now = time.monotonic()
             if n:

@@ -356,9 +356,7 @@ class PlantNode:
             # after the tick's sentences (all it vouches for); with the CAN frames held, before they leave,
             # so that it is in when the autopilot has the 126992 (no wait on the NMEA port)
             self._say(f"PSSTK,{sid}")
-        self._send_said()  # the tick's sentences and the marker, before the held CAN frames leave
-        if self._hold is not None:
-            self._flush()
+        self._send_said()  # the tick's sentences and the marker, before the held CAN frames leave (publish)
 
     # ---- receiving ----------------------------------------------------------------------------------------
     def dispatch(self, timeout: float = 0.0) -> None:

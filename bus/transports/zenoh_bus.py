@@ -296,14 +296,7 @@ class ZenohBus(can.BusABC):
         if isinstance(payload, can.Message):
             stats["rx"] += 1
             return payload, False
-        if len(payload) <= HEADER_SIZE + 8:  # most likely one classic frame (else: short frames, or bad)
-            try:
-                msg = unpack_frame(payload, self._channel, t)
-                stats["rx"] += 1
-                return msg, False
-            except ValueError:
-                pass
-        msgs, bad = unpack_frames(payload, self._channel, t)
+        msgs, bad = unpack_frames(payload, self._channel, t)  # one frame or a burst: the same cost for one
         if bad:
             stats["rx_malformed"] += 1
         if not msgs:
