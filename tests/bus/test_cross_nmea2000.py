@@ -183,4 +183,5 @@ def test_random_values_agree_with_nmea2000(heading, rate, rudder, hts, mode):
         assert r is not None
         _compare(ours, r, pgn)
         if si.get("heading") is not None:
-            assert math.isclose(ours["heading"], si["heading"], abs_tol=5e-5)
+            # within half an LSB: a value exactly on the half (0.04605 rad) may round either way
+            assert math.isclose(ours["heading"], si["heading"], abs_tol=5e-5 * (1 + 1e-9))
