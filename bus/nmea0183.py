@@ -7,9 +7,13 @@
   sentence, enough fields, every numeric field finite and in its range, every flag field one of its letters.
 * `SentenceGate`: the receiver's filter. `feed(line)` returns the sentence or None; drops are counted by
   reason in `counters` and logged at most once per `log_interval` seconds per reason.
-* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `htc`, `htd`, `alr`, `alf`, `acn`, `hbt`, `txt`)
-  take SI values and return the sentence text with its checksum and without CR LF; `build` and `render`
-  refuse anything longer than 82 characters on the wire.
+* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `htc`, `htd`, `alr`, `alf`, `acn`, `hbt`, `txt`,
+  `tick_marker`) take SI values and return the sentence text with its checksum and without CR LF; `build` and
+  `render` refuse anything longer than 82 characters on the wire. The sensor builders (`hdt`, `rot`, `vhw`,
+  `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it (``measured=True``: the plant's
+  sentences, faults included; see `_measured`).
+* `checksum(body)`: the one NMEA 0183 checksum of the bus side (the firmware HAL has its own, for the C port,
+  in `firmware/hal/wire.py`).
 * `to_si(sentence)`: engineering units (rad, rad/s, m/s, degrees for latitude and longitude). NMEA 0183
   carries degrees, knots and **degrees per minute** for rate of turn; "-" means port for ROT and RSA.
 """
@@ -20,6 +24,8 @@ import logging
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
+from functools import reduce
+from operator import xor
 from typing import Any, Final
 
 import pynmea2
@@ -30,6 +36,10 @@ __all__ = [
     "KNOWN_TALKERS",
     "MAX_LENGTH",
     "checksum",
+    "KNOT",
+    "KN_PER_M_S",
+    "NM",
+    "TICK_MARKER",
     "parse_line",
     "build",
     "render",
@@ -49,6 +59,7 @@ __all__ = [
     "acn",
     "hbt",
     "txt",
+    "tick_marker",
     "THS",
     "HTC",
     "HTD",
@@ -61,9 +72,12 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 MAX_LENGTH: Final = 82  #: characters on the wire, "$" to LF included
-KNOTS: Final = 1852.0 / 3600.0  #: m/s per knot
+NM: Final = 1852.0  #: metres per nautical mile
+KNOT: Final = NM / 3600.0  #: m/s per knot (the project's one knot: NMEA 0183 carries knots)
+KN_PER_M_S: Final = 3600.0 / NM  #: knots per m/s (what the sensor builders multiply by)
 DEG: Final = math.pi / 180.0
-NM: Final = 1852.0
+#: the stand's proprietary lockstep tick marker ``$PSSTK,<SID of the tick's 126992>*hh`` (docs/nodes.md)
+TICK_MARKER: Final = "PSSTK"
 
 # --- sentences pynmea2 lacks -------------------------------------------------------------------------------
 
@@ -244,10 +258,13 @@ PROJECT_SENTENCES: Final = frozenset(_RULES)
 
 def checksum(body: str) -> int:
     """XOR of the characters between "$"/"!" and "*" (the argument excludes both)."""
-    c = 0
-    for b in body.encode("ascii", errors="replace"):
-        c ^= b
-    return c
+    return reduce(xor, body.encode("ascii", errors="replace"), 0)
+
+
+def _line(address: str, fields: Sequence[str]) -> str:
+    """``$<address>,<fields>*hh``, unchecked (the builders' `measured` path and `tick_marker`)."""
+    body = ",".join([address, *fields])
+    return f"${body}*{checksum(body):02X}"
 
 
 def _is_hex2(s: str) -> bool:
@@ -403,8 +420,24 @@ def _num(x: float | None, nd: int) -> str | None:
     return s[1:] if s.startswith("-") and float(s) == 0.0 else s
 
 
-def hdt(heading: float, talker: str = "HE") -> str:
-    """``$HEHDT,x.xx,T``; heading in rad true."""
+def _measured(x: float | None, nd: int) -> str | None:
+    """A value as a sensor measured it: no range check, no rounding of -0; NaN and infinities as their
+    text (``nan``, ``inf``: the stand's sensor faults, which the receiver must drop); None: no field."""
+    return None if x is None else f"{x:.{nd}f}"
+
+
+def _measured_heading(rad: float, nd: int) -> str:
+    """A measured heading in degrees: as `_measured`, except that a heading that rounds to 360 or to -0
+    prints as 0 (``0.00``); a spike outside 0..360 and NaN stay as measured."""
+    s = f"{math.degrees(rad):.{nd}f}"
+    zero = f"{0.0:.{nd}f}"
+    return zero if s == "-" + zero or s == f"{360.0:.{nd}f}" else s
+
+
+def hdt(heading: float, talker: str = "HE", *, measured: bool = False) -> str:
+    """``$HEHDT,x.xx,T``; heading in rad true. `measured`: as the gyro measured it (`_measured_heading`)."""
+    if measured:
+        return _line(talker + "HDT", (_measured_heading(heading, 2), "T"))
     return build(talker, "HDT", [_deg360(heading), "T"])
 
 
@@ -412,22 +445,37 @@ def ths(heading: float | None, mode: str = "A", talker: str = "HE") -> str:
     return build(talker, "THS", [_deg360(heading), mode if heading is not None else "V"])
 
 
-def rot(rate: float | None, talker: str = "HE") -> str:
-    """``$HEROT,x.x,A``; rate in rad/s (positive: bow to starboard), sent in degrees per minute."""
+def rot(rate: float | None, talker: str = "HE", *, measured: bool = False) -> str:
+    """``$HEROT,x.x,A``; rate in rad/s (positive: bow to starboard), sent in degrees per minute.
+    `measured`: as measured (`_measured`), status A."""
+    if measured:
+        dpm = None if rate is None else math.degrees(rate) * 60.0
+        return _line(talker + "ROT", (_measured(dpm, 2) or "", "A"))
     if rate is None or not math.isfinite(rate):
         return build(talker, "ROT", [None, "V"])
     return build(talker, "ROT", [_num(math.degrees(rate) * 60.0, 2), "A"])
 
 
-def vhw(stw: float | None, heading: float | None = None, talker: str = "VW") -> str:
-    """``$VWVHW,h,T,,M,x.xx,N,x.xx,K``; speed through water in m/s, optional heading in rad."""
-    kn = None if stw is None else stw / KNOTS
+def vhw(
+    stw: float | None, heading: float | None = None, talker: str = "VW", *, measured: bool = False
+) -> str:
+    """``$VWVHW,h,T,,M,x.xx,N,x.xx,K``; speed through water in m/s, optional heading in rad.
+    `measured`: the speed as measured (`_measured`)."""
+    kn = None if stw is None else stw * KN_PER_M_S
     kmh = None if stw is None else stw * 3.6
+    if measured:
+        return _line(talker + "VHW", ("" if heading is None else _measured_heading(heading, 1), "T", "", "M",
+                                      _measured(kn, 2) or "", "N", _measured(kmh, 2) or "", "K"))
     return build(talker, "VHW", [_deg360(heading, 1), "T", None, "M", _num(kn, 2), "N", _num(kmh, 2), "K"])
 
 
-def rsa(starboard: float | None, port: float | None = None, talker: str = "AG") -> str:
-    """``$AGRSA,x.x,A,,V``; rudder angles in rad, positive = to starboard."""
+def rsa(starboard: float | None, port: float | None = None, talker: str = "AG", *,
+        measured: bool = False) -> str:
+    """``$AGRSA,x.x,A,,V``; rudder angles in rad, positive = to starboard. `measured`: the starboard angle as
+    measured (`_measured`), status A; no port rudder."""
+    if measured:
+        a = _measured(None if starboard is None else math.degrees(starboard), 1)
+        return _line(talker + "RSA", (a or "", "A" if a is not None else "V", "", "V"))
     s = None if starboard is None or not math.isfinite(starboard) else math.degrees(starboard)
     p = None if port is None or not math.isfinite(port) else math.degrees(port)
     return build(
@@ -435,11 +483,12 @@ def rsa(starboard: float | None, port: float | None = None, talker: str = "AG") 
     )
 
 
-def _latlon(value: float, width: int, pos: str, neg: str) -> tuple[str, str]:
+def _latlon(value: float, width: int, pos: str, neg: str, carry: bool = True) -> tuple[str, str]:
+    """ddmm.mmmm and its hemisphere; `carry` False (`measured`) leaves minutes that round to 60 as 60.0000."""
     a = abs(value)
     deg = int(a)
     minutes = (a - deg) * 60.0
-    if round(minutes, 4) >= 60.0:
+    if carry and round(minutes, 4) >= 60.0:
         deg += 1
         minutes = 0.0
     return f"{deg:0{width}d}{minutes:07.4f}", pos if value >= 0 else neg
@@ -462,11 +511,31 @@ def rmc(
     date: tuple[int, int, int] = (2026, 1, 1),
     valid: bool = True,
     talker: str = "GP",
+    *,
+    mode: str | None = None,
+    measured: bool = False,
 ) -> str:
-    """``$GPRMC``: time of day `t` (s since midnight UTC), lat/lon (deg), SOG (m/s), COG (rad), date."""
+    """``$GPRMC``: time of day `t` (s since midnight UTC, or any epoch time), lat/lon (deg), SOG (m/s), COG
+    (rad), date (year, month, day). `mode`: the mode indicator (default A if `valid`, else N).
+
+    `measured`: as the receiver measured it: SOG and COG as `_measured`, a non-finite position as empty
+    fields with status V (`valid` is then ignored), minutes that round to 60 not carried into the degrees."""
+    y, mo, d = date
+    if measured:
+        if lat == lat and lon == lon:
+            la, ns = _latlon(lat, 2, "N", "S", carry=False)
+            lo, ew = _latlon(lon, 3, "E", "W", carry=False)
+            status = "A"
+        else:
+            la = ns = lo = ew = ""
+            status = "V"
+        kn = _measured(None if sog is None else sog * KN_PER_M_S, 2) or ""
+        course = _measured(None if cog is None else math.degrees(cog), 1) or ""
+        day = f"{d:02d}{mo:02d}{y % 100:02d}"
+        mode = mode or ("A" if status == "A" else "N")
+        return _line(talker + "RMC", (_hhmmss(t), status, la, ns, lo, ew, kn, course, day, "", "", mode))
     la, ns = _latlon(lat, 2, "N", "S")
     lo, ew = _latlon(lon, 3, "E", "W")
-    y, mo, d = date
     return build(
         talker,
         "RMC",
@@ -477,18 +546,23 @@ def rmc(
             ns,
             lo,
             ew,
-            _num(None if sog is None else sog / KNOTS, 2),
+            _num(None if sog is None else sog * KN_PER_M_S, 2),
             _deg360(cog, 1),
             f"{d:02d}{mo:02d}{y % 100:02d}",
             None,
             None,
-            "A" if valid else "N",
+            mode or ("A" if valid else "N"),
         ],
     )
 
 
-def vtg(cog: float | None, sog: float | None, talker: str = "GP") -> str:
-    """``$GPVTG,c,T,,M,s,N,k,K,A``; COG rad true, SOG m/s."""
+def vtg(cog: float | None, sog: float | None, talker: str = "GP", *, measured: bool = False) -> str:
+    """``$GPVTG,c,T,,M,s,N,k,K,A``; COG rad true, SOG m/s. `measured`: both as `_measured`."""
+    kn = None if sog is None else sog * KN_PER_M_S
+    kmh = None if sog is None else sog * 3.6
+    if measured:
+        return _line(talker + "VTG", (_measured(None if cog is None else math.degrees(cog), 1) or "", "T", "",
+                                      "M", _measured(kn, 2) or "", "N", _measured(kmh, 2) or "", "K", "A"))
     return build(
         talker,
         "VTG",
@@ -497,18 +571,24 @@ def vtg(cog: float | None, sog: float | None, talker: str = "GP") -> str:
             "T",
             None,
             "M",
-            _num(None if sog is None else sog / KNOTS, 2),
+            _num(kn, 2),
             "N",
-            _num(None if sog is None else sog * 3.6, 2),
+            _num(kmh, 2),
             "K",
             "A",
         ],
     )
 
 
+def tick_marker(sid: int) -> str:
+    """The lockstep tick marker ``$PSSTK,<sid>*hh`` (proprietary: `parse_line` refuses it; the HAL reads
+    it)."""
+    return _line(TICK_MARKER, (str(sid),))
+
+
 def _htc_fields(
     *,
-    mode: str,
+    mode: str | None,
     override: bool = False,
     rudder: float | None = None,
     turn_mode: str | None = "N",
@@ -521,7 +601,7 @@ def _htc_fields(
     track: float | None = None,
     reference: str = "T",
 ) -> list[object]:
-    if mode not in "MSHTR" or len(mode) != 1:
+    if mode is not None and (mode not in "MSHTR" or len(mode) != 1):
         raise ValueError(f"steering mode {mode!r} not one of M, S, H, T, R")
     r_deg = None if rudder is None else math.degrees(rudder)
     return [
@@ -541,10 +621,11 @@ def _htc_fields(
     ]
 
 
-def htc(*, mode: str, talker: str = "II", **kw: Any) -> str:
-    """Heading/track control command. `mode`: M manual, S stand-alone, H heading control, T track, R rudder;
-    keywords in SI: rudder, rudder_limit, off_heading_limit, rate (rad/s), heading_to_steer, track (rad),
-    radius, off_track_limit (m), override (bool), turn_mode, reference."""
+def htc(*, mode: str | None, talker: str = "II", **kw: Any) -> str:
+    """Heading/track control command. `mode`: M manual, S stand-alone, H heading control, T track, R rudder,
+    None (empty: no change); keywords in SI: rudder, rudder_limit, off_heading_limit, rate (rad/s),
+    heading_to_steer, track (rad), radius, off_track_limit (m), override (bool), turn_mode (None: empty),
+    reference. A field left out (None) is empty: the autopilot reads it as "no change"."""
     return build(talker, "HTC", _htc_fields(mode=mode, **kw))
 
 
@@ -613,8 +694,14 @@ def alf(
 
 
 def acn(
-    t: float, alert_id: int, command: str = "A", instance: int = 1, manufacturer: str = "", talker: str = "II"
+    t: float,
+    alert_id: int | None,
+    command: str = "A",
+    instance: int | None = 1,
+    manufacturer: str = "",
+    talker: str = "II",
 ) -> str:
+    """Alert command (`command` A = acknowledge); `alert_id` and `instance` None: every alert."""
     return build(talker, "ACN", [_hhmmss(t), manufacturer or None, alert_id, instance, command, "C"])
 
 
@@ -685,7 +772,7 @@ def _latlon_si(s: str | None, hemi: str | None, neg: str) -> float | None:
 
 def _speed_si(kn: float | None, kmh: float | None) -> float | None:
     if kn is not None:
-        return kn * KNOTS
+        return kn * KNOT
     if kmh is not None:
         return kmh / 3.6
     return None

@@ -21,6 +21,7 @@ from typing import Any
 
 import can
 
+from bus import nmea0183
 from bus.n2k.claim import make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS
@@ -37,13 +38,6 @@ def _wire(rad: float) -> int:
     if not math.isfinite(rad):
         raise ValueError(f"angle must be finite, got {rad!r}")
     return int(round(rad * 1e4))
-
-
-def _nmea(body: str) -> str:
-    c = 0
-    for ch in body.encode("ascii"):
-        c ^= ch
-    return f"${body}*{c:02X}"
 
 
 class BridgePanel:
@@ -84,8 +78,9 @@ class BridgePanel:
         self.sent += 1
         return ok
 
-    def _htc_0183(self, mode: str = "", rudder_limit: str = "", off_heading: str = "", hts: str = "") -> bool:
-        self.port.write_line(_nmea(f"IIHTC,V,,,{mode},,{rudder_limit},{off_heading},,,{hts},,,T"))
+    def _htc_0183(self, mode: str | None = None, **fields: float) -> bool:
+        """An HTC with the steering mode and the SI `fields` given (`bus.nmea0183.htc`), the others empty."""
+        self.port.write_line(nmea0183.htc(mode=mode, turn_mode=None, **fields))
         self.sent += 1
         return True
 
@@ -102,21 +97,21 @@ class BridgePanel:
     def set_heading(self, rad: float) -> bool:
         raw = _wire(rad % (2 * math.pi)) % 62832
         if self.via == "n0183":
-            return self._htc_0183(hts=f"{math.degrees(raw * 1e-4):.1f}")
+            return self._htc_0183(heading_to_steer=raw * 1e-4)
         return self._htc(headingToSteerCourse=raw)
 
     def set_rudder_limit(self, rad: float) -> bool:
         if not 0 < rad <= math.radians(45):
             raise ValueError(f"rudder limit {rad!r} rad outside (0, 45 deg]")
         if self.via == "n0183":
-            return self._htc_0183(rudder_limit=f"{math.degrees(rad):.1f}")
+            return self._htc_0183(rudder_limit=rad)
         return self._htc(rudderLimit=_wire(rad))
 
     def set_off_heading_limit(self, rad: float) -> bool:
         if not 0 < rad <= math.pi:
             raise ValueError(f"off-heading limit {rad!r} rad outside (0, 180 deg]")
         if self.via == "n0183":
-            return self._htc_0183(off_heading=f"{math.degrees(rad):.1f}")
+            return self._htc_0183(off_heading_limit=rad)
         return self._htc(offHeadingLimit=_wire(rad))
 
     def change_heading(self, rad: float) -> bool:
@@ -128,9 +123,7 @@ class BridgePanel:
 
     def ack(self) -> bool:
         if self.via == "n0183":
-            t = self.clock() % 86400.0
-            hh, mm, ss = int(t // 3600), int(t % 3600 // 60), t % 60
-            self.port.write_line(_nmea(f"IIACN,{hh:02d}{mm:02d}{ss:05.2f},,,,A,C"))
+            self.port.write_line(nmea0183.acn(self.clock(), None, instance=None))  # every alert
             self.sent += 1
             return True
         ok = self.node.send_payload(status_pgn.COMMAND_PGN, status_pgn.encode_command(status_pgn.CMD_ACK),
