@@ -36,12 +36,11 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable
-from functools import reduce
-from operator import xor
 from typing import Any
 
 import can
 
+from bus import nmea0183
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS
@@ -69,14 +68,6 @@ _RUDDER = PGNS[127245]
 _POS = PGNS[129025]
 _COGSOG = PGNS[129026]
 _TIME = PGNS[126992]
-
-RAD2DEG = 180.0 / math.pi
-MS2KN = 3600.0 / 1852.0
-
-
-def nmea(body: str) -> str:
-    return f"${body}*{reduce(xor, body.encode('ascii'), 0):02X}"
-
 
 def _u16(x: float, res: float) -> int:
     """Raw uint16 of a physical value: n/a stays n/a, NaN -> error sentinel, out of range -> error."""
@@ -235,12 +226,12 @@ class PlantNode:
         return a
 
     # ---- NMEA 0183 --------------------------------------------------------------------------------------
-    def _say(self, body: str) -> None:
+    def _say(self, line: str) -> None:
         said = self._said
         if said is not None:
-            said.append(nmea(body))
+            said.append(line)
         else:
-            self.port.write_line(nmea(body))
+            self.port.write_line(line)
         self.counters["sentences_out"] += 1
 
     def _send_said(self) -> None:
@@ -265,8 +256,8 @@ class PlantNode:
                                                        "reference": 0}))
             node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _s32(rot, 3.125e-8)}))
         if self.port is not None and not self.heading_n2k:
-            self._say(f"HEHDT,{hdg * RAD2DEG:.2f},T")
-            self._say(f"HEROT,{rot * RAD2DEG * 60.0:.2f},A")
+            self._say(nmea0183.hdt(hdg, measured=True))
+            self._say(nmea0183.rot(rot, measured=True))
 
     def _pub_log(self, v: dict[str, float]) -> None:
         stw = v["stw"]
@@ -275,7 +266,7 @@ class PlantNode:
                 {"sid": self._next_sid("log"), "speedWaterReferenced": _u16(stw, 0.01),
                  "speedWaterReferencedType": 0}))
         if self.port is not None and not self.speed_n2k:
-            self._say(f"VWVHW,,T,,M,{stw * MS2KN:.2f},N,{stw * 3.6:.2f},K")
+            self._say(nmea0183.vhw(stw, measured=True))
 
     def _pub_gnss(self, v: dict[str, float]) -> None:
         lat, lon, cog, sog = v["lat"], v["lon"], v["cog"], v["sog"]
@@ -285,20 +276,10 @@ class PlantNode:
                                                  "cog": _u16(cog, 1e-4), "sog": _u16(sog, 0.01)}))
         if self.gnss_nmea:
             t = self.clock()
-            tod = t % 86400.0
-            hh, mm, ss = int(tod // 3600), int(tod % 3600 // 60), tod % 60
             day = time.gmtime(t)
-            date = f"{day.tm_mday:02d}{day.tm_mon:02d}{day.tm_year % 100:02d}"
-            if lat == lat and lon == lon:
-                la, lo = abs(lat), abs(lon)
-                pos = (f"{int(la):02d}{(la - int(la)) * 60:07.4f},{'N' if lat >= 0 else 'S'},"
-                       f"{int(lo):03d}{(lo - int(lo)) * 60:07.4f},{'E' if lon >= 0 else 'W'}")
-                status = "A"
-            else:
-                pos, status = ",,,", "V"
-            self._say(f"GPRMC,{hh:02d}{mm:02d}{ss:05.2f},{status},{pos},{sog * MS2KN:.2f},"
-                      f"{cog * RAD2DEG:.1f},{date},,,A")
-            self._say(f"GPVTG,{cog * RAD2DEG:.1f},T,,M,{sog * MS2KN:.2f},N,{sog * 3.6:.2f},K,A")
+            date = (day.tm_year, day.tm_mon, day.tm_mday)
+            self._say(nmea0183.rmc(t, lat, lon, sog, cog, date, mode="A", measured=True))
+            self._say(nmea0183.vtg(cog, sog, measured=True))
 
     def _pub_rudder(self, v: dict[str, float]) -> None:
         a = v["angle"]
@@ -307,7 +288,7 @@ class PlantNode:
             n = self._rsa_n
             self._rsa_n = n + 1
             if n % self._rsa_every == 0:
-                self._say(f"RCRSA,{a * RAD2DEG:.1f},A,,V")
+                self._say(nmea0183.rsa(a, talker="RC", measured=True))
 
     def publish(self) -> None:
         """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker.
@@ -355,7 +336,7 @@ class PlantNode:
         if self.marker:
             # after the tick's sentences (all it vouches for); with the CAN frames held, before they leave,
             # so that it is in when the autopilot has the 126992 (no wait on the NMEA port)
-            self._say(f"PSSTK,{sid}")
+            self._say(nmea0183.tick_marker(sid))
         self._send_said()  # the tick's sentences and the marker, before the held CAN frames leave (publish)
 
     # ---- receiving ----------------------------------------------------------------------------------------

@@ -25,24 +25,17 @@ from __future__ import annotations
 
 import re
 from collections import deque
-from functools import reduce
-from operator import xor
 from typing import Any
 
-from bus.nmea0183 import KNOWN_TALKERS
+from bus.nmea0183 import KNOWN_TALKERS, TICK_MARKER
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 
 MAX_LEN = 82  # including CR LF
-TICK_MARKER = "PSSTK"
 
 
 _BAD_CHAR = re.compile(rb"[^\x20-\x7e]|[$!*]")
-
-
-def checksum(body: str) -> int:
-    return reduce(xor, body.encode("ascii"), 0)
 
 
 def split_sentence(line: str) -> tuple[str, list[str]] | str:
@@ -65,7 +58,7 @@ def split_sentence(line: str) -> tuple[str, list[str]] | str:
         return "framing"
     if _BAD_CHAR.search(raw) is not None:  # control characters, '$', '!', '*'
         return "framing"
-    if reduce(xor, raw, 0) != given:
+    if wire.checksum(raw) != given:
         return "checksum"
     parts = body.split(",")
     return parts[0], parts[1:]

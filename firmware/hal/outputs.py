@@ -88,10 +88,7 @@ def status_ext_payload(out: Any) -> bytes:
 def sentence(address: str, fields: list[str]) -> str:
     """`$<address>,<fields>*hh` (no CR LF); text fields are the caller's business; at most 80 characters."""
     body = address + "," + ",".join(fields)
-    c = 0
-    for ch in body.encode("ascii", "replace"):
-        c ^= ch
-    s = f"${body}*{c:02X}"
+    s = f"${body}*{wire.checksum(body.encode('ascii', 'replace')):02X}"
     if len(s) > 80:
         raise ValueError(f"sentence longer than 82 characters with CR LF: {s!r}")
     return s

@@ -18,6 +18,8 @@ the core); a microcontroller port would parse the decimal text into integers the
 from __future__ import annotations
 
 import math
+from functools import reduce
+from operator import xor
 
 HEADING_RES = 1e-4  # rad
 RUDDER_RES = 1e-4  # rad
@@ -43,6 +45,12 @@ KNOT = 1852.0 / 3600.0  # m/s
 DEG = math.pi / 180.0
 
 _ROUND = round
+
+
+def checksum(data: bytes) -> int:
+    """The NMEA 0183 checksum: XOR of the bytes between "$" and "*" (both excluded). The HAL's one
+    checksum, for the sentences it reads (`n0183_in`) and writes (`outputs`), as a C port would have it."""
+    return reduce(xor, data, 0)
 
 
 def heading_from_rad(rad: float) -> int | None:
