@@ -16,6 +16,13 @@ Rules (canboat and the NMEA 2000 practice, see ``shared/reference/nmea2000.md`` 
 
 Sentinels of a NUMBER field of 4 bits or more: max = not available, max - 1 = error (out of range),
 max - 2 = reserved; see `na_value`, `error_value`, `max_valid`.
+
+`PGNS` holds standard PGNs only (checked against canboat). The project's two proprietary PGNs (65300
+autopilot status extension, 65301 autopilot command: Proprietary B, single frame) are `PgnDef` rows too, in
+`PROPRIETARY`: a proprietary PGN means something only with its header's manufacturer code, so they are kept
+apart from the table the tools decode for any sender; check `proprietary_header_ok` first. Their alarm bits
+are named in `BITLOOKUPS["STEERING_STAND_ALARM"]`; `firmware/hal/steering_stand.dbc` describes the same
+layout for cantools (a test compares them field by field).
 """
 
 from __future__ import annotations
@@ -25,9 +32,12 @@ from dataclasses import dataclass
 from dataclasses import field as dc_field
 from typing import Final
 
+from bus.n2k.claim import PLACEHOLDER_MANUFACTURER
+
 __all__ = [
     "NUMBER",
     "LOOKUP",
+    "BITLOOKUP",
     "RESERVED",
     "SPARE",
     "STRING_FIX",
@@ -36,6 +46,15 @@ __all__ = [
     "PgnDef",
     "PGNS",
     "FAST_PACKET_PGNS",
+    "PROPRIETARY",
+    "BITLOOKUPS",
+    "STATUS_EXT_PGN",
+    "COMMAND_PGN",
+    "CMD_ACK",
+    "CMD_CHANGE_HEADING",
+    "INDUSTRY_MARINE",
+    "PROPRIETARY_HEADER",
+    "proprietary_header_ok",
     "EncodeError",
     "DecodeError",
     "get",
@@ -50,6 +69,7 @@ __all__ = [
 
 NUMBER: Final = "number"
 LOOKUP: Final = "lookup"
+BITLOOKUP: Final = "bitlookup"  #: bit i set = the name of bit i in its `BITLOOKUPS` table (canboat BITLOOKUP)
 RESERVED: Final = "reserved"
 SPARE: Final = "spare"
 STRING_FIX: Final = "string_fix"
@@ -146,7 +166,7 @@ class PgnDef:
         ops = tuple(
             (f.name, f.offset, f.mask, (1 << (f.length - 1)) if f.signed else 0)
             for f in self.fields
-            if f.kind in (NUMBER, LOOKUP, PGN_FIELD)
+            if f.kind in (NUMBER, LOOKUP, BITLOOKUP, PGN_FIELD)
         )
         # every bit not owned by a data field is one (reserved, padding), except spare bits (zero)
         ones = (1 << (8 * self.length)) - 1
@@ -155,7 +175,7 @@ class PgnDef:
                 ones &= ~(f.mask << f.offset)
         # not-available defaults of data fields, strings all 0xFF
         for f in self.fields:
-            if f.kind in (NUMBER, LOOKUP, PGN_FIELD):
+            if f.kind in (NUMBER, LOOKUP, BITLOOKUP, PGN_FIELD):
                 ones |= (na_value(f) & f.mask) << f.offset
             elif f.kind == STRING_FIX:
                 ones |= f.mask << f.offset
@@ -181,7 +201,7 @@ class PgnDef:
 
     @property
     def data_fields(self) -> tuple[Field, ...]:
-        return tuple(f for f in self.fields if f.kind in (NUMBER, LOOKUP, PGN_FIELD, STRING_FIX))
+        return tuple(f for f in self.fields if f.kind in (NUMBER, LOOKUP, BITLOOKUP, PGN_FIELD, STRING_FIX))
 
     def encode(self, values: Mapping[str, int | str]) -> bytes:
         acc = self._ones
@@ -262,6 +282,10 @@ def _l(name: str, off: int, bits: int, lookup: str, label: str = "") -> Field:
 
 def _r(name: str, off: int, bits: int) -> Field:
     return Field(name, off, bits, False, 1.0, "", RESERVED, "", "Reserved")
+
+
+def _b(name: str, off: int, bits: int, lookup: str, label: str = "") -> Field:
+    return Field(name, off, bits, False, 1.0, "", BITLOOKUP, lookup, label)
 
 
 _TABLE: tuple[PgnDef, ...] = (
@@ -350,7 +374,7 @@ _TABLE: tuple[PgnDef, ...] = (
     PgnDef(127251, "rateOfTurn", "Rate of Turn", (
         _n("sid", 0, 8, label="SID"),
         _n("rate", 8, 32, S, 3.125e-8, "rad/s", "Rate"),
-        _r("reserved", 40, 24),
+        _r("reserved5", 40, 24),
     ), 8, priority=2, interval=0.1),
     PgnDef(127488, "engineParametersRapidUpdate", "Engine Parameters, Rapid Update", (
         _l("instance", 0, 8, "ENGINE_INSTANCE", "Instance"),
@@ -389,6 +413,51 @@ _TABLE: tuple[PgnDef, ...] = (
 )
 
 PGNS: Final[dict[int, PgnDef]] = {d.pgn: d for d in _TABLE}
+
+# --- the project's proprietary PGNs (Proprietary B: PDU2, single frame; docs/architecture.md, "Owners") ---
+
+STATUS_EXT_PGN: Final = 65300  #: autopilot status extension (autopilot -> all), with every 127237
+COMMAND_PGN: Final = 65301  #: autopilot command (bridge panel -> autopilot)
+CMD_ACK: Final = 1  #: 65301 command: acknowledge the alarms
+CMD_CHANGE_HEADING: Final = 2  #: 65301 command: change the heading to steer by `arg`
+INDUSTRY_MARINE: Final = 4
+#: the first two bytes of both (little-endian): manufacturer code, 2 reserved bits (ones), industry group
+PROPRIETARY_HEADER: Final = PLACEHOLDER_MANUFACTURER | (0b11 << 11) | (INDUSTRY_MARINE << 13)
+
+
+def _header() -> tuple[Field, ...]:
+    return (
+        _l("manufacturerCode", 0, 11, "MANUFACTURER_CODE", "Manufacturer Code"),
+        _r("reserved", 11, 2),
+        _l("industryCode", 13, 3, "INDUSTRY_CODE", "Industry Code"),
+    )
+
+
+_PROPRIETARY_TABLE: tuple[PgnDef, ...] = (
+    PgnDef(STATUS_EXT_PGN, "steeringStandAutopilotStatus", "steering-stand: Autopilot status extension", (
+        *_header(),
+        _n("mode", 16, 4, label="Mode"),  # the core's mode code (firmware/core/io.py MODE_*)
+        _n("controller", 20, 4, label="Controller"),  # active controller of the bank, 0-based
+        _b("alarms", 24, 8, "STEERING_STAND_ALARM", "Alarms"),  # active or not yet acknowledged
+        _b("alarmsUnacked", 32, 8, "STEERING_STAND_ALARM", "Alarms unacknowledged"),
+        _n("setpoint", 40, 16, U, 0.0001, RAD, "Setpoint"),  # the reference-model heading
+        _n("switches", 56, 8, label="Controller switches"),  # counter, mod 256
+    ), 8, priority=3, interval=0.25),
+    PgnDef(COMMAND_PGN, "steeringStandAutopilotCommand", "steering-stand: Autopilot command", (
+        *_header(),
+        _l("command", 16, 8, "STEERING_STAND_COMMAND", "Command"),
+        _n("arg", 24, 16, S, 0.0001, RAD, "Argument"),
+        _r("reserved5", 40, 24),
+    ), 8, priority=3),
+)
+
+PROPRIETARY: Final[dict[int, PgnDef]] = {d.pgn: d for d in _PROPRIETARY_TABLE}
+
+
+def proprietary_header_ok(payload: bytes) -> bool:
+    """True if a proprietary payload starts with the project's header (manufacturer code, reserved bits
+    ones, marine industry group): only then do `PROPRIETARY`'s layouts apply."""
+    return len(payload) >= 2 and payload[0] | (payload[1] << 8) == PROPRIETARY_HEADER
 FAST_PACKET_PGNS: Final[frozenset[int]] = frozenset(d.pgn for d in _TABLE if d.fast) | {
     126208,  # group function
     126464,  # PGN list
@@ -444,12 +513,28 @@ LOOKUPS: Final[dict[str, dict[int, str]]] = {
         4: "Marine",
         5: "Industrial",
     },
+    "STEERING_STAND_COMMAND": {CMD_ACK: "Acknowledge", CMD_CHANGE_HEADING: "ChangeHeading"},
     "DEVICE_CLASS": {
         25: "Internetwork device",
         40: "Steering and Control surfaces",
         50: "Propulsion",
         60: "Navigation",
         120: "Display",
+    },
+}
+
+
+# Bit lookups: bit number -> name. The alarm bits are those of the firmware core (`firmware/core/io.py`
+# ALARM_<NAME> = 1 << bit; a test checks they agree), named as the stand's metrics and reports name them.
+BITLOOKUPS: Final[dict[str, dict[int, str]]] = {
+    "STEERING_STAND_ALARM": {
+        0: "off_heading",
+        1: "heading_lost",
+        2: "speed_lost",
+        3: "steering_failure",
+        4: "task_overrun",
+        5: "settings_corrupt",
+        6: "heading_frozen",
     },
 }
 

@@ -1,5 +1,6 @@
-"""The project's two proprietary NMEA 2000 frames (Proprietary B, single frame, PDU2), described in
-`firmware/hal/steering_stand.dbc` for cantools.
+"""The project's two proprietary NMEA 2000 frames (Proprietary B, single frame, PDU2): the HAL's encoders
+and decoders, through the raw codec. Their layouts are `PgnDef` rows in `bus.n2k.pgns.PROPRIETARY` (the
+owner), described again in `firmware/hal/steering_stand.dbc` for cantools (a test checks they agree).
 
 127237 has no field for the active controller of the speed-scheduled bank, the alarm set or the filtered
 setpoint, which a steering stand must see on the bus. So the autopilot sends, in the same 250 ms status
@@ -30,44 +31,50 @@ acknowledge alarms, 2 = change heading by arg); bits 24-39 arg (int16, 0.0001 ra
 
 from __future__ import annotations
 
-STATUS_PGN = 65300
-COMMAND_PGN = 65301
-PRIORITY = 3
-MANUFACTURER = 2000
-INDUSTRY = 4
-HEADER = MANUFACTURER | (0b11 << 11) | (INDUSTRY << 13)
+from bus.n2k import pgns
+from bus.n2k.claim import PLACEHOLDER_MANUFACTURER
 
-CMD_ACK = 1
-CMD_CHANGE_HEADING = 2
+STATUS_PGN = pgns.STATUS_EXT_PGN
+COMMAND_PGN = pgns.COMMAND_PGN
+PRIORITY = pgns.PROPRIETARY[STATUS_PGN].priority
+MANUFACTURER = PLACEHOLDER_MANUFACTURER
+INDUSTRY = pgns.INDUSTRY_MARINE
+HEADER = pgns.PROPRIETARY_HEADER
+
+CMD_ACK = pgns.CMD_ACK
+CMD_CHANGE_HEADING = pgns.CMD_CHANGE_HEADING
+
+_STATUS = pgns.PROPRIETARY[STATUS_PGN]
+_COMMAND = pgns.PROPRIETARY[COMMAND_PGN]
 
 
 def encode_status(mode: int, controller: int, alarms: int, unacked: int, setpoint: int,
                   switches: int) -> bytes:
-    x = (
-        HEADER
-        | ((mode & 0xF) << 16)
-        | ((controller & 0xF) << 20)
-        | ((alarms & 0xFF) << 24)
-        | ((unacked & 0xFF) << 32)
-        | ((setpoint & 0xFFFF) << 40)
-        | ((switches & 0xFF) << 56)
-    )
-    return x.to_bytes(8, "little")
+    """65300 from the core's outputs; each value is cut to its field's width (the switch counter mod 256)."""
+    return _STATUS.encode({
+        "manufacturerCode": MANUFACTURER,
+        "industryCode": INDUSTRY,
+        "mode": mode & 0xF,
+        "controller": controller & 0xF,
+        "alarms": alarms & 0xFF,
+        "alarmsUnacked": unacked & 0xFF,
+        "setpoint": setpoint & 0xFFFF,
+        "switches": switches & 0xFF,
+    })
 
 
 def decode_status(payload: bytes) -> dict[str, int] | None:
-    if len(payload) < 8:
+    """The fields of a 65300 (without its header), or None if it is short or another manufacturer's."""
+    if len(payload) < 8 or not pgns.proprietary_header_ok(payload):
         return None
-    x = int.from_bytes(payload[:8], "little")
-    if x & 0xFFFF != HEADER:
-        return None
+    r = _STATUS.decode(payload)
     return {
-        "mode": (x >> 16) & 0xF,
-        "controller": (x >> 20) & 0xF,
-        "alarms": (x >> 24) & 0xFF,
-        "alarmsUnacked": (x >> 32) & 0xFF,
-        "setpoint": (x >> 40) & 0xFFFF,
-        "switches": (x >> 56) & 0xFF,
+        "mode": r["mode"],
+        "controller": r["controller"],
+        "alarms": r["alarms"],
+        "alarmsUnacked": r["alarmsUnacked"],
+        "setpoint": r["setpoint"],
+        "switches": r["switches"],
     }
 
 
@@ -76,17 +83,14 @@ def encode_command(cmd: int, arg: int = 0) -> bytes:
         raise ValueError(f"command {cmd} outside 0..255")
     if not -32768 <= arg <= 32767:
         raise ValueError(f"argument {arg} outside int16")
-    x = HEADER | (cmd << 16) | ((arg & 0xFFFF) << 24) | (0xFFFFFF << 40)
-    return x.to_bytes(8, "little")
+    return _COMMAND.encode(
+        {"manufacturerCode": MANUFACTURER, "industryCode": INDUSTRY, "command": cmd, "arg": arg}
+    )
 
 
 def decode_command(payload: bytes) -> tuple[int, int] | None:
-    if len(payload) < 5:
+    """(command, arg) of a 65301 (5 bytes at least: a shorter tail reads as ones), or None."""
+    if len(payload) < 5 or not pgns.proprietary_header_ok(payload):
         return None
-    x = int.from_bytes(payload[:8].ljust(8, b"\xff"), "little")
-    if x & 0xFFFF != HEADER:
-        return None
-    arg = (x >> 24) & 0xFFFF
-    if arg & 0x8000:
-        arg -= 0x10000
-    return (x >> 16) & 0xFF, arg
+    r = _COMMAND.decode(bytes(payload[:8]).ljust(8, b"\xff"))
+    return r["command"], r["arg"]
