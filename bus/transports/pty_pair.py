@@ -18,7 +18,7 @@ import sys
 import threading
 from types import TracebackType
 
-from bus.transports.nmea_ports import _open_pty
+from bus.transports.nmea_ports.pty_port import _open_pty
 
 
 class PtyPair:
