@@ -6,14 +6,13 @@
     autopilot twin [--bank ...] [--hold S] [--json]                   fixed point vs the float twin
     autopilot figures OUTDIR                                          the PNGs of docs/firmware.md
     autopilot settings FILE [--json]                                  what a settings store holds
-    autopilot run ...                                                 the bus node (firmware/node.py)
+    autopilot run ...                                                 the bus node (firmware/run_cli.py)
     autopilot export-c OUTDIR ...                                     the C tables (design/export_c.py)
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import sys
 from collections.abc import Sequence
@@ -145,16 +144,6 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
-def _lazy(module: str, add: str, run: str, missing: str) -> tuple[Any, Any]:
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name == module:
-            return None, missing
-        raise
-    return getattr(mod, add), getattr(mod, run)
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser, sub = make_parser("autopilot", "Fixed-point ship autopilot firmware: design tools, bus node.")
 
@@ -192,34 +181,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
 
-    add, run = _lazy("firmware.node", "add_run_arguments", "run_cli",
-                     "autopilot run: the bus node is not installed")
+    from firmware import (
+        run_cli,  # the bus node's command line (python-can): imported when the parser is built
+    )
+    from firmware.design import export_c
+
     p = sub.add_parser("run", help="run the autopilot as a node on the bus")
-    if add is not None:
-        add(p)
-        p.set_defaults(func=run)
-    else:
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=_missing(run))
+    run_cli.add_run_arguments(p)
+    p.set_defaults(func=run_cli.run_cli)
 
-    add, run = _lazy("firmware.design.export_c", "add_arguments", "run",
-                     "autopilot export-c: the C exporter is not installed")
     p = sub.add_parser("export-c", help="write the generated C tables for the C port")
-    if add is not None:
-        add(p)
-        p.set_defaults(func=run)
-    else:
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=_missing(run))
+    export_c.add_arguments(p)
+    p.set_defaults(func=export_c.run)
     return parser
-
-
-def _missing(message: str) -> Any:
-    def fail(args: argparse.Namespace) -> int:
-        print(message, file=sys.stderr)
-        return 2
-
-    return fail
 
 
 def main(argv: Sequence[str] | None = None) -> int:

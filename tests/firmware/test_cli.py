@@ -93,19 +93,6 @@ def test_run_and_export_c_delegate(tmp_path: Path, capsys: pytest.CaptureFixture
     assert any((tmp_path / "gen").iterdir())
 
 
-def test_missing_node_message(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    real = cli.importlib.import_module
-
-    def fake(name: str, *a: object) -> object:
-        if name == "firmware.node":
-            raise ModuleNotFoundError(name=name)
-        return real(name)
-
-    monkeypatch.setattr(cli.importlib, "import_module", fake)
-    assert cli.main(["run"]) == 2
-    assert capsys.readouterr().err.strip() == "autopilot run: the bus node is not installed"
-
-
 def test_console_script_help() -> None:
     r = subprocess.run([sys.executable, "-m", "firmware.cli", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "gains" in r.stdout

@@ -1,0 +1,125 @@
+"""`autopilot run`: the command line of the autopilot node (`firmware/node.py`), as `ship-plant run`'s is
+`plant_emulator/run_cli.py`: options, the settings store, the bus and the NMEA 0183 ports, the task loop
+until a signal, the duration or the tick count, the summary."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from typing import Any
+
+import can
+
+from bus.cli_common import UsageError, print_json
+from bus.n2k.claim import make_name
+from firmware.core import io as core_io
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.nmea_io import LinePort, open_line_port
+from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_step_fn
+
+
+def open_can_spec(spec: str) -> can.BusABC:
+    """A python-can bus from `socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]` (bus.transports)."""
+    from bus.transports.can_spec import open_can
+
+    return open_can(spec)
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--nmea", action="append", metavar="SPEC",
+                   help="NMEA 0183 port (repeatable): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
+                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME (default udp:127.0.0.1:10110)")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+    p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
+    p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
+    p.add_argument("--core", choices=("fixed", "twin"), default="fixed",
+                   help="control core: fixed (the integer firmware core, default) or twin (its float twin, "
+                        "firmware/twin_core.py, behind the same step call)")
+    p.add_argument("--bank", help="controller bank: paper | linearized | FILE.toml (default: the stored one)")
+    p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
+    p.add_argument("--accept-from", action="append", metavar="SRC",
+                   help="command source (repeatable): name:0xNAME | addr:N | port:SPEC | any")
+    p.add_argument("--address", type=int, default=DEFAULT_ADDRESS, help="preferred NMEA 2000 address")
+    p.add_argument("--unique", type=lambda s: int(s, 0), default=DEFAULT_UNIQUE,
+                   help="NAME unique number (default 0x0A0001)")
+    p.add_argument("--duration", type=float, help="stop after this many seconds (wall clock in realtime)")
+    p.add_argument("--ticks", type=int, help="stop after this many steps")
+    p.add_argument("--idle-timeout", type=float, default=10.0,
+                   help="lockstep: stop when no System Time arrives for this long, s (default 10; "
+                        "before the first one at least 60)")
+    p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
+                   help="lockstep: wait for the plant's $PSSTK tick marker on NMEA 0183 (auto: when the "
+                        "heading or speed comes over a non-local port)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    from firmware.hal.settings_file import SettingsFile
+
+    store = SettingsFile(args.settings) if args.settings else None
+    settings = store.settings if store is not None else SettingsFile.defaults()
+    boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if (store is not None and store.corrupt) else 0
+    design = build_design(args.bank, args.beta, args.ts, settings)
+    cfg: core_io.Config = design.config
+    step_fn = make_step_fn(getattr(args, "core", "fixed"), design)
+    if store is not None and args.bank and args.bank != settings.bank:
+        store.set_bank(args.bank)
+    policy = AcceptPolicy.parse(args.accept_from)
+    if args.ticks is not None and args.ticks <= 0:
+        raise UsageError("--ticks must be positive")
+    if args.duration is not None and not (args.duration > 0):
+        raise UsageError("--duration must be positive")
+    specs = args.nmea or ["udp:127.0.0.1:10110"]
+    try:
+        bus = open_can_spec(args.can)
+    except (ValueError, OSError, can.CanError) as exc:
+        raise UsageError(f"--can {args.can}: {exc}") from None
+    ports: list[LinePort] = []
+    try:
+        for spec in specs:
+            try:
+                ports.append(open_line_port(spec, bind=True))
+            except (ValueError, OSError) as exc:
+                raise UsageError(f"--nmea {spec}: {exc}") from None
+        lockstep = args.clock == "lockstep"
+        uses_0183 = args.heading_from == "n0183" or args.speed_from == "n0183"
+        wait_marker = args.marker == "on" or (
+            args.marker == "auto" and lockstep and uses_0183
+            and not all(s.startswith("local:") for s in specs))
+        node = AutopilotNode(
+            bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
+            policy=policy, name=make_name("autopilot", args.unique), address=args.address,
+            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker, step_fn=step_fn,
+            core=getattr(args, "core", "fixed"))
+        stopping = [False]
+
+        def _stop(signum: int, frame: Any) -> None:
+            stopping[0] = True
+
+        signal.signal(signal.SIGTERM, _stop)
+        signal.signal(signal.SIGINT, _stop)
+        node.start()
+        if lockstep:
+            node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
+        else:
+            if args.ticks is not None:
+                lim = args.ticks
+                node.run_realtime(args.duration, lambda: stopping[0] or node.ticks >= lim)
+            else:
+                node.run_realtime(args.duration, lambda: stopping[0])
+        summary = node.summary()
+    finally:
+        for p in ports:
+            p.close()
+        bus.shutdown()
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"autopilot: {summary['ticks']} ticks, mode {summary['mode']}, "
+              f"{summary['hal']['dropped_total']} inputs dropped", file=sys.stderr)
+    return 0
