@@ -155,11 +155,12 @@ AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
     return t;
 }
 
-void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
+/* Every field to its power-on value (Python: io.State.clear); ap_reset starts from it. */
+static void state_clear(ap_state_t *st)
 {
     st->mode = AP_MODE_STANDBY;
-    st->point = (uint8_t)ap_clamp32(cfg->default_point, 0, (int32_t)cfg->n_points - 1);
-    st->cand = st->point;
+    st->point = 0;
+    st->cand = 0;
     st->cand_ticks = 0;
     st->switches = 0;
     st->hts = 0;
@@ -184,6 +185,21 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->steer_model = 0;
     st->steer_ticks = 0;
     st->active = 0;
+    st->unacked = 0;
+    st->rudder_limit = 0;
+    st->off_heading_limit = 0;
+    st->off_heading_delay = 0;
+    st->offh_delay_ticks = 0;
+    st->rot_preset = 0;
+    st->rot_step = 0;
+    st->ticks = 0;
+}
+
+void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
+{
+    state_clear(st); /* STANDBY, every input aged out, no alarm, the integrator empty */
+    st->point = (uint8_t)ap_clamp32(cfg->default_point, 0, (int32_t)cfg->n_points - 1);
+    st->cand = st->point;
     st->unacked = boot_alarms;
     st->rudder_limit = (int16_t)ap_clamp32(cfg->rudder_limit, AP_RUDDER_LIMIT_MIN, cfg->rudder_max);
     st->off_heading_limit = (uint16_t)ap_clamp32(cfg->off_heading_limit, AP_OFF_HEADING_MIN, AP_HEADING_HALF);
@@ -191,7 +207,6 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
     st->rot_preset = ap_clamp32(cfg->rot_preset, AP_ROT_MIN, AP_ROT_MAX);
     st->rot_step = rot_step(st->rot_preset, cfg->ts_ms);
-    st->ticks = 0;
 }
 
 static void engage(const ap_config_t *cfg, ap_state_t *st)

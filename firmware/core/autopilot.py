@@ -92,33 +92,9 @@ def _delay_ticks(delay_ds: int, ts_ms: int) -> int:
 
 def reset(cfg: Config, st: State, boot_alarms: int) -> None:
     """Boot: STANDBY, the default controller, runtime settings from ``cfg``, ``boot_alarms`` latched."""
-    st.mode = MODE_STANDBY
+    st.clear()  # STANDBY, every input aged out, no alarm, the integrator empty
     st.point = clamp(cfg.default_point, 0, cfg.n_points - 1)
     st.cand = st.point
-    st.cand_ticks = 0
-    st.switches = 0
-    st.hts = 0
-    st.ramp = 0
-    st.pf = 0
-    st.e_prev = 0
-    st.ed = 0
-    st.integ = 0
-    st.u = 0
-    st.order = 0
-    st.frozen = 0
-    st.heading = 0
-    st.heading_age = AGE_MAX
-    st.rot = 0
-    st.rot_age = AGE_MAX
-    st.stw = 0
-    st.stw_age = AGE_MAX
-    st.rudder = 0
-    st.rudder_age = AGE_MAX
-    st.freeze_ticks = 0
-    st.offh_ticks = 0
-    st.steer_model = 0
-    st.steer_ticks = 0
-    st.active = 0
     st.unacked = boot_alarms
     st.rudder_limit = clamp(cfg.rudder_limit, RUDDER_LIMIT_MIN, cfg.rudder_max)
     st.off_heading_limit = clamp(cfg.off_heading_limit, OFF_HEADING_MIN, HEADING_HALF)
@@ -126,7 +102,6 @@ def reset(cfg: Config, st: State, boot_alarms: int) -> None:
     st.offh_delay_ticks = _delay_ticks(st.off_heading_delay, cfg.ts_ms)
     st.rot_preset = clamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
     st.rot_step = _rot_step(st.rot_preset, cfg.ts_ms)
-    st.ticks = 0
 
 
 def _engage(cfg: Config, st: State) -> None:

@@ -195,6 +195,11 @@ class State:
     )
 
     def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        """Every field to its power-on value (C: ``ap_state_clear``). `autopilot.reset` starts from it and
+        then applies the configuration (controller, settings, boot alarms)."""
         self.mode = MODE_STANDBY
         self.point = 0  # active controller
         self.cand = 0  # candidate controller indicated by the speed
