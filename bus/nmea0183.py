@@ -38,6 +38,7 @@ __all__ = [
     "checksum",
     "KNOT",
     "KN_PER_M_S",
+    "KMH_PER_KN",
     "NM",
     "TICK_MARKER",
     "parse_line",
@@ -75,6 +76,7 @@ MAX_LENGTH: Final = 82  #: characters on the wire, "$" to LF included
 NM: Final = 1852.0  #: metres per nautical mile
 KNOT: Final = NM / 3600.0  #: m/s per knot (the project's one knot: NMEA 0183 carries knots)
 KN_PER_M_S: Final = 3600.0 / NM  #: knots per m/s (what the sensor builders multiply by)
+KMH_PER_KN: Final = NM / 1000.0  #: km/h per knot (1.852)
 DEG: Final = math.pi / 180.0
 #: the stand's proprietary lockstep tick marker ``$PSSTK,<SID of the tick's 126992>*hh`` (docs/nodes.md)
 TICK_MARKER: Final = "PSSTK"

@@ -25,12 +25,13 @@ from typing import Any
 import can
 
 from bus.cli_common import UsageError
+from bus.n2k import proprietary
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from firmware.core import io as core_io
 from firmware.core.autopilot import reset as core_reset
 from firmware.core.autopilot import step as core_step
-from firmware.hal import outputs, status_pgn
+from firmware.hal import outputs
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 from firmware.hal.n0183_in import N0183Input
@@ -330,7 +331,8 @@ class AutopilotNode:
             self._status_acc -= STATUS_PERIOD_MS
             hv = bool(out.status & core_io.STATUS_HEADING_VALID)
             n2k.send_payload(127237, outputs.htc_status_payload(out, self.latch.heading, hv))
-            n2k.send_payload(status_pgn.STATUS_PGN, outputs.status_ext_payload(out), prio=status_pgn.PRIORITY)
+            n2k.send_payload(proprietary.STATUS_PGN, outputs.status_ext_payload(out),
+                             prio=proprietary.PRIORITY)
         if self.nmea_out:
             self._htd_acc += self.ts_ms
             if self._htd_acc >= HTD_PERIOD_MS:

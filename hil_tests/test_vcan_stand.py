@@ -86,7 +86,7 @@ def _wrap(a: float) -> float:
 
 
 def status_ext(fr: Frame) -> dict[str, int] | None:
-    """65300 (autopilot status extension) from its documented layout (firmware/hal/status_pgn.py doc)."""
+    """65300 (autopilot status extension) from its documented layout (bus/n2k/proprietary.py doc)."""
     if fr.pgn != 65300 or len(fr.data) < 8:
         return None
     x = int.from_bytes(fr.data[:8], "little")

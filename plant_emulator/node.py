@@ -41,9 +41,10 @@ from typing import Any
 import can
 
 from bus import nmea0183
+from bus.n2k import ids
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
-from bus.n2k.pgns import PGNS
+from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
 
 from .plant import Plant
 
@@ -69,26 +70,38 @@ _POS = PGNS[129025]
 _COGSOG = PGNS[129026]
 _TIME = PGNS[126992]
 
-def _u16(x: float, res: float) -> int:
-    """Raw uint16 of a physical value: n/a stays n/a, NaN -> error sentinel, out of range -> error."""
+_Quant = tuple[float, int, int, int]  # a field's resolution, valid range and error sentinel
+
+
+def _quant(f: Field) -> _Quant:
+    err = error_value(f)
+    assert err is not None, f.name
+    return f.resolution, min_valid(f), max_valid(f), err
+
+
+def _raw(x: float, q: _Quant) -> int:
+    """The raw value of a measured physical value in the field `q` describes (`_quant`, from the PGN table):
+    NaN or infinite -> the error sentinel, out of the valid range -> the error sentinel."""
+    res, lo, hi, err = q
     if x != x or x in (math.inf, -math.inf):
-        return 0xFFFE
+        return err
     r = round(x / res)
-    return r if 0 <= r <= 0xFFFC else 0xFFFE
+    return r if lo <= r <= hi else err
 
 
-def _s16(x: float, res: float) -> int:
-    if x != x or x in (math.inf, -math.inf):
-        return 0x7FFE
-    r = round(x / res)
-    return r if -0x8000 <= r <= 0x7FFC else 0x7FFE
-
-
-def _s32(x: float, res: float) -> int:
-    if x != x or x in (math.inf, -math.inf):
-        return 0x7FFFFFFE
-    r = round(x / res)
-    return r if -0x80000000 <= r <= 0x7FFFFFFC else 0x7FFFFFFE
+_Q_HEADING = _quant(_HEADING.field("heading"))
+_Q_ROT = _quant(_ROT.field("rate"))
+_Q_STW = _quant(_SPEED.field("speedWaterReferenced"))
+_Q_LAT = _quant(_POS.field("latitude"))
+_Q_LON = _quant(_POS.field("longitude"))
+_Q_COG = _quant(_COGSOG.field("cog"))
+_Q_SOG = _quant(_COGSOG.field("sog"))
+_Q_RUDDER = _quant(_RUDDER.field("position"))
+_ORDER = _RUDDER.field("angleOrder")
+_ORDER_NA = na_value(_ORDER)  # "no order"
+_ORDER_MAX = max_valid(_ORDER)
+_ORDER_RES = _ORDER.resolution
+_DIRECTION_NA = na_value(_RUDDER.field("directionOrder"))
 
 
 class _SharedHandle(can.BusABC):
@@ -252,9 +265,9 @@ class PlantNode:
         if self.heading_n2k:
             sid = self._next_sid("gyro")
             node = self.nodes["gyro"]
-            node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _u16(hdg, 1e-4),
+            node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _raw(hdg, _Q_HEADING),
                                                        "reference": 0}))
-            node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _s32(rot, 3.125e-8)}))
+            node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _raw(rot, _Q_ROT)}))
         if self.port is not None and not self.heading_n2k:
             self._say(nmea0183.hdt(hdg, measured=True))
             self._say(nmea0183.rot(rot, measured=True))
@@ -263,7 +276,7 @@ class PlantNode:
         stw = v["stw"]
         if self.speed_n2k:
             self.nodes["log"].send_payload(128259, _SPEED.encode(
-                {"sid": self._next_sid("log"), "speedWaterReferenced": _u16(stw, 0.01),
+                {"sid": self._next_sid("log"), "speedWaterReferenced": _raw(stw, _Q_STW),
                  "speedWaterReferencedType": 0}))
         if self.port is not None and not self.speed_n2k:
             self._say(nmea0183.vhw(stw, measured=True))
@@ -271,9 +284,10 @@ class PlantNode:
     def _pub_gnss(self, v: dict[str, float]) -> None:
         lat, lon, cog, sog = v["lat"], v["lon"], v["cog"], v["sog"]
         node = self.nodes["gnss"]
-        node.send_payload(129025, _POS.encode({"latitude": _s32(lat, 1e-7), "longitude": _s32(lon, 1e-7)}))
+        node.send_payload(129025, _POS.encode({"latitude": _raw(lat, _Q_LAT),
+                                               "longitude": _raw(lon, _Q_LON)}))
         node.send_payload(129026, _COGSOG.encode({"sid": self._next_sid("gnss"), "cogReference": 0,
-                                                 "cog": _u16(cog, 1e-4), "sog": _u16(sog, 0.01)}))
+                                                 "cog": _raw(cog, _Q_COG), "sog": _raw(sog, _Q_SOG)}))
         if self.gnss_nmea:
             t = self.clock()
             day = time.gmtime(t)
@@ -283,7 +297,7 @@ class PlantNode:
 
     def _pub_rudder(self, v: dict[str, float]) -> None:
         a = v["angle"]
-        self.gear.send_payload(PGN_RUDDER, _RUDDER.encode({"instance": 0, "position": _s16(a, 1e-4)}))
+        self.gear.send_payload(PGN_RUDDER, _RUDDER.encode({"instance": 0, "position": _raw(a, _Q_RUDDER)}))
         if self.nmea_rudder:
             n = self._rsa_n
             self._rsa_n = n + 1
@@ -348,11 +362,10 @@ class PlantNode:
         n = 0
         while msg is not None:
             n += 1
-            aid = msg.arbitration_id
-            pf = (aid >> 16) & 0xFF
-            if pf == 0xF1 and (aid >> 8) & 0xFF == 0x0D and aid & 0x1000000:  # 127245 Rudder
+            pgn = ids.pgn_of(msg.arbitration_id)
+            if pgn == PGN_RUDDER:
                 gear_in.append(msg)
-            elif pf < 240:  # PDU1: requests, claims, acknowledgements, addressed messages
+            elif ids.is_pdu1(pgn):  # requests, claims, acknowledgements, addressed messages
                 for h in self.handles.values():
                     h.inbox.append(msg)
             msg = bus.recv(0.0)
@@ -374,19 +387,19 @@ class PlantNode:
         if ap is None or m.src != ap:
             ap = self.autopilot_address()
         if m.src != ap:
-            if raw["angleOrder"] != 0x7FFF:
+            if raw["angleOrder"] != _ORDER_NA:
                 self.counters["orders_ignored"] += 1
             return
         self.answered = True
         a = raw["angleOrder"]
-        if a == 0x7FFF:
+        if a == _ORDER_NA:
             self.counters["no_orders"] += 1
             return
-        if a >= 0x7FFD or raw["directionOrder"] == 7:
+        if a > _ORDER_MAX or raw["directionOrder"] == _DIRECTION_NA:
             self.counters["orders_invalid"] += 1
             return
         self.counters["orders"] += 1
-        self._new_order = a * 1e-4
+        self._new_order = a * _ORDER_RES
 
     # ---- stepping -----------------------------------------------------------------------------------------
     def wait_answer(self, timeout: float) -> bool:

@@ -250,7 +250,7 @@ class PanelWatch:
 
     def __init__(self, panel: Any, alarm_names: dict[int, str], *, ts: float, lockstep: bool,
                  sim_time: Any) -> None:
-        from firmware.hal.status_pgn import STATUS_PGN, decode_status
+        from bus.n2k.proprietary import STATUS_PGN, decode_status
 
         self.panel = panel
         self.alarm_names = alarm_names

@@ -5,7 +5,7 @@ Commands go over the bus, never into the firmware's memory:
 
 * engage / standby / heading to steer / rudder limit / off-heading limit: 127237 Heading/Track control
   with only the fields that change (the others "not available", which the autopilot reads as "no change");
-* acknowledge and change-heading-by: the proprietary 65301 command (`firmware/hal/status_pgn.py`, DBC in
+* acknowledge and change-heading-by: the proprietary 65301 command (`bus/n2k/proprietary.py`, DBC in
   `firmware/hal/steering_stand.dbc`); NMEA 2000 has no acknowledge in 127237;
 * with an NMEA 0183 port (`via="n0183"`), the same as HTC and ACN sentences (talker II).
 
@@ -22,22 +22,22 @@ from typing import Any
 import can
 
 from bus import nmea0183
+from bus.n2k import proprietary
 from bus.n2k.claim import make_name
 from bus.n2k.node import N2kNode, ProductInfo
-from bus.n2k.pgns import PGNS
-from firmware.hal import status_pgn
+from bus.n2k.pgns import PGNS, S16_NA, U16_NA
 
 PANEL_NAME = make_name("panel", 0x0C0001)
 PANEL_ADDRESS = 30
 _HTC = PGNS[127237]
-U16_NA = 0xFFFF
-S16_NA = 0x7FFF
+_RES = _HTC.field("headingToSteerCourse").resolution  # 0.0001 rad: every angle of 127237, 127245, 65300/1
+_PER_RAD = round(1.0 / _RES)  # 10000 (an exact integer)
 
 
 def _wire(rad: float) -> int:
     if not math.isfinite(rad):
         raise ValueError(f"angle must be finite, got {rad!r}")
-    return int(round(rad * 1e4))
+    return int(round(rad * _PER_RAD))
 
 
 class BridgePanel:
@@ -97,7 +97,7 @@ class BridgePanel:
     def set_heading(self, rad: float) -> bool:
         raw = _wire(rad % (2 * math.pi)) % 62832
         if self.via == "n0183":
-            return self._htc_0183(heading_to_steer=raw * 1e-4)
+            return self._htc_0183(heading_to_steer=raw * _RES)
         return self._htc(headingToSteerCourse=raw)
 
     def set_rudder_limit(self, rad: float) -> bool:
@@ -115,9 +115,9 @@ class BridgePanel:
         return self._htc(offHeadingLimit=_wire(rad))
 
     def change_heading(self, rad: float) -> bool:
-        ok = self.node.send_payload(status_pgn.COMMAND_PGN,
-                                    status_pgn.encode_command(status_pgn.CMD_CHANGE_HEADING, _wire(rad)),
-                                    prio=status_pgn.PRIORITY)
+        ok = self.node.send_payload(proprietary.COMMAND_PGN,
+                                    proprietary.encode_command(proprietary.CMD_CHANGE_HEADING, _wire(rad)),
+                                    prio=proprietary.PRIORITY)
         self.sent += 1
         return ok
 
@@ -126,8 +126,8 @@ class BridgePanel:
             self.port.write_line(nmea0183.acn(self.clock(), None, instance=None))  # every alert
             self.sent += 1
             return True
-        ok = self.node.send_payload(status_pgn.COMMAND_PGN, status_pgn.encode_command(status_pgn.CMD_ACK),
-                                    prio=status_pgn.PRIORITY)
+        ok = self.node.send_payload(proprietary.COMMAND_PGN, proprietary.encode_command(proprietary.CMD_ACK),
+                                    prio=proprietary.PRIORITY)
         self.sent += 1
         return ok
 
@@ -152,18 +152,18 @@ class BridgePanel:
                 self.status = {
                     "steering_mode": r["steeringMode"],
                     "heading_to_steer": None if r["headingToSteerCourse"] == U16_NA
-                    else r["headingToSteerCourse"] * 1e-4,
+                    else r["headingToSteerCourse"] * _RES,
                     "commanded_rudder": None if r["commandedRudderAngle"] == S16_NA
-                    else r["commandedRudderAngle"] * 1e-4,
-                    "rudder_limit": None if r["rudderLimit"] == U16_NA else r["rudderLimit"] * 1e-4,
+                    else r["commandedRudderAngle"] * _RES,
+                    "rudder_limit": None if r["rudderLimit"] == U16_NA else r["rudderLimit"] * _RES,
                     "rudder_limit_exceeded": r["rudderLimitExceeded"] == 1,
                     "off_heading_limit": None if r["offHeadingLimit"] == U16_NA
-                    else r["offHeadingLimit"] * 1e-4,
+                    else r["offHeadingLimit"] * _RES,
                     "off_heading_exceeded": r["offHeadingLimitExceeded"] == 1,
-                    "vessel_heading": None if r["vesselHeading"] == U16_NA else r["vesselHeading"] * 1e-4,
+                    "vessel_heading": None if r["vesselHeading"] == U16_NA else r["vesselHeading"] * _RES,
                 }
-            elif pgn == status_pgn.STATUS_PGN:
-                dec = status_pgn.decode_status(m.payload)
+            elif pgn == proprietary.STATUS_PGN:
+                dec = proprietary.decode_status(m.payload)
                 if dec is None:
                     continue
                 d: dict[str, Any] = dict(dec)
@@ -171,8 +171,8 @@ class BridgePanel:
                 if self.keep_history and (not self.ext or d["controller"] != self.ext.get("controller")
                                           or d["mode"] != self.ext.get("mode")):
                     self.history.append({"t": m.timestamp, "controller": d["controller"], "mode": d["mode"]})
-                d["setpoint_rad"] = d["setpoint"] * 1e-4
+                d["setpoint_rad"] = d["setpoint"] * _RES
                 self.ext = d
             elif pgn == 127245 and m.raw is not None:
                 a = m.raw["angleOrder"]
-                self.rudder_order = None if a == S16_NA else a * 1e-4
+                self.rudder_order = None if a == S16_NA else a * _RES

@@ -16,7 +16,7 @@ GLOBAL = 255  #: destination "every node"
 NULL = 254  #: source of a node that cannot claim an address
 MAX_ADDRESS = 251  #: highest address a device may claim
 
-__all__ = ["GLOBAL", "NULL", "MAX_ADDRESS", "CanId", "compose", "split", "is_pdu1"]
+__all__ = ["GLOBAL", "NULL", "MAX_ADDRESS", "CanId", "compose", "split", "split_plain", "pgn_of", "is_pdu1"]
 
 
 class CanId(NamedTuple):
@@ -53,14 +53,22 @@ def compose(prio: int, pgn: int, src: int, dst: int = GLOBAL) -> int:
     return (prio << 26) | (pgn << 8) | src
 
 
+def split_plain(can_id: int) -> tuple[int, int, int, int]:
+    """(priority, PGN, source, destination) of a 29-bit identifier (EFF flag tolerated), as a plain tuple:
+    `split` without the named tuple, for the per-frame receive paths."""
+    can_id &= 0x1FFFFFFF
+    # PGN: EDP, DP, PF, PS; an EDP of 1 yields a PGN above 0x1FFFF (not NMEA 2000)
+    if (can_id >> 16) & 0xFF < 240:  # PDU1: PS is the destination
+        return can_id >> 26, (can_id >> 8) & 0x3FF00, can_id & 0xFF, (can_id >> 8) & 0xFF
+    return can_id >> 26, (can_id >> 8) & 0x3FFFF, can_id & 0xFF, GLOBAL
+
+
 def split(can_id: int) -> CanId:
     """Priority, PGN, source and destination of a 29-bit identifier (EFF flag tolerated)."""
+    return CanId(*split_plain(can_id))
+
+
+def pgn_of(can_id: int) -> int:
+    """The PGN of a 29-bit identifier (`split(can_id).pgn`), for per-frame filters."""
     can_id &= 0x1FFFFFFF
-    prio = (can_id >> 26) & 0x7
-    src = can_id & 0xFF
-    ps = (can_id >> 8) & 0xFF
-    pf = (can_id >> 16) & 0xFF
-    pgn = (can_id >> 8) & 0x3FFFF  # EDP, DP, PF, PS: an EDP of 1 yields a PGN above 0x1FFFF (not NMEA 2000)
-    if pf < 240:
-        return CanId(prio, pgn & 0x3FF00, src, ps)
-    return CanId(prio, pgn, src, GLOBAL)
+    return (can_id >> 8) & (0x3FF00 if (can_id >> 16) & 0xFF < 240 else 0x3FFFF)

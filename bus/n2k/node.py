@@ -287,15 +287,7 @@ class N2kNode:
         self._counters["rx_frames"] += 1
         for listener in self.listeners:
             listener.on_message_received(msg)
-        aid = msg.arbitration_id & 0x1FFFFFFF  # ids.split, inline (the hot path)
-        prio = aid >> 26
-        src = aid & 0xFF
-        if (aid >> 16) & 0xFF < 240:
-            pgn = (aid >> 8) & 0x3FF00
-            dst = (aid >> 8) & 0xFF
-        else:
-            pgn = (aid >> 8) & 0x3FFFF
-            dst = ids.GLOBAL
+        prio, pgn, src, dst = ids.split_plain(msg.arbitration_id)
         data = bytes(msg.data)
         now = self.clock()
         if pgn == PGN_ADDRESS_CLAIM:

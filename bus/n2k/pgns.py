@@ -65,6 +65,17 @@ __all__ = [
     "error_value",
     "max_valid",
     "min_valid",
+    "U16_NA",
+    "U16_ERR",
+    "U16_MAX",
+    "S16_NA",
+    "S16_ERR",
+    "S16_MAX",
+    "S32_NA",
+    "S32_ERR",
+    "S32_MAX",
+    "U32_NA",
+    "U32_MAX",
 ]
 
 NUMBER: Final = "number"
@@ -128,6 +139,21 @@ def max_valid(f: Field) -> int:
 
 def min_valid(f: Field) -> int:
     return -(1 << (f.length - 1)) if f.signed else 0
+
+
+# The sentinels of the number types the nodes use (`na_value`, `error_value`, `max_valid` of a field of that
+# type), for code that checks raw values inline: the one place 0xFFFF, 0x7FFF, ... are written down.
+U16_NA: Final = 0xFFFF  #: "not available" of an unsigned 16-bit number
+U16_ERR: Final = U16_NA - 1  #: "error / out of range"
+U16_MAX: Final = U16_NA - 3  #: the largest value that carries data
+S16_NA: Final = 0x7FFF
+S16_ERR: Final = S16_NA - 1
+S16_MAX: Final = S16_NA - 3
+S32_NA: Final = 0x7FFFFFFF
+S32_ERR: Final = S32_NA - 1
+S32_MAX: Final = S32_NA - 3
+U32_NA: Final = 0xFFFFFFFF
+U32_MAX: Final = U32_NA - 3
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,6 +1,7 @@
-"""The project's two proprietary NMEA 2000 frames (Proprietary B, single frame, PDU2): the HAL's encoders
-and decoders, through the raw codec. Their layouts are `PgnDef` rows in `bus.n2k.pgns.PROPRIETARY` (the
-owner), described again in `firmware/hal/steering_stand.dbc` for cantools (a test checks they agree).
+"""The project's two proprietary NMEA 2000 frames (Proprietary B, single frame, PDU2): their encoders and
+decoders, through the raw codec, for the autopilot's HAL and the bridge panel. Their layouts are `PgnDef`
+rows in `bus.n2k.pgns.PROPRIETARY` (the owner), described again in `firmware/hal/steering_stand.dbc` for
+cantools (a test checks they agree).
 
 127237 has no field for the active controller of the speed-scheduled bank, the alarm set or the filtered
 setpoint, which a steering stand must see on the bus. So the autopilot sends, in the same 250 ms status
@@ -18,9 +19,9 @@ with another manufacturer code.
 | 0-10 | manufacturerCode | 2000 |
 | 11-12 | reserved | ones |
 | 13-15 | industryCode | 4 |
-| 16-19 | mode | core mode code (firmware/core/io.py) |
+| 16-19 | mode | the autopilot core's mode code (firmware/core/io.py) |
 | 20-23 | controller | active controller index of the bank, 0-based |
-| 24-31 | alarms | active alarm bits (core `alarms`) |
+| 24-31 | alarms | active alarm bits (core `alarms`; names in `pgns.BITLOOKUPS`) |
 | 32-39 | alarmsUnacked | unacknowledged alarm bits |
 | 40-55 | setpoint | uint16, 0.0001 rad (reference-model heading) |
 | 56-63 | switches | controller switch counter, mod 256 |

@@ -166,7 +166,8 @@ class N0183Input:
         kn = _num(f[4])
         if kn is None:
             kmh = _num(f[6])
-            kn = None if kmh is None else kmh / 1.852  # 1e308 km/h: a finite, huge kn: range-checked below
+            # 1e308 km/h: a finite, huge kn: range-checked below
+            kn = None if kmh is None else kmh / wire.KMH_PER_KN
         self.latch.offer_stw(None if kn is None else wire.stw_from_knots(kn), _why(kn))
 
     def _rsa(self, f: list[str], port: str, line: str) -> None:

@@ -9,7 +9,7 @@ Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
 | 128259 Speed | speed through water (`--speed-from n2k`) | not n/a or error, 0..30 m/s, SID not repeated |
 | 127245 Rudder | rudder feedback (Position, instance 0) | not n/a or error, within ±45° |
 | 127237 Heading/Track control | operator commands, only from accepted sources | fields n/a = no change |
-| 65301 (proprietary, `status_pgn`) | acknowledge, only from accepted sources | manufacturer code ours |
+| 65301 (proprietary, `bus.n2k.proprietary`) | acknowledge, only from accepted sources | our manufacturer |
 | 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
 | 126992 System Time | the lockstep tick (handled by the node) | |
 
@@ -27,8 +27,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from bus.n2k import proprietary
 from bus.n2k.pgns import DecodeError, decode_raw
-from firmware.hal import status_pgn, wire
+from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 
@@ -56,7 +57,7 @@ class N2kInput:
         self.unknown_source = False  # a command came from an address with no claim seen: ask for claims
         self.last_sid: dict[tuple[int, int], int] = {}
         self.handlers: dict[int, Any] = {PGN_CLAIM: self._claim, PGN_HTC: self._htc,
-                                         status_pgn.COMMAND_PGN: self._proprietary_cmd}
+                                         proprietary.COMMAND_PGN: self._proprietary_cmd}
         if heading:
             self.handlers[PGN_HEADING] = self._heading
             self.handlers[PGN_ROT] = self._rot
@@ -193,15 +194,15 @@ class N2kInput:
                 self.latch.drop("command.range", f"heading to steer {hts}")
 
     def _proprietary_cmd(self, src: int, payload: bytes) -> None:
-        cmd = status_pgn.decode_command(payload)
+        cmd = proprietary.decode_command(payload)
         if cmd is None:
             return  # another manufacturer's proprietary frame: not ours
         if not self._source_ok(src, "command"):
             return
         code, arg = cmd
-        if code == status_pgn.CMD_ACK:
+        if code == proprietary.CMD_ACK:
             self.latch.offer_command(self.codes.ACK, 0)
-        elif code == status_pgn.CMD_CHANGE_HEADING:
+        elif code == proprietary.CMD_CHANGE_HEADING:
             self.latch.offer_command(self.codes.CHANGE_HEADING, arg)
         else:
             self.latch.drop("command.unknown", f"proprietary command {code}")

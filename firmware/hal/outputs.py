@@ -12,7 +12,7 @@ NMEA 2000 (through the autopilot's `N2kNode`):
   exceeded, off-heading limit and whether it is exceeded, rate-of-turn order (the preset rate), vessel
   heading.
 * 65300 proprietary status extension with every 127237 (active controller, alarms, setpoint, switch
-  counter; `status_pgn`, described in `steering_stand.dbc`).
+  counter; `bus.n2k.proprietary`, described in `steering_stand.dbc`).
 
 NMEA 0183 (talker AG, autopilot general): HTD once a second; ALR for each alarm when its state changes
 (condition or acknowledgement); TXT for boot and notices.
@@ -22,8 +22,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from bus.n2k import proprietary
 from bus.n2k.pgns import PGNS
-from firmware.hal import status_pgn, wire
+from firmware.hal import wire
 
 PGN_RUDDER = 127245
 PGN_HTC = 127237
@@ -80,7 +81,7 @@ def htc_status_payload(out: Any, heading: int | None, heading_valid: bool) -> by
 
 
 def status_ext_payload(out: Any) -> bytes:
-    return status_pgn.encode_status(out.mode, out.controller, out.alarms, out.alarms_unacked, out.setpoint,
+    return proprietary.encode_status(out.mode, out.controller, out.alarms, out.alarms_unacked, out.setpoint,
                                     out.switches)
 
 

@@ -21,11 +21,24 @@ import math
 from functools import reduce
 from operator import xor
 
-HEADING_RES = 1e-4  # rad
-RUDDER_RES = 1e-4  # rad
-ROT_RES = 3.125e-8  # rad/s
-STW_RES = 0.01  # m/s
-ROT_ORDER_RES = 3.125e-5  # rad/s (127237 rate-of-turn order)
+from bus.n2k.pgns import PGNS
+from bus.n2k.pgns import S16_ERR as S16_ERR  # re-exported for the HAL: one owner of the sentinels
+from bus.n2k.pgns import S16_NA as S16_NA
+from bus.n2k.pgns import S32_ERR as S32_ERR
+from bus.n2k.pgns import S32_NA as S32_NA
+from bus.n2k.pgns import U16_ERR as U16_ERR
+from bus.n2k.pgns import U16_NA as U16_NA
+from bus.nmea0183 import KMH_PER_KN as KMH_PER_KN  # one owner of the knot
+from bus.nmea0183 import KNOT as KNOT
+
+# the wire resolutions, from the PGN table (the owner)
+HEADING_RES = PGNS[127250].field("heading").resolution  # rad (0.0001)
+RUDDER_RES = PGNS[127245].field("angleOrder").resolution  # rad (0.0001)
+ROT_RES = PGNS[127251].field("rate").resolution  # rad/s (3.125e-8)
+STW_RES = PGNS[128259].field("speedWaterReferenced").resolution  # m/s (0.01)
+ROT_ORDER_RES = PGNS[127237].field("rateOfTurnOrder").resolution  # rad/s (3.125e-5, 127237 rate of turn)
+_PER_RAD = round(1.0 / HEADING_RES)  # 10000 units of heading and rudder per rad (an exact integer)
+_PER_M_S = round(1.0 / STW_RES)  # 100 units of speed per m/s
 
 HEADING_FULL = 62832  # 2π in 0.0001 rad, rounded: values reaching it wrap to 0
 HEADING_MAX = 62831
@@ -33,15 +46,6 @@ ROT_MAX = 32_000_000  # 1 rad/s
 STW_MAX = 3000  # 30 m/s
 RUDDER_MAX = 7854  # 45 deg
 
-# NMEA 2000 sentinels of the fields used
-U16_NA = 0xFFFF
-U16_ERR = 0xFFFE
-S16_NA = 0x7FFF
-S16_ERR = 0x7FFE
-S32_NA = 0x7FFFFFFF
-S32_ERR = 0x7FFFFFFE
-
-KNOT = 1852.0 / 3600.0  # m/s
 DEG = math.pi / 180.0
 
 _ROUND = round
@@ -55,7 +59,7 @@ def checksum(data: bytes) -> int:
 
 def heading_from_rad(rad: float) -> int | None:
     """0.0001 rad integer of a true heading in rad, wrapped to 0..62831; None for NaN/inf."""
-    x = rad * 1e4
+    x = rad * _PER_RAD
     if not math.isfinite(x):
         return None
     return _ROUND(x) % HEADING_FULL
@@ -65,7 +69,7 @@ def heading_from_deg(deg: float) -> int | None:
     """A heading in degrees (NMEA 0183) to 0.0001 rad, None if not finite or outside 0..360."""
     if not (0.0 <= deg <= 360.0):  # also False for NaN
         return None
-    return _ROUND(deg * DEG * 1e4) % HEADING_FULL
+    return _ROUND(deg * DEG * _PER_RAD) % HEADING_FULL
 
 
 def rot_from_deg_per_min(dpm: float) -> int | None:
@@ -78,7 +82,7 @@ def rot_from_deg_per_min(dpm: float) -> int | None:
 
 def stw_from_knots(kn: float) -> int | None:
     """Speed through water in knots to 0.01 m/s; None if not finite, negative or beyond STW_MAX."""
-    x = kn * KNOT * 100.0
+    x = kn * KNOT * _PER_M_S
     if not (0.0 <= x < STW_MAX + 0.5):  # also False for NaN, inf and negative speeds
         return None
     return _ROUND(x)
@@ -86,7 +90,7 @@ def stw_from_knots(kn: float) -> int | None:
 
 def rudder_from_deg(deg: float) -> int | None:
     """Rudder angle in degrees (NMEA 0183 RSA, '-' = port) to 0.0001 rad; None if invalid."""
-    x = deg * DEG * 1e4
+    x = deg * DEG * _PER_RAD
     if not (-RUDDER_MAX - 0.5 < x < RUDDER_MAX + 0.5):  # also False for NaN and overflowed products
         return None
     return _ROUND(x)

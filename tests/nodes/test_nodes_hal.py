@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+from bus.n2k import proprietary as status_pgn
 from bus.n2k.pgns import encode_raw
 from firmware.core import io as core_io
-from firmware.hal import status_pgn, wire
+from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 from firmware.hal.n0183_in import N0183Input

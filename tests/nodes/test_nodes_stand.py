@@ -10,10 +10,10 @@ import cantools
 import pytest
 
 from bus.n2k import ids
+from bus.n2k import proprietary as status_pgn
 from bus.n2k.claim import make_name
 from bus.n2k.node import N2kNode
 from firmware.core import io as core_io
-from firmware.hal import status_pgn
 from firmware.node import DEFAULT_NAME
 from plant_emulator.node import AUTOPILOT_NAME
 from stand.inproc_bus import InProcessBus

@@ -1,6 +1,7 @@
 """The proprietary PGNs 65300 / 65301: the `PgnDef` rows of `bus.n2k.pgns.PROPRIETARY` (the owner) agree
-with `firmware/hal/steering_stand.dbc` field by field (read with cantools), the HAL's `status_pgn` encodes
-and decodes through them, and their alarm-bit names are the firmware core's alarm bits."""
+with `firmware/hal/steering_stand.dbc` field by field (read with cantools), `bus.n2k.proprietary` (the
+encoders of the HAL and the panel) encodes and decodes through them, and their alarm-bit names are the
+firmware core's alarm bits."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import cantools
 import pytest
 
 from bus.n2k import ids, pgns
+from bus.n2k import proprietary as status_pgn
 from firmware.core import io as core_io
-from firmware.hal import status_pgn
 
 DBC = Path(__file__).resolve().parents[2] / "firmware" / "hal" / "steering_stand.dbc"
 

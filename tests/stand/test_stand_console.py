@@ -11,9 +11,9 @@ import can
 import pytest
 from stand_fakes import FakeStand
 
+from bus.n2k import proprietary as status_pgn
 from bus.n2k.node import N2kNode
 from bus.n2k.pgns import PGNS
-from firmware.hal import status_pgn
 from firmware.node import DEFAULT_NAME
 from stand.console import BusSource, ConsoleApp, StandSource
 from stand.panel import BridgePanel
