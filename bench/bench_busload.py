@@ -27,6 +27,7 @@ import can
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bus.busload import NMEA2000_BITRATE, BusLoad, bus_load  # noqa: E402
+from bus.n2k.ids import pgn_of  # noqa: E402
 
 # (PGN, priority, source, frames per message, messages per second): the default wiring in real time as
 # assumed before the nodes exist (heading and speed go as NMEA 0183, so they are not on CAN).
@@ -41,13 +42,6 @@ SYNTHETIC = [
     (126993, 7, 0x84, 1, 1 / 60),
     (126992, 3, 0x84, 1, 1.0),    # system time from the GNSS node
 ]
-
-
-def pgn_of(can_id: int) -> int:
-    pgn = (can_id >> 8) & 0x3FFFF
-    if ((pgn >> 8) & 0xFF) < 240:
-        pgn &= 0x3FF00
-    return pgn
 
 
 def synthetic(seconds: float, seed: int = 1) -> list[can.Message]:

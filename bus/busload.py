@@ -32,6 +32,7 @@ IFS_BITS = 3
 __all__ = [
     "NMEA2000_BITRATE",
     "BusLoad",
+    "LoadMeter",
     "bus_load",
     "crc15",
     "frame_bits",
@@ -317,3 +318,28 @@ def bus_load(messages: Iterable[FrameLike], bitrate: int = NMEA2000_BITRATE,
     elif first is not None and last is not None:
         out.seconds = last - first
     return out
+
+
+class LoadMeter:
+    """Counts frames and their exact lengths as they pass (`on_message_received`, as a python-can
+    `Listener` or an `N2kNode` listener): live bus-load figures, e.g. the console's. FD and error frames
+    are skipped. Lengths are remembered per (identifier, data), at most `memo_size` of them."""
+
+    def __init__(self, memo_size: int = 4096) -> None:
+        self.frames = 0
+        self.bits = 0
+        self.memo_size = memo_size
+        self._memo: dict[tuple[int, bool, bool, int, bytes], int] = {}
+
+    def on_message_received(self, msg: FrameLike) -> None:
+        if msg.is_fd or msg.is_error_frame:
+            return
+        key = (msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_remote_frame), int(msg.dlc),
+               b"" if msg.is_remote_frame else bytes(msg.data))
+        n = self._memo.get(key, -1)
+        if n < 0:
+            if len(self._memo) >= self.memo_size:
+                self._memo.clear()
+            n = self._memo[key] = message_bits(msg)
+        self.frames += 1
+        self.bits += n

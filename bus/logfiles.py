@@ -3,7 +3,9 @@
 * `format_candump(msg, iface)`: one candump ``-L`` line such as
   ``(1700000000.010000) vcan0 09F11223#012154FF7F4CFEFC``: 29-bit ids as 8 hex digits, data upper-case,
   **no trailing R/T** (canboat's candump2analyzer and PyPI nmea2000 read such lines; python-can's own
-  ``.log`` writer appends R/T, which breaks both).
+  ``.log`` writer appends R/T, which breaks both). The project's one candump formatter: `candump_time`,
+  `candump_id` and `candump_line` are its parts, for writers that build lines from cached pieces (the
+  stand's run-folder tap) or from parsed frames.
 * `parse_candump(line)`: a `can.Message` from a candump ``-L`` line (optional R/T suffix, as python-can
   writes it), from the default format (``  can0  09F11223   [8]  01 21 ...``) or its timestamped variant
   (``(1700000000.010000)  can0  09F11223   [8]  01 ...``, as ``log2long`` prints it, with or without the
@@ -27,6 +29,9 @@ __all__ = [
     "LogFormatError",
     "LogStats",
     "format_candump",
+    "candump_time",
+    "candump_id",
+    "candump_line",
     "parse_candump",
     "read_can_log",
     "PYTHON_CAN_SUFFIXES",
@@ -39,22 +44,37 @@ class LogFormatError(ValueError):
     """A line that is no candump line."""
 
 
-def format_candump(msg: can.Message, iface: str = "can0") -> str:
-    ts = msg.timestamp if msg.timestamp else 0.0
+def candump_time(ts: float) -> str:
+    """``(SSSSSSSSSS.UUUUUU)``: seconds (10 digits at least) and microseconds, as candump ``-L`` has them."""
     sec = int(ts)
     usec = int(round((ts - sec) * 1_000_000))
     if usec >= 1_000_000:
         sec += 1
         usec -= 1_000_000
-    ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+    return f"({sec:010d}.{usec:06d})"
+
+
+def candump_id(can_id: int, extended: bool = True) -> str:
+    """A frame identifier as candump writes it: 8 hex digits (29-bit) or 3 (11-bit), upper-case."""
+    return f"{can_id:08X}" if extended else f"{can_id:03X}"
+
+
+def candump_line(ts: float, iface: str, can_id: int, data: bytes, *, extended: bool = True) -> str:
+    """The candump ``-L`` line of a classic data frame (no trailing R/T)."""
+    return f"{candump_time(ts)} {iface} {candump_id(can_id, extended)}#{bytes(data).hex().upper()}"
+
+
+def format_candump(msg: can.Message, iface: str = "can0") -> str:
+    head = f"{candump_time(msg.timestamp if msg.timestamp else 0.0)} {iface} "
+    ident = candump_id(msg.arbitration_id, msg.is_extended_id)
     if msg.is_remote_frame:
         body = "R" if not msg.dlc else f"R{msg.dlc}"
-        return f"({sec:010d}.{usec:06d}) {iface} {ident}#{body}"
+        return f"{head}{ident}#{body}"
     data = bytes(msg.data).hex().upper()
     if msg.is_fd:
         flags = (1 if msg.bitrate_switch else 0) | (2 if msg.error_state_indicator else 0)
-        return f"({sec:010d}.{usec:06d}) {iface} {ident}##{flags:X}{data}"
-    return f"({sec:010d}.{usec:06d}) {iface} {ident}#{data}"
+        return f"{head}{ident}##{flags:X}{data}"
+    return f"{head}{ident}#{data}"
 
 
 _LOG_RE = re.compile(

@@ -1,7 +1,8 @@
 """candump `-L` lines and their independent decoding with PyPI `nmea2000` (not the project's codec).
 
 The system tests judge the bus traffic with a decoder the project did not write: the canboat database as
-packaged by PyPI `nmea2000`. This module only parses the log text and drives that decoder.
+packaged by PyPI `nmea2000`. This module only parses the log text and drives that decoder (the line
+format and the identifier's PGN come from their owners, `bus.logfiles` and `bus.n2k.ids`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from bus.logfiles import candump_line
+from bus.n2k.ids import pgn_of
 
 _LINE_RE = re.compile(
     r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#([0-9A-Fa-f]*)(?:\s+[RT])?\s*$"
@@ -32,17 +36,14 @@ class Frame:
 
     @property
     def pgn(self) -> int:
-        pf = (self.can_id >> 16) & 0xFF
-        dp = (self.can_id >> 24) & 0x1
-        return (dp << 16) | (pf << 8) | (0 if pf < 240 else (self.can_id >> 8) & 0xFF)
+        return pgn_of(self.can_id)
 
     @property
     def source(self) -> int:
         return self.can_id & 0xFF
 
     def line(self) -> str:
-        ident = f"{self.can_id:08X}" if self.extended else f"{self.can_id:03X}"
-        return f"({self.t:.6f}) {self.channel} {ident}#{self.data.hex().upper()}"
+        return candump_line(self.t, self.channel, self.can_id, self.data, extended=self.extended)
 
 
 def parse_line(line: str) -> Frame | None:

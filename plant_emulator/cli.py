@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from bus.cli_common import UsageError, dispatch, make_parser, print_json
+from bus.nmea0183 import NM
 
 DEFAULT_SPEEDS = "3.5,5.6,7.0,8.4,10.5"
 BANK_RATIOS = (0.5, 0.8, 1.2, 1.5)
@@ -160,10 +161,10 @@ def _run_steady(args: argparse.Namespace) -> int:
         if rpm > 160:
             raise UsageError(f"speed {args.speed!r} m/s needs {rpm:.1f} rpm, above the engine's 160 rpm")
     if args.json:
-        print_json({"model": args.model, "rpm": rpm, "speed": speed, "speed_kn": speed * 3600 / 1852})
+        print_json({"model": args.model, "rpm": rpm, "speed": speed, "speed_kn": speed * 3600.0 / NM})
     else:
         print(
-            f"{args.model}: {rpm:.2f} rpm <-> {speed:.4f} m/s ({speed * 3600 / 1852:.2f} kn) steady straight"
+            f"{args.model}: {rpm:.2f} rpm <-> {speed:.4f} m/s ({speed * 3600.0 / NM:.2f} kn) steady straight"
         )
     return 0
 

@@ -24,6 +24,7 @@ import can
 
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
+from bus.n2k import ids
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
@@ -273,9 +274,9 @@ class PanelWatch:
 
     def on_frame(self, msg: can.Message) -> None:
         aid = msg.arbitration_id
-        if not msg.is_extended_id or (aid >> 16) & 0xFF < 240:
+        pgn = ids.pgn_of(aid)
+        if not msg.is_extended_id or ids.is_pdu1(pgn):
             return  # the status frames are PDU2
-        pgn = (aid >> 8) & 0x3FFFF
         if pgn != 127245 and pgn != self._status_pgn:
             return
         ap = self.panel.autopilot_address()

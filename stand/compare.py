@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from bus.cli_common import UsageError, print_json
+from bus.n2k import ids
+from bus.n2k.pgns import PGNS, S16_NA
 from stand.metrics import read_csv
 
 ROWS = (
@@ -180,7 +182,8 @@ def trace_table(d: dict[str, Any]) -> list[str]:
     return rows
 
 
-NA_S16 = 0x7FFF
+_ORDER = PGNS[127245].field("angleOrder")  # int16, 0.0001 rad
+_ORDER_AT = _ORDER.offset // 8  # its first byte (2)
 
 
 def bus_orders(candump: Path) -> dict[float, float]:
@@ -197,16 +200,16 @@ def bus_orders(candump: Path) -> dict[float, float]:
             if hash_at < 9 or line[hash_at - 6 : hash_at - 2] != "F10D":
                 continue
             aid = int(line[hash_at - 8 : hash_at], 16)
-            if (aid >> 8) & 0x3FFFF != 127245:
+            if ids.pgn_of(aid) != 127245:
                 continue
             data = bytes.fromhex(line[hash_at + 1 :].strip())
-            if len(data) < 4:
+            if len(data) < _ORDER_AT + 2:
                 continue
-            raw = int.from_bytes(data[2:4], "little", signed=True)
-            if raw == NA_S16:
+            raw = int.from_bytes(data[_ORDER_AT : _ORDER_AT + 2], "little", signed=True)
+            if raw == S16_NA:
                 continue
             t = float(line[1 : line.index(")")])
-            out[round(t - EPOCH0, 3)] = math.degrees(raw * 1e-4)
+            out[round(t - EPOCH0, 3)] = math.degrees(raw * _ORDER.resolution)
     return out
 
 

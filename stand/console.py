@@ -1,10 +1,10 @@
 """`stand console`: a live terminal view of a running stand (textual).
 
 Shows heading and preset heading, rudder order against rudder angle, speed, the active controller, the mode,
-the alarms and bus statistics (frames per second, errors, estimated bus load). Keys engage and disengage,
-change the preset heading, change the speed order and acknowledge alarms. Every command goes through
-`stand.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN sentences) a bridge panel sends,
-so the console works against any autopilot node on the bus.
+the alarms and bus statistics (frames per second, errors, bus load from the exact frame lengths). Keys
+engage and disengage, change the preset heading, change the speed order and acknowledge alarms. Every
+command goes through `stand.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN sentences) a
+bridge panel sends, so the console works against any autopilot node on the bus.
 
 Two sources:
 
@@ -31,14 +31,17 @@ from textual.containers import Grid
 from textual.css.query import NoMatches
 from textual.widgets import Footer, Header, Static
 
+from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
+from bus.n2k.pgns import PGNS, S16_NA, U16_NA
+from bus.nmea0183 import KNOT
 from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
 
 DEG = 180.0 / math.pi
-BITRATE = 250_000  # NMEA 2000
-BITS_PER_FRAME = 128  # 29-bit identifier, 8 data bytes, stuffing (estimate)
-S16_NA = 0x7FFF
-U16_NA = 0xFFFF
+BITRATE = NMEA2000_BITRATE
+_RUDDER_RES = PGNS[127245].field("position").resolution
+_STW_RES = PGNS[128259].field("speedWaterReferenced").resolution
+_HEADING_RES = PGNS[127250].field("heading").resolution
 
 
 class BusSource:
@@ -51,10 +54,12 @@ class BusSource:
         self.panel = panel
         self.clock = clock
         self.seen: dict[str, float | None] = {"rudder_angle": None, "stw": None, "heading": None}
-        self._frames = 0
-        self._last = (clock(), 0)
+        self.meter = LoadMeter()  # every frame the panel's node receives and sends, with its exact length
+        self._last = (clock(), 0, 0)
         self.fps = 0.0
+        self.bps = 0.0
         node = panel.node
+        node.listeners.append(self.meter)
         original = node.poll
 
         def poll(timeout: float = 0.0) -> list[Any]:
@@ -67,25 +72,25 @@ class BusSource:
 
     def _observe(self, m: Any) -> None:
         raw = m.raw
-        n = len(m.payload)
-        self._frames += 1 if n <= 8 else 1 + math.ceil((n - 6) / 7)
         if raw is None:
             return
         ap = self.panel.autopilot_address()
         if m.pgn == 127245 and m.src != ap and raw.get("position", S16_NA) != S16_NA:
-            self.seen["rudder_angle"] = raw["position"] * 1e-4
+            self.seen["rudder_angle"] = raw["position"] * _RUDDER_RES
         elif m.pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
-            self.seen["stw"] = raw["speedWaterReferenced"] * 0.01
+            self.seen["stw"] = raw["speedWaterReferenced"] * _STW_RES
         elif m.pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
-            self.seen["heading"] = raw["heading"] * 1e-4
+            self.seen["heading"] = raw["heading"] * _HEADING_RES
 
     def step(self) -> None:
         self.panel.service(0.0)
         now = self.clock()
-        t0, f0 = self._last
+        t0, f0, b0 = self._last
         if now - t0 >= 1.0:
-            self.fps = (self._frames - f0) / (now - t0)
-            self._last = (now, self._frames)
+            frames, bits = self.meter.frames, self.meter.bits
+            self.fps = (frames - f0) / (now - t0)
+            self.bps = (bits - b0) / (now - t0)
+            self._last = (now, frames, bits)
 
     def view(self) -> dict[str, Any]:
         st, ext = self.panel.status, self.panel.ext
@@ -104,7 +109,7 @@ class BusSource:
             "unacked": ext.get("unacked"),
             "fps": self.fps,
             "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
-            "load": self.fps * BITS_PER_FRAME / BITRATE,
+            "load": self.bps / BITRATE,
             "autopilot": self.panel.autopilot_address(),
             "sent": self.panel.sent,
         }
@@ -134,7 +139,12 @@ class StandSource:
         self.snap: dict[str, Any] = {}
         self.speed_order: float | None = None
         self.fps = 0.0
-        self._fr: tuple[float, int] | None = None
+        self.bps = 0.0
+        self.meter = LoadMeter()  # every frame the stand puts on its bus (its tap), with its exact length
+        tap = getattr(stand, "tap", None)
+        if tap is not None:
+            tap.listeners.append(self.meter)
+        self._fr: tuple[float, int, int] | None = None
 
     def step(self, max_ticks: int = 2000) -> None:
         now = self.clock()
@@ -157,15 +167,16 @@ class StandSource:
                 c = dict(fn())
             except Exception:
                 c = {}
-        frames = (c.get("tap") or {}).get("frames")
+        frames, bits = self.meter.frames, self.meter.bits
         sim = float(getattr(self.stand, "sim_time", 0.0))
-        if frames is not None:
+        if frames:
             if self._fr is not None and sim > self._fr[0]:
                 self.fps = (frames - self._fr[1]) / (sim - self._fr[0])  # per simulated second
+                self.bps = (bits - self._fr[2]) / (sim - self._fr[0])
             if self._fr is None or sim - self._fr[0] >= 1.0:
-                self._fr = (sim, frames)
+                self._fr = (sim, frames, bits)
             v["fps"] = self.fps
-            v["load"] = self.fps * BITS_PER_FRAME / BITRATE
+            v["load"] = self.bps / BITRATE
         ap = c.get("autopilot") or {}
         n2k = ap.get("n2k") or {}
         plant = c.get("plant") or {}
@@ -286,7 +297,7 @@ class ConsoleApp(App[None]):
         self.query_one("#autopilot", Static).update(
             f"[b]mode[/b]        {mode_name(v.get('mode')) or '--'}\n"
             f"[b]controller[/b]  {'--' if ctrl is None else int(ctrl) + CONTROLLER_BASE}\n"
-            f"[b]speed[/b]       {'--' if stw is None else f'{stw:5.2f} m/s ({stw / 0.5144:4.1f} kn)'}"
+            f"[b]speed[/b]       {'--' if stw is None else f'{stw:5.2f} m/s ({stw / KNOT:4.1f} kn)'}"
             + (f"\nspeed order {so:5.2f} m/s" if so is not None else "")
         )
         fps, load = v.get("fps"), v.get("load")
@@ -295,7 +306,7 @@ class ConsoleApp(App[None]):
             f"[b]bus[/b]  {'--' if fps is None else f'{fps:6.0f} frames/s'}"
             f"{' (sim)' if v.get('sim_time') is not None else ''}   errors "
             f"{'--' if v.get('errors') is None else v['errors']}\n"
-            f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s (est.)'}\n"
+            f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s'}\n"
             f"panel commands sent {v.get('sent', '--')}"
             + (f"\nsim time {sim / 3600:6.3f} h" if sim is not None else "")
         )

@@ -25,6 +25,7 @@ from typing import Any
 import can
 
 from bus.echo import EchoWatch
+from bus.n2k import ids
 
 PGN_RUDDER = 127245
 
@@ -41,7 +42,7 @@ class AnswerCounter(can.Listener):
 
     def on_message_received(self, msg: can.Message) -> None:
         aid = msg.arbitration_id
-        if (aid >> 8) & 0x3FFFF == PGN_RUDDER:
+        if ids.pgn_of(aid) == PGN_RUDDER:
             a = self.address()
             if a is not None:
                 self.addresses.add(a)

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from geographiclib.geodesic import Geodesic
 
 WGS84 = Geodesic.WGS84
-KN = 1852.0 / 3600.0
 
 
 def paper_angle_to_bearing(theta_deg: float) -> float:

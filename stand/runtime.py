@@ -42,6 +42,8 @@ from typing import Any, TextIO
 
 import can
 
+from bus.logfiles import candump_id, candump_time
+from bus.n2k import ids
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.nmea_io import open_line_port
@@ -106,6 +108,7 @@ class Tap:
         self._can_t = self._nmea_t = math.nan
         self._can_head = self._nmea_head = ""
         self._ids: dict[int, str] = {}
+        self.listeners: list[Any] = []  # given every frame too (`on_message_received`): a bus-load meter
         if run_dir is not None:
             run_dir.mkdir(parents=True, exist_ok=True)
             self.can_fh = open(run_dir / "candump.log", "w", buffering=1 << 16)  # noqa: SIM115
@@ -114,16 +117,18 @@ class Tap:
     def frame(self, msg: can.Message) -> None:
         """`(t) vcan0 IIIIIIII#DATA` (candump -L)."""
         self.frames += 1
+        for listener in self.listeners:
+            listener.on_message_received(msg)
         fh = self.can_fh
         if fh is not None:
             now = self.clock()
             if now != self._can_t:
                 self._can_t = now
-                self._can_head = f"({now:.6f}) {self.channel} "
+                self._can_head = f"{candump_time(now)} {self.channel} "
             aid = msg.arbitration_id
             ident = self._ids.get(aid)
             if ident is None:
-                ident = self._ids[aid] = f"{aid:08X}#"
+                ident = self._ids[aid] = candump_id(aid) + "#"
             fh.write(self._can_head + ident + msg.data.hex().upper() + "\n")
 
     def sentence(self, port: str, line: str) -> None:
@@ -631,7 +636,8 @@ def _acceptance(pgns: set[int]) -> Any:
     wanted = frozenset(pgns)
 
     def accept(aid: int) -> bool:
-        return ((aid >> 16) & 0xFF) < 240 or ((aid >> 8) & 0x3FFFF) in wanted
+        pgn = ids.pgn_of(aid)
+        return ids.is_pdu1(pgn) or pgn in wanted
 
     return accept
 

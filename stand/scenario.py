@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.cli_common import UsageError
+from bus.nmea0183 import KNOT
 
 PLANTS = ("container", "paper")
 CLOCKS = ("lockstep", "realtime")
@@ -40,7 +41,6 @@ ACTIONS = (
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
-KN = 1852.0 / 3600.0
 
 
 class ScenarioError(UsageError):
@@ -330,7 +330,7 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
             raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
         kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
         ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
-        params = {"speed_m_s": ms if ms is not None else float(kn or 0.0) * KN}
+        params = {"speed_m_s": ms if ms is not None else float(kn or 0.0) * KNOT}
     elif action == "rpm":
         c.number(raw, path, "rpm", None, -200.0, 200.0, required=True)
     elif action == "waypoint":
@@ -341,7 +341,7 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
         ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
         params.pop("speed_kn", None)
         if ms is not None or kn is not None:
-            params["speed_m_s"] = ms if ms is not None else float(kn or 0.0) * KN
+            params["speed_m_s"] = ms if ms is not None else float(kn or 0.0) * KNOT
     elif action == "engage":
         c.number(raw, path, "heading_deg", None, 0.0, 360.0)
     elif action == "rudder_limit":
@@ -499,7 +499,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         raise c.fail(("sea", "current_kn"), "give one of current_m_s, current_kn")
     kn = c.number(sea, ("sea",), "current_kn", None, 0.0, 10.0)
     sc.current_m_s = (
-        kn * KN if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
+        kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
@@ -520,7 +520,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     if "speed_kn" in sc.initial:
         if "speed_m_s" in sc.initial:
             raise c.fail(("initial", "speed_kn"), "give one of speed_m_s, speed_kn")
-        sc.initial["speed_m_s"] = sc.initial.pop("speed_kn") * KN
+        sc.initial["speed_m_s"] = sc.initial.pop("speed_kn") * KNOT
 
     route = c.table(data, (), "route")
     c.unknown(
@@ -555,7 +555,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         if "name" in wp:
             entry["name"] = str(wp["name"])
         if "speed_kn" in wp:
-            entry["speed_m_s"] = float(wp["speed_kn"]) * KN
+            entry["speed_m_s"] = float(wp["speed_kn"]) * KNOT
         elif "speed_m_s" in wp:
             entry["speed_m_s"] = float(wp["speed_m_s"])
         sc.waypoints.append(entry)

@@ -391,7 +391,7 @@ class N2kNode:
 
     def _send_heartbeat(self) -> None:
         assert self.heartbeat_interval is not None
-        interval_ms = min(int(round(self.heartbeat_interval * 1000)), 0xFFFC)
+        interval_ms = min(int(round(self.heartbeat_interval * 1000)), pgns.U16_MAX)
         payload = pgns.encode_raw(
             PGN_HEARTBEAT,
             {

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Final
 
+from bus.n2k.pgns import U16_MAX
+
 __all__ = ["TIME_SOURCE_CRYSTAL", "TIME_SOURCE_GPS", "to_raw", "from_raw", "system_time_fields"]
 
 TIME_SOURCE_GPS: Final = 0
@@ -21,7 +23,7 @@ def to_raw(seconds: float) -> tuple[int, int]:
     if ticks < 0:
         raise ValueError(f"{seconds} s is before 1970")
     date, tod = divmod(ticks, _TICKS_PER_DAY)
-    if date > 0xFFFC:
+    if date > U16_MAX:
         raise ValueError(f"{seconds} s is beyond the 16-bit date range")
     return date, tod
 

@@ -96,7 +96,7 @@ def sentence(address: str, fields: list[str]) -> str:
 
 
 def _deg(raw: int, nd: int = 1) -> str:
-    return f"{raw * 1e-4 / wire.DEG:.{nd}f}"
+    return f"{raw * wire.HEADING_RES / wire.DEG:.{nd}f}"
 
 
 def htd_sentence(out: Any, heading: int | None, heading_valid: bool, talker: str = "AG") -> str:
