@@ -71,3 +71,4 @@ def _drain(bus: can.BusABC) -> list[can.Message]:
 def drain() -> Callable[[can.BusABC], list[can.Message]]:
     """Every frame waiting on a bus."""
     return _drain
+

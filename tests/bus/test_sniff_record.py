@@ -15,6 +15,7 @@ from bus import nmea0183, record, sniff
 from bus.cli_common import dispatch, make_parser
 from bus.logfiles import LogStats, format_candump, parse_candump, read_can_log
 from bus.record import CandumpWriter
+from tests.bus.waiting import virtual_receivers, wait_until
 
 
 def stand_main(argv: list[str]) -> int:
@@ -172,7 +173,7 @@ def test_sniff_live_virtual_bus(capsys):
     result: list[int] = []
     th = threading.Thread(target=lambda: result.append(sniff.run(args)))
     th.start()
-    time.sleep(0.3)
+    wait_until(lambda: virtual_receivers("sniff-live") == 1, "the sniffer's bus")
     bus = can.Bus(interface="virtual", channel="sniff-live", ignore_config=True)
     t = [0.0]
     node = N2kNode(bus, make_name("heading", 5), 30, clock=lambda: t[0])
@@ -205,7 +206,7 @@ def test_record_cli_virtual_bus(tmp_path):
     result: list[int] = []
     th = threading.Thread(target=lambda: result.append(record.run(args)))
     th.start()
-    time.sleep(0.3)
+    wait_until(lambda: virtual_receivers("record-live") == 1, "the recorder's bus")
     bus = can.Bus(interface="virtual", channel="record-live", ignore_config=True)
     for i in range(4):
         bus.send(can.Message(arbitration_id=0x09F11223, is_extended_id=True, data=bytes([i] * 8)))
@@ -228,7 +229,7 @@ def test_gate_used_by_sniffer_is_lenient_on_sentences():
 
 
 def test_sniff_live_nmea_port(capsys):
-    from bus.transports.nmea_ports import open_port
+    from bus.transports.nmea_ports import LocalPort, open_port
 
     args = argparse.Namespace(
         can=None,
@@ -245,7 +246,7 @@ def test_sniff_live_nmea_port(capsys):
     result: list[int] = []
     th = threading.Thread(target=lambda: result.append(sniff.run(args)))
     th.start()
-    time.sleep(0.3)
+    wait_until(lambda: LocalPort.count("sniff-nmea") == 1, "the sniffer's port")
     with open_port("local:sniff-nmea") as port:
         port.send_line("$HEHDT,123.4,T*2C")  # bad checksum: dropped
         port.send_line(nmea0183.hdt(1.0))

@@ -126,8 +126,12 @@ def test_tcp_client_without_server_drops_and_reconnects_later():
         client.send_line(HDT)
         assert client.stats["tx_dropped"] == 1
         with TcpServerPort("127.0.0.1", port) as server:
-            time.sleep(0.06)
+            # the client tries again once its retry interval has passed: send until it has (a deadline)
+            deadline = time.monotonic() + TIMEOUT
             client.send_line(HDT)
+            while not client.connected and time.monotonic() < deadline:
+                time.sleep(0.01)
+                client.send_line(HDT)
             assert client.connected
             assert recv_n(server, 1) == [HDT]
 

@@ -17,6 +17,7 @@ import pytest
 
 from bus.transports.zenoh_bus import HEADER_SIZE, ZenohBus, pack_frame, unpack_frame, unpack_frames
 from bus.transports.zenoh_config import ZenohConfigError, open_session, parse_endpoints
+from tests.bus.waiting import wait_until
 
 TIMEOUT = 3.0
 
@@ -313,6 +314,27 @@ def test_two_processes_echo():
         bus.shutdown()
 
 
+# python-can's `can.logger`, its candump-format writer flushing each line, so that the test can wait until
+# every frame is in the file before it interrupts the logger (instead of sleeping and hoping)
+LOGGER = textwrap.dedent(
+    """
+    import sys
+    from can import logger
+    from can.io import canutils
+
+    _write = canutils.CanutilsLogWriter.on_message_received
+
+    def on_message_received(self, msg):
+        _write(self, msg)
+        self.file.flush()
+
+    canutils.CanutilsLogWriter.on_message_received = on_message_received
+    sys.argv[0] = "can.logger"
+    logger.main()
+    """
+)
+
+
 def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
     ep = endpoint()
     bus = ZenohBus("vcan0", listen=ep)
@@ -320,8 +342,8 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
     proc = subprocess.Popen(
         [
             sys.executable,
-            "-m",
-            "can.logger",
+            "-c",
+            LOGGER,
             "-i",
             "zenoh",
             "-c",
@@ -351,7 +373,8 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
         bus.flush()
         assert bus.stats["tx_samples"] == len(frames) + 1
         frames += burst
-        time.sleep(0.5)  # let the logger write them before it is interrupted
+        wait_until(lambda: log.exists() and len(list(can.LogReader(str(log)))) == len(frames),
+                   "the logger to write every frame")
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=10)
     finally:

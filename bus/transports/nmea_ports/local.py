@@ -22,6 +22,11 @@ class LocalPort(NmeaPort):
         self._asm = LineAssembler(self.stats, max_line)
         _LOCAL.setdefault(name, []).append(self)
 
+    @staticmethod
+    def count(name: str) -> int:
+        """How many local ports of `name` are open (for a test that waits for its peer to open its own)."""
+        return len(_LOCAL.get(name, ()))
+
     def describe(self) -> str:
         return f"local:{self.name}"
 
