@@ -466,9 +466,7 @@ def make_step_fn(core: str, design: Any) -> Any:
     if core == "fixed":
         return None
     if core == "twin":
-        try:
-            from firmware.twin_core import TwinCore
-        except ImportError as exc:
-            raise UsageError(f"--core twin: the twin core is not available ({exc})") from None
+        from firmware.twin_core import TwinCore
+
         return TwinCore(design).step
     raise UsageError(f"--core {core}: fixed or twin")

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import math
 import sys
 from collections.abc import Sequence
@@ -259,29 +258,19 @@ def _add_maneuver(sub: Any) -> None:
 
 
 # ---- run (the bus node) ----------------------------------------------------------------------------------
-def _node_missing(args: argparse.Namespace) -> int:
-    print("ship-plant run: the bus node is not installed", file=sys.stderr)
-    return 2
-
-
-def _add_run(sub: Any, with_node: bool) -> None:
+def _add_run(sub: Any, wanted: bool) -> None:
+    """`run`: the node's own options when the command is `run`; for any other command only its line in
+    --help, so that the node and the bus are not imported (it dispatches through `main` if reached)."""
     help_text = "run the plant as a node on the bus (plant_emulator/run_cli.py)"
-    if with_node:
+    if wanted:
         node = importlib.import_module("plant_emulator.run_cli")
         p = sub.add_parser("run", help=help_text)
         node.add_run_arguments(p)
         p.set_defaults(func=node.run_cli)
     else:
-        p = sub.add_parser("run", help=help_text, add_help=True)
+        p = sub.add_parser("run", help=help_text, add_help=False)
         p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-        p.set_defaults(func=_node_missing)
-
-
-def _node_available() -> bool:
-    try:
-        return importlib.util.find_spec("plant_emulator.node") is not None
-    except (ImportError, ValueError):
-        return False
+        p.set_defaults(func=lambda args: main(["run", *args.rest]))
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
@@ -295,7 +284,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     _add_maneuver(sub)
     words = list(sys.argv[1:] if argv is None else argv)
     wants_run = bool(words) and words[0] == "run"  # import the node (and the bus) only for `run`
-    _add_run(sub, wants_run and _node_available())
+    _add_run(sub, wants_run)
     return parser
 
 

@@ -14,8 +14,9 @@ steering gear object, which is advanced exactly over the step, and enters the fo
 interpolated between its values at the start and the end of the step. External loads (wind, waves) are held
 over a step; a uniform current adds to the ground velocity only (u, v are through the water).
 
-The kernel is written on plain floats with precomputed constants and compiled by numba when available
-(``plant_emulator._jit``); it is the same source without numba.
+The kernel is written on plain floats with precomputed constants and compiled by numba
+(``plant_emulator._jit``); the tests compare it with a straight transcription of ``container.m``
+(``plant_emulator.reference``).
 """
 
 from __future__ import annotations

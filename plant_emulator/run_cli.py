@@ -321,12 +321,10 @@ class PanelWatch:
 
 
 def _alarm_names() -> dict[int, str]:
-    try:
-        from firmware.core import io as core_io
-    except ImportError:  # pragma: no cover - the panel needs the firmware's HAL anyway
-        return {}
-    return {getattr(core_io, n): n[len("ALARM_"):].lower() for n in dir(core_io)
-            if n.startswith("ALARM_") and n != "ALARM_COUNT" and isinstance(getattr(core_io, n), int)}
+    """Alarm bit -> name, from the 65300 row's bit lookup (the bus's vocabulary: no import of firmware/)."""
+    from bus.n2k.pgns import BITLOOKUPS
+
+    return {1 << bit: name for bit, name in BITLOOKUPS["STEERING_STAND_ALARM"].items()}
 
 
 def _open_panel(args: argparse.Namespace, clock: Any,

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from bus.cli_common import dispatch, make_parser
 
-# (module, description) per subcommand; a module missing or failing to import is left out of the help.
+# the module of each subcommand (its add_parser(subparsers) adds it), imported when the parser is built
 SUBCOMMANDS = [
     "stand.crossing",
     "stand.scenario_cmd",
@@ -21,13 +21,7 @@ SUBCOMMANDS = [
 def build_parser():  # type: ignore[no-untyped-def]
     parser, subparsers = make_parser("stand", "Software-in-the-loop steering stand for ship autopilots.")
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        module.add_parser(subparsers)
+        importlib.import_module(name).add_parser(subparsers)
     return parser
 
 

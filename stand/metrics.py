@@ -25,23 +25,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-try:  # names of modes and alarm bits from the firmware core (the stand may import the firmware)
-    from firmware.core import io as _io
+from firmware.core import io as _io  # names of modes and alarm bits (the stand may import the firmware)
 
-    MODE_NAMES = {getattr(_io, n): n[5:] for n in dir(_io) if n.startswith("MODE_")}
-    ALARM_NAMES = {
-        getattr(_io, n): n[6:].lower() for n in dir(_io) if n.startswith("ALARM_") and n != "ALARM_COUNT"
-    }
-except Exception:  # pragma: no cover - the firmware part is not there
-    MODE_NAMES = {0: "STANDBY", 1: "AUTO", 2: "TURN", 3: "OVERRIDE"}
-    ALARM_NAMES = {
-        1: "off_heading",
-        2: "heading_lost",
-        4: "speed_lost",
-        8: "steering_failure",
-        16: "task_overrun",
-        32: "settings_corrupt",
-    }
+MODE_NAMES = {getattr(_io, n): n[5:] for n in dir(_io) if n.startswith("MODE_")}
+ALARM_NAMES = {
+    getattr(_io, n): n[6:].lower() for n in dir(_io) if n.startswith("ALARM_") and n != "ALARM_COUNT"
+}
 
 # Controllers are numbered 1..n as in the paper (Table 1, Figure 9): the firmware core's 0-based `controller`
 # output + 1, in the time series, the metrics, the plots and the report.

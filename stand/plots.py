@@ -144,10 +144,8 @@ def plot_speed(cols: dict[str, list[Any]], path: Path, u_nom: float | None, titl
 
 
 def _coastline(ax: Any, lat0: float, lat1: float, lon0: float, lon1: float) -> bool:
-    try:
-        from global_land_mask import globe
-    except ImportError:
-        return False
+    from global_land_mask import globe
+
     n = 500
     lats = np.linspace(lat0, lat1, n)
     lons = np.linspace(lon0, lon1, int(n * max((lon1 - lon0) / max(lat1 - lat0, 1e-6), 0.2)))

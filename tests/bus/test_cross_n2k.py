@@ -3,12 +3,11 @@ library, a lineage independent of canboat (whose tables ours and nmea2000's both
 
 from __future__ import annotations
 
+import n2k.message as n2k_message
+import n2k.messages as n2k_messages
 import pytest
 
 from bus.n2k import pgns, systime, units
-
-n2k_messages = pytest.importorskip("n2k.messages")
-n2k_message = pytest.importorskip("n2k.message")
 
 
 def _msg(pgn: int, si: dict):

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-import pytest
-
-nomoto = pytest.importorskip("plant_emulator.nomoto")
-container = pytest.importorskip("plant_emulator.container")
+from plant_emulator import container, nomoto
 
 
 class PaperPlant:

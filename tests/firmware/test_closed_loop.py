@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import math
 
+import paperplant  # the helper beside this file
 import pytest
 
 from firmware.design.config import design_for
 from firmware.design.sim import CoreController, run_course_change, step_metrics
 from firmware.settings import DEFAULTS
-
-paperplant = pytest.importorskip("paperplant")
 
 DURATION = 1000.0
 

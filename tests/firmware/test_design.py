@@ -151,7 +151,8 @@ def test_linearized_bank_file_loads() -> None:
 
 
 def test_linearized_bank_regenerates_identically() -> None:
-    lin = pytest.importorskip("plant_emulator.linearize")
+    from plant_emulator import linearize as lin
+
     fits = [lin.linearize(s) for s in (3.5, 5.6, 8.4, 10.5)]
     regenerated = banks.bank_from_dict(__import__("tomllib").loads(lin.bank_toml(fits, 7.0)))
     stored = banks.linearized_bank()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import paperplant  # the helper beside this file
 import pytest
 
 from firmware.core import io
@@ -10,7 +11,6 @@ from firmware.design.sim import twin_comparison
 from firmware.twin import Twin
 
 DESIGN = design_for("paper")
-paperplant = pytest.importorskip("paperplant")
 
 
 @pytest.mark.parametrize("point", [0, 1, 2, 3])

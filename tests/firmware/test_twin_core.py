@@ -17,8 +17,7 @@ from firmware.core import Inputs, Outputs, State, io, reset, step
 from firmware.design.config import Design, design_for
 from firmware.settings import DEFAULTS, Settings
 from firmware.twin_core import TwinCore
-
-nomoto = pytest.importorskip("plant_emulator.nomoto")
+from plant_emulator import nomoto
 
 OUT = io.Outputs.__slots__
 IN = io.Inputs.__slots__

@@ -104,7 +104,8 @@ def test_controller_switch_visible_in_status_frames_from_candump(voyage):
 
 
 def test_127237_frames_decode_with_pypi_nmea2000(voyage):
-    nmea2000 = pytest.importorskip("nmea2000")
+    import nmea2000
+
     run, _, _, _ = voyage
     dec = nmea2000.NMEA2000Decoder(units="si")
     seen = {}

@@ -1,4 +1,3 @@
-import importlib.util
 import json
 import math
 import subprocess
@@ -99,12 +98,6 @@ def test_user_errors_exit_2_with_one_line(argv, needle, capsys):
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err
 
 
-@pytest.mark.skipif(importlib.util.find_spec("plant_emulator.node") is not None, reason="bus node installed")
-def test_run_without_the_node(capsys):
-    code, _, err = run(["run", "--anything"], capsys)
-    assert code == 2 and err.strip() == "ship-plant run: the bus node is not installed"
-
-
 def test_console_script_in_a_subprocess():
     proc = subprocess.run(
         [sys.executable, "-m", "plant_emulator.cli", "steady", "--rpm", "nan", "--json"],
@@ -124,7 +117,6 @@ def test_console_script_in_a_subprocess():
     assert math.isclose(doc["speed"], 7.0) and 60 < doc["rpm"] < 70
 
 
-@pytest.mark.skipif(importlib.util.find_spec("plant_emulator.node") is None, reason="bus node not installed")
 def test_run_hands_over_to_the_node(capsys):
     code, out, _ = run(["run", "--help"], capsys)
     assert code == 0 and "usage: ship-plant run" in out

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from plant_emulator import container as c
+from plant_emulator import reference
 from plant_emulator.plant import Plant, PlantConfig
 
 
@@ -19,14 +20,14 @@ def test_straight_running_stays_straight_for_an_hour():
     assert plant.state.north == pytest.approx(7.0 * 3600.0 * math.cos(0.3), rel=1e-9)
 
 
-def test_kernel_matches_a_straight_transcription_of_container_m(bench):
+def test_kernel_matches_a_straight_transcription_of_container_m():
 
     rpm = c.rpm_for_speed(7.0)
     order = math.radians(5.0)
     x = [7.0, 0, 0, 0, 0, 0, 0, 0, 0, rpm]
     ship = c.ContainerShip(7.0)
     for _ in range(3000):
-        x = bench.baseline_rk4(bench.baseline_container, x, [order, 70.0], 0.1)
+        x = reference.rk4(reference.container, x, [order, 70.0], 0.1)
         ship.step(0.1, order, 70.0)
     s = ship.state
     # the gear is advanced exactly here and by RK4 there: agreement to a few parts in 1e4
@@ -37,7 +38,7 @@ def test_kernel_matches_a_straight_transcription_of_container_m(bench):
     assert s[3] == pytest.approx(x[3], abs=0.5) and s[4] == pytest.approx(x[4], abs=0.5)
 
 
-def test_derivatives_equal_the_transcription_at_a_random_state(bench):
+def test_derivatives_equal_the_transcription_at_a_random_state():
 
     rng = np.random.default_rng(5)
     for _ in range(20):
@@ -49,7 +50,7 @@ def test_derivatives_equal_the_transcription_at_a_random_state(bench):
             rng.normal(0, 0.05),
         )
         psi, delta, n = rng.random() * 6, rng.normal(0, 0.1), 50 + 30 * rng.random()
-        ref = bench.baseline_container([u, v, r, 0, 0, psi, p, phi, delta, n], [delta, n])
+        ref = reference.container([u, v, r, 0, 0, psi, p, phi, delta, n], [delta, n])
         got = c.derivatives(u, v, r, psi, p, phi, delta, n, n / 60.0, 0.0, 0.0, 0.0, 0.0)
         np.testing.assert_allclose(got, [ref[i] for i in (0, 1, 2, 3, 4, 5, 6, 7, 9)], rtol=1e-10, atol=1e-12)
 

@@ -34,7 +34,6 @@ duration_s = 5
 
 
 def test_stand_run_json_on_the_runtime(tmp_path, capsys):
-    pytest.importorskip("stand.runtime")
     f = tmp_path / "short.toml"
     f.write_text(SHORT)
     out = tmp_path / "run"

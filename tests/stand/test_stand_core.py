@@ -3,26 +3,12 @@
 
 from __future__ import annotations
 
-import inspect
 import json
 
 import pytest
 
 from stand import runtime
 from stand.runtime import Stand, StandConfig
-
-
-def _twin_available() -> bool:
-    try:
-        import firmware.twin_core  # noqa: F401
-    except ImportError:
-        return False
-    from firmware.node import AutopilotNode
-
-    return "step_fn" in inspect.signature(AutopilotNode).parameters
-
-
-needs_twin = pytest.mark.skipif(not _twin_available(), reason="firmware/twin_core.py or step_fn not landed")
 
 
 def test_bad_core_is_refused():
@@ -50,7 +36,6 @@ def test_an_autopilot_process_gets_core_twin(monkeypatch, tmp_path):
     assert "--core" not in fixed_cmd  # the default core of `autopilot run`
 
 
-@needs_twin
 def test_in_process_twin_steers(monkeypatch):
     """The node steps `TwinCore(design).step` (counted), and the ship follows a course change as with the
     integer core: the two rudder orders stay within a fraction of a degree."""
@@ -87,7 +72,6 @@ def test_in_process_twin_steers(monkeypatch):
     assert abs(ht[-1] - hf[-1]) < 0.01 and st["controller"] == sf["controller"]
 
 
-@needs_twin
 def test_stand_run_core_twin_records_it(tmp_path, capsys):
     from stand import cli
 

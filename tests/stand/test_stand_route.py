@@ -35,9 +35,9 @@ def test_three_legs_port_to_port():
 
 
 def test_route_stays_off_land():
-    globe = pytest.importorskip("global_land_mask.globe")
     # sample every open-water segment every 2 km, away from the harbour approaches (5 km from a port)
     import numpy as np
+    from global_land_mask import globe
 
     ports = [w for w in CROSSING if w.port]
     pts = []
