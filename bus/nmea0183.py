@@ -265,7 +265,7 @@ def checksum(body: str) -> int:
 
 def _line(address: str, fields: Sequence[str]) -> str:
     """``$<address>,<fields>*hh``, unchecked (the builders' `measured` path and `tick_marker`)."""
-    body = ",".join([address, *fields])
+    body = f"{address},{','.join(fields)}"
     return f"${body}*{checksum(body):02X}"
 
 
@@ -432,8 +432,9 @@ def _measured_heading(rad: float, nd: int) -> str:
     """A measured heading in degrees: as `_measured`, except that a heading that rounds to 360 or to -0
     prints as 0 (``0.00``); a spike outside 0..360 and NaN stay as measured."""
     s = f"{math.degrees(rad):.{nd}f}"
-    zero = f"{0.0:.{nd}f}"
-    return zero if s == "-" + zero or s == f"{360.0:.{nd}f}" else s
+    if s[0] in "-3" and s.startswith(("-0.", "360.")) and float(s) in (0.0, 360.0):
+        return f"{0.0:.{nd}f}"
+    return s
 
 
 def hdt(heading: float, talker: str = "HE", *, measured: bool = False) -> str:
