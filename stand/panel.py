@@ -78,9 +78,11 @@ class BridgePanel:
         self.sent += 1
         return ok
 
-    def _htc_0183(self, mode: str | None = None, **fields: float) -> bool:
-        """An HTC with the steering mode and the SI `fields` given (`bus.nmea0183.htc`), the others empty."""
-        self.port.write_line(nmea0183.htc(mode=mode, turn_mode=None, **fields))
+    def _htc_0183(self, mode: str | None = None, *, heading_to_steer: float | None = None,
+                  rudder_limit: float | None = None, off_heading_limit: float | None = None) -> bool:
+        """An HTC with the steering mode and the SI values given (`bus.nmea0183.htc`), the others empty."""
+        self.port.write_line(nmea0183.htc(mode=mode, turn_mode=None, heading_to_steer=heading_to_steer,
+                                          rudder_limit=rudder_limit, off_heading_limit=off_heading_limit))
         self.sent += 1
         return True
 
