@@ -50,12 +50,17 @@ import zenoh
 from can.typechecking import CanFilters
 
 from bus.transports.zenoh_config import (
+    LocalMembers,
+    SharedSession,
     ZenohConfigError,
     ZenohLink,
+    acquire_session,
     as_bool,
     check_key_chunk,
     check_key_prefix,
+    check_session_mode,
     open_session,
+    release_session,
 )
 
 log = logging.getLogger(__name__)
@@ -197,6 +202,11 @@ class ZenohBus(can.BusABC):
         one sample per frame (for a Zenoh subscriber of your own that reads a single frame per sample).
         Receiving takes both. The default comes from the environment variable ``STAND_ZENOH_BATCH``
         (``0`` / ``1``) when it is set, so that a whole stand (its processes inherit it) can be switched.
+    :param session: ``shared`` (default): every handle of this process opened with the same session
+        arguments (mode, endpoints, file), CAN buses and NMEA ports alike, shares one Zenoh session, so
+        that what they send reaches other processes in the order it was sent; they get each other's frames
+        in-process, at the moment of sending. ``own``: a session of its own (the layout before; frames of
+        two handles can then arrive reordered at another process: docs/transports.md).
     """
 
     def __init__(
@@ -215,6 +225,7 @@ class ZenohBus(can.BusABC):
         connect_timeout: float = 3.0,
         express: bool | str = False,
         batch: bool | str | None = None,
+        session: str = "shared",
         **kwargs: Any,
     ) -> None:
         if channel is None or channel == "":
@@ -225,10 +236,18 @@ class ZenohBus(can.BusABC):
             self.receive_own_messages = as_bool(receive_own_messages)
             self.express = as_bool(express)
             self.batch = as_bool(os.environ.get(BATCH_ENV, "1") if batch is None else batch)
-            session, link = open_session(mode, listen, connect, config, float(connect_timeout), endpoint)
+            self.session_mode = check_session_mode(session)
+            shared: SharedSession | None = None
+            if self.session_mode == "shared":
+                shared = acquire_session(mode, listen, connect, config, float(connect_timeout), endpoint)
+                zs, link = shared.session, shared.link
+            else:
+                zs, link = open_session(mode, listen, connect, config, float(connect_timeout), endpoint)
         except (ZenohConfigError, ConnectionError) as exc:
             raise can.CanInitializationError(str(exc)) from exc
-        self._session: zenoh.Session | None = session
+        self._shared = shared
+        self._group: LocalMembers | None = None  # the other handles on this key of the shared session
+        self._session: zenoh.Session | None = zs
         self.link: ZenohLink = link
         # received samples wait here as (arrival time, payload bytes): a C-level queue (no Python-level lock
         # or condition, cheap to wake from the Zenoh thread); they are parsed by the reading thread
@@ -240,24 +259,37 @@ class ZenohBus(can.BusABC):
         self.stats: dict[str, int] = {"tx": 0, "tx_samples": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
         self.channel_info = f"Zenoh CAN channel {self._channel!r} on key {self._key} ({link.describe()})"
         try:
-            self._publisher = session.declare_publisher(
+            self._publisher = zs.declare_publisher(
                 self._key,
                 express=self.express,
                 congestion_control=zenoh.CongestionControl.BLOCK,
                 allowed_destination=zenoh.Locality.REMOTE,
             )
-            self._subscriber = session.declare_subscriber(
+            self._subscriber = zs.declare_subscriber(
                 self._key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
             )
             self._put = self._publisher.put
         except zenoh.ZError as exc:
-            session.close()
+            self._close_session()
             raise can.CanInitializationError(f"zenoh declaration on {self._key} failed: {exc}") from exc
         try:
             super().__init__(channel=self._channel, can_filters=can_filters, **kwargs)
         except Exception:
-            session.close()
+            self._close_session()
             raise
+        if shared is not None:
+            self._group = shared.join(self._key, self._deliver_local)
+
+    def _close_session(self) -> None:
+        session, self._session = self._session, None
+        if self._shared is not None:
+            self._shared.leave(self._key, self._deliver_local)
+            release_session(self._shared)
+        elif session is not None:
+            try:
+                session.close()
+            except Exception as exc:  # pragma: no cover
+                log.debug("zenoh session close: %s", exc)
 
     # -- receive ---------------------------------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -268,6 +300,24 @@ class ZenohBus(can.BusABC):
                 self.stats["rx_overflow"] += 1
             return
         self._rx.put((time.time(), sample.payload.to_bytes()))  # no Zenoh object outlives the callback
+
+    def _deliver_local(self, t: float, payload: bytes) -> None:
+        """A sample sent by another handle of the shared session (this process), as Zenoh would bring it
+        from another session."""
+        if self._rx_max and self._rx.qsize() >= self._rx_max:
+            with self._lock:
+                self.stats["rx_overflow"] += 1
+            return
+        self._rx.put((t, payload))
+
+    def _to_siblings(self, payload: bytes) -> None:
+        group = self._group
+        if group is not None and len(group.members) > 1:
+            t = time.time()
+            me = self._deliver_local
+            for deliver in group.members:
+                if deliver != me:
+                    deliver(t, payload)
 
     def _enqueue(self, msg: can.Message) -> None:
         """A frame of our own (``receive_own_messages``), already a Message."""
@@ -318,6 +368,9 @@ class ZenohBus(can.BusABC):
                 self._put(payload)
             except zenoh.ZError as exc:
                 raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
+            group = self._group
+            if group is not None and len(group.members) > 1:
+                self._to_siblings(payload)
             self.stats["tx"] += 1
             self.stats["tx_samples"] += 1
         if self.receive_own_messages:
@@ -339,25 +392,36 @@ class ZenohBus(can.BusABC):
         if not held:
             return
         put = self._put
+        group = self._group
+        siblings = group is not None and len(group.members) > 1
         try:
             if self.batch:
-                put(held[0] if len(held) == 1 else b"".join(held))
+                sample = held[0] if len(held) == 1 else b"".join(held)
+                put(sample)
+                if siblings:
+                    self._to_siblings(sample)
             else:
                 for payload in held:
                     put(payload)
+                    if siblings:
+                        self._to_siblings(payload)
         except zenoh.ZError as exc:
             raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
         self.stats["tx"] += len(held)
         self.stats["tx_samples"] += 1 if self.batch else len(held)
 
     def wait_for_receivers(self, timeout: float = 2.0) -> bool:
-        """Wait until some other bus subscribes to this channel (Zenoh matching status); True if one does.
+        """Wait until some other bus subscribes to this channel (Zenoh matching status, or another handle
+        of the shared session in this process); True if one does.
 
         Useful before the first frame of a run: frames sent while nobody listens are gone, as on CAN.
         """
         self._check_if_open()
         deadline = time.monotonic() + timeout
         while True:
+            group = self._group
+            if group is not None and len(group.members) > 1:
+                return True
             try:
                 status: Any = self._publisher.matching_status
                 if bool(getattr(status, "matching", status)):
@@ -377,18 +441,16 @@ class ZenohBus(can.BusABC):
         if self._is_shutdown:
             return
         super().shutdown()
-        session, self._session = self._session, None
-        if session is None:
+        if self._session is None:
             return
+        if self._shared is not None:
+            self._shared.leave(self._key, self._deliver_local)
         for entity in (self._subscriber, self._publisher):
             try:
                 entity.undeclare()
             except Exception:  # pragma: no cover - already gone with the session
                 pass
-        try:
-            session.close()
-        except Exception as exc:  # pragma: no cover
-            log.debug("zenoh session close: %s", exc)
+        self._close_session()
 
     @staticmethod
     def _detect_available_configs() -> list[can.typechecking.AutoDetectedConfig]:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -194,3 +195,99 @@ def check_key_prefix(prefix: str) -> str:
     for chunk in prefix.split("/"):
         check_key_chunk(chunk, "zenoh key prefix chunk")
     return prefix
+
+
+# ---- one session per process ------------------------------------------------------------------------------
+#
+# Zenoh keeps the order of the samples of one session on one link (per priority), but not across sessions:
+# two handles of one process on sessions of their own reach another process over two paths (a client's
+# sample goes through the router, the router's own goes straight out), so a frame sent on one handle can
+# arrive after a frame sent later on the other. In a lockstep stand that was the bridge panel's command
+# arriving after the plant's System Time 126992 of the tick it was meant for (docs/transports.md,
+# "One session per process"; bench/bench_zenoh_order.py counts it). So the handles of a process that ask
+# for the same session (the same mode, endpoints and file) share one, and with it one order on the wire.
+# Zenoh does not hand a session's samples to its own other subscribers (``Locality.REMOTE``), so the
+# handles of a shared session give each other their samples in-process (`LocalMembers`), at the moment of
+# the put, as a second session would have received them.
+
+SESSION_MODES = ("shared", "own")
+
+
+class LocalMembers:
+    """The handles on one key of a shared session in this process: each gets the others' samples.
+
+    Members are callables ``deliver(arrival_time, payload_bytes)``; the tuple is replaced (never changed
+    in place) under the session's lock, so a sender reads it without locking."""
+
+    def __init__(self) -> None:
+        self.members: tuple[Any, ...] = ()
+
+
+class SharedSession:
+    """A Zenoh session shared by every handle of this process that opens it with the same arguments."""
+
+    def __init__(self, key: tuple[Any, ...], session: zenoh.Session, link: ZenohLink) -> None:
+        self.key = key
+        self.session = session
+        self.link = link
+        self.refs = 0
+        self.keys: dict[str, LocalMembers] = {}
+
+    def join(self, key: str, deliver: Any) -> LocalMembers:
+        with _POOL_LOCK:
+            group = self.keys.setdefault(key, LocalMembers())
+            group.members = group.members + (deliver,)
+            return group
+
+    def leave(self, key: str, deliver: Any) -> None:
+        with _POOL_LOCK:
+            group = self.keys.get(key)
+            if group is not None:
+                group.members = tuple(m for m in group.members if m != deliver)
+
+
+_POOL: dict[tuple[Any, ...], SharedSession] = {}
+_POOL_LOCK = threading.RLock()
+
+
+def acquire_session(
+    mode: str = "auto",
+    listen: str | Sequence[str] | None = None,
+    connect: str | Sequence[str] | None = None,
+    config: str | Path | None = None,
+    connect_timeout: float = 3.0,
+    endpoint: str | None = None,
+) -> SharedSession:
+    """The process's session for these arguments (opened with `open_session` by the first caller); give it
+    back with `release_session`. The same errors as `open_session`."""
+    if mode not in MODES:
+        raise ZenohConfigError(f"bad zenoh mode {mode!r} (expected one of {', '.join(MODES)})")
+    key = (mode, parse_endpoints(listen), parse_endpoints(connect), str(config) if config else None,
+           parse_endpoints(endpoint) or (DEFAULT_ENDPOINT,))
+    with _POOL_LOCK:
+        shared = _POOL.get(key)
+        if shared is None:
+            session, link = open_session(mode, listen, connect, config, connect_timeout, endpoint)
+            shared = _POOL[key] = SharedSession(key, session, link)
+        shared.refs += 1
+        return shared
+
+
+def release_session(shared: SharedSession) -> None:
+    """One user fewer; the last one closes the session."""
+    with _POOL_LOCK:
+        shared.refs -= 1
+        if shared.refs > 0:
+            return
+        if _POOL.get(shared.key) is shared:
+            del _POOL[shared.key]
+    try:
+        shared.session.close()
+    except Exception:  # pragma: no cover - already closed
+        pass
+
+
+def check_session_mode(value: object) -> str:
+    if value not in SESSION_MODES:
+        raise ZenohConfigError(f"bad zenoh session {value!r} (expected shared or own)")
+    return str(value)

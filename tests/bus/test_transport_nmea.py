@@ -160,13 +160,16 @@ def test_pty_pair_joins_two_serial_ports():
     pair.close()  # idempotent
 
 
-def test_zenoh_ports():
+@pytest.mark.parametrize("session", ["own", "shared"])
+def test_zenoh_ports(session):
     ep = f"tcp/127.0.0.1:{free_port()}"
-    a = open_port(f"zenoh:{ep}", name="n0183test")
-    b = open_port(f"zenoh:{ep}", name="n0183test")
+    a = open_port(f"zenoh:{ep}", name="n0183test", session=session)
+    b = open_port(f"zenoh:{ep}", name="n0183test", session=session)
     assert isinstance(a, ZenohPort) and isinstance(b, ZenohPort)
     with a, b:
-        assert a.link.mode == "router" and b.link.mode == "client"
+        # own sessions stand for two processes; shared: one session, the lines handed over in-process
+        assert a.link.mode == "router" and b.link.mode == ("client" if session == "own" else "router")
+        assert (a._session is b._session) == (session == "shared")
         assert a.wait_for_receivers(TIMEOUT) and b.wait_for_receivers(TIMEOUT)
         round_trip(a, b)
         assert a.recv_lines(timeout=0.1) == []  # own lines are not echoed

@@ -59,7 +59,8 @@ def test_zenoh_spec_endpoint_and_channel():
     b = open_can(f"zenoh:{ep}", channel="n2k")
     try:
         assert isinstance(a, ZenohBus) and isinstance(b, ZenohBus)
-        assert a.link.mode == "router" and b.link.mode == "client"
+        # one process: the two handles share the session the first one opened (the router)
+        assert a.link.mode == "router" and b.link.mode == "router" and a._session is b._session
         assert b.wait_for_receivers(3.0)
         b.send(can.Message(arbitration_id=0x0DF01000, data=bytes(8)))
         got = a.recv(3.0)

@@ -235,9 +235,10 @@ def test_shutdown_idempotent_and_closed_bus_refuses():
 
 
 def test_auto_mode_first_listens_then_connects():
+    # two sessions of their own stand for two processes (in one process the default shares one session)
     ep = endpoint()
-    a = ZenohBus("auto", endpoint=ep)
-    b = ZenohBus("auto", endpoint=ep)
+    a = ZenohBus("auto", endpoint=ep, session="own")
+    b = ZenohBus("auto", endpoint=ep, session="own")
     try:
         assert a.link.mode == "router" and a.link.listen == (ep,)
         assert b.link.mode == "client" and b.link.connect == (ep,)
@@ -389,11 +390,11 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
 
 def test_client_survives_its_router_restarting():
     ep = endpoint()
-    first = ZenohBus("r", endpoint=ep)
-    client = ZenohBus("r", endpoint=ep, express=False)
+    first = ZenohBus("r", endpoint=ep, session="own")
+    client = ZenohBus("r", endpoint=ep, express=False, session="own")
     assert client.link.mode == "client"
     first.shutdown()
-    second = ZenohBus("r", endpoint=ep)
+    second = ZenohBus("r", endpoint=ep, session="own")
     try:
         assert second.link.mode == "router"
         assert client.wait_for_receivers(10.0), "the client did not reconnect"
@@ -459,3 +460,73 @@ def test_python_can_player_replays_into_zenoh(tmp_path: Path):
         assert [m.arbitration_id for m in got] == [m.arbitration_id for m in frames]
     finally:
         bus.shutdown()
+
+
+def test_handles_of_one_process_keep_their_send_order_at_another_process():
+    """The lockstep flake (issue 14 item 9): the panel's command and the plant's System Time, sent one
+    after the other on two handles of the stand process, must reach the autopilot in that order. On a
+    session per handle the panel's frame went through the router while the plant's went straight out, and
+    most pairs arrived reversed; on the process's one session they leave in the order sent."""
+    ep = endpoint()
+    plant = ZenohBus("ord", endpoint=ep)
+    panel = ZenohBus("ord", endpoint=ep)
+    other = ZenohBus("ord", connect=ep, session="own")  # a session of its own: another process
+    n = 300
+    try:
+        assert other.wait_for_receivers(TIMEOUT) and plant.wait_for_receivers(TIMEOUT)
+        assert panel.wait_for_receivers(TIMEOUT)
+        wait_until(lambda: plant._publisher.matching_status.matching
+                   and panel._publisher.matching_status.matching, "the other session subscribed", TIMEOUT)
+        for k in range(n):
+            panel.send(can.Message(arbitration_id=0x19F10100, data=k.to_bytes(2, "big")))  # a command
+            plant.send(can.Message(arbitration_id=0x0DF01000, data=k.to_bytes(2, "big")))  # the tick
+        got = []
+        for _ in range(2 * n):
+            m = other.recv(TIMEOUT)
+            assert m is not None, f"{len(got)} of {2 * n} frames came"
+            got.append((m.arbitration_id, int.from_bytes(m.data, "big")))
+        expected = [(aid, k) for k in range(n) for aid in (0x19F10100, 0x0DF01000)]
+        reversed_pairs = sum(1 for k in range(n) if got.index((0x0DF01000, k)) < got.index((0x19F10100, k)))
+        assert reversed_pairs == 0, f"{reversed_pairs} of {n} ticks arrived before their command"
+        assert got == expected
+        # the two handles of the process hear each other (as two sessions did), and not themselves
+        heard_by_plant = [plant.recv(TIMEOUT) for _ in range(n)]
+        assert [int.from_bytes(m.data, "big") for m in heard_by_plant] == list(range(n))
+        assert {m.arbitration_id for m in heard_by_plant} == {0x19F10100}
+        assert {panel.recv(TIMEOUT).arbitration_id for _ in range(n)} == {0x0DF01000}
+        assert plant.recv(0.05) is None and panel.recv(0.05) is None
+    finally:
+        for bus in (plant, panel, other):
+            bus.shutdown()
+
+
+def test_shared_session_closes_with_its_last_handle_and_hands_held_bursts_over():
+    ep = endpoint()
+    a = ZenohBus("sh", endpoint=ep)
+    b = ZenohBus("sh", endpoint=ep)
+    c = ZenohBus("other-channel", endpoint=ep)
+    try:
+        assert a._session is b._session is c._session and a._shared.refs == 3
+        a.hold()
+        a.send(can.Message(arbitration_id=0x100, data=b"\x01"))
+        a.send(can.Message(arbitration_id=0x101, data=b"\x02"))
+        assert b.recv(0.05) is None  # held: nothing has left yet
+        a.flush()
+        assert [b.recv(TIMEOUT).arbitration_id for _ in range(2)] == [0x100, 0x101]
+        assert c.recv(0.05) is None  # another channel is another key
+        shared = a._shared
+        a.shutdown()
+        b.shutdown()
+        assert shared.refs == 1 and c.wait_for_receivers(0.05) is False
+    finally:
+        for bus in (a, b, c):
+            bus.shutdown()
+    assert shared.refs == 0
+    # a new handle opens a new session (the old one is closed)
+    d = ZenohBus("sh", endpoint=ep)
+    try:
+        assert d._shared is not shared and d.link.mode == "router"
+    finally:
+        d.shutdown()
+    with pytest.raises(can.CanInitializationError, match="session"):
+        ZenohBus("sh", endpoint=ep, session="bogus")

@@ -17,22 +17,41 @@ from bus.transports.nmea_ports.base import (
 
 class ZenohPort(NmeaPort):
     """``zenoh[:ENDPOINT]``: one sample per line (with its CR LF) on ``<prefix>/<name>``; own lines are
-    not received back. Session options as `bus.transports.zenoh_config.open_session`."""
+    not received back. Session options as `bus.transports.zenoh_config.open_session`; ``session="shared"``
+    (default) shares the process's session for these options with the other ports and the CAN buses
+    (`ZenohBus`), so that lines and frames leave in the order they were sent; ``"own"`` opens one for
+    this port alone."""
 
     kind = "zenoh"
 
     def __init__(self, name: str = DEFAULT_ZENOH_NAME, *, endpoint: str | None = None, mode: str = "auto",
                  listen: str | list[str] | None = None, connect: str | list[str] | None = None,
                  config: str | None = None, key_prefix: str = DEFAULT_ZENOH_PREFIX,
-                 connect_timeout: float = 3.0, max_line: int = DEFAULT_MAX_LINE) -> None:
+                 connect_timeout: float = 3.0, max_line: int = DEFAULT_MAX_LINE, session: str = "shared"
+                 ) -> None:
         super().__init__(max_line)
         import zenoh
 
-        from bus.transports.zenoh_config import check_key_chunk, check_key_prefix, open_session
+        from bus.transports.zenoh_config import (
+            LocalMembers,
+            SharedSession,
+            acquire_session,
+            check_key_chunk,
+            check_key_prefix,
+            check_session_mode,
+            open_session,
+        )
 
         self.name = check_key_chunk(name, "NMEA port name")
         self.key = f"{check_key_prefix(key_prefix)}/{self.name}"
-        self._session, self.link = open_session(mode, listen, connect, config, connect_timeout, endpoint)
+        self.session_mode = check_session_mode(session)
+        self._shared: SharedSession | None = None
+        self._group: LocalMembers | None = None
+        if self.session_mode == "shared":
+            self._shared = acquire_session(mode, listen, connect, config, connect_timeout, endpoint)
+            self._session, self.link = self._shared.session, self._shared.link
+        else:
+            self._session, self.link = open_session(mode, listen, connect, config, connect_timeout, endpoint)
         self._queue: queue.Queue[bytes] = queue.Queue()
         try:
             self._pub = self._session.declare_publisher(
@@ -42,8 +61,26 @@ class ZenohPort(NmeaPort):
                 self.key, lambda s: self._queue.put(s.payload.to_bytes()),
                 allowed_origin=zenoh.Locality.REMOTE)
         except Exception as exc:  # zenoh.ZError
-            self._session.close()
+            self._release()
             raise ConnectionError(f"zenoh declaration on {self.key} failed: {exc}") from exc
+        if self._shared is not None:
+            self._group = self._shared.join(self.key, self._deliver_local)
+
+    def _deliver_local(self, t: float, data: bytes) -> None:
+        """A line sent by another port of the shared session (this process)."""
+        self._queue.put(data)
+
+    def _release(self) -> None:
+        from bus.transports.zenoh_config import release_session
+
+        if self._shared is not None:
+            self._shared.leave(self.key, self._deliver_local)
+            release_session(self._shared)
+            return
+        try:
+            self._session.close()
+        except Exception:  # pragma: no cover
+            pass
 
     def describe(self) -> str:
         return f"zenoh:{self.key} ({self.link.describe()})"
@@ -56,6 +93,9 @@ class ZenohPort(NmeaPort):
         """Wait until another port subscribes to this key (see `ZenohBus.wait_for_receivers`)."""
         deadline = time.monotonic() + timeout
         while True:
+            group = self._group
+            if group is not None and len(group.members) > 1:
+                return True
             status: Any = self._pub.matching_status
             if bool(getattr(status, "matching", status)):
                 return True
@@ -66,10 +106,16 @@ class ZenohPort(NmeaPort):
     def _send(self, data: bytes) -> bool:
         try:
             self._pub.put(data)
-            return True
         except Exception as exc:  # zenoh.ZError
             self._error("send", exc)
             return False
+        group = self._group
+        if group is not None and len(group.members) > 1:
+            me = self._deliver_local
+            for deliver in group.members:
+                if deliver != me:
+                    deliver(0.0, data)
+        return True
 
     def _feed(self, data: bytes) -> list[str]:
         return LineAssembler(self.stats, self.max_line).feed(data, end_of_record=True)
@@ -94,12 +140,11 @@ class ZenohPort(NmeaPort):
             self._queue.queue.appendleft(data)
 
     def _close(self) -> None:
+        if self._shared is not None:
+            self._shared.leave(self.key, self._deliver_local)
         for entity in (self._sub, self._pub):
             try:
                 entity.undeclare()
             except Exception:  # pragma: no cover
                 pass
-        try:
-            self._session.close()
-        except Exception:  # pragma: no cover
-            pass
+        self._release()
