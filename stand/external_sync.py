@@ -14,6 +14,13 @@ Two waits close the gap, both bounded in wall time and counted:
 
 While a bus fault is on, frames may be lost or doubled on purpose: the waits are skipped, and the first
 wait after the fault that runs out re-bases the counts (`timeouts` counts it, once).
+
+The first wait makes the panel's frames *arrive* at the plant's handle before the tick; that they also
+*reach the autopilot* before the tick's System Time is the transport's part: over Zenoh the two handles
+share the process's one session (`bus.transports.zenoh_config.acquire_session`), so what they send leaves
+in one order. With a session per handle the panel's frames went through the router and could overtake
+nothing, but be overtaken by the plant's System Time (2.5 % of the commands under load: the lockstep flake of
+issue 14 item 9, docs/transports.md "One session per process").
 """
 
 from __future__ import annotations

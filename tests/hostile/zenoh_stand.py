@@ -2,7 +2,8 @@
 
 Over a real transport only the lockstep handshake is synchronous: the plant sends System Time 126992 and
 waits for the autopilot's 127245. The bridge panel's commands and the autopilot's status frames (127237,
-65300) travel on the panel's own Zenoh session, which has no ordering with that handshake, and a tick takes
+65300) travel on the panel's handle, which had no ordering with that handshake while it had a Zenoh session
+of its own (since issue 14 item 9 the handles of a process share one session), and a tick takes
 a few milliseconds of wall time. Under load (the 2-core machine at load 7-13) the panel's view was seen to
 lag the lockstep by up to 9 ticks, so that a test reading `snapshot()` a fixed number of ticks after a
 command saw a stale mode (the gear-stuck-over-Zenoh flake: "assert 0 == 1" in `_engage`, the engage
