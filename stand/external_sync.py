@@ -18,9 +18,9 @@ wait after the fault that runs out re-bases the counts (`timeouts` counts it, on
 The first wait makes the panel's frames *arrive* at the plant's handle before the tick; that they also
 *reach the autopilot* before the tick's System Time is the transport's part: over Zenoh the two handles
 share the process's one session (`bus.transports.zenoh_config.acquire_session`), so what they send leaves
-in one order. With a session per handle the panel's frames went through the router and could overtake
-nothing, but be overtaken by the plant's System Time (2.5 % of the commands under load: the lockstep flake of
-issue 14 item 9, docs/transports.md "One session per process").
+in one order. With a session per handle the panel's frames went through the router and the plant's System
+Time, sent after them, could overtake them (2.5 % of the commands under load: the lockstep flake of issue 14
+item 9, docs/transports.md "One session per process").
 """
 
 from __future__ import annotations
