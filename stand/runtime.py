@@ -387,9 +387,12 @@ class Stand:
                 sync.panel_sent(msg)
 
             chan_panel.send = send_and_note  # type: ignore[method-assign]
-        ap_nmea = _peer_spec(nmea_spec)
+        # a zenoh endpoint on port 0: the port the stand's session was given (the autopilot connects there)
+        ap_nmea = _resolved(_peer_spec(nmea_spec), getattr(getattr(getattr(port, "port", None), "port", None),
+                                                           "link", None))
+        ap_can = _resolved(_peer_spec(cfg.can), getattr(chan_plant, "link", None))
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
-        cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
+        cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", ap_can, "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
                "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
                # the autopilot stops after this long without System Time: above the plant's answer wait
@@ -653,6 +656,13 @@ def _panel_name() -> int:
     from stand.panel import PANEL_NAME
 
     return PANEL_NAME.value
+
+
+def _resolved(spec: str, link: Any) -> str:
+    """``zenoh:HOST:0`` -> ``zenoh:`` and the endpoint the session listens on (the system picked the port)."""
+    if spec.startswith("zenoh:") and spec.endswith(":0") and link is not None and link.listen:
+        return f"zenoh:{link.listen[0]}"
+    return spec
 
 
 def _peer_spec(spec: str) -> str:

@@ -113,9 +113,28 @@ def make_config(
     return zenoh.Config.from_json5(json.dumps(doc))
 
 
+def _any_port(endpoints: Sequence[str]) -> bool:
+    """An endpoint on port 0 (``tcp/127.0.0.1:0``): the system picks a free port when the session listens."""
+    return any(e.rsplit(":", 1)[-1] == "0" for e in endpoints)
+
+
+def _locators(session: zenoh.Session) -> tuple[str, ...]:
+    """The endpoints a router session listens on, as bound (port 0 resolved), from Zenoh's admin space."""
+    try:
+        for reply in session.get(f"@/{session.info.zid()}/router", timeout=5.0):
+            if reply.ok is not None:
+                return tuple(json.loads(reply.ok.payload.to_string()).get("locators", ()))
+    except (zenoh.ZError, ValueError):  # pragma: no cover - no admin space answer
+        pass
+    return ()
+
+
 def _open(mode: str, listen: Sequence[str], connect: Sequence[str], config_file: str | Path | None,
-          connect_timeout: float) -> zenoh.Session:
+          connect_timeout: float, adminspace: bool = False) -> zenoh.Session:
     cfg = make_config(mode, listen, connect, config_file)
+    if adminspace:  # read-only, to learn the port the system picked (`_locators`)
+        cfg.insert_json5("adminspace", json.dumps({"enabled": True, "permissions": {"read": True,
+                                                                                    "write": False}}))
     deadline = time.monotonic() + max(0.0, connect_timeout)
     while True:
         try:
@@ -154,6 +173,8 @@ def open_session(
                 link = ZenohLink("router", lis, con)
             elif con:
                 link = ZenohLink("client", (), con)
+            elif _any_port(auto):
+                link = ZenohLink("router", auto, ())  # a port the system picks: always free, so listen
             else:
                 try:
                     session = zenoh.open(make_config("router", auto, (), config))
@@ -162,6 +183,9 @@ def open_session(
                     link = ZenohLink("client", (), auto)
         else:
             link = ZenohLink(mode, lis, con)
+        if _any_port(link.listen):
+            session = _open(link.mode, link.listen, link.connect, config, connect_timeout, adminspace=True)
+            return session, ZenohLink(link.mode, _locators(session) or link.listen, link.connect)
         return _open(link.mode, link.listen, link.connect, config, connect_timeout), link
     except zenoh.ZError as exc:
         first = str(exc).split(" at /")[0]

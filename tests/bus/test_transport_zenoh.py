@@ -530,3 +530,24 @@ def test_shared_session_closes_with_its_last_handle_and_hands_held_bursts_over()
         d.shutdown()
     with pytest.raises(can.CanInitializationError, match="session"):
         ZenohBus("sh", endpoint=ep, session="bogus")
+
+
+def test_port_zero_listens_on_a_port_the_system_picks():
+    a = ZenohBus("p0", endpoint="tcp/127.0.0.1:0")
+    b = None
+    try:
+        assert a.link.mode == "router" and len(a.link.listen) == 1
+        host, port = a.link.listen[0].rsplit(":", 1)
+        assert host == "tcp/127.0.0.1" and int(port) > 0  # the port as bound, not 0
+        b = ZenohBus("p0", connect=a.link.listen[0], session="own")
+        assert b.wait_for_receivers(TIMEOUT)
+        b.send(can.Message(arbitration_id=0x10, data=b"\x10"))
+        assert a.recv(TIMEOUT) is not None
+        # a second auto handle of the process shares the session (and so the port)
+        c = ZenohBus("p0", endpoint="tcp/127.0.0.1:0")
+        assert c._session is a._session and c.link == a.link
+        c.shutdown()
+    finally:
+        a.shutdown()
+        if b is not None:
+            b.shutdown()

@@ -21,7 +21,9 @@ def _free(kind: int) -> int:
 def _stand(run_dir: Path, external: bool) -> Stand:
     kw: dict = {}
     if external:
-        kw = {"can": f"zenoh:tcp/127.0.0.1:{_free(socket.SOCK_STREAM)}",
+        # port 0: the stand's session listens on a port the system picks (no window in which another
+        # process can take a port chosen beforehand) and the autopilot is told the one it got
+        kw = {"can": "zenoh:tcp/127.0.0.1:0",
               "nmea": f"udp:127.0.0.1:{_free(socket.SOCK_DGRAM)}", "answer_timeout": 2.0}
     return Stand(StandConfig(plant="paper", ts=0.5, seed=3, run_dir=run_dir, **kw))
 
