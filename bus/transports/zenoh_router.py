@@ -28,6 +28,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", default=None, help="a Zenoh JSON5 configuration file as the base")
     ap.add_argument("--json", action="store_true", help="print one JSON object when the router is up")
     args = ap.parse_args(argv)
+    # SIGTERM stops the router cleanly (exit 0) from before it says it is up: whoever reads that line may
+    # signal at once (a handler installed after the line lost that race under load: killed by the signal)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         session, link = open_session("router", args.listen, args.connect, args.config)
     except (ZenohConfigError, ConnectionError) as exc:
@@ -38,8 +42,6 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(info), flush=True)
     else:
         print(f"zenoh router {session.zid()} ({link.describe()}); Ctrl-C to stop", flush=True)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         stop.wait()
     except KeyboardInterrupt:

@@ -551,3 +551,21 @@ def test_port_zero_listens_on_a_port_the_system_picks():
         a.shutdown()
         if b is not None:
             b.shutdown()
+
+
+def test_standalone_router_takes_sigterm_from_before_it_says_it_is_up(monkeypatch, capsys):
+    """The router's SIGTERM handler is in place before its "up" line: a test that signals as soon as it has
+    read the line got the router killed by the signal (exit -15) when the router was descheduled between
+    printing and installing the handler (seen once under stress-ng)."""
+    from bus.transports import zenoh_router
+
+    printed_before: list[str] = []
+
+    def fake_signal(signum, handler):
+        printed_before.append(capsys.readouterr().out)
+        handler(signum, None)  # the SIGTERM arrives at once: the router must still stop cleanly
+
+    monkeypatch.setattr(zenoh_router.signal, "signal", fake_signal)
+    assert zenoh_router.main(["--listen", endpoint(), "--json"]) == 0
+    assert printed_before == [""], "the router said it was up before it could take a SIGTERM"
+    assert json.loads(capsys.readouterr().out)["listen"]
