@@ -64,8 +64,8 @@ arg = 7.0           # 12.75 -> 7 m/s, across the paper bank's 10.2 m/s threshold
 
 [[event]]
 t = 405
-action = "dropout"
-arg = "gyro,3"      # the heading sensor out for 3 s, then back
+action = "fault"
+arg = "dropout,gyro,3"  # the heading sensor out for 3 s, then back
 
 [[event]]
 t = 413

@@ -25,10 +25,11 @@ import can
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
+from events.vocabulary import spike_si
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
-from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
+from .timeline import Event, TimelineError, collect
 
 
 # ---- console ---------------------------------------------------------------------------------------------
@@ -117,9 +118,9 @@ def check_orders(events: list[Event], plant: Plant) -> None:
     for e in events:
         try:
             if e.action == "speed":
-                plant.engine.rpm_for_speed_order(e.params["speed"])
+                plant.engine.rpm_for_speed_order(e.params["speed_m_s"])
             elif e.action == "rpm":
-                plant.engine.check_rpm_order(e.params["rpm"])
+                plant.engine.check_rpm_order(float(e.params["rpm"]))
         except ValueError as exc:
             raise TimelineError(f"{e.describe()}: {exc}") from None
 
@@ -144,8 +145,8 @@ class EventPlayer:
             self.i += 1
             self.apply(e)
             self.applied.append({"t": round(sim_t, 6), "event": e.text})
-            if e.operator:
-                sent += 1
+            if e.operator:  # an engage with a heading is two commands
+                sent += 2 if e.action == "engage" and "heading_deg" in e.params else 1
         self.commands += sent
         return sent
 
@@ -154,35 +155,45 @@ class EventPlayer:
         node = self.node
         plant = node.plant
         if a == "speed":
-            node.pending_speed, node.pending_rpm = p["speed"], None
+            node.pending_speed, node.pending_rpm = p["speed_m_s"], None
         elif a == "rpm":
-            node.pending_rpm, node.pending_speed = p["rpm"], None
-        elif a in SENSOR_FAULTS:
-            plant.inject(p["sensor"], a)
-        elif a == "spike":
-            plant.inject(p["sensor"], "spike", magnitude=p["magnitude"], count=p["count"])
-        elif a == "gear-stuck":
-            plant.inject("gear", "stuck")
-        elif a == "gear-slow":
-            plant.inject("gear", "slow", value=p["factor"])
+            node.pending_rpm, node.pending_speed = float(p["rpm"]), None
+        elif a == "fault":
+            fault = p["fault"]
+            if fault == "gear_failure":
+                mode = p.get("mode", "stuck")
+                value = p.get("value")
+                if mode == "offset" and value is not None:
+                    value = math.radians(float(value))  # the language's degrees; the gear's rad
+                plant.inject("gear", mode, value=None if value is None else float(value))
+            elif fault == "spike":
+                plant.inject(p["sensor"], "spike", magnitude=spike_si(p["sensor"], p["magnitude"]),
+                             count=int(p.get("count", 1)))
+            else:
+                plant.inject(p["sensor"], fault)
         elif a == "clear":
-            plant.clear(p["target"], p["mode"])
+            if "sensor" in p:
+                plant.clear(p["sensor"])
+            else:  # the gear's failures: all, or one mode
+                plant.clear("gear", p.get("mode"))
         else:
             panel = self.panel
             if panel is None:  # pragma: no cover - _run opens a panel whenever there are operator events
                 raise RuntimeError(f"operator event {e.text!r} without a bridge panel")
             if a == "engage":
                 panel.engage()
+                if "heading_deg" in p:
+                    panel.set_heading(math.radians(float(p["heading_deg"])))
             elif a == "standby":
                 panel.standby()
             elif a == "ack":
                 panel.ack()
             elif a == "heading":
-                panel.set_heading(p["rad"])
-            elif a == "heading-change":
-                panel.change_heading(p["rad"])
-            elif a == "rudder-limit":
-                panel.set_rudder_limit(p["rad"])
+                panel.set_heading(math.radians(float(p["heading_deg"])))
+            elif a == "heading_change":
+                panel.change_heading(math.radians(float(p["delta_deg"])))
+            elif a == "rudder_limit":
+                panel.set_rudder_limit(math.radians(float(p["limit_deg"])))
             else:  # pragma: no cover - the parser knows every action
                 raise RuntimeError(f"unknown action {a!r}")
 

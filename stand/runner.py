@@ -24,6 +24,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from events.vocabulary import spike_si
 from stand import metrics as M
 from stand import route as R
 from stand.scenario import Event, Scenario, ScenarioError, dumps
@@ -195,25 +196,19 @@ def rudder_limit_of(sc: Scenario, stand: Any) -> float:
 # --- faults ---------------------------------------------------------------------------------------------
 
 
-SPIKE_KEYS = {
-    "gyro": ("heading", RAD),
-    "rudder": ("angle", RAD),
-    "log": ("stw", 1.0),
-    "gnss": ("lat", 1 / 111_120.0),
-}
-
-
 def fault_call(fault: str, params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     """Scenario fault -> (kind, keyword arguments) of `stand.inject` (stand/runtime.py):
     sensors `inject("gyro", mode="dropout")`, the bus `inject("bus", loss=0.2)`, the gear
-    `inject("gear", mode="stuck")`. A spike's magnitude is in deg for gyro and rudder, m/s for the log and
-    m (northwards) for the GNSS; one spiked reading per injection."""
+    `inject("gear", mode="stuck")`. A spike's magnitude is in the event language's units
+    (`events.vocabulary.SPIKE_UNITS`: deg for gyro and rudder, m/s for the log, m northwards for the GNSS);
+    `count` readings per injection (default one)."""
     if fault in ("dropout", "freeze", "spike", "nan"):
         sensor = str(params["sensor"])
         p: dict[str, Any] = {"mode": fault}
         if fault == "spike":
-            key, scale = SPIKE_KEYS[sensor]
-            p["magnitude"] = {key: float(params["magnitude"]) * scale}
+            p["magnitude"] = spike_si(sensor, params["magnitude"])
+            if "count" in params:
+                p["count"] = int(params["count"])
         return sensor, p
     if fault == "loss":
         return "bus", {"loss": float(params["percent"]) / 100.0}
@@ -223,12 +218,19 @@ def fault_call(fault: str, params: Mapping[str, Any]) -> tuple[str, dict[str, An
         return "bus", {fault: float(params.get("percent", 10.0)) / 100.0}
     if fault == "gear_failure":
         p = {"mode": params.get("mode", "stuck")}
-        if "value" in params:
-            p["value"] = float(params["value"])
+        if "value" in params:  # slow: a rate factor; offset: deg (the gear's sensor offset is in rad)
+            p["value"] = float(params["value"]) * (RAD if p["mode"] == "offset" else 1.0)
         return "gear", p
     if fault == "node_restart":
         return "node_restart", {"node": params.get("node", "autopilot")}
     raise ScenarioError(f"unknown fault {fault!r}")
+
+
+def clear_kind(params: Mapping[str, Any]) -> str:
+    """What a `clear` event clears, as `stand.clear(kind)` names it: a sensor, the bus or the gear."""
+    if "sensor" in params:
+        return str(params["sensor"])
+    return "gear" if params.get("fault") == "gear_failure" else "bus"
 
 
 # --- the loop -------------------------------------------------------------------------------------------
@@ -454,7 +456,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             if p.get("duration_s") is not None and p["fault"] != "spike":
                 heapq.heappush(clears, (e.t + float(p["duration_s"]), len(clears), kind, kw))
         elif a == "clear":
-            kind, _ = fault_call(p["fault"], {**p, "percent": 0, "delay_ms": 0, "magnitude": 0})
+            kind = clear_kind(p)
             stand.clear(kind)
             note(f"clear {kind}")
 

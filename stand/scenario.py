@@ -2,7 +2,9 @@
 
 The format is documented in docs/stand.md. Every error names the file, the line and the key, e.g.
 ``crossing.toml:12: plant.model: must be one of container, paper (got 'tanker')``. tomllib reports no line
-numbers for keys, so :func:`key_lines` finds them in the text itself (tables, arrays of tables, dotted keys).
+numbers for keys, so :func:`events.parse.key_lines` finds them in the text itself (tables, arrays of tables,
+dotted keys). The `[[event]]` tables are the event language of `events/` (docs/events.md), read by
+`events.parse.check_event`, as `ship-plant run --event / --timeline` reads them.
 """
 
 from __future__ import annotations
@@ -16,28 +18,14 @@ from typing import Any
 
 from bus.cli_common import UsageError
 from bus.nmea0183 import KNOT
+from events.parse import Checker, Event, check_event, key_lines, parse_time
+from events.vocabulary import ACTIONS as VOCABULARY
+from events.vocabulary import BUS_FAULTS, FAULTS, OTHER_FAULTS, SENSOR_FAULTS, SENSORS
 
 PLANTS = ("container", "paper")
 CLOCKS = ("lockstep", "realtime")
 WIRINGS = ("n0183", "n2k")
-SENSORS = ("gyro", "log", "gnss", "rudder")
-SENSOR_FAULTS = ("dropout", "freeze", "spike", "nan")
-BUS_FAULTS = ("loss", "delay", "duplicate", "reorder")
-OTHER_FAULTS = ("node_restart", "gear_failure")
-FAULTS = SENSOR_FAULTS + BUS_FAULTS + OTHER_FAULTS
-ACTIONS = (
-    "heading",  # preset heading (heading_deg), sent by the bridge panel
-    "heading_change",  # relative change (delta_deg) of the current preset heading
-    "speed",  # speed order (speed_m_s or speed_kn), engine telegraph
-    "rpm",  # shaft speed order (rpm)
-    "waypoint",  # append a waypoint to the navigator (lat, lon, optional speed and name)
-    "engage",  # mode change: AUTO (heading control)
-    "standby",  # mode change: STANDBY (no rudder orders)
-    "rudder_limit",  # operator action: rudder limit (limit_deg)
-    "ack",  # operator action: acknowledge alarms
-    "fault",  # inject a fault (fault = one of FAULTS, with its parameters; optional duration_s)
-    "clear",  # clear a fault (fault = ...)
-)
+ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (docs/events.md)
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
@@ -47,82 +35,7 @@ class ScenarioError(UsageError):
     """A scenario file that cannot be run; the message names the file, the line and the key."""
 
 
-# --- line numbers of keys ------------------------------------------------------------------------------
-
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
-_KEY = re.compile(
-    r"^\s*((?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*'))*)\s*="
-)
-
-
-def _split_dotted(text: str) -> list[str]:
-    parts = re.findall(r"\"[^\"]*\"|'[^']*'|[A-Za-z0-9_-]+", text)
-    return [p[1:-1] if p[:1] in "\"'" else p for p in parts]
-
-
-def key_lines(text: str) -> dict[tuple[Any, ...], int]:
-    """Map each key path to the 1-based line that defines it.
-
-    Paths are tuples: ``("plant", "model")``; arrays of tables count their entries:
-    ``("event", 2, "action")`` is the key ``action`` of the third ``[[event]]``. A table header maps too:
-    ``("plant",)``, ``("event", 2)``. Keys inside multi-line arrays or inline tables map to the line of
-    the key that holds them.
-    """
-    lines: dict[tuple[Any, ...], int] = {}
-    counters: dict[tuple[Any, ...], int] = {}
-    prefix: tuple[Any, ...] = ()
-    depth = 0  # open brackets of a multi-line value
-    in_string = False
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw
-        if in_string:
-            if '"""' in line or "'''" in line:
-                in_string = False
-            continue
-        if depth == 0:
-            m = _HEADER.match(line)
-            if m and "=" not in m.group(2):
-                path = tuple(_split_dotted(m.group(2)))
-                if m.group(1) == "[[":
-                    idx = counters.get(path, -1) + 1
-                    counters[path] = idx
-                    prefix = path + (idx,)
-                else:
-                    prefix = path
-                lines.setdefault(prefix, number)
-                continue
-            k = _KEY.match(line)
-            if k:
-                path = prefix + tuple(_split_dotted(k.group(1)))
-                lines.setdefault(path, number)
-                value = line[k.end() :]
-                if value.count('"""') == 1 or value.count("'''") == 1:
-                    in_string = True
-                    continue
-                depth += _bracket_balance(value)
-        else:
-            depth += _bracket_balance(line)
-        depth = max(depth, 0)
-    return lines
-
-
-def _bracket_balance(value: str) -> int:
-    value = re.sub(r"\"(?:\\.|[^\"\\])*\"|'[^']*'", "", value)
-    value = value.split("#", 1)[0]
-    return value.count("[") + value.count("{") - value.count("]") - value.count("}")
-
-
 # --- the scenario ---------------------------------------------------------------------------------------
-
-
-@dataclass
-class Event:
-    """One timeline entry: at sim time ``t`` (s), do ``action`` with ``params``."""
-
-    t: float
-    action: str
-    params: dict[str, Any] = field(default_factory=dict)
-    line: int = 0
 
 
 @dataclass
@@ -178,219 +91,11 @@ class Scenario:
         )
 
 
-class _Checker:
+class _Checker(Checker):
+    """The scenario's checks (events.parse.Checker) raising ScenarioError."""
+
     def __init__(self, source: str, text: str):
-        self.source = source
-        self.lines = key_lines(text)
-
-    def line_of(self, path: tuple[Any, ...]) -> int:
-        while path:
-            if path in self.lines:
-                return self.lines[path]
-            path = path[:-1]
-        return 1
-
-    def fail(self, path: tuple[Any, ...], message: str) -> ScenarioError:
-        name = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in path).replace(".[", "[")
-        return ScenarioError(f"{self.source}:{self.line_of(path)}: {name}: {message}")
-
-    def table(self, data: dict[str, Any], path: tuple[Any, ...], key: str) -> dict[str, Any]:
-        value = data.get(key, {})
-        if not isinstance(value, dict):
-            raise self.fail(path + (key,), "must be a table")
-        return value
-
-    def unknown(self, data: dict[str, Any], path: tuple[Any, ...], allowed: tuple[str, ...]) -> None:
-        for key in data:
-            if key not in allowed:
-                raise self.fail(path + (key,), f"unknown key (allowed: {', '.join(allowed)})")
-
-    def number(
-        self,
-        data: dict[str, Any],
-        path: tuple[Any, ...],
-        key: str,
-        default: float | None,
-        lo: float | None = None,
-        hi: float | None = None,
-        required: bool = False,
-    ) -> float | None:
-        if key not in data:
-            if required:
-                raise self.fail(path + (key,), "missing (required)")
-            return default
-        value = data[key]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path + (key,), f"must be a number (got {value!r})")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(path + (key,), "must be finite")
-        if lo is not None and value < lo:
-            raise self.fail(path + (key,), f"must be >= {lo:g} (got {value:g})")
-        if hi is not None and value > hi:
-            raise self.fail(path + (key,), f"must be <= {hi:g} (got {value:g})")
-        return value
-
-    def string(
-        self,
-        data: dict[str, Any],
-        path: tuple[Any, ...],
-        key: str,
-        default: str | None,
-        choices: tuple[str, ...] | None = None,
-    ) -> str | None:
-        if key not in data:
-            return default
-        value = data[key]
-        if not isinstance(value, str):
-            raise self.fail(path + (key,), f"must be a string (got {value!r})")
-        if choices is not None and value not in choices:
-            raise self.fail(path + (key,), f"must be one of {', '.join(choices)} (got {value!r})")
-        return value
-
-
-def parse_time(value: Any) -> float:
-    """Seconds from a number or a string "[[HH:]MM:]SS" or "1h30m", "90s", "2.5h"."""
-    if isinstance(value, bool):
-        raise ValueError("not a time")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError("not a time")
-    text = value.strip()
-    if ":" in text:
-        parts = [float(p) for p in text.split(":")]
-        if len(parts) > 3:
-            raise ValueError("too many fields")
-        total = 0.0
-        for p in parts:
-            total = total * 60.0 + p
-        return total
-    m = re.fullmatch(
-        r"(?:(\d+(?:\.\d+)?)h)?\s*(?:(\d+(?:\.\d+)?)min)?\s*(?:(\d+(?:\.\d+)?)m)?\s*"
-        r"(?:(\d+(?:\.\d+)?)s)?",
-        text,
-    )
-    if not m or not any(m.groups()):
-        raise ValueError(f"cannot read {value!r} as a time")
-    h, mi, m2, s = (float(g) if g else 0.0 for g in m.groups())
-    return h * 3600.0 + (mi + m2) * 60.0 + s
-
-
-_EVENT_PARAMS: dict[str, tuple[str, ...]] = {
-    "heading": ("heading_deg",),
-    "heading_change": ("delta_deg",),
-    "speed": ("speed_m_s", "speed_kn"),
-    "rpm": ("rpm",),
-    "waypoint": ("lat", "lon", "name", "speed_m_s", "speed_kn"),
-    "engage": ("heading_deg",),
-    "standby": (),
-    "rudder_limit": ("limit_deg",),
-    "ack": (),
-    "fault": (
-        "fault",
-        "sensor",
-        "duration_s",
-        "percent",
-        "delay_ms",
-        "value",
-        "magnitude",
-        "node",
-        "mode",
-        "period_s",
-    ),
-    "clear": ("fault", "sensor"),
-}
-
-
-def _event(c: _Checker, raw: Any, i: int) -> Event:
-    path: tuple[Any, ...] = ("event", i)
-    if not isinstance(raw, dict):
-        raise c.fail(path, "must be a table ([[event]])")
-    if "t" not in raw:
-        raise c.fail(path + ("t",), 'missing (required): the sim time of the event, s or "HH:MM:SS"')
-    try:
-        t = parse_time(raw["t"])
-    except (ValueError, TypeError) as exc:
-        raise c.fail(path + ("t",), f"not a time ({exc})") from None
-    if t < 0 or not math.isfinite(t):
-        raise c.fail(path + ("t",), "must be >= 0")
-    action = c.string(raw, path, "action", None, ACTIONS)
-    if action is None:
-        raise c.fail(path + ("action",), f"missing (required): one of {', '.join(ACTIONS)}")
-    allowed = ("t", "action") + _EVENT_PARAMS[action]
-    c.unknown(raw, path, allowed)
-    params = {k: v for k, v in raw.items() if k not in ("t", "action")}
-    if action == "heading":
-        c.number(raw, path, "heading_deg", None, 0.0, 360.0, required=True)
-    elif action == "heading_change":
-        c.number(raw, path, "delta_deg", None, -180.0, 180.0, required=True)
-    elif action == "speed":
-        if ("speed_m_s" in raw) == ("speed_kn" in raw):
-            raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
-        kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
-        ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
-        params = {"speed_m_s": ms if ms is not None else float(kn or 0.0) * KNOT}
-    elif action == "rpm":
-        c.number(raw, path, "rpm", None, -200.0, 200.0, required=True)
-    elif action == "waypoint":
-        c.number(raw, path, "lat", None, -85.0, 85.0, required=True)
-        c.number(raw, path, "lon", None, -180.0, 180.0, required=True)
-        c.string(raw, path, "name", None)
-        kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
-        ms = c.number(raw, path, "speed_m_s", None, 0.0, 20.0)
-        params.pop("speed_kn", None)
-        if ms is not None or kn is not None:
-            params["speed_m_s"] = ms if ms is not None else float(kn or 0.0) * KNOT
-    elif action == "engage":
-        c.number(raw, path, "heading_deg", None, 0.0, 360.0)
-    elif action == "rudder_limit":
-        c.number(raw, path, "limit_deg", None, 0.5, 45.0, required=True)
-    elif action in ("fault", "clear"):
-        fault = c.string(raw, path, "fault", None, FAULTS)
-        if fault is None:
-            raise c.fail(path + ("fault",), f"missing (required): one of {', '.join(FAULTS)}")
-        if fault in SENSOR_FAULTS:
-            sensor = c.string(raw, path, "sensor", None, SENSORS)
-            if sensor is None:
-                raise c.fail(
-                    path + ("sensor",), f"missing (required for {fault}): one of {', '.join(SENSORS)}"
-                )
-        elif "sensor" in raw:
-            raise c.fail(path + ("sensor",), f"not used by fault {fault!r}")
-        if action == "fault":
-            c.number(raw, path, "duration_s", None, 0.0)
-            if fault == "loss":
-                c.number(raw, path, "percent", None, 0.0, 100.0, required=True)
-            if fault == "delay":
-                c.number(raw, path, "delay_ms", None, 0.0, 60000.0, required=True)
-            if fault == "spike":
-                c.number(raw, path, "magnitude", None, required=True)
-                c.number(raw, path, "period_s", None, 0.0)
-            if fault == "node_restart":
-                c.string(raw, path, "node", "autopilot", ("autopilot", "plant"))
-            if fault == "gear_failure":
-                c.string(raw, path, "mode", "stuck", ("stuck", "slow", "hardover"))
-            for k in ("percent", "delay_ms", "magnitude", "period_s", "value"):
-                if (
-                    k in raw
-                    and fault
-                    not in {
-                        "percent": ("loss",),
-                        "delay_ms": ("delay",),
-                        "magnitude": ("spike",),
-                        "period_s": ("spike",),
-                        "value": ("freeze", "gear_failure"),
-                    }[k]
-                ):
-                    raise c.fail(path + (k,), f"not used by fault {fault!r}")
-            if "node" in raw and fault != "node_restart":
-                raise c.fail(path + ("node",), f"not used by fault {fault!r}")
-            if "mode" in raw and fault != "gear_failure":
-                raise c.fail(path + ("mode",), f"not used by fault {fault!r}")
-        else:
-            c.unknown(raw, path, ("t", "action", "fault", "sensor"))
-    return Event(t=t, action=action, params=params, line=c.line_of(path + ("t",)))
+        super().__init__(source, text, ScenarioError)
 
 
 _TOP = (
@@ -567,7 +272,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     events = data.get("event", [])
     if not isinstance(events, list):
         raise c.fail(("event",), "must be an array of tables ([[event]])")
-    sc.events = [_event(c, raw, i) for i, raw in enumerate(events)]
+    sc.events = [check_event(c, raw, ("event", i)) for i, raw in enumerate(events)]
     sc.events.sort(key=lambda e: e.t)  # stable: same-time events keep their file order
     if sc.duration_s is None and not sc.has_route:
         raise c.fail(("duration_s",), "missing (required unless a route gives the end of the run)")
@@ -737,3 +442,8 @@ def dumps(s: Scenario) -> str:
         out.extend(["", "[[event]]", f"t = {_toml_value(float(e.t))}", f"action = {_toml_value(e.action)}"])
         out.extend(f"{k} = {_toml_value(v)}" for k, v in e.params.items())
     return "\n".join(out) + "\n"
+
+
+__all__ = ["ACTIONS", "BUS_FAULTS", "CLOCKS", "CORES", "FAULTS", "OTHER_FAULTS", "PLANTS", "SENSORS",
+           "SENSOR_FAULTS", "SWITCHING", "WIRINGS", "Event", "Scenario", "ScenarioError", "dumps",
+           "key_lines", "load", "loads", "parse_time", "resolve", "resolve_bank", "shipped"]

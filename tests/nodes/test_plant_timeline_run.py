@@ -18,7 +18,7 @@ import time
 
 from stand.panel import PANEL_NAME
 
-EVENTS = ["1:engage", "3:heading=10", "15:dropout=gyro,3", "25:ack"]
+EVENTS = ["1:engage", "3:heading=10", "15:fault=dropout,gyro,3", "25:ack"]
 
 
 def _free_port() -> int:

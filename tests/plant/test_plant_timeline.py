@@ -5,7 +5,6 @@ and the plant events applied to a plant (operator events end to end: tests/nodes
 from __future__ import annotations
 
 import json
-import math
 from types import SimpleNamespace
 
 import can
@@ -16,36 +15,65 @@ from plant_emulator.plant import Plant, PlantConfig
 from plant_emulator.run_cli import EventPlayer, check_orders, check_times
 from plant_emulator.timeline import TimelineError, collect, load_timeline, parse_event, schedule
 
+# the event language (events/vocabulary.py): the scenario's names and units; the old `ship-plant run`
+# spellings (heading-change, dropout=gyro,3, gear-stuck, ...) are still read, as the same events
+_DROPOUT = {"fault": "dropout", "sensor": "gyro", "duration_s": 3.0}
+_SLOW = {"fault": "gear_failure", "mode": "slow", "value": 0.5, "duration_s": 20.0}
+
 
 def test_parse_every_action():
     cases = {
         "20:engage": ("engage", {}),
+        "20.5:engage=90": ("engage", {"heading_deg": 90.0}),
         "21.5:standby": ("standby", {}),
         "600:ack": ("ack", {}),
-        "40:heading=30": ("heading", {"rad": math.radians(30)}),
-        "41:heading-change=-15": ("heading-change", {"rad": math.radians(-15)}),
-        "42:rudder-limit=20": ("rudder-limit", {"rad": math.radians(20)}),
-        "300:speed=9.0": ("speed", {"speed": 9.0}),
+        "40:heading=30": ("heading", {"heading_deg": 30.0}),
+        "41:heading_change=-15": ("heading_change", {"delta_deg": -15.0}),
+        "41:heading-change=-15": ("heading_change", {"delta_deg": -15.0}),
+        "42:rudder_limit=20": ("rudder_limit", {"limit_deg": 20.0}),
+        "42:rudder-limit=20": ("rudder_limit", {"limit_deg": 20.0}),
+        "300:speed=9.0": ("speed", {"speed_m_s": 9.0}),
+        "300:speed=speed_kn=10": ("speed", {"speed_m_s": 10 * 1852 / 3600}),
         "301:rpm=80": ("rpm", {"rpm": 80.0}),
-        "500:dropout=gyro,3": ("dropout", {"sensor": "gyro", "duration": 3.0}),
-        "501:freeze=gyro": ("freeze", {"sensor": "gyro", "duration": None}),
-        "502:nan=log,2.5": ("nan", {"sensor": "log", "duration": 2.5}),
-        "503:spike=gyro,0.5,4": ("spike", {"sensor": "gyro", "magnitude": 0.5, "count": 4}),
-        "504:spike=rudder,-0.1": ("spike", {"sensor": "rudder", "magnitude": -0.1, "count": 1}),
-        "505:gear-stuck": ("gear-stuck", {"duration": None}),
-        "506:gear-stuck=10": ("gear-stuck", {"duration": 10.0}),
-        "507:gear-slow=0.5,20": ("gear-slow", {"factor": 0.5, "duration": 20.0}),
-        "508:clear=gyro": ("clear", {"target": "gyro", "mode": None}),
-        "509:clear=gear": ("clear", {"target": "gear", "mode": None}),
-        "510:clear=gear,slow": ("clear", {"target": "gear", "mode": "slow"}),
+        "500:fault=dropout,gyro,3": ("fault", _DROPOUT),
+        "500:fault=dropout,sensor=gyro,duration_s=3": ("fault", _DROPOUT),
+        "500:dropout=gyro,3": ("fault", _DROPOUT),
+        "501:freeze=gyro": ("fault", {"fault": "freeze", "sensor": "gyro"}),
+        "502:nan=log,2.5": ("fault", {"fault": "nan", "sensor": "log", "duration_s": 2.5}),
+        "503:fault=spike,gyro,0.5,4": ("fault", {"fault": "spike", "sensor": "gyro", "magnitude": 0.5,
+                                                 "count": 4}),
+        "504:spike=rudder,-0.1": ("fault", {"fault": "spike", "sensor": "rudder", "magnitude": -0.1}),
+        "505:fault=gear_failure": ("fault", {"fault": "gear_failure"}),
+        "505:gear-stuck": ("fault", {"fault": "gear_failure", "mode": "stuck"}),
+        "506:fault=gear_failure,stuck,,10": ("fault", {"fault": "gear_failure", "mode": "stuck",
+                                                       "duration_s": 10.0}),
+        "506:gear-stuck=10": ("fault", {"fault": "gear_failure", "mode": "stuck", "duration_s": 10.0}),
+        "507:fault=gear_failure,slow,0.5,20": ("fault", _SLOW),
+        "507:gear-slow=0.5,20": ("fault", _SLOW),
+        "508:clear=gyro": ("clear", {"sensor": "gyro"}),
+        "508:clear=dropout,gyro": ("clear", {"fault": "dropout", "sensor": "gyro"}),
+        "509:clear=gear": ("clear", {"fault": "gear_failure"}),
+        "510:clear=gear,slow": ("clear", {"fault": "gear_failure", "mode": "slow"}),
     }
     for text, (action, params) in cases.items():
         e = parse_event(text)
         assert e.action == action, text
         assert e.params == pytest.approx(params) if params else e.params == {}, text
         assert e.t == float(text.split(":")[0])
-        assert e.operator == (action in ("engage", "standby", "ack", "heading", "heading-change",
-                                         "rudder-limit"))
+        assert e.operator == (action in ("engage", "standby", "ack", "heading", "heading_change",
+                                         "rudder_limit"))
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("20:fault=loss,5", "fault 'loss' needs the stand"),
+    ("20:fault=node_restart", "fault 'node_restart' needs the stand"),
+    ("20:waypoint=38,5", "waypoint needs a stand's route"),
+    ("20:clear=loss", "clear of 'loss' needs the stand"),
+])
+def test_stand_only_events_are_refused_by_ship_plant_run(text, fragment):
+    """One language, two players: what only a stand can do is one line, not a crash in the run."""
+    with pytest.raises(TimelineError, match=fragment):
+        parse_event(text)
 
 
 @pytest.mark.parametrize("text,fragment", [
@@ -55,25 +83,30 @@ def test_parse_every_action():
     ("nan:engage", "must be finite"),
     ("-1:engage", ">= 0"),
     ("20:fly", "unknown action 'fly'"),
-    ("20:engage=now", "takes no argument"),
+    ("20:standby=now", "takes no argument"),
+    ("20:engage=now", "heading_deg 'now' is not a number"),
     ("20:heading", "needs an argument"),
-    ("20:heading=360", "[0, 360)"),
+    ("20:heading=360", "heading_deg: must be < 360"),
     ("20:heading=north", "not a number"),
-    ("20:heading-change=200", "-180..180"),
-    ("20:rudder-limit=0", "(0, 45]"),
-    ("20:rudder-limit=50", "(0, 45]"),
-    ("20:speed=-3", "> 0 m/s"),
-    ("20:speed=9,10", "one argument"),
+    ("20:heading_change=200", "delta_deg: must be <= 180"),
+    ("20:heading-change=200", "delta_deg: must be <= 180"),
+    ("20:rudder_limit=0", "limit_deg: must be >= 0.5"),
+    ("20:rudder-limit=50", "limit_deg: must be <= 45"),
+    ("20:speed=-3", "speed_m_s: must be >= 0"),
+    ("20:speed=9,10", "at most 1 value (speed_m_s)"),
+    ("20:speed=knots=3", "speed has no parameter 'knots'"),
     ("20:rpm=inf", "finite"),
-    ("20:dropout=compass", "unknown sensor 'compass'"),
-    ("20:dropout=gyro,0", "must be > 0 s"),
-    ("20:dropout=gyro,3,4", "SENSOR[,SECONDS]"),
-    ("20:spike=gyro", "SENSOR,MAGNITUDE"),
-    ("20:spike=gyro,1,0", "whole number >= 1"),
-    ("20:spike=gyro,1,2.5", "whole number >= 1"),
+    ("20:dropout=compass", "sensor: must be one of gyro, log, gnss, rudder (got 'compass')"),
+    ("20:fault=sonar", "unknown fault 'sonar'"),
+    ("20:fault=loss,percent=5,sensor=gyro", "sensor: not used by fault 'loss'"),
+    ("20:dropout=gyro,0", "duration_s: must be > 0"),
+    ("20:dropout=gyro,3,4", "at most 2 values (sensor, duration_s)"),
+    ("20:spike=gyro", "magnitude: missing (required)"),
+    ("20:spike=gyro,1,0", "count: must be >= 1"),
+    ("20:spike=gyro,1,2.5", "count '2.5' must be a whole number"),
     ("20:gear-slow=1.5", "(0, 1]"),
-    ("20:gear-stuck=1,2", "at most one"),
-    ("20:clear=gear,hardover", "stuck or slow"),
+    ("20:gear-stuck=1,2", "at most 1 value (duration_s)"),
+    ("20:clear=gear,hardover", "mode: must be one of stuck, slow, offset"),
     ("20:clear=engine", "unknown target 'engine'"),
 ])
 def test_bad_events_name_the_event(text, fragment):
@@ -90,13 +123,17 @@ def test_schedule_orders_by_time_with_automatic_clears_first():
         ["15:freeze=gyro", "10:dropout=gyro,5", "10:engage", "5:speed=9", "10:ack"])]
     out = schedule(events)
     assert [e.t for e in out] == [5, 10, 10, 10, 15, 15]
-    assert [e.action for e in out] == ["speed", "dropout", "engage", "ack", "clear", "freeze"]
+    assert [e.action for e in out] == ["speed", "fault", "engage", "ack", "clear", "fault"]
     clear = out[4]
-    assert clear.derived and clear.params == {"target": "gyro", "mode": None}
+    assert clear.derived and clear.params == {"sensor": "gyro"}
     # a gear failure with a duration clears only that failure
     g = schedule([parse_event("1:gear-slow=0.5,2"), parse_event("1:gear-stuck=4", order=1)])
     assert [(e.t, e.action, e.params.get("mode")) for e in g] == [
-        (1, "gear-slow", None), (1, "gear-stuck", None), (3, "clear", "slow"), (5, "clear", "stuck")]
+        (1, "fault", "slow"), (1, "fault", "stuck"), (3, "clear", "slow"), (5, "clear", "stuck")]
+    # a spike with a period repeats until its duration is over, as in a stand scenario
+    s = schedule([parse_event("10:fault=spike,sensor=gyro,magnitude=30,period_s=20,duration_s=60")])
+    assert [(e.t, e.action, e.derived) for e in s] == [(10, "fault", False), (30, "fault", True),
+                                                       (50, "fault", True)]
 
 
 TIMELINE = """\
@@ -121,8 +158,8 @@ def test_timeline_file_and_events_merge(tmp_path):
     f = tmp_path / "tl.toml"
     f.write_text(TIMELINE)
     evs = load_timeline(f)
-    assert [(e.t, e.action) for e in evs] == [(2, "engage"), (5, "heading"), (405, "dropout")]
-    assert evs[1].params["rad"] == pytest.approx(math.radians(30))
+    assert [(e.t, e.action) for e in evs] == [(2, "engage"), (5, "heading"), (405, "fault")]
+    assert evs[1].params["heading_deg"] == 30
     assert evs[2].where == f"{f}:14"  # the line of its arg
     merged = collect(["5:speed=7.0", "1:standby"], str(f))
     assert [e.text for e in merged] == ["1:standby", "2:engage", "5:heading=30", "5:speed=7.0",
@@ -131,15 +168,15 @@ def test_timeline_file_and_events_merge(tmp_path):
 
 @pytest.mark.parametrize("text,fragment", [
     ('[[event]]\nt = 1\naction = "engage"\n\n[[event]]\nt = 2\naction = "warp"\n',
-     ":7: '2:warp': unknown action"),
-    ('[[event]]\nt = 1\n', ":1: [[event]] needs t"),
-    ('[[event]]\nt = "soon"\naction = "ack"\n', ":2: t = 'soon' must be a number"),
-    ('[[event]]\nt = -4\naction = "ack"\n', ":2: '-4:ack': time -4.0 must be"),
-    ('[[event]]\nt = 1\naction = "ack"\nwhen = 3\n', ":4: unknown key 'when'"),
-    ('[[event]]\nt = 1\naction = "heading"\narg = true\n', ":4: arg = True must be"),
-    ('[[event]]\nt = 1\naction = "heading"\n\narg = 400\n', ":5: '1:heading=400': heading '400'"),
-    ('[other]\nx = 1\n[[event]]\nt = 1\naction = "heading"\n', ":1: unknown key 'other'"),
-    ('speed = 3\n', ":1: unknown key 'speed'"),
+     ":7: event[1].action: must be one of engage, standby"),
+    ('[[event]]\nt = 1\n', ":1: event[0].action: missing (required)"),
+    ('[[event]]\nt = "soon"\naction = "ack"\n', ":2: event[0].t: not a time"),
+    ('[[event]]\nt = -4\naction = "ack"\n', ":2: event[0].t: must be >= 0"),
+    ('[[event]]\nt = 1\naction = "ack"\nwhen = 3\n', ":4: event[0].when: unknown key"),
+    ('[[event]]\nt = 1\naction = "heading"\narg = true\n', ":4: event[0].arg: must be a string or a number"),
+    ('[[event]]\nt = 1\naction = "heading"\n\narg = 400\n', ":5: event[0].heading_deg: must be < 360"),
+    ('[other]\nx = 1\n[[event]]\nt = 1\naction = "heading"\n', ":1: other: unknown key (allowed: event)"),
+    ('speed = 3\n', ":1: speed: unknown key"),
     ('[[event]\nt = 1\n', "not valid TOML"),
 ])
 def test_bad_timeline_files_name_the_line(tmp_path, text, fragment):
@@ -164,16 +201,16 @@ def test_times_and_orders_checked_against_the_run():
         check_times([parse_event("59.9:ack")], 60.0, 0.5)
     plant = Plant(PlantConfig(model="paper"))
     check_orders([parse_event("1:speed=7.0"), parse_event("2:rpm=80")], plant)
-    with pytest.raises(TimelineError, match="'3:speed=99': speed_order 99"):
-        check_orders([parse_event("3:speed=99")], plant)
-    with pytest.raises(TimelineError, match="'3:rpm=1000': rpm_order"):
-        check_orders([parse_event("3:rpm=1000")], plant)
+    with pytest.raises(TimelineError, match="'3:speed=0.3': speed_order 0.3"):
+        check_orders([parse_event("3:speed=0.3")], plant)
+    with pytest.raises(TimelineError, match="'3:rpm=180': rpm_order"):
+        check_orders([parse_event("3:rpm=180")], plant)
 
 
 @pytest.mark.parametrize("argv,fragment", [
     (["--event", "20:fly"], "unknown action 'fly'"),
     (["--event", "999:ack"], "after the run's last tick"),
-    (["--event", "2:speed=99"], "speed_order 99"),
+    (["--event", "2:speed=0.3"], "speed_order 0.3"),
     (["--timeline", "/nonexistent/tl.toml"], "--timeline /nonexistent/tl.toml"),
 ])
 def test_cli_bad_events_exit_2_one_line(argv, fragment, capsys):
@@ -228,3 +265,20 @@ def test_realtime_run_drops_the_gyro_frames_of_a_dropout(capsys):
     assert sids and sids == list(range(sids[0], 16)), sids  # 16 readings, in order, none lost once claimed
     assert sids[0] <= 10  # the readings after the dropout (SIDs 10..15) all went out
     assert "panel" not in summary  # no operator events: no panel node
+
+
+def test_timeline_file_takes_the_scenario_keys(tmp_path):
+    """A timeline file holds the same [[event]] tables as a stand scenario (one language)."""
+    f = tmp_path / "tl.toml"
+    f.write_text('[[event]]\nt = 5\naction = "heading_change"\ndelta_deg = -10\n\n'
+                 '[[event]]\nt = 6\naction = "fault"\nfault = "dropout"\nsensor = "gyro"\nduration_s = 2\n\n'
+                 '[[event]]\nt = 7\naction = "fault"\nfault = "dropout"\nsensor = "sonar"\n')
+    with pytest.raises(TimelineError, match=r"tl.toml:17: event\[2\].sensor: must be one of gyro"):
+        load_timeline(f)
+    f.write_text(f.read_text().rsplit("[[event]]", 1)[0])
+    evs = load_timeline(f)
+    assert [(e.t, e.action, e.params) for e in evs] == [
+        (5.0, "heading_change", {"delta_deg": -10}),
+        (6.0, "fault", {"fault": "dropout", "sensor": "gyro", "duration_s": 2})]
+    assert evs[1].where == f"{f}:7" and evs[1].text == "6:fault=dropout,sensor=gyro,duration_s=2"
+    assert parse_event(evs[1].text).params == pytest.approx(evs[1].params)  # the text parses back

@@ -96,7 +96,7 @@ def test_key_lines_skips_multiline_arrays():
         ('sensor = "gyro"', 'sensor = "sonar"', "steps.toml:39: event[2].sensor: must be one of"),
         ('action = "engage"', 'action = "dance"', "steps.toml:28: event[0].action: must be one of"),
         ('t = "00:01:00"', 't = "soon"', "steps.toml:31: event[1].t: not a time"),
-        ("heading_deg = 30", "heading_deg = 400", "steps.toml:33: event[1].heading_deg: must be <= 360"),
+        ("heading_deg = 30", "heading_deg = 400", "steps.toml:33: event[1].heading_deg: must be < 360"),
         (
             "speed_kn = 10",
             "speed_kn = 10\nspeed_m_s = 3",
