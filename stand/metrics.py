@@ -447,3 +447,35 @@ def compute(
     if extra:
         metrics.update(extra)
     return metrics
+
+
+def leg_details(
+    metrics: dict[str, Any],
+    legs: list[dict[str, Any]],
+    waypoints: list[Any],
+    leg_lengths_m: list[float],
+    leg_courses: Mapping[int, float],
+    switch_times: list[tuple[float, int, int]],
+) -> None:
+    """Per leg of a route, in place in ``metrics["legs"]``: the first heading order (``initial_bearing_deg``),
+    the port-to-port bearing, the planned length, the course changes and their largest overshoot, the
+    controller switches. ``legs`` as sailed (``t_start``, ``t_end``), ``waypoints`` the route's."""
+    from stand import route as R
+
+    for i, lg in enumerate(metrics["legs"]):
+        lg["initial_bearing_deg"] = leg_courses.get(i)
+        ports = R.legs(waypoints)
+        if i < len(ports):
+            a, b = ports[i][0], ports[i][-1]
+            lg["port_bearing_deg"] = round(R.inverse(a.lat, a.lon, b.lat, b.lon)[1], 2)
+        lg["planned_km"] = round(leg_lengths_m[i] / 1000.0, 2) if i < len(leg_lengths_m) else None
+        cc = [
+            c
+            for c in metrics["course_changes"]
+            if legs and legs[i]["t_start"] <= c["t_s"] < (legs[i]["t_end"] or math.inf)
+        ]
+        lg["course_changes"] = len(cc)
+        lg["max_overshoot_deg"] = max((c["overshoot_deg"] for c in cc), default=None)
+        lg["switches"] = sum(
+            1 for s in switch_times if legs and legs[i]["t_start"] <= s[0] < (legs[i]["t_end"] or math.inf)
+        )

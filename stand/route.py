@@ -208,6 +208,11 @@ class Navigator:
     _leg_m: list[float] = field(default_factory=list)
     _last: tuple[float, float] | None = None
 
+    @property
+    def heading(self) -> float | None:
+        """The heading the navigator last ordered, deg true (None before the first order, or on arrival)."""
+        return self._heading
+
     def __post_init__(self) -> None:
         if len(self.waypoints) < 2:
             raise ValueError("a route needs at least two waypoints")

@@ -1,21 +1,16 @@
 """The run loop shared by `stand run` and `stand crossing`: a scenario driven through the Stand API.
 
 Everything the scenario does goes through `stand.runtime.Stand` (docs/architecture.md, "The stand
-runtime"): operator actions through the bridge-panel node (`stand.panel.engage()`, `.standby()`,
-`.set_heading()`, `.set_rudder_limit()`, `.ack()`), engine orders through `stand.set_speed_order()` /
-`set_rpm_order()`, faults through `stand.inject()` / `stand.clear()`. The navigator (a route) is the
-officer of the watch: it turns the preset-heading knob on arrival at each waypoint.
-
-Operator actions are sent one per control period (a panel sends one command at a time; the core takes one
-command per tick). An engage that the autopilot refuses (no valid heading yet) is pressed again after 2 s,
-at most three times, as a watch officer would; each press is in the run's event list.
+runtime"; `stand.watch.StandAPI` is what the loop uses of it). Per control period: the event dispatcher
+(`stand.dispatch.EventDispatcher`) plays the timeline's due events, the officer of the watch
+(`stand.watch.WatchOfficer`: the navigator, the panel's buttons one per period, the engage retry) does his
+round, the stand ticks and the recorder (`stand.metrics.Recorder`) takes the snapshot. After the run the
+metrics (`stand.metrics.compute`, `leg_details`), the plots and the report go to the run folder.
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
-import heapq
 import json
 import math
 import sys
@@ -24,16 +19,13 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from events.vocabulary import spike_si
 from stand import metrics as M
 from stand import route as R
-from stand.scenario import Event, Scenario, ScenarioError, dumps
+from stand.dispatch import EventDispatcher
+from stand.scenario import Scenario, ScenarioError, dumps
+from stand.watch import StandAPI, WatchOfficer
 
 RAD = math.pi / 180.0
-NAV_EVERY_S = 5.0  # the navigator looks at the position every 5 s of sim time
-ENGAGE_RETRY_S = 2.0
-ENGAGE_TRIES = 3
-DEFAULT_U_NOM = {"container": 7.0, "paper": 12.75}
 DEFAULT_RUDDER_LIMIT_DEG = {"container": 10.0, "paper": 35.0}
 
 
@@ -164,73 +156,19 @@ def write_settings(sc: Scenario, run_dir: Path) -> Path:
     return path
 
 
-def u_nom_of(sc: Scenario, stand: Any) -> float:
+def u_nom_of(sc: Scenario) -> float:
     """The ship's nominal speed (the speed profile is the ship's, whatever bank steers it)."""
-    for attr in ("u_nom", "U_nom"):
-        v = getattr(stand, attr, None)
-        if isinstance(v, int | float) and v > 0:
-            return float(v)
+    from plant_emulator.plant import DEFAULT_SPEED
+
+    return float(DEFAULT_SPEED[sc.plant])
+
+
+def rudder_limit_of(sc: Scenario) -> float:
+    """The steering gear's stops (the plots' limits), deg."""
     try:
-        from plant_emulator.plant import DEFAULT_SPEED
-
-        return float(DEFAULT_SPEED[sc.plant])
-    except Exception:
-        return DEFAULT_U_NOM.get(sc.plant, 7.0)
-
-
-def rudder_limit_of(sc: Scenario, stand: Any) -> float:
-    for attr in ("rudder_limit_deg", "rudder_max_deg"):
-        v = getattr(stand, attr, None)
-        if isinstance(v, int | float) and v > 0:
-            return float(v)
-    for attr in ("rudder_limit", "rudder_max"):
-        v = getattr(stand, attr, None)
-        if isinstance(v, int | float) and v > 0:
-            return float(v) / RAD
-    try:
-        return sc.gear_max_deg  # the steering gear's stops (the plots' limits)
+        return sc.gear_max_deg
     except ValueError:
         return DEFAULT_RUDDER_LIMIT_DEG.get(sc.plant, 10.0)
-
-
-# --- faults ---------------------------------------------------------------------------------------------
-
-
-def fault_call(fault: str, params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
-    """Scenario fault -> (kind, keyword arguments) of `stand.inject` (stand/runtime.py):
-    sensors `inject("gyro", mode="dropout")`, the bus `inject("bus", loss=0.2)`, the gear
-    `inject("gear", mode="stuck")`. A spike's magnitude is in the event language's units
-    (`events.vocabulary.SPIKE_UNITS`: deg for gyro and rudder, m/s for the log, m northwards for the GNSS);
-    `count` readings per injection (default one)."""
-    if fault in ("dropout", "freeze", "spike", "nan"):
-        sensor = str(params["sensor"])
-        p: dict[str, Any] = {"mode": fault}
-        if fault == "spike":
-            p["magnitude"] = spike_si(sensor, params["magnitude"])
-            if "count" in params:
-                p["count"] = int(params["count"])
-        return sensor, p
-    if fault == "loss":
-        return "bus", {"loss": float(params["percent"]) / 100.0}
-    if fault == "delay":
-        return "bus", {"delay": float(params["delay_ms"]) / 1000.0}
-    if fault in ("duplicate", "reorder"):
-        return "bus", {fault: float(params.get("percent", 10.0)) / 100.0}
-    if fault == "gear_failure":
-        p = {"mode": params.get("mode", "stuck")}
-        if "value" in params:  # slow: a rate factor; offset: deg (the gear's sensor offset is in rad)
-            p["value"] = float(params["value"]) * (RAD if p["mode"] == "offset" else 1.0)
-        return "gear", p
-    if fault == "node_restart":
-        return "node_restart", {"node": params.get("node", "autopilot")}
-    raise ScenarioError(f"unknown fault {fault!r}")
-
-
-def clear_kind(params: Mapping[str, Any]) -> str:
-    """What a `clear` event clears, as `stand.clear(kind)` names it: a sensor, the bus or the gear."""
-    if "sensor" in params:
-        return str(params["sensor"])
-    return "gear" if params.get("fault") == "gear_failure" else "bus"
 
 
 # --- the loop -------------------------------------------------------------------------------------------
@@ -266,12 +204,6 @@ def route_of(sc: Scenario) -> list[R.Waypoint] | None:
         wps += extra
         wps[-1] = dataclasses.replace(wps[-1], port=True)
     return wps or None
-
-
-def _resort(events: collections.deque[Event]) -> None:
-    items = sorted(events, key=lambda ev: ev.t)
-    events.clear()
-    events.extend(items)
 
 
 def install_sigterm() -> None:
@@ -348,34 +280,17 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
 
     factory = setup.stand_factory or make_stand
-    stand = factory(sc, out_dir, initial)
-    u_nom = u_nom_of(sc, stand)
-    limit_deg = rudder_limit_of(sc, stand)
+    stand: StandAPI = factory(sc, out_dir, initial)
+    u_nom = u_nom_of(sc)
+    limit_deg = rudder_limit_of(sc)
     if wps and sc.speed_profile == "paper":
         initial.setdefault("speed_m_s", R.HARBOUR_FRACTION * u_nom)
-    nav = (
-        R.Navigator(
-            list(wps),
-            arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
-            if sc.duration_scale < 1.0
-            else sc.arrival_radius_m,
-            profile=R.SpeedProfile(
-                u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
-            ),
-            leg_offset=(sc.leg - 1) if sc.leg else 0,
-        )
-        if wps
-        else None
-    )
+    nav = navigator(sc, wps, u_nom) if wps else None
     rec = M.Recorder(every_s=sc.record_every_s)
-
-    events = collections.deque(sc.events)
-    clears: list[tuple[float, int, str, dict[str, Any]]] = []
-    actions: collections.deque[tuple[str, Any, str]] = collections.deque()  # panel actions, one per tick
-    engage_state: dict[str, Any] = {"want": False, "since": 0.0, "tries": 0}
-    speed_order: float | None = initial.get("speed_m_s")
-    leg_courses: dict[int, float] = {}
-    state = {"leg": 0, "nav_next": 0.0}
+    officer = WatchOfficer(stand, lambda what: rec.note(stand.sim_time, what), nav, u_nom=u_nom,
+                           speed_order=initial.get("speed_m_s"), start=initial,
+                           stop_on_arrival=setup.stop_on_arrival)
+    dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
     duration = sc.duration_s
     if duration is None and nav is not None:
         slowest = 0.3 * u_nom
@@ -386,210 +301,50 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         estimate = sum(nav.leg_lengths_m) / (0.85 * u_nom)
     progress = _Progress(setup.progress, estimate or duration, sc.name)
 
-    def t_now() -> float:
-        return float(getattr(stand, "sim_time", 0.0))
-
-    def note(what: str) -> None:
-        rec.note(t_now(), what)
-
-    def apply(e: Event) -> None:
-        nonlocal speed_order
-        p = e.params
-        a = e.action
-        if a == "heading":
-            actions.append(
-                ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg")
-            )
-        elif a == "heading_change":
-            actions.append(
-                ("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g} deg")
-            )
-        elif a == "speed":
-            speed_order = float(p["speed_m_s"])
-            stand.set_speed_order(speed_order)
-            note(f"speed order {speed_order:.2f} m/s")
-        elif a == "rpm":
-            stand.set_rpm_order(float(p["rpm"]))
-            note(f"rpm order {p['rpm']:g}")
-        elif a == "waypoint":
-            if nav is None:
-                raise ScenarioError(
-                    f"{sc.source}:{e.line}: a waypoint event needs a route or a start position"
-                )
-            nav.append(
-                R.Waypoint(str(p.get("name", f"WP{len(nav.waypoints)}")), float(p["lat"]), float(p["lon"]))
-            )
-            note(f"waypoint {p.get('name', '')} {p['lat']:.4f}, {p['lon']:.4f}")
-        elif a == "engage":
-            actions.append(("engage", None, "engage (AUTO)"))
-            if "heading_deg" in p:
-                actions.append(
-                    ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg")
-                )
-        elif a == "standby":
-            actions.append(("standby", None, "standby"))
-        elif a == "rudder_limit":
-            actions.append(
-                ("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g} deg")
-            )
-        elif a == "ack":
-            actions.append(("ack", None, "acknowledge alarms"))
-        elif a == "fault":
-            kind, kw = fault_call(p["fault"], p)
-            if kind == "node_restart":
-                restart = getattr(stand, "restart", None) or getattr(stand, "restart_autopilot", None)
-                if restart is None:
-                    note("fault node_restart: not supported by this stand runtime (skipped)")
-                    return
-                restart(**kw) if getattr(stand, "restart", None) else restart()
-                note(f"fault node_restart {kw}")
-                return
-            stand.inject(kind, **kw)
-            note(f"fault {p['fault']}: inject({kind!r}, {kw})")
-            if p["fault"] == "spike" and p.get("period_s"):
-                end = e.t + float(p.get("duration_s") or 0.0)
-                nxt = e.t + float(p["period_s"])
-                if nxt < end:
-                    events.appendleft(dataclasses.replace(e, t=nxt, params={**p, "duration_s": end - nxt}))
-                    _resort(events)
-                return
-            if p.get("duration_s") is not None and p["fault"] != "spike":
-                heapq.heappush(clears, (e.t + float(p["duration_s"]), len(clears), kind, kw))
-        elif a == "clear":
-            kind = clear_kind(p)
-            stand.clear(kind)
-            note(f"clear {kind}")
-
-    def do_action(name: str, arg: Any, text: str) -> None:
-        panel = stand.panel
-        if name == "engage":
-            panel.engage()
-            engage_state.update(want=True, since=t_now(), tries=engage_state["tries"] + 1)
-        elif name == "standby":
-            panel.standby()
-            engage_state["want"] = False
-        elif name == "set_heading":
-            panel.set_heading((arg % 360.0) * RAD)
-        elif name == "change_heading" and hasattr(panel, "change_heading"):
-            panel.change_heading(arg * RAD)
-        elif name == "change_heading":
-            snap_h = last.get("heading_to_steer")
-            base = float(snap_h) / RAD if snap_h is not None and snap_h == snap_h else 0.0
-            panel.set_heading(((base + arg) % 360.0) * RAD)
-        elif name == "set_rudder_limit":
-            panel.set_rudder_limit(arg * RAD)
-        elif name == "ack":
-            panel.ack()
-        note(text)
-
-    last: dict[str, Any] = {}
-    try:
-        snap0 = stand.snapshot()
-        last = dict(snap0) if snap0 else {}
-    except Exception:
-        last = {}
-    if speed_order is not None and not any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events):
-        stand.set_speed_order(speed_order)
+    officer.last = dict(stand.snapshot() or {})
+    at_start = any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events)
+    if officer.speed_order is not None and not at_start:
+        stand.set_speed_order(officer.speed_order)
     interrupted = False
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     next_progress = 0
     try:
         while True:
-            t = t_now()
-            while events and events[0].t <= t + 1e-9:
-                apply(events.popleft())
-            while clears and clears[0][0] <= t + 1e-9:
-                _, _, kind, kw = heapq.heappop(clears)
-                stand.clear(kind)
-                note(f"clear {kind}")
-            if nav is not None and t + 1e-9 >= state["nav_next"]:
-                state["nav_next"] = t + NAV_EVERY_S
-                la, lo = last.get("lat", initial.get("lat")), last.get("lon", initial.get("lon"))
-                if la is not None and lo is not None and la == la and lo == lo:
-                    order = nav.update(t, float(la), float(lo))
-                    state["leg"] = nav.leg
-                    if order is not None:
-                        if order.heading_deg is not None:
-                            leg_courses.setdefault(nav.leg, order.heading_deg)
-                            actions.append(
-                                (
-                                    "set_heading",
-                                    order.heading_deg,
-                                    f"navigator: {order.note}, heading {order.heading_deg:.1f} deg",
-                                )
-                            )
-                        if order.speed_m_s is not None and not (nav.done and not setup.stop_on_arrival):
-                            speed_order = order.speed_m_s
-                            stand.set_speed_order(speed_order)
-                            note(
-                                f"navigator: speed order {speed_order:.2f} m/s "
-                                f"({speed_order / u_nom:.2f} U_nom)"
-                            )
-                    # the officer of the watch checks the display: re-send a preset heading that did not take
-                    hts = last.get("heading_to_steer")
-                    h_nav = nav._heading
-                    if (
-                        h_nav is not None
-                        and not actions
-                        and M.engaged(last.get("mode"))
-                        and hts is not None
-                        and abs(M.wrap180(float(hts) / RAD - h_nav)) > 0.2
-                    ):
-                        actions.append(("set_heading", h_nav, f"navigator: heading {h_nav:.1f} deg (again)"))
-            if nav is not None and nav.done and setup.stop_on_arrival:
+            t = stand.sim_time
+            dispatcher.due(t)
+            officer.navigate(t)
+            if officer.arrived():
                 break
-            if actions:
-                do_action(*actions.popleft())
-            if (
-                engage_state["want"]
-                and not M.engaged(last.get("mode"))
-                and t - engage_state["since"] >= ENGAGE_RETRY_S
-            ):
-                if engage_state["tries"] < ENGAGE_TRIES:
-                    actions.appendleft(("engage", None, "engage again (not engaged after 2 s)"))
-                else:
-                    engage_state["want"] = False
-                    note("engage refused 3 times: left in standby")
-            elif engage_state["want"] and M.engaged(last.get("mode")):
-                engage_state["want"] = False
-                engage_state["tries"] = 0
+            officer.press_next()
+            officer.check_engage(t)
             stand.tick()
             snap = stand.snapshot()
-            last = snap
-            rec.tick(snap, state["leg"], speed_order)
-            tt = t_now()
+            officer.last = snap
+            rec.tick(snap, officer.leg, officer.speed_order)
+            tt = stand.sim_time
             if rec.ticks >= next_progress:
                 next_progress = rec.ticks + 500
-                wall = time.perf_counter() - wall0
-                info = ""
-                if nav is not None and not nav.done:
-                    info = f"leg {nav.leg + 1}/{len(nav.leg_lengths_m)} to {nav.legs[-1].end}"
-                progress.update(tt, wall, info)
+                progress.update(tt, time.perf_counter() - wall0, officer.progress())
             if tt >= duration - 1e-9:
                 if nav is not None and not nav.done:
-                    note("end of the run before arrival")
+                    officer.note("end of the run before arrival")
                 break
     except KeyboardInterrupt:
         # Ctrl-C (or SIGTERM, see install_sigterm): stop here and still write the run folder of what was run
         interrupted = True
-        note("interrupted by the user: the run folder holds the run up to here")
+        officer.note("interrupted by the user: the run folder holds the run up to here")
     finally:
         wall_time = time.perf_counter() - wall0
         cpu_time = time.process_time() - cpu0
-        progress.update(t_now(), wall_time)
+        progress.update(stand.sim_time, wall_time)
         progress.stop()
         try:
             stats = _stats(stand)
         finally:
             stand.close()
-    sim_time = t_now()
-    legs = None
-    if nav is not None:
-        legs = [
-            {"index": lg.index, "from": lg.start, "to": lg.end, "t_start": lg.t_start, "t_end": lg.t_end}
-            for lg in nav.legs
-        ]
+    sim_time = stand.sim_time
+    legs = officer.legs()
     extra: dict[str, Any] = {
         "scenario": sc.name,
         "plant": sc.plant,
@@ -616,44 +371,31 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     if stats:
         extra["stand_stats"] = stats
     metrics = M.compute(rec, legs, sim_time, wall_time, extra)
-    if nav is not None:
-        for i, lg in enumerate(metrics["legs"]):
-            lg["initial_bearing_deg"] = leg_courses.get(i)
-            ports = R.legs(nav.waypoints)
-            if i < len(ports):
-                a, b = ports[i][0], ports[i][-1]
-                lg["port_bearing_deg"] = round(R.inverse(a.lat, a.lon, b.lat, b.lon)[1], 2)
-            lg["planned_km"] = round(nav.leg_lengths_m[i] / 1000.0, 2) if i < len(nav.leg_lengths_m) else None
-            cc = [
-                c
-                for c in metrics["course_changes"]
-                if legs and legs[i]["t_start"] <= c["t_s"] < (legs[i]["t_end"] or math.inf)
-            ]
-            lg["course_changes"] = len(cc)
-            lg["max_overshoot_deg"] = max((c["overshoot_deg"] for c in cc), default=None)
-            lg["switches"] = sum(
-                1
-                for s in rec.switch_times
-                if legs and legs[i]["t_start"] <= s[0] < (legs[i]["t_end"] or math.inf)
-            )
+    if nav is not None and legs is not None:
+        M.leg_details(metrics, legs, nav.waypoints, nav.leg_lengths_m, officer.leg_courses, rec.switch_times)
     write_outputs(out_dir, rec, metrics, sc, wps, u_nom, limit_deg, setup)
     return metrics
 
 
-def _stats(stand: Any) -> dict[str, Any] | None:
-    for attr in ("counters", "stats", "statistics", "bus_stats"):
-        v = getattr(stand, attr, None)
-        if callable(v):
-            try:
-                v = v()
-            except Exception:
-                v = None
-        if isinstance(v, Mapping):
-            try:
-                return json.loads(json.dumps(v, default=str))
-            except (TypeError, ValueError):
-                return None
-    return None
+def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
+    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle (at least
+    200 m) and a shorter harbour segment."""
+    return R.Navigator(
+        list(wps),
+        arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
+        if sc.duration_scale < 1.0
+        else sc.arrival_radius_m,
+        profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
+        leg_offset=(sc.leg - 1) if sc.leg else 0,
+    )
+
+
+def _stats(stand: StandAPI) -> dict[str, Any] | None:
+    """The stand's counters as JSON values (None when they cannot be written)."""
+    try:
+        return json.loads(json.dumps(stand.counters(), default=str))
+    except (TypeError, ValueError):
+        return None
 
 
 def write_outputs(

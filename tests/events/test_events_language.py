@@ -83,7 +83,7 @@ def test_docs_hold_the_table():
 def test_spike_units_are_the_scenarios_degrees_on_both():
     import math
 
-    from stand.runner import fault_call
+    from stand.dispatch import fault_call
 
     assert V.spike_si("gyro", 30) == {"heading": pytest.approx(math.radians(30))}
     assert fault_call("spike", {"sensor": "gyro", "magnitude": 30, "count": 3}) == (

@@ -30,6 +30,11 @@ class FakePanel:
         if self.stand.mode in (1, 2):
             self.stand.hts = rad % (2 * math.pi)
 
+    def change_heading(self, rad: float) -> None:
+        self.sent.append(("change_heading", rad))
+        if self.stand.mode in (1, 2):
+            self.stand.hts = (self.stand.hts + rad) % (2 * math.pi)
+
     def set_rudder_limit(self, rad: float) -> None:
         self.sent.append(("set_rudder_limit", rad))
         self.stand.limit = rad
@@ -63,6 +68,7 @@ class FakeStand:
         self.injected: list[tuple[str, dict[str, Any]]] = []
         self.cleared: list[str] = []
         self.closed = False
+        self.restarts: list[str] = []
         self.panel = FakePanel(self)
 
     def gyro(self) -> float:
@@ -122,7 +128,11 @@ class FakeStand:
             "lon": self.lon,
         }
 
-    def stats(self) -> dict[str, Any]:
+    def restart(self, node: str = "autopilot") -> None:
+        self.restarts.append(node)
+        self.mode = 0
+
+    def counters(self) -> dict[str, Any]:
         return {"frames": int(self.sim_time * 100), "errors": 0}
 
     def close(self) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from stand_fakes import factory
 
-from stand import runner
+from stand import dispatch, runner
 from stand.scenario import loads
 
 KEYS = {
@@ -100,16 +100,16 @@ def test_quick_crossing_sails_three_legs(tmp_path):
 
 
 def test_fault_mapping_for_the_runtime():
-    assert runner.fault_call("loss", {"percent": 20}) == ("bus", {"loss": 0.2})
-    assert runner.fault_call("delay", {"delay_ms": 300}) == ("bus", {"delay": 0.3})
-    kind, kw = runner.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20})
+    assert dispatch.fault_call("loss", {"percent": 20}) == ("bus", {"loss": 0.2})
+    assert dispatch.fault_call("delay", {"delay_ms": 300}) == ("bus", {"delay": 0.3})
+    kind, kw = dispatch.fault_call("spike", {"sensor": "gyro", "magnitude": 30, "period_s": 20})
     assert (
         kind == "gyro"
         and kw["mode"] == "spike"
         and kw["magnitude"]["heading"] == pytest.approx(math.radians(30))
     )
-    assert runner.fault_call("nan", {"sensor": "log"}) == ("log", {"mode": "nan"})
-    assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear", {"mode": "stuck"})
+    assert dispatch.fault_call("nan", {"sensor": "log"}) == ("log", {"mode": "nan"})
+    assert dispatch.fault_call("gear_failure", {"mode": "stuck"}) == ("gear", {"mode": "stuck"})
     assert (
         runner.sea_preset(0) == "calm"
         and runner.sea_preset(4) == "moderate"
