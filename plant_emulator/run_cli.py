@@ -25,10 +25,12 @@ import can
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
+from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import spike_si
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
+from .timeline import ACTIONS as PLAYABLE
 from .timeline import Event, TimelineError, collect
 
 
@@ -65,12 +67,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="lockstep: send $PSSTK tick markers after each tick's sentences "
                         "(auto: on a non-local port)")
     p.add_argument("--event", action="append", metavar="T:ACTION[=ARG]",
-                   help="timeline event at simulated time T s (repeatable), e.g. 20:engage, 40:heading=30, "
-                        "300:speed=9.0, 500:dropout=gyro,3, 600:ack; actions: speed, rpm, dropout, freeze, "
-                        "nan, spike, gear-stuck, gear-slow, clear (plant); engage, standby, heading, "
-                        "heading-change, rudder-limit, ack (bridge panel)")
+                   help="timeline event at simulated time T s (repeatable), the event language of a "
+                        "scenario (docs/events.md), e.g. 20:engage, 40:heading=30, 41:heading_change=-15, "
+                        "300:speed=9.0, 500:fault=dropout,gyro,3, 600:clear=gyro, 601:ack; actions: "
+                        + ", ".join(f"{a} ({VOCABULARY[a].acts_on})" for a in PLAYABLE))
     p.add_argument("--timeline", metavar="FILE",
-                   help="timeline file (TOML, [[event]] tables with t, action, arg), before the --event ones")
+                   help="timeline file (TOML, a scenario's [[event]] tables), before the --event ones")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 

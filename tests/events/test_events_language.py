@@ -88,3 +88,15 @@ def test_spike_units_are_the_scenarios_degrees_on_both():
     assert V.spike_si("gyro", 30) == {"heading": pytest.approx(math.radians(30))}
     assert fault_call("spike", {"sensor": "gyro", "magnitude": 30, "count": 3}) == (
         "gyro", {"mode": "spike", "magnitude": V.spike_si("gyro", 30), "count": 3})
+
+
+def test_ship_plant_run_help_speaks_the_one_language(capsys):
+    """`ship-plant run --help` listed heading-change, rudder-limit, gear-stuck: the old spellings."""
+    from plant_emulator.cli import main as plant_main
+
+    with pytest.raises(SystemExit) as exc:
+        plant_main(["run", "--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "heading_change" in text and "rudder_limit" in text and "fault=dropout,gyro,3" in text
+    assert "heading-change" not in text and "gear-stuck" not in text and "rudder-limit" not in text
