@@ -27,12 +27,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from stand import runner
+from stand import drive
 from stand import scenario as S
 
 
 def profile(ticks: int) -> None:
-    from stand.runtime import Stand, StandConfig
+    from stand.rig import Stand, StandConfig
 
     with tempfile.TemporaryDirectory() as d:
         s = Stand(StandConfig(plant="container", run_dir=d, speed=7.0, heading=1.5, lat=38.0, lon=5.0))
@@ -154,7 +154,7 @@ def main() -> int:
         sc.nmea = "zenoh:tcp/127.0.0.1:7463"
     out = args.out or Path(tempfile.mkdtemp(prefix="bench-crossing-"))
     t0 = time.perf_counter()
-    m = runner.run(sc, out, runner.RunSetup(progress=sys.stderr.isatty()))
+    m = drive.run(sc, out, drive.RunSetup(progress=sys.stderr.isatty()))
     total = time.perf_counter() - t0
     transport = "zenoh, two processes" if args.zenoh else "embedded default (in-process bus, lockstep)"
     print(f"crossing ({'paper' if args.paper else 'container'}, scale {args.duration_scale:g}, {transport})")

@@ -38,7 +38,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bus.busload import NMEA2000_BITRATE, bus_load  # noqa: E402
-from stand.runtime import Stand, StandConfig  # noqa: E402
+from stand.rig import Stand, StandConfig  # noqa: E402
 
 
 def inprocess(ticks: int, can: str, wiring: str) -> dict[str, float]:

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from stand import runner
+from stand import drive
 from stand import scenario as S
 
 IMO_20_20_FIRST_OVERSHOOT_DEG = 25.0  # MSC.137(76) 5.3: 20/20 zig-zag, first overshoot <= 25 deg
@@ -69,7 +69,7 @@ def main() -> int:
         if not args.table_only:
             sc = S.load(S.resolve(name))
             t0 = time.perf_counter()
-            runner.run(sc, folder, runner.RunSetup(progress=False))
+            drive.run(sc, folder, drive.RunSetup(progress=False))
             print(f"{name}: {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
         mp = folder / "metrics.json"
         if mp.exists():

@@ -5,7 +5,7 @@ at the first tick whose simulated time is T or later, before that tick's frames:
 (speed/rpm orders through the node's pending orders, sensor and steering-gear faults through the plant's
 failure API), operator events through a bridge-panel node in this process (`stand.panel.BridgePanel`, its own
 NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as in
-`stand.runtime`; imported only when the timeline has operator events). In lockstep the plant waits until
+`stand.rig`; imported only when the timeline has operator events). In lockstep the plant waits until
 the panel's frames have come back on its own handle before it sends the tick's frames, so that the
 autopilot has them before that tick's System Time: the same timeline gives the same run.
 """

@@ -125,7 +125,7 @@ class BusSource:
 
 
 class StandSource:
-    """A stand hosted in this process (`stand.runtime.Stand`), run `speedup` times faster than real time."""
+    """A stand hosted in this process (`stand.rig.Stand`), run `speedup` times faster than real time."""
 
     can_speed = True
 
@@ -423,11 +423,11 @@ def run(args: argparse.Namespace) -> int:
         source: Any = make_bus_source(args.can, args.nmea, args.autopilot_unique)
         title = f"steering stand console: {args.can}"
     else:
-        from stand import runner
+        from stand import drive
         from stand import scenario as S
 
         sc = S.load(S.resolve(args.scenario or "zigzag"))
-        stand = runner.make_stand(
+        stand = drive.make_stand(
             sc, Path("runs") / f"console-{time.strftime('%Y%m%d-%H%M%S')}", dict(sc.initial)
         )
         source = StandSource(stand, args.speedup)

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from bus.cli_common import UsageError, print_json
-from stand import runner
+from stand import drive
 from stand import scenario as S
 from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
 
@@ -112,11 +112,11 @@ def run(args: argparse.Namespace) -> int:
             "(--duration-scale); distances and times are not comparable with the paper's."
         )
     title = "The crossing Oran - Barcelona - La Spezia - Tunis" + (" (paper setting)" if args.paper else "")
-    runner.install_sigterm()
-    metrics = runner.run(
+    drive.install_sigterm()
+    metrics = drive.run(
         sc,
         out,
-        runner.RunSetup(
+        drive.RunSetup(
             title=title, paper_table=True, notes=notes, progress=not args.no_progress and sys.stderr.isatty()
         ),
     )

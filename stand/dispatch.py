@@ -26,7 +26,7 @@ RAD = math.pi / 180.0
 
 
 def fault_call(fault: str, params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
-    """Scenario fault -> (kind, keyword arguments) of `stand.inject` (stand/runtime.py):
+    """Scenario fault -> (kind, keyword arguments) of `stand.inject` (stand/rig.py):
     sensors `inject("gyro", mode="dropout")`, the bus `inject("bus", loss=0.2)`, the gear
     `inject("gear", mode="stuck")`. A spike's magnitude is in the event language's units
     (`events.vocabulary.SPIKE_UNITS`: deg for gyro and rudder, m/s for the log, m northwards for the GNSS);

@@ -51,7 +51,7 @@ class AnswerCounter(can.Listener):
 
 
 class ExternalSync:
-    """The two waits of the module doc, for `stand.runtime.Stand` with an autopilot process."""
+    """The two waits of the module doc, for `stand.rig.Stand` with an autopilot process."""
 
     def __init__(self, stand: Any, wall: float) -> None:
         self.stand = stand

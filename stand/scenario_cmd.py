@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from bus.cli_common import UsageError, print_json
-from stand import runner
+from stand import drive
 from stand import scenario as S
 
 
@@ -95,11 +95,11 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or default_out(sc.name)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
-    runner.install_sigterm()
-    metrics = runner.run(
+    drive.install_sigterm()
+    metrics = drive.run(
         sc,
         out,
-        runner.RunSetup(
+        drive.RunSetup(
             progress=not args.no_progress and sys.stderr.isatty(),
             paper_table=sc.route == "crossing" and sc.duration_scale == 1,
         ),

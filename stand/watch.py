@@ -36,7 +36,7 @@ class Panel(Protocol):
 
 
 class StandAPI(Protocol):
-    """What a run drives (`stand.runtime.Stand`, docs/architecture.md "The stand runtime"; the tests' double
+    """What a run drives (`stand.rig.Stand`, docs/architecture.md "The stand rig"; the tests' double
     `tests/stand/stand_fakes.FakeStand`)."""
 
     panel: Panel

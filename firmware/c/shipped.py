@@ -69,7 +69,7 @@ def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int
     import firmware.node as node
 
     # imported by name: firmware/ does not depend on the stand (nor does mypy follow it there)
-    runner: Any = importlib.import_module("stand.runner")
+    runner: Any = importlib.import_module("stand.drive")
     sc_mod: Any = importlib.import_module("stand.scenario")
 
     got: dict[str, object] = {}

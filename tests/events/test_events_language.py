@@ -64,7 +64,7 @@ def test_a_scenario_error_names_file_line_and_key_as_before():
 def test_the_tables_agree_with_their_owners():
     from plant_emulator.plant import Plant, PlantConfig
     from plant_emulator.steering_gear import FAILURES
-    from stand.runtime import SENSOR_FAULTS as STAND_SENSORS
+    from stand.rig import SENSOR_FAULTS as STAND_SENSORS
 
     assert set(V.GEAR_MODES) == set(FAILURES)
     assert set(V.SENSORS) == set(STAND_SENSORS) == set(Plant(PlantConfig(model="paper")).sensors)

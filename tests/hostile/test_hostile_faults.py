@@ -16,7 +16,7 @@ from bus.n2k.claim import Name
 from bus.n2k.node import N2kNode
 from firmware.core import io as core_io
 from hil_tests.candump_log import read_frames
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 TS = 0.5
 LIMIT = math.radians(20.0)  # the default rudder limit (firmware settings)

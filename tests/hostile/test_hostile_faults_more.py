@@ -22,7 +22,7 @@ from firmware.core import io as core_io
 from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
 from hil_tests.candump_log import read_frames
 from plant_emulator.node import PlantNode
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 from tests.hostile.test_hostile_faults import HL, LIMIT, SF, SL, TS, _run_checked
 from tests.hostile.zenoh_stand import engage, zenoh_stand
 

@@ -30,7 +30,7 @@ import can
 
 from firmware.core import io as core_io
 from stand.external_sync import AnswerCounter
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 from tests.hostile.test_hostile_faults import TS, _free_port, _run_checked
 
 SYNC_WALL = 10.0  # wall s the barrier waits for the panel's copy of the autopilot's frames

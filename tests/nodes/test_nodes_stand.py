@@ -17,7 +17,7 @@ from firmware.core import io as core_io
 from firmware.node import DEFAULT_NAME
 from plant_emulator.node import AUTOPILOT_NAME
 from stand.inproc_bus import InProcessBus
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 DBC = Path(__file__).resolve().parents[2] / "firmware" / "hal" / "steering_stand.dbc"
 

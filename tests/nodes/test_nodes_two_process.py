@@ -7,7 +7,7 @@ import math
 import socket
 
 from firmware.core import io as core_io
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 
 def free_port(kind: int = socket.SOCK_STREAM) -> int:
@@ -61,7 +61,7 @@ def test_external_autopilot_all_n2k_needs_no_nmea_port():
 def test_external_autopilot_with_local_nmea_and_0183_wiring_is_refused():
     import pytest
 
-    from stand.runtime import StandError
+    from stand.rig import StandError
 
     with pytest.raises(StandError):
         Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{free_port()}", nmea="local"))

@@ -1,4 +1,4 @@
-"""A stand double with the runtime's API (docs/architecture.md, "The stand runtime") for fast loop tests:
+"""A stand double with the runtime's API (docs/architecture.md, "The stand rig") for fast loop tests:
 a Nomoto ship, a PD autopilot with a four-point speed-scheduled controller index, a panel, faults."""
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from stand import cli, runner
+from stand import cli, drive
 from stand.scenario import ScenarioError, loads
 
 RAD = math.pi / 180.0
@@ -67,17 +67,17 @@ def test_persisted_settings_of_a_run(tmp_path):
     from firmware.settings import DEFAULTS
 
     s = loads("duration_s = 1\n")
-    path = runner.write_settings(s, tmp_path)
+    path = drive.write_settings(s, tmp_path)
     got = SettingsFile(str(path)).settings
     assert got.rudder_limit == round(10 * RAD / 1e-4) == 1745
     assert (got.hysteresis, got.dwell) == (DEFAULTS.hysteresis, DEFAULTS.dwell)
-    plain = runner.autopilot_settings(loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n'))
+    plain = drive.autopilot_settings(loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n'))
     assert (plain.hysteresis, plain.dwell) == (0, 0)
     assert plain.bumpless == 0 and got.bumpless == DEFAULTS.bumpless == 1
-    assert "no bumpless transfer" in runner.switching_rule(
+    assert "no bumpless transfer" in drive.switching_rule(
         loads('duration_s = 1\n[autopilot]\nswitching = "plain"\n')
     )
-    paper = runner.autopilot_settings(loads('duration_s = 1\n[plant]\nmodel = "paper"\n'))
+    paper = drive.autopilot_settings(loads('duration_s = 1\n[plant]\nmodel = "paper"\n'))
     assert paper.rudder_limit == round(35 * RAD / 1e-4)
 
 
@@ -125,7 +125,7 @@ def test_the_autopilot_boots_with_the_gear_limit(tmp_path, capsys):
     assert 9.5 < m["max_rudder_order_deg"] <= 10.0 + 1e-6
     orders = [float(r["rudder_order_deg"]) for r in _rows(out)]
     assert max(abs(o) for o in orders) <= 10.0 + 1e-3
-    assert (out / runner.SETTINGS_FILE).exists()
+    assert (out / drive.SETTINGS_FILE).exists()
     out2 = tmp_path / "run8"
     assert (
         cli.main(["run", str(f), "--out", str(out2), "--json", "--no-progress", "--rudder-limit", "6"]) == 0
@@ -147,7 +147,7 @@ def _rows(folder):
 def test_the_booted_core_has_the_switching_rule(tmp_path, switching, hyst, dwell, bumpless):
     """The in-process autopilot boots from the run's settings file: plain = the paper's switching."""
     sc = loads("duration_s = 1\n" + (f'[autopilot]\nswitching = "{switching}"\n' if switching else ""))
-    stand = runner.make_stand(sc, tmp_path, {})
+    stand = drive.make_stand(sc, tmp_path, {})
     try:
         cfg = stand.core_config
         assert (cfg.hyst, cfg.dwell_ticks, cfg.bumpless) == (hyst, dwell, bumpless)

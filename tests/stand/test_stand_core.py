@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from stand import runtime
-from stand.runtime import Stand, StandConfig
+from stand import rig
+from stand.rig import Stand, StandConfig
 
 
 def test_bad_core_is_refused():
@@ -27,7 +27,7 @@ def test_an_autopilot_process_gets_core_twin(monkeypatch, tmp_path):
         seen.append(list(cmd))
         raise Stop
 
-    monkeypatch.setattr(runtime.subprocess, "Popen", popen)
+    monkeypatch.setattr(rig.subprocess, "Popen", popen)
     for core in ("twin", "fixed"):
         with pytest.raises(Stop):
             Stand(StandConfig(can="virtual:core-cmd", nmea="udp:127.0.0.1:1", wiring="n2k", core=core))

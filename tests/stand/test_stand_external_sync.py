@@ -9,7 +9,7 @@ import socket
 from pathlib import Path
 
 from firmware.core import io as core_io
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 
 def _free(kind: int) -> int:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from stand_fakes import factory
 
-from stand import dispatch, runner
+from stand import dispatch, drive
 from stand.scenario import loads
 
 KEYS = {
@@ -58,7 +58,7 @@ action = "ack"
 def test_scenario_run_writes_the_folder(tmp_path):
     made = []
     sc = loads(STEPS, "t.toml")
-    m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(made)))
+    m = drive.run(sc, tmp_path, drive.RunSetup(progress=False, stand_factory=factory(made)))
     s = made[0]
     assert s.closed
     sent = [name for name, _ in s.panel.sent]
@@ -86,7 +86,7 @@ def test_quick_crossing_sails_three_legs(tmp_path):
     sc = loads(
         '[route]\nname = "crossing"\nduration_scale = 0.004\n[[event]]\nt = 0\naction = "engage"\n', "c.toml"
     )
-    m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
+    m = drive.run(sc, tmp_path, drive.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
     assert [(lg["from"], lg["to"]) for lg in m["legs"]] == [
         ("Oran", "Barcelona"),
         ("Barcelona", "La Spezia"),
@@ -111,11 +111,11 @@ def test_fault_mapping_for_the_runtime():
     assert dispatch.fault_call("nan", {"sensor": "log"}) == ("log", {"mode": "nan"})
     assert dispatch.fault_call("gear_failure", {"mode": "stuck"}) == ("gear", {"mode": "stuck"})
     assert (
-        runner.sea_preset(0) == "calm"
-        and runner.sea_preset(4) == "moderate"
-        and runner.sea_preset(7) == "rough"
+        drive.sea_preset(0) == "calm"
+        and drive.sea_preset(4) == "moderate"
+        and drive.sea_preset(7) == "rough"
     )
-    values = runner.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), Path("."), {})
+    values = drive.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), Path("."), {})
     assert math.isclose(values["current_set"], math.pi / 2)
 
 
@@ -123,9 +123,9 @@ def test_compare_two_runs(tmp_path, capsys):
     from stand import cli
 
     sc = loads(STEPS, "t.toml")
-    runner.run(sc, tmp_path / "a", runner.RunSetup(progress=False, stand_factory=factory()))
+    drive.run(sc, tmp_path / "a", drive.RunSetup(progress=False, stand_factory=factory()))
     sc.events[1].params["heading_deg"] = 150.0
-    runner.run(sc, tmp_path / "b", runner.RunSetup(progress=False, stand_factory=factory()))
+    drive.run(sc, tmp_path / "b", drive.RunSetup(progress=False, stand_factory=factory()))
     assert (
         cli.main(
             ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "c"), "--json"]

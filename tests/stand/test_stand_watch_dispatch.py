@@ -159,7 +159,7 @@ def test_leg_details_in_metrics():
 def test_the_run_loop_reads_no_private_state_and_guesses_no_api():
     """Issue 13 item 5: no `getattr(stand, ...)` duck typing, no `nav._heading` read in the loop."""
     root = Path(__file__).resolve().parents[2] / "stand"
-    for name in ("runner.py", "watch.py", "dispatch.py"):
+    for name in ("drive.py", "watch.py", "dispatch.py"):
         text = (root / name).read_text()
         assert "getattr(stand" not in text and "hasattr(panel" not in text, name
         assert "._heading" not in text, name

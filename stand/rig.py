@@ -1,4 +1,5 @@
-"""The stand runtime: one API drives a stand run, whatever the transports (docs/architecture.md).
+"""The stand rig: the plant node, the autopilot, the bridge panel and their buses behind one API, whatever the
+transports (docs/architecture.md, "The stand rig"); `stand.drive` drives a scenario through it.
 
     stand = Stand(StandConfig(plant="paper", run_dir="runs/x"))
     stand.panel.engage(); stand.panel.set_heading(math.radians(30))

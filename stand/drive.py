@@ -1,6 +1,6 @@
-"""The run loop shared by `stand run` and `stand crossing`: a scenario driven through the Stand API.
+"""Drives a scenario through the stand rig (`stand.rig`): the run loop of `stand run` and `stand crossing`.
 
-Everything the scenario does goes through `stand.runtime.Stand` (docs/architecture.md, "The stand
+Everything the scenario does goes through `stand.rig.Stand` (docs/architecture.md, "The stand
 runtime"; `stand.watch.StandAPI` is what the loop uses of it). Per control period: the event dispatcher
 (`stand.dispatch.EventDispatcher`) plays the timeline's due events, the officer of the watch
 (`stand.watch.WatchOfficer`: the navigator, the panel's buttons one per period, the engage retry) does his
@@ -84,12 +84,12 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
 
 
 def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any:
-    """Build `stand.runtime.Stand` from a scenario (only the settings its StandConfig knows are passed)."""
+    """Build `stand.rig.Stand` from a scenario (only the settings its StandConfig knows are passed)."""
     try:
-        from stand import runtime
+        from stand import rig
     except ImportError as exc:  # the runtime part has not landed
         raise ScenarioError(f"the stand runtime is not available ({exc})") from None
-    cfg_cls = runtime.StandConfig
+    cfg_cls = rig.StandConfig
     values = stand_config_values(sc, run_dir, initial)
     if dataclasses.is_dataclass(cfg_cls):
         names = {f.name for f in dataclasses.fields(cfg_cls)}
@@ -102,7 +102,7 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
         kwargs["settings_file"] = str(write_settings(sc, run_dir))
     try:
         cfg = cfg_cls(**kwargs)
-        return runtime.Stand(cfg)
+        return rig.Stand(cfg)
     except (ValueError, KeyError, OSError, RuntimeError) as exc:
         # a bad transport spec, a bus that cannot be opened (no vcan0 here), an autopilot process that
         # does not start: one line for the user, no traceback
