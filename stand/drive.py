@@ -1,0 +1,455 @@
+"""Drives a scenario through the stand rig (`stand.rig`): the run loop of `stand run` and `stand crossing`.
+
+Everything the scenario does goes through `stand.rig.Stand` (docs/architecture.md, "The stand
+runtime"; `stand.watch.StandAPI` is what the loop uses of it). Per control period: the event dispatcher
+(`stand.dispatch.EventDispatcher`) plays the timeline's due events, the officer of the watch
+(`stand.watch.WatchOfficer`: the navigator, the panel's buttons one per period, the engage retry) does his
+round, the stand ticks and the recorder (`stand.metrics.Recorder`) takes the snapshot. After the run the
+metrics (`stand.metrics.compute`, `leg_details`), the plots and the report go to the run folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from stand import metrics as M
+from stand import route as R
+from stand.dispatch import EventDispatcher
+from stand.scenario import Scenario, ScenarioError, dumps
+from stand.watch import StandAPI, WatchOfficer
+
+RAD = math.pi / 180.0
+DEFAULT_RUDDER_LIMIT_DEG = {"container": 10.0, "paper": 35.0}
+
+
+# --- the stand ------------------------------------------------------------------------------------------
+
+
+def sea_preset(state: int) -> str:
+    """Sea state 0..9 (WMO) -> the plant's presets."""
+    return "calm" if state <= 1 else "moderate" if state <= 4 else "rough"
+
+
+def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> dict[str, Any]:
+    """Every setting of the scenario under the names the runtime's StandConfig may use."""
+    v: dict[str, Any] = {
+        "plant": sc.plant,
+        "model": sc.plant,
+        "steering": None if sc.steering == "default" else sc.steering,
+        "bank": sc.bank,
+        "beta": sc.beta,
+        "switching": sc.switching,
+        "core": sc.core,
+        "wiring": sc.wiring,
+        "can": sc.can,
+        "can_spec": sc.can,
+        "nmea": sc.nmea,
+        "nmea_spec": sc.nmea,
+        "clock": sc.clock,
+        "seed": sc.seed,
+        "h": sc.h,
+        "ts": sc.ts,
+        "Ts": sc.ts,
+        "period": sc.ts,
+        "sea": sea_preset(sc.sea_state),
+        "sea_state": sea_preset(sc.sea_state),
+        "current_drift": sc.current_m_s,
+        "current": sc.current_m_s,
+        "current_speed": sc.current_m_s,
+        "current_set": sc.current_dir_deg * RAD,
+        "current_dir": sc.current_dir_deg * RAD,
+        "wind_from": sc.wind_dir_deg * RAD,
+        "wind_speed": sc.wind_m_s or None,
+        "run_dir": run_dir,
+        "folder": run_dir,
+        "out": run_dir,
+        "run_folder": run_dir,
+    }
+    if "lat" in initial:
+        v["lat"] = initial["lat"]
+    if "lon" in initial:
+        v["lon"] = initial["lon"]
+    if "heading_deg" in initial:
+        v["heading"] = initial["heading_deg"] * RAD
+    if "speed_m_s" in initial:
+        v["speed"] = initial["speed_m_s"]
+    return v
+
+
+def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any:
+    """Build `stand.rig.Stand` from a scenario (only the settings its StandConfig knows are passed)."""
+    try:
+        from stand import rig
+    except ImportError as exc:  # the runtime part has not landed
+        raise ScenarioError(f"the stand runtime is not available ({exc})") from None
+    cfg_cls = rig.StandConfig
+    values = stand_config_values(sc, run_dir, initial)
+    if dataclasses.is_dataclass(cfg_cls):
+        names = {f.name for f in dataclasses.fields(cfg_cls)}
+    else:  # pragma: no cover - a plain class: use its __init__ signature
+        import inspect
+
+        names = set(inspect.signature(cfg_cls).parameters)
+    kwargs = {k: val for k, val in values.items() if k in names and val is not None}
+    if "settings_file" in names:
+        kwargs["settings_file"] = str(write_settings(sc, run_dir))
+    try:
+        cfg = cfg_cls(**kwargs)
+        return rig.Stand(cfg)
+    except (ValueError, KeyError, OSError, RuntimeError) as exc:
+        # a bad transport spec, a bus that cannot be opened (no vcan0 here), an autopilot process that
+        # does not start: one line for the user, no traceback
+        raise ScenarioError(f"{sc.source}: cannot set up the stand: {type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        import can
+
+        if isinstance(exc, can.CanError):
+            raise ScenarioError(f"{sc.source}: cannot open the CAN bus: {exc}") from None
+        raise
+
+
+SETTINGS_FILE = "settings.eeprom"
+
+
+def autopilot_settings(sc: Scenario) -> Any:
+    """The autopilot's persisted settings for this run, as a commissioning engineer leaves them: the rudder
+    limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
+    `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
+    transfer)."""
+    from firmware.settings import DEFAULTS
+
+    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    if sc.switching == "plain":
+        # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
+        # integrator (no bumpless re-seeding)
+        changes.update(hysteresis=0, dwell=0, bumpless=0)
+    return DEFAULTS.with_changes(**changes)
+
+
+def switching_rule(sc: Scenario) -> str:
+    """The controller switching the run used, in words (report, compare)."""
+    from firmware.settings import DEFAULTS
+
+    if sc.switching == "plain":
+        return "plain, as in the paper (no hysteresis, no dwell, no bumpless transfer)"
+    return (
+        f"hysteresis {DEFAULTS.hysteresis / 100:g} m/s, dwell {DEFAULTS.dwell / 10:g} s, bumpless transfer "
+        "(the firmware's default)"
+    )
+
+
+def write_settings(sc: Scenario, run_dir: Path) -> Path:
+    """The settings file (EEPROM image) the autopilot boots from, in the run folder."""
+    from firmware.settings import FileEeprom, SettingsStore
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / SETTINGS_FILE
+    path.unlink(missing_ok=True)
+    SettingsStore(FileEeprom(path)).save(autopilot_settings(sc))
+    return path
+
+
+def u_nom_of(sc: Scenario) -> float:
+    """The ship's nominal speed (the speed profile is the ship's, whatever bank steers it)."""
+    from plant_emulator.plant import DEFAULT_SPEED
+
+    return float(DEFAULT_SPEED[sc.plant])
+
+
+def rudder_limit_of(sc: Scenario) -> float:
+    """The steering gear's stops (the plots' limits), deg."""
+    try:
+        return sc.gear_max_deg
+    except ValueError:
+        return DEFAULT_RUDDER_LIMIT_DEG.get(sc.plant, 10.0)
+
+
+# --- the loop -------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class RunSetup:
+    """What a run needs beyond the scenario: the route (a crossing) and how to report."""
+
+    waypoints: list[R.Waypoint] | None = None
+    title: str = ""
+    paper_table: bool = False
+    progress: bool = True
+    stop_on_arrival: bool = True
+    stand_factory: Callable[[Scenario, Path, Mapping[str, float]], Any] | None = None
+    notes: list[str] = dataclasses.field(default_factory=list)
+
+
+def route_of(sc: Scenario) -> list[R.Waypoint] | None:
+    wps: list[R.Waypoint] = []
+    if sc.route == "crossing":
+        base = R.one_leg(R.CROSSING, sc.leg) if sc.leg else list(R.CROSSING)
+        wps = R.scaled(base, sc.duration_scale)
+    if sc.waypoints:
+        extra = [
+            R.Waypoint(w.get("name", f"WP{i + 1}"), w["lat"], w["lon"]) for i, w in enumerate(sc.waypoints)
+        ]
+        if not wps:
+            start = R.Waypoint(
+                "start", sc.initial.get("lat", extra[0].lat), sc.initial.get("lon", extra[0].lon), port=True
+            )
+            wps = [start] if "lat" in sc.initial else []
+        wps += extra
+        wps[-1] = dataclasses.replace(wps[-1], port=True)
+    return wps or None
+
+
+def install_sigterm() -> None:
+    """SIGTERM ends a run like Ctrl-C: the loop stops and the run folder is still written."""
+    import signal
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        pass
+
+
+class _Progress:
+    """rich progress bar on stderr: sim time, wall time and their ratio."""
+
+    def __init__(self, enabled: bool, total_s: float | None, name: str) -> None:
+        self.enabled = enabled
+        self.p: Any = None
+        if not enabled:
+            return
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn
+
+        self.p = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("sim {task.fields[sim]}"),
+            TextColumn("wall {task.fields[wall]}"),
+            TextColumn("x{task.fields[ratio]} real time"),
+            TextColumn("{task.fields[info]}"),
+            console=Console(file=sys.stderr),
+            transient=False,
+            refresh_per_second=4,
+        )
+        self.p.start()
+        self.task = self.p.add_task(
+            name, total=total_s or None, sim="0:00:00", wall="0.0 s", ratio="-", info=""
+        )
+
+    def update(self, sim: float, wall: float, info: str = "", total: float | None = None) -> None:
+        if self.p is None:
+            return
+        h, rem = divmod(int(sim), 3600)
+        self.p.update(
+            self.task,
+            completed=sim,
+            sim=f"{h}:{rem // 60:02d}:{rem % 60:02d}",
+            wall=f"{wall:.1f} s",
+            ratio=f"{sim / wall:.0f}" if wall > 0 else "-",
+            info=info,
+            **({"total": total} if total else {}),
+        )
+
+    def stop(self) -> None:
+        if self.p is not None:
+            self.p.stop()
+
+
+def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str, Any]:
+    """Run a scenario to its end; write the run folder; return the metrics."""
+    setup = setup or RunSetup()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "plots").mkdir(exist_ok=True)
+    wps = setup.waypoints if setup.waypoints is not None else route_of(sc)
+    initial = dict(sc.initial)
+    if wps:
+        initial.setdefault("lat", wps[0].lat)
+        initial.setdefault("lon", wps[0].lon)
+        a, b = wps[0], wps[1] if len(wps) > 1 else wps[0]
+        initial.setdefault("heading_deg", R.inverse(a.lat, a.lon, b.lat, b.lon)[1])
+    (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
+
+    factory = setup.stand_factory or make_stand
+    stand: StandAPI = factory(sc, out_dir, initial)
+    u_nom = u_nom_of(sc)
+    limit_deg = rudder_limit_of(sc)
+    if wps and sc.speed_profile == "paper":
+        initial.setdefault("speed_m_s", R.HARBOUR_FRACTION * u_nom)
+    nav = navigator(sc, wps, u_nom) if wps else None
+    rec = M.Recorder(every_s=sc.record_every_s)
+    officer = WatchOfficer(stand, lambda what: rec.note(stand.sim_time, what), nav, u_nom=u_nom,
+                           speed_order=initial.get("speed_m_s"), start=initial,
+                           stop_on_arrival=setup.stop_on_arrival)
+    dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
+    duration = sc.duration_s
+    if duration is None and nav is not None:
+        slowest = 0.3 * u_nom
+        duration = sum(nav.leg_lengths_m) / slowest + 3600.0  # a cap, should the ship never arrive
+    assert duration is not None
+    estimate = None
+    if nav is not None and sc.duration_s is None:
+        estimate = sum(nav.leg_lengths_m) / (0.85 * u_nom)
+    progress = _Progress(setup.progress, estimate or duration, sc.name)
+
+    officer.last = dict(stand.snapshot() or {})
+    at_start = any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events)
+    if officer.speed_order is not None and not at_start:
+        stand.set_speed_order(officer.speed_order)
+    interrupted = False
+    wall0 = time.perf_counter()
+    cpu0 = time.process_time()
+    next_progress = 0
+    try:
+        while True:
+            t = stand.sim_time
+            dispatcher.due(t)
+            officer.navigate(t)
+            if officer.arrived():
+                break
+            officer.press_next()
+            officer.check_engage(t)
+            stand.tick()
+            snap = stand.snapshot()
+            officer.last = snap
+            rec.tick(snap, officer.leg, officer.speed_order)
+            tt = stand.sim_time
+            if rec.ticks >= next_progress:
+                next_progress = rec.ticks + 500
+                progress.update(tt, time.perf_counter() - wall0, officer.progress())
+            if tt >= duration - 1e-9:
+                if nav is not None and not nav.done:
+                    officer.note("end of the run before arrival")
+                break
+    except KeyboardInterrupt:
+        # Ctrl-C (or SIGTERM, see install_sigterm): stop here and still write the run folder of what was run
+        interrupted = True
+        officer.note("interrupted by the user: the run folder holds the run up to here")
+    finally:
+        wall_time = time.perf_counter() - wall0
+        cpu_time = time.process_time() - cpu0
+        progress.update(stand.sim_time, wall_time)
+        progress.stop()
+        try:
+            stats = _stats(stand)
+        finally:
+            stand.close()
+    sim_time = stand.sim_time
+    legs = officer.legs()
+    extra: dict[str, Any] = {
+        "scenario": sc.name,
+        "plant": sc.plant,
+        "bank": sc.bank,
+        "beta": sc.beta,
+        "switching": sc.switching,
+        "switching_rule": switching_rule(sc),
+        "core": sc.core,
+        "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
+        "gear_max_deg": round(sc.gear_max_deg, 3),
+        "wiring": sc.wiring,
+        "can": sc.can or "virtual (in-process)",
+        "nmea": sc.nmea or "local (in-process)",
+        "clock": sc.clock,
+        "seed": sc.seed,
+        "sea_state": sc.sea_state,
+        "current_m_s": sc.current_m_s,
+        "cpu_time_s": round(cpu_time, 3),
+        "interrupted": interrupted,
+        "u_nom_m_s": u_nom,
+        "rudder_limit_deg": limit_deg,
+        "events": rec.events[:2000],
+    }
+    if stats:
+        extra["stand_stats"] = stats
+    metrics = M.compute(rec, legs, sim_time, wall_time, extra)
+    if nav is not None and legs is not None:
+        M.leg_details(metrics, legs, nav.waypoints, nav.leg_lengths_m, officer.leg_courses, rec.switch_times)
+    write_outputs(out_dir, rec, metrics, sc, wps, u_nom, limit_deg, setup)
+    return metrics
+
+
+def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
+    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle (at least
+    200 m) and a shorter harbour segment."""
+    return R.Navigator(
+        list(wps),
+        arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
+        if sc.duration_scale < 1.0
+        else sc.arrival_radius_m,
+        profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
+        leg_offset=(sc.leg - 1) if sc.leg else 0,
+    )
+
+
+def _stats(stand: StandAPI) -> dict[str, Any] | None:
+    """The stand's counters as JSON values (None when they cannot be written)."""
+    try:
+        return json.loads(json.dumps(stand.counters(), default=str))
+    except (TypeError, ValueError):
+        return None
+
+
+def write_outputs(
+    out_dir: Path,
+    rec: M.Recorder,
+    metrics: dict[str, Any],
+    sc: Scenario,
+    wps: list[R.Waypoint] | None,
+    u_nom: float,
+    limit_deg: float,
+    setup: RunSetup,
+) -> None:
+    from stand import plots
+    from stand.report import write_report
+
+    rec.write_csv(out_dir / "timeseries.csv")
+    (out_dir / "metrics.json").write_text(
+        json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
+    )
+    cols = rec.columns()
+    pl = plots.plot_all(cols, out_dir / "plots", waypoints=wps or (), rudder_limit_deg=limit_deg, u_nom=u_nom)
+    setup_rows = {
+        "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
+        "plant": sc.plant,
+        "steering gear": sc.steering,
+        "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s" if sc.beta else ""),
+        "switching": switching_rule(sc),
+        "core": "fixed point (the integer core)"
+        if sc.core == "fixed"
+        else "the float twin (firmware/twin_core.py)",
+        "rudder limit": f"{sc.autopilot_rudder_limit_deg:g} deg (autopilot setting; steering gear stops "
+        f"{sc.gear_max_deg:g} deg)",
+        "U_nom": f"{u_nom:g} m/s",
+        "wiring": sc.wiring,
+        "CAN": sc.can or "in-process virtual bus (every frame encoded and decoded)",
+        "NMEA 0183": sc.nmea or "in-process local port",
+        "clock": sc.clock,
+        "sea": f"state {sc.sea_state} ({sea_preset(sc.sea_state)}), current {sc.current_m_s:.2f} m/s "
+        f"towards {sc.current_dir_deg:g} deg, wind {sc.wind_m_s:g} m/s from {sc.wind_dir_deg:g} deg",
+        "seed": sc.seed,
+    }
+    notes = list(setup.notes)
+    if wps:
+        notes.append(
+            "Headings are true bearings, clockwise from North; the paper gives its legs as angles "
+            "counter-clockwise from East (theta = 90 deg - bearing); both are shown in the legs table."
+        )
+    write_report(
+        out_dir,
+        metrics,
+        title=setup.title or f"Stand run: {sc.name}",
+        setup=setup_rows,
+        plots=pl,
+        notes=notes,
+        events=rec.events,
+        paper=setup.paper_table,
+    )
