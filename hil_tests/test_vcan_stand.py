@@ -40,7 +40,7 @@ PANEL = 30
 TS = 1.0  # control period, s (lockstep; 1 s keeps the guest run short; ship time constants ~100 s)
 GEAR_RATE = math.radians(2.5)  # paper steering gear
 WIRE = 1e-4  # rad per unit of heading/rudder
-PANEL_NAME = 0xC0508C00FA0C0001  # stand.panel.PANEL_NAME: the autopilot's --accept-from (checked below)
+PANEL_NAME = 0xC0508C00FA0C0001  # bus.devices.panel.PANEL_NAME: the autopilot's --accept-from (checked below)
 # In the emulated guest on a shared machine, `ship-plant run` (numpy, scipy, numba) and `autopilot run` each
 # take 30-180 s to import and claim; lockstep makes that wall time only.
 WAIT_AUTOPILOT = 600.0  # s, ship-plant run --wait-autopilot

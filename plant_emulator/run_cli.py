@@ -3,11 +3,11 @@
 The timeline (`--event T:ACTION[=ARG]`, `--timeline FILE`; `plant_emulator/timeline.py` has the syntax) acts
 at the first tick whose simulated time is T or later, before that tick's frames: plant events on the plant
 (speed/rpm orders through the node's pending orders, sensor and steering-gear faults through the plant's
-failure API), operator events through a bridge-panel node in this process (`stand.panel.BridgePanel`, its own
-NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as in
-`stand.runtime`; imported only when the timeline has operator events). In lockstep the plant waits until
-the panel's frames have come back on its own handle before it sends the tick's frames, so that the
-autopilot has them before that tick's System Time: the same timeline gives the same run.
+failure API), operator events through a bridge-panel node in this process (`bus.devices.panel.BridgePanel`,
+its own NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as
+in `stand.runtime`; imported only when the timeline has operator events). In lockstep the plant waits until
+the panel's frames have come back on its own handle before it sends the tick's frames, so that the autopilot
+has them before that tick's System Time: the same timeline gives the same run.
 """
 
 from __future__ import annotations
@@ -329,10 +329,7 @@ def _alarm_names() -> dict[int, str]:
 
 def _open_panel(args: argparse.Namespace, clock: Any,
                 pending: EchoWatch) -> tuple[Any, can.BusABC]:
-    try:
-        from stand.panel import BridgePanel
-    except ImportError as exc:
-        raise UsageError(f"operator events need the bridge panel (stand.panel): {exc}") from None
+    from bus.devices.panel import BridgePanel
     from bus.transports.can_spec import open_can
 
     try:

@@ -15,7 +15,8 @@ Plant events (act on the plant directly; the engine telegraph and the faults are
 | `gear-slow` | FACTOR[,SECONDS] | the gear's rate times FACTOR, 0 < FACTOR <= 1 |
 | `clear` | SENSOR \\| gear[,stuck\\|slow] | clear a sensor's failure, or the gear's (all, or one) |
 
-Operator events (sent over the bus by a bridge-panel node, `stand.panel.BridgePanel`, in the plant process):
+Operator events (sent over the bus by a bridge-panel node, `bus.devices.panel.BridgePanel`, in the plant
+process):
 
 | action | ARG | what |
 |---|---|---|

@@ -3,8 +3,8 @@
 Shows heading and preset heading, rudder order against rudder angle, speed, the active controller, the mode,
 the alarms and bus statistics (frames per second, errors, bus load from the exact frame lengths). Keys
 engage and disengage, change the preset heading, change the speed order and acknowledge alarms. Every
-command goes through `stand.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN sentences) a
-bridge panel sends, so the console works against any autopilot node on the bus.
+command goes through `bus.devices.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN
+sentences) a bridge panel sends, so the console works against any autopilot node on the bus.
 
 Two sources:
 
@@ -393,10 +393,10 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
 
 
 def make_bus_source(can_spec: str, nmea_spec: str | None = None, unique: int | None = None) -> BusSource:
+    from bus.devices.panel import BridgePanel
     from bus.n2k.claim import make_name
     from bus.transports.can_spec import open_can
     from firmware.node import DEFAULT_NAME
-    from stand.panel import BridgePanel
 
     try:
         bus = open_can(can_spec)

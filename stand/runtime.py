@@ -42,6 +42,7 @@ from typing import Any, TextIO
 
 import can
 
+from bus.devices.panel import BridgePanel
 from bus.logfiles import candump_id, candump_time
 from bus.n2k import ids
 from firmware.core import io as core_io
@@ -54,7 +55,6 @@ from plant_emulator.plant import Plant, PlantConfig
 from stand.external_sync import ExternalSync
 from stand.faultbus import FaultyBus
 from stand.inproc_bus import InProcessBus
-from stand.panel import BridgePanel
 
 _ids = itertools.count(1)
 SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
@@ -650,7 +650,7 @@ _ACCEPT = {
 
 
 def _panel_name() -> int:
-    from stand.panel import PANEL_NAME
+    from bus.devices.panel import PANEL_NAME
 
     return PANEL_NAME.value
 

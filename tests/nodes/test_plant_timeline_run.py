@@ -16,7 +16,7 @@ import subprocess
 import sys
 import time
 
-from stand.panel import PANEL_NAME
+from bus.devices.panel import PANEL_NAME
 
 EVENTS = ["1:engage", "3:heading=10", "15:dropout=gyro,3", "25:ack"]
 

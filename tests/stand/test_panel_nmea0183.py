@@ -7,12 +7,12 @@ import math
 
 import can
 
+from bus.devices.panel import BridgePanel
 from bus.nmea0183 import parse_line
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
 from firmware.hal.n0183_in import N0183Input
 from firmware.node import Codes
-from stand.panel import BridgePanel
 
 
 class _Port:

@@ -11,12 +11,12 @@ import can
 import pytest
 from stand_fakes import FakeStand
 
+from bus.devices.panel import BridgePanel
 from bus.n2k import proprietary as status_pgn
 from bus.n2k.node import N2kNode
 from bus.n2k.pgns import PGNS
 from firmware.node import DEFAULT_NAME
 from stand.console import BusSource, ConsoleApp, StandSource
-from stand.panel import BridgePanel
 
 
 class FakeAutopilot:
