@@ -135,8 +135,8 @@ class AutopilotNode:
         if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
             raise ValueError("heading_from / speed_from must be n0183 or n2k")
         self.cfg = cfg
-        #: the step function: None is the fixed-point core (`firmware.core.autopilot.step`, looked up at each
-        #: step, so that a recorder may wrap `firmware.node.core_step`); `TwinCore(design).step` the twin
+        #: the step function: None is the fixed-point core (`firmware.core.autopilot.step`);
+        #: `TwinCore(design).step` the twin; a recorder's wrapper (the stand's `StandConfig.core_hook`)
         self.step_fn = step_fn
         self.core = core if core is not None else ("fixed" if step_fn is None else "custom")
         self.lockstep = lockstep

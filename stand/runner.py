@@ -90,8 +90,10 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
     return v
 
 
-def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any:
-    """Build `stand.runtime.Stand` from a scenario (only the settings its StandConfig knows are passed)."""
+def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float], **extra: Any) -> Any:
+    """Build `stand.runtime.Stand` from a scenario (only the settings its StandConfig knows are passed);
+    `extra`: StandConfig settings a tool adds (`core_hook`: `functools.partial(make_stand, core_hook=...)`
+    as `RunSetup.stand_factory`)."""
     try:
         from stand import runtime
     except ImportError as exc:  # the runtime part has not landed
@@ -107,6 +109,7 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
     kwargs = {k: val for k, val in values.items() if k in names and val is not None}
     if "settings_file" in names:
         kwargs["settings_file"] = str(write_settings(sc, run_dir))
+    kwargs.update(extra)
     try:
         cfg = cfg_cls(**kwargs)
         return runtime.Stand(cfg)

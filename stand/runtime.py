@@ -46,10 +46,11 @@ from bus.devices.panel import BridgePanel
 from bus.logfiles import candump_id, candump_time
 from bus.n2k import ids
 from firmware.core import io as core_io
+from firmware.core.autopilot import step as core_step
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.nmea_io import open_line_port
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
-from firmware.node import AutopilotNode, build_config, build_design, make_step_fn
+from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
 from stand.external_sync import ExternalSync
@@ -58,6 +59,11 @@ from stand.inproc_bus import InProcessBus
 
 _ids = itertools.count(1)
 SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
+
+
+#: (step, config, boot alarms) -> the step function the in-process autopilot node uses
+#: (`StandConfig.core_hook`)
+CoreHook = Callable[[StepFn, core_io.Config, int], StepFn]
 
 
 @dataclass
@@ -92,6 +98,10 @@ class StandConfig:
     ideal_sensors: bool = False
     boot_timeout: float = 30.0  # wall s for an external autopilot to claim its address
     core: str = "fixed"  # fixed: the integer core | twin: the float twin (firmware/twin_core.py)
+    # the step-function hook: called each time the in-process autopilot node is built (boot, restart) with
+    # the step function the node would use (the core's or the twin's), the node's Config and boot alarms;
+    # what it returns steps in its place (a recorder of what reached the core: stand/c_vectors.py)
+    core_hook: CoreHook | None = None
 
 
 class Tap:
@@ -257,6 +267,8 @@ class Stand:
         self.tap = Tap(self.run_dir, self.clock)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
+        if cfg.core_hook is not None and not self.embedded:
+            raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
         #: an autopilot process in lockstep: the panel kept in step with the ticks (stand/external_sync.py)
@@ -292,7 +304,7 @@ class Stand:
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
             self._bank = bank
             self.core_config: core_io.Config | None
-            self.core_config, core_args = self._core(stored)
+            self.core_config, core_args = self._core(stored, boot_alarms)
             policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=[a_sens, a_panel], clock=self.clock,
@@ -323,14 +335,22 @@ class Stand:
         self._boot()
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
-    def _core(self, stored: Any) -> tuple[core_io.Config, dict[str, Any]]:
+    def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
         """The integer Config and, for `core="twin"`, the node's `step_fn` (docs/architecture.md, "Core
-        selection in the autopilot node"): the float twin of the same design steps in the core's place."""
+        selection in the autopilot node"): the float twin of the same design steps in the core's place.
+        With `core_hook`, the hook's step function steps instead (it is given the one the node would use)."""
         cfg = self.config
         if cfg.core == "fixed":
-            return build_config(self._bank, cfg.beta, cfg.ts, stored), {}
-        design = build_design(self._bank, cfg.beta, cfg.ts, stored)
-        return design.config, {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
+            config = build_config(self._bank, cfg.beta, cfg.ts, stored)
+            args: dict[str, Any] = {}
+        else:
+            design = build_design(self._bank, cfg.beta, cfg.ts, stored)
+            config = design.config
+            args = {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
+        if cfg.core_hook is not None:
+            args = {"step_fn": cfg.core_hook(args.get("step_fn") or core_step, config, boot_alarms),
+                    "core": cfg.core}
+        return config, args
 
     # ---- clock ----------------------------------------------------------------------------------------
     def _set_time(self, t: float) -> None:
@@ -555,7 +575,7 @@ class Stand:
             stored = settings.settings
         else:
             from firmware.settings import DEFAULTS as stored
-        self.core_config, core_args = self._core(stored)
+        self.core_config, core_args = self._core(stored, boot_alarms)
         self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
                                        **self._ap_args, **core_args)
         self.autopilot.start()

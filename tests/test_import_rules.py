@@ -20,7 +20,7 @@ PARTS = ("bus", "firmware", "plant_emulator", "stand")
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     "bus": ("firmware", "plant_emulator", "stand"),
     "plant_emulator": ("firmware", "stand"),
-    "firmware": ("plant_emulator",),  # and stand: firmware/c/shipped.py still imports it by name
+    "firmware": ("plant_emulator", "stand"),
 }
 _MODULE_PATH = re.compile(r"^(?:bus|firmware|plant_emulator|stand)(?:\.[A-Za-z_][A-Za-z0-9_]*)*$")
 

@@ -10,9 +10,10 @@ Input sequences (``SOURCES``): random ones over the whole range of each C input 
 sequences (sensor dropouts and freezes, steering failure, overruns, command storms, extreme arguments,
 speed chatter across the bank thresholds), and a closed loop of the Python core steering a Nomoto ship
 (the paper's working points) through heading changes and speed changes; and the inputs recorded from a
-stand crossing (``shipped.record_crossing``, ``vectors/crossing.apv``).
+stand crossing (``vectors/crossing.apv``, recorded by the stand's ``stand/c_vectors.py``).
 
-Run as a script for the long fuzz run: ``python -m firmware.c.equivalence --ticks 1000000 --crossing``.
+Run as a script for the long fuzz run: ``python -m firmware.c.equivalence --ticks 1000000 --vectors FILE.apv``
+(``FILE.apv``: a whole recorded stand crossing, ``python -m stand.c_vectors record FILE.apv``).
 """
 
 from __future__ import annotations
@@ -610,14 +611,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ticks", type=int, default=1_000_000, help="ticks to compare (default 1,000,000)")
     parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     parser.add_argument("--no-build", action="store_true", help="use the existing build/host/libapcore.so")
-    parser.add_argument("--crossing", action="store_true",
-                        help="also record a stand crossing (crossing.toml, duration scale 0.001, "
-                             "about 46,000 ticks) and compare it tick by tick")
+    parser.add_argument("--vectors", type=Path, action="append", default=[], metavar="FILE.apv",
+                        help="also compare a vector file tick by tick (repeatable): a recorded stand "
+                             "crossing, `python -m stand.c_vectors record FILE.apv` (about 46,000 ticks)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     if args.ticks <= 0:
         print("equivalence: error: --ticks must be positive", file=sys.stderr)
         return 2
+    for path in args.vectors:
+        if not path.is_file():
+            print(f"equivalence: error: --vectors {path}: no such file", file=sys.stderr)
+            return 2
     core = harness.load(build=not args.no_build)
     check_layout(core)
     t0 = time.monotonic()
@@ -629,15 +634,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\r{done[0]:>10,} / {args.ticks:,} ticks", end="", file=sys.stderr)
 
     res = run_lockstep(core, plan(args.ticks, args.seed), progress)
-    if args.crossing:
-        from .shipped import record_crossing
-
-        cfg, boot, ins = record_crossing()
-        ls = Lockstep(core, cfg, boot)
-        for vals in ins:
+    for path in args.vectors:
+        vec = harness.read_vectors(path, core)
+        cfg = default_config() if vec.config is None else config_from_values(core, vec.config)
+        ls = Lockstep(core, cfg, vec.boot_alarms)
+        for vals in vec.inputs:
             ls.step(vals)
         if not args.json:
-            print(f"recorded crossing: {ls.result.ticks} ticks, {ls.result.mismatched_ticks} mismatches")
+            print(f"{path}: {ls.result.ticks} ticks, {ls.result.mismatched_ticks} mismatches")
         res.merge(ls.result)
     dt = time.monotonic() - t0
     if not args.json and sys.stderr.isatty():

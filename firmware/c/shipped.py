@@ -7,7 +7,10 @@ wire form). A port that writes the same bytes is bit-exact with the Python core 
 
     ap_run vectors/closed_loop.apv out.bin && sha256sum out.bin     # compare with manifest.json
     python -m firmware.c.shipped check vectors/closed_loop.apv out.bin   # or let Python say where it differs
-    python -m firmware.c.shipped write                                 # regenerate (after a core change)
+    python -m stand.c_vectors write                                    # regenerate (after a core change)
+
+Regenerating needs a stand crossing for ``crossing.apv``: that recorder is a stand tool
+(``stand/c_vectors.py``); ``python -m firmware.c.shipped write`` alone keeps crossing.apv's inputs.
 """
 
 from __future__ import annotations
@@ -17,11 +20,7 @@ import hashlib
 import json
 import random
 import sys
-import tempfile
 from pathlib import Path
-from typing import Any
-
-from firmware.core import io
 
 from . import equivalence as eq
 from . import harness
@@ -56,59 +55,28 @@ def expected_bytes(core: harness.CCore, vectors: Path) -> bytes:
     return b"".join(parts)
 
 
-def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int, list[tuple[int, ...]]]:
-    """Run the stand's crossing scenario (``stand/scenarios/crossing.toml``: container ship, linearized
-    bank, sea state 4, current, the Oran - Barcelona - La Spezia - Tunis route shortened by ``scale``) and
-    record what reached the core: its configuration, boot alarms and the inputs of every tick, as the
-    autopilot node's HAL decoded them off the bus.
-
-    A harness tool, not firmware: the only place under firmware/ that imports the stand (lazily), to watch
-    the Python core at work in a full stand run."""
-    import importlib
-
-    import firmware.node as node
-
-    # imported by name: firmware/ does not depend on the stand (nor does mypy follow it there)
-    runner: Any = importlib.import_module("stand.runner")
-    sc_mod: Any = importlib.import_module("stand.scenario")
-
-    got: dict[str, object] = {}
-    ins: list[tuple[int, ...]] = []
-    step, reset = node.core_step, node.core_reset
-
-    def rec_step(cfg: io.Config, st: io.State, inp: io.Inputs, out: io.Outputs) -> None:
-        got["cfg"] = cfg
-        ins.append(tuple(getattr(inp, n) for n in eq.INPUT_NAMES))
-        step(cfg, st, inp, out)
-
-    def rec_reset(cfg: io.Config, st: io.State, boot: int) -> None:
-        got["boot"] = boot
-        reset(cfg, st, boot)
-
-    sc = sc_mod.load(Path(runner.__file__).resolve().parent / "scenarios" / "crossing.toml")
-    sc.duration_scale = scale
-    sc.seed = seed
-    node.core_step, node.core_reset = rec_step, rec_reset  # type: ignore[assignment]
-    try:
-        with tempfile.TemporaryDirectory(prefix="crossing_") as tmp:
-            runner.run(sc, Path(tmp), runner.RunSetup(progress=False))
-    finally:
-        node.core_step, node.core_reset = step, reset  # type: ignore[assignment]
-    if "cfg" not in got:  # the node stepped without going through firmware.node.core_step
-        raise RuntimeError("record_crossing: no tick recorded; the autopilot node must look up "
-                           "firmware.node.core_step when it is built (AutopilotNode(step_fn=None))")
-    cfg = got["cfg"]
-    assert isinstance(cfg, io.Config)
-    return cfg, int(got.get("boot", 0)), ins  # type: ignore[call-overload]
+#: a recorded crossing: (configuration in the C record's wire order, boot alarms, inputs per tick)
+Recorded = tuple[tuple[int, ...], int, list[tuple[int, ...]]]
 
 
-def write(core: harness.CCore, crossing_ticks: int = CROSSING_TICKS) -> dict[str, dict[str, object]]:
+def write(core: harness.CCore, crossing: Recorded | None = None,
+          crossing_ticks: int = CROSSING_TICKS) -> dict[str, dict[str, object]]:
+    """Regenerate the vectors and the manifest. ``crossing``: the inputs a stand crossing brought to the
+    core (``python -m stand.c_vectors write`` records them and calls this); None keeps the inputs of the
+    ``crossing.apv`` already there (the stand is not imported from firmware/)."""
     VECTORS_DIR.mkdir(exist_ok=True)
     manifest: dict[str, dict[str, object]] = {}
-    cfg, boot, ins = record_crossing()
-    ins = ins[:crossing_ticks]
     path = VECTORS_DIR / "crossing.apv"
-    harness.write_vectors(path, core, ins, eq.py_values(core.config, cfg), boot)
+    if crossing is None:
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: record it first (python -m stand.c_vectors write)")
+        vec = harness.read_vectors(path, core)
+        if vec.config is None:
+            raise ValueError(f"{path}: a recorded crossing carries its configuration")
+        crossing = (vec.config, vec.boot_alarms, vec.inputs)
+    cfg_vals, boot, ins = crossing
+    ins = ins[:crossing_ticks]
+    harness.write_vectors(path, core, ins, cfg_vals, boot)
     manifest[path.name] = {
         "ticks": len(ins),
         "source": "stand crossing (crossing.toml, duration scale 0.001)",
@@ -138,7 +106,8 @@ def write(core: harness.CCore, crossing_ticks: int = CROSSING_TICKS) -> dict[str
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m firmware.c.shipped", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("write", help="regenerate vectors/*.apv and manifest.json")
+    sub.add_parser("write", help="regenerate vectors/*.apv and manifest.json (crossing.apv's inputs kept: "
+                                 "python -m stand.c_vectors write records them anew)")
     chk = sub.add_parser("check", help="compare a port's ap_run output file with the Python core")
     chk.add_argument("vectors", type=Path)
     chk.add_argument("output", type=Path)
