@@ -87,8 +87,9 @@ def transport_baseline(ticks: int) -> dict[str, float]:
 
 def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, float]:
     from bus.transports.can_spec import open_can
+    from bus.transports.nmea_ports import open_line_port
     from bus.transports.zenoh_bus import BATCH_ENV
-    from plant_emulator.node import PlantNode, open_line_port
+    from plant_emulator.node import PlantNode
     from plant_emulator.plant import Plant, PlantConfig
 
     zport = _free_port()

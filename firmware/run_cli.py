@@ -13,9 +13,9 @@ import can
 
 from bus.cli_common import UsageError, print_json
 from bus.n2k.claim import make_name
+from bus.transports.nmea_ports import LinePort, open_line_port
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
-from firmware.hal.nmea_io import LinePort, open_line_port
 from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_step_fn
 
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -45,6 +44,7 @@ from bus.n2k import ids
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
+from bus.observed import ObservedBus
 
 from .plant import Plant
 
@@ -104,54 +104,6 @@ _ORDER_RES = _ORDER.resolution
 _DIRECTION_NA = na_value(_RUDDER.field("directionOrder"))
 
 
-class _SharedHandle(can.BusABC):
-    """One N2kNode's view of the plant's shared python-can handle: sends go to the real bus; it receives
-    only what the plant's dispatcher puts into its inbox."""
-
-    def __init__(self, real: can.BusABC) -> None:
-        self.real = real
-        self.inbox: deque[can.Message] = deque()
-        super().__init__(channel=getattr(real, "channel_info", "shared"))
-        self.channel_info = f"shared({getattr(real, 'channel_info', '?')})"
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.real.send(msg, timeout)
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        if self.inbox:
-            return self.inbox.popleft(), False
-        return None, False
-
-    def shutdown(self) -> None:
-        super().shutdown()
-
-
-class TransportLinePort:
-    """`read_lines()` / `write_line()` over a `bus.transports.nmea_ports` port (the nodes' line interface)."""
-
-    def __init__(self, spec: str, port: Any) -> None:
-        self.name = spec
-        self.port = port
-        self.write_line = port.send_line
-        self.write_lines = port.send_lines  # a tick's sentences together (UDP: one datagram)
-
-    def read_lines(self) -> list[str]:
-        return self.port.recv_lines(0.0)  # type: ignore[no-any-return]
-
-    def wait_lines(self, timeout: float) -> list[str]:
-        return self.port.recv_lines(timeout)  # type: ignore[no-any-return]
-
-    def close(self) -> None:
-        self.port.close()
-
-
-def open_line_port(spec: str) -> TransportLinePort:
-    """The plant's side of an NMEA 0183 link: it talks (`udp`), the autopilot binds (`udp-listen`)."""
-    from bus.transports import nmea_ports
-
-    return TransportLinePort(spec, nmea_ports.open_port(spec))
-
-
 class PlantNode:
     """The plant's devices on a CAN bus and an NMEA 0183 port."""
 
@@ -196,10 +148,10 @@ class PlantNode:
         self.answer_timeout = answer_timeout
         self.lockstep = lockstep  # False: System Time at its default 1 s interval, no handshake
         self._t_time = -1e18
-        self.handles: dict[str, _SharedHandle] = {}
+        self.handles: dict[str, ObservedBus] = {}
         self.nodes: dict[str, N2kNode] = {}
         for kind, (role, unique, addr) in DEVICES.items():
-            h = _SharedHandle(can_bus)
+            h = ObservedBus(can_bus, shared=True, name="shared")  # its inbox: what dispatch() gives it
             self.handles[kind] = h
             self.nodes[kind] = N2kNode(h, make_name(role, unique), addr, clock=self.clock,
                                        product_info=ProductInfo(model_id=f"steering-stand {role}",

@@ -25,8 +25,10 @@ import can
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
+from bus.observed import ObservedBus
+from bus.transports.nmea_ports import open_line_port
 
-from .node import AUTOPILOT_NAME, PlantNode, open_line_port
+from .node import AUTOPILOT_NAME, PlantNode
 from .plant import Plant, PlantConfig
 from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
 
@@ -187,59 +189,6 @@ class EventPlayer:
                 raise RuntimeError(f"unknown action {a!r}")
 
 
-class _Sent(can.BusABC):
-    """The panel's handle: remembers what it sent until the plant's handle has seen it come back, and shows
-    every frame it receives to `on_frame` (the `PanelWatch`)."""
-
-    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
-        self.real = real
-        self.pending = pending
-        self.on_frame: Any = None
-        super().__init__(channel=getattr(real, "channel_info", "panel"))
-        self.channel_info = f"panel({getattr(real, 'channel_info', '?')})"
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.real.send(msg, timeout)
-        self.pending.sent(msg)
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        msg = self.real.recv(timeout)
-        if msg is not None and self.on_frame is not None:
-            self.on_frame(msg)
-        return msg
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        return self.recv(timeout), True
-
-    def shutdown(self) -> None:
-        super().shutdown()
-
-
-class _Seen(can.BusABC):
-    """The plant's handle: ticks off the panel's frames as they come back."""
-
-    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
-        self.real = real
-        self.pending = pending
-        super().__init__(channel=getattr(real, "channel_info", "plant"))
-        self.channel_info = getattr(real, "channel_info", "plant")
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.real.send(msg, timeout)
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        msg = self.real.recv(timeout)
-        if msg is not None:
-            self.pending.seen(msg)
-        return msg
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        return self.recv(timeout), True
-
-    def shutdown(self) -> None:
-        super().shutdown()
-
-
 class PanelWatch:
     """The autopilot's status frames as the panel receives them, for the `--json` summary.
 
@@ -328,7 +277,9 @@ def _alarm_names() -> dict[int, str]:
 
 
 def _open_panel(args: argparse.Namespace, clock: Any,
-                pending: EchoWatch) -> tuple[Any, can.BusABC]:
+                pending: EchoWatch) -> tuple[Any, ObservedBus, can.BusABC]:
+    """The bridge panel on its own handle of the bus: it notes every frame it sends in `pending` (until the
+    plant's handle has seen it come back); the caller adds an `on_recv` observer (the `PanelWatch`)."""
     from bus.devices.panel import BridgePanel
     from bus.transports.can_spec import open_can
 
@@ -336,7 +287,8 @@ def _open_panel(args: argparse.Namespace, clock: Any,
         real = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
         raise UsageError(f"--can {args.can} (bridge panel): {exc}") from None
-    return BridgePanel(_Sent(real, pending), clock, args.autopilot_name), real
+    handle = ObservedBus(real, on_send=[pending.sent], name="panel")
+    return BridgePanel(handle, clock, args.autopilot_name), handle, real
 
 
 # ---- the run -------------------------------------------------------------------------------------------
@@ -368,7 +320,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     wants_panel = any(e.operator for e in events)
     pending = EchoWatch()  # the panel's frames not yet seen by the plant's handle
     panel = panel_bus = watch = None
-    node_bus: can.BusABC = _Seen(bus, pending) if wants_panel else bus
+    # the plant's handle ticks off the panel's frames as they come back
+    node_bus: can.BusABC = ObservedBus(bus, on_recv=[pending.seen]) if wants_panel else bus
     settle = {"waits": 0, "timeouts": 0}
 
     def _stop(signum: int, frame: Any) -> None:
@@ -403,11 +356,11 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                              speed_from=args.speed_from, autopilot_name=args.autopilot_name,
                              clock=lambda: time.time(), lockstep=False)
         if wants_panel:
-            panel, panel_bus = _open_panel(args, node.clock, pending)
+            panel, panel_handle, panel_bus = _open_panel(args, node.clock, pending)
             panel.keep_history = False
             watch = PanelWatch(panel, _alarm_names(), ts=node.ts, lockstep=lockstep,
                                sim_time=lambda: node.sim_t)
-            panel.node.bus.on_frame = watch.on_frame
+            panel_handle.on_recv.append(watch.on_frame)
         player = EventPlayer(events, node, panel)
         if lockstep:
             # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)

@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import can
 from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
@@ -33,7 +34,8 @@ from textual.widgets import Footer, Header, Static
 
 from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
-from bus.n2k.pgns import PGNS, S16_NA, U16_NA
+from bus.n2k import ids
+from bus.n2k.pgns import PGNS, S16_NA, U16_NA, DecodeError
 from bus.nmea0183 import KNOT
 from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
 
@@ -42,6 +44,27 @@ BITRATE = NMEA2000_BITRATE
 _RUDDER_RES = PGNS[127245].field("position").resolution
 _STW_RES = PGNS[128259].field("speedWaterReferenced").resolution
 _HEADING_RES = PGNS[127250].field("heading").resolution
+
+
+class _Readings(can.Listener):
+    """The plant's readings off the panel's node, frame by frame (single-frame PGNs: no reassembly; the
+    panel itself sends none of them)."""
+
+    _PGNS = {pgn: PGNS[pgn] for pgn in (127245, 128259, 127250)}
+
+    def __init__(self, source: BusSource) -> None:
+        self.source = source
+
+    def on_message_received(self, msg: can.Message) -> None:
+        _, pgn, src, _ = ids.split_plain(msg.arbitration_id)
+        d = self._PGNS.get(pgn)
+        if d is None:
+            return
+        try:
+            raw = d.decode(bytes(msg.data))
+        except DecodeError:
+            return
+        self.source.on_reading(pgn, src, raw)
 
 
 class BusSource:
@@ -59,27 +82,17 @@ class BusSource:
         self.fps = 0.0
         self.bps = 0.0
         node = panel.node
+        # every frame the panel's node receives (python-can listeners), not only the autopilot's
         node.listeners.append(self.meter)
-        original = node.poll
+        node.listeners.append(_Readings(self))
 
-        def poll(timeout: float = 0.0) -> list[Any]:
-            msgs = original(timeout)
-            for m in msgs:
-                self._observe(m)
-            return msgs
-
-        node.poll = poll  # see every message the panel's node receives, not only the autopilot's
-
-    def _observe(self, m: Any) -> None:
-        raw = m.raw
-        if raw is None:
-            return
-        ap = self.panel.autopilot_address()
-        if m.pgn == 127245 and m.src != ap and raw.get("position", S16_NA) != S16_NA:
+    def on_reading(self, pgn: int, src: int, raw: dict[str, int]) -> None:
+        """One of the plant's single-frame readings (127245 rudder, 128259 speed, 127250 heading)."""
+        if pgn == 127245 and src != self.panel.autopilot_address() and raw.get("position", S16_NA) != S16_NA:
             self.seen["rudder_angle"] = raw["position"] * _RUDDER_RES
-        elif m.pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
+        elif pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
             self.seen["stw"] = raw["speedWaterReferenced"] * _STW_RES
-        elif m.pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
+        elif pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
             self.seen["heading"] = raw["heading"] * _HEADING_RES
 
     def step(self) -> None:

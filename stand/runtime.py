@@ -45,10 +45,11 @@ import can
 from bus.devices.panel import BridgePanel
 from bus.logfiles import candump_id, candump_time
 from bus.n2k import ids
+from bus.observed import ObservedBus
+from bus.transports.nmea_ports import open_line_port
 from firmware.core import io as core_io
 from firmware.core.autopilot import step as core_step
 from firmware.hal.accept import AcceptPolicy
-from firmware.hal.nmea_io import open_line_port
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
 from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
@@ -159,57 +160,20 @@ class Tap:
         self.can_fh = self.nmea_fh = None
 
 
-class _TappedBus(FaultyBus):
-    """A FaultyBus that also hands every frame it puts on the wire to the tap; with `rx`, every frame it
-    takes off the wire too (before any receive-side fault), as candump on the bus would see them: with an
-    autopilot process, the plant's handle is the stand's only view of the autopilot's and the panel's
-    frames."""
-
-    def __init__(self, inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> None:
-        super().__init__(inner, clock, seed)
-        self._tap = tap
-        real_send = inner.send
-
-        def send_and_tap(msg: can.Message, timeout: float | None = None) -> None:
-            real_send(msg, timeout)
-            tap.frame(msg)
-
-        self._wire_send = send_and_tap
-        self._real_send = real_send
-        self._tap_frame = tap.frame
-        self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
-        self.on_rx: Callable[[can.Message], None] | None = None  # with `rx`: also shown every frame received
-        if rx:
-            real_recv = inner.recv
-            tap_frame = tap.frame
-
-            def recv_and_tap(timeout: float | None = None) -> can.Message | None:
-                msg = real_recv(timeout)
-                if msg is not None:
-                    tap_frame(msg)
-                    if self.on_rx is not None:
-                        self.on_rx(msg)
-                return msg
-
-            self.inner.recv = recv_and_tap
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if self.active or self._tx_delayed:  # the fault section (the proxy taps what leaves it)
-            FaultyBus.send(self, msg, timeout)
-            return
-        self._real_send(msg, timeout)  # no fault: straight onto the wire and into the tap
-        self._tap_frame(msg)
+def _tapped(inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> FaultyBus:
+    """A role's handle: the fault-injecting `FaultyBus` over an `ObservedBus` that hands every frame it puts
+    on the wire to the tap (after the fault section, as candump on the bus would see them); with `rx`,
+    every frame it takes off the wire too (before any receive-side fault): with an autopilot process, the
+    plant's handle is the stand's only view of the autopilot's and the panel's frames."""
+    return FaultyBus(ObservedBus(inner, on_send=[tap.frame], on_recv=[tap.frame] if rx else [],
+                                 owns_inner=True), clock, seed)
 
 
-class _SendProxy:
-    def __init__(self, inner: can.BusABC, send: Any) -> None:
-        self._inner = inner
-        self.send = send
-        self.recv = inner.recv
-        self.channel_info = getattr(inner, "channel_info", "?")
-
-    def shutdown(self) -> None:
-        self._inner.shutdown()
+def _observed(bus: can.BusABC) -> ObservedBus:
+    """The `ObservedBus` under a role's `FaultyBus`."""
+    inner = bus.inner  # type: ignore[attr-defined]
+    assert isinstance(inner, ObservedBus)
+    return inner
 
 
 class _TappedPort:
@@ -285,7 +249,7 @@ class Stand:
                     if role in _ACCEPT:
                         raw.set_acceptance(_ACCEPT[role])
                     self._raw[role] = raw
-                self.buses[role] = _TappedBus(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
+                self.buses[role] = _tapped(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
@@ -363,8 +327,6 @@ class Stand:
 
     # ---- external autopilot ---------------------------------------------------------------------------
     def _start_external(self, cfg: StandConfig, src: str, uid: int) -> None:
-        from plant_emulator.node import open_line_port as open_plant_port
-
         if cfg.nmea.startswith("local") and src == "n0183":
             raise StandError("NMEA 0183 wiring with an autopilot process needs a real NMEA port "
                              "(udp:HOST:PORT, tcp:..., zenoh...), not local")
@@ -376,8 +338,9 @@ class Stand:
         chan_panel = open_can(cfg.can)
         # the plant's handle taps what it sends and what it receives: every frame on the bus (the panel's
         # handle receives the same frames and is not tapped, so nothing is logged twice)
-        self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap, rx=True)
-        self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
+        self.buses["plant"] = _tapped(chan_plant, self.clock, cfg.seed * 7, self.tap, rx=True)
+        self.buses["panel"] = FaultyBus(ObservedBus(chan_panel, owns_inner=True), self.clock,
+                                        cfg.seed * 7 + 1)
         nmea_spec = cfg.nmea
         port: Any = None
         if nmea_spec.startswith("local"):
@@ -388,7 +351,7 @@ class Stand:
                 so.bind(("127.0.0.1", 0))
                 nmea_spec = f"udp:127.0.0.1:{so.getsockname()[1]}"  # the autopilot's (unused) NMEA output
         else:
-            port = _TappedPort(open_plant_port(nmea_spec), self.tap)
+            port = _TappedPort(open_line_port(nmea_spec), self.tap)
         self._ports = [port]
         self.autopilot = None
         self.core_config = None
@@ -399,14 +362,8 @@ class Stand:
                                     answer_timeout=cfg.answer_timeout, lockstep=self.lockstep)
         if self.lockstep:
             sync = self.external_sync = ExternalSync(self, wall=min(2.0, max(0.5, cfg.answer_timeout)))
-            self.buses["plant"].on_rx = sync.plant_received  # type: ignore[attr-defined]
-            panel_send = chan_panel.send
-
-            def send_and_note(msg: can.Message, timeout: float | None = None) -> None:
-                panel_send(msg, timeout)
-                sync.panel_sent(msg)
-
-            chan_panel.send = send_and_note  # type: ignore[method-assign]
+            _observed(self.buses["plant"]).on_recv.append(sync.plant_received)
+            _observed(self.buses["panel"]).on_send.append(sync.panel_sent)
         ap_nmea = _peer_spec(nmea_spec)
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,

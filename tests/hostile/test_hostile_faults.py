@@ -137,7 +137,7 @@ def test_address_claim_conflict_autopilot_moves_and_keeps_steering():
         # a second node with a higher-priority (lower) NAME claims the autopilot's address
         from stand.inproc_bus import InProcessBus
 
-        chan = s.buses["plant"].inner._inner._chan
+        chan = s.buses["plant"].inner.inner._chan
         rogue_bus = InProcessBus(chan, clock=s.clock)
         strong = Name(unique_number=1, manufacturer_code=2000, device_instance_lower=0,
                       device_instance_upper=0, device_function=140, device_class=40, system_instance=0,

@@ -23,8 +23,8 @@ import pytest
 
 from bus.n2k import ids
 from bus.n2k.pgns import PGNS
+from bus.transports.nmea_ports import open_line_port
 from firmware.core import io as core_io
-from firmware.hal.nmea_io import open_line_port
 from firmware.hal.settings_file import SettingsFile
 from firmware.node import PREFETCH_WAIT, AutopilotNode, build_config, build_design, make_step_fn
 

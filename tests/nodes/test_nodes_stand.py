@@ -146,7 +146,7 @@ def test_nmea0183_log_has_heading_and_status(voyage):
 
 def test_unauthorised_rudder_orders_and_commands_ignored_and_counted():
     s = Stand(StandConfig(plant="paper"))
-    chan = s.buses["plant"].inner._inner._chan  # the stand's in-process channel
+    chan = s.buses["plant"].inner.inner._chan  # the stand's in-process channel
     rogue_bus = InProcessBus(chan, clock=s.clock)
     rogue = N2kNode(rogue_bus, make_name("follow-up", 0x0D0001), 40, clock=s.clock)
     rogue.start()

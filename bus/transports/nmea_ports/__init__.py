@@ -2,7 +2,8 @@
 
 One module per transport, as python-can's ``interfaces/``: `base` (the `NmeaPort` base class, the line
 assembler, the defaults), `udp`, `tcp`, `serial_port`, `pty_port`, `zenoh_port`, `local`, and `spec`
-(`parse_nmea_spec`, `open_port`). Every public name is importable from here, ``bus.transports.nmea_ports``.
+(`parse_nmea_spec`, `open_port`), and `lines` (`LinePort`, `open_line_port`: the nodes' line interface over
+a port). Every public name is importable from here, ``bus.transports.nmea_ports``.
 
 Every port has the same small API:
 
@@ -61,6 +62,7 @@ from bus.transports.nmea_ports.base import (
     PortClosedError,
     encode_line,
 )
+from bus.transports.nmea_ports.lines import LinePort, open_line_port
 from bus.transports.nmea_ports.local import LocalPort
 from bus.transports.nmea_ports.pty_port import PtyPort
 from bus.transports.nmea_ports.serial_port import SerialPort
@@ -81,6 +83,7 @@ __all__ = [
     "MAX_UDP_BATCH",
     "MAX_UDP_PEERS",
     "LineAssembler",
+    "LinePort",
     "LocalPort",
     "NmeaPort",
     "NmeaSpec",
@@ -93,6 +96,7 @@ __all__ = [
     "UdpTalkerPort",
     "ZenohPort",
     "encode_line",
+    "open_line_port",
     "open_port",
     "parse_nmea_spec",
 ]

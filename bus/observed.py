@@ -1,0 +1,71 @@
+"""`ObservedBus`: one python-can bus wrapper that shows the frames going through it to observers.
+
+Every frame it sends goes to the inner bus, then to each `on_send` observer; every frame it receives comes
+from the inner bus (or, for a handle that shares the inner bus with other handles, from its own `inbox`,
+which a dispatcher reading the inner bus fills) and goes to each `on_recv` observer before the caller gets
+it. Observers are plain callables `f(msg)` kept in lists, so they can be added after the bus is built. What
+the stand and the plant use it for:
+
+* the run folder's candump tap (`on_send`, and `on_recv` on the plant's handle with an autopilot process),
+  under the fault-injecting `stand.faultbus.FaultyBus` so that the tap sees what the wire sees;
+* the lockstep echo wait (`bus.echo.EchoWatch`): the panel's handle notes each frame it sends, the plant's
+  ticks it off when it comes back;
+* the plant's dispatcher: one handle per NMEA 2000 device on one shared bus (`shared=True`).
+
+Sends are not filtered or changed; receive filters set on this handle are not applied (the inner bus has
+its own). `shutdown()` shuts the inner bus down only when `owns_inner` (a handle that wraps a bus shared
+with others leaves it open).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable
+
+import can
+
+__all__ = ["Observer", "ObservedBus"]
+
+Observer = Callable[[can.Message], object]
+
+
+class ObservedBus(can.BusABC):
+    """python-can bus over `inner` that shows every frame sent and received to its observers."""
+
+    def __init__(self, inner: can.BusABC, *, on_send: Iterable[Observer] = (),
+                 on_recv: Iterable[Observer] = (), shared: bool = False, owns_inner: bool = False,
+                 name: str | None = None) -> None:
+        self.inner = inner
+        self.on_send: list[Observer] = list(on_send)
+        self.on_recv: list[Observer] = list(on_recv)
+        self.shared = shared
+        #: with `shared`: the frames a dispatcher has read off the inner bus for this handle
+        self.inbox: deque[can.Message] = deque()
+        self.owns_inner = owns_inner
+        inner_info = getattr(inner, "channel_info", "?")
+        super().__init__(channel=inner_info)
+        self.channel_info = f"{name}({inner_info})" if name else inner_info
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.inner.send(msg, timeout)
+        for observe in self.on_send:
+            observe(msg)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if self.shared:
+            inbox = self.inbox
+            msg = inbox.popleft() if inbox else None
+        else:
+            msg = self.inner.recv(timeout)
+        if msg is not None:
+            for observe in self.on_recv:
+                observe(msg)
+        return msg
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.recv(timeout), True
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        if self.owns_inner:
+            self.inner.shutdown()
