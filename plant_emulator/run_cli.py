@@ -30,6 +30,7 @@ from bus.transports.nmea_ports import open_line_port
 
 from .node import AUTOPILOT_NAME, PlantNode
 from .plant import Plant, PlantConfig
+from .session import PlantSession, SessionError
 from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
 
 
@@ -322,7 +323,6 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     panel = panel_bus = watch = None
     # the plant's handle ticks off the panel's frames as they come back
     node_bus: can.BusABC = ObservedBus(bus, on_recv=[pending.seen]) if wants_panel else bus
-    settle = {"waits": 0, "timeouts": 0}
 
     def _stop(signum: int, frame: Any) -> None:
         stopping[0] = True
@@ -330,18 +330,6 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     def _service_panel() -> None:
         if panel is not None:
             panel.service(0.0)
-
-    def _settle() -> None:
-        """Lockstep: wait (at most --answer-timeout) until the panel's frames are on the bus."""
-        if not pending:
-            return
-        settle["waits"] += 1
-        deadline = time.monotonic() + args.answer_timeout
-        while pending and time.monotonic() < deadline:
-            node.dispatch(0.005)
-        if pending:
-            settle["timeouts"] += 1
-            pending.clear()
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
@@ -361,63 +349,33 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
             watch = PanelWatch(panel, _alarm_names(), ts=node.ts, lockstep=lockstep,
                                sim_time=lambda: node.sim_t)
             panel_handle.on_recv.append(watch.on_frame)
+        # the boot, the address claims and the panel's settle: the plant-side session (session.py)
+        session = PlantSession(node, panel, pending=pending, wall=args.answer_timeout)
         player = EventPlayer(events, node, panel)
         if lockstep:
-            # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)
-            node.sim_t = -0.5
-            node.start()
-            if panel is not None:
-                panel.start()
-            deadline = time.monotonic() + args.wait_autopilot
-            last_req = -1.0
-
-            def _booting() -> bool:
-                return node.sim_t < 0.0 or node.autopilot_address() is None or (
-                    panel is not None and panel.autopilot_address() is None)
-
-            while _booting():
-                if node.sim_t < 0.0:
-                    node.sim_t = min(0.0, node.sim_t + 0.1)
-                now = time.monotonic()
-                if node.sim_t >= 0.0 and now - last_req > 0.2:
-                    # (also when the gear's claim is not yet complete: sending completes it; the devices
-                    # finish their claims only when they are polled or send, and an autopilot that claimed
-                    # before this process started sends nothing until it is asked)
-                    node.request_claims()
-                    last_req = now
-                _service_panel()
-                node.dispatch(0.02)
-                if now > deadline or stopping[0]:
-                    break
-            if _booting() and not stopping[0]:
-                if node.autopilot_address() is not None:
+            try:
+                booted = session.boot(external=True, deadline=args.wait_autopilot, stop=lambda: stopping[0])
+            except SessionError as exc:
+                within = f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)"
+                if exc.reason == "panel_blind":
                     raise UsageError(f"the bridge panel did not see the autopilot's address claim on "
-                                     f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
+                                     f"{within}") from None
                 raise UsageError(f"no autopilot (NAME 0x{args.autopilot_name:016X}) claimed an address on "
-                                 f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
-            if panel is not None and not stopping[0]:
-                # the autopilot goes by the panel's NAME: let it hear the panel's claim once more, now that
-                # it is listening
-                node.request_claims()
-                t_end = time.monotonic() + 0.3
-                while time.monotonic() < t_end:
-                    _service_panel()
-                    node.dispatch(0.02)
-                _settle()
+                                 f"{within}") from None
+            if booted and panel is not None:
+                session.settle()  # the panel's claim is on the bus before the first System Time
             n_ticks = int(round(args.duration / args.ts))
             t_run0 = time.monotonic()
             for _ in range(n_ticks):
                 if stopping[0]:
                     break
                 if player.apply_due(node.sim_t):
-                    _settle()
+                    session.settle()
                 node.lockstep_tick()
                 _service_panel()
             wall = time.monotonic() - t_run0
         else:
-            node.start()
-            if panel is not None:
-                panel.start()
+            session.start()
             n_ticks = int(round(args.duration / plant.h))
             t_run0 = time.monotonic()
             next_t = t_run0
@@ -450,7 +408,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
         summary["wait_s"] = t_run0 - t_wall0
         summary["events"] = {"given": sum(1 for e in events if not e.derived), "scheduled": len(events),
                              "applied": len(player.applied), "operator_commands": player.commands,
-                             "settle_waits": settle["waits"], "settle_timeouts": settle["timeouts"],
+                             "settle_waits": session.command_waits,
+                             "settle_timeouts": session.settle_timeouts,
                              "log": player.applied}
         if watch is not None:
             summary["panel"] = watch.summary()

@@ -54,7 +54,7 @@ from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
 from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
-from stand.external_sync import ExternalSync
+from plant_emulator.session import PlantSession, SessionError
 from stand.faultbus import FaultyBus
 from stand.inproc_bus import InProcessBus
 
@@ -235,8 +235,9 @@ class Stand:
             raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
-        #: an autopilot process in lockstep: the panel kept in step with the ticks (stand/external_sync.py)
-        self.external_sync: ExternalSync | None = None
+        #: an autopilot process in lockstep: the panel kept in step with the ticks (`PlantSession.settle`,
+        #: `catch_up`); None otherwise
+        self.external_sync: PlantSession | None = None
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
@@ -361,9 +362,11 @@ class Stand:
                                     heading_from=src, speed_from=src, marker=marker,
                                     answer_timeout=cfg.answer_timeout, lockstep=self.lockstep)
         if self.lockstep:
-            sync = self.external_sync = ExternalSync(self, wall=min(2.0, max(0.5, cfg.answer_timeout)))
-            _observed(self.buses["plant"]).on_recv.append(sync.plant_received)
-            _observed(self.buses["panel"]).on_send.append(sync.panel_sent)
+            sync = self.external_sync = PlantSession(
+                self.plant_node, self.panel, wall=min(2.0, max(0.5, cfg.answer_timeout)),
+                faulty=self._faulty, status_sync=True)
+            _observed(self.buses["plant"]).on_recv.append(sync.pending.seen)
+            _observed(self.buses["panel"]).on_send.append(sync.pending.sent)
         ap_nmea = _peer_spec(nmea_spec)
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
@@ -383,51 +386,29 @@ class Stand:
         self._procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log))
 
     # ---- boot -------------------------------------------------------------------------------------------
-    def _service_all(self, timeout: float = 0.0) -> None:
-        if self.autopilot is not None:
-            self.autopilot.service(0.0)
-        self.panel.service(0.0)
-        self.plant_node.dispatch(timeout)
+    def _faulty(self) -> bool:
+        return any(b.active or b._tx_delayed or b._rx_delayed for b in self.buses.values())
 
     def _boot(self) -> None:
-        """Address claims at -0.5 s; 0.5 s of simulated time for the claims; find the autopilot."""
-        self.plant_node.start()
-        self.panel.start()
-        if self.autopilot is not None:
-            self.autopilot.start()
-        for _ in range(5):
-            self._service_all()
-            self._set_time(round(self._sim_t + 0.1, 9))
-            self.plant_node.sim_t = self._sim_t
-        self._set_time(0.0)
-        self.plant_node.sim_t = 0.0
-        self._service_all()
-        self.plant_node.request_claims()
-        self._service_all()
-        if self.autopilot is None:
-            deadline = time.monotonic() + self.config.boot_timeout
-            last = 0.0
-            while self.plant_node.autopilot_address() is None:
-                if time.monotonic() > deadline:
-                    raise StandError(f"the autopilot process did not claim an address within "
-                                     f"{self.config.boot_timeout:g} s")
-                if self._procs[0].poll() is not None:
-                    raise StandError(f"the autopilot process exited with {self._procs[0].returncode}")
-                if time.monotonic() - last > 0.2:
-                    self.plant_node.request_claims()
-                    last = time.monotonic()
-                self._service_all(0.02)
-            # the autopilot takes commands by the panel's NAME: it must hear the panel's claim now that it
-            # listens (the panel may have answered the boot's requests before the process was up); the
-            # first tick waits until that claim is on the bus (ExternalSync)
-            answered = self.panel.node.counters["requests_answered"]
-            self.plant_node.request_claims()
-            deadline = time.monotonic() + 2.0
-            while (self.panel.node.counters["requests_answered"] == answered
-                   and time.monotonic() < deadline):
-                self._service_all(0.01)
-        elif self.plant_node.autopilot_address() is None:
-            raise StandError("the autopilot did not claim an address")
+        """Address claims at -0.5 s; 0.5 s of simulated time for the claims; find the autopilot
+        (`PlantSession.boot`)."""
+        ap = self.autopilot
+        session = self.external_sync or PlantSession(self.plant_node, self.panel)
+        session.on_time = self._set_time
+        if ap is not None:
+            session.services = [ap.service]
+            session.starts = [ap.start]
+        proc = self._procs[0] if self._procs else None
+        try:
+            session.boot(external=ap is None, deadline=self.config.boot_timeout,
+                         exited=proc.poll if proc is not None else None)
+        except SessionError as exc:
+            if exc.reason == "no_autopilot" and ap is None:
+                raise StandError(f"the autopilot process did not claim an address within "
+                                 f"{self.config.boot_timeout:g} s") from None
+            raise StandError(str(exc)) from None
+        finally:
+            session.services, session.starts = [], []
         self._t_wall = time.monotonic()
 
     # ---- the tick ---------------------------------------------------------------------------------------
@@ -437,7 +418,7 @@ class Stand:
         ap = self.autopilot
         sync = self.external_sync
         if sync is not None:
-            sync.before_tick()
+            sync.settle()
         if not self.lockstep:
             target = self._t_wall + self._sim_t + self.config.ts
             while True:
@@ -466,7 +447,7 @@ class Stand:
             if b.active or b._tx_delayed or b._rx_delayed:
                 b.pump()
         if sync is not None:
-            sync.after_tick()
+            sync.catch_up()
 
     def run(self, seconds: float) -> None:
         for _ in range(int(round(seconds / self.config.ts))):

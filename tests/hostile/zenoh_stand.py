@@ -29,7 +29,7 @@ from typing import Any
 import can
 
 from firmware.core import io as core_io
-from stand.external_sync import AnswerCounter
+from plant_emulator.session import AnswerCounter
 from stand.runtime import Stand, StandConfig
 from tests.hostile.test_hostile_faults import TS, _free_port, _run_checked
 

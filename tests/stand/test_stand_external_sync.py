@@ -1,5 +1,5 @@
 """The stand with `autopilot run` in its own process, over Zenoh, kept in step with the lockstep
-(stand/external_sync.py): the panel's commands land on the tick after they are given, as in the embedded
+(plant_emulator/session.py): the panel's commands land on the tick after they are given, as in the embedded
 stand, so the rudder orders equal the embedded stand's, and the panel's view follows the ticks."""
 
 from __future__ import annotations
