@@ -34,6 +34,7 @@ from textual.widgets import Footer, Header, Static
 
 from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
+from bus.devices.panel import BridgePanel
 from bus.n2k import ids
 from bus.n2k.pgns import PGNS, S16_NA, U16_NA, DecodeError
 from bus.nmea0183 import KNOT
@@ -73,7 +74,7 @@ class BusSource:
 
     can_speed = False
 
-    def __init__(self, panel: Any, clock: Any = time.monotonic) -> None:
+    def __init__(self, panel: BridgePanel, clock: Any = time.monotonic) -> None:
         self.panel = panel
         self.clock = clock
         self.seen: dict[str, float | None] = {"rudder_angle": None, "stw": None, "heading": None}
@@ -119,7 +120,7 @@ class BusSource:
             "controller": ext.get("controller"),
             "mode": ext.get("mode"),
             "alarms": ext.get("alarms"),
-            "unacked": ext.get("unacked"),
+            "unacked": ext.get("alarmsUnacked"),  # the 65300 field (PanelExt): "unacked" was never a key
             "fps": self.fps,
             "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
             "load": self.bps / BITRATE,
@@ -173,6 +174,7 @@ class StandSource:
 
     def view(self) -> dict[str, Any]:
         v = dict(self.snap)
+        v["unacked"] = v.get("alarms_unacked")  # the view's name for the snapshot's (Snapshot) field
         c: dict[str, Any] = {}
         fn = getattr(self.stand, "counters", None)
         if callable(fn):
@@ -406,7 +408,6 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
 
 
 def make_bus_source(can_spec: str, nmea_spec: str | None = None, unique: int | None = None) -> BusSource:
-    from bus.devices.panel import BridgePanel
     from bus.n2k.claim import make_name
     from bus.transports.can_spec import open_can
     from firmware.node import DEFAULT_NAME

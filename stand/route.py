@@ -15,6 +15,7 @@ Farina). They are approximate and NOT from a chart.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 from geographiclib.geodesic import Geodesic
 
@@ -57,8 +58,13 @@ CROSSING: tuple[Waypoint, ...] = (
     TUNIS,
 )
 
+#: one leg of the paper's crossing (functional form: "from" is a keyword)
+PaperLeg = TypedDict("PaperLeg", {"from": str, "to": str, "distance_km": float, "angle_deg": float,
+                                  "time_h": float})
+
+
 # The paper's figures per leg: distance (km), angle (counter-clockwise from East, deg), time (h).
-PAPER_LEGS = (
+PAPER_LEGS: tuple[PaperLeg, ...] = (
     {"from": "Oran", "to": "Barcelona", "distance_km": 648.0, "angle_deg": 70.4, "time_h": 16.0},
     {
         "from": "Barcelona",

@@ -376,7 +376,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     engage_state: dict[str, Any] = {"want": False, "since": 0.0, "tries": 0}
     speed_order: float | None = initial.get("speed_m_s")
     leg_courses: dict[int, float] = {}
-    state = {"leg": 0, "nav_next": 0.0}
+    state: dict[str, Any] = {"leg": 0, "nav_next": 0.0}
     duration = sc.duration_s
     if duration is None and nav is not None:
         slowest = 0.3 * u_nom
@@ -585,7 +585,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         finally:
             stand.close()
     sim_time = t_now()
-    legs = None
+    legs: list[dict[str, Any]] | None = None
     if nav is not None:
         legs = [
             {"index": lg.index, "from": lg.start, "to": lg.end, "t_start": lg.t_start, "t_end": lg.t_end}

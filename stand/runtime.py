@@ -38,7 +38,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, TypedDict
 
 import can
 
@@ -60,6 +60,26 @@ from stand.inproc_bus import InProcessBus
 
 _ids = itertools.count(1)
 SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
+
+
+class Snapshot(TypedDict):
+    """`Stand.snapshot()`: SI values; the autopilot's from what was decoded off the bus (None before its
+    first 127237 / 65300), the ship's from the plant."""
+
+    t: float
+    heading: float
+    setpoint: float | None
+    heading_to_steer: float | None
+    rudder_order: float | None
+    rudder_angle: float
+    stw: float
+    rpm: float
+    controller: int | None
+    mode: int | None
+    alarms: int | None
+    alarms_unacked: int | None
+    lat: float
+    lon: float
 
 
 #: (step, config, boot alarms) -> the step function the in-process autopilot node uses
@@ -520,7 +540,7 @@ class Stand:
         self.restarts = getattr(self, "restarts", 0) + 1
 
     # ---- state ------------------------------------------------------------------------------------------
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> Snapshot:
         """SI values: the autopilot's from what was decoded off the bus, the ship's from the plant."""
         s = self.plant.state
         st = self.panel.status

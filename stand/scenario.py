@@ -538,19 +538,19 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     if not isinstance(wps, list):
         raise c.fail(("route", "waypoints"), "must be an array of [lat, lon] or {lat, lon, name, speed_kn}")
     for i, wp in enumerate(wps):
-        where = ("route", "waypoints")
+        wp_path = ("route", "waypoints")
         if isinstance(wp, list) and len(wp) == 2 and all(isinstance(x, int | float) for x in wp):
             wp = {"lat": wp[0], "lon": wp[1]}
         if not isinstance(wp, dict):
-            raise c.fail(where, f"entry {i}: must be [lat, lon] or {{lat, lon, ...}}")
+            raise c.fail(wp_path, f"entry {i}: must be [lat, lon] or {{lat, lon, ...}}")
         for key in wp:
             if key not in ("lat", "lon", "name", "speed_kn", "speed_m_s"):
-                raise c.fail(where, f"entry {i}: unknown key {key!r}")
+                raise c.fail(wp_path, f"entry {i}: unknown key {key!r}")
         entry: dict[str, Any] = {}
         for key, lo, hi in (("lat", -85.0, 85.0), ("lon", -180.0, 180.0)):
             v = wp.get(key)
             if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
-                raise c.fail(where, f"entry {i}: {key} must be a number in {lo:g}..{hi:g} (got {v!r})")
+                raise c.fail(wp_path, f"entry {i}: {key} must be a number in {lo:g}..{hi:g} (got {v!r})")
             entry[key] = float(v)
         if "name" in wp:
             entry["name"] = str(wp["name"])

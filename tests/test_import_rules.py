@@ -1,15 +1,20 @@
 """The import rules of docs/architecture.md, including the imports hidden in strings.
 
-It cannot be fooled by `importlib.import_module("stand.runner")`, `__import__(...)` or a module
-path handed to a subprocess (`python -m firmware.cli`). This test walks the AST of every module of a part
-and reports both: the statements (so that the rules hold even where import-linter is not installed) and
-every string constant that names a module of a forbidden part.
+import-linter (the contracts in pyproject.toml's [tool.importlinter], run by scripts/test and by
+`test_import_linter_contracts` below) checks the import statements; it cannot see
+`importlib.import_module("stand.runner")`, `__import__(...)` or a module path handed to a subprocess
+(`python -m firmware.cli`). This test walks the AST of every module of a part and reports both: the
+statements (so that the rules hold even where import-linter is not installed) and every string constant that
+names a module of a forbidden part.
 """
 
 from __future__ import annotations
 
 import ast
 import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -83,3 +88,12 @@ def test_the_checker_sees_statements_and_strings(tmp_path: Path) -> None:
     assert ("stand.runner", "string") in found
     assert ("stand", "string") not in found  # a word, not a module path
 
+
+
+def test_import_linter_contracts() -> None:
+    """The same rules as import-linter contracts: `lint-imports` keeps every one."""
+    exe = shutil.which("lint-imports", path=str(Path(sys.executable).parent))
+    assert exe is not None, "lint-imports is not installed (import-linter is a test dependency)"
+    res = subprocess.run([exe], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "0 broken" in res.stdout and "KEPT" in res.stdout

@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypedDict
 
 import can
 
 from bus import nmea0183
 from bus.n2k import proprietary
-from bus.n2k.claim import make_name
+from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, S16_NA, U16_NA
 
@@ -34,6 +34,32 @@ _RES = _HTC.field("headingToSteerCourse").resolution  # 0.0001 rad: every angle 
 _PER_RAD = round(1.0 / _RES)  # 10000 (an exact integer)
 
 
+class PanelStatus(TypedDict, total=False):
+    """`BridgePanel.status`: the autopilot's last 127237 in SI units (None = not available); empty before."""
+
+    steering_mode: int
+    heading_to_steer: float | None
+    commanded_rudder: float | None
+    rudder_limit: float | None
+    rudder_limit_exceeded: bool
+    off_heading_limit: float | None
+    off_heading_exceeded: bool
+    vessel_heading: float | None
+
+
+class PanelExt(TypedDict, total=False):
+    """`BridgePanel.ext`: the autopilot's last 65300 (`proprietary.StatusFields`, raw) and its setpoint in
+    rad; empty before the first."""
+
+    mode: int
+    controller: int
+    alarms: int
+    alarmsUnacked: int
+    setpoint: int
+    switches: int
+    setpoint_rad: float
+
+
 def _wire(rad: float) -> int:
     if not math.isfinite(rad):
         raise ValueError(f"angle must be finite, got {rad!r}")
@@ -41,7 +67,7 @@ def _wire(rad: float) -> int:
 
 
 class BridgePanel:
-    def __init__(self, can_bus: can.BusABC, clock: Callable[[], float], autopilot_name: int, *,
+    def __init__(self, can_bus: can.BusABC, clock: Callable[[], float], autopilot_name: Name | int, *,
                  port: Any = None, via: str = "n2k", name: Any = PANEL_NAME,
                  address: int = PANEL_ADDRESS) -> None:
         if via not in ("n2k", "n0183"):
@@ -55,8 +81,8 @@ class BridgePanel:
         self.autopilot_name = autopilot_name
         self.port = port
         self.via = via
-        self.status: dict[str, Any] = {}
-        self.ext: dict[str, Any] = {}
+        self.status: PanelStatus = {}
+        self.ext: PanelExt = {}
         self.rudder_order: float | None = None
         self.status_frames = 0
         self.ext_frames = 0
@@ -168,7 +194,7 @@ class BridgePanel:
                 dec = proprietary.decode_status(m.payload)
                 if dec is None:
                     continue
-                d: dict[str, Any] = dict(dec)
+                d: PanelExt = {**dec}
                 self.ext_frames += 1
                 if self.keep_history and (not self.ext or d["controller"] != self.ext.get("controller")
                                           or d["mode"] != self.ext.get("mode")):

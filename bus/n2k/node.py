@@ -19,6 +19,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Protocol
 
 import can
 
@@ -26,7 +27,7 @@ from bus.n2k import ids, pgns, units
 from bus.n2k.claim import CLAIM_WAIT, CLAIMING, AddressClaimer, Name
 from bus.n2k.fastpacket import FastPacketSender, Reassembler
 
-__all__ = ["N2kMessage", "ProductInfo", "N2kNode"]
+__all__ = ["FrameListener", "N2kMessage", "ProductInfo", "N2kNode"]
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +39,13 @@ PGN_PRODUCT_INFO = 126996
 PGN_PGN_LIST = 126464
 _NETWORK_PGNS = frozenset({PGN_ISO_ACK, PGN_ISO_REQUEST, PGN_ADDRESS_CLAIM})
 _MAX_FRAMES_PER_POLL = 4096
+
+
+class FrameListener(Protocol):
+    """What `N2kNode.listeners` holds: a python-can `Listener`, or anything with its `on_message_received`
+    (`bus.busload.LoadMeter`): shown every frame the node receives and sends."""
+
+    def on_message_received(self, msg: can.Message) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,7 +109,7 @@ class N2kNode:
         claim_wait: float = CLAIM_WAIT,
         fast_packet_timeout: float = 0.75,
         promiscuous: bool = False,
-        listeners: Iterable[can.Listener] = (),
+        listeners: Iterable[FrameListener] = (),
         channel: str | None = None,
     ) -> None:
         self.bus = can_bus
@@ -110,7 +118,7 @@ class N2kNode:
         self.clock = clock
         self.heartbeat_interval = heartbeat_interval
         self.promiscuous = promiscuous
-        self.listeners = list(listeners)
+        self.listeners: list[FrameListener] = list(listeners)
         self.channel = channel
         self.claimer = AddressClaimer(name, preferred_address, claim_wait)
         self.reassembler = Reassembler(fast_packet_timeout)

@@ -32,6 +32,8 @@ acknowledge alarms, 2 = change heading by arg); bits 24-39 arg (int16, 0.0001 ra
 
 from __future__ import annotations
 
+from typing import TypedDict
+
 from bus.n2k import pgns
 from bus.n2k.claim import PLACEHOLDER_MANUFACTURER
 
@@ -64,7 +66,18 @@ def encode_status(mode: int, controller: int, alarms: int, unacked: int, setpoin
     })
 
 
-def decode_status(payload: bytes) -> dict[str, int] | None:
+class StatusFields(TypedDict):
+    """The fields of a 65300 status extension (raw wire integers; names as in the `PROPRIETARY` row)."""
+
+    mode: int
+    controller: int
+    alarms: int
+    alarmsUnacked: int
+    setpoint: int
+    switches: int
+
+
+def decode_status(payload: bytes) -> StatusFields | None:
     """The fields of a 65300 (without its header), or None if it is short or another manufacturer's."""
     if len(payload) < 8 or not pgns.proprietary_header_ok(payload):
         return None

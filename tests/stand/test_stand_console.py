@@ -67,6 +67,7 @@ def test_console_keys_send_panel_commands():
             assert v["heading_to_steer"] == pytest.approx(1.5708)
             assert v["heading"] == pytest.approx(1.5)
             assert v["alarms"] == 1
+            assert v["unacked"] == 1  # the 65300's alarmsUnacked (the view once read a key that is not there)
             ap.got.clear()
             await pilot.press("e")
             await pilot.press("right")
@@ -77,6 +78,7 @@ def test_console_keys_send_panel_commands():
             assert "need a hosted stand" in app.message
             text = str(app.query_one("#alarms").render())
             assert "off_heading" in text
+            assert "unacknowledged: off_heading" in text
 
     asyncio.run(scenario())
     panel.node.bus.shutdown()
