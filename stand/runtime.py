@@ -406,6 +406,13 @@ class Stand:
         self._procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log))
 
     # ---- boot -------------------------------------------------------------------------------------------
+    def _service_all(self, timeout: float = 0.0) -> None:
+        """One service round: the in-process autopilot, the panel, the plant's dispatcher."""
+        if self.autopilot is not None:
+            self.autopilot.service(0.0)
+        self.panel.service(0.0)
+        self.plant_node.dispatch(timeout)
+
     def _faulty(self) -> bool:
         return any(b.active or b._tx_delayed or b._rx_delayed for b in self.buses.values())
 
@@ -438,6 +445,7 @@ class Stand:
         ap = self.autopilot
         sync = self.external_sync
         if sync is not None:
+            sync.node = pn  # the current plant node (a plant restart replaces it)
             sync.settle()
         if not self.lockstep:
             target = self._t_wall + self._sim_t + self.config.ts
