@@ -23,7 +23,7 @@ from firmware.c import equivalence as eq
 from firmware.c import harness, shipped
 from firmware.core import io
 from firmware.node import StepFn
-from stand import runner
+from stand import drive
 from stand import scenario as S
 
 CROSSING = Path(__file__).resolve().parent / "scenarios" / "crossing.toml"
@@ -55,8 +55,8 @@ def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int
     sc.seed = seed
     rec = CoreRecorder()
     with tempfile.TemporaryDirectory(prefix="crossing_") as tmp:
-        runner.run(sc, Path(tmp), runner.RunSetup(
-            progress=False, stand_factory=functools.partial(runner.make_stand, core_hook=rec)))
+        drive.run(sc, Path(tmp), drive.RunSetup(
+            progress=False, stand_factory=functools.partial(drive.make_stand, core_hook=rec)))
     if rec.config is None or not rec.inputs:
         raise RuntimeError("record_crossing: the autopilot core stepped no tick")
     return rec.config, rec.boot_alarms, rec.inputs

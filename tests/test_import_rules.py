@@ -2,7 +2,7 @@
 
 import-linter (the contracts in pyproject.toml's [tool.importlinter], run by scripts/test and by
 `test_import_linter_contracts` below) checks the import statements; it cannot see
-`importlib.import_module("stand.runner")`, `__import__(...)` or a module path handed to a subprocess
+`importlib.import_module("stand.drive")`, `__import__(...)` or a module path handed to a subprocess
 (`python -m firmware.cli`). This test walks the AST of every module of a part and reports both: the
 statements (so that the rules hold even where import-linter is not installed) and every string constant that
 names a module of a forbidden part.
@@ -20,14 +20,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PARTS = ("bus", "firmware", "plant_emulator", "stand")
+PARTS = ("bus", "events", "firmware", "plant_emulator", "stand")
 # part (or sub-part) -> the parts it must not import (docs/architecture.md, "Import rules")
 FORBIDDEN: dict[str, tuple[str, ...]] = {
-    "bus": ("firmware", "plant_emulator", "stand"),
+    "bus": ("events", "firmware", "plant_emulator", "stand"),
+    "events": ("firmware", "plant_emulator", "stand"),
     "plant_emulator": ("firmware", "stand"),
     "firmware": ("plant_emulator", "stand"),
 }
-_MODULE_PATH = re.compile(r"^(?:bus|firmware|plant_emulator|stand)(?:\.[A-Za-z_][A-Za-z0-9_]*)*$")
+_MODULE_PATH = re.compile(r"^(?:bus|events|firmware|plant_emulator|stand)(?:\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
 def _is_module(name: str) -> bool:
@@ -80,12 +81,12 @@ def test_part_imports_only_what_the_rules_allow(part: str) -> None:
 def test_the_checker_sees_statements_and_strings(tmp_path: Path) -> None:
     """The walk finds a plain import, a relative one and a module named in a string (import_module)."""
     probe = tmp_path / "probe.py"
-    probe.write_text('import importlib\nfrom stand import runner\nfrom ..firmware.hal import wire\n'
-                     'm = importlib.import_module("stand.runner")\nword = "stand"\n', encoding="utf-8")
+    probe.write_text('import importlib\nfrom stand import drive\nfrom ..firmware.hal import wire\n'
+                     'm = importlib.import_module("stand.drive")\nword = "stand"\n', encoding="utf-8")
     found = [(mod, how) for _, mod, how in imported_names(probe, "plant_emulator")]
     assert ("stand", "import") in found
     assert ("firmware.hal", "import") in found
-    assert ("stand.runner", "string") in found
+    assert ("stand.drive", "string") in found
     assert ("stand", "string") not in found  # a word, not a module path
 
 

@@ -10,7 +10,7 @@ import pytest
 from firmware.c import equivalence as eq
 from firmware.core import autopilot
 from stand.c_vectors import CoreRecorder
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 
 def _short(**kw: object) -> Stand:
