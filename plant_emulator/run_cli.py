@@ -3,11 +3,11 @@
 The timeline (`--event T:ACTION[=ARG]`, `--timeline FILE`; `plant_emulator/timeline.py` has the syntax) acts
 at the first tick whose simulated time is T or later, before that tick's frames: plant events on the plant
 (speed/rpm orders through the node's pending orders, sensor and steering-gear faults through the plant's
-failure API), operator events through a bridge-panel node in this process (`stand.panel.BridgePanel`, its own
-NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as in
-`stand.rig`; imported only when the timeline has operator events). In lockstep the plant waits until
-the panel's frames have come back on its own handle before it sends the tick's frames, so that the
-autopilot has them before that tick's System Time: the same timeline gives the same run.
+failure API), operator events through a bridge-panel node in this process (`bus.devices.panel.BridgePanel`,
+its own NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as
+in `stand.rig`; imported only when the timeline has operator events). In lockstep the plant waits until
+the panel's frames have come back on its own handle before it sends the tick's frames, so that the autopilot
+has them before that tick's System Time: the same timeline gives the same run.
 """
 
 from __future__ import annotations
@@ -25,11 +25,14 @@ import can
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
+from bus.observed import ObservedBus
+from bus.transports.nmea_ports import open_line_port
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import spike_si
 
-from .node import AUTOPILOT_NAME, PlantNode, open_line_port
+from .node import AUTOPILOT_NAME, PlantNode
 from .plant import Plant, PlantConfig
+from .session import PlantSession, SessionError
 from .timeline import ACTIONS as PLAYABLE
 from .timeline import Event, TimelineError, collect
 
@@ -200,59 +203,6 @@ class EventPlayer:
                 raise RuntimeError(f"unknown action {a!r}")
 
 
-class _Sent(can.BusABC):
-    """The panel's handle: remembers what it sent until the plant's handle has seen it come back, and shows
-    every frame it receives to `on_frame` (the `PanelWatch`)."""
-
-    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
-        self.real = real
-        self.pending = pending
-        self.on_frame: Any = None
-        super().__init__(channel=getattr(real, "channel_info", "panel"))
-        self.channel_info = f"panel({getattr(real, 'channel_info', '?')})"
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.real.send(msg, timeout)
-        self.pending.sent(msg)
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        msg = self.real.recv(timeout)
-        if msg is not None and self.on_frame is not None:
-            self.on_frame(msg)
-        return msg
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        return self.recv(timeout), True
-
-    def shutdown(self) -> None:
-        super().shutdown()
-
-
-class _Seen(can.BusABC):
-    """The plant's handle: ticks off the panel's frames as they come back."""
-
-    def __init__(self, real: can.BusABC, pending: EchoWatch) -> None:
-        self.real = real
-        self.pending = pending
-        super().__init__(channel=getattr(real, "channel_info", "plant"))
-        self.channel_info = getattr(real, "channel_info", "plant")
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.real.send(msg, timeout)
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        msg = self.real.recv(timeout)
-        if msg is not None:
-            self.pending.seen(msg)
-        return msg
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        return self.recv(timeout), True
-
-    def shutdown(self) -> None:
-        super().shutdown()
-
-
 class PanelWatch:
     """The autopilot's status frames as the panel receives them, for the `--json` summary.
 
@@ -341,18 +291,18 @@ def _alarm_names() -> dict[int, str]:
 
 
 def _open_panel(args: argparse.Namespace, clock: Any,
-                pending: EchoWatch) -> tuple[Any, can.BusABC]:
-    try:
-        from stand.panel import BridgePanel
-    except ImportError as exc:
-        raise UsageError(f"operator events need the bridge panel (stand.panel): {exc}") from None
+                pending: EchoWatch) -> tuple[Any, ObservedBus, can.BusABC]:
+    """The bridge panel on its own handle of the bus: it notes every frame it sends in `pending` (until the
+    plant's handle has seen it come back); the caller adds an `on_recv` observer (the `PanelWatch`)."""
+    from bus.devices.panel import BridgePanel
     from bus.transports.can_spec import open_can
 
     try:
         real = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
         raise UsageError(f"--can {args.can} (bridge panel): {exc}") from None
-    return BridgePanel(_Sent(real, pending), clock, args.autopilot_name), real
+    handle = ObservedBus(real, on_send=[pending.sent], name="panel")
+    return BridgePanel(handle, clock, args.autopilot_name), handle, real
 
 
 # ---- the run -------------------------------------------------------------------------------------------
@@ -384,8 +334,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     wants_panel = any(e.operator for e in events)
     pending = EchoWatch()  # the panel's frames not yet seen by the plant's handle
     panel = panel_bus = watch = None
-    node_bus: can.BusABC = _Seen(bus, pending) if wants_panel else bus
-    settle = {"waits": 0, "timeouts": 0}
+    # the plant's handle ticks off the panel's frames as they come back
+    node_bus: can.BusABC = ObservedBus(bus, on_recv=[pending.seen]) if wants_panel else bus
 
     def _stop(signum: int, frame: Any) -> None:
         stopping[0] = True
@@ -393,18 +343,6 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
     def _service_panel() -> None:
         if panel is not None:
             panel.service(0.0)
-
-    def _settle() -> None:
-        """Lockstep: wait (at most --answer-timeout) until the panel's frames are on the bus."""
-        if not pending:
-            return
-        settle["waits"] += 1
-        deadline = time.monotonic() + args.answer_timeout
-        while pending and time.monotonic() < deadline:
-            node.dispatch(0.005)
-        if pending:
-            settle["timeouts"] += 1
-            pending.clear()
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
@@ -419,68 +357,38 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                              speed_from=args.speed_from, autopilot_name=args.autopilot_name,
                              clock=lambda: time.time(), lockstep=False)
         if wants_panel:
-            panel, panel_bus = _open_panel(args, node.clock, pending)
+            panel, panel_handle, panel_bus = _open_panel(args, node.clock, pending)
             panel.keep_history = False
             watch = PanelWatch(panel, _alarm_names(), ts=node.ts, lockstep=lockstep,
                                sim_time=lambda: node.sim_t)
-            panel.node.bus.on_frame = watch.on_frame
+            panel_handle.on_recv.append(watch.on_frame)
+        # the boot, the address claims and the panel's settle: the plant-side session (session.py)
+        session = PlantSession(node, panel, pending=pending, wall=args.answer_timeout)
         player = EventPlayer(events, node, panel)
         if lockstep:
-            # boot: claim, then find the autopilot (simulated time stands at -0.5 s .. 0)
-            node.sim_t = -0.5
-            node.start()
-            if panel is not None:
-                panel.start()
-            deadline = time.monotonic() + args.wait_autopilot
-            last_req = -1.0
-
-            def _booting() -> bool:
-                return node.sim_t < 0.0 or node.autopilot_address() is None or (
-                    panel is not None and panel.autopilot_address() is None)
-
-            while _booting():
-                if node.sim_t < 0.0:
-                    node.sim_t = min(0.0, node.sim_t + 0.1)
-                now = time.monotonic()
-                if node.sim_t >= 0.0 and now - last_req > 0.2:
-                    # (also when the gear's claim is not yet complete: sending completes it; the devices
-                    # finish their claims only when they are polled or send, and an autopilot that claimed
-                    # before this process started sends nothing until it is asked)
-                    node.request_claims()
-                    last_req = now
-                _service_panel()
-                node.dispatch(0.02)
-                if now > deadline or stopping[0]:
-                    break
-            if _booting() and not stopping[0]:
-                if node.autopilot_address() is not None:
+            try:
+                booted = session.boot(external=True, deadline=args.wait_autopilot, stop=lambda: stopping[0])
+            except SessionError as exc:
+                within = f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)"
+                if exc.reason == "panel_blind":
                     raise UsageError(f"the bridge panel did not see the autopilot's address claim on "
-                                     f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
+                                     f"{within}") from None
                 raise UsageError(f"no autopilot (NAME 0x{args.autopilot_name:016X}) claimed an address on "
-                                 f"{args.can} within {args.wait_autopilot:g} s (--wait-autopilot)")
-            if panel is not None and not stopping[0]:
-                # the autopilot goes by the panel's NAME: let it hear the panel's claim once more, now that
-                # it is listening
-                node.request_claims()
-                t_end = time.monotonic() + 0.3
-                while time.monotonic() < t_end:
-                    _service_panel()
-                    node.dispatch(0.02)
-                _settle()
+                                 f"{within}") from None
+            if booted and panel is not None:
+                session.settle()  # the panel's claim is on the bus before the first System Time
             n_ticks = int(round(args.duration / args.ts))
             t_run0 = time.monotonic()
             for _ in range(n_ticks):
                 if stopping[0]:
                     break
                 if player.apply_due(node.sim_t):
-                    _settle()
+                    session.settle()
                 node.lockstep_tick()
                 _service_panel()
             wall = time.monotonic() - t_run0
         else:
-            node.start()
-            if panel is not None:
-                panel.start()
+            session.start()
             n_ticks = int(round(args.duration / plant.h))
             t_run0 = time.monotonic()
             next_t = t_run0
@@ -513,7 +421,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
         summary["wait_s"] = t_run0 - t_wall0
         summary["events"] = {"given": sum(1 for e in events if not e.derived), "scheduled": len(events),
                              "applied": len(player.applied), "operator_commands": player.commands,
-                             "settle_waits": settle["waits"], "settle_timeouts": settle["timeouts"],
+                             "settle_waits": session.command_waits,
+                             "settle_timeouts": session.settle_timeouts,
                              "log": player.applied}
         if watch is not None:
             summary["panel"] = watch.summary()

@@ -3,8 +3,8 @@
 Shows heading and preset heading, rudder order against rudder angle, speed, the active controller, the mode,
 the alarms and bus statistics (frames per second, errors, bus load from the exact frame lengths). Keys
 engage and disengage, change the preset heading, change the speed order and acknowledge alarms. Every
-command goes through `stand.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN sentences) a
-bridge panel sends, so the console works against any autopilot node on the bus.
+command goes through `bus.devices.panel.BridgePanel`: the same 127237 / 65301 frames (or HTC / ACN
+sentences) a bridge panel sends, so the console works against any autopilot node on the bus.
 
 Two sources:
 
@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import can
 from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
@@ -33,7 +34,9 @@ from textual.widgets import Footer, Header, Static
 
 from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
-from bus.n2k.pgns import PGNS, S16_NA, U16_NA
+from bus.devices.panel import BridgePanel
+from bus.n2k import ids
+from bus.n2k.pgns import PGNS, S16_NA, U16_NA, DecodeError
 from bus.nmea0183 import KNOT
 from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
 
@@ -44,13 +47,34 @@ _STW_RES = PGNS[128259].field("speedWaterReferenced").resolution
 _HEADING_RES = PGNS[127250].field("heading").resolution
 
 
+class _Readings(can.Listener):
+    """The plant's readings off the panel's node, frame by frame (single-frame PGNs: no reassembly; the
+    panel itself sends none of them)."""
+
+    _PGNS = {pgn: PGNS[pgn] for pgn in (127245, 128259, 127250)}
+
+    def __init__(self, source: BusSource) -> None:
+        self.source = source
+
+    def on_message_received(self, msg: can.Message) -> None:
+        _, pgn, src, _ = ids.split_plain(msg.arbitration_id)
+        d = self._PGNS.get(pgn)
+        if d is None:
+            return
+        try:
+            raw = d.decode(bytes(msg.data))
+        except DecodeError:
+            return
+        self.source.on_reading(pgn, src, raw)
+
+
 class BusSource:
     """A bridge panel on a bus: status decoded from the autopilot's 127237 / 65300 / 127245 and the plant's
     127245 (rudder angle), 128259 (speed) and 127250 (heading)."""
 
     can_speed = False
 
-    def __init__(self, panel: Any, clock: Any = time.monotonic) -> None:
+    def __init__(self, panel: BridgePanel, clock: Any = time.monotonic) -> None:
         self.panel = panel
         self.clock = clock
         self.seen: dict[str, float | None] = {"rudder_angle": None, "stw": None, "heading": None}
@@ -59,27 +83,17 @@ class BusSource:
         self.fps = 0.0
         self.bps = 0.0
         node = panel.node
+        # every frame the panel's node receives (python-can listeners), not only the autopilot's
         node.listeners.append(self.meter)
-        original = node.poll
+        node.listeners.append(_Readings(self))
 
-        def poll(timeout: float = 0.0) -> list[Any]:
-            msgs = original(timeout)
-            for m in msgs:
-                self._observe(m)
-            return msgs
-
-        node.poll = poll  # see every message the panel's node receives, not only the autopilot's
-
-    def _observe(self, m: Any) -> None:
-        raw = m.raw
-        if raw is None:
-            return
-        ap = self.panel.autopilot_address()
-        if m.pgn == 127245 and m.src != ap and raw.get("position", S16_NA) != S16_NA:
+    def on_reading(self, pgn: int, src: int, raw: dict[str, int]) -> None:
+        """One of the plant's single-frame readings (127245 rudder, 128259 speed, 127250 heading)."""
+        if pgn == 127245 and src != self.panel.autopilot_address() and raw.get("position", S16_NA) != S16_NA:
             self.seen["rudder_angle"] = raw["position"] * _RUDDER_RES
-        elif m.pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
+        elif pgn == 128259 and raw.get("speedWaterReferenced", U16_NA) != U16_NA:
             self.seen["stw"] = raw["speedWaterReferenced"] * _STW_RES
-        elif m.pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
+        elif pgn == 127250 and raw.get("heading", U16_NA) != U16_NA:
             self.seen["heading"] = raw["heading"] * _HEADING_RES
 
     def step(self) -> None:
@@ -106,7 +120,7 @@ class BusSource:
             "controller": ext.get("controller"),
             "mode": ext.get("mode"),
             "alarms": ext.get("alarms"),
-            "unacked": ext.get("unacked"),
+            "unacked": ext.get("alarmsUnacked"),  # the 65300 field (PanelExt): "unacked" was never a key
             "fps": self.fps,
             "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
             "load": self.bps / BITRATE,
@@ -160,6 +174,7 @@ class StandSource:
 
     def view(self) -> dict[str, Any]:
         v = dict(self.snap)
+        v["unacked"] = v.get("alarms_unacked")  # the view's name for the snapshot's (Snapshot) field
         c: dict[str, Any] = {}
         fn = getattr(self.stand, "counters", None)
         if callable(fn):
@@ -396,7 +411,6 @@ def make_bus_source(can_spec: str, nmea_spec: str | None = None, unique: int | N
     from bus.n2k.claim import make_name
     from bus.transports.can_spec import open_can
     from firmware.node import DEFAULT_NAME
-    from stand.panel import BridgePanel
 
     try:
         bus = open_can(can_spec)
