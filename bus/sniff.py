@@ -54,6 +54,15 @@ class Decoded:
     status: dict[str, str] = field(default_factory=dict)  #: field -> "ok" | "n/a" | "error" | "reserved"
 
 
+def layout_of(pgn: int, payload: bytes) -> pgns.PgnDef | None:
+    """The layout of a frame: a standard PGN's, or the project's proprietary 65300/65301 when the payload
+    carries the project's header (`pgns.PROPRIETARY`, `proprietary_header_ok`); None if unknown."""
+    d = pgns.PGNS.get(pgn)
+    if d is None and pgn in pgns.PROPRIETARY and pgns.proprietary_header_ok(payload):
+        d = pgns.PROPRIETARY[pgn]
+    return d
+
+
 class N2kDecoder:
     """Stateful decoder of a stream of CAN frames (one per bus): fast packets, NAMEs, SI values."""
 
@@ -87,7 +96,7 @@ class N2kDecoder:
             payload = data
         if pgn == 60928 and len(payload) >= 8:
             self.names.on_claim(src, int.from_bytes(payload[:8], "little"))
-        d = pgns.PGNS.get(pgn)
+        d = layout_of(pgn, payload)
         fields: dict[str, Any] = {}
         status: dict[str, str] = {}
         desc = "Unknown PGN"
@@ -100,9 +109,12 @@ class N2kDecoder:
                 self.counters["decode_errors"] += 1
                 desc = d.description + " (short payload)"
             else:
-                fields = dict(units.raw_to_si(pgn, raw))
+                fields = dict(units.def_to_si(d, raw))
                 fields.update(texts)
-                status = units.status(pgn, raw)
+                status = units.def_status(d, raw)
+        elif (fallback := pgns.proprietary_range(pgn)) is not None:
+            desc = fallback  # another manufacturer's (or ours under another header): as canboat names it
+            fields = dict(pgns.proprietary_fields(payload))
         elif pgn == 126464 and payload:
             desc = "PGN List (Transmit and Receive)"
             fields = {
@@ -141,6 +153,10 @@ def _text_value(d: pgns.PgnDef | None, name: str, value: Any, status: str) -> st
     if f.kind == pgns.LOOKUP:
         label = pgns.LOOKUPS.get(f.lookup, {}).get(int(value))
         return f"{label} ({value})" if label else str(value)
+    if f.kind == pgns.BITLOOKUP:
+        names = pgns.BITLOOKUPS.get(f.lookup, {})
+        on = [names.get(b, f"bit{b}") for b in range(f.length) if int(value) >> b & 1]
+        return f"{'|'.join(on) or 'none'} (0x{int(value):02X})"
     if d.pgn == 126992 and name == "date":
         return (dt.date(1970, 1, 1) + dt.timedelta(days=int(value))).isoformat()
     if d.pgn == 126992 and name == "time":
@@ -167,16 +183,23 @@ def _clock(ts: float) -> str:
     return f"{ts:12.3f}"
 
 
-def format_text(m: Decoded) -> str:
-    d = pgns.PGNS.get(m.pgn)
+def format_text(m: Decoded, all_fields: bool = False) -> str:
+    """One line for people. Fields that are not available (their n/a sentinel) are left out, as canboat's
+    analyzer does, unless `all_fields`; error and reserved sentinels are always shown. The description is
+    never cut (a proprietary PGN must read as one)."""
+    d = layout_of(m.pgn, m.payload)
     dst = "all" if m.dst == ids.GLOBAL else str(m.dst)
     head = (
-        f"{_clock(m.timestamp)} {m.pgn:6d} {m.description:<28.28s} {m.src:3d} {m.node:<18.18s}"
+        f"{_clock(m.timestamp)} {m.pgn:6d} {m.description:<28s} {m.src:3d} {m.node:<18.18s}"
         f" -> {dst:>3s} p{m.prio}"
     )
     if not m.fields:
         return f"{head}  {m.payload.hex().upper()}"
-    parts = [f"{k}={_text_value(d, k, v, m.status.get(k, 'ok'))}" for k, v in m.fields.items()]
+    parts = [
+        f"{k}={_text_value(d, k, v, m.status.get(k, 'ok'))}"
+        for k, v in m.fields.items()
+        if all_fields or not (v is None and m.status.get(k, "ok") in ("n/a", "ok"))
+    ]
     return f"{head}  " + " ".join(parts)
 
 
@@ -256,6 +279,11 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--jsonl", action="store_true", help="one JSON object per message (SI units, canboat ids)")
     p.add_argument(
+        "--all-fields",
+        action="store_true",
+        help="text lines: show the fields that are not available too (as n/a); they are left out by default",
+    )
+    p.add_argument(
         "--json", action="store_true", help="print only a JSON summary (counts per PGN) at the end"
     )
     p.add_argument(
@@ -275,6 +303,7 @@ def add_parser(subparsers: Any) -> None:
 class _Out:
     def __init__(self, args: argparse.Namespace, stream: TextIO) -> None:
         self.jsonl = bool(args.jsonl)
+        self.all_fields = bool(getattr(args, "all_fields", False))
         self.summary = bool(args.json)
         self.only = set(args.pgn) if args.pgn else None
         self.count = args.count
@@ -296,7 +325,7 @@ class _Out:
         if self.jsonl:
             line = json.dumps(to_json(m), allow_nan=False, default=str)
         else:
-            line = format_text(m)
+            line = format_text(m, self.all_fields)
         self.stream.write(line + "\n")
 
     def nmea(self, v: dict[str, Any]) -> None:

@@ -55,6 +55,8 @@ __all__ = [
     "INDUSTRY_MARINE",
     "PROPRIETARY_HEADER",
     "proprietary_header_ok",
+    "proprietary_range",
+    "proprietary_fields",
     "EncodeError",
     "DecodeError",
     "get",
@@ -484,11 +486,46 @@ def proprietary_header_ok(payload: bytes) -> bool:
     """True if a proprietary payload starts with the project's header (manufacturer code, reserved bits
     ones, marine industry group): only then do `PROPRIETARY`'s layouts apply."""
     return len(payload) >= 2 and payload[0] | (payload[1] << 8) == PROPRIETARY_HEADER
-FAST_PACKET_PGNS: Final[frozenset[int]] = frozenset(d.pgn for d in _TABLE if d.fast) | {
-    126208,  # group function
-    126464,  # PGN list
-    126720,  # proprietary addressed fast packet
-}
+
+
+# canboat's names of the manufacturer-proprietary PGN ranges (its "fallback" PGNs): what a decoder shows
+# for a proprietary PGN whose layout it does not know (another manufacturer's, or one of ours under another
+# manufacturer's header). Each starts with the same header as ours: manufacturer code (11 bits), 2
+# reserved bits, industry group (3 bits).
+_PROPRIETARY_RANGES: Final[tuple[tuple[int, int, str], ...]] = (
+    (61184, 61184, "0xEF00: Manufacturer Proprietary single-frame addressed"),
+    (65280, 65535, "0xFF00-0xFFFF: Manufacturer Proprietary single-frame non-addressed"),
+    (126720, 126720, "0x1EF00: Manufacturer Proprietary fast-packet addressed"),
+    (130816, 131071, "0x1FF00-0x1FFFF: Manufacturer Specific fast-packet non-addressed"),
+)
+
+
+def proprietary_range(pgn: int) -> str | None:
+    """canboat's description of the manufacturer-proprietary range `pgn` is in, or None if it is not one."""
+    for lo, hi, name in _PROPRIETARY_RANGES:
+        if lo <= pgn <= hi:
+            return name
+    return None
+
+
+def proprietary_fields(payload: bytes) -> dict[str, int | str]:
+    """canboat's fields of a proprietary PGN it has no layout for: manufacturerCode, industryCode and the
+    rest as hex (`data`)."""
+    if len(payload) < 2:
+        return {"data": payload.hex().upper()}
+    head = payload[0] | (payload[1] << 8)
+    return {"manufacturerCode": head & 0x7FF, "industryCode": head >> 13, "data": payload[2:].hex().upper()}
+
+
+FAST_PACKET_PGNS: Final[frozenset[int]] = (
+    frozenset(d.pgn for d in _TABLE if d.fast)
+    | {
+        126208,  # group function
+        126464,  # PGN list
+        126720,  # proprietary addressed fast packet
+    }
+    | frozenset(range(130816, 131072))  # proprietary non-addressed fast packets (canboat: all fast)
+)
 
 # Lookup tables (canboat names and codes); the raw codec does not need them, the tools print the labels.
 LOOKUPS: Final[dict[str, dict[int, str]]] = {

@@ -99,7 +99,11 @@ def _def(pgn: int) -> PgnDef:
 
 def raw_to_si(pgn: int, raw: Mapping[str, int]) -> dict[str, float | int | None]:
     """`to_si` for raw integers only (fields of `raw` not in the layout are an error)."""
-    d = _def(pgn)
+    return def_to_si(_def(pgn), raw)
+
+
+def def_to_si(d: PgnDef, raw: Mapping[str, int]) -> dict[str, float | int | None]:
+    """`raw_to_si` for a layout given as such (a row of `pgns.PROPRIETARY`, which `PGNS` does not hold)."""
     return {name: field_to_si(d.field(name), v) for name, v in raw.items()}
 
 
@@ -137,7 +141,11 @@ def from_si(pgn: int, values: Mapping[str, object]) -> dict[str, int | str]:
 
 def status(pgn: int, raw: Mapping[str, int]) -> dict[str, str]:
     """Per field: "ok", "n/a", "error" or "reserved" (which sentinel, if any, the raw value holds)."""
-    d = _def(pgn)
+    return def_status(_def(pgn), raw)
+
+
+def def_status(d: PgnDef, raw: Mapping[str, int]) -> dict[str, str]:
+    """`status` for a layout given as such."""
     out: dict[str, str] = {}
     for name, v in raw.items():
         f = d.field(name)

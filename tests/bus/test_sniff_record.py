@@ -130,11 +130,13 @@ def test_sniff_text_lines_and_nmea0183(tmp_path, golden_log, capsys):
     cap = capsys.readouterr()
     out = cap.out.splitlines()
     assert len(out) == 5
-    assert "heading=123.40°" in out[0] and "deviation=n/a" in out[0]
+    assert "heading=123.40°" in out[0] and "deviation" not in out[0]  # n/a fields left out
     assert "rate=3.000°/s" in out[1] and "position=-5.00°" in out[2]
     assert out[3].startswith("NMEA0183 HEHDT") and "heading=123.40°" in out[3]
     assert "rot=-0.053°/s" in out[4]
     assert "unreadable" in cap.err
+    assert stand_main(["sniff", "--file", str(path), "--all-fields"]) == 0
+    assert "deviation=n/a" in capsys.readouterr().out.splitlines()[0]
 
 
 def test_sniff_summary_json_and_errors(tmp_path, golden_log, capsys):

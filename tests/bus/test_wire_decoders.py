@@ -46,3 +46,64 @@ def test_node_heartbeat_says_60_s_as_ttlappalainen_writes_it(new_bus, clock, dra
     node.poll()
     hb = [m for m in drain(spy) if ids.pgn_of(m.arbitration_id) == 126993]
     assert hb and bytes(hb[0].data[:2]) == b"\x60\xea"
+
+
+def _msg(pgn: int, src: int, payload: bytes, prio: int = 3) -> can.Message:
+    return can.Message(arbitration_id=ids.compose(prio, pgn, src), is_extended_id=True, data=payload)
+
+
+def test_sniff_decodes_the_projects_proprietary_pgns():
+    dec = sniff.N2kDecoder()
+    status = dec.decode(_msg(65300, 20, proprietary.encode_status(1, 2, 0b11, 0b01, 31416, 7)))
+    assert status is not None and status.description == "steering-stand: Autopilot status extension"
+    assert status.fields["mode"] == 1 and status.fields["controller"] == 2 and status.fields["switches"] == 7
+    assert status.fields["setpoint"] == pytest.approx(3.1416)
+    line = sniff.format_text(status)
+    assert "Unknown PGN" not in line and "setpoint=180.00°" in line
+    assert "alarms=off_heading|heading_lost (0x03)" in line and "alarmsUnacked=off_heading (0x01)" in line
+    cmd = dec.decode(_msg(65301, 30, proprietary.encode_command(proprietary.CMD_ACK)))
+    assert cmd is not None and cmd.description == "steering-stand: Autopilot command"
+    assert "command=Acknowledge (1)" in sniff.format_text(cmd)
+
+
+def test_sniff_names_other_proprietary_pgns_as_canboat_does():
+    dec = sniff.N2kDecoder()
+    # canboat's own sample of 65280 (B & G, manufacturer 381, marine): its fallback description
+    bg = dec.decode(_msg(65280, 8, bytes.fromhex("7d99080100030000"), prio=7))
+    assert bg is not None
+    assert bg.description == "0xFF00-0xFFFF: Manufacturer Proprietary single-frame non-addressed"
+    assert bg.fields["manufacturerCode"] == 381 and bg.fields["industryCode"] == 4
+    assert bg.fields["data"] == "080100030000"
+    # 65300 under another manufacturer's header (BEP Marine, 295) is not ours: not decoded as ours
+    bep = dec.decode(_msg(65300, 9, bytes([295 & 0xFF, (295 >> 8) | 0x98, 1, 2, 3, 4, 5, 6])))
+    assert bep is not None and bep.description.startswith("0xFF00-0xFFFF: Manufacturer Proprietary")
+    assert bep.fields["manufacturerCode"] == 295 and "mode" not in bep.fields
+    assert "Manufacturer Proprietary single-frame non-addressed" in sniff.format_text(bep)
+    # a proprietary fast packet (130816-131071) is reassembled, as canboat does
+    from bus.n2k.fastpacket import split_frames
+
+    done = [dec.decode(_msg(130840, 5, f, prio=7)) for f in split_frames(bytes(range(20)), 0)]
+    assert done[-1] is not None and all(x is None for x in done[:-1])
+    assert done[-1].description == "0x1FF00-0x1FFFF: Manufacturer Specific fast-packet non-addressed"
+    assert done[-1].fields["data"] == bytes(range(2, 20)).hex().upper()
+    # a PGN outside the proprietary ranges with no layout stays unknown
+    unk = dec.decode(_msg(130311, 5, bytes(8), prio=5))
+    assert unk is not None and unk.description == "Unknown PGN"
+
+
+def test_127237_line_leaves_unavailable_fields_out():
+    si = {"steeringMode": 4, "headingToSteerCourse": 0.7854, "rudderLimit": 0.6109, "vesselHeading": 0.7}
+    payload = pgns.encode_raw(127237, units.from_si(127237, si))
+    dec = sniff.N2kDecoder()
+    from bus.n2k.fastpacket import split_frames
+
+    m = None
+    for f in split_frames(payload, 0):
+        m = dec.decode(_msg(127237, 20, f, prio=2))
+    assert m is not None
+    line = sniff.format_text(m)
+    assert "n/a" not in line and "headingToSteerCourse=45.00°" in line and "rudderLimit=35.00°" in line
+    assert "track=" not in line and "radiusOfTurnOrder" not in line
+    full = sniff.format_text(m, all_fields=True)
+    assert "track=n/a" in full and "radiusOfTurnOrder=n/a" in full
+    assert len(line) < len(full) - 200  # about 500 characters of n/a before
