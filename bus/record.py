@@ -130,7 +130,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", "-o", required=True, metavar="FILE", help="the log file to write")
     p.add_argument("--append", action="store_true", help="append to FILE instead of replacing it")
     p.add_argument(
-        "--iface", metavar="NAME", help="interface name written in each line (default: the channel)"
+        "--iface",
+        metavar="NAME",
+        help="interface name written in each line (default: the channel the frames come from, e.g. vcan0)",
     )
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--count", type=int, metavar="N", help="stop after N frames")
@@ -149,12 +151,11 @@ def run(args: argparse.Namespace) -> int:
     bus = open_bus_from_args(args)
     if bus is None:
         raise UsageError("name a bus: --can SPEC or -i INTERFACE -c CHANNEL")
+    # --iface, else the channel the frames come from (a socketcan interface, the Zenoh channel `vcan0`, a
+    # virtual bus's name): candump and log2asc select lines by that name (`log2asc -I LOG vcan0`)
     iface = args.iface or (str(args.channel) if args.channel else None)
-    if iface is None and args.can:
-        kind, _, rest = str(args.can).partition(":")
-        iface = rest if kind == "socketcan" and rest else None
     t0 = time.monotonic()
-    writer = CandumpWriter(out, iface=iface or "can0", append=args.append)
+    writer = CandumpWriter(out, iface=iface, append=args.append)
     try:
         while True:
             if args.duration is not None:

@@ -107,3 +107,35 @@ def test_127237_line_leaves_unavailable_fields_out():
     full = sniff.format_text(m, all_fields=True)
     assert "track=n/a" in full and "radiusOfTurnOrder=n/a" in full
     assert len(line) < len(full) - 200  # about 500 characters of n/a before
+
+
+def test_record_zenoh_writes_the_channels_name_and_log2asc_reads_it(tmp_path):
+    import shutil
+    import subprocess
+
+    from tests.bus.test_transport_zenoh import endpoint
+    from tests.bus.waiting import wait_until
+
+    ep = endpoint()
+    out = tmp_path / "rec.log"
+    tx = can.Bus(interface="zenoh", channel="vcan0", listen=ep, ignore_config=True)
+    args = argparse.Namespace(can=f"zenoh:{ep}", interface=None, channel=None, out=str(out), append=False,
+                              iface=None, duration=20.0, count=3, json=False)
+    result: list[int] = []
+    th = threading.Thread(target=lambda: result.append(record.run(args)))
+    th.start()
+    try:
+        wait_until(lambda: tx.wait_for_receivers(0.2), "the recorder's subscription")
+        for i in range(3):
+            tx.send(can.Message(arbitration_id=0x09F11223, is_extended_id=True, data=bytes([i] * 8)))
+        th.join(20)
+    finally:
+        tx.shutdown()
+    assert result == [0]
+    lines = out.read_text().splitlines()
+    assert len(lines) == 3 and all(" vcan0 09F11223#" in ln for ln in lines), lines
+    if shutil.which("log2asc"):  # can-utils: selects the lines by interface name
+        asc = tmp_path / "rec.asc"
+        subprocess.run(["log2asc", "-I", str(out), "-O", str(asc), "vcan0"], check=True, timeout=30)
+        body = [ln for ln in asc.read_text().splitlines() if "9F11223" in ln.upper()]
+        assert len(body) == 3
