@@ -7,7 +7,7 @@
   sentence, enough fields, every numeric field finite and in its range, every flag field one of its letters.
 * `SentenceGate`: the receiver's filter. `feed(line)` returns the sentence or None; drops are counted by
   reason in `counters` and logged at most once per `log_interval` seconds per reason.
-* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `htc`, `htd`, `alr`, `alf`, `acn`, `hbt`, `txt`,
+* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `gga`, `gsa`, `htc`, `htd`, `alr`, `alf`, `acn`, `hbt`, `txt`,
   `tick_marker`) take SI values and return the sentence text with its checksum and without CR LF; `build` and
   `render` refuse anything longer than 82 characters on the wire. The sensor builders (`hdt`, `rot`, `vhw`,
   `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it (``measured=True``: the plant's
@@ -53,6 +53,8 @@ __all__ = [
     "rsa",
     "rmc",
     "vtg",
+    "gga",
+    "gsa",
     "htc",
     "htd",
     "alr",
@@ -583,6 +585,50 @@ def vtg(cog: float | None, sog: float | None, talker: str = "GP", *, measured: b
     )
 
 
+def gga(
+    t: float,
+    lat: float,
+    lon: float,
+    quality: int = 1,
+    satellites: int = 10,
+    hdop: float | None = 0.9,
+    altitude: float | None = 0.0,
+    geoid_separation: float | None = 0.0,
+    talker: str = "GP",
+) -> str:
+    """``$GPGGA``: time of day `t` (s since midnight UTC, or any epoch time), lat/lon (deg), fix quality
+    (0 invalid, 1 GPS, 2 DGPS, ...), satellites in use, HDOP, antenna altitude above mean sea level (m) and
+    geoid separation (m). A non-finite position, or quality 0, gives empty position fields and quality 0
+    (gpsd then reports no fix). Unchecked, as the receiver measured it (a spiked position goes out as is;
+    minutes that round to 60 are not carried, as in `rmc(measured=True)`)."""
+    if quality <= 0 or not (math.isfinite(lat) and math.isfinite(lon)):
+        return _line(talker + "GGA", (_hhmmss(t), "", "", "", "", "0", "00", "", "", "M", "", "M", "", ""))
+    la, ns = _latlon(lat, 2, "N", "S", carry=False)
+    lo, ew = _latlon(lon, 3, "E", "W", carry=False)
+    return _line(talker + "GGA", (_hhmmss(t), la, ns, lo, ew, str(int(quality)), f"{int(satellites):02d}",
+                                  _num(hdop, 1) or "", _num(altitude, 1) or "", "M",
+                                  _num(geoid_separation, 1) or "", "M", "", ""))
+
+
+def gsa(
+    fix: int,
+    prns: Sequence[int] = (),
+    pdop: float | None = None,
+    hdop: float | None = None,
+    vdop: float | None = None,
+    mode: str = "A",
+    talker: str = "GP",
+) -> str:
+    """``$GPGSA``: selection mode (A automatic, M manual), fix type (1 none, 2 2D, 3 3D), the PRNs of up to 12
+    satellites used, PDOP, HDOP, VDOP. gpsd takes its 2D/3D fix mode from here."""
+    sats = [f"{p:02d}" for p in list(prns)[:12]]
+    sats += [""] * (12 - len(sats))
+    if fix <= 1:
+        return _line(talker + "GSA", (mode, "1", *([""] * 12), "", "", ""))
+    return _line(talker + "GSA", (mode, str(int(fix)), *sats, _num(pdop, 1) or "", _num(hdop, 1) or "",
+                                  _num(vdop, 1) or ""))
+
+
 def tick_marker(sid: int) -> str:
     """The lockstep tick marker ``$PSSTK,<sid>*hh`` (proprietary: `parse_line` refuses it; the HAL reads
     it)."""
@@ -813,6 +859,20 @@ def to_si(sentence: Any) -> dict[str, Any]:
     elif kind == "VTG":
         out["cog"] = _rad(_f(d, 0))
         out["sog"] = _speed_si(_f(d, 4), _f(d, 6))
+    elif kind == "GGA":
+        out["lat"] = _latlon_si(_s(d, 1), _s(d, 2), "S")
+        out["lon"] = _latlon_si(_s(d, 3), _s(d, 4), "W")
+        q = _f(d, 5)
+        out["quality"] = None if q is None else int(q)
+        n = _f(d, 6)
+        out["satellites"] = None if n is None else int(n)
+        out["hdop"] = _f(d, 7)
+        out["altitude"] = _f(d, 8)
+    elif kind == "GSA":
+        fx = _f(d, 1)
+        out["fix"] = None if fx is None else int(fx)
+        out["satellites"] = sum(1 for x in d[2:14] if x)
+        out["pdop"], out["hdop"], out["vdop"] = _f(d, 14), _f(d, 15), _f(d, 16)
     elif kind == "HTC":
         out.update(_htc_si(d))
     elif kind == "HTD":

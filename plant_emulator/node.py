@@ -7,7 +7,7 @@
 | gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT |
 | steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA (1 Hz) |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
-| GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG |
+| GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG, GPGGA, GPGSA |
 
 Each device is its own `N2kNode` (own NAME, own claimed address, heartbeat, ISO requests answered); in one
 process they share one python-can handle: frames read from it go to the nodes that need them (network
@@ -47,6 +47,7 @@ from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
 
 from .plant import Plant
+from .sensors import Gnss
 
 # the autopilot's default NAME (firmware.node.DEFAULT_NAME; a test checks they agree: no import across)
 AUTOPILOT_NAME = make_name("autopilot", 0x0A0001).value
@@ -294,6 +295,13 @@ class PlantNode:
             date = (day.tm_year, day.tm_mon, day.tm_mday)
             self._say(nmea0183.rmc(t, lat, lon, sog, cog, date, mode="A", measured=True))
             self._say(nmea0183.vtg(cog, sog, measured=True))
+            # the fix: quality, satellites, DOPs, altitude (gpsd reports a 3D fix from GSA, HDOP from GGA)
+            g = self.plant.sensors.get("gnss")
+            if isinstance(g, Gnss):
+                fixed = math.isfinite(lat) and math.isfinite(lon)
+                self._say(nmea0183.gga(t, lat, lon, g.quality if fixed else 0, len(g.prns), g.hdop,
+                                       g.altitude, g.geoid_separation))
+                self._say(nmea0183.gsa(g.fix if fixed else 1, g.prns, g.pdop, g.hdop, g.vdop))
 
     def _pub_rudder(self, v: dict[str, float]) -> None:
         a = v["angle"]

@@ -4,7 +4,10 @@
   quantum 0.01 deg; rot (rad/s) with noise 0.01 deg/s, bias 0, quantum 1e-5 rad/s.
 * speed log, ``log``, 1 Hz: stw (m/s, through the water), noise 0.02 m/s, quantum 0.01 m/s.
 * GNSS, ``gnss``, 1 Hz: lat, lon (deg), cog (rad), sog (m/s); position noise 1.5 m per axis, velocity
-  noise 0.03 m/s per axis (COG and SOG from the noisy velocity).
+  noise 0.03 m/s per axis (COG and SOG from the noisy velocity). Its fix, as the receiver reports it in GGA
+  and GSA (constants of the receiver, not readings): a 3D GPS fix from 10 satellites (`prns`), HDOP 0.9,
+  VDOP 1.3, PDOP 1.6 (open sea, a clear sky), antenna 35 m above mean sea level (a container ship's
+  wheelhouse top). A NaN position reads as no fix.
 * rudder angle sensor, ``rudder``, 10 Hz: angle (rad, + = starboard), noise 0.05 deg, quantum 0.1 deg, plus
   the steering gear's sensor offset failure.
 
@@ -188,6 +191,12 @@ class Gnss(Sensor):
     ) -> None:
         super().__init__(rate_hz, rng, ideal)
         self.position_noise, self.velocity_noise = position_noise, velocity_noise
+        self.quality = 1  # GGA fix quality: 1 = GPS fix (SPS)
+        self.fix = 3  # GSA fix type: 3 = 3D
+        self.prns: tuple[int, ...] = (2, 5, 7, 9, 13, 16, 20, 24, 29, 30)  # satellites used
+        self.hdop, self.vdop, self.pdop = 0.9, 1.3, 1.6
+        self.altitude = 35.0  # m, antenna above mean sea level
+        self.geoid_separation = 0.0  # m (the plant's sea level is the ellipsoid)
 
     def measure(self, truth: Any) -> dict[str, float]:
         vn = truth.sog * math.cos(truth.cog) + self.noise(self.velocity_noise)

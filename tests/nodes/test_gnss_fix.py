@@ -1,0 +1,40 @@
+"""The plant's GNSS gives a client such as gpsd a 3D fix with its quality (issue 14 item 8): GGA (fix
+quality, satellites, HDOP, altitude) and GSA (2D/3D fix mode, PRNs, PDOP/HDOP/VDOP) beside RMC and VTG.
+gpsd is not installed here: the sentences are read with pynmea2 (an independent parser), the fields gpsd
+takes its fix mode and DOPs from."""
+
+from __future__ import annotations
+
+import pynmea2
+
+from stand.runtime import Stand, StandConfig
+
+
+def _sentences(run, kind):
+    out = []
+    for ln in (run / "nmea0183.log").read_text().splitlines():
+        i = ln.find("$")
+        if i >= 0 and ln[i + 3 : i + 6] == kind:
+            out.append(pynmea2.parse(ln[i:].strip(), check=True))
+    return out
+
+
+def test_gnss_sends_gga_and_gsa_with_a_3d_fix(tmp_path):
+    s = Stand(StandConfig(plant="paper", run_dir=tmp_path, seed=2))
+    s.run(4.0)
+    s.inject("gnss", mode="nan")
+    s.run(2.0)
+    s.close()
+    gga, gsa, rmc = _sentences(tmp_path, "GGA"), _sentences(tmp_path, "GSA"), _sentences(tmp_path, "RMC")
+    assert len(gga) == len(gsa) == len(rmc) >= 5
+    good = gga[0]
+    assert good.gps_qual == 1 and int(good.num_sats) == 10 and float(good.horizontal_dil) == 0.9
+    assert float(good.altitude) == 35.0 and good.altitude_units == "M"
+    assert abs(good.latitude - rmc[0].latitude) < 1e-9 and abs(good.longitude - rmc[0].longitude) < 1e-9
+    assert good.timestamp == rmc[0].timestamp
+    fix = gsa[0]
+    assert fix.mode == "A" and fix.mode_fix_type == "3"
+    assert float(fix.pdop) == 1.6 and float(fix.hdop) == 0.9 and float(fix.vdop) == 1.3
+    assert sum(1 for i in range(1, 13) if getattr(fix, f"sv_id{i:02d}")) == 10
+    # a failed receiver (NaN position): no fix, as gpsd must see it
+    assert gga[-1].gps_qual == 0 and gga[-1].lat == "" and gsa[-1].mode_fix_type == "1"
