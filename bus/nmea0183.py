@@ -10,8 +10,8 @@
 * Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `gga`, `gsa`, `htc`, `htd`, `alr`, `alf`, `acn`,
   `hbt`, `txt`, `tick_marker`) take SI values and return the sentence text with its checksum and without
   CR LF; `build` and `render` refuse anything longer than 82 characters on the wire. The sensor builders
-  (`hdt`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it (``measured=True``: the plant's
-  sentences, faults included; see `_measured`).
+  (`hdt`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it (``measured=True``:
+  the plant's sentences, faults included; see `_measured`).
 * `checksum(body)`: the one NMEA 0183 checksum of the bus side (the firmware HAL has its own, for the C port,
   in `firmware/hal/wire.py`).
 * `to_si(sentence)`: engineering units (rad, rad/s, m/s, degrees for latitude and longitude). NMEA 0183
