@@ -6,6 +6,15 @@ dn/dt = (n_c - n)/T_m, T_m = 5.65/n s for n > 0.3 rps (18 rpm), else 18.83 s; th
 
 A speed order (m/s) becomes an rpm order through a steady-state table that each ship computes from its own
 model (``SpeedTable.from_model``): for each rpm on a grid, the steady straight-line speed in calm water.
+That is the engine telegraph: in a seaway (added resistance of wind, waves and steering) the ship makes less
+than the order.
+
+A speed-through-water order (`Engine.set_stw_order`) is the other engine control: a speed governor (as a
+ship's speed pilot does from its log) sets the rpm order each plant step to the table's rpm of the order plus
+a PI correction on the speed through water, so the ship holds that speed in a seaway. Gains for the slow
+surge dynamics (speed time constant of minutes): `STW_KP` rpm per m/s, integral time `STW_TI`; the rpm order
+stays within the engine's range and the integral stops winding up at its limits. A telegraph or rpm order
+ends it.
 """
 
 from __future__ import annotations
@@ -17,6 +26,9 @@ import numpy as np
 from .steering_gear import check_finite
 
 N_MAX_RPM = 160.0
+N_MIN_RPM = 1.0  #: the governor's lowest order (ahead only)
+STW_KP = 20.0  #: rpm per m/s of speed-through-water error
+STW_TI = 60.0  #: s, integral time of the speed governor
 
 
 def shaft_time_constant(n_rps: float) -> float:
@@ -63,6 +75,8 @@ class Engine:
         self.table = table
         self.n_max = n_max
         self.rpm_order = 0.0
+        self._stw_ff = 0.0
+        self._stw_i = 0.0
         self.set_rpm_order(rpm_order)
 
     def check_rpm_order(self, rpm_order: float) -> float:
@@ -81,6 +95,34 @@ class Engine:
 
     def set_rpm_order(self, rpm_order: float) -> None:
         self.rpm_order = self.check_rpm_order(rpm_order)
+        self.stw_order = None
 
     def set_speed_order(self, speed_order: float) -> None:
         self.set_rpm_order(self.rpm_for_speed_order(speed_order))
+
+    # ---- the speed governor: speed-through-water order ------------------------------------------------
+    stw_order: float | None = None  #: m/s while the governor holds a speed through water, else None
+
+    def set_stw_order(self, stw_order: float) -> None:
+        """Hold `stw_order` m/s through the water from now on (ValueError as `rpm_for_speed_order`)."""
+        rpm = self.rpm_for_speed_order(stw_order)
+        self.stw_order = float(stw_order)
+        self._stw_ff = rpm
+        self._stw_i = 0.0
+        self.rpm_order = rpm
+
+    def govern(self, stw: float, h: float) -> None:
+        """One plant step of the governor at the speed through water `stw` (no-op without an order)."""
+        if self.stw_order is None or stw != stw:
+            return
+        e = self.stw_order - stw
+        i = self._stw_i + STW_KP * e * h / STW_TI
+        rpm = self._stw_ff + STW_KP * e + i
+        if rpm > self.n_max:
+            rpm = self.n_max
+            i = min(i, self._stw_i)  # no wind-up at the limit
+        elif rpm < N_MIN_RPM:
+            rpm = N_MIN_RPM
+            i = max(i, self._stw_i)
+        self._stw_i = i
+        self.rpm_order = rpm

@@ -7,7 +7,7 @@
 | gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT |
 | steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA (1 Hz) |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
-| GNSS | 60 / 145 ownship position | 13 | 129025, 129026, 126992 (time master) | GPRMC, GPVTG, GPGGA, GPGSA |
+| GNSS | 60 / 145 position | 13 | 129025, 129026, 129029, 129539; 126992 (time) | GPRMC, VTG, GGA, GSA |
 
 Each device is its own `N2kNode` (own NAME, own claimed address, heartbeat, ISO requests answered); in one
 process they share one python-can handle: frames read from it go to the nodes that need them (network
@@ -41,7 +41,7 @@ from typing import Any
 import can
 
 from bus import nmea0183
-from bus.n2k import ids
+from bus.n2k import ids, systime
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
@@ -98,6 +98,15 @@ _Q_LON = _quant(_POS.field("longitude"))
 _Q_COG = _quant(_COGSOG.field("cog"))
 _Q_SOG = _quant(_COGSOG.field("sog"))
 _Q_RUDDER = _quant(_RUDDER.field("position"))
+_GNSS_POS = PGNS[129029]
+_DOPS = PGNS[129539]
+_Q_GLAT = _quant(_GNSS_POS.field("latitude"))
+_Q_GLON = _quant(_GNSS_POS.field("longitude"))
+_Q_GALT = _quant(_GNSS_POS.field("altitude"))
+_Q_GSEP = _quant(_GNSS_POS.field("geoidalSeparation"))
+_Q_HDOP = _quant(_DOPS.field("hdop"))
+_Q_VDOP = _quant(_DOPS.field("vdop"))
+_Q_PDOP = _quant(_GNSS_POS.field("pdop"))
 _ORDER = _RUDDER.field("angleOrder")
 _ORDER_NA = na_value(_ORDER)  # "no order"
 _ORDER_MAX = max_valid(_ORDER)
@@ -214,6 +223,7 @@ class PlantNode:
         self.answered = False
         self.pending_speed: float | None = None
         self.pending_rpm: float | None = None
+        self.pending_stw: float | None = None  # speed-through-water order (the engine's speed governor)
         self.counters = {"ticks": 0, "missed_ticks": 0, "orders": 0, "no_orders": 0, "orders_ignored": 0,
                          "orders_invalid": 0, "frames_in": 0, "sentences_out": 0, "sentences_in": 0}
         self._ap_addr: int | None = None
@@ -287,8 +297,24 @@ class PlantNode:
         node = self.nodes["gnss"]
         node.send_payload(129025, _POS.encode({"latitude": _raw(lat, _Q_LAT),
                                                "longitude": _raw(lon, _Q_LON)}))
-        node.send_payload(129026, _COGSOG.encode({"sid": self._next_sid("gnss"), "cogReference": 0,
+        sid = self._next_sid("gnss")
+        node.send_payload(129026, _COGSOG.encode({"sid": sid, "cogReference": 0,
                                                  "cog": _raw(cog, _Q_COG), "sog": _raw(sog, _Q_SOG)}))
+        g = self.plant.sensors.get("gnss")
+        if isinstance(g, Gnss):  # the fix as the receiver reports it (GGA/GSA's NMEA 2000 twins)
+            fixed = math.isfinite(lat) and math.isfinite(lon)
+            days, tod = systime.to_raw(self.clock())
+            node.send_payload(129029, _GNSS_POS.encode({
+                "sid": sid, "date": days, "time": tod,
+                "latitude": _raw(lat, _Q_GLAT), "longitude": _raw(lon, _Q_GLON),
+                "altitude": _raw(g.altitude + g.geoid_separation, _Q_GALT),
+                "gnssType": 0, "method": 1 if fixed else 0, "integrity": 0,
+                "numberOfSvs": len(g.prns) if fixed else 0,
+                "hdop": _raw(g.hdop, _Q_HDOP), "pdop": _raw(g.pdop, _Q_PDOP),
+                "geoidalSeparation": _raw(g.geoid_separation, _Q_GSEP), "referenceStations": 0}))
+            node.send_payload(129539, _DOPS.encode({
+                "sid": sid, "desiredMode": 3, "actualMode": 2 if fixed else 7,
+                "hdop": _raw(g.hdop, _Q_HDOP), "vdop": _raw(g.vdop, _Q_VDOP)}))
         if self.gnss_nmea:
             t = self.clock()
             day = time.gmtime(t)
@@ -433,9 +459,9 @@ class PlantNode:
         if order is not None:
             self.order = order
         plant = self.plant
-        sp, rpm = self.pending_speed, self.pending_rpm
-        self.pending_speed = self.pending_rpm = None
-        plant.step(order, rpm_order=rpm, speed_order=sp)
+        sp, rpm, stw = self.pending_speed, self.pending_rpm, self.pending_stw
+        self.pending_speed = self.pending_rpm = self.pending_stw = None
+        plant.step(order, rpm_order=rpm, speed_order=sp, stw_order=stw)
         for _ in range(self.substeps - 1):
             plant.step(None)
         self.k += 1

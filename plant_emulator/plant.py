@@ -2,7 +2,7 @@
 
 Pure physics: no I/O, no bus, no clock. ``plant_emulator/node.py`` puts it on the bus.
 
-    plant = Plant(PlantConfig(model="container", sea="moderate", seed=1))
+    plant = Plant(PlantConfig(model="container", sea=4, seed=1))
     state = plant.step(math.radians(5))          # rudder order (rad, + = starboard), or None to keep it
     for reading in plant.sensor_readings():      # Reading(kind, t, values) due at plant.t
         ...
@@ -42,7 +42,8 @@ class PlantConfig:
     heading: float = 0.0  # rad, true
     lat: float = 35.71  # deg (Oran roads)
     lon: float = -0.64  # deg
-    sea: str | SeaState = "calm"
+    sea: int | str | SeaState = 0  # WMO sea state 0..9, or its name (`plant_emulator.sea.SEA_STATES`)
+    wind_speed: float | None = None  # m/s, mean wind instead of the sea state's (its waves stay)
     wind_from: float = 0.0  # rad, true, where the wind blows from
     current_set: float = 0.0  # rad, true, where the current flows to
     current_drift: float = 0.0  # m/s
@@ -149,6 +150,7 @@ class Plant:
         self.engine = self.ship.engine
         self.sea = Sea(
             cfg.sea,
+            wind_speed=cfg.wind_speed,
             wind_from=cfg.wind_from,
             current_set=cfg.current_set,
             current_drift=cfg.current_drift,
@@ -174,12 +176,21 @@ class Plant:
         rudder_order: float | None = None,
         rpm_order: float | None = None,
         speed_order: float | None = None,
+        stw_order: float | None = None,
     ) -> PlantState:
-        """Advance one fixed step h. None orders keep the previous ones.
+        """Advance one fixed step h. None orders keep the previous ones. `speed_order` is the telegraph (the
+        calm-water table's rpm), `stw_order` the speed governor (holds that speed through the water).
 
         NaN, infinite or out-of-range orders raise ValueError naming the field; then nothing changes (all
         orders are checked before any is applied, and the step is not taken).
         """
+        engine = self.engine
+        if stw_order is not None:
+            if rpm_order is not None or speed_order is not None:
+                raise ValueError("give one of rpm_order, speed_order, stw_order")
+            if rudder_order is not None:
+                rudder_order = check_finite("rudder_order", rudder_order)
+            engine.set_stw_order(check_finite("stw_order", stw_order))
         if rudder_order is not None or rpm_order is not None or speed_order is not None:
             rpm = None
             if rpm_order is not None and speed_order is not None:
@@ -194,6 +205,8 @@ class Plant:
                 self.gear.set_order(rudder_order)
             if rpm is not None:
                 self.engine.set_rpm_order(rpm)
+        if engine.stw_order is not None:
+            engine.govern(self.state.stw, self.h)
         sea = self.sea
         if sea.quiet:
             loads = sea.still

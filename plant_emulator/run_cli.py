@@ -28,6 +28,7 @@ from bus.n2k import ids
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
+from .sea import sea_state_number
 from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
 
 
@@ -47,7 +48,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
     p.add_argument("--model", choices=("container", "paper"), default="container")
     p.add_argument("--steering", choices=("mss", "paper"), help="steering-gear profile (default per model)")
-    p.add_argument("--sea", default="calm", help="sea state: calm | moderate | rough")
+    p.add_argument("--sea", default="0", metavar="STATE",
+                   help="sea state 0-9 (WMO: wind and waves of the Beaufort table, as the stand's [sea] "
+                        "state), or its name: calm, smooth, slight, moderate, rough, very-rough, high, "
+                        "very-high, phenomenal (default 0)")
+    p.add_argument("--wind", type=float, metavar="M/S",
+                   help="mean wind speed instead of the sea state's (its waves stay), m/s")
+    p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG",
+                   help="where the wind blows from, degrees true (default 0)")
     p.add_argument("--speed", type=float, help="initial speed, m/s")
     p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
     p.add_argument("--seed", type=int, default=0)
@@ -65,8 +73,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "(auto: on a non-local port)")
     p.add_argument("--event", action="append", metavar="T:ACTION[=ARG]",
                    help="timeline event at simulated time T s (repeatable), e.g. 20:engage, 40:heading=30, "
-                        "300:speed=9.0, 500:dropout=gyro,3, 600:ack; actions: speed, rpm, dropout, freeze, "
-                        "nan, spike, gear-stuck, gear-slow, clear (plant); engage, standby, heading, "
+                        "300:speed=9.0, 500:dropout=gyro,3, 600:ack; actions: speed, stw, rpm, dropout, "
+                        "freeze, nan, spike, gear-stuck, gear-slow, clear (plant); engage, standby, heading, "
                         "heading-change, rudder-limit, ack (bridge panel)")
     p.add_argument("--timeline", metavar="FILE",
                    help="timeline file (TOML, [[event]] tables with t, action, arg), before the --event ones")
@@ -88,13 +96,16 @@ def run_cli(args: argparse.Namespace) -> int:
     if abs(n - round(n)) > 1e-9 or round(n) < 1:
         raise UsageError(f"--ts {args.ts} must be a multiple of --h {args.h}")
     _finite("speed", args.speed, positive=True)
+    _finite("wind", args.wind)
+    _finite("wind-from", args.wind_from)
     events = collect(getattr(args, "event", None), getattr(args, "timeline", None))
     step = args.ts if args.clock == "lockstep" else args.h
     check_times(events, args.duration, step)
     try:
         plant = Plant(PlantConfig(model=args.model, h=args.h, steering=args.steering, speed=args.speed,
-                                  heading=math.radians(args.heading) % (2 * math.pi), sea=args.sea,
-                                  seed=args.seed))
+                                  heading=math.radians(args.heading) % (2 * math.pi),
+                                  sea=sea_state_number(args.sea), wind_speed=args.wind,
+                                  wind_from=math.radians(args.wind_from) % (2 * math.pi), seed=args.seed))
     except (ValueError, KeyError) as exc:
         raise UsageError(str(exc)) from None
     check_orders(events, plant)
@@ -116,7 +127,7 @@ def check_orders(events: list[Event], plant: Plant) -> None:
     """Speed and rpm orders the engine cannot take are user errors before the run, not a crash in it."""
     for e in events:
         try:
-            if e.action == "speed":
+            if e.action in ("speed", "stw"):
                 plant.engine.rpm_for_speed_order(e.params["speed"])
             elif e.action == "rpm":
                 plant.engine.check_rpm_order(e.params["rpm"])
@@ -154,9 +165,11 @@ class EventPlayer:
         node = self.node
         plant = node.plant
         if a == "speed":
-            node.pending_speed, node.pending_rpm = p["speed"], None
+            node.pending_speed, node.pending_rpm, node.pending_stw = p["speed"], None, None
+        elif a == "stw":
+            node.pending_stw, node.pending_speed, node.pending_rpm = p["speed"], None, None
         elif a == "rpm":
-            node.pending_rpm, node.pending_speed = p["rpm"], None
+            node.pending_rpm, node.pending_speed, node.pending_stw = p["rpm"], None, None
         elif a in SENSOR_FAULTS:
             plant.inject(p["sensor"], a)
         elif a == "spike":

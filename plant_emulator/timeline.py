@@ -7,7 +7,8 @@ Plant events (act on the plant directly; the engine telegraph and the faults are
 
 | action | ARG | what |
 |---|---|---|
-| `speed` | M_S | speed order, m/s (through the engine's speed table) |
+| `speed` | M_S | speed order, m/s (the engine telegraph: through the engine's calm-water speed table) |
+| `stw` | M_S | speed-through-water order, m/s (the engine's speed governor holds it in a seaway) |
 | `rpm` | RPM | shaft speed order, rpm |
 | `dropout`, `freeze`, `nan` | SENSOR[,SECONDS] | sensor failure (gyro, log, gnss, rudder), SECONDS long |
 | `spike` | SENSOR,MAGNITUDE[,COUNT] | COUNT readings (default 1), every value + MAGNITUDE (SI units) |
@@ -53,7 +54,7 @@ SENSORS = ("gyro", "log", "gnss", "rudder")
 SENSOR_FAULTS = ("dropout", "freeze", "nan")
 GEAR_FAULTS = ("stuck", "slow")
 OPERATOR_ACTIONS = ("engage", "standby", "ack", "heading", "heading-change", "rudder-limit")
-PLANT_ACTIONS = ("speed", "rpm", *SENSOR_FAULTS, "spike", "gear-stuck", "gear-slow", "clear")
+PLANT_ACTIONS = ("speed", "stw", "rpm", *SENSOR_FAULTS, "spike", "gear-stuck", "gear-slow", "clear")
 ACTIONS = PLANT_ACTIONS + OPERATOR_ACTIONS
 _NO_ARG = ("engage", "standby", "ack")
 
@@ -124,12 +125,12 @@ def _params(action: str, arg: str | None) -> dict[str, Any]:
     if arg is None or not arg.strip():
         raise ValueError(f"{action} needs an argument ({action}=...)")
     parts = [p.strip() for p in arg.split(",")]
-    if action == "speed":
+    if action in ("speed", "stw"):
         if len(parts) != 1:
-            raise ValueError("speed takes one argument: M_S")
-        v = _number(parts[0], "speed")
+            raise ValueError(f"{action} takes one argument: M_S")
+        v = _number(parts[0], action)
         if v <= 0:
-            raise ValueError(f"speed {parts[0]!r} must be > 0 m/s")
+            raise ValueError(f"{action} {parts[0]!r} must be > 0 m/s")
         return {"speed": v}
     if action == "rpm":
         if len(parts) != 1:

@@ -47,7 +47,9 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         "firmware's default (bumpless)",
     )
     add_core_options(p)
-    p.add_argument("--sea", type=int, metavar="STATE", help="sea state 0..9 (default 4)")
+    p.add_argument("--sea", metavar="STATE",
+                   help="sea state 0-9 (WMO, or its name: calm, smooth, slight, moderate, rough, very-rough, "
+                        "high, very-high, phenomenal; default the scenario's, 4)")
     p.add_argument("--can", help="CAN transport spec: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT]")
     p.add_argument(
         "--nmea", help="NMEA 0183 port spec: udp:HOST:PORT | tcp:... | zenoh[:ENDPOINT] | local:NAME"
@@ -84,9 +86,12 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         sc.name = f"{sc.name}-leg{args.leg}"
     apply_autopilot_overrides(sc, args)
     if args.sea is not None:
-        if not 0 <= args.sea <= 9:
-            raise UsageError("--sea must be a sea state 0..9")
-        sc.sea_state = args.sea
+        from plant_emulator.sea import sea_state_number
+
+        try:
+            sc.sea_state = sea_state_number(args.sea)
+        except ValueError as exc:
+            raise UsageError(f"--sea: {exc}") from None
     if args.seed is not None:
         if args.seed < 0:
             raise UsageError("--seed must be >= 0")

@@ -40,8 +40,23 @@ DEFAULT_RUDDER_LIMIT_DEG = {"container": 10.0, "paper": 35.0}
 
 
 def sea_preset(state: int) -> str:
-    """Sea state 0..9 (WMO) -> the plant's presets."""
-    return "calm" if state <= 1 else "moderate" if state <= 4 else "rough"
+    """The WMO name of sea state 0..9 (the plant's one table, `plant_emulator.sea.SEA_STATES`)."""
+    from plant_emulator.sea import SEA_STATES
+
+    return SEA_STATES[state].name
+
+
+def _sea_text(sc: Scenario) -> str:
+    """The report's sea line: the state as the plant's table has it, and the wind it blew."""
+    from plant_emulator.sea import get_sea_state
+
+    st = get_sea_state(sc.sea_state, sc.wind_m_s)
+    wind = "given" if sc.wind_m_s is not None else "the sea state's"
+    return (
+        f"state {sc.sea_state} ({st.name}, Beaufort {st.beaufort}, waves about {st.wave_height:g} m), "
+        f"current {sc.current_m_s:.2f} m/s towards {sc.current_dir_deg:g} deg, "
+        f"wind {st.wind_speed:g} m/s ({wind}) from {sc.wind_dir_deg:g} deg"
+    )
 
 
 def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> dict[str, Any]:
@@ -65,15 +80,14 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "ts": sc.ts,
         "Ts": sc.ts,
         "period": sc.ts,
-        "sea": sea_preset(sc.sea_state),
-        "sea_state": sea_preset(sc.sea_state),
+        "sea": sc.sea_state,  # the plant's table reads it (wind and waves of WMO sea state 0..9)
         "current_drift": sc.current_m_s,
         "current": sc.current_m_s,
         "current_speed": sc.current_m_s,
         "current_set": sc.current_dir_deg * RAD,
         "current_dir": sc.current_dir_deg * RAD,
         "wind_from": sc.wind_dir_deg * RAD,
-        "wind_speed": sc.wind_m_s or None,
+        "wind_speed": sc.wind_m_s,  # None: the sea state's wind
         "run_dir": run_dir,
         "folder": run_dir,
         "out": run_dir,
@@ -406,6 +420,10 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             speed_order = float(p["speed_m_s"])
             stand.set_speed_order(speed_order)
             note(f"speed order {speed_order:.2f} m/s")
+        elif a == "stw":
+            speed_order = float(p["speed_m_s"])
+            stand.set_stw_order(speed_order)
+            note(f"speed-through-water order {speed_order:.2f} m/s (speed governor)")
         elif a == "rpm":
             stand.set_rpm_order(float(p["rpm"]))
             note(f"rpm order {p['rpm']:g}")
@@ -486,7 +504,8 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         last = dict(snap0) if snap0 else {}
     except Exception:
         last = {}
-    if speed_order is not None and not any(e.action in ("speed", "rpm") and e.t == 0 for e in sc.events):
+    engine_at_0 = any(e.action in ("speed", "stw", "rpm") and e.t == 0 for e in sc.events)
+    if speed_order is not None and not engine_at_0:
         stand.set_speed_order(speed_order)
     interrupted = False
     wall0 = time.perf_counter()
@@ -689,8 +708,7 @@ def write_outputs(
         "CAN": sc.can or "in-process virtual bus (every frame encoded and decoded)",
         "NMEA 0183": sc.nmea or "in-process local port",
         "clock": sc.clock,
-        "sea": f"state {sc.sea_state} ({sea_preset(sc.sea_state)}), current {sc.current_m_s:.2f} m/s "
-        f"towards {sc.current_dir_deg:g} deg, wind {sc.wind_m_s:g} m/s from {sc.wind_dir_deg:g} deg",
+        "sea": _sea_text(sc),
         "seed": sc.seed,
     }
     notes = list(setup.notes)

@@ -74,7 +74,8 @@ class StandConfig:
     nmea: str = "local"  # local | local:NAME | udp:HOST:PORT | ... (the autopilot's sensor port)
     clock: str = "lockstep"  # lockstep | realtime
     seed: int = 0
-    sea: str = "calm"
+    sea: int | str = 0  # WMO sea state 0..9 or its name (`plant_emulator.sea.SEA_STATES`)
+    wind_speed: float | None = None  # m/s: an explicit mean wind (None: the sea state's)
     current_set: float = 0.0  # rad, where the current flows to
     current_drift: float = 0.0  # m/s
     wind_from: float = 0.0  # rad, true, where the wind blows from
@@ -248,7 +249,7 @@ class Stand:
         self.plant = Plant(PlantConfig(model=cfg.plant, h=cfg.h, steering=cfg.steering, speed=cfg.speed,
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
-                                       wind_from=cfg.wind_from,
+                                       wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
                                        seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t
@@ -500,11 +501,21 @@ class Stand:
         if not math.isfinite(m_s):
             raise ValueError(f"speed order must be finite, got {m_s!r}")
         self.plant_node.pending_speed = m_s
+        self.plant_node.pending_rpm = self.plant_node.pending_stw = None
+
+    def set_stw_order(self, m_s: float) -> None:
+        """A speed-through-water order: the engine's speed governor holds `m_s` in a seaway (the telegraph,
+        `set_speed_order`, gives the calm-water table's rpm)."""
+        if not math.isfinite(m_s):
+            raise ValueError(f"speed-through-water order must be finite, got {m_s!r}")
+        self.plant_node.pending_stw = m_s
+        self.plant_node.pending_speed = self.plant_node.pending_rpm = None
 
     def set_rpm_order(self, rpm: float) -> None:
         if not math.isfinite(rpm):
             raise ValueError(f"rpm order must be finite, got {rpm!r}")
         self.plant_node.pending_rpm = rpm
+        self.plant_node.pending_speed = self.plant_node.pending_stw = None
 
     # ---- faults -------------------------------------------------------------------------------------------
     def inject(self, kind: str, **params: Any) -> None:

@@ -29,6 +29,7 @@ ACTIONS = (
     "heading",  # preset heading (heading_deg), sent by the bridge panel
     "heading_change",  # relative change (delta_deg) of the current preset heading
     "speed",  # speed order (speed_m_s or speed_kn), engine telegraph
+    "stw",  # speed-through-water order (speed_m_s or speed_kn): the engine's speed governor holds it
     "rpm",  # shaft speed order (rpm)
     "waypoint",  # append a waypoint to the navigator (lat, lon, optional speed and name)
     "engage",  # mode change: AUTO (heading control)
@@ -147,7 +148,7 @@ class Scenario:
     sea_state: int = 0
     current_m_s: float = 0.0
     current_dir_deg: float = 0.0
-    wind_m_s: float = 0.0
+    wind_m_s: float | None = None  # None: the wind of the sea state (plant_emulator.sea.SEA_STATES)
     wind_dir_deg: float = 0.0
     initial: dict[str, float] = field(default_factory=dict)  # lat, lon, heading_deg, speed_m_s
     route: str | None = None  # a named route ("crossing") or None
@@ -281,6 +282,7 @@ _EVENT_PARAMS: dict[str, tuple[str, ...]] = {
     "heading": ("heading_deg",),
     "heading_change": ("delta_deg",),
     "speed": ("speed_m_s", "speed_kn"),
+    "stw": ("speed_m_s", "speed_kn"),
     "rpm": ("rpm",),
     "waypoint": ("lat", "lon", "name", "speed_m_s", "speed_kn"),
     "engage": ("heading_deg",),
@@ -325,7 +327,7 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
         c.number(raw, path, "heading_deg", None, 0.0, 360.0, required=True)
     elif action == "heading_change":
         c.number(raw, path, "delta_deg", None, -180.0, 180.0, required=True)
-    elif action == "speed":
+    elif action in ("speed", "stw"):
         if ("speed_m_s" in raw) == ("speed_kn" in raw):
             raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
         kn = c.number(raw, path, "speed_kn", None, 0.0, 40.0)
@@ -502,7 +504,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
-    sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
+    sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
     sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
 
     ini = c.table(data, (), "initial")

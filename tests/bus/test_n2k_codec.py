@@ -67,11 +67,13 @@ def test_layouts_match_canboat_database():
         assert variants, f"{d.pgn} {d.id} is not a standard PGN in canboat"
         theirs = [(f.bit_offset, f.bit_length, f.field_type) for f in variants[0].fields]
         ours = [(f.offset, f.length, f) for f in d.fields]
+        if variants[0].repeating_sets and d.pgn == 129029:  # sent with 0 reference stations: no repeats
+            theirs = theirs[: len(ours)]
         assert len(theirs) == len(ours), d.pgn
         for (off, n, kind), (o2, n2, f) in zip(theirs, ours, strict=True):
             assert (off, n) == (o2, n2), (d.pgn, f.name)
             assert kind in kinds[f.kind], (d.pgn, f.name, kind)
-        for ft, f in zip(variants[0].fields, d.fields, strict=True):
+        for ft, f in zip(variants[0].fields[: len(d.fields)], d.fields, strict=True):
             if f.kind == pgns.NUMBER and ft.resolution is not None:
                 assert ft.resolution == pytest.approx(f.resolution, rel=1e-9), (d.pgn, f.name)
             if f.kind not in (pgns.RESERVED, pgns.SPARE):

@@ -38,3 +38,26 @@ def test_gnss_sends_gga_and_gsa_with_a_3d_fix(tmp_path):
     assert sum(1 for i in range(1, 13) if getattr(fix, f"sv_id{i:02d}")) == 10
     # a failed receiver (NaN position): no fix, as gpsd must see it
     assert gga[-1].gps_qual == 0 and gga[-1].lat == "" and gsa[-1].mode_fix_type == "1"
+
+
+def test_gnss_sends_129029_and_129539_decoded_by_nmea2000(tmp_path):
+    from nmea2000 import NMEA2000Decoder
+
+    s = Stand(StandConfig(plant="paper", run_dir=tmp_path, seed=2, wiring="n2k"))
+    s.run(3.0)
+    s.close()
+    dec = NMEA2000Decoder(units="si")
+    got: dict[int, list] = {129029: [], 129539: [], 129025: []}
+    for ln in (tmp_path / "candump.log").read_text().splitlines():
+        r = dec.decode(ln)
+        if r is not None and r.PGN in got:
+            got[r.PGN].append({f.id: f for f in r.fields})
+    assert len(got[129029]) >= 3 and len(got[129539]) == len(got[129029])
+    pos, dops, rapid = got[129029][0], got[129539][0], got[129025][0]
+    assert pos["numberOfSvs"].value == 10 and pos["hdop"].value == 0.9 and pos["pdop"].value == 1.6
+    assert abs(pos["altitude"].value - 35.0) < 1e-6 and pos["method"].value == "GNSS fix"
+    assert abs(pos["latitude"].value - rapid["latitude"].value) < 1e-7
+    assert abs(pos["longitude"].value - rapid["longitude"].value) < 1e-7
+    assert pos["date"].value is not None and pos["time"].value is not None
+    assert dops["actualMode"].value == "3D" and dops["desiredMode"].value == "Auto"
+    assert dops["hdop"].value == 0.9 and dops["vdop"].value == 1.3 and dops["tdop"].value is None

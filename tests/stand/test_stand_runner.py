@@ -110,11 +110,9 @@ def test_fault_mapping_for_the_runtime():
     )
     assert runner.fault_call("nan", {"sensor": "log"}) == ("log", {"mode": "nan"})
     assert runner.fault_call("gear_failure", {"mode": "stuck"}) == ("gear", {"mode": "stuck"})
-    assert (
-        runner.sea_preset(0) == "calm"
-        and runner.sea_preset(4) == "moderate"
-        and runner.sea_preset(7) == "rough"
-    )
+    # the WMO names of the plant's one sea-state table (5-9 all ran "rough" before)
+    assert [runner.sea_preset(k) for k in (0, 4, 5, 7, 9)] == [
+        "calm (glassy)", "moderate", "rough", "high", "phenomenal"]
     values = runner.stand_config_values(loads("duration_s = 1\n[sea]\ncurrent_dir_deg = 90\n"), Path("."), {})
     assert math.isclose(values["current_set"], math.pi / 2)
 
