@@ -42,7 +42,8 @@ def main() -> int:
     ap.add_argument("--states", default="0,4,6,7,9")
     ap.add_argument("--wind", type=float, help="an explicit wind, m/s, for every state")
     a = ap.parse_args()
-    print(f"order {a.order:g} m/s, {a.minutes:g} min; mean STW of the last 10 min [m/s] (rpm order at the end)")
+    print(f"order {a.order:g} m/s, {a.minutes:g} min; mean STW of the last 10 min [m/s] "
+          "(rpm order at the end)")
     print("| sea state | telegraph (speed_order) | speed-through-water order (stw_order) |")
     print("|---|---|---|")
     for s in (int(x) for x in a.states.split(",")):
