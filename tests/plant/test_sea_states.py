@@ -133,3 +133,35 @@ def test_ship_plant_run_takes_the_stands_sea_states(capsys):
                      "--json"])
     assert rc == 0
     assert json.loads(capsys.readouterr().out)["events"]["applied"] == 1
+
+
+def test_scenario_stw_event_runs_the_speed_governor(tmp_path):
+    import json
+
+    from stand import runner
+    from stand.scenario import loads
+
+    sc = loads("""
+name = "stw"
+duration_s = 20
+seed = 1
+[plant]
+model = "container"
+[initial]
+lat = 38.0
+lon = 5.0
+heading_deg = 90
+speed_m_s = 6.3
+[sea]
+state = 6
+[[event]]
+t = 0
+action = "stw"
+speed_kn = 12.0
+""")
+    assert sc.events[0].action == "stw" and sc.events[0].params["speed_m_s"] == pytest.approx(6.1733, abs=1e-4)
+    metrics = runner.run(sc, tmp_path / "run")
+    report = (tmp_path / "run" / "report.md").read_text()
+    assert "speed-through-water order 6.17 m/s" in report
+    assert "state 6 (very rough" in report and "wind 15.5 m/s (the sea state's)" in report
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["sea_state"] == 6 == metrics["sea_state"]
