@@ -159,9 +159,11 @@ t = 0
 action = "stw"
 speed_kn = 12.0
 """)
-    assert sc.events[0].action == "stw" and sc.events[0].params["speed_m_s"] == pytest.approx(6.1733, abs=1e-4)
+    ev = sc.events[0]
+    assert ev.action == "stw" and ev.params["speed_m_s"] == pytest.approx(6.1733, abs=1e-4)
     metrics = runner.run(sc, tmp_path / "run")
     report = (tmp_path / "run" / "report.md").read_text()
     assert "speed-through-water order 6.17 m/s" in report
     assert "state 6 (very rough" in report and "wind 15.5 m/s (the sea state's)" in report
-    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["sea_state"] == 6 == metrics["sea_state"]
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert saved["sea_state"] == 6 == metrics["sea_state"]
