@@ -7,11 +7,11 @@
   sentence, enough fields, every numeric field finite and in its range, every flag field one of its letters.
 * `SentenceGate`: the receiver's filter. `feed(line)` returns the sentence or None; drops are counted by
   reason in `counters` and logged at most once per `log_interval` seconds per reason.
-* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `gga`, `gsa`, `htc`, `htd`, `alr`, `alf`, `acn`,
-  `hbt`, `txt`, `tick_marker`) take SI values and return the sentence text with its checksum and without
-  CR LF; `build` and `render` refuse anything longer than 82 characters on the wire. The sensor builders
-  (`hdt`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it (``measured=True``:
-  the plant's sentences, faults included; see `_measured`).
+* Builders (`hdt`, `ths`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`, `gga`, `gsa`, `gsv`, `htc`, `htd`, `alr`, `alf`,
+  `acn`, `hbt`, `txt`, `tick_marker`) take SI values and return the sentence text with its checksum and
+  without CR LF; `build` and `render` refuse anything longer than 82 characters on the wire. The sensor
+  builders (`hdt`, `rot`, `vhw`, `rsa`, `rmc`, `vtg`) also format a value as a sensor measured it
+  (``measured=True``: the plant's sentences, faults included; see `_measured`).
 * `checksum(body)`: the one NMEA 0183 checksum of the bus side (the firmware HAL has its own, for the C port,
   in `firmware/hal/wire.py`).
 * `to_si(sentence)`: engineering units (rad, rad/s, m/s, degrees for latitude and longitude). NMEA 0183
@@ -55,6 +55,7 @@ __all__ = [
     "vtg",
     "gga",
     "gsa",
+    "gsv",
     "htc",
     "htd",
     "alr",
@@ -629,6 +630,20 @@ def gsa(
                                   _num(vdop, 1) or ""))
 
 
+def gsv(satellites: Sequence[tuple[int, float, float, float]], talker: str = "GP") -> list[str]:
+    """``$GPGSV``: the satellites in view, (PRN, elevation deg, azimuth deg true, SNR dB-Hz) each, four per
+    sentence (as many sentences as needed, at most 9). gpsd reports its SKY (nSat, uSat, HDOP) from them."""
+    sats = list(satellites)[:36]
+    n = max(1, (len(sats) + 3) // 4)
+    out = []
+    for i in range(n):
+        fields = [str(n), str(i + 1), f"{len(sats):02d}"]
+        for prn, el, az, snr in sats[4 * i : 4 * i + 4]:
+            fields += [f"{int(prn):02d}", f"{round(el):02d}", f"{round(az) % 360:03d}", f"{round(snr):02d}"]
+        out.append(_line(talker + "GSV", fields))
+    return out
+
+
 def tick_marker(sid: int) -> str:
     """The lockstep tick marker ``$PSSTK,<sid>*hh`` (proprietary: `parse_line` refuses it; the HAL reads
     it)."""
@@ -868,6 +883,9 @@ def to_si(sentence: Any) -> dict[str, Any]:
         out["satellites"] = None if n is None else int(n)
         out["hdop"] = _f(d, 7)
         out["altitude"] = _f(d, 8)
+    elif kind == "GSV":
+        n = _f(d, 2)
+        out["in_view"] = None if n is None else int(n)
     elif kind == "GSA":
         fx = _f(d, 1)
         out["fix"] = None if fx is None else int(fx)

@@ -7,7 +7,7 @@
 | gyro compass | 40 / 160 heading sensor | 10 | 127250, 127251 (`--heading-from n2k`) | HEHDT, HEROT |
 | steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA (1 Hz) |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
-| GNSS | 60 / 145 position | 13 | 129025, 129026, 129029, 129539; 126992 (time) | GPRMC, VTG, GGA, GSA |
+| GNSS | 60 / 145 position | 13 | 129025, 129026, 129029, 129539; 126992 (time) | GPRMC, VTG, GGA, GSA, GSV |
 
 Each device is its own `N2kNode` (own NAME, own claimed address, heartbeat, ISO requests answered); in one
 process they share one python-can handle: frames read from it go to the nodes that need them (network
@@ -328,6 +328,8 @@ class PlantNode:
                 self._say(nmea0183.gga(t, lat, lon, g.quality if fixed else 0, len(g.prns), g.hdop,
                                        g.altitude, g.geoid_separation))
                 self._say(nmea0183.gsa(g.fix if fixed else 1, g.prns, g.pdop, g.hdop, g.vdop))
+                for line in nmea0183.gsv(g.sky if fixed else ()):
+                    self._say(line)
 
     def _pub_rudder(self, v: dict[str, float]) -> None:
         a = v["angle"]

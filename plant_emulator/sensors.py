@@ -4,8 +4,8 @@
   quantum 0.01 deg; rot (rad/s) with noise 0.01 deg/s, bias 0, quantum 1e-5 rad/s.
 * speed log, ``log``, 1 Hz: stw (m/s, through the water), noise 0.02 m/s, quantum 0.01 m/s.
 * GNSS, ``gnss``, 1 Hz: lat, lon (deg), cog (rad), sog (m/s); position noise 1.5 m per axis, velocity
-  noise 0.03 m/s per axis (COG and SOG from the noisy velocity). Its fix, as the receiver reports it in GGA
-  and GSA (constants of the receiver, not readings): a 3D GPS fix from 10 satellites (`prns`), HDOP 0.9,
+  noise 0.03 m/s per axis (COG and SOG from the noisy velocity). Its fix, as the receiver reports it in GGA,
+  GSA and GSV (constants of the receiver, not readings): a 3D GPS fix from 10 satellites (`sky`), HDOP 0.9,
   VDOP 1.3, PDOP 1.6 (open sea, a clear sky), antenna 35 m above mean sea level (a container ship's
   wheelhouse top). A NaN position reads as no fix.
 * rudder angle sensor, ``rudder``, 10 Hz: angle (rad, + = starboard), noise 0.05 deg, quantum 0.1 deg, plus
@@ -193,7 +193,12 @@ class Gnss(Sensor):
         self.position_noise, self.velocity_noise = position_noise, velocity_noise
         self.quality = 1  # GGA fix quality: 1 = GPS fix (SPS)
         self.fix = 3  # GSA fix type: 3 = 3D
-        self.prns: tuple[int, ...] = (2, 5, 7, 9, 13, 16, 20, 24, 29, 30)  # satellites used
+        # the satellites in view, all used: (PRN, elevation deg, azimuth deg, SNR dB-Hz), for GSV
+        self.sky: tuple[tuple[int, float, float, float], ...] = (
+            (2, 62, 45, 44), (5, 35, 120, 41), (7, 18, 200, 37), (9, 71, 300, 45), (13, 25, 80, 39),
+            (16, 44, 250, 42), (20, 12, 330, 35), (24, 53, 160, 43), (29, 30, 20, 40), (30, 8, 280, 33),
+        )
+        self.prns: tuple[int, ...] = tuple(s[0] for s in self.sky)  # satellites used
         self.hdop, self.vdop, self.pdop = 0.9, 1.3, 1.6
         self.altitude = 35.0  # m, antenna above mean sea level
         self.geoid_separation = 0.0  # m (the plant's sea level is the ellipsoid)

@@ -1,11 +1,14 @@
 """The plant's GNSS gives a client such as gpsd a 3D fix with its quality (issue 14 item 8): GGA (fix
-quality, satellites, HDOP, altitude) and GSA (2D/3D fix mode, PRNs, PDOP/HDOP/VDOP) beside RMC and VTG.
-gpsd is not installed here: the sentences are read with pynmea2 (an independent parser), the fields gpsd
-takes its fix mode and DOPs from."""
+quality, satellites, HDOP, altitude), GSA (2D/3D fix mode, PRNs, PDOP/HDOP/VDOP) and GSV (satellites in
+view) beside RMC and VTG. Read with pynmea2 (an independent parser), and with gpsd itself through gpsfake
+when gpsd is installed (scripts/setup installs it)."""
 
 from __future__ import annotations
 
+import shutil
+
 import pynmea2
+import pytest
 
 from stand.runtime import Stand, StandConfig
 
@@ -61,3 +64,41 @@ def test_gnss_sends_129029_and_129539_decoded_by_nmea2000(tmp_path):
     assert pos["date"].value is not None and pos["time"].value is not None
     assert dops["actualMode"].value == "3D" and dops["desiredMode"].value == "Auto"
     assert dops["hdop"].value == 0.9 and dops["vdop"].value == 1.3 and dops["tdop"].value is None
+
+
+def _gpsd_reports(tmp_path, lines: list[str]) -> list[dict]:
+    """gpsd's JSON reports for a log of sentences, through gpsfake (gpsd on a pty, one pass, watcher mode on
+    stdout, on a free loopback port)."""
+    import json
+    import socket
+    import subprocess
+
+    log = tmp_path / "gnss.nmea"
+    log.write_text("\n".join(lines) + "\n")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = subprocess.run(["gpsfake", "-1", "-p", "-q", "-P", str(port), str(log)], capture_output=True,
+                         text=True, timeout=120)
+    return [json.loads(x) for x in out.stdout.splitlines() if x.startswith('{"class"')]
+
+
+@pytest.mark.skipif(shutil.which("gpsfake") is None, reason="gpsd (gpsfake) not installed")
+def test_gpsd_gets_a_3d_fix_with_satellites_and_hdop(tmp_path):
+    s = Stand(StandConfig(plant="paper", run_dir=tmp_path, seed=2))
+    s.run(5.0)
+    s.close()
+    gnss = []
+    for ln in (tmp_path / "nmea0183.log").read_text().splitlines():
+        i = ln.find("$GP")
+        if i >= 0:
+            gnss.append(ln[i:].strip())
+    reports = _gpsd_reports(tmp_path, gnss)
+    tpv = [r for r in reports if r["class"] == "TPV"]
+    sky = [r for r in reports if r["class"] == "SKY"]
+    assert tpv and tpv[-1]["mode"] == 3 and tpv[-1]["altMSL"] == pytest.approx(35.0)
+    assert sky and sky[-1]["hdop"] == pytest.approx(0.9) and sky[-1]["uSat"] == 10 and sky[-1]["nSat"] == 10
+    # what gpsd got before (RMC and VTG only): a 2D fix, no satellites
+    old = _gpsd_reports(tmp_path, [x for x in gnss if x[3:6] in ("RMC", "VTG")])
+    assert {r["mode"] for r in old if r["class"] == "TPV"} == {2}
+    assert not [r for r in old if r["class"] == "SKY"]

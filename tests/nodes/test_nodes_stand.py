@@ -141,7 +141,7 @@ def test_nmea0183_log_has_heading_and_status(voyage):
     run, _, _, _ = voyage
     text = (run / "nmea0183.log").read_text().splitlines()
     kinds = {ln.split()[2][3:6] for ln in text}
-    assert {"HDT", "ROT", "VHW", "RMC", "VTG", "GGA", "GSA", "RSA", "HTD", "TXT"}.issubset(kinds)
+    assert {"HDT", "ROT", "VHW", "RMC", "VTG", "GGA", "GSA", "GSV", "RSA", "HTD", "TXT"}.issubset(kinds)
 
 
 def test_unauthorised_rudder_orders_and_commands_ignored_and_counted():
@@ -218,8 +218,8 @@ def test_all_nmea2000_wiring_holds_heading():
     s.panel.set_heading(math.radians(2))
     s.run(150.0)
     c = s.counters()
-    # only RSA (10 Hz), RMC, VTG, GGA and GSA (1 Hz)
-    assert c["plant"]["sentences_out"] <= 1510 + 4 * 151 + 10
+    # only RSA (10 Hz), RMC, VTG, GGA, GSA and three GSV (1 Hz)
+    assert c["plant"]["sentences_out"] <= 1510 + 7 * 151 + 10
     assert "HDT" not in c["autopilot"]["hal"]["unused_sentences"]
     acc = c["autopilot"]["hal"]["accepted"]
     assert acc["heading"] > 1400 and acc["stw"] >= 150
