@@ -10,7 +10,7 @@ import shutil
 import pynmea2
 import pytest
 
-from stand.runtime import Stand, StandConfig
+from stand.rig import Stand, StandConfig
 
 
 def _sentences(run, kind):

@@ -60,11 +60,11 @@ def test_an_explicit_wind_is_honoured_and_keeps_the_waves():
 
 
 def test_heavy_weather_gets_the_20_m_s_it_asks_for(tmp_path):
-    from stand import runner
+    from stand import drive
     from stand.scenario import load, resolve
 
     sc = load(resolve("heavy-weather"))
-    st = runner.make_stand(sc, tmp_path, dict(sc.initial))
+    st = drive.make_stand(sc, tmp_path, dict(sc.initial))
     try:
         assert st.plant.sea.state.wind_speed == 20.0  # 15 before (the "rough" preset)
         assert st.plant.sea.state.state == 7 and st.plant.sea.state.name == "high"
@@ -138,7 +138,7 @@ def test_ship_plant_run_takes_the_stands_sea_states(capsys):
 def test_scenario_stw_event_runs_the_speed_governor(tmp_path):
     import json
 
-    from stand import runner
+    from stand import drive
     from stand.scenario import loads
 
     sc = loads("""
@@ -161,7 +161,7 @@ speed_kn = 12.0
 """)
     ev = sc.events[0]
     assert ev.action == "stw" and ev.params["speed_m_s"] == pytest.approx(6.1733, abs=1e-4)
-    metrics = runner.run(sc, tmp_path / "run")
+    metrics = drive.run(sc, tmp_path / "run")
     report = (tmp_path / "run" / "report.md").read_text()
     assert "speed-through-water order 6.17 m/s" in report
     assert "state 6 (very rough" in report and "wind 15.5 m/s (the sea state's)" in report

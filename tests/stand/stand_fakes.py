@@ -1,4 +1,4 @@
-"""A stand double with the runtime's API (docs/architecture.md, "The stand runtime") for fast loop tests:
+"""A stand double with the runtime's API (docs/architecture.md, "The stand rig") for fast loop tests:
 a Nomoto ship, a PD autopilot with a four-point speed-scheduled controller index, a panel, faults."""
 
 from __future__ import annotations
@@ -29,6 +29,11 @@ class FakePanel:
         self.sent.append(("set_heading", rad))
         if self.stand.mode in (1, 2):
             self.stand.hts = rad % (2 * math.pi)
+
+    def change_heading(self, rad: float) -> None:
+        self.sent.append(("change_heading", rad))
+        if self.stand.mode in (1, 2):
+            self.stand.hts = (self.stand.hts + rad) % (2 * math.pi)
 
     def set_rudder_limit(self, rad: float) -> None:
         self.sent.append(("set_rudder_limit", rad))
@@ -63,12 +68,16 @@ class FakeStand:
         self.injected: list[tuple[str, dict[str, Any]]] = []
         self.cleared: list[str] = []
         self.closed = False
+        self.restarts: list[str] = []
         self.panel = FakePanel(self)
 
     def gyro(self) -> float:
         return math.nan if "dropout" in self.faults else self.heading
 
     def set_speed_order(self, m_s: float) -> None:
+        self.speed_order = m_s
+
+    def set_stw_order(self, m_s: float) -> None:
         self.speed_order = m_s
 
     def set_rpm_order(self, rpm: float) -> None:
@@ -122,7 +131,11 @@ class FakeStand:
             "lon": self.lon,
         }
 
-    def stats(self) -> dict[str, Any]:
+    def restart(self, node: str = "autopilot") -> None:
+        self.restarts.append(node)
+        self.mode = 0
+
+    def counters(self) -> dict[str, Any]:
         return {"frames": int(self.sim_time * 100), "errors": 0}
 
     def close(self) -> None:
