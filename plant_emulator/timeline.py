@@ -7,8 +7,8 @@ run with the same events is the same run).
 
 `ship-plant run` plays what its plant, engine and bridge panel can do: `speed`, `stw`, `rpm`, `fault`
 (`dropout`, `freeze`, `spike`, `nan` of a sensor; `gear_failure`), `clear`, and the panel's `engage`,
-`standby`, `ack`, `heading`, `heading_change`, `rudder_limit`. A stand's bus faults, node restarts and waypoints need the
-stand (`stand run`): they are refused here with one line.
+`standby`, `ack`, `heading`, `heading_change`, `rudder_limit`. A stand's bus faults, node restarts and
+waypoints need the stand (`stand run`): they are refused here with one line.
 
 The timeline file is TOML, one table per event, with the scenario's keys or `arg`, the command line's
 argument (a string, or a number for one value)::
