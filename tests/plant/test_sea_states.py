@@ -111,7 +111,8 @@ def test_stw_order_checks_and_ends_with_a_telegraph_order():
     (["--sea", "12"], "0-9"),
     (["--sea", "stormy"], "0-9"),
     (["--wind", "nan"], "--wind"),
-    (["--event", "2:stw=99"], "speed_order 99"),
+    (["--event", "2:stw=0.1"], "speed_order 0.1"),
+    (["--event", "2:stw=99"], "must be <= 20"),
 ])
 def test_ship_plant_run_sea_and_stw_errors_exit_2_one_line(argv, fragment, capsys):
     from plant_emulator.cli import main as plant_main
