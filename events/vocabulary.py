@@ -86,7 +86,11 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
     Action("rudder_limit", (Param("limit_deg", "deg", lo=0.5, hi=45.0, required=True),), PANEL,
            "rudder limit (127237 rudderLimit)"),
     Action("speed", _SPEED, ENGINE,
-           "speed order through the engine's speed table (one of speed_m_s, speed_kn)"),
+           "speed order, the engine telegraph: the rpm of the calm-water speed table (one of speed_m_s, "
+           "speed_kn)"),
+    Action("stw", _SPEED, ENGINE,
+           "speed-through-water order: the engine's speed governor holds it in a seaway (one of "
+           "speed_m_s, speed_kn)"),
     Action("rpm", (Param("rpm", "rpm", lo=-200.0, hi=200.0, required=True),), ENGINE, "shaft speed order"),
     Action("waypoint", (Param("lat", "deg", lo=-85.0, hi=85.0, required=True),
                         Param("lon", "deg", lo=-180.0, hi=180.0, required=True),

@@ -60,7 +60,7 @@ class Scenario:
     sea_state: int = 0
     current_m_s: float = 0.0
     current_dir_deg: float = 0.0
-    wind_m_s: float = 0.0
+    wind_m_s: float | None = None  # None: the wind of the sea state (plant_emulator.sea.SEA_STATES)
     wind_dir_deg: float = 0.0
     initial: dict[str, float] = field(default_factory=dict)  # lat, lon, heading_deg, speed_m_s
     route: str | None = None  # a named route ("crossing") or None
@@ -207,7 +207,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
-    sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
+    sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
     sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
 
     ini = c.table(data, (), "initial")

@@ -55,6 +55,8 @@ __all__ = [
     "INDUSTRY_MARINE",
     "PROPRIETARY_HEADER",
     "proprietary_header_ok",
+    "proprietary_range",
+    "proprietary_fields",
     "EncodeError",
     "DecodeError",
     "get",
@@ -429,6 +431,32 @@ _TABLE: tuple[PgnDef, ...] = (
         _n("sog", 32, 16, U, 0.01, "m/s", "SOG"),
         _r("reserved6", 48, 16),
     ), 8, priority=2, interval=0.25),
+    PgnDef(129029, "gnssPositionData", "GNSS Position Data", (
+        _n("sid", 0, 8, label="SID"),
+        _n("date", 8, 16, res=1.0, unit="d", label="Date"),
+        _n("time", 24, 32, res=0.0001, unit="s", label="Time"),
+        _n("latitude", 56, 64, S, 1e-16, "deg", "Latitude"),
+        _n("longitude", 120, 64, S, 1e-16, "deg", "Longitude"),
+        _n("altitude", 184, 64, S, 1e-6, "m", "Altitude"),  # above the WGS-84 ellipsoid
+        _l("gnssType", 248, 4, "GNS", "GNSS type"),
+        _l("method", 252, 4, "GNS_METHOD", "Method"),
+        _l("integrity", 256, 2, "GNS_INTEGRITY", "Integrity"),
+        _r("reserved", 258, 6),
+        _n("numberOfSvs", 264, 8, label="Number of SVs"),
+        _n("hdop", 272, 16, S, 0.01, label="HDOP"),
+        _n("pdop", 288, 16, S, 0.01, label="PDOP"),
+        _n("geoidalSeparation", 304, 32, S, 0.01, "m", "Geoidal Separation"),
+        _n("referenceStations", 336, 8, label="Reference Stations"),  # 0: no repeating station fields
+    ), 43, fast=True, priority=3, interval=1.0),
+    PgnDef(129539, "gnssDops", "GNSS DOPs", (
+        _n("sid", 0, 8, label="SID"),
+        _l("desiredMode", 8, 3, "GNSS_MODE", "Desired Mode"),
+        _l("actualMode", 11, 3, "GNSS_MODE", "Actual Mode"),
+        _r("reserved", 14, 2),
+        _n("hdop", 16, 16, S, 0.01, label="HDOP"),
+        _n("vdop", 32, 16, S, 0.01, label="VDOP"),
+        _n("tdop", 48, 16, S, 0.01, label="TDOP"),
+    ), 8, priority=6, interval=1.0),
     PgnDef(130306, "windData", "Wind Data", (
         _n("sid", 0, 8, label="SID"),
         _n("windSpeed", 8, 16, U, 0.01, "m/s", "Wind Speed"),
@@ -484,11 +512,46 @@ def proprietary_header_ok(payload: bytes) -> bool:
     """True if a proprietary payload starts with the project's header (manufacturer code, reserved bits
     ones, marine industry group): only then do `PROPRIETARY`'s layouts apply."""
     return len(payload) >= 2 and payload[0] | (payload[1] << 8) == PROPRIETARY_HEADER
-FAST_PACKET_PGNS: Final[frozenset[int]] = frozenset(d.pgn for d in _TABLE if d.fast) | {
-    126208,  # group function
-    126464,  # PGN list
-    126720,  # proprietary addressed fast packet
-}
+
+
+# canboat's names of the manufacturer-proprietary PGN ranges (its "fallback" PGNs): what a decoder shows
+# for a proprietary PGN whose layout it does not know (another manufacturer's, or one of ours under another
+# manufacturer's header). Each starts with the same header as ours: manufacturer code (11 bits), 2
+# reserved bits, industry group (3 bits).
+_PROPRIETARY_RANGES: Final[tuple[tuple[int, int, str], ...]] = (
+    (61184, 61184, "0xEF00: Manufacturer Proprietary single-frame addressed"),
+    (65280, 65535, "0xFF00-0xFFFF: Manufacturer Proprietary single-frame non-addressed"),
+    (126720, 126720, "0x1EF00: Manufacturer Proprietary fast-packet addressed"),
+    (130816, 131071, "0x1FF00-0x1FFFF: Manufacturer Specific fast-packet non-addressed"),
+)
+
+
+def proprietary_range(pgn: int) -> str | None:
+    """canboat's description of the manufacturer-proprietary range `pgn` is in, or None if it is not one."""
+    for lo, hi, name in _PROPRIETARY_RANGES:
+        if lo <= pgn <= hi:
+            return name
+    return None
+
+
+def proprietary_fields(payload: bytes) -> dict[str, int | str]:
+    """canboat's fields of a proprietary PGN it has no layout for: manufacturerCode, industryCode and the
+    rest as hex (`data`)."""
+    if len(payload) < 2:
+        return {"data": payload.hex().upper()}
+    head = payload[0] | (payload[1] << 8)
+    return {"manufacturerCode": head & 0x7FF, "industryCode": head >> 13, "data": payload[2:].hex().upper()}
+
+
+FAST_PACKET_PGNS: Final[frozenset[int]] = (
+    frozenset(d.pgn for d in _TABLE if d.fast)
+    | {
+        126208,  # group function
+        126464,  # PGN list
+        126720,  # proprietary addressed fast packet
+    }
+    | frozenset(range(130816, 131072))  # proprietary non-addressed fast packets (canboat: all fast)
+)
 
 # Lookup tables (canboat names and codes); the raw codec does not need them, the tools print the labels.
 LOOKUPS: Final[dict[str, dict[int, str]]] = {
@@ -528,6 +591,10 @@ LOOKUPS: Final[dict[str, dict[int, str]]] = {
         5: "Local Crystal clock",
     },
     "CONTROLLER_STATE": {0: "Error Active", 1: "Error Passive", 2: "Bus Off"},
+    "GNS": {0: "GPS", 1: "GLONASS", 2: "GPS+GLONASS", 3: "GPS+SBAS/WAAS", 4: "GPS+SBAS/WAAS+GLONASS"},
+    "GNS_METHOD": {0: "no GNSS", 1: "GNSS fix", 2: "DGNSS fix", 3: "Precise GNSS", 6: "Estimated (DR) mode"},
+    "GNS_INTEGRITY": {0: "No integrity checking", 1: "Safe", 2: "Caution"},
+    "GNSS_MODE": {0: "1D", 1: "2D", 2: "3D", 3: "Auto"},
     "EQUIPMENT_STATUS": {0: "Operational", 1: "Fault"},
     "CERTIFICATION_LEVEL": {0: "Level A", 1: "Level B"},
     "ISO_CONTROL": {0: "ACK", 1: "NAK", 2: "Access Denied", 3: "Address Busy"},
