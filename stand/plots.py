@@ -156,44 +156,105 @@ def _coastline(ax: Any, lat0: float, lat1: float, lon0: float, lon1: float) -> b
     return True
 
 
-def plot_track(
-    cols: dict[str, list[Any]], path: Path, waypoints: Sequence[Any] = (), title: str = ""
+def _local_km(lat: np.ndarray, lon: np.ndarray, lat0: float, lon0: float) -> tuple[np.ndarray, np.ndarray]:
+    """(east, north) in km of a point from (lat0, lon0), on the local tangent plane (a sketch's axes)."""
+    k = 6371.0088 * math.pi / 180.0
+    return (lon - lon0) * k * math.cos(math.radians(lat0)), (lat - lat0) * k
+
+
+def _label_ports(
+    ax: Any, ports: list[tuple[str, float, float]], tx: np.ndarray, ty: np.ndarray, span: float
 ) -> None:
+    """Each port's name beside its marker, on the side farthest from the track (never across it)."""
+    good = ~(np.isnan(tx) | np.isnan(ty))
+    tx, ty = tx[good], ty[good]
+    d = 0.05 * span
+    for name, x, y in ports:
+        best, where = -1.0, (1.0, 1.0)
+        for ang in range(0, 360, 45):
+            ux, uy = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+            # the label's reach: from beside the marker out to a label's length in that direction
+            cx = x + ux * d + (0.5 * span * 0.12 if ux >= 0 else -0.5 * span * 0.12)
+            cy = y + uy * d
+            clear = float(np.min(np.hypot(tx - cx, ty - cy))) if len(tx) else math.inf
+            if clear > best:
+                best, where = clear, (ux, uy)
+        ux, uy = where
+        ax.annotate(
+            name,
+            (x, y),
+            xytext=(x + ux * d, y + uy * d),
+            textcoords="data",
+            fontsize=9,
+            ha="left" if ux > 0.3 else "right" if ux < -0.3 else "center",
+            va="bottom" if uy > 0.3 else "top" if uy < -0.3 else "center",
+            zorder=6,
+        )
+
+
+def plot_track(
+    cols: dict[str, list[Any]],
+    path: Path,
+    waypoints: Sequence[Any] = (),
+    title: str = "",
+    chart: bool = True,
+) -> None:
+    """The track on a chart (latitude/longitude, the coastline), or, with ``chart=False`` (a shortened
+    route, whose waypoints lie nowhere near the real ports), as a sketch in km east and north of the
+    departure with the ports where the shortened route has them and no coastline."""
     lat = np.asarray(cols["lat"], dtype=float)
     lon = np.asarray(cols["lon"], dtype=float)
-    pts_lat = [w.lat for w in waypoints] + [v for v in lat if v == v]
-    pts_lon = [w.lon for w in waypoints] + [v for v in lon if v == v]
+    wlat = np.asarray([w.lat for w in waypoints], dtype=float)
+    wlon = np.asarray([w.lon for w in waypoints], dtype=float)
+    if not chart:
+        lat0 = float(wlat[0]) if len(wlat) else float(np.nanmin(lat))
+        lon0 = float(wlon[0]) if len(wlon) else float(np.nanmin(lon))
+        tx, ty = _local_km(lat, lon, lat0, lon0)
+        wx, wy = _local_km(wlat, wlon, lat0, lon0)
+    else:
+        tx, ty, wx, wy = lon, lat, wlon, wlat
+    pts_x = list(wx) + [v for v in tx if v == v]
+    pts_y = list(wy) + [v for v in ty if v == v]
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
-    if pts_lat:
-        la0, la1 = min(pts_lat), max(pts_lat)
-        lo0, lo1 = min(pts_lon), max(pts_lon)
-        pad = max(la1 - la0, lo1 - lo0, 0.02) * 0.12
-        la0, la1, lo0, lo1 = la0 - pad, la1 + pad, lo0 - pad, lo1 + pad
-        _coastline(ax, la0, la1, lo0, lo1)
-        ax.set_xlim(lo0, lo1)
-        ax.set_ylim(la0, la1)
-        ax.set_aspect(1.0 / math.cos(math.radians((la0 + la1) / 2)))
-    if waypoints:
-        ax.plot(
-            [w.lon for w in waypoints],
-            [w.lat for w in waypoints],
-            ls=":",
-            lw=0.8,
-            color="grey",
-            marker=".",
-            ms=4,
-            label="planned route",
-        )
-        for w in waypoints:
-            if getattr(w, "port", False):
-                ax.plot(w.lon, w.lat, "s", color="tab:red", ms=6, zorder=5)
-                ax.annotate(w.name, (w.lon, w.lat), xytext=(5, 5), textcoords="offset points", fontsize=9)
-    ax.plot(lon, lat, lw=1.2, color="tab:blue", label="track (GNSS)", zorder=4)
-    ax.set_xlabel("longitude [deg E]")
-    ax.set_ylabel("latitude [deg N]")
+    span = 1.0
+    if pts_x:
+        y0, y1 = min(pts_y), max(pts_y)
+        x0, x1 = min(pts_x), max(pts_x)
+        span = max(y1 - y0, x1 - x0, 0.02)
+        pad = span * 0.12
+        y0, y1, x0, x1 = y0 - pad, y1 + pad, x0 - pad, x1 + pad
+        if chart:
+            _coastline(ax, y0, y1, x0, x1)
+            ax.set_aspect(1.0 / math.cos(math.radians((y0 + y1) / 2)))
+        else:
+            ax.set_aspect(1.0)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+    if len(waypoints):
+        ax.plot(wx, wy, ls=":", lw=0.8, color="grey", marker=".", ms=4, label="planned route")
+        ports = [
+            (w.name, float(x), float(y))
+            for w, x, y in zip(waypoints, wx, wy, strict=True)
+            if getattr(w, "port", False)
+        ]
+        for _, x, y in ports:
+            ax.plot(x, y, "s", color="tab:red", ms=6, zorder=5)
+        _label_ports(ax, ports, tx, ty, span)
+    ax.plot(tx, ty, lw=1.2, color="tab:blue", label="track (GNSS)", zorder=4)
+    if chart:
+        ax.set_xlabel("longitude [deg E]")
+        ax.set_ylabel("latitude [deg N]")
+    else:
+        ax.set_xlabel("east of the departure [km]")
+        ax.set_ylabel("north of the departure [km]")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or "The crossing (cf. the paper's Figure 10)", fontsize=10)
+    default = (
+        "The crossing (cf. the paper's Figure 10)"
+        if chart
+        else "The shortened route: a sketch, not a chart (no coastline; ports where the route has them)"
+    )
+    ax.set_title(title or default, fontsize=10 if chart else 9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -206,6 +267,7 @@ def plot_all(
     waypoints: Sequence[Any] = (),
     rudder_limit_deg: float | None = None,
     u_nom: float | None = None,
+    chart: bool = True,
 ) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     if not cols["t"]:
@@ -224,6 +286,6 @@ def plot_all(
         elif name == "track":
             if all(v != v for v in cols["lat"]):
                 continue
-            plot_track(cols, p, waypoints)
+            plot_track(cols, p, waypoints, chart=chart)
         out.append(p)
     return out

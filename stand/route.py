@@ -14,6 +14,7 @@ Farina). They are approximate and NOT from a chart.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from geographiclib.geodesic import Geodesic
@@ -108,20 +109,64 @@ def one_leg(waypoints: tuple[Waypoint, ...] | list[Waypoint], n: int) -> list[Wa
     return list(ls[n - 1])
 
 
-def scaled(waypoints: tuple[Waypoint, ...] | list[Waypoint], scale: float) -> list[Waypoint]:
+# A shortened route (``scaled``) keeps no waypoint closer than MIN_SEGMENT_M to the one before it or to its
+# leg's port: the container ship's turning circle at its 10 deg rudder limit is 1-1.5 km in radius. Its
+# arrival circle is at least SHORT_ARRIVAL_M, so the ship puts the wheel over before the port instead of
+# overshooting the turn by a turning radius.
+MIN_SEGMENT_M = 5000.0
+SHORT_ARRIVAL_M = 1000.0
+DEFAULT_ROT_DEG_S = 0.3  # the firmware's preset rate of turn (firmware.settings.Settings.rot)
+
+
+def short_arrival_m(waypoints: list[Waypoint], scale: float, arrival_radius_m: float) -> float:
+    """The arrival circle of a route shortened to ``scale``: the scenario's, shrunk with the route but at
+    least SHORT_ARRIVAL_M (or a tenth of the shortest leg, if less, and never under 200 m)."""
+    if scale >= 1.0:
+        return arrival_radius_m
+    shortest = min((leg_distance_m(leg) for leg in legs(waypoints)), default=0.0)
+    floor = min(SHORT_ARRIVAL_M, max(200.0, 0.1 * shortest))
+    return min(arrival_radius_m, max(arrival_radius_m * scale * 5, floor))
+
+
+def turn_radius_m(speed_m_s: float, rot_deg_s: float | None) -> float:
+    """The radius of a turn at the autopilot's preset rate of turn: speed / rate."""
+    return speed_m_s / math.radians(rot_deg_s or DEFAULT_ROT_DEG_S)
+
+
+def scaled(
+    waypoints: tuple[Waypoint, ...] | list[Waypoint], scale: float, min_segment_m: float = MIN_SEGMENT_M
+) -> list[Waypoint]:
     """The same route with every segment shortened to ``scale`` of its length, bearings kept.
 
     Starts at the first waypoint and chains the segments, so the course changes stay those of the voyage.
     For quick tests (``stand crossing --duration-scale``); scale 1 returns the route itself.
+
+    A waypoint that the shortening brings closer than ``min_segment_m`` to the waypoint kept before it or to
+    its leg's port is left out (the ports are always kept): at 1 % the harbour approaches (1.5-11 km) would
+    be 15-110 m long, far inside the ship's turning circle, and the ship would circle them hard over. So a
+    shortened leg sails from port to port by the waypoints that fit it; its length is the sum of the kept
+    segments (``leg_distance_m``), a little shorter than ``scale`` times the voyage's leg.
     """
     if scale >= 1.0:
         return list(waypoints)
-    out = [waypoints[0]]
+    chained = [waypoints[0]]
     lat, lon = waypoints[0].lat, waypoints[0].lon
     for a, b in zip(waypoints, waypoints[1:], strict=False):
         dist, az, _ = inverse(a.lat, a.lon, b.lat, b.lon)
         lat, lon = direct(lat, lon, az, dist * scale)
-        out.append(Waypoint(b.name, lat, lon, b.port))
+        chained.append(Waypoint(b.name, lat, lon, b.port))
+    out = [chained[0]]
+    for i, wp in enumerate(chained[1:], start=1):
+        if wp.port or i == len(chained) - 1:
+            out.append(wp)
+            continue
+        port = next(w for w in chained[i:] if w.port or w is chained[-1])
+        prev = out[-1]
+        if (
+            inverse(prev.lat, prev.lon, wp.lat, wp.lon)[0] >= min_segment_m
+            and inverse(wp.lat, wp.lon, port.lat, port.lon)[0] >= min_segment_m
+        ):
+            out.append(wp)
     return out
 
 
@@ -198,6 +243,10 @@ class Navigator:
     profile: SpeedProfile | None = None
     reorder_deg: float = 1.0  # re-aim at the waypoint when the bearing to it drifts this much (current)
     leg_offset: int = 0  # the voyage's leg number of the first leg (a one-leg run: stand crossing --leg)
+    # The ship's turning radius in the course changes, m: given, the navigator puts the wheel over before a
+    # waypoint, at the distance the turn needs (radius * tan(change / 2), at most 45 % of the segments
+    # either side), instead of at the arrival circle. None: on the arrival circle (the whole crossing).
+    turn_radius_m: float | None = None
     target: int = 1
     leg: int = 0
     along_m: float = 0.0
@@ -214,6 +263,17 @@ class Navigator:
         self._leg_m = [leg_distance_m(leg) for leg in legs(self.waypoints)]
         first = self.waypoints[0]
         self.legs.append(LegRecord(0, first.name, self._next_port_name(0), self._leg_m[0], 0.0))
+
+    def arrival_m(self, i: int) -> float:
+        """The distance from waypoint i at which the navigator takes it as reached (the wheel-over point)."""
+        if self.turn_radius_m is None or not 0 < i < len(self.waypoints) - 1:
+            return self.arrival_radius_m
+        a, b, c = self.waypoints[i - 1], self.waypoints[i], self.waypoints[i + 1]
+        d_in, _, course_in = inverse(a.lat, a.lon, b.lat, b.lon)
+        d_out, course_out, _ = inverse(b.lat, b.lon, c.lat, c.lon)
+        change = abs((course_out - course_in + 180.0) % 360.0 - 180.0)
+        wheel_over = self.turn_radius_m * math.tan(math.radians(min(change, 150.0)) / 2.0)
+        return max(self.arrival_radius_m, min(wheel_over, 0.45 * d_in, 0.45 * d_out))
 
     def _next_port_name(self, start: int) -> str:
         for wp in self.waypoints[start + 1 :]:
@@ -242,10 +302,10 @@ class Navigator:
         # course; a ship that misses the circle by a little does not turn back for it).
         passed = (
             self._heading is not None
-            and dist < 4 * self.arrival_radius_m
+            and dist < 4 * self.arrival_m(self.target)
             and abs((bearing - self._heading + 180.0) % 360.0 - 180.0) > 90.0
         )
-        while dist < self.arrival_radius_m or passed:
+        while dist < self.arrival_m(self.target) or passed:
             passed = False
             note = f"arrived at {wp.name}"
             last = self.target == len(self.waypoints) - 1

@@ -133,6 +133,8 @@ def autopilot_settings(sc: Scenario) -> Any:
     from firmware.settings import DEFAULTS
 
     changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    if sc.rot_deg_s is not None:  # `[autopilot] rot_deg_s`: the preset rate of turn, 3.125e-8 rad/s
+        changes["rot"] = int(round(sc.rot_deg_s * RAD / 3.125e-8))
     if sc.switching == "plain":
         # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
         # integrator (no bumpless re-seeding)
@@ -354,13 +356,12 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     nav = (
         R.Navigator(
             list(wps),
-            arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
-            if sc.duration_scale < 1.0
-            else sc.arrival_radius_m,
+            arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
             profile=R.SpeedProfile(
                 u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
             ),
             leg_offset=(sc.leg - 1) if sc.leg else 0,
+            turn_radius_m=R.turn_radius_m(0.8 * u_nom, sc.rot_deg_s) if sc.duration_scale < 1.0 else None,
         )
         if wps
         else None
@@ -672,7 +673,14 @@ def write_outputs(
         json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
     )
     cols = rec.columns()
-    pl = plots.plot_all(cols, out_dir / "plots", waypoints=wps or (), rudder_limit_deg=limit_deg, u_nom=u_nom)
+    pl = plots.plot_all(
+        cols,
+        out_dir / "plots",
+        waypoints=wps or (),
+        rudder_limit_deg=limit_deg,
+        u_nom=u_nom,
+        chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
+    )
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,

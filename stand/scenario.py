@@ -137,6 +137,7 @@ class Scenario:
     beta: float | None = None
     switching: str | None = None
     rudder_limit_deg: float | None = None  # None: the steering gear's maximum angle (gear_max_deg)
+    rot_deg_s: float | None = None  # the preset rate of turn (settings.eeprom); None: the firmware's default
     core: str = "fixed"
     wiring: str = "n0183"
     can: str | None = None
@@ -451,7 +452,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
 
     ap = c.table(data, (), "autopilot")
-    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "core"))
+    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
@@ -466,6 +467,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         if problem:
             raise c.fail(("autopilot", "rudder_limit_deg"), problem)
     sc.rudder_limit_deg = limit
+    sc.rot_deg_s = c.number(ap, ("autopilot",), "rot_deg_s", None, 0.01, 5.0)
     try:
         sc.bank = resolve_bank(sc.bank, source)
     except ScenarioError as exc:
@@ -704,6 +706,7 @@ def dumps(s: Scenario) -> str:
             "beta": s.beta,
             "switching": s.switching,
             "rudder_limit_deg": s.rudder_limit_deg,
+            "rot_deg_s": s.rot_deg_s,
             "core": s.core if s.core != "fixed" else None,
         },
     )
