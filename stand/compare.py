@@ -269,12 +269,17 @@ def plots(ta: dict[str, list[Any]], tb: dict[str, list[Any]], la: str, lb: str, 
         made.append(p)
     if not all(v != v for v in ta["lat"]):
         fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+        lats = []
         for cols, label, style in ((ta, la, "-"), (tb, lb, "--")):
             ax.plot(cols["lon"], cols["lat"], ls=style, lw=1.0, label=label)
+            lats += [v for v in cols["lat"] if v == v]
+        # equal scales: a km east as long as a km north (a degree of longitude is cos(lat) of one of latitude)
+        ax.set_aspect(1.0 / math.cos(math.radians((min(lats) + max(lats)) / 2.0)), adjustable="datalim")
         ax.set_xlabel("longitude [deg E]")
         ax.set_ylabel("latitude [deg N]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+        ax.set_title(f"track: {la} vs {lb}", fontsize=10)
         fig.tight_layout()
         p = out / "compare_track.png"
         fig.savefig(p)

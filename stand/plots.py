@@ -51,26 +51,71 @@ def _break_wraps(x: np.ndarray) -> np.ndarray:
     return y
 
 
+def _near(ref: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A heading series moved by whole turns to the branch of ``ref`` (an unwrapped heading), sample by
+    sample: a heading to steer of 000 next to a heading of 359 is drawn at 360, beside it."""
+    return ref + (x - ref + 180.0) % 360.0 - 180.0
+
+
 def plot_yaw(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
+    """Heading with the heading to steer and the setpoint, unwrapped (no jump at 000/360; ticks read as a
+    compass, mod 360) on an axis that fits them, and below it the heading error against the setpoint (what
+    the off-heading alarm watches) on its own scale, so that a 10 deg error shows whatever the course."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
     x, xl = _time_axis(cols["t"])
-    fig, ax = plt.subplots(figsize=(9, 3.6), dpi=110)
-    hd = np.asarray(cols["heading_deg"], dtype=float)
+    fig, (ax, ax_e) = plt.subplots(
+        2, 1, figsize=(9, 4.8), dpi=110, sharex=True, gridspec_kw={"height_ratios": [2.2, 1]}
+    )
+    hd = _unwrap_deg(cols["heading_deg"])
     hts = np.asarray(cols["heading_to_steer_deg"], dtype=float)
     sp = np.asarray(cols["setpoint_deg"], dtype=float)
-    ax.plot(x, _break_wraps(hd), lw=1.0, label="heading (gyro, true)")
+    ref = _fill_gaps(hd)
+    hts_u, sp_u = _near(ref, hts), _near(ref, sp)
+    ax.plot(x, hd, lw=1.0, label="heading (gyro, true)")
     if not np.all(np.isnan(sp)):
-        ax.plot(x, _break_wraps(sp), lw=0.8, ls=":", color="tab:green", label="setpoint (reference model)")
-    ax.plot(x, _break_wraps(hts), lw=1.0, ls="--", color="tab:red", label="heading to steer")
-    ax.set_ylim(0, 360)
-    ax.set_yticks(range(0, 361, 45))
+        ax.plot(x, sp_u, lw=0.8, ls=":", color="tab:green", label="setpoint (reference model)")
+    ax.plot(x, hts_u, lw=1.0, ls="--", color="tab:red", label="heading to steer")
+    allv = np.concatenate([v[~np.isnan(v)] for v in (hd, hts_u, sp_u)])
+    if len(allv):
+        lo, hi = float(allv.min()), float(allv.max())
+        # at least +-10 deg around the middle: a 10 deg error shows
+        mid, half = (lo + hi) / 2.0, max((hi - lo) / 2.0 * 1.08, 10.0)
+        ax.set_ylim(mid - half, mid + half)
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=8, steps=[1, 2, 5, 10], integer=True))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v % 360:.0f}"))
     ax.set_ylabel("heading [deg true]")
-    ax.set_xlabel(xl)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "Yaw angle and heading to steer (cf. the paper's Figure 7)", fontsize=10)
+    target = sp if not np.all(np.isnan(sp)) else hts
+    err = (hd - target + 180.0) % 360.0 - 180.0
+    ax_e.plot(x, err, lw=0.8, color="tab:purple")
+    ax_e.axhline(0.0, color="grey", lw=0.6)
+    if not np.all(np.isnan(err)):
+        m = max(float(np.nanmax(np.abs(err))) * 1.1, 2.0)
+        ax_e.set_ylim(-m, m)
+    which = "setpoint" if target is sp else "heading to steer"
+    ax_e.set_ylabel(f"heading - {which}\n[deg]", fontsize=8)
+    ax_e.set_xlabel(xl)
+    ax_e.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _fill_gaps(a: np.ndarray) -> np.ndarray:
+    """NaN gaps filled with the last valid value before them (the first valid one at the start)."""
+    out = a.copy()
+    good = ~np.isnan(out)
+    if not good.any():
+        return out
+    idx = np.where(good, np.arange(len(out)), 0)
+    np.maximum.accumulate(idx, out=idx)
+    out = out[idx]
+    first = int(np.argmax(good))
+    out[:first] = out[first]
+    return out
 
 
 def plot_rudder(cols: dict[str, list[Any]], path: Path, limit_deg: float | None, title: str = "") -> None:

@@ -3,6 +3,8 @@ controller switches, the alarms, and the plots."""
 
 from __future__ import annotations
 
+import csv
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -84,6 +86,59 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
     return rows
 
 
+TIMELINE_CSV = "timeline.csv"
+TIMELINE_ROWS = 120
+_COURSE = re.compile(r"^navigator: course to (?P<wp>.+), heading (?P<h>[-0-9.]+) deg$")
+_AGAIN = re.compile(r"^navigator: heading (?P<h>[-0-9.]+) deg \(again\)$")
+
+
+def summarise_timeline(events: Sequence[Mapping[str, Any]]) -> list[tuple[str, str]]:
+    """The timeline for the report: (time, text) rows, where the navigator's re-aims at one waypoint
+    (``course to X, heading H``, every degree the current sets it off, and the presets sent again) make one
+    row: ``t0-t1 | navigator: course to X, heading H0 -> H1 deg (n orders)``. Every other event is a row."""
+    rows: list[tuple[str, str]] = []
+    group: dict[str, Any] | None = None  # the open run of re-aims: its row index, waypoint, headings, times
+
+    def close() -> None:
+        nonlocal group
+        if group is not None and group["n"] > 1:
+            g = group
+            rows[g["row"]] = (
+                f"{g['t0']:.1f}-{g['t1']:.1f}",
+                f"navigator: course to {g['wp']}, heading {g['h0']} -> {g['h1']} deg ({g['n']} orders)",
+            )
+        group = None
+
+    for e in events:
+        t, text = float(e["t_s"]), str(e["event"])
+        m = _COURSE.match(text)
+        again = _AGAIN.match(text)
+        if m and group is not None and m["wp"] == group["wp"]:
+            group.update(t1=t, h1=m["h"], n=group["n"] + 1)
+            continue
+        if again and group is not None:
+            group.update(t1=t, h1=again["h"], n=group["n"] + 1)
+            continue
+        if m:
+            close()
+            group = {"row": len(rows), "wp": m["wp"], "t0": t, "t1": t, "h0": m["h"], "h1": m["h"], "n": 1}
+        elif text.startswith("navigator: arrived") or not text.startswith("navigator:"):
+            close()
+        rows.append((f"{t:.1f}", text))
+    close()
+    return rows
+
+
+def write_timeline_csv(path: Path, events: Sequence[Mapping[str, Any]]) -> Path:
+    """Every event of the run (the timeline as applied): t_s, event."""
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["t_s", "event"])
+        for e in events:
+            w.writerow([e["t_s"], e["event"]])
+    return path
+
+
 def write_report(
     folder: Path,
     metrics: Mapping[str, Any],
@@ -146,10 +201,21 @@ def write_report(
     else:
         lines.append("none")
     if events:
-        lines += ["", "## Timeline (applied)", "", "| t [s] | event |", "|---|---|"]
-        lines += [f"| {e['t_s']:.1f} | {e['event']} |" for e in events[:400]]
-        if len(events) > 400:
-            lines.append(f"| … | {len(events) - 400} more |")
+        summary = summarise_timeline(events)
+        lines += [
+            "",
+            "## Timeline (applied)",
+            "",
+            f"{len(events)} events, the navigator's re-aims at the same waypoint in one line each; every "
+            f"event in [{TIMELINE_CSV}]({TIMELINE_CSV}).",
+            "",
+            "| t [s] | event |",
+            "|---|---|",
+        ]
+        lines += [f"| {t} | {text} |" for t, text in summary[:TIMELINE_ROWS]]
+        if len(summary) > TIMELINE_ROWS:
+            lines.append(f"| … | {len(summary) - TIMELINE_ROWS} more (see {TIMELINE_CSV}) |")
+        write_timeline_csv(folder / TIMELINE_CSV, events)
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path

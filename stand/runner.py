@@ -132,7 +132,10 @@ def autopilot_settings(sc: Scenario) -> Any:
     transfer)."""
     from firmware.settings import DEFAULTS
 
-    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    changes: dict[str, int | str] = {
+        "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
+        "bank": settings_bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
+    }
     if sc.rot_deg_s is not None:  # `[autopilot] rot_deg_s`: the preset rate of turn, 3.125e-8 rad/s
         changes["rot"] = int(round(sc.rot_deg_s * RAD / 3.125e-8))
     if sc.switching == "plain":
@@ -140,6 +143,15 @@ def autopilot_settings(sc: Scenario) -> Any:
         # integrator (no bumpless re-seeding)
         changes.update(hysteresis=0, dwell=0, bumpless=0)
     return DEFAULTS.with_changes(**changes)
+
+
+def settings_bank_name(bank: str) -> str:
+    """The bank's name as settings.eeprom stores it (at most BANK_NAME_LEN bytes): paper, linearized, or
+    a bank file's name (``fixed-unom.toml``; its folder does not fit)."""
+    from firmware.settings import BANK_NAME_LEN
+
+    name = bank if bank in ("paper", "linearized") else Path(bank).name
+    return name.encode("utf-8")[:BANK_NAME_LEN].decode("utf-8", "ignore")
 
 
 def switching_rule(sc: Scenario) -> str:
@@ -333,10 +345,55 @@ class _Progress:
             self.p.stop()
 
 
+FAILED_FILE = "FAILED"
+# what a run writes in its folder: a new run removes these first, so no file of an earlier run is left beside
+# the new one (other files in the folder stay)
+RUN_FILES = (
+    "candump.log", "nmea0183.log", "timeseries.csv", "timeline.csv", "metrics.json", "report.md",
+    "scenario.toml", SETTINGS_FILE, FAILED_FILE,
+)  # fmt: skip
+
+
+def clear_run_folder(out_dir: Path) -> None:
+    """Remove an earlier run's files (RUN_FILES and plots/*.png) from a run folder."""
+    for name in RUN_FILES:
+        (out_dir / name).unlink(missing_ok=True)
+    for png in (out_dir / "plots").glob("*.png"):
+        png.unlink(missing_ok=True)
+
+
+def mark_failed(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
+    """A run that failed leaves a folder that says so: the FAILED file (the error in one line) and a
+    report.md that starts with it; no metrics.json, so nothing reads it as a finished run."""
+    what = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    try:
+        (out_dir / "metrics.json").unlink(missing_ok=True)
+        (out_dir / FAILED_FILE).write_text(f"run failed: {what}\n", encoding="utf-8")
+        (out_dir / "report.md").write_text(
+            f"# FAILED: {sc.name}\n\nThis run failed and its folder is incomplete: {what}\n\n"
+            "The files beside this report are what the run wrote before it failed.\n",
+            encoding="utf-8",
+        )
+    except OSError:
+        pass  # the folder itself is the problem (the run's own error says so)
+
+
 def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str, Any]:
-    """Run a scenario to its end; write the run folder; return the metrics."""
-    setup = setup or RunSetup()
+    """Run a scenario to its end; write the run folder; return the metrics.
+
+    A run that fails (the stand cannot be set up, an error in the loop or while writing) marks its folder
+    failed (`mark_failed`) and raises; Ctrl-C in the loop is not a failure (the folder of what was run is
+    written, `interrupted` in metrics.json)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    clear_run_folder(out_dir)
+    try:
+        return _run(sc, out_dir, setup or RunSetup())
+    except BaseException as exc:
+        mark_failed(out_dir, sc, exc)
+        raise
+
+
+def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     (out_dir / "plots").mkdir(exist_ok=True)
     wps = setup.waypoints if setup.waypoints is not None else route_of(sc)
     initial = dict(sc.initial)

@@ -668,35 +668,24 @@ def resolve(name: str) -> Path:
 # --- writing a scenario back (the run folder's scenario.toml: "as run, seed included") -------------------
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else "nan"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
 def dumps(s: Scenario) -> str:
-    """The scenario as TOML in the documented format; ``loads(dumps(s))`` gives the same run."""
-    out = [f"# scenario as run (from {s.source})", f"name = {_toml_value(s.name)}"]
+    """The scenario as TOML in the documented format; ``loads(dumps(s))`` gives the same run.
+
+    Written with tomli-w (a TOML writer), so that any string (a multi-line description, quotes,
+    backslashes, control characters) and any float (nan) stay valid TOML."""
+    import tomli_w
+
+    doc: dict[str, Any] = {"name": s.name}
     if s.description:
-        out.append(f"description = {_toml_value(s.description)}")
+        doc["description"] = s.description
     if s.duration_s is not None:
-        out.append(f"duration_s = {_toml_value(float(s.duration_s))}")
-    out.append(f"seed = {s.seed}")
+        doc["duration_s"] = float(s.duration_s)
+    doc["seed"] = s.seed
 
     def table(name: str, items: dict[str, Any]) -> None:
         items = {k: v for k, v in items.items() if v is not None}
         if items:
-            out.extend(["", f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in items.items()])
+            doc[name] = items
 
     table("plant", {"model": s.plant, "steering": s.steering})
     table(
@@ -736,7 +725,13 @@ def dumps(s: Scenario) -> str:
             },
         )
     table("record", {"every_s": s.record_every_s})
-    for e in s.events:
-        out.extend(["", "[[event]]", f"t = {_toml_value(float(e.t))}", f"action = {_toml_value(e.action)}"])
-        out.extend(f"{k} = {_toml_value(v)}" for k, v in e.params.items())
+    source = s.source.replace("\n", " ").replace("\r", " ")
+    out = [f"# scenario as run (from {source})", tomli_w.dumps(doc).rstrip("\n")]
+    for e in s.events:  # one [[event]] table each, as in the documented format
+        ev = {"t": float(e.t), "action": e.action, **e.params}
+        plain = {k: v for k, v in ev.items() if not isinstance(v, dict)}
+        sub = {k: v for k, v in ev.items() if isinstance(v, dict)}
+        out += ["", "[[event]]", tomli_w.dumps(plain).rstrip("\n")]
+        if sub:  # [event.KEY]: a sub-table of this (the last) event
+            out.append(tomli_w.dumps({"event": sub}).rstrip("\n"))
     return "\n".join(out) + "\n"
