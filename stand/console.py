@@ -11,20 +11,23 @@ Two sources:
 * ``--can SPEC`` (and ``--nmea SPEC``): join a running bus (``socketcan:vcan0``, ``zenoh[:ENDPOINT]``, ...)
   as a bridge panel and show what the autopilot and the plant put on it. The engine telegraph is not on this
   bus, so the speed-order keys do nothing there.
-* ``--scenario NAME`` (the default, with the shipped ``zigzag``): host a stand in this process (the scenario's
-  set-up; its timeline is not applied, you are the officer of the watch) and run it ``--speedup`` times
-  faster than real time.
+* ``--scenario NAME`` (the default, with the shipped ``zigzag``): host a stand in this process with the
+  scenario's set-up and play its timeline as `stand run` does (operator actions through the bridge panel,
+  engine orders, faults, the navigator of a route; `ScenarioPlayer`), ``--speedup`` times faster than real
+  time; your keys act beside it (``--no-events``: the set-up only, you are the officer of the watch).
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import dataclasses
+import heapq
 import math
 import time
 from pathlib import Path
 from typing import Any
 
-from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Grid
@@ -35,7 +38,7 @@ from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
 from bus.n2k.pgns import PGNS, S16_NA, U16_NA
 from bus.nmea0183 import KNOT
-from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
+from stand.metrics import CONTROLLER_BASE, alarm_list, engaged, mode_name
 
 DEG = 180.0 / math.pi
 BITRATE = NMEA2000_BITRATE
@@ -106,7 +109,7 @@ class BusSource:
             "controller": ext.get("controller"),
             "mode": ext.get("mode"),
             "alarms": ext.get("alarms"),
-            "unacked": ext.get("unacked"),
+            "alarms_unacked": ext.get("alarmsUnacked"),  # the 65300 field; the view's key is the snapshot's
             "fps": self.fps,
             "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
             "load": self.bps / BITRATE,
@@ -129,8 +132,15 @@ class StandSource:
 
     can_speed = True
 
-    def __init__(self, stand: Any, speedup: float = 10.0, clock: Any = time.monotonic) -> None:
+    def __init__(
+        self,
+        stand: Any,
+        speedup: float = 10.0,
+        clock: Any = time.monotonic,
+        player: ScenarioPlayer | None = None,
+    ) -> None:
         self.stand = stand
+        self.player = player
         self.panel = stand.panel
         self.speedup = speedup
         self.clock = clock
@@ -153,8 +163,12 @@ class StandSource:
         target = self._sim0 + (now - self._wall0) * self.speedup
         n = 0
         while float(getattr(self.stand, "sim_time", 0.0)) < target and n < max_ticks:
+            if self.player is not None:
+                self.player.step(self.snap)
             self.stand.tick()
             n += 1
+            if self.player is not None:
+                self.snap = dict(self.stand.snapshot())
         if n or not self.snap:
             self.snap = dict(self.stand.snapshot())
 
@@ -188,6 +202,11 @@ class StandSource:
                 + int(plant.get("missed_ticks", 0))
             )
         v["sent"] = getattr(self.panel, "sent", None)
+        if self.player is not None:
+            if self.player.speed_order is not None:
+                self.speed_order = self.player.speed_order
+                self.player.speed_order = None
+            v["played"] = self.player.last
         v["speed_order"] = self.speed_order
         v["sim_time"] = getattr(self.stand, "sim_time", None)
         return v
@@ -199,6 +218,182 @@ class StandSource:
 
     def close(self) -> None:
         self.stand.close()
+
+
+def plain(text: str) -> str:
+    """Text shown as it is in a markup string: every ``[`` escaped (Textual takes ``[ and ]`` for a tag;
+    rich.markup.escape leaves it, since it only escapes what looks like a Rich tag)."""
+    return text.replace("[", "\\[")
+
+
+def hms(seconds: float) -> str:
+    """Sim time as HH:MM:SS (hours past 24 go on counting: 102:45:10)."""
+    total = int(max(0.0, seconds))
+    return f"{total // 3600:02d}:{total % 3600 // 60:02d}:{total % 60:02d}"
+
+
+class ScenarioPlayer:
+    """A hosted scenario's timeline, played on the hosted stand the way `stand run` plays it
+    (stand/runner.py): operator actions through the bridge panel, one per control period; speed and rpm
+    orders; faults (`runner.fault_call`) and their clearing after `duration_s`; a route's navigator (every
+    `runner.NAV_EVERY_S` of sim time). `step(snapshot)` is called before each tick; `last` is the latest
+    event played, for the view; `speed_order` the latest speed order (taken by the view)."""
+
+    def __init__(self, sc: Any, stand: Any, initial: dict[str, float] | None = None) -> None:
+        from stand import route as R
+        from stand import runner
+
+        self.stand = stand
+        self.events = collections.deque(sorted(sc.events, key=lambda e: e.t))
+        self.actions: collections.deque[tuple[str, Any, str]] = collections.deque()
+        self.clears: list[tuple[float, int, str]] = []
+        self.played: list[tuple[float, str]] = []
+        self.last = ""
+        self.speed_order: float | None = None
+        self._nav_next = 0.0
+        self.nav: Any = None
+        wps = runner.route_of(sc)
+        if wps:
+            u_nom = runner.u_nom_of(sc, stand)
+            self.nav = R.Navigator(
+                list(wps),
+                arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
+                profile=R.SpeedProfile(
+                    u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
+                ),
+                leg_offset=(sc.leg - 1) if sc.leg else 0,
+            )
+        self._initial = dict(initial or {})
+
+    def t(self) -> float:
+        return float(getattr(self.stand, "sim_time", 0.0))
+
+    def note(self, text: str) -> None:
+        self.played.append((self.t(), text))
+        self.last = f"{hms(self.t())} {text}"
+
+    def set_speed(self, m_s: float) -> None:
+        self.stand.set_speed_order(m_s)
+        self.speed_order = m_s
+
+    def apply(self, e: Any) -> None:
+        from stand import route as R
+        from stand import runner
+
+        p, a = e.params, e.action
+        if a == "heading":
+            self.actions.append(
+                ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g}°")
+            )
+        elif a == "heading_change":
+            self.actions.append(
+                ("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g}°")
+            )
+        elif a == "speed":
+            self.set_speed(float(p["speed_m_s"]))
+            self.note(f"speed order {float(p['speed_m_s']):.2f} m/s")
+        elif a == "rpm":
+            self.stand.set_rpm_order(float(p["rpm"]))
+            self.note(f"rpm order {p['rpm']:g}")
+        elif a == "engage":
+            self.actions.append(("engage", None, "engage"))
+            if "heading_deg" in p:
+                self.actions.append(
+                    ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g}°")
+                )
+        elif a == "standby":
+            self.actions.append(("standby", None, "standby"))
+        elif a == "rudder_limit":
+            self.actions.append(
+                ("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g}°")
+            )
+        elif a == "ack":
+            self.actions.append(("ack", None, "acknowledge alarms"))
+        elif a == "waypoint":
+            if self.nav is None:
+                self.note("waypoint event without a route: skipped")
+                return
+            self.nav.append(
+                R.Waypoint(
+                    str(p.get("name", f"WP{len(self.nav.waypoints)}")), float(p["lat"]), float(p["lon"])
+                )
+            )
+            self.note(f"waypoint {p.get('name', '')}")
+        elif a == "fault":
+            kind, kw = runner.fault_call(p["fault"], p)
+            if kind == "node_restart":
+                restart = getattr(self.stand, "restart", None)
+                if restart is None:
+                    self.note("fault node_restart: not supported by this stand (skipped)")
+                    return
+                restart(**kw)
+                self.note(f"fault node_restart {kw}")
+                return
+            self.stand.inject(kind, **kw)
+            self.note(f"fault {p['fault']} ({kind})")
+            if p["fault"] == "spike" and p.get("period_s"):
+                end = e.t + float(p.get("duration_s") or 0.0)
+                nxt = e.t + float(p["period_s"])
+                if nxt < end:
+                    self.events.appendleft(
+                        dataclasses.replace(e, t=nxt, params={**p, "duration_s": end - nxt})
+                    )
+                    self.events = collections.deque(sorted(self.events, key=lambda ev: ev.t))
+            elif p.get("duration_s") is not None and p["fault"] != "spike":
+                heapq.heappush(self.clears, (e.t + float(p["duration_s"]), len(self.clears), kind))
+        elif a == "clear":
+            kind, _ = runner.fault_call(p["fault"], {**p, "percent": 0, "delay_ms": 0, "magnitude": 0})
+            self.stand.clear(kind)
+            self.note(f"clear {kind}")
+
+    def _do(self, name: str, arg: Any, text: str, snap: dict[str, Any]) -> None:
+        panel = self.stand.panel
+        if name == "engage":
+            panel.engage()
+        elif name == "standby":
+            panel.standby()
+        elif name == "set_heading":
+            panel.set_heading(math.radians(arg % 360.0))
+        elif name == "change_heading" and hasattr(panel, "change_heading"):
+            panel.change_heading(math.radians(arg))
+        elif name == "change_heading":
+            base = snap.get("heading_to_steer")
+            base_deg = math.degrees(float(base)) if base is not None and base == base else 0.0
+            panel.set_heading(math.radians((base_deg + arg) % 360.0))
+        elif name == "set_rudder_limit":
+            panel.set_rudder_limit(math.radians(arg))
+        elif name == "ack":
+            panel.ack()
+        self.note(text)
+
+    def step(self, snap: dict[str, Any]) -> None:
+        from stand import runner
+
+        t = self.t()
+        while self.events and self.events[0].t <= t + 1e-9:
+            self.apply(self.events.popleft())
+        while self.clears and self.clears[0][0] <= t + 1e-9:
+            _, _, kind = heapq.heappop(self.clears)
+            self.stand.clear(kind)
+            self.note(f"clear {kind}")
+        if self.nav is not None and not self.nav.done and t + 1e-9 >= self._nav_next:
+            self._nav_next = t + runner.NAV_EVERY_S
+            la, lo = snap.get("lat", self._initial.get("lat")), snap.get("lon", self._initial.get("lon"))
+            if la is not None and lo is not None and la == la and lo == lo:
+                order = self.nav.update(t, float(la), float(lo))
+                if order is not None:
+                    if order.heading_deg is not None and (engaged(snap.get("mode")) or not snap):
+                        self.actions.append(
+                            (
+                                "set_heading",
+                                order.heading_deg,
+                                f"navigator: {order.note}, {order.heading_deg:.1f}°",
+                            )
+                        )
+                    if order.speed_m_s is not None:
+                        self.set_speed(order.speed_m_s)
+        if self.actions:
+            self._do(*self.actions.popleft(), snap)
 
 
 def _deg(v: Any, fmt: str = "{:6.1f}°") -> str:
@@ -284,9 +479,11 @@ class ConsoleApp(App[None]):
             f"[b]preset heading[/b]  {_deg(v.get('heading_to_steer'))}\n"
             f"off heading     {_deg(err, '{:+6.1f}°')}"
         )
+        # STANDBY: the autopilot gives no rudder order (the gear holds the last one it had; not shown)
+        order = None if mode_name(v.get("mode")) == "STANDBY" else v.get("rudder_order")
         self.query_one("#rudder", Static).update(
-            f"[b]rudder order[/b] {_deg(v.get('rudder_order'), '{:+6.1f}°')}  "
-            f"{_bar(v.get('rudder_order'), limit)}\n"
+            f"[b]rudder order[/b] {_deg(order, '{:+6.1f}°')}  "
+            f"{_bar(order, limit)}\n"
             f"[b]rudder angle[/b] {_deg(v.get('rudder_angle'), '{:+6.1f}°')}  "
             f"{_bar(v.get('rudder_angle'), limit)}\n"
             f"limit ±{_deg(limit, '{:.1f}°')}"
@@ -308,11 +505,11 @@ class ConsoleApp(App[None]):
             f"{'--' if v.get('errors') is None else v['errors']}\n"
             f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s'}\n"
             f"panel commands sent {v.get('sent', '--')}"
-            + (f"\nsim time {sim / 3600:6.3f} h" if sim is not None else "")
+            + (f"\nsim time {hms(float(sim))}" if sim is not None else "")
         )
         bits = v.get("alarms")
         names = alarm_list(int(bits)) if isinstance(bits, int) else []
-        unacked = v.get("unacked")
+        unacked = v.get("alarms_unacked")
         self.query_one("#alarms", Static).update(
             "[b]alarms[/b]  "
             + (", ".join(names) if names else "none")
@@ -322,10 +519,12 @@ class ConsoleApp(App[None]):
                 else ""
             )
         )
+        played = v.get("played")
         self.query_one("#message", Static).update(
-            escape(
+            plain(
                 self.message or "keys: e engage, s standby, ←/→ ±1°, [ and ] ±10°, ↑/↓ speed, a ack, q quit"
             )
+            + (f"\nscenario: {plain(played)}" if played else "")
         )
 
     # --- keys -> bridge panel commands ----------------------------------------------------------------------
@@ -389,6 +588,11 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument(
         "--speedup", type=float, default=10.0, help="hosted stand: sim time / wall time (default 10)"
     )
+    p.add_argument(
+        "--no-events",
+        action="store_true",
+        help="hosted stand: the scenario's set-up only, its timeline not played (you steer)",
+    )
     p.set_defaults(func=run)
 
 
@@ -430,7 +634,8 @@ def run(args: argparse.Namespace) -> int:
         stand = runner.make_stand(
             sc, Path("runs") / f"console-{time.strftime('%Y%m%d-%H%M%S')}", dict(sc.initial)
         )
-        source = StandSource(stand, args.speedup)
+        player = None if args.no_events else ScenarioPlayer(sc, stand, dict(sc.initial))
+        source = StandSource(stand, args.speedup, player=player)
         if "speed_m_s" in sc.initial:
             source.set_speed(sc.initial["speed_m_s"])
         title = f"steering stand console: hosted {sc.name} x{args.speedup:g}"
