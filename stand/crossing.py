@@ -19,11 +19,13 @@ from stand import scenario as S
 from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
 
 QUICK_SCALE = 0.02
-# A shortened crossing's preset rate of turn (unless the scenario sets `[autopilot] rot_deg_s`): what the
-# container ship turns at its 10 deg rudder limit at harbour speed. At the firmware's default 0.3 deg/s the
-# ship falls more than 10 deg behind the turning setpoint in the port turns (off-heading alarm); the whole
-# crossing keeps the default (its figures in the README were measured so).
+# A shortened crossing's preset rate of turn for the container ship (unless the scenario sets
+# `[autopilot] rot_deg_s`): what it turns at its 10 deg rudder limit at harbour speed. At the firmware's
+# default 0.3 deg/s it falls more than 10 deg behind the turning setpoint in the port turns (off-heading
+# alarm). The paper's ship (35 deg gear) turns at 0.3 deg/s and keeps it; so does the whole crossing (its
+# figures in the README were measured so).
 QUICK_ROT_DEG_S = 0.15
+QUICK_ROT_PLANTS = ("container",)
 
 
 def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
@@ -103,7 +105,7 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         sc.nmea = args.nmea
     if scale < 1.0:
         sc.name = f"{sc.name}-x{scale:g}"
-        if sc.rot_deg_s is None:
+        if sc.rot_deg_s is None and sc.plant in QUICK_ROT_PLANTS:
             sc.rot_deg_s = QUICK_ROT_DEG_S
     return sc
 
@@ -119,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
             f"Shortened crossing: every route segment at {sc.duration_scale:g} of its length "
             "(--duration-scale), bearings kept; waypoints closer than "
             f"{R.MIN_SEGMENT_M / 1000:g} km (the harbour approaches) left out, arrival circle at least "
-            f"{R.SHORT_ARRIVAL_M / 1000:g} km, preset rate of turn {sc.rot_deg_s:g} deg/s; distances and "
+            f"{R.SHORT_ARRIVAL_M / 1000:g} km, preset rate of turn "
+            f"{sc.rot_deg_s or R.DEFAULT_ROT_DEG_S:g} deg/s; distances and "
             "times are not comparable with the paper's. The track plot is a sketch of the shortened "
             "route, not a chart."
         )

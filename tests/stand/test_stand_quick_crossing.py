@@ -78,9 +78,10 @@ def test_the_sketch_of_a_shortened_route_has_no_coastline_and_labels_beside_the_
     plt.close(fig)
 
 
-def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys):
+@pytest.mark.parametrize("setting", [[], ["--paper"]], ids=["container", "paper"])
+def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys, setting):
     out = tmp_path / "quick"
-    assert main(["crossing", "--quick", "--json", "--no-progress", "--out", str(out)]) == 0
+    assert main(["crossing", "--quick", *setting, "--json", "--no-progress", "--out", str(out)]) == 0
     m = json.loads(capsys.readouterr().out)
     assert [(lg["from"], lg["to"]) for lg in m["legs"]] == [
         ("Oran", "Barcelona"),
@@ -100,7 +101,8 @@ def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys):
     turned = sum(abs((b - a + 180.0) % 360.0 - 180.0) for a, b in zip(heading, heading[1:], strict=False))
     assert turned < 300.0
     scenario = (out / "scenario.toml").read_text()
-    assert f"rot_deg_s = {crossing.QUICK_ROT_DEG_S}" in scenario
+    # the container ship turns at what it can at its 10 deg rudder limit; the paper's ship keeps 0.3 deg/s
+    assert (f"rot_deg_s = {crossing.QUICK_ROT_DEG_S}" in scenario) == (not setting)
     assert (out / "plots" / "track.png").exists()
     assert "sketch of the shortened route" in (out / "report.md").read_text()
 
