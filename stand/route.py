@@ -256,6 +256,7 @@ class Navigator:
     _speed: float | None = None
     _leg_m: list[float] = field(default_factory=list)
     _last: tuple[float, float] | None = None
+    _abeam: tuple[Waypoint, float] | None = None  # a port left at the wheel-over, and the closest yet to it
 
     def __post_init__(self) -> None:
         if len(self.waypoints) < 2:
@@ -266,6 +267,8 @@ class Navigator:
 
     def arrival_m(self, i: int) -> float:
         """The distance from waypoint i at which the navigator takes it as reached (the wheel-over point)."""
+        if self.turn_radius_m is not None and i == len(self.waypoints) - 1:
+            return max(200.0, self.arrival_radius_m / 4.0)  # the voyage's end: no turn to make there
         if self.turn_radius_m is None or not 0 < i < len(self.waypoints) - 1:
             return self.arrival_radius_m
         a, b, c = self.waypoints[i - 1], self.waypoints[i], self.waypoints[i + 1]
@@ -282,6 +285,12 @@ class Navigator:
         return self.waypoints[-1].name
 
     @property
+    def record_leg(self) -> int:
+        """The leg a sample of the run belongs to: the current one, or, between the wheel-over before a port
+        and the ship passing it, the one that ends there (the legs' distances and times agree)."""
+        return self.leg - 1 if self._abeam is not None else self.leg
+
+    @property
     def leg_lengths_m(self) -> list[float]:
         return list(self._leg_m)
 
@@ -295,6 +304,16 @@ class Navigator:
         if self._last is not None:
             self.along_m += inverse(self._last[0], self._last[1], lat, lon)[0]
         self._last = (lat, lon)
+        if self._abeam is not None:
+            # the wheel went over before a port: the leg ends where the ship passes it (abeam, the closest
+            # it comes), so the one leg does not lose and the next gain the distance of the turn
+            port, best = self._abeam
+            d = inverse(lat, lon, port.lat, port.lon)[0]
+            if d < best:
+                self.legs[-2].t_end = self.legs[-1].t_start = t
+                self._abeam = (port, d)
+            else:
+                self._abeam = None
         note = ""
         wp = self.waypoints[self.target]
         dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)
@@ -320,6 +339,7 @@ class Navigator:
                 self.legs.append(
                     LegRecord(self.leg, wp.name, self._next_port_name(self.target), self._leg_m[self.leg], t)
                 )
+                self._abeam = (wp, dist) if self.turn_radius_m is not None else None
             self.target += 1
             wp = self.waypoints[self.target]
             dist, bearing, _ = inverse(lat, lon, wp.lat, wp.lon)

@@ -564,7 +564,7 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
                 la, lo = last.get("lat", initial.get("lat")), last.get("lon", initial.get("lon"))
                 if la is not None and lo is not None and la == la and lo == lo:
                     order = nav.update(t, float(la), float(lo))
-                    state["leg"] = nav.leg
+                    state["leg"] = nav.record_leg
                     if order is not None:
                         if order.heading_deg is not None:
                             leg_courses.setdefault(nav.leg, order.heading_deg)

@@ -41,7 +41,41 @@ def test_the_navigator_puts_the_wheel_over_before_a_turn():
     assert plain.arrival_m(spezia) == 1000.0
     # La Spezia: about 115 deg of course change -> 2 km * tan(57.5 deg) = 3.1 km before the port
     assert nav.arrival_m(spezia) == pytest.approx(3100.0, rel=0.1)
-    assert nav.arrival_m(0) == nav.arrival_m(len(wps) - 1) == 1000.0  # departure and the voyage's end
+    assert nav.arrival_m(0) == 1000.0  # the departure
+    assert nav.arrival_m(len(wps) - 1) == 250.0  # the voyage's end: no turn there, a quarter of the circle
+
+
+def test_a_leg_ends_where_the_ship_passes_its_port():
+    """Kinematic: the ship turns at most 0.3 deg/s towards the navigator's heading; the navigator puts the
+    wheel over before Barcelona, and the leg ends abeam of it, not at the wheel-over point."""
+    wps = R.scaled(R.CROSSING, crossing.QUICK_SCALE)
+    nav = R.Navigator(list(wps), arrival_radius_m=1000.0, turn_radius_m=1200.0)
+    barcelona = wps[1]
+    lat, lon, heading, want, speed, t, dt = (
+        wps[0].lat,
+        wps[0].lon,
+        nav.initial_heading_deg(),
+        None,
+        6.0,
+        0.0,
+        5.0,
+    )
+    track = []
+    while not nav.done and t < 20000.0:
+        order = nav.update(t, lat, lon)
+        if order is not None and order.heading_deg is not None:
+            want = order.heading_deg
+        if want is not None:
+            turn = (want - heading + 180.0) % 360.0 - 180.0
+            heading = (heading + max(-0.3 * dt, min(0.3 * dt, turn))) % 360.0
+        lat, lon = R.direct(lat, lon, heading, speed * dt)
+        t += dt
+        track.append((t, R.inverse(lat, lon, barcelona.lat, barcelona.lon)[0]))
+    assert nav.done
+    t_abeam = min(track, key=lambda p: p[1])[0]
+    assert abs(nav.legs[0].t_end - t_abeam) <= 2 * dt  # today: at the arrival circle, 1 km before
+    assert nav.legs[1].t_start == nav.legs[0].t_end
+    assert nav.record_leg == nav.leg
 
 
 def test_the_sketch_of_a_shortened_route_has_no_coastline_and_labels_beside_the_ports(tmp_path, monkeypatch):
@@ -93,7 +127,7 @@ def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys, setting
     assert m["alarms"] == []
     assert m["max_overshoot_deg"] < 6.0
     for lg in m["legs"]:
-        assert lg["distance_km"] == pytest.approx(lg["planned_km"], rel=0.25), lg
+        assert lg["distance_km"] == pytest.approx(lg["planned_km"], rel=0.12), lg
     assert len(m["course_changes"]) <= 4
     # no circling: the heading turns through the voyage's course changes, not round and round
     with (out / "timeseries.csv").open() as f:
