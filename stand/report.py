@@ -206,8 +206,12 @@ def write_report(
             "",
             "## Timeline (applied)",
             "",
-            f"{len(events)} events, the navigator's re-aims at the same waypoint in one line each; every "
-            f"event in [{TIMELINE_CSV}]({TIMELINE_CSV}).",
+            (
+                f"{len(events)} events in {len(summary)} rows: the navigator's re-aims at one waypoint "
+                f"make one row each; every event is in [{TIMELINE_CSV}]({TIMELINE_CSV})."
+                if len(summary) < len(events)
+                else f"{len(events)} events (also in [{TIMELINE_CSV}]({TIMELINE_CSV}))."
+            ),
             "",
             "| t [s] | event |",
             "|---|---|",
