@@ -17,6 +17,7 @@ from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.nmea_io import LinePort, open_line_port
 from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_step_fn
+from firmware.settings import bank_name
 
 
 def open_can_spec(spec: str) -> can.BusABC:
@@ -67,8 +68,8 @@ def run_cli(args: argparse.Namespace) -> int:
     design = build_design(args.bank, args.beta, args.ts, settings)
     cfg: core_io.Config = design.config
     step_fn = make_step_fn(getattr(args, "core", "fixed"), design)
-    if store is not None and args.bank and args.bank != settings.bank:
-        store.set_bank(args.bank)
+    if store is not None and args.bank and bank_name(args.bank) != settings.bank:
+        store.set_bank(bank_name(args.bank))  # the name of the bank it runs (a file's name, not its path)
     policy = AcceptPolicy.parse(args.accept_from)
     if args.ticks is not None and args.ticks <= 0:
         raise UsageError("--ticks must be positive")

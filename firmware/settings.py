@@ -89,6 +89,13 @@ class Settings:
 DEFAULTS = Settings()
 
 
+def bank_name(bank: str) -> str:
+    """The name of a bank as the settings store keeps it (at most BANK_NAME_LEN bytes of UTF-8): ``paper``,
+    ``linearized``, or a bank file's name (``fixed-unom.toml``; its folder does not fit)."""
+    name = bank.replace("\\", "/").rsplit("/", 1)[-1] if bank.endswith(".toml") else bank
+    return name.encode("utf-8")[:BANK_NAME_LEN].decode("utf-8", "ignore")
+
+
 class Eeprom(Protocol):
     """The storage HAL: a fixed-size byte array (as AP_HAL Storage: read_block / write_block)."""
 

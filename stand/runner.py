@@ -130,11 +130,11 @@ def autopilot_settings(sc: Scenario) -> Any:
     limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
-    from firmware.settings import DEFAULTS
+    from firmware.settings import DEFAULTS, bank_name
 
     changes: dict[str, int | str] = {
         "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
-        "bank": settings_bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
+        "bank": bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
     }
     if sc.rot_deg_s is not None:  # `[autopilot] rot_deg_s`: the preset rate of turn, 3.125e-8 rad/s
         changes["rot"] = int(round(sc.rot_deg_s * RAD / 3.125e-8))
@@ -143,15 +143,6 @@ def autopilot_settings(sc: Scenario) -> Any:
         # integrator (no bumpless re-seeding)
         changes.update(hysteresis=0, dwell=0, bumpless=0)
     return DEFAULTS.with_changes(**changes)
-
-
-def settings_bank_name(bank: str) -> str:
-    """The bank's name as settings.eeprom stores it (at most BANK_NAME_LEN bytes): paper, linearized, or
-    a bank file's name (``fixed-unom.toml``; its folder does not fit)."""
-    from firmware.settings import BANK_NAME_LEN
-
-    name = bank if bank in ("paper", "linearized") else Path(bank).name
-    return name.encode("utf-8")[:BANK_NAME_LEN].decode("utf-8", "ignore")
 
 
 def switching_rule(sc: Scenario) -> str:

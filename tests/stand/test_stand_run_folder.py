@@ -189,3 +189,21 @@ def test_yaw_plot_shows_a_ten_degree_error_and_draws_000_beside_359(tmp_path, sa
     assert np.nanmax(np.abs(np.diff(hd))) < 5.0  # the heading is drawn continuous through north
     e_lo, e_hi = err_ax.get_ylim()
     assert e_hi >= 10.0 and e_lo <= -10.0 and e_hi - e_lo < 40.0
+
+
+def test_an_autopilot_process_names_a_bank_file_by_its_name_in_the_settings(tmp_path, capsys):
+    """`autopilot run --settings F --bank PATH.toml` (the stand's external autopilot) stores the bank file's
+    name, not its path cut to the store's 24 bytes."""
+    from firmware.cli import main as autopilot
+    from firmware.settings import bank_name
+    from stand.scenario import banks_dir
+
+    bank = str(banks_dir() / "fixed-unom.toml")
+    store = tmp_path / "settings.eeprom"
+    tag = f"bank-{id(tmp_path)}"
+    argv = ["run", "--can", f"virtual:{tag}", "--nmea", f"local:{tag}", "--clock", "realtime"]
+    argv += ["--duration", "0.2", "--settings", str(store), "--bank", bank, "--json"]
+    assert autopilot(argv) == 0
+    capsys.readouterr()
+    assert _bank_in(store) == "fixed-unom.toml" == bank_name(bank)  # today: the path's first 24 bytes
+    assert bank_name("linearized") == "linearized" and len(bank_name("x" * 40 + ".toml").encode()) == 24
