@@ -20,9 +20,6 @@ Two sources:
 from __future__ import annotations
 
 import argparse
-import collections
-import dataclasses
-import heapq
 import math
 import time
 from pathlib import Path
@@ -38,7 +35,7 @@ from bus.busload import NMEA2000_BITRATE, LoadMeter
 from bus.cli_common import UsageError
 from bus.n2k.pgns import PGNS, S16_NA, U16_NA
 from bus.nmea0183 import KNOT
-from stand.metrics import CONTROLLER_BASE, alarm_list, engaged, mode_name
+from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
 
 DEG = 180.0 / math.pi
 BITRATE = NMEA2000_BITRATE
@@ -128,7 +125,7 @@ class BusSource:
 
 
 class StandSource:
-    """A stand hosted in this process (`stand.runtime.Stand`), run `speedup` times faster than real time."""
+    """A stand hosted in this process (`stand.rig.Stand`), run `speedup` times faster than real time."""
 
     can_speed = True
 
@@ -203,9 +200,7 @@ class StandSource:
             )
         v["sent"] = getattr(self.panel, "sent", None)
         if self.player is not None:
-            if self.player.speed_order is not None:
-                self.speed_order = self.player.speed_order
-                self.player.speed_order = None
+            self.speed_order = self.player.speed_order  # the officer's telegraph, your keys' orders included
             v["played"] = self.player.last
         v["speed_order"] = self.speed_order
         v["sim_time"] = getattr(self.stand, "sim_time", None)
@@ -213,7 +208,10 @@ class StandSource:
 
     def set_speed(self, m_s: float) -> bool:
         self.speed_order = max(0.0, m_s)
-        self.stand.set_speed_order(self.speed_order)
+        if self.player is not None:
+            self.player.officer.set_speed(self.speed_order)  # one engine telegraph for you and the scenario
+        else:
+            self.stand.set_speed_order(self.speed_order)
         return True
 
     def close(self) -> None:
@@ -233,167 +231,48 @@ def hms(seconds: float) -> str:
 
 
 class ScenarioPlayer:
-    """A hosted scenario's timeline, played on the hosted stand the way `stand run` plays it
-    (stand/runner.py): operator actions through the bridge panel, one per control period; speed and rpm
-    orders; faults (`runner.fault_call`) and their clearing after `duration_s`; a route's navigator (every
-    `runner.NAV_EVERY_S` of sim time). `step(snapshot)` is called before each tick; `last` is the latest
-    event played, for the view; `speed_order` the latest speed order (taken by the view)."""
+    """A hosted scenario's timeline, played on the hosted stand by the same parts as `stand run`
+    (stand/drive.py): `stand.dispatch.EventDispatcher` (operator actions, engine orders, faults and their
+    clearing, waypoints) and `stand.watch.WatchOfficer` (the panel's buttons one per control period, the
+    engine telegraph, a route's navigator, an engage pressed again). `step(snapshot)` is called before each
+    tick; `played` lists what was done, `last` the latest of it (for the view); `speed_order` the engine
+    telegraph's order."""
 
     def __init__(self, sc: Any, stand: Any, initial: dict[str, float] | None = None) -> None:
-        from stand import route as R
-        from stand import runner
+        from stand import drive
+        from stand.dispatch import EventDispatcher
+        from stand.watch import WatchOfficer
 
         self.stand = stand
-        self.events = collections.deque(sorted(sc.events, key=lambda e: e.t))
-        self.actions: collections.deque[tuple[str, Any, str]] = collections.deque()
-        self.clears: list[tuple[float, int, str]] = []
         self.played: list[tuple[float, str]] = []
         self.last = ""
-        self.speed_order: float | None = None
-        self._nav_next = 0.0
-        self.nav: Any = None
-        wps = runner.route_of(sc)
-        if wps:
-            u_nom = runner.u_nom_of(sc, stand)
-            self.nav = R.Navigator(
-                list(wps),
-                arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
-                profile=R.SpeedProfile(
-                    u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale
-                ),
-                leg_offset=(sc.leg - 1) if sc.leg else 0,
-            )
-        self._initial = dict(initial or {})
+        start = dict(initial or sc.initial)
+        wps = drive.route_of(sc)
+        u_nom = drive.u_nom_of(sc)
+        nav = drive.navigator(sc, wps, u_nom) if wps else None
+        self.officer = WatchOfficer(
+            stand, self.note, nav, u_nom=u_nom, speed_order=start.get("speed_m_s"), start=start,
+            stop_on_arrival=False,
+        )  # fmt: skip
+        events = sorted(sc.events, key=lambda e: e.t)
+        self.dispatcher = EventDispatcher(stand, self.officer, events, sc.source)
 
-    def t(self) -> float:
-        return float(getattr(self.stand, "sim_time", 0.0))
+    @property
+    def speed_order(self) -> float | None:
+        return self.officer.speed_order
 
     def note(self, text: str) -> None:
-        self.played.append((self.t(), text))
-        self.last = f"{hms(self.t())} {text}"
-
-    def set_speed(self, m_s: float) -> None:
-        self.stand.set_speed_order(m_s)
-        self.speed_order = m_s
-
-    def apply(self, e: Any) -> None:
-        from stand import route as R
-        from stand import runner
-
-        p, a = e.params, e.action
-        if a == "heading":
-            self.actions.append(
-                ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g}°")
-            )
-        elif a == "heading_change":
-            self.actions.append(
-                ("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g}°")
-            )
-        elif a == "speed":
-            self.set_speed(float(p["speed_m_s"]))
-            self.note(f"speed order {float(p['speed_m_s']):.2f} m/s")
-        elif a == "rpm":
-            self.stand.set_rpm_order(float(p["rpm"]))
-            self.note(f"rpm order {p['rpm']:g}")
-        elif a == "engage":
-            self.actions.append(("engage", None, "engage"))
-            if "heading_deg" in p:
-                self.actions.append(
-                    ("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g}°")
-                )
-        elif a == "standby":
-            self.actions.append(("standby", None, "standby"))
-        elif a == "rudder_limit":
-            self.actions.append(
-                ("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g}°")
-            )
-        elif a == "ack":
-            self.actions.append(("ack", None, "acknowledge alarms"))
-        elif a == "waypoint":
-            if self.nav is None:
-                self.note("waypoint event without a route: skipped")
-                return
-            self.nav.append(
-                R.Waypoint(
-                    str(p.get("name", f"WP{len(self.nav.waypoints)}")), float(p["lat"]), float(p["lon"])
-                )
-            )
-            self.note(f"waypoint {p.get('name', '')}")
-        elif a == "fault":
-            kind, kw = runner.fault_call(p["fault"], p)
-            if kind == "node_restart":
-                restart = getattr(self.stand, "restart", None)
-                if restart is None:
-                    self.note("fault node_restart: not supported by this stand (skipped)")
-                    return
-                restart(**kw)
-                self.note(f"fault node_restart {kw}")
-                return
-            self.stand.inject(kind, **kw)
-            self.note(f"fault {p['fault']} ({kind})")
-            if p["fault"] == "spike" and p.get("period_s"):
-                end = e.t + float(p.get("duration_s") or 0.0)
-                nxt = e.t + float(p["period_s"])
-                if nxt < end:
-                    self.events.appendleft(
-                        dataclasses.replace(e, t=nxt, params={**p, "duration_s": end - nxt})
-                    )
-                    self.events = collections.deque(sorted(self.events, key=lambda ev: ev.t))
-            elif p.get("duration_s") is not None and p["fault"] != "spike":
-                heapq.heappush(self.clears, (e.t + float(p["duration_s"]), len(self.clears), kind))
-        elif a == "clear":
-            kind, _ = runner.fault_call(p["fault"], {**p, "percent": 0, "delay_ms": 0, "magnitude": 0})
-            self.stand.clear(kind)
-            self.note(f"clear {kind}")
-
-    def _do(self, name: str, arg: Any, text: str, snap: dict[str, Any]) -> None:
-        panel = self.stand.panel
-        if name == "engage":
-            panel.engage()
-        elif name == "standby":
-            panel.standby()
-        elif name == "set_heading":
-            panel.set_heading(math.radians(arg % 360.0))
-        elif name == "change_heading" and hasattr(panel, "change_heading"):
-            panel.change_heading(math.radians(arg))
-        elif name == "change_heading":
-            base = snap.get("heading_to_steer")
-            base_deg = math.degrees(float(base)) if base is not None and base == base else 0.0
-            panel.set_heading(math.radians((base_deg + arg) % 360.0))
-        elif name == "set_rudder_limit":
-            panel.set_rudder_limit(math.radians(arg))
-        elif name == "ack":
-            panel.ack()
-        self.note(text)
+        t = float(getattr(self.stand, "sim_time", 0.0))
+        self.played.append((t, text))
+        self.last = f"{hms(t)} {text}"
 
     def step(self, snap: dict[str, Any]) -> None:
-        from stand import runner
-
-        t = self.t()
-        while self.events and self.events[0].t <= t + 1e-9:
-            self.apply(self.events.popleft())
-        while self.clears and self.clears[0][0] <= t + 1e-9:
-            _, _, kind = heapq.heappop(self.clears)
-            self.stand.clear(kind)
-            self.note(f"clear {kind}")
-        if self.nav is not None and not self.nav.done and t + 1e-9 >= self._nav_next:
-            self._nav_next = t + runner.NAV_EVERY_S
-            la, lo = snap.get("lat", self._initial.get("lat")), snap.get("lon", self._initial.get("lon"))
-            if la is not None and lo is not None and la == la and lo == lo:
-                order = self.nav.update(t, float(la), float(lo))
-                if order is not None:
-                    if order.heading_deg is not None and (engaged(snap.get("mode")) or not snap):
-                        self.actions.append(
-                            (
-                                "set_heading",
-                                order.heading_deg,
-                                f"navigator: {order.note}, {order.heading_deg:.1f}°",
-                            )
-                        )
-                    if order.speed_m_s is not None:
-                        self.set_speed(order.speed_m_s)
-        if self.actions:
-            self._do(*self.actions.popleft(), snap)
+        t = float(getattr(self.stand, "sim_time", 0.0))
+        self.officer.last = snap
+        self.dispatcher.due(t)
+        self.officer.navigate(t)
+        self.officer.press_next()
+        self.officer.check_engage(t)
 
 
 def _deg(v: Any, fmt: str = "{:6.1f}°") -> str:
@@ -627,11 +506,11 @@ def run(args: argparse.Namespace) -> int:
         source: Any = make_bus_source(args.can, args.nmea, args.autopilot_unique)
         title = f"steering stand console: {args.can}"
     else:
-        from stand import runner
+        from stand import drive
         from stand import scenario as S
 
         sc = S.load(S.resolve(args.scenario or "zigzag"))
-        stand = runner.make_stand(
+        stand = drive.make_stand(
             sc, Path("runs") / f"console-{time.strftime('%Y%m%d-%H%M%S')}", dict(sc.initial)
         )
         player = None if args.no_events else ScenarioPlayer(sc, stand, dict(sc.initial))

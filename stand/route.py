@@ -258,6 +258,11 @@ class Navigator:
     _last: tuple[float, float] | None = None
     _abeam: tuple[Waypoint, float] | None = None  # a port left at the wheel-over, and the closest yet to it
 
+    @property
+    def heading(self) -> float | None:
+        """The heading the navigator last ordered, deg true (None before the first order, or on arrival)."""
+        return self._heading
+
     def __post_init__(self) -> None:
         if len(self.waypoints) < 2:
             raise ValueError("a route needs at least two waypoints")

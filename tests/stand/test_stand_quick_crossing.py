@@ -143,12 +143,12 @@ def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys, setting
 
 def test_rot_deg_s_reaches_the_settings_file(tmp_path):
     from firmware.settings import FileEeprom, SettingsStore
-    from stand import runner
+    from stand import drive
     from stand.scenario import loads
 
     sc = loads(
         'duration_s = 60\n[autopilot]\nrot_deg_s = 0.15\n[[event]]\nt = 0\naction = "engage"\n', "r.toml"
     )
-    path = runner.write_settings(sc, Path(tmp_path))
+    path = drive.write_settings(sc, Path(tmp_path))
     rot = SettingsStore(FileEeprom(path)).load().settings.rot
     assert rot * 3.125e-8 == pytest.approx(math.radians(0.15), rel=1e-4)

@@ -16,7 +16,7 @@ import pytest
 from stand_fakes import factory
 
 from firmware.settings import FileEeprom, SettingsStore
-from stand import compare, plots, runner
+from stand import compare, drive, plots
 from stand.scenario import ScenarioError, loads
 
 SHORT = """
@@ -43,22 +43,22 @@ def _bank_in(path: Path) -> str:
 def test_settings_eeprom_names_the_bank_the_run_used(tmp_path):
     sc = loads(SHORT, "s.toml")
     assert sc.bank == "linearized"
-    assert _bank_in(runner.write_settings(sc, tmp_path / "a")) == "linearized"  # today: "paper"
+    assert _bank_in(drive.write_settings(sc, tmp_path / "a")) == "linearized"  # today: "paper"
     sc = loads(SHORT.replace("[initial]", '[autopilot]\nbank = "fixed-unom"\n[initial]'), "s.toml")
-    assert _bank_in(runner.write_settings(sc, tmp_path / "b")) == "fixed-unom.toml"
+    assert _bank_in(drive.write_settings(sc, tmp_path / "b")) == "fixed-unom.toml"
 
 
 def test_a_failed_run_marks_its_folder_failed(tmp_path):
     out = tmp_path / "run"
     sc = loads(SHORT, "s.toml")
-    runner.run(sc, out, runner.RunSetup(progress=False, stand_factory=factory()))
+    drive.run(sc, out, drive.RunSetup(progress=False, stand_factory=factory()))
     assert (out / "metrics.json").exists() and not (out / "FAILED").exists()
 
     def broken(sc, run_dir, initial):  # the stand cannot be set up (a bus that does not open)
         raise ScenarioError("s.toml: cannot set up the stand: OSError: no such bus")
 
     with pytest.raises(ScenarioError):
-        runner.run(sc, out, runner.RunSetup(progress=False, stand_factory=broken))
+        drive.run(sc, out, drive.RunSetup(progress=False, stand_factory=broken))
     # the earlier run's metrics do not stay beside a failed run, and the folder says it failed
     assert not (out / "metrics.json").exists()
     assert "no such bus" in (out / "FAILED").read_text()
@@ -81,7 +81,7 @@ def test_a_failed_run_marks_its_folder_failed(tmp_path):
         return stand
 
     with pytest.raises(RuntimeError):
-        runner.run(sc, tmp_path / "later", runner.RunSetup(progress=False, stand_factory=fails_later))
+        drive.run(sc, tmp_path / "later", drive.RunSetup(progress=False, stand_factory=fails_later))
     assert "the autopilot process died" in (tmp_path / "later" / "FAILED").read_text()
     assert not (tmp_path / "later" / "metrics.json").exists()
     assert made[0].closed  # the stand was closed all the same
@@ -89,7 +89,7 @@ def test_a_failed_run_marks_its_folder_failed(tmp_path):
 
 def test_the_report_summarises_the_navigators_timeline_and_the_csv_has_it_all(tmp_path):
     sc = loads(QUICK, "c.toml")
-    m = runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
+    m = drive.run(sc, tmp_path, drive.RunSetup(progress=False, stand_factory=factory(), paper_table=True))
     with (tmp_path / "timeline.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(m["events"]) and rows[0].keys() == {"t_s", "event"}
@@ -129,7 +129,7 @@ def test_summarise_timeline_folds_the_reaims_at_one_waypoint():
 def test_scenario_toml_written_back_is_valid_toml_with_a_multi_line_description(tmp_path):
     sc = loads(SHORT, "s.toml")
     assert "\n" in sc.description
-    runner.run(sc, tmp_path, runner.RunSetup(progress=False, stand_factory=factory()))
+    drive.run(sc, tmp_path, drive.RunSetup(progress=False, stand_factory=factory()))
     text = (tmp_path / "scenario.toml").read_text()
     tomllib.loads(text)  # today: "Illegal character '\n'"
     again = loads(text, str(tmp_path / "scenario.toml"))
