@@ -25,7 +25,7 @@ ENGAGE_TRIES = 3
 
 
 class Panel(Protocol):
-    """The bridge panel's buttons (`stand.panel.BridgePanel`): what the officer presses."""
+    """The bridge panel's buttons (`bus.devices.panel.BridgePanel`): what the officer presses."""
 
     def engage(self) -> Any: ...
     def standby(self) -> Any: ...

@@ -11,12 +11,12 @@ import can
 import pytest
 from stand_fakes import FakeStand
 
+from bus.devices.panel import BridgePanel
 from bus.n2k import proprietary as status_pgn
 from bus.n2k.node import N2kNode
 from bus.n2k.pgns import PGNS
 from firmware.node import DEFAULT_NAME
 from stand.console import BusSource, ConsoleApp, StandSource
-from stand.panel import BridgePanel
 
 
 class FakeAutopilot:
@@ -67,6 +67,7 @@ def test_console_keys_send_panel_commands():
             assert v["heading_to_steer"] == pytest.approx(1.5708)
             assert v["heading"] == pytest.approx(1.5)
             assert v["alarms"] == 1
+            assert v["alarms_unacked"] == 1  # the 65300's alarmsUnacked, under the snapshot's key
             ap.got.clear()
             await pilot.press("e")
             await pilot.press("right")
@@ -77,6 +78,7 @@ def test_console_keys_send_panel_commands():
             assert "need a hosted stand" in app.message
             text = str(app.query_one("#alarms").render())
             assert "off_heading" in text
+            assert "unacknowledged: off_heading" in text
 
     asyncio.run(scenario())
     panel.node.bus.shutdown()
