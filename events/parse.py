@@ -296,9 +296,9 @@ def check_event(c: Checker, raw: Any, path: tuple[Any, ...]) -> Event:
     else:
         for p in spec.params:
             c.param(raw, path, p)
-    if action == "speed" and ("speed_m_s" in raw) == ("speed_kn" in raw):
+    if action in ("speed", "stw") and ("speed_m_s" in raw) == ("speed_kn" in raw):
         raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
-    if action in ("speed", "waypoint"):
+    if action in ("speed", "stw", "waypoint"):
         if "speed_m_s" in raw and "speed_kn" in raw:
             raise c.fail(path + ("speed_m_s",), "give one of speed_m_s, speed_kn")
         kn = params.pop("speed_kn", None)

@@ -77,6 +77,9 @@ class FakeStand:
     def set_speed_order(self, m_s: float) -> None:
         self.speed_order = m_s
 
+    def set_stw_order(self, m_s: float) -> None:
+        self.speed_order = m_s
+
     def set_rpm_order(self, rpm: float) -> None:
         self.speed_order = rpm / 20.0
 
