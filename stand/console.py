@@ -11,9 +11,10 @@ Two sources:
 * ``--can SPEC`` (and ``--nmea SPEC``): join a running bus (``socketcan:vcan0``, ``zenoh[:ENDPOINT]``, ...)
   as a bridge panel and show what the autopilot and the plant put on it. The engine telegraph is not on this
   bus, so the speed-order keys do nothing there.
-* ``--scenario NAME`` (the default, with the shipped ``zigzag``): host a stand in this process (the scenario's
-  set-up; its timeline is not applied, you are the officer of the watch) and run it ``--speedup`` times
-  faster than real time.
+* ``--scenario NAME`` (the default, with the shipped ``zigzag``): host a stand in this process with the
+  scenario's set-up and play its timeline as `stand run` does (operator actions through the bridge panel,
+  engine orders, faults, the navigator of a route; `ScenarioPlayer`), ``--speedup`` times faster than real
+  time; your keys act beside it (``--no-events``: the set-up only, you are the officer of the watch).
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import can
-from rich.markup import escape
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Grid
@@ -120,7 +120,8 @@ class BusSource:
             "controller": ext.get("controller"),
             "mode": ext.get("mode"),
             "alarms": ext.get("alarms"),
-            "unacked": ext.get("alarmsUnacked"),  # the 65300 field (PanelExt): "unacked" was never a key
+            # one key, the snapshot's (Snapshot.alarms_unacked, the core's name); 65300 calls it alarmsUnacked
+            "alarms_unacked": ext.get("alarmsUnacked"),
             "fps": self.fps,
             "errors": c.get("decode_errors", 0) + c.get("tx_errors", 0) + c.get("fp_discarded", 0),
             "load": self.bps / BITRATE,
@@ -143,8 +144,15 @@ class StandSource:
 
     can_speed = True
 
-    def __init__(self, stand: Any, speedup: float = 10.0, clock: Any = time.monotonic) -> None:
+    def __init__(
+        self,
+        stand: Any,
+        speedup: float = 10.0,
+        clock: Any = time.monotonic,
+        player: ScenarioPlayer | None = None,
+    ) -> None:
         self.stand = stand
+        self.player = player
         self.panel = stand.panel
         self.speedup = speedup
         self.clock = clock
@@ -167,14 +175,17 @@ class StandSource:
         target = self._sim0 + (now - self._wall0) * self.speedup
         n = 0
         while float(getattr(self.stand, "sim_time", 0.0)) < target and n < max_ticks:
+            if self.player is not None:
+                self.player.step(self.snap)
             self.stand.tick()
             n += 1
+            if self.player is not None:
+                self.snap = dict(self.stand.snapshot())
         if n or not self.snap:
             self.snap = dict(self.stand.snapshot())
 
     def view(self) -> dict[str, Any]:
         v = dict(self.snap)
-        v["unacked"] = v.get("alarms_unacked")  # the view's name for the snapshot's (Snapshot) field
         c: dict[str, Any] = {}
         fn = getattr(self.stand, "counters", None)
         if callable(fn):
@@ -203,17 +214,80 @@ class StandSource:
                 + int(plant.get("missed_ticks", 0))
             )
         v["sent"] = getattr(self.panel, "sent", None)
+        if self.player is not None:
+            self.speed_order = self.player.speed_order  # the officer's telegraph, your keys' orders included
+            v["played"] = self.player.last
         v["speed_order"] = self.speed_order
         v["sim_time"] = getattr(self.stand, "sim_time", None)
         return v
 
     def set_speed(self, m_s: float) -> bool:
         self.speed_order = max(0.0, m_s)
-        self.stand.set_speed_order(self.speed_order)
+        if self.player is not None:
+            self.player.officer.set_speed(self.speed_order)  # one engine telegraph for you and the scenario
+        else:
+            self.stand.set_speed_order(self.speed_order)
         return True
 
     def close(self) -> None:
         self.stand.close()
+
+
+def plain(text: str) -> str:
+    """Text shown as it is in a markup string: every ``[`` escaped (Textual takes ``[ and ]`` for a tag;
+    rich.markup.escape leaves it, since it only escapes what looks like a Rich tag)."""
+    return text.replace("[", "\\[")
+
+
+def hms(seconds: float) -> str:
+    """Sim time as HH:MM:SS (hours past 24 go on counting: 102:45:10)."""
+    total = int(max(0.0, seconds))
+    return f"{total // 3600:02d}:{total % 3600 // 60:02d}:{total % 60:02d}"
+
+
+class ScenarioPlayer:
+    """A hosted scenario's timeline, played on the hosted stand by the same parts as `stand run`
+    (stand/drive.py): `stand.dispatch.EventDispatcher` (operator actions, engine orders, faults and their
+    clearing, waypoints) and `stand.watch.WatchOfficer` (the panel's buttons one per control period, the
+    engine telegraph, a route's navigator, an engage pressed again). `step(snapshot)` is called before each
+    tick; `played` lists what was done, `last` the latest of it (for the view); `speed_order` the engine
+    telegraph's order."""
+
+    def __init__(self, sc: Any, stand: Any, initial: dict[str, float] | None = None) -> None:
+        from stand import drive
+        from stand.dispatch import EventDispatcher
+        from stand.watch import WatchOfficer
+
+        self.stand = stand
+        self.played: list[tuple[float, str]] = []
+        self.last = ""
+        start = dict(initial or sc.initial)
+        wps = drive.route_of(sc)
+        u_nom = drive.u_nom_of(sc)
+        nav = drive.navigator(sc, wps, u_nom) if wps else None
+        self.officer = WatchOfficer(
+            stand, self.note, nav, u_nom=u_nom, speed_order=start.get("speed_m_s"), start=start,
+            stop_on_arrival=False,
+        )  # fmt: skip
+        events = sorted(sc.events, key=lambda e: e.t)
+        self.dispatcher = EventDispatcher(stand, self.officer, events, sc.source)
+
+    @property
+    def speed_order(self) -> float | None:
+        return self.officer.speed_order
+
+    def note(self, text: str) -> None:
+        t = float(getattr(self.stand, "sim_time", 0.0))
+        self.played.append((t, text))
+        self.last = f"{hms(t)} {text}"
+
+    def step(self, snap: dict[str, Any]) -> None:
+        t = float(getattr(self.stand, "sim_time", 0.0))
+        self.officer.last = snap
+        self.dispatcher.due(t)
+        self.officer.navigate(t)
+        self.officer.press_next()
+        self.officer.check_engage(t)
 
 
 def _deg(v: Any, fmt: str = "{:6.1f}°") -> str:
@@ -299,9 +373,11 @@ class ConsoleApp(App[None]):
             f"[b]preset heading[/b]  {_deg(v.get('heading_to_steer'))}\n"
             f"off heading     {_deg(err, '{:+6.1f}°')}"
         )
+        # STANDBY: the autopilot gives no rudder order (the gear holds the last one it had; not shown)
+        order = None if mode_name(v.get("mode")) == "STANDBY" else v.get("rudder_order")
         self.query_one("#rudder", Static).update(
-            f"[b]rudder order[/b] {_deg(v.get('rudder_order'), '{:+6.1f}°')}  "
-            f"{_bar(v.get('rudder_order'), limit)}\n"
+            f"[b]rudder order[/b] {_deg(order, '{:+6.1f}°')}  "
+            f"{_bar(order, limit)}\n"
             f"[b]rudder angle[/b] {_deg(v.get('rudder_angle'), '{:+6.1f}°')}  "
             f"{_bar(v.get('rudder_angle'), limit)}\n"
             f"limit ±{_deg(limit, '{:.1f}°')}"
@@ -323,11 +399,11 @@ class ConsoleApp(App[None]):
             f"{'--' if v.get('errors') is None else v['errors']}\n"
             f"load {'--' if load is None else f'{100 * load:5.1f} % of 250 kbit/s'}\n"
             f"panel commands sent {v.get('sent', '--')}"
-            + (f"\nsim time {sim / 3600:6.3f} h" if sim is not None else "")
+            + (f"\nsim time {hms(float(sim))}" if sim is not None else "")
         )
         bits = v.get("alarms")
         names = alarm_list(int(bits)) if isinstance(bits, int) else []
-        unacked = v.get("unacked")
+        unacked = v.get("alarms_unacked")
         self.query_one("#alarms", Static).update(
             "[b]alarms[/b]  "
             + (", ".join(names) if names else "none")
@@ -337,10 +413,12 @@ class ConsoleApp(App[None]):
                 else ""
             )
         )
+        played = v.get("played")
         self.query_one("#message", Static).update(
-            escape(
+            plain(
                 self.message or "keys: e engage, s standby, ←/→ ±1°, [ and ] ±10°, ↑/↓ speed, a ack, q quit"
             )
+            + (f"\nscenario: {plain(played)}" if played else "")
         )
 
     # --- keys -> bridge panel commands ----------------------------------------------------------------------
@@ -404,6 +482,11 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument(
         "--speedup", type=float, default=10.0, help="hosted stand: sim time / wall time (default 10)"
     )
+    p.add_argument(
+        "--no-events",
+        action="store_true",
+        help="hosted stand: the scenario's set-up only, its timeline not played (you steer)",
+    )
     p.set_defaults(func=run)
 
 
@@ -444,7 +527,8 @@ def run(args: argparse.Namespace) -> int:
         stand = drive.make_stand(
             sc, Path("runs") / f"console-{time.strftime('%Y%m%d-%H%M%S')}", dict(sc.initial)
         )
-        source = StandSource(stand, args.speedup)
+        player = None if args.no_events else ScenarioPlayer(sc, stand, dict(sc.initial))
+        source = StandSource(stand, args.speedup, player=player)
         if "speed_m_s" in sc.initial:
             source.set_speed(sc.initial["speed_m_s"])
         title = f"steering stand console: hosted {sc.name} x{args.speedup:g}"

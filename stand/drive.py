@@ -140,9 +140,14 @@ def autopilot_settings(sc: Scenario) -> Any:
     limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
-    from firmware.settings import DEFAULTS
+    from firmware.settings import DEFAULTS, bank_name
 
-    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    changes: dict[str, int | str] = {
+        "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
+        "bank": bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
+    }
+    if sc.rot_deg_s is not None:  # `[autopilot] rot_deg_s`: the preset rate of turn, 3.125e-8 rad/s
+        changes["rot"] = int(round(sc.rot_deg_s * RAD / 3.125e-8))
     if sc.switching == "plain":
         # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
         # integrator (no bumpless re-seeding)
@@ -282,10 +287,55 @@ class _Progress:
             self.p.stop()
 
 
+FAILED_FILE = "FAILED"
+# what a run writes in its folder: a new run removes these first, so no file of an earlier run is left beside
+# the new one (other files in the folder stay)
+RUN_FILES = (
+    "candump.log", "nmea0183.log", "timeseries.csv", "timeline.csv", "metrics.json", "report.md",
+    "scenario.toml", SETTINGS_FILE, FAILED_FILE,
+)  # fmt: skip
+
+
+def clear_run_folder(out_dir: Path) -> None:
+    """Remove an earlier run's files (RUN_FILES and plots/*.png) from a run folder."""
+    for name in RUN_FILES:
+        (out_dir / name).unlink(missing_ok=True)
+    for png in (out_dir / "plots").glob("*.png"):
+        png.unlink(missing_ok=True)
+
+
+def mark_failed(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
+    """A run that failed leaves a folder that says so: the FAILED file (the error in one line) and a
+    report.md that starts with it; no metrics.json, so nothing reads it as a finished run."""
+    what = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    try:
+        (out_dir / "metrics.json").unlink(missing_ok=True)
+        (out_dir / FAILED_FILE).write_text(f"run failed: {what}\n", encoding="utf-8")
+        (out_dir / "report.md").write_text(
+            f"# FAILED: {sc.name}\n\nThis run failed and its folder is incomplete: {what}\n\n"
+            "The files beside this report are what the run wrote before it failed.\n",
+            encoding="utf-8",
+        )
+    except OSError:
+        pass  # the folder itself is the problem (the run's own error says so)
+
+
 def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str, Any]:
-    """Run a scenario to its end; write the run folder; return the metrics."""
-    setup = setup or RunSetup()
+    """Run a scenario to its end; write the run folder; return the metrics.
+
+    A run that fails (the stand cannot be set up, an error in the loop or while writing) marks its folder
+    failed (`mark_failed`) and raises; Ctrl-C in the loop is not a failure (the folder of what was run is
+    written, `interrupted` in metrics.json)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    clear_run_folder(out_dir)
+    try:
+        return _run(sc, out_dir, setup or RunSetup())
+    except BaseException as exc:
+        mark_failed(out_dir, sc, exc)
+        raise
+
+
+def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     (out_dir / "plots").mkdir(exist_ok=True)
     wps = setup.waypoints if setup.waypoints is not None else route_of(sc)
     initial = dict(sc.initial)
@@ -395,15 +445,15 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
 
 
 def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
-    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle (at least
-    200 m) and a shorter harbour segment."""
+    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle
+    (`route.short_arrival_m`), a shorter harbour segment, and puts the wheel over before a turn at the turning
+    radius of the preset rate of turn (docs/stand.md "The quick crossing")."""
     return R.Navigator(
         list(wps),
-        arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
-        if sc.duration_scale < 1.0
-        else sc.arrival_radius_m,
+        arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
         profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
         leg_offset=(sc.leg - 1) if sc.leg else 0,
+        turn_radius_m=R.turn_radius_m(0.8 * u_nom, sc.rot_deg_s) if sc.duration_scale < 1.0 else None,
     )
 
 
@@ -433,7 +483,14 @@ def write_outputs(
         json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
     )
     cols = rec.columns()
-    pl = plots.plot_all(cols, out_dir / "plots", waypoints=wps or (), rudder_limit_deg=limit_deg, u_nom=u_nom)
+    pl = plots.plot_all(
+        cols,
+        out_dir / "plots",
+        waypoints=wps or (),
+        rudder_limit_deg=limit_deg,
+        u_nom=u_nom,
+        chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
+    )
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,

@@ -138,7 +138,7 @@ class WatchOfficer:
         if la is None or lo is None or la != la or lo != lo:
             return
         order = nav.update(t, float(la), float(lo))
-        self.leg = nav.leg
+        self.leg = nav.record_leg  # the leg a sample belongs to (until abeam of a port, the one ending there)
         if order is not None:
             if order.heading_deg is not None:
                 self.leg_courses.setdefault(nav.leg, order.heading_deg)
