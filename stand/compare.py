@@ -29,8 +29,13 @@ ROWS = (
     ("max_rudder_rate_deg_s", "max rudder rate [deg/s]", 1, "{:.2f}"),
     ("rudder_mean_abs_deg", "mean absolute rudder angle [deg]", 1, "{:.3f}"),
     ("rudder_travel_deg", "total rudder travel [deg]", 1, "{:.0f}"),
+    ("rudder_travel_deg_h", "rudder travel per hour [deg/h]", 1, "{:.0f}"),
+    ("within_1deg_max_s", "slowest course change to within 1 deg for good [s]", 1, "{:.0f}"),
+    ("changes_never_within_1deg", "course changes never within 1 deg", 1, "{:.0f}"),
+    ("changes_not_as_ordered", "course changes not in the ordered direction", 1, "{:.0f}"),
     ("switches", "controller switches", 1, "{:.0f}"),
     ("n_alarms", "alarms raised", 1, "{:.0f}"),
+    ("off_heading_alarms", "off-heading alarms raised", 1, "{:.0f}"),
 )
 
 
@@ -83,6 +88,12 @@ def load_run(folder: Path) -> dict[str, Any]:
     m.setdefault("mean_overshoot_deg", sum(changes) / len(changes) if changes else None)
     m.setdefault("max_overshoot_deg", max(changes) if changes else None)
     m["n_alarms"] = sum(1 for a in m.get("alarms", []) if a.get("state", "raised") == "raised")
+    # run folders made before these figures existed (stand.metrics.compute writes them now)
+    raised = [a for a in m.get("alarms", []) if a.get("state", "raised") == "raised"]
+    m.setdefault("off_heading_alarms", sum(1 for a in raised if a.get("alarm") == "off_heading"))
+    sim = m.get("sim_time_s") or 0.0
+    if "rudder_travel_deg_h" not in m and isinstance(m.get("rudder_travel_deg"), int | float) and sim > 0:
+        m["rudder_travel_deg_h"] = m["rudder_travel_deg"] * 3600.0 / sim
     return m
 
 

@@ -154,6 +154,35 @@ class Recorder:
     _last_t: float | None = None
     _last_ctrl: int | None = None
     _last_alarms: int = 0
+    _last_unacked: int = 0
+    orders: list[dict[str, Any]] = field(default_factory=list)
+
+    def order(self, t: float, kind: str, value: float) -> None:
+        """An order of the heading to steer as the operator (or navigator) gave it: kind "heading" (absolute,
+        deg) or "change" (relative, deg, + = starboard, any size). course_changes() takes each change's
+        commanded direction from these."""
+        key = "heading_deg" if kind == "heading" else "delta_deg"
+        self.orders.append({"t_s": round(t, 3), "kind": kind, key: float(value)})
+
+    def _alarm_edges(self, t: float, bits: int, unacked: int | None) -> None:
+        """Alarm events from the autopilot's two alarm sets (65300: `alarms` = active or not yet
+        acknowledged, `alarmsUnacked` = latched): raised (a bit appears), acknowledged (it leaves the
+        unacknowledged set), cleared (it leaves the alarm set: the condition is gone and acknowledged; an
+        alarm whose condition went while unacknowledged is latched, so it clears at its acknowledgement)."""
+        ts = round(t, 3)
+        old_u = self._last_unacked
+        raised = (bits & ~self._last_alarms) | ((unacked & ~old_u) if unacked is not None else 0)
+        acked = (old_u & ~unacked) if unacked is not None else 0
+        cleared = self._last_alarms & ~bits
+        for name in alarm_list(raised):
+            self.alarms.append({"t_s": ts, "alarm": name, "state": "raised"})
+        for name in alarm_list(acked):
+            self.alarms.append({"t_s": ts, "alarm": name, "state": "acknowledged"})
+        for name in alarm_list(cleared):
+            self.alarms.append({"t_s": ts, "alarm": name, "state": "cleared"})
+        self._last_alarms = bits
+        if unacked is not None:
+            self._last_unacked = unacked
 
     def note(self, t: float, what: str) -> None:
         """An event of the run (timeline action, navigator order) for the report."""
@@ -193,14 +222,10 @@ class Recorder:
                 self.switch_times.append((t, self._last_ctrl, ctrl))
             self._last_ctrl = ctrl
         bits = alarm_bits(snap.get("alarms"))
-        if bits != self._last_alarms:
-            raised = bits & ~self._last_alarms
-            cleared = self._last_alarms & ~bits
-            for name in alarm_list(raised):
-                self.alarms.append({"t_s": round(t, 3), "alarm": name, "state": "raised"})
-            for name in alarm_list(cleared):
-                self.alarms.append({"t_s": round(t, 3), "alarm": name, "state": "cleared"})
-            self._last_alarms = bits
+        ua = snap.get("alarms_unacked")
+        unacked = alarm_bits(ua) if ua is not None else None
+        if bits != self._last_alarms or (unacked is not None and unacked != self._last_unacked):
+            self._alarm_edges(t, bits, unacked)
         if t + 1e-9 >= self.next_t:
             self.next_t = t + self.every_s
             self.sample(snap, leg, speed_order, bits)
@@ -270,50 +295,181 @@ def read_csv(path: Path) -> dict[str, list[Any]]:
 
 # --- metrics -----------------------------------------------------------------------------------------------
 
+# Orders of the heading to steer that follow one another within this many seconds are one course change
+# (repeated change-heading presses: +90 three times in 20 s is one change of +270 deg).
+COURSE_CHANGE_MERGE_S = 30.0
+# An operator's order reaches the autopilot's heading to steer on the bus within this many seconds.
+ORDER_LAG_S = 5.0
+WITHIN_DEG = 1.0  # "within 1 deg of the new heading for good"
+
+
+def unwrap(deg: list[float]) -> list[float]:
+    """The heading as a continuous angle (no jump at 0/360): each sample's shortest step from the previous
+    valid one added up; NaN samples stay NaN."""
+    out: list[float] = []
+    prev = None
+    acc = math.nan
+    for d in deg:
+        if d != d:
+            out.append(math.nan)
+            continue
+        acc = d if prev is None else acc + wrap180(d - prev)
+        prev = d
+        out.append(acc)
+    return out
+
+
+def _first_motion(series: list[float], i: int, end: int, ref: float, min_deg: float = 5.0) -> float:
+    """+1 / -1: the way `series` (deg) first moves more than `min_deg` from `ref` in [i, end); 0: never."""
+    for j in range(i, end):
+        v = series[j]
+        if v == v:
+            d = wrap180(v - ref)
+            if abs(d) > min_deg:
+                return 1.0 if d > 0 else -1.0
+    return 0.0
+
 
 def course_changes(
-    t: list[float], hts: list[float], heading: list[float], err: list[float]
+    t: list[float],
+    hts: list[float],
+    heading: list[float],
+    err: list[float],
+    orders: list[dict[str, Any]] | None = None,
+    setpoint: list[float] | None = None,
 ) -> list[dict[str, Any]]:
-    """Steps of the heading to steer and their overshoot, time to settle."""
-    idx = [
+    """Course changes, each judged in its commanded direction: overshoot, settling, time to within 1 deg.
+
+    A course change is one or more steps of the heading to steer (the autopilot's, off the bus), merged
+    while they follow each other within COURSE_CHANGE_MERGE_S (repeated presses), of at least
+    COURSE_CHANGE_MIN_DEG in all. Its commanded change (`change_deg`, signed, may exceed 180 in size) is the
+    sum of the operator's relative changes when `orders` (Recorder.orders) name them, so a +180 press is
+    +180 and three +90 presses are +270; otherwise each step goes the short way, and a step of exactly 180
+    deg goes the way the autopilot's setpoint (else the heading) first moves by 5 deg. When the heading to
+    steer changed by another amount than commanded (today's core takes +-180 as +-179.994), `applied_deg`
+    says by how much. The heading is unwrapped, so
+    the error is measured along the commanded turn: overshoot is how far the heading went past the new
+    heading to steer in the commanded direction; a ship that turned the other way shows `as_ordered` false
+    (and never settles, the error being 360 deg minus the change).
+    """
+    n = len(t)
+    hu = unwrap(heading)
+    steps = [
         i
-        for i in range(1, len(t))
+        for i in range(1, n)
         if hts[i] == hts[i] and hts[i - 1] == hts[i - 1] and abs(wrap180(hts[i] - hts[i - 1])) >= 1e-6
     ]
-    steps: list[tuple[int, float, float]] = []  # (index, from, to) merged over small re-aims
-    for i in idx:
-        steps.append((i, hts[i - 1], hts[i]))
-    big = [s for s in steps if abs(wrap180(s[2] - s[1])) >= COURSE_CHANGE_MIN_DEG]
+    pending = sorted(orders or [], key=lambda o: float(o["t_s"]))
+    used = [False] * len(pending)
+
+    def step_delta(i: int) -> tuple[float, float | None]:
+        """(signed change of step i, the change the operator commanded or None)."""
+        d = wrap180(hts[i] - hts[i - 1])
+        rel: list[float] = []
+        absolute = False
+        for k, o in enumerate(pending):
+            to = float(o["t_s"])
+            if used[k] or to > t[i] + 1e-9:
+                continue
+            if t[i] - to > ORDER_LAG_S + (t[i] - t[i - 1]):
+                continue
+            used[k] = True
+            if o.get("kind") == "change":
+                rel.append(float(o["delta_deg"]))
+            else:
+                absolute = True
+        if rel and not absolute:
+            cmd = sum(rel)
+            if abs(wrap180(cmd - d)) < 1.0:  # the autopilot took it (perhaps a hair short: 180 -> 179.994)
+                return cmd, cmd
+            return d, cmd
+        if abs(abs(d) - 180.0) < 0.01:
+            end = min(n, i + 600)
+            s = _first_motion(setpoint, i, end, setpoint[i - 1]) if setpoint is not None else 0.0
+            if s == 0.0 and heading[i - 1] == heading[i - 1]:
+                s = _first_motion(heading, i, end, heading[i - 1])
+            if s == 0.0:
+                s = 1.0 if d > 0 else -1.0
+            return s * abs(d), None
+        return d, None
+
+    groups: list[dict[str, Any]] = []
+    for i in steps:
+        d, cmd = step_delta(i)
+        g = groups[-1] if groups else None
+        if g is not None and t[i] - g["t_last"] <= COURSE_CHANGE_MERGE_S:
+            g["change"] += d
+            g["t_last"] = t[i]
+            g["last"] = i
+            g["presses"] += 1
+            g["commanded"] = None if cmd is None or g["commanded"] is None else g["commanded"] + cmd
+        else:
+            groups.append({"i": i, "last": i, "t_last": t[i], "change": d, "presses": 1, "commanded": cmd})
+    big = [g for g in groups if abs(g["change"]) >= COURSE_CHANGE_MIN_DEG]
     out: list[dict[str, Any]] = []
-    for k, (i, a, b) in enumerate(big):
-        change = wrap180(b - a)
-        end = big[k + 1][0] if k + 1 < len(big) else len(t)
+    for k, g in enumerate(big):
+        i = g["i"]
+        end = big[k + 1]["i"] if k + 1 < len(big) else n
+        change = g["change"]
         sign = 1.0 if change > 0 else -1.0
+        a, b = hts[i - 1], hts[g["last"]]
+        # the new heading to steer on the unwrapped heading's scale, reached by turning `change` from the old
+        j0 = next((j for j in range(i - 1, -1, -1) if hu[j] == hu[j]), None)
+        if j0 is None:
+            j0 = next((j for j in range(i, end) if hu[j] == hu[j]), None)
         over = 0.0
         settle = None
-        inside_since = None
-        for j in range(i, end):
-            e = err[j]
-            if e != e:
-                continue
-            over = max(over, sign * e)
-            if abs(e) <= SETTLE_BAND_DEG:
-                if inside_since is None:
-                    inside_since = t[j]
-                elif settle is None and t[j] - inside_since >= SETTLE_HOLD_S:
-                    settle = inside_since - t[i]
-            else:
-                inside_since = None
-        out.append(
-            {
-                "t_s": round(t[i], 3),
-                "from_deg": round(a % 360.0, 2),
-                "to_deg": round(b % 360.0, 2),
-                "change_deg": round(change, 2),
-                "overshoot_deg": round(max(over, 0.0), 3),
-                "settle_s": None if settle is None else round(settle, 1),
-            }
-        )
+        within = None
+        turned = None
+        if j0 is not None:
+            start_u = hu[j0] + wrap180(a - heading[j0])
+            target_u = start_u + change + wrap180(b - (a + change))
+            inside_since = None
+            last_out = None
+            last_in = None
+            first = None
+            for j in range(i, end):
+                if err[j] != err[j] or hu[j] != hu[j]:
+                    continue
+                if first is None:
+                    first = j
+                e = hu[j] - target_u  # along the commanded turn: sign * e > 0 is past the new heading
+                over = max(over, sign * e)
+                if abs(e) <= SETTLE_BAND_DEG:
+                    if inside_since is None:
+                        inside_since = t[j]
+                    elif settle is None and t[j] - inside_since >= SETTLE_HOLD_S:
+                        settle = inside_since - t[i]
+                else:
+                    inside_since = None
+                if abs(e) > WITHIN_DEG:
+                    last_out = j
+                else:
+                    last_in = j
+            if last_in is not None and (last_out is None or last_out < last_in):
+                within = (t[last_out + 1] if last_out is not None else t[first or i]) - t[i]
+            last_valid = next((j for j in range(end - 1, i - 1, -1) if hu[j] == hu[j]), None)
+            if last_valid is not None:
+                turned = hu[last_valid] - hu[j0]
+        as_ordered = turned is None or (sign * turned > 0 and abs(turned - change) < 180.0)
+        entry: dict[str, Any] = {
+            "t_s": round(t[i], 3),
+            "from_deg": round(a % 360.0, 2),
+            "to_deg": round(b % 360.0, 2),
+            "change_deg": round(change, 3),
+            "presses": g["presses"],
+            "overshoot_deg": round(max(over, 0.0), 3),
+            "settle_s": None if settle is None else round(settle, 1),
+            "within_1deg_s": None if within is None else round(within, 1),
+            "turned_deg": None if turned is None else round(turned, 2),
+            "as_ordered": bool(as_ordered),
+        }
+        if g["commanded"] is not None:
+            entry["commanded_deg"] = round(g["commanded"], 3)
+        applied = change + wrap180(b - (a + change))
+        if abs(applied - change) > 5e-4:  # the autopilot took another change than commanded (never silent)
+            entry["applied_deg"] = round(applied, 3)
+        out.append(entry)
     return out
 
 
@@ -423,7 +579,7 @@ def compute(
                 "controllers_used": ctrl,
             }
         )
-    changes = course_changes(t, hts, hd, err)
+    changes = course_changes(t, hts, hd, err, rec.orders, cols["setpoint_deg"])
     straight = [e for e, m in zip(err, mask, strict=True) if m]
     metrics: dict[str, Any] = {
         "legs": out_legs,
@@ -436,9 +592,18 @@ def compute(
         "max_rudder_rate_deg_s": _r(rec.max_rate * DEG),
         "rudder_mean_abs_deg": _r(rec.abs_sum / rec.ticks * DEG if rec.ticks else None),
         "rudder_travel_deg": _r(rec.travel * DEG, 1),
+        "rudder_travel_deg_h": _r(rec.travel * DEG * 3600.0 / sim_time_s if sim_time_s > 0 else None, 1),
         "controllers_used": sorted(rec.controllers),
         "switches": rec.switches,
         "alarms": rec.alarms,
+        "off_heading_alarms": sum(
+            1 for a in rec.alarms if a["alarm"] == "off_heading" and a["state"] == "raised"
+        ),
+        "changes_not_as_ordered": sum(1 for c in changes if not c["as_ordered"]),
+        "within_1deg_max_s": max((c["within_1deg_s"] for c in changes if c["within_1deg_s"] is not None),
+                                 default=None),
+        "changes_never_within_1deg": sum(1 for c in changes if c["within_1deg_s"] is None),
+        "orders": rec.orders[:2000],
         "sim_time_s": _r(sim_time_s, 3),
         "wall_time_s": _r(wall_time_s, 3),
         "real_time_factor": _r(sim_time_s / wall_time_s if wall_time_s > 0 else None, 1),

@@ -468,9 +468,12 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             engage_state["want"] = False
         elif name == "set_heading":
             panel.set_heading((arg % 360.0) * RAD)
+            rec.order(t_now(), "heading", arg % 360.0)
         elif name == "change_heading" and hasattr(panel, "change_heading"):
             panel.change_heading(arg * RAD)
+            rec.order(t_now(), "change", arg)
         elif name == "change_heading":
+            rec.order(t_now(), "change", arg)
             snap_h = last.get("heading_to_steer")
             base = float(snap_h) / RAD if snap_h is not None and snap_h == snap_h else 0.0
             panel.set_heading(((base + arg) % 360.0) * RAD)

@@ -214,7 +214,9 @@ class _Checker:
         lo: float | None = None,
         hi: float | None = None,
         required: bool = False,
+        below: float | None = None,
     ) -> float | None:
+        """A number in [lo, hi] (and < `below`: an angle in [0, 360) takes below=360)."""
         if key not in data:
             if required:
                 raise self.fail(path + (key,), "missing (required)")
@@ -229,6 +231,8 @@ class _Checker:
             raise self.fail(path + (key,), f"must be >= {lo:g} (got {value:g})")
         if hi is not None and value > hi:
             raise self.fail(path + (key,), f"must be <= {hi:g} (got {value:g})")
+        if below is not None and value >= below:
+            raise self.fail(path + (key,), f"must be < {below:g} (got {value:g}; {below:g} is 0)")
         return value
 
     def string(
@@ -250,7 +254,9 @@ class _Checker:
 
 
 def parse_time(value: Any) -> float:
-    """Seconds from a number or a string "[[HH:]MM:]SS" or "1h30m", "90s", "2.5h"."""
+    """Seconds from a number (s) or a string: "HH:MM:SS" (three fields), "MM:SS" (two fields: minutes and
+    seconds, as on a stopwatch: "25:00" is 25 minutes, never 25 hours), "1h30m", "90s", "2.5h", "10min".
+    In the colon forms every field but the first is below 60 and none is negative or empty."""
     if isinstance(value, bool):
         raise ValueError("not a time")
     if isinstance(value, int | float):
@@ -259,9 +265,16 @@ def parse_time(value: Any) -> float:
         raise ValueError("not a time")
     text = value.strip()
     if ":" in text:
-        parts = [float(p) for p in text.split(":")]
-        if len(parts) > 3:
-            raise ValueError("too many fields")
+        fields = text.split(":")
+        if len(fields) > 3:
+            raise ValueError("too many fields (HH:MM:SS or MM:SS)")
+        if not all(re.fullmatch(r"\d+(?:\.\d+)?", f.strip()) for f in fields):
+            raise ValueError(f"cannot read {value!r} as HH:MM:SS or MM:SS")
+        parts = [float(p) for p in fields]
+        if any(p >= 60.0 for p in parts[1:]):
+            raise ValueError(
+                f"{value!r}: minutes and seconds must be below 60 (HH:MM:SS, or MM:SS: minutes:seconds)"
+            )
         total = 0.0
         for p in parts:
             total = total * 60.0 + p
@@ -279,7 +292,7 @@ def parse_time(value: Any) -> float:
 
 _EVENT_PARAMS: dict[str, tuple[str, ...]] = {
     "heading": ("heading_deg",),
-    "heading_change": ("delta_deg",),
+    "heading_change": ("delta_deg", "presses", "interval_s"),
     "speed": ("speed_m_s", "speed_kn"),
     "rpm": ("rpm",),
     "waypoint": ("lat", "lon", "name", "speed_m_s", "speed_kn"),
@@ -322,9 +335,13 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
     c.unknown(raw, path, allowed)
     params = {k: v for k, v in raw.items() if k not in ("t", "action")}
     if action == "heading":
-        c.number(raw, path, "heading_deg", None, 0.0, 360.0, required=True)
+        c.number(raw, path, "heading_deg", None, 0.0, required=True, below=360.0)
     elif action == "heading_change":
         c.number(raw, path, "delta_deg", None, -180.0, 180.0, required=True)
+        presses = raw.get("presses", 1)
+        if isinstance(presses, bool) or not isinstance(presses, int) or not 1 <= presses <= 20:
+            raise c.fail(path + ("presses",), f"must be an integer 1..20 (got {presses!r})")
+        c.number(raw, path, "interval_s", None, 0.1, 600.0)
     elif action == "speed":
         if ("speed_m_s" in raw) == ("speed_kn" in raw):
             raise c.fail(path + ("speed_m_s",), "give exactly one of speed_m_s, speed_kn")
@@ -343,7 +360,7 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
         if ms is not None or kn is not None:
             params["speed_m_s"] = ms if ms is not None else float(kn or 0.0) * KNOT
     elif action == "engage":
-        c.number(raw, path, "heading_deg", None, 0.0, 360.0)
+        c.number(raw, path, "heading_deg", None, 0.0, below=360.0)
     elif action == "rudder_limit":
         c.number(raw, path, "limit_deg", None, 0.5, 45.0, required=True)
     elif action in ("fault", "clear"):
@@ -392,6 +409,19 @@ def _event(c: _Checker, raw: Any, i: int) -> Event:
             c.unknown(raw, path, ("t", "action", "fault", "sensor"))
     return Event(t=t, action=action, params=params, line=c.line_of(path + ("t",)))
 
+
+def _presses(e: Event) -> list[Event]:
+    """A `heading_change` with `presses = N` (repeated presses of the change-heading key, `interval_s` apart,
+    default 5 s): N events of `delta_deg` each, the first at `t`."""
+    if e.action != "heading_change" or ("presses" not in e.params and "interval_s" not in e.params):
+        return [e]
+    n = int(e.params.get("presses", 1))
+    dt = float(e.params.get("interval_s", PRESS_INTERVAL_S))
+    params = {"delta_deg": e.params["delta_deg"]}
+    return [Event(t=e.t + k * dt, action=e.action, params=dict(params), line=e.line) for k in range(n)]
+
+
+PRESS_INTERVAL_S = 5.0  # heading_change presses: default time between two presses
 
 _TOP = (
     "name",
@@ -501,20 +531,20 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.current_m_s = (
         kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
-    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, below=360.0) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", 0.0, 0.0, 60.0) or 0.0
-    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, below=360.0) or 0.0
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
     for key, lo, hi in (
         ("lat", -85.0, 85.0),
         ("lon", -180.0, 180.0),
-        ("heading_deg", 0.0, 360.0),
+        ("heading_deg", 0.0, None),
         ("speed_m_s", 0.0, 20.0),
         ("speed_kn", 0.0, 40.0),
     ):
-        v = c.number(ini, ("initial",), key, None, lo, hi)
+        v = c.number(ini, ("initial",), key, None, lo, hi, below=360.0 if key == "heading_deg" else None)
         if v is not None:
             sc.initial[key] = v
     if "speed_kn" in sc.initial:
@@ -567,7 +597,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     events = data.get("event", [])
     if not isinstance(events, list):
         raise c.fail(("event",), "must be an array of tables ([[event]])")
-    sc.events = [_event(c, raw, i) for i, raw in enumerate(events)]
+    sc.events = [x for i, raw in enumerate(events) for x in _presses(_event(c, raw, i))]
     sc.events.sort(key=lambda e: e.t)  # stable: same-time events keep their file order
     if sc.duration_s is None and not sc.has_route:
         raise c.fail(("duration_s",), "missing (required unless a route gives the end of the run)")

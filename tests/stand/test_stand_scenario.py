@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from stand import scenario as sc
@@ -96,7 +98,7 @@ def test_key_lines_skips_multiline_arrays():
         ('sensor = "gyro"', 'sensor = "sonar"', "steps.toml:39: event[2].sensor: must be one of"),
         ('action = "engage"', 'action = "dance"', "steps.toml:28: event[0].action: must be one of"),
         ('t = "00:01:00"', 't = "soon"', "steps.toml:31: event[1].t: not a time"),
-        ("heading_deg = 30", "heading_deg = 400", "steps.toml:33: event[1].heading_deg: must be <= 360"),
+        ("heading_deg = 30", "heading_deg = 400", "steps.toml:33: event[1].heading_deg: must be < 360"),
         (
             "speed_kn = 10",
             "speed_kn = 10\nspeed_m_s = 3",
@@ -192,3 +194,45 @@ def test_route_leg():
     assert loads('[route]\nname = "crossing"\nleg = 2\n').leg == 2
     with pytest.raises(ScenarioError, match=r"x.toml:3: route.leg: must be 1, 2 or 3"):
         loads('[route]\nname = "crossing"\nleg = 5\n', "x.toml")
+
+
+def test_minutes_seconds_are_unambiguous():
+    assert parse_time("25:00") == 1500.0  # MM:SS: 25 minutes (docs/stand.md)
+    assert parse_time("1:25:00") == 5100.0
+    for bad in ("1:75", "00:61:00", "1:-5", "::", "1:2:3:4", "1: "):
+        with pytest.raises(ValueError):
+            parse_time(bad)  # today "1:75" is 135 s and "00:61:00" is 61 min
+
+
+EV = "duration_s = 60\n[[event]]\nt = 0\n"
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (EV + 'action = "heading"\nheading_deg = 360\n', "event[0].heading_deg"),
+        (EV + 'action = "engage"\nheading_deg = 360e0\n', "event[0].heading_deg"),
+        ("duration_s = 60\n[initial]\nheading_deg = 360\n", "initial.heading_deg"),
+        ("duration_s = 60\n[sea]\ncurrent_dir_deg = 360\n", "sea.current_dir_deg"),
+    ],
+)
+def test_an_angle_of_360_is_refused(text, key):
+    with pytest.raises(ScenarioError, match=re.escape(f"{key}: must be < 360")):
+        loads(text, "x.toml")
+    loads(text.replace("360", "359.9"), "x.toml")
+
+
+def test_repeated_change_heading_presses():
+    s = loads(
+        'duration_s = 100\n[[event]]\nt = 10\naction = "heading_change"\ndelta_deg = 90\npresses = 3\n'
+        "interval_s = 8\n",
+        "x.toml",
+    )
+    assert [(e.t, e.action, e.params) for e in s.events] == [
+        (t, "heading_change", {"delta_deg": 90}) for t in (10.0, 18.0, 26.0)
+    ]
+    assert [e.t for e in loads(sc.dumps(s), "again.toml").events] == [10.0, 18.0, 26.0]
+    with pytest.raises(ScenarioError, match="presses: must be an integer"):
+        loads('duration_s = 100\n[[event]]\nt = 1\naction = "heading_change"\ndelta_deg = 9\npresses = 0\n')
+    with pytest.raises(ScenarioError, match="after the end of the run"):
+        loads('duration_s = 12\n[[event]]\nt = 10\naction = "heading_change"\ndelta_deg = 9\npresses = 3\n')

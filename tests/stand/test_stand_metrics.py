@@ -1,0 +1,171 @@
+"""Course changes judged in their commanded direction (+-180 deg, repeated presses), alarm events
+(raised, acknowledged, cleared): issue 14 item 6 and the metrics of issue 12."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from stand import metrics as M
+
+
+def _turn(change: float, start: float = 90.0, over: float = 0.0, dip: float = 0.0, n_turn: int = 200,
+          n_hold: int = 400) -> list[float]:
+    """A heading series (1 s samples): `dip` deg the other way first, then a smooth turn by `change` that goes
+    `over` deg past the new heading and comes back."""
+    out = [start] * 10 + [start - math.copysign(dip, change)] * 3
+    for k in range(n_turn):
+        x = (k + 1) / n_turn
+        out.append(start + (change + math.copysign(over, change)) * (1 - (1 - x) ** 2))
+    for k in range(n_hold):
+        x = min(1.0, (k + 1) / 60)
+        out.append(start + change + math.copysign(over, change) * (1 - x))
+    return [h % 360.0 for h in out]
+
+
+def _series(heading: list[float], hts_at: list[tuple[int, float]]) -> tuple[list[float], ...]:
+    n = len(heading)
+    t = [float(i) for i in range(n)]
+    hts = []
+    cur = heading[0]
+    steps = dict(hts_at)
+    for i in range(n):
+        cur = steps.get(i, cur)
+        hts.append(cur % 360.0)
+    err = [M.wrap180(h - s) for h, s in zip(heading, hts, strict=True)]
+    return t, hts, heading, err
+
+
+def test_a_plus_180_press_is_judged_to_starboard():
+    hd = _turn(180.0, over=1.0, dip=0.05)
+    t, hts, hd, err = _series(hd, [(11, 270.0)])
+    orders = [{"t_s": 10.0, "kind": "change", "delta_deg": 180.0}]
+    (c,) = M.course_changes(t, hts, hd, err, orders)
+    assert c["change_deg"] == pytest.approx(180.0)
+    assert c["overshoot_deg"] == pytest.approx(1.0, abs=0.01)  # today: 180 (the dip read as overshoot)
+    assert c["as_ordered"] and c["turned_deg"] == pytest.approx(180.0, abs=0.1)
+    assert c["within_1deg_s"] is not None and c["settle_s"] is not None
+
+
+def test_a_minus_180_press_is_judged_to_port():
+    hd = _turn(-180.0, over=2.0, dip=0.05)
+    t, hts, hd, err = _series(hd, [(11, 270.0)])
+    orders = [{"t_s": 10.0, "kind": "change", "delta_deg": -180.0}]
+    (c,) = M.course_changes(t, hts, hd, err, orders)
+    assert c["change_deg"] == pytest.approx(-180.0)
+    assert c["overshoot_deg"] == pytest.approx(2.0, abs=0.01)
+    assert c["as_ordered"]
+
+
+def test_an_absolute_180_goes_the_way_the_setpoint_goes():
+    hd = _turn(180.0, over=0.5, dip=0.05)
+    t, hts, hd, err = _series(hd, [(11, 270.0)])
+    (c,) = M.course_changes(t, hts, hd, err, None, setpoint=list(hd))
+    assert c["change_deg"] == pytest.approx(180.0)
+    assert c["overshoot_deg"] == pytest.approx(0.5, abs=0.01)
+    hd = _turn(-180.0, over=0.5, dip=0.05)
+    t, hts, hd, err = _series(hd, [(11, 270.0)])
+    (c,) = M.course_changes(t, hts, hd, err, None, setpoint=list(hd))
+    assert c["change_deg"] == pytest.approx(-180.0) and c["overshoot_deg"] == pytest.approx(0.5, abs=0.01)
+
+
+def test_a_clamped_180_is_said_not_silent():
+    hd = _turn(179.994)
+    t, hts, hd, err = _series(hd, [(11, 90.0 + 179.994)])
+    orders = [{"t_s": 10.0, "kind": "change", "delta_deg": 180.0}]
+    (c,) = M.course_changes(t, hts, hd, err, orders)
+    assert c["commanded_deg"] == 180.0 and c["change_deg"] == 180.0
+    assert c["applied_deg"] == pytest.approx(179.994)
+    assert c["overshoot_deg"] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_repeated_presses_are_one_change_in_their_direction():
+    hd = _turn(270.0, over=0.5, n_turn=400)
+    t, hts, hd, err = _series(hd, [(11, 180.0), (21, 270.0), (31, 0.0)])
+    orders = [{"t_s": 10.0 + 10 * k, "kind": "change", "delta_deg": 90.0} for k in range(3)]
+    changes = M.course_changes(t, hts, hd, err, orders)
+    assert len(changes) == 1  # today: three changes, the last one "-90"
+    (c,) = changes
+    assert c["change_deg"] == pytest.approx(270.0) and c["presses"] == 3
+    assert c["overshoot_deg"] == pytest.approx(0.5, abs=0.01) and c["as_ordered"]
+    # the ship that turned 90 deg to port instead: not as ordered, never settled
+    wrong = _turn(-90.0)
+    t, hts, wrong, err = _series(wrong, [(11, 180.0), (21, 270.0), (31, 0.0)])
+    (c,) = M.course_changes(t, hts, wrong, err, orders)
+    assert c["change_deg"] == pytest.approx(270.0)
+    assert not c["as_ordered"] and c["settle_s"] is None and c["within_1deg_s"] is None
+    assert c["turned_deg"] == pytest.approx(-90.0, abs=0.1)
+
+
+def test_two_minus_100_presses_are_minus_200():
+    hd = _turn(-200.0, over=0.3, n_turn=400)
+    t, hts, hd, err = _series(hd, [(11, 350.0), (21, 250.0)])
+    orders = [{"t_s": 10.0 + 10 * k, "kind": "change", "delta_deg": -100.0} for k in range(2)]
+    (c,) = M.course_changes(t, hts, hd, err, orders)
+    assert c["change_deg"] == pytest.approx(-200.0) and c["overshoot_deg"] == pytest.approx(0.3, abs=0.01)
+
+
+def test_overshoot_is_past_the_new_heading_only():
+    # a 45 deg change whose heading first swings 2 deg the other way: that is no overshoot
+    hd = _turn(45.0, over=0.7, dip=2.0)
+    t, hts, hd, err = _series(hd, [(11, 135.0)])
+    (c,) = M.course_changes(t, hts, hd, err)
+    assert c["overshoot_deg"] == pytest.approx(0.7, abs=0.01)
+
+
+def test_alarm_events_raised_acknowledged_cleared():
+    rec = M.Recorder()
+    hl = 1 << 1  # heading lost
+    seq = [(0, 0), (hl, hl), (hl, hl), (hl, 0), (0, 0), (hl, hl), (hl, hl), (0, 0)]
+    for k, (alarms, unacked) in enumerate(seq):
+        rec.tick({"t": float(k), "alarms": alarms, "alarms_unacked": unacked})
+    got = [(a["t_s"], a["alarm"], a["state"]) for a in rec.alarms]
+    assert got == [
+        (1.0, "heading_lost", "raised"),
+        (3.0, "heading_lost", "acknowledged"),  # today: not recorded
+        (4.0, "heading_lost", "cleared"),
+        (5.0, "heading_lost", "raised"),
+        (7.0, "heading_lost", "acknowledged"),
+        (7.0, "heading_lost", "cleared"),
+    ]
+
+
+def test_travel_per_hour_and_alarm_counts():
+    rec = M.Recorder()
+    for k in range(3601):
+        rec.tick({"t": k * 1.0, "rudder_angle": math.radians(1.0) * (k % 2), "mode": 1,
+                  "alarms": 1 if 100 <= k < 200 else 0})
+    m = M.compute(rec, sim_time_s=3600.0)
+    assert m["rudder_travel_deg_h"] == pytest.approx(3600.0, rel=1e-3)
+    assert m["off_heading_alarms"] == 1
+
+
+PRESS_180 = """\
+name = "press-180"
+duration = "00:06:00"
+[plant]
+model = "paper"
+[initial]
+heading_deg = 90
+speed_m_s = 7.0
+[[event]]
+t = 0
+action = "engage"
+[[event]]
+t = 20
+action = "heading_change"
+delta_deg = 180
+"""
+
+
+def test_a_180_press_on_the_stand_reads_its_real_overshoot(tmp_path):
+    from stand import runner
+    from stand.scenario import loads
+
+    m = runner.run(loads(PRESS_180, "press-180.toml"), tmp_path, runner.RunSetup(progress=False))
+    (c,) = m["course_changes"]
+    assert c["commanded_deg"] == 180.0 and c["change_deg"] == 180.0 and c["as_ordered"]
+    assert c["applied_deg"] == pytest.approx(179.9946, abs=1e-3)  # today's core: never silent
+    assert m["max_overshoot_deg"] < 20.0  # today: 180 (the first samples of the turn read as overshoot)
+    assert m["orders"][-1] == {"t_s": pytest.approx(20.0, abs=0.15), "kind": "change", "delta_deg": 180.0}
