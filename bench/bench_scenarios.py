@@ -60,7 +60,8 @@ def main() -> int:
     ap.add_argument("--only", help="comma-separated scenario names")
     ap.add_argument("--table-only", action="store_true")
     args = ap.parse_args()
-    names = [p.stem for p in S.shipped() if not p.stem.startswith("crossing")]
+    # the crossings have their bench (bench_crossing.py), issue 12's law-* scenarios theirs (bench_laws.py)
+    names = [p.stem for p in S.shipped() if not p.stem.startswith(("crossing", "law-"))]
     if args.only:
         names = [n for n in names if n in args.only.split(",")]
     rows = []

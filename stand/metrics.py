@@ -345,9 +345,9 @@ def course_changes(
     COURSE_CHANGE_MIN_DEG in all. Its commanded change (`change_deg`, signed, may exceed 180 in size) is the
     sum of the operator's relative changes when `orders` (Recorder.orders) name them, so a +180 press is
     +180 and three +90 presses are +270; otherwise each step goes the short way, and a step of exactly 180
-    deg goes the way the autopilot's setpoint (else the heading) first moves by 5 deg. When the heading to
-    steer changed by another amount than commanded (today's core takes +-180 as +-179.994), `applied_deg`
-    says by how much. The heading is unwrapped, so
+    deg goes the way the autopilot's setpoint (else the heading) first moves by 5 deg. Beside a commanded
+    change, `applied_deg` is the change the heading to steer made (today's core takes +-180 as +-179.9946).
+    The heading is unwrapped, so
     the error is measured along the commanded turn: overshoot is how far the heading went past the new
     heading to steer in the commanded direction; a ship that turned the other way shows `as_ordered` false
     (and never settles, the error being 360 deg minus the change).
@@ -465,10 +465,10 @@ def course_changes(
             "as_ordered": bool(as_ordered),
         }
         if g["commanded"] is not None:
+            # beside the commanded change, the change the autopilot took (never a silent clamp): the wire's
+            # 0.0001 rad (0.0057 deg) per press, and today's core limit of +-179.9946 deg per press
             entry["commanded_deg"] = round(g["commanded"], 3)
-        applied = change + wrap180(b - (a + change))
-        if abs(applied - change) > 5e-4:  # the autopilot took another change than commanded (never silent)
-            entry["applied_deg"] = round(applied, 3)
+            entry["applied_deg"] = round(change + wrap180(b - (a + change)), 3)
         out.append(entry)
     return out
 
