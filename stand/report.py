@@ -126,13 +126,18 @@ def write_report(
     lines += ["## Course changes", ""]
     if changes:
         lines += [
-            "| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] |",
-            "|---|---|---|---|---|---|",
+            "| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] "
+            "| within 1° after [s] | turned [deg] |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for c in changes:
+            turned = _v(c.get("turned_deg"), "{:+.1f}")
+            if c.get("as_ordered") is False:
+                turned += " (not the ordered way)"
             lines.append(
                 f"| {c['t_s'] / 3600:.3f} | {c['from_deg']:.1f} | {c['to_deg']:.1f} | "
-                f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} |"
+                f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} | "
+                f"{_v(c.get('within_1deg_s'), '{:.0f}')} | {turned} |"
             )
     else:
         lines.append("none")

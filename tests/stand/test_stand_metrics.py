@@ -169,3 +169,5 @@ def test_a_180_press_on_the_stand_reads_its_real_overshoot(tmp_path):
     assert c["applied_deg"] == pytest.approx(179.9946, abs=1e-3)  # today's core: never silent
     assert m["max_overshoot_deg"] < 20.0  # today: 180 (the first samples of the turn read as overshoot)
     assert m["orders"][-1] == {"t_s": pytest.approx(20.0, abs=0.15), "kind": "change", "delta_deg": 180.0}
+    report = (tmp_path / "report.md").read_text()
+    assert "| within 1° after [s] | turned [deg] |" in report and "| +180.0 |" in report
