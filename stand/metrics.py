@@ -456,7 +456,7 @@ def course_changes(
             "t_s": round(t[i], 3),
             "from_deg": round(a % 360.0, 2),
             "to_deg": round(b % 360.0, 2),
-            "change_deg": round(change, 3),
+            "change_deg": round(change, 2),
             "presses": g["presses"],
             "overshoot_deg": round(max(over, 0.0), 3),
             "settle_s": None if settle is None else round(settle, 1),
