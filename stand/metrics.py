@@ -340,38 +340,32 @@ def course_changes(
 ) -> list[dict[str, Any]]:
     """Course changes, each judged in its commanded direction: overshoot, settling, time to within 1 deg.
 
-    A course change is one or more steps of the heading to steer (the autopilot's, off the bus), merged
-    while they follow each other within COURSE_CHANGE_MERGE_S (repeated presses), of at least
-    COURSE_CHANGE_MIN_DEG in all. Its commanded change (`change_deg`, signed, may exceed 180 in size) is the
-    sum of the operator's relative changes when `orders` (Recorder.orders) name them, so a +180 press is
-    +180 and three +90 presses are +270; otherwise each step goes the short way, and a step of exactly 180
-    deg goes the way the autopilot's setpoint (else the heading) first moves by 5 deg. Beside a commanded
-    change, `applied_deg` is the change the heading to steer made (today's core takes +-180 as +-179.9946).
-    The heading is unwrapped, so
-    the error is measured along the commanded turn: overshoot is how far the heading went past the new
-    heading to steer in the commanded direction; a ship that turned the other way shows `as_ordered` false
-    (and never settles, the error being 360 deg minus the change).
+    A course change is a step of the heading to steer (the autopilot's, off the bus) of at least
+    COURSE_CHANGE_MIN_DEG, or a run of the operator's relative changes (repeated presses) that follow each
+    other within COURSE_CHANGE_MERGE_S, of that size in all. Its commanded change (`change_deg`, signed,
+    may exceed 180 in size) is the sum of the operator's relative changes when `orders` (Recorder.orders)
+    name them, so a +180 press is +180 and three +90 presses are +270; a preset goes the short way, and one
+    exactly 180 deg away the way the autopilot's setpoint (else the heading) first moves by 5 deg. Beside a
+    commanded change, `applied_deg` is the change the heading to steer made (today's core takes +-180 as
+    +-179.9946). The heading and the heading to steer are unwrapped (the latter along the judged direction
+    of each of its steps, small re-aims included), so the error is measured along the commanded turn:
+    overshoot is how far the heading went past the heading to steer in the commanded direction before the
+    next course change; a ship that turned the other way shows `as_ordered` false (and never settles, its
+    error being 360 deg minus the change).
     """
     n = len(t)
     hu = unwrap(heading)
-    steps = [
-        i
-        for i in range(1, n)
-        if hts[i] == hts[i] and hts[i - 1] == hts[i - 1] and abs(wrap180(hts[i] - hts[i - 1])) >= 1e-6
-    ]
     pending = sorted(orders or [], key=lambda o: float(o["t_s"]))
     used = [False] * len(pending)
 
     def step_delta(i: int) -> tuple[float, float | None]:
-        """(signed change of step i, the change the operator commanded or None)."""
+        """(the step's move in its judged direction, the change the operator commanded or None)."""
         d = wrap180(hts[i] - hts[i - 1])
         rel: list[float] = []
         absolute = False
         for k, o in enumerate(pending):
             to = float(o["t_s"])
-            if used[k] or to > t[i] + 1e-9:
-                continue
-            if t[i] - to > ORDER_LAG_S + (t[i] - t[i - 1]):
+            if used[k] or to > t[i] + 1e-9 or t[i] - to > ORDER_LAG_S + (t[i] - t[i - 1]):
                 continue
             used[k] = True
             if o.get("kind") == "change":
@@ -380,9 +374,8 @@ def course_changes(
                 absolute = True
         if rel and not absolute:
             cmd = sum(rel)
-            if abs(wrap180(cmd - d)) < 1.0:  # the autopilot took it (perhaps a hair short: 180 -> 179.994)
-                return cmd, cmd
-            return d, cmd
+            if abs(wrap180(cmd - d)) < 1.0:  # the autopilot took it (perhaps a hair short: 180 -> 179.9946)
+                return cmd + wrap180(d - cmd), cmd
         if abs(abs(d) - 180.0) < 0.01:
             end = min(n, i + 600)
             s = _first_motion(setpoint, i, end, setpoint[i - 1]) if setpoint is not None else 0.0
@@ -393,27 +386,45 @@ def course_changes(
             return s * abs(d), None
         return d, None
 
+    # the heading to steer unwrapped along the judged direction of its steps; the course changes
+    su = [math.nan] * n
+    acc = math.nan
     groups: list[dict[str, Any]] = []
-    for i in steps:
-        d, cmd = step_delta(i)
-        g = groups[-1] if groups else None
-        if g is not None and t[i] - g["t_last"] <= COURSE_CHANGE_MERGE_S:
-            g["change"] += d
-            g["t_last"] = t[i]
-            g["last"] = i
-            g["presses"] += 1
-            g["commanded"] = None if cmd is None or g["commanded"] is None else g["commanded"] + cmd
-        else:
-            groups.append({"i": i, "last": i, "t_last": t[i], "change": d, "presses": 1, "commanded": cmd})
-    big = [g for g in groups if abs(g["change"]) >= COURSE_CHANGE_MIN_DEG]
+    for i in range(n):
+        h = hts[i]
+        if h != h:
+            continue
+        if acc != acc:
+            acc = h
+        elif i > 0 and hts[i - 1] == hts[i - 1] and abs(wrap180(h - hts[i - 1])) >= 1e-6:
+            move, cmd = step_delta(i)
+            acc += move
+            g = groups[-1] if groups else None
+            if (
+                g is not None
+                and cmd is not None
+                and g["commanded"] is not None
+                and t[i] - g["t_last"] <= COURSE_CHANGE_MERGE_S
+            ):
+                g.update(applied=g["applied"] + move, commanded=g["commanded"] + cmd, t_last=t[i], last=i,
+                         presses=g["presses"] + 1)
+            else:
+                groups.append({"i": i, "last": i, "t_last": t[i], "applied": move, "presses": 1,
+                               "commanded": cmd})
+        su[i] = acc
+    big = [
+        g
+        for g in groups
+        if abs(g["commanded"] if g["commanded"] is not None else g["applied"]) >= COURSE_CHANGE_MIN_DEG
+    ]
     out: list[dict[str, Any]] = []
     for k, g in enumerate(big):
         i = g["i"]
         end = big[k + 1]["i"] if k + 1 < len(big) else n
-        change = g["change"]
+        change = g["commanded"] if g["commanded"] is not None else g["applied"]
         sign = 1.0 if change > 0 else -1.0
         a, b = hts[i - 1], hts[g["last"]]
-        # the new heading to steer on the unwrapped heading's scale, reached by turning `change` from the old
+        # align the unwrapped heading to steer with the unwrapped heading where the change starts
         j0 = next((j for j in range(i - 1, -1, -1) if hu[j] == hu[j]), None)
         if j0 is None:
             j0 = next((j for j in range(i, end) if hu[j] == hu[j]), None)
@@ -422,18 +433,17 @@ def course_changes(
         within = None
         turned = None
         if j0 is not None:
-            start_u = hu[j0] + wrap180(a - heading[j0])
-            target_u = start_u + change + wrap180(b - (a + change))
+            offset = hu[j0] + wrap180(a - heading[j0]) - su[i - 1]
             inside_since = None
             last_out = None
             last_in = None
             first = None
             for j in range(i, end):
-                if err[j] != err[j] or hu[j] != hu[j]:
+                if err[j] != err[j] or hu[j] != hu[j] or su[j] != su[j]:
                     continue
                 if first is None:
                     first = j
-                e = hu[j] - target_u  # along the commanded turn: sign * e > 0 is past the new heading
+                e = hu[j] - (su[j] + offset)  # along the commanded turn: sign * e > 0 is past the target
                 over = max(over, sign * e)
                 if abs(e) <= SETTLE_BAND_DEG:
                     if inside_since is None:
@@ -451,7 +461,10 @@ def course_changes(
             last_valid = next((j for j in range(end - 1, i - 1, -1) if hu[j] == hu[j]), None)
             if last_valid is not None:
                 turned = hu[last_valid] - hu[j0]
-        as_ordered = turned is None or (sign * turned > 0 and abs(turned - change) < 180.0)
+        # the other way (more than a course change's worth), or a full turn off the ordered one
+        as_ordered = turned is None or (
+            sign * turned > -COURSE_CHANGE_MIN_DEG and abs(turned - change) < 180.0
+        )
         entry: dict[str, Any] = {
             "t_s": round(t[i], 3),
             "from_deg": round(a % 360.0, 2),
@@ -468,7 +481,7 @@ def course_changes(
             # beside the commanded change, the change the autopilot took (never a silent clamp): the wire's
             # 0.0001 rad (0.0057 deg) per press, and today's core limit of +-179.9946 deg per press
             entry["commanded_deg"] = round(g["commanded"], 3)
-            entry["applied_deg"] = round(change + wrap180(b - (a + change)), 3)
+            entry["applied_deg"] = round(g["applied"], 3)
         out.append(entry)
     return out
 

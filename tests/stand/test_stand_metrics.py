@@ -171,3 +171,20 @@ def test_a_180_press_on_the_stand_reads_its_real_overshoot(tmp_path):
     assert m["orders"][-1] == {"t_s": pytest.approx(20.0, abs=0.15), "kind": "change", "delta_deg": 180.0}
     report = (tmp_path / "report.md").read_text()
     assert "| within 1° after [s] | turned [deg] |" in report and "| +180.0 |" in report
+
+
+def test_overshoot_follows_the_navigators_re_aims():
+    # +40 deg, then the navigator re-aims by +3 deg twice while the ship turns: the overshoot is measured
+    # against the heading to steer of the moment (+46), as before, not against the first target
+    hd = _turn(46.0, over=0.8)
+    t, hts, hd, err = _series(hd, [(11, 130.0), (60, 133.0), (65, 136.0)])
+    (c,) = M.course_changes(t, hts, hd, err, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
+    assert c["change_deg"] == pytest.approx(40.0) and c["overshoot_deg"] == pytest.approx(0.8, abs=0.01)
+
+
+def test_presets_in_quick_succession_are_changes_of_their_own():
+    hd = _turn(60.0)
+    t, hts, hd, err = _series(hd, [(11, 120.0), (21, 150.0)])
+    orders = [{"t_s": 10.0, "kind": "heading", "heading_deg": 120.0},
+              {"t_s": 20.0, "kind": "heading", "heading_deg": 150.0}]
+    assert [c["change_deg"] for c in M.course_changes(t, hts, hd, err, orders)] == [30.0, 30.0]
