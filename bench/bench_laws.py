@@ -1,8 +1,9 @@
 """The control laws side by side on issue 12's scenarios (stand/scenarios/law-*.toml): runs each scenario
 with the paper's law and, when the stand offers it (`stand run --law`), the planned one, in one run of this
 script, then prints one table (scenario, law, largest overshoot, off-heading alarms, heading RMS on straight
-legs, rudder travel per hour, slowest change to within 1 deg for good, changes not in the ordered
-direction) and writes `stand compare` of each pair (compare.md and overlaid plots) beside the run folders.
+legs, rudder travel per hour, the largest rudder order rate from tick to tick, slowest change to within
+1 deg for good, changes not in the ordered direction) and writes `stand compare` of each pair (compare.md
+and overlaid plots) beside the run folders.
 
     .venv/bin/python bench/bench_laws.py [--out runs/bench-laws] [--only law-presses,law-turns-100]
                                          [--laws paper,planned] [--table-only] [--json]
@@ -87,6 +88,7 @@ def figures(m: dict[str, Any]) -> dict[str, Any]:
         "within_1deg_max_s": max((w for w in within if w is not None), default=None),
         "never_within_1deg": sum(1 for w in within if w is None),
         "not_as_ordered": sum(1 for c in ch if c.get("as_ordered") is False),
+        "max_order_rate_deg_s": m.get("max_rudder_order_rate_deg_s"),
         "alarms": sorted({a["alarm"] for a in raised}),
     }
 
@@ -99,8 +101,8 @@ def _f(v: Any, fmt: str) -> str:
 
 HEADER = (
     "| scenario | law | changes | max overshoot [deg] | off-heading alarms | heading RMS straight [deg] | "
-    "rudder travel [deg/h] | slowest to within 1° for good [min] | never within 1° | not the ordered way | "
-    "alarms |\n|" + "---|" * 11
+    "rudder travel [deg/h] | max order rate [deg/s] | slowest to within 1° for good [min] | "
+    "never within 1° | not the ordered way | alarms |\n|" + "---|" * 12
 )
 
 
@@ -109,7 +111,7 @@ def row(name: str, law: str, f: dict[str, Any]) -> str:
     return (
         f"| {name} | {law} | {f['changes']} | {_f(f['max_overshoot_deg'], '{:.2f}')} | "
         f"{f['off_heading_alarms']} | {_f(f['heading_rms_deg'], '{:.3f}')} | "
-        f"{_f(f['rudder_travel_deg_h'], '{:.0f}')} | "
+        f"{_f(f['rudder_travel_deg_h'], '{:.0f}')} | {_f(f['max_order_rate_deg_s'], '{:.1f}')} | "
         f"{_f(within / 60.0 if within is not None else None, '{:.1f}')} | "
         f"{f['never_within_1deg']} | {f['not_as_ordered']} | {', '.join(f['alarms']) or 'none'} |"
     )

@@ -27,6 +27,7 @@ ROWS = (
     ("mean_overshoot_deg", "mean overshoot at a course change [deg]", 1, "{:.2f}"),
     ("max_rudder_deg", "max rudder angle [deg]", 1, "{:.2f}"),
     ("max_rudder_rate_deg_s", "max rudder rate [deg/s]", 1, "{:.2f}"),
+    ("max_rudder_order_rate_deg_s", "max rudder order rate, tick to tick [deg/s]", 1, "{:.2f}"),
     ("rudder_mean_abs_deg", "mean absolute rudder angle [deg]", 1, "{:.3f}"),
     ("rudder_travel_deg", "total rudder travel [deg]", 1, "{:.0f}"),
     ("rudder_travel_deg_h", "rudder travel per hour [deg/h]", 1, "{:.0f}"),

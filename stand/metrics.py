@@ -155,6 +155,9 @@ class Recorder:
     _last_ctrl: int | None = None
     _last_alarms: int = 0
     _last_unacked: int = 0
+    max_order_rate: float = 0.0  # rad/s, of the rudder order between consecutive ticks (order steps)
+    _last_order: float | None = None
+    _last_order_t: float | None = None
     orders: list[dict[str, Any]] = field(default_factory=list)
 
     def order(self, t: float, kind: str, value: float) -> None:
@@ -211,8 +214,18 @@ class Recorder:
             self._last_rudder = rud
             self._last_t = t
         ro = snap.get("rudder_order")
-        if ro is not None and ro == ro and abs(ro) > self.max_rudder_order:
-            self.max_rudder_order = abs(float(ro))
+        if ro is not None and ro == ro:
+            ro = float(ro)
+            if abs(ro) > self.max_rudder_order:
+                self.max_rudder_order = abs(ro)
+            if self._last_order is not None and self._last_order_t is not None and t > self._last_order_t:
+                rate = abs(ro - self._last_order) / (t - self._last_order_t)
+                if rate > self.max_order_rate:
+                    self.max_order_rate = rate
+            self._last_order = ro
+            self._last_order_t = t
+        else:
+            self._last_order = None  # STANDBY: no order; the next one is no step
         ctrl = snap.get("controller")
         if ctrl is not None and ctrl == ctrl and engaged(snap.get("mode")):
             ctrl = int(ctrl) + CONTROLLER_BASE
@@ -603,6 +616,7 @@ def compute(
         "max_rudder_deg": _r(rec.max_rudder * DEG),
         "max_rudder_order_deg": _r(rec.max_rudder_order * DEG),
         "max_rudder_rate_deg_s": _r(rec.max_rate * DEG),
+        "max_rudder_order_rate_deg_s": _r(rec.max_order_rate * DEG),
         "rudder_mean_abs_deg": _r(rec.abs_sum / rec.ticks * DEG if rec.ticks else None),
         "rudder_travel_deg": _r(rec.travel * DEG, 1),
         "rudder_travel_deg_h": _r(rec.travel * DEG * 3600.0 / sim_time_s if sim_time_s > 0 else None, 1),

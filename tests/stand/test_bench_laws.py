@@ -30,6 +30,7 @@ METRICS = {
     "heading_rms_deg": 0.25,
     "rudder_travel_deg": 300.0,
     "sim_time_s": 7200.0,
+    "max_rudder_order_rate_deg_s": 2.5,
 }
 
 
@@ -56,5 +57,5 @@ def test_table_only(bl, tmp_path, capsys):  # type: ignore[no-untyped-def]
     (folder / "metrics.json").write_text(json.dumps(METRICS))
     assert bl.main(["--out", str(tmp_path), "--only", "law-presses", "--laws", "paper", "--table-only"]) == 0
     out = capsys.readouterr().out
-    assert "| law-presses | paper | 2 | 1.50 | 1 | 0.250 | 150 | 10.0 | 1 | 1 | off_heading |" in out
+    assert "| law-presses | paper | 2 | 1.50 | 1 | 0.250 | 150 | 2.5 | 10.0 | 1 | 1 | off_heading |" in out
     assert bl.main(["--only", "nope", "--table-only"]) == 2

@@ -188,3 +188,14 @@ def test_presets_in_quick_succession_are_changes_of_their_own():
     orders = [{"t_s": 10.0, "kind": "heading", "heading_deg": 120.0},
               {"t_s": 20.0, "kind": "heading", "heading_deg": 150.0}]
     assert [c["change_deg"] for c in M.course_changes(t, hts, hd, err, orders)] == [30.0, 30.0]
+
+
+def test_rudder_order_rate_shows_an_order_step():
+    rec = M.Recorder()
+    orders = [0.0] * 10 + [math.radians(0.2 * k) for k in range(1, 11)] + [math.radians(6.0)] * 5
+    for k, o in enumerate(orders):
+        rec.tick({"t": 0.1 * k, "rudder_order": o})
+    rec.tick({"t": 3.0, "rudder_order": None})  # STANDBY: no order
+    rec.tick({"t": 3.1, "rudder_order": 0.0})  # and no step from the last one
+    m = M.compute(rec, sim_time_s=3.1)
+    assert m["max_rudder_order_rate_deg_s"] == pytest.approx(40.0, rel=1e-6)  # 2 -> 6 deg in one tick
