@@ -160,7 +160,7 @@ delta_deg = 180
 
 
 def test_a_180_press_on_the_stand_reads_its_real_overshoot(tmp_path):
-    from stand import runner
+    from stand import drive as runner
     from stand.scenario import loads
 
     m = runner.run(loads(PRESS_180, "press-180.toml"), tmp_path, runner.RunSetup(progress=False))

@@ -232,7 +232,7 @@ def test_repeated_change_heading_presses():
         (t, "heading_change", {"delta_deg": 90}) for t in (10.0, 18.0, 26.0)
     ]
     assert [e.t for e in loads(sc.dumps(s), "again.toml").events] == [10.0, 18.0, 26.0]
-    with pytest.raises(ScenarioError, match="presses: must be an integer"):
+    with pytest.raises(ScenarioError, match=r"event\[0\].presses: must be >= 1"):
         loads('duration_s = 100\n[[event]]\nt = 1\naction = "heading_change"\ndelta_deg = 9\npresses = 0\n')
     with pytest.raises(ScenarioError, match="after the end of the run"):
         loads('duration_s = 12\n[[event]]\nt = 10\naction = "heading_change"\ndelta_deg = 9\npresses = 3\n')
