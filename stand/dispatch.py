@@ -92,6 +92,9 @@ class EventDispatcher:
         elif a == "speed":
             officer.set_speed(float(p["speed_m_s"]))
             note(f"speed order {officer.speed_order:.2f} m/s")
+        elif a == "stw":
+            officer.set_stw(float(p["speed_m_s"]))
+            note(f"speed-through-water order {officer.speed_order:.2f} m/s (speed governor)")
         elif a == "rpm":
             self.stand.set_rpm_order(float(p["rpm"]))
             note(f"rpm order {p['rpm']:g}")
