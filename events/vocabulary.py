@@ -69,6 +69,8 @@ class Action:
         return next(p for p in self.params if p.name == name)
 
 
+PRESS_INTERVAL_S = 5.0  # heading_change: the time between repeated presses unless interval_s says
+
 _HEADING = Param("heading_deg", "deg", lo=0.0, hi=360.0, hi_open=True, what="true heading, clockwise from N")
 _DURATION = Param("duration_s", "s", lo=0.0, lo_open=True, what="cleared automatically after this long")
 _SPEED = (Param("speed_m_s", "m/s", lo=0.0, hi=20.0), Param("speed_kn", "kn", lo=0.0, hi=40.0))
@@ -81,8 +83,12 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
     Action("heading", (Param("heading_deg", "deg", lo=0.0, hi=360.0, hi_open=True, required=True),), PANEL,
            "preset heading (127237 headingToSteer, or HTC)"),
     Action("heading_change", (Param("delta_deg", "deg", lo=-180.0, hi=180.0, required=True,
-                                    what="+ = starboard"),), PANEL,
-           "change the preset heading by delta_deg (65301 change-heading)"),
+                                    what="+ = starboard"),
+                              Param("presses", kind="int", lo=1, hi=20, what="repeated presses (default 1)"),
+                              Param("interval_s", "s", lo=0.1, hi=600.0,
+                                    what="between presses (default 5 s)")), PANEL,
+           "change the preset heading by delta_deg (65301 change-heading), `presses` times, `interval_s` "
+           "apart"),
     Action("rudder_limit", (Param("limit_deg", "deg", lo=0.5, hi=45.0, required=True),), PANEL,
            "rudder limit (127237 rudderLimit)"),
     Action("speed", _SPEED, ENGINE,

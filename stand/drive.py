@@ -356,7 +356,7 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     rec = M.Recorder(every_s=sc.record_every_s)
     officer = WatchOfficer(stand, lambda what: rec.note(stand.sim_time, what), nav, u_nom=u_nom,
                            speed_order=initial.get("speed_m_s"), start=initial,
-                           stop_on_arrival=setup.stop_on_arrival)
+                           stop_on_arrival=setup.stop_on_arrival, record_order=rec.order)
     dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
     duration = sc.duration_s
     if duration is None and nav is not None:

@@ -18,7 +18,7 @@ from typing import Any
 
 from bus.cli_common import UsageError
 from bus.nmea0183 import KNOT
-from events.parse import Checker, Event, check_event, key_lines, parse_time
+from events.parse import Checker, Event, check_event, expand_presses, key_lines, parse_time
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import BUS_FAULTS, FAULTS, OTHER_FAULTS, SENSOR_FAULTS, SENSORS
 
@@ -208,9 +208,9 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.current_m_s = (
         kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
-    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
-    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
@@ -221,7 +221,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         ("speed_m_s", 0.0, 20.0),
         ("speed_kn", 0.0, 40.0),
     ):
-        v = c.number(ini, ("initial",), key, None, lo, hi)
+        v = c.number(ini, ("initial",), key, None, lo, hi, hi_open=key == "heading_deg")  # [0, 360)
         if v is not None:
             sc.initial[key] = v
     if "speed_kn" in sc.initial:
@@ -274,7 +274,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     events = data.get("event", [])
     if not isinstance(events, list):
         raise c.fail(("event",), "must be an array of tables ([[event]])")
-    sc.events = [check_event(c, raw, ("event", i)) for i, raw in enumerate(events)]
+    sc.events = expand_presses([check_event(c, raw, ("event", i)) for i, raw in enumerate(events)])
     sc.events.sort(key=lambda e: e.t)  # stable: same-time events keep their file order
     if sc.duration_s is None and not sc.has_route:
         raise c.fail(("duration_s",), "missing (required unless a route gives the end of the run)")
