@@ -27,6 +27,8 @@ def _design(args: argparse.Namespace) -> Any:
     from firmware.settings import DEFAULTS
 
     settings = DEFAULTS
+    if getattr(args, "paper_law", False):
+        settings = settings.with_changes(law=0)
     if getattr(args, "one_dof", False):
         settings = settings.with_changes(two_dof=0)
     if args.beta is not None and not (args.beta > 0 and math.isfinite(args.beta)):
@@ -83,6 +85,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 def cmd_closed_loop(args: argparse.Namespace) -> int:
     from firmware.design.figures import closed_loop_markdown, closed_loop_table
 
+    args.paper_law = True  # the paper's PID: its setpoint path (2-DOF) beside the paper's 1-DOF
     args.one_dof = False
     d2 = _design(args)
     args.one_dof = True
@@ -99,6 +102,7 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
 def cmd_twin(args: argparse.Namespace) -> int:
     from firmware.design.sim import twin_comparison
 
+    args.paper_law = True  # the float twin follows the paper's PID
     d = _design(args)
     n = len(d.bank.points)
     rows = []

@@ -358,9 +358,10 @@ class Twin:
         self.unacked |= active & ~self.active
         self.active = active
 
-    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0) -> float | None:
-        """Every sample fresh (no rate of turn): the rudder order in rad, or None in STANDBY."""
-        self.step_si(heading, stw, rudder, None, cmd, arg)
+    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0,
+             rot: float | None = None) -> float | None:
+        """Every sample fresh (the rate of turn when given): the rudder order in rad, or None in STANDBY."""
+        self.step_si(heading, stw, rudder, rot, cmd, arg)
         if self.mode == cio.MODE_STANDBY:
             return None
         return self.order

@@ -67,7 +67,7 @@ class TwinCore:
             raise ValueError(f"TwinCore: cfg ({cfg.n_points} points, Ts {cfg.ts_ms} ms) is not the design's "
                              f"({len(d.discrete)} points, Ts {d.ts} s)")
         tables = [n for n in Config.__slots__ if n == "thr" or n[-2:] in ("_m", "_s")]
-        other = [n for n in tables if tuple(getattr(cfg, n)) != tuple(getattr(d.config, n))]
+        other = [n for n in tables if getattr(cfg, n) != getattr(d.config, n)]
         if other:
             raise ValueError(f"TwinCore: cfg is not the design's bank (tables {', '.join(other[:4])} differ)")
         self._cfg = cfg

@@ -46,6 +46,7 @@ from .io import (
     HEADING_FULL,
     HEADING_HALF,
     ISHIFT,
+    LAW_PLANNED,
     MODE_AUTO,
     MODE_OVERRIDE,
     MODE_STANDBY,
@@ -65,6 +66,7 @@ from .io import (
     State,
 )
 from .pid import pid_bumpless, pid_derivative, pid_output
+from .planned import change_heading, engage, heading_rate, planned_step, set_heading
 
 ROT_MIN = 5585  # 3.125e-8 rad/s: 0.01 deg/s
 ROT_MAX = 2792527  # 5 deg/s
@@ -124,6 +126,7 @@ def _engage(cfg: Config, st: State) -> None:
     st.offh_ticks = 0
     st.steer_model = st.u
     st.steer_ticks = 0
+    engage(st)
 
 
 def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_ok: bool) -> None:
@@ -139,10 +142,16 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_o
         st.mode = MODE_STANDBY
     elif cmd == CMD_SET_HEADING:
         if auto:
-            st.hts = norm_wire(clamp(arg, 0, HEADING_FULL - 1))
+            if cfg.law == LAW_PLANNED:
+                set_heading(st, clamp(arg, 0, HEADING_FULL - 1))
+            else:
+                st.hts = norm_wire(clamp(arg, 0, HEADING_FULL - 1))
     elif cmd == CMD_CHANGE_HEADING:
         if auto:
-            st.hts = norm_wire(st.hts + clamp(arg, 1 - HEADING_HALF, HEADING_HALF - 1))
+            if cfg.law == LAW_PLANNED:
+                change_heading(st, clamp(arg, 1 - HEADING_HALF, HEADING_HALF - 1))
+            else:
+                st.hts = norm_wire(st.hts + clamp(arg, 1 - HEADING_HALF, HEADING_HALF - 1))
     elif cmd == CMD_SET_RUDDER_LIMIT:
         st.rudder_limit = clamp(arg, RUDDER_LIMIT_MIN, cfg.rudder_max)
         out.settings_dirty = 1
@@ -270,6 +279,9 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         h = norm_wire(satu16(inp.heading))
         if h != st.heading:
             moved = 1
+        # the rate of turn from the heading (planned law's fallback), from consecutive fresh samples only
+        consecutive = 1 if st.heading_age <= 1 else 0
+        heading_rate(st, diff_fine(h << FINE_SHIFT, st.heading << FINE_SHIFT), consecutive)
         st.heading = h
         st.heading_age = 0
     elif st.heading_age < AGE_MAX:
@@ -319,6 +331,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
             st.hts = st.heading
             st.ramp = st.heading << FINE_SHIFT
             st.pf = st.ramp
+            st.pr = st.ramp
         st.integ = 0
         st.ed = 0
         st.e_prev = 0
@@ -332,6 +345,19 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.integ = 0
         st.ed = 0
         st.offh_ticks = 0
+    elif cfg.law == LAW_PLANNED:
+        exceeded = planned_step(cfg, st, 1 if heading_ok else 0)
+        sp = st.pr
+        if heading_ok:
+            e = diff_fine(sp, st.heading << FINE_SHIFT)
+        else:
+            active = active | ALARM_HEADING_LOST
+            if frozen_hdg:
+                active = active | ALARM_HEADING_FROZEN
+        if st.rem != 0 or st.rr != 0:
+            st.mode = MODE_TURN
+        else:
+            st.mode = MODE_AUTO
     else:
         _setpoint_path(cfg, st)
         sp = _shaped_setpoint(cfg, st)

@@ -183,3 +183,24 @@ def div_trunc(a: int, b: int) -> int:
     if (a < 0) != (b < 0):
         q = -q
     return sat64(q)
+
+
+def isqrt64(x: int) -> int:
+    """Integer square root, floor(sqrt(x)), of a non-negative int64 (``x <= 0`` gives 0); at most 32 rounds.
+
+    The bit-by-bit method (one result bit per round, no division): the same rounds in C (``ap_isqrt64``).
+    """
+    if x <= 0:
+        return 0
+    r = 0
+    b = 1 << 62
+    while b > x:
+        b = b >> 2
+    while b != 0:
+        if x >= r + b:
+            x = x - (r + b)
+            r = (r >> 1) + b
+        else:
+            r = r >> 1
+        b = b >> 2
+    return r

@@ -23,6 +23,15 @@ FULL_FINE = HEADING_FULL << FINE_SHIFT  # 257 359 872, fits int32
 HALF_FINE = HEADING_HALF << FINE_SHIFT
 AGE_MAX = 65535  # ages saturate here (ticks)
 COUNT_MAX = 2147483647
+RQ = 8  # planned law: reference rate in fine / 2**RQ per tick, its acceleration in fine / 2**RQ per tick^2
+REM_MAX = FULL_FINE  # planned law: at most one full turn still to go (repeated relative changes are capped)
+
+# --- control laws (Config.law) ---------------------------------------------------------------------------
+LAW_PAPER = 0  # the paper's PID on the heading error (setpoint ramp + prefilter when two_dof = 1)
+LAW_PLANNED = 1  # the planned turn: reference model, Nomoto feedforward, rate damping, wave filter (default)
+WEATHER_AUTO = 8  # Config.weather: 0 off, 1..7 manual yaw deadband (level * WEATHER_STEP), 8 automatic
+WEATHER_STEP = 44  # 0.0001 rad (0.25 deg) of yaw deadband per manual level
+WEATHER_AUTO_MAX = 349  # 0.0001 rad (2 deg): the automatic deadband's ceiling
 
 # --- operator commands (Inputs.cmd); cmd_arg in wire units -----------------------------------------------
 CMD_NONE = 0
@@ -140,6 +149,9 @@ class Config:
         "two_dof",
         "freeze_window", "heading_timeout", "stw_timeout", "rudder_timeout",
         "steer_rate", "steer_tol", "steer_delay",
+        "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
+        "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
+        "gi_m", "gi_s",
     )
 
     def __init__(self) -> None:
@@ -180,6 +192,29 @@ class Config:
         self.steer_rate = 0  # slowest acceptable gear rate, fine units per tick
         self.steer_tol = 349  # 0.0001 rad (2 deg): feedback may lag the slow-gear model by this much
         self.steer_delay = 30  # ticks the lag must persist before "steering failure"
+        # the planned law (law = LAW_PLANNED; docs/firmware.md "The planned law"); rates Q(RQ) fine per tick
+        self.law = LAW_PLANNED
+        self.weather = 0  # yaw deadband: 0 off, 1..7 manual levels (WEATHER_STEP each), WEATHER_AUTO
+        self.order_rate = 0  # the gear's rate: the rudder order moves at most this much, fine per tick
+        self.order_db = 0  # the order changes only when the law asks for this much more, fine (no dither)
+        self.wf_m = 0  # wave filter on the feedback path: alpha = 1 - exp(-Ts / tau_w)
+        self.wf_s = 0
+        self.rq_m = 0  # rate of turn (3.125e-8 rad/s) -> reference rate units (Q(RQ) fine per tick)
+        self.rq_s = 0
+        self.rm_m = z  # r_max per 0.0001 rad of rudder limit: c * K * limit (Q(RQ) fine per tick)
+        self.rm_s = z
+        self.am_m = z  # a_max per 0.0001 rad of rudder limit (Q(RQ) fine per tick^2)
+        self.am_s = z
+        self.fr_m = z  # feedforward 1/K: fine rudder per Q(RQ) fine per tick of reference rate
+        self.fr_s = z
+        self.fa_m = z  # feedforward T/K: fine rudder per Q(RQ) fine per tick^2 of reference acceleration
+        self.fa_s = z
+        self.gp_m = z  # Kp on the reference's heading error (fine rudder per fine heading)
+        self.gp_s = z
+        self.gd_m = z  # damping: fine rudder per Q(RQ) fine per tick of rate error (r_r - r measured)
+        self.gd_s = z
+        self.gi_m = z  # weather helm integrator: Ki * Ts per tick
+        self.gi_s = z
 
 
 class State:
@@ -192,6 +227,7 @@ class State:
         "freeze_ticks", "offh_ticks", "steer_model", "steer_ticks", "active", "unacked",
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
+        "pr", "rr", "rem", "fb", "hr", "wdb",
     )
 
     def __init__(self) -> None:
@@ -235,3 +271,9 @@ class State:
         self.rot_preset = 0
         self.rot_step = 0  # preset rate of turn, fine units per tick
         self.ticks = 0  # ticks since boot (saturating)
+        self.pr = 0  # planned law: reference heading, fine (0..FULL_FINE-1)
+        self.rr = 0  # reference rate, Q(RQ) fine per tick
+        self.rem = 0  # signed angle still to turn to the heading to steer, fine (|rem| <= REM_MAX)
+        self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
+        self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
+        self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine

@@ -26,6 +26,69 @@ RUDDER_TIMEOUT_S = 2.0
 STEER_DELAY_S = 3.0
 FREEZE_WINDOW_S = 5.0  # bit-identical fresh headings while turning for this long: "heading frozen"
 
+# the planned law (firmware/core/planned.py; docs/firmware.md "The planned law")
+FINE_PER_RAD = 4096.0 / 1e-4
+RQ_SCALE = float(1 << 8)  # firmware.core.io.RQ
+RATE_FRACTION = 0.4  # r_max = c K limit: safely under the nonlinear ship's real steady rate at that rudder
+ACCEL_FRACTION = 0.3  # a_max = this fraction of K limit / T (the rest of the rudder brakes and corrects)
+ZETA = 0.9  # feedback: damping ratio of the error dynamics on the point's Nomoto model
+OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta = 40 s: 0.05 rad/s)
+KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
+TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
+WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
+ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
+
+
+@dataclass(frozen=True)
+class PlannedGains:
+    """The planned law's float design of one working point (the tables are quantised from it)."""
+
+    K: float
+    T: float
+    wn: float
+    kp: float
+    kd: float  # s
+    ki: float  # 1/s
+
+
+def planned_gains(K: float, T: float, beta: float) -> PlannedGains:
+    """PD + I on the reference's error, pole placement on K/(s(1+Ts)): T e'' + (1 + K Kd) e' + K Kp e = 0."""
+    wn = OMEGA_BETA / beta
+    wn_kp = math.sqrt(KP_MAX * K / T)
+    if wn_kp < wn:
+        wn = wn_kp
+    kp = T * wn * wn / K
+    kd = max(0.0, (2.0 * ZETA * wn * T - 1.0) / K)
+    ki = kp * wn / TI_PERIODS
+    return PlannedGains(K, T, wn, kp, kd, ki)
+
+
+def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> tuple[PlannedGains, ...]:
+    pg = tuple(planned_gains(p.K, p.T, bank.beta) for p in bank.points)
+    rate_q = ts * FINE_PER_RAD * RQ_SCALE  # rad/s -> Q(RQ) fine per tick
+    acc_q = ts * ts * FINE_PER_RAD * RQ_SCALE  # rad/s^2 -> Q(RQ) fine per tick^2
+    tables = {
+        "rm": [RATE_FRACTION * g.K * 1e-4 * rate_q for g in pg],
+        "am": [ACCEL_FRACTION * g.K * 1e-4 / g.T * acc_q for g in pg],
+        "fr": [1.0 / (g.K * rate_q) * FINE_PER_RAD for g in pg],
+        "fa": [g.T / (g.K * acc_q) * FINE_PER_RAD for g in pg],
+        "gp": [g.kp for g in pg],
+        "gd": [g.kd / rate_q * FINE_PER_RAD for g in pg],
+        "gi": [g.ki * ts for g in pg],
+    }
+    for name, vals in tables.items():
+        ms = [to_mant_shift(v) for v in vals]
+        setattr(cfg, name + "_m", _pad([m for m, _ in ms]))
+        setattr(cfg, name + "_s", _pad([s for _, s in ms]))
+    cfg.law = 1 if settings.law else 0
+    cfg.weather = max(0, min(8, int(settings.weather)))
+    gear = math.radians(max(1, int(settings.gear_rate)) / 10.0)
+    cfg.order_rate = max(1, int(round(gear * ts * FINE_PER_RAD)))
+    cfg.order_db = int(round(math.radians(ORDER_DB_DEG) * FINE_PER_RAD))
+    cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
+    cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
+    return pg
+
 
 @dataclass(frozen=True)
 class Design:
@@ -37,6 +100,7 @@ class Design:
     discrete: tuple[DiscretePid, ...]
     config: Config
     settings: Settings
+    planned: tuple[PlannedGains, ...] = ()
 
 
 def _pad(values: list[int]) -> tuple[int, ...]:
@@ -83,7 +147,8 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.steer_rate = int(round(STEER_RATE_FRACTION * math.radians(GEAR_RATE_DEG_S) * ts / 1e-4 * 4096))
     cfg.steer_tol = wire_rad(math.radians(2.0))
     cfg.steer_delay = _ticks(STEER_DELAY_S, ts)
-    return Design(bank, ts, gains, disc, cfg, settings)
+    pg = _planned_tables(cfg, bank, settings, ts)
+    return Design(bank, ts, gains, disc, cfg, settings, pg)
 
 
 def design_for(bank_name: str = "paper", ts: float = 0.1, settings: Settings = DEFAULTS,

@@ -94,8 +94,14 @@ class CoreController:
         self.out = Outputs()
         reset(self.cfg, self.st, 0)
 
-    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0) -> float | None:
+    def tick(self, heading: float, stw: float, rudder: float, cmd: int = 0, arg: int = 0,
+             rot: float | None = None) -> float | None:
         i = self.inp
+        if rot is not None:
+            i.rot = max(-2**31, min(2**31 - 1, int(round(rot / 3.125e-8))))
+            i.rot_fresh = 1
+        else:
+            i.rot_fresh = 0
         i.heading = int(round((heading % TWO_PI) / 1e-4)) % cio.HEADING_FULL
         i.heading_fresh = 1
         i.stw = max(0, min(65535, int(round(stw * 100))))
@@ -143,11 +149,13 @@ def run_course_change(
     change_tick: int = 10,
     limit_deg: float = 20.0,
     ship_factory: Callable[[float], NomotoShip] | None = None,
+    gyro_rate: bool = True,
 ) -> RunResult:
     """Engage, then a course change of ``change_deg`` (CHANGE_HEADING), then hold for the rest.
 
     ``ship_factory(psi0)`` may supply another plant with the NomotoShip interface (``psi``, ``delta``,
     ``order``, ``advance(ts, disturbance)``), e.g. an adapter of plant_emulator's paper plant in the tests.
+    ``gyro_rate``: the controller also gets the ship's rate of turn ``ship.r`` (rad/s) when it has one.
     """
     ctl = make_controller()
     sea = sea or Sea.calm()
@@ -172,7 +180,9 @@ def run_course_change(
             cmd = cio.CMD_ENGAGE
         elif k == change_tick:
             cmd, a = cio.CMD_CHANGE_HEADING, arg
-        order = tick(ship.psi + wl[k], speed, ship.delta, cmd, a)
+        rot = getattr(ship, "r", None) if gyro_rate else None
+        order = tick(ship.psi + wl[k], speed, ship.delta, cmd, a, rot) if rot is not None else tick(
+            ship.psi + wl[k], speed, ship.delta, cmd, a)
         if order is not None:
             ship.order = order
         ship.advance(ts, dl[k])

@@ -20,6 +20,10 @@ class PaperPlant:
         return float(self.ship.state[5])
 
     @property
+    def r(self) -> float:
+        return float(self.ship.r)
+
+    @property
     def delta(self) -> float:
         return float(self.ship.gear.angle)
 
@@ -34,3 +38,32 @@ class PaperPlant:
 
 def factory(speed: float):  # type: ignore[no-untyped-def]
     return lambda psi0: PaperPlant(speed, psi0)
+
+
+class ContainerPlant:
+    """plant_emulator's container ship (with its ``mss`` gear) behind the same interface."""
+
+    def __init__(self, speed: float, psi0: float, gear: str = "mss") -> None:
+        self.ship: Any = container.ContainerShip(speed=speed, heading=psi0, gear=gear)
+        self.order = 0.0
+        self.psi0 = psi0
+        self._turns = 0.0
+
+    @property
+    def psi(self) -> float:
+        return float(self.ship.state[container.IPSI])
+
+    @property
+    def r(self) -> float:
+        return float(self.ship.state[container.IR])
+
+    @property
+    def delta(self) -> float:
+        return float(self.ship.gear.angle)
+
+    def advance(self, ts: float, disturbance: float) -> None:
+        self.ship.step(ts, self.order)
+
+
+def container_factory(speed: float, gear: str = "mss"):  # type: ignore[no-untyped-def]
+    return lambda psi0: ContainerPlant(speed, psi0, gear)

@@ -19,8 +19,9 @@ from firmware.settings import DEFAULTS
 DURATION = 1000.0
 
 
-DESIGN_2DOF = design_for("paper")
-DESIGN_1DOF = design_for("paper", settings=DEFAULTS.with_changes(two_dof=0))
+PAPER_LAW = DEFAULTS.with_changes(law=0)  # the paper's PID (test_closed_loop_planned.py: the planned law)
+DESIGN_2DOF = design_for("paper", settings=PAPER_LAW)
+DESIGN_1DOF = design_for("paper", settings=PAPER_LAW.with_changes(two_dof=0))
 
 
 def _run(design, point: int, change: float, paper_plant: bool = True):  # type: ignore[no-untyped-def]
@@ -66,7 +67,7 @@ def test_design_sim_agrees_with_paper_plant() -> None:
 @pytest.mark.parametrize("ts", [0.05, 0.5, 1.0])
 @pytest.mark.parametrize("point", [0, 3])
 def test_other_task_periods(ts: float, point: int) -> None:
-    d = design_for("paper", ts=ts)
+    d = design_for("paper", ts=ts, settings=PAPER_LAW)
     p = d.bank.points[point]
     res = run_course_change(lambda: CoreController(d), p.K, p.T, p.speed, 30.0, ts, 700.0,
                             engage_tick=2, change_tick=5, ship_factory=paperplant.factory(p.speed))

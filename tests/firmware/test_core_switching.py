@@ -21,7 +21,7 @@ def _run_to_switch(bumpless: int) -> tuple[Driver, list[int], int, int]:
 
     Returns the driver, the rudder orders of the last ticks before the switch and of the switch tick, and
     the error and error derivative (fine units) the switch tick's control law saw."""
-    s = DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=bumpless)
+    s = DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=bumpless, law=0)
     d = Driver(settings=s)
     d.follow = True
     d.tick(io.CMD_ENGAGE)

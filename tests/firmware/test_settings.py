@@ -158,9 +158,9 @@ def test_version_1_slot_still_loads_with_bumpless_default() -> None:
     r = store.load()
     assert not r.corrupt and r.slot == 0 and r.seq == 5
     assert r.settings == old and r.settings.bumpless == 1  # the behaviour before the field existed
-    # the next save writes version 2 into the other slot, the v1 slot stays as the older copy
+    # the next save writes the present version into the other slot, the v1 slot stays as the older copy
     assert store.save(r.settings.with_changes(bumpless=0)) == 1
-    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x02\x00"
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x03\x00"
     r2 = S.SettingsStore(ee).load()
     assert r2.valid_slots == 2 and r2.slot == 1 and r2.settings.bumpless == 0
 
@@ -184,7 +184,7 @@ def test_corrupt_version_1_slot_and_unknown_version_take_the_alarm_path() -> Non
     import zlib
 
     raw = bytearray(S.encode_slot(S.DEFAULTS, 1))
-    raw[4] = 3  # a future version this firmware does not know, with a valid CRC
+    raw[4] = 4  # a future version this firmware does not know, with a valid CRC
     n = S._HEADER.size + S._BODY.size
     raw[n : n + 4] = (zlib.crc32(bytes(raw[:n])) & 0xFFFFFFFF).to_bytes(4, "little")
     ee = S.MemEeprom()
@@ -196,3 +196,31 @@ def test_corrupt_version_1_slot_and_unknown_version_take_the_alarm_path() -> Non
     reset(design.config, st, io.ALARM_SETTINGS_CORRUPT)
     step(design.config, st, inp, out)
     assert out.mode == io.MODE_STANDBY and out.alarms & io.ALARM_SETTINGS_CORRUPT
+
+
+def test_version_2_slot_migrates_to_version_3_with_the_planned_law() -> None:
+    """Version 3 appends law, weather, gear_rate: a version-2 slot loads with their defaults (the planned
+    law is the new firmware's default), and the next save writes version 3."""
+    old = S.DEFAULTS.with_changes(rudder_limit=1745, bumpless=0, law=0, weather=3, gear_rate=50)
+    raw = S.encode_slot(old, 9, version=2)
+    assert raw[4:6] == b"\x02\x00"
+    ee = S.MemEeprom()
+    ee.write(0, raw)
+    store = S.SettingsStore(ee)
+    r = store.load()
+    assert not r.corrupt and r.seq == 9
+    assert r.settings.rudder_limit == 1745 and r.settings.bumpless == 0
+    assert (r.settings.law, r.settings.weather, r.settings.gear_rate) == (1, 0, 25)
+    store.save(r.settings.with_changes(law=0, weather=8))
+    r2 = S.SettingsStore(ee).load()
+    assert r2.slot == 1 and (r2.settings.law, r2.settings.weather) == (0, 8)
+    assert ee.read(S.SLOT_SIZE + 4, 2) == b"\x03\x00"
+
+
+def test_law_and_weather_reach_the_config() -> None:
+    from firmware.design.config import design_for
+
+    assert design_for("paper").config.law == io.LAW_PLANNED
+    cfg = design_for("paper", settings=S.DEFAULTS.with_changes(law=0, weather=8, gear_rate=50)).config
+    assert cfg.law == io.LAW_PAPER and cfg.weather == io.WEATHER_AUTO
+    assert abs(cfg.order_rate - 2 * design_for("paper").config.order_rate) <= 1

@@ -8,9 +8,10 @@ import pytest
 from firmware.core import io
 from firmware.design.config import design_for
 from firmware.design.sim import twin_comparison
+from firmware.settings import DEFAULTS
 from firmware.twin import Twin
 
-DESIGN = design_for("paper")
+DESIGN = design_for("paper", settings=DEFAULTS.with_changes(law=0))  # the twin follows the paper's PID
 
 
 @pytest.mark.parametrize("point", [0, 1, 2, 3])

@@ -23,6 +23,7 @@ OUT = io.Outputs.__slots__
 IN = io.Inputs.__slots__
 TOL = 2  # wire units (0.0001 rad) for the float quantities
 APPROX = ("rudder_order", "setpoint", "heading_error")
+DEFAULTS = DEFAULTS.with_changes(law=0)  # the twin follows the paper's PID
 PLAIN = DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=0)
 
 Run = tuple[Design, list[tuple[int, ...]], list[tuple[int, ...]]]
@@ -131,7 +132,7 @@ def test_twin_core_honours_bumpless() -> None:
 
 def test_commands_honoured() -> None:
     """Every operator command through TwinCore as through the core (a still ship, an ideal gear)."""
-    d = design_for("paper")
+    d = design_for("paper", settings=DEFAULTS)
     cfg = d.config
     tc = TwinCore(d)
     st_c, st_t = State(), State()
@@ -194,7 +195,7 @@ def test_commands_honoured() -> None:
 
 def test_every_output_field_is_written() -> None:
     """A node running TwinCore sends complete status frames: no Outputs field is left as it was."""
-    d = design_for("paper")
+    d = design_for("paper", settings=DEFAULTS)
     tc = TwinCore(d)
     st, inp, out = State(), Inputs(), Outputs()
     reset(d.config, st, 0)
@@ -206,8 +207,8 @@ def test_every_output_field_is_written() -> None:
 
 
 def test_refuses_a_config_of_another_design() -> None:
-    tc = TwinCore(design_for("paper"))
-    other = design_for("paper", ts=0.2).config
+    tc = TwinCore(design_for("paper", settings=DEFAULTS))
+    other = design_for("paper", ts=0.2, settings=DEFAULTS).config
     st, inp, out = State(), Inputs(), Outputs()
     reset(other, st, 0)
     with pytest.raises(ValueError, match="not the design"):
@@ -215,8 +216,8 @@ def test_refuses_a_config_of_another_design() -> None:
 
 
 def test_refuses_the_tables_of_another_bank() -> None:
-    tc = TwinCore(design_for("paper"))
-    other = design_for("paper", beta=30.0).config  # same points and Ts, other gains
+    tc = TwinCore(design_for("paper", settings=DEFAULTS))
+    other = design_for("paper", beta=30.0, settings=DEFAULTS).config  # same points and Ts, other gains
     st, inp, out = State(), Inputs(), Outputs()
     reset(other, st, 0)
     with pytest.raises(ValueError, match="not the design's bank"):

@@ -1,0 +1,216 @@
+"""The planned law (``Config.law = LAW_PLANNED``, the default): the turn planned as a reference, followed.
+
+Per tick, in AUTO/TURN:
+
+1. Reference model (heading ``pr``, rate ``rr``, acceleration = the change of ``rr``): ``rem`` is the signed
+   angle still to turn (relative changes add to it, so a sum beyond 180 deg still turns the way it was
+   ordered). The rate is limited to ``r_max = min(preset rate of turn, c K limit)`` (the steady rate the
+   rudder limit gives at the active working point, times c < 1), its change to ``a_max`` (from K, T and the
+   rudder limit), and braked so that it arrives without overshoot: ``|rr| <= sqrt(2 a_max |rem|)``.
+2. Feedforward through the active point's Nomoto model: ``d_ff = (T dr/dt + r) / K``.
+3. Feedback on the reference's error ``pr - heading`` (with the yaw deadband of the weather setting) and
+   damping on ``rr - r_measured`` (the gyro's rate of turn; a filtered heading derivative when it is not
+   fresh), through a first-order wave filter; the integrator is the weather helm, held while the reference
+   turns, seeded at engage from the present rudder.
+4. The order: clamped to the rudder limit, moved at most at the gear's rate, and only when the law asks for
+   at least ``order_db`` more than the present order (no per-tick dither).
+
+Heading lost or frozen: the reference stops where the ship was last seen (the rest is added to ``rem``) and
+the rudder goes midships at the gear's rate; at recovery the reference restarts from the measured heading and
+rate of turn.
+"""
+
+from __future__ import annotations
+
+from .angle import diff_fine, norm_fine
+from .fixed import (
+    abs32,
+    add32,
+    add64,
+    clamp,
+    isqrt64,
+    lshift32,
+    lshift64,
+    mul_shift32,
+    mul_shift64,
+    rshift_round,
+    sat16,
+    sat32,
+    sat64,
+    sub32,
+)
+from .io import (
+    FINE_SHIFT,
+    HEADING_FULL,
+    ISHIFT,
+    REM_MAX,
+    RQ,
+    WEATHER_AUTO,
+    WEATHER_AUTO_MAX,
+    WEATHER_STEP,
+    Config,
+    State,
+)
+
+WDB_SHIFT = 10  # automatic deadband: mean |error| over about 2**10 ticks
+
+
+def change_heading(st: State, arg: int) -> None:
+    """A relative change (0.0001 rad, signed): added to the angle still to turn, in its own direction."""
+    rem = st.rem
+    hi = (REM_MAX - rem) >> FINE_SHIFT
+    lo = -((REM_MAX + rem) >> FINE_SHIFT)
+    a = clamp(arg, lo, hi)
+    st.rem = add32(rem, a << FINE_SHIFT)
+    h = st.hts + a
+    if h >= HEADING_FULL:
+        h = h - HEADING_FULL
+    if h < 0:
+        h = h + HEADING_FULL
+    st.hts = h
+
+
+def set_heading(st: State, hts: int) -> None:
+    """An absolute heading to steer: the short way from the reference; exactly 180 deg turns to starboard."""
+    st.hts = hts
+    st.rem = diff_fine(hts << FINE_SHIFT, st.pr)
+
+
+def engage(st: State) -> None:
+    """The reference starts at the ship's heading, at rest; the integrator is seeded by the caller."""
+    st.pr = st.heading << FINE_SHIFT
+    st.rr = 0
+    st.rem = 0
+    st.fb = 0
+    st.hr = 0
+    st.wdb = 0
+
+
+def heading_rate(st: State, moved_fine: int, fresh: int) -> None:
+    """The rate of turn from the heading (fallback): a first-order filter of the per-tick change."""
+    if fresh != 0:
+        st.hr = add32(st.hr, rshift_round(sub32(lshift32(moved_fine, RQ), st.hr), 3))
+
+
+def measured_rate(cfg: Config, st: State) -> int:
+    """The ship's rate of turn in reference units: the gyro's when fresh, else the heading's derivative."""
+    if st.rot_age <= cfg.heading_timeout:
+        return mul_shift32(st.rot, cfg.rq_m, cfg.rq_s)
+    return st.hr
+
+
+def _reference(cfg: Config, st: State, p: int, hold: int) -> int:
+    """One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2).
+
+    ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow.
+    """
+    lim = st.rudder_limit
+    rmax = mul_shift32(lim, cfg.rm_m[p], cfg.rm_s[p])
+    rs = lshift32(st.rot_step, RQ)
+    if rs < rmax:
+        rmax = rs
+    if rmax < 1:
+        rmax = 1
+    amax = mul_shift32(lim, cfg.am_m[p], cfg.am_s[p])
+    if amax < 1:
+        amax = 1
+    rem = st.rem
+    d = abs32(rem)
+    # braking: |rr| <= sqrt(2 a_max |rem|) (rr, a_max in Q(RQ): rr^2 = 2 a_max d 2**RQ)
+    v = rmax
+    x = lshift64(d * amax, RQ + 1)
+    if x < rmax * rmax:
+        v = isqrt64(x)
+    if rem < 0:
+        v = -v
+    rr = st.rr
+    dv = clamp(sub32(v, rr), -amax, amax)
+    if hold != 0 and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
+        dv = 0
+    nr = add32(rr, dv)
+    stepf = rshift_round(nr, RQ)
+    if (rem > 0 and stepf >= rem) or (rem < 0 and stepf <= rem) or (rem == 0 and abs32(nr) <= amax):
+        st.pr = norm_fine(st.pr + rem)  # arrived
+        st.rem = 0
+        nr = 0
+    else:
+        st.pr = norm_fine(st.pr + stepf)
+        st.rem = sub32(rem, stepf)
+    st.rr = nr
+    return sub32(nr, rr)
+
+
+def _deadband(cfg: Config, st: State, e: int, turning: int) -> int:
+    """The weather setting's yaw deadband on the error (fine): off, a manual level, or automatic."""
+    w = cfg.weather
+    if w == 0:
+        return e
+    if w >= WEATHER_AUTO:
+        if turning == 0:
+            st.wdb = add32(st.wdb, rshift_round(sub32(abs32(e), st.wdb), WDB_SHIFT))
+        db = st.wdb
+        if db > (WEATHER_AUTO_MAX << FINE_SHIFT):
+            db = WEATHER_AUTO_MAX << FINE_SHIFT
+    else:
+        db = (w * WEATHER_STEP) << FINE_SHIFT
+    return sub32(e, clamp(e, -db, db))
+
+
+def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
+    """One tick of the planned law in AUTO/TURN; sets ``st.u`` and ``st.order``.
+
+    Returns 1 when the law asked for more than the rudder limit (the order was clamped).
+    """
+    p = st.point
+    lim = st.rudder_limit << FINE_SHIFT
+    hf = st.heading << FINE_SHIFT
+    target = 0
+    exceeded = 0
+    if heading_ok == 0 or st.frozen != 0:
+        # the reference stops with the ship (last seen heading); the rest of the turn stays to do
+        st.rem = clamp(add32(st.rem, diff_fine(st.pr, hf)), -REM_MAX, REM_MAX)
+        st.pr = hf
+        st.rr = 0
+    rm = measured_rate(cfg, st)
+    if heading_ok == 0:
+        st.frozen = 1
+        st.fb = 0
+    else:
+        if st.frozen != 0:
+            # recovery: the reference restarts from the measured heading and rate of turn
+            st.rr = clamp(rm, -lshift32(st.rot_step, RQ), lshift32(st.rot_step, RQ))
+            st.frozen = 0
+        hold = 0
+        if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):
+            hold = 1
+        acc = _reference(cfg, st, p, hold)
+        turning = 0
+        if st.rem != 0 or st.rr != 0:
+            turning = 1
+        e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
+        ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
+        raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
+                                                                          cfg.gd_s[p]))
+        st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))
+        ilim = lshift64(lim, ISHIFT)
+        pre = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
+        if turning == 0:
+            s = cfg.gi_s[p] - ISHIFT
+            if s >= 0:
+                inc = mul_shift64(e, cfg.gi_m[p], s)
+            else:
+                inc = sat64(lshift64(e * cfg.gi_m[p], -s))
+            if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
+                st.integ = clamp(add64(st.integ, inc), -ilim, ilim)
+        target = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
+        if target > lim or target < -lim:
+            exceeded = 1
+        target = clamp(target, -lim, lim)
+    # the order: at the gear's rate, and only for a change of at least order_db (no dither)
+    u = st.u
+    du = sub32(target, u)
+    if abs32(du) >= cfg.order_db or target == 0 or target == lim or target == -lim:
+        u = add32(u, clamp(du, -cfg.order_rate, cfg.order_rate))
+    st.u = clamp(u, -lim, lim)
+    st.order = clamp(sat16(rshift_round(st.u, FINE_SHIFT)), -st.rudder_limit, st.rudder_limit)
+    return exceeded

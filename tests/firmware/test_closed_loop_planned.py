@@ -1,0 +1,65 @@
+"""The planned law in closed loop (issue 12): 10-180 deg course changes with <= 0.5 deg overshoot.
+
+On plant_emulator's paper plant (paper bank, its gear) at all four working points and on the nonlinear
+container ship with its 10 deg ``mss`` gear (``linearized`` bank, rudder limit at the gear's stops), both with
+the gyro's rate of turn; the paper's PID beside it on the container (it overshoots there).
+"""
+
+from __future__ import annotations
+
+import paperplant  # the helper beside this file
+import pytest
+
+from firmware.design.config import design_for
+from firmware.design.sim import CoreController, run_course_change, step_metrics
+from firmware.settings import DEFAULTS
+
+PAPER = design_for("paper")  # the default law: planned
+CONTAINER = design_for("linearized", settings=DEFAULTS.with_changes(rudder_limit=1745))
+CONTAINER_PID = design_for("linearized", settings=DEFAULTS.with_changes(rudder_limit=1745, law=0))
+
+
+def _run(design, point: int, change: float, container: bool, duration: float):  # type: ignore[no-untyped-def]
+    p = design.bank.points[point]
+    fac = paperplant.container_factory(p.speed) if container else paperplant.factory(p.speed)
+    res = run_course_change(lambda: CoreController(design), p.K, p.T, p.speed, change, design.ts, duration,
+                            ship_factory=fac, limit_deg=10.0 if container else 20.0)
+    return res, step_metrics(res, change)
+
+
+@pytest.mark.parametrize("point", [0, 1, 2, 3])
+@pytest.mark.parametrize("change", [10.0, 90.0, 180.0, -45.0])
+def test_paper_plant_planned_turns(point: int, change: float) -> None:
+    assert PAPER.config.law == 1
+    res, m = _run(PAPER, point, change, False, 2400.0)
+    assert m["overshoot_deg"] <= 0.5, m
+    assert abs(res.heading[-1] - change) < 0.5
+    assert min(res.heading * (1 if change > 0 else -1)) > -0.5, "turned the other way first"
+
+
+@pytest.mark.parametrize("point", [0, 2, 3])
+@pytest.mark.parametrize("change", [10.0, 45.0, 90.0, 180.0])
+def test_container_planned_turns(point: int, change: float) -> None:
+    res, m = _run(CONTAINER, point, change, True, 1500.0)
+    assert m["overshoot_deg"] <= 0.5, m
+    assert abs(res.heading[-1] - change) < 0.5
+    assert m["max_rudder_deg"] <= 10.0 + 1e-9
+
+
+def test_container_paper_pid_overshoots_where_the_planned_law_does_not() -> None:
+    _, pid = _run(CONTAINER_PID, 2, 90.0, True, 1500.0)
+    _, planned = _run(CONTAINER, 2, 90.0, True, 1500.0)
+    assert pid["overshoot_deg"] > 1.0 > 0.5 >= planned["overshoot_deg"]
+
+
+@pytest.mark.parametrize("ts", [0.05, 0.5, 1.0])
+@pytest.mark.parametrize("point", [0, 3])
+def test_planned_law_at_other_task_periods(ts: float, point: int) -> None:
+    d = design_for("paper", ts=ts)
+    p = d.bank.points[point]
+    res = run_course_change(lambda: CoreController(d), p.K, p.T, p.speed, 30.0, ts, 900.0,
+                            engage_tick=2, change_tick=5, ship_factory=paperplant.factory(p.speed))
+    m = step_metrics(res, 30.0)
+    # at Ts = 1 s the fast paper ship (T = 33 s at point 4) is sampled coarsely: the paper law's bound there
+    assert m["overshoot_deg"] <= (0.5 if ts < 1.0 else 1.0), m
+    assert abs(res.heading[-1] - 30.0) < 0.5

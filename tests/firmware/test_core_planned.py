@@ -1,0 +1,189 @@
+"""The planned law's reference model and order (firmware/core/planned.py), driven through the core's step.
+
+A "perfect ship" follows the reference exactly (heading = setpoint each tick): the reference alone is then
+on trial: no overshoot of the target, the ordered direction, rate and acceleration limits, frozen heading.
+"""
+
+from __future__ import annotations
+
+import pytest
+from coresim import Driver
+
+from firmware.core import io
+from firmware.core.angle import diff_fine
+
+DEG = 174.53292519943295  # 0.0001 rad per degree
+
+
+def _wire(deg: float) -> int:
+    return int(round(deg * DEG))
+
+
+class PerfectShip(Driver):
+    """The heading follows the reference exactly (one tick late), as a ship that can do what is planned."""
+
+    def __init__(self, **kw) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(law=1, **kw)
+        self.track: list[int] = []  # unwrapped heading travelled since engage, 0.0001 rad
+
+    def tick(self, cmd: int = 0, arg: int = 0, overrun: int = 0) -> io.Outputs:
+        out = super().tick(cmd, arg, overrun)
+        if out.mode in (io.MODE_AUTO, io.MODE_TURN):
+            d = diff_fine(out.setpoint << io.FINE_SHIFT, self.heading << io.FINE_SHIFT) >> io.FINE_SHIFT
+            self.heading = (self.heading + d) % io.HEADING_FULL
+            self.track.append((self.track[-1] if self.track else 0) + d)
+        return out
+
+
+def _engaged(**kw) -> PerfectShip:  # type: ignore[no-untyped-def]
+    d = PerfectShip(**kw)
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.run(5)
+    return d
+
+
+@pytest.mark.parametrize("change", [10.0, 45.0, 90.0, 135.0, 179.0, -10.0, -90.0, -179.0])
+def test_reference_arrives_without_overshoot(change: float) -> None:
+    d = _engaged()
+    start = len(d.track)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(change))
+    for _ in range(20000):
+        if d.tick().mode == io.MODE_AUTO:
+            break
+    assert d.out.mode == io.MODE_AUTO
+    path = [x - d.track[start - 1] for x in d.track[start:]]
+    sgn = 1 if change > 0 else -1
+    assert max(sgn * x for x in path) <= abs(_wire(change)) + 1, "the reference passed the target"
+    assert abs(path[-1] - _wire(change)) <= 1
+    # monotonic: the reference never turns back
+    assert all(sgn * (b - a) >= 0 for a, b in zip(path, path[1:], strict=False))
+    d.run(50)
+    assert d.out.mode == io.MODE_AUTO and d.out.heading_to_steer == d.out.setpoint
+
+
+def test_rate_and_acceleration_limits() -> None:
+    d = _engaged()
+    d.tick(io.CMD_CHANGE_HEADING, _wire(120.0))
+    rates = []
+    for _ in range(4000):
+        d.tick()
+        rates.append(d.st.rr)
+    rmax = (d.st.rot_step << io.RQ)
+    assert max(abs(r) for r in rates) <= rmax
+    cfg, p = d.cfg, d.st.point
+    amax = max(1, (d.st.rudder_limit * cfg.am_m[p] + (1 << (cfg.am_s[p] - 1))) >> cfg.am_s[p])
+    steps = [abs(b - a) for a, b in zip(rates, rates[1:], strict=False)]
+    # the rate changes by at most a_max per tick, except the last step onto the target (arrival)
+    assert sorted(steps)[-2] <= amax
+
+
+def test_relative_changes_turn_the_way_ordered_beyond_180() -> None:
+    """Three +90 deg presses within 20 s: 270 deg to starboard, not 90 to port."""
+    d = _engaged()
+    start = d.track[-1]
+    for _ in range(3):
+        d.tick(io.CMD_CHANGE_HEADING, _wire(90.0))
+        d.run(99)
+    for _ in range(20000):
+        if d.tick().mode == io.MODE_AUTO:
+            break
+    moved = [x - start for x in d.track]
+    assert min(moved) >= 0, "turned to port"
+    assert abs(moved[-1] - _wire(270.0)) <= 3
+
+
+def test_two_presses_of_minus_100_turn_200_to_port() -> None:
+    d = _engaged()
+    start = d.track[-1]
+    d.tick(io.CMD_CHANGE_HEADING, _wire(-100.0))
+    d.run(50)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(-100.0))
+    for _ in range(20000):
+        if d.tick().mode == io.MODE_AUTO:
+            break
+    moved = [x - start for x in d.track]
+    assert max(moved) <= 0, "turned to starboard"
+    assert abs(moved[-1] + _wire(200.0)) <= 3
+
+
+def test_absolute_heading_short_way_and_180_to_starboard() -> None:
+    d = _engaged()
+    h0 = d.heading
+    d.tick(io.CMD_SET_HEADING, (h0 + io.HEADING_HALF) % io.HEADING_FULL)  # exactly 180 deg
+    assert d.st.rem > 0  # starboard
+    d.tick(io.CMD_SET_HEADING, (h0 - _wire(100.0)) % io.HEADING_FULL)
+    assert d.st.rem < 0  # port, the short way
+    d.tick(io.CMD_SET_HEADING, (h0 + _wire(170.0)) % io.HEADING_FULL)
+    assert d.st.rem > 0
+
+
+def test_repeated_presses_capped_at_one_turn() -> None:
+    d = _engaged()
+    for _ in range(6):
+        d.tick(io.CMD_CHANGE_HEADING, _wire(90.0))
+    assert 0 < d.st.rem <= io.REM_MAX
+    # the heading to steer is where the remaining angle ends
+    end = (d.st.pr + d.st.rem) % io.FULL_FINE
+    assert abs(diff_fine(end, d.out.heading_to_steer << io.FINE_SHIFT)) < (1 << io.FINE_SHIFT)
+
+
+def test_order_moves_at_the_gear_rate() -> None:
+    d = Driver(law=1)
+    d.follow = False
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.heading = (d.heading + _wire(30.0)) % io.HEADING_FULL  # a 30 deg error at once
+    orders = [d.tick().rudder_order for _ in range(300)]
+    per_tick = (d.cfg.order_rate >> io.FINE_SHIFT) + 1
+    assert max(abs(b - a) for a, b in zip(orders, orders[1:], strict=False)) <= per_tick
+    assert orders[-1] < -1000  # to port, against the error, and it gets there
+
+
+def test_frozen_heading_mid_turn_reference_stops_and_restarts() -> None:
+    d = _engaged()
+    d.tick(io.CMD_CHANGE_HEADING, _wire(60.0))
+    d.run(600)
+    assert d.out.mode == io.MODE_TURN
+    d.send_heading = False  # heading lost mid-turn
+    d.run(20)
+    assert d.out.alarms & io.ALARM_HEADING_LOST
+    sp = d.out.setpoint
+    orders = [d.tick().rudder_order for _ in range(200)]
+    assert d.out.setpoint == sp, "the reference stops where the ship was last seen"
+    assert orders[-1] == 0  # midships
+    per_tick = (d.cfg.order_rate >> io.FINE_SHIFT) + 1
+    # recovery: the ship went on 5 deg meanwhile; the reference restarts there, no order step
+    d.heading = (d.heading + _wire(5.0)) % io.HEADING_FULL
+    d.send_heading = True
+    d.rot = 167552  # 0.3 deg/s
+    seq = [0] + [d.tick().rudder_order for _ in range(100)]
+    assert abs(diff_fine(d.out.setpoint << io.FINE_SHIFT, d.heading << io.FINE_SHIFT)) < _wire(1.0) << 12
+    assert max(abs(b - a) for a, b in zip(seq, seq[1:], strict=False)) <= per_tick
+    for _ in range(20000):
+        if d.tick().mode == io.MODE_AUTO:
+            break
+    assert d.out.heading_to_steer == d.out.setpoint  # the turn completed to the ordered heading
+
+
+def test_weather_deadband_levels() -> None:
+    from firmware.settings import DEFAULTS
+
+    d = Driver(law=1, settings=DEFAULTS.with_changes(weather=4))  # 1 deg deadband
+    d.follow = False
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.heading = (d.heading + _wire(0.8)) % io.HEADING_FULL  # inside the deadband: the rudder stays
+    assert all(d.tick().rudder_order == 0 for _ in range(200))
+    d.heading = (d.heading + _wire(1.0)) % io.HEADING_FULL  # outside: it answers
+    d.run(200)
+    assert d.out.rudder_order != 0
+
+
+def test_paper_law_still_selectable() -> None:
+    d = Driver(law=0)
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(30.0))
+    d.run(10)
+    assert d.st.rem == 0 and d.st.rr == 0 and d.st.ramp != d.st.pf  # the ramp and prefilter run
