@@ -134,6 +134,198 @@ static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t
     return u;
 }
 
+/* ---- firmware/core/planned.py: the planned law ---------------------------------------------------- */
+
+/* A relative change: added to the angle still to turn, in its own direction (|rem| <= REM_MAX). */
+static void planned_change_heading(ap_state_t *st, int32_t arg)
+{
+    int32_t rem = st->rem;
+    int32_t hi = (int32_t)ap_asr64((int64_t)AP_REM_MAX - rem, AP_FINE_SHIFT);
+    int32_t lo = -(int32_t)ap_asr64((int64_t)AP_REM_MAX + rem, AP_FINE_SHIFT);
+    int32_t a = ap_clamp32(arg, lo, hi);
+    int32_t h;
+    st->rem = ap_add32(rem, FINE(a)); /* |a| < HEADING_HALF */
+    h = st->hts + a;
+    if (h >= AP_HEADING_FULL) {
+        h = h - AP_HEADING_FULL;
+    }
+    if (h < 0) {
+        h = h + AP_HEADING_FULL;
+    }
+    st->hts = (uint16_t)h;
+}
+
+/* An absolute heading: the short way from the reference; exactly 180 deg turns to starboard. */
+static void planned_set_heading(ap_state_t *st, int32_t hts)
+{
+    st->hts = (uint16_t)hts;
+    st->rem = diff_fine(FINE(hts), st->pr);
+}
+
+static void planned_engage(ap_state_t *st)
+{
+    st->pr = FINE(st->heading);
+    st->rr = 0;
+    st->rem = 0;
+    st->fb = 0;
+    st->hr = 0;
+    st->wdb = 0;
+}
+
+static void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh)
+{
+    if (fresh != 0) {
+        st->hr = ap_add32(st->hr, (int32_t)ap_rshift_round(ap_sub32(ap_lshift32(moved_fine, AP_RQ), st->hr), 3));
+    }
+}
+
+static int32_t planned_measured_rate(const ap_config_t *cfg, const ap_state_t *st)
+{
+    if (st->rot_age <= cfg->heading_timeout) {
+        return ap_mul_shift32(st->rot, cfg->rq_m, cfg->rq_s);
+    }
+    return st->hr;
+}
+
+/* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
+static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, int hold)
+{
+    int32_t lim = st->rudder_limit;
+    int32_t rmax = ap_mul_shift32(lim, cfg->rm_m[p], cfg->rm_s[p]);
+    int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+    int32_t amax, rem, d, v, rr, dv, nr, stepf;
+    int64_t x;
+    if (rs < rmax) {
+        rmax = rs;
+    }
+    if (rmax < 1) {
+        rmax = 1;
+    }
+    amax = ap_mul_shift32(lim, cfg->am_m[p], cfg->am_s[p]);
+    if (amax < 1) {
+        amax = 1;
+    }
+    rem = st->rem;
+    d = ap_abs32(rem);
+    v = rmax;
+    x = ap_lshift64((int64_t)d * amax, AP_RQ + 1); /* d, amax < 2^31: the product fits */
+    if (x < (int64_t)rmax * rmax) {
+        v = (int32_t)ap_isqrt64(x); /* below rmax */
+    }
+    if (rem < 0) {
+        v = -v;
+    }
+    rr = st->rr;
+    dv = ap_clamp32(ap_sub32(v, rr), -amax, amax);
+    if (hold != 0 && ((dv > 0 && rr >= 0) || (dv < 0 && rr <= 0))) {
+        dv = 0;
+    }
+    nr = ap_add32(rr, dv);
+    stepf = (int32_t)ap_rshift_round(nr, AP_RQ);
+    if ((rem > 0 && stepf >= rem) || (rem < 0 && stepf <= rem) || (rem == 0 && ap_abs32(nr) <= amax)) {
+        st->pr = norm_fine(st->pr + rem); /* arrived; |rem| <= REM_MAX = one turn */
+        st->rem = 0;
+        nr = 0;
+    } else {
+        st->pr = norm_fine(st->pr + stepf); /* |stepf| < 2^24 */
+        st->rem = ap_sub32(rem, stepf);
+    }
+    st->rr = nr;
+    return ap_sub32(nr, rr);
+}
+
+static int32_t planned_deadband(const ap_config_t *cfg, ap_state_t *st, int32_t e, int turning_ref)
+{
+    int32_t w = cfg->weather;
+    int32_t db;
+    if (w == 0) {
+        return e;
+    }
+    if (w >= AP_WEATHER_AUTO) {
+        if (turning_ref == 0) {
+            st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(e), st->wdb), AP_WDB_SHIFT));
+        }
+        db = st->wdb;
+        if (db > FINE(AP_WEATHER_AUTO_MAX)) {
+            db = FINE(AP_WEATHER_AUTO_MAX);
+        }
+    } else {
+        db = FINE(w * AP_WEATHER_STEP);
+    }
+    return ap_sub32(e, ap_clamp32(e, -db, db));
+}
+
+/* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
+static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
+{
+    int p = st->point;
+    int32_t lim = FINE(st->rudder_limit);
+    int32_t hf = FINE(st->heading);
+    int32_t target = 0, rm, u, du;
+    int exceeded = 0;
+    if (heading_ok == 0 || st->frozen != 0) {
+        st->rem = ap_clamp32(ap_add32(st->rem, diff_fine(st->pr, hf)), -AP_REM_MAX, AP_REM_MAX);
+        st->pr = hf;
+        st->rr = 0;
+    }
+    rm = planned_measured_rate(cfg, st);
+    if (heading_ok == 0) {
+        st->frozen = 1;
+        st->fb = 0;
+    } else {
+        int hold = 0, turning_ref = 0;
+        int32_t acc, e, ff, raw, pre;
+        int64_t ilim;
+        if (st->frozen != 0) {
+            int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+            st->rr = ap_clamp32(rm, -rs, rs);
+            st->frozen = 0;
+        }
+        if ((st->u >= lim && st->rr > 0) || (st->u <= -lim && st->rr < 0)) {
+            hold = 1;
+        }
+        acc = planned_reference(cfg, st, p, hold);
+        if (st->rem != 0 || st->rr != 0) {
+            turning_ref = 1;
+        }
+        e = planned_deadband(cfg, st, diff_fine(st->pr, hf), turning_ref);
+        ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
+                      ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
+        raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
+                       ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
+        st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
+        ilim = ap_lshift64(lim, AP_ISHIFT);
+        pre = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        if (turning_ref == 0) {
+            int s = (int)cfg->gi_s[p] - AP_ISHIFT;
+            int64_t inc;
+            if (s >= 0) {
+                inc = ap_mul_shift64(e, cfg->gi_m[p], s);
+            } else {
+                inc = ap_lshift64((int64_t)e * cfg->gi_m[p], -s);
+            }
+            if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
+                st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
+            }
+        }
+        target = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        if (target > lim || target < -lim) {
+            exceeded = 1;
+        }
+        target = ap_clamp32(target, -lim, lim);
+    }
+    /* the order: at the gear's rate, and only for a change of at least order_db (no dither) */
+    u = st->u;
+    du = ap_sub32(target, u);
+    if (ap_abs32(du) >= cfg->order_db || target == 0 || target == lim || target == -lim) {
+        u = ap_add32(u, ap_clamp32(du, -cfg->order_rate, cfg->order_rate));
+    }
+    st->u = ap_clamp32(u, -lim, lim);
+    st->order = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->u, AP_FINE_SHIFT)), -st->rudder_limit,
+                                    st->rudder_limit);
+    return exceeded;
+}
+
 /* ---- firmware/core/autopilot.py ------------------------------------------------------------------ */
 
 AP_NOINLINE static int32_t rot_step(int32_t rot, uint16_t ts_ms)
@@ -193,6 +385,12 @@ static void state_clear(ap_state_t *st)
     st->rot_preset = 0;
     st->rot_step = 0;
     st->ticks = 0;
+    st->pr = 0;
+    st->rr = 0;
+    st->rem = 0;
+    st->fb = 0;
+    st->hr = 0;
+    st->wdb = 0;
 }
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
@@ -231,6 +429,7 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     st->offh_ticks = 0;
     st->steer_model = st->u;
     st->steer_ticks = 0;
+    planned_engage(st);
 }
 
 static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out,
@@ -252,12 +451,21 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         break;
     case AP_CMD_SET_HEADING:
         if (autom) {
-            st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            if (cfg->law == AP_LAW_PLANNED) {
+                planned_set_heading(st, ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            } else {
+                st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            }
         }
         break;
     case AP_CMD_CHANGE_HEADING:
         if (autom) {
-            st->hts = (uint16_t)norm_wire(st->hts + ap_clamp32(arg, 1 - AP_HEADING_HALF, AP_HEADING_HALF - 1));
+            if (cfg->law == AP_LAW_PLANNED) {
+                planned_change_heading(st, ap_clamp32(arg, 1 - AP_HEADING_HALF, AP_HEADING_HALF - 1));
+            } else {
+                st->hts =
+                    (uint16_t)norm_wire(st->hts + ap_clamp32(arg, 1 - AP_HEADING_HALF, AP_HEADING_HALF - 1));
+            }
         }
         break;
     case AP_CMD_SET_RUDDER_LIMIT:
@@ -424,6 +632,8 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         if (h != st->heading) {
             moved = 1;
         }
+        /* the rate of turn from the heading (planned law's fallback), from consecutive fresh samples */
+        planned_heading_rate(st, diff_fine(FINE(h), FINE(st->heading)), st->heading_age <= 1 ? 1 : 0);
         st->heading = h;
         st->heading_age = 0;
     } else if (st->heading_age < AP_AGE_MAX) {
@@ -477,6 +687,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
             st->hts = st->heading;
             st->ramp = FINE(st->heading);
             st->pf = st->ramp;
+            st->pr = st->ramp;
         }
         st->integ = 0;
         st->ed = 0;
@@ -491,6 +702,22 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->integ = 0;
         st->ed = 0;
         st->offh_ticks = 0;
+    } else if (cfg->law == AP_LAW_PLANNED) {
+        exceeded = (uint8_t)planned_step(cfg, st, heading_ok);
+        sp = st->pr;
+        if (heading_ok) {
+            e = diff_fine(sp, FINE(st->heading));
+        } else {
+            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            if (frozen_hdg) {
+                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+            }
+        }
+        if (st->rem != 0 || st->rr != 0) {
+            st->mode = AP_MODE_TURN;
+        } else {
+            st->mode = AP_MODE_AUTO;
+        }
     } else {
         setpoint_path(cfg, st);
         sp = shaped_setpoint(cfg, st);

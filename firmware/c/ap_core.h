@@ -37,7 +37,16 @@
     S(uint16_t, off_heading_delay) S(uint8_t, bumpless) S(int32_t, rot_preset) S(uint8_t, two_dof)      \
     S(uint8_t, freeze_window) S(uint16_t, heading_timeout) S(uint16_t, stw_timeout)                     \
     S(uint16_t, rudder_timeout)                                                                         \
-    S(int32_t, steer_rate) S(int16_t, steer_tol) S(uint16_t, steer_delay)
+    S(int32_t, steer_rate) S(int16_t, steer_tol) S(uint16_t, steer_delay)                              \
+    S(uint8_t, law) S(uint8_t, weather) S(int32_t, order_rate) S(int32_t, order_db)                     \
+    S(int32_t, wf_m) S(uint8_t, wf_s) S(int32_t, rq_m) S(uint8_t, rq_s)                                 \
+    A(int32_t, rm_m, AP_MAX_POINTS) A(uint8_t, rm_s, AP_MAX_POINTS)                                     \
+    A(int32_t, am_m, AP_MAX_POINTS) A(uint8_t, am_s, AP_MAX_POINTS)                                     \
+    A(int32_t, fr_m, AP_MAX_POINTS) A(uint8_t, fr_s, AP_MAX_POINTS)                                     \
+    A(int32_t, fa_m, AP_MAX_POINTS) A(uint8_t, fa_s, AP_MAX_POINTS)                                     \
+    A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
+    A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
+    A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -50,7 +59,8 @@
     S(uint8_t, active)                                                                                  \
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
-    S(int32_t, rot_step) S(int32_t, ticks)
+    S(int32_t, rot_step) S(int32_t, ticks)                                                              \
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -165,6 +165,30 @@ static inline int64_t ap_mul_shift64(int64_t a, int64_t m, int s)
     return ap_rshift_round(ap_mul64(a, m), s);
 }
 
+/* floor(sqrt(x)) of a non-negative int64 (x <= 0 gives 0): the bit-by-bit method, one result bit per
+ * round, no division (fixed.isqrt64). */
+static inline int64_t ap_isqrt64(int64_t x)
+{
+    int64_t r = 0;
+    int64_t b = INT64_C(1) << 62;
+    if (x <= 0) {
+        return 0;
+    }
+    while (b > x) {
+        b = b >> 2;
+    }
+    while (b != 0) {
+        if (x >= r + b) {
+            x = x - (r + b);
+            r = (r >> 1) + b;
+        } else {
+            r = r >> 1;
+        }
+        b = b >> 2;
+    }
+    return r;
+}
+
 /* Saturating absolute value and negation: ap_abs32(INT32_MIN) == INT32_MAX. */
 static inline int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x) : x; }
 static inline int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }

@@ -449,18 +449,33 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.steer_rate = rng.randint(0, 400000)
     cfg.steer_tol = rng.randint(0, 1000)
     cfg.steer_delay = rng.randint(0, 60)
+    # the planned law (half the random configurations run the paper's PID)
+    cfg.law = rng.randrange(2)
+    cfg.weather = rng.randint(0, 9)
+    cfg.order_rate = rng.randint(1, 400000)
+    cfg.order_db = rng.choice((0, 1, 800, 20000))
+    for name in ("wf", "rq"):
+        setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
+        setattr(cfg, name + "_s", rng.randint(30, 62) if name == "wf" else rng.randint(20, 40))
+    for name in ("rm", "am", "fr", "fa", "gp", "gd", "gi"):
+        ms = [mant() if rng.random() < 0.95 else 0 for _ in range(io.MAX_POINTS)]
+        if name in ("rm", "am"):
+            ms = [abs(m) for m in ms]
+        setattr(cfg, name + "_m", tuple(ms))
+        setattr(cfg, name + "_s", tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS)))
     return cfg
 
 
 def plain_config(base: io.Config) -> io.Config:
-    """``base`` with the paper's plain switching: no hysteresis, no dwell, no bumpless re-seeding (what the
-    stand's ``switching = "plain"`` sets through the settings)."""
+    """``base`` with the paper's plain switching and law: no hysteresis, no dwell, no bumpless re-seeding,
+    the paper's PID (the default configuration runs the planned law)."""
     cfg = io.Config()
     for name in io.Config.__slots__:
         setattr(cfg, name, getattr(base, name))
     cfg.hyst = 0
     cfg.dwell_ticks = 0
     cfg.bumpless = 0
+    cfg.law = io.LAW_PAPER  # plain switching is the paper's rule: with the paper's PID
     return cfg
 
 

@@ -24,7 +24,7 @@ from firmware.core import io
 HEADER = "ap_tables.h"
 
 # module-level int constants of the core, exported as AP_<NAME>
-_CONST_MODULES = ("firmware.core.io", "firmware.core.autopilot")
+_CONST_MODULES = ("firmware.core.io", "firmware.core.autopilot", "firmware.core.planned")
 
 
 class ExportError(ValueError):

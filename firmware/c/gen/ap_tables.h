@@ -17,6 +17,13 @@
 #define AP_HALF_FINE 128679936
 #define AP_AGE_MAX 65535
 #define AP_COUNT_MAX 2147483647
+#define AP_RQ 8
+#define AP_REM_MAX 257359872
+#define AP_LAW_PAPER 0
+#define AP_LAW_PLANNED 1
+#define AP_WEATHER_AUTO 8
+#define AP_WEATHER_STEP 44
+#define AP_WEATHER_AUTO_MAX 349
 #define AP_CMD_NONE 0
 #define AP_CMD_ENGAGE 1
 #define AP_CMD_STANDBY 2
@@ -56,6 +63,8 @@
 #define AP_ROT_MIN 5585
 #define AP_ROT_MAX 2792527
 #define AP_OFF_HEADING_DELAY_MAX 6000
+/* firmware.core.planned */
+#define AP_WDB_SHIFT 10
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -96,6 +105,28 @@
     .steer_rate = 89361, \
     .steer_tol = 349, \
     .steer_delay = 30, \
+    .law = 1, \
+    .weather = 0, \
+    .order_rate = 178722, \
+    .order_db = 35744, \
+    .wf_m = 848344963, \
+    .wf_s = 35, \
+    .rq_m = 549755814, \
+    .rq_s = 24, \
+    .rm_m = {567348000, 558551907, 608029930, 575044581, 0, 0}, \
+    .rm_s = {20, 19, 18, 17, 0, 0}, \
+    .am_m = {821511757, 885887243, 562844102, 663453172, 0, 0}, \
+    .am_s = {27, 27, 26, 26, 0, 0}, \
+    .fr_m = {812849612, 825650394, 758463653, 801970172, 0, 0}, \
+    .fr_s = {28, 29, 30, 31, 0, 0}, \
+    .fa_m = {842048695, 780858860, 614515547, 1042655205, 0, 0}, \
+    .fa_s = {22, 22, 22, 23, 0, 0}, \
+    .gp_m = {689806291, 639679578, 1006822273, 854143144, 0, 0}, \
+    .gp_s = {29, 29, 30, 30, 0, 0}, \
+    .gd_m = {0, 591192103, 657380168, 800153710, 0, 0}, \
+    .gd_s = {0, 32, 30, 30, 0, 0}, \
+    .gi_m = {882952052, 818789860, 644366254, 546651612, 0, 0}, \
+    .gi_s = {40, 40, 40, 40, 0, 0}, \
 }
 
 #endif
