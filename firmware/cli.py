@@ -102,7 +102,6 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
 def cmd_twin(args: argparse.Namespace) -> int:
     from firmware.design.sim import twin_comparison
 
-    args.paper_law = True  # the float twin follows the paper's PID
     d = _design(args)
     n = len(d.bank.points)
     rows = []
@@ -143,8 +142,13 @@ def cmd_settings(args: argparse.Namespace) -> int:
     else:
         state = "no valid slot: defaults (alarm at boot)" if r.corrupt else f"slot {r.slot}, sequence {r.seq}"
         print(f"{args.file}: {state}")
+        names = {"law": ("paper", "planned"), "weather": ("off",) + tuple(f"manual {i}" for i in range(1, 8))
+                 + ("auto",)}
         for k, v in r.settings.as_dict().items():
-            print(f"  {k} = {v}")
+            label = names.get(k)
+            named = label is not None and isinstance(v, int) and 0 <= v < len(label)
+            extra = f" ({label[v]})" if named and label is not None and isinstance(v, int) else ""
+            print(f"  {k} = {v}{extra}")
     return 0
 
 

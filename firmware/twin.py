@@ -14,6 +14,11 @@ Two entry points: ``tick(heading, stw, rudder, cmd, arg)`` (every sample fresh, 
 tools' interface, returns the order in rad or None in STANDBY) and ``step_si(...)`` (each sample or None
 when no fresh one arrived this tick, the rate of turn, the overrun flag: what ``TwinCore`` uses).
 
+With ``Config.law = LAW_PLANNED`` (the default) the planned law (``firmware/core/planned.py``) in floats:
+reference heading, rate and acceleration (rad, rad/s, rad/s^2) from the design's ``PlannedGains`` and the
+fractions in ``firmware.design.config``, the same feedforward, damping, wave filter, deadband, integrator and
+order rate limit and deadband.
+
 Where the float twin may differ from the core by one tick or one wire unit: comparisons on quantities the
 core quantises (the ramp reaching the heading to steer, the off-heading limit, the steering-check model),
 and the wrap of headings at 2 pi instead of the core's 62832 wire units (1.5e-5 rad).
@@ -26,7 +31,7 @@ import math
 from firmware.core import io as cio
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
-from firmware.design.config import Design
+from firmware.design.config import ACCEL_FRACTION, RATE_FRACTION, WAVE_TAU_S, Design
 
 TWO_PI = 2.0 * math.pi
 WIRE_RAD = 1e-4  # heading and rudder wire unit, rad
@@ -106,6 +111,16 @@ class Twin:
         self.steer_rate = cfg.steer_rate * FINE_RAD
         self.steer_tol = cfg.steer_tol * WIRE_RAD
         self.ticks = 0
+        # the planned law: reference heading, rate, remaining signed angle; filter states (SI)
+        self.pr = 0.0
+        self.rr = 0.0
+        self.rem = 0.0
+        self.fb = 0.0
+        self.hr = 0.0
+        self.wdb = 0.0
+        self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
+        self.order_db = cfg.order_db * FINE_RAD
+        self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -164,6 +179,7 @@ class Twin:
         self.offh_ticks = 0
         self.steer_model = self.u
         self.steer_ticks = 0
+        self.pr, self.rr, self.rem, self.fb, self.hr, self.wdb = self.heading, 0.0, 0.0, 0.0, 0.0, 0.0
 
     def _command(self, cmd: int, arg: int) -> None:
         auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
@@ -178,10 +194,16 @@ class Twin:
         elif cmd == cio.CMD_SET_HEADING:
             if auto:
                 self.hts = (_iclamp(arg, 0, cio.HEADING_FULL - 1) * WIRE_RAD) % TWO_PI
+                if self.cfg.law == cio.LAW_PLANNED:
+                    d = _wrap(self.hts - self.pr)
+                    self.rem = math.pi if d <= -math.pi + 1e-12 else d  # exactly 180 deg: to starboard
         elif cmd == cio.CMD_CHANGE_HEADING:
             if auto:
-                d = _iclamp(arg, 1 - cio.HEADING_HALF, cio.HEADING_HALF - 1)
-                self.hts = (self.hts + d * WIRE_RAD) % TWO_PI
+                d = _iclamp(arg, 1 - cio.HEADING_HALF, cio.HEADING_HALF - 1) * WIRE_RAD
+                if self.cfg.law == cio.LAW_PLANNED:  # the signed angle still to turn, at most one turn
+                    d = _clamp(d, -TWO_PI - self.rem, TWO_PI - self.rem)
+                    self.rem += d
+                self.hts = (self.hts + d) % TWO_PI
         elif cmd == cio.CMD_SET_RUDDER_LIMIT:
             self.rudder_limit_w = _iclamp(arg, cio.RUDDER_LIMIT_MIN, self.cfg.rudder_max)
             self.dirty = True
@@ -240,6 +262,68 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
+    def _planned(self) -> None:
+        """The planned law in floats (firmware/core/planned.py)."""
+        cfg, ts = self.cfg, self.ts
+        g = self.d.planned[self.point]
+        lim = self.rudder_limit
+        if not self.heading_ok or self.frozen:  # the reference stops with the ship
+            self.rem = _clamp(self.rem + _wrap(self.pr - self.heading), -TWO_PI, TWO_PI)
+            self.pr, self.rr = self.heading, 0.0
+        rm = self.rot_in if self.rot_age <= cfg.heading_timeout else self.hr
+        target = 0.0
+        if not self.heading_ok:
+            self.frozen = True
+            self.fb = 0.0
+        else:
+            if self.frozen:  # recovery: from the measured heading and rate of turn
+                self.rr = _clamp(rm, -self.rot, self.rot)
+                self.frozen = False
+            hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
+            rmax = min(self.rot, RATE_FRACTION * g.K * lim)
+            amax = ACCEL_FRACTION * g.K * lim / g.T
+            rem, rr = self.rem, self.rr
+            v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
+            if rem < 0:
+                v = -v
+            dv = _clamp(v - rr, -amax * ts, amax * ts)
+            if hold and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
+                dv = 0.0
+            nr = rr + dv
+            step = nr * ts
+            if (rem > 0 and step >= rem) or (rem < 0 and step <= rem) or (rem == 0 and abs(nr) <= amax * ts):
+                self.pr, self.rem, nr = (self.pr + rem) % TWO_PI, 0.0, 0.0
+            else:
+                self.pr, self.rem = (self.pr + step) % TWO_PI, rem - step
+            acc = (nr - rr) / ts
+            self.rr = nr
+            turning = self.rem != 0 or self.rr != 0
+            e = _wrap(self.pr - self.heading)
+            if cfg.weather != 0:
+                if cfg.weather >= cio.WEATHER_AUTO:
+                    if not turning:
+                        self.wdb += (abs(e) - self.wdb) / 1024.0
+                    db = min(self.wdb, cio.WEATHER_AUTO_MAX * WIRE_RAD)
+                else:
+                    db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
+                e = e - _clamp(e, -db, db)
+            ff = (g.T * acc + self.rr) / g.K
+            raw = g.kp * e + g.kd * (self.rr - rm)
+            self.fb += self.wf * (raw - self.fb)
+            pre = ff + self.fb + self.integ
+            if not turning:
+                inc = g.ki * ts * e
+                if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
+                    self.integ = _clamp(self.integ + inc, -lim, lim)
+            target = ff + self.fb + self.integ
+            self.exceeded = abs(target) > lim
+            target = _clamp(target, -lim, lim)
+        du = target - self.u
+        if abs(du) >= self.order_db or target in (0.0, lim, -lim):
+            self.u += _clamp(du, -self.order_rate, self.order_rate)
+        self.u = _clamp(self.u, -lim, lim)
+        self.order = self.u
+
     # ---- supervision ---------------------------------------------------------------------------------------
     def _turning(self) -> bool:
         if self.rot_age <= self.cfg.heading_timeout and abs(self.rot_in) > cio.FREEZE_ROT * ROT_RAD_S:
@@ -278,6 +362,8 @@ class Twin:
         if heading is not None:
             h = heading % TWO_PI
             moved = h != self.heading
+            if self.heading_age <= 1:  # the planned law's fallback rate of turn
+                self.hr += (_wrap(h - self.heading) / self.ts - self.hr) / 8.0
             self.heading, self.heading_age = h, 0
         elif self.heading_age < cio.AGE_MAX:
             self.heading_age += 1
@@ -313,7 +399,7 @@ class Twin:
         self.sp = self.pf
         if self.mode == cio.MODE_STANDBY:
             if self.heading_ok:  # the setpoint output stays the previous prefilter state (as the core's)
-                self.hts = self.ramp = self.pf = self.heading
+                self.hts = self.ramp = self.pf = self.pr = self.heading
             self.integ = self.ed = self.e_prev = self.u = self.order = 0.0
             self.frozen = False
             self.offh_ticks = self.steer_ticks = 0
@@ -321,6 +407,16 @@ class Twin:
         elif self.mode == cio.MODE_OVERRIDE:
             self.integ = self.ed = 0.0
             self.offh_ticks = 0
+        elif cfg.law == cio.LAW_PLANNED:
+            self._planned()
+            self.sp = self.pr
+            if self.heading_ok:
+                self.e = _wrap(self.sp - self.heading)
+            else:
+                active |= cio.ALARM_HEADING_LOST
+                if frozen_hdg:
+                    active |= cio.ALARM_HEADING_FROZEN
+            self.mode = cio.MODE_TURN if (self.rem != 0 or self.rr != 0) else cio.MODE_AUTO
         else:
             self._setpoint_path()
             dp = self.d.discrete[self.point]

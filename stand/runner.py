@@ -131,8 +131,14 @@ def autopilot_settings(sc: Scenario) -> Any:
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
     from firmware.settings import DEFAULTS
+    from stand.scenario import gear_rate_deg_s
 
-    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    changes: dict[str, int] = {
+        "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
+        "law": 0 if sc.law == "paper" else 1,
+        # the order's rate limit at the gear's rate (0.1 deg/s)
+        "gear_rate": max(1, int(round(gear_rate_deg_s(sc.plant, sc.steering) * 10))),
+    }
     if sc.switching == "plain":
         # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
         # integrator (no bumpless re-seeding)
@@ -596,6 +602,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         "switching": sc.switching,
         "switching_rule": switching_rule(sc),
         "core": sc.core,
+        "law": sc.law,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
         "wiring": sc.wiring,
@@ -679,6 +686,9 @@ def write_outputs(
         "steering gear": sc.steering,
         "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s" if sc.beta else ""),
         "switching": switching_rule(sc),
+        "control law": "the planned turn (reference model, Nomoto feedforward, rate damping)"
+        if sc.law == "planned"
+        else "the paper's PID (setpoint ramp and prefilter)",
         "core": "fixed point (the integer core)"
         if sc.core == "fixed"
         else "the float twin (firmware/twin_core.py)",

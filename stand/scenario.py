@@ -40,6 +40,7 @@ ACTIONS = (
 )
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
+LAWS = ("paper", "planned")  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
 
 
@@ -138,6 +139,7 @@ class Scenario:
     switching: str | None = None
     rudder_limit_deg: float | None = None  # None: the steering gear's maximum angle (gear_max_deg)
     core: str = "fixed"
+    law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
     wiring: str = "n0183"
     can: str | None = None
     nmea: str | None = None
@@ -451,11 +453,12 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
 
     ap = c.table(data, (), "autopilot")
-    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "core"))
+    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "core", "law"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
     sc.core = c.string(ap, ("autopilot",), "core", "fixed", CORES) or "fixed"
+    sc.law = c.string(ap, ("autopilot",), "law", "planned", LAWS) or "planned"
     try:
         gear_max = sc.gear_max_deg
     except ValueError as exc:
@@ -579,6 +582,15 @@ def loads(text: str, source: str = "<string>") -> Scenario:
                     f"(duration {sc.duration_s:g} s)"
                 )
     return sc
+
+
+def gear_rate_deg_s(plant: str, steering: str = "default") -> float:
+    """The steering gear's rate, deg/s: the named profile, or the plant's default gear."""
+    from plant_emulator.plant import DEFAULT_STEERING
+    from plant_emulator.steering_gear import get_profile
+
+    name = DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering
+    return math.degrees(get_profile(name).max_rate)
 
 
 def gear_max_deg(plant: str, steering: str = "default") -> float:
@@ -705,6 +717,7 @@ def dumps(s: Scenario) -> str:
             "switching": s.switching,
             "rudder_limit_deg": s.rudder_limit_deg,
             "core": s.core if s.core != "fixed" else None,
+            "law": s.law if s.law != "planned" else None,
         },
     )
     table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})

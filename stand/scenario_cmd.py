@@ -41,7 +41,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
 
 
 def add_core_options(p: argparse.ArgumentParser) -> None:
-    """--rudder-limit and --core (shared by `stand run` and `stand crossing`)."""
+    """--rudder-limit, --core and --law (shared by `stand run` and `stand crossing`)."""
     p.add_argument(
         "--rudder-limit",
         type=float,
@@ -54,6 +54,12 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         choices=S.CORES,
         help="autopilot core: fixed (the integer core, default) | twin (the float twin); overrides "
         "autopilot.core",
+    )
+    p.add_argument(
+        "--law",
+        choices=S.LAWS,
+        help="control law: planned (the planned turn, default) | paper (the paper's PID); overrides "
+        "autopilot.law",
     )
 
 
@@ -75,6 +81,8 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.rudder_limit_deg = args.rudder_limit
     if getattr(args, "core", None):
         sc.core = args.core
+    if getattr(args, "law", None):
+        sc.law = args.law
 
 
 def default_out(name: str) -> Path:

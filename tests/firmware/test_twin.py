@@ -44,3 +44,20 @@ def test_twin_standby_and_engage() -> None:
     assert t.tick(1.0, 12.75, 0.0) is None
     assert t.tick(1.0, 12.75, 0.01, io.CMD_ENGAGE) == pytest.approx(0.01)
     assert t.mode == io.MODE_AUTO
+
+
+PLANNED = design_for("paper")  # the default law: the planned turn
+
+
+@pytest.mark.parametrize("point", [0, 1, 2, 3])
+def test_fixed_point_close_to_float_twin_planned_law(point: int) -> None:
+    """The planned law: the float twin follows the core within the order's 0.05 deg step (order_db: the
+    two cross it on different ticks) and a few hundredths of a degree of heading."""
+    assert PLANNED.config.law == io.LAW_PLANNED
+    p = PLANNED.bank.points[point]
+    r = twin_comparison(PLANNED, point, change_deg=30.0, hold_s=1800.0,
+                        ship_factory=paperplant.factory(p.speed))
+    assert r["max_rudder_diff_deg"] <= 0.1, r
+    assert r["max_heading_diff_deg"] <= 0.03, r
+    assert r["rms_rudder_diff_deg"] <= 0.03, r
+    assert r["rms_rudder_fixed_deg"] > 0.05

@@ -227,3 +227,19 @@ def test_refuses_the_tables_of_another_bank() -> None:
     reset(cfg, st, 0)
     tc.step(cfg, st, inp, out)
     assert out.rudder_limit == 1500
+
+
+def test_twin_core_follows_the_core_with_the_planned_law() -> None:
+    """The planned law through TwinCore on the same inputs: the order within 0.1 deg, the setpoint within a
+    few wire units, the same mode on all but a few ticks (the arrival decided in floats), the same alarms."""
+    d, ins, core_out = core_closed_loop(DEFAULTS.with_changes(law=1))
+    assert d.config.law == io.LAW_PLANNED
+    twin_out = twin_replay(d, ins)
+    ro_c, ro_t = _field(core_out, "rudder_order"), _field(twin_out, "rudder_order")
+    assert max(abs(x - y) for x, y in zip(ro_c, ro_t, strict=True)) <= 18  # 0.1 deg
+    sp_c, sp_t = _field(core_out, "setpoint"), _field(twin_out, "setpoint")
+    assert max(min(abs(x - y), io.HEADING_FULL - abs(x - y)) for x, y in zip(sp_c, sp_t, strict=True)) <= 5
+    modes = sum(1 for x, y in zip(_field(core_out, "mode"), _field(twin_out, "mode"), strict=True) if x != y)
+    assert modes <= 20
+    assert {io.MODE_AUTO, io.MODE_TURN} <= set(_field(core_out, "mode"))
+    assert max(abs(x) for x in ro_c) > 500

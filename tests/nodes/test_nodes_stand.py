@@ -260,7 +260,8 @@ def test_bus_delay_duplicate_reorder_are_survived():
     f = c["faults"]["plant"]
     assert f["delayed"] > 100 and f["duplicated"] > 20
     assert c["autopilot"]["hal"]["dropped"].get("stw.stale", 0) == 0  # speed is on NMEA 0183 here
-    assert c["autopilot"]["mode"] == core_io.MODE_AUTO
+    # still engaged (the planned law's 5 deg turn takes about 35 s on the paper ship: AUTO or TURN)
+    assert c["autopilot"]["mode"] in (core_io.MODE_AUTO, core_io.MODE_TURN)
     s.close()
 
 

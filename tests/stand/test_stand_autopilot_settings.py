@@ -115,13 +115,15 @@ heading_deg = 150
 
 def test_the_autopilot_boots_with_the_gear_limit(tmp_path, capsys):
     """On the real stand, a harbour turn at 2.5 m/s: the core's limit is the gear's 10 deg (the firmware's
-    default would be 20), the orders stay inside it; --rudder-limit 6 holds them at 6 deg."""
+    default would be 20), the orders stay inside it; --rudder-limit 6 holds them at 6 deg. With the paper's
+    law, which asks for the limit in this turn (the planned law plans the turn inside it)."""
     f = tmp_path / "limit.toml"
-    f.write_text(SHORT)
+    f.write_text(SHORT.replace("[initial]", '[autopilot]\nlaw = "paper"\n[initial]'))
     out = tmp_path / "run"
     assert cli.main(["run", str(f), "--out", str(out), "--json", "--no-progress"]) == 0
     m = json.loads(capsys.readouterr().out)
     assert m["autopilot_rudder_limit_deg"] == pytest.approx(10.0) and m["core"] == "fixed"
+    assert m["law"] == "paper"
     assert 9.5 < m["max_rudder_order_deg"] <= 10.0 + 1e-6
     orders = [float(r["rudder_order_deg"]) for r in _rows(out)]
     assert max(abs(o) for o in orders) <= 10.0 + 1e-3
@@ -184,3 +186,23 @@ def test_compare_trace_differences():
     assert any("rudder order" in r for r in trace_table(d))
     wrap = trace_diffs({**a, "t": [0.0], "heading_deg": [359.5]}, {**a, "t": [0.0], "heading_deg": [0.5]})
     assert wrap["heading_deg"]["max_abs"] == pytest.approx(1.0)
+
+
+def test_the_law_reaches_the_booted_core(tmp_path):
+    """`[autopilot] law`: the settings file the autopilot boots from carries it (default: planned); the
+    order's rate limit is the gear's rate (mss: 5 deg/s)."""
+    for text, law in (("", 1), ('[autopilot]\nlaw = "paper"\n', 0), ('[autopilot]\nlaw = "planned"\n', 1)):
+        sc = loads("duration_s = 1\n" + text)
+        stand = runner.make_stand(sc, tmp_path / str(law), {})
+        try:
+            cfg = stand.core_config
+            assert cfg.law == law
+        finally:
+            stand.close()
+    assert runner.autopilot_settings(loads("duration_s = 1\n")).gear_rate == 50
+
+
+def test_law_option_and_scenario_key_errors(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('duration_s = 1\n[autopilot]\nlaw = "fuzzy"\n')
+    assert cli.main(["run", str(f), "--no-progress"]) == 2
