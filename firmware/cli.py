@@ -131,10 +131,55 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+SETTING_NAMES = {"law": ("paper", "planned"),
+                 "weather": ("off",) + tuple(f"manual {i}" for i in range(1, 8)) + ("auto",)}
+
+
+def _setting_changes(items: list[str]) -> dict[str, int | str]:
+    """``NAME=VALUE`` items -> Settings changes (names for law and weather, integers otherwise)."""
+    from firmware.settings import field_names
+
+    names = set(field_names())
+    out: dict[str, int | str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or name not in names:
+            raise UsageError(f"--set {item!r}: NAME=VALUE with NAME one of {', '.join(sorted(names))}")
+        if name == "bank":
+            out[name] = value
+            continue
+        if value == "auto" and name == "weather":
+            value = "8"
+        if name in SETTING_NAMES and value in SETTING_NAMES[name]:
+            value = str(SETTING_NAMES[name].index(value))
+        try:
+            v = int(value)
+        except ValueError:
+            raise UsageError(f"--set {item!r}: {name} needs an integer") from None
+        bad = (name == "law" and v not in (0, 1)) or (name == "weather" and not 0 <= v <= 8)
+        if bad or (v < 0 and name != "rudder_limit"):
+            raise UsageError(f"--set {item!r}: out of range")
+        out[name] = v
+    return out
+
+
 def cmd_settings(args: argparse.Namespace) -> int:
+    import struct
+
     from firmware.settings import FileEeprom, SettingsStore
 
-    r = SettingsStore(FileEeprom(args.file)).load()
+    store = SettingsStore(FileEeprom(args.file))
+    r = store.load()
+    if args.set:
+        changes = _setting_changes(args.set)
+        try:
+            store.save(r.settings.with_changes(**changes))
+        except struct.error as exc:
+            raise UsageError(f"--set: a value does not fit its field ({exc})") from None
+        except OSError as exc:
+            raise UsageError(f"cannot write {args.file}: {exc.strerror}") from None
+        r = store.load()
     obj = {"file": str(args.file), "corrupt": r.corrupt, "slot": r.slot, "seq": r.seq,
            "valid_slots": r.valid_slots, "settings": r.settings.as_dict()}
     if args.json:
@@ -142,10 +187,8 @@ def cmd_settings(args: argparse.Namespace) -> int:
     else:
         state = "no valid slot: defaults (alarm at boot)" if r.corrupt else f"slot {r.slot}, sequence {r.seq}"
         print(f"{args.file}: {state}")
-        names = {"law": ("paper", "planned"), "weather": ("off",) + tuple(f"manual {i}" for i in range(1, 8))
-                 + ("auto",)}
         for k, v in r.settings.as_dict().items():
-            label = names.get(k)
+            label = SETTING_NAMES.get(k)
             named = label is not None and isinstance(v, int) and 0 <= v < len(label)
             extra = f" ({label[v]})" if named and label is not None and isinstance(v, int) else ""
             print(f"  {k} = {v}{extra}")
@@ -184,8 +227,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("outdir", help="output folder")
     p.set_defaults(func=cmd_figures)
 
-    p = sub.add_parser("settings", help="show what a settings store file (EEPROM image) holds")
+    p = sub.add_parser("settings", help="show (or change with --set) what a settings store file holds")
     p.add_argument("file", help="the settings store file")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a setting and save it (repeatable), e.g. law=paper, law=planned, "
+                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
 

@@ -81,6 +81,23 @@ def test_settings_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     SettingsStore(FileEeprom(f)).save(DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=0))
     obj = _json(capsys, ["settings", str(f), "--json"])
     assert obj["settings"]["bumpless"] == 0 and obj["settings"]["dwell"] == 0
+    assert obj["settings"]["law"] == 1  # the planned law: the default
+
+
+def test_settings_set_law_and_weather(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "ee.bin"
+    obj = _json(capsys, ["settings", str(f), "--set", "law=paper", "--set", "weather=auto", "--json"])
+    assert obj["corrupt"] is False and obj["settings"]["law"] == 0 and obj["settings"]["weather"] == 8
+    obj = _json(capsys, ["settings", str(f), "--set", "law=planned", "--set", "gear_rate=50", "--json"])
+    assert obj["settings"]["law"] == 1 and obj["settings"]["gear_rate"] == 50
+    assert obj["settings"]["weather"] == 8  # kept
+    assert cli.main(["settings", str(f)]) == 0
+    text = capsys.readouterr().out
+    assert "law = 1 (planned)" in text and "weather = 8 (auto)" in text
+    for bad in ("law=fuzzy", "nosuch=1", "gear_rate=99999", "weather=9", "law"):
+        assert cli.main(["settings", str(f), "--set", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
 
 
 def test_run_and_export_c_delegate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
