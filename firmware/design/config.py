@@ -31,7 +31,7 @@ FINE_PER_RAD = 4096.0 / 1e-4
 RQ_SCALE = float(1 << 8)  # firmware.core.io.RQ
 RATE_FRACTION = 0.4  # r_max = c K limit: safely under the nonlinear ship's real steady rate at that rudder
 ACCEL_FRACTION = 0.3  # a_max = this fraction of K limit / T (the rest of the rudder brakes and corrects)
-ZETA = 0.9  # feedback: damping ratio of the error dynamics on the point's Nomoto model
+ZETA = 1.3  # feedback: damping ratio of the error dynamics on the point's Nomoto model
 OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta = 40 s: 0.05 rad/s)
 KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
