@@ -41,9 +41,10 @@ FAULTS = {
                    lambda s: s.clear("gyro"), HL),  # 5 samples dropped: 2.5 s without heading
     "speed-log-lost": (lambda s: s.inject("log", mode="dropout"), lambda s: s.clear("log"), SL),
     "gear-stuck": (lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF),
-    # 1 % of the gear's rate: slower than the orders in a turn, detected; 20 %: still keeps up with them
+    # 1 % of the gear's rate: slower than the orders in a turn, detected; 20 %: detected too, since the
+    # planned law moves its order at the gear's nominal rate (the paper's slow ramp let a 20 % gear keep up)
     "gear-slow": (lambda s: s.inject("gear", mode="slow", value=0.01), lambda s: s.clear("gear"), SF),
-    "gear-slow-20": (lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"), 0),
+    "gear-slow-20": (lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"), SF),
 }
 # while the fault lasts, a course change (a stuck gear is only visible when the order moves)
 DURING_TURN = {"gear-stuck": math.radians(20.0), "gyro-freeze": math.radians(20.0),

@@ -80,10 +80,11 @@ ZENOH_FAULTS: dict[str, ZFault] = {
     "gear-stuck": ZFault(lambda s: s.inject("gear", mode="stuck"), lambda s: s.clear("gear"), SF,
                          turn=True, fault_s=45.0, recovery_s=280.0),
     # one pump of two gone and the other barely moving (1 % of the rate): slower than the autopilot's
-    # orders in a turn, detected; at 20 % it still keeps up with them (orders move at ~0.1 deg/s here)
+    # orders in a turn, detected; at 20 % detected too: the planned law's orders move at the gear's
+    # nominal rate (the paper's ramp moved them at ~0.1 deg/s, which a 20 % gear followed)
     "gear-slow": ZFault(lambda s: s.inject("gear", mode="slow", value=0.01), lambda s: s.clear("gear"), SF,
                         turn=True, fault_s=75.0, recovery_s=280.0),
-    "gear-slow-20": ZFault(lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"),
+    "gear-slow-20": ZFault(lambda s: s.inject("gear", mode="slow", value=0.2), lambda s: s.clear("gear"), SF,
                            turn=True, fault_s=60.0, recovery_s=280.0),
     "bus-delay": ZFault(lambda s: s.inject("bus", delay=0.2, target="plant"), lambda s: s.clear("bus"),
                         bus=True, counters={"delayed": 1}),
@@ -310,7 +311,8 @@ def test_autopilot_restart_mid_run_over_zenoh_boots_standby_with_persisted_setti
         engage(s, orders, alarms)
         s.panel.set_heading(target)
         missed1 = s.plant_node.counters["missed_ticks"]
-        _run_checked(s, 120.0, orders, alarms)  # it drifted while the autopilot was down and in STANDBY
+        # it drifted while the autopilot was down and in STANDBY (the planned law's turn back: about 2 min)
+        _run_checked(s, 180.0, orders, alarms)
         missed_after = s.plant_node.counters["missed_ticks"] - missed1
         snap = s.snapshot()
     finally:
@@ -404,7 +406,9 @@ def test_rogue_orders_and_commands_over_zenoh_ignored_and_counted(tmp_path):
             rogue.send(127237, {"steeringMode": 3, "headingToSteerCourse": 10000})
             _run_checked(s, TS, orders, alarms)
             rogue.poll()
-            assert abs(s.plant.state.rudder) < math.radians(3.0)  # the gear never followed the rogue
+            # the gear never followed the rogue's 17 deg (the planned law damps the ship's yaw at engage: a
+            # few degrees of its own)
+            assert abs(s.plant.state.rudder) < math.radians(5.0)
         _run_checked(s, 10.0, orders, alarms)  # everything the rogue sent has arrived
         c = s.counters()["plant"]
         snap = s.snapshot()
@@ -418,7 +422,7 @@ def test_rogue_orders_and_commands_over_zenoh_ignored_and_counted(tmp_path):
     hts = snap["heading_to_steer"]
     assert hts is not None and abs((hts - target + math.pi) % (2 * math.pi) - math.pi) < 2e-4, hts
     assert heading_err(s, target) <= math.radians(1.5)
-    assert max(abs(o) for o in orders) <= math.radians(3.0)
+    assert max(abs(o) for o in orders) <= math.radians(5.0)
     assert s.sync_timeouts == 0
     _logs_cover(tmp_path, len(alarms))
 
