@@ -5,7 +5,7 @@ at the first tick whose simulated time is T or later, before that tick's frames:
 (speed/rpm orders through the node's pending orders, sensor and steering-gear faults through the plant's
 failure API), operator events through a bridge-panel node in this process (`stand.panel.BridgePanel`, its own
 NMEA 2000 device with its own NAME and address claim, on its own handle of the same bus, exactly as in
-`stand.runtime`; imported only when the timeline has operator events). In lockstep the plant waits until
+`stand.rig`; imported only when the timeline has operator events). In lockstep the plant waits until
 the panel's frames have come back on its own handle before it sends the tick's frames, so that the
 autopilot has them before that tick's System Time: the same timeline gives the same run.
 """
@@ -25,10 +25,13 @@ import can
 from bus.cli_common import UsageError, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
+from events.vocabulary import ACTIONS as VOCABULARY
+from events.vocabulary import spike_si
 
 from .node import AUTOPILOT_NAME, PlantNode, open_line_port
 from .plant import Plant, PlantConfig
-from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
+from .timeline import ACTIONS as PLAYABLE
+from .timeline import Event, TimelineError, collect
 
 
 # ---- console ---------------------------------------------------------------------------------------------
@@ -64,12 +67,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="lockstep: send $PSSTK tick markers after each tick's sentences "
                         "(auto: on a non-local port)")
     p.add_argument("--event", action="append", metavar="T:ACTION[=ARG]",
-                   help="timeline event at simulated time T s (repeatable), e.g. 20:engage, 40:heading=30, "
-                        "300:speed=9.0, 500:dropout=gyro,3, 600:ack; actions: speed, rpm, dropout, freeze, "
-                        "nan, spike, gear-stuck, gear-slow, clear (plant); engage, standby, heading, "
-                        "heading-change, rudder-limit, ack (bridge panel)")
+                   help="timeline event at simulated time T s (repeatable), the event language of a "
+                        "scenario (docs/events.md), e.g. 20:engage, 40:heading=30, 41:heading_change=-15, "
+                        "300:speed=9.0, 500:fault=dropout,gyro,3, 600:clear=gyro, 601:ack; actions: "
+                        + ", ".join(f"{a} ({VOCABULARY[a].acts_on})" for a in PLAYABLE))
     p.add_argument("--timeline", metavar="FILE",
-                   help="timeline file (TOML, [[event]] tables with t, action, arg), before the --event ones")
+                   help="timeline file (TOML, a scenario's [[event]] tables), before the --event ones")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
@@ -117,9 +120,9 @@ def check_orders(events: list[Event], plant: Plant) -> None:
     for e in events:
         try:
             if e.action == "speed":
-                plant.engine.rpm_for_speed_order(e.params["speed"])
+                plant.engine.rpm_for_speed_order(e.params["speed_m_s"])
             elif e.action == "rpm":
-                plant.engine.check_rpm_order(e.params["rpm"])
+                plant.engine.check_rpm_order(float(e.params["rpm"]))
         except ValueError as exc:
             raise TimelineError(f"{e.describe()}: {exc}") from None
 
@@ -144,8 +147,8 @@ class EventPlayer:
             self.i += 1
             self.apply(e)
             self.applied.append({"t": round(sim_t, 6), "event": e.text})
-            if e.operator:
-                sent += 1
+            if e.operator:  # an engage with a heading is two commands
+                sent += 2 if e.action == "engage" and "heading_deg" in e.params else 1
         self.commands += sent
         return sent
 
@@ -154,35 +157,45 @@ class EventPlayer:
         node = self.node
         plant = node.plant
         if a == "speed":
-            node.pending_speed, node.pending_rpm = p["speed"], None
+            node.pending_speed, node.pending_rpm = p["speed_m_s"], None
         elif a == "rpm":
-            node.pending_rpm, node.pending_speed = p["rpm"], None
-        elif a in SENSOR_FAULTS:
-            plant.inject(p["sensor"], a)
-        elif a == "spike":
-            plant.inject(p["sensor"], "spike", magnitude=p["magnitude"], count=p["count"])
-        elif a == "gear-stuck":
-            plant.inject("gear", "stuck")
-        elif a == "gear-slow":
-            plant.inject("gear", "slow", value=p["factor"])
+            node.pending_rpm, node.pending_speed = float(p["rpm"]), None
+        elif a == "fault":
+            fault = p["fault"]
+            if fault == "gear_failure":
+                mode = p.get("mode", "stuck")
+                value = p.get("value")
+                if mode == "offset" and value is not None:
+                    value = math.radians(float(value))  # the language's degrees; the gear's rad
+                plant.inject("gear", mode, value=None if value is None else float(value))
+            elif fault == "spike":
+                plant.inject(p["sensor"], "spike", magnitude=spike_si(p["sensor"], p["magnitude"]),
+                             count=int(p.get("count", 1)))
+            else:
+                plant.inject(p["sensor"], fault)
         elif a == "clear":
-            plant.clear(p["target"], p["mode"])
+            if "sensor" in p:
+                plant.clear(p["sensor"])
+            else:  # the gear's failures: all, or one mode
+                plant.clear("gear", p.get("mode"))
         else:
             panel = self.panel
             if panel is None:  # pragma: no cover - _run opens a panel whenever there are operator events
                 raise RuntimeError(f"operator event {e.text!r} without a bridge panel")
             if a == "engage":
                 panel.engage()
+                if "heading_deg" in p:
+                    panel.set_heading(math.radians(float(p["heading_deg"])))
             elif a == "standby":
                 panel.standby()
             elif a == "ack":
                 panel.ack()
             elif a == "heading":
-                panel.set_heading(p["rad"])
-            elif a == "heading-change":
-                panel.change_heading(p["rad"])
-            elif a == "rudder-limit":
-                panel.set_rudder_limit(p["rad"])
+                panel.set_heading(math.radians(float(p["heading_deg"])))
+            elif a == "heading_change":
+                panel.change_heading(math.radians(float(p["delta_deg"])))
+            elif a == "rudder_limit":
+                panel.set_rudder_limit(math.radians(float(p["limit_deg"])))
             else:  # pragma: no cover - the parser knows every action
                 raise RuntimeError(f"unknown action {a!r}")
 
