@@ -286,6 +286,8 @@ class Twin:
             v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
             if rem < 0:
                 v = -v
+            if hold and ((rem > 0 and rm < v) or (rem < 0 and rm > v)):
+                v = rm  # the reference waits for a ship that cannot follow
             dv = _clamp(v - rr, -amax * ts, amax * ts)
             if hold and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
                 dv = 0.0

@@ -188,7 +188,7 @@ static int32_t planned_measured_rate(const ap_config_t *cfg, const ap_state_t *s
 }
 
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
-static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, int hold)
+static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, int hold, int32_t rm)
 {
     int32_t lim = st->rudder_limit;
     int32_t rmax = ap_mul_shift32(lim, cfg->rm_m[p], cfg->rm_s[p]);
@@ -213,7 +213,10 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, 
         v = (int32_t)ap_isqrt64(x); /* below rmax */
     }
     if (rem < 0) {
-        v = -v;
+        v = -v; /* 0 <= v <= rmax */
+    }
+    if (hold != 0 && ((rem > 0 && rm < v) || (rem < 0 && rm > v))) {
+        v = rm; /* the reference waits for the ship */
     }
     rr = st->rr;
     dv = ap_clamp32(ap_sub32(v, rr), -amax, amax);
@@ -284,7 +287,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         if ((st->u >= lim && st->rr > 0) || (st->u <= -lim && st->rr < 0)) {
             hold = 1;
         }
-        acc = planned_reference(cfg, st, p, hold);
+        acc = planned_reference(cfg, st, p, hold, rm);
         if (st->rem != 0 || st->rr != 0) {
             turning_ref = 1;
         }

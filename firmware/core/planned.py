@@ -99,10 +99,11 @@ def measured_rate(cfg: Config, st: State) -> int:
     return st.hr
 
 
-def _reference(cfg: Config, st: State, p: int, hold: int) -> int:
+def _reference(cfg: Config, st: State, p: int, hold: int, rm: int) -> int:
     """One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2).
 
-    ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow.
+    ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow, and
+    it comes down to the ship's measured rate ``rm`` (the reference waits for a ship that cannot follow).
     """
     lim = st.rudder_limit
     rmax = mul_shift32(lim, cfg.rm_m[p], cfg.rm_s[p])
@@ -123,6 +124,8 @@ def _reference(cfg: Config, st: State, p: int, hold: int) -> int:
         v = isqrt64(x)
     if rem < 0:
         v = -v
+    if hold != 0 and ((rem > 0 and rm < v) or (rem < 0 and rm > v)):
+        v = rm
     rr = st.rr
     dv = clamp(sub32(v, rr), -amax, amax)
     if hold != 0 and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
@@ -183,7 +186,7 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         hold = 0
         if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):
             hold = 1
-        acc = _reference(cfg, st, p, hold)
+        acc = _reference(cfg, st, p, hold, rm)
         turning = 0
         if st.rem != 0 or st.rr != 0:
             turning = 1

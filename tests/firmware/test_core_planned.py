@@ -187,3 +187,24 @@ def test_paper_law_still_selectable() -> None:
     d.tick(io.CMD_CHANGE_HEADING, _wire(30.0))
     d.run(10)
     assert d.st.rem == 0 and d.st.rr == 0 and d.st.ramp != d.st.pf  # the ramp and prefilter run
+
+
+def test_reference_waits_for_a_ship_that_cannot_follow() -> None:
+    """The rudder at its limit in the turning direction: the reference rate comes down to the ship's measured
+    rate (here none: the ship does not turn), so the reference does not run away and no off-heading alarm is
+    raised by the plan itself (the ship lags it by what it planned before the rudder saturated)."""
+    from firmware.settings import DEFAULTS
+
+    d = Driver(law=1, settings=DEFAULTS.with_changes(rudder_limit=300))  # 1.7 deg: saturates at once
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(60.0))
+    lags = []
+    for _ in range(3000):
+        out = d.tick()
+        lag = diff_fine(out.setpoint << io.FINE_SHIFT, d.heading << io.FINE_SHIFT)
+        lags.append(abs(lag) >> io.FINE_SHIFT)
+    assert out.rudder_order >= 250  # at (or just below) the limit all along
+    assert max(lags) < _wire(5.0)
+    assert not out.alarms & io.ALARM_OFF_HEADING
+    assert d.st.rem > 0 and out.mode == io.MODE_TURN  # the turn is still to do
