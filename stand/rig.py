@@ -39,26 +39,53 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, TypedDict
 
 import can
 
+from bus.devices.panel import BridgePanel
 from bus.logfiles import candump_id, candump_time
 from bus.n2k import ids
+from bus.observed import ObservedBus
+from bus.transports.nmea_ports import open_line_port
 from firmware.core import io as core_io
+from firmware.core.autopilot import step as core_step
 from firmware.hal.accept import AcceptPolicy
-from firmware.hal.nmea_io import open_line_port
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
-from firmware.node import AutopilotNode, build_config, build_design, make_step_fn
+from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_step_fn
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
-from stand.external_sync import ExternalSync
+from plant_emulator.session import PlantSession, SessionError
 from stand.faultbus import FaultyBus
 from stand.inproc_bus import InProcessBus
-from stand.panel import BridgePanel
 
 _ids = itertools.count(1)
 SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
+
+
+class Snapshot(TypedDict):
+    """`Stand.snapshot()`: SI values; the autopilot's from what was decoded off the bus (None before its
+    first 127237 / 65300), the ship's from the plant."""
+
+    t: float
+    heading: float
+    setpoint: float | None
+    heading_to_steer: float | None
+    rudder_order: float | None
+    rudder_angle: float
+    stw: float
+    rpm: float
+    controller: int | None
+    mode: int | None
+    alarms: int | None
+    alarms_unacked: int | None
+    lat: float
+    lon: float
+
+
+#: (step, config, boot alarms) -> the step function the in-process autopilot node uses
+#: (`StandConfig.core_hook`)
+CoreHook = Callable[[StepFn, core_io.Config, int], StepFn]
 
 
 @dataclass
@@ -75,7 +102,8 @@ class StandConfig:
     nmea: str = "local"  # local | local:NAME | udp:HOST:PORT | ... (the autopilot's sensor port)
     clock: str = "lockstep"  # lockstep | realtime
     seed: int = 0
-    sea: str = "calm"
+    sea: int | str = 0  # WMO sea state 0..9 or its name (`plant_emulator.sea.SEA_STATES`)
+    wind_speed: float | None = None  # m/s: an explicit mean wind (None: the sea state's)
     current_set: float = 0.0  # rad, where the current flows to
     current_drift: float = 0.0  # m/s
     wind_from: float = 0.0  # rad, true, where the wind blows from
@@ -93,6 +121,10 @@ class StandConfig:
     ideal_sensors: bool = False
     boot_timeout: float = 30.0  # wall s for an external autopilot to claim its address
     core: str = "fixed"  # fixed: the integer core | twin: the float twin (firmware/twin_core.py)
+    # the step-function hook: called each time the in-process autopilot node is built (boot, restart) with
+    # the step function the node would use (the core's or the twin's), the node's Config and boot alarms;
+    # what it returns steps in its place (a recorder of what reached the core: stand/c_vectors.py)
+    core_hook: CoreHook | None = None
 
 
 class Tap:
@@ -150,57 +182,20 @@ class Tap:
         self.can_fh = self.nmea_fh = None
 
 
-class _TappedBus(FaultyBus):
-    """A FaultyBus that also hands every frame it puts on the wire to the tap; with `rx`, every frame it
-    takes off the wire too (before any receive-side fault), as candump on the bus would see them: with an
-    autopilot process, the plant's handle is the stand's only view of the autopilot's and the panel's
-    frames."""
-
-    def __init__(self, inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> None:
-        super().__init__(inner, clock, seed)
-        self._tap = tap
-        real_send = inner.send
-
-        def send_and_tap(msg: can.Message, timeout: float | None = None) -> None:
-            real_send(msg, timeout)
-            tap.frame(msg)
-
-        self._wire_send = send_and_tap
-        self._real_send = real_send
-        self._tap_frame = tap.frame
-        self.inner = _SendProxy(inner, send_and_tap)  # type: ignore[assignment]
-        self.on_rx: Callable[[can.Message], None] | None = None  # with `rx`: also shown every frame received
-        if rx:
-            real_recv = inner.recv
-            tap_frame = tap.frame
-
-            def recv_and_tap(timeout: float | None = None) -> can.Message | None:
-                msg = real_recv(timeout)
-                if msg is not None:
-                    tap_frame(msg)
-                    if self.on_rx is not None:
-                        self.on_rx(msg)
-                return msg
-
-            self.inner.recv = recv_and_tap
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if self.active or self._tx_delayed:  # the fault section (the proxy taps what leaves it)
-            FaultyBus.send(self, msg, timeout)
-            return
-        self._real_send(msg, timeout)  # no fault: straight onto the wire and into the tap
-        self._tap_frame(msg)
+def _tapped(inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> FaultyBus:
+    """A role's handle: the fault-injecting `FaultyBus` over an `ObservedBus` that hands every frame it puts
+    on the wire to the tap (after the fault section, as candump on the bus would see them); with `rx`,
+    every frame it takes off the wire too (before any receive-side fault): with an autopilot process, the
+    plant's handle is the stand's only view of the autopilot's and the panel's frames."""
+    return FaultyBus(ObservedBus(inner, on_send=[tap.frame], on_recv=[tap.frame] if rx else [],
+                                 owns_inner=True), clock, seed)
 
 
-class _SendProxy:
-    def __init__(self, inner: can.BusABC, send: Any) -> None:
-        self._inner = inner
-        self.send = send
-        self.recv = inner.recv
-        self.channel_info = getattr(inner, "channel_info", "?")
-
-    def shutdown(self) -> None:
-        self._inner.shutdown()
+def _observed(bus: can.BusABC) -> ObservedBus:
+    """The `ObservedBus` under a role's `FaultyBus`."""
+    inner = bus.inner  # type: ignore[attr-defined]
+    assert isinstance(inner, ObservedBus)
+    return inner
 
 
 class _TappedPort:
@@ -249,7 +244,7 @@ class Stand:
         self.plant = Plant(PlantConfig(model=cfg.plant, h=cfg.h, steering=cfg.steering, speed=cfg.speed,
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
-                                       wind_from=cfg.wind_from,
+                                       wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
                                        seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t
@@ -258,10 +253,13 @@ class Stand:
         self.tap = Tap(self.run_dir, self.clock)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
+        if cfg.core_hook is not None and not self.embedded:
+            raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
-        #: an autopilot process in lockstep: the panel kept in step with the ticks (stand/external_sync.py)
-        self.external_sync: ExternalSync | None = None
+        #: an autopilot process in lockstep: the panel kept in step with the ticks (`PlantSession.settle`,
+        #: `catch_up`); None otherwise
+        self.external_sync: PlantSession | None = None
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
@@ -274,7 +272,7 @@ class Stand:
                     if role in _ACCEPT:
                         raw.set_acceptance(_ACCEPT[role])
                     self._raw[role] = raw
-                self.buses[role] = _TappedBus(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
+                self.buses[role] = _tapped(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
@@ -293,7 +291,7 @@ class Stand:
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
             self._bank = bank
             self.core_config: core_io.Config | None
-            self.core_config, core_args = self._core(stored)
+            self.core_config, core_args = self._core(stored, boot_alarms)
             policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=[a_sens, a_panel], clock=self.clock,
@@ -324,14 +322,22 @@ class Stand:
         self._boot()
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
-    def _core(self, stored: Any) -> tuple[core_io.Config, dict[str, Any]]:
+    def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
         """The integer Config and, for `core="twin"`, the node's `step_fn` (docs/architecture.md, "Core
-        selection in the autopilot node"): the float twin of the same design steps in the core's place."""
+        selection in the autopilot node"): the float twin of the same design steps in the core's place.
+        With `core_hook`, the hook's step function steps instead (it is given the one the node would use)."""
         cfg = self.config
         if cfg.core == "fixed":
-            return build_config(self._bank, cfg.beta, cfg.ts, stored), {}
-        design = build_design(self._bank, cfg.beta, cfg.ts, stored)
-        return design.config, {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
+            config = build_config(self._bank, cfg.beta, cfg.ts, stored)
+            args: dict[str, Any] = {}
+        else:
+            design = build_design(self._bank, cfg.beta, cfg.ts, stored)
+            config = design.config
+            args = {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
+        if cfg.core_hook is not None:
+            args = {"step_fn": cfg.core_hook(args.get("step_fn") or core_step, config, boot_alarms),
+                    "core": cfg.core}
+        return config, args
 
     # ---- clock ----------------------------------------------------------------------------------------
     def _set_time(self, t: float) -> None:
@@ -344,8 +350,6 @@ class Stand:
 
     # ---- external autopilot ---------------------------------------------------------------------------
     def _start_external(self, cfg: StandConfig, src: str, uid: int) -> None:
-        from plant_emulator.node import open_line_port as open_plant_port
-
         if cfg.nmea.startswith("local") and src == "n0183":
             raise StandError("NMEA 0183 wiring with an autopilot process needs a real NMEA port "
                              "(udp:HOST:PORT, tcp:..., zenoh...), not local")
@@ -357,8 +361,9 @@ class Stand:
         chan_panel = open_can(cfg.can)
         # the plant's handle taps what it sends and what it receives: every frame on the bus (the panel's
         # handle receives the same frames and is not tapped, so nothing is logged twice)
-        self.buses["plant"] = _TappedBus(chan_plant, self.clock, cfg.seed * 7, self.tap, rx=True)
-        self.buses["panel"] = FaultyBus(chan_panel, self.clock, cfg.seed * 7 + 1)
+        self.buses["plant"] = _tapped(chan_plant, self.clock, cfg.seed * 7, self.tap, rx=True)
+        self.buses["panel"] = FaultyBus(ObservedBus(chan_panel, owns_inner=True), self.clock,
+                                        cfg.seed * 7 + 1)
         nmea_spec = cfg.nmea
         port: Any = None
         if nmea_spec.startswith("local"):
@@ -369,7 +374,7 @@ class Stand:
                 so.bind(("127.0.0.1", 0))
                 nmea_spec = f"udp:127.0.0.1:{so.getsockname()[1]}"  # the autopilot's (unused) NMEA output
         else:
-            port = _TappedPort(open_plant_port(nmea_spec), self.tap)
+            port = _TappedPort(open_line_port(nmea_spec), self.tap)
         self._ports = [port]
         self.autopilot = None
         self.core_config = None
@@ -379,18 +384,16 @@ class Stand:
                                     heading_from=src, speed_from=src, marker=marker,
                                     answer_timeout=cfg.answer_timeout, lockstep=self.lockstep)
         if self.lockstep:
-            sync = self.external_sync = ExternalSync(self, wall=min(2.0, max(0.5, cfg.answer_timeout)))
-            self.buses["plant"].on_rx = sync.plant_received  # type: ignore[attr-defined]
-            panel_send = chan_panel.send
-
-            def send_and_note(msg: can.Message, timeout: float | None = None) -> None:
-                panel_send(msg, timeout)
-                sync.panel_sent(msg)
-
-            chan_panel.send = send_and_note  # type: ignore[method-assign]
-        ap_nmea = _peer_spec(nmea_spec)
+            sync = self.external_sync = PlantSession(
+                self.plant_node, self.panel, wall=min(2.0, max(0.5, cfg.answer_timeout)),
+                faulty=self._faulty, status_sync=True)
+            _observed(self.buses["plant"]).on_recv.append(sync.pending.seen)
+            _observed(self.buses["panel"]).on_send.append(sync.pending.sent)
+        # a zenoh endpoint on port 0: the port the stand's session was given (the autopilot connects there)
+        ap_nmea = _resolved(_peer_spec(nmea_spec), _link_of(port))
+        ap_can = _resolved(_peer_spec(cfg.can), _link_of(chan_plant))
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
-        cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", _peer_spec(cfg.can), "--nmea", ap_nmea,
+        cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", ap_can, "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
                "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
                # the autopilot stops after this long without System Time: above the plant's answer wait
@@ -408,50 +411,35 @@ class Stand:
 
     # ---- boot -------------------------------------------------------------------------------------------
     def _service_all(self, timeout: float = 0.0) -> None:
+        """One service round: the in-process autopilot, the panel, the plant's dispatcher."""
         if self.autopilot is not None:
             self.autopilot.service(0.0)
         self.panel.service(0.0)
         self.plant_node.dispatch(timeout)
 
+    def _faulty(self) -> bool:
+        return any(b.active or b._tx_delayed or b._rx_delayed for b in self.buses.values())
+
     def _boot(self) -> None:
-        """Address claims at -0.5 s; 0.5 s of simulated time for the claims; find the autopilot."""
-        self.plant_node.start()
-        self.panel.start()
-        if self.autopilot is not None:
-            self.autopilot.start()
-        for _ in range(5):
-            self._service_all()
-            self._set_time(round(self._sim_t + 0.1, 9))
-            self.plant_node.sim_t = self._sim_t
-        self._set_time(0.0)
-        self.plant_node.sim_t = 0.0
-        self._service_all()
-        self.plant_node.request_claims()
-        self._service_all()
-        if self.autopilot is None:
-            deadline = time.monotonic() + self.config.boot_timeout
-            last = 0.0
-            while self.plant_node.autopilot_address() is None:
-                if time.monotonic() > deadline:
-                    raise StandError(f"the autopilot process did not claim an address within "
-                                     f"{self.config.boot_timeout:g} s")
-                if self._procs[0].poll() is not None:
-                    raise StandError(f"the autopilot process exited with {self._procs[0].returncode}")
-                if time.monotonic() - last > 0.2:
-                    self.plant_node.request_claims()
-                    last = time.monotonic()
-                self._service_all(0.02)
-            # the autopilot takes commands by the panel's NAME: it must hear the panel's claim now that it
-            # listens (the panel may have answered the boot's requests before the process was up); the
-            # first tick waits until that claim is on the bus (ExternalSync)
-            answered = self.panel.node.counters["requests_answered"]
-            self.plant_node.request_claims()
-            deadline = time.monotonic() + 2.0
-            while (self.panel.node.counters["requests_answered"] == answered
-                   and time.monotonic() < deadline):
-                self._service_all(0.01)
-        elif self.plant_node.autopilot_address() is None:
-            raise StandError("the autopilot did not claim an address")
+        """Address claims at -0.5 s; 0.5 s of simulated time for the claims; find the autopilot
+        (`PlantSession.boot`)."""
+        ap = self.autopilot
+        session = self.external_sync or PlantSession(self.plant_node, self.panel)
+        session.on_time = self._set_time
+        if ap is not None:
+            session.services = [ap.service]
+            session.starts = [ap.start]
+        proc = self._procs[0] if self._procs else None
+        try:
+            session.boot(external=ap is None, deadline=self.config.boot_timeout,
+                         exited=proc.poll if proc is not None else None)
+        except SessionError as exc:
+            if exc.reason == "no_autopilot" and ap is None:
+                raise StandError(f"the autopilot process did not claim an address within "
+                                 f"{self.config.boot_timeout:g} s") from None
+            raise StandError(str(exc)) from None
+        finally:
+            session.services, session.starts = [], []
         self._t_wall = time.monotonic()
 
     # ---- the tick ---------------------------------------------------------------------------------------
@@ -461,7 +449,8 @@ class Stand:
         ap = self.autopilot
         sync = self.external_sync
         if sync is not None:
-            sync.before_tick()
+            sync.node = pn  # the current plant node (a plant restart replaces it)
+            sync.settle()
         if not self.lockstep:
             target = self._t_wall + self._sim_t + self.config.ts
             while True:
@@ -490,7 +479,7 @@ class Stand:
             if b.active or b._tx_delayed or b._rx_delayed:
                 b.pump()
         if sync is not None:
-            sync.after_tick()
+            sync.catch_up()
 
     def run(self, seconds: float) -> None:
         for _ in range(int(round(seconds / self.config.ts))):
@@ -501,11 +490,21 @@ class Stand:
         if not math.isfinite(m_s):
             raise ValueError(f"speed order must be finite, got {m_s!r}")
         self.plant_node.pending_speed = m_s
+        self.plant_node.pending_rpm = self.plant_node.pending_stw = None
+
+    def set_stw_order(self, m_s: float) -> None:
+        """A speed-through-water order: the engine's speed governor holds `m_s` in a seaway (the telegraph,
+        `set_speed_order`, gives the calm-water table's rpm)."""
+        if not math.isfinite(m_s):
+            raise ValueError(f"speed-through-water order must be finite, got {m_s!r}")
+        self.plant_node.pending_stw = m_s
+        self.plant_node.pending_speed = self.plant_node.pending_rpm = None
 
     def set_rpm_order(self, rpm: float) -> None:
         if not math.isfinite(rpm):
             raise ValueError(f"rpm order must be finite, got {rpm!r}")
         self.plant_node.pending_rpm = rpm
+        self.plant_node.pending_speed = self.plant_node.pending_stw = None
 
     # ---- faults -------------------------------------------------------------------------------------------
     def inject(self, kind: str, **params: Any) -> None:
@@ -556,14 +555,14 @@ class Stand:
             stored = settings.settings
         else:
             from firmware.settings import DEFAULTS as stored
-        self.core_config, core_args = self._core(stored)
+        self.core_config, core_args = self._core(stored, boot_alarms)
         self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
                                        **self._ap_args, **core_args)
         self.autopilot.start()
         self.restarts = getattr(self, "restarts", 0) + 1
 
     # ---- state ------------------------------------------------------------------------------------------
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> Snapshot:
         """SI values: the autopilot's from what was decoded off the bus, the ship's from the plant."""
         s = self.plant.state
         st = self.panel.status
@@ -651,9 +650,26 @@ _ACCEPT = {
 
 
 def _panel_name() -> int:
-    from stand.panel import PANEL_NAME
+    from bus.devices.panel import PANEL_NAME
 
     return PANEL_NAME.value
+
+
+def _link_of(handle: Any) -> Any:
+    """The Zenoh link (`ZenohLink`) of a bus or of a port under its wrappers (each holds the next in
+    `.port`), or None."""
+    for _ in range(4):
+        if handle is None or hasattr(handle, "link"):
+            break
+        handle = getattr(handle, "port", None)
+    return getattr(handle, "link", None)
+
+
+def _resolved(spec: str, link: Any) -> str:
+    """``zenoh:HOST:0`` -> ``zenoh:`` and the endpoint the session listens on (the system picked the port)."""
+    if spec.startswith("zenoh:") and spec.endswith(":0") and link is not None and link.listen:
+        return f"zenoh:{link.listen[0]}"
+    return spec
 
 
 def _peer_spec(spec: str) -> str:
