@@ -20,7 +20,7 @@ from typing import Any, TextIO
 import can
 from can.io.generic import TextIOMessageWriter
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, number, print_json
 from bus.logfiles import format_candump
 
 __all__ = ["CandumpWriter", "add_parser", "run", "add_bus_arguments", "open_bus_from_args"]
@@ -132,8 +132,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--iface", metavar="NAME", help="interface name written in each line (default: the channel)"
     )
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
-    p.add_argument("--count", type=int, metavar="N", help="stop after N frames")
+    p.add_argument("--duration", type=number(0, 1e9, unit="s"), metavar="S", help="stop after S seconds")
+    p.add_argument("--count", type=number(1, 10**12, integer=True), metavar="N", help="stop after N frames")
     p.add_argument("--json", action="store_true", help="print a JSON summary at the end")
     p.set_defaults(func=run)
 

@@ -30,7 +30,7 @@ import can
 
 from bus import nmea0183
 from bus.busload import NMEA2000_BITRATE, message_bits
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, number, print_json
 from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, parse_candump
 from bus.n2k import ids, pgns, units
 from bus.n2k.claim import NameTable
@@ -259,10 +259,12 @@ def add_parser(subparsers: Any) -> None:
         "--json", action="store_true", help="print only a JSON summary (counts per PGN) at the end"
     )
     p.add_argument(
-        "--pgn", type=int, action="append", metavar="PGN", help="show only these PGNs (repeatable)"
+        "--pgn", type=number(0, 0x1FFFF, integer=True), action="append", metavar="PGN",
+        help="show only these PGNs, 0..131071 (repeatable)"
     )
-    p.add_argument("--count", type=int, metavar="N", help="stop after N messages")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (live)")
+    p.add_argument("--count", type=number(1, 10**12, integer=True), metavar="N", help="stop after N messages")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"), metavar="S",
+                   help="stop after S seconds (live)")
     p.add_argument(
         "--query-names",
         action="store_true",

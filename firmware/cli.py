@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from bus.cli_common import UsageError, dispatch, make_parser, print_json
+from bus.cli_common import UsageError, dispatch, make_parser, number, print_json, writable_dir
 
 
 def _design(args: argparse.Namespace) -> Any:
@@ -123,6 +123,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
     from firmware.design.figures import make_figures
 
     d = _design(args)
+    writable_dir(args.outdir, "OUTDIR")
     for path in make_figures(d, args.outdir):
         print(path)
     return 0
@@ -161,13 +162,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("closed-loop", help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF")
     _bank_args(p)
-    p.add_argument("--duration", type=float, default=1200.0, help="seconds per run (default 1200)")
+    p.add_argument("--duration", type=number(0, 86400, lo_open=True, unit="s"), default=1200.0,
+                   help="seconds per run, (0, 86400] (default 1200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_closed_loop)
 
     p = sub.add_parser("twin", help="fixed point vs float twin: 30 deg change then heading keeping in a sea")
     _bank_args(p)
-    p.add_argument("--hold", type=float, default=3600.0, help="heading keeping, s (default 3600)")
+    p.add_argument("--hold", type=number(0, 86400, lo_open=True, unit="s"), default=3600.0,
+                   help="heading keeping, s, (0, 86400] (default 3600)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_twin)
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, number, print_json
 from bus.n2k.claim import make_name
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
@@ -44,12 +44,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
     p.add_argument("--accept-from", action="append", metavar="SRC",
                    help="command source (repeatable): name:0xNAME | addr:N | port:SPEC | any")
-    p.add_argument("--address", type=int, default=DEFAULT_ADDRESS, help="preferred NMEA 2000 address")
-    p.add_argument("--unique", type=lambda s: int(s, 0), default=DEFAULT_UNIQUE,
-                   help="NAME unique number (default 0x0A0001)")
-    p.add_argument("--duration", type=float, help="stop after this many seconds (wall clock in realtime)")
-    p.add_argument("--ticks", type=int, help="stop after this many steps")
-    p.add_argument("--idle-timeout", type=float, default=10.0,
+    p.add_argument("--address", type=number(0, 251, integer=True), default=DEFAULT_ADDRESS,
+                   help=f"preferred NMEA 2000 address, 0..251 (default {DEFAULT_ADDRESS})")
+    p.add_argument("--unique", type=number(0, 0x1FFFFF, integer=True, base=0), default=DEFAULT_UNIQUE,
+                   help="NAME unique number, 0..0x1FFFFF (default 0x0A0001)")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"),
+                   help="stop after this many seconds (wall clock in realtime)")
+    p.add_argument("--ticks", type=number(1, 10**12, integer=True), help="stop after this many steps")
+    p.add_argument("--idle-timeout", type=number(0, 86400, lo_open=True, unit="s"), default=10.0,
                    help="lockstep: stop when no System Time arrives for this long, s (default 10; "
                         "before the first one at least 60)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",

@@ -75,6 +75,8 @@ def zigzag(
     change_deg = (
         angle_deg if heading_change_deg is None else check_finite("heading change", heading_change_deg)
     )
+    if not 0 < change_deg <= 90:
+        raise ValueError(f"heading change {change_deg!r} deg outside (0, 90]")
     ship = make_ship(model, rpm, steering)
     gear_max = math.degrees(ship.gear.profile.max_angle)
     if angle_deg > gear_max + 1e-9:

@@ -22,7 +22,7 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, number, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
 
@@ -51,14 +51,18 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=float, help="initial speed, m/s")
     p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--h", type=float, default=0.1, help="plant step, s (default 0.1)")
-    p.add_argument("--ts", type=float, default=0.1, help="tick (control period), s; a multiple of h")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds to run (default 60)")
-    p.add_argument("--answer-timeout", type=float, default=1.0,
+    p.add_argument("--h", type=number(0, 1, lo_open=True, unit="s"), default=0.1,
+                   help="plant step, s, (0, 1] (default 0.1)")
+    p.add_argument("--ts", type=number(0, 10, lo_open=True, unit="s"), default=0.1,
+                   help="tick (control period), s; a multiple of h")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"), default=60.0,
+                   help="simulated seconds to run (default 60)")
+    p.add_argument("--answer-timeout", type=number(0, 3600, lo_open=True, unit="s"), default=1.0,
                    help="lockstep: wall seconds to wait for the autopilot's answer before a missed tick")
-    p.add_argument("--wait-autopilot", type=float, default=10.0,
+    p.add_argument("--wait-autopilot", type=number(0, 86400, unit="s"), default=10.0,
                    help="wall seconds to wait at start for the autopilot's address claim (default 10)")
-    p.add_argument("--autopilot-name", type=lambda s: int(s, 0), default=AUTOPILOT_NAME,
+    p.add_argument("--autopilot-name", type=number(0, 2**64 - 1, integer=True, base=0),
+                   default=AUTOPILOT_NAME,
                    help="NAME whose 127245 orders the steering gear follows (default the autopilot's)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
                    help="lockstep: send $PSSTK tick markers after each tick's sentences "

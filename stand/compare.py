@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from bus.n2k import ids
 from bus.n2k.pgns import PGNS, S16_NA
 from stand.metrics import read_csv
@@ -339,6 +339,8 @@ def compare(
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out is not None:
+        writable_dir(args.out, "--out")
     res = compare(args.run_a, args.run_b, args.out, args.label_a, args.label_b, orders=args.orders)
     if args.json:
         print_json(res)

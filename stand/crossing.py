@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from stand import runner
 from stand import scenario as S
 from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
@@ -103,8 +103,7 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
 def run(args: argparse.Namespace) -> int:
     sc = scenario_for(args)
     out = args.out or default_out(sc.name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
+    writable_dir(out, "--out")  # before the run, not after it
     notes = []
     if sc.duration_scale < 1.0:
         notes.append(

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from stand import runner
 from stand import scenario as S
 
@@ -93,8 +93,7 @@ def run(args: argparse.Namespace) -> int:
         sc.seed = args.seed
     apply_autopilot_overrides(sc, args)
     out = args.out or default_out(sc.name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
+    writable_dir(out, "--out")  # before the run, not after it
     runner.install_sigterm()
     metrics = runner.run(
         sc,
