@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
@@ -72,6 +73,24 @@ def writable_dir(path: str | Path, option: str) -> Path:
     except OSError as exc:
         raise UsageError(f"{option} {p}: cannot write there: {exc.strerror or exc}") from None
     return p
+
+
+CAN_SPECS = "socketcan:CHANNEL | virtual:NAME | zenoh[:ENDPOINT]"
+
+
+def can_open_error(spec: str, exc: BaseException) -> str:
+    """One line for a CAN bus that could not be opened, with what to do about the usual causes."""
+    text = str(exc)
+    errnos = {getattr(e, "errno", None) for e in (exc, exc.__cause__, exc.__context__) if e is not None}
+    socketcan = spec.startswith("socketcan")
+    if socketcan and (errno.EAFNOSUPPORT in errnos or "Address family not supported" in text):
+        return (f"--can {spec}: this kernel has no SocketCAN (no AF_CAN: {text}); run the vcan tests in a "
+                "QEMU guest with hil_tests/run-vcan (docs/hil.md), or use --can zenoh between processes")
+    if socketcan and (errno.ENODEV in errnos or "No such device" in text):
+        chan = spec.partition(":")[2] or "vcan0"
+        return (f"--can {spec}: no interface {chan} ({text}); create it: sudo ip link add dev {chan} "
+                f"type vcan && sudo ip link set up {chan}")
+    return f"--can {spec}: {text}"
 
 
 def make_parser(prog: str, description: str) -> tuple[argparse.ArgumentParser, Any]:

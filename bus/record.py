@@ -20,7 +20,7 @@ from typing import Any, TextIO
 import can
 from can.io.generic import TextIOMessageWriter
 
-from bus.cli_common import UsageError, number, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.logfiles import format_candump
 
 __all__ = ["CandumpWriter", "add_parser", "run", "add_bus_arguments", "open_bus_from_args"]
@@ -108,7 +108,7 @@ def open_bus_from_args(args: argparse.Namespace) -> can.BusABC | None:
         try:
             return open_can(args.can)
         except (ValueError, can.CanError, OSError, ImportError, NotImplementedError) as exc:
-            raise UsageError(f"cannot open CAN bus {args.can!r}: {exc}") from None
+            raise UsageError(can_open_error(str(args.can), exc)) from None
     if getattr(args, "interface", None) or getattr(args, "channel", None):
         if not args.interface:
             raise UsageError("--channel needs --interface (e.g. -i socketcan -c vcan0)")

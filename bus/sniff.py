@@ -400,6 +400,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.can or args.interface or args.channel or args.nmea:
             raise UsageError("--file cannot be combined with a live bus or port")
         extra = _sniff_file(path, out, dec, gate)
+        if not dec.counters["frames"] and not gate.counters.get("accepted"):
+            bad = extra.get("bad_lines", 0)
+            raise UsageError(f"{path}: nothing to decode: no CAN frames, no NMEA 0183 sentences"
+                             + (f" ({bad} unreadable lines)" if bad else " (an empty file)"))
     else:
         bus = open_bus_from_args(args)
         port = _open_nmea(args.nmea) if args.nmea else None

@@ -16,6 +16,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from bus.cli_common import UsageError, dispatch, make_parser, number, print_json, writable_dir
@@ -132,6 +133,12 @@ def cmd_figures(args: argparse.Namespace) -> int:
 def cmd_settings(args: argparse.Namespace) -> int:
     from firmware.settings import FileEeprom, SettingsStore
 
+    path = Path(args.file)
+    if not path.exists():
+        raise UsageError(f"{path}: no such settings file (a new store is made by `autopilot run --settings "
+                         f"{path}`)")
+    if not path.is_file():
+        raise UsageError(f"{path}: not a file")
     r = SettingsStore(FileEeprom(args.file)).load()
     obj = {"file": str(args.file), "corrupt": r.corrupt, "slot": r.slot, "seq": r.seq,
            "valid_slots": r.valid_slots, "settings": r.settings.as_dict()}

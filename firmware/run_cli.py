@@ -11,7 +11,7 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, number, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.n2k.claim import make_name
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
@@ -31,7 +31,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
     p.add_argument("--nmea", action="append", metavar="SPEC",
                    help="NMEA 0183 port (repeatable): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
-                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME (default udp:127.0.0.1:10110)")
+                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME | none (default udp:127.0.0.1:10110)")
     p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183")
     p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183")
     p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
@@ -77,10 +77,18 @@ def run_cli(args: argparse.Namespace) -> int:
     if args.duration is not None and not (args.duration > 0):
         raise UsageError("--duration must be positive")
     specs = args.nmea or ["udp:127.0.0.1:10110"]
+    if "none" in specs:
+        if len(specs) > 1:
+            raise UsageError("--nmea none: no NMEA 0183 port, so no other --nmea beside it")
+        src = [f"--{n}-from n0183" for n in ("heading", "speed") if getattr(args, f"{n}_from") == "n0183"]
+        if src:
+            raise UsageError(f"--nmea none: {' and '.join(src)} needs an NMEA 0183 port "
+                             "(or --heading-from n2k --speed-from n2k)")
+        specs = []
     try:
         bus = open_can_spec(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can}: {exc}") from None
+        raise UsageError(can_open_error(args.can, exc)) from None
     ports: list[LinePort] = []
     try:
         for spec in specs:

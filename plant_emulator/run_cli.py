@@ -22,7 +22,7 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, number, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
 
@@ -342,7 +342,7 @@ def _open_panel(args: argparse.Namespace, clock: Any,
     try:
         real = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can} (bridge panel): {exc}") from None
+        raise UsageError(can_open_error(args.can, exc) + " (bridge panel)") from None
     return BridgePanel(_Sent(real, pending), clock, args.autopilot_name), real
 
 
@@ -353,7 +353,7 @@ def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
     try:
         bus = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can}: {exc}") from None
+        raise UsageError(can_open_error(args.can, exc)) from None
     port = None
     if args.nmea != "none":
         try:

@@ -32,7 +32,7 @@ from textual.css.query import NoMatches
 from textual.widgets import Footer, Header, Static
 
 from bus.busload import NMEA2000_BITRATE, LoadMeter
-from bus.cli_common import UsageError
+from bus.cli_common import UsageError, can_open_error
 from bus.n2k.pgns import PGNS, S16_NA, U16_NA
 from bus.nmea0183 import KNOT
 from stand.metrics import CONTROLLER_BASE, alarm_list, mode_name
@@ -401,7 +401,7 @@ def make_bus_source(can_spec: str, nmea_spec: str | None = None, unique: int | N
     try:
         bus = open_can(can_spec)
     except (ValueError, OSError) as exc:
-        raise UsageError(f"--can {can_spec}: {exc}") from None
+        raise UsageError(can_open_error(can_spec, exc)) from None
     port = None
     if nmea_spec:
         from bus.transports.nmea_ports import open_port

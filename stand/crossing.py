@@ -15,7 +15,7 @@ from pathlib import Path
 from bus.cli_common import UsageError, print_json, writable_dir
 from stand import runner
 from stand import scenario as S
-from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
+from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, check_transports, default_out
 
 QUICK_SCALE = 0.01
 
@@ -97,6 +97,7 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         sc.nmea = args.nmea
     if scale < 1.0:
         sc.name = f"{sc.name}-x{scale:g}"
+    check_transports(sc, args)
     return sc
 
 

@@ -113,12 +113,15 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float]) -> Any
     except (ValueError, KeyError, OSError, RuntimeError) as exc:
         # a bad transport spec, a bus that cannot be opened (no vcan0 here), an autopilot process that
         # does not start: one line for the user, no traceback
-        raise ScenarioError(f"{sc.source}: cannot set up the stand: {type(exc).__name__}: {exc}") from None
+        raise ScenarioError(f"cannot set up the stand: {exc}") from None
     except Exception as exc:
         import can
 
         if isinstance(exc, can.CanError):
-            raise ScenarioError(f"{sc.source}: cannot open the CAN bus: {exc}") from None
+            from bus.cli_common import can_open_error
+
+            text = can_open_error(sc.can or "inproc", exc)
+            raise ScenarioError(f"cannot open the CAN bus: {text}") from None
         raise
 
 

@@ -77,6 +77,39 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.core = args.core
 
 
+STAND_CAN_SPECS = ("inproc[:NAME] (in-process, the default) | virtual[:NAME] | socketcan:CHANNEL | "
+                   "zenoh[:ENDPOINT]")
+STAND_NMEA_SPECS = ("local[:NAME] (in-process, the default) | udp:HOST:PORT | tcp:HOST:PORT | "
+                    "tcp-server:HOST:PORT | serial:DEVICE | zenoh[:ENDPOINT]")
+
+
+def check_transports(sc: S.Scenario, args: argparse.Namespace) -> None:
+    """The scenario's CAN and NMEA 0183 specs (bus.can, bus.nmea, or --can, --nmea), checked before the
+    stand is built, so that each error names the spec that is wrong and lists the right ones."""
+    from bus.transports.can_spec import parse_can_spec, parse_nmea_spec
+
+    def where(key: str) -> str:
+        return f"--{key} {getattr(sc, key)}" if getattr(args, key, None) else \
+            f"{sc.source}: bus.{key} = {getattr(sc, key)!r}"
+
+    can_spec, nmea_spec = sc.can or "inproc", sc.nmea or "local"
+    can_kind = can_spec.partition(":")[0]
+    if can_kind != "inproc":
+        try:
+            parse_can_spec(can_spec)
+        except ValueError as exc:
+            raise UsageError(f"{where('can')}: {exc}; CAN specs: {STAND_CAN_SPECS}") from None
+    if nmea_spec.partition(":")[0] != "local":
+        try:
+            parse_nmea_spec(nmea_spec)
+        except ValueError as exc:
+            raise UsageError(f"{where('nmea')}: {exc}; NMEA 0183 specs: {STAND_NMEA_SPECS}") from None
+        if can_kind in ("inproc", "virtual"):
+            raise UsageError(f"{where('nmea')}: an NMEA 0183 port between processes runs the autopilot as "
+                             f"its own process, and the CAN bus {can_spec!r} lives in this one: add a CAN "
+                             "bus between processes (--can zenoh or socketcan:vcan0)")
+
+
 def default_out(name: str) -> Path:
     return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
@@ -92,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--seed must be >= 0")
         sc.seed = args.seed
     apply_autopilot_overrides(sc, args)
+    check_transports(sc, args)
     out = args.out or default_out(sc.name)
     writable_dir(out, "--out")  # before the run, not after it
     runner.install_sigterm()

@@ -87,7 +87,16 @@ def paper_bank() -> Bank:
     return Bank("paper", PAPER_U_NOM, PAPER_BETA, pts, paper_sign=True)
 
 
+BANK_NAMES = "paper (Table 1), linearized (the container ship's linearisation) or a bank FILE.toml"
+
+
 def bank_from_dict(d: dict, source: str = "<dict>") -> Bank:
+    missing = [k for k in ("u_nom", "points") if not isinstance(d, dict) or k not in d]
+    if missing:
+        looks = isinstance(d, dict) and any(k in d for k in ("duration", "event", "autopilot", "initial"))
+        hint = "; this is a scenario: its bank is its [autopilot] bank" if looks else ""
+        raise BankError(f"{source}: not a bank file: no {' and no '.join(missing)} (a bank has u_nom and "
+                        f"[[points]] of speed_ratio, K, T, as `ship-plant linearize --bank-toml` writes){hint}")
     try:
         name = str(d.get("name", Path(source).stem))
         u_nom = float(d["u_nom"])
@@ -130,7 +139,7 @@ def load_bank_toml(path: str | Path) -> Bank:
         with p.open("rb") as fh:
             d = tomllib.load(fh)
     except FileNotFoundError:
-        raise BankError(f"{p}: no such bank file") from None
+        raise BankError(f"{p}: no such bank file (banks: {BANK_NAMES})") from None
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise BankError(f"{p}: cannot read bank: {exc}") from None
     return bank_from_dict(d, str(p))
@@ -151,6 +160,8 @@ def get_bank(name: str, beta: float | None = None) -> Bank:
         bank = paper_bank()
     elif name == "linearized":
         bank = linearized_bank()
+    elif not name.endswith(".toml") and not Path(name).exists():
+        raise BankError(f"unknown bank {name!r}: {BANK_NAMES}")
     else:
         bank = load_bank_toml(name)
     return bank.with_beta(beta)

@@ -60,7 +60,7 @@ def test_design_json_and_markdown(capsys: pytest.CaptureFixture[str]) -> None:
     (["gains", "--bank", "/no/such.toml"], "no such bank"),
     (["gains", "--ts", "5"], "task period"),
     (["gains", "--beta", "-3"], "beta"),
-    (["design", "--bank", "nonsense"], "no such bank"),
+    (["design", "--bank", "nonsense"], "unknown bank 'nonsense': paper"),
 ])
 def test_user_errors_exit_2(argv: list[str], msg: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(argv) == 2
@@ -72,6 +72,9 @@ def test_settings_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
 
     f = tmp_path / "ee.bin"
+    assert cli.main(["settings", str(f), "--json"]) == 2  # no such file: not "defaults" (issue 14 item 2)
+    assert "no such settings file" in capsys.readouterr().err
+    f.write_bytes(b"")  # an erased store: no valid slot, the defaults and the alarm at boot
     obj = _json(capsys, ["settings", str(f), "--json"])
     assert obj["corrupt"] is True
     SettingsStore(FileEeprom(f)).save(DEFAULTS.with_changes(rudder_limit=1000))
