@@ -96,7 +96,8 @@ def bank_from_dict(d: dict, source: str = "<dict>") -> Bank:
         looks = isinstance(d, dict) and any(k in d for k in ("duration", "event", "autopilot", "initial"))
         hint = "; this is a scenario: its bank is its [autopilot] bank" if looks else ""
         raise BankError(f"{source}: not a bank file: no {' and no '.join(missing)} (a bank has u_nom and "
-                        f"[[points]] of speed_ratio, K, T, as `ship-plant linearize --bank-toml` writes){hint}")
+                        "[[points]] of speed_ratio, K, T, as `ship-plant linearize --bank-toml` writes)"
+                        + hint)
     try:
         name = str(d.get("name", Path(source).stem))
         u_nom = float(d["u_nom"])

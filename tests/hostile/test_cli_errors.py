@@ -191,5 +191,6 @@ def test_nmea_none_is_accepted_by_both_nodes(capsys):
     rc, err = run("autopilot", ["run", "--can", "virtual:nn", "--nmea", "none", "--heading-from", "n2k",
                                 "--speed-from", "n2k", "--ticks", "1"], capsys)
     assert rc == 0, err
-    err = one_line_error("autopilot", ["run", "--can", "virtual:nn", "--nmea", "none", "--ticks", "1"], capsys)
+    err = one_line_error("autopilot", ["run", "--can", "virtual:nn", "--nmea", "none", "--ticks", "1"],
+                         capsys)
     assert "--heading-from n0183" in err and "needs an NMEA 0183 port" in err
