@@ -27,14 +27,21 @@ def open_can_spec(spec: str) -> can.BusABC:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
-                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--can", default="zenoh", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME (in this process only) | zenoh[:ENDPOINT] "
+                        "(default zenoh: tcp/127.0.0.1:7447, where `ship-plant run` meets it by default)")
     p.add_argument("--nmea", action="append", metavar="SPEC",
                    help="NMEA 0183 port (repeatable): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
                         "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME | none (default udp:127.0.0.1:10110)")
-    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183")
-    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183",
+                   help="where the heading and rate of turn come from: n0183 (HDT/THS and ROT on --nmea, "
+                        "default) or n2k (127250 and 127251 on --can)")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
+                   help="where the speed through water comes from: n0183 (VHW on --nmea, default) or n2k "
+                        "(128259 on --can)")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime",
+                   help="realtime: the task runs every --ts s of wall clock (default); lockstep: one step "
+                        "per System Time 126992 from a `ship-plant run --clock lockstep`, answered at once")
     p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
     p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
     p.add_argument("--core", choices=("fixed", "twin"), default="fixed",
@@ -123,6 +130,10 @@ def run_cli(args: argparse.Namespace) -> int:
             else:
                 node.run_realtime(args.duration, lambda: stopping[0])
         summary = node.summary()
+        if lockstep and not summary["ticks"] and not stopping[0]:
+            raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
+                             f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
+                             "with the same --can")
     finally:
         for p in ports:
             p.close()

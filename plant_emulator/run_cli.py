@@ -33,8 +33,9 @@ from .timeline import SENSOR_FAULTS, Event, TimelineError, collect
 
 # ---- console ---------------------------------------------------------------------------------------------
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
-                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--can", default="zenoh", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME (in this process only) | zenoh[:ENDPOINT] "
+                        "(default zenoh: tcp/127.0.0.1:7447, where `autopilot run` meets it by default)")
     p.add_argument("--nmea", default="udp:127.0.0.1:10110", metavar="SPEC",
                    help="NMEA 0183 port: udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
                         "serial:DEVICE | "
@@ -44,7 +45,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "127250/127251")
     p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
                    help="NMEA 0183 VHW or NMEA 2000 128259")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime",
+                   help="lockstep: this plant is the time master, one tick per autopilot answer (126992 "
+                        "System Time each tick; the autopilot must run --clock lockstep too); realtime: both "
+                        "on the wall clock (default)")
     p.add_argument("--model", choices=("container", "paper"), default="container")
     p.add_argument("--steering", choices=("mss", "paper"), help="steering-gear profile (default per model)")
     p.add_argument("--sea", default="calm", help="sea state: calm | moderate | rough")
@@ -74,6 +78,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "heading-change, rudder-limit, ack (bridge panel)")
     p.add_argument("--timeline", metavar="FILE",
                    help="timeline file (TOML, [[event]] tables with t, action, arg), before the --event ones")
+    p.add_argument("--no-autopilot", action="store_true",
+                   help="real time: run the plant alone (a sensor feed), without the error when no autopilot "
+                        "was heard")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
@@ -92,6 +99,9 @@ def run_cli(args: argparse.Namespace) -> int:
     if abs(n - round(n)) > 1e-9 or round(n) < 1:
         raise UsageError(f"--ts {args.ts} must be a multiple of --h {args.h}")
     _finite("speed", args.speed, positive=True)
+    if getattr(args, "no_autopilot", False) and args.clock == "lockstep":
+        raise UsageError("--no-autopilot: a lockstep plant steps only with an autopilot's answers; use "
+                         "--clock realtime to run the plant alone")
     events = collect(getattr(args, "event", None), getattr(args, "timeline", None))
     step = args.ts if args.clock == "lockstep" else args.h
     check_times(events, args.duration, step)
@@ -520,12 +530,33 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
         if port is not None:
             port.close()
         bus.shutdown()
+    lonely = None if stopping[0] else _no_autopilot(args, summary)
     if args.json:
         print_json(summary)
-    else:
+    elif lonely is None:
         print(f"ship-plant: {summary['ticks']} ticks, {summary['missed_ticks']} missed, "
               f"{summary['events']['applied']} events applied", file=sys.stderr)
+    if lonely is not None:
+        print(f"ship-plant: error: {lonely}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _no_autopilot(args: argparse.Namespace, summary: dict[str, Any]) -> str | None:
+    """Why the run was not a run with an autopilot, or None. Lockstep: the autopilot answered no tick (no
+    127245 from it); real time: it did not claim an address nor send an order (in STANDBY it sends none)."""
+    if getattr(args, "no_autopilot", False) or not summary["ticks"]:
+        return None
+    answers = summary["orders"] + summary["no_orders"]
+    if answers or (args.clock != "lockstep" and summary.get("autopilot_address") is not None):
+        return None
+    hint = (f"start `autopilot run` with the same --can {args.can} (and --nmea, --clock {args.clock})"
+            + ("" if args.clock == "lockstep" else ", or --no-autopilot to run the plant alone"))
+    if summary.get("autopilot_address") is not None:
+        return (f"the autopilot (address {summary['autopilot_address']}) answered none of the "
+                f"{summary['ticks']} ticks on {args.can}: {hint}")
+    return (f"no autopilot heard on {args.can} in {summary['ticks']} ticks (no 127245 from NAME "
+            f"0x{args.autopilot_name:016X}): {hint}")
 
 
 __all__ = ["EventPlayer", "PanelWatch", "add_run_arguments", "check_orders", "check_times", "run_cli"]

@@ -93,3 +93,97 @@ def test_plant_lockstep_without_autopilot_exits_2(capsys):
                      "--model", "paper", "--wait-autopilot", "0.3"])
     assert rc == 2
     assert "no autopilot" in capsys.readouterr().err
+
+
+def test_defaults_meet_across_processes():
+    """`autopilot run` and `ship-plant run` with their defaults in two shells are on one bus (issue 14
+    item 3): the CAN default crosses processes (not the in-process virtual:stand), the NMEA 0183 default is
+    the same UDP address, which the autopilot binds and the plant talks to."""
+    import argparse
+
+    from bus.transports.can_spec import parse_can_spec
+    from firmware.run_cli import add_run_arguments as ap_args
+    from plant_emulator.run_cli import add_run_arguments as plant_args
+
+    defaults = {}
+    for name, add in (("autopilot", ap_args), ("plant", plant_args)):
+        p = argparse.ArgumentParser()
+        add(p)
+        defaults[name] = p.parse_args([])
+    a, p = defaults["autopilot"], defaults["plant"]
+    assert a.can == p.can and parse_can_spec(a.can).kind == "zenoh"
+    assert (a.nmea or ["udp:127.0.0.1:10110"]) == [p.nmea] == ["udp:127.0.0.1:10110"]
+    assert a.clock == p.clock and a.heading_from == p.heading_from and a.speed_from == p.speed_from
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_shells_with_the_default_transports_talk(tmp_path):
+    """Both nodes with their default options, real time, except the two port numbers (this machine runs
+    other tests on the default ones): the plant hears the autopilot and exits 0."""
+    can_spec, udp = f"zenoh:tcp/127.0.0.1:{_free_port()}", f"udp:127.0.0.1:{_free_port()}"
+    ap = subprocess.Popen([sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", udp,
+                           "--duration", "60", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        plant = subprocess.run([sys.executable, "-m", "plant_emulator.cli", "run", "--can", can_spec,
+                                "--nmea", udp, "--duration", "4", "--json"], capture_output=True, timeout=120)
+    finally:
+        ap.terminate()
+        a_out, a_err = ap.communicate(timeout=30)
+    assert plant.returncode == 0, plant.stderr.decode()
+    ps = json.loads(plant.stdout)
+    assert ps["autopilot_address"] is not None
+    asum = json.loads(a_out)
+    assert asum["hal"]["accepted"].get("heading", 0) > 0, asum  # the plant's HDT over the default UDP link
+
+
+def test_plant_that_never_hears_an_autopilot_exits_2(capsys):
+    rc = plant_main(["run", "--can", "virtual:lonely-rt", "--nmea", "none", "--model", "paper",
+                     "--duration", "0.5", "--json"])
+    assert rc == 2
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["ticks"] == 5  # the summary still comes
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and "no autopilot heard on virtual:lonely-rt in 5 ticks" in err[0]
+    assert "--no-autopilot" in err[0]
+    assert plant_main(["run", "--can", "virtual:lonely-rt", "--nmea", "none", "--model", "paper",
+                       "--duration", "0.5", "--no-autopilot"]) == 0
+
+
+def test_lockstep_plant_whose_autopilot_never_answers_exits_2(capsys):
+    """The autopilot claims its address but never steps (as a lockstep plant sees an autopilot left in real
+    time): every tick missed, a non-zero exit and one line that says so."""
+    import can
+
+    from bus.n2k.node import N2kNode
+    from firmware.node import DEFAULT_NAME
+
+    bus = can.Bus(interface="virtual", channel="mute-ap", receive_own_messages=False)
+    import threading
+
+    stop = threading.Event()
+    node = N2kNode(bus, DEFAULT_NAME, 20)
+
+    def serve() -> None:
+        node.start()
+        while not stop.is_set():
+            node.poll(0.02)
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    try:
+        rc = plant_main(["run", "--can", "virtual:mute-ap", "--nmea", "none", "--model", "paper", "--clock",
+                         "lockstep", "--duration", "0.3", "--answer-timeout", "0.05",
+                         "--wait-autopilot", "20"])
+    finally:
+        stop.set()
+        t.join(5)
+        bus.shutdown()
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "answered none of the 3 ticks" in err[0], err
+

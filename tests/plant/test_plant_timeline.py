@@ -215,7 +215,7 @@ def test_realtime_run_drops_the_gyro_frames_of_a_dropout(capsys):
     with can.Bus(interface="virtual", channel="tl-rt", receive_own_messages=False) as bus:
         rc = plant_main(["run", "--can", "virtual:tl-rt", "--nmea", "none", "--model", "paper", "--clock",
                          "realtime", "--heading-from", "n2k", "--speed-from", "n2k", "--duration", "2.0",
-                         "--event", "1.0:dropout=gyro,0.4", "--json"])
+                         "--event", "1.0:dropout=gyro,0.4", "--no-autopilot", "--json"])
         assert rc == 0
         summary = json.loads(capsys.readouterr().out)
         sids = []
