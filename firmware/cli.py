@@ -155,38 +155,58 @@ def cmd_settings(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser, sub = make_parser("autopilot", "Fixed-point ship autopilot firmware: design tools, bus node.")
 
-    p = sub.add_parser("gains", help="IMC-PID gains per working point (Table 1 layout) and their fixed point")
+    p = sub.add_parser("gains", help="IMC-PID gains per working point (Table 1 layout) and their fixed point",
+                       description="The bank's working points (speed, Nomoto K and T) and the IMC-PID gains "
+                       "designed for each (the paper's Table 1 layout), beside the fixed-point values the "
+                       "firmware core runs with.")
     _bank_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_gains)
 
-    p = sub.add_parser("design", help="discretisation check, Q formats and quantisation errors")
+    p = sub.add_parser("design", help="discretisation check, Q formats and quantisation errors",
+                       description="How the continuous IMC-PID controllers become the core's integer tables: "
+                       "the discretisation at the task period, the Q formats chosen and the quantisation "
+                       "error of every coefficient.")
     _bank_args(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.add_argument("--markdown", action="store_true", help="markdown tables (the default)")
     p.set_defaults(func=cmd_design)
 
-    p = sub.add_parser("closed-loop", help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF")
+    p = sub.add_parser("closed-loop",
+                       help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF",
+                       description="Course changes of 10, 30 and 90 deg at every working point of the bank "
+                       "on the design-time Nomoto plant with the paper's steering gear: overshoot, settling "
+                       "time, largest rudder and rudder travel, the two-degree-of-freedom controller beside "
+                       "the one-degree one.")
     _bank_args(p)
     p.add_argument("--duration", type=number(0, 86400, lo_open=True, unit="s"), default=1200.0,
                    help="seconds per run, (0, 86400] (default 1200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_closed_loop)
 
-    p = sub.add_parser("twin", help="fixed point vs float twin: 30 deg change then heading keeping in a sea")
+    p = sub.add_parser("twin",
+                       help="fixed point vs float twin: 30 deg change then heading keeping in a sea",
+                       description="The integer firmware core against its floating-point twin at every "
+                       "working point: a 30 deg course change, then --hold s of heading keeping in a sea; "
+                       "the largest and RMS differences of rudder and heading.")
     _bank_args(p)
     p.add_argument("--hold", type=number(0, 86400, lo_open=True, unit="s"), default=3600.0,
                    help="heading keeping, s, (0, 86400] (default 3600)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_twin)
 
-    p = sub.add_parser("figures", help="write the design figures (PNG) into OUTDIR")
+    p = sub.add_parser("figures", help="write the design figures (PNG) into OUTDIR",
+                       description="Draw the figures of docs/firmware.md (the nominal step, the course "
+                       "changes, the fixed point against the twin) as PNG files into OUTDIR (made if "
+                       "needed).")
     _bank_args(p)
     p.add_argument("outdir", help="output folder")
     p.set_defaults(func=cmd_figures)
 
-    p = sub.add_parser("settings", help="show what a settings store file (EEPROM image) holds")
+    p = sub.add_parser("settings", help="show what a settings store file (EEPROM image) holds",
+                       description="Read a settings store (the EEPROM image `autopilot run --settings FILE` "
+                       "keeps): which of its two slots is valid and newest, and the settings it holds.")
     p.add_argument("file", help="the settings store file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
@@ -196,11 +216,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     from firmware.design import export_c
 
-    p = sub.add_parser("run", help="run the autopilot as a node on the bus")
+    p = sub.add_parser("run", help="run the autopilot as a node on the bus",
+                       description="Run the autopilot firmware as an NMEA 2000 / NMEA 0183 node: it claims "
+                       "an address, reads heading and speed, steps its control task in real time or in "
+                       "lockstep with `ship-plant run`, and sends rudder orders and its status. The defaults "
+                       "meet a `ship-plant run` with its defaults in another shell (Zenoh on "
+                       "tcp/127.0.0.1:7447, NMEA 0183 on udp:127.0.0.1:10110).")
     run_cli.add_run_arguments(p)
     p.set_defaults(func=run_cli.run_cli)
 
-    p = sub.add_parser("export-c", help="write the generated C tables for the C port")
+    p = sub.add_parser("export-c", help="write the generated C tables for the C port",
+                       description="Write the bank's generated tables (ap_tables.h) for the C port of the "
+                       "firmware core into OUTDIR, as firmware/c builds them.")
     export_c.add_arguments(p)
     p.set_defaults(func=export_c.run)
     return parser

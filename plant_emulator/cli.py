@@ -169,11 +169,14 @@ def _run_steady(args: argparse.Namespace) -> int:
 
 
 def _add_steady(sub: Any) -> None:
-    p = sub.add_parser("steady", help="steady straight-line speed at an rpm (or the rpm for a speed)")
+    p = sub.add_parser("steady", help="steady straight-line speed at an rpm (or the rpm for a speed)",
+                       description="The steady straight-line speed the ship reaches at a shaft speed, or the "
+                       "shaft speed it needs for a speed through water (rudder amidships, calm water).")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--rpm", type=finite_float, help="shaft speed (rpm)")
     g.add_argument("--speed", type=finite_float, help="speed through water (m/s)")
-    p.add_argument("--model", choices=("container", "paper"), default="container")
+    p.add_argument("--model", choices=("container", "paper"), default="container",
+                   help="plant model: container (Son & Nomoto, default) or paper (the paper's Nomoto plant)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=_run_steady)
 
@@ -232,7 +235,9 @@ def _run_turn(args: argparse.Namespace) -> int:
 
 
 def _add_maneuver(sub: Any) -> None:
-    p = sub.add_parser("maneuver", help="IMO MSC.137(76) standard manoeuvres (open loop): zigzag, turn")
+    p = sub.add_parser("maneuver", help="IMO MSC.137(76) standard manoeuvres (open loop): zigzag, turn",
+                       description="The IMO MSC.137(76) standard manoeuvres, open loop (no autopilot): the "
+                       "zig-zag test and the turning circle, with the IMO criteria.")
     msub = p.add_subparsers(dest="maneuver", metavar="MANEUVER", parser_class=type(p))
     msub.required = True
 
@@ -245,14 +250,20 @@ def _add_maneuver(sub: Any) -> None:
         q.add_argument("--h", type=finite_float, default=0.1, help="integration step (s, default 0.1)")
         q.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
-    z = msub.add_parser("zigzag", help="zig-zag a/a (first execute to starboard)")
+    z = msub.add_parser("zigzag", help="zig-zag a/a (first execute to starboard)",
+                        description="Zig-zag a/a: rudder --angle to starboard, and to the other side each "
+                        "time the heading has changed --change deg; first and second overshoot, time to the "
+                        "second execute, initial turning ability, against the IMO limits.")
     z.add_argument("--angle", type=finite_float, default=10.0, help="rudder angle (deg, default 10)")
     z.add_argument("--change", type=finite_float, default=None, help="heading change (deg, default = angle)")
     common(z, 70.0)
     z.set_defaults(func=_run_zigzag)
-    t = msub.add_parser("turn", help="turning circle")
+    t = msub.add_parser("turn", help="turning circle",
+                        description="Turning circle at --rudder deg: advance, transfer, tactical diameter, "
+                        "steady radius and speed loss, against the IMO limits.")
     t.add_argument("--rudder", type=finite_float, default=35.0, help="rudder order (deg, default 35)")
-    t.add_argument("--side", choices=("starboard", "port"), default="starboard")
+    t.add_argument("--side", choices=("starboard", "port"), default="starboard",
+                   help="the side the rudder goes to (default starboard)")
     common(t, 80.0)
     t.set_defaults(func=_run_turn)
 
@@ -261,10 +272,17 @@ def _add_maneuver(sub: Any) -> None:
 def _add_run(sub: Any, wanted: bool) -> None:
     """`run`: the node's own options when the command is `run`; for any other command only its line in
     --help, so that the node and the bus are not imported (it dispatches through `main` if reached)."""
-    help_text = "run the plant as a node on the bus (plant_emulator/run_cli.py)"
+    help_text = "run the plant as a node on the bus"
     if wanted:
         node = importlib.import_module("plant_emulator.run_cli")
-        p = sub.add_parser("run", help=help_text)
+        p = sub.add_parser(
+            "run", help=help_text,
+            description="Run the ship as nodes on the bus: gyro, speed log, GNSS and steering gear, each "
+            "its own NMEA 2000 device, heading and speed also as NMEA 0183 sentences; the gear follows the "
+            "autopilot's 127245 rudder orders. In real time or as the lockstep time master of an `autopilot "
+            "run --clock lockstep`; --event and --timeline play plant and operator events. The defaults meet "
+            "an `autopilot run` with its defaults in another shell (Zenoh on tcp/127.0.0.1:7447, NMEA 0183 "
+            "on udp:127.0.0.1:10110).")
         node.add_run_arguments(p)
         p.set_defaults(func=node.run_cli)
     else:

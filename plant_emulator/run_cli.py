@@ -49,12 +49,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="lockstep: this plant is the time master, one tick per autopilot answer (126992 "
                         "System Time each tick; the autopilot must run --clock lockstep too); realtime: both "
                         "on the wall clock (default)")
-    p.add_argument("--model", choices=("container", "paper"), default="container")
+    p.add_argument("--model", choices=("container", "paper"), default="container",
+                   help="plant model: container (Son & Nomoto, default) or paper (the paper's Nomoto plant)")
     p.add_argument("--steering", choices=("mss", "paper"), help="steering-gear profile (default per model)")
     p.add_argument("--sea", default="calm", help="sea state: calm | moderate | rough")
     p.add_argument("--speed", type=float, help="initial speed, m/s")
     p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed of the sea and the sensor noise (default 0)")
     p.add_argument("--h", type=number(0, 1, lo_open=True, unit="s"), default=0.1,
                    help="plant step, s, (0, 1] (default 0.1)")
     p.add_argument("--ts", type=number(0, 10, lo_open=True, unit="s"), default=0.1,
