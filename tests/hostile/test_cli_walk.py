@@ -139,7 +139,7 @@ def base(script: str, path: tuple[str, ...], opt: str, f: dict[str, Path], tmp: 
         return ["--h", "1"]
     if key == "ship-plant run":
         return ["--can", "virtual:walk-plant", "--nmea", "none", "--duration", "0.2",
-                "--wait-autopilot", "0.1"]
+                "--wait-autopilot", "0.1", "--no-autopilot"]
     if key == "stand crossing":
         return ["--duration-scale", "0.0001", "--leg", "1", "--out", str(tmp / "crossing"),
                 "--no-progress"]
@@ -166,13 +166,12 @@ def positionals(script: str, path: tuple[str, ...], f: dict[str, Path], tmp: Pat
         "autopilot settings": {"file": str(f["empty"])},
         "autopilot export-c": {"outdir": str(tmp / "c")},
         "stand run": {"scenario": str(f["scenario"])},
-        "stand compare": {"run_a": str(f["run_a"]), "run_b": str(f["run_b"])},
+        "stand compare": {"run_a": str(f.get("run_a")), "run_b": str(f.get("run_b"))},
     }.get(key, {})
 
 
 # (subcommand, option or positional, value) -> why it is not walked
 SKIP = {
-    ("ship-plant run", "--duration", "1e308"): "a valid real-time run of 1e308 s (endless)",
     ("autopilot figures", "--bank", "*"): "each accepted value draws every figure (5-15 s); "
                                           "the same option is walked on `autopilot gains`",
     ("autopilot figures", "--beta", "*"): "as --bank",
