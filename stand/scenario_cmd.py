@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from bus.cli_common import UsageError, print_json, writable_dir
-from stand import runner
+from stand import drive
 from stand import scenario as S
 
 
@@ -128,11 +128,11 @@ def run(args: argparse.Namespace) -> int:
     check_transports(sc, args)
     out = args.out or default_out(sc.name)
     writable_dir(out, "--out")  # before the run, not after it
-    runner.install_sigterm()
-    metrics = runner.run(
+    drive.install_sigterm()
+    metrics = drive.run(
         sc,
         out,
-        runner.RunSetup(
+        drive.RunSetup(
             progress=not args.no_progress and sys.stderr.isatty(),
             paper_table=sc.route == "crossing" and sc.duration_scale == 1,
         ),
