@@ -3,7 +3,7 @@
 The options come from the scripts' own argparse parsers (`autopilot`, `ship-plant`, `stand` and their
 subcommands), so a new option is walked without touching this file. Each call is an in-process
 `main(argv)` on top of a per-subcommand base that keeps the run tiny (a 1-tick autopilot, a 0.2 s plant, a
-crossing at 1e-4 of its length, a 3-second scenario, a log of a few lines); values that would start a long
+crossing at 1e-4 of its length, a 1-second scenario, a log of a few lines); values that would start a long
 run are skipped below, each with its reason.
 """
 
@@ -29,8 +29,8 @@ INTS = ["-1", "0", "99999999999999999999", "", "x", "1.5"]
 CHOICE = ["nosuch", ""]
 
 TINY_SCENARIO = """name = "tiny"
-description = "a 3-second run for the option walk"
-duration = "00:00:03"
+description = "a 1-second run for the option walk"
+duration = "00:00:01"
 seed = 1
 
 [plant]
@@ -187,7 +187,13 @@ def skip_reason(key: str, name: str, value: str | None, f: dict[str, Path]) -> s
     return why
 
 
+# free text that is only shown (a label in a table and a plot legend): the text values that differ for it
+FREE_TEXT = {"--label-a", "--label-b"}
+
+
 def values(action: argparse.Action, f: dict[str, Path]) -> list[str | None]:
+    if set(action.option_strings) & FREE_TEXT:
+        return ["", "|a|b|\n$x^", "x" * 300]
     if action.nargs == 0:
         return [None]  # a flag: on its own
     if action.choices is not None:
