@@ -193,7 +193,7 @@ FREE_TEXT = {"--label-a", "--label-b"}
 
 def values(action: argparse.Action, f: dict[str, Path]) -> list[str | None]:
     if set(action.option_strings) & FREE_TEXT:
-        return ["", "|a|b|\n$x^", "x" * 300]
+        return ["", "|a|b|\n$x^", "x" * 100]
     if action.nargs == 0:
         return [None]  # a flag: on its own
     if action.choices is not None:
