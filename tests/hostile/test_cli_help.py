@@ -69,7 +69,7 @@ def test_license_is_an_spdx_expression():
 
 def test_readme_timeline_example_lets_the_autopilot_take_the_panel_commands():
     """`--event 2:engage` is sent by the plant's bridge panel: the autopilot of the example accepts it."""
-    from stand.panel import PANEL_NAME
+    from bus.devices.panel import PANEL_NAME
 
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     block = text[text.index("--event 2:engage") - 600:text.index("--event 2:engage")]
