@@ -12,11 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from stand import drive
 from stand import route as R
 from stand import scenario as S
-from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
+from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, check_transports, default_out
 
 QUICK_SCALE = 0.02
 # A shortened crossing's preset rate of turn for the container ship (unless the scenario sets
@@ -112,14 +112,14 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         sc.name = f"{sc.name}-x{scale:g}"
         if sc.rot_deg_s is None and sc.plant in QUICK_ROT_PLANTS:
             sc.rot_deg_s = QUICK_ROT_DEG_S
+    check_transports(sc, args)
     return sc
 
 
 def run(args: argparse.Namespace) -> int:
     sc = scenario_for(args)
     out = args.out or default_out(sc.name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
+    writable_dir(out, "--out")  # before the run, not after it
     notes = []
     if sc.duration_scale < 1.0:
         notes.append(
