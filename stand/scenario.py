@@ -159,7 +159,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
 
     ap = c.table(data, (), "autopilot")
-    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core", "law"))
+    c.unknown(ap, ("autopilot",),
+              ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core", "law"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
