@@ -363,8 +363,9 @@ def course_changes(
     +-179.9946). The heading and the heading to steer are unwrapped (the latter along the judged direction
     of each of its steps, small re-aims included), so the error is measured along the commanded turn:
     overshoot is how far the heading went past the heading to steer in the commanded direction before the
-    next course change; a ship that turned the other way shows `as_ordered` false (and never settles, its
-    error being 360 deg minus the change).
+    next course change (past the farthest heading to steer of the change so far: a small re-aim back against
+    the turn is not overshoot); a ship that turned the other way shows `as_ordered` false (and never settles,
+    its error being 360 deg minus the change).
     """
     n = len(t)
     hu = unwrap(heading)
@@ -451,13 +452,17 @@ def course_changes(
             last_out = None
             last_in = None
             first = None
+            far = -math.inf  # the farthest heading to steer so far, along the commanded turn
             for j in range(i, end):
                 if err[j] != err[j] or hu[j] != hu[j] or su[j] != su[j]:
                     continue
                 if first is None:
                     first = j
                 e = hu[j] - (su[j] + offset)  # along the commanded turn: sign * e > 0 is past the target
-                over = max(over, sign * e)
+                # overshoot: past the farthest target of this change; a re-aim back (the navigator's 1 deg
+                # against the turn) leaves the ship behind the new target by the re-aim, not past the turn
+                far = max(far, sign * (su[j] + offset))
+                over = max(over, sign * hu[j] - far)
                 if abs(e) <= SETTLE_BAND_DEG:
                     if inside_since is None:
                         inside_since = t[j]

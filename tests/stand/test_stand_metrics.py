@@ -182,6 +182,22 @@ def test_overshoot_follows_the_navigators_re_aims():
     assert c["change_deg"] == pytest.approx(40.0) and c["overshoot_deg"] == pytest.approx(0.8, abs=0.01)
 
 
+def test_a_re_aim_back_against_the_turn_is_not_overshoot():
+    # the short crossing (law-fix): +45.7 deg into Barcelona, then 90 min later the navigator re-aims by 1 deg
+    # back (61.2 -> 60.2) with the ship on 61.2: it is behind the new heading to steer by the re-aim, not
+    # 1 deg past the turn (the old figure: 1.108 = 1 deg + the sea's yaw)
+    hd = _turn(40.0, over=0.3)
+    t, hts, hd, err = _series(hd, [(11, 130.0), (500, 129.0)])
+    (c,) = M.course_changes(t, hts, hd, err, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
+    assert c["change_deg"] == pytest.approx(40.0)
+    assert c["overshoot_deg"] == pytest.approx(0.3, abs=0.01)  # before: 1.0 (the re-aim read as overshoot)
+    # a ship that then goes past the farthest target still shows it
+    hd2 = hd[:550] + [(h + 0.7) % 360.0 for h in hd[550:]]
+    err2 = [M.wrap180(h - s) for h, s in zip(hd2, hts, strict=True)]
+    (c2,) = M.course_changes(t, hts, hd2, err2, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
+    assert c2["overshoot_deg"] == pytest.approx(0.7, abs=0.01)
+
+
 def test_presets_in_quick_succession_are_changes_of_their_own():
     hd = _turn(60.0)
     t, hts, hd, err = _series(hd, [(11, 120.0), (21, 150.0)])
