@@ -172,10 +172,10 @@ def cmd_settings(args: argparse.Namespace) -> int:
     from firmware.settings import FileEeprom, SettingsStore
 
     path = Path(args.file)
-    if not path.exists():
+    if not path.exists() and not args.set:  # --set makes a new store
         raise UsageError(f"{path}: no such settings file (a new store is made by `autopilot run --settings "
-                         f"{path}`)")
-    if not path.is_file():
+                         f"{path}` or by `autopilot settings {path} --set NAME=VALUE`)")
+    if path.exists() and not path.is_file():
         raise UsageError(f"{path}: not a file")
     store = SettingsStore(FileEeprom(args.file))
     r = store.load()
