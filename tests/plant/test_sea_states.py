@@ -131,7 +131,7 @@ def test_ship_plant_run_takes_the_stands_sea_states(capsys):
 
     rc = plant_main(["run", "--can", "virtual:sea-ok", "--nmea", "none", "--model", "paper", "--clock",
                      "realtime", "--duration", "0.3", "--sea", "7", "--wind", "20", "--event", "0.1:stw=12",
-                     "--json"])
+                     "--no-autopilot", "--json"])
     assert rc == 0
     assert json.loads(capsys.readouterr().out)["events"]["applied"] == 1
 
