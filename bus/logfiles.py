@@ -13,15 +13,28 @@
   `LogFormatError` otherwise.
 * `read_can_log(path)`: messages of a log file: ``.asc``, ``.blf``, ``.trc``, ``.csv``, ``.db``,
   ``.mf4`` through `can.LogReader`; anything else (``.log``, ``.txt``, no suffix) as candump lines.
-  Bad lines are skipped and counted in `LogStats`.
+  Bad lines are skipped and counted in `LogStats`. A ``.gz`` file is read through gzip (``candump.log.gz``,
+  ``run.asc.gz``): the format is the suffix before ``.gz``.
+* `RunLogWriter`: the run folder's log writer (``candump.log`` / ``nmea0183.log``): lines are appended to a
+  list (`write`, a bound ``list.append``: the stand's tap pays one call per line), `pump()` hands full
+  chunks to a writer thread that gzips them (``LOGS_GZ``, the default, at `GZIP_LEVEL`) or writes them plain
+  (``LOGS_PLAIN``). The ``.gz`` file is one gzip member, so ``zcat candump.log.gz | canplayer`` and
+  ``gzip -t`` read it.
+* `open_log(path)` / `log_path(path)`: the log at `path`, or ``path.gz`` when only that exists (a run
+  folder's ``candump.log`` may be ``candump.log.gz``): a text stream, gunzipped on the fly.
 """
 
 from __future__ import annotations
 
+import gzip
+import queue
 import re
+import threading
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 import can
 
@@ -35,6 +48,16 @@ __all__ = [
     "parse_candump",
     "read_can_log",
     "PYTHON_CAN_SUFFIXES",
+    "LOGS_GZ",
+    "LOGS_PLAIN",
+    "LOG_FORMATS",
+    "GZIP_LEVEL",
+    "CHUNK_LINES",
+    "RunLogWriter",
+    "log_path",
+    "format_suffix",
+    "open_log",
+    "read_log_text",
 ]
 
 PYTHON_CAN_SUFFIXES = frozenset({".asc", ".blf", ".trc", ".csv", ".db", ".mf4"})
@@ -156,14 +179,14 @@ class LogStats:
 
 def read_can_log(path: str | Path, stats: LogStats | None = None) -> Iterator[can.Message]:
     """Frames of a CAN log file (format by suffix; see the module doc). Raises OSError if unreadable."""
-    p = Path(path)
+    p = log_path(path)
     st = stats if stats is not None else LogStats()
-    if p.suffix.lower() in PYTHON_CAN_SUFFIXES:
-        for msg in can.LogReader(str(p)):
+    if format_suffix(p) in PYTHON_CAN_SUFFIXES:
+        for msg in can.LogReader(str(p)):  # python-can gunzips FILE.asc.gz itself
             st.frames += 1
             yield msg
         return
-    with p.open("r", encoding="utf-8", errors="replace") as fh:
+    with open_log(p) as fh:
         for line in fh:
             st.lines += 1
             try:
@@ -176,3 +199,115 @@ def read_can_log(path: str | Path, stats: LogStats | None = None) -> Iterator[ca
             if parsed is not None:
                 st.frames += 1
                 yield parsed
+
+
+# --- the run folder's logs: gzip by default ---------------------------------------------------------------
+
+LOGS_GZ = "gz"
+LOGS_PLAIN = "plain"
+LOG_FORMATS = (LOGS_GZ, LOGS_PLAIN)
+#: zlib level of the run folder's logs: chosen by bench/bench_run_folder.py (write cost against size)
+GZIP_LEVEL = 1
+#: lines gathered before a chunk goes to the writer thread (about 0.5-1 MB of text)
+CHUNK_LINES = 16384
+
+
+def format_suffix(p: Path) -> str:
+    """The suffix that names the format: ``.log`` for ``candump.log.gz``."""
+    sfx = [s.lower() for s in p.suffixes]
+    if sfx and sfx[-1] == ".gz":
+        sfx = sfx[:-1]
+    return sfx[-1] if sfx else ""
+
+
+def log_path(path: str | Path) -> Path:
+    """`path` when it exists or ends in ``.gz``; else ``path.gz`` when that exists (a run folder's compressed
+    log); else `path` (the caller's open then names the missing file)."""
+    p = Path(path)
+    if p.exists() or p.suffix.lower() == ".gz":
+        return p
+    gz = p.with_name(p.name + ".gz")
+    return gz if gz.exists() else p
+
+
+def open_log(path: str | Path) -> TextIO:
+    """A log file as text (UTF-8, bad bytes replaced), gunzipped when it is ``.gz``; see `log_path`."""
+    p = log_path(path)
+    if p.suffix.lower() == ".gz":
+        return gzip.open(p, "rt", encoding="utf-8", errors="replace")
+    return p.open("r", encoding="utf-8", errors="replace")
+
+
+def read_log_text(path: str | Path) -> str:
+    """The whole text of a (possibly gzipped) log; see `log_path`."""
+    with open_log(path) as fh:
+        return fh.read()
+
+
+class RunLogWriter:
+    """A run-folder log: ``DIR/NAME`` (plain) or ``DIR/NAME.gz`` (gzip, one member).
+
+    `write(line)` appends to a list (no I/O, no lock); `pump()` (the tap calls it once per tick) hands the
+    list to the writer thread once it holds `CHUNK_LINES` lines; `close()` writes the rest and waits.
+    The thread compresses with zlib, which releases the GIL, so on two cores the compression runs beside the
+    simulation. A failed write is raised by `close()` (OSError).
+    """
+
+    def __init__(self, run_dir: Path, name: str, logs: str = LOGS_GZ, level: int = GZIP_LEVEL) -> None:
+        if logs not in LOG_FORMATS:
+            raise ValueError(f"logs must be one of {', '.join(LOG_FORMATS)}, not {logs!r}")
+        self.logs = logs
+        self.path = run_dir / (name + ".gz" if logs == LOGS_GZ else name)
+        self._fh = open(self.path, "wb")  # noqa: SIM115 - closed by the writer thread
+        self._buf: list[str] = []
+        self.write = self._buf.append
+        self._zip = zlib.compressobj(level, zlib.DEFLATED, 31) if logs == LOGS_GZ else None
+        self._q: queue.Queue[bytes | None] = queue.Queue(maxsize=8)
+        self._error: OSError | None = None
+        self.bytes_in = 0
+        self._thread = threading.Thread(target=self._drain, name=f"log-{name}", daemon=True)
+        self._thread.start()
+        self._closed = False
+
+    def pump(self) -> None:
+        """Hand the gathered lines to the writer thread when there are enough of them."""
+        if len(self._buf) >= CHUNK_LINES:
+            self._hand_over()
+
+    def _hand_over(self) -> None:
+        buf = self._buf
+        if buf:
+            data = "".join(buf).encode("utf-8", "replace")
+            buf.clear()  # `write` stays bound to this list
+            self.bytes_in += len(data)
+            self._q.put(data)
+
+    def _drain(self) -> None:
+        z, fh = self._zip, self._fh
+        try:
+            while True:
+                data = self._q.get()
+                if data is None:
+                    break
+                if self._error is None:
+                    try:
+                        fh.write(z.compress(data) if z is not None else data)
+                    except OSError as exc:
+                        self._error = exc
+            if self._error is None and z is not None:
+                fh.write(z.flush())
+        except OSError as exc:
+            self._error = exc
+        finally:
+            fh.close()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._hand_over()
+        self._q.put(None)
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+

@@ -6,11 +6,13 @@ R/T and cannot serve (``shared/reference/nmea2000.md`` section 7.2).
 
     stand record --can socketcan:vcan0 --out run.log --duration 60
     stand record -i socketcan -c vcan0 --out run.log
+    stand record --can socketcan:vcan0 --out run.log.gz     # gzip (zcat run.log.gz | canplayer)
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import os
 import threading
 import time
@@ -21,7 +23,7 @@ import can
 from can.io.generic import TextIOMessageWriter
 
 from bus.cli_common import UsageError, print_json
-from bus.logfiles import format_candump
+from bus.logfiles import GZIP_LEVEL, format_candump
 
 __all__ = ["CandumpWriter", "add_parser", "run", "add_bus_arguments", "open_bus_from_args"]
 
@@ -42,6 +44,9 @@ class CandumpWriter(TextIOMessageWriter):
         flush_interval: float = 0.5,
         **kwargs: Any,
     ) -> None:
+        if isinstance(file, (str, os.PathLike)) and os.fspath(file).endswith(".gz"):
+            # FILE.gz: gzip text (level 1 as the run folder's logs); `zcat FILE.gz | canplayer` reads it
+            file = gzip.open(file, "at" if append else "wt", compresslevel=GZIP_LEVEL, encoding="utf-8")
         super().__init__(file, mode="a" if append else "w", **kwargs)  # type: ignore[arg-type]
         self.iface = iface
         self.flush_interval = flush_interval
@@ -127,7 +132,7 @@ def add_parser(subparsers: Any) -> None:
         "R/T), readable by canplayer, canboat's candump2analyzer and PyPI nmea2000.",
     )
     add_bus_arguments(p)
-    p.add_argument("--out", "-o", required=True, metavar="FILE", help="the log file to write")
+    p.add_argument("--out", "-o", required=True, metavar="FILE", help="the log file to write (FILE.gz: gzip)")
     p.add_argument("--append", action="store_true", help="append to FILE instead of replacing it")
     p.add_argument(
         "--iface",

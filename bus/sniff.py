@@ -5,6 +5,7 @@ claims seen): ::
 
     stand sniff --can socketcan:vcan0            # or -i socketcan -c vcan0
     stand sniff --file candump.log               # candump -L / -l, python-can .log / .asc, NMEA 0183 lines
+    stand sniff --file run/candump.log.gz        # a .gz log (the run folder's default) gunzipped on the fly
     stand sniff --file run/candump.log --jsonl   # {"pgn", "src", "dst", "prio", "fields": {canboat id: SI}}
     stand sniff --nmea udp:127.0.0.1:10110
 
@@ -16,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import gzip
 import json
 import math
 import sys
 import time
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -31,7 +34,7 @@ import can
 from bus import nmea0183
 from bus.busload import NMEA2000_BITRATE, message_bits
 from bus.cli_common import UsageError, print_json
-from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, parse_candump
+from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, format_suffix, log_path, open_log, parse_candump
 from bus.n2k import ids, pgns, units
 from bus.n2k.claim import NameTable
 from bus.n2k.fastpacket import Reassembler
@@ -347,15 +350,18 @@ class _Out:
 
 
 def _file_lines(path: Path) -> Iterator[str]:
-    with path.open("r", encoding="utf-8", errors="replace") as fh:
-        yield from fh
+    try:
+        with open_log(path) as fh:  # FILE.gz gunzipped on the fly
+            yield from fh
+    except (EOFError, gzip.BadGzipFile, zlib.error) as exc:  # a truncated or corrupt .gz
+        raise UsageError(f"{path}: not a valid gzip file ({exc})") from None
 
 
 def _sniff_file(path: Path, out: _Out, dec: N2kDecoder, gate: nmea0183.SentenceGate) -> dict[str, int]:
     bad = 0
-    if path.suffix.lower() in PYTHON_CAN_SUFFIXES:
+    if format_suffix(path) in PYTHON_CAN_SUFFIXES:
         try:
-            reader = can.LogReader(str(path))
+            reader = can.LogReader(str(path))  # python-can gunzips FILE.asc.gz itself
         except (ValueError, OSError) as exc:
             raise UsageError(f"cannot read {path}: {exc}") from None
         try:
@@ -421,7 +427,7 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError("--count must be >= 1")
     extra: dict[str, int] = {}
     if args.file:
-        path = Path(args.file)
+        path = log_path(args.file)  # run/candump.log finds run/candump.log.gz
         if not path.is_file():
             raise UsageError(f"no such file: {path}")
         if args.can or args.interface or args.channel or args.nmea:

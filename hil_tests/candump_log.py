@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bus.logfiles import candump_line
+from bus.logfiles import candump_line, read_log_text
 from bus.n2k.ids import pgn_of
 
 _LINE_RE = re.compile(
@@ -55,8 +55,9 @@ def parse_line(line: str) -> Frame | None:
 
 
 def read_frames(path: Path | str) -> list[Frame]:
+    """The frames of a candump log; `path` may name candump.log when the run folder has candump.log.gz."""
     frames = []
-    for line in Path(path).read_text().splitlines():
+    for line in read_log_text(Path(path)).splitlines():
         fr = parse_line(line)
         if fr is not None:
             frames.append(fr)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.cli_common import UsageError, print_json
+from bus.logfiles import log_path, open_log
 from bus.n2k import ids
 from bus.n2k.pgns import PGNS, S16_NA
 from stand.metrics import read_csv
@@ -60,8 +61,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         "--orders",
         action="store_true",
         help="also compare every rudder order on the bus (127245 from the autopilot in both candump.log "
-        "files: "
-        "max and RMS of B - A per control period)",
+        "or candump.log.gz files: max and RMS of B - A per control period)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
@@ -193,7 +193,7 @@ def bus_orders(candump: Path) -> dict[float, float]:
     from plant_emulator.node import EPOCH0  # the candump's timestamps: EPOCH0 + simulated time
 
     out: dict[float, float] = {}
-    with candump.open(encoding="ascii", errors="replace") as fh:
+    with open_log(candump) as fh:  # candump.log or candump.log.gz
         for line in fh:
             # (1780272000.100000) vcan0 09F10D14#00F80000FF7FFFFF
             hash_at = line.find("#")
@@ -307,7 +307,7 @@ def compare(
     od: dict[str, Any] | None = None
     if orders:
         for f in (run_a, run_b):
-            if not (f / "candump.log").exists():
+            if not log_path(f / "candump.log").exists():
                 raise UsageError(f"{f}: no candump.log (--orders compares the rudder orders on the bus)")
         od = order_diffs(run_a, run_b)
         if od["orders"]:

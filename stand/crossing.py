@@ -15,7 +15,7 @@ from pathlib import Path
 from bus.cli_common import UsageError, print_json
 from stand import drive
 from stand import scenario as S
-from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, default_out
+from stand.scenario_cmd import add_core_options, add_log_options, apply_autopilot_overrides, default_out
 
 QUICK_SCALE = 0.01
 
@@ -47,6 +47,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         "firmware's default (bumpless)",
     )
     add_core_options(p)
+    add_log_options(p)
     p.add_argument("--sea", metavar="STATE",
                    help="sea state 0-9 (WMO, or its name: calm, smooth, slight, moderate, rough, very-rough, "
                         "high, very-high, phenomenal; default the scenario's, 4)")

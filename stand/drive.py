@@ -85,6 +85,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "folder": run_dir,
         "out": run_dir,
         "run_folder": run_dir,
+        "logs": sc.logs,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]

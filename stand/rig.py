@@ -19,9 +19,10 @@ ports (sentences first: they were written before the 126992) and steps on the 12
 status -> the plant takes the answer (127245) and steps. Real time in process: the same loop paced on the
 monotonic clock with the autopilot on its own task deadline (no 126992 handshake).
 
-Taps: every frame put on the wire by one of the stand's handles is written to `candump.log` (candump `-L`,
-no trailing R/T, simulated epoch timestamps); every NMEA 0183 sentence written to `nmea0183.log`
-(`(timestamp) port sentence`). Faults: `inject("bus", loss=.., delay=.., duplicate=.., reorder=..,
+Taps: every frame put on the wire by one of the stand's handles is written to `candump.log.gz` (candump `-L`,
+no trailing R/T, simulated epoch timestamps); every NMEA 0183 sentence written to `nmea0183.log.gz`
+(`(timestamp) port sentence`); gzip in a writer thread (`bus.logfiles.RunLogWriter`); `logs="plain"` writes
+`candump.log` and `nmea0183.log`. Faults: `inject("bus", loss=.., delay=.., duplicate=.., reorder=..,
 target="autopilot"|"plant"|"panel")` through `stand.faultbus.FaultyBus`; sensor and gear failures through
 the plant (`inject("gyro", mode="dropout")`, `inject("gear", mode="stuck")`).
 """
@@ -39,12 +40,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO, TypedDict
+from typing import Any, TypedDict
 
 import can
 
 from bus.devices.panel import BridgePanel
-from bus.logfiles import candump_id, candump_time
+from bus.logfiles import LOGS_GZ, RunLogWriter, candump_id, candump_time
 from bus.n2k import ids
 from bus.observed import ObservedBus
 from bus.transports.nmea_ports import open_line_port
@@ -125,16 +126,18 @@ class StandConfig:
     # the step function the node would use (the core's or the twin's), the node's Config and boot alarms;
     # what it returns steps in its place (a recorder of what reached the core: stand/c_vectors.py)
     core_hook: CoreHook | None = None
+    logs: str = LOGS_GZ  # the run folder's candump.log / nmea0183.log: gz (.gz, the default) | plain
 
 
 class Tap:
     """candump -L and NMEA 0183 log writers (simulated epoch timestamps)."""
 
-    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0") -> None:
+    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0", logs: str = LOGS_GZ) -> None:
         self.clock = clock
         self.channel = channel
-        self.can_fh: TextIO | None = None
-        self.nmea_fh: TextIO | None = None
+        # `logs`: gz (candump.log.gz, nmea0183.log.gz: gzip in a writer thread) | plain (candump.log, ...)
+        self.can_fh: RunLogWriter | None = None
+        self.nmea_fh: RunLogWriter | None = None
         self.frames = 0
         self.sentences = 0
         # the line heads, formatted once per tick (the clock moves once per tick) and once per CAN id
@@ -144,8 +147,8 @@ class Tap:
         self.listeners: list[Any] = []  # given every frame too (`on_message_received`): a bus-load meter
         if run_dir is not None:
             run_dir.mkdir(parents=True, exist_ok=True)
-            self.can_fh = open(run_dir / "candump.log", "w", buffering=1 << 16)  # noqa: SIM115
-            self.nmea_fh = open(run_dir / "nmea0183.log", "w", buffering=1 << 16)  # noqa: SIM115
+            self.can_fh = RunLogWriter(run_dir, "candump.log", logs)
+            self.nmea_fh = RunLogWriter(run_dir, "nmea0183.log", logs)
 
     def frame(self, msg: can.Message) -> None:
         """`(t) vcan0 IIIIIIII#DATA` (candump -L)."""
@@ -158,6 +161,7 @@ class Tap:
             if now != self._can_t:
                 self._can_t = now
                 self._can_head = f"{candump_time(now)} {self.channel} "
+                fh.pump()
             aid = msg.arbitration_id
             ident = self._ids.get(aid)
             if ident is None:
@@ -173,13 +177,15 @@ class Tap:
             if now != self._nmea_t:
                 self._nmea_t = now
                 self._nmea_head = f"({now:.6f}) "
+                fh.pump()
             fh.write(self._nmea_head + port + " " + line + "\n")
 
     def close(self) -> None:
-        for fh in (self.can_fh, self.nmea_fh):
+        fhs = (self.can_fh, self.nmea_fh)
+        self.can_fh = self.nmea_fh = None
+        for fh in fhs:
             if fh is not None:
                 fh.close()
-        self.can_fh = self.nmea_fh = None
 
 
 def _tapped(inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> FaultyBus:
@@ -250,7 +256,7 @@ class Stand:
         self._now = EPOCH0 + self._sim_t
         # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)
         self.clock = functools.partial(getattr, self, "_now")
-        self.tap = Tap(self.run_dir, self.clock)
+        self.tap = Tap(self.run_dir, self.clock, logs=cfg.logs)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         if cfg.core_hook is not None and not self.embedded:

@@ -70,6 +70,7 @@ class Scenario:
     duration_scale: float = 1.0
     leg: int | None = None  # one leg of the crossing only (1..3)
     record_every_s: float = 1.0
+    logs: str = "gz"  # the run folder's bus logs (no scenario key; `--logs gz|plain`): bus.logfiles
     events: list[Event] = field(default_factory=list)
     source: str = "<string>"
     text: str = ""

@@ -18,8 +18,8 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         help="run a scenario file (TOML) and write its run folder",
         description="Run a scenario (a TOML file, or the name of a shipped one: "
         + ", ".join(s.stem for s in S.shipped())
-        + ") and write the run folder: candump.log, "
-        "nmea0183.log, timeseries.csv, metrics.json, plots/*.png, report.md, scenario.toml.",
+        + ") and write the run folder: candump.log.gz, nmea0183.log.gz (--logs plain: candump.log, "
+        "nmea0183.log), timeseries.csv, metrics.json, plots/*.png, report.md, scenario.toml.",
     )
     p.add_argument("scenario", help="scenario file or shipped scenario name")
     p.add_argument("--out", type=Path, help="run folder (default runs/<name>-<time>)")
@@ -34,6 +34,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--beta", type=float, help="overrides autopilot.beta (s)")
     p.add_argument("--switching", choices=S.SWITCHING, help="overrides autopilot.switching")
     add_core_options(p)
+    add_log_options(p)
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help=argparse.SUPPRESS)
@@ -57,6 +58,17 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_log_options(p: argparse.ArgumentParser) -> None:
+    """--logs (shared by `stand run` and `stand crossing`)."""
+    p.add_argument(
+        "--logs",
+        choices=("gz", "plain"),
+        default="gz",
+        help="the run folder's bus logs: gz (candump.log.gz, nmea0183.log.gz; default: about a tenth of the "
+        "size, read by `zcat LOG | canplayer` and `stand sniff --file`) | plain (candump.log, nmea0183.log)",
+    )
+
+
 def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
     """--bank, --beta, --switching, --rudder-limit, --core onto a scenario (shared by `stand run` and
     `stand crossing`)."""
@@ -75,6 +87,8 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.rudder_limit_deg = args.rudder_limit
     if getattr(args, "core", None):
         sc.core = args.core
+    if getattr(args, "logs", None):
+        sc.logs = args.logs
 
 
 def default_out(name: str) -> Path:

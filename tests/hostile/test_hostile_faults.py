@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import pytest
 
+from bus.logfiles import log_path
 from bus.n2k.claim import Name
 from bus.n2k.node import N2kNode
 from firmware.core import io as core_io
@@ -124,7 +125,7 @@ def test_fault_matrix(fault, tmp_path):
     # the logs cover the whole run: frames up to the last tick, sentences too
     frames = read_frames(tmp_path / "candump.log")
     assert frames and frames[-1].t >= frames[0].t + 170.0
-    assert (tmp_path / "nmea0183.log").stat().st_size > 0
+    assert log_path(tmp_path / "nmea0183.log").stat().st_size > 0
 
 
 def test_address_claim_conflict_autopilot_moves_and_keeps_steering():
@@ -203,4 +204,4 @@ def test_message_loss_over_zenoh_with_the_autopilot_in_its_own_process(tmp_path)
     assert summary is not None and summary["ticks"] > 0
     assert summary["hal"]["ignored_commands"] == {}
     assert s.sync_timeouts == 0
-    assert (tmp_path / "candump.log").stat().st_size > 0
+    assert log_path(tmp_path / "candump.log").stat().st_size > 0

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from bus.logfiles import read_log_text
 from firmware.core import io as core_io
 from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
 from hil_tests.candump_log import read_frames
@@ -118,7 +119,7 @@ def test_plant_restart_mid_run(tmp_path):
     # no frame gap longer than the outage (the time master and the autopilot went on talking)
     ts = [f.t for f in frames]
     assert max(b - a for a, b in zip(ts, ts[1:], strict=False)) <= 1.0
-    nmea = (tmp_path / "nmea0183.log").read_text(errors="replace").splitlines()
+    nmea = read_log_text(tmp_path / "nmea0183.log").splitlines()
     assert len(nmea) > 100 and any("HDT" in line for line in nmea[-20:])
 
 

@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 
+from bus.logfiles import read_log_text
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode
 from bus.transports.can_spec import open_can
@@ -180,7 +181,7 @@ def _logs_cover(run: Path, ticks: int) -> None:
     """candump.log up to the last tick, nmea0183.log with the heading sentences to the end."""
     frames = read_frames(run / "candump.log")
     assert frames and frames[-1].t >= frames[0].t + ticks * TS - 1.0, "candump.log does not cover the run"
-    lines = (run / "nmea0183.log").read_text(errors="replace").splitlines()
+    lines = read_log_text(run / "nmea0183.log").splitlines()
     assert len(lines) >= ticks and any("HDT" in ln for ln in lines[-20:]), \
         "nmea0183.log does not cover the run"
 

@@ -10,12 +10,13 @@ import shutil
 import pynmea2
 import pytest
 
+from bus.logfiles import read_log_text
 from stand.rig import Stand, StandConfig
 
 
 def _sentences(run, kind):
     out = []
-    for ln in (run / "nmea0183.log").read_text().splitlines():
+    for ln in read_log_text(run / "nmea0183.log").splitlines():
         i = ln.find("$")
         if i >= 0 and ln[i + 3 : i + 6] == kind:
             out.append(pynmea2.parse(ln[i:].strip(), check=True))
@@ -51,7 +52,7 @@ def test_gnss_sends_129029_and_129539_decoded_by_nmea2000(tmp_path):
     s.close()
     dec = NMEA2000Decoder(units="si")
     got: dict[int, list] = {129029: [], 129539: [], 129025: []}
-    for ln in (tmp_path / "candump.log").read_text().splitlines():
+    for ln in read_log_text(tmp_path / "candump.log").splitlines():
         r = dec.decode(ln)
         if r is not None and r.PGN in got:
             got[r.PGN].append({f.id: f for f in r.fields})
@@ -89,7 +90,7 @@ def test_gpsd_gets_a_3d_fix_with_satellites_and_hdop(tmp_path):
     s.run(5.0)
     s.close()
     gnss = []
-    for ln in (tmp_path / "nmea0183.log").read_text().splitlines():
+    for ln in read_log_text(tmp_path / "nmea0183.log").splitlines():
         i = ln.find("$GP")
         if i >= 0:
             gnss.append(ln[i:].strip())

@@ -9,6 +9,7 @@ from pathlib import Path
 import cantools
 import pytest
 
+from bus.logfiles import read_log_text
 from bus.n2k import ids
 from bus.n2k import proprietary as status_pgn
 from bus.n2k.claim import make_name
@@ -28,7 +29,7 @@ def wrap(a: float) -> float:
 
 def read_candump(path: Path) -> list[tuple[float, int, bytes]]:
     out = []
-    for line in path.read_text().splitlines():
+    for line in read_log_text(path).splitlines():
         ts, chan, frame = line.split()
         assert ts.startswith("(") and chan == "vcan0"
         cid, data = frame.split("#")
@@ -109,7 +110,7 @@ def test_127237_frames_decode_with_pypi_nmea2000(voyage):
     run, _, _, _ = voyage
     dec = nmea2000.NMEA2000Decoder(units="si")
     seen = {}
-    for line in (run / "candump.log").read_text().splitlines()[:4000]:
+    for line in read_log_text(run / "candump.log").splitlines()[:4000]:
         msg = dec.decode(line)
         if msg is None:
             continue
@@ -139,7 +140,7 @@ def test_127237_frames_decode_with_pypi_nmea2000(voyage):
 
 def test_nmea0183_log_has_heading_and_status(voyage):
     run, _, _, _ = voyage
-    text = (run / "nmea0183.log").read_text().splitlines()
+    text = read_log_text(run / "nmea0183.log").splitlines()
     kinds = {ln.split()[2][3:6] for ln in text}
     assert {"HDT", "ROT", "VHW", "RMC", "VTG", "GGA", "GSA", "GSV", "RSA", "HTD", "TXT"}.issubset(kinds)
 
@@ -206,7 +207,7 @@ def test_nan_and_out_of_range_dropped_and_heading_dropout_alarm(tmp_path):
     s.run(1.0)
     assert not s.snapshot()["alarms"] & core_io.ALARM_HEADING_LOST
     s.close()
-    log = (tmp_path / "nmea0183.log").read_text().splitlines()
+    log = read_log_text(tmp_path / "nmea0183.log").splitlines()
     alr = [ln for ln in log if "ALR" in ln and "HEADING LOST" in ln]
     assert any(",A,V," in ln for ln in alr) and any(",V,A," in ln for ln in alr)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import socket
 
+from bus.logfiles import log_path
 from firmware.core import io as core_io
 from stand.rig import Stand, StandConfig
 
@@ -38,7 +39,7 @@ def test_two_processes_over_zenoh_lockstep(tmp_path):
     assert summary is not None and summary["ticks"] == c["plant"]["ticks"]
     assert summary["marker_waits_failed"] == 0
     assert summary["hal"]["accepted"]["heading"] == summary["ticks"]  # every tick's HDT in before its step
-    assert (tmp_path / "candump.log").stat().st_size > 0
+    assert log_path(tmp_path / "candump.log").stat().st_size > 0
 
 
 def test_external_autopilot_all_n2k_needs_no_nmea_port():

@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from bus.logfiles import log_path, read_log_text
 from stand import cli
 
 SHORT = """
@@ -54,8 +55,8 @@ def test_stand_run_json_on_the_runtime(tmp_path, capsys):
         "report.md",
         "scenario.toml",
     ):
-        assert (out / name).stat().st_size > 0, name
-    first = (out / "candump.log").read_text().splitlines()[0]
+        assert log_path(out / name).stat().st_size > 0, name
+    first = read_log_text(out / "candump.log").splitlines()[0]
     assert first.startswith("(") and " vcan0 " in first and "#" in first
     applied = [e["event"] for e in m["events"]]
     assert applied[0] == "engage (AUTO)" and any(e.startswith("fault dropout") for e in applied)

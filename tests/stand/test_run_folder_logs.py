@@ -1,0 +1,59 @@
+"""The run folder's bus logs: candump.log.gz and nmea0183.log.gz by default, `--logs plain` as before, the
+same lines in both; the tools that read run folders (compare --orders, sniff) take either."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+
+from stand import cli
+
+SHORT = """
+name = "short"
+duration_s = 20
+[initial]
+lat = 38.0
+lon = 5.0
+heading_deg = 90
+speed_m_s = 7.0
+[[event]]
+t = 0
+action = "engage"
+heading_deg = 90
+[[event]]
+t = 10
+action = "heading"
+heading_deg = 100
+"""
+
+
+def _ports(data: bytes) -> bytes:
+    return re.sub(rb"stand-\d+-\d+-", b"stand-P-", data)
+
+
+def test_default_gz_and_plain_hold_the_same_lines(tmp_path, capsys):
+    f = tmp_path / "short.toml"
+    f.write_text(SHORT)
+    gz, plain = tmp_path / "gz", tmp_path / "plain"
+    assert cli.main(["run", str(f), "--out", str(gz), "--json", "--no-progress"]) == 0
+    assert cli.main(["run", str(f), "--out", str(plain), "--logs", "plain", "--json", "--no-progress"]) == 0
+    capsys.readouterr()
+    for name in ("candump.log", "nmea0183.log"):
+        assert not (gz / name).exists() and (gz / (name + ".gz")).exists(), name
+        assert (plain / name).exists() and not (plain / (name + ".gz")).exists(), name
+        packed = (gz / (name + ".gz")).read_bytes()
+        text = (plain / name).read_bytes()
+        # the in-process NMEA ports are named by pid and a counter (local:stand-PID-N-sensors)
+        assert text and _ports(gzip.decompress(packed)) == _ports(text), name
+        assert len(packed) < 0.25 * len(text), name  # candump -L text packs 5-10x
+    first = gzip.decompress((gz / "candump.log.gz").read_bytes()).decode().splitlines()[0]
+    assert first.startswith("(") and " vcan0 " in first and "#" in first
+    # compare --orders reads candump.log.gz against candump.log: the same orders
+    cmp = tmp_path / "cmp"
+    assert cli.main(["compare", str(plain), str(gz), "--orders", "--json", "--out", str(cmp)]) == 0
+    od = json.loads(capsys.readouterr().out)["orders"]
+    assert od["orders"] > 100 and od["differing"] == 0
+    # sniff --file on the run folder's plain name finds the .gz
+    assert cli.main(["sniff", "--file", str(gz / "candump.log"), "--count", "5", "--jsonl"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 5
