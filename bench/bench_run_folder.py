@@ -7,9 +7,10 @@
 Runs `stand crossing --duration-scale S --logs plain` and `--logs gz` one after the other (same seed, so the
 same frames), prints for each the wall time, the CPU time of the process, the size of candump.log[.gz],
 nmea0183.log[.gz] and of the whole folder, and the whole folder extrapolated to the default crossing (the
-simulated time of the run divided by the scale; the goal is <= 400 MB). Then compresses the plain logs with
-zlib at levels 1, 3, 6 and 9 (gzip wrapper, 1 MB chunks as the writer thread does): seconds of CPU and the
-size at each level, the figures that chose `bus.logfiles.GZIP_LEVEL`.
+bytes per simulated second times the default crossing's 102.8 h; the goal is <= 400 MB). `--repeat N` runs
+the pair N times, alternating, and keeps the fastest of each (the machine's load varies). Then compresses
+the plain logs with zlib at levels 1, 3, 6 and 9 (gzip wrapper, 1 MB chunks as the writer thread does):
+seconds of CPU and the size at each level, the figures that chose `bus.logfiles.GZIP_LEVEL`.
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 STAND = str(ROOT / ".venv" / "bin" / "stand")
 MB = 1e6
 GOAL_MB = 400.0
+#: the default crossing's simulated time (102.8 h, docs/stand.md "Speed"); a shortened crossing's turns and
+#: speed changes do not shrink with the route, so the run's bytes per simulated second are extrapolated
+FULL_SIM_S = 102.8 * 3600
 
 
 def folder_bytes(d: Path) -> int:
@@ -83,6 +87,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration-scale", type=float, default=0.02, help="the crossing's scale (default 0.02)")
     ap.add_argument("--levels-only", action="store_true", help="only the zlib levels (one plain run)")
+    ap.add_argument("--repeat", type=int, default=1, help="run the plain/gz pair N times (default 1)")
     args = ap.parse_args()
     if not 0 < args.duration_scale <= 1:
         print("bench_run_folder: --duration-scale must be in (0, 1]", file=sys.stderr)
@@ -90,14 +95,20 @@ def main() -> int:
     scale = args.duration_scale
     with tempfile.TemporaryDirectory() as tmp:
         plain_dir, gz_dir = Path(tmp) / "plain", Path(tmp) / "gz"
-        runs = {"plain": run_crossing(plain_dir, scale, "plain")}
-        if not args.levels_only:
-            runs["gz"] = run_crossing(gz_dir, scale, "gz")
+        runs: dict[str, dict[str, float]] = {}
+        for _ in range(max(1, args.repeat)):
+            for logs, d in (("plain", plain_dir), ("gz", gz_dir)):
+                if logs == "gz" and args.levels_only:
+                    continue
+                r = run_crossing(d, scale, logs)
+                best = runs.setdefault(logs, r)
+                best["wall_s"] = min(best["wall_s"], r["wall_s"])
+                best["cpu_s"] = min(best["cpu_s"], r["cpu_s"])
         sim = runs["plain"]["sim_s"]
-        print(f"stand crossing --duration-scale {scale:g} (sim {sim:.0f} s; the default crossing "
-              f"~{sim / scale:.0f} s simulated)")
+        print(f"stand crossing --duration-scale {scale:g}: sim {sim:.0f} s (the default crossing: "
+              f"{FULL_SIM_S:.0f} s, x{FULL_SIM_S / sim:.1f}); best of {max(1, args.repeat)}")
         for name, r in runs.items():
-            full = r["folder_b"] / scale / MB
+            full = r["folder_b"] * FULL_SIM_S / sim / MB
             print(f"  --logs {name:5s}: wall {r['wall_s']:6.1f} s  cpu {r['cpu_s']:6.1f} s  "
                   f"candump {r['candump_b'] / MB:7.2f} MB  nmea0183 {r['nmea_b'] / MB:6.2f} MB  "
                   f"folder {r['folder_b'] / MB:7.2f} MB  -> default crossing ~{full:6.0f} MB "
@@ -111,7 +122,7 @@ def main() -> int:
         for level, cpu, n_in, n_out in levels([plain_dir / "candump.log", plain_dir / "nmea0183.log"]):
             print(f"  level {level}: {cpu:6.2f} s CPU ({n_in / MB / max(cpu, 1e-9):6.1f} MB/s)  "
                   f"{n_out / MB:7.2f} MB ({n_out / n_in:.3f} of {n_in / MB:.2f} MB)  -> default crossing "
-                  f"logs ~{n_out / scale / MB:5.0f} MB, ~{cpu / scale:5.0f} s CPU")
+                  f"logs ~{n_out * FULL_SIM_S / sim / MB:5.0f} MB, ~{cpu * FULL_SIM_S / sim:5.0f} s CPU")
     return 0
 
 

@@ -207,7 +207,7 @@ LOGS_GZ = "gz"
 LOGS_PLAIN = "plain"
 LOG_FORMATS = (LOGS_GZ, LOGS_PLAIN)
 #: zlib level of the run folder's logs: chosen by bench/bench_run_folder.py (write cost against size)
-GZIP_LEVEL = 1
+GZIP_LEVEL = 3
 #: lines gathered before a chunk goes to the writer thread (about 0.5-1 MB of text)
 CHUNK_LINES = 16384
 

@@ -45,7 +45,7 @@ class CandumpWriter(TextIOMessageWriter):
         **kwargs: Any,
     ) -> None:
         if isinstance(file, (str, os.PathLike)) and os.fspath(file).endswith(".gz"):
-            # FILE.gz: gzip text (level 1 as the run folder's logs); `zcat FILE.gz | canplayer` reads it
+            # FILE.gz: gzip text (the run folder logs' level); `zcat FILE.gz | canplayer` reads it
             file = gzip.open(file, "at" if append else "wt", compresslevel=GZIP_LEVEL, encoding="utf-8")
         super().__init__(file, mode="a" if append else "w", **kwargs)  # type: ignore[arg-type]
         self.iface = iface

@@ -20,6 +20,7 @@ process; its rudder orders must equal the recorded ones, tick for tick.
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import socket
@@ -315,17 +316,21 @@ def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, fi
         assert len(rec_orders) >= 40
 
         # 2. the frames of everyone but the autopilot, replayed by canplayer into the fresh autopilot
-        replay = artifacts / "replay-in.log"
-        replay.write_text("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
+        # gzipped as a run folder's candump.log.gz, played as the docs say: zcat LOG.gz | canplayer
+        replay = artifacts / "replay-in.log.gz"
+        with gzip.open(replay, "wt") as fh:
+            fh.write("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
         if fresh is None:
             out = Candump(can_utils["candump"], artifacts / "replay-out.log").start()
             _, fresh = _start_autopilot(artifacts / "replay", "n2k")
         assert out is not None
         _wait_claim(out, AUTOPILOT, fresh, timeout=600.0)
-        player = [can_utils["canplayer"], "-I", str(replay)]
+        player = [can_utils["canplayer"]]  # no -I: canplayer reads stdin
         if fresh_bus != "vcan0":
             player.append(f"{fresh_bus}=vcan0")
-        rc = subprocess.run(player, capture_output=True, timeout=600)
+        with subprocess.Popen(["zcat", str(replay)], stdout=subprocess.PIPE) as zcat:
+            rc = subprocess.run(player, stdin=zcat.stdout, capture_output=True, timeout=600)
+        assert zcat.returncode == 0
         assert rc.returncode == 0, rc.stderr.decode()
         # the autopilot answers the last System Time frames a little after canplayer ends
         deadline = time.monotonic() + 120.0
