@@ -26,10 +26,12 @@
 
 from __future__ import annotations
 
+import atexit
 import gzip
 import queue
 import re
 import threading
+import weakref
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -244,13 +246,25 @@ def read_log_text(path: str | Path) -> str:
         return fh.read()
 
 
+_OPEN: weakref.WeakSet[RunLogWriter] = weakref.WeakSet()
+
+
+@atexit.register
+def _close_open_writers() -> None:
+    for w in list(_OPEN):
+        try:
+            w.close()
+        except OSError:
+            pass
+
+
 class RunLogWriter:
     """A run-folder log: ``DIR/NAME`` (plain) or ``DIR/NAME.gz`` (gzip, one member).
 
     `write(line)` appends to a list (no I/O, no lock); `pump()` (the tap calls it once per tick) hands the
     list to the writer thread once it holds `CHUNK_LINES` lines; `close()` writes the rest and waits.
     The thread compresses with zlib, which releases the GIL, so on two cores the compression runs beside the
-    simulation. A failed write is raised by `close()` (OSError).
+    simulation. A failed write is raised by `close()` (OSError). A writer nobody closed is closed at exit.
     """
 
     def __init__(self, run_dir: Path, name: str, logs: str = LOGS_GZ, level: int = GZIP_LEVEL) -> None:
@@ -266,8 +280,9 @@ class RunLogWriter:
         self._error: OSError | None = None
         self.bytes_in = 0
         self._thread = threading.Thread(target=self._drain, name=f"log-{name}", daemon=True)
-        self._thread.start()
         self._closed = False
+        self._thread.start()
+        _OPEN.add(self)
 
     def pump(self) -> None:
         """Hand the gathered lines to the writer thread when there are enough of them."""

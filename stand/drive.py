@@ -86,6 +86,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "out": run_dir,
         "run_folder": run_dir,
         "logs": sc.logs,
+        "log_every": sc.log_every,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]

@@ -127,15 +127,24 @@ class StandConfig:
     # what it returns steps in its place (a recorder of what reached the core: stand/c_vectors.py)
     core_hook: CoreHook | None = None
     logs: str = LOGS_GZ  # the run folder's candump.log / nmea0183.log: gz (.gz, the default) | plain
+    log_every: int = 1  # the logs keep every N-th tick only (the whole tick: every frame and sentence of it)
 
 
 class Tap:
     """candump -L and NMEA 0183 log writers (simulated epoch timestamps)."""
 
-    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0", logs: str = LOGS_GZ) -> None:
+    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0", logs: str = LOGS_GZ,
+                 every: int = 1) -> None:
         self.clock = clock
         self.channel = channel
-        # `logs`: gz (candump.log.gz, nmea0183.log.gz: gzip in a writer thread) | plain (candump.log, ...)
+        # `logs`: gz (candump.log.gz, nmea0183.log.gz: gzip in a writer thread) | plain (candump.log, ...);
+        # `every`: the logs keep the whole of every `every`-th tick only (1: every tick)
+        if every < 1:
+            raise ValueError(f"log_every must be >= 1, not {every}")
+        self.every = every
+        self._ticks = 0
+        self._tick_t = math.nan
+        self._keep_tick = True
         self.can_fh: RunLogWriter | None = None
         self.nmea_fh: RunLogWriter | None = None
         self.frames = 0
@@ -160,8 +169,10 @@ class Tap:
             now = self.clock()
             if now != self._can_t:
                 self._can_t = now
-                self._can_head = f"{candump_time(now)} {self.channel} "
+                self._can_head = f"{candump_time(now)} {self.channel} " if self._keep(now) else ""
                 fh.pump()
+            if not self._can_head:
+                return
             aid = msg.arbitration_id
             ident = self._ids.get(aid)
             if ident is None:
@@ -176,9 +187,21 @@ class Tap:
             now = self.clock()
             if now != self._nmea_t:
                 self._nmea_t = now
-                self._nmea_head = f"({now:.6f}) "
+                self._nmea_head = f"({now:.6f}) " if self._keep(now) else ""
                 fh.pump()
+            if not self._nmea_head:
+                return
             fh.write(self._nmea_head + port + " " + line + "\n")
+
+    def _keep(self, now: float) -> bool:
+        """Whether the tick at `now` goes to the logs (`every`: the 1st, the (every+1)-th, ... tick)."""
+        if self.every == 1:
+            return True
+        if now != self._tick_t:
+            self._tick_t = now
+            self._keep_tick = self._ticks % self.every == 0
+            self._ticks += 1
+        return self._keep_tick
 
     def close(self) -> None:
         fhs = (self.can_fh, self.nmea_fh)
@@ -256,7 +279,7 @@ class Stand:
         self._now = EPOCH0 + self._sim_t
         # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)
         self.clock = functools.partial(getattr, self, "_now")
-        self.tap = Tap(self.run_dir, self.clock, logs=cfg.logs)
+        self.tap = Tap(self.run_dir, self.clock, logs=cfg.logs, every=cfg.log_every)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         if cfg.core_hook is not None and not self.embedded:

@@ -71,6 +71,7 @@ class Scenario:
     leg: int | None = None  # one leg of the crossing only (1..3)
     record_every_s: float = 1.0
     logs: str = "gz"  # the run folder's bus logs (no scenario key; `--logs gz|plain`): bus.logfiles
+    log_every: int = 1  # the bus logs keep every N-th tick (no scenario key; `--log-every N`)
     events: list[Event] = field(default_factory=list)
     source: str = "<string>"
     text: str = ""

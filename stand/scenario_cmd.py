@@ -59,13 +59,20 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_log_options(p: argparse.ArgumentParser) -> None:
-    """--logs (shared by `stand run` and `stand crossing`)."""
+    """--logs and --log-every (shared by `stand run` and `stand crossing`)."""
     p.add_argument(
         "--logs",
         choices=("gz", "plain"),
         default="gz",
         help="the run folder's bus logs: gz (candump.log.gz, nmea0183.log.gz; default: about a tenth of the "
         "size, read by `zcat LOG | canplayer` and `stand sniff --file`) | plain (candump.log, nmea0183.log)",
+    )
+    p.add_argument(
+        "--log-every",
+        type=int,
+        metavar="N",
+        help="the bus logs keep every N-th time stamp only (each kept whole: every frame and sentence of "
+        "that tick); default 1 (all). Metrics, time series and plots do not change",
     )
 
 
@@ -89,6 +96,10 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.core = args.core
     if getattr(args, "logs", None):
         sc.logs = args.logs
+    if getattr(args, "log_every", None) is not None:
+        if args.log_every < 1:
+            raise UsageError("--log-every must be >= 1")
+        sc.log_every = args.log_every
 
 
 def default_out(name: str) -> Path:

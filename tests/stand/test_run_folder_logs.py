@@ -57,3 +57,25 @@ def test_default_gz_and_plain_hold_the_same_lines(tmp_path, capsys):
     # sniff --file on the run folder's plain name finds the .gz
     assert cli.main(["sniff", "--file", str(gz / "candump.log"), "--count", "5", "--jsonl"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 5
+
+
+def test_log_every_keeps_whole_ticks(tmp_path, capsys):
+    f = tmp_path / "short.toml"
+    f.write_text(SHORT)
+    full, thin = tmp_path / "full", tmp_path / "thin"
+    assert cli.main(["run", str(f), "--out", str(full), "--logs", "plain", "--json", "--no-progress"]) == 0
+    assert cli.main(["run", str(f), "--out", str(thin), "--logs", "plain", "--log-every", "10", "--json",
+                     "--no-progress"]) == 0
+    m_full, m_thin = (json.loads(x) for x in capsys.readouterr().out.splitlines())
+    assert m_thin["heading_rms_deg"] == m_full["heading_rms_deg"]  # the logs only
+    assert (thin / "timeseries.csv").read_bytes() == (full / "timeseries.csv").read_bytes()
+    for name in ("candump.log", "nmea0183.log"):
+        by_t: dict[str, list[str]] = {}
+        for ln in _ports((full / name).read_bytes()).decode().splitlines():
+            by_t.setdefault(ln.split(" ", 1)[0], []).append(ln)
+        kept: dict[str, list[str]] = {}
+        for ln in _ports((thin / name).read_bytes()).decode().splitlines():
+            kept.setdefault(ln.split(" ", 1)[0], []).append(ln)
+        assert kept and all(kept[t] == by_t[t] for t in kept), name  # whole ticks, as in the full log
+        assert len(kept) < 0.2 * len(by_t), name
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "x"), "--log-every", "0"]) == 2
