@@ -22,7 +22,7 @@ from typing import Any, TextIO
 import can
 from can.io.generic import TextIOMessageWriter
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.logfiles import GZIP_LEVEL, format_candump
 
 __all__ = ["CandumpWriter", "add_parser", "run", "add_bus_arguments", "open_bus_from_args"]
@@ -113,7 +113,7 @@ def open_bus_from_args(args: argparse.Namespace) -> can.BusABC | None:
         try:
             return open_can(args.can)
         except (ValueError, can.CanError, OSError, ImportError, NotImplementedError) as exc:
-            raise UsageError(f"cannot open CAN bus {args.can!r}: {exc}") from None
+            raise UsageError(can_open_error(str(args.can), exc)) from None
     if getattr(args, "interface", None) or getattr(args, "channel", None):
         if not args.interface:
             raise UsageError("--channel needs --interface (e.g. -i socketcan -c vcan0)")
@@ -139,8 +139,8 @@ def add_parser(subparsers: Any) -> None:
         metavar="NAME",
         help="interface name written in each line (default: the channel the frames come from, e.g. vcan0)",
     )
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
-    p.add_argument("--count", type=int, metavar="N", help="stop after N frames")
+    p.add_argument("--duration", type=number(0, 1e9, unit="s"), metavar="S", help="stop after S seconds")
+    p.add_argument("--count", type=number(1, 10**12, integer=True), metavar="N", help="stop after N frames")
     p.add_argument("--json", action="store_true", help="print a JSON summary at the end")
     p.set_defaults(func=run)
 

@@ -33,7 +33,7 @@ import can
 
 from bus import nmea0183
 from bus.busload import NMEA2000_BITRATE, message_bits
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, number, print_json
 from bus.logfiles import PYTHON_CAN_SUFFIXES, LogFormatError, format_suffix, log_path, open_log, parse_candump
 from bus.n2k import ids, pgns, units
 from bus.n2k.claim import NameTable
@@ -290,10 +290,12 @@ def add_parser(subparsers: Any) -> None:
         "--json", action="store_true", help="print only a JSON summary (counts per PGN) at the end"
     )
     p.add_argument(
-        "--pgn", type=int, action="append", metavar="PGN", help="show only these PGNs (repeatable)"
+        "--pgn", type=number(0, 0x1FFFF, integer=True), action="append", metavar="PGN",
+        help="show only these PGNs, 0..131071 (repeatable)"
     )
-    p.add_argument("--count", type=int, metavar="N", help="stop after N messages")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (live)")
+    p.add_argument("--count", type=number(1, 10**12, integer=True), metavar="N", help="stop after N messages")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"), metavar="S",
+                   help="stop after S seconds (live)")
     p.add_argument(
         "--query-names",
         action="store_true",
@@ -433,6 +435,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.can or args.interface or args.channel or args.nmea:
             raise UsageError("--file cannot be combined with a live bus or port")
         extra = _sniff_file(path, out, dec, gate)
+        if not dec.counters["frames"] and not gate.counters.get("accepted"):
+            bad = extra.get("bad_lines", 0)
+            raise UsageError(f"{path}: nothing to decode: no CAN frames, no NMEA 0183 sentences"
+                             + (f" ({bad} unreadable lines)" if bad else " (an empty file)"))
     else:
         bus = open_bus_from_args(args)
         port = _open_nmea(args.nmea) if args.nmea else None

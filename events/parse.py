@@ -8,6 +8,7 @@ table (tomllib reports no line numbers for keys, so :func:`key_lines` finds them
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ from events.vocabulary import (
     FAULT_REQUIRED,
     FAULTS,
     GEAR_MODES,
+    PRESS_INTERVAL_S,
     SENSOR_FAULTS,
     SENSORS,
     Param,
@@ -124,7 +126,9 @@ def _bracket_balance(value: str) -> int:
 
 
 def parse_time(value: Any) -> float:
-    """Seconds from a number or a string "[[HH:]MM:]SS" or "1h30m", "90s", "2.5h"."""
+    """Seconds from a number (s) or a string: "HH:MM:SS" (three fields), "MM:SS" (two fields: minutes and
+    seconds, as on a stopwatch: "25:00" is 25 minutes, never 25 hours), "1h30m", "90s", "2.5h", "10min".
+    In the colon forms every field but the first is below 60 and none is negative or empty."""
     if isinstance(value, bool):
         raise ValueError("not a time")
     if isinstance(value, int | float):
@@ -133,9 +137,16 @@ def parse_time(value: Any) -> float:
         raise ValueError("not a time")
     text = value.strip()
     if ":" in text:
-        parts = [float(p) for p in text.split(":")]
-        if len(parts) > 3:
-            raise ValueError("too many fields")
+        fields = text.split(":")
+        if len(fields) > 3:
+            raise ValueError("too many fields (HH:MM:SS or MM:SS)")
+        if not all(re.fullmatch(r"\d+(?:\.\d+)?", f.strip()) for f in fields):
+            raise ValueError(f"cannot read {value!r} as HH:MM:SS or MM:SS")
+        parts = [float(p) for p in fields]
+        if any(p >= 60.0 for p in parts[1:]):
+            raise ValueError(
+                f"{value!r}: minutes and seconds must be below 60 (HH:MM:SS, or MM:SS: minutes:seconds)"
+            )
         total = 0.0
         for p in parts:
             total = total * 60.0 + p
@@ -463,6 +474,23 @@ def to_cli(e: Event) -> str:
     return f"{e.t:g}:{e.action}" + (f"={args}" if args else "")
 
 
+def expand_presses(events: list[Event]) -> list[Event]:
+    """A `heading_change` with `presses = N` (repeated presses of the change-heading key, `interval_s`
+    apart, default PRESS_INTERVAL_S): N events of `delta_deg` each, the first at `t`."""
+    out: list[Event] = []
+    for e in events:
+        if e.action != "heading_change" or ("presses" not in e.params and "interval_s" not in e.params):
+            out.append(e)
+            continue
+        n = int(e.params.get("presses", 1))
+        dt = float(e.params.get("interval_s", PRESS_INTERVAL_S))
+        for k in range(n):
+            out.append(dataclasses.replace(e, t=e.t + k * dt, params={"delta_deg": e.params["delta_deg"]},
+                                           text=f"{e.t + k * dt:g}:heading_change={e.params['delta_deg']:g}"
+                                           + (f" (press {k + 1} of {n}: {e.text})" if e.text else "")))
+    return out
+
+
 # --- a file of [[event]] tables (`ship-plant run --timeline`) ---------------------------------------------
 
 
@@ -525,5 +553,6 @@ def load_events(text: str, source: str, *, first_order: int = 0,
     return out
 
 
-__all__ = ["Checker", "CliChecker", "Event", "EventError", "check_event", "event_fields", "key_lines",
+__all__ = ["Checker", "CliChecker", "Event", "EventError", "check_event", "event_fields", "expand_presses",
+           "key_lines",
            "load_events", "parse_cli", "parse_time", "to_cli", "GEAR_MODES"]

@@ -16,9 +16,10 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
-from bus.cli_common import UsageError, dispatch, make_parser, print_json
+from bus.cli_common import UsageError, dispatch, make_parser, number, print_json, writable_dir
 
 
 def _design(args: argparse.Namespace) -> Any:
@@ -27,6 +28,8 @@ def _design(args: argparse.Namespace) -> Any:
     from firmware.settings import DEFAULTS
 
     settings = DEFAULTS
+    if getattr(args, "paper_law", False):
+        settings = settings.with_changes(law=0)
     if getattr(args, "one_dof", False):
         settings = settings.with_changes(two_dof=0)
     if args.beta is not None and not (args.beta > 0 and math.isfinite(args.beta)):
@@ -83,6 +86,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 def cmd_closed_loop(args: argparse.Namespace) -> int:
     from firmware.design.figures import closed_loop_markdown, closed_loop_table
 
+    args.paper_law = True  # the paper's PID: its setpoint path (2-DOF) beside the paper's 1-DOF
     args.one_dof = False
     d2 = _design(args)
     args.one_dof = True
@@ -123,15 +127,67 @@ def cmd_figures(args: argparse.Namespace) -> int:
     from firmware.design.figures import make_figures
 
     d = _design(args)
+    writable_dir(args.outdir, "OUTDIR")
     for path in make_figures(d, args.outdir):
         print(path)
     return 0
 
 
+SETTING_NAMES = {"law": ("paper", "planned"),
+                 "weather": ("off",) + tuple(f"manual {i}" for i in range(1, 8)) + ("auto",)}
+
+
+def _setting_changes(items: list[str]) -> dict[str, int | str]:
+    """``NAME=VALUE`` items -> Settings changes (names for law and weather, integers otherwise)."""
+    from firmware.settings import field_names
+
+    names = set(field_names())
+    out: dict[str, int | str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or name not in names:
+            raise UsageError(f"--set {item!r}: NAME=VALUE with NAME one of {', '.join(sorted(names))}")
+        if name == "bank":
+            out[name] = value
+            continue
+        if value == "auto" and name == "weather":
+            value = "8"
+        if name in SETTING_NAMES and value in SETTING_NAMES[name]:
+            value = str(SETTING_NAMES[name].index(value))
+        try:
+            v = int(value)
+        except ValueError:
+            raise UsageError(f"--set {item!r}: {name} needs an integer") from None
+        bad = (name == "law" and v not in (0, 1)) or (name == "weather" and not 0 <= v <= 8)
+        if bad or (v < 0 and name != "rudder_limit"):
+            raise UsageError(f"--set {item!r}: out of range")
+        out[name] = v
+    return out
+
+
 def cmd_settings(args: argparse.Namespace) -> int:
+    import struct
+
     from firmware.settings import FileEeprom, SettingsStore
 
-    r = SettingsStore(FileEeprom(args.file)).load()
+    path = Path(args.file)
+    if not path.exists():
+        raise UsageError(f"{path}: no such settings file (a new store is made by `autopilot run --settings "
+                         f"{path}`)")
+    if not path.is_file():
+        raise UsageError(f"{path}: not a file")
+    store = SettingsStore(FileEeprom(args.file))
+    r = store.load()
+    if args.set:
+        changes = _setting_changes(args.set)
+        try:
+            store.save(r.settings.with_changes(**changes))
+        except struct.error as exc:
+            raise UsageError(f"--set: a value does not fit its field ({exc})") from None
+        except OSError as exc:
+            raise UsageError(f"cannot write {args.file}: {exc.strerror}") from None
+        r = store.load()
     obj = {"file": str(args.file), "corrupt": r.corrupt, "slot": r.slot, "seq": r.seq,
            "valid_slots": r.valid_slots, "settings": r.settings.as_dict()}
     if args.json:
@@ -140,44 +196,73 @@ def cmd_settings(args: argparse.Namespace) -> int:
         state = "no valid slot: defaults (alarm at boot)" if r.corrupt else f"slot {r.slot}, sequence {r.seq}"
         print(f"{args.file}: {state}")
         for k, v in r.settings.as_dict().items():
-            print(f"  {k} = {v}")
+            label = SETTING_NAMES.get(k)
+            named = label is not None and isinstance(v, int) and 0 <= v < len(label)
+            extra = f" ({label[v]})" if named and label is not None and isinstance(v, int) else ""
+            print(f"  {k} = {v}{extra}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser, sub = make_parser("autopilot", "Fixed-point ship autopilot firmware: design tools, bus node.")
 
-    p = sub.add_parser("gains", help="IMC-PID gains per working point (Table 1 layout) and their fixed point")
+    p = sub.add_parser("gains", help="IMC-PID gains per working point (Table 1 layout) and their fixed point",
+                       description="The bank's working points (speed, Nomoto K and T) and the IMC-PID gains "
+                       "designed for each (the paper's Table 1 layout), beside the fixed-point values the "
+                       "firmware core runs with.")
     _bank_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_gains)
 
-    p = sub.add_parser("design", help="discretisation check, Q formats and quantisation errors")
+    p = sub.add_parser("design", help="discretisation check, Q formats and quantisation errors",
+                       description="How the continuous IMC-PID controllers become the core's integer tables: "
+                       "the discretisation at the task period, the Q formats chosen and the quantisation "
+                       "error of every coefficient.")
     _bank_args(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.add_argument("--markdown", action="store_true", help="markdown tables (the default)")
     p.set_defaults(func=cmd_design)
 
-    p = sub.add_parser("closed-loop", help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF")
+    p = sub.add_parser("closed-loop",
+                       help="course changes 10/30/90 deg at every point, 2-DOF beside 1-DOF",
+                       description="Course changes of 10, 30 and 90 deg at every working point of the bank "
+                       "on the design-time Nomoto plant with the paper's steering gear: overshoot, settling "
+                       "time, largest rudder and rudder travel, the two-degree-of-freedom controller beside "
+                       "the one-degree one.")
     _bank_args(p)
-    p.add_argument("--duration", type=float, default=1200.0, help="seconds per run (default 1200)")
+    p.add_argument("--duration", type=number(0, 86400, lo_open=True, unit="s"), default=1200.0,
+                   help="seconds per run, (0, 86400] (default 1200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_closed_loop)
 
-    p = sub.add_parser("twin", help="fixed point vs float twin: 30 deg change then heading keeping in a sea")
+    p = sub.add_parser("twin",
+                       help="fixed point vs float twin: 30 deg change then heading keeping in a sea",
+                       description="The integer firmware core against its floating-point twin at every "
+                       "working point: a 30 deg course change, then --hold s of heading keeping in a sea; "
+                       "the largest and RMS differences of rudder and heading.")
     _bank_args(p)
-    p.add_argument("--hold", type=float, default=3600.0, help="heading keeping, s (default 3600)")
+    p.add_argument("--hold", type=number(0, 86400, lo_open=True, unit="s"), default=3600.0,
+                   help="heading keeping, s, (0, 86400] (default 3600)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_twin)
 
-    p = sub.add_parser("figures", help="write the design figures (PNG) into OUTDIR")
+    p = sub.add_parser("figures", help="write the design figures (PNG) into OUTDIR",
+                       description="Draw the figures of docs/firmware.md (the nominal step, the course "
+                       "changes, the fixed point against the twin) as PNG files into OUTDIR (made if "
+                       "needed).")
     _bank_args(p)
     p.add_argument("outdir", help="output folder")
     p.set_defaults(func=cmd_figures)
 
-    p = sub.add_parser("settings", help="show what a settings store file (EEPROM image) holds")
+    p = sub.add_parser("settings", help="show (or change with --set) what a settings store file holds",
+                       description="Read a settings store (the EEPROM image `autopilot run --settings FILE` "
+                       "keeps): which of its two slots is valid and newest, and the settings it holds; "
+                       "--set NAME=VALUE changes a setting and saves it.")
     p.add_argument("file", help="the settings store file")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a setting and save it (repeatable), e.g. law=paper, law=planned, "
+                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
 
@@ -186,11 +271,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     from firmware.design import export_c
 
-    p = sub.add_parser("run", help="run the autopilot as a node on the bus")
+    p = sub.add_parser("run", help="run the autopilot as a node on the bus",
+                       description="Run the autopilot firmware as an NMEA 2000 / NMEA 0183 node: it claims "
+                       "an address, reads heading and speed, steps its control task in real time or in "
+                       "lockstep with `ship-plant run`, and sends rudder orders and its status. The defaults "
+                       "meet a `ship-plant run` with its defaults in another shell (Zenoh on "
+                       "tcp/127.0.0.1:7447, NMEA 0183 on udp:127.0.0.1:10110).")
     run_cli.add_run_arguments(p)
     p.set_defaults(func=run_cli.run_cli)
 
-    p = sub.add_parser("export-c", help="write the generated C tables for the C port")
+    p = sub.add_parser("export-c", help="write the generated C tables for the C port",
+                       description="Write the bank's generated tables (ap_tables.h) for the C port of the "
+                       "firmware core into OUTDIR, as firmware/c builds them.")
     export_c.add_arguments(p)
     p.set_defaults(func=export_c.run)
     return parser

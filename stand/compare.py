@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from bus.logfiles import log_path, open_log
 from bus.n2k import ids
 from bus.n2k.pgns import PGNS, S16_NA
@@ -28,10 +28,16 @@ ROWS = (
     ("mean_overshoot_deg", "mean overshoot at a course change [deg]", 1, "{:.2f}"),
     ("max_rudder_deg", "max rudder angle [deg]", 1, "{:.2f}"),
     ("max_rudder_rate_deg_s", "max rudder rate [deg/s]", 1, "{:.2f}"),
+    ("max_rudder_order_rate_deg_s", "max rudder order rate, tick to tick [deg/s]", 1, "{:.2f}"),
     ("rudder_mean_abs_deg", "mean absolute rudder angle [deg]", 1, "{:.3f}"),
     ("rudder_travel_deg", "total rudder travel [deg]", 1, "{:.0f}"),
+    ("rudder_travel_deg_h", "rudder travel per hour [deg/h]", 1, "{:.0f}"),
+    ("within_1deg_max_s", "slowest course change to within 1 deg for good [s]", 1, "{:.0f}"),
+    ("changes_never_within_1deg", "course changes never within 1 deg", 1, "{:.0f}"),
+    ("changes_not_as_ordered", "course changes not in the ordered direction", 1, "{:.0f}"),
     ("switches", "controller switches", 1, "{:.0f}"),
     ("n_alarms", "alarms raised", 1, "{:.0f}"),
+    ("off_heading_alarms", "off-heading alarms raised", 1, "{:.0f}"),
 )
 
 
@@ -83,6 +89,12 @@ def load_run(folder: Path) -> dict[str, Any]:
     m.setdefault("mean_overshoot_deg", sum(changes) / len(changes) if changes else None)
     m.setdefault("max_overshoot_deg", max(changes) if changes else None)
     m["n_alarms"] = sum(1 for a in m.get("alarms", []) if a.get("state", "raised") == "raised")
+    # run folders made before these figures existed (stand.metrics.compute writes them now)
+    raised = [a for a in m.get("alarms", []) if a.get("state", "raised") == "raised"]
+    m.setdefault("off_heading_alarms", sum(1 for a in raised if a.get("alarm") == "off_heading"))
+    sim = m.get("sim_time_s") or 0.0
+    if "rudder_travel_deg_h" not in m and isinstance(m.get("rudder_travel_deg"), int | float) and sim > 0:
+        m["rudder_travel_deg_h"] = m["rudder_travel_deg"] * 3600.0 / sim
     return m
 
 
@@ -109,7 +121,8 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
         f"| controllers used | {', '.join(map(str, a.get('controllers_used', [])))} | "
         f"{', '.join(map(str, b.get('controllers_used', [])))} | |"
     )
-    for key in ("plant", "bank", "beta", "switching_rule", "core", "autopilot_rudder_limit_deg", "sea_state"):
+    for key in ("plant", "bank", "beta", "switching_rule", "law", "core", "autopilot_rudder_limit_deg",
+                "sea_state"):
         if a.get(key) is not None or b.get(key) is not None:
             name = SETUP_NAMES.get(key, key)
             rows.append(f"| {name} | {_setup(key, a.get(key, '–'))} | {_setup(key, b.get(key, '–'))} | |")
@@ -269,12 +282,17 @@ def plots(ta: dict[str, list[Any]], tb: dict[str, list[Any]], la: str, lb: str, 
         made.append(p)
     if not all(v != v for v in ta["lat"]):
         fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+        lats = []
         for cols, label, style in ((ta, la, "-"), (tb, lb, "--")):
             ax.plot(cols["lon"], cols["lat"], ls=style, lw=1.0, label=label)
+            lats += [v for v in cols["lat"] if v == v]
+        # equal scales: a km east as long as a km north (a degree of longitude is cos(lat) of one of latitude)
+        ax.set_aspect(1.0 / math.cos(math.radians((min(lats) + max(lats)) / 2.0)), adjustable="datalim")
         ax.set_xlabel("longitude [deg E]")
         ax.set_ylabel("latitude [deg N]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+        ax.set_title(f"track: {la} vs {lb}", fontsize=10)
         fig.tight_layout()
         p = out / "compare_track.png"
         fig.savefig(p)
@@ -339,6 +357,8 @@ def compare(
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out is not None:
+        writable_dir(args.out, "--out")
     res = compare(args.run_a, args.run_b, args.out, args.label_a, args.label_b, orders=args.orders)
     if args.json:
         print_json(res)

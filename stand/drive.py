@@ -125,12 +125,15 @@ def make_stand(sc: Scenario, run_dir: Path, initial: Mapping[str, float], **extr
     except (ValueError, KeyError, OSError, RuntimeError) as exc:
         # a bad transport spec, a bus that cannot be opened (no vcan0 here), an autopilot process that
         # does not start: one line for the user, no traceback
-        raise ScenarioError(f"{sc.source}: cannot set up the stand: {type(exc).__name__}: {exc}") from None
+        raise ScenarioError(f"cannot set up the stand: {exc}") from None
     except Exception as exc:
         import can
 
         if isinstance(exc, can.CanError):
-            raise ScenarioError(f"{sc.source}: cannot open the CAN bus: {exc}") from None
+            from bus.cli_common import can_open_error
+
+            text = can_open_error(sc.can or "inproc", exc)
+            raise ScenarioError(f"cannot open the CAN bus: {text}") from None
         raise
 
 
@@ -142,9 +145,18 @@ def autopilot_settings(sc: Scenario) -> Any:
     limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
-    from firmware.settings import DEFAULTS
+    from firmware.settings import DEFAULTS, bank_name
+    from stand.scenario import gear_rate_deg_s
 
-    changes: dict[str, int] = {"rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4))}
+    changes: dict[str, int | str] = {
+        "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
+        "bank": bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
+        "law": 0 if sc.law == "paper" else 1,
+        # the order's rate limit at the gear's rate (0.1 deg/s)
+        "gear_rate": max(1, int(round(gear_rate_deg_s(sc.plant, sc.steering) * 10))),
+    }
+    if sc.rot_deg_s is not None:  # `[autopilot] rot_deg_s`: the preset rate of turn, 3.125e-8 rad/s
+        changes["rot"] = int(round(sc.rot_deg_s * RAD / 3.125e-8))
     if sc.switching == "plain":
         # the paper's rule: no hysteresis band, no dwell time, and on a switch the new gains act on the kept
         # integrator (no bumpless re-seeding)
@@ -284,10 +296,55 @@ class _Progress:
             self.p.stop()
 
 
+FAILED_FILE = "FAILED"
+# what a run writes in its folder: a new run removes these first, so no file of an earlier run is left beside
+# the new one (other files in the folder stay)
+RUN_FILES = (
+    "candump.log", "nmea0183.log", "candump.log.gz", "nmea0183.log.gz", "timeseries.csv", "timeline.csv",
+    "metrics.json", "report.md", "scenario.toml", SETTINGS_FILE, FAILED_FILE,
+)  # fmt: skip
+
+
+def clear_run_folder(out_dir: Path) -> None:
+    """Remove an earlier run's files (RUN_FILES and plots/*.png) from a run folder."""
+    for name in RUN_FILES:
+        (out_dir / name).unlink(missing_ok=True)
+    for png in (out_dir / "plots").glob("*.png"):
+        png.unlink(missing_ok=True)
+
+
+def mark_failed(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
+    """A run that failed leaves a folder that says so: the FAILED file (the error in one line) and a
+    report.md that starts with it; no metrics.json, so nothing reads it as a finished run."""
+    what = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    try:
+        (out_dir / "metrics.json").unlink(missing_ok=True)
+        (out_dir / FAILED_FILE).write_text(f"run failed: {what}\n", encoding="utf-8")
+        (out_dir / "report.md").write_text(
+            f"# FAILED: {sc.name}\n\nThis run failed and its folder is incomplete: {what}\n\n"
+            "The files beside this report are what the run wrote before it failed.\n",
+            encoding="utf-8",
+        )
+    except OSError:
+        pass  # the folder itself is the problem (the run's own error says so)
+
+
 def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str, Any]:
-    """Run a scenario to its end; write the run folder; return the metrics."""
-    setup = setup or RunSetup()
+    """Run a scenario to its end; write the run folder; return the metrics.
+
+    A run that fails (the stand cannot be set up, an error in the loop or while writing) marks its folder
+    failed (`mark_failed`) and raises; Ctrl-C in the loop is not a failure (the folder of what was run is
+    written, `interrupted` in metrics.json)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    clear_run_folder(out_dir)
+    try:
+        return _run(sc, out_dir, setup or RunSetup())
+    except BaseException as exc:
+        mark_failed(out_dir, sc, exc)
+        raise
+
+
+def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     (out_dir / "plots").mkdir(exist_ok=True)
     wps = setup.waypoints if setup.waypoints is not None else route_of(sc)
     initial = dict(sc.initial)
@@ -308,7 +365,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     rec = M.Recorder(every_s=sc.record_every_s)
     officer = WatchOfficer(stand, lambda what: rec.note(stand.sim_time, what), nav, u_nom=u_nom,
                            speed_order=initial.get("speed_m_s"), start=initial,
-                           stop_on_arrival=setup.stop_on_arrival)
+                           stop_on_arrival=setup.stop_on_arrival, record_order=rec.order)
     dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
     duration = sc.duration_s
     if duration is None and nav is not None:
@@ -372,6 +429,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
         "switching": sc.switching,
         "switching_rule": switching_rule(sc),
         "core": sc.core,
+        "law": sc.law,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
         "wiring": sc.wiring,
@@ -397,15 +455,15 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
 
 
 def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
-    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle (at least
-    200 m) and a shorter harbour segment."""
+    """The officer's navigator for the route: a shortened crossing has a smaller arrival circle
+    (`route.short_arrival_m`), a shorter harbour segment, and puts the wheel over before a turn at the turning
+    radius of the preset rate of turn (docs/stand.md "The quick crossing")."""
     return R.Navigator(
         list(wps),
-        arrival_radius_m=max(sc.arrival_radius_m * min(1.0, sc.duration_scale * 5), 200.0)
-        if sc.duration_scale < 1.0
-        else sc.arrival_radius_m,
+        arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
         profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
         leg_offset=(sc.leg - 1) if sc.leg else 0,
+        turn_radius_m=R.turn_radius_m(0.8 * u_nom, sc.rot_deg_s) if sc.duration_scale < 1.0 else None,
     )
 
 
@@ -435,13 +493,23 @@ def write_outputs(
         json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
     )
     cols = rec.columns()
-    pl = plots.plot_all(cols, out_dir / "plots", waypoints=wps or (), rudder_limit_deg=limit_deg, u_nom=u_nom)
+    pl = plots.plot_all(
+        cols,
+        out_dir / "plots",
+        waypoints=wps or (),
+        rudder_limit_deg=limit_deg,
+        u_nom=u_nom,
+        chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
+    )
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,
         "steering gear": sc.steering,
         "bank": f"{sc.bank}" + (f", beta {sc.beta:g} s" if sc.beta else ""),
         "switching": switching_rule(sc),
+        "control law": "the planned turn (reference model, Nomoto feedforward, rate damping)"
+        if sc.law == "planned"
+        else "the paper's PID (setpoint ramp and prefilter)",
         "core": "fixed point (the integer core)"
         if sc.core == "fixed"
         else "the float twin (firmware/twin_core.py)",

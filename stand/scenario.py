@@ -18,7 +18,7 @@ from typing import Any
 
 from bus.cli_common import UsageError
 from bus.nmea0183 import KNOT
-from events.parse import Checker, Event, check_event, key_lines, parse_time
+from events.parse import Checker, Event, check_event, expand_presses, key_lines, parse_time
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import BUS_FAULTS, FAULTS, OTHER_FAULTS, SENSOR_FAULTS, SENSORS
 
@@ -28,6 +28,7 @@ WIRINGS = ("n0183", "n2k")
 ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (docs/events.md)
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
+LAWS = ("paper", "planned")  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
 
 
@@ -50,7 +51,9 @@ class Scenario:
     beta: float | None = None
     switching: str | None = None
     rudder_limit_deg: float | None = None  # None: the steering gear's maximum angle (gear_max_deg)
+    rot_deg_s: float | None = None  # the preset rate of turn (settings.eeprom); None: the firmware's default
     core: str = "fixed"
+    law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
     wiring: str = "n0183"
     can: str | None = None
     nmea: str | None = None
@@ -158,11 +161,13 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
 
     ap = c.table(data, (), "autopilot")
-    c.unknown(ap, ("autopilot",), ("bank", "beta", "switching", "rudder_limit_deg", "core"))
+    c.unknown(ap, ("autopilot",),
+              ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core", "law"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
     sc.core = c.string(ap, ("autopilot",), "core", "fixed", CORES) or "fixed"
+    sc.law = c.string(ap, ("autopilot",), "law", "planned", LAWS) or "planned"
     try:
         gear_max = sc.gear_max_deg
     except ValueError as exc:
@@ -173,6 +178,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         if problem:
             raise c.fail(("autopilot", "rudder_limit_deg"), problem)
     sc.rudder_limit_deg = limit
+    sc.rot_deg_s = c.number(ap, ("autopilot",), "rot_deg_s", None, 0.01, 5.0)
     try:
         sc.bank = resolve_bank(sc.bank, source)
     except ScenarioError as exc:
@@ -208,9 +214,9 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.current_m_s = (
         kn * KNOT if kn is not None else c.number(sea, ("sea",), "current_m_s", 0.0, 0.0, 5.0) or 0.0
     )
-    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
-    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0) or 0.0
+    sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
@@ -221,7 +227,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         ("speed_m_s", 0.0, 20.0),
         ("speed_kn", 0.0, 40.0),
     ):
-        v = c.number(ini, ("initial",), key, None, lo, hi)
+        v = c.number(ini, ("initial",), key, None, lo, hi, hi_open=key == "heading_deg")  # [0, 360)
         if v is not None:
             sc.initial[key] = v
     if "speed_kn" in sc.initial:
@@ -274,7 +280,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     events = data.get("event", [])
     if not isinstance(events, list):
         raise c.fail(("event",), "must be an array of tables ([[event]])")
-    sc.events = [check_event(c, raw, ("event", i)) for i, raw in enumerate(events)]
+    sc.events = expand_presses([check_event(c, raw, ("event", i)) for i, raw in enumerate(events)])
     sc.events.sort(key=lambda e: e.t)  # stable: same-time events keep their file order
     if sc.duration_s is None and not sc.has_route:
         raise c.fail(("duration_s",), "missing (required unless a route gives the end of the run)")
@@ -286,6 +292,15 @@ def loads(text: str, source: str = "<string>") -> Scenario:
                     f"(duration {sc.duration_s:g} s)"
                 )
     return sc
+
+
+def gear_rate_deg_s(plant: str, steering: str = "default") -> float:
+    """The steering gear's rate, deg/s: the named profile, or the plant's default gear."""
+    from plant_emulator.plant import DEFAULT_STEERING
+    from plant_emulator.steering_gear import get_profile
+
+    name = DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering
+    return math.degrees(get_profile(name).max_rate)
 
 
 def gear_max_deg(plant: str, steering: str = "default") -> float:
@@ -373,35 +388,24 @@ def resolve(name: str) -> Path:
 # --- writing a scenario back (the run folder's scenario.toml: "as run, seed included") -------------------
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else "nan"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
 def dumps(s: Scenario) -> str:
-    """The scenario as TOML in the documented format; ``loads(dumps(s))`` gives the same run."""
-    out = [f"# scenario as run (from {s.source})", f"name = {_toml_value(s.name)}"]
+    """The scenario as TOML in the documented format; ``loads(dumps(s))`` gives the same run.
+
+    Written with tomli-w (a TOML writer), so that any string (a multi-line description, quotes,
+    backslashes, control characters) and any float (nan) stay valid TOML."""
+    import tomli_w
+
+    doc: dict[str, Any] = {"name": s.name}
     if s.description:
-        out.append(f"description = {_toml_value(s.description)}")
+        doc["description"] = s.description
     if s.duration_s is not None:
-        out.append(f"duration_s = {_toml_value(float(s.duration_s))}")
-    out.append(f"seed = {s.seed}")
+        doc["duration_s"] = float(s.duration_s)
+    doc["seed"] = s.seed
 
     def table(name: str, items: dict[str, Any]) -> None:
         items = {k: v for k, v in items.items() if v is not None}
         if items:
-            out.extend(["", f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in items.items()])
+            doc[name] = items
 
     table("plant", {"model": s.plant, "steering": s.steering})
     table(
@@ -411,7 +415,9 @@ def dumps(s: Scenario) -> str:
             "beta": s.beta,
             "switching": s.switching,
             "rudder_limit_deg": s.rudder_limit_deg,
+            "rot_deg_s": s.rot_deg_s,
             "core": s.core if s.core != "fixed" else None,
+            "law": s.law if s.law != "planned" else None,
         },
     )
     table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})
@@ -440,9 +446,15 @@ def dumps(s: Scenario) -> str:
             },
         )
     table("record", {"every_s": s.record_every_s})
-    for e in s.events:
-        out.extend(["", "[[event]]", f"t = {_toml_value(float(e.t))}", f"action = {_toml_value(e.action)}"])
-        out.extend(f"{k} = {_toml_value(v)}" for k, v in e.params.items())
+    source = s.source.replace("\n", " ").replace("\r", " ")
+    out = [f"# scenario as run (from {source})", tomli_w.dumps(doc).rstrip("\n")]
+    for e in s.events:  # one [[event]] table each, as in the documented format
+        ev = {"t": float(e.t), "action": e.action, **e.params}
+        plain = {k: v for k, v in ev.items() if not isinstance(v, dict)}
+        sub = {k: v for k, v in ev.items() if isinstance(v, dict)}
+        out += ["", "[[event]]", tomli_w.dumps(plain).rstrip("\n")]
+        if sub:  # [event.KEY]: a sub-table of this (the last) event
+            out.append(tomli_w.dumps({"event": sub}).rstrip("\n"))
     return "\n".join(out) + "\n"
 
 

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, print_json, writable_dir
 from stand import drive
 from stand import scenario as S
 
@@ -42,7 +42,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
 
 
 def add_core_options(p: argparse.ArgumentParser) -> None:
-    """--rudder-limit and --core (shared by `stand run` and `stand crossing`)."""
+    """--rudder-limit, --core and --law (shared by `stand run` and `stand crossing`)."""
     p.add_argument(
         "--rudder-limit",
         type=float,
@@ -55,6 +55,12 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         choices=S.CORES,
         help="autopilot core: fixed (the integer core, default) | twin (the float twin); overrides "
         "autopilot.core",
+    )
+    p.add_argument(
+        "--law",
+        choices=S.LAWS,
+        help="control law: planned (the planned turn, default) | paper (the paper's PID); overrides "
+        "autopilot.law",
     )
 
 
@@ -100,6 +106,41 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         if args.log_every < 1:
             raise UsageError("--log-every must be >= 1")
         sc.log_every = args.log_every
+    if getattr(args, "law", None):
+        sc.law = args.law
+
+
+STAND_CAN_SPECS = ("inproc[:NAME] (in-process, the default) | virtual[:NAME] | socketcan:CHANNEL | "
+                   "zenoh[:ENDPOINT]")
+STAND_NMEA_SPECS = ("local[:NAME] (in-process, the default) | udp:HOST:PORT | tcp:HOST:PORT | "
+                    "tcp-server:HOST:PORT | serial:DEVICE | zenoh[:ENDPOINT]")
+
+
+def check_transports(sc: S.Scenario, args: argparse.Namespace) -> None:
+    """The scenario's CAN and NMEA 0183 specs (bus.can, bus.nmea, or --can, --nmea), checked before the
+    stand is built, so that each error names the spec that is wrong and lists the right ones."""
+    from bus.transports.can_spec import parse_can_spec, parse_nmea_spec
+
+    def where(key: str) -> str:
+        return f"--{key} {getattr(sc, key)}" if getattr(args, key, None) else \
+            f"{sc.source}: bus.{key} = {getattr(sc, key)!r}"
+
+    can_spec, nmea_spec = sc.can or "inproc", sc.nmea or "local"
+    can_kind = can_spec.partition(":")[0]
+    if can_kind != "inproc":
+        try:
+            parse_can_spec(can_spec)
+        except ValueError as exc:
+            raise UsageError(f"{where('can')}: {exc}; CAN specs: {STAND_CAN_SPECS}") from None
+    if nmea_spec.partition(":")[0] != "local":
+        try:
+            parse_nmea_spec(nmea_spec)
+        except ValueError as exc:
+            raise UsageError(f"{where('nmea')}: {exc}; NMEA 0183 specs: {STAND_NMEA_SPECS}") from None
+        if can_kind in ("inproc", "virtual"):
+            raise UsageError(f"{where('nmea')}: an NMEA 0183 port between processes runs the autopilot as "
+                             f"its own process, and the CAN bus {can_spec!r} lives in this one: add a CAN "
+                             "bus between processes (--can zenoh or socketcan:vcan0)")
 
 
 def default_out(name: str) -> Path:
@@ -117,9 +158,9 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--seed must be >= 0")
         sc.seed = args.seed
     apply_autopilot_overrides(sc, args)
+    check_transports(sc, args)
     out = args.out or default_out(sc.name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
+    writable_dir(out, "--out")  # before the run, not after it
     drive.install_sigterm()
     metrics = drive.run(
         sc,

@@ -68,9 +68,12 @@ class WatchOfficer:
         speed_order: float | None = None,
         start: Mapping[str, float] | None = None,
         stop_on_arrival: bool = True,
+        record_order: Callable[[float, str, float], None] | None = None,
     ) -> None:
         self.stand = stand
         self.note = note
+        # each heading order as sent: (t, "heading" | "change", deg), for the metrics (Recorder.order)
+        self.record_order = record_order
         self.nav = nav
         self.u_nom = u_nom
         self.speed_order = speed_order  # the engine telegraph's last order (m/s), as recorded
@@ -117,8 +120,12 @@ class WatchOfficer:
             self._engage_wanted = False
         elif name == "set_heading":
             panel.set_heading((arg % 360.0) * RAD)
+            if self.record_order is not None:
+                self.record_order(self.stand.sim_time, "heading", arg % 360.0)
         elif name == "change_heading":
             panel.change_heading(arg * RAD)
+            if self.record_order is not None:
+                self.record_order(self.stand.sim_time, "change", arg)
         elif name == "set_rudder_limit":
             panel.set_rudder_limit(arg * RAD)
         elif name == "ack":
@@ -138,7 +145,7 @@ class WatchOfficer:
         if la is None or lo is None or la != la or lo != lo:
             return
         order = nav.update(t, float(la), float(lo))
-        self.leg = nav.leg
+        self.leg = nav.record_leg  # the leg a sample belongs to (until abeam of a port, the one ending there)
         if order is not None:
             if order.heading_deg is not None:
                 self.leg_courses.setdefault(nav.leg, order.heading_deg)

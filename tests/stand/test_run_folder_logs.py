@@ -79,3 +79,7 @@ def test_log_every_keeps_whole_ticks(tmp_path, capsys):
         assert kept and all(kept[t] == by_t[t] for t in kept), name  # whole ticks, as in the full log
         assert len(kept) < 0.2 * len(by_t), name
     assert cli.main(["run", str(f), "--out", str(tmp_path / "x"), "--log-every", "0"]) == 2
+    # a gz run into the plain run's folder leaves no plain log behind (readers would take it first)
+    assert cli.main(["run", str(f), "--out", str(full), "--json", "--no-progress"]) == 0
+    for name in ("candump.log", "nmea0183.log"):
+        assert not (full / name).exists() and (full / (name + ".gz")).exists(), name
