@@ -16,7 +16,13 @@ from bus.cli_common import UsageError, print_json, writable_dir
 from stand import drive
 from stand import route as R
 from stand import scenario as S
-from stand.scenario_cmd import add_core_options, apply_autopilot_overrides, check_transports, default_out
+from stand.scenario_cmd import (
+    add_core_options,
+    add_log_options,
+    apply_autopilot_overrides,
+    check_transports,
+    default_out,
+)
 
 QUICK_SCALE = 0.02
 # A shortened crossing's preset rate of turn for the container ship (unless the scenario sets
@@ -55,6 +61,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         "firmware's default (bumpless)",
     )
     add_core_options(p)
+    add_log_options(p)
     p.add_argument("--sea", metavar="STATE",
                    help="sea state 0-9 (WMO, or its name: calm, smooth, slight, moderate, rough, very-rough, "
                         "high, very-high, phenomenal; default the scenario's, 4)")
