@@ -98,7 +98,7 @@ class TwinCore:
         out.controller = t.point
         out.heading_to_steer = rad_to_heading(t.hts)
         out.setpoint = rad_to_heading(t.sp)
-        out.alarms = t.active | t.unacked
+        out.alarms = t.active  # the condition alone, as the core
         out.alarms_unacked = t.unacked
         out.rudder_limit = lim
         out.rudder_limit_exceeded = 1 if t.exceeded else 0

@@ -168,10 +168,11 @@ class Recorder:
         self.orders.append({"t_s": round(t, 3), "kind": kind, key: float(value)})
 
     def _alarm_edges(self, t: float, bits: int, unacked: int | None) -> None:
-        """Alarm events from the autopilot's two alarm sets (65300: `alarms` = active or not yet
-        acknowledged, `alarmsUnacked` = latched): raised (a bit appears), acknowledged (it leaves the
-        unacknowledged set), cleared (it leaves the alarm set: the condition is gone and acknowledged; an
-        alarm whose condition went while unacknowledged is latched, so it clears at its acknowledgement)."""
+        """Alarm events from the autopilot's two alarm sets (65300: `alarms` = the active conditions alone,
+        `alarmsUnacked` = raised and not yet acknowledged): raised (a bit appears in either), acknowledged
+        (it leaves the unacknowledged set), cleared (it leaves `alarms`: the condition went, acknowledged or
+        not). Older run folders carried `alarms` = active or unacknowledged; there an alarm whose condition
+        went while unacknowledged shows `cleared` at its acknowledgement."""
         ts = round(t, 3)
         old_u = self._last_unacked
         raised = (bits & ~self._last_alarms) | ((unacked & ~old_u) if unacked is not None else 0)

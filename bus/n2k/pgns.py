@@ -492,8 +492,8 @@ _PROPRIETARY_TABLE: tuple[PgnDef, ...] = (
         *_header(),
         _n("mode", 16, 4, label="Mode"),  # the core's mode code (firmware/core/io.py MODE_*)
         _n("controller", 20, 4, label="Controller"),  # active controller of the bank, 0-based
-        _b("alarms", 24, 8, "STEERING_STAND_ALARM", "Alarms"),  # active or not yet acknowledged
-        _b("alarmsUnacked", 32, 8, "STEERING_STAND_ALARM", "Alarms unacknowledged"),
+        _b("alarms", 24, 8, "STEERING_STAND_ALARM", "Alarms"),  # the active conditions alone
+        _b("alarmsUnacked", 32, 8, "STEERING_STAND_ALARM", "Alarms unacknowledged"),  # raised, unacked
         _n("setpoint", 40, 16, U, 0.0001, RAD, "Setpoint"),  # the reference-model heading
         _n("switches", 56, 8, label="Controller switches"),  # counter, mod 256
     ), 8, priority=3, interval=0.25),

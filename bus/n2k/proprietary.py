@@ -21,8 +21,8 @@ with another manufacturer code.
 | 13-15 | industryCode | 4 |
 | 16-19 | mode | the autopilot core's mode code (firmware/core/io.py) |
 | 20-23 | controller | active controller index of the bank, 0-based |
-| 24-31 | alarms | active alarm bits (core `alarms`; names in `pgns.BITLOOKUPS`) |
-| 32-39 | alarmsUnacked | unacknowledged alarm bits |
+| 24-31 | alarms | active alarm bits: the condition alone (core `alarms`; names in `pgns.BITLOOKUPS`) |
+| 32-39 | alarmsUnacked | unacknowledged alarm bits (active or rectified; core `alarms_unacked`) |
 | 40-55 | setpoint | uint16, 0.0001 rad (reference-model heading) |
 | 56-63 | switches | controller switch counter, mod 256 |
 

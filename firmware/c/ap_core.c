@@ -798,7 +798,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     out->controller = st->point;
     out->heading_to_steer = st->hts;
     out->setpoint = fine_to_wire(sp);
-    out->alarms = (uint8_t)(active | st->unacked);
+    out->alarms = active; /* the condition alone; alarms_unacked: the unacknowledged ones */
     out->alarms_unacked = st->unacked;
     out->rudder_limit = st->rudder_limit;
     out->rudder_limit_exceeded = exceeded;

@@ -131,7 +131,7 @@ class Coverage:
     """What the compared ticks exercised (so a test can require that a sequence reaches each behaviour)."""
 
     modes: set[int] = field(default_factory=set)
-    alarms: int = 0  # OR of Outputs.alarms
+    alarms: int = 0  # OR of Outputs.alarms and alarms_unacked (every bit raised; settings corrupt is unacked only)
     status: int = 0  # OR of Outputs.status
     commands: set[int] = field(default_factory=set)
     switches: int = 0  # controller switches, summed over runs
@@ -141,7 +141,7 @@ class Coverage:
 
     def see(self, inp: io.Inputs, out: io.Outputs) -> None:
         self.modes.add(out.mode)
-        self.alarms |= out.alarms
+        self.alarms |= out.alarms | out.alarms_unacked
         self.status |= out.status
         if inp.cmd:
             self.commands.add(inp.cmd)

@@ -419,7 +419,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     out.controller = st.point
     out.heading_to_steer = st.hts
     out.setpoint = fine_to_wire(sp)
-    out.alarms = active | st.unacked
+    out.alarms = active  # the condition alone (IEC 62288 / BAM: alarms_unacked says which are unacknowledged)
     out.alarms_unacked = st.unacked
     out.rudder_limit = st.rudder_limit
     out.rudder_limit_exceeded = exceeded

@@ -119,8 +119,8 @@ class Outputs:
         self.controller = 0  # active working point, 0..n_points-1
         self.heading_to_steer = 0  # uint16, preset heading
         self.setpoint = 0  # uint16, the reference the feedback loop follows (after the setpoint path)
-        self.alarms = 0  # bits: active or not yet acknowledged
-        self.alarms_unacked = 0  # bits: latched, not yet acknowledged
+        self.alarms = 0  # bits: the condition is active now (whether acknowledged or not)
+        self.alarms_unacked = 0  # bits: raised and not yet acknowledged (active or rectified)
         self.rudder_limit = 0  # int16, 0.0001 rad
         self.rudder_limit_exceeded = 0  # 1: the controller asked for more than the limit (order clamped)
         self.off_heading_limit = 0  # 0.0001 rad

@@ -114,7 +114,7 @@ def test_recovery_when_the_heading_moves_and_ack() -> None:
     out = d.tick()
     assert not d.st.active & (HF | HL)
     assert out.status & io.STATUS_HEADING_VALID and not out.status & io.STATUS_INTEGRATOR_FROZEN
-    assert out.alarms_unacked & HF and out.alarms & HF  # latched until ACK
+    assert out.alarms_unacked & HF and not out.alarms & HF  # rectified, unacknowledged: latched until ACK
     out = d.tick(io.CMD_ACK)
     assert not out.alarms & (HF | HL) and not out.alarms_unacked
     d.rudder = 0

@@ -108,9 +108,10 @@ def test_off_heading_alarm_after_delay_and_latch() -> None:
     assert d.out.alarms_unacked & io.ALARM_OFF_HEADING
     d.heading = d.heading - 1800
     out = d.tick()
-    assert out.alarms & io.ALARM_OFF_HEADING  # latched until acknowledged
+    assert not out.alarms & io.ALARM_OFF_HEADING  # the condition went: rectified ...
+    assert out.alarms_unacked & io.ALARM_OFF_HEADING  # ... and latched until acknowledged
     out = d.tick(io.CMD_ACK)
-    assert not out.alarms & io.ALARM_OFF_HEADING
+    assert not out.alarms & io.ALARM_OFF_HEADING and not out.alarms_unacked & io.ALARM_OFF_HEADING
 
 
 def test_off_heading_limit_and_delay_configurable() -> None:
@@ -148,6 +149,7 @@ def test_heading_lost_midships_and_frozen_integrator() -> None:
     out = d.tick()
     assert not out.status & io.STATUS_INTEGRATOR_FROZEN
     assert out.alarms_unacked & io.ALARM_HEADING_LOST  # latched
+    assert not out.alarms & io.ALARM_HEADING_LOST  # the condition went: rectified, unacknowledged
 
 
 def test_speed_log_lost_keeps_controller_and_warns() -> None:
@@ -201,17 +203,18 @@ def test_task_overrun_alarm_latches() -> None:
     out = d.tick(overrun=1)
     assert out.alarms & io.ALARM_TASK_OVERRUN
     out = d.tick()
-    assert out.alarms & io.ALARM_TASK_OVERRUN and out.alarms_unacked & io.ALARM_TASK_OVERRUN
+    assert not out.alarms & io.ALARM_TASK_OVERRUN and out.alarms_unacked & io.ALARM_TASK_OVERRUN
     out = d.tick(io.CMD_ACK)
-    assert out.alarms == 0
+    assert out.alarms == 0 and out.alarms_unacked == 0
 
 
 def test_boot_alarm_from_settings() -> None:
     d = Driver(boot_alarms=io.ALARM_SETTINGS_CORRUPT)
     out = d.tick()
-    assert out.alarms & io.ALARM_SETTINGS_CORRUPT
+    assert out.alarms_unacked & io.ALARM_SETTINGS_CORRUPT  # raised at boot, no active condition
+    assert not out.alarms & io.ALARM_SETTINGS_CORRUPT
     assert out.mode == io.MODE_STANDBY
-    assert d.tick(io.CMD_ACK).alarms == 0
+    assert d.tick(io.CMD_ACK).alarms_unacked == 0
 
 
 def test_heading_hold_converges_without_offset() -> None:

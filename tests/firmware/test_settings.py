@@ -107,7 +107,7 @@ def test_corrupt_store_boots_standby_with_alarm(content: bytes, tmp_path: Path) 
     reset(design.config, st, io.ALARM_SETTINGS_CORRUPT if r.corrupt else 0)
     step(design.config, st, inp, out)
     assert out.mode == io.MODE_STANDBY
-    assert out.alarms & io.ALARM_SETTINGS_CORRUPT
+    assert out.alarms_unacked & io.ALARM_SETTINGS_CORRUPT
 
 
 def test_saved_settings_reach_the_core() -> None:
@@ -195,7 +195,7 @@ def test_corrupt_version_1_slot_and_unknown_version_take_the_alarm_path() -> Non
     st, inp, out = State(), Inputs(), Outputs()
     reset(design.config, st, io.ALARM_SETTINGS_CORRUPT)
     step(design.config, st, inp, out)
-    assert out.mode == io.MODE_STANDBY and out.alarms & io.ALARM_SETTINGS_CORRUPT
+    assert out.mode == io.MODE_STANDBY and out.alarms_unacked & io.ALARM_SETTINGS_CORRUPT
 
 
 def test_version_2_slot_migrates_to_version_3_with_the_planned_law() -> None:

@@ -178,7 +178,8 @@ def test_commands_honoured() -> None:
             seen.append((k, snap))
     got = dict(seen)
     assert got[3].mode == io.MODE_STANDBY and got[3].status & io.STATUS_ENGAGE_REFUSED
-    assert got[3].alarms & io.ALARM_SETTINGS_CORRUPT  # the boot alarm, taken from the reset State
+    assert got[3].alarms_unacked & io.ALARM_SETTINGS_CORRUPT  # the boot alarm, taken from the reset State
+    assert not got[3].alarms & io.ALARM_SETTINGS_CORRUPT  # raised at boot, no active condition
     assert got[15].mode == io.MODE_AUTO and got[15].heading_to_steer == 10000
     assert got[20].heading_to_steer == 12000 and got[20].mode == io.MODE_TURN
     assert got[200].heading_to_steer == 11000

@@ -230,4 +230,4 @@ def test_autopilot_kill9_after_saving_boots_standby_with_the_persisted_settings(
         s2.close()
     assert snap["mode"] == core_io.MODE_STANDBY, snap
     assert st["rudder_limit"] is not None and abs(st["rudder_limit"] - new_limit) < 1e-3, st
-    assert not (snap["alarms"] or 0) & core_io.ALARM_SETTINGS_CORRUPT
+    assert not ((snap["alarms"] or 0) | (snap["alarms_unacked"] or 0)) & core_io.ALARM_SETTINGS_CORRUPT

@@ -306,7 +306,7 @@ def test_autopilot_restart_mid_run_over_zenoh_boots_standby_with_persisted_setti
         assert snap["mode"] == core_io.MODE_STANDBY, snap
         assert s.plant_node.counters["no_orders"] > 0  # STANDBY: "no order", the gear keeps its own
         assert st["rudder_limit"] is not None and abs(st["rudder_limit"] - new_limit) < 1e-3, st
-        assert not (snap["alarms"] or 0) & core_io.ALARM_SETTINGS_CORRUPT
+        assert not ((snap["alarms"] or 0) | (snap["alarms_unacked"] or 0)) & core_io.ALARM_SETTINGS_CORRUPT
         s.introduce_panel()  # the fresh process has its own address table
         engage(s, orders, alarms)
         s.panel.set_heading(target)

@@ -199,3 +199,36 @@ def test_rudder_order_rate_shows_an_order_step():
     rec.tick({"t": 3.1, "rudder_order": 0.0})  # and no step from the last one
     m = M.compute(rec, sim_time_s=3.1)
     assert m["max_rudder_order_rate_deg_s"] == pytest.approx(40.0, rel=1e-6)  # 2 -> 6 deg in one tick
+
+
+GYRO_DROPOUT = """\
+name = "gyro-dropout"
+duration = "00:01:00"
+[plant]
+model = "paper"
+[initial]
+heading_deg = 90
+speed_m_s = 7.0
+[[event]]
+t = 0
+action = "engage"
+[[event]]
+t = 20
+action = "fault"
+fault = "dropout"
+sensor = "gyro"
+duration_s = 3
+"""
+
+
+def test_a_fault_cleared_without_acknowledge_shows_its_clear_time(tmp_path):
+    # issue 14 item 6: the autopilot's 65300 `alarms` carries the active condition alone, so a run shows
+    # when a fault cleared although nobody acknowledged it (before: latched in `alarms`, never cleared)
+    from stand import drive as runner
+    from stand.scenario import loads
+
+    m = runner.run(loads(GYRO_DROPOUT, "gyro-dropout.toml"), tmp_path, runner.RunSetup(progress=False))
+    hl = [(a["t_s"], a["state"]) for a in m["alarms"] if a["alarm"] == "heading_lost"]
+    assert [s for _, s in hl] == ["raised", "cleared"], hl  # no acknowledge in the scenario
+    (raised, _), (cleared, _) = hl
+    assert 20.0 < raised < 22.5 and 23.0 <= cleared < 25.0, hl  # the gyro was back at 23 s
