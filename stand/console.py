@@ -404,14 +404,14 @@ class ConsoleApp(App[None]):
         bits = v.get("alarms")
         names = alarm_list(int(bits)) if isinstance(bits, int) else []
         unacked = v.get("alarms_unacked")
+        # `alarms` = the active conditions, `alarms_unacked` = raised and not yet acknowledged: one that is
+        # unacknowledged but no longer active is rectified (IEC 62288 / BAM: rectified-unacknowledged)
+        pending = [n + ("" if n in names else " (rectified)") for n in alarm_list(int(unacked))] \
+            if isinstance(unacked, int) else []
         self.query_one("#alarms", Static).update(
             "[b]alarms[/b]  "
             + (", ".join(names) if names else "none")
-            + (
-                f"\nunacknowledged: {', '.join(alarm_list(int(unacked)))}"
-                if isinstance(unacked, int) and unacked
-                else ""
-            )
+            + (f"\nunacknowledged: {', '.join(pending)}" if pending else "")
         )
         played = v.get("played")
         self.query_one("#message", Static).update(

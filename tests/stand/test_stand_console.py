@@ -253,3 +253,22 @@ action = "ack"
     assert stand.injected == [("gyro", {"mode": "dropout"})] and stand.cleared == ["gyro"]
     v = src.view()
     assert v["speed_order"] == pytest.approx(5.0) and "acknowledge" in v["played"]
+
+
+def test_console_marks_a_rectified_unacknowledged_alarm():
+    # issue 14 item 6: 65300 `alarms` is the active condition alone; a heading lost whose gyro came back
+    # while nobody acknowledged it is unacknowledged and rectified
+    stand = RuntimeLikeStand(heading=1.0)
+    stand.alarms = 1  # off heading: still active
+    stand.unacked = 1 | 2  # and heading lost: gone, not yet acknowledged
+    app = ConsoleApp(StandSource(stand, speedup=1.0), refresh_s=0.05)
+
+    async def scenario():
+        async with app.run_test() as pilot:
+            await _until(pilot, lambda: app.last_view.get("alarms_unacked") == 3)
+            await pilot.pause(0.1)
+            text = _text(app, "#alarms")
+            assert "alarms  off_heading\n" in text, text
+            assert "unacknowledged: off_heading, heading_lost (rectified)" in text, text
+
+    asyncio.run(scenario())
