@@ -85,6 +85,8 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "folder": run_dir,
         "out": run_dir,
         "run_folder": run_dir,
+        "logs": sc.logs,
+        "log_every": sc.log_every,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]
@@ -298,8 +300,8 @@ FAILED_FILE = "FAILED"
 # what a run writes in its folder: a new run removes these first, so no file of an earlier run is left beside
 # the new one (other files in the folder stay)
 RUN_FILES = (
-    "candump.log", "nmea0183.log", "timeseries.csv", "timeline.csv", "metrics.json", "report.md",
-    "scenario.toml", SETTINGS_FILE, FAILED_FILE,
+    "candump.log", "nmea0183.log", "candump.log.gz", "nmea0183.log.gz", "timeseries.csv", "timeline.csv",
+    "metrics.json", "report.md", "scenario.toml", SETTINGS_FILE, FAILED_FILE,
 )  # fmt: skip
 
 
