@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from bus.devices.panel import CONFIRM_S
 from stand import metrics as M
 from stand import route as R
 from stand.dispatch import EventDispatcher
@@ -322,6 +323,9 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     at_start = any(e.action in ("speed", "stw", "rpm") and e.t == 0 for e in sc.events)
     if officer.speed_order is not None and not at_start:
         stand.set_speed_order(officer.speed_order)
+    panel_notes = getattr(stand.panel, "notes", None)
+    if panel_notes is None:
+        panel_notes = []
     interrupted = False
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -336,6 +340,10 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
             officer.press_next()
             officer.check_engage(t)
             stand.tick()
+            if panel_notes:  # the panel's follow-up at the start of the tick (bus/devices/panel.py)
+                for text in panel_notes:
+                    rec.note(t, text)
+                panel_notes.clear()
             snap = stand.snapshot()
             officer.last = snap
             rec.tick(snap, officer.leg, officer.speed_order)
@@ -387,6 +395,9 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     }
     if stats:
         extra["stand_stats"] = stats
+    panel_counters = _panel_counters(stand)
+    if panel_counters:
+        extra["panel"] = panel_counters
     metrics = M.compute(rec, legs, sim_time, wall_time, extra)
     if nav is not None and legs is not None:
         M.leg_details(metrics, legs, nav.waypoints, nav.leg_lengths_m, officer.leg_courses, rec.switch_times)
@@ -405,6 +416,16 @@ def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
         profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
         leg_offset=(sc.leg - 1) if sc.leg else 0,
     )
+
+
+def _panel_counters(stand: StandAPI) -> dict[str, int] | None:
+    """The bridge panel's follow-up counters when it sent a command again or gave one up (else None: a run
+    whose commands were all confirmed at once keeps the run folder it had before the follow-up)."""
+    counters = getattr(stand.panel, "counters", None)
+    if counters is None:
+        return None
+    c = dict(counters())
+    return c if c.get("resent") or c.get("unconfirmed") else None
 
 
 def _stats(stand: StandAPI) -> dict[str, Any] | None:
@@ -454,6 +475,13 @@ def write_outputs(
         "seed": sc.seed,
     }
     notes = list(setup.notes)
+    pc = metrics.get("panel")
+    if pc:
+        notes.append(
+            f"Bridge panel: {pc['resent']} command(s) sent again because the autopilot's status did not show "
+            f"them within {CONFIRM_S:g} s ({pc['confirmed_after_resend']} then confirmed), "
+            f"{pc['unconfirmed']} given up (the timeline says which)."
+        )
     if wps:
         notes.append(
             "Headings are true bearings, clockwise from North; the paper gives its legs as angles "

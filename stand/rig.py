@@ -448,6 +448,9 @@ class Stand:
         pn = self.plant_node
         ap = self.autopilot
         sync = self.external_sync
+        # the panel follows up a command the autopilot's status has not shown (sent again, before the tick's
+        # frames, as the officer's presses are; bus/devices/panel.py)
+        self.panel.follow_up()
         if sync is not None:
             sync.node = pn  # the current plant node (a plant restart replaces it)
             sync.settle()

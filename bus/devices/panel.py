@@ -11,10 +11,34 @@ Commands go over the bus, never into the firmware's memory:
 
 `service()` reads the bus and decodes the autopilot's 127237 and 65300 status into `status` (SI units) and
 its 127245 orders into `rudder_order`; only frames from the address the autopilot's NAME has claimed count.
+
+A command is followed up until the autopilot's status shows it, as a bridge panel does on a bus that can lose
+frames (a 127237 command is a three-frame fast packet: one lost frame loses it). `follow_up()`, called once
+per control period by its host (the stand at each tick, `ship-plant run` before each tick, the console at
+each refresh), sends again a command that the status has not confirmed `confirm_s` (1 s: four of the
+autopilot's status periods) after it was sent, at most `resends` (4) times, then gives it up and says so in
+`notes`; it sends at most one command per period, none in a period in which the operator pressed a button
+(the core takes one command per tick). The time is the panel's clock: in a stand, the simulated time of the
+ticks, so that a lockstep run stays deterministic. What confirms what:
+
+* engage / standby: the mode of the 65300 status extension (the 127237 steering mode before the first
+  65300): AUTO or TURN / STANDBY;
+* heading to steer: the 127237 heading to steer equals the commanded one (wire units); a change-heading-by
+  (65301) is confirmed by the heading to steer it leads to, and sent again as that heading to steer
+  (absolute: a change sent twice would turn twice). The autopilot takes headings in AUTO and TURN only: a
+  heading not confirmed while the status shows STANDBY (and no engage is under way) is given up at once;
+* rudder limit, off-heading limit: the 127237 limit equals the commanded one, or has changed since the
+  command (the autopilot clamps it to its range);
+* acknowledge: the 65300 unacknowledged bits that were set when it was sent are cleared (with none set,
+  there is nothing to confirm).
+
+Counters (`counters()`): `commands` (operator commands), `resent`, `confirmed_after_resend`, `unconfirmed`
+(given up), `pending`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any, TypedDict
@@ -32,6 +56,12 @@ PANEL_ADDRESS = 30
 _HTC = PGNS[127237]
 _RES = _HTC.field("headingToSteerCourse").resolution  # 0.0001 rad: every angle of 127237, 127245, 65300/1
 _PER_RAD = round(1.0 / _RES)  # 10000 (an exact integer)
+_FULL = 62832  # wire units per turn (the firmware core's HEADING_FULL)
+_HALF = 31416
+CONFIRM_S = 1.0  # a command not shown by the status after this long (panel clock) is sent again
+RESENDS = 4  # at most this many times; then it is given up (`notes`, `unconfirmed`)
+_ENGAGED = (1, 2)  # 65300 modes AUTO, TURN
+_STEERING_TO_MODE = {0: 0, 3: 1, 4: 1, 2: 3}  # 127237 steering mode -> core mode (before the first 65300)
 
 
 class PanelStatus(TypedDict, total=False):
@@ -60,6 +90,18 @@ class PanelExt(TypedDict, total=False):
     setpoint_rad: float
 
 
+@dataclasses.dataclass
+class _Pending:
+    """A command sent and not yet shown by the autopilot's status."""
+
+    what: str  # for the notes: "heading 120.0 deg"
+    send: Callable[[], bool]  # sends it (again)
+    confirmed: Callable[[], bool]
+    since: float  # panel clock of the last send
+    target: int | None = None  # heading commands: the heading to steer they lead to (wire units)
+    sends: int = 1
+
+
 def _wire(rad: float) -> int:
     if not math.isfinite(rad):
         raise ValueError(f"angle must be finite, got {rad!r}")
@@ -69,7 +111,8 @@ def _wire(rad: float) -> int:
 class BridgePanel:
     def __init__(self, can_bus: can.BusABC, clock: Callable[[], float], autopilot_name: Name | int, *,
                  port: Any = None, via: str = "n2k", name: Any = PANEL_NAME,
-                 address: int = PANEL_ADDRESS) -> None:
+                 address: int = PANEL_ADDRESS, confirm_s: float = CONFIRM_S,
+                 resends: int = RESENDS) -> None:
         if via not in ("n2k", "n0183"):
             raise ValueError("via must be n2k or n0183")
         if via == "n0183" and port is None:
@@ -90,6 +133,15 @@ class BridgePanel:
         self.lines_in = 0
         self.history: list[dict[str, Any]] = []  # (t, controller, mode) at each change, from 65300
         self.keep_history = True
+        self.status_raw: dict[str, int] = {}  # the last 127237 from the autopilot, wire units
+        self.confirm_s = confirm_s
+        self.resends = resends  # 0: no follow-up
+        self.resent = 0
+        self.confirmed_after_resend = 0
+        self.unconfirmed = 0
+        self.notes: list[str] = []  # what the follow-up did (re-sent, given up), for the host to show
+        self._pending: dict[str, _Pending] = {}  # by what it sets: mode, heading, rudder_limit, ...
+        self._pressed = False  # a command was sent since the last follow_up
 
     @property
     def name(self) -> Any:
@@ -98,66 +150,192 @@ class BridgePanel:
     def start(self) -> None:
         self.node.start()
 
-    # ---- commands ---------------------------------------------------------------------------------------
+    # ---- commands ----------------------------------------------------------------------------------------
     def _htc(self, **fields: int) -> bool:
-        ok = self.node.send_payload(127237, _HTC.encode(fields))
-        self.sent += 1
-        return ok
+        return self.node.send_payload(127237, _HTC.encode(fields))
 
     def _htc_0183(self, mode: str | None = None, *, heading_to_steer: float | None = None,
                   rudder_limit: float | None = None, off_heading_limit: float | None = None) -> bool:
         """An HTC with the steering mode and the SI values given (`bus.nmea0183.htc`), the others empty."""
         self.port.write_line(nmea0183.htc(mode=mode, turn_mode=None, heading_to_steer=heading_to_steer,
                                           rudder_limit=rudder_limit, off_heading_limit=off_heading_limit))
-        self.sent += 1
         return True
 
-    def engage(self) -> bool:
-        if self.via == "n0183":
-            return self._htc_0183(mode="S")
-        return self._htc(steeringMode=3)
+    def _press(self, send: Callable[[], bool]) -> bool:
+        """An operator command: sent once now (the follow-up may send it again)."""
+        self.sent += 1
+        self._pressed = True
+        return send()
 
-    def standby(self) -> bool:
-        if self.via == "n0183":
-            return self._htc_0183(mode="M")
-        return self._htc(steeringMode=0)
+    def _track(self, slot: str, what: str, send: Callable[[], bool], confirmed: Callable[[], bool],
+               target: int | None = None) -> None:
+        """Follow the command up (module doc); a newer command for the same setting replaces it."""
+        self._pending.pop(slot, None)
+        if self.resends > 0:
+            self._pending[slot] = _Pending(what, send, confirmed, self.clock(), target)
 
-    def set_heading(self, rad: float) -> bool:
-        raw = _wire(rad % (2 * math.pi)) % 62832
+    def _send_mode(self, engage: bool) -> bool:
+        if self.via == "n0183":
+            return self._htc_0183(mode="S" if engage else "M")
+        return self._htc(steeringMode=3 if engage else 0)
+
+    def _send_heading(self, raw: int) -> bool:
         if self.via == "n0183":
             return self._htc_0183(heading_to_steer=raw * _RES)
         return self._htc(headingToSteerCourse=raw)
 
+    def engage(self) -> bool:
+        def send() -> bool:
+            return self._send_mode(True)
+
+        ok = self._press(send)
+        self._track("mode", "engage", send, lambda: self._mode() in _ENGAGED)
+        return ok
+
+    def standby(self) -> bool:
+        def send() -> bool:
+            return self._send_mode(False)
+
+        ok = self._press(send)
+        self._track("mode", "standby", send, lambda: self._mode() == 0)
+        return ok
+
+    def set_heading(self, rad: float) -> bool:
+        raw = _wire(rad % (2 * math.pi)) % _FULL
+        ok = self._press(lambda: self._send_heading(raw))
+        self._track_heading(raw, f"heading {raw * _RES * 180 / math.pi:.1f} deg")
+        return ok
+
+    def _track_heading(self, raw: int, what: str) -> None:
+        self._track("heading", what, lambda: self._send_heading(raw), lambda: self._hts_raw() == raw, raw)
+
     def set_rudder_limit(self, rad: float) -> bool:
         if not 0 < rad <= math.radians(45):
             raise ValueError(f"rudder limit {rad!r} rad outside (0, 45 deg]")
-        if self.via == "n0183":
-            return self._htc_0183(rudder_limit=rad)
-        return self._htc(rudderLimit=_wire(rad))
+        raw = _wire(rad)
+
+        def send() -> bool:
+            if self.via == "n0183":
+                return self._htc_0183(rudder_limit=rad)
+            return self._htc(rudderLimit=raw)
+
+        ok = self._press(send)
+        self._track("rudder_limit", f"rudder limit {math.degrees(rad):g} deg", send,
+                    self._limit_shown("rudderLimit", raw))
+        return ok
 
     def set_off_heading_limit(self, rad: float) -> bool:
         if not 0 < rad <= math.pi:
             raise ValueError(f"off-heading limit {rad!r} rad outside (0, 180 deg]")
-        if self.via == "n0183":
-            return self._htc_0183(off_heading_limit=rad)
-        return self._htc(offHeadingLimit=_wire(rad))
+        raw = _wire(rad)
+
+        def send() -> bool:
+            if self.via == "n0183":
+                return self._htc_0183(off_heading_limit=rad)
+            return self._htc(offHeadingLimit=raw)
+
+        ok = self._press(send)
+        self._track("off_heading_limit", f"off-heading limit {math.degrees(rad):g} deg", send,
+                    self._limit_shown("offHeadingLimit", raw))
+        return ok
 
     def change_heading(self, rad: float) -> bool:
-        ok = self.node.send_payload(proprietary.COMMAND_PGN,
-                                    proprietary.encode_command(proprietary.CMD_CHANGE_HEADING, _wire(rad)),
-                                    prio=proprietary.PRIORITY)
-        self.sent += 1
+        delta = _wire(rad)
+        pending = self._pending.get("heading")
+        base = pending.target if pending is not None else self._hts_raw()
+        ok = self._press(lambda: self.node.send_payload(
+            proprietary.COMMAND_PGN, proprietary.encode_command(proprietary.CMD_CHANGE_HEADING, delta),
+            prio=proprietary.PRIORITY))
+        if base is None:  # STANDBY: the autopilot takes no heading change; nothing to confirm
+            self._pending.pop("heading", None)
+        else:  # confirmed by, and sent again as, the heading to steer it leads to
+            target = (base + max(1 - _HALF, min(_HALF - 1, delta))) % _FULL
+            self._track_heading(target, f"change heading {math.degrees(rad):+.1f} deg "
+                                        f"(heading {target * _RES * 180 / math.pi:.1f} deg)")
         return ok
 
     def ack(self) -> bool:
-        if self.via == "n0183":
-            self.port.write_line(nmea0183.acn(self.clock(), None, instance=None))  # every alert
-            self.sent += 1
-            return True
-        ok = self.node.send_payload(proprietary.COMMAND_PGN, proprietary.encode_command(proprietary.CMD_ACK),
-                                    prio=proprietary.PRIORITY)
-        self.sent += 1
+        def send() -> bool:
+            if self.via == "n0183":
+                self.port.write_line(nmea0183.acn(self.clock(), None, instance=None))  # every alert
+                return True
+            return self.node.send_payload(proprietary.COMMAND_PGN,
+                                          proprietary.encode_command(proprietary.CMD_ACK),
+                                          prio=proprietary.PRIORITY)
+
+        ok = self._press(send)
+        bits = int(self.ext.get("alarmsUnacked", 0) or 0)
+        if bits:
+            self._track("ack", "acknowledge", send,
+                        lambda: not int(self.ext.get("alarmsUnacked", 0) or 0) & bits)
+        else:  # nothing unacknowledged as far as the panel sees: nothing to confirm
+            self._pending.pop("ack", None)
         return ok
+
+    # ---- follow-up ----------------------------------------------------------------------------------------
+    def _mode(self) -> int | None:
+        """The autopilot's mode as its status shows it (65300; the 127237 steering mode before the first)."""
+        if "mode" in self.ext:
+            return self.ext["mode"]
+        sm = self.status.get("steering_mode")
+        return None if sm is None else _STEERING_TO_MODE.get(sm)
+
+    def _hts_raw(self) -> int | None:
+        v = self.status_raw.get("headingToSteerCourse")
+        return None if v is None or v == U16_NA else v
+
+    def _limit_shown(self, field: str, raw: int) -> Callable[[], bool]:
+        before = self.status_raw.get(field)
+
+        def shown() -> bool:
+            now = self.status_raw.get(field)
+            return now == raw or (before is not None and now is not None and now != before)
+
+        return shown
+
+    def follow_up(self) -> bool:
+        """Once per control period (module doc): drop what the status confirms, give up what was sent
+        `resends` times in vain, send one unconfirmed command again. True when it sent one."""
+        pending = self._pending
+        pressed, self._pressed = self._pressed, False
+        if not pending:
+            return False
+        for slot, p in list(pending.items()):
+            if p.confirmed():
+                del pending[slot]
+                if p.sends > 1:
+                    self.confirmed_after_resend += 1
+        now = self.clock()
+        sent = False
+        for slot, p in list(pending.items()):
+            if now - p.since < self.confirm_s - 1e-6:
+                continue
+            if p.sends > self.resends:
+                del pending[slot]
+                self.unconfirmed += 1
+                self.notes.append(f"bridge panel: {p.what} not confirmed by the autopilot after "
+                                  f"{p.sends} sends: given up")
+                continue
+            if slot == "heading" and self._mode() == 0 and "mode" not in pending:
+                del pending[slot]
+                self.unconfirmed += 1
+                self.notes.append(f"bridge panel: {p.what} not taken: the autopilot is in STANDBY")
+                continue
+            if pressed or sent:
+                continue
+            p.send()
+            p.sends += 1
+            p.since = now
+            self.resent += 1
+            sent = True
+            self.notes.append(f"bridge panel: {p.what} not shown by the autopilot after "
+                              f"{self.confirm_s:g} s: sent again ({p.sends} of {self.resends + 1})")
+        return sent
+
+    def counters(self) -> dict[str, int]:
+        return {"commands": self.sent, "resent": self.resent,
+                "confirmed_after_resend": self.confirmed_after_resend, "unconfirmed": self.unconfirmed,
+                "pending": len(self._pending)}
 
     # ---- status -----------------------------------------------------------------------------------------
     def autopilot_address(self) -> int | None:
@@ -177,6 +355,7 @@ class BridgePanel:
             if pgn == 127237 and m.raw is not None:
                 r = m.raw
                 self.status_frames += 1
+                self.status_raw = r
                 self.status = {
                     "steering_mode": r["steeringMode"],
                     "heading_to_steer": None if r["headingToSteerCourse"] == U16_NA
