@@ -289,7 +289,8 @@ class PanelWatch:
                     "heading_to_steer": st.get("heading_to_steer"), "rudder_limit": st.get("rudder_limit"),
                     "vessel_heading": st.get("vessel_heading")}
         return {"address": panel.node.address, "name": f"0x{panel.name.value:016X}",
-                "commands_sent": panel.sent, "autopilot_address": panel.autopilot_address(),
+                "commands_sent": panel.sent, "follow_up": panel.counters(),
+                "follow_up_notes": list(panel.notes), "autopilot_address": panel.autopilot_address(),
                 "status_frames": panel.status_frames, "ext_frames": self.frames,
                 "ext_frames_with_alarm": dict(sorted(self.alarm_frames.items())),
                 "ext_frames_per_controller": {str(k): v for k, v in sorted(self.controllers.items())},
@@ -396,7 +397,11 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
             for _ in range(n_ticks):
                 if stopping[0]:
                     break
-                if player.apply_due(node.sim_t):
+                due = player.apply_due(node.sim_t)
+                # the panel sends again a command the autopilot's status has not shown (bus/devices/panel.py)
+                if panel is not None and panel.follow_up():
+                    due = True
+                if due:
                     session.settle()
                 node.lockstep_tick()
                 _service_panel()
@@ -419,6 +424,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                     node.request_claims()
                     last_req = now
                 player.apply_due(node.sim_t)
+                if panel is not None:
+                    panel.follow_up()
                 pending.clear()  # no lockstep: nothing to wait for
                 node.publish()
                 node.dispatch(0.0)

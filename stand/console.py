@@ -98,6 +98,7 @@ class BusSource:
 
     def step(self) -> None:
         self.panel.service(0.0)
+        self.panel.follow_up()  # a command the autopilot's status has not shown is sent again
         now = self.clock()
         t0, f0, b0 = self._last
         if now - t0 >= 1.0:

@@ -323,9 +323,7 @@ def run(sc: Scenario, out_dir: Path, setup: RunSetup | None = None) -> dict[str,
     at_start = any(e.action in ("speed", "stw", "rpm") and e.t == 0 for e in sc.events)
     if officer.speed_order is not None and not at_start:
         stand.set_speed_order(officer.speed_order)
-    panel_notes = getattr(stand.panel, "notes", None)
-    if panel_notes is None:
-        panel_notes = []
+    panel_notes = stand.panel.notes  # the panel's follow-up (re-sent, given up): to the timeline
     interrupted = False
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -421,10 +419,7 @@ def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
 def _panel_counters(stand: StandAPI) -> dict[str, int] | None:
     """The bridge panel's follow-up counters when it sent a command again or gave one up (else None: a run
     whose commands were all confirmed at once keeps the run folder it had before the follow-up)."""
-    counters = getattr(stand.panel, "counters", None)
-    if counters is None:
-        return None
-    c = dict(counters())
+    c = dict(stand.panel.counters())
     return c if c.get("resent") or c.get("unconfirmed") else None
 
 

@@ -25,8 +25,13 @@ ENGAGE_TRIES = 3
 
 
 class Panel(Protocol):
-    """The bridge panel's buttons (`bus.devices.panel.BridgePanel`): what the officer presses."""
+    """The bridge panel's buttons (`bus.devices.panel.BridgePanel`): what the officer presses; `notes`, what
+    the panel's follow-up did (the run loop moves them to the timeline), and its `counters()` (`resent`,
+    `unconfirmed`, ...)."""
 
+    notes: list[str]
+
+    def counters(self) -> Mapping[str, int]: ...
     def engage(self) -> Any: ...
     def standby(self) -> Any: ...
     def set_heading(self, rad: float) -> Any: ...

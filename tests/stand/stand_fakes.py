@@ -14,6 +14,11 @@ from stand.route import direct
 class FakePanel:
     stand: FakeStand
     sent: list[tuple[str, Any]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # the panel's follow-up: the fake loses no command
+
+    def counters(self) -> dict[str, int]:
+        return {"commands": len(self.sent), "resent": 0, "confirmed_after_resend": 0, "unconfirmed": 0,
+                "pending": 0}
 
     def engage(self) -> None:
         self.sent.append(("engage", None))
