@@ -11,12 +11,13 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.n2k.claim import make_name
 from bus.transports.nmea_ports import LinePort, open_line_port
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
 from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_step_fn
+from firmware.settings import bank_name
 
 
 def open_can_spec(spec: str) -> can.BusABC:
@@ -27,14 +28,21 @@ def open_can_spec(spec: str) -> can.BusABC:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
-                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--can", default="zenoh", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME (in this process only) | zenoh[:ENDPOINT] "
+                        "(default zenoh: tcp/127.0.0.1:7447, where `ship-plant run` meets it by default)")
     p.add_argument("--nmea", action="append", metavar="SPEC",
                    help="NMEA 0183 port (repeatable): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
-                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME (default udp:127.0.0.1:10110)")
-    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183")
-    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
+                        "serial:DEVICE | zenoh[:ENDPOINT] | local:NAME | none (default udp:127.0.0.1:10110)")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n0183",
+                   help="where the heading and rate of turn come from: n0183 (HDT/THS and ROT on --nmea, "
+                        "default) or n2k (127250 and 127251 on --can)")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
+                   help="where the speed through water comes from: n0183 (VHW on --nmea, default) or n2k "
+                        "(128259 on --can)")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime",
+                   help="realtime: the task runs every --ts s of wall clock (default); lockstep: one step "
+                        "per System Time 126992 from a `ship-plant run --clock lockstep`, answered at once")
     p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
     p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
     p.add_argument("--core", choices=("fixed", "twin"), default="fixed",
@@ -44,12 +52,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
     p.add_argument("--accept-from", action="append", metavar="SRC",
                    help="command source (repeatable): name:0xNAME | addr:N | port:SPEC | any")
-    p.add_argument("--address", type=int, default=DEFAULT_ADDRESS, help="preferred NMEA 2000 address")
-    p.add_argument("--unique", type=lambda s: int(s, 0), default=DEFAULT_UNIQUE,
-                   help="NAME unique number (default 0x0A0001)")
-    p.add_argument("--duration", type=float, help="stop after this many seconds (wall clock in realtime)")
-    p.add_argument("--ticks", type=int, help="stop after this many steps")
-    p.add_argument("--idle-timeout", type=float, default=10.0,
+    p.add_argument("--address", type=number(0, 251, integer=True), default=DEFAULT_ADDRESS,
+                   help=f"preferred NMEA 2000 address, 0..251 (default {DEFAULT_ADDRESS})")
+    p.add_argument("--unique", type=number(0, 0x1FFFFF, integer=True, base=0), default=DEFAULT_UNIQUE,
+                   help="NAME unique number, 0..0x1FFFFF (default 0x0A0001)")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"),
+                   help="stop after this many seconds (wall clock in realtime)")
+    p.add_argument("--ticks", type=number(1, 10**12, integer=True), help="stop after this many steps")
+    p.add_argument("--idle-timeout", type=number(0, 86400, lo_open=True, unit="s"), default=10.0,
                    help="lockstep: stop when no System Time arrives for this long, s (default 10; "
                         "before the first one at least 60)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
@@ -67,18 +77,26 @@ def run_cli(args: argparse.Namespace) -> int:
     design = build_design(args.bank, args.beta, args.ts, settings)
     cfg: core_io.Config = design.config
     step_fn = make_step_fn(getattr(args, "core", "fixed"), design)
-    if store is not None and args.bank and args.bank != settings.bank:
-        store.set_bank(args.bank)
+    if store is not None and args.bank and bank_name(args.bank) != settings.bank:
+        store.set_bank(bank_name(args.bank))  # the name of the bank it runs (a file's name, not its path)
     policy = AcceptPolicy.parse(args.accept_from)
     if args.ticks is not None and args.ticks <= 0:
         raise UsageError("--ticks must be positive")
     if args.duration is not None and not (args.duration > 0):
         raise UsageError("--duration must be positive")
     specs = args.nmea or ["udp:127.0.0.1:10110"]
+    if "none" in specs:
+        if len(specs) > 1:
+            raise UsageError("--nmea none: no NMEA 0183 port, so no other --nmea beside it")
+        src = [f"--{n}-from n0183" for n in ("heading", "speed") if getattr(args, f"{n}_from") == "n0183"]
+        if src:
+            raise UsageError(f"--nmea none: {' and '.join(src)} needs an NMEA 0183 port "
+                             "(or --heading-from n2k --speed-from n2k)")
+        specs = []
     try:
         bus = open_can_spec(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can}: {exc}") from None
+        raise UsageError(can_open_error(args.can, exc)) from None
     ports: list[LinePort] = []
     try:
         for spec in specs:
@@ -113,6 +131,10 @@ def run_cli(args: argparse.Namespace) -> int:
             else:
                 node.run_realtime(args.duration, lambda: stopping[0])
         summary = node.summary()
+        if lockstep and not summary["ticks"] and not stopping[0]:
+            raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
+                             f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
+                             "with the same --can")
     finally:
         for p in ports:
             p.close()

@@ -22,7 +22,7 @@ from typing import Any
 
 import can
 
-from bus.cli_common import UsageError, print_json
+from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.echo import EchoWatch
 from bus.n2k import ids
 from bus.observed import ObservedBus
@@ -40,8 +40,9 @@ from .timeline import Event, TimelineError, collect
 
 # ---- console ---------------------------------------------------------------------------------------------
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--can", default="virtual:stand", metavar="SPEC",
-                   help="CAN bus: socketcan:vcan0 | virtual:NAME | zenoh[:ENDPOINT] (default virtual:stand)")
+    p.add_argument("--can", default="zenoh", metavar="SPEC",
+                   help="CAN bus: socketcan:vcan0 | virtual:NAME (in this process only) | zenoh[:ENDPOINT] "
+                        "(default zenoh: tcp/127.0.0.1:7447, where `autopilot run` meets it by default)")
     p.add_argument("--nmea", default="udp:127.0.0.1:10110", metavar="SPEC",
                    help="NMEA 0183 port: udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
                         "serial:DEVICE | "
@@ -51,8 +52,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "127250/127251")
     p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n0183",
                    help="NMEA 0183 VHW or NMEA 2000 128259")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
-    p.add_argument("--model", choices=("container", "paper"), default="container")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime",
+                   help="lockstep: this plant is the time master, one tick per autopilot answer (126992 "
+                        "System Time each tick; the autopilot must run --clock lockstep too); realtime: both "
+                        "on the wall clock (default)")
+    p.add_argument("--model", choices=("container", "paper"), default="container",
+                   help="plant model: container (Son & Nomoto, default) or paper (the paper's Nomoto plant)")
     p.add_argument("--steering", choices=("mss", "paper"), help="steering-gear profile (default per model)")
     p.add_argument("--sea", default="0", metavar="STATE",
                    help="sea state 0-9 (WMO: wind and waves of the Beaufort table, as the stand's [sea] "
@@ -64,15 +69,20 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="where the wind blows from, degrees true (default 0)")
     p.add_argument("--speed", type=float, help="initial speed, m/s")
     p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--h", type=float, default=0.1, help="plant step, s (default 0.1)")
-    p.add_argument("--ts", type=float, default=0.1, help="tick (control period), s; a multiple of h")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds to run (default 60)")
-    p.add_argument("--answer-timeout", type=float, default=1.0,
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed of the sea and the sensor noise (default 0)")
+    p.add_argument("--h", type=number(0, 1, lo_open=True, unit="s"), default=0.1,
+                   help="plant step, s, (0, 1] (default 0.1)")
+    p.add_argument("--ts", type=number(0, 10, lo_open=True, unit="s"), default=0.1,
+                   help="tick (control period), s; a multiple of h")
+    p.add_argument("--duration", type=number(0, 1e9, lo_open=True, unit="s"), default=60.0,
+                   help="simulated seconds to run (default 60)")
+    p.add_argument("--answer-timeout", type=number(0, 3600, lo_open=True, unit="s"), default=1.0,
                    help="lockstep: wall seconds to wait for the autopilot's answer before a missed tick")
-    p.add_argument("--wait-autopilot", type=float, default=10.0,
+    p.add_argument("--wait-autopilot", type=number(0, 86400, unit="s"), default=10.0,
                    help="wall seconds to wait at start for the autopilot's address claim (default 10)")
-    p.add_argument("--autopilot-name", type=lambda s: int(s, 0), default=AUTOPILOT_NAME,
+    p.add_argument("--autopilot-name", type=number(0, 2**64 - 1, integer=True, base=0),
+                   default=AUTOPILOT_NAME,
                    help="NAME whose 127245 orders the steering gear follows (default the autopilot's)")
     p.add_argument("--marker", choices=("auto", "on", "off"), default="auto",
                    help="lockstep: send $PSSTK tick markers after each tick's sentences "
@@ -84,6 +94,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         + ", ".join(f"{a} ({VOCABULARY[a].acts_on})" for a in PLAYABLE))
     p.add_argument("--timeline", metavar="FILE",
                    help="timeline file (TOML, a scenario's [[event]] tables), before the --event ones")
+    p.add_argument("--no-autopilot", action="store_true",
+                   help="real time: run the plant alone (a sensor feed), without the error when no autopilot "
+                        "was heard")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
 
@@ -102,6 +115,9 @@ def run_cli(args: argparse.Namespace) -> int:
     if abs(n - round(n)) > 1e-9 or round(n) < 1:
         raise UsageError(f"--ts {args.ts} must be a multiple of --h {args.h}")
     _finite("speed", args.speed, positive=True)
+    if getattr(args, "no_autopilot", False) and args.clock == "lockstep":
+        raise UsageError("--no-autopilot: a lockstep plant steps only with an autopilot's answers; use "
+                         "--clock realtime to run the plant alone")
     _finite("wind", args.wind)
     _finite("wind-from", args.wind_from)
     events = collect(getattr(args, "event", None), getattr(args, "timeline", None))
@@ -315,7 +331,7 @@ def _open_panel(args: argparse.Namespace, clock: Any,
     try:
         real = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can} (bridge panel): {exc}") from None
+        raise UsageError(can_open_error(args.can, exc) + " (bridge panel)") from None
     handle = ObservedBus(real, on_send=[pending.sent], name="panel")
     return BridgePanel(handle, clock, args.autopilot_name), handle, real
 
@@ -327,7 +343,7 @@ def _open(args: argparse.Namespace) -> tuple[can.BusABC, Any]:
     try:
         bus = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
-        raise UsageError(f"--can {args.can}: {exc}") from None
+        raise UsageError(can_open_error(args.can, exc)) from None
     port = None
     if args.nmea != "none":
         try:
@@ -459,12 +475,33 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
         if port is not None:
             port.close()
         bus.shutdown()
+    lonely = None if stopping[0] else _no_autopilot(args, summary)
     if args.json:
         print_json(summary)
-    else:
+    elif lonely is None:
         print(f"ship-plant: {summary['ticks']} ticks, {summary['missed_ticks']} missed, "
               f"{summary['events']['applied']} events applied", file=sys.stderr)
+    if lonely is not None:
+        print(f"ship-plant: error: {lonely}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _no_autopilot(args: argparse.Namespace, summary: dict[str, Any]) -> str | None:
+    """Why the run was not a run with an autopilot, or None. Lockstep: the autopilot answered no tick (no
+    127245 from it); real time: it did not claim an address nor send an order (in STANDBY it sends none)."""
+    if getattr(args, "no_autopilot", False) or not summary["ticks"]:
+        return None
+    answers = summary["orders"] + summary["no_orders"]
+    if answers or (args.clock != "lockstep" and summary.get("autopilot_address") is not None):
+        return None
+    hint = (f"start `autopilot run` with the same --can {args.can} (and --nmea, --clock {args.clock})"
+            + ("" if args.clock == "lockstep" else ", or --no-autopilot to run the plant alone"))
+    if summary.get("autopilot_address") is not None:
+        return (f"the autopilot (address {summary['autopilot_address']}) answered none of the "
+                f"{summary['ticks']} ticks on {args.can}: {hint}")
+    return (f"no autopilot heard on {args.can} in {summary['ticks']} ticks (no 127245 from NAME "
+            f"0x{args.autopilot_name:016X}): {hint}")
 
 
 __all__ = ["EventPlayer", "PanelWatch", "add_run_arguments", "check_orders", "check_times", "run_cli"]

@@ -30,7 +30,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bus.cli_common import UsageError
-from events.parse import Event, load_events, parse_cli
+from events.parse import Event, expand_presses, load_events, parse_cli
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import NAVIGATOR, PANEL, PLANT_FAULTS, SENSORS, STAND
 
@@ -89,6 +89,7 @@ def schedule(events: list[Event]) -> list[Event]:
     """The events in the order they act: by time; at one time the automatic clears first, then the events in
     the order given. A fault with a duration adds its clear at T + duration (a spike with a period repeats
     every period until T + duration instead, as in a stand scenario)."""
+    events = expand_presses(events)  # heading_change with presses = N: N presses
     full = list(events)
     for e in events:
         p = e.params

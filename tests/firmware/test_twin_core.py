@@ -23,6 +23,7 @@ OUT = io.Outputs.__slots__
 IN = io.Inputs.__slots__
 TOL = 2  # wire units (0.0001 rad) for the float quantities
 APPROX = ("rudder_order", "setpoint", "heading_error")
+DEFAULTS = DEFAULTS.with_changes(law=0)  # the twin follows the paper's PID
 PLAIN = DEFAULTS.with_changes(hysteresis=0, dwell=0, bumpless=0)
 
 Run = tuple[Design, list[tuple[int, ...]], list[tuple[int, ...]]]
@@ -131,7 +132,7 @@ def test_twin_core_honours_bumpless() -> None:
 
 def test_commands_honoured() -> None:
     """Every operator command through TwinCore as through the core (a still ship, an ideal gear)."""
-    d = design_for("paper")
+    d = design_for("paper", settings=DEFAULTS)
     cfg = d.config
     tc = TwinCore(d)
     st_c, st_t = State(), State()
@@ -194,7 +195,7 @@ def test_commands_honoured() -> None:
 
 def test_every_output_field_is_written() -> None:
     """A node running TwinCore sends complete status frames: no Outputs field is left as it was."""
-    d = design_for("paper")
+    d = design_for("paper", settings=DEFAULTS)
     tc = TwinCore(d)
     st, inp, out = State(), Inputs(), Outputs()
     reset(d.config, st, 0)
@@ -206,8 +207,8 @@ def test_every_output_field_is_written() -> None:
 
 
 def test_refuses_a_config_of_another_design() -> None:
-    tc = TwinCore(design_for("paper"))
-    other = design_for("paper", ts=0.2).config
+    tc = TwinCore(design_for("paper", settings=DEFAULTS))
+    other = design_for("paper", ts=0.2, settings=DEFAULTS).config
     st, inp, out = State(), Inputs(), Outputs()
     reset(other, st, 0)
     with pytest.raises(ValueError, match="not the design"):
@@ -215,8 +216,8 @@ def test_refuses_a_config_of_another_design() -> None:
 
 
 def test_refuses_the_tables_of_another_bank() -> None:
-    tc = TwinCore(design_for("paper"))
-    other = design_for("paper", beta=30.0).config  # same points and Ts, other gains
+    tc = TwinCore(design_for("paper", settings=DEFAULTS))
+    other = design_for("paper", beta=30.0, settings=DEFAULTS).config  # same points and Ts, other gains
     st, inp, out = State(), Inputs(), Outputs()
     reset(other, st, 0)
     with pytest.raises(ValueError, match="not the design's bank"):
@@ -226,3 +227,19 @@ def test_refuses_the_tables_of_another_bank() -> None:
     reset(cfg, st, 0)
     tc.step(cfg, st, inp, out)
     assert out.rudder_limit == 1500
+
+
+def test_twin_core_follows_the_core_with_the_planned_law() -> None:
+    """The planned law through TwinCore on the same inputs: the order within 0.1 deg, the setpoint within a
+    few wire units, the same mode on all but a few ticks (the arrival decided in floats), the same alarms."""
+    d, ins, core_out = core_closed_loop(DEFAULTS.with_changes(law=1))
+    assert d.config.law == io.LAW_PLANNED
+    twin_out = twin_replay(d, ins)
+    ro_c, ro_t = _field(core_out, "rudder_order"), _field(twin_out, "rudder_order")
+    assert max(abs(x - y) for x, y in zip(ro_c, ro_t, strict=True)) <= 18  # 0.1 deg
+    sp_c, sp_t = _field(core_out, "setpoint"), _field(twin_out, "setpoint")
+    assert max(min(abs(x - y), io.HEADING_FULL - abs(x - y)) for x, y in zip(sp_c, sp_t, strict=True)) <= 5
+    modes = sum(1 for x, y in zip(_field(core_out, "mode"), _field(twin_out, "mode"), strict=True) if x != y)
+    assert modes <= 20
+    assert {io.MODE_AUTO, io.MODE_TURN} <= set(_field(core_out, "mode"))
+    assert max(abs(x) for x in ro_c) > 500
