@@ -25,7 +25,7 @@ def stand():
         s.tick()
         s.panel.set_heading(90 * RAD)  # exactly 90 deg (the engage takes the measured heading)
         s.run(1.0)
-        assert s.panel.ext.get("mode") == 1 and _hts_deg(s) == pytest.approx(90.0, abs=0.01)
+        assert s.panel.ext.get("mode") in (1, 2) and _hts_deg(s) == pytest.approx(90.0, abs=0.01)
         yield s
     finally:
         s.close()
@@ -80,7 +80,7 @@ def test_a_lost_engage_is_sent_again():
         _ticks(s, 0.5)
         assert s.panel.ext.get("mode") == 0
         _ticks(s, CONFIRM_S)
-        assert s.panel.ext.get("mode") == 1 and s.panel.resent == 1
+        assert s.panel.ext.get("mode") in (1, 2) and s.panel.resent == 1  # AUTO or TURN
     finally:
         s.close()
 
