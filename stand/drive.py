@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from bus.devices.panel import CONFIRM_S
 from stand import metrics as M
 from stand import route as R
 from stand.dispatch import EventDispatcher
@@ -381,6 +382,7 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     at_start = any(e.action in ("speed", "stw", "rpm") and e.t == 0 for e in sc.events)
     if officer.speed_order is not None and not at_start:
         stand.set_speed_order(officer.speed_order)
+    panel_notes = stand.panel.notes  # the panel's follow-up (re-sent, given up): to the timeline
     interrupted = False
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
@@ -395,6 +397,10 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
             officer.press_next()
             officer.check_engage(t)
             stand.tick()
+            if panel_notes:  # the panel's follow-up at the start of the tick (bus/devices/panel.py)
+                for text in panel_notes:
+                    rec.note(t, text)
+                panel_notes.clear()
             snap = stand.snapshot()
             officer.last = snap
             rec.tick(snap, officer.leg, officer.speed_order)
@@ -447,6 +453,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     }
     if stats:
         extra["stand_stats"] = stats
+    panel_counters = _panel_counters(stand)
+    if panel_counters:
+        extra["panel"] = panel_counters
     metrics = M.compute(rec, legs, sim_time, wall_time, extra)
     if nav is not None and legs is not None:
         M.leg_details(metrics, legs, nav.waypoints, nav.leg_lengths_m, officer.leg_courses, rec.switch_times)
@@ -465,6 +474,13 @@ def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
         leg_offset=(sc.leg - 1) if sc.leg else 0,
         turn_radius_m=R.turn_radius_m(0.8 * u_nom, sc.rot_deg_s) if sc.duration_scale < 1.0 else None,
     )
+
+
+def _panel_counters(stand: StandAPI) -> dict[str, int] | None:
+    """The bridge panel's follow-up counters when it sent a command again or gave one up (else None: a run
+    whose commands were all confirmed at once keeps the run folder it had before the follow-up)."""
+    c = dict(stand.panel.counters())
+    return c if c.get("resent") or c.get("unconfirmed") else None
 
 
 def _stats(stand: StandAPI) -> dict[str, Any] | None:
@@ -524,6 +540,13 @@ def write_outputs(
         "seed": sc.seed,
     }
     notes = list(setup.notes)
+    pc = metrics.get("panel")
+    if pc:
+        notes.append(
+            f"Bridge panel: {pc['resent']} command(s) sent again because the autopilot's status did not show "
+            f"them within {CONFIRM_S:g} s ({pc['confirmed_after_resend']} then confirmed), "
+            f"{pc['unconfirmed']} given up (the timeline says which)."
+        )
     if wps:
         notes.append(
             "Headings are true bearings, clockwise from North; the paper gives its legs as angles "
