@@ -98,6 +98,7 @@ class BusSource:
 
     def step(self) -> None:
         self.panel.service(0.0)
+        self.panel.follow_up()  # a command the autopilot's status has not shown is sent again
         now = self.clock()
         t0, f0, b0 = self._last
         if now - t0 >= 1.0:
@@ -404,14 +405,14 @@ class ConsoleApp(App[None]):
         bits = v.get("alarms")
         names = alarm_list(int(bits)) if isinstance(bits, int) else []
         unacked = v.get("alarms_unacked")
+        # `alarms` = the active conditions, `alarms_unacked` = raised and not yet acknowledged: one that is
+        # unacknowledged but no longer active is rectified (IEC 62288 / BAM: rectified-unacknowledged)
+        pending = [n + ("" if n in names else " (rectified)") for n in alarm_list(int(unacked))] \
+            if isinstance(unacked, int) else []
         self.query_one("#alarms", Static).update(
             "[b]alarms[/b]  "
             + (", ".join(names) if names else "none")
-            + (
-                f"\nunacknowledged: {', '.join(alarm_list(int(unacked)))}"
-                if isinstance(unacked, int) and unacked
-                else ""
-            )
+            + (f"\nunacknowledged: {', '.join(pending)}" if pending else "")
         )
         played = v.get("played")
         self.query_one("#message", Static).update(
