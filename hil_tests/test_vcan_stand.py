@@ -41,6 +41,8 @@ PANEL = 30
 TS = 1.0  # control period, s (lockstep; 1 s keeps the guest run short; ship time constants ~100 s)
 GEAR_RATE = math.radians(2.5)  # paper steering gear
 WIRE = 1e-4  # rad per unit of heading/rudder
+RUDDER_SENSOR_QUANTUM = math.radians(0.1)  # the plant's rudder angle sensor (plant_emulator/sensors.py)
+RUDDER_SENSOR_NOISE = math.radians(0.05)  # 1 sigma per reading
 PANEL_NAME = 0xC0508C00FA0C0001  # bus.devices.panel.PANEL_NAME: the autopilot's --accept-from (checked below)
 # In the emulated guest on a shared machine, `ship-plant run` (numpy, scipy, numba) and `autopilot run` each
 # take 30-180 s to import and claim; lockstep makes that wall time only.
@@ -255,7 +257,9 @@ def test_stand_on_vcan_scenario(scenario_run, figures):
     positions = [fields_of(m)["position"] for _, m in decoded if m.PGN == 127245 and m.source == 11]
     pos_steps = [abs(b - a) for a, b in zip(positions, positions[1:], strict=False)
                  if a is not None and b is not None]
-    assert max(pos_steps) / TS <= GEAR_RATE + 2 * WIRE / TS
+    # the measured angle moves no faster than the gear, within the rudder sensor's quantum and noise (0.1 deg,
+    # 0.05 deg per reading: plant_emulator/sensors.py); a law that orders at the gear's full rate shows them
+    assert max(pos_steps) <= GEAR_RATE * TS + RUDDER_SENSOR_QUANTUM + 4 * math.sqrt(2) * RUDDER_SENSOR_NOISE
 
     # the heading settles on the new heading to steer (the autopilot's 127237, as it measured it)
     htc = [(t, fields_of(m)) for t, m in decoded if m.PGN == 127237 and m.source == AUTOPILOT]
