@@ -329,7 +329,11 @@ def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, fi
             _, fresh = _start_autopilot(artifacts / "replay", "n2k")
         assert out is not None
         _wait_claim(out, AUTOPILOT, fresh, timeout=600.0)
-        player = [can_utils["canplayer"]]  # no -I: canplayer reads stdin
+        # no -I: canplayer reads stdin. -t -g 25: the frames in their recorded order, 25 ms apart (about
+        # half a second per tick), not at the recorded pace (a tick every ~0.1 s): a lockstep autopilot
+        # drops a System Time that a newer one supersedes before it answered, and in the guest on a loaded
+        # machine it did (3 ticks "time.superseded"): the replay at the recorded pace hung on the machine
+        player = [can_utils["canplayer"], "-t", "-g", "25"]
         if fresh_bus != "vcan0":
             player.append(f"{fresh_bus}=vcan0")
         with subprocess.Popen(["zcat", str(replay)], stdout=subprocess.PIPE) as zcat:
