@@ -20,6 +20,7 @@ process; its rudder orders must equal the recorded ones, tick for tick.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import math
@@ -41,6 +42,7 @@ PANEL = 30
 TS = 1.0  # control period, s (lockstep; 1 s keeps the guest run short; ship time constants ~100 s)
 GEAR_RATE = math.radians(2.5)  # paper steering gear
 WIRE = 1e-4  # rad per unit of heading/rudder
+REPLAY_STRETCH = 5.0  # the replay's time stamps, times the recording's
 RUDDER_SENSOR_QUANTUM = math.radians(0.1)  # the plant's rudder angle sensor (plant_emulator/sensors.py)
 RUDDER_SENSOR_NOISE = math.radians(0.05)  # 1 sigma per reading
 PANEL_NAME = 0xC0508C00FA0C0001  # bus.devices.panel.PANEL_NAME: the autopilot's --accept-from (checked below)
@@ -322,18 +324,20 @@ def test_canplayer_replay_into_fresh_autopilot(artifacts, can_utils, candump, fi
         # 2. the frames of everyone but the autopilot, replayed by canplayer into the fresh autopilot
         # gzipped as a run folder's candump.log.gz, played as the docs say: zcat LOG.gz | canplayer
         replay = artifacts / "replay-in.log.gz"
+        # the time stamps stretched REPLAY_STRETCH times (the frames' order kept): a lockstep autopilot drops
+        # a System Time that a newer one supersedes before it answered, and at the recorded pace (a tick
+        # every ~0.1 s, as fast as the recorded autopilot answered) a guest on a loaded machine did
+        t0 = recorded[0].t
         with gzip.open(replay, "wt") as fh:
-            fh.write("".join(f.line() + "\n" for f in recorded if f.source != AUTOPILOT))
+            fh.write("".join(dataclasses.replace(f, t=t0 + REPLAY_STRETCH * (f.t - t0)).line() + "\n"
+                             for f in recorded if f.source != AUTOPILOT))
         if fresh is None:
             out = Candump(can_utils["candump"], artifacts / "replay-out.log").start()
             _, fresh = _start_autopilot(artifacts / "replay", "n2k")
         assert out is not None
         _wait_claim(out, AUTOPILOT, fresh, timeout=600.0)
-        # no -I: canplayer reads stdin. -t -g 25: the frames in their recorded order, 25 ms apart (about
-        # half a second per tick), not at the recorded pace (a tick every ~0.1 s): a lockstep autopilot
-        # drops a System Time that a newer one supersedes before it answered, and in the guest on a loaded
-        # machine it did (3 ticks "time.superseded"): the replay at the recorded pace hung on the machine
-        player = [can_utils["canplayer"], "-t", "-g", "25"]
+        # no -I: canplayer reads stdin; it keeps the log's time stamps, which the replay log stretches
+        player = [can_utils["canplayer"]]
         if fresh_bus != "vcan0":
             player.append(f"{fresh_bus}=vcan0")
         with subprocess.Popen(["zcat", str(replay)], stdout=subprocess.PIPE) as zcat:
