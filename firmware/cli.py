@@ -133,15 +133,20 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
-SETTING_NAMES = {"law": ("paper", "planned"),
-                 "weather": ("off",) + tuple(f"manual {i}" for i in range(1, 8)) + ("auto",)}
+def _setting_names() -> dict[str, tuple[str, ...]]:
+    """The names `--set` takes for the law and the weather setting (their owner: firmware/settings.py)."""
+    from firmware.settings import LAW_NAMES, WEATHER_AUTO
+
+    return {"law": LAW_NAMES,
+            "weather": ("off",) + tuple(f"manual {i}" for i in range(1, WEATHER_AUTO)) + ("auto",)}
 
 
 def _setting_changes(items: list[str]) -> dict[str, int | str]:
     """``NAME=VALUE`` items -> Settings changes (names for law and weather, integers otherwise)."""
-    from firmware.settings import field_names
+    from firmware.settings import LAW_NAMES, WEATHER_AUTO, field_names
 
     names = set(field_names())
+    setting_names = _setting_names()
     out: dict[str, int | str] = {}
     for item in items:
         name, sep, value = item.partition("=")
@@ -151,15 +156,14 @@ def _setting_changes(items: list[str]) -> dict[str, int | str]:
         if name == "bank":
             out[name] = value
             continue
-        if value == "auto" and name == "weather":
-            value = "8"
-        if name in SETTING_NAMES and value in SETTING_NAMES[name]:
-            value = str(SETTING_NAMES[name].index(value))
+        if name in setting_names and value in setting_names[name]:
+            value = str(setting_names[name].index(value))
         try:
             v = int(value)
         except ValueError:
             raise UsageError(f"--set {item!r}: {name} needs an integer") from None
-        bad = (name == "law" and v not in (0, 1)) or (name == "weather" and not 0 <= v <= 8)
+        bad = ((name == "law" and not 0 <= v < len(LAW_NAMES))
+               or (name == "weather" and not 0 <= v <= WEATHER_AUTO))
         if bad or (v < 0 and name != "rudder_limit"):
             raise UsageError(f"--set {item!r}: out of range")
         out[name] = v
@@ -195,8 +199,9 @@ def cmd_settings(args: argparse.Namespace) -> int:
     else:
         state = "no valid slot: defaults (alarm at boot)" if r.corrupt else f"slot {r.slot}, sequence {r.seq}"
         print(f"{args.file}: {state}")
+        setting_names = _setting_names()
         for k, v in r.settings.as_dict().items():
-            label = SETTING_NAMES.get(k)
+            label = setting_names.get(k)
             named = label is not None and isinstance(v, int) and 0 <= v < len(label)
             extra = f" ({label[v]})" if named and label is not None and isinstance(v, int) else ""
             print(f"  {k} = {v}{extra}")

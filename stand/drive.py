@@ -146,13 +146,13 @@ def autopilot_settings(sc: Scenario) -> Any:
     limit at the steering gear's stops (or the scenario's `[autopilot] rudder_limit_deg`); with
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
-    from firmware.settings import DEFAULTS, bank_name
+    from firmware.settings import DEFAULTS, LAW_NAMES, bank_name
     from stand.scenario import gear_rate_deg_s
 
     changes: dict[str, int | str] = {
         "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
         "bank": bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
-        "law": 0 if sc.law == "paper" else 1,
+        "law": LAW_NAMES.index(sc.law),
         # the order's rate limit at the gear's rate (0.1 deg/s)
         "gear_rate": max(1, int(round(gear_rate_deg_s(sc.plant, sc.steering) * 10))),
     }

@@ -21,6 +21,7 @@ from bus.nmea0183 import KNOT
 from events.parse import Checker, Event, check_event, expand_presses, key_lines, parse_time
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import BUS_FAULTS, FAULTS, OTHER_FAULTS, SENSOR_FAULTS, SENSORS
+from firmware.settings import LAW_NAMES
 
 PLANTS = ("container", "paper")
 CLOCKS = ("lockstep", "realtime")
@@ -28,7 +29,7 @@ WIRINGS = ("n0183", "n2k")
 ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (docs/events.md)
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
-LAWS = ("paper", "planned")  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
+LAWS = LAW_NAMES  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
 
 
