@@ -295,22 +295,22 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     return sc
 
 
-def gear_rate_deg_s(plant: str, steering: str = "default") -> float:
-    """The steering gear's rate, deg/s: the named profile, or the plant's default gear."""
+def _gear_profile(plant: str, steering: str = "default") -> Any:
+    """The steering gear's profile: the named one, or the plant's default gear."""
     from plant_emulator.plant import DEFAULT_STEERING
     from plant_emulator.steering_gear import get_profile
 
-    name = DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering
-    return math.degrees(get_profile(name).max_rate)
+    return get_profile(DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering)
+
+
+def gear_rate_deg_s(plant: str, steering: str = "default") -> float:
+    """The steering gear's rate, deg/s: the named profile, or the plant's default gear."""
+    return math.degrees(_gear_profile(plant, steering).max_rate)
 
 
 def gear_max_deg(plant: str, steering: str = "default") -> float:
     """The steering gear's maximum angle, deg: the named profile, or the plant's default gear."""
-    from plant_emulator.plant import DEFAULT_STEERING
-    from plant_emulator.steering_gear import get_profile
-
-    name = DEFAULT_STEERING.get(plant, "mss") if steering in ("default", "", None) else steering
-    return math.degrees(get_profile(name).max_angle)
+    return math.degrees(_gear_profile(plant, steering).max_angle)
 
 
 RUDDER_LIMIT_MIN_DEG = 1.0  # the firmware clamps a smaller limit to 1 deg (firmware/core/io.py)
