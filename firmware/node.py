@@ -61,6 +61,7 @@ class Codes:
     SET_OFF_HEADING_LIMIT = core_io.CMD_SET_OFF_HEADING_LIMIT
     OVERRIDE_RUDDER = core_io.CMD_OVERRIDE_RUDDER
     ACK = core_io.CMD_ACK
+    TRIAL = core_io.CMD_TRIAL
 
 
 class TaskStats:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 from firmware.core import io as cio
+from firmware.core import trial as ctr
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
 from firmware.design.config import ACCEL_FRACTION, RATE_FRACTION, WAVE_TAU_S, Design
@@ -121,6 +122,16 @@ class Twin:
         self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
         self.order_db = cfg.order_db * FINE_RAD
         self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
+        # the TRIAL mode (firmware/core/trial.py): phase, ticks, bits/switches, sign, LFSR; SI amplitudes
+        self.tph = ctr.TRIAL_NONE
+        self.tcnt = 0
+        self.tbit = 0
+        self.tsg = 0
+        self.tlf = 0
+        self.tamp = 0.0
+        self.tsec = 1
+        self.tbias = 0.0
+        self.thdg = 0.0
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -181,8 +192,74 @@ class Twin:
         self.steer_ticks = 0
         self.pr, self.rr, self.rem, self.fb, self.hr, self.wdb = self.heading, 0.0, 0.0, 0.0, 0.0, 0.0
 
+    # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
+    def _trial_sign(self) -> int:
+        lf = self.tlf
+        b = ((lf >> 6) ^ (lf >> 5)) & 1
+        self.tlf = ((lf << 1) | b) & 127
+        return 1 if b else -1
+
+    def _trial_start(self, arg: int) -> None:
+        amp = ctr.TRIAL_AMP if arg == 0 else arg
+        self.tamp = _iclamp(amp, ctr.TRIAL_AMP_MIN, ctr.TRIAL_AMP_MAX) * WIRE_RAD
+        self.mode = cio.MODE_TRIAL
+        self.tph, self.tcnt, self.tbit = ctr.TRIAL_PRBS, 0, 0
+        self.tsec = max(1, min(1000, int(1000 // self.cfg.ts_ms)))
+        lim = self.rudder_limit
+        self.tbias = _clamp(self.integ, -lim, lim)  # the weather helm the heading hold had reached
+        self.thdg = self.heading
+        self.tlf = ctr.TRIAL_SEED
+        self.tsg = self._trial_sign()
+
+    def _trial_abort(self) -> None:
+        if self.tph != ctr.TRIAL_END:
+            self.tph, self.tcnt = ctr.TRIAL_END, 0
+
+    def _trial(self) -> None:
+        if not self.heading_ok:
+            self._trial_abort()
+        self.tcnt += 1
+        e = _wrap(self.heading - self.thdg) if self.heading_ok else 0.0
+        ew = math.floor(e / WIRE_RAD + 0.5)  # the bounds compared in whole wire units, as the core's headings
+        amp = 0.0
+        if self.tph == ctr.TRIAL_PRBS and self.tcnt >= ctr.TRIAL_HOLD_S * self.tsec:
+            self.tcnt = 0
+            self.tbit += 1
+            if self.tbit >= ctr.TRIAL_BITS:
+                self.tph, self.tbit = ctr.TRIAL_RELAY, 0
+                self.tsg = -1 if ew > 0 else 1
+            else:
+                self.tsg = self._trial_sign()
+        if self.tph == ctr.TRIAL_PRBS:
+            amp = self.tamp
+            if self.tsg > 0 and ew > ctr.TRIAL_BOUND:
+                self.tsg = -1
+            elif self.tsg < 0 and ew < -ctr.TRIAL_BOUND:
+                self.tsg = 1
+        elif self.tph == ctr.TRIAL_RELAY:
+            amp = ctr.TRIAL_RELAY_AMP * WIRE_RAD
+            bound = ctr.TRIAL_RELAY_BOUND
+            if (self.tsg > 0 and ew > bound) or (self.tsg < 0 and ew < -bound):
+                self.tsg = -self.tsg
+                self.tbit += 1
+            if self.tbit >= ctr.TRIAL_SWITCHES or self.tcnt >= ctr.TRIAL_RELAY_S * self.tsec:
+                self._trial_abort()
+        if self.tph == ctr.TRIAL_END:
+            self.order = 0.0
+            if self.tcnt >= ctr.TRIAL_END_S * self.tsec:
+                self.mode, self.tph, self.tcnt = cio.MODE_STANDBY, ctr.TRIAL_NONE, 0
+        else:
+            lim = self.rudder_limit
+            self.order = _clamp(self.tbias + self.tsg * amp, -lim, lim)
+        self.u = self.order
+        self.e = -e
+
     def _command(self, cmd: int, arg: int) -> None:
         auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
+        if self.mode == cio.MODE_TRIAL and cmd in (cio.CMD_STANDBY, cio.CMD_SET_HEADING,
+                                                   cio.CMD_CHANGE_HEADING, cio.CMD_TRIAL):
+            self._trial_abort()  # a steering command ends the trial: midships, then STANDBY
+            return
         if cmd == cio.CMD_ENGAGE:
             if not auto:
                 if self.heading_ok:
@@ -223,6 +300,9 @@ class Twin:
             self.off_heading_delay = _iclamp(arg, 0, OFF_HEADING_DELAY_MAX)
             self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
             self.dirty = True
+        elif cmd == cio.CMD_TRIAL:
+            if self.mode == cio.MODE_AUTO and self.heading_ok:
+                self._trial_start(arg)
 
     # ---- the control law -------------------------------------------------------------------------------
     def _setpoint_path(self) -> None:
@@ -409,6 +489,14 @@ class Twin:
         elif self.mode == cio.MODE_OVERRIDE:
             self.integ = self.ed = 0.0
             self.offh_ticks = 0
+        elif self.mode == cio.MODE_TRIAL:
+            self._trial()
+            self.sp = self.thdg
+            self.offh_ticks = 0
+            if not self.heading_ok:
+                active |= cio.ALARM_HEADING_LOST
+                if frozen_hdg:
+                    active |= cio.ALARM_HEADING_FROZEN
         elif cfg.law == cio.LAW_PLANNED:
             self._planned()
             self.sp = self.pr

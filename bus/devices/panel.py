@@ -5,8 +5,8 @@ Commands go over the bus, never into the firmware's memory:
 
 * engage / standby / heading to steer / rudder limit / off-heading limit: 127237 Heading/Track control
   with only the fields that change (the others "not available", which the autopilot reads as "no change");
-* acknowledge and change-heading-by: the proprietary 65301 command (`bus/n2k/proprietary.py`, DBC in
-  `firmware/hal/steering_stand.dbc`); NMEA 2000 has no acknowledge in 127237;
+* acknowledge, change-heading-by and the sea trial: the proprietary 65301 command
+  (`bus/n2k/proprietary.py`, DBC in `firmware/hal/steering_stand.dbc`); 127237 has no acknowledge;
 * with an NMEA 0183 port (`via="n0183"`), the same as HTC and ACN sentences (talker II).
 
 `service()` reads the bus and decodes the autopilot's 127237 and 65300 status into `status` (SI units) and
@@ -21,8 +21,8 @@ autopilot's status periods) after it was sent, at most `resends` (4) times, then
 (the core takes one command per tick). The time is the panel's clock: in a stand, the simulated time of the
 ticks, so that a lockstep run stays deterministic. What confirms what:
 
-* engage / standby: the mode of the 65300 status extension (the 127237 steering mode before the first
-  65300): AUTO or TURN / STANDBY;
+* engage / standby / sea trial: the mode of the 65300 status extension (the 127237 steering mode before
+  the first 65300): AUTO or TURN / STANDBY / TRIAL;
 * heading to steer: the 127237 heading to steer equals the commanded one (wire units); a change-heading-by
   (65301) is confirmed by the heading to steer it leads to, and sent again as that heading to steer
   (absolute: a change sent twice would turn twice). The autopilot takes headings in AUTO and TURN only: a
@@ -61,6 +61,7 @@ _HALF = 31416
 CONFIRM_S = 1.0  # a command not shown by the status after this long (panel clock) is sent again
 RESENDS = 4  # at most this many times; then it is given up (`notes`, `unconfirmed`)
 _ENGAGED = (1, 2)  # 65300 modes AUTO, TURN
+_TRIAL = 4  # 65300 mode TRIAL (the sea trial, firmware/core/trial.py)
 _STEERING_TO_MODE = {0: 0, 3: 1, 4: 1, 2: 3}  # 127237 steering mode -> core mode (before the first 65300)
 
 
@@ -252,6 +253,23 @@ class BridgePanel:
             target = (base + max(1 - _HALF, min(_HALF - 1, delta))) % _FULL
             self._track_heading(target, f"change heading {math.degrees(rad):+.1f} deg "
                                         f"(heading {target * _RES * 180 / math.pi:.1f} deg)")
+        return ok
+
+    def trial(self, amplitude: float = 0.0) -> bool:
+        """Start the sea trial (65301 command 3, `proprietary.CMD_TRIAL`): the autopilot, in AUTO, applies
+        its trial pattern and hands back to STANDBY by itself; `amplitude` the PRBS rudder amplitude in rad
+        (0: the autopilot's default, 1 deg). Confirmed by the 65300 mode TRIAL."""
+        if not 0.0 <= amplitude <= math.radians(5.0):
+            raise ValueError(f"trial amplitude {amplitude!r} rad outside [0, 5 deg]")
+        raw = _wire(amplitude)
+
+        def send() -> bool:
+            return self.node.send_payload(proprietary.COMMAND_PGN,
+                                          proprietary.encode_command(proprietary.CMD_TRIAL, raw),
+                                          prio=proprietary.PRIORITY)
+
+        ok = self._press(send)
+        self._track("mode", "sea trial", send, lambda: self._mode() == _TRIAL)
         return ok
 
     def ack(self) -> bool:

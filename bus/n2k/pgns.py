@@ -52,6 +52,7 @@ __all__ = [
     "COMMAND_PGN",
     "CMD_ACK",
     "CMD_CHANGE_HEADING",
+    "CMD_TRIAL",
     "INDUSTRY_MARINE",
     "PROPRIETARY_HEADER",
     "proprietary_header_ok",
@@ -474,6 +475,7 @@ STATUS_EXT_PGN: Final = 65300  #: autopilot status extension (autopilot -> all),
 COMMAND_PGN: Final = 65301  #: autopilot command (bridge panel -> autopilot)
 CMD_ACK: Final = 1  #: 65301 command: acknowledge the alarms
 CMD_CHANGE_HEADING: Final = 2  #: 65301 command: change the heading to steer by `arg`
+CMD_TRIAL: Final = 3  #: 65301 command: start the sea trial (TRIAL mode), `arg` its amplitude (0: default)
 INDUSTRY_MARINE: Final = 4
 #: the first two bytes of both (little-endian): manufacturer code, 2 reserved bits (ones), industry group
 PROPRIETARY_HEADER: Final = PLACEHOLDER_MANUFACTURER | (0b11 << 11) | (INDUSTRY_MARINE << 13)
@@ -606,7 +608,8 @@ LOOKUPS: Final[dict[str, dict[int, str]]] = {
         4: "Marine",
         5: "Industrial",
     },
-    "STEERING_STAND_COMMAND": {CMD_ACK: "Acknowledge", CMD_CHANGE_HEADING: "ChangeHeading"},
+    "STEERING_STAND_COMMAND": {CMD_ACK: "Acknowledge", CMD_CHANGE_HEADING: "ChangeHeading",
+                               CMD_TRIAL: "Trial"},
     "DEVICE_CLASS": {
         25: "Internetwork device",
         40: "Steering and Control surfaces",

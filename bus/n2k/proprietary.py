@@ -27,7 +27,8 @@ with another manufacturer code.
 | 56-63 | switches | controller switch counter, mod 256 |
 
 65301 Autopilot command (panel -> autopilot), priority 3: header as above; bits 16-23 command (1 =
-acknowledge alarms, 2 = change heading by arg); bits 24-39 arg (int16, 0.0001 rad); bits 40-63 ones.
+acknowledge alarms, 2 = change heading by arg, 3 = start the sea trial, arg = its PRBS rudder amplitude, 0 =
+the default 1 deg); bits 24-39 arg (int16, 0.0001 rad); bits 40-63 ones.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ HEADER = pgns.PROPRIETARY_HEADER
 
 CMD_ACK = pgns.CMD_ACK
 CMD_CHANGE_HEADING = pgns.CMD_CHANGE_HEADING
+CMD_TRIAL = pgns.CMD_TRIAL
 
 _STATUS = pgns.PROPRIETARY[STATUS_PGN]
 _COMMAND = pgns.PROPRIETARY[COMMAND_PGN]

@@ -394,6 +394,15 @@ static void state_clear(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    st->tph = 0;
+    st->tcnt = 0;
+    st->tbit = 0;
+    st->tsg = 0;
+    st->tlf = 0;
+    st->tamp = 0;
+    st->tsec = 0;
+    st->tbias = 0;
+    st->thdg = 0;
 }
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
@@ -435,10 +444,110 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     planned_engage(st);
 }
 
+/* ---- firmware/core/trial.py: the TRIAL mode (sea-trial rudder pattern) ----------------------------- */
+
+static int8_t trial_lfsr(ap_state_t *st)
+{
+    uint8_t lf = st->tlf;
+    uint8_t b = (uint8_t)(((lf >> 6) ^ (lf >> 5)) & 1u);
+    st->tlf = (uint8_t)(((unsigned)lf << 1 | b) & 127u);
+    return b != 0 ? 1 : -1;
+}
+
+AP_NOINLINE static void trial_start(const ap_config_t *cfg, ap_state_t *st, int32_t arg)
+{
+    int32_t lim = st->rudder_limit;
+    int32_t amp = arg;
+    if (amp == 0) {
+        amp = AP_TRIAL_AMP;
+    }
+    amp = ap_clamp32(amp, AP_TRIAL_AMP_MIN, AP_TRIAL_AMP_MAX);
+    st->mode = AP_MODE_TRIAL;
+    st->tph = AP_TRIAL_PRBS;
+    st->tcnt = 0;
+    st->tbit = 0;
+    st->tamp = (int16_t)amp;
+    st->tsec = (uint16_t)ap_clamp64(ap_div_trunc(1000, cfg->ts_ms), 1, 1000);
+    st->tbias = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->integ, AP_ISHIFT + AP_FINE_SHIFT)), -lim, lim);
+    st->thdg = st->heading;
+    st->tlf = AP_TRIAL_SEED;
+    st->tsg = trial_lfsr(st);
+}
+
+static void trial_abort(ap_state_t *st)
+{
+    if (st->tph != AP_TRIAL_END) {
+        st->tph = AP_TRIAL_END;
+        st->tcnt = 0;
+    }
+}
+
+/* held heading - heading (fine) for the outputs; the pattern's order in st->order and st->u */
+static int32_t trial_step(ap_state_t *st, int heading_ok)
+{
+    int32_t e = 0, lim = st->rudder_limit, amp = 0, bound;
+    int32_t tsec = st->tsec;
+    if (heading_ok == 0) {
+        trial_abort(st);
+    }
+    st->tcnt = st->tcnt < 0 ? 0 : (st->tcnt < AP_COUNT_MAX ? st->tcnt + 1 : AP_COUNT_MAX);
+    if (heading_ok != 0) {
+        e = diff_fine(FINE(st->heading), FINE(st->thdg));
+    }
+    if (st->tph == AP_TRIAL_PRBS && st->tcnt >= AP_TRIAL_HOLD_S * tsec) {
+        st->tcnt = 0;
+        st->tbit = (uint8_t)(st->tbit + 1);
+        if (st->tbit >= AP_TRIAL_BITS) {
+            st->tph = AP_TRIAL_RELAY;
+            st->tbit = 0;
+            st->tsg = e > 0 ? -1 : 1;
+        } else {
+            st->tsg = trial_lfsr(st);
+        }
+    }
+    if (st->tph == AP_TRIAL_PRBS) {
+        amp = st->tamp;
+        bound = FINE(AP_TRIAL_BOUND);
+        if (st->tsg > 0 && e > bound) {
+            st->tsg = -1;
+        } else if (st->tsg < 0 && e < -bound) {
+            st->tsg = 1;
+        }
+    } else if (st->tph == AP_TRIAL_RELAY) {
+        amp = AP_TRIAL_RELAY_AMP;
+        bound = FINE(AP_TRIAL_RELAY_BOUND);
+        if ((st->tsg > 0 && e > bound) || (st->tsg < 0 && e < -bound)) {
+            st->tsg = (int8_t)-st->tsg;
+            st->tbit = (uint8_t)(st->tbit + 1);
+        }
+        if (st->tbit >= AP_TRIAL_SWITCHES || st->tcnt >= AP_TRIAL_RELAY_S * tsec) {
+            trial_abort(st);
+        }
+    }
+    if (st->tph == AP_TRIAL_END) {
+        st->order = 0;
+        if (st->tcnt >= AP_TRIAL_END_S * tsec) {
+            st->mode = AP_MODE_STANDBY;
+            st->tph = AP_TRIAL_NONE;
+            st->tcnt = 0;
+        }
+    } else {
+        /* |tbias| <= lim, |amp| <= 1745: the sum fits int32 */
+        st->order = (int16_t)ap_clamp32(st->tbias + st->tsg * amp, -lim, lim);
+    }
+    st->u = FINE(st->order);
+    return -e;
+}
+
 static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out,
                     int heading_ok)
 {
     int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN;
+    if (st->mode == AP_MODE_TRIAL && (cmd == AP_CMD_STANDBY || cmd == AP_CMD_SET_HEADING ||
+                                      cmd == AP_CMD_CHANGE_HEADING || cmd == AP_CMD_TRIAL)) {
+        trial_abort(st); /* a steering command ends the trial: midships, then STANDBY */
+        return;
+    }
     switch (cmd) {
     case AP_CMD_ENGAGE:
         if (st->mode != AP_MODE_AUTO && st->mode != AP_MODE_TURN) {
@@ -496,6 +605,11 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         st->off_heading_delay = (uint16_t)ap_clamp32(arg, 0, AP_OFF_HEADING_DELAY_MAX);
         st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
         out->settings_dirty = 1;
+        break;
+    case AP_CMD_TRIAL:
+        if (st->mode == AP_MODE_AUTO && heading_ok) {
+            trial_start(cfg, st, arg);
+        }
         break;
     default:
         break;
@@ -705,6 +819,16 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->integ = 0;
         st->ed = 0;
         st->offh_ticks = 0;
+    } else if (mode == AP_MODE_TRIAL) {
+        e = trial_step(st, heading_ok);
+        sp = FINE(st->thdg);
+        st->offh_ticks = 0;
+        if (!heading_ok) {
+            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            if (frozen_hdg) {
+                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+            }
+        }
     } else if (cfg->law == AP_LAW_PLANNED) {
         exceeded = (uint8_t)planned_step(cfg, st, heading_ok);
         sp = st->pr;

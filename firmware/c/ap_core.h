@@ -60,7 +60,9 @@
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
-    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
+    S(uint8_t, tph) S(int32_t, tcnt) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
+    S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

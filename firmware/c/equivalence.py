@@ -405,10 +405,73 @@ def closed_loop(rng: random.Random, n: int, ls: Lockstep | None = None) -> Itera
             cmd=cmd, cmd_arg=arg, overrun=0)
 
 
+def trial_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
+    """Sea trials (``MODE_TRIAL``, firmware/core/trial.py) on the design's Nomoto ship at a steady speed:
+    engage, the TRIAL command (default, small, large or out-of-range amplitudes), then either the whole
+    trial to its hand-back to STANDBY, or an abort by a lost heading or by an operator command at a random
+    tick (STANDBY, a heading, a change, TRIAL again, ENGAGE, OVERRIDE, and the non-aborting ACK and limits);
+    then the next trial. Needs the lockstep (the Python core's rudder order of the previous tick)."""
+    from firmware.design.banks import paper_bank
+    from firmware.design.sim import NomotoShip
+
+    if ls is None:
+        raise ValueError("trial_sequences needs the lockstep")
+    ts = ls.cfg.ts_ms / 1000.0
+    points = paper_bank().points
+    p = rng.choice(points)
+    ship = NomotoShip(K=p.K, T=p.T, psi=rng.uniform(0, 2 * math.pi))
+    u = p.speed
+    start = 5  # the next engage
+    trial_at = -1
+    abort_at = -1
+    abort_kind = ""
+    lost = 0
+    aborts = ("lost", "cmd", "none", "cmd", "lost")
+    for k in range(n):
+        if ls.out.rudder_order_valid:  # STANDBY: no order, the gear holds the last one
+            ship.order = ls.out.rudder_order / RAD
+        ship.advance(ts, rng.gauss(0.0, 0.0005))
+        cmd, arg = 0, 0
+        if k == start:
+            cmd = io.CMD_ENGAGE
+            trial_at = k + rng.randint(50, 300)
+            abort_kind = rng.choice(aborts)
+            abort_at = trial_at + rng.randint(1, rng.choice((300, 5500))) if abort_kind != "none" else -1
+        elif k == trial_at:
+            cmd, arg = io.CMD_TRIAL, rng.choice((0, 0, 175, 350, 10, -5, 2000, 40000))
+        elif k == abort_at and abort_kind == "lost":
+            lost = rng.randint(5, 40)
+        elif k == abort_at:
+            cmd = rng.choice((io.CMD_STANDBY, io.CMD_SET_HEADING, io.CMD_CHANGE_HEADING, io.CMD_TRIAL,
+                              io.CMD_ENGAGE, io.CMD_OVERRIDE_RUDDER, io.CMD_ACK, io.CMD_SET_RUDDER_LIMIT))
+            arg = rng.randint(-3000, 3000) if cmd != io.CMD_SET_RUDDER_LIMIT else rng.randint(0, 7000)
+            if cmd == io.CMD_SET_HEADING:
+                arg = rng.randint(0, 62831)
+        elif k > trial_at > 0 and ls.out.mode != io.MODE_TRIAL and start < trial_at:
+            if ls.out.mode != io.MODE_STANDBY:  # left to AUTO or OVERRIDE: stand by first
+                cmd = io.CMD_STANDBY
+            start = k + rng.randint(20, 100)
+        fresh = 1
+        if lost > 0:
+            lost -= 1
+            fresh = 0
+        elif rng.random() < 0.01:
+            fresh = 0
+        hdg = int(round((ship.psi + rng.gauss(0, 0.0005)) * RAD)) % 62832
+        yield _inputs(
+            heading=hdg, heading_fresh=fresh,
+            rot=max(-(1 << 31), min((1 << 31) - 1, int(round(ship.r / ROT_UNIT)))), rot_fresh=fresh,
+            stw=max(0, min(65535, int(round((u + rng.gauss(0, 0.02)) * 100)))),
+            stw_fresh=1 if k % 10 == 0 else 0,
+            rudder=max(-32768, min(32767, int(round(ship.delta * RAD)))), rudder_fresh=1,
+            cmd=cmd, cmd_arg=arg, overrun=0)
+
+
 SOURCES: dict[str, Source] = {
     "random": random_inputs,
     "faults": fault_sequences,
     "closed_loop": closed_loop,
+    "trial": trial_sequences,
 }
 
 
@@ -488,6 +551,9 @@ class Segment:
     config: str  # "default" | "random" | "plain"
 
 
+TRIAL_TICKS = 20_000  # the lockstep's sea-trial segment (about two whole trials at Ts = 0.1 s, and aborts)
+
+
 def plan(total: int, seed: int, segment: int = 5000) -> list[Segment]:
     """Split ``total`` ticks into segments: a third closed loop, a third faults, a third random; of every
     four segments, one on a random configuration (bumpless 0 or 1) and one on the design's configuration
@@ -501,6 +567,8 @@ def plan(total: int, seed: int, segment: int = 5000) -> list[Segment]:
         n = min(segment, total - sum(s.ticks for s in out))
         out.append(Segment(names[i % 3], n, rng.randrange(1 << 30), kinds[i % 4]))
         i += 1
+    if total >= 50_000:  # and sea trials (whole ones and aborted ones) on the default configuration
+        out.append(Segment("trial", TRIAL_TICKS, rng.randrange(1 << 30), "default"))
     return out
 
 

@@ -37,6 +37,7 @@ SETS = (
     ("faults", "faults", 2000, 109, "default"),  # a seed whose faults raise every alarm but the boot-only one
     ("random", "random", 1500, 103, "default"),
     ("plain_switching", "closed_loop", 3000, 143, "plain"),  # engaged controller switches, no re-seeding
+    ("trial", "trial", 7000, 157, "default"),  # sea trials (MODE_TRIAL): a whole one, and aborts
 )
 
 

@@ -39,6 +39,7 @@ from .io import (
     CMD_SET_ROT,
     CMD_SET_RUDDER_LIMIT,
     CMD_STANDBY,
+    CMD_TRIAL,
     COUNT_MAX,
     FINE_SHIFT,
     FREEZE_ROT,
@@ -50,6 +51,7 @@ from .io import (
     MODE_AUTO,
     MODE_OVERRIDE,
     MODE_STANDBY,
+    MODE_TRIAL,
     MODE_TURN,
     OFF_HEADING_MIN,
     RUDDER_LIMIT_MIN,
@@ -67,6 +69,9 @@ from .io import (
 )
 from .pid import pid_bumpless, pid_derivative, pid_output
 from .planned import change_heading, engage, heading_rate, planned_step, set_heading
+from .trial import abort as trial_abort
+from .trial import start as trial_start
+from .trial import step as trial_step
 
 ROT_MIN = 5585  # 3.125e-8 rad/s: 0.01 deg/s
 ROT_MAX = 2792527  # 5 deg/s
@@ -132,6 +137,10 @@ def _engage(cfg: Config, st: State) -> None:
 def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_ok: bool) -> None:
     """Apply one operator command (validated and clamped here: the core never trusts its inputs)."""
     auto = st.mode == MODE_AUTO or st.mode == MODE_TURN
+    if st.mode == MODE_TRIAL and (cmd == CMD_STANDBY or cmd == CMD_SET_HEADING or cmd == CMD_CHANGE_HEADING
+                                  or cmd == CMD_TRIAL):
+        trial_abort(st)  # a steering command ends the trial: midships, then STANDBY
+        return
     if cmd == CMD_ENGAGE:
         if st.mode != MODE_AUTO and st.mode != MODE_TURN:
             if heading_ok:
@@ -172,6 +181,9 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_o
         st.off_heading_delay = clamp(arg, 0, OFF_HEADING_DELAY_MAX)
         st.offh_delay_ticks = _delay_ticks(st.off_heading_delay, cfg.ts_ms)
         out.settings_dirty = 1
+    elif cmd == CMD_TRIAL:
+        if st.mode == MODE_AUTO and heading_ok:
+            trial_start(cfg, st, arg)
 
 
 def _schedule(cfg: Config, st: State) -> int:
@@ -345,6 +357,14 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.integ = 0
         st.ed = 0
         st.offh_ticks = 0
+    elif mode == MODE_TRIAL:
+        e = trial_step(cfg, st, 1 if heading_ok else 0)
+        sp = st.thdg << FINE_SHIFT
+        st.offh_ticks = 0
+        if not heading_ok:
+            active = active | ALARM_HEADING_LOST
+            if frozen_hdg:
+                active = active | ALARM_HEADING_FROZEN
     elif cfg.law == LAW_PLANNED:
         exceeded = planned_step(cfg, st, 1 if heading_ok else 0)
         sp = st.pr

@@ -45,7 +45,8 @@ CMD_OVERRIDE_RUDDER = 7  # arg: rudder order, 0.0001 rad; enters OVERRIDE (manua
 CMD_ACK = 8  # acknowledge all alarms (latched bits of alarms no longer active are cleared)
 CMD_SET_ROT = 9  # arg: preset rate of turn, 3.125e-8 rad/s (magnitude used)
 CMD_SET_OFF_HEADING_DELAY = 10  # arg: delay in 0.1 s
-CMD_COUNT = 11
+CMD_TRIAL = 11  # arg: PRBS amplitude, 0.0001 rad (0 = default); AUTO only: the sea trial (trial.py)
+CMD_COUNT = 12
 
 RUDDER_LIMIT_MIN = 175  # 1 degree
 OFF_HEADING_MIN = 175
@@ -55,6 +56,7 @@ MODE_STANDBY = 0
 MODE_AUTO = 1  # heading hold
 MODE_TURN = 2  # course change at the preset rate of turn (returns to AUTO when the ramp reaches the target)
 MODE_OVERRIDE = 3  # manual rudder order passthrough
+MODE_TRIAL = 4  # sea trial: the autopilot applies the trial's rudder pattern, then STANDBY (trial.py)
 
 # --- alarm bits (Outputs.alarms, Outputs.alarms_unacked) -------------------------------------------------
 ALARM_OFF_HEADING = 1 << 0
@@ -228,6 +230,7 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
     )
 
     def __init__(self) -> None:
@@ -277,3 +280,12 @@ class State:
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
         self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.tph = 0  # TRIAL: phase (trial.TRIAL_NONE, _PRBS, _RELAY, _END)
+        self.tcnt = 0  # TRIAL: ticks in the phase (PRBS: in the bit)
+        self.tbit = 0  # TRIAL: PRBS bits done / relay switches done
+        self.tsg = 0  # TRIAL: rudder sign, +1 starboard / -1 port
+        self.tlf = 0  # TRIAL: the PRBS's 7-bit LFSR
+        self.tamp = 0  # TRIAL: PRBS amplitude, 0.0001 rad
+        self.tsec = 0  # TRIAL: ticks per second
+        self.tbias = 0  # TRIAL: the rudder the pattern is applied about (the weather helm), 0.0001 rad
+        self.thdg = 0  # TRIAL: the held heading (at the start), uint16 wire

@@ -9,7 +9,7 @@ Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
 | 128259 Speed | speed through water (`--speed-from n2k`) | not n/a or error, 0..30 m/s, SID not repeated |
 | 127245 Rudder | rudder feedback (Position, instance 0) | not n/a or error, within ±45° |
 | 127237 Heading/Track control | operator commands, only from accepted sources | fields n/a = no change |
-| 65301 (proprietary, `bus.n2k.proprietary`) | acknowledge, only from accepted sources | our manufacturer |
+| 65301 (proprietary, `bus.n2k.proprietary`) | ack, change heading, sea trial; accepted sources | ours |
 | 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
 | 126992 System Time | the lockstep tick (handled by the node) | |
 
@@ -204,5 +204,7 @@ class N2kInput:
             self.latch.offer_command(self.codes.ACK, 0)
         elif code == proprietary.CMD_CHANGE_HEADING:
             self.latch.offer_command(self.codes.CHANGE_HEADING, arg)
+        elif code == proprietary.CMD_TRIAL:
+            self.latch.offer_command(self.codes.TRIAL, arg)
         else:
             self.latch.drop("command.unknown", f"proprietary command {code}")

@@ -33,8 +33,8 @@ _RUDDER = PGNS[PGN_RUDDER]
 _HTC = PGNS[PGN_HTC]
 
 # core mode -> 127237 steering mode / HTD selected steering mode
-STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2}
-HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R"}
+STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2, 4: 3}  # TRIAL (4): the autopilot steers (its own pattern)
+HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R", 4: "S"}
 
 ALARM_TEXT = {
     0: "OFF HEADING",

@@ -79,7 +79,7 @@ def test_lockstep_20000_ticks(core) -> None:  # type: ignore[no-untyped-def]
     assert res.ticks == 20_000
     assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
     cov = res.coverage
-    assert cov.modes == {io.MODE_STANDBY, io.MODE_AUTO, io.MODE_TURN, io.MODE_OVERRIDE}
+    assert cov.modes == {io.MODE_STANDBY, io.MODE_AUTO, io.MODE_TURN, io.MODE_OVERRIDE, io.MODE_TRIAL}
     assert cov.alarms == (1 << io.ALARM_COUNT) - 1, f"alarm bits {cov.alarms:#x}"
     assert set(range(1, io.CMD_COUNT)) <= cov.commands
     assert cov.switches > 0 and cov.limit_exceeded > 0

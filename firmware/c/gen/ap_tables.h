@@ -35,13 +35,15 @@
 #define AP_CMD_ACK 8
 #define AP_CMD_SET_ROT 9
 #define AP_CMD_SET_OFF_HEADING_DELAY 10
-#define AP_CMD_COUNT 11
+#define AP_CMD_TRIAL 11
+#define AP_CMD_COUNT 12
 #define AP_RUDDER_LIMIT_MIN 175
 #define AP_OFF_HEADING_MIN 175
 #define AP_MODE_STANDBY 0
 #define AP_MODE_AUTO 1
 #define AP_MODE_TURN 2
 #define AP_MODE_OVERRIDE 3
+#define AP_MODE_TRIAL 4
 #define AP_ALARM_OFF_HEADING 1
 #define AP_ALARM_HEADING_LOST 2
 #define AP_ALARM_SPEED_LOST 4
@@ -65,6 +67,23 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+/* firmware.core.trial */
+#define AP_TRIAL_NONE 0
+#define AP_TRIAL_PRBS 1
+#define AP_TRIAL_RELAY 2
+#define AP_TRIAL_END 3
+#define AP_TRIAL_AMP 175
+#define AP_TRIAL_AMP_MIN 35
+#define AP_TRIAL_AMP_MAX 873
+#define AP_TRIAL_HOLD_S 30
+#define AP_TRIAL_BITS 16
+#define AP_TRIAL_SEED 10
+#define AP_TRIAL_BOUND 1745
+#define AP_TRIAL_RELAY_AMP 1745
+#define AP_TRIAL_RELAY_BOUND 1745
+#define AP_TRIAL_SWITCHES 3
+#define AP_TRIAL_RELAY_S 100
+#define AP_TRIAL_END_S 10
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
