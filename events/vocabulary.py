@@ -91,6 +91,10 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
            "apart"),
     Action("rudder_limit", (Param("limit_deg", "deg", lo=0.5, hi=45.0, required=True),), PANEL,
            "rudder limit (127237 rudderLimit)"),
+    Action("trial", (Param("amplitude_deg", "deg", lo=0.0, hi=5.0,
+                           what="PRBS rudder amplitude (default 0: the autopilot's 1 deg)"),), PANEL,
+           "start the sea trial (65301 command 3; in AUTO): the autopilot's TRIAL mode, then STANDBY by "
+           "itself"),
     Action("speed", _SPEED, ENGINE,
            "speed order, the engine telegraph: the rpm of the calm-water speed table (one of speed_m_s, "
            "speed_kn)"),

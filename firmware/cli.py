@@ -8,6 +8,7 @@
     autopilot settings FILE [--json]                                  what a settings store holds
     autopilot run ...                                                 the bus node (firmware/run_cli.py)
     autopilot export-c OUTDIR ...                                     the C tables (design/export_c.py)
+    autopilot identify DIR|LOG... [--json] [--bank-toml FILE] [--plot DIR]   Nomoto models from sea trials
 """
 
 from __future__ import annotations
@@ -208,6 +209,30 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    try:
+        points, errors = logs.identify(args.logs)
+    except ident.IdentifyError as exc:
+        raise UsageError(str(exc)) from None
+    if errors:  # refused: no numbers, a clear message (one line per log)
+        raise UsageError("cannot identify: " + "; ".join(errors))
+    if args.bank_toml is not None:
+        args.bank_toml.parent.mkdir(parents=True, exist_ok=True)
+        args.bank_toml.write_text(ident.bank_toml(points, args.u_nom, args.bank_toml.stem), encoding="utf-8")
+    if args.plot is not None:
+        ident.plot(points, writable_dir(args.plot, "--plot"))
+    if args.json:
+        print_json(ident.as_json(points))
+    else:
+        print(ident.text(points))
+        if args.bank_toml is not None:
+            print(f"bank: {args.bank_toml} (stand run --bank {args.bank_toml}, autopilot design --bank ...)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser, sub = make_parser("autopilot", "Fixed-point ship autopilot firmware: design tools, bus node.")
 
@@ -259,6 +284,28 @@ def build_parser() -> argparse.ArgumentParser:
     _bank_args(p)
     p.add_argument("outdir", help="output folder")
     p.set_defaults(func=cmd_figures)
+
+    p = sub.add_parser("identify", help="Nomoto models (K, T, weather helm) from sea-trial logs; a bank",
+                       description="Identify the ship from its sea trials (`stand trials`), from the logs "
+                       "alone: heading 127250, rate of turn 127251, rudder angle 127245 and speed through "
+                       "water 128259 (and the autopilot's 65300 mode to find its TRIAL window), decoded "
+                       "with the project's codec. Per log (one speed): the first-order Nomoto K, T and the "
+                       "rudder offset (weather helm) with 95 %% intervals and the fit's residual; the "
+                       "second-order model where it fits better; K at the relay's large rudder. A log that "
+                       "cannot identify (too little excitation, speed not steady, heading lost) is refused "
+                       "with the reason. Each argument: a candump log (plain or .gz), a run folder or a "
+                       "folder of run folders.")
+    p.add_argument("logs", nargs="+", metavar="DIR|LOG", help="candump logs, run folders or a trials folder")
+    p.add_argument("--json", action="store_true",
+                   help='print {"points": [{"speed", "K", "T", "K_ci", "T_ci", "offset_deg", '
+                   '"fit_rms_deg"}]} '
+                   "(SI: m/s, 1/s, s)")
+    p.add_argument("--bank-toml", type=Path, metavar="FILE",
+                   help="write the identified bank (autopilot design, stand run --bank, autopilot export-c)")
+    p.add_argument("--u-nom", type=number(0.1, 50.0, unit="m/s"), default=7.0,
+                   help="the bank's nominal speed, m/s (default 7.0)")
+    p.add_argument("--plot", type=Path, metavar="DIR", help="plots of measured against predicted yaw rate")
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("settings", help="show (or change with --set) what a settings store file holds",
                        description="Read a settings store (the EEPROM image `autopilot run --settings FILE` "

@@ -229,6 +229,8 @@ class EventPlayer:
                 panel.change_heading(math.radians(float(p["delta_deg"])))
             elif a == "rudder_limit":
                 panel.set_rudder_limit(math.radians(float(p["limit_deg"])))
+            elif a == "trial":
+                panel.trial(math.radians(float(p.get("amplitude_deg", 0.0))))
             else:  # pragma: no cover - the parser knows every action
                 raise RuntimeError(f"unknown action {a!r}")
 

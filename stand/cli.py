@@ -11,6 +11,7 @@ from bus.cli_common import dispatch, make_parser
 SUBCOMMANDS = [
     "stand.crossing",
     "stand.scenario_cmd",
+    "stand.trials",
     "stand.compare",
     "stand.console",
     "bus.sniff",

@@ -119,6 +119,9 @@ class EventDispatcher:
             officer.order("set_rudder_limit", float(p["limit_deg"]), f"rudder limit {p['limit_deg']:g} deg")
         elif a == "ack":
             officer.order("ack", None, "acknowledge alarms")
+        elif a == "trial":
+            amp = float(p.get("amplitude_deg", 0.0))
+            officer.order("trial", amp, f"sea trial (amplitude {amp:g} deg)" if amp else "sea trial")
         elif a == "fault":
             self._fault(e)
         elif a == "clear":

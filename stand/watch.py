@@ -38,6 +38,7 @@ class Panel(Protocol):
     def change_heading(self, rad: float) -> Any: ...
     def set_rudder_limit(self, rad: float) -> Any: ...
     def ack(self) -> Any: ...
+    def trial(self, amplitude: float = 0.0) -> Any: ...
 
 
 class StandAPI(Protocol):
@@ -96,7 +97,7 @@ class WatchOfficer:
     # ---- orders -----------------------------------------------------------------------------------------
     def order(self, name: str, arg: Any, text: str) -> None:
         """Queue a panel action (`engage`, `standby`, `set_heading` deg, `change_heading` deg,
-        `set_rudder_limit` deg, `ack`); `text` goes to the run's event list when it is sent."""
+        `set_rudder_limit` deg, `ack`, `trial` deg); `text` goes to the run's event list when it is sent."""
         self.actions.append((name, arg, text))
 
     def set_speed(self, m_s: float) -> None:
@@ -135,6 +136,8 @@ class WatchOfficer:
             panel.set_rudder_limit(arg * RAD)
         elif name == "ack":
             panel.ack()
+        elif name == "trial":
+            panel.trial(float(arg or 0.0) * RAD)
         self.note(text)
 
     # ---- the watch --------------------------------------------------------------------------------------

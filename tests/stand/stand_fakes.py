@@ -44,6 +44,9 @@ class FakePanel:
         self.sent.append(("set_rudder_limit", rad))
         self.stand.limit = rad
 
+    def trial(self, amplitude: float = 0.0) -> None:
+        self.sent.append(("trial", amplitude))
+
     def ack(self) -> None:
         self.sent.append(("ack", None))
         self.stand.alarms &= ~1

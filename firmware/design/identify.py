@@ -1,0 +1,473 @@
+"""`autopilot identify`'s models: Nomoto K and T of the ship from its sea-trial measurements, and a bank.
+
+The measurements (`Series`) come from the logs alone, read by `firmware/identify.py` (the bus side: candump
+logs decoded with the project's one codec). Design side: floats, numpy and scipy; no bus, nothing from
+``plant_emulator`` (the house rule; import-linter checks it).
+
+Per log (one speed):
+
+* the windows: the PRBS phase (from the TRIAL mode's start, ``TRIAL_BITS * TRIAL_HOLD_S``) and the relay
+  after it (to the end phase); a log without a TRIAL status is taken whole as one excitation window;
+* checks before any number (`IdentifyError`, a clear message): the four PGNs present, the heading not lost
+  (no gap over ``MAX_GAP_S``), the speed steady (``MAX_SPEED_SPREAD``), the rudder excited (a spread of
+  ``MIN_RUDDER_STD_DEG`` and ``MIN_REVERSALS`` reversals), the yaw response above the noise;
+* first-order Nomoto ``T r' + r = K (delta - delta0)`` by output error on the heading (the rate simulated
+  from the measured rudder, zero-order hold, integrated; free initial heading and rate; ``delta0`` the rudder
+  that keeps the ship straight: the weather helm), 95 % confidence intervals from the Jacobian with the
+  residuals' correlation time (an effective sample count), the RMS residual in degrees;
+* second-order ``K (1 + T3 s) / ((1 + T1 s)(1 + T2 s))`` from the same data, kept when it fits better (RMS
+  residual at least ``BETTER`` lower): then K and the equivalent T = T1 + T2 - T3 are the point's K, T;
+* the large-amplitude gain: K of the first-order model over the relay (T and delta0 held at the small-signal
+  values): the turn rate the 10 deg of the relay really give, for the turn planner (``K_turn``).
+
+`bank_toml(points, u_nom)`: a bank file `autopilot design`, `stand run --bank` and `autopilot export-c`
+take (the `firmware.design.banks` format; T1, T2, T3, offset_deg and K_turn as extra keys).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware.core import io as cio
+from firmware.core import trial as ctr
+
+PGN_HEADING, PGN_ROT, PGN_RUDDER, PGN_STW = 127250, 127251, 127245, 128259  # what each series comes from
+DT = 0.5  # s: the fit's grid (the measurements interpolated onto it; the model's zero-order hold)
+MAX_GAP_S = 2.0  # a heading or rate gap longer than this in the window: "heading lost"
+MAX_SPEED_SPREAD = 0.05  # (max - min) / mean of the speed over the PRBS window
+MIN_RUDDER_STD_DEG = 0.2
+MIN_REVERSALS = 4
+MIN_WINDOW_S = 120.0
+MIN_SNR = 3.0  # the heading's swing over the fit's residual
+BETTER = 0.15  # the second-order model is kept when its RMS residual is this much (15 %) lower
+
+
+class IdentifyError(ValueError):
+    """A log that cannot identify a model (the message says why)."""
+
+
+@dataclass
+class Series:
+    """The decoded measurements of one log (time stamps in s, SI values)."""
+
+    source: str
+    heading: list[tuple[float, float]] = field(default_factory=list)  # rad, true
+    rot: list[tuple[float, float]] = field(default_factory=list)  # rad/s
+    rudder: list[tuple[float, float]] = field(default_factory=list)  # rad, + starboard
+    stw: list[tuple[float, float]] = field(default_factory=list)  # m/s
+    mode: list[tuple[float, int]] = field(default_factory=list)  # the autopilot's 65300 mode
+
+
+@dataclass
+class Fit:
+    order: int
+    K: float
+    T: float  # first order: T; second order: T1 + T2 - T3
+    offset: float  # rad
+    K_ci: tuple[float, float]
+    T_ci: tuple[float, float]
+    rms_deg: float
+    T1: float | None = None
+    T2: float | None = None
+    T3: float | None = None
+    params: tuple[float, ...] = ()
+
+
+@dataclass
+class Point:
+    source: str
+    speed: float
+    first: Fit
+    second: Fit | None
+    best: Fit
+    K_turn: float | None = None
+    turn_amplitude_deg: float | None = None
+    turn_rms_deg: float | None = None
+    window: tuple[float, float] = (0.0, 0.0)
+    t: Any = None  # the grid and the measured / predicted signals, for the plots
+    signals: dict[str, Any] = field(default_factory=dict)
+
+    def as_json(self) -> dict[str, Any]:
+        b = self.best
+        return {"speed": round(self.speed, 4), "K": b.K, "T": b.T, "K_ci": list(b.K_ci), "T_ci": list(b.T_ci),
+                "offset_deg": math.degrees(b.offset), "fit_rms_deg": b.rms_deg}
+
+
+# ---- windows and checks ----------------------------------------------------------------------------------
+
+def trial_windows(s: Series) -> tuple[tuple[float, float], tuple[float, float] | None]:
+    """(PRBS window, relay window or None) from the autopilot's TRIAL status; the whole log without one."""
+    start = end = None
+    for t, m in s.mode:
+        if m == cio.MODE_TRIAL and start is None:
+            start = t
+        elif start is not None and m != cio.MODE_TRIAL:
+            end = t
+            break
+    if start is None:
+        if not s.heading:
+            raise IdentifyError(f"{s.source}: no heading (127250) in the log")
+        return (s.heading[0][0], s.heading[-1][0]), None
+    if end is None:
+        end = s.mode[-1][0]
+    prbs_end = min(end, start + ctr.TRIAL_BITS * ctr.TRIAL_HOLD_S)
+    relay = None
+    relay_end = end - ctr.TRIAL_END_S
+    if relay_end - prbs_end > 20.0:
+        relay = (prbs_end, relay_end)
+    return (start, prbs_end), relay
+
+
+def _arr(pairs: Sequence[tuple[float, float]], t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+    a = np.array([p for p in pairs if t0 - 1.0 <= p[0] <= t1 + 1.0], dtype=float).reshape(-1, 2)
+    return a[:, 0], a[:, 1]
+
+
+def _gap(ts: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """The longest gap between samples inside [t0, t1] and where it starts."""
+    inside = np.concatenate(([t0], ts[(ts > t0) & (ts < t1)], [t1]))
+    d = np.diff(inside)
+    i = int(np.argmax(d)) if len(d) else 0
+    return (float(d[i]) if len(d) else t1 - t0), float(inside[i])
+
+
+@dataclass
+class Window:
+    t: np.ndarray  # s, from the window's start
+    t0: float
+    heading: np.ndarray  # rad, unwrapped
+    rot: np.ndarray
+    rudder: np.ndarray
+    stw: np.ndarray
+
+
+def window(s: Series, t0: float, t1: float, what: str, min_s: float = MIN_WINDOW_S) -> Window:
+    name = s.source
+    for label, pairs, pgn in (("heading", s.heading, PGN_HEADING), ("rate of turn", s.rot, PGN_ROT),
+                              ("rudder angle", s.rudder, PGN_RUDDER),
+                              ("speed through water", s.stw, PGN_STW)):
+        if not pairs:
+            raise IdentifyError(f"{name}: no {label} ({pgn}) in the log: the trial needs every sensor on "
+                                "NMEA 2000 (stand trials wires them so)")
+    if t1 - t0 < min_s:
+        raise IdentifyError(f"{name}: the {what} lasts {t1 - t0:.0f} s, less than {min_s:g} s: too "
+                            "little excitation (the trial was cut short)")
+    th, h = _arr(s.heading, t0, t1)
+    tr, r = _arr(s.rot, t0, t1)
+    td, d = _arr(s.rudder, t0, t1)
+    tu, u = _arr(s.stw, t0, t1)
+    for label, ts in (("heading", th), ("rate of turn", tr)):
+        g, at = _gap(ts, t0, t1)
+        if g > MAX_GAP_S:
+            raise IdentifyError(f"{name}: heading lost: no {label} for {g:.1f} s from t = {at - t0:.0f} s "
+                                f"of the {what}")
+    g, at = _gap(td, t0, t1)
+    if g > MAX_GAP_S:
+        raise IdentifyError(f"{name}: no rudder angle for {g:.1f} s from t = {at - t0:.0f} s of the {what}")
+    if len(tu) < 2:
+        raise IdentifyError(f"{name}: too few speed readings (128259) in the {what}")
+    grid = np.arange(t0, t1, DT)
+    hu = np.unwrap(h)
+    return Window(grid - t0, t0, np.interp(grid, th, hu), np.interp(grid, tr, r), np.interp(grid, td, d),
+                  np.interp(grid, tu, u))
+
+
+def check_excitation(w: Window, name: str, what: str) -> None:
+    u = w.stw
+    mean = float(np.mean(u))
+    if mean < 0.3:
+        raise IdentifyError(f"{name}: the ship is not under way in the {what} (speed {mean:.2f} m/s)")
+    spread = float(np.max(u) - np.min(u)) / mean
+    if spread > MAX_SPEED_SPREAD:
+        raise IdentifyError(f"{name}: speed not steady in the {what}: {np.min(u):.2f} .. {np.max(u):.2f} m/s "
+                            f"({100 * spread:.0f} %, at most {100 * MAX_SPEED_SPREAD:.0f} %)")
+    d = w.rudder - float(np.mean(w.rudder))
+    sd = math.degrees(float(np.std(d)))
+    rev = int(np.sum(np.abs(np.diff(np.sign(d[np.abs(d) > 0.3 * np.std(d)]))) > 0)) if sd > 0 else 0
+    if sd < MIN_RUDDER_STD_DEG or rev < MIN_REVERSALS:
+        raise IdentifyError(f"{name}: too little excitation in the {what}: rudder spread {sd:.2f} deg, "
+                            f"{rev} reversals (at least {MIN_RUDDER_STD_DEG:g} deg and {MIN_REVERSALS})")
+
+
+# ---- models ----------------------------------------------------------------------------------------------
+
+def _lfilter(b: np.ndarray, a: np.ndarray, x: np.ndarray, x_init: float) -> np.ndarray:
+    from scipy.signal import lfilter, lfilter_zi
+
+    zi = lfilter_zi(b, a) * x_init
+    y, _ = lfilter(b, a, x, zi=zi)
+    return np.asarray(y)
+
+
+def _discrete(K: float, T1: float, T2: float | None = None, T3: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """delta -> r, zero-order hold at DT: first order K/(1 + T1 s), or K(1 + T3 s)/((1 + T1 s)(1 + T2 s))."""
+    if T2 is None:
+        a = math.exp(-DT / T1)
+        return np.array([0.0, K * (1.0 - a)]), np.array([1.0, -a])
+    from scipy.signal import cont2discrete
+
+    num = [K * T3, K]
+    den = [T1 * T2, T1 + T2, 1.0]
+    bd, ad, _ = cont2discrete((num, den), DT, method="zoh")
+    return np.ravel(bd), np.ravel(ad)
+
+
+def simulate(params: Sequence[float], order: int, rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0)."""
+    if order == 1:
+        K, T, off, psi0, r0 = params
+        b, a = _discrete(K, T)
+    else:
+        K, T1, T2, T3, off, psi0, r0 = params
+        b, a = _discrete(K, T1, T2, T3)
+    x = rudder - off
+    r = _lfilter(b, a, x, r0 / K)
+    psi = psi0 + np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * DT)))
+    return psi, r
+
+
+def _neff(res: np.ndarray) -> float:
+    """Effective number of independent residuals: N over the integrated autocorrelation (to its first
+    zero)."""
+    x = res - np.mean(res)
+    n = len(x)
+    f = np.fft.rfft(x, 2 * n)
+    ac = np.fft.irfft(f * np.conj(f))[:n]
+    if ac[0] <= 0:
+        return float(n)
+    ac = ac / ac[0]
+    neg = np.nonzero(ac <= 0)[0]
+    m = int(neg[0]) if len(neg) else n
+    tau = 1.0 + 2.0 * float(np.sum(ac[1:m]))
+    return max(2.0, n / max(1.0, tau))
+
+
+def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+         fixed: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least squares on the heading; returns (params, covariance of the free ones, residual)."""
+    from scipy.optimize import least_squares
+
+    fixed = fixed or {}
+    free = [i for i in range(len(x0)) if i not in fixed]
+
+    def full(p: np.ndarray) -> list[float]:
+        out = list(x0)
+        for i, v in fixed.items():
+            out[i] = v
+        for j, i in enumerate(free):
+            out[i] = float(p[j])
+        return out
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        psi, _ = simulate(full(p), order, w.rudder)
+        return psi - w.heading
+
+    p0 = np.array([x0[i] for i in free])
+    lo_f = np.array([lo[i] for i in free])
+    hi_f = np.array([hi[i] for i in free])
+    p0 = np.clip(p0, lo_f + 1e-12 * np.abs(lo_f), hi_f - 1e-12 * np.abs(hi_f))
+    res = least_squares(resid, p0, bounds=(lo_f, hi_f), x_scale="jac", max_nfev=400)
+    r = res.fun
+    n, k = len(r), len(free)
+    J = res.jac
+    try:
+        jtj_inv = np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        jtj_inv = np.full((k, k), np.inf)
+    s2 = float(r @ r) / max(1, n - k)
+    cov = jtj_inv * s2 * (n / _neff(r))
+    return np.array(full(res.x)), cov, r
+
+
+def _ci(v: float, var: float) -> tuple[float, float]:
+    h = 1.96 * math.sqrt(var) if var >= 0 and math.isfinite(var) else math.inf
+    return (v - h, v + h)
+
+
+def fit_first(w: Window) -> Fit:
+    d0 = float(np.mean(w.rudder))
+    r0 = float(w.rot[0])
+    best = None
+    for T0 in (30.0, 100.0, 300.0):
+        # K from the mean turn over the window's halves is too rough: start from a typical ship's
+        x0 = [0.1, T0, d0, float(w.heading[0]), r0]
+        lo = [1e-4, 1.0, -0.6, -1e3, -0.5]
+        hi = [5.0, 3000.0, 0.6, 1e3, 0.5]
+        p, cov, res = _fit(w, 1, x0, lo, hi)
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        if best is None or rms < best[3]:
+            best = (p, cov, res, rms)
+    assert best is not None
+    p, cov, res, rms = best
+    K, T, off = float(p[0]), float(p[1]), float(p[2])
+    return Fit(1, K, T, off, _ci(K, cov[0, 0]), _ci(T, cov[1, 1]), math.degrees(rms), params=tuple(p))
+
+
+def fit_second(w: Window, first: Fit) -> Fit | None:
+    K, T, off, psi0, r0 = first.params
+    best = None
+    for f1, f2, f3 in ((1.1, 0.08, 0.2), (1.3, 0.15, 0.45), (1.0, 0.03, 0.03)):
+        x0 = [K, T * f1, T * f2, T * f3, off, psi0, r0]
+        lo = [1e-4, 1.0, 0.1, 0.0, -0.6, -1e3, -0.5]
+        hi = [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5]
+        try:
+            p, cov, res = _fit(w, 2, x0, lo, hi)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        if best is None or rms < best[3]:
+            best = (p, cov, res, rms)
+    if best is None:
+        return None
+    p, cov, res, rms = best
+    K2, T1, T2, T3, off2 = (float(x) for x in p[:5])
+    if T2 > T1:  # the slow pole first
+        T1, T2 = T2, T1
+    Teq = T1 + T2 - T3
+    g = np.array([0.0, 1.0, 1.0, -1.0])
+    var_t = float(g @ cov[:4, :4] @ g)
+    return Fit(2, K2, Teq, off2, _ci(K2, cov[0, 0]), _ci(Teq, var_t), math.degrees(rms), T1, T2, T3,
+               params=tuple(p))
+
+
+def fit_turn(w: Window, small: Fit) -> tuple[float, float]:
+    """K over the relay, the small-signal model's time constants and offset held: (K_turn, rms deg)."""
+    x0 = list(small.params)
+    n = len(x0)
+    x0[n - 2], x0[n - 1] = float(w.heading[0]), float(w.rot[0])
+    lo = [1e-4] + [0.0] * (n - 3) + [-1e3, -0.5]
+    hi = [5.0] + [5000.0] * (n - 3) + [1e3, 0.5]
+    fixed = {i: x0[i] for i in range(1, n - 2)}  # the time constants and the offset
+    p, _, res = _fit(w, small.order, x0, lo, hi, fixed=fixed)
+    return float(p[0]), math.degrees(float(np.sqrt(np.mean(res ** 2))))
+
+
+def identify_series(s: Series) -> Point:
+    """One log's measurements -> its point (IdentifyError when they cannot identify)."""
+    name = s.source
+    (a, b), relay = trial_windows(s)
+    w = window(s, a, b, "PRBS" if relay is not None or s.mode else "log")
+    check_excitation(w, name, "PRBS")
+    first = fit_first(w)
+    swing = math.degrees(float(np.std(w.heading)))
+    if swing < MIN_SNR * first.rms_deg:
+        raise IdentifyError(f"{name}: too little excitation: the heading swings {swing:.2f} deg (std) "
+                            f"against a fit residual of {first.rms_deg:.2f} deg")
+    if not (first.K_ci[0] > 0 and math.isfinite(first.T_ci[1])):
+        raise IdentifyError(f"{name}: the data do not determine K and T (95 % interval of K "
+                            f"{first.K_ci[0]:.4f} .. {first.K_ci[1]:.4f} 1/s)")
+    second = fit_second(w, first)
+    best = first
+    if second is not None and second.rms_deg < (1.0 - BETTER) * first.rms_deg and second.K_ci[0] > 0:
+        best = second
+    psi1, r1 = simulate(first.params, 1, w.rudder)
+    sig: dict[str, Any] = {"heading": w.heading, "rot": w.rot, "rudder": w.rudder, "psi1": psi1, "r1": r1}
+    if second is not None:
+        psi2, r2 = simulate(second.params, 2, w.rudder)
+        sig.update(psi2=psi2, r2=r2)
+    pt = Point(name, float(np.mean(w.stw)), first, second, best, window=(a, b), t=w.t, signals=sig)
+    if relay is not None:
+        try:
+            wr = window(s, relay[0], relay[1], "relay", min_s=30.0)
+        except IdentifyError:
+            wr = None
+        if wr is not None:
+            k_turn, rms = fit_turn(wr, best)
+            pt.K_turn = k_turn
+            pt.turn_rms_deg = rms
+            pt.turn_amplitude_deg = math.degrees(float(np.max(np.abs(wr.rudder - best.offset))))
+    return pt
+
+
+# ---- outputs ---------------------------------------------------------------------------------------------
+
+def as_json(points: Sequence[Point]) -> dict[str, Any]:
+    return {"points": [p.as_json() for p in points]}
+
+
+def bank_toml(points: Sequence[Point], u_nom: float, name: str = "identified") -> str:
+    if not points:
+        raise IdentifyError("no point identified: no bank")
+    lines = [
+        "# Nomoto bank identified from sea trials (autopilot identify): K in 1/s, T in s, the first-order",
+        "# equivalent of the model that fits best (T = T1 + T2 - T3 where the second order is kept);",
+        "# positive rudder = bow to starboard. offset_deg: the rudder that keeps the ship straight (weather",
+        "# helm); K_turn: the gain at the relay's large rudder (turn planning), 1/s.",
+        f'name = "{name}"',
+        f"u_nom = {u_nom!r}",
+        'sign = "starboard-positive"',
+    ]
+    for p in points:
+        b = p.best
+        lines += ["", "[[points]]", f"speed_ratio = {p.speed / u_nom!r}", f"speed = {p.speed!r}",
+                  f"K = {b.K!r}   # 1/s", f"T = {b.T!r}   # s"]
+        if b.order == 2:
+            lines += [f"T1 = {b.T1!r}", f"T2 = {b.T2!r}", f"T3 = {b.T3!r}"]
+        lines += [f"offset_deg = {math.degrees(b.offset)!r}", f"fit_rms_deg = {b.rms_deg!r}"]
+        if p.K_turn is not None:
+            lines += [f"K_turn = {p.K_turn!r}", f"turn_amplitude_deg = {p.turn_amplitude_deg!r}"]
+    return "\n".join(lines) + "\n"
+
+
+def text(points: Sequence[Point]) -> str:
+    out = ["Nomoto models identified from the trials (+ rudder = bow to starboard; 95 % intervals)",
+           " U m/s   K 1/s   [95 %]             T s    [95 %]         offset deg  rms deg  model"
+           "   T1 s    T2 s    T3 s   K_turn"]
+    for p in points:
+        b = p.best
+        o2 = (f"  {b.T1:6.1f}  {b.T2:6.2f}  {b.T3:6.2f}" if b.order == 2 else " " * 24)
+        kt = f"  {p.K_turn:.4f}" if p.K_turn is not None else ""
+        model = "2nd" if b.order == 2 else "1st"
+        out.append(f"{p.speed:6.2f}  {b.K:.5f} [{b.K_ci[0]:.5f} {b.K_ci[1]:.5f}]  {b.T:6.1f} "
+                   f"[{b.T_ci[0]:6.1f} {b.T_ci[1]:6.1f}]  {math.degrees(b.offset):+8.2f}  {b.rms_deg:7.3f}  "
+                   f"{model}" + o2 + kt)
+        if b.order == 2:
+            f = p.first
+            out.append(f"        first order: K {f.K:.5f}, T {f.T:.1f} s, rms {f.rms_deg:.3f} deg")
+    return "\n".join(out)
+
+
+def plot(points: Sequence[Point], outdir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for p in points:
+        s = p.signals
+        t = p.t
+        fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+        ax[0].plot(t, np.degrees(s["heading"]), "k", lw=0.8, label="measured (127250)")
+        ax[0].plot(t, np.degrees(s["psi1"]), "C0", lw=1, label="first order")
+        if "psi2" in s:
+            ax[0].plot(t, np.degrees(s["psi2"]), "C3--", lw=1, label="second order")
+        ax[0].set_ylabel("heading, deg")
+        ax[0].legend(loc="best", fontsize=8)
+        ax[1].plot(t, np.degrees(s["rot"]), "k", lw=0.6, label="measured (127251)")
+        ax[1].plot(t, np.degrees(s["r1"]), "C0", lw=1,
+                   label=f"first order K {p.first.K:.4f} T {p.first.T:.0f} s")
+        if "r2" in s and p.second is not None:
+            ax[1].plot(t, np.degrees(s["r2"]), "C3--", lw=1,
+                       label=f"second order K {p.second.K:.4f} T1 {p.second.T1:.0f} T2 {p.second.T2:.1f} "
+                       f"T3 {p.second.T3:.1f} s")
+        ax[1].set_ylabel("yaw rate, deg/s")
+        ax[1].legend(loc="best", fontsize=8)
+        ax[2].plot(t, np.degrees(s["rudder"]), "C2", lw=1)
+        ax[2].axhline(math.degrees(p.best.offset), color="0.5", ls=":", lw=1)
+        ax[2].set_ylabel("rudder (127245), deg")
+        ax[2].set_xlabel("s from the trial's start")
+        fig.suptitle(f"Sea trial at {p.speed:.2f} m/s: measured against predicted")
+        fig.tight_layout()
+        f = outdir / f"identify-{p.speed:.2f}.png"
+        fig.savefig(f, dpi=90)
+        plt.close(fig)
+        files.append(f)
+    return files
