@@ -28,7 +28,7 @@ from stand import drive
 from stand import scenario as S
 from stand.scenario_cmd import add_log_options, apply_autopilot_overrides
 
-SETTLE_S = 240.0  # engaged before the trial: the heading hold settles, its integrator finds the weather helm
+SETTLE_S = 600.0  # engaged before the trial: the heading hold settles, its integrator finds the weather helm
 TRIAL_MAX_S = (T.TRIAL_BITS * T.TRIAL_HOLD_S + T.TRIAL_RELAY_S + T.TRIAL_END_S)  # 590 s
 TAIL_S = 10.0
 HEADING_DEG = 45.0  # the trial's heading (into the current and the wind of the default seaway: off the bow)

@@ -218,7 +218,7 @@ def _discrete(K: float, T1: float, T2: float | None = None, T3: float = 0.0) -> 
     return np.ravel(bd), np.ravel(ad)
 
 
-def simulate(params: Sequence[float], order: int, rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def simulate(params: Sequence[float] | np.ndarray, order: int, rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0)."""
     if order == 1:
         K, T, off, psi0, r0 = params
@@ -309,7 +309,108 @@ def fit_first(w: Window) -> Fit:
     return Fit(1, K, T, off, _ci(K, cov[0, 0]), _ci(T, cov[1, 1]), math.degrees(rms), params=tuple(p))
 
 
-def fit_second(w: Window, first: Fit) -> Fit | None:
+LOWPASS_S = 4.0  # the instrumental-variable fit's prefilter (rudder and rate alike): wave yaw, gyro noise
+
+
+def _prefilter(x: np.ndarray) -> np.ndarray:
+    """The same causal second-order low-pass on the rudder and the rate (the relation between them kept)."""
+    from scipy.signal import butter, lfilter, lfilter_zi
+
+    b, a = butter(2, 2.0 * DT / (2.0 * math.pi * LOWPASS_S))  # cut-off 1 / (2 pi LOWPASS_S) Hz
+    y, _ = lfilter(b, a, x, zi=lfilter_zi(b, a) * x[0])
+    return np.asarray(y)
+
+
+def _second_from_arx(th: np.ndarray) -> tuple[float, float, float, float, float] | None:
+    """(K, T1, T2, T3, offset) of r[k+1] = a1 r[k] + a2 r[k-1] + b1 d[k] + b2 d[k-1] + c, or None when it is
+    not a stable, real-pole, minimum-phase ship."""
+    a1, a2, b1, b2, c = (float(x) for x in th)
+    disc = a1 * a1 + 4.0 * a2
+    if disc <= 0:
+        return None
+    z1 = 0.5 * (a1 + math.sqrt(disc))
+    z2 = 0.5 * (a1 - math.sqrt(disc))
+    if not (0.0 < z2 < 1.0 and 0.0 < z1 < 1.0):
+        return None
+    den = 1.0 - a1 - a2
+    gain = (b1 + b2) / den
+    if not gain > 0:
+        return None
+    T1, T2 = -DT / math.log(z1), -DT / math.log(z2)
+    if abs(b1) < 1e-15:
+        return None
+    zq = -b2 / b1  # the discrete zero
+    T3 = -DT / math.log(zq) if 0.0 < zq < 1.0 else 0.0
+    off = -c / (gain * den)
+    return gain, T1, T2, T3, off
+
+
+Arx = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _iv(w: Window, K: float, T1: float, T2: float, T3: float, off: float) -> Arx | None:
+    """One refined instrumental-variable step: instruments from the model's noise-free rate."""
+    b, a = _discrete(K, T1, T2, T3)
+    d = w.rudder
+    rs = _lfilter(b, a, d - off, float(np.mean(w.rot[:20])) / K)
+    r = _prefilter(w.rot)
+    df = _prefilter(d)
+    rsf = _prefilter(rs)
+    y = r[2:]
+    phi = np.column_stack([r[1:-1], r[:-2], df[1:-1], df[:-2], np.ones(len(y))])
+    z = np.column_stack([rsf[1:-1], rsf[:-2], df[1:-1], df[:-2], np.ones(len(y))])
+    try:
+        zp = np.linalg.inv(z.T @ phi)
+    except np.linalg.LinAlgError:
+        return None
+    th = zp @ (z.T @ y)
+    e = y - phi @ th
+    s2 = float(e @ e) / max(1, len(y) - 5)
+    cov = zp @ (z.T @ z) @ zp.T * s2 * (len(y) / _neff(e))
+    return th, cov, e
+
+
+def fit_second_iv(w: Window, first: Fit) -> Fit | None:
+    """The second-order model by refined instrumental variables on the (low-passed) rate: consistent when
+    the disturbance (waves, gusts) enters as a yaw moment, which biases an output-error fit on the heading;
+    started from the first-order fit, iterated."""
+    K, T1, T2, T3, off = first.K, first.T * 1.2, first.T * 0.1, first.T * 0.3, first.offset
+    for _ in range(8):
+        step = _iv(w, K, T1, T2, T3, off)
+        if step is None:
+            return None
+        conv = _second_from_arx(step[0])
+        if conv is None:
+            return None
+        K, T1, T2, T3, off = conv
+    r0 = float(np.mean(w.rot[:20]))
+    psi, _ = simulate((K, T1, T2, T3, off, 0.0, r0), 2, w.rudder)
+    x0 = [K, T1, T2, T3, off, float(np.mean(w.heading - psi)), r0]
+    lo = [0.0, 0.0, 0.0, 0.0, -1.0, -1e3, -0.5]
+    hi = [10.0, 1e5, 1e5, 1e5, 1.0, 1e3, 0.5]
+    params, _, _ = _fit(w, 2, x0, lo, hi, fixed={i: x0[i] for i in range(5)})  # the initial heading, rate
+    psi, _ = simulate(params, 2, w.rudder)
+    e = psi - w.heading
+    # 95 % intervals: the heading's sensitivity to the parameters at the estimate (as an output-error fit
+    # would give them), the residual's variance and correlation time
+    jac = np.empty((len(e), len(params)))
+    for i in range(len(params)):
+        h = 1e-6 * max(1e-3, abs(float(params[i])))
+        q = params.copy()
+        q[i] += h
+        jac[:, i] = (simulate(q, 2, w.rudder)[0] - psi) / h
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * float(e @ e) / max(1, len(e) - 7) * (len(e) / _neff(e))
+    except np.linalg.LinAlgError:
+        return None
+    g = np.array([0.0, 1.0, 1.0, -1.0, 0.0, 0.0, 0.0])
+    rms = math.degrees(float(np.sqrt(np.mean(e ** 2))))
+    return Fit(2, K, T1 + T2 - T3, off, _ci(K, float(cov[0, 0])), _ci(T1 + T2 - T3, float(g @ cov @ g)), rms,
+               T1, T2, T3, params=tuple(float(x) for x in params))
+
+
+def fit_second_oe(w: Window, first: Fit) -> Fit | None:
+    """The second-order model by output error on the heading, started from the first-order fit."""
     K, T, off, psi0, r0 = first.params
     best = None
     for f1, f2, f3 in ((1.1, 0.08, 0.2), (1.3, 0.15, 0.45), (1.0, 0.03, 0.03)):
@@ -334,6 +435,22 @@ def fit_second(w: Window, first: Fit) -> Fit | None:
     var_t = float(g @ cov[:4, :4] @ g)
     return Fit(2, K2, Teq, off2, _ci(K2, cov[0, 0]), _ci(Teq, var_t), math.degrees(rms), T1, T2, T3,
                params=tuple(p))
+
+
+def fit_second(w: Window, first: Fit) -> Fit | None:
+    """The second-order model: output error on the heading (calm water: the best) or refined instrumental
+    variables (a seaway's yaw moments), whichever simulates the low-passed rate better."""
+    fits = [f for f in (fit_second_oe(w, first), fit_second_iv(w, first)) if f is not None]
+    if not fits:
+        return None
+    return min(fits, key=lambda f: rate_rms(w, f))
+
+
+def rate_rms(w: Window, fit: Fit) -> float:
+    """The low-passed rate's RMS residual of a model simulated from the rudder (deg/s): how the models
+    compare where the heading's residual is dominated by the seaway's wander."""
+    _, r = simulate(fit.params, fit.order, w.rudder)
+    return math.degrees(float(np.sqrt(np.mean((_prefilter(w.rot) - _prefilter(r)) ** 2))))
 
 
 def fit_turn(w: Window, small: Fit) -> tuple[float, float]:
@@ -364,7 +481,8 @@ def identify_series(s: Series) -> Point:
                             f"{first.K_ci[0]:.4f} .. {first.K_ci[1]:.4f} 1/s)")
     second = fit_second(w, first)
     best = first
-    if second is not None and second.rms_deg < (1.0 - BETTER) * first.rms_deg and second.K_ci[0] > 0:
+    if (second is not None and rate_rms(w, second) < (1.0 - BETTER) * rate_rms(w, first)
+            and second.K_ci[0] > 0 and second.T_ci[0] > 0):
         best = second
     psi1, r1 = simulate(first.params, 1, w.rudder)
     sig: dict[str, Any] = {"heading": w.heading, "rot": w.rot, "rudder": w.rudder, "psi1": psi1, "r1": r1}

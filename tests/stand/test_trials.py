@@ -1,0 +1,40 @@
+"""`stand trials`: the sea trials at a speed, on the stand, identified by `autopilot identify` from the run
+folder's candump.log.gz alone (sea state 4 with a current)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from firmware.cli import main as autopilot
+from firmware.design.banks import linearized_bank
+from stand.cli import main as stand
+from stand.trials import parse_speeds
+
+
+def test_speeds_parse_and_bad_ones_are_refused(capsys):
+    assert parse_speeds("3.5, 0.8u,1.5U", 7.0) == [3.5, 5.6, 10.5]
+    for bad in ("", "7,,8", "fast", "30", "7,7"):
+        assert stand(["trials", "--speeds", bad, "--out", "/tmp/never"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("stand: error: --speeds") and len(err.strip().splitlines()) == 1
+
+
+def test_trials_in_a_seaway_identify_k_and_t_of_the_linearisation(tmp_path, capsys):
+    out = tmp_path / "trials"
+    assert stand(["trials", "--speeds", "5.6", "--sea", "4", "--out", str(out), "--no-progress", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["sea_state"] == 4 and summary["current_kn"] > 0
+    (run,) = summary["speeds"]
+    assert run["ended_in"] == "STANDBY"  # the trial handed back by itself
+    assert run["trial_end_s"] - run["trial_start_s"] <= 600.0
+    folder = out / run["folder"]
+    assert (folder / "candump.log.gz").is_file() and (folder / "scenario.toml").is_file()
+    assert json.loads((out / "trials.json").read_text()) == summary
+    assert autopilot(["identify", str(out), "--json"]) == 0
+    (p,) = json.loads(capsys.readouterr().out)["points"]
+    ref = next(q for q in linearized_bank().points if abs(q.speed - 5.6) < 1e-6)
+    assert p["speed"] == pytest.approx(5.6, rel=0.02)
+    assert p["K"] == pytest.approx(ref.K, rel=0.05)
+    assert p["T"] == pytest.approx(ref.T, rel=0.10)
