@@ -218,7 +218,8 @@ def _discrete(K: float, T1: float, T2: float | None = None, T3: float = 0.0) -> 
     return np.ravel(bd), np.ravel(ad)
 
 
-def simulate(params: Sequence[float] | np.ndarray, order: int, rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def simulate(params: Sequence[float] | np.ndarray, order: int,
+             rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0)."""
     if order == 1:
         K, T, off, psi0, r0 = params
