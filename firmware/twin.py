@@ -262,6 +262,31 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
+    def _at_speed(self) -> tuple[float, float, float, float]:
+        """The model's coefficients at the measured speed (planned.speed_segment / at_speed): r_max and a_max
+        per rad of rudder limit, 1/K and T/K, linear in the speed between the working points."""
+        pts = self.d.planned
+        speeds = [p.speed for p in self.d.bank.points]
+
+        def coef(i: int) -> tuple[float, float, float, float]:
+            g = pts[i]
+            return RATE_FRACTION * g.K, ACCEL_FRACTION * g.K / g.T, 1.0 / g.K, g.T / g.K
+
+        if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
+            return coef(self.point)
+        u = self.stw
+        if u <= speeds[0]:
+            return coef(0)
+        lo = 0
+        while lo < len(pts) - 2 and u > speeds[lo + 1]:
+            lo += 1
+        if u >= speeds[lo + 1]:
+            return coef(lo + 1)
+        w = (u - speeds[lo]) / (speeds[lo + 1] - speeds[lo])
+        a, b = coef(lo), coef(lo + 1)
+        return (a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]),
+                a[3] + w * (b[3] - a[3]))
+
     def _planned(self) -> None:
         """The planned law in floats (firmware/core/planned.py)."""
         cfg, ts = self.cfg, self.ts
@@ -280,8 +305,9 @@ class Twin:
                 self.rr = _clamp(rm, -self.rot, self.rot)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
-            rmax = min(self.rot, RATE_FRACTION * g.K * lim)
-            amax = ACCEL_FRACTION * g.K * lim / g.T
+            c_rm, c_am, c_fr, c_fa = self._at_speed()
+            rmax = min(self.rot, c_rm * lim)
+            amax = c_am * lim
             rem, rr = self.rem, self.rr
             v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
             if rem < 0:
@@ -309,7 +335,7 @@ class Twin:
                 else:
                     db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
                 e = e - _clamp(e, -db, db)
-            ff = (g.T * acc + self.rr) / g.K
+            ff = c_fa * acc + c_fr * self.rr
             raw = g.kp * e + g.kd * (self.rr - rm)
             self.fb += self.wf * (raw - self.fb)
             pre = ff + self.fb + self.integ

@@ -187,11 +187,49 @@ static int32_t planned_measured_rate(const ap_config_t *cfg, const ap_state_t *s
     return st->hr;
 }
 
+/* Where the measured speed lies between the working points: lo << 16 | w (w Q12); the feedforward and the
+ * reference's limits are interpolated there (planned.speed_segment). */
+static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int32_t n = cfg->n_points;
+    int32_t u, lo, k, w;
+    if (st->stw_age > cfg->stw_timeout || n < 2) {
+        return (int32_t)st->point << 16;
+    }
+    u = st->stw;
+    if (u <= cfg->us[0]) {
+        return 0;
+    }
+    lo = 0;
+    k = 0;
+    while (k < AP_MAX_POINTS && lo < n - 2 && u > cfg->us[lo + 1]) {
+        lo = lo + 1;
+        k = k + 1;
+    }
+    if (u >= cfg->us[lo + 1]) {
+        return (lo + 1) << 16;
+    }
+    w = ap_clamp32(ap_mul_shift32(u - cfg->us[lo], cfg->ui_m[lo], cfg->ui_s[lo]), 0, 1 << AP_SPEED_W_SHIFT);
+    return (lo << 16) | w;
+}
+
+/* x times the per-point coefficient m/2^s interpolated at the speed segment seg (planned.at_speed). */
+static int32_t planned_at_speed(int32_t x, const int32_t *m, const uint8_t *s, int32_t seg)
+{
+    int lo = (int)(seg >> 16);
+    int32_t w = seg & 0xFFFF;
+    int32_t y = ap_mul_shift32(x, m[lo], s[lo]);
+    if (w == 0) {
+        return y;
+    }
+    return ap_add32(y, ap_mul_shift32(ap_sub32(ap_mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, AP_SPEED_W_SHIFT));
+}
+
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
-static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, int hold, int32_t rm)
+static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t seg, int hold, int32_t rm)
 {
     int32_t lim = st->rudder_limit;
-    int32_t rmax = ap_mul_shift32(lim, cfg->rm_m[p], cfg->rm_s[p]);
+    int32_t rmax = planned_at_speed(lim, cfg->rm_m, cfg->rm_s, seg);
     int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
     int32_t amax, rem, d, v, rr, dv, nr, stepf;
     int64_t x;
@@ -201,7 +239,7 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, 
     if (rmax < 1) {
         rmax = 1;
     }
-    amax = ap_mul_shift32(lim, cfg->am_m[p], cfg->am_s[p]);
+    amax = planned_at_speed(lim, cfg->am_m, cfg->am_s, seg);
     if (amax < 1) {
         amax = 1;
     }
@@ -277,7 +315,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         st->fb = 0;
     } else {
         int hold = 0, turning_ref = 0;
-        int32_t acc, e, ff, raw, pre;
+        int32_t seg, acc, e, ff, raw, pre;
         int64_t ilim;
         if (st->frozen != 0) {
             int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
@@ -287,13 +325,14 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         if ((st->u >= lim && st->rr > 0) || (st->u <= -lim && st->rr < 0)) {
             hold = 1;
         }
-        acc = planned_reference(cfg, st, p, hold, rm);
+        seg = planned_speed_segment(cfg, st);
+        acc = planned_reference(cfg, st, seg, hold, rm);
         if (st->rem != 0 || st->rr != 0) {
             turning_ref = 1;
         }
         e = planned_deadband(cfg, st, diff_fine(st->pr, hf), turning_ref);
-        ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
-                      ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
+        ff = ap_add32(planned_at_speed(st->rr, cfg->fr_m, cfg->fr_s, seg),
+                      planned_at_speed(acc, cfg->fa_m, cfg->fa_s, seg));
         raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
                        ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));

@@ -24,6 +24,7 @@ HALF_FINE = HEADING_HALF << FINE_SHIFT
 AGE_MAX = 65535  # ages saturate here (ticks)
 COUNT_MAX = 2147483647
 RQ = 8  # planned law: reference rate in fine / 2**RQ per tick, its acceleration in fine / 2**RQ per tick^2
+SPEED_W_SHIFT = 12  # planned law: speed interpolation weight, Q12 (0..4096 between two working points)
 REM_MAX = FULL_FINE  # planned law: at most one full turn still to go (repeated relative changes are capped)
 
 # --- control laws (Config.law) ---------------------------------------------------------------------------
@@ -152,6 +153,7 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
+        "us", "ui_m", "ui_s",
     )
 
     def __init__(self) -> None:
@@ -215,6 +217,11 @@ class Config:
         self.gd_s = z
         self.gi_m = z  # weather helm integrator: Ki * Ts per tick
         self.gi_s = z
+        # the planned law's speed following: the feedforward and the reference's limits interpolated in the
+        # measured speed between the working points (no step at a controller switch)
+        self.us = z  # the working points' speeds, 0.01 m/s (increasing)
+        self.ui_m = z  # segment i (points i, i+1): 2**SPEED_W_SHIFT / (us[i+1] - us[i]) per 0.01 m/s
+        self.ui_s = z
 
 
 class State:

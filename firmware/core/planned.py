@@ -43,8 +43,10 @@ from .io import (
     FINE_SHIFT,
     HEADING_FULL,
     ISHIFT,
+    MAX_POINTS,
     REM_MAX,
     RQ,
+    SPEED_W_SHIFT,
     WEATHER_AUTO,
     WEATHER_AUTO_MAX,
     WEATHER_STEP,
@@ -99,20 +101,56 @@ def measured_rate(cfg: Config, st: State) -> int:
     return st.hr
 
 
-def _reference(cfg: Config, st: State, p: int, hold: int, rm: int) -> int:
+def speed_segment(cfg: Config, st: State) -> int:
+    """Where the measured speed lies between the working points: ``lo << 16 | w``.
+
+    The feedforward and the reference's limits are interpolated between point ``lo`` and ``lo + 1`` with the
+    weight ``w`` (Q12, 0..4096) so that they follow the ship's speed, not the controller switch (a speed
+    order mid-turn: no step at the switch, no model 30 % off while the hysteresis and dwell hold the old
+    point). Below the first point's speed: the first point; above the last: the last; speed log lost: the
+    active point.
+    """
+    n = cfg.n_points
+    if st.stw_age > cfg.stw_timeout or n < 2:
+        return st.point << 16
+    u = st.stw
+    if u <= cfg.us[0]:
+        return 0
+    lo = 0
+    k = 0
+    while k < MAX_POINTS and lo < n - 2 and u > cfg.us[lo + 1]:
+        lo = lo + 1
+        k = k + 1
+    if u >= cfg.us[lo + 1]:
+        return (lo + 1) << 16
+    w = clamp(mul_shift32(u - cfg.us[lo], cfg.ui_m[lo], cfg.ui_s[lo]), 0, 1 << SPEED_W_SHIFT)
+    return (lo << 16) | w
+
+
+def at_speed(x: int, m: tuple[int, ...], s: tuple[int, ...], seg: int) -> int:
+    """``x`` times the per-point coefficient ``m/2**s`` interpolated at the speed segment ``seg``."""
+    lo = seg >> 16
+    w = seg & 0xFFFF
+    y = mul_shift32(x, m[lo], s[lo])
+    if w == 0:
+        return y
+    return add32(y, mul_shift32(sub32(mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, SPEED_W_SHIFT))
+
+
+def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     """One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2).
 
     ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow, and
     it comes down to the ship's measured rate ``rm`` (the reference waits for a ship that cannot follow).
     """
     lim = st.rudder_limit
-    rmax = mul_shift32(lim, cfg.rm_m[p], cfg.rm_s[p])
+    rmax = at_speed(lim, cfg.rm_m, cfg.rm_s, seg)
     rs = lshift32(st.rot_step, RQ)
     if rs < rmax:
         rmax = rs
     if rmax < 1:
         rmax = 1
-    amax = mul_shift32(lim, cfg.am_m[p], cfg.am_s[p])
+    amax = at_speed(lim, cfg.am_m, cfg.am_s, seg)
     if amax < 1:
         amax = 1
     rem = st.rem
@@ -186,12 +224,13 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         hold = 0
         if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):
             hold = 1
-        acc = _reference(cfg, st, p, hold, rm)
+        seg = speed_segment(cfg, st)
+        acc = _reference(cfg, st, seg, hold, rm)
         turning = 0
         if st.rem != 0 or st.rr != 0:
             turning = 1
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
-        ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
+        ff = add32(at_speed(st.rr, cfg.fr_m, cfg.fr_s, seg), at_speed(acc, cfg.fa_m, cfg.fa_s, seg))
         raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
                                                                           cfg.gd_s[p]))
         st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from firmware.core.io import MAX_POINTS, Config
+from firmware.core.io import MAX_POINTS, SPEED_W_SHIFT, Config
 from firmware.settings import DEFAULTS, Settings
 
 from .banks import Bank, get_bank
@@ -80,6 +80,12 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
         ms = [to_mant_shift(v) for v in vals]
         setattr(cfg, name + "_m", _pad([m for m, _ in ms]))
         setattr(cfg, name + "_s", _pad([s for _, s in ms]))
+    # speed following: the points' speeds and per segment the interpolation weight per 0.01 m/s
+    us = [int(round(p.speed * 100)) for p in bank.points]
+    cfg.us = _pad(us)
+    seg = [to_mant_shift(float(1 << SPEED_W_SHIFT) / max(1, us[i + 1] - us[i])) for i in range(len(us) - 1)]
+    cfg.ui_m = _pad([m for m, _ in seg])
+    cfg.ui_s = _pad([s for _, s in seg])
     cfg.law = 1 if settings.law else 0
     cfg.weather = max(0, min(8, int(settings.weather)))
     gear = math.radians(max(1, int(settings.gear_rate)) / 10.0)

@@ -208,3 +208,33 @@ def test_reference_waits_for_a_ship_that_cannot_follow() -> None:
     assert max(lags) < _wire(5.0)
     assert not out.alarms & io.ALARM_OFF_HEADING
     assert d.st.rem > 0 and out.mode == io.MODE_TURN  # the turn is still to do
+
+
+def test_feedforward_and_limits_follow_the_speed_not_the_switch() -> None:
+    """law-turn: the model the reference and the feedforward use is interpolated in the measured speed
+    between the working points (speed_segment / at_speed): exact at a point's speed, halfway between two
+    points the mean, clamped beyond the ends, the active point when the speed log is lost."""
+    from firmware.core.planned import at_speed, speed_segment
+
+    d = Driver(bank="linearized", law=1)
+    cfg, st = d.cfg, d.st
+    us = cfg.us[: cfg.n_points]
+    assert list(us) == [350, 560, 840, 1050]
+    d.run(3)
+    x = 1 << 20
+    for i, u in enumerate(us):
+        st.stw = u
+        here = at_speed(x, cfg.fr_m, cfg.fr_s, speed_segment(cfg, st))
+        assert here == at_speed(x, cfg.fr_m, cfg.fr_s, i << 16)
+    st.stw = (us[1] + us[2]) // 2
+    seg = speed_segment(cfg, st)
+    assert seg >> 16 == 1 and abs((seg & 0xFFFF) - 2048) <= 1
+    mid = at_speed(x, cfg.fr_m, cfg.fr_s, seg)
+    a, b = at_speed(x, cfg.fr_m, cfg.fr_s, 1 << 16), at_speed(x, cfg.fr_m, cfg.fr_s, 2 << 16)
+    assert abs(mid - (a + b) // 2) <= 2 and b < mid < a  # 1/K falls with the speed
+    st.stw = 100
+    assert speed_segment(cfg, st) == 0
+    st.stw = 2000
+    assert speed_segment(cfg, st) == 3 << 16
+    st.stw_age = cfg.stw_timeout + 1
+    assert speed_segment(cfg, st) == st.point << 16

@@ -18,6 +18,7 @@
 #define AP_AGE_MAX 65535
 #define AP_COUNT_MAX 2147483647
 #define AP_RQ 8
+#define AP_SPEED_W_SHIFT 12
 #define AP_REM_MAX 257359872
 #define AP_LAW_PAPER 0
 #define AP_LAW_PLANNED 1
@@ -127,6 +128,9 @@
     .gd_s = {0, 30, 29, 29, 0, 0}, \
     .gi_m = {882952052, 818789860, 644366254, 546651612, 0, 0}, \
     .gi_s = {40, 40, 40, 40, 0, 0}, \
+    .us = {638, 1020, 1530, 1912, 0, 0}, \
+    .ui_m = {719575673, 538976288, 719575673, 0, 0, 0}, \
+    .ui_s = {26, 26, 26, 0, 0, 0}, \
 }
 
 #endif
