@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
-from .container import ContainerShip
+from . import compiled
+from .container import ContainerShip, ModelDomainError
 from .nomoto import U_NOM, NomotoShip
 from .sea import Sea, SeaState
 from .sensors import Reading, Sensor, default_suite
@@ -49,6 +51,9 @@ class PlantConfig:
     current_drift: float = 0.0  # m/s
     seed: int = 0
     ideal_sensors: bool = False
+    # "compiled" (one numba call per step: `plant_emulator.compiled`) | "python" (the reference objects);
+    # None: $STAND_PLANT_KERNEL, else compiled. Both give the same floats, bit for bit.
+    kernel: str | None = None
 
 
 _FIELDS = (
@@ -139,16 +144,25 @@ class Plant:
         if h <= 0:
             raise ValueError(f"h must be > 0, got {cfg.h!r}")
         self.h = h
+        self.kernel = compiled.kernel_choice(cfg.kernel)
+        # the compiled step's work array: the changing values of the ship, gear, engine and sea live there
+        w = np.zeros(compiled.W_SIZE) if self.kernel == "compiled" else None
+        self._w = w
         steering = cfg.steering or DEFAULT_STEERING[cfg.model]
         speed = DEFAULT_SPEED[cfg.model] if cfg.speed is None else cfg.speed
         ship_cls = ContainerShip if cfg.model == "container" else NomotoShip
         self.ship: ContainerShip | NomotoShip = ship_cls(
-            speed=speed, rpm=cfg.rpm, heading=cfg.heading, gear=steering
+            speed=speed, rpm=cfg.rpm, heading=cfg.heading,
+            gear=steering if w is None else compiled._SlotGear(w, steering),
         )
+        if w is not None:
+            self.ship.engine = compiled._SlotEngine(w, self.ship.engine)
+            w[0:10] = self.ship.state
+            self.ship.state = w[0:10]
         self.gear = self.ship.gear
         self._advance = self.ship.advance
         self.engine = self.ship.engine
-        self.sea = Sea(
+        self.sea = (Sea if w is None else partial(compiled._SlotSea, w))(
             cfg.sea,
             wind_speed=cfg.wind_speed,
             wind_from=cfg.wind_from,
@@ -162,13 +176,21 @@ class Plant:
             raise ValueError(f"lat must be within +-89 deg, got {lat!r}")
         self._pos = np.array([math.radians(lat), math.radians(lon)])
         # sensors get their own stream, independent of the sea's
-        self.sensors: dict[str, Sensor] = default_suite(
-            np.random.default_rng([cfg.seed, 1]), cfg.ideal_sensors
-        )
+        sensor_rng = np.random.default_rng([cfg.seed, 1])
+        self.sensors: dict[str, Sensor] = default_suite(sensor_rng, cfg.ideal_sensors)
         self.t = 0.0
         self._k = 0
         self._loads = self.sea.loads(h, self.ship.u, self.ship.state[1], self.ship.state[5])
         self.state = self._snapshot()
+        self._c: compiled.CompiledStep | None = None
+        if w is not None:
+            w[10:12] = self._pos
+            self._pos = w[10:12]
+            w[:18] = self.state
+            w[compiled.H] = h
+            w[compiled.MODEL] = 0.0 if cfg.model == "container" else 1.0
+            w[compiled.SHIP_T] = self.ship.t
+            self._c = compiled.CompiledStep(w, self.sea, self.sensors, sensor_rng)
 
     # --------------------------------------------------------------------------------------------------
     def step(
@@ -205,6 +227,19 @@ class Plant:
                 self.gear.set_order(rudder_order)
             if rpm is not None:
                 self.engine.set_rpm_order(rpm)
+        c = self._c
+        if c is not None:
+            w = c.w
+            code = compiled.step(w, c.sea_noise, c.noise)
+            if code:
+                code = c.resume(code)
+                if code:
+                    raise ModelDomainError(compiled.domain_message(w))
+            self._k += 1
+            raw = c.snap.tolist()
+            self.t = raw[12]
+            self.state = PlantState(raw)
+            return self.state
         if engine.stw_order is not None:
             engine.govern(self.state.stw, self.h)
         sea = self.sea
@@ -236,6 +271,8 @@ class Plant:
 
     def sensor_readings(self) -> list[Reading]:
         """The readings due at the current time (a failed sensor may give none, stale, spiked or NaN)."""
+        if self._c is not None:
+            return self._c.readings(self.t)
         out = []
         truth = self.state
         for sensor in self.sensors.values():

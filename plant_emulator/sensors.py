@@ -101,7 +101,11 @@ class Sensor:
             return None
         while t + 1e-9 >= self._k * self.period:
             self._k += 1
-        values = self.measure(truth)
+        return self.finish(self.measure(truth), t)
+
+    def finish(self, values: dict[str, float], t: float) -> Reading | None:
+        """The reading of the values measured at time t, with the failure applied (None: a dropout). The
+        reference's `sample` and the compiled step (`plant_emulator.compiled`, which measures) share it."""
         mode = self.failure
         if mode == "dropout":
             return None
