@@ -131,6 +131,7 @@ class AutopilotNode:
         nmea_out: bool = True,
         step_fn: StepFn | None = None,
         core: str | None = None,
+        records: tuple[Any, Any, Any] | None = None,
     ) -> None:
         if heading_from not in ("n0183", "n2k") or speed_from not in ("n0183", "n2k"):
             raise ValueError("heading_from / speed_from must be n0183 or n2k")
@@ -155,10 +156,17 @@ class AutopilotNode:
                                speed=speed_from == "n2k", name_table=self.n2k.claimer.table)
         self.n0183_in = N0183Input(self.latch, Codes, self.policy, heading=heading_from == "n0183",
                                    speed=speed_from == "n0183")
-        self.inp = core_io.Inputs()
-        self.out = core_io.Outputs()
-        self.state = core_io.State()
-        core_reset(cfg, self.state, boot_alarms)
+        #: the core's records: the Python core's, or (`records`) the ones the step function owns, already
+        #: reset (the C core's ctypes records, `firmware.c_core.CCoreStep.records`: the HAL fills and reads
+        #: them directly, a step copies nothing)
+        self.inp: Any
+        self.out: Any
+        self.state: Any
+        if records is None:
+            self.inp, self.out, self.state = core_io.Inputs(), core_io.Outputs(), core_io.State()
+            core_reset(cfg, self.state, boot_alarms)
+        else:
+            self.inp, self.out, self.state = records
         self.settings = settings
         self.wait_marker = wait_marker
         self.marker_timeout = marker_timeout
@@ -462,11 +470,27 @@ def build_config(bank: str | None, beta: float | None, ts: float, settings: Any)
 
 
 def make_step_fn(core: str, design: Any) -> Any:
-    """None for the fixed core (the node's default); the twin's step for `twin` (imported only then)."""
-    if core == "fixed":
+    """None for the Python integer core (the node's default); the twin's step for `twin` (imported only
+    then). The C core needs its records: `make_core`."""
+    if core in ("fixed", "python"):
         return None
     if core == "twin":
         from firmware.twin_core import TwinCore
 
         return TwinCore(design).step
-    raise UsageError(f"--core {core}: fixed or twin")
+    raise UsageError(f"--core {core}: fixed, python or twin")
+
+
+def make_core(build: str, cfg: core_io.Config, boot_alarms: int = 0, design: Any = None) -> dict[str, Any]:
+    """The `AutopilotNode` arguments of a resolved core build (`firmware.c_core.resolve(name).build`) for
+    the node's `cfg`: `c`: the C core's step and records (`firmware.c_core.CCoreStep`, reset with
+    `boot_alarms`); `python`: none but the name (the node's default core); `twin`: the twin's step (of
+    `design`, whose `config` is `cfg`)."""
+    if build == "c":
+        from firmware.c_core import CCoreStep
+
+        c = CCoreStep(cfg, boot_alarms)
+        return {"step_fn": c.step, "records": c.records, "core": "c"}
+    if build == "python":
+        return {"core": "python"}
+    return {"step_fn": make_step_fn(build, design), "core": build}

@@ -14,9 +14,10 @@ import can
 from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.n2k.claim import make_name
 from bus.transports.nmea_ports import LinePort, open_line_port
+from firmware.c_core import CORE_HELP, CORES, CoreUnavailable, resolve
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
-from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_step_fn
+from firmware.node import DEFAULT_ADDRESS, DEFAULT_UNIQUE, AutopilotNode, build_design, make_core
 from firmware.settings import bank_name
 
 
@@ -45,9 +46,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "per System Time 126992 from a `ship-plant run --clock lockstep`, answered at once")
     p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
     p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
-    p.add_argument("--core", choices=("fixed", "twin"), default="fixed",
-                   help="control core: fixed (the integer firmware core, default) or twin (its float twin, "
-                        "firmware/twin_core.py, behind the same step call)")
+    p.add_argument("--core", choices=CORES, default="fixed",
+                   help=CORE_HELP + "; the twin is firmware/twin_core.py, behind the same step call")
     p.add_argument("--bank", help="controller bank: paper | linearized | FILE.toml (default: the stored one)")
     p.add_argument("--beta", type=float, help="IMC design parameter beta, s (default: the bank's)")
     p.add_argument("--accept-from", action="append", metavar="SRC",
@@ -76,7 +76,13 @@ def run_cli(args: argparse.Namespace) -> int:
     boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if (store is not None and store.corrupt) else 0
     design = build_design(args.bank, args.beta, args.ts, settings)
     cfg: core_io.Config = design.config
-    step_fn = make_step_fn(getattr(args, "core", "fixed"), design)
+    try:
+        resolved = resolve(getattr(args, "core", "fixed"))
+    except CoreUnavailable as exc:
+        raise UsageError(f"--core c: {exc}") from None
+    if resolved.notice:
+        print(f"autopilot: {resolved.notice}", file=sys.stderr)
+    core_args = make_core(resolved.build, cfg, boot_alarms, design)
     if store is not None and args.bank and bank_name(args.bank) != settings.bank:
         store.set_bank(bank_name(args.bank))  # the name of the bank it runs (a file's name, not its path)
     policy = AcceptPolicy.parse(args.accept_from)
@@ -112,8 +118,7 @@ def run_cli(args: argparse.Namespace) -> int:
         node = AutopilotNode(
             bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
             policy=policy, name=make_name("autopilot", args.unique), address=args.address,
-            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker, step_fn=step_fn,
-            core=getattr(args, "core", "fixed"))
+            boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker, **core_args)
         stopping = [False]
 
         def _stop(signum: int, frame: Any) -> None:
@@ -131,6 +136,8 @@ def run_cli(args: argparse.Namespace) -> int:
             else:
                 node.run_realtime(args.duration, lambda: stopping[0])
         summary = node.summary()
+        if resolved.notice:
+            summary["core_notice"] = resolved.notice
         if lockstep and not summary["ticks"] and not stopping[0]:
             raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
                              f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "

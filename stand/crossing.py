@@ -147,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
             title=title, paper_table=True, notes=notes, progress=not args.no_progress and sys.stderr.isatty()
         ),
     )
+    if metrics.get("core_notice"):
+        print(f"stand: {metrics['core_notice']}", file=sys.stderr)
     if args.json:
         print_json(metrics)
     else:

@@ -434,7 +434,10 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "beta": sc.beta,
         "switching": sc.switching,
         "switching_rule": switching_rule(sc),
-        "core": sc.core,
+        # the core's behaviour: the integer core (its C and Python builds are bit-exact) or the twin; which
+        # build stepped is `core_build` (scripts/run-folder-digest leaves it out, as the wall time)
+        "core": "twin" if sc.core == "twin" else "fixed",
+        "core_build": getattr(stand, "core_build", None),
         "law": sc.law,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
@@ -451,6 +454,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "rudder_limit_deg": limit_deg,
         "events": rec.events[:2000],
     }
+    notice = getattr(stand, "core_notice", None)
+    if notice:
+        extra["core_notice"] = notice
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)
@@ -540,6 +546,8 @@ def write_outputs(
         "seed": sc.seed,
     }
     notes = list(setup.notes)
+    if metrics.get("core_notice"):
+        notes.append(f"Core: {metrics['core_notice']}.")
     pc = metrics.get("panel")
     if pc:
         notes.append(

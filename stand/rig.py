@@ -49,11 +49,12 @@ from bus.logfiles import LOGS_GZ, RunLogWriter, candump_id, candump_time
 from bus.n2k import ids
 from bus.observed import ObservedBus
 from bus.transports.nmea_ports import open_line_port
+from firmware.c_core import CORES, resolve
 from firmware.core import io as core_io
 from firmware.core.autopilot import step as core_step
 from firmware.hal.accept import AcceptPolicy
 from firmware.node import DEFAULT_NAME as AUTOPILOT_NAME
-from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_step_fn
+from firmware.node import AutopilotNode, StepFn, build_config, build_design, make_core
 from plant_emulator.node import EPOCH0, PlantNode
 from plant_emulator.plant import Plant, PlantConfig
 from plant_emulator.session import PlantSession, SessionError
@@ -121,7 +122,10 @@ class StandConfig:
     autopilot_extra: list[str] = field(default_factory=list)  # extra `autopilot run` options
     ideal_sensors: bool = False
     boot_timeout: float = 30.0  # wall s for an external autopilot to claim its address
-    core: str = "fixed"  # fixed: the integer core | twin: the float twin (firmware/twin_core.py)
+    # fixed: the integer core, C when it builds (else Python, with `Stand.core_notice`) | c: the C build
+    # (firmware/c through ctypes; CoreUnavailable when it cannot build) | python: the Python core (the
+    # reference) | twin: the float twin (firmware/twin_core.py); `Stand.core_build` says which stepped
+    core: str = "fixed"
     # the step-function hook: called each time the in-process autopilot node is built (boot, restart) with
     # the step function the node would use (the core's or the twin's), the node's Config and boot alarms;
     # what it returns steps in its place (a recorder of what reached the core: stand/c_vectors.py)
@@ -264,8 +268,11 @@ class Stand:
             raise ValueError(f"unknown CAN transport {cfg.can!r}")
         if cfg.clock not in ("lockstep", "realtime"):
             raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
-        if cfg.core not in ("fixed", "twin"):
-            raise ValueError(f"core must be fixed or twin, not {cfg.core!r}")
+        if cfg.core not in CORES:
+            raise ValueError(f"core must be one of {', '.join(CORES)}, not {cfg.core!r}")
+        resolved = resolve(cfg.core)  # CoreUnavailable: an explicit `c` that cannot build
+        self.core_build: str = resolved.build  # c | python | twin
+        self.core_notice: str | None = resolved.notice  # the default fell back to the Python core: why
         self.config = cfg
         self.lockstep = cfg.clock == "lockstep"
         uid = next(_ids)
@@ -352,20 +359,20 @@ class Stand:
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
     def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
-        """The integer Config and, for `core="twin"`, the node's `step_fn` (docs/architecture.md, "Core
-        selection in the autopilot node"): the float twin of the same design steps in the core's place.
-        With `core_hook`, the hook's step function steps instead (it is given the one the node would use)."""
+        """The integer Config and the node's core arguments (docs/architecture.md, "Core selection in the
+        autopilot node"): for the C build its step and records (`firmware.c_core.CCoreStep`), for the twin
+        the float twin of the same design in the core's place, for the Python core nothing. With
+        `core_hook`, the hook's step function steps instead (it is given the one the node would use)."""
         cfg = self.config
-        if cfg.core == "fixed":
-            config = build_config(self._bank, cfg.beta, cfg.ts, stored)
-            args: dict[str, Any] = {}
-        else:
+        design = None
+        if self.core_build == "twin":
             design = build_design(self._bank, cfg.beta, cfg.ts, stored)
             config = design.config
-            args = {"step_fn": make_step_fn(cfg.core, design), "core": cfg.core}
+        else:
+            config = build_config(self._bank, cfg.beta, cfg.ts, stored)
+        args = make_core(self.core_build, config, boot_alarms, design)
         if cfg.core_hook is not None:
-            args = {"step_fn": cfg.core_hook(args.get("step_fn") or core_step, config, boot_alarms),
-                    "core": cfg.core}
+            args["step_fn"] = cfg.core_hook(args.get("step_fn") or core_step, config, boot_alarms)
         return config, args
 
     # ---- clock ----------------------------------------------------------------------------------------
@@ -432,7 +439,7 @@ class Stand:
         if cfg.settings_file:
             cmd += ["--settings", cfg.settings_file]
         if cfg.core != "fixed":
-            cmd += ["--core", cfg.core]
+            cmd += ["--core", self.core_build]
         cmd += cfg.autopilot_extra
         self.autopilot_cmd = cmd
         log = open(self.run_dir / "autopilot.stderr", "wb") if self.run_dir else subprocess.DEVNULL  # noqa: SIM115

@@ -21,6 +21,7 @@ from bus.nmea0183 import KNOT
 from events.parse import Checker, Event, check_event, expand_presses, key_lines, parse_time
 from events.vocabulary import ACTIONS as VOCABULARY
 from events.vocabulary import BUS_FAULTS, FAULTS, OTHER_FAULTS, SENSOR_FAULTS, SENSORS
+from firmware.c_core import CORES as C_CORES
 from firmware.settings import LAW_NAMES
 
 PLANTS = ("container", "paper")
@@ -30,7 +31,8 @@ ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (doc
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
 SWITCHING = ("plain", "hysteresis")
 LAWS = LAW_NAMES  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
-CORES = ("fixed", "twin")  # fixed: the integer core (default); twin: the float twin (firmware/twin_core.py)
+# fixed: the integer core, C when it builds (default) | c | python | twin: the float twin (firmware/c_core.py)
+CORES = C_CORES
 
 
 class ScenarioError(UsageError):
@@ -417,7 +419,9 @@ def dumps(s: Scenario) -> str:
             "switching": s.switching,
             "rudder_limit_deg": s.rudder_limit_deg,
             "rot_deg_s": s.rot_deg_s,
-            "core": s.core if s.core != "fixed" else None,
+            # the twin only: c and python are builds of the one integer core (bit-exact: the same run
+            # folder), the default picks one; metrics.json's core_build says which stepped
+            "core": s.core if s.core == "twin" else None,
             "law": s.law if s.law != "planned" else None,
         },
     )

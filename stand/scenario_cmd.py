@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from bus.cli_common import UsageError, print_json, writable_dir
+from firmware.c_core import CORE_HELP
 from stand import drive
 from stand import scenario as S
 
@@ -53,8 +54,7 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--core",
         choices=S.CORES,
-        help="autopilot core: fixed (the integer core, default) | twin (the float twin); overrides "
-        "autopilot.core",
+        help=CORE_HELP + "; overrides autopilot.core (c and python write the same run folder)",
     )
     p.add_argument(
         "--law",
@@ -170,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
             paper_table=sc.route == "crossing" and sc.duration_scale == 1,
         ),
     )
+    if metrics.get("core_notice"):
+        print(f"stand: {metrics['core_notice']}", file=sys.stderr)
     if args.json:
         print_json(metrics)
     else:

@@ -287,7 +287,7 @@ def test_default_core_is_the_fixed_one():
 
 def test_make_step_fn_twin_steps_like_the_core_call():
     design = build_design("linearized", None, 0.1, SettingsFile.defaults())
-    assert make_step_fn("fixed", design) is None
+    assert make_step_fn("fixed", design) is None and make_step_fn("python", design) is None
     step = make_step_fn("twin", design)
     cfg = design.config
     st, inp, out = core_io.State(), core_io.Inputs(), core_io.Outputs()
@@ -303,14 +303,15 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=60)
 
 
-@pytest.mark.parametrize("core", ["fixed", "twin"])
-def test_autopilot_run_core_option_in_the_json_summary(core):
+@pytest.mark.parametrize(("core", "build"),
+                         [("fixed", "c"), ("c", "c"), ("python", "python"), ("twin", "twin")])
+def test_autopilot_run_core_option_in_the_json_summary(core, build):
     tag = uuid.uuid4().hex[:8]
     p = _run("--can", f"virtual:c{tag}", "--nmea", f"local:n{tag}", "--clock", "realtime",
              "--duration", "0.3", "--bank", "linearized", "--core", core, "--json")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
-    assert s["core"] == core and s["ticks"] >= 1
+    assert s["core"] == build and s["ticks"] >= 1  # fixed (the default): the C build when it builds
 
 
 def test_autopilot_run_bad_core_is_a_usage_error():

@@ -44,11 +44,19 @@ def test_the_hook_is_given_the_nodes_step_and_is_called_again_on_restart() -> No
         given.append(step)
         return step
 
-    s = _short(core_hook=hook)
+    s = _short(core_hook=hook, core="python")
     try:
         assert given == [autopilot.step]
         s.restart()
         assert given == [autopilot.step, autopilot.step]
+    finally:
+        s.close()
+    given.clear()
+    s = _short(core_hook=hook, core="c")  # the C core's step (a new one, reset, on restart)
+    try:
+        s.restart()
+        assert [type(getattr(g, "__self__", None)).__name__ for g in given] == ["CCoreStep", "CCoreStep"]
+        assert given[0].__self__ is not given[1].__self__  # type: ignore[attr-defined]
     finally:
         s.close()
 

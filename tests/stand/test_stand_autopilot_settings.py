@@ -50,7 +50,9 @@ def test_rudder_limit_up_to_the_paper_gear():
 def test_core_key():
     assert loads("duration_s = 1\n").core == "fixed"
     assert loads('duration_s = 1\n[autopilot]\ncore = "twin"\n').core == "twin"
-    with pytest.raises(ScenarioError, match=r"x.toml:3: autopilot.core: must be one of fixed, twin"):
+    assert loads('duration_s = 1\n[autopilot]\ncore = "c"\n').core == "c"
+    assert loads('duration_s = 1\n[autopilot]\ncore = "python"\n').core == "python"
+    with pytest.raises(ScenarioError, match=r"x.toml:3: autopilot.core: must be one of fixed, c, python, twin"):
         loads('duration_s = 1\n[autopilot]\ncore = "analog"\n', "x.toml")
 
 
@@ -60,6 +62,8 @@ def test_dumps_keeps_limit_and_core():
     s = loads('duration_s = 1\n[autopilot]\nrudder_limit_deg = 8\ncore = "twin"\n')
     again = loads(dumps(s))
     assert again.rudder_limit_deg == 8.0 and again.core == "twin"
+    # c and python are builds of the one integer core: the as-run scenario leaves the choice to the default
+    assert loads(dumps(loads('duration_s = 1\n[autopilot]\ncore = "python"\n'))).core == "fixed"
 
 
 def test_persisted_settings_of_a_run(tmp_path):

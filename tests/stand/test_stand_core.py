@@ -12,7 +12,7 @@ from stand.rig import Stand, StandConfig
 
 
 def test_bad_core_is_refused():
-    with pytest.raises(ValueError, match="core must be fixed or twin"):
+    with pytest.raises(ValueError, match="core must be one of"):
         Stand(StandConfig(core="analog"))
 
 
