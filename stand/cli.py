@@ -13,6 +13,7 @@ SUBCOMMANDS = [
     "stand.scenario_cmd",
     "stand.compare",
     "stand.console",
+    "stand.campaign.cli",
     "bus.sniff",
     "bus.record",
 ]

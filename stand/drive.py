@@ -217,6 +217,7 @@ class RunSetup:
     stop_on_arrival: bool = True
     stand_factory: Callable[[Scenario, Path, Mapping[str, float]], Any] | None = None
     notes: list[str] = dataclasses.field(default_factory=list)
+    plots: bool = True  # plots/*.png (a campaign's runs leave them out by default: `stand campaign`)
 
 
 def route_of(sc: Scenario) -> list[R.Waypoint] | None:
@@ -501,22 +502,24 @@ def write_outputs(
     limit_deg: float,
     setup: RunSetup,
 ) -> None:
-    from stand import plots
     from stand.report import write_report
 
     rec.write_csv(out_dir / "timeseries.csv")
     (out_dir / "metrics.json").write_text(
         json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
     )
-    cols = rec.columns()
-    pl = plots.plot_all(
-        cols,
-        out_dir / "plots",
-        waypoints=wps or (),
-        rudder_limit_deg=limit_deg,
-        u_nom=u_nom,
-        chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
-    )
+    pl = []
+    if setup.plots:
+        from stand import plots
+
+        pl = plots.plot_all(
+            rec.columns(),
+            out_dir / "plots",
+            waypoints=wps or (),
+            rudder_limit_deg=limit_deg,
+            u_nom=u_nom,
+            chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
+        )
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,

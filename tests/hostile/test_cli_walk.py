@@ -147,6 +147,8 @@ def base(script: str, path: tuple[str, ...], opt: str, f: dict[str, Path], tmp: 
         return ["--out", str(tmp / "run"), "--no-progress"]
     if key == "stand compare":
         return ["--out", str(tmp / "compare")]
+    if key == "stand campaign":  # the runs listed, never run (tests/stand/test_campaign_engine.py runs them)
+        return ["--out", str(tmp / "campaign"), "--list"]
     if key == "stand console":
         return []
     if key == "stand sniff":
@@ -166,6 +168,7 @@ def positionals(script: str, path: tuple[str, ...], f: dict[str, Path], tmp: Pat
         "autopilot settings": {"file": str(f["empty"])},
         "autopilot export-c": {"outdir": str(tmp / "c")},
         "stand run": {"scenario": str(f["scenario"])},
+        "stand campaign": {"campaign": "smoke"},
         "stand compare": {"run_a": str(f.get("run_a")), "run_b": str(f.get("run_b"))},
     }.get(key, {})
 
