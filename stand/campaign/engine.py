@@ -31,6 +31,14 @@ from stand.campaign.task import EVENT_TOPIC, TaskOptions, run_task, warm
 JOURNAL = "journal.jsonl"
 RUNS_DIR = "runs"
 ALLOWED_FAILURES = 6  # a run whose workers die this many times is recorded failed (KilledWorker)
+# the engine's settings (the local cluster's; a scheduler of your own: the same as DASK_* variables,
+# docs/campaign.md): every task sent to the workers at once (no queuing on the scheduler, whose round trip
+# per task costs 0.1-0.5 s on a loaded machine; work stealing balances), worker deaths allowed per run
+SCHEDULER_CONFIG = {
+    "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    "distributed.scheduler.worker-saturation": "inf",
+    "distributed.worker.daemon": False,
+}
 
 
 @dataclass
@@ -86,8 +94,7 @@ def open_engine(scheduler: str | None, workers: int | None, stack: ExitStack,
     import dask
     from distributed import Client, LocalCluster
 
-    dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                     "distributed.worker.daemon": False})
+    dask.config.set(SCHEDULER_CONFIG)
     if scheduler:
         try:
             client = stack.enter_context(Client(scheduler, timeout=f"{wait_s}s"))

@@ -35,7 +35,9 @@ class ProcessCluster:
     def _spawn(self, name: str, args: list[str]) -> subprocess.Popen[bytes]:
         log = (self.folder / f"{name}.log").open("ab")
         self._logs.append(log)
-        env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
+        env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False",
+                   DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION="inf",
+                   DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="6")
         return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, env=env)
 

@@ -116,10 +116,29 @@ def run_task(run_id: str, scenario: Any, opts: TaskOptions) -> dict[str, Any]:
     return row
 
 
-def warm() -> str:
-    """Import what a run needs (a worker's first run then costs what the others do)."""
-    import stand.drive  # noqa: F401
-    import stand.report  # noqa: F401
-    import stand.rig  # noqa: F401
+WARM_SCENARIO = """name = "warm-up"
+duration_s = 1
+[initial]
+lat = 38.0
+lon = 5.0
+heading_deg = 90
+speed_m_s = 7.0
+[[event]]
+t = 0
+action = "engage"
+heading_deg = 90
+"""
 
+
+def warm() -> str:
+    """A one-second run in a scratch folder: the imports, the compiled kernels and the tables a run needs
+    are then ready, and a worker's first run costs what the others do."""
+    from stand import drive
+    from stand.scenario import loads
+
+    tmp = tempfile.mkdtemp(prefix="campaign-warm-")
+    try:
+        drive.run(loads(WARM_SCENARIO), Path(tmp) / "warm", drive.RunSetup(progress=False, plots=False))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return str(os.getpid())
