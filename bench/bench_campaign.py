@@ -57,7 +57,8 @@ def bench_smoke(out: Path) -> dict[str, Any]:
 
 
 def bench_overhead(out: Path, n: int) -> dict[str, Any]:
-    text = f'name = "tiny"\nscenarios = ["steps-1"]\nduration_s = 5\n[matrix]\nseed = {list(range(1, n + 1))}\n'
+    seeds = list(range(1, n + 1))
+    text = f'name = "tiny"\nscenarios = ["steps-1"]\nduration_s = 5\n[matrix]\nseed = {seeds}\n'
     camp = C.loads(text, str(out / "tiny.toml"))
     # one by one, in this process (warm: one run first)
     drive.run(camp.runs[0].scenario, fresh(out / "warm"), drive.RunSetup(progress=False, plots=False))
@@ -130,8 +131,9 @@ def main() -> int:
               flush=True)
     if "overhead" in only:
         res["overhead"] = o = bench_overhead(out, args.tiny)
-        print(f"overhead ({o['runs']} tiny runs): one by one {o['per_run_one_by_one_s']} s/run, on the engine "
-              f"(1 worker) {o['per_run_engine_s']} s/run: {o['overhead_per_run_s']} s per run (goal <= 0.5)",
+        print(f"overhead ({o['runs']} tiny runs): one by one {o['per_run_one_by_one_s']} s/run, on the "
+              f"engine (1 worker) {o['per_run_engine_s']} s/run: {o['overhead_per_run_s']} s per run "
+              "(goal <= 0.5)",
               flush=True)
     if "stress" in only:
         res["stress"] = st = bench_stress(out, args.stress_duration, args.kill_every)

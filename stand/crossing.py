@@ -16,6 +16,7 @@ from bus.cli_common import UsageError, print_json, writable_dir
 from stand import drive
 from stand import route as R
 from stand import scenario as S
+from stand.crossing_legs import DEFAULT_LEGS, LEGS_MODES
 from stand.scenario_cmd import (
     add_core_options,
     add_log_options,
@@ -84,6 +85,14 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         help="sail one leg only (1 Oran-Barcelona, 2 Barcelona-La Spezia, 3 La Spezia-Tunis)",
     )
     p.add_argument("--quick", action="store_true", help=f"a short crossing: --duration-scale {QUICK_SCALE}")
+    p.add_argument(
+        "--legs",
+        choices=LEGS_MODES,
+        default=DEFAULT_LEGS,
+        help="serial: one voyage, the legs one after the other (default) | parallel: each leg its own voyage "
+        "from its port, side by side on the local workers of the campaign engine (run folders leg1/ leg2/ "
+        "leg3/ in --out; the crossing's results made from them)",
+    )
     p.add_argument("--out", type=Path, help="run folder (default runs/crossing-<time>)")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -140,13 +149,17 @@ def run(args: argparse.Namespace) -> int:
         )
     title = "The crossing Oran - Barcelona - La Spezia - Tunis" + (" (paper setting)" if args.paper else "")
     drive.install_sigterm()
-    metrics = drive.run(
-        sc,
-        out,
-        drive.RunSetup(
-            title=title, paper_table=True, notes=notes, progress=not args.no_progress and sys.stderr.isatty()
-        ),
+    setup = drive.RunSetup(
+        title=title, paper_table=True, notes=notes, progress=not args.no_progress and sys.stderr.isatty()
     )
+    if getattr(args, "legs", DEFAULT_LEGS) == "parallel" and not sc.leg:
+        if sc.can or sc.nmea:
+            raise UsageError("--legs parallel runs the legs in-process side by side: no --can/--nmea")
+        from stand.crossing_legs import run_parallel
+
+        metrics = run_parallel(sc, out, setup)
+    else:
+        metrics = drive.run(sc, out, setup)
     if args.json:
         print_json(metrics)
     else:

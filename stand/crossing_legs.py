@@ -1,0 +1,116 @@
+"""`stand crossing --legs parallel`: the legs as separate voyages, side by side on the campaign engine.
+
+The ship calls at each port, so each leg is its own voyage from its port (the scenario's `[route] leg`, as
+`stand crossing --leg N`): a task each on the local workers of the campaign engine (`stand.campaign.engine`,
+a Dask `LocalCluster` on loopback), each leg's run folder `leg1/`, `leg2/`, `leg3/` side by side in the
+crossing's folder with its own logs, plots and report. The crossing's own files are then made from the legs
+as today's (`--legs serial`: one run, the legs one after the other): `timeseries.csv` (the legs' in a row,
+each leg's time after the previous one's end), `metrics.json` (the legs' rows as each leg measured them; the
+voyage's figures from the joined time series and the legs' counters), the plots and `report.md` with the
+legs beside the paper. The bus logs stay in the legs' folders.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+from stand import drive
+from stand import metrics as M
+from stand import route as R
+from stand.scenario import Scenario
+
+LEGS_MODES = ("serial", "parallel")
+DEFAULT_LEGS = "serial"
+DEG = 180.0 / math.pi
+
+
+def leg_scenarios(sc: Scenario) -> list[Scenario]:
+    """The crossing's legs as scenarios of their own (each from its port), named as `stand crossing --leg N`
+    names them (`crossing-leg2-x0.02`), so that a leg's run folder is the one that command writes."""
+    n = len(R.legs(list(R.CROSSING)))
+    scale = f"-x{sc.duration_scale:g}" if sc.duration_scale < 1.0 else ""
+    base = sc.name[: -len(scale)] if scale and sc.name.endswith(scale) else sc.name
+    return [dataclasses.replace(sc, leg=k, name=f"{base}-leg{k}{scale}", events=list(sc.events))
+            for k in range(1, n + 1)]
+
+
+def _shift(items: list[dict[str, Any]], dt: float, key: str = "t_s") -> list[dict[str, Any]]:
+    return [{**x, key: round(float(x[key]) + dt, 3)} if key in x else dict(x) for x in items]
+
+
+def run_parallel(sc: Scenario, out: Path, setup: drive.RunSetup,
+                 workers: int | None = None) -> dict[str, Any]:
+    """Run the legs as tasks on a local cluster, then write the crossing's folder from them."""
+    from stand.campaign.engine import open_engine
+
+    legs = leg_scenarios(sc)
+    out.mkdir(parents=True, exist_ok=True)
+    drive.clear_run_folder(out)
+    wall0 = time.perf_counter()
+    leg_setup = dataclasses.replace(setup, progress=False)
+    with ExitStack() as stack:
+        client, _, _ = open_engine(None, workers or min(len(legs), 3), stack)
+        futures = [client.submit(drive.run, lg, out / f"leg{k}", leg_setup, key=f"crossing-leg{k}-{id(out)}",
+                                 pure=False) for k, lg in enumerate(legs, start=1)]
+        results = [f.result() for f in futures]
+    wall = time.perf_counter() - wall0
+    return merge(sc, out, [out / f"leg{k}" for k in range(1, len(legs) + 1)], results, wall, setup)
+
+
+def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[str, Any]], wall: float,
+          setup: drive.RunSetup) -> dict[str, Any]:
+    """The crossing's folder from its legs' (timeseries, metrics, plots, report)."""
+    from stand.scenario import dumps
+
+    rec = M.Recorder(every_s=sc.record_every_s)
+    legs_out: list[dict[str, Any]] = []
+    offset = 0.0
+    first = legs_metrics[0]
+    for folder, m in zip(folders, legs_metrics, strict=True):
+        cols = M.read_csv(folder / "timeseries.csv")
+        cols["t"] = [t + offset for t in cols["t"]]
+        rec.rows.extend(zip(*(cols[c] for c in M.COLUMNS), strict=True))
+        rec.ticks += int(m.get("ticks", 0))
+        rec.max_rudder = max(rec.max_rudder, (m.get("max_rudder_deg") or 0.0) / DEG)
+        rec.max_rudder_order = max(rec.max_rudder_order, (m.get("max_rudder_order_deg") or 0.0) / DEG)
+        rec.max_rate = max(rec.max_rate, (m.get("max_rudder_rate_deg_s") or 0.0) / DEG)
+        rec.max_order_rate = max(rec.max_order_rate, (m.get("max_rudder_order_rate_deg_s") or 0.0) / DEG)
+        rec.travel += (m.get("rudder_travel_deg") or 0.0) / DEG
+        rec.abs_sum += (m.get("rudder_mean_abs_deg") or 0.0) / DEG * int(m.get("ticks", 0))
+        rec.controllers.update(m.get("controllers_used", []))
+        rec.switches += int(m.get("switches", 0))
+        rec.alarms += _shift(m.get("alarms", []), offset)
+        rec.events += _shift(m.get("events", []), offset)
+        rec.orders += _shift(m.get("orders", []), offset)
+        for lg in m.get("legs", []):
+            legs_out.append({**lg, "run_folder": folder.name})
+        offset += float(m.get("sim_time_s", 0.0))
+    extra = {k: first[k] for k in ("plant", "bank", "beta", "switching", "switching_rule", "core", "law",
+                                   "autopilot_rudder_limit_deg", "gear_max_deg", "wiring", "can", "nmea",
+                                   "clock", "seed", "sea_state", "current_m_s", "u_nom_m_s",
+                                   "rudder_limit_deg") if k in first}
+    extra.update(
+        scenario=sc.name,
+        cpu_time_s=round(sum(float(m.get("cpu_time_s", 0.0)) for m in legs_metrics), 3),
+        interrupted=any(m.get("interrupted") for m in legs_metrics),
+        events=rec.events[:2000],
+        legs_mode="parallel",
+        leg_folders=[f.name for f in folders],
+        leg_wall_time_s=[m.get("wall_time_s") for m in legs_metrics],
+        stand_stats=[m.get("stand_stats") for m in legs_metrics],
+    )
+    metrics = M.compute(rec, None, offset, wall, extra)
+    metrics["legs"] = legs_out
+    (out / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
+    wps = drive.route_of(sc)
+    notes = [*setup.notes, "The legs were sailed side by side (`--legs parallel`), each from its port: their "
+             "run folders (bus logs, plots, report) are " + ", ".join(f"`{f.name}/`" for f in folders) +
+             "; each leg's time here follows the previous leg's end."]
+    drive.write_outputs(out, rec, metrics, sc, wps, drive.u_nom_of(sc), drive.rudder_limit_of(sc),
+                        dataclasses.replace(setup, notes=notes))
+    return metrics

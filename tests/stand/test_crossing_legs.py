@@ -1,0 +1,48 @@
+"""`stand crossing --legs parallel` (issue 17): each leg its own voyage from its port, side by side on the
+campaign engine's local workers; each leg's run folder is the one `stand crossing --leg N` writes, and the
+crossing's folder (time series, metrics, plots, report) is made from the three."""
+
+from __future__ import annotations
+
+import json
+
+from stand import cli
+from stand import metrics as M
+from stand.campaign.task import metrics_digest
+
+SCALE = "0.005"
+
+
+def test_legs_side_by_side_equal_each_leg_alone(tmp_path, capsys):
+    out = tmp_path / "x"
+    rc = cli.main(["crossing", "--duration-scale", SCALE, "--legs", "parallel", "--out", str(out), "--json",
+                   "--no-progress"])
+    assert rc == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["legs_mode"] == "parallel" and m["leg_folders"] == ["leg1", "leg2", "leg3"]
+    assert [lg["from"] for lg in m["legs"]] == ["Oran", "Barcelona", "La Spezia"]
+    assert [lg["run_folder"] for lg in m["legs"]] == ["leg1", "leg2", "leg3"]
+    legs = [json.loads((out / f"leg{k}" / "metrics.json").read_text()) for k in (1, 2, 3)]
+    assert m["sim_time_s"] == sum(lg["sim_time_s"] for lg in legs)
+    assert m["ticks"] == sum(lg["ticks"] for lg in legs)
+    assert m["switches"] == sum(lg["switches"] for lg in legs)
+    assert m["legs"][1]["heading_rms_deg"] == legs[1]["legs"][0]["heading_rms_deg"]
+    # the crossing's own files, made from the legs: one time series in a row, plots, the report
+    cols = M.read_csv(out / "timeseries.csv")
+    assert all(b > a for a, b in zip(cols["t"], cols["t"][1:], strict=False))
+    assert {p.name for p in (out / "plots").glob("*.png")} >= {"yaw.png", "rudder.png", "track.png"}
+    report = (out / "report.md").read_text()
+    assert "`leg1/`" in report and "La Spezia" in report
+    assert (out / "leg2" / "candump.log.gz").exists() and not (out / "candump.log.gz").exists()
+    # leg 2 equals `stand crossing --leg 2`: the same voyage from Barcelona, run alone
+    alone = tmp_path / "leg2"
+    assert cli.main(["crossing", "--duration-scale", SCALE, "--leg", "2", "--out", str(alone), "--json",
+                     "--no-progress"]) == 0
+    assert metrics_digest(json.loads(capsys.readouterr().out)) == metrics_digest(legs[1])
+
+
+def test_legs_parallel_refuses_real_transports(tmp_path, capsys):
+    rc = cli.main(["crossing", "--quick", "--legs", "parallel", "--can", "zenoh",
+                   "--out", str(tmp_path / "x")])
+    assert rc == 2
+    assert "--legs parallel" in capsys.readouterr().err
