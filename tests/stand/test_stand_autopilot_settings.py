@@ -52,7 +52,9 @@ def test_core_key():
     assert loads('duration_s = 1\n[autopilot]\ncore = "twin"\n').core == "twin"
     assert loads('duration_s = 1\n[autopilot]\ncore = "c"\n').core == "c"
     assert loads('duration_s = 1\n[autopilot]\ncore = "python"\n').core == "python"
-    with pytest.raises(ScenarioError, match=r"x.toml:3: autopilot.core: must be one of fixed, c, python, twin"):
+    with pytest.raises(
+        ScenarioError, match=r"x.toml:3: autopilot.core: must be one of fixed, c, python, twin"
+    ):
         loads('duration_s = 1\n[autopilot]\ncore = "analog"\n', "x.toml")
 
 
