@@ -14,6 +14,7 @@ SUBCOMMANDS = [
     "stand.trials",
     "stand.compare",
     "stand.console",
+    "stand.campaign.cli",
     "bus.sniff",
     "bus.record",
 ]
