@@ -31,6 +31,7 @@ from stand.crossing import QUICK_ROT_DEG_S, QUICK_SCALE
 
 U_NOM = 7.0
 RATIOS = (0.5, 0.8, 1.0, 1.2, 1.5)
+BANK_RATIOS = (0.5, 0.8, 1.2, 1.5)  # the `linearized` bank's working points
 SEAS = ((0, 0.0), (4, 1.0))  # (sea state, current kn)
 SCENARIOS = ("steps-1", "steps-3", "zigzag", "threshold", "crossing")
 
@@ -61,8 +62,11 @@ def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, An
         if errors:
             print("\n".join(errors), file=sys.stderr)
         bank = out / f"identified-sea{sea}.toml"
-        if points:
-            bank.write_text(ident.bank_toml(points, U_NOM, f"identified-sea{sea}"), encoding="utf-8")
+        # the closed loop's bank: the working points of the `linearized` bank (0.5, 0.8, 1.2, 1.5 U_nom), so
+        # that the two banks switch at the same speeds and differ only in their K and T
+        same = [p for p in points if any(abs(p.speed - r * U_NOM) < 0.05 for r in BANK_RATIOS)]
+        if same:
+            bank.write_text(ident.bank_toml(same, U_NOM, f"identified-sea{sea}"), encoding="utf-8")
             banks[sea] = bank
         data[f"sea{sea}"] = {"trials_wall_s": round(wall, 1), "identify_wall_s": round(id_wall, 1),
                              "points": [], "refused": errors}
@@ -99,8 +103,8 @@ def _metrics(m: dict[str, Any]) -> tuple[float | None, float | None]:
     return (max(over) if over else None), m.get("heading_rms_deg")
 
 
-def closed_loop_table(out: Path, bank: Path | None, names: list[str],
-                      table_only: bool) -> tuple[list[str], dict[str, Any]]:
+def closed_loop_table(out: Path, bank: Path | None, names: list[str], table_only: bool,
+                      keep: tuple[str, ...] = ()) -> tuple[list[str], dict[str, Any]]:
     rows = ["| scenario | max overshoot linearized [deg] | identified | diff | heading RMS linearized "
             "[deg] | identified | diff |", "|" + "---|" * 7]
     data: dict[str, Any] = {}
@@ -110,7 +114,7 @@ def closed_loop_table(out: Path, bank: Path | None, names: list[str],
             if b is None:
                 continue
             folder = out / "closed-loop" / f"{name}-{label}"
-            if not table_only:
+            if not table_only and not (label in keep and folder.is_dir()):
                 sc = _scenario(name)
                 sc.bank = S.resolve_bank(b)
                 drive.run(sc, folder, drive.RunSetup(progress=False))
@@ -141,13 +145,17 @@ def main() -> int:
     ap.add_argument("--scenarios", help=f"comma-separated (default {','.join(SCENARIOS)})")
     ap.add_argument("--table-only", action="store_true", help="rebuild the tables from the run folders there")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--keep", default="", metavar="LABELS",
+                    help="reuse these banks' closed-loop run folders already there (linearized,identified)")
+    ap.add_argument("--keep-trials", action="store_true", help="reuse the trials' run folders already there")
     args = ap.parse_args()
-    rows, data, banks = identify_table(args.out, args.table_only)
+    rows, data, banks = identify_table(args.out, args.table_only or args.keep_trials)
     out: dict[str, Any] = {"identify": data}
     print("\n".join(rows))
     if not args.only_identify:
         names = args.scenarios.split(",") if args.scenarios else list(SCENARIOS)
-        cl_rows, cl = closed_loop_table(args.out, banks.get(0), names, args.table_only)
+        cl_rows, cl = closed_loop_table(args.out, banks.get(0), names, args.table_only,
+                                        tuple(k for k in args.keep.split(",") if k))
         out["closed_loop"] = cl
         print()
         print("\n".join(cl_rows))

@@ -103,6 +103,9 @@ def test_bank_toml_loads_as_a_bank_and_plots_are_written(trials, tmp_path, capsy
     assert len(b.points) == 1 and b.points[0].K == pytest.approx(K_SHIP, rel=0.05)
     assert list((tmp_path / "plots").glob("identify-*.png"))
     assert main(["gains", "--bank", str(bank)]) == 0
+    assert main(["design", "--bank", str(bank), "--json"]) == 0
+    assert main(["export-c", str(tmp_path / "c"), "--bank", str(bank)]) == 0
+    assert (tmp_path / "c" / "ap_tables.h").is_file()
     assert "K_turn" in bank.read_text()
     capsys.readouterr()
 
