@@ -1,18 +1,27 @@
-"""Speed of the crossing: wall time, CPU time and real-time factor of `stand crossing`.
+"""Speed of the crossing, today's path and the new one side by side in one run: wall time, CPU time and
+real-time factor of `stand crossing` (each a child process; the two alternate, `--repeat` times).
 
-    .venv/bin/python bench/bench_crossing.py                       # the whole voyage, embedded default
-    .venv/bin/python bench/bench_crossing.py --zenoh               # the same over Zenoh, two processes
-    .venv/bin/python bench/bench_crossing.py --duration-scale 0.05 # a shortened voyage (same RTF, less time)
-    .venv/bin/python bench/bench_crossing.py --profile 3000        # where the time of one tick goes
+    .venv/bin/python bench/bench_crossing.py                    # the quick crossing (--duration-scale 0.02)
+    .venv/bin/python bench/bench_crossing.py --duration-scale 0.05 --repeat 3
+    .venv/bin/python bench/bench_crossing.py --full             # the whole default voyage (~102.8 h), both
+    .venv/bin/python bench/bench_crossing.py --with-python      # also the new code on the Python core
+    .venv/bin/python bench/bench_crossing.py --baseline REV     # today's path = another revision
+    .venv/bin/python bench/bench_crossing.py --single [--zenoh] # one crossing in this process, as before
+    .venv/bin/python bench/bench_crossing.py --profile 3000     # where the time of one tick goes
     .venv/bin/python bench/bench_crossing.py --combine L1 L2 L3 --plots DIR  # legs run apart (--leg N)
+
+Today's path: the tree of `--baseline` (default `side_by_side.BASELINE`, main when issue 17's work began:
+the Python core in the stand, start-up and plots as they were), run by this virtualenv's Python. The new
+path: this checkout, its defaults (the C core in-process when it builds). Both write the same run folder
+(the same ticks, the same metrics); the bench checks that the two runs' tick counts and heading RMS agree.
+
+Prints, per path, the whole command's wall and CPU (the child's rusage: start-up, loop, plots) and the loop's
+own (metrics.json `wall_time_s`, `cpu_time_s`), the real-time factor, and new / today ratios; with a
+shortened voyage also the whole voyage extrapolated by simulated time (the loop scales with it; the fixed
+overhead does not).
 
 `--combine` joins the run folders of `stand crossing --leg 1/2/3` (run in parallel on a loaded machine) into
 one voyage: the legs table beside the paper (Markdown) and the plots of the whole crossing.
-
-Prints one line per figure. The whole voyage is the goal's measure (<= 120 s on the 2-core machine); the
-real-time factor (simulated seconds per wall second) is the same for a shortened voyage, so `--duration-scale`
-gives it in less time. CPU time is this process only (with --zenoh the autopilot is another process: its
-CPU is read from /proc when it exits... not available, so the wall time is the figure there).
 """
 
 from __future__ import annotations
@@ -26,6 +35,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import side_by_side as sbs
 
 from stand import drive
 from stand import scenario as S
@@ -129,26 +140,58 @@ def combine(folders: list[Path], plots_dir: Path | None) -> None:
         print("plots:", ", ".join(str(p) for p in made))
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--paper", action="store_true")
-    ap.add_argument(
-        "--zenoh", action="store_true", help="CAN and NMEA 0183 over Zenoh, autopilot in its own process"
-    )
-    ap.add_argument("--duration-scale", type=float, default=1.0)
-    ap.add_argument("--out", type=Path)
-    ap.add_argument("--profile", type=int, metavar="TICKS", help="profile TICKS ticks instead of a crossing")
-    ap.add_argument("--combine", type=Path, nargs="+", metavar="RUN", help="join leg run folders")
-    ap.add_argument("--plots", type=Path, help="with --combine: write the voyage's plots here")
-    args = ap.parse_args()
-    if args.combine:
-        combine(args.combine, args.plots)
-        return 0
-    if args.profile:
-        profile(args.profile)
-        return 0
+FULL_SIM_H = 102.8  # the default crossing's simulated time (README)
+
+
+def side_by_side(args: argparse.Namespace) -> int:
+    scale = 1.0 if args.full else args.duration_scale
+    crossing = ["crossing", "--duration-scale", f"{scale:g}"] + (["--paper"] if args.paper else [])
+    ways = [sbs.Way("today", sbs.checkout(args.baseline)), sbs.Way("new")]
+    if args.with_python:
+        ways.append(sbs.Way("new-python", None, ["--core", "python"]))
+    work = Path(tempfile.mkdtemp(prefix="bench-crossing-"))
+    print(f"crossing ({'paper' if args.paper else 'container'}, scale {scale:g}), today = {args.baseline}, "
+          f"{args.repeat} alternating run(s) each, load {sbs.load_average()}")
+    got = sbs.alternate(ways, crossing, args.repeat, work)
+    ref = got["today"][0].metrics
+    print(f"  sim {ref['sim_time_s'] / 3600:.2f} h ({ref['ticks']} ticks)")
+    rows = {}
+    for w in ways:
+        ss = got[w.label]
+        r = rows[w.label] = {
+            "wall": sbs.med([x.wall for x in ss]), "cpu": sbs.med([x.cpu for x in ss]),
+            "loop_wall": sbs.med([x.loop_wall for x in ss]), "loop_cpu": sbs.med([x.loop_cpu for x in ss]),
+        }
+        m = ss[0].metrics
+        same = m["ticks"] == ref["ticks"] and m.get("heading_rms_deg") == ref.get("heading_rms_deg")
+        rtf = m["sim_time_s"] / max(r["loop_wall"], 1e-9)
+        print(f"  {w.label:10s} command {r['wall']:7.1f} s wall, {r['cpu']:7.1f} s CPU | loop "
+              f"{r['loop_wall']:7.1f} s wall, {r['loop_cpu']:7.1f} s CPU, x{rtf:.0f} real time | core "
+              f"{m.get('core_build') or m.get('core')}{'' if same else ' | RESULTS DIFFER from today'}")
+    t = rows["today"]
+    for label, r in rows.items():
+        if label == "today":
+            continue
+        print(f"  {label} / today: command wall {r['wall'] / t['wall']:.2f}, CPU {r['cpu'] / t['cpu']:.2f}; "
+              f"loop wall {r['loop_wall'] / t['loop_wall']:.2f}, CPU {r['loop_cpu'] / t['loop_cpu']:.2f} "
+              f"(speed-up x{t['wall'] / r['wall']:.2f} command, "
+              f"x{t['loop_cpu'] / r['loop_cpu']:.2f} loop CPU)")
+    if scale < 1.0:
+        k = FULL_SIM_H * 3600.0 / ref["sim_time_s"]
+        print(f"  the whole voyage ({FULL_SIM_H} h) extrapolated by simulated time (loop x{k:.0f}, plus the "
+              "fixed overhead once):")
+        for label, r in rows.items():
+            fixed = r["wall"] - r["loop_wall"]
+            print(f"    {label:10s} ~{r['loop_wall'] * k + fixed:,.0f} s wall, ~{r['loop_cpu'] * k:,.0f} s "
+                  f"loop CPU (fixed overhead {fixed:.1f} s wall)")
+    print(f"  run folders under {work}")
+    return 0
+
+
+def single(args: argparse.Namespace) -> int:
+
     sc = S.load(S.resolve("crossing-paper" if args.paper else "crossing"))
-    sc.duration_scale = args.duration_scale
+    sc.duration_scale = 1.0 if args.full else args.duration_scale
     if args.zenoh:
         sc.can = "zenoh:tcp/127.0.0.1:7463"
         sc.nmea = "zenoh:tcp/127.0.0.1:7463"
@@ -157,7 +200,8 @@ def main() -> int:
     m = drive.run(sc, out, drive.RunSetup(progress=sys.stderr.isatty()))
     total = time.perf_counter() - t0
     transport = "zenoh, two processes" if args.zenoh else "embedded default (in-process bus, lockstep)"
-    print(f"crossing ({'paper' if args.paper else 'container'}, scale {args.duration_scale:g}, {transport})")
+    print(f"crossing ({'paper' if args.paper else 'container'}, scale {sc.duration_scale:g}, {transport}, "
+          f"core {m.get('core_build')})")
     print(f"  sim time        {m['sim_time_s'] / 3600:.2f} h ({m['ticks']} ticks)")
     print(f"  loop wall time  {m['wall_time_s']:.1f} s (whole command {total:.1f} s incl. plots)")
     print(f"  loop cpu time   {m.get('cpu_time_s', float('nan')):.1f} s (this process)")
@@ -167,6 +211,39 @@ def main() -> int:
     )
     print(f"  run folder      {out}")
     return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--paper", action="store_true")
+    ap.add_argument("--duration-scale", type=float, default=0.02,
+                    help="shorten the voyage to F of its legs (default 0.02: the quick crossing)")
+    ap.add_argument("--full", action="store_true", help="the whole voyage (scale 1): ~23 min today")
+    ap.add_argument("--repeat", type=int, default=1, help="alternating runs of each path (medians shown)")
+    ap.add_argument("--baseline", default=sbs.BASELINE,
+                    help=f"today's path: a revision (default {sbs.BASELINE})")
+    ap.add_argument("--with-python", action="store_true", help="also the new code with --core python")
+    ap.add_argument("--single", action="store_true", help="one crossing of this checkout in this process")
+    ap.add_argument(
+        "--zenoh", action="store_true",
+        help="with --single: CAN and NMEA 0183 over Zenoh, the autopilot in its own process"
+    )
+    ap.add_argument("--out", type=Path, help="with --single: the run folder")
+    ap.add_argument("--profile", type=int, metavar="TICKS", help="profile TICKS ticks instead of a crossing")
+    ap.add_argument("--combine", type=Path, nargs="+", metavar="RUN", help="join leg run folders")
+    ap.add_argument("--plots", type=Path, help="with --combine: write the voyage's plots here")
+    args = ap.parse_args()
+    if not (0.0 < args.duration_scale <= 1.0) or args.repeat < 1:
+        ap.error("--duration-scale in (0, 1], --repeat >= 1")
+    if args.combine:
+        combine(args.combine, args.plots)
+        return 0
+    if args.profile:
+        profile(args.profile)
+        return 0
+    if args.single or args.zenoh:
+        return single(args)
+    return side_by_side(args)
 
 
 if __name__ == "__main__":

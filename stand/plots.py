@@ -188,7 +188,46 @@ def plot_speed(cols: dict[str, list[Any]], path: Path, u_nom: float | None, titl
     plt.close(fig)
 
 
+#: which 0.25 deg cells of the globe hold any land in global-land-mask's 1 km raster (1 bit a cell, rows
+#: from 90 N, columns from 180 W): a chart over open sea skips the raster, whose load (about 1 GB
+#: decompressed) is most of a short run's plotting time. Made by `python -m stand.plots --land-index`.
+LAND_INDEX = Path(__file__).with_name("land_index.npz")
+LAND_CELL_DEG = 0.25
+
+
+def build_land_index(path: Path = LAND_INDEX) -> None:
+    """Write the land index from global-land-mask's raster (21600 x 43200, 1/120 deg)."""
+    from global_land_mask import globe
+
+    ocean = globe._mask  # True at sea; rows from 90 N down, columns from 180 W east (its _lat, _lon)
+    k = int(round(LAND_CELL_DEG * 120))
+    rows, cols = ocean.shape[0] // k, ocean.shape[1] // k
+    cells = ~ocean.reshape(rows, k, cols, k).all(axis=(1, 3))
+    np.savez_compressed(path, bits=np.packbits(cells), shape=np.asarray(cells.shape))
+
+
+def land_near(lat0: float, lat1: float, lon0: float, lon1: float) -> bool:
+    """True if any land may lie in the box (the index's cells that touch it; True without the index)."""
+    try:
+        with np.load(LAND_INDEX) as f:
+            rows, cols = (int(x) for x in f["shape"])
+            cells = np.unpackbits(f["bits"])[: rows * cols].reshape(rows, cols)
+    except (OSError, KeyError, ValueError):
+        return True
+    c = LAND_CELL_DEG
+
+    def clip(x: float, hi: int) -> int:
+        return max(0, min(hi - 1, int(math.floor(x))))
+
+    i0, i1 = clip((90.0 - max(lat0, lat1)) / c, rows), clip((90.0 - min(lat0, lat1)) / c, rows)
+    j0, j1 = clip((min(lon0, lon1) + 180.0) / c, cols), clip((max(lon0, lon1) + 180.0) / c, cols)
+    return bool(cells[i0:i1 + 1, j0:j1 + 1].any())
+
+
 def _coastline(ax: Any, lat0: float, lat1: float, lon0: float, lon1: float) -> bool:
+    """The land and its coastline in the box; False (nothing drawn, the raster not loaded) over open sea."""
+    if not land_near(lat0, lat1, lon0, lon1):
+        return False
     from global_land_mask import globe
 
     n = 500
@@ -334,3 +373,12 @@ def plot_all(
             plot_track(cols, p, waypoints, chart=chart)
         out.append(p)
     return out
+
+
+if __name__ == "__main__":  # python -m stand.plots --land-index: make stand/land_index.npz again
+    import sys
+
+    if sys.argv[1:] != ["--land-index"]:
+        raise SystemExit("usage: python -m stand.plots --land-index")
+    build_land_index()
+    print(LAND_INDEX)

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from .imc import PidGains, controller_tf
 
@@ -81,6 +80,8 @@ def discrete_response(d: DiscretePid, w: np.ndarray) -> np.ndarray:
 
 
 def continuous_response(g: PidGains, w: np.ndarray) -> np.ndarray:
+    from scipy import signal  # only for this check: scipy.signal is most of a stand run's start-up imports
+
     num, den = controller_tf(g.K, g.T, g.beta)
     _, h = signal.freqs(num, den, worN=w)
     return np.asarray(h)
