@@ -437,7 +437,7 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         # the core's behaviour: the integer core (its C and Python builds are bit-exact) or the twin; which
         # build stepped is `core_build` (scripts/run-folder-digest leaves it out, as the wall time)
         "core": "twin" if sc.core == "twin" else "fixed",
-        "core_build": getattr(stand, "core_build", None),
+        "core_build": stand.core_build,
         "law": sc.law,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
@@ -454,9 +454,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "rudder_limit_deg": limit_deg,
         "events": rec.events[:2000],
     }
-    notice = getattr(stand, "core_notice", None)
-    if notice:
-        extra["core_notice"] = notice
+    if stand.core_notice:
+        extra["core_notice"] = stand.core_notice
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)

@@ -45,6 +45,8 @@ class StandAPI(Protocol):
     `tests/stand/stand_fakes.FakeStand`)."""
 
     panel: Panel
+    core_build: str  # which build of the autopilot's core steps: c | python | twin (metrics.json core_build)
+    core_notice: str | None  # why the default core fell back to the Python one (None: it did not)
 
     @property
     def sim_time(self) -> float: ...

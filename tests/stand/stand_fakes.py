@@ -59,6 +59,7 @@ class FakeStand:
         u_nom: float = 7.0,
     ) -> None:
         self.sim_time = 0.0
+        self.core_build, self.core_notice = "python", None
         self.ts = 0.1
         self.lat, self.lon = lat, lon
         self.heading, self.r, self.rudder, self.order = heading, 0.0, 0.0, 0.0
