@@ -15,7 +15,6 @@ Today's path: the tree of `--baseline` (`side_by_side.BASELINE`) run by this vir
 from __future__ import annotations
 
 import argparse
-import re
 import tempfile
 from pathlib import Path
 
@@ -23,15 +22,19 @@ import side_by_side as sbs
 
 
 def short_scenario(name: str, seconds: float, folder: Path) -> Path:
-    """The shipped scenario `name` with `duration` set to `seconds` (its events past the end never come)."""
-    src = (sbs.ROOT / "stand" / "scenarios" / f"{name}.toml").read_text()
-    h, rest = divmod(int(seconds), 3600)
-    text, n = re.subn(r'(?m)^duration(_s)? = .*$', f'duration = "{h:02d}:{rest // 60:02d}:{rest % 60:02d}"',
-                      src, count=1)
-    if not n:
-        raise SystemExit(f"{name}: no top-level duration to cut")
+    """The shipped scenario `name` cut to `seconds` (its events from then on left out)."""
+    import tomllib
+
+    import tomli_w
+
+    from events.parse import parse_time
+
+    data = tomllib.loads((sbs.ROOT / "stand" / "scenarios" / f"{name}.toml").read_text())
+    data.pop("duration_s", None)
+    data["duration"] = f"{int(seconds) // 3600:02d}:{int(seconds) % 3600 // 60:02d}:{int(seconds) % 60:02d}"
+    data["event"] = [e for e in data.get("event", []) if parse_time(e["t"]) < seconds]
     path = folder / f"{name}-{int(seconds)}s.toml"
-    path.write_text(text)
+    path.write_text(tomli_w.dumps(data))
     return path
 
 
