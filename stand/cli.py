@@ -16,6 +16,7 @@ SUBCOMMANDS = {
     "run": "stand.scenario_cmd",
     "compare": "stand.compare",
     "console": "stand.console",
+    "campaign": "stand.campaign.cli",
     "sniff": "bus.sniff",
     "record": "bus.record",
 }
