@@ -6,13 +6,16 @@
   faster on this 2-core machine.
 * overhead: N tiny runs (a few seconds of sim time) one by one in this process, then the same runs as tasks
   on a 1-worker local cluster: the overhead per run on the engine is the difference per run; goal <= 0.5 s.
+* legs: `stand crossing --quick` with `--legs serial` (one voyage) and `--legs parallel` (each leg its own
+  voyage from its port, side by side on the engine's local workers): the whole command's wall time.
 * stress: a campaign of at least 200 short runs (`seaways` cut to --stress-duration s) on a cluster of real
   processes (`dask scheduler` + 2 `dask worker`, stand/campaign/procs.py) while a worker is killed
   (SIGKILL) every --kill-every s and a new one started: no run lost, none done twice (rows in the journal
   per run), the retries counted from the scheduler's event log.
 
-    .venv/bin/python bench/bench_campaign.py [--only smoke,overhead,stress] [--out runs/bench-campaign]
-                                             [--tiny 20] [--stress-duration 60] [--kill-every 8] [--json]
+    .venv/bin/python bench/bench_campaign.py [--only smoke,overhead,stress,legs] [--out runs/bench-campaign]
+                                             [--tiny 20] [--stress-duration 60] [--kill-every 8]
+                                             [--legs-scale 0.02] [--json]
 """
 
 from __future__ import annotations
@@ -109,9 +112,33 @@ def bench_stress(out: Path, duration: float, kill_every: float) -> dict[str, Any
             "retried": res.retried, "starts": res.starts, "wall_time_s": round(res.wall_time_s, 1)}
 
 
+def bench_legs(out: Path, scale: str) -> dict[str, Any]:
+    """`stand crossing --duration-scale SCALE` with --legs serial, then parallel: the whole command's wall
+    time (start-up, engine, merge and plots included) and the voyage's figures of each."""
+    import subprocess
+
+    res: dict[str, Any] = {"scale": scale}
+    for mode in ("serial", "parallel"):
+        folder = fresh(out / f"crossing-{mode}")
+        t0 = time.perf_counter()
+        argv = ["crossing", "--duration-scale", scale, "--legs", mode, "--out", str(folder), "--json",
+                "--no-progress"]
+        p = subprocess.run([sys.executable, "-m", "stand.cli", *argv], capture_output=True, text=True,
+                           check=True)
+        wall = time.perf_counter() - t0
+        m = json.loads(p.stdout)
+        res[mode] = {"command_s": round(wall, 1), "run_wall_s": m["wall_time_s"], "sim_h":
+                     round(m["sim_time_s"] / 3600, 2), "heading_rms_deg": m["heading_rms_deg"],
+                     "max_overshoot_deg": m["max_overshoot_deg"],
+                     "legs_km": [lg["distance_km"] for lg in m["legs"]]}
+    res["speedup"] = round(res["serial"]["command_s"] / res["parallel"]["command_s"], 2)
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", default="smoke,overhead,stress")
+    ap.add_argument("--only", default="smoke,overhead,stress,legs")
+    ap.add_argument("--legs-scale", default="0.02", help="the crossing's --duration-scale (0.02: --quick)")
     ap.add_argument("--out", type=Path, default=Path("runs/bench-campaign"))
     ap.add_argument("--tiny", type=int, default=20, help="runs of the overhead measurement")
     ap.add_argument("--stress-duration", type=float, default=60.0, help="sim time of each stress run, s")
@@ -140,6 +167,14 @@ def main() -> int:
         print(f"stress ({st['runs']} runs of {st['duration_s']:g} s, {st['kills']} workers killed and "
               f"restarted): {st['lost']} lost, {st['done_twice']} done twice, {st['failed']} failed, "
               f"{st['retried']} retried ({st['starts']} starts) in {st['wall_time_s']} s", flush=True)
+    if "legs" in only:
+        res["legs"] = lg = bench_legs(out, args.legs_scale)
+        for mode in ("serial", "parallel"):
+            x = lg[mode]
+            print(f"crossing x{lg['scale']} --legs {mode}: {x['command_s']} s (the run {x['run_wall_s']} s), "
+                  f"sim {x['sim_h']} h, heading RMS {x['heading_rms_deg']} deg, largest overshoot "
+                  f"{x['max_overshoot_deg']} deg, legs {x['legs_km']} km", flush=True)
+        print(f"  parallel / serial: x{lg['speedup']}", flush=True)
     if args.json:
         print(json.dumps(res))
     ok = True

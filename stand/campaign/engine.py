@@ -148,7 +148,7 @@ def run_campaign(
         with ExitStack() as stack:
             client, n, address = open_engine(scheduler, workers, stack)
             res.workers, res.scheduler = n, address
-            client.run(warm)
+            client.run(warm, on_error="ignore")  # a worker lost while warming up is no failure
             res.engine_start_s = time.perf_counter() - t_engine
             journal = Journal(out)
             stack.callback(journal.close)
