@@ -160,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
         metrics = run_parallel(sc, out, setup)
     else:
         metrics = drive.run(sc, out, setup)
+    if metrics.get("core_notice"):
+        print(f"stand: {metrics['core_notice']}", file=sys.stderr)
     if args.json:
         print_json(metrics)
     else:
