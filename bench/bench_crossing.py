@@ -13,7 +13,8 @@ real-time factor of `stand crossing` (each a child process; the two alternate, `
 Today's path: the tree of `--baseline` (default `side_by_side.BASELINE`, main when issue 17's work began:
 the Python core in the stand, start-up and plots as they were), run by this virtualenv's Python. The new
 path: this checkout, its defaults (the C core in-process when it builds). Both write the same run folder
-(the same ticks, the same metrics); the bench checks that the two runs' tick counts and heading RMS agree.
+(the same ticks, the same metrics) unless the behaviour changed since the baseline (a control-law change):
+the bench says so when the two runs' tick counts or heading RMS differ.
 
 Prints, per path, the whole command's wall and CPU (the child's rusage: start-up, loop, plots) and the loop's
 own (metrics.json `wall_time_s`, `cpu_time_s`), the real-time factor, and new / today ratios; with a
@@ -164,10 +165,11 @@ def side_by_side(args: argparse.Namespace) -> int:
         }
         m = ss[0].metrics
         same = m["ticks"] == ref["ticks"] and m.get("heading_rms_deg") == ref.get("heading_rms_deg")
+        differ = "" if same else " | results differ from the baseline (its behaviour changed since)"
         rtf = m["sim_time_s"] / max(r["loop_wall"], 1e-9)
         print(f"  {w.label:10s} command {r['wall']:7.1f} s wall, {r['cpu']:7.1f} s CPU | loop "
               f"{r['loop_wall']:7.1f} s wall, {r['loop_cpu']:7.1f} s CPU, x{rtf:.0f} real time | core "
-              f"{m.get('core_build') or m.get('core')}{'' if same else ' | RESULTS DIFFER from today'}")
+              f"{m.get('core_build') or m.get('core')}{differ}")
     t = rows["today"]
     for label, r in rows.items():
         if label == "today":
