@@ -53,6 +53,7 @@ def record_crossing(scale: float = 0.001, seed: int = 1) -> tuple[io.Config, int
     sc = S.load(CROSSING)
     sc.duration_scale = scale
     sc.seed = seed
+    sc.core = "python"  # the closed loop on the reference core: the C port is what the vectors check
     rec = CoreRecorder()
     with tempfile.TemporaryDirectory(prefix="crossing_") as tmp:
         drive.run(sc, Path(tmp), drive.RunSetup(
