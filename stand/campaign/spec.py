@@ -55,7 +55,7 @@ OVERRIDES: dict[str, Override] = {
     "beta": Override("float", 0.1, 10000.0, help="IMC design parameter beta, s"),
     "switching": Override("choice", choices=S.SWITCHING, help="controller switching"),
     "steering": Override("gear", help="steering gear profile (plant_emulator/steering_gear.py)"),
-    "core": Override("choice", choices=S.CORES, help="autopilot core: fixed | twin"),
+    "core": Override("choice", choices=S.CORES, help="autopilot core: fixed | c | python | twin"),
     "rudder_limit_deg": Override("float", 1.0, 90.0, help="the autopilot's rudder limit, deg"),
     "rot_deg_s": Override("float", 0.01, 5.0, help="the preset rate of turn, deg/s"),
     "fault": Override("fault", help='a fault set of [faults] by name, or "none"'),
