@@ -6,6 +6,9 @@ frame payloads -> raw field integers (fast-packet reassembly included).
 
 Also NMEA 0183 HDT: our builder and strict gate (checksum, length, ranges, SI) beside plain pynmea2.
 
+Our codec twice: as imported (compiled by mypyc when `python -m bus.native build` has run: issue 17) and
+`pure`, the same source run by the interpreter (`bus.native.load_pure`), side by side.
+
 Baselines, same fields, same machine, same run:
   * naive     a per-field bit-string codec (format each field as a binary string, join, int(), to_bytes)
   * cantools  cantools 45 Message.encode/decode with the same layout built in code (plus our fast-packet
@@ -29,7 +32,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bus.n2k import ids, pgns  # noqa: E402
+from bus import native  # noqa: E402
+from bus.n2k import fastpacket, ids, pgns  # noqa: E402
 from bus.n2k.fastpacket import FastPacketSender, Reassembler  # noqa: E402
 
 VALUES = {
@@ -87,15 +91,17 @@ def rates(fns: dict[str, Callable[[], Any]], seconds: float, rounds: int = 5) ->
 # --- ours ---------------------------------------------------------------------------------------------
 
 
-def ours(pgn: int) -> tuple[Callable[[], Any], Callable[[], Any]]:
-    d = pgns.get(pgn)
+def ours(pgn: int, pg: Any = pgns, fp: Any = fastpacket) -> tuple[Callable[[], Any], Callable[[], Any]]:
+    """Our codec: `bus.n2k.pgns` and `bus.n2k.fastpacket` as imported (compiled when `bus.native` built them),
+    or the modules given (`native.load_pure`: the same source run by the interpreter)."""
+    d = pg.get(pgn)
     values = VALUES[pgn]
     if not d.fast:
         payload = d.encode(values)
         return (lambda: d.encode(values)), (lambda: d.decode(payload))
-    sender = FastPacketSender()
+    sender = fp.FastPacketSender()
     frames = sender.frames(pgn, d.encode(values))
-    reasm = Reassembler()
+    reasm = fp.Reassembler()
 
     def enc() -> list[bytes]:
         return sender.frames(pgn, d.encode(values))
@@ -262,6 +268,8 @@ def main(argv: list[str] | None = None) -> int:
     for pgn in (127250, 127237):
         fns: dict[str, Callable[[], Any]] = {}
         fns["ours_encode"], fns["ours_decode"] = ours(pgn)
+        fns["pure_encode"], fns["pure_decode"] = ours(
+            pgn, native.load_pure("bus.n2k.pgns"), native.load_pure("bus.n2k.fastpacket"))
         fns["naive_encode"], fns["naive_decode"] = naive(pgn)
         ct = cantools_codec(pgn)
         if ct:
@@ -274,15 +282,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(
             json.dumps(
-                {"unit": "messages per CPU second", "python": sys.version.split()[0], "results": results}
+                {"unit": "messages per CPU second", "python": sys.version.split()[0],
+                 "compiled": native.is_compiled(pgns), "results": results}
             )
         )
         return 0
-    print(f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds)")
+    how = "compiled (bus.native, mypyc)" if native.is_compiled(pgns) else "pure Python (not built)"
+    print(f"NMEA 2000 codec, messages per CPU second (Python {sys.version.split()[0]}, best of 5 rounds); "
+          f"ours: {how}, pure: the same source on the interpreter")
     print(f"{'PGN':<22} {'codec':<10} {'encode':>12} {'decode':>12}")
     names = {"127250": "127250 (1 frame)", "127237": "127237 (4 frames)", "HDT": "NMEA 0183 HDT"}
     for pgn, row in results.items():
-        for codec in ("ours", "naive", "cantools", "nmea2000", "pynmea2"):
+        for codec in ("ours", "pure", "naive", "cantools", "nmea2000", "pynmea2"):
             if f"{codec}_encode" not in row and f"{codec}_decode" not in row:
                 continue
             enc, dec = row.get(f"{codec}_encode"), row.get(f"{codec}_decode")

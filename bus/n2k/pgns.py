@@ -231,7 +231,9 @@ class PgnDef:
     def data_fields(self) -> tuple[Field, ...]:
         return tuple(f for f in self.fields if f.kind in (NUMBER, LOOKUP, BITLOOKUP, PGN_FIELD, STRING_FIX))
 
-    def encode(self, values: Mapping[str, int | str]) -> bytes:
+    def encode(self, values: Mapping[str, object]) -> bytes:
+        """The payload of raw field integers (fixed strings as str). Typed `object`: a value of another type
+        raises the EncodeError below (a compiled build, bus/native.py, checks annotations at run time)."""
         acc = self._ones
         ops = self._encode_ops
         for name, v in values.items():
@@ -251,9 +253,10 @@ class PgnDef:
                     if isinstance(v, bool) or not isinstance(v, int):
                         raise EncodeError(f"{self.pgn}.{name}: raw values are integers, got {v!r}")
                     v = int(v)
-                if v < lo or v > hi:
-                    raise EncodeError(f"{self.pgn}.{name}: {v} outside {lo}..{hi}")
-                iv = v & mask
+                n: int = v  # type: ignore[assignment]
+                if n < lo or n > hi:
+                    raise EncodeError(f"{self.pgn}.{name}: {n} outside {lo}..{hi}")
+                iv = n & mask
             acc = (acc & clear) | (iv << shift)
         return acc.to_bytes(self.length, "little")
 

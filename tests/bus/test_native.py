@@ -1,0 +1,124 @@
+"""The compiled frame path (`bus.native`, mypyc) against the pure-Python source: the same results.
+
+In one process: the modules as imported (compiled when `python -m bus.native build` has run) beside a copy
+run from their `.py` source (`native.load_pure`). In another: ``STAND_PURE_PYTHON=1`` imports the source
+although a build is there. Without a build both sides are the interpreter's, and the tests still pass."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bus import native
+from bus.n2k import fastpacket, ids, pgns, systime
+
+ROOT = Path(__file__).resolve().parents[2]
+PURE_PGNS = native.load_pure("bus.n2k.pgns")
+PURE_FP = native.load_pure("bus.n2k.fastpacket")
+PURE_IDS = native.load_pure("bus.n2k.ids")
+PURE_TIME = native.load_pure("bus.n2k.systime")
+
+
+def _values(d: pgns.PgnDef, rng: random.Random) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for f in d.fields:
+        if f.kind in (pgns.RESERVED, pgns.SPARE):
+            continue
+        if f.kind == pgns.STRING_FIX:
+            out[f.name] = "".join(rng.choice("ABC xyz019") for _ in range(rng.randint(0, f.length // 8)))
+            continue
+        lo = -(1 << (f.length - 1)) if f.signed else 0
+        hi = (1 << (f.length - 1)) - 1 if f.signed else (1 << f.length) - 1
+        out[f.name] = rng.choice((lo, hi, 0, rng.randint(lo, hi), rng.randint(lo, hi)))
+    return out
+
+
+def _outcome(fn, *args):  # type: ignore[no-untyped-def]
+    try:
+        return ("ok", fn(*args))
+    except Exception as exc:  # the same exception class and message on both paths
+        return (type(exc).__name__, str(exc))
+
+
+@pytest.mark.parametrize("pgn", sorted(pgns.PGNS))
+def test_every_pgn_encodes_and_decodes_alike(pgn: int) -> None:
+    rng = random.Random(pgn)
+    d, p = pgns.PGNS[pgn], PURE_PGNS.PGNS[pgn]
+    for _ in range(40):
+        values = _values(d, rng)
+        payload = d.encode(values)
+        assert payload == p.encode(values)
+        assert d.decode(payload) == p.decode(payload)
+        assert pgns.encode_raw(pgn, values) == PURE_PGNS.encode_raw(pgn, values)
+        junk = bytes(rng.randrange(256) for _ in range(d.length))
+        assert d.decode(junk) == p.decode(junk) and d.reserved_ok(junk) == p.reserved_ok(junk)
+    # bad input: the same error on both paths (a float, a bool, a str, out of range, an unknown field,
+    # a short payload)
+    name = next(f.name for f in d.fields if f.kind not in (pgns.RESERVED, pgns.SPARE, pgns.STRING_FIX))
+    for bad in ({name: 1.5}, {name: True}, {name: "x"}, {name: 1 << 70}, {"noSuchField": 1}):
+        assert _outcome(d.encode, bad) == _outcome(p.encode, bad)
+    assert _outcome(d.decode, b"\x00") == _outcome(p.decode, b"\x00")
+
+
+def test_fast_packets_split_and_reassemble_alike() -> None:
+    rng = random.Random(7)
+    fast = sorted(pgn for pgn, d in pgns.PGNS.items() if d.fast)
+    a, b = fastpacket.FastPacketSender(), PURE_FP.FastPacketSender()
+    ra, rb = fastpacket.Reassembler(), PURE_FP.Reassembler()
+    for k in range(300):
+        pgn = rng.choice(fast)
+        payload = bytes(rng.randrange(256) for _ in range(rng.randint(1, 223)))
+        fa, fb = a.frames(pgn, payload), b.frames(pgn, payload)
+        assert fa == fb
+        if k % 7 == 0 and len(fa) > 2:  # a lost frame: both discard alike
+            del fa[1]
+        if k % 11 == 0:
+            fa = fa + fa[:1]  # a repeated first frame
+        got_a = [ra.push(35, pgn, f, k * 0.1) for f in fa]
+        got_b = [rb.push(35, pgn, f, k * 0.1) for f in fa]
+        assert got_a == got_b
+    assert ra.counters == rb.counters
+
+
+def test_identifiers_and_system_time_alike() -> None:
+    rng = random.Random(3)
+    for _ in range(2000):
+        prio, src = rng.randrange(8), rng.randrange(254)
+        pgn = rng.choice((59904, 60928, 126208, 126992, 127245, 127250, 129029, 65300, 61184))
+        dst = rng.randrange(256)
+        assert _outcome(ids.compose, prio, pgn, src, dst) == _outcome(PURE_IDS.compose, prio, pgn, src, dst)
+        aid = rng.randrange(1 << 29)
+        assert ids.split(aid) == PURE_IDS.split(aid) and ids.split_plain(aid) == PURE_IDS.split_plain(aid)
+        t = rng.uniform(0.0, 4e9)
+        assert systime.to_raw(t) == PURE_TIME.to_raw(t)
+
+
+def _status(env: dict[str, str]) -> dict[str, object]:
+    out = subprocess.run([sys.executable, "-m", "bus.native_cli", "status", "--json"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120, check=True)
+    return json.loads(out.stdout)  # type: ignore[no-any-return]
+
+
+def test_pure_python_is_selected_by_the_environment() -> None:
+    env = {k: v for k, v in os.environ.items() if k != native.PURE_ENV}
+    pure = _status({**env, native.PURE_ENV: "1"})
+    assert pure["pure_requested"] is True and not any(pure["compiled"].values())  # type: ignore[union-attr]
+    default = _status(env)
+    built = default["built"] and not default["stale"]
+    assert all(default["compiled"].values()) == built  # type: ignore[union-attr]
+
+
+def test_a_changed_source_makes_the_build_stale(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    stamp = tmp_path / "_native.json"
+    monkeypatch.setattr(native, "STAMP", stamp)
+    assert native.stale()  # no build
+    stamp.write_text(json.dumps(native.digests()))
+    assert not native.stale()
+    stamp.write_text(json.dumps({**native.digests(), "bus.n2k.pgns": "0" * 64}))
+    assert native.stale()
