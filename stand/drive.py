@@ -217,6 +217,7 @@ class RunSetup:
     stop_on_arrival: bool = True
     stand_factory: Callable[[Scenario, Path, Mapping[str, float]], Any] | None = None
     notes: list[str] = dataclasses.field(default_factory=list)
+    plots: bool = True  # plots/*.png (a campaign's runs leave them out by default: `stand campaign`)
 
 
 def route_of(sc: Scenario) -> list[R.Waypoint] | None:
@@ -434,7 +435,10 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "beta": sc.beta,
         "switching": sc.switching,
         "switching_rule": switching_rule(sc),
-        "core": sc.core,
+        # the core's behaviour: the integer core (its C and Python builds are bit-exact) or the twin; which
+        # build stepped is `core_build` (scripts/run-folder-digest leaves it out, as the wall time)
+        "core": "twin" if sc.core == "twin" else "fixed",
+        "core_build": getattr(stand, "core_build", None),
         "law": sc.law,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
@@ -451,6 +455,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "rudder_limit_deg": limit_deg,
         "events": rec.events[:2000],
     }
+    notice = getattr(stand, "core_notice", None)
+    if notice:
+        extra["core_notice"] = notice
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)
@@ -501,22 +508,24 @@ def write_outputs(
     limit_deg: float,
     setup: RunSetup,
 ) -> None:
-    from stand import plots
     from stand.report import write_report
 
     rec.write_csv(out_dir / "timeseries.csv")
     (out_dir / "metrics.json").write_text(
         json.dumps(metrics, indent=2, allow_nan=False, default=float) + "\n", encoding="utf-8"
     )
-    cols = rec.columns()
-    pl = plots.plot_all(
-        cols,
-        out_dir / "plots",
-        waypoints=wps or (),
-        rudder_limit_deg=limit_deg,
-        u_nom=u_nom,
-        chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
-    )
+    pl = []
+    if setup.plots:
+        from stand import plots
+
+        pl = plots.plot_all(
+            rec.columns(),
+            out_dir / "plots",
+            waypoints=wps or (),
+            rudder_limit_deg=limit_deg,
+            u_nom=u_nom,
+            chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
+        )
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,
@@ -540,6 +549,8 @@ def write_outputs(
         "seed": sc.seed,
     }
     notes = list(setup.notes)
+    if metrics.get("core_notice"):
+        notes.append(f"Core: {metrics['core_notice']}.")
     pc = metrics.get("panel")
     if pc:
         notes.append(
