@@ -4,6 +4,7 @@ the NMEA 2000 bus load of the default wiring at real time.
     .venv/bin/python bench/bench_lockstep.py [--ticks 5000] [--zenoh-ticks 3000] [--pairs 3] [--realtime 20]
                                              [--json]
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
+    .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
    and NMEA taps off): the lean in-process bus (`inproc`, default) side by side with python-can's
@@ -17,6 +18,10 @@ the NMEA 2000 bus load of the default wiring at real time.
    transport's own lockstep exchange (`bench/bench_zenoh.py`'s one frame each way, python-can over
    ZenohBus, no node), and the CPU time per tick of each side (the plant: this process; the autopilot:
    its /proc/PID/stat, 10 ms resolution).
+4. `--only paths` (issue 17): item 2 on the old hot path (`STAND_PURE_PYTHON=1`, `STAND_PLANT_KERNEL=python`
+   in both processes) and on the new one (the compiled frame path `bus.native` and the compiled plant
+   step), alternating, each run a child process; ticks/s as a share of the transport alone measured in
+   the same child.
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -34,6 +39,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -175,16 +181,65 @@ def busload_realtime(seconds: float) -> dict[str, float | int]:
     return load.as_dict()
 
 
+#: the old hot path (issue 17): the pure-Python frame path and the plant's Python objects, in both processes
+OLD_PATH = {"STAND_PURE_PYTHON": "1", "STAND_PLANT_KERNEL": "python"}
+NEW_PATH = {"STAND_PURE_PYTHON": "0", "STAND_PLANT_KERNEL": "compiled"}
+
+
+def paths(ticks: int, pairs: int, as_json: bool) -> int:
+    """Issue 17: the two processes over Zenoh on the old hot path and on the new one (compiled frame path and
+    plant step), alternating `pairs` times, each run a child process of this script (the path is chosen at
+    import), with the transport alone measured in each child beside them."""
+    runs: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
+    for _ in range(max(1, pairs)):
+        for name, env in (("old", OLD_PATH), ("new", NEW_PATH)):
+            out = subprocess.run(
+                [sys.executable, __file__, "--only", "zenoh", "--pairs", "1", "--batched-only",
+                 "--zenoh-ticks", str(ticks), "--json"],
+                env={**os.environ, **env}, capture_output=True, text=True, check=True, timeout=1800)
+            runs[name].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    summary: dict[str, dict[str, dict[str, float]]] = {}
+    for name, rs in runs.items():
+        for w in ("n2k", "n0183"):
+            ticks_s = [r["zenoh_two_process"][f"{w}/batched"]["ticks_per_s"] for r in rs]
+            base = [r["zenoh_transport_baseline"]["ticks_per_s"] for r in rs]
+            cpu_p = [r["zenoh_two_process"][f"{w}/batched"]["cpu_us_per_tick_plant"] for r in rs]
+            cpu_a = [r["zenoh_two_process"][f"{w}/batched"]["cpu_us_per_tick_autopilot"] for r in rs]
+            summary.setdefault(name, {})[w] = {
+                "ticks_per_s": statistics.median(ticks_s), "min": min(ticks_s), "max": max(ticks_s),
+                "transport_ticks_per_s": statistics.median(base),
+                "of_transport": statistics.median(t / b for t, b in zip(ticks_s, base, strict=True)),
+                "cpu_us_per_tick_plant": statistics.median(cpu_p),
+                "cpu_us_per_tick_autopilot": statistics.median(cpu_a)}
+    if as_json:
+        print(json.dumps({"paths": summary, "runs": len(runs["old"])}))
+        return 0
+    print(f"issue 17: two processes over Zenoh, old path (pure frame path + Python plant objects) against "
+          f"the new (compiled), {len(runs['old'])} alternating runs each, {ticks} ticks per run")
+    for w in ("n2k", "n0183"):
+        for name in ("old", "new"):
+            r = summary[name][w]
+            print(f"  {w:5s} wiring, {name} path: {r['ticks_per_s']:6.0f} ticks/s median ({r['min']:.0f}-"
+                  f"{r['max']:.0f}) = {100 * r['of_transport']:.0f} % of the transport alone "
+                  f"({r['transport_ticks_per_s']:.0f} ticks/s in the same runs); CPU per tick: plant "
+                  f"{r['cpu_us_per_tick_plant']:.0f} us, autopilot {r['cpu_us_per_tick_autopilot']:.0f} us")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--zenoh-ticks", type=int, default=3000)
     ap.add_argument("--pairs", type=int, default=3, help="two-process runs of each kind, alternating")
     ap.add_argument("--realtime", type=float, default=20.0)
-    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload"))
+    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths"))
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--batched-only", action="store_true", help=argparse.SUPPRESS)  # a child of --only paths
     a = ap.parse_args()
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
+    if a.only == "paths":
+        return paths(a.zenoh_ticks, a.pairs, a.json)
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):
@@ -204,7 +259,7 @@ def main() -> int:
         runs: dict[str, list[dict[str, float]]] = {}
         for _ in range(max(1, a.pairs)):
             for w in ("n2k", "n0183"):
-                for batch in (True, False):
+                for batch in ((True,) if a.batched_only else (True, False)):
                     runs.setdefault(f"{w}/{'batched' if batch else 'per-frame'}", []).append(
                         zenoh_two_process(a.zenoh_ticks, w, batch))
         z = {k: _summary(v) for k, v in runs.items()}
