@@ -38,8 +38,9 @@ def columns(camp: Campaign, rows: list[dict[str, Any]]) -> list[str]:
 
 
 def ordered(camp: Campaign, rows: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """The campaign's rows in its order (not the order they came back in)."""
-    return [rows[r.id] for r in camp.runs if r.id in rows]
+    """The campaign's rows in its order (not the order they came back in; `index` its place in the file as
+    it is now, should a re-run list the runs in another order)."""
+    return [{**rows[r.id], "index": r.index} for r in camp.runs if r.id in rows]
 
 
 def write_csv(path: Path, camp: Campaign, rows: list[dict[str, Any]]) -> None:

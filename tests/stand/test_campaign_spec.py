@@ -105,3 +105,14 @@ def test_cli_list_and_user_errors(tmp_path, capsys):
     assert cli.main(["campaign", "nosuch", "--out", str(tmp_path / "c")]) == 2
     assert "shipped: laws, seaways, smoke" in capsys.readouterr().err
     assert json.loads  # --json is covered by tests/stand/test_campaign_engine.py
+
+
+def test_results_follow_the_campaign_order_of_now():
+    from stand.campaign import results as RS
+
+    camp = C.loads(GOOD, "t.toml")
+    rows = {r.id: {"id": r.id, "index": r.index, "status": "ok"} for r in camp.runs}  # as journaled
+    other = C.loads(GOOD.replace('["steps-1", "zigzag"]', '["zigzag", "steps-1"]'), "t.toml")
+    got = RS.ordered(other, rows)
+    assert [r["id"] for r in got] == [r.id for r in other.runs]
+    assert [r["index"] for r in got] == list(range(len(other.runs)))
