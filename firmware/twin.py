@@ -118,6 +118,8 @@ class Twin:
         self.fb = 0.0
         self.hr = 0.0
         self.wdb = 0.0
+        self.wn = 0.0  # the weather helm's north and east components: helm = wn cos(psi) + we sin(psi)
+        self.we = 0.0
         self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
         self.order_db = cfg.order_db * FINE_RAD
         self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
@@ -176,6 +178,8 @@ class Twin:
         rud = self.rudder if self.rudder_age <= self.cfg.rudder_timeout else self.order
         lim = self.rudder_limit
         self.u = self.integ = self.order = _clamp(rud, -lim, lim)
+        self.wn = self.integ * math.cos(self.heading)  # the weather helm in the earth frame (planned law)
+        self.we = self.integ * math.sin(self.heading)
         self.offh_ticks = 0
         self.steer_model = self.u
         self.steer_ticks = 0
@@ -263,8 +267,9 @@ class Twin:
         self.order = self.u
 
     def _at_speed(self) -> tuple[float, float, float, float]:
-        """The model's coefficients at the measured speed (planned.speed_segment / at_speed): r_max and a_max
-        per rad of rudder limit, 1/K and T/K, linear in the speed between the working points."""
+        """The model's coefficients at the measured speed (planned.speed_segment, at_speed, feedforward):
+        r_max and a_max per rad of rudder limit (linear in the speed between the working points), 1/K and T/K
+        (of K and T linear in the speed)."""
         pts = self.d.planned
         speeds = [p.speed for p in self.d.bank.points]
 
@@ -284,8 +289,9 @@ class Twin:
             return coef(lo + 1)
         w = (u - speeds[lo]) / (speeds[lo + 1] - speeds[lo])
         a, b = coef(lo), coef(lo + 1)
-        return (a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]),
-                a[3] + w * (b[3] - a[3]))
+        k = pts[lo].K + w * (pts[lo + 1].K - pts[lo].K)  # the feedforward: K and T linear in the speed
+        t = pts[lo].T + w * (pts[lo + 1].T - pts[lo].T)
+        return a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), 1.0 / k, t / k
 
     def _planned(self) -> None:
         """The planned law in floats (firmware/core/planned.py)."""
@@ -338,11 +344,15 @@ class Twin:
             ff = c_fa * acc + c_fr * self.rr
             raw = g.kp * e + g.kd * (self.rr - rm)
             self.fb += self.wf * (raw - self.fb)
+            hc, hs = math.cos(self.heading), math.sin(self.heading)
+            self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)  # the helm follows the heading
             pre = ff + self.fb + self.integ
             if not turning:
                 inc = g.ki * ts * e
                 if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
-                    self.integ = _clamp(self.integ + inc, -lim, lim)
+                    self.wn = _clamp(self.wn + inc * hc, -lim, lim)
+                    self.we = _clamp(self.we + inc * hs, -lim, lim)
+                    self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)
             target = ff + self.fb + self.integ
             self.exceeded = abs(target) > lim
             target = _clamp(target, -lim, lim)

@@ -66,6 +66,47 @@ static uint16_t fine_to_wire(int32_t x)
     return (uint16_t)norm_wire((int32_t)ap_rshift_round(x, AP_FINE_SHIFT));
 }
 
+/* sin over a quarter turn in 64 steps, Q14 (angle.SIN_Q14) */
+static const int16_t sin_q14_table[65] = {
+    0, 402, 804, 1205, 1606, 2006, 2404, 2801, 3196, 3590, 3981, 4370, 4756,
+    5139, 5520, 5897, 6270, 6639, 7005, 7366, 7723, 8076, 8423, 8765, 9102, 9434,
+    9760, 10080, 10394, 10702, 11003, 11297, 11585, 11866, 12140, 12406, 12665, 12916, 13160,
+    13395, 13623, 13842, 14053, 14256, 14449, 14635, 14811, 14978, 15137, 15286, 15426, 15557,
+    15679, 15791, 15893, 15986, 16069, 16143, 16207, 16261, 16305, 16340, 16364, 16379, 16384,
+};
+
+/* sin of y (0..16384 = a quarter turn), Q14, linear between the table's points (angle._quarter_sin) */
+static int32_t quarter_sin(int32_t y)
+{
+    int32_t i = y >> 8;
+    int32_t f = y & 255;
+    int32_t t = sin_q14_table[i];
+    if (f == 0) {
+        return t;
+    }
+    return t + (int32_t)ap_rshift_round((int64_t)(sin_q14_table[i + 1] - t) * f, 8);
+}
+
+/* sin of the phase ph (0..65535 = one turn), Q14 (angle.sin_q14) */
+static int32_t sin_q14(int32_t ph)
+{
+    int32_t q = (ph >> 14) & 3;
+    int32_t x = ph & 16383;
+    if (q == 0) {
+        return quarter_sin(x);
+    }
+    if (q == 1) {
+        return quarter_sin(16384 - x);
+    }
+    if (q == 2) {
+        return -quarter_sin(x);
+    }
+    return -quarter_sin(16384 - x);
+}
+
+/* a wire heading (0..HEADING_FULL-1) as a phase, 2^16 per turn (angle.heading_phase) */
+static int32_t heading_phase(int32_t h) { return ap_mul_shift32(h, AP_PHASE_M, AP_PHASE_S) & 65535; }
+
 /* ---- firmware/core/bank.py ----------------------------------------------------------------------- */
 
 static int32_t indicated_point(const ap_config_t *cfg, int32_t cur, int32_t stw, int32_t hyst)
@@ -162,6 +203,34 @@ static void planned_set_heading(ap_state_t *st, int32_t hts)
     st->rem = diff_fine(FINE(hts), st->pr);
 }
 
+/* The weather helm in the earth frame (planned.helm_at, helm_add, helm_seed): wn cos + we sin. */
+/* a (|a| <= the integrator's limit < 2^42) times c (|c| <= 2^14), >> HELM_Q rounded half up: the
+ * product and the sums below never reach int64's range, so plain arithmetic gives fixed.mul_shift64's
+ * result (saturating there) without its overflow checks. */
+static int64_t helm_mul(int64_t a, int32_t c)
+{
+    return ap_asr64(a * c + (INT64_C(1) << (AP_HELM_Q - 1)), AP_HELM_Q);
+}
+
+static int64_t planned_helm_at(const ap_state_t *st, int32_t c, int32_t s)
+{
+    return helm_mul(st->wn, c) + helm_mul(st->we, s);
+}
+
+static void planned_helm_add(ap_state_t *st, int32_t c, int32_t s, int64_t inc, int64_t ilim)
+{
+    inc = ap_clamp64(inc, -ilim, ilim);
+    st->wn = ap_clamp64(st->wn + helm_mul(inc, c), -ilim, ilim);
+    st->we = ap_clamp64(st->we + helm_mul(inc, s), -ilim, ilim);
+}
+
+static void planned_helm_seed(ap_state_t *st)
+{
+    int32_t ph = heading_phase(st->heading);
+    st->wn = helm_mul(st->integ, sin_q14((ph + 16384) & 65535));
+    st->we = helm_mul(st->integ, sin_q14(ph));
+}
+
 static void planned_engage(ap_state_t *st)
 {
     st->pr = FINE(st->heading);
@@ -170,6 +239,7 @@ static void planned_engage(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    planned_helm_seed(st);
 }
 
 static void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh)
@@ -223,6 +293,30 @@ static int32_t planned_at_speed(int32_t x, const int32_t *m, const uint8_t *s, i
         return y;
     }
     return ap_add32(y, ap_mul_shift32(ap_sub32(ap_mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, AP_SPEED_W_SHIFT));
+}
+
+/* (T acc + rr) / K with K and T of the model at the measured speed, linear between the points
+ * (planned.feedforward): point lo's 1/K and T/K times K_lo / K(U) (one 32-bit division) and T(U) / T_lo. */
+static int32_t planned_feedforward(const ap_config_t *cfg, int32_t rr, int32_t acc, int32_t seg)
+{
+    int lo = (int)(seg >> 16);
+    int32_t w = seg & 0xFFFF;
+    int32_t fr = ap_mul_shift32(rr, cfg->fr_m[lo], cfg->fr_s[lo]);
+    int32_t fa = ap_mul_shift32(acc, cfg->fa_m[lo], cfg->fa_s[lo]);
+    int32_t one = 1 << AP_SPEED_W_SHIFT;
+    int32_t den, g, tn;
+    if (w == 0) {
+        return ap_add32(fr, fa);
+    }
+    /* w <= 2^12, |kr|, |tr| < 2^19 (design): the products fit int32 */
+    den = one + (int32_t)ap_rshift_round((int64_t)w * cfg->kr[lo], AP_SPEED_W_SHIFT);
+    if (den < 1) {
+        den = 1;
+    }
+    g = (one << AP_SPEED_W_SHIFT) / den; /* both positive: truncation, as fixed.div_trunc */
+    tn = one + (int32_t)ap_rshift_round((int64_t)w * cfg->tr[lo], AP_SPEED_W_SHIFT);
+    fa = ap_mul_shift32(fa, tn, AP_SPEED_W_SHIFT);
+    return ap_mul_shift32(ap_add32(fr, fa), g, AP_SPEED_W_SHIFT);
 }
 
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
@@ -315,7 +409,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         st->fb = 0;
     } else {
         int hold = 0, turning_ref = 0;
-        int32_t seg, acc, e, ff, raw, pre;
+        int32_t seg, acc, e, ff, raw, pre, ph, hc, hs;
         int64_t ilim;
         if (st->frozen != 0) {
             int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
@@ -331,12 +425,16 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             turning_ref = 1;
         }
         e = planned_deadband(cfg, st, diff_fine(st->pr, hf), turning_ref);
-        ff = ap_add32(planned_at_speed(st->rr, cfg->fr_m, cfg->fr_s, seg),
-                      planned_at_speed(acc, cfg->fa_m, cfg->fa_s, seg));
+        ff = planned_feedforward(cfg, st->rr, acc, seg);
         raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
                        ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
         ilim = ap_lshift64(lim, AP_ISHIFT);
+        /* the weather helm follows the heading: fixed in the earth frame, resolved at the heading */
+        ph = heading_phase(st->heading);
+        hc = sin_q14((ph + 16384) & 65535);
+        hs = sin_q14(ph);
+        st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
         pre = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
         if (turning_ref == 0) {
             int s = (int)cfg->gi_s[p] - AP_ISHIFT;
@@ -347,7 +445,8 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
                 inc = ap_lshift64((int64_t)e * cfg->gi_m[p], -s);
             }
             if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
-                st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
+                planned_helm_add(st, hc, hs, inc, ilim);
+                st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
             }
         }
         target = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
@@ -433,6 +532,8 @@ static void state_clear(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    st->wn = 0;
+    st->we = 0;
 }
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)

@@ -47,7 +47,8 @@
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
     A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
-    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)
+    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)    \
+    A(int32_t, kr, AP_MAX_POINTS) A(int32_t, tr, AP_MAX_POINTS)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -61,7 +62,8 @@
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
-    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)        \
+    S(int64_t, wn) S(int64_t, we)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -153,7 +153,7 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
-        "us", "ui_m", "ui_s",
+        "us", "ui_m", "ui_s", "kr", "tr",
     )
 
     def __init__(self) -> None:
@@ -222,6 +222,8 @@ class Config:
         self.us = z  # the working points' speeds, 0.01 m/s (increasing)
         self.ui_m = z  # segment i (points i, i+1): 2**SPEED_W_SHIFT / (us[i+1] - us[i]) per 0.01 m/s
         self.ui_s = z
+        self.kr = z  # segment i: (K[i+1] / K[i] - 1) * 2**SPEED_W_SHIFT (K linear in the speed)
+        self.tr = z  # segment i: (T[i+1] / T[i] - 1) * 2**SPEED_W_SHIFT (T linear in the speed)
 
 
 class State:
@@ -235,6 +237,7 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "wn", "we",
     )
 
     def __init__(self) -> None:
@@ -284,3 +287,5 @@ class State:
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
         self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.wn = 0  # weather helm, earth frame: its north and east components, fine / 2**ISHIFT (int64);
+        self.we = 0  # the helm at heading psi = wn cos(psi) + we sin(psi) (planned law: st.integ)

@@ -22,12 +22,13 @@ rate of turn.
 
 from __future__ import annotations
 
-from .angle import diff_fine, norm_fine
+from .angle import diff_fine, heading_phase, norm_fine, sin_q14
 from .fixed import (
     abs32,
     add32,
     add64,
     clamp,
+    div_trunc,
     isqrt64,
     lshift32,
     lshift64,
@@ -86,6 +87,32 @@ def engage(st: State) -> None:
     st.fb = 0
     st.hr = 0
     st.wdb = 0
+    helm_seed(st)
+
+
+HELM_Q = 14  # the weather helm's cos/sin, Q14 (angle.sin_q14)
+
+
+def helm_at(st: State, c: int, s: int) -> int:
+    """The weather helm at the heading whose cos, sin (Q14) are ``c``, ``s``: wn cos + we sin."""
+    return add64(mul_shift64(st.wn, c, HELM_Q), mul_shift64(st.we, s, HELM_Q))
+
+
+def helm_add(st: State, c: int, s: int, inc: int, ilim: int) -> None:
+    """Integrate ``inc`` (the helm's change wanted at this heading) into the north and east components.
+
+    Every operand is within the rudder limit (``ilim`` < 2**42) and cos, sin within 2**14: no product or sum
+    saturates (the C port multiplies plainly)."""
+    inc = clamp(inc, -ilim, ilim)
+    st.wn = clamp(add64(st.wn, mul_shift64(inc, c, HELM_Q)), -ilim, ilim)
+    st.we = clamp(add64(st.we, mul_shift64(inc, s, HELM_Q)), -ilim, ilim)
+
+
+def helm_seed(st: State) -> None:
+    """The earth-frame weather helm from ``st.integ`` at the present heading (engage)."""
+    ph = heading_phase(st.heading)
+    st.wn = mul_shift64(st.integ, sin_q14((ph + 16384) & 65535), HELM_Q)
+    st.we = mul_shift64(st.integ, sin_q14(ph), HELM_Q)
 
 
 def heading_rate(st: State, moved_fine: int, fresh: int) -> None:
@@ -135,6 +162,26 @@ def at_speed(x: int, m: tuple[int, ...], s: tuple[int, ...], seg: int) -> int:
     if w == 0:
         return y
     return add32(y, mul_shift32(sub32(mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, SPEED_W_SHIFT))
+
+
+def feedforward(cfg: Config, rr: int, acc: int, seg: int) -> int:
+    """``(T acc + rr) / K`` with K and T of the model at the measured speed (linear in the speed between the
+    points, as the Nomoto models of a ship scale: K ~ U): the point ``lo``'s 1/K and T/K times
+    ``g = K_lo / K(U)`` and ``T(U) / T_lo`` (one 32-bit division)."""
+    lo = seg >> 16
+    w = seg & 0xFFFF
+    fr = mul_shift32(rr, cfg.fr_m[lo], cfg.fr_s[lo])
+    fa = mul_shift32(acc, cfg.fa_m[lo], cfg.fa_s[lo])
+    if w == 0:
+        return add32(fr, fa)
+    one = 1 << SPEED_W_SHIFT
+    den = one + rshift_round(w * cfg.kr[lo], SPEED_W_SHIFT)
+    if den < 1:
+        den = 1
+    g = div_trunc(one << SPEED_W_SHIFT, den)
+    tn = one + rshift_round(w * cfg.tr[lo], SPEED_W_SHIFT)
+    fa = mul_shift32(fa, tn, SPEED_W_SHIFT)
+    return mul_shift32(add32(fr, fa), g, SPEED_W_SHIFT)
 
 
 def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
@@ -230,11 +277,16 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         if st.rem != 0 or st.rr != 0:
             turning = 1
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
-        ff = add32(at_speed(st.rr, cfg.fr_m, cfg.fr_s, seg), at_speed(acc, cfg.fa_m, cfg.fa_s, seg))
+        ff = feedforward(cfg, st.rr, acc, seg)
         raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
                                                                           cfg.gd_s[p]))
         st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))
         ilim = lshift64(lim, ISHIFT)
+        # the weather helm follows the heading: fixed in the earth frame (north, east), resolved at it
+        ph = heading_phase(st.heading)
+        hc = sin_q14((ph + 16384) & 65535)
+        hs = sin_q14(ph)
+        st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)
         pre = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
         if turning == 0:
             s = cfg.gi_s[p] - ISHIFT
@@ -243,7 +295,8 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
             else:
                 inc = sat64(lshift64(e * cfg.gi_m[p], -s))
             if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
-                st.integ = clamp(add64(st.integ, inc), -ilim, ilim)
+                helm_add(st, hc, hs, inc, ilim)
+                st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)
         target = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
         if target > lim or target < -lim:
             exceeded = 1

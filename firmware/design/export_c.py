@@ -24,7 +24,9 @@ from firmware.core import io
 HEADER = "ap_tables.h"
 
 # module-level int constants of the core, exported as AP_<NAME>
-_CONST_MODULES = ("firmware.core.io", "firmware.core.autopilot", "firmware.core.planned")
+_CONST_MODULES = (
+    "firmware.core.io", "firmware.core.autopilot", "firmware.core.planned", "firmware.core.angle",
+)
 
 
 class ExportError(ValueError):

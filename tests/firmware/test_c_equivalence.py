@@ -150,7 +150,10 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         res, summary = eq.check_runner(core, "cortex-m4", p)
         assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
         assert summary["target"] == "cortex-m4"
-        assert 0 < summary["insns_per_step"] <= 2000
+        # issue 12's budget: <= 3000 instructions in any step (law-turn: the speed-following model and the
+        # earth-frame weather helm brought the planned law's mean from about 1,420 to 2,070 per step)
+        assert 0 < summary["insns_per_step"] <= 2400
+        assert summary["insns_per_step_max"] <= 3000
 
 
 def test_python_core_is_what_the_port_follows() -> None:

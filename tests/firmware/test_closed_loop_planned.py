@@ -63,3 +63,52 @@ def test_planned_law_at_other_task_periods(ts: float, point: int) -> None:
     # at Ts = 1 s the fast paper ship (T = 33 s at point 4) is sampled coarsely: the paper law's bound there
     assert m["overshoot_deg"] <= (0.5 if ts < 1.0 else 1.0), m
     assert abs(res.heading[-1] - 30.0) < 0.5
+
+
+def _helm_turn(design, change_deg: float, hold_s: float = 1200.0,  # type: ignore[no-untyped-def]
+               after_s: float = 1500.0) -> tuple[float, float]:
+    """A weather helm fixed in the earth frame: the disturbance (an equivalent rudder angle) is
+    1.5 deg cos(psi - 240 deg), so the helm the ship needs is +1.5 deg on 060 and -0.88 deg on 186. Engage
+    on 060, hold ``hold_s`` (the integrator builds the helm), turn ``change_deg``; returns (overshoot, final
+    error) in deg, on the linearized bank's point 2 model (5.6 m/s) with the 10 deg gear at 5 deg/s."""
+    import math
+
+    from firmware.core import io as cio
+    from firmware.design.sim import NomotoShip
+
+    p = design.bank.points[1]
+    ship = NomotoShip(p.K, p.T, psi=math.radians(60.0), gear_max=math.radians(10.0),
+                      gear_rate=math.radians(5.0))
+    ctl = CoreController(design)
+    ts = design.ts
+    n_hold = int(hold_s / ts)
+    n = n_hold + int(after_s / ts)
+    arg = int(round(math.radians(change_deg) / 1e-4))
+    target = 60.0 + change_deg
+    peak = -1e9
+    psi_deg = 60.0
+    for k in range(n):
+        cmd, a = 0, 0
+        if k == 2:
+            cmd = cio.CMD_ENGAGE
+        elif k == n_hold:
+            cmd, a = cio.CMD_CHANGE_HEADING, arg
+        order = ctl.tick(ship.psi, p.speed, ship.delta, cmd, a, ship.r)
+        if order is not None:
+            ship.order = order
+        ship.advance(ts, math.radians(1.5) * math.cos(ship.psi - math.radians(240.0)))
+        psi_deg = math.degrees(ship.psi)
+        if k > n_hold:
+            peak = max(peak, (psi_deg - target) * (1 if change_deg > 0 else -1))
+    return peak, psi_deg - target
+
+
+@pytest.mark.parametrize("change", [126.0, 90.0, 180.0])
+def test_the_weather_helm_follows_the_heading_through_a_long_turn(change: float) -> None:
+    """law-turn: the integrator (the weather helm) is fixed in the earth frame and resolved at the heading.
+    Before, it was held through the turn at the old heading's value: +1.5 deg still on at the new heading
+    where the ship needs -0.88 deg (126 deg) or -1.5 deg (180 deg): the ship overshot 0.53 deg (90), 0.83
+    (126), 1.05 (180); now 0.06."""
+    overshoot, final = _helm_turn(CONTAINER, change)
+    assert overshoot <= 0.3, overshoot
+    assert abs(final) < 0.2

@@ -128,5 +128,5 @@ def test_output_bounds_under_random_inputs(ticks: list[tuple[int, ...]], limit: 
         assert 0 <= out.alarms < (1 << io.ALARM_COUNT)
         for name in io.State.__slots__:
             v = getattr(d.st, name)
-            lo, hi = (-(2**63), 2**63 - 1) if name == "integ" else (-(2**31), 2**31 - 1)
+            lo, hi = (-(2**63), 2**63 - 1) if name in ("integ", "wn", "we") else (-(2**31), 2**31 - 1)
             assert lo <= v <= hi, name

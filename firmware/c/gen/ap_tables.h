@@ -66,6 +66,10 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_HELM_Q 14
+/* firmware.core.angle */
+#define AP_PHASE_M 68356
+#define AP_PHASE_S 16
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -131,6 +135,8 @@
     .us = {638, 1020, 1530, 1912, 0, 0}, \
     .ui_m = {719575673, 538976288, 719575673, 0, 0, 0}, \
     .ui_s = {26, 26, 26, 0, 0, 0}, \
+    .kr = {3969, 4822, 3652, 0, 0, 0}, \
+    .tr = {3383, 2922, 2477, 0, 0, 0}, \
 }
 
 #endif
