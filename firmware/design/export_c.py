@@ -24,8 +24,10 @@ from firmware.core import io
 HEADER = "ap_tables.h"
 
 # module-level int constants of the core, exported as AP_<NAME>
-_CONST_MODULES = ("firmware.core.io", "firmware.core.autopilot", "firmware.core.planned",
-                  "firmware.core.trial")
+_CONST_MODULES = (
+    "firmware.core.io", "firmware.core.autopilot", "firmware.core.planned", "firmware.core.angle",
+    "firmware.core.trial",
+)
 
 
 class ExportError(ValueError):
