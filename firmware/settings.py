@@ -9,11 +9,12 @@ Layout (little endian), ``SLOT_SIZE`` bytes per slot, slot A at offset 0 and slo
            (BANK_NAME_LEN bytes, UTF-8, NUL padded)
     ..  4  CRC32 (zlib / IEEE 802.3) of everything before it
 
-Versions: 1 had the fields up to ``two_dof``; 2 appends ``bumpless``; 3 (the present one) appends ``law``,
-``weather`` and ``gear_rate``. An older slot still loads (its CRC checked over its own, shorter layout): the
-fields it lacks take their defaults (``bumpless = 1``, the behaviour before the field existed; ``law = 1``:
-the planned law is the new firmware's default, an upgrade brings it; ``weather = 0``; ``gear_rate = 25``), and
-the next save writes version 3.
+Versions: 1 had the fields up to ``two_dof``; 2 appends ``bumpless``; 3 appends ``law``, ``weather`` and
+``gear_rate``; 4 (the present one) appends ``turn_mode`` and ``radius``. An older slot still loads (its CRC
+checked over its own, shorter layout): the fields it lacks take their defaults (``bumpless = 1``, the
+behaviour before the field existed; ``law = 1``: the planned law is the new firmware's default, an upgrade
+brings it; ``weather = 0``; ``gear_rate = 25``; ``turn_mode = 0``, turns at the preset rate of turn as
+before; ``radius = 1852``), and the next save writes version 4.
 Any other version is rejected like a corrupt slot.
 
 A save writes the slot *not* holding the newest valid copy, completely, then flushes: a kill at any moment
@@ -35,7 +36,7 @@ from pathlib import Path
 from typing import Protocol
 
 MAGIC = b"APST"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 SLOT_SIZE = 64
 BANK_NAME_LEN = 24
 _HEADER = struct.Struct("<4sHI")
@@ -54,9 +55,11 @@ FIELDS: tuple[tuple[str, str], ...] = (
     ("law", "B"),  # 0 = the paper's PID, 1 = the planned turn (version 3)
     ("weather", "B"),  # yaw deadband: 0 off, 1..7 manual levels of 0.25 deg, 8 automatic (version 3)
     ("gear_rate", "H"),  # 0.1 deg/s: the rudder order moves at most this fast (version 3)
+    ("turn_mode", "B"),  # 0 = turns at the preset rate of turn, 1 = at the preset radius (version 4)
+    ("radius", "H"),  # m, the preset radius of turn (version 4)
 )
 # fields per format version (append only: version v has the first FIELDS_IN_VERSION[v] fields)
-FIELDS_IN_VERSION = {1: 8, 2: 9, 3: 12}
+FIELDS_IN_VERSION = {1: 8, 2: 9, 3: 12, 4: 14}
 LAW_NAMES = ("paper", "planned")
 WEATHER_AUTO = 8
 
@@ -87,6 +90,8 @@ class Settings:
     law: int = 1  # 1: the planned turn (default); 0: the paper's PID
     weather: int = 0  # yaw deadband: 0 off, 1..7 manual (0.25 deg each), 8 automatic
     gear_rate: int = 25  # 0.1 deg/s (2.5 deg/s, the paper's gear; the mss gear runs at 5 deg/s)
+    turn_mode: int = 0  # 0: turns at the preset rate of turn; 1: at the preset radius (U / radius)
+    radius: int = 1852  # m (1 NM), the preset radius of turn
     bank: str = "paper"
 
     def with_changes(self, **kw: int | str) -> Settings:

@@ -106,6 +106,8 @@ class Twin:
         self.off_heading_delay = _iclamp(cfg.off_heading_delay, 0, OFF_HEADING_DELAY_MAX)
         self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
         self.rot_preset_w = _iclamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
+        self.turn_mode = cio.TURN_RADIUS if cfg.turn_mode == cio.TURN_RADIUS else cio.TURN_RATE
+        self.radius_w = _iclamp(cfg.radius, cio.RADIUS_MIN, cio.RADIUS_MAX)  # m
         self.thr = [t * STW_M_S for t in cfg.thr[: cfg.n_points - 1]]
         self.hyst = cfg.hyst * STW_M_S
         self.steer_rate = cfg.steer_rate * FINE_RAD
@@ -134,6 +136,12 @@ class Twin:
     @property
     def rot(self) -> float:
         return self.rot_preset_w * ROT_RAD_S
+
+    def _turn_rate(self) -> float:
+        """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode."""
+        if self.turn_mode == cio.TURN_RADIUS:
+            return self.stw / self.radius_w
+        return self.rot
 
     def _delay_ticks(self, delay_ds: int) -> int:
         return max(1, int(delay_ds * 100 / self.cfg.ts_ms))
@@ -223,6 +231,25 @@ class Twin:
             self.off_heading_delay = _iclamp(arg, 0, OFF_HEADING_DELAY_MAX)
             self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
             self.dirty = True
+        elif cmd in (cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
+            if auto:
+                self.hts = (_iclamp(arg, 0, cio.HEADING_FULL - 1) * WIRE_RAD) % TWO_PI
+                if self.cfg.law == cio.LAW_PLANNED:  # the named way, the long way if need be
+                    d = _wrap(self.hts - self.pr)
+                    if d <= -math.pi + 1e-12:
+                        d = math.pi
+                    if cmd == cio.CMD_SET_HEADING_STBD and d < 0:
+                        d += TWO_PI
+                    elif cmd == cio.CMD_SET_HEADING_PORT and d > 0:
+                        d -= TWO_PI
+                    self.rem = d
+        elif cmd == cio.CMD_SET_RADIUS:
+            self.radius_w = _iclamp(abs(arg), cio.RADIUS_MIN, cio.RADIUS_MAX)
+            self.dirty = True
+        elif cmd == cio.CMD_SET_TURN_MODE:
+            if arg in (cio.TURN_RATE, cio.TURN_RADIUS):
+                self.turn_mode = arg
+                self.dirty = True
 
     # ---- the control law -------------------------------------------------------------------------------
     def _setpoint_path(self) -> None:
@@ -276,11 +303,12 @@ class Twin:
             self.frozen = True
             self.fb = 0.0
         else:
+            rs = self._turn_rate()
             if self.frozen:  # recovery: from the measured heading and rate of turn
-                self.rr = _clamp(rm, -self.rot, self.rot)
+                self.rr = _clamp(rm, -rs, rs)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
-            rmax = min(self.rot, RATE_FRACTION * g.K * lim)
+            rmax = min(rs, RATE_FRACTION * g.K * lim)
             amax = ACCEL_FRACTION * g.K * lim / g.T
             rem, rr = self.rem, self.rr
             v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))

@@ -109,6 +109,8 @@ class TwinCore:
         out.off_heading_delay = t.off_heading_delay
         out.rot_preset = t.rot_preset_w
         out.heading_error = _s32(_round(t.e / WIRE_RAD))
+        out.turn_mode = t.turn_mode
+        out.radius = t.radius_w
         status = 0
         if t.heading_ok:
             status |= cio.STATUS_HEADING_VALID
@@ -157,4 +159,6 @@ class TwinCore:
         st.offh_delay_ticks = t.offh_delay_ticks
         st.rot_preset = t.rot_preset_w
         st.ticks = t.ticks
+        st.turn_mode = t.turn_mode
+        st.radius = t.radius_w
 

@@ -162,6 +162,30 @@ static void planned_set_heading(ap_state_t *st, int32_t hts)
     st->rem = diff_fine(FINE(hts), st->pr);
 }
 
+/* An absolute heading reached turning the named way (port = 0: starboard, 1: port), the long way if need be. */
+static void planned_set_heading_dir(ap_state_t *st, int32_t hts, int port)
+{
+    int32_t d;
+    st->hts = (uint16_t)hts;
+    d = diff_fine(FINE(hts), st->pr);
+    if (port == 0 && d < 0) {
+        d = d + AP_FULL_FINE;
+    }
+    if (port != 0 && d > 0) {
+        d = d - AP_FULL_FINE;
+    }
+    st->rem = d; /* |d| < FULL_FINE = REM_MAX */
+}
+
+/* The preset rate of the planned turn (Q(RQ) fine per tick): the preset rate of turn, or U / R. */
+static int32_t planned_turn_rate(const ap_state_t *st)
+{
+    if (st->turn_mode == AP_TURN_RADIUS) {
+        return ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    }
+    return ap_lshift32(st->rot_step, AP_RQ);
+}
+
 static void planned_engage(ap_state_t *st)
 {
     st->pr = FINE(st->heading);
@@ -192,7 +216,7 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, 
 {
     int32_t lim = st->rudder_limit;
     int32_t rmax = ap_mul_shift32(lim, cfg->rm_m[p], cfg->rm_s[p]);
-    int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+    int32_t rs = planned_turn_rate(st);
     int32_t amax, rem, d, v, rr, dv, nr, stepf;
     int64_t x;
     if (rs < rmax) {
@@ -280,7 +304,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         int32_t acc, e, ff, raw, pre;
         int64_t ilim;
         if (st->frozen != 0) {
-            int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+            int32_t rs = planned_turn_rate(st);
             st->rr = ap_clamp32(rm, -rs, rs);
             st->frozen = 0;
         }
@@ -341,6 +365,12 @@ AP_NOINLINE static int32_t rot_step(int32_t rot, uint16_t ts_ms)
     return step;
 }
 
+/* Radius turns: the reference rate per 0.01 m/s, ts_ms * 2^(19 + RAD_SHIFT) / (5 R), truncated. */
+AP_NOINLINE static int32_t rad_k(int32_t radius, uint16_t ts_ms)
+{
+    return ap_sat32(ap_div_trunc(ap_lshift64(ts_ms, 19 + AP_RAD_SHIFT), (int64_t)5 * radius));
+}
+
 AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
 {
     int32_t t = ap_sat32(ap_div_trunc((int64_t)delay_ds * 100, ts_ms));
@@ -394,6 +424,9 @@ static void state_clear(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    st->turn_mode = AP_TURN_RATE;
+    st->radius = 0;
+    st->rad_k = 0;
 }
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
@@ -408,6 +441,9 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
     st->rot_preset = ap_clamp32(cfg->rot_preset, AP_ROT_MIN, AP_ROT_MAX);
     st->rot_step = rot_step(st->rot_preset, cfg->ts_ms);
+    st->turn_mode = (uint8_t)(cfg->turn_mode == AP_TURN_RADIUS ? AP_TURN_RADIUS : AP_TURN_RATE);
+    st->radius = (uint16_t)ap_clamp32(cfg->radius, AP_RADIUS_MIN, AP_RADIUS_MAX);
+    st->rad_k = rad_k(st->radius, cfg->ts_ms);
 }
 
 static void engage(const ap_config_t *cfg, ap_state_t *st)
@@ -496,6 +532,28 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         st->off_heading_delay = (uint16_t)ap_clamp32(arg, 0, AP_OFF_HEADING_DELAY_MAX);
         st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
         out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_HEADING_STBD:
+    case AP_CMD_SET_HEADING_PORT:
+        if (autom) {
+            if (cfg->law == AP_LAW_PLANNED) {
+                planned_set_heading_dir(st, ap_clamp32(arg, 0, AP_HEADING_FULL - 1),
+                                        cmd == AP_CMD_SET_HEADING_PORT ? 1 : 0);
+            } else {
+                st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            }
+        }
+        break;
+    case AP_CMD_SET_RADIUS:
+        st->radius = (uint16_t)ap_clamp32(ap_abs32(arg), AP_RADIUS_MIN, AP_RADIUS_MAX);
+        st->rad_k = rad_k(st->radius, cfg->ts_ms);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_TURN_MODE:
+        if (arg == AP_TURN_RATE || arg == AP_TURN_RADIUS) {
+            st->turn_mode = (uint8_t)arg;
+            out->settings_dirty = 1;
+        }
         break;
     default:
         break;
@@ -808,6 +866,8 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     out->off_heading_delay = st->off_heading_delay;
     out->rot_preset = st->rot_preset;
     out->heading_error = err_wire;
+    out->turn_mode = st->turn_mode;
+    out->radius = st->radius;
     status = out->status;
     if (heading_ok) {
         status = (uint8_t)(status | AP_STATUS_HEADING_VALID);

@@ -46,7 +46,8 @@
     A(int32_t, fa_m, AP_MAX_POINTS) A(uint8_t, fa_s, AP_MAX_POINTS)                                     \
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
-    A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)
+    A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
+    S(uint8_t, turn_mode) S(uint16_t, radius)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -60,7 +61,8 @@
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
-    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)          \
+    S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \
@@ -74,7 +76,8 @@
     S(uint16_t, heading_to_steer) S(uint16_t, setpoint) S(uint8_t, alarms) S(uint8_t, alarms_unacked)   \
     S(int16_t, rudder_limit) S(uint8_t, rudder_limit_exceeded) S(uint16_t, off_heading_limit)           \
     S(uint8_t, off_heading_exceeded) S(int32_t, switches) S(uint8_t, settings_dirty) S(uint8_t, status) \
-    S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(int32_t, heading_error)
+    S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(int32_t, heading_error)                    \
+    S(uint8_t, turn_mode) S(uint16_t, radius)
 
 typedef struct { AP_CONFIG_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_config_t;
 typedef struct { AP_STATE_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_state_t;

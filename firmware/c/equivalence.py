@@ -348,7 +348,7 @@ def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
                                        (io.CMD_ENGAGE, 0), (io.CMD_STANDBY, 0), (io.CMD_ACK, 0)))
             elif kind == "limits" and k % 25 == 3:
                 cmd = rng.choice((io.CMD_SET_RUDDER_LIMIT, io.CMD_SET_OFF_HEADING_LIMIT, io.CMD_SET_ROT,
-                                  io.CMD_SET_OFF_HEADING_DELAY))
+                                  io.CMD_SET_OFF_HEADING_DELAY, io.CMD_SET_RADIUS, io.CMD_SET_TURN_MODE))
                 arg = _wild_arg(rng)
             elif kind == "extreme":
                 hdg = rng.choice((0, 62831, 62832, 65535, 31415, 31416))
@@ -391,10 +391,16 @@ def closed_loop(rng: random.Random, n: int, ls: Lockstep | None = None) -> Itera
         cmd, arg = 0, 0
         if k == 5:
             cmd = io.CMD_ENGAGE
-        elif k % 900 == 450:
+        elif k % 1800 == 450:
             cmd, arg = io.CMD_CHANGE_HEADING, rng.choice((-1, 1)) * rng.randint(500, 15000)
+        elif k % 1800 == 1350:  # an absolute heading the named way (the long way now and then)
+            cmd, arg = rng.choice((io.CMD_SET_HEADING_STBD, io.CMD_SET_HEADING_PORT)), rng.randrange(62832)
         elif k % 4000 == 2000:
             cmd, arg = io.CMD_ACK, 0
+        elif k % 3000 == 1200:  # radius turns and turns at the preset rate, in turn
+            cmd, arg = io.CMD_SET_TURN_MODE, (k // 3000 + 1) % 2
+        elif k % 3000 == 1210:
+            cmd, arg = io.CMD_SET_RADIUS, rng.randint(300, 5000)
         hdg = int(round((ship.psi + rng.gauss(0, 0.0005)) * RAD)) % 62832
         yield _inputs(
             heading=hdg, heading_fresh=0 if rng.random() < 0.01 else 1,
@@ -455,6 +461,8 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.weather = rng.randint(0, 9)
     cfg.order_rate = rng.randint(1, 400000)
     cfg.order_db = rng.choice((0, 1, 800, 20000))
+    cfg.turn_mode = rng.choice((0, 1, 1, 2))  # 2: not a turn mode (reset() takes it as rate)
+    cfg.radius = rng.choice((0, 50, 1500, 30000, 65535, rng.randint(0, 65535)))
     for name in ("wf", "rq"):
         setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
         setattr(cfg, name + "_s", rng.randint(30, 62) if name == "wf" else rng.randint(20, 40))

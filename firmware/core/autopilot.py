@@ -34,10 +34,14 @@ from .io import (
     CMD_ENGAGE,
     CMD_OVERRIDE_RUDDER,
     CMD_SET_HEADING,
+    CMD_SET_HEADING_PORT,
+    CMD_SET_HEADING_STBD,
     CMD_SET_OFF_HEADING_DELAY,
     CMD_SET_OFF_HEADING_LIMIT,
+    CMD_SET_RADIUS,
     CMD_SET_ROT,
     CMD_SET_RUDDER_LIMIT,
+    CMD_SET_TURN_MODE,
     CMD_STANDBY,
     COUNT_MAX,
     FINE_SHIFT,
@@ -52,6 +56,9 @@ from .io import (
     MODE_STANDBY,
     MODE_TURN,
     OFF_HEADING_MIN,
+    RAD_SHIFT,
+    RADIUS_MAX,
+    RADIUS_MIN,
     RUDDER_LIMIT_MIN,
     STATUS_ENGAGE_REFUSED,
     STATUS_HEADING_VALID,
@@ -60,13 +67,15 @@ from .io import (
     STATUS_SPEED_VALID,
     STATUS_TURNING,
     STATUS_TWO_DOF,
+    TURN_RADIUS,
+    TURN_RATE,
     Config,
     Inputs,
     Outputs,
     State,
 )
 from .pid import pid_bumpless, pid_derivative, pid_output
-from .planned import change_heading, engage, heading_rate, planned_step, set_heading
+from .planned import change_heading, engage, heading_rate, planned_step, set_heading, set_heading_dir
 
 ROT_MIN = 5585  # 3.125e-8 rad/s: 0.01 deg/s
 ROT_MAX = 2792527  # 5 deg/s
@@ -82,6 +91,13 @@ def _rot_step(rot: int, ts_ms: int) -> int:
     if step < 1:
         return 1
     return step
+
+
+def _rad_k(radius: int, ts_ms: int) -> int:
+    """Radius turns: the reference rate per 0.01 m/s of speed through water, Q(RQ) fine per tick, times
+    2**RAD_SHIFT: U/R rad/s = stw * 0.01 / R; per tick in Q(RQ) fine: stw * ts_ms * 2**19 / (5 R) (exact).
+    Divides once per radius command (off the tick's path)."""
+    return sat32(div_trunc(lshift64(ts_ms, 19 + RAD_SHIFT), 5 * radius))
 
 
 def _delay_ticks(delay_ds: int, ts_ms: int) -> int:
@@ -104,6 +120,9 @@ def reset(cfg: Config, st: State, boot_alarms: int) -> None:
     st.offh_delay_ticks = _delay_ticks(st.off_heading_delay, cfg.ts_ms)
     st.rot_preset = clamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
     st.rot_step = _rot_step(st.rot_preset, cfg.ts_ms)
+    st.turn_mode = TURN_RADIUS if cfg.turn_mode == TURN_RADIUS else TURN_RATE
+    st.radius = clamp(cfg.radius, RADIUS_MIN, RADIUS_MAX)
+    st.rad_k = _rad_k(st.radius, cfg.ts_ms)
 
 
 def _engage(cfg: Config, st: State) -> None:
@@ -172,6 +191,21 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_o
         st.off_heading_delay = clamp(arg, 0, OFF_HEADING_DELAY_MAX)
         st.offh_delay_ticks = _delay_ticks(st.off_heading_delay, cfg.ts_ms)
         out.settings_dirty = 1
+    elif cmd == CMD_SET_HEADING_STBD or cmd == CMD_SET_HEADING_PORT:
+        # an absolute heading with a commanded direction (the paper's law: the short way, as SET_HEADING)
+        if auto:
+            if cfg.law == LAW_PLANNED:
+                set_heading_dir(st, clamp(arg, 0, HEADING_FULL - 1), 1 if cmd == CMD_SET_HEADING_PORT else 0)
+            else:
+                st.hts = norm_wire(clamp(arg, 0, HEADING_FULL - 1))
+    elif cmd == CMD_SET_RADIUS:
+        st.radius = clamp(abs32(arg), RADIUS_MIN, RADIUS_MAX)
+        st.rad_k = _rad_k(st.radius, cfg.ts_ms)
+        out.settings_dirty = 1
+    elif cmd == CMD_SET_TURN_MODE:
+        if arg == TURN_RATE or arg == TURN_RADIUS:
+            st.turn_mode = arg
+            out.settings_dirty = 1
 
 
 def _schedule(cfg: Config, st: State) -> int:
@@ -429,6 +463,8 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     out.off_heading_delay = st.off_heading_delay
     out.rot_preset = st.rot_preset
     out.heading_error = sat32(err_wire)
+    out.turn_mode = st.turn_mode
+    out.radius = st.radius
     status = out.status
     if heading_ok:
         status = status | STATUS_HEADING_VALID

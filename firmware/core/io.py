@@ -45,10 +45,21 @@ CMD_OVERRIDE_RUDDER = 7  # arg: rudder order, 0.0001 rad; enters OVERRIDE (manua
 CMD_ACK = 8  # acknowledge all alarms (latched bits of alarms no longer active are cleared)
 CMD_SET_ROT = 9  # arg: preset rate of turn, 3.125e-8 rad/s (magnitude used)
 CMD_SET_OFF_HEADING_DELAY = 10  # arg: delay in 0.1 s
-CMD_COUNT = 11
+CMD_SET_HEADING_STBD = 11  # arg: heading to steer (0..62831), reached turning to starboard (planned law)
+CMD_SET_HEADING_PORT = 12  # arg: heading to steer (0..62831), reached turning to port (planned law)
+CMD_SET_RADIUS = 13  # arg: preset radius of turn, m (magnitude used), clamped to [RADIUS_MIN, RADIUS_MAX]
+CMD_SET_TURN_MODE = 14  # arg: TURN_RATE (turns at the preset rate of turn) or TURN_RADIUS (at U / radius)
+CMD_COUNT = 15
 
 RUDDER_LIMIT_MIN = 175  # 1 degree
 OFF_HEADING_MIN = 175
+
+# --- turn mode (Config.turn_mode, CMD_SET_TURN_MODE): what sets the planned turn's rate ------------------
+TURN_RATE = 0  # the preset rate of turn (CMD_SET_ROT)
+TURN_RADIUS = 1  # the preset radius: rate = speed through water / radius (CMD_SET_RADIUS)
+RADIUS_MIN = 50  # m
+RADIUS_MAX = 30000  # m (16.2 NM)
+RAD_SHIFT = 4  # State.rad_k: reference rate per 0.01 m/s of speed, Q(RQ) fine per tick / 2**RAD_SHIFT
 
 # --- modes (Outputs.mode) --------------------------------------------------------------------------------
 MODE_STANDBY = 0
@@ -109,7 +120,7 @@ class Outputs:
         "rudder_order", "rudder_order_valid", "mode", "controller", "heading_to_steer", "setpoint",
         "alarms", "alarms_unacked", "rudder_limit", "rudder_limit_exceeded", "off_heading_limit",
         "off_heading_exceeded", "switches", "settings_dirty", "status", "off_heading_delay", "rot_preset",
-        "heading_error",
+        "heading_error", "turn_mode", "radius",
     )
 
     def __init__(self) -> None:
@@ -131,6 +142,8 @@ class Outputs:
         self.off_heading_delay = 0  # 0.1 s
         self.rot_preset = 0  # 3.125e-8 rad/s
         self.heading_error = 0  # int32, setpoint - heading, 0.0001 rad (wrapped)
+        self.turn_mode = TURN_RATE  # TURN_RATE / TURN_RADIUS (persistent setting)
+        self.radius = 0  # preset radius of turn, m (persistent setting)
 
 
 class Config:
@@ -152,6 +165,7 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
+        "turn_mode", "radius",
     )
 
     def __init__(self) -> None:
@@ -215,6 +229,9 @@ class Config:
         self.gd_s = z
         self.gi_m = z  # weather helm integrator: Ki * Ts per tick
         self.gi_s = z
+        # turns by radius (issue 12): the boot turn mode and preset radius (settings)
+        self.turn_mode = TURN_RATE
+        self.radius = 1852  # m (1 NM)
 
 
 class State:
@@ -228,6 +245,7 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "turn_mode", "radius", "rad_k",
     )
 
     def __init__(self) -> None:
@@ -277,3 +295,6 @@ class State:
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
         self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.turn_mode = TURN_RATE  # runtime turn mode (initialised from cfg by reset())
+        self.radius = 0  # runtime preset radius of turn, m
+        self.rad_k = 0  # radius turns: reference rate per 0.01 m/s, Q(RQ) fine per tick / 2**RAD_SHIFT

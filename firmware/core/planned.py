@@ -4,9 +4,12 @@ Per tick, in AUTO/TURN:
 
 1. Reference model (heading ``pr``, rate ``rr``, acceleration = the change of ``rr``): ``rem`` is the signed
    angle still to turn (relative changes add to it, so a sum beyond 180 deg still turns the way it was
-   ordered). The rate is limited to ``r_max = min(preset rate of turn, c K limit)`` (the steady rate the
-   rudder limit gives at the active working point, times c < 1), its change to ``a_max`` (from K, T and the
-   rudder limit), and braked so that it arrives without overshoot: ``|rr| <= sqrt(2 a_max |rem|)``.
+   ordered; an absolute heading goes the short way unless the command names a direction). The rate is
+   limited to ``r_max = min(preset rate, c K limit)``: the preset rate is the preset rate of turn, or U/R in
+   radius mode (U the speed through water, R the preset radius); the steady rate the rudder limit gives at
+   the active working point, times c < 1, still caps it. Its change is limited to ``a_max`` (from K, T
+   and the rudder limit), and the rate is braked so that it arrives without overshoot:
+   ``|rr| <= sqrt(2 a_max |rem|)``.
 2. Feedforward through the active point's Nomoto model: ``d_ff = (T dr/dt + r) / K``.
 3. Feedback on the reference's error ``pr - heading`` (with the yaw deadband of the weather setting) and
    damping on ``rr - r_measured`` (the gyro's rate of turn; a filtered heading derivative when it is not
@@ -41,10 +44,13 @@ from .fixed import (
 )
 from .io import (
     FINE_SHIFT,
+    FULL_FINE,
     HEADING_FULL,
     ISHIFT,
+    RAD_SHIFT,
     REM_MAX,
     RQ,
+    TURN_RADIUS,
     WEATHER_AUTO,
     WEATHER_AUTO_MAX,
     WEATHER_STEP,
@@ -74,6 +80,27 @@ def set_heading(st: State, hts: int) -> None:
     """An absolute heading to steer: the short way from the reference; exactly 180 deg turns to starboard."""
     st.hts = hts
     st.rem = diff_fine(hts << FINE_SHIFT, st.pr)
+
+
+def set_heading_dir(st: State, hts: int, port: int) -> None:
+    """An absolute heading to steer reached turning the named way (127237's / HTC's commanded rudder
+    direction): ``port`` = 0 to starboard, 1 to port; from the reference, the long way if need be (less than
+    one full turn; the heading of the reference itself: no turn)."""
+    st.hts = hts
+    d = diff_fine(hts << FINE_SHIFT, st.pr)
+    if port == 0 and d < 0:
+        d = d + FULL_FINE
+    if port != 0 and d > 0:
+        d = d - FULL_FINE
+    st.rem = d
+
+
+def turn_rate(st: State) -> int:
+    """The preset rate of the planned turn, Q(RQ) fine per tick: the preset rate of turn, or in radius mode
+    the speed through water over the preset radius (the last speed while the log is lost; 0 at rest)."""
+    if st.turn_mode == TURN_RADIUS:
+        return mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
+    return lshift32(st.rot_step, RQ)
 
 
 def engage(st: State) -> None:
@@ -107,7 +134,7 @@ def _reference(cfg: Config, st: State, p: int, hold: int, rm: int) -> int:
     """
     lim = st.rudder_limit
     rmax = mul_shift32(lim, cfg.rm_m[p], cfg.rm_s[p])
-    rs = lshift32(st.rot_step, RQ)
+    rs = turn_rate(st)
     if rs < rmax:
         rmax = rs
     if rmax < 1:
@@ -181,7 +208,8 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
     else:
         if st.frozen != 0:
             # recovery: the reference restarts from the measured heading and rate of turn
-            st.rr = clamp(rm, -lshift32(st.rot_step, RQ), lshift32(st.rot_step, RQ))
+            rs = turn_rate(st)
+            st.rr = clamp(rm, -rs, rs)
             st.frozen = 0
         hold = 0
         if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):

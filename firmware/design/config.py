@@ -139,6 +139,8 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.off_heading_delay = int(settings.off_heading_delay)
     cfg.bumpless = 1 if settings.bumpless else 0
     cfg.rot_preset = int(settings.rot)
+    cfg.turn_mode = 1 if settings.turn_mode == 1 else 0
+    cfg.radius = int(settings.radius)
     cfg.two_dof = 1 if settings.two_dof else 0
     cfg.freeze_window = min(255, _ticks(FREEZE_WINDOW_S, ts))  # a uint8 in C: 250 ticks at Ts = 0.02 s
     cfg.heading_timeout = _ticks(HEADING_TIMEOUT_S, ts)

@@ -37,6 +37,8 @@ class SettingsFile:
             off_heading_limit=int(out.off_heading_limit),
             off_heading_delay=int(out.off_heading_delay),
             rot=int(out.rot_preset),
+            turn_mode=int(out.turn_mode),
+            radius=int(out.radius),
         )
         if new != self.settings:
             self.settings = new

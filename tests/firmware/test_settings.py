@@ -160,7 +160,7 @@ def test_version_1_slot_still_loads_with_bumpless_default() -> None:
     assert r.settings == old and r.settings.bumpless == 1  # the behaviour before the field existed
     # the next save writes the present version into the other slot, the v1 slot stays as the older copy
     assert store.save(r.settings.with_changes(bumpless=0)) == 1
-    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x03\x00"
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x04\x00"
     r2 = S.SettingsStore(ee).load()
     assert r2.valid_slots == 2 and r2.slot == 1 and r2.settings.bumpless == 0
 
@@ -184,7 +184,7 @@ def test_corrupt_version_1_slot_and_unknown_version_take_the_alarm_path() -> Non
     import zlib
 
     raw = bytearray(S.encode_slot(S.DEFAULTS, 1))
-    raw[4] = 4  # a future version this firmware does not know, with a valid CRC
+    raw[4] = S.FORMAT_VERSION + 1  # a future version this firmware does not know, with a valid CRC
     n = S._HEADER.size + S._BODY.size
     raw[n : n + 4] = (zlib.crc32(bytes(raw[:n])) & 0xFFFFFFFF).to_bytes(4, "little")
     ee = S.MemEeprom()
@@ -214,7 +214,45 @@ def test_version_2_slot_migrates_to_version_3_with_the_planned_law() -> None:
     store.save(r.settings.with_changes(law=0, weather=8))
     r2 = S.SettingsStore(ee).load()
     assert r2.slot == 1 and (r2.settings.law, r2.settings.weather) == (0, 8)
-    assert ee.read(S.SLOT_SIZE + 4, 2) == b"\x03\x00"
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little")
+
+
+def test_version_3_slot_migrates_to_version_4_turning_at_the_preset_rate() -> None:
+    """Version 4 appends turn_mode and radius: a version-3 slot loads with rate turns (as before) and the
+    default radius; both then persist."""
+    old = S.DEFAULTS.with_changes(rot=279253, law=0, gear_rate=50, turn_mode=1, radius=999)
+    raw = S.encode_slot(old, 4, version=3)
+    assert raw[4:6] == b"\x03\x00"
+    ee = S.MemEeprom()
+    ee.write(0, raw)
+    store = S.SettingsStore(ee)
+    r = store.load()
+    assert not r.corrupt and (r.settings.rot, r.settings.law, r.settings.gear_rate) == (279253, 0, 50)
+    assert (r.settings.turn_mode, r.settings.radius) == (0, 1852)
+    store.save(r.settings.with_changes(turn_mode=1, radius=2500))
+    r2 = S.SettingsStore(ee).load()
+    assert r2.slot == 1 and (r2.settings.turn_mode, r2.settings.radius) == (1, 2500)
+    assert ee.read(S.SLOT_SIZE + 4, 2) == b"\x04\x00"
+
+
+def test_turn_mode_and_radius_saved_from_the_core_outputs(tmp_path: Path) -> None:
+    from firmware.core import autopilot
+    from firmware.design.config import design_for
+    from firmware.hal.settings_file import SettingsFile
+
+    sf = SettingsFile(tmp_path / "settings.bin")
+    d = design_for("paper")
+    st, inp, out = State(), Inputs(), Outputs()
+    autopilot.reset(d.config, st, 0)
+    inp.cmd, inp.cmd_arg = io.CMD_SET_RADIUS, 2222
+    step(d.config, st, inp, out)
+    assert out.settings_dirty == 1 and out.radius == 2222
+    inp.cmd, inp.cmd_arg = io.CMD_SET_TURN_MODE, io.TURN_RADIUS
+    step(d.config, st, inp, out)
+    assert out.settings_dirty == 1 and out.turn_mode == io.TURN_RADIUS
+    sf.save_from(out)
+    r = SettingsFile(tmp_path / "settings.bin")
+    assert (r.settings.turn_mode, r.settings.radius) == (1, 2222)
 
 
 def test_law_and_weather_reach_the_config() -> None:

@@ -35,9 +35,18 @@
 #define AP_CMD_ACK 8
 #define AP_CMD_SET_ROT 9
 #define AP_CMD_SET_OFF_HEADING_DELAY 10
-#define AP_CMD_COUNT 11
+#define AP_CMD_SET_HEADING_STBD 11
+#define AP_CMD_SET_HEADING_PORT 12
+#define AP_CMD_SET_RADIUS 13
+#define AP_CMD_SET_TURN_MODE 14
+#define AP_CMD_COUNT 15
 #define AP_RUDDER_LIMIT_MIN 175
 #define AP_OFF_HEADING_MIN 175
+#define AP_TURN_RATE 0
+#define AP_TURN_RADIUS 1
+#define AP_RADIUS_MIN 50
+#define AP_RADIUS_MAX 30000
+#define AP_RAD_SHIFT 4
 #define AP_MODE_STANDBY 0
 #define AP_MODE_AUTO 1
 #define AP_MODE_TURN 2
@@ -127,6 +136,8 @@
     .gd_s = {0, 30, 29, 29, 0, 0}, \
     .gi_m = {882952052, 818789860, 644366254, 546651612, 0, 0}, \
     .gi_s = {40, 40, 40, 40, 0, 0}, \
+    .turn_mode = 0, \
+    .radius = 1852, \
 }
 
 #endif
