@@ -664,14 +664,19 @@ def _htc_fields(
     off_track_limit: float | None = None,
     track: float | None = None,
     reference: str = "T",
+    direction: str | None = None,
 ) -> list[object]:
     if mode is not None and (mode not in "MSHTR" or len(mode) != 1):
         raise ValueError(f"steering mode {mode!r} not one of M, S, H, T, R")
+    if direction is not None and direction not in ("L", "R"):
+        raise ValueError(f"commanded rudder direction {direction!r} not L or R")
     r_deg = None if rudder is None else math.degrees(rudder)
+    if direction is None and r_deg is not None:
+        direction = "R" if r_deg >= 0 else "L"
     return [
         "A" if override else "V",
         _num(None if r_deg is None else abs(r_deg), 1),
-        None if r_deg is None else ("R" if r_deg >= 0 else "L"),
+        direction,
         mode,
         turn_mode,
         _num(None if rudder_limit is None else math.degrees(rudder_limit), 1),
@@ -688,8 +693,10 @@ def _htc_fields(
 def htc(*, mode: str | None, talker: str = "II", **kw: Any) -> str:
     """Heading/track control command. `mode`: M manual, S stand-alone, H heading control, T track, R rudder,
     None (empty: no change); keywords in SI: rudder, rudder_limit, off_heading_limit, rate (rad/s),
-    heading_to_steer, track (rad), radius, off_track_limit (m), override (bool), turn_mode (None: empty),
-    reference. A field left out (None) is empty: the autopilot reads it as "no change"."""
+    heading_to_steer, track (rad), radius, off_track_limit (m), override (bool), turn_mode (R radius, T rate,
+    N; None: empty), reference, direction (the commanded rudder direction L / R: the way to turn to the
+    heading to steer; else the sign of `rudder`). A field left out (None) is empty: the autopilot reads it as
+    "no change"."""
     return build(talker, "HTC", _htc_fields(mode=mode, **kw))
 
 

@@ -61,6 +61,13 @@ class Codes:
     SET_OFF_HEADING_LIMIT = core_io.CMD_SET_OFF_HEADING_LIMIT
     OVERRIDE_RUDDER = core_io.CMD_OVERRIDE_RUDDER
     ACK = core_io.CMD_ACK
+    SET_ROT = core_io.CMD_SET_ROT
+    SET_HEADING_STBD = core_io.CMD_SET_HEADING_STBD
+    SET_HEADING_PORT = core_io.CMD_SET_HEADING_PORT
+    SET_RADIUS = core_io.CMD_SET_RADIUS
+    SET_TURN_MODE = core_io.CMD_SET_TURN_MODE
+    TURN_RATE = core_io.TURN_RATE
+    TURN_RADIUS = core_io.TURN_RADIUS
 
 
 class TaskStats:

@@ -59,7 +59,7 @@ uint8_t ap_hal_timer_overrun(void);
  * (magic, version, sequence number, the settings, CRC-32; the newer valid slot wins, a save writes the
  * other slot) is application code: port firmware/settings.py encode_slot / decode_slot / load as they are.
  * Saved when Outputs.settings_dirty is 1, from Outputs.rudder_limit, off_heading_limit,
- * off_heading_delay and rot_preset; never from the timer interrupt. */
+ * off_heading_delay, rot_preset, turn_mode and radius; never from the timer interrupt. */
 
 /* Bytes available (at least 2 x 64 for the two slots). */
 uint16_t ap_hal_nv_size(void);

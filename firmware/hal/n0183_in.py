@@ -14,9 +14,15 @@ printable ASCII only. Anything else is dropped and counted
 | ROT | rate of turn (°/min) | status A, within ±1 rad/s |
 | VHW | speed through water (kn, else km/h) | 0..30 m/s |
 | RSA | rudder feedback, only with `rudder=True` | status A, within ±45° |
-| HTC | commands, only from accepted ports | mode S/H = engage, M = standby; limits, heading to steer |
+| HTC | commands, only from accepted ports | S/H engage, M standby; limits; turn orders (below); heading |
 | ACN | acknowledge (command `A`), only from accepted ports | |
 | PSSTK | the lockstep tick marker (`$PSSTK,<tick>*hh`), see docs/nodes.md | |
+
+HTC's turn orders (issue 12): turn mode R (radius) / T (rate; N or empty: no change), commanded radius of
+turn (NM, 50 m..30 km), commanded rate of turn (°/min, magnitude, nonzero, at most 1 rad/s); the commanded
+rudder direction L / R with a heading to steer: the autopilot turns that way to it (the long way if need
+be; empty: the short way; another letter: the heading is dropped). Applied in the order limits, turn orders,
+mode, heading; a field out of range or not a number is dropped and counted, the others still apply.
 
 Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.skipped` and skipped.
 """
@@ -83,6 +89,9 @@ def _num(s: str) -> float | None:
 
 
 _STEERING_ENGAGE = ("S", "H")
+# HTC's commanded rudder direction with a heading to steer: the way to turn (empty: the short way)
+_DIRECTIONS: dict[str, Any] = {"": lambda c: c.SET_HEADING, "R": lambda c: c.SET_HEADING_STBD,
+                               "L": lambda c: c.SET_HEADING_PORT}
 _STEERING_STANDBY = ("M",)
 
 
@@ -205,6 +214,7 @@ class N0183Input:
                 self.latch.drop("command.range", repr(line))
             else:
                 off(c.SET_OFF_HEADING_LIMIT, raw)
+        self._turn_orders(f, line)
         if mode in _STEERING_ENGAGE:
             off(c.ENGAGE, 0)
         elif mode in _STEERING_STANDBY:
@@ -212,10 +222,38 @@ class N0183Input:
         hts = _num(f[9])
         if hts is not None:
             raw = wire.heading_from_deg(hts)
+            dirn = f[2]
+            if raw is None or dirn not in _DIRECTIONS:
+                self.latch.drop("command.range", repr(line))
+            else:
+                off(_DIRECTIONS[dirn](c), raw)
+
+    def _turn_orders(self, f: list[str], line: str) -> None:
+        """HTC's radius (NM), rate of turn (°/min) and turn mode R/T (the presets before the mode); N or
+        empty: no change."""
+        c = self.codes
+        off = self.latch.offer_command
+        if f[7]:
+            nm = _num(f[7])
+            raw = None if nm is None else wire.radius_from_nm(nm)
             if raw is None:
                 self.latch.drop("command.range", repr(line))
             else:
-                off(c.SET_HEADING, raw)
+                off(c.SET_RADIUS, raw)
+        if f[8]:
+            v = _num(f[8])
+            rot = None if v is None else wire.rot_from_deg_per_min(v)
+            if rot is None or rot == 0:
+                self.latch.drop("command.range", repr(line))
+            else:
+                off(c.SET_ROT, abs(rot))
+        tm = f[4]
+        if tm == "T":
+            off(c.SET_TURN_MODE, c.TURN_RATE)
+        elif tm == "R":
+            off(c.SET_TURN_MODE, c.TURN_RADIUS)
+        elif tm not in ("", "N"):
+            self.latch.drop("command.range", repr(line))
 
     def _acn(self, f: list[str], port: str, line: str) -> None:
         if not self._port_ok(port, "ACN", line):

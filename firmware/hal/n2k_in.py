@@ -19,8 +19,15 @@ cycle): it is dropped as stale. Undecodable payloads (too short) are dropped and
 
 127237 as a command (from the panel): Steering Mode 3 or 4 = engage (heading control), 0..2 = standby
 (main steering / follow-up / non-follow-up: the helm takes over), 7 = no change; Heading-To-Steer,
-Rudder Limit and Off-Heading Limit, when available, set those. Applied in the order limits, mode, heading,
-so that "engage on 090°" in one frame engages and then steers 090°.
+Rudder Limit and Off-Heading Limit, when available, set those. Turn orders (issue 12): Rate of Turn Order
+(magnitude, 3.125e-5 rad/s, at most 1 rad/s) sets the preset rate of turn, Radius of Turn Order (magnitude,
+m, 50..30000) the preset radius, Turn Mode 1 (turn rate controlled) / 2 (radius controlled) which of the
+two the turns use (0, rudder limit controlled, is not supported: counted `command.unsupported`, no change);
+Commanded Rudder Direction 1 (starboard) / 2 (port) with a heading to steer: the autopilot turns that way to
+it (the long way if need be), 0 (no order) or n/a: the short way. Applied in the order limits, turn orders,
+mode, heading, so that "engage on 090°, radius 1500 m, to port" in one frame does all of it. A field n/a
+is no change; the error and reserved values and anything out of range are dropped and counted
+(`command.range`), the other fields of the frame still apply; a heading with a direction of 3..6 is dropped.
 """
 
 from __future__ import annotations
@@ -181,17 +188,52 @@ class N2kInput:
                 off(c.SET_OFF_HEADING_LIMIT, ohl)
             else:
                 self.latch.drop("command.range", f"off-heading limit {ohl}")
+        self._turn_orders(f)
         mode = f["steeringMode"]
         if mode in (3, 4):
             off(c.ENGAGE, 0)
         elif mode in (0, 1, 2):
             off(c.STANDBY, 0)
         hts = f["headingToSteerCourse"]
-        if hts < wire.U16_ERR - 1:
-            if hts <= wire.HEADING_MAX:
-                off(c.SET_HEADING, hts)
-            else:
+        if hts != wire.U16_NA:
+            dirn = f["commandedRudderDirection"]
+            if hts > wire.HEADING_MAX:
                 self.latch.drop("command.range", f"heading to steer {hts}")
+            elif dirn in (0, 7):
+                off(c.SET_HEADING, hts)
+            elif dirn == 1:
+                off(c.SET_HEADING_STBD, hts)
+            elif dirn == 2:
+                off(c.SET_HEADING_PORT, hts)
+            else:
+                self.latch.drop("command.range", f"commanded rudder direction {dirn}")
+
+    def _turn_orders(self, f: dict[str, int]) -> None:
+        """127237's rate of turn, radius and turn mode (in that order: the presets before the mode)."""
+        c = self.codes
+        off = self.latch.offer_command
+        rot = f["rateOfTurnOrder"]
+        if rot != wire.S16_NA:
+            r = abs(rot) * wire.ROT_ORDER_SCALE
+            if rot >= wire.S16_ERR - 1 or not 0 < r <= wire.ROT_MAX:
+                self.latch.drop("command.range", f"rate of turn order {rot}")
+            else:
+                off(c.SET_ROT, r)
+        rad = f["radiusOfTurnOrder"]
+        if rad != wire.S16_NA:
+            if rad >= wire.S16_ERR - 1 or not wire.RADIUS_MIN <= abs(rad) <= wire.RADIUS_MAX:
+                self.latch.drop("command.range", f"radius of turn order {rad}")
+            else:
+                off(c.SET_RADIUS, abs(rad))
+        tm = f["turnMode"]
+        if tm == 1:
+            off(c.SET_TURN_MODE, c.TURN_RATE)
+        elif tm == 2:
+            off(c.SET_TURN_MODE, c.TURN_RADIUS)
+        elif tm == 0:
+            self.latch.drop("command.unsupported", "turn mode 0 (rudder limit controlled)")
+        elif tm != 7:
+            self.latch.drop("command.range", f"turn mode {tm}")
 
     def _proprietary_cmd(self, src: int, payload: bytes) -> None:
         cmd = proprietary.decode_command(payload)

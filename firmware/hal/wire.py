@@ -30,6 +30,7 @@ from bus.n2k.pgns import U16_ERR as U16_ERR
 from bus.n2k.pgns import U16_NA as U16_NA
 from bus.nmea0183 import KMH_PER_KN as KMH_PER_KN  # one owner of the knot
 from bus.nmea0183 import KNOT as KNOT
+from bus.nmea0183 import NM as NM
 
 # the wire resolutions, from the PGN table (the owner)
 HEADING_RES = PGNS[127250].field("heading").resolution  # rad (0.0001)
@@ -47,6 +48,12 @@ STW_MAX = 3000  # 30 m/s
 RUDDER_MAX = 7854  # 45 deg
 
 DEG = math.pi / 180.0
+
+# operator commands: a radius of turn (m) and a rate of turn order; the core's own bounds
+# (firmware/core/io.py RADIUS_MIN / RADIUS_MAX; tests/nodes/test_hal_turn_orders.py checks they agree)
+RADIUS_MIN = 50
+RADIUS_MAX = 30000
+ROT_ORDER_SCALE = round(ROT_ORDER_RES / ROT_RES)  # 127237's rate of turn order -> the core's unit (1000)
 
 _ROUND = round
 
@@ -92,6 +99,14 @@ def rudder_from_deg(deg: float) -> int | None:
     """Rudder angle in degrees (NMEA 0183 RSA, '-' = port) to 0.0001 rad; None if invalid."""
     x = deg * DEG * _PER_RAD
     if not (-RUDDER_MAX - 0.5 < x < RUDDER_MAX + 0.5):  # also False for NaN and overflowed products
+        return None
+    return _ROUND(x)
+
+
+def radius_from_nm(nm: float) -> int | None:
+    """A radius of turn in nautical miles (HTC) to metres; None unless finite and within the core's range."""
+    x = nm * NM
+    if not (RADIUS_MIN - 0.5 <= x < RADIUS_MAX + 0.5):  # also False for NaN and inf
         return None
     return _ROUND(x)
 
