@@ -21,6 +21,7 @@ OTHER_FAULTS = ("node_restart", "gear_failure")
 FAULTS = SENSOR_FAULTS + BUS_FAULTS + OTHER_FAULTS
 GEAR_MODES = ("stuck", "slow", "offset")  # plant_emulator.steering_gear.FAILURES (a test compares them)
 NODES = ("autopilot", "plant")
+DIRECTIONS = ("short", "port", "starboard")  # the `heading` action's `dir`
 
 # a spike's magnitude: the one measured quantity of each sensor it offsets, and its unit
 SPIKE_UNITS = {"gyro": ("heading", "deg"), "rudder": ("angle", "deg"), "log": ("stw", "m/s"),
@@ -80,8 +81,11 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
                             what="preset heading sent right after"),), PANEL, "mode AUTO (heading control)"),
     Action("standby", (), PANEL, "mode STANDBY (no rudder orders)"),
     Action("ack", (), PANEL, "acknowledge the alarms (65301)"),
-    Action("heading", (Param("heading_deg", "deg", lo=0.0, hi=360.0, hi_open=True, required=True),), PANEL,
-           "preset heading (127237 headingToSteer, or HTC)"),
+    Action("heading", (Param("heading_deg", "deg", lo=0.0, hi=360.0, hi_open=True, required=True),
+                       Param("dir", kind="string", choices=DIRECTIONS,
+                             what="the way to turn (default short: the short way)")), PANEL,
+           "preset heading (127237 headingToSteer, or HTC); `dir` port / starboard: turn that way to it "
+           "(127237's commanded rudder direction, HTC's L / R)"),
     Action("heading_change", (Param("delta_deg", "deg", lo=-180.0, hi=180.0, required=True,
                                     what="+ = starboard"),
                               Param("presses", kind="int", lo=1, hi=20, what="repeated presses (default 1)"),
@@ -91,6 +95,12 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
            "apart"),
     Action("rudder_limit", (Param("limit_deg", "deg", lo=0.5, hi=45.0, required=True),), PANEL,
            "rudder limit (127237 rudderLimit)"),
+    Action("radius", (Param("radius_m", "m", lo=50.0, hi=30000.0, required=True),), PANEL,
+           "turns by radius: the preset radius of turn, turn rate = speed / radius (127237 turn mode 2 and "
+           "radiusOfTurnOrder, or HTC turn mode R)"),
+    Action("turn_rate", (Param("rate_deg_min", "deg/min", lo=0.0, lo_open=True, hi=300.0, required=True),),
+           PANEL,
+           "turns at a preset rate of turn (127237 turn mode 1 and rateOfTurnOrder, or HTC turn mode T)"),
     Action("speed", _SPEED, ENGINE,
            "speed order, the engine telegraph: the rpm of the calm-water speed table (one of speed_m_s, "
            "speed_kn)"),

@@ -224,7 +224,12 @@ class EventPlayer:
             elif a == "ack":
                 panel.ack()
             elif a == "heading":
-                panel.set_heading(math.radians(float(p["heading_deg"])))
+                way = p.get("dir", "short")
+                panel.set_heading(math.radians(float(p["heading_deg"])), None if way == "short" else way)
+            elif a == "radius":
+                panel.set_radius(float(p["radius_m"]))
+            elif a == "turn_rate":
+                panel.set_rate_of_turn(math.radians(float(p["rate_deg_min"]) / 60.0))
             elif a == "heading_change":
                 panel.change_heading(math.radians(float(p["delta_deg"])))
             elif a == "rudder_limit":

@@ -86,7 +86,18 @@ class EventDispatcher:
         p, a = e.params, e.action
         officer, note = self.officer, self.officer.note
         if a == "heading":
-            officer.order("set_heading", float(p["heading_deg"]), f"preset heading {p['heading_deg']:g} deg")
+            way = p.get("dir", "short")
+            if way == "short":
+                officer.order("set_heading", float(p["heading_deg"]),
+                              f"preset heading {p['heading_deg']:g} deg")
+            else:
+                officer.order("set_heading_dir", (float(p["heading_deg"]), way),
+                              f"preset heading {p['heading_deg']:g} deg to {way}")
+        elif a == "radius":
+            officer.order("set_radius", float(p["radius_m"]), f"radius of turn {p['radius_m']:g} m")
+        elif a == "turn_rate":
+            officer.order("set_rate_of_turn", float(p["rate_deg_min"]),
+                          f"rate of turn {p['rate_deg_min']:g} deg/min")
         elif a == "heading_change":
             officer.order("change_heading", float(p["delta_deg"]), f"change heading {p['delta_deg']:+g} deg")
         elif a == "speed":

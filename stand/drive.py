@@ -64,6 +64,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "switching": sc.switching,
         "core": sc.core,
         "wiring": sc.wiring,
+        "panel_via": sc.panel,
         "can": sc.can,
         "can_spec": sc.can,
         "nmea": sc.nmea,

@@ -36,6 +36,8 @@ ALARM_NAMES = {
 # output + 1, in the time series, the metrics, the plots and the report.
 CONTROLLER_BASE = 1
 COURSE_CHANGE_MIN_DEG = 5.0
+HEADING_ORDERS = {"heading": 0, "change": 0, "heading_starboard": 1, "heading_port": -1}  # Recorder.order
+RADIUS_STEADY = (0.3, 0.7)  # radius_turns: the steady part of a turn, as fractions of the change
 SETTLE_BAND_DEG = 2.0
 SETTLE_HOLD_S = 60.0
 SETTLE_MAX_S = 1800.0
@@ -162,9 +164,10 @@ class Recorder:
 
     def order(self, t: float, kind: str, value: float) -> None:
         """An order of the heading to steer as the operator (or navigator) gave it: kind "heading" (absolute,
-        deg) or "change" (relative, deg, + = starboard, any size). course_changes() takes each change's
-        commanded direction from these."""
-        key = "heading_deg" if kind == "heading" else "delta_deg"
+        deg, the short way), "heading_port" / "heading_starboard" (absolute, deg, that way round) or "change"
+        (relative, deg, + = starboard, any size); or kind "radius" (m: the turns after it by radius).
+        course_changes() takes each change's commanded direction from these, radius_turns() the radius."""
+        key = {"change": "delta_deg", "radius": "radius_m"}.get(kind, "heading_deg")
         self.orders.append({"t_s": round(t, 3), "kind": kind, key: float(value)})
 
     def _alarm_edges(self, t: float, bits: int, unacked: int | None) -> None:
@@ -378,19 +381,26 @@ def course_changes(
         d = wrap180(hts[i] - hts[i - 1])
         rel: list[float] = []
         absolute = False
+        way = 0  # an absolute order's named direction: +1 starboard, -1 port
         for k, o in enumerate(pending):
             to = float(o["t_s"])
-            if used[k] or to > t[i] + 1e-9 or t[i] - to > ORDER_LAG_S + (t[i] - t[i - 1]):
+            kind = o.get("kind")
+            if used[k] or kind not in HEADING_ORDERS or to > t[i] + 1e-9 \
+                    or t[i] - to > ORDER_LAG_S + (t[i] - t[i - 1]):
                 continue
             used[k] = True
-            if o.get("kind") == "change":
+            if kind == "change":
                 rel.append(float(o["delta_deg"]))
             else:
                 absolute = True
+                way = HEADING_ORDERS[kind]
         if rel and not absolute:
             cmd = sum(rel)
             if abs(wrap180(cmd - d)) < 1.0:  # the autopilot took it (perhaps a hair short: 180 -> 179.9946)
                 return cmd + wrap180(d - cmd), cmd
+        if absolute and way != 0 and not rel:  # the named way round, the long way if need be
+            cmd = d + 360.0 if way > 0 and d < 0 else d - 360.0 if way < 0 and d > 0 else d
+            return cmd, cmd
         if abs(abs(d) - 180.0) < 0.01:
             end = min(n, i + 600)
             s = _first_motion(setpoint, i, end, setpoint[i - 1]) if setpoint is not None else 0.0
@@ -502,6 +512,59 @@ def course_changes(
             entry["commanded_deg"] = round(g["commanded"], 3)
             entry["applied_deg"] = round(g["applied"], 3)
         out.append(entry)
+    return out
+
+
+def fit_circle(x: list[float], y: list[float]) -> float | None:
+    """The radius of the least-squares circle (Kasa's algebraic fit) through the points, or None."""
+    import numpy as np
+
+    if len(x) < 3:
+        return None
+    xa, ya = np.asarray(x), np.asarray(y)
+    xa, ya = xa - xa.mean(), ya - ya.mean()  # centred: a well-conditioned system
+    a = np.c_[2 * xa, 2 * ya, np.ones_like(xa)]
+    c, *_ = np.linalg.lstsq(a, xa * xa + ya * ya, rcond=None)
+    r2 = float(c[2] + c[0] ** 2 + c[1] ** 2)
+    return math.sqrt(r2) if r2 > 0 else None
+
+
+def radius_turns(cols: Mapping[str, list[Any]], changes: list[dict[str, Any]],
+                 orders: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each course change made after a "radius" order (the latest before it) of at least 30 deg: the radius
+    achieved, from the track (a least-squares circle through the positions while the heading is between
+    RADIUS_STEADY of the change: the steady part of the turn), beside the set one, and its error in %."""
+    radii = sorted((float(o["t_s"]), float(o["radius_m"])) for o in orders if o.get("kind") == "radius")
+    if not radii:
+        return []
+    t, hd, lat, lon = cols["t"], cols["heading_deg"], cols["lat"], cols["lon"]
+    hu = unwrap(hd)
+    out = []
+    for k, c in enumerate(changes):
+        t0 = float(c["t_s"])
+        set_r = next((r for tr, r in reversed(radii) if tr <= t0 + 1e-9), None)
+        change = float(c["change_deg"])
+        if set_r is None or abs(change) < 30.0:
+            continue
+        t_end = float(changes[k + 1]["t_s"]) if k + 1 < len(changes) else math.inf
+        idx = [i for i in range(len(t)) if t0 <= t[i] < t_end]
+        i0 = next((i for i in idx if hu[i] == hu[i]), None)
+        if i0 is None:
+            continue
+        lo, hi = RADIUS_STEADY
+        sel = [i for i in idx if hu[i] == hu[i] and lat[i] == lat[i] and lon[i] == lon[i]
+               and lo <= (hu[i] - hu[i0]) / change <= hi]
+        lat0 = lat[sel[0]] if sel else 0.0
+        ky = 111_120.0
+        kx = ky * math.cos(math.radians(lat0))
+        r = fit_circle([(lon[i] - lon[sel[0]]) * kx for i in sel], [(lat[i] - lat0) * ky for i in sel]) \
+            if sel else None
+        out.append({
+            "t_s": c["t_s"], "change_deg": c["change_deg"], "radius_set_m": set_r,
+            "radius_m": None if r is None else round(r, 1), "points": len(sel),
+            "radius_error_pct": None if r is None else round(100.0 * (r - set_r) / set_r, 2),
+            "as_ordered": c["as_ordered"],
+        })
     return out
 
 
@@ -642,6 +705,11 @@ def compute(
         "real_time_factor": _r(sim_time_s / wall_time_s if wall_time_s > 0 else None, 1),
         "ticks": rec.ticks,
     }
+    rt = radius_turns(cols, changes, rec.orders)
+    if rt:  # only runs with turns by radius carry these keys
+        metrics["radius_turns"] = rt
+        metrics["radius_error_max_pct"] = _r(max((abs(x["radius_error_pct"]) for x in rt
+                                                  if x["radius_error_pct"] is not None), default=None), 2)
     if extra:
         metrics.update(extra)
     return metrics

@@ -56,6 +56,7 @@ class Scenario:
     core: str = "fixed"
     law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
     wiring: str = "n0183"
+    panel: str = "n2k"  # the bridge panel's commands: n2k (127237, 65301) or n0183 (HTC, ACN)
     can: str | None = None
     nmea: str | None = None
     clock: str = "lockstep"
@@ -186,8 +187,9 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         raise c.fail(("autopilot", "bank"), str(exc)) from None
 
     bus = c.table(data, (), "bus")
-    c.unknown(bus, ("bus",), ("wiring", "can", "nmea"))
+    c.unknown(bus, ("bus",), ("wiring", "panel", "can", "nmea"))
     sc.wiring = c.string(bus, ("bus",), "wiring", "n0183", WIRINGS) or "n0183"
+    sc.panel = c.string(bus, ("bus",), "panel", "n2k", WIRINGS) or "n2k"
     sc.can = c.string(bus, ("bus",), "can", None)
     sc.nmea = c.string(bus, ("bus",), "nmea", None)
     for key in ("can", "nmea"):
@@ -421,7 +423,8 @@ def dumps(s: Scenario) -> str:
             "law": s.law if s.law != "planned" else None,
         },
     )
-    table("bus", {"wiring": s.wiring, "can": s.can, "nmea": s.nmea})
+    table("bus", {"wiring": s.wiring, "panel": s.panel if s.panel != "n2k" else None, "can": s.can,
+                  "nmea": s.nmea})
     table("clock", {"mode": s.clock, "h": s.h, "ts": s.ts})
     table(
         "sea",

@@ -34,7 +34,9 @@ class Panel(Protocol):
     def counters(self) -> Mapping[str, int]: ...
     def engage(self) -> Any: ...
     def standby(self) -> Any: ...
-    def set_heading(self, rad: float) -> Any: ...
+    def set_heading(self, rad: float, direction: str | None = None) -> Any: ...
+    def set_radius(self, m: float) -> Any: ...
+    def set_rate_of_turn(self, rad_s: float) -> Any: ...
     def change_heading(self, rad: float) -> Any: ...
     def set_rudder_limit(self, rad: float) -> Any: ...
     def ack(self) -> Any: ...
@@ -95,8 +97,9 @@ class WatchOfficer:
 
     # ---- orders -----------------------------------------------------------------------------------------
     def order(self, name: str, arg: Any, text: str) -> None:
-        """Queue a panel action (`engage`, `standby`, `set_heading` deg, `change_heading` deg,
-        `set_rudder_limit` deg, `ack`); `text` goes to the run's event list when it is sent."""
+        """Queue a panel action (`engage`, `standby`, `set_heading` deg, `set_heading_dir` (deg, "port" |
+        "starboard"), `change_heading` deg, `set_rudder_limit` deg, `set_radius` m, `set_rate_of_turn`
+        deg/min, `ack`); `text` goes to the run's event list when it is sent."""
         self.actions.append((name, arg, text))
 
     def set_speed(self, m_s: float) -> None:
@@ -127,6 +130,17 @@ class WatchOfficer:
             panel.set_heading((arg % 360.0) * RAD)
             if self.record_order is not None:
                 self.record_order(self.stand.sim_time, "heading", arg % 360.0)
+        elif name == "set_heading_dir":
+            deg, way = arg
+            panel.set_heading((deg % 360.0) * RAD, way)
+            if self.record_order is not None:
+                self.record_order(self.stand.sim_time, "heading_" + way, deg % 360.0)
+        elif name == "set_radius":
+            panel.set_radius(arg)
+            if self.record_order is not None:
+                self.record_order(self.stand.sim_time, "radius", arg)
+        elif name == "set_rate_of_turn":
+            panel.set_rate_of_turn(arg / 60.0 * RAD)
         elif name == "change_heading":
             panel.change_heading(arg * RAD)
             if self.record_order is not None:

@@ -5,6 +5,9 @@ Commands go over the bus, never into the firmware's memory:
 
 * engage / standby / heading to steer / rudder limit / off-heading limit: 127237 Heading/Track control
   with only the fields that change (the others "not available", which the autopilot reads as "no change");
+  a heading to steer with a named direction (`set_heading(rad, "port")`) carries 127237's Commanded Rudder
+  Direction (HTC: L / R); turns by radius (`set_radius(m)`) and at a rate of turn (`set_rate_of_turn`)
+  carry the Turn Mode with the Radius / Rate of Turn Order (HTC: turn mode R / T with the radius / rate);
 * acknowledge and change-heading-by: the proprietary 65301 command (`bus/n2k/proprietary.py`, DBC in
   `firmware/hal/steering_stand.dbc`); NMEA 2000 has no acknowledge in 127237;
 * with an NMEA 0183 port (`via="n0183"`), the same as HTC and ACN sentences (talker II).
@@ -30,7 +33,9 @@ ticks, so that a lockstep run stays deterministic. What confirms what:
 * rudder limit, off-heading limit: the 127237 limit equals the commanded one, or has changed since the
   command (the autopilot clamps it to its range);
 * acknowledge: the 65300 unacknowledged bits that were set when it was sent are cleared (with none set,
-  there is nothing to confirm).
+  there is nothing to confirm);
+* radius / rate of turn: the 127237 radius / rate of turn order equals the commanded one, with the turn
+  mode it selects (or n/a: the status shows no turn mode in STANDBY).
 
 Counters (`counters()`): `commands` (operator commands), `resent`, `confirmed_after_resend`, `unconfirmed`
 (given up), `pending`.
@@ -55,6 +60,11 @@ PANEL_NAME = make_name("panel", 0x0C0001)
 PANEL_ADDRESS = 30
 _HTC = PGNS[127237]
 _RES = _HTC.field("headingToSteerCourse").resolution  # 0.0001 rad: every angle of 127237, 127245, 65300/1
+_ROT_ORDER_RES = _HTC.field("rateOfTurnOrder").resolution  # 3.125e-5 rad/s
+ROT_ORDER_MAX = 32000  # 1 rad/s: the largest rate of turn order the autopilot takes
+RADIUS_MIN_M, RADIUS_MAX_M = 50, 30000  # the radius of turn the autopilot takes (firmware.core.io RADIUS_*)
+_DIR_N2K = {"starboard": 1, "port": 2}  # 127237 Commanded Rudder Direction (DIRECTION_RUDDER)
+_DIR_0183 = {"starboard": "R", "port": "L"}  # HTC commanded rudder direction
 _PER_RAD = round(1.0 / _RES)  # 10000 (an exact integer)
 _FULL = 62832  # wire units per turn (the firmware core's HEADING_FULL)
 _HALF = 31416
@@ -155,10 +165,13 @@ class BridgePanel:
         return self.node.send_payload(127237, _HTC.encode(fields))
 
     def _htc_0183(self, mode: str | None = None, *, heading_to_steer: float | None = None,
-                  rudder_limit: float | None = None, off_heading_limit: float | None = None) -> bool:
+                  rudder_limit: float | None = None, off_heading_limit: float | None = None,
+                  turn_mode: str | None = None, radius: float | None = None, rate: float | None = None,
+                  direction: str | None = None) -> bool:
         """An HTC with the steering mode and the SI values given (`bus.nmea0183.htc`), the others empty."""
-        self.port.write_line(nmea0183.htc(mode=mode, turn_mode=None, heading_to_steer=heading_to_steer,
-                                          rudder_limit=rudder_limit, off_heading_limit=off_heading_limit))
+        self.port.write_line(nmea0183.htc(mode=mode, turn_mode=turn_mode, heading_to_steer=heading_to_steer,
+                                          rudder_limit=rudder_limit, off_heading_limit=off_heading_limit,
+                                          radius=radius, rate=rate, direction=direction))
         return True
 
     def _press(self, send: Callable[[], bool]) -> bool:
@@ -179,10 +192,14 @@ class BridgePanel:
             return self._htc_0183(mode="S" if engage else "M")
         return self._htc(steeringMode=3 if engage else 0)
 
-    def _send_heading(self, raw: int) -> bool:
+    def _send_heading(self, raw: int, direction: str | None = None) -> bool:
+        """The heading to steer; `direction` "port" / "starboard" names the way to turn (127237's commanded
+        rudder direction 2 / 1, HTC's L / R), None the short way (the field left n/a / empty)."""
         if self.via == "n0183":
-            return self._htc_0183(heading_to_steer=raw * _RES)
-        return self._htc(headingToSteerCourse=raw)
+            return self._htc_0183(heading_to_steer=raw * _RES, direction=_DIR_0183.get(direction or ""))
+        if direction is None:
+            return self._htc(headingToSteerCourse=raw)
+        return self._htc(headingToSteerCourse=raw, commandedRudderDirection=_DIR_N2K[direction])
 
     def engage(self) -> bool:
         def send() -> bool:
@@ -200,14 +217,55 @@ class BridgePanel:
         self._track("mode", "standby", send, lambda: self._mode() == 0)
         return ok
 
-    def set_heading(self, rad: float) -> bool:
+    def set_heading(self, rad: float, direction: str | None = None) -> bool:
+        """A preset heading; `direction` None (the short way), "port" or "starboard" (that way round)."""
+        if direction is not None and direction not in _DIR_N2K:
+            raise ValueError(f"direction {direction!r} not port or starboard")
         raw = _wire(rad % (2 * math.pi)) % _FULL
-        ok = self._press(lambda: self._send_heading(raw))
-        self._track_heading(raw, f"heading {raw * _RES * 180 / math.pi:.1f} deg")
+        ok = self._press(lambda: self._send_heading(raw, direction))
+        way = "" if direction is None else f" to {direction}"
+        self._track_heading(raw, f"heading {raw * _RES * 180 / math.pi:.1f} deg{way}", direction)
         return ok
 
-    def _track_heading(self, raw: int, what: str) -> None:
-        self._track("heading", what, lambda: self._send_heading(raw), lambda: self._hts_raw() == raw, raw)
+    def _track_heading(self, raw: int, what: str, direction: str | None = None) -> None:
+        self._track("heading", what, lambda: self._send_heading(raw, direction),
+                    lambda: self._hts_raw() == raw, raw)
+
+    def set_radius(self, m: float) -> bool:
+        """Turns by radius: the preset radius of turn (m) and the turn mode "radius controlled" (127237 Turn
+        Mode 2 and Radius of Turn Order; HTC turn mode R and the radius in NM)."""
+        if not RADIUS_MIN_M <= m <= RADIUS_MAX_M:
+            raise ValueError(f"radius {m!r} m outside [{RADIUS_MIN_M}, {RADIUS_MAX_M}]")
+        raw = int(round(m))
+
+        def send() -> bool:
+            if self.via == "n0183":
+                return self._htc_0183(turn_mode="R", radius=float(raw))
+            return self._htc(turnMode=2, radiusOfTurnOrder=raw)
+
+        ok = self._press(send)
+        self._track("turn", f"radius {raw} m", send,
+                    lambda: self.status_raw.get("radiusOfTurnOrder") == raw
+                    and self.status_raw.get("turnMode") in (2, 7))
+        return ok
+
+    def set_rate_of_turn(self, rad_s: float) -> bool:
+        """Turns at a preset rate of turn (rad/s, magnitude) and the turn mode "turn rate controlled" (127237
+        Turn Mode 1 and Rate of Turn Order, 3.125e-5 rad/s; HTC turn mode T and the rate in deg/min)."""
+        raw = int(round(abs(rad_s) / _ROT_ORDER_RES))
+        if not 0 < raw <= ROT_ORDER_MAX:
+            raise ValueError(f"rate of turn {rad_s!r} rad/s outside (0, 1] rad/s")
+
+        def send() -> bool:
+            if self.via == "n0183":
+                return self._htc_0183(turn_mode="T", rate=raw * _ROT_ORDER_RES)
+            return self._htc(turnMode=1, rateOfTurnOrder=raw)
+
+        ok = self._press(send)
+        self._track("turn", f"rate of turn {math.degrees(raw * _ROT_ORDER_RES):.2f} deg/s", send,
+                    lambda: self.status_raw.get("rateOfTurnOrder") == raw
+                    and self.status_raw.get("turnMode") in (1, 7))
+        return ok
 
     def set_rudder_limit(self, rad: float) -> bool:
         if not 0 < rad <= math.radians(45):
