@@ -135,15 +135,15 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 def _setting_names() -> dict[str, tuple[str, ...]]:
     """The names `--set` takes for the law and the weather setting (their owner: firmware/settings.py)."""
-    from firmware.settings import LAW_NAMES, WEATHER_AUTO
+    from firmware.settings import LAW_NAMES, TURN_MODE_NAMES, WEATHER_AUTO
 
-    return {"law": LAW_NAMES,
+    return {"law": LAW_NAMES, "turn_mode": TURN_MODE_NAMES,
             "weather": ("off",) + tuple(f"manual {i}" for i in range(1, WEATHER_AUTO)) + ("auto",)}
 
 
 def _setting_changes(items: list[str]) -> dict[str, int | str]:
     """``NAME=VALUE`` items -> Settings changes (names for law and weather, integers otherwise)."""
-    from firmware.settings import LAW_NAMES, WEATHER_AUTO, field_names
+    from firmware.settings import LAW_NAMES, TURN_MODE_NAMES, WEATHER_AUTO, field_names
 
     names = set(field_names())
     setting_names = _setting_names()
@@ -163,6 +163,7 @@ def _setting_changes(items: list[str]) -> dict[str, int | str]:
         except ValueError:
             raise UsageError(f"--set {item!r}: {name} needs an integer") from None
         bad = ((name == "law" and not 0 <= v < len(LAW_NAMES))
+               or (name == "turn_mode" and not 0 <= v < len(TURN_MODE_NAMES))
                or (name == "weather" and not 0 <= v <= WEATHER_AUTO))
         if bad or (v < 0 and name != "rudder_limit"):
             raise UsageError(f"--set {item!r}: out of range")
@@ -267,7 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="the settings store file")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="change a setting and save it (repeatable), e.g. law=paper, law=planned, "
-                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad)")
+                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad), "
+                   "turn_mode=radius, radius=1500 (m)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
 

@@ -61,6 +61,7 @@ FIELDS: tuple[tuple[str, str], ...] = (
 # fields per format version (append only: version v has the first FIELDS_IN_VERSION[v] fields)
 FIELDS_IN_VERSION = {1: 8, 2: 9, 3: 12, 4: 14}
 LAW_NAMES = ("paper", "planned")
+TURN_MODE_NAMES = ("rate", "radius")  # turn_mode 0: at the preset rate of turn; 1: at the preset radius
 WEATHER_AUTO = 8
 
 

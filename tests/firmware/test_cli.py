@@ -103,6 +103,18 @@ def test_settings_set_law_and_weather(tmp_path: Path, capsys: pytest.CaptureFixt
         assert err.count("\n") == 1 and "Traceback" not in err
 
 
+def test_settings_set_turn_mode_and_radius(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "ee.bin"
+    obj = _json(capsys, ["settings", str(f), "--set", "turn_mode=radius", "--set", "radius=1500", "--json"])
+    assert obj["settings"]["turn_mode"] == 1 and obj["settings"]["radius"] == 1500
+    assert cli.main(["settings", str(f)]) == 0
+    assert "turn_mode = 1 (radius)" in capsys.readouterr().out
+    for bad in ("turn_mode=2", "turn_mode=sideways", "radius=70000", "radius=-5"):
+        assert cli.main(["settings", str(f), "--set", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+
+
 def test_run_and_export_c_delegate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         cli.main(["run", "--help"])
