@@ -138,9 +138,9 @@ def test_radius_turn_reference_rate() -> None:
     d = _engaged()
     d.stw = 700  # 7 m/s
     d.tick(io.CMD_SET_ROT, 27925)  # 0.05 deg/s, under U/R and under the rudder's cap
-    d.tick(io.CMD_SET_RADIUS, 3000)
+    d.tick(io.CMD_SET_RADIUS, 6000)  # 0.067 deg/s: under the rudder's cap at 7 m/s
     d.tick(io.CMD_SET_TURN_MODE, io.TURN_RADIUS)
-    assert _steady_rate(d, 120.0) == pytest.approx(7.0 / 3000, rel=0.01)
+    assert _steady_rate(d, 120.0) == pytest.approx(7.0 / 6000, rel=0.01)
     d.tick(io.CMD_SET_TURN_MODE, io.TURN_RATE)
     assert _steady_rate(d, 120.0) == pytest.approx(math.radians(0.05), rel=0.01)
 
