@@ -24,7 +24,10 @@ def _feed(**fields: int) -> tuple[list[tuple[int, int]], dict[str, int]]:
 
 
 def test_hal_bounds_are_the_cores() -> None:
+    from bus.devices import panel
+
     assert (wire.RADIUS_MIN, wire.RADIUS_MAX) == (core_io.RADIUS_MIN, core_io.RADIUS_MAX)
+    assert (panel.RADIUS_MIN_M, panel.RADIUS_MAX_M) == (core_io.RADIUS_MIN, core_io.RADIUS_MAX)
     assert wire.ROT_ORDER_SCALE == 1000
 
 
