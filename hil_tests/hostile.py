@@ -62,6 +62,12 @@ COMMAND_RANGES = {
     core_io.CMD_SET_RUDDER_LIMIT: (0, wire.RUDDER_MAX),
     core_io.CMD_SET_OFF_HEADING_LIMIT: (0, wire.HEADING_FULL // 2),
     core_io.CMD_OVERRIDE_RUDDER: (-wire.RUDDER_MAX, wire.RUDDER_MAX),
+    # issue 12's turn orders (127237 / HTC): a heading with a direction, the rate of turn, radius, turn mode
+    core_io.CMD_SET_HEADING_STBD: (0, wire.HEADING_MAX),
+    core_io.CMD_SET_HEADING_PORT: (0, wire.HEADING_MAX),
+    core_io.CMD_SET_ROT: (1, wire.ROT_MAX),
+    core_io.CMD_SET_RADIUS: (wire.RADIUS_MIN, wire.RADIUS_MAX),
+    core_io.CMD_SET_TURN_MODE: (core_io.TURN_RATE, core_io.TURN_RADIUS),
 }
 
 
