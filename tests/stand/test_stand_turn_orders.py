@@ -48,16 +48,20 @@ def test_heading_with_a_direction_turns_the_ordered_way(tmp_path, panel: str) ->
 
 
 def test_radius_turn_over_127237_keeps_the_radius(tmp_path) -> None:
-    """A `radius` event (127237 Turn Mode 2, Radius of Turn Order 1200 m) then a preset heading: the paper
-    plant's track keeps the radius within 10 % (the metrics' `radius_turns`). Before: no radius turns."""
+    """A `radius` event (127237 Turn Mode 2, Radius of Turn Order 2500 m) then a preset heading 90 deg away:
+    the paper plant's track keeps the radius within 10 % (the metrics' `radius_turns`). Before: no radius
+    turns (the preset rate of turn, 0.3 deg/s: about 1,340 m at 7 m/s). A radius under the rate the rudder
+    limit gives (1,200 m here: 0.33 deg/s) is capped by it (about 1,900 m since the model follows the
+    speed), as a preset rate of turn beyond it is."""
     from stand import drive
     from stand.scenario import loads
 
-    text = DIRECTED.format(panel="n2k").replace('dir = "port"', "").replace('"00:06:00"', '"00:09:00"')
-    sc = loads(text + '\n[[event]]\nt = 5\naction = "radius"\nradius_m = 1200\n', "radius.toml")
+    text = (DIRECTED.format(panel="n2k").replace('dir = "port"', "").replace('"00:06:00"', '"00:12:00"')
+            .replace("heading_deg = 160", "heading_deg = 100"))
+    sc = loads(text + '\n[[event]]\nt = 5\naction = "radius"\nradius_m = 2500\n', "radius.toml")
     m = drive.run(sc, tmp_path, drive.RunSetup(progress=False))
-    assert {"kind": "radius", "radius_m": 1200.0} in [{k: o[k] for k in ("kind", "radius_m")}
+    assert {"kind": "radius", "radius_m": 2500.0} in [{k: o[k] for k in ("kind", "radius_m")}
                                                       for o in m["orders"] if o["kind"] == "radius"]
     (rt,) = m["radius_turns"]
-    assert rt["radius_set_m"] == 1200 and rt["points"] > 60
+    assert rt["radius_set_m"] == 2500 and rt["points"] > 60
     assert abs(rt["radius_error_pct"]) <= 10.0, rt
