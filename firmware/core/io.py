@@ -47,10 +47,21 @@ CMD_ACK = 8  # acknowledge all alarms (latched bits of alarms no longer active a
 CMD_SET_ROT = 9  # arg: preset rate of turn, 3.125e-8 rad/s (magnitude used)
 CMD_SET_OFF_HEADING_DELAY = 10  # arg: delay in 0.1 s
 CMD_TRIAL = 11  # arg: PRBS amplitude, 0.0001 rad (0 = default); AUTO only: the sea trial (trial.py)
-CMD_COUNT = 12
+CMD_SET_HEADING_STBD = 12  # arg: heading to steer (0..62831), reached turning to starboard (planned law)
+CMD_SET_HEADING_PORT = 13  # arg: heading to steer (0..62831), reached turning to port (planned law)
+CMD_SET_RADIUS = 14  # arg: preset radius of turn, m (magnitude used), clamped to [RADIUS_MIN, RADIUS_MAX]
+CMD_SET_TURN_MODE = 15  # arg: TURN_RATE (turns at the preset rate of turn) or TURN_RADIUS (at U / radius)
+CMD_COUNT = 16
 
 RUDDER_LIMIT_MIN = 175  # 1 degree
 OFF_HEADING_MIN = 175
+
+# --- turn mode (Config.turn_mode, CMD_SET_TURN_MODE): what sets the planned turn's rate ------------------
+TURN_RATE = 0  # the preset rate of turn (CMD_SET_ROT)
+TURN_RADIUS = 1  # the preset radius: rate = speed through water / radius (CMD_SET_RADIUS)
+RADIUS_MIN = 50  # m
+RADIUS_MAX = 30000  # m (16.2 NM)
+RAD_SHIFT = 4  # State.rad_k: reference rate per 0.01 m/s of speed, Q(RQ) fine per tick / 2**RAD_SHIFT
 
 # --- modes (Outputs.mode) --------------------------------------------------------------------------------
 MODE_STANDBY = 0
@@ -112,7 +123,7 @@ class Outputs:
         "rudder_order", "rudder_order_valid", "mode", "controller", "heading_to_steer", "setpoint",
         "alarms", "alarms_unacked", "rudder_limit", "rudder_limit_exceeded", "off_heading_limit",
         "off_heading_exceeded", "switches", "settings_dirty", "status", "off_heading_delay", "rot_preset",
-        "heading_error",
+        "heading_error", "turn_mode", "radius",
     )
 
     def __init__(self) -> None:
@@ -134,6 +145,8 @@ class Outputs:
         self.off_heading_delay = 0  # 0.1 s
         self.rot_preset = 0  # 3.125e-8 rad/s
         self.heading_error = 0  # int32, setpoint - heading, 0.0001 rad (wrapped)
+        self.turn_mode = TURN_RATE  # TURN_RATE / TURN_RADIUS (persistent setting)
+        self.radius = 0  # preset radius of turn, m (persistent setting)
 
 
 class Config:
@@ -156,6 +169,7 @@ class Config:
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
         "us", "ui_m", "ui_s", "kr", "tr",
+        "turn_mode", "radius",
     )
 
     def __init__(self) -> None:
@@ -226,6 +240,9 @@ class Config:
         self.ui_s = z
         self.kr = z  # segment i: (K[i+1] / K[i] - 1) * 2**SPEED_W_SHIFT (K linear in the speed)
         self.tr = z  # segment i: (T[i+1] / T[i] - 1) * 2**SPEED_W_SHIFT (T linear in the speed)
+        # turns by radius (issue 12): the boot turn mode and preset radius (settings)
+        self.turn_mode = TURN_RATE
+        self.radius = 1852  # m (1 NM)
 
 
 class State:
@@ -241,6 +258,7 @@ class State:
         "pr", "rr", "rem", "fb", "hr", "wdb",
         "wn", "we",
         "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
+        "turn_mode", "radius", "rad_k",
     )
 
     def __init__(self) -> None:
@@ -301,3 +319,6 @@ class State:
         self.tsec = 0  # TRIAL: ticks per second
         self.tbias = 0  # TRIAL: the rudder the pattern is applied about (the weather helm), 0.0001 rad
         self.thdg = 0  # TRIAL: the held heading (at the start), uint16 wire
+        self.turn_mode = TURN_RATE  # runtime turn mode (initialised from cfg by reset())
+        self.radius = 0  # runtime preset radius of turn, m
+        self.rad_k = 0  # radius turns: reference rate per 0.01 m/s, Q(RQ) fine per tick / 2**RAD_SHIFT

@@ -37,9 +37,18 @@
 #define AP_CMD_SET_ROT 9
 #define AP_CMD_SET_OFF_HEADING_DELAY 10
 #define AP_CMD_TRIAL 11
-#define AP_CMD_COUNT 12
+#define AP_CMD_SET_HEADING_STBD 12
+#define AP_CMD_SET_HEADING_PORT 13
+#define AP_CMD_SET_RADIUS 14
+#define AP_CMD_SET_TURN_MODE 15
+#define AP_CMD_COUNT 16
 #define AP_RUDDER_LIMIT_MIN 175
 #define AP_OFF_HEADING_MIN 175
+#define AP_TURN_RATE 0
+#define AP_TURN_RADIUS 1
+#define AP_RADIUS_MIN 50
+#define AP_RADIUS_MAX 30000
+#define AP_RAD_SHIFT 4
 #define AP_MODE_STANDBY 0
 #define AP_MODE_AUTO 1
 #define AP_MODE_TURN 2
@@ -156,6 +165,8 @@
     .ui_s = {26, 26, 26, 0, 0, 0}, \
     .kr = {3969, 4822, 3652, 0, 0, 0}, \
     .tr = {3383, 2922, 2477, 0, 0, 0}, \
+    .turn_mode = 0, \
+    .radius = 1852, \
 }
 
 #endif
