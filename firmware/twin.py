@@ -266,16 +266,15 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
-    def _at_speed(self) -> tuple[float, float, float, float]:
-        """The model's coefficients at the measured speed (planned.speed_segment, at_speed, feedforward):
-        r_max and a_max per rad of rudder limit (linear in the speed between the working points), 1/K and T/K
-        (of K and T linear in the speed)."""
+    def _at_speed(self) -> tuple[float, float]:
+        """The reference's limits at the measured speed (planned.speed_segment, at_speed): r_max and a_max per
+        rad of rudder limit, linear in the speed between the working points."""
         pts = self.d.planned
         speeds = [p.speed for p in self.d.bank.points]
 
-        def coef(i: int) -> tuple[float, float, float, float]:
+        def coef(i: int) -> tuple[float, float]:
             g = pts[i]
-            return RATE_FRACTION * g.K, ACCEL_FRACTION * g.K / g.T, 1.0 / g.K, g.T / g.K
+            return RATE_FRACTION * g.K, ACCEL_FRACTION * g.K / g.T
 
         if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
             return coef(self.point)
@@ -289,9 +288,7 @@ class Twin:
             return coef(lo + 1)
         w = (u - speeds[lo]) / (speeds[lo + 1] - speeds[lo])
         a, b = coef(lo), coef(lo + 1)
-        k = pts[lo].K + w * (pts[lo + 1].K - pts[lo].K)  # the feedforward: K and T linear in the speed
-        t = pts[lo].T + w * (pts[lo + 1].T - pts[lo].T)
-        return a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), 1.0 / k, t / k
+        return a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])
 
     def _planned(self) -> None:
         """The planned law in floats (firmware/core/planned.py)."""
@@ -311,7 +308,7 @@ class Twin:
                 self.rr = _clamp(rm, -self.rot, self.rot)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
-            c_rm, c_am, c_fr, c_fa = self._at_speed()
+            c_rm, c_am = self._at_speed()
             rmax = min(self.rot, c_rm * lim)
             amax = c_am * lim
             rem, rr = self.rem, self.rr
@@ -341,7 +338,7 @@ class Twin:
                 else:
                     db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
                 e = e - _clamp(e, -db, db)
-            ff = c_fa * acc + c_fr * self.rr
+            ff = (g.T * acc + self.rr) / g.K
             raw = g.kp * e + g.kd * (self.rr - rm)
             self.fb += self.wf * (raw - self.fb)
             hc, hs = math.cos(self.heading), math.sin(self.heading)

@@ -257,8 +257,8 @@ static int32_t planned_measured_rate(const ap_config_t *cfg, const ap_state_t *s
     return st->hr;
 }
 
-/* Where the measured speed lies between the working points: lo << 16 | w (w Q12); the feedforward and the
- * reference's limits are interpolated there (planned.speed_segment). */
+/* Where the measured speed lies between the working points: lo << 16 | w (w Q12); the reference's limits
+ * are interpolated there (planned.speed_segment). */
 static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
 {
     int32_t n = cfg->n_points;
@@ -293,30 +293,6 @@ static int32_t planned_at_speed(int32_t x, const int32_t *m, const uint8_t *s, i
         return y;
     }
     return ap_add32(y, ap_mul_shift32(ap_sub32(ap_mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, AP_SPEED_W_SHIFT));
-}
-
-/* (T acc + rr) / K with K and T of the model at the measured speed, linear between the points
- * (planned.feedforward): point lo's 1/K and T/K times K_lo / K(U) (one 32-bit division) and T(U) / T_lo. */
-static int32_t planned_feedforward(const ap_config_t *cfg, int32_t rr, int32_t acc, int32_t seg)
-{
-    int lo = (int)(seg >> 16);
-    int32_t w = seg & 0xFFFF;
-    int32_t fr = ap_mul_shift32(rr, cfg->fr_m[lo], cfg->fr_s[lo]);
-    int32_t fa = ap_mul_shift32(acc, cfg->fa_m[lo], cfg->fa_s[lo]);
-    int32_t one = 1 << AP_SPEED_W_SHIFT;
-    int32_t den, g, tn;
-    if (w == 0) {
-        return ap_add32(fr, fa);
-    }
-    /* w <= 2^12, |kr|, |tr| < 2^19 (design): the products fit int32 */
-    den = one + (int32_t)ap_rshift_round((int64_t)w * cfg->kr[lo], AP_SPEED_W_SHIFT);
-    if (den < 1) {
-        den = 1;
-    }
-    g = (one << AP_SPEED_W_SHIFT) / den; /* both positive: truncation, as fixed.div_trunc */
-    tn = one + (int32_t)ap_rshift_round((int64_t)w * cfg->tr[lo], AP_SPEED_W_SHIFT);
-    fa = ap_mul_shift32(fa, tn, AP_SPEED_W_SHIFT);
-    return ap_mul_shift32(ap_add32(fr, fa), g, AP_SPEED_W_SHIFT);
 }
 
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
@@ -425,7 +401,8 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             turning_ref = 1;
         }
         e = planned_deadband(cfg, st, diff_fine(st->pr, hf), turning_ref);
-        ff = planned_feedforward(cfg, st->rr, acc, seg);
+        ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
+                      ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
         raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
                        ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));

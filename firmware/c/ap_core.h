@@ -47,8 +47,7 @@
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
     A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
-    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)    \
-    A(int32_t, kr, AP_MAX_POINTS) A(int32_t, tr, AP_MAX_POINTS)
+    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \

@@ -175,7 +175,7 @@ def clamp(x: int, lo: int, hi: int) -> int:
 def div_trunc(a: int, b: int) -> int:
     """Integer quotient truncated toward zero, as C's ``/`` (``b != 0``; ``b == 0`` gives 0, never a trap).
 
-    Saturates to int64. (The planned law divides once per tick, positive int32 operands: C uses its 32-bit /.)
+    Only used off the hot path (converting a command's seconds to ticks). Saturates to int64.
     """
     if b == 0:
         return 0

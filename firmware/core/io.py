@@ -153,7 +153,7 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
-        "us", "ui_m", "ui_s", "kr", "tr",
+        "us", "ui_m", "ui_s",
     )
 
     def __init__(self) -> None:
@@ -222,8 +222,6 @@ class Config:
         self.us = z  # the working points' speeds, 0.01 m/s (increasing)
         self.ui_m = z  # segment i (points i, i+1): 2**SPEED_W_SHIFT / (us[i+1] - us[i]) per 0.01 m/s
         self.ui_s = z
-        self.kr = z  # segment i: (K[i+1] / K[i] - 1) * 2**SPEED_W_SHIFT (K linear in the speed)
-        self.tr = z  # segment i: (T[i+1] / T[i] - 1) * 2**SPEED_W_SHIFT (T linear in the speed)
 
 
 class State:

@@ -28,7 +28,6 @@ from .fixed import (
     add32,
     add64,
     clamp,
-    div_trunc,
     isqrt64,
     lshift32,
     lshift64,
@@ -131,10 +130,11 @@ def measured_rate(cfg: Config, st: State) -> int:
 def speed_segment(cfg: Config, st: State) -> int:
     """Where the measured speed lies between the working points: ``lo << 16 | w``.
 
-    The feedforward and the reference's limits are interpolated between point ``lo`` and ``lo + 1`` with the
+    The reference's limits (r_max, a_max) are interpolated between point ``lo`` and ``lo + 1`` with the
     weight ``w`` (Q12, 0..4096) so that they follow the ship's speed, not the controller switch (a speed
-    order mid-turn: no step at the switch, no model 30 % off while the hysteresis and dwell hold the old
-    point). Below the first point's speed: the first point; above the last: the last; speed log lost: the
+    order mid-turn: the reference slows with the ship, not 3 min later when the hysteresis and the dwell let
+    the controller switch). The feedforward stays the active point's (interpolating it too put the paper
+    plant's calm turns at 0.53 deg and made the order chatter at the rudder limit at 0.65 U_nom). Below the first point's speed: the first point; above the last: the last; speed log lost: the
     active point.
     """
     n = cfg.n_points
@@ -162,26 +162,6 @@ def at_speed(x: int, m: tuple[int, ...], s: tuple[int, ...], seg: int) -> int:
     if w == 0:
         return y
     return add32(y, mul_shift32(sub32(mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, SPEED_W_SHIFT))
-
-
-def feedforward(cfg: Config, rr: int, acc: int, seg: int) -> int:
-    """``(T acc + rr) / K`` with K and T of the model at the measured speed (linear in the speed between the
-    points, as the Nomoto models of a ship scale: K ~ U): the point ``lo``'s 1/K and T/K times
-    ``g = K_lo / K(U)`` and ``T(U) / T_lo`` (one 32-bit division)."""
-    lo = seg >> 16
-    w = seg & 0xFFFF
-    fr = mul_shift32(rr, cfg.fr_m[lo], cfg.fr_s[lo])
-    fa = mul_shift32(acc, cfg.fa_m[lo], cfg.fa_s[lo])
-    if w == 0:
-        return add32(fr, fa)
-    one = 1 << SPEED_W_SHIFT
-    den = one + rshift_round(w * cfg.kr[lo], SPEED_W_SHIFT)
-    if den < 1:
-        den = 1
-    g = div_trunc(one << SPEED_W_SHIFT, den)
-    tn = one + rshift_round(w * cfg.tr[lo], SPEED_W_SHIFT)
-    fa = mul_shift32(fa, tn, SPEED_W_SHIFT)
-    return mul_shift32(add32(fr, fa), g, SPEED_W_SHIFT)
 
 
 def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
@@ -277,7 +257,7 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         if st.rem != 0 or st.rr != 0:
             turning = 1
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
-        ff = feedforward(cfg, st.rr, acc, seg)
+        ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
         raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
                                                                           cfg.gd_s[p]))
         st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))

@@ -86,10 +86,6 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     seg = [to_mant_shift(float(1 << SPEED_W_SHIFT) / max(1, us[i + 1] - us[i])) for i in range(len(us) - 1)]
     cfg.ui_m = _pad([m for m, _ in seg])
     cfg.ui_s = _pad([s for _, s in seg])
-    kt = [(p.K, p.T) for p in bank.points]
-    one = float(1 << SPEED_W_SHIFT)
-    cfg.kr = _pad([int(round((kt[i + 1][0] / kt[i][0] - 1.0) * one)) for i in range(len(kt) - 1)])
-    cfg.tr = _pad([int(round((kt[i + 1][1] / kt[i][1] - 1.0) * one)) for i in range(len(kt) - 1)])
     cfg.law = 1 if settings.law else 0
     cfg.weather = max(0, min(8, int(settings.weather)))
     gear = math.radians(max(1, int(settings.gear_rate)) / 10.0)
