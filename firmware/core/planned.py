@@ -134,8 +134,8 @@ def speed_segment(cfg: Config, st: State) -> int:
     weight ``w`` (Q12, 0..4096) so that they follow the ship's speed, not the controller switch (a speed
     order mid-turn: the reference slows with the ship, not 3 min later when the hysteresis and the dwell let
     the controller switch). The feedforward stays the active point's (interpolating it too put the paper
-    plant's calm turns at 0.53 deg and made the order chatter at the rudder limit at 0.65 U_nom). Below the first point's speed: the first point; above the last: the last; speed log lost: the
-    active point.
+    plant's calm turns at 0.53 deg and made the order chatter at the rudder limit at 0.65 U_nom). Below the
+    first point's speed: the first point; above the last: the last; speed log lost: the active point.
     """
     n = cfg.n_points
     if st.stw_age > cfg.stw_timeout or n < 2:
