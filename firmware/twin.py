@@ -31,7 +31,19 @@ import math
 from firmware.core import io as cio
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
-from firmware.design.config import ACCEL_FRACTION, RATE_FRACTION, WAVE_TAU_S, Design
+from firmware.design.config import (
+    ACCEL_FRACTION,
+    HELM_TAU_S,
+    RATE_FRACTION,
+    SEA_ACT0_DEG_S,
+    SEA_ACT1_DEG_S,
+    SEA_ERR1_DEG,
+    SEA_ERR2_DEG,
+    SEA_RATE_TAU_S,
+    SEA_WAVE_TAU_S,
+    WAVE_TAU_S,
+    Design,
+)
 
 TWO_PI = 2.0 * math.pi
 WIRE_RAD = 1e-4  # heading and rudder wire unit, rad
@@ -121,6 +133,12 @@ class Twin:
         self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
         self.order_db = cfg.order_db * FINE_RAD
         self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
+        # the sea law (weather = auto): detector, second wave filter stage, helm observer (SI)
+        self.sr = self.sr2 = self.se = self.fb2 = 0.0
+        self.qr1 = self.qr2 = self.qu1 = self.qu2 = 0.0
+        self.qf = 1.0 - math.exp(-self.ts / HELM_TAU_S)
+        self.sf = 1.0 - math.exp(-self.ts / SEA_RATE_TAU_S)
+        self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -180,6 +198,8 @@ class Twin:
         self.steer_model = self.u
         self.steer_ticks = 0
         self.pr, self.rr, self.rem, self.fb, self.hr, self.wdb = self.heading, 0.0, 0.0, 0.0, 0.0, 0.0
+        self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
+        self.qu1 = self.qu2 = self.u
 
     def _command(self, cmd: int, arg: int) -> None:
         auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
@@ -301,23 +321,27 @@ class Twin:
             self.rr = nr
             turning = self.rem != 0 or self.rr != 0
             e = _wrap(self.pr - self.heading)
-            if cfg.weather != 0:
-                if cfg.weather >= cio.WEATHER_AUTO:
-                    if not turning:
-                        self.wdb += (abs(e) - self.wdb) / 1024.0
-                    db = min(self.wdb, cio.WEATHER_AUTO_MAX * WIRE_RAD)
-                else:
-                    db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
+            if 0 < cfg.weather < cio.WEATHER_AUTO:
+                db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
                 e = e - _clamp(e, -db, db)
+            w = self._sea_weight(rm, turning, e)
+            helm = self._helm(g.K, g.T, rm)
             ff = (g.T * acc + self.rr) / g.K
             raw = g.kp * e + g.kd * (self.rr - rm)
+            if w > 0.0:  # the sea law's feedback, blended in by the sea weight
+                gs = self.d.sea[self.point]
+                raw += w * (gs.kp * e + gs.kd * (self.rr - rm) - raw)
             self.fb += self.wf * (raw - self.fb)
-            pre = ff + self.fb + self.integ
+            self.fb2 += self.sw * (self.fb - self.fb2)
+            fb = self.fb + w * (self.fb2 - self.fb)
+            pre = ff + fb + self.integ
             if not turning:
                 inc = g.ki * ts * e
                 if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
                     self.integ = _clamp(self.integ + inc, -lim, lim)
-            target = ff + self.fb + self.integ
+                if w > 0.0:  # the weather helm pulled towards the helm observer's
+                    self.integ = _clamp(self.integ + w * (helm - self.integ) / 16.0, -lim, lim)
+            target = ff + fb + self.integ
             self.exceeded = abs(target) > lim
             target = _clamp(target, -lim, lim)
         du = target - self.u
@@ -325,6 +349,29 @@ class Twin:
             self.u += _clamp(du, -self.order_rate, self.order_rate)
         self.u = _clamp(self.u, -lim, lim)
         self.order = self.u
+
+    def _sea_weight(self, rm: float, turning: bool, e: float) -> float:
+        """Automatic weather (planned._sea_weight): the sea weight 0..1 from the yaw activity (rad/s)."""
+        self.sr += self.sf * (self.rr - rm - self.sr)
+        self.sr2 += self.sw * (self.sr - self.sr2)
+        if not turning:
+            self.wdb += (abs(self.sr - self.sr2) - self.wdb) / 1024.0
+        self.se += self.sw * (e - self.se)
+        if self.cfg.weather < cio.WEATHER_AUTO:
+            return 0.0
+        a0, a1 = math.radians(SEA_ACT0_DEG_S), math.radians(SEA_ACT1_DEG_S)
+        e1, e2 = math.radians(SEA_ERR1_DEG), math.radians(SEA_ERR2_DEG)
+        w = _clamp((self.wdb - a0) / (a1 - a0), 0.0, 1.0)
+        return w * _clamp((e2 - abs(self.se)) / (e2 - e1), 0.0, 1.0)
+
+    def _helm(self, K: float, T: float, rm: float) -> float:
+        """The helm observer (planned._helm): u - (T dr/dt + r)/K through two filters of HELM_TAU_S."""
+        a = self.qf
+        self.qr1 += a * (rm - self.qr1)
+        self.qr2 += a * (self.qr1 - self.qr2)
+        self.qu1 += a * (self.u - self.qu1)
+        self.qu2 += a * (self.qu1 - self.qu2)
+        return self.qu2 - (self.qr2 + T / HELM_TAU_S * (self.qr1 - self.qr2)) / K
 
     # ---- supervision ---------------------------------------------------------------------------------------
     def _turning(self) -> bool:

@@ -170,6 +170,14 @@ static void planned_engage(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    st->sr = 0;
+    st->sr2 = 0;
+    st->se = 0;
+    st->fb2 = 0;
+    st->qr1 = 0;
+    st->qr2 = 0;
+    st->qu1 = st->u;
+    st->qu2 = st->u;
 }
 
 static void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh)
@@ -237,25 +245,48 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int p, 
     return ap_sub32(nr, rr);
 }
 
-static int32_t planned_deadband(const ap_config_t *cfg, ap_state_t *st, int32_t e, int turning_ref)
+static int32_t planned_deadband(const ap_config_t *cfg, int32_t e)
 {
     int32_t w = cfg->weather;
     int32_t db;
-    if (w == 0) {
-        return e;
+    if (w == 0 || w >= AP_WEATHER_AUTO) {
+        return e; /* automatic: the sea law instead of a deadband (planned_sea_weight) */
     }
-    if (w >= AP_WEATHER_AUTO) {
-        if (turning_ref == 0) {
-            st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(e), st->wdb), AP_WDB_SHIFT));
-        }
-        db = st->wdb;
-        if (db > FINE(AP_WEATHER_AUTO_MAX)) {
-            db = FINE(AP_WEATHER_AUTO_MAX);
-        }
-    } else {
-        db = FINE(w * AP_WEATHER_STEP);
-    }
+    db = FINE(w * AP_WEATHER_STEP);
     return ap_sub32(e, ap_clamp32(e, -db, db));
+}
+
+/* Automatic weather: the sea weight 0 (the calm law) .. 256 (the sea law) from the yaw activity. */
+static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_t rm, int turning_ref, int32_t e)
+{
+    int32_t w, k;
+    st->sr = ap_add32(st->sr, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->sr), cfg->sf_m, cfg->sf_s));
+    st->sr2 = ap_add32(st->sr2, ap_mul_shift32(ap_sub32(st->sr, st->sr2), cfg->sw_m, cfg->sw_s));
+    if (turning_ref == 0) {
+        st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(ap_sub32(st->sr, st->sr2)), st->wdb),
+                                                             AP_WDB_SHIFT));
+    }
+    st->se = ap_add32(st->se, ap_mul_shift32(ap_sub32(e, st->se), cfg->sw_m, cfg->sw_s));
+    if (cfg->weather < AP_WEATHER_AUTO) {
+        return 0;
+    }
+    w = ap_clamp32(ap_mul_shift32(ap_sub32(st->wdb, cfg->sa0), cfg->sag_m, cfg->sag_s), 0, 256);
+    k = ap_clamp32(ap_mul_shift32(ap_sub32(cfg->se2, ap_abs32(st->se)), cfg->seg_m, cfg->seg_s), 0, 256);
+    return (int32_t)ap_rshift_round((int64_t)w * k, 8); /* w, k <= 256 */
+}
+
+/* The helm observer (fine rudder): u - (T dr/dt + r)/K through two first-order filters of tau_q. */
+static int32_t planned_helm(const ap_config_t *cfg, ap_state_t *st, int p, int32_t rm)
+{
+    int32_t a_m = cfg->qf_m;
+    int a_s = cfg->qf_s;
+    int32_t r;
+    st->qr1 = ap_add32(st->qr1, ap_mul_shift32(ap_sub32(rm, st->qr1), a_m, a_s));
+    st->qr2 = ap_add32(st->qr2, ap_mul_shift32(ap_sub32(st->qr1, st->qr2), a_m, a_s));
+    st->qu1 = ap_add32(st->qu1, ap_mul_shift32(ap_sub32(st->u, st->qu1), a_m, a_s));
+    st->qu2 = ap_add32(st->qu2, ap_mul_shift32(ap_sub32(st->qu1, st->qu2), a_m, a_s));
+    r = ap_add32(st->qr2, ap_mul_shift32(ap_sub32(st->qr1, st->qr2), cfg->qt_m[p], cfg->qt_s[p]));
+    return ap_sub32(st->qu2, ap_mul_shift32(r, cfg->fr_m[p], cfg->fr_s[p]));
 }
 
 /* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
@@ -277,7 +308,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         st->fb = 0;
     } else {
         int hold = 0, turning_ref = 0;
-        int32_t acc, e, ff, raw, pre;
+        int32_t acc, e, ff, raw, pre, w, helm, fb;
         int64_t ilim;
         if (st->frozen != 0) {
             int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
@@ -291,14 +322,25 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         if (st->rem != 0 || st->rr != 0) {
             turning_ref = 1;
         }
-        e = planned_deadband(cfg, st, diff_fine(st->pr, hf), turning_ref);
+        e = planned_deadband(cfg, diff_fine(st->pr, hf));
+        w = planned_sea_weight(cfg, st, rm, turning_ref, e);
+        helm = planned_helm(cfg, st, p, rm);
         ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
                       ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
         raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
                        ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
+        if (w > 0) {
+            /* the sea law's feedback (lower bandwidth), blended in by the sea weight */
+            int32_t raws = ap_add32(ap_mul_shift32(e, cfg->sp_m[p], cfg->sp_s[p]),
+                                    ap_mul_shift32(ap_sub32(st->rr, rm), cfg->sd_m[p], cfg->sd_s[p]));
+            raw = ap_add32(raw, (int32_t)ap_rshift_round((int64_t)ap_sub32(raws, raw) * w, 8));
+        }
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
+        /* the sea law's second wave filter stage, blended in by the sea weight */
+        st->fb2 = ap_add32(st->fb2, ap_mul_shift32(ap_sub32(st->fb, st->fb2), cfg->sw_m, cfg->sw_s));
+        fb = ap_add32(st->fb, (int32_t)ap_rshift_round((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
         ilim = ap_lshift64(lim, AP_ISHIFT);
-        pre = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        pre = ap_add32(ap_add32(ff, fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
         if (turning_ref == 0) {
             int s = (int)cfg->gi_s[p] - AP_ISHIFT;
             int64_t inc;
@@ -310,8 +352,14 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
                 st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
             }
+            if (w > 0) {
+                /* the weather helm pulled towards the helm observer's, by the sea weight */
+                int32_t dh = ap_sub32(helm, ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+                st->integ = ap_clamp64(ap_add64(st->integ, ap_lshift64((int64_t)dh * w, AP_ISHIFT - AP_PULL_SHIFT)),
+                                       -ilim, ilim);
+            }
         }
-        target = ap_add32(ap_add32(ff, st->fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        target = ap_add32(ap_add32(ff, fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
         if (target > lim || target < -lim) {
             exceeded = 1;
         }
@@ -394,6 +442,14 @@ static void state_clear(ap_state_t *st)
     st->fb = 0;
     st->hr = 0;
     st->wdb = 0;
+    st->sr = 0;
+    st->sr2 = 0;
+    st->se = 0;
+    st->fb2 = 0;
+    st->qr1 = 0;
+    st->qr2 = 0;
+    st->qu1 = 0;
+    st->qu2 = 0;
 }
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)

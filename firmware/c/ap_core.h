@@ -46,7 +46,12 @@
     A(int32_t, fa_m, AP_MAX_POINTS) A(uint8_t, fa_s, AP_MAX_POINTS)                                     \
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
-    A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)
+    A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
+    A(int32_t, sp_m, AP_MAX_POINTS) A(uint8_t, sp_s, AP_MAX_POINTS)                                     \
+    A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
+    A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
+    S(int32_t, qf_m) S(uint8_t, qf_s) S(int32_t, sf_m) S(uint8_t, sf_s) S(int32_t, sw_m) S(uint8_t, sw_s) \
+    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -60,7 +65,9 @@
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
-    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)        \
+    S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \
+    S(int32_t, qu1) S(int32_t, qu2)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -464,6 +464,19 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
             ms = [abs(m) for m in ms]
         setattr(cfg, name + "_m", tuple(ms))
         setattr(cfg, name + "_s", tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS)))
+    # the sea law (weather = auto): its gains, filters and the detector's thresholds
+    for name in ("sp", "sd", "qt"):
+        ms = [mant() if rng.random() < 0.95 else 0 for _ in range(io.MAX_POINTS)]
+        setattr(cfg, name + "_m", tuple(ms))
+        setattr(cfg, name + "_s", tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS)))
+    for name in ("qf", "sf", "sw"):
+        setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
+        setattr(cfg, name + "_s", rng.randint(30, 62))
+    cfg.sa0 = rng.choice((0, 1, 50000, 500000, rng.randint(0, 1 << 30)))
+    cfg.se2 = rng.choice((0, 1, 600000, 1000000, rng.randint(0, 1 << 30)))
+    for name in ("sag", "seg"):
+        setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
+        setattr(cfg, name + "_s", rng.randint(10, 62))
     return cfg
 
 

@@ -152,6 +152,8 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
+        "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
+        "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
     )
 
     def __init__(self) -> None:
@@ -215,6 +217,25 @@ class Config:
         self.gd_s = z
         self.gi_m = z  # weather helm integrator: Ki * Ts per tick
         self.gi_s = z
+        # the sea law (weather = WEATHER_AUTO; docs/firmware.md "Heading keeping in a seaway")
+        self.sp_m = z  # Kp of the sea design (fine rudder per fine heading)
+        self.sp_s = z
+        self.sd_m = z  # damping of the sea design (as gd)
+        self.sd_s = z
+        self.qt_m = z  # the helm observer: T / tau_q of the point's Nomoto model
+        self.qt_s = z
+        self.qf_m = 0  # the helm observer's two filters: alpha = 1 - exp(-Ts / tau_q)
+        self.qf_s = 0
+        self.sf_m = 0  # the yaw-activity detector's rate filter: alpha = 1 - exp(-Ts / tau_s)
+        self.sf_s = 0
+        self.sw_m = 0  # the sea law's second wave filter stage (and the error's): 1 - exp(-Ts / tau_sw)
+        self.sw_s = 0
+        self.sa0 = 0  # yaw activity (Q(RQ) fine per tick) up to which the law is the calm one
+        self.sag_m = 0  # activity above sa0 -> sea weight 0..256
+        self.sag_s = 0
+        self.se2 = 0  # the low-frequency heading error (fine) at which the calm law is back in full
+        self.seg_m = 0  # (se2 - |error|) -> 0..256 between se1 and se2
+        self.seg_s = 0
 
 
 class State:
@@ -228,6 +249,7 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
     )
 
     def __init__(self) -> None:
@@ -276,4 +298,12 @@ class State:
         self.rem = 0  # signed angle still to turn to the heading to steer, fine (|rem| <= REM_MAX)
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
-        self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.wdb = 0  # automatic weather: the yaw activity, mean |sr - sr2| while holding (Q(RQ))
+        self.sr = 0  # automatic weather: the rate error r_r - r low-passed over tau_s, Q(RQ) fine per tick
+        self.sr2 = 0  # automatic weather: sr low-passed over tau_sw (the activity is |sr - sr2|)
+        self.se = 0  # automatic weather: the heading error low-passed over tau_sw, fine
+        self.fb2 = 0  # the sea law's second wave filter stage, fine rudder
+        self.qr1 = 0  # the helm observer: the measured rate through its first and second filter, Q(RQ)
+        self.qr2 = 0
+        self.qu1 = 0  # the helm observer: the order through its first and second filter, fine rudder
+        self.qu2 = 0

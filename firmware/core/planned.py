@@ -12,6 +12,9 @@ Per tick, in AUTO/TURN:
    damping on ``rr - r_measured`` (the gyro's rate of turn; a filtered heading derivative when it is not
    fresh), through a first-order wave filter; the integrator is the weather helm, held while the reference
    turns, seeded at engage from the present rudder.
+   With the automatic weather setting, a seaway (detected from the yaw activity) blends in the sea law: a
+   feedback of lower bandwidth behind a second wave filter stage, and the weather helm from the helm
+   observer (a disturbance observer on the point's Nomoto model), so that wave yaw does not reach the rudder.
 4. The order: clamped to the rudder limit, moved at most at the gear's rate, and only when the law asks for
    at least ``order_db`` more than the present order (no per-tick dither).
 
@@ -31,6 +34,7 @@ from .fixed import (
     isqrt64,
     lshift32,
     lshift64,
+    mul64,
     mul_shift32,
     mul_shift64,
     rshift_round,
@@ -46,13 +50,13 @@ from .io import (
     REM_MAX,
     RQ,
     WEATHER_AUTO,
-    WEATHER_AUTO_MAX,
     WEATHER_STEP,
     Config,
     State,
 )
 
-WDB_SHIFT = 10  # automatic deadband: mean |error| over about 2**10 ticks
+WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
+PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -84,6 +88,14 @@ def engage(st: State) -> None:
     st.fb = 0
     st.hr = 0
     st.wdb = 0
+    st.sr = 0
+    st.sr2 = 0
+    st.se = 0
+    st.fb2 = 0
+    st.qr1 = 0
+    st.qr2 = 0
+    st.qu1 = st.u
+    st.qu2 = st.u
 
 
 def heading_rate(st: State, moved_fine: int, fresh: int) -> None:
@@ -144,19 +156,49 @@ def _reference(cfg: Config, st: State, p: int, hold: int, rm: int) -> int:
 
 
 def _deadband(cfg: Config, st: State, e: int, turning: int) -> int:
-    """The weather setting's yaw deadband on the error (fine): off, a manual level, or automatic."""
+    """The weather setting's yaw deadband on the error (fine): a manual level (off and automatic: none)."""
     w = cfg.weather
-    if w == 0:
-        return e
-    if w >= WEATHER_AUTO:
-        if turning == 0:
-            st.wdb = add32(st.wdb, rshift_round(sub32(abs32(e), st.wdb), WDB_SHIFT))
-        db = st.wdb
-        if db > (WEATHER_AUTO_MAX << FINE_SHIFT):
-            db = WEATHER_AUTO_MAX << FINE_SHIFT
-    else:
-        db = (w * WEATHER_STEP) << FINE_SHIFT
+    if w == 0 or w >= WEATHER_AUTO:
+        return e  # automatic: the sea law instead of a deadband (_sea_weight)
+    db = (w * WEATHER_STEP) << FINE_SHIFT
     return sub32(e, clamp(e, -db, db))
+
+
+def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
+    """Automatic weather: the sea weight 0 (the calm law) .. 256 (the sea law).
+
+    The sea state is not known to the firmware: the yaw activity is the mean |rate error| (r_r - r,
+    band-passed between tau_s, against the gyro's noise, and tau_sw, against the slow transients after a turn
+    or a speed change) while holding a course, over about 2**WDB_SHIFT ticks (computed whatever the
+    setting); the weight grows from activity sa0 to sa0 + 256/sag. Off course (the heading error low-passed
+    over tau_sw beyond se1) it gives way to the calm law again, fully at se2 (engaging in a seaway, a ship
+    that cannot follow).
+    """
+    st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
+    st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
+    if turning == 0:
+        st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
+    st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
+    if cfg.weather < WEATHER_AUTO:
+        return 0
+    w = clamp(mul_shift32(sub32(st.wdb, cfg.sa0), cfg.sag_m, cfg.sag_s), 0, 256)
+    k = clamp(mul_shift32(sub32(cfg.se2, abs32(st.se)), cfg.seg_m, cfg.seg_s), 0, 256)
+    return rshift_round(w * k, 8)
+
+
+def _helm(cfg: Config, st: State, p: int, rm: int) -> int:
+    """The helm observer (fine rudder): the rudder beyond what the point's Nomoto model needs for the
+    measured rate, u - (T dr/dt + r)/K, through two first-order filters of tau_q (a disturbance observer:
+    its steady state is the weather helm; the wave yaw above 1/tau_q does not reach it). With Q the two
+    filters, Q (T s + 1) r = r2 + (T / tau_q) (r1 - r2): no derivative of the noisy rate is taken."""
+    a_m = cfg.qf_m
+    a_s = cfg.qf_s
+    st.qr1 = add32(st.qr1, mul_shift32(sub32(rm, st.qr1), a_m, a_s))
+    st.qr2 = add32(st.qr2, mul_shift32(sub32(st.qr1, st.qr2), a_m, a_s))
+    st.qu1 = add32(st.qu1, mul_shift32(sub32(st.u, st.qu1), a_m, a_s))
+    st.qu2 = add32(st.qu2, mul_shift32(sub32(st.qu1, st.qu2), a_m, a_s))
+    r = add32(st.qr2, mul_shift32(sub32(st.qr1, st.qr2), cfg.qt_m[p], cfg.qt_s[p]))
+    return sub32(st.qu2, mul_shift32(r, cfg.fr_m[p], cfg.fr_s[p]))
 
 
 def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
@@ -191,12 +233,22 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         if st.rem != 0 or st.rr != 0:
             turning = 1
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
+        w = _sea_weight(cfg, st, rm, turning, e)
+        helm = _helm(cfg, st, p, rm)
         ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
         raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
                                                                           cfg.gd_s[p]))
+        if w > 0:
+            # the sea law's feedback (lower bandwidth), blended in by the sea weight
+            raws = add32(mul_shift32(e, cfg.sp_m[p], cfg.sp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.sd_m[p],
+                                                                               cfg.sd_s[p]))
+            raw = add32(raw, rshift_round(mul64(sub32(raws, raw), w), 8))
         st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))
+        # the sea law's second wave filter stage, blended in by the sea weight
+        st.fb2 = add32(st.fb2, mul_shift32(sub32(st.fb, st.fb2), cfg.sw_m, cfg.sw_s))
+        fb = add32(st.fb, rshift_round(mul64(sub32(st.fb2, st.fb), w), 8))
         ilim = lshift64(lim, ISHIFT)
-        pre = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
+        pre = add32(add32(ff, fb), sat32(rshift_round(st.integ, ISHIFT)))
         if turning == 0:
             s = cfg.gi_s[p] - ISHIFT
             if s >= 0:
@@ -205,7 +257,11 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
                 inc = sat64(lshift64(e * cfg.gi_m[p], -s))
             if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
                 st.integ = clamp(add64(st.integ, inc), -ilim, ilim)
-        target = add32(add32(ff, st.fb), sat32(rshift_round(st.integ, ISHIFT)))
+            if w > 0:
+                # the weather helm pulled towards the helm observer's, by the sea weight
+                dh = sub32(helm, sat32(rshift_round(st.integ, ISHIFT)))
+                st.integ = clamp(add64(st.integ, lshift64(mul64(dh, w), ISHIFT - PULL_SHIFT)), -ilim, ilim)
+        target = add32(add32(ff, fb), sat32(rshift_round(st.integ, ISHIFT)))
         if target > lim or target < -lim:
             exceeded = 1
         target = clamp(target, -lim, lim)

@@ -36,6 +36,16 @@ OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta =
 KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
+# the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
+SEA_OMEGA = 0.35  # its omega_n: this fraction of the calm design's
+SEA_ZETA = 0.7  # its damping ratio
+HELM_TAU_S = 30.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm)
+SEA_WAVE_TAU_S = 20.0  # the sea law's second wave filter stage (and the heading error's filter)
+SEA_RATE_TAU_S = 3.0  # the yaw-activity detector's rate filter (against the gyro's noise)
+SEA_ACT0_DEG_S = 0.003  # yaw activity (mean |rate error|) up to which the law is the calm one
+SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
+SEA_ERR1_DEG = 2.5  # low-frequency heading error where the sea law starts to give way to the calm one
+SEA_ERR2_DEG = 5.0  # and where the calm law is back in full
 ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
 
 
@@ -63,6 +73,14 @@ def planned_gains(K: float, T: float, beta: float) -> PlannedGains:
     return PlannedGains(K, T, wn, kp, kd, ki)
 
 
+def sea_gains(K: float, T: float, beta: float) -> PlannedGains:
+    """The sea design: the calm design's pole placement at SEA_OMEGA of its omega_n, damping SEA_ZETA."""
+    wn = planned_gains(K, T, beta).wn * SEA_OMEGA
+    kp = T * wn * wn / K
+    kd = max(0.0, (2.0 * SEA_ZETA * wn * T - 1.0) / K)
+    return PlannedGains(K, T, wn, kp, kd, 0.0)
+
+
 def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> tuple[PlannedGains, ...]:
     pg = tuple(planned_gains(p.K, p.T, bank.beta) for p in bank.points)
     rate_q = ts * FINE_PER_RAD * RQ_SCALE  # rad/s -> Q(RQ) fine per tick
@@ -87,6 +105,23 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.order_db = int(round(math.radians(ORDER_DB_DEG) * FINE_PER_RAD))
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
+    sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
+    for name, vals in {
+        "sp": [g.kp for g in sg],
+        "sd": [g.kd / rate_q * FINE_PER_RAD for g in sg],
+        "qt": [g.T / HELM_TAU_S for g in sg],
+    }.items():
+        ms = [to_mant_shift(v) for v in vals]
+        setattr(cfg, name + "_m", _pad([m for m, _ in ms]))
+        setattr(cfg, name + "_s", _pad([s for _, s in ms]))
+    cfg.qf_m, cfg.qf_s = to_mant_shift(1.0 - math.exp(-ts / HELM_TAU_S))
+    cfg.sf_m, cfg.sf_s = to_mant_shift(1.0 - math.exp(-ts / SEA_RATE_TAU_S))
+    cfg.sw_m, cfg.sw_s = to_mant_shift(1.0 - math.exp(-ts / SEA_WAVE_TAU_S))
+    a0 = math.radians(SEA_ACT0_DEG_S) * rate_q
+    cfg.sa0 = int(round(a0))
+    cfg.sag_m, cfg.sag_s = to_mant_shift(256.0 / (math.radians(SEA_ACT1_DEG_S) * rate_q - a0))
+    cfg.se2 = int(round(math.radians(SEA_ERR2_DEG) * FINE_PER_RAD))
+    cfg.seg_m, cfg.seg_s = to_mant_shift(256.0 / (math.radians(SEA_ERR2_DEG - SEA_ERR1_DEG) * FINE_PER_RAD))
     return pg
 
 
@@ -101,6 +136,7 @@ class Design:
     config: Config
     settings: Settings
     planned: tuple[PlannedGains, ...] = ()
+    sea: tuple[PlannedGains, ...] = ()  # the sea law's design per point (weather = auto)
 
 
 def _pad(values: list[int]) -> tuple[int, ...]:
@@ -148,7 +184,8 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.steer_tol = wire_rad(math.radians(2.0))
     cfg.steer_delay = _ticks(STEER_DELAY_S, ts)
     pg = _planned_tables(cfg, bank, settings, ts)
-    return Design(bank, ts, gains, disc, cfg, settings, pg)
+    sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
+    return Design(bank, ts, gains, disc, cfg, settings, pg, sg)
 
 
 def design_for(bank_name: str = "paper", ts: float = 0.1, settings: Settings = DEFAULTS,

@@ -150,7 +150,7 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         res, summary = eq.check_runner(core, "cortex-m4", p)
         assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
         assert summary["target"] == "cortex-m4"
-        assert 0 < summary["insns_per_step"] <= 2000
+        assert 0 < summary["insns_per_step"] <= 3000  # issue 12: <= 3,000 per step (issue 7: 2,000, the PID)
 
 
 def test_python_core_is_what_the_port_follows() -> None:

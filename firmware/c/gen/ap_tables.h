@@ -65,6 +65,7 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_PULL_SHIFT 12
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -127,6 +128,24 @@
     .gd_s = {0, 30, 29, 29, 0, 0}, \
     .gi_m = {882952052, 818789860, 644366254, 546651612, 0, 0}, \
     .gi_s = {40, 40, 40, 40, 0, 0}, \
+    .sp_m = {676010165, 626885986, 986685827, 837060281, 0, 0}, \
+    .sp_s = {32, 32, 33, 33, 0, 0}, \
+    .sd_m = {0, 0, 0, 0, 0, 0}, \
+    .sd_s = {0, 0, 0, 0, 0, 0}, \
+    .qt_m = {949173456, 866552602, 742363622, 595622485, 0, 0}, \
+    .qt_s = {32, 31, 30, 29, 0, 0}, \
+    .qf_m = 914734286, \
+    .qf_s = 38, \
+    .sf_m = 563223105, \
+    .sf_s = 34, \
+    .sw_m = 685479640, \
+    .sw_s = 37, \
+    .sa0 = 54903, \
+    .sag_m = 769010935, \
+    .sag_s = 38, \
+    .se2 = 3574434, \
+    .seg_m = 629973758, \
+    .seg_s = 42, \
 }
 
 #endif

@@ -1,0 +1,90 @@
+"""The planned law in a seaway (issue 12): the automatic weather setting's sea law on the container ship.
+
+plant_emulator's container ship with its sea (WMO sea state 6: wind, gusts, wave yaw), its 10 deg ``mss`` gear
+and its noisy sensors, steered by the fixed-point core (``linearized`` bank) fed the sensors' readings in wire
+units, engaged at t = 0 (the minutes after engage count). Side by side in one test: ``weather = off`` (the
+calm law alone, the behaviour before the sea law) and ``weather = auto``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from firmware.core import Inputs, Outputs, State, io, reset, step
+from firmware.design.config import design_for
+from firmware.settings import DEFAULTS
+from plant_emulator.plant import Plant, PlantConfig
+
+WIRE = 1e-4  # rad per wire unit
+ROT = 3.125e-8  # rad/s per wire unit
+
+
+def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int = 16) -> dict[str, float]:
+    settings = DEFAULTS.with_changes(rudder_limit=1745, gear_rate=50, weather=weather)
+    d = design_for("linearized", settings=settings)
+    cfg, st, inp, out = d.config, State(), Inputs(), Outputs()
+    reset(cfg, st, 0)
+    plant = Plant(PlantConfig(model="container", steering="mss", speed=speed, heading=math.radians(90.0),
+                              sea=sea, seed=seed))
+    travel = 0.0
+    last = plant.gear.angle
+    errs: list[float] = []
+    orders: list[int] = []
+    n = int(seconds / d.ts)
+    for k in range(n):
+        for f in ("heading_fresh", "rot_fresh", "stw_fresh", "rudder_fresh"):
+            setattr(inp, f, 0)
+        for r in plant.sensor_readings():
+            v = r.values
+            if r.kind == "gyro" and not math.isnan(v["heading"]):
+                inp.heading, inp.heading_fresh = int(round(v["heading"] / WIRE)) % io.HEADING_FULL, 1
+                inp.rot, inp.rot_fresh = int(round(v["rot"] / ROT)), 1
+            elif r.kind == "log":
+                inp.stw, inp.stw_fresh = max(0, int(round(v["stw"] * 100))), 1
+            elif r.kind == "rudder":
+                inp.rudder, inp.rudder_fresh = int(round(v["angle"] / WIRE)), 1
+        inp.cmd, inp.cmd_arg = (io.CMD_ENGAGE, 0) if k == 5 else (io.CMD_NONE, 0)
+        step(cfg, st, inp, out)
+        orders.append(out.rudder_order)
+        order = out.rudder_order * WIRE if out.rudder_order_valid else None
+        s = plant.step(order, speed_order=speed if k == 0 else None)
+        angle = plant.gear.angle
+        if k > 5:
+            travel += abs(angle - last)
+            e = (math.degrees(s.heading) - 90.0 + 180.0) % 360.0 - 180.0
+            errs.append(e)
+        last = angle
+    hours = (n - 6) * d.ts / 3600.0
+    return {
+        "travel_deg_h": math.degrees(travel) / hours,
+        "rms_deg": math.sqrt(sum(e * e for e in errs) / len(errs)),
+        "max_deg": max(abs(e) for e in errs),
+        "orders": float(hash(tuple(orders))),
+    }
+
+
+@pytest.fixture(scope="module")
+def sea6() -> tuple[dict[str, float], dict[str, float]]:
+    return _run(0, 6, 1500.0), _run(io.WEATHER_AUTO, 6, 1500.0)
+
+
+def test_sea_law_cuts_rudder_travel_in_sea_state_6(sea6: tuple[dict[str, float], dict[str, float]]) -> None:
+    """Sea state 6 at 1.0 U_nom, 25 min from engage: the automatic weather's sea law moves the rudder at most
+    half as much as the calm law (measured: 164 against 657 deg/h; the automatic yaw deadband the setting gave
+    before did not cut the travel: 758 against 773 deg/h on `threshold`, docs/firmware.md). The price is the
+    heading: RMS including the minutes after engage 2.30 deg against 0.62 (issue 12's 1.5 deg is not met at
+    this working point: docs/firmware.md "Heading keeping in a seaway"), never near the off-heading limit."""
+    off, auto = sea6
+    assert auto["travel_deg_h"] <= 0.5 * off["travel_deg_h"], (off, auto)
+    assert auto["rms_deg"] <= 2.5, auto
+    assert auto["max_deg"] < 8.0, auto  # the off-heading limit (10 deg): no alarm
+
+
+def test_sea_law_is_off_in_calm_water() -> None:
+    """Calm water: the detector keeps the calm law (sea weight 0): the orders of weather = auto are those of
+    weather = off, tick for tick (the calm turns and their overshoot bounds are untouched)."""
+    off, auto = _run(0, 0, 300.0), _run(io.WEATHER_AUTO, 0, 300.0)
+    assert auto["orders"] == off["orders"]
+    assert auto["travel_deg_h"] == off["travel_deg_h"]
