@@ -130,6 +130,8 @@ class Twin:
         self.fb = 0.0
         self.hr = 0.0
         self.wdb = 0.0
+        self.wn = 0.0  # the weather helm's north and east components: helm = wn cos(psi) + we sin(psi)
+        self.we = 0.0
         self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
         self.order_db = cfg.order_db * FINE_RAD
         self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
@@ -194,6 +196,8 @@ class Twin:
         rud = self.rudder if self.rudder_age <= self.cfg.rudder_timeout else self.order
         lim = self.rudder_limit
         self.u = self.integ = self.order = _clamp(rud, -lim, lim)
+        self.wn = self.integ * math.cos(self.heading)  # the weather helm in the earth frame (planned law)
+        self.we = self.integ * math.sin(self.heading)
         self.offh_ticks = 0
         self.steer_model = self.u
         self.steer_ticks = 0
@@ -282,6 +286,33 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
+    def _at_speed(self) -> tuple[float, float, float, float]:
+        """The model's coefficients at the measured speed (planned.speed_segment, at_speed, feedforward):
+        r_max and a_max per rad of rudder limit (linear in the speed between the working points), 1/K and T/K
+        (of K and T linear in the speed)."""
+        pts = self.d.planned
+        speeds = [p.speed for p in self.d.bank.points]
+
+        def coef(i: int) -> tuple[float, float, float, float]:
+            g = pts[i]
+            return RATE_FRACTION * g.K, ACCEL_FRACTION * g.K / g.T, 1.0 / g.K, g.T / g.K
+
+        if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
+            return coef(self.point)
+        u = self.stw
+        if u <= speeds[0]:
+            return coef(0)
+        lo = 0
+        while lo < len(pts) - 2 and u > speeds[lo + 1]:
+            lo += 1
+        if u >= speeds[lo + 1]:
+            return coef(lo + 1)
+        w = (u - speeds[lo]) / (speeds[lo + 1] - speeds[lo])
+        a, b = coef(lo), coef(lo + 1)
+        k = pts[lo].K + w * (pts[lo + 1].K - pts[lo].K)  # the feedforward: K and T linear in the speed
+        t = pts[lo].T + w * (pts[lo + 1].T - pts[lo].T)
+        return a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), 1.0 / k, t / k
+
     def _planned(self) -> None:
         """The planned law in floats (firmware/core/planned.py)."""
         cfg, ts = self.cfg, self.ts
@@ -300,8 +331,9 @@ class Twin:
                 self.rr = _clamp(rm, -self.rot, self.rot)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
-            rmax = min(self.rot, RATE_FRACTION * g.K * lim)
-            amax = ACCEL_FRACTION * g.K * lim / g.T
+            c_rm, c_am, c_fr, c_fa = self._at_speed()
+            rmax = min(self.rot, c_rm * lim)
+            amax = c_am * lim
             rem, rr = self.rem, self.rr
             v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
             if rem < 0:
@@ -324,9 +356,11 @@ class Twin:
             if 0 < cfg.weather < cio.WEATHER_AUTO:
                 db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
                 e = e - _clamp(e, -db, db)
-            w = self._sea_weight(rm, turning, e)
-            helm = self._helm(g.K, g.T, rm)
-            ff = (g.T * acc + self.rr) / g.K
+            w = helm = 0.0
+            if cfg.weather >= cio.WEATHER_AUTO:  # the detector and the helm observer: automatic setting only
+                w = self._sea_weight(rm, turning, e)
+                helm = self._helm(g.K, g.T, rm)
+            ff = c_fa * acc + c_fr * self.rr
             raw = g.kp * e + g.kd * (self.rr - rm)
             if w > 0.0:  # the sea law's feedback, blended in by the sea weight
                 gs = self.d.sea[self.point]
@@ -334,13 +368,20 @@ class Twin:
             self.fb += self.wf * (raw - self.fb)
             self.fb2 += self.sw * (self.fb - self.fb2)
             fb = self.fb + w * (self.fb2 - self.fb)
+            hc, hs = math.cos(self.heading), math.sin(self.heading)
+            self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)  # the helm follows the heading
             pre = ff + fb + self.integ
             if not turning:
                 inc = g.ki * ts * e
                 if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
-                    self.integ = _clamp(self.integ + inc, -lim, lim)
-                if w > 0.0:  # the weather helm pulled towards the helm observer's
-                    self.integ = _clamp(self.integ + w * (helm - self.integ) / 16.0, -lim, lim)
+                    self.wn = _clamp(self.wn + inc * hc, -lim, lim)
+                    self.we = _clamp(self.we + inc * hs, -lim, lim)
+                    self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)
+                if w > 0.0:  # the weather helm pulled towards the helm observer's (at this heading)
+                    inc = _clamp(w * (helm - self.integ) / 16.0, -lim, lim)
+                    self.wn = _clamp(self.wn + inc * hc, -lim, lim)
+                    self.we = _clamp(self.we + inc * hs, -lim, lim)
+                    self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)
             target = ff + fb + self.integ
             self.exceeded = abs(target) > lim
             target = _clamp(target, -lim, lim)
@@ -357,8 +398,6 @@ class Twin:
         if not turning:
             self.wdb += (abs(self.sr - self.sr2) - self.wdb) / 1024.0
         self.se += self.sw * (e - self.se)
-        if self.cfg.weather < cio.WEATHER_AUTO:
-            return 0.0
         a0, a1 = math.radians(SEA_ACT0_DEG_S), math.radians(SEA_ACT1_DEG_S)
         e1, e2 = math.radians(SEA_ERR1_DEG), math.radians(SEA_ERR2_DEG)
         w = _clamp((self.wdb - a0) / (a1 - a0), 0.0, 1.0)

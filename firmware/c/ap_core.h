@@ -47,6 +47,8 @@
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
     A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
+    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)    \
+    A(int32_t, kr, AP_MAX_POINTS) A(int32_t, tr, AP_MAX_POINTS)                                         \
     A(int32_t, sp_m, AP_MAX_POINTS) A(uint8_t, sp_s, AP_MAX_POINTS)                                     \
     A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
     A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
@@ -66,6 +68,7 @@
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)        \
+    S(int64_t, wn) S(int64_t, we)                                                                       \
     S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \
     S(int32_t, qu1) S(int32_t, qu2)
 

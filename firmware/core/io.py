@@ -24,6 +24,7 @@ HALF_FINE = HEADING_HALF << FINE_SHIFT
 AGE_MAX = 65535  # ages saturate here (ticks)
 COUNT_MAX = 2147483647
 RQ = 8  # planned law: reference rate in fine / 2**RQ per tick, its acceleration in fine / 2**RQ per tick^2
+SPEED_W_SHIFT = 12  # planned law: speed interpolation weight, Q12 (0..4096 between two working points)
 REM_MAX = FULL_FINE  # planned law: at most one full turn still to go (repeated relative changes are capped)
 
 # --- control laws (Config.law) ---------------------------------------------------------------------------
@@ -152,6 +153,7 @@ class Config:
         "law", "weather", "order_rate", "order_db", "wf_m", "wf_s", "rq_m", "rq_s",
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
+        "us", "ui_m", "ui_s", "kr", "tr",
         "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
         "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
     )
@@ -217,6 +219,13 @@ class Config:
         self.gd_s = z
         self.gi_m = z  # weather helm integrator: Ki * Ts per tick
         self.gi_s = z
+        # the planned law's speed following: the feedforward and the reference's limits interpolated in the
+        # measured speed between the working points (no step at a controller switch)
+        self.us = z  # the working points' speeds, 0.01 m/s (increasing)
+        self.ui_m = z  # segment i (points i, i+1): 2**SPEED_W_SHIFT / (us[i+1] - us[i]) per 0.01 m/s
+        self.ui_s = z
+        self.kr = z  # segment i: (K[i+1] / K[i] - 1) * 2**SPEED_W_SHIFT (K linear in the speed)
+        self.tr = z  # segment i: (T[i+1] / T[i] - 1) * 2**SPEED_W_SHIFT (T linear in the speed)
         # the sea law (weather = WEATHER_AUTO; docs/firmware.md "Heading keeping in a seaway")
         self.sp_m = z  # Kp of the sea design (fine rudder per fine heading)
         self.sp_s = z
@@ -249,6 +258,7 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "wn", "we",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
     )
 
@@ -298,6 +308,9 @@ class State:
         self.rem = 0  # signed angle still to turn to the heading to steer, fine (|rem| <= REM_MAX)
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
+        self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.wn = 0  # weather helm, earth frame: its north and east components, fine / 2**ISHIFT (int64);
+        self.we = 0  # the helm at heading psi = wn cos(psi) + we sin(psi) (planned law: st.integ)
         self.wdb = 0  # automatic weather: the yaw activity, mean |sr - sr2| while holding (Q(RQ))
         self.sr = 0  # automatic weather: the rate error r_r - r low-passed over tau_s, Q(RQ) fine per tick
         self.sr2 = 0  # automatic weather: sr low-passed over tau_sw (the activity is |sr - sr2|)

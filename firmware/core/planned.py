@@ -25,12 +25,13 @@ rate of turn.
 
 from __future__ import annotations
 
-from .angle import diff_fine, norm_fine
+from .angle import diff_fine, heading_phase, norm_fine, sin_q14
 from .fixed import (
     abs32,
     add32,
     add64,
     clamp,
+    div_trunc,
     isqrt64,
     lshift32,
     lshift64,
@@ -47,8 +48,10 @@ from .io import (
     FINE_SHIFT,
     HEADING_FULL,
     ISHIFT,
+    MAX_POINTS,
     REM_MAX,
     RQ,
+    SPEED_W_SHIFT,
     WEATHER_AUTO,
     WEATHER_STEP,
     Config,
@@ -96,6 +99,32 @@ def engage(st: State) -> None:
     st.qr2 = 0
     st.qu1 = st.u
     st.qu2 = st.u
+    helm_seed(st)
+
+
+HELM_Q = 14  # the weather helm's cos/sin, Q14 (angle.sin_q14)
+
+
+def helm_at(st: State, c: int, s: int) -> int:
+    """The weather helm at the heading whose cos, sin (Q14) are ``c``, ``s``: wn cos + we sin."""
+    return add64(mul_shift64(st.wn, c, HELM_Q), mul_shift64(st.we, s, HELM_Q))
+
+
+def helm_add(st: State, c: int, s: int, inc: int, ilim: int) -> None:
+    """Integrate ``inc`` (the helm's change wanted at this heading) into the north and east components.
+
+    Every operand is within the rudder limit (``ilim`` < 2**42) and cos, sin within 2**14: no product or sum
+    saturates (the C port multiplies plainly)."""
+    inc = clamp(inc, -ilim, ilim)
+    st.wn = clamp(add64(st.wn, mul_shift64(inc, c, HELM_Q)), -ilim, ilim)
+    st.we = clamp(add64(st.we, mul_shift64(inc, s, HELM_Q)), -ilim, ilim)
+
+
+def helm_seed(st: State) -> None:
+    """The earth-frame weather helm from ``st.integ`` at the present heading (engage)."""
+    ph = heading_phase(st.heading)
+    st.wn = mul_shift64(st.integ, sin_q14((ph + 16384) & 65535), HELM_Q)
+    st.we = mul_shift64(st.integ, sin_q14(ph), HELM_Q)
 
 
 def heading_rate(st: State, moved_fine: int, fresh: int) -> None:
@@ -111,20 +140,76 @@ def measured_rate(cfg: Config, st: State) -> int:
     return st.hr
 
 
-def _reference(cfg: Config, st: State, p: int, hold: int, rm: int) -> int:
+def speed_segment(cfg: Config, st: State) -> int:
+    """Where the measured speed lies between the working points: ``lo << 16 | w``.
+
+    The feedforward and the reference's limits are interpolated between point ``lo`` and ``lo + 1`` with the
+    weight ``w`` (Q12, 0..4096) so that they follow the ship's speed, not the controller switch (a speed
+    order mid-turn: no step at the switch, no model 30 % off while the hysteresis and dwell hold the old
+    point). Below the first point's speed: the first point; above the last: the last; speed log lost: the
+    active point.
+    """
+    n = cfg.n_points
+    if st.stw_age > cfg.stw_timeout or n < 2:
+        return st.point << 16
+    u = st.stw
+    if u <= cfg.us[0]:
+        return 0
+    lo = 0
+    k = 0
+    while k < MAX_POINTS and lo < n - 2 and u > cfg.us[lo + 1]:
+        lo = lo + 1
+        k = k + 1
+    if u >= cfg.us[lo + 1]:
+        return (lo + 1) << 16
+    w = clamp(mul_shift32(u - cfg.us[lo], cfg.ui_m[lo], cfg.ui_s[lo]), 0, 1 << SPEED_W_SHIFT)
+    return (lo << 16) | w
+
+
+def at_speed(x: int, m: tuple[int, ...], s: tuple[int, ...], seg: int) -> int:
+    """``x`` times the per-point coefficient ``m/2**s`` interpolated at the speed segment ``seg``."""
+    lo = seg >> 16
+    w = seg & 0xFFFF
+    y = mul_shift32(x, m[lo], s[lo])
+    if w == 0:
+        return y
+    return add32(y, mul_shift32(sub32(mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, SPEED_W_SHIFT))
+
+
+def feedforward(cfg: Config, rr: int, acc: int, seg: int) -> int:
+    """``(T acc + rr) / K`` with K and T of the model at the measured speed (linear in the speed between the
+    points, as the Nomoto models of a ship scale: K ~ U): the point ``lo``'s 1/K and T/K times
+    ``g = K_lo / K(U)`` and ``T(U) / T_lo`` (one 32-bit division)."""
+    lo = seg >> 16
+    w = seg & 0xFFFF
+    fr = mul_shift32(rr, cfg.fr_m[lo], cfg.fr_s[lo])
+    fa = mul_shift32(acc, cfg.fa_m[lo], cfg.fa_s[lo])
+    if w == 0:
+        return add32(fr, fa)
+    one = 1 << SPEED_W_SHIFT
+    den = one + rshift_round(w * cfg.kr[lo], SPEED_W_SHIFT)
+    if den < 1:
+        den = 1
+    g = div_trunc(one << SPEED_W_SHIFT, den)
+    tn = one + rshift_round(w * cfg.tr[lo], SPEED_W_SHIFT)
+    fa = mul_shift32(fa, tn, SPEED_W_SHIFT)
+    return mul_shift32(add32(fr, fa), g, SPEED_W_SHIFT)
+
+
+def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     """One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2).
 
     ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow, and
     it comes down to the ship's measured rate ``rm`` (the reference waits for a ship that cannot follow).
     """
     lim = st.rudder_limit
-    rmax = mul_shift32(lim, cfg.rm_m[p], cfg.rm_s[p])
+    rmax = at_speed(lim, cfg.rm_m, cfg.rm_s, seg)
     rs = lshift32(st.rot_step, RQ)
     if rs < rmax:
         rmax = rs
     if rmax < 1:
         rmax = 1
-    amax = mul_shift32(lim, cfg.am_m[p], cfg.am_s[p])
+    amax = at_speed(lim, cfg.am_m, cfg.am_s, seg)
     if amax < 1:
         amax = 1
     rem = st.rem
@@ -169,18 +254,16 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
 
     The sea state is not known to the firmware: the yaw activity is the mean |rate error| (r_r - r,
     band-passed between tau_s, against the gyro's noise, and tau_sw, against the slow transients after a turn
-    or a speed change) while holding a course, over about 2**WDB_SHIFT ticks (computed whatever the
-    setting); the weight grows from activity sa0 to sa0 + 256/sag. Off course (the heading error low-passed
-    over tau_sw beyond se1) it gives way to the calm law again, fully at se2 (engaging in a seaway, a ship
-    that cannot follow).
+    or a speed change) while holding a course, over about 2**WDB_SHIFT ticks (computed only with the
+    automatic setting); the weight grows from activity sa0 to sa0 + 256/sag. Off course (the heading error
+    low-passed over tau_sw beyond se1) it gives way to the calm law again, fully at se2 (engaging in a
+    seaway, a ship that cannot follow).
     """
     st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
     st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
     if turning == 0:
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
-    if cfg.weather < WEATHER_AUTO:
-        return 0
     w = clamp(mul_shift32(sub32(st.wdb, cfg.sa0), cfg.sag_m, cfg.sag_s), 0, 256)
     k = clamp(mul_shift32(sub32(cfg.se2, abs32(st.se)), cfg.seg_m, cfg.seg_s), 0, 256)
     return rshift_round(w * k, 8)
@@ -228,14 +311,18 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         hold = 0
         if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):
             hold = 1
-        acc = _reference(cfg, st, p, hold, rm)
+        seg = speed_segment(cfg, st)
+        acc = _reference(cfg, st, seg, hold, rm)
         turning = 0
         if st.rem != 0 or st.rr != 0:
             turning = 1
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
-        w = _sea_weight(cfg, st, rm, turning, e)
-        helm = _helm(cfg, st, p, rm)
-        ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
+        w = 0
+        helm = 0
+        if cfg.weather >= WEATHER_AUTO:  # the detector and the helm observer run with the automatic setting
+            w = _sea_weight(cfg, st, rm, turning, e)
+            helm = _helm(cfg, st, p, rm)
+        ff = feedforward(cfg, st.rr, acc, seg)
         raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
                                                                           cfg.gd_s[p]))
         if w > 0:
@@ -248,6 +335,11 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         st.fb2 = add32(st.fb2, mul_shift32(sub32(st.fb, st.fb2), cfg.sw_m, cfg.sw_s))
         fb = add32(st.fb, rshift_round(mul64(sub32(st.fb2, st.fb), w), 8))
         ilim = lshift64(lim, ISHIFT)
+        # the weather helm follows the heading: fixed in the earth frame (north, east), resolved at it
+        ph = heading_phase(st.heading)
+        hc = sin_q14((ph + 16384) & 65535)
+        hs = sin_q14(ph)
+        st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)
         pre = add32(add32(ff, fb), sat32(rshift_round(st.integ, ISHIFT)))
         if turning == 0:
             s = cfg.gi_s[p] - ISHIFT
@@ -256,11 +348,13 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
             else:
                 inc = sat64(lshift64(e * cfg.gi_m[p], -s))
             if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
-                st.integ = clamp(add64(st.integ, inc), -ilim, ilim)
+                helm_add(st, hc, hs, inc, ilim)
+                st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)
             if w > 0:
-                # the weather helm pulled towards the helm observer's, by the sea weight
+                # the weather helm pulled towards the helm observer's, by the sea weight (at this heading)
                 dh = sub32(helm, sat32(rshift_round(st.integ, ISHIFT)))
-                st.integ = clamp(add64(st.integ, lshift64(mul64(dh, w), ISHIFT - PULL_SHIFT)), -ilim, ilim)
+                helm_add(st, hc, hs, lshift64(mul64(dh, w), ISHIFT - PULL_SHIFT), ilim)
+                st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)
         target = add32(add32(ff, fb), sat32(rshift_round(st.integ, ISHIFT)))
         if target > lim or target < -lim:
             exceeded = 1

@@ -18,6 +18,7 @@
 #define AP_AGE_MAX 65535
 #define AP_COUNT_MAX 2147483647
 #define AP_RQ 8
+#define AP_SPEED_W_SHIFT 12
 #define AP_REM_MAX 257359872
 #define AP_LAW_PAPER 0
 #define AP_LAW_PLANNED 1
@@ -66,6 +67,10 @@
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
 #define AP_PULL_SHIFT 12
+#define AP_HELM_Q 14
+/* firmware.core.angle */
+#define AP_PHASE_M 68356
+#define AP_PHASE_S 16
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -128,6 +133,11 @@
     .gd_s = {0, 30, 29, 29, 0, 0}, \
     .gi_m = {882952052, 818789860, 644366254, 546651612, 0, 0}, \
     .gi_s = {40, 40, 40, 40, 0, 0}, \
+    .us = {638, 1020, 1530, 1912, 0, 0}, \
+    .ui_m = {719575673, 538976288, 719575673, 0, 0, 0}, \
+    .ui_s = {26, 26, 26, 0, 0, 0}, \
+    .kr = {3969, 4822, 3652, 0, 0, 0}, \
+    .tr = {3383, 2922, 2477, 0, 0, 0}, \
     .sp_m = {676010165, 626885986, 986685827, 837060281, 0, 0}, \
     .sp_s = {32, 32, 33, 33, 0, 0}, \
     .sd_m = {0, 0, 0, 0, 0, 0}, \
