@@ -8,6 +8,7 @@
     autopilot settings FILE [--json]                                  what a settings store holds
     autopilot run ...                                                 the bus node (firmware/run_cli.py)
     autopilot export-c OUTDIR ...                                     the C tables (design/export_c.py)
+    autopilot identify DIR|LOG... [--json] [--bank-toml FILE] [--plot DIR]   Nomoto models from sea trials
 """
 
 from __future__ import annotations
@@ -135,15 +136,15 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 def _setting_names() -> dict[str, tuple[str, ...]]:
     """The names `--set` takes for the law and the weather setting (their owner: firmware/settings.py)."""
-    from firmware.settings import LAW_NAMES, WEATHER_AUTO
+    from firmware.settings import LAW_NAMES, TURN_MODE_NAMES, WEATHER_AUTO
 
-    return {"law": LAW_NAMES,
+    return {"law": LAW_NAMES, "turn_mode": TURN_MODE_NAMES,
             "weather": ("off",) + tuple(f"manual {i}" for i in range(1, WEATHER_AUTO)) + ("auto",)}
 
 
 def _setting_changes(items: list[str]) -> dict[str, int | str]:
     """``NAME=VALUE`` items -> Settings changes (names for law and weather, integers otherwise)."""
-    from firmware.settings import LAW_NAMES, WEATHER_AUTO, field_names
+    from firmware.settings import LAW_NAMES, TURN_MODE_NAMES, WEATHER_AUTO, field_names
 
     names = set(field_names())
     setting_names = _setting_names()
@@ -163,6 +164,7 @@ def _setting_changes(items: list[str]) -> dict[str, int | str]:
         except ValueError:
             raise UsageError(f"--set {item!r}: {name} needs an integer") from None
         bad = ((name == "law" and not 0 <= v < len(LAW_NAMES))
+               or (name == "turn_mode" and not 0 <= v < len(TURN_MODE_NAMES))
                or (name == "weather" and not 0 <= v <= WEATHER_AUTO))
         if bad or (v < 0 and name != "rudder_limit"):
             raise UsageError(f"--set {item!r}: out of range")
@@ -205,6 +207,30 @@ def cmd_settings(args: argparse.Namespace) -> int:
             named = label is not None and isinstance(v, int) and 0 <= v < len(label)
             extra = f" ({label[v]})" if named and label is not None and isinstance(v, int) else ""
             print(f"  {k} = {v}{extra}")
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    try:
+        points, errors = logs.identify(args.logs)
+    except ident.IdentifyError as exc:
+        raise UsageError(str(exc)) from None
+    if errors:  # refused: no numbers, a clear message (one line per log)
+        raise UsageError("cannot identify: " + "; ".join(errors))
+    if args.bank_toml is not None:
+        args.bank_toml.parent.mkdir(parents=True, exist_ok=True)
+        args.bank_toml.write_text(ident.bank_toml(points, args.u_nom, args.bank_toml.stem), encoding="utf-8")
+    if args.plot is not None:
+        ident.plot(points, writable_dir(args.plot, "--plot"))
+    if args.json:
+        print_json(ident.as_json(points))
+    else:
+        print(ident.text(points))
+        if args.bank_toml is not None:
+            print(f"bank: {args.bank_toml} (stand run --bank {args.bank_toml}, autopilot design --bank ...)")
     return 0
 
 
@@ -260,6 +286,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("outdir", help="output folder")
     p.set_defaults(func=cmd_figures)
 
+    p = sub.add_parser("identify", help="Nomoto models (K, T, weather helm) from sea-trial logs; a bank",
+                       description="Identify the ship from its sea trials (`stand trials`), from the logs "
+                       "alone: heading 127250, rate of turn 127251, rudder angle 127245 and speed through "
+                       "water 128259 (and the autopilot's 65300 mode to find its TRIAL window), decoded "
+                       "with the project's codec. Per log (one speed): the first-order Nomoto K, T and the "
+                       "rudder offset (weather helm) with 95 %% intervals and the fit's residual; the "
+                       "second-order model where it fits better; K at the relay's large rudder. A log that "
+                       "cannot identify (too little excitation, speed not steady, heading lost) is refused "
+                       "with the reason. Each argument: a candump log (plain or .gz), a run folder or a "
+                       "folder of run folders.")
+    p.add_argument("logs", nargs="+", metavar="DIR|LOG", help="candump logs, run folders or a trials folder")
+    p.add_argument("--json", action="store_true",
+                   help='print {"points": [{"speed", "K", "T", "K_ci", "T_ci", "offset_deg", '
+                   '"fit_rms_deg"}]} '
+                   "(SI: m/s, 1/s, s)")
+    p.add_argument("--bank-toml", type=Path, metavar="FILE",
+                   help="write the identified bank (autopilot design, stand run --bank, autopilot export-c)")
+    p.add_argument("--u-nom", type=number(0.1, 50.0, unit="m/s"), default=7.0,
+                   help="the bank's nominal speed, m/s (default 7.0)")
+    p.add_argument("--plot", type=Path, metavar="DIR", help="plots of measured against predicted yaw rate")
+    p.set_defaults(func=cmd_identify)
+
     p = sub.add_parser("settings", help="show (or change with --set) what a settings store file holds",
                        description="Read a settings store (the EEPROM image `autopilot run --settings FILE` "
                        "keeps): which of its two slots is valid and newest, and the settings it holds; "
@@ -267,7 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="the settings store file")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="change a setting and save it (repeatable), e.g. law=paper, law=planned, "
-                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad)")
+                   "weather=auto, weather=3, gear_rate=50 (0.1 deg/s), rudder_limit=1745 (0.0001 rad), "
+                   "turn_mode=radius, radius=1500 (m)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_settings)
 

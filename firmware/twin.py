@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 from firmware.core import io as cio
+from firmware.core import trial as ctr
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
 from firmware.design.config import (
@@ -118,6 +119,8 @@ class Twin:
         self.off_heading_delay = _iclamp(cfg.off_heading_delay, 0, OFF_HEADING_DELAY_MAX)
         self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
         self.rot_preset_w = _iclamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
+        self.turn_mode = cio.TURN_RADIUS if cfg.turn_mode == cio.TURN_RADIUS else cio.TURN_RATE
+        self.radius_w = _iclamp(cfg.radius, cio.RADIUS_MIN, cio.RADIUS_MAX)  # m
         self.thr = [t * STW_M_S for t in cfg.thr[: cfg.n_points - 1]]
         self.hyst = cfg.hyst * STW_M_S
         self.steer_rate = cfg.steer_rate * FINE_RAD
@@ -135,6 +138,16 @@ class Twin:
         self.order_rate = cfg.order_rate * FINE_RAD  # rad per tick
         self.order_db = cfg.order_db * FINE_RAD
         self.wf = 1.0 - math.exp(-self.ts / WAVE_TAU_S)
+        # the TRIAL mode (firmware/core/trial.py): phase, ticks, bits/switches, sign, LFSR; SI amplitudes
+        self.tph = ctr.TRIAL_NONE
+        self.tcnt = 0
+        self.tbit = 0
+        self.tsg = 0
+        self.tlf = 0
+        self.tamp = 0.0
+        self.tsec = 1
+        self.tbias = 0.0
+        self.thdg = 0.0
         # the sea law (weather = auto): detector, second wave filter stage, helm observer (SI)
         self.sr = self.sr2 = self.se = self.fb2 = 0.0
         self.qr1 = self.qr2 = self.qu1 = self.qu2 = 0.0
@@ -154,6 +167,12 @@ class Twin:
     @property
     def rot(self) -> float:
         return self.rot_preset_w * ROT_RAD_S
+
+    def _turn_rate(self) -> float:
+        """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode."""
+        if self.turn_mode == cio.TURN_RADIUS:
+            return self.stw / self.radius_w
+        return self.rot
 
     def _delay_ticks(self, delay_ds: int) -> int:
         return max(1, int(delay_ds * 100 / self.cfg.ts_ms))
@@ -205,8 +224,75 @@ class Twin:
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
 
+    # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
+    def _trial_sign(self) -> int:
+        lf = self.tlf
+        b = ((lf >> 6) ^ (lf >> 5)) & 1
+        self.tlf = ((lf << 1) | b) & 127
+        return 1 if b else -1
+
+    def _trial_start(self, arg: int) -> None:
+        amp = ctr.TRIAL_AMP if arg == 0 else arg
+        self.tamp = _iclamp(amp, ctr.TRIAL_AMP_MIN, ctr.TRIAL_AMP_MAX) * WIRE_RAD
+        self.mode = cio.MODE_TRIAL
+        self.tph, self.tcnt, self.tbit = ctr.TRIAL_PRBS, 0, 0
+        self.tsec = max(1, min(1000, int(1000 // self.cfg.ts_ms)))
+        lim = self.rudder_limit
+        self.tbias = _clamp(self.integ, -lim, lim)  # the weather helm the heading hold had reached
+        self.thdg = self.heading
+        self.tlf = ctr.TRIAL_SEED
+        self.tsg = self._trial_sign()
+
+    def _trial_abort(self) -> None:
+        if self.tph != ctr.TRIAL_END:
+            self.tph, self.tcnt = ctr.TRIAL_END, 0
+
+    def _trial(self) -> None:
+        if not self.heading_ok:
+            self._trial_abort()
+        self.tcnt += 1
+        e = _wrap(self.heading - self.thdg) if self.heading_ok else 0.0
+        ew = math.floor(e / WIRE_RAD + 0.5)  # the bounds compared in whole wire units, as the core's headings
+        amp = 0.0
+        if self.tph == ctr.TRIAL_PRBS and self.tcnt >= ctr.TRIAL_HOLD_S * self.tsec:
+            self.tcnt = 0
+            self.tbit += 1
+            if self.tbit >= ctr.TRIAL_BITS:
+                self.tph, self.tbit = ctr.TRIAL_RELAY, 0
+                self.tsg = -1 if ew > 0 else 1
+            else:
+                self.tsg = self._trial_sign()
+        if self.tph == ctr.TRIAL_PRBS:
+            amp = self.tamp
+            if self.tsg > 0 and ew > ctr.TRIAL_BOUND:
+                self.tsg = -1
+            elif self.tsg < 0 and ew < -ctr.TRIAL_BOUND:
+                self.tsg = 1
+        elif self.tph == ctr.TRIAL_RELAY:
+            amp = ctr.TRIAL_RELAY_AMP * WIRE_RAD
+            bound = ctr.TRIAL_RELAY_BOUND
+            if (self.tsg > 0 and ew > bound) or (self.tsg < 0 and ew < -bound):
+                self.tsg = -self.tsg
+                self.tbit += 1
+            if self.tbit >= ctr.TRIAL_SWITCHES or self.tcnt >= ctr.TRIAL_RELAY_S * self.tsec:
+                self._trial_abort()
+        if self.tph == ctr.TRIAL_END:
+            self.order = 0.0
+            if self.tcnt >= ctr.TRIAL_END_S * self.tsec:
+                self.mode, self.tph, self.tcnt = cio.MODE_STANDBY, ctr.TRIAL_NONE, 0
+        else:
+            lim = self.rudder_limit
+            self.order = _clamp(self.tbias + self.tsg * amp, -lim, lim)
+        self.u = self.order
+        self.e = -e
+
     def _command(self, cmd: int, arg: int) -> None:
         auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
+        if self.mode == cio.MODE_TRIAL and cmd in (cio.CMD_STANDBY, cio.CMD_SET_HEADING,
+                                                   cio.CMD_CHANGE_HEADING, cio.CMD_TRIAL,
+                                                   cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
+            self._trial_abort()  # a steering command ends the trial: midships, then STANDBY
+            return
         if cmd == cio.CMD_ENGAGE:
             if not auto:
                 if self.heading_ok:
@@ -247,6 +333,28 @@ class Twin:
             self.off_heading_delay = _iclamp(arg, 0, OFF_HEADING_DELAY_MAX)
             self.offh_delay_ticks = self._delay_ticks(self.off_heading_delay)
             self.dirty = True
+        elif cmd == cio.CMD_TRIAL:
+            if self.mode == cio.MODE_AUTO and self.heading_ok:
+                self._trial_start(arg)
+        elif cmd in (cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
+            if auto:
+                self.hts = (_iclamp(arg, 0, cio.HEADING_FULL - 1) * WIRE_RAD) % TWO_PI
+                if self.cfg.law == cio.LAW_PLANNED:  # the named way, the long way if need be
+                    d = _wrap(self.hts - self.pr)
+                    if d <= -math.pi + 1e-12:
+                        d = math.pi
+                    if cmd == cio.CMD_SET_HEADING_STBD and d < 0:
+                        d += TWO_PI
+                    elif cmd == cio.CMD_SET_HEADING_PORT and d > 0:
+                        d -= TWO_PI
+                    self.rem = d
+        elif cmd == cio.CMD_SET_RADIUS:
+            self.radius_w = _iclamp(abs(arg), cio.RADIUS_MIN, cio.RADIUS_MAX)
+            self.dirty = True
+        elif cmd == cio.CMD_SET_TURN_MODE:
+            if arg in (cio.TURN_RATE, cio.TURN_RADIUS):
+                self.turn_mode = arg
+                self.dirty = True
 
     # ---- the control law -------------------------------------------------------------------------------
     def _setpoint_path(self) -> None:
@@ -327,12 +435,13 @@ class Twin:
             self.frozen = True
             self.fb = 0.0
         else:
+            rs = self._turn_rate()
             if self.frozen:  # recovery: from the measured heading and rate of turn
-                self.rr = _clamp(rm, -self.rot, self.rot)
+                self.rr = _clamp(rm, -rs, rs)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
             c_rm, c_am, c_fr, c_fa = self._at_speed()
-            rmax = min(self.rot, c_rm * lim)
+            rmax = min(rs, c_rm * lim)
             amax = c_am * lim
             rem, rr = self.rem, self.rr
             v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
@@ -495,6 +604,14 @@ class Twin:
         elif self.mode == cio.MODE_OVERRIDE:
             self.integ = self.ed = 0.0
             self.offh_ticks = 0
+        elif self.mode == cio.MODE_TRIAL:
+            self._trial()
+            self.sp = self.thdg
+            self.offh_ticks = 0
+            if not self.heading_ok:
+                active |= cio.ALARM_HEADING_LOST
+                if frozen_hdg:
+                    active |= cio.ALARM_HEADING_FROZEN
         elif cfg.law == cio.LAW_PLANNED:
             self._planned()
             self.sp = self.pr

@@ -14,6 +14,7 @@ from bus.cli_common import dispatch, make_parser
 SUBCOMMANDS = {
     "crossing": "stand.crossing",
     "run": "stand.scenario_cmd",
+    "trials": "stand.trials",
     "compare": "stand.compare",
     "console": "stand.console",
     "campaign": "stand.campaign.cli",

@@ -231,6 +231,30 @@ static void planned_helm_seed(ap_state_t *st)
     st->we = helm_mul(st->integ, sin_q14(ph));
 }
 
+/* An absolute heading reached turning the named way (port = 0: starboard, 1: port), the long way if need be. */
+static void planned_set_heading_dir(ap_state_t *st, int32_t hts, int port)
+{
+    int32_t d;
+    st->hts = (uint16_t)hts;
+    d = diff_fine(FINE(hts), st->pr);
+    if (port == 0 && d < 0) {
+        d = d + AP_FULL_FINE;
+    }
+    if (port != 0 && d > 0) {
+        d = d - AP_FULL_FINE;
+    }
+    st->rem = d; /* |d| < FULL_FINE = REM_MAX */
+}
+
+/* The preset rate of the planned turn (Q(RQ) fine per tick): the preset rate of turn, or U / R. */
+static int32_t planned_turn_rate(const ap_state_t *st)
+{
+    if (st->turn_mode == AP_TURN_RADIUS) {
+        return ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    }
+    return ap_lshift32(st->rot_step, AP_RQ);
+}
+
 static void planned_engage(ap_state_t *st)
 {
     st->pr = FINE(st->heading);
@@ -332,7 +356,7 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
 {
     int32_t lim = st->rudder_limit;
     int32_t rmax = planned_at_speed(lim, cfg->rm_m, cfg->rm_s, seg);
-    int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+    int32_t rs = planned_turn_rate(st);
     int32_t amax, rem, d, v, rr, dv, nr, stepf;
     int64_t x;
     if (rs < rmax) {
@@ -440,7 +464,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         int32_t seg, acc, e, ff, raw, pre, ph, hc, hs, w, helm, fb;
         int64_t ilim;
         if (st->frozen != 0) {
-            int32_t rs = ap_lshift32(st->rot_step, AP_RQ);
+            int32_t rs = planned_turn_rate(st);
             st->rr = ap_clamp32(rm, -rs, rs);
             st->frozen = 0;
         }
@@ -528,6 +552,12 @@ AP_NOINLINE static int32_t rot_step(int32_t rot, uint16_t ts_ms)
     return step;
 }
 
+/* Radius turns: the reference rate per 0.01 m/s, ts_ms * 2^(19 + RAD_SHIFT) / (5 R), truncated. */
+AP_NOINLINE static int32_t rad_k(int32_t radius, uint16_t ts_ms)
+{
+    return ap_sat32(ap_div_trunc(ap_lshift64(ts_ms, 19 + AP_RAD_SHIFT), (int64_t)5 * radius));
+}
+
 AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
 {
     int32_t t = ap_sat32(ap_div_trunc((int64_t)delay_ds * 100, ts_ms));
@@ -583,6 +613,18 @@ static void state_clear(ap_state_t *st)
     st->wdb = 0;
     st->wn = 0;
     st->we = 0;
+    st->tph = 0;
+    st->tcnt = 0;
+    st->tbit = 0;
+    st->tsg = 0;
+    st->tlf = 0;
+    st->tamp = 0;
+    st->tsec = 0;
+    st->tbias = 0;
+    st->thdg = 0;
+    st->turn_mode = AP_TURN_RATE;
+    st->radius = 0;
+    st->rad_k = 0;
     st->sr = 0;
     st->sr2 = 0;
     st->se = 0;
@@ -605,6 +647,9 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
     st->rot_preset = ap_clamp32(cfg->rot_preset, AP_ROT_MIN, AP_ROT_MAX);
     st->rot_step = rot_step(st->rot_preset, cfg->ts_ms);
+    st->turn_mode = (uint8_t)(cfg->turn_mode == AP_TURN_RADIUS ? AP_TURN_RADIUS : AP_TURN_RATE);
+    st->radius = (uint16_t)ap_clamp32(cfg->radius, AP_RADIUS_MIN, AP_RADIUS_MAX);
+    st->rad_k = rad_k(st->radius, cfg->ts_ms);
 }
 
 static void engage(const ap_config_t *cfg, ap_state_t *st)
@@ -632,10 +677,111 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     planned_engage(st);
 }
 
+/* ---- firmware/core/trial.py: the TRIAL mode (sea-trial rudder pattern) ----------------------------- */
+
+static int8_t trial_lfsr(ap_state_t *st)
+{
+    uint8_t lf = st->tlf;
+    uint8_t b = (uint8_t)(((lf >> 6) ^ (lf >> 5)) & 1u);
+    st->tlf = (uint8_t)(((unsigned)lf << 1 | b) & 127u);
+    return b != 0 ? 1 : -1;
+}
+
+AP_NOINLINE static void trial_start(const ap_config_t *cfg, ap_state_t *st, int32_t arg)
+{
+    int32_t lim = st->rudder_limit;
+    int32_t amp = arg;
+    if (amp == 0) {
+        amp = AP_TRIAL_AMP;
+    }
+    amp = ap_clamp32(amp, AP_TRIAL_AMP_MIN, AP_TRIAL_AMP_MAX);
+    st->mode = AP_MODE_TRIAL;
+    st->tph = AP_TRIAL_PRBS;
+    st->tcnt = 0;
+    st->tbit = 0;
+    st->tamp = (int16_t)amp;
+    st->tsec = (uint16_t)ap_clamp64(ap_div_trunc(1000, cfg->ts_ms), 1, 1000);
+    st->tbias = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->integ, AP_ISHIFT + AP_FINE_SHIFT)), -lim, lim);
+    st->thdg = st->heading;
+    st->tlf = AP_TRIAL_SEED;
+    st->tsg = trial_lfsr(st);
+}
+
+static void trial_abort(ap_state_t *st)
+{
+    if (st->tph != AP_TRIAL_END) {
+        st->tph = AP_TRIAL_END;
+        st->tcnt = 0;
+    }
+}
+
+/* held heading - heading (fine) for the outputs; the pattern's order in st->order and st->u */
+static int32_t trial_step(ap_state_t *st, int heading_ok)
+{
+    int32_t e = 0, lim = st->rudder_limit, amp = 0, bound;
+    int32_t tsec = st->tsec;
+    if (heading_ok == 0) {
+        trial_abort(st);
+    }
+    st->tcnt = st->tcnt < 0 ? 0 : (st->tcnt < AP_COUNT_MAX ? st->tcnt + 1 : AP_COUNT_MAX);
+    if (heading_ok != 0) {
+        e = diff_fine(FINE(st->heading), FINE(st->thdg));
+    }
+    if (st->tph == AP_TRIAL_PRBS && st->tcnt >= AP_TRIAL_HOLD_S * tsec) {
+        st->tcnt = 0;
+        st->tbit = (uint8_t)(st->tbit + 1);
+        if (st->tbit >= AP_TRIAL_BITS) {
+            st->tph = AP_TRIAL_RELAY;
+            st->tbit = 0;
+            st->tsg = e > 0 ? -1 : 1;
+        } else {
+            st->tsg = trial_lfsr(st);
+        }
+    }
+    if (st->tph == AP_TRIAL_PRBS) {
+        amp = st->tamp;
+        bound = FINE(AP_TRIAL_BOUND);
+        if (st->tsg > 0 && e > bound) {
+            st->tsg = -1;
+        } else if (st->tsg < 0 && e < -bound) {
+            st->tsg = 1;
+        }
+    } else if (st->tph == AP_TRIAL_RELAY) {
+        amp = AP_TRIAL_RELAY_AMP;
+        bound = FINE(AP_TRIAL_RELAY_BOUND);
+        if ((st->tsg > 0 && e > bound) || (st->tsg < 0 && e < -bound)) {
+            st->tsg = (int8_t)-st->tsg;
+            st->tbit = (uint8_t)(st->tbit + 1);
+        }
+        if (st->tbit >= AP_TRIAL_SWITCHES || st->tcnt >= AP_TRIAL_RELAY_S * tsec) {
+            trial_abort(st);
+        }
+    }
+    if (st->tph == AP_TRIAL_END) {
+        st->order = 0;
+        if (st->tcnt >= AP_TRIAL_END_S * tsec) {
+            st->mode = AP_MODE_STANDBY;
+            st->tph = AP_TRIAL_NONE;
+            st->tcnt = 0;
+        }
+    } else {
+        /* |tbias| <= lim, |amp| <= 1745: the sum fits int32 */
+        st->order = (int16_t)ap_clamp32(st->tbias + st->tsg * amp, -lim, lim);
+    }
+    st->u = FINE(st->order);
+    return -e;
+}
+
 static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out,
                     int heading_ok)
 {
     int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN;
+    if (st->mode == AP_MODE_TRIAL && (cmd == AP_CMD_STANDBY || cmd == AP_CMD_SET_HEADING ||
+                                      cmd == AP_CMD_CHANGE_HEADING || cmd == AP_CMD_TRIAL ||
+                                      cmd == AP_CMD_SET_HEADING_STBD || cmd == AP_CMD_SET_HEADING_PORT)) {
+        trial_abort(st); /* a steering command ends the trial: midships, then STANDBY */
+        return;
+    }
     switch (cmd) {
     case AP_CMD_ENGAGE:
         if (st->mode != AP_MODE_AUTO && st->mode != AP_MODE_TURN) {
@@ -693,6 +839,33 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         st->off_heading_delay = (uint16_t)ap_clamp32(arg, 0, AP_OFF_HEADING_DELAY_MAX);
         st->offh_delay_ticks = delay_ticks(st->off_heading_delay, cfg->ts_ms);
         out->settings_dirty = 1;
+        break;
+    case AP_CMD_TRIAL:
+        if (st->mode == AP_MODE_AUTO && heading_ok) {
+            trial_start(cfg, st, arg);
+        }
+        break;
+    case AP_CMD_SET_HEADING_STBD:
+    case AP_CMD_SET_HEADING_PORT:
+        if (autom) {
+            if (cfg->law == AP_LAW_PLANNED) {
+                planned_set_heading_dir(st, ap_clamp32(arg, 0, AP_HEADING_FULL - 1),
+                                        cmd == AP_CMD_SET_HEADING_PORT ? 1 : 0);
+            } else {
+                st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            }
+        }
+        break;
+    case AP_CMD_SET_RADIUS:
+        st->radius = (uint16_t)ap_clamp32(ap_abs32(arg), AP_RADIUS_MIN, AP_RADIUS_MAX);
+        st->rad_k = rad_k(st->radius, cfg->ts_ms);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_TURN_MODE:
+        if (arg == AP_TURN_RATE || arg == AP_TURN_RADIUS) {
+            st->turn_mode = (uint8_t)arg;
+            out->settings_dirty = 1;
+        }
         break;
     default:
         break;
@@ -902,6 +1075,16 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->integ = 0;
         st->ed = 0;
         st->offh_ticks = 0;
+    } else if (mode == AP_MODE_TRIAL) {
+        e = trial_step(st, heading_ok);
+        sp = FINE(st->thdg);
+        st->offh_ticks = 0;
+        if (!heading_ok) {
+            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            if (frozen_hdg) {
+                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+            }
+        }
     } else if (cfg->law == AP_LAW_PLANNED) {
         exceeded = (uint8_t)planned_step(cfg, st, heading_ok);
         sp = st->pr;
@@ -1005,6 +1188,8 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     out->off_heading_delay = st->off_heading_delay;
     out->rot_preset = st->rot_preset;
     out->heading_error = err_wire;
+    out->turn_mode = st->turn_mode;
+    out->radius = st->radius;
     status = out->status;
     if (heading_ok) {
         status = (uint8_t)(status | AP_STATUS_HEADING_VALID);

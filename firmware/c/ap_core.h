@@ -47,8 +47,9 @@
     A(int32_t, gp_m, AP_MAX_POINTS) A(uint8_t, gp_s, AP_MAX_POINTS)                                     \
     A(int32_t, gd_m, AP_MAX_POINTS) A(uint8_t, gd_s, AP_MAX_POINTS)                                     \
     A(int32_t, gi_m, AP_MAX_POINTS) A(uint8_t, gi_s, AP_MAX_POINTS)                                     \
-    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)    \
+    A(uint16_t, us, AP_MAX_POINTS) A(int32_t, ui_m, AP_MAX_POINTS) A(uint8_t, ui_s, AP_MAX_POINTS)      \
     A(int32_t, kr, AP_MAX_POINTS) A(int32_t, tr, AP_MAX_POINTS)                                         \
+    S(uint8_t, turn_mode) S(uint16_t, radius)                                                           \
     A(int32_t, sp_m, AP_MAX_POINTS) A(uint8_t, sp_s, AP_MAX_POINTS)                                     \
     A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
     A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
@@ -67,8 +68,11 @@
     S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
-    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)        \
+    S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
     S(int64_t, wn) S(int64_t, we)                                                                       \
+    S(uint8_t, tph) S(int32_t, tcnt) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
+    S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
+    S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \
     S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \
     S(int32_t, qu1) S(int32_t, qu2)
 
@@ -84,7 +88,8 @@
     S(uint16_t, heading_to_steer) S(uint16_t, setpoint) S(uint8_t, alarms) S(uint8_t, alarms_unacked)   \
     S(int16_t, rudder_limit) S(uint8_t, rudder_limit_exceeded) S(uint16_t, off_heading_limit)           \
     S(uint8_t, off_heading_exceeded) S(int32_t, switches) S(uint8_t, settings_dirty) S(uint8_t, status) \
-    S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(int32_t, heading_error)
+    S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(int32_t, heading_error)                    \
+    S(uint8_t, turn_mode) S(uint16_t, radius)
 
 typedef struct { AP_CONFIG_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_config_t;
 typedef struct { AP_STATE_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_state_t;

@@ -46,16 +46,29 @@ CMD_OVERRIDE_RUDDER = 7  # arg: rudder order, 0.0001 rad; enters OVERRIDE (manua
 CMD_ACK = 8  # acknowledge all alarms (latched bits of alarms no longer active are cleared)
 CMD_SET_ROT = 9  # arg: preset rate of turn, 3.125e-8 rad/s (magnitude used)
 CMD_SET_OFF_HEADING_DELAY = 10  # arg: delay in 0.1 s
-CMD_COUNT = 11
+CMD_TRIAL = 11  # arg: PRBS amplitude, 0.0001 rad (0 = default); AUTO only: the sea trial (trial.py)
+CMD_SET_HEADING_STBD = 12  # arg: heading to steer (0..62831), reached turning to starboard (planned law)
+CMD_SET_HEADING_PORT = 13  # arg: heading to steer (0..62831), reached turning to port (planned law)
+CMD_SET_RADIUS = 14  # arg: preset radius of turn, m (magnitude used), clamped to [RADIUS_MIN, RADIUS_MAX]
+CMD_SET_TURN_MODE = 15  # arg: TURN_RATE (turns at the preset rate of turn) or TURN_RADIUS (at U / radius)
+CMD_COUNT = 16
 
 RUDDER_LIMIT_MIN = 175  # 1 degree
 OFF_HEADING_MIN = 175
+
+# --- turn mode (Config.turn_mode, CMD_SET_TURN_MODE): what sets the planned turn's rate ------------------
+TURN_RATE = 0  # the preset rate of turn (CMD_SET_ROT)
+TURN_RADIUS = 1  # the preset radius: rate = speed through water / radius (CMD_SET_RADIUS)
+RADIUS_MIN = 50  # m
+RADIUS_MAX = 30000  # m (16.2 NM)
+RAD_SHIFT = 4  # State.rad_k: reference rate per 0.01 m/s of speed, Q(RQ) fine per tick / 2**RAD_SHIFT
 
 # --- modes (Outputs.mode) --------------------------------------------------------------------------------
 MODE_STANDBY = 0
 MODE_AUTO = 1  # heading hold
 MODE_TURN = 2  # course change at the preset rate of turn (returns to AUTO when the ramp reaches the target)
 MODE_OVERRIDE = 3  # manual rudder order passthrough
+MODE_TRIAL = 4  # sea trial: the autopilot applies the trial's rudder pattern, then STANDBY (trial.py)
 
 # --- alarm bits (Outputs.alarms, Outputs.alarms_unacked) -------------------------------------------------
 ALARM_OFF_HEADING = 1 << 0
@@ -110,7 +123,7 @@ class Outputs:
         "rudder_order", "rudder_order_valid", "mode", "controller", "heading_to_steer", "setpoint",
         "alarms", "alarms_unacked", "rudder_limit", "rudder_limit_exceeded", "off_heading_limit",
         "off_heading_exceeded", "switches", "settings_dirty", "status", "off_heading_delay", "rot_preset",
-        "heading_error",
+        "heading_error", "turn_mode", "radius",
     )
 
     def __init__(self) -> None:
@@ -132,6 +145,8 @@ class Outputs:
         self.off_heading_delay = 0  # 0.1 s
         self.rot_preset = 0  # 3.125e-8 rad/s
         self.heading_error = 0  # int32, setpoint - heading, 0.0001 rad (wrapped)
+        self.turn_mode = TURN_RATE  # TURN_RATE / TURN_RADIUS (persistent setting)
+        self.radius = 0  # preset radius of turn, m (persistent setting)
 
 
 class Config:
@@ -154,6 +169,7 @@ class Config:
         "rm_m", "rm_s", "am_m", "am_s", "fr_m", "fr_s", "fa_m", "fa_s", "gp_m", "gp_s", "gd_m", "gd_s",
         "gi_m", "gi_s",
         "us", "ui_m", "ui_s", "kr", "tr",
+        "turn_mode", "radius",
         "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
         "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
     )
@@ -226,6 +242,9 @@ class Config:
         self.ui_s = z
         self.kr = z  # segment i: (K[i+1] / K[i] - 1) * 2**SPEED_W_SHIFT (K linear in the speed)
         self.tr = z  # segment i: (T[i+1] / T[i] - 1) * 2**SPEED_W_SHIFT (T linear in the speed)
+        # turns by radius (issue 12): the boot turn mode and preset radius (settings)
+        self.turn_mode = TURN_RATE
+        self.radius = 1852  # m (1 NM)
         # the sea law (weather = WEATHER_AUTO; docs/firmware.md "Heading keeping in a seaway")
         self.sp_m = z  # Kp of the sea design (fine rudder per fine heading)
         self.sp_s = z
@@ -259,6 +278,8 @@ class State:
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
         "wn", "we",
+        "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
+        "turn_mode", "radius", "rad_k",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
     )
 
@@ -308,10 +329,21 @@ class State:
         self.rem = 0  # signed angle still to turn to the heading to steer, fine (|rem| <= REM_MAX)
         self.fb = 0  # wave-filtered feedback (P + damping), fine rudder
         self.hr = 0  # rate of turn from the heading (when the gyro's rate is not fresh), Q(RQ) fine per tick
-        self.wdb = 0  # automatic yaw deadband: mean |error| while holding, fine
+        self.wdb = 0  # automatic weather: the yaw activity, mean |sr - sr2| while holding (Q(RQ))
         self.wn = 0  # weather helm, earth frame: its north and east components, fine / 2**ISHIFT (int64);
         self.we = 0  # the helm at heading psi = wn cos(psi) + we sin(psi) (planned law: st.integ)
-        self.wdb = 0  # automatic weather: the yaw activity, mean |sr - sr2| while holding (Q(RQ))
+        self.tph = 0  # TRIAL: phase (trial.TRIAL_NONE, _PRBS, _RELAY, _END)
+        self.tcnt = 0  # TRIAL: ticks in the phase (PRBS: in the bit)
+        self.tbit = 0  # TRIAL: PRBS bits done / relay switches done
+        self.tsg = 0  # TRIAL: rudder sign, +1 starboard / -1 port
+        self.tlf = 0  # TRIAL: the PRBS's 7-bit LFSR
+        self.tamp = 0  # TRIAL: PRBS amplitude, 0.0001 rad
+        self.tsec = 0  # TRIAL: ticks per second
+        self.tbias = 0  # TRIAL: the rudder the pattern is applied about (the weather helm), 0.0001 rad
+        self.thdg = 0  # TRIAL: the held heading (at the start), uint16 wire
+        self.turn_mode = TURN_RATE  # runtime turn mode (initialised from cfg by reset())
+        self.radius = 0  # runtime preset radius of turn, m
+        self.rad_k = 0  # radius turns: reference rate per 0.01 m/s, Q(RQ) fine per tick / 2**RAD_SHIFT
         self.sr = 0  # automatic weather: the rate error r_r - r low-passed over tau_s, Q(RQ) fine per tick
         self.sr2 = 0  # automatic weather: sr low-passed over tau_sw (the activity is |sr - sr2|)
         self.se = 0  # automatic weather: the heading error low-passed over tau_sw, fine

@@ -33,8 +33,8 @@ _RUDDER = PGNS[PGN_RUDDER]
 _HTC = PGNS[PGN_HTC]
 
 # core mode -> 127237 steering mode / HTD selected steering mode
-STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2}
-HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R"}
+STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2, 4: 3}  # TRIAL (4): the autopilot steers (its own pattern)
+HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R", 4: "S"}
 
 ALARM_TEXT = {
     0: "OFF HEADING",
@@ -67,13 +67,14 @@ def htc_status_payload(out: Any, heading: int | None, heading_valid: bool) -> by
         "offHeadingLimitExceeded": 1 if out.off_heading_exceeded else 0,
         "override": 1 if mode == 3 else 0,
         "steeringMode": STEERING_MODE.get(mode, 7),
-        "turnMode": 1 if auto else 7,
+        "turnMode": (2 if out.turn_mode == 1 else 1) if auto else 7,  # radius / turn rate controlled
         "headingReference": 0,
         "commandedRudderDirection": direction(out.rudder_order) if valid else 7,
         "commandedRudderAngle": out.rudder_order if valid else wire.S16_NA,
         "headingToSteerCourse": out.heading_to_steer if auto else wire.U16_NA,
         "rudderLimit": max(0, out.rudder_limit),
         "offHeadingLimit": max(0, out.off_heading_limit),
+        "radiusOfTurnOrder": min(32764, max(0, out.radius)),
         "rateOfTurnOrder": min(32764, (out.rot_preset + 500) // 1000),
         "vesselHeading": heading if (heading_valid and heading is not None) else wire.U16_NA,
     }
@@ -109,10 +110,10 @@ def htd_sentence(out: Any, heading: int | None, heading_valid: bool, talker: str
         _deg(abs(order)) if valid else "",
         ("R" if order >= 0 else "L") if valid else "",
         HTD_MODE.get(mode, "M"),
-        "T" if auto else "N",
+        ("R" if out.turn_mode == 1 else "T") if auto else "N",
         _deg(out.rudder_limit),
         _deg(out.off_heading_limit),
-        "",
+        f"{out.radius / wire.NM:.3f}",
         f"{out.rot_preset * wire.ROT_RES / wire.DEG * 60.0:.1f}",
         _deg(out.heading_to_steer) if auto else "",
         "",

@@ -36,13 +36,24 @@
 #define AP_CMD_ACK 8
 #define AP_CMD_SET_ROT 9
 #define AP_CMD_SET_OFF_HEADING_DELAY 10
-#define AP_CMD_COUNT 11
+#define AP_CMD_TRIAL 11
+#define AP_CMD_SET_HEADING_STBD 12
+#define AP_CMD_SET_HEADING_PORT 13
+#define AP_CMD_SET_RADIUS 14
+#define AP_CMD_SET_TURN_MODE 15
+#define AP_CMD_COUNT 16
 #define AP_RUDDER_LIMIT_MIN 175
 #define AP_OFF_HEADING_MIN 175
+#define AP_TURN_RATE 0
+#define AP_TURN_RADIUS 1
+#define AP_RADIUS_MIN 50
+#define AP_RADIUS_MAX 30000
+#define AP_RAD_SHIFT 4
 #define AP_MODE_STANDBY 0
 #define AP_MODE_AUTO 1
 #define AP_MODE_TURN 2
 #define AP_MODE_OVERRIDE 3
+#define AP_MODE_TRIAL 4
 #define AP_ALARM_OFF_HEADING 1
 #define AP_ALARM_HEADING_LOST 2
 #define AP_ALARM_SPEED_LOST 4
@@ -71,6 +82,23 @@
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
 #define AP_PHASE_S 16
+/* firmware.core.trial */
+#define AP_TRIAL_NONE 0
+#define AP_TRIAL_PRBS 1
+#define AP_TRIAL_RELAY 2
+#define AP_TRIAL_END 3
+#define AP_TRIAL_AMP 175
+#define AP_TRIAL_AMP_MIN 35
+#define AP_TRIAL_AMP_MAX 873
+#define AP_TRIAL_HOLD_S 30
+#define AP_TRIAL_BITS 16
+#define AP_TRIAL_SEED 10
+#define AP_TRIAL_BOUND 1745
+#define AP_TRIAL_RELAY_AMP 1745
+#define AP_TRIAL_RELAY_BOUND 1745
+#define AP_TRIAL_SWITCHES 3
+#define AP_TRIAL_RELAY_S 100
+#define AP_TRIAL_END_S 10
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -138,6 +166,8 @@
     .ui_s = {26, 26, 26, 0, 0, 0}, \
     .kr = {3969, 4822, 3652, 0, 0, 0}, \
     .tr = {3383, 2922, 2477, 0, 0, 0}, \
+    .turn_mode = 0, \
+    .radius = 1852, \
     .sp_m = {676010165, 626885986, 986685827, 837060281, 0, 0}, \
     .sp_s = {32, 32, 33, 33, 0, 0}, \
     .sd_m = {0, 0, 0, 0, 0, 0}, \
