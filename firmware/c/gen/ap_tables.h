@@ -77,6 +77,7 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_PULL_SHIFT 12
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
@@ -165,6 +166,24 @@
     .ui_s = {26, 26, 26, 0, 0, 0}, \
     .turn_mode = 0, \
     .radius = 1852, \
+    .sp_m = {676010165, 626885986, 986685827, 837060281, 0, 0}, \
+    .sp_s = {32, 32, 33, 33, 0, 0}, \
+    .sd_m = {0, 0, 0, 0, 0, 0}, \
+    .sd_s = {0, 0, 0, 0, 0, 0}, \
+    .qt_m = {949173456, 866552602, 742363622, 595622485, 0, 0}, \
+    .qt_s = {32, 31, 30, 29, 0, 0}, \
+    .qf_m = 914734286, \
+    .qf_s = 38, \
+    .sf_m = 563223105, \
+    .sf_s = 34, \
+    .sw_m = 685479640, \
+    .sw_s = 37, \
+    .sa0 = 54903, \
+    .sag_m = 769010935, \
+    .sag_s = 38, \
+    .se2 = 3574434, \
+    .seg_m = 629973758, \
+    .seg_s = 42, \
 }
 
 #endif
