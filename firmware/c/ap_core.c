@@ -207,7 +207,7 @@ static void planned_set_heading(ap_state_t *st, int32_t hts)
 /* a (|a| <= the integrator's limit < 2^42) times c (|c| <= 2^14), >> HELM_Q rounded half up: the
  * product and the sums below never reach int64's range, so plain arithmetic gives fixed.mul_shift64's
  * result (saturating there) without its overflow checks. */
-static int64_t helm_mul(int64_t a, int32_t c)
+AP_SIZE_NOINLINE static int64_t helm_mul(int64_t a, int32_t c)
 {
     return ap_asr64(a * c + (INT64_C(1) << (AP_HELM_Q - 1)), AP_HELM_Q);
 }
@@ -544,73 +544,22 @@ AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
     return t;
 }
 
-/* Every field to its power-on value (Python: io.State.clear); ap_reset starts from it. */
+/* Every field to its power-on value (Python: io.State.clear); ap_reset starts from it. Every field is 0
+ * but the ages and the turn mode: the record is zeroed byte by byte (through a volatile pointer, so that
+ * the compiler does not turn the loop into a memset call: the core calls no library), then those set. */
 static void state_clear(ap_state_t *st)
 {
-    st->mode = AP_MODE_STANDBY;
-    st->point = 0;
-    st->cand = 0;
-    st->cand_ticks = 0;
-    st->switches = 0;
-    st->hts = 0;
-    st->ramp = 0;
-    st->pf = 0;
-    st->e_prev = 0;
-    st->ed = 0;
-    st->integ = 0;
-    st->u = 0;
-    st->order = 0;
-    st->frozen = 0;
-    st->heading = 0;
-    st->heading_age = AP_AGE_MAX;
-    st->rot = 0;
+    volatile uint8_t *b = (volatile uint8_t *)st;
+    uint32_t i;
+    for (i = 0; i < (uint32_t)sizeof(*st); i++) {
+        b[i] = 0;
+    }
+    st->heading_age = AP_AGE_MAX; /* mode STANDBY and turn mode RATE are 0 (checked below) */
     st->rot_age = AP_AGE_MAX;
-    st->stw = 0;
     st->stw_age = AP_AGE_MAX;
-    st->rudder = 0;
     st->rudder_age = AP_AGE_MAX;
-    st->freeze_ticks = 0;
-    st->offh_ticks = 0;
-    st->steer_model = 0;
-    st->steer_ticks = 0;
-    st->active = 0;
-    st->unacked = 0;
-    st->rudder_limit = 0;
-    st->off_heading_limit = 0;
-    st->off_heading_delay = 0;
-    st->offh_delay_ticks = 0;
-    st->rot_preset = 0;
-    st->rot_step = 0;
-    st->ticks = 0;
-    st->pr = 0;
-    st->rr = 0;
-    st->rem = 0;
-    st->fb = 0;
-    st->hr = 0;
-    st->wdb = 0;
-    st->wn = 0;
-    st->we = 0;
-    st->tph = 0;
-    st->tcnt = 0;
-    st->tbit = 0;
-    st->tsg = 0;
-    st->tlf = 0;
-    st->tamp = 0;
-    st->tsec = 0;
-    st->tbias = 0;
-    st->thdg = 0;
-    st->turn_mode = AP_TURN_RATE;
-    st->radius = 0;
-    st->rad_k = 0;
-    st->sr = 0;
-    st->sr2 = 0;
-    st->se = 0;
-    st->fb2 = 0;
-    st->qr1 = 0;
-    st->qr2 = 0;
-    st->qu1 = 0;
-    st->qu2 = 0;
 }
+typedef char ap_assert_clear_zero[(AP_MODE_STANDBY == 0 && AP_TURN_RATE == 0) ? 1 : -1];
 
 void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
 {
@@ -693,7 +642,7 @@ static void trial_abort(ap_state_t *st)
 }
 
 /* held heading - heading (fine) for the outputs; the pattern's order in st->order and st->u */
-static int32_t trial_step(ap_state_t *st, int heading_ok)
+AP_SIZE_NOINLINE static int32_t trial_step(ap_state_t *st, int heading_ok)
 {
     int32_t e = 0, lim = st->rudder_limit, amp = 0, bound;
     int32_t tsec = st->tsec;
@@ -852,7 +801,7 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
 /* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters (n + 1 <= 0 exactly when n < 0) */
 static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
 
-static int schedule(const ap_config_t *cfg, ap_state_t *st)
+AP_SIZE_NOINLINE static int schedule(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t c, hyst;
     if (st->stw_age > cfg->stw_timeout) {

@@ -18,6 +18,17 @@
 
 #include <stdint.h>
 
+/* Built for size (-Os: the Cortex-M4 core, issue 12's 8 KiB of flash), the helpers declared AP_HELPER (and
+ * the core's functions marked AP_SIZE_NOINLINE) stay out of line: one copy each instead of one per use. Any
+ * other build (-O2 on the host and on the M4) inlines them as before; the arithmetic is the same either way. */
+#if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
+#define AP_SIZE_NOINLINE __attribute__((noinline))
+#define AP_HELPER static __attribute__((noinline, unused))
+#else
+#define AP_SIZE_NOINLINE
+#define AP_HELPER static inline
+#endif
+
 #define AP_INT16_MIN (-32767 - 1)
 #define AP_INT16_MAX 32767
 #define AP_UINT16_MAX 65535
@@ -27,7 +38,7 @@
 #define AP_INT64_MAX INT64_C(9223372036854775807)
 
 /* Clamp to int16 / uint16 / int32. */
-static inline int16_t ap_sat16(int64_t x)
+AP_HELPER int16_t ap_sat16(int64_t x)
 {
     return (int16_t)(x > AP_INT16_MAX ? AP_INT16_MAX : (x < AP_INT16_MIN ? AP_INT16_MIN : x));
 }
@@ -128,13 +139,13 @@ static inline int64_t ap_rshift_round(int64_t x, int s)
 }
 
 /* x shifted left by s (0..31), saturated to int32 (a product: a negative value is never shifted). */
-static inline int32_t ap_lshift32(int32_t x, int s)
+AP_HELPER int32_t ap_lshift32(int32_t x, int s)
 {
     return ap_sat32((int64_t)x * (INT64_C(1) << s));
 }
 
 /* x shifted left by s (0..62), saturated to int64. */
-static inline int64_t ap_lshift64(int64_t x, int s)
+AP_HELPER int64_t ap_lshift64(int64_t x, int s)
 {
     if (s <= 0) {
         return x;
@@ -194,12 +205,12 @@ static inline int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x)
 static inline int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
 
 /* Clamp to [lo, hi] (lo <= hi), no narrowing. */
-static inline int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
+AP_HELPER int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
 {
     return x > hi ? hi : (x < lo ? lo : x);
 }
 
-static inline int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)
+AP_HELPER int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)
 {
     return x > hi ? hi : (x < lo ? lo : x);
 }
