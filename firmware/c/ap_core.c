@@ -4,7 +4,8 @@
  * Where the Python core computes with unbounded integers, the C port computes in a type wide enough for
  * the exact value (int64_t) and narrows only where the Python core saturates or where the value is known
  * to fit (comments say why). Integer only, no division on the tick's path except in the two command
- * conversions the Python core also divides in (div_trunc), no loops over data, no globals. */
+ * conversions the Python core also divides in (div_trunc), no loops over data (but the reset's zeroing of the
+ * state record), no globals. */
 #include "ap_core.h"
 
 #include "ap_fixed.h"

@@ -10,8 +10,9 @@
  * Rounding rule (the Python core's, everywhere): a right shift by s > 0 rounds half up,
  * (x + 2^(s-1)) >> s with a flooring shift; ties go toward +infinity.
  *
- * Everything is static inline: the control step keeps its calls in registers. ap_fixed_export.c gives
- * each function an external symbol for the test harness. -DAP_PORTABLE selects code that relies on
+ * Everything is static inline (built with -Os, the AP_HELPER functions are static and out of line, below):
+ * the control step keeps its calls in registers. ap_fixed_export.c gives each function an external symbol
+ * for the test harness. -DAP_PORTABLE selects code that relies on
  * nothing beyond C99 (see ap_asr64, ap_mul64). */
 #ifndef AP_FIXED_H
 #define AP_FIXED_H
