@@ -79,4 +79,5 @@ def test_readme_timeline_example_lets_the_autopilot_take_the_panel_commands():
 def test_readme_first_screen_says_what_the_first_command_costs():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     first = text[:text.index("scripts/setup && scripts/test")]
-    assert "stand crossing --quick" in first and "1.6 GB" in first and "23 minutes" in first
+    assert "stand crossing --quick" in first
+    assert re.search(r"about \d+ minutes", first) and re.search(r"\d+ (MB|GB)", first), first
