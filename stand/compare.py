@@ -121,8 +121,8 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
         f"| controllers used | {', '.join(map(str, a.get('controllers_used', [])))} | "
         f"{', '.join(map(str, b.get('controllers_used', [])))} | |"
     )
-    for key in ("plant", "bank", "beta", "switching_rule", "law", "core", "autopilot_rudder_limit_deg",
-                "sea_state"):
+    for key in ("plant", "bank", "beta", "switching_rule", "law", "weather", "core",
+                "autopilot_rudder_limit_deg", "sea_state"):
         if a.get(key) is not None or b.get(key) is not None:
             name = SETUP_NAMES.get(key, key)
             rows.append(f"| {name} | {_setup(key, a.get(key, '–'))} | {_setup(key, b.get(key, '–'))} | |")

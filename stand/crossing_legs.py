@@ -91,7 +91,7 @@ def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[
             legs_out.append({**lg, "run_folder": folder.name})
         offset += float(m.get("sim_time_s", 0.0))
     kept = ("plant", "bank", "beta", "switching", "switching_rule", "core", "core_build", "core_notice",
-            "law",
+            "law", "weather",
             "autopilot_rudder_limit_deg", "gear_max_deg", "wiring", "can", "nmea", "clock", "seed",
             "sea_state", "current_m_s", "u_nom_m_s", "rudder_limit_deg")
     extra: dict[str, Any] = {k: first[k] for k in kept if k in first}

@@ -148,12 +148,13 @@ def autopilot_settings(sc: Scenario) -> Any:
     `switching = "plain"` the paper's switching rule (no hysteresis band, no dwell time, no bumpless
     transfer)."""
     from firmware.settings import DEFAULTS, LAW_NAMES, bank_name
-    from stand.scenario import gear_rate_deg_s
+    from stand.scenario import gear_rate_deg_s, weather_setting
 
     changes: dict[str, int | str] = {
         "rudder_limit": int(round(sc.autopilot_rudder_limit_deg * RAD / 1e-4)),
         "bank": bank_name(sc.bank),  # the bank the run uses (the firmware's default is paper)
         "law": LAW_NAMES.index(sc.law),
+        "weather": weather_setting(sc.weather),  # `[autopilot] weather`: off 0, 1..7, auto 8 (the sea law)
         # the order's rate limit at the gear's rate (0.1 deg/s)
         "gear_rate": max(1, int(round(gear_rate_deg_s(sc.plant, sc.steering) * 10))),
     }
@@ -164,6 +165,15 @@ def autopilot_settings(sc: Scenario) -> Any:
         # integrator (no bumpless re-seeding)
         changes.update(hysteresis=0, dwell=0, bumpless=0)
     return DEFAULTS.with_changes(**changes)
+
+
+def weather_words(weather: str) -> str:
+    """The autopilot's weather setting (yaw deadband), in words (report)."""
+    if weather == "off":
+        return "off (no yaw deadband)"
+    if weather == "auto":
+        return "auto (the sea law: yaw-activity detector, wave filter, helm observer)"
+    return f"manual {weather} (yaw deadband {int(weather) * 0.25:g} deg)"
 
 
 def switching_rule(sc: Scenario) -> str:
@@ -441,6 +451,7 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         "core": "twin" if sc.core == "twin" else "fixed",
         "core_build": stand.core_build,
         "law": sc.law,
+        "weather": sc.weather,
         "autopilot_rudder_limit_deg": round(sc.autopilot_rudder_limit_deg, 3),
         "gear_max_deg": round(sc.gear_max_deg, 3),
         "wiring": sc.wiring,
@@ -535,6 +546,7 @@ def write_outputs(
         "control law": "the planned turn (reference model, Nomoto feedforward, rate damping)"
         if sc.law == "planned"
         else "the paper's PID (setpoint ramp and prefilter)",
+        "weather": weather_words(sc.weather),
         "core": "fixed point (the integer core)"
         if sc.core == "fixed"
         else "the float twin (firmware/twin_core.py)",

@@ -33,6 +33,9 @@ SWITCHING = ("plain", "hysteresis")
 LAWS = LAW_NAMES  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 # fixed: the integer core, C when it builds (default) | c | python | twin: the float twin (firmware/c_core.py)
 CORES = C_CORES
+# the autopilot's yaw deadband (firmware Settings.weather): off (0, the default), 1..7 manual levels of
+# 0.25 deg, auto (8: the sea law); the scenario key takes "off", an integer 1..7 or "auto"
+WEATHER = ("off", "1", "2", "3", "4", "5", "6", "7", "auto")
 
 
 class ScenarioError(UsageError):
@@ -57,6 +60,7 @@ class Scenario:
     rot_deg_s: float | None = None  # the preset rate of turn (settings.eeprom); None: the firmware's default
     core: str = "fixed"
     law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
+    weather: str = "off"  # the yaw deadband: one of WEATHER (off, "1".."7", auto: the sea law)
     wiring: str = "n0183"
     panel: str = "n2k"  # the bridge panel's commands: n2k (127237, 65301) or n0183 (HTC, ACN)
     can: str | None = None
@@ -166,12 +170,17 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
     ap = c.table(data, (), "autopilot")
     c.unknown(ap, ("autopilot",),
-              ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core", "law"))
+              ("bank", "beta", "switching", "rudder_limit_deg", "rot_deg_s", "core", "law", "weather"))
     sc.bank = c.string(ap, ("autopilot",), "bank", "paper" if sc.plant == "paper" else "linearized") or ""
     sc.beta = c.number(ap, ("autopilot",), "beta", None, 0.1, 10000.0)
     sc.switching = c.string(ap, ("autopilot",), "switching", None, SWITCHING)
     sc.core = c.string(ap, ("autopilot",), "core", "fixed", CORES) or "fixed"
     sc.law = c.string(ap, ("autopilot",), "law", "planned", LAWS) or "planned"
+    if "weather" in ap:
+        try:
+            sc.weather = check_weather(ap["weather"])
+        except ValueError as exc:
+            raise c.fail(("autopilot", "weather"), str(exc)) from None
     try:
         gear_max = sc.gear_max_deg
     except ValueError as exc:
@@ -320,6 +329,26 @@ def gear_max_deg(plant: str, steering: str = "default") -> float:
 RUDDER_LIMIT_MIN_DEG = 1.0  # the firmware clamps a smaller limit to 1 deg (firmware/core/io.py)
 
 
+def check_weather(value: Any) -> str:
+    """The weather setting's name (one of WEATHER) from a scenario, campaign or command-line value: "off",
+    an integer 1..7 (or its digit) or "auto"; ValueError with the reason otherwise."""
+    if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= 7:
+        return str(value)
+    if isinstance(value, str) and value in WEATHER:
+        return value
+    raise ValueError(f'must be "off", an integer 1..7 or "auto" (got {value!r})')
+
+
+def weather_setting(name: str) -> int:
+    """The firmware's Settings.weather for a weather name: off 0, 1..7, auto 8."""
+    return WEATHER.index(name)
+
+
+def weather_value(name: str) -> int | str:
+    """A weather name as the scenario file writes it: "off", "auto" or the integer 1..7."""
+    return int(name) if name.isdigit() else name
+
+
 def check_rudder_limit(limit_deg: float, gear_max: float) -> str | None:
     """Why an autopilot rudder limit cannot be used with this gear (None: it can)."""
     if not limit_deg > 0:
@@ -425,6 +454,7 @@ def dumps(s: Scenario) -> str:
             # folder), the default picks one; metrics.json's core_build says which stepped
             "core": s.core if s.core == "twin" else None,
             "law": s.law if s.law != "planned" else None,
+            "weather": weather_value(s.weather) if s.weather != "off" else None,
         },
     )
     table("bus", {"wiring": s.wiring, "panel": s.panel if s.panel != "n2k" else None, "can": s.can,

@@ -62,6 +62,12 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         help="control law: planned (the planned turn, default) | paper (the paper's PID); overrides "
         "autopilot.law",
     )
+    p.add_argument(
+        "--weather",
+        metavar="off|1..7|auto",
+        help="the autopilot's weather setting (yaw deadband): off (default) | 1..7 (manual, 0.25 deg each) | "
+        "auto (the sea law); overrides autopilot.weather",
+    )
 
 
 def add_log_options(p: argparse.ArgumentParser) -> None:
@@ -108,6 +114,11 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.log_every = args.log_every
     if getattr(args, "law", None):
         sc.law = args.law
+    if getattr(args, "weather", None) is not None:
+        try:
+            sc.weather = S.check_weather(args.weather)
+        except ValueError as exc:
+            raise UsageError(f"--weather {exc}") from None
 
 
 STAND_CAN_SPECS = ("inproc[:NAME] (in-process, the default) | virtual[:NAME] | socketcan:CHANNEL | "

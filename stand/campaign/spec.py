@@ -34,7 +34,7 @@ class CampaignError(UsageError):
 class Override:
     """One key a campaign may set on every run of a base scenario."""
 
-    kind: str  # "int", "float", "choice", "bank", "gear", "fault"
+    kind: str  # "int", "float", "choice", "bank", "gear", "fault", "weather"
     lo: float | None = None
     hi: float | None = None
     choices: tuple[str, ...] = ()
@@ -51,6 +51,7 @@ OVERRIDES: dict[str, Override] = {
     "wind_m_s": Override("float", 0.0, 60.0, help="wind speed, m/s (default: the sea state's)"),
     "wind_dir_deg": Override("float", 0.0, 360.0, hi_open=True, help="wind from, deg"),
     "law": Override("choice", choices=tuple(S.LAWS), help="control law"),
+    "weather": Override("weather", help='the weather setting (yaw deadband): "off" | 1..7 | "auto"'),
     "bank": Override("bank", help="controller bank: paper | linearized | fixed-unom | FILE.toml"),
     "beta": Override("float", 0.1, 10000.0, help="IMC design parameter beta, s"),
     "switching": Override("choice", choices=S.SWITCHING, help="controller switching"),
@@ -116,6 +117,11 @@ def _check_value(c: Checker, key: str, value: Any, path: tuple[Any, ...], faults
             bound = f"[{o.lo:g}, {o.hi:g})" if o.hi_open else f"{o.lo:g}..{o.hi:g}"
             raise c.fail(path, f"must be in {bound} (got {value!r})")
         return float(value)
+    if o.kind == "weather":
+        try:
+            return S.check_weather(value)
+        except ValueError as exc:
+            raise c.fail(path, str(exc)) from None
     if not isinstance(value, str):
         raise c.fail(path, f"must be a string (got {value!r})")
     if o.kind == "choice" and value not in o.choices:
