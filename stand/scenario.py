@@ -406,14 +406,22 @@ def shipped() -> list[Path]:
     return sorted(shipped_dir().glob("*.toml"))
 
 
+def find_shipped(name: str, folder: Path) -> Path | None:
+    """The shipped TOML file ``name`` or ``name.toml`` in ``folder`` (scenarios, campaigns), or None."""
+    for cand in (folder / name, folder / f"{name}.toml"):
+        if cand.is_file():
+            return cand
+    return None
+
+
 def resolve(name: str) -> Path:
     """A path, or the name of a shipped scenario ("crossing", "fault-gyro-dropout.toml")."""
     p = Path(name)
     if p.exists():
         return p
-    for cand in (shipped_dir() / name, shipped_dir() / f"{name}.toml"):
-        if cand.exists():
-            return cand
+    found = find_shipped(name, shipped_dir())
+    if found is not None:
+        return found
     raise ScenarioError(
         f"{name}: no such scenario file (shipped: {', '.join(s.stem for s in shipped()) or 'none'})"
     )

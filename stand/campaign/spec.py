@@ -358,9 +358,9 @@ def resolve(name: str) -> Path:
     p = Path(name)
     if p.is_file():
         return p
-    for cand in (shipped_dir() / name, shipped_dir() / f"{name}.toml"):
-        if cand.is_file():
-            return cand
+    found = S.find_shipped(name, shipped_dir())
+    if found is not None:
+        return found
     raise CampaignError(
         f"{name}: no such campaign file (shipped: {', '.join(s.stem for s in shipped()) or 'none'})"
     )
