@@ -63,6 +63,11 @@ __all__ = [
     "acn",
     "hbt",
     "txt",
+    "xte",
+    "apb",
+    "rmb",
+    "rte",
+    "wpl",
     "tick_marker",
     "THS",
     "HTC",
@@ -231,6 +236,8 @@ _HTC_NUM: _Num = {
     11: (0, 360),
 }
 _HTC_FLAGS: _Flags = {0: "AV", 2: "LR", 3: "MSHTR", 4: "RTN", 12: "TM"}
+#: NMEA 0183 mode indicator: autonomous, differential, estimated, manual, simulator, not valid
+_MODES: Final = "ADEMSN"
 _RULES: dict[str, tuple[int, _Num, _Flags]] = {
     "HDT": (2, {0: (0, 360)}, {1: "T"}),
     "THS": (2, {0: (0, 360)}, {1: "AEMSV"}),
@@ -256,6 +263,27 @@ _RULES: dict[str, tuple[int, _Num, _Flags]] = {
     "ACN": (5, {3: (0, 999999)}, {4: "AQOS", 5: "C"}),
     "HBT": (3, {0: (0, 999), 2: (0, 9)}, {1: "AV"}),
     "TXT": (4, {0: (1, 99), 1: (1, 99), 2: (0, 99)}, {}),
+    # track control (issue 19): what a chart plotter sends an autopilot; the mode indicator (NMEA 2.3+) is
+    # optional, N = data not valid
+    "XTE": (5, {2: (0, 9999)}, {0: "AV", 1: "AV", 3: "LR", 4: "NK", 5: _MODES}),
+    "APB": (
+        14,
+        {2: (0, 9999), 7: (0, 360), 10: (0, 360), 12: (0, 360)},
+        {0: "AV", 1: "AV", 3: "LR", 4: "NK", 5: "AV", 6: "AV", 8: "MT", 11: "MT", 13: "MT", 14: _MODES},
+    ),
+    "RMB": (
+        13,
+        {1: (0, 9999), 9: (0, 99999), 10: (0, 360), 11: (-999, 999)},
+        {0: "AV", 2: "LR", 6: "NS", 8: "EW", 12: "AV", 13: _MODES},
+    ),
+    "RTE": (4, {0: (1, 99), 1: (1, 99)}, {2: "cw"}),
+    "WPL": (5, {}, {1: "NS", 3: "EW"}),
+}
+#: where each sentence has a latitude / longitude (ddmm.mm / dddmm.mm): {formatter: ((index, limit), ...)}
+_LATLON: dict[str, tuple[tuple[int, float], ...]] = {
+    "RMC": ((2, 90.0), (4, 180.0)),
+    "RMB": ((5, 90.0), (7, 180.0)),
+    "WPL": ((0, 90.0), (2, 180.0)),
 }
 #: sentences the project handles (the others pynmea2 knows are accepted only if a gate asks for them)
 PROJECT_SENTENCES: Final = frozenset(_RULES)
@@ -301,24 +329,23 @@ def _check_fields(formatter: str, data: Sequence[str]) -> None:
             raise NmeaError(
                 "out_of_range", f"{formatter} field {i + 1} = {data[i]!r}, expected one of {letters}"
             )
-    if formatter == "RMC":
-        _check_latlon(data, 2, 90.0)
-        _check_latlon(data, 4, 180.0)
+    for i, limit in _LATLON.get(formatter, ()):
+        _check_latlon(formatter, data, i, limit)
 
 
-def _check_latlon(data: Sequence[str], i: int, limit: float) -> None:
+def _check_latlon(formatter: str, data: Sequence[str], i: int, limit: float) -> None:
     s = data[i] if i < len(data) else ""
     if s == "":
         return
     try:
         v = float(s)
     except ValueError:
-        raise NmeaError("bad_field", f"RMC field {i + 1} {s!r} is not a number") from None
+        raise NmeaError("bad_field", f"{formatter} field {i + 1} {s!r} is not a number") from None
     if not math.isfinite(v) or v < 0:
-        raise NmeaError("bad_field", f"RMC field {i + 1} {s!r} is not a position")
+        raise NmeaError("bad_field", f"{formatter} field {i + 1} {s!r} is not a position")
     deg, minutes = divmod(v, 100.0)
     if minutes >= 60.0 or deg + minutes / 60.0 > limit:
-        raise NmeaError("out_of_range", f"RMC field {i + 1} = {s} is not a latitude/longitude")
+        raise NmeaError("out_of_range", f"{formatter} field {i + 1} = {s} is not a latitude/longitude")
 
 
 def parse_line(
@@ -784,6 +811,127 @@ def txt(text: str, talker: str = "AG", ident: int = 1) -> str:
     return build(talker, "TXT", ["01", "01", f"{ident:02d}", text])
 
 
+# --- track control: what a chart plotter sends (issue 19) --------------------------------------------------
+#
+# Cross-track error in SI: metres, positive when the vessel is to starboard of the track (it must steer to
+# port, "L"), as NMEA 2000 129283 and Signal K's crossTrackError. On the wire: the magnitude in nautical miles
+# (three decimals: 1.852 m) and the direction to steer. Bearings in rad true. `valid` False: status V and
+# mode N (the data must not be steered by).
+
+
+def _xte_fields(xte: float | None) -> tuple[str | None, str | None]:
+    if xte is None or not math.isfinite(xte):
+        return None, None
+    return _num(abs(xte) / NM, 3), "L" if xte > 0 else "R"
+
+
+def _check_id(ident: str) -> str:
+    if not ident.isascii() or not ident.isprintable() or any(c in ident for c in "$!*,\\^~"):
+        raise ValueError(f"waypoint or route id {ident!r} has a reserved character")
+    return ident
+
+
+def xte(xte_m: float | None, *, valid: bool = True, mode: str = "A", talker: str = "GP") -> str:
+    """``$GPXTE,A,A,x.xxx,L,N,A``: cross-track error (m, positive = to starboard of the track, steer L)."""
+    mag, steer = _xte_fields(xte_m)
+    ok = valid and mag is not None
+    status = "A" if ok else "V"
+    return build(talker, "XTE", [status, status, mag, steer, "N", mode if ok else "N"])
+
+
+def apb(
+    xte_m: float | None,
+    *,
+    arrived: bool,
+    perpendicular: bool,
+    bearing_origin_dest: float | None,
+    dest_id: str,
+    bearing_to_dest: float | None,
+    heading_to_steer: float | None,
+    valid: bool = True,
+    mode: str = "A",
+    talker: str = "GP",
+) -> str:
+    """``$GPAPB``: autopilot sentence B: cross-track error (m), arrival circle entered, perpendicular
+    passed, bearing origin -> destination, destination id, bearing present position -> destination and the
+    heading to steer to it (rad true)."""
+    mag, steer = _xte_fields(xte_m)
+    ok = valid and mag is not None
+    return build(talker, "APB", [
+        "A" if ok else "V", "A" if ok else "V", mag, steer, "N",
+        "A" if arrived else "V", "A" if perpendicular else "V",
+        _deg360(bearing_origin_dest, 1), "T", _check_id(dest_id),
+        _deg360(bearing_to_dest, 1), "T", _deg360(heading_to_steer, 1), "T", mode if ok else "N",
+    ])
+
+
+def rmb(
+    xte_m: float | None,
+    *,
+    origin_id: str,
+    dest_id: str,
+    dest_lat: float,
+    dest_lon: float,
+    range_m: float | None,
+    bearing_to_dest: float | None,
+    closing_velocity: float | None,
+    arrived: bool,
+    valid: bool = True,
+    mode: str = "A",
+    talker: str = "GP",
+) -> str:
+    """``$GPRMB``: recommended minimum navigation information: cross-track error (m; the magnitude at most
+    9.99 nm), origin and destination ids, the destination (deg), range (m), true bearing (rad) and closing
+    velocity (m/s) to it, arrival (circle entered or perpendicular passed)."""
+    mag, steer = _xte_fields(xte_m)
+    if mag is not None and float(mag) > 9.99:
+        mag = "9.99"
+    ok = valid and mag is not None
+    la, ns = _latlon(dest_lat, 2, "N", "S")
+    lo, ew = _latlon(dest_lon, 3, "E", "W")
+    rng = None if range_m is None else min(range_m / NM, 999.9)
+    return build(talker, "RMB", [
+        "A" if ok else "V", mag, steer, _check_id(origin_id), _check_id(dest_id), la, ns, lo, ew,
+        _num(rng, 1), _deg360(bearing_to_dest, 1),
+        _num(None if closing_velocity is None else closing_velocity * KN_PER_M_S, 1),
+        "A" if arrived else "V", mode if ok else "N",
+    ])
+
+
+def rte(
+    route_id: str, waypoint_ids: Sequence[str], *, working: bool = False, talker: str = "GP"
+) -> list[str]:
+    """``$GPRTE``: the route's waypoint ids, as many sentences as 82 characters need (at most 99).
+    `working`: "w" (the first id is the origin, the second the destination), else "c" (the complete
+    route)."""
+    ids = [_check_id(w) for w in waypoint_ids]
+    rid = _check_id(route_id)
+    # "$GPRTE,nn,nn,c,<route>" + ",<id>"... + "*hh" + CR LF within 82
+    room = MAX_LENGTH - len(f"$GPRTE,99,99,c,{rid}*hh") - 2
+    groups: list[list[str]] = [[]]
+    used = 0
+    for w in ids:
+        if len(w) + 1 > room:
+            raise ValueError(f"waypoint id {w!r} too long for RTE")
+        if used + len(w) + 1 > room:
+            groups.append([])
+            used = 0
+        groups[-1].append(w)
+        used += len(w) + 1
+    if len(groups) > 99:
+        raise ValueError(f"route {route_id!r} needs {len(groups)} RTE sentences, at most 99")
+    n = len(groups)
+    return [build(talker, "RTE", [str(n), str(i + 1), "w" if working else "c", rid, *g])
+            for i, g in enumerate(groups)]
+
+
+def wpl(lat: float, lon: float, wp_id: str, talker: str = "GP") -> str:
+    """``$GPWPL,llll.llll,a,yyyyy.yyyy,a,c--c``: a waypoint's position (deg) and id."""
+    la, ns = _latlon(lat, 2, "N", "S")
+    lo, ew = _latlon(lon, 3, "E", "W")
+    return build(talker, "WPL", [la, ns, lo, ew, _check_id(wp_id)])
+
+
 # --- engineering units ------------------------------------------------------------------------------------
 
 
@@ -839,6 +987,14 @@ def _latlon_si(s: str | None, hemi: str | None, neg: str) -> float | None:
     deg, minutes = divmod(v, 100.0)
     out = deg + minutes / 60.0
     return -out if hemi == neg else out
+
+
+def _xte_si(mag: float | None, steer: str | None, unit: str | None) -> float | None:
+    """Cross-track error in m, positive = to starboard of the track ("L": steer to port)."""
+    if mag is None or steer not in ("L", "R"):
+        return None
+    m = mag * (1000.0 if unit == "K" else NM)
+    return m if steer == "L" else -m
 
 
 def _speed_si(kn: float | None, kmh: float | None) -> float | None:
@@ -916,6 +1072,43 @@ def to_si(sentence: Any) -> dict[str, Any]:
         out.update(interval=_f(d, 0), ok=_s(d, 1) == "A", seq=_s(d, 2))
     elif kind == "TXT":
         out["text"] = _s(d, 3)
+    elif kind == "XTE":
+        out["xte"] = _xte_si(_f(d, 2), _s(d, 3), _s(d, 4))
+        out["mode"] = _s(d, 5)
+        out["valid"] = _s(d, 0) == "A" and _s(d, 1) == "A" and _s(d, 5) != "N" and out["xte"] is not None
+    elif kind == "APB":
+        out["xte"] = _xte_si(_f(d, 2), _s(d, 3), _s(d, 4))
+        out["mode"] = _s(d, 14)
+        out["valid"] = _s(d, 0) == "A" and _s(d, 1) == "A" and _s(d, 14) != "N" and out["xte"] is not None
+        out["arrived"] = _s(d, 5) == "A"
+        out["perpendicular"] = _s(d, 6) == "A"
+        out["bearing_origin_dest"], out["bearing_origin_dest_ref"] = _rad(_f(d, 7)), _s(d, 8)
+        out["dest_id"] = _s(d, 9)
+        out["bearing_to_dest"], out["bearing_to_dest_ref"] = _rad(_f(d, 10)), _s(d, 11)
+        out["heading_to_steer"], out["heading_to_steer_ref"] = _rad(_f(d, 12)), _s(d, 13)
+    elif kind == "RMB":
+        out["xte"] = _xte_si(_f(d, 1), _s(d, 2), "N")
+        out["mode"] = _s(d, 13)
+        out["valid"] = _s(d, 0) == "A" and _s(d, 13) != "N" and out["xte"] is not None
+        out["origin_id"], out["dest_id"] = _s(d, 3), _s(d, 4)
+        out["dest_lat"] = _latlon_si(_s(d, 5), _s(d, 6), "S")
+        out["dest_lon"] = _latlon_si(_s(d, 7), _s(d, 8), "W")
+        rng = _f(d, 9)
+        out["range"] = None if rng is None else rng * NM
+        out["bearing_to_dest"] = _rad(_f(d, 10))
+        out["closing_velocity"] = _speed_si(_f(d, 11), None)
+        out["arrived"] = _s(d, 12) == "A"
+    elif kind == "RTE":
+        tot, num = _f(d, 0), _f(d, 1)
+        out["total"] = None if tot is None else int(tot)
+        out["number"] = None if num is None else int(num)
+        out["working"] = _s(d, 2) == "w"
+        out["route_id"] = _s(d, 3)
+        out["waypoints"] = [w for w in d[4:] if w]
+    elif kind == "WPL":
+        out["lat"] = _latlon_si(_s(d, 0), _s(d, 1), "S")
+        out["lon"] = _latlon_si(_s(d, 2), _s(d, 3), "W")
+        out["wp_id"] = _s(d, 4)
     else:
         out["fields"] = list(d)
     return out

@@ -48,6 +48,7 @@ DEVICE_PRESETS: Final[dict[str, tuple[int, int]]] = {
     "speed": (60, 155),  # speed log
     "gnss": (60, 145),  # ownship position
     "rate-of-turn": (60, 160),
+    "plotter": (60, 210),  # chart plotter: ECS (electronic chart system), the track-control source
     "gateway": (25, 135),  # NMEA 0183 gateway
     "pc": (25, 130),  # PC gateway (tools, the sniffer if it ever claims)
 }

@@ -27,7 +27,7 @@ layout for cantools (a test compares them field by field).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from typing import Final
@@ -79,6 +79,13 @@ __all__ = [
     "S32_MAX",
     "U32_NA",
     "U32_MAX",
+    "ROUTE_WP_PGN",
+    "ROUTE_WP_ITEM",
+    "RouteWaypoint",
+    "RouteWpInfo",
+    "encode_route_wp",
+    "decode_route_wp",
+    "route_wp_size",
 ]
 
 NUMBER: Final = "number"
@@ -171,6 +178,8 @@ class PgnDef:
     fast: bool = False
     priority: int = 6
     interval: float | None = None  #: default transmission interval, s
+    #: the rows are the fixed start of a variable-length message (129285): `encode_raw` refuses it
+    variable: bool = False
     # compiled codec (filled in __post_init__)
     _by_name: dict[str, Field] = dc_field(default_factory=dict, repr=False, compare=False)
     _decode_ops: tuple[tuple[str, int, int, int], ...] = dc_field(default=(), repr=False, compare=False)
@@ -300,6 +309,7 @@ class PgnDef:
 
 RAD = "rad"
 U, S = False, True
+ROUTE_WP_PGN: Final = 129285  #: Navigation - Route/WP Information (variable length: `encode_route_wp`)
 
 
 def _n(
@@ -452,6 +462,46 @@ _TABLE: tuple[PgnDef, ...] = (
         _n("geoidalSeparation", 304, 32, S, 0.01, "m", "Geoidal Separation"),
         _n("referenceStations", 336, 8, label="Reference Stations"),  # 0: no repeating station fields
     ), 43, fast=True, priority=3, interval=1.0),
+    # track control (issue 19): what a chart plotter sends an autopilot (docs/bus.md, "Track control")
+    PgnDef(129283, "crossTrackError", "Cross Track Error", (
+        _n("sid", 0, 8, label="SID"),
+        _l("xteMode", 8, 4, "RESIDUAL_MODE", "XTE mode"),
+        _r("reserved", 12, 2),
+        _l("navigationTerminated", 14, 2, "YES_NO", "Navigation Terminated"),
+        # positive: the vessel is to starboard of the track (steer to port); Signal K crossTrackError
+        _n("xte", 16, 32, S, 0.01, "m", "XTE"),
+        _r("reserved6", 48, 16),
+    ), 8, priority=3, interval=1.0),
+    PgnDef(129284, "navigationData", "Navigation Data", (
+        _n("sid", 0, 8, label="SID"),
+        _n("distanceToWaypoint", 8, 32, U, 0.01, "m", "Distance to Waypoint"),
+        _l("courseBearingReference", 40, 2, "DIRECTION_REFERENCE", "Course/Bearing reference"),
+        _l("perpendicularCrossed", 42, 2, "YES_NO", "Perpendicular Crossed"),
+        _l("arrivalCircleEntered", 44, 2, "YES_NO", "Arrival Circle Entered"),
+        _l("calculationType", 46, 2, "BEARING_MODE", "Calculation Type"),
+        _n("etaTime", 48, 32, U, 0.0001, "s", "ETA Time"),
+        _n("etaDate", 80, 16, U, 1.0, "d", "ETA Date"),
+        _n("bearingOriginToDestinationWaypoint", 96, 16, U, 0.0001, RAD,
+           "Bearing, Origin to Destination Waypoint"),
+        _n("bearingPositionToDestinationWaypoint", 112, 16, U, 0.0001, RAD,
+           "Bearing, Position to Destination Waypoint"),
+        _n("originWaypointNumber", 128, 32, label="Origin Waypoint Number"),
+        _n("destinationWaypointNumber", 160, 32, label="Destination Waypoint Number"),
+        _n("destinationLatitude", 192, 32, S, 1e-7, "deg", "Destination Latitude"),
+        _n("destinationLongitude", 224, 32, S, 1e-7, "deg", "Destination Longitude"),
+        _n("waypointClosingVelocity", 256, 16, S, 0.01, "m/s", "Waypoint Closing Velocity"),
+    ), 34, fast=True, priority=3, interval=1.0),
+    # the fixed part of 129285 alone: the route's name (STRING_LAU), a reserved byte and the repeating
+    # waypoints follow; `encode_route_wp` / `decode_route_wp` code the whole message (encode_raw refuses it)
+    PgnDef(ROUTE_WP_PGN, "navigationRouteWpInformation", "Navigation - Route/WP Information", (
+        _n("startRps", 0, 16, label="Start RPS#"),
+        _n("nitems", 16, 16, label="nItems"),
+        _n("databaseId", 32, 16, label="Database ID"),
+        _n("routeId", 48, 16, label="Route ID"),
+        _l("navigationDirectionInRoute", 64, 3, "DIRECTION", "Navigation direction in route"),
+        _l("supplementaryRouteWpDataAvailable", 67, 2, "OFF_ON", "Supplementary Route/WP data available"),
+        _r("reserved", 69, 3),
+    ), 9, fast=True, priority=6, variable=True),
     PgnDef(129539, "gnssDops", "GNSS DOPs", (
         _n("sid", 0, 8, label="SID"),
         _l("desiredMode", 8, 3, "GNSS_MODE", "Desired Mode"),
@@ -600,6 +650,11 @@ LOOKUPS: Final[dict[str, dict[int, str]]] = {
     "GNS_METHOD": {0: "no GNSS", 1: "GNSS fix", 2: "DGNSS fix", 3: "Precise GNSS", 6: "Estimated (DR) mode"},
     "GNS_INTEGRITY": {0: "No integrity checking", 1: "Safe", 2: "Caution"},
     "GNSS_MODE": {0: "1D", 1: "2D", 2: "3D", 3: "Auto"},
+    "RESIDUAL_MODE": {0: "Autonomous", 1: "Differential enhanced", 2: "Estimated", 3: "Simulator",
+                      4: "Manual"},
+    "BEARING_MODE": {0: "Great Circle", 1: "Rhumbline"},
+    "DIRECTION": {0: "Forward", 1: "Reverse"},
+    "OFF_ON": {0: "Off", 1: "On"},
     "EQUIPMENT_STATUS": {0: "Operational", 1: "Fault"},
     "CERTIFICATION_LEVEL": {0: "Level A", 1: "Level B"},
     "ISO_CONTROL": {0: "ACK", 1: "NAK", 2: "Access Denied", 3: "Address Busy"},
@@ -648,6 +703,8 @@ def encode_raw(pgn: int, fields: Mapping[str, int | str]) -> bytes:
     d = PGNS.get(pgn)
     if d is None:
         raise EncodeError(f"no layout for PGN {pgn}")
+    if d.variable:
+        raise EncodeError(f"PGN {pgn} ({d.id}) has a variable length: encode_route_wp codes it")
     return d.encode(fields)
 
 
@@ -665,3 +722,131 @@ def decode_text(pgn: int, payload: bytes) -> dict[str, str]:
     if d is None:
         raise DecodeError(f"no layout for PGN {pgn}")
     return d.decode_text(payload)
+
+
+# --- 129285 Navigation - Route/WP Information: variable length ----------------------------------------------
+#
+# canboat: the fixed rows of `PGNS[129285]` (9 bytes), then routeName (STRING_LAU: a length byte counting
+# itself and the next, a control byte 1 = ASCII / 0 = UTF-16LE, the characters), reserved9 (8 bits, ones),
+# then `nitems` times: wpId (16 bits), wpName (STRING_LAU), wpLatitude, wpLongitude (32 bits signed, 1e-7
+# deg). A plotter sends a long route as several messages, each with the route position of its first
+# waypoint in `startRps`. Raw integers here, as the rest of this module (`ROUTE_WP_ITEM` has the items'
+# resolutions; their offsets are the offsets inside an item once its name is skipped).
+
+ROUTE_WP_ITEM: Final[dict[str, Field]] = {
+    "wpId": _n("wpId", 0, 16, label="WP ID"),
+    "wpLatitude": _n("wpLatitude", 0, 32, S, 1e-7, "deg", "WP Latitude"),
+    "wpLongitude": _n("wpLongitude", 32, 32, S, 1e-7, "deg", "WP Longitude"),
+}
+_FAST_MAX: Final = 223  #: the largest fast-packet payload
+
+
+@dataclass(frozen=True, slots=True)
+class RouteWaypoint:
+    """One waypoint of 129285, raw: id (`U16_NA`: none), name, latitude and longitude in 1e-7 deg."""
+
+    wp_id: int
+    name: str
+    latitude: int
+    longitude: int
+
+
+@dataclass(frozen=True, slots=True)
+class RouteWpInfo:
+    """A decoded 129285: the fixed fields (raw, `nitems` included), the route's name, its waypoints."""
+
+    header: dict[str, int]
+    route_name: str
+    waypoints: tuple[RouteWaypoint, ...]
+
+
+def _lau(text: str) -> bytes:
+    try:
+        raw = text.encode("ascii")
+        control = 1
+    except UnicodeEncodeError:
+        raw = text.encode("utf-16-le")
+        control = 0
+    if len(raw) > 253:
+        raise EncodeError(f"{ROUTE_WP_PGN}: string of {len(raw)} bytes, at most 253")
+    return bytes((len(raw) + 2, control)) + raw
+
+
+def route_wp_size(route_name: str, names: Sequence[str]) -> int:
+    """The payload length of a 129285 with this route name and these waypoint names (at most 223 fit)."""
+    return PGNS[ROUTE_WP_PGN].length + len(_lau(route_name)) + 1 + sum(12 + len(_lau(n)) - 2 for n in names)
+
+
+def _check(f: Field, v: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise EncodeError(f"{ROUTE_WP_PGN}.{f.name}: raw values are integers, got {v!r}")
+    lo = -(1 << (f.length - 1)) if f.signed else 0
+    hi = (1 << (f.length - 1)) - 1 if f.signed else f.mask
+    if v < lo or v > hi:
+        raise EncodeError(f"{ROUTE_WP_PGN}.{f.name}: {v} outside {lo}..{hi}")
+    return v & f.mask
+
+
+def encode_route_wp(header: Mapping[str, int], route_name: str, waypoints: Sequence[RouteWaypoint]) -> bytes:
+    """The whole 129285 payload: the fixed fields (raw; `nitems` is the number of waypoints, left out or
+    equal), the route's name and the waypoints. EncodeError for a bad value or more than 223 bytes."""
+    d = PGNS[ROUTE_WP_PGN]
+    fixed = dict(header)
+    n = fixed.setdefault("nitems", len(waypoints))
+    if n != len(waypoints):
+        raise EncodeError(f"{ROUTE_WP_PGN}: nitems {n} for {len(waypoints)} waypoints")
+    out = bytearray(d.encode(fixed))
+    out += _lau(route_name)
+    out.append(0xFF)  # reserved9
+    wid, wla, wlo = ROUTE_WP_ITEM["wpId"], ROUTE_WP_ITEM["wpLatitude"], ROUTE_WP_ITEM["wpLongitude"]
+    for w in waypoints:
+        out += _check(wid, w.wp_id).to_bytes(2, "little")
+        out += _lau(w.name)
+        out += _check(wla, w.latitude).to_bytes(4, "little")
+        out += _check(wlo, w.longitude).to_bytes(4, "little")
+    if len(out) > _FAST_MAX:
+        raise EncodeError(f"{ROUTE_WP_PGN}: {len(out)} bytes, a fast packet holds at most {_FAST_MAX}")
+    return bytes(out)
+
+
+def _read_lau(payload: bytes, i: int) -> tuple[str, int]:
+    if i + 2 > len(payload):
+        raise DecodeError(f"PGN {ROUTE_WP_PGN}: a string cut short at byte {i}")
+    n, control = payload[i], payload[i + 1]
+    if n < 2 or i + n > len(payload):
+        raise DecodeError(f"PGN {ROUTE_WP_PGN}: a string of length {n} at byte {i} of {len(payload)}")
+    raw = bytes(payload[i + 2 : i + n])
+    if control == 1:
+        text = raw.decode("ascii", errors="replace")
+    elif control == 0:
+        text = raw.decode("utf-16-le", errors="replace")
+    else:
+        raise DecodeError(f"PGN {ROUTE_WP_PGN}: string control byte {control} (0 UTF-16, 1 ASCII)")
+    return text.rstrip("\x00\xff"), i + n
+
+
+def _signed(raw: bytes) -> int:
+    return int.from_bytes(raw, "little", signed=True)
+
+
+def decode_route_wp(payload: bytes) -> RouteWpInfo:
+    """A whole 129285 payload; DecodeError when it is shorter than its `nitems` waypoints need."""
+    d = PGNS[ROUTE_WP_PGN]
+    header = d.decode(payload)
+    name, i = _read_lau(payload, d.length)
+    i += 1  # reserved9
+    n = header["nitems"]
+    if n == U16_NA:
+        n = 0
+    wps: list[RouteWaypoint] = []
+    for k in range(n):
+        if i + 2 > len(payload):
+            raise DecodeError(f"PGN {ROUTE_WP_PGN}: {k} of {n} waypoints in {len(payload)} bytes")
+        wp_id = int.from_bytes(payload[i : i + 2], "little")
+        wp_name, i = _read_lau(payload, i + 2)
+        if i + 8 > len(payload):
+            raise DecodeError(f"PGN {ROUTE_WP_PGN}: waypoint {k} cut short in {len(payload)} bytes")
+        lat, lon = _signed(payload[i : i + 4]), _signed(payload[i + 4 : i + 8])
+        wps.append(RouteWaypoint(wp_id, wp_name, lat, lon))
+        i += 8
+    return RouteWpInfo(header, name, tuple(wps))

@@ -67,7 +67,8 @@ def test_layouts_match_canboat_database():
         assert variants, f"{d.pgn} {d.id} is not a standard PGN in canboat"
         theirs = [(f.bit_offset, f.bit_length, f.field_type) for f in variants[0].fields]
         ours = [(f.offset, f.length, f) for f in d.fields]
-        if variants[0].repeating_sets and d.pgn == 129029:  # sent with 0 reference stations: no repeats
+        # 129029 is sent with 0 reference stations (no repeats); 129285: its fixed rows (encode_route_wp)
+        if variants[0].repeating_sets and d.pgn in (129029, 129285):
             theirs = theirs[: len(ours)]
         assert len(theirs) == len(ours), d.pgn
         for (off, n, kind), (o2, n2, f) in zip(theirs, ours, strict=True):

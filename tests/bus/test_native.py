@@ -55,7 +55,8 @@ def test_every_pgn_encodes_and_decodes_alike(pgn: int) -> None:
         payload = d.encode(values)
         assert payload == p.encode(values)
         assert d.decode(payload) == p.decode(payload)
-        assert pgns.encode_raw(pgn, values) == PURE_PGNS.encode_raw(pgn, values)
+        # (129285 has a variable length: encode_raw refuses it on both paths, encode_route_wp codes it)
+        assert _outcome(pgns.encode_raw, pgn, values) == _outcome(PURE_PGNS.encode_raw, pgn, values)
         junk = bytes(rng.randrange(256) for _ in range(d.length))
         assert d.decode(junk) == p.decode(junk) and d.reserved_ok(junk) == p.reserved_ok(junk)
     # bad input: the same error on both paths (a float, a bool, a str, out of range, an unknown field,
@@ -64,6 +65,17 @@ def test_every_pgn_encodes_and_decodes_alike(pgn: int) -> None:
     for bad in ({name: 1.5}, {name: True}, {name: "x"}, {name: 1 << 70}, {"noSuchField": 1}):
         assert _outcome(d.encode, bad) == _outcome(p.encode, bad)
     assert _outcome(d.decode, b"\x00") == _outcome(p.decode, b"\x00")
+
+
+def test_route_wp_codes_alike() -> None:
+    wps = [pgns.RouteWaypoint(i, f"WP{i}", 10_000_000 * i - 5, -7 * i) for i in range(5)]
+    pure = [PURE_PGNS.RouteWaypoint(w.wp_id, w.name, w.latitude, w.longitude) for w in wps]
+    payload = pgns.encode_route_wp({"routeId": 2}, "R", wps)
+    assert payload == PURE_PGNS.encode_route_wp({"routeId": 2}, "R", pure)
+    a, b = pgns.decode_route_wp(payload), PURE_PGNS.decode_route_wp(payload)
+    assert (a.header, a.route_name, [(w.wp_id, w.name, w.latitude, w.longitude) for w in a.waypoints]) == (
+        b.header, b.route_name, [(w.wp_id, w.name, w.latitude, w.longitude) for w in b.waypoints])
+    assert _outcome(pgns.decode_route_wp, payload[:20]) == _outcome(PURE_PGNS.decode_route_wp, payload[:20])
 
 
 def test_fast_packets_split_and_reassemble_alike() -> None:
