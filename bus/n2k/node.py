@@ -120,6 +120,9 @@ class N2kNode:
         self.promiscuous = promiscuous
         self.listeners: list[FrameListener] = list(listeners)
         self.channel = channel
+        #: ISO requests for other PGNs: pgn -> handler(src, dst) that answers and returns True (a chart
+        #: plotter's 129285); requests for a PGN without one are NAKed when addressed to us
+        self.request_handlers: dict[int, Callable[[int, int], bool]] = {}
         self.claimer = AddressClaimer(name, preferred_address, claim_wait)
         self.reassembler = Reassembler(fast_packet_timeout)
         self._fp = FastPacketSender()
@@ -367,6 +370,9 @@ class N2kNode:
             payload = bytes((0,)) + b"".join(p.to_bytes(3, "little") for p in tx)
             self._send_payload(PGN_PGN_LIST, payload, ids.GLOBAL, 6)
             self._counters["requests_answered"] += 1
+        elif requested in self.request_handlers:
+            if self.request_handlers[requested](src, dst):
+                self._counters["requests_answered"] += 1
         elif dst == self.address and src <= ids.MAX_ADDRESS:
             nak = pgns.encode_raw(PGN_ISO_ACK, {"control": 1, "groupFunction": 255, "pgn": requested})
             self._send_payload(PGN_ISO_ACK, nak, src, 6)
