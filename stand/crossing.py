@@ -93,6 +93,19 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
         "from its port, side by side on the local workers of the campaign engine (run folders leg1/ leg2/ "
         "leg3/ in --out; the crossing's results made from them)",
     )
+    p.add_argument(
+        "--mode",
+        choices=S.MODES,
+        default="heading",
+        help="heading: the officer's navigator orders a heading at each waypoint (default) | track: the "
+        "chart plotter holds the route and sends the track (129283/129284/129285 or APB/XTE/RMB/RTE/WPL), "
+        "the autopilot follows it in NAV mode (docs/stand.md, \"Track control\")",
+    )
+    p.add_argument("--plotter", choices=S.PLOTTER_WIRINGS,
+                   help="track mode: the plotter's wiring, n2k (default) | n0183 | both")
+    p.add_argument("--turn-radius", type=float, metavar="M",
+                   help="track mode: the set radius of the turns, m (50-30000; default: the ship's radius at "
+                        "0.8 U_nom and the preset rate of turn, to 100 m)")
     p.add_argument("--out", type=Path, help="run folder (default runs/crossing-<time>)")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout (one JSON object)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -128,6 +141,23 @@ def scenario_for(args: argparse.Namespace) -> S.Scenario:
         sc.name = f"{sc.name}-x{scale:g}"
         if sc.rot_deg_s is None and sc.plant in QUICK_ROT_PLANTS:
             sc.rot_deg_s = QUICK_ROT_DEG_S
+    mode = getattr(args, "mode", "heading")
+    if mode == "track":
+        sc.mode = "track"
+        sc.name = f"{sc.name}-track"
+        if getattr(args, "plotter", None):
+            sc.plotter = args.plotter
+        radius = getattr(args, "turn_radius", None)
+        if radius is not None:
+            if not 50.0 <= radius <= 30000.0:
+                raise UsageError(f"--turn-radius must be in 50..30000 m, got {radius:g}")
+            sc.turn_radius_m = radius
+        elif sc.turn_radius_m is None:
+            from stand.drive import u_nom_of
+
+            sc.turn_radius_m = round(R.turn_radius_m(0.8 * u_nom_of(sc), sc.rot_deg_s) / 100.0) * 100.0
+    elif getattr(args, "plotter", None) or getattr(args, "turn_radius", None) is not None:
+        raise UsageError("--plotter and --turn-radius are for --mode track")
     check_transports(sc, args)
     return sc
 

@@ -229,6 +229,7 @@ class RunSetup:
     stand_factory: Callable[[Scenario, Path, Mapping[str, float]], Any] | None = None
     notes: list[str] = dataclasses.field(default_factory=list)
     plots: bool = True  # plots/*.png (a campaign's runs leave them out by default: `stand campaign`)
+    extra_plots: list[Path] = dataclasses.field(default_factory=list)  # a mode's own plots (track mode)
 
 
 def route_of(sc: Scenario) -> list[R.Waypoint] | None:
@@ -314,7 +315,7 @@ FAILED_FILE = "FAILED"
 # the new one (other files in the folder stay)
 RUN_FILES = (
     "candump.log", "nmea0183.log", "candump.log.gz", "nmea0183.log.gz", "timeseries.csv", "timeline.csv",
-    "metrics.json", "report.md", "scenario.toml", SETTINGS_FILE, FAILED_FILE,
+    "metrics.json", "report.md", "scenario.toml", SETTINGS_FILE, FAILED_FILE, "track.csv",
 )  # fmt: skip
 
 
@@ -369,7 +370,18 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
 
     factory = setup.stand_factory or make_stand
-    stand: StandAPI = factory(sc, out_dir, initial)
+    tstate: dict[str, Any] | None = None
+    if sc.mode == "track":
+        if not wps or len(wps) < 2:
+            raise ScenarioError("track mode needs a route of at least two waypoints ([route])")
+        from stand import track as T
+
+        tstate = {"nav": T.has_nav()}
+        make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
+        stand: StandAPI = make(sc, out_dir, initial, plotter_route=T.plotter_route(wps),
+                               plotter_via=sc.plotter)
+    else:
+        stand = factory(sc, out_dir, initial)
     u_nom = u_nom_of(sc)
     limit_deg = rudder_limit_of(sc)
     if wps and sc.speed_profile == "paper":
@@ -380,6 +392,12 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
                            speed_order=initial.get("speed_m_s"), start=initial,
                            stop_on_arrival=setup.stop_on_arrival, record_order=rec.order)
     dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
+    meter = None
+    if tstate is not None:
+        from stand import track as T
+
+        officer.headings = not tstate["nav"]
+        meter = T.TrackMeter(stand.plotter)  # type: ignore[attr-defined]
     duration = sc.duration_s
     if duration is None and nav is not None:
         slowest = 0.3 * u_nom
@@ -406,6 +424,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
             officer.navigate(t)
             if officer.arrived():
                 break
+            if tstate is not None:
+                T.watch(officer, sc, tstate)
             officer.press_next()
             officer.check_engage(t)
             stand.tick()
@@ -415,7 +435,10 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
                 panel_notes.clear()
             snap = stand.snapshot()
             officer.last = snap
+            n_rows = len(rec.rows)
             rec.tick(snap, officer.leg, officer.speed_order)
+            if meter is not None and len(rec.rows) > n_rows:
+                meter.sample(snap["t"], snap["lat"], snap["lon"], math.degrees(snap["heading"]), officer.leg)
             tt = stand.sim_time
             if rec.ticks >= next_progress:
                 next_progress = rec.ticks + 500
@@ -477,8 +500,39 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     metrics = M.compute(rec, legs, sim_time, wall_time, extra)
     if nav is not None and legs is not None:
         M.leg_details(metrics, legs, nav.waypoints, nav.leg_lengths_m, officer.leg_courses, rec.switch_times)
+    if meter is not None and tstate is not None:
+        _track_outputs(out_dir, meter, metrics, sc, nav, tstate, setup, stand)
     write_outputs(out_dir, rec, metrics, sc, wps, u_nom, limit_deg, setup)
     return metrics
+
+
+def _track_outputs(out_dir: Path, meter: Any, metrics: dict[str, Any], sc: Scenario, nav: R.Navigator | None,
+                   tstate: Mapping[str, Any], setup: RunSetup, stand: Any) -> None:
+    """Track mode (stand/track.py): track.csv, the per-leg track figures in metrics.json, the plotter's
+    counters, the plots of the cross-track error and the track beside the route, the report's note."""
+    from stand import track as T
+
+    meter.write_csv(out_dir / T.TRACK_FILE)
+    per_leg, turns = T.leg_metrics(meter, len(metrics["legs"]), sc.turn_radius_m,
+                                   nav.leg_lengths_m if nav is not None else [])
+    for lg, extra in zip(metrics["legs"], per_leg, strict=False):
+        lg.update(extra)
+    metrics["mode"] = "track"
+    metrics["track"] = T.summary(per_leg, turns)
+    metrics["plotter"] = {"via": sc.plotter, **stand.plotter.counters()}
+    metrics["track"]["nav_mode"] = bool(tstate["nav"])
+    wire = {"n2k": "129283, 129284, 129285", "n0183": "APB, XTE, RMB, RTE, WPL",
+            "both": "129283, 129284, 129285 and APB, XTE, RMB, RTE, WPL"}[sc.plotter]
+    setup.notes.append(
+        "Track mode: the chart plotter (bus/devices/plotter.py) holds the route and sends the cross-track "
+        f"error and bearings ({wire}); "
+        + ("the autopilot steered the plotter's track in NAV mode."
+           if tstate["nav"] else
+           "this firmware has no NAV mode yet: the ship was steered by the navigator's headings (heading "
+           "mode) while the plotter measured; the cross-track figures are those of heading mode.")
+    )
+    if setup.plots:
+        setup.extra_plots.extend(T.plot(meter, out_dir / "plots"))
 
 
 def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
@@ -537,6 +591,7 @@ def write_outputs(
             u_nom=u_nom,
             chart=sc.duration_scale >= 1.0,  # a shortened route is a sketch: the real coast does not fit it
         )
+        pl += setup.extra_plots
     setup_rows = {
         "scenario": f"{sc.name} ({sc.description})" if sc.description else sc.name,
         "plant": sc.plant,

@@ -132,6 +132,11 @@ class StandConfig:
     core_hook: CoreHook | None = None
     logs: str = LOGS_GZ  # the run folder's candump.log / nmea0183.log: gz (.gz, the default) | plain
     log_every: int = 1  # the logs keep every N-th tick only (the whole tick: every frame and sentence of it)
+    # track control (issue 19): the chart plotter's route (`bus.devices.plotter.RoutePoint`s); None: no
+    # plotter in the rig (a heading-mode run's folder stays as it was)
+    plotter_route: list[Any] | None = None
+    plotter_via: str = "n2k"  # n2k (129283/129284/129285) | n0183 (APB, XTE, RMB, RTE, WPL) | both
+    plotter_arrival_m: float | None = None  # the plotter's arrival radius (None: its default, 0.1 NM)
 
 
 class Tap:
@@ -298,6 +303,7 @@ class Stand:
         self.external_sync: PlantSession | None = None
         if self.embedded:
             chan = cfg.can.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
+            self._raw_channel = chan
             hub = cfg.nmea.partition(":")[2] or f"stand-{os.getpid()}-{uid}"
             self._raw: dict[str, InProcessBus] = {}
             for role in ("plant", "autopilot", "panel"):
@@ -311,6 +317,7 @@ class Stand:
                 self.buses[role] = _tapped(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
+            self._hub = hub
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             self._ports = [p_sens, a_sens, p_panel, a_panel]
@@ -329,8 +336,14 @@ class Stand:
             self.core_config: core_io.Config | None
             self.core_config, core_args = self._core(stored, boot_alarms)
             policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
+            ap_ports: list[Any] = [a_sens, a_panel]
+            if cfg.plotter_route is not None and cfg.plotter_via != "n2k":
+                # the plotter's NMEA 0183 output to the autopilot's third port (`_add_plotter`)
+                self._plotter_port = _TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap)
+                ap_ports.append(_TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap))
+                self._ports += [self._plotter_port, ap_ports[-1]]
             self._ap_args: dict[str, Any] = dict(
-                can_bus=self.buses["autopilot"], ports=[a_sens, a_panel], clock=self.clock,
+                can_bus=self.buses["autopilot"], ports=ap_ports, clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
             self.autopilot: AutopilotNode | None = AutopilotNode(
                 cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args,
@@ -355,7 +368,38 @@ class Stand:
                 self.tap.close()
                 raise
         self.plant_node.sim_t = self._sim_t
+        self.plotter: Any = None
+        if cfg.plotter_route is not None:
+            self._add_plotter(cfg)
         self._boot()
+
+    def _add_plotter(self, cfg: StandConfig) -> None:
+        """The chart plotter beside the panel (track control): its own handle on the bus (embedded: an
+        acceptance filter for the GNSS fix), its NMEA 0183 output on the autopilot's plotter port."""
+        from bus.devices.plotter import ChartPlotter
+
+        if cfg.plotter_via not in ("n2k", "n0183", "both"):
+            raise ValueError(f"plotter must be n2k, n0183 or both, not {cfg.plotter_via!r}")
+        if not self.embedded:
+            if cfg.plotter_via != "n2k":
+                raise StandError("the plotter's NMEA 0183 output needs the in-process autopilot; use "
+                                 "[bus] plotter = \"n2k\" with an autopilot process")
+            from bus.transports.can_spec import open_can
+
+            raw: Any = open_can(cfg.can)
+        elif cfg.can.startswith("virtual"):
+            raw = can.Bus(interface="virtual", channel=self._raw_channel, receive_own_messages=False)
+        else:
+            raw = InProcessBus(self._raw_channel, clock=self.clock)
+            raw.set_acceptance(_acceptance({129025, 129026, 129029}))
+            self._raw["plotter"] = raw
+        self.buses["plotter"] = _tapped(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
+        kw: dict[str, Any] = {}
+        if cfg.plotter_arrival_m is not None:
+            kw["arrival_m"] = cfg.plotter_arrival_m
+        self.plotter = ChartPlotter(self.buses["plotter"], self.clock, cfg.plotter_route or [],
+                                    port=getattr(self, "_plotter_port", None), via=cfg.plotter_via, **kw)
+        self.plotter.start()
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
     def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
@@ -498,6 +542,8 @@ class Stand:
                     break
                 time.sleep(min(left, 0.01))
         pn.publish()
+        if self.plotter is not None:  # the fix just published; its track data before the autopilot steps
+            self.plotter.tick()
         if ap is not None:
             ap.service(0.0)
             if not self.lockstep:

@@ -38,6 +38,10 @@ CORES = C_CORES
 WEATHER = ("off", "1", "2", "3", "4", "5", "6", "7", "auto")
 
 
+MODES = ("heading", "track")  #: `[route] mode`: the officer's headings, or the plotter's track (NAV)
+PLOTTER_WIRINGS = ("n2k", "n0183", "both")  #: `[bus] plotter`
+
+
 class ScenarioError(UsageError):
     """A scenario file that cannot be run; the message names the file, the line and the key."""
 
@@ -80,6 +84,11 @@ class Scenario:
     speed_profile: str = "paper"  # for a named route: "paper" (all four controllers) or "constant"
     duration_scale: float = 1.0
     leg: int | None = None  # one leg of the crossing only (1..3)
+    # track control (issue 19): "heading" (the officer's navigator orders headings) or "track" (the chart
+    # plotter holds the route and the autopilot follows its track in NAV mode)
+    mode: str = "heading"
+    turn_radius_m: float | None = None  # track mode: the set radius of the turns (the panel's preset radius)
+    plotter: str = "n2k"  # track mode: the plotter's wiring, n2k | n0183 | both
     record_every_s: float = 1.0
     logs: str = "gz"  # the run folder's bus logs (no scenario key; `--logs gz|plain`): bus.logfiles
     log_every: int = 1  # the bus logs keep every N-th tick (no scenario key; `--log-every N`)
@@ -198,7 +207,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
         raise c.fail(("autopilot", "bank"), str(exc)) from None
 
     bus = c.table(data, (), "bus")
-    c.unknown(bus, ("bus",), ("wiring", "panel", "can", "nmea"))
+    c.unknown(bus, ("bus",), ("wiring", "panel", "can", "nmea", "plotter"))
+    sc.plotter = c.string(bus, ("bus",), "plotter", "n2k", PLOTTER_WIRINGS) or "n2k"
     sc.wiring = c.string(bus, ("bus",), "wiring", "n0183", WIRINGS) or "n0183"
     sc.panel = c.string(bus, ("bus",), "panel", "n2k", WIRINGS) or "n2k"
     sc.can = c.string(bus, ("bus",), "can", None)
@@ -251,8 +261,11 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
     route = c.table(data, (), "route")
     c.unknown(
-        route, ("route",), ("name", "waypoints", "arrival_radius_m", "speed_profile", "duration_scale", "leg")
+        route, ("route",), ("name", "waypoints", "arrival_radius_m", "speed_profile", "duration_scale", "leg",
+                            "mode", "turn_radius_m")
     )
+    sc.mode = c.string(route, ("route",), "mode", "heading", MODES) or "heading"
+    sc.turn_radius_m = c.number(route, ("route",), "turn_radius_m", None, 50.0, 30000.0)
     sc.route = c.string(route, ("route",), "name", None, ("crossing",))
     sc.arrival_radius_m = c.number(route, ("route",), "arrival_radius_m", 2000.0, 10.0, 50000.0) or 2000.0
     sc.speed_profile = c.string(route, ("route",), "speed_profile", "paper", ("paper", "constant")) or "paper"
@@ -466,7 +479,7 @@ def dumps(s: Scenario) -> str:
         },
     )
     table("bus", {"wiring": s.wiring, "panel": s.panel if s.panel != "n2k" else None, "can": s.can,
-                  "nmea": s.nmea})
+                  "nmea": s.nmea, "plotter": s.plotter if s.plotter != "n2k" else None})
     table("clock", {"mode": s.clock, "h": s.h, "ts": s.ts})
     table(
         "sea",
@@ -489,6 +502,8 @@ def dumps(s: Scenario) -> str:
                 "speed_profile": s.speed_profile,
                 "duration_scale": s.duration_scale if s.duration_scale != 1.0 else None,
                 "leg": s.leg,
+                "mode": s.mode if s.mode != "heading" else None,
+                "turn_radius_m": s.turn_radius_m,
             },
         )
     table("record", {"every_s": s.record_every_s})

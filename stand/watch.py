@@ -34,6 +34,7 @@ class Panel(Protocol):
     def counters(self) -> Mapping[str, int]: ...
     def engage(self) -> Any: ...
     def standby(self) -> Any: ...
+    def track(self) -> Any: ...
     def set_heading(self, rad: float, direction: str | None = None) -> Any: ...
     def set_radius(self, m: float) -> Any: ...
     def set_rate_of_turn(self, rad_s: float) -> Any: ...
@@ -93,6 +94,9 @@ class WatchOfficer:
         self.actions: collections.deque[tuple[str, Any, str]] = collections.deque()  # one per tick
         self.leg = 0
         self.leg_courses: dict[int, float] = {}  # each leg's first heading order, deg
+        # False in track mode with NAV (stand/track.py): the plotter's track steers, the navigator keeps the
+        # legs and the speed profile and orders no headings
+        self.headings = True
         self._nav_next = 0.0
         self._engage_wanted = False
         self._engage_since = 0.0
@@ -126,6 +130,8 @@ class WatchOfficer:
             self._engage_wanted = True
             self._engage_since = self.stand.sim_time
             self._engage_tries += 1
+        elif name == "track":
+            panel.track()
         elif name == "standby":
             panel.standby()
             self._engage_wanted = False
@@ -171,7 +177,7 @@ class WatchOfficer:
         order = nav.update(t, float(la), float(lo))
         self.leg = nav.record_leg  # the leg a sample belongs to (until abeam of a port, the one ending there)
         if order is not None:
-            if order.heading_deg is not None:
+            if order.heading_deg is not None and self.headings:
                 self.leg_courses.setdefault(nav.leg, order.heading_deg)
                 self.order("set_heading", order.heading_deg,
                            f"navigator: {order.note}, heading {order.heading_deg:.1f} deg")
@@ -183,7 +189,8 @@ class WatchOfficer:
         hts = last.get("heading_to_steer")
         h_nav = nav.heading
         if (
-            h_nav is not None
+            self.headings
+            and h_nav is not None
             and not self.actions
             and M.engaged(last.get("mode"))
             and hts is not None

@@ -70,8 +70,9 @@ _FULL = 62832  # wire units per turn (the firmware core's HEADING_FULL)
 _HALF = 31416
 CONFIRM_S = 1.0  # a command not shown by the status after this long (panel clock) is sent again
 RESENDS = 4  # at most this many times; then it is given up (`notes`, `unconfirmed`)
-_ENGAGED = (1, 2)  # 65300 modes AUTO, TURN
+_ENGAGED = (1, 2, 5)  # 65300 modes AUTO, TURN, NAV
 _TRIAL = 4  # 65300 mode TRIAL (the sea trial, firmware/core/trial.py)
+_NAV = 5  # 65300 mode NAV (track control, issue 19: firmware.core.io MODE_NAV)
 _STEERING_TO_MODE = {0: 0, 3: 1, 4: 1, 2: 3}  # 127237 steering mode -> core mode (before the first 65300)
 
 
@@ -208,6 +209,18 @@ class BridgePanel:
 
         ok = self._press(send)
         self._track("mode", "engage", send, lambda: self._mode() in _ENGAGED)
+        return ok
+
+    def track(self) -> bool:
+        """Track control (NAV): the autopilot steers the chart plotter's track. 127237 Steering Mode 5
+        "Track Control" (HTC steering mode T); confirmed by the 65300 mode NAV (`_NAV`)."""
+        def send() -> bool:
+            if self.via == "n0183":
+                return self._htc_0183(mode="T")
+            return self._htc(steeringMode=5)
+
+        ok = self._press(send)
+        self._track("mode", "track control", send, lambda: self._mode() == _NAV)
         return ok
 
     def standby(self) -> bool:

@@ -280,7 +280,8 @@ class ChartPlotter:
         t = self.clock()
         same = (lat, lon) == (self.lat, self.lon) and self.fix_t is not None and t - self.fix_t < 0.5
         self.lat, self.lon, self.fix_t = lat, lon, t
-        self.fixes += 1
+        if not same:
+            self.fixes += 1
         return not same  # 129029 and 129025 of one fix: computed once
 
     def fix_ok(self) -> bool:
