@@ -25,10 +25,10 @@ from typing import Any
 import can
 
 from bus.cli_common import UsageError
-from bus.n2k import proprietary
+from bus.n2k import proprietary, systime
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
-from bus.n2k.pgns import PGNS, U16_MAX, U32_MAX
+from bus.n2k.pgns import U16_MAX, U32_MAX
 from firmware.core import io as core_io
 from firmware.core.autopilot import reset as core_reset
 from firmware.core.autopilot import step as core_step
@@ -45,7 +45,6 @@ STATUS_PERIOD_MS = 250
 HTD_PERIOD_MS = 1000
 StepFn = Callable[[core_io.Config, core_io.State, core_io.Inputs, core_io.Outputs], None]
 STALE_WINDOW = 2.0  #: s: a System Time this much older than the last one stepped on is a stale copy
-_TIME_RES = PGNS[PGN_TIME].field("time").resolution  # 126992: 0.0001 s
 PREFETCH_WAIT = 0.002  #: s: lockstep with the marker: wait this long on the sensor port before the CAN bus
 
 
@@ -245,7 +244,7 @@ class AutopilotNode:
                 if self.lockstep:
                     raw = m.raw
                     if raw is not None and raw["time"] <= U32_MAX and raw["date"] <= U16_MAX:
-                        t = raw["date"] * 86400.0 + raw["time"] * _TIME_RES
+                        t = systime.from_raw(raw["date"], raw["time"])
                         if self.ticks and 0.0 <= self._t_stepped - t <= STALE_WINDOW:
                             self.latch.drop("time.stale")
                             continue
