@@ -7,6 +7,7 @@
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
 #   make hal       the HAL header (ap_hal.h) compiles for both targets
+#   make app-check the application (app/: the whole node around the core) compiles for both targets
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -30,13 +31,20 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal clean
-all: host lib san m4 hal
+.PHONY: all host lib lib-portable san m4 size hal app-check clean
+all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
 hal: ap_hal.h $(HEADERS)
 	$(CC) $(CFLAGS_HOST) -fsyntax-only -x c ap_hal.h
 	$(ARM_CC) $(CFLAGS_M4) -fsyntax-only -x c ap_hal.h
+
+# ---- the application (app/): the whole autopilot node around the core, behind ap_hal.h ----
+APP_SRC     := $(wildcard app/*.c)
+APP_HEADERS := $(wildcard app/*.h)
+app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
+	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC)
+	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
 host: build/host/ap_run
 lib: build/host/libapcore.so

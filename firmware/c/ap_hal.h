@@ -68,6 +68,34 @@ int ap_hal_nv_read(uint16_t offset, uint8_t *buf, uint16_t n);
 /* Write n bytes at offset and wait until they are durable. 0 on success. */
 int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n);
 
+/* ---- the clock and the node's parameters (added for the application, firmware/c/app/) ---- */
+
+/* Milliseconds since boot, monotonic, wrapping at 2^32 (SysTick counts them). The application's clock in
+ * real time: the address claim's 250 ms, the heartbeat's 60 s, the fast-packet timeout (750 ms). In
+ * lockstep the application's clock is the simulated time of the System Time frames instead. */
+uint32_t ap_hal_millis(void);
+
+/* What the board tells the application at boot (the Python node's command line: autopilot run
+ * --clock, --address, --unique, --accept-from). A board fills it from its build, a configuration block
+ * in flash, or (QEMU) the semihosting command line. */
+#define AP_ACCEPT_MAX 4
+typedef struct {
+    uint8_t lockstep;            /* 1: a tick per System Time 126992 (the plant is the time master);
+                                    0: real time, a tick per timer period (ap_task_tick) */
+    uint8_t preferred_address;   /* 0..251, 20 as the Python node */
+    uint32_t unique_number;      /* the NAME's 21-bit unique number (0x0A0001 as the Python node); a real
+                                    board derives it from its chip's unique ID */
+    /* accept-from (firmware/hal/accept.py): commands only from these NMEA 2000 sources */
+    uint8_t accept_any;          /* 1: every source (a bench; never the default) */
+    uint8_t n_accept_names;      /* 0..AP_ACCEPT_MAX */
+    uint64_t accept_names[AP_ACCEPT_MAX];  /* by 64-bit NAME (looked up in the claims seen) */
+    uint8_t n_accept_addrs;      /* 0..AP_ACCEPT_MAX */
+    uint8_t accept_addrs[AP_ACCEPT_MAX];   /* by source address 0..251 */
+} ap_app_params_t;
+/* Fill *p (the application has set every field to its default first: real time, address 20, unique
+ * 0x0A0001, accept nothing). */
+void ap_hal_params(ap_app_params_t *p);
+
 /* ---- supplied by the application, called by the HAL ---- */
 
 /* The timer interrupt's body, as AutopilotNode.step: fill the Inputs from what the CAN side decoded since
@@ -81,6 +109,7 @@ void ap_task_tick(void);
  * ap_config_default_table with the stored rudder limit, off-heading limit and delay, and rate of turn;
  * a RAM copy of 272 bytes, or keep the table in flash when the defaults are used), ap_reset() with
  * ALARM_SETTINGS_CORRUPT when no valid slot was found, then ap_hal_can_init() and
- * ap_hal_timer_start(cfg.ts_ms). */
+ * ap_hal_timer_start(cfg.ts_ms).
+ * Implemented by firmware/c/app/ (ap_app.h: ap_app_boot, ap_app_poll, ap_task_tick). */
 
 #endif

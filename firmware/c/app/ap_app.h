@@ -1,0 +1,91 @@
+/* The autopilot firmware node in C: the application around the control core (ap_core.c), behind the HAL
+ * (ap_hal.h). The port of firmware/node.py AutopilotNode (service, step, lockstep), bus/n2k/node.py +
+ * claim.py + fastpacket.py (the NMEA 2000 node), firmware/hal/ (decoding, validation, drop counters,
+ * accept-from) and firmware/settings.py (A/B slots, CRC-32). C99, no dynamic memory, no floats.
+ *
+ * The seam with the board (firmware/c/board/ for QEMU mps2-an386, host/ for the host test board):
+ *
+ *   int main(void) {
+ *       ap_app_boot();              settings from ap_hal_nv_*, the configuration, ap_reset, the address
+ *                                   claim; ap_hal_can_init(); in real time ap_hal_timer_start(cfg.ts_ms)
+ *       for (;;) ap_app_poll();     the main loop (or sleep until a frame or the timer, then poll)
+ *   }
+ *   SysTick / timer interrupt -> ap_task_tick()   (real time only; lockstep steps inside ap_app_poll)
+ *
+ * The board supplies everything in ap_hal.h (CAN, timer, non-volatile storage, ap_hal_millis and
+ * ap_hal_params). The application never blocks, never allocates, keeps all its state in static RAM. */
+#ifndef AP_APP_H
+#define AP_APP_H
+
+#include <stdint.h>
+
+#include "ap_hal.h"
+
+/* Boot, as firmware/run_cli.py + AutopilotNode.start: read ap_hal_params(), load the settings (the newer
+ * valid of the A/B slots; none valid: the defaults and ALARM_SETTINGS_CORRUPT), build the configuration
+ * (the generated ap_config_default_table with the stored runtime settings), ap_reset(), ap_hal_can_init(),
+ * send the address claim (the full 64-bit NAME: class 40 function 150, autopilot; unique number from the
+ * params), and in real time ap_hal_timer_start(cfg.ts_ms). */
+void ap_app_boot(void);
+
+/* The main-loop body, as AutopilotNode.service: drain ap_hal_can_receive (address claims and their
+ * contention, ISO requests 59904 answered or NAK'd 59392, fast-packet reassembly, the HAL's decoding and
+ * validation into the input latch), the claim's 250 ms wait, the heartbeat 126993; in lockstep run one
+ * tick on each System Time 126992 as the Python node does (stale and superseded ones dropped); save the
+ * settings when the core flagged them dirty (never from the interrupt). Returns the ticks stepped. */
+int ap_app_poll(void);
+
+/* The timer interrupt's body in real time (declared in ap_hal.h too): one tick on what the latch holds. */
+void ap_task_tick(void);
+
+/* ---- read-only views for tests, the board's console and the PIL harness ---- */
+
+/* The counters, one array, in the order of AP_APP_COUNTERS below (names for a harness: ap_app_counter_name). */
+#define AP_APP_COUNTERS(X)                                                                              \
+    /* the HAL's drops (firmware/hal: latch.drops keys) */                                              \
+    X(heading_na, "heading.na") X(heading_error, "heading.error") X(heading_reference, "heading.reference") \
+    X(heading_stale, "heading.stale") X(heading_range, "heading.range")                                 \
+    X(rot_na, "rot.na") X(rot_error, "rot.error") X(rot_stale, "rot.stale") X(rot_range, "rot.range")   \
+    X(stw_na, "stw.na") X(stw_error, "stw.error") X(stw_stale, "stw.stale") X(stw_range, "stw.range")   \
+    X(rudder_na, "rudder.na") X(rudder_error, "rudder.error") X(rudder_range, "rudder.range")           \
+    X(command_range, "command.range") X(command_unsupported, "command.unsupported")                     \
+    X(command_unknown, "command.unknown") X(command_overflow, "command.overflow")                       \
+    X(n2k_undecodable, "n2k.undecodable") X(time_stale, "time.stale") X(time_superseded, "time.superseded") \
+    X(time_na, "time.na")                                                                               \
+    /* accepted samples and commands (latch.accepted) */                                                \
+    X(acc_heading, "accepted.heading") X(acc_rot, "accepted.rot") X(acc_stw, "accepted.stw")            \
+    X(acc_rudder, "accepted.rudder") X(acc_command, "accepted.command")                                 \
+    /* commands from sources not accepted (latch.ignored) */                                            \
+    X(ign_127237, "ignored.n2k.127237") X(ign_command, "ignored.n2k.command")                           \
+    /* the NMEA 2000 node (N2kNode.counters) */                                                         \
+    X(rx_frames, "n2k.rx_frames") X(rx_messages, "n2k.rx_messages") X(tx_frames, "n2k.tx_frames")       \
+    X(tx_messages, "n2k.tx_messages") X(tx_blocked, "n2k.tx_blocked") X(tx_errors, "n2k.tx_errors")     \
+    X(not_for_us, "n2k.not_for_us") X(decode_errors, "n2k.decode_errors")                               \
+    X(non_n2k_frames, "n2k.non_n2k_frames") X(own_frames, "n2k.own_frames")                             \
+    X(requests_answered, "n2k.requests_answered") X(naks_sent, "n2k.naks_sent")                         \
+    X(acks_received, "n2k.acks_received") X(heartbeats_sent, "n2k.heartbeats_sent")                     \
+    X(fp_delivered, "n2k.fp_delivered") X(fp_orphan, "n2k.fp_orphan") X(fp_missing, "n2k.fp_missing")   \
+    X(fp_duplicate, "n2k.fp_duplicate") X(fp_out_of_order, "n2k.fp_out_of_order")                       \
+    X(fp_timeout, "n2k.fp_timeout") X(fp_restarted, "n2k.fp_restarted") X(fp_bad_length, "n2k.fp_bad_length") \
+    X(fp_pool_full, "n2k.fp_pool_full")                                                                 \
+    X(claims_sent, "n2k.claims_sent") X(contentions_won, "n2k.contentions_won")                         \
+    X(contentions_lost, "n2k.contentions_lost") X(address_changes, "n2k.address_changes")               \
+    /* the node (AutopilotNode) */                                                                      \
+    X(ticks, "node.ticks") X(time_frames, "node.time_frames") X(settings_saves, "node.settings_saves")  \
+    X(msg_queue_full, "node.msg_queue_full") X(names_full, "node.names_full")
+
+#define AP_APP_COUNTER_ENUM(id, name) AP_CNT_##id,
+enum { AP_APP_COUNTERS(AP_APP_COUNTER_ENUM) AP_CNT_COUNT };
+#undef AP_APP_COUNTER_ENUM
+
+extern uint32_t ap_app_counters[AP_CNT_COUNT];
+const char *ap_app_counter_name(int i);
+
+/* The node's address (254 when it cannot claim) and 1 once the claim has completed. */
+uint8_t ap_app_address(void);
+uint8_t ap_app_claimed(void);
+/* The core's records (read only outside the application). */
+const ap_outputs_t *ap_app_outputs(void);
+const ap_config_t *ap_app_config(void);
+
+#endif
