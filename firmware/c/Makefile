@@ -8,6 +8,8 @@
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
 #   make hal       the HAL header (ap_hal.h) compiles for both targets
 #   make app-check the application (app/: the whole node around the core) compiles for both targets
+#   make app-lib   build/host/libapapp.so: the node on the host test board (app/host/), for the harness
+#   make app-size  arm-none-eabi-size of the core and the application's objects on the M4
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -31,7 +33,7 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal app-check clean
+.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size clean
 all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
@@ -43,8 +45,27 @@ hal: ap_hal.h $(HEADERS)
 APP_SRC     := $(wildcard app/*.c)
 APP_HEADERS := $(wildcard app/*.h)
 app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
-	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC)
+	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC) app/host/host_board.c
 	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
+
+# the node on the host test board (app/host/): the Python harness's shared library
+app-lib: build/host/libapapp.so
+build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+
+# the same with the sanitizers (the harness's hostile tests can load it with LD_PRELOAD of libasan)
+build/san/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_SAN) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+
+# the application's objects on the M4 (flash and RAM of the node beside the core: make app-size)
+APP_M4_OBJ := $(patsubst app/%.c,build/m4/app/%.o,$(APP_SRC))
+build/m4/app/%.o: app/%.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -Os -Iapp -c $< -o $@
+app-size: build/m4/ap_core.o $(APP_M4_OBJ)
+	$(ARM_SIZE) -t $^
 
 host: build/host/ap_run
 lib: build/host/libapcore.so

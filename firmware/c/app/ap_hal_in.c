@@ -1,0 +1,349 @@
+/* The HAL's NMEA 2000 input: decoding, validation, drop counters, accept-from, the input latch and the
+ * command queue; a port of firmware/hal/n2k_in.py (N2kInput, all-NMEA 2000 wiring: heading, rate of turn,
+ * speed and rudder from NMEA 2000), inputs.py (InputLatch) and accept.py (AcceptPolicy.n2k_ok). Every
+ * sample that is "not available", "error", out of range or a repeated SID is dropped and counted under
+ * the same name as the Python HAL's (ap_app.h AP_APP_COUNTERS); only valid samples reach the core. */
+#include "ap_app_int.h"
+
+#define CMD_QUEUE_LEN 16u
+#define SID_SLOTS 8u
+#define NO_SID 255u
+
+#define U16_NA 0xFFFFu
+#define U16_ERR 0xFFFEu
+#define S16_NA 0x7FFF
+#define S16_ERR 0x7FFE
+#define S32_NA 0x7FFFFFFF
+#define S32_ERR 0x7FFFFFFE
+
+uint8_t ap_in_unknown_source;
+
+static struct {
+    uint16_t heading;
+    uint8_t heading_fresh;
+    int32_t rot;
+    uint8_t rot_fresh;
+    uint16_t stw;
+    uint8_t stw_fresh;
+    int16_t rudder;
+    uint8_t rudder_fresh;
+} latch;
+
+static struct {
+    uint8_t cmd;
+    int32_t arg;
+} cmdq[CMD_QUEUE_LEN];
+static uint8_t cmdq_head, cmdq_n;
+
+static struct {
+    uint8_t used;
+    uint8_t which; /* 0 heading, 1 rate of turn, 2 speed */
+    uint8_t src;
+    uint8_t sid;
+} last_sid[SID_SLOTS];
+static uint8_t sid_next;
+
+static ap_app_params_t policy;
+
+void ap_in_init(const ap_app_params_t *params) { policy = *params; }
+
+uint16_t ap_in_heading(void) { return latch.heading; }
+
+/* ---- the latch (InputLatch) ---- */
+
+static void offer_command(uint8_t cmd, int32_t arg)
+{
+    if (cmdq_n >= CMD_QUEUE_LEN) {
+        CNT(command_overflow);
+        return;
+    }
+    cmdq[(cmdq_head + cmdq_n) % CMD_QUEUE_LEN].cmd = cmd;
+    cmdq[(cmdq_head + cmdq_n) % CMD_QUEUE_LEN].arg = arg;
+    cmdq_n++;
+    CNT(acc_command);
+}
+
+void ap_in_fill(ap_inputs_t *in)
+{
+    in->heading = latch.heading;
+    in->heading_fresh = latch.heading_fresh;
+    in->rot = latch.rot;
+    in->rot_fresh = latch.rot_fresh;
+    in->stw = latch.stw;
+    in->stw_fresh = latch.stw_fresh;
+    in->rudder = latch.rudder;
+    in->rudder_fresh = latch.rudder_fresh;
+    if (cmdq_n) {
+        in->cmd = cmdq[cmdq_head].cmd;
+        in->cmd_arg = cmdq[cmdq_head].arg;
+        cmdq_head = (uint8_t)((cmdq_head + 1u) % CMD_QUEUE_LEN);
+        cmdq_n--;
+    } else {
+        in->cmd = AP_CMD_NONE;
+        in->cmd_arg = 0;
+    }
+    latch.heading_fresh = latch.rot_fresh = latch.stw_fresh = latch.rudder_fresh = 0u;
+}
+
+/* a repeated SID from the same source is the same sample again */
+static int stale(uint8_t which, uint8_t src, uint8_t sid)
+{
+    unsigned i;
+    if (sid == NO_SID) {
+        return 0;
+    }
+    for (i = 0u; i < SID_SLOTS; ++i) {
+        if (last_sid[i].used && last_sid[i].which == which && last_sid[i].src == src) {
+            if (last_sid[i].sid == sid) {
+                return 1;
+            }
+            last_sid[i].sid = sid;
+            return 0;
+        }
+    }
+    for (i = 0u; i < SID_SLOTS; ++i) {
+        if (!last_sid[i].used) {
+            break;
+        }
+    }
+    if (i == SID_SLOTS) { /* more sensor sources than slots: reuse one in turn */
+        i = sid_next;
+        sid_next = (uint8_t)((sid_next + 1u) % SID_SLOTS);
+    }
+    last_sid[i].used = 1u;
+    last_sid[i].which = which;
+    last_sid[i].src = src;
+    last_sid[i].sid = sid;
+    return 0;
+}
+
+/* ---- sensors ---- */
+
+static void heading(uint8_t src, const uint8_t *p)
+{
+    uint16_t h = ap_get_u16(p + 1);
+    if (h == U16_NA) {
+        CNT(heading_na);
+    } else if (h == U16_ERR) {
+        CNT(heading_error);
+    } else if ((p[7] & 3u) != 0u) {
+        CNT(heading_reference);
+    } else if (stale(0u, src, p[0])) {
+        CNT(heading_stale);
+    } else if (h <= AP_HAL_HEADING_MAX) {
+        latch.heading = h;
+        latch.heading_fresh = 1u;
+        CNT(acc_heading);
+    } else {
+        CNT(heading_range);
+    }
+}
+
+static void rot(uint8_t src, const uint8_t *p)
+{
+    int32_t r = (int32_t)ap_get_u32(p + 1);
+    if (r == S32_NA) {
+        CNT(rot_na);
+    } else if (r == S32_ERR) {
+        CNT(rot_error);
+    } else if (stale(1u, src, p[0])) {
+        CNT(rot_stale);
+    } else if (r >= -AP_HAL_ROT_MAX && r <= AP_HAL_ROT_MAX) {
+        latch.rot = r;
+        latch.rot_fresh = 1u;
+        CNT(acc_rot);
+    } else {
+        CNT(rot_range);
+    }
+}
+
+static void speed(uint8_t src, const uint8_t *p)
+{
+    uint16_t v = ap_get_u16(p + 1);
+    if (v == U16_NA) {
+        CNT(stw_na);
+    } else if (v == U16_ERR) {
+        CNT(stw_error);
+    } else if (stale(2u, src, p[0])) {
+        CNT(stw_stale);
+    } else if (v <= AP_HAL_STW_MAX) {
+        latch.stw = v;
+        latch.stw_fresh = 1u;
+        CNT(acc_stw);
+    } else {
+        CNT(stw_range);
+    }
+}
+
+static void rudder(const uint8_t *p)
+{
+    int16_t pos;
+    if (p[0] != 0u) {
+        return;
+    }
+    pos = ap_get_s16(p + 4);
+    if (pos == S16_NA) {
+        CNT(rudder_na); /* an order frame (another autopilot, a follow-up lever): not feedback */
+    } else if (pos == S16_ERR) {
+        CNT(rudder_error);
+    } else if (pos >= -AP_HAL_RUDDER_MAX && pos <= AP_HAL_RUDDER_MAX) {
+        latch.rudder = pos;
+        latch.rudder_fresh = 1u;
+        CNT(acc_rudder);
+    } else {
+        CNT(rudder_range);
+    }
+}
+
+/* ---- commands ---- */
+
+static int source_ok(uint8_t src, int which)
+{
+    uint64_t name;
+    int known = ap_name_at(src, &name);
+    unsigned i;
+    if (policy.accept_any) {
+        return 1;
+    }
+    for (i = 0u; i < policy.n_accept_addrs && i < AP_ACCEPT_MAX; ++i) {
+        if (policy.accept_addrs[i] == src) {
+            return 1;
+        }
+    }
+    if (known) {
+        for (i = 0u; i < policy.n_accept_names && i < AP_ACCEPT_MAX; ++i) {
+            if (policy.accept_names[i] == name) {
+                return 1;
+            }
+        }
+    } else {
+        ap_in_unknown_source = 1u;
+    }
+    if (which) {
+        CNT(ign_command);
+    } else {
+        CNT(ign_127237);
+    }
+    return 0;
+}
+
+static void turn_orders(const uint8_t *p)
+{
+    int16_t rotv = ap_get_s16(p + 15);
+    int16_t rad = ap_get_s16(p + 13);
+    uint32_t tm = ap_get_bits(p, 11u, 3u);
+    if (rotv != S16_NA) {
+        int32_t r = (rotv < 0 ? -(int32_t)rotv : (int32_t)rotv) * AP_HAL_ROT_ORDER_SCALE;
+        if (rotv >= S16_ERR - 1 || !(0 < r && r <= AP_HAL_ROT_MAX)) {
+            CNT(command_range);
+        } else {
+            offer_command(AP_CMD_SET_ROT, r);
+        }
+    }
+    if (rad != S16_NA) {
+        int32_t a = rad < 0 ? -(int32_t)rad : (int32_t)rad;
+        if (rad >= S16_ERR - 1 || !(AP_HAL_RADIUS_MIN <= a && a <= AP_HAL_RADIUS_MAX)) {
+            CNT(command_range);
+        } else {
+            offer_command(AP_CMD_SET_RADIUS, a);
+        }
+    }
+    if (tm == 1u) {
+        offer_command(AP_CMD_SET_TURN_MODE, AP_TURN_RATE);
+    } else if (tm == 2u) {
+        offer_command(AP_CMD_SET_TURN_MODE, AP_TURN_RADIUS);
+    } else if (tm == 0u) {
+        CNT(command_unsupported); /* turn mode 0, rudder limit controlled */
+    } else if (tm != 7u) {
+        CNT(command_range);
+    }
+}
+
+static void htc(uint8_t src, const uint8_t *p)
+{
+    uint16_t rl, ohl, hts;
+    uint32_t mode;
+    if (!source_ok(src, 0)) {
+        return;
+    }
+    rl = ap_get_u16(p + 9);
+    if (rl < U16_ERR - 1u) {
+        if (rl <= AP_HAL_RUDDER_MAX) {
+            offer_command(AP_CMD_SET_RUDDER_LIMIT, rl);
+        } else {
+            CNT(command_range);
+        }
+    }
+    ohl = ap_get_u16(p + 11);
+    if (ohl < U16_ERR - 1u) {
+        if (ohl <= AP_HEADING_FULL / 2) {
+            offer_command(AP_CMD_SET_OFF_HEADING_LIMIT, ohl);
+        } else {
+            CNT(command_range);
+        }
+    }
+    turn_orders(p);
+    mode = ap_get_bits(p, 8u, 3u);
+    if (mode == 3u || mode == 4u) {
+        offer_command(AP_CMD_ENGAGE, 0);
+    } else if (mode <= 2u) {
+        offer_command(AP_CMD_STANDBY, 0);
+    }
+    hts = ap_get_u16(p + 5);
+    if (hts != U16_NA) {
+        uint32_t dirn = ap_get_bits(p, 21u, 3u);
+        if (hts > AP_HAL_HEADING_MAX) {
+            CNT(command_range);
+        } else if (dirn == 0u || dirn == 7u) {
+            offer_command(AP_CMD_SET_HEADING, hts);
+        } else if (dirn == 1u) {
+            offer_command(AP_CMD_SET_HEADING_STBD, hts);
+        } else if (dirn == 2u) {
+            offer_command(AP_CMD_SET_HEADING_PORT, hts);
+        } else {
+            CNT(command_range);
+        }
+    }
+}
+
+static void proprietary_cmd(uint8_t src, const uint8_t *p, uint8_t n)
+{
+    uint8_t b[8];
+    uint8_t i;
+    uint8_t code;
+    int32_t arg;
+    if (n < 5u || ap_get_u16(p) != AP_PROPRIETARY_HEADER) {
+        return; /* another manufacturer's proprietary frame: not ours */
+    }
+    if (!source_ok(src, 1)) {
+        return;
+    }
+    for (i = 0u; i < 8u; ++i) {
+        b[i] = i < n ? p[i] : 0xFFu;
+    }
+    code = b[2];
+    arg = ap_get_s16(b + 3);
+    if (code == 1u) {
+        offer_command(AP_CMD_ACK, 0);
+    } else if (code == 2u) {
+        offer_command(AP_CMD_CHANGE_HEADING, arg);
+    } else if (code == 3u) {
+        offer_command(AP_CMD_TRIAL, arg);
+    } else {
+        CNT(command_unknown);
+    }
+}
+
+void ap_in_feed(const ap_msg_t *m)
+{
+    /* the N2K layer has checked each PGN's length against its layout (decode_errors otherwise) */
+    switch (m->pgn) {
+    case PGN_HEADING: heading(m->src, m->data); break;
+    case PGN_ROT: rot(m->src, m->data); break;
+    case PGN_SPEED: speed(m->src, m->data); break;
+    case PGN_RUDDER: rudder(m->data); break;
+    case PGN_HTC: htc(m->src, m->data); break;
+    case PGN_COMMAND: proprietary_cmd(m->src, m->data, m->len); break;
+    default: break;
+    }
+}

@@ -1,0 +1,327 @@
+"""The C node (firmware/c/app/, the whole autopilot firmware in C) on the host test board, and the Python
+node (`firmware.node.AutopilotNode`) beside it, fed the same frames.
+
+`CNode` loads `firmware/c/build/host/libapapp.so` (`make -C firmware/c app-lib`: the core, the application
+and `app/host/host_board.c`, a HAL on plain memory) from a private copy, so that each node starts from its
+own static RAM (a power-on); `PyNode` is `AutopilotNode` (all-NMEA 2000 wiring, lockstep) on a bus that
+hands it the frames given and keeps the frames it sends. Both take the same batches of frames (`push`,
+then `poll`: one `AutopilotNode.service`), and both show their frames sent (`take_tx`), their counters
+under one set of names (the HAL's drop keys, `accepted.*`, `ignored.*`, `n2k.*`, `node.*`) and their
+settings store's bytes. `candump_batches` cuts a recorded stand run into the batches a lockstep autopilot
+sees (every frame up to and including each System Time, without the autopilot's own); `compare` runs
+both on them and returns the differences (tests/firmware/test_c_node.py; `python -m firmware.hal.c_node
+CANDUMP` prints the comparison of a run folder's log).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import can
+
+from bus.cli_common import UsageError
+from bus.logfiles import parse_candump, read_log_text
+from bus.n2k.claim import make_name
+from firmware.core import io as core_io
+from firmware.hal.accept import AcceptPolicy
+from firmware.settings import SLOT_SIZE
+
+C_DIR = Path(__file__).resolve().parent.parent / "c"
+LIB = C_DIR / "build" / "host" / "libapapp.so"
+PGN_TIME = 126992
+Frame = tuple[int, bytes]
+
+
+def build(target: str = "app-lib") -> Path:
+    """Build the host library (make -s -C firmware/c app-lib); its path."""
+    r = subprocess.run(["make", "-s", "-C", str(C_DIR), target], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"make {target} failed: {(r.stderr or r.stdout).strip()[-2000:]}")
+    return LIB
+
+
+class _CanFrame(ctypes.Structure):
+    _fields_ = [("id", ctypes.c_uint32), ("len", ctypes.c_uint8), ("data", ctypes.c_uint8 * 8)]
+
+
+class CNode:
+    """The C node on the host test board (a private copy of the library: its own static RAM)."""
+
+    def __init__(self, *, lockstep: bool = True, address: int = 20, unique: int = 0x0A0001,
+                 accept_any: bool = False, names: Sequence[int] = (), addrs: Sequence[int] = (),
+                 nv: bytes | None = None, lib: Path | None = None) -> None:
+        src = lib if lib is not None else LIB
+        self._dir = tempfile.mkdtemp(prefix="apapp-")
+        path = os.path.join(self._dir, "libapapp.so")
+        shutil.copyfile(src, path)
+        self.lib = lib_ = ctypes.CDLL(path)
+        lib_.host_tx_frame.restype = ctypes.POINTER(_CanFrame)
+        lib_.host_counter.restype = ctypes.c_uint32
+        lib_.host_counter_name.restype = ctypes.c_char_p
+        lib_.host_nv.restype = ctypes.POINTER(ctypes.c_uint8)
+        lib_.host_address.restype = ctypes.c_uint8
+        lib_.host_push.argtypes = [ctypes.c_uint32, ctypes.c_uint8, ctypes.c_char_p]
+        lib_.host_reset()
+        n_names = (ctypes.c_uint64 * 4)(*list(names)[:4])
+        n_addrs = (ctypes.c_uint8 * 4)(*list(addrs)[:4])
+        lib_.host_set_params(ctypes.c_uint8(1 if lockstep else 0), ctypes.c_uint8(address),
+                             ctypes.c_uint32(unique), ctypes.c_uint8(1 if accept_any else 0),
+                             ctypes.c_uint8(min(4, len(names))), n_names, ctypes.c_uint8(min(4, len(addrs))),
+                             n_addrs)
+        if nv is not None:
+            self.set_nv(nv)
+        self._names = [lib_.host_counter_name(i).decode() for i in range(lib_.host_counter_count())]
+        lib_.ap_app_poll.restype = ctypes.c_int
+
+    def close(self) -> None:
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def set_nv(self, data: bytes) -> None:
+        p = self.lib.host_nv()
+        for i, b in enumerate(data[:256]):
+            p[i] = b
+
+    def nv(self, n: int = 2 * SLOT_SIZE) -> bytes:
+        p = self.lib.host_nv()
+        return bytes(p[i] for i in range(n))
+
+    def tear_next_write(self, keep: int) -> None:
+        """The next settings write keeps only its first `keep` bytes (a power cut mid-write)."""
+        self.lib.host_nv_tear(ctypes.c_int(keep))
+
+    def set_millis(self, ms: int) -> None:
+        self.lib.host_set_millis(ctypes.c_uint32(ms & 0xFFFFFFFF))
+
+    def boot(self) -> None:
+        self.lib.ap_app_boot()
+
+    def push(self, frames: Iterable[Frame]) -> None:
+        for aid, data in frames:
+            if self.lib.host_push(aid, len(data), bytes(data)) != 0:
+                raise RuntimeError("the host board's receive queue is full")
+
+    def poll(self) -> int:
+        n: int = self.lib.ap_app_poll()
+        return n
+
+    def tick(self) -> None:
+        """The timer interrupt (real time)."""
+        self.lib.ap_task_tick()
+
+    def take_tx(self) -> list[Frame]:
+        lib = self.lib
+        out = []
+        for i in range(lib.host_tx_count()):
+            f = lib.host_tx_frame(i).contents
+            out.append((int(f.id), bytes(f.data[: f.len])))
+        lib.host_tx_clear()
+        return out
+
+    def counters(self) -> dict[str, int]:
+        return {n: int(self.lib.host_counter(i)) for i, n in enumerate(self._names)}
+
+    @property
+    def address(self) -> int:
+        return int(self.lib.host_address())
+
+
+class _QueueBus:
+    """What `N2kNode` needs of a python-can bus: frames handed in (`inbox`), frames sent kept (`sent`)."""
+
+    def __init__(self) -> None:
+        self.inbox: deque[can.Message] = deque()
+        self.sent: list[Frame] = []
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.sent.append((msg.arbitration_id, bytes(msg.data)))
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        return self.inbox.popleft() if self.inbox else None
+
+
+class PyNode:
+    """The Python node as `autopilot run --heading-from n2k --speed-from n2k` builds it (the paper bank at
+    0.1 s, the settings from `nv`), on a queue bus."""
+
+    def __init__(self, *, lockstep: bool = True, address: int = 20, unique: int = 0x0A0001,
+                 accept_any: bool = False, names: Sequence[int] = (), addrs: Sequence[int] = (),
+                 nv: bytes | None = None) -> None:
+        from firmware.hal.settings_file import SettingsFile
+        from firmware.node import AutopilotNode, build_config
+
+        self._dir = tempfile.mkdtemp(prefix="appy-")
+        path = Path(self._dir) / "settings.eeprom"
+        path.write_bytes((nv if nv is not None else b"\xff" * (2 * SLOT_SIZE))[: 2 * SLOT_SIZE])
+        self.store = SettingsFile(path)
+        self.path = path
+        cfg = build_config("paper", None, 0.1, self.store.settings)
+        specs = (["any"] if accept_any else []) + [f"name:0x{n:016X}" for n in names] + \
+            [f"addr:{a}" for a in addrs]
+        self.bus = _QueueBus()
+        self.node = AutopilotNode(
+            cast(can.BusABC, self.bus), [], cfg, lockstep=lockstep, heading_from="n2k", speed_from="n2k",
+            policy=AcceptPolicy.parse(specs), name=make_name("autopilot", unique), address=address,
+            boot_alarms=core_io.ALARM_SETTINGS_CORRUPT if self.store.corrupt else 0, settings=self.store)
+
+    def close(self) -> None:
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def boot(self) -> None:
+        self.node.start()
+
+    def push(self, frames: Iterable[Frame]) -> None:
+        for aid, data in frames:
+            self.bus.inbox.append(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
+
+    def poll(self) -> int:
+        return self.node.service(0.0)
+
+    def take_tx(self) -> list[Frame]:
+        out, self.bus.sent = self.bus.sent, []
+        return out
+
+    def counters(self) -> dict[str, int]:
+        n = self.node
+        latch = n.latch
+        c: dict[str, int] = dict(latch.drops)
+        c.update({f"accepted.{k}": v for k, v in latch.accepted.items()})
+        c.update({f"ignored.{k}": v for k, v in latch.ignored.items()})
+        c.update({f"n2k.{k}": v for k, v in n.n2k.counters.items()})
+        c.update({"node.ticks": n.ticks, "node.time_frames": n.time_frames,
+                  "node.settings_saves": n.settings_saves})
+        return c
+
+    def nv(self) -> bytes:
+        return self.path.read_bytes()[: 2 * SLOT_SIZE].ljust(2 * SLOT_SIZE, b"\xff")
+
+    @property
+    def address(self) -> int:
+        return int(self.node.n2k.address)
+
+
+def candump_batches(text: str, autopilot: int = 20) -> list[list[Frame]]:
+    """A recorded lockstep run as the autopilot saw it: the frames of the others (source != `autopilot`),
+    cut after each System Time 126992 (one batch per tick; the frames before the first tick and after the
+    last one are batches too)."""
+    batches: list[list[Frame]] = [[]]
+    for line in text.splitlines():
+        msg = parse_candump(line)
+        if msg is None or not msg.is_extended_id or msg.is_remote_frame:
+            continue
+        aid = msg.arbitration_id
+        if aid & 0xFF == autopilot:
+            continue
+        batches[-1].append((aid, bytes(msg.data)))
+        if ((aid >> 8) & 0x3FFFF) == PGN_TIME and (aid >> 16) & 0xFF >= 240:
+            batches.append([])
+    return [b for b in batches if b]
+
+
+@dataclass
+class Comparison:
+    batches: int = 0
+    ticks: int = 0
+    frames: int = 0
+    orders: int = 0
+    mismatches: list[str] = field(default_factory=list)
+    counters_c: dict[str, int] = field(default_factory=dict)
+    counters_py: dict[str, int] = field(default_factory=dict)
+
+    def counter_mismatches(self) -> list[str]:
+        """Counters that differ (each C counter against the Python one of its name, and every Python
+        counter the C node does not have)."""
+        out = []
+        for k in sorted(set(self.counters_c) | set(self.counters_py)):
+            a, b = self.counters_c.get(k), self.counters_py.get(k, 0)
+            if a is None:
+                if b:
+                    out.append(f"{k}: the C node has no such counter (Python {b})")
+            elif a != b:
+                out.append(f"{k}: C {a}, Python {b}")
+        return out
+
+
+def compare(batches: Sequence[Sequence[Frame]], c: Any, py: Any, *, limit: int = 20) -> Comparison:
+    """Boot both, feed both every batch, compare the frames each sends after each batch byte for byte."""
+    res = Comparison()
+    c.boot()
+    py.boot()
+    _cmp(res, -1, c.take_tx(), py.take_tx(), limit)
+    for i, b in enumerate(batches):
+        c.push(b)
+        py.push(b)
+        n_c, n_py = c.poll(), py.poll()
+        if n_c != n_py:
+            res.mismatches.append(f"batch {i}: C stepped {n_c} times, Python {n_py}")
+        res.ticks += n_py
+        res.batches += 1
+        _cmp(res, i, c.take_tx(), py.take_tx(), limit)
+    res.counters_c = c.counters()
+    res.counters_py = py.counters()
+    return res
+
+
+def _cmp(res: Comparison, i: int, tc: list[Frame], tp: list[Frame], limit: int) -> None:
+    res.frames += len(tp)
+    res.orders += sum(1 for aid, _ in tp if (aid >> 8) & 0x3FFFF == 127245)
+    if tc == tp:
+        return
+    for k in range(max(len(tc), len(tp))):
+        a = tc[k] if k < len(tc) else None
+        b = tp[k] if k < len(tp) else None
+        if a != b and len(res.mismatches) < limit:
+            fa = "-" if a is None else f"{a[0]:08X}#{a[1].hex().upper()}"
+            fb = "-" if b is None else f"{b[0]:08X}#{b[1].hex().upper()}"
+            res.mismatches.append(f"batch {i} frame {k}: C {fa}, Python {fb}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m firmware.hal.c_node",
+                                 description="Replay a recorded stand run (candump -L, all-NMEA 2000 wiring) "
+                                 "into the C node and the Python node; compare every frame they send.")
+    ap.add_argument("candump", help="candump.log or candump.log.gz of a lockstep stand run")
+    ap.add_argument("--accept-name", action="append", default=[], metavar="0xNAME",
+                    help="a NAME whose commands are accepted (the stand's panel: its claim in the log)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        text = read_log_text(Path(args.candump))
+        names = [int(n, 0) for n in args.accept_name]
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"{args.candump}: {exc}") from None
+    build()
+    c, py = CNode(names=names), PyNode(names=names)
+    try:
+        r = compare(candump_batches(text), c, py)
+    finally:
+        c.close()
+        py.close()
+    bad = r.mismatches + r.counter_mismatches()
+    if args.json:
+        import json
+
+        print(json.dumps({"ticks": r.ticks, "frames": r.frames, "orders": r.orders, "mismatches": bad}))
+    else:
+        for m in bad[:20]:
+            print(m)
+        print(f"c-node: {r.ticks} ticks, {r.frames} frames, {r.orders} orders, {len(bad)} mismatches")
+    return 0 if not bad else 1
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
