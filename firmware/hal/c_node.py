@@ -23,7 +23,7 @@ import subprocess
 import sys
 import tempfile
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -156,7 +156,7 @@ class PyNode:
 
     def __init__(self, *, lockstep: bool = True, address: int = 20, unique: int = 0x0A0001,
                  accept_any: bool = False, names: Sequence[int] = (), addrs: Sequence[int] = (),
-                 nv: bytes | None = None) -> None:
+                 nv: bytes | None = None, clock: Callable[[], float] | None = None) -> None:
         from firmware.hal.settings_file import SettingsFile
         from firmware.node import AutopilotNode, build_config
 
@@ -172,7 +172,8 @@ class PyNode:
         self.node = AutopilotNode(
             cast(can.BusABC, self.bus), [], cfg, lockstep=lockstep, heading_from="n2k", speed_from="n2k",
             policy=AcceptPolicy.parse(specs), name=make_name("autopilot", unique), address=address,
-            boot_alarms=core_io.ALARM_SETTINGS_CORRUPT if self.store.corrupt else 0, settings=self.store)
+            boot_alarms=core_io.ALARM_SETTINGS_CORRUPT if self.store.corrupt else 0, settings=self.store,
+            clock=clock)
 
     def close(self) -> None:
         shutil.rmtree(self._dir, ignore_errors=True)
