@@ -5,7 +5,7 @@
 #include <stdint.h>
 
 /* bus.n2k.pgns.PGNS: (PGN, payload length, fast packet) of every PGN with a layout */
-#define AP_N_PGNS 17
+#define AP_N_PGNS 20
 #define AP_PGN_ROWS { \
     {59392u, 8u, 0u}, \
     {59904u, 3u, 0u}, \
@@ -22,6 +22,9 @@
     {129025u, 8u, 0u}, \
     {129026u, 8u, 0u}, \
     {129029u, 43u, 1u}, \
+    {129283u, 8u, 0u}, \
+    {129284u, 34u, 1u}, \
+    {129285u, 9u, 1u}, \
     {129539u, 8u, 0u}, \
     {130306u, 8u, 0u}, \
 }
