@@ -10,6 +10,7 @@
 #   make app-check the application (app/: the whole node around the core) compiles for both targets
 #   make app-lib   build/host/libapapp.so: the node on the host test board (app/host/), for the harness
 #   make app-size  arm-none-eabi-size of the core and the application's objects on the M4
+#   make fuzz      build/fuzz/fuzz_rx: libFuzzer on the node's receive path (clang; run-fuzz runs it)
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -33,7 +34,7 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size clean
+.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size fuzz clean
 all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
@@ -59,13 +60,32 @@ build/san/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADER
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS_SAN) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
 
+# libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
+# -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check
+FUZZ_CC     ?= clang
+FUZZ_FLAGS  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined \
+               -fno-sanitize-recover=all -Igen -I. -Iapp
+FUZZ_OTHER  := $(CORE_SRC) $(filter-out app/ap_app.c,$(APP_SRC)) app/host/host_board.c app/fuzz/fuzz_rx.c
+fuzz: build/fuzz/fuzz_rx
+build/fuzz/fuzz_rx: $(CORE_SRC) $(APP_SRC) app/host/host_board.c app/fuzz/fuzz_rx.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -Dap_step=fuzz_checked_step -c app/ap_app.c -o build/fuzz/ap_app.o
+	$(FUZZ_CC) $(FUZZ_FLAGS) $(FUZZ_OTHER) build/fuzz/ap_app.o -o $@
+
 # the application's objects on the M4 (flash and RAM of the node beside the core: make app-size)
 APP_M4_OBJ := $(patsubst app/%.c,build/m4/app/%.o,$(APP_SRC))
 build/m4/app/%.o: app/%.c $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
-	$(ARM_CC) $(CFLAGS_M4) -Os -Iapp -c $< -o $@
-app-size: build/m4/ap_core.o $(APP_M4_OBJ)
-	$(ARM_SIZE) -t $^
+	$(ARM_CC) $(CFLAGS_M4) -Os -fstack-usage -Iapp -c $< -o $@
+app-size: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app_image.elf
+	$(ARM_SIZE) -t build/m4/ap_core.o $(APP_M4_OBJ)
+	$(ARM_SIZE) build/m4/app_image.elf
+
+# the whole node linked on the M4 with a board of stubs (app/m4/size_board.c): the image's flash and RAM
+# without a board's drivers (C library: newlib nano's memcpy/memset; libgcc's double routines)
+build/m4/app_image.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o m4/link.ld
+	$(ARM_CC) -mcpu=cortex-m4 -mthumb -Os -nostartfiles --specs=nano.specs --specs=nosys.specs -T m4/link.ld \
+	    -Wl,--gc-sections build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o -o $@
 
 host: build/host/ap_run
 lib: build/host/libapcore.so

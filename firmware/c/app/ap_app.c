@@ -98,11 +98,34 @@ static void config_from(const ap_settings_t *s)
     }
 }
 
+/* every static of the application to its power-on value */
+static void clear(void)
+{
+    ap_zero(ap_app_counters, sizeof ap_app_counters);
+    ap_zero(&cfg, sizeof cfg);
+    ap_zero(&st, sizeof st);
+    ap_zero(&in, sizeof in);
+    ap_zero(&out, sizeof out);
+    ap_zero(&settings, sizeof settings);
+    ap_zero(&params, sizeof params);
+    t_stepped = t_request = 0.0;
+    status_acc = 0u;
+    overrun_next = claims_requested = 0u;
+    tick_due = tick_overrun = 0u;
+    ms_last = 0u;
+    ms_total = 0u;
+    ap_zero(msgq, sizeof msgq);
+    ap_n2k_clear();
+    ap_in_clear();
+    ap_settings_clear();
+}
+
 void ap_app_boot(void)
 {
     uint64_t name;
     int corrupt;
     unsigned i;
+    clear();
     params.lockstep = 0u;
     params.preferred_address = AP_DEFAULT_ADDRESS;
     params.unique_number = AP_DEFAULT_UNIQUE;

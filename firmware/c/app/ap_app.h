@@ -6,11 +6,13 @@
  * The seam with the board (firmware/c/board/ for QEMU mps2-an386, host/ for the host test board):
  *
  *   int main(void) {
- *       ap_app_boot();              settings from ap_hal_nv_*, the configuration, ap_reset, the address
- *                                   claim; ap_hal_can_init(); in real time ap_hal_timer_start(cfg.ts_ms)
+ *       ap_app_boot();              a power-on: every static of the application cleared, settings from
+ *                                   ap_hal_nv_*, the configuration, ap_reset, ap_hal_can_init(), the
+ *                                   address claim; in real time ap_hal_timer_start(cfg.ts_ms)
  *       for (;;) ap_app_poll();     the main loop (or sleep until a frame or the timer, then poll)
  *   }
- *   SysTick / timer interrupt -> ap_task_tick()   (real time only; lockstep steps inside ap_app_poll)
+ *   SysTick (or the main loop seeing it fire) -> ap_task_tick()   (real time: marks the tick due; the
+ *                                   next ap_app_poll steps; in lockstep ap_app_poll steps on System Time)
  *
  * The board supplies everything in ap_hal.h (CAN, timer, non-volatile storage, ap_hal_millis and
  * ap_hal_params). The application never blocks, never allocates, keeps all its state in static RAM. */
@@ -35,7 +37,11 @@ void ap_app_boot(void);
  * settings when the core flagged them dirty (never from the interrupt). Returns the ticks stepped. */
 int ap_app_poll(void);
 
-/* The timer interrupt's body in real time (declared in ap_hal.h too): one tick on what the latch holds. */
+/* The timer's tick in real time (declared in ap_hal.h too): marks a tick due; the next ap_app_poll runs it
+ * after draining the bus (AutopilotNode.run_realtime: service, then step, in one thread), so nothing of
+ * the application runs in an interrupt and it needs no locks (call it from the SysTick handler or from
+ * the main loop). A tick marked due again before it ran is an overrun (Inputs.overrun on the next tick,
+ * as is ap_hal_timer_overrun()). Ignored in lockstep. */
 void ap_task_tick(void);
 
 /* ---- read-only views for tests, the board's console and the PIL harness ---- */

@@ -2,6 +2,7 @@
 #ifndef AP_APP_INT_H
 #define AP_APP_INT_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "ap_app.h"
@@ -27,6 +28,20 @@
 #define PGN_SPEED 128259u
 #define PGN_STATUS_EXT 65300u
 #define PGN_COMMAND 65301u
+
+/* zero a record (the application's own, no libc) */
+static inline void ap_zero(void *p, size_t n)
+{
+    uint8_t *b = (uint8_t *)p;
+    while (n--) {
+        *b++ = 0u;
+    }
+}
+
+/* power-on state of each part (ap_app_boot starts from it: a boot is a power-on, also on the host) */
+void ap_n2k_clear(void);
+void ap_in_clear(void);
+void ap_settings_clear(void);
 
 /* little-endian field access on payloads */
 static inline uint32_t ap_get_bits(const uint8_t *p, unsigned off, unsigned bits)

@@ -45,6 +45,17 @@ static uint8_t sid_next;
 
 static ap_app_params_t policy;
 
+void ap_in_clear(void)
+{
+    ap_in_unknown_source = 0u;
+    ap_zero(&latch, sizeof latch);
+    ap_zero(cmdq, sizeof cmdq);
+    cmdq_head = cmdq_n = 0u;
+    ap_zero(last_sid, sizeof last_sid);
+    sid_next = 0u;
+    ap_zero(&policy, sizeof policy);
+}
+
 void ap_in_init(const ap_app_params_t *params) { policy = *params; }
 
 uint16_t ap_in_heading(void) { return latch.heading; }

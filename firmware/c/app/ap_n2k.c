@@ -48,6 +48,20 @@ static const struct { uint32_t pgn; uint16_t len; uint8_t fast; } pgn_rows[AP_N_
 static const uint32_t fast_extra[AP_N_FAST_EXTRA] = AP_FAST_EXTRA;
 static const uint8_t product_info[AP_PRODUCT_INFO_LEN] = AP_PRODUCT_INFO;
 
+void ap_n2k_clear(void)
+{
+    ap_now = 0.0;
+    ap_zero(ap_names, sizeof ap_names);
+    my_name = 0u;
+    preferred = address = state = 0u;
+    t_claim = t_ticked = t_heartbeat = 0.0;
+    started = ticked_valid = hb_valid = hb_seq = 0u;
+    ap_zero(tx_pgns, sizeof tx_pgns);
+    n_tx_pgns = 0u;
+    seq_htc = seq_info = seq_list = seq_other = 0u;
+    ap_zero(fp, sizeof fp);
+}
+
 uint8_t ap_n2k_address(void) { return address; }
 uint8_t ap_n2k_claimed(void) { return (uint8_t)(state == ST_CLAIMED); }
 

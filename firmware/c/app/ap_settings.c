@@ -12,6 +12,12 @@ static const int32_t defaults[AP_SET_N_FIELDS] = AP_SET_DEFAULTS;
 static int8_t cur_slot = -1;
 static uint32_t cur_seq;
 
+void ap_settings_clear(void)
+{
+    cur_slot = -1;
+    cur_seq = 0u;
+}
+
 uint32_t ap_crc32(const uint8_t *p, uint32_t n)
 {
     uint32_t c = 0xFFFFFFFFu;

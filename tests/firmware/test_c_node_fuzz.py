@@ -1,0 +1,47 @@
+"""libFuzzer on the C node's receive path: the short run of CI (60 s; the long one is firmware/c/run-fuzz).
+
+The target (firmware/c/app/fuzz/fuzz_rx.c) aborts when a value out of the HAL's range reaches the core,
+and on any address or undefined-behaviour finding; the corpus is seeded from the golden vectors and a
+stand log (firmware/c/fuzz.py)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from firmware.c import fuzz
+
+pytestmark = pytest.mark.skipif(shutil.which("clang") is None, reason="clang (libFuzzer) not installed")
+
+
+def test_seeds_are_target_inputs() -> None:
+    s = fuzz.seeds()
+    assert len(s) > 20
+    for b in s:
+        assert b[0] & 0xF0 == 0
+        body = len(b) - 1 - (64 if b[0] & 4 else 0)
+        assert body % 13 == 0
+
+
+def test_short_fuzz_run_no_crash(tmp_path: Path) -> None:
+    res = fuzz.run(60, tmp_path / "corpus")
+    assert res["crashes"] == 0, res
+    assert res["exit"] == 0, res
+    assert isinstance(res["runs"], int) and res["runs"] > 1000
+
+
+def test_out_of_range_heading_input_runs_clean(tmp_path: Path) -> None:
+    """An input with a heading of 62832 (one past the HAL's range) and a tick: the HAL drops it, so the
+    target's range check (which aborts on it) does not fire. (With the HAL's bound moved past 62831 the
+    fuzzer finds the abort within a minute from these seeds.)"""
+    import subprocess
+
+    target = fuzz.build()
+    bad = fuzz.encode_input(1, [(0x09F11216, bytes([1, 0x70, 0xF5, 0xFF, 0x7F, 0xFF, 0x7F, 0xFC])),
+                                (0x0DF01012, bytes([1, 0xF0, 0x20, 0x4E, 0xE8, 0x03, 0x00, 0x00]))])
+    f = tmp_path / "heading-62832"
+    f.write_bytes(bad)
+    r = subprocess.run([str(target), str(f)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
