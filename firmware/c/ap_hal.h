@@ -98,11 +98,12 @@ void ap_hal_params(ap_app_params_t *p);
 
 /* ---- supplied by the application, called by the HAL ---- */
 
-/* The timer interrupt's body, as AutopilotNode.step: fill the Inputs from what the CAN side decoded since
- * the previous tick (fresh flags, one operator command), set Inputs.overrun from ap_hal_timer_overrun(),
- * run ap_step(), send 127245 with the rudder order when Outputs.rudder_order_valid, and every 250 ms
- * the status frames (127237 and the 65300 extension); flag the main loop to save the settings when
- * Outputs.settings_dirty. */
+/* The timer's tick (real time), as AutopilotNode.step: the application (firmware/c/app/) marks the tick
+ * due and runs it in the next ap_app_poll(), after draining the bus: fill the Inputs from what the CAN side
+ * decoded since the previous tick (fresh flags, one operator command), set Inputs.overrun (a tick marked
+ * due again before it ran, or ap_hal_timer_overrun()), run ap_step(), send 127245 with the rudder order
+ * when Outputs.rudder_order_valid, and every 250 ms the status frames (127237 and the 65300 extension);
+ * save the settings when Outputs.settings_dirty. Call it from the timer interrupt or from the main loop. */
 void ap_task_tick(void);
 
 /* Boot, as the node does: load the settings (A/B slots), build the configuration (the generated
