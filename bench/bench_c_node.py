@@ -93,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     res = {
         "ticks": cmp.ticks, "frames": cmp.frames, "orders": cmp.orders,
         "mismatches": len(cmp.mismatches) + len(cmp.counter_mismatches()),
-        "python_us_per_tick": round(pc / max(1, pt) * 1e6, 1), "c_us_per_tick": round(cc / max(1, ct) * 1e6, 2),
+        "python_us_per_tick": round(pc / max(1, pt) * 1e6, 1),
+        "c_us_per_tick": round(cc / max(1, ct) * 1e6, 2),
         "python_wall_s": round(pw, 3), "c_wall_s": round(cw, 3), **size,
     }
     if args.json:
