@@ -10,6 +10,7 @@
 #   make app-check the application (app/: the whole node around the core) compiles for both targets
 #   make app-lib   build/host/libapapp.so: the node on the host test board (app/host/), for the harness
 #   make app-size  arm-none-eabi-size of the core and the application's objects on the M4
+#   make app-replay-m4  build/m4/app_replay.elf: the node on the M4 (QEMU) replaying frames
 #   make fuzz      build/fuzz/fuzz_rx: libFuzzer on the node's receive path (clang; run-fuzz runs it)
 #   make all       all of the above;  make clean
 #
@@ -34,7 +35,7 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size fuzz clean
+.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size app-replay-m4 fuzz clean
 all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
@@ -80,6 +81,21 @@ build/m4/app/%.o: app/%.c $(APP_HEADERS) $(HEADERS)
 app-size: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app_image.elf
 	$(ARM_SIZE) -t build/m4/ap_core.o $(APP_M4_OBJ)
 	$(ARM_SIZE) build/m4/app_image.elf
+
+# the node on the M4 under QEMU replaying frames (app/m4/replay.c on the host test board's HAL, semihosting):
+# the same frames out as on the host, instructions per poll (firmware/hal/c_node.py m4_replay)
+app-replay-m4: build/m4/app_replay.elf
+build/m4/app/host/host_board.o: app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -Os -Iapp -c $< -o $@
+build/m4/app/m4/replay.o: app/m4/replay.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -O2 -Iapp -c $< -o $@
+build/m4/app_replay.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+                         build/m4/startup.o m4/link.ld
+	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
+	    build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+	    build/m4/startup.o -o $@
 
 # the whole node linked on the M4 with a board of stubs (app/m4/size_board.c): the image's flash and RAM
 # without a board's drivers (C library: newlib nano's memcpy/memset; libgcc's double routines)

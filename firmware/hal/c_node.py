@@ -287,6 +287,74 @@ def _cmp(res: Comparison, i: int, tc: list[Frame], tp: list[Frame], limit: int) 
             res.mismatches.append(f"batch {i} frame {k}: C {fa}, Python {fb}")
 
 
+M4_REPLAY = C_DIR / "build" / "m4" / "app_replay.elf"
+
+
+@dataclass
+class M4Replay:
+    """What the node sent on the Cortex-M4 (QEMU) after its boot and after each batch, and its instruction
+    counts (QEMU -icount shift=0, SysTick)."""
+
+    sent: list[list[Frame]]
+    stats: dict[str, int]
+
+
+def replay_input(batches: Sequence[Sequence[Frame]], *, lockstep: bool = True, accept_any: bool = False,
+                 names: Sequence[int] = ()) -> bytes:
+    b = bytearray(b"APRPL01\n") + bytes([(1 if lockstep else 0) | (2 if accept_any else 0), len(names[:4])])
+    for n in names[:4]:
+        b += n.to_bytes(8, "little")
+    for batch in batches:
+        for k, (aid, data) in enumerate(batch):
+            end = 0x80 if k == len(batch) - 1 else 0
+            b += aid.to_bytes(4, "little") + bytes([len(data) | end]) + bytes(data).ljust(8, b"\xff")
+    return bytes(b)
+
+
+def m4_replay(batches: Sequence[Sequence[Frame]], *, lockstep: bool = True, accept_any: bool = False,
+              names: Sequence[int] = (), timeout: float = 600.0) -> M4Replay:
+    """Run the node on the M4 under QEMU over `batches` (every batch non-empty); needs qemu-system-arm and
+    the arm-none-eabi toolchain (`make -C firmware/c app-replay-m4`)."""
+    import json
+
+    build("app-replay-m4")
+    with tempfile.TemporaryDirectory(prefix="apm4-") as tmp:
+        fin, fout = Path(tmp) / "in.bin", Path(tmp) / "out.bin"
+        fin.write_bytes(replay_input(batches, lockstep=lockstep, accept_any=accept_any, names=names))
+        args = f"arg=app_replay,arg={fin},arg={fout}"
+        cmd = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
+               "-icount", "shift=0", "-semihosting-config", f"enable=on,target=native,{args}",
+               "-kernel", str(M4_REPLAY)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        if r.returncode != 0:
+            raise RuntimeError(f"app_replay on QEMU failed ({r.returncode}): {(r.stdout + r.stderr)[-800:]}")
+        out = fout.read_bytes()
+    sent: list[list[Frame]] = []
+    pos = 0
+    while pos + 2 <= len(out):
+        n = out[pos] | (out[pos + 1] << 8)
+        pos += 2
+        frames = []
+        for _ in range(n):
+            rec = out[pos : pos + 13]
+            pos += 13
+            frames.append((int.from_bytes(rec[:4], "little"), bytes(rec[5 : 5 + rec[4]])))
+        sent.append(frames)
+    stats = json.loads(r.stdout.strip().splitlines()[-1])
+    return M4Replay(sent, stats)
+
+
+def host_sent(batches: Sequence[Sequence[Frame]], c: CNode) -> list[list[Frame]]:
+    """What a (fresh) C node on the host sent after its boot and after each batch."""
+    c.boot()
+    out = [c.take_tx()]
+    for b in batches:
+        c.push(b)
+        c.poll()
+        out.append(c.take_tx())
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m firmware.hal.c_node",
                                  description="Replay a recorded stand run (candump -L, all-NMEA 2000 wiring) "

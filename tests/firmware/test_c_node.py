@@ -7,6 +7,7 @@ frames in, every frame out equal byte for byte, the same counters, the same sett
 from __future__ import annotations
 
 import random
+import shutil
 import struct
 import zlib
 from pathlib import Path
@@ -453,3 +454,27 @@ def test_crc_is_zlib_crc32(lib: Path) -> None:
             assert f(data, len(data)) == zlib.crc32(data) & 0xFFFFFFFF
     finally:
         c.close()
+
+
+# ---- the same node on the Cortex-M4 (QEMU mps2-an386) -----------------------------------------------------
+
+needs_m4 = pytest.mark.skipif(
+    any(shutil.which(t) is None for t in ("arm-none-eabi-gcc", "qemu-system-arm")),
+    reason="arm-none-eabi-gcc or qemu-system-arm missing")
+
+
+@needs_m4
+def test_cortex_m4_sends_the_host_frames(lib: Path, recorded: str) -> None:
+    """The node cross-compiled for the M4 (the soft-double clock, 32-bit longs) sends exactly what the host
+    build sends, on the recorded run and on a hostile stream, within the instruction budget per tick."""
+    h = Hostile(5)
+    for batches in (c_node.candump_batches(recorded), boot_batches() + [h.batch() for _ in range(800)]):
+        m4 = c_node.m4_replay(batches, names=[PANEL])
+        c = c_node.CNode(names=[PANEL])
+        try:
+            host = c_node.host_sent(batches, c)
+        finally:
+            c.close()
+        assert m4.sent == host
+        assert m4.stats["ticks"] > 700
+        assert m4.stats["instr_per_tick_max"] <= 20_000, m4.stats
