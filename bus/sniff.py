@@ -115,6 +115,17 @@ class N2kDecoder:
                 fields = dict(units.def_to_si(d, raw))
                 fields.update(texts)
                 status = units.def_status(d, raw)
+                if d.variable and pgn == pgns.ROUTE_WP_PGN:  # the route's name and waypoints too
+                    try:
+                        info = pgns.decode_route_wp(payload)
+                    except pgns.DecodeError:
+                        self.counters["decode_errors"] += 1
+                        desc = d.description + " (short payload)"
+                    else:
+                        fields["routeName"] = info.route_name
+                        fields["list"] = [
+                            {"wpId": w.wp_id, "wpName": w.name, "wpLatitude": w.latitude * 1e-7,
+                             "wpLongitude": w.longitude * 1e-7} for w in info.waypoints]
         elif (fallback := pgns.proprietary_range(pgn)) is not None:
             desc = fallback  # another manufacturer's (or ours under another header): as canboat names it
             fields = dict(pgns.proprietary_fields(payload))

@@ -232,3 +232,17 @@ def test_0183_xte_sign_and_magnitude_roundtrip(xte_m, brg):
     if abs(xte_m) > 1.0:
         assert math.copysign(1.0, si["xte"]) == math.copysign(1.0, xte_m)
     assert abs(math.remainder(si["bearing_origin_dest"] - brg, 2 * math.pi)) <= math.radians(0.05) + 1e-9
+
+
+def test_sniff_shows_the_route(new_bus, clock, drain):
+    from bus.sniff import N2kDecoder
+
+    node, spy = _node(new_bus, clock)
+    _send_all(node)
+    dec = N2kDecoder()
+    got = [d for d in (dec.decode(f) for f in drain(spy)) if d is not None and d.pgn == 129285]
+    assert len(got) == 1
+    f = got[0].fields
+    assert f["routeName"] == "PAPER" and f["nitems"] == 3
+    assert [w["wpName"] for w in f["list"]] == ["ORAN", "WP001", "BARCELONA"]
+    assert f["list"][2]["wpLatitude"] == pytest.approx(41.3851)
