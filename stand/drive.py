@@ -378,10 +378,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
 
         tstate = {"nav": T.has_nav()}
         make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
-        # the plotter's arrival circle is the route's (the navigator's: `route.short_arrival_m`)
-        arrival = R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m)
-        stand: StandAPI = make(sc, out_dir, initial, plotter_route=T.plotter_route(wps),
-                               plotter_via=sc.plotter, plotter_arrival_m=arrival)
+        # the plotter's arrival circles are the navigator's (where the run's legs turn)
+        route = T.plotter_route(wps, navigator(sc, wps, u_nom_of(sc)))
+        stand: StandAPI = make(sc, out_dir, initial, plotter_route=route, plotter_via=sc.plotter)
     else:
         stand = factory(sc, out_dir, initial)
     u_nom = u_nom_of(sc)

@@ -19,8 +19,8 @@ ends on an arrival circle is not charged the circle) and their difference (`trac
 within 1 %); per turn (`turns`: a change of the route's course of at least
 `TURN_MIN_DEG`) the radius sailed (a least-squares circle through the positions while the heading is 30-70 %
 of the way round, as `stand.metrics.radius_turns`) beside the set one and its error, and the overshoot of the
-new track (the largest cross-track error beyond it, on the far side from where the turn began, before the
-next waypoint).
+new track (the largest cross-track error beyond it, on the far side from where the turn began, over its
+first stretch: the turn's zone and three turning radii).
 """
 
 from __future__ import annotations
@@ -46,9 +46,12 @@ def has_nav() -> bool:
     return hasattr(io, "MODE_NAV")
 
 
-def plotter_route(wps: Sequence[R.Waypoint]) -> list[RoutePoint]:
-    """The stand's route as the plotter's: each waypoint's name and position."""
-    return [RoutePoint(w.name, w.lat, w.lon) for w in wps]
+def plotter_route(wps: Sequence[R.Waypoint], nav: R.Navigator | None = None) -> list[RoutePoint]:
+    """The stand's route as the plotter's: each waypoint's name and position, and its arrival circle that of
+    the run's navigator (`Navigator.arrival_m`: the scenario's arrival radius or, on a shortened route, the
+    wheel-over distance of the turn there), so that the plotter advances where the run's legs turn."""
+    return [RoutePoint(w.name, w.lat, w.lon, None if nav is None else nav.arrival_m(i))
+            for i, w in enumerate(wps)]
 
 
 def course_changes_deg(route: Sequence[RoutePoint]) -> list[float]:
@@ -151,7 +154,9 @@ def leg_metrics(meter: TrackMeter, n_legs: int, radius_m: float | None,
             kx = ky * math.cos(math.radians(lat0))
             radius = fit_circle([(rows[j][6] - rows[steady[0]][6]) * kx for j in steady],
                                 [(rows[j][5] - lat0) * ky for j in steady])
-        new = [rows[j][3] for j in range(len(rows)) if rows[j][2] == i + 1]
+        # the new track's first stretch: the turn's zone and three turning radii (or 3 km) beyond it
+        reach = zone[i] + (3.0 * rad if rad else 3000.0)
+        new = [r[3] for r in rows if r[2] == i + 1 and r[4] <= reach]
         # the turn begins on the inside of the new track (starboard turn: to port of it, xte < 0): an
         # overshoot is beyond it on the far side
         side = 1.0 if ch > 0 else -1.0
