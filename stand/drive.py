@@ -521,16 +521,17 @@ def _track_outputs(out_dir: Path, meter: Any, metrics: dict[str, Any], sc: Scena
     metrics["mode"] = "track"
     metrics["track"] = T.summary(per_leg, turns)
     metrics["plotter"] = {"via": sc.plotter, **stand.plotter.counters()}
-    metrics["track"]["nav_mode"] = bool(tstate["nav"])
+    metrics["track"]["nav_mode"] = bool(tstate.get("engaged"))  # the autopilot's status showed NAV
     wire = {"n2k": "129283, 129284, 129285", "n0183": "APB, XTE, RMB, RTE, WPL",
             "both": "129283, 129284, 129285 and APB, XTE, RMB, RTE, WPL"}[sc.plotter]
     setup.notes.append(
         "Track mode: the chart plotter (bus/devices/plotter.py) holds the route and sends the cross-track "
         f"error and bearings ({wire}); "
         + ("the autopilot steered the plotter's track in NAV mode."
-           if tstate["nav"] else
-           "this firmware has no NAV mode yet: the ship was steered by the navigator's headings (heading "
-           "mode) while the plotter measured; the cross-track figures are those of heading mode.")
+           if tstate.get("engaged") else
+           "the autopilot did not enter NAV mode (none in this firmware, or track control not taken): the "
+           "ship was steered by the navigator's headings (heading mode) while the plotter measured; the "
+           "cross-track figures are those of heading mode.")
     )
     if setup.plots:
         setup.extra_plots.extend(T.plot(meter, out_dir / "plots"))

@@ -234,18 +234,37 @@ def plot(meter: TrackMeter, folder: Path) -> list[Path]:
     return out
 
 
+NAV_CONFIRM_S = 10.0  #: track control not shown by the status within this long: back to heading mode
+_MODE_NAV = 5  #: the 65300 mode NAV (firmware.core.io MODE_NAV; bus/devices/panel.py `_NAV`)
+
+
 def watch(officer: Any, sc: Any, state: dict[str, Any]) -> None:
     """The officer's track-mode round (once per control period, before his press): the preset radius once,
-    then, with NAV in the firmware and the autopilot engaged, track control once."""
+    then, with NAV in the firmware and the autopilot engaged, track control once. Not shown by the
+    autopilot's status within NAV_CONFIRM_S (a firmware whose core has NAV and whose HAL does not take the
+    command yet), he goes back to ordering the navigator's headings and says so."""
+    from stand import metrics as M
+
     if not state.get("radius") and sc.turn_radius_m:
         state["radius"] = True
         officer.order("set_radius", float(sc.turn_radius_m), f"track: preset radius {sc.turn_radius_m:g} m")
-    if state.get("nav") and not state.get("pressed"):
-        from stand import metrics as M
-
-        if M.engaged(officer.last.get("mode")) and not officer.actions:
+    if not state.get("nav"):
+        return
+    mode = officer.last.get("mode")
+    if not state.get("pressed"):
+        if M.engaged(mode) and not officer.actions:
             state["pressed"] = True
+            state["pressed_t"] = officer.stand.sim_time
             officer.order("track", None, "track control: the autopilot follows the plotter's track")
+        return
+    if mode == _MODE_NAV:
+        state["engaged"] = True
+    elif not state.get("engaged") and not state.get("gave_up") \
+            and officer.stand.sim_time - state["pressed_t"] >= NAV_CONFIRM_S:
+        state["gave_up"] = True
+        officer.headings = True
+        officer.note(f"track control not shown by the autopilot after {NAV_CONFIRM_S:g} s: the navigator's "
+                     "headings steer (heading mode)")
 
 
 __all__ = ["TRACK_FILE", "TrackMeter", "has_nav", "leg_metrics", "plot", "plotter_route", "summary", "watch"]

@@ -131,3 +131,37 @@ def test_heading_mode_has_no_plotter(tmp_path):
 def test_track_fix_agrees_with_the_plotter_sign():
     # a point north of an eastbound track is to port: negative
     assert track_fix(38.0, 5.0, 38.0, 5.1, 38.001, 5.05).xte < 0
+
+
+def test_track_control_not_taken_falls_back_to_headings(tmp_path, monkeypatch):
+    """A core with NAV mode whose HAL does not take track control yet (127237 steering mode 5 ignored): the
+    officer presses it, sees no NAV in the status and goes back to the navigator's headings: the ship still
+    sails the route."""
+    from stand import track as T
+
+    monkeypatch.setattr(T, "has_nav", lambda: True)
+    out, m = _run(tmp_path)
+    events = [e["event"] for e in m["events"]]
+    assert any(e.startswith("track control: the autopilot follows") for e in events)
+    assert any("track control not shown by the autopilot" in e for e in events)
+    assert not m["track"]["nav_mode"] and m["legs"][0]["arrived"]
+    assert m["plotter"]["advances"] >= 1
+    # the panel's command on the wire: 127237 with steering mode 5 from the panel
+    from bus.devices.panel import PANEL_ADDRESS
+
+    modes = [pgns.decode_raw(127237, f[2])["steeringMode"] for f in _frames_fp(out, 127237, PANEL_ADDRESS)]
+    assert 5 in modes
+
+
+def _frames_fp(out: Path, pgn: int, src: int) -> list[tuple[int, int, bytes]]:
+    """Reassembled fast packets of `pgn` from `src` in the run's candump log."""
+    from bus.n2k.fastpacket import Reassembler
+
+    ra = Reassembler()
+    got = []
+    for p, s, data in _frames(out):
+        if p == pgn and s == src:
+            payload = ra.push(s, p, data, 0.0)
+            if payload is not None:
+                got.append((p, s, payload))
+    return got
