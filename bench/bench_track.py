@@ -6,7 +6,7 @@ steering, per leg the cross-track error on the straight parts (RMS, max; goals 1
 over the leg, the track's length against the route's (goal within 1 %), and the turns' radius error (goal
 10 %) and overshoot of the new track (goal 20 m).
 
-    .venv/bin/python bench/bench_track.py [--out runs/bench-track] [--only track-radius] [--json]
+    .venv/bin/python bench/bench_track.py [--out runs/bench-track] [--only track-radius,crossing] [--json]
                                           [--crossing-scale 0.02] [--no-crossing]
 
 Runs are lockstep, embedded, sequential (the machine is shared): about 1-2 min of wall time per run.
@@ -71,14 +71,15 @@ def _f(v: Any, nd: int = 1) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("runs/bench-track"))
-    ap.add_argument("--only", default="", help="comma-separated track scenario names")
+    ap.add_argument("--only", default="", help="comma-separated track scenarios (crossing: the crossing)")
     ap.add_argument("--crossing-scale", type=float, default=0.02)
     ap.add_argument("--no-crossing", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    names = [n for n in args.only.split(",") if n] or scenario_names()
+    only = [n for n in args.only.split(",") if n]
+    names = [n for n in only if n != "crossing"] if only else scenario_names()
     jobs: list[tuple[str, S.Scenario]] = [(n, S.load(S.resolve(n))) for n in names]
-    if not args.no_crossing:
+    if not args.no_crossing and (not only or "crossing" in only):
         jobs.append((f"crossing x{args.crossing_scale:g}", _crossing(args.crossing_scale)))
     rows: list[dict[str, Any]] = []
     for name, sc in jobs:

@@ -19,8 +19,9 @@ ends on an arrival circle is not charged the circle) and their difference (`trac
 within 1 %); per turn (`turns`: a change of the route's course of at least
 `TURN_MIN_DEG`) the radius sailed (a least-squares circle through the positions while the heading is 30-70 %
 of the way round, as `stand.metrics.radius_turns`) beside the set one and its error, and the overshoot of the
-new track (the largest cross-track error beyond it, on the far side from where the turn began, over its
-first stretch: the turn's zone and three turning radii).
+new track (once the cross-track error has changed sign from the side the ship joined the new leg on, the
+largest beyond it, over the new leg's first stretch: the turn's zone and three turning radii, up to the
+next turn's zone).
 """
 
 from __future__ import annotations
@@ -156,11 +157,17 @@ def leg_metrics(meter: TrackMeter, n_legs: int, radius_m: float | None,
                                 [(rows[j][5] - lat0) * ky for j in steady])
         # the new track's first stretch: the turn's zone and three turning radii (or 3 km) beyond it
         reach = zone[i] + (3.0 * rad if rad else 3000.0)
+        if i + 1 < len(route) - 1:  # and before the next turn's zone
+            reach = min(reach, seg_len[i + 1] - zone[i + 1])
         new = [r[3] for r in rows if r[2] == i + 1 and r[4] <= reach]
-        # the turn begins on the inside of the new track (starboard turn: to port of it, xte < 0): an
-        # overshoot is beyond it on the far side
-        side = 1.0 if ch > 0 else -1.0
-        over = max((x * side for x in new), default=0.0)
+        # the overshoot: once the ship has come onto the new track (its cross-track error changed sign from
+        # the side it joined it on), the farthest it went beyond it
+        over = 0.0
+        if new:
+            side = 1.0 if new[0] > 0 else -1.0
+            crossed = [j for j, x in enumerate(new) if x * side <= 0]
+            if crossed:
+                over = max(-x * side for x in new[crossed[0]:])
         turns.append({
             "waypoint": route[i].name, "change_deg": _r(ch, 1), "radius_set_m": radius_m,
             "radius_m": _r(radius, 1), "points": len(steady),

@@ -165,3 +165,23 @@ def _frames_fp(out: Path, pgn: int, src: int) -> list[tuple[int, int, bytes]]:
             if payload is not None:
                 got.append((p, s, payload))
     return got
+
+
+def test_turn_overshoot_counts_only_beyond_the_new_track():
+    """The overshoot of the new track: after the cross-track error changed sign from the side the ship
+    joined the new leg on, the farthest beyond (not the offset it joined with)."""
+    from types import SimpleNamespace
+
+    from bus.devices.plotter import RoutePoint
+    from stand import track as T
+
+    route = [RoutePoint("A", 38.0, 5.0), RoutePoint("B", 38.0, 5.1), RoutePoint("C", 38.1, 5.1)]
+    meter = T.TrackMeter(SimpleNamespace(route=route, leg=1))  # type: ignore[arg-type]
+    # (t, leg, segment, xte, along, lat, lon, heading): joined 400 m off, across, 30 m beyond, back
+    for k, x in enumerate((400.0, 150.0, 0.0, -30.0, -10.0, -2.0)):
+        meter.rows.append((float(k), 0, 2, x, 100.0 * k, 38.0, 5.1, 0.0))
+    _, turns = T.leg_metrics(meter, 1, 500.0, [])
+    assert turns[0]["overshoot_m"] == 30.0 and turns[0]["change_deg"] == pytest.approx(-90.0, abs=0.1)
+    meter.rows[3:] = [(3.0, 0, 2, 5.0, 300.0, 38.0, 5.1, 0.0)]  # never across: no overshoot
+    _, turns = T.leg_metrics(meter, 1, 500.0, [])
+    assert turns[0]["overshoot_m"] == 0.0
