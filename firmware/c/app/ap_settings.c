@@ -18,16 +18,19 @@ void ap_settings_clear(void)
     cur_seq = 0u;
 }
 
+/* CRC-32 (zlib, IEEE 802.3, reflected 0xEDB88320), four bits at a time: a 64-byte table */
 uint32_t ap_crc32(const uint8_t *p, uint32_t n)
 {
+    static const uint32_t nibble[16] = {
+        0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u, 0x4DB26158u, 0x5005713Cu,
+        0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu, 0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu,
+    };
     uint32_t c = 0xFFFFFFFFu;
     uint32_t i;
-    unsigned k;
     for (i = 0u; i < n; ++i) {
         c ^= p[i];
-        for (k = 0u; k < 8u; ++k) {
-            c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-        }
+        c = (c >> 4) ^ nibble[c & 15u];
+        c = (c >> 4) ^ nibble[c & 15u];
     }
     return ~c;
 }
