@@ -76,6 +76,50 @@ def test_recorded_run_every_frame_equal(lib: Path, recorded: str) -> None:
     assert cc["n2k.fp_delivered"] > 0 and cc["n2k.heartbeats_sent"] >= 4
 
 
+def faulty(batches: list[list[Frame]], seed: int) -> list[list[Frame]]:
+    """The recorded traffic as a misbehaving bus delivers it: frames duplicated (at once or a tick later),
+    swapped with their neighbour, lost, delayed into the next batch; fast packets among them."""
+    r = random.Random(seed)
+    out: list[list[Frame]] = []
+    late: list[Frame] = []
+    for b in batches:
+        nb: list[Frame] = []
+        carry, late = late, []
+        for f in b:
+            k = r.random()
+            if k < 0.06:
+                continue  # lost
+            if k < 0.12:
+                nb += [f, f]  # duplicated
+            elif k < 0.15:
+                late.append(f)  # delayed into the next tick
+            elif k < 0.18:
+                nb.append(f)
+                late.append(f)  # duplicated a tick later (a System Time then arrives stale)
+            else:
+                nb.append(f)
+        nb = carry[: len(carry) // 2] + nb + carry[len(carry) // 2 :]
+        for i in range(len(nb) - 1):
+            if r.random() < 0.08:
+                nb[i], nb[i + 1] = nb[i + 1], nb[i]  # reordered
+        if nb:
+            out.append(nb)
+    return out
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_recorded_run_through_a_faulty_bus_every_frame_equal(lib: Path, recorded: str, seed: int) -> None:
+    """The recorded traffic duplicated, reordered, lost and delayed: the same frames and the same counters
+    (stale SIDs, stale and superseded System Times, broken fast packets) from both nodes."""
+    r = run(faulty(c_node.candump_batches(recorded), seed), names=[PANEL])
+    assert r.mismatches == []
+    assert r.counter_mismatches() == []
+    c = r.counters_c
+    for k in ("heading.stale", "rot.stale", "time.stale", "time.superseded", "n2k.fp_duplicate",
+              "n2k.fp_missing"):
+        assert c.get(k, 0) > 0, k
+
+
 def test_recorded_run_commands_need_accept_from(lib: Path, recorded: str) -> None:
     """Without accept-from the panel's commands are ignored and counted (and nothing is steered)."""
     r = run(c_node.candump_batches(recorded)[:400])
