@@ -522,3 +522,25 @@ def test_cortex_m4_sends_the_host_frames(lib: Path, recorded: str) -> None:
         assert m4.sent == host
         assert m4.stats["ticks"] > 700
         assert m4.stats["instr_per_tick_max"] <= 20_000, m4.stats
+
+
+def test_real_time_overrun_raises_the_task_overrun_alarm(lib: Path) -> None:
+    """Real time: the timer fires twice before the main loop ran the tick: the next tick carries
+    Inputs.overrun and the core raises ALARM_TASK_OVERRUN (65300's alarm bits); one tick per period
+    otherwise."""
+    c = c_node.CNode(lockstep=False)
+    try:
+        c.set_millis(0)
+        c.boot()
+        seen = []
+        for k in range(1, 12):
+            c.set_millis(100 * k)
+            c.tick()
+            if k == 6:
+                c.tick()  # the period ended again before the tick ran
+            assert c.poll() == 1
+            seen += [p for aid, p in c.take_tx() if (aid >> 8) & 0x3FFFF == 65300]
+        assert not (seen[0][3] | seen[0][4]) & 0x10 and seen[-1][4] & 0x10  # unacknowledged
+        assert c.counters()["node.ticks"] == 11
+    finally:
+        c.close()
