@@ -13,7 +13,7 @@
 
 #include "ap_core.h"
 
-#define MSGQ_LEN 24u
+#define MSGQ_LEN 16u
 #define MAX_FRAMES_PER_POLL 4096u
 #define STALE_WINDOW 2.0
 #define TIME_RES 0.0001

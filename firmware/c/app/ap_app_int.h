@@ -83,7 +83,7 @@ typedef struct {
 } ap_msg_t;
 
 /* the address table: address -> NAME of the other nodes whose claims were seen */
-#define AP_NAMES_MAX 24u
+#define AP_NAMES_MAX 16u
 typedef struct {
     uint8_t used;
     uint8_t addr;
