@@ -6,6 +6,10 @@
 #   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
+#   make pil       build/pil/autopilot.elf    the whole node on QEMU mps2-an386 (processor in the loop:
+#                                             board/mps2_an386 + board/slcan.c + the application app/)
+#   make pil-stub  build/pil/stub.elf         the same board with board/stub_app.c (echo + heartbeat)
+#   make stm32f4   build/stm32f4/autopilot.elf  the same node for an STM32F4 (bxCAN): built, not run
 #   make hal       the HAL header (ap_hal.h) compiles for both targets
 #   make all       all of the above;  make clean
 #
@@ -30,7 +34,7 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal clean
+.PHONY: all host lib lib-portable san m4 size hal pil pil-stub stm32f4 clean
 all: host lib san m4 hal
 
 # the HAL header compiles on its own, for both targets
@@ -78,6 +82,32 @@ M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC) $(HARNESS_SRC) ap_run.c) build
 build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
 	    $(M4_OBJ) -o $@
+
+# ---- processor in the loop: the whole node on a board (docs/porting.md) ----
+# No C library startup: each board file holds its vectors and reset; newlib-nano gives memcpy/memset only.
+ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
+CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
+               -Iapp -DAP_TARGET_M4
+# the application: firmware/c/app/*.c (the node) with the control core; the stub until app/ exists
+APP_SRC     := $(wildcard app/*.c)
+PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
+PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
+MPS2_SRC    := board/mps2_an386/board.c board/slcan.c
+
+pil: build/pil/autopilot.elf
+pil-stub: build/pil/stub.elf
+stm32f4: build/stm32f4/autopilot.elf
+
+build/pil/autopilot.elf: $(MPS2_SRC) $(PIL_APP) $(PIL_HDR) board/mps2_an386/link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) $(PIL_APP) -o $@ \
+	    -Wl,-Map,$(@D)/autopilot.map
+	$(ARM_SIZE) $@
+
+build/pil/stub.elf: $(MPS2_SRC) board/stub_app.c $(PIL_HDR) board/mps2_an386/link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) board/stub_app.c -o $@
+	$(ARM_SIZE) $@
 
 size: $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
 	$(ARM_SIZE) -t $^

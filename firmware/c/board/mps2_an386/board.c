@@ -1,0 +1,491 @@
+/* Board support for QEMU's mps2-an386 (ARM MPS2 with the AN386 image: a Cortex-M4 at 25 MHz).
+ *
+ * The one file of this board: the vector table and reset, the CMSDK UART0 driver (receive interrupt into
+ * a byte ring, transmit polled from the SLCAN module's buffer), the SLCAN line on it as the CAN bus
+ * (board/slcan.c: the image speaks Lawicel to the host exactly as a USB-CAN adapter does), SysTick as
+ * the task timer with overrun detection, the non-volatile storage as a host file through semihosting
+ * (the byte image of firmware/settings.py FileEeprom: 128 bytes, erased 0xFF; torn writes simulated by
+ * option), the command line (semihosting), and main(). No C library: semihosting calls are made
+ * directly (bkpt 0xAB).
+ *
+ * Command line (QEMU -append): --nv PATH (the settings image; without it the storage is RAM only and
+ * erased at each start), --nv-tear K (the K-th write stores half of its bytes and the board loses power:
+ * QEMU exits with status 3), and whatever the application reads through ap_board_option(). */
+#include <stddef.h>
+#include <stdint.h>
+
+#include "ap_board.h"
+#include "ap_hal.h"
+#include "slcan.h"
+
+/* ---- registers ---- */
+#define REG(a) (*(volatile uint32_t *)(a))
+#define UART0_BASE 0x40004000u
+#define UART_DATA REG(UART0_BASE + 0x00u)
+#define UART_STATE REG(UART0_BASE + 0x04u) /* bit0 TX full, bit1 RX full, bit2 TX overrun, bit3 RX overrun */
+#define UART_CTRL REG(UART0_BASE + 0x08u)  /* bit0 TX en, bit1 RX en, bit3 RX interrupt en */
+#define UART_INTSTATUS REG(UART0_BASE + 0x0Cu)
+#define UART_BAUDDIV REG(UART0_BASE + 0x10u)
+#define UART0_RX_IRQ 0u
+#define NVIC_ISER0 REG(0xE000E100u)
+#define SYST_CSR REG(0xE000E010u)
+#define SYST_RVR REG(0xE000E014u)
+#define SYST_CVR REG(0xE000E018u)
+
+#define CPU_HZ 25000000u
+#define COUNTS_PER_MS (CPU_HZ / 1000u)
+
+/* ---- semihosting ---- */
+#define SYS_OPEN 0x01
+#define SYS_CLOSE 0x02
+#define SYS_WRITE0 0x04
+#define SYS_WRITE 0x05
+#define SYS_READ 0x06
+#define SYS_SEEK 0x0A
+#define SYS_FLEN 0x0C
+#define SYS_GET_CMDLINE 0x15
+#define SYS_EXIT_EXTENDED 0x20
+#define ADP_STOPPED_APPLICATION_EXIT 0x20026u
+
+static int semihost(int op, const void *arg)
+{
+    register int r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+
+static void sh_exit(uint32_t status)
+{
+    uint32_t blk[2] = {ADP_STOPPED_APPLICATION_EXIT, status};
+    (void)semihost(SYS_EXIT_EXTENDED, blk);
+    for (;;) {
+    }
+}
+
+void ap_board_log(const char *text) { (void)semihost(SYS_WRITE0, text); }
+
+/* ---- the command line ---- */
+static char cmdline[256];
+static uint32_t cmdline_len;
+
+static void cmdline_read(void)
+{
+    uint32_t blk[2];
+    blk[0] = (uint32_t)(uintptr_t)cmdline;
+    blk[1] = sizeof cmdline - 1u;
+    if (semihost(SYS_GET_CMDLINE, blk) != 0) {
+        cmdline_len = 0u;
+        cmdline[0] = '\0';
+        return;
+    }
+    cmdline_len = blk[1] < sizeof cmdline - 1u ? blk[1] : (uint32_t)sizeof cmdline - 1u;
+    cmdline[cmdline_len] = '\0';
+    /* split into NUL-terminated words in place */
+    for (uint32_t i = 0u; i < cmdline_len; ++i) {
+        if (cmdline[i] == ' ') {
+            cmdline[i] = '\0';
+        }
+    }
+}
+
+static int word_is(const char *w, const char *name)
+{
+    /* w == "--" name */
+    if (w[0] != '-' || w[1] != '-') {
+        return 0;
+    }
+    w += 2;
+    while (*name != '\0' && *w == *name) {
+        ++w;
+        ++name;
+    }
+    return *w == '\0' && *name == '\0';
+}
+
+const char *ap_board_option(const char *name)
+{
+    uint32_t i = 0u;
+    while (i < cmdline_len) {
+        const char *w = &cmdline[i];
+        uint32_t n = 0u;
+        while (w[n] != '\0') {
+            ++n;
+        }
+        if (n > 0u && word_is(w, name)) {
+            uint32_t j = i + n + 1u;
+            while (j < cmdline_len && cmdline[j] == '\0') {
+                ++j;
+            }
+            return j < cmdline_len ? &cmdline[j] : 0;
+        }
+        i += n + 1u;
+    }
+    return 0;
+}
+
+static uint32_t parse_u32(const char *s)
+{
+    uint32_t v = 0u;
+    while (s != 0 && *s >= '0' && *s <= '9') {
+        v = v * 10u + (uint32_t)(*s - '0');
+        ++s;
+    }
+    return v;
+}
+
+/* ---- time: SysTick, free-running from reset; ap_hal_timer_start sets the task period ---- */
+static volatile uint32_t systick_wraps;
+static uint32_t systick_reload = 0xFFFFFFu;
+static volatile uint8_t timer_on, tick_pending, in_tick, overrun;
+
+void systick_handler(void);
+void systick_handler(void)
+{
+    systick_wraps = systick_wraps + 1u;
+    if (timer_on != 0u) {
+        if (in_tick != 0u || tick_pending != 0u) {
+            overrun = 1u;
+        }
+        tick_pending = 1u;
+    }
+}
+
+uint64_t ap_board_now(void)
+{
+    uint32_t w1, w2, cvr;
+    do {
+        w1 = systick_wraps;
+        cvr = SYST_CVR;
+        w2 = systick_wraps;
+    } while (w1 != w2);
+    return (uint64_t)w1 * ((uint64_t)systick_reload + 1u) + (uint64_t)(systick_reload - cvr);
+}
+
+uint32_t ap_board_counts_per_ms(void) { return COUNTS_PER_MS; }
+
+int ap_hal_timer_start(uint16_t period_ms)
+{
+    uint32_t reload = (uint32_t)period_ms * COUNTS_PER_MS;
+    if (period_ms == 0u || reload - 1u > 0xFFFFFFu) {
+        return -1;
+    }
+    SYST_CSR = 0u;
+    systick_wraps = 0u; /* the board's clock restarts with the task timer */
+    systick_reload = reload - 1u;
+    SYST_RVR = systick_reload;
+    SYST_CVR = 0u;
+    tick_pending = 0u;
+    overrun = 0u;
+    timer_on = 1u;
+    SYST_CSR = 7u; /* processor clock, interrupt, enable */
+    return 0;
+}
+
+uint8_t ap_hal_timer_overrun(void)
+{
+    uint8_t o = overrun;
+    overrun = 0u;
+    return o;
+}
+
+/* ---- UART0: receive interrupt into a byte ring; transmit from the SLCAN buffer ---- */
+#define RXB 512u
+static uint8_t rxb[RXB];
+static volatile uint32_t rxb_head; /* written by the interrupt */
+static uint32_t rxb_tail;          /* by the main loop */
+static uint32_t uart_overruns;
+
+void uart0_rx_handler(void);
+void uart0_rx_handler(void)
+{
+    while ((UART_STATE & 2u) != 0u) {
+        uint8_t b = (uint8_t)UART_DATA;
+        if (rxb_head - rxb_tail < RXB) {
+            rxb[rxb_head & (RXB - 1u)] = b;
+            rxb_head = rxb_head + 1u;
+        } else {
+            uart_overruns++;
+        }
+    }
+    UART_INTSTATUS = 2u;
+}
+
+static void uart_init(void)
+{
+    UART_BAUDDIV = 16u; /* the smallest divider the CMSDK UART takes (QEMU paces nothing) */
+    UART_CTRL = 0x1u | 0x2u | 0x8u;
+    NVIC_ISER0 = 1u << UART0_RX_IRQ;
+}
+
+/* Service the line: received bytes into SLCAN (while its frame queue has room), queued bytes out. */
+static int uart_service(void)
+{
+    int did = 0;
+    while (rxb_tail != rxb_head && slcan_rx_room() != 0) {
+        (void)slcan_rx_byte(rxb[rxb_tail & (RXB - 1u)]);
+        rxb_tail++;
+        did = 1;
+    }
+    while (slcan_tx_pending() != 0u && (UART_STATE & 1u) == 0u) {
+        UART_DATA = slcan_tx_take();
+        did = 1;
+    }
+    if (uart_overruns != 0u) {
+        slcan_note_overrun();
+    }
+    return did;
+}
+
+/* ---- CAN through SLCAN ---- */
+int ap_hal_can_init(void) { return 0; }
+
+int ap_hal_can_send(const ap_can_frame_t *frame)
+{
+    int r = slcan_can_send(frame);
+    while (slcan_tx_pending() != 0u && (UART_STATE & 1u) == 0u) {
+        UART_DATA = slcan_tx_take();
+    }
+    return r;
+}
+
+int ap_hal_can_receive(ap_can_frame_t *frame)
+{
+    if (slcan_can_receive(frame) != 0) {
+        return 1;
+    }
+    (void)uart_service();
+    return slcan_can_receive(frame);
+}
+
+/* ---- non-volatile storage: a host file (semihosting) mirrored in RAM ---- */
+#define NV_SIZE 128u
+static uint8_t nv[NV_SIZE];
+static int nv_fd = -1;
+static uint32_t nv_writes, nv_tear_at;
+
+static void nv_init(void)
+{
+    const char *path = ap_board_option("nv");
+    uint32_t i;
+    for (i = 0u; i < NV_SIZE; ++i) {
+        nv[i] = 0xFFu;
+    }
+    nv_tear_at = parse_u32(ap_board_option("nv-tear"));
+    if (path == 0) {
+        return;
+    }
+    uint32_t n = 0u;
+    while (path[n] != '\0') {
+        ++n;
+    }
+    uint32_t blk[3] = {(uint32_t)(uintptr_t)path, 3u /* "r+b" */, n};
+    nv_fd = semihost(SYS_OPEN, blk);
+    if (nv_fd == -1) {
+        blk[1] = 7u; /* "w+b": a new, erased image */
+        nv_fd = semihost(SYS_OPEN, blk);
+        if (nv_fd == -1) {
+            ap_board_log("pil-board: cannot open the --nv file; settings in RAM only\n");
+            return;
+        }
+    }
+    uint32_t fl[1] = {(uint32_t)nv_fd};
+    int len = semihost(SYS_FLEN, fl);
+    if (len > 0) {
+        uint32_t want = (uint32_t)len < NV_SIZE ? (uint32_t)len : NV_SIZE;
+        uint32_t sk[2] = {(uint32_t)nv_fd, 0u};
+        uint32_t rd[3] = {(uint32_t)nv_fd, (uint32_t)(uintptr_t)nv, want};
+        if (semihost(SYS_SEEK, sk) != 0 || semihost(SYS_READ, rd) != 0) {
+            for (i = 0u; i < NV_SIZE; ++i) {
+                nv[i] = 0xFFu; /* a device error reads as erased */
+            }
+        }
+    }
+}
+
+uint16_t ap_hal_nv_size(void) { return (uint16_t)NV_SIZE; }
+
+int ap_hal_nv_read(uint16_t offset, uint8_t *buf, uint16_t n)
+{
+    uint32_t i;
+    if ((uint32_t)offset + n > NV_SIZE) {
+        return -1;
+    }
+    for (i = 0u; i < n; ++i) {
+        buf[i] = nv[offset + i];
+    }
+    return 0;
+}
+
+int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
+{
+    uint32_t i, keep = n;
+    if ((uint32_t)offset + n > NV_SIZE) {
+        return -1;
+    }
+    nv_writes++;
+    if (nv_tear_at != 0u && nv_writes == nv_tear_at) {
+        keep = n / 2u; /* power fails half way through the write */
+    }
+    for (i = 0u; i < keep; ++i) {
+        nv[offset + i] = buf[i];
+    }
+    if (nv_fd != -1) {
+        uint32_t sk[2] = {(uint32_t)nv_fd, offset};
+        uint32_t wr[3] = {(uint32_t)nv_fd, (uint32_t)(uintptr_t)&nv[offset], keep};
+        if (semihost(SYS_SEEK, sk) != 0 || (keep != 0u && semihost(SYS_WRITE, wr) != 0)) {
+            return -1;
+        }
+    }
+    if (keep != n) {
+        ap_board_log("pil-board: power lost during a settings write (--nv-tear)\n");
+        sh_exit(3u);
+    }
+    return 0;
+}
+
+/* ---- counters, printed on the SLCAN close ---- */
+static uint64_t busy_counts, max_wake_counts;
+static uint32_t wakes, ticks;
+
+static char *put_u(char *p, uint64_t v)
+{
+    char tmp[20];
+    int n = 0;
+    do {
+        tmp[n++] = (char)('0' + (int)(v % 10u));
+        v /= 10u;
+    } while (v != 0u);
+    while (n > 0) {
+        *p++ = tmp[--n];
+    }
+    return p;
+}
+
+static char *put_s(char *p, const char *s)
+{
+    while (*s != '\0') {
+        *p++ = *s++;
+    }
+    return p;
+}
+
+void slcan_on_close(void)
+{
+    const slcan_stats_t *s = slcan_stats();
+    char out[320];
+    char *p = out;
+    p = put_s(p, "pil-board: {\"busy_counts\": ");
+    p = put_u(p, busy_counts);
+    p = put_s(p, ", \"max_wake_counts\": ");
+    p = put_u(p, max_wake_counts);
+    p = put_s(p, ", \"counts_per_ms\": ");
+    p = put_u(p, COUNTS_PER_MS);
+    p = put_s(p, ", \"wakes\": ");
+    p = put_u(p, wakes);
+    p = put_s(p, ", \"timer_ticks\": ");
+    p = put_u(p, ticks);
+    p = put_s(p, ", \"rx_frames\": ");
+    p = put_u(p, s->rx_frames);
+    p = put_s(p, ", \"tx_frames\": ");
+    p = put_u(p, s->tx_frames);
+    p = put_s(p, ", \"rx_dropped\": ");
+    p = put_u(p, s->rx_dropped);
+    p = put_s(p, ", \"tx_dropped\": ");
+    p = put_u(p, s->tx_dropped);
+    p = put_s(p, ", \"not_extended\": ");
+    p = put_u(p, s->not_extended);
+    p = put_s(p, ", \"bad_lines\": ");
+    p = put_u(p, s->bad_lines);
+    p = put_s(p, ", \"uart_overruns\": ");
+    p = put_u(p, uart_overruns);
+    p = put_s(p, ", \"nv_writes\": ");
+    p = put_u(p, nv_writes);
+    p = put_s(p, "}\n");
+    *p = '\0';
+    ap_board_log(out);
+}
+
+/* ---- main loop ---- */
+int main(void);
+int main(void)
+{
+    cmdline_read();
+    slcan_init();
+    nv_init();
+    SYST_RVR = systick_reload;
+    SYST_CVR = 0u;
+    SYST_CSR = 7u; /* free-running until the application starts the task timer */
+    uart_init();
+    ap_app_boot();
+    for (;;) {
+        uint64_t t0 = ap_board_now();
+        int did;
+        do {
+            did = uart_service();
+            ap_app_poll();
+            if (tick_pending != 0u) {
+                tick_pending = 0u;
+                in_tick = 1u;
+                ap_task_tick();
+                in_tick = 0u;
+                ticks++;
+                did = 1;
+            }
+        } while (did != 0);
+        uint64_t busy = ap_board_now() - t0;
+        busy_counts += busy;
+        if (busy > max_wake_counts) {
+            max_wake_counts = busy;
+        }
+        wakes++;
+        /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it */
+        __asm__ volatile("cpsid i" ::: "memory");
+        if (rxb_tail == rxb_head && tick_pending == 0u && slcan_tx_pending() == 0u) {
+            __asm__ volatile("wfi" ::: "memory");
+        }
+        __asm__ volatile("cpsie i" ::: "memory");
+    }
+}
+
+/* ---- reset and vectors ---- */
+extern uint32_t __data_load, __data_start, __data_end, __bss_start__, __bss_end__, __stack;
+void reset_handler(void);
+void fault_handler(void);
+
+void reset_handler(void)
+{
+    const uint32_t *src = &__data_load;
+    uint32_t *dst = &__data_start;
+    while (dst < &__data_end) {
+        *dst++ = *src++;
+    }
+    for (dst = &__bss_start__; dst < &__bss_end__; ++dst) {
+        *dst = 0u;
+    }
+    (void)main();
+    sh_exit(0u);
+}
+
+void fault_handler(void)
+{
+    ap_board_log("pil-board: fault\n");
+    sh_exit(4u);
+}
+
+__attribute__((section(".vectors"), used)) static void (*const vector_table[16 + 1])(void) = {
+    (void (*)(void))(&__stack), /* initial SP */
+    reset_handler,              /* reset */
+    fault_handler,              /* NMI */
+    fault_handler,              /* HardFault */
+    fault_handler,              /* MemManage */
+    fault_handler,              /* BusFault */
+    fault_handler,              /* UsageFault */
+    0, 0, 0, 0,                 /* reserved */
+    fault_handler,              /* SVCall */
+    fault_handler,              /* DebugMon */
+    0,                          /* reserved */
+    fault_handler,              /* PendSV */
+    systick_handler,            /* SysTick */
+    uart0_rx_handler,           /* IRQ 0: UART0 receive */
+};
