@@ -9,8 +9,10 @@
 #   make pil       build/pil/autopilot.elf    the whole node on QEMU mps2-an386 (processor in the loop:
 #                                             board/mps2_an386 + board/slcan.c + the application app/)
 #   make pil-stub  build/pil/stub.elf         the same board with board/stub_app.c (echo + heartbeat)
+#   make slcan-host build/host/libslcan.so   the SLCAN line protocol on the host (its unit tests)
 #   make stm32f4   build/stm32f4/autopilot.elf  the same node for an STM32F4 (bxCAN): built, not run
 #   make hal       the HAL header (ap_hal.h) compiles for both targets
+#   make app-check the application (app/: the whole node around the core) compiles for both targets
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -34,13 +36,20 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal pil pil-stub stm32f4 clean
-all: host lib san m4 hal
+.PHONY: all host lib lib-portable san m4 size hal app-check pil pil-stub slcan-host stm32f4 clean
+all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
 hal: ap_hal.h $(HEADERS)
 	$(CC) $(CFLAGS_HOST) -fsyntax-only -x c ap_hal.h
 	$(ARM_CC) $(CFLAGS_M4) -fsyntax-only -x c ap_hal.h
+
+# ---- the application (app/): the whole autopilot node around the core, behind ap_hal.h ----
+APP_SRC     := $(wildcard app/*.c)
+APP_HEADERS := $(wildcard app/*.h)
+app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
+	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC)
+	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
 host: build/host/ap_run
 lib: build/host/libapcore.so
@@ -88,13 +97,16 @@ build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
                -Iapp -DAP_TARGET_M4
-# the application: firmware/c/app/*.c (the node) with the control core; the stub until app/ exists
-APP_SRC     := $(wildcard app/*.c)
+# the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
 MPS2_SRC    := board/mps2_an386/board.c board/slcan.c
 
 pil: build/pil/autopilot.elf
+slcan-host: build/host/libslcan.so
+build/host/libslcan.so: board/slcan.c board/slcan_host.c $(PIL_HDR)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -Iboard -fPIC -shared board/slcan.c board/slcan_host.c -o $@
 pil-stub: build/pil/stub.elf
 stm32f4: build/stm32f4/autopilot.elf
 

@@ -3,8 +3,9 @@
  * A board file (board/<name>/board.c) implements ap_hal.h and this header and owns main():
  *
  *   board init (clocks, UART or CAN controller, SysTick free-running)
- *   ap_app_boot()                       the application: settings, configuration, ap_reset, claims;
- *                                       it calls ap_hal_can_init() and ap_hal_timer_start(ts_ms)
+ *   ap_app_boot()                       the application (app/ap_app.h): ap_hal_params(), settings,
+ *                                       configuration, ap_reset, claims; ap_hal_can_init() and in real
+ *                                       time ap_hal_timer_start(ts_ms)
  *   for (;;) {
  *       the serial line / CAN controller serviced (received bytes into frames, queued bytes out)
  *       ap_app_poll()                   frames received: NMEA 2000 stack, lockstep steps on System Time
@@ -20,13 +21,12 @@
 
 #include <stdint.h>
 
-/* supplied by the application */
-void ap_app_boot(void);
-void ap_app_poll(void);
-/* ap_task_tick() is declared in ap_hal.h */
+/* supplied by the application: ap_app_boot(), ap_app_poll(), ap_task_tick() (app/ap_app.h) */
 
 /* The value of "--NAME VALUE" on the image's command line (QEMU: semihosting, from -append), or 0 when
- * absent. A real board has no command line: it returns 0 (the application's defaults). */
+ * absent (the first of repeated ones). A real board has no command line: it returns 0 (the defaults).
+ * ap_hal_params() reads --clock lockstep|realtime, --address N, --unique N|0xN and the repeatable
+ * --accept-from name:0xNAME | addr:N | any from it. */
 const char *ap_board_option(const char *name);
 /* A line for the developer (QEMU: semihosting to QEMU's stdout; a real board: nothing or an ITM port). */
 void ap_board_log(const char *text);

@@ -14,6 +14,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "ap_app.h"
 #include "ap_board.h"
 #include "ap_hal.h"
 #include "slcan.h"
@@ -27,6 +28,10 @@
 #define UART_INTSTATUS REG(UART0_BASE + 0x0Cu)
 #define UART_BAUDDIV REG(UART0_BASE + 0x10u)
 #define UART0_RX_IRQ 0u
+#define TIMER0_BASE 0x40000000u /* CMSDK APB timer 0: only the receive kick below */
+#define TIMER0_CTRL REG(TIMER0_BASE + 0x00u)
+#define TIMER0_VALUE REG(TIMER0_BASE + 0x04u)
+#define TIMER0_RELOAD REG(TIMER0_BASE + 0x08u)
 #define NVIC_ISER0 REG(0xE000E100u)
 #define SYST_CSR REG(0xE000E010u)
 #define SYST_RVR REG(0xE000E014u)
@@ -134,9 +139,81 @@ static uint32_t parse_u32(const char *s)
     return v;
 }
 
-/* ---- time: SysTick, free-running from reset; ap_hal_timer_start sets the task period ---- */
+static uint64_t parse_u64(const char *s)
+{
+    uint64_t v = 0u;
+    if (s != 0 && s[0] == '0' && (s[1] == 'x' || s[1] == 'X')) {
+        for (s += 2; *s != '\0'; ++s) {
+            int d = (*s >= '0' && *s <= '9') ? *s - '0'
+                    : (*s >= 'a' && *s <= 'f') ? *s - 'a' + 10
+                    : (*s >= 'A' && *s <= 'F') ? *s - 'A' + 10 : -1;
+            if (d < 0) {
+                break;
+            }
+            v = (v << 4) | (uint64_t)d;
+        }
+        return v;
+    }
+    while (s != 0 && *s >= '0' && *s <= '9') {
+        v = v * 10u + (uint64_t)(*s - '0');
+        ++s;
+    }
+    return v;
+}
+
+static int starts(const char *s, const char *prefix)
+{
+    while (*prefix != '\0') {
+        if (*s++ != *prefix++) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* the application's parameters from the command line (the options of `autopilot run`) */
+void ap_hal_params(ap_app_params_t *p)
+{
+    const char *v = ap_board_option("clock");
+    uint32_t i = 0u;
+    if (v != 0) {
+        p->lockstep = starts(v, "lockstep") ? 1u : 0u;
+    }
+    if ((v = ap_board_option("address")) != 0 && parse_u64(v) <= 251u) {
+        p->preferred_address = (uint8_t)parse_u64(v);
+    }
+    if ((v = ap_board_option("unique")) != 0 && parse_u64(v) <= 0x1FFFFFu) {
+        p->unique_number = (uint32_t)parse_u64(v);
+    }
+    /* every --accept-from */
+    while (i < cmdline_len) {
+        const char *w = &cmdline[i];
+        uint32_t n = 0u;
+        while (w[n] != '\0') {
+            ++n;
+        }
+        if (n > 0u && word_is(w, "accept-from") && i + n + 1u < cmdline_len) {
+            const char *a = &cmdline[i + n + 1u];
+            if (starts(a, "any")) {
+                p->accept_any = 1u;
+            } else if (starts(a, "name:") && p->n_accept_names < AP_ACCEPT_MAX) {
+                p->accept_names[p->n_accept_names++] = parse_u64(a + 5);
+            } else if (starts(a, "addr:") && p->n_accept_addrs < AP_ACCEPT_MAX && parse_u64(a + 5) <= 251u) {
+                p->accept_addrs[p->n_accept_addrs++] = (uint8_t)parse_u64(a + 5);
+            }
+        }
+        i += n + 1u;
+    }
+}
+
+/* ---- time: SysTick, from reset: free-running with a 500 ms period, then the task period ----
+ * The clock is (base at the last reload change) + wraps x period + the counts into the period. */
+#define FREE_RUN_MS 500u
 static volatile uint32_t systick_wraps;
-static uint32_t systick_reload = 0xFFFFFFu;
+static uint32_t systick_reload = FREE_RUN_MS * COUNTS_PER_MS - 1u;
+static uint32_t period_ms = FREE_RUN_MS;
+static uint32_t millis_base;
+static uint64_t counts_base;
 static volatile uint8_t timer_on, tick_pending, in_tick, overrun;
 
 void systick_handler(void);
@@ -145,13 +222,14 @@ void systick_handler(void)
     systick_wraps = systick_wraps + 1u;
     if (timer_on != 0u) {
         if (in_tick != 0u || tick_pending != 0u) {
-            overrun = 1u;
+            overrun = 1u; /* the period ended while the tick ran, or before the main loop took it */
         }
         tick_pending = 1u;
     }
 }
 
-uint64_t ap_board_now(void)
+/* wraps and the counts into the period, consistent with each other */
+static uint32_t systick_read(uint32_t *into)
 {
     uint32_t w1, w2, cvr;
     do {
@@ -159,20 +237,38 @@ uint64_t ap_board_now(void)
         cvr = SYST_CVR;
         w2 = systick_wraps;
     } while (w1 != w2);
-    return (uint64_t)w1 * ((uint64_t)systick_reload + 1u) + (uint64_t)(systick_reload - cvr);
+    *into = systick_reload - cvr;
+    return w1;
+}
+
+uint64_t ap_board_now(void)
+{
+    uint32_t into, w = systick_read(&into);
+    return counts_base + (uint64_t)w * ((uint64_t)systick_reload + 1u) + into;
 }
 
 uint32_t ap_board_counts_per_ms(void) { return COUNTS_PER_MS; }
 
-int ap_hal_timer_start(uint16_t period_ms)
+uint32_t ap_hal_millis(void)
 {
-    uint32_t reload = (uint32_t)period_ms * COUNTS_PER_MS;
-    if (period_ms == 0u || reload - 1u > 0xFFFFFFu) {
+    uint32_t into, w = systick_read(&into);
+    return millis_base + w * period_ms + into / COUNTS_PER_MS;
+}
+
+int ap_hal_timer_start(uint16_t ms)
+{
+    uint32_t reload = (uint32_t)ms * COUNTS_PER_MS;
+    if (ms == 0u || reload - 1u > 0xFFFFFFu) {
         return -1;
     }
+    uint32_t m = ap_hal_millis();
+    uint64_t c = ap_board_now();
     SYST_CSR = 0u;
-    systick_wraps = 0u; /* the board's clock restarts with the task timer */
+    millis_base = m;
+    counts_base = c;
+    systick_wraps = 0u;
     systick_reload = reload - 1u;
+    period_ms = ms;
     SYST_RVR = systick_reload;
     SYST_CVR = 0u;
     tick_pending = 0u;
@@ -209,12 +305,22 @@ void uart0_rx_handler(void)
         }
     }
     UART_INTSTATUS = 2u;
+    /* QEMU's CMSDK UART holds one received byte and does not tell QEMU's main loop when the guest has
+     * read it, so the next byte waits for the main loop's next wake-up (about a millisecond). Re-arming
+     * a timer that expires at once wakes it: a byte every few microseconds instead (the SLCAN line runs
+     * 30x faster). On hardware this is a no-op (the timer counts, nothing listens). */
+#ifndef AP_NO_KICK
+    TIMER0_VALUE = 1u;
+#endif
 }
 
 static void uart_init(void)
 {
     UART_BAUDDIV = 16u; /* the smallest divider the CMSDK UART takes (QEMU paces nothing) */
     UART_CTRL = 0x1u | 0x2u | 0x8u;
+    TIMER0_RELOAD = 0xFFFFFFFFu;
+    TIMER0_VALUE = 0xFFFFFFFFu;
+    TIMER0_CTRL = 1u; /* counting, no interrupt */
     NVIC_ISER0 = 1u << UART0_RX_IRQ;
 }
 
@@ -301,6 +407,14 @@ static void nv_init(void)
             }
         }
     }
+    if (len < (int)NV_SIZE) {
+        /* a new or short image: the erased rest written out, as FileEeprom pads it */
+        uint32_t sk[2] = {(uint32_t)nv_fd, 0u};
+        uint32_t wr[3] = {(uint32_t)nv_fd, (uint32_t)(uintptr_t)nv, NV_SIZE};
+        if (semihost(SYS_SEEK, sk) != 0 || semihost(SYS_WRITE, wr) != 0) {
+            ap_board_log("pil-board: cannot write the --nv file\n");
+        }
+    }
 }
 
 uint16_t ap_hal_nv_size(void) { return (uint16_t)NV_SIZE; }
@@ -346,7 +460,10 @@ int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
 
 /* ---- counters, printed on the SLCAN close ---- */
 static uint64_t busy_counts, max_wake_counts;
-static uint32_t wakes, ticks;
+static uint32_t wakes, ticks, app_ticks;
+/* weak: a board test links the stub application, which has no counters */
+extern uint32_t ap_app_counters[AP_CNT_COUNT] __attribute__((weak));
+extern const char *ap_app_counter_name(int i) __attribute__((weak));
 
 static char *put_u(char *p, uint64_t v)
 {
@@ -401,9 +518,28 @@ void slcan_on_close(void)
     p = put_u(p, uart_overruns);
     p = put_s(p, ", \"nv_writes\": ");
     p = put_u(p, nv_writes);
+    p = put_s(p, ", \"app_ticks\": ");
+    p = put_u(p, app_ticks);
     p = put_s(p, "}\n");
     *p = '\0';
     ap_board_log(out);
+    /* the application's counters, when it has them (the stub has none) */
+    if (ap_app_counters != 0 && ap_app_counter_name != 0) {
+        ap_board_log("pil-app: {");
+        for (int i = 0; i < AP_CNT_COUNT; ++i) {
+            p = out;
+            if (i > 0) {
+                p = put_s(p, ", ");
+            }
+            p = put_s(p, "\"");
+            p = put_s(p, ap_app_counter_name(i));
+            p = put_s(p, "\": ");
+            p = put_u(p, ap_app_counters[i]);
+            *p = '\0';
+            ap_board_log(out);
+        }
+        ap_board_log("}\n");
+    }
 }
 
 /* ---- main loop ---- */
@@ -423,7 +559,11 @@ int main(void)
         int did;
         do {
             did = uart_service();
-            ap_app_poll();
+            int stepped = ap_app_poll();
+            if (stepped > 0) {
+                app_ticks += (uint32_t)stepped;
+                did = 1;
+            }
             if (tick_pending != 0u) {
                 tick_pending = 0u;
                 in_tick = 1u;
@@ -442,7 +582,9 @@ int main(void)
         /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it */
         __asm__ volatile("cpsid i" ::: "memory");
         if (rxb_tail == rxb_head && tick_pending == 0u && slcan_tx_pending() == 0u) {
+#ifndef AP_NO_WFI
             __asm__ volatile("wfi" ::: "memory");
+#endif
         }
         __asm__ volatile("cpsie i" ::: "memory");
     }
