@@ -6,9 +6,12 @@ legs, rudder travel per hour, the largest rudder order rate from tick to tick, s
 and overlaid plots) beside the run folders.
 
     .venv/bin/python bench/bench_laws.py [--out runs/bench-laws] [--only law-presses,law-turns-100]
-                                         [--laws paper,planned] [--table-only] [--json]
+                                         [--laws paper,planned] [--weather auto] [--seeds 16,17,18]
+                                         [--table-only] [--json]
 
 `--laws` defaults to every law `stand run --law` accepts (only `paper` before the planned law lands).
+`--weather` sets the planned law's weather setting (`stand run --weather`; the paper's law has none);
+`--seeds` runs each scenario with each seed (`stand run --seed`; folders `NAME/LAW/seed-N`, a row per seed).
 `--table-only` rebuilds the table from run folders already there. Runs are lockstep, embedded, sequential
 (the machine is shared): about 10-40 s of wall time per run.
 """
@@ -49,10 +52,15 @@ def scenario_names() -> list[str]:
     return [p.stem for p in S.shipped() if p.stem.startswith(PREFIX)]
 
 
-def run_one(name: str, law: str, folder: Path, with_law_option: bool) -> dict[str, Any]:
+def run_one(name: str, law: str, folder: Path, with_law_option: bool, weather: str | None = None,
+            seed: int | None = None) -> dict[str, Any]:
     argv = ["run", name, "--out", str(folder), "--json", "--no-progress"]
     if with_law_option:
         argv += ["--law", law]
+    if weather is not None and law != "paper":
+        argv += ["--weather", weather]
+    if seed is not None:
+        argv += ["--seed", str(seed)]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         rc = stand_cli.main(argv)
@@ -122,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/bench-laws"), help="where the run folders go")
     ap.add_argument("--only", help="comma-separated scenario names (default: every law-* scenario)")
     ap.add_argument("--laws", help="comma-separated laws (default: every law `stand run --law` accepts)")
+    ap.add_argument("--weather", help="the planned law's weather: off | 1..7 | auto (default: scenario's)")
+    ap.add_argument("--seeds", help="comma-separated seeds, a run of each scenario and law per seed")
     ap.add_argument("--table-only", action="store_true", help="rebuild the table from the run folders there")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = ap.parse_args(argv)
@@ -141,26 +151,39 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_laws: stand run does not offer law {', '.join(missing)} "
               f"(offered: {', '.join(offered)})", file=sys.stderr)
         return 2
+    seeds: list[int | None] = [None]
+    if args.seeds:
+        try:
+            seeds = [int(x) for x in args.seeds.split(",")]
+        except ValueError:
+            print(f"bench_laws: --seeds {args.seeds!r}: comma-separated integers expected", file=sys.stderr)
+            return 2
+    if args.weather is not None and args.weather not in ("off", "auto", *map(str, range(1, 8))):
+        print(f"bench_laws: --weather {args.weather!r}: off, 1..7 or auto expected", file=sys.stderr)
+        return 2
     results: dict[str, dict[str, Any]] = {}
     rows = []
     for name in names:
-        results[name] = {}
-        for law in laws:
-            folder = args.out / name / law
-            if not args.table_only:
-                t0 = time.perf_counter()
-                run_one(name, law, folder, law_option)
-                print(f"{name} ({law}): {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
-            mp = folder / "metrics.json"
-            if not mp.exists():
-                continue
-            f = figures(json.loads(mp.read_text(encoding="utf-8")))
-            results[name][law] = f
-            rows.append(row(name, law, f))
-        done = [law for law in laws if law in results[name]]
-        if len(done) >= 2 and not args.table_only:
-            a, b = done[0], done[1]
-            compare(args.out / name / a, args.out / name / b, a, b)
+        for seed in seeds:
+            key = name if seed is None else f"{name} seed {seed}"
+            results[key] = {}
+            for law in laws:
+                folder = args.out / name / law if seed is None else args.out / name / law / f"seed-{seed}"
+                label = law if args.weather is None or law == "paper" else f"{law}, weather {args.weather}"
+                if not args.table_only:
+                    t0 = time.perf_counter()
+                    run_one(name, law, folder, law_option, args.weather, seed)
+                    print(f"{key} ({label}): {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
+                mp = folder / "metrics.json"
+                if not mp.exists():
+                    continue
+                f = figures(json.loads(mp.read_text(encoding="utf-8")))
+                results[key][law] = f
+                rows.append(row(key, label, f))
+            done = [law for law in laws if law in results[key]]
+            if len(done) >= 2 and not args.table_only and seed is None:
+                a, b = done[0], done[1]
+                compare(args.out / name / a, args.out / name / b, a, b)
     if args.json:
         print(json.dumps({"laws": list(laws), "scenarios": results}))
     else:

@@ -256,14 +256,14 @@ static int32_t planned_turn_rate(const ap_state_t *st)
     return ap_lshift32(st->rot_step, AP_RQ);
 }
 
-static void planned_engage(ap_state_t *st)
+static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
 {
     st->pr = FINE(st->heading);
     st->rr = 0;
     st->rem = 0;
     st->fb = 0;
     st->hr = 0;
-    st->wdb = 0;
+    st->wdb = ap_sub32(0, ap_lshift32(cfg->sa0, AP_HOLD_SHIFT)); /* automatic weather: the calm law first */
     st->sr = 0;
     st->sr2 = 0;
     st->se = 0;
@@ -396,6 +396,10 @@ static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_
     st->sr = ap_add32(st->sr, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->sr), cfg->sf_m, cfg->sf_s));
     st->sr2 = ap_add32(st->sr2, ap_mul_shift32(ap_sub32(st->sr, st->sr2), cfg->sw_m, cfg->sw_s));
     if (turning_ref == 0) {
+        if (st->mode == AP_MODE_TURN) {
+            /* the turn has just ended: the calm law brings it home (the sea law held off again) */
+            st->wdb = ap_sub32(0, ap_lshift32(cfg->sa0, AP_HOLD_SHIFT));
+        }
         st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(ap_sub32(st->sr, st->sr2)), st->wdb),
                                                              AP_WDB_SHIFT));
     }
@@ -601,7 +605,7 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     st->offh_ticks = 0;
     st->steer_model = st->u;
     st->steer_ticks = 0;
-    planned_engage(st);
+    planned_engage(cfg, st);
 }
 
 /* ---- firmware/core/trial.py: the TRIAL mode (sea-trial rudder pattern) ----------------------------- */

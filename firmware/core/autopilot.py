@@ -150,7 +150,7 @@ def _engage(cfg: Config, st: State) -> None:
     st.offh_ticks = 0
     st.steer_model = st.u
     st.steer_ticks = 0
-    engage(st)
+    engage(cfg, st)
 
 
 def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_ok: bool) -> None:

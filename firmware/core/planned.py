@@ -52,6 +52,7 @@ from .io import (
     HEADING_FULL,
     ISHIFT,
     MAX_POINTS,
+    MODE_TURN,
     RAD_SHIFT,
     REM_MAX,
     RQ,
@@ -65,6 +66,7 @@ from .io import (
 
 WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+HOLD_SHIFT = 2  # the sea law held off after engage and a turn: the yaw activity restarts at -sa0 << 2
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -109,14 +111,15 @@ def turn_rate(st: State) -> int:
     return lshift32(st.rot_step, RQ)
 
 
-def engage(st: State) -> None:
-    """The reference starts at the ship's heading, at rest; the integrator is seeded by the caller."""
+def engage(cfg: Config, st: State) -> None:
+    """The reference starts at the ship's heading, at rest; the integrator is seeded by the caller. The
+    automatic weather's yaw activity starts below its threshold: the calm law steers the first minutes."""
     st.pr = st.heading << FINE_SHIFT
     st.rr = 0
     st.rem = 0
     st.fb = 0
     st.hr = 0
-    st.wdb = 0
+    st.wdb = sub32(0, lshift32(cfg.sa0, HOLD_SHIFT))
     st.sr = 0
     st.sr2 = 0
     st.se = 0
@@ -269,6 +272,9 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
     st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
     st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
     if turning == 0:
+        if st.mode == MODE_TURN:
+            # the turn has just ended: the calm law brings it home (the sea law held off again)
+            st.wdb = sub32(0, lshift32(cfg.sa0, HOLD_SHIFT))
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
     w = clamp(mul_shift32(sub32(st.wdb, cfg.sa0), cfg.sag_m, cfg.sag_s), 0, 256)

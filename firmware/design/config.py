@@ -37,10 +37,10 @@ KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feed
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
-SEA_OMEGA = 0.35  # its omega_n: this fraction of the calm design's
-SEA_ZETA = 0.7  # its damping ratio
-HELM_TAU_S = 30.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm)
-SEA_WAVE_TAU_S = 20.0  # the sea law's second wave filter stage (and the heading error's filter)
+SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
+SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, planned.HOLD_SHIFT)
+HELM_TAU_S = 39.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm; was 30)
+SEA_WAVE_TAU_S = 27.0  # the sea law's second wave filter stage (and the heading error's filter; was 20)
 SEA_RATE_TAU_S = 3.0  # the yaw-activity detector's rate filter (against the gyro's noise)
 SEA_ACT0_DEG_S = 0.003  # yaw activity (mean |rate error|) up to which the law is the calm one
 SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full

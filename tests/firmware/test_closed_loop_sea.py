@@ -21,7 +21,8 @@ WIRE = 1e-4  # rad per wire unit
 ROT = 3.125e-8  # rad/s per wire unit
 
 
-def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int = 16) -> dict[str, float]:
+def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int = 16,
+         turn_s: float | None = None, turn_deg: float = 45.0) -> dict[str, float]:
     settings = DEFAULTS.with_changes(rudder_limit=1745, gear_rate=50, weather=weather)
     d = design_for("linearized", settings=settings)
     cfg, st, inp, out = d.config, State(), Inputs(), Outputs()
@@ -33,6 +34,9 @@ def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int =
     errs: list[float] = []
     orders: list[int] = []
     n = int(seconds / d.ts)
+    kt = n + 1 if turn_s is None else int(turn_s / d.ts)
+    hts = 90.0
+    over = 0.0
     for k in range(n):
         for f in ("heading_fresh", "rot_fresh", "stw_fresh", "rudder_fresh"):
             setattr(inp, f, 0)
@@ -46,6 +50,9 @@ def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int =
             elif r.kind == "rudder":
                 inp.rudder, inp.rudder_fresh = int(round(v["angle"] / WIRE)), 1
         inp.cmd, inp.cmd_arg = (io.CMD_ENGAGE, 0) if k == 5 else (io.CMD_NONE, 0)
+        if k == kt:
+            hts = 90.0 + turn_deg
+            inp.cmd, inp.cmd_arg = io.CMD_SET_HEADING, int(round(math.radians(hts) / WIRE))
         step(cfg, st, inp, out)
         orders.append(out.rudder_order)
         order = out.rudder_order * WIRE if out.rudder_order_valid else None
@@ -53,15 +60,21 @@ def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int =
         angle = plant.gear.angle
         if k > 5:
             travel += abs(angle - last)
-            e = (math.degrees(s.heading) - 90.0 + 180.0) % 360.0 - 180.0
-            errs.append(e)
+            e = (math.degrees(s.heading) - hts + 180.0) % 360.0 - 180.0
+            if k < kt:
+                errs.append(e)
+            else:
+                over = max(over, e if turn_deg > 0 else -e)
         last = angle
     hours = (n - 6) * d.ts / 3600.0
     return {
         "travel_deg_h": math.degrees(travel) / hours,
         "rms_deg": math.sqrt(sum(e * e for e in errs) / len(errs)),
         "max_deg": max(abs(e) for e in errs),
+        "max_first_300s_deg": max(abs(e) for e in errs[: int(300.0 / d.ts)]),
+        "overshoot_deg": over,
         "orders": float(hash(tuple(orders))),
+        "orders_first_30s": float(hash(tuple(orders[: int(36.0 / d.ts)]))),
     }
 
 
@@ -88,3 +101,22 @@ def test_sea_law_is_off_in_calm_water() -> None:
     off, auto = _run(0, 0, 300.0), _run(io.WEATHER_AUTO, 0, 300.0)
     assert auto["orders"] == off["orders"]
     assert auto["travel_deg_h"] == off["travel_deg_h"]
+
+
+def test_sea_law_holds_off_after_engage() -> None:
+    """Engaging in sea state 6 (0.8 U_nom, the weather helm about 4.5 deg not yet known): the calm law steers
+    the first minute (the yaw activity restarts below its threshold, `planned.HOLD_SHIFT`), tick for tick the
+    orders of weather = off, and the sea law comes in once the weather helm is found. Before (main 811443b)
+    the engage transient itself tripped the detector after 20 s: the weak sea law let the error grow to
+    6.8 deg in the first 5 minutes (now 4.1; the calm law alone 2.9), the calm law had to come back."""
+    off, auto = _run(0, 6, 300.0, speed=5.6), _run(io.WEATHER_AUTO, 6, 300.0, speed=5.6)
+    assert auto["orders_first_30s"] == off["orders_first_30s"]
+    assert auto["max_first_300s_deg"] <= 5.0, auto
+
+
+def test_sea_law_turn_in_sea_state_4_does_not_overshoot() -> None:
+    """A +45 deg change in sea state 4 at 1.0 U_nom with weather = auto: the calm law brings the turn home
+    (held off at the turn's end like after engage) before the sea law comes in again. Before (main 811443b)
+    the sea law's weak feedback let the ship lag the reference and overshoot by 5.4 deg (seed 18)."""
+    auto = _run(io.WEATHER_AUTO, 4, 1320.0, speed=7.0, seed=18, turn_s=600.0)
+    assert auto["overshoot_deg"] <= 1.0, auto

@@ -14,7 +14,7 @@ from stand.scenario import ScenarioError, dumps, loads
 
 SEA = """
 name = "weather"
-duration_s = 60
+duration_s = 180
 seed = 3
 [initial]
 lat = 38.0
@@ -74,7 +74,8 @@ def test_run_with_weather_auto_boots_the_sea_law_and_records_it(tmp_path, capsys
         assert ("weather = \"auto\"" in (out / "scenario.toml").read_text()) == (weather == "auto")
         assert "weather" in (out / "report.md").read_text()
         runs[weather] = m
-    # the sea law steers differently from the default in a seaway
+    # the sea law steers differently from the default in a seaway (after the calm law's first minute from
+    # engage: planned.HOLD_SHIFT, core change 11)
     assert runs["auto"]["rudder_travel_deg"] != runs["off"]["rudder_travel_deg"]
 
 
