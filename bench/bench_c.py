@@ -2,7 +2,10 @@
 step on the Cortex-M4 (QEMU mps2-an386, -icount shift=0, SysTick), nanoseconds per step on the host, beside
 the Python core on the same inputs (the baseline).
 
-    .venv/bin/python bench/bench_c.py [--json]
+    .venv/bin/python bench/bench_c.py [--weather auto] [--json]
+
+`--weather auto`: the shipped vectors' inputs re-run on their configurations with `weather = 8` (the sea law's
+detector and helm observer, which run only with the automatic weather setting), checked bit-exact as well.
 
 Goals (issue 7): flash <= 4 KiB, RAM state <= 256 bytes, <= 2,000 instructions per step.
 """
@@ -136,14 +139,33 @@ def python_ns(core: harness.CCore, vector_files: list[Path]) -> float:
     return round(sum(results) / len(results), 1)
 
 
+def with_weather(core: harness.CCore, vecs: list[Path], weather: int, tmp: Path) -> list[Path]:
+    """The vector files rewritten with ``weather`` in their configuration (the default one when they have
+    none), the same inputs and boot alarms."""
+    out = []
+    for p in vecs:
+        vec = harness.read_vectors(p, core)
+        cfg = eq.default_config() if vec.config is None else eq.config_from_values(core, vec.config)
+        cfg.weather = weather
+        q = tmp / p.name
+        eq.write_segment_vectors(core, q, cfg, vec.inputs, vec.boot_alarms)
+        out.append(q)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--weather", choices=("auto",), help="re-run the vectors with weather = auto (8)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     harness.make("all")
     core = harness.load(build=False)
     vecs = sorted((C / "vectors").glob("*.apv"))
+    wtmp = tempfile.TemporaryDirectory()
+    if args.weather == "auto":
+        vecs = with_weather(core, vecs, io.WEATHER_AUTO, Path(wtmp.name))
     fig: dict[str, object] = {
+        "weather": args.weather or "as shipped",
         "vectors": [p.name for p in vecs],
         "ticks": sum(len(harness.read_vectors(p, core).inputs) for p in vecs),
     }

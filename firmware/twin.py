@@ -32,7 +32,6 @@ from firmware.core import io as cio
 from firmware.core import trial as ctr
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
-from firmware.core.planned import HOLD_SHIFT
 from firmware.design.config import (
     ACCEL_FRACTION,
     HELM_TAU_S,
@@ -41,6 +40,7 @@ from firmware.design.config import (
     SEA_ACT1_DEG_S,
     SEA_ERR1_DEG,
     SEA_ERR2_DEG,
+    SEA_HOLD,
     SEA_RATE_TAU_S,
     SEA_WAVE_TAU_S,
     WAVE_TAU_S,
@@ -222,7 +222,7 @@ class Twin:
         self.steer_model = self.u
         self.steer_ticks = 0
         self.pr, self.rr, self.rem, self.fb, self.hr = self.heading, 0.0, 0.0, 0.0, 0.0
-        self.wdb = -math.radians(SEA_ACT0_DEG_S) * (1 << HOLD_SHIFT)  # the sea law held off after engage
+        self.wdb = -math.radians(SEA_ACT0_DEG_S) * SEA_HOLD  # the sea law held off after engage
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
 
@@ -505,7 +505,7 @@ class Twin:
         self.sr2 += self.sw * (self.sr - self.sr2)
         if not turning:
             if self.mode == cio.MODE_TURN:  # the turn has just ended: the calm law brings it home
-                self.wdb = -math.radians(SEA_ACT0_DEG_S) * (1 << HOLD_SHIFT)
+                self.wdb = -math.radians(SEA_ACT0_DEG_S) * SEA_HOLD
             self.wdb += (abs(self.sr - self.sr2) - self.wdb) / 1024.0
         self.se += self.sw * (e - self.se)
         a0, a1 = math.radians(SEA_ACT0_DEG_S), math.radians(SEA_ACT1_DEG_S)

@@ -263,7 +263,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->rem = 0;
     st->fb = 0;
     st->hr = 0;
-    st->wdb = ap_sub32(0, ap_lshift32(cfg->sa0, AP_HOLD_SHIFT)); /* automatic weather: the calm law first */
+    st->wdb = cfg->swh; /* automatic weather: the calm law first (hold-off) */
     st->sr = 0;
     st->sr2 = 0;
     st->se = 0;
@@ -398,7 +398,7 @@ static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_
     if (turning_ref == 0) {
         if (st->mode == AP_MODE_TURN) {
             /* the turn has just ended: the calm law brings it home (the sea law held off again) */
-            st->wdb = ap_sub32(0, ap_lshift32(cfg->sa0, AP_HOLD_SHIFT));
+            st->wdb = cfg->swh;
         }
         st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(ap_sub32(st->sr, st->sr2)), st->wdb),
                                                              AP_WDB_SHIFT));

@@ -53,7 +53,8 @@
     A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
     A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
     S(int32_t, qf_m) S(uint8_t, qf_s) S(int32_t, sf_m) S(uint8_t, sf_s) S(int32_t, sw_m) S(uint8_t, sw_s) \
-    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s)
+    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s) \
+    S(int32_t, swh)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \

@@ -172,6 +172,7 @@ class Config:
         "turn_mode", "radius",
         "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
         "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
+        "swh",
     )
 
     def __init__(self) -> None:
@@ -262,6 +263,7 @@ class Config:
         self.se2 = 0  # the low-frequency heading error (fine) at which the calm law is back in full
         self.seg_m = 0  # (se2 - |error|) -> 0..256 between se1 and se2
         self.seg_s = 0
+        self.swh = 0  # the yaw activity the sea law restarts at after engage and a turn (hold-off; < sa0)
 
 
 class State:

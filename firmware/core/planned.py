@@ -66,7 +66,6 @@ from .io import (
 
 WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
-HOLD_SHIFT = 2  # the sea law held off after engage and a turn: the yaw activity restarts at -sa0 << 2
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -119,7 +118,7 @@ def engage(cfg: Config, st: State) -> None:
     st.rem = 0
     st.fb = 0
     st.hr = 0
-    st.wdb = sub32(0, lshift32(cfg.sa0, HOLD_SHIFT))
+    st.wdb = cfg.swh
     st.sr = 0
     st.sr2 = 0
     st.se = 0
@@ -274,7 +273,7 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
     if turning == 0:
         if st.mode == MODE_TURN:
             # the turn has just ended: the calm law brings it home (the sea law held off again)
-            st.wdb = sub32(0, lshift32(cfg.sa0, HOLD_SHIFT))
+            st.wdb = cfg.swh
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
     w = clamp(mul_shift32(sub32(st.wdb, cfg.sa0), cfg.sag_m, cfg.sag_s), 0, 256)

@@ -38,7 +38,7 @@ TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
 SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
-SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, planned.HOLD_SHIFT)
+SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, SEA_HOLD)
 HELM_TAU_S = 39.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm; was 30)
 SEA_WAVE_TAU_S = 27.0  # the sea law's second wave filter stage (and the heading error's filter; was 20)
 SEA_RATE_TAU_S = 3.0  # the yaw-activity detector's rate filter (against the gyro's noise)
@@ -46,6 +46,7 @@ SEA_ACT0_DEG_S = 0.003  # yaw activity (mean |rate error|) up to which the law i
 SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
 SEA_ERR1_DEG = 2.5  # low-frequency heading error where the sea law starts to give way to the calm one
 SEA_ERR2_DEG = 5.0  # and where the calm law is back in full
+SEA_HOLD = 4.0  # after engage and a turn the yaw activity restarts at -4 SEA_ACT0 (Config.swh): the calm law
 ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
 
 
@@ -125,6 +126,7 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.sw_m, cfg.sw_s = to_mant_shift(1.0 - math.exp(-ts / SEA_WAVE_TAU_S))
     a0 = math.radians(SEA_ACT0_DEG_S) * rate_q
     cfg.sa0 = int(round(a0))
+    cfg.swh = -int(round(SEA_HOLD * a0))
     cfg.sag_m, cfg.sag_s = to_mant_shift(256.0 / (math.radians(SEA_ACT1_DEG_S) * rate_q - a0))
     cfg.se2 = int(round(math.radians(SEA_ERR2_DEG) * FINE_PER_RAD))
     cfg.seg_m, cfg.seg_s = to_mant_shift(256.0 / (math.radians(SEA_ERR2_DEG - SEA_ERR1_DEG) * FINE_PER_RAD))

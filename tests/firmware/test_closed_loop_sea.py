@@ -105,10 +105,10 @@ def test_sea_law_is_off_in_calm_water() -> None:
 
 def test_sea_law_holds_off_after_engage() -> None:
     """Engaging in sea state 6 (0.8 U_nom, the weather helm about 4.5 deg not yet known): the calm law steers
-    the first minute (the yaw activity restarts below its threshold, `planned.HOLD_SHIFT`), tick for tick the
-    orders of weather = off, and the sea law comes in once the weather helm is found. Before (main 811443b)
-    the engage transient itself tripped the detector after 20 s: the weak sea law let the error grow to
-    6.8 deg in the first 5 minutes (now 4.1; the calm law alone 2.9), the calm law had to come back."""
+    the first minute (the yaw activity restarts below its threshold: `Config.swh`, design `SEA_HOLD`), tick
+    for tick the orders of weather = off, and the sea law comes in once the weather helm is found. Before
+    (main 811443b) the engage transient itself tripped the detector after 20 s: the weak sea law let the error
+    grow to 6.8 deg in the first 5 minutes (now 4.1; the calm law alone 2.9), the calm law had to return."""
     off, auto = _run(0, 6, 300.0, speed=5.6), _run(io.WEATHER_AUTO, 6, 300.0, speed=5.6)
     assert auto["orders_first_30s"] == off["orders_first_30s"]
     assert auto["max_first_300s_deg"] <= 5.0, auto

@@ -75,7 +75,7 @@ def test_run_with_weather_auto_boots_the_sea_law_and_records_it(tmp_path, capsys
         assert "weather" in (out / "report.md").read_text()
         runs[weather] = m
     # the sea law steers differently from the default in a seaway (after the calm law's first minute from
-    # engage: planned.HOLD_SHIFT, core change 11)
+    # engage: Config.swh, core change 11)
     assert runs["auto"]["rudder_travel_deg"] != runs["off"]["rudder_travel_deg"]
 
 

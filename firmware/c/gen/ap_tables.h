@@ -78,7 +78,6 @@
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
 #define AP_PULL_SHIFT 12
-#define AP_HOLD_SHIFT 2
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
@@ -185,6 +184,7 @@
     .se2 = 3574434, \
     .seg_m = 629973758, \
     .seg_s = 42, \
+    .swh = -219613, \
 }
 
 #endif
