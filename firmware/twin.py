@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 from firmware.core import io as cio
+from firmware.core import track as ctk
 from firmware.core import trial as ctr
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
@@ -121,6 +122,20 @@ class Twin:
         self.rot_preset_w = _iclamp(cfg.rot_preset, ROT_MIN, ROT_MAX)
         self.turn_mode = cio.TURN_RADIUS if cfg.turn_mode == cio.TURN_RADIUS else cio.TURN_RATE
         self.radius_w = _iclamp(cfg.radius, cio.RADIUS_MIN, cio.RADIUS_MAX)  # m
+        # NAV mode (firmware/core/track.py) in floats: the plotter's track (m, rad), its ages, the integral
+        self.xte = 0.0
+        self.xte_age = cio.AGE_MAX
+        self.btk = self.bwp = self.dwp = self.bnx = 0.0
+        self.nxv = False
+        self.narr = 0
+        self.nav_age = cio.AGE_MAX
+        self.nbeta = 0.0
+        self.ntr = ctk.NTR_TRACK
+        self.ntk = 0.0
+        self.nev = 0
+        self.xte_limit_w = _iclamp(abs(cfg.xte_limit), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
+        self.nla_w = 0
+        self._set_lookahead(cfg.lookahead)
         self.thr = [t * STW_M_S for t in cfg.thr[: cfg.n_points - 1]]
         self.hyst = cfg.hyst * STW_M_S
         self.steer_rate = cfg.steer_rate * FINE_RAD
@@ -168,9 +183,91 @@ class Twin:
     def rot(self) -> float:
         return self.rot_preset_w * ROT_RAD_S
 
+    def _set_lookahead(self, arg: int) -> None:
+        a = abs(arg)
+        self.nla_w = _iclamp(a, ctk.NAV_LA_MIN, cio.LOOKAHEAD_MAX) if a != 0 else 0
+
+    def _position_ok(self) -> bool:
+        return self.xte_age <= self.cfg.nav_timeout and self.nav_age <= self.cfg.nav_timeout
+
+    def _set_heading(self, h: float) -> None:
+        """The planned law's absolute heading to steer, the short way (planned.set_heading)."""
+        self.hts = h % TWO_PI
+        d = _wrap(self.hts - self.pr)
+        self.rem = math.pi if d <= -math.pi + 1e-12 else d
+
+    def _nav(self) -> int:
+        """NAV mode in floats (firmware/core/track.py step): line of sight with the integral, the wheel-over
+        point, the turn on the radius; returns the alarm bits of the conditions now."""
+        cfg = self.cfg
+        al = 0
+        if not self._position_ok():
+            self.mode, self.ntr = cio.MODE_AUTO, ctk.NTR_TRACK
+            self.nev |= ctk.NEV_LOST
+            self._set_heading(self.hts)
+            return al
+        arrived = self.narr & (cio.NAV_ARRIVAL | cio.NAV_PERPENDICULAR)
+        if arrived and not self.nxv and self.ntr != ctk.NTR_TURN:
+            self.mode, self.ntr = cio.MODE_AUTO, ctk.NTR_TRACK
+            self.nev |= ctk.NEV_END
+            self._set_heading(self.btk)
+            return al
+        p = self.point
+        if self.ntr == ctk.NTR_TURN:
+            al |= cio.ALARM_WHEEL_OVER
+            if self.rem == 0 and self.rr == 0:
+                self.ntr = ctk.NTR_AFTER
+        elif (self.ntr == ctk.NTR_TRACK and self.nxv
+              and abs(_wrap(self.bnx - self.btk)) >= ctk.NAV_TURN_MIN * WIRE_RAD):
+            a = min(abs(_wrap(self.bnx - self.btk)), ctk.NAV_TURN_MAX * WIRE_RAD)
+            along = self.dwp * math.cos(_wrap(self.bwp - self.btk))
+            c_rm, _ = self._at_speed()
+            r = max(1e-9, min(self.stw / self.radius_w, c_rm * self.rudder_limit))
+            d_wo = self.stw / r * math.sin(a) / (1.0 + math.cos(a)) + self.stw * cfg.nld[p]
+            if along <= d_wo:
+                d = _wrap(self.bnx - self.btk)
+                self.ntr, self.ntk = ctk.NTR_TURN, self.bnx
+                self.nbeta *= math.cos(d)
+                self.hts = self.bnx
+                dd = _wrap(self.hts - self.pr)
+                if d < 0 and dd > 0:
+                    dd -= TWO_PI
+                if d >= 0 and dd < 0:
+                    dd += TWO_PI
+                self.rem = dd
+                al |= cio.ALARM_WHEEL_OVER
+            elif along <= d_wo + self.stw * ctk.NAV_WARN_S:
+                al |= cio.ALARM_COURSE_CHANGE
+        if self.ntr == ctk.NTR_AFTER and abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
+            self.ntr = ctk.NTR_TRACK
+        if self.ntr != ctk.NTR_TURN:
+            bt, e = self.btk, self.xte
+            if self.ntr == ctk.NTR_AFTER:
+                bt, e = self.ntk, self.dwp * math.sin(_wrap(self.ntk - self.bwp))
+            if self.nla_w:
+                dl = float(self.nla_w)
+            else:
+                dl = _clamp(cfg.nl0[p] + self.stw * cfg.nlt[p], ctk.NAV_DMIN / 100.0, ctk.NAV_XMAX / 100.0)
+            corr = _clamp(math.atan2(e, dl), -ctk.NAV_LOS_MAX * FINE_RAD, ctk.NAV_LOS_MAX * FINE_RAD)
+            if self.heading_ok and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
+                ki = cfg.ni_m[p] / 2.0 ** cfg.ni_s[p] * FINE_RAD * 100.0  # rad per tick per m
+                bmax = cfg.nbmax * FINE_RAD
+                self.nbeta = _clamp(self.nbeta - ki * e, -bmax, bmax)
+            h = (bt - corr + self.nbeta) % TWO_PI
+            if abs(_wrap(h - self.hts)) >= ctk.NAV_STEP * WIRE_RAD:
+                self._set_heading(h)
+            if self.heading_ok and abs(_wrap(self.heading - bt)) > cfg.ncdl * WIRE_RAD:
+                al |= cio.ALARM_COURSE_DIFF
+        if abs(self.xte) > self.xte_limit_w:
+            al |= cio.ALARM_XTE
+        if self.stw * 100.0 < cfg.numin - _EPS:
+            al |= cio.ALARM_LOW_SPEED
+        return al
+
     def _turn_rate(self) -> float:
-        """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode."""
-        if self.turn_mode == cio.TURN_RADIUS:
+        """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode (and in a
+        NAV turn)."""
+        if self.turn_mode == cio.TURN_RADIUS or (self.mode == cio.MODE_NAV and self.ntr != ctk.NTR_TRACK):
             return self.stw / self.radius_w
         return self.rot
 
@@ -287,7 +384,12 @@ class Twin:
         self.e = -e
 
     def _command(self, cmd: int, arg: int) -> None:
-        auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN)
+        auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN, cio.MODE_NAV)
+        if self.mode == cio.MODE_NAV and cmd in (cio.CMD_ENGAGE, cio.CMD_SET_HEADING, cio.CMD_CHANGE_HEADING,
+                                                 cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
+            self.mode, self.ntr = cio.MODE_AUTO, ctk.NTR_TRACK  # a heading order in NAV: heading mode
+            if cmd == cio.CMD_ENGAGE:
+                return
         if self.mode == cio.MODE_TRIAL and cmd in (cio.CMD_STANDBY, cio.CMD_SET_HEADING,
                                                    cio.CMD_CHANGE_HEADING, cio.CMD_TRIAL,
                                                    cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
@@ -326,6 +428,7 @@ class Twin:
             self.u = self.order
         elif cmd == cio.CMD_ACK:
             self.unacked = 0
+            self.nev = 0
         elif cmd == cio.CMD_SET_ROT:
             self.rot_preset_w = _iclamp(abs(arg), ROT_MIN, ROT_MAX)
             self.dirty = True
@@ -355,6 +458,21 @@ class Twin:
             if arg in (cio.TURN_RATE, cio.TURN_RADIUS):
                 self.turn_mode = arg
                 self.dirty = True
+        elif cmd == cio.CMD_NAV:
+            if self.mode != cio.MODE_NAV:
+                ok = self.heading_ok and self._position_ok() and self.cfg.law == cio.LAW_PLANNED
+                if ok and not auto:
+                    self._engage()
+                if ok:
+                    self.mode, self.ntr, self.nbeta, self.nev = cio.MODE_NAV, ctk.NTR_TRACK, 0.0, 0
+                else:
+                    self.refused = True
+        elif cmd == cio.CMD_SET_XTE_LIMIT:
+            self.xte_limit_w = _iclamp(abs(arg), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
+            self.dirty = True
+        elif cmd == cio.CMD_SET_LOOKAHEAD:
+            self._set_lookahead(arg)
+            self.dirty = True
 
     # ---- the control law -------------------------------------------------------------------------------
     def _setpoint_path(self) -> None:
@@ -546,8 +664,12 @@ class Twin:
 
     # ---- one tick ------------------------------------------------------------------------------------------
     def step_si(self, heading: float | None, stw: float | None, rudder: float | None,
-                rot: float | None = None, cmd: int = 0, arg: int = 0, overrun: bool = False) -> None:
-        """One tick: each sample (rad, m/s, rad, rad/s) or None when no fresh one arrived."""
+                rot: float | None = None, cmd: int = 0, arg: int = 0, overrun: bool = False,
+                xte: float | None = None,
+                nav: tuple[float, float, float, float | None, int] | None = None) -> None:
+        """One tick: each sample (rad, m/s, rad, rad/s) or None when no fresh one arrived; the plotter's
+        cross-track error (m, positive right of the track) and navigation data (track bearing, bearing and
+        distance to the destination, the next leg's bearing or None, the arrival bits)."""
         cfg = self.cfg
         self.refused = False
         self.dirty = False
@@ -573,6 +695,19 @@ class Twin:
             self.rudder, self.rudder_age = rudder, 0
         elif self.rudder_age < cio.AGE_MAX:
             self.rudder_age += 1
+        if xte is not None:
+            self.xte, self.xte_age = _clamp(xte, -ctk.NAV_XMAX / 100.0, ctk.NAV_XMAX / 100.0), 0
+        elif self.xte_age < cio.AGE_MAX:
+            self.xte_age += 1
+        if nav is not None:
+            self.btk, self.bwp = nav[0] % TWO_PI, nav[1] % TWO_PI
+            self.dwp = _clamp(nav[2], 0.0, ctk.NAV_XMAX / 100.0)
+            self.nxv = nav[3] is not None
+            self.bnx = (nav[3] or 0.0) % TWO_PI
+            self.narr = nav[4] & (cio.NAV_ARRIVAL | cio.NAV_PERPENDICULAR)
+            self.nav_age = 0
+        elif self.nav_age < cio.AGE_MAX:
+            self.nav_age += 1
         if moved:
             self.freeze_ticks = 0
         elif self.freeze_ticks < cfg.freeze_window:
@@ -610,6 +745,8 @@ class Twin:
                 if frozen_hdg:
                     active |= cio.ALARM_HEADING_FROZEN
         elif cfg.law == cio.LAW_PLANNED:
+            if self.mode == cio.MODE_NAV:
+                active |= self._nav()
             self._planned()
             self.sp = self.pr
             if self.heading_ok:
@@ -618,7 +755,8 @@ class Twin:
                 active |= cio.ALARM_HEADING_LOST
                 if frozen_hdg:
                     active |= cio.ALARM_HEADING_FROZEN
-            self.mode = cio.MODE_TURN if (self.rem != 0 or self.rr != 0) else cio.MODE_AUTO
+            if self.mode != cio.MODE_NAV:
+                self.mode = cio.MODE_TURN if (self.rem != 0 or self.rr != 0) else cio.MODE_AUTO
         else:
             self._setpoint_path()
             dp = self.d.discrete[self.point]
@@ -638,7 +776,11 @@ class Twin:
             self.mode = cio.MODE_TURN if self.ramp != self.hts else cio.MODE_AUTO
 
         self.offh = False
-        if self.mode in (cio.MODE_AUTO, cio.MODE_TURN):
+        if self.nev & ctk.NEV_END:
+            active |= cio.ALARM_END_OF_TRACK
+        if self.nev & ctk.NEV_LOST:
+            active |= cio.ALARM_POSITION_LOST
+        if self.mode in (cio.MODE_AUTO, cio.MODE_TURN, cio.MODE_NAV):
             # the core's rule: the heading error as reported (whole wire units) above the limit (wire units)
             if self.heading_ok and math.floor(abs(self.e) / WIRE_RAD + 0.5) > self.off_heading_limit_w:
                 self.offh = True

@@ -86,6 +86,9 @@ class TwinCore:
             inp.rudder * WIRE_RAD if inp.rudder_fresh else None,
             inp.rot * ROT_RAD_S if inp.rot_fresh else None,
             int(inp.cmd), int(inp.cmd_arg), bool(inp.overrun),
+            inp.xte * 0.01 if inp.xte_fresh else None,
+            (inp.btk * WIRE_RAD, inp.bwp * WIRE_RAD, inp.dwp * 0.01,
+             inp.bnx * WIRE_RAD if inp.bnx_ok else None, int(inp.arrival)) if inp.nav_fresh else None,
         )
         standby = t.mode == cio.MODE_STANDBY
         lim = t.rudder_limit_w
@@ -111,6 +114,8 @@ class TwinCore:
         out.heading_error = _s32(_round(t.e / WIRE_RAD))
         out.turn_mode = t.turn_mode
         out.radius = t.radius_w
+        out.xte_limit = t.xte_limit_w
+        out.lookahead = t.nla_w
         status = 0
         if t.heading_ok:
             status |= cio.STATUS_HEADING_VALID
@@ -122,7 +127,7 @@ class TwinCore:
             status |= cio.STATUS_INTEGRATOR_FROZEN
         if t.refused:
             status |= cio.STATUS_ENGAGE_REFUSED
-        if t.mode == cio.MODE_TURN:
+        if t.mode == cio.MODE_TURN or (t.mode == cio.MODE_NAV and t.ntr != 0):
             status |= cio.STATUS_TURNING
         if cfg.two_dof:
             status |= cio.STATUS_TWO_DOF

@@ -634,6 +634,13 @@ BITLOOKUPS: Final[dict[str, dict[int, str]]] = {
         4: "task_overrun",
         5: "settings_corrupt",
         6: "heading_frozen",
+        7: "xte",  # NAV mode (track control, issue 19) from here on
+        8: "course_diff",
+        9: "end_of_track",
+        10: "position_lost",
+        11: "low_speed",
+        12: "course_change",
+        13: "wheel_over",
     },
 }
 

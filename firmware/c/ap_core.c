@@ -250,7 +250,7 @@ static void planned_set_heading_dir(ap_state_t *st, int32_t hts, int port)
 /* The preset rate of the planned turn (Q(RQ) fine per tick): the preset rate of turn, or U / R. */
 static int32_t planned_turn_rate(const ap_state_t *st)
 {
-    if (st->turn_mode == AP_TURN_RADIUS) {
+    if (st->turn_mode == AP_TURN_RADIUS || (st->mode == AP_MODE_NAV && st->ntr != 0)) { /* NAV: radius */
         return ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
     }
     return ap_lshift32(st->rot_step, AP_RQ);
@@ -545,6 +545,239 @@ AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
     return t;
 }
 
+/* ---- NAV mode: track control (track.py) ---- */
+
+/* atan(2^-i), i = 0..15, fine units (track.ATAN_FINE) */
+static const int32_t nav_atan_table[AP_NAV_CORDIC] = {32169909, 18991006, 10034326, 5093581,
+                                                      2556674,  1279584,  639948,   319993,
+                                                      159999,   80000,    40000,    20000};
+
+/* atan(y / x), fine, for 0 < x, |y| <= NAV_XMAX: CORDIC vectoring, 16 rounds of shifts and adds */
+static int32_t nav_atan2(int32_t y, int32_t x)
+{
+    int32_t z = 0, nx;
+    int i;
+    x = x * 16; /* |x|, |y| <= 2^24: the rounds stay below 2^28 * 1.65 */
+    y = y * 16;
+    for (i = 0; i < AP_NAV_CORDIC; i++) {
+        if (y > 0) {
+            nx = x + (y >> i);
+            y = y - (x >> i);
+            z = z + nav_atan_table[i];
+        } else {
+            nx = x - (y >> i);
+            y = y + (x >> i);
+            z = z - nav_atan_table[i];
+        }
+        x = nx;
+    }
+    return z;
+}
+
+static int32_t nav_cos_q14(int32_t a)
+{
+    if (a < 0) {
+        a = a + AP_HEADING_FULL;
+    }
+    return sin_q14((heading_phase(a) + 16384) & 65535);
+}
+
+static int32_t nav_sin_q14(int32_t a)
+{
+    if (a < 0) {
+        a = a + AP_HEADING_FULL;
+    }
+    return sin_q14(heading_phase(a));
+}
+
+static int32_t nav_diff_wire(int32_t a, int32_t b)
+{
+    int32_t d = a - b;
+    if (d > AP_HEADING_HALF) {
+        return d - AP_HEADING_FULL;
+    }
+    if (d <= -AP_HEADING_HALF) {
+        return d + AP_HEADING_FULL;
+    }
+    return d;
+}
+
+static void nav_ages(const ap_inputs_t *in, ap_state_t *st)
+{
+    if (in->xte_fresh != 0) {
+        st->xte = ap_clamp32(in->xte, -AP_NAV_XMAX, AP_NAV_XMAX);
+        st->xte_age = 0;
+    } else if (st->xte_age < AP_AGE_MAX) {
+        st->xte_age = (uint16_t)(st->xte_age + 1);
+    }
+    if (in->nav_fresh != 0) {
+        st->btk = (uint16_t)ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1);
+        st->bwp = (uint16_t)ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
+        st->dwp = ap_clamp32(in->dwp, 0, AP_NAV_XMAX);
+        st->bnx = (uint16_t)ap_clamp32(in->bnx, 0, AP_HEADING_FULL - 1);
+        st->nxv = in->bnx_ok != 0 ? 1 : 0;
+        st->narr = (uint8_t)(in->arrival & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR));
+        st->nav_age = 0;
+    } else if (st->nav_age < AP_AGE_MAX) {
+        st->nav_age = (uint16_t)(st->nav_age + 1);
+    }
+}
+
+static int nav_position_ok(const ap_config_t *cfg, const ap_state_t *st)
+{
+    return st->xte_age <= cfg->nav_timeout && st->nav_age <= cfg->nav_timeout;
+}
+
+static void nav_set_xte_limit(ap_state_t *st, int32_t arg)
+{
+    st->xte_limit = (uint16_t)ap_clamp32(ap_abs32(arg), AP_XTE_LIMIT_MIN, AP_XTE_LIMIT_MAX);
+}
+
+static void nav_set_lookahead(ap_state_t *st, int32_t arg)
+{
+    int32_t a = ap_abs32(arg);
+    if (a != 0) {
+        a = ap_clamp32(a, AP_NAV_LA_MIN, AP_LOOKAHEAD_MAX);
+    }
+    st->nla = (uint16_t)a;
+}
+
+static void nav_leave(ap_state_t *st)
+{
+    st->mode = AP_MODE_AUTO;
+    st->ntr = AP_NTR_TRACK;
+}
+
+static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int p = st->point;
+    if (st->nla != 0) {
+        return (int32_t)st->nla * 100;
+    }
+    return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
+}
+
+static int32_t nav_turn_rate(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    int32_t rmax = planned_at_speed(st->rudder_limit, cfg->rm_m, cfg->rm_s, planned_speed_segment(cfg, st));
+    if (rmax < rs) {
+        rs = rmax;
+    }
+    if (rs < 1) {
+        rs = 1;
+    }
+    return rs;
+}
+
+/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0 */
+static int nav_wheel_over(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int32_t a = ap_abs32(nav_diff_wire(st->bnx, st->btk));
+    int32_t along, c1, r;
+    int64_t lead, rhs;
+    if (a > AP_NAV_TURN_MAX) {
+        a = AP_NAV_TURN_MAX;
+    }
+    along = ap_clamp32(ap_mul_shift32(st->dwp, nav_cos_q14(nav_diff_wire(st->bwp, st->btk)), 14), -AP_NAV_AMAX,
+                       AP_NAV_AMAX);
+    lead = (int64_t)st->stw * cfg->nld[st->point];
+    c1 = 16384 + nav_cos_q14(a);
+    r = nav_turn_rate(cfg, st) >> 8;
+    if (r < 1) {
+        r = 1;
+    }
+    /* both sides / 2^22: |along - lead - U warn| < 2^34, (1 + cos) <= 2, r < 2^23: plain int64 products */
+    rhs = ap_asr64((int64_t)st->stw * nav_sin_q14(a) * ((int64_t)cfg->ts_ms * 10), 2);
+    if (ap_asr64(((int64_t)along - lead) * c1, 14) * r <= rhs) {
+        return 2;
+    }
+    if (ap_asr64(((int64_t)along - lead - (int64_t)st->stw * AP_NAV_WARN_S) * c1, 14) * r <= rhs) {
+        return 1;
+    }
+    return 0;
+}
+
+static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
+{
+    uint16_t al = 0;
+    if (!nav_position_ok(cfg, st)) {
+        nav_leave(st);
+        st->nev = (uint8_t)(st->nev | AP_NEV_LOST);
+        planned_set_heading(st, st->hts);
+        return al;
+    }
+    if ((st->narr & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR)) != 0 && st->nxv == 0 && st->ntr != AP_NTR_TURN) {
+        nav_leave(st);
+        st->nev = (uint8_t)(st->nev | AP_NEV_END);
+        planned_set_heading(st, st->btk);
+        return al;
+    }
+    if (st->ntr == AP_NTR_TURN) {
+        al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
+        if (st->rem == 0 && st->rr == 0) {
+            st->ntr = AP_NTR_AFTER;
+        }
+    } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 &&
+               ap_abs32(nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
+        int w = nav_wheel_over(cfg, st);
+        if (w == 2) {
+            int32_t d = nav_diff_wire(st->bnx, st->btk);
+            st->ntr = AP_NTR_TURN;
+            st->ntk = st->bnx;
+            /* the integral onto the new leg: the cross current seen on the old leg, projected on it */
+            st->nbeta = ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14);
+            planned_set_heading_dir(st, st->bnx, d < 0 ? 1 : 0);
+            al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
+        } else if (w == 1) {
+            al = (uint16_t)(al | AP_ALARM_COURSE_CHANGE);
+        }
+    }
+    if (st->ntr == AP_NTR_AFTER && ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+        st->ntr = AP_NTR_TRACK;
+    }
+    if (st->ntr != AP_NTR_TURN) {
+        int32_t bt = st->btk, e = st->xte, dl, corr, h;
+        if (st->ntr == AP_NTR_AFTER) {
+            bt = st->ntk;
+            e = ap_mul_shift32(st->dwp, nav_sin_q14(nav_diff_wire(st->ntk, st->bwp)), 14);
+        }
+        dl = nav_lookahead(cfg, st);
+        corr = ap_clamp32(nav_atan2(e, dl), -AP_NAV_LOS_MAX, AP_NAV_LOS_MAX);
+        if (heading_ok && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
+            int p = st->point;
+            st->nbeta = ap_clamp32(ap_sub32(st->nbeta, ap_mul_shift32(e, cfg->ni_m[p], cfg->ni_s[p])), -cfg->nbmax,
+                                   cfg->nbmax);
+        }
+        h = fine_to_wire(norm_fine(ap_add32(ap_sub32(FINE(bt), corr), st->nbeta)));
+        if (ap_abs32(nav_diff_wire(h, st->hts)) >= AP_NAV_STEP) {
+            planned_set_heading(st, h);
+        }
+        if (heading_ok && ap_abs32(diff_fine(FINE(st->heading), FINE(bt))) > FINE(cfg->ncdl)) {
+            al = (uint16_t)(al | AP_ALARM_COURSE_DIFF);
+        }
+    }
+    if (ap_abs32(st->xte) > (int32_t)st->xte_limit * 100) {
+        al = (uint16_t)(al | AP_ALARM_XTE);
+    }
+    if (st->stw < cfg->numin) {
+        al = (uint16_t)(al | AP_ALARM_LOW_SPEED);
+    }
+    return al;
+}
+
+static uint16_t nav_event_alarms(const ap_state_t *st)
+{
+    uint16_t al = 0;
+    if ((st->nev & AP_NEV_END) != 0) {
+        al = (uint16_t)(al | AP_ALARM_END_OF_TRACK);
+    }
+    if ((st->nev & AP_NEV_LOST) != 0) {
+        al = (uint16_t)(al | AP_ALARM_POSITION_LOST);
+    }
+    return al;
+}
+
 /* Every field to its power-on value (Python: io.State.clear); ap_reset starts from it. Every field is 0
  * but the ages and the turn mode: the record is zeroed byte by byte (through a volatile pointer, so that
  * the compiler does not turn the loop into a memset call: the core calls no library), then those set. */
@@ -559,6 +792,8 @@ static void state_clear(ap_state_t *st)
     st->rot_age = AP_AGE_MAX;
     st->stw_age = AP_AGE_MAX;
     st->rudder_age = AP_AGE_MAX;
+    st->xte_age = AP_AGE_MAX;
+    st->nav_age = AP_AGE_MAX;
 }
 typedef char ap_assert_clear_zero[(AP_MODE_STANDBY == 0 && AP_TURN_RATE == 0) ? 1 : -1];
 
@@ -577,6 +812,8 @@ void ap_reset(const ap_config_t *cfg, ap_state_t *st, uint8_t boot_alarms)
     st->turn_mode = (uint8_t)(cfg->turn_mode == AP_TURN_RADIUS ? AP_TURN_RADIUS : AP_TURN_RATE);
     st->radius = (uint16_t)ap_clamp32(cfg->radius, AP_RADIUS_MIN, AP_RADIUS_MAX);
     st->rad_k = rad_k(st->radius, cfg->ts_ms);
+    nav_set_xte_limit(st, cfg->xte_limit);
+    nav_set_lookahead(st, cfg->lookahead);
 }
 
 static void engage(const ap_config_t *cfg, ap_state_t *st)
@@ -702,7 +939,15 @@ AP_SIZE_NOINLINE static int32_t trial_step(ap_state_t *st, int heading_ok)
 static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t arg, ap_outputs_t *out,
                     int heading_ok)
 {
-    int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN;
+    int autom = st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN || st->mode == AP_MODE_NAV;
+    if (st->mode == AP_MODE_NAV && (cmd == AP_CMD_ENGAGE || cmd == AP_CMD_SET_HEADING ||
+                                    cmd == AP_CMD_CHANGE_HEADING || cmd == AP_CMD_SET_HEADING_STBD ||
+                                    cmd == AP_CMD_SET_HEADING_PORT)) {
+        nav_leave(st); /* a heading order (or ENGAGE) in NAV: heading mode, the order applies below */
+        if (cmd == AP_CMD_ENGAGE) {
+            return;
+        }
+    }
     if (st->mode == AP_MODE_TRIAL && (cmd == AP_CMD_STANDBY || cmd == AP_CMD_SET_HEADING ||
                                       cmd == AP_CMD_CHANGE_HEADING || cmd == AP_CMD_TRIAL ||
                                       cmd == AP_CMD_SET_HEADING_STBD || cmd == AP_CMD_SET_HEADING_PORT)) {
@@ -756,6 +1001,7 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         break;
     case AP_CMD_ACK:
         st->unacked = 0;
+        st->nev = 0;
         break;
     case AP_CMD_SET_ROT:
         st->rot_preset = ap_clamp32(ap_abs32(arg), AP_ROT_MIN, AP_ROT_MAX);
@@ -793,6 +1039,30 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
             st->turn_mode = (uint8_t)arg;
             out->settings_dirty = 1;
         }
+        break;
+    case AP_CMD_NAV:
+        if (st->mode != AP_MODE_NAV) {
+            int ok = heading_ok && nav_position_ok(cfg, st) && cfg->law == AP_LAW_PLANNED;
+            if (ok && st->mode != AP_MODE_AUTO && st->mode != AP_MODE_TURN) {
+                engage(cfg, st); /* from STANDBY / OVERRIDE / TRIAL: engage, then NAV */
+            }
+            if (ok) {
+                st->mode = AP_MODE_NAV;
+                st->ntr = AP_NTR_TRACK;
+                st->nbeta = 0;
+                st->nev = 0;
+            } else {
+                out->status = (uint8_t)(out->status | AP_STATUS_ENGAGE_REFUSED);
+            }
+        }
+        break;
+    case AP_CMD_SET_XTE_LIMIT:
+        nav_set_xte_limit(st, arg);
+        out->settings_dirty = 1;
+        break;
+    case AP_CMD_SET_LOOKAHEAD:
+        nav_set_lookahead(st, arg);
+        out->settings_dirty = 1;
         break;
     default:
         break;
@@ -919,7 +1189,8 @@ static int steering_check(const ap_config_t *cfg, ap_state_t *st)
 void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_outputs_t *out)
 {
     int heading_ok, switched, moved = 0, frozen_hdg;
-    uint8_t mode, active = 0, exceeded = 0, offh = 0, status;
+    uint8_t mode, exceeded = 0, offh = 0, status;
+    uint16_t active = 0;
     int32_t e = 0, err_wire, sp;
 
     out->status = 0;
@@ -957,6 +1228,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     } else if (st->rudder_age < AP_AGE_MAX) {
         st->rudder_age = (uint16_t)(st->rudder_age + 1);
     }
+    nav_ages(in, st);
     /* frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must
      * be turning; held until a fresh sample differs from the last one (freeze_ticks <= freeze_window) */
     if (moved != 0) {
@@ -1007,26 +1279,31 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         sp = FINE(st->thdg);
         st->offh_ticks = 0;
         if (!heading_ok) {
-            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
             if (frozen_hdg) {
-                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
             }
         }
     } else if (cfg->law == AP_LAW_PLANNED) {
+        if (mode == AP_MODE_NAV) {
+            active = (uint16_t)(active | nav_step(cfg, st, heading_ok));
+        }
         exceeded = (uint8_t)planned_step(cfg, st, heading_ok);
         sp = st->pr;
         if (heading_ok) {
             e = diff_fine(sp, FINE(st->heading));
         } else {
-            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
             if (frozen_hdg) {
-                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
             }
         }
-        if (st->rem != 0 || st->rr != 0) {
-            st->mode = AP_MODE_TURN;
-        } else {
-            st->mode = AP_MODE_AUTO;
+        if (st->mode != AP_MODE_NAV) {
+            if (st->rem != 0 || st->rr != 0) {
+                st->mode = AP_MODE_TURN;
+            } else {
+                st->mode = AP_MODE_AUTO;
+            }
         }
     } else {
         setpoint_path(cfg, st);
@@ -1059,9 +1336,9 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
             st->frozen = 1;
             st->u = 0;
             st->order = 0;
-            active = (uint8_t)(active | AP_ALARM_HEADING_LOST);
+            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
             if (frozen_hdg) {
-                active = (uint8_t)(active | AP_ALARM_HEADING_FROZEN);
+                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
             }
         }
         if (st->ramp != FINE(st->hts)) {
@@ -1073,7 +1350,8 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
 
     /* 6. supervision */
     err_wire = (int32_t)ap_rshift_round(e, AP_FINE_SHIFT); /* |e| <= HALF_FINE */
-    if (st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN) {
+    active = (uint16_t)(active | nav_event_alarms(st));
+    if (st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN || st->mode == AP_MODE_NAV) {
         if (heading_ok && ap_abs32(err_wire) > st->off_heading_limit) {
             offh = 1;
             st->offh_ticks = count_up(st->offh_ticks);
@@ -1081,21 +1359,21 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
             st->offh_ticks = 0;
         }
         if (st->offh_ticks > st->offh_delay_ticks) {
-            active = (uint8_t)(active | AP_ALARM_OFF_HEADING);
+            active = (uint16_t)(active | AP_ALARM_OFF_HEADING);
         }
         if (st->stw_age > cfg->stw_timeout) {
-            active = (uint8_t)(active | AP_ALARM_SPEED_LOST);
+            active = (uint16_t)(active | AP_ALARM_SPEED_LOST);
         }
     }
     if (st->mode != AP_MODE_STANDBY) {
         if (steering_check(cfg, st) != 0) {
-            active = (uint8_t)(active | AP_ALARM_STEERING_FAILURE);
+            active = (uint16_t)(active | AP_ALARM_STEERING_FAILURE);
         }
     }
     if (in->overrun != 0) {
-        active = (uint8_t)(active | AP_ALARM_TASK_OVERRUN);
+        active = (uint16_t)(active | AP_ALARM_TASK_OVERRUN);
     }
-    st->unacked = (uint8_t)(st->unacked | ((unsigned)active & ~(unsigned)st->active));
+    st->unacked = (uint16_t)(st->unacked | ((unsigned)active & ~(unsigned)st->active));
     st->active = active;
 
     /* 7. outputs */
@@ -1117,6 +1395,8 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     out->heading_error = err_wire;
     out->turn_mode = st->turn_mode;
     out->radius = st->radius;
+    out->xte_limit = st->xte_limit;
+    out->lookahead = st->nla;
     status = out->status;
     if (heading_ok) {
         status = (uint8_t)(status | AP_STATUS_HEADING_VALID);
@@ -1130,7 +1410,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     if (st->frozen != 0) {
         status = (uint8_t)(status | AP_STATUS_INTEGRATOR_FROZEN);
     }
-    if (st->mode == AP_MODE_TURN) {
+    if (st->mode == AP_MODE_TURN || (st->mode == AP_MODE_NAV && st->ntr != 0)) {
         status = (uint8_t)(status | AP_STATUS_TURNING);
     }
     if (cfg->two_dof != 0) {

@@ -53,7 +53,11 @@
     A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
     A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
     S(int32_t, qf_m) S(uint8_t, qf_s) S(int32_t, sf_m) S(uint8_t, sf_s) S(int32_t, sw_m) S(uint8_t, sw_s) \
-    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s)
+    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s) \
+    A(uint16_t, nl0, AP_MAX_POINTS) A(uint8_t, nlt, AP_MAX_POINTS) A(uint16_t, nld, AP_MAX_POINTS)      \
+    A(int32_t, ni_m, AP_MAX_POINTS) A(uint8_t, ni_s, AP_MAX_POINTS) S(int32_t, nbmax)                   \
+    S(uint16_t, nav_timeout) S(uint16_t, xte_limit) S(uint16_t, lookahead) S(uint16_t, ncdl)            \
+    S(uint16_t, numin)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -63,8 +67,8 @@
     S(uint16_t, heading) S(uint16_t, heading_age) S(int32_t, rot) S(uint16_t, rot_age)                  \
     S(uint16_t, stw) S(uint16_t, stw_age) S(int16_t, rudder) S(uint16_t, rudder_age)                    \
     S(uint16_t, freeze_ticks) S(int32_t, offh_ticks) S(int32_t, steer_model) S(int32_t, steer_ticks)    \
-    S(uint8_t, active)                                                                                  \
-    S(uint8_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
+    S(uint16_t, active)                                                                                 \
+    S(uint16_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
@@ -73,22 +77,27 @@
     S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
     S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \
     S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \
-    S(int32_t, qu1) S(int32_t, qu2)
+    S(int32_t, qu1) S(int32_t, qu2)                                                                     \
+    S(int32_t, xte) S(int32_t, dwp) S(int32_t, nbeta) S(uint16_t, xte_age) S(uint16_t, btk)             \
+    S(uint16_t, bwp) S(uint16_t, bnx) S(uint16_t, nav_age) S(uint16_t, xte_limit) S(uint16_t, nla)      \
+    S(uint16_t, ntk) S(uint8_t, nxv) S(uint8_t, narr) S(uint8_t, ntr) S(uint8_t, nev)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \
     S(uint16_t, heading) S(uint8_t, heading_fresh) S(int32_t, rot) S(uint8_t, rot_fresh)                \
     S(uint16_t, stw) S(uint8_t, stw_fresh) S(int16_t, rudder) S(uint8_t, rudder_fresh)                  \
-    S(uint8_t, cmd) S(int32_t, cmd_arg) S(uint8_t, overrun)
+    S(uint8_t, cmd) S(int32_t, cmd_arg) S(uint8_t, overrun)                                             \
+    S(int32_t, xte) S(uint8_t, xte_fresh) S(uint16_t, btk) S(uint16_t, bwp) S(int32_t, dwp)             \
+    S(uint16_t, bnx) S(uint8_t, bnx_ok) S(uint8_t, arrival) S(uint8_t, nav_fresh)
 
 /* firmware.core.io.Outputs: one tick's outputs (sent by the HAL) */
 #define AP_OUTPUTS_FIELDS(S, A)                                                                         \
     S(int16_t, rudder_order) S(uint8_t, rudder_order_valid) S(uint8_t, mode) S(uint8_t, controller)     \
-    S(uint16_t, heading_to_steer) S(uint16_t, setpoint) S(uint8_t, alarms) S(uint8_t, alarms_unacked)   \
+    S(uint16_t, heading_to_steer) S(uint16_t, setpoint) S(uint16_t, alarms) S(uint16_t, alarms_unacked) \
     S(int16_t, rudder_limit) S(uint8_t, rudder_limit_exceeded) S(uint16_t, off_heading_limit)           \
     S(uint8_t, off_heading_exceeded) S(int32_t, switches) S(uint8_t, settings_dirty) S(uint8_t, status) \
     S(uint16_t, off_heading_delay) S(int32_t, rot_preset) S(int32_t, heading_error)                    \
-    S(uint8_t, turn_mode) S(uint16_t, radius)
+    S(uint8_t, turn_mode) S(uint16_t, radius) S(uint16_t, xte_limit) S(uint16_t, lookahead)
 
 typedef struct { AP_CONFIG_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_config_t;
 typedef struct { AP_STATE_FIELDS(AP_STRUCT_SCALAR, AP_STRUCT_ARRAY) } ap_state_t;

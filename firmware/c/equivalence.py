@@ -273,6 +273,7 @@ def random_inputs(rng: random.Random, n: int, ls: Lockstep | None = None) -> Ite
     stw = rng.randrange(0, 2000)
     rud = 0
     p_stale = rng.choice((0.0, 0.05, 0.3, 0.9))
+    nrng = random.Random(hdg * 65536 + stw)  # the track inputs' own stream (the others' draws as before)
     for _ in range(n):
         hdg = (hdg + rng.randint(-300, 300)) % 62832
         rot = max(-(1 << 31), min((1 << 31) - 1, rot + rng.randint(-50000, 50000)))
@@ -294,9 +295,26 @@ def random_inputs(rng: random.Random, n: int, ls: Lockstep | None = None) -> Ite
             arg = _wild_arg(rng)
         fresh = [0 if rng.random() < p_stale else (1 if rng.random() < 0.95 else rng.randrange(256))
                  for _ in range(4)]
+        if x >= 0.035 and nrng.random() < 0.01:  # NAV now and then
+            cmd = io.CMD_NAV
+        nav = _wild_track(nrng)
         yield _inputs(heading=h, heading_fresh=fresh[0], rot=r, rot_fresh=fresh[1], stw=s, stw_fresh=fresh[2],
                       rudder=d, rudder_fresh=fresh[3], cmd=cmd, cmd_arg=arg,
-                      overrun=1 if rng.random() < 0.01 else 0)
+                      overrun=1 if rng.random() < 0.01 else 0, **nav)
+
+
+def _wild_track(rng: random.Random) -> dict[str, int]:
+    """Track inputs: mostly fresh plausible ones, now and then stale, or any value of each C type."""
+    if rng.random() < 0.2:
+        return {}
+    if rng.random() < 0.05:
+        return {"xte": rng.randint(-(1 << 31), (1 << 31) - 1), "xte_fresh": rng.randrange(256),
+                "btk": rng.randrange(65536), "bwp": rng.randrange(65536),
+                "dwp": rng.randint(-(1 << 31), (1 << 31) - 1), "bnx": rng.randrange(65536),
+                "bnx_ok": rng.randrange(256), "arrival": rng.randrange(256), "nav_fresh": rng.randrange(256)}
+    return {"xte": rng.randint(-50000, 50000), "xte_fresh": 1, "btk": rng.randrange(62832),
+            "bwp": rng.randrange(62832), "dwp": rng.randint(0, 500000), "bnx": rng.randrange(62832),
+            "bnx_ok": rng.randrange(2), "arrival": rng.choice((0, 0, 0, 0, 1, 2, 3)), "nav_fresh": 1}
 
 
 def fault_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
@@ -473,11 +491,89 @@ def trial_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
             cmd=cmd, cmd_arg=arg, overrun=0)
 
 
+def nav_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> Iterator[tuple[int, ...]]:
+    """NAV mode (firmware/core/track.py) on the design's Nomoto ship with a plotter: a route of random legs
+    (4 legs of 600-2000 m, 30-160 deg turns either way), the ship's position integrated, cross-track error and bearings sent at
+    1 Hz, legs sequenced at the arrival circle or the perpendicular; engage and NAV, now and then the position
+    lost for a while (NAV falls back to AUTO: NAV again), heading orders, acknowledgements, a radius, an XTE
+    limit or a lookahead set; the last waypoint ends the track. Needs the lockstep."""
+    from firmware.design.banks import paper_bank
+    from firmware.design.sim import NomotoShip
+
+    if ls is None:
+        raise ValueError("nav_sequences needs the lockstep")
+    ts = ls.cfg.ts_ms / 1000.0
+    p = rng.choice(paper_bank().points)
+    ship = NomotoShip(K=p.K, T=p.T, psi=rng.uniform(0, 2 * math.pi))
+    u = p.speed
+    north, east = 0.0, 0.0
+    b = ship.psi
+    off = rng.choice((-400.0, 400.0))  # the ship starts off the track (steep intercepts: course difference)
+    route = [(north - off * math.sin(b), east + off * math.cos(b))]
+    for _ in range(4):
+        d = rng.uniform(600.0, 2000.0)
+        route.append((route[-1][0] + d * math.cos(b), route[-1][1] + d * math.sin(b)))
+        b += math.radians(rng.uniform(30.0, 160.0)) * rng.choice((-1, 1))
+    leg = 0
+    lost = 0
+    for k in range(n):
+        if ls.out.rudder_order_valid:
+            ship.order = ls.out.rudder_order / RAD
+        ship.advance(ts, rng.gauss(0.0, 0.0002))
+        u = 1.5 if 1500 < k % 4000 < 1800 else p.speed  # and slow now and then (the low speed alarm)
+        north += u * ts * math.cos(ship.psi)
+        east += u * ts * math.sin(ship.psi) + 0.2 * ts  # and a current
+        a, w = route[leg], route[leg + 1]
+        btk = math.atan2(w[1] - a[1], w[0] - a[0])
+        xte = -(north - a[0]) * math.sin(btk) + (east - a[1]) * math.cos(btk)
+        dist = math.hypot(w[0] - north, w[1] - east)
+        perp = (w[0] - north) * math.cos(btk) + (w[1] - east) * math.sin(btk) <= 0.0
+        last = leg + 2 >= len(route)
+        if (dist < 200.0 or perp) and not last:
+            leg += 1
+        nxt = 0.0
+        if not last:
+            c = route[leg + 2] if leg + 2 < len(route) else w
+            nxt = math.atan2(c[1] - w[1], c[0] - w[0])
+        cmd, arg = 0, 0
+        if k == 5:
+            cmd = io.CMD_ENGAGE
+        elif k == 10 or (k % 600 == 0 and ls.out.mode == io.MODE_AUTO):
+            cmd = io.CMD_NAV
+        elif k % 5000 == 2500:
+            lost = rng.randint(20, 120)
+        elif k % 3100 == 1700:
+            cmd, arg = rng.choice(((io.CMD_ACK, 0), (io.CMD_SET_RADIUS, rng.randint(300, 4000)),
+                                   (io.CMD_SET_XTE_LIMIT, rng.randint(-100, 20000)),
+                                   (io.CMD_SET_LOOKAHEAD, rng.choice((0, 5, 300, 2000, 70000))),
+                                   (io.CMD_CHANGE_HEADING, rng.randint(-3000, 3000)), (io.CMD_ENGAGE, 0)))
+        nav: dict[str, int] = {}
+        if lost > 0:
+            lost -= 1
+        elif k % 10 == 0:
+            nav = {"xte": int(round(xte * 100)), "xte_fresh": 1,
+                   "btk": int(round((btk % (2 * math.pi)) * RAD)) % 62832,
+                   "bwp": int(round((math.atan2(w[1] - east, w[0] - north) % (2 * math.pi)) * RAD)) % 62832,
+                   "dwp": int(round(dist * 100)), "bnx": int(round((nxt % (2 * math.pi)) * RAD)) % 62832,
+                   "bnx_ok": 0 if last else 1,
+                   "arrival": (io.NAV_ARRIVAL if dist < 200.0 else 0) | (io.NAV_PERPENDICULAR if perp else 0),
+                   "nav_fresh": 1}
+        hdg = int(round((ship.psi % (2 * math.pi) + rng.gauss(0, 0.0005)) * RAD)) % 62832
+        yield _inputs(
+            heading=hdg, heading_fresh=0 if rng.random() < 0.01 else 1,
+            rot=max(-(1 << 31), min((1 << 31) - 1, int(round(ship.r / ROT_UNIT)))), rot_fresh=1,
+            stw=max(0, min(65535, int(round((u + rng.gauss(0, 0.02)) * 100)))),
+            stw_fresh=1 if k % 10 == 0 else 0,
+            rudder=max(-32768, min(32767, int(round(ship.delta * RAD)))), rudder_fresh=1,
+            cmd=cmd, cmd_arg=arg, overrun=0, **nav)
+
+
 SOURCES: dict[str, Source] = {
     "random": random_inputs,
     "faults": fault_sequences,
     "closed_loop": closed_loop,
     "trial": trial_sequences,
+    "nav": nav_sequences,
 }
 
 
@@ -548,6 +644,18 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     for name in ("sag", "seg"):
         setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
         setattr(cfg, name + "_s", rng.randint(10, 62))
+    # track control (NAV mode)
+    cfg.nl0 = tuple(rng.randint(0, 65535) for _ in range(io.MAX_POINTS))
+    cfg.nlt = tuple(rng.randint(0, 255) for _ in range(io.MAX_POINTS))
+    cfg.nld = tuple(rng.choice((0, 30, 200, 65535)) for _ in range(io.MAX_POINTS))
+    cfg.ni_m = tuple(rng.randint(0, (1 << 30) - 1) for _ in range(io.MAX_POINTS))
+    cfg.ni_s = tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS))
+    cfg.nbmax = rng.choice((0, 1, 14297737, 100_000_000))
+    cfg.nav_timeout = rng.randint(0, 100)
+    cfg.xte_limit = rng.randint(0, 65535)
+    cfg.lookahead = rng.choice((0, 0, 5, 500, 65535))
+    cfg.ncdl = rng.randint(0, 40000)
+    cfg.numin = rng.randint(0, 2000)
     return cfg
 
 
@@ -572,6 +680,7 @@ class Segment:
     config: str  # "default" | "random" | "plain"
 
 
+NAV_TICKS = 20_000  # the lockstep's NAV segment (a route of 4 legs at a bank speed, position lost, the end)
 TRIAL_TICKS = 20_000  # the lockstep's sea-trial segment (about two whole trials at Ts = 0.1 s, and aborts)
 
 
@@ -590,6 +699,7 @@ def plan(total: int, seed: int, segment: int = 5000) -> list[Segment]:
         i += 1
     if total >= 50_000:  # and sea trials (whole ones and aborted ones) on the default configuration
         out.append(Segment("trial", TRIAL_TICKS, rng.randrange(1 << 30), "default"))
+        out.append(Segment("nav", NAV_TICKS, rng.randrange(1 << 30), "default"))  # and NAV mode
     return out
 
 

@@ -38,6 +38,7 @@ SETS = (
     ("random", "random", 1500, 103, "default"),
     ("plain_switching", "closed_loop", 3000, 143, "plain"),  # engaged controller switches, no re-seeding
     ("trial", "trial", 7000, 157, "default"),  # sea trials (MODE_TRIAL): a whole one, and aborts
+    ("nav", "nav", 8000, 13, "default"),  # NAV mode (track control): every NAV alarm, position lost, the end
 )
 
 

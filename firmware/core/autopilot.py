@@ -32,16 +32,19 @@ from .io import (
     CMD_ACK,
     CMD_CHANGE_HEADING,
     CMD_ENGAGE,
+    CMD_NAV,
     CMD_OVERRIDE_RUDDER,
     CMD_SET_HEADING,
     CMD_SET_HEADING_PORT,
     CMD_SET_HEADING_STBD,
+    CMD_SET_LOOKAHEAD,
     CMD_SET_OFF_HEADING_DELAY,
     CMD_SET_OFF_HEADING_LIMIT,
     CMD_SET_RADIUS,
     CMD_SET_ROT,
     CMD_SET_RUDDER_LIMIT,
     CMD_SET_TURN_MODE,
+    CMD_SET_XTE_LIMIT,
     CMD_STANDBY,
     CMD_TRIAL,
     COUNT_MAX,
@@ -53,6 +56,7 @@ from .io import (
     ISHIFT,
     LAW_PLANNED,
     MODE_AUTO,
+    MODE_NAV,
     MODE_OVERRIDE,
     MODE_STANDBY,
     MODE_TRIAL,
@@ -78,6 +82,9 @@ from .io import (
 )
 from .pid import pid_bumpless, pid_derivative, pid_output
 from .planned import change_heading, engage, heading_rate, planned_step, set_heading, set_heading_dir
+from .track import ages as track_ages
+from .track import engage_nav, event_alarms, leave_nav, position_ok, set_lookahead, set_xte_limit
+from .track import step as track_step
 from .trial import abort as trial_abort
 from .trial import start as trial_start
 from .trial import step as trial_step
@@ -128,6 +135,8 @@ def reset(cfg: Config, st: State, boot_alarms: int) -> None:
     st.turn_mode = TURN_RADIUS if cfg.turn_mode == TURN_RADIUS else TURN_RATE
     st.radius = clamp(cfg.radius, RADIUS_MIN, RADIUS_MAX)
     st.rad_k = _rad_k(st.radius, cfg.ts_ms)
+    set_xte_limit(st, cfg.xte_limit)
+    set_lookahead(st, cfg.lookahead)
 
 
 def _engage(cfg: Config, st: State) -> None:
@@ -155,7 +164,12 @@ def _engage(cfg: Config, st: State) -> None:
 
 def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_ok: bool) -> None:
     """Apply one operator command (validated and clamped here: the core never trusts its inputs)."""
-    auto = st.mode == MODE_AUTO or st.mode == MODE_TURN
+    auto = st.mode == MODE_AUTO or st.mode == MODE_TURN or st.mode == MODE_NAV
+    if st.mode == MODE_NAV and (cmd == CMD_ENGAGE or cmd == CMD_SET_HEADING or cmd == CMD_CHANGE_HEADING
+                                or cmd == CMD_SET_HEADING_STBD or cmd == CMD_SET_HEADING_PORT):
+        leave_nav(st)  # a heading order (or ENGAGE) in NAV: heading mode, the order applies below
+        if cmd == CMD_ENGAGE:
+            return
     if st.mode == MODE_TRIAL and (cmd == CMD_STANDBY or cmd == CMD_SET_HEADING or cmd == CMD_CHANGE_HEADING
                                   or cmd == CMD_TRIAL or cmd == CMD_SET_HEADING_STBD
                                   or cmd == CMD_SET_HEADING_PORT):
@@ -193,6 +207,7 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_o
         st.u = st.order << FINE_SHIFT
     elif cmd == CMD_ACK:
         st.unacked = 0
+        st.nev = 0
     elif cmd == CMD_SET_ROT:
         st.rot_preset = clamp(abs32(arg), ROT_MIN, ROT_MAX)
         st.rot_step = _rot_step(st.rot_preset, cfg.ts_ms)
@@ -219,6 +234,19 @@ def _command(cfg: Config, st: State, cmd: int, arg: int, out: Outputs, heading_o
         if arg == TURN_RATE or arg == TURN_RADIUS:
             st.turn_mode = arg
             out.settings_dirty = 1
+    elif cmd == CMD_NAV:
+        if st.mode != MODE_NAV:
+            ok = heading_ok and position_ok(cfg, st) != 0 and cfg.law == LAW_PLANNED
+            if ok and st.mode != MODE_AUTO and st.mode != MODE_TURN:
+                _engage(cfg, st)  # from STANDBY / OVERRIDE / TRIAL: engage, then NAV
+            if not ok or engage_nav(cfg, st) == 0:
+                out.status = out.status | STATUS_ENGAGE_REFUSED
+    elif cmd == CMD_SET_XTE_LIMIT:
+        set_xte_limit(st, arg)
+        out.settings_dirty = 1
+    elif cmd == CMD_SET_LOOKAHEAD:
+        set_lookahead(st, arg)
+        out.settings_dirty = 1
 
 
 def _schedule(cfg: Config, st: State) -> int:
@@ -348,6 +376,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.rudder_age = 0
     elif st.rudder_age < AGE_MAX:
         st.rudder_age = st.rudder_age + 1
+    track_ages(inp, st)
     # frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must be
     # turning; held until a fresh sample differs from the last one (the rudder then goes to midships)
     if moved != 0:
@@ -401,6 +430,8 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
             if frozen_hdg:
                 active = active | ALARM_HEADING_FROZEN
     elif cfg.law == LAW_PLANNED:
+        if mode == MODE_NAV:
+            active = active | track_step(cfg, st, 1 if heading_ok else 0)
         exceeded = planned_step(cfg, st, 1 if heading_ok else 0)
         sp = st.pr
         if heading_ok:
@@ -409,10 +440,11 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
             active = active | ALARM_HEADING_LOST
             if frozen_hdg:
                 active = active | ALARM_HEADING_FROZEN
-        if st.rem != 0 or st.rr != 0:
-            st.mode = MODE_TURN
-        else:
-            st.mode = MODE_AUTO
+        if st.mode != MODE_NAV:
+            if st.rem != 0 or st.rr != 0:
+                st.mode = MODE_TURN
+            else:
+                st.mode = MODE_AUTO
     else:
         _setpoint_path(cfg, st)
         sp = _shaped_setpoint(cfg, st)
@@ -449,7 +481,8 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     # 6. supervision
     err_wire = rshift_round(e, FINE_SHIFT)
     offh = 0
-    if st.mode == MODE_AUTO or st.mode == MODE_TURN:
+    active = active | event_alarms(st)
+    if st.mode == MODE_AUTO or st.mode == MODE_TURN or st.mode == MODE_NAV:
         if heading_ok and abs32(err_wire) > st.off_heading_limit:
             offh = 1
             st.offh_ticks = clamp(st.offh_ticks + 1, 0, COUNT_MAX)
@@ -486,6 +519,8 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     out.heading_error = sat32(err_wire)
     out.turn_mode = st.turn_mode
     out.radius = st.radius
+    out.xte_limit = st.xte_limit
+    out.lookahead = st.nla
     status = out.status
     if heading_ok:
         status = status | STATUS_HEADING_VALID
@@ -495,7 +530,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         status = status | STATUS_RUDDER_VALID
     if st.frozen != 0:
         status = status | STATUS_INTEGRATOR_FROZEN
-    if st.mode == MODE_TURN:
+    if st.mode == MODE_TURN or (st.mode == MODE_NAV and st.ntr != 0):
         status = status | STATUS_TURNING
     if cfg.two_dof != 0:
         status = status | STATUS_TWO_DOF

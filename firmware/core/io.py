@@ -51,7 +51,10 @@ CMD_SET_HEADING_STBD = 12  # arg: heading to steer (0..62831), reached turning t
 CMD_SET_HEADING_PORT = 13  # arg: heading to steer (0..62831), reached turning to port (planned law)
 CMD_SET_RADIUS = 14  # arg: preset radius of turn, m (magnitude used), clamped to [RADIUS_MIN, RADIUS_MAX]
 CMD_SET_TURN_MODE = 15  # arg: TURN_RATE (turns at the preset rate of turn) or TURN_RADIUS (at U / radius)
-CMD_COUNT = 16
+CMD_NAV = 16  # NAV mode (track control, track.py): from AUTO/TURN, or engaging first; the planned law only
+CMD_SET_XTE_LIMIT = 17  # arg: cross-track error limit, m, clamped to [XTE_LIMIT_MIN, XTE_LIMIT_MAX]
+CMD_SET_LOOKAHEAD = 18  # arg: NAV lookahead, m (0: automatic, the working point's), at most LOOKAHEAD_MAX
+CMD_COUNT = 19
 
 RUDDER_LIMIT_MIN = 175  # 1 degree
 OFF_HEADING_MIN = 175
@@ -69,6 +72,7 @@ MODE_AUTO = 1  # heading hold
 MODE_TURN = 2  # course change at the preset rate of turn (returns to AUTO when the ramp reaches the target)
 MODE_OVERRIDE = 3  # manual rudder order passthrough
 MODE_TRIAL = 4  # sea trial: the autopilot applies the trial's rudder pattern, then STANDBY (trial.py)
+MODE_NAV = 5  # track control: the heading to steer from the plotter's track (track.py), turns on the radius
 
 # --- alarm bits (Outputs.alarms, Outputs.alarms_unacked) -------------------------------------------------
 ALARM_OFF_HEADING = 1 << 0
@@ -78,7 +82,21 @@ ALARM_STEERING_FAILURE = 1 << 3
 ALARM_TASK_OVERRUN = 1 << 4
 ALARM_SETTINGS_CORRUPT = 1 << 5  # raised at boot by the settings store (passed to reset())
 ALARM_HEADING_FROZEN = 1 << 6  # fresh headings bit-identical for cfg.freeze_window ticks while turning
-ALARM_COUNT = 7
+ALARM_XTE = 1 << 7  # NAV: |cross-track error| above the operator's limit
+ALARM_COURSE_DIFF = 1 << 8  # NAV: heading and the track's bearing differ by more than cfg.ncdl
+ALARM_END_OF_TRACK = 1 << 9  # NAV ended at the last waypoint (AUTO on the last track); until acknowledged
+ALARM_POSITION_LOST = 1 << 10  # NAV ended: no fresh track inputs (AUTO, the heading held); until acknowledged
+ALARM_LOW_SPEED = 1 << 11  # NAV: speed through water below cfg.numin
+ALARM_COURSE_CHANGE = 1 << 12  # NAV: the early course-change warning, one minute before the wheel-over point
+ALARM_WHEEL_OVER = 1 << 13  # NAV: at the wheel-over point, while the turn onto the next leg lasts
+ALARM_COUNT = 14
+
+# --- track control (NAV mode, track.py) ------------------------------------------------------------------
+NAV_ARRIVAL = 1  # Inputs.arrival: the arrival circle entered (129284)
+NAV_PERPENDICULAR = 2  # Inputs.arrival: the perpendicular through the waypoint passed (129284)
+XTE_LIMIT_MIN = 10  # m
+XTE_LIMIT_MAX = 10000  # m
+LOOKAHEAD_MAX = 10000  # m
 
 # --- frozen heading plausibility: "the ship must be turning" (docs/firmware.md) ---------------------------
 FREEZE_ROT = 27925  # |rate of turn| above this, 3.125e-8 rad/s (0.05 deg/s)
@@ -100,6 +118,7 @@ class Inputs:
     __slots__ = (
         "heading", "heading_fresh", "rot", "rot_fresh", "stw", "stw_fresh",
         "rudder", "rudder_fresh", "cmd", "cmd_arg", "overrun",
+        "xte", "xte_fresh", "btk", "bwp", "dwp", "bnx", "bnx_ok", "arrival", "nav_fresh",
     )
 
     def __init__(self) -> None:
@@ -114,6 +133,16 @@ class Inputs:
         self.cmd = CMD_NONE
         self.cmd_arg = 0  # int32
         self.overrun = 0  # 1: the previous tick overran its period (HAL)
+        # the chart plotter's track (NAV mode): 129283 / 129284 (or APB, XTE, RMB) in their wire units
+        self.xte = 0  # int32, cross-track error, 0.01 m, positive = right of the track (steer to port)
+        self.xte_fresh = 0
+        self.btk = 0  # uint16, bearing origin -> destination (the track), 0.0001 rad true
+        self.bwp = 0  # uint16, bearing position -> destination, 0.0001 rad true
+        self.dwp = 0  # int32, distance to the destination, 0.01 m
+        self.bnx = 0  # uint16, the next leg's bearing (destination -> the waypoint after), 0.0001 rad true
+        self.bnx_ok = 0  # 1: bnx is known (the route)
+        self.arrival = 0  # NAV_ARRIVAL | NAV_PERPENDICULAR bits (129284)
+        self.nav_fresh = 0  # 1: btk, bwp, dwp, bnx, bnx_ok, arrival are a new sample
 
 
 class Outputs:
@@ -124,6 +153,7 @@ class Outputs:
         "alarms", "alarms_unacked", "rudder_limit", "rudder_limit_exceeded", "off_heading_limit",
         "off_heading_exceeded", "switches", "settings_dirty", "status", "off_heading_delay", "rot_preset",
         "heading_error", "turn_mode", "radius",
+        "xte_limit", "lookahead",
     )
 
     def __init__(self) -> None:
@@ -147,6 +177,8 @@ class Outputs:
         self.heading_error = 0  # int32, setpoint - heading, 0.0001 rad (wrapped)
         self.turn_mode = TURN_RATE  # TURN_RATE / TURN_RADIUS (persistent setting)
         self.radius = 0  # preset radius of turn, m (persistent setting)
+        self.xte_limit = 0  # NAV: cross-track error limit, m (persistent setting)
+        self.lookahead = 0  # NAV: the operator's lookahead, m, 0 = automatic (persistent setting)
 
 
 class Config:
@@ -172,6 +204,8 @@ class Config:
         "turn_mode", "radius",
         "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
         "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
+        "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
+        "numin",
     )
 
     def __init__(self) -> None:
@@ -262,6 +296,18 @@ class Config:
         self.se2 = 0  # the low-frequency heading error (fine) at which the calm law is back in full
         self.seg_m = 0  # (se2 - |error|) -> 0..256 between se1 and se2
         self.seg_s = 0
+        # track control (NAV mode, track.py; docs/firmware.md "Track control")
+        self.nl0 = z  # lookahead: the ship-length part, m, per point
+        self.nlt = z  # lookahead: the speed part, s (<= 255), per point: D = nl0 + U nlt
+        self.nld = z  # the wheel-over point's lead, s, per point (the turn's build-up)
+        self.ni_m = z  # the cross-track integral: fine heading per tick per 0.01 m of error
+        self.ni_s = z
+        self.nbmax = 0  # the cross-track integral's bound, fine
+        self.nav_timeout = 50  # ticks without a fresh cross-track error or navigation data: position lost
+        self.xte_limit = 50  # m: the boot cross-track error limit (settings)
+        self.lookahead = 0  # m: the boot lookahead (settings; 0 = automatic)
+        self.ncdl = 3491  # 0.0001 rad (20 deg): the course difference alarm's limit
+        self.numin = 200  # 0.01 m/s: the low speed alarm below this
 
 
 class State:
@@ -279,6 +325,8 @@ class State:
         "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
         "turn_mode", "radius", "rad_k",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
+        "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
+        "nxv", "narr", "ntr", "nev",
     )
 
     def __init__(self) -> None:
@@ -350,3 +398,18 @@ class State:
         self.qr2 = 0
         self.qu1 = 0  # the helm observer: the order through its first and second filter, fine rudder
         self.qu2 = 0
+        self.xte = 0  # NAV: the last cross-track error, 0.01 m (clamped to track.NAV_XMAX)
+        self.xte_age = AGE_MAX
+        self.btk = 0  # NAV: the last navigation data (track bearing, bearing and distance to the waypoint,
+        self.bwp = 0  # the next leg's bearing and whether it is known, the arrival bits)
+        self.dwp = 0
+        self.bnx = 0
+        self.nxv = 0
+        self.narr = 0
+        self.nav_age = AGE_MAX
+        self.nbeta = 0  # NAV: the cross-track integral, fine heading (|nbeta| <= cfg.nbmax)
+        self.ntr = 0  # NAV: track.NTR_TRACK keeping the track, NTR_TURN turning onto the next leg
+        self.nev = 0  # NAV: event alarms raised until acknowledged (track.NEV_END, NEV_LOST)
+        self.xte_limit = 0  # runtime cross-track error limit, m (initialised from cfg by reset())
+        self.nla = 0  # runtime lookahead, m, 0 = automatic
+        self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad

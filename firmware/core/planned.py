@@ -52,6 +52,7 @@ from .io import (
     HEADING_FULL,
     ISHIFT,
     MAX_POINTS,
+    MODE_NAV,
     RAD_SHIFT,
     REM_MAX,
     RQ,
@@ -104,7 +105,7 @@ def set_heading_dir(st: State, hts: int, port: int) -> None:
 def turn_rate(st: State) -> int:
     """The preset rate of the planned turn, Q(RQ) fine per tick: the preset rate of turn, or in radius mode
     the speed through water over the preset radius (the last speed while the log is lost; 0 at rest)."""
-    if st.turn_mode == TURN_RADIUS:
+    if st.turn_mode == TURN_RADIUS or (st.mode == MODE_NAV and st.ntr != 0):  # NAV turns: on the radius
         return mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
     return lshift32(st.rot_step, RQ)
 

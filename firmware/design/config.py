@@ -47,6 +47,16 @@ SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
 SEA_ERR1_DEG = 2.5  # low-frequency heading error where the sea law starts to give way to the calm one
 SEA_ERR2_DEG = 5.0  # and where the calm law is back in full
 ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
+# track control (NAV mode, firmware/core/track.py; docs/firmware.md "Track control")
+SHIP_LENGTH_M = 175.0  # the container ship (MSS container.m, L = 175 m): the lookahead's length part
+# lookahead = LOOKAHEAD_L ship lengths + U * LOOKAHEAD_T * T of the point (its Nomoto T: the heading loop's
+# reference is slow to change its rate, the line of sight must be slower)
+LOOKAHEAD_L = 1.0
+LOOKAHEAD_T = 0.6
+NAV_ZETA = 0.7  # the cross-track integral: the track error's poles (e'' + U/D e' + U ki e = 0) this damped
+NAV_BETA_MAX_DEG = 20.0  # the integral's correction at most this (a 0.5 kn cross current at 3 m/s: 5 deg)
+WHEEL_OVER_LEAD = 0.45  # the wheel-over point's lead: this times the point's T plus the rate's build-up
+NAV_TIMEOUT_S = 5.0  # no fresh cross-track error or navigation data this long: position lost
 
 
 @dataclass(frozen=True)
@@ -128,7 +138,40 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.sag_m, cfg.sag_s = to_mant_shift(256.0 / (math.radians(SEA_ACT1_DEG_S) * rate_q - a0))
     cfg.se2 = int(round(math.radians(SEA_ERR2_DEG) * FINE_PER_RAD))
     cfg.seg_m, cfg.seg_s = to_mant_shift(256.0 / (math.radians(SEA_ERR2_DEG - SEA_ERR1_DEG) * FINE_PER_RAD))
+    _track_tables(cfg, bank, settings, ts, pg)
     return pg
+
+
+def lookahead_s(T: float) -> int:
+    """The NAV lookahead's time part at a working point (s, at most 255): LOOKAHEAD_T times its T."""
+    return int(min(255.0, round(LOOKAHEAD_T * T)))
+
+
+def lookahead_m(speed: float, T: float) -> float:
+    """The NAV lookahead at a working point (m): ship lengths plus the speed times ``lookahead_s(T)``."""
+    return LOOKAHEAD_L * SHIP_LENGTH_M + speed * lookahead_s(T)
+
+
+def _track_tables(cfg: Config, bank: Bank, settings: Settings, ts: float,
+                  pg: tuple[PlannedGains, ...]) -> None:
+    """NAV mode: lookahead, the cross-track integral, the wheel-over lead, per working point."""
+    cfg.nl0 = _pad([int(round(LOOKAHEAD_L * SHIP_LENGTH_M)) for _ in pg])
+    cfg.nlt = _pad([lookahead_s(g.T) for g in pg])
+    ni = []
+    lead = []
+    for p, g in zip(bank.points, pg, strict=True):
+        d = lookahead_m(p.speed, g.T)
+        ki = p.speed / (4.0 * NAV_ZETA * NAV_ZETA * d * d)  # rad/s per m of cross-track error
+        ni.append(to_mant_shift(ki * ts * FINE_PER_RAD / 100.0))
+        lim = settings.rudder_limit * 1e-4
+        r = min(p.speed / max(50.0, float(settings.radius)), RATE_FRACTION * g.K * lim)  # the turn's rate
+        amax = ACCEL_FRACTION * g.K * lim / g.T  # the reference's acceleration
+        lead.append(int(round(WHEEL_OVER_LEAD * g.T + 0.5 * r / max(amax, 1e-9))))
+    cfg.ni_m = _pad([m for m, _ in ni])
+    cfg.ni_s = _pad([s for _, s in ni])
+    cfg.nld = _pad([min(600, v) for v in lead])
+    cfg.nbmax = int(round(math.radians(NAV_BETA_MAX_DEG) * FINE_PER_RAD))
+    cfg.nav_timeout = _ticks(NAV_TIMEOUT_S, ts)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ HEADER = "ap_tables.h"
 # module-level int constants of the core, exported as AP_<NAME>
 _CONST_MODULES = (
     "firmware.core.io", "firmware.core.autopilot", "firmware.core.planned", "firmware.core.angle",
-    "firmware.core.trial",
+    "firmware.core.trial", "firmware.core.track",
 )
 
 

@@ -84,8 +84,20 @@ def test_records_are_slotted_ints() -> None:
 
 
 def test_state_fits_ram_budget() -> None:
-    """C struct: every State field int32 except the int64 integrator; must fit 256 bytes."""
+    """The C struct of State (its field types in ap_core.h, C alignment) must fit 256 bytes."""
+    import re
+    from pathlib import Path
+
     from firmware.core.io import State
 
-    size = 4 * (len(State.__slots__) - 1) + 8
-    assert size <= 256
+    header = (Path(__file__).resolve().parents[2] / "firmware" / "c" / "ap_core.h").read_text()
+    block = header.split("#define AP_STATE_FIELDS", 1)[1].split("/*", 1)[0]
+    fields = re.findall(r"S\((u?int(8|16|32|64))_t, (\w+)\)", block)
+    assert [f[2] for f in fields] == list(State.__slots__)
+    size = align = 0
+    for _, bits, _ in fields:
+        n = int(bits) // 8
+        size = (size + n - 1) // n * n + n
+        align = max(align, n)
+    size = (size + align - 1) // align * align
+    assert size <= 256, size

@@ -72,4 +72,6 @@ def test_alarm_bit_names_are_the_core_alarm_bits():
     for f in ("alarms", "alarmsUnacked"):
         fd = pgns.PROPRIETARY[pgns.STATUS_EXT_PGN].field(f)
         assert fd.kind == pgns.BITLOOKUP and fd.lookup == "STEERING_STAND_ALARM"
-        assert max(names) < fd.length
+        # 65300 carries the first 8 bits (the heading mode's and the cross-track limit); the NAV mode's others
+        # travel in ALR (outputs.AlarmTracker: any bit) until 65300 gets a second page (issue 19)
+        assert fd.length == 8 and min(names) == 0 and max(names) < 16

@@ -41,7 +41,10 @@
 #define AP_CMD_SET_HEADING_PORT 13
 #define AP_CMD_SET_RADIUS 14
 #define AP_CMD_SET_TURN_MODE 15
-#define AP_CMD_COUNT 16
+#define AP_CMD_NAV 16
+#define AP_CMD_SET_XTE_LIMIT 17
+#define AP_CMD_SET_LOOKAHEAD 18
+#define AP_CMD_COUNT 19
 #define AP_RUDDER_LIMIT_MIN 175
 #define AP_OFF_HEADING_MIN 175
 #define AP_TURN_RATE 0
@@ -54,6 +57,7 @@
 #define AP_MODE_TURN 2
 #define AP_MODE_OVERRIDE 3
 #define AP_MODE_TRIAL 4
+#define AP_MODE_NAV 5
 #define AP_ALARM_OFF_HEADING 1
 #define AP_ALARM_HEADING_LOST 2
 #define AP_ALARM_SPEED_LOST 4
@@ -61,7 +65,19 @@
 #define AP_ALARM_TASK_OVERRUN 16
 #define AP_ALARM_SETTINGS_CORRUPT 32
 #define AP_ALARM_HEADING_FROZEN 64
-#define AP_ALARM_COUNT 7
+#define AP_ALARM_XTE 128
+#define AP_ALARM_COURSE_DIFF 256
+#define AP_ALARM_END_OF_TRACK 512
+#define AP_ALARM_POSITION_LOST 1024
+#define AP_ALARM_LOW_SPEED 2048
+#define AP_ALARM_COURSE_CHANGE 4096
+#define AP_ALARM_WHEEL_OVER 8192
+#define AP_ALARM_COUNT 14
+#define AP_NAV_ARRIVAL 1
+#define AP_NAV_PERPENDICULAR 2
+#define AP_XTE_LIMIT_MIN 10
+#define AP_XTE_LIMIT_MAX 10000
+#define AP_LOOKAHEAD_MAX 10000
 #define AP_FREEZE_ROT 27925
 #define AP_FREEZE_RUDDER 873
 #define AP_STATUS_HEADING_VALID 1
@@ -99,6 +115,24 @@
 #define AP_TRIAL_SWITCHES 3
 #define AP_TRIAL_RELAY_S 100
 #define AP_TRIAL_END_S 10
+/* firmware.core.track */
+#define AP_NAV_CORDIC 12
+#define AP_NAV_XMAX 16777216
+#define AP_NAV_LOS_MAX 42893312
+#define AP_NAV_STEP 17
+#define AP_NAV_LEG_TOL 1745
+#define AP_NAV_WARN_S 60
+#define AP_NAV_TURN_MAX 26180
+#define AP_NAV_TURN_MIN 175
+#define AP_NAV_DMIN 1000
+#define AP_NAV_LA_MIN 10
+#define AP_NAV_AMAX 4194304
+#define AP_NAV_BAND_SHIFT 3
+#define AP_NEV_END 1
+#define AP_NEV_LOST 2
+#define AP_NTR_TRACK 0
+#define AP_NTR_TURN 1
+#define AP_NTR_AFTER 2
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
@@ -184,6 +218,17 @@
     .se2 = 3574434, \
     .seg_m = 629973758, \
     .seg_s = 42, \
+    .nl0 = {175, 175, 175, 175, 0, 0}, \
+    .nlt = {4, 7, 12, 20, 0, 0}, \
+    .nld = {7, 14, 23, 31, 0, 0}, \
+    .ni_m = {889600852, 942459117, 667443665, 690375628, 0, 0}, \
+    .ni_s = {28, 28, 28, 29, 0, 0}, \
+    .nbmax = 14297737, \
+    .nav_timeout = 50, \
+    .xte_limit = 50, \
+    .lookahead = 0, \
+    .ncdl = 3491, \
+    .numin = 200, \
 }
 
 #endif
