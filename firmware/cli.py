@@ -7,6 +7,7 @@
     autopilot figures OUTDIR                                          the PNGs of docs/firmware.md
     autopilot settings FILE [--json]                                  what a settings store holds
     autopilot run ...                                                 the bus node (firmware/run_cli.py)
+    autopilot pil ...                                                 the C node on QEMU's Cortex-M4 (pil.py)
     autopilot export-c OUTDIR ...                                     the C tables (design/export_c.py)
     autopilot identify DIR|LOG... [--json] [--bank-toml FILE] [--plot DIR]   Nomoto models from sea trials
 """
@@ -333,6 +334,17 @@ def build_parser() -> argparse.ArgumentParser:
                        "tcp/127.0.0.1:7447, NMEA 0183 on udp:127.0.0.1:10110).")
     run_cli.add_run_arguments(p)
     p.set_defaults(func=run_cli.run_cli)
+
+    p = sub.add_parser("pil", help="the firmware image on an emulated Cortex-M4 (QEMU), on the bus via SLCAN",
+                       description="Processor in the loop: build the firmware image (firmware/c, `make pil`) "
+                       "if needed, run it on QEMU's mps2-an386 (Cortex-M4) with its UART as an SLCAN "
+                       "(Lawicel) line, open that line with python-can's slcan interface and bridge it to "
+                       "the bus named by --can, where `autopilot run --can` would sit. Needs qemu-system-arm "
+                       "and gcc-arm-none-eabi (Debian packages).")
+    from firmware import pil
+
+    pil.add_arguments(p)
+    p.set_defaults(func=pil.run_cli)
 
     p = sub.add_parser("export-c", help="write the generated C tables for the C port",
                        description="Write the bank's generated tables (ap_tables.h) for the C port of the "
