@@ -1,8 +1,9 @@
 """Commissioning from sea trials (issue 15), side by side with the plant's own linearisation, in one run:
 
 1. `stand trials` at 0.5, 0.8, 1.0, 1.2 and 1.5 U_nom in calm water and in sea state 4 with a current, then
-   `autopilot identify` on the logs: the identified K and T beside `ship-plant linearize` at the same
-   speeds (the error in %), the trial's wall time;
+   `autopilot identify` on the logs, twice in the same run: `old` (without the refits under the log's own
+   residual, as main had it before) and `new`: the identified K and T (or the refusal) beside
+   `ship-plant linearize` at the same speeds (the error in %), the trial's wall time;
 2. the closed loop with the identified bank (calm water's) beside the `linearized` bank on shipped
    scenarios (course-change overshoot and heading RMS on straight legs, the difference in %).
 
@@ -48,17 +49,38 @@ def run_trials(out: Path, sea: int, current: float, table_only: bool) -> tuple[P
     return folder, time.perf_counter() - t0
 
 
+def _cells(p: Any, lin: Any) -> tuple[str, str, float, float]:
+    b = p.best
+    ek = 100.0 * (b.K - lin.K) / lin.K
+    et = 100.0 * (b.T - lin.T) / lin.T
+    return (f"{b.K:.4f} ({b.K_ci[0]:.4f}–{b.K_ci[1]:.4f}) | {ek:+.1f} %",
+            f"{b.T:.1f} ({b.T_ci[0]:.1f}–{b.T_ci[1]:.1f}) | {et:+.1f} %", ek, et)
+
+
+def _refusal(errors: list[str], speed: float) -> str | None:
+    for e in errors:
+        if f"trial-{speed:g}/" in e or f"trial-{speed:g}\\" in e:
+            return e.split(": ", 1)[1] if ": " in e else e
+    return None
+
+
 def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, Any], dict[int, Path]]:
-    rows = ["| sea | U [m/s] | K identified [1/s] (95 %) | K linearize | K err | T identified [s] (95 %) | "
-            "T linearize | T err | model | offset [deg] | fit RMS [deg] | K at 10° (relay) |",
-            "|" + "---|" * 12]
+    """Each log identified twice in one run: `old` (main before the refits under the log's own residual:
+    `spread_check=False`) and `new`."""
+    rows = ["| sea | U [m/s] | version | K identified [1/s] (95 %) | K err | T identified [s] (95 %) | "
+            "T err | model | offset [deg] | fit RMS [deg] | K at 10° (relay) |",
+            "|" + "---|" * 11]
     data: dict[str, Any] = {}
     banks: dict[int, Path] = {}
     for sea, cur in SEAS:
         folder, wall = run_trials(out, sea, cur, table_only)
-        t0 = time.perf_counter()
-        points, errors = logs.identify([folder])
-        id_wall = time.perf_counter() - t0
+        res = {}
+        walls = {}
+        for label, chk in (("old", False), ("new", True)):
+            t0 = time.perf_counter()
+            res[label] = logs.identify([folder], spread_check=chk)
+            walls[label] = time.perf_counter() - t0
+        points, errors = res["new"]
         if errors:
             print("\n".join(errors), file=sys.stderr)
         bank = out / f"identified-sea{sea}.toml"
@@ -68,23 +90,33 @@ def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, An
         if same:
             bank.write_text(ident.bank_toml(same, U_NOM, f"identified-sea{sea}"), encoding="utf-8")
             banks[sea] = bank
-        data[f"sea{sea}"] = {"trials_wall_s": round(wall, 1), "identify_wall_s": round(id_wall, 1),
-                             "points": [], "refused": errors}
-        for p in points:
-            lin = linearize(p.speed)
-            b = p.best
-            ek = 100.0 * (b.K - lin.K) / lin.K
-            et = 100.0 * (b.T - lin.T) / lin.T
-            data[f"sea{sea}"]["points"].append({**p.as_json(), "K_lin": lin.K, "T_lin": lin.T,
-                                                "K_err_pct": ek, "T_err_pct": et, "K_turn": p.K_turn,
-                                                "order": b.order})
-            kt = f"{p.K_turn:.4f}" if p.K_turn is not None else "–"
-            rows.append(
-                f"| {sea}{' + ' + format(cur, 'g') + ' kn' if cur else ''} | {p.speed:.2f} | {b.K:.4f} "
-                f"({b.K_ci[0]:.4f}–{b.K_ci[1]:.4f}) | {lin.K:.4f} | {ek:+.1f} % | {b.T:.1f} "
-                f"({b.T_ci[0]:.1f}–{b.T_ci[1]:.1f}) | {lin.T:.1f} | {et:+.1f} % | "
-                f"{'2nd' if b.order == 2 else '1st'} | {b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {kt} |")
-        print(f"sea {sea}: trials {wall:.0f} s wall, identify {id_wall:.0f} s", file=sys.stderr)
+        key = f"sea{sea}"
+        data[key] = {"trials_wall_s": round(wall, 1), "identify_wall_s": {k: round(v, 1) for k, v in
+                                                                           walls.items()},
+                     "old": {"points": [], "refused": res["old"][1]},
+                     "new": {"points": [], "refused": errors}}
+        sea_txt = f"{sea}{' + ' + format(cur, 'g') + ' kn' if cur else ''}"
+        for r in RATIOS:
+            u = round(r * U_NOM, 3)
+            lin = linearize(u)
+            for label in ("old", "new"):
+                pts, errs = res[label]
+                p = next((q for q in pts if abs(q.speed - u) < 0.05 * u), None)
+                if p is None:
+                    why = _refusal(errs, u) or "no point"
+                    rows.append(f"| {sea_txt} | {u:.2f} | {label} | refused: \"{why}\" | | | | | | | |")
+                    continue
+                kc, tc, ek, et = _cells(p, lin)
+                b = p.best
+                data[key][label]["points"].append({**p.as_json(), "K_lin": lin.K, "T_lin": lin.T,
+                                                   "K_err_pct": ek, "T_err_pct": et, "K_turn": p.K_turn,
+                                                   "order": b.order})
+                kt = f"{p.K_turn:.4f}" if p.K_turn is not None else "–"
+                model = "2nd" if b.order == 2 else "1st"
+                rows.append(f"| {sea_txt} | {p.speed:.2f} | {label} | {kc} | {tc} | {model} | "
+                            f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {kt} |")
+        print(f"sea {sea}: trials {wall:.0f} s wall, identify old {walls['old']:.0f} s, "
+              f"new {walls['new']:.0f} s", file=sys.stderr)
     return rows, data, banks
 
 

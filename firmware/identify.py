@@ -89,12 +89,13 @@ def read_series(path: Path) -> Series:
     return s
 
 
-def identify(paths: Iterable[str | Path]) -> tuple[list[Point], list[str]]:
-    """Every log: the points that identified (sorted by speed) and the refusals (one line each)."""
+def identify(paths: Iterable[str | Path], spread_check: bool = True) -> tuple[list[Point], list[str]]:
+    """Every log: the points that identified (sorted by speed) and the refusals (one line each);
+    `spread_check` as `identify_series` (False: the identification before the refits, for the bench)."""
     points, errors = [], []
     for p in log_files(paths):
         try:
-            points.append(identify_series(read_series(p)))
+            points.append(identify_series(read_series(p), spread_check=spread_check))
         except IdentifyError as exc:
             errors.append(str(exc))
     points.sort(key=lambda q: q.speed)

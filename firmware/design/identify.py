@@ -145,6 +145,7 @@ class Window:
     rot: np.ndarray
     rudder: np.ndarray
     stw: np.ndarray
+    heading_noise: float = 0.0  # rad: the heading sensor's own noise (1 sigma, from its raw samples)
 
 
 def window(s: Series, t0: float, t1: float, what: str, min_s: float = MIN_WINDOW_S) -> Window:
@@ -174,8 +175,11 @@ def window(s: Series, t0: float, t1: float, what: str, min_s: float = MIN_WINDOW
         raise IdentifyError(f"{name}: too few speed readings (128259) in the {what}")
     grid = np.arange(t0, t1, DT)
     hu = np.unwrap(h)
+    # the sensor's noise: the second differences of its raw samples (at 10 Hz the ship's own motion adds
+    # nothing to them; white noise of sigma gives 6 sigma^2)
+    noise = math.sqrt(float(np.var(np.diff(hu, 2))) / 6.0) if len(hu) > 10 else 0.0
     return Window(grid - t0, t0, np.interp(grid, th, hu), np.interp(grid, tr, r), np.interp(grid, td, d),
-                  np.interp(grid, tu, u))
+                  np.interp(grid, tu, u), noise)
 
 
 def check_excitation(w: Window, name: str, what: str) -> None:
@@ -250,7 +254,8 @@ def _neff(res: np.ndarray) -> float:
 
 
 def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Sequence[float],
-         fixed: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+         fixed: dict[int, float] | None = None,
+         max_nfev: int = 400) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Least squares on the heading; returns (params, covariance of the free ones, residual)."""
     from scipy.optimize import least_squares
 
@@ -273,7 +278,7 @@ def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Se
     lo_f = np.array([lo[i] for i in free])
     hi_f = np.array([hi[i] for i in free])
     p0 = np.clip(p0, lo_f + 1e-12 * np.abs(lo_f), hi_f - 1e-12 * np.abs(hi_f))
-    res = least_squares(resid, p0, bounds=(lo_f, hi_f), x_scale="jac", max_nfev=400)
+    res = least_squares(resid, p0, bounds=(lo_f, hi_f), x_scale="jac", max_nfev=max_nfev)
     r = res.fun
     n, k = len(r), len(free)
     J = res.jac
@@ -466,8 +471,87 @@ def fit_turn(w: Window, small: Fit) -> tuple[float, float]:
     return float(p[0]), math.degrees(float(np.sqrt(np.mean(res ** 2))))
 
 
-def identify_series(s: Series) -> Point:
-    """One log's measurements -> its point (IdentifyError when they cannot identify)."""
+# ---- the spread of the estimate under the log's own disturbance -------------------------------------------
+
+SPREAD_REPLICAS = 10  # synthetic trials of the bootstrap
+SPREAD_NFEV = 120  # a replica's fit: evaluations at most (it starts at the estimate)
+MAX_K_SPREAD = 0.05  # the 95 % half-width of K over K beyond which the log cannot identify (the goal: 5 %)
+MAX_T_SPREAD = 0.10  # the same for T (10 %)
+NOISE_FLOOR = 1.5  # a fit residual up to this many times the heading sensor's noise is noise: no refits
+
+
+def refit(w: Window, fit: Fit) -> Fit | None:
+    """The model of `fit` fitted again by output error on `w`'s heading, started from `fit`'s parameters."""
+    p = list(fit.params)
+    if fit.order == 1:
+        lo = [1e-4, 1.0, -0.6, -1e3, -0.5]
+        hi = [5.0, 3000.0, 0.6, 1e3, 0.5]
+    else:
+        lo = [1e-4, 1.0, 0.05, 0.0, -0.6, -1e3, -0.5]
+        hi = [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5]
+    try:
+        q, _, res = _fit(w, fit.order, p, lo, hi, max_nfev=SPREAD_NFEV)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    rms = math.degrees(float(np.sqrt(np.mean(res ** 2))))
+    if fit.order == 1:
+        return Fit(1, float(q[0]), float(q[1]), float(q[2]), (0.0, 0.0), (0.0, 0.0), rms, params=tuple(q))
+    T1, T2, T3 = sorted((float(q[1]), float(q[2])), reverse=True) + [float(q[3])]
+    return Fit(2, float(q[0]), T1 + T2 - T3, float(q[4]), (0.0, 0.0), (0.0, 0.0), rms, T1, T2, T3,
+               params=tuple(q))
+
+
+def spread(w: Window, fit: Fit, replicas: int = SPREAD_REPLICAS) -> tuple[tuple[float, float],
+                                                                         tuple[float, float]]:
+    """95 % intervals of K and T from synthetic trials: the model's heading from the measured rudder plus
+    the fit's own residual (the seaway's yaw and the sensors' noise as this log had them), its increments
+    shifted round the window (a block of the disturbance moved against the PRBS), fitted again. The
+    Jacobian's intervals assume a residual that is noise; in a seaway it is the disturbance's own heading
+    wander, which the fit partly follows (K and T trade against it), and only a refit shows how much."""
+    psi, _ = simulate(fit.params, fit.order, w.rudder)
+    e = w.heading - psi
+    de = np.diff(e)
+    n = len(de)
+    ks, ts = [], []
+    for i in range(replicas):
+        shift = (i + 1) * n // (replicas + 1)
+        star = psi + np.concatenate(([e[0]], e[0] + np.cumsum(np.roll(de, shift))))
+        f = refit(Window(w.t, w.t0, star, w.rot, w.rudder, w.stw, w.heading_noise), fit)
+        # a replica that runs off to a pole at the bounds (K and T growing together: the heading's wander
+        # read as an integrator) counts as a failed identification
+        ks.append(f.K if f is not None else math.inf)
+        ts.append(f.T if f is not None else math.inf)
+
+    def ci(v: float, xs: list[float]) -> tuple[float, float]:
+        # robust: 1.4826 x the median absolute deviation about the estimate (the replicas' offset from it,
+        # the fit's bias under this disturbance, widens it too); one replica in four lost: unbounded
+        d = np.sort(np.abs(np.asarray(xs) - v))
+        if not math.isfinite(float(d[(3 * len(d)) // 4 - 1])):
+            return (-math.inf, math.inf)
+        h = 1.96 * 1.4826 * float(np.median(d))
+        return (v - h, v + h)
+
+    return ci(fit.K, ks), ci(fit.T, ts)
+
+
+def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[float, float]) -> None:
+    kh = 0.5 * (k_ci[1] - k_ci[0]) / fit.K
+    th = 0.5 * (t_ci[1] - t_ci[0]) / fit.T
+    if not (kh <= MAX_K_SPREAD and th <= MAX_T_SPREAD):
+
+        def pct(x: float) -> str:
+            return f"+-{100 * x:.0f} %" if math.isfinite(x) and x < 10 else "without bound"
+
+        raise IdentifyError(
+            f"{name}: the yaw disturbance drowns the trial's excitation: fitted again under its own residual "
+            f"K varies {pct(kh)}, T {pct(th)} (95 %; at most {100 * MAX_K_SPREAD:.0f} % and "
+            f"{100 * MAX_T_SPREAD:.0f} % identify)")
+
+
+def identify_series(s: Series, spread_check: bool = True) -> Point:
+    """One log's measurements -> its point (IdentifyError when they cannot identify). `spread_check`
+    False: without the refits under the log's own residual (the identification before them, for the
+    bench's side-by-side figures)."""
     name = s.source
     (a, b), relay = trial_windows(s)
     w = window(s, a, b, "PRBS" if relay is not None or s.mode else "log")
@@ -485,6 +569,12 @@ def identify_series(s: Series) -> Point:
     if (second is not None and rate_rms(w, second) < (1.0 - BETTER) * rate_rms(w, first)
             and second.K_ci[0] > 0 and second.T_ci[0] > 0):
         best = second
+    if spread_check and best.rms_deg > NOISE_FLOOR * math.degrees(w.heading_noise):
+        # the residual is a disturbance, not the sensor's noise: how far it moves the estimate decides
+        k_ci, t_ci = spread(w, best)
+        check_spread(name, best, k_ci, t_ci)
+        best.K_ci = (min(best.K_ci[0], k_ci[0]), max(best.K_ci[1], k_ci[1]))
+        best.T_ci = (min(best.T_ci[0], t_ci[0]), max(best.T_ci[1], t_ci[1]))
     psi1, r1 = simulate(first.params, 1, w.rudder)
     sig: dict[str, Any] = {"heading": w.heading, "rot": w.rot, "rudder": w.rudder, "psi1": psi1, "r1": r1}
     if second is not None:

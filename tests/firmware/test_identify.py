@@ -25,10 +25,13 @@ K_SHIP, T_SHIP = 0.12, 90.0
 
 def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift: float = 0.0,
               gap: tuple[float, float] | None = None, seconds: float = 1000.0, noise: float = 0.0,
-              helm_deg: float = 0.0, seed: int = 1) -> Path:
+              helm_deg: float = 0.0, seed: int = 1, gust_deg: float = 0.0) -> Path:
     """The core steering a first-order Nomoto ship (K_SHIP, T_SHIP), its bus as a candump log: 127250,
-    127251, 128259 from the sensors, 127245 Position from the gear, 65300 from the autopilot."""
+    127251, 128259 from the sensors, 127245 Position from the gear, 65300 from the autopilot. `gust_deg`: a
+    yaw disturbance in rudder degrees (standard deviation) with the 20 s correlation of the wind's gusts
+    (a first-order Gauss-Markov process), on top of the constant `helm_deg`."""
     rng = random.Random(seed)
+    gust, a = 0.0, math.exp(-0.1 / 20.0)
     d = Driver(law=1)
     d.follow = False
     ship = NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0)
@@ -62,7 +65,8 @@ def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift
         if k % 2 == 0:
             lines.append(candump_line(t, "vcan0", ids.compose(3, proprietary.STATUS_PGN, 20),
                                       proprietary.encode_status(out.mode, 0, 0, 0, out.setpoint, 0)))
-        ship.advance(0.1, math.radians(helm_deg))
+        gust = a * gust + gust_deg * math.sqrt(1.0 - a * a) * rng.gauss(0.0, 1.0)
+        ship.advance(0.1, math.radians(helm_deg + gust))
     path.parent.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines) + "\n"
     if path.suffix == ".gz":
@@ -114,10 +118,13 @@ def test_bank_toml_loads_as_a_bank_and_plots_are_written(trials, tmp_path, capsy
     ("no_trial", "too little excitation"),
     ("speed", "speed not steady"),
     ("gap", "heading lost"),
+    # a gusty yaw moment (0.5 deg of rudder, 20 s) in the PRBS's band: main printed K 41 % off
+    ("gusts", "the yaw disturbance drowns the trial's excitation"),
 ])
 def test_refuses_a_log_that_cannot_identify(tmp_path, capsys, case, reason):
     kw: dict = {"no_trial": {"trial": False}, "speed": {"speed_drift": 1.0},
-                "gap": {"gap": (500.0, 505.0)}}[case]
+                "gap": {"gap": (500.0, 505.0)},
+                "gusts": {"gust_deg": 0.5, "seed": 2, "noise": 0.0009, "helm_deg": -2.0}}[case]
     log = write_log(tmp_path / "candump.log", **kw)
     assert main(["identify", str(log), "--json"]) == 2
     cap = capsys.readouterr()
@@ -141,3 +148,21 @@ def test_identify_imports_nothing_from_the_plant() -> None:
             "print(sorted(m for m in sys.modules if m.startswith(('plant_emulator', 'stand'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_a_noisy_calm_log_keeps_its_numbers_and_the_gusty_one_is_refused_only_by_the_spread(tmp_path):
+    """The refits under the log's own residual run only when the residual is more than the heading
+    sensor's noise: a calm log with noise identifies as before; without the spread check the gusty log
+    gives numbers (the old behaviour, which the bench shows beside the new)."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    calm = logs.read_series(write_log(tmp_path / "calm" / "candump.log", noise=0.0009, helm_deg=-2.0))
+    a, b = ident.identify_series(calm), ident.identify_series(calm, spread_check=False)
+    assert a.best.K == b.best.K and a.best.K == pytest.approx(K_SHIP, rel=0.05)
+    gusty = logs.read_series(write_log(tmp_path / "gusty" / "candump.log", noise=0.0009, helm_deg=-2.0,
+                                       gust_deg=0.5, seed=2))
+    old = ident.identify_series(gusty, spread_check=False)
+    assert abs(old.best.K / K_SHIP - 1.0) > 0.2  # the old identification's numbers, far off
+    with pytest.raises(ident.IdentifyError, match="drowns"):
+        ident.identify_series(gusty)

@@ -1,5 +1,6 @@
 """`stand trials`: the sea trials at a speed, on the stand, identified by `autopilot identify` from the run
-folder's candump.log.gz alone (calm water; sea state 4 is not met yet: README, issue 15)."""
+folder's candump.log.gz alone (calm water: identified; sea state 4 with a current: refused, the seaway's yaw
+drowns the PRBS: README, issue 15)."""
 
 from __future__ import annotations
 
@@ -38,3 +39,18 @@ def test_trials_identify_k_and_t_of_the_linearisation(tmp_path, capsys):
     assert p["speed"] == pytest.approx(5.6, rel=0.02)
     assert p["K"] == pytest.approx(ref.K, rel=0.05)
     assert p["T"] == pytest.approx(ref.T, rel=0.10)
+
+
+def test_a_sea_state_4_trial_is_refused_not_identified_30_percent_off(tmp_path, capsys):
+    """Sea state 4 with 1 kn of current at 5.6 m/s (seed 1): main printed K 44 % and T 32 % under the
+    linearisation; the refits under the log's own residual show it cannot identify, and it says so."""
+    out = tmp_path / "trials"
+    assert stand(["trials", "--speeds", "5.6", "--sea", "4", "--out", str(out), "--no-progress",
+                  "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["sea_state"] == 4 and summary["current_kn"] == 1.0
+    assert autopilot(["identify", str(out), "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""  # no numbers
+    assert "the yaw disturbance drowns the trial's excitation" in cap.err
+    assert len(cap.err.strip().splitlines()) == 1

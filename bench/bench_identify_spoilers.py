@@ -1,0 +1,108 @@
+"""What spoils the sea-trial identification in a seaway (issue 15): one trial speed, the seaway's parts
+switched off one at a time in the plant, the same seed, identified from the logs alone.
+
+    .venv/bin/python bench/bench_identify_spoilers.py [--speed 5.6] [--out runs/bench-identify-spoilers]
+        [--only full,no-wind,...] [--table-only] [--seeds 1] [--json]
+
+Variants (sea state 4 + 1 kn current is `full`): `calm`, `full`, `no-current`, `no-wind` (no mean wind, no
+gusts: the waves alone), `no-gusts` (the mean wind, steady, and the waves), `wind-only` (the mean wind alone:
+its heading-dependent moment), `no-waves` (wind and gusts), `ideal-sensors` (no noise, bias, quantum).
+The plant's sea-state table is patched in this process (a bench may import the plant); the identification
+reads only the run folder's candump log, as `autopilot identify` does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from firmware import identify as logs
+from plant_emulator import sea as plant_sea
+from plant_emulator.linearize import linearize
+from stand import drive
+from stand import scenario as S
+from stand import trials as TR
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "calm": {"sea": 0, "current": 0.0},
+    "full": {},
+    "no-current": {"current": 0.0},
+    "no-wind": {"gust_std": 0.0, "wind_speed": 0.0},
+    "no-gusts": {"gust_std": 0.0},
+    "wind-only": {"gust_std": 0.0, "wave_yaw_std": 0.0},
+    "no-waves": {"wave_yaw_std": 0.0},
+    "ideal-sensors": {"ideal": True},
+}
+
+
+def run_variant(name: str, speed: float, folder: Path, seed: int) -> None:
+    v = VARIANTS[name]
+    sea = v.get("sea", 4)
+    cur = v.get("current", 1.0)
+    row = {k: v[k] for k in ("gust_std", "wave_yaw_std", "wind_speed") if k in v}
+    saved = plant_sea.SEA_STATES
+    try:
+        if row and sea:
+            states = list(saved)
+            states[sea] = dataclasses.replace(states[sea], **row)
+            plant_sea.SEA_STATES = tuple(states)
+        sc = S.loads(TR.scenario_text("container", speed, sea=sea, current_kn=cur, seed=seed),
+                     f"trial-{speed:g}.toml")
+        factory = functools.partial(drive.make_stand, ideal_sensors=True) if v.get("ideal") else None
+        setup = drive.RunSetup(progress=False, plots=False)
+        if factory is not None:
+            setup = dataclasses.replace(setup, stand_factory=factory)
+        drive.run(sc, folder, setup)
+    finally:
+        plant_sea.SEA_STATES = saved
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--speed", type=float, default=5.6)
+    ap.add_argument("--out", type=Path, default=Path("runs/bench-identify-spoilers"))
+    ap.add_argument("--only", help="comma-separated variants (default all): " + ",".join(VARIANTS))
+    ap.add_argument("--seeds", default="1", help="comma-separated seeds (default 1)")
+    ap.add_argument("--table-only", action="store_true", help="identify the run folders already there")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    names = args.only.split(",") if args.only else list(VARIANTS)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    lin = linearize(args.speed)
+    rows = [f"| variant (U = {args.speed:g} m/s) | seed | K [1/s] | K err | T [s] | T err | offset [deg] | "
+            "fit RMS [deg] | wall [s] |", "|" + "---|" * 9]
+    data: dict[str, Any] = {}
+    for name in names:
+        for seed in seeds:
+            folder = args.out / f"{name}-s{seed}"
+            t0 = time.perf_counter()
+            if not args.table_only:
+                run_variant(name, args.speed, folder, seed)
+            wall = time.perf_counter() - t0
+            points, errors = logs.identify([folder])
+            if errors:
+                rows.append(f"| {name} | {seed} | refused: {errors[0].split(': ', 1)[-1]} | | | | | | "
+                            f"{wall:.0f} |")
+                data[f"{name}-s{seed}"] = {"refused": errors[0]}
+                continue
+            b = points[0].best
+            ek = 100.0 * (b.K - lin.K) / lin.K
+            et = 100.0 * (b.T - lin.T) / lin.T
+            rows.append(f"| {name} | {seed} | {b.K:.4f} | {ek:+.1f} % | {b.T:.1f} | {et:+.1f} % | "
+                        f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {wall:.0f} |")
+            data[f"{name}-s{seed}"] = {"K": b.K, "T": b.T, "K_err_pct": ek, "T_err_pct": et}
+            print(rows[-1], file=sys.stderr, flush=True)
+    print("\n".join(rows))
+    if args.json:
+        print(json.dumps(data))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
