@@ -56,11 +56,6 @@ build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADE
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
 
-# the same with the sanitizers (the harness's hostile tests can load it with LD_PRELOAD of libasan)
-build/san/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_SAN) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
-
 # libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
 # -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check
 FUZZ_CC     ?= clang
