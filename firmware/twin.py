@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 from firmware.core import io as cio
+from firmware.core import planned
 from firmware.core import trial as ctr
 from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
@@ -42,6 +43,7 @@ from firmware.design.config import (
     SEA_ERR2_DEG,
     SEA_RATE_TAU_S,
     SEA_WAVE_TAU_S,
+    SPEED_TAU_S,
     WAVE_TAU_S,
     Design,
 )
@@ -154,6 +156,8 @@ class Twin:
         self.qf = 1.0 - math.exp(-self.ts / HELM_TAU_S)
         self.sf = 1.0 - math.exp(-self.ts / SEA_RATE_TAU_S)
         self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
+        self.vf = 0.0  # the speed through water low-passed for the reference's limits (planned.speed_filter)
+        self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -223,6 +227,7 @@ class Twin:
         self.pr, self.rr, self.rem, self.fb, self.hr, self.wdb = self.heading, 0.0, 0.0, 0.0, 0.0, 0.0
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
+        self.vf = self.stw
 
     # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
     def _trial_sign(self) -> int:
@@ -406,7 +411,7 @@ class Twin:
 
         if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
             return coef(self.point)
-        u = self.stw
+        u = self.vf
         if u <= speeds[0]:
             return coef(0)
         lo = 0
@@ -437,16 +442,27 @@ class Twin:
                 self.rr = _clamp(rm, -rs, rs)
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
+            if self.stw_age > cfg.stw_timeout:  # the speed low-passed (planned.speed_filter)
+                self.vf = self.stw
+            else:
+                self.vf += self.vfa * (self.stw - self.vf)
             c_rm, c_am = self._at_speed()
             rmax = min(rs, c_rm * lim)
             amax = c_am * lim
             rem, rr = self.rem, self.rr
-            v = min(rmax, math.sqrt(2.0 * amax * abs(rem)))
+            vb = math.sqrt(2.0 * amax * abs(rem))
+            cruise = vb >= rmax
+            v = min(rmax, vb)
             if rem < 0:
                 v = -v
             if hold and ((rem > 0 and rm < v) or (rem < 0 and rm > v)):
                 v = rm  # the reference waits for a ship that cannot follow
-            dv = _clamp(v - rr, -amax * ts, amax * ts)
+                cruise = False
+            gap = v - rr
+            if cruise and v * rr > 0 and abs(gap) <= amax * ts * 2 ** planned.CRUISE_SHIFT:
+                dv = gap / 2 ** planned.CRUISE_SHIFT  # cruising near r_max: the gap closed smoothly
+            else:
+                dv = _clamp(gap, -amax * ts, amax * ts)
             if hold and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
                 dv = 0.0
             nr = rr + dv

@@ -272,6 +272,7 @@ static void planned_engage(ap_state_t *st)
     st->qr2 = 0;
     st->qu1 = st->u;
     st->qu2 = st->u;
+    st->vf = (int32_t)st->stw << AP_VF_Q;
     planned_helm_seed(st);
 }
 
@@ -290,7 +291,19 @@ static int32_t planned_measured_rate(const ap_config_t *cfg, const ap_state_t *s
     return st->hr;
 }
 
-/* Where the measured speed lies between the working points: lo << 16 | w (w Q12); the reference's limits
+/* The speed through water low-passed over tau_v for the reference's limits; with the log lost it follows
+ * the last value (planned.speed_filter). */
+static void planned_speed_filter(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t u = (int32_t)st->stw << AP_VF_Q;
+    if (st->stw_age > cfg->stw_timeout) {
+        st->vf = u;
+    } else {
+        st->vf = ap_add32(st->vf, ap_mul_shift32(ap_sub32(u, st->vf), cfg->vf_m, cfg->vf_s));
+    }
+}
+
+/* Where the filtered speed lies between the working points: lo << 16 | w (w Q12); the reference's limits
  * are interpolated there (planned.speed_segment). */
 static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
 {
@@ -299,20 +312,21 @@ static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *s
     if (st->stw_age > cfg->stw_timeout || n < 2) {
         return (int32_t)st->point << 16;
     }
-    u = st->stw;
-    if (u <= cfg->us[0]) {
+    u = st->vf >> AP_VF_Q; /* vf >= 0 */
+    if (u < cfg->us[0]) {
         return 0;
     }
     lo = 0;
     k = 0;
-    while (k < AP_MAX_POINTS && lo < n - 2 && u > cfg->us[lo + 1]) {
+    while (k < AP_MAX_POINTS && lo < n - 2 && u >= cfg->us[lo + 1]) {
         lo = lo + 1;
         k = k + 1;
     }
     if (u >= cfg->us[lo + 1]) {
         return (lo + 1) << 16;
     }
-    w = ap_clamp32(ap_mul_shift32(u - cfg->us[lo], cfg->ui_m[lo], cfg->ui_s[lo]), 0, 1 << AP_SPEED_W_SHIFT);
+    w = ap_clamp32(ap_mul_shift32(st->vf - ((int32_t)cfg->us[lo] << AP_VF_Q), cfg->ui_m[lo], cfg->ui_s[lo] + AP_VF_Q), 0,
+                   1 << AP_SPEED_W_SHIFT);
     return (lo << 16) | w;
 }
 
@@ -334,7 +348,8 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
     int32_t lim = st->rudder_limit;
     int32_t rmax = planned_at_speed(lim, cfg->rm_m, cfg->rm_s, seg);
     int32_t rs = planned_turn_rate(st);
-    int32_t amax, rem, d, v, rr, dv, nr, stepf;
+    int32_t amax, rem, d, v, rr, dv, nr, stepf, gap;
+    int cruise = 1;
     int64_t x;
     if (rs < rmax) {
         rmax = rs;
@@ -352,15 +367,26 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
     x = ap_lshift64((int64_t)d * amax, AP_RQ + 1); /* d, amax < 2^31: the product fits */
     if (x < (int64_t)rmax * rmax) {
         v = (int32_t)ap_isqrt64(x); /* below rmax */
+        cruise = 0;
     }
     if (rem < 0) {
         v = -v; /* 0 <= v <= rmax */
     }
     if (hold != 0 && ((rem > 0 && rm < v) || (rem < 0 && rm > v))) {
         v = rm; /* the reference waits for the ship */
+        cruise = 0;
     }
     rr = st->rr;
-    dv = ap_clamp32(ap_sub32(v, rr), -amax, amax);
+    gap = ap_sub32(v, rr);
+    dv = (int32_t)ap_rshift_round(gap, AP_CRUISE_SHIFT);
+    if (cruise != 0 && ap_abs32(dv) <= amax && ((v > 0 && rr > 0) || (v < 0 && rr < 0))) {
+        /* cruising near r_max: close the gap smoothly (the last few units at once) */
+        if (dv == 0) {
+            dv = gap;
+        }
+    } else {
+        dv = ap_clamp32(gap, -amax, amax);
+    }
     if (hold != 0 && ((dv > 0 && rr >= 0) || (dv < 0 && rr <= 0))) {
         dv = 0;
     }
@@ -448,6 +474,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         if ((st->u >= lim && st->rr > 0) || (st->u <= -lim && st->rr < 0)) {
             hold = 1;
         }
+        planned_speed_filter(cfg, st);
         seg = planned_speed_segment(cfg, st);
         acc = planned_reference(cfg, st, seg, hold, rm);
         if (st->rem != 0 || st->rr != 0) {

@@ -53,7 +53,8 @@
     A(int32_t, sd_m, AP_MAX_POINTS) A(uint8_t, sd_s, AP_MAX_POINTS)                                     \
     A(int32_t, qt_m, AP_MAX_POINTS) A(uint8_t, qt_s, AP_MAX_POINTS)                                     \
     S(int32_t, qf_m) S(uint8_t, qf_s) S(int32_t, sf_m) S(uint8_t, sf_s) S(int32_t, sw_m) S(uint8_t, sw_s) \
-    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s)
+    S(int32_t, sa0) S(int32_t, sag_m) S(uint8_t, sag_s) S(int32_t, se2) S(int32_t, seg_m) S(uint8_t, seg_s) \
+    S(int32_t, vf_m) S(uint8_t, vf_s)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -73,7 +74,7 @@
     S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
     S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \
     S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \
-    S(int32_t, qu1) S(int32_t, qu2)
+    S(int32_t, qu1) S(int32_t, qu2) S(int32_t, vf)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -172,6 +172,7 @@ class Config:
         "turn_mode", "radius",
         "sp_m", "sp_s", "sd_m", "sd_s", "qt_m", "qt_s", "qf_m", "qf_s", "sf_m", "sf_s", "sw_m", "sw_s",
         "sa0", "sag_m", "sag_s", "se2", "seg_m", "seg_s",
+        "vf_m", "vf_s",
     )
 
     def __init__(self) -> None:
@@ -262,6 +263,8 @@ class Config:
         self.se2 = 0  # the low-frequency heading error (fine) at which the calm law is back in full
         self.seg_m = 0  # (se2 - |error|) -> 0..256 between se1 and se2
         self.seg_s = 0
+        self.vf_m = 0  # planned law: the speed filter's alpha 1 - exp(-Ts / tau_v) (the reference's limits)
+        self.vf_s = 0
 
 
 class State:
@@ -279,6 +282,7 @@ class State:
         "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
         "turn_mode", "radius", "rad_k",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
+        "vf",
     )
 
     def __init__(self) -> None:
@@ -350,3 +354,4 @@ class State:
         self.qr2 = 0
         self.qu1 = 0  # the helm observer: the order through its first and second filter, fine rudder
         self.qu2 = 0
+        self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)

@@ -64,6 +64,8 @@ from .io import (
 )
 
 WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
+VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
+CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
 
 
@@ -125,6 +127,7 @@ def engage(st: State) -> None:
     st.qr2 = 0
     st.qu1 = st.u
     st.qu2 = st.u
+    st.vf = st.stw << VF_Q
     helm_seed(st)
 
 
@@ -166,6 +169,16 @@ def measured_rate(cfg: Config, st: State) -> int:
     return st.hr
 
 
+def speed_filter(cfg: Config, st: State) -> None:
+    """The speed through water low-passed over tau_v (``cfg.vf``) for the reference's limits; with the
+    speed log lost it follows the last value (speed_segment then takes the active point)."""
+    u = st.stw << VF_Q
+    if st.stw_age > cfg.stw_timeout:
+        st.vf = u
+    else:
+        st.vf = add32(st.vf, mul_shift32(sub32(u, st.vf), cfg.vf_m, cfg.vf_s))
+
+
 def speed_segment(cfg: Config, st: State) -> int:
     """Where the measured speed lies between the working points: ``lo << 16 | w``.
 
@@ -175,21 +188,25 @@ def speed_segment(cfg: Config, st: State) -> int:
     the controller switch). The feedforward stays the active point's (interpolating it too put the paper
     plant's calm turns at 0.53 deg and made the order chatter at the rudder limit at 0.65 U_nom). Below the
     first point's speed: the first point; above the last: the last; speed log lost: the active point.
+    The speed is the low-passed one (``st.vf``, speed_filter): at the log's 1 Hz noise (0.02 m/s) r_max
+    jumped by several a_max per sample, the reference rate chased it at a_max and the acceleration
+    feedforward (30 % of the rudder limit) made the order chatter at the limit (issue 12, law-turns-065).
     """
     n = cfg.n_points
     if st.stw_age > cfg.stw_timeout or n < 2:
         return st.point << 16
-    u = st.stw
-    if u <= cfg.us[0]:
+    u = st.vf >> VF_Q
+    if u < cfg.us[0]:
         return 0
     lo = 0
     k = 0
-    while k < MAX_POINTS and lo < n - 2 and u > cfg.us[lo + 1]:
+    while k < MAX_POINTS and lo < n - 2 and u >= cfg.us[lo + 1]:
         lo = lo + 1
         k = k + 1
     if u >= cfg.us[lo + 1]:
         return (lo + 1) << 16
-    w = clamp(mul_shift32(u - cfg.us[lo], cfg.ui_m[lo], cfg.ui_s[lo]), 0, 1 << SPEED_W_SHIFT)
+    w = mul_shift32(st.vf - (cfg.us[lo] << VF_Q), cfg.ui_m[lo], cfg.ui_s[lo] + VF_Q)
+    w = clamp(w, 0, 1 << SPEED_W_SHIFT)
     return (lo << 16) | w
 
 
@@ -224,14 +241,26 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     # braking: |rr| <= sqrt(2 a_max |rem|) (rr, a_max in Q(RQ): rr^2 = 2 a_max d 2**RQ)
     v = rmax
     x = lshift64(d * amax, RQ + 1)
+    cruise = 1
     if x < rmax * rmax:
         v = isqrt64(x)
+        cruise = 0
     if rem < 0:
         v = -v
     if hold != 0 and ((rem > 0 and rm < v) or (rem < 0 and rm > v)):
         v = rm
+        cruise = 0
     rr = st.rr
-    dv = clamp(sub32(v, rr), -amax, amax)
+    gap = sub32(v, rr)
+    dv = rshift_round(gap, CRUISE_SHIFT)
+    if cruise != 0 and abs32(dv) <= amax and ((v > 0 and rr > 0) or (v < 0 and rr < 0)):
+        # cruising near r_max (which drifts with the filtered speed): close the gap smoothly, not in a_max
+        # steps each time r_max moves (each step put the acceleration feedforward on the order for one tick);
+        # the last few units at once (the rate reaches r_max, as the float twin's does)
+        if dv == 0:
+            dv = gap
+    else:
+        dv = clamp(gap, -amax, amax)
     if hold != 0 and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
         dv = 0
     nr = add32(rr, dv)
@@ -319,6 +348,7 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         hold = 0
         if (st.u >= lim and st.rr > 0) or (st.u <= -lim and st.rr < 0):
             hold = 1
+        speed_filter(cfg, st)
         seg = speed_segment(cfg, st)
         acc = _reference(cfg, st, seg, hold, rm)
         turning = 0

@@ -46,6 +46,7 @@ SEA_ACT0_DEG_S = 0.003  # yaw activity (mean |rate error|) up to which the law i
 SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
 SEA_ERR1_DEG = 2.5  # low-frequency heading error where the sea law starts to give way to the calm one
 SEA_ERR2_DEG = 5.0  # and where the calm law is back in full
+SPEED_TAU_S = 20.0  # the reference's limits follow the speed log low-passed over this (not its noise)
 ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
 
 
@@ -110,6 +111,7 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.order_rate = max(1, int(round(gear * ts * FINE_PER_RAD)))
     cfg.order_db = int(round(math.radians(ORDER_DB_DEG) * FINE_PER_RAD))
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
+    cfg.vf_m, cfg.vf_s = to_mant_shift(1.0 - math.exp(-ts / SPEED_TAU_S))
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
     sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
     for name, vals in {

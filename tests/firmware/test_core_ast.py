@@ -84,8 +84,17 @@ def test_records_are_slotted_ints() -> None:
 
 
 def test_state_fits_ram_budget() -> None:
-    """C struct: every State field int32 except the int64 integrator; must fit 256 bytes."""
+    """The C state record (ap_core.h ``AP_STATE_FIELDS``) declares every State field, and its fields' sizes
+    add up to at most 256 bytes (the struct itself, with its padding, is measured in the C library by
+    tests/firmware/test_c_equivalence.py). The old estimate here, 4 bytes a field, passed 256 with the
+    filtered speed (core change 11) while the C struct was 212 bytes."""
+    import re
+
     from firmware.core.io import State
 
-    size = 4 * (len(State.__slots__) - 1) + 8
-    assert size <= 256
+    header = (Path(__file__).resolve().parents[2] / "firmware" / "c" / "ap_core.h").read_text()
+    block = header.split("#define AP_STATE_FIELDS", 1)[1].split("\n\n", 1)[0]
+    fields = re.findall(r"S\((u?int(8|16|32|64))_t, (\w+)\)", block)
+    assert [f[2] for f in fields] == list(State.__slots__)
+    size = sum(int(f[1]) // 8 for f in fields)
+    assert size <= 256, size

@@ -213,8 +213,9 @@ def test_reference_waits_for_a_ship_that_cannot_follow() -> None:
 def test_feedforward_and_limits_follow_the_speed_not_the_switch() -> None:
     """law-turn: the model the reference and the feedforward use is interpolated in the measured speed
     between the working points (speed_segment / at_speed): exact at a point's speed, halfway between two
-    points the mean, clamped beyond the ends, the active point when the speed log is lost."""
-    from firmware.core.planned import at_speed, speed_segment
+    points the mean, clamped beyond the ends, the active point when the speed log is lost. The speed is the
+    filtered one (``st.vf``, planned.speed_filter, core change 11)."""
+    from firmware.core.planned import VF_Q, at_speed, speed_segment
 
     d = Driver(bank="linearized", law=1)
     cfg, st = d.cfg, d.st
@@ -223,18 +224,67 @@ def test_feedforward_and_limits_follow_the_speed_not_the_switch() -> None:
     d.run(3)
     x = 1 << 20
     for i, u in enumerate(us):
-        st.stw = u
+        st.vf = u << VF_Q
         here = at_speed(x, cfg.fr_m, cfg.fr_s, speed_segment(cfg, st))
         assert here == at_speed(x, cfg.fr_m, cfg.fr_s, i << 16)
-    st.stw = (us[1] + us[2]) // 2
+    st.vf = ((us[1] + us[2]) // 2) << VF_Q
     seg = speed_segment(cfg, st)
     assert seg >> 16 == 1 and abs((seg & 0xFFFF) - 2048) <= 1
     mid = at_speed(x, cfg.fr_m, cfg.fr_s, seg)
     a, b = at_speed(x, cfg.fr_m, cfg.fr_s, 1 << 16), at_speed(x, cfg.fr_m, cfg.fr_s, 2 << 16)
     assert abs(mid - (a + b) // 2) <= 2 and b < mid < a  # 1/K falls with the speed
-    st.stw = 100
+    st.vf = 100 << VF_Q
     assert speed_segment(cfg, st) == 0
-    st.stw = 2000
+    st.vf = 2000 << VF_Q
     assert speed_segment(cfg, st) == 3 << 16
     st.stw_age = cfg.stw_timeout + 1
     assert speed_segment(cfg, st) == st.point << 16
+
+
+def test_cruising_rate_does_not_chase_the_speed_logs_noise() -> None:
+    """Issue 12, law-turns-065's chatter at the rudder limit: the reference's r_max follows the measured speed
+    (core change 6), and the speed log's noise (0.02 m/s, 0.01 m/s steps, 1 Hz) moved r_max by several
+    a_max per sample; the reference rate chased each jump at a_max, and each such tick put the acceleration
+    feedforward (30 % of the rudder limit) on the order. Now r_max follows the speed low-passed over
+    tau_v = 20 s (planned.speed_filter) and, cruising, the rate closes its gap to r_max by 1/2**CRUISE_SHIFT
+    a tick: a 180 deg turn at 0.65 U_nom with a noisy log changes the rate by well under a_max per tick once
+    it cruises (before: a_max, every few ticks)."""
+    import random
+
+    from firmware.core.planned import at_speed, speed_segment
+
+    class RateShip(PerfectShip):
+        def tick(self, cmd: int = 0, arg: int = 0, overrun: int = 0) -> io.Outputs:
+            h0 = self.heading
+            out = super().tick(cmd, arg, overrun)
+            d = diff_fine(self.heading << io.FINE_SHIFT, h0 << io.FINE_SHIFT) >> io.FINE_SHIFT
+            self.rot = d * 32000  # 0.0001 rad per 0.1 s tick in 3.125e-8 rad/s
+            return out
+
+    from firmware.settings import DEFAULTS
+
+    rng = random.Random(5)
+    d = RateShip(bank="linearized", settings=DEFAULTS.with_changes(rudder_limit=_wire(10.0)))
+    d.stw = 420  # 4.2 m/s: the rudder limit's r_max under the preset rate of turn (as in law-turns-065)
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.run(50)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(-179.0))
+    steps: list[int] = []
+    amaxes: list[int] = []
+    rr = d.st.rr
+    for k in range(6000):
+        if k % 10 == 0:
+            d.stw = 420 + rng.choice((-3, -2, -1, 0, 0, 1, 2, 3))
+        d.tick()
+        cfg, st = d.cfg, d.st
+        seg = speed_segment(cfg, st)
+        rmax = at_speed(st.rudder_limit, cfg.rm_m, cfg.rm_s, seg)
+        amax = at_speed(st.rudder_limit, cfg.am_m, cfg.am_s, seg)
+        if k > 2500 and abs(st.rem) > 100 * abs(rmax >> io.RQ):  # cruising, far from the braking curve
+            steps.append(abs(st.rr - rr))
+            amaxes.append(amax)
+        rr = st.rr
+    assert len(steps) > 1000
+    worst = max(s / a for s, a in zip(steps, amaxes, strict=True))
+    assert worst <= 0.25, worst  # before: 1.0 (a_max)

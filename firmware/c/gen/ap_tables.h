@@ -77,6 +77,8 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_VF_Q 8
+#define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
 #define AP_HELM_Q 14
 /* firmware.core.angle */
@@ -184,6 +186,8 @@
     .se2 = 3574434, \
     .seg_m = 629973758, \
     .seg_s = 42, \
+    .vf_m = 685479640, \
+    .vf_s = 37, \
 }
 
 #endif
