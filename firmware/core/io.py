@@ -207,6 +207,7 @@ class Config:
         "swh",
         "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
         "numin",
+        "vf_m", "vf_s",
     )
 
     def __init__(self) -> None:
@@ -310,6 +311,8 @@ class Config:
         self.lookahead = 0  # m: the boot lookahead (settings; 0 = automatic)
         self.ncdl = 3491  # 0.0001 rad (20 deg): the course difference alarm's limit
         self.numin = 200  # 0.01 m/s: the low speed alarm below this
+        self.vf_m = 0  # planned law: the speed filter's alpha 1 - exp(-Ts / tau_v) (the reference's limits)
+        self.vf_s = 0
 
 
 class State:
@@ -329,6 +332,7 @@ class State:
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
+        "vf",
     )
 
     def __init__(self) -> None:
@@ -415,3 +419,4 @@ class State:
         self.xte_limit = 0  # runtime cross-track error limit, m (initialised from cfg by reset())
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
+        self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)

@@ -47,6 +47,7 @@ SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
 SEA_ERR1_DEG = 2.5  # low-frequency heading error where the sea law starts to give way to the calm one
 SEA_ERR2_DEG = 5.0  # and where the calm law is back in full
 SEA_HOLD = 4.0  # after engage and a turn the yaw activity restarts at -4 SEA_ACT0 (Config.swh): the calm law
+SPEED_TAU_S = 20.0  # the reference's limits follow the speed log low-passed over this (not its noise)
 ORDER_DB_DEG = 0.05  # the order moves only for a change of at least this much (no dither)
 # track control (NAV mode, firmware/core/track.py; docs/firmware.md "Track control")
 SHIP_LENGTH_M = 175.0  # the container ship (MSS container.m, L = 175 m): the lookahead's length part
@@ -121,6 +122,7 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.order_rate = max(1, int(round(gear * ts * FINE_PER_RAD)))
     cfg.order_db = int(round(math.radians(ORDER_DB_DEG) * FINE_PER_RAD))
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
+    cfg.vf_m, cfg.vf_s = to_mant_shift(1.0 - math.exp(-ts / SPEED_TAU_S))
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
     sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
     for name, vals in {
