@@ -168,7 +168,7 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # issue 19's NAV mode (track.py: 12 CORDIC rounds, the wheel-over geometry) adds about 600 in its
         # steps: the proposed budget is 2,500 mean, 3,600 max (nav.apv: 2,418 / 3,600; heading mode as before)
         assert 0 < summary["insns_per_step"] <= 2700  # mean; 2,611 with NAV + change 13 (lead merge)
-        assert summary["insns_per_step_max"] <= 3800  # 3,720 with NAV + change 13 (lead merge; budget 3,000 is issue 12 open work)
+        assert summary["insns_per_step_max"] <= 3800  # 3,720 with NAV + change 13 (lead merge)
 
 
 def test_python_core_is_what_the_port_follows() -> None:
