@@ -214,7 +214,7 @@ def test_feedforward_and_limits_follow_the_speed_not_the_switch() -> None:
     """law-turn: the model the reference and the feedforward use is interpolated in the measured speed
     between the working points (speed_segment / at_speed): exact at a point's speed, halfway between two
     points the mean, clamped beyond the ends, the active point when the speed log is lost. The speed is the
-    filtered one (``st.vf``, planned.speed_filter, core change 11)."""
+    filtered one (``st.vf``, planned.speed_filter, core change 13)."""
     from firmware.core.planned import VF_Q, at_speed, speed_segment
 
     d = Driver(bank="linearized", law=1)

@@ -10,7 +10,7 @@
   r_max jumped by several a_max per sample, the reference rate chased each jump at a_max, and the
   acceleration feedforward (30 % of the rudder limit) made the order chatter between 5.5 and 9.5 deg: 435 deg
   of rudder travel in 16 minutes. Now r_max follows the speed low-passed over 20 s and, cruising, the rate
-  closes its gap smoothly (core change 11): 85 deg.
+  closes its gap smoothly (core change 13): 82 deg.
 """
 
 from __future__ import annotations
