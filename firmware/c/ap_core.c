@@ -378,7 +378,7 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
     }
     rr = st->rr;
     gap = ap_sub32(v, rr);
-    dv = (int32_t)ap_rshift_round(gap, AP_CRUISE_SHIFT);
+    dv = (int32_t)ap_asr64((int64_t)gap + (1 << (AP_CRUISE_SHIFT - 1)), AP_CRUISE_SHIFT); /* rshift_round, inline */
     if (cruise != 0 && ap_abs32(dv) <= amax && ((v > 0 && rr > 0) || (v < 0 && rr < 0))) {
         /* cruising near r_max: close the gap smoothly (the last few units at once) */
         if (dv == 0) {
