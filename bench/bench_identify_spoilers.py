@@ -8,7 +8,9 @@ Variants (sea state 4 + 1 kn current is `full`): `calm`, `full`, `no-current`, `
 gusts: the waves alone), `no-gusts` (the mean wind, steady, and the waves), `wind-only` (the mean wind alone:
 its heading-dependent moment), `no-waves` (wind and gusts), `ideal-sensors` (no noise, bias, quantum).
 The plant's sea-state table is patched in this process (a bench may import the plant); the identification
-reads only the run folder's candump log, as `autopilot identify` does.
+reads only the run folder's candump log, as `autopilot identify` does. K and T are the fit without the
+refits under the log's own residual (`spread_check=False`: what spoils the fit); the next column what
+`autopilot identify` now says of the same log.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def main() -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     lin = linearize(args.speed)
     rows = [f"| variant (U = {args.speed:g} m/s) | seed | K [1/s] | K err | T [s] | T err | offset [deg] | "
-            "fit RMS [deg] | wall [s] |", "|" + "---|" * 9]
+            "fit RMS [deg] | with the refits | wall [s] |", "|" + "---|" * 10]
     data: dict[str, Any] = {}
     for name in names:
         for seed in seeds:
@@ -85,18 +87,22 @@ def main() -> int:
             if not args.table_only:
                 run_variant(name, args.speed, folder, seed)
             wall = time.perf_counter() - t0
-            points, errors = logs.identify([folder])
+            points, errors = logs.identify([folder], spread_check=False)  # the fit as main had it
+            verdict = "identified"
+            _, new_errors = logs.identify([folder])
+            if new_errors:
+                verdict = "refused: " + new_errors[0].split("excitation: ", 1)[-1].split(" (95")[0]
             if errors:
                 rows.append(f"| {name} | {seed} | refused: {errors[0].split(': ', 1)[-1]} | | | | | | "
-                            f"{wall:.0f} |")
-                data[f"{name}-s{seed}"] = {"refused": errors[0]}
+                            f"{verdict} | {wall:.0f} |")
+                data[f"{name}-s{seed}"] = {"refused": errors[0], "new": verdict}
                 continue
             b = points[0].best
             ek = 100.0 * (b.K - lin.K) / lin.K
             et = 100.0 * (b.T - lin.T) / lin.T
             rows.append(f"| {name} | {seed} | {b.K:.4f} | {ek:+.1f} % | {b.T:.1f} | {et:+.1f} % | "
-                        f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {wall:.0f} |")
-            data[f"{name}-s{seed}"] = {"K": b.K, "T": b.T, "K_err_pct": ek, "T_err_pct": et}
+                        f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {verdict} | {wall:.0f} |")
+            data[f"{name}-s{seed}"] = {"K": b.K, "T": b.T, "K_err_pct": ek, "T_err_pct": et, "new": verdict}
             print(rows[-1], file=sys.stderr, flush=True)
     print("\n".join(rows))
     if args.json:

@@ -292,10 +292,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "water 128259 (and the autopilot's 65300 mode to find its TRIAL window), decoded "
                        "with the project's codec. Per log (one speed): the first-order Nomoto K, T and the "
                        "rudder offset (weather helm) with 95 %% intervals and the fit's residual; the "
-                       "second-order model where it fits better; K at the relay's large rudder. A log that "
-                       "cannot identify (too little excitation, speed not steady, heading lost) is refused "
-                       "with the reason. Each argument: a candump log (plain or .gz), a run folder or a "
-                       "folder of run folders.")
+                       "second-order model where it fits better; K at the relay's large rudder. A log "
+                       "that cannot identify (too little excitation, speed not steady, heading lost, a "
+                       "seaway's yaw that moves K by more than 5 %% or T by more than 10 %% when fitted "
+                       "again under the log's own residual) is refused with the reason. Each argument: a "
+                       "candump log (plain or .gz), a run folder or a folder of run folders.")
     p.add_argument("logs", nargs="+", metavar="DIR|LOG", help="candump logs, run folders or a trials folder")
     p.add_argument("--json", action="store_true",
                    help='print {"points": [{"speed", "K", "T", "K_ci", "T_ci", "offset_deg", '
