@@ -6,7 +6,17 @@
 #   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
 #   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
+#   make pil       build/pil/autopilot.elf    the whole node on QEMU mps2-an386 (processor in the loop:
+#                                             board/mps2_an386 + board/slcan.c + the application app/)
+#   make pil-stub  build/pil/stub.elf         the same board with board/stub_app.c (echo + heartbeat)
+#   make slcan-host build/host/libslcan.so   the SLCAN line protocol on the host (its unit tests)
+#   make stm32f4   build/stm32f4/autopilot.elf  the same node for an STM32F4 (bxCAN): built, not run
 #   make hal       the HAL header (ap_hal.h) compiles for both targets
+#   make app-check the application (app/: the whole node around the core) compiles for both targets
+#   make app-lib   build/host/libapapp.so: the node on the host test board (app/host/), for the harness
+#   make app-size  arm-none-eabi-size of the core and the application's objects on the M4
+#   make app-replay-m4  build/m4/app_replay.elf: the node on the M4 (QEMU) replaying frames
+#   make fuzz      build/fuzz/fuzz_rx: libFuzzer on the node's receive path (clang; run-fuzz runs it)
 #   make all       all of the above;  make clean
 #
 # The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
@@ -30,13 +40,73 @@ CORE_SRC    := ap_core.c
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
-.PHONY: all host lib lib-portable san m4 size hal clean
-all: host lib san m4 hal
+.PHONY: all host lib lib-portable san m4 size hal app-check app-lib app-size app-replay-m4 fuzz pil pil-stub slcan-host stm32f4 clean
+all: host lib san m4 hal app-check
 
 # the HAL header compiles on its own, for both targets
 hal: ap_hal.h $(HEADERS)
 	$(CC) $(CFLAGS_HOST) -fsyntax-only -x c ap_hal.h
 	$(ARM_CC) $(CFLAGS_M4) -fsyntax-only -x c ap_hal.h
+
+# ---- the application (app/): the whole autopilot node around the core, behind ap_hal.h ----
+APP_SRC     := $(wildcard app/*.c)
+APP_HEADERS := $(wildcard app/*.h)
+app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
+	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC) app/host/host_board.c
+	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
+
+# the node on the host test board (app/host/): the Python harness's shared library
+app-lib: build/host/libapapp.so
+build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+
+# the same with the sanitizers (the harness's hostile tests can load it with LD_PRELOAD of libasan)
+build/san/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_SAN) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+
+# libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
+# -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check
+FUZZ_CC     ?= clang
+FUZZ_FLAGS  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined \
+               -fno-sanitize-recover=all -Igen -I. -Iapp
+FUZZ_OTHER  := $(CORE_SRC) $(filter-out app/ap_app.c,$(APP_SRC)) app/host/host_board.c app/fuzz/fuzz_rx.c
+fuzz: build/fuzz/fuzz_rx
+build/fuzz/fuzz_rx: $(CORE_SRC) $(APP_SRC) app/host/host_board.c app/fuzz/fuzz_rx.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -Dap_step=fuzz_checked_step -c app/ap_app.c -o build/fuzz/ap_app.o
+	$(FUZZ_CC) $(FUZZ_FLAGS) $(FUZZ_OTHER) build/fuzz/ap_app.o -o $@
+
+# the application's objects on the M4 (flash and RAM of the node beside the core: make app-size)
+APP_M4_OBJ := $(patsubst app/%.c,build/m4/app/%.o,$(APP_SRC))
+build/m4/app/%.o: app/%.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -Os -fstack-usage -Iapp -c $< -o $@
+app-size: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app_image.elf
+	$(ARM_SIZE) -t build/m4/ap_core.o $(APP_M4_OBJ)
+	$(ARM_SIZE) build/m4/app_image.elf
+
+# the node on the M4 under QEMU replaying frames (app/m4/replay.c on the host test board's HAL, semihosting):
+# the same frames out as on the host, instructions per poll (firmware/hal/c_node.py m4_replay)
+app-replay-m4: build/m4/app_replay.elf
+build/m4/app/host/host_board.o: app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -Os -Iapp -c $< -o $@
+build/m4/app/m4/replay.o: app/m4/replay.c $(APP_HEADERS) $(HEADERS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_M4) -O2 -Iapp -c $< -o $@
+build/m4/app_replay.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+                         build/m4/startup.o m4/link.ld
+	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
+	    build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+	    build/m4/startup.o -o $@
+
+# the whole node linked on the M4 with a board of stubs (app/m4/size_board.c): the image's flash and RAM
+# without a board's drivers (C library: newlib nano's memcpy/memset; libgcc's double routines)
+build/m4/app_image.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o m4/link.ld
+	$(ARM_CC) -mcpu=cortex-m4 -mthumb -Os -nostartfiles --specs=nano.specs --specs=nosys.specs -T m4/link.ld \
+	    -Wl,--gc-sections build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o -o $@
 
 host: build/host/ap_run
 lib: build/host/libapcore.so
@@ -78,6 +148,35 @@ M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC) $(HARNESS_SRC) ap_run.c) build
 build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
 	    $(M4_OBJ) -o $@
+
+# ---- processor in the loop: the whole node on a board (docs/porting.md) ----
+# No C library startup: each board file holds its vectors and reset; newlib-nano gives memcpy/memset only.
+ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
+CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
+               -Iapp -DAP_TARGET_M4
+# the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
+PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
+PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
+MPS2_SRC    := board/mps2_an386/board.c board/slcan.c
+
+pil: build/pil/autopilot.elf
+slcan-host: build/host/libslcan.so
+build/host/libslcan.so: board/slcan.c board/slcan_host.c $(PIL_HDR)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_HOST) -Iboard -fPIC -shared board/slcan.c board/slcan_host.c -o $@
+pil-stub: build/pil/stub.elf
+stm32f4: build/stm32f4/autopilot.elf
+
+build/pil/autopilot.elf: $(MPS2_SRC) $(PIL_APP) $(PIL_HDR) board/mps2_an386/link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) $(PIL_APP) -o $@ \
+	    -Wl,-Map,$(@D)/autopilot.map
+	$(ARM_SIZE) $@
+
+build/pil/stub.elf: $(MPS2_SRC) board/stub_app.c $(PIL_HDR) board/mps2_an386/link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) board/stub_app.c -o $@
+	$(ARM_SIZE) $@
 
 size: $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
 	$(ARM_SIZE) -t $^

@@ -68,19 +68,49 @@ int ap_hal_nv_read(uint16_t offset, uint8_t *buf, uint16_t n);
 /* Write n bytes at offset and wait until they are durable. 0 on success. */
 int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n);
 
+/* ---- the clock and the node's parameters (added for the application, firmware/c/app/) ---- */
+
+/* Milliseconds since boot, monotonic, wrapping at 2^32 (SysTick counts them). The application's clock in
+ * real time: the address claim's 250 ms, the heartbeat's 60 s, the fast-packet timeout (750 ms). In
+ * lockstep the application's clock is the simulated time of the System Time frames instead. */
+uint32_t ap_hal_millis(void);
+
+/* What the board tells the application at boot (the Python node's command line: autopilot run
+ * --clock, --address, --unique, --accept-from). A board fills it from its build, a configuration block
+ * in flash, or (QEMU) the semihosting command line. */
+#define AP_ACCEPT_MAX 4
+typedef struct {
+    uint8_t lockstep;            /* 1: a tick per System Time 126992 (the plant is the time master);
+                                    0: real time, a tick per timer period (ap_task_tick) */
+    uint8_t preferred_address;   /* 0..251, 20 as the Python node */
+    uint32_t unique_number;      /* the NAME's 21-bit unique number (0x0A0001 as the Python node); a real
+                                    board derives it from its chip's unique ID */
+    /* accept-from (firmware/hal/accept.py): commands only from these NMEA 2000 sources */
+    uint8_t accept_any;          /* 1: every source (a bench; never the default) */
+    uint8_t n_accept_names;      /* 0..AP_ACCEPT_MAX */
+    uint64_t accept_names[AP_ACCEPT_MAX];  /* by 64-bit NAME (looked up in the claims seen) */
+    uint8_t n_accept_addrs;      /* 0..AP_ACCEPT_MAX */
+    uint8_t accept_addrs[AP_ACCEPT_MAX];   /* by source address 0..251 */
+} ap_app_params_t;
+/* Fill *p (the application has set every field to its default first: real time, address 20, unique
+ * 0x0A0001, accept nothing). */
+void ap_hal_params(ap_app_params_t *p);
+
 /* ---- supplied by the application, called by the HAL ---- */
 
-/* The timer interrupt's body, as AutopilotNode.step: fill the Inputs from what the CAN side decoded since
- * the previous tick (fresh flags, one operator command), set Inputs.overrun from ap_hal_timer_overrun(),
- * run ap_step(), send 127245 with the rudder order when Outputs.rudder_order_valid, and every 250 ms
- * the status frames (127237 and the 65300 extension); flag the main loop to save the settings when
- * Outputs.settings_dirty. */
+/* The timer's tick (real time), as AutopilotNode.step: the application (firmware/c/app/) marks the tick
+ * due and runs it in the next ap_app_poll(), after draining the bus: fill the Inputs from what the CAN side
+ * decoded since the previous tick (fresh flags, one operator command), set Inputs.overrun (a tick marked
+ * due again before it ran, or ap_hal_timer_overrun()), run ap_step(), send 127245 with the rudder order
+ * when Outputs.rudder_order_valid, and every 250 ms the status frames (127237 and the 65300 extension);
+ * save the settings when Outputs.settings_dirty. Call it from the timer interrupt or from the main loop. */
 void ap_task_tick(void);
 
 /* Boot, as the node does: load the settings (A/B slots), build the configuration (the generated
  * ap_config_default_table with the stored rudder limit, off-heading limit and delay, and rate of turn;
  * a RAM copy of 272 bytes, or keep the table in flash when the defaults are used), ap_reset() with
  * ALARM_SETTINGS_CORRUPT when no valid slot was found, then ap_hal_can_init() and
- * ap_hal_timer_start(cfg.ts_ms). */
+ * ap_hal_timer_start(cfg.ts_ms).
+ * Implemented by firmware/c/app/ (ap_app.h: ap_app_boot, ap_app_poll, ap_task_tick). */
 
 #endif
