@@ -347,14 +347,14 @@ def _first_motion(series: list[float], i: int, end: int, ref: float, min_deg: fl
     return 0.0
 
 
-def course_changes(
+def heading_orders(
     t: list[float],
     hts: list[float],
     heading: list[float],
     err: list[float],
     orders: list[dict[str, Any]] | None = None,
     setpoint: list[float] | None = None,
-) -> list[dict[str, Any]]:
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Course changes, each judged in its commanded direction: overshoot, settling, time to within 1 deg.
 
     A course change is a step of the heading to steer (the autopilot's, off the bus) of at least
@@ -370,6 +370,16 @@ def course_changes(
     next course change (past the farthest heading to steer of the change so far: a small re-aim back against
     the turn is not overshoot); a ship that turned the other way shows `as_ordered` false (and never settles,
     its error being 360 deg minus the change).
+
+    Each order is judged while it lasts: until the next course change, and once the ship has settled on it
+    (SETTLE_BAND_DEG for SETTLE_HOLD_S) until the next step of the heading to steer (a navigator's re-aim, a
+    small press: judged on its own) or SETTLE_MAX_S after settling, whichever comes first; later excursions
+    are heading keeping (`heading_max_deg`), not this change's overshoot. Re-aims during the turn, before
+    the ship has settled, stay part of the change.
+
+    Returns (course changes, small orders): the second list holds the steps of the heading to steer under
+    COURSE_CHANGE_MIN_DEG made after a change's judgment ended (the navigator's re-aims), each `{t_s,
+    change_deg, overshoot_deg}`, judged the same way until the next step.
     """
     n = len(t)
     hu = unwrap(heading)
@@ -442,51 +452,85 @@ def course_changes(
         for g in groups
         if abs(g["commanded"] if g["commanded"] is not None else g["applied"]) >= COURSE_CHANGE_MIN_DEG
     ]
+    # where the heading to steer steps (any size: a course change, a press, a navigator's re-aim)
+    stepped_at = [False] * n
+    for i in range(1, n):
+        if hts[i] == hts[i] and hts[i - 1] == hts[i - 1] and abs(wrap180(hts[i] - hts[i - 1])) >= 1e-6:
+            stepped_at[i] = True
+
+    def judge(i: int, last: int, end: int, sign: float, offset: float) -> dict[str, Any]:
+        """Overshoot, settling and time to within 1 deg of the order that starts at sample i (its last press
+        at `last`), judged until `end` or until the order is over (`OVERSHOOT_WINDOW`): once the ship has
+        settled, the next step of the heading to steer (a navigator's re-aim, a new order) starts a judgment
+        of its own, and SETTLE_MAX_S after settling an excursion is heading keeping, not this order's."""
+        inside_since = None
+        settled_at = None
+        settle = None
+        last_out = None
+        last_in = None
+        first = None
+        over = 0.0
+        stop = end
+        far = -math.inf  # the farthest heading to steer so far, along the commanded turn
+        for j in range(i, end):
+            if settled_at is not None and j > last and (
+                stepped_at[j] or t[j] - settled_at > SETTLE_MAX_S
+            ):
+                stop = j
+                break
+            if err[j] != err[j] or hu[j] != hu[j] or su[j] != su[j]:
+                continue
+            if first is None:
+                first = j
+            e = hu[j] - (su[j] + offset)  # along the commanded turn: sign * e > 0 is past the target
+            # overshoot: past the farthest target of this change; a re-aim back (the navigator's 1 deg
+            # against the turn) leaves the ship behind the new target by the re-aim, not past the turn
+            far = max(far, sign * (su[j] + offset))
+            over = max(over, sign * hu[j] - far)
+            if abs(e) <= SETTLE_BAND_DEG:
+                if inside_since is None:
+                    inside_since = t[j]
+                elif settle is None and t[j] - inside_since >= SETTLE_HOLD_S:
+                    settle = inside_since - t[i]
+                    settled_at = t[j]
+            else:
+                inside_since = None
+            if abs(e) > WITHIN_DEG:
+                last_out = j
+            else:
+                last_in = j
+        within = None
+        if last_in is not None and (last_out is None or last_out < last_in):
+            within = (t[last_out + 1] if last_out is not None else t[first or i]) - t[i]
+        return {"over": over, "settle": settle, "within": within, "stop": stop}
+
+    def offset_at(i: int, end: int) -> tuple[int | None, float]:
+        """The unwrapped heading to steer aligned with the unwrapped heading where the order at i starts."""
+        j0 = next((j for j in range(i - 1, -1, -1) if hu[j] == hu[j]), None)
+        if j0 is None:
+            j0 = next((j for j in range(i, end) if hu[j] == hu[j]), None)
+        if j0 is None:
+            return None, 0.0
+        return j0, hu[j0] + wrap180(hts[i - 1] - heading[j0]) - su[i - 1]
+
     out: list[dict[str, Any]] = []
+    stops: list[int] = []  # where each course change's judgment ended
     for k, g in enumerate(big):
         i = g["i"]
         end = big[k + 1]["i"] if k + 1 < len(big) else n
         change = g["commanded"] if g["commanded"] is not None else g["applied"]
         sign = 1.0 if change > 0 else -1.0
         a, b = hts[i - 1], hts[g["last"]]
-        # align the unwrapped heading to steer with the unwrapped heading where the change starts
-        j0 = next((j for j in range(i - 1, -1, -1) if hu[j] == hu[j]), None)
-        if j0 is None:
-            j0 = next((j for j in range(i, end) if hu[j] == hu[j]), None)
+        j0, offset = offset_at(i, end)
         over = 0.0
         settle = None
         within = None
         turned = None
+        stops.append(end)
         if j0 is not None:
-            offset = hu[j0] + wrap180(a - heading[j0]) - su[i - 1]
-            inside_since = None
-            last_out = None
-            last_in = None
-            first = None
-            far = -math.inf  # the farthest heading to steer so far, along the commanded turn
-            for j in range(i, end):
-                if err[j] != err[j] or hu[j] != hu[j] or su[j] != su[j]:
-                    continue
-                if first is None:
-                    first = j
-                e = hu[j] - (su[j] + offset)  # along the commanded turn: sign * e > 0 is past the target
-                # overshoot: past the farthest target of this change; a re-aim back (the navigator's 1 deg
-                # against the turn) leaves the ship behind the new target by the re-aim, not past the turn
-                far = max(far, sign * (su[j] + offset))
-                over = max(over, sign * hu[j] - far)
-                if abs(e) <= SETTLE_BAND_DEG:
-                    if inside_since is None:
-                        inside_since = t[j]
-                    elif settle is None and t[j] - inside_since >= SETTLE_HOLD_S:
-                        settle = inside_since - t[i]
-                else:
-                    inside_since = None
-                if abs(e) > WITHIN_DEG:
-                    last_out = j
-                else:
-                    last_in = j
-            if last_in is not None and (last_out is None or last_out < last_in):
-                within = (t[last_out + 1] if last_out is not None else t[first or i]) - t[i]
+            jd = judge(i, g["last"], end, sign, offset)
+            over, settle, within = jd["over"], jd["settle"], jd["within"]
+            stops[-1] = jd["stop"]
             last_valid = next((j for j in range(end - 1, i - 1, -1) if hu[j] == hu[j]), None)
             if last_valid is not None:
                 turned = hu[last_valid] - hu[j0]
@@ -512,7 +556,40 @@ def course_changes(
             entry["commanded_deg"] = round(g["commanded"], 3)
             entry["applied_deg"] = round(g["applied"], 3)
         out.append(entry)
-    return out
+    # the smaller steps of the heading to steer once a course change is over (a navigator's re-aims at its
+    # waypoint as the current sets the ship off, small presses): each judged on its own, until the next step
+    steps = [j for j in range(1, n) if stepped_at[j]]
+    big_at = [g["i"] for g in big]
+    big_ids = {id(g) for g in big}
+    small: list[dict[str, Any]] = []
+    for g in groups:
+        i = g["i"]
+        if id(g) in big_ids:
+            continue
+        before = [m for m, bi in enumerate(big_at) if bi < i]
+        if before and i < stops[before[-1]]:
+            continue  # inside a course change's judgment: it belongs to the change (a re-aim in the turn)
+        end = next((j for j in steps if j > g["last"]), n)
+        move = g["commanded"] if g["commanded"] is not None else g["applied"]
+        j0, offset = offset_at(i, end)
+        if j0 is None or move == 0.0:
+            continue
+        jd = judge(i, g["last"], end, 1.0 if move > 0 else -1.0, offset)
+        small.append({"t_s": round(t[i], 3), "change_deg": round(move, 2),
+                      "overshoot_deg": round(max(jd["over"], 0.0), 3)})
+    return out, small
+
+
+def course_changes(
+    t: list[float],
+    hts: list[float],
+    heading: list[float],
+    err: list[float],
+    orders: list[dict[str, Any]] | None = None,
+    setpoint: list[float] | None = None,
+) -> list[dict[str, Any]]:
+    """The course changes of `heading_orders` (its first list)."""
+    return heading_orders(t, hts, heading, err, orders, setpoint)[0]
 
 
 def fit_circle(x: list[float], y: list[float]) -> float | None:
@@ -674,7 +751,7 @@ def compute(
                 "controllers_used": ctrl,
             }
         )
-    changes = course_changes(t, hts, hd, err, rec.orders, cols["setpoint_deg"])
+    changes, small = heading_orders(t, hts, hd, err, rec.orders, cols["setpoint_deg"])
     straight = [e for e, m in zip(err, mask, strict=True) if m]
     metrics: dict[str, Any] = {
         "legs": out_legs,
@@ -705,6 +782,9 @@ def compute(
         "real_time_factor": _r(sim_time_s / wall_time_s if wall_time_s > 0 else None, 1),
         "ticks": rec.ticks,
     }
+    if small:  # only runs with small orders (a route's re-aims) carry these keys
+        metrics["reaims"] = small[:2000]
+        metrics["reaim_max_overshoot_deg"] = _r(max(r["overshoot_deg"] for r in small))
     rt = radius_turns(cols, changes, rec.orders)
     if rt:  # only runs with turns by radius carry these keys
         metrics["radius_turns"] = rt
@@ -742,6 +822,11 @@ def leg_details(
         ]
         lg["course_changes"] = len(cc)
         lg["max_overshoot_deg"] = max((c["overshoot_deg"] for c in cc), default=None)
+        if "reaims" in metrics:
+            ra = [r["overshoot_deg"] for r in metrics["reaims"]
+                  if legs and legs[i]["t_start"] <= r["t_s"] < (legs[i]["t_end"] or math.inf)]
+            lg["reaims"] = len(ra)
+            lg["reaim_max_overshoot_deg"] = max(ra, default=None)
         lg["switches"] = sum(
             1 for s in switch_times if legs and legs[i]["t_start"] <= s[0] < (legs[i]["t_end"] or math.inf)
         )

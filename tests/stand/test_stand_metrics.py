@@ -191,11 +191,56 @@ def test_a_re_aim_back_against_the_turn_is_not_overshoot():
     (c,) = M.course_changes(t, hts, hd, err, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
     assert c["change_deg"] == pytest.approx(40.0)
     assert c["overshoot_deg"] == pytest.approx(0.3, abs=0.01)  # before: 1.0 (the re-aim read as overshoot)
-    # a ship that then goes past the farthest target still shows it
-    hd2 = hd[:550] + [(h + 0.7) % 360.0 for h in hd[550:]]
+    # a ship that goes past the farthest target while the change is judged (the re-aim in the turn, before
+    # it has settled) still shows it
+    t, hts, hd, err = _series(hd, [(11, 130.0), (150, 129.0)])
+    hd2 = hd[:300] + [(h + 0.7) % 360.0 for h in hd[300:]]
     err2 = [M.wrap180(h - s) for h, s in zip(hd2, hts, strict=True)]
     (c2,) = M.course_changes(t, hts, hd2, err2, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
     assert c2["overshoot_deg"] == pytest.approx(0.7, abs=0.01)
+
+
+def _reaim(heading: list[float], at: int, by: float, over: float, n: int = 40) -> list[float]:
+    """`heading` from sample `at` on turned by `by` deg (a navigator's re-aim), going `over` deg past it and
+    back over n samples each way."""
+    out = list(heading[:at])
+    for k in range(len(heading) - at):
+        x = min(k, 2 * n) / n
+        past = over * (x if x <= 1 else 2 - x)
+        out.append((heading[at + k] + by * min(1.0, k / n) + math.copysign(past, by)) % 360.0)
+    return out
+
+
+def test_a_re_aim_after_the_ship_has_settled_is_judged_on_its_own():
+    # the paper setting's short crossing (crosslaw): +41.8 deg, then 55 min later a +1 deg re-aim that the
+    # fast paper plant overshoots by 0.8-1.0 deg; main read it as the 41.8 deg change's overshoot (1.00)
+    hd = _turn(40.0, over=0.3, n_hold=4000)
+    hd = _reaim(hd, 3300, 1.0, 0.8)
+    t, hts, hd, err = _series(hd, [(11, 130.0), (3300, 131.0)])
+    orders = [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0},
+              {"t_s": 3299.0, "kind": "heading", "heading_deg": 131.0}]
+    changes, small = M.heading_orders(t, hts, hd, err, orders)
+    (c,) = changes
+    assert c["overshoot_deg"] == pytest.approx(0.3, abs=0.01)  # main: 0.8 (the re-aim's)
+    assert c["within_1deg_s"] is not None and c["within_1deg_s"] < 300  # main: 3290 s (to the re-aim)
+    (r,) = small  # the re-aim's own overshoot is not lost: it is reported beside the course changes
+    assert r["change_deg"] == pytest.approx(1.0) and r["overshoot_deg"] == pytest.approx(0.8, abs=0.02)
+
+
+def test_an_excursion_long_after_the_change_has_settled_is_heading_keeping():
+    # a change on a long leg (the whole crossing's legs last 16-30 h): a yaw 1.5 deg past the heading two
+    # hours after the change is heading keeping (heading_max_deg), not the change's overshoot
+    hd = _turn(40.0, over=0.3, n_hold=8000)
+    hd = hd[:7200] + [(h + 1.5) % 360.0 for h in hd[7200:7230]] + hd[7230:]
+    t, hts, hd, err = _series(hd, [(11, 130.0)])
+    (c,) = M.course_changes(t, hts, hd, err, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
+    assert c["overshoot_deg"] == pytest.approx(0.3, abs=0.01)  # main: 1.5
+    # while the change is still judged (within SETTLE_MAX_S of settling) the same yaw counts
+    hd = _turn(40.0, over=0.3, n_hold=2000)
+    hd = hd[:1200] + [(h + 1.5) % 360.0 for h in hd[1200:1230]] + hd[1230:]
+    t, hts, hd, err = _series(hd, [(11, 130.0)])
+    (c,) = M.course_changes(t, hts, hd, err, [{"t_s": 10.0, "kind": "heading", "heading_deg": 130.0}])
+    assert c["overshoot_deg"] == pytest.approx(1.5, abs=0.01)
 
 
 def test_presets_in_quick_succession_are_changes_of_their_own():
