@@ -309,7 +309,14 @@ class Navigator:
         a, b = self.waypoints[0], self.waypoints[1]
         return inverse(a.lat, a.lon, b.lat, b.lon)[1]
 
-    def update(self, t: float, lat: float, lon: float) -> Order | None:
+    def update(self, t: float, lat: float, lon: float, steady: bool = True) -> Order | None:
+        """The position at time t; an Order when the heading or the speed order changes.
+
+        ``steady``: the ship has steadied on the last heading order (the officer of the watch sees it on the
+        display, `stand.watch`). A re-aim at the waypoint waits for it, as an officer lets the turn finish
+        before he corrects the course: a heading order stepping while the turn still runs (or while the
+        ship still swings onto the new course) gives the autopilot a new target mid-manoeuvre. Arrivals
+        (the next waypoint's course) never wait."""
         if self.done:
             return None
         if self._last is not None:
@@ -358,7 +365,14 @@ class Navigator:
         if self._heading is None or abs((bearing - self._heading + 180.0) % 360.0 - 180.0) >= (
             0.0 if note else self.reorder_deg
         ):
-            if note or self._heading is None or dist > 3 * self.arrival_radius_m:
+            if note and self.turn_radius_m is not None and self.target >= 1:
+                # a planned wheel-over: the next segment's course, once (the turn at the planned radius ends
+                # on the segment; the bearing from the wheel-over point would be off by the turn's geometry
+                # and need re-aims while the ship turns)
+                a, b = self.waypoints[self.target - 1], self.waypoints[self.target]
+                order.heading_deg = round(inverse(a.lat, a.lon, b.lat, b.lon)[1], 1) % 360.0
+                self._heading = order.heading_deg
+            elif note or self._heading is None or (steady and dist > 3 * self.arrival_radius_m):
                 order.heading_deg = round(bearing, 1) % 360.0
                 self._heading = order.heading_deg
                 if not note:

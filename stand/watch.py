@@ -20,6 +20,12 @@ from stand import route as R
 
 RAD = math.pi / 180.0
 NAV_EVERY_S = 5.0  # the navigator looks at the position every 5 s of sim time
+# The ship has steadied on the heading to steer when it has stayed within STEADY_DEG of it for STEADY_S (as
+# the officer sees it on the display); the navigator's re-aims wait for it, at most STEADY_MAX_S after an
+# order (a ship that cannot keep within the band in heavy weather is still brought back to its waypoint).
+STEADY_DEG = 1.0
+STEADY_S = 60.0
+STEADY_MAX_S = 900.0
 ENGAGE_RETRY_S = 2.0
 ENGAGE_TRIES = 3
 
@@ -94,6 +100,8 @@ class WatchOfficer:
         self.leg = 0
         self.leg_courses: dict[int, float] = {}  # each leg's first heading order, deg
         self._nav_next = 0.0
+        self._steady_since: float | None = None  # since when the ship has kept within STEADY_DEG
+        self._ordered_at = -math.inf  # the last heading order the officer gave
         self._engage_wanted = False
         self._engage_since = 0.0
         self._engage_tries = 0
@@ -131,6 +139,8 @@ class WatchOfficer:
             self._engage_wanted = False
         elif name == "set_heading":
             panel.set_heading((arg % 360.0) * RAD)
+            self._ordered_at = self.stand.sim_time
+            self._steady_since = None
             if self.record_order is not None:
                 self.record_order(self.stand.sim_time, "heading", arg % 360.0)
         elif name == "set_heading_dir":
@@ -168,7 +178,7 @@ class WatchOfficer:
         la, lo = last.get("lat", self.start.get("lat")), last.get("lon", self.start.get("lon"))
         if la is None or lo is None or la != la or lo != lo:
             return
-        order = nav.update(t, float(la), float(lo))
+        order = nav.update(t, float(la), float(lo), steady=self.steady(t))
         self.leg = nav.record_leg  # the leg a sample belongs to (until abeam of a port, the one ending there)
         if order is not None:
             if order.heading_deg is not None:
@@ -190,6 +200,23 @@ class WatchOfficer:
             and abs(M.wrap180(float(hts) / RAD - h_nav)) > 0.2
         ):
             self.order("set_heading", h_nav, f"navigator: heading {h_nav:.1f} deg (again)")
+
+    def steady(self, t: float) -> bool:
+        """The ship has steadied on the heading to steer: within STEADY_DEG of it for STEADY_S since the last
+        heading order (or that order is STEADY_MAX_S old). Called every NAV_EVERY_S with the display."""
+        last = self.last
+        hts, hd = last.get("heading_to_steer"), last.get("heading")
+        near = (
+            hts is not None and hd is not None and hd == hd and hts == hts
+            and abs(M.wrap180((float(hd) - float(hts)) / RAD)) <= STEADY_DEG
+        )
+        if not near:
+            self._steady_since = None
+        elif self._steady_since is None:
+            self._steady_since = t
+        return (self._steady_since is not None and t - self._steady_since >= STEADY_S) or (
+            t - self._ordered_at >= STEADY_MAX_S
+        )
 
     def arrived(self) -> bool:
         """The route is done and the run stops on arrival."""

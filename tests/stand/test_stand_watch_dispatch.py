@@ -163,3 +163,39 @@ def test_the_run_loop_reads_no_private_state_and_guesses_no_api():
         text = (root / name).read_text()
         assert "getattr(stand" not in text and "hasattr(panel" not in text, name
         assert "._heading" not in text, name
+
+
+@pytest.mark.parametrize("turn_radius_m", [None, 600.0], ids=["arrival-circle", "wheel-over"])
+def test_the_navigator_re_aims_only_once_the_ship_has_steadied(turn_radius_m):
+    """crosslaw: the navigator re-aimed at its waypoint every degree the bearing drifted, also while the ship
+    still turned onto the new course (on the short crossing 24-35 orders in the turn at La Spezia, and a 1
+    deg re-aim at the end of the paper setting's 41.8 deg turn that the fast plant overshot): each re-aim a
+    new target mid-manoeuvre. Now a re-aim waits until the ship has kept within STEADY_DEG of the heading to
+    steer for STEADY_S; with a planned wheel-over the arrival orders the next segment's course."""
+    from stand import watch as W
+
+    a = R.Waypoint("A", 38.0, 5.0, port=True)
+    b = R.Waypoint("B", *R.direct(a.lat, a.lon, 0.0, 6000.0))
+    c = R.Waypoint("C", *R.direct(b.lat, b.lon, 100.0, 9000.0), port=True)
+    nav = R.Navigator([a, b, c], arrival_radius_m=200.0, turn_radius_m=turn_radius_m)
+    stand = FakeStand(lat=a.lat, lon=a.lon, heading=0.0)
+    officer, notes = _officer(stand, nav)
+    officer.order("engage", None, "engage (AUTO)")
+    err: list[tuple[float, float]] = []
+    while not nav.done and stand.sim_time < 3000.0:
+        _period(stand, officer)
+        err.append((stand.sim_time, abs(M.wrap180(math.degrees(stand.heading - stand.hts)))))
+    assert nav.done
+    orders = [(t, text) for t, text in notes if text.startswith("navigator:") and "heading" in text]
+    arrivals = [t for t, text in orders if "arrived at B" in text]
+    assert len(arrivals) == 1
+    reaims = [t for t, text in orders if "course to" in text and t > arrivals[0]]
+    assert reaims, orders  # the ship ends the turn off the track: the navigator corrects it
+    steady_s, steady_deg = getattr(W, "STEADY_S", 60.0), getattr(W, "STEADY_DEG", 1.0)
+    for t in reaims:
+        before = [e for te, e in err if t - steady_s <= te < t]
+        assert max(before) <= steady_deg + 0.3, (t, max(before), orders)  # main: 95-99 deg (in the turn)
+    if turn_radius_m is not None:
+        turn = next(text for t, text in orders if "arrived at B" in text)
+        course = round(R.inverse(b.lat, b.lon, c.lat, c.lon)[1], 1)
+        assert f"heading {course:.1f} deg" in turn, turn  # the segment's course, once
