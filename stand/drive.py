@@ -539,15 +539,13 @@ def navigator(sc: Scenario, wps: list[R.Waypoint], u_nom: float) -> R.Navigator:
     """The officer's navigator for the route: a shortened crossing has a smaller arrival circle
     (`route.short_arrival_m`), a shorter harbour segment, and puts the wheel over before a turn at the turning
     radius of the preset rate of turn (docs/stand.md "The quick crossing")."""
-    nav = R.Navigator(
+    return R.Navigator(
         list(wps),
         arrival_radius_m=R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m),
+        profile=R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.HARBOUR_KM * 1000.0 * sc.duration_scale),
         leg_offset=(sc.leg - 1) if sc.leg else 0,
         turn_radius_m=R.turn_radius_m(0.8 * u_nom, sc.rot_deg_s) if sc.duration_scale < 1.0 else None,
     )
-    # the slow-ahead zone: 12 km scaled, for a shortened crossing beyond its wheel-over before each port
-    nav.profile = R.SpeedProfile(u_nom, sc.speed_profile, harbour_m=R.harbour_m(sc.duration_scale, nav))
-    return nav
 
 
 def _panel_counters(stand: StandAPI) -> dict[str, int] | None:

@@ -188,22 +188,6 @@ SEA_FRACTION = (0.88, 0.74, 0.90)
 FAST_FRACTION = 1.3
 FAST_SPAN = (0.35, 0.55)  # share of the leg's distance sailed at FAST_FRACTION (legs 1 and 3)
 HARBOUR_FRACTION = 0.4
-# A shortened crossing's slow-ahead zone reaches SHORT_SLOW_M beyond the farthest wheel-over before a port (12
-# km at its scale would be 240-600 m at 2-5 %, inside the port turn: the speed order fell and rose again while
-# the ship turned, and the ship, slowing by a third mid-turn, fell behind the planned turn and crept past it
-# after). The whole crossing slows 12 km out and turns at harbour speed.
-SHORT_SLOW_M = 1500.0  # what the ship sails while it comes down to harbour speed, before the wheel-over
-
-
-def harbour_m(scale: float, nav: Navigator | None = None) -> float:
-    """The slow-ahead zone around each port of a crossing at ``scale`` of its length, m: 12 km scaled, and for
-    a shortened one at least SHORT_SLOW_M beyond the farthest wheel-over before a port of ``nav``'s route."""
-    zone = HARBOUR_KM * 1000.0 * min(scale, 1.0)
-    if scale >= 1.0 or nav is None:
-        return zone
-    wps = nav.waypoints
-    turns = [nav.arrival_m(i) for i in range(1, len(wps) - 1) if wps[i].port]
-    return max([zone] + [d + SHORT_SLOW_M for d in turns])
 
 
 @dataclass

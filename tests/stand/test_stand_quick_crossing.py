@@ -45,50 +45,6 @@ def test_the_navigator_puts_the_wheel_over_before_a_turn():
     assert nav.arrival_m(len(wps) - 1) == 250.0  # the voyage's end: no turn there, a quarter of the circle
 
 
-@pytest.mark.parametrize("scale", [0.02, 0.05, 0.1])
-def test_a_shortened_crossing_turns_at_its_ports_at_one_speed(scale):
-    """crosslaw: a shortened crossing's slow-ahead zone was 12 km at its scale (240-1200 m), inside the port
-    turn: at the wheel-over before Barcelona the speed order fell to harbour speed and rose again to leg 2's
-    165 s later, and the paper's ship, slowing by a third mid-turn, fell 3.6 deg behind the planned turn and
-    crept past it. Kinematic (0.3 deg/s towards the order, the speed following the order in 60 s): the speed
-    order is the harbour one for a minute before each port's wheel-over and through the turn after it."""
-    from stand import drive
-    from stand import scenario as S
-
-    sc = S.load(S.resolve("crossing-paper"))
-    sc.duration_scale = scale
-    wps = R.scaled(R.CROSSING, scale)
-    u_nom = 12.75
-    nav = drive.navigator(sc, wps, u_nom)
-    lat, lon, heading, want, speed, order_speed, t, dt = (
-        wps[0].lat, wps[0].lon, nav.initial_heading_deg(), None, 0.4 * u_nom, 0.4 * u_nom, 0.0, 5.0)
-    speed_orders: list[tuple[float, float]] = []
-    wheel_over: list[tuple[float, float]] = []  # (t, the turn's size) at each port but the last
-    while not nav.done and t < 40000.0:
-        order = nav.update(t, lat, lon)
-        if order is not None:
-            if order.speed_m_s is not None:
-                order_speed = order.speed_m_s
-                speed_orders.append((t, order_speed))
-            if order.heading_deg is not None:
-                if order.note.startswith("arrived at") and any(
-                        w.port and w.name in order.note for w in wps[1:-1]):
-                    wheel_over.append((t, abs(R.wrap180(order.heading_deg - heading))))
-                want = order.heading_deg
-        if want is not None:
-            turn = R.wrap180(want - heading)
-            heading = (heading + max(-0.3 * dt, min(0.3 * dt, turn))) % 360.0
-        speed += dt * (order_speed - speed) / 60.0
-        lat, lon = R.direct(lat, lon, heading, speed * dt)
-        t += dt
-    assert nav.done and len(wheel_over) == 2
-    for tw, change in wheel_over:
-        in_force = [v for ts, v in speed_orders if ts <= tw - 60.0][-1]
-        assert in_force == pytest.approx(0.4 * u_nom), (tw, speed_orders)  # main: 0.88 / 0.74 U_nom
-        turn_s = change / 0.3 + 60.0
-        assert not [ts for ts, _ in speed_orders if tw - 60.0 < ts <= tw + turn_s], (tw, speed_orders)
-
-
 def test_a_leg_ends_where_the_ship_passes_its_port():
     """Kinematic: the ship turns at most 0.3 deg/s towards the navigator's heading; the navigator puts the
     wheel over before Barcelona, and the leg ends abeam of it, not at the wheel-over point."""
