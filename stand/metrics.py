@@ -9,8 +9,10 @@ Definitions (also in docs/stand.md):
 * heading error = heading - heading to steer (the operator's or navigator's preset), wrapped to +-180 deg;
   only while the autopilot is engaged (AUTO or TURN).
 * a course change is a step of the heading to steer of at least `COURSE_CHANGE_MIN_DEG`; its overshoot is the
-  largest excursion of the heading beyond the farthest heading to steer of the change (re-aims included), in
-  the direction of the turn, before the next change (0 if the heading never passes it).
+  largest excursion of the heading beyond the farthest heading to steer of the change (re-aims in the turn
+  included), in the direction of the turn, while the change is judged: until the next change, and once it has
+  settled until the next step of the heading to steer or SETTLE_MAX_S (0 if the heading never passes it);
+  the smaller steps after it (a navigator's re-aims) are judged on their own (`heading_orders`).
 * "straight legs" are the engaged samples outside course-change transients. A transient lasts from the step
   until the error has stayed within `SETTLE_BAND_DEG` for `SETTLE_HOLD_S` (at most `SETTLE_MAX_S`).
 * rudder use: mean absolute rudder angle and total travel (sum of |change| of the measured angle, every tick).
