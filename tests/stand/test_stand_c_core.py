@@ -180,6 +180,7 @@ def test_c_step_on_python_records_equals_the_python_core():
                (io.CMD_CHANGE_HEADING, rng.randint(-9000, 9000)) if k % 400 == 7 else (0, 0))
         vals = (hdg, int(rng.random() < 0.95), rng.randint(-20000, 20000), 1, 300, 1,
                 rng.randint(-3000, 3000), 1, *cmd, 0)
+        vals = vals + (0,) * (len(io.Inputs.__slots__) - len(vals))  # the track inputs (NAV) stay 0
         for i in (pin, cin):
             for name, v in zip(io.Inputs.__slots__, vals, strict=True):
                 setattr(i, name, v)
