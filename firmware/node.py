@@ -67,6 +67,7 @@ class Codes:
     SET_HEADING_PORT = core_io.CMD_SET_HEADING_PORT
     SET_RADIUS = core_io.CMD_SET_RADIUS
     SET_TURN_MODE = core_io.CMD_SET_TURN_MODE
+    NAV = core_io.CMD_NAV
     TURN_RATE = core_io.TURN_RATE
     TURN_RADIUS = core_io.TURN_RADIUS
 

@@ -44,6 +44,7 @@ class InputLatch:
     __slots__ = (
         "heading", "heading_fresh", "rot", "rot_fresh", "stw", "stw_fresh", "rudder", "rudder_fresh",
         "drops", "accepted", "commands", "ignored", "warn", "skipped",
+        "xte", "xte_fresh", "btk", "bwp", "dwp", "bnx", "bnx_ok", "arrival", "nav_fresh",
     )
 
     def __init__(self) -> None:
@@ -55,6 +56,16 @@ class InputLatch:
         self.stw_fresh = 0
         self.rudder = 0
         self.rudder_fresh = 0
+        # the chart plotter's track (NAV mode, issue 19): 129283 / 129284 (+ 129285), or APB / XTE / RMB
+        self.xte = 0  # 0.01 m, positive = right of the track
+        self.xte_fresh = 0
+        self.btk = 0  # 0.0001 rad true: the track (origin -> destination)
+        self.bwp = 0  # 0.0001 rad true: position -> destination
+        self.dwp = 0  # 0.01 m to the destination
+        self.bnx = 0  # 0.0001 rad true: the next leg (when the route is known)
+        self.bnx_ok = 0
+        self.arrival = 0  # NAV_ARRIVAL 1 | NAV_PERPENDICULAR 2
+        self.nav_fresh = 0
         self.drops: Counter[str] = Counter()
         self.accepted: Counter[str] = Counter()
         self.commands: deque[tuple[int, int]] = deque()
@@ -99,6 +110,31 @@ class InputLatch:
         else:
             self.drop("rudder." + reason, repr(raw))
 
+    def offer_xte(self, raw: int | None, reason: str = "range") -> None:
+        """A cross-track error, 0.01 m (positive: the ship right of the track)."""
+        if type(raw) is int and -wire.XTE_MAX <= raw <= wire.XTE_MAX:
+            self.xte = raw
+            self.xte_fresh = 1
+            self.accepted["xte"] += 1
+        else:
+            self.drop("xte." + reason, repr(raw))
+
+    def offer_nav(self, btk: int | None, bwp: int | None, dwp: int | None, bnx: int | None = None,
+                  arrival: int = 0, reason: str = "range") -> None:
+        """Navigation data: the track's bearing, bearing and distance to the destination (each required,
+        in range), the next leg's bearing (None: not known), the arrival bits."""
+        ok = all(type(v) is int and 0 <= v <= wire.HEADING_MAX for v in (btk, bwp))
+        ok = ok and type(dwp) is int and 0 <= dwp <= wire.DIST_MAX
+        if not ok or not (bnx is None or (type(bnx) is int and 0 <= bnx <= wire.HEADING_MAX)):
+            self.drop("nav." + reason, repr((btk, bwp, dwp, bnx)))
+            return
+        assert btk is not None and bwp is not None and dwp is not None
+        self.btk, self.bwp, self.dwp = btk, bwp, dwp
+        self.bnx, self.bnx_ok = (0, 0) if bnx is None else (bnx, 1)
+        self.arrival = arrival & 3
+        self.nav_fresh = 1
+        self.accepted["nav"] += 1
+
     # ---- commands --------------------------------------------------------------------------------------
     def offer_command(self, cmd: int, arg: int = 0) -> None:
         if len(self.commands) >= CMD_QUEUE_LEN:
@@ -123,6 +159,12 @@ class InputLatch:
         inp.stw_fresh = self.stw_fresh
         inp.rudder = self.rudder
         inp.rudder_fresh = self.rudder_fresh
+        inp.xte = self.xte
+        inp.xte_fresh = self.xte_fresh
+        inp.btk, inp.bwp, inp.dwp = self.btk, self.bwp, self.dwp
+        inp.bnx, inp.bnx_ok, inp.arrival = self.bnx, self.bnx_ok, self.arrival
+        inp.nav_fresh = self.nav_fresh
+        self.xte_fresh = self.nav_fresh = 0
         if self.commands:
             inp.cmd, inp.cmd_arg = self.commands.popleft()
         else:

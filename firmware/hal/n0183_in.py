@@ -16,6 +16,9 @@ printable ASCII only. Anything else is dropped and counted
 | RSA | rudder feedback, only with `rudder=True` | status A, within ±45° |
 | HTC | commands, only from accepted ports | S/H engage, M standby; limits; turn orders (below); heading |
 | ACN | acknowledge (command `A`), only from accepted ports | |
+| XTE | NAV: cross-track error (NM, steer L = the ship right of the track) | status A A, units N |
+| APB | NAV: cross-track error, track bearing, arrival / perpendicular | status A A; bearings T (else: RMB) |
+| RMB | NAV: cross-track error, bearing (true) and range to the waypoint, arrival | status A |
 | PSSTK | the lockstep tick marker (`$PSSTK,<tick>*hh`), see docs/nodes.md | |
 
 HTC's turn orders (issue 12): turn mode R (radius) / T (rate; N or empty: no change), commanded radius of
@@ -24,11 +27,18 @@ rudder direction L / R with a heading to steer: the autopilot turns that way to 
 be; empty: the short way; another letter: the heading is dropped). Applied in the order limits, turn orders,
 mode, heading; a field out of range or not a number is dropped and counted, the others still apply.
 
+Track control (NAV mode, issue 19): the navigation data go to the core when the track's bearing, the bearing
+and the range to the destination are all known: APB (True bearings) and RMB together, or RMB alone (Signal
+K's APB gives magnetic bearings: the track is then `bearing + asin(xte / range)` from RMB, exact on a straight
+leg). RTE / WPL (the route, for the next leg's bearing) are not read yet: without them the core turns at the
+plotter's sequencing (no wheel-over point).
+
 Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.skipped` and skipped.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from collections import deque
 from typing import Any
@@ -99,7 +109,7 @@ class N0183Input:
     """Feeds NMEA 0183 lines into an `InputLatch`. One instance per autopilot; `feed(line, port)`."""
 
     def __init__(self, latch: InputLatch, codes: Any, policy: AcceptPolicy, *, heading: bool, speed: bool,
-                 rudder: bool = False) -> None:
+                 rudder: bool = False, track: bool = True) -> None:
         self.latch = latch
         self.codes = codes
         self.policy = policy
@@ -116,7 +126,13 @@ class N0183Input:
             h["VHW"] = self._vhw
         if rudder:
             h["RSA"] = self._rsa
+        if track:
+            h["XTE"] = self._xte
+            h["APB"] = self._apb
+            h["RMB"] = self._rmb
         self.handlers = h
+        self.apb_btk: int | None = None  # the track's bearing (True) from the last APB
+        self.apb_arrival = 0
 
     def feed(self, line: str, port: str = "") -> None:
         r = split_sentence(line)
@@ -186,6 +202,63 @@ class N0183Input:
         v = _num(f[0])
         self.latch.offer_rudder(None if v is None else wire.rudder_from_deg(v),
                                 _why(v))
+
+    # ---- the chart plotter's track (NAV mode) ------------------------------------------------------------
+    def _xte_of(self, mag: str, steer: str, line: str) -> int | None:
+        """The cross-track error in 0.01 m from a magnitude in NM and the direction to steer (L: the ship is
+        right of the track, positive); None (dropped, counted) if invalid."""
+        v = _num(mag)
+        d = None if v is None else wire.dist_from_nm(v)
+        if d is None or steer not in ("L", "R"):
+            self.latch.drop("xte." + (_why(v) if d is None else "direction"), repr(line))
+            return None
+        return d if steer == "L" else -d
+
+    def _xte(self, f: list[str], port: str, line: str) -> None:
+        if f[0] != "A" or f[1] != "A":
+            self.latch.drop("xte.status", repr(line))
+            return
+        if f[4] != "N":
+            self.latch.drop("xte.units", repr(line))
+            return
+        x = self._xte_of(f[2], f[3], line)
+        if x is not None:
+            self.latch.offer_xte(x)
+
+    def _apb(self, f: list[str], port: str, line: str) -> None:
+        if f[0] != "A" or f[1] != "A":
+            self.latch.drop("xte.status", repr(line))
+            return
+        if f[4] == "N":
+            x = self._xte_of(f[2], f[3], line)
+            if x is not None:
+                self.latch.offer_xte(x)
+        self.apb_arrival = (1 if f[5] == "A" else 0) | (2 if f[6] == "A" else 0)
+        self.apb_btk = None
+        if f[8] == "T":
+            v = _num(f[7])
+            self.apb_btk = None if v is None else wire.heading_from_deg(v)
+
+    def _rmb(self, f: list[str], port: str, line: str) -> None:
+        if f[0] != "A":
+            self.latch.drop("nav.status", repr(line))
+            return
+        x = self._xte_of(f[1], f[2], line)
+        if x is not None:
+            self.latch.offer_xte(x)
+        rng = _num(f[9])
+        brg = _num(f[10])
+        dwp = None if rng is None else wire.dist_from_nm(rng)
+        bwp = None if brg is None else wire.heading_from_deg(brg)
+        if dwp is None or bwp is None:
+            self.latch.drop("nav." + _why(rng if dwp is None else brg), repr(line))
+            return
+        btk = self.apb_btk
+        if btk is None and x is not None and dwp > 0 and abs(x) < dwp:
+            # the track from the bearing to the destination and the cross-track error (a straight leg)
+            btk = wire.heading_from_rad(bwp * wire.HEADING_RES + math.asin(x / dwp))
+        arrival = self.apb_arrival | (1 if f[12] == "A" else 0)
+        self.latch.offer_nav(btk, bwp, dwp, None, arrival)
 
     # ---- commands ---------------------------------------------------------------------------------------
     def _port_ok(self, port: str, what: str, line: str) -> bool:

@@ -10,6 +10,9 @@ Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
 | 127245 Rudder | rudder feedback (Position, instance 0) | not n/a or error, within ±45° |
 | 127237 Heading/Track control | operator commands, only from accepted sources | fields n/a = no change |
 | 65301 (proprietary, `bus.n2k.proprietary`) | ack, change heading, sea trial; accepted sources | ours |
+| 129283 Cross Track Error | NAV: cross-track error (+ starboard) | not n/a/error/terminated, new SID |
+| 129284 Navigation Data | NAV: track, bearing, distance, arrival | True, not n/a/error, new SID |
+| 129285 Route/WP Information | NAV: the route (the next leg's bearing) | positions not n/a, ±90°/±180° |
 | 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
 | 126992 System Time | the lockstep tick (handled by the node) | |
 
@@ -17,7 +20,8 @@ A repeated SID from the same source means the same sample again (a duplicated fr
 cycle): it is dropped as stale. Undecodable payloads (too short) are dropped and counted as
 `n2k.undecodable`.
 
-127237 as a command (from the panel): Steering Mode 3 or 4 = engage (heading control), 0..2 = standby
+127237 as a command (from the panel): Steering Mode 5 = NAV (track control: the plotter's track), 3 or 4 =
+engage (heading control), 0..2 = standby
 (main steering / follow-up / non-follow-up: the helm takes over), 7 = no change; Heading-To-Steer,
 Rudder Limit and Off-Heading Limit, when available, set those. Turn orders (issue 12): Rate of Turn Order
 (magnitude, 3.125e-5 rad/s, at most 1 rad/s) sets the preset rate of turn, Radius of Turn Order (magnitude,
@@ -35,7 +39,7 @@ from __future__ import annotations
 from typing import Any
 
 from bus.n2k import proprietary
-from bus.n2k.pgns import DecodeError, decode_raw
+from bus.n2k.pgns import DecodeError, decode_raw, decode_route_wp
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
@@ -45,6 +49,9 @@ PGN_ROT = 127251
 PGN_SPEED = 128259
 PGN_RUDDER = 127245
 PGN_HTC = 127237
+PGN_XTE = 129283
+PGN_NAV = 129284
+PGN_ROUTE = 129285
 PGN_CLAIM = 60928
 PGN_TIME = 126992
 
@@ -55,7 +62,8 @@ class N2kInput:
     """Feeds NMEA 2000 messages into an `InputLatch`; `heading`/`speed` say which quantities it owns."""
 
     def __init__(self, latch: InputLatch, codes: Any, policy: AcceptPolicy, *, heading: bool,
-                 speed: bool, rudder: bool = True, name_table: dict[int, int] | None = None) -> None:
+                 speed: bool, rudder: bool = True, name_table: dict[int, int] | None = None,
+                 track: bool = True) -> None:
         self.latch = latch
         self.codes = codes
         self.policy = policy
@@ -72,6 +80,12 @@ class N2kInput:
             self.handlers[PGN_SPEED] = self._speed
         if rudder:
             self.handlers[PGN_RUDDER] = self._rudder
+        if track:
+            self.handlers[PGN_XTE] = self._xte
+            self.handlers[PGN_NAV] = self._nav
+            self.handlers[PGN_ROUTE] = self._route
+        #: the route's waypoints from 129285: id -> (lat, lon) in degrees (the next leg's bearing)
+        self.route: dict[int, tuple[float, float]] = {}
 
     def feed(self, pgn: int, src: int, payload: bytes, raw: dict[str, int] | None = None) -> None:
         """One message; `raw` = its decoded raw fields if the caller has them (N2kMessage.raw)."""
@@ -145,6 +159,66 @@ class N2kInput:
         else:
             self.latch.offer_rudder(p)
 
+    # ---- the chart plotter's track (NAV mode, issue 19) ---------------------------------------------------
+    def _xte(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_XTE, payload)
+        x = f["xte"]
+        if x == wire.S32_NA:
+            self.latch.drop("xte.na")
+        elif x == wire.S32_ERR:
+            self.latch.drop("xte.error")
+        elif f["navigationTerminated"] == 1:
+            self.latch.drop("xte.terminated")
+        elif self._stale(PGN_XTE, src, f["sid"]):
+            self.latch.drop("xte.stale", f"SID {f['sid']} repeated by {src}")
+        else:
+            self.latch.offer_xte(x)
+
+    def _nav(self, src: int, payload: Any) -> None:
+        f = payload if type(payload) is dict else decode_raw(PGN_NAV, payload)
+        btk = f["bearingOriginToDestinationWaypoint"]
+        bwp = f["bearingPositionToDestinationWaypoint"]
+        dist = f["distanceToWaypoint"]
+        if btk == wire.U16_NA or bwp == wire.U16_NA or dist == wire.U32_NA:
+            self.latch.drop("nav.na")
+        elif btk > wire.HEADING_MAX or bwp > wire.HEADING_MAX or dist > wire.U32_MAX:
+            self.latch.drop("nav.error", f"{btk} {bwp} {dist}")
+        elif f["courseBearingReference"] != 0:
+            self.latch.drop("nav.reference", f"reference {f['courseBearingReference']} (not True)")
+        elif self._stale(PGN_NAV, src, f["sid"]):
+            self.latch.drop("nav.stale", f"SID {f['sid']} repeated by {src}")
+        else:
+            arrival = 1 if f["arrivalCircleEntered"] == 1 else 0
+            arrival |= 2 if f["perpendicularCrossed"] == 1 else 0
+            # beyond 168 km the distance is clamped (no turn is that far ahead)
+            self.latch.offer_nav(btk, bwp, min(dist, wire.DIST_MAX), self._next_leg(f), arrival)
+
+    def _next_leg(self, f: dict[str, int]) -> int | None:
+        """The bearing of the leg after the destination, from the route (129285) when it holds both ends."""
+        dest = f["destinationWaypointNumber"]
+        a = self.route.get(dest)
+        b = self.route.get(dest + 1)
+        if a is None or b is None:
+            return None
+        return wire.bearing_deg_to_raw(a[0], a[1], b[0], b[1])
+
+    def _route(self, src: int, payload: Any) -> None:
+        if type(payload) is dict:
+            return  # the variable-length waypoints are not in a raw record: the payload is needed
+        info = decode_route_wp(bytes(payload))
+        if info.header.get("startRps", 0) == 0:
+            self.route.clear()
+        for w in info.waypoints:
+            if w.wp_id == wire.U16_NA or w.latitude == wire.S32_NA or w.longitude == wire.S32_NA:
+                self.latch.drop("route.na", f"waypoint {w.wp_id}")
+                continue
+            lat, lon = w.latitude * 1e-7, w.longitude * 1e-7
+            if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+                self.latch.drop("route.range", f"waypoint {w.wp_id}: {lat}, {lon}")
+                continue
+            self.route[w.wp_id] = (lat, lon)
+        self.latch.accepted["route"] += 1
+
     # ---- network management -----------------------------------------------------------------------------
     def _claim(self, src: int, payload: bytes) -> None:
         if len(payload) < 8:
@@ -190,7 +264,9 @@ class N2kInput:
                 self.latch.drop("command.range", f"off-heading limit {ohl}")
         self._turn_orders(f)
         mode = f["steeringMode"]
-        if mode in (3, 4):
+        if mode == 5:
+            off(c.NAV, 0)  # Track Control: NAV mode (the plotter's track)
+        elif mode in (3, 4):
             off(c.ENGAGE, 0)
         elif mode in (0, 1, 2):
             off(c.STANDBY, 0)

@@ -33,8 +33,8 @@ _RUDDER = PGNS[PGN_RUDDER]
 _HTC = PGNS[PGN_HTC]
 
 # core mode -> 127237 steering mode / HTD selected steering mode
-STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2, 4: 3}  # TRIAL (4): the autopilot steers (its own pattern)
-HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R", 4: "S"}
+STEERING_MODE = {0: 0, 1: 3, 2: 3, 3: 2, 4: 3, 5: 5}  # TRIAL (4): the autopilot steers; NAV (5): track
+HTD_MODE = {0: "M", 1: "S", 2: "S", 3: "R", 4: "S", 5: "T"}
 
 ALARM_TEXT = {
     0: "OFF HEADING",
@@ -44,6 +44,13 @@ ALARM_TEXT = {
     4: "TASK OVERRUN",
     5: "SETTINGS CORRUPT",
     6: "HEADING FROZEN",
+    7: "XTE LIMIT",
+    8: "COURSE DIFFERENCE",
+    9: "END OF TRACK",
+    10: "POSITION LOST",
+    11: "LOW SPEED",
+    12: "COURSE CHANGE AHEAD",
+    13: "WHEEL OVER",
 }
 
 
@@ -60,7 +67,7 @@ NO_ORDER_PAYLOAD = _RUDDER.encode({"instance": 0, "directionOrder": 0})
 
 def htc_status_payload(out: Any, heading: int | None, heading_valid: bool) -> bytes:
     mode = out.mode
-    auto = mode in (1, 2)
+    auto = mode in (1, 2, 5)
     valid = out.rudder_order_valid
     f = {
         "rudderLimitExceeded": 1 if out.rudder_limit_exceeded else 0,
@@ -102,7 +109,7 @@ def _deg(raw: int, nd: int = 1) -> str:
 
 def htd_sentence(out: Any, heading: int | None, heading_valid: bool, talker: str = "AG") -> str:
     mode = out.mode
-    auto = mode in (1, 2)
+    auto = mode in (1, 2, 5)
     valid = out.rudder_order_valid
     order = out.rudder_order
     fields = [

@@ -28,6 +28,8 @@ from bus.n2k.pgns import S32_ERR as S32_ERR
 from bus.n2k.pgns import S32_NA as S32_NA
 from bus.n2k.pgns import U16_ERR as U16_ERR
 from bus.n2k.pgns import U16_NA as U16_NA
+from bus.n2k.pgns import U32_MAX as U32_MAX
+from bus.n2k.pgns import U32_NA as U32_NA
 from bus.nmea0183 import KMH_PER_KN as KMH_PER_KN  # one owner of the knot
 from bus.nmea0183 import KNOT as KNOT
 from bus.nmea0183 import NM as NM
@@ -109,6 +111,33 @@ def radius_from_nm(nm: float) -> int | None:
     if not (RADIUS_MIN - 0.5 <= x < RADIUS_MAX + 0.5):  # also False for NaN and inf
         return None
     return _ROUND(x)
+
+
+XTE_MAX = 1 << 24  #: 0.01 m: the largest cross-track error the HAL passes (168 km; the core clamps there)
+DIST_MAX = 1 << 24  #: 0.01 m: the largest distance to the destination the HAL passes (168 km)
+
+
+def dist_from_nm(nm: float) -> int | None:
+    """A distance in nautical miles (XTE, APB, RMB) to 0.01 m; None unless finite, >= 0, within DIST_MAX."""
+    x = nm * NM * 100.0
+    if not (0.0 <= x <= DIST_MAX):  # also False for NaN and inf
+        return None
+    return _ROUND(x)
+
+
+def bearing_deg_to_raw(lat1: float, lon1: float, lat2: float, lon2: float) -> int | None:
+    """The initial great-circle bearing from point 1 to point 2 (deg, WGS-84 taken as a sphere: the HAL's
+    next-leg bearing from the route's waypoints) in 0.0001 rad; None for coincident or invalid points."""
+    vals = (lat1, lon1, lat2, lon2)
+    if not all(math.isfinite(v) for v in vals) or abs(lat1) > 90.0 or abs(lat2) > 90.0:
+        return None
+    p1, p2 = math.radians(lat1), math.radians(lat2)
+    dl = math.radians(lon2 - lon1)
+    y = math.sin(dl) * math.cos(p2)
+    x = math.cos(p1) * math.sin(p2) - math.sin(p1) * math.cos(p2) * math.cos(dl)
+    if abs(x) < 1e-15 and abs(y) < 1e-15:
+        return None
+    return _ROUND((math.atan2(y, x) % (2.0 * math.pi)) * _PER_RAD) % HEADING_FULL
 
 
 def heading_to_deg(raw: int) -> float:
