@@ -93,7 +93,8 @@ class N2kInput:
         if h is None:
             return
         try:
-            h(src, payload if raw is None else raw)
+            # 129285's waypoints are not in a raw record (variable length): its handler takes the payload
+            h(src, payload if raw is None or pgn == PGN_ROUTE else raw)
         except (DecodeError, KeyError, ValueError, TypeError):  # short payloads, malformed raw records
             self.latch.drop("n2k.undecodable", f"PGN {pgn} from {src}: {bytes(payload).hex()}")
 
@@ -203,8 +204,6 @@ class N2kInput:
         return wire.bearing_deg_to_raw(a[0], a[1], b[0], b[1])
 
     def _route(self, src: int, payload: Any) -> None:
-        if type(payload) is dict:
-            return  # the variable-length waypoints are not in a raw record: the payload is needed
         info = decode_route_wp(bytes(payload))
         if info.header.get("startRps", 0) == 0:
             self.route.clear()

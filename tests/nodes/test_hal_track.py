@@ -100,3 +100,16 @@ def test_0183_rmb_alone_gives_the_track_from_xte_and_range() -> None:
     assert abs(got - want) < 0.05 and latch.nav_fresh == 1
     d.feed(nmea0183.xte(10.0, valid=False), "local:plotter")
     assert latch.drops == {"xte.status": 1}
+
+
+def test_129285_is_read_from_its_payload_when_the_node_passes_a_raw_record() -> None:
+    """The node hands the HAL each message's raw record (N2kMessage.raw): for 129285 that record has only the
+    fixed fields, the waypoints are in the payload (a stand run had no next leg, hence no wheel-over)."""
+    latch, d = n2k()
+    wps = [RouteWaypoint(0, "A", 0, 0), RouteWaypoint(1, "B", 0, 10_000_000),
+           RouteWaypoint(2, "C", 10_000_000, 10_000_000)]
+    payload = encode_route_wp({"startRps": 0, "nitems": 3, "databaseId": 0, "routeId": 1}, "R", wps)
+    d.feed(129285, 40, payload, {"startRps": 0, "nitems": 3, "databaseId": 0, "routeId": 1})
+    nav = _nav(1)
+    d.feed(129284, 40, nav, decode_raw(129284, nav))
+    assert latch.bnx_ok == 1 and set(d.route) == {0, 1, 2}
