@@ -239,7 +239,7 @@ static void send_status_ext(void)
     uint8_t p[8];
     ap_put_u16(p, AP_PROPRIETARY_HEADER);
     p[2] = (uint8_t)((out.mode & 0xFu) | ((out.controller & 0xFu) << 4));
-    p[3] = (uint8_t)(out.alarms & 0xFFu); /* 65300 carries bits 0-7 (NAV's 8-13: ALR), as encode_status */
+    p[3] = (uint8_t)(out.alarms & 0xFFu); /* cut to the field, as encode_status (the NAV bits 8-13 do not fit) */
     p[4] = (uint8_t)(out.alarms_unacked & 0xFFu);
     ap_put_u16(p + 5, out.setpoint);
     p[7] = (uint8_t)((uint32_t)out.switches & 0xFFu);

@@ -93,8 +93,9 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_VF_Q 8
+#define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
-#define AP_HOLD_SHIFT 2
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
@@ -219,6 +220,7 @@
     .se2 = 3574434, \
     .seg_m = 629973758, \
     .seg_s = 42, \
+    .swh = -219613, \
     .nl0 = {175, 175, 175, 175, 0, 0}, \
     .nlt = {4, 7, 12, 20, 0, 0}, \
     .nld = {7, 14, 23, 31, 0, 0}, \
@@ -230,6 +232,8 @@
     .lookahead = 0, \
     .ncdl = 3491, \
     .numin = 200, \
+    .vf_m = 685479640, \
+    .vf_s = 37, \
 }
 
 #endif
