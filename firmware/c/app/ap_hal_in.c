@@ -295,7 +295,9 @@ static void htc(uint8_t src, const uint8_t *p)
     }
     turn_orders(p);
     mode = ap_get_bits(p, 8u, 3u);
-    if (mode == 3u || mode == 4u) {
+    if (mode == 5u) {
+        offer_command(AP_CMD_NAV, 0); /* Track Control: NAV mode (issue 19) */
+    } else if (mode == 3u || mode == 4u) {
         offer_command(AP_CMD_ENGAGE, 0);
     } else if (mode <= 2u) {
         offer_command(AP_CMD_STANDBY, 0);
