@@ -133,18 +133,14 @@ def test_track_fix_agrees_with_the_plotter_sign():
     assert track_fix(38.0, 5.0, 38.0, 5.1, 38.001, 5.05).xte < 0
 
 
-def test_track_control_not_taken_falls_back_to_headings(tmp_path, monkeypatch):
-    """A core with NAV mode whose HAL does not take track control yet (127237 steering mode 5 ignored): the
-    officer presses it, sees no NAV in the status and goes back to the navigator's headings: the ship still
-    sails the route."""
-    from stand import track as T
-
-    monkeypatch.setattr(T, "has_nav", lambda: True)
+def test_track_control_is_taken_by_the_autopilot(tmp_path):
+    """The officer presses track control (127237 steering mode 5 from the panel); the autopilot's HAL takes
+    it (navcore) and its status shows NAV (65300 mode 5): the ship follows the plotter's route to the end."""
     out, m = _run(tmp_path)
     events = [e["event"] for e in m["events"]]
     assert any(e.startswith("track control: the autopilot follows") for e in events)
-    assert any("track control not shown by the autopilot" in e for e in events)
-    assert not m["track"]["nav_mode"] and m["legs"][0]["arrived"]
+    assert not any("track control not shown by the autopilot" in e for e in events)
+    assert m["track"]["nav_mode"] and m["legs"][0]["arrived"]
     assert m["plotter"]["advances"] >= 1
     # the panel's command on the wire: 127237 with steering mode 5 from the panel
     from bus.devices.panel import PANEL_ADDRESS
