@@ -37,6 +37,7 @@ from typing import Any
 import can
 
 from bus.cli_common import UsageError, can_open_error, number, print_json
+from bus.n2k import ids
 
 C_DIR = Path(__file__).resolve().parent / "c"
 BUILD = C_DIR / "build"
@@ -50,6 +51,11 @@ TOOLS = {"qemu-system-arm": "qemu-system-arm", "arm-none-eabi-gcc": "gcc-arm-non
 #: SysTick at 25 MHz)
 INSTRUCTIONS_PER_COUNT = 40
 SYSTEM_TIME = 126992
+#: the PDU2 PGNs the firmware reads (firmware/c/app/ap_app_int.h): with every PDU1 frame (address claims,
+#: ISO requests and acknowledgements, group functions) what the bridge passes to the MCU, as the stand's
+#: in-process handles filter (stand/rig.py `_ACCEPT`) and a CAN controller's acceptance filters would: the
+#: serial line carries what the node needs, not the GNSS's fast packets
+MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 65301})
 
 
 class PilError(Exception):
@@ -215,13 +221,17 @@ class Mcu:
 
 
 class Bridge:
-    """Every frame of `mcu` onto `bus` and back (two threads), counted; the System Time frames carried
-    to the MCU are counted too (the lockstep ticks) with the wall time of the last one."""
+    """Every frame of `mcu` onto `bus`, and the frames of `bus` that pass the acceptance filter (every
+    PDU1 frame and the PDU2 PGNs of `accept`; None: all) onto `mcu` (two threads), counted; the System
+    Time frames carried to the MCU are counted too (the lockstep ticks) with the wall time of the last
+    one."""
 
-    def __init__(self, mcu: can.BusABC, bus: can.BusABC) -> None:
+    def __init__(self, mcu: can.BusABC, bus: can.BusABC, accept: frozenset[int] | None = MCU_PGNS) -> None:
         self.mcu, self.bus = mcu, bus
+        self.accept = accept
         self.to_bus = 0
         self.to_mcu = 0
+        self.filtered = 0
         self.time_frames = 0
         self.errors = 0
         self.last_time_frame = time.monotonic()
@@ -242,6 +252,11 @@ class Bridge:
                 continue
             if msg is None or msg.is_error_frame or msg.is_remote_frame or not msg.is_extended_id:
                 continue
+            if not from_mcu and self.accept is not None:
+                pgn = ids.pgn_of(msg.arbitration_id)
+                if not (ids.is_pdu1(pgn) or pgn in self.accept):
+                    self.filtered += 1
+                    continue
             try:
                 dst.send(can.Message(arbitration_id=msg.arbitration_id, is_extended_id=True,
                                      data=bytes(msg.data), timestamp=msg.timestamp))
@@ -252,7 +267,7 @@ class Bridge:
                 self.to_bus += 1
             else:
                 self.to_mcu += 1
-                if (msg.arbitration_id >> 8) & 0x3FFFF == SYSTEM_TIME:
+                if ids.pgn_of(msg.arbitration_id) == SYSTEM_TIME:
                     self.time_frames += 1
                     self.last_time_frame = time.monotonic()
 
@@ -268,7 +283,8 @@ def summary(bridge: Bridge, report: dict[str, Any], wall: float) -> dict[str, An
     board = report.get("pil-board") or {}
     app = report.get("pil-app") or {}
     out: dict[str, Any] = {"autopilot": "pil", "frames_to_mcu": bridge.to_mcu,
-                           "frames_from_mcu": bridge.to_bus, "time_frames": bridge.time_frames,
+                           "frames_from_mcu": bridge.to_bus, "frames_filtered": bridge.filtered,
+                           "time_frames": bridge.time_frames,
                            "bridge_errors": bridge.errors, "wall_s": round(wall, 3),
                            "ticks": app.get("node.ticks", board.get("app_ticks", 0)),
                            "board": board, "app": app, "qemu_exit": report.get("exit")}
@@ -295,6 +311,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "autopilot.elf, built by `make -C firmware/c pil` when stale)")
     p.add_argument("--stub", action="store_true",
                    help="the board with its stub application (echo + heartbeat) instead of the node")
+    p.add_argument("--all-frames", action="store_true",
+                   help="pass every frame of the bus to the MCU (default: every PDU1 frame and the PGNs the "
+                        "firmware reads, as a CAN controller's acceptance filters would)")
     p.add_argument("--icount", action="store_true",
                    help="count instructions (QEMU -icount shift=0): the summary's instructions per tick")
     p.add_argument("--nv-tear", type=number(1, 10**6, integer=True), metavar="K",
@@ -343,7 +362,7 @@ def run_cli(args: argparse.Namespace) -> int:
             mcu = Mcu(image, argv, icount=args.icount)
         except PilError as exc:
             raise UsageError(str(exc)) from None
-        bridge = Bridge(mcu.bus, bus)
+        bridge = Bridge(mcu.bus, bus, None if args.all_frames else MCU_PGNS)
         lockstep = args.clock == "lockstep"
         try:
             while not stopping[0]:

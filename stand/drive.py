@@ -89,6 +89,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "run_folder": run_dir,
         "logs": sc.logs,
         "log_every": sc.log_every,
+        "autopilot": sc.autopilot,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]

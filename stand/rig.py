@@ -132,6 +132,11 @@ class StandConfig:
     core_hook: CoreHook | None = None
     logs: str = LOGS_GZ  # the run folder's candump.log / nmea0183.log: gz (.gz, the default) | plain
     log_every: int = 1  # the logs keep every N-th tick only (the whole tick: every frame and sentence of it)
+    # node: the Python firmware node (in process, or `autopilot run` on a real transport) | pil: the
+    # firmware in C on QEMU's Cortex-M4 (`autopilot pil`, firmware/pil.py), its SLCAN line on the stand's
+    # bus: a process on a real transport (Zenoh on a free port unless `can` names one), all-NMEA 2000
+    # wiring, the paper bank of the image's generated tables
+    autopilot: str = "node"
 
 
 class Tap:
@@ -270,6 +275,10 @@ class Stand:
             raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
         if cfg.core not in CORES:
             raise ValueError(f"core must be one of {', '.join(CORES)}, not {cfg.core!r}")
+        if cfg.autopilot not in ("node", "pil"):
+            raise ValueError(f"autopilot must be node or pil, not {cfg.autopilot!r}")
+        if cfg.autopilot == "pil":
+            _pil_config(cfg)
         resolved = resolve(cfg.core)  # CoreUnavailable: an explicit `c` that cannot build
         self.core_build: str = resolved.build  # c | python | twin
         self.core_notice: str | None = resolved.notice  # the default fell back to the Python core: why
@@ -429,6 +438,18 @@ class Stand:
         ap_nmea = _resolved(_peer_spec(nmea_spec), _link_of(port))
         ap_can = _resolved(_peer_spec(cfg.can), _link_of(chan_plant))
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
+        if cfg.autopilot == "pil":
+            # the MCU (firmware/pil.py): the image's own bank and period; no NMEA 0183 port
+            cmd = [sys.executable, "-m", "firmware.cli", "pil", "--can", ap_can, "--clock", cfg.clock,
+                   "--accept-from", f"name:0x{_panel_name():016X}",
+                   "--idle-timeout", f"{max(5.0, 2.0 * cfg.answer_timeout + 1.0):g}", "--json"]
+            if cfg.settings_file:
+                cmd += ["--settings", cfg.settings_file]
+            cmd += cfg.autopilot_extra
+            self.autopilot_cmd = cmd
+            log = open(self.run_dir / "autopilot.stderr", "wb") if self.run_dir else subprocess.DEVNULL  # noqa: SIM115
+            self._procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log))
+            return
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", ap_can, "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
                "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
@@ -668,6 +689,26 @@ class Stand:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _pil_config(cfg: StandConfig) -> None:
+    """The stand's settings for the MCU (`autopilot = "pil"`): a real transport for its process (Zenoh on a
+    port the system picks unless `can` names one), all-NMEA 2000 wiring (the image has no NMEA 0183 port),
+    the image's bank and period (its generated tables: `firmware/c/gen/ap_tables.h`)."""
+    if cfg.can.split(":")[0] in ("inproc", "virtual"):
+        cfg.can = "zenoh:tcp/127.0.0.1:0"
+    if cfg.wiring != "n2k":
+        cfg.wiring = "n2k"  # heading, rate of turn and speed as 127250, 127251, 128259
+    if cfg.panel_via != "n2k":
+        raise StandError("the MCU takes the panel's commands over NMEA 2000 only (panel_via n2k)")
+    bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
+    if bank != "paper":
+        raise StandError(f"the MCU's image runs the paper bank (its generated tables), not {bank!r}: "
+                         "--bank paper (or the paper plant)")
+    if abs(cfg.ts - 0.1) > 1e-9:
+        raise StandError(f"the MCU's image runs a 0.1 s task period, not {cfg.ts:g} s")
+    if cfg.core != "fixed":
+        raise StandError(f"the MCU runs its own C build of the integer core (no --core {cfg.core})")
 
 
 def _acceptance(pgns: set[int]) -> Any:

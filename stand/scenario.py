@@ -86,6 +86,9 @@ class Scenario:
     events: list[Event] = field(default_factory=list)
     source: str = "<string>"
     text: str = ""
+    # node: the Python firmware node | pil: the firmware in C on QEMU's Cortex-M4 (no scenario key;
+    # `--autopilot pil`: stand.rig.StandConfig.autopilot)
+    autopilot: str = "node"
 
     @property
     def gear_max_deg(self) -> float:

@@ -57,6 +57,13 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         help=CORE_HELP + "; overrides autopilot.core (c and python write the same run folder)",
     )
     p.add_argument(
+        "--autopilot",
+        choices=("node", "pil"),
+        help="node: the Python firmware node (default) | pil: the firmware in C on QEMU's Cortex-M4 "
+        "(`autopilot pil`: its SLCAN line on the stand's bus, Zenoh on a free port unless --can names a bus; "
+        "all-NMEA 2000 wiring; the image's paper bank: --bank paper or the paper plant)",
+    )
+    p.add_argument(
         "--law",
         choices=S.LAWS,
         help="control law: planned (the planned turn, default) | paper (the paper's PID); overrides "
@@ -106,6 +113,8 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
         sc.rudder_limit_deg = args.rudder_limit
     if getattr(args, "core", None):
         sc.core = args.core
+    if getattr(args, "autopilot", None):
+        sc.autopilot = args.autopilot
     if getattr(args, "logs", None):
         sc.logs = args.logs
     if getattr(args, "log_every", None) is not None:

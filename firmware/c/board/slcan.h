@@ -27,8 +27,8 @@
 #include "ap_hal.h"
 
 #define SLCAN_LINE_MAX 32u   /* the longest command: T + 8 + 1 + 16 = 26 characters */
-#define SLCAN_RXQ 32u        /* frames from the host not yet taken by the node (power of two) */
-#define SLCAN_TXB 2048u      /* bytes queued for the UART (power of two): 75 frames of 27 bytes */
+#define SLCAN_RXQ 16u        /* frames from the host not yet taken by the node (power of two) */
+#define SLCAN_TXB 1024u      /* bytes queued for the UART (power of two): 37 frames of 27 bytes */
 
 typedef struct {
     uint32_t rx_frames;     /* T lines taken from the host */

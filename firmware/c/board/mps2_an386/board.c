@@ -286,7 +286,7 @@ uint8_t ap_hal_timer_overrun(void)
 }
 
 /* ---- UART0: receive interrupt into a byte ring; transmit from the SLCAN buffer ---- */
-#define RXB 512u
+#define RXB 256u
 static uint8_t rxb[RXB];
 static volatile uint32_t rxb_head; /* written by the interrupt */
 static uint32_t rxb_tail;          /* by the main loop */
