@@ -167,6 +167,11 @@ build/host/libslcan.so: board/slcan.c board/slcan_host.c $(PIL_HDR)
 	$(CC) $(CFLAGS_HOST) -Iboard -fPIC -shared board/slcan.c board/slcan_host.c -o $@
 pil-stub: build/pil/stub.elf
 stm32f4: build/stm32f4/autopilot.elf
+STM32_SRC   := board/stm32f4/board.c
+build/stm32f4/autopilot.elf: $(STM32_SRC) $(APP_SRC) $(CORE_SRC) $(PIL_HDR) board/stm32f4/link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/stm32f4/link.ld $(STM32_SRC) $(APP_SRC) $(CORE_SRC) -o $@
+	$(ARM_SIZE) $@
 
 build/pil/autopilot.elf: $(MPS2_SRC) $(PIL_APP) $(PIL_HDR) board/mps2_an386/link.ld
 	@mkdir -p $(@D)

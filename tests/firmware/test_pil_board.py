@@ -103,11 +103,11 @@ def test_slcan_frames_in_and_out(sl: Slcan) -> None:
 def test_slcan_receive_queue_full_is_refused_and_flagged(sl: Slcan) -> None:
     sl.line("S5")
     sl.line("O")
-    replies = [sl.line(f"T{0x09F11200 + i:08X}1{i & 0xFF:02X}") for i in range(40)]
-    assert replies[:32] == [b"Z\r"] * 32 and replies[32:] == [b"\a"] * 8
+    replies = [sl.line(f"T{0x09F11200 + i:08X}1{i & 0xFF:02X}") for i in range(24)]
+    assert replies[:16] == [b"Z\r"] * 16 and replies[16:] == [b"\a"] * 8  # SLCAN_RXQ = 16
     assert sl.line("F") == b"F01\r" and sl.line("F") == b"F00\r"
-    got = [sl.receive() for _ in range(33)]
-    assert got[31] == (0x09F1121F, b"\x1f") and got[32] is None
+    got = [sl.receive() for _ in range(17)]
+    assert got[15] == (0x09F1120F, b"\x0f") and got[16] is None
 
 
 def test_slcan_listen_only_refuses_transmit(sl: Slcan) -> None:
@@ -214,3 +214,19 @@ def test_autopilot_pil_names_the_debian_package_of_a_missing_tool(tmp_path: Path
 def test_autopilot_pil_refuses_a_task_period_the_image_does_not_run() -> None:
     proc = _pil(os.environ.get("PATH", ""), "--ts", "0.05")
     assert proc.returncode == 2 and "0.1 s" in proc.stderr
+
+
+def _size(elf: Path) -> tuple[int, int]:
+    out = subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=True).stdout
+    text, data, bss = (int(x) for x in out.splitlines()[1].split()[:3])
+    return text + data, data + bss
+
+
+@needs_qemu
+def test_both_boards_build_within_the_goals() -> None:
+    """The PIL image (mps2-an386) and the STM32F4 board (bxCAN, flash sector; built, never run) link the
+    whole node: <= 32 KiB of flash and <= 8 KiB of RAM with the stack (issue 16's goals)."""
+    harness.make("pil", "stm32f4")
+    for elf in (pil.IMAGE, harness.BUILD / "stm32f4" / "autopilot.elf"):
+        flash, ram = _size(elf)
+        assert flash <= 32 * 1024 and ram <= 8 * 1024, (elf.name, flash, ram)
