@@ -390,3 +390,103 @@ def run_cli(args: argparse.Namespace) -> int:
     if report.get("exit") not in (0, None, -15, 143) and not stopping[0]:
         print(f"autopilot pil: QEMU exited with status {report.get('exit')}", file=sys.stderr)
     return 0
+
+
+# ---- replaying a recorded lockstep run into the MCU (firmware/c/run-pil, tests/firmware/test_pil.py) ----
+
+Frame = tuple[int, bytes]
+RUDDER = 127245
+
+
+def run_frames(run_dir: Path, autopilot: int = 20) -> tuple[list[list[Frame]], list[Frame]]:
+    """A recorded lockstep run folder: the batches the autopilot saw (`firmware.hal.c_node.candump_batches`:
+    the others' frames, cut after each System Time) and every frame the autopilot sent, in order."""
+    from bus.logfiles import parse_candump, read_log_text
+    from firmware.hal.c_node import candump_batches
+
+    text = read_log_text(run_dir / "candump.log")
+    sent: list[Frame] = []
+    for line in text.splitlines():
+        msg = parse_candump(line)
+        if msg is not None and msg.is_extended_id and msg.arbitration_id & 0xFF == autopilot:
+            sent.append((msg.arbitration_id, bytes(msg.data)))
+    return candump_batches(text, autopilot), sent
+
+
+class Replay:
+    """What the MCU sent while a recorded run was replayed into it, in order, and its figures."""
+
+    def __init__(self) -> None:
+        self.sent: list[Frame] = []
+        self.ticks = 0
+        self.frames_in = 0
+        self.wall_s = 0.0
+        self.report: dict[str, Any] = {}
+        self.timeouts = 0
+        self.error: str | None = None  # the MCU stopped answering: the replay ended there
+
+    @property
+    def orders(self) -> list[Frame]:
+        return [f for f in self.sent if ids.pgn_of(f[0]) == RUDDER]
+
+    def instructions_per_tick(self) -> float | None:
+        """Under -icount: the board's busy SysTick counts x 40 per tick (the bus work included)."""
+        board = self.report.get("pil-board") or {}
+        if not self.ticks or "busy_counts" not in board:
+            return None
+        return float(board["busy_counts"]) * INSTRUCTIONS_PER_COUNT / self.ticks
+
+
+def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
+           icount: bool = False, timeout: float = 20.0, accept: frozenset[int] | None = MCU_PGNS,
+           progress: Any = None) -> Replay:
+    """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
+    and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
+    next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
+    answer within `timeout` s the replay ends there (`Replay.error`)."""
+    res = Replay()
+    t0 = time.monotonic()
+    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount) as mcu:
+        bus = mcu.bus
+
+        def take(block_until_order: bool) -> bool:
+            deadline = time.monotonic() + timeout
+            while True:
+                msg = bus.recv(0.02 if not block_until_order else max(0.0, deadline - time.monotonic()))
+                if msg is None:
+                    return not block_until_order
+                res.sent.append((msg.arbitration_id, bytes(msg.data)))
+                if block_until_order and ids.pgn_of(msg.arbitration_id) == RUDDER:
+                    return True
+                if time.monotonic() > deadline:
+                    return not block_until_order
+
+        for i, batch in enumerate(batches):
+            ticked = False
+            for aid, data in batch:
+                pgn = ids.pgn_of(aid)
+                if accept is not None and not (ids.is_pdu1(pgn) or pgn in accept):
+                    continue
+                bus.send(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
+                res.frames_in += 1
+                ticked = ticked or pgn == SYSTEM_TIME
+            if ticked:
+                if not take(True):
+                    res.timeouts += 1
+                    res.error = f"the MCU did not answer the System Time of batch {i} within {timeout:g} s"
+                    break
+                res.ticks += 1
+            else:
+                take(False)
+            if progress is not None:
+                progress(i + 1, len(batches))
+        # the rest: whatever the last tick still sends
+        quiet = time.monotonic() + 0.5
+        while time.monotonic() < quiet:
+            msg = bus.recv(0.1)
+            if msg is not None:
+                res.sent.append((msg.arbitration_id, bytes(msg.data)))
+                quiet = time.monotonic() + 0.5
+        res.wall_s = time.monotonic() - t0
+        res.report = mcu.close()
+    return res

@@ -295,6 +295,9 @@ static uint32_t uart_overruns;
 void uart0_rx_handler(void);
 void uart0_rx_handler(void)
 {
+    /* clear first, then drain: a byte that lands after the last read raises the interrupt again (cleared
+     * after the drain it would sit in the data register with no interrupt to fetch it) */
+    UART_INTSTATUS = 2u;
     while ((UART_STATE & 2u) != 0u) {
         uint8_t b = (uint8_t)UART_DATA;
         if (rxb_head - rxb_tail < RXB) {
@@ -304,7 +307,6 @@ void uart0_rx_handler(void)
             uart_overruns++;
         }
     }
-    UART_INTSTATUS = 2u;
     /* QEMU's CMSDK UART holds one received byte and does not tell QEMU's main loop when the guest has
      * read it, so the next byte waits for the main loop's next wake-up (about a millisecond). Re-arming
      * a timer that expires at once wakes it: a byte every few microseconds instead (the SLCAN line runs
@@ -553,6 +555,15 @@ int main(void)
     SYST_CVR = 0u;
     SYST_CSR = 7u; /* free-running until the application starts the task timer */
     uart_init();
+    /* the node powers on when the line opens (the host's O): until then there is no bus to claim on */
+    while (slcan_stats()->open == 0u) {
+        (void)uart_service();
+        __asm__ volatile("cpsid i" ::: "memory");
+        if (rxb_tail == rxb_head && slcan_tx_pending() == 0u) {
+            __asm__ volatile("wfi" ::: "memory");
+        }
+        __asm__ volatile("cpsie i" ::: "memory");
+    }
     ap_app_boot();
     for (;;) {
         uint64_t t0 = ap_board_now();
