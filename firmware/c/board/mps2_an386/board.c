@@ -228,7 +228,9 @@ void systick_handler(void)
     }
 }
 
-/* wraps and the counts into the period, consistent with each other */
+/* wraps and the counts into the period, consistent with each other; with the interrupts masked a wrap
+ * whose handler has not run yet is pending (ICSR.PENDSTSET): counted when the counter has reloaded */
+#define SCB_ICSR REG(0xE000ED04u)
 static uint32_t systick_read(uint32_t *into)
 {
     uint32_t w1, w2, cvr;
@@ -237,6 +239,9 @@ static uint32_t systick_read(uint32_t *into)
         cvr = SYST_CVR;
         w2 = systick_wraps;
     } while (w1 != w2);
+    if ((SCB_ICSR & (1u << 26)) != 0u && cvr > systick_reload / 2u) {
+        w1++;
+    }
     *into = systick_reload - cvr;
     return w1;
 }
@@ -290,6 +295,7 @@ uint8_t ap_hal_timer_overrun(void)
 static uint8_t rxb[RXB];
 static volatile uint32_t rxb_head; /* written by the interrupt */
 static uint32_t rxb_tail;          /* by the main loop */
+static volatile uint32_t rx_lines; /* CRs received (the interrupt): a line is there to parse */
 static uint32_t uart_overruns;
 
 void uart0_rx_handler(void);
@@ -303,6 +309,9 @@ void uart0_rx_handler(void)
         if (rxb_head - rxb_tail < RXB) {
             rxb[rxb_head & (RXB - 1u)] = b;
             rxb_head = rxb_head + 1u;
+            if (b == '\r') {
+                rx_lines = rx_lines + 1u;
+            }
         } else {
             uart_overruns++;
         }
@@ -461,7 +470,7 @@ int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
 }
 
 /* ---- counters, printed on the SLCAN close ---- */
-static uint64_t busy_counts, max_wake_counts;
+static uint64_t boot_counts, idle_counts, max_wake_counts;
 static uint32_t wakes, ticks, app_ticks;
 /* weak: a board test links the stub application, which has no counters */
 extern uint32_t ap_app_counters[AP_CNT_COUNT] __attribute__((weak));
@@ -495,7 +504,7 @@ void slcan_on_close(void)
     char out[320];
     char *p = out;
     p = put_s(p, "pil-board: {\"busy_counts\": ");
-    p = put_u(p, busy_counts);
+    p = put_u(p, ap_board_now() - boot_counts - idle_counts);
     p = put_s(p, ", \"max_wake_counts\": ");
     p = put_u(p, max_wake_counts);
     p = put_s(p, ", \"counts_per_ms\": ");
@@ -565,37 +574,51 @@ int main(void)
         __asm__ volatile("cpsie i" ::: "memory");
     }
     ap_app_boot();
+    boot_counts = ap_board_now();
+    uint32_t lines_seen = rx_lines, wraps_seen = systick_wraps;
     for (;;) {
-        uint64_t t0 = ap_board_now();
-        int did;
-        do {
-            did = uart_service();
-            int stepped = ap_app_poll();
-            if (stepped > 0) {
-                app_ticks += (uint32_t)stepped;
-                did = 1;
-            }
-            if (tick_pending != 0u) {
-                tick_pending = 0u;
-                in_tick = 1u;
-                ap_task_tick();
-                in_tick = 0u;
-                ticks++;
-                did = 1;
-            }
-        } while (did != 0);
-        uint64_t busy = ap_board_now() - t0;
-        busy_counts += busy;
+        /* a wake-up for a byte that ends no line costs the check below only (the SLCAN line wakes the
+         * core once a byte); the node runs when a line is complete, the timer fired or bytes wait out */
+        uint32_t w0 = systick_wraps, c0 = SYST_CVR;
+        if (rx_lines != lines_seen || systick_wraps != wraps_seen || tick_pending != 0u ||
+            slcan_tx_pending() != 0u || rxb_head - rxb_tail >= RXB / 2u) {
+            int did;
+            lines_seen = rx_lines;
+            wraps_seen = systick_wraps;
+            do {
+                did = uart_service();
+                int stepped = ap_app_poll();
+                if (stepped > 0) {
+                    app_ticks += (uint32_t)stepped;
+                    did = 1;
+                }
+                if (tick_pending != 0u) {
+                    tick_pending = 0u;
+                    in_tick = 1u;
+                    ap_task_tick();
+                    in_tick = 0u;
+                    ticks++;
+                    did = 1;
+                }
+            } while (did != 0);
+            wakes++;
+        }
+        uint32_t w1 = systick_wraps, c1 = SYST_CVR;
+        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
         if (busy > max_wake_counts) {
             max_wake_counts = busy;
         }
-        wakes++;
-        /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it */
+        /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it. The
+         * time asleep is counted with the interrupts still masked (their handlers run after cpsie), so
+         * busy = the time since boot - the time asleep includes the interrupt handlers. */
         __asm__ volatile("cpsid i" ::: "memory");
-        if (rxb_tail == rxb_head && tick_pending == 0u && slcan_tx_pending() == 0u) {
+        if (rx_lines == lines_seen && systick_wraps == wraps_seen && tick_pending == 0u &&
+            slcan_tx_pending() == 0u && rxb_head - rxb_tail < RXB / 2u) {
+            uint64_t s0 = ap_board_now();
 #ifndef AP_NO_WFI
             __asm__ volatile("wfi" ::: "memory");
 #endif
+            idle_counts += ap_board_now() - s0;
         }
         __asm__ volatile("cpsie i" ::: "memory");
     }
