@@ -490,3 +490,79 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
         res.wall_s = time.monotonic() - t0
         res.report = mcu.close()
     return res
+
+
+def run_pil(out: Path, icount: bool = True, scenario: Path | None = None) -> dict[str, Any]:
+    """`firmware/c/run-pil`: the PIL scenario with the Python node (a stand run in process, lockstep), its
+    recorded bus replayed into the MCU, every 127245 compared byte for byte. Returns the figures."""
+    from bus.devices.panel import PANEL_NAME
+
+    scenario = scenario or C_DIR.parents[1] / "hil_tests" / "pil.toml"
+    run = out / "node"
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "stand.cli", "run", str(scenario), "--out", str(run),
+                           "--no-progress"], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise PilError(f"the stand run failed: {proc.stderr.strip().splitlines()[-1:]}")
+    node_wall = time.monotonic() - t0
+    batches, py_sent = run_frames(run)
+    nv = out / "mcu.eeprom"
+    shutil.copy(run / "settings.eeprom", nv)
+    args = mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
+    rep = replay(batches, args=args, icount=icount)
+    py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == RUDDER]
+    mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=False) if a != b)
+    mism += abs(len(rep.orders) - len(py_orders))
+    flash, ram = image_size(IMAGE)
+    ipt = rep.instructions_per_tick()
+    board = rep.report.get("pil-board") or {}
+    return {"ticks": rep.ticks, "orders": len(py_orders), "mismatches": mism, "error": rep.error,
+            "flash_b": flash, "ram_b": ram,
+            "instructions_per_tick": None if ipt is None else round(ipt),
+            "max_wake_instructions": (board.get("max_wake_counts", 0) * INSTRUCTIONS_PER_COUNT
+                                      if icount else None),
+            "pil_wall_s": round(rep.wall_s, 2), "node_wall_s": round(node_wall, 2),
+            "pil_ticks_per_s": round(rep.ticks / rep.wall_s, 1) if rep.wall_s else None,
+            "frames_in": rep.frames_in, "frames_out": len(rep.sent)}
+
+
+def image_size(elf: Path) -> tuple[int, int]:
+    """(flash, RAM) bytes of an image: text + data, data + bss (the stack is a region of .bss's kind)."""
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    rows = (ln.split() for ln in out.splitlines())
+    sec = {p[0]: int(p[1]) for p in rows if len(p) >= 2 and p[1].isdigit()}
+    flash = sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
+    ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".stack", 0)
+    return flash, ram
+
+
+def run_pil_main(argv: Sequence[str] | None = None) -> int:
+    import tempfile
+
+    ap = argparse.ArgumentParser(prog="firmware/c/run-pil", description="Build the PIL image, run the PIL "
+                                 "scenario with the Python node, replay it into the MCU on QEMU, compare every "
+                                 "rudder order. Last line: pil: N ticks, M orders, K mismatches; flash F B, "
+                                 "ram R B, I instructions per tick.")
+    ap.add_argument("--no-icount", action="store_true", help="real-time QEMU (faster; no instruction count)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    args = ap.parse_args(argv)
+    try:
+        build(IMAGE)
+        with tempfile.TemporaryDirectory(prefix="run-pil-") as tmp:
+            fig = run_pil(Path(tmp), icount=not args.no_icount)
+    except PilError as exc:
+        print(f"run-pil: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print_json(fig)
+    else:
+        ipt = fig["instructions_per_tick"]
+        print(f"PIL wall {fig['pil_wall_s']} s ({fig['pil_ticks_per_s']} ticks/s), the Python node in "
+              f"process {fig['node_wall_s']} s (the stand run, with its start)")
+        if fig["error"]:
+            print(f"run-pil: {fig['error']}")
+        print(f"pil: {fig['ticks']} ticks, {fig['orders']} orders, {fig['mismatches']} mismatches; "
+              f"flash {fig['flash_b']} B, ram {fig['ram_b']} B, "
+              + (f"{ipt} instructions per tick" if ipt is not None else "instructions not counted"))
+    return 0 if fig["mismatches"] == 0 and not fig["error"] else 1
