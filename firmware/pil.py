@@ -540,10 +540,11 @@ def image_size(elf: Path) -> tuple[int, int]:
 def run_pil_main(argv: Sequence[str] | None = None) -> int:
     import tempfile
 
-    ap = argparse.ArgumentParser(prog="firmware/c/run-pil", description="Build the PIL image, run the PIL "
-                                 "scenario with the Python node, replay it into the MCU on QEMU, compare every "
-                                 "rudder order. Last line: pil: N ticks, M orders, K mismatches; flash F B, "
-                                 "ram R B, I instructions per tick.")
+    ap = argparse.ArgumentParser(
+        prog="firmware/c/run-pil",
+        description="Build the PIL image, run the PIL scenario with the Python node, replay it into the MCU "
+        "on QEMU, compare every rudder order. Last line: pil: N ticks, M orders, K mismatches; flash F B, "
+        "ram R B, I instructions per tick.")
     ap.add_argument("--no-icount", action="store_true", help="real-time QEMU (faster; no instruction count)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)

@@ -32,8 +32,8 @@ pytestmark = pytest.mark.skipif(shutil.which("qemu-system-arm") is None
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pil.Replay]:
     out = tmp_path_factory.mktemp("pil") / "node"
-    proc = subprocess.run([sys.executable, "-m", "stand.cli", "run", str(SCENARIO), "--out", str(out),
-                           "--no-progress"], capture_output=True, text=True, cwd=ROOT, timeout=600, check=False)
+    cmd = [sys.executable, "-m", "stand.cli", "run", str(SCENARIO), "--out", str(out), "--no-progress"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr
     batches, _ = pil.run_frames(out)
     nv = out.parent / "mcu.eeprom"
