@@ -129,7 +129,7 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 20.0) -> None:
+                 timeout: float = 20.0, nodelay: bool = True) -> None:
         self.image = image
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
@@ -137,7 +137,8 @@ class Mcu:
                "-chardev", "stdio,id=semihost,signal=off",
                "-semihosting-config", "enable=on,target=native,chardev=semihost",
                # nodelay: the UART writes a byte at a time; Nagle's wait for the ack would add 40 ms a line
-               "-serial", f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay=on",
+               "-serial",
+               f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay={'on' if nodelay else 'off'}",
                "-kernel", str(image), "-append", " ".join(args)]
         if icount:
             cmd += ["-icount", "shift=0"]

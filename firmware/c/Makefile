@@ -159,13 +159,16 @@ CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-se
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
 MPS2_SRC    := board/mps2_an386/board.c board/slcan.c
+# e.g. PIL_DEFS=-DAP_NO_WFI PIL_OUT=build/pil-spin: a variant of the board in its own folder
+PIL_DEFS    ?=
+PIL_OUT     ?= build/pil
 
-pil: build/pil/autopilot.elf
+pil: $(PIL_OUT)/autopilot.elf
 slcan-host: build/host/libslcan.so
 build/host/libslcan.so: board/slcan.c board/slcan_host.c $(PIL_HDR)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS_HOST) -Iboard -fPIC -shared board/slcan.c board/slcan_host.c -o $@
-pil-stub: build/pil/stub.elf
+pil-stub: $(PIL_OUT)/stub.elf
 stm32f4: build/stm32f4/autopilot.elf
 STM32_SRC   := board/stm32f4/board.c
 build/stm32f4/autopilot.elf: $(STM32_SRC) $(APP_SRC) $(CORE_SRC) $(PIL_HDR) board/stm32f4/link.ld
@@ -173,15 +176,15 @@ build/stm32f4/autopilot.elf: $(STM32_SRC) $(APP_SRC) $(CORE_SRC) $(PIL_HDR) boar
 	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/stm32f4/link.ld $(STM32_SRC) $(APP_SRC) $(CORE_SRC) -o $@
 	$(ARM_SIZE) $@
 
-build/pil/autopilot.elf: $(MPS2_SRC) $(PIL_APP) $(PIL_HDR) board/mps2_an386/link.ld
+$(PIL_OUT)/autopilot.elf: $(MPS2_SRC) $(PIL_APP) $(PIL_HDR) board/mps2_an386/link.ld
 	@mkdir -p $(@D)
-	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) $(PIL_APP) -o $@ \
+	$(ARM_CC) $(CFLAGS_PIL) $(PIL_DEFS) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) $(PIL_APP) -o $@ \
 	    -Wl,-Map,$(@D)/autopilot.map
 	$(ARM_SIZE) $@
 
-build/pil/stub.elf: $(MPS2_SRC) board/stub_app.c $(PIL_HDR) board/mps2_an386/link.ld
+$(PIL_OUT)/stub.elf: $(MPS2_SRC) board/stub_app.c $(PIL_HDR) board/mps2_an386/link.ld
 	@mkdir -p $(@D)
-	$(ARM_CC) $(CFLAGS_PIL) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) board/stub_app.c -o $@
+	$(ARM_CC) $(CFLAGS_PIL) $(PIL_DEFS) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) board/stub_app.c -o $@
 	$(ARM_SIZE) $@
 
 size: $(patsubst %.c,build/m4/%.o,$(CORE_SRC))

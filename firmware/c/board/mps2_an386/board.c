@@ -28,10 +28,6 @@
 #define UART_INTSTATUS REG(UART0_BASE + 0x0Cu)
 #define UART_BAUDDIV REG(UART0_BASE + 0x10u)
 #define UART0_RX_IRQ 0u
-#define TIMER0_BASE 0x40000000u /* CMSDK APB timer 0: only the receive kick below */
-#define TIMER0_CTRL REG(TIMER0_BASE + 0x00u)
-#define TIMER0_VALUE REG(TIMER0_BASE + 0x04u)
-#define TIMER0_RELOAD REG(TIMER0_BASE + 0x08u)
 #define NVIC_ISER0 REG(0xE000E100u)
 #define SYST_CSR REG(0xE000E010u)
 #define SYST_RVR REG(0xE000E014u)
@@ -316,22 +312,12 @@ void uart0_rx_handler(void)
             uart_overruns++;
         }
     }
-    /* QEMU's CMSDK UART holds one received byte and does not tell QEMU's main loop when the guest has
-     * read it, so the next byte waits for the main loop's next wake-up (about a millisecond). Re-arming
-     * a timer that expires at once wakes it: a byte every few microseconds instead (the SLCAN line runs
-     * 30x faster). On hardware this is a no-op (the timer counts, nothing listens). */
-#ifndef AP_NO_KICK
-    TIMER0_VALUE = 1u;
-#endif
 }
 
 static void uart_init(void)
 {
     UART_BAUDDIV = 16u; /* the smallest divider the CMSDK UART takes (QEMU paces nothing) */
     UART_CTRL = 0x1u | 0x2u | 0x8u;
-    TIMER0_RELOAD = 0xFFFFFFFFu;
-    TIMER0_VALUE = 0xFFFFFFFFu;
-    TIMER0_CTRL = 1u; /* counting, no interrupt */
     NVIC_ISER0 = 1u << UART0_RX_IRQ;
 }
 
