@@ -133,6 +133,8 @@ def base(script: str, path: tuple[str, ...], opt: str, f: dict[str, Path], tmp: 
         return ["--hold", "1"]
     if key == "autopilot run":
         return ["--can", "virtual:walk-ap", "--nmea", "local:walk-ap", "--ticks", "1", "--duration", "0.2"]
+    if key == "autopilot pil":  # the board's stub image for 0.2 s (QEMU starts and stops each time)
+        return ["--can", "virtual:walk-pil", "--duration", "0.2", "--stub"]
     if key == "ship-plant steady":
         return [] if opt == "--speed" else ["--rpm", "70"]
     if key in ("ship-plant maneuver zigzag", "ship-plant maneuver turn"):
