@@ -52,6 +52,8 @@ from .io import (
     HEADING_FULL,
     ISHIFT,
     MAX_POINTS,
+    MODE_NAV,
+    MODE_TURN,
     RAD_SHIFT,
     REM_MAX,
     RQ,
@@ -104,19 +106,20 @@ def set_heading_dir(st: State, hts: int, port: int) -> None:
 def turn_rate(st: State) -> int:
     """The preset rate of the planned turn, Q(RQ) fine per tick: the preset rate of turn, or in radius mode
     the speed through water over the preset radius (the last speed while the log is lost; 0 at rest)."""
-    if st.turn_mode == TURN_RADIUS:
+    if st.turn_mode == TURN_RADIUS or (st.mode == MODE_NAV and st.ntr != 0):  # NAV turns: on the radius
         return mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
     return lshift32(st.rot_step, RQ)
 
 
-def engage(st: State) -> None:
-    """The reference starts at the ship's heading, at rest; the integrator is seeded by the caller."""
+def engage(cfg: Config, st: State) -> None:
+    """The reference starts at the ship's heading, at rest; the integrator is seeded by the caller. The
+    automatic weather's yaw activity starts below its threshold: the calm law steers the first minutes."""
     st.pr = st.heading << FINE_SHIFT
     st.rr = 0
     st.rem = 0
     st.fb = 0
     st.hr = 0
-    st.wdb = 0
+    st.wdb = cfg.swh
     st.sr = 0
     st.sr2 = 0
     st.se = 0
@@ -269,6 +272,9 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
     st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
     st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
     if turning == 0:
+        if st.mode == MODE_TURN:
+            # the turn has just ended: the calm law brings it home (the sea law held off again)
+            st.wdb = cfg.swh
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
     w = clamp(mul_shift32(sub32(st.wdb, cfg.sa0), cfg.sag_m, cfg.sag_s), 0, 256)
