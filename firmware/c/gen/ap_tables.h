@@ -93,6 +93,8 @@
 #define AP_OFF_HEADING_DELAY_MAX 6000
 /* firmware.core.planned */
 #define AP_WDB_SHIFT 10
+#define AP_VF_Q 8
+#define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
 #define AP_HELM_Q 14
 /* firmware.core.angle */
@@ -230,6 +232,8 @@
     .lookahead = 0, \
     .ncdl = 3491, \
     .numin = 200, \
+    .vf_m = 685479640, \
+    .vf_s = 37, \
 }
 
 #endif
