@@ -56,17 +56,23 @@ def main() -> int:
     print(f"SLCAN echo through QEMU: {rate:.0f} frames/s with 8 in flight; one at a time (a lockstep "
           f"answer's path) {1e3 / fast:.1f} ms a round trip with TCP_NODELAY (as firmware/pil.py opens "
           f"the port) vs {1e3 / slow:.1f} ms with QEMU's default (Nagle)")
-    with tempfile.TemporaryDirectory(prefix="bench-pil-") as tmp:
-        fig = pil.run_pil(Path(tmp), icount=False)
+    tmp_dir = tempfile.TemporaryDirectory(prefix="bench-pil-")
+    tmp = Path(tmp_dir.name)
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, "-m", "stand.cli", "run", str(ROOT / "hil_tests" / "pil.toml"), "--out",
+                    str(tmp / "node"), "--no-progress"], check=True, capture_output=True)
+    node_total = time.monotonic() - t0
+    fig = pil.run_pil(tmp / "node", tmp, icount=False)
     print(f"PIL scenario, lockstep: {fig['ticks']} ticks in {fig['pil_wall_s']} s on the MCU "
-          f"({fig['pil_ticks_per_s']} ticks/s) vs {fig['node_wall_s']} s for the stand run with the Python "
-          f"node in process (with its start); {fig['orders']} orders, {fig['mismatches']} mismatches")
+          f"({fig['pil_ticks_per_s']} ticks/s, with QEMU's start) vs {fig['node_wall_s']} s for the stand "
+          f"run with the Python node in process ({node_total:.2f} s with its start); {fig['orders']} orders, "
+          f"{fig['mismatches']} mismatches")
     if not args.no_icount:
-        with tempfile.TemporaryDirectory(prefix="bench-pil-") as tmp:
-            fig = pil.run_pil(Path(tmp), icount=True)
+        fig = pil.run_pil(tmp / "node", tmp, icount=True)
         print(f"MCU: {fig['instructions_per_tick']} instructions per tick (all of it: the node, the SLCAN "
               f"line, the interrupts), the largest single wake-up {fig['max_wake_instructions']}; "
               f"flash {fig['flash_b']} B, RAM {fig['ram_b']} B (stack included)")
+    tmp_dir.cleanup()
     return 0
 
 

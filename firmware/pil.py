@@ -493,19 +493,12 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
     return res
 
 
-def run_pil(out: Path, icount: bool = True, scenario: Path | None = None) -> dict[str, Any]:
-    """`firmware/c/run-pil`: the PIL scenario with the Python node (a stand run in process, lockstep), its
-    recorded bus replayed into the MCU, every 127245 compared byte for byte. Returns the figures."""
+def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
+    """`firmware/c/run-pil`: a recorded lockstep run folder of the PIL scenario with the Python node (the
+    script makes it with `stand run hil_tests/pil.toml`), replayed into the MCU, every 127245 compared
+    byte for byte. Returns the figures."""
     from bus.devices.panel import PANEL_NAME
 
-    scenario = scenario or C_DIR.parents[1] / "hil_tests" / "pil.toml"
-    run = out / "node"
-    t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "stand.cli", "run", str(scenario), "--out", str(run),
-                           "--no-progress"], capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise PilError(f"the stand run failed: {proc.stderr.strip().splitlines()[-1:]}")
-    node_wall = time.monotonic() - t0
     batches, py_sent = run_frames(run)
     nv = out / "mcu.eeprom"
     shutil.copy(run / "settings.eeprom", nv)
@@ -517,6 +510,10 @@ def run_pil(out: Path, icount: bool = True, scenario: Path | None = None) -> dic
     flash, ram = image_size(IMAGE)
     ipt = rep.instructions_per_tick()
     board = rep.report.get("pil-board") or {}
+    try:
+        node_wall = float(json.loads((run / "metrics.json").read_text())["wall_time_s"])
+    except (OSError, ValueError, KeyError):
+        node_wall = float("nan")
     return {"ticks": rep.ticks, "orders": len(py_orders), "mismatches": mism, "error": rep.error,
             "flash_b": flash, "ram_b": ram,
             "instructions_per_tick": None if ipt is None else round(ipt),
@@ -546,13 +543,14 @@ def run_pil_main(argv: Sequence[str] | None = None) -> int:
         description="Build the PIL image, run the PIL scenario with the Python node, replay it into the MCU "
         "on QEMU, compare every rudder order. Last line: pil: N ticks, M orders, K mismatches; flash F B, "
         "ram R B, I instructions per tick.")
+    ap.add_argument("run", type=Path, help="the run folder of hil_tests/pil.toml with the Python node")
     ap.add_argument("--no-icount", action="store_true", help="real-time QEMU (faster; no instruction count)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
     try:
         build(IMAGE)
         with tempfile.TemporaryDirectory(prefix="run-pil-") as tmp:
-            fig = run_pil(Path(tmp), icount=not args.no_icount)
+            fig = run_pil(args.run, Path(tmp), icount=not args.no_icount)
     except PilError as exc:
         print(f"run-pil: {exc}", file=sys.stderr)
         return 2
@@ -561,7 +559,7 @@ def run_pil_main(argv: Sequence[str] | None = None) -> int:
     else:
         ipt = fig["instructions_per_tick"]
         print(f"PIL wall {fig['pil_wall_s']} s ({fig['pil_ticks_per_s']} ticks/s), the Python node in "
-              f"process {fig['node_wall_s']} s (the stand run, with its start)")
+              f"process {fig['node_wall_s']} s (the stand run's wall time)")
         if fig["error"]:
             print(f"run-pil: {fig['error']}")
         print(f"pil: {fig['ticks']} ticks, {fig['orders']} orders, {fig['mismatches']} mismatches; "
