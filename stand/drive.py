@@ -385,6 +385,11 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
                                plotter_via=sc.plotter, plotter_arrival_m=arrival)
     else:
         stand = factory(sc, out_dir, initial)
+    cfg = getattr(stand, "config", None)
+    if cfg is not None and getattr(cfg, "autopilot", "node") == "pil":
+        # the MCU forced the all-NMEA 2000 wiring (stand.rig._pil_config): the folder says what ran
+        sc.wiring = cfg.wiring
+        (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
     u_nom = u_nom_of(sc)
     limit_deg = rudder_limit_of(sc)
     if wps and sc.speed_profile == "paper":
@@ -495,6 +500,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     }
     if stand.core_notice:
         extra["core_notice"] = stand.core_notice
+    if sc.autopilot == "pil":
+        extra["autopilot"] = "pil (the firmware in C on QEMU's Cortex-M4, firmware/pil.py)"
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)
