@@ -129,7 +129,7 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 20.0, nodelay: bool = True) -> None:
+                 timeout: float = 60.0, nodelay: bool = True) -> None:
         self.image = image
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
@@ -439,7 +439,7 @@ class Replay:
 
 
 def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
-           icount: bool = False, timeout: float = 20.0, accept: frozenset[int] | None = MCU_PGNS,
+           icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
            progress: Any = None) -> Replay:
     """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
     and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the

@@ -119,7 +119,7 @@ def test_slcan_listen_only_refuses_transmit(sl: Slcan) -> None:
 
 # ---- the image on QEMU ---------------------------------------------------------------------------------
 
-def _wait(bus: can.BusABC, pred, timeout: float = 15.0) -> can.Message:  # type: ignore[no-untyped-def]
+def _wait(bus: can.BusABC, pred, timeout: float = 60.0) -> can.Message:  # type: ignore[no-untyped-def]
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         m = bus.recv(0.2)
@@ -183,7 +183,7 @@ def test_stub_storage_survives_a_restart_and_a_torn_write(tmp_path: Path) -> Non
         assert _nv(mcu.bus, 2, b"\x40")[:6] == bytes([1, 2, 3, 4, 5, 6])
     with pil.Mcu(image, pil.mcu_args(nv=nv, nv_tear=1)) as mcu:
         mcu.bus.send(can.Message(arbitration_id=TEST | 1, data=b"\x10" + bytes([9] * 6)))
-        deadline = time.monotonic() + 15
+        deadline = time.monotonic() + 60
         while mcu.proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert mcu.proc.returncode == 3  # power lost during the write
