@@ -89,6 +89,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "run_folder": run_dir,
         "logs": sc.logs,
         "log_every": sc.log_every,
+        "autopilot": sc.autopilot,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]
@@ -383,6 +384,11 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         stand: StandAPI = make(sc, out_dir, initial, plotter_route=route, plotter_via=sc.plotter)
     else:
         stand = factory(sc, out_dir, initial)
+    cfg = getattr(stand, "config", None)
+    if cfg is not None and getattr(cfg, "autopilot", "node") == "pil":
+        # the MCU forced the all-NMEA 2000 wiring (stand.rig._pil_config): the folder says what ran
+        sc.wiring = cfg.wiring
+        (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
     u_nom = u_nom_of(sc)
     limit_deg = rudder_limit_of(sc)
     if wps and sc.speed_profile == "paper":
@@ -493,6 +499,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     }
     if stand.core_notice:
         extra["core_notice"] = stand.core_notice
+    if sc.autopilot == "pil":
+        extra["autopilot"] = "pil (the firmware in C on QEMU's Cortex-M4, firmware/pil.py)"
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)
