@@ -181,16 +181,23 @@ def main() -> int:
                     help="reuse these banks' closed-loop run folders already there (linearized,identified)")
     ap.add_argument("--keep-trials", action="store_true", help="reuse the trials' run folders already there")
     args = ap.parse_args()
+    for name in (args.scenarios.split(",") if args.scenarios else []):
+        try:
+            S.resolve(name)
+        except S.ScenarioError as exc:
+            print(f"bench_identify: error: --scenarios: {exc}", file=sys.stderr)
+            return 2
     rows, data, banks = identify_table(args.out, args.table_only or args.keep_trials)
     out: dict[str, Any] = {"identify": data}
-    print("\n".join(rows))
+    table = sys.stderr if args.json else sys.stdout  # --json: exactly one JSON object on stdout
+    print("\n".join(rows), file=table)
     if not args.only_identify:
         names = args.scenarios.split(",") if args.scenarios else list(SCENARIOS)
         cl_rows, cl = closed_loop_table(args.out, banks.get(0), names, args.table_only,
                                         tuple(k for k in args.keep.split(",") if k))
         out["closed_loop"] = cl
-        print()
-        print("\n".join(cl_rows))
+        print(file=table)
+        print("\n".join(cl_rows), file=table)
     if args.json:
         print(json.dumps(out, default=float))
     return 0

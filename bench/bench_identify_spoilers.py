@@ -73,7 +73,17 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     names = args.only.split(",") if args.only else list(VARIANTS)
-    seeds = [int(s) for s in args.seeds.split(",")]
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        print(f"bench_identify_spoilers: error: --only {','.join(unknown)}: no such variant "
+              f"({', '.join(VARIANTS)})", file=sys.stderr)
+        return 2
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        print(f"bench_identify_spoilers: error: --seeds {args.seeds!r}: comma-separated integers",
+              file=sys.stderr)
+        return 2
     lin = linearize(args.speed)
     rows = [f"| variant (U = {args.speed:g} m/s) | seed | K [1/s] | K err | T [s] | T err | offset [deg] | "
             "fit RMS [deg] | wall [s] |", "|" + "---|" * 9]
@@ -85,7 +95,10 @@ def main() -> int:
             if not args.table_only:
                 run_variant(name, args.speed, folder, seed)
             wall = time.perf_counter() - t0
-            points, errors = logs.identify([folder])
+            try:
+                points, errors = logs.identify([folder])
+            except logs.IdentifyError as exc:  # --table-only on a folder that is not there
+                points, errors = [], [str(exc)]
             if errors:
                 rows.append(f"| {name} | {seed} | refused: {errors[0].split(': ', 1)[-1]} | | | | | | "
                             f"{wall:.0f} |")
@@ -98,9 +111,10 @@ def main() -> int:
                         f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {wall:.0f} |")
             data[f"{name}-s{seed}"] = {"K": b.K, "T": b.T, "K_err_pct": ek, "T_err_pct": et}
             print(rows[-1], file=sys.stderr, flush=True)
-    print("\n".join(rows))
-    if args.json:
+    if args.json:  # exactly one JSON object on stdout (the rows went to stderr)
         print(json.dumps(data))
+    else:
+        print("\n".join(rows))
     return 0
 
 

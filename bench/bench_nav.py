@@ -86,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--radius", type=int, default=2000)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if not (0.5 <= args.speed <= 15.0 and 50 <= args.radius <= 30000):  # nan too
+        print(f"bench_nav: error: --speed must be in 0.5..15 m/s and --radius in 50..30000 m, got "
+              f"{args.speed:g} and {args.radius}", file=sys.stderr)
+        return 2
     rows = [figures(m, args.speed, args.radius) for m in ("heading", "nav")]
     if args.json:
         print(json.dumps({"speed": args.speed, "radius": args.radius, "runs": rows}))

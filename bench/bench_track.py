@@ -77,7 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     names = [n for n in args.only.split(",") if n] or scenario_names()
-    jobs: list[tuple[str, S.Scenario]] = [(n, S.load(S.resolve(n))) for n in names]
+    if not 0.0 < args.crossing_scale <= 1.0:  # nan too
+        print(f"bench_track: error: --crossing-scale must be in (0, 1], got {args.crossing_scale:g}",
+              file=sys.stderr)
+        return 2
+    try:
+        jobs: list[tuple[str, S.Scenario]] = [(n, S.load(S.resolve(n))) for n in names]
+    except S.ScenarioError as exc:
+        print(f"bench_track: error: --only: {exc}", file=sys.stderr)
+        return 2
     if not args.no_crossing:
         jobs.append((f"crossing x{args.crossing_scale:g}", _crossing(args.crossing_scale)))
     rows: list[dict[str, Any]] = []

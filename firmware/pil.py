@@ -74,6 +74,9 @@ def build(image: Path = IMAGE) -> Path:
     if target is None:  # an image of the user's: used as it is
         if not image.is_file():
             raise PilError(f"{image}: no such image")
+        with open(image, "rb") as fh:
+            if fh.read(4) != b"\x7fELF":
+                raise PilError(f"{image}: not an ELF image (make -C firmware/c pil builds one)")
         check_tools(build=False)
         return image
     check_tools()
@@ -309,7 +312,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the MCU takes the heading from NMEA 2000 (127250, 127251) only")
     p.add_argument("--speed-from", choices=("n2k",), default="n2k",
                    help="the MCU takes the speed through water from NMEA 2000 (128259) only")
-    p.add_argument("--ts", type=float, default=0.1,
+    p.add_argument("--ts", type=number(0, 86400, lo_open=True, unit="s"), default=0.1,
                    help="task period, s: the image's (0.1, the generated tables'); another value is refused")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
 
@@ -317,6 +320,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run_cli(args: argparse.Namespace) -> int:
     if abs(args.ts - 0.1) > 1e-9:
         raise UsageError(f"--ts {args.ts:g}: the MCU's image runs the generated tables' 0.1 s")
+    from firmware.hal.accept import AcceptPolicy
+
+    AcceptPolicy.parse(args.accept_from)  # refused as `autopilot run` refuses it (UsageError)
+    if any(a.startswith("port:") for a in args.accept_from):
+        raise UsageError("--accept-from port:SPEC: the MCU has no NMEA 0183 port (name:0xNAME, addr:N, any)")
+    if args.settings is not None:
+        store = Path(args.settings)
+        if store.is_dir():
+            raise UsageError(f"--settings {store}: is a folder (the store is a file)")
+        if not store.parent.is_dir():
+            raise UsageError(f"--settings {store}: no folder {store.parent}")
     image = Path(args.image) if args.image else (STUB if args.stub else IMAGE)
     try:
         image = build(image)

@@ -124,12 +124,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="one JSON object")
     args = ap.parse_args(argv)
     if not 1 <= args.seconds <= 7 * 86400:
-        print("error: --seconds must be 1..604800", file=sys.stderr)
+        print(f"{ap.prog}: error: --seconds must be 1..604800, not {args.seconds}", file=sys.stderr)
         return 2
     try:
         res = run(args.seconds, args.corpus)
     except (FuzzError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(res))

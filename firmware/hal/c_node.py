@@ -364,15 +364,28 @@ def main(argv: list[str] | None = None) -> int:
                     help="a NAME whose commands are accepted (the stand's panel: its claim in the log)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    names = []
+    for n in args.accept_name:
+        try:
+            names.append(int(n, 0))
+        except ValueError:
+            raise UsageError(f"--accept-name {n!r}: not a NAME (a number, 0x...)") from None
     try:
-        text = read_log_text(Path(args.candump))
-        names = [int(n, 0) for n in args.accept_name]
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"{args.candump}: {exc}") from None
-    build()
+        batches = candump_batches(read_log_text(Path(args.candump)))
+    except OSError as exc:
+        raise UsageError(f"{args.candump}: cannot read the log: {exc.strerror or exc}") from None
+    except (ValueError, EOFError) as exc:  # not a candump -L log (or a torn .gz)
+        raise UsageError(f"{args.candump}: not a candump log: {exc}") from None
+    if not any(((aid >> 8) & 0x3FFFF) == PGN_TIME for b in batches for aid, _ in b):
+        raise UsageError(f"{args.candump}: no System Time 126992 in the log (not a lockstep stand run)")
+    try:
+        build()
+    except (RuntimeError, OSError) as exc:  # no compiler, no make
+        lines = str(exc).strip().splitlines()
+        raise UsageError(f"cannot build the C node's host library: {lines[-1] if lines else exc}") from None
     c, py = CNode(names=names), PyNode(names=names)
     try:
-        r = compare(candump_batches(text), c, py)
+        r = compare(batches, c, py)
     finally:
         c.close()
         py.close()
@@ -392,5 +405,5 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"python -m firmware.hal.c_node: error: {exc}", file=sys.stderr)
         sys.exit(2)
