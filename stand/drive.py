@@ -368,6 +368,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         initial.setdefault("lon", wps[0].lon)
         a, b = wps[0], wps[1] if len(wps) > 1 else wps[0]
         initial.setdefault("heading_deg", R.inverse(a.lat, a.lon, b.lat, b.lon)[1])
+    if sc.autopilot == "pil":
+        sc.wiring = "n2k"  # the MCU's only wiring (stand.rig._pil_config): the folder says what ran
     (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
 
     factory = setup.stand_factory or make_stand
@@ -385,11 +387,6 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
                                plotter_via=sc.plotter, plotter_arrival_m=arrival)
     else:
         stand = factory(sc, out_dir, initial)
-    cfg = getattr(stand, "config", None)
-    if cfg is not None and getattr(cfg, "autopilot", "node") == "pil":
-        # the MCU forced the all-NMEA 2000 wiring (stand.rig._pil_config): the folder says what ran
-        sc.wiring = cfg.wiring
-        (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
     u_nom = u_nom_of(sc)
     limit_deg = rudder_limit_of(sc)
     if wps and sc.speed_profile == "paper":
