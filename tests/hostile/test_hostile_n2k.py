@@ -18,6 +18,9 @@ from hil_tests.hostile import HAL_PGNS, FastPacketTarget, N2kTarget
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 TABLE = sorted(pgns.PGNS)
 DATA_KINDS = (pgns.NUMBER, pgns.LOOKUP, pgns.PGN_FIELD)
+#: the fixed-length PGNs: a variable-length one (129285) is coded whole by its own functions
+#: (`encode_route_wp`, round-tripped in tests/bus/test_track_pgns.py); `encode_raw` refuses it
+FIXED = [p for p in TABLE if not pgns.get(p).variable]
 
 
 @SETTINGS
@@ -48,7 +51,7 @@ def _field_values(d: pgns.PgnDef):
 
 
 @SETTINGS
-@given(st.sampled_from(TABLE).flatmap(lambda p: st.tuples(st.just(p), _field_values(pgns.get(p)))))
+@given(st.sampled_from(FIXED).flatmap(lambda p: st.tuples(st.just(p), _field_values(pgns.get(p)))))
 def test_encode_decode_round_trip(case):
     pgn, values = case
     payload = pgns.encode_raw(pgn, values)

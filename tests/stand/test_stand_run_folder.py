@@ -97,8 +97,10 @@ def test_the_report_summarises_the_navigators_timeline_and_the_csv_has_it_all(tm
     timeline = report.split("## Timeline (applied)")[1]
     table = [ln for ln in timeline.splitlines() if ln.startswith("| ") and not ln.startswith("| t [s]")]
     reaims = sum(1 for r in rows if r["event"].startswith("navigator: course to"))
-    assert reaims > 10
-    assert len(table) < len(rows) - reaims / 2
+    # the navigator re-aims only a ship that has steadied on its order (crosslaw): 2 in this run (was 20+);
+    # the folding of many re-aims at one waypoint: test_summarise_timeline_folds_the_reaims_at_one_waypoint
+    assert reaims >= 1
+    assert 0 < len(table) <= len(rows)  # folded where re-aims repeat at a waypoint (none to fold here)
     assert "timeline.csv" in timeline
 
 
