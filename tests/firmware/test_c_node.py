@@ -544,3 +544,81 @@ def test_real_time_overrun_raises_the_task_overrun_alarm(lib: Path) -> None:
         assert c.counters()["node.ticks"] == 11
     finally:
         c.close()
+
+
+# ---- the chart plotter's track (NAV mode, issue 19) ------------------------------------------------------
+
+PLOTTER = 30
+
+
+class Track(Hostile):
+    """Hostile's sensors plus a chart plotter's 129283 / 129284 (hostile now and then: not available,
+    error, out of range, terminated, not True, repeated SID, cut short) and the panel's NAV / standby."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(seed)
+        self.nav_sid = 0
+        self.dist = 500_000  # 5 km to the destination, 0.01 m
+
+    def plotter(self) -> list[Frame]:
+        r = self.r
+        sid = self.nav_sid if r.random() > 0.08 else (self.nav_sid - 1) % 253
+        self.nav_sid = (self.nav_sid + 1) % 253
+        x = r.choice([r.randrange(-20_000, 20_000)] * 6 + [0x7FFFFFFF, 0x7FFFFFFE, (1 << 24) + 1,
+                                                           -(1 << 24) - 1, 1 << 24])
+        term = 1 if r.random() < 0.05 else 0
+        out: list[Frame] = []
+        p = enc(129283, sid=sid, xteMode=0, navigationTerminated=term, xte=x)
+        out.append((fid(3, 129283, PLOTTER), p if r.random() > 0.04 else p[: r.randrange(0, 8)]))
+        self.dist = max(0, self.dist - r.randrange(0, 2000))
+        dist = r.choice([self.dist] * 8 + [0xFFFFFFFF, 0xFFFFFFFE, 0xFFFFFFFC, (1 << 24) + 5])
+        btk = r.choice([15_000] * 8 + [0xFFFF, 0xFFFE, 62832])
+        bwp = r.choice([15_000 + r.randrange(-300, 300)] * 8 + [0xFFFF, 62831, 65000])
+        f = dict(sid=sid, distanceToWaypoint=dist, courseBearingReference=0 if r.random() > 0.05 else 1,
+                 perpendicularCrossed=r.choice([0, 0, 0, 1, 2, 3]),
+                 arrivalCircleEntered=r.choice([0, 0, 1, 3]),
+                 calculationType=0, bearingOriginToDestinationWaypoint=btk,
+                 bearingPositionToDestinationWaypoint=bwp, originWaypointNumber=1,
+                 destinationWaypointNumber=2, destinationLatitude=436_000_000,
+                 destinationLongitude=91_000_000)
+        payload = enc(129284, **f)
+        frames = [(fid(3, 129284, PLOTTER), fr) for fr in split_frames(payload, self.fp_seq)]
+        self.fp_seq = (self.fp_seq + 1) & 7
+        k = r.random()
+        if k < 0.04:
+            frames = frames[:-1]  # the last frame lost
+        elif k < 0.07:
+            frames = [(frames[0][0], frames[0][1][:1])] + frames[1:]  # frame 0 without its length
+        return out + frames
+
+    def nav_command(self) -> list[Frame]:
+        mode = self.r.choice([5, 5, 5, 4, 0])
+        payload = enc(127237, steeringMode=mode)
+        frames = [(fid(2, 127237, PANEL_ADDRESS), fr) for fr in split_frames(payload, self.fp_seq)]
+        self.fp_seq = (self.fp_seq + 1) & 7
+        return frames
+
+    def batch(self) -> list[Frame]:
+        b = self.sensor()
+        if self.r.random() < 0.7:
+            b += self.plotter()
+        if self.r.random() < 0.02:
+            b += self.nav_command()
+        return b + self.time()
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_track_inputs_same_frames_and_drop_counters(lib: Path, seed: int) -> None:
+    """129283 / 129284 decoded by the C node as by the Python HAL: byte-equal frames, equal counters."""
+    t = Track(seed)
+    first = t.nav_command()  # engage NAV early, so that the track steers most of the run
+    batches = boot_batches() + [t.time() for _ in range(5)] + [first + t.time()]
+    batches += [t.batch() for _ in range(1200)]
+    r = run(batches, names=[PANEL])
+    assert r.mismatches == []
+    assert r.counter_mismatches() == []
+    c = r.counters_c
+    for k in ("accepted.xte", "accepted.nav", "xte.na", "xte.error", "xte.range", "xte.terminated",
+              "xte.stale", "nav.na", "nav.error", "nav.reference", "nav.stale", "n2k.decode_errors"):
+        assert c.get(k, 0) > 0, k
+    assert c["node.msg_queue_full"] == 0 and c["n2k.fp_pool_full"] == 0

@@ -196,11 +196,11 @@ static void put_bits(uint8_t *p, unsigned off, unsigned bits, uint32_t v)
 /* firmware/hal/outputs.py htc_status_payload */
 static void send_status(void)
 {
-    static const uint8_t steering_mode[5] = {0u, 3u, 3u, 2u, 3u};
+    static const uint8_t steering_mode[6] = {0u, 3u, 3u, 2u, 3u, 5u}; /* NAV (5): track control */
     uint8_t p[21];
     unsigned i;
     uint8_t mode = out.mode;
-    int is_auto = mode == AP_MODE_AUTO || mode == AP_MODE_TURN;
+    int is_auto = mode == AP_MODE_AUTO || mode == AP_MODE_TURN || mode == AP_MODE_NAV;
     int valid = out.rudder_order_valid != 0u;
     int hv = (out.status & AP_STATUS_HEADING_VALID) != 0u;
     int16_t o = out.rudder_order;
@@ -218,7 +218,7 @@ static void send_status(void)
     put_bits(p, 0u, 2u, out.rudder_limit_exceeded ? 1u : 0u);
     put_bits(p, 2u, 2u, out.off_heading_exceeded ? 1u : 0u);
     put_bits(p, 6u, 2u, mode == AP_MODE_OVERRIDE ? 1u : 0u);
-    put_bits(p, 8u, 3u, mode < 5u ? steering_mode[mode] : 7u);
+    put_bits(p, 8u, 3u, mode < 6u ? steering_mode[mode] : 7u);
     put_bits(p, 11u, 3u, is_auto ? (out.turn_mode == 1u ? 2u : 1u) : 7u);
     put_bits(p, 14u, 2u, 0u);
     put_bits(p, 21u, 3u, valid ? (o > 0 ? 1u : (o < 0 ? 2u : 0u)) : 7u);
@@ -295,7 +295,7 @@ void ap_task_tick(void)
 static int queued_pgn(uint32_t pgn)
 {
     return pgn == PGN_TIME || pgn == PGN_HEADING || pgn == PGN_ROT || pgn == PGN_SPEED || pgn == PGN_RUDDER ||
-           pgn == PGN_HTC || pgn == PGN_COMMAND;
+           pgn == PGN_HTC || pgn == PGN_COMMAND || pgn == PGN_XTE || pgn == PGN_NAV;
 }
 
 int ap_app_poll(void)

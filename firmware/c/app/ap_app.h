@@ -54,6 +54,10 @@ void ap_task_tick(void);
     X(rot_na, "rot.na") X(rot_error, "rot.error") X(rot_stale, "rot.stale") X(rot_range, "rot.range")   \
     X(stw_na, "stw.na") X(stw_error, "stw.error") X(stw_stale, "stw.stale") X(stw_range, "stw.range")   \
     X(rudder_na, "rudder.na") X(rudder_error, "rudder.error") X(rudder_range, "rudder.range")           \
+    X(xte_na, "xte.na") X(xte_error, "xte.error") X(xte_terminated, "xte.terminated")                   \
+    X(xte_stale, "xte.stale") X(xte_range, "xte.range")                                                 \
+    X(nav_na, "nav.na") X(nav_error, "nav.error") X(nav_reference, "nav.reference")                     \
+    X(nav_stale, "nav.stale") X(nav_range, "nav.range")                                                 \
     X(command_range, "command.range") X(command_unsupported, "command.unsupported")                     \
     X(command_unknown, "command.unknown") X(command_overflow, "command.overflow")                       \
     X(n2k_undecodable, "n2k.undecodable") X(time_stale, "time.stale") X(time_superseded, "time.superseded") \
@@ -61,6 +65,7 @@ void ap_task_tick(void);
     /* accepted samples and commands (latch.accepted) */                                                \
     X(acc_heading, "accepted.heading") X(acc_rot, "accepted.rot") X(acc_stw, "accepted.stw")            \
     X(acc_rudder, "accepted.rudder") X(acc_command, "accepted.command")                                 \
+    X(acc_xte, "accepted.xte") X(acc_nav, "accepted.nav")                                               \
     /* commands from sources not accepted (latch.ignored) */                                            \
     X(ign_127237, "ignored.n2k.127237") X(ign_command, "ignored.n2k.command")                           \
     /* the NMEA 2000 node (N2kNode.counters) */                                                         \

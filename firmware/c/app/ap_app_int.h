@@ -26,6 +26,8 @@
 #define PGN_HEADING 127250u
 #define PGN_ROT 127251u
 #define PGN_SPEED 128259u
+#define PGN_XTE 129283u
+#define PGN_NAV 129284u
 #define PGN_STATUS_EXT 65300u
 #define PGN_COMMAND 65301u
 
@@ -73,8 +75,8 @@ static inline void ap_put_u32(uint8_t *p, uint32_t v)
 
 /* ---- ap_n2k.c: the NMEA 2000 node (bus/n2k/node.py, claim.py, fastpacket.py) ---- */
 
-/* a data message handed up (fast packets reassembled); payloads the HAL reads are at most 21 bytes */
-#define AP_MSG_MAX 21u
+/* a data message handed up (fast packets reassembled); payloads the HAL reads are at most 34 bytes (129284) */
+#define AP_MSG_MAX 34u
 typedef struct {
     uint32_t pgn;
     uint8_t src;

@@ -61,6 +61,9 @@
 #define AP_HAL_RADIUS_MIN 50
 #define AP_HAL_RADIUS_MAX 30000
 #define AP_HAL_ROT_ORDER_SCALE 1000
+#define AP_HAL_XTE_MAX 16777216
+#define AP_HAL_DIST_MAX 16777216
+#define AP_HAL_U32_MAX 4294967292u
 
 /* firmware.settings: the store's layout and defaults */
 #define AP_SET_SLOT_SIZE 64u

@@ -1,6 +1,8 @@
 /* The HAL's NMEA 2000 input: decoding, validation, drop counters, accept-from, the input latch and the
  * command queue; a port of firmware/hal/n2k_in.py (N2kInput, all-NMEA 2000 wiring: heading, rate of turn,
- * speed and rudder from NMEA 2000), inputs.py (InputLatch) and accept.py (AcceptPolicy.n2k_ok). Every
+ * speed and rudder from NMEA 2000; the chart plotter's 129283 Cross Track Error and 129284 Navigation Data
+ * for NAV mode, issue 19; not yet 129285 Route/WP Information, so the next leg's bearing is never known
+ * here: bnx_ok stays 0), inputs.py (InputLatch) and accept.py (AcceptPolicy.n2k_ok). Every
  * sample that is "not available", "error", out of range or a repeated SID is dropped and counted under
  * the same name as the Python HAL's (ap_app.h AP_APP_COUNTERS); only valid samples reach the core. */
 #include "ap_app_int.h"
@@ -27,6 +29,13 @@ static struct {
     uint8_t stw_fresh;
     int16_t rudder;
     uint8_t rudder_fresh;
+    /* the plotter's track (NAV mode) */
+    int32_t xte; /* 0.01 m, positive: right of the track */
+    uint8_t xte_fresh;
+    uint16_t btk, bwp; /* 0.0001 rad true */
+    int32_t dwp; /* 0.01 m */
+    uint8_t arrival; /* 1 arrival circle entered | 2 perpendicular crossed */
+    uint8_t nav_fresh;
 } latch;
 
 static struct {
@@ -37,7 +46,7 @@ static uint8_t cmdq_head, cmdq_n;
 
 static struct {
     uint8_t used;
-    uint8_t which; /* 0 heading, 1 rate of turn, 2 speed */
+    uint8_t which; /* 0 heading, 1 rate of turn, 2 speed, 3 cross-track error, 4 navigation data */
     uint8_t src;
     uint8_t sid;
 } last_sid[SID_SLOTS];
@@ -84,6 +93,16 @@ void ap_in_fill(ap_inputs_t *in)
     in->stw_fresh = latch.stw_fresh;
     in->rudder = latch.rudder;
     in->rudder_fresh = latch.rudder_fresh;
+    in->xte = latch.xte;
+    in->xte_fresh = latch.xte_fresh;
+    in->btk = latch.btk;
+    in->bwp = latch.bwp;
+    in->dwp = latch.dwp;
+    in->bnx = 0u; /* no route (129285) decoded: the next leg is not known */
+    in->bnx_ok = 0u;
+    in->arrival = latch.arrival;
+    in->nav_fresh = latch.nav_fresh;
+    latch.xte_fresh = latch.nav_fresh = 0u;
     if (cmdq_n) {
         in->cmd = cmdq[cmdq_head].cmd;
         in->cmd_arg = cmdq[cmdq_head].arg;
@@ -203,6 +222,53 @@ static void rudder(const uint8_t *p)
         CNT(acc_rudder);
     } else {
         CNT(rudder_range);
+    }
+}
+
+/* ---- the chart plotter's track (NAV mode, issue 19) ---- */
+
+static void xte(uint8_t src, const uint8_t *p)
+{
+    int32_t x = (int32_t)ap_get_u32(p + 2);
+    if (x == S32_NA) {
+        CNT(xte_na);
+    } else if (x == S32_ERR) {
+        CNT(xte_error);
+    } else if (ap_get_bits(p, 14u, 2u) == 1u) {
+        CNT(xte_terminated);
+    } else if (stale(3u, src, p[0])) {
+        CNT(xte_stale);
+    } else if (x >= -AP_HAL_XTE_MAX && x <= AP_HAL_XTE_MAX) {
+        latch.xte = x;
+        latch.xte_fresh = 1u;
+        CNT(acc_xte);
+    } else {
+        CNT(xte_range);
+    }
+}
+
+static void nav(uint8_t src, const uint8_t *p)
+{
+    uint16_t btk = ap_get_u16(p + 12);
+    uint16_t bwp = ap_get_u16(p + 14);
+    uint32_t dist = ap_get_u32(p + 1);
+    if (btk == U16_NA || bwp == U16_NA || dist == 0xFFFFFFFFu) {
+        CNT(nav_na);
+    } else if (btk > AP_HAL_HEADING_MAX || bwp > AP_HAL_HEADING_MAX || dist > AP_HAL_U32_MAX) {
+        CNT(nav_error);
+    } else if (ap_get_bits(p, 40u, 2u) != 0u) {
+        CNT(nav_reference);
+    } else if (stale(4u, src, p[0])) {
+        CNT(nav_stale);
+    } else {
+        /* beyond 168 km the distance is clamped (no turn is that far ahead) */
+        latch.btk = btk;
+        latch.bwp = bwp;
+        latch.dwp = dist < (uint32_t)AP_HAL_DIST_MAX ? (int32_t)dist : AP_HAL_DIST_MAX;
+        latch.arrival = (uint8_t)((ap_get_bits(p, 44u, 2u) == 1u ? 1u : 0u) |
+                                  (ap_get_bits(p, 42u, 2u) == 1u ? 2u : 0u));
+        latch.nav_fresh = 1u;
+        CNT(acc_nav);
     }
 }
 
@@ -355,6 +421,8 @@ void ap_in_feed(const ap_msg_t *m)
     case PGN_ROT: rot(m->src, m->data); break;
     case PGN_SPEED: speed(m->src, m->data); break;
     case PGN_RUDDER: rudder(m->data); break;
+    case PGN_XTE: xte(m->src, m->data); break;
+    case PGN_NAV: nav(m->src, m->data); break;
     case PGN_HTC: htc(m->src, m->data); break;
     case PGN_COMMAND: proprietary_cmd(m->src, m->data, m->len); break;
     default: break;

@@ -38,8 +38,16 @@ void fuzz_checked_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t
     CHECK(in->rudder >= -AP_HAL_RUDDER_MAX && in->rudder <= AP_HAL_RUDDER_MAX);
     CHECK(in->heading_fresh <= 1u && in->rot_fresh <= 1u && in->stw_fresh <= 1u && in->rudder_fresh <= 1u);
     CHECK(in->overrun <= 1u);
+    /* the plotter's track (129283 / 129284) */
+    CHECK(in->xte >= -AP_HAL_XTE_MAX && in->xte <= AP_HAL_XTE_MAX);
+    CHECK(in->btk <= AP_HAL_HEADING_MAX && in->bwp <= AP_HAL_HEADING_MAX);
+    CHECK(in->dwp >= 0 && in->dwp <= AP_HAL_DIST_MAX);
+    CHECK(in->bnx <= AP_HAL_HEADING_MAX && in->bnx_ok <= 1u && in->arrival <= 3u);
+    CHECK(in->xte_fresh <= 1u && in->nav_fresh <= 1u);
     switch (in->cmd) {
-    case AP_CMD_NONE: case AP_CMD_ENGAGE: case AP_CMD_STANDBY: case AP_CMD_ACK: CHECK(a == 0); break;
+    case AP_CMD_NONE: case AP_CMD_ENGAGE: case AP_CMD_STANDBY: case AP_CMD_ACK: case AP_CMD_NAV:
+        CHECK(a == 0);
+        break;
     case AP_CMD_SET_HEADING: case AP_CMD_SET_HEADING_STBD: case AP_CMD_SET_HEADING_PORT:
         CHECK(a >= 0 && a <= AP_HAL_HEADING_MAX);
         break;
@@ -52,7 +60,7 @@ void fuzz_checked_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t
     default: CHECK(0); /* a command the NMEA 2000 HAL never gives (override, off-heading delay) */
     }
     ap_step(cfg, st, in, out);
-    CHECK(out->mode <= AP_MODE_TRIAL);
+    CHECK(out->mode <= AP_MODE_NAV);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)

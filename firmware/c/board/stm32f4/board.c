@@ -204,7 +204,8 @@ static void filter(uint32_t bank, uint32_t ext_id, uint32_t ext_mask)
     CAN_FR2(bank) = (ext_mask << 3) | 4u;
 }
 
-static const uint32_t pdu2_pgns[] = {126992u, 127237u, 127245u, 127250u, 127251u, 128259u, 65301u};
+static const uint32_t pdu2_pgns[] = {126992u, 127237u, 127245u, 127250u, 127251u, 128259u, 129283u, 129284u,
+                                     65301u};
 
 static void can_filters(void)
 {
