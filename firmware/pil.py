@@ -349,8 +349,7 @@ def run_cli(args: argparse.Namespace) -> int:
     def _stop(signum: int, frame: Any) -> None:
         stopping[0] = True
 
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
+    saved = signal.signal(signal.SIGTERM, _stop), signal.signal(signal.SIGINT, _stop)
     t0 = time.monotonic()
     try:
         try:
@@ -376,6 +375,8 @@ def run_cli(args: argparse.Namespace) -> int:
             report = mcu.close()
     finally:
         bus.shutdown()
+        signal.signal(signal.SIGTERM, saved[0])  # in-process (main(argv), tests): the caller's handlers back
+        signal.signal(signal.SIGINT, saved[1])
     out = summary(bridge, report, time.monotonic() - t0)
     if args.json:
         print_json(out)

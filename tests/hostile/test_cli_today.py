@@ -8,6 +8,8 @@ from __future__ import annotations
 import gzip
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -300,3 +302,15 @@ def test_bench_identify_table_only_json_is_one_object(tmp_path):
                   "--out", str(tmp_path), "--json"], timeout=300)
     assert r.returncode == 0, r.stderr[-400:]
     assert isinstance(json.loads(r.stdout), dict)
+
+
+@pytest.mark.skipif(shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
+                    reason="needs qemu-system-arm and arm-none-eabi-gcc")
+def test_pil_gives_the_callers_signal_handlers_back(capsys):
+    """main(argv) in-process (the CLI walk): SIGTERM stayed pil's own handler after the run, so a `timeout`
+    around pytest could no longer stop it."""
+    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    argv = ["pil", "--stub", "--can", "virtual:clicheck", "--duration", "0.2"]
+    rc, _, err = run_main("autopilot", argv, capsys)
+    assert rc == 0, err
+    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before
