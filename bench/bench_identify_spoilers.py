@@ -99,10 +99,11 @@ def main() -> int:
             wall = time.perf_counter() - t0
             try:
                 points, errors = logs.identify([folder], spread_check=False)  # the fit as main had it
+                verdict = "identified"
                 _, new_errors = logs.identify([folder])
             except logs.IdentifyError as exc:  # --table-only on a folder that is not there
                 points, errors, new_errors = [], [str(exc)], [str(exc)]
-            verdict = "identified"
+                verdict = "refused"
             if new_errors:
                 verdict = "refused: " + new_errors[0].split("excitation: ", 1)[-1].split(" (95")[0]
             if errors:

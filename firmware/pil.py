@@ -37,6 +37,7 @@ from typing import Any
 import can
 
 from bus.cli_common import UsageError, can_open_error, number, print_json
+from bus.n2k import ids
 
 C_DIR = Path(__file__).resolve().parent / "c"
 BUILD = C_DIR / "build"
@@ -50,6 +51,11 @@ TOOLS = {"qemu-system-arm": "qemu-system-arm", "arm-none-eabi-gcc": "gcc-arm-non
 #: SysTick at 25 MHz)
 INSTRUCTIONS_PER_COUNT = 40
 SYSTEM_TIME = 126992
+#: the PDU2 PGNs the firmware reads (firmware/c/app/ap_app_int.h): with every PDU1 frame (address claims,
+#: ISO requests and acknowledgements, group functions) what the bridge passes to the MCU, as the stand's
+#: in-process handles filter (stand/rig.py `_ACCEPT`) and a CAN controller's acceptance filters would: the
+#: serial line carries what the node needs, not the GNSS's fast packets
+MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 65301})
 
 
 class PilError(Exception):
@@ -126,7 +132,7 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 20.0) -> None:
+                 timeout: float = 60.0, nodelay: bool = True) -> None:
         self.image = image
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
@@ -134,7 +140,8 @@ class Mcu:
                "-chardev", "stdio,id=semihost,signal=off",
                "-semihosting-config", "enable=on,target=native,chardev=semihost",
                # nodelay: the UART writes a byte at a time; Nagle's wait for the ack would add 40 ms a line
-               "-serial", f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay=on",
+               "-serial",
+               f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay={'on' if nodelay else 'off'}",
                "-kernel", str(image), "-append", " ".join(args)]
         if icount:
             cmd += ["-icount", "shift=0"]
@@ -218,13 +225,17 @@ class Mcu:
 
 
 class Bridge:
-    """Every frame of `mcu` onto `bus` and back (two threads), counted; the System Time frames carried
-    to the MCU are counted too (the lockstep ticks) with the wall time of the last one."""
+    """Every frame of `mcu` onto `bus`, and the frames of `bus` that pass the acceptance filter (every
+    PDU1 frame and the PDU2 PGNs of `accept`; None: all) onto `mcu` (two threads), counted; the System
+    Time frames carried to the MCU are counted too (the lockstep ticks) with the wall time of the last
+    one."""
 
-    def __init__(self, mcu: can.BusABC, bus: can.BusABC) -> None:
+    def __init__(self, mcu: can.BusABC, bus: can.BusABC, accept: frozenset[int] | None = MCU_PGNS) -> None:
         self.mcu, self.bus = mcu, bus
+        self.accept = accept
         self.to_bus = 0
         self.to_mcu = 0
+        self.filtered = 0
         self.time_frames = 0
         self.errors = 0
         self.last_time_frame = time.monotonic()
@@ -245,6 +256,11 @@ class Bridge:
                 continue
             if msg is None or msg.is_error_frame or msg.is_remote_frame or not msg.is_extended_id:
                 continue
+            if not from_mcu and self.accept is not None:
+                pgn = ids.pgn_of(msg.arbitration_id)
+                if not (ids.is_pdu1(pgn) or pgn in self.accept):
+                    self.filtered += 1
+                    continue
             try:
                 dst.send(can.Message(arbitration_id=msg.arbitration_id, is_extended_id=True,
                                      data=bytes(msg.data), timestamp=msg.timestamp))
@@ -255,7 +271,7 @@ class Bridge:
                 self.to_bus += 1
             else:
                 self.to_mcu += 1
-                if (msg.arbitration_id >> 8) & 0x3FFFF == SYSTEM_TIME:
+                if ids.pgn_of(msg.arbitration_id) == SYSTEM_TIME:
                     self.time_frames += 1
                     self.last_time_frame = time.monotonic()
 
@@ -271,7 +287,8 @@ def summary(bridge: Bridge, report: dict[str, Any], wall: float) -> dict[str, An
     board = report.get("pil-board") or {}
     app = report.get("pil-app") or {}
     out: dict[str, Any] = {"autopilot": "pil", "frames_to_mcu": bridge.to_mcu,
-                           "frames_from_mcu": bridge.to_bus, "time_frames": bridge.time_frames,
+                           "frames_from_mcu": bridge.to_bus, "frames_filtered": bridge.filtered,
+                           "time_frames": bridge.time_frames,
                            "bridge_errors": bridge.errors, "wall_s": round(wall, 3),
                            "ticks": app.get("node.ticks", board.get("app_ticks", 0)),
                            "board": board, "app": app, "qemu_exit": report.get("exit")}
@@ -298,6 +315,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "autopilot.elf, built by `make -C firmware/c pil` when stale)")
     p.add_argument("--stub", action="store_true",
                    help="the board with its stub application (echo + heartbeat) instead of the node")
+    p.add_argument("--all-frames", action="store_true",
+                   help="pass every frame of the bus to the MCU (default: every PDU1 frame and the PGNs the "
+                        "firmware reads, as a CAN controller's acceptance filters would)")
     p.add_argument("--icount", action="store_true",
                    help="count instructions (QEMU -icount shift=0): the summary's instructions per tick")
     p.add_argument("--nv-tear", type=number(1, 10**6, integer=True), metavar="K",
@@ -356,7 +376,7 @@ def run_cli(args: argparse.Namespace) -> int:
             mcu = Mcu(image, argv, icount=args.icount)
         except PilError as exc:
             raise UsageError(str(exc)) from None
-        bridge = Bridge(mcu.bus, bus)
+        bridge = Bridge(mcu.bus, bus, None if args.all_frames else MCU_PGNS)
         lockstep = args.clock == "lockstep"
         try:
             while not stopping[0]:
@@ -386,3 +406,178 @@ def run_cli(args: argparse.Namespace) -> int:
     if report.get("exit") not in (0, None, -15, 143) and not stopping[0]:
         print(f"autopilot pil: QEMU exited with status {report.get('exit')}", file=sys.stderr)
     return 0
+
+
+# ---- replaying a recorded lockstep run into the MCU (firmware/c/run-pil, tests/firmware/test_pil.py) ----
+
+Frame = tuple[int, bytes]
+RUDDER = 127245
+
+
+def run_frames(run_dir: Path, autopilot: int = 20) -> tuple[list[list[Frame]], list[Frame]]:
+    """A recorded lockstep run folder: the batches the autopilot saw (`firmware.hal.c_node.candump_batches`:
+    the others' frames, cut after each System Time) and every frame the autopilot sent, in order."""
+    from bus.logfiles import parse_candump, read_log_text
+    from firmware.hal.c_node import candump_batches
+
+    text = read_log_text(run_dir / "candump.log")
+    sent: list[Frame] = []
+    for line in text.splitlines():
+        msg = parse_candump(line)
+        if msg is not None and msg.is_extended_id and msg.arbitration_id & 0xFF == autopilot:
+            sent.append((msg.arbitration_id, bytes(msg.data)))
+    return candump_batches(text, autopilot), sent
+
+
+class Replay:
+    """What the MCU sent while a recorded run was replayed into it, in order, and its figures."""
+
+    def __init__(self) -> None:
+        self.sent: list[Frame] = []
+        self.ticks = 0
+        self.frames_in = 0
+        self.wall_s = 0.0
+        self.report: dict[str, Any] = {}
+        self.timeouts = 0
+        self.error: str | None = None  # the MCU stopped answering: the replay ended there
+
+    @property
+    def orders(self) -> list[Frame]:
+        return [f for f in self.sent if ids.pgn_of(f[0]) == RUDDER]
+
+    def instructions_per_tick(self) -> float | None:
+        """Under -icount: the board's busy SysTick counts x 40 per tick (the bus work included)."""
+        board = self.report.get("pil-board") or {}
+        if not self.ticks or "busy_counts" not in board:
+            return None
+        return float(board["busy_counts"]) * INSTRUCTIONS_PER_COUNT / self.ticks
+
+
+def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
+           icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
+           progress: Any = None) -> Replay:
+    """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
+    and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
+    next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
+    answer within `timeout` s the replay ends there (`Replay.error`)."""
+    res = Replay()
+    t0 = time.monotonic()
+    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount) as mcu:
+        bus = mcu.bus
+
+        def take(block_until_order: bool) -> bool:
+            deadline = time.monotonic() + timeout
+            while True:
+                msg = bus.recv(0.02 if not block_until_order else max(0.0, deadline - time.monotonic()))
+                if msg is None:
+                    return not block_until_order
+                res.sent.append((msg.arbitration_id, bytes(msg.data)))
+                if block_until_order and ids.pgn_of(msg.arbitration_id) == RUDDER:
+                    return True
+                if time.monotonic() > deadline:
+                    return not block_until_order
+
+        for i, batch in enumerate(batches):
+            ticked = False
+            for aid, data in batch:
+                pgn = ids.pgn_of(aid)
+                if accept is not None and not (ids.is_pdu1(pgn) or pgn in accept):
+                    continue
+                bus.send(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
+                res.frames_in += 1
+                ticked = ticked or pgn == SYSTEM_TIME
+            if ticked:
+                if not take(True):
+                    res.timeouts += 1
+                    res.error = f"the MCU did not answer the System Time of batch {i} within {timeout:g} s"
+                    break
+                res.ticks += 1
+            else:
+                take(False)
+            if progress is not None:
+                progress(i + 1, len(batches))
+        # the rest: whatever the last tick still sends
+        quiet = time.monotonic() + 0.5
+        while time.monotonic() < quiet:
+            msg = bus.recv(0.1)
+            if msg is not None:
+                res.sent.append((msg.arbitration_id, bytes(msg.data)))
+                quiet = time.monotonic() + 0.5
+        res.wall_s = time.monotonic() - t0
+        res.report = mcu.close()
+    return res
+
+
+def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
+    """`firmware/c/run-pil`: a recorded lockstep run folder of the PIL scenario with the Python node (the
+    script makes it with `stand run hil_tests/pil.toml`), replayed into the MCU, every 127245 compared
+    byte for byte. Returns the figures."""
+    from bus.devices.panel import PANEL_NAME
+
+    batches, py_sent = run_frames(run)
+    nv = out / "mcu.eeprom"
+    shutil.copy(run / "settings.eeprom", nv)
+    args = mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
+    rep = replay(batches, args=args, icount=icount)
+    py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == RUDDER]
+    mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=False) if a != b)
+    mism += abs(len(rep.orders) - len(py_orders))
+    flash, ram = image_size(IMAGE)
+    ipt = rep.instructions_per_tick()
+    board = rep.report.get("pil-board") or {}
+    try:
+        node_wall = float(json.loads((run / "metrics.json").read_text())["wall_time_s"])
+    except (OSError, ValueError, KeyError):
+        node_wall = float("nan")
+    return {"ticks": rep.ticks, "orders": len(py_orders), "mismatches": mism, "error": rep.error,
+            "flash_b": flash, "ram_b": ram,
+            "instructions_per_tick": None if ipt is None else round(ipt),
+            "max_wake_instructions": (board.get("max_wake_counts", 0) * INSTRUCTIONS_PER_COUNT
+                                      if icount else None),
+            "pil_wall_s": round(rep.wall_s, 2), "node_wall_s": round(node_wall, 2),
+            "pil_ticks_per_s": round(rep.ticks / rep.wall_s, 1) if rep.wall_s else None,
+            "frames_in": rep.frames_in, "frames_out": len(rep.sent)}
+
+
+def image_size(elf: Path) -> tuple[int, int]:
+    """(flash, RAM) bytes of an image: text + data, data + bss (the stack is a region of .bss's kind)."""
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    rows = (ln.split() for ln in out.splitlines())
+    sec = {p[0]: int(p[1]) for p in rows if len(p) >= 2 and p[1].isdigit()}
+    flash = sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
+    ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".stack", 0)
+    return flash, ram
+
+
+def run_pil_main(argv: Sequence[str] | None = None) -> int:
+    import tempfile
+
+    ap = argparse.ArgumentParser(
+        prog="firmware/c/run-pil",
+        description="Build the PIL image, run the PIL scenario with the Python node, replay it into the MCU "
+        "on QEMU, compare every rudder order. Last line: pil: N ticks, M orders, K mismatches; flash F B, "
+        "ram R B, I instructions per tick.")
+    ap.add_argument("run", type=Path, help="the run folder of hil_tests/pil.toml with the Python node")
+    ap.add_argument("--no-icount", action="store_true", help="real-time QEMU (faster; no instruction count)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    args = ap.parse_args(argv)
+    try:
+        build(IMAGE)
+        with tempfile.TemporaryDirectory(prefix="run-pil-") as tmp:
+            fig = run_pil(args.run, Path(tmp), icount=not args.no_icount)
+    except PilError as exc:
+        print(f"run-pil: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print_json(fig)
+    else:
+        ipt = fig["instructions_per_tick"]
+        print(f"PIL wall {fig['pil_wall_s']} s ({fig['pil_ticks_per_s']} ticks/s), the Python node in "
+              f"process {fig['node_wall_s']} s (the stand run's wall time)")
+        if fig["error"]:
+            print(f"run-pil: {fig['error']}")
+        print(f"pil: {fig['ticks']} ticks, {fig['orders']} orders, {fig['mismatches']} mismatches; "
+              f"flash {fig['flash_b']} B, ram {fig['ram_b']} B, "
+              + (f"{ipt} instructions per tick" if ipt is not None else "instructions not counted"))
+    return 0 if fig["mismatches"] == 0 and not fig["error"] else 1

@@ -89,6 +89,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "run_folder": run_dir,
         "logs": sc.logs,
         "log_every": sc.log_every,
+        "autopilot": sc.autopilot,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]
@@ -367,6 +368,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         initial.setdefault("lon", wps[0].lon)
         a, b = wps[0], wps[1] if len(wps) > 1 else wps[0]
         initial.setdefault("heading_deg", R.inverse(a.lat, a.lon, b.lat, b.lon)[1])
+    if sc.autopilot == "pil":
+        sc.wiring = "n2k"  # the MCU's only wiring (stand.rig._pil_config): the folder says what ran
     (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
 
     factory = setup.stand_factory or make_stand
@@ -378,10 +381,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
 
         tstate = {"nav": T.has_nav()}
         make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
-        # the plotter's arrival circle is the route's (the navigator's: `route.short_arrival_m`)
-        arrival = R.short_arrival_m(wps, sc.duration_scale, sc.arrival_radius_m)
-        stand: StandAPI = make(sc, out_dir, initial, plotter_route=T.plotter_route(wps),
-                               plotter_via=sc.plotter, plotter_arrival_m=arrival)
+        # the plotter's arrival circles are the navigator's (where the run's legs turn)
+        route = T.plotter_route(wps, navigator(sc, wps, u_nom_of(sc)))
+        stand: StandAPI = make(sc, out_dir, initial, plotter_route=route, plotter_via=sc.plotter)
     else:
         stand = factory(sc, out_dir, initial)
     u_nom = u_nom_of(sc)
@@ -494,6 +496,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
     }
     if stand.core_notice:
         extra["core_notice"] = stand.core_notice
+    if sc.autopilot == "pil":
+        extra["autopilot"] = "pil (the firmware in C on QEMU's Cortex-M4, firmware/pil.py)"
     if stats:
         extra["stand_stats"] = stats
     panel_counters = _panel_counters(stand)
@@ -522,16 +526,17 @@ def _track_outputs(out_dir: Path, meter: Any, metrics: dict[str, Any], sc: Scena
     metrics["mode"] = "track"
     metrics["track"] = T.summary(per_leg, turns)
     metrics["plotter"] = {"via": sc.plotter, **stand.plotter.counters()}
-    metrics["track"]["nav_mode"] = bool(tstate["nav"])
+    metrics["track"]["nav_mode"] = bool(tstate.get("engaged"))  # the autopilot's status showed NAV
     wire = {"n2k": "129283, 129284, 129285", "n0183": "APB, XTE, RMB, RTE, WPL",
             "both": "129283, 129284, 129285 and APB, XTE, RMB, RTE, WPL"}[sc.plotter]
     setup.notes.append(
         "Track mode: the chart plotter (bus/devices/plotter.py) holds the route and sends the cross-track "
         f"error and bearings ({wire}); "
         + ("the autopilot steered the plotter's track in NAV mode."
-           if tstate["nav"] else
-           "this firmware has no NAV mode yet: the ship was steered by the navigator's headings (heading "
-           "mode) while the plotter measured; the cross-track figures are those of heading mode.")
+           if tstate.get("engaged") else
+           "the autopilot did not enter NAV mode (none in this firmware, or track control not taken): the "
+           "ship was steered by the navigator's headings (heading mode) while the plotter measured; the "
+           "cross-track figures are those of heading mode.")
     )
     if setup.plots:
         setup.extra_plots.extend(T.plot(meter, out_dir / "plots"))

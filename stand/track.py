@@ -19,8 +19,9 @@ ends on an arrival circle is not charged the circle) and their difference (`trac
 within 1 %); per turn (`turns`: a change of the route's course of at least
 `TURN_MIN_DEG`) the radius sailed (a least-squares circle through the positions while the heading is 30-70 %
 of the way round, as `stand.metrics.radius_turns`) beside the set one and its error, and the overshoot of the
-new track (the largest cross-track error beyond it, on the far side from where the turn began, before the
-next waypoint).
+new track (once the cross-track error has changed sign from the side the ship joined the new leg on, the
+largest beyond it, over the new leg's first stretch: the turn's zone and three turning radii, up to the
+next turn's zone).
 """
 
 from __future__ import annotations
@@ -46,9 +47,12 @@ def has_nav() -> bool:
     return hasattr(io, "MODE_NAV")
 
 
-def plotter_route(wps: Sequence[R.Waypoint]) -> list[RoutePoint]:
-    """The stand's route as the plotter's: each waypoint's name and position."""
-    return [RoutePoint(w.name, w.lat, w.lon) for w in wps]
+def plotter_route(wps: Sequence[R.Waypoint], nav: R.Navigator | None = None) -> list[RoutePoint]:
+    """The stand's route as the plotter's: each waypoint's name and position, and its arrival circle that of
+    the run's navigator (`Navigator.arrival_m`: the scenario's arrival radius or, on a shortened route, the
+    wheel-over distance of the turn there), so that the plotter advances where the run's legs turn."""
+    return [RoutePoint(w.name, w.lat, w.lon, None if nav is None else nav.arrival_m(i))
+            for i, w in enumerate(wps)]
 
 
 def course_changes_deg(route: Sequence[RoutePoint]) -> list[float]:
@@ -151,11 +155,19 @@ def leg_metrics(meter: TrackMeter, n_legs: int, radius_m: float | None,
             kx = ky * math.cos(math.radians(lat0))
             radius = fit_circle([(rows[j][6] - rows[steady[0]][6]) * kx for j in steady],
                                 [(rows[j][5] - lat0) * ky for j in steady])
-        new = [rows[j][3] for j in range(len(rows)) if rows[j][2] == i + 1]
-        # the turn begins on the inside of the new track (starboard turn: to port of it, xte < 0): an
-        # overshoot is beyond it on the far side
-        side = 1.0 if ch > 0 else -1.0
-        over = max((x * side for x in new), default=0.0)
+        # the new track's first stretch: the turn's zone and three turning radii (or 3 km) beyond it
+        reach = zone[i] + (3.0 * rad if rad else 3000.0)
+        if i + 1 < len(route) - 1:  # and before the next turn's zone
+            reach = min(reach, seg_len[i + 1] - zone[i + 1])
+        new = [r[3] for r in rows if r[2] == i + 1 and r[4] <= reach]
+        # the overshoot: once the ship has come onto the new track (its cross-track error changed sign from
+        # the side it joined it on), the farthest it went beyond it
+        over = 0.0
+        if new:
+            side = 1.0 if new[0] > 0 else -1.0
+            crossed = [j for j, x in enumerate(new) if x * side <= 0]
+            if crossed:
+                over = max(-x * side for x in new[crossed[0]:])
         turns.append({
             "waypoint": route[i].name, "change_deg": _r(ch, 1), "radius_set_m": radius_m,
             "radius_m": _r(radius, 1), "points": len(steady),
@@ -229,18 +241,37 @@ def plot(meter: TrackMeter, folder: Path) -> list[Path]:
     return out
 
 
+NAV_CONFIRM_S = 10.0  #: track control not shown by the status within this long: back to heading mode
+_MODE_NAV = 5  #: the 65300 mode NAV (firmware.core.io MODE_NAV; bus/devices/panel.py `_NAV`)
+
+
 def watch(officer: Any, sc: Any, state: dict[str, Any]) -> None:
     """The officer's track-mode round (once per control period, before his press): the preset radius once,
-    then, with NAV in the firmware and the autopilot engaged, track control once."""
+    then, with NAV in the firmware and the autopilot engaged, track control once. Not shown by the
+    autopilot's status within NAV_CONFIRM_S (a firmware whose core has NAV and whose HAL does not take the
+    command yet), he goes back to ordering the navigator's headings and says so."""
+    from stand import metrics as M
+
     if not state.get("radius") and sc.turn_radius_m:
         state["radius"] = True
         officer.order("set_radius", float(sc.turn_radius_m), f"track: preset radius {sc.turn_radius_m:g} m")
-    if state.get("nav") and not state.get("pressed"):
-        from stand import metrics as M
-
-        if M.engaged(officer.last.get("mode")) and not officer.actions:
+    if not state.get("nav"):
+        return
+    mode = officer.last.get("mode")
+    if not state.get("pressed"):
+        if M.engaged(mode) and not officer.actions:
             state["pressed"] = True
+            state["pressed_t"] = officer.stand.sim_time
             officer.order("track", None, "track control: the autopilot follows the plotter's track")
+        return
+    if mode == _MODE_NAV:
+        state["engaged"] = True
+    elif not state.get("engaged") and not state.get("gave_up") \
+            and officer.stand.sim_time - state["pressed_t"] >= NAV_CONFIRM_S:
+        state["gave_up"] = True
+        officer.headings = True
+        officer.note(f"track control not shown by the autopilot after {NAV_CONFIRM_S:g} s: the navigator's "
+                     "headings steer (heading mode)")
 
 
 __all__ = ["TRACK_FILE", "TrackMeter", "has_nav", "leg_metrics", "plot", "plotter_route", "summary", "watch"]

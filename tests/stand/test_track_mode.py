@@ -131,3 +131,53 @@ def test_heading_mode_has_no_plotter(tmp_path):
 def test_track_fix_agrees_with_the_plotter_sign():
     # a point north of an eastbound track is to port: negative
     assert track_fix(38.0, 5.0, 38.0, 5.1, 38.001, 5.05).xte < 0
+
+
+def test_track_control_is_taken_by_the_autopilot(tmp_path):
+    """The officer presses track control (127237 steering mode 5 from the panel); the autopilot's HAL takes
+    it (navcore) and its status shows NAV (65300 mode 5): the ship follows the plotter's route to the end."""
+    out, m = _run(tmp_path)
+    events = [e["event"] for e in m["events"]]
+    assert any(e.startswith("track control: the autopilot follows") for e in events)
+    assert not any("track control not shown by the autopilot" in e for e in events)
+    assert m["track"]["nav_mode"] and m["legs"][0]["arrived"]
+    assert m["plotter"]["advances"] >= 1
+    # the panel's command on the wire: 127237 with steering mode 5 from the panel
+    from bus.devices.panel import PANEL_ADDRESS
+
+    modes = [pgns.decode_raw(127237, f[2])["steeringMode"] for f in _frames_fp(out, 127237, PANEL_ADDRESS)]
+    assert 5 in modes
+
+
+def _frames_fp(out: Path, pgn: int, src: int) -> list[tuple[int, int, bytes]]:
+    """Reassembled fast packets of `pgn` from `src` in the run's candump log."""
+    from bus.n2k.fastpacket import Reassembler
+
+    ra = Reassembler()
+    got = []
+    for p, s, data in _frames(out):
+        if p == pgn and s == src:
+            payload = ra.push(s, p, data, 0.0)
+            if payload is not None:
+                got.append((p, s, payload))
+    return got
+
+
+def test_turn_overshoot_counts_only_beyond_the_new_track():
+    """The overshoot of the new track: after the cross-track error changed sign from the side the ship
+    joined the new leg on, the farthest beyond (not the offset it joined with)."""
+    from types import SimpleNamespace
+
+    from bus.devices.plotter import RoutePoint
+    from stand import track as T
+
+    route = [RoutePoint("A", 38.0, 5.0), RoutePoint("B", 38.0, 5.1), RoutePoint("C", 38.1, 5.1)]
+    meter = T.TrackMeter(SimpleNamespace(route=route, leg=1))  # type: ignore[arg-type]
+    # (t, leg, segment, xte, along, lat, lon, heading): joined 400 m off, across, 30 m beyond, back
+    for k, x in enumerate((400.0, 150.0, 0.0, -30.0, -10.0, -2.0)):
+        meter.rows.append((float(k), 0, 2, x, 100.0 * k, 38.0, 5.1, 0.0))
+    _, turns = T.leg_metrics(meter, 1, 500.0, [])
+    assert turns[0]["overshoot_m"] == 30.0 and turns[0]["change_deg"] == pytest.approx(-90.0, abs=0.1)
+    meter.rows[3:] = [(3.0, 0, 2, 5.0, 300.0, 38.0, 5.1, 0.0)]  # never across: no overshoot
+    _, turns = T.leg_metrics(meter, 1, 500.0, [])
+    assert turns[0]["overshoot_m"] == 0.0
