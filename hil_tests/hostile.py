@@ -68,7 +68,22 @@ COMMAND_RANGES = {
     core_io.CMD_SET_ROT: (1, wire.ROT_MAX),
     core_io.CMD_SET_RADIUS: (wire.RADIUS_MIN, wire.RADIUS_MAX),
     core_io.CMD_SET_TURN_MODE: (core_io.TURN_RATE, core_io.TURN_RADIUS),
+    # issue 19's track control: 127237 Steering Mode 5 (no argument); the XTE limit and the lookahead have no
+    # wire command yet (the core clamps them: firmware/core/io.py)
+    core_io.CMD_NAV: (0, 0),
+    core_io.CMD_SET_XTE_LIMIT: (core_io.XTE_LIMIT_MIN, core_io.XTE_LIMIT_MAX),
+    core_io.CMD_SET_LOOKAHEAD: (0, core_io.LOOKAHEAD_MAX),
 }
+# the track inputs (129283, 129284, 129285; XTE, APB, RMB): (lo, hi) of each, and their fresh flags
+TRACK_RANGES = {
+    "xte": (-wire.XTE_MAX, wire.XTE_MAX),
+    "btk": (0, wire.HEADING_MAX),
+    "bwp": (0, wire.HEADING_MAX),
+    "dwp": (0, wire.DIST_MAX),
+    "bnx": (0, wire.HEADING_MAX),
+    "arrival": (0, core_io.NAV_ARRIVAL | core_io.NAV_PERPENDICULAR),
+}
+TRACK_FLAGS = ("xte_fresh", "nav_fresh", "bnx_ok")
 
 
 def check_inputs(inp: Any) -> list[str]:
@@ -81,6 +96,13 @@ def check_inputs(inp: Any) -> list[str]:
             bad.append(f"{name}_fresh = {fresh!r}")
         if type(v) is not int or not lo <= v <= hi:
             bad.append(f"{name} = {v!r} outside {lo}..{hi}")
+    for name, (lo, hi) in TRACK_RANGES.items():
+        v = getattr(inp, name)
+        if type(v) is not int or not lo <= v <= hi:
+            bad.append(f"{name} = {v!r} outside {lo}..{hi}")
+    for name in TRACK_FLAGS:
+        if getattr(inp, name) not in (0, 1) or type(getattr(inp, name)) is not int:
+            bad.append(f"{name} = {getattr(inp, name)!r}")
     rng = COMMAND_RANGES.get(inp.cmd)
     if type(inp.cmd) is not int or rng is None:
         bad.append(f"cmd = {inp.cmd!r} unknown")
