@@ -69,9 +69,6 @@
 #define CAN1_RX0_IRQ 20u
 /* core */
 #define NVIC_ISER(n) REG(0xE000E100u + 4u * (n))
-#define SYST_CSR REG(0xE000E010u)
-#define SYST_RVR REG(0xE000E014u)
-#define SYST_CVR REG(0xE000E018u)
 #define SCB_CPACR REG(0xE000ED88u)
 
 #define CPU_HZ 168000000u
@@ -114,81 +111,10 @@ void ap_hal_params(ap_app_params_t *p)
     p->unique_number = (*(volatile uint32_t *)0x1FFF7A10u) & 0x1FFFFFu; /* the 96-bit unique ID's word 0 */
 }
 
-/* ---- SysTick ---- */
-static volatile uint32_t systick_wraps;
-static uint32_t systick_reload = 100u * COUNTS_PER_MS - 1u;
-static uint32_t period_ms = 100u;
-static uint32_t millis_base;
-static uint64_t counts_base;
-static volatile uint8_t timer_on, tick_pending, in_tick, overrun;
-
-void systick_handler(void);
-void systick_handler(void)
-{
-    systick_wraps = systick_wraps + 1u;
-    if (timer_on != 0u) {
-        if (in_tick != 0u || tick_pending != 0u) {
-            overrun = 1u;
-        }
-        tick_pending = 1u;
-    }
-}
-
-static uint32_t systick_read(uint32_t *into)
-{
-    uint32_t w1, w2, cvr;
-    do {
-        w1 = systick_wraps;
-        cvr = SYST_CVR;
-        w2 = systick_wraps;
-    } while (w1 != w2);
-    *into = systick_reload - cvr;
-    return w1;
-}
-
-uint64_t ap_board_now(void)
-{
-    uint32_t into, w = systick_read(&into);
-    return counts_base + (uint64_t)w * ((uint64_t)systick_reload + 1u) + into;
-}
-
-uint32_t ap_board_counts_per_ms(void) { return COUNTS_PER_MS; }
-
-uint32_t ap_hal_millis(void)
-{
-    uint32_t into, w = systick_read(&into);
-    return millis_base + w * period_ms + into / COUNTS_PER_MS;
-}
-
-int ap_hal_timer_start(uint16_t ms)
-{
-    uint32_t reload = (uint32_t)ms * COUNTS_PER_MS;
-    if (ms == 0u || reload - 1u > 0xFFFFFFu) {
-        return -1; /* SysTick's 24 bits at 21 MHz: up to 798 ms */
-    }
-    uint32_t m = ap_hal_millis();
-    uint64_t c = ap_board_now();
-    SYST_CSR = 0u;
-    millis_base = m;
-    counts_base = c;
-    systick_wraps = 0u;
-    systick_reload = reload - 1u;
-    period_ms = ms;
-    SYST_RVR = systick_reload;
-    SYST_CVR = 0u;
-    tick_pending = 0u;
-    overrun = 0u;
-    timer_on = 1u;
-    SYST_CSR = 3u; /* HCLK / 8, interrupt, enable */
-    return 0;
-}
-
-uint8_t ap_hal_timer_overrun(void)
-{
-    uint8_t o = overrun;
-    overrun = 0u;
-    return o;
-}
+/* ---- SysTick (HCLK / 8), 100 ms from reset until the task period is set ---- */
+#define SYSTICK_FREE_RUN_MS 100u
+#define SYSTICK_CSR_ON 3u /* HCLK / 8, interrupt, enable */
+#include "cortexm_systick.h"
 
 /* ---- bxCAN ---- */
 #define RXQ 16u
