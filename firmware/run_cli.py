@@ -142,13 +142,16 @@ def run_cli(args: argparse.Namespace) -> int:
             raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
                              f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
                              "with the same --can")
+        # the summary leaves before the ports and the bus close: a transport slow to shut down (Zenoh's
+        # session on a loaded machine) or a supervisor that kills the process once its wait runs out then
+        # cannot take the run's summary with it
+        if args.json:
+            print_json(summary)
+        else:
+            print(f"autopilot: {summary['ticks']} ticks, mode {summary['mode']}, "
+                  f"{summary['hal']['dropped_total']} inputs dropped", file=sys.stderr, flush=True)
     finally:
         for p in ports:
             p.close()
         bus.shutdown()
-    if args.json:
-        print_json(summary)
-    else:
-        print(f"autopilot: {summary['ticks']} ticks, mode {summary['mode']}, "
-              f"{summary['hal']['dropped_total']} inputs dropped", file=sys.stderr)
     return 0

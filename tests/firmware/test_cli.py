@@ -139,3 +139,34 @@ def test_closed_loop_and_twin_commands(capsys: pytest.CaptureFixture[str]) -> No
     assert "| point (U/U_nom) |" in capsys.readouterr().out
     obj = _json(capsys, ["twin", "--hold", "5", "--json"])
     assert [r["point"] for r in obj["rows"]] == [1, 2, 3, 4]
+
+
+def test_run_prints_its_summary_before_the_bus_closes(monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """A transport slow to shut down (Zenoh's session under load) must not cost the run's summary: a
+    supervisor that kills the process once its wait runs out (stand/rig.py `close`) still reads it. The
+    summary was printed after `bus.shutdown()`: the hostile Zenoh matrix's `summary is None` flake."""
+    import can
+
+    from firmware import run_cli
+
+    seen_at_shutdown: list[str] = []
+
+    def open_spec(spec: str) -> can.BusABC:
+        bus = can.Bus(interface="virtual", channel="summary-before-close", receive_own_messages=False)
+        real = bus.shutdown
+
+        def shutdown() -> None:
+            seen_at_shutdown.append(capsys.readouterr().out)
+            real()
+
+        bus.shutdown = shutdown  # type: ignore[method-assign]
+        return bus
+
+    monkeypatch.setattr(run_cli, "open_can_spec", open_spec)
+    rc = cli.main(["run", "--can", "virtual:x", "--nmea", "none", "--heading-from", "n2k", "--speed-from",
+                   "n2k", "--clock", "realtime", "--duration", "0.3", "--json"])
+    assert rc == 0
+    assert seen_at_shutdown, "the bus was never shut down"
+    summary = json.loads(seen_at_shutdown[0].strip().splitlines()[-1])
+    assert summary["ticks"] >= 1
