@@ -393,16 +393,18 @@ def run_cli(args: argparse.Namespace) -> int:
         finally:
             bridge.stop()
             report = mcu.close()
+        # the summary leaves before the bus closes (as `autopilot run`'s: a transport slow to shut down must
+        # not cost it when a supervisor kills the process)
+        out = summary(bridge, report, time.monotonic() - t0)
+        if args.json:
+            print_json(out)
+        else:
+            print(f"autopilot pil: {out['ticks']} ticks, {bridge.to_mcu} frames to the MCU, {bridge.to_bus} "
+                  f"from it", file=sys.stderr, flush=True)
     finally:
         bus.shutdown()
         signal.signal(signal.SIGTERM, saved[0])  # in-process (main(argv), tests): the caller's handlers back
         signal.signal(signal.SIGINT, saved[1])
-    out = summary(bridge, report, time.monotonic() - t0)
-    if args.json:
-        print_json(out)
-    else:
-        print(f"autopilot pil: {out['ticks']} ticks, {bridge.to_mcu} frames to the MCU, {bridge.to_bus} "
-              f"from it", file=sys.stderr)
     if report.get("exit") not in (0, None, -15, 143) and not stopping[0]:
         print(f"autopilot pil: QEMU exited with status {report.get('exit')}", file=sys.stderr)
     return 0
