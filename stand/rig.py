@@ -737,6 +737,10 @@ class Stand:
         self.close()
 
 
+#: wall s the stand waits for the MCU's answer to a lockstep tick before it counts the tick missed
+PIL_ANSWER_TIMEOUT = 5.0
+
+
 def _pil_config(cfg: StandConfig) -> None:
     """The stand's settings for the MCU (`autopilot = "pil"`): a real transport for its process (Zenoh on a
     port the system picks unless `can` names one), all-NMEA 2000 wiring (the image has no NMEA 0183 port),
@@ -755,6 +759,10 @@ def _pil_config(cfg: StandConfig) -> None:
         raise StandError(f"the MCU's image runs a 0.1 s task period, not {cfg.ts:g} s")
     if cfg.core != "fixed":
         raise StandError(f"the MCU runs its own C build of the integer core (no --core {cfg.core})")
+    # QEMU's answer through SLCAN takes 10-20 ms, but on a loaded machine an emulator turn can pass a second
+    # (a closed-loop test at load 16 missed 1-49 of 50 ticks at 1 s): in lockstep a slow answer is not a
+    # lost one, so the stand waits up to 5 s before it counts a missed tick
+    cfg.answer_timeout = max(cfg.answer_timeout, PIL_ANSWER_TIMEOUT)
 
 
 def _acceptance(pgns: set[int]) -> Any:
