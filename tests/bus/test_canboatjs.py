@@ -1,7 +1,7 @@
 """Optional: the frames the nodes send, as candump -L lines, through canboatjs (the decoder of Signal K
 server), to the same values. Runs when `node` is on PATH and a node_modules with @canboat/canboatjs is found
-($CANBOATJS_NODE_MODULES, or node_modules in the checkout: `npm install @canboat/canboatjs`); skipped
-otherwise.
+($CANBOATJS_NODE_MODULES, node_modules in the checkout: `npm install @canboat/canboatjs`, or the one Signal K
+server brings, .signalk/node_modules, which scripts/setup installs: so CI runs it); skipped otherwise.
 
 The one known difference is the heartbeat 126993: canboatjs 3.20 carries canboat's database 6.2.0, which
 reads its interval in 0.01 s, so our 60 s (60000, as canboat's current database, ttlappalainen's library and
@@ -29,7 +29,9 @@ SCRIPT = Path(__file__).resolve().parent / "js" / "canboatjs_decode.js"
 
 
 def _node_modules() -> Path | None:
-    for cand in (os.environ.get("CANBOATJS_NODE_MODULES"), str(ROOT / "node_modules")):
+    # scripts/setup installs Signal K server into .signalk, and canboatjs is its decoder: the same package
+    for cand in (os.environ.get("CANBOATJS_NODE_MODULES"), str(ROOT / "node_modules"),
+                 str(ROOT / ".signalk" / "node_modules")):
         if cand and (Path(cand) / "@canboat" / "canboatjs").is_dir():
             return Path(cand)
     return None
