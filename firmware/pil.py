@@ -132,7 +132,7 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 60.0, nodelay: bool = True) -> None:
+                 timeout: float = 60.0, nodelay: bool = True, qemu_extra: Sequence[str] = ()) -> None:
         self.image = image
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
@@ -145,6 +145,7 @@ class Mcu:
                "-kernel", str(image), "-append", " ".join(args)]
         if icount:
             cmd += ["-icount", "shift=0"]
+        cmd += list(qemu_extra)
         self.cmd = cmd
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      stdin=subprocess.DEVNULL)
@@ -455,14 +456,14 @@ class Replay:
 
 def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
            icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
-           progress: Any = None) -> Replay:
+           progress: Any = None, qemu_extra: Sequence[str] = ()) -> Replay:
     """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
     and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
     next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
     answer within `timeout` s the replay ends there (`Replay.error`)."""
     res = Replay()
     t0 = time.monotonic()
-    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount) as mcu:
+    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount, qemu_extra=qemu_extra) as mcu:
         bus = mcu.bus
 
         def take(block_until_order: bool) -> bool:

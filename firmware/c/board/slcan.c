@@ -42,6 +42,15 @@ uint8_t slcan_tx_take(void)
     return b;
 }
 
+uint32_t slcan_tx_chunk(const uint8_t **p)
+{
+    uint32_t at = txb_tail & (SLCAN_TXB - 1u), n = txb_head - txb_tail;
+    *p = &txb[at];
+    return n < SLCAN_TXB - at ? n : SLCAN_TXB - at;
+}
+
+void slcan_tx_consume(uint32_t n) { txb_tail += n; }
+
 static void put(uint8_t b)
 {
     txb[txb_head & (SLCAN_TXB - 1u)] = b;
@@ -68,137 +77,125 @@ static void bel(void)
     reply("\a", 1u);
 }
 
-static int hexval(uint8_t c)
-{
-    if (c >= '0' && c <= '9') {
-        return c - '0';
-    }
-    if (c >= 'A' && c <= 'F') {
-        return c - 'A' + 10;
-    }
-    if (c >= 'a' && c <= 'f') {
-        return c - 'a' + 10;
-    }
-    return -1;
-}
+/* The value of each character as a hex digit, 0x10 for anything else: one load a digit, and one test of
+ * the OR of a field's digits (table-driven: no branch per character). */
+#define H_ 0x10u
+#define H_ROW H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_
+static const uint8_t hexv[256] = {
+    H_ROW, H_ROW, H_ROW,
+    0u, 1u, 2u, 3u, 4u, 5u, 6u, 7u, 8u, 9u, H_, H_, H_, H_, H_, H_,           /* 0x30 '0'..'9' */
+    H_, 10u, 11u, 12u, 13u, 14u, 15u, H_, H_, H_, H_, H_, H_, H_, H_, H_,     /* 0x40 'A'..'F' */
+    H_ROW,
+    H_, 10u, 11u, 12u, 13u, 14u, 15u, H_, H_, H_, H_, H_, H_, H_, H_, H_,     /* 0x60 'a'..'f' */
+    H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW};
+#undef H_ROW
 
-/* n hex digits at p -> *out; 0 on success */
-static int hexnum(const uint8_t *p, uint32_t n, uint32_t *out)
+/* A data frame line p[0..n-1]: T (idlen 8) or t (idlen 3). 0 ok (frame filled), -1 malformed. */
+static int parse_frame(const uint8_t *p, uint32_t n, uint32_t idlen, ap_can_frame_t *f)
 {
-    uint32_t v = 0u, i;
-    for (i = 0u; i < n; ++i) {
-        int d = hexval(p[i]);
-        if (d < 0) {
-            return -1;
-        }
-        v = (v << 4) | (uint32_t)d;
-    }
-    *out = v;
-    return 0;
-}
-
-/* A data frame line: T (idlen 8) or t (idlen 3). 0 ok (frame filled), -1 malformed. */
-static int parse_frame(uint32_t idlen, ap_can_frame_t *f)
-{
-    uint32_t id, dlc, i, v;
-    if (line_len < 1u + idlen + 1u) {
+    uint32_t id = 0u, dlc, i, bad;
+    const uint8_t *d;
+    if (n < 1u + idlen + 1u) {
         return -1;
     }
-    if (hexnum(&line[1], idlen, &id) != 0 || hexnum(&line[1u + idlen], 1u, &dlc) != 0 || dlc > 8u) {
-        return -1;
+    bad = 0u;
+    for (i = 1u; i <= idlen; ++i) {
+        uint32_t v = hexv[p[i]];
+        bad |= v;
+        id = (id << 4) | v;
     }
-    if (line_len != 1u + idlen + 1u + 2u * dlc) {
+    dlc = hexv[p[1u + idlen]];
+    if ((bad & H_) != 0u || dlc > 8u || n != 2u + idlen + 2u * dlc) {
         return -1;
     }
     if (idlen == 8u ? id > 0x1FFFFFFFu : id > 0x7FFu) {
         return -1;
     }
-    f->id = id;
-    f->len = (uint8_t)dlc;
+    d = &p[2u + idlen];
     for (i = 0u; i < dlc; ++i) {
-        if (hexnum(&line[2u + idlen + 2u * i], 2u, &v) != 0) {
-            return -1;
-        }
-        f->data[i] = (uint8_t)v;
+        uint32_t hi = hexv[d[2u * i]], lo = hexv[d[2u * i + 1u]];
+        bad |= hi | lo;
+        f->data[i] = (uint8_t)((hi << 4) | lo);
+    }
+    if ((bad & H_) != 0u) {
+        return -1;
     }
     for (; i < 8u; ++i) {
         f->data[i] = 0u;
     }
+    f->id = id;
+    f->len = (uint8_t)dlc;
     return 0;
 }
+#undef H_
 
-static void command(void)
+/* One command line p[0..n-1] (n > SLCAN_LINE_MAX: a line too long). Returns 1 for a well-formed T frame
+ * while open (in *f, not yet answered: the caller queues or refuses it), 0 when the line was answered. */
+static int command(const uint8_t *p, uint32_t n, ap_can_frame_t *f)
 {
-    ap_can_frame_t f;
-    uint8_t c = line[0];
+    uint8_t c = p[0];
+    if (n > SLCAN_LINE_MAX) {
+        bel();
+        return 0;
+    }
     switch (c) {
     case 'T':
-        if (st.open != 1u || parse_frame(8u, &f) != 0) {
+        if (st.open != 1u || parse_frame(p, n, 8u, f) != 0) {
             bel();
-            return;
+            return 0;
         }
-        if (rxq_head - rxq_tail >= SLCAN_RXQ) {
-            st.rx_dropped++;
-            st.flags |= 0x01u;
-            bel();
-            return;
-        }
-        rxq[rxq_head & (SLCAN_RXQ - 1u)] = f;
-        rxq_head = rxq_head + 1u;
-        st.rx_frames++;
-        reply("Z\r", 2u);
-        return;
+        return 1;
     case 't':
     case 'r':
     case 'R':
-        if (st.open != 1u || (c == 't' && parse_frame(3u, &f) != 0)) {
+        if (st.open != 1u || (c == 't' && parse_frame(p, n, 3u, f) != 0)) {
             bel();
-            return;
+            return 0;
         }
         st.not_extended++;
         reply(c == 'R' ? "Z\r" : "z\r", 2u);
-        return;
+        return 0;
     case 'S':
-        if (line_len == 2u && line[1] == '5' && st.open == 0u) {
+        if (n == 2u && p[1] == '5' && st.open == 0u) {
             ok();
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'O':
     case 'L':
-        if (line_len == 1u && st.open == 0u) {
+        if (n == 1u && st.open == 0u) {
             st.open = c == 'O' ? 1u : 2u;
             ok();
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'C':
-        if (line_len == 1u && st.open != 0u) {
+        if (n == 1u && st.open != 0u) {
             st.open = 0u;
             ok();
             slcan_on_close();
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'V':
-        if (line_len == 1u) {
+        if (n == 1u) {
             reply("V1016\r", 6u);
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'N':
-        if (line_len == 1u) {
+        if (n == 1u) {
             reply("NA386\r", 6u);
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'F':
-        if (line_len == 1u) {
+        if (n == 1u) {
             char r[4];
             r[0] = 'F';
             r[1] = hexdig[(st.flags >> 4) & 0xFu];
@@ -209,26 +206,36 @@ static void command(void)
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'Z':
-        if (line_len == 2u && line[1] == '0') {
+        if (n == 2u && p[1] == '0') {
             ok();
         } else {
             bel();
         }
-        return;
+        return 0;
     case 'M':
     case 'm':
-        if (line_len == 9u) {
+        if (n == 9u) {
             ok();
         } else {
             bel();
         }
-        return;
+        return 0;
     default:
         bel();
-        return;
+        return 0;
     }
+}
+
+int slcan_line(const uint8_t *p, uint32_t n, ap_can_frame_t *frame)
+{
+    if (n == 0u || command(p, n, frame) == 0) {
+        return 0;
+    }
+    st.rx_frames++;
+    reply("Z\r", 2u);
+    return 1;
 }
 
 int slcan_rx_byte(uint8_t b)
@@ -237,10 +244,20 @@ int slcan_rx_byte(uint8_t b)
         return 0;
     }
     if (b == '\r') {
+        ap_can_frame_t f;
         if (line_overflow != 0u) {
             bel();
-        } else if (line_len > 0u) {
-            command();
+        } else if (line_len > 0u && command(line, line_len, &f) != 0) {
+            if (rxq_head - rxq_tail >= SLCAN_RXQ) {
+                st.rx_dropped++;
+                st.flags |= 0x01u;
+                bel();
+            } else {
+                rxq[rxq_head & (SLCAN_RXQ - 1u)] = f;
+                rxq_head = rxq_head + 1u;
+                st.rx_frames++;
+                reply("Z\r", 2u);
+            }
         }
         line_len = 0u;
         line_overflow = 0u;
@@ -277,16 +294,29 @@ int slcan_can_send(const ap_can_frame_t *frame)
         }
         return -1;
     }
-    put('T');
-    for (i = 0u; i < 8u; ++i) {
-        put((uint8_t)hexdig[(id >> (28u - 4u * i)) & 0xFu]);
+    {
+        /* encoded straight into the ring, a table lookup a digit (the ring's size is a power of two) */
+        uint32_t h = txb_head;
+        const uint8_t *d = frame->data;
+#define PUT(b) (txb[(h++) & (SLCAN_TXB - 1u)] = (uint8_t)(b))
+        PUT('T');
+        PUT(hexdig[(id >> 28) & 0xFu]);
+        PUT(hexdig[(id >> 24) & 0xFu]);
+        PUT(hexdig[(id >> 20) & 0xFu]);
+        PUT(hexdig[(id >> 16) & 0xFu]);
+        PUT(hexdig[(id >> 12) & 0xFu]);
+        PUT(hexdig[(id >> 8) & 0xFu]);
+        PUT(hexdig[(id >> 4) & 0xFu]);
+        PUT(hexdig[id & 0xFu]);
+        PUT('0' + n);
+        for (i = 0u; i < n; ++i) {
+            PUT(hexdig[d[i] >> 4]);
+            PUT(hexdig[d[i] & 0xFu]);
+        }
+        PUT('\r');
+#undef PUT
+        txb_head = h;
     }
-    put((uint8_t)('0' + n));
-    for (i = 0u; i < n; ++i) {
-        put((uint8_t)hexdig[frame->data[i] >> 4]);
-        put((uint8_t)hexdig[frame->data[i] & 0xFu]);
-    }
-    put('\r');
     st.tx_frames++;
     return 0;
 }

@@ -16,9 +16,12 @@
  *   tiiil[dd..] / R.. / r..  standard or remote frames: NMEA 2000 has none: counted and dropped -> z CR / Z CR
  *   anything else, a malformed or too long line                                      -> BEL
  *
- * Every function is called from the main loop, never from an interrupt (the UART interrupt only fills
- * a byte ring). Frames from the node while the channel is closed are dropped and counted (an adapter that is not open
- * delivers nothing). */
+ * Two ways in: a board hands over whole lines (slcan_line: the mps2-an386 board's UART interrupt cuts the
+ * bytes into line slots, and the main loop parses each complete line once, in place), or feeds bytes one
+ * by one into the module's own line buffer and frame queue (slcan_rx_byte, slcan_can_receive: the host's
+ * unit tests). Hex digits are read through a table (one load a digit) and written through one.
+ * Every function is called from the main loop, never from an interrupt. Frames from the node while the
+ * channel is closed are dropped and counted (an adapter that is not open delivers nothing). */
 #ifndef AP_SLCAN_H
 #define AP_SLCAN_H
 
@@ -43,7 +46,11 @@ typedef struct {
 
 /* Reset to closed, empty queues. */
 void slcan_init(void);
-/* One byte from the serial line (the UART's receive side). Returns 1 when the byte ended a line. */
+/* One complete line p[0..n-1] without its CR (n > SLCAN_LINE_MAX: the line was too long, answered BEL).
+ * Commands are answered; a T frame while open is answered Z and returned in *frame (1), else 0. */
+int slcan_line(const uint8_t *p, uint32_t n, ap_can_frame_t *frame);
+/* One byte from the serial line into the module's line buffer; a frame goes to the receive queue (full:
+ * refused with BEL and flagged). Returns 1 when the byte ended a line. */
 int slcan_rx_byte(uint8_t b);
 /* Queue a frame from the node for the host; 0 queued, -1 dropped (closed, buffer full, bad frame). */
 int slcan_can_send(const ap_can_frame_t *frame);
@@ -55,6 +62,9 @@ int slcan_can_receive(ap_can_frame_t *frame);
 /* The transmit side: bytes waiting for the UART, the next byte (call only when pending). */
 uint32_t slcan_tx_pending(void);
 uint8_t slcan_tx_take(void);
+/* The pending bytes that lie contiguous in the ring (*p: the first); slcan_tx_consume(n) after n sent. */
+uint32_t slcan_tx_chunk(const uint8_t **p);
+void slcan_tx_consume(uint32_t n);
 /* Counters (read only). */
 const slcan_stats_t *slcan_stats(void);
 /* Set by the board when the UART overran (a byte lost): reported by F. */

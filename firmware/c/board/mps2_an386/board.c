@@ -204,12 +204,23 @@ void ap_hal_params(ap_app_params_t *p)
 #define SYSTICK_CSR_ON 7u /* processor clock, interrupt, enable */
 #include "cortexm_systick.h"
 
-/* ---- UART0: receive interrupt into a byte ring; transmit from the SLCAN buffer ---- */
-#define RXB 256u
-static uint8_t rxb[RXB];
-static volatile uint32_t rxb_head; /* written by the interrupt */
-static uint32_t rxb_tail;          /* by the main loop */
-static volatile uint32_t rx_lines; /* CRs received (the interrupt): a line is there to parse */
+/* ---- UART0: the receive interrupt cuts the bytes into line slots; transmit from the SLCAN buffer ----
+ *
+ * The interrupt does the only per-byte work of the receive side: a byte into the slot of the line being
+ * received, a CR completes the slot (its length stored, the head advanced). The main loop is woken for
+ * nothing else (a wake-up that finds no complete line goes back to sleep at once) and parses each complete
+ * line once, in place (slcan_line). When every slot is full the interrupt leaves the byte in the UART's
+ * data register: QEMU then takes no more from the socket (the host's TCP send waits), and the main loop
+ * pends the interrupt again once it has freed a slot; nothing is dropped. */
+#define RXL 8u      /* line slots (a power of two) */
+#define RXL_LEN 32u /* a slot: SLCAN_LINE_MAX characters */
+#define NVIC_ISPR0 REG(0xE000E200u)
+static uint8_t rxl[RXL][RXL_LEN];
+static uint8_t rxl_n[RXL];         /* each complete line's length (RXL_LEN + 1: it was too long) */
+static volatile uint32_t rxl_head; /* lines completed (the interrupt) */
+static volatile uint32_t rxl_tail; /* lines taken (the main loop) */
+static uint32_t rx_fill;           /* characters of the line being received (the interrupt) */
+static volatile uint8_t rx_stalled; /* the interrupt left a byte in the data register (every slot full) */
 static uint32_t uart_overruns;
 
 void uart0_rx_handler(void);
@@ -217,19 +228,32 @@ void uart0_rx_handler(void)
 {
     /* clear first, then drain: a byte that lands after the last read raises the interrupt again (cleared
      * after the drain it would sit in the data register with no interrupt to fetch it) */
+    uint32_t head = rxl_head, n = rx_fill;
     UART_INTSTATUS = 2u;
     while ((UART_STATE & 2u) != 0u) {
-        uint8_t b = (uint8_t)UART_DATA;
-        if (rxb_head - rxb_tail < RXB) {
-            rxb[rxb_head & (RXB - 1u)] = b;
-            rxb_head = rxb_head + 1u;
-            if (b == '\r') {
-                rx_lines = rx_lines + 1u;
+        uint8_t b;
+        if (head - rxl_tail >= RXL) {
+            rx_stalled = 1u; /* the byte stays in the register until a slot is free */
+            break;
+        }
+        b = (uint8_t)UART_DATA;
+        if (b == '\r') {
+            if (n != 0u) {
+                rxl_n[head & (RXL - 1u)] = (uint8_t)n;
+                head++;
+                n = 0u;
             }
-        } else {
-            uart_overruns++;
+        } else if (b != '\n') {
+            if (n < RXL_LEN) {
+                rxl[head & (RXL - 1u)][n] = b;
+                n++;
+            } else {
+                n = RXL_LEN + 1u; /* too long: answered BEL at its CR */
+            }
         }
     }
+    rx_fill = n;
+    rxl_head = head;
 }
 
 static void uart_init(void)
@@ -239,23 +263,39 @@ static void uart_init(void)
     NVIC_ISER0 = 1u << UART0_RX_IRQ;
 }
 
-/* Service the line: received bytes into SLCAN (while its frame queue has room), queued bytes out. */
-static int uart_service(void)
+/* The queued bytes out, as many as the UART takes. */
+static void uart_tx(void)
 {
-    int did = 0;
-    while (rxb_tail != rxb_head && slcan_rx_room() != 0) {
-        (void)slcan_rx_byte(rxb[rxb_tail & (RXB - 1u)]);
-        rxb_tail++;
-        did = 1;
+    const uint8_t *p;
+    uint32_t n, i;
+    while ((n = slcan_tx_chunk(&p)) != 0u) {
+        for (i = 0u; i < n && (UART_STATE & 1u) == 0u; ++i) {
+            UART_DATA = p[i];
+        }
+        slcan_tx_consume(i);
+        if (i < n) {
+            return; /* the UART is full */
+        }
     }
-    while (slcan_tx_pending() != 0u && (UART_STATE & 1u) == 0u) {
-        UART_DATA = slcan_tx_take();
-        did = 1;
+}
+
+/* The next complete line to the SLCAN module: 1 with a frame in *frame, 0 when the line was a command
+ * (answered) or there is none (-1). */
+static int line_take(ap_can_frame_t *frame)
+{
+    uint32_t t = rxl_tail, k;
+    int got;
+    if (t == rxl_head) {
+        return -1;
     }
-    if (uart_overruns != 0u) {
-        slcan_note_overrun();
+    k = t & (RXL - 1u);
+    got = slcan_line(rxl[k], rxl_n[k], frame);
+    rxl_tail = t + 1u;
+    if (rx_stalled != 0u) {
+        rx_stalled = 0u;
+        NVIC_ISPR0 = 1u << UART0_RX_IRQ; /* the byte left in the register: fetched now */
     }
-    return did;
+    return got;
 }
 
 /* ---- CAN through SLCAN ---- */
@@ -264,19 +304,16 @@ int ap_hal_can_init(void) { return 0; }
 int ap_hal_can_send(const ap_can_frame_t *frame)
 {
     int r = slcan_can_send(frame);
-    while (slcan_tx_pending() != 0u && (UART_STATE & 1u) == 0u) {
-        UART_DATA = slcan_tx_take();
-    }
+    uart_tx();
     return r;
 }
 
 int ap_hal_can_receive(ap_can_frame_t *frame)
 {
-    if (slcan_can_receive(frame) != 0) {
-        return 1;
+    int got;
+    while ((got = line_take(frame)) == 0) {
     }
-    (void)uart_service();
-    return slcan_can_receive(frame);
+    return got > 0;
 }
 
 /* ---- non-volatile storage: a host file (semihosting) mirrored in RAM ---- */
@@ -470,31 +507,32 @@ int main(void)
     uart_init();
     /* the node powers on when the line opens (the host's O): until then there is no bus to claim on */
     while (slcan_stats()->open == 0u) {
-        (void)uart_service();
+        ap_can_frame_t f;
+        while (line_take(&f) >= 0) {
+        }
+        uart_tx();
         __asm__ volatile("cpsid i" ::: "memory");
-        if (rxb_tail == rxb_head && slcan_tx_pending() == 0u) {
+        if (rxl_tail == rxl_head && slcan_tx_pending() == 0u) {
             __asm__ volatile("wfi" ::: "memory");
         }
         __asm__ volatile("cpsie i" ::: "memory");
     }
     ap_app_boot();
     boot_counts = ap_board_now();
-    uint32_t lines_seen = rx_lines, wraps_seen = systick_wraps;
+    uint32_t wraps_seen = systick_wraps;
     for (;;) {
-        /* a wake-up for a byte that ends no line costs the check below only (the SLCAN line wakes the
-         * core once a byte); the node runs when a line is complete, the timer fired or bytes wait out */
-        uint32_t w0 = systick_wraps, c0 = SYST_CVR;
-        if (rx_lines != lines_seen || systick_wraps != wraps_seen || tick_pending != 0u ||
-            slcan_tx_pending() != 0u || rxb_head - rxb_tail >= RXB / 2u) {
-            int did;
-            lines_seen = rx_lines;
-            wraps_seen = systick_wraps;
+        /* a wake-up for a byte that ends no line costs the check below only (the SLCAN line interrupts
+         * once a byte); the node runs when a line is complete, the timer fired or bytes wait to go out */
+        if (rxl_head != rxl_tail || systick_wraps != wraps_seen || tick_pending != 0u ||
+            slcan_tx_pending() != 0u) {
+            uint32_t w0 = systick_wraps, c0 = SYST_CVR;
+            int more;
+            wraps_seen = w0;
             do {
-                did = uart_service();
                 int stepped = ap_app_poll();
+                more = rxl_head != rxl_tail; /* the poll stopped at its message queue: lines still wait */
                 if (stepped > 0) {
                     app_ticks += (uint32_t)stepped;
-                    did = 1;
                 }
                 if (tick_pending != 0u) {
                     tick_pending = 0u;
@@ -502,27 +540,31 @@ int main(void)
                     ap_task_tick();
                     in_tick = 0u;
                     ticks++;
-                    did = 1;
+                    more = 1; /* the node steps in its next poll */
                 }
-            } while (did != 0);
+                uart_tx();
+            } while (more);
             wakes++;
-        }
-        uint32_t w1 = systick_wraps, c1 = SYST_CVR;
-        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
-        if (busy > max_wake_counts) {
-            max_wake_counts = busy;
+            uint32_t w1 = systick_wraps, c1 = SYST_CVR;
+            uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
+            if (busy > max_wake_counts) {
+                max_wake_counts = busy;
+            }
         }
         /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it. The
          * time asleep is counted with the interrupts still masked (their handlers run after cpsie), so
-         * busy = the time since boot - the time asleep includes the interrupt handlers. */
+         * busy = the time since boot - the time asleep includes the interrupt handlers. At most one
+         * SysTick wrap falls in a sleep (the wrap itself wakes it): the down-counter read higher after
+         * the sleep than before it has reloaded once. */
         __asm__ volatile("cpsid i" ::: "memory");
-        if (rx_lines == lines_seen && systick_wraps == wraps_seen && tick_pending == 0u &&
-            slcan_tx_pending() == 0u && rxb_head - rxb_tail < RXB / 2u) {
-            uint64_t s0 = ap_board_now();
+        if (rxl_head == rxl_tail && systick_wraps == wraps_seen && tick_pending == 0u &&
+            slcan_tx_pending() == 0u) {
+            uint32_t s0 = SYST_CVR;
 #ifndef AP_NO_WFI
             __asm__ volatile("wfi" ::: "memory");
 #endif
-            idle_counts += ap_board_now() - s0;
+            uint32_t s1 = SYST_CVR;
+            idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
         }
         __asm__ volatile("cpsie i" ::: "memory");
     }
