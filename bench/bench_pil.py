@@ -1,4 +1,5 @@
-"""Processor-in-the-loop figures (README "Processor in the loop"), each beside its baseline in one run:
+"""Processor-in-the-loop figures (README "Processor in the loop"), this tree's image beside a baseline's
+(the board and node of `--baseline REF`, default 8a47187: main before issue 16's PIL speed work), in one run:
 
 1. frames per second through the SLCAN line: the board's stub (echo) on QEMU, a burst of frames sent by
    python-can's slcan interface and echoed back, with the serial port as firmware/pil.py opens it
@@ -7,9 +8,9 @@
 2. the PIL scenario (hil_tests/pil.toml, 1000 lockstep ticks): the wall time of its replay into the MCU
    beside the stand run with the Python node in process, and the orders compared;
 3. the MCU's instructions per tick (QEMU -icount shift=0: busy SysTick counts x 40, the interrupt
-   handlers and the SLCAN line's byte-by-byte receive included), the image's flash and RAM.
+   handlers and the SLCAN line's receive included), the largest single wake-up, the image's flash and RAM.
 
-    .venv/bin/python bench/bench_pil.py [--frames N] [--no-icount]
+    .venv/bin/python bench/bench_pil.py [--frames N] [--no-icount] [--baseline REF | --no-baseline]
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
+from io import BytesIO
 from pathlib import Path
+from typing import Any
 
 import can
 
@@ -27,6 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from firmware import pil  # noqa: E402
+
+BASELINE = "8a47187"
 
 
 def echo_rate(image: Path, n: int, nodelay: bool = True, inflight: int = 8) -> float:
@@ -44,34 +50,67 @@ def echo_rate(image: Path, n: int, nodelay: bool = True, inflight: int = 8) -> f
         return got / (time.monotonic() - t0)
 
 
+def baseline_images(ref: str, into: Path) -> tuple[Path, Path]:
+    """The node image and the stub of `ref`'s firmware/c, built in `into` (git archive + make pil)."""
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "firmware/c"], capture_output=True,
+                         check=True).stdout
+    with tarfile.open(fileobj=BytesIO(tar)) as tf:
+        tf.extractall(into, filter="data")
+    c_dir = into / "firmware" / "c"
+    subprocess.run(["make", "-s", "-C", str(c_dir), "pil", "pil-stub"], check=True, capture_output=True)
+    return c_dir / "build" / "pil" / "autopilot.elf", c_dir / "build" / "pil" / "stub.elf"
+
+
+def figures(label: str, image: Path, stub: Path, node: Path, tmp: Path, frames: int,
+            icount: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {"label": label}
+    out["echo_fps"] = echo_rate(stub, frames)
+    out["rtt_ms"] = 1e3 / echo_rate(stub, max(40, frames // 5), inflight=1)
+    fig = pil.run_pil(node, tmp, icount=False, image=image)
+    out.update(ticks=fig["ticks"], orders=fig["orders"], mismatches=fig["mismatches"], wall=fig["pil_wall_s"],
+               tps=fig["pil_ticks_per_s"], node_wall=fig["node_wall_s"], flash=fig["flash_b"],
+               ram=fig["ram_b"])
+    if icount:
+        fig = pil.run_pil(node, tmp, icount=True, image=image)
+        out.update(ipt=fig["instructions_per_tick"], max_wake=fig["max_wake_instructions"],
+                   icount_mismatches=fig["mismatches"])
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=1000, help="frames for the echo figure (default 1000)")
     ap.add_argument("--no-icount", action="store_true", help="skip the instruction count (a faster run)")
+    ap.add_argument("--baseline", default=BASELINE, metavar="REF",
+                    help=f"the git ref whose image runs beside this tree's (default {BASELINE})")
+    ap.add_argument("--no-baseline", action="store_true", help="this tree's image only")
     args = ap.parse_args()
-    subprocess.run(["make", "-s", "-C", str(pil.C_DIR), "pil", "pil-stub"], check=True)
-    rate = echo_rate(pil.STUB, args.frames)
-    fast = echo_rate(pil.STUB, max(40, args.frames // 5), inflight=1)
-    slow = echo_rate(pil.STUB, 40, nodelay=False, inflight=1)
-    print(f"SLCAN echo through QEMU: {rate:.0f} frames/s with 8 in flight; one at a time (a lockstep "
-          f"answer's path) {1e3 / fast:.1f} ms a round trip with TCP_NODELAY (as firmware/pil.py opens "
-          f"the port) vs {1e3 / slow:.1f} ms with QEMU's default (Nagle)")
+    subprocess.run(["make", "-s", "-C", str(pil.C_DIR), "pil", "pil-stub"], check=True, capture_output=True)
     tmp_dir = tempfile.TemporaryDirectory(prefix="bench-pil-")
     tmp = Path(tmp_dir.name)
     t0 = time.monotonic()
     subprocess.run([sys.executable, "-m", "stand.cli", "run", str(ROOT / "hil_tests" / "pil.toml"), "--out",
                     str(tmp / "node"), "--no-progress"], check=True, capture_output=True)
     node_total = time.monotonic() - t0
-    fig = pil.run_pil(tmp / "node", tmp, icount=False)
-    print(f"PIL scenario, lockstep: {fig['ticks']} ticks in {fig['pil_wall_s']} s on the MCU "
-          f"({fig['pil_ticks_per_s']} ticks/s, with QEMU's start) vs {fig['node_wall_s']} s for the stand "
-          f"run with the Python node in process ({node_total:.2f} s with its start); {fig['orders']} orders, "
-          f"{fig['mismatches']} mismatches")
-    if not args.no_icount:
-        fig = pil.run_pil(tmp / "node", tmp, icount=True)
-        print(f"MCU: {fig['instructions_per_tick']} instructions per tick (all of it: the node, the SLCAN "
-              f"line, the interrupts), the largest single wake-up {fig['max_wake_instructions']}; "
-              f"flash {fig['flash_b']} B, RAM {fig['ram_b']} B (stack included)")
+    runs = []
+    if not args.no_baseline:
+        image, stub = baseline_images(args.baseline, tmp / "base")
+        runs.append((f"baseline {args.baseline}", image, stub))
+    runs.append(("this tree", pil.IMAGE, pil.STUB))
+    rows = [figures(label, image, stub, tmp / "node", tmp, args.frames, not args.no_icount)
+            for label, image, stub in runs]
+    print(f"the stand run with the Python node in process: {rows[-1]['node_wall']} s "
+          f"({node_total:.2f} s with its start)")
+    for r in rows:
+        print(f"{r['label']}: PIL scenario {r['ticks']} ticks in {r['wall']} s ({r['tps']} ticks/s, QEMU's "
+              f"start included), {r['orders']} orders, {r['mismatches']} mismatches; SLCAN echo "
+              f"{r['echo_fps']:.0f} frames/s with 8 in flight, {r['rtt_ms']:.1f} ms a round trip; "
+              + (f"{r['ipt']} instructions per tick (-icount; the largest wake-up {r['max_wake']}, "
+                 f"{r['icount_mismatches']} mismatches); " if "ipt" in r else "")
+              + f"flash {r['flash']} B, RAM {r['ram']} B")
+    slow = echo_rate(pil.STUB, 40, nodelay=False, inflight=1)
+    print(f"a round trip with QEMU's default (Nagle) instead of TCP_NODELAY, this tree's stub: "
+          f"{1e3 / slow:.1f} ms")
     tmp_dir.cleanup()
     return 0
 

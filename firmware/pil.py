@@ -189,7 +189,7 @@ class Mcu:
                             out[key] = json.loads(line[len(key) + 2:])
                         except ValueError:
                             pass
-            if "pil-board" in out and ("pil-app" in out or IMAGE != self.image):
+            if "pil-board" in out and ("pil-app" in out or self.image.name == STUB.name):
                 break
             time.sleep(0.02)
         return out
@@ -509,7 +509,7 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
     return res
 
 
-def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
+def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE) -> dict[str, Any]:
     """`firmware/c/run-pil`: a recorded lockstep run folder of the PIL scenario with the Python node (the
     script makes it with `stand run hil_tests/pil.toml`), replayed into the MCU, every 127245 compared
     byte for byte. Returns the figures."""
@@ -519,11 +519,11 @@ def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
     nv = out / "mcu.eeprom"
     shutil.copy(run / "settings.eeprom", nv)
     args = mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
-    rep = replay(batches, args=args, icount=icount)
+    rep = replay(batches, image=image, args=args, icount=icount)
     py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == RUDDER]
     mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=False) if a != b)
     mism += abs(len(rep.orders) - len(py_orders))
-    flash, ram = image_size(IMAGE)
+    flash, ram = image_size(image)
     ipt = rep.instructions_per_tick()
     board = rep.report.get("pil-board") or {}
     try:

@@ -215,12 +215,15 @@ void ap_hal_params(ap_app_params_t *p)
 #define RXL 8u      /* line slots (a power of two) */
 #define RXL_LEN 32u /* a slot: SLCAN_LINE_MAX characters */
 #define NVIC_ISPR0 REG(0xE000E200u)
-static uint8_t rxl[RXL][RXL_LEN];
-static uint8_t rxl_n[RXL];         /* each complete line's length (RXL_LEN + 1: it was too long) */
-static volatile uint32_t rxl_head; /* lines completed (the interrupt) */
-static volatile uint32_t rxl_tail; /* lines taken (the main loop) */
-static uint32_t rx_fill;           /* characters of the line being received (the interrupt) */
-static volatile uint8_t rx_stalled; /* the interrupt left a byte in the data register (every slot full) */
+/* one record, one base address for the interrupt */
+static struct {
+    volatile uint32_t head;   /* lines completed (the interrupt) */
+    volatile uint32_t tail;   /* lines taken (the main loop) */
+    uint32_t fill;            /* characters of the line being received (the interrupt) */
+    volatile uint32_t stalled; /* the interrupt left a byte in the data register (every slot full) */
+    uint8_t n[RXL];           /* each complete line's length (RXL_LEN + 1: it was too long) */
+    uint8_t buf[RXL][RXL_LEN];
+} rx;
 static uint32_t uart_overruns;
 
 void uart0_rx_handler(void);
@@ -228,32 +231,31 @@ void uart0_rx_handler(void)
 {
     /* clear first, then drain: a byte that lands after the last read raises the interrupt again (cleared
      * after the drain it would sit in the data register with no interrupt to fetch it) */
-    uint32_t head = rxl_head, n = rx_fill;
+    uint32_t head = rx.head, n = rx.fill;
     UART_INTSTATUS = 2u;
     while ((UART_STATE & 2u) != 0u) {
-        uint8_t b;
-        if (head - rxl_tail >= RXL) {
-            rx_stalled = 1u; /* the byte stays in the register until a slot is free */
+        uint32_t b;
+        if (head - rx.tail >= RXL) {
+            rx.stalled = 1u; /* the byte stays in the register until a slot is free */
             break;
         }
-        b = (uint8_t)UART_DATA;
+        b = UART_DATA & 0xFFu;
         if (b == '\r') {
             if (n != 0u) {
-                rxl_n[head & (RXL - 1u)] = (uint8_t)n;
+                rx.n[head & (RXL - 1u)] = (uint8_t)n;
                 head++;
                 n = 0u;
             }
-        } else if (b != '\n') {
-            if (n < RXL_LEN) {
-                rxl[head & (RXL - 1u)][n] = b;
-                n++;
-            } else {
-                n = RXL_LEN + 1u; /* too long: answered BEL at its CR */
+        } else if (n < RXL_LEN) {
+            if (b != '\n') {
+                rx.buf[head & (RXL - 1u)][n++] = (uint8_t)b;
             }
+        } else {
+            n = RXL_LEN + 1u; /* too long: answered BEL at its CR */
         }
     }
-    rx_fill = n;
-    rxl_head = head;
+    rx.fill = n;
+    rx.head = head;
 }
 
 static void uart_init(void)
@@ -283,16 +285,16 @@ static void uart_tx(void)
  * (answered) or there is none (-1). */
 static int line_take(ap_can_frame_t *frame)
 {
-    uint32_t t = rxl_tail, k;
+    uint32_t t = rx.tail, k;
     int got;
-    if (t == rxl_head) {
+    if (t == rx.head) {
         return -1;
     }
     k = t & (RXL - 1u);
-    got = slcan_line(rxl[k], rxl_n[k], frame);
-    rxl_tail = t + 1u;
-    if (rx_stalled != 0u) {
-        rx_stalled = 0u;
+    got = slcan_line(rx.buf[k], rx.n[k], frame);
+    rx.tail = t + 1u;
+    if (rx.stalled != 0u) {
+        rx.stalled = 0u;
         NVIC_ISPR0 = 1u << UART0_RX_IRQ; /* the byte left in the register: fetched now */
     }
     return got;
@@ -512,7 +514,7 @@ int main(void)
         }
         uart_tx();
         __asm__ volatile("cpsid i" ::: "memory");
-        if (rxl_tail == rxl_head && slcan_tx_pending() == 0u) {
+        if (rx.tail == rx.head && slcan_tx_pending() == 0u) {
             __asm__ volatile("wfi" ::: "memory");
         }
         __asm__ volatile("cpsie i" ::: "memory");
@@ -521,52 +523,51 @@ int main(void)
     boot_counts = ap_board_now();
     uint32_t wraps_seen = systick_wraps;
     for (;;) {
-        /* a wake-up for a byte that ends no line costs the check below only (the SLCAN line interrupts
-         * once a byte); the node runs when a line is complete, the timer fired or bytes wait to go out */
-        if (rxl_head != rxl_tail || systick_wraps != wraps_seen || tick_pending != 0u ||
-            slcan_tx_pending() != 0u) {
-            uint32_t w0 = systick_wraps, c0 = SYST_CVR;
-            int more;
-            wraps_seen = w0;
-            do {
-                int stepped = ap_app_poll();
-                more = rxl_head != rxl_tail; /* the poll stopped at its message queue: lines still wait */
-                if (stepped > 0) {
-                    app_ticks += (uint32_t)stepped;
-                }
-                if (tick_pending != 0u) {
-                    tick_pending = 0u;
-                    in_tick = 1u;
-                    ap_task_tick();
-                    in_tick = 0u;
-                    ticks++;
-                    more = 1; /* the node steps in its next poll */
-                }
-                uart_tx();
-            } while (more);
-            wakes++;
-            uint32_t w1 = systick_wraps, c1 = SYST_CVR;
-            uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
-            if (busy > max_wake_counts) {
-                max_wake_counts = busy;
-            }
-        }
-        /* sleep until an interrupt; one that arrives between the checks and wfi still wakes it. The
-         * time asleep is counted with the interrupts still masked (their handlers run after cpsie), so
-         * busy = the time since boot - the time asleep includes the interrupt handlers. At most one
-         * SysTick wrap falls in a sleep (the wrap itself wakes it): the down-counter read higher after
-         * the sleep than before it has reloaded once. */
+        /* Sleep while there is nothing to do: no complete line, no SysTick wrap (the task timer's tick
+         * comes with one), nothing queued out. Checked with the interrupts masked, so that one arriving
+         * between the check and wfi still wakes it; the handler runs at cpsie and the loop checks again
+         * (a wake-up for a byte that ends no line costs this loop and the handler only). The time asleep
+         * is counted with the interrupts masked, so busy = the time since boot - the time asleep includes
+         * the interrupt handlers. At most one SysTick wrap falls in a sleep (the wrap itself wakes it):
+         * the down-counter read higher after the sleep than before it has reloaded once. */
         __asm__ volatile("cpsid i" ::: "memory");
-        if (rxl_head == rxl_tail && systick_wraps == wraps_seen && tick_pending == 0u &&
-            slcan_tx_pending() == 0u) {
-            uint32_t s0 = SYST_CVR;
+        while (rx.head == rx.tail && systick_wraps == wraps_seen && slcan_tx_pending() == 0u) {
+            uint32_t s0 = SYST_CVR, s1;
 #ifndef AP_NO_WFI
             __asm__ volatile("wfi" ::: "memory");
 #endif
-            uint32_t s1 = SYST_CVR;
+            s1 = SYST_CVR;
             idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
+            __asm__ volatile("cpsie i" ::: "memory");
+            __asm__ volatile("cpsid i" ::: "memory");
         }
         __asm__ volatile("cpsie i" ::: "memory");
+        /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out */
+        uint32_t w0 = systick_wraps, c0 = SYST_CVR;
+        int more;
+        wraps_seen = w0;
+        do {
+            int stepped = ap_app_poll();
+            more = rx.head != rx.tail; /* the poll stopped at its message queue: lines still wait */
+            if (stepped > 0) {
+                app_ticks += (uint32_t)stepped;
+            }
+            if (tick_pending != 0u) {
+                tick_pending = 0u;
+                in_tick = 1u;
+                ap_task_tick();
+                in_tick = 0u;
+                ticks++;
+                more = 1; /* the node steps in its next poll */
+            }
+            uart_tx();
+        } while (more);
+        wakes++;
+        uint32_t w1 = systick_wraps, c1 = SYST_CVR;
+        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
+        if (busy > max_wake_counts) {
+            max_wake_counts = busy;
+        }
     }
 }
 
