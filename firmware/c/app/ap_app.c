@@ -182,6 +182,12 @@ static void send_order(void)
 static void put_bits(uint8_t *p, unsigned off, unsigned bits, uint32_t v)
 {
     unsigned i;
+    if ((off & 7u) + bits <= 8u) { /* within one byte (every field of 127237): one mask */
+        unsigned sh = off & 7u;
+        uint32_t m = ((1u << bits) - 1u) << sh;
+        p[off >> 3] = (uint8_t)((p[off >> 3] & ~m) | ((v << sh) & m));
+        return;
+    }
     for (i = 0u; i < bits; ++i) {
         unsigned b = off + i;
         uint8_t m = (uint8_t)(1u << (b & 7u));

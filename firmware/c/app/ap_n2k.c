@@ -65,35 +65,43 @@ void ap_n2k_clear(void)
 uint8_t ap_n2k_address(void) { return address; }
 uint8_t ap_n2k_claimed(void) { return (uint8_t)(state == ST_CLAIMED); }
 
-static int pgn_length(uint32_t pgn)
+/* the row of `pgn` in the table, -1 if it has none: a binary search (firmware/hal/c_tables.py writes the
+ * rows sorted by PGN) */
+static int pgn_row(uint32_t pgn)
 {
-    unsigned i;
-    for (i = 0u; i < AP_N_PGNS; ++i) {
-        if (pgn_rows[i].pgn == pgn) {
-            return (int)pgn_rows[i].len;
+    unsigned lo = 0u, hi = AP_N_PGNS;
+    while (lo < hi) {
+        unsigned mid = (lo + hi) / 2u;
+        if (pgn_rows[mid].pgn < pgn) {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
         }
     }
-    return -1;
+    return lo < AP_N_PGNS && pgn_rows[lo].pgn == pgn ? (int)lo : -1;
 }
 
-static int is_fast(uint32_t pgn)
+static int pgn_length_at(int row) { return row >= 0 ? (int)pgn_rows[row].len : -1; }
+
+/* FAST_PACKET_PGNS: the proprietary fast range, the few without a layout, then the table's flag */
+static int is_fast_at(uint32_t pgn, int row)
 {
     unsigned i;
     if (pgn >= AP_FAST_RANGE_LO && pgn <= AP_FAST_RANGE_HI) {
         return 1;
+    }
+    if (row >= 0) {
+        return pgn_rows[row].fast;
     }
     for (i = 0u; i < AP_N_FAST_EXTRA; ++i) {
         if (fast_extra[i] == pgn) {
             return 1;
         }
     }
-    for (i = 0u; i < AP_N_PGNS; ++i) {
-        if (pgn_rows[i].pgn == pgn) {
-            return pgn_rows[i].fast;
-        }
-    }
     return 0;
 }
+
+static int is_fast(uint32_t pgn) { return is_fast_at(pgn, pgn_row(pgn)); }
 
 static void tx_pgn_add(uint32_t pgn)
 {
@@ -644,7 +652,7 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
     uint8_t buf[FP_MAX_PAYLOAD];
     const uint8_t *payload = f->data;
     uint16_t len = n;
-    int plen;
+    int plen, row;
     unsigned i;
     if (((id >> 16) & 0xFFu) < 240u) {
         pgn = (id >> 8) & 0x3FF00u;
@@ -674,7 +682,8 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
         CNT(not_for_us);
         return 0;
     }
-    if (is_fast(pgn)) {
+    row = pgn_row(pgn);
+    if (is_fast_at(pgn, row)) {
         if (!fp_push(src, pgn, f->data, n, buf, &len)) {
             return 0;
         }
@@ -692,7 +701,7 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
         CNT(acks_received);
         return 0;
     }
-    plen = pgn_length(pgn);
+    plen = pgn_length_at(row);
     if (plen >= 0 && len < (uint16_t)plen) {
         CNT(decode_errors);
         return 0;
