@@ -39,7 +39,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pil.Replay]:
     nv = out.parent / "mcu.eeprom"
     shutil.copy(out / "settings.eeprom", nv)  # the run's settings on the MCU's flash
     args = pil.mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
-    return out, pil.replay(batches, args=args)
+    return out, pil.replay(batches, args=args, icount=True)  # -icount: the instructions are counted
 
 
 def _by_pgn(frames: list[pil.Frame], pgn: int) -> list[pil.Frame]:
@@ -86,3 +86,14 @@ def test_status_frames_equal_and_decode_the_same_in_nmea2000(runs) -> None:  # t
     assert claims[0] == py[60928][0]  # the same 64-bit NAME, field by field
     assert {m["heading-TrackControlMode"] if "heading-TrackControlMode" in m else None
             for m in mcu[127237]} == {m.get("heading-TrackControlMode") for m in py[127237]}
+
+
+def test_the_mcu_takes_at_most_20000_instructions_per_tick_with_the_bus_work(runs) -> None:  # type: ignore[no-untyped-def]
+    """Issue 16's goal under QEMU -icount (busy SysTick counts x 40: the node, the core, the SLCAN line and
+    the interrupt handlers): the board's line-slot receive (a byte costs the interrupt and the sleep loop,
+    a line is parsed once) keeps a tick within 20,000 (31,100-33,109 with the byte ring fed one byte at a
+    time into the parser)."""
+    _, rep = runs
+    ipt = rep.instructions_per_tick()
+    assert ipt is not None and 1000 < ipt <= 20_000, ipt
+    assert rep.report["pil-board"]["max_wake_counts"] * pil.INSTRUCTIONS_PER_COUNT <= 20_000

@@ -110,6 +110,26 @@ def test_slcan_receive_queue_full_is_refused_and_flagged(sl: Slcan) -> None:
     assert got[15] == (0x09F1120F, b"\x0f") and got[16] is None
 
 
+def test_slcan_whole_lines_parsed_in_place(sl: Slcan) -> None:
+    """The board's way in: a complete line at a time (slcan_line), the frame returned, the reply queued;
+    hex digits of either case, anything else refused."""
+    frame = (ctypes.c_uint8 * 16)()
+
+    def line(text: str, n: int | None = None) -> tuple[int, bytes]:
+        raw = text.encode()
+        got = sl.lib.slcan_line(raw, len(raw) if n is None else n, frame)
+        return int(got), sl.drain()
+
+    assert line("S5") == (0, b"\r") and line("O") == (0, b"\r")
+    assert line("T09f11280" "8" "0001020304a5bcff") == (1, b"Z\r")
+    raw = bytes(frame)
+    assert int.from_bytes(raw[:4], "little") == 0x09F11280 and raw[4] == 8
+    assert raw[5:13] == bytes([0, 1, 2, 3, 4, 0xA5, 0xBC, 0xFF])
+    for bad in ("T09F1128G1FF", "T09F11280100G", "T09F1128/1FF", "T09F11280:1FF", "T09F11280900"):
+        assert line(bad) == (0, b"\a"), bad
+    assert line("T" + "0" * 40, 33) == (0, b"\a")  # longer than a slot: BEL
+
+
 def test_slcan_listen_only_refuses_transmit(sl: Slcan) -> None:
     sl.line("S5")
     assert sl.line("L") == b"\r"
@@ -149,6 +169,25 @@ def test_stub_echoes_frames_byte_for_byte_and_ticks() -> None:
         report = mcu.close()
     board = report["pil-board"]
     assert board["rx_frames"] >= 60 and board["rx_dropped"] == 0 and board["timer_ticks"] >= 3
+
+
+@needs_qemu
+def test_stub_takes_a_burst_of_lines_without_losing_one() -> None:
+    """200 frames written at once (far more than the board's 8 line slots): when every slot is full the
+    UART interrupt leaves the byte in the data register and QEMU takes no more from the socket until the
+    main loop frees a slot, so every frame comes back, in order, none dropped."""
+    image = pil.build(pil.STUB)
+    with pil.Mcu(image) as mcu:
+        sent = [can.Message(arbitration_id=0x09F11200 + (i & 0xFF), is_extended_id=True,
+                            data=bytes([i & 0xFF, i >> 8, 1, 2, 3, 4, 5, 6])) for i in range(200)]
+        for m in sent:
+            mcu.bus.send(m)
+        got = [_wait(mcu.bus, lambda r: (r.arbitration_id >> 8) == 0x09F112) for _ in sent]
+        assert [(g.arbitration_id, bytes(g.data)) for g in got] == [(m.arbitration_id, bytes(m.data))
+                                                                    for m in sent]
+        report = mcu.close()
+    board = report["pil-board"]
+    assert board["rx_frames"] == 200 and board["rx_dropped"] == 0 and board["uart_overruns"] == 0
 
 
 @needs_qemu

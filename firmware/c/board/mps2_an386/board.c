@@ -510,7 +510,8 @@ int main(void)
     /* the node powers on when the line opens (the host's O): until then there is no bus to claim on */
     while (slcan_stats()->open == 0u) {
         ap_can_frame_t f;
-        while (line_take(&f) >= 0) {
+        /* up to the O: the frames after it wait in their slots for the node */
+        while (slcan_stats()->open == 0u && line_take(&f) >= 0) {
         }
         uart_tx();
         __asm__ volatile("cpsid i" ::: "memory");
