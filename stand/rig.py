@@ -142,6 +142,13 @@ class StandConfig:
     # bus: a process on a real transport (Zenoh on a free port unless `can` names one), all-NMEA 2000
     # wiring, the paper bank of the image's generated tables
     autopilot: str = "node"
+    # a chart plotter outside the stand (issue 19: Signal K server): `nav_port` is one more NMEA 0183 port of
+    # the in-process autopilot, for the plotter's track sentences (e.g. `tcp:127.0.0.1:10110`, the server's
+    # NMEA 0183 output); `gnss_port` gets a copy of the plant's GNSS sentences (RMC, VTG, GGA, GSA, GSV: the
+    # plotter's position input, e.g. `tcp-server:127.0.0.1:10111` for the server's TCP provider; NMEA 0183
+    # wiring). Both logged in nmea0183.log like the rig's own ports.
+    nav_port: str | None = None
+    gnss_port: str | None = None
 
 
 class Tap:
@@ -259,6 +266,27 @@ class _TappedPort:
         self.port.close()
 
 
+class _GnssCopy:
+    """The plant's sensor port with its GNSS sentences copied to a second port (`StandConfig.gnss_port`)."""
+
+    GNSS = ("RMC", "VTG", "GGA", "GSA", "GSV")
+
+    def __init__(self, port: Any, copy: Any) -> None:
+        self.port = port
+        self.copy = copy
+        self.name = port.name
+        self.read_lines = port.read_lines
+        self.wait_lines = getattr(port, "wait_lines", None)
+
+    def write_line(self, line: str) -> None:
+        self.port.write_line(line)
+        if line[3:6] in self.GNSS:
+            self.copy.write_line(line)
+
+    def close(self) -> None:
+        self.port.close()
+
+
 class StandError(RuntimeError):
     pass
 
@@ -305,6 +333,11 @@ class Stand:
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         if cfg.core_hook is not None and not self.embedded:
             raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
+        if (cfg.nav_port or cfg.gnss_port) and not self.embedded:
+            raise StandError("nav_port / gnss_port need the in-process autopilot (inproc or virtual CAN, "
+                             "local NMEA)")
+        if cfg.gnss_port and cfg.wiring != "n0183":
+            raise StandError("gnss_port needs the NMEA 0183 wiring (the plant's GNSS sentences)")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
         #: an autopilot process in lockstep: the panel kept in step with the ticks (`PlantSession.settle`,
@@ -330,6 +363,10 @@ class Stand:
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             self._ports = [p_sens, a_sens, p_panel, a_panel]
+            if cfg.gnss_port:
+                gnss = _TappedPort(open_line_port(cfg.gnss_port), self.tap)
+                self._ports.append(gnss)
+                p_sens = _GnssCopy(p_sens, gnss)  # type: ignore[assignment]
             settings = None
             boot_alarms = 0
             if cfg.settings_file:
@@ -351,6 +388,9 @@ class Stand:
                 self._plotter_port = _TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap)
                 ap_ports.append(_TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap))
                 self._ports += [self._plotter_port, ap_ports[-1]]
+            if cfg.nav_port:
+                ap_ports.append(_TappedPort(open_line_port(cfg.nav_port), self.tap))
+                self._ports.append(ap_ports[-1])
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=ap_ports, clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)

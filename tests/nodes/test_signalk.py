@@ -14,7 +14,9 @@ the autopilot's HAL (decoded when the HAL decodes track inputs, else counted as 
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import shutil
 import socket
@@ -111,6 +113,11 @@ def _config(folder: Path, fix_port: int) -> None:
             "options": {"logging": False, "type": "NMEA0183",
                         "subOptions": {"type": "tcp", "host": "127.0.0.1", "port": fix_port}}}]}],
     }))
+    # the routes store (the course API's activeRoute takes a route resource): the server's own provider
+    (folder / "plugin-config-data" / "resources-provider.json").write_text(json.dumps({
+        "enabled": True, "configuration": {"standard": {"routes": True, "waypoints": True, "regions": False,
+                                                        "notes": False, "charts": False},
+                                           "path": "./resources"}}))
     (folder / "plugin-config-data" / "sk-to-nmea0183.json").write_text(json.dumps({
         "enabled": True,
         "configuration": {"conversions": [{"sentence": "APB"}, {"sentence": "XTE"}, {"sentence": "RMB"}]}}))
@@ -128,12 +135,14 @@ def _http(method: str, url: str, body: dict | None = None) -> tuple[int, str]:
         return 0, ""
 
 
-@pytest.fixture
-def signalk(tmp_path):  # type: ignore[no-untyped-def]
-    fix = FixSource()
-    http, n0183, tcp = _free_port(), _free_port(), _free_port()
+@contextlib.contextmanager
+def _server(tmp_path: Path, fix_port: int, n0183: int | None = None):  # type: ignore[no-untyped-def]
+    """Signal K server with its GNSS from a TCP server on `fix_port` (its TCP provider connects to it) and
+    its NMEA 0183 output on `n0183` (a free port if None): yields its base URL, the port and the log."""
+    http, tcp = _free_port(), _free_port()
+    n0183 = n0183 or _free_port()
     cfg = tmp_path / "signalk"
-    _config(cfg, fix.port)
+    _config(cfg, fix_port)
     env = {**os.environ, "PORT": str(http), "NMEA0183PORT": str(n0183), "TCPSTREAMPORT": str(tcp),
            "SIGNALK_DISABLE_SERVER_UPDATES": "1", "SKIP_ADMINUI_VERSION_CHECK": "1",
            "EXTERNALHOST": "127.0.0.1"}
@@ -145,7 +154,7 @@ def signalk(tmp_path):  # type: ignore[no-untyped-def]
         _wait("the Signal K server",
               lambda: _http("GET", f"{base}/signalk")[0] == 200 or proc.poll() is not None, 120)
         assert proc.poll() is None, (tmp_path / "signalk.log").read_text()[-2000:]
-        yield {"base": base, "nmea": n0183, "fix": fix, "log": tmp_path / "signalk.log"}
+        yield {"base": base, "nmea": n0183, "log": tmp_path / "signalk.log"}
     finally:
         proc.terminate()
         try:
@@ -154,6 +163,15 @@ def signalk(tmp_path):  # type: ignore[no-untyped-def]
             proc.kill()
             proc.wait(10)
         log.close()
+
+
+@pytest.fixture
+def signalk(tmp_path):  # type: ignore[no-untyped-def]
+    fix = FixSource()
+    try:
+        with _server(tmp_path, fix.port) as sk:
+            yield {**sk, "fix": fix}
+    finally:
         fix.close()
 
 
@@ -221,3 +239,161 @@ def test_signalk_course_api_apb_xte_rmb_reach_the_autopilot(signalk):  # type: i
         watch.close()
         ap_port.close()
         bus.shutdown()
+
+
+# --- the closed loop: Signal K steers the stand's ship onto its route ---------------------------------------
+
+ROUTE_A = (38.0, 5.0)  # the route's first point (the leg's origin) ...
+ROUTE_B = (38.0, 5.2)  # ... and its second, 17.5 km east
+OFF_M = 300.0  # the ship starts this far north of the leg, abeam A, heading east: to port, steer R
+SPEED_UP = 4.0  # ship time runs at most this much faster than the wall clock ...
+STALE_S = 2.5  # ... and waits (the server runs in real time) when the track is this old in ship time
+CONVERGE_S = 480.0  # ship time after track control is engaged by which |XTE| < 30 m
+HOLD_S = 120.0  # ... and stays under it for this long
+
+
+class _Pacer:
+    """Lockstep ticks of the stand against a server that runs in real time: no faster than SPEED_UP x the
+    wall clock, and held while the latest track sentence the autopilot's HAL took is STALE_S of ship time
+    old (the core's position-lost timeout is 5 s) and the server has sent nothing newer: what the core steps
+    on is never older than that however slow the machine. The pacer sees what the server sent on a
+    connection of its own (the autopilot's port is read only by the autopilot, in its ticks: a tick is let
+    through when the server has sent something the autopilot has not read yet). Deadlines in wall time; the
+    only waits are the pacing's."""
+
+    def __init__(self, stand, nmea_port: int) -> None:  # type: ignore[no-untyped-def]
+        self.stand = stand
+        self.watch = open_line_port(f"tcp:127.0.0.1:{nmea_port}")
+        self.wall0 = time.monotonic()
+        self.ship0 = stand.sim_time
+        self.sent_t = -math.inf  # ship time when the server's latest track sentence came (the pacer's view)
+        self.nav_n = 0
+        self.nav_t: float | None = None  # ship time of the latest track sentence the autopilot's HAL took
+        self.gap_s = 0.0  # the largest ship time between two of them while holding
+        self.held_s = 0.0  # wall time held for the server
+
+    def accepted(self) -> int:
+        return int(self.stand.autopilot.latch.accepted["nav"])
+
+    def _look(self, hold: bool) -> None:
+        if any(line[3:6] in ("APB", "RMB", "XTE") for line in self.watch.read_lines()):
+            self.sent_t = self.stand.sim_time
+        n = self.accepted()
+        if n != self.nav_n:
+            if hold and self.nav_t is not None:
+                self.gap_s = max(self.gap_s, self.stand.sim_time - self.nav_t)
+            self.nav_n, self.nav_t = n, self.stand.sim_time
+
+    def run(self, ship_s: float, wall_s: float, until=None, hold: bool = True):  # type: ignore[no-untyped-def]
+        end = self.stand.sim_time + ship_s
+        deadline = time.monotonic() + wall_s
+        while self.stand.sim_time < end:
+            if until is not None and until():
+                return True
+            self._look(hold)
+            now = time.monotonic()
+            if now > deadline:
+                raise AssertionError(f"wall deadline {wall_s:g} s at ship time {self.stand.sim_time:.1f} s")
+            if hold and self.nav_t is not None and self.stand.sim_time - self.nav_t > STALE_S \
+                    and self.sent_t <= self.nav_t:
+                time.sleep(0.005)  # held: the server's next sentence is due (a hold is not made up later)
+                self.held_s += time.monotonic() - now
+                self.wall0 += time.monotonic() - now
+                continue
+            ahead = (self.stand.sim_time - self.ship0) / SPEED_UP - (now - self.wall0)
+            if ahead > 0:
+                time.sleep(min(ahead, 0.02))
+                continue
+            self.stand.tick()
+        return until is None or bool(until())
+
+    def close(self) -> None:
+        self.watch.close()
+
+
+def test_signalk_steers_the_ship_onto_its_route(tmp_path):  # type: ignore[no-untyped-def]
+    """The stand's ship, its GNSS (the plant's RMC/GGA) fed to Signal K's TCP provider; a route of two points
+    given to Signal K's course API (`resources/routes`, then `course/activeRoute` at point 1: the leg A -> B);
+    the server's APB, XTE and RMB (its course provider and `signalk-to-nmea0183`) on the autopilot's NMEA 0183
+    port; the autopilot engaged and put in track control from the panel (127237 Steering Mode 5). The ship
+    starts 300 m to port of the leg: it converges onto it (|XTE| < 30 m, judged from the ship's true position
+    against the geodesic, not from what the server says) and heads for B."""
+    from bus.devices.plotter import inverse, track_fix
+    from stand.rig import Stand, StandConfig
+
+    gnss_port, nav_port = _free_port(), _free_port()
+    lat0 = ROUTE_A[0] + OFF_M / 111_000.0
+    cfg = StandConfig(plant="container", lat=lat0, lon=ROUTE_A[1], heading=math.pi / 2, seed=3,
+                      gnss_port=f"tcp-server:127.0.0.1:{gnss_port}", nav_port=f"tcp:127.0.0.1:{nav_port}",
+                      run_dir=tmp_path / "run")
+    stand = Stand(cfg)
+    try:
+        with _server(tmp_path, gnss_port, nav_port) as sk:
+            base = sk["base"]
+            pace = _Pacer(stand, nav_port)
+            stand.panel.engage()  # heading mode first: the ship holds 090 while Signal K learns where it is
+
+            def position() -> bool:
+                code, text = _http("GET", f"{base}/signalk/v1/api/vessels/self/navigation/position")
+                return code == 200 and "latitude" in text
+
+            assert pace.run(600.0, 120.0, until=position, hold=False), "no vessel position in Signal K"
+            route = {"name": "stand leg", "description": "A -> B",
+                     "feature": {"type": "Feature", "properties": {},
+                                 "geometry": {"type": "LineString",
+                                              "coordinates": [[ROUTE_A[1], ROUTE_A[0]],
+                                                              [ROUTE_B[1], ROUTE_B[0]]]}}}
+            code, text = _http("POST", f"{base}/signalk/v2/api/resources/routes", route)
+            assert code in (200, 201), (code, text, sk["log"].read_text()[-2000:])
+            rid = json.loads(text)["id"]
+            code, text = _http("PUT", f"{base}/signalk/v2/api/vessels/self/navigation/course/activeRoute",
+                               {"href": f"/resources/routes/{rid}", "pointIndex": 1})
+            assert code == 200, text
+            assert pace.run(600.0, 120.0, until=lambda: pace.accepted() >= 3, hold=False), \
+                "no track sentences from Signal K at the autopilot's HAL"
+            fix = track_fix(*ROUTE_A, *ROUTE_B, stand.plant.state.lat, stand.plant.state.lon)
+            assert fix.xte == pytest.approx(-OFF_M, abs=20.0)  # still where it started: 300 m to port
+            hal_xte = stand.autopilot.latch.xte * 0.01
+            assert hal_xte == pytest.approx(fix.xte, abs=20.0)  # what Signal K says agrees
+
+            stand.panel.track()
+            assert pace.run(60.0, 120.0, until=lambda: stand.snapshot()["mode"] == 5), \
+                f"track control not shown: {stand.snapshot()}"
+            t_nav = stand.sim_time
+            rows: list[tuple[float, float]] = []
+
+            def converged() -> bool:
+                s = stand.plant.state
+                rows.append((stand.sim_time, track_fix(*ROUTE_A, *ROUTE_B, s.lat, s.lon).xte))
+                inside = [t for t, x in rows if abs(x) >= 30.0]
+                last_out = inside[-1] if inside else t_nav
+                return stand.sim_time - last_out >= HOLD_S
+
+            ok = pace.run(CONVERGE_S + HOLD_S, 900.0, until=converged)
+            snap = stand.snapshot()
+            out = stand.autopilot.out
+            t_in = max((t for t, x in rows if abs(x) >= 30.0), default=t_nav) - t_nav
+            summary = (f"ship {stand.sim_time - t_nav:.0f} s in NAV, |XTE| < 30 m from {t_in:.0f} s, last "
+                       f"{rows[-1][1]:.1f} m, max over the last {HOLD_S:g} s "
+                       f"{max(abs(x) for t, x in rows if t >= rows[-1][0] - HOLD_S):.1f} m; "
+                       f"held {pace.held_s:.1f} s wall for the server, the longest gap between track "
+                       f"sentences at the HAL {pace.gap_s:.1f} s of ship time; mode {snap['mode']}, "
+                       f"alarms 0x{out.alarms:x} unacked 0x{out.alarms_unacked:x}")
+            print(summary)
+            assert ok and t_in <= CONVERGE_S, summary
+            from firmware.core.io import ALARM_POSITION_LOST
+
+            assert snap["mode"] == 5, summary  # still in track control: never lost the position
+            assert not stand.autopilot.out.alarms_unacked & ALARM_POSITION_LOST, summary
+            s = stand.plant.state
+            _, to_b = inverse(s.lat, s.lon, *ROUTE_B)
+            off = (s.heading - to_b + math.pi) % (2 * math.pi) - math.pi
+            assert abs(off) < math.radians(10.0), (math.degrees(s.heading), math.degrees(to_b))
+            # the sentences it steered on came from Signal K, all parsed: nothing dropped at the HAL
+            c = stand.autopilot.latch.counters()
+            assert c["accepted"]["xte"] > 50 and c["accepted"]["nav"] > 50, c["accepted"]
+            dropped = {k: v for k, v in c["dropped"].items() if k.startswith(("xte", "nav"))}
+            assert not dropped, dropped
+            pace.close()
+    finally:
+        stand.close()
