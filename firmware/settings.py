@@ -6,15 +6,19 @@ Layout (little endian), ``SLOT_SIZE`` bytes per slot, slot A at offset 0 and slo
     4   2  format version (FORMAT_VERSION)
     6   4  sequence number (uint32, +1 per save, serial-number arithmetic decides "newer")
     10  .. the fields of ``Settings`` (FIELDS: name, struct code), then the bank name
-           (BANK_NAME_LEN bytes, UTF-8, NUL padded)
+           (BANK_NAME_LEN bytes, UTF-8, NUL padded; 24 bytes up to version 4)
     ..  4  CRC32 (zlib / IEEE 802.3) of everything before it
 
 Versions: 1 had the fields up to ``two_dof``; 2 appends ``bumpless``; 3 appends ``law``, ``weather`` and
-``gear_rate``; 4 (the present one) appends ``turn_mode`` and ``radius``. An older slot still loads (its CRC
-checked over its own, shorter layout): the fields it lacks take their defaults (``bumpless = 1``, the
-behaviour before the field existed; ``law = 1``: the planned law is the new firmware's default, an upgrade
-brings it; ``weather = 0``; ``gear_rate = 25``; ``turn_mode = 0``, turns at the preset rate of turn as
-before; ``radius = 1852``), and the next save writes version 4.
+``gear_rate``; 4 appends ``turn_mode`` and ``radius``; 5 (the present one) appends NAV mode's ``xte_limit``
+and ``lookahead`` (CMD_SET_XTE_LIMIT, CMD_SET_LOOKAHEAD) and, to stay within the 64-byte slot, keeps 20
+bytes of the bank name instead of 24 (``bank_name``: the shipped banks' names and a bank file's name up to
+20 bytes are whole; a longer one is cut at a character). An older slot still loads (its CRC checked over its
+own, shorter layout): the fields it lacks take their defaults (``bumpless = 1``, the behaviour before the
+field existed; ``law = 1``: the planned law is the new firmware's default, an upgrade brings it;
+``weather = 0``; ``gear_rate = 25``; ``turn_mode = 0``, turns at the preset rate of turn as before;
+``radius = 1852``; ``xte_limit = 50`` m, ``lookahead = 0``: automatic, the core's boot values before they
+were stored), and the next save writes version 5.
 Any other version is rejected like a corrupt slot.
 
 A save writes the slot *not* holding the newest valid copy, completely, then flushes: a kill at any moment
@@ -36,9 +40,9 @@ from pathlib import Path
 from typing import Protocol
 
 MAGIC = b"APST"
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 SLOT_SIZE = 64
-BANK_NAME_LEN = 24
+BANK_NAME_LEN = 20  # version 5; versions 1-4 kept 24 bytes (BANK_LEN_IN_VERSION)
 _HEADER = struct.Struct("<4sHI")
 
 # Every persistent setting: (name, struct code); the index is the identity (append only, as AP_Param).
@@ -57,9 +61,13 @@ FIELDS: tuple[tuple[str, str], ...] = (
     ("gear_rate", "H"),  # 0.1 deg/s: the rudder order moves at most this fast (version 3)
     ("turn_mode", "B"),  # 0 = turns at the preset rate of turn, 1 = at the preset radius (version 4)
     ("radius", "H"),  # m, the preset radius of turn (version 4)
+    ("xte_limit", "H"),  # m, NAV: the cross-track error limit (version 5)
+    ("lookahead", "H"),  # m, NAV: the operator's lookahead, 0 = automatic (version 5)
 )
 # fields per format version (append only: version v has the first FIELDS_IN_VERSION[v] fields)
-FIELDS_IN_VERSION = {1: 8, 2: 9, 3: 12, 4: 14}
+FIELDS_IN_VERSION = {1: 8, 2: 9, 3: 12, 4: 14, 5: 16}
+# the bank name's bytes per format version
+BANK_LEN_IN_VERSION = {1: 24, 2: 24, 3: 24, 4: 24, 5: BANK_NAME_LEN}
 LAW_NAMES = ("paper", "planned")
 TURN_MODE_NAMES = ("rate", "radius")  # turn_mode 0: at the preset rate of turn; 1: at the preset radius
 WEATHER_AUTO = 8
@@ -67,7 +75,7 @@ WEATHER_AUTO = 8
 
 def _body(version: int) -> struct.Struct:
     n = FIELDS_IN_VERSION[version]
-    return struct.Struct("<" + "".join(code for _, code in FIELDS[:n]) + f"{BANK_NAME_LEN}s")
+    return struct.Struct("<" + "".join(code for _, code in FIELDS[:n]) + f"{BANK_LEN_IN_VERSION[version]}s")
 
 
 _BODIES = {v: _body(v) for v in FIELDS_IN_VERSION}
@@ -93,6 +101,8 @@ class Settings:
     gear_rate: int = 25  # 0.1 deg/s (2.5 deg/s, the paper's gear; the mss gear runs at 5 deg/s)
     turn_mode: int = 0  # 0: turns at the preset rate of turn; 1: at the preset radius (U / radius)
     radius: int = 1852  # m (1 NM), the preset radius of turn
+    xte_limit: int = 50  # m, NAV: the cross-track error limit (firmware.core.io XTE_LIMIT_MIN..MAX)
+    lookahead: int = 0  # m, NAV: the operator's lookahead; 0 = automatic (the working point's)
     bank: str = "paper"
 
     def with_changes(self, **kw: int | str) -> Settings:
@@ -166,7 +176,8 @@ def encode_slot(s: Settings, seq: int, version: int = FORMAT_VERSION) -> bytes:
     """One slot image; ``version`` < FORMAT_VERSION writes an older layout (tests of the migration)."""
     body_fmt = _BODIES[version]
     vals = [int(getattr(s, name)) for name, _ in FIELDS[: FIELDS_IN_VERSION[version]]]
-    name = s.bank.encode("utf-8")[:BANK_NAME_LEN]
+    # cut at a character: the name must decode again (a strict UTF-8 decode at load)
+    name = s.bank.encode("utf-8")[: BANK_LEN_IN_VERSION[version]].decode("utf-8", "ignore").encode("utf-8")
     body = _HEADER.pack(MAGIC, version, seq & 0xFFFFFFFF) + body_fmt.pack(*vals, name)
     raw = body + _CRC.pack(zlib.crc32(body) & 0xFFFFFFFF)
     return raw + b"\xff" * (SLOT_SIZE - len(raw))

@@ -230,6 +230,8 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.rot_preset = int(settings.rot)
     cfg.turn_mode = 1 if settings.turn_mode == 1 else 0
     cfg.radius = int(settings.radius)
+    cfg.xte_limit = int(settings.xte_limit)  # NAV (settings format 5); the core clamps at reset
+    cfg.lookahead = int(settings.lookahead)
     cfg.two_dof = 1 if settings.two_dof else 0
     cfg.freeze_window = min(255, _ticks(FREEZE_WINDOW_S, ts))  # a uint8 in C: 250 ticks at Ts = 0.02 s
     cfg.heading_timeout = _ticks(HEADING_TIMEOUT_S, ts)

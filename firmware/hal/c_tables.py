@@ -74,6 +74,9 @@ def render() -> str:
           "/* firmware.settings: the store's layout and defaults */",
           f"#define AP_SET_SLOT_SIZE {fs.SLOT_SIZE}u", f"#define AP_SET_VERSION {fs.FORMAT_VERSION}u",
           f"#define AP_SET_BANK_LEN {fs.BANK_NAME_LEN}u",
+          f"#define AP_SET_BANK_MAX {max(fs.BANK_LEN_IN_VERSION.values())}u",
+          "#define AP_SET_BANK_LEN_IN_VERSION { 0u, " + ", ".join(
+              f"{fs.BANK_LEN_IN_VERSION[v]}u" for v in sorted(fs.BANK_LEN_IN_VERSION)) + " }",
           "#define AP_SET_FIELDS_IN_VERSION { 0u, " + ", ".join(
               f"{fs.FIELDS_IN_VERSION[v]}u" for v in sorted(fs.FIELDS_IN_VERSION)) + " }",
           f"#define AP_SET_N_FIELDS {len(fs.FIELDS)}",

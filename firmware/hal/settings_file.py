@@ -39,6 +39,8 @@ class SettingsFile:
             rot=int(out.rot_preset),
             turn_mode=int(out.turn_mode),
             radius=int(out.radius),
+            xte_limit=int(out.xte_limit),
+            lookahead=int(out.lookahead),
         )
         if new != self.settings:
             self.settings = new

@@ -419,6 +419,41 @@ def test_settings_save_is_the_python_format(lib: Path) -> None:
         py.close()
 
 
+@pytest.mark.parametrize("version,stored,want", [
+    # a version-4 slot (24 bytes of bank name, a 2-byte character across byte 20): the NAV settings take the
+    # core's old boot values and the name is cut before that character
+    (4, fs.DEFAULTS.with_changes(bank="a" * 19 + "\u00e9xy"), (50, 0, "a" * 19)),
+    # a version-5 slot with the NAV settings (an XTE limit under the core's 10 m minimum: clamped at reset)
+    (5, fs.DEFAULTS.with_changes(xte_limit=120, lookahead=900), (120, 900, "paper")),
+    (5, fs.DEFAULTS.with_changes(xte_limit=3, lookahead=0, bank="linearized"), (10, 0, "linearized")),
+])
+def test_settings_nav_fields_and_migration_saved_as_python(lib: Path, version: int, stored: fs.Settings,
+                                                           want: tuple[int, int, str]) -> None:
+    """Settings format 5: the C node boots on the stored XTE limit and lookahead (its Config from them, the
+    core's outputs from its reset) and a save writes them back with the same bytes as the Python node,
+    version 5 (a version-4 store migrates)."""
+    nv = slot_bytes(stored, 5, version) + b"\xff" * fs.SLOT_SIZE
+    batches = boot_batches()
+    for k in range(1, 8):
+        b = [(fid(3, 126992, 12), enc(126992, sid=1, date=1, time=k * 1000))]
+        if k == 4:
+            b = [(fid(2, 127237, PANEL_ADDRESS), f)
+                 for f in split_frames(enc(127237, rudderLimit=2500), 0)] + b
+        batches.append(b)
+    c, py = pair(nv=nv, names=[PANEL])
+    try:
+        r = c_node.compare(batches, c, py)
+        assert r.mismatches == [] and r.counter_mismatches() == []
+        assert c.nv() == py.nv()
+        assert c.nv()[fs.SLOT_SIZE + 4: fs.SLOT_SIZE + 6] == b"\x05\x00"
+        got = fs.decode_slot(c.nv()[fs.SLOT_SIZE:])
+        assert got is not None and got[0].rudder_limit == 2500
+        assert (got[0].xte_limit, got[0].lookahead, got[0].bank) == want
+    finally:
+        c.close()
+        py.close()
+
+
 @pytest.mark.parametrize("keep", [0, 1, 4, 10, 30, 58, 59, 62, 63, 64])
 def test_settings_torn_write_survived(lib: Path, keep: int) -> None:
     """Power cut in the middle of the save (the slot written only up to `keep` bytes): at the next boot

@@ -160,7 +160,7 @@ def test_version_1_slot_still_loads_with_bumpless_default() -> None:
     assert r.settings == old and r.settings.bumpless == 1  # the behaviour before the field existed
     # the next save writes the present version into the other slot, the v1 slot stays as the older copy
     assert store.save(r.settings.with_changes(bumpless=0)) == 1
-    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x04\x00"
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little") == b"\x05\x00"
     r2 = S.SettingsStore(ee).load()
     assert r2.valid_slots == 2 and r2.slot == 1 and r2.settings.bumpless == 0
 
@@ -232,7 +232,7 @@ def test_version_3_slot_migrates_to_version_4_turning_at_the_preset_rate() -> No
     store.save(r.settings.with_changes(turn_mode=1, radius=2500))
     r2 = S.SettingsStore(ee).load()
     assert r2.slot == 1 and (r2.settings.turn_mode, r2.settings.radius) == (1, 2500)
-    assert ee.read(S.SLOT_SIZE + 4, 2) == b"\x04\x00"
+    assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little")
 
 
 def test_turn_mode_and_radius_saved_from_the_core_outputs(tmp_path: Path) -> None:
@@ -262,3 +262,65 @@ def test_law_and_weather_reach_the_config() -> None:
     cfg = design_for("paper", settings=S.DEFAULTS.with_changes(law=0, weather=8, gear_rate=50)).config
     assert cfg.law == io.LAW_PAPER and cfg.weather == io.WEATHER_AUTO
     assert abs(cfg.order_rate - 2 * design_for("paper").config.order_rate) <= 1
+
+
+def test_version_4_slot_migrates_to_version_5_with_the_nav_settings() -> None:
+    """Version 5 appends xte_limit and lookahead and keeps 20 bytes of the bank name (24 before): a version-4
+    slot loads with the core's old boot values (50 m, automatic lookahead) and its whole name; the next save
+    writes version 5, the name cut at a character (a 2-byte character across byte 20 is left out whole)."""
+    name = "a" * 19 + "\u00e9xy"  # 23 bytes: the e-acute's two bytes are the 20th and 21st
+    old = S.DEFAULTS.with_changes(rudder_limit=1500, turn_mode=1, radius=900, bank=name)
+    raw = S.encode_slot(old, 11, version=4)
+    assert raw[4:6] == b"\x04\x00" and len(raw) == S.SLOT_SIZE
+    ee = S.MemEeprom()
+    ee.write(0, raw)
+    store = S.SettingsStore(ee)
+    r = store.load()
+    assert not r.corrupt and r.seq == 11 and r.settings == old
+    assert (r.settings.xte_limit, r.settings.lookahead) == (50, 0)
+    assert store.save(r.settings.with_changes(xte_limit=120, lookahead=900)) == 1
+    assert ee.read(S.SLOT_SIZE + 4, 2) == b"\x05\x00"
+    r2 = S.SettingsStore(ee).load()
+    assert r2.slot == 1 and r2.seq == 12 and not r2.corrupt
+    assert (r2.settings.xte_limit, r2.settings.lookahead, r2.settings.radius) == (120, 900, 900)
+    assert r2.settings.bank == "a" * 19  # cut before the character that did not fit
+    assert S.bank_name("fixed-unom-sea4.toml") == "fixed-unom-sea4.toml"  # 20 bytes: whole
+
+
+def test_version_5_layout_fits_the_slot() -> None:
+    raw = S.encode_slot(S.DEFAULTS.with_changes(xte_limit=10000, lookahead=65535, bank="b" * 30), 1)
+    used = S._HEADER.size + S._BODY.size + 4
+    assert used <= S.SLOT_SIZE == 64 and raw[used:] == b"\xff" * (S.SLOT_SIZE - used)
+    got = S.decode_slot(raw)
+    assert got is not None and got[0].lookahead == 65535 and got[0].bank == "b" * S.BANK_NAME_LEN
+
+
+def test_xte_limit_and_lookahead_saved_from_the_core_and_restored_at_boot(tmp_path: Path) -> None:
+    """CMD_SET_XTE_LIMIT / CMD_SET_LOOKAHEAD mark the settings dirty; the node saves them like the others and
+    the next boot's configuration starts with them (the core's outputs show them after reset)."""
+    from firmware.core import autopilot
+    from firmware.design.config import design_for
+    from firmware.hal.settings_file import SettingsFile
+
+    sf = SettingsFile(tmp_path / "settings.bin")
+    d = design_for("paper")
+    st, inp, out = State(), Inputs(), Outputs()
+    autopilot.reset(d.config, st, 0)
+    step(d.config, st, inp, out)
+    assert (out.xte_limit, out.lookahead) == (50, 0)
+    inp.cmd, inp.cmd_arg = io.CMD_SET_XTE_LIMIT, 120
+    step(d.config, st, inp, out)
+    assert out.settings_dirty == 1 and out.xte_limit == 120
+    sf.save_from(out)
+    inp.cmd, inp.cmd_arg = io.CMD_SET_LOOKAHEAD, 900
+    step(d.config, st, inp, out)
+    assert out.settings_dirty == 1 and out.lookahead == 900
+    sf.save_from(out)
+    r = SettingsFile(tmp_path / "settings.bin")
+    assert (r.settings.xte_limit, r.settings.lookahead) == (120, 900) and not r.corrupt
+    d2 = design_for("paper", settings=r.settings)
+    assert (d2.config.xte_limit, d2.config.lookahead) == (120, 900)
+    st2, inp2, out2 = State(), Inputs(), Outputs()
+    autopilot.reset(d2.config, st2, 0)
+    step(d2.config, st2, inp2, out2)
+    assert (out2.xte_limit, out2.lookahead) == (120, 900)

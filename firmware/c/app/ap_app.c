@@ -67,7 +67,8 @@ static void realtime_clock(void)
  * the image's: `autopilot export-c` builds another; Settings.beta and .bank are kept, not applied) */
 static void config_from(const ap_settings_t *s)
 {
-    enum { RL, OHL, OHD, BETA, HYST, DWELL, ROT, TWO_DOF, BUMPLESS, LAW, WEATHER, GEAR, TURN_MODE, RADIUS };
+    enum { RL, OHL, OHD, BETA, HYST, DWELL, ROT, TWO_DOF, BUMPLESS, LAW, WEATHER, GEAR, TURN_MODE, RADIUS,
+           XTE_LIMIT, LOOKAHEAD };
     static const int32_t defaults[AP_SET_N_FIELDS] = AP_SET_DEFAULTS;
     uint32_t dwell100;
     cfg = ap_config_default_table;
@@ -88,6 +89,8 @@ static void config_from(const ap_settings_t *s)
     cfg.rot_preset = s->v[ROT];
     cfg.turn_mode = s->v[TURN_MODE] == 1 ? 1u : 0u;
     cfg.radius = (uint16_t)s->v[RADIUS];
+    cfg.xte_limit = (uint16_t)s->v[XTE_LIMIT]; /* settings format 5; the core clamps at reset */
+    cfg.lookahead = (uint16_t)s->v[LOOKAHEAD];
     cfg.two_dof = s->v[TWO_DOF] ? 1u : 0u;
     cfg.law = s->v[LAW] ? 1u : 0u;
     cfg.weather = (uint8_t)(s->v[WEATHER] < 0 ? 0 : (s->v[WEATHER] > 8 ? 8 : s->v[WEATHER]));

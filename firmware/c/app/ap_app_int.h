@@ -120,7 +120,7 @@ extern uint8_t ap_in_unknown_source;
 /* ---- ap_settings.c: firmware/settings.py ---- */
 typedef struct {
     int32_t v[AP_SET_N_FIELDS];
-    uint8_t bank[AP_SET_BANK_LEN];
+    uint8_t bank[AP_SET_BANK_MAX]; /* the longest of any version's (24 up to version 4, 20 in 5) */
 } ap_settings_t;
 /* 1 when no valid slot was found (the defaults are in *s) */
 int ap_settings_load(ap_settings_t *s);

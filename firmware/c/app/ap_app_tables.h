@@ -67,14 +67,16 @@
 
 /* firmware.settings: the store's layout and defaults */
 #define AP_SET_SLOT_SIZE 64u
-#define AP_SET_VERSION 4u
-#define AP_SET_BANK_LEN 24u
-#define AP_SET_FIELDS_IN_VERSION { 0u, 8u, 9u, 12u, 14u }
-#define AP_SET_N_FIELDS 14
+#define AP_SET_VERSION 5u
+#define AP_SET_BANK_LEN 20u
+#define AP_SET_BANK_MAX 24u
+#define AP_SET_BANK_LEN_IN_VERSION { 0u, 24u, 24u, 24u, 24u, 20u }
+#define AP_SET_FIELDS_IN_VERSION { 0u, 8u, 9u, 12u, 14u, 16u }
+#define AP_SET_N_FIELDS 16
 /* per field: size in bytes, signed; in the order of firmware.settings.FIELDS */
-#define AP_SET_FIELD_ROWS { {2u, 1u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {4u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {2u, 0u}, {1u, 0u}, {2u, 0u} }
-#define AP_SET_FIELD_NAMES { "rudder_limit", "off_heading_limit", "off_heading_delay", "beta", "hysteresis", "dwell", "rot", "two_dof", "bumpless", "law", "weather", "gear_rate", "turn_mode", "radius" }
-#define AP_SET_DEFAULTS { 3491, 1745, 100, 0, 20, 100, 167552, 1, 1, 1, 0, 25, 0, 1852 }
+#define AP_SET_FIELD_ROWS { {2u, 1u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {4u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {2u, 0u}, {1u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u} }
+#define AP_SET_FIELD_NAMES { "rudder_limit", "off_heading_limit", "off_heading_delay", "beta", "hysteresis", "dwell", "rot", "two_dof", "bumpless", "law", "weather", "gear_rate", "turn_mode", "radius", "xte_limit", "lookahead" }
+#define AP_SET_DEFAULTS { 3491, 1745, 100, 0, 20, 100, 167552, 1, 1, 1, 0, 25, 0, 1852, 50, 0 }
 #define AP_SET_DEFAULT_BANK "paper"
 /* the order's rate limit from Settings.gear_rate (firmware.design.config: radians(g / 10) * ts *
  * FINE_PER_RAD): g * ts_ms * AP_ORDER_RATE_K24 >> 24, rounded */

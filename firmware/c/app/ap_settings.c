@@ -7,6 +7,7 @@
 
 static const struct { uint8_t size; uint8_t is_signed; } fields[AP_SET_N_FIELDS] = AP_SET_FIELD_ROWS;
 static const uint8_t fields_in_version[AP_SET_VERSION + 1u] = AP_SET_FIELDS_IN_VERSION;
+static const uint8_t bank_in_version[AP_SET_VERSION + 1u] = AP_SET_BANK_LEN_IN_VERSION;
 static const int32_t defaults[AP_SET_N_FIELDS] = AP_SET_DEFAULTS;
 
 static int8_t cur_slot = -1;
@@ -42,7 +43,7 @@ void ap_settings_defaults(ap_settings_t *s)
     for (i = 0u; i < AP_SET_N_FIELDS; ++i) {
         s->v[i] = defaults[i];
     }
-    for (i = 0u; i < AP_SET_BANK_LEN; ++i) {
+    for (i = 0u; i < AP_SET_BANK_MAX; ++i) {
         s->bank[i] = i < sizeof bank - 1u ? (uint8_t)bank[i] : 0u;
     }
 }
@@ -53,14 +54,19 @@ static unsigned body_size(unsigned version)
     for (i = 0u; i < fields_in_version[version]; ++i) {
         n += fields[i].size;
     }
-    return n + AP_SET_BANK_LEN;
+    return n + bank_in_version[version];
 }
 
 int ap_settings_encode_slot(const ap_settings_t *s, uint32_t seq, uint8_t *slot)
 {
-    unsigned i, k, pos = 10u;
+    unsigned i, k, pos = 10u, n = AP_SET_BANK_LEN;
     for (i = 0u; i < AP_SET_SLOT_SIZE; ++i) {
         slot[i] = 0xFFu;
+    }
+    /* the name cut at a character (Python: encode()[:n].decode("utf-8", "ignore")): a name loaded from an
+     * older version's longer field may have a character across the cut */
+    while (n > 0u && n < AP_SET_BANK_MAX && (s->bank[n] & 0xC0u) == 0x80u) {
+        n--; /* the byte past the cut continues a character: the cut goes before its lead byte */
     }
     slot[0] = 'A';
     slot[1] = 'P';
@@ -75,7 +81,7 @@ int ap_settings_encode_slot(const ap_settings_t *s, uint32_t seq, uint8_t *slot)
         }
     }
     for (i = 0u; i < AP_SET_BANK_LEN; ++i) {
-        slot[pos++] = s->bank[i];
+        slot[pos++] = i < n ? s->bank[i] : 0u;
     }
     ap_put_u32(slot + pos, ap_crc32(slot, pos));
     return (int)(pos + 4u);
@@ -148,7 +154,7 @@ int ap_settings_decode_slot(const uint8_t *slot, ap_settings_t *s, uint32_t *seq
     if (n_body + 4u > AP_SET_SLOT_SIZE || ap_crc32(slot, n_body) != ap_get_u32(slot + n_body)) {
         return 0;
     }
-    if (!utf8_ok(slot + n_body - AP_SET_BANK_LEN, AP_SET_BANK_LEN)) {
+    if (!utf8_ok(slot + n_body - bank_in_version[version], bank_in_version[version])) {
         return 0;
     }
     ap_settings_defaults(s);
@@ -163,8 +169,8 @@ int ap_settings_decode_slot(const uint8_t *slot, ap_settings_t *s, uint32_t *seq
             s->v[i] = (int32_t)v; /* the 32-bit rate of turn above 2^31 wraps, as the core's int32 would */
         }
     }
-    for (i = 0u; i < AP_SET_BANK_LEN; ++i) {
-        s->bank[i] = slot[pos++];
+    for (i = 0u; i < AP_SET_BANK_MAX; ++i) {
+        s->bank[i] = i < bank_in_version[version] ? slot[pos++] : 0u;
     }
     *seq = ap_get_u32(slot + 6);
     return 1;
@@ -204,7 +210,7 @@ int ap_settings_load(ap_settings_t *s)
 
 /* the field indexes of the runtime settings (firmware.settings.FIELDS) */
 enum { F_RUDDER_LIMIT = 0, F_OFF_HEADING_LIMIT = 1, F_OFF_HEADING_DELAY = 2, F_ROT = 6, F_TURN_MODE = 12,
-       F_RADIUS = 13 };
+       F_RADIUS = 13, F_XTE_LIMIT = 14, F_LOOKAHEAD = 15 };
 
 int ap_settings_save_from(ap_settings_t *s, const ap_outputs_t *out)
 {
@@ -219,6 +225,8 @@ int ap_settings_save_from(ap_settings_t *s, const ap_outputs_t *out)
     n.v[F_ROT] = out->rot_preset;
     n.v[F_TURN_MODE] = out->turn_mode;
     n.v[F_RADIUS] = out->radius;
+    n.v[F_XTE_LIMIT] = out->xte_limit;
+    n.v[F_LOOKAHEAD] = out->lookahead;
     for (i = 0u; i < AP_SET_N_FIELDS; ++i) {
         changed |= n.v[i] != s->v[i];
     }
