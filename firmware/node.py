@@ -349,6 +349,9 @@ class AutopilotNode:
             self._status_acc -= STATUS_PERIOD_MS
             hv = bool(out.status & core_io.STATUS_HEADING_VALID)
             n2k.send_payload(127237, outputs.htc_status_payload(out, self.latch.heading, hv))
+            wide = outputs.alarms_payload(out)  # NAV's alarm bits 8-13: 65302 just before the 65300
+            if wide is not None:
+                n2k.send_payload(proprietary.ALARMS_PGN, wide, prio=proprietary.PRIORITY)
             n2k.send_payload(proprietary.STATUS_PGN, outputs.status_ext_payload(out),
                              prio=proprietary.PRIORITY)
         if self.nmea_out:

@@ -251,7 +251,7 @@ class PanelWatch:
 
     def __init__(self, panel: Any, alarm_names: dict[int, str], *, ts: float, lockstep: bool,
                  sim_time: Any) -> None:
-        from bus.n2k.proprietary import STATUS_PGN, decode_status
+        from bus.n2k.proprietary import ALARMS_PGN, STATUS_PGN, WideAlarms, decode_status
 
         self.panel = panel
         self.alarm_names = alarm_names
@@ -260,6 +260,8 @@ class PanelWatch:
         self.sim_time = sim_time
         self._status_pgn = STATUS_PGN
         self._decode = decode_status
+        self._alarms_pgn = ALARMS_PGN
+        self._wide = WideAlarms()  # 65302 before a 65300: NAV's alarm bits 8-13
         self.answers = 0  # the autopilot's 127245 frames seen: its lockstep steps
         self.frames = 0
         self.alarm_frames: Counter[str] = Counter()
@@ -270,14 +272,14 @@ class PanelWatch:
 
     def names(self, bits: int) -> list[str]:
         return [name for bit, name in sorted(self.alarm_names.items()) if bits & bit] + \
-            [f"bit{b}" for b in range(8) if bits & (1 << b) and (1 << b) not in self.alarm_names]
+            [f"bit{b}" for b in range(16) if bits & (1 << b) and (1 << b) not in self.alarm_names]
 
     def on_frame(self, msg: can.Message) -> None:
         aid = msg.arbitration_id
         pgn = ids.pgn_of(aid)
         if not msg.is_extended_id or ids.is_pdu1(pgn):
             return  # the status frames are PDU2
-        if pgn != 127245 and pgn != self._status_pgn:
+        if pgn != 127245 and pgn != self._status_pgn and pgn != self._alarms_pgn:
             return
         ap = self.panel.autopilot_address()
         if ap is None or aid & 0xFF != ap:
@@ -285,9 +287,13 @@ class PanelWatch:
         if pgn == 127245:
             self.answers += 1
             return
-        d = self._decode(bytes(msg.data))
-        if d is None:
+        if pgn == self._alarms_pgn:
+            self._wide.alarms(bytes(msg.data))
             return
+        dec = self._decode(bytes(msg.data))
+        if dec is None:
+            return
+        d = self._wide.status(dec)
         self.frames += 1
         t = max(0, self.answers - 1) * self.ts if self.lockstep else self.sim_time()
         for name in self.names(d["alarms"]):

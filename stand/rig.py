@@ -811,7 +811,7 @@ def _acceptance(pgns: set[int]) -> Any:
 # what each in-process handle needs (hardware-style acceptance filters; the tap sees every frame anyway)
 _ACCEPT = {
     "plant": _acceptance({127245}),
-    "panel": _acceptance({127237, 65300}),
+    "panel": _acceptance({127237, 65300, 65302}),
 }
 
 

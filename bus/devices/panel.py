@@ -138,6 +138,7 @@ class BridgePanel:
         self.via = via
         self.status: PanelStatus = {}
         self.ext: PanelExt = {}
+        self._wide = proprietary.WideAlarms()  # 65302: NAV's alarm bits 8-13 into `ext`
         self.rudder_order: float | None = None
         self.status_frames = 0
         self.ext_frames = 0
@@ -458,11 +459,13 @@ class BridgePanel:
                     "off_heading_exceeded": r["offHeadingLimitExceeded"] == 1,
                     "vessel_heading": None if r["vesselHeading"] == U16_NA else r["vesselHeading"] * _RES,
                 }
+            elif pgn == proprietary.ALARMS_PGN:
+                self._wide.alarms(m.payload)
             elif pgn == proprietary.STATUS_PGN:
                 dec = proprietary.decode_status(m.payload)
                 if dec is None:
                     continue
-                d: PanelExt = {**dec}
+                d: PanelExt = {**self._wide.status(dec)}
                 self.ext_frames += 1
                 if self.keep_history and (not self.ext or d["controller"] != self.ext.get("controller")
                                           or d["mode"] != self.ext.get("mode")):

@@ -17,8 +17,9 @@ Rules (canboat and the NMEA 2000 practice, see ``shared/reference/nmea2000.md`` 
 Sentinels of a NUMBER field of 4 bits or more: max = not available, max - 1 = error (out of range),
 max - 2 = reserved; see `na_value`, `error_value`, `max_valid`.
 
-`PGNS` holds standard PGNs only (checked against canboat). The project's two proprietary PGNs (65300
-autopilot status extension, 65301 autopilot command: Proprietary B, single frame) are `PgnDef` rows too, in
+`PGNS` holds standard PGNs only (checked against canboat). The project's proprietary PGNs (65300
+autopilot status extension, 65301 autopilot command, 65302 autopilot alarms in 16 bits: Proprietary B, single
+frame) are `PgnDef` rows too, in
 `PROPRIETARY`: a proprietary PGN means something only with its header's manufacturer code, so they are kept
 apart from the table the tools decode for any sender; check `proprietary_header_ok` first. Their alarm bits
 are named in `BITLOOKUPS["STEERING_STAND_ALARM"]`; `firmware/hal/steering_stand.dbc` describes the same
@@ -49,6 +50,7 @@ __all__ = [
     "PROPRIETARY",
     "BITLOOKUPS",
     "STATUS_EXT_PGN",
+    "ALARMS_PGN",
     "COMMAND_PGN",
     "CMD_ACK",
     "CMD_CHANGE_HEADING",
@@ -526,6 +528,8 @@ PGNS: Final[dict[int, PgnDef]] = {d.pgn: d for d in _TABLE}
 
 STATUS_EXT_PGN: Final = 65300  #: autopilot status extension (autopilot -> all), with every 127237
 COMMAND_PGN: Final = 65301  #: autopilot command (bridge panel -> autopilot)
+#: autopilot alarms, 16 bits (autopilot -> all): before its 65300 while an alarm bit >= 8 is set (NAV)
+ALARMS_PGN: Final = 65302
 CMD_ACK: Final = 1  #: 65301 command: acknowledge the alarms
 CMD_CHANGE_HEADING: Final = 2  #: 65301 command: change the heading to steer by `arg`
 CMD_TRIAL: Final = 3  #: 65301 command: start the sea trial (TRIAL mode), `arg` its amplitude (0: default)
@@ -557,6 +561,12 @@ _PROPRIETARY_TABLE: tuple[PgnDef, ...] = (
         _l("command", 16, 8, "STEERING_STAND_COMMAND", "Command"),
         _n("arg", 24, 16, S, 0.0001, RAD, "Argument"),
         _r("reserved5", 40, 24),
+    ), 8, priority=3),
+    PgnDef(ALARMS_PGN, "steeringStandAutopilotAlarms", "steering-stand: Autopilot alarms (16 bits)", (
+        *_header(),
+        _b("alarms", 16, 16, "STEERING_STAND_ALARM", "Alarms"),  # all 16 bits of 65300's alarms
+        _b("alarmsUnacked", 32, 16, "STEERING_STAND_ALARM", "Alarms unacknowledged"),
+        _r("reserved4", 48, 16),
     ), 8, priority=3),
 )
 

@@ -238,6 +238,7 @@ class Comparison:
     mismatches: list[str] = field(default_factory=list)
     counters_c: dict[str, int] = field(default_factory=dict)
     counters_py: dict[str, int] = field(default_factory=dict)
+    pgns: dict[int, int] = field(default_factory=dict)  # frames per PGN the Python node sent
 
     def counter_mismatches(self) -> list[str]:
         """Counters that differ (each C counter against the Python one of its name, and every Python
@@ -275,6 +276,9 @@ def compare(batches: Sequence[Sequence[Frame]], c: Any, py: Any, *, limit: int =
 
 def _cmp(res: Comparison, i: int, tc: list[Frame], tp: list[Frame], limit: int) -> None:
     res.frames += len(tp)
+    for aid, _ in tp:
+        pgn = (aid >> 8) & 0x3FFFF
+        res.pgns[pgn] = res.pgns.get(pgn, 0) + 1
     res.orders += sum(1 for aid, _ in tp if (aid >> 8) & 0x3FFFF == 127245)
     if tc == tp:
         return

@@ -54,6 +54,7 @@ def render() -> str:
           f"#define AP_PRIO_RUDDER {pgns.PGNS[127245].priority}u",
           f"#define AP_PRIO_HTC {pgns.PGNS[127237].priority}u",
           f"#define AP_PRIO_STATUS_EXT {pgns.PROPRIETARY[pgns.STATUS_EXT_PGN].priority}u",
+          f"#define AP_PRIO_ALARMS {pgns.PROPRIETARY[pgns.ALARMS_PGN].priority}u",
           f"#define AP_PROPRIETARY_HEADER {pgns.PROPRIETARY_HEADER}u", "",
           "/* the autopilot's NAME (bus.n2k.claim: make_name(\"autopilot\", unique)) */",
           f"#define AP_NAME_MANUFACTURER {PLACEHOLDER_MANUFACTURER}u",

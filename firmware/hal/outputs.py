@@ -12,7 +12,8 @@ NMEA 2000 (through the autopilot's `N2kNode`):
   exceeded, off-heading limit and whether it is exceeded, rate-of-turn order (the preset rate), vessel
   heading.
 * 65300 proprietary status extension with every 127237 (active controller, alarms, setpoint, switch
-  counter; `bus.n2k.proprietary`, described in `steering_stand.dbc`).
+  counter; `bus.n2k.proprietary`, described in `steering_stand.dbc`); just before it, while an alarm bit
+  above 7 (NAV's) is set, 65302 with both alarm sets in 16 bits.
 
 NMEA 0183 (talker AG, autopilot general): HTD once a second; ALR for each alarm when its state changes
 (condition or acknowledgement); TXT for boot and notices.
@@ -86,6 +87,14 @@ def htc_status_payload(out: Any, heading: int | None, heading_valid: bool) -> by
         "vesselHeading": heading if (heading_valid and heading is not None) else wire.U16_NA,
     }
     return _HTC.encode(f)
+
+
+def alarms_payload(out: Any) -> bytes | None:
+    """65302 (both alarm sets in 16 bits) when 65300's 8 bits cannot say them (`proprietary.alarms_wide`),
+    else None: sent just before the 65300."""
+    if not proprietary.alarms_wide(out.alarms, out.alarms_unacked):
+        return None
+    return proprietary.encode_alarms(out.alarms, out.alarms_unacked)
 
 
 def status_ext_payload(out: Any) -> bytes:

@@ -657,3 +657,5 @@ def test_track_inputs_same_frames_and_drop_counters(lib: Path, seed: int) -> Non
               "xte.stale", "nav.na", "nav.error", "nav.reference", "nav.stale", "n2k.decode_errors"):
         assert c.get(k, 0) > 0, k
     assert c["node.msg_queue_full"] == 0 and c["n2k.fp_pool_full"] == 0
+    # NAV's alarms (bits 8-13: course difference, position lost, ...) reach the wire in 65302, the same bytes
+    assert r.pgns.get(65302, 0) > 0 and r.pgns.get(65300, 0) > r.pgns[65302], r.pgns

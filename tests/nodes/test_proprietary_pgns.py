@@ -72,6 +72,32 @@ def test_alarm_bit_names_are_the_core_alarm_bits():
     for f in ("alarms", "alarmsUnacked"):
         fd = pgns.PROPRIETARY[pgns.STATUS_EXT_PGN].field(f)
         assert fd.kind == pgns.BITLOOKUP and fd.lookup == "STEERING_STAND_ALARM"
-        # 65300 carries the first 8 bits (the heading mode's and the cross-track limit); the NAV mode's others
-        # travel in ALR (outputs.AlarmTracker: any bit) until 65300 gets a second page (issue 19)
+        # 65300 carries the first 8 bits (the heading mode's and the cross-track limit); 65302 all 16
         assert fd.length == 8 and min(names) == 0 and max(names) < 16
+        wide = pgns.PROPRIETARY[pgns.ALARMS_PGN].field(f)
+        assert wide.kind == pgns.BITLOOKUP and wide.lookup == "STEERING_STAND_ALARM" and wide.length == 16
+
+
+def test_65302_decodes_with_cantools_and_merges_into_65300(db):
+    """NAV's alarm bits 8-13 reach the wire: 65302 carries both sets in 16 bits; a reader (`WideAlarms`)
+    takes bits 8-15 for a 65300 from the 65302 received since the previous 65300, none: zero."""
+    al = core_io.ALARM_POSITION_LOST | core_io.ALARM_XTE
+    un = al | core_io.ALARM_WHEEL_OVER
+    assert status_pgn.alarms_wide(al, un) and not status_pgn.alarms_wide(0xFF, 0x80)
+    payload = status_pgn.encode_alarms(al, un)
+    v = db.get_message_by_name("AutopilotAlarms").decode(payload, decode_choices=False)
+    assert (v["alarms"], v["alarmsUnacked"], v["manufacturerCode"]) == (al, un, 2000)
+    assert status_pgn.decode_alarms(payload) == {"alarms": al, "alarmsUnacked": un}
+    assert status_pgn.decode_alarms(bytes([0x01, 0x00]) + payload[2:]) is None  # another manufacturer's
+    wide = status_pgn.WideAlarms()
+    st = status_pgn.decode_status(status_pgn.encode_status(5, 1, al, un, 0, 0))
+    assert st is not None and (st["alarms"], st["alarmsUnacked"]) == (al & 0xFF, un & 0xFF)  # old readers
+    wide.alarms(payload)
+    got = wide.status(st)
+    assert (got["alarms"], got["alarmsUnacked"]) == (al, un)
+    got = wide.status(st)  # the next cycle without a 65302: bits 8-15 clear
+    assert (got["alarms"], got["alarmsUnacked"]) == (al & 0xFF, un & 0xFF)
+    from bus.sniff import layout_of
+
+    row = layout_of(pgns.ALARMS_PGN, payload)  # `stand sniff` decodes it as ours
+    assert row is not None and row.decode(payload)["alarms"] == al

@@ -41,3 +41,44 @@ def test_gnss_copy_and_nav_port_reach_the_outside_and_the_hal(tmp_path):  # type
 def test_gnss_copy_needs_the_nmea0183_wiring():
     with pytest.raises(StandError, match="gnss_port"):
         Stand(StandConfig(wiring="n2k", gnss_port="local:nowhere"))
+
+
+def test_nav_alarm_bits_reach_the_panel_over_65302(tmp_path):  # type: ignore[no-untyped-def]
+    """NAV mode's alarms are bits 8-13: 65300's 8-bit alarm bytes cannot hold them, 65302 does. The plotter
+    falls silent in NAV: position lost (bit 10): the autopilot back in heading mode and the panel, reading
+    the bus only, sees the alarm unacknowledged (before 65302 it saw nothing)."""
+    from firmware.core import io as core_io
+
+    nname = f"nav2-{os.getpid()}"
+    plotter = open_line_port(f"local:{nname}")
+    stand = Stand(StandConfig(lat=38.0, lon=5.0, heading=math.pi / 2, nav_port=f"local:{nname}",
+                              run_dir=tmp_path))
+    try:
+        def feed() -> None:
+            plotter.write_line(nmea0183.xte(-20.0))
+            plotter.write_line(nmea0183.rmb(-20.0, origin_id="A", dest_id="B", dest_lat=38.0, dest_lon=5.2,
+                                            range_m=17_000.0, bearing_to_dest=math.pi / 2,
+                                            closing_velocity=7.0, arrived=False))
+
+        stand.panel.engage()
+        for _ in range(20):
+            feed()
+            stand.tick()
+        stand.panel.track()
+        for _ in range(30):
+            feed()
+            stand.tick()
+        assert stand.snapshot()["mode"] == core_io.MODE_NAV
+        for _ in range(80):  # 8 s without the plotter (the position-lost timeout is 5 s)
+            stand.tick()
+        snap = stand.snapshot()
+        assert snap["mode"] in (core_io.MODE_AUTO, core_io.MODE_TURN)  # heading mode again
+        assert stand.autopilot.out.alarms_unacked & core_io.ALARM_POSITION_LOST
+        assert snap["alarms_unacked"] & core_io.ALARM_POSITION_LOST, snap
+        stand.panel.ack()
+        for _ in range(10):
+            stand.tick()
+        assert not stand.snapshot()["alarms_unacked"] & core_io.ALARM_POSITION_LOST
+    finally:
+        stand.close()
+        plotter.close()

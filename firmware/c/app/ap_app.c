@@ -236,13 +236,29 @@ static void send_status(void)
     (void)ap_n2k_send_payload(PGN_HTC, p, 21u, AP_PRIO_HTC);
 }
 
+/* bus/n2k/proprietary.py encode_alarms: 65302, the 16-bit alarm sets, just before 65300 while a bit above 7
+ * is set in either (alarms_wide) */
+static void send_alarms(void)
+{
+    uint8_t p[8];
+    if (((out.alarms | out.alarms_unacked) & 0xFF00u) == 0u) {
+        return;
+    }
+    ap_put_u16(p, AP_PROPRIETARY_HEADER);
+    ap_put_u16(p + 2, out.alarms);
+    ap_put_u16(p + 4, out.alarms_unacked);
+    p[6] = 0xFFu;
+    p[7] = 0xFFu;
+    (void)ap_n2k_send_payload(PGN_ALARMS, p, 8u, AP_PRIO_ALARMS);
+}
+
 /* bus/n2k/proprietary.py encode_status */
 static void send_status_ext(void)
 {
     uint8_t p[8];
     ap_put_u16(p, AP_PROPRIETARY_HEADER);
     p[2] = (uint8_t)((out.mode & 0xFu) | ((out.controller & 0xFu) << 4));
-    p[3] = (uint8_t)(out.alarms & 0xFFu); /* cut to the field, as encode_status (the NAV bits 8-13 do not fit) */
+    p[3] = (uint8_t)(out.alarms & 0xFFu); /* cut to the field, as encode_status (bits 8-15: 65302) */
     p[4] = (uint8_t)(out.alarms_unacked & 0xFFu);
     ap_put_u16(p + 5, out.setpoint);
     p[7] = (uint8_t)((uint32_t)out.switches & 0xFFu);
@@ -277,6 +293,7 @@ static void step(void)
     if (status_acc >= AP_STATUS_PERIOD_MS) {
         status_acc -= AP_STATUS_PERIOD_MS;
         send_status();
+        send_alarms();
         send_status_ext();
     }
     if (out.settings_dirty) {

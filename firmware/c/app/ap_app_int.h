@@ -30,6 +30,7 @@
 #define PGN_NAV 129284u
 #define PGN_STATUS_EXT 65300u
 #define PGN_COMMAND 65301u
+#define PGN_ALARMS 65302u
 
 /* zero a record (the application's own, no libc) */
 static inline void ap_zero(void *p, size_t n)

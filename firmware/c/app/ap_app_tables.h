@@ -38,6 +38,7 @@
 #define AP_PRIO_RUDDER 2u
 #define AP_PRIO_HTC 2u
 #define AP_PRIO_STATUS_EXT 3u
+#define AP_PRIO_ALARMS 3u
 #define AP_PROPRIETARY_HEADER 40912u
 
 /* the autopilot's NAME (bus.n2k.claim: make_name("autopilot", unique)) */
