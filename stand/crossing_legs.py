@@ -70,8 +70,10 @@ def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[
     rec = M.Recorder(every_s=sc.record_every_s)
     legs_out: list[dict[str, Any]] = []
     offset = 0.0
+    offsets: list[float] = []
     first = legs_metrics[0]
     for folder, m in zip(folders, legs_metrics, strict=True):
+        offsets.append(offset)
         cols = M.read_csv(folder / "timeseries.csv")
         cols["t"] = [t + offset for t in cols["t"]]
         rec.rows.extend(zip(*(cols[c] for c in M.COLUMNS), strict=True))
@@ -112,6 +114,50 @@ def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[
     notes = [*setup.notes, "The legs were sailed side by side (`--legs parallel`), each from its port: their "
              "run folders (bus logs, plots, report) are " + ", ".join(f"`{f.name}/`" for f in folders) +
              "; each leg's time here follows the previous leg's end."]
+    if any(m.get("mode") == "track" for m in legs_metrics):
+        notes.append(_merge_track(out, metrics, folders, legs_metrics, offsets))
     drive.write_outputs(out, rec, metrics, sc, wps, drive.u_nom_of(sc), drive.rudder_limit_of(sc),
                         dataclasses.replace(setup, notes=notes))
     return metrics
+
+
+def _merge_track(out: Path, metrics: dict[str, Any], folders: list[Path], legs_metrics: list[dict[str, Any]],
+                 offsets: list[float]) -> str:
+    """Track mode (`--mode track`): the crossing's `track` section as the serial crossing has it (the worst
+    leg's figures, every turn of the route, `nav_mode` when every leg steered in NAV), the plotters' counters
+    summed, `track.csv` the legs' in a row (each leg's time after the previous one's end); the cross-track
+    plots stay in the legs' folders. Returns the report's note."""
+    import csv
+
+    from stand import track as T
+
+    turns = [{**t, "run_folder": folder.name}
+             for folder, m in zip(folders, legs_metrics, strict=True)
+             for t in (m.get("track") or {}).get("turns", [])]
+    track = T.summary(metrics["legs"], turns)
+    track["nav_mode"] = all(bool((m.get("track") or {}).get("nav_mode")) for m in legs_metrics)
+    metrics["mode"] = "track"
+    metrics["track"] = track
+    plotter: dict[str, Any] = {}
+    for m in legs_metrics:
+        for k, v in (m.get("plotter") or {}).items():
+            if isinstance(v, int) and not isinstance(v, bool) and k in plotter:
+                plotter[k] += v
+            else:
+                plotter.setdefault(k, v)
+    metrics["plotter"] = plotter
+    with (out / T.TRACK_FILE).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(("t_s", "leg", "segment", "xte_m", "along_m"))
+        for folder, dt in zip(folders, offsets, strict=True):
+            path = folder / T.TRACK_FILE
+            if not path.is_file():
+                continue
+            with path.open(newline="", encoding="utf-8") as src:
+                rows = csv.reader(src)
+                next(rows, None)
+                for row in rows:
+                    w.writerow([f"{float(row[0]) + dt:.3f}", *row[1:]])
+    return ("Track mode, legs side by side: the crossing's `track` figures are the worst leg's and every "
+            "turn's (`run_folder` says whose); `track.csv` is the legs' in a row; the cross-track plots are "
+            "in " + ", ".join(f"`{f.name}/plots/`" for f in folders) + ".")

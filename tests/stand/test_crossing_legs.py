@@ -46,3 +46,28 @@ def test_legs_parallel_refuses_real_transports(tmp_path, capsys):
                    "--out", str(tmp_path / "x")])
     assert rc == 2
     assert "--legs parallel" in capsys.readouterr().err
+
+
+def test_legs_side_by_side_in_track_mode_keep_the_track_section(tmp_path, capsys):
+    """`--mode track --legs parallel`: the crossing's metrics have the `track` section the serial crossing
+    has (the worst leg's figures, every turn with its leg's folder, NAV shown), the plotters' counters and
+    `track.csv` the legs' in a row."""
+    out = tmp_path / "t"
+    rc = cli.main(["crossing", "--duration-scale", SCALE, "--mode", "track", "--legs", "parallel",
+                   "--out", str(out), "--json", "--no-progress"])
+    assert rc == 0
+    m = json.loads(capsys.readouterr().out)
+    legs = [json.loads((out / f"leg{k}" / "metrics.json").read_text()) for k in (1, 2, 3)]
+    assert all(lg["mode"] == "track" and "track" in lg for lg in legs)
+    assert m["mode"] == "track" and "track" in m, sorted(m)
+    tr = m["track"]
+    assert tr["xte_max_m"] == max(lg["track"]["xte_max_m"] for lg in legs)
+    assert tr["nav_mode"] == all(lg["track"]["nav_mode"] for lg in legs)
+    assert [t["run_folder"] for t in tr["turns"]] == [f"leg{k}" for k, lg in enumerate(legs, start=1)
+                                                     for _ in lg["track"]["turns"]]
+    assert m["plotter"]["via"] == legs[0]["plotter"]["via"]
+    assert all(lg["xte_max_m"] is not None for lg in m["legs"])
+    t = [float(line.split(",")[0]) for line in (out / "track.csv").read_text().splitlines()[1:]]
+    assert len(t) == sum(len((out / f"leg{k}" / "track.csv").read_text().splitlines()) - 1 for k in (1, 2, 3))
+    assert all(b >= a for a, b in zip(t, t[1:], strict=False))
+    assert "cross-track plots are in" in (out / "report.md").read_text()
