@@ -36,6 +36,7 @@ from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
 from firmware.design.config import (
     ACCEL_FRACTION,
+    DAMP_TAU_S,
     HELM_TAU_S,
     RATE_FRACTION,
     SEA_ACT0_DEG_S,
@@ -174,6 +175,8 @@ class Twin:
         self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
         self.vf = 0.0  # the speed through water low-passed for the reference's limits (planned.speed_filter)
         self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
+        self.rd = 0.0  # the damping's rate error low-passed (planned.planned_step, the gyro's noise)
+        self.rda = 1.0 - math.exp(-self.ts / DAMP_TAU_S)
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -327,6 +330,7 @@ class Twin:
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
         self.vf = self.stw
+        self.rd = 0.0
 
     # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
     def _trial_sign(self) -> int:
@@ -556,6 +560,7 @@ class Twin:
         if not self.heading_ok:
             self.frozen = True
             self.fb = 0.0
+            self.rd = 0.0
         else:
             rs = self._turn_rate()
             if self.frozen:  # recovery: from the measured heading and rate of turn
@@ -603,7 +608,8 @@ class Twin:
                 w = self._sea_weight(rm, turning, e)
                 helm = self._helm(g.K, g.T, rm)
             ff = (g.T * acc + self.rr) / g.K
-            raw = g.kp * e + g.kd * (self.rr - rm)
+            self.rd += self.rda * (self.rr - rm - self.rd)  # the damping's rate error low-passed
+            raw = g.kp * e + g.kd * self.rd
             if w > 0.0:  # the sea law's feedback, blended in by the sea weight
                 gs = self.d.sea[self.point]
                 raw += w * (gs.kp * e + gs.kd * (self.rr - rm) - raw)

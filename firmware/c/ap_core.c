@@ -262,6 +262,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->rr = 0;
     st->rem = 0;
     st->fb = 0;
+    st->rd = 0;
     st->hr = 0;
     st->wdb = cfg->swh; /* automatic weather: the calm law first (hold-off) */
     st->sr = 0;
@@ -466,6 +467,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
     if (heading_ok == 0) {
         st->frozen = 1;
         st->fb = 0;
+        st->rd = 0;
     } else {
         int hold = 0, turning_ref = 0;
         int32_t seg, acc, e, ff, raw, pre, ph, hc, hs, w, helm, fb;
@@ -493,8 +495,9 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         }
         ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
                       ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
-        raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
-                       ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
+        /* the damping's rate error r_r - r low-passed over tau_d (the gyro's noise; both rates lag alike) */
+        st->rd = ap_add32(st->rd, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->rd), cfg->rd_m, cfg->rd_s));
+        raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]), ap_mul_shift32(st->rd, cfg->gd_m[p], cfg->gd_s[p]));
         if (w > 0) {
             /* the sea law's feedback (lower bandwidth), blended in by the sea weight */
             int32_t raws = ap_add32(ap_mul_shift32(e, cfg->sp_m[p], cfg->sp_s[p]),

@@ -636,7 +636,7 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
         ms = [mant() if rng.random() < 0.95 else 0 for _ in range(io.MAX_POINTS)]
         setattr(cfg, name + "_m", tuple(ms))
         setattr(cfg, name + "_s", tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS)))
-    for name in ("qf", "sf", "sw", "vf"):
+    for name in ("qf", "sf", "sw", "vf", "rd"):
         setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
         setattr(cfg, name + "_s", rng.randint(30, 62))
     cfg.sa0 = rng.choice((0, 1, 50000, 500000, rng.randint(0, 1 << 30)))

@@ -208,6 +208,7 @@ class Config:
         "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
         "numin",
         "vf_m", "vf_s",
+        "rd_m", "rd_s",
     )
 
     def __init__(self) -> None:
@@ -313,6 +314,8 @@ class Config:
         self.numin = 200  # 0.01 m/s: the low speed alarm below this
         self.vf_m = 0  # planned law: the speed filter's alpha 1 - exp(-Ts / tau_v) (the reference's limits)
         self.vf_s = 0
+        self.rd_m = 0  # planned law: the damping's rate-error filter alpha 1 - exp(-Ts / tau_d) (gyro noise)
+        self.rd_s = 0
 
 
 class State:
@@ -333,6 +336,7 @@ class State:
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
         "vf",
+        "rd",
     )
 
     def __init__(self) -> None:
@@ -420,3 +424,4 @@ class State:
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
+        self.rd = 0  # planned law: the rate error r_r - r low-passed for the damping (Q(RQ) fine per tick)

@@ -120,6 +120,7 @@ def engage(cfg: Config, st: State) -> None:
     st.rr = 0
     st.rem = 0
     st.fb = 0
+    st.rd = 0
     st.hr = 0
     st.wdb = cfg.swh
     st.sr = 0
@@ -345,6 +346,7 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
     if heading_ok == 0:
         st.frozen = 1
         st.fb = 0
+        st.rd = 0
     else:
         if st.frozen != 0:
             # recovery: the reference restarts from the measured heading and rate of turn
@@ -367,8 +369,10 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
             w = _sea_weight(cfg, st, rm, turning, e)
             helm = _helm(cfg, st, p, rm)
         ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
-        raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
-                                                                          cfg.gd_s[p]))
+        # the damping's rate error r_r - r low-passed over tau_d (the gyro's noise; both rates lag alike, so a
+        # ship that follows the reference gets no damping from the filter's lag)
+        st.rd = add32(st.rd, mul_shift32(sub32(sub32(st.rr, rm), st.rd), cfg.rd_m, cfg.rd_s))
+        raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(st.rd, cfg.gd_m[p], cfg.gd_s[p]))
         if w > 0:
             # the sea law's feedback (lower bandwidth), blended in by the sea weight
             raws = add32(mul_shift32(e, cfg.sp_m[p], cfg.sp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.sd_m[p],
