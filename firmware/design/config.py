@@ -36,7 +36,7 @@ OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta =
 KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
-DAMP_TAU_S = 4.0  # the damping's rate error r_r - r low-passed over this (the gyro's noise; calmlaw)
+DAMP_TAU_S = 2.0  # the damping's rate error r_r - r low-passed over this (the gyro's noise; calmlaw)
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
 SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
 SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, SEA_HOLD)

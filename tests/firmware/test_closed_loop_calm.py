@@ -4,7 +4,7 @@ The container ship with the `paper` gear (35 deg stops, 2.5 deg/s, no servo lag)
 in calm water, the gyro's rate of turn and the heading with the stand's sensor noise (0.01 deg/s and 0.05 deg
 at 10 Hz, docs/firmware.md "What the sea gives the sensors"). Before calmlaw the damping Kd (r_r - r) put
 the gyro's noise on the order (about 170 deg/h, the heading RMS 0.03 deg); the damping's rate error is now
-low-passed over DAMP_TAU_S (planned.planned_step, Config.rd).
+low-passed over DAMP_TAU_S, 2 s (planned.planned_step, Config.rd).
 """
 
 from __future__ import annotations
@@ -56,6 +56,6 @@ def _calm_hold(seconds: float = 1800.0, seed: int = 17) -> tuple[float, float]:
 
 def test_calm_water_rudder_travel_with_the_paper_gear() -> None:
     travel, rms = _calm_hold()
-    # main (the damping on the raw gyro rate): about 170 deg/h; now about 45
+    # main (the damping on the raw gyro rate): 164 deg/h; now 45
     assert travel <= 100.0, travel
     assert rms <= 0.3, rms
