@@ -49,6 +49,7 @@ from firmware.design.config import (
     SPEED_TAU_S,
     WAVE_TAU_S,
     Design,
+    accel_cap,
 )
 
 TWO_PI = 2.0 * math.pi
@@ -177,6 +178,8 @@ class Twin:
         self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
         self.rd = 0.0  # the damping's rate error low-passed (planned.planned_step, the gyro's noise)
         self.rda = 1.0 - math.exp(-self.ts / DAMP_TAU_S)
+        # a_max's cap per point (design accel_cap, from the boot rudder limit and the gear's rate)
+        self.acap = [accel_cap(g.K, g.T, design.settings) for g in design.planned]
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -573,7 +576,7 @@ class Twin:
                 self.vf += self.vfa * (self.stw - self.vf)
             c_rm, c_am = self._at_speed()
             rmax = min(rs, c_rm * lim)
-            amax = c_am * lim
+            amax = min(c_am * lim, self.acap[self.point])  # the gear reaches the braking rudder in time
             rem, rr = self.rem, self.rr
             vb = math.sqrt(2.0 * amax * abs(rem))
             cruise = vb >= rmax

@@ -359,6 +359,9 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
         rmax = 1;
     }
     amax = planned_at_speed(lim, cfg->am_m, cfg->am_s, seg);
+    if (amax > cfg->ac[st->point]) {
+        amax = cfg->ac[st->point]; /* the gear reaches the braking rudder in time (design accel_cap) */
+    }
     if (amax < 1) {
         amax = 1;
     }

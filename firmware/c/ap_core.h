@@ -60,7 +60,8 @@
     S(uint16_t, nav_timeout) S(uint16_t, xte_limit) S(uint16_t, lookahead) S(uint16_t, ncdl)            \
     S(uint16_t, numin) \
     S(int32_t, vf_m) S(uint8_t, vf_s) \
-    S(int32_t, rd_m) S(uint8_t, rd_s)
+    S(int32_t, rd_m) S(uint8_t, rd_s) \
+    A(int32_t, ac, AP_MAX_POINTS)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \

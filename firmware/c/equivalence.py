@@ -639,6 +639,7 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     for name in ("qf", "sf", "sw", "vf", "rd"):
         setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
         setattr(cfg, name + "_s", rng.randint(30, 62))
+    cfg.ac = tuple(rng.choice((1, (1 << 31) - 1, rng.randint(1, 1 << 20))) for _ in range(io.MAX_POINTS))
     cfg.sa0 = rng.choice((0, 1, 50000, 500000, rng.randint(0, 1 << 30)))
     cfg.se2 = rng.choice((0, 1, 600000, 1000000, rng.randint(0, 1 << 30)))
     cfg.swh = rng.choice((0, -1, -220000, rng.randint(-(1 << 31), (1 << 31) - 1)))

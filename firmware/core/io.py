@@ -209,6 +209,7 @@ class Config:
         "numin",
         "vf_m", "vf_s",
         "rd_m", "rd_s",
+        "ac",
     )
 
     def __init__(self) -> None:
@@ -316,6 +317,7 @@ class Config:
         self.vf_s = 0
         self.rd_m = 0  # planned law: the damping's rate-error filter alpha 1 - exp(-Ts / tau_d) (gyro noise)
         self.rd_s = 0
+        self.ac = (2147483647,) * MAX_POINTS  # planned law, per point: a_max's cap (gear), Q(RQ) fine/tick^2
 
 
 class State:

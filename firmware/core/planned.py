@@ -238,6 +238,8 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     if rmax < 1:
         rmax = 1
     amax = at_speed(lim, cfg.am_m, cfg.am_s, seg)
+    if amax > cfg.ac[st.point]:
+        amax = cfg.ac[st.point]  # the gear reaches the braking rudder in time (design accel_cap)
     if amax < 1:
         amax = 1
     rem = st.rem

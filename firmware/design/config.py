@@ -36,6 +36,9 @@ OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta =
 KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
+# a_max is capped so that the gear reaches the braking rudder (the acceleration feedforward T a_max / K)
+# within this fraction of the braking time r_max / a_max (calmlaw: the fast paper plant at 0.4 U_nom)
+ACCEL_GEAR_FRACTION = 0.2
 DAMP_TAU_S = 2.0  # the damping's rate error r_r - r low-passed over this (the gyro's noise; calmlaw)
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
 SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
@@ -72,6 +75,17 @@ class PlannedGains:
     kp: float
     kd: float  # s
     ki: float  # 1/s
+
+
+def accel_cap(K: float, T: float, settings: Settings) -> float:
+    """The cap on the reference's acceleration at a working point (rad/s^2): with a_max the acceleration
+    feedforward asks for T a_max / K of rudder at once, which the gear reaches after t_g = T a_max / (K gear
+    rate); the braking lasts t_b = r_max / a_max; t_g <= ACCEL_GEAR_FRACTION t_b gives
+    a_max <= sqrt(f K gear_rate r_max / T), r_max the boot rudder limit's (or the preset rate of turn)."""
+    gear = math.radians(max(1, int(settings.gear_rate)) / 10.0)
+    lim = max(1, int(settings.rudder_limit)) * 1e-4
+    rmax = min(RATE_FRACTION * K * lim, max(1, int(settings.rot)) * 3.125e-8)
+    return math.sqrt(ACCEL_GEAR_FRACTION * K * gear * rmax / T)
 
 
 def planned_gains(K: float, T: float, beta: float) -> PlannedGains:
@@ -125,6 +139,7 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
     cfg.vf_m, cfg.vf_s = to_mant_shift(1.0 - math.exp(-ts / SPEED_TAU_S))
     cfg.rd_m, cfg.rd_s = to_mant_shift(1.0 - math.exp(-ts / DAMP_TAU_S))
+    cfg.ac = _pad([min(2**31 - 1, max(1, int(round(accel_cap(g.K, g.T, settings) * acc_q)))) for g in pg])
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
     sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
     for name, vals in {

@@ -112,3 +112,22 @@ def test_the_weather_helm_follows_the_heading_through_a_long_turn(change: float)
     overshoot, final = _helm_turn(CONTAINER, change)
     assert overshoot <= 0.3, overshoot
     assert abs(final) < 0.2
+
+
+PAPER_35 = design_for("paper", settings=DEFAULTS.with_changes(rudder_limit=6109))  # the paper gear's stops
+
+
+@pytest.mark.parametrize("change", [10.0, 45.0, 90.0])
+def test_paper_plant_at_harbour_speed_with_the_rudder_limit_at_the_gears_stops(change: float) -> None:
+    """calmlaw (issue 12 item 2, law-turns-paper-plant-040): the paper plant at 0.4 U_nom (5.1 m/s, below its
+    first point: T = 6.6 s) with the rudder limit at its gear's 35 deg stops. The reference's a_max asked for
+    0.3 of the rudder limit (10.5 deg) of acceleration feedforward at the start of the braking, which the
+    2.5 deg/s gear reached after 4.2 s of a braking that lasts 8.8 s: the ship braked late and overshot
+    0.45 / 0.68 / 0.66 deg (10 / 45 / 90 deg). a_max is now capped per point (design accel_cap) so that the
+    gear gets there within 0.2 of the braking time: 0.14 / 0.21 / 0.22."""
+    p = PAPER_35.bank.points[0]
+    res = run_course_change(lambda: CoreController(PAPER_35), p.K, p.T, 5.1, change, PAPER_35.ts, 900.0,
+                            ship_factory=paperplant.factory(5.1), limit_deg=35.0)
+    m = step_metrics(res, change)
+    assert m["overshoot_deg"] <= 0.3, m
+    assert abs(res.heading[-1] - change) < 0.5
