@@ -426,7 +426,7 @@ static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_
     st->sr = ap_add32(st->sr, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->sr), cfg->sf_m, cfg->sf_s));
     st->sr2 = ap_add32(st->sr2, ap_mul_shift32(ap_sub32(st->sr, st->sr2), cfg->sw_m, cfg->sw_s));
     if (turning_ref == 0) {
-        if (st->mode == AP_MODE_TURN) {
+        if (st->mode == AP_MODE_TURN || (st->mode == AP_MODE_NAV && st->ntr == AP_NTR_TURN)) {
             /* the turn has just ended: the calm law brings it home (the sea law held off again) */
             st->wdb = cfg->swh;
         }

@@ -69,6 +69,7 @@ WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+NTR_TURN = 1  # track.NTR_TURN, State.ntr in a NAV turn onto the next leg (track imports this module)
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -304,8 +305,9 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
     st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
     st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
     if turning == 0:
-        if st.mode == MODE_TURN:
-            # the turn has just ended: the calm law brings it home (the sea law held off again)
+        if st.mode == MODE_TURN or (st.mode == MODE_NAV and st.ntr == NTR_TURN):
+            # the turn has just ended (a NAV turn onto the next leg too, whose mode stays NAV): the calm law
+            # brings it home (the sea law held off again)
             st.wdb = cfg.swh
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))

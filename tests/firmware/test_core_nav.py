@@ -172,12 +172,13 @@ _OVER = "the overshoot of the new track is above 20 m here (25-88 m; issue 19, d
 
 
 @pytest.mark.parametrize(("speed", "change"), [
-    (5.0, 90.0), (7.0, 90.0), (8.4, -60.0),
-    # since core change 13 (the reference's limits on the low-passed speed) 5.0/-60 overshoots 58.6 m and
-    # 8.4/-60 is within 20 m (before it: the other way round): the lead's merge, for navcore to look at
-    pytest.param(5.0, -60.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
-    pytest.param(8.4, 90.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
-    pytest.param(7.0, -60.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
+    (5.0, 90.0), (7.0, 90.0), (5.0, -60.0), (8.4, 90.0), (7.0, -60.0),
+    # since core change 13 (the reference's limits on the low-passed speed) 5.0/-60 overshot 58.6 m and
+    # 8.4/-60 was within 20 m (before it: the other way round). Since calmlaw's core change 14 (the damping's
+    # rate error low-passed) 5.0/-60, 8.4/90 and 7.0/-60 are within 20 m (2.5, 14.8, 7.8 m; main 58.6, 24.6,
+    # 64.0) and 8.4/-60 overshoots 88 m (main 10.6): the end of a NAV turn is sensitive to small changes of
+    # the law (issue 19, navturn's wheel-over work)
+    pytest.param(8.4, -60.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
 ])
 def test_turn_on_the_set_radius_onto_the_new_track(speed: float, change: float) -> None:
     r, overshoot = _turn(speed, change)

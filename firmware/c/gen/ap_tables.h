@@ -96,6 +96,7 @@
 #define AP_VF_Q 8
 #define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
+#define AP_NTR_TURN 1
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
@@ -133,7 +134,6 @@
 #define AP_NEV_END 1
 #define AP_NEV_LOST 2
 #define AP_NTR_TRACK 0
-#define AP_NTR_TURN 1
 #define AP_NTR_AFTER 2
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
