@@ -69,6 +69,7 @@ WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+NTR_TURN = 1  # track.NTR_TURN, State.ntr in a NAV turn onto the next leg (track imports this module)
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -120,6 +121,7 @@ def engage(cfg: Config, st: State) -> None:
     st.rr = 0
     st.rem = 0
     st.fb = 0
+    st.rd = 0
     st.hr = 0
     st.wdb = cfg.swh
     st.sr = 0
@@ -237,6 +239,8 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     if rmax < 1:
         rmax = 1
     amax = at_speed(lim, cfg.am_m, cfg.am_s, seg)
+    if amax > cfg.ac[st.point]:
+        amax = cfg.ac[st.point]  # the gear reaches the braking rudder in time (design accel_cap)
     if amax < 1:
         amax = 1
     rem = st.rem
@@ -301,8 +305,9 @@ def _sea_weight(cfg: Config, st: State, rm: int, turning: int, e: int) -> int:
     st.sr = add32(st.sr, mul_shift32(sub32(sub32(st.rr, rm), st.sr), cfg.sf_m, cfg.sf_s))
     st.sr2 = add32(st.sr2, mul_shift32(sub32(st.sr, st.sr2), cfg.sw_m, cfg.sw_s))
     if turning == 0:
-        if st.mode == MODE_TURN:
-            # the turn has just ended: the calm law brings it home (the sea law held off again)
+        if st.mode == MODE_TURN or (st.mode == MODE_NAV and st.ntr == NTR_TURN):
+            # the turn has just ended (a NAV turn onto the next leg too, whose mode stays NAV): the calm law
+            # brings it home (the sea law held off again)
             st.wdb = cfg.swh
         st.wdb = add32(st.wdb, rshift_round(sub32(abs32(sub32(st.sr, st.sr2)), st.wdb), WDB_SHIFT))
     st.se = add32(st.se, mul_shift32(sub32(e, st.se), cfg.sw_m, cfg.sw_s))
@@ -345,6 +350,7 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
     if heading_ok == 0:
         st.frozen = 1
         st.fb = 0
+        st.rd = 0
     else:
         if st.frozen != 0:
             # recovery: the reference restarts from the measured heading and rate of turn
@@ -367,8 +373,10 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
             w = _sea_weight(cfg, st, rm, turning, e)
             helm = _helm(cfg, st, p, rm)
         ff = add32(mul_shift32(st.rr, cfg.fr_m[p], cfg.fr_s[p]), mul_shift32(acc, cfg.fa_m[p], cfg.fa_s[p]))
-        raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.gd_m[p],
-                                                                          cfg.gd_s[p]))
+        # the damping's rate error r_r - r low-passed over tau_d (the gyro's noise; both rates lag alike, so a
+        # ship that follows the reference gets no damping from the filter's lag)
+        st.rd = add32(st.rd, mul_shift32(sub32(sub32(st.rr, rm), st.rd), cfg.rd_m, cfg.rd_s))
+        raw = add32(mul_shift32(e, cfg.gp_m[p], cfg.gp_s[p]), mul_shift32(st.rd, cfg.gd_m[p], cfg.gd_s[p]))
         if w > 0:
             # the sea law's feedback (lower bandwidth), blended in by the sea weight
             raws = add32(mul_shift32(e, cfg.sp_m[p], cfg.sp_s[p]), mul_shift32(sub32(st.rr, rm), cfg.sd_m[p],
