@@ -35,9 +35,9 @@ from firmware import pil  # noqa: E402
 BASELINE = "8a47187"
 
 
-def echo_rate(image: Path, n: int, nodelay: bool = True, inflight: int = 8) -> float:
+def echo_rate(image: Path, n: int, nodelay: bool = True, inflight: int = 8, **path: bool) -> float:
     """Frames per second echoed through the SLCAN line (each frame crosses it twice)."""
-    with pil.Mcu(image, nodelay=nodelay) as mcu:
+    with pil.Mcu(image, nodelay=nodelay, **path) as mcu:
         sent = got = 0
         t0 = time.monotonic()
         while got < n and time.monotonic() - t0 < 120:
@@ -48,6 +48,12 @@ def echo_rate(image: Path, n: int, nodelay: bool = True, inflight: int = 8) -> f
             if m is not None and m.arbitration_id >> 8 == 0x09F112:
                 got += 1
         return got / (time.monotonic() - t0)
+
+
+#: the host's path to the line: 8a47187's (a write a frame, Nagle on the host's socket, multi-threaded TCG)
+#: and this tree's (firmware/pil.py: the tick's frames in one write, TCP_NODELAY, one TCG thread)
+OLD_PATH = {"batch": False, "host_nodelay": False, "single_thread": False}
+NEW_PATH = {"batch": True, "host_nodelay": True, "single_thread": True}
 
 
 def baseline_images(ref: str, into: Path) -> tuple[Path, Path]:
@@ -61,17 +67,24 @@ def baseline_images(ref: str, into: Path) -> tuple[Path, Path]:
     return c_dir / "build" / "pil" / "autopilot.elf", c_dir / "build" / "pil" / "stub.elf"
 
 
-def figures(label: str, image: Path, stub: Path, node: Path, tmp: Path, frames: int,
-            icount: bool) -> dict[str, Any]:
+def figures(label: str, image: Path, stub: Path, node: Path, tmp: Path, frames: int, icount: bool,
+            path: dict[str, bool], repeat: int) -> dict[str, Any]:
     out: dict[str, Any] = {"label": label}
-    out["echo_fps"] = echo_rate(stub, frames)
-    out["rtt_ms"] = 1e3 / echo_rate(stub, max(40, frames // 5), inflight=1)
-    fig = pil.run_pil(node, tmp, icount=False, image=image)
-    out.update(ticks=fig["ticks"], orders=fig["orders"], mismatches=fig["mismatches"], wall=fig["pil_wall_s"],
-               tps=fig["pil_ticks_per_s"], node_wall=fig["node_wall_s"], flash=fig["flash_b"],
-               ram=fig["ram_b"])
+    mcu_path = {k: v for k, v in path.items() if k != "batch"}
+    out["echo_fps"] = echo_rate(stub, frames, **mcu_path)
+    out["rtt_ms"] = 1e3 / echo_rate(stub, max(40, frames // 5), inflight=1, **mcu_path)
+    best: dict[str, Any] | None = None
+    for _ in range(repeat):  # the best of `repeat`: the machine is shared, the wall time noisy
+        fig = pil.run_pil(node, tmp, icount=False, image=image, **path)
+        if best is None or (fig["loop_ticks_per_s"] or 0) > (best["loop_ticks_per_s"] or 0):
+            best = fig
+    assert best is not None
+    out.update(ticks=best["ticks"], orders=best["orders"], mismatches=best["mismatches"],
+               wall=best["pil_wall_s"], tps=best["pil_ticks_per_s"], loop_tps=best["loop_ticks_per_s"],
+               qemu_ms=best["qemu_cpu_ms_per_tick"], host_ms=best["host_cpu_ms_per_tick"],
+               node_wall=best["node_wall_s"], flash=best["flash_b"], ram=best["ram_b"])
     if icount:
-        fig = pil.run_pil(node, tmp, icount=True, image=image)
+        fig = pil.run_pil(node, tmp, icount=True, image=image, **path)
         out.update(ipt=fig["instructions_per_tick"], max_wake=fig["max_wake_instructions"],
                    icount_mismatches=fig["mismatches"])
     return out
@@ -84,6 +97,7 @@ def main() -> int:
     ap.add_argument("--baseline", default=BASELINE, metavar="REF",
                     help=f"the git ref whose image runs beside this tree's (default {BASELINE})")
     ap.add_argument("--no-baseline", action="store_true", help="this tree's image only")
+    ap.add_argument("--repeat", type=int, default=2, help="replays timed per row, the best kept (default 2)")
     args = ap.parse_args()
     subprocess.run(["make", "-s", "-C", str(pil.C_DIR), "pil", "pil-stub"], check=True, capture_output=True)
     tmp_dir = tempfile.TemporaryDirectory(prefix="bench-pil-")
@@ -95,16 +109,19 @@ def main() -> int:
     runs = []
     if not args.no_baseline:
         image, stub = baseline_images(args.baseline, tmp / "base")
-        runs.append((f"baseline {args.baseline}", image, stub))
-    runs.append(("this tree", pil.IMAGE, pil.STUB))
-    rows = [figures(label, image, stub, tmp / "node", tmp, args.frames, not args.no_icount)
-            for label, image, stub in runs]
+        runs.append((f"baseline {args.baseline}, its host path", image, stub, OLD_PATH, True))
+        runs.append(("this tree's image, the baseline's host path", pil.IMAGE, pil.STUB, OLD_PATH, False))
+    runs.append(("this tree (image and host path)", pil.IMAGE, pil.STUB, NEW_PATH, True))
+    rows = [figures(label, image, stub, tmp / "node", tmp, args.frames, icount and not args.no_icount, path,
+                    args.repeat)
+            for label, image, stub, path, icount in runs]
     print(f"the stand run with the Python node in process: {rows[-1]['node_wall']} s "
           f"({node_total:.2f} s with its start)")
     for r in rows:
-        print(f"{r['label']}: PIL scenario {r['ticks']} ticks in {r['wall']} s ({r['tps']} ticks/s, QEMU's "
-              f"start included), {r['orders']} orders, {r['mismatches']} mismatches; SLCAN echo "
-              f"{r['echo_fps']:.0f} frames/s with 8 in flight, {r['rtt_ms']:.1f} ms a round trip; "
+        print(f"{r['label']}: PIL scenario {r['ticks']} ticks, {r['loop_tps']} ticks/s lockstep "
+              f"({r['wall']} s with QEMU's start: {r['tps']} ticks/s; CPU a tick: QEMU {r['qemu_ms']} ms, "
+              f"this process {r['host_ms']} ms), {r['orders']} orders, {r['mismatches']} mismatches; "
+              f"SLCAN echo {r['echo_fps']:.0f} frames/s with 8 in flight, {r['rtt_ms']:.1f} ms a round trip; "
               + (f"{r['ipt']} instructions per tick (-icount; the largest wake-up {r['max_wake']}, "
                  f"{r['icount_mismatches']} mismatches); " if "ipt" in r else "")
               + f"flash {r['flash']} B, RAM {r['ram']} B")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import fcntl
 import json
+import os
 import shutil
 import signal
 import socket
@@ -132,8 +133,10 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 60.0, nodelay: bool = True, qemu_extra: Sequence[str] = ()) -> None:
+                 timeout: float = 60.0, nodelay: bool = True, qemu_extra: Sequence[str] = (),
+                 host_nodelay: bool = True, single_thread: bool = True) -> None:
         self.image = image
+        self.host_nodelay = host_nodelay
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
                # semihosting's console on a stdio chardev: unbuffered (QEMU's own stdout is a buffered pipe)
@@ -143,6 +146,10 @@ class Mcu:
                "-serial",
                f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay={'on' if nodelay else 'off'}",
                "-kernel", str(image), "-append", " ".join(args)]
+        # one TCG thread for the one core: multi-threaded TCG hands the I/O lock between the vCPU and the main
+        # loop once a byte of the line (bench/bench_pil.py: fewer ticks/s, more of QEMU's CPU a tick)
+        if single_thread:
+            cmd += ["-accel", "tcg,thread=single"]
         if icount:
             cmd += ["-icount", "shift=0"]
         cmd += list(qemu_extra)
@@ -168,8 +175,11 @@ class Mcu:
                 raise PilError(f"qemu-system-arm exited ({self.proc.returncode}): "
                                f"{err.splitlines()[-1] if err else 'no message'}")
             try:
-                return can.Bus(interface="slcan", channel=f"socket://127.0.0.1:{self.port}",
-                               bitrate=250000, sleep_after_open=0.05)
+                bus = can.Bus(interface="slcan", channel=f"socket://127.0.0.1:{self.port}",
+                              bitrate=250000, sleep_after_open=0.05)
+                if self.host_nodelay:
+                    set_nodelay(bus)
+                return bus
             except (OSError, can.CanError) as exc:
                 if time.monotonic() > deadline:
                     self.proc.kill()
@@ -218,11 +228,72 @@ class Mcu:
         report["log"] = [ln for ln in self.lines if not ln.startswith(("pil-board: {", "pil-app: {"))]
         return report
 
+    def send_many(self, msgs: Sequence[can.Message]) -> None:
+        """Send frames as python-can's slcan formats them, in one write to the line (`send_many`)."""
+        send_many(self.bus, msgs)
+
     def __enter__(self) -> Mcu:
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def set_nodelay(bus: can.BusABC) -> bool:
+    """TCP_NODELAY on the host's end of the line (pyserial's `socket://` leaves Nagle on: a second line
+    written before the first is acknowledged waits for the acknowledgement, which the MCU's side delays
+    until it has something to send). True when set."""
+    so = getattr(getattr(bus, "serialPortOrig", None), "_socket", None)
+    if so is None:
+        return False
+    so.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    return True
+
+
+class _Collect:
+    """Stands in for python-can's serial port while it formats frames: keeps what it writes."""
+
+    def __init__(self, port: Any) -> None:
+        self._port = port
+        self.data = bytearray()
+
+    def write(self, data: bytes) -> int:
+        self.data += data
+        return len(data)
+
+    def flush(self) -> None:
+        pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._port, name)
+
+
+_send_lock = threading.Lock()
+
+
+def send_many(bus: can.BusABC, msgs: Sequence[can.Message]) -> None:
+    """Send `msgs` on python-can's slcan `bus` in one write to its port: python-can formats each line as
+    `send` does, the lines go out together (one system call, one TCP segment instead of one a frame).
+    Other buses: a send a frame."""
+    port = getattr(bus, "serialPortOrig", None)
+    if port is None or len(msgs) < 2:
+        for m in msgs:
+            bus.send(m)
+        return
+    with _send_lock:
+        collect = _Collect(port)
+        bus.serialPortOrig = collect  # type: ignore[attr-defined]
+        try:
+            for m in msgs:
+                bus.send(m)
+        finally:
+            bus.serialPortOrig = port  # type: ignore[attr-defined]
+        port.write(bytes(collect.data))
+        port.flush()
+
+
+#: frames the bridge writes to the MCU's line at once at most
+BATCH_MAX = 32
 
 
 class Bridge:
@@ -250,30 +321,46 @@ class Bridge:
         while not self._stop.is_set():
             try:
                 msg = src.recv(0.05)
+                got = [msg] if msg is not None else []
+                # to the MCU: what the bus has ready goes in one write to the line (send_many)
+                while not from_mcu and msg is not None and len(got) < BATCH_MAX:
+                    msg = src.recv(0.0)
+                    if msg is not None:
+                        got.append(msg)
             except (can.CanError, OSError, ValueError):
                 if self._stop.is_set():
                     return
                 self.errors += 1
                 continue
-            if msg is None or msg.is_error_frame or msg.is_remote_frame or not msg.is_extended_id:
-                continue
-            if not from_mcu and self.accept is not None:
-                pgn = ids.pgn_of(msg.arbitration_id)
-                if not (ids.is_pdu1(pgn) or pgn in self.accept):
-                    self.filtered += 1
+            out = []
+            for m in got:
+                if m.is_error_frame or m.is_remote_frame or not m.is_extended_id:
                     continue
+                if not from_mcu and self.accept is not None:
+                    pgn = ids.pgn_of(m.arbitration_id)
+                    if not (ids.is_pdu1(pgn) or pgn in self.accept):
+                        self.filtered += 1
+                        continue
+                out.append(can.Message(arbitration_id=m.arbitration_id, is_extended_id=True,
+                                       data=bytes(m.data), timestamp=m.timestamp))
+            if not out:
+                continue
             try:
-                dst.send(can.Message(arbitration_id=msg.arbitration_id, is_extended_id=True,
-                                     data=bytes(msg.data), timestamp=msg.timestamp))
+                if from_mcu:
+                    for m in out:
+                        dst.send(m)
+                else:
+                    send_many(dst, out)
             except (can.CanError, OSError):
                 self.errors += 1
                 continue
             if from_mcu:
-                self.to_bus += 1
+                self.to_bus += len(out)
             else:
-                self.to_mcu += 1
-                if ids.pgn_of(msg.arbitration_id) == SYSTEM_TIME:
-                    self.time_frames += 1
+                self.to_mcu += len(out)
+                times = sum(1 for m in out if ids.pgn_of(m.arbitration_id) == SYSTEM_TIME)
+                if times:
+                    self.time_frames += times
                     self.last_time_frame = time.monotonic()
 
     def stop(self) -> None:
@@ -438,6 +525,9 @@ class Replay:
         self.ticks = 0
         self.frames_in = 0
         self.wall_s = 0.0
+        self.loop_s = 0.0  # the batches alone: from the first sent to the last tick's answer
+        self.qemu_cpu_s: float | None = None  # QEMU's CPU time over the batches (Linux /proc)
+        self.host_cpu_s = 0.0  # this process's CPU time over the batches
         self.report: dict[str, Any] = {}
         self.timeouts = 0
         self.error: str | None = None  # the MCU stopped answering: the replay ended there
@@ -454,16 +544,27 @@ class Replay:
         return float(board["busy_counts"]) * INSTRUCTIONS_PER_COUNT / self.ticks
 
 
+def _cpu_of(pid: int) -> float | None:
+    """A process's CPU time (user + system), s, from /proc; None elsewhere."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
            icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
-           progress: Any = None, qemu_extra: Sequence[str] = ()) -> Replay:
+           progress: Any = None, qemu_extra: Sequence[str] = (), batch: bool = True,
+           host_nodelay: bool = True, single_thread: bool = True) -> Replay:
     """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
     and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
     next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
     answer within `timeout` s the replay ends there (`Replay.error`)."""
     res = Replay()
     t0 = time.monotonic()
-    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount, qemu_extra=qemu_extra) as mcu:
+    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount, qemu_extra=qemu_extra,
+             host_nodelay=host_nodelay, single_thread=single_thread) as mcu:
         bus = mcu.bus
 
         def take(block_until_order: bool) -> bool:
@@ -478,15 +579,23 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
                 if time.monotonic() > deadline:
                     return not block_until_order
 
-        for i, batch in enumerate(batches):
+        t_loop = time.monotonic()
+        q0, h0 = _cpu_of(mcu.proc.pid), time.process_time()
+        for i, frames in enumerate(batches):
             ticked = False
-            for aid, data in batch:
+            out = []
+            for aid, data in frames:
                 pgn = ids.pgn_of(aid)
                 if accept is not None and not (ids.is_pdu1(pgn) or pgn in accept):
                     continue
-                bus.send(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
-                res.frames_in += 1
+                out.append(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
                 ticked = ticked or pgn == SYSTEM_TIME
+            if batch:
+                send_many(bus, out)  # the tick's frames in one write, as a bridge batches them
+            else:
+                for m in out:
+                    bus.send(m)
+            res.frames_in += len(out)
             if ticked:
                 if not take(True):
                     res.timeouts += 1
@@ -497,6 +606,9 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
                 take(False)
             if progress is not None:
                 progress(i + 1, len(batches))
+        res.loop_s = time.monotonic() - t_loop
+        q1, res.host_cpu_s = _cpu_of(mcu.proc.pid), time.process_time() - h0
+        res.qemu_cpu_s = None if q0 is None or q1 is None else q1 - q0
         # the rest: whatever the last tick still sends
         quiet = time.monotonic() + 0.5
         while time.monotonic() < quiet:
@@ -509,7 +621,8 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
     return res
 
 
-def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE) -> dict[str, Any]:
+def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE, batch: bool = True,
+            host_nodelay: bool = True, single_thread: bool = True) -> dict[str, Any]:
     """`firmware/c/run-pil`: a recorded lockstep run folder of the PIL scenario with the Python node (the
     script makes it with `stand run hil_tests/pil.toml`), replayed into the MCU, every 127245 compared
     byte for byte. Returns the figures."""
@@ -519,7 +632,8 @@ def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE) -> d
     nv = out / "mcu.eeprom"
     shutil.copy(run / "settings.eeprom", nv)
     args = mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
-    rep = replay(batches, image=image, args=args, icount=icount)
+    rep = replay(batches, image=image, args=args, icount=icount, batch=batch, host_nodelay=host_nodelay,
+                 single_thread=single_thread)
     py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == RUDDER]
     mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=False) if a != b)
     mism += abs(len(rep.orders) - len(py_orders))
@@ -537,6 +651,10 @@ def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE) -> d
                                       if icount else None),
             "pil_wall_s": round(rep.wall_s, 2), "node_wall_s": round(node_wall, 2),
             "pil_ticks_per_s": round(rep.ticks / rep.wall_s, 1) if rep.wall_s else None,
+            "loop_ticks_per_s": round(rep.ticks / rep.loop_s, 1) if rep.loop_s else None,
+            "qemu_cpu_ms_per_tick": (round(1e3 * rep.qemu_cpu_s / rep.ticks, 2)
+                                     if rep.qemu_cpu_s is not None and rep.ticks else None),
+            "host_cpu_ms_per_tick": round(1e3 * rep.host_cpu_s / rep.ticks, 2) if rep.ticks else None,
             "frames_in": rep.frames_in, "frames_out": len(rep.sent)}
 
 
