@@ -137,6 +137,56 @@ def test_slcan_listen_only_refuses_transmit(sl: Slcan) -> None:
     assert sl.send(0x09F11214, b"\x01") == 0  # the node's frames still reach the host
 
 
+# ---- the host's end of the line -----------------------------------------------------------------------
+
+def test_a_batch_of_frames_goes_out_in_one_write_with_nodelay() -> None:
+    """firmware/pil.py's host path: python-can's slcan formats each frame as its send() would, the lines
+    go out in one write (one segment: QEMU's UART reads the socket a byte at a time, the host need not
+    wait between frames), and the host's socket has TCP_NODELAY (pyserial leaves Nagle on)."""
+    import socket
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    port = srv.getsockname()[1]
+    bus = can.Bus(interface="slcan", channel=f"socket://127.0.0.1:{port}", bitrate=250000, sleep_after_open=0)
+    peer, _ = srv.accept()
+    try:
+        peer.settimeout(10)
+        got = b""
+        while not got.endswith(b"O\r"):
+            got += peer.recv(64)  # C, S5, O
+        assert pil.set_nodelay(bus)
+        so = bus.serialPortOrig._socket  # type: ignore[attr-defined]
+        assert so.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) == 1
+        msgs = [can.Message(arbitration_id=0x09F11280 + i, is_extended_id=True, data=bytes([i] * (i + 1)))
+                for i in range(4)]
+        writes: list[bytes] = []
+        real = bus.serialPortOrig  # type: ignore[attr-defined]
+
+        class Spy:
+            def write(self, data: bytes) -> int:
+                writes.append(bytes(data))
+                return int(real.write(data))
+
+            def __getattr__(self, name: str):  # type: ignore[no-untyped-def]
+                return getattr(real, name)
+
+        bus.serialPortOrig = Spy()  # type: ignore[attr-defined]
+        pil.send_many(bus, msgs)
+        bus.serialPortOrig = real  # type: ignore[attr-defined]
+        want = b"".join(f"T{m.arbitration_id:08X}{m.dlc}{m.data.hex().upper()}\r".encode() for m in msgs)
+        assert writes == [want]  # one write, python-can's own line format
+        got = b""
+        while len(got) < len(want):
+            got += peer.recv(256)
+        assert got == want
+    finally:
+        bus.shutdown()
+        peer.close()
+        srv.close()
+
+
 # ---- the image on QEMU ---------------------------------------------------------------------------------
 
 def _wait(bus: can.BusABC, pred, timeout: float = 60.0) -> can.Message:  # type: ignore[no-untyped-def]
