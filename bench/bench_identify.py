@@ -70,6 +70,8 @@ def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, An
     rows = ["| sea | U [m/s] | version | K identified [1/s] (95 %) | K err | T identified [s] (95 %) | "
             "T err | model | offset [deg] | fit RMS [deg] | K at 10° (relay) |",
             "|" + "---|" * 11]
+    bounds = ["| sea | U [m/s] | Cramér-Rao K (95 %) | Cramér-Rao T (95 %) | PRBS [s] | "
+              "PRBS for 5 % / 10 % [min] | wind instrument in the log |", "|" + "---|" * 7]
     data: dict[str, Any] = {}
     banks: dict[int, Path] = {}
     for sea, cur in SEAS:
@@ -96,6 +98,16 @@ def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, An
                      "old": {"points": [], "refused": res["old"][1]},
                      "new": {"points": [], "refused": errors}}
         sea_txt = f"{sea}{' + ' + format(cur, 'g') + ' kn' if cur else ''}"
+        # the Cramer-Rao bound of each log that fits at all (the fit without the refits: its residual is the
+        # disturbance the bound is for)
+        for q in sorted(res["old"][0], key=lambda q: q.speed):
+            bd = q.bound
+            if bd is not None:
+                bounds.append(f"| {sea_txt} | {q.speed:.2f} | ±{bd.K_pct:.1f} % | ±{bd.T_pct:.1f} % | "
+                              f"{bd.window_s:.0f} | {bd.need_s / 60.0:.0f} | {'yes' if q.wind else 'no'} |")
+                data[key].setdefault("bound", []).append(
+                    {"speed": q.speed, "K_pct": bd.K_pct, "T_pct": bd.T_pct, "window_s": bd.window_s,
+                     "need_s": bd.need_s, "wind": q.wind})
         for r in RATIOS:
             u = round(r * U_NOM, 3)
             lin = linearize(u)
@@ -117,7 +129,7 @@ def identify_table(out: Path, table_only: bool) -> tuple[list[str], dict[str, An
                             f"{b.offset * 57.29578:+.2f} | {b.rms_deg:.3f} | {kt} |")
         print(f"sea {sea}: trials {wall:.0f} s wall, identify old {walls['old']:.0f} s, "
               f"new {walls['new']:.0f} s", file=sys.stderr)
-    return rows, data, banks
+    return rows + [""] + bounds, data, banks
 
 
 def _scenario(name: str) -> S.Scenario:

@@ -4,8 +4,10 @@ The bus side of the identification (like `node.py` and `run_cli.py`, this module
 logs (plain or ``.gz``, `bus.logfiles`; a run folder writes ``candump.log.gz``) decoded with the project's
 one codec (`bus.n2k.pgns`, `bus.n2k.units`): heading 127250 (true), rate of turn 127251, rudder angle 127245
 (the gear's Position, instance 0; the autopilot's order frames carry none), speed through water 128259, and
-the autopilot's 65300 status (its mode) to find the TRIAL mode's window. The models are fitted by
-`firmware.design.identify` (docs/firmware.md "Identification").
+the autopilot's 65300 status (its mode) to find the TRIAL mode's window; the wind instrument's 130306
+(apparent wind) and the GNSS's 129026 where the bus carries them (the true wind, the measured disturbance of
+the wind's yaw moment and sway force). The models are fitted by `firmware.design.identify` (docs/firmware.md
+"Identification").
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ from bus.n2k import ids, proprietary
 from bus.n2k.pgns import DecodeError, decode_raw
 from bus.n2k.units import to_si
 from firmware.design.identify import (
+    PGN_COGSOG,
     PGN_HEADING,
     PGN_ROT,
     PGN_RUDDER,
     PGN_STW,
+    PGN_WIND,
     IdentifyError,
     Point,
     Series,
@@ -29,6 +33,7 @@ from firmware.design.identify import (
 )
 
 LOG_NAMES = ("candump.log", "candump.log.gz")
+WIND_APPARENT = 2  # 130306 reference: apparent
 
 
 def log_files(paths: Iterable[str | Path]) -> list[Path]:
@@ -78,6 +83,15 @@ def read_series(path: Path) -> Series:
                     v = to_si(pgn, decode_raw(pgn, data))
                     if v.get("speedWaterReferenced") is not None:
                         s.stw.append((t, float(v["speedWaterReferenced"])))  # type: ignore[arg-type]
+                elif pgn == PGN_COGSOG:
+                    v = to_si(pgn, decode_raw(pgn, data))
+                    if v.get("cogReference") == 0 and v.get("cog") is not None and v.get("sog") is not None:
+                        s.cogsog.append((t, float(v["cog"]), float(v["sog"])))  # type: ignore[arg-type]
+                elif pgn == PGN_WIND:
+                    v = to_si(pgn, decode_raw(pgn, data))
+                    if (v.get("reference") == WIND_APPARENT and v.get("windSpeed") is not None
+                            and v.get("windAngle") is not None):
+                        s.wind.append((t, float(v["windSpeed"]), float(v["windAngle"])))  # type: ignore[arg-type]
                 elif pgn == proprietary.STATUS_PGN:
                     st = proprietary.decode_status(data)
                     if st is not None:

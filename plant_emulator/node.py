@@ -8,6 +8,7 @@
 | steering gear | 40 / 155 rudder | 11 | 127245 Position; follows 127245 Angle Order | RCRSA (1 Hz) |
 | speed log | 60 / 155 speed | 12 | 128259 (`--speed-from n2k`) | VWVHW (`n0183`) |
 | GNSS | 60 / 145 position | 13 | 129025, 129026, 129029, 129539; 126992 (time) | GPRMC, VTG, GGA, GSA, GSV |
+| wind instrument (when the plant has one) | 85 / 130 atmospheric | 14 | 130306 apparent wind | |
 
 Each device is its own `N2kNode` (own NAME, own claimed address, heartbeat, ISO requests answered); in one
 process they share one python-can handle: frames read from it go to the nodes that need them (network
@@ -59,6 +60,7 @@ DEVICES: dict[str, tuple[str, int, int]] = {  # kind -> (role, unique number, pr
     "log": ("speed", 0x0B0003, 12),
     "gnss": ("gnss", 0x0B0004, 13),
 }
+WIND_DEVICE = ("wind", 0x0B0005, 14)  # only with a wind instrument (`PlantConfig.wind_instrument`)
 EPOCH0 = 1_780_272_000.0  # 2026-06-01T00:00:00Z: simulated time 0 of a run
 PGN_RUDDER = 127245
 PGN_TIME = 126992
@@ -70,6 +72,7 @@ _RUDDER = PGNS[127245]
 _POS = PGNS[129025]
 _COGSOG = PGNS[129026]
 _TIME = PGNS[126992]
+_WIND = PGNS[130306]
 
 _Quant = tuple[float, int, int, int]  # a field's resolution, valid range and error sentinel
 
@@ -98,6 +101,9 @@ _Q_LON = _quant(_POS.field("longitude"))
 _Q_COG = _quant(_COGSOG.field("cog"))
 _Q_SOG = _quant(_COGSOG.field("sog"))
 _Q_RUDDER = _quant(_RUDDER.field("position"))
+_Q_WSPEED = _quant(_WIND.field("windSpeed"))
+_Q_WANGLE = _quant(_WIND.field("windAngle"))
+WIND_APPARENT = 2  # 130306 reference: apparent
 _GNSS_POS = PGNS[129029]
 _DOPS = PGNS[129539]
 _Q_GLAT = _quant(_GNSS_POS.field("latitude"))
@@ -160,16 +166,19 @@ class PlantNode:
         self._t_time = -1e18
         self.handles: dict[str, ObservedBus] = {}
         self.nodes: dict[str, N2kNode] = {}
-        for kind, (role, unique, addr) in DEVICES.items():
+        devices = dict(DEVICES)
+        if plant.sensors.get("wind") is not None:
+            devices["wind"] = WIND_DEVICE
+        for kind, (role, unique, addr) in devices.items():
             h = ObservedBus(can_bus, shared=True, name="shared")  # its inbox: what dispatch() gives it
             self.handles[kind] = h
             self.nodes[kind] = N2kNode(h, make_name(role, unique), addr, clock=self.clock,
                                        product_info=ProductInfo(model_id=f"steering-stand {role}",
                                                                 product_code=unique & 0xFFFF))
         self.gear = self.nodes["gear"]
-        self._sid = {"gyro": 0, "log": 0, "gnss": 0}
+        self._sid = {"gyro": 0, "log": 0, "gnss": 0, "wind": 0}
         self._pub = {"gyro": self._pub_gyro, "log": self._pub_log, "gnss": self._pub_gnss,
-                     "rudder": self._pub_rudder}
+                     "rudder": self._pub_rudder, "wind": self._pub_wind}
         self.order: float | None = None  # last accepted order, rad
         self._new_order: float | None = None
         self.answered = False
@@ -291,6 +300,11 @@ class PlantNode:
             self._rsa_n = n + 1
             if n % self._rsa_every == 0:
                 self._say(nmea0183.rsa(a, talker="RC", measured=True))
+
+    def _pub_wind(self, v: dict[str, float]) -> None:
+        self.nodes["wind"].send_payload(130306, _WIND.encode(
+            {"sid": self._next_sid("wind"), "windSpeed": _raw(v["speed"], _Q_WSPEED),
+             "windAngle": _raw(v["angle"], _Q_WANGLE), "reference": WIND_APPARENT}))
 
     def publish(self) -> None:
         """Tick k: the sensor frames and sentences due now, System Time 126992, the tick marker.

@@ -24,7 +24,7 @@ from . import compiled
 from .container import ContainerShip, ModelDomainError
 from .nomoto import U_NOM, NomotoShip
 from .sea import Sea, SeaState
-from .sensors import Reading, Sensor, default_suite
+from .sensors import Reading, Sensor, WindInstrument, default_suite
 from .steering_gear import GearProfile, check_finite
 
 MODELS = ("container", "paper")
@@ -54,6 +54,9 @@ class PlantConfig:
     # "compiled" (one numba call per step: `plant_emulator.compiled`) | "python" (the reference objects);
     # None: $STAND_PLANT_KERNEL, else compiled. Both give the same floats, bit for bit.
     kernel: str | None = None
+    # a masthead wind instrument (130306 apparent wind, `sensors.WindInstrument`): off by default, so that
+    # the run folders of the shipped scenarios stay as they were; `stand trials` turns it on
+    wind_instrument: bool = False
 
 
 _FIELDS = (
@@ -178,6 +181,12 @@ class Plant:
         # sensors get their own stream, independent of the sea's
         sensor_rng = np.random.default_rng([cfg.seed, 1])
         self.sensors: dict[str, Sensor] = default_suite(sensor_rng, cfg.ideal_sensors)
+        # the wind instrument: its own stream (the other sensors' noise does not change with it); last in
+        # `sensors`, outside the compiled kernel (which models the four of the default suite)
+        self.wind_instrument: WindInstrument | None = None
+        if cfg.wind_instrument:
+            self.wind_instrument = WindInstrument(np.random.default_rng([cfg.seed, 2]), cfg.ideal_sensors,
+                                                  sea=self.sea)
         self.t = 0.0
         self._k = 0
         self._loads = self.sea.loads(h, self.ship.u, self.ship.state[1], self.ship.state[5])
@@ -191,6 +200,8 @@ class Plant:
             w[compiled.MODEL] = 0.0 if cfg.model == "container" else 1.0
             w[compiled.SHIP_T] = self.ship.t
             self._c = compiled.CompiledStep(w, self.sea, self.sensors, sensor_rng)
+        if self.wind_instrument is not None:
+            self.sensors["wind"] = self.wind_instrument
 
     # --------------------------------------------------------------------------------------------------
     def step(
@@ -272,7 +283,13 @@ class Plant:
     def sensor_readings(self) -> list[Reading]:
         """The readings due at the current time (a failed sensor may give none, stale, spiked or NaN)."""
         if self._c is not None:
-            return self._c.readings(self.t)
+            out = self._c.readings(self.t)
+            wi = self.wind_instrument
+            if wi is not None and wi.due(self.t):
+                reading = wi.sample(self.state, self.t)
+                if reading is not None:
+                    out.append(reading)
+            return out
         out = []
         truth = self.state
         for sensor in self.sensors.values():

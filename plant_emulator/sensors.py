@@ -10,6 +10,12 @@
   wheelhouse top). A NaN position reads as no fix.
 * rudder angle sensor, ``rudder``, 10 Hz: angle (rad, + = starboard), noise 0.05 deg, quantum 0.1 deg, plus
   the steering gear's sensor offset failure.
+* wind instrument (masthead), ``wind``, 10 Hz (NMEA 2000 130306's 100 ms): the apparent wind, speed (m/s)
+  with noise 0.25 m/s and quantum 0.01 m/s, angle off the bow (rad, 0..2pi clockwise, where it blows from)
+  with noise 1.5 deg and quantum 0.1 deg (a masthead unit's 0.5 kn and 2-3 deg, the mast's own motion in
+  the noise). Only when the plant has one (`PlantConfig.wind_instrument`): it reads the sea's present wind
+  (`WindInstrument(rng, sea=...)`), and has its own random stream, so that the other sensors' readings do
+  not change with it.
 
 Failures (``sensor.fail(mode, ...)``, ``sensor.clear()``): ``dropout`` (no reading), ``freeze`` (the values of
 the last reading before the failure, with new times), ``spike`` (one reading, or `count` readings, offset
@@ -31,7 +37,7 @@ TWO_PI = 2.0 * math.pi
 
 
 class Reading(NamedTuple):
-    kind: str  # gyro | log | gnss | rudder
+    kind: str  # gyro | log | gnss | rudder | wind
     t: float  # s, plant time of the sample
     values: dict[str, float]
 
@@ -237,6 +243,52 @@ class RudderSensor(Sensor):
         if self.ideal:
             return {"angle": angle}
         return {"angle": _quantise(angle + self.noise(self.sigma), self.quantum)}
+
+
+class WindInstrument(Sensor):
+    """The apparent wind at the masthead from the sea's present wind (`Sea.wind_speed`, `wind_from`) and the
+    ship's motion over ground (`PlantState`: u, v, heading, the current)."""
+
+    kind = "wind"
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        ideal: bool = False,
+        rate_hz: float = 10.0,
+        *,
+        sea: Any,
+        speed_noise: float = 0.25,
+        speed_quantum: float = 0.01,
+        angle_noise: float = math.radians(1.5),
+        angle_quantum: float = math.radians(0.1),
+    ) -> None:
+        super().__init__(rate_hz, rng, ideal)
+        self.sea = sea
+        self.speed_noise, self.speed_quantum = speed_noise, speed_quantum
+        self.angle_noise, self.angle_quantum = angle_noise, angle_quantum
+
+    def apparent(self, truth: Any) -> tuple[float, float]:
+        """(speed m/s, angle rad off the bow, + = from starboard, -pi..pi) of the true apparent wind."""
+        sea = self.sea
+        psi = truth[5]
+        c, sn = math.cos(psi), math.sin(psi)
+        cn, ce = truth[16], truth[17]
+        ug = truth[0] + cn * c + ce * sn
+        vg = truth[1] - cn * sn + ce * c
+        wind = sea.wind_speed
+        towards = sea.wind_from + math.pi
+        ur = ug - wind * math.cos(towards - psi)
+        vr = vg - wind * math.sin(towards - psi)
+        return math.hypot(ur, vr), math.atan2(vr, ur)
+
+    def measure(self, truth: Any) -> dict[str, float]:
+        speed, angle = self.apparent(truth)
+        if self.ideal:
+            return {"speed": speed, "angle": angle % TWO_PI}
+        speed = max(0.0, _quantise(speed + self.noise(self.speed_noise), self.speed_quantum))
+        angle = _quantise((angle + self.noise(self.angle_noise)) % TWO_PI, self.angle_quantum) % TWO_PI
+        return {"speed": speed, "angle": angle}
 
 
 def default_suite(rng: np.random.Generator, ideal: bool = False) -> dict[str, Sensor]:

@@ -90,6 +90,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "logs": sc.logs,
         "log_every": sc.log_every,
         "autopilot": sc.autopilot,
+        "wind_instrument": sc.wind_instrument,
     }
     if "lat" in initial:
         v["lat"] = initial["lat"]

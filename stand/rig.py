@@ -142,6 +142,8 @@ class StandConfig:
     # bus: a process on a real transport (Zenoh on a free port unless `can` names one), all-NMEA 2000
     # wiring, the paper bank of the image's generated tables
     autopilot: str = "node"
+    # a masthead wind instrument on the bus (130306 apparent wind, `PlantConfig.wind_instrument`)
+    wind_instrument: bool = False
 
 
 class Tap:
@@ -295,7 +297,8 @@ class Stand:
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
                                        wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
-                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
+                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors,
+                                       wind_instrument=cfg.wind_instrument))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t
         # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)

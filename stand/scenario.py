@@ -98,6 +98,9 @@ class Scenario:
     # node: the Python firmware node | pil: the firmware in C on QEMU's Cortex-M4 (no scenario key;
     # `--autopilot pil`: stand.rig.StandConfig.autopilot)
     autopilot: str = "node"
+    # `[plant] wind_instrument = true`: a masthead wind instrument on the bus (130306 apparent wind;
+    # plant_emulator.sensors.WindInstrument); `stand trials` writes it
+    wind_instrument: bool = False
 
     @property
     def gear_max_deg(self) -> float:
@@ -176,9 +179,13 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.seed = seed
 
     plant = c.table(data, (), "plant")
-    c.unknown(plant, ("plant",), ("model", "steering"))
+    c.unknown(plant, ("plant",), ("model", "steering", "wind_instrument"))
     sc.plant = c.string(plant, ("plant",), "model", "container", PLANTS) or "container"
     sc.steering = c.string(plant, ("plant",), "steering", "default") or "default"
+    wi = plant.get("wind_instrument", False)
+    if not isinstance(wi, bool):
+        raise c.fail(("plant", "wind_instrument"), f"must be true or false (got {wi!r})")
+    sc.wind_instrument = wi
 
     ap = c.table(data, (), "autopilot")
     c.unknown(ap, ("autopilot",),
@@ -465,7 +472,7 @@ def dumps(s: Scenario) -> str:
         if items:
             doc[name] = items
 
-    table("plant", {"model": s.plant, "steering": s.steering})
+    table("plant", {"model": s.plant, "steering": s.steering, "wind_instrument": s.wind_instrument or None})
     table(
         "autopilot",
         {

@@ -106,6 +106,7 @@ def scenario_text(plant: str, speed: float, *, sea: int = 0, current_kn: float =
         "",
         "[plant]",
         f'model = "{plant}"',
+        "wind_instrument = true  # 130306 apparent wind: autopilot identify takes the wind's moment from it",
         "",
         "[autopilot]",
         f'bank = "{bank}"',

@@ -51,6 +51,7 @@ DEVICE_PRESETS: Final[dict[str, tuple[int, int]]] = {
     "plotter": (60, 210),  # chart plotter: ECS (electronic chart system), the track-control source
     "gateway": (25, 135),  # NMEA 0183 gateway
     "pc": (25, 130),  # PC gateway (tools, the sniffer if it ever claims)
+    "wind": (85, 130),  # external environment, atmospheric: the masthead wind instrument (130306)
 }
 
 

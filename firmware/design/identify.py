@@ -38,6 +38,8 @@ from firmware.core import io as cio
 from firmware.core import trial as ctr
 
 PGN_HEADING, PGN_ROT, PGN_RUDDER, PGN_STW = 127250, 127251, 127245, 128259  # what each series comes from
+PGN_WIND = 130306  # the wind instrument's apparent wind (where the bus carries it)
+PGN_COGSOG = 129026  # the GNSS's course and speed over ground (the true wind from the apparent)
 DT = 0.5  # s: the fit's grid (the measurements interpolated onto it; the model's zero-order hold)
 MAX_GAP_S = 2.0  # a heading or rate gap longer than this in the window: "heading lost"
 MAX_SPEED_SPREAD = 0.05  # (max - min) / mean of the speed over the PRBS window
@@ -62,6 +64,9 @@ class Series:
     rudder: list[tuple[float, float]] = field(default_factory=list)  # rad, + starboard
     stw: list[tuple[float, float]] = field(default_factory=list)  # m/s
     mode: list[tuple[float, int]] = field(default_factory=list)  # the autopilot's 65300 mode
+    # the apparent wind (130306): (t, speed m/s, angle off the bow rad, + = from starboard)
+    wind: list[tuple[float, float, float]] = field(default_factory=list)
+    cogsog: list[tuple[float, float, float]] = field(default_factory=list)  # (t, COG rad true, SOG m/s)
 
 
 @dataclass
@@ -92,6 +97,8 @@ class Point:
     window: tuple[float, float] = (0.0, 0.0)
     t: Any = None  # the grid and the measured / predicted signals, for the plots
     signals: dict[str, Any] = field(default_factory=dict)
+    bound: Bound | None = None  # the Cramer-Rao bound of K and T for this log (`cramer_rao`)
+    wind: bool = False  # the log had the wind instrument (130306) and the GNSS course and speed
 
     def as_json(self) -> dict[str, Any]:
         b = self.best
@@ -146,6 +153,10 @@ class Window:
     rudder: np.ndarray
     stw: np.ndarray
     heading_noise: float = 0.0  # rad: the heading sensor's own noise (1 sigma, from its raw samples)
+    # the measured wind (130306, where the log has it), bin-averaged over each grid step: the wind's yaw
+    # moment regressor V_a^2 sin(2 gamma_a) and its sway force regressor V_a^2 sin(gamma_a), m^2/s^2
+    wind_n: np.ndarray | None = None
+    wind_y: np.ndarray | None = None
 
 
 def window(s: Series, t0: float, t1: float, what: str, min_s: float = MIN_WINDOW_S) -> Window:
@@ -174,12 +185,61 @@ def window(s: Series, t0: float, t1: float, what: str, min_s: float = MIN_WINDOW
     if len(tu) < 2:
         raise IdentifyError(f"{name}: too few speed readings (128259) in the {what}")
     grid = np.arange(t0, t1, DT)
+    wind_n, wind_y = _wind_regressors(s, grid, t0, t1)
     hu = np.unwrap(h)
     # the sensor's noise: the second differences of its raw samples (at 10 Hz the ship's own motion adds
     # nothing to them; white noise of sigma gives 6 sigma^2)
     noise = math.sqrt(float(np.var(np.diff(hu, 2))) / 6.0) if len(hu) > 10 else 0.0
     return Window(grid - t0, t0, np.interp(grid, th, hu), np.interp(grid, tr, r), np.interp(grid, td, d),
-                  np.interp(grid, tu, u), noise)
+                  np.interp(grid, tu, u), noise, wind_n, wind_y)
+
+
+def _wind_regressors(s: Series, grid: np.ndarray, t0: float,
+                     t1: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The wind's yaw moment and sway force regressors on the grid (m^2/s^2), or (None, None) when the log
+    has no wind instrument (130306) or GNSS course and speed (129026), or either has a gap.
+
+    The apparent wind the instrument measures holds the ship's own sway and yaw (it moves the masthead
+    through the air): as a regressor it would be the ship's response again, not a disturbance. So the true
+    wind first (the apparent wind turned to North by the heading, plus the ground velocity 129026: what a
+    wind instrument's processor does), then the air past a ship that went straight along its heading at its
+    speed through the water (the window's mean current and drift added): its V^2 sin(2 gamma) = 2 u v (the
+    yaw moment's shape, `N = -q A_L L c_n sin 2 gamma`) and V^2 sin(gamma) = V v (the sway force's), each
+    the mean of the instrument's samples in the grid step."""
+    if len(s.wind) < 10 or len(s.cogsog) < 10:
+        return None, None
+    a = np.array([p for p in s.wind if t0 - 1.0 <= p[0] <= t1 + 1.0], dtype=float).reshape(-1, 3)
+    g = np.array([p for p in s.cogsog if t0 - 3.0 <= p[0] <= t1 + 3.0], dtype=float).reshape(-1, 3)
+    if len(a) < 10 or len(g) < 10 or _gap(a[:, 0], t0, t1)[0] > MAX_GAP_S or _gap(g[:, 0], t0, t1)[0] > 3.0:
+        return None, None
+    th, h = _arr(s.heading, t0 - 1.0, t1 + 1.0)
+    tu, u = _arr(s.stw, t0 - 1.0, t1 + 1.0)
+    if len(th) < 10 or len(tu) < 2:
+        return None, None
+    tw = a[:, 0]
+    psi = np.interp(tw, th, np.unwrap(h))
+    c, sn = np.cos(psi), np.sin(psi)
+    vn = np.interp(tw, g[:, 0], g[:, 2] * np.cos(g[:, 1]))
+    ve = np.interp(tw, g[:, 0], g[:, 2] * np.sin(g[:, 1]))
+    stw = np.interp(tw, tu, u)
+    # the air's velocity past the ship (body axes: it blows from the angle off the bow), to North / East
+    ax, ay = -a[:, 1] * np.cos(a[:, 2]), -a[:, 1] * np.sin(a[:, 2])
+    wn = ax * c - ay * sn + vn  # the true wind (the air over ground)
+    we = ax * sn + ay * c + ve
+    cn = float(np.mean(vn - stw * c))  # the current and the mean drift
+    ce = float(np.mean(ve - stw * sn))
+    rn, re = stw * c + cn - wn, stw * sn + ce - we  # a straight-going ship relative to the air
+    ur, vr = rn * c + re * sn, -rn * sn + re * c
+    out = []
+    for x in (2.0 * ur * vr, np.hypot(ur, vr) * vr):
+        cs = np.concatenate(([0.0], np.cumsum(x)))
+        lo = np.searchsorted(tw, grid - 1e-9)
+        hi = np.searchsorted(tw, grid + DT - 1e-9)
+        n = hi - lo
+        mean = np.where(n > 0, (cs[hi] - cs[lo]) / np.maximum(n, 1), np.nan)
+        ok = np.isfinite(mean)
+        out.append(np.interp(grid, grid[ok], mean[ok]))
+    return out[0], out[1]
 
 
 def check_excitation(w: Window, name: str, what: str) -> None:
@@ -534,7 +594,78 @@ def spread(w: Window, fit: Fit, replicas: int = SPREAD_REPLICAS) -> tuple[tuple[
     return ci(fit.K, ks), ci(fit.T, ts)
 
 
-def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[float, float]) -> None:
+# ---- the best any unbiased estimator could do: the Cramer-Rao bound --------------------------------------
+
+CRB_SMOOTH = 9  # bins: the disturbance's spectrum, the residual's periodogram smoothed over this many
+
+
+@dataclass
+class Bound:
+    """The Cramer-Rao bound of K and T (first-order equivalent) for the log's rudder and disturbance."""
+
+    K_pct: float  # 95 % half-width of K over K, %
+    T_pct: float  # the same for T = T1 + T2 - T3
+    window_s: float  # the PRBS the bound is for
+    need_s: float  # the PRBS length at which both reach MAX_K_SPREAD / MAX_T_SPREAD (the same spectra)
+
+
+def cramer_rao(w: Window, fit: Fit, residual: np.ndarray | None = None) -> Bound:
+    """The Cramer-Rao bound of the second-order model's K and T = T1 + T2 - T3 on the yaw rate, from the
+    trial's own rudder (its DFT: the PRBS's spectrum as it was applied) and the disturbance's measured
+    spectrum (the periodogram of the fit's rate residual, `residual` or the model's from the rudder,
+    smoothed over ``CRB_SMOOTH`` bins): the frequency-domain Fisher information
+    F = 2 sum_k Re(J_k^H J_k) / Phi_v(w_k), J_k = dG(jw_k)/dtheta U_k, over the bins from the first to
+    Nyquist. A larger disturbance or a weaker excitation in the ship's band widens it; the bound scales
+    with 1/sqrt(length) for a longer PRBS of the same spectrum, which gives `need_s`."""
+    if fit.order == 2 and fit.T1 is not None and fit.T2 is not None and fit.T3 is not None:
+        K, T1, T2, T3 = fit.K, fit.T1, fit.T2, fit.T3
+    else:
+        K, T1, T2, T3 = fit.K, fit.T, 0.0, 0.0
+    d = w.rudder - float(np.mean(w.rudder))
+    psi, r = simulate(fit.params, fit.order, w.rudder)
+    if residual is None:
+        residual = w.rot - r
+    n = len(d)
+    om = 2.0 * math.pi * np.fft.rfftfreq(n, DT)[1:]
+    U = np.fft.rfft(d)[1:]
+    ker = np.ones(CRB_SMOOTH) / CRB_SMOOTH
+
+    def spectrum(x: np.ndarray) -> np.ndarray:
+        # detrended (the heading's residual may lean: its initial rate), periodogram, smoothed
+        tt = np.arange(len(x))
+        x = x - np.polyval(np.polyfit(tt, x, 1), tt)
+        p = np.abs(np.fft.rfft(x)[1:]) ** 2
+        return np.convolve(p, ker, mode="same") / np.convolve(np.ones(len(p)), ker, mode="same")
+
+    # the rate and the heading both measure the yaw: per bin the one that sees it better (in a seaway the
+    # same disturbance on both, omega^2 Phi_psi = Phi_r; in calm water the gyro's heading noise is lower
+    # than its rate noise below about 0.2 rad/s)
+    phi = np.minimum(spectrum(residual), om ** 2 * spectrum(w.heading - psi))
+    if n % 2 == 0:  # the Nyquist bin is real: leave it out
+        U, om, phi = U[:-1], om[:-1], phi[:-1]
+    sj = 1j * om
+    p1, p2 = 1.0 + T1 * sj, 1.0 + T2 * sj
+    G = K * (1.0 + T3 * sj) / (p1 * p2)
+    cols = [G / K, -G * sj / p1]
+    g = np.array([0.0, 1.0])
+    if fit.order == 2:
+        cols += [-G * sj / p2, K * sj / (p1 * p2)]
+        g = np.array([0.0, 1.0, 1.0, -1.0])
+    J = np.column_stack(cols) * U[:, None]
+    F = 2.0 * np.real(J.conj().T @ (J / phi[:, None]))
+    try:
+        cov = np.linalg.inv(F)
+    except np.linalg.LinAlgError:
+        return Bound(math.inf, math.inf, n * DT, math.inf)
+    teq = T1 + T2 - T3
+    kp = 1.96 * math.sqrt(max(0.0, float(cov[0, 0]))) / K
+    tp = 1.96 * math.sqrt(max(0.0, float(g @ cov @ g))) / teq if teq > 0 else math.inf
+    need = n * DT * max((kp / MAX_K_SPREAD) ** 2, (tp / MAX_T_SPREAD) ** 2)
+    return Bound(100.0 * kp, 100.0 * tp, n * DT, need)
+
+
+def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[float, float],
+                 bound: Bound | None = None) -> None:
     kh = 0.5 * (k_ci[1] - k_ci[0]) / fit.K
     th = 0.5 * (t_ci[1] - t_ci[0]) / fit.T
     if not (kh <= MAX_K_SPREAD and th <= MAX_T_SPREAD):
@@ -542,10 +673,18 @@ def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[flo
         def pct(x: float) -> str:
             return f"+-{100 * x:.0f} %" if math.isfinite(x) and x < 10 else "without bound"
 
+        crb = ""
+        if bound is not None:
+            need = (f"a PRBS of about {bound.need_s / 60.0:.0f} min" if math.isfinite(bound.need_s)
+                    else "no length of this PRBS")
+            crb = (f"; the Cramer-Rao bound under this disturbance, the best any unbiased fit could do in "
+                   f"its {bound.window_s / 60.0:.0f} min of PRBS: K +-{bound.K_pct:.0f} %, T "
+                   f"+-{bound.T_pct:.0f} %; {100 * MAX_K_SPREAD:.0f} % and {100 * MAX_T_SPREAD:.0f} % "
+                   f"need {need}")
         raise IdentifyError(
             f"{name}: the yaw disturbance drowns the trial's excitation: fitted again under its own residual "
             f"K varies {pct(kh)}, T {pct(th)} (95 %; at most {100 * MAX_K_SPREAD:.0f} % and "
-            f"{100 * MAX_T_SPREAD:.0f} % identify)")
+            f"{100 * MAX_T_SPREAD:.0f} % identify){crb}")
 
 
 def identify_series(s: Series, spread_check: bool = True) -> Point:
@@ -572,7 +711,7 @@ def identify_series(s: Series, spread_check: bool = True) -> Point:
     if spread_check and best.rms_deg > NOISE_FLOOR * math.degrees(w.heading_noise):
         # the residual is a disturbance, not the sensor's noise: how far it moves the estimate decides
         k_ci, t_ci = spread(w, best)
-        check_spread(name, best, k_ci, t_ci)
+        check_spread(name, best, k_ci, t_ci, cramer_rao(w, best))
         best.K_ci = (min(best.K_ci[0], k_ci[0]), max(best.K_ci[1], k_ci[1]))
         best.T_ci = (min(best.T_ci[0], t_ci[0]), max(best.T_ci[1], t_ci[1]))
     psi1, r1 = simulate(first.params, 1, w.rudder)
@@ -580,7 +719,8 @@ def identify_series(s: Series, spread_check: bool = True) -> Point:
     if second is not None:
         psi2, r2 = simulate(second.params, 2, w.rudder)
         sig.update(psi2=psi2, r2=r2)
-    pt = Point(name, float(np.mean(w.stw)), first, second, best, window=(a, b), t=w.t, signals=sig)
+    pt = Point(name, float(np.mean(w.stw)), first, second, best, window=(a, b), t=w.t, signals=sig,
+               bound=cramer_rao(w, best), wind=w.wind_n is not None)
     if relay is not None:
         try:
             wr = window(s, relay[0], relay[1], "relay", min_s=30.0)
@@ -639,6 +779,10 @@ def text(points: Sequence[Point]) -> str:
         if b.order == 2:
             f = p.first
             out.append(f"        first order: K {f.K:.5f}, T {f.T:.1f} s, rms {f.rms_deg:.3f} deg")
+        if p.bound is not None:
+            bd = p.bound
+            out.append(f"        Cramer-Rao bound (95 %): K +-{bd.K_pct:.1f} %, T +-{bd.T_pct:.1f} % "
+                       f"in {bd.window_s:.0f} s of PRBS")
     return "\n".join(out)
 
 

@@ -9,6 +9,7 @@ import math
 import random
 from pathlib import Path
 
+import numpy as np
 import pytest
 from coresim import Driver
 
@@ -164,5 +165,56 @@ def test_a_noisy_calm_log_keeps_its_numbers_and_the_gusty_one_is_refused_only_by
                                        gust_deg=0.5, seed=2))
     old = ident.identify_series(gusty, spread_check=False)
     assert abs(old.best.K / K_SHIP - 1.0) > 0.2  # the old identification's numbers, far off
-    with pytest.raises(ident.IdentifyError, match="drowns"):
+    with pytest.raises(ident.IdentifyError, match="drowns") as exc:
         ident.identify_series(gusty)
+    # item 2 of identsea2: the refusal says why with a number, the Cramer-Rao bound and the length needed
+    assert "Cramer-Rao bound" in str(exc.value) and "need a PRBS of about" in str(exc.value)
+
+
+def test_the_cramer_rao_bound_is_tight_in_calm_water_and_wide_under_gusts(tmp_path):
+    """The bound from the log's own rudder and residual spectrum: a calm noisy log within the goal (and no
+    wider than the Jacobian's interval); the gusty one beyond it, with a longer PRBS needed."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    calm = ident.identify_series(logs.read_series(write_log(tmp_path / "calm" / "candump.log", noise=0.0009,
+                                                            helm_deg=-2.0)))
+    b = calm.bound
+    assert b is not None and b.window_s == pytest.approx(480.0, abs=1.0)
+    assert b.K_pct < 5.0 and b.T_pct < 10.0 and b.need_s < b.window_s
+    assert b.K_pct / 100 <= 1.05 * (calm.best.K_ci[1] - calm.best.K) / calm.best.K
+    gusty = ident.identify_series(logs.read_series(write_log(tmp_path / "gusty" / "candump.log", noise=0.0009,
+                                                             helm_deg=-2.0, gust_deg=0.5, seed=2)),
+                                  spread_check=False)
+    g = gusty.bound
+    assert g is not None and g.K_pct > 10 * b.K_pct and g.need_s > 100 * b.need_s
+
+
+def test_the_wind_instrument_and_the_gnss_course_are_read_and_give_the_true_wind_regressors(tmp_path):
+    """130306 (apparent) and 129026 in the log: the series holds them; the window's regressors come from the
+    true wind (the apparent turned by the heading plus the ground velocity), so a ship whose own motion
+    alone makes the apparent wind (no true wind) has zero regressors."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    path = write_log(tmp_path / "w" / "candump.log", noise=0.0009)
+    s0 = logs.read_series(path)
+    lines = []
+    for t, _hdg in s0.heading:
+        # no true wind: the apparent wind is the ship's own 7 m/s from ahead (angle 0); 129026 at 1 Hz
+        lines.append(candump_line(t, "vcan0", ids.compose(2, 130306, 14), encode_raw(
+            130306, {"sid": 0, "windSpeed": 700, "windAngle": 0, "reference": 2})))
+    for t, hdg in s0.heading[::10]:
+        lines.append(candump_line(t, "vcan0", ids.compose(2, 129026, 13), encode_raw(
+            129026, {"sid": 0, "cogReference": 0, "cog": round(hdg * 1e4), "sog": 700})))
+    with path.open("a") as fh:
+        fh.write("\n".join(lines) + "\n")
+    s = logs.read_series(path)
+    assert len(s.wind) == len(s0.heading) and s.wind[0][1:] == (7.0, 0.0)
+    assert len(s.cogsog) == len(s0.heading[::10])
+    (a, b), _ = ident.trial_windows(s)
+    w = ident.window(s, a, b, "PRBS")
+    assert w.wind_n is not None and w.wind_y is not None and len(w.wind_n) == len(w.t)
+    assert float(np.max(np.abs(w.wind_n))) < 1.0 and float(np.max(np.abs(w.wind_y))) < 0.2
+    w0 = ident.window(s0, a, b, "PRBS")
+    assert w0.wind_n is None  # no instrument on the bus: no regressor

@@ -68,3 +68,33 @@ def test_failures_dropout_freeze_spike_nan_and_clear():
     assert got["rudder"][-1].values["angle"] == pytest.approx(plant.gear.angle + 0.02)
     with pytest.raises(ValueError):
         plant.inject("radar", "nan")
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "python"])
+def test_the_wind_instrument_reads_the_apparent_wind_and_changes_no_other_reading(kernel):
+    """`PlantConfig.wind_instrument`: 130306's apparent wind at 10 Hz from the sea's present wind (gusts
+    included) and the ship's motion; its own random stream, so the four other sensors read as without it."""
+    cfg = dict(model="container", sea=4, speed=5.6, heading=math.radians(90.0), seed=3, kernel=kernel)
+    with_w, without = Plant(PlantConfig(wind_instrument=True, **cfg)), Plant(PlantConfig(**cfg))
+    assert "wind" in with_w.sensors and "wind" not in without.sensors
+    speeds, angles, truth = [], [], []
+    for _ in range(600):
+        with_w.step(0.0, stw_order=5.6)
+        without.step(0.0, stw_order=5.6)
+        a = with_w.sensor_readings()
+        b = without.sensor_readings()
+        assert [r for r in a if r.kind != "wind"] == b
+        for r in a:
+            if r.kind == "wind":
+                speeds.append(r.values["speed"])
+                angles.append(r.values["angle"])
+                truth.append(with_w.wind_instrument.apparent(with_w.state))
+    assert len(speeds) == 600  # 10 Hz
+    v, g = np.array(truth).T
+    # the wind from North on a ship heading East at 5.6 m/s: from the port bow, faster than the wind
+    assert -math.pi / 2 < float(np.mean(g)) < 0.0 and float(np.mean(v)) > 9.4
+    assert float(np.std(v)) > 0.5  # the gusts
+    err = np.array(speeds) - v
+    assert 0.15 < float(np.std(err)) < 0.35  # the instrument's 0.25 m/s
+    da = (np.array(angles) - g + math.pi) % (2 * math.pi) - math.pi
+    assert math.radians(1.0) < float(np.std(da)) < math.radians(2.0)

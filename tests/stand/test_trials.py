@@ -54,3 +54,10 @@ def test_a_sea_state_4_trial_is_refused_not_identified_30_percent_off(tmp_path, 
     assert cap.out == ""  # no numbers
     assert "the yaw disturbance drowns the trial's excitation" in cap.err
     assert len(cap.err.strip().splitlines()) == 1
+    # the Cramer-Rao bound under this log's disturbance: beyond the goal in 8 minutes, and how long
+    assert "Cramer-Rao bound" in cap.err and "need a PRBS of about" in cap.err
+    # the wind instrument on the bus (130306 apparent wind from address 14, 10 Hz) and read
+    from firmware import identify as logs
+
+    s = logs.read_series(out / "trial-5.6" / "candump.log.gz")
+    assert len(s.wind) > 9 * len(s.stw) and len(s.cogsog) > 0
