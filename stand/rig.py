@@ -149,6 +149,8 @@ class StandConfig:
     # wiring). Both logged in nmea0183.log like the rig's own ports.
     nav_port: str | None = None
     gnss_port: str | None = None
+    # a masthead wind instrument on the bus (130306 apparent wind, `PlantConfig.wind_instrument`)
+    wind_instrument: bool = False
 
 
 class Tap:
@@ -323,7 +325,8 @@ class Stand:
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
                                        wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
-                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
+                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors,
+                                       wind_instrument=cfg.wind_instrument))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t
         # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)
