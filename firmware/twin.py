@@ -173,6 +173,7 @@ class Twin:
         self.sf = 1.0 - math.exp(-self.ts / SEA_RATE_TAU_S)
         self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
         self.vf = 0.0  # the speed through water low-passed for the reference's limits (planned.speed_filter)
+        self.vf2 = 0.0  # vf low-passed once more: vf2 - vf is the speed's trend (planned._brake_accel)
         self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
@@ -327,6 +328,7 @@ class Twin:
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
         self.vf = self.stw
+        self.vf2 = self.stw
 
     # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
     def _trial_sign(self) -> int:
@@ -519,7 +521,24 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
-    def _at_speed(self) -> tuple[float, float]:
+    def _brake_accel(self, amax: float) -> float:
+        """The brake planned with a_max at the speed the ship will have when it has braked
+        (planned._brake_accel): while the speed falls (its trend vf2 - vf beyond TREND_DB), extrapolated
+        |rr| / a_max ahead; never below the slowest working point's a_max."""
+        d = min(self.vf2 - self.vf - planned.TREND_DB / 2**planned.VF_Q / 100.0,
+                planned.TREND_MAX / 2**planned.VF_Q / 100.0)
+        if d <= 0.0 or amax <= 0.0:
+            return amax
+        tb = min(abs(self.rr) / amax, planned.BRAKE_TICKS_MAX * self.ts)  # s
+        ub = max(0.0, self.vf - d - d * tb * self.vfa / self.ts)
+        lo = min(amax, self._coef0_am() * self.rudder_limit)
+        return min(amax, max(lo, self._at_speed(ub)[1] * self.rudder_limit))
+
+    def _coef0_am(self) -> float:
+        g = self.d.planned[0]
+        return ACCEL_FRACTION * g.K / g.T
+
+    def _at_speed(self, speed: float | None = None) -> tuple[float, float]:
         """The reference's limits at the measured speed (planned.speed_segment, at_speed): r_max and a_max per
         rad of rudder limit, linear in the speed between the working points."""
         pts = self.d.planned
@@ -531,7 +550,7 @@ class Twin:
 
         if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
             return coef(self.point)
-        u = self.vf
+        u = self.vf if speed is None else speed
         if u <= speeds[0]:
             return coef(0)
         lo = 0
@@ -563,14 +582,15 @@ class Twin:
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
             if self.stw_age > cfg.stw_timeout:  # the speed low-passed (planned.speed_filter)
-                self.vf = self.stw
+                self.vf = self.vf2 = self.stw
             else:
                 self.vf += self.vfa * (self.stw - self.vf)
+                self.vf2 += self.vfa * (self.vf - self.vf2)
             c_rm, c_am = self._at_speed()
             rmax = min(rs, c_rm * lim)
             amax = c_am * lim
             rem, rr = self.rem, self.rr
-            vb = math.sqrt(2.0 * amax * abs(rem))
+            vb = math.sqrt(2.0 * self._brake_accel(amax) * abs(rem))
             cruise = vb >= rmax
             v = min(rmax, vb)
             if rem < 0:

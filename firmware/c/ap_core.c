@@ -273,6 +273,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->qu1 = st->u;
     st->qu2 = st->u;
     st->vf = (int32_t)st->stw << AP_VF_Q;
+    st->vf2 = st->vf;
     planned_helm_seed(st);
 }
 
@@ -298,21 +299,23 @@ static void planned_speed_filter(const ap_config_t *cfg, ap_state_t *st)
     int32_t u = (int32_t)st->stw << AP_VF_Q;
     if (st->stw_age > cfg->stw_timeout) {
         st->vf = u;
+        st->vf2 = u;
     } else {
         st->vf = ap_add32(st->vf, ap_mul_shift32(ap_sub32(u, st->vf), cfg->vf_m, cfg->vf_s));
+        st->vf2 = ap_add32(st->vf2, ap_mul_shift32(ap_sub32(st->vf, st->vf2), cfg->vf_m, cfg->vf_s));
     }
 }
 
 /* Where the filtered speed lies between the working points: lo << 16 | w (w Q12); the reference's limits
  * are interpolated there (planned.speed_segment). */
-static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
+static int32_t planned_segment_at(const ap_config_t *cfg, const ap_state_t *st, int32_t vf)
 {
     int32_t n = cfg->n_points;
     int32_t u, lo, k, w;
     if (st->stw_age > cfg->stw_timeout || n < 2) {
         return (int32_t)st->point << 16;
     }
-    u = st->vf >> AP_VF_Q; /* vf >= 0 */
+    u = vf >> AP_VF_Q; /* vf >= 0 */
     if (u < cfg->us[0]) {
         return 0;
     }
@@ -325,9 +328,14 @@ static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *s
     if (u >= cfg->us[lo + 1]) {
         return (lo + 1) << 16;
     }
-    w = ap_clamp32(ap_mul_shift32(st->vf - ((int32_t)cfg->us[lo] << AP_VF_Q), cfg->ui_m[lo], cfg->ui_s[lo] + AP_VF_Q), 0,
+    w = ap_clamp32(ap_mul_shift32(vf - ((int32_t)cfg->us[lo] << AP_VF_Q), cfg->ui_m[lo], cfg->ui_s[lo] + AP_VF_Q), 0,
                    1 << AP_SPEED_W_SHIFT);
     return (lo << 16) | w;
+}
+
+static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
+{
+    return planned_segment_at(cfg, st, st->vf);
 }
 
 /* x times the per-point coefficient m/2^s interpolated at the speed segment seg (planned.at_speed). */
@@ -340,6 +348,31 @@ static int32_t planned_at_speed(int32_t x, const int32_t *m, const uint8_t *s, i
         return y;
     }
     return ap_add32(y, ap_mul_shift32(ap_sub32(ap_mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, AP_SPEED_W_SHIFT));
+}
+
+/* The acceleration the brake is planned with: a_max at the speed the ship will have when it has braked,
+ * extrapolated from the speed's trend vf2 - vf while the speed falls; computed only when the brake may bind
+ * (planned._brake_accel). */
+static int32_t planned_brake_accel(const ap_config_t *cfg, const ap_state_t *st, int32_t amax, int32_t d,
+                                   int32_t rmax)
+{
+    int32_t t = ap_sub32(ap_sub32(st->vf2, st->vf), AP_TREND_DB);
+    int32_t lo, tb, ub, ab;
+    if (t <= 0) {
+        return amax;
+    }
+    lo = ap_clamp32(ap_mul_shift32(st->rudder_limit, cfg->am_m[0], cfg->am_s[0]), 1, amax);
+    if (ap_lshift64((int64_t)d * lo, AP_RQ + 1) >= (int64_t)rmax * rmax) {
+        return amax; /* cruising at r_max whatever the brake's acceleration */
+    }
+    t = ap_clamp32(t, 0, AP_TREND_MAX);
+    tb = ap_clamp32(ap_abs32(st->rr) / amax, 0, AP_BRAKE_TICKS_MAX); /* amax >= 1; both >= 0: truncates */
+    ub = ap_sub32(ap_sub32(st->vf, t), ap_mul_shift32(t * tb, cfg->vf_m, cfg->vf_s)); /* t tb <= 2^30 */
+    if (ub < 0) {
+        ub = 0;
+    }
+    ab = planned_at_speed(st->rudder_limit, cfg->am_m, cfg->am_s, planned_segment_at(cfg, st, ub));
+    return ap_clamp32(ab, lo, amax);
 }
 
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
@@ -364,7 +397,10 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
     rem = st->rem;
     d = ap_abs32(rem);
     v = rmax;
-    x = ap_lshift64((int64_t)d * amax, AP_RQ + 1); /* d, amax < 2^31: the product fits */
+    x = 0;
+    if (d != 0) { /* holding a course (rem = 0) brakes to rest whatever the acceleration */
+        x = ap_lshift64((int64_t)d * planned_brake_accel(cfg, st, amax, d, rmax), AP_RQ + 1); /* d, a < 2^31: fits */
+    }
     if (x < (int64_t)rmax * rmax) {
         v = (int32_t)ap_isqrt64(x); /* below rmax */
         cruise = 0;

@@ -333,6 +333,7 @@ class State:
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
         "vf",
+        "vf2",
     )
 
     def __init__(self) -> None:
@@ -420,3 +421,4 @@ class State:
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
+        self.vf2 = 0  # planned law: vf low-passed once more (vf2 - vf: the speed's trend), 0.01 m/s Q(VF_Q)

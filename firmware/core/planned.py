@@ -34,6 +34,7 @@ from .fixed import (
     add32,
     add64,
     clamp,
+    div_trunc,
     isqrt64,
     lshift32,
     lshift64,
@@ -69,6 +70,10 @@ WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+# the brake planned at the speed the ship will have when it brakes (a falling speed: _brake_accel)
+TREND_DB = 8 << VF_Q  # the speed trend vf2 - vf (0.01 m/s Q(VF_Q)) below which the speed counts as steady
+TREND_MAX = 1 << 16  # the trend used at most (2.56 m/s lag)
+BRAKE_TICKS_MAX = 1 << 14  # the braking time looked ahead at most (ticks)
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -131,6 +136,7 @@ def engage(cfg: Config, st: State) -> None:
     st.qu1 = st.u
     st.qu2 = st.u
     st.vf = st.stw << VF_Q
+    st.vf2 = st.vf
     helm_seed(st)
 
 
@@ -178,8 +184,10 @@ def speed_filter(cfg: Config, st: State) -> None:
     u = st.stw << VF_Q
     if st.stw_age > cfg.stw_timeout:
         st.vf = u
+        st.vf2 = u
     else:
         st.vf = add32(st.vf, mul_shift32(sub32(u, st.vf), cfg.vf_m, cfg.vf_s))
+        st.vf2 = add32(st.vf2, mul_shift32(sub32(st.vf, st.vf2), cfg.vf_m, cfg.vf_s))
 
 
 def speed_segment(cfg: Config, st: State) -> int:
@@ -195,10 +203,15 @@ def speed_segment(cfg: Config, st: State) -> int:
     jumped by several a_max per sample, the reference rate chased it at a_max and the acceleration
     feedforward (30 % of the rudder limit) made the order chatter at the limit (issue 12, law-turns-065).
     """
+    return segment_at(cfg, st, st.vf)
+
+
+def segment_at(cfg: Config, st: State, vf: int) -> int:
+    """speed_segment at the speed ``vf`` (0.01 m/s Q(VF_Q), >= 0)."""
     n = cfg.n_points
     if st.stw_age > cfg.stw_timeout or n < 2:
         return st.point << 16
-    u = st.vf >> VF_Q
+    u = vf >> VF_Q
     if u < cfg.us[0]:
         return 0
     lo = 0
@@ -208,7 +221,7 @@ def speed_segment(cfg: Config, st: State) -> int:
         k = k + 1
     if u >= cfg.us[lo + 1]:
         return (lo + 1) << 16
-    w = mul_shift32(st.vf - (cfg.us[lo] << VF_Q), cfg.ui_m[lo], cfg.ui_s[lo] + VF_Q)
+    w = mul_shift32(vf - (cfg.us[lo] << VF_Q), cfg.ui_m[lo], cfg.ui_s[lo] + VF_Q)
     w = clamp(w, 0, 1 << SPEED_W_SHIFT)
     return (lo << 16) | w
 
@@ -221,6 +234,35 @@ def at_speed(x: int, m: tuple[int, ...], s: tuple[int, ...], seg: int) -> int:
     if w == 0:
         return y
     return add32(y, mul_shift32(sub32(mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, SPEED_W_SHIFT))
+
+
+def _brake_accel(cfg: Config, st: State, amax: int, d: int, rmax: int) -> int:
+    """The acceleration the brake is planned with: a_max at the speed the ship will have when it has braked.
+
+    While the speed falls (the trend ``vf2 - vf`` beyond TREND_DB; vf lags the speed by about the trend,
+    vf2 by twice it), the speed at the end of a brake at a_max from the present rate, ``|rr| / a_max``
+    ticks ahead, is extrapolated from the trend; a_max there (<= a_max now, >= the slowest working point's)
+    plans the brake. Steady or rising speed: a_max. Computed only when the brake may bind (the braking
+    curve at the slowest point's acceleration below r_max for the ``d`` still to turn).
+
+    Issue 12, the crossing's start: the -30.4 deg change ordered as the ship slows from 7 to 2.8 m/s.
+    Braked at the a_max of the speed at the start of the brake, the reference's braking curve shrank with
+    the speed faster than a_max let the rate fall; the reference arrived at 0.12 deg/s, stopped in one tick,
+    and the ship, its rudder on the stop, went 1.8 deg past.
+    """
+    t = sub32(sub32(st.vf2, st.vf), TREND_DB)
+    if t <= 0:
+        return amax
+    lo = clamp(mul_shift32(st.rudder_limit, cfg.am_m[0], cfg.am_s[0]), 1, amax)
+    if lshift64(d * lo, RQ + 1) >= rmax * rmax:
+        return amax  # cruising at r_max whatever the brake's acceleration
+    t = clamp(t, 0, TREND_MAX)
+    tb = clamp(div_trunc(abs32(st.rr), amax), 0, BRAKE_TICKS_MAX)
+    ub = sub32(sub32(st.vf, t), mul_shift32(t * tb, cfg.vf_m, cfg.vf_s))  # t tb <= 2**30
+    if ub < 0:
+        ub = 0
+    ab = at_speed(st.rudder_limit, cfg.am_m, cfg.am_s, segment_at(cfg, st, ub))
+    return clamp(ab, lo, amax)
 
 
 def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
@@ -243,7 +285,9 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     d = abs32(rem)
     # braking: |rr| <= sqrt(2 a_max |rem|) (rr, a_max in Q(RQ): rr^2 = 2 a_max d 2**RQ)
     v = rmax
-    x = lshift64(d * amax, RQ + 1)
+    x = 0
+    if d != 0:  # holding a course (rem = 0) brakes to rest whatever the acceleration
+        x = lshift64(d * _brake_accel(cfg, st, amax, d, rmax), RQ + 1)
     cruise = 1
     if x < rmax * rmax:
         v = isqrt64(x)

@@ -112,3 +112,35 @@ def test_the_weather_helm_follows_the_heading_through_a_long_turn(change: float)
     overshoot, final = _helm_turn(CONTAINER, change)
     assert overshoot <= 0.3, overshoot
     assert abs(final) < 0.2
+
+
+def test_container_turn_while_the_ship_slows() -> None:
+    """Issue 12, the crossing's start in calm water: the -30.4 deg change ordered 5 s after the telegraph
+    went from 7.0 m/s to harbour speed (2.8 m/s), on the nonlinear container ship with its 10 deg gear. The
+    brake is planned with a_max at the speed the ship will have when it has braked (planned._brake_accel):
+    within the calm goal's 0.5 deg (main: 0.85 deg; the reference reached its target at 0.12 deg/s)."""
+    import math
+
+    from firmware.core import io as cio
+    from firmware.design.sim import CoreController
+    from plant_emulator import container
+
+    ctl = CoreController(CONTAINER)
+    ship = container.ContainerShip(speed=7.0, heading=0.0, gear="mss")
+    rpm = container.rpm_for_speed(2.8)
+    arg = int(round(math.radians(-30.4) / 1e-4))
+    order = 0.0
+    heading = []
+    for k in range(7000):
+        cmd, a = (cio.CMD_ENGAGE, 0) if k == 2 else (cio.CMD_CHANGE_HEADING, arg) if k == 50 else (0, 0)
+        psi = float(ship.state[container.IPSI])
+        o = ctl.tick(psi, float(ship.state[container.IU]), float(ship.gear.angle), cmd, a,
+                     float(ship.state[container.IR]))
+        if o is not None:
+            order = o
+        ship.step(0.1, order, rpm)
+        heading.append(math.degrees(psi))
+    assert float(ship.state[container.IU]) < 3.2  # it slowed to harbour speed
+    overshoot = max(-30.4 - h for h in heading[50:])
+    assert overshoot <= 0.5, overshoot
+    assert abs(heading[-1] + 30.4) < 0.5

@@ -288,3 +288,46 @@ def test_cruising_rate_does_not_chase_the_speed_logs_noise() -> None:
     assert len(steps) > 1000
     worst = max(s / a for s, a in zip(steps, amaxes, strict=True))
     assert worst <= 0.25, worst  # before: 1.0 (a_max)
+
+
+def test_brake_planned_at_the_speed_the_ship_will_have() -> None:
+    """Issue 12, the crossing's start: the -30.4 deg change is ordered as the ship slows from 7.0 m/s to
+    harbour speed (2.8 m/s). The reference's braking curve sqrt(2 a_max |rem|) took a_max at the filtered
+    speed of each tick: as the speed fell during the brake the curve shrank faster than a_max let the rate
+    fall, and the reference reached its target still turning at 0.12 deg/s, stopping in one tick (the ship
+    on its rudder stop went 1.8 deg past). Now the brake is planned with a_max at the speed extrapolated
+    from the trend to the end of the brake (planned._brake_accel): the reference arrives almost at rest.
+    A steady speed (a trend within TREND_DB: a turn's own loss of speed) plans with a_max as before."""
+    import math
+
+    from firmware.core.planned import TREND_DB, _brake_accel, at_speed, speed_segment
+    from firmware.settings import DEFAULTS
+
+    d = PerfectShip(bank="linearized", settings=DEFAULTS.with_changes(rudder_limit=_wire(10.0)))
+    d.stw = 700
+    d.run(5)
+    d.tick(io.CMD_ENGAGE)
+    d.run(50)
+    d.tick(io.CMD_CHANGE_HEADING, _wire(-30.4))
+    last = 0
+    for k in range(1, 12000):
+        d.stw = int(round(280 + 420 * math.exp(-k * 0.1 / 200.0)))  # the container ship's slow-down
+        rr = d.st.rr
+        out = d.tick()
+        if d.st.rem == 0:
+            last = rr
+            break
+    assert out.mode == io.MODE_AUTO and d.st.rem == 0
+    deg_s = abs(last) / 2**io.RQ * 1e-4 / 2**io.FINE_SHIFT / d.design.ts * 180.0 / math.pi
+    assert deg_s < 0.02, deg_s  # main: 0.116 deg/s (the reference stopped from it in one tick)
+    path = [x - d.track[0] for x in d.track]
+    assert min(path) >= _wire(-30.4) - 1 - path[0], "the reference passed the target"
+    cfg, st = d.cfg, d.st
+    st.vf = 500 << 8  # 5 m/s: between working points 1 and 2
+    amax = at_speed(st.rudder_limit, cfg.am_m, cfg.am_s, speed_segment(cfg, st))
+    rmax = at_speed(st.rudder_limit, cfg.rm_m, cfg.rm_s, speed_segment(cfg, st))
+    st.rr = rmax
+    st.vf2 = st.vf + TREND_DB
+    assert _brake_accel(cfg, st, amax, 1000, rmax) == amax  # within the deadband: a_max
+    st.vf2 = st.vf + TREND_DB + (100 << 8)  # falling by 1 m/s a tau: planned lower
+    assert _brake_accel(cfg, st, amax, 1000, rmax) < amax

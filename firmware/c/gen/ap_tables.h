@@ -96,6 +96,9 @@
 #define AP_VF_Q 8
 #define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
+#define AP_TREND_DB 2048
+#define AP_TREND_MAX 65536
+#define AP_BRAKE_TICKS_MAX 16384
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
