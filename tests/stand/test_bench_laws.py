@@ -45,7 +45,7 @@ def test_every_law_scenario_is_shipped(bl):  # type: ignore[no-untyped-def]
     names = bl.scenario_names()
     for n in ("law-turns-040", "law-turns-065", "law-turns-100", "law-turns-135", "law-presses",
               "law-speed-mid-turn", "law-gyro-frozen-mid-turn", "law-threshold-sea6", "law-calm-paper-gear",
-              "law-calm-mss-gear", "law-sea4"):
+              "law-calm-mss-gear", "law-sea4", "law-turn-slowing"):
         assert n in names
     laws, _ = bl.available_laws()
     assert "paper" in laws
