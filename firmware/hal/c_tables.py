@@ -54,6 +54,7 @@ def render() -> str:
           f"#define AP_PRIO_RUDDER {pgns.PGNS[127245].priority}u",
           f"#define AP_PRIO_HTC {pgns.PGNS[127237].priority}u",
           f"#define AP_PRIO_STATUS_EXT {pgns.PROPRIETARY[pgns.STATUS_EXT_PGN].priority}u",
+          f"#define AP_PRIO_ALARMS {pgns.PROPRIETARY[pgns.ALARMS_PGN].priority}u",
           f"#define AP_PROPRIETARY_HEADER {pgns.PROPRIETARY_HEADER}u", "",
           "/* the autopilot's NAME (bus.n2k.claim: make_name(\"autopilot\", unique)) */",
           f"#define AP_NAME_MANUFACTURER {PLACEHOLDER_MANUFACTURER}u",
@@ -74,6 +75,9 @@ def render() -> str:
           "/* firmware.settings: the store's layout and defaults */",
           f"#define AP_SET_SLOT_SIZE {fs.SLOT_SIZE}u", f"#define AP_SET_VERSION {fs.FORMAT_VERSION}u",
           f"#define AP_SET_BANK_LEN {fs.BANK_NAME_LEN}u",
+          f"#define AP_SET_BANK_MAX {max(fs.BANK_LEN_IN_VERSION.values())}u",
+          "#define AP_SET_BANK_LEN_IN_VERSION { 0u, " + ", ".join(
+              f"{fs.BANK_LEN_IN_VERSION[v]}u" for v in sorted(fs.BANK_LEN_IN_VERSION)) + " }",
           "#define AP_SET_FIELDS_IN_VERSION { 0u, " + ", ".join(
               f"{fs.FIELDS_IN_VERSION[v]}u" for v in sorted(fs.FIELDS_IN_VERSION)) + " }",
           f"#define AP_SET_N_FIELDS {len(fs.FIELDS)}",
