@@ -86,7 +86,8 @@
     S(uint16_t, bwp) S(uint16_t, bnx) S(uint16_t, nav_age) S(uint16_t, xte_limit) S(uint16_t, nla)      \
     S(uint16_t, ntk) S(uint8_t, nxv) S(uint8_t, narr) S(uint8_t, ntr) S(uint8_t, nev) \
     S(int32_t, vf) \
-    S(int32_t, rd)
+    S(int32_t, rd) \
+    S(int32_t, vf2)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

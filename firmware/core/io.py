@@ -339,6 +339,7 @@ class State:
         "nxv", "narr", "ntr", "nev",
         "vf",
         "rd",
+        "vf2",
     )
 
     def __init__(self) -> None:
@@ -427,3 +428,4 @@ class State:
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
         self.rd = 0  # planned law: the rate error r_r - r low-passed for the damping (Q(RQ) fine per tick)
+        self.vf2 = 0  # planned law: vf low-passed once more (vf2 - vf: the speed's trend), 0.01 m/s Q(VF_Q)
