@@ -136,6 +136,11 @@ class Twin:
         self.ntr = ctk.NTR_TRACK
         self.ntk = 0.0
         self.nev = 0
+        self.nrt = 0.0  # a NAV turn: the reference's rate on the arc (rad/s; 0: still building up), the old
+        # leg's integral and bearing, how far inside the arc its end is aimed (track.turn_step)
+        self.nbo = 0.0
+        self.nob = 0.0
+        self.nbk = 0.0  # m
         self.xte_limit_w = _iclamp(abs(cfg.xte_limit), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
         self.nla_w = 0
         self._set_lookahead(cfg.lookahead)
@@ -222,16 +227,22 @@ class Twin:
             al |= cio.ALARM_WHEEL_OVER
             if self.rem == 0 and self.rr == 0:
                 self.ntr = ctk.NTR_AFTER
+            elif self.nav_age == 0:
+                self._turn_step()
         elif (self.ntr == ctk.NTR_TRACK and self.nxv
               and abs(_wrap(self.bnx - self.btk)) >= ctk.NAV_TURN_MIN * WIRE_RAD):
-            a = min(abs(_wrap(self.bnx - self.btk)), ctk.NAV_TURN_MAX * WIRE_RAD)
-            along = self.dwp * math.cos(_wrap(self.bwp - self.btk))
-            c_rm, _ = self._at_speed()
-            r = max(1e-9, min(self.stw / self.radius_w, c_rm * self.rudder_limit))
-            d_wo = self.stw / r * math.sin(a) / (1.0 + math.cos(a)) + self.stw * cfg.nld[p]
-            if along <= d_wo:
+            d = _wrap(self.bnx - self.btk)
+            a = min(abs(d), ctk.NAV_TURN_MAX * WIRE_RAD)
+            y = self.dwp * math.sin(_wrap(self.bnx - self.bwp)) * (1.0 if d >= 0 else -1.0)
+            eps = y - self.radius_w * (1.0 - math.cos(a))  # track.wheel_over: short of the arc's start
+            lead = self.stw * (cfg.nld[p] + self._ramp_s(self.stw / self.radius_w))
+            if eps <= lead * math.sin(a):
+                rs = self.stw / self.radius_w
+                self.nbk = min(255.0, lead * rs * self._ramp_s(rs) / 2.0)
                 d = _wrap(self.bnx - self.btk)
                 self.ntr, self.ntk = ctk.NTR_TURN, self.bnx
+                lim = 127 * 16 * WIRE_RAD  # track: the old leg's crab angle in 16 wire units, at most 127
+                self.nbo, self.nob = _clamp(self.nbeta, -lim, lim), self.btk
                 self.nbeta *= math.cos(d)
                 self.hts = self.bnx
                 dd = _wrap(self.hts - self.pr)
@@ -240,21 +251,19 @@ class Twin:
                 if d >= 0 and dd < 0:
                     dd += TWO_PI
                 self.rem = dd
+                self.nrt = 0.0  # U/R while the rate builds up
                 al |= cio.ALARM_WHEEL_OVER
-            elif along <= d_wo + self.stw * ctk.NAV_WARN_S:
+            elif eps <= (lead + self.stw * ctk.NAV_WARN_S) * math.sin(a):
                 al |= cio.ALARM_COURSE_CHANGE
-        if self.ntr == ctk.NTR_AFTER and abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
-            self.ntr = ctk.NTR_TRACK
         if self.ntr != ctk.NTR_TURN:
             bt, e = self.btk, self.xte
+            dl = self._lookahead_m()
             if self.ntr == ctk.NTR_AFTER:
-                bt, e = self.ntk, self.dwp * math.sin(_wrap(self.ntk - self.bwp))
-            if self.nla_w:
-                dl = float(self.nla_w)
-            else:
-                dl = _clamp(cfg.nl0[p] + self.stw * cfg.nlt[p], ctk.NAV_DMIN / 100.0, ctk.NAV_XMAX / 100.0)
+                bt, e = self.ntk, self._new_leg_xte()
+                if abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
+                    self.ntr = ctk.NTR_TRACK
             corr = _clamp(math.atan2(e, dl), -ctk.NAV_LOS_MAX * FINE_RAD, ctk.NAV_LOS_MAX * FINE_RAD)
-            if self.heading_ok and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
+            if self.heading_ok and self.ntr == ctk.NTR_TRACK and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
                 ki = cfg.ni_m[p] / 2.0 ** cfg.ni_s[p] * FINE_RAD * 100.0  # rad per tick per m
                 bmax = cfg.nbmax * FINE_RAD
                 self.nbeta = _clamp(self.nbeta - ki * e, -bmax, bmax)
@@ -269,9 +278,46 @@ class Twin:
             al |= cio.ALARM_LOW_SPEED
         return al
 
+    def _lookahead_m(self) -> float:
+        if self.nla_w:
+            return float(self.nla_w)
+        p = self.point
+        d = self.cfg.nl0[p] + self.stw * self.cfg.nlt[p]
+        return _clamp(d, ctk.NAV_DMIN / 100.0, ctk.NAV_XMAX / 100.0)
+
+    def _new_leg_xte(self) -> float:
+        """track.new_leg_xte: the error from the turn's new leg (m), the plotter's once it has sequenced."""
+        if abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
+            return self.xte
+        return self.dwp * math.sin(_wrap(self.ntk - self.bwp))
+
+    def _ramp_s(self, r: float) -> float:
+        """track.ramp_ticks in seconds: half the time the reference builds the rate r up at a_max."""
+        g = self.d.planned[self.point]  # the active point's a_max (track.amax_nav)
+        amax = max(1e-12, ACCEL_FRACTION * g.K / g.T * self.rudder_limit)
+        return min(abs(r) / (2.0 * amax), ctk.NAV_RAMP_MAX * self.ts)
+
+    def _turn_step(self) -> None:
+        """track.turn_step in floats: the NAV turn's rate that keeps the ship on the arc."""
+        rs = max(1e-12, self.stw / self.radius_w)
+        if self.nrt == 0.0:
+            if abs(self.rr) >= rs * 15.0 / 16.0:  # built up: the arc kept from the next fix
+                self.nrt = rs
+            return
+        y = self._new_leg_xte() * (1.0 if self.rem >= 0 else -1.0)
+        crab = self.nbo * math.cos(_wrap(self.heading - self.nob))
+        rho = abs(_wrap(self.ntk - (self.heading - crab)))
+        eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk
+        corr = math.atan2(eps, self._lookahead_m())
+        r = rs * (1.0 - corr / FINE_RAD / 2.0 ** ctk.NAV_ARC_SHIFT)
+        k = 1 << ctk.NAV_ARC_MIN_SHIFT
+        self.nrt = _clamp(r, rs / k, rs * k)
+
     def _turn_rate(self) -> float:
         """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode (and in a
         NAV turn)."""
+        if self.mode == cio.MODE_NAV and self.ntr == ctk.NTR_TURN and self.nrt != 0.0:
+            return self.nrt
         if self.turn_mode == cio.TURN_RADIUS or (self.mode == cio.MODE_NAV and self.ntr != ctk.NTR_TRACK):
             return self.stw / self.radius_w
         return self.rot

@@ -250,7 +250,10 @@ static void planned_set_heading_dir(ap_state_t *st, int32_t hts, int port)
 /* The preset rate of the planned turn (Q(RQ) fine per tick): the preset rate of turn, or U / R. */
 static int32_t planned_turn_rate(const ap_state_t *st)
 {
-    if (st->turn_mode == AP_TURN_RADIUS || (st->mode == AP_MODE_NAV && st->ntr != 0)) { /* NAV: radius */
+    if (st->mode == AP_MODE_NAV && st->ntr != 0) { /* NAV turns: on the radius, on its arc once built up */
+        return st->ntr == 1 && st->nrt != 0 ? st->nrt : ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    }
+    if (st->turn_mode == AP_TURN_RADIUS) {
         return ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
     }
     return ap_lshift32(st->rot_step, AP_RQ);
@@ -633,6 +636,11 @@ static int32_t nav_diff_wire(int32_t a, int32_t b)
     return d;
 }
 
+static int32_t nav_leg_xte(const ap_state_t *st, int32_t b)
+{
+    return ap_mul_shift32(st->dwp, nav_sin_q14(b - (int32_t)st->bwp), 14); /* a difference within a turn */
+}
+
 static void nav_ages(const ap_inputs_t *in, ap_state_t *st)
 {
     if (in->xte_fresh != 0) {
@@ -688,45 +696,82 @@ static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
     return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
 }
 
-static int32_t nav_turn_rate(const ap_config_t *cfg, const ap_state_t *st)
+/* the reference's a_max at the active working point (track.amax_nav) */
+static int32_t nav_amax(const ap_config_t *cfg, const ap_state_t *st)
 {
-    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
-    int32_t rmax = planned_at_speed(st->rudder_limit, cfg->rm_m, cfg->rm_s, planned_speed_segment(cfg, st));
-    if (rmax < rs) {
-        rs = rmax;
-    }
-    if (rs < 1) {
-        rs = 1;
-    }
-    return rs;
+    return ap_mul_shift32(st->rudder_limit, cfg->am_m[st->point], cfg->am_s[st->point]);
 }
 
-/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0 */
-static int nav_wheel_over(const ap_config_t *cfg, const ap_state_t *st)
+/* half the time the reference builds the rate r up at amax, ticks (track.ramp_ticks) */
+static int32_t nav_ramp_ticks(int32_t r, int32_t amax)
 {
-    int32_t a = ap_abs32(nav_diff_wire(st->bnx, st->btk));
-    int32_t along, c1, r;
-    int64_t lead, rhs;
+    return ap_clamp32(ap_abs32(r) / (ap_lshift32(amax, 1) | 1), 0, AP_NAV_RAMP_MAX); /* > 0: truncation */
+}
+
+/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0
+   (track.wheel_over: eps = y - R (1 - cos a) against lead sin a, on the arc tangent to both legs) */
+static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t d = nav_diff_wire(st->bnx, st->btk);
+    int32_t a = ap_abs32(d), s;
+    int32_t y = nav_leg_xte(st, st->bnx);
+    int32_t eps, ramp, lead, rs;
     if (a > AP_NAV_TURN_MAX) {
         a = AP_NAV_TURN_MAX;
     }
-    along = ap_clamp32(ap_mul_shift32(st->dwp, nav_cos_q14(nav_diff_wire(st->bwp, st->btk)), 14), -AP_NAV_AMAX,
-                       AP_NAV_AMAX);
-    lead = (int64_t)st->stw * cfg->nld[st->point];
-    c1 = 16384 + nav_cos_q14(a);
-    r = nav_turn_rate(cfg, st) >> 8;
-    if (r < 1) {
-        r = 1;
+    s = nav_sin_q14(a);
+    if (d < 0) {
+        y = -y;
     }
-    /* both sides / 2^22: |along - lead - U warn| < 2^34, (1 + cos) <= 2, r < 2^23: plain int64 products */
-    rhs = ap_asr64((int64_t)st->stw * nav_sin_q14(a) * ((int64_t)cfg->ts_ms * 10), 2);
-    if (ap_asr64(((int64_t)along - lead) * c1, 14) * r <= rhs) {
+    eps = ap_sub32(y, ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14(a)), 100, 14));
+    rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    ramp = nav_ramp_ticks(rs, nav_amax(cfg, st));
+    /* cm: stw * nld < 2^26; (stw * ramp >> 10) * (ts * 1049 >> 10) < 2^19 * 2^10: the sum fits int32 */
+    lead = (int32_t)st->stw * cfg->nld[st->point] + (((int32_t)st->stw * ramp) >> 10) * (((int32_t)cfg->ts_ms * 1049) >> 10);
+    if (eps <= ap_mul_shift32(lead, s, 14)) {
+        /* the turn's end aimed inside by phi lead / 2 (track.wheel_over) */
+        eps = ap_mul_shift32(lead, ap_mul_shift32(rs, ramp * 537, AP_RQ + 16), 26); /* >= 0 */
+        st->nbk = (uint8_t)(eps > 255 ? 255 : eps);
         return 2;
     }
-    if (ap_asr64(((int64_t)along - lead - (int64_t)st->stw * AP_NAV_WARN_S) * c1, 14) * r <= rhs) {
+    if (eps <= ap_mul_shift32(lead + (int32_t)st->stw * AP_NAV_WARN_S, s, 14)) {
         return 1;
     }
     return 0;
+}
+
+/* the cross-track error from the turn's new leg, cm (track.new_leg_xte) */
+static int32_t nav_new_leg_xte(const ap_state_t *st)
+{
+    if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+        return st->xte;
+    }
+    return nav_leg_xte(st, st->ntk);
+}
+
+/* the NAV turn's rate on the arc tangent to both legs (track.turn_step) */
+static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    int32_t y, crab, yd, eps, corr;
+    if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
+        if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
+            st->nrt = rs;
+        }
+        return;
+    }
+    y = nav_new_leg_xte(st);
+    if (st->rem < 0) { /* a turn to port */
+        y = -y;
+    }
+    crab = ap_mul_shift32(st->nbo, nav_cos_q14((int32_t)st->heading - st->nob), 10);
+    yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
+                  st->nbk * 100);
+    eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
+    corr = nav_atan2(eps, nav_lookahead(cfg, st));
+    /* within U/R / 4 .. 4 U/R (the reference caps it at the rudder limit's rate) */
+    st->nrt = ap_clamp32(ap_sub32(rs, ap_mul_shift32(rs, corr, AP_NAV_ARC_SHIFT)), rs >> AP_NAV_ARC_MIN_SHIFT,
+                         ap_lshift32(rs, AP_NAV_ARC_MIN_SHIFT));
 }
 
 static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
@@ -748,6 +793,8 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         if (st->rem == 0 && st->rr == 0) {
             st->ntr = AP_NTR_AFTER;
+        } else if (st->nav_age == 0) {
+            nav_turn_step(cfg, st); /* with each fix the plotter sends */
         }
     } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 &&
                ap_abs32(nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
@@ -757,25 +804,28 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             st->ntr = AP_NTR_TURN;
             st->ntk = st->bnx;
             /* the integral onto the new leg: the cross current seen on the old leg, projected on it */
+            st->nbo = (int8_t)ap_clamp32(st->nbeta >> (AP_FINE_SHIFT + 4), -127, 127);
+            st->nob = st->btk;
             st->nbeta = ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14);
             planned_set_heading_dir(st, st->bnx, d < 0 ? 1 : 0);
+            st->nrt = 0; /* U/R while the rate builds up */
             al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         } else if (w == 1) {
             al = (uint16_t)(al | AP_ALARM_COURSE_CHANGE);
         }
     }
-    if (st->ntr == AP_NTR_AFTER && ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
-        st->ntr = AP_NTR_TRACK;
-    }
     if (st->ntr != AP_NTR_TURN) {
         int32_t bt = st->btk, e = st->xte, dl, corr, h;
-        if (st->ntr == AP_NTR_AFTER) {
-            bt = st->ntk;
-            e = ap_mul_shift32(st->dwp, nav_sin_q14(nav_diff_wire(st->ntk, st->bwp)), 14);
-        }
         dl = nav_lookahead(cfg, st);
+        if (st->ntr == AP_NTR_AFTER) { /* after the turn: the new leg (until the plotter has sequenced) */
+            bt = st->ntk;
+            e = nav_new_leg_xte(st);
+            if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+                st->ntr = AP_NTR_TRACK;
+            }
+        }
         corr = ap_clamp32(nav_atan2(e, dl), -AP_NAV_LOS_MAX, AP_NAV_LOS_MAX);
-        if (heading_ok && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
+        if (heading_ok && st->ntr == AP_NTR_TRACK && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
             int p = st->point;
             st->nbeta = ap_clamp32(ap_sub32(st->nbeta, ap_mul_shift32(e, cfg->ni_m[p], cfg->ni_s[p])), -cfg->nbmax,
                                    cfg->nbmax);

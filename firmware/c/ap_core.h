@@ -83,7 +83,8 @@
     S(int32_t, xte) S(int32_t, dwp) S(int32_t, nbeta) S(uint16_t, xte_age) S(uint16_t, btk)             \
     S(uint16_t, bwp) S(uint16_t, bnx) S(uint16_t, nav_age) S(uint16_t, xte_limit) S(uint16_t, nla)      \
     S(uint16_t, ntk) S(uint8_t, nxv) S(uint8_t, narr) S(uint8_t, ntr) S(uint8_t, nev) \
-    S(int32_t, vf)
+    S(int32_t, vf)                                                                                      \
+    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -333,6 +333,7 @@ class State:
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
         "vf",
+        "nrt", "nob", "nbo", "nbk",
     )
 
     def __init__(self) -> None:
@@ -420,3 +421,8 @@ class State:
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
+        self.nrt = 0  # NAV turn: the reference's rate on the arc (track.turn_step), Q(RQ) fine per tick; 0:
+        # the rate still building up (at U/R)
+        self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
+        self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
+        self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255

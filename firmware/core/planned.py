@@ -108,7 +108,12 @@ def set_heading_dir(st: State, hts: int, port: int) -> None:
 def turn_rate(st: State) -> int:
     """The preset rate of the planned turn, Q(RQ) fine per tick: the preset rate of turn, or in radius mode
     the speed through water over the preset radius (the last speed while the log is lost; 0 at rest)."""
-    if st.turn_mode == TURN_RADIUS or (st.mode == MODE_NAV and st.ntr != 0):  # NAV turns: on the radius
+    if st.mode == MODE_NAV and st.ntr != 0:
+        # NAV turns: on the radius; once the rate has built up, the rate that keeps it on the arc (track.py)
+        if st.ntr == 1 and st.nrt != 0:
+            return st.nrt
+        return mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
+    if st.turn_mode == TURN_RADIUS:
         return mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
     return lshift32(st.rot_step, RQ)
 

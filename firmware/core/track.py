@@ -9,16 +9,26 @@ the other inputs (``ages``). Per tick in MODE_NAV (``step``, before the planned 
    ship lengths and a time at speed; the operator's lookahead replaces it when set), the heading to steer
    ``psi_d = track bearing - atan2(xte, D) + beta`` (the angle by CORDIC: 16 rounds of shifts and adds, no
    division), the correction capped at ``NAV_LOS_MAX``; ``beta`` the integral of the cross-track error
-   against current and wind (``ni`` per point, tuned for a double pole at sqrt(U ki)), integrated only
-   within ``|xte| < D / 2`` and clamped to ``cfg.nbmax`` (anti-windup). The heading to steer is handed to the
-   planned law (``planned.set_heading``) when it moves by ``NAV_STEP`` or more (the reference rests between).
-3. Turns, when the next leg's bearing is known: the along-track distance to the waypoint ``dist cos(bwp -
-   btk)``; the wheel-over point ``R tan(a/2) + U lead`` before it (a = the course change, R the preset
-   radius, ``lead`` per point), tested without a division as ``(along - U lead)(1 + cos a) <= R sin a``;
-   the early course-change warning one minute before it (ALARM_COURSE_CHANGE), the wheel-over alarm from it
-   (ALARM_WHEEL_OVER, while the turn lasts). The turn: the planned law turns to the next leg's bearing, in
-   the turn's direction, at the rate U / R (radius turns, ``planned.turn_rate``); it ends when the reference
-   has arrived and the plotter's track is the new leg (within ``NAV_LEG_TOL``).
+   against current and wind (``ni`` per point, tuned for a double pole at sqrt(U ki), damping 0.5),
+   integrated only within ``|xte| < D / 8`` and clamped to ``cfg.nbmax`` (anti-windup). The heading to
+   steer is handed to the planned law (``planned.set_heading``) when it moves by ``NAV_STEP`` or more (the
+   reference rests between).
+3. Turns, when the next leg's bearing is known (``wheel_over``, ``turn_step``): the arc of the preset radius R
+   tangent to both legs. The ship ``y`` from the new leg's line on the turn's inside (the new leg through the
+   waypoint, from bearing and distance) is ``eps = y - R (1 - cos a)`` short of the arc (a = the course
+   change); the wheel-over point is ``eps <= lead sin a`` (``R tan(a/2) + lead`` before the waypoint on the
+   old track), ``lead = U (nld + h)``: the ship's lag behind the reference (0.15 T per point) and half the
+   time ``h`` the reference takes to build the rate U/R up at its a_max (``ramp_ticks``, at the set radius
+   and the speed, a 32-bit division); the early course-change warning one minute before it
+   (ALARM_COURSE_CHANGE), the wheel-over alarm from it (ALARM_WHEEL_OVER, while the turn lasts). The turn:
+   the planned law turns to the next leg's bearing, in the turn's direction, at U/R until its rate has
+   built up; from then on, with each fix, at ``U/R (1 - k atan(eps / D))`` (``st.nrt``, read by
+   ``planned.turn_rate``): eps from the course still to turn (the heading less the old leg's crab angle,
+   resolved at the angle turned), aimed ``nbk`` inside (the reference's braking at the end runs the ship
+   that much farther), slower when short of the arc, faster when beyond, so that it comes onto the new
+   leg's bearing on the new leg. It ends when the reference has arrived; until the plotter's track is the
+   new leg (within ``NAV_LEG_TOL``) the line of sight steers the new leg from the waypoint's geometry, the
+   integral held.
 4. End of track (arrival circle entered or perpendicular passed, no next leg): MODE_AUTO on the track's
    bearing, ALARM_END_OF_TRACK until acknowledged.
 5. Alarms while in NAV: cross-track error beyond the operator's limit, course difference (heading - track
@@ -28,7 +38,7 @@ the other inputs (``ages``). Per tick in MODE_NAV (``step``, before the planned 
 from __future__ import annotations
 
 from .angle import diff_fine, fine_to_wire, heading_phase, norm_fine, sin_q14
-from .fixed import abs32, add32, clamp, mul_shift32, sub32
+from .fixed import abs32, add32, clamp, div_trunc, lshift32, mul_shift32, sub32
 from .io import (
     AGE_MAX,
     ALARM_COURSE_CHANGE,
@@ -48,13 +58,14 @@ from .io import (
     NAV_ARRIVAL,
     NAV_PERPENDICULAR,
     RAD_SHIFT,
+    RQ,
     XTE_LIMIT_MAX,
     XTE_LIMIT_MIN,
     Config,
     Inputs,
     State,
 )
-from .planned import at_speed, set_heading, set_heading_dir, speed_segment
+from .planned import set_heading, set_heading_dir
 
 # atan(2**-i), i = 0..15, fine units (0.0001 rad / 4096); C: ap_core.c nav_atan_table
 ATAN_FINE = (
@@ -71,19 +82,22 @@ NAV_TURN_MAX = 26180  # 0.0001 rad (150 deg): the wheel-over point of a larger c
 NAV_TURN_MIN = 175  # 0.0001 rad (1 deg): a smaller course change is left to the line of sight
 NAV_DMIN = 1000  # cm: the smallest lookahead (10 m)
 NAV_LA_MIN = 10  # m: the smallest lookahead the operator sets
-NAV_AMAX = 1 << 22  # cm: the along-track distance the wheel-over test takes (42 km: no turn beyond)
+NAV_RAMP_MAX = 6000  # ticks: the reference's build-up (ramp_ticks) taken as at most this
 NAV_BAND_SHIFT = 3  # the cross-track integral integrates within |xte| < lookahead / 2**NAV_BAND_SHIFT
 # State.nev: the event alarms that stay raised until acknowledged (or NAV engaged again)
 NEV_END = 1
 NEV_LOST = 2
 NTR_TRACK = 0  # State.ntr: keeping the track
 NTR_TURN = 1  # turning onto the next leg
+NAV_ARC_SHIFT = 21  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 2**(25.29 - this), about 20
+NAV_ARC_MIN_SHIFT = 2  # the turn's rate on the arc within U/R / 2**this .. U/R * 2**this
 NTR_AFTER = 2  # the turn done, the plotter not yet on the new leg: the new leg from the waypoint's geometry
 
 
 def atan2_fine(y: int, x: int) -> int:
     """atan(y / x) in fine units for NAV_DMIN <= x <= NAV_XMAX, |y| <= NAV_XMAX (CORDIC, vectoring mode, on
-    x and y times 16 (below 2**28 * 1.65: no int32 overflow); |error| < 5e-4 rad)."""
+    x and y times 16 (below 2**28 * 1.65: no int32 overflow; |y| up to 2**25: 2**29 * 1.65); |error| < 5e-4
+    rad)."""
     x = x * 16
     y = y * 16
     z = 0
@@ -103,14 +117,14 @@ def atan2_fine(y: int, x: int) -> int:
 
 
 def _cos_q14_wire(a: int) -> int:
-    """cos of a wire angle (0..HEADING_FULL-1 or signed within a half turn), Q14."""
+    """cos of a wire angle (0..HEADING_FULL-1, or a difference of two: within a turn either way), Q14."""
     if a < 0:
         a = a + HEADING_FULL
     return sin_q14((heading_phase(a) + 16384) & 65535)
 
 
 def _sin_q14_wire(a: int) -> int:
-    """sin of a wire angle (0..HEADING_FULL-1 or signed within a half turn), Q14."""
+    """sin of a wire angle (0..HEADING_FULL-1, or a difference of two: within a turn either way), Q14."""
     if a < 0:
         a = a + HEADING_FULL
     return sin_q14(heading_phase(a))
@@ -189,41 +203,102 @@ def _lookahead(cfg: Config, st: State) -> int:
     return clamp(cfg.nl0[p] * 100 + st.stw * cfg.nlt[p], NAV_DMIN, NAV_XMAX)
 
 
-def turn_rate_nav(cfg: Config, st: State) -> int:
-    """The rate the NAV turn will have, Q(RQ) fine per tick: U / R at the preset radius, capped by the rate
-    the rudder limit gives at this speed (the planned law's r_max): the radius the ship can really make."""
-    rs = mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
-    rmax = at_speed(st.rudder_limit, cfg.rm_m, cfg.rm_s, speed_segment(cfg, st))
-    if rmax < rs:
-        rs = rmax
-    if rs < 1:
-        rs = 1
-    return rs
+def amax_nav(cfg: Config, st: State) -> int:
+    """The reference's a_max at the active working point (planned._reference interpolates it with the speed;
+    the wheel-over lead and the turn's end take the point's: one product; >= 0)."""
+    p = st.point
+    return mul_shift32(st.rudder_limit, cfg.am_m[p], cfg.am_s[p])
+
+
+def ramp_ticks(r: int, amax: int) -> int:
+    """Half the time the reference takes to build the rate ``r`` up (or brake it down) at ``amax``, ticks
+    (at most NAV_RAMP_MAX): its turn lags an arc begun at once by that much (the rate ramps linearly)."""
+    return clamp(div_trunc(abs32(r), lshift32(amax, 1) | 1), 0, NAV_RAMP_MAX)  # | 1: never 0
 
 
 def wheel_over(cfg: Config, st: State) -> int:
     """2 when the ship is at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it.
 
-    The wheel-over distance before the waypoint is ``(U / r) tan(a / 2) + U lead``, a the course change, r the
-    turn's rate; with tan(a/2) = sin a / (1 + cos a) and r in rad/s = r_q / (2**20 * 10 * ts_ms) (Q(RQ) fine
-    per tick), the test ``(along - U lead) (1 + cos a) r_q <= stw sin a 2**20 10 ts_ms`` multiplies only; both
-    sides divided by 2**22 (``(1 + cos a)`` in Q14 and ``r_q >> 8``) so that no product can overflow int64
-    (|along - lead| < 2**34, 2 * 2**23; stw sin a 10 ts_ms < 2**45): plain products, no saturation."""
-    a = abs32(_diff_wire(st.bnx, st.btk))
+    On the arc of the set radius R tangent to both legs, with the whole course change ``a`` still to turn,
+    the distance to the new leg's line is ``R (1 - cos a)``; the ship, ``y`` from that line on the turn's
+    inside (the new leg through the waypoint, from the waypoint's bearing and distance), is ``eps = y - R (1
+    - cos a)`` short of the arc's start along ``sin a`` of its track: the wheel-over point is where ``eps <=
+    lead sin a``, ``lead = U (nld + h)`` (the ship's lag behind the reference and half the reference's
+    build-up of the rate U/R at a_max: ramp_ticks), and the warning ``eps <= (lead + U NAV_WARN_S) sin a``.
+    On the old track that is ``R tan(a/2) + lead`` before the waypoint (a at most NAV_TURN_MAX); off it the
+    arc through the ship's position. Products of int32 within int64, no division.
+
+    At the wheel-over point it also plans the turn's end (``st.nbk``, m): the reference brakes the rate r
+    (U/R) to 0 in 2h and the ship follows it nld late, so over its last ``phi = r h`` of heading it runs
+    ``U phi (h / 6 + nld)`` farther towards the new leg than the arc would; ``phi lead / 2`` is that within
+    a few per cent at the working points (h about nld), and the arc is aimed that much inside."""
+    d = _diff_wire(st.bnx, st.btk)
+    a = abs32(d)
+    y = leg_xte(st, st.bnx)
     if a > NAV_TURN_MAX:
         a = NAV_TURN_MAX
-    along = clamp(mul_shift32(st.dwp, _cos_q14_wire(_diff_wire(st.bwp, st.btk)), 14), -NAV_AMAX, NAV_AMAX)
-    lead = st.stw * cfg.nld[st.point]  # cm
-    c1 = 16384 + _cos_q14_wire(a)
-    r = turn_rate_nav(cfg, st) >> 8
-    if r < 1:
-        r = 1
-    rhs = (st.stw * _sin_q14_wire(a) * (cfg.ts_ms * 10)) >> 2
-    if (((along - lead) * c1) >> 14) * r <= rhs:
+    s = _sin_q14_wire(a)
+    if d < 0:
+        y = -y
+    eps = sub32(y, mul_shift32(st.radius * (16384 - _cos_q14_wire(a)), 100, 14))
+    rs = mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
+    ramp = ramp_ticks(rs, amax_nav(cfg, st))
+    lead = st.stw * cfg.nld[st.point] + ((st.stw * ramp) >> 10) * ((cfg.ts_ms * 1049) >> 10)  # cm
+    if eps <= mul_shift32(lead, s, 14):
+        # phi lead / 2 in m, phi = rs ramp in fine (1 rad = 2**25.29 fine): lead phi 0.0082 / 2**26
+        st.nbk = min(mul_shift32(lead, mul_shift32(rs, ramp * 537, RQ + 16), 26), 255)  # >= 0
         return 2
-    if (((along - lead - st.stw * NAV_WARN_S) * c1) >> 14) * r <= rhs:
+    if eps <= mul_shift32(lead + st.stw * NAV_WARN_S, s, 14):
         return 1
     return 0
+
+
+def leg_xte(st: State, b: int) -> int:
+    """The cross-track error (cm, + right) from the leg of bearing ``b`` through the waypoint."""
+    return mul_shift32(st.dwp, _sin_q14_wire(b - st.bwp), 14)  # sin of a difference within a turn
+
+
+def new_leg_xte(st: State) -> int:
+    """The cross-track error from the turn's new leg (cm, + right of it): the plotter's once it has sequenced
+    to the new leg (its track within NAV_LEG_TOL of it), before that from the waypoint's bearing and
+    distance (the new leg through the waypoint)."""
+    if abs32(_diff_wire(st.btk, st.ntk)) < NAV_LEG_TOL:
+        return st.xte
+    return leg_xte(st, st.ntk)
+
+
+def turn_step(cfg: Config, st: State) -> None:
+    """The NAV turn's rate (``st.nrt``, read by ``planned.turn_rate``): the ship kept on the arc of the set
+    radius tangent to both legs. On that arc, with ``rho`` the course still to turn, the distance still to
+    go to the new leg is ``R (1 - cos rho)``; ``eps = y - R (1 - cos rho) - nbk`` (y: the new leg's
+    cross-track error on the turn's inside; rho: from the heading less the old leg's crab angle, resolved
+    at the angle turned) is the error from the arc, positive when the ship is short of it. Once the
+    reference has built its rate up (at U/R: the wheel-over lead is for that) the rate is
+    ``U/R (1 - k atan(eps / D))``, k = 2**25.29 / 2**NAV_ARC_SHIFT (about 20), between U/R / 4 and 4 U/R (the
+    reference caps it at the rudder limit's rate): slower when short, faster when beyond, so that the ship
+    comes onto the new leg's bearing on the new leg (``eps' = -k U sin(rho) eps / D``). It runs with each
+    fix the plotter sends (``nav_age == 0``)."""
+    rs = mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
+    if st.nrt == 0:
+        # the reference is still building up its rate (the wheel-over lead is for that): at U/R until it has;
+        # then the arc is kept from the next fix
+        if abs32(st.rr) >= rs - (rs >> 4):
+            st.nrt = rs
+        return
+    y = new_leg_xte(st)
+    if st.rem < 0:  # a turn to port (the reference's angle still to turn keeps the turn's sign)
+        y = -y
+    # the ship's course over ground: its heading less the crab angle the old leg's integral held (-nbo),
+    # the cross current seen on the old leg resolved at the angle turned so far
+    # (cos of a difference within a turn either way: _cos_q14_wire takes it as it is, cos is even)
+    crab = mul_shift32(st.nbo, _cos_q14_wire(st.heading - st.nob), 10)  # nbo: 16 wire units
+    yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
+               st.nbk * 100)
+    eps = sub32(y, yd)  # |y| <= 2**24, 0 <= yd < 2**23: within atan2_fine's int32 rounds
+    corr = atan2_fine(eps, _lookahead(cfg, st))
+    # between U/R / 4 and 4 U/R (the reference caps it at the rudder limit's rate at the present speed)
+    st.nrt = clamp(sub32(rs, mul_shift32(rs, corr, NAV_ARC_SHIFT)), rs >> NAV_ARC_MIN_SHIFT,
+                   lshift32(rs, NAV_ARC_MIN_SHIFT))
 
 
 def step(cfg: Config, st: State, heading_ok: int) -> int:
@@ -243,6 +318,8 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
         al = al | ALARM_WHEEL_OVER
         if st.rem == 0 and st.rr == 0:
             st.ntr = NTR_AFTER  # the turn is done: the new leg, by the plotter's track when it has switched
+        elif st.nav_age == 0:
+            turn_step(cfg, st)  # the arc's rate: with each fix the plotter sends (its cost once a second)
     elif st.ntr == NTR_TRACK and st.nxv != 0 and abs32(_diff_wire(st.bnx, st.btk)) >= NAV_TURN_MIN:
         w = wheel_over(cfg, st)
         if w == 2:
@@ -250,23 +327,28 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
             st.ntr = NTR_TURN
             st.ntk = st.bnx
             # the integral onto the new leg: the cross current seen on the old leg, projected on the new one
+            st.nbo = clamp(st.nbeta >> (FINE_SHIFT + 4), -127, 127)  # its crab angle, 16 wire (11.6 deg)
+            st.nob = st.btk
             st.nbeta = mul_shift32(st.nbeta, _cos_q14_wire(d), 14)
             set_heading_dir(st, st.bnx, 1 if d < 0 else 0)
+            st.nrt = 0  # U/R while the rate builds up (planned.turn_rate)
             al = al | ALARM_WHEEL_OVER
         elif w == 1:
             al = al | ALARM_COURSE_CHANGE
-    if st.ntr == NTR_AFTER and abs32(_diff_wire(st.btk, st.ntk)) < NAV_LEG_TOL:
-        st.ntr = NTR_TRACK
     if st.ntr != NTR_TURN:
         bt = st.btk
         e = st.xte
-        if st.ntr == NTR_AFTER:
-            # the plotter is still on the old leg: the new leg through its waypoint, from bearing and distance
-            bt = st.ntk
-            e = mul_shift32(st.dwp, _sin_q14_wire(_diff_wire(st.ntk, st.bwp)), 14)
         dl = _lookahead(cfg, st)
+        if st.ntr == NTR_AFTER:
+            # after the turn: the new leg (through its waypoint, from bearing and distance, until the plotter
+            # has sequenced: one advancing at the perpendicular does not after a turn of 90 deg or more that
+            # ended on the new leg), the integral held until it has
+            bt = st.ntk
+            e = new_leg_xte(st)
+            if abs32(_diff_wire(st.btk, st.ntk)) < NAV_LEG_TOL:
+                st.ntr = NTR_TRACK
         corr = clamp(atan2_fine(e, dl), -NAV_LOS_MAX, NAV_LOS_MAX)
-        if heading_ok != 0 and abs32(e) < (dl >> NAV_BAND_SHIFT):
+        if heading_ok != 0 and st.ntr == NTR_TRACK and abs32(e) < (dl >> NAV_BAND_SHIFT):
             p = st.point
             st.nbeta = clamp(sub32(st.nbeta, mul_shift32(e, cfg.ni_m[p], cfg.ni_s[p])), -cfg.nbmax, cfg.nbmax)
         h = fine_to_wire(norm_fine(add32(sub32(bt << FINE_SHIFT, corr), st.nbeta)))

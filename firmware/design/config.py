@@ -55,9 +55,12 @@ SHIP_LENGTH_M = 175.0  # the container ship (MSS container.m, L = 175 m): the lo
 # reference is slow to change its rate, the line of sight must be slower)
 LOOKAHEAD_L = 1.0
 LOOKAHEAD_T = 0.6
-NAV_ZETA = 0.7  # the cross-track integral: the track error's poles (e'' + U/D e' + U ki e = 0) this damped
+NAV_ZETA = 0.5  # the cross-track integral: the track error's poles (e'' + U/D e' + U ki e = 0) this damped
+# (0.7 until navturn: 30.8 m at 3.5 m/s before the integral had built up, 27.8 m at 0.5)
 NAV_BETA_MAX_DEG = 20.0  # the integral's correction at most this (a 0.5 kn cross current at 3 m/s: 5 deg)
-WHEEL_OVER_LEAD = 0.45  # the wheel-over point's lead: this times the point's T plus the rate's build-up
+# the ship's lag behind the NAV turn's reference: this times the point's T (s; the wheel-over lead adds half
+# the reference's build-up at run time, track.ramp_ticks; the turn's end is aimed inside by it, brake_cm)
+WHEEL_OVER_LEAD = 0.15
 NAV_TIMEOUT_S = 5.0  # no fresh cross-track error or navigation data this long: position lost
 
 
@@ -167,10 +170,7 @@ def _track_tables(cfg: Config, bank: Bank, settings: Settings, ts: float,
         d = lookahead_m(p.speed, g.T)
         ki = p.speed / (4.0 * NAV_ZETA * NAV_ZETA * d * d)  # rad/s per m of cross-track error
         ni.append(to_mant_shift(ki * ts * FINE_PER_RAD / 100.0))
-        lim = settings.rudder_limit * 1e-4
-        r = min(p.speed / max(50.0, float(settings.radius)), RATE_FRACTION * g.K * lim)  # the turn's rate
-        amax = ACCEL_FRACTION * g.K * lim / g.T  # the reference's acceleration
-        lead.append(int(round(WHEEL_OVER_LEAD * g.T + 0.5 * r / max(amax, 1e-9))))
+        lead.append(int(round(WHEEL_OVER_LEAD * g.T)))
     cfg.ni_m = _pad([m for m, _ in ni])
     cfg.ni_s = _pad([s for _, s in ni])
     cfg.nld = _pad([min(600, v) for v in lead])

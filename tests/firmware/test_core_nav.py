@@ -105,11 +105,15 @@ def test_xte_limit_low_speed_and_course_difference_alarms() -> None:
 
 def test_course_change_warning_a_minute_before_wheel_over() -> None:
     """A 90 deg turn at 7 m/s on the 2000 m radius: the wheel-over point R tan(45) + U lead before the
-    waypoint; the warning 60 s (420 m) before it; then the turn to the next leg's bearing, to starboard."""
+    waypoint (the lead: the ship's lag ``nld`` plus half the reference's build-up of the rate U/R at its
+    a_max); the warning 60 s (420 m) before it; then the turn to the next leg's bearing, to starboard."""
     cfg, st, inp, out = _setup()
     _tick(cfg, st, inp, out, io.CMD_NAV, bnx=15708, bnx_ok=1)
-    lead = cfg.nld[st.point]
-    wo = 2000 + 7 * lead  # m
+    rs = st.stw * st.rad_k / (1 << io.RAD_SHIFT)  # U/R, Q(RQ) fine per tick
+    ramp = track.ramp_ticks(int(rs), track.amax_nav(cfg, st)) * cfg.ts_ms / 1e3
+    assert 10.0 < ramp < 60.0  # s: U/R = 0.2 deg/s built up at a_max
+    lead = cfg.nld[st.point] + ramp
+    wo = int(round(2000 + 7 * lead))  # m
     seen = {}
     for dist in range(wo + 700, wo - 50, -10):
         _tick(cfg, st, inp, out, dwp=dist * 100, bnx=15708, bnx_ok=1)
@@ -139,9 +143,7 @@ def _straight(speed: float, pure_los: bool = False) -> tuple[float, float]:
     return float(np.sqrt(np.mean(x[t > 300.0] ** 2))), float(np.max(np.abs(x)))
 
 
-@pytest.mark.parametrize("speed", [
-    pytest.param(3.5, marks=pytest.mark.xfail(strict=True, reason="31 m max at the slowest point")),
-    5.6, 8.4, 10.5])
+@pytest.mark.parametrize("speed", [3.5, 5.6, 8.4, 10.5])
 def test_straight_leg_keeps_the_track_at_each_working_point(speed: float) -> None:
     rms, peak = _straight(speed)
     assert rms <= 10.0 and peak <= 30.0, (rms, peak)
@@ -157,9 +159,10 @@ def _turn(speed: float, change: float, radius: int = 2000) -> tuple[float, float
     a = math.radians(change)
     route = [(0.0, 0.0), (4000.0, 0.0), (4000.0 + 5000.0 * math.cos(a), 5000.0 * math.sin(a))]
     r = navsim.run(route, speed=speed, seconds=9000.0 / speed * 1.1, radius=radius)
-    x, leg = np.array(r.xte), np.array(r.leg)
+    x, leg, nav = np.array(r.xte), np.array(r.leg), np.array(r.mode) == io.MODE_NAV
     sgn = 1.0 if change > 0 else -1.0
-    overshoot = max(0.0, float(np.max(-sgn * x[leg == 1])))
+    # beyond the new track while NAV keeps it (not the drift after the end of the track, in heading mode)
+    overshoot = max(0.0, float(np.max(-sgn * x[(leg == 1) & nav])))
     h = sgn * np.degrees(np.unwrap(np.array(r.heading)))
     h = h - h[0]
     mid = (h > 0.3 * abs(change)) & (h < 0.7 * abs(change))
@@ -168,17 +171,8 @@ def _turn(speed: float, change: float, radius: int = 2000) -> tuple[float, float
     return rr, overshoot
 
 
-_OVER = "the overshoot of the new track is above 20 m here (25-88 m; issue 19, docs/firmware.md)"
-
-
 @pytest.mark.parametrize(("speed", "change"), [
-    (5.0, 90.0), (7.0, 90.0), (8.4, -60.0),
-    # since core change 13 (the reference's limits on the low-passed speed) 5.0/-60 overshoots 58.6 m and
-    # 8.4/-60 is within 20 m (before it: the other way round): the lead's merge, for navcore to look at
-    pytest.param(5.0, -60.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
-    pytest.param(8.4, 90.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
-    pytest.param(7.0, -60.0, marks=pytest.mark.xfail(strict=True, reason=_OVER)),
-])
+    (5.0, 90.0), (7.0, 90.0), (8.4, -60.0), (5.0, -60.0), (8.4, 90.0), (7.0, -60.0)])
 def test_turn_on_the_set_radius_onto_the_new_track(speed: float, change: float) -> None:
     r, overshoot = _turn(speed, change)
     assert abs(r - 2000.0) <= 200.0, r

@@ -128,12 +128,14 @@
 #define AP_NAV_TURN_MIN 175
 #define AP_NAV_DMIN 1000
 #define AP_NAV_LA_MIN 10
-#define AP_NAV_AMAX 4194304
+#define AP_NAV_RAMP_MAX 6000
 #define AP_NAV_BAND_SHIFT 3
 #define AP_NEV_END 1
 #define AP_NEV_LOST 2
 #define AP_NTR_TRACK 0
 #define AP_NTR_TURN 1
+#define AP_NAV_ARC_SHIFT 21
+#define AP_NAV_ARC_MIN_SHIFT 2
 #define AP_NTR_AFTER 2
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
@@ -223,9 +225,9 @@
     .swh = -219613, \
     .nl0 = {175, 175, 175, 175, 0, 0}, \
     .nlt = {4, 7, 12, 20, 0, 0}, \
-    .nld = {7, 14, 23, 31, 0, 0}, \
-    .ni_m = {889600852, 942459117, 667443665, 690375628, 0, 0}, \
-    .ni_s = {28, 28, 28, 29, 0, 0}, \
+    .nld = {1, 2, 3, 5, 0, 0}, \
+    .ni_m = {871808835, 923609935, 654094792, 676568115, 0, 0}, \
+    .ni_s = {27, 27, 27, 28, 0, 0}, \
     .nbmax = 14297737, \
     .nav_timeout = 50, \
     .xte_limit = 50, \
