@@ -132,7 +132,7 @@ class Mcu:
     time: the board's SysTick counts instructions / 40)."""
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
-                 timeout: float = 60.0, nodelay: bool = True) -> None:
+                 timeout: float = 60.0, nodelay: bool = True, qemu_extra: Sequence[str] = ()) -> None:
         self.image = image
         self.port = free_port()
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
@@ -145,6 +145,7 @@ class Mcu:
                "-kernel", str(image), "-append", " ".join(args)]
         if icount:
             cmd += ["-icount", "shift=0"]
+        cmd += list(qemu_extra)
         self.cmd = cmd
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      stdin=subprocess.DEVNULL)
@@ -188,7 +189,7 @@ class Mcu:
                             out[key] = json.loads(line[len(key) + 2:])
                         except ValueError:
                             pass
-            if "pil-board" in out and ("pil-app" in out or IMAGE != self.image):
+            if "pil-board" in out and ("pil-app" in out or self.image.name == STUB.name):
                 break
             time.sleep(0.02)
         return out
@@ -393,16 +394,18 @@ def run_cli(args: argparse.Namespace) -> int:
         finally:
             bridge.stop()
             report = mcu.close()
+        # the summary leaves before the bus closes (as `autopilot run`'s: a transport slow to shut down must
+        # not cost it when a supervisor kills the process)
+        out = summary(bridge, report, time.monotonic() - t0)
+        if args.json:
+            print_json(out)
+        else:
+            print(f"autopilot pil: {out['ticks']} ticks, {bridge.to_mcu} frames to the MCU, {bridge.to_bus} "
+                  f"from it", file=sys.stderr, flush=True)
     finally:
         bus.shutdown()
         signal.signal(signal.SIGTERM, saved[0])  # in-process (main(argv), tests): the caller's handlers back
         signal.signal(signal.SIGINT, saved[1])
-    out = summary(bridge, report, time.monotonic() - t0)
-    if args.json:
-        print_json(out)
-    else:
-        print(f"autopilot pil: {out['ticks']} ticks, {bridge.to_mcu} frames to the MCU, {bridge.to_bus} "
-              f"from it", file=sys.stderr)
     if report.get("exit") not in (0, None, -15, 143) and not stopping[0]:
         print(f"autopilot pil: QEMU exited with status {report.get('exit')}", file=sys.stderr)
     return 0
@@ -455,14 +458,14 @@ class Replay:
 
 def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
            icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
-           progress: Any = None) -> Replay:
+           progress: Any = None, qemu_extra: Sequence[str] = ()) -> Replay:
     """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
     and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
     next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
     answer within `timeout` s the replay ends there (`Replay.error`)."""
     res = Replay()
     t0 = time.monotonic()
-    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount) as mcu:
+    with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount, qemu_extra=qemu_extra) as mcu:
         bus = mcu.bus
 
         def take(block_until_order: bool) -> bool:
@@ -508,7 +511,7 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
     return res
 
 
-def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
+def run_pil(run: Path, out: Path, icount: bool = True, image: Path = IMAGE) -> dict[str, Any]:
     """`firmware/c/run-pil`: a recorded lockstep run folder of the PIL scenario with the Python node (the
     script makes it with `stand run hil_tests/pil.toml`), replayed into the MCU, every 127245 compared
     byte for byte. Returns the figures."""
@@ -518,11 +521,11 @@ def run_pil(run: Path, out: Path, icount: bool = True) -> dict[str, Any]:
     nv = out / "mcu.eeprom"
     shutil.copy(run / "settings.eeprom", nv)
     args = mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
-    rep = replay(batches, args=args, icount=icount)
+    rep = replay(batches, image=image, args=args, icount=icount)
     py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == RUDDER]
     mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=False) if a != b)
     mism += abs(len(rep.orders) - len(py_orders))
-    flash, ram = image_size(IMAGE)
+    flash, ram = image_size(image)
     ipt = rep.instructions_per_tick()
     board = rep.report.get("pil-board") or {}
     try:
