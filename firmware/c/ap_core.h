@@ -87,7 +87,8 @@
     S(uint16_t, ntk) S(uint8_t, nxv) S(uint8_t, narr) S(uint8_t, ntr) S(uint8_t, nev) \
     S(int32_t, vf) \
     S(int32_t, rd) \
-    S(int32_t, vf2)
+    S(int32_t, vf2) \
+    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

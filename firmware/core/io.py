@@ -340,6 +340,7 @@ class State:
         "vf",
         "rd",
         "vf2",
+        "nrt", "nob", "nbo", "nbk",
     )
 
     def __init__(self) -> None:
@@ -429,3 +430,8 @@ class State:
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
         self.rd = 0  # planned law: the rate error r_r - r low-passed for the damping (Q(RQ) fine per tick)
         self.vf2 = 0  # planned law: vf low-passed once more (vf2 - vf: the speed's trend), 0.01 m/s Q(VF_Q)
+        self.nrt = 0  # NAV turn: the reference's rate on the arc (track.turn_step), Q(RQ) fine per tick; 0:
+        # the rate still building up (at U/R)
+        self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
+        self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
+        self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
