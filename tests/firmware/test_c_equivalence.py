@@ -167,7 +167,10 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # earth-frame weather helm brought the planned law's mean from about 1,420 to 2,070 per step)
         # issue 19's NAV mode (track.py: 12 CORDIC rounds, the wheel-over geometry) adds about 600 in its
         # steps: the proposed budget is 2,500 mean, 3,600 max (nav.apv: 2,418 / 3,600; heading mode as before)
-        assert 0 < summary["insns_per_step"] <= 2700  # mean; 2,611 with NAV + change 13 (lead merge)
+        # mean; 2,611 with NAV + change 13 (lead merge); 2,806 on nav.apv after changes 14-18 (calmlaw's
+        # damping filter and acceleration cap, crossfull's brake at falling speed, navturn's arc): issue 12's
+        # 3,000 a step is met on the means, not on the max (README, issue 12)
+        assert 0 < summary["insns_per_step"] <= 2850
         assert summary["insns_per_step_max"] <= 3800  # 3,720 with NAV + change 13 (lead merge)
 
 
