@@ -248,6 +248,7 @@ ROUTE_B = (38.0, 5.2)  # ... and its second, 17.5 km east
 OFF_M = 300.0  # the ship starts this far north of the leg, abeam A, heading east: to port, steer R
 SPEED_UP = 4.0  # ship time runs at most this much faster than the wall clock ...
 STALE_S = 2.5  # ... and waits (the server runs in real time) when the track is this old in ship time
+READ_S = 0.5  # ... but ticks on this long after the server sent something, for the autopilot to read it
 CONVERGE_S = 480.0  # ship time after track control is engaged by which |XTE| < 30 m
 HOLD_S = 120.0  # ... and stays under it for this long
 
@@ -294,8 +295,11 @@ class _Pacer:
             now = time.monotonic()
             if now > deadline:
                 raise AssertionError(f"wall deadline {wall_s:g} s at ship time {self.stand.sim_time:.1f} s")
+            # held while the autopilot's track is STALE_S old, unless the server sent something it has not
+            # read yet (READ_S of ship time to read it: its connection may be a moment behind the pacer's)
+            unread = self.sent_t > self.nav_t if self.nav_t is not None else False
             if hold and self.nav_t is not None and self.stand.sim_time - self.nav_t > STALE_S \
-                    and self.sent_t <= self.nav_t:
+                    and not (unread and self.stand.sim_time - self.sent_t <= READ_S):
                 time.sleep(0.005)  # held: the server's next sentence is due (a hold is not made up later)
                 self.held_s += time.monotonic() - now
                 self.wall0 += time.monotonic() - now

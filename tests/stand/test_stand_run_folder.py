@@ -195,7 +195,7 @@ def test_yaw_plot_shows_a_ten_degree_error_and_draws_000_beside_359(tmp_path, sa
 
 def test_an_autopilot_process_names_a_bank_file_by_its_name_in_the_settings(tmp_path, capsys):
     """`autopilot run --settings F --bank PATH.toml` (the stand's external autopilot) stores the bank file's
-    name, not its path cut to the store's 24 bytes."""
+    name, not its path cut to the store's 20 bytes (24 up to settings format 4)."""
     from firmware.cli import main as autopilot
     from firmware.settings import bank_name
     from stand.scenario import banks_dir
@@ -208,4 +208,4 @@ def test_an_autopilot_process_names_a_bank_file_by_its_name_in_the_settings(tmp_
     assert autopilot(argv) == 0
     capsys.readouterr()
     assert _bank_in(store) == "fixed-unom.toml" == bank_name(bank)  # today: the path's first 24 bytes
-    assert bank_name("linearized") == "linearized" and len(bank_name("x" * 40 + ".toml").encode()) == 24
+    assert bank_name("linearized") == "linearized" and len(bank_name("x" * 40 + ".toml").encode()) == 20
