@@ -33,7 +33,23 @@ def checkout(rev: str) -> Path:
         dest.mkdir(parents=True, exist_ok=True)
         arc = subprocess.run(["git", "-C", str(ROOT), "archive", sha], capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", str(dest)], input=arc, check=True)
+    native_build(dest)
     return dest
+
+
+def native_build(tree: Path) -> None:
+    """The revision's compiled frame path (`bus.native`, mypyc), as `scripts/setup` builds it in a checkout:
+    without it a baseline after the frame path was compiled would run its pure-Python path (not what a
+    user of that revision runs). Built once per cached tree; a revision without `bus.native` has none."""
+    if not (tree / "bus" / "native_cli.py").exists():
+        return
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    env.pop("STAND_PURE_PYTHON", None)
+    proc = subprocess.run([sys.executable, "-m", "bus.native_cli", "build", "--if-needed"], cwd=str(tree),
+                          env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        print(f"note: {tree.name}: its compiled frame path did not build (its pure path runs): "
+              f"{proc.stderr.strip()[-200:]}", file=sys.stderr)
 
 
 @dataclass
@@ -79,8 +95,18 @@ def run_stand(path: Way, args: list[str], out: Path) -> Sample:
     return Sample(wall, cpu, json.loads(proc.stdout))
 
 
+def warm_up(paths: list[Way], work: Path) -> None:
+    """A tiny crossing on each path first: the plant's numba kernels compiled into each tree's cache (a
+    fresh baseline tree would otherwise pay their compilation, tens of seconds, in its first measured run;
+    a user pays it once, at the first run after installing)."""
+    for p in paths:
+        run_stand(p, ["crossing", "--duration-scale", "0.0005"], work / f"warm-{p.label}")
+
+
 def alternate(paths: list[Way], args: list[str], repeat: int, work: Path) -> dict[str, list[Sample]]:
-    """Each path `repeat` times, alternating (old, new, old, new, ...: the machine's drift is shared)."""
+    """Each path `repeat` times, alternating (old, new, old, new, ...: the machine's drift is shared), after
+    a warm-up run of each (`warm_up`)."""
+    warm_up(paths, work)
     got: dict[str, list[Sample]] = {p.label: [] for p in paths}
     for k in range(repeat):
         for p in paths:

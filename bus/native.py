@@ -45,6 +45,18 @@ MODULES: tuple[str, ...] = (
     "bus.n2k.node",
     "bus.n2k.systime",
     "bus.observed",
+    # the rest of a stand tick's frame and sentence path (issue 17 item 1): the in-process bus and the
+    # fault section every handle goes through, the NMEA 0183 line ports, the HAL's input and output
+    # conversions
+    "bus.transports.nmea_ports.framing",
+    "stand.inproc_bus",
+    "stand.taps",
+    "stand.faultbus",
+    "firmware.hal.n0183_in",
+    "firmware.hal.inputs",
+    "firmware.hal.outputs",
+    "firmware.hal.n2k_in",
+    "plant_emulator.node",
 )
 
 
@@ -128,8 +140,10 @@ def status() -> dict[str, object]:
 
 
 def clean() -> list[Path]:
-    """Remove every compiled module under bus/ (also of modules no longer in `MODULES`)."""
+    """Remove every compiled module under bus/ (also of modules no longer in `MODULES`) and those of
+    `MODULES` elsewhere."""
     gone = sorted((ROOT / "bus").rglob("*.cpython-*.so")) + sorted((ROOT / "bus").rglob("*.pyd"))
+    gone += [p for m in MODULES if not m.startswith("bus.") for p in extensions(m)]
     gone += [STAMP] if STAMP.exists() else []
     for p in gone:
         p.unlink()

@@ -23,11 +23,21 @@ _CHANNELS: dict[str, list[InProcessBus]] = {}
 _new_message = object.__new__
 
 
+_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
+          "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
+#: this python-can's Message has the slots `light_copy` sets (else: another python-can, its constructor)
+_KNOWN_SLOTS = set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} == _SLOTS
+
+
 def light_copy(msg: can.Message, timestamp: float, channel: Any) -> can.Message:
     """A received copy of a frame: a new `can.Message` with its own data, every slot set as
     `can.Message(timestamp=, arbitration_id=, is_extended_id=, data=, dlc=, channel=, check=False)` sets
     it, without that constructor's argument handling (a quarter of its cost; this is the hottest
     allocation of the embedded stand, one per frame)."""
+    if not _KNOWN_SLOTS:  # pragma: no cover - another python-can's Message: use its constructor
+        return can.Message(timestamp=timestamp, arbitration_id=msg.arbitration_id,
+                           is_extended_id=msg.is_extended_id, data=bytes(msg.data), dlc=msg.dlc,
+                           channel=channel, check=False)
     c: can.Message = _new_message(can.Message)
     c.timestamp = timestamp
     c.arbitration_id = msg.arbitration_id
@@ -42,17 +52,6 @@ def light_copy(msg: can.Message, timestamp: float, channel: Any) -> can.Message:
     c.bitrate_switch = False
     c.error_state_indicator = False
     return c
-
-
-_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
-          "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
-if set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} != _SLOTS:  # pragma: no cover
-    # another python-can's Message: use its constructor
-
-    def light_copy(msg: can.Message, timestamp: float, channel: Any) -> can.Message:  # noqa: F811
-        return can.Message(timestamp=timestamp, arbitration_id=msg.arbitration_id,
-                           is_extended_id=msg.is_extended_id, data=bytes(msg.data), dlc=msg.dlc,
-                           channel=channel, check=False)
 
 
 class InProcessBus(can.BusABC):

@@ -531,7 +531,7 @@ CMD_CHANGE_HEADING: Final = 2  #: 65301 command: change the heading to steer by 
 CMD_TRIAL: Final = 3  #: 65301 command: start the sea trial (TRIAL mode), `arg` its amplitude (0: default)
 INDUSTRY_MARINE: Final = 4
 #: the first two bytes of both (little-endian): manufacturer code, 2 reserved bits (ones), industry group
-PROPRIETARY_HEADER: Final = PLACEHOLDER_MANUFACTURER | (0b11 << 11) | (INDUSTRY_MARINE << 13)
+PROPRIETARY_HEADER: Final[int] = PLACEHOLDER_MANUFACTURER | (0b11 << 11) | (INDUSTRY_MARINE << 13)
 
 
 def _header() -> tuple[Field, ...]:

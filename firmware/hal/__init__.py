@@ -1,1 +1,3 @@
 """firmware/hal."""
+
+import bus as _bus  # noqa: F401  (the compiled frame path's selection, bus/native.py, before any module here)
