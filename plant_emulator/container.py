@@ -21,12 +21,16 @@ The kernel is written on plain floats with precomputed constants and compiled by
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import atan, cos, pi, sin, sqrt
+from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ._jit import njit
 from .engine import N_MAX_RPM, Engine, SpeedTable
@@ -429,30 +433,132 @@ def surge_acceleration(speed: float, rpm: float) -> float:
     return derivatives(speed, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, rpm, rpm / 60.0, 0.0, 0.0, 0.0, 0.0)[0]
 
 
-def steady_speed(rpm: float) -> float:
-    """Steady straight-line speed (m/s) in calm water at a shaft speed (rpm), from the model itself."""
-    rpm = check_finite("rpm", rpm)
-    if rpm <= 0:
-        raise ValueError(f"rpm must be > 0, got {rpm!r}")
+def _solve_steady_speed(rpm: float) -> float:
+    from scipy.optimize import brentq  # lazily: a start with the solutions cached needs no solver
+
     return float(brentq(surge_acceleration, 1e-3, 60.0, args=(rpm,), xtol=1e-13, rtol=1e-14))
 
 
+def _solve_rpm_for_speed(speed: float) -> float:
+    from scipy.optimize import brentq
+
+    return float(brentq(lambda n: surge_acceleration(speed, n), 1e-3, 2000.0, xtol=1e-12, rtol=1e-14))
+
+
+class SolvedCache:
+    """The steady-running solutions of the model (`steady_speed`, `rpm_for_speed`, the speed table) kept
+    from one start to the next in a small JSON file, keyed on the model: the sha-256 of this module's
+    source (every coefficient and equation is in it) and of `engine.py` (the rpm grid's top). A changed
+    model misses the cache and solves again; the values are the solver's own floats (JSON keeps a float's
+    17 digits, so they come back bit for bit), so a run is the same with the cache or without it.
+
+    Where: ``plant_emulator/__pycache__/`` beside numba's cache of the kernels, or, read-only there,
+    ``$XDG_CACHE_HOME/steering-stand`` (``~/.cache``); ``STAND_SOLVED_CACHE=0`` turns it off,
+    ``STAND_SOLVED_CACHE=FOLDER`` puts it there."""
+
+    def __init__(self) -> None:
+        self._data: dict[str, dict[str, float]] | None = None
+        self._dirty = False
+        self.path: Path | None = None
+
+    @staticmethod
+    def key() -> str:
+        here = Path(__file__).resolve()
+        h = hashlib.sha256(here.read_bytes())
+        h.update((here.parent / "engine.py").read_bytes())
+        return h.hexdigest()[:20]
+
+    @staticmethod
+    def enabled() -> bool:
+        return os.environ.get("STAND_SOLVED_CACHE", "1") not in ("0", "")
+
+    def _folders(self) -> list[Path]:
+        given = os.environ.get("STAND_SOLVED_CACHE", "1")
+        if given not in ("0", "1", ""):
+            return [Path(given)]
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        return [Path(__file__).resolve().parent / "__pycache__", Path(xdg) / "steering-stand"]
+
+    def _load(self) -> dict[str, dict[str, float]]:
+        if self._data is None:
+            self._data = {"steady_speed": {}, "rpm_for_speed": {}}
+            name = f"container-solved-{self.key()}.json"
+            for folder in self._folders():
+                p = folder / name
+                try:
+                    got = json.loads(p.read_text())
+                except (OSError, ValueError):
+                    continue
+                if isinstance(got, dict) and all(isinstance(got.get(k), dict) for k in self._data):
+                    self._data = {k: {str(a): float(b) for a, b in got[k].items()} for k in self._data}
+                    self.path = p
+                    break
+        return self._data
+
+    def get(self, kind: str, x: float, solve: Callable[[float], float]) -> float:
+        if not self.enabled():
+            return solve(x)
+        table = self._load()[kind]
+        k = repr(float(x))
+        v = table.get(k)
+        if v is None:
+            v = table[k] = solve(x)
+            self._dirty = True
+        return v
+
+    def save(self) -> None:
+        """Write what was solved since the last save (atomically: a concurrent start reads the old file
+        or the new one); a folder that cannot be written is skipped for the next."""
+        if not self._dirty or self._data is None or not self.enabled():
+            return
+        name = f"container-solved-{self.key()}.json"
+        text = json.dumps(self._data, sort_keys=True)
+        for folder in self._folders():
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                tmp = folder / f".{name}.{os.getpid()}.tmp"
+                tmp.write_text(text)
+                os.replace(tmp, folder / name)
+            except OSError:
+                continue
+            self.path = folder / name
+            self._dirty = False
+            return
+
+
+SOLVED = SolvedCache()
+
+
+def steady_speed(rpm: float) -> float:
+    """Steady straight-line speed (m/s) in calm water at a shaft speed (rpm), from the model itself
+    (solved once per model and rpm: `SolvedCache`)."""
+    rpm = check_finite("rpm", rpm)
+    if rpm <= 0:
+        raise ValueError(f"rpm must be > 0, got {rpm!r}")
+    return SOLVED.get("steady_speed", rpm, _solve_steady_speed)
+
+
 def rpm_for_speed(speed: float) -> float:
-    """Shaft speed (rpm) that holds `speed` (m/s) in steady straight running, solved on the model."""
+    """Shaft speed (rpm) that holds `speed` (m/s) in steady straight running, solved on the model (once per
+    model and speed: `SolvedCache`)."""
     speed = check_finite("speed", speed)
     if speed <= 0:
         raise ValueError(f"speed must be > 0, got {speed!r}")
-    return float(brentq(lambda n: surge_acceleration(speed, n), 1e-3, 2000.0, xtol=1e-12, rtol=1e-14))
+    v = SOLVED.get("rpm_for_speed", speed, _solve_rpm_for_speed)
+    SOLVED.save()
+    return v
 
 
 _TABLE: SpeedTable | None = None
 
 
 def speed_table() -> SpeedTable:
-    """Steady speed at 5..160 rpm in 1 rpm steps, computed from the model (cached)."""
+    """Steady speed at 5..160 rpm in 1 rpm steps, computed from the model (cached in the process, and from
+    one start to the next by `SolvedCache`)."""
     global _TABLE
     if _TABLE is None:
         _TABLE = SpeedTable.from_model(steady_speed, np.arange(5.0, N_MAX_RPM + 0.5, 1.0))
+        SOLVED.save()
     return _TABLE
 
 
