@@ -37,27 +37,40 @@ PURE_ENV = "STAND_PURE_PYTHON"
 GROUP = "bus._native"  # mypyc's shared runtime of the group: bus/_native__mypyc.*.so
 STAMP = ROOT / "bus" / "_native.json"  # the build's sources (sha-256): a source changed since -> pure path
 
-#: the modules of the frame path that are compiled (the hot ones of a stand tick, docs/stand.md)
-MODULES: tuple[str, ...] = (
+#: the bus modules of the frame path that are compiled (the hot ones of a stand tick, docs/stand.md)
+BUS_MODULES: tuple[str, ...] = (
     "bus.n2k.ids",
     "bus.n2k.pgns",
     "bus.n2k.fastpacket",
     "bus.n2k.node",
     "bus.n2k.systime",
     "bus.observed",
-    # the rest of a stand tick's frame and sentence path (issue 17 item 1): the in-process bus and the
-    # fault section every handle goes through, the NMEA 0183 line ports, the HAL's input and output
-    # conversions
     "bus.transports.nmea_ports.framing",
-    "stand.inproc_bus",
-    "stand.taps",
-    "stand.faultbus",
-    "firmware.hal.n0183_in",
-    "firmware.hal.inputs",
-    "firmware.hal.outputs",
-    "firmware.hal.n2k_in",
-    "plant_emulator.node",
 )
+
+
+def _project_modules() -> tuple[str, ...]:
+    """The rest of a stand tick's Python work that the same build compiles (issue 17 item 1): named by the
+    project, not by `bus` (which imports no other part), in pyproject.toml's `[tool.steering-stand.native]
+    modules`; without the file (an installed copy), the modules a build recorded in its stamp."""
+    import json
+
+    try:
+        import tomllib
+
+        with open(ROOT / "pyproject.toml", "rb") as fh:
+            got = tomllib.load(fh)["tool"]["steering-stand"]["native"]["modules"]
+        return tuple(str(m) for m in got)
+    except (OSError, KeyError, TypeError, ValueError):
+        pass
+    try:
+        return tuple(m for m in json.loads(STAMP.read_text()) if m not in BUS_MODULES)
+    except (OSError, ValueError):
+        return ()
+
+
+#: every compiled module: the bus's and the project's
+MODULES: tuple[str, ...] = BUS_MODULES + _project_modules()
 
 
 def source(module: str) -> Path:
