@@ -1,4 +1,4 @@
-"""PNG plots of a run, like the paper's Figures 7-10 (matplotlib, Agg backend, no display needed).
+"""PNG plots of a run, like the paper's Figures 7-10 (matplotlib's Figure drawn by Agg, no pyplot).
 
 yaw.png (heading with the heading to steer), rudder.png (rudder angle and order with the limits),
 controller.png (the active controller over time, Figure 9), speed.png (speed through water and the order,
@@ -13,13 +13,85 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
 
 PLOTS = ("yaw", "rudder", "controller", "speed", "track")
+
+#: each figure's fixed layout (Figure.subplots_adjust, fractions of the figure), what tight_layout found for
+#: it with a margin for wider tick labels: tight_layout ran a text-extent pass per figure, about 30 % of the
+#: plotting time of a short run (issue 17).
+LAYOUT: dict[str, dict[str, float]] = {
+    "yaw": {"left": 0.09, "right": 0.983, "bottom": 0.12, "top": 0.929, "hspace": 0.161},
+    "rudder": {"left": 0.085, "right": 0.983, "bottom": 0.161, "top": 0.906},
+    "controller": {"left": 0.065, "right": 0.983, "bottom": 0.207, "top": 0.879},
+    "speed": {"left": 0.07, "right": 0.983, "bottom": 0.194, "top": 0.887},
+    "track": {"left": 0.14, "right": 0.979, "bottom": 0.083, "top": 0.952},
+}
+
+
+def _figure(figsize: tuple[float, float], **subplots: Any) -> tuple[Figure, Any]:
+    """A figure at 110 dpi and its axes, drawn by Agg through Figure.savefig: no pyplot (its import and
+    its figure manager are most of a short run's plotting start-up)."""
+    fig = Figure(figsize=figsize, dpi=110)
+    return fig, fig.subplots(**subplots)
+
+
+def _save(fig: Figure, path: Path, layout: str) -> None:
+    fig.subplots_adjust(**LAYOUT[layout])
+    fig.savefig(path)
+
+
+def _columns(fig: Figure) -> int:
+    """Pixel columns of the figure (an upper bound on any axes' width)."""
+    return int(math.ceil(fig.get_figwidth() * fig.dpi))
+
+
+def column_extremes(x: np.ndarray, y: np.ndarray, columns: int) -> np.ndarray:
+    """Indices of the points of the line (x, y), x ascending, that draw the same picture on `columns` pixel
+    columns across x's range: every point if there are no more than 4 a column; else, of each run of
+    valid points inside one column, its first, last, lowest and highest point, and the first NaN of each
+    gap (the line stays broken there), in order."""
+    n = len(y)
+    if n <= 4 * columns or n < 2:
+        return np.arange(n)
+    x0, x1 = float(np.nanmin(x)), float(np.nanmax(x))
+    if not x1 > x0:
+        return np.arange(n)
+    col = np.clip(((x - x0) / (x1 - x0) * columns).astype(np.int64), 0, columns - 1)
+    valid = ~np.isnan(y)
+    start = np.ones(n, dtype=bool)
+    start[1:] = (col[1:] != col[:-1]) | (valid[1:] != valid[:-1])
+    end = np.ones(n, dtype=bool)
+    end[:-1] = start[1:]
+    keep = start | (end & valid)
+    idx = np.arange(n)
+    vi, gi = idx[valid], np.cumsum(start)[valid]
+    order = np.lexsort((y[valid], gi))
+    gs = gi[order]
+    first = np.ones(len(gs), dtype=bool)
+    first[1:] = gs[1:] != gs[:-1]
+    last = np.ones(len(gs), dtype=bool)
+    last[:-1] = first[1:]
+    keep[vi[order[first]]] = True
+    keep[vi[order[last]]] = True
+    return idx[keep]
+
+
+def _thin(x: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) with only the points column_extremes keeps."""
+    k = column_extremes(x, y, columns)
+    return x[k], y[k]
+
+
+def _steps(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A step series (drawn where="post") with only its changes and its last point: the same stairs."""
+    if len(y) < 3:
+        return x, y
+    same = (y[1:] == y[:-1]) | (np.isnan(y[1:]) & np.isnan(y[:-1]))
+    keep = np.ones(len(y), dtype=bool)
+    keep[1:-1] = ~same[:-1]
+    return x[keep], y[keep]
 
 
 def _time_axis(t: Sequence[float]) -> tuple[np.ndarray, str]:
@@ -64,18 +136,19 @@ def plot_yaw(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
     x, xl = _time_axis(cols["t"])
-    fig, (ax, ax_e) = plt.subplots(
-        2, 1, figsize=(9, 4.8), dpi=110, sharex=True, gridspec_kw={"height_ratios": [2.2, 1]}
+    fig, (ax, ax_e) = _figure(
+        (9, 4.8), nrows=2, ncols=1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1]}
     )
+    w = _columns(fig)
     hd = _unwrap_deg(cols["heading_deg"])
     hts = np.asarray(cols["heading_to_steer_deg"], dtype=float)
     sp = np.asarray(cols["setpoint_deg"], dtype=float)
     ref = _fill_gaps(hd)
     hts_u, sp_u = _near(ref, hts), _near(ref, sp)
-    ax.plot(x, hd, lw=1.0, label="heading (gyro, true)")
+    ax.plot(*_thin(x, hd, w), lw=1.0, label="heading (gyro, true)")
     if not np.all(np.isnan(sp)):
-        ax.plot(x, sp_u, lw=0.8, ls=":", color="tab:green", label="setpoint (reference model)")
-    ax.plot(x, hts_u, lw=1.0, ls="--", color="tab:red", label="heading to steer")
+        ax.plot(*_thin(x, sp_u, w), lw=0.8, ls=":", color="tab:green", label="setpoint (reference model)")
+    ax.plot(*_thin(x, hts_u, w), lw=1.0, ls="--", color="tab:red", label="heading to steer")
     allv = np.concatenate([v[~np.isnan(v)] for v in (hd, hts_u, sp_u)])
     if len(allv):
         lo, hi = float(allv.min()), float(allv.max())
@@ -90,7 +163,7 @@ def plot_yaw(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
     ax.set_title(title or "Yaw angle and heading to steer (cf. the paper's Figure 7)", fontsize=10)
     target = sp if not np.all(np.isnan(sp)) else hts
     err = (hd - target + 180.0) % 360.0 - 180.0
-    ax_e.plot(x, err, lw=0.8, color="tab:purple")
+    ax_e.plot(*_thin(x, err, w), lw=0.8, color="tab:purple")
     ax_e.axhline(0.0, color="grey", lw=0.6)
     if not np.all(np.isnan(err)):
         m = max(float(np.nanmax(np.abs(err))) * 1.1, 2.0)
@@ -99,9 +172,7 @@ def plot_yaw(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
     ax_e.set_ylabel(f"heading - {which}\n[deg]", fontsize=8)
     ax_e.set_xlabel(xl)
     ax_e.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, "yaw")
 
 
 def _fill_gaps(a: np.ndarray) -> np.ndarray:
@@ -120,17 +191,20 @@ def _fill_gaps(a: np.ndarray) -> np.ndarray:
 
 def plot_rudder(cols: dict[str, list[Any]], path: Path, limit_deg: float | None, title: str = "") -> None:
     x, xl = _time_axis(cols["t"])
-    fig, ax = plt.subplots(figsize=(9, 3.6), dpi=110)
+    fig, ax = _figure((9, 3.6))
+    w = _columns(fig)
     ax.plot(
-        x,
-        np.asarray(cols["rudder_order_deg"], dtype=float),
+        *_thin(x, np.asarray(cols["rudder_order_deg"], dtype=float), w),
         lw=0.6,
         color="tab:orange",
         alpha=0.8,
         label="rudder order",
     )
     ax.plot(
-        x, np.asarray(cols["rudder_angle_deg"], dtype=float), lw=0.8, color="tab:blue", label="rudder angle"
+        *_thin(x, np.asarray(cols["rudder_angle_deg"], dtype=float), w),
+        lw=0.8,
+        color="tab:blue",
+        label="rudder angle",
     )
     if limit_deg:
         for s in (1, -1):
@@ -143,9 +217,7 @@ def plot_rudder(cols: dict[str, list[Any]], path: Path, limit_deg: float | None,
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title or "Rudder angle and its limits (cf. the paper's Figure 8)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, "rudder")
 
 
 def plot_controller(cols: dict[str, list[Any]], path: Path, title: str = "") -> None:
@@ -153,8 +225,8 @@ def plot_controller(cols: dict[str, list[Any]], path: Path, title: str = "") -> 
     c = np.asarray(cols["controller"], dtype=float)
     c[c < 1] = np.nan  # controllers are numbered 1..n as in the paper (stand.metrics.CONTROLLER_BASE)
     base = 0
-    fig, ax = plt.subplots(figsize=(9, 2.8), dpi=110)
-    ax.step(x, c + base, where="post", lw=1.2)
+    fig, ax = _figure((9, 2.8))
+    ax.step(*_steps(x, c + base), where="post", lw=1.2)
     top = int(np.nanmax(c, initial=4)) if not np.all(np.isnan(c)) else 4
     ax.set_yticks(range(1, max(top, 4) + 1))
     ax.set_ylim(0.5, max(top, 4) + 0.5)
@@ -162,18 +234,17 @@ def plot_controller(cols: dict[str, list[Any]], path: Path, title: str = "") -> 
     ax.set_xlabel(xl)
     ax.grid(alpha=0.3)
     ax.set_title(title or "Switching between the controllers (cf. the paper's Figure 9)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, "controller")
 
 
 def plot_speed(cols: dict[str, list[Any]], path: Path, u_nom: float | None, title: str = "") -> None:
     x, xl = _time_axis(cols["t"])
-    fig, ax = plt.subplots(figsize=(9, 3.0), dpi=110)
-    ax.plot(x, np.asarray(cols["stw_m_s"], dtype=float), lw=1.0, label="speed through water")
+    fig, ax = _figure((9, 3.0))
+    stw = np.asarray(cols["stw_m_s"], dtype=float)
+    ax.plot(*_thin(x, stw, _columns(fig)), lw=1.0, label="speed through water")
     so = np.asarray(cols["speed_order_m_s"], dtype=float)
     if not np.all(np.isnan(so)):
-        ax.step(x, so, where="post", lw=0.8, ls="--", color="tab:red", label="speed order")
+        ax.step(*_steps(x, so), where="post", lw=0.8, ls="--", color="tab:red", label="speed order")
     if u_nom:
         for f in (0.5, 0.8, 1.2):
             ax.axhline(f * u_nom, color="grey", lw=0.6, ls=":")
@@ -183,9 +254,7 @@ def plot_speed(cols: dict[str, list[Any]], path: Path, u_nom: float | None, titl
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "Speed and the switching bands", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, "speed")
 
 
 #: which 0.25 deg cells of the globe hold any land in global-land-mask's 1 km raster (1 bit a cell, rows
@@ -299,7 +368,7 @@ def plot_track(
         tx, ty, wx, wy = lon, lat, wlon, wlat
     pts_x = list(wx) + [v for v in tx if v == v]
     pts_y = list(wy) + [v for v in ty if v == v]
-    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    fig, ax = _figure((7, 7))
     span = 1.0
     if pts_x:
         y0, y1 = min(pts_y), max(pts_y)
@@ -339,9 +408,7 @@ def plot_track(
         else "The shortened route: a sketch, not a chart (no coastline; ports where the route has them)"
     )
     ax.set_title(title or default, fontsize=10 if chart else 9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, "track")
 
 
 def plot_all(
