@@ -179,7 +179,7 @@ class Twin:
         self.rd = 0.0  # the damping's rate error low-passed (planned.planned_step, the gyro's noise)
         self.rda = 1.0 - math.exp(-self.ts / DAMP_TAU_S)
         # a_max's cap per point (design accel_cap, from the boot rudder limit and the gear's rate)
-        self.acap = [accel_cap(g.K, g.T, design.settings) for g in design.planned]
+        self.acap = [accel_cap(g.K, g.T) for g in design.planned]
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property

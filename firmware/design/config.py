@@ -77,14 +77,16 @@ class PlannedGains:
     ki: float  # 1/s
 
 
-def accel_cap(K: float, T: float, settings: Settings) -> float:
+def accel_cap(K: float, T: float) -> float:
     """The cap on the reference's acceleration at a working point (rad/s^2): with a_max the acceleration
     feedforward asks for T a_max / K of rudder at once, which the gear reaches after t_g = T a_max / (K gear
     rate); the braking lasts t_b = r_max / a_max; t_g <= ACCEL_GEAR_FRACTION t_b gives
-    a_max <= sqrt(f K gear_rate r_max / T), r_max the boot rudder limit's (or the preset rate of turn)."""
-    gear = math.radians(max(1, int(settings.gear_rate)) / 10.0)
-    lim = max(1, int(settings.rudder_limit)) * 1e-4
-    rmax = min(RATE_FRACTION * K * lim, max(1, int(settings.rot)) * 3.125e-8)
+    a_max <= sqrt(f K gear_rate r_max / T), for the design's gear (GEAR_MAX_DEG, GEAR_RATE_DEG_S: the paper's,
+    35 deg at 2.5 deg/s) with r_max = RATE_FRACTION K at its stops. From the bank alone, not the settings:
+    the C node applies the settings at boot to the exported tables (a gear of its own, the rudder limit, the
+    preset rate do not change the cap)."""
+    gear = math.radians(GEAR_RATE_DEG_S)
+    rmax = RATE_FRACTION * K * math.radians(GEAR_MAX_DEG)
     return math.sqrt(ACCEL_GEAR_FRACTION * K * gear * rmax / T)
 
 
@@ -139,7 +141,7 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
     cfg.vf_m, cfg.vf_s = to_mant_shift(1.0 - math.exp(-ts / SPEED_TAU_S))
     cfg.rd_m, cfg.rd_s = to_mant_shift(1.0 - math.exp(-ts / DAMP_TAU_S))
-    cfg.ac = _pad([min(2**31 - 1, max(1, int(round(accel_cap(g.K, g.T, settings) * acc_q)))) for g in pg])
+    cfg.ac = _pad([min(2**31 - 1, max(1, int(round(accel_cap(g.K, g.T) * acc_q)))) for g in pg])
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
     sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
     for name, vals in {
