@@ -397,9 +397,8 @@ def test_settings_byte_format_and_migration(lib: Path) -> None:
         assert status and status[-1][9:11] == (2000).to_bytes(2, "little"), version
 
 
-def test_settings_save_is_the_python_format(lib: Path) -> None:
-    """A panel command changes the rudder limit: both nodes write the same slot bytes (A/B, CRC-32)."""
-    nv = slot_bytes(fs.DEFAULTS, 5) + b"\xff" * fs.SLOT_SIZE
+def _rudder_limit_batches() -> list[list[Frame]]:
+    """The boot, then seven System Times; the panel's 127237 rudder limit 2500 at the 4th."""
     batches = boot_batches()
     for k in range(1, 8):
         b = [(fid(3, 126992, 12), enc(126992, sid=1, date=1, time=k * 1000))]
@@ -407,6 +406,13 @@ def test_settings_save_is_the_python_format(lib: Path) -> None:
             b = [(fid(2, 127237, PANEL_ADDRESS), f)
                  for f in split_frames(enc(127237, rudderLimit=2500), 0)] + b
         batches.append(b)
+    return batches
+
+
+def test_settings_save_is_the_python_format(lib: Path) -> None:
+    """A panel command changes the rudder limit: both nodes write the same slot bytes (A/B, CRC-32)."""
+    nv = slot_bytes(fs.DEFAULTS, 5) + b"\xff" * fs.SLOT_SIZE
+    batches = _rudder_limit_batches()
     c, py = pair(nv=nv, names=[PANEL])
     try:
         r = c_node.compare(batches, c, py)
@@ -433,13 +439,7 @@ def test_settings_nav_fields_and_migration_saved_as_python(lib: Path, version: i
     core's outputs from its reset) and a save writes them back with the same bytes as the Python node,
     version 5 (a version-4 store migrates)."""
     nv = slot_bytes(stored, 5, version) + b"\xff" * fs.SLOT_SIZE
-    batches = boot_batches()
-    for k in range(1, 8):
-        b = [(fid(3, 126992, 12), enc(126992, sid=1, date=1, time=k * 1000))]
-        if k == 4:
-            b = [(fid(2, 127237, PANEL_ADDRESS), f)
-                 for f in split_frames(enc(127237, rudderLimit=2500), 0)] + b
-        batches.append(b)
+    batches = _rudder_limit_batches()
     c, py = pair(nv=nv, names=[PANEL])
     try:
         r = c_node.compare(batches, c, py)
