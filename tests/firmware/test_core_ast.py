@@ -86,7 +86,7 @@ def test_records_are_slotted_ints() -> None:
 def test_state_fits_ram_budget() -> None:
     """The C struct of State (its field types in ap_core.h, C alignment) must fit 272 bytes. Issue 12's
     budget is 256 B: navturn's NAV-turn fields (change 18) filled it exactly and calmlaw's damping filter
-    (change 14) and crossfull's speed trend (change 17) add 4 B each: 264 B, over it by 8 (README, issue 12)."""
+    (change 14) and crossfull's speed trend (change 17) add 4 B each: 264 B, over it by 8 (README)."""
     import re
     from pathlib import Path
 
