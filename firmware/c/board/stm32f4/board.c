@@ -350,20 +350,13 @@ int main(void)
 }
 
 /* ---- reset and vectors ---- */
-extern uint32_t __data_load, __data_start, __data_end, __bss_start__, __bss_end__, __stack;
+#include "cortexm_crt0.h"
 void reset_handler(void);
 void fault_handler(void);
 
 void reset_handler(void)
 {
-    const uint32_t *src = &__data_load;
-    uint32_t *dst = &__data_start;
-    while (dst < &__data_end) {
-        *dst++ = *src++;
-    }
-    for (dst = &__bss_start__; dst < &__bss_end__; ++dst) {
-        *dst = 0u;
-    }
+    crt0_init();
     (void)main();
     for (;;) {
     }
