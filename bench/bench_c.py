@@ -37,25 +37,40 @@ CFLAGS = [
 ]
 
 
+def core_sources(c_dir: Path = C) -> list[str]:
+    """The control core's units: the Makefile's CORE_SRC."""
+    for ln in (c_dir / "Makefile").read_text().splitlines():
+        if ln.startswith("CORE_SRC"):
+            return ln.split(":=", 1)[1].split()
+    raise SystemExit(f"{c_dir / 'Makefile'}: no CORE_SRC")
+
+
 def arm_core_figures(opt: str, tmp: Path) -> dict[str, int]:
-    """Flash (text+data), static RAM (data+bss), const table and stack frames of ap_core.o at ``opt``."""
-    obj = tmp / f"ap_core{opt}.o"
-    subprocess.run(
-        ["arm-none-eabi-gcc", *CFLAGS, opt, "-fstack-usage", "-c", str(C / "ap_core.c"), "-o", str(obj)],
-        check=True,
-        cwd=tmp,
-    )
-    size = subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True, text=True, check=True).stdout
-    text, data, bss = (int(x) for x in size.splitlines()[1].split()[:3])
-    nm = subprocess.run(
-        ["arm-none-eabi-nm", "-S", str(obj)], capture_output=True, text=True, check=True
-    ).stdout
-    table = next(int(ln.split()[1], 16) for ln in nm.splitlines() if ln.endswith("ap_config_default_table"))
-    frames = {}
-    for ln in obj.with_suffix(".su").read_text().splitlines():
-        m = re.match(r".*:(\w+)\t(\d+)\t", ln)
-        if m:
-            frames[m.group(1)] = int(m.group(2))
+    """Flash (text+data), static RAM (data+bss), const table and stack frames of the core's units at
+    ``opt``."""
+    text = data = bss = 0
+    frames: dict[str, int] = {}
+    table = 0
+    for src in core_sources():
+        obj = tmp / f"{Path(src).stem}{opt}.o"
+        subprocess.run(
+            ["arm-none-eabi-gcc", *CFLAGS, opt, "-fstack-usage", "-c", str(C / src), "-o", str(obj)],
+            check=True,
+            cwd=tmp,
+        )
+        size = subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True, text=True,
+                              check=True).stdout
+        t, d, b = (int(x) for x in size.splitlines()[1].split()[:3])
+        text, data, bss = text + t, data + d, bss + b
+        nm = subprocess.run(
+            ["arm-none-eabi-nm", "-S", str(obj)], capture_output=True, text=True, check=True
+        ).stdout
+        table += sum(int(ln.split()[1], 16) for ln in nm.splitlines()
+                     if ln.endswith("ap_config_default_table"))
+        for ln in obj.with_suffix(".su").read_text().splitlines():
+            m = re.match(r".*:(\w+)\t(\d+)\t", ln)
+            if m:
+                frames[m.group(1)] = int(m.group(2))
     callees = max(
         (v for k, v in frames.items() if k not in ("ap_step", "ap_reset", "ap_config_default")), default=0
     )
@@ -72,7 +87,8 @@ def m4_insns(core: harness.CCore, vector_files: list[Path], opt: str) -> dict[st
     """Instructions per step of the M4 runner with the core at ``opt``; its outputs are checked against the
     Python core on the way (a build that is not bit-exact has no figures)."""
     subprocess.run(
-        ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
+        ["rm", "-f", *(str(C / "build" / "m4" / f"{Path(u).stem}.o") for u in core_sources()),
+         str(C / "build" / "m4" / "ap_run.elf")],
         check=True,
     )
     harness.make("m4", f"M4_CORE_OPT={opt}")
@@ -89,7 +105,8 @@ def m4_insns(core: harness.CCore, vector_files: list[Path], opt: str) -> dict[st
         worst = max(worst, int(s["insns_per_step_max"]))
         state = int(s["state_bytes"])
     subprocess.run(
-        ["rm", "-f", str(C / "build" / "m4" / "ap_core.o"), str(C / "build" / "m4" / "ap_run.elf")],
+        ["rm", "-f", *(str(C / "build" / "m4" / f"{Path(u).stem}.o") for u in core_sources()),
+         str(C / "build" / "m4" / "ap_run.elf")],
         check=True,
     )
     if mismatches:

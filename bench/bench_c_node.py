@@ -54,7 +54,7 @@ def m4_size() -> dict[str, int]:
                        check=True)
     lines = [ln.split() for ln in r.stdout.splitlines() if ln.strip() and ln.split()[0].isdigit()]
     image = next(ln for ln in lines if ln[-1].endswith("app_image.elf"))
-    core = next(ln for ln in lines if ln[-1].endswith("ap_core.o"))
+    core_units = [ln for ln in lines if "/app/" not in ln[-1] and ln[-1].endswith(".o")]  # the core's units
     text, data, bss = (int(x) for x in image[:3])
     su = []
     for f in (c_node.C_DIR / "build" / "m4" / "app").glob("*.su"):
@@ -63,7 +63,8 @@ def m4_size() -> dict[str, int]:
             if m:
                 su.append((int(m.group(2)), m.group(1)))
     su.sort(reverse=True)
-    return {"flash": text + data, "ram_static": data + bss, "core_flash": int(core[0]) + int(core[1]),
+    core_flash = sum(int(u[0]) + int(u[1]) for u in core_units)
+    return {"flash": text + data, "ram_static": data + bss, "core_flash": core_flash,
             "largest_frame": su[0][0] if su else 0}
 
 

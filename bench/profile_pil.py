@@ -30,7 +30,8 @@ from firmware import pil  # noqa: E402
 C = pil.C_DIR
 #: the image's sources (Makefile MPS2_SRC + PIL_APP): a function's file is found by compiling each alone
 SOURCES = ["board/mps2_an386/board.c", "board/slcan.c", "app/ap_app.c", "app/ap_n2k.c", "app/ap_hal_in.c",
-           "app/ap_settings.c", "ap_core.c"]
+           "app/ap_settings.c", "ap_core.c", "ap_angle.c", "ap_pid.c", "ap_planned.c", "ap_track.c",
+           "ap_trial.c", "ap_config.c", "ap_fixed.c"]
 FLAGS = ["-std=c99", "-mcpu=cortex-m4", "-mthumb", "-Os", "-ffunction-sections", "-fdata-sections", "-Igen",
          "-I.", "-Iboard", "-Iapp", "-DAP_TARGET_M4"]
 

@@ -5,7 +5,8 @@
 #   make lib-portable                         the same with -DAP_PORTABLE (plain C99 arithmetic paths)
 #   make san       build/san/ap_run           runner with -fsanitize=undefined,address (test build)
 #   make m4        build/m4/ap_run.elf        Cortex-M4 runner for QEMU mps2-an386 (semihosting)
-#   make size      arm-none-eabi-size of the control core's objects (flash and RAM)
+#   make size      arm-none-eabi-size of the control core's units (flash and RAM) and the heading-control
+#                  total (every unit but ap_track.o, NAV, and ap_trial.o, TRIAL)
 #   make pil       build/pil/autopilot.elf    the whole node on QEMU mps2-an386 (processor in the loop:
 #                                             board/mps2_an386 + board/slcan.c + the application app/)
 #   make pil-stub  build/pil/stub.elf         the same board with board/stub_app.c (echo + heartbeat)
@@ -19,8 +20,11 @@
 #   make fuzz      build/fuzz/fuzz_rx: libFuzzer on the node's receive path (clang; run-fuzz runs it)
 #   make all       all of the above;  make clean
 #
-# The control core is ap_core.c with ap_fixed.h (+ the generated tables in gen/). ap_record.c,
-# ap_core_records.c and ap_run.c are the test harness around it; m4/ is the board support for QEMU.
+# The control core is CORE_SRC with ap_core_int.h and ap_fixed.h (+ the generated tables in gen/), a unit per
+# module of firmware/core/: ap_core.c (autopilot.py: the step, commands, scheduling, supervision), ap_angle.c,
+# ap_pid.c (the paper's law), ap_planned.c (the planned law), ap_track.c (NAV), ap_trial.c (TRIAL),
+# ap_config.c (the default configuration, data) and ap_fixed.c (the arithmetic's one copy at -Os).
+# ap_record.c, ap_core_records.c and ap_run.c are the test harness around it; m4/ is the board support for QEMU.
 
 CC       ?= gcc
 ARM_CC   ?= arm-none-eabi-gcc
@@ -33,10 +37,13 @@ CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,addre
                -fno-sanitize-recover=all -Igen -I.
 CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
                -DAP_TARGET_M4
-# The control core on the M4 is built for size (-Os: within 4 KiB of flash); M4_CORE_OPT=-O2 for speed.
+# The control core on the M4 is built for size (-Os: issue 12's 8 KiB of flash); M4_CORE_OPT=-O2 for speed.
 M4_CORE_OPT ?= -Os
 
-CORE_SRC    := ap_core.c
+CORE_SRC    := ap_core.c ap_angle.c ap_pid.c ap_planned.c ap_track.c ap_trial.c ap_config.c ap_fixed.c
+CORE_M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
+# the heading-control law and its frame: every unit but NAV and TRIAL
+HEADING_M4_OBJ := $(filter-out build/m4/ap_track.o build/m4/ap_trial.o,$(CORE_M4_OBJ))
 HARNESS_SRC := ap_record.c ap_core_records.c ap_fixed_export.c
 HEADERS     := $(wildcard *.h gen/*.h)
 
@@ -79,8 +86,8 @@ APP_M4_OBJ := $(patsubst app/%.c,build/m4/app/%.o,$(APP_SRC))
 build/m4/app/%.o: app/%.c $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(CFLAGS_M4) -Os -fstack-usage -Iapp -c $< -o $@
-app-size: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app_image.elf
-	$(ARM_SIZE) -t build/m4/ap_core.o $(APP_M4_OBJ)
+app-size: $(CORE_M4_OBJ) $(APP_M4_OBJ) build/m4/app_image.elf
+	$(ARM_SIZE) -t $(CORE_M4_OBJ) $(APP_M4_OBJ)
 	$(ARM_SIZE) build/m4/app_image.elf
 
 # the node on the M4 under QEMU replaying frames (app/m4/replay.c on the host test board's HAL, semihosting):
@@ -92,17 +99,17 @@ build/m4/app/host/host_board.o: app/host/host_board.c $(APP_HEADERS) $(HEADERS)
 build/m4/app/m4/replay.o: app/m4/replay.c $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(CFLAGS_M4) -O2 -Iapp -c $< -o $@
-build/m4/app_replay.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+build/m4/app_replay.elf: $(CORE_M4_OBJ) $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
                          build/m4/startup.o m4/link.ld
 	$(ARM_CC) -mcpu=cortex-m4 -mthumb -O2 --specs=rdimon.specs -T m4/link.ld -Wl,--gc-sections \
-	    build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
+	    $(CORE_M4_OBJ) $(APP_M4_OBJ) build/m4/app/host/host_board.o build/m4/app/m4/replay.o \
 	    build/m4/startup.o -o $@
 
 # the whole node linked on the M4 with a board of stubs (app/m4/size_board.c): the image's flash and RAM
 # without a board's drivers (C library: newlib nano's memcpy/memset; libgcc's double routines)
-build/m4/app_image.elf: build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o m4/link.ld
+build/m4/app_image.elf: $(CORE_M4_OBJ) $(APP_M4_OBJ) build/m4/app/m4/size_board.o m4/link.ld
 	$(ARM_CC) -mcpu=cortex-m4 -mthumb -Os -nostartfiles --specs=nano.specs --specs=nosys.specs -T m4/link.ld \
-	    -Wl,--gc-sections build/m4/ap_core.o $(APP_M4_OBJ) build/m4/app/m4/size_board.o -o $@
+	    -Wl,--gc-sections $(CORE_M4_OBJ) $(APP_M4_OBJ) build/m4/app/m4/size_board.o -o $@
 
 host: build/host/ap_run
 lib: build/host/libapcore.so
@@ -131,7 +138,7 @@ build/m4/%.o: %.c $(HEADERS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(CFLAGS_M4) -c $< -o $@
 
-build/m4/ap_core.o: ap_core.c $(HEADERS)
+$(CORE_M4_OBJ): build/m4/%.o: %.c $(HEADERS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(CFLAGS_M4) $(M4_CORE_OPT) -c $< -o $@
 
@@ -182,8 +189,10 @@ $(PIL_OUT)/stub.elf: $(MPS2_SRC) board/stub_app.c $(PIL_HDR) board/mps2_an386/li
 	$(ARM_CC) $(CFLAGS_PIL) $(PIL_DEFS) $(ARM_LD) -T board/mps2_an386/link.ld $(MPS2_SRC) board/stub_app.c -o $@
 	$(ARM_SIZE) $@
 
-size: $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
+size: $(CORE_M4_OBJ)
 	$(ARM_SIZE) -t $^
+	@$(ARM_SIZE) $(HEADING_M4_OBJ) | awk 'NR > 1 { t += $$1; d += $$2; b += $$3 } \
+	    END { printf "heading control (all but ap_track.o, ap_trial.o): %d B flash (text %d + data %d), %d B bss\n", t + d, t, d, b }'
 
 clean:
 	rm -rf build

@@ -10,7 +10,7 @@
  * Rounding rule (the Python core's, everywhere): a right shift by s > 0 rounds half up,
  * (x + 2^(s-1)) >> s with a flooring shift; ties go toward +infinity.
  *
- * Everything is static inline (built with -Os, the AP_HELPER functions are static and out of line, below):
+ * Everything is inline (built with -Os, the AP_HELPER functions are out of line, one copy: below):
  * the control step keeps its calls in registers. ap_fixed_export.c gives each function an external symbol
  * for the test harness. -DAP_PORTABLE selects code that relies on
  * nothing beyond C99 (see ap_asr64, ap_mul64). */
@@ -22,11 +22,20 @@
 /* Built for size (-Os: the Cortex-M4 core, issue 12's 8 KiB of flash), the helpers declared AP_HELPER (and
  * the core's functions marked AP_SIZE_NOINLINE) stay out of line: one copy each instead of one per use. Any
  * other build (-O2 on the host and on the M4) inlines them as before; the arithmetic is the same either way. */
+/* Built for size, the core's units share one copy of each helper that is not inlined: the helpers are C99
+ * inline definitions (external linkage) and ap_fixed.c, a unit of the core, holds the external definitions
+ * of those that are called out of line (the AP_HELPER ones always; a helper missing there is an undefined
+ * symbol at the link, never a silent copy). Any other build keeps them static inline in each unit. */
 #if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
 #define AP_SIZE_NOINLINE __attribute__((noinline))
-#define AP_HELPER static __attribute__((noinline, unused))
+#define AP_FN inline
+/* noinline on an inline definition: every call goes to the one external copy (GCC warns that the two
+ * attributes meet; here that is the point) */
+#pragma GCC diagnostic ignored "-Wattributes"
+#define AP_HELPER inline __attribute__((noinline))
 #else
 #define AP_SIZE_NOINLINE
+#define AP_FN static inline
 #define AP_HELPER static inline
 #endif
 
@@ -44,25 +53,25 @@ AP_HELPER int16_t ap_sat16(int64_t x)
     return (int16_t)(x > AP_INT16_MAX ? AP_INT16_MAX : (x < AP_INT16_MIN ? AP_INT16_MIN : x));
 }
 
-static inline uint16_t ap_satu16(int64_t x)
+AP_FN uint16_t ap_satu16(int64_t x)
 {
     return (uint16_t)(x > AP_UINT16_MAX ? AP_UINT16_MAX : (x < 0 ? 0 : x));
 }
 
-static inline int32_t ap_sat32(int64_t x)
+AP_FN int32_t ap_sat32(int64_t x)
 {
     return (int32_t)(x > AP_INT32_MAX ? AP_INT32_MAX : (x < AP_INT32_MIN ? AP_INT32_MIN : x));
 }
 
-static inline int16_t ap_add16(int16_t a, int16_t b) { return ap_sat16((int64_t)a + b); }
-static inline int16_t ap_sub16(int16_t a, int16_t b) { return ap_sat16((int64_t)a - b); }
-static inline int32_t ap_add32(int32_t a, int32_t b) { return ap_sat32((int64_t)a + b); }
-static inline int32_t ap_sub32(int32_t a, int32_t b) { return ap_sat32((int64_t)a - b); }
+AP_FN int16_t ap_add16(int16_t a, int16_t b) { return ap_sat16((int64_t)a + b); }
+AP_FN int16_t ap_sub16(int16_t a, int16_t b) { return ap_sat16((int64_t)a - b); }
+AP_FN int32_t ap_add32(int32_t a, int32_t b) { return ap_sat32((int64_t)a + b); }
+AP_FN int32_t ap_sub32(int32_t a, int32_t b) { return ap_sat32((int64_t)a - b); }
 
 /* int32 x int32 -> int32, saturated (the product is exact in int64). */
-static inline int32_t ap_mul32(int32_t a, int32_t b) { return ap_sat32((int64_t)a * b); }
+AP_FN int32_t ap_mul32(int32_t a, int32_t b) { return ap_sat32((int64_t)a * b); }
 
-static inline int64_t ap_add64(int64_t a, int64_t b)
+AP_FN int64_t ap_add64(int64_t a, int64_t b)
 {
     if (b > 0 && a > AP_INT64_MAX - b) {
         return AP_INT64_MAX;
@@ -73,7 +82,7 @@ static inline int64_t ap_add64(int64_t a, int64_t b)
     return a + b;
 }
 
-static inline int64_t ap_sub64(int64_t a, int64_t b)
+AP_FN int64_t ap_sub64(int64_t a, int64_t b)
 {
     if (b < 0 && a > AP_INT64_MAX + b) {
         return AP_INT64_MAX;
@@ -85,7 +94,7 @@ static inline int64_t ap_sub64(int64_t a, int64_t b)
 }
 
 /* int64 x int64 -> int64, saturated. */
-static inline int64_t ap_mul64(int64_t a, int64_t b)
+AP_FN int64_t ap_mul64(int64_t a, int64_t b)
 {
 #if defined(__GNUC__) && !defined(AP_PORTABLE)
     int64_t p;
@@ -121,7 +130,7 @@ static inline int64_t ap_mul64(int64_t a, int64_t b)
 typedef char ap_assert_arithmetic_shift[((-INT64_C(3)) >> 1) == -INT64_C(2) ? 1 : -1];
 #endif
 
-static inline int64_t ap_asr64(int64_t x, int s)
+AP_FN int64_t ap_asr64(int64_t x, int s)
 {
 #ifdef AP_PORTABLE
     return x >= 0 ? (x >> s) : ~((~x) >> s);
@@ -131,7 +140,7 @@ static inline int64_t ap_asr64(int64_t x, int s)
 }
 
 /* x shifted right by s (0..62) with round-half-up; s <= 0 returns x. */
-static inline int64_t ap_rshift_round(int64_t x, int s)
+AP_FN int64_t ap_rshift_round(int64_t x, int s)
 {
     if (s <= 0) {
         return x;
@@ -162,7 +171,7 @@ AP_HELPER int64_t ap_lshift64(int64_t x, int s)
 
 /* a * m * 2^-s rounded half up, saturated to int32; a, m int32, s 0..62 (coefficient = m / 2^s).
  * |a * m| <= 2^62 and the rounding half is at most 2^61: the sum cannot overflow, no check needed. */
-static inline int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
+AP_FN int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
 {
     int64_t p = (int64_t)a * m;
     if (s > 0) {
@@ -174,14 +183,14 @@ static inline int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
 }
 
 /* Like ap_mul_shift32 but saturated to int64. */
-static inline int64_t ap_mul_shift64(int64_t a, int64_t m, int s)
+AP_FN int64_t ap_mul_shift64(int64_t a, int64_t m, int s)
 {
     return ap_rshift_round(ap_mul64(a, m), s);
 }
 
 /* floor(sqrt(x)) of a non-negative int64 (x <= 0 gives 0): the bit-by-bit method, one result bit per
  * round, no division (fixed.isqrt64). */
-static inline int64_t ap_isqrt64(int64_t x)
+AP_FN int64_t ap_isqrt64(int64_t x)
 {
     int64_t r = 0;
     int64_t b = INT64_C(1) << 62;
@@ -204,8 +213,8 @@ static inline int64_t ap_isqrt64(int64_t x)
 }
 
 /* Saturating absolute value and negation: ap_abs32(INT32_MIN) == INT32_MAX. */
-static inline int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x) : x; }
-static inline int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
+AP_FN int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x) : x; }
+AP_FN int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
 
 /* Clamp to [lo, hi] (lo <= hi), no narrowing. */
 AP_HELPER int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
@@ -219,7 +228,7 @@ AP_HELPER int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)
 }
 
 /* Quotient truncated toward zero (C99's /); b == 0 gives 0; INT64_MIN / -1 saturates to INT64_MAX. */
-static inline int64_t ap_div_trunc(int64_t a, int64_t b)
+AP_FN int64_t ap_div_trunc(int64_t a, int64_t b)
 {
     if (b == 0) {
         return 0;

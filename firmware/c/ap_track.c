@@ -1,0 +1,298 @@
+/* firmware/core/track.py: the NAV mode (track control): the line of sight to the plotter's track, the
+ * wheel-over onto the next leg, the turn on the arc of the set radius. A unit of the control core
+ * (ap_core_int.h); the planned law steers what it sets. */
+#include "ap_core_int.h"
+
+
+/* atan(2^-i), i = 0..15, fine units (track.ATAN_FINE) */
+static const int32_t nav_atan_table[AP_NAV_CORDIC] = {32169909, 18991006, 10034326, 5093581,
+                                                      2556674,  1279584,  639948,   319993,
+                                                      159999,   80000,    40000,    20000};
+
+/* atan(y / x), fine, for 0 < x, |y| <= NAV_XMAX: CORDIC vectoring, 16 rounds of shifts and adds */
+static int32_t nav_atan2(int32_t y, int32_t x)
+{
+    int32_t z = 0, nx;
+    int i;
+    x = x * 16; /* |x|, |y| <= 2^24: the rounds stay below 2^28 * 1.65 */
+    y = y * 16;
+    for (i = 0; i < AP_NAV_CORDIC; i++) {
+        if (y > 0) {
+            nx = x + (y >> i);
+            y = y - (x >> i);
+            z = z + nav_atan_table[i];
+        } else {
+            nx = x - (y >> i);
+            y = y + (x >> i);
+            z = z - nav_atan_table[i];
+        }
+        x = nx;
+    }
+    return z;
+}
+
+static int32_t nav_cos_q14(int32_t a)
+{
+    if (a < 0) {
+        a = a + AP_HEADING_FULL;
+    }
+    return sin_q14((heading_phase(a) + 16384) & 65535);
+}
+
+static int32_t nav_sin_q14(int32_t a)
+{
+    if (a < 0) {
+        a = a + AP_HEADING_FULL;
+    }
+    return sin_q14(heading_phase(a));
+}
+
+static int32_t nav_diff_wire(int32_t a, int32_t b)
+{
+    int32_t d = a - b;
+    if (d > AP_HEADING_HALF) {
+        return d - AP_HEADING_FULL;
+    }
+    if (d <= -AP_HEADING_HALF) {
+        return d + AP_HEADING_FULL;
+    }
+    return d;
+}
+
+static int32_t nav_leg_xte(const ap_state_t *st, int32_t b)
+{
+    return ap_mul_shift32(st->dwp, nav_sin_q14(b - (int32_t)st->bwp), 14); /* a difference within a turn */
+}
+
+void nav_ages(const ap_inputs_t *in, ap_state_t *st)
+{
+    if (in->xte_fresh != 0) {
+        st->xte = ap_clamp32(in->xte, -AP_NAV_XMAX, AP_NAV_XMAX);
+        st->xte_age = 0;
+    } else if (st->xte_age < AP_AGE_MAX) {
+        st->xte_age = (uint16_t)(st->xte_age + 1);
+    }
+    if (in->nav_fresh != 0) {
+        st->btk = (uint16_t)ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1);
+        st->bwp = (uint16_t)ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
+        st->dwp = ap_clamp32(in->dwp, 0, AP_NAV_XMAX);
+        st->bnx = (uint16_t)ap_clamp32(in->bnx, 0, AP_HEADING_FULL - 1);
+        st->nxv = in->bnx_ok != 0 ? 1 : 0;
+        st->narr = (uint8_t)(in->arrival & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR));
+        st->nav_age = 0;
+    } else if (st->nav_age < AP_AGE_MAX) {
+        st->nav_age = (uint16_t)(st->nav_age + 1);
+    }
+}
+
+int nav_position_ok(const ap_config_t *cfg, const ap_state_t *st)
+{
+    return st->xte_age <= cfg->nav_timeout && st->nav_age <= cfg->nav_timeout;
+}
+
+void nav_set_xte_limit(ap_state_t *st, int32_t arg)
+{
+    st->xte_limit = (uint16_t)ap_clamp32(ap_abs32(arg), AP_XTE_LIMIT_MIN, AP_XTE_LIMIT_MAX);
+}
+
+void nav_set_lookahead(ap_state_t *st, int32_t arg)
+{
+    int32_t a = ap_abs32(arg);
+    if (a != 0) {
+        a = ap_clamp32(a, AP_NAV_LA_MIN, AP_LOOKAHEAD_MAX);
+    }
+    st->nla = (uint16_t)a;
+}
+
+/* CMD_NAV from AUTO/TURN (the caller engages first from STANDBY/OVERRIDE): 1 when NAV was entered
+ * (track.engage_nav) */
+int nav_engage(const ap_config_t *cfg, ap_state_t *st)
+{
+    if (cfg->law != AP_LAW_PLANNED || !nav_position_ok(cfg, st)) {
+        return 0;
+    }
+    st->mode = AP_MODE_NAV;
+    st->ntr = AP_NTR_TRACK;
+    st->nbeta = 0;
+    st->nev = 0;
+    return 1;
+}
+
+void nav_leave(ap_state_t *st)
+{
+    st->mode = AP_MODE_AUTO;
+    st->ntr = AP_NTR_TRACK;
+}
+
+static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int p = st->point;
+    if (st->nla != 0) {
+        return (int32_t)st->nla * 100;
+    }
+    return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
+}
+
+/* the reference's a_max at the active working point (track.amax_nav) */
+static int32_t nav_amax(const ap_config_t *cfg, const ap_state_t *st)
+{
+    return ap_mul_shift32(st->rudder_limit, cfg->am_m[st->point], cfg->am_s[st->point]);
+}
+
+/* half the time the reference builds the rate r up at amax, ticks (track.ramp_ticks) */
+static int32_t nav_ramp_ticks(int32_t r, int32_t amax)
+{
+    return ap_clamp32(ap_abs32(r) / (ap_lshift32(amax, 1) | 1), 0, AP_NAV_RAMP_MAX); /* > 0: truncation */
+}
+
+/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0
+   (track.wheel_over: eps = y - R (1 - cos a) against lead sin a, on the arc tangent to both legs) */
+static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t d = nav_diff_wire(st->bnx, st->btk);
+    int32_t a = ap_abs32(d), s;
+    int32_t y = nav_leg_xte(st, st->bnx);
+    int32_t eps, ramp, lead, rs;
+    if (a > AP_NAV_TURN_MAX) {
+        a = AP_NAV_TURN_MAX;
+    }
+    s = nav_sin_q14(a);
+    if (d < 0) {
+        y = -y;
+    }
+    eps = ap_sub32(y, ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14(a)), 100, 14));
+    rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    ramp = nav_ramp_ticks(rs, nav_amax(cfg, st));
+    /* cm: stw * nld < 2^26; (stw * ramp >> 10) * (ts * 1049 >> 10) < 2^19 * 2^10: the sum fits int32 */
+    lead = (int32_t)st->stw * cfg->nld[st->point] + (((int32_t)st->stw * ramp) >> 10) * (((int32_t)cfg->ts_ms * 1049) >> 10);
+    if (eps <= ap_mul_shift32(lead, s, 14)) {
+        /* the turn's end aimed inside by phi lead / 2 (track.wheel_over) */
+        eps = ap_mul_shift32(lead, ap_mul_shift32(rs, ramp * 537, AP_RQ + 16), 26); /* >= 0 */
+        st->nbk = (uint8_t)(eps > 255 ? 255 : eps);
+        return 2;
+    }
+    if (eps <= ap_mul_shift32(lead + (int32_t)st->stw * AP_NAV_WARN_S, s, 14)) {
+        return 1;
+    }
+    return 0;
+}
+
+/* the cross-track error from the turn's new leg, cm (track.new_leg_xte) */
+static int32_t nav_new_leg_xte(const ap_state_t *st)
+{
+    if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+        return st->xte;
+    }
+    return nav_leg_xte(st, st->ntk);
+}
+
+/* the NAV turn's rate on the arc tangent to both legs (track.turn_step) */
+static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    int32_t y, crab, yd, eps, corr;
+    if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
+        if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
+            st->nrt = rs;
+        }
+        return;
+    }
+    y = nav_new_leg_xte(st);
+    if (st->rem < 0) { /* a turn to port */
+        y = -y;
+    }
+    crab = ap_mul_shift32(st->nbo, nav_cos_q14((int32_t)st->heading - st->nob), 10);
+    yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
+                  st->nbk * 100);
+    eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
+    corr = nav_atan2(eps, nav_lookahead(cfg, st));
+    /* within U/R / 4 .. 4 U/R (the reference caps it at the rudder limit's rate) */
+    st->nrt = ap_clamp32(ap_sub32(rs, ap_mul_shift32(rs, corr, AP_NAV_ARC_SHIFT)), rs >> AP_NAV_ARC_MIN_SHIFT,
+                         ap_lshift32(rs, AP_NAV_ARC_MIN_SHIFT));
+}
+
+uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
+{
+    uint16_t al = 0;
+    if (!nav_position_ok(cfg, st)) {
+        nav_leave(st);
+        st->nev = (uint8_t)(st->nev | AP_NEV_LOST);
+        planned_set_heading(st, st->hts);
+        return al;
+    }
+    if ((st->narr & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR)) != 0 && st->nxv == 0 && st->ntr != AP_NTR_TURN) {
+        nav_leave(st);
+        st->nev = (uint8_t)(st->nev | AP_NEV_END);
+        planned_set_heading(st, st->btk);
+        return al;
+    }
+    if (st->ntr == AP_NTR_TURN) {
+        al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
+        if (st->rem == 0 && st->rr == 0) {
+            st->ntr = AP_NTR_AFTER;
+        } else if (st->nav_age == 0) {
+            nav_turn_step(cfg, st); /* with each fix the plotter sends */
+        }
+    } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 &&
+               ap_abs32(nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
+        int w = nav_wheel_over(cfg, st);
+        if (w == 2) {
+            int32_t d = nav_diff_wire(st->bnx, st->btk);
+            st->ntr = AP_NTR_TURN;
+            st->ntk = st->bnx;
+            /* the integral onto the new leg: the cross current seen on the old leg, projected on it */
+            st->nbo = (int8_t)ap_clamp32(st->nbeta >> (AP_FINE_SHIFT + 4), -127, 127);
+            st->nob = st->btk;
+            st->nbeta = ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14);
+            planned_set_heading_dir(st, st->bnx, d < 0 ? 1 : 0);
+            st->nrt = 0; /* U/R while the rate builds up */
+            al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
+        } else if (w == 1) {
+            al = (uint16_t)(al | AP_ALARM_COURSE_CHANGE);
+        }
+    }
+    if (st->ntr != AP_NTR_TURN) {
+        int32_t bt = st->btk, e = st->xte, dl, corr, h;
+        dl = nav_lookahead(cfg, st);
+        if (st->ntr == AP_NTR_AFTER) { /* after the turn: the new leg (until the plotter has sequenced) */
+            bt = st->ntk;
+            e = nav_new_leg_xte(st);
+            if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+                st->ntr = AP_NTR_TRACK;
+            }
+        }
+        corr = ap_clamp32(nav_atan2(e, dl), -AP_NAV_LOS_MAX, AP_NAV_LOS_MAX);
+        if (heading_ok && st->ntr == AP_NTR_TRACK && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
+            int p = st->point;
+            st->nbeta = ap_clamp32(ap_sub32(st->nbeta, ap_mul_shift32(e, cfg->ni_m[p], cfg->ni_s[p])), -cfg->nbmax,
+                                   cfg->nbmax);
+        }
+        h = fine_to_wire(norm_fine(ap_add32(ap_sub32(FINE(bt), corr), st->nbeta)));
+        if (ap_abs32(nav_diff_wire(h, st->hts)) >= AP_NAV_STEP) {
+            planned_set_heading(st, h);
+        }
+        if (heading_ok && ap_abs32(diff_fine(FINE(st->heading), FINE(bt))) > FINE(cfg->ncdl)) {
+            al = (uint16_t)(al | AP_ALARM_COURSE_DIFF);
+        }
+    }
+    if (ap_abs32(st->xte) > (int32_t)st->xte_limit * 100) {
+        al = (uint16_t)(al | AP_ALARM_XTE);
+    }
+    if (st->stw < cfg->numin) {
+        al = (uint16_t)(al | AP_ALARM_LOW_SPEED);
+    }
+    return al;
+}
+
+uint16_t nav_event_alarms(const ap_state_t *st)
+{
+    uint16_t al = 0;
+    if ((st->nev & AP_NEV_END) != 0) {
+        al = (uint16_t)(al | AP_ALARM_END_OF_TRACK);
+    }
+    if ((st->nev & AP_NEV_LOST) != 0) {
+        al = (uint16_t)(al | AP_ALARM_POSITION_LOST);
+    }
+    return al;
+}
+
