@@ -5,8 +5,10 @@
 
 #if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
 extern int16_t ap_sat16(int64_t x);
+#ifndef AP_QADD /* one instruction each on a core with the DSP extension: always inline */
 extern int32_t ap_add32(int32_t a, int32_t b);
 extern int32_t ap_sub32(int32_t a, int32_t b);
+#endif
 extern int64_t ap_add64(int64_t a, int64_t b);
 extern int64_t ap_rshift_round(int64_t x, int s);
 extern int32_t ap_lshift32(int32_t x, int s);
@@ -14,7 +16,9 @@ extern int64_t ap_lshift64(int64_t x, int s);
 extern int32_t ap_mul_shift32(int32_t a, int32_t m, int s);
 extern int64_t ap_mul_shift64(int64_t a, int64_t m, int s);
 extern int64_t ap_isqrt64(int64_t x);
+#ifndef AP_QADD
 extern int32_t ap_abs32(int32_t x);
+#endif
 extern int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi);
 extern int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi);
 #endif

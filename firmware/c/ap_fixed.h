@@ -65,8 +65,16 @@ AP_FN int32_t ap_sat32(int64_t x)
 
 AP_FN int16_t ap_add16(int16_t a, int16_t b) { return ap_sat16((int64_t)a + b); }
 AP_FN int16_t ap_sub16(int16_t a, int16_t b) { return ap_sat16((int64_t)a - b); }
+#if defined(__ARM_FEATURE_DSP) && !defined(AP_PORTABLE)
+/* The Cortex-M4's saturating add and subtract (QADD, QSUB: one instruction, exactly sat32(a +- b)) */
+#include <arm_acle.h>
+#define AP_QADD 1
+AP_FN int32_t ap_add32(int32_t a, int32_t b) { return __qadd(a, b); }
+AP_FN int32_t ap_sub32(int32_t a, int32_t b) { return __qsub(a, b); }
+#else
 AP_FN int32_t ap_add32(int32_t a, int32_t b) { return ap_sat32((int64_t)a + b); }
 AP_FN int32_t ap_sub32(int32_t a, int32_t b) { return ap_sat32((int64_t)a - b); }
+#endif
 
 /* int32 x int32 -> int32, saturated (the product is exact in int64). */
 AP_FN int32_t ap_mul32(int32_t a, int32_t b) { return ap_sat32((int64_t)a * b); }
@@ -174,6 +182,32 @@ AP_HELPER int64_t ap_lshift64(int64_t x, int s)
 AP_FN int32_t ap_mul_shift32(int32_t a, int32_t m, int s)
 {
     int64_t p = (int64_t)a * m;
+#ifndef AP_PORTABLE
+    if (s >= 32) {
+        /* |p| <= 2^62: the result is below 2^31 in magnitude (no saturation) and depends only on p's high
+         * word h: floor((p + 2^(s-1)) / 2^s) = floor((h + 2^(t-1)) / 2^t) for t = s - 32 >= 1 (the low word
+         * adds less than one to the quotient's numerator before the floor), h + (bit 31 of p) for t = 0 */
+        int32_t h = (int32_t)(p >> 32);
+        int t = s - 32;
+        if (t == 0) {
+            return h + (int32_t)((uint32_t)p >> 31);
+        }
+        return (h + (1 << (t - 1))) >> t; /* |h| <= 2^30, t <= 30: the sum fits */
+    }
+    if (s > 0) {
+        /* 1 <= s <= 31: the rounding half added to the low word (its carry into the high word), then the
+         * 64-bit shift in 32-bit halves, and the saturation when the high half is not the low's sign */
+        uint32_t half = (uint32_t)1 << (s - 1);
+        uint32_t lo = (uint32_t)p + half;
+        int32_t hi = (int32_t)(p >> 32) + (lo < half ? 1 : 0); /* |high word| <= 2^30 */
+        uint32_t r = (lo >> s) | ((uint32_t)hi << (32 - s));
+        int32_t rh = hi >> s;
+        if (rh != ((int32_t)r >> 31)) {
+            return rh < 0 ? AP_INT32_MIN : AP_INT32_MAX;
+        }
+        return (int32_t)r;
+    }
+#endif
     if (s > 0) {
         /* floor((p + 2^(s-1)) / 2^s) == floor((floor(p / 2^(s-1)) + 1) / 2), exactly (calmlaw): no 64-bit
          * rounding constant to build at a variable shift (8 instructions less on the Cortex-M4 at -Os) */
@@ -213,8 +247,13 @@ AP_FN int64_t ap_isqrt64(int64_t x)
 }
 
 /* Saturating absolute value and negation: ap_abs32(INT32_MIN) == INT32_MAX. */
+#ifdef AP_QADD
+AP_FN int32_t ap_abs32(int32_t x) { return x < 0 ? __qsub(0, x) : x; }
+AP_FN int32_t ap_neg32(int32_t x) { return __qsub(0, x); }
+#else
 AP_FN int32_t ap_abs32(int32_t x) { return x < 0 ? ap_sat32(-(int64_t)x) : x; }
 AP_FN int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
+#endif
 
 /* Clamp to [lo, hi] (lo <= hi), no narrowing. */
 AP_HELPER int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)

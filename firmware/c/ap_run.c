@@ -172,7 +172,7 @@ int main(int argc, char **argv)
     {
         /* The cost of the timing itself: two back-to-back reads, averaged. */
         uint64_t overhead = 0, total = 0;
-        uint32_t max = 0, k;
+        uint32_t max = 0, max_tick = 0, k;
         for (k = 0; k < 1024u; ++k) {
             uint32_t a = timer_now();
             uint32_t b = timer_now();
@@ -191,6 +191,7 @@ int main(int argc, char **argv)
                 total += d;
                 if (d > max) {
                     max = d;
+                    max_tick = t;
                 }
                 if (pass == 0u && write_state_and(fo, &out) != 0) {
                     fclose(fo);
@@ -207,10 +208,10 @@ int main(int argc, char **argv)
             uint64_t over = overhead * TIMER_UNIT * 1000u / 1024u * steps;
             uint64_t milli = steps ? (gross > over ? gross - over : 0u) / steps : 0u;
             printf("{\"target\": \"cortex-m4\", \"ticks\": %lu, \"steps_timed\": %lu, "
-                   "\"insns_per_step\": %lu.%03lu, \"insns_per_step_max\": %lu, "
+                   "\"insns_per_step\": %lu.%03lu, \"insns_per_step_max\": %lu, \"insns_max_tick\": %lu, "
                    "\"timer_overhead_insns\": %lu, \"state_bytes\": %lu, \"config_bytes\": %lu}\n",
                    (unsigned long)n_ticks, (unsigned long)steps, (unsigned long)(milli / 1000u),
-                   (unsigned long)(milli % 1000u), (unsigned long)(max * TIMER_UNIT),
+                   (unsigned long)(milli % 1000u), (unsigned long)(max * TIMER_UNIT), (unsigned long)max_tick,
                    (unsigned long)(overhead * TIMER_UNIT / 1024u), (unsigned long)sizeof(ap_state_t),
                    (unsigned long)sizeof(ap_config_t));
         }

@@ -110,7 +110,7 @@ def test_mul_shift(lib: ctypes.CDLL) -> None:
     a32 = edge_ints(*I32, rng, 800)
     small64 = edge_ints(-(1 << 32) + 1, (1 << 32) - 1, rng, 800)
     trip32 = [(rng.choice(a32), rng.choice(a32), rng.randint(0, 62)) for _ in range(RNG_N * 2)]
-    trip32 += [(a, m, s) for a in a32[:20] for m in a32[:20] for s in (0, 1, 15, 31, 62)]
+    trip32 += [(a, m, s) for a in a32[:20] for m in a32[:20] for s in (0, 1, 15, 31, 32, 33, 61, 62)]
     check(lib, "mul_shift32", C[32], [C[32], C[32], C["int"]], trip32)
     trip64 = [(rng.choice(small64), rng.choice(a32), rng.randint(0, 62)) for _ in range(RNG_N * 2)]
     check(lib, "mul_shift64", C[64], [C[64], C[64], C["int"]], trip64)
