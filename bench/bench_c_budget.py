@@ -51,7 +51,8 @@ def unit_sizes(c_dir: Path) -> dict[str, int]:
 def run_m4(elf: Path, vectors: Path) -> dict:
     args = ",".join(f"arg={a}" for a in ("ap_run", str(vectors), "/dev/null", "1"))
     cmd = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
-           "-icount", "shift=0", "-semihosting-config", f"enable=on,target=native,{args}", "-kernel", str(elf)]
+           "-icount", "shift=0", "-semihosting-config", f"enable=on,target=native,{args}",
+           "-kernel", str(elf)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, check=False)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if proc.returncode != 0 or not lines:
@@ -86,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         rc = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(arch), args.baseline, "firmware/c"],
                             capture_output=True, text=True, check=False)
         if rc.returncode != 0:
-            print(f"bench_c_budget: error: cannot export {args.baseline}: {rc.stderr.strip()}", file=sys.stderr)
+            print(f"bench_c_budget: error: cannot export {args.baseline}: {rc.stderr.strip()}",
+                  file=sys.stderr)
             return 2
         with tarfile.open(arch) as tf:
             tf.extractall(tmp / "base", filter="data")
@@ -141,8 +143,8 @@ def main(argv: list[str] | None = None) -> int:
             o, n = row["old"], row["new"]
             print(f"| {name} | {label} | {n['ticks']} | {o['mean']:.0f} / {o['max']} ({o['max_tick']}) | "
                   f"{n['mean']:.0f} / {n['max']} ({n['max_tick']}) |")
-        tot = {s: sum(r[s]["mean"] * r[s]["ticks"] for r in rows.values()) / sum(r[s]["ticks"] for r in rows.values())
-               for s in ("old", "new")}
+        ticks = sum(r["new"]["ticks"] for r in rows.values())
+        tot = {s: sum(r[s]["mean"] * r[s]["ticks"] for r in rows.values()) / ticks for s in ("old", "new")}
         mx = {s: max(r[s]["max"] for r in rows.values()) for s in ("old", "new")}
         print(f"| all | {label} | | {tot['old']:.0f} / {mx['old']} | {tot['new']:.0f} / {mx['new']} |")
     some = next(iter(next(iter(fig["insns"].values())).values()))

@@ -112,7 +112,7 @@ static void engage(const ap_config_t *cfg, ap_state_t *st)
     lim = st->rudder_limit;
     rud = ap_clamp32(rud, -lim, lim);
     st->u = FINE(rud);
-    st->integ = ap_lshift64(st->u, AP_ISHIFT);
+    st->integ = ISCALE(st->u);
     st->order = (int16_t)rud; /* |rud| <= rudder_limit <= rudder_max: an int16 */
     st->offh_ticks = 0;
     st->steer_model = st->u;
@@ -249,7 +249,7 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
 }
 
 /* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters (n + 1 <= 0 exactly when n < 0) */
-static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
+AP_SIZE_NOINLINE static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
 
 AP_SIZE_NOINLINE static int schedule(const ap_config_t *cfg, ap_state_t *st)
 {
@@ -270,7 +270,7 @@ AP_SIZE_NOINLINE static int schedule(const ap_config_t *cfg, ap_state_t *st)
         return 0;
     }
     if (c == st->cand) {
-        st->cand_ticks = count_up(st->cand_ticks);
+        st->cand_ticks = (uint16_t)(st->cand_ticks + 1); /* below dwell_ticks (uint16) before: no saturation */
     } else {
         st->cand = (uint8_t)c;
         st->cand_ticks = 1;
@@ -380,7 +380,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->freeze_ticks = 0;
     } else if (st->freeze_ticks < cfg->freeze_window) {
         if (st->heading_age <= cfg->heading_timeout && turning(cfg, st) != 0) {
-            st->freeze_ticks = (uint16_t)(st->freeze_ticks + 1);
+            st->freeze_ticks = (uint8_t)(st->freeze_ticks + 1); /* below freeze_window (uint8) */
         } else {
             st->freeze_ticks = 0;
         }

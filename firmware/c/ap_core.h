@@ -65,19 +65,19 @@
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
-    S(uint8_t, mode) S(uint8_t, point) S(uint8_t, cand) S(int32_t, cand_ticks) S(int32_t, switches)     \
+    S(uint8_t, mode) S(uint8_t, point) S(uint8_t, cand) S(uint16_t, cand_ticks) S(int32_t, switches)    \
     S(uint16_t, hts) S(int32_t, ramp) S(int32_t, pf) S(int32_t, e_prev) S(int32_t, ed)                  \
     S(int64_t, integ) S(int32_t, u) S(int16_t, order) S(uint8_t, frozen)                                \
     S(uint16_t, heading) S(uint16_t, heading_age) S(int32_t, rot) S(uint16_t, rot_age)                  \
     S(uint16_t, stw) S(uint16_t, stw_age) S(int16_t, rudder) S(uint16_t, rudder_age)                    \
-    S(uint16_t, freeze_ticks) S(int32_t, offh_ticks) S(int32_t, steer_model) S(int32_t, steer_ticks)    \
+    S(uint8_t, freeze_ticks) S(int32_t, offh_ticks) S(int32_t, steer_model) S(int32_t, steer_ticks)    \
     S(uint16_t, active)                                                                                 \
     S(uint16_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step) S(int32_t, ticks)                                                              \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
-    S(int64_t, wn) S(int64_t, we)                                                                       \
-    S(uint8_t, tph) S(int32_t, tcnt) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
+    S(int32_t, tcnt) S(int64_t, wn) S(int64_t, we)                                                      \
+    S(uint8_t, tph) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
     S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
     S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \
     S(int32_t, sr) S(int32_t, sr2) S(int32_t, se) S(int32_t, fb2) S(int32_t, qr1) S(int32_t, qr2)       \

@@ -20,6 +20,8 @@
 #endif
 
 #define FINE(x) ((int32_t)(x) * (1 << AP_FINE_SHIFT)) /* wire -> fine (|x| <= 2^16: fits int32) */
+/* lshift64(x, ISHIFT) of an int32 x: below 2^47 in magnitude, never saturates (a product: no signed shift) */
+#define ISCALE(x) ((int64_t)(x) * (INT64_C(1) << AP_ISHIFT))
 
 /* ap_angle.c: firmware/core/angle.py */
 int32_t norm_wire(int32_t h);

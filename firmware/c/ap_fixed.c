@@ -14,7 +14,6 @@ extern int64_t ap_rshift_round(int64_t x, int s);
 extern int32_t ap_lshift32(int32_t x, int s);
 extern int64_t ap_lshift64(int64_t x, int s);
 extern int32_t ap_mul_shift32(int32_t a, int32_t m, int s);
-extern int64_t ap_mul_shift64(int64_t a, int64_t m, int s);
 extern int64_t ap_isqrt64(int64_t x);
 #ifndef AP_QADD
 extern int32_t ap_abs32(int32_t x);

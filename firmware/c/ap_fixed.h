@@ -153,7 +153,39 @@ AP_FN int64_t ap_rshift_round(int64_t x, int s)
     if (s <= 0) {
         return x;
     }
+#ifndef AP_PORTABLE
+    {
+        /* In 32-bit halves, no 64-bit variable shift: x + 2^(s-1) overflows int64 (the Python core then
+         * takes INT64_MAX) only when the high word is INT32_MAX and the half carries into it. */
+        uint32_t lo = (uint32_t)x;
+        int32_t hi = (int32_t)(x >> 32);
+        if (s < 32) {
+            uint32_t half = (uint32_t)1 << (s - 1);
+            uint32_t l2 = lo + half;
+            if (l2 < half) {
+                if (hi == AP_INT32_MAX) {
+                    return AP_INT64_MAX >> s;
+                }
+                hi = hi + 1;
+            }
+            return (int64_t)(((uint64_t)(uint32_t)(hi >> s) << 32) | ((l2 >> s) | ((uint32_t)hi << (32 - s))));
+        }
+        if (s == 32) { /* hi + the carry of lo + 2^31 */
+            return hi == AP_INT32_MAX ? (int64_t)AP_INT32_MAX : (int64_t)(hi + (int32_t)(lo >> 31));
+        }
+        {
+            /* s = 32 + t, t >= 1: floor((x + 2^(31+t)) / 2^(32+t)) = floor((hi + 2^(t-1)) / 2^t), the low
+             * word adding less than one before the floor; saturated where hi + 2^(t-1) >= 2^31 */
+            int32_t h = (int32_t)1 << (s - 33);
+            if (hi > AP_INT32_MAX - h) {
+                return AP_INT64_MAX >> s;
+            }
+            return (int64_t)((hi + h) >> (s - 32));
+        }
+    }
+#else
     return ap_asr64(ap_add64(x, INT64_C(1) << (s - 1)), s);
+#endif
 }
 
 /* x shifted left by s (0..31), saturated to int32 (a product: a negative value is never shifted). */
@@ -231,6 +263,26 @@ AP_FN int64_t ap_isqrt64(int64_t x)
     if (x <= 0) {
         return 0;
     }
+#if defined(__GNUC__) && !defined(AP_PORTABLE)
+    {
+        /* The same floor(sqrt(x)), found bit by bit on the result instead: the largest r with r * r <= x
+         * (r < 2^32, r * r exact in uint64: one 32 x 32 -> 64 multiplication a round), from the result's
+         * highest possible bit ((bits of x - 1) / 2, by count-leading-zeros): at most 31 rounds of a few
+         * 32-bit instructions instead of 64-bit additions and shifts. */
+        uint64_t ux = (uint64_t)x;
+        uint32_t q = 0, bit = (uint32_t)1 << ((63 - __builtin_clzll(ux)) >> 1);
+        while (bit != 0) {
+            uint32_t c = q | bit;
+            if ((uint64_t)c * c <= ux) {
+                q = c;
+            }
+            bit = bit >> 1;
+        }
+        (void)r;
+        (void)b;
+        return (int64_t)q;
+    }
+#endif
     while (b > x) {
         b = b >> 2;
     }

@@ -4,9 +4,9 @@
 #include "ap_core_int.h"
 
 
-/* add32(a, b) of the Python core where b is an int64 value (rshift_round of the integrator): the exact
- * sum, saturated to int32 (saturating first to int64 changes nothing: |a| < 2^31). */
-static int32_t add32_64(int32_t a, int64_t b) { return ap_sat32(ap_add64(a, b)); }
+/* add32(a, b) of the Python core where b is an int64 value (rshift_round of the integrator, |b| < 2^48):
+ * the exact sum, saturated to int32 (the int64 sum cannot overflow: no add64 needed). */
+static int32_t add32_64(int32_t a, int64_t b) { return ap_sat32((int64_t)a + b); }
 
 static void pid_derivative(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e)
 {
@@ -17,10 +17,10 @@ static void pid_derivative(const ap_config_t *cfg, ap_state_t *st, int p, int32_
 
 static void pid_bumpless(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e)
 {
-    int64_t lim = ap_lshift64(FINE(st->rudder_limit), AP_ISHIFT);
+    int64_t lim = ISCALE(FINE(st->rudder_limit));
     int32_t pterm = ap_mul_shift32(e, cfg->kp_m[p], cfg->kp_s[p]);
     int32_t dterm = ap_mul_shift32(st->ed, cfg->kd_m[p], cfg->kd_s[p]);
-    st->integ = ap_clamp64(ap_lshift64(ap_sub32(ap_sub32(st->u, pterm), dterm), AP_ISHIFT), -lim, lim);
+    st->integ = ap_clamp64(ISCALE(ap_sub32(ap_sub32(st->u, pterm), dterm)), -lim, lim);
 }
 
 static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e, int integrate)
@@ -35,13 +35,13 @@ static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t
         int64_t inc;
         int32_t pre;
         if (s >= 0) {
-            inc = ap_mul_shift64(esum, cfg->ki_m[p], s);
+            inc = ap_rshift_round((int64_t)esum * cfg->ki_m[p], s); /* mul_shift64: the product is exact */
         } else {
             inc = ap_lshift64((int64_t)esum * cfg->ki_m[p], -s);
         }
         pre = ap_add32(add32_64(pterm, ap_rshift_round(st->integ, AP_ISHIFT)), dterm);
         if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
-            int64_t ilim = ap_lshift64(lim, AP_ISHIFT);
+            int64_t ilim = ISCALE(lim);
             st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
         }
     }

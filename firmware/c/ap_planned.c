@@ -376,7 +376,7 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         /* the sea law's second wave filter stage, blended in by the sea weight */
         st->fb2 = ap_add32(st->fb2, ap_mul_shift32(ap_sub32(st->fb, st->fb2), cfg->sw_m, cfg->sw_s));
         fb = ap_add32(st->fb, (int32_t)ap_rshift_round((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
-        ilim = ap_lshift64(lim, AP_ISHIFT);
+        ilim = ISCALE(lim);
         /* the weather helm follows the heading: fixed in the earth frame, resolved at the heading */
         ph = heading_phase(st->heading);
         hc = sin_q14((ph + 16384) & 65535);
@@ -387,7 +387,7 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             int s = (int)cfg->gi_s[p] - AP_ISHIFT;
             int64_t inc;
             if (s >= 0) {
-                inc = ap_mul_shift64(e, cfg->gi_m[p], s);
+                inc = ap_rshift_round((int64_t)e * cfg->gi_m[p], s); /* mul_shift64: the product is exact */
             } else {
                 inc = ap_lshift64((int64_t)e * cfg->gi_m[p], -s);
             }
@@ -398,7 +398,8 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             if (w > 0) {
                 /* the weather helm pulled towards the helm observer's, by the sea weight (at this heading) */
                 int32_t dh = ap_sub32(helm, ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
-                planned_helm_add(st, hc, hs, ap_lshift64((int64_t)dh * w, AP_ISHIFT - AP_PULL_SHIFT), ilim);
+                /* lshift64: |dh w| < 2^40, shifted by ISHIFT - PULL_SHIFT = 4: no saturation */
+                planned_helm_add(st, hc, hs, (int64_t)dh * w * (1 << (AP_ISHIFT - AP_PULL_SHIFT)), ilim);
                 st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
             }
         }

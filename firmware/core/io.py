@@ -331,8 +331,9 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "tcnt",  # TRIAL's tick counter here, beside the int32s: no padding before wn (C State 256 B)
         "wn", "we",
-        "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
+        "tph", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
         "turn_mode", "radius", "rad_k",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",

@@ -134,3 +134,18 @@ def test_abs_neg_clamp_div(lib: ctypes.CDLL) -> None:
     check(lib, "clamp64", C[64], [C[64]] * 3, tri64, py=fixed.clamp)
     check(lib, "div_trunc", C[64], [C[64], C[64]],
           pairs(a64, a64, rng) + [(-7, 2), (7, -2), (-(1 << 63), -1), (5, 0)])
+
+
+def test_isqrt64(lib: ctypes.CDLL) -> None:
+    """ap_isqrt64 (the M4's multiply-and-compare rounds; the portable build's 64-bit bit-by-bit rounds) is
+    floor(sqrt(x)) of fixed.isqrt64 over the whole int64 range, squares and their neighbours included."""
+    import math
+
+    rng = random.Random(13)
+    xs = edge_ints(*I64, rng, 3000)
+    for k in range(32):
+        r = rng.randint(0, (1 << 31) + (1 << 30))
+        xs += [r * r - 1, r * r, r * r + 1, (1 << (2 * k)) - 1, 1 << (2 * k), (1 << (2 * k + 1)) - 1]
+    xs = [x for x in xs if I64[0] <= x <= I64[1]]
+    assert all(fixed.isqrt64(x) == (math.isqrt(x) if x > 0 else 0) for x in xs)
+    check(lib, "isqrt64", C[64], [C[64]], [(x,) for x in xs])

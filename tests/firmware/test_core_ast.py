@@ -84,9 +84,9 @@ def test_records_are_slotted_ints() -> None:
 
 
 def test_state_fits_ram_budget() -> None:
-    """The C struct of State (its field types in ap_core.h, C alignment) must fit 272 bytes. Issue 12's
-    budget is 256 B: navturn's NAV-turn fields (change 18) filled it exactly and calmlaw's damping filter
-    (change 14) and crossfull's speed trend (change 17) add 4 B each: 264 B, over it by 8 (README)."""
+    """The C struct of State (its field types in ap_core.h, C alignment) must fit issue 12's 256 bytes.
+    264 B after changes 14, 17 and 18; corebudget put TRIAL's tcnt beside the int32s before wn (no padding
+    before the int64s) and cand_ticks, freeze_ticks at their real widths (uint16, uint8): 256 B."""
     import re
     from pathlib import Path
 
@@ -102,4 +102,4 @@ def test_state_fits_ram_budget() -> None:
         size = (size + n - 1) // n * n + n
         align = max(align, n)
     size = (size + align - 1) // align * align
-    assert size <= 272, size
+    assert size <= 256, size
