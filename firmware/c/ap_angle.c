@@ -42,7 +42,7 @@ int32_t diff_fine(int32_t a, int32_t b)
 uint16_t fine_to_wire(int32_t x)
 {
     /* x in 0..FULL_FINE-1: the rounded value is 0..HEADING_FULL, norm_wire brings it to a uint16 */
-    return (uint16_t)norm_wire((int32_t)ap_rshift_round(x, AP_FINE_SHIFT));
+    return (uint16_t)norm_wire(ap_round32(x, AP_FINE_SHIFT));
 }
 
 /* sin over a quarter turn in 64 steps, Q14 (angle.SIN_Q14) */
@@ -63,7 +63,7 @@ static int32_t quarter_sin(int32_t y)
     if (f == 0) {
         return t;
     }
-    return t + (int32_t)ap_rshift_round((int64_t)(sin_q14_table[i + 1] - t) * f, 8);
+    return t + ap_round32((sin_q14_table[i + 1] - t) * f, 8); /* |difference| < 2^9, f < 2^8 */
 }
 
 /* sin of the phase ph (0..65535 = one turn), Q14 (angle.sin_q14) */

@@ -45,7 +45,8 @@ AP_NOINLINE static int32_t rot_step(int32_t rot, uint16_t ts_ms)
 /* Radius turns: the reference rate per 0.01 m/s, ts_ms * 2^(19 + RAD_SHIFT) / (5 R), truncated. */
 AP_NOINLINE static int32_t rad_k(int32_t radius, uint16_t ts_ms)
 {
-    return ap_sat32(ap_div_trunc(ap_lshift64(ts_ms, 19 + AP_RAD_SHIFT), (int64_t)5 * radius));
+    /* lshift64(ts_ms, 19 + RAD_SHIFT): ts_ms < 2^16, no saturation */
+    return ap_sat32(ap_div_trunc((int64_t)ts_ms * (INT64_C(1) << (19 + AP_RAD_SHIFT)), (int64_t)5 * radius));
 }
 
 AP_NOINLINE static int32_t delay_ticks(int32_t delay_ds, uint16_t ts_ms)
@@ -152,11 +153,16 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
         st->mode = AP_MODE_STANDBY;
         break;
     case AP_CMD_SET_HEADING:
+    case AP_CMD_SET_HEADING_STBD:
+    case AP_CMD_SET_HEADING_PORT:
         if (autom) {
-            if (cfg->law == AP_LAW_PLANNED) {
-                planned_set_heading(st, ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+            int32_t h = ap_clamp32(arg, 0, AP_HEADING_FULL - 1);
+            if (cfg->law != AP_LAW_PLANNED) {
+                st->hts = (uint16_t)h; /* norm_wire(h) of 0..HEADING_FULL-1 is h: a direction ignored */
+            } else if (cmd == AP_CMD_SET_HEADING) {
+                planned_set_heading(st, h);
             } else {
-                st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
+                planned_set_heading_dir(st, h, cmd == AP_CMD_SET_HEADING_PORT ? 1 : 0);
             }
         }
         break;
@@ -202,17 +208,6 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
             trial_start(cfg, st, arg);
         }
         break;
-    case AP_CMD_SET_HEADING_STBD:
-    case AP_CMD_SET_HEADING_PORT:
-        if (autom) {
-            if (cfg->law == AP_LAW_PLANNED) {
-                planned_set_heading_dir(st, ap_clamp32(arg, 0, AP_HEADING_FULL - 1),
-                                        cmd == AP_CMD_SET_HEADING_PORT ? 1 : 0);
-            } else {
-                st->hts = (uint16_t)norm_wire(ap_clamp32(arg, 0, AP_HEADING_FULL - 1));
-            }
-        }
-        break;
     case AP_CMD_SET_RADIUS:
         st->radius = (uint16_t)ap_clamp32(ap_abs32(arg), AP_RADIUS_MIN, AP_RADIUS_MAX);
         st->rad_k = rad_k(st->radius, cfg->ts_ms);
@@ -249,6 +244,12 @@ static void command(const ap_config_t *cfg, ap_state_t *st, uint8_t cmd, int32_t
 }
 
 /* clamp(n + 1, 0, COUNT_MAX): the saturating tick counters (n + 1 <= 0 exactly when n < 0) */
+/* an input's age after this tick: 0 when fresh, else one more up to AGE_MAX */
+uint16_t age_after(uint16_t age, uint8_t fresh)
+{
+    return (uint16_t)(fresh != 0 ? 0 : (age < AP_AGE_MAX ? age + 1 : age));
+}
+
 AP_SIZE_NOINLINE static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
 
 AP_SIZE_NOINLINE static int schedule(const ap_config_t *cfg, ap_state_t *st)
@@ -351,28 +352,20 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         /* the rate of turn from the heading (planned law's fallback), from consecutive fresh samples */
         planned_heading_rate(st, diff_fine(FINE(h), FINE(st->heading)), st->heading_age <= 1 ? 1 : 0);
         st->heading = h;
-        st->heading_age = 0;
-    } else if (st->heading_age < AP_AGE_MAX) {
-        st->heading_age = (uint16_t)(st->heading_age + 1);
     }
+    st->heading_age = age_after(st->heading_age, in->heading_fresh);
     if (in->rot_fresh != 0) {
         st->rot = in->rot;
-        st->rot_age = 0;
-    } else if (st->rot_age < AP_AGE_MAX) {
-        st->rot_age = (uint16_t)(st->rot_age + 1);
     }
+    st->rot_age = age_after(st->rot_age, in->rot_fresh);
     if (in->stw_fresh != 0) {
         st->stw = in->stw;
-        st->stw_age = 0;
-    } else if (st->stw_age < AP_AGE_MAX) {
-        st->stw_age = (uint16_t)(st->stw_age + 1);
     }
+    st->stw_age = age_after(st->stw_age, in->stw_fresh);
     if (in->rudder_fresh != 0) {
         st->rudder = in->rudder;
-        st->rudder_age = 0;
-    } else if (st->rudder_age < AP_AGE_MAX) {
-        st->rudder_age = (uint16_t)(st->rudder_age + 1);
     }
+    st->rudder_age = age_after(st->rudder_age, in->rudder_fresh);
     nav_ages(in, st);
     /* frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must
      * be turning; held until a fresh sample differs from the last one (freeze_ticks <= freeze_window) */
@@ -423,12 +416,6 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         e = trial_step(st, heading_ok);
         sp = FINE(st->thdg);
         st->offh_ticks = 0;
-        if (!heading_ok) {
-            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
-            if (frozen_hdg) {
-                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
-            }
-        }
     } else if (cfg->law == AP_LAW_PLANNED) {
         if (mode == AP_MODE_NAV) {
             active = (uint16_t)(active | nav_step(cfg, st, heading_ok));
@@ -437,11 +424,6 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         sp = st->pr;
         if (heading_ok) {
             e = diff_fine(sp, FINE(st->heading));
-        } else {
-            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
-            if (frozen_hdg) {
-                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
-            }
         }
         if (st->mode != AP_MODE_NAV) {
             if (st->rem != 0 || st->rr != 0) {
@@ -452,16 +434,16 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         }
     } else {
         exceeded = (uint8_t)pid_step(cfg, st, heading_ok, switched, &e, &sp);
-        if (!heading_ok) {
-            active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
-            if (frozen_hdg) {
-                active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
-            }
+    }
+    if (mode != AP_MODE_STANDBY && mode != AP_MODE_OVERRIDE && !heading_ok) { /* TRIAL and either law */
+        active = (uint16_t)(active | AP_ALARM_HEADING_LOST);
+        if (frozen_hdg) {
+            active = (uint16_t)(active | AP_ALARM_HEADING_FROZEN);
         }
     }
 
     /* 6. supervision */
-    err_wire = (int32_t)ap_rshift_round(e, AP_FINE_SHIFT); /* |e| <= HALF_FINE */
+    err_wire = ap_round32(e, AP_FINE_SHIFT); /* |e| <= HALF_FINE */
     active = (uint16_t)(active | nav_event_alarms(st));
     if (st->mode == AP_MODE_AUTO || st->mode == AP_MODE_TURN || st->mode == AP_MODE_NAV) {
         if (heading_ok && ap_abs32(err_wire) > st->off_heading_limit) {

@@ -23,6 +23,9 @@
 /* lshift64(x, ISHIFT) of an int32 x: below 2^47 in magnitude, never saturates (a product: no signed shift) */
 #define ISCALE(x) ((int64_t)(x) * (INT64_C(1) << AP_ISHIFT))
 
+/* ap_core.c: an input's age after a tick (0 when fresh, else one more up to AGE_MAX) */
+uint16_t age_after(uint16_t age, uint8_t fresh);
+
 /* ap_angle.c: firmware/core/angle.py */
 int32_t norm_wire(int32_t h);
 int32_t norm_fine(int32_t x);

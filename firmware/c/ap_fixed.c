@@ -4,7 +4,6 @@
 #include "ap_fixed.h"
 
 #if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
-extern int16_t ap_sat16(int64_t x);
 #ifndef AP_QADD /* one instruction each on a core with the DSP extension: always inline */
 extern int32_t ap_add32(int32_t a, int32_t b);
 extern int32_t ap_sub32(int32_t a, int32_t b);
@@ -19,5 +18,5 @@ extern int64_t ap_isqrt64(int64_t x);
 extern int32_t ap_abs32(int32_t x);
 #endif
 extern int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi);
-extern int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi);
+extern int64_t ap_clamp64s(int64_t x, int64_t lim);
 #endif

@@ -188,6 +188,22 @@ AP_FN int64_t ap_rshift_round(int64_t x, int s)
 #endif
 }
 
+/* floor(x / 2^s) of an int32, s 0..31 (as ap_asr64). */
+AP_FN int32_t ap_asr32(int32_t x, int s)
+{
+#ifdef AP_PORTABLE
+    return x >= 0 ? (x >> s) : ~((~x) >> s);
+#else
+    return x >> s;
+#endif
+}
+
+/* rshift_round(x, s) in the type where no saturation can occur, for a constant s >= 1 (inline: a few
+ * instructions instead of a call): ap_round32 for an int32 x with x + 2^(s-1) within int32, ap_round64 for
+ * |x| <= 2^62 (the callers state the bound). */
+AP_FN int32_t ap_round32(int32_t x, int s) { return ap_asr32(x + (1 << (s - 1)), s); }
+AP_FN int64_t ap_round64(int64_t x, int s) { return ap_asr64(x + (INT64_C(1) << (s - 1)), s); }
+
 /* x shifted left by s (0..31), saturated to int32 (a product: a negative value is never shifted). */
 AP_HELPER int32_t ap_lshift32(int32_t x, int s)
 {
@@ -311,6 +327,12 @@ AP_FN int32_t ap_neg32(int32_t x) { return ap_sat32(-(int64_t)x); }
 AP_HELPER int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
 {
     return x > hi ? hi : (x < lo ? lo : x);
+}
+
+/* Clamp to [-lim, lim] (0 <= lim): clamp(x, -lim, lim) with two 64-bit arguments instead of three. */
+AP_HELPER int64_t ap_clamp64s(int64_t x, int64_t lim)
+{
+    return x > lim ? lim : (x < -lim ? -lim : x);
 }
 
 AP_HELPER int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)

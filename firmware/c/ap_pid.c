@@ -20,7 +20,7 @@ static void pid_bumpless(const ap_config_t *cfg, ap_state_t *st, int p, int32_t 
     int64_t lim = ISCALE(FINE(st->rudder_limit));
     int32_t pterm = ap_mul_shift32(e, cfg->kp_m[p], cfg->kp_s[p]);
     int32_t dterm = ap_mul_shift32(st->ed, cfg->kd_m[p], cfg->kd_s[p]);
-    st->integ = ap_clamp64(ISCALE(ap_sub32(ap_sub32(st->u, pterm), dterm)), -lim, lim);
+    st->integ = ap_clamp64s(ISCALE(ap_sub32(ap_sub32(st->u, pterm), dterm)), lim);
 }
 
 static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t e, int integrate)
@@ -39,13 +39,13 @@ static int32_t pid_output(const ap_config_t *cfg, ap_state_t *st, int p, int32_t
         } else {
             inc = ap_lshift64((int64_t)esum * cfg->ki_m[p], -s);
         }
-        pre = ap_add32(add32_64(pterm, ap_rshift_round(st->integ, AP_ISHIFT)), dterm);
+        pre = ap_add32(add32_64(pterm, ap_round64(st->integ, AP_ISHIFT)), dterm); /* |integ| <= 2^43 */
         if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
             int64_t ilim = ISCALE(lim);
-            st->integ = ap_clamp64(ap_add64(st->integ, inc), -ilim, ilim);
+            st->integ = ap_clamp64s(ap_add64(st->integ, inc), ilim);
         }
     }
-    u = ap_add32(add32_64(pterm, ap_rshift_round(st->integ, AP_ISHIFT)), dterm);
+    u = ap_add32(add32_64(pterm, ap_round64(st->integ, AP_ISHIFT)), dterm);
     st->u = ap_clamp32(u, -lim, lim);
     st->e_prev = e;
     return u;
@@ -113,8 +113,9 @@ int pid_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok, int switche
         if (u > lim || u < -lim) {
             exceeded = 1;
         }
-        st->order = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->u, AP_FINE_SHIFT)), -st->rudder_limit,
-                                        st->rudder_limit);
+        /* clamp(sat16(rshift_round(u, FINE_SHIFT)), -limit, limit): |u| <= FINE(rudder_limit), so the
+         * rounded order is within the limit already (no saturation, no clamp) */
+        st->order = (int16_t)ap_round32(st->u, AP_FINE_SHIFT);
     } else {
         /* heading lost (or frozen): integrator frozen, rudder to midships */
         st->frozen = 1;

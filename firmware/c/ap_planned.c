@@ -46,9 +46,9 @@ static int64_t planned_helm_at(const ap_state_t *st, int32_t c, int32_t s)
 
 static void planned_helm_add(ap_state_t *st, int32_t c, int32_t s, int64_t inc, int64_t ilim)
 {
-    inc = ap_clamp64(inc, -ilim, ilim);
-    st->wn = ap_clamp64(st->wn + helm_mul(inc, c), -ilim, ilim);
-    st->we = ap_clamp64(st->we + helm_mul(inc, s), -ilim, ilim);
+    inc = ap_clamp64s(inc, ilim);
+    st->wn = ap_clamp64s(st->wn + helm_mul(inc, c), ilim);
+    st->we = ap_clamp64s(st->we + helm_mul(inc, s), ilim);
 }
 
 static void planned_helm_seed(ap_state_t *st)
@@ -110,7 +110,7 @@ void planned_engage(const ap_config_t *cfg, ap_state_t *st)
 void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh)
 {
     if (fresh != 0) {
-        st->hr = ap_add32(st->hr, (int32_t)ap_rshift_round(ap_sub32(ap_lshift32(moved_fine, AP_RQ), st->hr), 3));
+        st->hr = ap_add32(st->hr, (int32_t)ap_round64(ap_sub32(ap_lshift32(moved_fine, AP_RQ), st->hr), 3));
     }
 }
 
@@ -260,7 +260,7 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
         dv = 0;
     }
     nr = ap_add32(rr, dv);
-    stepf = (int32_t)ap_rshift_round(nr, AP_RQ);
+    stepf = (int32_t)ap_round64(nr, AP_RQ);
     if ((rem > 0 && stepf >= rem) || (rem < 0 && stepf <= rem) || (rem == 0 && ap_abs32(nr) <= amax)) {
         st->pr = norm_fine(st->pr + rem); /* arrived; |rem| <= REM_MAX = one turn */
         st->rem = 0;
@@ -295,13 +295,13 @@ static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_
             /* the turn has just ended: the calm law brings it home (the sea law held off again) */
             st->wdb = cfg->swh;
         }
-        st->wdb = ap_add32(st->wdb, (int32_t)ap_rshift_round(ap_sub32(ap_abs32(ap_sub32(st->sr, st->sr2)), st->wdb),
+        st->wdb = ap_add32(st->wdb, (int32_t)ap_round64(ap_sub32(ap_abs32(ap_sub32(st->sr, st->sr2)), st->wdb),
                                                              AP_WDB_SHIFT));
     }
     st->se = ap_add32(st->se, ap_mul_shift32(ap_sub32(e, st->se), cfg->sw_m, cfg->sw_s));
     w = ap_clamp32(ap_mul_shift32(ap_sub32(st->wdb, cfg->sa0), cfg->sag_m, cfg->sag_s), 0, 256);
     k = ap_clamp32(ap_mul_shift32(ap_sub32(cfg->se2, ap_abs32(st->se)), cfg->seg_m, cfg->seg_s), 0, 256);
-    return (int32_t)ap_rshift_round((int64_t)w * k, 8); /* w, k <= 256 */
+    return ap_round32(w * k, 8); /* w, k <= 256 */
 }
 
 /* The helm observer (fine rudder): u - (T dr/dt + r)/K through two first-order filters of tau_q. */
@@ -370,19 +370,20 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             /* the sea law's feedback (lower bandwidth), blended in by the sea weight */
             int32_t raws = ap_add32(ap_mul_shift32(e, cfg->sp_m[p], cfg->sp_s[p]),
                                     ap_mul_shift32(ap_sub32(st->rr, rm), cfg->sd_m[p], cfg->sd_s[p]));
-            raw = ap_add32(raw, (int32_t)ap_rshift_round((int64_t)ap_sub32(raws, raw) * w, 8));
+            raw = ap_add32(raw, (int32_t)ap_round64((int64_t)ap_sub32(raws, raw) * w, 8)); /* < 2^40 */
         }
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
         /* the sea law's second wave filter stage, blended in by the sea weight */
         st->fb2 = ap_add32(st->fb2, ap_mul_shift32(ap_sub32(st->fb, st->fb2), cfg->sw_m, cfg->sw_s));
-        fb = ap_add32(st->fb, (int32_t)ap_rshift_round((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
+        fb = ap_add32(st->fb, (int32_t)ap_round64((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
         ilim = ISCALE(lim);
         /* the weather helm follows the heading: fixed in the earth frame, resolved at the heading */
         ph = heading_phase(st->heading);
         hc = sin_q14((ph + 16384) & 65535);
         hs = sin_q14(ph);
-        st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
-        pre = ap_add32(ap_add32(ff, fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        st->integ = ap_clamp64s(planned_helm_at(st, hc, hs), ilim);
+        /* sat32(rshift_round(integ, ISHIFT)): |integ| <= ilim < 2^44, the rounded value fits int32 */
+        pre = ap_add32(ap_add32(ff, fb), (int32_t)ap_round64(st->integ, AP_ISHIFT));
         if (turning_ref == 0) {
             int s = (int)cfg->gi_s[p] - AP_ISHIFT;
             int64_t inc;
@@ -393,17 +394,17 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             }
             if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
                 planned_helm_add(st, hc, hs, inc, ilim);
-                st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
+                st->integ = ap_clamp64s(planned_helm_at(st, hc, hs), ilim);
             }
             if (w > 0) {
                 /* the weather helm pulled towards the helm observer's, by the sea weight (at this heading) */
-                int32_t dh = ap_sub32(helm, ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+                int32_t dh = ap_sub32(helm, (int32_t)ap_round64(st->integ, AP_ISHIFT));
                 /* lshift64: |dh w| < 2^40, shifted by ISHIFT - PULL_SHIFT = 4: no saturation */
                 planned_helm_add(st, hc, hs, (int64_t)dh * w * (1 << (AP_ISHIFT - AP_PULL_SHIFT)), ilim);
-                st->integ = ap_clamp64(planned_helm_at(st, hc, hs), -ilim, ilim);
+                st->integ = ap_clamp64s(planned_helm_at(st, hc, hs), ilim);
             }
         }
-        target = ap_add32(ap_add32(ff, fb), ap_sat32(ap_rshift_round(st->integ, AP_ISHIFT)));
+        target = ap_add32(ap_add32(ff, fb), (int32_t)ap_round64(st->integ, AP_ISHIFT));
         if (target > lim || target < -lim) {
             exceeded = 1;
         }
@@ -416,8 +417,9 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         u = ap_add32(u, ap_clamp32(du, -cfg->order_rate, cfg->order_rate));
     }
     st->u = ap_clamp32(u, -lim, lim);
-    st->order = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->u, AP_FINE_SHIFT)), -st->rudder_limit,
-                                    st->rudder_limit);
+    /* clamp(sat16(rshift_round(u, FINE_SHIFT)), -limit, limit): |u| <= FINE(rudder_limit) just above, so the
+     * rounded order is within the limit already (no saturation, no clamp) */
+    st->order = (int16_t)ap_round32(st->u, AP_FINE_SHIFT);
     return exceeded;
 }
 

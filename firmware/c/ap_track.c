@@ -68,10 +68,8 @@ void nav_ages(const ap_inputs_t *in, ap_state_t *st)
 {
     if (in->xte_fresh != 0) {
         st->xte = ap_clamp32(in->xte, -AP_NAV_XMAX, AP_NAV_XMAX);
-        st->xte_age = 0;
-    } else if (st->xte_age < AP_AGE_MAX) {
-        st->xte_age = (uint16_t)(st->xte_age + 1);
     }
+    st->xte_age = age_after(st->xte_age, in->xte_fresh);
     if (in->nav_fresh != 0) {
         st->btk = (uint16_t)ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1);
         st->bwp = (uint16_t)ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
@@ -79,10 +77,8 @@ void nav_ages(const ap_inputs_t *in, ap_state_t *st)
         st->bnx = (uint16_t)ap_clamp32(in->bnx, 0, AP_HEADING_FULL - 1);
         st->nxv = in->bnx_ok != 0 ? 1 : 0;
         st->narr = (uint8_t)(in->arrival & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR));
-        st->nav_age = 0;
-    } else if (st->nav_age < AP_AGE_MAX) {
-        st->nav_age = (uint16_t)(st->nav_age + 1);
     }
+    st->nav_age = age_after(st->nav_age, in->nav_fresh);
 }
 
 int nav_position_ok(const ap_config_t *cfg, const ap_state_t *st)

@@ -24,8 +24,10 @@ AP_NOINLINE void trial_start(const ap_config_t *cfg, ap_state_t *st, int32_t arg
     st->tcnt = 0;
     st->tbit = 0;
     st->tamp = (int16_t)amp;
-    st->tsec = (uint16_t)ap_clamp64(ap_div_trunc(1000, cfg->ts_ms), 1, 1000);
-    st->tbias = (int16_t)ap_clamp32(ap_sat16(ap_rshift_round(st->integ, AP_ISHIFT + AP_FINE_SHIFT)), -lim, lim);
+    st->tsec = (uint16_t)ap_clamp32((int32_t)ap_div_trunc(1000, cfg->ts_ms), 1, 1000); /* <= 1000 */
+    /* sat16(rshift_round(integ, ISHIFT + FINE_SHIFT)): |integ| <= FINE(rudder_max) << ISHIFT < 2^43 (always clamped
+     * so), the rounded value within int16 already */
+    st->tbias = (int16_t)ap_clamp32((int32_t)ap_round64(st->integ, AP_ISHIFT + AP_FINE_SHIFT), -lim, lim);
     st->thdg = st->heading;
     st->tlf = AP_TRIAL_SEED;
     st->tsg = trial_lfsr(st);

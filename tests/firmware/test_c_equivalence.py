@@ -32,7 +32,7 @@ def test_records_mirror_python_field_for_field(core) -> None:  # type: ignore[no
     from firmware.c import equivalence as eq
 
     eq.check_layout(core)
-    assert core.state.struct_size <= 272, f"state is {core.state.struct_size} bytes"  # 264 (issue 12: 256)
+    assert core.state.struct_size <= 256, f"state is {core.state.struct_size} bytes"  # issue 12 (was 264)
     assert core.inputs.names() == io.Inputs.__slots__
 
 
@@ -170,8 +170,54 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # mean; 2,611 with NAV + change 13 (lead merge); 2,806 on nav.apv after changes 14-18 (calmlaw's
         # damping filter and acceleration cap, crossfull's brake at falling speed, navturn's arc): issue 12's
         # 3,000 a step is met on the means, not on the max (README, issue 12)
-        assert 0 < summary["insns_per_step"] <= 2850
-        assert summary["insns_per_step_max"] <= 3800  # 3,720 with NAV + change 13 (lead merge)
+        # corebudget (QADD/QSUB, the helpers without 64-bit variable shifts, no saturation where none can
+        # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README)
+        assert 0 < summary["insns_per_step"] <= 1800
+        assert summary["insns_per_step_max"] <= 2600
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
+                    reason="needs gcc-arm-none-eabi and qemu-system-arm (scripts/setup installs them)")
+def test_cortex_m4_weather_auto_within_budget(core, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Issue 12's <= 3,000 instructions in every step, with weather = auto too (the sea law's detector and
+    helm observer, which run only then): the shipped vectors' inputs on their configurations with weather =
+    8, bit-exact on the M4 (a11cb61: 2,485 mean / 4,400 max; corebudget 1,416 / 2,680)."""
+    from firmware.c import equivalence as eq
+    from firmware.c import harness
+
+    harness.make("m4")
+    for p in _shipped():
+        vec = harness.read_vectors(p, core)
+        cfg = eq.default_config() if vec.config is None else eq.config_from_values(core, vec.config)
+        cfg.weather = io.WEATHER_AUTO
+        q = tmp_path / p.name
+        eq.write_segment_vectors(core, q, cfg, vec.inputs, vec.boot_alarms)
+        res, summary = eq.check_runner(core, "cortex-m4", q)
+        assert res.mismatched_ticks == 0, "\n".join(str(m) for m in res.first)
+        assert 0 < summary["insns_per_step"] <= 2000, p.name
+        assert summary["insns_per_step_max"] <= 3000, p.name
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="needs gcc-arm-none-eabi")
+def test_cortex_m4_flash_within_budget() -> None:
+    """Issue 12's 8 KiB of flash for the heading control (every unit of the core but NAV's ap_track.o and
+    TRIAL's ap_trial.o, the configuration table included; `make size`), and the whole core (a11cb61: one
+    unit of 10,628 B; corebudget 8,168 B and 10,438 B)."""
+    import subprocess
+
+    from firmware.c import harness
+
+    out = subprocess.run(["make", "-s", "-C", str(harness.C_DIR), "size"], capture_output=True, text=True,
+                         check=True).stdout
+    units = {}
+    for ln in out.splitlines():
+        f = ln.split()
+        if len(f) == 6 and f[0].isdigit() and f[5].startswith("build/m4/"):
+            units[Path(f[5]).name] = int(f[0]) + int(f[1])
+    assert {"ap_core.o", "ap_planned.o", "ap_pid.o", "ap_track.o", "ap_trial.o", "ap_config.o"} <= set(units)
+    heading = sum(v for k, v in units.items() if k not in ("ap_track.o", "ap_trial.o"))
+    assert heading <= 8192, units
+    assert sum(units.values()) <= 10600, units
 
 
 def test_python_core_is_what_the_port_follows() -> None:

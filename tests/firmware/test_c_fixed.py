@@ -149,3 +149,18 @@ def test_isqrt64(lib: ctypes.CDLL) -> None:
     xs = [x for x in xs if I64[0] <= x <= I64[1]]
     assert all(fixed.isqrt64(x) == (math.isqrt(x) if x > 0 else 0) for x in xs)
     check(lib, "isqrt64", C[64], [C[64]], [(x,) for x in xs])
+
+
+def test_round_and_symmetric_clamp(lib: ctypes.CDLL) -> None:
+    """ap_round32 / ap_round64 are rshift_round within their stated domains (x + 2^(s-1) within int32;
+    |x| <= 2^62), ap_clamp64s(x, lim) is clamp(x, -lim, lim) for 0 <= lim."""
+    rng = random.Random(17)
+    a32 = edge_ints(*I32, rng, 1000)
+    a64 = [x for x in edge_ints(*I64, rng, 1000) if abs(x) <= 1 << 62]
+    r32 = [(x, s) for x in a32 for s in (1, 3, 8, 12, 16, 30) if x + (1 << (s - 1)) <= I32[1]]
+    check(lib, "round32", C[32], [C[32], C["int"]], r32, py=fixed.rshift_round)
+    r64 = [(x, s) for x in a64[::3] for s in (1, 3, 8, 12, 16, 28, 40, 62)]
+    check(lib, "round64", C[64], [C[64], C["int"]], r64, py=fixed.rshift_round)
+    lims = [x for x in a64 if x >= 0]
+    pairs64 = [(rng.choice(edge_ints(*I64, rng, 0)), rng.choice(lims)) for _ in range(RNG_N)]
+    check(lib, "clamp64s", C[64], [C[64], C[64]], pairs64, py=lambda x, lim: fixed.clamp(x, -lim, lim))
