@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         cut = Path(tmp) / "cut.apv"
         eq.write_segment_vectors(core, cut, cfg, vec.inputs[: args.tick + 1], vec.boot_alarms)
         cmd = harness.qemu_command(cut, Path("/dev/null"))
-        cmd[1:1] = ["-singlestep", "-d", "exec,nochain", "-dfilter", f"{lo:#x}..{hi - 1:#x}", "-D", "/dev/stdout"]
+        cmd[1:1] = ["-singlestep", "-d", "exec,nochain", "-dfilter", f"{lo:#x}..{hi - 1:#x}",
+                    "-D", "/dev/stdout"]
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
         assert proc.stdout is not None
         last: list[int] = []
@@ -89,8 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     per = collections.Counter(labels[bisect_right(starts, pc) - 1] for pc in last)
     entry = dict(zip(starts, labels, strict=True))
     calls = collections.Counter(entry[pc] for pc in last if pc in entry)
-    print(f"{path.name} tick {args.tick}{' weather = auto' if args.weather else ''}: {len(last)} instructions "
-          f"in the core (ap_step and what it calls)")
+    auto = " weather = auto" if args.weather else ""
+    print(f"{path.name} tick {args.tick}{auto}: {len(last)} instructions in the core "
+          "(ap_step and what it calls)")
     for name, n in per.most_common(args.top):
         print(f"{n:6d}  {name} ({calls.get(name, 0)} calls)")
     return 0
