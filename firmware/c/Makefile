@@ -148,8 +148,10 @@ build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 # ---- processor in the loop: the whole node on a board (docs/porting.md) ----
 # No C library startup: each board file holds its vectors and reset; newlib-nano gives memcpy/memset only.
 ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
+# -fno-tree-loop-distribute-patterns: no loop turned into a call of the C library (a shifting loop into
+# newlib's memmove: 254 B of flash for one table insert)
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
-               -Iapp -DAP_TARGET_M4
+               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)

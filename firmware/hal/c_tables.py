@@ -2,7 +2,8 @@
 
 The PGN table's lengths and fast-packet set (`bus.n2k.pgns`), the proprietary header, the autopilot's NAME
 fields (`bus.n2k.claim`), its product information payload (`firmware.node` / `bus.n2k.node.ProductInfo`),
-the settings store's layout and defaults (`firmware.settings`) and the HAL's limits (`firmware.hal.wire`).
+the settings store's layout and defaults (`firmware.settings`), the HAL's limits (`firmware.hal.wire`) and
+the route table's capacity (`firmware.hal.route`).
 `python -m firmware.hal.c_tables [--check]` (tests/firmware/test_c_node.py checks the file is current)."""
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from bus.n2k.node import ProductInfo
 from firmware import node as fw_node
 from firmware import settings as fs
 from firmware.design.config import FINE_PER_RAD
-from firmware.hal import wire
+from firmware.hal import route, wire
 
 OUT = Path(__file__).resolve().parent.parent / "c" / "app" / "ap_app_tables.h"
 
@@ -72,6 +73,8 @@ def render() -> str:
           f"#define AP_HAL_ROT_ORDER_SCALE {wire.ROT_ORDER_SCALE}",
           f"#define AP_HAL_XTE_MAX {wire.XTE_MAX}", f"#define AP_HAL_DIST_MAX {wire.DIST_MAX}",
           f"#define AP_HAL_U32_MAX {wire.U32_MAX}u", "",
+          "/* firmware.hal.route: the route table's capacity (129285 waypoints) */",
+          f"#define AP_ROUTE_MAX {route.ROUTE_MAX}u", "",
           "/* firmware.settings: the store's layout and defaults */",
           f"#define AP_SET_SLOT_SIZE {fs.SLOT_SIZE}u", f"#define AP_SET_VERSION {fs.FORMAT_VERSION}u",
           f"#define AP_SET_BANK_LEN {fs.BANK_NAME_LEN}u",

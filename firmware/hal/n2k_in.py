@@ -12,7 +12,7 @@ Handled PGNs (raw integers through `bus.n2k.pgns.decode_raw`, no floats):
 | 65301 (proprietary, `bus.n2k.proprietary`) | ack, change heading, sea trial; accepted sources | ours |
 | 129283 Cross Track Error | NAV: cross-track error (+ starboard) | not n/a/error/terminated, new SID |
 | 129284 Navigation Data | NAV: track, bearing, distance, arrival | True, not n/a/error, new SID |
-| 129285 Route/WP Information | NAV: the route (the next leg's bearing) | positions not n/a, ±90°/±180° |
+| 129285 Route/WP Information | NAV: the route, the next leg's bearing (`route.py`) | not n/a, ±90°/±180° |
 | 60928 ISO Address Claim | address -> NAME table for the command policy (or the node's own table) | |
 | 126992 System Time | the lockstep tick (handled by the node) | |
 
@@ -43,6 +43,7 @@ from bus.n2k.pgns import DecodeError, decode_raw, decode_route_wp
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
+from firmware.hal.route import ROUTE_MAX, WP_ID_NA, RouteTable, position_ok
 
 PGN_HEADING = 127250
 PGN_ROT = 127251
@@ -84,8 +85,8 @@ class N2kInput:
             self.handlers[PGN_XTE] = self._xte
             self.handlers[PGN_NAV] = self._nav
             self.handlers[PGN_ROUTE] = self._route
-        #: the route's waypoints from 129285: id -> (lat, lon) in degrees (the next leg's bearing)
-        self.route: dict[int, tuple[float, float]] = {}
+        #: the route's waypoints from 129285: id -> (lat, lon) in 1e-7 deg, at most ROUTE_MAX (the next leg)
+        self.route = RouteTable()
 
     def feed(self, pgn: int, src: int, payload: bytes, raw: dict[str, int] | None = None) -> None:
         """One message; `raw` = its decoded raw fields if the caller has them (N2kMessage.raw)."""
@@ -195,27 +196,21 @@ class N2kInput:
             self.latch.offer_nav(btk, bwp, min(dist, wire.DIST_MAX), self._next_leg(f), arrival)
 
     def _next_leg(self, f: dict[str, int]) -> int | None:
-        """The bearing of the leg after the destination, from the route (129285) when it holds both ends."""
-        dest = f["destinationWaypointNumber"]
-        a = self.route.get(dest)
-        b = self.route.get(dest + 1)
-        if a is None or b is None:
-            return None
-        return wire.bearing_deg_to_raw(a[0], a[1], b[0], b[1])
+        """The bearing of the leg after the destination, from the route (129285) when it holds both ends
+        (`firmware.hal.route`: integers only, the C node's function bit for bit)."""
+        return self.route.next_leg(f["destinationWaypointNumber"])
 
     def _route(self, src: int, payload: Any) -> None:
         info = decode_route_wp(bytes(payload))
         if info.header.get("startRps", 0) == 0:
             self.route.clear()
         for w in info.waypoints:
-            if w.wp_id == wire.U16_NA or w.latitude == wire.S32_NA or w.longitude == wire.S32_NA:
+            if w.wp_id == WP_ID_NA or w.latitude == wire.S32_NA or w.longitude == wire.S32_NA:
                 self.latch.drop("route.na", f"waypoint {w.wp_id}")
-                continue
-            lat, lon = w.latitude * 1e-7, w.longitude * 1e-7
-            if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-                self.latch.drop("route.range", f"waypoint {w.wp_id}: {lat}, {lon}")
-                continue
-            self.route[w.wp_id] = (lat, lon)
+            elif not position_ok(w.latitude, w.longitude):
+                self.latch.drop("route.range", f"waypoint {w.wp_id}: {w.latitude}, {w.longitude} (1e-7 deg)")
+            elif not self.route.put(w.wp_id, w.latitude, w.longitude):
+                self.latch.drop("route.full", f"waypoint {w.wp_id}: the table holds {ROUTE_MAX}")
         self.latch.accepted["route"] += 1
 
     # ---- network management -----------------------------------------------------------------------------

@@ -125,21 +125,6 @@ def dist_from_nm(nm: float) -> int | None:
     return _ROUND(x)
 
 
-def bearing_deg_to_raw(lat1: float, lon1: float, lat2: float, lon2: float) -> int | None:
-    """The initial great-circle bearing from point 1 to point 2 (deg, WGS-84 taken as a sphere: the HAL's
-    next-leg bearing from the route's waypoints) in 0.0001 rad; None for coincident or invalid points."""
-    vals = (lat1, lon1, lat2, lon2)
-    if not all(math.isfinite(v) for v in vals) or abs(lat1) > 90.0 or abs(lat2) > 90.0:
-        return None
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dl = math.radians(lon2 - lon1)
-    y = math.sin(dl) * math.cos(p2)
-    x = math.cos(p1) * math.sin(p2) - math.sin(p1) * math.cos(p2) * math.cos(dl)
-    if abs(x) < 1e-15 and abs(y) < 1e-15:
-        return None
-    return _ROUND((math.atan2(y, x) % (2.0 * math.pi)) * _PER_RAD) % HEADING_FULL
-
-
 def heading_to_deg(raw: int) -> float:
     return raw * HEADING_RES / DEG
 

@@ -120,6 +120,7 @@ static void clear(void)
     ap_zero(msgq, sizeof msgq);
     ap_n2k_clear();
     ap_in_clear();
+    ap_route_clear();
     ap_settings_clear();
 }
 

@@ -58,6 +58,7 @@ void ap_task_tick(void);
     X(xte_stale, "xte.stale") X(xte_range, "xte.range")                                                 \
     X(nav_na, "nav.na") X(nav_error, "nav.error") X(nav_reference, "nav.reference")                     \
     X(nav_stale, "nav.stale") X(nav_range, "nav.range")                                                 \
+    X(route_na, "route.na") X(route_range, "route.range") X(route_full, "route.full")                   \
     X(command_range, "command.range") X(command_unsupported, "command.unsupported")                     \
     X(command_unknown, "command.unknown") X(command_overflow, "command.overflow")                       \
     X(n2k_undecodable, "n2k.undecodable") X(time_stale, "time.stale") X(time_superseded, "time.superseded") \
@@ -65,7 +66,7 @@ void ap_task_tick(void);
     /* accepted samples and commands (latch.accepted) */                                                \
     X(acc_heading, "accepted.heading") X(acc_rot, "accepted.rot") X(acc_stw, "accepted.stw")            \
     X(acc_rudder, "accepted.rudder") X(acc_command, "accepted.command")                                 \
-    X(acc_xte, "accepted.xte") X(acc_nav, "accepted.nav")                                               \
+    X(acc_xte, "accepted.xte") X(acc_nav, "accepted.nav") X(acc_route, "accepted.route")                \
     /* commands from sources not accepted (latch.ignored) */                                            \
     X(ign_127237, "ignored.n2k.127237") X(ign_command, "ignored.n2k.command")                           \
     /* the NMEA 2000 node (N2kNode.counters) */                                                         \

@@ -28,6 +28,7 @@
 #define PGN_SPEED 128259u
 #define PGN_XTE 129283u
 #define PGN_NAV 129284u
+#define PGN_ROUTE 129285u
 #define PGN_STATUS_EXT 65300u
 #define PGN_COMMAND 65301u
 #define PGN_ALARMS 65302u
@@ -76,10 +77,14 @@ static inline void ap_put_u32(uint8_t *p, uint32_t v)
 
 /* ---- ap_n2k.c: the NMEA 2000 node (bus/n2k/node.py, claim.py, fastpacket.py) ---- */
 
-/* a data message handed up (fast packets reassembled); payloads the HAL reads are at most 34 bytes (129284) */
-#define AP_MSG_MAX 34u
+/* a data message handed up (fast packets reassembled): the HAL reads at most 20 bytes of one (127237's
+ * fields end at byte 17, 129284's the HAL keeps at byte 16); 129285 is taken whole as it arrives
+ * (ap_route_feed), and a 129284 gets the next leg's bearing from the route as it is at its arrival (bnx),
+ * so that the route and the navigation data meet in the order sent, as in the Python HAL */
+#define AP_MSG_MAX 20u
 typedef struct {
     uint32_t pgn;
+    uint16_t bnx; /* 129284: the next leg's bearing (0.0001 rad), AP_ROUTE_NO_LEG when not known */
     uint8_t src;
     uint8_t len;
     uint8_t data[AP_MSG_MAX];
@@ -117,6 +122,16 @@ void ap_in_feed(const ap_msg_t *m);
 void ap_in_fill(ap_inputs_t *in);
 uint16_t ap_in_heading(void);
 extern uint8_t ap_in_unknown_source;
+
+/* ---- ap_route.c: firmware/hal/route.py (the route from 129285, the next leg's bearing) ---- */
+#define AP_ROUTE_NO_LEG 0xFFFFu
+void ap_route_clear(void);
+/* a whole 129285 payload (at least its 9 fixed bytes) */
+void ap_route_feed(const uint8_t *p, uint16_t n);
+/* the bearing of the leg from waypoint dest to dest + 1, AP_ROUTE_NO_LEG when the table lacks one */
+uint16_t ap_route_next_leg(uint32_t dest);
+/* the initial bearing (0.0001 rad, 0..62831) of the leg between two positions (1e-7 deg); 0: the same point */
+int ap_route_bearing(int32_t lat1, int32_t lon1, int32_t lat2, int32_t lon2, uint16_t *bearing);
 
 /* ---- ap_settings.c: firmware/settings.py ---- */
 typedef struct {

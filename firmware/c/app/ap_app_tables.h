@@ -66,6 +66,9 @@
 #define AP_HAL_DIST_MAX 16777216
 #define AP_HAL_U32_MAX 4294967292u
 
+/* firmware.hal.route: the route table's capacity (129285 waypoints) */
+#define AP_ROUTE_MAX 32u
+
 /* firmware.settings: the store's layout and defaults */
 #define AP_SET_SLOT_SIZE 64u
 #define AP_SET_VERSION 5u

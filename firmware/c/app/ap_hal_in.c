@@ -1,8 +1,8 @@
 /* The HAL's NMEA 2000 input: decoding, validation, drop counters, accept-from, the input latch and the
  * command queue; a port of firmware/hal/n2k_in.py (N2kInput, all-NMEA 2000 wiring: heading, rate of turn,
  * speed and rudder from NMEA 2000; the chart plotter's 129283 Cross Track Error and 129284 Navigation Data
- * for NAV mode, issue 19; not yet 129285 Route/WP Information, so the next leg's bearing is never known
- * here: bnx_ok stays 0), inputs.py (InputLatch) and accept.py (AcceptPolicy.n2k_ok). Every
+ * for NAV mode, issue 19, with the next leg's bearing from 129285 Route/WP Information: ap_route.c),
+ * inputs.py (InputLatch) and accept.py (AcceptPolicy.n2k_ok). Every
  * sample that is "not available", "error", out of range or a repeated SID is dropped and counted under
  * the same name as the Python HAL's (ap_app.h AP_APP_COUNTERS); only valid samples reach the core. */
 #include "ap_app_int.h"
@@ -36,6 +36,8 @@ static struct {
     int32_t dwp; /* 0.01 m */
     uint8_t arrival; /* 1 arrival circle entered | 2 perpendicular crossed */
     uint8_t nav_fresh;
+    uint16_t bnx; /* the next leg's bearing (from the route, 129285) */
+    uint8_t bnx_ok;
 } latch;
 
 static struct {
@@ -98,8 +100,8 @@ void ap_in_fill(ap_inputs_t *in)
     in->btk = latch.btk;
     in->bwp = latch.bwp;
     in->dwp = latch.dwp;
-    in->bnx = 0u; /* no route (129285) decoded: the next leg is not known */
-    in->bnx_ok = 0u;
+    in->bnx = latch.bnx;
+    in->bnx_ok = latch.bnx_ok;
     in->arrival = latch.arrival;
     in->nav_fresh = latch.nav_fresh;
     latch.xte_fresh = latch.nav_fresh = 0u;
@@ -247,7 +249,7 @@ static void xte(uint8_t src, const uint8_t *p)
     }
 }
 
-static void nav(uint8_t src, const uint8_t *p)
+static void nav(uint8_t src, const uint8_t *p, uint16_t bnx)
 {
     uint16_t btk = ap_get_u16(p + 12);
     uint16_t bwp = ap_get_u16(p + 14);
@@ -267,6 +269,9 @@ static void nav(uint8_t src, const uint8_t *p)
         latch.dwp = dist < (uint32_t)AP_HAL_DIST_MAX ? (int32_t)dist : AP_HAL_DIST_MAX;
         latch.arrival = (uint8_t)((ap_get_bits(p, 44u, 2u) == 1u ? 1u : 0u) |
                                   (ap_get_bits(p, 42u, 2u) == 1u ? 2u : 0u));
+        /* the next leg (ap_route_next_leg at the message's arrival), known or not */
+        latch.bnx_ok = bnx <= AP_HAL_HEADING_MAX ? 1u : 0u;
+        latch.bnx = latch.bnx_ok ? bnx : 0u;
         latch.nav_fresh = 1u;
         CNT(acc_nav);
     }
@@ -422,7 +427,7 @@ void ap_in_feed(const ap_msg_t *m)
     case PGN_SPEED: speed(m->src, m->data); break;
     case PGN_RUDDER: rudder(m->data); break;
     case PGN_XTE: xte(m->src, m->data); break;
-    case PGN_NAV: nav(m->src, m->data); break;
+    case PGN_NAV: nav(m->src, m->data, m->bnx); break;
     case PGN_HTC: htc(m->src, m->data); break;
     case PGN_COMMAND: proprietary_cmd(m->src, m->data, m->len); break;
     default: break;

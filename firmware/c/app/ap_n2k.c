@@ -707,11 +707,17 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
         return 0;
     }
     CNT(rx_messages);
+    if (pgn == PGN_ROUTE) {
+        ap_route_feed(payload, len); /* whole, in the order of arrival (the HAL's 129285) */
+        return 0;
+    }
     msg->pgn = pgn;
     msg->src = src;
     msg->len = (uint8_t)(len < AP_MSG_MAX ? len : AP_MSG_MAX);
     for (i = 0u; i < msg->len; ++i) {
         msg->data[i] = payload[i];
     }
+    /* 129284: the next leg from the route as it is now (destination waypoint number at byte 20) */
+    msg->bnx = pgn == PGN_NAV ? ap_route_next_leg(ap_get_u32(payload + 20)) : AP_ROUTE_NO_LEG;
     return 1;
 }
