@@ -19,6 +19,7 @@ import gzip
 import json
 import re
 import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -81,6 +82,60 @@ def seeds() -> list[bytes]:
         out.append(encode_input(1, frames[:300], slot))
     for aid, data in logs[0][:40]:
         out.append(encode_input(1, [(aid, data)]))
+    out += route_seeds()
+    return out
+
+
+def _split(payload: bytes, seq: int) -> list[bytes]:
+    """A fast packet's frames (bus.n2k.fastpacket.split_frames; firmware/c imports nothing of bus/)."""
+    frames = [bytes((seq << 5, len(payload))) + payload[:6]]
+    for k, pos in enumerate(range(6, len(payload), 7)):
+        frames.append(bytes(((seq << 5) | (k + 1),)) + payload[pos : pos + 7])
+    return [f.ljust(8, b"\xff") for f in frames]
+
+
+def _id(prio: int, pgn: int, src: int) -> int:
+    return (prio << 26) | (pgn << 8) | src  # PDU2 (all of these), global
+
+
+def route_payload(start: int, wps: list[tuple[int, int, int]], bad: int = 0) -> bytes:
+    """A 129285 payload (fixed part, the name "R", reserved, waypoints id / name / lat / lon in 1e-7 deg);
+    bad 1: the last latitude not available, 2: the last longitude out of range, 3: cut short (undecodable),
+    4: the name's control byte 2 (undecodable)."""
+    p = bytearray(struct.pack("<HHHHB", start, len(wps), 0, 1, 0xE0))
+    p += bytes((3, 2 if bad == 4 else 1)) + b"R\xff"
+    for wid, lat, lon in wps:
+        p += struct.pack("<H", wid) + bytes((7, 1)) + b"WP%03d" % wid + struct.pack("<ii", lat, lon)
+    if bad == 1:
+        p[-8:-4] = struct.pack("<i", 0x7FFFFFFF)
+    elif bad == 2:
+        p[-4:] = struct.pack("<i", 1_800_000_001)
+    return bytes(p[:-3] if bad == 3 else p)
+
+
+def route_seeds() -> list[bytes]:
+    """The chart plotter's route and track (129285 Route/WP Information, 129284, 129283) with System Time:
+    a route of 12 waypoints in two messages, the navigation data along it, and hostile routes (a position
+    not available, out of range, more waypoints than the table holds, a payload cut short, a bad string)."""
+    out = []
+    for bad, n in ((0, 12), (1, 6), (2, 6), (3, 6), (4, 6), (0, 40)):
+        step = 9_000 if n < 40 else 300_000
+        wps = [(i, 436_000_000 + step * i, 50_000_000 + (step // 2) * i) for i in range(n)]
+        frames: list[tuple[int, bytes]] = []
+        seq = 0
+        for k in range(0, n, 10):
+            frames += [(_id(6, 129285, 30), f) for f in _split(route_payload(k, wps[k : k + 10], bad), seq)]
+            seq = (seq + 1) & 7
+        for t in range(1, 30):
+            flags = 0x10 if t > 20 else 0  # True, great circle; the arrival circle entered late on
+            nav = struct.pack("<BIBIHHHIIiih", t, 300_000 - 10_000 * t, flags, 0xFFFFFFFF, 0xFFFF, 7854, 7800,
+                              t // 10, t // 10 + 1, 0x7FFFFFFF, 0x7FFFFFFF, 0x7FFF)
+            frames.append((_id(3, 129283, 30), struct.pack("<BBiH", t, 0x30, 100 * t, 0xFFFF)))
+            frames += [(_id(3, 129284, 30), f) for f in _split(nav, seq)]
+            seq = (seq + 1) & 7
+            frames.append((_id(3, PGN_TIME, 12), struct.pack("<BBHI", t, 0xF0, 20000, 1000 * t)))
+        out.append(encode_input(1, frames))
+        out.append(encode_input(3, frames))
     return out
 
 

@@ -659,3 +659,207 @@ def test_track_inputs_same_frames_and_drop_counters(lib: Path, seed: int) -> Non
     assert c["node.msg_queue_full"] == 0 and c["n2k.fp_pool_full"] == 0
     # NAV's alarms (bits 8-13: course difference, position lost, ...) reach the wire in 65302, the same bytes
     assert r.pgns.get(65302, 0) > 0 and r.pgns.get(65300, 0) > r.pgns[65302], r.pgns
+
+
+# ---- the chart plotter's route (129285 Route/WP Information): the next leg's bearing -----------------------
+
+def _lau(text: bytes, control: int = 1) -> bytes:
+    return bytes([len(text) + 2, control]) + text
+
+
+def route_payload(start: int, wps: list[tuple[int, int, int]], *, nitems: int | None = None,
+                  name: bytes = b"ROUTE", control: int = 1, tail: bytes = b"") -> bytes:
+    """A 129285 payload built by hand (so that hostile values pass): header, the route's name, reserved,
+    each waypoint (id, its name, latitude and longitude in 1e-7 deg)."""
+    n = len(wps) if nitems is None else nitems
+    out = bytearray(struct.pack("<HHHHB", start, n, 0, 1, 0xE0))
+    out += _lau(name, control) + b"\xff"
+    for wid, lat, lon in wps:
+        out += struct.pack("<H", wid) + _lau(b"WP%03d" % (wid % 1000)) + struct.pack("<ii", lat, lon)
+    return bytes(out + tail)[:223]
+
+
+class RouteStream(Track):
+    """Track's plotter and sensors, plus its route in 129285 (a new one now and then, longer than the table
+    holds, with waypoints not available or out of range, payloads that do not decode, frames lost), and
+    129284's destination moving along it (also to numbers the route does not hold)."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(seed)
+        self.n_wp = 6
+        self.dest = 1
+        self.base = (436_000_000, 91_000_000)
+
+    def route(self) -> list[Frame]:
+        r = self.r
+        if r.random() < 0.3:  # a new route: another length, another place, legs of 100 m to 50 km
+            self.n_wp = r.choice([3, 6, 12, 20, 40])
+            self.base = (r.randrange(-850_000_000, 850_000_000), r.randrange(-1_800_000_000, 1_800_000_000))
+        lat, lon = self.base
+        wps = []
+        for i in range(self.n_wp):
+            wps.append((i, lat, lon))
+            step = r.choice([1_000, 10_000, 100_000, 450_000])
+            lat = max(-900_000_000, min(900_000_000, lat + r.randrange(-step, step)))
+            lon = lon + r.randrange(-step, step)
+            lon = lon - 3_600_000_000 if lon > 1_800_000_000 else (lon + 3_600_000_000 if lon < -1_800_000_000
+                                                                 else lon)
+        msgs: list[bytes] = []
+        for k in range(0, len(wps), 10):  # as the plotter does: Start RPS# of each message's first waypoint
+            chunk = wps[k : k + 10]
+            h = r.random()
+            if h < 0.06:
+                chunk = chunk[:1] + [(0xFFFF, chunk[0][1], chunk[0][2])] + chunk[1:]  # id not available
+            elif h < 0.12:
+                chunk = chunk + [(chunk[-1][0] + 1, 0x7FFFFFFF, 0)]  # a position not available
+            elif h < 0.2:
+                chunk = chunk + [(chunk[-1][0] + 1, r.choice([900_000_001, -900_000_001, 0]),
+                                  r.choice([1_800_000_001, -2_000_000_000]))]  # out of range
+            elif h < 0.23:
+                chunk = chunk + [(chunk[-1][0] + 1, 900_000_000, -1_800_000_000)]  # the edges: valid
+            p = route_payload(k, chunk)
+            u = r.random()
+            if u < 0.04:
+                p = route_payload(k, chunk, nitems=len(chunk) + 2)  # more items than it holds: undecodable
+            elif u < 0.07:
+                p = route_payload(k, chunk, control=2)  # a string with a bad control byte: undecodable
+            elif u < 0.09:
+                p = p[: r.randrange(0, 9)]  # shorter than the fixed part: a decode error of the node
+            elif u < 0.11:
+                p = route_payload(k, chunk, name=b"", tail=b"\x00\x01")  # an empty name, a tail ignored
+            elif u < 0.13:
+                p = route_payload(k, chunk, nitems=0xFFFF)  # nItems n/a: no waypoints
+            elif u < 0.15:
+                p = route_payload(k, chunk, name="Øresund".encode("utf-16-le"), control=0)
+            msgs.append(p)
+        out: list[Frame] = []
+        for p in msgs:
+            frames = [(fid(6, 129285, PLOTTER), fr) for fr in split_frames(p, self.fp_seq)]
+            self.fp_seq = (self.fp_seq + 1) & 7
+            if r.random() < 0.05 and len(frames) > 2:
+                del frames[1]  # a frame lost: the message never completes
+            out += frames
+        return out
+
+    def plotter(self) -> list[Frame]:
+        r = self.r
+        out = super().plotter()
+        if r.random() < 0.05:
+            self.dest = r.choice([r.randrange(0, self.n_wp + 2), 0xFFFFFFFF, 0xFFFE, 0xFFFD, 0x10000])
+        elif r.random() < 0.1:
+            self.dest = (self.dest + 1) % (self.n_wp + 1)
+        # the destination's number (bytes 20..23 of 129284): rewritten in the payload of the frames sent
+        frames = [f for f in out if (f[0] >> 8) & 0x3FFFF == 129284]
+        if frames and len(frames[0][1]) >= 2 and frames[0][1][1] == 34 and len(frames) == 5:
+            payload = bytearray(b"".join([frames[0][1][2:]] + [f[1][1:] for f in frames[1:]])[:34])
+            payload[20:24] = self.dest.to_bytes(4, "little")
+            seq = frames[0][1][0] >> 5
+            new = [(frames[0][0], fr) for fr in split_frames(bytes(payload), seq)]
+            out = [f for f in out if (f[0] >> 8) & 0x3FFFF != 129284] + new
+        return out
+
+    def batch(self) -> list[Frame]:
+        b = super().batch()
+        if self.r.random() < 0.06:
+            b = self.route() + b
+        return b
+
+
+class _SeenPy(c_node.PyNode):
+    """The Python node, remembering whether its core was ever given the next leg (Inputs.bnx_ok)."""
+
+    bnx_seen = 0
+
+    def poll(self) -> int:
+        n = super().poll()
+        self.bnx_seen |= self.node.latch.bnx_ok
+        return n
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_route_129285_same_frames_and_counters(lib: Path, seed: int) -> None:
+    """129285 decoded by the C node as by the Python HAL (the route table, its drops, the next leg's bearing
+    into the core): byte-equal frames, equal counters (the C node before this had no route: its frames
+    differed from the first 129284 after a 129285, and it had no route.* counters)."""
+    t = RouteStream(seed)
+    first = t.nav_command()
+    batches = boot_batches() + [t.route() + t.time()] + [t.time() for _ in range(4)] + [first + t.time()]
+    batches += [t.batch() for _ in range(1200)]
+    c, py = c_node.CNode(names=[PANEL]), _SeenPy(names=[PANEL])
+    try:
+        r = c_node.compare(batches, c, py)
+    finally:
+        c.close()
+        py.close()
+    assert r.mismatches == []
+    assert r.counter_mismatches() == []
+    cc = r.counters_c
+    for k in ("accepted.route", "route.na", "route.range", "route.full", "n2k.undecodable",
+              "n2k.decode_errors", "accepted.nav"):
+        assert cc.get(k, 0) > 0, k
+    assert py.bnx_seen == 1  # the core was given the next leg
+    assert cc["node.msg_queue_full"] == 0 and cc["n2k.fp_pool_full"] == 0
+
+
+@pytest.fixture(scope="module")
+def recorded_track(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from stand import drive, scenario
+
+    out = tmp_path_factory.mktemp("track-app-run")
+    drive.run(scenario.load(DATA / "track-app.toml"), out, drive.RunSetup(progress=False, plots=False))
+    return out
+
+
+def test_recorded_track_run_every_frame_equal(lib: Path, recorded_track: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """A track-mode stand run (NAV, the plotter's 129283/129284/129285, two turns) replayed into both nodes:
+    every frame equal, through `python -m firmware.hal.c_node CANDUMP` too; the route mattered (without
+    its 129285 the Python node's frames differ: the wheel-over needs the next leg)."""
+    from bus.logfiles import read_log_text
+
+    log = recorded_track / "candump.log"
+    batches = c_node.candump_batches(read_log_text(log))
+    assert any((aid >> 8) & 0x3FFFF == 129285 for b in batches for aid, _ in b)
+    c, py = c_node.CNode(names=[PANEL]), _SeenPy(names=[PANEL])
+    try:
+        r = c_node.compare(batches, c, py)
+    finally:
+        c.close()
+        py.close()
+    assert r.mismatches == [] and r.counter_mismatches() == []
+    assert r.counters_c["accepted.route"] > 0 and py.bnx_seen == 1 and r.orders > 8000
+    no_route = [[f for f in b if (f[0] >> 8) & 0x3FFFF != 129285] for b in batches]
+    py_a, py_b = c_node.PyNode(names=[PANEL]), c_node.PyNode(names=[PANEL])
+    try:
+        assert c_node.host_sent(batches, py_a) != c_node.host_sent(no_route, py_b)  # type: ignore[arg-type]
+    finally:
+        py_a.close()
+        py_b.close()
+    assert c_node.main([str(log), "--accept-name", f"0x{PANEL:016X}"]) == 0
+    assert capsys.readouterr().out.strip().endswith("0 mismatches")
+
+
+@needs_m4
+def test_cortex_m4_route_bearing_sends_the_host_frames(lib: Path) -> None:
+    """The route and its bearing on the M4 (newlib, 32-bit longs, Thumb-2 64-bit products) as on the host:
+    the same frames after every batch of a hostile route stream; a tick (with a 129284 and its bearing)
+    within the instruction budget. The route's bursts (up to 4 fast packets of 32 frames) come in polls of
+    their own, as between two ticks on a bus: their cost is the frames' (reported, not bounded here)."""
+    t = RouteStream(4)
+    batches = boot_batches() + [t.route(), t.time()] + [t.time() for _ in range(4)]
+    batches.append(t.nav_command() + t.time())
+    for _ in range(600):
+        b = t.batch()
+        burst = [f for f in b if (f[0] >> 8) & 0x3FFFF == 129285]
+        rest = [f for f in b if (f[0] >> 8) & 0x3FFFF != 129285]
+        batches += ([burst] if burst else []) + [rest]
+    m4 = c_node.m4_replay(batches, names=[PANEL])
+    c = c_node.CNode(names=[PANEL])
+    try:
+        host = c_node.host_sent(batches, c)
+        assert c.counters()["accepted.route"] > 0
+    finally:
+        c.close()
+    assert m4.sent == host
+    assert m4.stats["instr_per_tick_max"] <= 20_000, m4.stats
+    print("m4 route stream:", m4.stats)

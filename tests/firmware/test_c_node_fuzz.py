@@ -45,3 +45,40 @@ def test_out_of_range_heading_input_runs_clean(tmp_path: Path) -> None:
     f.write_bytes(bad)
     r = subprocess.run([str(target), str(f)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_route_seeds_reach_the_route_and_run_clean(tmp_path: Path) -> None:
+    """The corpus's route seeds (129285 with 129284 along it, hostile ones too) are decoded by the node
+    (accepted.route, route.na / range / full, n2k.undecodable) and run clean in the target."""
+    import subprocess
+
+    from firmware.hal import c_node
+
+    seeds = fuzz.route_seeds()
+    seen: dict[str, int] = {}
+    for s in seeds:
+        frames, batch = [], []
+        for k in range(1, len(s) - 12, 13):
+            aid = int.from_bytes(s[k : k + 4], "little")
+            batch.append((aid, s[k + 5 : k + 5 + (s[k + 4] & 0x0F)]))
+            if s[k + 4] & 0x80:
+                frames.append(batch)
+                batch = []
+        c = c_node.CNode(lockstep=True)
+        try:
+            c.boot()
+            for b in frames:
+                c.push(b)
+                c.poll()
+            for key, v in c.counters().items():
+                seen[key] = seen.get(key, 0) + v
+        finally:
+            c.close()
+    for key in ("accepted.route", "route.na", "route.range", "route.full", "n2k.undecodable", "accepted.nav"):
+        assert seen.get(key, 0) > 0, key
+    target = fuzz.build()
+    for i, s in enumerate(seeds):
+        f = tmp_path / f"route-{i}"
+        f.write_bytes(s)
+        r = subprocess.run([str(target), str(f)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-2000:]

@@ -43,6 +43,7 @@ void fuzz_checked_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t
     CHECK(in->btk <= AP_HAL_HEADING_MAX && in->bwp <= AP_HAL_HEADING_MAX);
     CHECK(in->dwp >= 0 && in->dwp <= AP_HAL_DIST_MAX);
     CHECK(in->bnx <= AP_HAL_HEADING_MAX && in->bnx_ok <= 1u && in->arrival <= 3u);
+    CHECK(in->bnx_ok || in->bnx == 0u); /* the next leg (the route, 129285): 0 when not known */
     CHECK(in->xte_fresh <= 1u && in->nav_fresh <= 1u);
     switch (in->cmd) {
     case AP_CMD_NONE: case AP_CMD_ENGAGE: case AP_CMD_STANDBY: case AP_CMD_ACK: case AP_CMD_NAV:
