@@ -14,6 +14,7 @@ import can
 from bus.cli_common import UsageError, can_open_error, number, print_json
 from bus.n2k.claim import make_name
 from bus.transports.nmea_ports import LinePort, open_line_port
+from firmware.c_app import FIRMWARE_HELP, FIRMWARES
 from firmware.c_core import CORE_HELP, CORES, CoreUnavailable, resolve
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
@@ -46,6 +47,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "per System Time 126992 from a `ship-plant run --clock lockstep`, answered at once")
     p.add_argument("--ts", type=float, default=0.1, help="task period, s (0.02..1, default 0.1)")
     p.add_argument("--settings", metavar="FILE", help="persistent settings store (EEPROM emulation file)")
+    p.add_argument("--firmware", choices=FIRMWARES, default="python", help=FIRMWARE_HELP)
     p.add_argument("--core", choices=CORES, default="fixed",
                    help=CORE_HELP + "; the twin is firmware/twin_core.py, behind the same step call")
     p.add_argument("--bank", help="controller bank: paper | linearized | FILE.toml (default: the stored one)")
@@ -76,6 +78,8 @@ def run_cli(args: argparse.Namespace) -> int:
     boot_alarms = core_io.ALARM_SETTINGS_CORRUPT if (store is not None and store.corrupt) else 0
     design = build_design(args.bank, args.beta, args.ts, settings)
     cfg: core_io.Config = design.config
+    if getattr(args, "firmware", "python") == "c":
+        return run_c_node(args, store, cfg)
     try:
         resolved = resolve(getattr(args, "core", "fixed"))
     except CoreUnavailable as exc:
@@ -153,5 +157,65 @@ def run_cli(args: argparse.Namespace) -> int:
     finally:
         for p in ports:
             p.close()
+        bus.shutdown()
+    return 0
+
+
+def run_c_node(args: argparse.Namespace, store: Any, cfg: core_io.Config) -> int:
+    """`autopilot run --firmware c`: the C node (firmware/c/app on the host board, `firmware.c_app`) on the
+    bus, with the configuration of the bank (`cfg`) and the settings file as its store."""
+    from firmware.c_app import CAppNode, CAppUnavailable, check_supported, load_lib
+
+    if getattr(args, "core", "fixed") not in ("fixed", "c"):
+        raise UsageError(f"--firmware c runs the C node's own core (no --core {args.core})")
+    policy = AcceptPolicy.parse(args.accept_from)
+    check_supported(args.heading_from, args.speed_from, policy, args.nmea)
+    if args.ticks is not None and args.ticks <= 0:
+        raise UsageError("--ticks must be positive")
+    try:
+        lib = load_lib()
+    except CAppUnavailable as exc:
+        raise UsageError(f"--firmware c: {exc}") from None
+    if store is not None and args.bank and bank_name(args.bank) != store.settings.bank:
+        store.set_bank(bank_name(args.bank))  # as the Python node: the name of the bank it runs
+    try:
+        bus = open_can_spec(args.can)
+    except (ValueError, OSError, can.CanError) as exc:
+        raise UsageError(can_open_error(args.can, exc)) from None
+    node = None
+    try:
+        lockstep = args.clock == "lockstep"
+        try:
+            node = CAppNode(bus, cfg, lockstep=lockstep, policy=policy, address=args.address,
+                            unique=args.unique, settings_path=args.settings, lib=lib)
+        except ValueError as exc:  # a bank whose configuration does not fit the C record
+            raise UsageError(f"--firmware c: {exc}") from None
+        stopping = [False]
+
+        def _stop(signum: int, frame: Any) -> None:
+            stopping[0] = True
+
+        signal.signal(signal.SIGTERM, _stop)
+        signal.signal(signal.SIGINT, _stop)
+        node.start()
+        if lockstep:
+            node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
+        else:
+            lim = args.ticks
+            node.run_realtime(args.duration, lambda: stopping[0] or (lim is not None and node.ticks >= lim),
+                              args.ts)
+        summary = node.summary()
+        if lockstep and not summary["ticks"] and not stopping[0]:
+            raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
+                             f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
+                             "with the same --can")
+        if args.json:
+            print_json(summary)
+        else:
+            print(f"autopilot (C node): {summary['ticks']} ticks, mode {summary['mode']}, "
+                  f"{summary['hal']['dropped_total']} inputs dropped", file=sys.stderr, flush=True)
+    finally:
+        if node is not None:
+            node.close()
         bus.shutdown()
     return 0

@@ -141,7 +141,9 @@ class StandConfig:
     # node: the Python firmware node (in process, or `autopilot run` on a real transport) | pil: the
     # firmware in C on QEMU's Cortex-M4 (`autopilot pil`, firmware/pil.py), its SLCAN line on the stand's
     # bus: a process on a real transport (Zenoh on a free port unless `can` names one), all-NMEA 2000
-    # wiring, the paper bank of the image's generated tables
+    # wiring, the paper bank of the image's generated tables | c: the C node (firmware/c/app, the whole
+    # firmware in C) on the host board: in process through ctypes on the in-process bus, or `autopilot run
+    # --firmware c` on a real transport; all-NMEA 2000 wiring, any bank
     autopilot: str = "node"
     # a chart plotter outside the stand (issue 19: Signal K server): `nav_port` is one more NMEA 0183 port of
     # the in-process autopilot, for the plotter's track sentences (e.g. `tcp:127.0.0.1:10110`, the server's
@@ -212,10 +214,12 @@ class Stand:
             raise ValueError(f"clock must be lockstep or realtime, not {cfg.clock!r}")
         if cfg.core not in CORES:
             raise ValueError(f"core must be one of {', '.join(CORES)}, not {cfg.core!r}")
-        if cfg.autopilot not in ("node", "pil"):
-            raise ValueError(f"autopilot must be node or pil, not {cfg.autopilot!r}")
+        if cfg.autopilot not in AUTOPILOTS:
+            raise ValueError(f"autopilot must be one of {', '.join(AUTOPILOTS)}, not {cfg.autopilot!r}")
         if cfg.autopilot == "pil":
             _pil_config(cfg)
+        if cfg.autopilot == "c":
+            _c_node_config(cfg)
         resolved = resolve(cfg.core)  # CoreUnavailable: an explicit `c` that cannot build
         self.core_build: str = resolved.build  # c | python | twin
         self.core_notice: str | None = resolved.notice  # the default fell back to the Python core: why
@@ -439,6 +443,8 @@ class Stand:
             log = open(self.run_dir / "autopilot.stderr", "wb") if self.run_dir else subprocess.DEVNULL  # noqa: SIM115
             self._procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log))
             return
+        if cfg.autopilot == "c":  # the C node (`autopilot run --firmware c`): no NMEA 0183 port
+            ap_nmea = "none"
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", ap_can, "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
                "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
@@ -448,7 +454,9 @@ class Stand:
             cmd += ["--beta", str(cfg.beta)]
         if cfg.settings_file:
             cmd += ["--settings", cfg.settings_file]
-        if cfg.core != "fixed":
+        if cfg.autopilot == "c":
+            cmd += ["--firmware", "c"]
+        elif cfg.core != "fixed":
             cmd += ["--core", self.core_build]
         cmd += cfg.autopilot_extra
         self.autopilot_cmd = cmd
@@ -682,6 +690,9 @@ class Stand:
         self.close()
 
 
+#: what `StandConfig.autopilot` takes: the Python node, the MCU on QEMU, the C node on the host
+AUTOPILOTS = ("node", "pil", "c")
+
 #: wall s the stand waits for the MCU's answer to a lockstep tick before it counts the tick missed
 PIL_ANSWER_TIMEOUT = 5.0
 
@@ -708,6 +719,23 @@ def _pil_config(cfg: StandConfig) -> None:
     # (a closed-loop test at load 16 missed 1-49 of 50 ticks at 1 s): in lockstep a slow answer is not a
     # lost one, so the stand waits up to 5 s before it counts a missed tick
     cfg.answer_timeout = max(cfg.answer_timeout, PIL_ANSWER_TIMEOUT)
+
+
+def _c_node_config(cfg: StandConfig) -> None:
+    """The stand's settings for the C node (`autopilot = "c"`: firmware/c/app on the host board): the
+    all-NMEA 2000 wiring and panel (it has no NMEA 0183 port), its own C build of the integer core; any bank
+    (its configuration reaches the node as a blob, `firmware.c_app`)."""
+    if cfg.can.split(":")[0] in ("inproc", "virtual"):
+        cfg.can = "zenoh:tcp/127.0.0.1:0"  # its process on Zenoh, on a port the system picks
+    if cfg.wiring != "n2k":
+        raise StandError("the C node has no NMEA 0183 port: it needs the all-NMEA 2000 wiring "
+                         "([bus] wiring = \"n2k\")")
+    if cfg.panel_via != "n2k":
+        raise StandError("the C node takes the panel's commands over NMEA 2000 only (panel_via n2k)")
+    if cfg.core not in ("fixed", "c"):
+        raise StandError(f"the C node runs its own C build of the integer core (no --core {cfg.core})")
+    if cfg.nav_port or cfg.gnss_port or (cfg.plotter_route is not None and cfg.plotter_via != "n2k"):
+        raise StandError("the C node has no NMEA 0183 port (no nav_port, gnss_port or NMEA 0183 plotter)")
 
 
 def _acceptance(pgns: set[int]) -> Any:

@@ -58,10 +58,12 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--autopilot",
-        choices=("node", "pil"),
+        choices=("node", "pil", "c"),
         help="node: the Python firmware node (default) | pil: the firmware in C on QEMU's Cortex-M4 "
         "(`autopilot pil`: its SLCAN line on the stand's bus, Zenoh on a free port unless --can names a bus; "
-        "all-NMEA 2000 wiring; the image's paper bank: --bank paper or the paper plant)",
+        "all-NMEA 2000 wiring; the image's paper bank: --bank paper or the paper plant) | c: the C node "
+        "(firmware/c/app, the whole firmware in C, on the host: in process through ctypes, or `autopilot "
+        "run --firmware c` when --can names a bus; all-NMEA 2000 wiring, any bank)",
     )
     p.add_argument(
         "--law",

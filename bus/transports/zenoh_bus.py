@@ -256,7 +256,8 @@ class ZenohBus(can.BusABC):
         self._lock = threading.Lock()
         self._held: list[bytes] | None = None
         self._pending: deque[can.Message] = deque()  # the rest of a multi-frame sample (reading thread only)
-        self.stats: dict[str, int] = {"tx": 0, "tx_samples": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0}
+        self.stats: dict[str, int] = {"tx": 0, "tx_samples": 0, "rx": 0, "rx_malformed": 0, "rx_overflow": 0,
+                                      "rx_packed": 0}
         self.channel_info = f"Zenoh CAN channel {self._channel!r} on key {self._key} ({link.describe()})"
         try:
             self._publisher = zs.declare_publisher(
@@ -356,7 +357,61 @@ class ZenohBus(can.BusABC):
             self._pending.extend(msgs[1:])
         return msgs[0], False
 
+    def recv_packed(self, timeout: float | None = 0.0) -> bytes | None:
+        """The next received sample as it came: its frames back to back in the layout of the module
+        docstring, without a `can.Message` per frame (for a reader that parses frames itself, such as the C
+        node's host board: `autopilot run --firmware c`). None when nothing came within `timeout` s (None:
+        wait). Frames already taken apart by `recv` (the rest of a sample) and own frames come back packed.
+        It bypasses python-can's software filters (use `recv` on a filtered bus) and does not validate:
+        the reader drops what does not parse. Counted in ``stats["rx_packed"]`` (samples)."""
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
+        pending = self._pending
+        if pending:
+            out = b"".join(pack_frame(m) for m in pending)
+            pending.clear()
+            return out
+        try:
+            if timeout is None:
+                _t, payload = self._rx.get()
+            elif timeout <= 0:
+                _t, payload = self._rx.get_nowait()
+            else:
+                _t, payload = self._rx.get(True, timeout)
+        except queue.Empty:
+            return None
+        self.stats["rx_packed"] += 1
+        if isinstance(payload, can.Message):
+            return pack_frame(payload)
+        return bytes(payload)
+
     # -- send ------------------------------------------------------------------------------------------
+    def send_packed(self, payload: bytes, frames: int) -> None:
+        """Send `frames` frames already packed back to back (the module docstring's layout) as one sample
+        (or into the frames held by `hold()`); the counterpart of `recv_packed`. With ``batch=False`` the
+        frames still leave as one sample (the caller packed them so)."""
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
+        if not payload:
+            return
+        if self._held is not None:
+            self._held.append(payload)
+        else:
+            try:
+                self._put(payload)
+            except zenoh.ZError as exc:
+                raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
+            group = self._group
+            if group is not None and len(group.members) > 1:
+                self._to_siblings(payload)
+            self.stats["tx"] += frames
+            self.stats["tx_samples"] += 1
+        if self.receive_own_messages:
+            own, _bad = unpack_frames(payload, self._channel)
+            for m in own:
+                m.is_rx = False
+                self._enqueue(m)
+
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if self._is_shutdown:
             raise can.CanOperationError("the zenoh bus is shut down")

@@ -56,11 +56,14 @@ app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
 	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC) app/host/host_board.c
 	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
-# the node on the host test board (app/host/): the Python harness's shared library
+# the node on the host test board (app/host/): the Python harness's shared library (and `autopilot run
+# --firmware c`); with the records' descriptors (ap_record.c, ap_core_records.c), so that the Python side
+# packs a bank's configuration for it from the library's own layout
+APP_LIB_SRC := $(CORE_SRC) $(APP_SRC) app/host/host_board.c ap_record.c ap_core_records.c
 app-lib: build/host/libapapp.so
-build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+build/host/libapapp.so: $(APP_LIB_SRC) $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(APP_LIB_SRC) -o $@
 
 # libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
 # -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check

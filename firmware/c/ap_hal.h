@@ -91,9 +91,14 @@ typedef struct {
     uint64_t accept_names[AP_ACCEPT_MAX];  /* by 64-bit NAME (looked up in the claims seen) */
     uint8_t n_accept_addrs;      /* 0..AP_ACCEPT_MAX */
     uint8_t accept_addrs[AP_ACCEPT_MAX];   /* by source address 0..251 */
+    /* the configuration the settings store is applied over at boot: 0 (every target board) is the
+       generated table of the image (gen/ap_tables.h: ap_config_default_table, its bank, beta and period);
+       a board may give another (the host board: a bank's configuration built by firmware/design, loaded
+       as a blob by `autopilot run --firmware c`) */
+    const ap_config_t *config;
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
- * 0x0A0001, accept nothing). */
+ * 0x0A0001, accept nothing, config 0: the generated table). */
 void ap_hal_params(ap_app_params_t *p);
 
 /* ---- supplied by the application, called by the HAL ---- */

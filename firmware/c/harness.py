@@ -167,17 +167,22 @@ def _record_from_c(desc: _Record) -> Record:
     return Record(desc.name.decode(), fields, desc.struct_size, desc.wire_size, ctype, wire)
 
 
+def records_of(lib: ctypes.CDLL) -> dict[str, Record]:
+    """The records of a library that holds the descriptor tables (``ap_record_get``: libapcore.so, and
+    libapapp.so, the C node on the host board), by name (``RECORD_NAMES``)."""
+    get = lib.ap_record_get
+    get.restype = ctypes.POINTER(_Record)
+    get.argtypes = [ctypes.c_int]
+    return {name: _record_from_c(get(i).contents) for i, name in enumerate(RECORD_NAMES)}
+
+
 class CCore:
     """The C core in the shared library: its records, ``config_default`` and ``reset`` on ctypes records
     (``equivalence.Lockstep`` calls ``lib.ap_step`` directly)."""
 
     def __init__(self, lib_path: Path = LIB_PATH) -> None:
         self.lib = ctypes.CDLL(str(lib_path))
-        self.lib.ap_record_get.restype = ctypes.POINTER(_Record)
-        self.lib.ap_record_get.argtypes = [ctypes.c_int]
-        recs = {}
-        for i, name in enumerate(RECORD_NAMES):
-            recs[name] = _record_from_c(self.lib.ap_record_get(i).contents)
+        recs = records_of(self.lib)
         self.config: Record = recs["config"]
         self.state: Record = recs["state"]
         self.inputs: Record = recs["inputs"]

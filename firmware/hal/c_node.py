@@ -41,6 +41,7 @@ C_DIR = Path(__file__).resolve().parent.parent / "c"
 LIB = C_DIR / "build" / "host" / "libapapp.so"
 PGN_TIME = 126992
 Frame = tuple[int, bytes]
+_TX_BUF = 14 * 512  #: bytes of the packed transmit buffer (512 frames of 14 bytes)
 
 
 def build(target: str = "app-lib") -> Path:
@@ -83,6 +84,88 @@ class CNode:
             self.set_nv(nv)
         self._names = [lib_.host_counter_name(i).decode() for i in range(lib_.host_counter_count())]
         lib_.ap_app_poll.restype = ctypes.c_int
+        lib_.host_push_packed.argtypes = [ctypes.c_char_p, ctypes.c_uint, ctypes.c_void_p]
+        lib_.host_push_packed.restype = ctypes.c_int
+        lib_.host_take_packed.argtypes = [ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p]
+        lib_.host_take_packed.restype = ctypes.c_uint
+        lib_.host_set_config.argtypes = [ctypes.c_char_p, ctypes.c_uint]
+        lib_.host_set_config.restype = ctypes.c_int
+        self._txbuf = ctypes.create_string_buffer(_TX_BUF)
+        self._txbuf_addr = ctypes.addressof(self._txbuf)
+        self._n_out = ctypes.c_uint(0)
+        self._n_out_addr = ctypes.addressof(self._n_out)
+        self._skipped = ctypes.c_uint(0)
+        self._skipped_addr = ctypes.addressof(self._skipped)
+
+    # ---- the configuration (a bank other than the image's) --------------------------------------------
+    def config_record(self) -> Any:
+        """The C configuration record (`firmware.c.harness.Record`), from the library's own descriptor."""
+        from firmware.c.harness import records_of
+
+        return records_of(self.lib)["config"]
+
+    def set_config(self, cfg: core_io.Config | None) -> None:
+        """The configuration the settings store is applied over at the next boot: `cfg` (a bank's, built by
+        `firmware.design.config.build_design`) packed into the C record, or None for the image's generated
+        table (`gen/ap_tables.h`)."""
+        if cfg is None:
+            self.lib.host_set_config(None, 0)
+            return
+        from firmware.c.equivalence import out_of_type, py_values
+
+        rec = self.config_record()
+        vals = py_values(rec, cfg)
+        bad = out_of_type(rec, vals)
+        if bad:
+            raise ValueError(f"the configuration does not fit the C record: {', '.join(bad[:3])}")
+        blob = bytes(rec.from_values(vals))
+        if self.lib.host_set_config(blob, len(blob)) != 0:
+            raise ValueError(f"the C record is {self.lib.host_config_size()} bytes, not {len(blob)}")
+
+    def config_in_use(self) -> tuple[int, ...]:
+        """The configuration the node runs (after `boot`), as the record's values in wire order."""
+        rec = self.config_record()
+        self.lib.host_config_in_use.restype = ctypes.POINTER(rec.ctype)
+        return tuple(rec.to_values(self.lib.host_config_in_use().contents))
+
+    # ---- frames packed as a Zenoh CAN sample (bus/transports/zenoh_bus.py) ---------------------------------
+    def push_packed(self, payload: bytes) -> int:
+        """Queue every frame of one packed sample; the frames queued (-1: a part did not parse, the frames
+        before it queued; -2: the receive queue is full). Frames that are not NMEA 2000 (standard, remote,
+        error, FD) are skipped: `skipped`."""
+        n: int = self.lib.host_push_packed(payload, len(payload), self._skipped_addr)
+        return n
+
+    @property
+    def skipped(self) -> int:
+        return int(self._skipped.value)
+
+    def take_packed(self) -> tuple[bytes, int]:
+        """The frames sent since the last take, packed as one sample, and their number (the log cleared)."""
+        lib = self.lib
+        n_bytes = lib.host_take_packed(self._txbuf_addr, _TX_BUF, self._n_out_addr)
+        frames = self._n_out.value
+        if not frames:
+            return b"", 0
+        data = self._txbuf.raw[:n_bytes]
+        while lib.host_tx_count():  # more than a buffer's worth (never in a tick; a boot's burst at most)
+            more = lib.host_take_packed(self._txbuf_addr, _TX_BUF, self._n_out_addr)
+            data += self._txbuf.raw[:more]
+            frames += self._n_out.value
+        return data, frames
+
+    def outputs(self) -> dict[str, int]:
+        """The core's outputs the Python node's summary shows (mode, controller, ...), from the C record."""
+        from firmware.c.harness import records_of
+
+        rec = records_of(self.lib)["outputs"]
+        self.lib.host_outputs.restype = ctypes.POINTER(rec.ctype)
+        o = self.lib.host_outputs().contents
+        return {k: int(getattr(o, k)) for k in ("mode", "controller", "switches", "alarms", "alarms_unacked",
+                                                "heading_to_steer", "rudder_order")}
+
+    def nv_writes(self) -> int:
+        return int(self.lib.host_nv_writes())
 
     def close(self) -> None:
         shutil.rmtree(self._dir, ignore_errors=True)

@@ -64,14 +64,15 @@ static void realtime_clock(void)
 /* ---- boot ---- */
 
 /* firmware.design.config.build_design's settings -> Config, on the generated table (its bank and beta are
- * the image's: `autopilot export-c` builds another; Settings.beta and .bank are kept, not applied) */
+ * the image's: `autopilot export-c` builds another; Settings.beta and .bank are kept, not applied) or on
+ * the board's configuration (ap_app_params_t.config: the host board's blob of another bank) */
 static void config_from(const ap_settings_t *s)
 {
     enum { RL, OHL, OHD, BETA, HYST, DWELL, ROT, TWO_DOF, BUMPLESS, LAW, WEATHER, GEAR, TURN_MODE, RADIUS,
            XTE_LIMIT, LOOKAHEAD };
     static const int32_t defaults[AP_SET_N_FIELDS] = AP_SET_DEFAULTS;
     uint32_t dwell100;
-    cfg = ap_config_default_table;
+    cfg = params.config != 0 ? *params.config : ap_config_default_table;
     cfg.hyst = (uint16_t)s->v[HYST];
     /* round(dwell * 0.1 / ts), half to even */
     dwell100 = (uint32_t)s->v[DWELL] * 100u;
@@ -139,6 +140,7 @@ void ap_app_boot(void)
         params.accept_names[i] = 0u;
         params.accept_addrs[i] = 0u;
     }
+    params.config = 0;
     ap_hal_params(&params);
     if (params.n_accept_names > AP_ACCEPT_MAX) {
         params.n_accept_names = AP_ACCEPT_MAX;

@@ -1,4 +1,4 @@
-/* The host test board: ap_hal.h on plain memory, for the Python harness (firmware/c/app_harness.py) and
+/* The host test board: ap_hal.h on plain memory, for the Python harness (firmware/hal/c_node.py, firmware/c_firmware.py) and
  * the fuzzer. Frames go in through a queue the harness fills (host_push), frames sent are kept in a log
  * it reads (host_tx_*); the non-volatile store is a RAM array that can be told to tear a write (keep only
  * its first N bytes, as a power cut in the middle of a flash write); the clock and the parameters are set
@@ -22,6 +22,7 @@ static unsigned nv_writes;
 static uint32_t millis;
 static ap_app_params_t host_params;
 static int timer_period = -1;
+static ap_config_t host_config; /* the bank's configuration given by the harness (host_set_config) */
 
 /* ---- the harness's side ---- */
 void host_reset(void)
@@ -34,8 +35,29 @@ void host_reset(void)
     memset(&host_params, 0, sizeof host_params);
     host_params.preferred_address = 20u;
     host_params.unique_number = 0x0A0001u;
+    host_params.config = 0;
+    memset(&host_config, 0, sizeof host_config);
     memset(nv, 0xFF, sizeof nv);
 }
+/* The configuration the settings store is applied over at the next boot (ap_app_params_t.config): a blob
+ * of sizeof(ap_config_t) bytes, the C record as built from a bank by firmware/design (firmware/c_firmware.py
+ * packs it from the library's own descriptor of the record); n = 0: the generated table again. 0 on
+ * success, -1 when the size is not the record's. */
+int host_set_config(const uint8_t *blob, unsigned n)
+{
+    if (n == 0u) {
+        host_params.config = 0;
+        return 0;
+    }
+    if (n != (unsigned)sizeof host_config) {
+        return -1;
+    }
+    memcpy(&host_config, blob, sizeof host_config);
+    host_params.config = &host_config;
+    return 0;
+}
+unsigned host_config_size(void) { return (unsigned)sizeof(ap_config_t); }
+const ap_config_t *host_config_in_use(void) { return ap_app_config(); }
 void host_set_params(uint8_t lockstep, uint8_t address, uint32_t unique, uint8_t any, uint8_t n_names,
                      const uint64_t *names, uint8_t n_addrs, const uint8_t *addrs)
 {
@@ -66,6 +88,71 @@ int host_push(uint32_t id, uint8_t len, const uint8_t *data)
     }
     rx_n++;
     return 0;
+}
+/* Frames packed back to back as a Zenoh CAN sample carries them (bus/transports/zenoh_bus.py: per frame a
+ * big-endian SocketCAN can_id with bit 31 = extended, the data length, a flags byte, the data): a whole
+ * sample queued in one call. Only extended data frames without flags are the node's (NMEA 2000); any
+ * other well-formed frame is skipped and counted in *skipped. Returns the frames queued, or -1 when the
+ * buffer does not parse (the frames before the bad part are queued) or -2 when the queue is full. */
+int host_push_packed(const uint8_t *buf, unsigned n, unsigned *skipped)
+{
+    unsigned off = 0u;
+    int queued = 0;
+    while (off < n) {
+        uint32_t id;
+        unsigned len;
+        uint8_t flags;
+        if (n - off < 6u) {
+            return -1;
+        }
+        id = ((uint32_t)buf[off] << 24) | ((uint32_t)buf[off + 1u] << 16) | ((uint32_t)buf[off + 2u] << 8) |
+             (uint32_t)buf[off + 3u];
+        len = buf[off + 4u];
+        flags = buf[off + 5u];
+        if ((id & 0x40000000u) != 0u && (flags & 0x01u) == 0u) {
+            len = 0u; /* a remote frame carries only its DLC */
+        }
+        if (off + 6u + len > n || len > 64u) {
+            return -1;
+        }
+        if ((id & 0xE0000000u) == 0x80000000u && flags == 0u && len <= 8u) {
+            if (host_push(id & 0x1FFFFFFFu, (uint8_t)len, buf + off + 6u) != 0) {
+                return -2;
+            }
+            queued++;
+        } else if (skipped != 0) {
+            (*skipped)++;
+        }
+        off += 6u + len;
+    }
+    return queued;
+}
+/* The frames sent since the last take, packed as host_push_packed reads them, into buf (cap bytes; 14 a
+ * frame at most); the log is cleared. Returns the bytes written (frames that do not fit stay in the log:
+ * call again). */
+unsigned host_take_packed(uint8_t *buf, unsigned cap, unsigned *frames)
+{
+    unsigned i = 0u, off = 0u, k;
+    while (i < tx_n && off + 6u + txq[i].len <= cap) {
+        uint32_t id = (txq[i].id & 0x1FFFFFFFu) | 0x80000000u;
+        buf[off] = (uint8_t)(id >> 24);
+        buf[off + 1u] = (uint8_t)(id >> 16);
+        buf[off + 2u] = (uint8_t)(id >> 8);
+        buf[off + 3u] = (uint8_t)id;
+        buf[off + 4u] = txq[i].len;
+        buf[off + 5u] = 0u;
+        memcpy(buf + off + 6u, txq[i].data, txq[i].len);
+        off += 6u + txq[i].len;
+        i++;
+    }
+    if (frames != 0) {
+        *frames = i;
+    }
+    for (k = i; k < tx_n; ++k) {
+        txq[k - i] = txq[k];
+    }
+    tx_n -= i;
+    return off;
 }
 unsigned host_tx_count(void) { return tx_n; }
 const ap_can_frame_t *host_tx_frame(unsigned i) { return i < tx_n ? &txq[i] : 0; }

@@ -1,0 +1,268 @@
+"""The C node as the autopilot process: `autopilot run --firmware c`.
+
+The production firmware in C (`firmware/c/app/`: HAL, NMEA 2000, fast packet, address claim, settings
+store, the core) on the host test board (`firmware/c/build/host/libapapp.so`, `firmware.hal.c_node.CNode`),
+driven by a python-can bus: every frame received is handed to the C node as it came, the node's
+`ap_app_poll` runs (in lockstep a step on each System Time 126992, exactly as `firmware.node.AutopilotNode`),
+and every frame it sent goes out on the bus, in order. The Python side does no decoding and no encoding:
+it is the board's CAN driver.
+
+* **The bank.** The C image's generated tables hold the paper bank at 0.1 s (`gen/ap_tables.h`). For another
+  bank (the stand's container `linearized` bank, a bank file, another `--ts` or `--beta`) the Python side
+  builds the configuration as `autopilot run` does (`firmware.node.build_design`), packs it into the C
+  record from the library's own descriptor (`CNode.set_config`) and the host board hands it to the node at
+  boot (`ap_app_params_t.config`); the node applies its settings store over it, as it does over the
+  generated table. So one build serves every bank: no table per bank.
+* **The settings store.** `--settings FILE` is the node's non-volatile memory: its bytes are loaded into the
+  board's store before boot; each write of the node (a changed rudder limit, ...) is written back to the
+  file (the bytes that changed, fsync'd), so the Python node reads the same file after it.
+* **The bus.** On a `ZenohBus` a tick's frames leave as one sample and a received sample goes to the C node
+  in one call (`ZenohBus.recv_packed` / `send_packed`: the sample's bytes, no `can.Message` per frame); on
+  any other python-can bus (socketcan, virtual, ...) frame by frame.
+* **What it supports.** The all-NMEA 2000 wiring (heading, rate of turn and speed from 127250, 127251,
+  128259): the C node has no NMEA 0183 port. Commands accepted by NAME (up to 4), by address (up to 4) or
+  from any source.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import can
+
+from bus.cli_common import UsageError
+from firmware.core import io as core_io
+from firmware.hal.accept import AcceptPolicy
+from firmware.hal.c_node import CNode, build
+from firmware.settings import SLOT_SIZE
+
+#: what `autopilot run --firmware` takes: the Python node (`firmware/node.py`, the default) or the C node
+FIRMWARES = ("python", "c")
+FIRMWARE_HELP = ("the autopilot firmware: python (the Python node, firmware/node.py: default) | c (the C "
+                 "node, firmware/c/app on the host board through ctypes: all-NMEA 2000 wiring only)")
+ACCEPT_MAX = 4
+
+
+class CAppUnavailable(RuntimeError):
+    """The C node's host library did not build or load (the message is one line)."""
+
+
+def load_lib() -> Path:
+    """Build the C node's host library (`make -C firmware/c app-lib`); CAppUnavailable on failure."""
+    try:
+        return build()
+    except (RuntimeError, OSError) as exc:
+        lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+        err = next((ln for ln in lines if "error" in ln.lower() and not ln.startswith("make")),
+                   lines[-1] if lines else str(exc))
+        raise CAppUnavailable(f"the C node did not build ({err.strip()[:200]})") from None
+
+
+def check_supported(heading_from: str, speed_from: str, policy: AcceptPolicy, nmea: list[str] | None) -> None:
+    """UsageError (one line) for what the C node cannot do."""
+    if heading_from != "n2k" or speed_from != "n2k":
+        raise UsageError("--firmware c: the C node has no NMEA 0183 port: the all-NMEA 2000 wiring only "
+                         "(--heading-from n2k --speed-from n2k)")
+    if nmea and nmea != ["none"]:
+        raise UsageError("--firmware c: the C node has no NMEA 0183 port (--nmea none, or leave it out)")
+    if policy.ports:
+        raise UsageError("--firmware c: --accept-from port:... is an NMEA 0183 port; the C node accepts "
+                         "name:, addr: and any")
+    if len(policy.names) > ACCEPT_MAX or len(policy.addresses) > ACCEPT_MAX:
+        raise UsageError(f"--firmware c: at most {ACCEPT_MAX} --accept-from names and {ACCEPT_MAX} addresses")
+
+
+class SettingsMirror:
+    """The node's non-volatile store mirrored to a settings file (`firmware.settings.FileEeprom`'s image)."""
+
+    def __init__(self, path: str | Path) -> None:
+        from firmware.settings import FileEeprom
+
+        self.eeprom = FileEeprom(path)
+        self.image = self.eeprom.read(0, 2 * SLOT_SIZE)
+
+    def sync(self, node: CNode) -> int:
+        """Write the bytes the node changed since the last sync; the number of bytes written."""
+        new = node.nv(2 * SLOT_SIZE)
+        old = self.image
+        if new == old:
+            return 0
+        lo = next(i for i in range(len(new)) if new[i] != old[i])
+        hi = next(i for i in range(len(new) - 1, -1, -1) if new[i] != old[i]) + 1
+        self.eeprom.write(lo, new[lo:hi])
+        self.image = new
+        return hi - lo
+
+
+class CAppNode:
+    """The C node on a python-can bus (the autopilot process of `autopilot run --firmware c`)."""
+
+    def __init__(self, bus: can.BusABC, cfg: core_io.Config | None, *, lockstep: bool = True,
+                 policy: AcceptPolicy | None = None, address: int = 20, unique: int = 0x0A0001,
+                 settings_path: str | Path | None = None, lib: Path | None = None) -> None:
+        pol = policy or AcceptPolicy()
+        self.bus = bus
+        self.lockstep = lockstep
+        self.policy = pol
+        self.settings: SettingsMirror | None = None
+        nv = None
+        if settings_path is not None:
+            self.settings = SettingsMirror(settings_path)
+            nv = self.settings.image
+        self.c = CNode(lockstep=lockstep, address=address, unique=unique, accept_any=pol.any,
+                       names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib)
+        self.c.set_config(cfg)
+        self.ticks = 0
+        self.frames_in = 0
+        self.frames_out = 0
+        self.rx_malformed = 0
+        self.settings_saves = 0
+        self._nv_writes = 0
+        self._t0 = time.monotonic()
+        # the Zenoh bus's sample path (no can.Message per frame), else python-can's frame by frame
+        self._recv_packed: Callable[[float], bytes | None] | None = getattr(bus, "recv_packed", None)
+        self._send_packed: Callable[[bytes, int], None] | None = getattr(bus, "send_packed", None)
+        if getattr(bus, "filters", None) or getattr(bus, "receive_own_messages", False):
+            self._recv_packed = None  # python-can's filtering (and own frames) only on its own path
+
+    def close(self) -> None:
+        self.c.close()
+
+    def start(self) -> None:
+        """Power on: the node boots (settings, configuration, reset, its address claim) and sends."""
+        self.c.set_millis(0)
+        self._t0 = time.monotonic()
+        self.c.boot()
+        self._send()
+
+    # ---- the driver ---------------------------------------------------------------------------------
+    def _receive(self, timeout: float) -> int:
+        """Hand the node what the bus has (waiting up to `timeout` s for the first); the frames handed."""
+        n = 0
+        rp = self._recv_packed
+        c = self.c
+        if rp is not None:
+            sample = rp(timeout)
+            while sample is not None:
+                got = c.push_packed(sample)
+                if got < 0:
+                    if got == -2:
+                        raise RuntimeError("the host board's receive queue is full")
+                    self.rx_malformed += 1
+                else:
+                    n += got
+                sample = rp(0.0)
+            self.frames_in += n
+            return n
+        recv = self.bus.recv
+        msg = recv(timeout)
+        push = c.lib.host_push
+        while msg is not None:
+            if msg.is_extended_id and not (msg.is_remote_frame or msg.is_error_frame or msg.is_fd):
+                d = bytes(msg.data)
+                if push(msg.arbitration_id, len(d), d) != 0:
+                    raise RuntimeError("the host board's receive queue is full")
+                n += 1
+            msg = recv(0.0)
+        self.frames_in += n
+        return n
+
+    def _send(self) -> None:
+        c = self.c
+        sp = self._send_packed
+        if sp is not None:
+            data, k = c.take_packed()
+            if k:
+                sp(data, k)
+                self.frames_out += k
+        else:
+            frames = c.take_tx()
+            if frames:
+                send = self.bus.send
+                hold = getattr(self.bus, "hold", None)
+                flush = getattr(self.bus, "flush", None)
+                held = callable(hold) and callable(flush)
+                if held:
+                    hold()  # type: ignore[misc]
+                try:
+                    for aid, d in frames:
+                        send(can.Message(arbitration_id=aid, is_extended_id=True, data=d))
+                finally:
+                    if held:
+                        flush()  # type: ignore[misc]
+                self.frames_out += len(frames)
+        if self.settings is not None:
+            w = c.nv_writes()
+            if w != self._nv_writes:
+                self._nv_writes = w
+                if self.settings.sync(c):
+                    self.settings_saves += 1
+
+    def service(self, timeout: float = 0.0) -> int:
+        """Read what waits on the bus (up to `timeout` s for the first frame), poll the node, send what it
+        sent; the ticks it stepped."""
+        self._receive(timeout)
+        if not self.lockstep:
+            self.c.set_millis(int((time.monotonic() - self._t0) * 1000.0))
+        n = self.c.poll()
+        self._send()
+        self.ticks += n
+        return n
+
+    def run_lockstep(self, idle_timeout: float, max_ticks: int | None, stop: Callable[[], bool]) -> None:
+        """A step per System Time until `stop()`, `max_ticks` steps, or `idle_timeout` s without one (before
+        the first at least 60 s), as `AutopilotNode.run_lockstep`."""
+        last = time.monotonic()
+        while not stop():
+            n = self.service(0.01)
+            now = time.monotonic()
+            if n:
+                last = now
+                if max_ticks is not None and self.ticks >= max_ticks:
+                    break
+            elif now - last > (idle_timeout if self.ticks else max(idle_timeout, 60.0)):
+                break
+
+    def run_realtime(self, duration: float | None, stop: Callable[[], bool], ts: float) -> None:
+        """Real time: the board's timer (`ap_task_tick`) every `ts` s of the monotonic clock, deadline based
+        (the next deadline is the previous one plus ts); the node runs the tick in its next poll."""
+        t_start = time.monotonic()
+        next_t = t_start + ts
+        while not stop():
+            now = time.monotonic()
+            if duration is not None and now - t_start >= duration:
+                break
+            if now < next_t:
+                self.service(min(next_t - now, 0.05))
+                continue
+            self.c.tick()
+            self.service(0.0)
+            next_t += ts
+            if time.monotonic() > next_t:  # late: the node counts the overrun (a tick marked due twice)
+                next_t = time.monotonic() + ts
+
+    def summary(self) -> dict[str, Any]:
+        """The run's figures, under the Python node's names where it has them (`AutopilotNode.summary`)."""
+        cnt = self.c.counters()
+        out = self.c.outputs()
+        hal = {k: v for k, v in cnt.items() if not k.startswith(("n2k.", "node.", "accepted.", "ignored."))}
+        res: dict[str, Any] = {
+            "firmware": "c",
+            "ticks": self.ticks,
+            "core": "c",
+            "clock": "lockstep" if self.lockstep else "realtime",
+            "address": self.c.address,
+            "time_frames": cnt.get("node.time_frames", 0),
+            "settings_saves": self.settings_saves,
+            "hal": {"dropped_total": sum(hal.values()), "dropped": {k: v for k, v in hal.items() if v}},
+            "n2k": {k[4:]: v for k, v in cnt.items() if k.startswith("n2k.")},
+            "frames_in": self.frames_in,
+            "frames_out": self.frames_out,
+            "rx_malformed": self.rx_malformed,
+            "accept_from": self.policy.describe(),
+        }
+        res.update(out)
+        return res
