@@ -5,6 +5,7 @@ the NMEA 2000 bus load of the default wiring at real time.
                                              [--json]
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
     .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
+    .venv/bin/python bench/bench_lockstep.py --only firmware [--pairs 3]   # the Python node vs the C node
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
    and NMEA taps off): the lean in-process bus (`inproc`, default) side by side with python-can's
@@ -22,6 +23,9 @@ the NMEA 2000 bus load of the default wiring at real time.
    in both processes) and on the new one (the compiled frame path `bus.native` and the compiled plant
    step), alternating, each run a child process; ticks/s as a share of the transport alone measured in
    the same child.
+5. `--only firmware` (issue 17): item 2 (all-NMEA 2000) with the autopilot process as the Python node and
+   as the C node (`autopilot run --firmware c`: firmware/c/app on the host board through ctypes), with the
+   transport alone, in rounds of the three; each share against the transport of its round.
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -91,7 +95,8 @@ def transport_baseline(ticks: int) -> dict[str, float]:
             "rtt_us_p99": r["rtt"]["p99_us"]}
 
 
-def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, float]:
+def zenoh_two_process(ticks: int, wiring: str, batch: bool = True, firmware: str = "python",
+                      profile: str | None = None) -> dict[str, float]:
     from bus.transports.can_spec import open_can
     from bus.transports.nmea_ports import open_line_port
     from bus.transports.zenoh_bus import BATCH_ENV
@@ -104,7 +109,8 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, 
     bus = open_can(can_spec, batch=batch)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
-        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec,
+        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec,
+         "--nmea", nmea_spec if firmware == "python" else "none", "--firmware", firmware,
          "--heading-from", wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized",
          "--idle-timeout", "3",
          "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -128,6 +134,12 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, 
             node.lockstep_tick()
         missed0 = node.counters["missed_ticks"]
         rtt = []
+        prof = None
+        if profile:
+            import cProfile
+
+            prof = cProfile.Profile()
+            prof.enable()
         c0, ac0 = time.process_time(), _proc_cpu(ap.pid)
         t0 = time.perf_counter()
         for _ in range(ticks):
@@ -135,6 +147,9 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True) -> dict[str, 
             node.lockstep_tick()
             rtt.append(time.perf_counter() - a)
         dt = time.perf_counter() - t0
+        if prof is not None and profile:
+            prof.disable()
+            prof.dump_stats(profile)
         cpu_plant, cpu_ap = time.process_time() - c0, _proc_cpu(ap.pid) - ac0
         missed = node.counters["missed_ticks"] - missed0
     finally:
@@ -227,19 +242,65 @@ def paths(ticks: int, pairs: int, as_json: bool) -> int:
     return 0
 
 
+def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None) -> int:
+    """The autopilot process as the Python node and as the C node (`autopilot run --firmware c`), all-NMEA
+    2000 wiring, beside the transport alone: `pairs` rounds of (transport, Python, C), each share taken
+    against the transport of its own round."""
+    rows: dict[str, list[dict[str, float]]] = {"transport": [], "python": [], "c": []}
+    for k in range(max(1, pairs)):
+        rows["transport"].append(transport_baseline(ticks))
+        for fw in ("python", "c"):
+            prof = f"{profile}.{fw}.{k}" if profile else None
+            rows[fw].append(zenoh_two_process(ticks, "n2k", True, fw, prof))
+    base = [r["ticks_per_s"] for r in rows["transport"]]
+    summary: dict[str, dict[str, float]] = {
+        "transport": {"ticks_per_s": statistics.median(base), "min": min(base), "max": max(base)}}
+    for fw in ("python", "c"):
+        t = [r["ticks_per_s"] for r in rows[fw]]
+        summary[fw] = {
+            "ticks_per_s": statistics.median(t), "min": min(t), "max": max(t),
+            "of_transport": statistics.median(a / b for a, b in zip(t, base, strict=True)),
+            "cpu_us_per_tick_plant": statistics.median(r["cpu_us_per_tick_plant"] for r in rows[fw]),
+            "cpu_us_per_tick_autopilot": statistics.median(r["cpu_us_per_tick_autopilot"] for r in rows[fw]),
+            "tick_us_median": statistics.median(r["tick_us_median"] for r in rows[fw]),
+            "missed_ticks": sum(r["missed_ticks"] for r in rows[fw])}
+    if as_json:
+        print(json.dumps({"firmware": summary, "rounds": max(1, pairs), "ticks": ticks,
+                          "loadavg_1min": os.getloadavg()[0]}))
+        return 0
+    tr = summary["transport"]
+    print(f"two processes over Zenoh, all-NMEA 2000, {max(1, pairs)} rounds of {ticks} ticks (the transport "
+          f"alone, the Python node, the C node in each round); load average {os.getloadavg()[0]:.1f}")
+    print(f"  the transport alone: {tr['ticks_per_s']:6.0f} ticks/s median ({tr['min']:.0f}-{tr['max']:.0f})")
+    for fw, label in (("python", "autopilot = Python node"), ("c", "autopilot = C node (--firmware c)")):
+        r = summary[fw]
+        print(f"  {label:34s}: {r['ticks_per_s']:6.0f} ticks/s median ({r['min']:.0f}-{r['max']:.0f}) = "
+              f"{100 * r['of_transport']:.0f} % of the transport alone; tick median "
+              f"{r['tick_us_median']:.0f} us; "
+              f"CPU per tick: plant {r['cpu_us_per_tick_plant']:.0f} us, autopilot "
+              f"{r['cpu_us_per_tick_autopilot']:.0f} us; missed {r['missed_ticks']:.0f}")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--zenoh-ticks", type=int, default=3000)
     ap.add_argument("--pairs", type=int, default=3, help="two-process runs of each kind, alternating")
     ap.add_argument("--realtime", type=float, default=20.0)
-    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths"))
+    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths", "firmware"),
+                    help="firmware: the autopilot process as the Python node and as the C node (`autopilot "
+                         "run --firmware c`), all-NMEA 2000, beside the transport alone, --pairs rounds")
+    ap.add_argument("--profile", metavar="PREFIX", help=argparse.SUPPRESS)  # cProfile of the plant side
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--batched-only", action="store_true", help=argparse.SUPPRESS)  # a child of --only paths
     a = ap.parse_args()
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
     if a.only == "paths":
         return paths(a.zenoh_ticks, a.pairs, a.json)
+    if a.only == "firmware":
+        return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile)
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):

@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_tick.py                    # main as today's path, 4 rounds of 3000 ticks
     .venv/bin/python bench/bench_tick.py --baseline REV --rounds 6 --ticks 5000
     .venv/bin/python bench/bench_tick.py --pure             # also this checkout's pure-Python path
+    .venv/bin/python bench/bench_tick.py --c-node           # also all-NMEA 2000: Python node vs C node
 
 Each path is a child process (the tree of `--baseline`, with its compiled frame path built as
 `scripts/setup` builds it, run by this virtualenv's Python; then this checkout), alternating, `--rounds`
@@ -10,7 +11,9 @@ times. In each: the crossing's rig (container ship, NMEA 0183 heading and speed,
 the run folder's gz logs) engaged and turning; the CPU per tick (`stand.tick()` + `snapshot()`) as the best
 of five chunks (the machine is shared: the least disturbed chunk is the closest to the code's own cost).
 A whole crossing's CPU varies by a third from run to run on a loaded machine (`bench_crossing.py`); this
-is the steadier figure for a change of the tick's cost.
+is the steadier figure for a change of the tick's cost. `--c-node` adds the same rig on the all-NMEA 2000
+wiring twice, with the Python node and with the C node (`StandConfig.autopilot = "c"`: firmware/c/app in
+process through ctypes) as the autopilot.
 """
 
 from __future__ import annotations
@@ -29,8 +32,10 @@ CHILD = r"""
 import json, math, sys, tempfile, time
 from stand.rig import Stand, StandConfig
 n = int(sys.argv[1])
+extra = json.loads(sys.argv[2]) if len(sys.argv) > 2 else {}
 with tempfile.TemporaryDirectory() as d:
-    s = Stand(StandConfig(plant="container", run_dir=d, speed=7.0, heading=1.5, lat=38.0, lon=5.0, sea=4))
+    s = Stand(StandConfig(plant="container", run_dir=d, speed=7.0, heading=1.5, lat=38.0, lon=5.0, sea=4,
+                          **extra))
     s.panel.engage()
     for _ in range(10):
         s.tick()
@@ -49,7 +54,7 @@ print(json.dumps({"us": best * 1e6, "compiled": not p.__file__.endswith(".py")})
 """
 
 
-def child(tree: Path | None, ticks: int, pure: bool) -> dict[str, float]:
+def child(tree: Path | None, ticks: int, pure: bool, extra: dict[str, str] | None = None) -> dict[str, float]:
     env = dict(os.environ)
     env.pop("STAND_PURE_PYTHON", None)
     if pure:
@@ -57,8 +62,8 @@ def child(tree: Path | None, ticks: int, pure: bool) -> dict[str, float]:
     if tree is not None:
         env["PYTHONPATH"] = str(tree)
     cwd = str(tree or sbs.ROOT)
-    out = subprocess.run([sys.executable, "-c", CHILD, str(ticks)], cwd=cwd, env=env, capture_output=True,
-                         text=True, check=True)
+    argv = [sys.executable, "-c", CHILD, str(ticks)] + ([json.dumps(extra)] if extra else [])
+    out = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
 
 
@@ -68,19 +73,25 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--ticks", type=int, default=3000)
     ap.add_argument("--pure", action="store_true", help="also this checkout's pure-Python path")
+    ap.add_argument("--c-node", action="store_true",
+                    help="also this checkout on the all-NMEA 2000 wiring with the Python node and the C node")
     args = ap.parse_args()
     if args.rounds < 1 or args.ticks < 50:
         ap.error("--rounds >= 1, --ticks >= 50")
     tree = sbs.checkout(args.baseline)
-    ways: list[tuple[str, Path | None, bool]] = [("today", tree, False), ("new", None, False)]
+    ways: list[tuple[str, Path | None, bool, dict[str, str]]] = [("today", tree, False, {}),
+                                                                 ("new", None, False, {})]
     if args.pure:
-        ways.append(("new-pure", None, True))
+        ways.append(("new-pure", None, True, {}))
+    if args.c_node:
+        ways += [("n2k-py", None, False, {"wiring": "n2k"}),
+                 ("n2k-c", None, False, {"wiring": "n2k", "autopilot": "c"})]
     print(f"CPU per stand tick, today = {args.baseline}, {args.rounds} alternating rounds of {args.ticks} "
           f"ticks, load {sbs.load_average()}")
     got: dict[str, list[float]] = {w[0]: [] for w in ways}
     for _ in range(args.rounds):
-        for label, t, pure in ways:
-            got[label].append(child(t, args.ticks, pure)["us"])
+        for label, t, pure, extra in ways:
+            got[label].append(child(t, args.ticks, pure, extra)["us"])
     today = statistics.median(got["today"])
     for label, xs in got.items():
         med = statistics.median(xs)

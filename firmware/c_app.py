@@ -26,6 +26,7 @@ it is the board's CAN driver.
 
 from __future__ import annotations
 
+import ctypes
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -36,7 +37,7 @@ import can
 from bus.cli_common import UsageError
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
-from firmware.hal.c_node import CNode, build
+from firmware.hal.c_node import RX_FN, TX_FN, CNode, build
 from firmware.settings import SLOT_SIZE
 
 #: what `autopilot run --firmware` takes: the Python node (`firmware/node.py`, the default) or the C node
@@ -75,6 +76,15 @@ def check_supported(heading_from: str, speed_from: str, policy: AcceptPolicy, nm
         raise UsageError(f"--firmware c: at most {ACCEPT_MAX} --accept-from names and {ACCEPT_MAX} addresses")
 
 
+def defaults_image() -> bytes:
+    """A settings store holding the defaults (`firmware.settings.DEFAULTS`) in one valid slot."""
+    from firmware.settings import DEFAULTS, MemEeprom, SettingsStore
+
+    ram = MemEeprom()
+    SettingsStore(ram).save(DEFAULTS)
+    return bytes(ram.data)
+
+
 class SettingsMirror:
     """The node's non-volatile store mirrored to a settings file (`firmware.settings.FileEeprom`'s image)."""
 
@@ -102,31 +112,47 @@ class CAppNode:
 
     def __init__(self, bus: can.BusABC, cfg: core_io.Config | None, *, lockstep: bool = True,
                  policy: AcceptPolicy | None = None, address: int = 20, unique: int = 0x0A0001,
-                 settings_path: str | Path | None = None, lib: Path | None = None) -> None:
+                 settings_path: str | Path | None = None, lib: Path | None = None,
+                 clock: Callable[[], float] | None = None, board_clock: bool = False,
+                 direct: bool = False) -> None:
         pol = policy or AcceptPolicy()
         self.bus = bus
         self.lockstep = lockstep
         self.policy = pol
         self.settings: SettingsMirror | None = None
-        nv = None
         if settings_path is not None:
             self.settings = SettingsMirror(settings_path)
             nv = self.settings.image
+        else:  # no store: the defaults, as the Python node without --settings (no settings alarm)
+            nv = defaults_image()
         self.c = CNode(lockstep=lockstep, address=address, unique=unique, accept_any=pol.any,
                        names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib)
         self.c.set_config(cfg)
+        #: lockstep on `clock` (the stand's simulated clock, as its in-process Python node), not System Time
+        self.board_clock = bool(board_clock and lockstep and clock is not None)
+        if self.board_clock:
+            self.c.use_clock(True)
         self.ticks = 0
         self.frames_in = 0
         self.frames_out = 0
         self.rx_malformed = 0
         self.settings_saves = 0
         self._nv_writes = 0
-        self._t0 = time.monotonic()
+        #: real time: the board's milliseconds from this clock (s; default the monotonic clock)
+        self.clock: Callable[[], float] = clock if clock is not None else time.monotonic
+        self._t0 = self.clock()
         # the Zenoh bus's sample path (no can.Message per frame), else python-can's frame by frame
         self._recv_packed: Callable[[float], bytes | None] | None = getattr(bus, "recv_packed", None)
         self._send_packed: Callable[[bytes, int], None] | None = getattr(bus, "send_packed", None)
         if getattr(bus, "filters", None) or getattr(bus, "receive_own_messages", False):
             self._recv_packed = None  # python-can's filtering (and own frames) only on its own path
+        #: `direct`: this side is the board's CAN driver, called by the node as it reads and writes (the
+        #: Python node's order of bus operations: the stand in process, whose fault injector draws a random
+        #: number per frame), instead of frames handed in before a poll and taken after it
+        self.direct = direct
+        self._io_error: BaseException | None = None
+        if direct:
+            self.c.set_io(RX_FN(self._rx_cb), TX_FN(self._tx_cb))
 
     def close(self) -> None:
         self.c.close()
@@ -134,11 +160,46 @@ class CAppNode:
     def start(self) -> None:
         """Power on: the node boots (settings, configuration, reset, its address claim) and sends."""
         self.c.set_millis(0)
-        self._t0 = time.monotonic()
+        self._t0 = self.clock()
+        if self.board_clock:
+            self.c.set_now(self._t0)
         self.c.boot()
+        if self._io_error is not None:
+            exc, self._io_error = self._io_error, None
+            raise exc
         self._send()
 
     # ---- the driver ---------------------------------------------------------------------------------
+    def _rx_cb(self, fp: Any) -> int:
+        try:
+            recv = self.bus.recv
+            while True:
+                m = recv(0.0)
+                if m is None:
+                    return 0
+                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                    break
+            d = bytes(m.data)
+            f = fp.contents
+            f.id = m.arbitration_id
+            f.len = len(d)
+            ctypes.memmove(f.data, d, len(d))
+            self.frames_in += 1
+            return 1
+        except BaseException as exc:  # never through C: raised again after the poll
+            self._io_error = exc
+            return 0
+
+    def _tx_cb(self, fp: Any) -> int:
+        try:
+            f = fp.contents
+            self.bus.send(can.Message(arbitration_id=f.id, is_extended_id=True, data=bytes(f.data[:f.len])))
+            self.frames_out += 1
+            return 0
+        except BaseException as exc:
+            self._io_error = exc
+            return -1
+
     def _receive(self, timeout: float) -> int:
         """Hand the node what the bus has (waiting up to `timeout` s for the first); the frames handed."""
         n = 0
@@ -204,13 +265,31 @@ class CAppNode:
     def service(self, timeout: float = 0.0) -> int:
         """Read what waits on the bus (up to `timeout` s for the first frame), poll the node, send what it
         sent; the ticks it stepped."""
-        self._receive(timeout)
-        if not self.lockstep:
-            self.c.set_millis(int((time.monotonic() - self._t0) * 1000.0))
+        if self.direct:
+            if timeout > 0:  # wait for the first frame, which then waits in the board's queue
+                m = self.bus.recv(timeout)
+                if m is not None and m.is_extended_id and not (m.is_remote_frame or m.is_error_frame
+                                                               or m.is_fd):
+                    self.c.push([(m.arbitration_id, bytes(m.data))])
+                    self.frames_in += 1
+        else:
+            self._receive(timeout)
+        if self.board_clock:
+            self.c.set_now(self.clock())
+        elif not self.lockstep:
+            self.c.set_millis(int((self.clock() - self._t0) * 1000.0))
         n = self.c.poll()
+        if self._io_error is not None:
+            exc, self._io_error = self._io_error, None
+            raise exc
         self._send()
         self.ticks += n
         return n
+
+    def step(self) -> None:
+        """Real time: the board's timer fires (`ap_task_tick`) and the node runs the tick at once."""
+        self.c.tick()
+        self.service(0.0)
 
     def run_lockstep(self, idle_timeout: float, max_ticks: int | None, stop: Callable[[], bool]) -> None:
         """A step per System Time until `stop()`, `max_ticks` steps, or `idle_timeout` s without one (before

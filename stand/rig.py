@@ -49,7 +49,7 @@ from bus.logfiles import LOGS_GZ
 from bus.n2k import ids
 from bus.observed import ObservedBus
 from bus.transports.nmea_ports import open_line_port
-from firmware.c_core import CORES, resolve
+from firmware.c_core import CORES, Resolved, resolve
 from firmware.core import io as core_io
 from firmware.core.autopilot import step as core_step
 from firmware.hal.accept import AcceptPolicy
@@ -221,7 +221,9 @@ class Stand:
         if cfg.autopilot == "c":
             _c_node_config(cfg)
         resolved = resolve(cfg.core)  # CoreUnavailable: an explicit `c` that cannot build
-        self.core_build: str = resolved.build  # c | python | twin
+        self.core_build: str = resolved.build  # c | python | twin (c-node: the C node's own core)
+        if cfg.autopilot == "c":
+            self.core_build, resolved = "c-node", Resolved("c-node")
         self.core_notice: str | None = resolved.notice  # the default fell back to the Python core: why
         self.config = cfg
         self.lockstep = cfg.clock == "lockstep"
@@ -240,6 +242,8 @@ class Stand:
         self.tap = Tap(self.run_dir, self.clock, logs=cfg.logs, every=cfg.log_every)
         src = "n2k" if cfg.wiring == "n2k" else "n0183"
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
+        if cfg.core_hook is not None and cfg.autopilot == "c":
+            raise StandError("core_hook needs the Python node (the C node steps its own core)")
         if cfg.core_hook is not None and not self.embedded:
             raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
         if (cfg.nav_port or cfg.gnss_port) and not self.embedded:
@@ -267,11 +271,15 @@ class Stand:
                     self._raw[role] = raw
                 self.buses[role] = _tapped(raw, self.clock, cfg.seed * 7 + len(self.buses), self.tap)
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
-            a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             self._hub = hub
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
-            a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
-            self._ports = [p_sens, a_sens, p_panel, a_panel]
+            if cfg.autopilot == "c":  # the C node has no NMEA 0183 port: nobody reads the plant's sentences
+                self._ports = [p_sens, p_panel]
+                a_sens = a_panel = None
+            else:
+                a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
+                a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
+                self._ports = [p_sens, a_sens, p_panel, a_panel]
             if cfg.gnss_port:
                 gnss = _TappedPort(open_line_port(cfg.gnss_port), self.tap)
                 self._ports.append(gnss)
@@ -289,9 +297,14 @@ class Stand:
             bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
             self._bank = bank
             self.core_config: core_io.Config | None
-            self.core_config, core_args = self._core(stored, boot_alarms)
-            policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}", f"port:{a_panel.name}"])
-            ap_ports: list[Any] = [a_sens, a_panel]
+            core_args: dict[str, Any]
+            if cfg.autopilot == "c":  # the C node: the bank's configuration as its blob (`firmware.c_app`)
+                self.core_config, core_args = build_config(bank, cfg.beta, cfg.ts, stored), {}
+            else:
+                self.core_config, core_args = self._core(stored, boot_alarms)
+            policy = AcceptPolicy.parse([f"name:0x{_panel_name():016X}"] +
+                                        ([f"port:{a_panel.name}"] if a_panel is not None else []))
+            ap_ports: list[Any] = [a_sens, a_panel] if a_panel is not None else []
             if cfg.plotter_route is not None and cfg.plotter_via != "n2k":
                 # the plotter's NMEA 0183 output to the autopilot's third port (`_add_plotter`)
                 self._plotter_port = _TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap)
@@ -303,9 +316,13 @@ class Stand:
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=ap_ports, clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
-            self.autopilot: AutopilotNode | None = AutopilotNode(
-                cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args,
-                **core_args)
+            self.autopilot: Any
+            if cfg.autopilot == "c":
+                self.autopilot = self._c_node()
+            else:
+                self.autopilot = AutopilotNode(
+                    cfg=self.core_config, boot_alarms=boot_alarms, settings=settings, **self._ap_args,
+                    **core_args)
             self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value, port=p_panel,
                                      via=cfg.panel_via)
             self.plant_node = PlantNode(self.plant, self.buses["plant"], p_sens, clock=self.clock, ts=cfg.ts,
@@ -358,6 +375,24 @@ class Stand:
         self.plotter = ChartPlotter(self.buses["plotter"], self.clock, cfg.plotter_route or [],
                                     port=getattr(self, "_plotter_port", None), via=cfg.plotter_via, **kw)
         self.plotter.start()
+
+    # ---- the C node in process ----------------------------------------------------------------------------
+    def _c_node(self) -> Any:
+        """The C node (firmware/c/app on the host board, `firmware.c_app.CAppNode`) on the autopilot's handle
+        of the in-process bus: every frame it receives handed to it, every frame it sends put on the bus (it
+        encodes and decodes them itself); the bank's configuration as its blob, the run's settings file as
+        its store; a fresh static RAM (a power-on) each time it is built."""
+        from firmware.c_app import CAppNode, CAppUnavailable, load_lib
+
+        try:
+            lib = load_lib()
+        except CAppUnavailable as exc:
+            raise StandError(str(exc)) from None
+        a = self._ap_args
+        pol = AcceptPolicy.parse([f"name:0x{_panel_name():016X}"])
+        return CAppNode(a["can_bus"], self.core_config, lockstep=self.lockstep, policy=pol,
+                        settings_path=self.config.settings_file, lib=lib, clock=self.clock, board_clock=True,
+                        direct=True)
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
     def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
@@ -614,9 +649,14 @@ class Stand:
             stored = settings.settings
         else:
             from firmware.settings import DEFAULTS as stored
-        self.core_config, core_args = self._core(stored, boot_alarms)
-        self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
-                                       **self._ap_args, **core_args)
+        if self.config.autopilot == "c":  # a power-on: a fresh copy of the library, its settings reloaded
+            self.autopilot.close()
+            self.core_config = build_config(self._bank, self.config.beta, self.config.ts, stored)
+            self.autopilot = self._c_node()
+        else:
+            self.core_config, core_args = self._core(stored, boot_alarms)
+            self.autopilot = AutopilotNode(cfg=self.core_config, boot_alarms=boot_alarms, settings=settings,
+                                           **self._ap_args, **core_args)
         self.autopilot.start()
         self.restarts = getattr(self, "restarts", 0) + 1
 
@@ -673,6 +713,8 @@ class Stand:
                 except ValueError:
                     summary = None
         self._procs.clear()
+        if self.config.autopilot == "c" and self.autopilot is not None:
+            self.autopilot.close()  # the C node's private copy of its library
         self.tap.close()
         self.plant_node.close()
         for port in self._ports:
@@ -725,8 +767,6 @@ def _c_node_config(cfg: StandConfig) -> None:
     """The stand's settings for the C node (`autopilot = "c"`: firmware/c/app on the host board): the
     all-NMEA 2000 wiring and panel (it has no NMEA 0183 port), its own C build of the integer core; any bank
     (its configuration reaches the node as a blob, `firmware.c_app`)."""
-    if cfg.can.split(":")[0] in ("inproc", "virtual"):
-        cfg.can = "zenoh:tcp/127.0.0.1:0"  # its process on Zenoh, on a port the system picks
     if cfg.wiring != "n2k":
         raise StandError("the C node has no NMEA 0183 port: it needs the all-NMEA 2000 wiring "
                          "([bus] wiring = \"n2k\")")

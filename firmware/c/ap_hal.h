@@ -96,9 +96,13 @@ typedef struct {
        a board may give another (the host board: a bank's configuration built by firmware/design, loaded
        as a blob by `autopilot run --firmware c`) */
     const ap_config_t *config;
+    /* lockstep: 0 (every target board) = the application's clock is the System Time's seconds; else the
+       board's clock in seconds, read at boot and before each poll (the host board in a stand's process:
+       the stand's simulated clock, as the in-process Python node's; firmware/c_app.py) */
+    double (*clock_s)(void);
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
- * 0x0A0001, accept nothing, config 0: the generated table). */
+ * 0x0A0001, accept nothing, config 0: the generated table, clock_s 0: the System Time's clock). */
 void ap_hal_params(ap_app_params_t *p);
 
 /* ---- supplied by the application, called by the HAL ---- */

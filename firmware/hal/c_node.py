@@ -56,6 +56,11 @@ class _CanFrame(ctypes.Structure):
     _fields_ = [("id", ctypes.c_uint32), ("len", ctypes.c_uint8), ("data", ctypes.c_uint8 * 8)]
 
 
+#: the host board's CAN driver callbacks (`host_set_io`)
+RX_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(_CanFrame))
+TX_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(_CanFrame))
+
+
 class CNode:
     """The C node on the host test board (a private copy of the library: its own static RAM)."""
 
@@ -88,6 +93,9 @@ class CNode:
         lib_.host_push_packed.restype = ctypes.c_int
         lib_.host_take_packed.argtypes = [ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p]
         lib_.host_take_packed.restype = ctypes.c_uint
+        lib_.host_set_now.argtypes = [ctypes.c_double]
+        lib_.host_set_now.restype = None
+        lib_.host_use_clock.argtypes = [ctypes.c_int]
         lib_.host_set_config.argtypes = [ctypes.c_char_p, ctypes.c_uint]
         lib_.host_set_config.restype = ctypes.c_int
         self._txbuf = ctypes.create_string_buffer(_TX_BUF)
@@ -182,6 +190,19 @@ class CNode:
     def tear_next_write(self, keep: int) -> None:
         """The next settings write keeps only its first `keep` bytes (a power cut mid-write)."""
         self.lib.host_nv_tear(ctypes.c_int(keep))
+
+    def set_io(self, rx: Any, tx: Any) -> None:
+        """This side as the board's CAN driver (`RX_FN` / `TX_FN` callbacks, kept here), or None, None."""
+        self._io = (rx, tx)  # the callbacks must outlive every call into the node
+        self.lib.host_set_io(rx, tx)
+
+    def use_clock(self, on: bool = True) -> None:
+        """Lockstep on this side's clock (`set_now`, s) from the next boot instead of the System Time's (the
+        Python node given a `clock`, as the stand's in-process node is)."""
+        self.lib.host_use_clock(1 if on else 0)
+
+    def set_now(self, t: float) -> None:
+        self.lib.host_set_now(t)
 
     def set_millis(self, ms: int) -> None:
         self.lib.host_set_millis(ctypes.c_uint32(ms & 0xFFFFFFFF))

@@ -17,7 +17,7 @@ from bus.logfiles import parse_candump, read_log_text
 from firmware.c.equivalence import py_values
 from firmware.hal.c_node import CNode, build
 from firmware.node import build_config
-from firmware.settings import DEFAULTS, FileEeprom, SettingsStore
+from firmware.settings import DEFAULTS, FileEeprom, MemEeprom, SettingsStore
 
 pytestmark = pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None,
                                 reason="needs make and gcc (the C node's host library)")
@@ -35,17 +35,8 @@ def lib() -> Path:
 
 
 def _nv(settings) -> bytes:
-    class Mem:
-        data = bytearray(b"\xff" * 128)
-
-        def read(self, off: int, n: int) -> bytes:
-            return bytes(self.data[off:off + n])
-
-        def write(self, off: int, d: bytes) -> None:
-            self.data[off:off + len(d)] = d
-
-    m = Mem()
-    SettingsStore(m).save(settings)  # type: ignore[arg-type]
+    m = MemEeprom()
+    SettingsStore(m).save(settings)
     return bytes(m.data)
 
 

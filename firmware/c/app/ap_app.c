@@ -141,6 +141,7 @@ void ap_app_boot(void)
         params.accept_addrs[i] = 0u;
     }
     params.config = 0;
+    params.clock_s = 0;
     ap_hal_params(&params);
     if (params.n_accept_names > AP_ACCEPT_MAX) {
         params.n_accept_names = AP_ACCEPT_MAX;
@@ -158,7 +159,7 @@ void ap_app_boot(void)
            ((uint64_t)AP_NAME_INDUSTRY << 60) | (1ull << 63);
     ap_n2k_init(name, params.preferred_address);
     if (params.lockstep) {
-        ap_now = 0.0;
+        ap_now = params.clock_s != 0 ? params.clock_s() : 0.0;
     } else {
         ms_last = ap_hal_millis();
         ms_total = 0u;
@@ -334,6 +335,8 @@ int ap_app_poll(void)
     int steps = 0;
     if (!params.lockstep) {
         realtime_clock();
+    } else if (params.clock_s != 0) {
+        ap_now = params.clock_s();
     }
     ap_n2k_tick();
     while (n < MAX_FRAMES_PER_POLL) {
@@ -387,7 +390,9 @@ int ap_app_poll(void)
                 CNT(time_superseded);
                 continue;
             }
-            ap_now = t;
+            if (params.clock_s == 0) {
+                ap_now = t;
+            }
             t_stepped = t;
             step();
             steps++;

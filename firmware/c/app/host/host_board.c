@@ -23,6 +23,13 @@ static uint32_t millis;
 static ap_app_params_t host_params;
 static int timer_period = -1;
 static ap_config_t host_config; /* the bank's configuration given by the harness (host_set_config) */
+static double host_now;         /* the harness's clock, s (host_set_clock: lockstep on the board's clock) */
+static double host_clock(void) { return host_now; }
+/* the harness's own CAN driver (host_set_io): frames taken from its bus and put on it as the node asks */
+typedef int (*host_rx_fn)(ap_can_frame_t *frame);
+typedef int (*host_tx_fn)(const ap_can_frame_t *frame);
+static host_rx_fn rx_fn;
+static host_tx_fn tx_fn;
 
 /* ---- the harness's side ---- */
 void host_reset(void)
@@ -36,6 +43,10 @@ void host_reset(void)
     host_params.preferred_address = 20u;
     host_params.unique_number = 0x0A0001u;
     host_params.config = 0;
+    host_params.clock_s = 0;
+    host_now = 0.0;
+    rx_fn = 0;
+    tx_fn = 0;
     memset(&host_config, 0, sizeof host_config);
     memset(nv, 0xFF, sizeof nv);
 }
@@ -55,6 +66,19 @@ int host_set_config(const uint8_t *blob, unsigned n)
     memcpy(&host_config, blob, sizeof host_config);
     host_params.config = &host_config;
     return 0;
+}
+/* Lockstep on the harness's clock (ap_app_params_t.clock_s) from the next boot: on = 1; host_set_now sets it. */
+void host_use_clock(int on) { host_params.clock_s = on ? host_clock : 0; }
+void host_set_now(double t) { host_now = t; }
+/* The harness as the CAN driver: ap_hal_can_receive asks rx (after the queue of host_push is empty: 1 and
+ * the frame, or 0 when its bus has nothing), ap_hal_can_send hands each frame to tx at once (0 sent). So the
+ * node's reads and writes reach the harness's bus in the order the node makes them, as the Python node's
+ * do (a fault injector that draws a random number per frame sees the same sequence). 0, 0: the queue and
+ * the log again. */
+void host_set_io(host_rx_fn rx, host_tx_fn tx)
+{
+    rx_fn = rx;
+    tx_fn = tx;
 }
 unsigned host_config_size(void) { return (unsigned)sizeof(ap_config_t); }
 const ap_config_t *host_config_in_use(void) { return ap_app_config(); }
@@ -173,6 +197,9 @@ uint8_t host_address(void) { return ap_app_address(); }
 int ap_hal_can_init(void) { return 0; }
 int ap_hal_can_send(const ap_can_frame_t *frame)
 {
+    if (tx_fn != 0) {
+        return tx_fn(frame);
+    }
     if (tx_n >= TXQ) {
         tx_dropped++;
         return -1;
@@ -183,7 +210,7 @@ int ap_hal_can_send(const ap_can_frame_t *frame)
 int ap_hal_can_receive(ap_can_frame_t *frame)
 {
     if (rx_n == 0u) {
-        return 0;
+        return rx_fn != 0 ? (rx_fn(frame) > 0 ? 1 : 0) : 0;
     }
     *frame = rxq[rx_head];
     rx_head = (rx_head + 1u) % RXQ;
