@@ -45,6 +45,13 @@ int ap_hal_can_send(const ap_can_frame_t *frame);
  * the receive interrupt feeds a ring buffer that this drains). */
 int ap_hal_can_receive(ap_can_frame_t *frame);
 
+/* ---- NMEA 0183 in (a second UART: the heading and speed sensors' line) ---- */
+
+/* Take one received line (up to its LF; at most max bytes kept, the rest of a longer line dropped by the
+ * board) into buf; never blocks. Its length (CR LF included or not), 0 when no whole line is waiting. A
+ * board without the port returns 0. */
+unsigned ap_hal_n0183_read(char *buf, unsigned max);
+
 /* ---- the task timer ---- */
 
 /* Start a periodic interrupt every period_ms (cfg.ts_ms, 100 ms for the default bank) that calls
@@ -91,6 +98,9 @@ typedef struct {
     uint64_t accept_names[AP_ACCEPT_MAX];  /* by 64-bit NAME (looked up in the claims seen) */
     uint8_t n_accept_addrs;      /* 0..AP_ACCEPT_MAX */
     uint8_t accept_addrs[AP_ACCEPT_MAX];   /* by source address 0..251 */
+    uint8_t n0183_sensors;       /* 1: heading, rate of turn and speed from NMEA 0183 (ap_hal_n0183_read;
+                                    the Python node's --heading-from n0183 --speed-from n0183: 127250,
+                                    127251 and 128259 then ignored); 0: all NMEA 2000 (the default) */
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
  * 0x0A0001, accept nothing). */

@@ -60,7 +60,7 @@ class CNode:
 
     def __init__(self, *, lockstep: bool = True, address: int = 20, unique: int = 0x0A0001,
                  accept_any: bool = False, names: Sequence[int] = (), addrs: Sequence[int] = (),
-                 nv: bytes | None = None, lib: Path | None = None) -> None:
+                 nv: bytes | None = None, lib: Path | None = None, n0183: bool = False) -> None:
         src = lib if lib is not None else LIB
         self._dir = tempfile.mkdtemp(prefix="apapp-")
         path = os.path.join(self._dir, "libapapp.so")
@@ -79,6 +79,9 @@ class CNode:
                              ctypes.c_uint32(unique), ctypes.c_uint8(1 if accept_any else 0),
                              ctypes.c_uint8(min(4, len(names))), n_names, ctypes.c_uint8(min(4, len(addrs))),
                              n_addrs)
+        if n0183:  # heading and speed from the NMEA 0183 port (the host board's line queue)
+            lib_.host_set_n0183(ctypes.c_uint8(1))
+        lib_.host_push_line.argtypes = [ctypes.c_char_p, ctypes.c_uint]
         if nv is not None:
             self.set_nv(nv)
         self._names = [lib_.host_counter_name(i).decode() for i in range(lib_.host_counter_count())]
@@ -106,8 +109,15 @@ class CNode:
     def boot(self) -> None:
         self.lib.ap_app_boot()
 
-    def push(self, frames: Iterable[Frame]) -> None:
-        for aid, data in frames:
+    def push(self, frames: Iterable[Frame | str]) -> None:
+        """Frames onto the CAN queue; a str is an NMEA 0183 line for the second UART."""
+        for item in frames:
+            if isinstance(item, str):
+                b = item.encode("latin-1", "replace")
+                if self.lib.host_push_line(b, len(b)) != 0:
+                    raise RuntimeError("the host board's line queue is full")
+                continue
+            aid, data = item
             if self.lib.host_push(aid, len(data), bytes(data)) != 0:
                 raise RuntimeError("the host board's receive queue is full")
 
@@ -150,13 +160,35 @@ class _QueueBus:
         return self.inbox.popleft() if self.inbox else None
 
 
+class _LineQueue:
+    """What `AutopilotNode` needs of an NMEA 0183 port: lines handed in, lines written kept."""
+
+    name = "local:sensors"
+
+    def __init__(self) -> None:
+        self.inbox: list[str] = []
+        self.written: list[str] = []
+
+    def read_lines(self) -> list[str]:
+        out, self.inbox = self.inbox, []
+        return out
+
+    def wait_lines(self, timeout: float) -> list[str]:
+        return self.read_lines()
+
+    def write_line(self, line: str) -> None:
+        self.written.append(line)
+
+
 class PyNode:
     """The Python node as `autopilot run --heading-from n2k --speed-from n2k` builds it (the paper bank at
-    0.1 s, the settings from `nv`), on a queue bus."""
+    0.1 s, the settings from `nv`), on a queue bus; `n0183`: `--heading-from n0183 --speed-from n0183` with
+    one NMEA 0183 port (a queue of lines)."""
 
     def __init__(self, *, lockstep: bool = True, address: int = 20, unique: int = 0x0A0001,
                  accept_any: bool = False, names: Sequence[int] = (), addrs: Sequence[int] = (),
-                 nv: bytes | None = None, clock: Callable[[], float] | None = None) -> None:
+                 nv: bytes | None = None, clock: Callable[[], float] | None = None,
+                 n0183: bool = False) -> None:
         from firmware.hal.settings_file import SettingsFile
         from firmware.node import AutopilotNode, build_config
 
@@ -169,8 +201,11 @@ class PyNode:
         specs = (["any"] if accept_any else []) + [f"name:0x{n:016X}" for n in names] + \
             [f"addr:{a}" for a in addrs]
         self.bus = _QueueBus()
+        self.port = _LineQueue()
+        wiring = "n0183" if n0183 else "n2k"
         self.node = AutopilotNode(
-            cast(can.BusABC, self.bus), [], cfg, lockstep=lockstep, heading_from="n2k", speed_from="n2k",
+            cast(can.BusABC, self.bus), [self.port] if n0183 else [], cfg, lockstep=lockstep,
+            heading_from=wiring, speed_from=wiring,
             policy=AcceptPolicy.parse(specs), name=make_name("autopilot", unique), address=address,
             boot_alarms=core_io.ALARM_SETTINGS_CORRUPT if self.store.corrupt else 0, settings=self.store,
             clock=clock)
@@ -181,8 +216,12 @@ class PyNode:
     def boot(self) -> None:
         self.node.start()
 
-    def push(self, frames: Iterable[Frame]) -> None:
-        for aid, data in frames:
+    def push(self, frames: Iterable[Frame | str]) -> None:
+        for item in frames:
+            if isinstance(item, str):
+                self.port.inbox.append(item)
+                continue
+            aid, data = item
             self.bus.inbox.append(can.Message(arbitration_id=aid, is_extended_id=True, data=data))
 
     def poll(self) -> int:
@@ -201,6 +240,9 @@ class PyNode:
         c.update({f"n2k.{k}": v for k, v in n.n2k.counters.items()})
         c.update({"node.ticks": n.ticks, "node.time_frames": n.time_frames,
                   "node.settings_saves": n.settings_saves})
+        unread = sum(latch.skipped.values())  # well-formed sentences the node does not use
+        if unread:
+            c["n0183.unread"] = unread
         return c
 
     def nv(self) -> bytes:

@@ -16,6 +16,7 @@ from pathlib import Path
 from bus.n2k import pgns
 from bus.n2k.claim import DEVICE_PRESETS, PLACEHOLDER_MANUFACTURER
 from bus.n2k.node import ProductInfo
+from bus.nmea0183 import KNOWN_TALKERS
 from firmware import node as fw_node
 from firmware import settings as fs
 from firmware.design.config import FINE_PER_RAD
@@ -73,6 +74,8 @@ def render() -> str:
           f"#define AP_HAL_ROT_ORDER_SCALE {wire.ROT_ORDER_SCALE}",
           f"#define AP_HAL_XTE_MAX {wire.XTE_MAX}", f"#define AP_HAL_DIST_MAX {wire.DIST_MAX}",
           f"#define AP_HAL_U32_MAX {wire.U32_MAX}u", "",
+          "/* bus.nmea0183.KNOWN_TALKERS: the NMEA 0183 talkers the HAL accepts (two letters each) */",
+          "#define AP_N0183_TALKERS \"" + "".join(sorted(KNOWN_TALKERS)) + "\"", "",
           "/* firmware.hal.route: the route table's capacity (129285 waypoints) */",
           f"#define AP_ROUTE_MAX {route.ROUTE_MAX}u", "",
           "/* firmware.settings: the store's layout and defaults */",

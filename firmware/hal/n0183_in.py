@@ -34,6 +34,11 @@ leg). RTE / WPL (the route, for the next leg's bearing) are not read yet: withou
 plotter's sequencing (no wheel-over point).
 
 Sentences the autopilot does not use (RMC, VTG, ...) are counted in `InputLatch.skipped` and skipped.
+
+The sensor sentences' numbers (HDT, THS, ROT, VHW) are read in integers (`firmware.hal.n0183_num`: a plain
+decimal, `[+-]digits[.digits]`; an exponent or spaces are not a number, as an empty field; `nan` / `inf`
+texts are `nan`), the functions the C node runs (`firmware/c/app/ap_n0183.c`), so that both give the same
+wire values; the checksum is two hex digits and the tick marker 1-9 decimal digits, in both.
 """
 
 from __future__ import annotations
@@ -47,11 +52,13 @@ from bus.nmea0183 import KNOWN_TALKERS, TICK_MARKER
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
+from firmware.hal.n0183_num import decimal_e4, heading_from_e4, rot_from_e4, stw_from_kmh_e4, stw_from_kn_e4
 
 MAX_LEN = 82  # including CR LF
 
 
 _BAD_CHAR = re.compile(rb"[^\x20-\x7e]|[$!*]")
+_HEX = frozenset("0123456789ABCDEFabcdef")
 
 
 def split_sentence(line: str) -> tuple[str, list[str]] | str:
@@ -67,10 +74,13 @@ def split_sentence(line: str) -> tuple[str, list[str]] | str:
     if len(line) != star + 3:
         return "framing"
     body = line[1:star]
+    hh = line[star + 1 :]
+    if not (hh[0] in _HEX and hh[1] in _HEX):  # two hex digits (int(.., 16) took "+F", " F", "-0")
+        return "framing"
     try:
-        given = int(line[star + 1 :], 16)
+        given = int(hh, 16)
         raw = body.encode("ascii")
-    except (ValueError, UnicodeEncodeError):
+    except UnicodeEncodeError:
         return "framing"
     if _BAD_CHAR.search(raw) is not None:  # control characters, '$', '!', '*'
         return "framing"
@@ -141,11 +151,13 @@ class N0183Input:
             return
         address, fields = r
         if address == TICK_MARKER:
-            try:
-                self.last_marker = int(fields[0])
-                self.markers.append(self.last_marker)
-            except (ValueError, IndexError):
+            # 1..9 decimal digits (the C node's rule; int() took signs, spaces and underscores)
+            sid = fields[0] if fields else ""
+            if not 0 < len(sid) <= 9 or not sid.isascii() or not sid.isdigit():
                 self.latch.drop("n0183.fields", repr(line))
+                return
+            self.last_marker = int(fields[0])
+            self.markers.append(self.last_marker)
             return
         if len(address) != 5 or not address.isalpha() or not address.isupper():
             self.latch.drop("n0183.address", repr(line))
@@ -163,37 +175,49 @@ class N0183Input:
             self.latch.drop("n0183.fields", repr(line))
 
     # ---- sensors ----------------------------------------------------------------------------------------
+    # the sensor sentences' numbers in integers (n0183_num: the C node's functions, bit for bit)
     def _hdt(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "T":
             self.latch.drop("heading.reference", repr(line))
             return
-        v = _num(f[0])
-        self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
-                                 _why(v))
+        m = decimal_e4(f[0])
+        if isinstance(m, str):
+            self.latch.drop("heading." + m, repr(line))
+        else:
+            self.latch.offer_heading(heading_from_e4(m))
 
     def _ths(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":
             self.latch.drop("heading.status", repr(line))
             return
-        v = _num(f[0])
-        self.latch.offer_heading(None if v is None else wire.heading_from_deg(v),
-                                 _why(v))
+        m = decimal_e4(f[0])
+        if isinstance(m, str):
+            self.latch.drop("heading." + m, repr(line))
+        else:
+            self.latch.offer_heading(heading_from_e4(m))
 
     def _rot(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":
             self.latch.drop("rot.status", repr(line))
             return
-        v = _num(f[0])
-        self.latch.offer_rot(None if v is None else wire.rot_from_deg_per_min(v),
-                             _why(v))
+        m = decimal_e4(f[0])
+        if isinstance(m, str):
+            self.latch.drop("rot." + m, repr(line))
+        else:
+            self.latch.offer_rot(rot_from_e4(m))
 
     def _vhw(self, f: list[str], port: str, line: str) -> None:
-        kn = _num(f[4])
-        if kn is None:
-            kmh = _num(f[6])
-            # 1e308 km/h: a finite, huge kn: range-checked below
-            kn = None if kmh is None else kmh / wire.KMH_PER_KN
-        self.latch.offer_stw(None if kn is None else wire.stw_from_knots(kn), _why(kn))
+        m = decimal_e4(f[4])
+        if m == "empty":  # no knots: km/h
+            m = decimal_e4(f[6])
+            if isinstance(m, str):
+                self.latch.drop("stw." + m, repr(line))
+            else:
+                self.latch.offer_stw(stw_from_kmh_e4(m))
+        elif isinstance(m, str):
+            self.latch.drop("stw." + m, repr(line))
+        else:
+            self.latch.offer_stw(stw_from_kn_e4(m))
 
     def _rsa(self, f: list[str], port: str, line: str) -> None:
         if f[1] != "A":

@@ -57,7 +57,8 @@ def test_bad_sentences_dropped_and_counted_never_reach_core():
         "$HEHDT,1" + "0" * 90 + ",T*00",  # too long
         "\x00\xff garbage",
         nmea("HEROT,5.0,V"),  # invalid status
-        nmea("HEROT,1e12,A"),  # absurd rate
+        nmea("HEROT,999999.0,A"),  # absurd rate
+        nmea("HEROT,1e2,A"),  # an exponent: not a plain decimal (the C node's rule): as if empty
         nmea("VWVHW,,T,,M,-3.0,N,,K"),  # negative speed
         nmea("VWVHW,,T,,M,inf,N,,K"),
         nmea("HEHDT"),  # missing fields
@@ -74,6 +75,7 @@ def test_bad_sentences_dropped_and_counted_never_reach_core():
     assert dr["heading.nan"] == 1 and dr["heading.range"] == 2 and dr["heading.empty"] == 1
     assert dr["n0183.checksum"] == 1 and dr["n0183.no_checksum"] == 1 and dr["n0183.too_long"] == 1
     assert dr["n0183.framing"] == 1 and dr["rot.status"] == 1 and dr["rot.range"] == 1
+    assert dr["rot.empty"] == 1
     assert dr["stw.range"] == 1 and dr["stw.nan"] == 1 and dr["n0183.fields"] == 1
     assert dr["heading.reference"] == 1 and dr["n0183.talker"] == 1
     assert sum(dr.values()) == len(bad)

@@ -136,6 +136,7 @@ void ap_app_boot(void)
     params.accept_any = 0u;
     params.n_accept_names = 0u;
     params.n_accept_addrs = 0u;
+    params.n0183_sensors = 0u;
     for (i = 0u; i < AP_ACCEPT_MAX; ++i) {
         params.accept_names[i] = 0u;
         params.accept_addrs[i] = 0u;
@@ -333,6 +334,13 @@ int ap_app_poll(void)
     int steps = 0;
     if (!params.lockstep) {
         realtime_clock();
+    }
+    if (params.n0183_sensors) { /* the NMEA 0183 port first, as AutopilotNode.service (read_nmea) */
+        char line[96];
+        unsigned len, k = 0u;
+        while (k++ < 64u && (len = ap_hal_n0183_read(line, sizeof line)) > 0u) {
+            ap_n0183_line(line, len);
+        }
     }
     ap_n2k_tick();
     while (n < MAX_FRAMES_PER_POLL) {

@@ -123,6 +123,14 @@ void ap_in_fill(ap_inputs_t *in);
 uint16_t ap_in_heading(void);
 extern uint8_t ap_in_unknown_source;
 
+/* the latch's offers of a valid sample (NMEA 0183 in: ap_n0183.c) */
+void ap_in_offer_heading(uint16_t h);
+void ap_in_offer_rot(int32_t r);
+void ap_in_offer_stw(uint16_t v);
+
+/* ---- ap_n0183.c: firmware/hal/n0183_in.py (the sensor sentences) ---- */
+void ap_n0183_line(const char *line, unsigned len);
+
 /* ---- ap_route.c: firmware/hal/route.py (the route from 129285, the next leg's bearing) ---- */
 #define AP_ROUTE_NO_LEG 0xFFFFu
 void ap_route_clear(void);

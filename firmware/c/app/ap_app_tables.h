@@ -66,6 +66,9 @@
 #define AP_HAL_DIST_MAX 16777216
 #define AP_HAL_U32_MAX 4294967292u
 
+/* bus.nmea0183.KNOWN_TALKERS: the NMEA 0183 talkers the HAL accepts (two letters each) */
+#define AP_N0183_TALKERS "AGAPBDCDCRCSCTCVCXDEDFECEIEPERGAGBGIGLGNGPGQHCHEHNIIINLCRARCSDSNSSTIUPVDVMVRVWWIYXZAZCZQZV"
+
 /* firmware.hal.route: the route table's capacity (129285 waypoints) */
 #define AP_ROUTE_MAX 32u
 

@@ -117,6 +117,27 @@ void ap_in_fill(ap_inputs_t *in)
     latch.heading_fresh = latch.rot_fresh = latch.stw_fresh = latch.rudder_fresh = 0u;
 }
 
+void ap_in_offer_heading(uint16_t h)
+{
+    latch.heading = h;
+    latch.heading_fresh = 1u;
+    CNT(acc_heading);
+}
+
+void ap_in_offer_rot(int32_t r)
+{
+    latch.rot = r;
+    latch.rot_fresh = 1u;
+    CNT(acc_rot);
+}
+
+void ap_in_offer_stw(uint16_t v)
+{
+    latch.stw = v;
+    latch.stw_fresh = 1u;
+    CNT(acc_stw);
+}
+
 /* a repeated SID from the same source is the same sample again */
 static int stale(uint8_t which, uint8_t src, uint8_t sid)
 {
@@ -421,6 +442,9 @@ static void proprietary_cmd(uint8_t src, const uint8_t *p, uint8_t n)
 void ap_in_feed(const ap_msg_t *m)
 {
     /* the N2K layer has checked each PGN's length against its layout (decode_errors otherwise) */
+    if (policy.n0183_sensors && (m->pgn == PGN_HEADING || m->pgn == PGN_ROT || m->pgn == PGN_SPEED)) {
+        return; /* heading and speed from NMEA 0183: not read from NMEA 2000 (the Python node's handlers) */
+    }
     switch (m->pgn) {
     case PGN_HEADING: heading(m->src, m->data); break;
     case PGN_ROT: rot(m->src, m->data); break;

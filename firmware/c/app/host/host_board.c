@@ -22,11 +22,18 @@ static unsigned nv_writes;
 static uint32_t millis;
 static ap_app_params_t host_params;
 static int timer_period = -1;
+/* NMEA 0183 lines in (the second UART): a queue of lines the harness fills (host_push_line) */
+#define LINEQ 256u
+#define LINE_MAX 96u
+static char lineq[LINEQ][LINE_MAX];
+static unsigned line_len[LINEQ];
+static unsigned line_head, line_n;
 
 /* ---- the harness's side ---- */
 void host_reset(void)
 {
     rx_head = rx_n = tx_n = tx_dropped = 0u;
+    line_head = line_n = 0u;
     nv_tear = -1;
     nv_writes = 0u;
     millis = 0u;
@@ -50,6 +57,22 @@ void host_set_params(uint8_t lockstep, uint8_t address, uint32_t unique, uint8_t
         host_params.accept_names[i] = i < n_names ? names[i] : 0u;
         host_params.accept_addrs[i] = i < n_addrs ? addrs[i] : 0u;
     }
+}
+void host_set_n0183(uint8_t on) { host_params.n0183_sensors = on; }
+/* one NMEA 0183 line (as the UART gives it: up to LINE_MAX bytes kept); -1 when the queue is full */
+int host_push_line(const char *s, unsigned n)
+{
+    unsigned k = (line_head + line_n) % LINEQ;
+    if (line_n >= LINEQ) {
+        return -1;
+    }
+    if (n > LINE_MAX) {
+        n = LINE_MAX;
+    }
+    memcpy(lineq[k], s, n);
+    line_len[k] = n;
+    line_n++;
+    return 0;
 }
 int host_push(uint32_t id, uint8_t len, const uint8_t *data)
 {
@@ -102,6 +125,18 @@ int ap_hal_can_receive(ap_can_frame_t *frame)
     rx_head = (rx_head + 1u) % RXQ;
     rx_n--;
     return 1;
+}
+unsigned ap_hal_n0183_read(char *buf, unsigned max)
+{
+    unsigned n;
+    if (line_n == 0u) {
+        return 0u;
+    }
+    n = line_len[line_head] < max ? line_len[line_head] : max;
+    memcpy(buf, lineq[line_head], n);
+    line_head = (line_head + 1u) % LINEQ;
+    line_n--;
+    return n;
 }
 int ap_hal_timer_start(uint16_t period_ms)
 {

@@ -13,6 +13,7 @@ void reset_handler(void);
 int ap_hal_can_init(void) { return 0; }
 int ap_hal_can_send(const ap_can_frame_t *frame) { return frame->len > 8u ? -1 : 0; }
 int ap_hal_can_receive(ap_can_frame_t *frame) { (void)frame; return 0; }
+unsigned ap_hal_n0183_read(char *buf, unsigned max) { (void)buf; (void)max; return 0u; }
 int ap_hal_timer_start(uint16_t period_ms) { (void)period_ms; return 0; }
 uint8_t ap_hal_timer_overrun(void) { return 0u; }
 uint16_t ap_hal_nv_size(void) { return 128u; }

@@ -251,6 +251,14 @@ int ap_hal_can_send(const ap_can_frame_t *frame)
     return r;
 }
 
+/* NMEA 0183 in: this board has no second UART wired yet (the all-NMEA 2000 wiring) */
+unsigned ap_hal_n0183_read(char *buf, unsigned max)
+{
+    (void)buf;
+    (void)max;
+    return 0u;
+}
+
 int ap_hal_can_receive(ap_can_frame_t *frame)
 {
     if (rxq_tail == rxq_head) {
