@@ -53,20 +53,21 @@ hal: ap_hal.h $(HEADERS)
 APP_SRC     := $(wildcard app/*.c)
 APP_HEADERS := $(wildcard app/*.h)
 app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
-	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC) app/host/host_board.c
+	$(CC) $(CFLAGS_HOST) -Iapp -DAP_N0183=1 -fsyntax-only $(APP_SRC) app/host/host_board.c
 	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
-# the node on the host test board (app/host/): the Python harness's shared library
+# the node on the host test board (app/host/): the Python harness's shared library (with the NMEA 0183
+# input, AP_N0183=1: the boards' images leave it out)
 app-lib: build/host/libapapp.so
 build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+	$(CC) $(CFLAGS_HOST) -Iapp -DAP_N0183=1 -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
 
 # libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
 # -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check
 FUZZ_CC     ?= clang
 FUZZ_FLAGS  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined \
-               -fno-sanitize-recover=all -Igen -I. -Iapp
+               -fno-sanitize-recover=all -Igen -I. -Iapp -DAP_N0183=1
 FUZZ_OTHER  := $(CORE_SRC) $(filter-out app/ap_app.c,$(APP_SRC)) app/host/host_board.c app/fuzz/fuzz_rx.c
 fuzz: build/fuzz/fuzz_rx
 build/fuzz/fuzz_rx: $(CORE_SRC) $(APP_SRC) app/host/host_board.c app/fuzz/fuzz_rx.c $(APP_HEADERS) $(HEADERS)

@@ -51,7 +51,8 @@ ATAN_Q30 = (843314857, 497837829, 263043837, 133525159, 67021687, 33543516, 1677
 HALF_PI_Q30 = 1_686_629_713
 QUARTER_PI_Q30 = 843_314_857
 TWO_PI_Q30 = 6_746_518_852
-#: WGS-84: e^2 = f (2 - f), f = 1/298.257223563; Q30 of e^2 and of 1 / (1 - e^2), rounded
+#: WGS-84: e^2 = f (2 - f), f = 1/298.257223563; Q30 of e^2 and of 1 / (1 - e^2), rounded (the ellipsoid's
+#: N/M at the mean latitude, `ellipsoid=True`; C: AP_ROUTE_ELLIPSOID 1)
 E2_Q30 = 7_188_036
 INV_1_E2_Q30 = 1_080_978_304
 NORM_BITS = 29  #: the vector's larger component scaled into [2**28, 2**29) before vectoring
@@ -115,9 +116,15 @@ def sinc_cos_q30(x2: int) -> tuple[int, int]:
     return ONE - t, (c if c > 0 else 0)
 
 
-def leg_bearing(lat1: int, lon1: int, lat2: int, lon2: int) -> int | None:
+#: the HAL's bearing: the sphere's great circle (False, the bearing the node had in doubles: the NAV mode's
+#: turns are tuned on it) or the WGS-84 geodesic's (True)
+ELLIPSOID = False
+
+
+def leg_bearing(lat1: int, lon1: int, lat2: int, lon2: int, ellipsoid: bool = ELLIPSOID) -> int | None:
     """The initial bearing (0.0001 rad true, 0..62831) of the leg from waypoint 1 to waypoint 2, their
-    positions in 1e-7 degrees (within ±90° / ±180°); None for the same position."""
+    positions in 1e-7 degrees (within ±90° / ±180°); None for the same position. `ellipsoid`: the east side
+    scaled by the WGS-84 ellipsoid's N/M (the geodesic's bearing), else the sphere's great circle."""
     dlat = lat2 - lat1
     dlon = lon2 - lon1
     if dlon > LON_MAX:
@@ -136,8 +143,10 @@ def leg_bearing(lat1: int, lon1: int, lat2: int, lon2: int) -> int | None:
         z = HALF_PI_Q30 - z
         sinc, s = sinc_cos_q30((z * z) >> Q)
         c = (z * sinc) >> Q
-    k = (c * (ONE - ((E2_Q30 * ((s * s) >> Q)) >> Q))) >> Q  # cos(phi) (1 - e^2 sin^2 phi)
-    k = (k * INV_1_E2_Q30) >> Q  # N cos(phi) / M
+    k = c
+    if ellipsoid:
+        k = (c * (ONE - ((E2_Q30 * ((s * s) >> Q)) >> Q))) >> Q  # cos(phi) (1 - e^2 sin^2 phi)
+        k = (k * INV_1_E2_Q30) >> Q  # N cos(phi) / M
     # half the differences in Q30 rad: h of longitude, g of latitude (|h|, |g| <= pi/2)
     h = ((-dlon if dlon < 0 else dlon) * DEG7_K28) >> 29
     g = ((-dlat if dlat < 0 else dlat) * DEG7_K28) >> 29

@@ -48,19 +48,27 @@ def legs(n: int, seed: int, lat_max: float = 85.0, d_min: float = 100.0,
     return out
 
 
-def test_bearing_within_the_rounding_of_the_geodesic() -> None:
-    """Legs of 0.1-500 km between 85 deg S and N: within 0.53e-4 rad of geographiclib's WGS-84 azimuth (the
-    output's rounding is 0.5e-4); the sphere's great circle in doubles, the bearing before, was off by up to
-    34e-4 rad (the ellipsoid's flattening)."""
-    worst = worst_old = 0.0
-    for la1, lo1, la2, lo2 in legs(3000, 1):
+def test_bearing_is_the_great_circle_before_and_the_geodesic_with_the_ellipsoid() -> None:
+    """Legs of 0.1-500 km between 85 deg S and N. The default (the sphere): the bearing the HAL had in
+    doubles, equal on all but a few rounding ties (1 unit), 34e-4 rad at most from geographiclib's WGS-84
+    azimuth (the ellipsoid's flattening), as before. `ellipsoid=True`: within 0.53e-4 rad of the geodesic
+    (the output's rounding is 0.5e-4)."""
+    worst_e = worst_s = 0.0
+    same = 0
+    cases = legs(3000, 1)
+    for la1, lo1, la2, lo2 in cases:
         ref = math.radians(WGS84.Inverse(la1 * 1e-7, lo1 * 1e-7, la2 * 1e-7, lo2 * 1e-7)["azi1"])
-        raw = route.leg_bearing(la1, lo1, la2, lo2)
-        assert raw is not None and 0 <= raw <= 62831
-        worst = max(worst, _err(raw, ref))
-        worst_old = max(worst_old, _err(sphere_bearing(la1 * 1e-7, lo1 * 1e-7, la2 * 1e-7, lo2 * 1e-7), ref))
-    assert worst <= 0.53e-4, worst
-    assert worst_old > 20e-4  # the measure sees the sphere's error
+        s = route.leg_bearing(la1, lo1, la2, lo2)
+        e = route.leg_bearing(la1, lo1, la2, lo2, ellipsoid=True)
+        assert s is not None and e is not None and 0 <= s <= 62831 and 0 <= e <= 62831
+        old = sphere_bearing(la1 * 1e-7, lo1 * 1e-7, la2 * 1e-7, lo2 * 1e-7)
+        assert min(abs(s - old), 62832 - abs(s - old)) <= 1
+        same += s == old
+        worst_s = max(worst_s, _err(s, ref))
+        worst_e = max(worst_e, _err(e, ref))
+    assert same >= len(cases) - 10
+    assert worst_e <= 0.53e-4, worst_e
+    assert 20e-4 < worst_s <= 34.5e-4, worst_s
 
 
 def test_bearing_edges() -> None:

@@ -335,6 +335,7 @@ int ap_app_poll(void)
     if (!params.lockstep) {
         realtime_clock();
     }
+#if AP_N0183
     if (params.n0183_sensors) { /* the NMEA 0183 port first, as AutopilotNode.service (read_nmea) */
         char line[96];
         unsigned len, k = 0u;
@@ -342,6 +343,7 @@ int ap_app_poll(void)
             ap_n0183_line(line, len);
         }
     }
+#endif
     ap_n2k_tick();
     while (n < MAX_FRAMES_PER_POLL) {
         if (nq >= MSGQ_LEN) {

@@ -46,6 +46,25 @@ void ap_task_tick(void);
 
 /* ---- read-only views for tests, the board's console and the PIL harness ---- */
 
+/* NMEA 0183 in (a second UART: ap_n0183.c, n0183_in.py's reasons): built with AP_N0183 = 1 (the host test
+ * board; a board with the port), left out of the image otherwise (the PIL image's all-NMEA 2000 wiring) */
+#ifndef AP_N0183
+#define AP_N0183 0
+#endif
+#if AP_N0183
+#define AP_N0183_COUNTERS(X)                                                                            \
+    X(heading_empty, "heading.empty") X(heading_nan, "heading.nan") X(heading_status, "heading.status") \
+    X(rot_empty, "rot.empty") X(rot_nan, "rot.nan") X(rot_status, "rot.status")                         \
+    X(stw_empty, "stw.empty") X(stw_nan, "stw.nan")                                                     \
+    X(n0183_too_long, "n0183.too_long") X(n0183_framing, "n0183.framing")                               \
+    X(n0183_no_checksum, "n0183.no_checksum") X(n0183_checksum, "n0183.checksum")                       \
+    X(n0183_address, "n0183.address") X(n0183_talker, "n0183.talker") X(n0183_fields, "n0183.fields")   \
+    X(n0183_unread, "n0183.unread")
+
+#else
+#define AP_N0183_COUNTERS(X)
+#endif
+
 /* The counters, one array, in the order of AP_APP_COUNTERS below (names for a harness: ap_app_counter_name). */
 #define AP_APP_COUNTERS(X)                                                                              \
     /* the HAL's drops (firmware/hal: latch.drops keys) */                                              \
@@ -59,14 +78,7 @@ void ap_task_tick(void);
     X(nav_na, "nav.na") X(nav_error, "nav.error") X(nav_reference, "nav.reference")                     \
     X(nav_stale, "nav.stale") X(nav_range, "nav.range")                                                 \
     X(route_na, "route.na") X(route_range, "route.range") X(route_full, "route.full")                   \
-    /* NMEA 0183 in (ap_n0183.c: n0183_in.py's reasons) */                                              \
-    X(heading_empty, "heading.empty") X(heading_nan, "heading.nan") X(heading_status, "heading.status") \
-    X(rot_empty, "rot.empty") X(rot_nan, "rot.nan") X(rot_status, "rot.status")                         \
-    X(stw_empty, "stw.empty") X(stw_nan, "stw.nan")                                                     \
-    X(n0183_too_long, "n0183.too_long") X(n0183_framing, "n0183.framing")                               \
-    X(n0183_no_checksum, "n0183.no_checksum") X(n0183_checksum, "n0183.checksum")                       \
-    X(n0183_address, "n0183.address") X(n0183_talker, "n0183.talker") X(n0183_fields, "n0183.fields")   \
-    X(n0183_unread, "n0183.unread")                                                                     \
+    AP_N0183_COUNTERS(X)                                                                                \
     X(command_range, "command.range") X(command_unsupported, "command.unsupported")                     \
     X(command_unknown, "command.unknown") X(command_overflow, "command.overflow")                       \
     X(n2k_undecodable, "n2k.undecodable") X(time_stale, "time.stale") X(time_superseded, "time.superseded") \

@@ -4,8 +4,12 @@
  * floating point): the same wire values and the same counters (n0183.*, heading.*, rot.*, stw.*) as the
  * Python HAL. The lockstep tick marker $PSSTK,<sid> is read (a bad one counted n0183.fields); the node
  * does not wait for it (the C node steps on System Time). Commands (HTC, ACN) and the plotter's XTE /
- * APB / RMB over NMEA 0183 are not read here: counted n0183.unread. */
+ * APB / RMB over NMEA 0183 are not read here: counted n0183.unread. Built with AP_N0183 = 1 (the host test
+ * board: make app-lib, fuzz); the PIL and STM32F4 images leave it out (their all-NMEA 2000 wiring:
+ * 2.3 KB of flash that the 32 KiB image does not have room for beside the rest). */
 #include "ap_app_int.h"
+
+#if AP_N0183
 
 #define MAX_LEN 82u /* including CR LF */
 #define MAX_FIELDS 20u
@@ -320,3 +324,7 @@ void ap_n0183_line(const char *line, unsigned len)
         }
     }
 }
+
+#else
+typedef int ap_n0183_not_built; /* AP_N0183 0: no NMEA 0183 port in this image */
+#endif

@@ -25,6 +25,11 @@
 #define HALF_PI_Q30 INT64_C(1686629713)
 #define QUARTER_PI_Q30 843314857u
 #define TWO_PI_Q30 INT64_C(6746518852)
+/* 1: the WGS-84 geodesic's bearing (N/M at the mean latitude), 0: the sphere's great circle (route.py
+ * ELLIPSOID, the default: the bearing the node had in doubles, on which NAV's turns are tuned) */
+#ifndef AP_ROUTE_ELLIPSOID
+#define AP_ROUTE_ELLIPSOID 0
+#endif
 #define E2_Q30 7188036u
 #define INV_1_E2_Q30 1080978304u
 #define NORM_BITS 29
@@ -154,8 +159,12 @@ int ap_route_bearing(int32_t lat1, int32_t lon1, int32_t lat2, int32_t lon2, uin
         s = (uint32_t)cos_h;
         c = mulq(z, (uint32_t)sinc);
     }
+#if AP_ROUTE_ELLIPSOID
     k = mulq(c, (uint32_t)(ONE - mulq(E2_Q30, mulq(s, s)))); /* cos(phi) (1 - e^2 sin^2 phi) */
     k = mulq(k, INV_1_E2_Q30);                               /* N cos(phi) / M */
+#else
+    k = c; /* the sphere (route.ELLIPSOID False) */
+#endif
     /* half the differences in Q30 rad: h of longitude, g of latitude */
     h = mulsh((uint32_t)(dlon < 0 ? -dlon : dlon), DEG7_K28, 29);
     g = mulsh((uint32_t)(dlat < 0 ? -dlat : dlat), DEG7_K28, 29);
