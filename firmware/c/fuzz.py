@@ -56,11 +56,22 @@ def frames_of(text: str, skip_src: int = 20) -> list[tuple[int, bytes]]:
     return out
 
 
-def encode_input(mode: int, frames: list[tuple[int, bytes]], slot: bytes = b"") -> bytes:
-    """The target's input: mode, [slot A], frames (a batch ends after each System Time)."""
+LINE_ID = 0xFFFFFFFF  #: a record of NMEA 0183 text (no CAN identifier has the top 3 bits set)
+
+
+def encode_input(mode: int, frames: list[tuple[int, bytes] | str], slot: bytes = b"") -> bytes:
+    """The target's input: mode, [slot A], frames (a batch ends after each System Time); a str is an NMEA
+    0183 line (CR LF added) in records of 8 bytes (mode bit 4: heading and speed from NMEA 0183)."""
     b = bytearray([mode | (4 if slot else 0)])
     b += slot[:64].ljust(64, b"\xff") if slot else b""
-    for aid, data in frames:
+    for item in frames:
+        if isinstance(item, str):
+            text = (item + "\r\n").encode("latin-1", "replace")
+            for k in range(0, len(text), 8):
+                chunk = text[k : k + 8]
+                b += LINE_ID.to_bytes(4, "little") + bytes([len(chunk)]) + chunk.ljust(8, b"\xff")
+            continue
+        aid, data = item
         end = ((aid >> 8) & 0x3FFFF) == PGN_TIME and ((aid >> 16) & 0xFF) >= 240
         b += aid.to_bytes(4, "little") + bytes([len(data) | (0x80 if end else 0)]) + data.ljust(8, b"\xff")
     return bytes(b)
@@ -83,6 +94,38 @@ def seeds() -> list[bytes]:
     for aid, data in logs[0][:40]:
         out.append(encode_input(1, [(aid, data)]))
     out += route_seeds()
+    out += n0183_seeds()
+    return out
+
+
+def _nmea(body: str) -> str:
+    cs = 0
+    for ch in body.encode("latin-1"):
+        cs ^= ch
+    return f"${body}*{cs:02X}"
+
+
+def n0183_seeds() -> list[bytes]:
+    """Heading and speed on NMEA 0183 (HDT, THS, ROT, VHW, the tick marker) with System Time and the rudder
+    on NMEA 2000, in lockstep and real time: values valid, NaN, out of range, bad checksums and framing."""
+    out = []
+    for variant in range(3):
+        items: list[tuple[int, bytes] | str] = []
+        for t in range(1, 40):
+            hdg = (t * 7.3) % 360.0
+            v = f"{hdg:.2f}"
+            if variant == 1 and t % 3 == 0:
+                v = ["nan", "400.00", "1e2", "", "-0.00", "359.999"][(t // 3) % 6]
+            items += [_nmea(f"HEHDT,{v},T"), _nmea(f"HEROT,{(t % 9 - 4) * 11.5:.2f},A"),
+                      _nmea(f"VWVHW,{hdg:.1f},T,,M,{t * 0.4:.2f},N,{t * 0.4 * 1.852:.2f},K"),
+                      _nmea(f"PSSTK,{t}")]
+            if variant == 2:
+                items += [_nmea("HETHS,12.5,A"), _nmea("HEHDT,12.0,T")[:-2] + "00", "$HEHDT,12.0,T",
+                          _nmea("XXHDT,1.0,T"), _nmea("GPRMC,,V,,,,,,,,,,N"), _nmea("VWVHW,,T,,M,,N,,K")]
+            items.append((_id(2, 127245, 13), struct.pack("<BBhhH", 0, 0xF8, 0x7FFF, 120, 0xFFFF)))
+            items.append((_id(3, PGN_TIME, 12), struct.pack("<BBHI", t, 0xF0, 20000, 1000 * t)))
+        out.append(encode_input(1 | 16, items))
+        out.append(encode_input(0 | 16, items))
     return out
 
 

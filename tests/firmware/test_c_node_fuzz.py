@@ -20,7 +20,7 @@ def test_seeds_are_target_inputs() -> None:
     s = fuzz.seeds()
     assert len(s) > 20
     for b in s:
-        assert b[0] & 0xF0 == 0
+        assert b[0] & 0xE0 == 0
         body = len(b) - 1 - (64 if b[0] & 4 else 0)
         assert body % 13 == 0
 
@@ -79,6 +79,50 @@ def test_route_seeds_reach_the_route_and_run_clean(tmp_path: Path) -> None:
     target = fuzz.build()
     for i, s in enumerate(seeds):
         f = tmp_path / f"route-{i}"
+        f.write_bytes(s)
+        r = subprocess.run([str(target), str(f)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_n0183_seeds_reach_the_parser_and_run_clean(tmp_path: Path) -> None:
+    """The corpus's NMEA 0183 seeds (mode bit 4: heading and speed on the second UART) are read by the node
+    (accepted headings and speeds, the drops of bad values and bad sentences) and run clean in the target."""
+    import subprocess
+
+    from firmware.hal import c_node
+
+    seeds = fuzz.n0183_seeds()
+    seen: dict[str, int] = {}
+    for s in seeds:
+        c = c_node.CNode(lockstep=bool(s[0] & 1), n0183=True)
+        try:
+            c.boot()
+            batch: list[object] = []
+            text = b""
+            for k in range(1, len(s) - 12, 13):
+                aid = int.from_bytes(s[k : k + 4], "little")
+                data = s[k + 5 : k + 5 + (s[k + 4] & 0x0F)]
+                if aid == fuzz.LINE_ID:
+                    text += data
+                    while b"\n" in text:
+                        line, text = text.split(b"\n", 1)
+                        batch.append((line + b"\n").decode("latin-1"))
+                else:
+                    batch.append((aid, data))
+                if s[k + 4] & 0x80:
+                    c.push(batch)  # type: ignore[arg-type]
+                    c.poll()
+                    batch = []
+            for key, v in c.counters().items():
+                seen[key] = seen.get(key, 0) + v
+        finally:
+            c.close()
+    for key in ("accepted.heading", "accepted.rot", "accepted.stw", "heading.nan", "heading.range",
+                "heading.empty", "n0183.checksum", "n0183.no_checksum", "n0183.talker", "n0183.unread"):
+        assert seen.get(key, 0) > 0, key
+    target = fuzz.build()
+    for i, s in enumerate(seeds):
+        f = tmp_path / f"n0183-{i}"
         f.write_bytes(s)
         r = subprocess.run([str(target), str(f)], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr[-2000:]

@@ -6,7 +6,9 @@
  * Input: byte 0 = mode (bit 0 lockstep, bit 1 accept any source, bit 2 a valid settings slot in the
  * store, bit 3 a torn one beside it; with bit 2, slot A's 64 bytes follow), then frames of 13 bytes each
  * (fixed, so that a mutation stays in its field): 4 bytes identifier (little endian), 1 byte (bits 0-3 the
- * length, capped at 8; bit 7: poll after this frame, the end of a batch), 8 data bytes.
+ * length, capped at 8; bit 7: poll after this frame, the end of a batch), 8 data bytes. Mode bit 4: heading
+ * and speed from NMEA 0183 (the second UART); a record whose identifier has its top 3 bits set (no CAN
+ * identifier has) carries up to 8 bytes of an NMEA 0183 line instead, a LF ending the line (or 96 bytes).
  * Built by `make -C firmware/c fuzz` (clang -fsanitize=fuzzer,address,undefined); run by firmware/c/run-fuzz. */
 #include <stdint.h>
 #include <stdlib.h>
@@ -19,6 +21,8 @@ void host_reset(void);
 void host_set_params(uint8_t lockstep, uint8_t address, uint32_t unique, uint8_t any, uint8_t n_names,
                      const uint64_t *names, uint8_t n_addrs, const uint8_t *addrs);
 int host_push(uint32_t id, uint8_t len, const uint8_t *data);
+int host_push_line(const char *s, unsigned n);
+void host_set_n0183(uint8_t on);
 void host_tx_clear(void);
 void host_set_millis(uint32_t ms);
 uint8_t *host_nv(void);
@@ -64,6 +68,9 @@ void fuzz_checked_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t
     CHECK(out->mode <= AP_MODE_NAV);
 }
 
+static char line[96];
+static unsigned line_n;
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     size_t i = 1u;
@@ -91,8 +98,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             memcpy(nv + 64, nv, 32u); /* a torn copy in B */
         }
     }
+    if (mode & 16u) {
+        host_set_n0183(1u);
+    }
     ap_app_boot();
     host_tx_clear();
+    line_n = 0u;
     while (i + 13u <= size) {
         uint32_t id = (uint32_t)data[i] | ((uint32_t)data[i + 1u] << 8) | ((uint32_t)data[i + 2u] << 16) |
                       ((uint32_t)data[i + 3u] << 24);
@@ -101,7 +112,19 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (len > 8u) {
             len = 8u;
         }
-        (void)host_push(id, len, data + i + 5u);
+        if ((id & 0xE0000000u) == 0xE0000000u) { /* NMEA 0183 text */
+            uint8_t k;
+            for (k = 0u; k < len; ++k) {
+                char c = (char)data[i + 5u + k];
+                line[line_n++] = c;
+                if (c == '\n' || line_n == sizeof line) {
+                    (void)host_push_line(line, line_n);
+                    line_n = 0u;
+                }
+            }
+        } else {
+            (void)host_push(id, len, data + i + 5u);
+        }
         i += 13u;
         if (ctl & 0x80u) {
             ms += 100u;
