@@ -143,6 +143,7 @@ class Twin:
         self.nbo = 0.0
         self.nob = 0.0
         self.nbk = 0.0  # m
+        self.nca = 0.0  # the current along the plotter's leg, m/s (track._along_current)
         self.xte_limit_w = _iclamp(abs(cfg.xte_limit), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
         self.nla_w = 0
         self._set_lookahead(cfg.lookahead)
@@ -234,6 +235,10 @@ class Twin:
             al |= cio.ALARM_WHEEL_OVER
             if self.rem == 0 and self.rr == 0:
                 self.ntr = ctk.NTR_AFTER
+                # track.along_onto_new_leg: the current along the new leg
+                d = self.ntk - self.nob
+                lim = ctk.NCA_MAX / 100.0 / (1 << ctk.NCA_Q)
+                self.nca = _clamp(self.nca * math.cos(d) - self.stw * self.nbo * math.sin(d), -lim, lim)
             elif self.nav_age == 0:
                 self._turn_step()
         elif (self.ntr == ctk.NTR_TRACK and self.nxv
@@ -250,8 +255,9 @@ class Twin:
                 self.ntr, self.ntk = ctk.NTR_TURN, self.bnx
                 lim = 127 * 16 * WIRE_RAD  # track: the old leg's crab angle in 16 wire units, at most 127
                 self.nbo, self.nob = _clamp(self.nbeta, -lim, lim), self.btk
-                self.nbeta *= math.cos(d)
-                self.hts = self.bnx
+                bmax = cfg.nbmax * FINE_RAD  # and the current along the old leg across the new one
+                self.nbeta = _clamp(self.nbeta * math.cos(d) + self._along_ratio() * math.sin(d), -bmax, bmax)
+                self.hts = (self.bnx + self.nbeta) % TWO_PI
                 dd = _wrap(self.hts - self.pr)
                 if d < 0 and dd > 0:
                     dd -= TWO_PI
@@ -304,6 +310,11 @@ class Twin:
         amax = max(1e-12, ACCEL_FRACTION * g.K / g.T * self.rudder_limit)
         return min(abs(r) / (2.0 * amax), ctk.NAV_RAMP_MAX * self.ts)
 
+    def _along_ratio(self) -> float:
+        """track.along_ratio: the along-track current over the speed through the water (rad), within nbmax."""
+        bmax = self.cfg.nbmax * FINE_RAD
+        return _clamp(self.nca / max(self.stw, 0.005), -bmax, bmax)
+
     def _turn_step(self) -> None:
         """track.turn_step in floats: the NAV turn's rate that keeps the ship on the arc."""
         rs = max(1e-12, self.stw / self.radius_w)
@@ -312,7 +323,9 @@ class Twin:
                 self.nrt = rs
             return
         y = self._new_leg_xte() * (1.0 if self.rem >= 0 else -1.0)
-        crab = self.nbo * math.cos(_wrap(self.heading - self.nob))
+        phi = _wrap(self.heading - self.nob)
+        slip = ctk.NAV_SLIP / 1000.0 * self.cfg.nld[self.point] * _clamp(self.rr, -rs, rs)
+        crab = self.nbo * math.cos(phi) + self._along_ratio() * math.sin(phi) + slip
         rho = abs(_wrap(self.ntk - (self.heading - crab)))
         eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk
         corr = math.atan2(eps, self._lookahead_m())
@@ -795,7 +808,17 @@ class Twin:
         elif self.xte_age < cio.AGE_MAX:
             self.xte_age += 1
         if nav is not None:
-            self.btk, self.bwp = nav[0] % TWO_PI, nav[1] % TWO_PI
+            btk = nav[0] % TWO_PI
+            if (self.nav_age < min(cfg.nav_timeout, ctk.NCA_AGE_MAX) and self.ntr == ctk.NTR_TRACK
+                    and self.stw > 0.0 and abs(_wrap(btk - self.btk)) < 0.5 * WIRE_RAD):
+                # track._along_current: the ground speed towards the destination less the water speed
+                ds = self.dwp - _clamp(nav[2], 0.0, ctk.NAV_XMAX / 100.0)  # towards the destination
+                ds = _clamp(ds, -ctk.NCA_DS_MAX / 100.0, ctk.NCA_DS_MAX / 100.0)
+                v = ds / ((self.nav_age + 1) * self.ts) - self.stw * math.cos(self.heading - nav[1])
+                lim = ctk.NCA_MAX / 100.0 / (1 << ctk.NCA_Q)
+                if abs(v) <= lim:  # else a jump, not a current
+                    self.nca += (v - self.nca) / (1 << ctk.NCA_SHIFT)
+            self.btk, self.bwp = btk, nav[1] % TWO_PI
             self.dwp = _clamp(nav[2], 0.0, ctk.NAV_XMAX / 100.0)
             self.nxv = nav[3] is not None
             self.bnx = (nav[3] or 0.0) % TWO_PI

@@ -683,7 +683,36 @@ static int32_t nav_leg_xte(const ap_state_t *st, int32_t b)
     return ap_mul_shift32(st->dwp, nav_sin_q14(b - (int32_t)st->bwp), 14); /* a difference within a turn */
 }
 
-static void nav_ages(const ap_inputs_t *in, ap_state_t *st)
+/* int32 quotient truncated toward zero, 0 for b == 0 (fixed.div_trunc on int32 operands; b > 0 here) */
+static int32_t nav_div32(int32_t a, int32_t b)
+{
+    return b == 0 ? 0 : a / b;
+}
+
+/* the current along the leg from two fixes in a row, low-passed into st->nca (track._along_current) */
+static void nav_along_current(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st)
+{
+    int32_t ds, v, u, c;
+    if (st->nav_age >= cfg->nav_timeout || st->nav_age >= AP_NCA_AGE_MAX || st->ntr != AP_NTR_TRACK ||
+        st->stw == 0) {
+        return;
+    }
+    if (ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1) != st->btk) {
+        return;
+    }
+    ds = ap_clamp32(ap_sub32(st->dwp, ap_clamp32(in->dwp, 0, AP_NAV_XMAX)), -AP_NCA_DS_MAX, AP_NCA_DS_MAX);
+    /* |ds| 1000 2^8 <= 2^31 - 1; (nav_age + 1) ts_ms <= 2^8 2^16 */
+    v = nav_div32(ds * (1000 << AP_NCA_Q), ((int32_t)st->nav_age + 1) * cfg->ts_ms);
+    u = ap_mul_shift32(st->stw, nav_cos_q14((int32_t)st->heading - ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1)),
+                       14 - AP_NCA_Q);
+    c = ap_sub32(v, u);
+    if (ap_abs32(c) > AP_NCA_MAX) { /* a jump of the position or the waypoint, not a current */
+        return;
+    }
+    st->nca = ap_add32(st->nca, (int32_t)ap_rshift_round(ap_sub32(c, st->nca), AP_NCA_SHIFT));
+}
+
+static void nav_ages(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st)
 {
     if (in->xte_fresh != 0) {
         st->xte = ap_clamp32(in->xte, -AP_NAV_XMAX, AP_NAV_XMAX);
@@ -692,6 +721,7 @@ static void nav_ages(const ap_inputs_t *in, ap_state_t *st)
         st->xte_age = (uint16_t)(st->xte_age + 1);
     }
     if (in->nav_fresh != 0) {
+        nav_along_current(cfg, in, st);
         st->btk = (uint16_t)ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1);
         st->bwp = (uint16_t)ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
         st->dwp = ap_clamp32(in->dwp, 0, AP_NAV_XMAX);
@@ -791,11 +821,27 @@ static int32_t nav_new_leg_xte(const ap_state_t *st)
     return nav_leg_xte(st, st->ntk);
 }
 
+/* the along-track current over the speed through the water, 0.0001 rad within +-nbmax (track.along_ratio) */
+static int32_t nav_along_ratio(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int32_t lim = cfg->nbmax >> AP_FINE_SHIFT;
+    return ap_clamp32(nav_div32(st->nca * 625, ((int32_t)st->stw | 1) * 16), -lim, lim);
+}
+
+/* the turn done: the current along the new leg from the old leg's along and across it (track.along_onto_new_leg) */
+static void nav_along_onto_new_leg(ap_state_t *st)
+{
+    int32_t d = (int32_t)st->ntk - st->nob;
+    int32_t cx = -ap_mul_shift32((int32_t)st->stw * st->nbo, 26844, 16);
+    st->nca = ap_clamp32(ap_add32(ap_mul_shift32(st->nca, nav_cos_q14(d), 14), ap_mul_shift32(cx, nav_sin_q14(d), 14)),
+                         -AP_NCA_MAX, AP_NCA_MAX);
+}
+
 /* the NAV turn's rate on the arc tangent to both legs (track.turn_step) */
 static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
-    int32_t y, crab, yd, eps, corr;
+    int32_t y, crab, yd, eps, corr, phi;
     if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
         if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
             st->nrt = rs;
@@ -806,7 +852,13 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
     if (st->rem < 0) { /* a turn to port */
         y = -y;
     }
-    crab = ap_mul_shift32(st->nbo, nav_cos_q14((int32_t)st->heading - st->nob), 10);
+    /* the crab: the old leg's current across (nbo) and along it (nca / U) resolved at the angle turned, and
+       the ship's drift angle in the turn (NAV_SLIP / 1000 nld r, r the reference's rate within U/R) */
+    phi = (int32_t)st->heading - st->nob;
+    crab = ap_add32(ap_add32(ap_mul_shift32(st->nbo, nav_cos_q14(phi), 10),
+                             ap_mul_shift32(nav_along_ratio(cfg, st), nav_sin_q14(phi), 14)),
+                    nav_div32(ap_mul_shift32(ap_clamp32(st->rr, -rs, rs), (int32_t)cfg->nld[st->point] * AP_NAV_SLIP, 20),
+                              cfg->ts_ms));
     yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
                   st->nbk * 100);
     eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
@@ -835,6 +887,7 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         if (st->rem == 0 && st->rr == 0) {
             st->ntr = AP_NTR_AFTER;
+            nav_along_onto_new_leg(st);
         } else if (st->nav_age == 0) {
             nav_turn_step(cfg, st); /* with each fix the plotter sends */
         }
@@ -848,8 +901,12 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             /* the integral onto the new leg: the cross current seen on the old leg, projected on it */
             st->nbo = (int8_t)ap_clamp32(st->nbeta >> (AP_FINE_SHIFT + 4), -127, 127);
             st->nob = st->btk;
-            st->nbeta = ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14);
-            planned_set_heading_dir(st, st->bnx, d < 0 ? 1 : 0);
+            /* and the current along the old leg across the new one: nbeta cos d + (c_a / U) sin d */
+            st->nbeta = ap_clamp32(ap_add32(ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14),
+                                            ap_mul_shift32(nav_along_ratio(cfg, st), nav_sin_q14(d), 14 - AP_FINE_SHIFT)),
+                                   -cfg->nbmax, cfg->nbmax);
+            /* the turn onto the new leg's bearing plus the crab it needs */
+            planned_set_heading_dir(st, fine_to_wire(norm_fine(ap_add32(FINE(st->bnx), st->nbeta))), d < 0 ? 1 : 0);
             st->nrt = 0; /* U/R while the rate builds up */
             al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         } else if (w == 1) {
@@ -1351,7 +1408,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
     } else if (st->rudder_age < AP_AGE_MAX) {
         st->rudder_age = (uint16_t)(st->rudder_age + 1);
     }
-    nav_ages(in, st);
+    nav_ages(cfg, in, st);
     /* frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must
      * be turning; held until a fresh sample differs from the last one (freeze_ticks <= freeze_window) */
     if (moved != 0) {

@@ -376,7 +376,7 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
         st.rudder_age = 0
     elif st.rudder_age < AGE_MAX:
         st.rudder_age = st.rudder_age + 1
-    track_ages(inp, st)
+    track_ages(cfg, inp, st)
     # frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must be
     # turning; held until a fresh sample differs from the last one (the rudder then goes to midships)
     if moved != 0:

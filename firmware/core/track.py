@@ -38,7 +38,7 @@ the other inputs (``ages``). Per tick in MODE_NAV (``step``, before the planned 
 from __future__ import annotations
 
 from .angle import diff_fine, fine_to_wire, heading_phase, norm_fine, sin_q14
-from .fixed import abs32, add32, clamp, div_trunc, lshift32, mul_shift32, sub32
+from .fixed import abs32, add32, clamp, div_trunc, lshift32, mul_shift32, rshift_round, sub32
 from .io import (
     AGE_MAX,
     ALARM_COURSE_CHANGE,
@@ -92,6 +92,12 @@ NTR_TURN = 1  # turning onto the next leg
 NAV_ARC_SHIFT = 21  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 2**(25.29 - this), about 20
 NAV_ARC_MIN_SHIFT = 2  # the turn's rate on the arc within U/R / 2**this .. U/R * 2**this
 NTR_AFTER = 2  # the turn done, the plotter not yet on the new leg: the new leg from the waypoint's geometry
+NAV_SLIP = 300  # the ship's drift angle in a turn taken as NAV_SLIP / 1000 nld (s) times the reference's rate
+NCA_Q = 8  # State.nca: 0.01 m/s Q8
+NCA_SHIFT = 5  # the along-track current's filter: 2**-5 of each fix's difference (about 32 fixes)
+NCA_DS_MAX = 8000  # cm: a fix's along-track progress taken as at most this (ds 256000 within int32)
+NCA_MAX = 500 << NCA_Q  # the along-track current estimate within +-5 m/s
+NCA_AGE_MAX = 255  # ticks: two fixes farther apart are not differenced (the interval times ts_ms in int32)
 
 
 def atan2_fine(y: int, x: int) -> int:
@@ -140,14 +146,37 @@ def _diff_wire(a: int, b: int) -> int:
     return d
 
 
-def ages(inp: Inputs, st: State) -> None:
-    """The track inputs: latched when fresh (clamped to their ranges), aged otherwise."""
+def _along_current(cfg: Config, inp: Inputs, st: State) -> None:
+    """A fresh fix on the same leg as the previous one (st still holds it, at most cfg.nav_timeout old): the
+    ground speed towards the destination (the distance to it, its decrease over the fixes' interval) less the
+    water speed towards it (the log's speed resolved on the bearing to it: cos(heading - bwp)) is the current
+    towards the destination, along the leg (bwp is the track's bearing within xte / dwp); low-passed into
+    ``st.nca`` (2**-NCA_SHIFT a fix; 0.01 m/s Q(NCA_Q), + = with the leg; a fix that would make it more than
+    NCA_MAX is a jump, not taken). Kept while a NAV turn runs (ntr != NTR_TRACK: the ship's drift angle, the
+    plotter's switch)."""
+    if st.nav_age >= cfg.nav_timeout or st.nav_age >= NCA_AGE_MAX or st.ntr != NTR_TRACK or st.stw == 0:
+        return
+    if clamp(inp.btk, 0, HEADING_FULL - 1) != st.btk:
+        return
+    ds = clamp(sub32(st.dwp, clamp(inp.dwp, 0, NAV_XMAX)), -NCA_DS_MAX, NCA_DS_MAX)
+    v = div_trunc(ds * (1000 << NCA_Q), (st.nav_age + 1) * cfg.ts_ms)  # ground speed towards it, Q(NCA_Q)
+    u = mul_shift32(st.stw, _cos_q14_wire(st.heading - clamp(inp.bwp, 0, HEADING_FULL - 1)), 14 - NCA_Q)
+    c = sub32(v, u)
+    if abs32(c) > NCA_MAX:  # a jump of the position or the waypoint, not a current: not taken
+        return
+    st.nca = add32(st.nca, rshift_round(sub32(c, st.nca), NCA_SHIFT))  # within +-NCA_MAX as c
+
+
+def ages(cfg: Config, inp: Inputs, st: State) -> None:
+    """The track inputs: latched when fresh (clamped to their ranges), aged otherwise; the along-track current
+    from two fixes in a row (``_along_current``)."""
     if inp.xte_fresh != 0:
         st.xte = clamp(inp.xte, -NAV_XMAX, NAV_XMAX)
         st.xte_age = 0
     elif st.xte_age < AGE_MAX:
         st.xte_age = st.xte_age + 1
     if inp.nav_fresh != 0:
+        _along_current(cfg, inp, st)
         st.btk = clamp(inp.btk, 0, HEADING_FULL - 1)
         st.bwp = clamp(inp.bwp, 0, HEADING_FULL - 1)
         st.dwp = clamp(inp.dwp, 0, NAV_XMAX)
@@ -267,6 +296,22 @@ def new_leg_xte(st: State) -> int:
     return leg_xte(st, st.ntk)
 
 
+def along_ratio(cfg: Config, st: State) -> int:
+    """The along-track current over the speed through the water (0.0001 rad: the crab angle it makes when the
+    leg turns by 90 deg), within +-nbmax."""
+    lim = cfg.nbmax >> FINE_SHIFT
+    return clamp(div_trunc(st.nca * 625, (st.stw | 1) * 16), -lim, lim)  # 10**4 / 2**NCA_Q = 625 / 16
+
+
+def along_onto_new_leg(st: State) -> None:
+    """The turn done: the current along the new leg (``st.nca``) from the old leg's along it (nca) and across
+    it (-U nbo: the old leg's crab), resolved on the new leg (d = ntk - nob): nca cos d + c_x sin d."""
+    d = st.ntk - st.nob
+    cx = -mul_shift32(st.stw * st.nbo, 26844, 16)  # U nbo 16e-4 rad in Q(NCA_Q): 0.4096 = 26844 / 2**16
+    st.nca = clamp(add32(mul_shift32(st.nca, _cos_q14_wire(d), 14), mul_shift32(cx, _sin_q14_wire(d), 14)),
+                   -NCA_MAX, NCA_MAX)
+
+
 def turn_step(cfg: Config, st: State) -> None:
     """The NAV turn's rate (``st.nrt``, read by ``planned.turn_rate``): the ship kept on the arc of the set
     radius tangent to both legs. On that arc, with ``rho`` the course still to turn, the distance still to
@@ -288,10 +333,15 @@ def turn_step(cfg: Config, st: State) -> None:
     y = new_leg_xte(st)
     if st.rem < 0:  # a turn to port (the reference's angle still to turn keeps the turn's sign)
         y = -y
-    # the ship's course over ground: its heading less the crab angle the old leg's integral held (-nbo),
-    # the cross current seen on the old leg resolved at the angle turned so far
-    # (cos of a difference within a turn either way: _cos_q14_wire takes it as it is, cos is even)
-    crab = mul_shift32(st.nbo, _cos_q14_wire(st.heading - st.nob), 10)  # nbo: 16 wire units
+    # the ship's course over ground: its heading less its crab angle. The old leg's current resolved at the
+    # angle turned so far phi: across it (the integral's crab nbo) at cos phi, along it (nca / U) at sin phi
+    # (cos / sin of a difference within a turn either way: _cos_q14_wire / _sin_q14_wire take it as it is);
+    # and the ship's drift angle in the turn: its course lags the heading by NAV_SLIP / 1000 nld r (r the
+    # reference's rate, at most the arc's U/R: a faster turn does not look farther behind; one division)
+    phi = st.heading - st.nob
+    crab = add32(add32(mul_shift32(st.nbo, _cos_q14_wire(phi), 10),  # nbo: 16 wire units
+                       mul_shift32(along_ratio(cfg, st), _sin_q14_wire(phi), 14)),
+                 div_trunc(mul_shift32(clamp(st.rr, -rs, rs), cfg.nld[st.point] * NAV_SLIP, 20), cfg.ts_ms))
     yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
                st.nbk * 100)
     eps = sub32(y, yd)  # |y| <= 2**24, 0 <= yd < 2**23: within atan2_fine's int32 rounds
@@ -318,6 +368,7 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
         al = al | ALARM_WHEEL_OVER
         if st.rem == 0 and st.rr == 0:
             st.ntr = NTR_AFTER  # the turn is done: the new leg, by the plotter's track when it has switched
+            along_onto_new_leg(st)
         elif st.nav_age == 0:
             turn_step(cfg, st)  # the arc's rate: with each fix the plotter sends (its cost once a second)
     elif st.ntr == NTR_TRACK and st.nxv != 0 and abs32(_diff_wire(st.bnx, st.btk)) >= NAV_TURN_MIN:
@@ -329,8 +380,13 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
             # the integral onto the new leg: the cross current seen on the old leg, projected on the new one
             st.nbo = clamp(st.nbeta >> (FINE_SHIFT + 4), -127, 127)  # its crab angle, 16 wire (11.6 deg)
             st.nob = st.btk
-            st.nbeta = mul_shift32(st.nbeta, _cos_q14_wire(d), 14)
-            set_heading_dir(st, st.bnx, 1 if d < 0 else 0)
+            # and the current along the old leg across the new one: crab nbeta cos d + (c_a / U) sin d
+            st.nbeta = clamp(add32(mul_shift32(st.nbeta, _cos_q14_wire(d), 14),
+                                   mul_shift32(along_ratio(cfg, st), _sin_q14_wire(d), 14 - FINE_SHIFT)),
+                             -cfg.nbmax, cfg.nbmax)
+            # the turn onto the new leg's bearing plus the crab it needs (the integral just projected onto it)
+            set_heading_dir(st, fine_to_wire(norm_fine(add32(st.bnx << FINE_SHIFT, st.nbeta))),
+                            1 if d < 0 else 0)
             st.nrt = 0  # U/R while the rate builds up (planned.turn_rate)
             al = al | ALARM_WHEEL_OVER
         elif w == 1:

@@ -115,11 +115,12 @@ def test_course_change_warning_a_minute_before_wheel_over() -> None:
     lead = cfg.nld[st.point] + ramp
     wo = int(round(2000 + 7 * lead))  # m
     seen = {}
-    for dist in range(wo + 700, wo - 50, -10):
-        _tick(cfg, st, inp, out, dwp=dist * 100, bnx=15708, bnx_ok=1)
-        for bit in (io.ALARM_COURSE_CHANGE, io.ALARM_WHEEL_OVER):
-            if out.alarms & bit and bit not in seen:
-                seen[bit] = dist
+    for dist in range(wo + 700, wo - 50, -7):  # a fix a second at 7 m/s (the ground speed the log gives)
+        for k in range(10):
+            _tick(cfg, st, inp, out, nav=k == 0, dwp=dist * 100, bnx=15708, bnx_ok=1)
+            for bit in (io.ALARM_COURSE_CHANGE, io.ALARM_WHEEL_OVER):
+                if out.alarms & bit and bit not in seen:
+                    seen[bit] = dist
     assert abs(seen[io.ALARM_COURSE_CHANGE] - (wo + 420)) <= 15
     assert abs(seen[io.ALARM_WHEEL_OVER] - wo) <= 15
     assert out.heading_to_steer == 15708 and out.status & io.STATUS_TURNING and out.mode == io.MODE_NAV
@@ -189,3 +190,34 @@ def test_the_float_twin_keeps_the_track_as_the_core() -> None:
         rc = float(np.sqrt(np.mean(xc[lc == leg] ** 2)))
         rt = float(np.sqrt(np.mean(xt[lt == leg] ** 2)))
         assert abs(rc - rt) <= max(3.0, 0.3 * rc), (leg, rc, rt)
+
+
+def _two_turns(seed: int) -> list[float]:
+    """A route of two turns in a row (+30 deg after a 3 km leg, then -60 deg after 5 km) with the 0.5 kn
+    current along the first leg (bench/bench_nav.py's route has it along its legs 1-3): the overshoot of each
+    new track, from the plotter's switch to it until the next turn's wheel-over point."""
+    turns = ((0.0, 3000.0), (30.0, 5000.0), (-60.0, 3000.0))
+    pts, b = [(0.0, 0.0)], 0.0
+    for turn, length in turns:
+        b += math.radians(turn)
+        pts.append((pts[-1][0] + length * math.cos(b), pts[-1][1] + length * math.sin(b)))
+    r = navsim.run(pts, speed=7.0, seconds=11000.0 / 7.0 * 1.05, radius=2000, current_set=0.0, seed=seed)
+    x, leg, ntr = np.array(r.xte), np.array(r.leg), np.array(r.ntr)
+    nav, k = np.array(r.mode) == io.MODE_NAV, np.arange(len(r.xte))
+    out = []
+    for i in (1, 2):
+        start = int(np.flatnonzero(leg == i)[0])
+        done = int(np.flatnonzero((ntr != track.NTR_TURN) & (k > start))[0])  # this turn ended
+        nxt = np.flatnonzero((ntr == track.NTR_TURN) & (k > done))  # the next one's wheel-over
+        m = (k >= start) & (k < (int(nxt[0]) if nxt.size else len(x))) & (leg == i) & nav
+        out.append(max(0.0, float(np.max(-math.copysign(1.0, turns[i][0]) * x[m]))))
+    return out
+
+
+@pytest.mark.parametrize("seed", [19, 42])
+def test_consecutive_turns_with_a_current_along_the_legs(seed: int) -> None:
+    """Issue 19: each turn of bench_nav's route follows another; what made them overshoot was the current along
+    the old leg (the plotter's distance to go gives it: track._along_current), which the old leg's cross-track
+    integral does not see, and the ship's drift angle in the turn. Main 8a47187-a11cb61: 28-30 m and 28-33 m."""
+    over = _two_turns(seed)
+    assert max(over) <= 20.0, over

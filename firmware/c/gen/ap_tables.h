@@ -140,6 +140,12 @@
 #define AP_NAV_ARC_SHIFT 21
 #define AP_NAV_ARC_MIN_SHIFT 2
 #define AP_NTR_AFTER 2
+#define AP_NAV_SLIP 300
+#define AP_NCA_Q 8
+#define AP_NCA_SHIFT 5
+#define AP_NCA_DS_MAX 8000
+#define AP_NCA_MAX 128000
+#define AP_NCA_AGE_MAX 255
 
 /* ---- default configuration: bank tables, boot settings, supervision thresholds ----
  * An initializer for ap_config_t (ap_core.h); per-point arrays are padded to AP_MAX_POINTS. */
