@@ -143,7 +143,8 @@ class Twin:
         self.nbo = 0.0
         self.nob = 0.0
         self.nbk = 0.0  # m
-        self.nca = 0.0  # the current along the plotter's leg, m/s (track._along_current)
+        self.nca = 0.0  # the current along the plotter's leg, m/s (track._along_current; the core's nrt)
+        self.nrho = 0.0  # in a NAV turn: that current over U, rad (the core's nbeta in a turn)
         self.xte_limit_w = _iclamp(abs(cfg.xte_limit), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
         self.nla_w = 0
         self._set_lookahead(cfg.lookahead)
@@ -220,6 +221,8 @@ class Twin:
         cfg = self.cfg
         al = 0
         if not self._position_ok():
+            if self.ntr == ctk.NTR_TURN:
+                self.nca = 0.0  # track.leave_nav
             self.mode, self.ntr = cio.MODE_AUTO, ctk.NTR_TRACK
             self.nev |= ctk.NEV_LOST
             self._set_heading(self.hts)
@@ -235,10 +238,11 @@ class Twin:
             al |= cio.ALARM_WHEEL_OVER
             if self.rem == 0 and self.rr == 0:
                 self.ntr = ctk.NTR_AFTER
-                # track.along_onto_new_leg: the current along the new leg
+                # the integral on the new leg (track._crab_onto_new); the current along it from its fixes
+                bmax = cfg.nbmax * FINE_RAD
                 d = self.ntk - self.nob
-                lim = ctk.NCA_MAX / 100.0 / (1 << ctk.NCA_Q)
-                self.nca = _clamp(self.nca * math.cos(d) - self.stw * self.nbo * math.sin(d), -lim, lim)
+                self.nbeta = _clamp(self.nbo * math.cos(d) + self.nrho * math.sin(d), -bmax, bmax)
+                self.nca = 0.0
             elif self.nav_age == 0:
                 self._turn_step()
         elif (self.ntr == ctk.NTR_TRACK and self.nxv
@@ -256,8 +260,9 @@ class Twin:
                 lim = 127 * 16 * WIRE_RAD  # track: the old leg's crab angle in 16 wire units, at most 127
                 self.nbo, self.nob = _clamp(self.nbeta, -lim, lim), self.btk
                 bmax = cfg.nbmax * FINE_RAD  # and the current along the old leg across the new one
-                self.nbeta = _clamp(self.nbeta * math.cos(d) + self._along_ratio() * math.sin(d), -bmax, bmax)
-                self.hts = (self.bnx + self.nbeta) % TWO_PI
+                self.nrho = self._along_ratio()
+                crab = _clamp(self.nbo * math.cos(d) + self.nrho * math.sin(d), -bmax, bmax)
+                self.hts = (self.bnx + crab) % TWO_PI
                 dd = _wrap(self.hts - self.pr)
                 if d < 0 and dd > 0:
                     dd -= TWO_PI
@@ -325,7 +330,7 @@ class Twin:
         y = self._new_leg_xte() * (1.0 if self.rem >= 0 else -1.0)
         phi = _wrap(self.heading - self.nob)
         slip = ctk.NAV_SLIP / 1000.0 * self.cfg.nld[self.point] * _clamp(self.rr, -rs, rs)
-        crab = self.nbo * math.cos(phi) + self._along_ratio() * math.sin(phi) + slip
+        crab = self.nbo * math.cos(phi) + self.nrho * math.sin(phi) + slip
         rho = abs(_wrap(self.ntk - (self.heading - crab)))
         eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk
         corr = math.atan2(eps, self._lookahead_m())
@@ -462,6 +467,8 @@ class Twin:
         auto = self.mode in (cio.MODE_AUTO, cio.MODE_TURN, cio.MODE_NAV)
         if self.mode == cio.MODE_NAV and cmd in (cio.CMD_ENGAGE, cio.CMD_SET_HEADING, cio.CMD_CHANGE_HEADING,
                                                  cio.CMD_SET_HEADING_STBD, cio.CMD_SET_HEADING_PORT):
+            if self.ntr == ctk.NTR_TURN:
+                self.nca = 0.0  # track.leave_nav
             self.mode, self.ntr = cio.MODE_AUTO, ctk.NTR_TRACK  # a heading order in NAV: heading mode
             if cmd == cio.CMD_ENGAGE:
                 return
@@ -539,6 +546,8 @@ class Twin:
                 if ok and not auto:
                     self._engage()
                 if ok:
+                    if self.ntr == ctk.NTR_TURN:
+                        self.nca = 0.0  # track.engage_nav
                     self.mode, self.ntr, self.nbeta, self.nev = cio.MODE_NAV, ctk.NTR_TRACK, 0.0, 0
                 else:
                     self.refused = True

@@ -93,7 +93,7 @@ NAV_ARC_SHIFT = 21  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 
 NAV_ARC_MIN_SHIFT = 2  # the turn's rate on the arc within U/R / 2**this .. U/R * 2**this
 NTR_AFTER = 2  # the turn done, the plotter not yet on the new leg: the new leg from the waypoint's geometry
 NAV_SLIP = 300  # the ship's drift angle in a turn taken as NAV_SLIP / 1000 nld (s) times the reference's rate
-NCA_Q = 8  # State.nca: 0.01 m/s Q8
+NCA_Q = 8  # State.nrt outside a NAV turn, the current along the leg: 0.01 m/s Q8
 NCA_SHIFT = 5  # the along-track current's filter: 2**-5 of each fix's difference (about 32 fixes)
 NCA_DS_MAX = 8000  # cm: a fix's along-track progress taken as at most this (ds 256000 within int32)
 NCA_MAX = 500 << NCA_Q  # the along-track current estimate within +-5 m/s
@@ -151,9 +151,9 @@ def _along_current(cfg: Config, inp: Inputs, st: State) -> None:
     ground speed towards the destination (the distance to it, its decrease over the fixes' interval) less the
     water speed towards it (the log's speed resolved on the bearing to it: cos(heading - bwp)) is the current
     towards the destination, along the leg (bwp is the track's bearing within xte / dwp); low-passed into
-    ``st.nca`` (2**-NCA_SHIFT a fix; 0.01 m/s Q(NCA_Q), + = with the leg; a fix that would make it more than
-    NCA_MAX is a jump, not taken). Kept while a NAV turn runs (ntr != NTR_TRACK: the ship's drift angle, the
-    plotter's switch)."""
+    ``st.nrt`` (outside a NAV turn; 2**-NCA_SHIFT a fix; 0.01 m/s Q(NCA_Q), + = with the leg; a fix that
+    would make it more than NCA_MAX is a jump, not taken). Not while a NAV turn runs or just ended (ntr !=
+    NTR_TRACK: the ship's drift angle, the plotter's switch; nrt is the turn's rate then)."""
     if st.nav_age >= cfg.nav_timeout or st.nav_age >= NCA_AGE_MAX or st.ntr != NTR_TRACK or st.stw == 0:
         return
     if clamp(inp.btk, 0, HEADING_FULL - 1) != st.btk:
@@ -164,7 +164,7 @@ def _along_current(cfg: Config, inp: Inputs, st: State) -> None:
     c = sub32(v, u)
     if abs32(c) > NCA_MAX:  # a jump of the position or the waypoint, not a current: not taken
         return
-    st.nca = add32(st.nca, rshift_round(sub32(c, st.nca), NCA_SHIFT))  # within +-NCA_MAX as c
+    st.nrt = add32(st.nrt, rshift_round(sub32(c, st.nrt), NCA_SHIFT))  # within +-NCA_MAX as c
 
 
 def ages(cfg: Config, inp: Inputs, st: State) -> None:
@@ -212,6 +212,8 @@ def engage_nav(cfg: Config, st: State) -> int:
     if cfg.law != LAW_PLANNED or position_ok(cfg, st) == 0:
         return 0
     st.mode = MODE_NAV
+    if st.ntr == NTR_TURN:  # a turn left without leave_nav (STANDBY): nrt its rate, not the current
+        st.nrt = 0
     st.ntr = NTR_TRACK
     st.nbeta = 0
     st.nev = 0
@@ -219,8 +221,11 @@ def engage_nav(cfg: Config, st: State) -> int:
 
 
 def leave_nav(st: State) -> None:
-    """NAV -> AUTO, holding what the reference steers now."""
+    """NAV -> AUTO, holding what the reference steers now (from a turn: nrt, its rate there, is the current
+    along the leg again, from the next fixes)."""
     st.mode = MODE_AUTO
+    if st.ntr == NTR_TURN:
+        st.nrt = 0
     st.ntr = NTR_TRACK
 
 
@@ -297,19 +302,19 @@ def new_leg_xte(st: State) -> int:
 
 
 def along_ratio(cfg: Config, st: State) -> int:
-    """The along-track current over the speed through the water (0.0001 rad: the crab angle it makes when the
-    leg turns by 90 deg), within +-nbmax."""
+    """The along-track current (``st.nrt`` outside a NAV turn) over the speed through the water (0.0001 rad:
+    the crab angle it makes when the leg turns by 90 deg), within +-nbmax."""
     lim = cfg.nbmax >> FINE_SHIFT
-    return clamp(div_trunc(st.nca * 625, (st.stw | 1) * 16), -lim, lim)  # 10**4 / 2**NCA_Q = 625 / 16
+    c = clamp(st.nrt, -NCA_MAX, NCA_MAX)  # (as _along_current keeps it; the product within int32)
+    return clamp(div_trunc(c * 625, (st.stw | 1) * 16), -lim, lim)  # 10**4 / 2**NCA_Q = 625 / 16
 
 
-def along_onto_new_leg(st: State) -> None:
-    """The turn done: the current along the new leg (``st.nca``) from the old leg's along it (nca) and across
-    it (-U nbo: the old leg's crab), resolved on the new leg (d = ntk - nob): nca cos d + c_x sin d."""
-    d = st.ntk - st.nob
-    cx = -mul_shift32(st.stw * st.nbo, 26844, 16)  # U nbo 16e-4 rad in Q(NCA_Q): 0.4096 = 26844 / 2**16
-    st.nca = clamp(add32(mul_shift32(st.nca, _cos_q14_wire(d), 14), mul_shift32(cx, _sin_q14_wire(d), 14)),
-                   -NCA_MAX, NCA_MAX)
+def _crab_onto_new(cfg: Config, st: State, d: int) -> int:
+    """The crab angle (fine, within +-nbmax) the new leg needs, ``d`` (wire) from the old one: the old leg's
+    crab across it (nbo) at cos d, the current along it over U (nbeta in a turn) at sin d (the cross current
+    on the new leg: c_x cos d - c_a sin d)."""
+    return clamp(add32(mul_shift32(st.nbo << (FINE_SHIFT + 4), _cos_q14_wire(d), 14),
+                       mul_shift32(st.nbeta, _sin_q14_wire(d), 14)), -cfg.nbmax, cfg.nbmax)
 
 
 def turn_step(cfg: Config, st: State) -> None:
@@ -334,13 +339,14 @@ def turn_step(cfg: Config, st: State) -> None:
     if st.rem < 0:  # a turn to port (the reference's angle still to turn keeps the turn's sign)
         y = -y
     # the ship's course over ground: its heading less its crab angle. The old leg's current resolved at the
-    # angle turned so far phi: across it (the integral's crab nbo) at cos phi, along it (nca / U) at sin phi
+    # angle turned so far phi: across it (the integral's crab nbo) at cos phi, along it (nbeta in the turn:
+    # the current along the old leg over U) at sin phi
     # (cos / sin of a difference within a turn either way: _cos_q14_wire / _sin_q14_wire take it as it is);
     # and the ship's drift angle in the turn: its course lags the heading by NAV_SLIP / 1000 nld r (r the
     # reference's rate, at most the arc's U/R: a faster turn does not look farther behind; one division)
     phi = st.heading - st.nob
     crab = add32(add32(mul_shift32(st.nbo, _cos_q14_wire(phi), 10),  # nbo: 16 wire units
-                       mul_shift32(along_ratio(cfg, st), _sin_q14_wire(phi), 14)),
+                       mul_shift32(st.nbeta, _sin_q14_wire(phi), 14 + FINE_SHIFT)),  # nbeta: fine
                  div_trunc(mul_shift32(clamp(st.rr, -rs, rs), cfg.nld[st.point] * NAV_SLIP, 20), cfg.ts_ms))
     yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
                st.nbk * 100)
@@ -368,7 +374,8 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
         al = al | ALARM_WHEEL_OVER
         if st.rem == 0 and st.rr == 0:
             st.ntr = NTR_AFTER  # the turn is done: the new leg, by the plotter's track when it has switched
-            along_onto_new_leg(st)
+            st.nbeta = _crab_onto_new(cfg, st, st.ntk - st.nob)  # the integral on the new leg
+            st.nrt = 0  # the current along the new leg: from its first fixes (_along_current)
         elif st.nav_age == 0:
             turn_step(cfg, st)  # the arc's rate: with each fix the plotter sends (its cost once a second)
     elif st.ntr == NTR_TRACK and st.nxv != 0 and abs32(_diff_wire(st.bnx, st.btk)) >= NAV_TURN_MIN:
@@ -377,16 +384,14 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
             d = _diff_wire(st.bnx, st.btk)
             st.ntr = NTR_TURN
             st.ntk = st.bnx
-            # the integral onto the new leg: the cross current seen on the old leg, projected on the new one
+            # the integral onto the new leg: the current seen on the old leg, across it (the integral's crab)
+            # and along it (nrt / U), projected on the new one; during the turn nbeta holds the along part
             st.nbo = clamp(st.nbeta >> (FINE_SHIFT + 4), -127, 127)  # its crab angle, 16 wire (11.6 deg)
             st.nob = st.btk
-            # and the current along the old leg across the new one: crab nbeta cos d + (c_a / U) sin d
-            st.nbeta = clamp(add32(mul_shift32(st.nbeta, _cos_q14_wire(d), 14),
-                                   mul_shift32(along_ratio(cfg, st), _sin_q14_wire(d), 14 - FINE_SHIFT)),
-                             -cfg.nbmax, cfg.nbmax)
-            # the turn onto the new leg's bearing plus the crab it needs (the integral just projected onto it)
-            set_heading_dir(st, fine_to_wire(norm_fine(add32(st.bnx << FINE_SHIFT, st.nbeta))),
-                            1 if d < 0 else 0)
+            st.nbeta = lshift32(along_ratio(cfg, st), FINE_SHIFT)
+            h = fine_to_wire(norm_fine(add32(st.bnx << FINE_SHIFT, _crab_onto_new(cfg, st, d))))
+            # the turn onto the new leg's bearing plus the crab it needs there
+            set_heading_dir(st, h, 1 if d < 0 else 0)
             st.nrt = 0  # U/R while the rate builds up (planned.turn_rate)
             al = al | ALARM_WHEEL_OVER
         elif w == 1:
