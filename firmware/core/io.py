@@ -422,7 +422,8 @@ class State:
         self.nxv = 0
         self.narr = 0
         self.nav_age = AGE_MAX
-        self.nbeta = 0  # NAV: the cross-track integral, fine heading (|nbeta| <= cfg.nbmax)
+        self.nbeta = 0  # NAV: the cross-track integral, fine heading (|nbeta| <= cfg.nbmax); in a NAV turn
+        # the old leg's current along it over U (track.along_ratio, fine): the crab it makes at sin(turned)
         self.ntr = 0  # NAV: track.NTR_TRACK keeping the track, NTR_TURN turning onto the next leg
         self.nev = 0  # NAV: event alarms raised until acknowledged (track.NEV_END, NEV_LOST)
         self.xte_limit = 0  # runtime cross-track error limit, m (initialised from cfg by reset())
@@ -431,8 +432,10 @@ class State:
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
         self.rd = 0  # planned law: the rate error r_r - r low-passed for the damping (Q(RQ) fine per tick)
         self.vf2 = 0  # planned law: vf low-passed once more (vf2 - vf: the speed's trend), 0.01 m/s Q(VF_Q)
-        self.nrt = 0  # NAV turn: the reference's rate on the arc (track.turn_step), Q(RQ) fine per tick; 0:
-        # the rate still building up (at U/R)
+        self.nrt = 0  # NAV turn (ntr NTR_TURN): the reference's rate on the arc (track.turn_step), Q(RQ) fine
+        # per tick; 0: the rate still building up (at U/R). Otherwise (NTR_TRACK, NTR_AFTER) the current along
+        # the plotter's leg (track._along_current), 0.01 m/s Q(track.NCA_Q), + = with the leg: one word, two
+        # phases (the C State within 256 B)
         self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
         self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
         self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
