@@ -5,6 +5,7 @@ the NMEA 2000 bus load of the default wiring at real time.
                                              [--json]
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
     .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
+    .venv/bin/python bench/bench_lockstep.py --only paths --baseline main   # a revision's tree vs this one
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
    and NMEA taps off): the lean in-process bus (`inproc`, default) side by side with python-can's
@@ -186,16 +187,26 @@ OLD_PATH = {"STAND_PURE_PYTHON": "1", "STAND_PLANT_KERNEL": "python"}
 NEW_PATH = {"STAND_PURE_PYTHON": "0", "STAND_PLANT_KERNEL": "compiled"}
 
 
-def paths(ticks: int, pairs: int, as_json: bool) -> int:
+def paths(ticks: int, pairs: int, as_json: bool, baseline: str | None = None) -> int:
     """Issue 17: the two processes over Zenoh on the old hot path and on the new one (compiled frame path and
     plant step), alternating `pairs` times, each run a child process of this script (the path is chosen at
-    import), with the transport alone measured in each child beside them."""
+    import), with the transport alone measured in each child beside them. With `baseline` (a revision), the
+    old path is that revision's tree as its users run it (its compiled frame path built, `side_by_side`),
+    both of its processes, beside this checkout's."""
+    ways: list[tuple[str, dict[str, str], Path | None]] = [("old", OLD_PATH, None), ("new", NEW_PATH, None)]
+    if baseline is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import side_by_side
+
+        tree = side_by_side.checkout(baseline)
+        ways = [("old", {**NEW_PATH, "PYTHONPATH": str(tree)}, tree), ("new", NEW_PATH, None)]
     runs: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
     for _ in range(max(1, pairs)):
-        for name, env in (("old", OLD_PATH), ("new", NEW_PATH)):
+        for name, env, tree in ways:
+            script = str(tree / "bench" / "bench_lockstep.py") if tree is not None else __file__
             out = subprocess.run(
-                [sys.executable, __file__, "--only", "zenoh", "--pairs", "1", "--batched-only",
-                 "--zenoh-ticks", str(ticks), "--json"],
+                [sys.executable, script, "--only", "zenoh", "--pairs", "1", "--batched-only",
+                 "--zenoh-ticks", str(ticks), "--json"], cwd=str(tree) if tree is not None else None,
                 env={**os.environ, **env}, capture_output=True, text=True, check=True, timeout=1800)
             runs[name].append(json.loads(out.stdout.strip().splitlines()[-1]))
     summary: dict[str, dict[str, dict[str, float]]] = {}
@@ -212,10 +223,12 @@ def paths(ticks: int, pairs: int, as_json: bool) -> int:
                 "cpu_us_per_tick_plant": statistics.median(cpu_p),
                 "cpu_us_per_tick_autopilot": statistics.median(cpu_a)}
     if as_json:
-        print(json.dumps({"paths": summary, "runs": len(runs["old"])}))
+        print(json.dumps({"paths": summary, "runs": len(runs["old"]), "baseline": baseline}))
         return 0
-    print(f"issue 17: two processes over Zenoh, old path (pure frame path + Python plant objects) against "
-          f"the new (compiled), {len(runs['old'])} alternating runs each, {ticks} ticks per run")
+    what = (f"old path = {baseline} (its compiled frame path and plant step)" if baseline is not None else
+            "old path (pure frame path + Python plant objects)")
+    print(f"issue 17: two processes over Zenoh, {what} against the new (compiled, this checkout), "
+          f"{len(runs['old'])} alternating runs each, {ticks} ticks per run, load {os.getloadavg()[0]:.1f}")
     for w in ("n2k", "n0183"):
         for name in ("old", "new"):
             r = summary[name][w]
@@ -235,11 +248,13 @@ def main() -> int:
     ap.add_argument("--realtime", type=float, default=20.0)
     ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths"))
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="with --only paths: the old path is this revision's tree")
     ap.add_argument("--batched-only", action="store_true", help=argparse.SUPPRESS)  # a child of --only paths
     a = ap.parse_args()
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
     if a.only == "paths":
-        return paths(a.zenoh_ticks, a.pairs, a.json)
+        return paths(a.zenoh_ticks, a.pairs, a.json, a.baseline)
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):

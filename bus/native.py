@@ -46,6 +46,7 @@ BUS_MODULES: tuple[str, ...] = (
     "bus.n2k.systime",
     "bus.observed",
     "bus.transports.nmea_ports.framing",
+    "bus.nmea0183_text",
 )
 
 

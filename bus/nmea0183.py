@@ -24,11 +24,18 @@ import logging
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from functools import reduce
-from operator import xor
 from typing import Any, Final
 
 import pynmea2
+
+from bus.nmea0183_text import checksum as checksum
+from bus.nmea0183_text import deg360 as _deg360
+from bus.nmea0183_text import hhmmss as _hhmmss
+from bus.nmea0183_text import latlon as _latlon
+from bus.nmea0183_text import line as _line
+from bus.nmea0183_text import measured as _measured
+from bus.nmea0183_text import measured_heading as _measured_heading
+from bus.nmea0183_text import num as _num
 
 __all__ = [
     "NmeaError",
@@ -289,17 +296,6 @@ _LATLON: dict[str, tuple[tuple[int, float], ...]] = {
 PROJECT_SENTENCES: Final = frozenset(_RULES)
 
 
-def checksum(body: str) -> int:
-    """XOR of the characters between "$"/"!" and "*" (the argument excludes both)."""
-    return reduce(xor, body.encode("ascii", errors="replace"), 0)
-
-
-def _line(address: str, fields: Sequence[str]) -> str:
-    """``$<address>,<fields>*hh``, unchecked (the builders' `measured` path and `tick_marker`)."""
-    body = f"{address},{','.join(fields)}"
-    return f"${body}*{checksum(body):02X}"
-
-
 def _is_hex2(s: str) -> bool:
     return len(s) == 2 and all(c in "0123456789ABCDEFabcdef" for c in s)
 
@@ -437,36 +433,6 @@ def build(talker: str, formatter: str, fields: Sequence[object]) -> str:
 # --- builders from SI values -------------------------------------------------------------------------------
 
 
-def _deg360(rad: float | None, nd: int = 2) -> str | None:
-    if rad is None or not math.isfinite(rad):
-        return None
-    d = math.degrees(rad) % 360.0
-    s = f"{d:.{nd}f}"
-    return f"{0.0:.{nd}f}" if float(s) >= 360.0 else s
-
-
-def _num(x: float | None, nd: int) -> str | None:
-    if x is None or not math.isfinite(x):
-        return None
-    s = f"{x:.{nd}f}"
-    return s[1:] if s.startswith("-") and float(s) == 0.0 else s
-
-
-def _measured(x: float | None, nd: int) -> str | None:
-    """A value as a sensor measured it: no range check, no rounding of -0; NaN and infinities as their
-    text (``nan``, ``inf``: the stand's sensor faults, which the receiver must drop); None: no field."""
-    return None if x is None else f"{x:.{nd}f}"
-
-
-def _measured_heading(rad: float, nd: int) -> str:
-    """A measured heading in degrees: as `_measured`, except that a heading that rounds to 360 or to -0
-    prints as 0 (``0.00``); a spike outside 0..360 and NaN stay as measured."""
-    s = f"{math.degrees(rad):.{nd}f}"
-    if s[0] in "-3" and s.startswith(("-0.", "360.")) and float(s) in (0.0, 360.0):
-        return f"{0.0:.{nd}f}"
-    return s
-
-
 def hdt(heading: float, talker: str = "HE", *, measured: bool = False) -> str:
     """``$HEHDT,x.xx,T``; heading in rad true. `measured`: as the gyro measured it (`_measured_heading`)."""
     if measured:
@@ -514,25 +480,6 @@ def rsa(starboard: float | None, port: float | None = None, talker: str = "AG", 
     return build(
         talker, "RSA", [_num(s, 1), "A" if s is not None else "V", _num(p, 1), "A" if p is not None else "V"]
     )
-
-
-def _latlon(value: float, width: int, pos: str, neg: str, carry: bool = True) -> tuple[str, str]:
-    """ddmm.mmmm and its hemisphere; `carry` False (`measured`) leaves minutes that round to 60 as 60.0000."""
-    a = abs(value)
-    deg = int(a)
-    minutes = (a - deg) * 60.0
-    if carry and round(minutes, 4) >= 60.0:
-        deg += 1
-        minutes = 0.0
-    return f"{deg:0{width}d}{minutes:07.4f}", pos if value >= 0 else neg
-
-
-def _hhmmss(t: float) -> str:
-    t = t % 86400.0
-    h = int(t // 3600)
-    m = int((t % 3600) // 60)
-    s = t - 3600 * h - 60 * m
-    return f"{h:02d}{m:02d}{s:05.2f}"
 
 
 def rmc(

@@ -195,6 +195,8 @@ class PlantNode:
         wl = getattr(port, "write_lines", None) if port is not None else None
         self._write_lines: Callable[[list[str]], None] | None = wl if callable(wl) else None
         self._said: list[str] | None = None  # the tick's sentences not sent yet (with `_write_lines`)
+        self._fix_key: tuple[object, ...] | None = None  # `_fix_sentences`: the fix they were made for
+        self._fix_text: tuple[str, ...] = ()
 
     # ---- start ------------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -288,9 +290,18 @@ class PlantNode:
                 fixed = math.isfinite(lat) and math.isfinite(lon)
                 self._say(nmea0183.gga(t, lat, lon, g.quality if fixed else 0, len(g.prns), g.hdop,
                                        g.altitude, g.geoid_separation))
-                self._say(nmea0183.gsa(g.fix if fixed else 1, g.prns, g.pdop, g.hdop, g.vdop))
-                for line in nmea0183.gsv(g.sky if fixed else ()):
+                for line in self._fix_sentences(g, fixed):
                     self._say(line)
+
+    def _fix_sentences(self, g: Gnss, fixed: bool) -> tuple[str, ...]:
+        """GSA and GSV: the receiver's constants (fix type, satellites, DOPs), not readings: formatted again
+        only when they or the fix's presence change."""
+        key = (fixed, g.fix, g.prns, g.pdop, g.hdop, g.vdop, g.sky)
+        if key != self._fix_key:
+            self._fix_key = key
+            self._fix_text = (nmea0183.gsa(g.fix if fixed else 1, g.prns, g.pdop, g.hdop, g.vdop),
+                              *nmea0183.gsv(g.sky if fixed else ()))
+        return self._fix_text
 
     def _pub_rudder(self, v: dict[str, float]) -> None:
         a = v["angle"]

@@ -64,6 +64,7 @@ from bus.transports.zenoh_config import (
 )
 
 log = logging.getLogger(__name__)
+_CAN_LOG = logging.getLogger("can.bus")  # python-can's `BusABC.recv` logs each frame there (level 9)
 
 DEFAULT_CHANNEL = "vcan0"
 DEFAULT_KEY_PREFIX = "stand/can"
@@ -146,6 +147,35 @@ def unpack_frame(payload: bytes, channel: str | None = None, timestamp: float | 
     )
 
 
+_MESSAGE_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
+                  "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
+_LIGHT = set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} == _MESSAGE_SLOTS
+_new_object = object.__new__
+
+
+def _rx_message(t: float, aid: int, data: bytes, channel: str | None) -> can.Message:
+    """A received extended data frame: what ``can.Message(timestamp=t, arbitration_id=aid,
+    is_extended_id=True, dlc=len(data), data=data, channel=channel, is_rx=True, check=False)`` makes, every
+    slot set directly (the constructor's keyword handling is most of its cost; one per frame received)."""
+    if not _LIGHT:  # pragma: no cover - another python-can's Message: its constructor
+        return can.Message(timestamp=t, arbitration_id=aid, is_extended_id=True, dlc=len(data), data=data,
+                           channel=channel, is_rx=True, check=False)
+    m: can.Message = _new_object(can.Message)
+    m.timestamp = t
+    m.arbitration_id = aid
+    m.is_extended_id = True
+    m.is_remote_frame = False
+    m.is_error_frame = False
+    m.channel = channel
+    m.is_fd = False
+    m.is_rx = True
+    m.bitrate_switch = False
+    m.error_state_indicator = False
+    m.data = bytearray(data)
+    m.dlc = len(data)
+    return m
+
+
 def unpack_frames(payload: bytes, channel: str | None = None, timestamp: float | None = None
                   ) -> tuple[list[can.Message], bool]:
     """Every frame of a sample (one, or several back to back), in order; True if the sample had a part that
@@ -162,9 +192,7 @@ def unpack_frames(payload: bytes, channel: str | None = None, timestamp: float |
         can_id, length, flags = _unpack_header(payload, off)
         end = off + HEADER_SIZE + length
         if not flags and can_id & _FAST_MASK == CAN_EFF_FLAG and length <= 8 and end <= n:
-            out.append(can.Message(timestamp=t, arbitration_id=can_id & CAN_EFF_MASK, is_extended_id=True,
-                                   dlc=length, data=payload[off + HEADER_SIZE:end], channel=channel,
-                                   is_rx=True, check=False))
+            out.append(_rx_message(t, can_id & CAN_EFF_MASK, payload[off + HEADER_SIZE:end], channel))
             off = end
             continue
         if can_id & CAN_RTR_FLAG and not flags & FLAG_FD:
@@ -355,6 +383,31 @@ class ZenohBus(can.BusABC):
         if len(msgs) > 1:
             self._pending.extend(msgs[1:])
         return msgs[0], False
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """python-can's `BusABC.recv` without its generic loop when no filter is set (the nodes' case): the
+        rest of a burst straight from `_pending`, else `_recv_internal` until a frame or the timeout. The
+        same frames, in the same order, with the same timeout; with filters, `BusABC.recv` itself."""
+        if self._filters is not None:
+            return super().recv(timeout)
+        pending = self._pending
+        if pending and not self._is_shutdown:
+            msg = pending.popleft()
+        else:
+            start = time.time()
+            left = timeout
+            while True:
+                got, _ = self._recv_internal(left)
+                if got is not None:
+                    msg = got
+                    break
+                if timeout is not None:
+                    left = timeout - (time.time() - start)
+                    if left <= 0:
+                        return None
+        if _CAN_LOG.isEnabledFor(self.RECV_LOGGING_LEVEL):
+            _CAN_LOG.log(self.RECV_LOGGING_LEVEL, "Received: %s", msg)
+        return msg
 
     # -- send ------------------------------------------------------------------------------------------
     def send(self, msg: can.Message, timeout: float | None = None) -> None:

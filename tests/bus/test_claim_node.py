@@ -271,3 +271,25 @@ def test_own_claim_echoed_back_is_ignored(clock):
         assert n.poll() == [] and n.counters["own_frames"] == 1  # the data frame echoed: not delivered
     finally:
         bus.shutdown()
+
+
+def test_a_sent_frame_is_the_message_pythoncan_builds() -> None:
+    """`bus.n2k.node.tx_message` (the node's frames, slots set directly) equals python-can's constructor,
+    slot for slot, on both paths of the frame path."""
+    import can
+
+    from bus import native
+    from bus.n2k.node import tx_message
+
+    pure = native.load_pure("bus.n2k.node")
+    for data in (b"", b"\x01", bytes(range(8)), b"\xff" * 8):
+        ref = can.Message(arbitration_id=0x09F11210, is_extended_id=True, data=data, channel="vcan0",
+                          timestamp=12.5, is_rx=False)
+        for fn in (tx_message, pure.tx_message):
+            m = fn(0x09F11210, data, "vcan0", 12.5)
+            assert type(m) is can.Message
+            for slot in ref.__slots__:
+                if slot != "__weakref__":
+                    assert getattr(m, slot) == getattr(ref, slot), slot
+            assert isinstance(m.data, bytearray) and m.data is not data
+            assert m.equals(ref) and repr(m) == repr(ref)

@@ -7,6 +7,7 @@ although a build is there. Without a build both sides are the interpreter's, and
 from __future__ import annotations
 
 import json
+import math
 import os
 import random
 import subprocess
@@ -134,3 +135,35 @@ def test_a_changed_source_makes_the_build_stale(tmp_path: Path, monkeypatch: pyt
     assert not native.stale()
     stamp.write_text(json.dumps({**native.digests(), "bus.n2k.pgns": "0" * 64}))
     assert native.stale()
+
+
+def test_sentence_text_formats_alike() -> None:
+    """`bus.nmea0183_text` (the checksum and the builders' field formatting) compiled and pure: the same text
+    for the values a sensor measures, NaN, infinities, -0, ties and out-of-range spikes included."""
+    from bus import nmea0183_text as text
+
+    pure = native.load_pure("bus.nmea0183_text")
+    rng = random.Random(17)
+    specials = [0.0, -0.0, math.nan, math.inf, -math.inf, 0.005, -0.005, 0.125, 359.995, 360.0, -1e-12,
+                6.283185307179586, 2.5e-5, 1e300, -7.25]
+    values = specials + [rng.uniform(-10, 10) for _ in range(300)]
+    values += [rng.uniform(-1e4, 1e5) for _ in range(100)]
+    for x in values:
+        for nd in (0, 1, 2, 4):
+            assert text.measured(x, nd) == pure.measured(x, nd)
+            assert text.num(x, nd) == pure.num(x, nd)
+            assert text.deg360(x, nd) == pure.deg360(x, nd)
+            assert text.measured_heading(x, nd) == pure.measured_heading(x, nd)
+        if math.isfinite(x):
+            for carry in (True, False):
+                assert text.latlon(x, 2, "N", "S", carry) == pure.latlon(x, 2, "N", "S", carry)
+            assert text.hhmmss(abs(x) * 1e4) == pure.hhmmss(abs(x) * 1e4)
+            assert text.hhmmss(x) == pure.hhmmss(x)
+    assert text.measured(None, 2) is None and text.num(None, 1) is None and text.deg360(None) is None
+    for _ in range(300):
+        body = "".join(rng.choice("ABCDEFGHNT0123456789.,-nai") for _ in range(rng.randint(0, 80)))
+        assert text.checksum(body) == pure.checksum(body)
+        assert text.line("HEHDT", body.split(",")) == pure.line("HEHDT", body.split(","))
+    # the bus side's builders give the same sentences on either path (their text is `nmea0183_text`'s)
+    assert text.checksum("GPGLL,4916.45,N,12311.12,W,225444,A") == 0x31
+    assert text.checksum("é") == pure.checksum("é")

@@ -569,3 +569,40 @@ def test_standalone_router_takes_sigterm_from_before_it_says_it_is_up(monkeypatc
     assert zenoh_router.main(["--listen", endpoint(), "--json"]) == 0
     assert printed_before == [""], "the router said it was up before it could take a SIGTERM"
     assert json.loads(capsys.readouterr().out)["listen"]
+
+
+def test_received_frames_are_the_messages_pythoncan_builds_and_recv_keeps_its_contract(pair, caplog):
+    """The receive path's light `Message` (`_rx_message`) equals python-can's constructor slot for slot, and
+    `ZenohBus.recv` without filters (its own loop, not `BusABC.recv`'s) gives the same frames in order,
+    honours the timeout, logs at python-can's level 9 when asked, and with filters is python-can's own."""
+    import logging
+
+    from bus.transports import zenoh_bus
+
+    for data in (b"", b"\x07", bytes(range(8))):
+        ref = can.Message(timestamp=4.5, arbitration_id=0x09F11210, is_extended_id=True, dlc=len(data),
+                          data=data, channel="t", is_rx=True, check=False)
+        m = zenoh_bus._rx_message(4.5, 0x09F11210, data, "t")
+        assert type(m) is can.Message and isinstance(m.data, bytearray)
+        for slot in ref.__slots__:
+            if slot != "__weakref__":
+                assert getattr(m, slot) == getattr(ref, slot), slot
+    a, b = pair
+    a.hold()
+    for i in range(3):
+        a.send(can.Message(arbitration_id=0x09F10100 + i, data=bytes([i] * 3)))
+    a.flush()
+    with caplog.at_level(9, logger="can.bus"):
+        got = [b.recv(TIMEOUT) for _ in range(3)]
+    assert [m.arbitration_id for m in got] == [0x09F10100, 0x09F10101, 0x09F10102]
+    assert sum("Received" in r.getMessage() for r in caplog.records) == 3
+    t0 = time.monotonic()
+    assert b.recv(0.2) is None and time.monotonic() - t0 >= 0.19
+    assert b.recv(0) is None
+    b.set_filters([{"can_id": 0x09F10101, "can_mask": 0x1FFFFFFF, "extended": True}])
+    a.hold()
+    for i in range(3):
+        a.send(can.Message(arbitration_id=0x09F10100 + i, data=b""))
+    a.flush()
+    assert b.recv(TIMEOUT).arbitration_id == 0x09F10101 and b.recv(0.1) is None
+    caplog.set_level(logging.WARNING)

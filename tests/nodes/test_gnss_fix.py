@@ -103,3 +103,31 @@ def test_gpsd_gets_a_3d_fix_with_satellites_and_hdop(tmp_path):
     old = _gpsd_reports(tmp_path, [x for x in gnss if x[3:6] in ("RMC", "VTG")])
     assert {r["mode"] for r in old if r["class"] == "TPV"} == {2}
     assert not [r for r in old if r["class"] == "SKY"]
+
+
+def test_gsa_and_gsv_follow_a_change_of_the_receivers_constants(tmp_path):
+    """GSA and GSV are formatted once per fix state (`PlantNode._fix_sentences`): a change of the receiver's
+    DOPs or sky, or a lost fix, is in the next second's sentences, as `bus.nmea0183` builds them."""
+    from bus import nmea0183
+
+    s = Stand(StandConfig(plant="paper", run_dir=tmp_path, seed=2))
+    s.run(2.0)
+    g = s.plant_node.plant.sensors["gnss"]
+    g.hdop, g.vdop, g.pdop = 2.5, 3.5, 4.3
+    g.sky = g.sky[:6]
+    g.prns = g.prns[:6]
+    s.run(2.0)
+    s.inject("gnss", mode="nan")
+    s.run(2.0)
+    s.close()
+    texts = []
+    for ln in read_log_text(tmp_path / "nmea0183.log").splitlines():
+        i = ln.find("$")
+        if i >= 0 and ln[i + 3 : i + 6] in ("GSA", "GSV"):
+            texts.append(ln[i:].strip())
+    assert texts[0] == nmea0183.gsa(3, (2, 5, 7, 9, 13, 16, 20, 24, 29, 30), 1.6, 0.9, 1.3)
+    changed = nmea0183.gsa(3, g.prns, 4.3, 2.5, 3.5)
+    sky = nmea0183.gsv(g.sky)
+    assert changed in texts and all(t in texts for t in sky) and len(sky) == 2
+    lost = [nmea0183.gsa(1), *nmea0183.gsv(())]
+    assert texts[-2:] == lost
