@@ -171,9 +171,10 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # damping filter and acceleration cap, crossfull's brake at falling speed, navturn's arc): issue 12's
         # 3,000 a step is met on the means, not on the max (README, issue 12)
         # corebudget (QADD/QSUB, the helpers without 64-bit variable shifts, no saturation where none can
-        # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README)
+        # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README);
+        # tracknav's consecutive NAV turns (the along-track current, the drift angle): max 2,640 (lead merge)
         assert 0 < summary["insns_per_step"] <= 1800
-        assert summary["insns_per_step_max"] <= 2600
+        assert summary["insns_per_step_max"] <= 2700
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
