@@ -31,7 +31,9 @@
 #define AP_FN inline
 /* noinline on an inline definition: every call goes to the one external copy (GCC warns that the two
  * attributes meet; here that is the point) */
+#pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wattributes"
+#define AP_FIXED_PRAGMA_POP 1
 #define AP_HELPER inline __attribute__((noinline))
 #else
 #define AP_SIZE_NOINLINE
@@ -351,5 +353,10 @@ AP_FN int64_t ap_div_trunc(int64_t a, int64_t b)
     }
     return a / b;
 }
+
+#ifdef AP_FIXED_PRAGMA_POP /* the helpers are defined: attribute warnings as before for the includer */
+#pragma GCC diagnostic pop
+#undef AP_FIXED_PRAGMA_POP
+#endif
 
 #endif
