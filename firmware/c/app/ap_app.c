@@ -64,14 +64,15 @@ static void realtime_clock(void)
 /* ---- boot ---- */
 
 /* firmware.design.config.build_design's settings -> Config, on the generated table (its bank and beta are
- * the image's: `autopilot export-c` builds another; Settings.beta and .bank are kept, not applied) */
+ * the image's: `autopilot export-c` builds another; Settings.beta and .bank are kept, not applied) or on
+ * the board's configuration (ap_app_params_t.config: the host board's blob of another bank) */
 static void config_from(const ap_settings_t *s)
 {
     enum { RL, OHL, OHD, BETA, HYST, DWELL, ROT, TWO_DOF, BUMPLESS, LAW, WEATHER, GEAR, TURN_MODE, RADIUS,
            XTE_LIMIT, LOOKAHEAD };
     static const int32_t defaults[AP_SET_N_FIELDS] = AP_SET_DEFAULTS;
     uint32_t dwell100;
-    cfg = ap_config_default_table;
+    cfg = params.config != 0 ? *params.config : ap_config_default_table;
     cfg.hyst = (uint16_t)s->v[HYST];
     /* round(dwell * 0.1 / ts), half to even */
     dwell100 = (uint32_t)s->v[DWELL] * 100u;
@@ -120,6 +121,7 @@ static void clear(void)
     ap_zero(msgq, sizeof msgq);
     ap_n2k_clear();
     ap_in_clear();
+    ap_route_clear();
     ap_settings_clear();
 }
 
@@ -139,6 +141,8 @@ void ap_app_boot(void)
         params.accept_names[i] = 0u;
         params.accept_addrs[i] = 0u;
     }
+    params.config = 0;
+    params.clock_s = 0;
     ap_hal_params(&params);
     if (params.n_accept_names > AP_ACCEPT_MAX) {
         params.n_accept_names = AP_ACCEPT_MAX;
@@ -156,7 +160,7 @@ void ap_app_boot(void)
            ((uint64_t)AP_NAME_INDUSTRY << 60) | (1ull << 63);
     ap_n2k_init(name, params.preferred_address);
     if (params.lockstep) {
-        ap_now = 0.0;
+        ap_now = params.clock_s != 0 ? params.clock_s() : 0.0;
     } else {
         ms_last = ap_hal_millis();
         ms_total = 0u;
@@ -332,6 +336,8 @@ int ap_app_poll(void)
     int steps = 0;
     if (!params.lockstep) {
         realtime_clock();
+    } else if (params.clock_s != 0) {
+        ap_now = params.clock_s();
     }
     ap_n2k_tick();
     while (n < MAX_FRAMES_PER_POLL) {
@@ -385,7 +391,9 @@ int ap_app_poll(void)
                 CNT(time_superseded);
                 continue;
             }
-            ap_now = t;
+            if (params.clock_s == 0) {
+                ap_now = t;
+            }
             t_stepped = t;
             step();
             steps++;
