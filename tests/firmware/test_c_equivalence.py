@@ -218,7 +218,9 @@ def test_cortex_m4_flash_within_budget() -> None:
     assert {"ap_core.o", "ap_planned.o", "ap_pid.o", "ap_track.o", "ap_trial.o", "ap_config.o"} <= set(units)
     heading = sum(v for k, v in units.items() if k not in ("ap_track.o", "ap_trial.o"))
     assert heading <= 8192, units
-    assert sum(units.values()) <= 10600, units
+    # the whole core (issue 19's NAV included): 10,438 B after corebudget; 10,896 B with tracknav's
+    # consecutive NAV turns (ap_track.o +458 B; lead merge): gate 10,900, no more
+    assert sum(units.values()) <= 10900, units
 
 
 def test_python_core_is_what_the_port_follows() -> None:
