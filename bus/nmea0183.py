@@ -41,6 +41,7 @@ __all__ = [
     "KMH_PER_KN",
     "NM",
     "TICK_MARKER",
+    "NAV_SETTINGS",
     "parse_line",
     "build",
     "render",
@@ -69,6 +70,7 @@ __all__ = [
     "rte",
     "wpl",
     "tick_marker",
+    "nav_settings",
     "THS",
     "HTC",
     "HTD",
@@ -88,6 +90,9 @@ KMH_PER_KN: Final = NM / 1000.0  #: km/h per knot (1.852)
 DEG: Final = math.pi / 180.0
 #: the stand's proprietary lockstep tick marker ``$PSSTK,<SID of the tick's 126992>*hh`` (docs/nodes.md)
 TICK_MARKER: Final = "PSSTK"
+#: the stand's proprietary NAV settings ``$PSSTN,<xte limit m>,<lookahead m>*hh`` (bridge panel -> autopilot;
+#: an empty field: no change; lookahead 0: automatic), NMEA 0183's twin of 65301 commands 4 and 5
+NAV_SETTINGS: Final = "PSSTN"
 
 # --- sentences pynmea2 lacks -------------------------------------------------------------------------------
 
@@ -675,6 +680,14 @@ def tick_marker(sid: int) -> str:
     """The lockstep tick marker ``$PSSTK,<sid>*hh`` (proprietary: `parse_line` refuses it; the HAL reads
     it)."""
     return _line(TICK_MARKER, (str(sid),))
+
+
+def nav_settings(xte_limit_m: int | None, lookahead_m: int | None) -> str:
+    """NAV's settings ``$PSSTN,<xte limit>,<lookahead>*hh`` (whole metres; None: the field empty, no change;
+    proprietary: `parse_line` refuses it, the autopilot's HAL reads it)."""
+    def f(v: int | None) -> str:
+        return "" if v is None else str(int(v))
+    return _line(NAV_SETTINGS, (f(xte_limit_m), f(lookahead_m)))
 
 
 def _htc_fields(

@@ -102,6 +102,11 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
     Action("radius", (Param("radius_m", "m", lo=50.0, hi=30000.0, required=True),), PANEL,
            "turns by radius: the preset radius of turn, turn rate = speed / radius (127237 turn mode 2 and "
            "radiusOfTurnOrder, or HTC turn mode R)"),
+    Action("xte_limit", (Param("xte_limit_m", "m", lo=10.0, hi=10000.0, required=True),), PANEL,
+           "NAV's cross-track error limit: the alarm beyond it (65301 command 4, or $PSSTN)"),
+    Action("lookahead", (Param("lookahead_m", "m", lo=0.0, hi=10000.0, required=True,
+                               what="0: automatic (speed and ship length), else at least 10"),), PANEL,
+           "NAV's line-of-sight lookahead (65301 command 5, or $PSSTN)"),
     Action("turn_rate", (Param("rate_deg_min", "deg/min", lo=0.0, lo_open=True, hi=300.0, required=True),),
            PANEL,
            "turns at a preset rate of turn (127237 turn mode 1 and rateOfTurnOrder, or HTC turn mode T)"),

@@ -67,6 +67,8 @@ class Codes:
     SET_RADIUS = core_io.CMD_SET_RADIUS
     SET_TURN_MODE = core_io.CMD_SET_TURN_MODE
     NAV = core_io.CMD_NAV
+    SET_XTE_LIMIT = core_io.CMD_SET_XTE_LIMIT
+    SET_LOOKAHEAD = core_io.CMD_SET_LOOKAHEAD
     TURN_RATE = core_io.TURN_RATE
     TURN_RADIUS = core_io.TURN_RADIUS
 

@@ -95,6 +95,15 @@ class EventDispatcher:
                               f"preset heading {p['heading_deg']:g} deg to {way}")
         elif a == "radius":
             officer.order("set_radius", float(p["radius_m"]), f"radius of turn {p['radius_m']:g} m")
+        elif a == "xte_limit":
+            officer.order("set_xte_limit", float(p["xte_limit_m"]),
+                          f"cross-track error limit {p['xte_limit_m']:g} m")
+        elif a == "lookahead":
+            la = float(p["lookahead_m"])
+            if 0.0 < la < 10.0:
+                raise ScenarioError(
+                    f"{self.source}:{e.line}: lookahead_m {la:g}: 0 (automatic) or 10..10000 m")
+            officer.order("set_lookahead", la, f"lookahead {la:g} m" if la else "lookahead automatic")
         elif a == "turn_rate":
             officer.order("set_rate_of_turn", float(p["rate_deg_min"]),
                           f"rate of turn {p['rate_deg_min']:g} deg/min")

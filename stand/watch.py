@@ -44,6 +44,8 @@ class Panel(Protocol):
     def set_heading(self, rad: float, direction: str | None = None) -> Any: ...
     def set_radius(self, m: float) -> Any: ...
     def set_rate_of_turn(self, rad_s: float) -> Any: ...
+    def set_xte_limit(self, m: float) -> Any: ...
+    def set_lookahead(self, m: float) -> Any: ...
     def change_heading(self, rad: float) -> Any: ...
     def set_rudder_limit(self, rad: float) -> Any: ...
     def ack(self) -> Any: ...
@@ -114,7 +116,8 @@ class WatchOfficer:
     def order(self, name: str, arg: Any, text: str) -> None:
         """Queue a panel action (`engage`, `standby`, `set_heading` deg, `set_heading_dir` (deg, "port" |
         "starboard"), `change_heading` deg, `set_rudder_limit` deg, `set_radius` m, `set_rate_of_turn`
-        deg/min, `ack`, `trial` deg); `text` goes to the run's event list when it is sent."""
+        deg/min, `set_xte_limit` m, `set_lookahead` m, `ack`, `trial` deg); `text` goes to the run's event
+        list when it is sent."""
         self.actions.append((name, arg, text))
 
     def set_speed(self, m_s: float) -> None:
@@ -158,6 +161,10 @@ class WatchOfficer:
             panel.set_radius(arg)
             if self.record_order is not None:
                 self.record_order(self.stand.sim_time, "radius", arg)
+        elif name == "set_xte_limit":
+            panel.set_xte_limit(arg)
+        elif name == "set_lookahead":
+            panel.set_lookahead(arg)
         elif name == "set_rate_of_turn":
             panel.set_rate_of_turn(arg / 60.0 * RAD)
         elif name == "change_heading":

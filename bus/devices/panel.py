@@ -63,6 +63,8 @@ _RES = _HTC.field("headingToSteerCourse").resolution  # 0.0001 rad: every angle 
 _ROT_ORDER_RES = _HTC.field("rateOfTurnOrder").resolution  # 3.125e-5 rad/s
 ROT_ORDER_MAX = 32000  # 1 rad/s: the largest rate of turn order the autopilot takes
 RADIUS_MIN_M, RADIUS_MAX_M = 50, 30000  # the radius of turn the autopilot takes (firmware.core.io RADIUS_*)
+XTE_LIMIT_MIN_M, XTE_LIMIT_MAX_M = 10, 10000  # NAV's cross-track error limit (firmware.core.io XTE_LIMIT_*)
+LOOKAHEAD_MIN_M, LOOKAHEAD_MAX_M = 10, 10000  # NAV's lookahead, 0 = automatic (io.LOOKAHEAD_MAX)
 _DIR_N2K = {"starboard": 1, "port": 2}  # 127237 Commanded Rudder Direction (DIRECTION_RUDDER)
 _DIR_0183 = {"starboard": "R", "port": "L"}  # HTC commanded rudder direction
 _PER_RAD = round(1.0 / _RES)  # 10000 (an exact integer)
@@ -343,6 +345,35 @@ class BridgePanel:
         ok = self._press(send)
         self._track("mode", "sea trial", send, lambda: self._mode() == _TRIAL)
         return ok
+
+    def _nav_setting(self, cmd: int, raw: int) -> bool:
+        """One of NAV's settings (65301 commands 4 / 5; NMEA 0183 wiring: the proprietary $PSSTN): sent once,
+        not followed up (no status field shows them: the autopilot's settings file and `Outputs.xte_limit` /
+        `lookahead` do)."""
+        def send() -> bool:
+            if self.via == "n0183":
+                xte = raw if cmd == proprietary.CMD_SET_XTE_LIMIT else None
+                la = raw if cmd == proprietary.CMD_SET_LOOKAHEAD else None
+                self.port.write_line(nmea0183.nav_settings(xte, la))
+                return True
+            return self.node.send_payload(proprietary.COMMAND_PGN, proprietary.encode_command(cmd, raw),
+                                          prio=proprietary.PRIORITY)
+
+        return self._press(send)
+
+    def set_xte_limit(self, m: float) -> bool:
+        """NAV's cross-track error limit (m, 10..10000): the alarm beyond it (65301 command 4)."""
+        if not XTE_LIMIT_MIN_M <= m <= XTE_LIMIT_MAX_M:  # NaN too
+            raise ValueError(f"cross-track error limit {m!r} m outside "
+                             f"[{XTE_LIMIT_MIN_M}, {XTE_LIMIT_MAX_M}]")
+        return self._nav_setting(proprietary.CMD_SET_XTE_LIMIT, int(round(m)))
+
+    def set_lookahead(self, m: float) -> bool:
+        """NAV's line-of-sight lookahead (m, 10..10000; 0: the autopilot's own, from speed and ship length)
+        (65301 command 5)."""
+        if not (m == 0 or LOOKAHEAD_MIN_M <= m <= LOOKAHEAD_MAX_M):
+            raise ValueError(f"lookahead {m!r} m: 0 (automatic) or [{LOOKAHEAD_MIN_M}, {LOOKAHEAD_MAX_M}]")
+        return self._nav_setting(proprietary.CMD_SET_LOOKAHEAD, int(round(m)))
 
     def ack(self) -> bool:
         def send() -> bool:

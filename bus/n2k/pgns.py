@@ -55,6 +55,8 @@ __all__ = [
     "CMD_ACK",
     "CMD_CHANGE_HEADING",
     "CMD_TRIAL",
+    "CMD_SET_XTE_LIMIT",
+    "CMD_SET_LOOKAHEAD",
     "INDUSTRY_MARINE",
     "PROPRIETARY_HEADER",
     "proprietary_header_ok",
@@ -533,6 +535,10 @@ ALARMS_PGN: Final = 65302
 CMD_ACK: Final = 1  #: 65301 command: acknowledge the alarms
 CMD_CHANGE_HEADING: Final = 2  #: 65301 command: change the heading to steer by `arg`
 CMD_TRIAL: Final = 3  #: 65301 command: start the sea trial (TRIAL mode), `arg` its amplitude (0: default)
+#: 65301 command: NAV's cross-track error limit, `arg` in m (raw, not the field's 0.0001 rad), 10..10000
+CMD_SET_XTE_LIMIT: Final = 4
+#: 65301 command: NAV's lookahead, `arg` in m (raw), 0 = automatic (the working point's), else 10..10000
+CMD_SET_LOOKAHEAD: Final = 5
 INDUSTRY_MARINE: Final = 4
 #: the first two bytes of both (little-endian): manufacturer code, 2 reserved bits (ones), industry group
 PROPRIETARY_HEADER: Final[int] = PLACEHOLDER_MANUFACTURER | (0b11 << 11) | (INDUSTRY_MARINE << 13)
@@ -677,7 +683,8 @@ LOOKUPS: Final[dict[str, dict[int, str]]] = {
         5: "Industrial",
     },
     "STEERING_STAND_COMMAND": {CMD_ACK: "Acknowledge", CMD_CHANGE_HEADING: "ChangeHeading",
-                               CMD_TRIAL: "Trial"},
+                               CMD_TRIAL: "Trial", CMD_SET_XTE_LIMIT: "SetXteLimit",
+                               CMD_SET_LOOKAHEAD: "SetLookahead"},
     "DEVICE_CLASS": {
         25: "Internetwork device",
         40: "Steering and Control surfaces",

@@ -20,6 +20,7 @@ printable ASCII only. Anything else is dropped and counted
 | APB | NAV: cross-track error, track bearing, arrival / perpendicular | status A A; bearings T (else: RMB) |
 | RMB | NAV: cross-track error, bearing (true) and range to the waypoint, arrival | status A |
 | PSSTK | the lockstep tick marker (`$PSSTK,<tick>*hh`), see docs/nodes.md | |
+| PSSTN | NAV's settings `$PSSTN,<xte limit m>,<lookahead m>`, from accepted ports | 10..10000 m (0: auto) |
 
 HTC's turn orders (issue 12): turn mode R (radius) / T (rate; N or empty: no change), commanded radius of
 turn (NM, 50 m..30 km), commanded rate of turn (°/min, magnitude, nonzero, at most 1 rad/s); the commanded
@@ -43,7 +44,7 @@ import re
 from collections import deque
 from typing import Any
 
-from bus.nmea0183 import KNOWN_TALKERS, TICK_MARKER
+from bus.nmea0183 import KNOWN_TALKERS, NAV_SETTINGS, TICK_MARKER
 from firmware.hal import wire
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.inputs import InputLatch
@@ -145,6 +146,12 @@ class N0183Input:
                 self.last_marker = int(fields[0])
                 self.markers.append(self.last_marker)
             except (ValueError, IndexError):
+                self.latch.drop("n0183.fields", repr(line))
+            return
+        if address == NAV_SETTINGS:
+            try:
+                self._nav_settings(fields, port, line)
+            except (IndexError, ValueError, OverflowError):
                 self.latch.drop("n0183.fields", repr(line))
             return
         if len(address) != 5 or not address.isalpha() or not address.isupper():
@@ -327,6 +334,28 @@ class N0183Input:
             off(c.SET_TURN_MODE, c.TURN_RADIUS)
         elif tm not in ("", "N"):
             self.latch.drop("command.range", repr(line))
+
+    def _nav_settings(self, f: list[str], port: str, line: str) -> None:
+        """$PSSTN: NAV's cross-track error limit and lookahead (m, whole numbers; empty: no change; lookahead
+        0: automatic), 65301 commands 4 and 5 on NMEA 0183; a field out of range is dropped and counted, the
+        other still applies."""
+        if not self._port_ok(port, "PSSTN", line):
+            return
+        if len(f) != 2:
+            self.latch.drop("n0183.fields", repr(line))
+            return
+        if f[0] != "":
+            v = int(f[0])
+            if not wire.XTE_LIMIT_MIN <= v <= wire.XTE_LIMIT_MAX:
+                self.latch.drop("command.range", repr(line))
+            else:
+                self.latch.offer_command(self.codes.SET_XTE_LIMIT, v)
+        if f[1] != "":
+            v = int(f[1])
+            if v != 0 and not wire.LOOKAHEAD_MIN <= v <= wire.LOOKAHEAD_MAX:
+                self.latch.drop("command.range", repr(line))
+            else:
+                self.latch.offer_command(self.codes.SET_LOOKAHEAD, v)
 
     def _acn(self, f: list[str], port: str, line: str) -> None:
         if not self._port_ok(port, "ACN", line):

@@ -323,5 +323,15 @@ class N2kInput:
             self.latch.offer_command(self.codes.CHANGE_HEADING, arg)
         elif code == proprietary.CMD_TRIAL:
             self.latch.offer_command(self.codes.TRIAL, arg)
+        elif code == proprietary.CMD_SET_XTE_LIMIT:  # arg in m (NAV's cross-track error limit)
+            if not wire.XTE_LIMIT_MIN <= arg <= wire.XTE_LIMIT_MAX:
+                self.latch.drop("command.range", f"cross-track error limit {arg} m")
+            else:
+                self.latch.offer_command(self.codes.SET_XTE_LIMIT, arg)
+        elif code == proprietary.CMD_SET_LOOKAHEAD:  # arg in m, 0 = automatic
+            if arg != 0 and not wire.LOOKAHEAD_MIN <= arg <= wire.LOOKAHEAD_MAX:
+                self.latch.drop("command.range", f"lookahead {arg} m")
+            else:
+                self.latch.offer_command(self.codes.SET_LOOKAHEAD, arg)
         else:
             self.latch.drop("command.unknown", f"proprietary command {code}")

@@ -55,6 +55,12 @@ DEG = math.pi / 180.0
 # (firmware/core/io.py RADIUS_MIN / RADIUS_MAX; tests/nodes/test_hal_turn_orders.py checks they agree)
 RADIUS_MIN = 50
 RADIUS_MAX = 30000
+# NAV's settings over 65301 / $PSSTN (m): the cross-track error limit and the lookahead (0 = automatic); the
+# core's bounds (firmware/core/io.py XTE_LIMIT_MIN / _MAX, LOOKAHEAD_MAX, track.NAV_LA_MIN; dropped beyond)
+XTE_LIMIT_MIN = 10
+XTE_LIMIT_MAX = 10000
+LOOKAHEAD_MIN = 10
+LOOKAHEAD_MAX = 10000
 ROT_ORDER_SCALE = round(ROT_ORDER_RES / ROT_RES)  # 127237's rate of turn order -> the core's unit (1000)
 
 _ROUND = round

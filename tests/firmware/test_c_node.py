@@ -218,8 +218,10 @@ class Hostile:
 
     def command(self, src: int) -> list[Frame]:
         r = self.r
-        code = r.choice([1, 2, 3, 9])
-        p = proprietary.encode_command(code, r.randrange(-32768, 32768))
+        code = r.choice([1, 2, 3, 4, 5, 9])
+        # NAV's settings (4, 5: m) within their range, beyond it, 0, or anything
+        arg = r.choice([r.randrange(-32768, 32768), r.randrange(0, 10050), 0, 10, 10000, 10001, 9])
+        p = proprietary.encode_command(code, arg)
         if r.random() < 0.15:
             p = bytes([p[0] ^ 0x01]) + p[1:]  # another manufacturer
         if r.random() < 0.15:

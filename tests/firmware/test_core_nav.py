@@ -216,8 +216,9 @@ def _two_turns(seed: int) -> list[float]:
 
 @pytest.mark.parametrize("seed", [19, 42])
 def test_consecutive_turns_with_a_current_along_the_legs(seed: int) -> None:
-    """Issue 19: each turn of bench_nav's route follows another; what made them overshoot was the current along
-    the old leg (the plotter's distance to go gives it: track._along_current), which the old leg's cross-track
-    integral does not see, and the ship's drift angle in the turn. Main 8a47187-a11cb61: 28-30 m and 28-33 m."""
+    """Issue 19: each turn of bench_nav's route follows another; what made them overshoot was the current
+    along the old leg (the plotter's distance to go gives it: track._along_current), which the old leg's
+    cross-track integral does not see, and the ship's drift angle in the turn. Main a11cb61: 28-30 and
+    28-33 m."""
     over = _two_turns(seed)
     assert max(over) <= 20.0, over

@@ -47,6 +47,12 @@ class FakePanel:
     def trial(self, amplitude: float = 0.0) -> None:
         self.sent.append(("trial", amplitude))
 
+    def set_xte_limit(self, m: float) -> None:
+        self.sent.append(("set_xte_limit", m))
+
+    def set_lookahead(self, m: float) -> None:
+        self.sent.append(("set_lookahead", m))
+
     def ack(self) -> None:
         self.sent.append(("ack", None))
         self.stand.alarms &= ~1

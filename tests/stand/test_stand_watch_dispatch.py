@@ -129,6 +129,25 @@ def test_the_dispatcher_plays_faults_clears_and_repeats():
     assert clear_kind({"sensor": "log"}) == "log" and clear_kind({"fault": "loss"}) == "bus"
 
 
+def test_nav_settings_events_reach_the_panel():
+    """Issue 19: the scenario actions xte_limit and lookahead (65301 commands 4 / 5, or $PSSTN)."""
+    sc = loads('duration_s = 10\n[[event]]\nt = 1\naction = "xte_limit"\nxte_limit_m = 150\n'
+               '[[event]]\nt = 2\naction = "lookahead"\nlookahead_m = 0\n'
+               '[[event]]\nt = 3\naction = "lookahead"\nlookahead_m = 800\n', "n.toml")
+    stand = FakeStand()
+    officer, notes = _officer(stand)
+    dispatcher = EventDispatcher(stand, officer, sc.events, sc.source)
+    for _ in range(40):
+        _period(stand, officer, dispatcher)
+    assert [s for s in stand.panel.sent if s[0].startswith("set_")] == [
+        ("set_xte_limit", 150.0), ("set_lookahead", 0.0), ("set_lookahead", 800.0)]
+    assert "lookahead automatic" in [n[1] for n in notes]
+    bad = loads('duration_s = 10\n[[event]]\nt = 1\naction = "lookahead"\nlookahead_m = 5\n', "b.toml")
+    d2 = EventDispatcher(stand, officer, bad.events, bad.source)
+    with pytest.raises(ScenarioError, match="b.toml:3: lookahead_m 5"):
+        d2.due(1.0)
+
+
 def test_a_waypoint_without_a_route_names_its_line():
     sc = loads('duration_s = 10\n[[event]]\nt = 1\naction = "waypoint"\nlat = 38\nlon = 5\n', "w.toml")
     stand = FakeStand()

@@ -408,6 +408,18 @@ static void proprietary_cmd(uint8_t src, const uint8_t *p, uint8_t n)
         offer_command(AP_CMD_CHANGE_HEADING, arg);
     } else if (code == 3u) {
         offer_command(AP_CMD_TRIAL, arg);
+    } else if (code == 4u) { /* NAV's cross-track error limit, m */
+        if (arg < AP_HAL_XTE_LIMIT_MIN || arg > AP_HAL_XTE_LIMIT_MAX) {
+            CNT(command_range);
+        } else {
+            offer_command(AP_CMD_SET_XTE_LIMIT, arg);
+        }
+    } else if (code == 5u) { /* NAV's lookahead, m, 0 = automatic */
+        if (arg != 0 && (arg < AP_HAL_LOOKAHEAD_MIN || arg > AP_HAL_LOOKAHEAD_MAX)) {
+            CNT(command_range);
+        } else {
+            offer_command(AP_CMD_SET_LOOKAHEAD, arg);
+        }
     } else {
         CNT(command_unknown);
     }
