@@ -58,6 +58,7 @@ def rows_of(name: str, steering: str, m: dict[str, Any]) -> list[dict[str, Any]]
             "xte_straight_rms_m": lg.get("xte_straight_rms_m"),
             "xte_straight_max_m": lg.get("xte_straight_max_m"),
             "xte_max_m": lg.get("xte_max_m"), "track_length_error_pct": lg.get("track_length_error_pct"),
+            "track_vs_arcs_pct": lg.get("track_vs_arcs_pct"),
             "turn_radius_error_max_pct": tr.get("turn_radius_error_max_pct") if i == 0 else None,
             "turn_overshoot_max_m": tr.get("turn_overshoot_max_m") if i == 0 else None,
         })
@@ -100,12 +101,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"NAV mode in this firmware: {'yes' if T.has_nav() else 'no (both arms steer by heading)'}")
     print("| scenario | steering | leg | xte straight RMS m | xte straight max m | xte max m "
-          "| track vs route % | turn radius err % | overshoot m |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| track vs route % | track vs route's arcs % | turn radius err % | overshoot m |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scenario']} | {r['steering']} | {r['leg']} | {_f(r['xte_straight_rms_m'])} | "
               f"{_f(r['xte_straight_max_m'])} | {_f(r['xte_max_m'])} | "
-              f"{_f(r['track_length_error_pct'], 2)} | {_f(r['turn_radius_error_max_pct'])} | "
+              f"{_f(r['track_length_error_pct'], 2)} | {_f(r.get('track_vs_arcs_pct'), 2)} | "
+              f"{_f(r['turn_radius_error_max_pct'])} | "
               f"{_f(r['turn_overshoot_max_m'])} |")
     return 0
 

@@ -16,12 +16,14 @@ straight parts (the samples farther than the turn's zone from both ends of their
 route the wheel-over distance R tan(a/2) plus `TURN_ZONE_EXTRA_M`, none at its ends); `track_km` (sailed)
 beside `route_km` (the route's length between the points abeam the leg's first and last samples: a leg that
 ends on an arrival circle is not charged the circle) and their difference (`track_length_error_pct`, goal
-within 1 %); per turn (`turns`: a change of the route's course of at least
-`TURN_MIN_DEG`) the radius sailed (a least-squares circle through the positions while the heading is 30-70 %
-of the way round, as `stand.metrics.radius_turns`) beside the set one and its error, and the overshoot of the
-new track (once the cross-track error has changed sign from the side the ship joined the new leg on, the
-largest beyond it, over the new leg's first stretch: the turn's zone and three turning radii, up to the
-next turn's zone).
+within 1 %), and the same against the route with its turns as the arcs of the set radius (`route_arcs_km`,
+`track_vs_arcs_pct`: each waypoint passed cut by 2 R tan(a/2) - R a, the length a track on the radius sails;
+the polyline charges a turning ship for the corner it was told to cut); per turn (`turns`: a change of the
+route's course of at least `TURN_MIN_DEG`) the radius sailed (a least-squares circle through the positions
+while the heading is 30-70 % of the way round, as `stand.metrics.radius_turns`) beside the set one and its
+error, and the overshoot of the new track (once the cross-track error has changed sign from the side the ship
+joined the new leg on, the largest beyond it, over the new leg's first stretch: the turn's zone and three
+turning radii, up to the next turn's zone).
 """
 
 from __future__ import annotations
@@ -126,6 +128,18 @@ def leg_metrics(meter: TrackMeter, n_legs: int, radius_m: float | None,
         if sel:
             (s0, a0), (s1, a1) = (sel[0][2], sel[0][4]), (sel[-1][2], sel[-1][4])
             covered = a1 - a0 if s0 == s1 else (seg_len[s0] - a0) + sum(seg_len[s0 + 1 : s1]) + a1
+        arcs = None
+        if covered:
+            # the route as the plotter's turns make it (the fair length for a track on the radius): each
+            # waypoint the leg passes cut by its arc tangent to both segments (2 t - R' a, t = R tan(a/2)
+            # at most the shorter segment, R' = t / tan(a/2))
+            arcs = covered
+            for i in range(s0, s1):
+                a_rad = math.radians(min(abs(changes[i]), 179.0))
+                if rad <= 0.0 or a_rad < math.radians(TURN_MIN_DEG):
+                    continue
+                t = min(rad * math.tan(a_rad / 2.0), seg_len[i], seg_len[i + 1])
+                arcs -= 2.0 * t - t / math.tan(a_rad / 2.0) * a_rad
         out.append({
             "xte_rms_m": _r(_rms(xs)),
             "xte_max_m": _r(max((abs(x) for x in xs), default=None) if xs else None),
@@ -134,6 +148,8 @@ def leg_metrics(meter: TrackMeter, n_legs: int, radius_m: float | None,
             "track_km": _r(dist / 1000.0, 3),
             "route_km": _r(covered / 1000.0, 3) if covered else None,
             "track_length_error_pct": _r(100.0 * (dist - covered) / covered if covered else None, 3),
+            "route_arcs_km": _r(arcs / 1000.0, 3) if arcs else None,
+            "track_vs_arcs_pct": _r(100.0 * (dist - arcs) / arcs if arcs else None, 3),
         })
     turns: list[dict[str, Any]] = []
     hu = unwrap([r[7] for r in rows])
@@ -188,6 +204,7 @@ def summary(per_leg: list[dict[str, Any]], turns: list[dict[str, Any]]) -> dict[
         "xte_straight_max_m": worst("xte_straight_max_m", per_leg),
         "xte_max_m": worst("xte_max_m", per_leg),
         "track_length_error_max_pct": worst("track_length_error_pct", per_leg),
+        "track_vs_arcs_max_pct": worst("track_vs_arcs_pct", per_leg),
         "turn_radius_error_max_pct": worst("radius_error_pct", turns),
         "turn_overshoot_max_m": worst("overshoot_m", turns),
         "turns": turns,
