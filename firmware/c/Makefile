@@ -63,11 +63,14 @@ app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
 	$(CC) $(CFLAGS_HOST) -Iapp -fsyntax-only $(APP_SRC) app/host/host_board.c
 	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
-# the node on the host test board (app/host/): the Python harness's shared library
+# the node on the host test board (app/host/): the Python harness's shared library (and `autopilot run
+# --firmware c`); with the records' descriptors (ap_record.c, ap_core_records.c), so that the Python side
+# packs a bank's configuration for it from the library's own layout
+APP_LIB_SRC := $(CORE_SRC) $(APP_SRC) app/host/host_board.c ap_record.c ap_core_records.c
 app-lib: build/host/libapapp.so
-build/host/libapapp.so: $(CORE_SRC) $(APP_SRC) app/host/host_board.c $(APP_HEADERS) $(HEADERS)
+build/host/libapapp.so: $(APP_LIB_SRC) $(APP_HEADERS) $(HEADERS)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(CORE_SRC) $(APP_SRC) app/host/host_board.c -o $@
+	$(CC) $(CFLAGS_HOST) -Iapp -fPIC -shared $(APP_LIB_SRC) -o $@
 
 # libFuzzer on the receive path (app/fuzz/fuzz_rx.c; firmware/c/run-fuzz runs it): clang's
 # -fsanitize=fuzzer,address,undefined; the application's call of ap_step goes through the target's check
@@ -155,8 +158,10 @@ build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 # ---- processor in the loop: the whole node on a board (docs/porting.md) ----
 # No C library startup: each board file holds its vectors and reset; newlib-nano gives memcpy/memset only.
 ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
+# -fno-tree-loop-distribute-patterns: no loop turned into a call of the C library (a shifting loop into
+# newlib's memmove: 254 B of flash for one table insert)
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
-               -Iapp -DAP_TARGET_M4
+               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
