@@ -82,7 +82,7 @@ static void nav_along_current(const ap_config_t *cfg, const ap_inputs_t *in, ap_
     if (ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1) != st->btk) {
         return;
     }
-    ds = ap_clamp32(ap_sub32(st->dwp, ap_clamp32(in->dwp, 0, AP_NAV_XMAX)), -AP_NCA_DS_MAX, AP_NCA_DS_MAX);
+    ds = ap_clamp32(st->dwp - ap_clamp32(in->dwp, 0, AP_NAV_XMAX), -AP_NCA_DS_MAX, AP_NCA_DS_MAX); /* 0..2^24 */
     /* |ds| 1000 2^8 <= 2^31 - 1; (nav_age + 1) ts_ms <= 2^8 2^16 */
     v = nav_div32(ds * (1000 << AP_NCA_Q), ((int32_t)st->nav_age + 1) * cfg->ts_ms);
     u = ap_mul_shift32(st->stw, nav_cos_q14((int32_t)st->heading - ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1)),
@@ -91,7 +91,8 @@ static void nav_along_current(const ap_config_t *cfg, const ap_inputs_t *in, ap_
     if (ap_abs32(c) > AP_NCA_MAX) { /* a jump of the position or the waypoint, not a current */
         return;
     }
-    st->nrt = ap_add32(st->nrt, (int32_t)ap_rshift_round(ap_sub32(c, st->nrt), AP_NCA_SHIFT));
+    /* |c|, |nrt| <= NCA_MAX outside a turn: the plain sum and rshift_round's (x + 2^(s-1)) >> s */
+    st->nrt = st->nrt + ((c - st->nrt + (1 << (AP_NCA_SHIFT - 1))) >> AP_NCA_SHIFT);
 }
 
 void nav_ages(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st)
@@ -224,15 +225,16 @@ static int32_t nav_along_ratio(const ap_config_t *cfg, const ap_state_t *st)
 {
     int32_t lim = cfg->nbmax >> AP_FINE_SHIFT;
     int32_t c = ap_clamp32(st->nrt, -AP_NCA_MAX, AP_NCA_MAX);
-    return ap_clamp32(nav_div32(c * 625, ((int32_t)st->stw | 1) * 16), -lim, lim);
+    return ap_clamp32(c * 625 / (((int32_t)st->stw | 1) * 16), -lim, lim); /* |c| 625 < 2^27, divisor > 0 */
 }
 
 /* the crab angle (fine, within +-nbmax) the new leg needs, d (wire) from the old one: the old leg's crab
    across it (nbo) at cos d, the current along it over U (nbeta in a turn) at sin d (track._crab_onto_new) */
 static int32_t nav_crab_onto_new(const ap_config_t *cfg, const ap_state_t *st, int32_t d)
 {
-    return ap_clamp32(ap_add32(ap_mul_shift32((int32_t)st->nbo * (1 << (AP_FINE_SHIFT + 4)), nav_cos_q14(d), 14),
-                               ap_mul_shift32(st->nbeta, nav_sin_q14(d), 14)),
+    /* |nbo 2^16| < 2^23, |nbeta| <= nbmax (< 2^26): the plain sum */
+    return ap_clamp32(ap_mul_shift32((int32_t)st->nbo * (1 << (AP_FINE_SHIFT + 4)), nav_cos_q14(d), 14) +
+                          ap_mul_shift32(st->nbeta, nav_sin_q14(d), 14),
                       -cfg->nbmax, cfg->nbmax);
 }
 
@@ -254,10 +256,11 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
     /* the crab: the old leg's current across (nbo) and along it (nbeta in the turn) resolved at the angle turned, and
        the ship's drift angle in the turn (NAV_SLIP / 1000 nld r, r the reference's rate within U/R) */
     phi = (int32_t)st->heading - st->nob;
-    crab = ap_add32(ap_add32(ap_mul_shift32(st->nbo, nav_cos_q14(phi), 10),
-                             ap_mul_shift32(st->nbeta, nav_sin_q14(phi), 14 + AP_FINE_SHIFT)),
-                    nav_div32(ap_mul_shift32(ap_clamp32(st->rr, -rs, rs), (int32_t)cfg->nld[st->point] * AP_NAV_SLIP, 20),
-                              cfg->ts_ms));
+    /* each term well within 2^27 (nbo 16 wire, |nbeta| <= nbmax, |rr| <= rs): the plain sum */
+    crab = ap_mul_shift32(st->nbo, nav_cos_q14(phi), 10) +
+           ap_mul_shift32(st->nbeta, nav_sin_q14(phi), 14 + AP_FINE_SHIFT) +
+           nav_div32(ap_mul_shift32(ap_clamp32(st->rr, -rs, rs), (int32_t)cfg->nld[st->point] * AP_NAV_SLIP, 20),
+                     cfg->ts_ms);
     yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
                   st->nbk * 100);
     eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
