@@ -57,6 +57,9 @@ WIRE_RAD = 1e-4  # heading and rudder wire unit, rad
 ROT_RAD_S = 3.125e-8  # rate-of-turn wire unit, rad/s
 STW_M_S = 0.01  # speed wire unit, m/s
 FINE_RAD = WIRE_RAD / (1 << cio.FINE_SHIFT)
+CAP_TIME_S = planned.CAP_TIME * 2**planned.CAP_UNIT_SHIFT / 1000.0  # the helm capture (planned._capture), s
+CAP_ACTIVE_S = planned.CAP_ACTIVE * 2**planned.CAP_UNIT_SHIFT / 1000.0
+_TREND_DB = planned.TREND_DB / 2**planned.VF_Q / 100.0  # m/s
 _EPS = 1e-9  # speed comparisons on the 0.01 m/s grid decide as the core's integer ones do
 
 
@@ -176,6 +179,7 @@ class Twin:
         # the sea law (weather = auto): detector, second wave filter stage, helm observer (SI)
         self.sr = self.sr2 = self.se = self.fb2 = 0.0
         self.qr1 = self.qr2 = self.qu1 = self.qu2 = 0.0
+        self.hcap = 0.0  # the helm capture's time left, s (planned._capture)
         self.qf = 1.0 - math.exp(-self.ts / HELM_TAU_S)
         self.sf = 1.0 - math.exp(-self.ts / SEA_RATE_TAU_S)
         self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
@@ -379,6 +383,7 @@ class Twin:
         self.wdb = -math.radians(SEA_ACT0_DEG_S) * SEA_HOLD  # the sea law held off after engage
         self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
+        self.hcap = 0.0
         self.vf = self.stw
         self.rd = 0.0
         self.vf2 = self.stw
@@ -673,6 +678,11 @@ class Twin:
                 db = cfg.weather * cio.WEATHER_STEP * WIRE_RAD
                 e = e - _clamp(e, -db, db)
             w = helm = 0.0
+            if not turning and self.mode != cio.MODE_NAV:
+                if self.mode == cio.MODE_TURN:
+                    self.hcap = CAP_TIME_S  # a turn has just ended (planned._capture)
+                elif self.hcap <= CAP_ACTIVE_S and abs(self.vf2 - self.vf) > _TREND_DB:
+                    self.hcap = CAP_ACTIVE_S  # the speed changes
             if cfg.weather >= cio.WEATHER_AUTO:  # the detector and the helm observer: automatic setting only
                 w = self._sea_weight(rm, turning, e)
                 helm = self._helm(g.K, g.T, rm)
@@ -690,6 +700,10 @@ class Twin:
             pre = ff + fb + self.integ
             if not turning:
                 inc = g.ki * ts * e
+                if self.hcap > 0.0 and self.mode != cio.MODE_NAV:  # the helm capture (planned._capture)
+                    self.hcap = max(0.0, self.hcap - ts)
+                    if 0.0 < self.hcap <= CAP_ACTIVE_S:
+                        inc *= 2**planned.CAP_BOOST_SHIFT
                 if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
                     self.wn = _clamp(self.wn + inc * hc, -lim, lim)
                     self.we = _clamp(self.we + inc * hs, -lim, lim)

@@ -278,6 +278,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->qu2 = st->u;
     st->vf = (int32_t)st->stw << AP_VF_Q;
     st->vf2 = st->vf;
+    st->hcap = 0;
     planned_helm_seed(st);
 }
 
@@ -492,6 +493,21 @@ static int32_t planned_helm(const ap_config_t *cfg, ap_state_t *st, int p, int32
     return ap_sub32(st->qu2, ap_mul_shift32(r, cfg->fr_m[p], cfg->fr_s[p]));
 }
 
+/* The helm capture (planned._capture): hcap counted down by the tick; within CAP_ACTIVE the integrator's
+ * increment 2^CAP_BOOST_SHIFT times larger. */
+static int64_t planned_capture(const ap_config_t *cfg, ap_state_t *st, int64_t inc)
+{
+    int32_t h = (int32_t)st->hcap - (int32_t)(cfg->ts_ms >> AP_CAP_UNIT_SHIFT);
+    if (h < 0) {
+        h = 0;
+    }
+    st->hcap = (uint16_t)h;
+    if (h == 0 || h > AP_CAP_ACTIVE) {
+        return inc;
+    }
+    return ap_lshift64(inc, AP_CAP_BOOST_SHIFT);
+}
+
 /* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
 static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
 {
@@ -531,6 +547,13 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         e = planned_deadband(cfg, diff_fine(st->pr, hf));
         w = 0;
         helm = 0;
+        if (turning_ref == 0 && st->mode != AP_MODE_NAV) {
+            if (st->mode == AP_MODE_TURN) {
+                st->hcap = AP_CAP_TIME; /* a turn has just ended: the helm capture after CAP_TIME - CAP_ACTIVE */
+            } else if (st->hcap <= AP_CAP_ACTIVE && ap_abs32(ap_sub32(st->vf2, st->vf)) > AP_TREND_DB) {
+                st->hcap = AP_CAP_ACTIVE; /* the speed changes: the helm capture now and CAP_ACTIVE after */
+            }
+        }
         if (cfg->weather >= AP_WEATHER_AUTO) { /* the detector and the helm observer: automatic setting only */
             w = planned_sea_weight(cfg, st, rm, turning_ref, e);
             helm = planned_helm(cfg, st, p, rm);
@@ -564,6 +587,9 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
                 inc = ap_mul_shift64(e, cfg->gi_m[p], s);
             } else {
                 inc = ap_lshift64((int64_t)e * cfg->gi_m[p], -s);
+            }
+            if (st->hcap != 0 && st->mode != AP_MODE_NAV) {
+                inc = planned_capture(cfg, st, inc); /* after a turn or with a speed change: faster */
             }
             if (!((pre >= lim && inc > 0) || (pre <= -lim && inc < 0))) {
                 planned_helm_add(st, hc, hs, inc, ilim);

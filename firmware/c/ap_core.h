@@ -88,7 +88,8 @@
     S(int32_t, vf) \
     S(int32_t, rd) \
     S(int32_t, vf2) \
-    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk)
+    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk) \
+    S(uint16_t, hcap)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -341,6 +341,7 @@ class State:
         "rd",
         "vf2",
         "nrt", "nob", "nbo", "nbk",
+        "hcap",
     )
 
     def __init__(self) -> None:
@@ -435,3 +436,4 @@ class State:
         self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
         self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
         self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
+        self.hcap = 0  # planned law: ticks left of the helm capture after a turn (planned._capture)

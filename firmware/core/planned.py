@@ -70,6 +70,13 @@ WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+# the helm capture (_capture): the integrator 2**CAP_BOOST_SHIFT times faster from CAP_TIME - CAP_ACTIVE after
+# a turn's end for CAP_ACTIVE, and while the speed changes and CAP_ACTIVE after; State.hcap counts down in
+# units of 2**CAP_UNIT_SHIFT ms
+CAP_UNIT_SHIFT = 2
+CAP_TIME = 45000  # 180 s
+CAP_ACTIVE = 30000  # 120 s
+CAP_BOOST_SHIFT = 2
 NTR_TURN = 1  # track.NTR_TURN, State.ntr in a NAV turn onto the next leg (track imports this module)
 # the brake planned at the speed the ship will have when it brakes (a falling speed: _brake_accel)
 TREND_DB = 8 << VF_Q  # the speed trend vf2 - vf (0.01 m/s Q(VF_Q)) below which the speed counts as steady
@@ -144,6 +151,7 @@ def engage(cfg: Config, st: State) -> None:
     st.qu2 = st.u
     st.vf = st.stw << VF_Q
     st.vf2 = st.vf
+    st.hcap = 0
     helm_seed(st)
 
 
@@ -380,6 +388,26 @@ def _helm(cfg: Config, st: State, p: int, rm: int) -> int:
     return sub32(st.qu2, mul_shift32(r, cfg.fr_m[p], cfg.fr_s[p]))
 
 
+def _capture(cfg: Config, st: State, inc: int) -> int:
+    """The helm capture (issue 12, the crossing's course changes in a wind): counts ``st.hcap`` down by the
+    tick; while it is within CAP_ACTIVE, returns the integrator's increment ``inc`` times 2**CAP_BOOST_SHIFT
+    (the weather helm learned that much faster), else ``inc``.
+
+    The earth-frame helm (change 7, wn cos psi + we sin psi) is a first harmonic: after a change of a few
+    tens of degrees in a wind it can be wrong by more than the helm itself (the wind's yaw moment goes with
+    sin 2(psi - psi_wind), its side force's drift with sin(psi - psi_wind), the rudder's power with U^2),
+    and the integrator (Ti = 8 / omega_n, 160 s at 0.05 rad/s) unwinds it in minutes at up to 1 deg of
+    heading error. Faster for two minutes from one minute after the turn's end (not while the rate of turn
+    decays: the arrival's own error is not a helm), and at once while the speed changes."""
+    h = st.hcap - (cfg.ts_ms >> CAP_UNIT_SHIFT)
+    if h < 0:
+        h = 0
+    st.hcap = h
+    if h == 0 or h > CAP_ACTIVE:
+        return inc
+    return sat64(lshift64(inc, CAP_BOOST_SHIFT))
+
+
 def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
     """One tick of the planned law in AUTO/TURN; sets ``st.u`` and ``st.order``.
 
@@ -418,6 +446,12 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
         e = _deadband(cfg, st, diff_fine(st.pr, hf), turning)
         w = 0
         helm = 0
+        if turning == 0 and st.mode != MODE_NAV:
+            h = st.hcap
+            if st.mode == MODE_TURN:
+                st.hcap = CAP_TIME  # a turn has just ended: the helm capture after CAP_TIME - CAP_ACTIVE
+            elif h <= CAP_ACTIVE and abs32(sub32(st.vf2, st.vf)) > TREND_DB:
+                st.hcap = CAP_ACTIVE  # the speed changes: the helm capture now and CAP_ACTIVE after
         if cfg.weather >= WEATHER_AUTO:  # the detector and the helm observer run with the automatic setting
             w = _sea_weight(cfg, st, rm, turning, e)
             helm = _helm(cfg, st, p, rm)
@@ -448,6 +482,8 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
                 inc = mul_shift64(e, cfg.gi_m[p], s)
             else:
                 inc = sat64(lshift64(e * cfg.gi_m[p], -s))
+            if st.hcap != 0 and st.mode != MODE_NAV:
+                inc = _capture(cfg, st, inc)  # after a turn or with a speed change: the integrator faster
             if not ((pre >= lim and inc > 0) or (pre <= -lim and inc < 0)):
                 helm_add(st, hc, hs, inc, ilim)
                 st.integ = clamp(helm_at(st, hc, hs), -ilim, ilim)

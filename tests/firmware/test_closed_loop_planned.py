@@ -163,3 +163,47 @@ def test_container_turn_while_the_ship_slows() -> None:
     overshoot = max(-30.4 - h for h in heading[50:])
     assert overshoot <= 0.5, overshoot
     assert abs(heading[-1] + 30.4) < 0.5
+
+
+def _second_harmonic_turn(change_deg: float) -> tuple[float, float]:
+    """A wind-like helm the earth-frame first harmonic cannot follow: the disturbance (an equivalent rudder
+    angle) is 3 deg sin 2(psi - 60 deg), so the ship needs 0 on 060 and 2.4 deg on 087 (the wind's yaw
+    moment goes with sin 2(psi - psi_wind)). Hold 060 for 15 min, turn ``change_deg``; returns (overshoot,
+    the time the error was last beyond 0.2 deg) on the linearized bank's point 2 model."""
+    import math
+
+    from firmware.core import io as cio
+    from firmware.design.sim import NomotoShip
+
+    p = CONTAINER.bank.points[1]
+    ship = NomotoShip(p.K, p.T, psi=math.radians(60.0), gear_max=math.radians(10.0),
+                      gear_rate=math.radians(5.0))
+    ctl = CoreController(CONTAINER)
+    ts = CONTAINER.ts
+    n_hold = int(900.0 / ts)
+    arg = int(round(math.radians(change_deg) / 1e-4))
+    sg = 1 if change_deg > 0 else -1
+    peak, last_out = -1e9, 0.0
+    for k in range(n_hold + int(900.0 / ts)):
+        cmd, a = (cio.CMD_ENGAGE, 0) if k == 2 else (cio.CMD_CHANGE_HEADING, arg) if k == n_hold else (0, 0)
+        order = ctl.tick(ship.psi, p.speed, ship.delta, cmd, a, ship.r)
+        if order is not None:
+            ship.order = order
+        ship.advance(ts, math.radians(3.0) * math.sin(2.0 * (ship.psi - math.radians(60.0))))
+        err = math.degrees(ship.psi) - 60.0 - change_deg
+        if k > n_hold:
+            peak = max(peak, err * sg)
+            if abs(err) > 0.2:
+                last_out = (k - n_hold) * ts
+    return peak, last_out
+
+
+@pytest.mark.parametrize("change", [27.0, -27.0])
+def test_the_helm_capture_learns_the_new_headings_helm_after_a_turn(change: float) -> None:
+    """crossturns (issue 12, the crossing's +26.8 deg at the Gulf of La Spezia, law-cross-gulf): after a turn
+    the earth-frame helm re-projected the old heading's helm, and the integrator (Ti 160 s) unwound the
+    difference in minutes at a few tenths of a degree of error. The helm capture runs the integrator 4 times
+    faster from 1 to 3 minutes after the turn's end: within 0.2 deg for good after 332 s (main: 432 s)."""
+    overshoot, last_out = _second_harmonic_turn(change)
+    assert overshoot <= 0.85, overshoot
+    assert last_out <= 380.0, last_out

@@ -96,6 +96,10 @@
 #define AP_VF_Q 8
 #define AP_CRUISE_SHIFT 4
 #define AP_PULL_SHIFT 12
+#define AP_CAP_UNIT_SHIFT 2
+#define AP_CAP_TIME 45000
+#define AP_CAP_ACTIVE 30000
+#define AP_CAP_BOOST_SHIFT 2
 #define AP_NTR_TURN 1
 #define AP_TREND_DB 2048
 #define AP_TREND_MAX 65536
