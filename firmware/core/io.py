@@ -331,8 +331,9 @@ class State:
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
         "rot_step", "ticks",
         "pr", "rr", "rem", "fb", "hr", "wdb",
+        "tcnt",  # TRIAL's tick counter here, beside the int32s: no padding before wn (C State 256 B)
         "wn", "we",
-        "tph", "tcnt", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
+        "tph", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
         "turn_mode", "radius", "rad_k",
         "sr", "sr2", "se", "fb2", "qr1", "qr2", "qu1", "qu2",
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
@@ -341,7 +342,6 @@ class State:
         "rd",
         "vf2",
         "nrt", "nob", "nbo", "nbk",
-        "hcap",
     )
 
     def __init__(self) -> None:
@@ -436,4 +436,3 @@ class State:
         self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
         self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
         self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
-        self.hcap = 0  # planned law: ticks left of the helm capture after a turn (planned._capture)
