@@ -82,6 +82,14 @@ class Fit:
     T2: float | None = None
     T3: float | None = None
     params: tuple[float, ...] = ()
+    # the nonlinear (Norrbin / Bech) second order: T1 T2 r'' + (T1 + T2) r' + r + alpha r^3 = K (d + T3 d'),
+    # d = rudder - offset; K, T (and T1, T2, T3) are then its small-signal model (the alpha -> 0 limit)
+    alpha: float | None = None  # s^2/rad^2
+    alpha_ci: tuple[float, float] | None = None
+
+    @property
+    def nonlinear(self) -> bool:
+        return self.alpha is not None
 
 
 @dataclass
@@ -99,11 +107,34 @@ class Point:
     signals: dict[str, Any] = field(default_factory=dict)
     bound: Bound | None = None  # the Cramer-Rao bound of K and T for this log (`cramer_rao`)
     wind: bool = False  # the log had the wind instrument (130306) and the GNSS course and speed
+    amplitude_deg: float = 0.0  # the PRBS's rudder amplitude as the log shows it
+    linear: Fit | None = None  # the linear second order, where the nonlinear one is the point's best
+
+    @property
+    def alpha(self) -> float | None:
+        return self.best.alpha
 
     def as_json(self) -> dict[str, Any]:
         b = self.best
-        return {"speed": round(self.speed, 4), "K": b.K, "T": b.T, "K_ci": list(b.K_ci), "T_ci": list(b.T_ci),
-                "offset_deg": math.degrees(b.offset), "fit_rms_deg": b.rms_deg}
+        out: dict[str, Any] = {"speed": round(self.speed, 4), "K": b.K, "T": b.T, "K_ci": list(b.K_ci),
+                               "T_ci": list(b.T_ci), "offset_deg": math.degrees(b.offset),
+                               "fit_rms_deg": b.rms_deg, "model": _model_name(b),
+                               "amplitude_deg": self.amplitude_deg}
+        if b.alpha is not None:
+            out["alpha"] = b.alpha  # s^2/rad^2: r + alpha r^3 = K (d - offset) in steady turning
+            out["alpha_ci"] = list(b.alpha_ci) if b.alpha_ci is not None else None
+        if self.bound is not None:
+            out["crb_K_pct"] = self.bound.K_pct
+            out["crb_T_pct"] = self.bound.T_pct
+        if self.K_turn is not None:
+            out["K_turn"] = self.K_turn
+        return out
+
+
+def _model_name(b: Fit) -> str:
+    if b.order == 1:
+        return "1st"
+    return "2nd+cubic" if b.nonlinear else "2nd"
 
 
 # ---- windows and checks ----------------------------------------------------------------------------------
@@ -282,17 +313,74 @@ def _discrete(K: float, T1: float, T2: float | None = None, T3: float = 0.0) -> 
     return np.ravel(bd), np.ravel(ad)
 
 
+def _cubic_loop(ylin: np.ndarray, a1: float, a2: float, c1: float, c2: float, alpha: float) -> np.ndarray:
+    """r = ylin + P(q) (-alpha r^3), P strictly proper (no direct term): one explicit pass."""
+    n = len(ylin)
+    r = np.empty(n)
+    z1 = 0.0
+    z2 = 0.0
+    u1 = 0.0
+    u2 = 0.0
+    for k in range(n):
+        z = -a1 * z1 - a2 * z2 + c1 * u1 + c2 * u2
+        rk = ylin[k] + z
+        r[k] = rk
+        z2 = z1
+        z1 = z
+        u2 = u1
+        u1 = -alpha * rk * rk * rk
+    return r
+
+
+def _compiled_loop() -> Any:
+    """`_cubic_loop` compiled by numba (a dependency of the project; cached where a cache is writable)."""
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return _cubic_loop
+    try:
+        return njit(cache=True, nogil=True)(_cubic_loop)
+    except RuntimeError:  # no writable cache directory
+        return njit(cache=False, nogil=True)(_cubic_loop)
+
+
+_LOOP: Any = None
+
+
+def _poles(T1: float, T2: float) -> tuple[np.ndarray, np.ndarray]:
+    """1 / ((1 + T1 s)(1 + T2 s)), zero-order hold at DT."""
+    from scipy.signal import cont2discrete
+
+    bd, ad, _ = cont2discrete(([1.0], [T1 * T2, T1 + T2, 1.0]), DT, method="zoh")
+    return np.ravel(bd), np.ravel(ad)
+
+
 def simulate(params: Sequence[float] | np.ndarray, order: int,
              rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0)."""
+    """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0), or the
+    nonlinear second order's (K, T1, T2, T3, alpha, offset, psi0, r0): the linear response plus the cubic
+    term -alpha r^3 through the poles (held over a grid step)."""
+    global _LOOP
+    alpha = 0.0
     if order == 1:
         K, T, off, psi0, r0 = params
         b, a = _discrete(K, T)
+    elif len(params) == 8:
+        K, T1, T2, T3, alpha, off, psi0, r0 = params
+        b, a = _discrete(K, T1, T2, T3)
     else:
         K, T1, T2, T3, off, psi0, r0 = params
         b, a = _discrete(K, T1, T2, T3)
     x = rudder - off
     r = _lfilter(b, a, x, r0 / K)
+    if alpha != 0.0:
+        bp, ap = _poles(T1, T2)
+        if _LOOP is None:
+            _LOOP = _compiled_loop()
+        r = np.asarray(_LOOP(np.ascontiguousarray(r, dtype=float), float(ap[1]), float(ap[2]), float(bp[1]),
+                             float(bp[2]), float(alpha)))
+        if not np.all(np.isfinite(r)):
+            r = np.where(np.isfinite(r), r, 1e3)
     psi = psi0 + np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * DT)))
     return psi, r
 
@@ -512,6 +600,70 @@ def fit_second(w: Window, first: Fit) -> Fit | None:
     return min(fits, key=lambda f: rate_rms(w, f))
 
 
+NL_MIN_AMP_DEG = 1.5  # the nonlinear model is fitted when the PRBS's rudder amplitude is at least this
+ALPHA_MAX = 1e7  # s^2/rad^2: the cubic term's bound (the container ship's spiral: 4e3 .. 8e4)
+
+
+def prbs_amplitude(w: Window) -> float:
+    """The PRBS's rudder amplitude (rad): half the spread between the two rudder levels (the medians of the
+    samples above and below the mean; the mean lies between them)."""
+    d = w.rudder - float(np.mean(w.rudder))
+    hi, lo = d[d > 0], d[d < 0]
+    if len(hi) < 10 or len(lo) < 10:
+        return 0.0
+    return 0.5 * (float(np.median(hi)) - float(np.median(lo)))
+
+
+def fit_second_nl(w: Window, second: Fit) -> Fit | None:
+    """The nonlinear second order (Norrbin / Bech: T1 T2 r'' + (T1 + T2) r' + r + alpha r^3 = K (d + T3 d'))
+    by output error on the heading, started from the linear second order and from a cubic worth 10 % of the
+    rate at its RMS; alpha >= 0 (a ship whose steady turn rate grows more slowly than the rudder: the
+    spiral). K and T = T1 + T2 - T3 are the small-signal model (alpha -> 0): what a larger PRBS, which the
+    linear model reads 6-13 % low on the container ship at 2-3 deg, gives back."""
+    K, T1, T2, T3, off, psi0, r0 = (float(x) for x in second.params[:4] + second.params[-3:])
+    _, r = simulate(second.params, 2, w.rudder)
+    rr = float(np.sqrt(np.mean(r ** 2)))
+    best = None
+    lo = [1e-4, 1.0, 0.05, 0.0, 0.0, -0.6, -1e3, -0.5]
+    hi = [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, 0.6, 1e3, 0.5]
+    for a0 in (0.0, min(ALPHA_MAX / 2, 0.1 / max(rr, 1e-6) ** 2)):
+        x0 = [K, T1, T2, T3, a0, off, psi0, r0]
+        try:
+            p, cov, res = _fit(w, 2, x0, lo, hi)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        if best is None or rms < best[3]:
+            best = (p, cov, res, rms)
+    if best is None:
+        return None
+    p, cov, res, rms = best
+    K2, T1, T2, T3, alpha, off2 = (float(x) for x in p[:6])
+    if T2 > T1:
+        T1, T2 = T2, T1
+    Teq = T1 + T2 - T3
+    g = np.array([0.0, 1.0, 1.0, -1.0])
+    fit = Fit(2, K2, Teq, off2, _ci(K2, cov[0, 0]), _ci(Teq, float(g @ cov[:4, :4] @ g)), math.degrees(rms),
+              T1, T2, T3, params=tuple(float(x) for x in p), alpha=alpha)
+    fit.alpha_ci = _ci(alpha, float(cov[4, 4]))
+    return fit
+
+
+def steady_rate(fit: Fit, rudder: float) -> float:
+    """The steady turn rate (rad/s) the model gives at `rudder` (rad, from its offset): K d for the linear
+    model, the root of r + alpha r^3 = K d for the nonlinear one (the spiral: what the turn planner's rate
+    limit needs at a large rudder)."""
+    kd = fit.K * rudder
+    a = fit.alpha or 0.0
+    if a <= 0.0:
+        return kd
+    r = kd
+    for _ in range(60):  # Newton on f(r) = r + a r^3 - K d, monotone
+        f = r + a * r ** 3 - kd
+        r -= f / (1.0 + 3.0 * a * r * r)
+    return r
+
+
 def rate_rms(w: Window, fit: Fit) -> float:
     """The low-passed rate's RMS residual of a model simulated from the rudder (deg/s): how the models
     compare where the heading's residual is dominated by the seaway's wander."""
@@ -546,6 +698,9 @@ def refit(w: Window, fit: Fit) -> Fit | None:
     if fit.order == 1:
         lo = [1e-4, 1.0, -0.6, -1e3, -0.5]
         hi = [5.0, 3000.0, 0.6, 1e3, 0.5]
+    elif fit.nonlinear:
+        lo = [1e-4, 1.0, 0.05, 0.0, 0.0, -0.6, -1e3, -0.5]
+        hi = [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, 0.6, 1e3, 0.5]
     else:
         lo = [1e-4, 1.0, 0.05, 0.0, -0.6, -1e3, -0.5]
         hi = [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5]
@@ -557,6 +712,9 @@ def refit(w: Window, fit: Fit) -> Fit | None:
     if fit.order == 1:
         return Fit(1, float(q[0]), float(q[1]), float(q[2]), (0.0, 0.0), (0.0, 0.0), rms, params=tuple(q))
     T1, T2, T3 = sorted((float(q[1]), float(q[2])), reverse=True) + [float(q[3])]
+    if fit.nonlinear:
+        return Fit(2, float(q[0]), T1 + T2 - T3, float(q[5]), (0.0, 0.0), (0.0, 0.0), rms, T1, T2, T3,
+                   params=tuple(q), alpha=float(q[4]))
     return Fit(2, float(q[0]), T1 + T2 - T3, float(q[4]), (0.0, 0.0), (0.0, 0.0), rms, T1, T2, T3,
                params=tuple(q))
 
@@ -652,6 +810,20 @@ def cramer_rao(w: Window, fit: Fit, residual: np.ndarray | None = None) -> Bound
         cols += [-G * sj / p2, K * sj / (p1 * p2)]
         g = np.array([0.0, 1.0, 1.0, -1.0])
     J = np.column_stack(cols) * U[:, None]
+    if fit.nonlinear:
+        # the nonlinear model: the DFT of the simulated rate's sensitivities to K, T1, T2, T3, alpha (central
+        # differences through the simulation; the linear model's are the analytic dG/dtheta U above)
+        base = np.asarray(fit.params, dtype=float)
+        sens = []
+        for i in range(5):
+            h = 1e-4 * max(abs(float(base[i])), 1e-2 if i < 4 else 1.0)
+            up, dn = base.copy(), base.copy()
+            up[i] += h
+            dn[i] -= h
+            ds = (simulate(up, 2, w.rudder)[1] - simulate(dn, 2, w.rudder)[1]) / (2.0 * h)
+            sens.append(np.fft.rfft(ds - float(np.mean(ds)))[1:][: len(om)])
+        J = np.column_stack(sens)
+        g = np.array([0.0, 1.0, 1.0, -1.0, 0.0])
     F = 2.0 * np.real(J.conj().T @ (J / phi[:, None]))
     try:
         cov = np.linalg.inv(F)
@@ -687,10 +859,10 @@ def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[flo
             f"{100 * MAX_T_SPREAD:.0f} % identify){crb}")
 
 
-def identify_series(s: Series, spread_check: bool = True) -> Point:
+def identify_series(s: Series, spread_check: bool = True, nonlinear: bool = True) -> Point:
     """One log's measurements -> its point (IdentifyError when they cannot identify). `spread_check`
     False: without the refits under the log's own residual (the identification before them, for the
-    bench's side-by-side figures)."""
+    bench's side-by-side figures); `nonlinear` False: without the cubic model (main before it)."""
     name = s.source
     (a, b), relay = trial_windows(s)
     w = window(s, a, b, "PRBS" if relay is not None or s.mode else "log")
@@ -708,6 +880,23 @@ def identify_series(s: Series, spread_check: bool = True) -> Point:
     if (second is not None and rate_rms(w, second) < (1.0 - BETTER) * rate_rms(w, first)
             and second.K_ci[0] > 0 and second.T_ci[0] > 0):
         best = second
+    amp = prbs_amplitude(w)
+    speed = float(np.mean(w.stw))  # the PRBS's (the relay may slow her a little)
+    nl = None
+    if nonlinear and second is not None and math.degrees(amp) >= NL_MIN_AMP_DEG:
+        # a larger PRBS reaches the yaw's nonlinear range: the small-signal model from the nonlinear fit,
+        # over the PRBS and the relay after it together (the relay's 10 deg pin the cubic, which a PRBS of
+        # one amplitude trades with K)
+        wn = w
+        if relay is not None:
+            try:
+                wn = window(s, a, relay[1], "PRBS and relay")
+            except IdentifyError:
+                wn = w
+        nl = fit_second_nl(wn, second)
+        if nl is not None and nl.K_ci[0] > 0 and nl.T > 0:
+            best = nl
+            w = wn
     if spread_check and best.rms_deg > NOISE_FLOOR * math.degrees(w.heading_noise):
         # the residual is a disturbance, not the sensor's noise: how far it moves the estimate decides
         k_ci, t_ci = spread(w, best)
@@ -719,8 +908,12 @@ def identify_series(s: Series, spread_check: bool = True) -> Point:
     if second is not None:
         psi2, r2 = simulate(second.params, 2, w.rudder)
         sig.update(psi2=psi2, r2=r2)
-    pt = Point(name, float(np.mean(w.stw)), first, second, best, window=(a, b), t=w.t, signals=sig,
-               bound=cramer_rao(w, best), wind=w.wind_n is not None)
+    if nl is not None:
+        psi3, r3 = simulate(nl.params, 2, w.rudder)
+        sig.update(psi3=psi3, r3=r3)
+    pt = Point(name, speed, first, second, best, window=(a, b), t=w.t, signals=sig,
+               bound=cramer_rao(w, best), wind=w.wind_n is not None, amplitude_deg=math.degrees(amp),
+               linear=second if best is nl else None)
     if relay is not None:
         try:
             wr = window(s, relay[0], relay[1], "relay", min_s=30.0)
@@ -747,7 +940,9 @@ def bank_toml(points: Sequence[Point], u_nom: float, name: str = "identified") -
         "# Nomoto bank identified from sea trials (autopilot identify): K in 1/s, T in s, the first-order",
         "# equivalent of the model that fits best (T = T1 + T2 - T3 where the second order is kept);",
         "# positive rudder = bow to starboard. offset_deg: the rudder that keeps the ship straight (weather",
-        "# helm); K_turn: the gain at the relay's large rudder (turn planning), 1/s.",
+        "# helm); K_turn: the gain at the relay's large rudder (turn planning), 1/s. alpha (the nonlinear",
+        "# fit of a larger PRBS): T1 T2 r'' + (T1 + T2) r' + r + alpha r^3 = K (d + T3 d'), K and T its",
+        "# small-signal model; r_turn_10deg the steady turn rate it gives at 10 deg of rudder.",
         f'name = "{name}"',
         f"u_nom = {u_nom!r}",
         'sign = "starboard-positive"',
@@ -759,6 +954,11 @@ def bank_toml(points: Sequence[Point], u_nom: float, name: str = "identified") -
         if b.order == 2:
             lines += [f"T1 = {b.T1!r}", f"T2 = {b.T2!r}", f"T3 = {b.T3!r}"]
         lines += [f"offset_deg = {math.degrees(b.offset)!r}", f"fit_rms_deg = {b.rms_deg!r}"]
+        if b.alpha is not None:
+            # the nonlinear fit: K, T above are its small-signal model; the cubic and the steady turn rate
+            # it gives at 10 deg of rudder (the spiral), for the turn planner
+            lines += [f"alpha = {b.alpha!r}   # s^2/rad^2: r + alpha r^3 = K (rudder - offset), steady",
+                      f"r_turn_10deg = {steady_rate(b, math.radians(10.0))!r}   # rad/s"]
         if p.K_turn is not None:
             lines += [f"K_turn = {p.K_turn!r}", f"turn_amplitude_deg = {p.turn_amplitude_deg!r}"]
     return "\n".join(lines) + "\n"
@@ -772,13 +972,24 @@ def text(points: Sequence[Point]) -> str:
         b = p.best
         o2 = (f"  {b.T1:6.1f}  {b.T2:6.2f}  {b.T3:6.2f}" if b.order == 2 else " " * 24)
         kt = f"  {p.K_turn:.4f}" if p.K_turn is not None else ""
-        model = "2nd" if b.order == 2 else "1st"
+        model = _model_name(b)
         out.append(f"{p.speed:6.2f}  {b.K:.5f} [{b.K_ci[0]:.5f} {b.K_ci[1]:.5f}]  {b.T:6.1f} "
                    f"[{b.T_ci[0]:6.1f} {b.T_ci[1]:6.1f}]  {math.degrees(b.offset):+8.2f}  {b.rms_deg:7.3f}  "
                    f"{model}" + o2 + kt)
+        if b.alpha is not None:
+            ac = b.alpha_ci or (math.nan, math.nan)
+            out.append(f"        cubic: alpha {b.alpha:.4g} s^2/rad^2 [{ac[0]:.3g} {ac[1]:.3g}] (K, T above: "
+                       f"its small-signal model); steady turn at 10 deg "
+                       f"{math.degrees(steady_rate(b, math.radians(10.0))):.3f} deg/s "
+                       f"(linear K d: {math.degrees(b.K * math.radians(10.0)):.3f})")
+            if p.linear is not None:
+                lf = p.linear
+                out.append(f"        linear second order: K {lf.K:.5f}, T {lf.T:.1f} s, "
+                           f"rms {lf.rms_deg:.3f} deg")
         if b.order == 2:
             f = p.first
             out.append(f"        first order: K {f.K:.5f}, T {f.T:.1f} s, rms {f.rms_deg:.3f} deg")
+        out.append(f"        PRBS amplitude {p.amplitude_deg:.2f} deg")
         if p.bound is not None:
             bd = p.bound
             out.append(f"        Cramer-Rao bound (95 %): K +-{bd.K_pct:.1f} %, T +-{bd.T_pct:.1f} % "
@@ -802,6 +1013,8 @@ def plot(points: Sequence[Point], outdir: Path) -> list[Path]:
         ax[0].plot(t, np.degrees(s["psi1"]), "C0", lw=1, label="first order")
         if "psi2" in s:
             ax[0].plot(t, np.degrees(s["psi2"]), "C3--", lw=1, label="second order")
+        if "psi3" in s:
+            ax[0].plot(t, np.degrees(s["psi3"]), "C1-.", lw=1, label="second order + cubic")
         ax[0].set_ylabel("heading, deg")
         ax[0].legend(loc="best", fontsize=8)
         ax[1].plot(t, np.degrees(s["rot"]), "k", lw=0.6, label="measured (127251)")
@@ -811,6 +1024,9 @@ def plot(points: Sequence[Point], outdir: Path) -> list[Path]:
             ax[1].plot(t, np.degrees(s["r2"]), "C3--", lw=1,
                        label=f"second order K {p.second.K:.4f} T1 {p.second.T1:.0f} T2 {p.second.T2:.1f} "
                        f"T3 {p.second.T3:.1f} s")
+        if "r3" in s and p.best.alpha is not None:
+            ax[1].plot(t, np.degrees(s["r3"]), "C1-.", lw=1,
+                       label=f"+ cubic K {p.best.K:.4f} T {p.best.T:.0f} s alpha {p.best.alpha:.3g}")
         ax[1].set_ylabel("yaw rate, deg/s")
         ax[1].legend(loc="best", fontsize=8)
         ax[2].plot(t, np.degrees(s["rudder"]), "C2", lw=1)

@@ -24,9 +24,42 @@ from firmware.design.sim import NomotoShip
 K_SHIP, T_SHIP = 0.12, 90.0
 
 
+# the nonlinear second-order ship (Norrbin / Bech): T1 T2 r'' + (T1 + T2) r' + r + alpha r^3 = K (d + T3 d'),
+# the container ship's small-signal model and spiral at 7 m/s (`ship-plant linearize`: K 0.121, T 98.1 s)
+NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA = 0.121, 110.0, 8.2, 20.1, 1.6e4
+
+
+class CubicShip:
+    """`NomotoShip`'s interface (order, delta, psi, r, advance) for the nonlinear second order; states r and
+    y = T1 T2 r' - K T3 d (no derivative of the rudder needed), Euler at 0.02 s."""
+
+    def __init__(self, K: float, T1: float, T2: float, T3: float, alpha: float, psi: float = 1.0) -> None:
+        self.K, self.T1, self.T2, self.T3, self.alpha = K, T1, T2, T3, alpha
+        self.psi, self.r, self.delta, self.order = psi, 0.0, 0.0, 0.0
+        self.y = 0.0
+        self.gear = NomotoShip(K=K, T=100.0)  # its rudder gear's limits
+
+    def advance(self, ts: float, disturbance: float) -> None:
+        n = 5
+        h = ts / n
+        dmax = self.gear.gear_rate * h
+        target = max(-self.gear.gear_max, min(self.gear.gear_max, self.order))
+        t12 = self.T1 * self.T2
+        for _ in range(n):
+            self.delta += max(-dmax, min(dmax, target - self.delta))
+            d = self.delta + disturbance
+            r = self.r
+            dr = (self.y + self.K * self.T3 * d) / t12
+            dy = self.K * d - (self.T1 + self.T2) * dr - r - self.alpha * r ** 3
+            self.psi += r * h
+            self.r = r + dr * h
+            self.y += dy * h
+
+
 def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift: float = 0.0,
               gap: tuple[float, float] | None = None, seconds: float = 1000.0, noise: float = 0.0,
-              helm_deg: float = 0.0, seed: int = 1, gust_deg: float = 0.0) -> Path:
+              helm_deg: float = 0.0, seed: int = 1, gust_deg: float = 0.0, amp_deg: float = 0.0,
+              cubic: bool = False) -> Path:
     """The core steering a first-order Nomoto ship (K_SHIP, T_SHIP), its bus as a candump log: 127250,
     127251, 128259 from the sensors, 127245 Position from the gear, 65300 from the autopilot. `gust_deg`: a
     yaw disturbance in rudder degrees (standard deviation) with the 20 s correlation of the wind's gusts
@@ -35,7 +68,9 @@ def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift
     gust, a = 0.0, math.exp(-0.1 / 20.0)
     d = Driver(law=1)
     d.follow = False
-    ship = NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0)
+    ship: NomotoShip | CubicShip = (CubicShip(NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA) if cubic
+                                    else NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0))
+    arg = round(math.radians(amp_deg) * 1e4)  # CMD_TRIAL's argument: the PRBS amplitude (0 = 1 deg)
     lines = []
     t0 = 1_780_000_000.0
     n = int(seconds * 10)
@@ -48,7 +83,7 @@ def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift
         d.rot = round(ship.r / 3.125e-8)
         d.rudder = round(ship.delta * 1e4)
         cmd = io.CMD_ENGAGE if k == 5 else (io.CMD_TRIAL if trial and k == 3000 else 0)
-        out = d.tick(cmd, 0)
+        out = d.tick(cmd, arg if cmd == io.CMD_TRIAL else 0)
         if out.rudder_order_valid:
             ship.order = out.rudder_order / 1e4
         u = speed + speed_drift * k * 0.1 / seconds
@@ -91,7 +126,11 @@ def test_identifies_k_t_and_the_weather_helm_from_a_gz_run_folder(trials, capsys
     d = json.loads(out)
     assert list(d) == ["points"] and len(d["points"]) == 1
     p = d["points"][0]
-    assert set(p) == {"speed", "K", "T", "K_ci", "T_ci", "offset_deg", "fit_rms_deg"}
+    # the issue's keys, then the model's name, the PRBS amplitude, the Cramer-Rao bound, K at the relay
+    assert list(p)[:7] == ["speed", "K", "T", "K_ci", "T_ci", "offset_deg", "fit_rms_deg"]
+    assert set(p) == {"speed", "K", "T", "K_ci", "T_ci", "offset_deg", "fit_rms_deg", "model",
+                      "amplitude_deg", "crb_K_pct", "crb_T_pct", "K_turn"}
+    assert p["amplitude_deg"] == pytest.approx(1.0, abs=0.05) and p["model"] in ("1st", "2nd")
     assert p["speed"] == pytest.approx(7.0, abs=0.01)
     assert p["K"] == pytest.approx(K_SHIP, rel=0.05)
     assert p["T"] == pytest.approx(T_SHIP, rel=0.10)
@@ -218,3 +257,61 @@ def test_the_wind_instrument_and_the_gnss_course_are_read_and_give_the_true_wind
     assert float(np.max(np.abs(w.wind_n))) < 1.0 and float(np.max(np.abs(w.wind_y))) < 0.2
     w0 = ident.window(s0, a, b, "PRBS")
     assert w0.wind_n is None  # no instrument on the bus: no regressor
+
+
+@pytest.fixture(scope="module")
+def cubic_log(tmp_path_factory) -> Path:
+    """A +-3 deg PRBS on the nonlinear second-order ship, the gyro's noise (0.05 deg)."""
+    return write_log(tmp_path_factory.mktemp("cubic") / "trial-7" / "candump.log.gz", cubic=True, amp_deg=3.0,
+                     noise=0.0009, helm_deg=-1.0)
+
+
+def test_a_larger_prbs_on_a_nonlinear_ship_gives_the_small_signal_k_and_t(cubic_log, capsys):
+    """issue 15 (identnl): a +-3 deg PRBS reaches the yaw's nonlinear range, where the linear second order
+    reads K and T low (main printed them so); the nonlinear fit's K and T are the small-signal model
+    (alpha -> 0) within the goal, and alpha is printed, in the JSON and in the bank."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    pt = ident.identify_series(logs.read_series(cubic_log))
+    lin = pt.linear
+    assert lin is not None and not lin.nonlinear  # the linear second order, kept beside for the record
+    assert lin.K < 0.95 * NL_K  # what the linear model makes of the larger PRBS: low
+    b = pt.best
+    assert b.nonlinear and b.alpha is not None and b.alpha > 0
+    assert b.K == pytest.approx(NL_K, rel=0.05)
+    assert b.T == pytest.approx(NL_T1 + NL_T2 - NL_T3, rel=0.10)
+    assert b.alpha == pytest.approx(NL_ALPHA, rel=0.5)
+    assert pt.amplitude_deg == pytest.approx(3.0, abs=0.1)
+    # the steady turn rate the model gives at 10 deg: the spiral, under the linear K d
+    r10 = ident.steady_rate(b, math.radians(10.0))
+    assert 0.3 * NL_K * math.radians(10.0) < r10 < 0.8 * NL_K * math.radians(10.0)
+    assert main(["identify", str(cubic_log.parent), "--json"]) == 0
+    p = json.loads(capsys.readouterr().out)["points"][0]
+    assert p["model"] == "2nd+cubic" and p["K"] == pytest.approx(b.K) and p["alpha"] == pytest.approx(b.alpha)
+    assert p["alpha_ci"][0] < p["alpha"] < p["alpha_ci"][1]
+
+
+def test_the_bank_of_a_nonlinear_fit_carries_alpha_and_the_turn_rate(cubic_log, tmp_path, capsys):
+    bank = tmp_path / "nl.toml"
+    assert main(["identify", str(cubic_log.parent), "--bank-toml", str(bank)]) == 0
+    text = capsys.readouterr().out
+    assert "2nd+cubic" in text and "alpha" in text
+    b = load_bank_toml(bank)
+    assert b.points[0].K == pytest.approx(NL_K, rel=0.05)
+    body = bank.read_text()
+    assert "alpha = " in body and "r_turn_10deg = " in body
+    assert main(["design", "--bank", str(bank), "--json"]) == 0
+    capsys.readouterr()
+
+
+def test_a_gusty_log_with_a_larger_prbs_is_still_refused_clearly(tmp_path, capsys):
+    """The nonlinear fit does not turn a log that cannot identify into numbers: gusts in the PRBS's band
+    (1 deg of rudder, 20 s) under a +-3 deg PRBS are refused in one line, no numbers (the refits under the
+    log's residual, or before them the PRBS the heading bound has turned into too few reversals)."""
+    log = write_log(tmp_path / "candump.log", cubic=True, amp_deg=3.0, noise=0.0009, gust_deg=1.0, seed=2)
+    assert main(["identify", str(log), "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert ("drowns the trial's excitation" in cap.err or "too little excitation" in cap.err)
+    assert len(cap.err.strip().splitlines()) == 1
