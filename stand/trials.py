@@ -57,7 +57,8 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--current-dir", type=number(0.0, 360.0, unit="deg"), default=120.0, metavar="DEG",
                    help="direction the current sets towards, deg true (default 120)")
     p.add_argument("--amplitude", type=number(0.0, 5.0, unit="deg"), default=0.0, metavar="DEG",
-                   help="PRBS rudder amplitude, deg (default 0: the autopilot's 1 deg)")
+                   help="PRBS rudder amplitude, deg (default 0: the autopilot's 1 deg; from 1.5 deg "
+                   "autopilot identify fits the nonlinear (cubic) model over the PRBS and the relay)")
     p.add_argument("--bank", help="the autopilot's bank while it steadies (default: paper for the paper "
                    "plant, linearized for the container ship)")
     p.add_argument("--seed", type=int, default=1,
