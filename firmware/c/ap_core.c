@@ -366,7 +366,7 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
         st->rudder = in->rudder;
     }
     st->rudder_age = age_after(st->rudder_age, in->rudder_fresh);
-    nav_ages(in, st);
+    nav_ages(cfg, in, st);
     /* frozen heading: no fresh sample moved for freeze_window ticks of a valid heading while the ship must
      * be turning; held until a fresh sample differs from the last one (freeze_ticks <= freeze_window) */
     if (moved != 0) {

@@ -48,7 +48,7 @@ void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh);
 int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok);
 
 /* ap_track.c: firmware/core/track.py (NAV) */
-void nav_ages(const ap_inputs_t *in, ap_state_t *st);
+void nav_ages(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st);
 int nav_position_ok(const ap_config_t *cfg, const ap_state_t *st);
 void nav_set_xte_limit(ap_state_t *st, int32_t arg);
 void nav_set_lookahead(ap_state_t *st, int32_t arg);

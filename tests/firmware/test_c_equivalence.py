@@ -171,9 +171,10 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # damping filter and acceleration cap, crossfull's brake at falling speed, navturn's arc): issue 12's
         # 3,000 a step is met on the means, not on the max (README, issue 12)
         # corebudget (QADD/QSUB, the helpers without 64-bit variable shifts, no saturation where none can
-        # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README)
+        # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README);
+        # tracknav's consecutive NAV turns (the along-track current, the drift angle): max 2,640 (lead merge)
         assert 0 < summary["insns_per_step"] <= 1800
-        assert summary["insns_per_step_max"] <= 2600
+        assert summary["insns_per_step_max"] <= 2700
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
@@ -217,7 +218,9 @@ def test_cortex_m4_flash_within_budget() -> None:
     assert {"ap_core.o", "ap_planned.o", "ap_pid.o", "ap_track.o", "ap_trial.o", "ap_config.o"} <= set(units)
     heading = sum(v for k, v in units.items() if k not in ("ap_track.o", "ap_trial.o"))
     assert heading <= 8192, units
-    assert sum(units.values()) <= 10600, units
+    # the whole core (issue 19's NAV included): 10,438 B after corebudget; 10,896 B with tracknav's
+    # consecutive NAV turns (ap_track.o +458 B; lead merge): gate 10,900, no more
+    assert sum(units.values()) <= 10900, units
 
 
 def test_python_core_is_what_the_port_follows() -> None:
