@@ -23,6 +23,7 @@ import struct
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from firmware.settings import DEFAULTS, encode_slot
@@ -59,7 +60,7 @@ def frames_of(text: str, skip_src: int = 20) -> list[tuple[int, bytes]]:
 LINE_ID = 0xFFFFFFFF  #: a record of NMEA 0183 text (no CAN identifier has the top 3 bits set)
 
 
-def encode_input(mode: int, frames: list[tuple[int, bytes] | str], slot: bytes = b"") -> bytes:
+def encode_input(mode: int, frames: Sequence[tuple[int, bytes] | str], slot: bytes = b"") -> bytes:
     """The target's input: mode, [slot A], frames (a batch ends after each System Time); a str is an NMEA
     0183 line (CR LF added) in records of 8 bytes (mode bit 4: heading and speed from NMEA 0183)."""
     b = bytearray([mode | (4 if slot else 0)])
