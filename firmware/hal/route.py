@@ -14,18 +14,18 @@ and a new id when the table is full (`route.full`: the route is longer than 32 w
 held stay). A payload that does not decode (`bus.n2k.pgns.decode_route_wp`) changes nothing
 (`n2k.undecodable`).
 
-The bearing (`leg_bearing`): Gauss's mid-latitude analogies, exact on a sphere, with the east side scaled
-by N/M of the WGS-84 ellipsoid at the mean latitude phi_m (the meridian and prime-vertical radii: N/M =
-(1 - e^2 sin^2 phi) / (1 - e^2)): with h = dlon / 2, g = dlat / 2,
+The bearing (`leg_bearing`): Gauss's mid-latitude analogies, exact on a sphere: with h = dlon / 2,
+g = dlat / 2 and phi_m the mean latitude,
 
-    tan((a1 + a2) / 2) = tan(h) N cos(phi_m) / (M sin(g)),   tan((a2 - a1) / 2) = tan(h) sin(phi_m) / cos(g),
+    tan((a1 + a2) / 2) = tan(h) cos(phi_m) / sin(g),   tan((a2 - a1) / 2) = tan(h) sin(phi_m) / cos(g),
 
 a1 = the first minus half the second. sin and cos by their series to x**8 within pi/2 (phi_m's within
 pi/4, from the complement), the angles by CORDIC in vectoring mode (30 rounds, int32, Q30 radians).
-Against the geodesic (geographiclib's WGS-84 azi1; `tests/firmware/test_route_bearing.py`), legs of
-0.1-500 km between 85° S and 85° N: within 0.53e-4 rad, i.e. the output's rounding (0.5e-4 rad) and
-0.03e-4 rad more; the sphere's great circle in doubles (the HAL's bearing before) was off by up to 34e-4
-rad (the ellipsoid's flattening).
+By default (`ELLIPSOID` False) the sphere's great circle: the bearing the HAL had in doubles (equal on all
+but rounding ties of one unit), up to 34e-4 rad from geographiclib's WGS-84 azimuth for legs of 0.1-500 km
+between 85° S and N; with `ellipsoid=True` the east side is scaled by the ellipsoid's N/M at phi_m
+((1 - e^2 sin^2 phi) / (1 - e^2)) and the bearing is within 0.53e-4 rad of the geodesic (the output's
+rounding is 0.5e-4; `tests/firmware/test_route_bearing.py`).
 """
 
 from __future__ import annotations
