@@ -81,7 +81,8 @@ class CNode:
                              n_addrs)
         if n0183:  # heading and speed from the NMEA 0183 port (the host board's line queue)
             lib_.host_set_n0183(ctypes.c_uint8(1))
-        lib_.host_push_line.argtypes = [ctypes.c_char_p, ctypes.c_uint]
+        if hasattr(lib_, "host_push_line"):  # (a library built before the NMEA 0183 input has none)
+            lib_.host_push_line.argtypes = [ctypes.c_char_p, ctypes.c_uint]
         if nv is not None:
             self.set_nv(nv)
         self._names = [lib_.host_counter_name(i).decode() for i in range(lib_.host_counter_count())]
