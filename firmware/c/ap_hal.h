@@ -98,12 +98,21 @@ typedef struct {
     uint64_t accept_names[AP_ACCEPT_MAX];  /* by 64-bit NAME (looked up in the claims seen) */
     uint8_t n_accept_addrs;      /* 0..AP_ACCEPT_MAX */
     uint8_t accept_addrs[AP_ACCEPT_MAX];   /* by source address 0..251 */
+    /* the configuration the settings store is applied over at boot: 0 (every target board) is the
+       generated table of the image (gen/ap_tables.h: ap_config_default_table, its bank, beta and period);
+       a board may give another (the host board: a bank's configuration built by firmware/design, loaded
+       as a blob by `autopilot run --firmware c`) */
+    const ap_config_t *config;
+    /* lockstep: 0 (every target board) = the application's clock is the System Time's seconds; else the
+       board's clock in seconds, read at boot and before each poll (the host board in a stand's process:
+       the stand's simulated clock, as the in-process Python node's; firmware/c_app.py) */
+    double (*clock_s)(void);
     uint8_t n0183_sensors;       /* 1: heading, rate of turn and speed from NMEA 0183 (ap_hal_n0183_read;
                                     the Python node's --heading-from n0183 --speed-from n0183: 127250,
                                     127251 and 128259 then ignored); 0: all NMEA 2000 (the default) */
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
- * 0x0A0001, accept nothing). */
+ * 0x0A0001, accept nothing, config 0: the generated table, clock_s 0: the System Time's clock). */
 void ap_hal_params(ap_app_params_t *p);
 
 /* ---- supplied by the application, called by the HAL ---- */
