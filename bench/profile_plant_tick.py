@@ -38,21 +38,39 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 _ns = time.thread_time_ns
 
 
+def _timer_cost(n: int = 20000) -> float:
+    """What an empty stage measures (ns): the clock's own cost (a system call here, about 3 us in this
+    VM), subtracted from every stage."""
+    best = float("inf")
+    for _ in range(3):
+        acc = 0
+        for _ in range(n):
+            t = _ns()
+            acc += _ns() - t
+        best = min(best, acc / n)
+    return best
+
+
 class Stages:
-    """CPU ns per stage, summed over the ticks."""
+    """CPU ns per stage, summed over the ticks, less the clock's own cost per measurement."""
 
     def __init__(self) -> None:
         self.ns: dict[str, int] = {}
+        self.calls: dict[str, int] = {}
         self.ticks = 0
+        self.overhead = _timer_cost()
 
     def add(self, name: str, ns: int) -> None:
         self.ns[name] = self.ns.get(name, 0) + ns
+        self.calls[name] = self.calls.get(name, 0) + 1
 
     def table(self, title: str) -> str:
-        total = sum(self.ns.values())
+        net = {k: max(0.0, v - self.calls[k] * self.overhead) for k, v in self.ns.items()}
+        total = sum(net.values())
         lines = [f"{title}: CPU of this thread per tick, {self.ticks} ticks "
-                 f"({total / max(1, self.ticks) / 1e3:.1f} us in all)"]
-        for name, ns in sorted(self.ns.items(), key=lambda kv: -kv[1]):
+                 f"({total / max(1, self.ticks) / 1e3:.1f} us in all; the clock's own "
+                 f"{self.overhead / 1e3:.2f} us per stage taken off)"]
+        for name, ns in sorted(net.items(), key=lambda kv: -kv[1]):
             per = ns / max(1, self.ticks) / 1e3
             lines.append(f"  {name:34s} {per:8.2f} us  {100 * ns / max(1, total):5.1f} %")
         return "\n".join(lines)
