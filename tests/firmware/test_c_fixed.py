@@ -110,7 +110,7 @@ def test_mul_shift(lib: ctypes.CDLL) -> None:
     a32 = edge_ints(*I32, rng, 800)
     small64 = edge_ints(-(1 << 32) + 1, (1 << 32) - 1, rng, 800)
     trip32 = [(rng.choice(a32), rng.choice(a32), rng.randint(0, 62)) for _ in range(RNG_N * 2)]
-    trip32 += [(a, m, s) for a in a32[:20] for m in a32[:20] for s in (0, 1, 15, 31, 62)]
+    trip32 += [(a, m, s) for a in a32[:20] for m in a32[:20] for s in (0, 1, 15, 31, 32, 33, 61, 62)]
     check(lib, "mul_shift32", C[32], [C[32], C[32], C["int"]], trip32)
     trip64 = [(rng.choice(small64), rng.choice(a32), rng.randint(0, 62)) for _ in range(RNG_N * 2)]
     check(lib, "mul_shift64", C[64], [C[64], C[64], C["int"]], trip64)
@@ -134,3 +134,33 @@ def test_abs_neg_clamp_div(lib: ctypes.CDLL) -> None:
     check(lib, "clamp64", C[64], [C[64]] * 3, tri64, py=fixed.clamp)
     check(lib, "div_trunc", C[64], [C[64], C[64]],
           pairs(a64, a64, rng) + [(-7, 2), (7, -2), (-(1 << 63), -1), (5, 0)])
+
+
+def test_isqrt64(lib: ctypes.CDLL) -> None:
+    """ap_isqrt64 (the M4's multiply-and-compare rounds; the portable build's 64-bit bit-by-bit rounds) is
+    floor(sqrt(x)) of fixed.isqrt64 over the whole int64 range, squares and their neighbours included."""
+    import math
+
+    rng = random.Random(13)
+    xs = edge_ints(*I64, rng, 3000)
+    for k in range(32):
+        r = rng.randint(0, (1 << 31) + (1 << 30))
+        xs += [r * r - 1, r * r, r * r + 1, (1 << (2 * k)) - 1, 1 << (2 * k), (1 << (2 * k + 1)) - 1]
+    xs = [x for x in xs if I64[0] <= x <= I64[1]]
+    assert all(fixed.isqrt64(x) == (math.isqrt(x) if x > 0 else 0) for x in xs)
+    check(lib, "isqrt64", C[64], [C[64]], [(x,) for x in xs])
+
+
+def test_round_and_symmetric_clamp(lib: ctypes.CDLL) -> None:
+    """ap_round32 / ap_round64 are rshift_round within their stated domains (x + 2^(s-1) within int32;
+    |x| <= 2^62), ap_clamp64s(x, lim) is clamp(x, -lim, lim) for 0 <= lim."""
+    rng = random.Random(17)
+    a32 = edge_ints(*I32, rng, 1000)
+    a64 = [x for x in edge_ints(*I64, rng, 1000) if abs(x) <= 1 << 62]
+    r32 = [(x, s) for x in a32 for s in (1, 3, 8, 12, 16, 30) if x + (1 << (s - 1)) <= I32[1]]
+    check(lib, "round32", C[32], [C[32], C["int"]], r32, py=fixed.rshift_round)
+    r64 = [(x, s) for x in a64[::3] for s in (1, 3, 8, 12, 16, 28, 40, 62)]
+    check(lib, "round64", C[64], [C[64], C["int"]], r64, py=fixed.rshift_round)
+    lims = [x for x in a64 if x >= 0]
+    pairs64 = [(rng.choice(edge_ints(*I64, rng, 0)), rng.choice(lims)) for _ in range(RNG_N)]
+    check(lib, "clamp64s", C[64], [C[64], C[64]], pairs64, py=lambda x, lim: fixed.clamp(x, -lim, lim))
