@@ -44,7 +44,7 @@ from .container import MAX_ROLL, rk4_step_geo
 from .engine import N_MIN_RPM, STW_KP, STW_TI, Engine
 from .geo import radii
 from .nomoto import _nomoto_step
-from .sea import CN, CX, CY, RHO_AIR, Sea
+from .sea import CN, CX, CY, RHO_AIR, Sea, encounter_frequency, resonator_step
 from .sensors import Gnss, Gyro, Reading, RudderSensor, Sensor, SpeedLog
 from .steering_gear import SteeringGear, advance
 
@@ -64,6 +64,9 @@ E_STW, E_FF, E_I, E_NMAX = 29, 30, 31, 32
 S_QUIET, S_MEAN, S_GSTD, S_GTC, S_GX, S_WSTD, S_WTC, S_WX = 33, 34, 35, 36, 37, 38, 39, 40
 S_FROM, S_AF, S_AL, S_ZW, S_LEN, S_WIND, S_MOMENT, S_I = 41, 42, 43, 44, 45, 46, 47, 48
 TAKEN, DUE, PTR, PTR_P, SAMPLED = 49, 50, 51, 52, 53
+# the wave resonator (sea.py, wave_model "resonator"): on, peak w0, w0^2/g, the waves' travel direction,
+# sigma_psi * I, the unit state z1 z2, the last encounter frequency
+S_RES, S_W0, S_WK, S_WTO, S_WGAIN, S_Z1, S_Z2, S_ENC = 54, 55, 56, 57, 58, 59, 60, 61
 SENSOR0, SENSOR_SLOTS, N_SENSORS = 64, 24, 4
 # per sensor (base SENSOR0 + j * SENSOR_SLOTS): present, period, ideal, 6 parameters, k, block start,
 # index, their pending values, 6 outputs
@@ -152,6 +155,9 @@ class _SlotEngine(Engine):
 class _SlotSea(Sea):
     wind_speed = _Slot(S_WIND)
     wave_moment = _Slot(S_MOMENT)
+    wave_z1 = _Slot(S_Z1)
+    wave_z2 = _Slot(S_Z2)
+    encounter = _Slot(S_ENC)
 
     def __init__(self, w: np.ndarray, *args: Any, **kwargs: Any) -> None:
         self._w = w
@@ -260,6 +266,8 @@ def _gauss_markov(w: np.ndarray, ix: int, std: float, tc: float, h: float, x: fl
 
 
 _advance_jit = njit(advance)
+_encounter_jit = njit(encounter_frequency)
+_resonator_jit = njit(resonator_step)
 
 
 @njit
@@ -279,7 +287,8 @@ def step(w: np.ndarray, sea_noise: np.ndarray, noise: np.ndarray) -> int:
         w[DUE] = 0.0
     quiet = w[S_QUIET] != 0.0
     si = int(w[S_I])
-    if not quiet and si + 2 > sea_noise.size:
+    res = w[S_RES] != 0.0
+    if not quiet and si + (4 if res else 2) > sea_noise.size:
         return NEED_SEA
     if w[PTR] + N_SENSORS * BLOCK > noise.size:
         return NEED_SENSORS
@@ -314,6 +323,17 @@ def step(w: np.ndarray, sea_noise: np.ndarray, noise: np.ndarray) -> int:
         wind = g if g > 0.0 else 0.0
         w[S_WIND] = wind
         moment = _gauss_markov(w, S_WX, w[S_WSTD], w[S_WTC], h, x1)
+        if res:
+            x2 = sea_noise[si + 2]
+            x3 = sea_noise[si + 3]
+            w[S_I] = si + 4
+            if w[S_WGAIN] > 0.0:
+                we = _encounter_jit(w[S_W0], w[0], w[S_WTO] - w[5])
+                w[S_ENC] = we
+                z1, z2 = _resonator_jit(w[S_Z1], w[S_Z2], we, h, x2, x3)
+                w[S_Z1] = z1
+                w[S_Z2] = z2
+                moment += w[S_WGAIN] * we * we * z2
         w[S_MOMENT] = moment
         fn = moment
         if wind > 0.0:
@@ -379,6 +399,8 @@ class CompiledStep:
         w[S_GSTD], w[S_GTC], w[S_GX] = sea.gust.std, sea.gust.tc, sea.gust.x
         w[S_WSTD], w[S_WTC], w[S_WX] = sea.wave.std, sea.wave.tc, sea.wave.x
         w[S_FROM], w[S_AF], w[S_AL] = sea.wind_from, sea.area_front, sea.area_lateral
+        w[S_RES] = 1.0 if sea.resonator else 0.0
+        w[S_W0], w[S_WK], w[S_WTO], w[S_WGAIN] = sea.wave_peak, sea.wave_k, sea.wave_to, sea.wave_gain
         w[S_ZW], w[S_LEN] = sea.z_wind, sea.length
         # the sea's stream from where the reference stands (its first loads were drawn in Python)
         self.sea_noise = np.array(sea._noise[sea._i:], dtype=float)

@@ -51,6 +51,9 @@ class PlantConfig:
     current_drift: float = 0.0  # m/s
     seed: int = 0
     ideal_sensors: bool = False
+    # the wave yaw: "resonator" (narrow-band at the encounter frequency, issue 12) | "gauss-markov" (the old
+    # broadband moment: reproduces old run folders); `plant_emulator.sea.WAVE_MODELS`
+    wave_model: str = "resonator"
     # "compiled" (one numba call per step: `plant_emulator.compiled`) | "python" (the reference objects);
     # None: $STAND_PLANT_KERNEL, else compiled. Both give the same floats, bit for bit.
     kernel: str | None = None
@@ -130,6 +133,18 @@ class PlantState(tuple):  # type: ignore[type-arg]
         return "PlantState(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
 
 
+def _yaw_inertia(model: str) -> float | None:
+    """The ship's effective yaw inertia for the wave moment (kg m^2): the container ship's from its length
+    (`plant_emulator.sea.YAW_INERTIA_175`); the paper plant's from its Nomoto model at U_nom (the moment
+    enters as an equivalent rudder fn / (c u^2), r' = K delta / T: I = c U^2 T / K)."""
+    if model == "container":
+        return None
+    from .nomoto import _HALF_RHO_L3_ND, nomoto_parameters
+
+    k, t = nomoto_parameters(U_NOM)
+    return _HALF_RHO_L3_ND * U_NOM * U_NOM * t / k
+
+
 class Plant:
     def __init__(self, config: PlantConfig | None = None, **overrides: Any) -> None:
         cfg = config or PlantConfig()
@@ -170,6 +185,8 @@ class Plant:
             current_drift=cfg.current_drift,
             seed=cfg.seed,
             ship_length=self.ship.length,
+            wave_model=cfg.wave_model,
+            yaw_inertia=_yaw_inertia(cfg.model),
         )
         lat, lon = check_finite("lat", cfg.lat), check_finite("lon", cfg.lon)
         if not -89.0 <= lat <= 89.0:

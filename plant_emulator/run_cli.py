@@ -32,7 +32,7 @@ from events.vocabulary import spike_si
 
 from .node import AUTOPILOT_NAME, PlantNode
 from .plant import Plant, PlantConfig
-from .sea import sea_state_number
+from .sea import WAVE_MODELS, sea_state_number
 from .session import PlantSession, SessionError
 from .timeline import ACTIONS as PLAYABLE
 from .timeline import Event, TimelineError, collect
@@ -67,6 +67,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="mean wind speed instead of the sea state's (its waves stay), m/s")
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG",
                    help="where the wind blows from, degrees true (default 0)")
+    p.add_argument("--wave-model", choices=WAVE_MODELS, default=WAVE_MODELS[0],
+                   help="wave yaw: resonator (narrow-band at the encounter frequency, default) or "
+                        "gauss-markov (the broadband moment before issue 12; the stand's [sea] wave_model)")
     p.add_argument("--speed", type=float, help="initial speed, m/s")
     p.add_argument("--heading", type=float, default=0.0, help="initial heading, degrees true")
     p.add_argument("--seed", type=int, default=0,
@@ -128,7 +131,7 @@ def run_cli(args: argparse.Namespace) -> int:
                                   heading=math.radians(args.heading) % (2 * math.pi),
                                   sea=sea_state_number(args.sea), wind_speed=args.wind,
                                   wind_from=math.radians(args.wind_from) % (2 * math.pi),
-                                  seed=args.seed))
+                                  seed=args.seed, wave_model=args.wave_model))
     except (ValueError, KeyError) as exc:
         raise UsageError(str(exc)) from None
     check_orders(events, plant)

@@ -13,11 +13,33 @@
   g the angle of the apparent wind off the bow, + = from starboard (it pushes the ship to port).
   Areas scaled on the ship's length: A_F = 0.0196 L^2, A_L = 0.098 L^2, z_w = 0.057 L
   (600 m^2, 3000 m^2 and 10 m for the 175 m container ship); c_x = 0.7, c_y = 0.8, c_n = 0.1.
-* Wave-induced yaw: a first-order Gauss-Markov yaw moment (filtered white noise) with standard deviation
-  `wave_yaw_std` (N m, given for the 175 m ship and scaled by (L/175)^3) and time constant `wave_time`.
+* Wave-induced yaw, `wave_model` (issue 12):
+  - ``"resonator"`` (the default): the first-order wave yaw moment as a narrow-band process at the
+    encounter frequency, Fossen's linear wave response approximation (Handbook of Marine Craft
+    Hydrodynamics and Motion Control, 2011, section 8.2): white noise through
+    H(s) = s / (s^2 + 2 zeta w_e s + w_e^2), zeta = `WAVE_DAMPING` (0.1). The peak of the sea: the
+    Pierson-Moskowitz peak frequency w_0 = 0.4 sqrt(g / Hs) (Hs the row's significant wave height; peak
+    period about 5 sqrt(Hs) s: 11 s in sea state 6, 7 s in sea state 4), shifted to the encounter frequency
+    by the ship's speed through the water u and its heading psi against the waves' direction of travel
+    (the waves come from where the wind blows from, `wind_from`: a fully developed sea):
+    w_e = |w_0 - w_0^2 u cos(beta) / g|, beta = wind_from + pi - psi (0 following, pi head seas), held at
+    `MIN_ENCOUNTER` (0.3 rad/s) or above (a ship that runs with the waves near their speed is not modelled).
+    Its amplitude is set by the yaw it gives the ship, not by a moment: the standard deviation of the
+    wave-frequency heading is `WAVE_YAW_DEG_PER_M` (0.1 deg) per metre of Hs (sea state 4: 0.19 deg,
+    sea state 6: 0.5 deg, a significant yaw amplitude 2 sigma of about 1 deg), so the moment's standard
+    deviation is sigma_psi I w_e^2 with I the ship's effective yaw inertia (`yaw_inertia`, kg m^2: the
+    container ship's 0.5 rho L^5 / a_rn, 7.3e10; the paper plant's at U_nom). Plus the slowly varying wave
+    drift: the old Gauss-Markov moment at `DRIFT_SHARE` (a quarter) of its standard deviation.
+    Exact discretisation of the resonator at the present w_e every step (transition matrix Phi and the
+    noise's covariance Q = P - Phi P Phi^T of the stationary P), two normals per step.
+  - ``"gauss-markov"`` (before issue 12's sea model; reproduces the old run folders): a first-order
+    Gauss-Markov yaw moment (filtered white noise) with standard deviation `wave_yaw_std` (N m, given for
+    the 175 m ship and scaled by (L/175)^3) and time constant `wave_time`: broadband, no wave period, most
+    of its power below 0.1 rad/s (`bench/bench_sea_spectrum.py`).
 
-Both random processes use the exact discretisation x[k+1] = a x[k] + sigma sqrt(1 - a^2) w[k],
-a = exp(-h/T), so their statistics do not depend on the step.
+The first-order random processes use the exact discretisation x[k+1] = a x[k] + sigma sqrt(1 - a^2) w[k],
+a = exp(-h/T), so their statistics do not depend on the step. Normals drawn per step (one stream, in
+order): the gust, the Gauss-Markov moment (old: the wave yaw; resonator: the drift), then the resonator's two.
 """
 
 from __future__ import annotations
@@ -32,6 +54,17 @@ from .steering_gear import check_finite
 
 RHO_AIR = 1.225
 CX, CY, CN = 0.7, 0.8, 0.1
+G = 9.81
+
+#: the wave yaw models (`Sea(wave_model=...)`, the scenario's ``[sea] wave_model``); the first is the default
+WAVE_MODELS = ("resonator", "gauss-markov")
+WAVE_DAMPING = 0.1  # the resonator's relative damping (Fossen: 0.05-0.1)
+WAVE_YAW_DEG_PER_M = 0.1  # wave-frequency heading, standard deviation per metre of significant wave height
+DRIFT_SHARE = 0.25  # the wave drift: the old Gauss-Markov moment's standard deviation times this
+MIN_ENCOUNTER = 0.3  # rad/s, the lowest encounter frequency modelled
+#: the container ship's effective yaw inertia for the wave moment (0.5 rho L^5 / a_rn of
+#: `plant_emulator.container`, 175 m): the default of `Sea(yaw_inertia=...)`, scaled by (L/175)^5
+YAW_INERTIA_175 = 7.2776e10
 
 
 @dataclass(frozen=True)
@@ -140,6 +173,41 @@ class _GaussMarkov:
         return self.x
 
 
+def peak_frequency(hs: float) -> float:
+    """The Pierson-Moskowitz peak frequency (rad/s) of a fully developed sea of significant height hs (m)."""
+    return 0.4 * math.sqrt(G / hs) if hs > 0.0 else 0.0
+
+
+def encounter_frequency(w0: float, u: float, beta: float) -> float:
+    """w_e = |w0 - w0^2 u cos(beta) / g| (rad/s) at speed u, beta the waves' travel against the heading
+    (0 following, pi head seas), held at `MIN_ENCOUNTER` or above."""
+    we = abs(w0 - w0 * w0 / G * u * math.cos(beta))
+    return we if we > MIN_ENCOUNTER else MIN_ENCOUNTER
+
+
+def resonator_step(z1: float, z2: float, we: float, h: float, n1: float, n2: float) -> tuple[float, float]:
+    """One exact step of the unit-variance wave resonator z1' = z2, z2' = -we^2 z1 - 2 zeta we z2 + noise
+    (stationary: var z1 = 1/we^2, var z2 = 1): z <- Phi z + chol(P - Phi P Phi^T) (n1, n2)."""
+    zw = WAVE_DAMPING * we
+    wd = we * math.sqrt(1.0 - WAVE_DAMPING * WAVE_DAMPING)
+    e = math.exp(-zw * h)
+    c = math.cos(wd * h)
+    sn = math.sin(wd * h)
+    f11 = e * (c + zw / wd * sn)
+    f12 = e * sn / wd
+    f21 = -e * we * we * sn / wd
+    f22 = e * (c - zw / wd * sn)
+    p1 = 1.0 / (we * we)
+    q11 = p1 - (f11 * f11 * p1 + f12 * f12)
+    q12 = -(f11 * f21 * p1 + f12 * f22)
+    q22 = 1.0 - (f21 * f21 * p1 + f22 * f22)
+    l11 = math.sqrt(q11) if q11 > 0.0 else 0.0
+    l21 = q12 / l11 if l11 > 0.0 else 0.0
+    r22 = q22 - l21 * l21
+    l22 = math.sqrt(r22) if r22 > 0.0 else 0.0
+    return f11 * z1 + f12 * z2 + l11 * n1, f21 * z1 + f22 * z2 + l21 * n1 + l22 * n2
+
+
 class Sea:
     """The environment around one ship. `loads(...)` advances the random processes by h and returns Loads."""
 
@@ -155,7 +223,13 @@ class Sea:
         current_drift: float = 0.0,
         seed: int = 0,
         ship_length: float = 175.0,
+        wave_model: str = WAVE_MODELS[0],
+        yaw_inertia: float | None = None,
     ) -> None:
+        if wave_model not in WAVE_MODELS:
+            raise ValueError(f"unknown wave model {wave_model!r} (choose from {', '.join(WAVE_MODELS)})")
+        self.wave_model = wave_model
+        self.resonator = wave_model == "resonator"
         self.state = get_sea_state(state, wind_speed)
         self.wind_from = check_finite("wind_from", wind_from)
         self.current_set = check_finite("current_set", current_set)
@@ -170,7 +244,19 @@ class Sea:
         s = self.state
         scale = (ship_length / 175.0) ** 3
         self.gust = _GaussMarkov(s.gust_std, s.gust_time)
-        self.wave = _GaussMarkov(s.wave_yaw_std * scale, s.wave_time)
+        # the Gauss-Markov moment: the wave yaw (gauss-markov) or the wave drift (resonator, smaller)
+        share = DRIFT_SHARE if self.resonator else 1.0
+        self.wave = _GaussMarkov(s.wave_yaw_std * scale * share, s.wave_time)
+        # the resonator: peak frequency, w0^2/g, the waves' travel direction, sigma_psi * I, its state
+        inertia = YAW_INERTIA_175 * (ship_length / 175.0) ** 5 if yaw_inertia is None else yaw_inertia
+        self.wave_peak = peak_frequency(s.wave_height) if self.resonator else 0.0
+        self.wave_k = self.wave_peak * self.wave_peak / G
+        self.wave_to = self.wind_from + math.pi
+        self.wave_gain = (math.radians(WAVE_YAW_DEG_PER_M * s.wave_height) * inertia
+                          if self.resonator and s.wave_yaw_std > 0.0 else 0.0)
+        self.wave_z1 = 0.0
+        self.wave_z2 = 0.0
+        self.encounter = 0.0  # rad/s, the last step's encounter frequency (resonator)
         self.length = ship_length
         self.area_front = 0.0196 * ship_length**2
         self.area_lateral = 0.098 * ship_length**2
@@ -198,6 +284,14 @@ class Sea:
         wind = max(0.0, s.wind_speed + self.gust.step(h, self._normal()))
         self.wind_speed = wind
         self.wave_moment = self.wave.step(h, self._normal())
+        if self.resonator:
+            n1 = self._normal()
+            n2 = self._normal()
+            if self.wave_gain > 0.0:
+                we = encounter_frequency(self.wave_peak, float(u), float(self.wave_to - psi))
+                self.encounter = we
+                self.wave_z1, self.wave_z2 = resonator_step(self.wave_z1, self.wave_z2, we, h, n1, n2)
+                self.wave_moment += self.wave_gain * we * we * self.wave_z2
         fx = fy = fk = 0.0
         fn = self.wave_moment
         if wind > 0.0:

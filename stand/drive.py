@@ -50,6 +50,7 @@ def _sea_text(sc: Scenario) -> str:
         f"state {sc.sea_state} ({st.name}, Beaufort {st.beaufort}, waves about {st.wave_height:g} m), "
         f"current {sc.current_m_s:.2f} m/s towards {sc.current_dir_deg:g} deg, "
         f"wind {st.wind_speed:g} m/s ({wind}) from {sc.wind_dir_deg:g} deg"
+        + (f", wave yaw {sc.wave_model}" if sc.wave_model != "resonator" else "")
     )
 
 
@@ -83,6 +84,7 @@ def stand_config_values(sc: Scenario, run_dir: Path, initial: Mapping[str, float
         "current_dir": sc.current_dir_deg * RAD,
         "wind_from": sc.wind_dir_deg * RAD,
         "wind_speed": sc.wind_m_s,  # None: the sea state's wind
+        "wave_model": sc.wave_model,  # the plant's wave yaw: resonator (default) | gauss-markov (the old sea)
         "run_dir": run_dir,
         "folder": run_dir,
         "out": run_dir,

@@ -109,6 +109,7 @@ class StandConfig:
     current_set: float = 0.0  # rad, where the current flows to
     current_drift: float = 0.0  # m/s
     wind_from: float = 0.0  # rad, true, where the wind blows from
+    wave_model: str = "resonator"  # the plant's wave yaw (plant_emulator.sea.WAVE_MODELS)
     h: float = 0.1  # plant step, s
     ts: float = 0.1  # task period, s
     speed: float | None = None  # initial speed, m/s
@@ -295,6 +296,7 @@ class Stand:
                                        heading=cfg.heading, lat=cfg.lat, lon=cfg.lon, sea=cfg.sea,
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
                                        wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
+                                       wave_model=cfg.wave_model,
                                        seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t

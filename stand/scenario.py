@@ -26,6 +26,8 @@ from firmware.settings import LAW_NAMES
 
 PLANTS = ("container", "paper")
 CLOCKS = ("lockstep", "realtime")
+#: `[sea] wave_model`: the plant's wave yaw (`plant_emulator.sea.WAVE_MODELS`, the first the default)
+WAVE_MODELS = ("resonator", "gauss-markov")
 WIRINGS = ("n0183", "n2k")
 ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (docs/events.md)
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
@@ -77,6 +79,7 @@ class Scenario:
     current_dir_deg: float = 0.0
     wind_m_s: float | None = None  # None: the wind of the sea state (plant_emulator.sea.SEA_STATES)
     wind_dir_deg: float = 0.0
+    wave_model: str = "resonator"  # the plant's wave yaw: resonator | gauss-markov (the sea before issue 12)
     initial: dict[str, float] = field(default_factory=dict)  # lat, lon, heading_deg, speed_m_s
     route: str | None = None  # a named route ("crossing") or None
     waypoints: list[dict[str, Any]] = field(default_factory=list)  # lat, lon, name, speed_m_s
@@ -229,7 +232,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
     sea = c.table(data, (), "sea")
     c.unknown(
-        sea, ("sea",), ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s", "wind_dir_deg")
+        sea, ("sea",),
+        ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s", "wind_dir_deg", "wave_model"),
     )
     state = sea.get("state", 0)
     if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state <= 9:
@@ -244,6 +248,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
     sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
+    sc.wave_model = c.string(sea, ("sea",), "wave_model", "resonator", WAVE_MODELS) or "resonator"
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
@@ -492,6 +497,7 @@ def dumps(s: Scenario) -> str:
             "current_dir_deg": s.current_dir_deg,
             "wind_m_s": s.wind_m_s,
             "wind_dir_deg": s.wind_dir_deg,
+            "wave_model": s.wave_model if s.wave_model != "resonator" else None,
         },
     )
     table("initial", dict(s.initial))

@@ -65,6 +65,11 @@ CASES = {
     "paper plant, sea 5": {"model": "paper", "sea": 5, "current_drift": 0.5, "seed": 3},
     "ideal sensors, sea 4": {"sea": 4, "ideal_sensors": True, "seed": 2},
     "explicit wind, h 0.05": {"sea": 3, "wind_speed": 20.0, "h": 0.05, "seed": 4},
+    "sea 6, head seas": {"sea": 6, "wind_from": 0.0, "heading": 0.0, "seed": 8},
+    "sea 5, following seas (encounter held at 0.3)": {"sea": 5, "wind_from": math.pi, "heading": 0.0,
+                                                     "seed": 9},
+    "old wave model, sea 6": {"sea": 6, "wave_model": "gauss-markov", "seed": 7},
+    "paper plant, old wave model": {"model": "paper", "sea": 4, "wave_model": "gauss-markov", "seed": 3},
 }
 
 

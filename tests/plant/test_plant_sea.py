@@ -30,7 +30,7 @@ def test_calm_has_no_loads_and_presets_grow():
 
 
 def test_wave_yaw_moment_statistics():
-    sea = Sea("rough", seed=3)
+    sea = Sea("rough", seed=3, wave_model="gauss-markov")
     sea.state = type(sea.state)("waves", 0.0, 0.0, 20.0, PRESETS["rough"].wave_yaw_std, 10.0)
     sea.wave.std = PRESETS["rough"].wave_yaw_std
     x = np.array([sea.loads(0.5, 7.0, 0.0, 0.0).fn for _ in range(40000)])
