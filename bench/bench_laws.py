@@ -7,10 +7,13 @@ and overlaid plots) beside the run folders.
 
     .venv/bin/python bench/bench_laws.py [--out runs/bench-laws] [--only law-presses,law-turns-100]
                                          [--laws paper,planned] [--weather auto] [--seeds 16,17,18]
-                                         [--table-only] [--json]
+                                         [--wave-models resonator,gauss-markov] [--table-only] [--json]
 
 `--laws` defaults to every law `stand run --law` accepts (only `paper` before the planned law lands).
-`--weather` sets the planned law's weather setting (`stand run --weather`; the paper's law has none);
+`--weather` sets the planned law's weather setting (`stand run --weather`; the paper's law has none); a
+comma-separated list (`off,auto`) runs the planned law once per setting (folders `LAW-weather-W`);
+`--wave-models` runs each scenario in each of the plant's wave models (`stand run --wave-model`: resonator,
+the default, and gauss-markov, the sea before issue 12's sea model; folders `NAME/MODEL/...`), side by side;
 `--seeds` runs each scenario with each seed (`stand run --seed`; folders `NAME/LAW/seed-N`, a row per seed).
 `--table-only` rebuilds the table from run folders already there. Runs are lockstep, embedded, sequential
 (the machine is shared): about 10-40 s of wall time per run.
@@ -53,7 +56,7 @@ def scenario_names() -> list[str]:
 
 
 def run_one(name: str, law: str, folder: Path, with_law_option: bool, weather: str | None = None,
-            seed: int | None = None) -> dict[str, Any]:
+            seed: int | None = None, wave_model: str | None = None) -> dict[str, Any]:
     argv = ["run", name, "--out", str(folder), "--json", "--no-progress"]
     if with_law_option:
         argv += ["--law", law]
@@ -61,6 +64,8 @@ def run_one(name: str, law: str, folder: Path, with_law_option: bool, weather: s
         argv += ["--weather", weather]
     if seed is not None:
         argv += ["--seed", str(seed)]
+    if wave_model is not None:
+        argv += ["--wave-model", wave_model]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         rc = stand_cli.main(argv)
@@ -132,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--laws", help="comma-separated laws (default: every law `stand run --law` accepts)")
     ap.add_argument("--weather", help="the planned law's weather: off | 1..7 | auto (default: scenario's)")
     ap.add_argument("--seeds", help="comma-separated seeds, a run of each scenario and law per seed")
+    ap.add_argument("--wave-models", help="comma-separated plant wave models: resonator, gauss-markov "
+                    "(default: the scenario's)")
     ap.add_argument("--table-only", action="store_true", help="rebuild the table from the run folders there")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = ap.parse_args(argv)
@@ -158,32 +165,46 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             print(f"bench_laws: --seeds {args.seeds!r}: comma-separated integers expected", file=sys.stderr)
             return 2
-    if args.weather is not None and args.weather not in ("off", "auto", *map(str, range(1, 8))):
+    weathers: list[str | None] = [None] if args.weather is None else list(args.weather.split(","))
+    bad = [w for w in weathers if w not in ("off", "auto", *map(str, range(1, 8)))]
+    if bad:
         print(f"bench_laws: --weather {args.weather!r}: off, 1..7 or auto expected", file=sys.stderr)
         return 2
+    models: list[str | None] = [None] if not args.wave_models else list(args.wave_models.split(","))
+    bad = [m for m in models if m not in S.WAVE_MODELS]
+    if bad:
+        print(f"bench_laws: --wave-models {args.wave_models!r}: {', '.join(S.WAVE_MODELS)} expected",
+              file=sys.stderr)
+        return 2
+    variants = [(law, w) for law in laws for w in ([None] if law == "paper" else weathers)]
     results: dict[str, dict[str, Any]] = {}
     rows = []
     for name in names:
-        for seed in seeds:
-            key = name if seed is None else f"{name} seed {seed}"
-            results[key] = {}
-            for law in laws:
-                folder = args.out / name / law if seed is None else args.out / name / law / f"seed-{seed}"
-                label = law if args.weather is None or law == "paper" else f"{law}, weather {args.weather}"
-                if not args.table_only:
-                    t0 = time.perf_counter()
-                    run_one(name, law, folder, law_option, args.weather, seed)
-                    print(f"{key} ({label}): {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
-                mp = folder / "metrics.json"
-                if not mp.exists():
-                    continue
-                f = figures(json.loads(mp.read_text(encoding="utf-8")))
-                results[key][law] = f
-                rows.append(row(key, label, f))
-            done = [law for law in laws if law in results[key]]
-            if len(done) >= 2 and not args.table_only and seed is None:
-                a, b = done[0], done[1]
-                compare(args.out / name / a, args.out / name / b, a, b)
+        for model in models:
+            base = args.out / name if model is None else args.out / name / model
+            for seed in seeds:
+                key = name if seed is None else f"{name} seed {seed}"
+                if model is not None:
+                    key += f" ({model} sea)"
+                results[key] = {}
+                for law, weather in variants:
+                    tag = law if weather is None or len(weathers) == 1 else f"{law}-weather-{weather}"
+                    folder = base / tag if seed is None else base / tag / f"seed-{seed}"
+                    label = law if weather is None else f"{law}, weather {weather}"
+                    if not args.table_only:
+                        t0 = time.perf_counter()
+                        run_one(name, law, folder, law_option, weather, seed, model)
+                        print(f"{key} ({label}): {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
+                    mp = folder / "metrics.json"
+                    if not mp.exists():
+                        continue
+                    f = figures(json.loads(mp.read_text(encoding="utf-8")))
+                    results[key][tag] = f
+                    rows.append(row(key, label, f))
+                done = [t for t in results[key]]
+                if len(done) >= 2 and not args.table_only and seed is None:
+                    a, b = done[0], done[1]
+                    compare(base / a, base / b, a, b)
     if args.json:
         print(json.dumps({"laws": list(laws), "scenarios": results}))
     else:

@@ -75,6 +75,12 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         help="the autopilot's weather setting (yaw deadband): off (default) | 1..7 (manual, 0.25 deg each) | "
         "auto (the sea law); overrides autopilot.weather",
     )
+    p.add_argument(
+        "--wave-model",
+        choices=S.WAVE_MODELS,
+        help="the plant's wave yaw: resonator (narrow-band at the encounter frequency, the default) | "
+        "gauss-markov (the broadband sea before issue 12's sea model); overrides sea.wave_model",
+    )
 
 
 def add_log_options(p: argparse.ArgumentParser) -> None:
@@ -128,6 +134,8 @@ def apply_autopilot_overrides(sc: S.Scenario, args: argparse.Namespace) -> None:
             sc.weather = S.check_weather(args.weather)
         except ValueError as exc:
             raise UsageError(f"--weather {exc}") from None
+    if getattr(args, "wave_model", None):
+        sc.wave_model = args.wave_model
 
 
 STAND_CAN_SPECS = ("inproc[:NAME] (in-process, the default) | virtual[:NAME] | socketcan:CHANNEL | "

@@ -22,13 +22,14 @@ ROT = 3.125e-8  # rad/s per wire unit
 
 
 def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int = 16,
-         turn_s: float | None = None, turn_deg: float = 45.0) -> dict[str, float]:
+         turn_s: float | None = None, turn_deg: float = 45.0, wave_model: str = "resonator"
+         ) -> dict[str, float]:
     settings = DEFAULTS.with_changes(rudder_limit=1745, gear_rate=50, weather=weather)
     d = design_for("linearized", settings=settings)
     cfg, st, inp, out = d.config, State(), Inputs(), Outputs()
     reset(cfg, st, 0)
     plant = Plant(PlantConfig(model="container", steering="mss", speed=speed, heading=math.radians(90.0),
-                              sea=sea, seed=seed))
+                              sea=sea, seed=seed, wave_model=wave_model))
     travel = 0.0
     last = plant.gear.angle
     errs: list[float] = []
@@ -109,7 +110,9 @@ def test_sea_law_holds_off_after_engage() -> None:
     for tick the orders of weather = off, and the sea law comes in once the weather helm is found. Before
     (main 811443b) the engage transient itself tripped the detector after 20 s: the weak sea law let the error
     grow to 6.8 deg in the first 5 minutes (now 4.1; the calm law alone 2.9), the calm law had to return."""
-    off, auto = _run(0, 6, 300.0, speed=5.6), _run(io.WEATHER_AUTO, 6, 300.0, speed=5.6)
+    old = "gauss-markov"  # the hold-off was designed on the sea before issue 12's sea model (its figures)
+    off = _run(0, 6, 300.0, speed=5.6, wave_model=old)
+    auto = _run(io.WEATHER_AUTO, 6, 300.0, speed=5.6, wave_model=old)
     assert auto["orders_first_30s"] == off["orders_first_30s"]
     assert auto["max_first_300s_deg"] <= 5.0, auto
 
