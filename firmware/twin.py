@@ -43,6 +43,9 @@ from firmware.design.config import (
     SEA_ERR1_DEG,
     SEA_ERR2_DEG,
     SEA_HOLD,
+    SEA_LP_RAD_S,
+    SEA_LP_ZETA,
+    SEA_NOTCH_RAD_S,
     SEA_RATE_TAU_S,
     SEA_WAVE_TAU_S,
     SPEED_TAU_S,
@@ -172,6 +175,11 @@ class Twin:
         self.qf = 1.0 - math.exp(-self.ts / HELM_TAU_S)
         self.sf = 1.0 - math.exp(-self.ts / SEA_RATE_TAU_S)
         self.sw = 1.0 - math.exp(-self.ts / SEA_WAVE_TAU_S)
+        # the sea law's wave filter (core change 14): a state variable filter, low-pass fb2, band-pass fb3
+        self.fb3 = 0.0
+        self.nf = 2.0 * math.sin(0.5 * SEA_LP_RAD_S * self.ts)
+        self.nq = 2.0 * SEA_LP_ZETA
+        self.ng = (SEA_LP_RAD_S / SEA_NOTCH_RAD_S) ** 2
         self.vf = 0.0  # the speed through water low-passed for the reference's limits (planned.speed_filter)
         self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
 
@@ -324,7 +332,7 @@ class Twin:
         self.steer_ticks = 0
         self.pr, self.rr, self.rem, self.fb, self.hr = self.heading, 0.0, 0.0, 0.0, 0.0
         self.wdb = -math.radians(SEA_ACT0_DEG_S) * SEA_HOLD  # the sea law held off after engage
-        self.sr = self.sr2 = self.se = self.fb2 = self.qr1 = self.qr2 = 0.0
+        self.sr = self.sr2 = self.se = self.fb2 = self.fb3 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
         self.vf = self.stw
 
@@ -608,8 +616,14 @@ class Twin:
                 gs = self.d.sea[self.point]
                 raw += w * (gs.kp * e + gs.kd * (self.rr - rm) - raw)
             self.fb += self.wf * (raw - self.fb)
-            self.fb2 += self.sw * (self.fb - self.fb2)
-            fb = self.fb + w * (self.fb2 - self.fb)
+            # the sea law's wave filter: a low-pass with a notch in the wave band (core change 14; automatic
+            # setting only)
+            fb = self.fb
+            if cfg.weather >= cio.WEATHER_AUTO:
+                self.fb2 += self.nf * self.fb3
+                hp = self.fb - self.fb2 - self.nq * self.fb3
+                self.fb3 += self.nf * hp
+                fb = self.fb + w * (self.fb2 + self.ng * hp - self.fb)
             hc, hs = math.cos(self.heading), math.sin(self.heading)
             self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)  # the helm follows the heading
             pre = ff + fb + self.integ
@@ -620,7 +634,7 @@ class Twin:
                     self.we = _clamp(self.we + inc * hs, -lim, lim)
                     self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)
                 if w > 0.0:  # the weather helm pulled towards the helm observer's (at this heading)
-                    inc = _clamp(w * (helm - self.integ) / 16.0, -lim, lim)
+                    inc = _clamp(w * (helm - self.integ) / 128.0, -lim, lim)  # planned.PULL_SHIFT 15
                     self.wn = _clamp(self.wn + inc * hc, -lim, lim)
                     self.we = _clamp(self.we + inc * hs, -lim, lim)
                     self.integ = _clamp(self.wn * hc + self.we * hs, -lim, lim)

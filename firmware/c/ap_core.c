@@ -268,6 +268,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->sr2 = 0;
     st->se = 0;
     st->fb2 = 0;
+    st->fb3 = 0;
     st->qr1 = 0;
     st->qr2 = 0;
     st->qu1 = st->u;
@@ -450,6 +451,17 @@ static int32_t planned_helm(const ap_config_t *cfg, ap_state_t *st, int p, int32
 }
 
 /* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
+/* the sea law's wave filter on st->fb (core change 14): a 2nd-order low-pass with a notch zero in the wave
+ * band, y = LP + (w_p / w_z)^2 HP of a state variable filter (fb2 its low-pass, fb3 its band-pass) */
+static int32_t planned_wave_filter(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t lp = ap_add32(st->fb2, ap_mul_shift32(st->fb3, cfg->nf_m, cfg->nf_s));
+    int32_t hp = ap_sub32(ap_sub32(st->fb, lp), ap_mul_shift32(st->fb3, cfg->nq_m, cfg->nq_s));
+    st->fb3 = ap_add32(st->fb3, ap_mul_shift32(hp, cfg->nf_m, cfg->nf_s));
+    st->fb2 = lp;
+    return ap_add32(lp, ap_mul_shift32(hp, cfg->ng_m, cfg->ng_s));
+}
+
 static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
 {
     int p = st->point;
@@ -502,9 +514,13 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             raw = ap_add32(raw, (int32_t)ap_rshift_round((int64_t)ap_sub32(raws, raw) * w, 8));
         }
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
-        /* the sea law's second wave filter stage, blended in by the sea weight */
-        st->fb2 = ap_add32(st->fb2, ap_mul_shift32(ap_sub32(st->fb, st->fb2), cfg->sw_m, cfg->sw_s));
-        fb = ap_add32(st->fb, (int32_t)ap_rshift_round((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
+        /* the sea law's wave filter (a low-pass with a notch in the wave band), blended in by the sea weight */
+        /* (run with the automatic setting only, as the detector) */
+        fb = st->fb;
+        if (cfg->weather >= AP_WEATHER_AUTO) {
+            int32_t wfb = planned_wave_filter(cfg, st);
+            fb = ap_add32(fb, (int32_t)ap_rshift_round((int64_t)ap_sub32(wfb, fb) * w, 8));
+        }
         ilim = ap_lshift64(lim, AP_ISHIFT);
         /* the weather helm follows the heading: fixed in the earth frame, resolved at the heading */
         ph = heading_phase(st->heading);

@@ -59,7 +59,8 @@
     A(int32_t, ni_m, AP_MAX_POINTS) A(uint8_t, ni_s, AP_MAX_POINTS) S(int32_t, nbmax)                   \
     S(uint16_t, nav_timeout) S(uint16_t, xte_limit) S(uint16_t, lookahead) S(uint16_t, ncdl)            \
     S(uint16_t, numin) \
-    S(int32_t, vf_m) S(uint8_t, vf_s)
+    S(int32_t, vf_m) S(uint8_t, vf_s)                                                                   \
+    S(int32_t, nf_m) S(uint8_t, nf_s) S(int32_t, nq_m) S(uint8_t, nq_s) S(int32_t, ng_m) S(uint8_t, ng_s)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -83,7 +84,8 @@
     S(int32_t, xte) S(int32_t, dwp) S(int32_t, nbeta) S(uint16_t, xte_age) S(uint16_t, btk)             \
     S(uint16_t, bwp) S(uint16_t, bnx) S(uint16_t, nav_age) S(uint16_t, xte_limit) S(uint16_t, nla)      \
     S(uint16_t, ntk) S(uint8_t, nxv) S(uint8_t, narr) S(uint8_t, ntr) S(uint8_t, nev) \
-    S(int32_t, vf)
+    S(int32_t, vf)                                                                                      \
+    S(int32_t, fb3)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

@@ -208,6 +208,7 @@ class Config:
         "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
         "numin",
         "vf_m", "vf_s",
+        "nf_m", "nf_s", "nq_m", "nq_s", "ng_m", "ng_s",
     )
 
     def __init__(self) -> None:
@@ -313,6 +314,15 @@ class Config:
         self.numin = 200  # 0.01 m/s: the low speed alarm below this
         self.vf_m = 0  # planned law: the speed filter's alpha 1 - exp(-Ts / tau_v) (the reference's limits)
         self.vf_s = 0
+        # the sea law's wave filter (weather = auto, core change 14): a 2nd-order low-pass at w_p with a notch
+        # zero at the wave band's w_z, (s^2 + w_z^2)/w_z^2 * w_p^2/(s^2 + q w_p s + w_p^2), as a state
+        # variable filter: f = w_p Ts, q = 2 zeta_p, g = (w_p / w_z)^2 (fb2 its low-pass, fb3 its band-pass)
+        self.nf_m = 0
+        self.nf_s = 0
+        self.nq_m = 0
+        self.nq_s = 0
+        self.ng_m = 0
+        self.ng_s = 0
 
 
 class State:
@@ -333,6 +343,7 @@ class State:
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
         "vf",
+        "fb3",
     )
 
     def __init__(self) -> None:
@@ -420,3 +431,4 @@ class State:
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
+        self.fb3 = 0  # the sea law's wave filter (weather = auto): the notch low-pass's band-pass state

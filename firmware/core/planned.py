@@ -68,7 +68,7 @@ from .io import (
 WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
-PULL_SHIFT = 12  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+PULL_SHIFT = 15  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
 
 
 def change_heading(st: State, arg: int) -> None:
@@ -126,6 +126,7 @@ def engage(cfg: Config, st: State) -> None:
     st.sr2 = 0
     st.se = 0
     st.fb2 = 0
+    st.fb3 = 0
     st.qr1 = 0
     st.qr2 = 0
     st.qu1 = st.u
@@ -326,6 +327,19 @@ def _helm(cfg: Config, st: State, p: int, rm: int) -> int:
     return sub32(st.qu2, mul_shift32(r, cfg.fr_m[p], cfg.fr_s[p]))
 
 
+def _wave_filter(cfg: Config, st: State) -> int:
+    """The sea law's wave filter on the feedback ``st.fb`` (fine rudder; core change 14): a 2nd-order
+    low-pass at w_p (damping q / 2) with a notch zero at w_z in the wave band, unity at DC,
+    y = LP + (w_p / w_z)^2 HP of a state variable filter (Chamberlin: ``fb2`` its low-pass, ``fb3`` its
+    band-pass; f = w_p Ts). The wave-frequency yaw (encounter 0.3-1.5 rad/s) does not reach the rudder: at
+    w_z nothing, above it (w_p / w_z)^2."""
+    lp = add32(st.fb2, mul_shift32(st.fb3, cfg.nf_m, cfg.nf_s))
+    hp = sub32(sub32(st.fb, lp), mul_shift32(st.fb3, cfg.nq_m, cfg.nq_s))
+    st.fb3 = add32(st.fb3, mul_shift32(hp, cfg.nf_m, cfg.nf_s))
+    st.fb2 = lp
+    return add32(lp, mul_shift32(hp, cfg.ng_m, cfg.ng_s))
+
+
 def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
     """One tick of the planned law in AUTO/TURN; sets ``st.u`` and ``st.order``.
 
@@ -375,9 +389,11 @@ def planned_step(cfg: Config, st: State, heading_ok: int) -> int:
                                                                                cfg.sd_s[p]))
             raw = add32(raw, rshift_round(mul64(sub32(raws, raw), w), 8))
         st.fb = add32(st.fb, mul_shift32(sub32(raw, st.fb), cfg.wf_m, cfg.wf_s))
-        # the sea law's second wave filter stage, blended in by the sea weight
-        st.fb2 = add32(st.fb2, mul_shift32(sub32(st.fb, st.fb2), cfg.sw_m, cfg.sw_s))
-        fb = add32(st.fb, rshift_round(mul64(sub32(st.fb2, st.fb), w), 8))
+        # the sea law's wave filter (a low-pass with a notch in the wave band), blended in by the sea weight
+        # (run with the automatic setting only, as the detector)
+        fb = st.fb
+        if cfg.weather >= WEATHER_AUTO:
+            fb = add32(fb, rshift_round(mul64(sub32(_wave_filter(cfg, st), fb), w), 8))
         ilim = lshift64(lim, ISHIFT)
         # the weather helm follows the heading: fixed in the earth frame (north, east), resolved at it
         ph = heading_phase(st.heading)

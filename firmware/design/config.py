@@ -40,7 +40,12 @@ WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
 SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
 SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, SEA_HOLD)
 HELM_TAU_S = 39.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm; was 30)
-SEA_WAVE_TAU_S = 27.0  # the sea law's second wave filter stage (and the heading error's filter; was 20)
+SEA_WAVE_TAU_S = 27.0  # the heading error's filter of the detector (was also the sea law's 2nd wave filter)
+# the sea law's wave filter (core change 14): a 2nd-order low-pass at SEA_LP_RAD_S (damping SEA_LP_ZETA) with
+# a notch zero at SEA_NOTCH_RAD_S, in the wave band (encounter 0.3-1.5 rad/s, plant_emulator/sea.py)
+SEA_LP_RAD_S = 0.1
+SEA_LP_ZETA = 0.7
+SEA_NOTCH_RAD_S = 0.55
 SEA_RATE_TAU_S = 3.0  # the yaw-activity detector's rate filter (against the gyro's noise)
 SEA_ACT0_DEG_S = 0.003  # yaw activity (mean |rate error|) up to which the law is the calm one
 SEA_ACT1_DEG_S = 0.008  # and from which it is the sea law in full
@@ -136,6 +141,9 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.qf_m, cfg.qf_s = to_mant_shift(1.0 - math.exp(-ts / HELM_TAU_S))
     cfg.sf_m, cfg.sf_s = to_mant_shift(1.0 - math.exp(-ts / SEA_RATE_TAU_S))
     cfg.sw_m, cfg.sw_s = to_mant_shift(1.0 - math.exp(-ts / SEA_WAVE_TAU_S))
+    cfg.nf_m, cfg.nf_s = to_mant_shift(2.0 * math.sin(0.5 * SEA_LP_RAD_S * ts))
+    cfg.nq_m, cfg.nq_s = to_mant_shift(2.0 * SEA_LP_ZETA)
+    cfg.ng_m, cfg.ng_s = to_mant_shift((SEA_LP_RAD_S / SEA_NOTCH_RAD_S) ** 2)
     a0 = math.radians(SEA_ACT0_DEG_S) * rate_q
     cfg.sa0 = int(round(a0))
     cfg.swh = -int(round(SEA_HOLD * a0))

@@ -22,9 +22,9 @@ ROT = 3.125e-8  # rad/s per wire unit
 
 
 def _run(weather: int, sea: int, seconds: float, speed: float = 7.0, seed: int = 16,
-         turn_s: float | None = None, turn_deg: float = 45.0, wave_model: str = "resonator"
+         turn_s: float | None = None, turn_deg: float = 45.0, wave_model: str = "resonator", law: int = 1
          ) -> dict[str, float]:
-    settings = DEFAULTS.with_changes(rudder_limit=1745, gear_rate=50, weather=weather)
+    settings = DEFAULTS.with_changes(rudder_limit=1745, gear_rate=50, weather=weather, law=law)
     d = design_for("linearized", settings=settings)
     cfg, st, inp, out = d.config, State(), Inputs(), Outputs()
     reset(cfg, st, 0)
@@ -123,3 +123,16 @@ def test_sea_law_turn_in_sea_state_4_does_not_overshoot() -> None:
     the sea law's weak feedback let the ship lag the reference and overshoot by 5.4 deg (seed 18)."""
     auto = _run(io.WEATHER_AUTO, 4, 1320.0, speed=7.0, seed=18, turn_s=600.0)
     assert auto["overshoot_deg"] <= 1.0, auto
+
+
+def test_the_wave_filter_keeps_wave_frequency_yaw_off_the_rudder() -> None:
+    """Issue 12's sea model (the wave yaw at the encounter frequency, 0.5 deg of heading in sea state 6) at
+    0.8 U_nom, 25 min from engage (the minutes after engage count), beside the paper's PID on the same sea:
+    the sea law's wave filter (core change 14: a low-pass with a notch in the wave band, the helm observer's
+    pull slower) moves the rudder at a third of the paper's PID (40 % less is issue 12's goal) at less than
+    half its heading RMS. Measured: 561 against 1,638 deg/h, RMS 1.51 against 3.62 deg. Before (main 8a47187,
+    the sea law's first-order second stage): 1,133 deg/h (0.69 of the paper's), RMS 1.64; calm law 7,999."""
+    paper = _run(0, 6, 1500.0, speed=5.6, law=0)
+    auto = _run(io.WEATHER_AUTO, 6, 1500.0, speed=5.6)
+    assert auto["travel_deg_h"] <= 0.4 * paper["travel_deg_h"], (paper, auto)
+    assert auto["rms_deg"] <= min(1.55, 0.5 * paper["rms_deg"]), (paper, auto)

@@ -95,7 +95,7 @@
 #define AP_WDB_SHIFT 10
 #define AP_VF_Q 8
 #define AP_CRUISE_SHIFT 4
-#define AP_PULL_SHIFT 12
+#define AP_PULL_SHIFT 15
 #define AP_HELM_Q 14
 /* firmware.core.angle */
 #define AP_PHASE_M 68356
@@ -234,6 +234,12 @@
     .numin = 200, \
     .vf_m = 685479640, \
     .vf_s = 37, \
+    .nf_m = 687191904, \
+    .nf_s = 36, \
+    .nq_m = 751619277, \
+    .nq_s = 29, \
+    .ng_m = 567929560, \
+    .ng_s = 34, \
 }
 
 #endif
