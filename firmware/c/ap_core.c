@@ -453,13 +453,19 @@ static int32_t planned_helm(const ap_config_t *cfg, ap_state_t *st, int p, int32
 /* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
 /* the sea law's wave filter on st->fb (core change 14): a 2nd-order low-pass with a notch zero in the wave
  * band, y = LP + (w_p / w_z)^2 HP of a state variable filter (fb2 its low-pass, fb3 its band-pass) */
+/* mul_shift32(a, m, AP_NOTCH_SHIFT) with the constant shift (bit for bit the same; one copy: flash) */
+static int32_t NOTCH_MUL(int32_t a, int32_t m)
+{
+    return ap_sat32(ap_asr64((int64_t)a * m + (INT64_C(1) << (AP_NOTCH_SHIFT - 1)), AP_NOTCH_SHIFT));
+}
+
 static int32_t planned_wave_filter(const ap_config_t *cfg, ap_state_t *st)
 {
-    int32_t lp = ap_add32(st->fb2, ap_mul_shift32(st->fb3, cfg->nf_m, cfg->nf_s));
-    int32_t hp = ap_sub32(ap_sub32(st->fb, lp), ap_mul_shift32(st->fb3, cfg->nq_m, cfg->nq_s));
-    st->fb3 = ap_add32(st->fb3, ap_mul_shift32(hp, cfg->nf_m, cfg->nf_s));
+    int32_t lp = ap_add32(st->fb2, NOTCH_MUL(st->fb3, cfg->nf));
+    int32_t hp = ap_sub32(ap_sub32(st->fb, lp), NOTCH_MUL(st->fb3, cfg->nq));
+    st->fb3 = ap_add32(st->fb3, NOTCH_MUL(hp, cfg->nf));
     st->fb2 = lp;
-    return ap_add32(lp, ap_mul_shift32(hp, cfg->ng_m, cfg->ng_s));
+    return ap_add32(lp, NOTCH_MUL(hp, cfg->ng));
 }
 
 static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)

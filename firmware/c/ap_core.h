@@ -60,7 +60,7 @@
     S(uint16_t, nav_timeout) S(uint16_t, xte_limit) S(uint16_t, lookahead) S(uint16_t, ncdl)            \
     S(uint16_t, numin) \
     S(int32_t, vf_m) S(uint8_t, vf_s)                                                                   \
-    S(int32_t, nf_m) S(uint8_t, nf_s) S(int32_t, nq_m) S(uint8_t, nq_s) S(int32_t, ng_m) S(uint8_t, ng_s)
+    S(int32_t, nf) S(int32_t, nq) S(int32_t, ng)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \

@@ -658,11 +658,9 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.ncdl = rng.randint(0, 40000)
     cfg.numin = rng.randint(0, 2000)
     # the sea law's wave filter (core change 14): f and g below 1, q up to 4
-    for name in ("nf", "ng"):
-        setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
-        setattr(cfg, name + "_s", rng.randint(30, 62))
-    cfg.nq_m = rng.randint(0, (1 << 30) - 1)
-    cfg.nq_s = rng.randint(28, 62)
+    cfg.nf = rng.randint(0, (1 << 30) - 1)
+    cfg.ng = rng.randint(0, (1 << 30) - 1)
+    cfg.nq = rng.randint(0, (1 << 31) - 1)
     return cfg
 
 

@@ -208,7 +208,7 @@ class Config:
         "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
         "numin",
         "vf_m", "vf_s",
-        "nf_m", "nf_s", "nq_m", "nq_s", "ng_m", "ng_s",
+        "nf", "nq", "ng",
     )
 
     def __init__(self) -> None:
@@ -316,13 +316,11 @@ class Config:
         self.vf_s = 0
         # the sea law's wave filter (weather = auto, core change 14): a 2nd-order low-pass at w_p with a notch
         # zero at the wave band's w_z, (s^2 + w_z^2)/w_z^2 * w_p^2/(s^2 + q w_p s + w_p^2), as a state
-        # variable filter: f = w_p Ts, q = 2 zeta_p, g = (w_p / w_z)^2 (fb2 its low-pass, fb3 its band-pass)
-        self.nf_m = 0
-        self.nf_s = 0
-        self.nq_m = 0
-        self.nq_s = 0
-        self.ng_m = 0
-        self.ng_s = 0
+        # variable filter: f = w_p Ts, q = 2 zeta_p, g = (w_p / w_z)^2 (fb2 its low-pass, fb3 its band-pass);
+        # each Q(planned.NOTCH_SHIFT) (a constant shift: inline in C)
+        self.nf = 0
+        self.nq = 0
+        self.ng = 0
 
 
 class State:

@@ -68,6 +68,7 @@ from .io import (
 WDB_SHIFT = 10  # automatic weather: the yaw activity averaged over about 2**10 ticks
 VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
+NOTCH_SHIFT = 30  # the sea law's wave filter: its coefficients Config.nf, nq, ng in Q30 (core change 14)
 PULL_SHIFT = 15  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
 
 
@@ -333,11 +334,11 @@ def _wave_filter(cfg: Config, st: State) -> int:
     y = LP + (w_p / w_z)^2 HP of a state variable filter (Chamberlin: ``fb2`` its low-pass, ``fb3`` its
     band-pass; f = w_p Ts). The wave-frequency yaw (encounter 0.3-1.5 rad/s) does not reach the rudder: at
     w_z nothing, above it (w_p / w_z)^2."""
-    lp = add32(st.fb2, mul_shift32(st.fb3, cfg.nf_m, cfg.nf_s))
-    hp = sub32(sub32(st.fb, lp), mul_shift32(st.fb3, cfg.nq_m, cfg.nq_s))
-    st.fb3 = add32(st.fb3, mul_shift32(hp, cfg.nf_m, cfg.nf_s))
+    lp = add32(st.fb2, mul_shift32(st.fb3, cfg.nf, NOTCH_SHIFT))
+    hp = sub32(sub32(st.fb, lp), mul_shift32(st.fb3, cfg.nq, NOTCH_SHIFT))
+    st.fb3 = add32(st.fb3, mul_shift32(hp, cfg.nf, NOTCH_SHIFT))
     st.fb2 = lp
-    return add32(lp, mul_shift32(hp, cfg.ng_m, cfg.ng_s))
+    return add32(lp, mul_shift32(hp, cfg.ng, NOTCH_SHIFT))
 
 
 def planned_step(cfg: Config, st: State, heading_ok: int) -> int:

@@ -141,9 +141,10 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.qf_m, cfg.qf_s = to_mant_shift(1.0 - math.exp(-ts / HELM_TAU_S))
     cfg.sf_m, cfg.sf_s = to_mant_shift(1.0 - math.exp(-ts / SEA_RATE_TAU_S))
     cfg.sw_m, cfg.sw_s = to_mant_shift(1.0 - math.exp(-ts / SEA_WAVE_TAU_S))
-    cfg.nf_m, cfg.nf_s = to_mant_shift(2.0 * math.sin(0.5 * SEA_LP_RAD_S * ts))
-    cfg.nq_m, cfg.nq_s = to_mant_shift(2.0 * SEA_LP_ZETA)
-    cfg.ng_m, cfg.ng_s = to_mant_shift((SEA_LP_RAD_S / SEA_NOTCH_RAD_S) ** 2)
+    q30 = float(1 << 30)  # planned.NOTCH_SHIFT
+    cfg.nf = int(round(2.0 * math.sin(0.5 * SEA_LP_RAD_S * ts) * q30))
+    cfg.nq = int(round(2.0 * SEA_LP_ZETA * q30))
+    cfg.ng = int(round((SEA_LP_RAD_S / SEA_NOTCH_RAD_S) ** 2 * q30))
     a0 = math.radians(SEA_ACT0_DEG_S) * rate_q
     cfg.sa0 = int(round(a0))
     cfg.swh = -int(round(SEA_HOLD * a0))

@@ -95,6 +95,7 @@
 #define AP_WDB_SHIFT 10
 #define AP_VF_Q 8
 #define AP_CRUISE_SHIFT 4
+#define AP_NOTCH_SHIFT 30
 #define AP_PULL_SHIFT 15
 #define AP_HELM_Q 14
 /* firmware.core.angle */
@@ -234,12 +235,9 @@
     .numin = 200, \
     .vf_m = 685479640, \
     .vf_s = 37, \
-    .nf_m = 687191904, \
-    .nf_s = 36, \
-    .nq_m = 751619277, \
-    .nq_s = 29, \
-    .ng_m = 567929560, \
-    .ng_s = 34, \
+    .nf = 10737374, \
+    .nq = 1503238554, \
+    .ng = 35495597, \
 }
 
 #endif
