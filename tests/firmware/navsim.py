@@ -86,8 +86,11 @@ def run(route: list[tuple[float, float]], speed: float = 7.0, seconds: float = 1
         mode: str = "nav", lose_position_at: float | None = None,
         cmds: dict[int, tuple[int, int]] | None = None,
         settings_changes: dict[str, int] | None = None, bank: str = "linearized",
-        cfg_changes: dict[str, object] | None = None, twin: bool = False) -> Run:
-    """Steer the route; ``current_set`` default: across the first leg, to starboard of it."""
+        cfg_changes: dict[str, object] | None = None, twin: bool = False,
+        wave_model: str = "gauss-markov") -> Run:
+    """Steer the route; ``current_set`` default: across the first leg, to starboard of it. The NAV figures
+    were designed on the sea before issue 12's sea model (``wave_model`` "gauss-markov"; on the realistic
+    "resonator" sea the straight leg at 10.5 m/s keeps 12.4 m RMS, not 10: seamodel's report)."""
     a, b = route[0], route[1]
     btk0 = bearing(b[0] - a[0], b[1] - a[1])
     sc = {"rudder_limit": 1745, "gear_rate": 50, "weather": 8, "radius": radius}
@@ -104,7 +107,7 @@ def run(route: list[tuple[float, float]], speed: float = 7.0, seconds: float = 1
         step_fn = TwinCore(d).step
     cs = btk0 + math.pi / 2 if current_set is None else current_set
     plant = Plant(PlantConfig(model="container", steering="mss", speed=speed, heading=btk0, sea=sea,
-                              seed=seed,
+                              seed=seed, wave_model=wave_model,
                               current_set=cs % (2 * math.pi), current_drift=current_kn * KNOT))
     plotter = Plotter(route)
     r = Run()
