@@ -166,12 +166,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bench_laws: --seeds {args.seeds!r}: comma-separated integers expected", file=sys.stderr)
             return 2
     weathers: list[str | None] = [None] if args.weather is None else list(args.weather.split(","))
-    bad = [w for w in weathers if w not in ("off", "auto", *map(str, range(1, 8)))]
+    bad = [w for w in weathers if w is not None and w not in ("off", "auto", *map(str, range(1, 8)))]
     if bad:
         print(f"bench_laws: --weather {args.weather!r}: off, 1..7 or auto expected", file=sys.stderr)
         return 2
     models: list[str | None] = [None] if not args.wave_models else list(args.wave_models.split(","))
-    bad = [m for m in models if m not in S.WAVE_MODELS]
+    bad = [m for m in models if m is not None and m not in S.WAVE_MODELS]
     if bad:
         print(f"bench_laws: --wave-models {args.wave_models!r}: {', '.join(S.WAVE_MODELS)} expected",
               file=sys.stderr)
