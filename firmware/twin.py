@@ -36,6 +36,7 @@ from firmware.core.autopilot import OFF_HEADING_DELAY_MAX, ROT_MAX, ROT_MIN
 from firmware.core.io import Config
 from firmware.design.config import (
     ACCEL_FRACTION,
+    DAMP_TAU_S,
     HELM_TAU_S,
     RATE_FRACTION,
     SEA_ACT0_DEG_S,
@@ -51,6 +52,7 @@ from firmware.design.config import (
     SPEED_TAU_S,
     WAVE_TAU_S,
     Design,
+    accel_cap,
 )
 
 TWO_PI = 2.0 * math.pi
@@ -139,6 +141,11 @@ class Twin:
         self.ntr = ctk.NTR_TRACK
         self.ntk = 0.0
         self.nev = 0
+        self.nrt = 0.0  # a NAV turn: the reference's rate on the arc (rad/s; 0: still building up), the old
+        # leg's integral and bearing, how far inside the arc its end is aimed (track.turn_step)
+        self.nbo = 0.0
+        self.nob = 0.0
+        self.nbk = 0.0  # m
         self.xte_limit_w = _iclamp(abs(cfg.xte_limit), cio.XTE_LIMIT_MIN, cio.XTE_LIMIT_MAX)
         self.nla_w = 0
         self._set_lookahead(cfg.lookahead)
@@ -181,7 +188,12 @@ class Twin:
         self.nq = 2.0 * SEA_LP_ZETA
         self.ng = (SEA_LP_RAD_S / SEA_NOTCH_RAD_S) ** 2
         self.vf = 0.0  # the speed through water low-passed for the reference's limits (planned.speed_filter)
+        self.vf2 = 0.0  # vf low-passed once more: vf2 - vf is the speed's trend (planned._brake_accel)
         self.vfa = 1.0 - math.exp(-self.ts / SPEED_TAU_S)
+        self.rd = 0.0  # the damping's rate error low-passed (planned.planned_step, the gyro's noise)
+        self.rda = 1.0 - math.exp(-self.ts / DAMP_TAU_S)
+        # a_max's cap per point (design accel_cap, from the boot rudder limit and the gear's rate)
+        self.acap = [accel_cap(g.K, g.T) for g in design.planned]
 
     # ---- runtime settings in SI ----------------------------------------------------------------------
     @property
@@ -230,16 +242,22 @@ class Twin:
             al |= cio.ALARM_WHEEL_OVER
             if self.rem == 0 and self.rr == 0:
                 self.ntr = ctk.NTR_AFTER
+            elif self.nav_age == 0:
+                self._turn_step()
         elif (self.ntr == ctk.NTR_TRACK and self.nxv
               and abs(_wrap(self.bnx - self.btk)) >= ctk.NAV_TURN_MIN * WIRE_RAD):
-            a = min(abs(_wrap(self.bnx - self.btk)), ctk.NAV_TURN_MAX * WIRE_RAD)
-            along = self.dwp * math.cos(_wrap(self.bwp - self.btk))
-            c_rm, _ = self._at_speed()
-            r = max(1e-9, min(self.stw / self.radius_w, c_rm * self.rudder_limit))
-            d_wo = self.stw / r * math.sin(a) / (1.0 + math.cos(a)) + self.stw * cfg.nld[p]
-            if along <= d_wo:
+            d = _wrap(self.bnx - self.btk)
+            a = min(abs(d), ctk.NAV_TURN_MAX * WIRE_RAD)
+            y = self.dwp * math.sin(_wrap(self.bnx - self.bwp)) * (1.0 if d >= 0 else -1.0)
+            eps = y - self.radius_w * (1.0 - math.cos(a))  # track.wheel_over: short of the arc's start
+            lead = self.stw * (cfg.nld[p] + self._ramp_s(self.stw / self.radius_w))
+            if eps <= lead * math.sin(a):
+                rs = self.stw / self.radius_w
+                self.nbk = min(255.0, lead * rs * self._ramp_s(rs) / 2.0)
                 d = _wrap(self.bnx - self.btk)
                 self.ntr, self.ntk = ctk.NTR_TURN, self.bnx
+                lim = 127 * 16 * WIRE_RAD  # track: the old leg's crab angle in 16 wire units, at most 127
+                self.nbo, self.nob = _clamp(self.nbeta, -lim, lim), self.btk
                 self.nbeta *= math.cos(d)
                 self.hts = self.bnx
                 dd = _wrap(self.hts - self.pr)
@@ -248,21 +266,19 @@ class Twin:
                 if d >= 0 and dd < 0:
                     dd += TWO_PI
                 self.rem = dd
+                self.nrt = 0.0  # U/R while the rate builds up
                 al |= cio.ALARM_WHEEL_OVER
-            elif along <= d_wo + self.stw * ctk.NAV_WARN_S:
+            elif eps <= (lead + self.stw * ctk.NAV_WARN_S) * math.sin(a):
                 al |= cio.ALARM_COURSE_CHANGE
-        if self.ntr == ctk.NTR_AFTER and abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
-            self.ntr = ctk.NTR_TRACK
         if self.ntr != ctk.NTR_TURN:
             bt, e = self.btk, self.xte
+            dl = self._lookahead_m()
             if self.ntr == ctk.NTR_AFTER:
-                bt, e = self.ntk, self.dwp * math.sin(_wrap(self.ntk - self.bwp))
-            if self.nla_w:
-                dl = float(self.nla_w)
-            else:
-                dl = _clamp(cfg.nl0[p] + self.stw * cfg.nlt[p], ctk.NAV_DMIN / 100.0, ctk.NAV_XMAX / 100.0)
+                bt, e = self.ntk, self._new_leg_xte()
+                if abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
+                    self.ntr = ctk.NTR_TRACK
             corr = _clamp(math.atan2(e, dl), -ctk.NAV_LOS_MAX * FINE_RAD, ctk.NAV_LOS_MAX * FINE_RAD)
-            if self.heading_ok and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
+            if self.heading_ok and self.ntr == ctk.NTR_TRACK and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
                 ki = cfg.ni_m[p] / 2.0 ** cfg.ni_s[p] * FINE_RAD * 100.0  # rad per tick per m
                 bmax = cfg.nbmax * FINE_RAD
                 self.nbeta = _clamp(self.nbeta - ki * e, -bmax, bmax)
@@ -277,9 +293,46 @@ class Twin:
             al |= cio.ALARM_LOW_SPEED
         return al
 
+    def _lookahead_m(self) -> float:
+        if self.nla_w:
+            return float(self.nla_w)
+        p = self.point
+        d = self.cfg.nl0[p] + self.stw * self.cfg.nlt[p]
+        return _clamp(d, ctk.NAV_DMIN / 100.0, ctk.NAV_XMAX / 100.0)
+
+    def _new_leg_xte(self) -> float:
+        """track.new_leg_xte: the error from the turn's new leg (m), the plotter's once it has sequenced."""
+        if abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
+            return self.xte
+        return self.dwp * math.sin(_wrap(self.ntk - self.bwp))
+
+    def _ramp_s(self, r: float) -> float:
+        """track.ramp_ticks in seconds: half the time the reference builds the rate r up at a_max."""
+        g = self.d.planned[self.point]  # the active point's a_max (track.amax_nav)
+        amax = max(1e-12, ACCEL_FRACTION * g.K / g.T * self.rudder_limit)
+        return min(abs(r) / (2.0 * amax), ctk.NAV_RAMP_MAX * self.ts)
+
+    def _turn_step(self) -> None:
+        """track.turn_step in floats: the NAV turn's rate that keeps the ship on the arc."""
+        rs = max(1e-12, self.stw / self.radius_w)
+        if self.nrt == 0.0:
+            if abs(self.rr) >= rs * 15.0 / 16.0:  # built up: the arc kept from the next fix
+                self.nrt = rs
+            return
+        y = self._new_leg_xte() * (1.0 if self.rem >= 0 else -1.0)
+        crab = self.nbo * math.cos(_wrap(self.heading - self.nob))
+        rho = abs(_wrap(self.ntk - (self.heading - crab)))
+        eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk
+        corr = math.atan2(eps, self._lookahead_m())
+        r = rs * (1.0 - corr / FINE_RAD / 2.0 ** ctk.NAV_ARC_SHIFT)
+        k = 1 << ctk.NAV_ARC_MIN_SHIFT
+        self.nrt = _clamp(r, rs / k, rs * k)
+
     def _turn_rate(self) -> float:
         """The planned turn's preset rate (rad/s): the preset rate of turn, or U / R in radius mode (and in a
         NAV turn)."""
+        if self.mode == cio.MODE_NAV and self.ntr == ctk.NTR_TURN and self.nrt != 0.0:
+            return self.nrt
         if self.turn_mode == cio.TURN_RADIUS or (self.mode == cio.MODE_NAV and self.ntr != ctk.NTR_TRACK):
             return self.stw / self.radius_w
         return self.rot
@@ -335,6 +388,8 @@ class Twin:
         self.sr = self.sr2 = self.se = self.fb2 = self.fb3 = self.qr1 = self.qr2 = 0.0
         self.qu1 = self.qu2 = self.u
         self.vf = self.stw
+        self.rd = 0.0
+        self.vf2 = self.stw
 
     # ---- the TRIAL mode (the core's trial.py in floats; the same integer schedule) ------------------------
     def _trial_sign(self) -> int:
@@ -527,7 +582,24 @@ class Twin:
         self.e_prev = e
         self.order = self.u
 
-    def _at_speed(self) -> tuple[float, float]:
+    def _brake_accel(self, amax: float) -> float:
+        """The brake planned with a_max at the speed the ship will have when it has braked
+        (planned._brake_accel): while the speed falls (its trend vf2 - vf beyond TREND_DB), extrapolated
+        |rr| / a_max ahead; never below the slowest working point's a_max."""
+        d = min(self.vf2 - self.vf - planned.TREND_DB / 2**planned.VF_Q / 100.0,
+                planned.TREND_MAX / 2**planned.VF_Q / 100.0)
+        if d <= 0.0 or amax <= 0.0:
+            return amax
+        tb = min(abs(self.rr) / amax, planned.BRAKE_TICKS_MAX * self.ts)  # s
+        ub = max(0.0, self.vf - d - d * tb * self.vfa / self.ts)
+        lo = min(amax, self._coef0_am() * self.rudder_limit)
+        return min(amax, max(lo, self._at_speed(ub)[1] * self.rudder_limit))
+
+    def _coef0_am(self) -> float:
+        g = self.d.planned[0]
+        return ACCEL_FRACTION * g.K / g.T
+
+    def _at_speed(self, speed: float | None = None) -> tuple[float, float]:
         """The reference's limits at the measured speed (planned.speed_segment, at_speed): r_max and a_max per
         rad of rudder limit, linear in the speed between the working points."""
         pts = self.d.planned
@@ -539,7 +611,7 @@ class Twin:
 
         if self.stw_age > self.cfg.stw_timeout or len(pts) < 2:
             return coef(self.point)
-        u = self.vf
+        u = self.vf if speed is None else speed
         if u <= speeds[0]:
             return coef(0)
         lo = 0
@@ -564,6 +636,7 @@ class Twin:
         if not self.heading_ok:
             self.frozen = True
             self.fb = 0.0
+            self.rd = 0.0
         else:
             rs = self._turn_rate()
             if self.frozen:  # recovery: from the measured heading and rate of turn
@@ -571,14 +644,15 @@ class Twin:
                 self.frozen = False
             hold = (self.u >= lim and self.rr > 0) or (self.u <= -lim and self.rr < 0)
             if self.stw_age > cfg.stw_timeout:  # the speed low-passed (planned.speed_filter)
-                self.vf = self.stw
+                self.vf = self.vf2 = self.stw
             else:
                 self.vf += self.vfa * (self.stw - self.vf)
+                self.vf2 += self.vfa * (self.vf - self.vf2)
             c_rm, c_am = self._at_speed()
             rmax = min(rs, c_rm * lim)
-            amax = c_am * lim
+            amax = min(c_am * lim, self.acap[self.point])  # the gear reaches the braking rudder in time
             rem, rr = self.rem, self.rr
-            vb = math.sqrt(2.0 * amax * abs(rem))
+            vb = math.sqrt(2.0 * self._brake_accel(amax) * abs(rem))
             cruise = vb >= rmax
             v = min(rmax, vb)
             if rem < 0:
@@ -611,7 +685,8 @@ class Twin:
                 w = self._sea_weight(rm, turning, e)
                 helm = self._helm(g.K, g.T, rm)
             ff = (g.T * acc + self.rr) / g.K
-            raw = g.kp * e + g.kd * (self.rr - rm)
+            self.rd += self.rda * (self.rr - rm - self.rd)  # the damping's rate error low-passed
+            raw = g.kp * e + g.kd * self.rd
             if w > 0.0:  # the sea law's feedback, blended in by the sea weight
                 gs = self.d.sea[self.point]
                 raw += w * (gs.kp * e + gs.kd * (self.rr - rm) - raw)

@@ -45,7 +45,7 @@ from typing import Any, TypedDict
 import can
 
 from bus.devices.panel import BridgePanel
-from bus.logfiles import LOGS_GZ, RunLogWriter, candump_id, candump_time
+from bus.logfiles import LOGS_GZ
 from bus.n2k import ids
 from bus.observed import ObservedBus
 from bus.transports.nmea_ports import open_line_port
@@ -60,6 +60,7 @@ from plant_emulator.plant import Plant, PlantConfig
 from plant_emulator.session import PlantSession, SessionError
 from stand.faultbus import FaultyBus
 from stand.inproc_bus import InProcessBus
+from stand.taps import Tap, _TappedPort
 
 _ids = itertools.count(1)
 SENSOR_FAULTS = ("gyro", "log", "gnss", "rudder")
@@ -143,87 +144,15 @@ class StandConfig:
     # bus: a process on a real transport (Zenoh on a free port unless `can` names one), all-NMEA 2000
     # wiring, the paper bank of the image's generated tables
     autopilot: str = "node"
-
-
-class Tap:
-    """candump -L and NMEA 0183 log writers (simulated epoch timestamps)."""
-
-    def __init__(self, run_dir: Path | None, clock: Any, channel: str = "vcan0", logs: str = LOGS_GZ,
-                 every: int = 1) -> None:
-        self.clock = clock
-        self.channel = channel
-        # `logs`: gz (candump.log.gz, nmea0183.log.gz: gzip in a writer thread) | plain (candump.log, ...);
-        # `every`: the logs keep the whole of every `every`-th tick only (1: every tick)
-        if every < 1:
-            raise ValueError(f"log_every must be >= 1, not {every}")
-        self.every = every
-        self._ticks = 0
-        self._tick_t = math.nan
-        self._keep_tick = True
-        self.can_fh: RunLogWriter | None = None
-        self.nmea_fh: RunLogWriter | None = None
-        self.frames = 0
-        self.sentences = 0
-        # the line heads, formatted once per tick (the clock moves once per tick) and once per CAN id
-        self._can_t = self._nmea_t = math.nan
-        self._can_head = self._nmea_head = ""
-        self._ids: dict[int, str] = {}
-        self.listeners: list[Any] = []  # given every frame too (`on_message_received`): a bus-load meter
-        if run_dir is not None:
-            run_dir.mkdir(parents=True, exist_ok=True)
-            self.can_fh = RunLogWriter(run_dir, "candump.log", logs)
-            self.nmea_fh = RunLogWriter(run_dir, "nmea0183.log", logs)
-
-    def frame(self, msg: can.Message) -> None:
-        """`(t) vcan0 IIIIIIII#DATA` (candump -L)."""
-        self.frames += 1
-        for listener in self.listeners:
-            listener.on_message_received(msg)
-        fh = self.can_fh
-        if fh is not None:
-            now = self.clock()
-            if now != self._can_t:
-                self._can_t = now
-                self._can_head = f"{candump_time(now)} {self.channel} " if self._keep(now) else ""
-                fh.pump()
-            if not self._can_head:
-                return
-            aid = msg.arbitration_id
-            ident = self._ids.get(aid)
-            if ident is None:
-                ident = self._ids[aid] = candump_id(aid) + "#"
-            fh.write(self._can_head + ident + msg.data.hex().upper() + "\n")
-
-    def sentence(self, port: str, line: str) -> None:
-        """`(t) PORT SENTENCE`."""
-        self.sentences += 1
-        fh = self.nmea_fh
-        if fh is not None:
-            now = self.clock()
-            if now != self._nmea_t:
-                self._nmea_t = now
-                self._nmea_head = f"({now:.6f}) " if self._keep(now) else ""
-                fh.pump()
-            if not self._nmea_head:
-                return
-            fh.write(self._nmea_head + port + " " + line + "\n")
-
-    def _keep(self, now: float) -> bool:
-        """Whether the tick at `now` goes to the logs (`every`: the 1st, the (every+1)-th, ... tick)."""
-        if self.every == 1:
-            return True
-        if now != self._tick_t:
-            self._tick_t = now
-            self._keep_tick = self._ticks % self.every == 0
-            self._ticks += 1
-        return self._keep_tick
-
-    def close(self) -> None:
-        fhs = (self.can_fh, self.nmea_fh)
-        self.can_fh = self.nmea_fh = None
-        for fh in fhs:
-            if fh is not None:
-                fh.close()
+    # a chart plotter outside the stand (issue 19: Signal K server): `nav_port` is one more NMEA 0183 port of
+    # the in-process autopilot, for the plotter's track sentences (e.g. `tcp:127.0.0.1:10110`, the server's
+    # NMEA 0183 output); `gnss_port` gets a copy of the plant's GNSS sentences (RMC, VTG, GGA, GSA, GSV: the
+    # plotter's position input, e.g. `tcp-server:127.0.0.1:10111` for the server's TCP provider; NMEA 0183
+    # wiring). Both logged in nmea0183.log like the rig's own ports.
+    nav_port: str | None = None
+    gnss_port: str | None = None
+    # a masthead wind instrument on the bus (130306 apparent wind, `PlantConfig.wind_instrument`)
+    wind_instrument: bool = False
 
 
 def _tapped(inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False) -> FaultyBus:
@@ -242,19 +171,22 @@ def _observed(bus: can.BusABC) -> ObservedBus:
     return inner
 
 
-class _TappedPort:
-    """Line port wrapper that logs what this end writes."""
+class _GnssCopy:
+    """The plant's sensor port with its GNSS sentences copied to a second port (`StandConfig.gnss_port`)."""
 
-    def __init__(self, port: Any, tap: Tap) -> None:
+    GNSS = ("RMC", "VTG", "GGA", "GSA", "GSV")
+
+    def __init__(self, port: Any, copy: Any) -> None:
         self.port = port
+        self.copy = copy
         self.name = port.name
-        self._tap = tap
         self.read_lines = port.read_lines
         self.wait_lines = getattr(port, "wait_lines", None)
 
     def write_line(self, line: str) -> None:
         self.port.write_line(line)
-        self._tap.sentence(self.name, line)
+        if line[3:6] in self.GNSS:
+            self.copy.write_line(line)
 
     def close(self) -> None:
         self.port.close()
@@ -297,7 +229,8 @@ class Stand:
                                        current_set=cfg.current_set, current_drift=cfg.current_drift,
                                        wind_from=cfg.wind_from, wind_speed=cfg.wind_speed,
                                        wave_model=cfg.wave_model,
-                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors))
+                                       seed=cfg.seed, ideal_sensors=cfg.ideal_sensors,
+                                       wind_instrument=cfg.wind_instrument))
         self._sim_t = -0.5  # boot runs from -0.5 s to 0
         self._now = EPOCH0 + self._sim_t
         # the nodes' clock: the simulated epoch time of the tick, read without a Python frame (hot path)
@@ -307,6 +240,11 @@ class Stand:
         self.embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
         if cfg.core_hook is not None and not self.embedded:
             raise ValueError("core_hook needs the in-process autopilot (inproc or virtual CAN, local NMEA)")
+        if (cfg.nav_port or cfg.gnss_port) and not self.embedded:
+            raise StandError("nav_port / gnss_port need the in-process autopilot (inproc or virtual CAN, "
+                             "local NMEA)")
+        if cfg.gnss_port and cfg.wiring != "n0183":
+            raise StandError("gnss_port needs the NMEA 0183 wiring (the plant's GNSS sentences)")
         self._procs: list[subprocess.Popen[bytes]] = []
         self.buses: dict[str, FaultyBus] = {}
         #: an autopilot process in lockstep: the panel kept in step with the ticks (`PlantSession.settle`,
@@ -332,6 +270,10 @@ class Stand:
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
             self._ports = [p_sens, a_sens, p_panel, a_panel]
+            if cfg.gnss_port:
+                gnss = _TappedPort(open_line_port(cfg.gnss_port), self.tap)
+                self._ports.append(gnss)
+                p_sens = _GnssCopy(p_sens, gnss)  # type: ignore[assignment]
             settings = None
             boot_alarms = 0
             if cfg.settings_file:
@@ -353,6 +295,9 @@ class Stand:
                 self._plotter_port = _TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap)
                 ap_ports.append(_TappedPort(open_line_port(f"local:{hub}-plotter"), self.tap))
                 self._ports += [self._plotter_port, ap_ports[-1]]
+            if cfg.nav_port:
+                ap_ports.append(_TappedPort(open_line_port(cfg.nav_port), self.tap))
+                self._ports.append(ap_ports[-1])
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=ap_ports, clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
@@ -781,7 +726,7 @@ def _acceptance(pgns: set[int]) -> Any:
 # what each in-process handle needs (hardware-style acceptance filters; the tap sees every frame anyway)
 _ACCEPT = {
     "plant": _acceptance({127245}),
-    "panel": _acceptance({127237, 65300}),
+    "panel": _acceptance({127237, 65300, 65302}),
 }
 
 

@@ -250,7 +250,10 @@ static void planned_set_heading_dir(ap_state_t *st, int32_t hts, int port)
 /* The preset rate of the planned turn (Q(RQ) fine per tick): the preset rate of turn, or U / R. */
 static int32_t planned_turn_rate(const ap_state_t *st)
 {
-    if (st->turn_mode == AP_TURN_RADIUS || (st->mode == AP_MODE_NAV && st->ntr != 0)) { /* NAV: radius */
+    if (st->mode == AP_MODE_NAV && st->ntr != 0) { /* NAV turns: on the radius, on its arc once built up */
+        return st->ntr == 1 && st->nrt != 0 ? st->nrt : ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    }
+    if (st->turn_mode == AP_TURN_RADIUS) {
         return ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
     }
     return ap_lshift32(st->rot_step, AP_RQ);
@@ -262,6 +265,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->rr = 0;
     st->rem = 0;
     st->fb = 0;
+    st->rd = 0;
     st->hr = 0;
     st->wdb = cfg->swh; /* automatic weather: the calm law first (hold-off) */
     st->sr = 0;
@@ -274,6 +278,7 @@ static void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->qu1 = st->u;
     st->qu2 = st->u;
     st->vf = (int32_t)st->stw << AP_VF_Q;
+    st->vf2 = st->vf;
     planned_helm_seed(st);
 }
 
@@ -299,21 +304,23 @@ static void planned_speed_filter(const ap_config_t *cfg, ap_state_t *st)
     int32_t u = (int32_t)st->stw << AP_VF_Q;
     if (st->stw_age > cfg->stw_timeout) {
         st->vf = u;
+        st->vf2 = u;
     } else {
         st->vf = ap_add32(st->vf, ap_mul_shift32(ap_sub32(u, st->vf), cfg->vf_m, cfg->vf_s));
+        st->vf2 = ap_add32(st->vf2, ap_mul_shift32(ap_sub32(st->vf, st->vf2), cfg->vf_m, cfg->vf_s));
     }
 }
 
 /* Where the filtered speed lies between the working points: lo << 16 | w (w Q12); the reference's limits
  * are interpolated there (planned.speed_segment). */
-static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
+static int32_t planned_segment_at(const ap_config_t *cfg, const ap_state_t *st, int32_t vf)
 {
     int32_t n = cfg->n_points;
     int32_t u, lo, k, w;
     if (st->stw_age > cfg->stw_timeout || n < 2) {
         return (int32_t)st->point << 16;
     }
-    u = st->vf >> AP_VF_Q; /* vf >= 0 */
+    u = vf >> AP_VF_Q; /* vf >= 0 */
     if (u < cfg->us[0]) {
         return 0;
     }
@@ -326,9 +333,14 @@ static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *s
     if (u >= cfg->us[lo + 1]) {
         return (lo + 1) << 16;
     }
-    w = ap_clamp32(ap_mul_shift32(st->vf - ((int32_t)cfg->us[lo] << AP_VF_Q), cfg->ui_m[lo], cfg->ui_s[lo] + AP_VF_Q), 0,
+    w = ap_clamp32(ap_mul_shift32(vf - ((int32_t)cfg->us[lo] << AP_VF_Q), cfg->ui_m[lo], cfg->ui_s[lo] + AP_VF_Q), 0,
                    1 << AP_SPEED_W_SHIFT);
     return (lo << 16) | w;
+}
+
+static int32_t planned_speed_segment(const ap_config_t *cfg, const ap_state_t *st)
+{
+    return planned_segment_at(cfg, st, st->vf);
 }
 
 /* x times the per-point coefficient m/2^s interpolated at the speed segment seg (planned.at_speed). */
@@ -341,6 +353,31 @@ static int32_t planned_at_speed(int32_t x, const int32_t *m, const uint8_t *s, i
         return y;
     }
     return ap_add32(y, ap_mul_shift32(ap_sub32(ap_mul_shift32(x, m[lo + 1], s[lo + 1]), y), w, AP_SPEED_W_SHIFT));
+}
+
+/* The acceleration the brake is planned with: a_max at the speed the ship will have when it has braked,
+ * extrapolated from the speed's trend vf2 - vf while the speed falls; computed only when the brake may bind
+ * (planned._brake_accel). */
+static int32_t planned_brake_accel(const ap_config_t *cfg, const ap_state_t *st, int32_t amax, int32_t d,
+                                   int32_t rmax)
+{
+    int32_t t = ap_sub32(ap_sub32(st->vf2, st->vf), AP_TREND_DB);
+    int32_t lo, tb, ub, ab;
+    if (t <= 0) {
+        return amax;
+    }
+    lo = ap_clamp32(ap_mul_shift32(st->rudder_limit, cfg->am_m[0], cfg->am_s[0]), 1, amax);
+    if (ap_lshift64((int64_t)d * lo, AP_RQ + 1) >= (int64_t)rmax * rmax) {
+        return amax; /* cruising at r_max whatever the brake's acceleration */
+    }
+    t = ap_clamp32(t, 0, AP_TREND_MAX);
+    tb = ap_clamp32(ap_abs32(st->rr) / amax, 0, AP_BRAKE_TICKS_MAX); /* amax >= 1; both >= 0: truncates */
+    ub = ap_sub32(ap_sub32(st->vf, t), ap_mul_shift32(t * tb, cfg->vf_m, cfg->vf_s)); /* t tb <= 2^30 */
+    if (ub < 0) {
+        ub = 0;
+    }
+    ab = planned_at_speed(st->rudder_limit, cfg->am_m, cfg->am_s, planned_segment_at(cfg, st, ub));
+    return ap_clamp32(ab, lo, amax);
 }
 
 /* One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2). */
@@ -359,13 +396,19 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
         rmax = 1;
     }
     amax = planned_at_speed(lim, cfg->am_m, cfg->am_s, seg);
+    if (amax > cfg->ac[st->point]) {
+        amax = cfg->ac[st->point]; /* the gear reaches the braking rudder in time (design accel_cap) */
+    }
     if (amax < 1) {
         amax = 1;
     }
     rem = st->rem;
     d = ap_abs32(rem);
     v = rmax;
-    x = ap_lshift64((int64_t)d * amax, AP_RQ + 1); /* d, amax < 2^31: the product fits */
+    x = 0;
+    if (d != 0) { /* holding a course (rem = 0) brakes to rest whatever the acceleration */
+        x = ap_lshift64((int64_t)d * planned_brake_accel(cfg, st, amax, d, rmax), AP_RQ + 1); /* d, a < 2^31: fits */
+    }
     if (x < (int64_t)rmax * rmax) {
         v = (int32_t)ap_isqrt64(x); /* below rmax */
         cruise = 0;
@@ -423,7 +466,7 @@ static int32_t planned_sea_weight(const ap_config_t *cfg, ap_state_t *st, int32_
     st->sr = ap_add32(st->sr, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->sr), cfg->sf_m, cfg->sf_s));
     st->sr2 = ap_add32(st->sr2, ap_mul_shift32(ap_sub32(st->sr, st->sr2), cfg->sw_m, cfg->sw_s));
     if (turning_ref == 0) {
-        if (st->mode == AP_MODE_TURN) {
+        if (st->mode == AP_MODE_TURN || (st->mode == AP_MODE_NAV && st->ntr == AP_NTR_TURN)) {
             /* the turn has just ended: the calm law brings it home (the sea law held off again) */
             st->wdb = cfg->swh;
         }
@@ -484,6 +527,7 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
     if (heading_ok == 0) {
         st->frozen = 1;
         st->fb = 0;
+        st->rd = 0;
     } else {
         int hold = 0, turning_ref = 0;
         int32_t seg, acc, e, ff, raw, pre, ph, hc, hs, w, helm, fb;
@@ -511,8 +555,9 @@ static int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         }
         ff = ap_add32(ap_mul_shift32(st->rr, cfg->fr_m[p], cfg->fr_s[p]),
                       ap_mul_shift32(acc, cfg->fa_m[p], cfg->fa_s[p]));
-        raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]),
-                       ap_mul_shift32(ap_sub32(st->rr, rm), cfg->gd_m[p], cfg->gd_s[p]));
+        /* the damping's rate error r_r - r low-passed over tau_d (the gyro's noise; both rates lag alike) */
+        st->rd = ap_add32(st->rd, ap_mul_shift32(ap_sub32(ap_sub32(st->rr, rm), st->rd), cfg->rd_m, cfg->rd_s));
+        raw = ap_add32(ap_mul_shift32(e, cfg->gp_m[p], cfg->gp_s[p]), ap_mul_shift32(st->rd, cfg->gd_m[p], cfg->gd_s[p]));
         if (w > 0) {
             /* the sea law's feedback (lower bandwidth), blended in by the sea weight */
             int32_t raws = ap_add32(ap_mul_shift32(e, cfg->sp_m[p], cfg->sp_s[p]),
@@ -655,6 +700,11 @@ static int32_t nav_diff_wire(int32_t a, int32_t b)
     return d;
 }
 
+static int32_t nav_leg_xte(const ap_state_t *st, int32_t b)
+{
+    return ap_mul_shift32(st->dwp, nav_sin_q14(b - (int32_t)st->bwp), 14); /* a difference within a turn */
+}
+
 static void nav_ages(const ap_inputs_t *in, ap_state_t *st)
 {
     if (in->xte_fresh != 0) {
@@ -710,45 +760,82 @@ static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
     return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
 }
 
-static int32_t nav_turn_rate(const ap_config_t *cfg, const ap_state_t *st)
+/* the reference's a_max at the active working point (track.amax_nav) */
+static int32_t nav_amax(const ap_config_t *cfg, const ap_state_t *st)
 {
-    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
-    int32_t rmax = planned_at_speed(st->rudder_limit, cfg->rm_m, cfg->rm_s, planned_speed_segment(cfg, st));
-    if (rmax < rs) {
-        rs = rmax;
-    }
-    if (rs < 1) {
-        rs = 1;
-    }
-    return rs;
+    return ap_mul_shift32(st->rudder_limit, cfg->am_m[st->point], cfg->am_s[st->point]);
 }
 
-/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0 */
-static int nav_wheel_over(const ap_config_t *cfg, const ap_state_t *st)
+/* half the time the reference builds the rate r up at amax, ticks (track.ramp_ticks) */
+static int32_t nav_ramp_ticks(int32_t r, int32_t amax)
 {
-    int32_t a = ap_abs32(nav_diff_wire(st->bnx, st->btk));
-    int32_t along, c1, r;
-    int64_t lead, rhs;
+    return ap_clamp32(ap_abs32(r) / (ap_lshift32(amax, 1) | 1), 0, AP_NAV_RAMP_MAX); /* > 0: truncation */
+}
+
+/* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0
+   (track.wheel_over: eps = y - R (1 - cos a) against lead sin a, on the arc tangent to both legs) */
+static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t d = nav_diff_wire(st->bnx, st->btk);
+    int32_t a = ap_abs32(d), s;
+    int32_t y = nav_leg_xte(st, st->bnx);
+    int32_t eps, ramp, lead, rs;
     if (a > AP_NAV_TURN_MAX) {
         a = AP_NAV_TURN_MAX;
     }
-    along = ap_clamp32(ap_mul_shift32(st->dwp, nav_cos_q14(nav_diff_wire(st->bwp, st->btk)), 14), -AP_NAV_AMAX,
-                       AP_NAV_AMAX);
-    lead = (int64_t)st->stw * cfg->nld[st->point];
-    c1 = 16384 + nav_cos_q14(a);
-    r = nav_turn_rate(cfg, st) >> 8;
-    if (r < 1) {
-        r = 1;
+    s = nav_sin_q14(a);
+    if (d < 0) {
+        y = -y;
     }
-    /* both sides / 2^22: |along - lead - U warn| < 2^34, (1 + cos) <= 2, r < 2^23: plain int64 products */
-    rhs = ap_asr64((int64_t)st->stw * nav_sin_q14(a) * ((int64_t)cfg->ts_ms * 10), 2);
-    if (ap_asr64(((int64_t)along - lead) * c1, 14) * r <= rhs) {
+    eps = ap_sub32(y, ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14(a)), 100, 14));
+    rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    ramp = nav_ramp_ticks(rs, nav_amax(cfg, st));
+    /* cm: stw * nld < 2^26; (stw * ramp >> 10) * (ts * 1049 >> 10) < 2^19 * 2^10: the sum fits int32 */
+    lead = (int32_t)st->stw * cfg->nld[st->point] + (((int32_t)st->stw * ramp) >> 10) * (((int32_t)cfg->ts_ms * 1049) >> 10);
+    if (eps <= ap_mul_shift32(lead, s, 14)) {
+        /* the turn's end aimed inside by phi lead / 2 (track.wheel_over) */
+        eps = ap_mul_shift32(lead, ap_mul_shift32(rs, ramp * 537, AP_RQ + 16), 26); /* >= 0 */
+        st->nbk = (uint8_t)(eps > 255 ? 255 : eps);
         return 2;
     }
-    if (ap_asr64(((int64_t)along - lead - (int64_t)st->stw * AP_NAV_WARN_S) * c1, 14) * r <= rhs) {
+    if (eps <= ap_mul_shift32(lead + (int32_t)st->stw * AP_NAV_WARN_S, s, 14)) {
         return 1;
     }
     return 0;
+}
+
+/* the cross-track error from the turn's new leg, cm (track.new_leg_xte) */
+static int32_t nav_new_leg_xte(const ap_state_t *st)
+{
+    if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+        return st->xte;
+    }
+    return nav_leg_xte(st, st->ntk);
+}
+
+/* the NAV turn's rate on the arc tangent to both legs (track.turn_step) */
+static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    int32_t y, crab, yd, eps, corr;
+    if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
+        if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
+            st->nrt = rs;
+        }
+        return;
+    }
+    y = nav_new_leg_xte(st);
+    if (st->rem < 0) { /* a turn to port */
+        y = -y;
+    }
+    crab = ap_mul_shift32(st->nbo, nav_cos_q14((int32_t)st->heading - st->nob), 10);
+    yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
+                  st->nbk * 100);
+    eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
+    corr = nav_atan2(eps, nav_lookahead(cfg, st));
+    /* within U/R / 4 .. 4 U/R (the reference caps it at the rudder limit's rate) */
+    st->nrt = ap_clamp32(ap_sub32(rs, ap_mul_shift32(rs, corr, AP_NAV_ARC_SHIFT)), rs >> AP_NAV_ARC_MIN_SHIFT,
+                         ap_lshift32(rs, AP_NAV_ARC_MIN_SHIFT));
 }
 
 static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
@@ -770,6 +857,8 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         if (st->rem == 0 && st->rr == 0) {
             st->ntr = AP_NTR_AFTER;
+        } else if (st->nav_age == 0) {
+            nav_turn_step(cfg, st); /* with each fix the plotter sends */
         }
     } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 &&
                ap_abs32(nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
@@ -779,25 +868,28 @@ static uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             st->ntr = AP_NTR_TURN;
             st->ntk = st->bnx;
             /* the integral onto the new leg: the cross current seen on the old leg, projected on it */
+            st->nbo = (int8_t)ap_clamp32(st->nbeta >> (AP_FINE_SHIFT + 4), -127, 127);
+            st->nob = st->btk;
             st->nbeta = ap_mul_shift32(st->nbeta, nav_cos_q14(d), 14);
             planned_set_heading_dir(st, st->bnx, d < 0 ? 1 : 0);
+            st->nrt = 0; /* U/R while the rate builds up */
             al = (uint16_t)(al | AP_ALARM_WHEEL_OVER);
         } else if (w == 1) {
             al = (uint16_t)(al | AP_ALARM_COURSE_CHANGE);
         }
     }
-    if (st->ntr == AP_NTR_AFTER && ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
-        st->ntr = AP_NTR_TRACK;
-    }
     if (st->ntr != AP_NTR_TURN) {
         int32_t bt = st->btk, e = st->xte, dl, corr, h;
-        if (st->ntr == AP_NTR_AFTER) {
-            bt = st->ntk;
-            e = ap_mul_shift32(st->dwp, nav_sin_q14(nav_diff_wire(st->ntk, st->bwp)), 14);
-        }
         dl = nav_lookahead(cfg, st);
+        if (st->ntr == AP_NTR_AFTER) { /* after the turn: the new leg (until the plotter has sequenced) */
+            bt = st->ntk;
+            e = nav_new_leg_xte(st);
+            if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
+                st->ntr = AP_NTR_TRACK;
+            }
+        }
         corr = ap_clamp32(nav_atan2(e, dl), -AP_NAV_LOS_MAX, AP_NAV_LOS_MAX);
-        if (heading_ok && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
+        if (heading_ok && st->ntr == AP_NTR_TRACK && ap_abs32(e) < (dl >> AP_NAV_BAND_SHIFT)) {
             int p = st->point;
             st->nbeta = ap_clamp32(ap_sub32(st->nbeta, ap_mul_shift32(e, cfg->ni_m[p], cfg->ni_s[p])), -cfg->nbmax,
                                    cfg->nbmax);

@@ -636,9 +636,10 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
         ms = [mant() if rng.random() < 0.95 else 0 for _ in range(io.MAX_POINTS)]
         setattr(cfg, name + "_m", tuple(ms))
         setattr(cfg, name + "_s", tuple(rng.randint(20, 62) for _ in range(io.MAX_POINTS)))
-    for name in ("qf", "sf", "sw", "vf"):
+    for name in ("qf", "sf", "sw", "vf", "rd"):
         setattr(cfg, name + "_m", rng.randint(0, (1 << 30) - 1))
         setattr(cfg, name + "_s", rng.randint(30, 62))
+    cfg.ac = tuple(rng.choice((1, (1 << 31) - 1, rng.randint(1, 1 << 20))) for _ in range(io.MAX_POINTS))
     cfg.sa0 = rng.choice((0, 1, 50000, 500000, rng.randint(0, 1 << 30)))
     cfg.se2 = rng.choice((0, 1, 600000, 1000000, rng.randint(0, 1 << 30)))
     cfg.swh = rng.choice((0, -1, -220000, rng.randint(-(1 << 31), (1 << 31) - 1)))
@@ -657,10 +658,12 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.lookahead = rng.choice((0, 0, 5, 500, 65535))
     cfg.ncdl = rng.randint(0, 40000)
     cfg.numin = rng.randint(0, 2000)
-    # the sea law's wave filter (core change 14): f and g below 1, q up to 4
-    cfg.nf = rng.randint(0, (1 << 30) - 1)
-    cfg.ng = rng.randint(0, (1 << 30) - 1)
-    cfg.nq = rng.randint(0, (1 << 31) - 1)
+    # the sea law's wave filter (change 19 at seaway): f and g below 1, q up to 4; from a generator of its own
+    # seeded by this draw's values, so that the main stream (and the plans' coverage) stays that of main
+    sub = random.Random(cfg.numin * 65536 + cfg.ncdl)
+    cfg.nf = sub.randint(0, (1 << 30) - 1)
+    cfg.ng = sub.randint(0, (1 << 30) - 1)
+    cfg.nq = sub.randint(0, (1 << 31) - 1)
     return cfg
 
 

@@ -208,6 +208,8 @@ class Config:
         "nl0", "nlt", "nld", "ni_m", "ni_s", "nbmax", "nav_timeout", "xte_limit", "lookahead", "ncdl",
         "numin",
         "vf_m", "vf_s",
+        "rd_m", "rd_s",
+        "ac",
         "nf", "nq", "ng",
     )
 
@@ -314,6 +316,9 @@ class Config:
         self.numin = 200  # 0.01 m/s: the low speed alarm below this
         self.vf_m = 0  # planned law: the speed filter's alpha 1 - exp(-Ts / tau_v) (the reference's limits)
         self.vf_s = 0
+        self.rd_m = 0  # planned law: the damping's rate-error filter alpha 1 - exp(-Ts / tau_d) (gyro noise)
+        self.rd_s = 0
+        self.ac = (2147483647,) * MAX_POINTS  # planned law, per point: a_max's cap (gear), Q(RQ) fine/tick^2
         # the sea law's wave filter (weather = auto, core change 14): a 2nd-order low-pass at w_p with a notch
         # zero at the wave band's w_z, (s^2 + w_z^2)/w_z^2 * w_p^2/(s^2 + q w_p s + w_p^2), as a state
         # variable filter: f = w_p Ts, q = 2 zeta_p, g = (w_p / w_z)^2 (fb2 its low-pass, fb3 its band-pass);
@@ -341,6 +346,9 @@ class State:
         "xte", "dwp", "nbeta", "xte_age", "btk", "bwp", "bnx", "nav_age", "xte_limit", "nla", "ntk",
         "nxv", "narr", "ntr", "nev",
         "vf",
+        "rd",
+        "vf2",
+        "nrt", "nob", "nbo", "nbk",
         "fb3",
     )
 
@@ -429,4 +437,11 @@ class State:
         self.nla = 0  # runtime lookahead, m, 0 = automatic
         self.ntk = 0  # NAV: the turn's new leg bearing, 0.0001 rad
         self.vf = 0  # planned law: the speed through water low-passed (reference's limits), 0.01 m/s Q(VF_Q)
+        self.rd = 0  # planned law: the rate error r_r - r low-passed for the damping (Q(RQ) fine per tick)
+        self.vf2 = 0  # planned law: vf low-passed once more (vf2 - vf: the speed's trend), 0.01 m/s Q(VF_Q)
+        self.nrt = 0  # NAV turn: the reference's rate on the arc (track.turn_step), Q(RQ) fine per tick; 0:
+        # the rate still building up (at U/R)
+        self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
+        self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
+        self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
         self.fb3 = 0  # the sea law's wave filter (weather = auto): the notch low-pass's band-pass state

@@ -36,6 +36,10 @@ OMEGA_BETA = 2.0  # natural frequency omega_n = OMEGA_BETA / beta (rad/s; beta =
 KP_MAX = 3.0  # and at most the omega_n that gives this Kp (slow ships: the feedforward does the turning)
 TI_PERIODS = 8.0  # integrator time Ti = TI_PERIODS / omega_n
 WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
+# a_max is capped so that the gear reaches the braking rudder (the acceleration feedforward T a_max / K)
+# within this fraction of the braking time r_max / a_max (calmlaw: the fast paper plant at 0.4 U_nom)
+ACCEL_GEAR_FRACTION = 0.2
+DAMP_TAU_S = 2.0  # the damping's rate error r_r - r low-passed over this (the gyro's noise; calmlaw)
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
 SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
 SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, SEA_HOLD)
@@ -60,9 +64,12 @@ SHIP_LENGTH_M = 175.0  # the container ship (MSS container.m, L = 175 m): the lo
 # reference is slow to change its rate, the line of sight must be slower)
 LOOKAHEAD_L = 1.0
 LOOKAHEAD_T = 0.6
-NAV_ZETA = 0.7  # the cross-track integral: the track error's poles (e'' + U/D e' + U ki e = 0) this damped
+NAV_ZETA = 0.5  # the cross-track integral: the track error's poles (e'' + U/D e' + U ki e = 0) this damped
+# (0.7 until navturn: 30.8 m at 3.5 m/s before the integral had built up, 27.8 m at 0.5)
 NAV_BETA_MAX_DEG = 20.0  # the integral's correction at most this (a 0.5 kn cross current at 3 m/s: 5 deg)
-WHEEL_OVER_LEAD = 0.45  # the wheel-over point's lead: this times the point's T plus the rate's build-up
+# the ship's lag behind the NAV turn's reference: this times the point's T (s; the wheel-over lead adds half
+# the reference's build-up at run time, track.ramp_ticks; the turn's end is aimed inside by it, brake_cm)
+WHEEL_OVER_LEAD = 0.15
 NAV_TIMEOUT_S = 5.0  # no fresh cross-track error or navigation data this long: position lost
 
 
@@ -76,6 +83,19 @@ class PlannedGains:
     kp: float
     kd: float  # s
     ki: float  # 1/s
+
+
+def accel_cap(K: float, T: float) -> float:
+    """The cap on the reference's acceleration at a working point (rad/s^2): with a_max the acceleration
+    feedforward asks for T a_max / K of rudder at once, which the gear reaches after t_g = T a_max / (K gear
+    rate); the braking lasts t_b = r_max / a_max; t_g <= ACCEL_GEAR_FRACTION t_b gives
+    a_max <= sqrt(f K gear_rate r_max / T), for the design's gear (GEAR_MAX_DEG, GEAR_RATE_DEG_S: the paper's,
+    35 deg at 2.5 deg/s) with r_max = RATE_FRACTION K at its stops. From the bank alone, not the settings:
+    the C node applies the settings at boot to the exported tables (a gear of its own, the rudder limit, the
+    preset rate do not change the cap)."""
+    gear = math.radians(GEAR_RATE_DEG_S)
+    rmax = RATE_FRACTION * K * math.radians(GEAR_MAX_DEG)
+    return math.sqrt(ACCEL_GEAR_FRACTION * K * gear * rmax / T)
 
 
 def planned_gains(K: float, T: float, beta: float) -> PlannedGains:
@@ -128,6 +148,8 @@ def _planned_tables(cfg: Config, bank: Bank, settings: Settings, ts: float) -> t
     cfg.order_db = int(round(math.radians(ORDER_DB_DEG) * FINE_PER_RAD))
     cfg.wf_m, cfg.wf_s = to_mant_shift(1.0 - math.exp(-ts / WAVE_TAU_S))
     cfg.vf_m, cfg.vf_s = to_mant_shift(1.0 - math.exp(-ts / SPEED_TAU_S))
+    cfg.rd_m, cfg.rd_s = to_mant_shift(1.0 - math.exp(-ts / DAMP_TAU_S))
+    cfg.ac = _pad([min(2**31 - 1, max(1, int(round(accel_cap(g.K, g.T) * acc_q)))) for g in pg])
     cfg.rq_m, cfg.rq_s = to_mant_shift(3.125e-8 * rate_q)
     sg = tuple(sea_gains(p.K, p.T, bank.beta) for p in bank.points)
     for name, vals in {
@@ -176,10 +198,7 @@ def _track_tables(cfg: Config, bank: Bank, settings: Settings, ts: float,
         d = lookahead_m(p.speed, g.T)
         ki = p.speed / (4.0 * NAV_ZETA * NAV_ZETA * d * d)  # rad/s per m of cross-track error
         ni.append(to_mant_shift(ki * ts * FINE_PER_RAD / 100.0))
-        lim = settings.rudder_limit * 1e-4
-        r = min(p.speed / max(50.0, float(settings.radius)), RATE_FRACTION * g.K * lim)  # the turn's rate
-        amax = ACCEL_FRACTION * g.K * lim / g.T  # the reference's acceleration
-        lead.append(int(round(WHEEL_OVER_LEAD * g.T + 0.5 * r / max(amax, 1e-9))))
+        lead.append(int(round(WHEEL_OVER_LEAD * g.T)))
     cfg.ni_m = _pad([m for m, _ in ni])
     cfg.ni_s = _pad([s for _, s in ni])
     cfg.nld = _pad([min(600, v) for v in lead])
@@ -239,6 +258,8 @@ def build_design(bank: Bank, settings: Settings = DEFAULTS, ts: float = 0.1) -> 
     cfg.rot_preset = int(settings.rot)
     cfg.turn_mode = 1 if settings.turn_mode == 1 else 0
     cfg.radius = int(settings.radius)
+    cfg.xte_limit = int(settings.xte_limit)  # NAV (settings format 5); the core clamps at reset
+    cfg.lookahead = int(settings.lookahead)
     cfg.two_dof = 1 if settings.two_dof else 0
     cfg.freeze_window = min(255, _ticks(FREEZE_WINDOW_S, ts))  # a uint8 in C: 250 ticks at Ts = 0.02 s
     cfg.heading_timeout = _ticks(HEADING_TIMEOUT_S, ts)
