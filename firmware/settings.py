@@ -16,7 +16,8 @@ bytes of the bank name instead of 24 (``bank_name``: the shipped banks' names an
 20 bytes are whole; a longer one is cut at a character). An older slot still loads (its CRC checked over its
 own, shorter layout): the fields it lacks take their defaults (``bumpless = 1``, the behaviour before the
 field existed; ``law = 1``: the planned law is the new firmware's default, an upgrade brings it;
-``weather = 0``; ``gear_rate = 25``; ``turn_mode = 0``, turns at the preset rate of turn as before;
+``weather = 8``, automatic, the new firmware's default as ``law`` (it was 0, off, before seaway: a stored 0
+stays 0); ``gear_rate = 25``; ``turn_mode = 0``, turns at the preset rate of turn as before;
 ``radius = 1852``; ``xte_limit = 50`` m, ``lookahead = 0``: automatic, the core's boot values before they
 were stored), and the next save writes version 5.
 Any other version is rejected like a corrupt slot.
@@ -97,7 +98,9 @@ class Settings:
     two_dof: int = 1
     bumpless: int = 1  # 0: the paper's plain switching (the new gains act on the kept integrator)
     law: int = 1  # 1: the planned turn (default); 0: the paper's PID
-    weather: int = 0  # yaw deadband: 0 off, 1..7 manual (0.25 deg each), 8 automatic
+    # yaw deadband: 0 off, 1..7 manual (0.25 deg each), 8 automatic (the sea law; the default since seaway:
+    # on issue 12's realistic sea the calm law alone, 0, moves the rudder 4-19 times the paper's PID's)
+    weather: int = 8
     gear_rate: int = 25  # 0.1 deg/s (2.5 deg/s, the paper's gear; the mss gear runs at 5 deg/s)
     turn_mode: int = 0  # 0: turns at the preset rate of turn; 1: at the preset radius (U / radius)
     radius: int = 1852  # m (1 NM), the preset radius of turn

@@ -35,8 +35,9 @@ SWITCHING = ("plain", "hysteresis")
 LAWS = LAW_NAMES  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 # fixed: the integer core, C when it builds (default) | c | python | twin: the float twin (firmware/c_core.py)
 CORES = C_CORES
-# the autopilot's yaw deadband (firmware Settings.weather): off (0, the default), 1..7 manual levels of
-# 0.25 deg, auto (8: the sea law); the scenario key takes "off", an integer 1..7 or "auto"
+# the autopilot's yaw deadband (firmware Settings.weather): off (0), 1..7 manual levels of 0.25 deg, auto (8:
+# the sea law; the default since seaway, as the firmware's); the scenario key takes "off", an integer 1..7 or
+# "auto"
 WEATHER = ("off", "1", "2", "3", "4", "5", "6", "7", "auto")
 
 
@@ -66,7 +67,7 @@ class Scenario:
     rot_deg_s: float | None = None  # the preset rate of turn (settings.eeprom); None: the firmware's default
     core: str = "fixed"
     law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
-    weather: str = "off"  # the yaw deadband: one of WEATHER (off, "1".."7", auto: the sea law)
+    weather: str = "auto"  # the yaw deadband: one of WEATHER (off, "1".."7", auto: the sea law, the default)
     wiring: str = "n0183"
     panel: str = "n2k"  # the bridge panel's commands: n2k (127237, 65301) or n0183 (HTC, ACN)
     can: str | None = None
@@ -490,7 +491,7 @@ def dumps(s: Scenario) -> str:
             # folder), the default picks one; metrics.json's core_build says which stepped
             "core": s.core if s.core == "twin" else None,
             "law": s.law if s.law != "planned" else None,
-            "weather": weather_value(s.weather) if s.weather != "off" else None,
+            "weather": weather_value(s.weather) if s.weather != "auto" else None,
         },
     )
     table("bus", {"wiring": s.wiring, "panel": s.panel if s.panel != "n2k" else None, "can": s.can,

@@ -72,8 +72,8 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--weather",
         metavar="off|1..7|auto",
-        help="the autopilot's weather setting (yaw deadband): off (default) | 1..7 (manual, 0.25 deg each) | "
-        "auto (the sea law); overrides autopilot.weather",
+        help="the autopilot's weather setting (yaw deadband): off | 1..7 (manual, 0.25 deg each) | "
+        "auto (the sea law; default); overrides autopilot.weather",
     )
     p.add_argument(
         "--wave-model",

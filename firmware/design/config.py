@@ -41,8 +41,11 @@ WAVE_TAU_S = 4.0  # wave filter time constant on the feedback path
 ACCEL_GEAR_FRACTION = 0.2
 DAMP_TAU_S = 2.0  # the damping's rate error r_r - r low-passed over this (the gyro's noise; calmlaw)
 # the sea law (weather = auto; docs/firmware.md "Heading keeping in a seaway")
-SEA_OMEGA = 0.34  # its omega_n: this fraction of the calm design's (sealaw: was 0.35)
-SEA_ZETA = 1.17  # its damping ratio (sealaw: was 0.7; with the hold-off, SEA_HOLD)
+# its omega_n: this fraction of the calm design's, and its damping ratio (seaway, on issue 12's realistic sea
+# behind the wave filter: 0.7 / 0.9; seamodel and sealaw 0.34 / 1.17, designed on the broadband Gauss-Markov
+# sea, where the feedback itself had to be slow: sea state 6 RMS 1.70-2.03 -> 1.31-1.58 deg, travel -5 %)
+SEA_OMEGA = 0.7
+SEA_ZETA = 0.9
 HELM_TAU_S = 39.0  # the helm observer's two filters (wave yaw above 1/tau does not reach the helm; was 30)
 SEA_WAVE_TAU_S = 27.0  # the heading error's filter of the detector (was also the sea law's 2nd wave filter)
 # the sea law's wave filter (core change 14): a 2nd-order low-pass at SEA_LP_RAD_S (damping SEA_LP_ZETA) with

@@ -122,21 +122,24 @@ def test_sea_law_turn_in_sea_state_4_does_not_overshoot() -> None:
     (held off at the turn's end like after engage) before the sea law comes in again. Before (main 811443b)
     the sea law's weak feedback let the ship lag the reference and overshoot by 5.4 deg (seed 18)."""
     auto = _run(io.WEATHER_AUTO, 4, 1320.0, speed=7.0, seed=18, turn_s=600.0)
-    # re-pinned at seaway's merge of main (changes 14-18, calmlaw's filtered damping): seamodel 0.98 deg, now
-    # 1.02 (seeds 16 / 17: 1.94 -> 1.07, 1.47 -> 1.48; travel 371 -> 298 deg/h); issue 12's goal is 1 deg
-    assert auto["overshoot_deg"] <= 1.05, auto
+    # seamodel 0.98 deg; merged with main's changes 14-18 1.02; the sea law at 0.7 omega_n, zeta 0.9 (seaway)
+    # 0.77 (seeds 16 / 17: 1.26, 1.17)
+    assert auto["overshoot_deg"] <= 1.0, auto
 
 
 def test_the_wave_filter_keeps_wave_frequency_yaw_off_the_rudder() -> None:
     """Issue 12's sea model (the wave yaw at the encounter frequency, 0.5 deg of heading in sea state 6) at
     0.8 U_nom, 25 min from engage (the minutes after engage count), beside the paper's PID on the same sea:
     the sea law's wave filter (core change 14: a low-pass with a notch in the wave band, the helm observer's
-    pull slower) moves the rudder at a third of the paper's PID (40 % less is issue 12's goal) at less than
-    half its heading RMS. Measured: 561 against 1,638 deg/h, RMS 1.51 against 3.62 deg. Before (main 8a47187,
-    the sea law's first-order second stage): 1,133 deg/h (0.69 of the paper's), RMS 1.64; calm law 7,999."""
+    pull slower) and its feedback at 0.7 omega_n (seaway) move the rudder at less than half the paper's PID
+    (40 % less is issue 12's goal) at a third of its heading RMS. Measured: 762 against 1,638 deg/h, RMS 1.23
+    against 3.62 deg. Before (main 8a47187, the sea law's first-order second stage): 1,133 deg/h (0.69 of the
+    paper's), RMS 1.64; calm law 7,999."""
     paper = _run(0, 6, 1500.0, speed=5.6, law=0)
     auto = _run(io.WEATHER_AUTO, 6, 1500.0, speed=5.6)
-    assert auto["travel_deg_h"] <= 0.4 * paper["travel_deg_h"], (paper, auto)
-    # re-pinned at seaway's merge of main (changes 14-18): seamodel 561 deg/h at RMS 1.51 (first 5 min max
-    # 5.0 deg), now 543 deg/h at RMS 1.55 (6.2 deg)
-    assert auto["rms_deg"] <= min(1.6, 0.5 * paper["rms_deg"]), (paper, auto)
+    # re-pinned at seaway: seamodel 561 deg/h at RMS 1.51 (first 5 min max 5.0 deg); merged with main's
+    # changes 14-18 543 deg/h at 1.55 (6.2 deg); the sea law's feedback at 0.7 omega_n, zeta 0.9 (was 0.34,
+    # 1.17: designed on the broadband sea) 762 deg/h (0.47 of the paper's; issue 12's goal 0.6) at 1.23 (4.5)
+    assert auto["travel_deg_h"] <= 0.5 * paper["travel_deg_h"], (paper, auto)
+    assert auto["rms_deg"] <= min(1.3, 0.5 * paper["rms_deg"]), (paper, auto)
+    assert auto["max_first_300s_deg"] <= 5.0, auto

@@ -210,10 +210,11 @@ def test_version_2_slot_migrates_to_version_3_with_the_planned_law() -> None:
     r = store.load()
     assert not r.corrupt and r.seq == 9
     assert r.settings.rudder_limit == 1745 and r.settings.bumpless == 0
-    assert (r.settings.law, r.settings.weather, r.settings.gear_rate) == (1, 0, 25)
-    store.save(r.settings.with_changes(law=0, weather=8))
+    # weather: the default, automatic since seaway (0 before)
+    assert (r.settings.law, r.settings.weather, r.settings.gear_rate) == (1, 8, 25)
+    store.save(r.settings.with_changes(law=0, weather=0))
     r2 = S.SettingsStore(ee).load()
-    assert r2.slot == 1 and (r2.settings.law, r2.settings.weather) == (0, 8)
+    assert r2.slot == 1 and (r2.settings.law, r2.settings.weather) == (0, 0)
     assert ee.read(S.SLOT_SIZE + 4, 2) == S.FORMAT_VERSION.to_bytes(2, "little")
 
 

@@ -129,10 +129,18 @@ def test_the_quick_crossing_is_a_faithful_short_voyage(tmp_path, capsys, setting
     for lg in m["legs"]:
         assert lg["distance_km"] == pytest.approx(lg["planned_km"], rel=0.12), lg
     assert len(m["course_changes"]) <= 4
-    # no circling: the heading turns through the voyage's course changes, not round and round
+    # no circling: the heading turns through the course changes, not round and round. Summed on the
+    # heading's 60 s running mean: on issue 12's realistic sea (seaway) the wave-frequency yaw sampled every
+    # 5 s alone summed to 501 / 370 deg tick to tick (container / paper; the limit 300), the mean 214 / 202
     with (out / "timeseries.csv").open() as f:
-        heading = [float(r["heading_deg"]) for r in csv.DictReader(f)]
-    turned = sum(abs((b - a + 180.0) % 360.0 - 180.0) for a, b in zip(heading, heading[1:], strict=False))
+        rows = list(csv.DictReader(f))
+    heading = [float(r["heading_deg"]) for r in rows]
+    unwrapped = [heading[0]]
+    for a, b in zip(heading, heading[1:], strict=False):
+        unwrapped.append(unwrapped[-1] + (b - a + 180.0) % 360.0 - 180.0)
+    n = max(1, int(round(60.0 / (float(rows[1]["t"]) - float(rows[0]["t"])))))
+    mean = [sum(unwrapped[i:i + n]) / n for i in range(len(unwrapped) - n + 1)]
+    turned = sum(abs(b - a) for a, b in zip(mean, mean[1:], strict=False))
     assert turned < 300.0
     scenario = (out / "scenario.toml").read_text()
     # the container ship turns at what it can at its 10 deg rudder limit; the paper's ship keeps 0.3 deg/s

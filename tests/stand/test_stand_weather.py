@@ -31,15 +31,16 @@ heading_deg = 90
 
 
 def test_weather_key_values_and_settings():
-    assert loads("duration_s = 1\n").weather == "off"
-    assert drive.autopilot_settings(loads("duration_s = 1\n")).weather == 0
+    # the default is auto since seaway (issue 12's realistic sea; it was off)
+    assert loads("duration_s = 1\n").weather == "auto"
+    assert drive.autopilot_settings(loads("duration_s = 1\n")).weather == 8
     for value, name, setting in (('"off"', "off", 0), ("3", "3", 3), ("7", "7", 7), ('"auto"', "auto", 8)):
         sc = loads(f"duration_s = 1\n[autopilot]\nweather = {value}\n")
         assert sc.weather == name
         assert drive.autopilot_settings(sc).weather == setting
-        # the scenario as run keeps it (only when not off) and reads back the same
+        # the scenario as run keeps it (only when not the default, auto) and reads back the same
         text = dumps(sc)
-        assert ("weather" in text) == (name != "off")
+        assert ("weather" in text) == (name != "auto")
         assert loads(text).weather == name
 
 
@@ -63,7 +64,7 @@ def test_run_with_weather_auto_boots_the_sea_law_and_records_it(tmp_path, capsys
     for weather in ("off", "auto"):
         out = tmp_path / weather
         args = ["run", str(f), "--out", str(out), "--json", "--no-progress"]
-        if weather != "off":
+        if weather != "auto":  # the default
             args += ["--weather", weather]
         assert cli.main(args) == 0
         m = json.loads(capsys.readouterr().out)
@@ -71,10 +72,10 @@ def test_run_with_weather_auto_boots_the_sea_law_and_records_it(tmp_path, capsys
         assert json.loads((out / "metrics.json").read_text())["weather"] == weather
         booted = SettingsStore(FileEeprom(out / drive.SETTINGS_FILE)).load().settings
         assert booted.weather == (8 if weather == "auto" else 0)
-        assert ("weather = \"auto\"" in (out / "scenario.toml").read_text()) == (weather == "auto")
+        assert ("weather = \"off\"" in (out / "scenario.toml").read_text()) == (weather == "off")
         assert "weather" in (out / "report.md").read_text()
         runs[weather] = m
-    # the sea law steers differently from the default in a seaway (after the calm law's first minute from
+    # the sea law steers differently from the calm law in a seaway (after the calm law's first minute from
     # engage: Config.swh, core change 11)
     assert runs["auto"]["rudder_travel_deg"] != runs["off"]["rudder_travel_deg"]
 

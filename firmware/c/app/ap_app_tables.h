@@ -77,7 +77,7 @@
 /* per field: size in bytes, signed; in the order of firmware.settings.FIELDS */
 #define AP_SET_FIELD_ROWS { {2u, 1u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u}, {4u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {1u, 0u}, {2u, 0u}, {1u, 0u}, {2u, 0u}, {2u, 0u}, {2u, 0u} }
 #define AP_SET_FIELD_NAMES { "rudder_limit", "off_heading_limit", "off_heading_delay", "beta", "hysteresis", "dwell", "rot", "two_dof", "bumpless", "law", "weather", "gear_rate", "turn_mode", "radius", "xte_limit", "lookahead" }
-#define AP_SET_DEFAULTS { 3491, 1745, 100, 0, 20, 100, 167552, 1, 1, 1, 0, 25, 0, 1852, 50, 0 }
+#define AP_SET_DEFAULTS { 3491, 1745, 100, 0, 20, 100, 167552, 1, 1, 1, 8, 25, 0, 1852, 50, 0 }
 #define AP_SET_DEFAULT_BANK "paper"
 /* the order's rate limit from Settings.gear_rate (firmware.design.config: radians(g / 10) * ts *
  * FINE_PER_RAD): g * ts_ms * AP_ORDER_RATE_K24 >> 24, rounded */
