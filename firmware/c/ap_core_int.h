@@ -23,6 +23,9 @@
 /* lshift64(x, ISHIFT) of an int32 x: below 2^47 in magnitude, never saturates (a product: no signed shift) */
 #define ISCALE(x) ((int64_t)(x) * (INT64_C(1) << AP_ISHIFT))
 
+/* ap_core.c: an input's age after a tick (0 when fresh, else one more up to AGE_MAX) */
+uint16_t age_after(uint16_t age, uint8_t fresh);
+
 /* ap_angle.c: firmware/core/angle.py */
 int32_t norm_wire(int32_t h);
 int32_t norm_fine(int32_t x);
@@ -45,7 +48,7 @@ void planned_heading_rate(ap_state_t *st, int32_t moved_fine, int fresh);
 int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok);
 
 /* ap_track.c: firmware/core/track.py (NAV) */
-void nav_ages(const ap_inputs_t *in, ap_state_t *st);
+void nav_ages(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st);
 int nav_position_ok(const ap_config_t *cfg, const ap_state_t *st);
 void nav_set_xte_limit(ap_state_t *st, int32_t arg);
 void nav_set_lookahead(ap_state_t *st, int32_t arg);

@@ -31,7 +31,9 @@
 #define AP_FN inline
 /* noinline on an inline definition: every call goes to the one external copy (GCC warns that the two
  * attributes meet; here that is the point) */
+#pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wattributes"
+#define AP_FIXED_PRAGMA_POP 1
 #define AP_HELPER inline __attribute__((noinline))
 #else
 #define AP_SIZE_NOINLINE
@@ -188,6 +190,22 @@ AP_FN int64_t ap_rshift_round(int64_t x, int s)
 #endif
 }
 
+/* floor(x / 2^s) of an int32, s 0..31 (as ap_asr64). */
+AP_FN int32_t ap_asr32(int32_t x, int s)
+{
+#ifdef AP_PORTABLE
+    return x >= 0 ? (x >> s) : ~((~x) >> s);
+#else
+    return x >> s;
+#endif
+}
+
+/* rshift_round(x, s) in the type where no saturation can occur, for a constant s >= 1 (inline: a few
+ * instructions instead of a call): ap_round32 for an int32 x with x + 2^(s-1) within int32, ap_round64 for
+ * |x| <= 2^62 (the callers state the bound). */
+AP_FN int32_t ap_round32(int32_t x, int s) { return ap_asr32(x + (1 << (s - 1)), s); }
+AP_FN int64_t ap_round64(int64_t x, int s) { return ap_asr64(x + (INT64_C(1) << (s - 1)), s); }
+
 /* x shifted left by s (0..31), saturated to int32 (a product: a negative value is never shifted). */
 AP_HELPER int32_t ap_lshift32(int32_t x, int s)
 {
@@ -313,6 +331,12 @@ AP_HELPER int32_t ap_clamp32(int32_t x, int32_t lo, int32_t hi)
     return x > hi ? hi : (x < lo ? lo : x);
 }
 
+/* Clamp to [-lim, lim] (0 <= lim): clamp(x, -lim, lim) with two 64-bit arguments instead of three. */
+AP_HELPER int64_t ap_clamp64s(int64_t x, int64_t lim)
+{
+    return x > lim ? lim : (x < -lim ? -lim : x);
+}
+
 AP_HELPER int64_t ap_clamp64(int64_t x, int64_t lo, int64_t hi)
 {
     return x > hi ? hi : (x < lo ? lo : x);
@@ -329,5 +353,10 @@ AP_FN int64_t ap_div_trunc(int64_t a, int64_t b)
     }
     return a / b;
 }
+
+#ifdef AP_FIXED_PRAGMA_POP /* the helpers are defined: attribute warnings as before for the includer */
+#pragma GCC diagnostic pop
+#undef AP_FIXED_PRAGMA_POP
+#endif
 
 #endif
