@@ -61,7 +61,8 @@
     S(uint16_t, numin) \
     S(int32_t, vf_m) S(uint8_t, vf_s) \
     S(int32_t, rd_m) S(uint8_t, rd_s) \
-    A(int32_t, ac, AP_MAX_POINTS)
+    A(int32_t, ac, AP_MAX_POINTS) \
+    S(int32_t, nf) S(int32_t, nq) S(int32_t, ng)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -88,7 +89,8 @@
     S(int32_t, vf) \
     S(int32_t, rd) \
     S(int32_t, vf2) \
-    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk)
+    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk) \
+    S(int32_t, fb3)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

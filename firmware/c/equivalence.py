@@ -658,6 +658,12 @@ def random_config(core: CCore, rng: random.Random, base: io.Config) -> io.Config
     cfg.lookahead = rng.choice((0, 0, 5, 500, 65535))
     cfg.ncdl = rng.randint(0, 40000)
     cfg.numin = rng.randint(0, 2000)
+    # the sea law's wave filter (change 19 at seaway): f and g below 1, q up to 4; from a generator of its own
+    # seeded by this draw's values, so that the main stream (and the plans' coverage) stays that of main
+    sub = random.Random(cfg.numin * 65536 + cfg.ncdl)
+    cfg.nf = sub.randint(0, (1 << 30) - 1)
+    cfg.ng = sub.randint(0, (1 << 30) - 1)
+    cfg.nq = sub.randint(0, (1 << 31) - 1)
     return cfg
 
 

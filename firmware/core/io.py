@@ -210,6 +210,7 @@ class Config:
         "vf_m", "vf_s",
         "rd_m", "rd_s",
         "ac",
+        "nf", "nq", "ng",
     )
 
     def __init__(self) -> None:
@@ -318,6 +319,13 @@ class Config:
         self.rd_m = 0  # planned law: the damping's rate-error filter alpha 1 - exp(-Ts / tau_d) (gyro noise)
         self.rd_s = 0
         self.ac = (2147483647,) * MAX_POINTS  # planned law, per point: a_max's cap (gear), Q(RQ) fine/tick^2
+        # the sea law's wave filter (weather = auto, core change 14): a 2nd-order low-pass at w_p with a notch
+        # zero at the wave band's w_z, (s^2 + w_z^2)/w_z^2 * w_p^2/(s^2 + q w_p s + w_p^2), as a state
+        # variable filter: f = w_p Ts, q = 2 zeta_p, g = (w_p / w_z)^2 (fb2 its low-pass, fb3 its band-pass);
+        # each Q(planned.NOTCH_SHIFT) (a constant shift: inline in C)
+        self.nf = 0
+        self.nq = 0
+        self.ng = 0
 
 
 class State:
@@ -342,6 +350,7 @@ class State:
         "rd",
         "vf2",
         "nrt", "nob", "nbo", "nbk",
+        "fb3",
     )
 
     def __init__(self) -> None:
@@ -439,3 +448,4 @@ class State:
         self.nbo = 0  # NAV turn: the old leg's crab angle (its cross-track integral), 16 wire units, <= 127
         self.nob = 0  # NAV turn: the old leg's bearing, 0.0001 rad
         self.nbk = 0  # NAV turn: how far inside the arc its end is aimed (track.wheel_over), m, 0..255
+        self.fb3 = 0  # the sea law's wave filter (weather = auto): the notch low-pass's band-pass state
