@@ -64,9 +64,9 @@ app-check: $(APP_SRC) $(APP_HEADERS) $(HEADERS)
 	$(ARM_CC) $(CFLAGS_M4) -Iapp -fsyntax-only $(APP_SRC)
 
 # the node on the host test board (app/host/): the Python harness's shared library (and `autopilot run
-# --firmware c`); with the records' descriptors (ap_record.c, ap_core_records.c), so that the Python side
-# packs a bank's configuration for it from the library's own layout; with the NMEA 0183 input
-# (AP_N0183=1: the boards' images leave it out)
+# --firmware c; with the NMEA 0183 input, AP_N0183=1: the boards' images leave it out); with the records'
+# descriptors (ap_record.c, ap_core_records.c), so that the Python side packs a bank's configuration for it
+# from the library's own layout
 APP_LIB_SRC := $(CORE_SRC) $(APP_SRC) app/host/host_board.c ap_record.c ap_core_records.c
 app-lib: build/host/libapapp.so
 build/host/libapapp.so: $(APP_LIB_SRC) $(APP_HEADERS) $(HEADERS)
