@@ -163,7 +163,6 @@ class TwinCore:
         st.off_heading_delay = t.off_heading_delay
         st.offh_delay_ticks = t.offh_delay_ticks
         st.rot_preset = t.rot_preset_w
-        st.ticks = t.ticks
         st.turn_mode = t.turn_mode
         st.radius = t.radius_w
 

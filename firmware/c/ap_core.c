@@ -341,7 +341,6 @@ void ap_step(const ap_config_t *cfg, ap_state_t *st, const ap_inputs_t *in, ap_o
 
     out->status = 0;
     out->settings_dirty = 0;
-    st->ticks = count_up(st->ticks);
 
     /* 1. input ages (the core's own clock is the tick count) */
     if (in->heading_fresh != 0) {

@@ -75,7 +75,7 @@
     S(uint16_t, active)                                                                                 \
     S(uint16_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
-    S(int32_t, rot_step) S(int32_t, ticks)                                                              \
+    S(int32_t, rot_step)                                                                               \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
     S(int32_t, tcnt) S(int64_t, wn) S(int64_t, we)                                                      \
     S(uint8_t, tph) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \

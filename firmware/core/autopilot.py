@@ -346,7 +346,6 @@ def step(cfg: Config, st: State, inp: Inputs, out: Outputs) -> None:
     """One control tick."""
     out.status = 0
     out.settings_dirty = 0
-    st.ticks = clamp(st.ticks + 1, 0, COUNT_MAX)
 
     # 1. input ages (the core's own clock is the tick count)
     moved = 0

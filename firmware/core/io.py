@@ -337,7 +337,7 @@ class State:
         "heading", "heading_age", "rot", "rot_age", "stw", "stw_age", "rudder", "rudder_age",
         "freeze_ticks", "offh_ticks", "steer_model", "steer_ticks", "active", "unacked",
         "rudder_limit", "off_heading_limit", "off_heading_delay", "offh_delay_ticks", "rot_preset",
-        "rot_step", "ticks",
+        "rot_step",
         "pr", "rr", "rem", "fb", "hr", "wdb",
         "tcnt",  # TRIAL's tick counter here, beside the int32s: no padding before wn (C State 256 B)
         "wn", "we",
@@ -393,7 +393,6 @@ class State:
         self.offh_delay_ticks = 0
         self.rot_preset = 0
         self.rot_step = 0  # preset rate of turn, fine units per tick
-        self.ticks = 0  # ticks since boot (saturating)
         self.pr = 0  # planned law: reference heading, fine (0..FULL_FINE-1)
         self.rr = 0  # reference rate, Q(RQ) fine per tick
         self.rem = 0  # signed angle still to turn to the heading to steer, fine (|rem| <= REM_MAX)

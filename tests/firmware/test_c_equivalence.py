@@ -106,9 +106,9 @@ def test_a_difference_is_reported(core, tmp_path: Path) -> None:  # type: ignore
     ls = eq.Lockstep(core, eq.default_config())
     vals = next(eq.random_inputs(random.Random(1), 1))
     assert ls.step(vals)
-    ls.c_st.ticks += 1  # the tick counter survives every mode (the integrator is cleared in STANDBY)
+    ls.c_st.switches += 1  # the switch counter survives every mode (the integrator is cleared in STANDBY)
     assert not ls.step(vals)
-    assert any("ticks" in m.fields for m in ls.result.first)
+    assert any("switches" in m.fields for m in ls.result.first)
 
     vec = harness.C_DIR / "vectors" / "faults.apv"
     harness.make("host")

@@ -113,7 +113,7 @@ def test_the_default_is_the_c_core_when_it_builds():
         s.panel.engage()
         for _ in range(30):
             s.tick()
-        assert s.snapshot()["mode"] != "STANDBY" and s.autopilot.state.ticks >= 30
+        assert s.snapshot()["mode"] != "STANDBY" and s.autopilot.state.mode != 0  # the C state: engaged
     finally:
         s.close()
 
