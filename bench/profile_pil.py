@@ -33,7 +33,7 @@ SOURCES = ["board/mps2_an386/board.c", "board/slcan.c", "app/ap_app.c", "app/ap_
            "app/ap_settings.c", "ap_core.c", "ap_angle.c", "ap_pid.c", "ap_planned.c", "ap_track.c",
            "ap_trial.c", "ap_config.c", "ap_fixed.c"]
 FLAGS = ["-std=c99", "-mcpu=cortex-m4", "-mthumb", "-Os", "-ffunction-sections", "-fdata-sections", "-Igen",
-         "-I.", "-Iboard", "-Iapp", "-DAP_TARGET_M4"]
+         "-I.", "-Iboard", "-Iapp", "-DAP_TARGET_M4", "-fno-reorder-blocks"]  # + the Makefile's M4_SIZE_FLAGS
 
 
 def symbols(elf: Path) -> tuple[list[int], list[str], dict[str, int]]:

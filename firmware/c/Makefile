@@ -38,7 +38,11 @@ CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,addre
 CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
                -DAP_TARGET_M4
 # The control core on the M4 is built for size (-Os: issue 12's 8 KiB of flash); M4_CORE_OPT=-O2 for speed.
+# -fno-reorder-blocks (seafit) with -Os: gcc's block reordering duplicates tails and adds branches to
+# straighten the hot path: -128 B over the heading-control units (8,278 -> 8,150 B), the PIL image -192 B.
 M4_CORE_OPT ?= -Os
+M4_SIZE_FLAGS := -fno-reorder-blocks
+M4_CORE_FLAGS = $(M4_CORE_OPT) $(if $(filter -Os,$(M4_CORE_OPT)),$(M4_SIZE_FLAGS))
 
 CORE_SRC    := ap_core.c ap_angle.c ap_pid.c ap_planned.c ap_track.c ap_trial.c ap_config.c ap_fixed.c
 CORE_M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC))
@@ -144,7 +148,7 @@ build/m4/%.o: %.c $(HEADERS)
 
 $(CORE_M4_OBJ): build/m4/%.o: %.c $(HEADERS)
 	@mkdir -p $(@D)
-	$(ARM_CC) $(CFLAGS_M4) $(M4_CORE_OPT) -c $< -o $@
+	$(ARM_CC) $(CFLAGS_M4) $(M4_CORE_FLAGS) -c $< -o $@
 
 build/m4/startup.o: m4/startup.c
 	@mkdir -p $(@D)
@@ -162,7 +166,7 @@ ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc
 # -fno-tree-loop-distribute-patterns: no loop turned into a call of the C library (a shifting loop into
 # newlib's memmove: 254 B of flash for one table insert)
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
-               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns
+               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns $(M4_SIZE_FLAGS)
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)

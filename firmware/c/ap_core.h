@@ -77,7 +77,7 @@
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
     S(int32_t, rot_step)                                                                               \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
-    S(int32_t, tcnt) S(int64_t, wn) S(int64_t, we)                                                      \
+    S(int32_t, tcnt) S(int32_t, fb3) S(int64_t, wn) S(int64_t, we)                                      \
     S(uint8_t, tph) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
     S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
     S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \
@@ -89,8 +89,7 @@
     S(int32_t, vf) \
     S(int32_t, rd) \
     S(int32_t, vf2) \
-    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk) \
-    S(int32_t, fb3)
+    S(int32_t, nrt) S(uint16_t, nob) S(int8_t, nbo) S(uint8_t, nbk)
 
 /* firmware.core.io.Inputs: one tick's inputs (filled by the HAL) */
 #define AP_INPUTS_FIELDS(S, A)                                                                          \

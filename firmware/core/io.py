@@ -340,6 +340,7 @@ class State:
         "rot_step",
         "pr", "rr", "rem", "fb", "hr", "wdb",
         "tcnt",  # TRIAL's tick counter here, beside the int32s: no padding before wn (C State 256 B)
+        "fb3",  # the sea law's wave filter (change 20) in the 4 B before wn that State.ticks left (change 21)
         "wn", "we",
         "tph", "tbit", "tsg", "tlf", "tamp", "tsec", "tbias", "thdg",
         "turn_mode", "radius", "rad_k",
@@ -350,7 +351,6 @@ class State:
         "rd",
         "vf2",
         "nrt", "nob", "nbo", "nbk",
-        "fb3",
     )
 
     def __init__(self) -> None:

@@ -102,6 +102,6 @@ def test_state_fits_ram_budget() -> None:
         size = (size + n - 1) // n * n + n
         align = max(align, n)
     size = (size + align - 1) // align * align
-    # seaway (change 19, the sea law's wave filter) appends fb3 (int32): 260 B of fields, 264 B with the
-    # alignment to the int64s; issue 12's 256 B is over by 8 until room is found (README, Known limits)
-    assert size <= 264, size
+    # seaway (change 20, the sea law's wave filter) added fb3 (int32): 264 B; seafit (change 21) removed
+    # State.ticks (written, never read) and put fb3 in the 4 B it left before wn: 256 B, issue 12's budget
+    assert size <= 256, size
