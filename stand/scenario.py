@@ -26,6 +26,8 @@ from firmware.settings import LAW_NAMES
 
 PLANTS = ("container", "paper")
 CLOCKS = ("lockstep", "realtime")
+#: `[sea] wave_model`: the plant's wave yaw (`plant_emulator.sea.WAVE_MODELS`, the first the default)
+WAVE_MODELS = ("resonator", "gauss-markov")
 WIRINGS = ("n0183", "n2k")
 ACTIONS = tuple(VOCABULARY)  # the timeline's actions: events/vocabulary.py (docs/events.md)
 # plain: the paper's rule (no hysteresis, no dwell, no bumpless transfer); hysteresis: the firmware's default
@@ -33,8 +35,9 @@ SWITCHING = ("plain", "hysteresis")
 LAWS = LAW_NAMES  # the autopilot's control law (firmware Settings.law 0 / 1); planned: the default
 # fixed: the integer core, C when it builds (default) | c | python | twin: the float twin (firmware/c_core.py)
 CORES = C_CORES
-# the autopilot's yaw deadband (firmware Settings.weather): off (0, the default), 1..7 manual levels of
-# 0.25 deg, auto (8: the sea law); the scenario key takes "off", an integer 1..7 or "auto"
+# the autopilot's yaw deadband (firmware Settings.weather): off (0), 1..7 manual levels of 0.25 deg, auto (8:
+# the sea law; the default since seaway, as the firmware's); the scenario key takes "off", an integer 1..7 or
+# "auto"
 WEATHER = ("off", "1", "2", "3", "4", "5", "6", "7", "auto")
 
 
@@ -64,7 +67,7 @@ class Scenario:
     rot_deg_s: float | None = None  # the preset rate of turn (settings.eeprom); None: the firmware's default
     core: str = "fixed"
     law: str = "planned"  # paper: the paper's PID; planned: the planned turn (the firmware's default)
-    weather: str = "off"  # the yaw deadband: one of WEATHER (off, "1".."7", auto: the sea law)
+    weather: str = "auto"  # the yaw deadband: one of WEATHER (off, "1".."7", auto: the sea law, the default)
     wiring: str = "n0183"
     panel: str = "n2k"  # the bridge panel's commands: n2k (127237, 65301) or n0183 (HTC, ACN)
     can: str | None = None
@@ -77,6 +80,7 @@ class Scenario:
     current_dir_deg: float = 0.0
     wind_m_s: float | None = None  # None: the wind of the sea state (plant_emulator.sea.SEA_STATES)
     wind_dir_deg: float = 0.0
+    wave_model: str = "resonator"  # the plant's wave yaw: resonator | gauss-markov (the sea before issue 12)
     initial: dict[str, float] = field(default_factory=dict)  # lat, lon, heading_deg, speed_m_s
     route: str | None = None  # a named route ("crossing") or None
     waypoints: list[dict[str, Any]] = field(default_factory=list)  # lat, lon, name, speed_m_s
@@ -236,7 +240,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
     sea = c.table(data, (), "sea")
     c.unknown(
-        sea, ("sea",), ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s", "wind_dir_deg")
+        sea, ("sea",),
+        ("state", "current_m_s", "current_kn", "current_dir_deg", "wind_m_s", "wind_dir_deg", "wave_model"),
     )
     state = sea.get("state", 0)
     if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state <= 9:
@@ -251,6 +256,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
     sc.current_dir_deg = c.number(sea, ("sea",), "current_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
     sc.wind_m_s = c.number(sea, ("sea",), "wind_m_s", None, 0.0, 60.0)
     sc.wind_dir_deg = c.number(sea, ("sea",), "wind_dir_deg", 0.0, 0.0, 360.0, hi_open=True) or 0.0
+    sc.wave_model = c.string(sea, ("sea",), "wave_model", "resonator", WAVE_MODELS) or "resonator"
 
     ini = c.table(data, (), "initial")
     c.unknown(ini, ("initial",), ("lat", "lon", "heading_deg", "speed_m_s", "speed_kn"))
@@ -485,7 +491,7 @@ def dumps(s: Scenario) -> str:
             # folder), the default picks one; metrics.json's core_build says which stepped
             "core": s.core if s.core == "twin" else None,
             "law": s.law if s.law != "planned" else None,
-            "weather": weather_value(s.weather) if s.weather != "off" else None,
+            "weather": weather_value(s.weather) if s.weather != "auto" else None,
         },
     )
     table("bus", {"wiring": s.wiring, "panel": s.panel if s.panel != "n2k" else None, "can": s.can,
@@ -499,6 +505,7 @@ def dumps(s: Scenario) -> str:
             "current_dir_deg": s.current_dir_deg,
             "wind_m_s": s.wind_m_s,
             "wind_dir_deg": s.wind_dir_deg,
+            "wave_model": s.wave_model if s.wave_model != "resonator" else None,
         },
     )
     table("initial", dict(s.initial))

@@ -61,7 +61,8 @@
     S(uint16_t, numin) \
     S(int32_t, vf_m) S(uint8_t, vf_s) \
     S(int32_t, rd_m) S(uint8_t, rd_s) \
-    A(int32_t, ac, AP_MAX_POINTS)
+    A(int32_t, ac, AP_MAX_POINTS) \
+    S(int32_t, nf) S(int32_t, nq) S(int32_t, ng)
 
 /* firmware.core.io.State: the controller's whole mutable state (RAM) */
 #define AP_STATE_FIELDS(S, A)                                                                           \
@@ -74,9 +75,9 @@
     S(uint16_t, active)                                                                                 \
     S(uint16_t, unacked) S(int16_t, rudder_limit) S(uint16_t, off_heading_limit)                         \
     S(uint16_t, off_heading_delay) S(int32_t, offh_delay_ticks) S(int32_t, rot_preset)                  \
-    S(int32_t, rot_step) S(int32_t, ticks)                                                              \
+    S(int32_t, rot_step)                                                                               \
     S(int32_t, pr) S(int32_t, rr) S(int32_t, rem) S(int32_t, fb) S(int32_t, hr) S(int32_t, wdb)         \
-    S(int32_t, tcnt) S(int64_t, wn) S(int64_t, we)                                                      \
+    S(int32_t, tcnt) S(int32_t, fb3) S(int64_t, wn) S(int64_t, we)                                      \
     S(uint8_t, tph) S(uint8_t, tbit) S(int8_t, tsg) S(uint8_t, tlf) S(int16_t, tamp)   \
     S(uint16_t, tsec) S(int16_t, tbias) S(uint16_t, thdg)                                               \
     S(uint8_t, turn_mode) S(uint16_t, radius) S(int32_t, rad_k)                                         \

@@ -98,6 +98,7 @@ void planned_engage(const ap_config_t *cfg, ap_state_t *st)
     st->sr2 = 0;
     st->se = 0;
     st->fb2 = 0;
+    st->fb3 = 0;
     st->qr1 = 0;
     st->qr2 = 0;
     st->qu1 = st->u;
@@ -318,6 +319,23 @@ static int32_t planned_helm(const ap_config_t *cfg, ap_state_t *st, int p, int32
     return ap_sub32(st->qu2, ap_mul_shift32(r, cfg->fr_m[p], cfg->fr_s[p]));
 }
 
+/* the sea law's wave filter on st->fb (change 19 at seaway): a 2nd-order low-pass with a notch zero in the wave
+ * band, y = LP + (w_p / w_z)^2 HP of a state variable filter (fb2 its low-pass, fb3 its band-pass) */
+/* mul_shift32(a, m, AP_NOTCH_SHIFT) with the constant shift (bit for bit the same; one copy: flash) */
+AP_SIZE_NOINLINE static int32_t notch_mul(int32_t a, int32_t m)
+{
+    return ap_sat32(ap_asr64((int64_t)a * m + (INT64_C(1) << (AP_NOTCH_SHIFT - 1)), AP_NOTCH_SHIFT));
+}
+
+static int32_t planned_wave_filter(const ap_config_t *cfg, ap_state_t *st)
+{
+    int32_t lp = ap_add32(st->fb2, notch_mul(st->fb3, cfg->nf));
+    int32_t hp = ap_sub32(ap_sub32(st->fb, lp), notch_mul(st->fb3, cfg->nq));
+    st->fb3 = ap_add32(st->fb3, notch_mul(hp, cfg->nf));
+    st->fb2 = lp;
+    return ap_add32(lp, notch_mul(hp, cfg->ng));
+}
+
 /* One tick of the planned law in AUTO/TURN; sets st->u and st->order. Returns 1 when clamped. */
 int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
 {
@@ -373,9 +391,13 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             raw = ap_add32(raw, (int32_t)ap_round64((int64_t)ap_sub32(raws, raw) * w, 8)); /* < 2^40 */
         }
         st->fb = ap_add32(st->fb, ap_mul_shift32(ap_sub32(raw, st->fb), cfg->wf_m, cfg->wf_s));
-        /* the sea law's second wave filter stage, blended in by the sea weight */
-        st->fb2 = ap_add32(st->fb2, ap_mul_shift32(ap_sub32(st->fb, st->fb2), cfg->sw_m, cfg->sw_s));
-        fb = ap_add32(st->fb, (int32_t)ap_round64((int64_t)ap_sub32(st->fb2, st->fb) * w, 8));
+        /* the sea law's wave filter (a low-pass with a notch in the wave band), blended in by the sea weight */
+        /* (run with the automatic setting only, as the detector) */
+        fb = st->fb;
+        if (cfg->weather >= AP_WEATHER_AUTO) {
+            int32_t wfb = planned_wave_filter(cfg, st);
+            fb = ap_add32(fb, (int32_t)ap_round64((int64_t)ap_sub32(wfb, fb) * w, 8)); /* < 2^40 */
+        }
         ilim = ISCALE(lim);
         /* the weather helm follows the heading: fixed in the earth frame, resolved at the heading */
         ph = heading_phase(st->heading);
@@ -399,7 +421,7 @@ int planned_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             if (w > 0) {
                 /* the weather helm pulled towards the helm observer's, by the sea weight (at this heading) */
                 int32_t dh = ap_sub32(helm, (int32_t)ap_round64(st->integ, AP_ISHIFT));
-                /* lshift64: |dh w| < 2^40, shifted by ISHIFT - PULL_SHIFT = 4: no saturation */
+                /* lshift64: |dh w| < 2^40, shifted by ISHIFT - PULL_SHIFT = 1: no saturation */
                 planned_helm_add(st, hc, hs, (int64_t)dh * w * (1 << (AP_ISHIFT - AP_PULL_SHIFT)), ilim);
                 st->integ = ap_clamp64s(planned_helm_at(st, hc, hs), ilim);
             }
