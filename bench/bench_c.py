@@ -35,8 +35,9 @@ CFLAGS = [
     f"-I{C / 'gen'}",
     f"-I{C}",
 ]
-# the Makefile's M4_SIZE_FLAGS: added to -Os as the build does (M4_CORE_FLAGS)
+# the Makefile's M4_SIZE_FLAGS on its M4_SIZE_SRC units: added to -Os as the build does (M4_CORE_FLAGS)
 SIZE_FLAGS = ["-fno-reorder-blocks"]
+SIZE_SRC = ("ap_core.c", "ap_pid.c", "ap_planned.c")
 
 
 def core_sources(c_dir: Path = C) -> list[str]:
@@ -56,8 +57,8 @@ def arm_core_figures(opt: str, tmp: Path) -> dict[str, int]:
     for src in core_sources():
         obj = tmp / f"{Path(src).stem}{opt}.o"
         subprocess.run(
-            ["arm-none-eabi-gcc", *CFLAGS, opt, *(SIZE_FLAGS if opt == "-Os" else []), "-fstack-usage", "-c",
-             str(C / src), "-o", str(obj)],
+            ["arm-none-eabi-gcc", *CFLAGS, opt, *(SIZE_FLAGS if opt == "-Os" and src in SIZE_SRC else []),
+             "-fstack-usage", "-c", str(C / src), "-o", str(obj)],
             check=True,
             cwd=tmp,
         )

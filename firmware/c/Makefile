@@ -38,11 +38,14 @@ CFLAGS_SAN  := $(WARN) -O1 -g -fno-omit-frame-pointer -fsanitize=undefined,addre
 CFLAGS_M4   := $(WARN) -mcpu=cortex-m4 -mthumb -O2 -ffunction-sections -fdata-sections -Igen -I. \
                -DAP_TARGET_M4
 # The control core on the M4 is built for size (-Os: issue 12's 8 KiB of flash); M4_CORE_OPT=-O2 for speed.
-# -fno-reorder-blocks (seafit) with -Os: gcc's block reordering duplicates tails and adds branches to
-# straighten the hot path: -128 B over the heading-control units (8,278 -> 8,150 B), the PIL image -192 B.
+# -fno-reorder-blocks (seafit) with -Os on the three units with the long step functions (M4_SIZE_SRC):
+# gcc's block reordering duplicates tails and adds branches to straighten the hot path: heading-control units
+# 8,278 -> 8,146 B, no more instructions a step (on ap_fixed.c and ap_angle.c, the helpers, it costs 10-17 a
+# step for nothing: +4 B); in the PIL and STM32F4 images (CFLAGS_PIL, one compile) on everything: -192 B.
 M4_CORE_OPT ?= -Os
 M4_SIZE_FLAGS := -fno-reorder-blocks
-M4_CORE_FLAGS = $(M4_CORE_OPT) $(if $(filter -Os,$(M4_CORE_OPT)),$(M4_SIZE_FLAGS))
+M4_SIZE_SRC ?= ap_core.c ap_pid.c ap_planned.c
+M4_CORE_FLAGS = $(M4_CORE_OPT) $(if $(filter -Os,$(M4_CORE_OPT)),$(if $(filter $<,$(M4_SIZE_SRC)),$(M4_SIZE_FLAGS)))
 
 CORE_SRC    := ap_core.c ap_angle.c ap_pid.c ap_planned.c ap_track.c ap_trial.c ap_config.c ap_fixed.c
 CORE_M4_OBJ := $(patsubst %.c,build/m4/%.o,$(CORE_SRC))

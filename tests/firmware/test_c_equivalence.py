@@ -174,11 +174,11 @@ def test_cortex_m4_on_shipped_vectors(core) -> None:  # type: ignore[no-untyped-
         # occur): nav.apv 2,729 / 3,680 -> 1,637 / 2,400 mean / max, the other files below (README);
         # tracknav's consecutive NAV turns (the along-track current, the drift angle): max 2,640 (lead merge)
         # seaway's wave filter with weather = auto the default: crossing.apv 1,904 mean, nav.apv 3,000 max
-        # (gates 1,800 / 2,700: over); seafit: State.ticks gone (-10 a step), -fno-reorder-blocks for flash
-        # (+17 a step): 1,992 mean (nav.apv), 2,960 max (nav.apv): the gates what that reaches, issue 12's
-        # 3,000 a step the max
+        # (gates 1,800 / 2,700: over); seafit (State.ticks gone, -fno-reorder-blocks on three units):
+        # nav.apv 1,975 mean / 2,920 max, crossing.apv 1,894 / 2,320: the gates what that reaches (a SysTick
+        # step of 40 over the max), within issue 12's 3,000 a step
         assert 0 < summary["insns_per_step"] <= 2000, p.name
-        assert summary["insns_per_step_max"] <= 3000, p.name
+        assert summary["insns_per_step_max"] <= 2960, p.name
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
