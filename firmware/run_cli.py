@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import can
@@ -123,29 +124,17 @@ def run_cli(args: argparse.Namespace) -> int:
             bus, ports, cfg, lockstep=lockstep, heading_from=args.heading_from, speed_from=args.speed_from,
             policy=policy, name=make_name("autopilot", args.unique), address=args.address,
             boot_alarms=boot_alarms, settings=store, wait_marker=wait_marker, **core_args)
-        stopping = [False]
+        py_node = node
 
-        def _stop(signum: int, frame: Any) -> None:
-            stopping[0] = True
+        def _realtime(stop: Callable[[], bool]) -> None:
+            lim = args.ticks
+            py_node.run_realtime(args.duration, lambda: stop() or (lim is not None and py_node.ticks >= lim))
 
-        signal.signal(signal.SIGTERM, _stop)
-        signal.signal(signal.SIGINT, _stop)
-        node.start()
-        if lockstep:
-            node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
-        else:
-            if args.ticks is not None:
-                lim = args.ticks
-                node.run_realtime(args.duration, lambda: stopping[0] or node.ticks >= lim)
-            else:
-                node.run_realtime(args.duration, lambda: stopping[0])
+        stopped = _serve(node, args, lockstep, _realtime)
         summary = node.summary()
         if resolved.notice:
             summary["core_notice"] = resolved.notice
-        if lockstep and not summary["ticks"] and not stopping[0]:
-            raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
-                             f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
-                             "with the same --can")
+        _check_lockstep_ticks(summary, args, lockstep, stopped)
         # the summary leaves before the ports and the bus close: a transport slow to shut down (Zenoh's
         # session on a loaded machine) or a supervisor that kills the process once its wait runs out then
         # cannot take the run's summary with it
@@ -159,6 +148,35 @@ def run_cli(args: argparse.Namespace) -> int:
             p.close()
         bus.shutdown()
     return 0
+
+
+def _serve(node: Any, args: argparse.Namespace, lockstep: bool,
+           realtime: Callable[[Callable[[], bool]], None]) -> bool:
+    """Start `node` (the Python node or the C node) and run it to its end: in lockstep on the plant's System
+    Time until --ticks or the idle timeout, in real time through `realtime(stop)`; SIGTERM and SIGINT stop
+    it. Whether a signal stopped it."""
+    stopping = [False]
+
+    def _stop(signum: int, frame: Any) -> None:
+        stopping[0] = True
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    node.start()
+    if lockstep:
+        node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
+    else:
+        realtime(lambda: stopping[0])
+    return stopping[0]
+
+
+def _check_lockstep_ticks(summary: dict[str, Any], args: argparse.Namespace, lockstep: bool,
+                          stopped: bool) -> None:
+    """A lockstep run that saw no System Time (and was not stopped) is the user's wiring: one line."""
+    if lockstep and not summary["ticks"] and not stopped:
+        raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
+                         f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
+                         "with the same --can")
 
 
 def run_c_node(args: argparse.Namespace, store: Any, cfg: core_io.Config) -> int:
@@ -190,25 +208,16 @@ def run_c_node(args: argparse.Namespace, store: Any, cfg: core_io.Config) -> int
                             unique=args.unique, settings_path=args.settings, lib=lib)
         except ValueError as exc:  # a bank whose configuration does not fit the C record
             raise UsageError(f"--firmware c: {exc}") from None
-        stopping = [False]
+        c_node = node
 
-        def _stop(signum: int, frame: Any) -> None:
-            stopping[0] = True
-
-        signal.signal(signal.SIGTERM, _stop)
-        signal.signal(signal.SIGINT, _stop)
-        node.start()
-        if lockstep:
-            node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
-        else:
+        def _realtime(stop: Callable[[], bool]) -> None:
             lim = args.ticks
-            node.run_realtime(args.duration, lambda: stopping[0] or (lim is not None and node.ticks >= lim),
-                              args.ts)
+            c_node.run_realtime(args.duration, lambda: stop() or (lim is not None and c_node.ticks >= lim),
+                                args.ts)
+
+        stopped = _serve(node, args, lockstep, _realtime)
         summary = node.summary()
-        if lockstep and not summary["ticks"] and not stopping[0]:
-            raise UsageError(f"no System Time (126992) from a lockstep plant on --can {args.can} within "
-                             f"{max(60.0, args.idle_timeout):g} s: start `ship-plant run --clock lockstep` "
-                             "with the same --can")
+        _check_lockstep_ticks(summary, args, lockstep, stopped)
         if args.json:
             print_json(summary)
         else:

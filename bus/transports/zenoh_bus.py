@@ -447,18 +447,7 @@ class ZenohBus(can.BusABC):
             raise can.CanOperationError("the zenoh bus is shut down")
         if not payload:
             return
-        if self._held is not None:
-            self._held.append(payload)
-        else:
-            try:
-                self._put(payload)
-            except zenoh.ZError as exc:
-                raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
-            group = self._group
-            if group is not None and len(group.members) > 1:
-                self._to_siblings(payload)
-            self.stats["tx"] += frames
-            self.stats["tx_samples"] += 1
+        self._send_payload(payload, frames)
         if self.receive_own_messages:
             own, _bad = unpack_frames(payload, self._channel)
             for m in own:
@@ -469,22 +458,26 @@ class ZenohBus(can.BusABC):
         if self._is_shutdown:
             raise can.CanOperationError("the zenoh bus is shut down")
         payload = pack_frame(msg)
-        if self._held is not None:
-            self._held.append(payload)
-        else:
-            try:
-                self._put(payload)
-            except zenoh.ZError as exc:
-                raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
-            group = self._group
-            if group is not None and len(group.members) > 1:
-                self._to_siblings(payload)
-            self.stats["tx"] += 1
-            self.stats["tx_samples"] += 1
+        self._send_payload(payload, 1)
         if self.receive_own_messages:
             own = unpack_frame(payload, self._channel)
             own.is_rx = False
             self._enqueue(own)
+
+    def _send_payload(self, payload: bytes, frames: int) -> None:
+        """`frames` packed frames as one sample (or into the frames held by `hold()`), counted."""
+        if self._held is not None:
+            self._held.append(payload)
+            return
+        try:
+            self._put(payload)
+        except zenoh.ZError as exc:
+            raise can.CanOperationError(f"zenoh put on {self._key} failed: {exc}") from exc
+        group = self._group
+        if group is not None and len(group.members) > 1:
+            self._to_siblings(payload)
+        self.stats["tx"] += frames
+        self.stats["tx_samples"] += 1
 
     def hold(self) -> None:
         """Hold the frames sent from now on until `flush()`, which sends them as one sample (a tick's burst:
