@@ -39,6 +39,7 @@ STAMP = ROOT / "bus" / "_native.json"  # the build's sources (sha-256): a source
 
 #: the bus modules of the frame path that are compiled (the hot ones of a stand tick, docs/stand.md)
 BUS_MODULES: tuple[str, ...] = (
+    "bus.can_message",
     "bus.n2k.ids",
     "bus.n2k.pgns",
     "bus.n2k.fastpacket",

@@ -23,6 +23,7 @@ from typing import Protocol
 
 import can
 
+from bus.can_message import extended_message
 from bus.n2k import ids, pgns, units
 from bus.n2k.claim import CLAIM_WAIT, CLAIMING, AddressClaimer, Name
 from bus.n2k.fastpacket import FastPacketSender, Reassembler
@@ -41,35 +42,12 @@ _NETWORK_PGNS = frozenset({PGN_ISO_ACK, PGN_ISO_REQUEST, PGN_ADDRESS_CLAIM})
 _MAX_FRAMES_PER_POLL = 4096
 
 
-_MESSAGE_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
-                  "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
-#: this python-can's `Message` has exactly the slots `tx_message` sets (else: its constructor)
-_LIGHT_MESSAGE = set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} == _MESSAGE_SLOTS
-_new_object = object.__new__
-
-
 def tx_message(aid: int, data: bytes, channel: str | None, timestamp: float) -> can.Message:
     """The `can.Message` of a frame a node sends: what ``can.Message(arbitration_id=aid, is_extended_id=True,
     data=data, channel=channel, timestamp=timestamp, is_rx=False)`` makes, every slot set directly (the
-    constructor's keyword handling is most of its cost, and a stand tick sends about ten frames;
-    `tests/bus/test_n2k_node.py` checks the two are equal slot for slot)."""
-    if not _LIGHT_MESSAGE:  # pragma: no cover - another python-can's Message: its constructor
-        return can.Message(arbitration_id=aid, is_extended_id=True, data=data, channel=channel,
-                           timestamp=timestamp, is_rx=False)
-    m: can.Message = _new_object(can.Message)
-    m.timestamp = timestamp
-    m.arbitration_id = aid
-    m.is_extended_id = True
-    m.is_remote_frame = False
-    m.is_error_frame = False
-    m.channel = channel
-    m.is_fd = False
-    m.is_rx = False
-    m.bitrate_switch = False
-    m.error_state_indicator = False
-    m.data = bytearray(data)
-    m.dlc = len(data)
-    return m
+    constructor's keyword handling is most of its cost, and a stand tick sends about ten frames:
+    `bus.can_message`; `tests/bus/test_claim_node.py` checks the two are equal slot for slot)."""
+    return extended_message(aid, data, channel, timestamp, False)
 
 
 class FrameListener(Protocol):

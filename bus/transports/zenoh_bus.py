@@ -49,6 +49,7 @@ import can
 import zenoh
 from can.typechecking import CanFilters
 
+from bus.can_message import extended_message
 from bus.transports.zenoh_config import (
     LocalMembers,
     SharedSession,
@@ -147,33 +148,11 @@ def unpack_frame(payload: bytes, channel: str | None = None, timestamp: float | 
     )
 
 
-_MESSAGE_SLOTS = {"arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
-                  "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp"}
-_LIGHT = set(getattr(can.Message, "__slots__", ())) - {"__weakref__"} == _MESSAGE_SLOTS
-_new_object = object.__new__
-
-
 def _rx_message(t: float, aid: int, data: bytes, channel: str | None) -> can.Message:
     """A received extended data frame: what ``can.Message(timestamp=t, arbitration_id=aid,
     is_extended_id=True, dlc=len(data), data=data, channel=channel, is_rx=True, check=False)`` makes, every
     slot set directly (the constructor's keyword handling is most of its cost; one per frame received)."""
-    if not _LIGHT:  # pragma: no cover - another python-can's Message: its constructor
-        return can.Message(timestamp=t, arbitration_id=aid, is_extended_id=True, dlc=len(data), data=data,
-                           channel=channel, is_rx=True, check=False)
-    m: can.Message = _new_object(can.Message)
-    m.timestamp = t
-    m.arbitration_id = aid
-    m.is_extended_id = True
-    m.is_remote_frame = False
-    m.is_error_frame = False
-    m.channel = channel
-    m.is_fd = False
-    m.is_rx = True
-    m.bitrate_switch = False
-    m.error_state_indicator = False
-    m.data = bytearray(data)
-    m.dlc = len(data)
-    return m
+    return extended_message(aid, data, channel, t, True)
 
 
 def unpack_frames(payload: bytes, channel: str | None = None, timestamp: float | None = None
