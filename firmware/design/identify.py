@@ -439,6 +439,22 @@ def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Se
     return np.array(full(res.x)), cov, r
 
 
+def _best_fit(w: Window, starts: Sequence[Sequence[float]], lo: Sequence[float], hi: Sequence[float]
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
+    """The second-order least squares (`_fit`) from each start; the one with the lowest residual RMS as
+    (params, covariance, residual, rms), None when every start failed."""
+    best = None
+    for x0 in starts:
+        try:
+            p, cov, res = _fit(w, 2, x0, lo, hi)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        if best is None or rms < best[3]:
+            best = (p, cov, res, rms)
+    return best
+
+
 def _ci(v: float, var: float) -> tuple[float, float]:
     h = 1.96 * math.sqrt(var) if var >= 0 and math.isfinite(var) else math.inf
     return (v - h, v + h)
@@ -566,18 +582,10 @@ def fit_second_iv(w: Window, first: Fit) -> Fit | None:
 def fit_second_oe(w: Window, first: Fit) -> Fit | None:
     """The second-order model by output error on the heading, started from the first-order fit."""
     K, T, off, psi0, r0 = first.params
-    best = None
-    for f1, f2, f3 in ((1.1, 0.08, 0.2), (1.3, 0.15, 0.45), (1.0, 0.03, 0.03)):
-        x0 = [K, T * f1, T * f2, T * f3, off, psi0, r0]
-        lo = [1e-4, 1.0, 0.1, 0.0, -0.6, -1e3, -0.5]
-        hi = [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5]
-        try:
-            p, cov, res = _fit(w, 2, x0, lo, hi)
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        rms = float(np.sqrt(np.mean(res ** 2)))
-        if best is None or rms < best[3]:
-            best = (p, cov, res, rms)
+    starts = [[K, T * f1, T * f2, T * f3, off, psi0, r0]
+              for f1, f2, f3 in ((1.1, 0.08, 0.2), (1.3, 0.15, 0.45), (1.0, 0.03, 0.03))]
+    best = _best_fit(w, starts, [1e-4, 1.0, 0.1, 0.0, -0.6, -1e3, -0.5],
+                     [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5])
     if best is None:
         return None
     p, cov, res, rms = best
@@ -623,18 +631,10 @@ def fit_second_nl(w: Window, second: Fit) -> Fit | None:
     K, T1, T2, T3, off, psi0, r0 = (float(x) for x in second.params[:4] + second.params[-3:])
     _, r = simulate(second.params, 2, w.rudder)
     rr = float(np.sqrt(np.mean(r ** 2)))
-    best = None
-    lo = [1e-4, 1.0, 0.05, 0.0, 0.0, -0.6, -1e3, -0.5]
-    hi = [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, 0.6, 1e3, 0.5]
-    for a0 in (0.0, min(ALPHA_MAX / 2, 0.1 / max(rr, 1e-6) ** 2)):
-        x0 = [K, T1, T2, T3, a0, off, psi0, r0]
-        try:
-            p, cov, res = _fit(w, 2, x0, lo, hi)
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        rms = float(np.sqrt(np.mean(res ** 2)))
-        if best is None or rms < best[3]:
-            best = (p, cov, res, rms)
+    a_start = min(ALPHA_MAX / 2, 0.1 / max(rr, 1e-6) ** 2)
+    starts = [[K, T1, T2, T3, a0, off, psi0, r0] for a0 in (0.0, a_start)]
+    best = _best_fit(w, starts, [1e-4, 1.0, 0.05, 0.0, 0.0, -0.6, -1e3, -0.5],
+                     [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, 0.6, 1e3, 0.5])
     if best is None:
         return None
     p, cov, res, rms = best
