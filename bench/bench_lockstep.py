@@ -6,6 +6,7 @@ the NMEA 2000 bus load of the default wiring at real time.
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
     .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
     .venv/bin/python bench/bench_lockstep.py --only firmware [--pairs 3]   # the Python node vs the C node
+    .venv/bin/python bench/bench_lockstep.py --only firmware --baseline main   # main's tree, this one
     .venv/bin/python bench/bench_lockstep.py --only paths --baseline main   # a revision's tree vs this one
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
@@ -26,7 +27,9 @@ the NMEA 2000 bus load of the default wiring at real time.
    the same child.
 5. `--only firmware` (issue 17): item 2 (all-NMEA 2000) with the autopilot process as the Python node and
    as the C node (`autopilot run --firmware c`: firmware/c/app on the host board through ctypes), with the
-   transport alone, in rounds of the three; each share against the transport of its round.
+   transport alone, in rounds of the three; each share against the transport of its round. With
+   `--baseline REV`: REV's tree and this checkout in alternating rounds (each round a child process of its
+   tree measuring the transport alone and the nodes), the transport's ticks/s of every round printed.
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -255,20 +258,21 @@ def paths(ticks: int, pairs: int, as_json: bool, baseline: str | None = None) ->
     return 0
 
 
-def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None) -> int:
+def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None,
+              nodes: tuple[str, ...] = ("python", "c")) -> int:
     """The autopilot process as the Python node and as the C node (`autopilot run --firmware c`), all-NMEA
     2000 wiring, beside the transport alone: `pairs` rounds of (transport, Python, C), each share taken
     against the transport of its own round."""
-    rows: dict[str, list[dict[str, float]]] = {"transport": [], "python": [], "c": []}
+    rows: dict[str, list[dict[str, float]]] = {"transport": [], **{fw: [] for fw in nodes}}
     for k in range(max(1, pairs)):
         rows["transport"].append(transport_baseline(ticks))
-        for fw in ("python", "c"):
+        for fw in nodes:
             prof = f"{profile}.{fw}.{k}" if profile else None
             rows[fw].append(zenoh_two_process(ticks, "n2k", True, fw, prof))
     base = [r["ticks_per_s"] for r in rows["transport"]]
     summary: dict[str, dict[str, float]] = {
         "transport": {"ticks_per_s": statistics.median(base), "min": min(base), "max": max(base)}}
-    for fw in ("python", "c"):
+    for fw in nodes:
         t = [r["ticks_per_s"] for r in rows[fw]]
         summary[fw] = {
             "ticks_per_s": statistics.median(t), "min": min(t), "max": max(t),
@@ -286,12 +290,83 @@ def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None)
           f"alone, the Python node, the C node in each round); load average {os.getloadavg()[0]:.1f}")
     print(f"  the transport alone: {tr['ticks_per_s']:6.0f} ticks/s median ({tr['min']:.0f}-{tr['max']:.0f})")
     for fw, label in (("python", "autopilot = Python node"), ("c", "autopilot = C node (--firmware c)")):
+        if fw not in summary:
+            continue
         r = summary[fw]
         print(f"  {label:34s}: {r['ticks_per_s']:6.0f} ticks/s median ({r['min']:.0f}-{r['max']:.0f}) = "
               f"{100 * r['of_transport']:.0f} % of the transport alone; tick median "
               f"{r['tick_us_median']:.0f} us; "
               f"CPU per tick: plant {r['cpu_us_per_tick_plant']:.0f} us, autopilot "
               f"{r['cpu_us_per_tick_autopilot']:.0f} us; missed {r['missed_ticks']:.0f}")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
+def firmwares_beside(baseline: str, ticks: int, pairs: int, as_json: bool,
+                     nodes: tuple[str, ...] = ("python", "c")) -> int:
+    """`--only firmware` on a baseline revision's tree (its compiled frame path built: `side_by_side`) and
+    on this checkout, alternating round by round, each round a child process of its tree that measures the
+    transport alone and then the nodes (both of its processes that tree's code); every share is taken
+    against the transport of its own round, and the transport's ticks/s of each round are printed."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import side_by_side
+
+    tree = side_by_side.checkout(baseline)
+    ways: list[tuple[str, Path | None]] = [(baseline, tree), ("this", None)]
+    rounds: list[dict[str, Any]] = []
+    for k in range(max(1, pairs)):
+        for name, way in ways:
+            root = way if way is not None else Path(__file__).resolve().parents[1]
+            env = {**os.environ, **NEW_PATH}
+            if way is not None:
+                env["PYTHONPATH"] = str(way)
+            args = [sys.executable, str(root / "bench" / "bench_lockstep.py"), "--only", "firmware",
+                    "--pairs", "1", "--zenoh-ticks", str(ticks), "--json"]
+            if way is None:
+                args += ["--nodes", ",".join(nodes)]
+            out = subprocess.run(args, cwd=str(root), env=env, capture_output=True, text=True, check=True,
+                                 timeout=1800)
+            got = json.loads(out.stdout.strip().splitlines()[-1])["firmware"]
+            row: dict[str, Any] = {"round": k + 1, "way": name, "load": os.getloadavg()[0],
+                                   "transport": got["transport"]["ticks_per_s"]}
+            for fw in nodes:
+                r = got[fw]
+                row[fw] = {key: r[key] for key in ("ticks_per_s", "of_transport", "cpu_us_per_tick_plant",
+                                                   "cpu_us_per_tick_autopilot", "tick_us_median",
+                                                   "missed_ticks")}
+            rounds.append(row)
+            if not as_json:
+                parts = "; ".join(
+                    f"{fw} node {row[fw]['ticks_per_s']:.0f} ticks/s = {100 * row[fw]['of_transport']:.0f} % "
+                    f"(CPU per tick plant {row[fw]['cpu_us_per_tick_plant']:.0f} us, autopilot "
+                    f"{row[fw]['cpu_us_per_tick_autopilot']:.0f} us)" for fw in nodes)
+                print(f"round {k + 1} {name:>8s} (load {row['load']:.1f}): the transport alone "
+                      f"{row['transport']:.0f} ticks/s; {parts}", flush=True)
+    summary: dict[str, dict[str, Any]] = {}
+    for name, _ in ways:
+        rs = [r for r in rounds if r["way"] == name]
+        summary[name] = {"transport": statistics.median(r["transport"] for r in rs)}
+        for fw in nodes:
+            summary[name][fw] = {key: statistics.median(r[fw][key] for r in rs)
+                                 for key in ("ticks_per_s", "of_transport", "cpu_us_per_tick_plant",
+                                             "cpu_us_per_tick_autopilot")}
+            summary[name][fw]["of_transport_min"] = min(r[fw]["of_transport"] for r in rs)
+            summary[name][fw]["of_transport_max"] = max(r[fw]["of_transport"] for r in rs)
+    if as_json:
+        print(json.dumps({"firmware_beside": summary, "rounds": rounds, "baseline": baseline,
+                          "ticks": ticks}))
+        return 0
+    print(f"medians of {max(1, pairs)} alternating rounds of {ticks} ticks, {baseline} against this "
+          "checkout:")
+    for name, _ in ways:
+        r = summary[name]
+        parts = "; ".join(
+            f"{fw} node {r[fw]['ticks_per_s']:.0f} ticks/s = {100 * r[fw]['of_transport']:.0f} % "
+            f"({100 * r[fw]['of_transport_min']:.0f}-{100 * r[fw]['of_transport_max']:.0f} %), CPU per tick "
+            f"plant {r[fw]['cpu_us_per_tick_plant']:.0f} us, "
+            f"autopilot {r[fw]['cpu_us_per_tick_autopilot']:.0f} us"
+            for fw in nodes)
+        print(f"  {name:>8s}: the transport alone {r['transport']:.0f} ticks/s; {parts}")
     print("(issue 17 goal: >= 70 % of the transport alone)")
     return 0
 
@@ -308,14 +383,22 @@ def main() -> int:
     ap.add_argument("--profile", metavar="PREFIX", help=argparse.SUPPRESS)  # cProfile of the plant side
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--baseline", metavar="REV",
-                    help="with --only paths: the old path is this revision's tree")
+                    help="with --only paths: the old path is this revision's tree; with --only firmware: "
+                         "this revision's tree and this checkout in alternating rounds")
+    ap.add_argument("--nodes", default="python,c",
+                    help="with --only firmware: the autopilot processes to run (python,c; default both)")
     ap.add_argument("--batched-only", action="store_true", help=argparse.SUPPRESS)  # a child of --only paths
     a = ap.parse_args()
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
     if a.only == "paths":
         return paths(a.zenoh_ticks, a.pairs, a.json, a.baseline)
     if a.only == "firmware":
-        return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile)
+        nodes = tuple(n for n in a.nodes.split(",") if n)
+        if not nodes or any(n not in ("python", "c") for n in nodes):
+            ap.error("--nodes: python, c or python,c")
+        if a.baseline is not None:
+            return firmwares_beside(a.baseline, a.zenoh_ticks, a.pairs, a.json, nodes)
+        return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile, nodes)
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):

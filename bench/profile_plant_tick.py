@@ -126,7 +126,7 @@ def _free_port(kind: int = socket.SOCK_STREAM) -> int:
         return int(so.getsockname()[1])
 
 
-def zenoh(ticks: int, wiring: str, prof: int, sea: int) -> None:
+def zenoh(ticks: int, wiring: str, prof: int, sea: int, firmware: str = "python") -> None:
     """The plant node of `ship-plant run` over Zenoh beside an autopilot process (bench_lockstep's pair)."""
     from bus.transports.can_spec import open_can
     from bus.transports.nmea_ports import open_line_port
@@ -138,7 +138,8 @@ def zenoh(ticks: int, wiring: str, prof: int, sea: int) -> None:
     bus = open_can(can_spec, batch=True)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
-        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec, "--nmea", nmea_spec,
+        [sys.executable, "-m", "firmware.cli", "run", "--can", can_spec,
+         "--nmea", nmea_spec if firmware == "python" else "none", "--firmware", firmware,
          "--heading-from", wiring, "--speed-from", wiring, "--clock", "lockstep", "--bank", "linearized",
          "--idle-timeout", "3", "--json"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = PlantNode(Plant(PlantConfig(model="container", sea=sea, current_drift=0.5 if sea else 0.0)), bus,
@@ -159,7 +160,8 @@ def zenoh(ticks: int, wiring: str, prof: int, sea: int) -> None:
                 raise RuntimeError("the autopilot process did not claim an address")
         for _ in range(200):
             node.lockstep_tick()
-        _measure(f"lockstep over Zenoh, {wiring} wiring, sea state {sea}",
+        _measure(f"lockstep over Zenoh, {wiring} wiring, sea state {sea}, the autopilot process the "
+                 f"{'C' if firmware == 'c' else 'Python'} node",
                  lambda st: staged_lockstep_tick(node, st), node.lockstep_tick, ticks, prof)
         print(f"  missed ticks {node.counters['missed_ticks']}")
     finally:
@@ -259,6 +261,8 @@ def main() -> int:
     ap.add_argument("--ticks", type=int, default=3000)
     ap.add_argument("--wiring", choices=("n2k", "n0183"), default="n2k")
     ap.add_argument("--sea", type=int, default=4, help="sea state of the Zenoh pair's plant (default 4)")
+    ap.add_argument("--firmware", choices=("python", "c"), default="python",
+                    help="the autopilot process: the Python node or the C node (--firmware c)")
     ap.add_argument("--cprofile", type=int, default=0, metavar="N", help="also cProfile: the N top functions")
     a = ap.parse_args()
     if a.ticks < 10:
@@ -266,7 +270,9 @@ def main() -> int:
     print(f"load average {' / '.join(f'{x:.1f}' for x in os.getloadavg())}, "
           f"STAND_PURE_PYTHON={os.environ.get('STAND_PURE_PYTHON', '')!r}")
     if a.only in (None, "zenoh"):
-        zenoh(a.ticks, a.wiring, a.cprofile, a.sea)
+        if a.firmware == "c" and a.wiring != "n2k":
+            ap.error("--firmware c takes --wiring n2k (the C node reads no NMEA 0183 port here)")
+        zenoh(a.ticks, a.wiring, a.cprofile, a.sea, a.firmware)
     if a.only in (None, "embedded"):
         embedded(a.ticks, a.cprofile)
     return 0

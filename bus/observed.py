@@ -12,6 +12,9 @@ the stand and the plant use it for:
   ticks it off when it comes back;
 * the plant's dispatcher: one handle per NMEA 2000 device on one shared bus (`shared=True`).
 
+A frame nobody observes may leave without a `can.Message` (`send_frame`: its identifier and data, when the
+inner bus has a `send_frame`, as `ZenohBus` does): the nodes' frames over Zenoh, with no tap on the handle.
+
 Sends are not filtered or changed; receive filters set on this handle are not applied (the inner bus has
 its own). `shutdown()` shuts the inner bus down only when `owns_inner` (a handle that wraps a bus shared
 with others leaves it open).
@@ -42,6 +45,9 @@ class ObservedBus(can.BusABC):
         #: with `shared`: the frames a dispatcher has read off the inner bus for this handle
         self.inbox: deque[can.Message] = deque()
         self.owns_inner = owns_inner
+        sf = getattr(inner, "send_frame", None)
+        #: the inner bus's `send_frame` (an extended data frame by its parts, no `can.Message`), if it has one
+        self._inner_send_frame: Callable[[int, bytes], bool] | None = sf if callable(sf) else None
         inner_info = getattr(inner, "channel_info", "?")
         super().__init__(channel=inner_info)
         self.channel_info = f"{name}({inner_info})" if name else inner_info
@@ -50,6 +56,15 @@ class ObservedBus(can.BusABC):
         self.inner.send(msg, timeout)
         for observe in self.on_send:
             observe(msg)
+
+    def send_frame(self, arbitration_id: int, data: bytes) -> bool:
+        """An extended data frame sent by its parts, without a `can.Message`, when no `on_send` observer
+        would see it and the inner bus takes frames so (`ZenohBus.send_frame`); False (nothing sent): send a
+        Message with `send`."""
+        sf = self._inner_send_frame
+        if sf is None or self.on_send:
+            return False
+        return sf(arbitration_id, data)
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         if self.shared:

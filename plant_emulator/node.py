@@ -34,6 +34,7 @@ order); step the plant to t_{k+1}.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from collections.abc import Callable
 from typing import Any
@@ -41,6 +42,7 @@ from typing import Any
 import can
 
 from bus import nmea0183
+from bus.can_message import extended_message
 from bus.n2k import ids, systime
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
@@ -118,6 +120,13 @@ _ORDER_NA = na_value(_ORDER)  # "no order"
 _ORDER_MAX = max_valid(_ORDER)
 _ORDER_RES = _ORDER.resolution
 _DIRECTION_NA = na_value(_RUDDER.field("directionOrder"))
+# a received Zenoh sample (`bus.transports.zenoh_bus`: frames back to back, each a big-endian can_id (bit 31
+# extended, 30 remote, 29 error), a length and a flags byte, then the data): what `dispatch` reads itself
+_SAMPLE_HEADER = struct.Struct(">IBB")
+_unpack_sample_header = _SAMPLE_HEADER.unpack_from
+_SAMPLE_KIND_MASK = 0xE0000000  # the EFF, RTR and ERR bits of can_id
+_SAMPLE_EFF = 0x80000000
+_SAMPLE_ID_MASK = 0x1FFFFFFF
 
 
 class PlantNode:
@@ -188,6 +197,12 @@ class PlantNode:
         self.counters = {"ticks": 0, "missed_ticks": 0, "orders": 0, "no_orders": 0, "orders_ignored": 0,
                          "orders_invalid": 0, "frames_in": 0, "sentences_out": 0, "sentences_in": 0}
         self._ap_addr: int | None = None
+        rs = getattr(can_bus, "recv_sample", None)
+        # a bus that hands over whole samples (`ZenohBus.recv_sample`) and filters nothing: `dispatch` takes
+        # them apart itself and makes a `can.Message` only of the frames a device reads
+        self._recv_sample: Callable[[float], tuple[float, bytes] | None] | None = (
+            rs if callable(rs) and getattr(can_bus, "filters", None) is None else None)
+        self._rx_channel: str | None = getattr(can_bus, "rx_channel", None) if self._recv_sample else None
         hold = getattr(can_bus, "hold", None)
         self._hold: Callable[[], None] | None = hold if callable(hold) else None
         self._flush: Callable[[], None] = getattr(can_bus, "flush", lambda: None)
@@ -369,19 +384,16 @@ class PlantNode:
     # ---- receiving ----------------------------------------------------------------------------------------
     def dispatch(self, timeout: float = 0.0) -> None:
         """Read the shared handle; hand each frame to the nodes that need it."""
-        bus = self.bus
-        gear_in = self.handles["gear"].inbox
-        msg = bus.recv(timeout)
-        n = 0
-        while msg is not None:
-            n += 1
-            pgn = ids.pgn_of(msg.arbitration_id)
-            if pgn == PGN_RUDDER:
-                gear_in.append(msg)
-            elif ids.is_pdu1(pgn):  # requests, claims, acknowledgements, addressed messages
-                for h in self.handles.values():
-                    h.inbox.append(msg)
-            msg = bus.recv(0.0)
+        if self._recv_sample is not None:
+            n = self._dispatch_samples(self._recv_sample, timeout)
+        else:
+            bus = self.bus
+            msg = bus.recv(timeout)
+            n = 0
+            while msg is not None:
+                n += 1
+                self._route(msg)
+                msg = bus.recv(0.0)
         self.counters["frames_in"] += n
         if n:
             for kind, h in self.handles.items():
@@ -391,6 +403,65 @@ class PlantNode:
                         for m in msgs:
                             if m.pgn == PGN_RUDDER:
                                 self._on_rudder(m)
+
+    def _route(self, msg: can.Message) -> None:
+        """A frame read off the bus to the devices' inboxes: 127245 to the gear, PDU1 frames to every device
+        (requests, claims, acknowledgements, addressed messages), the rest to none."""
+        pgn = ids.pgn_of(msg.arbitration_id)
+        if pgn == PGN_RUDDER:
+            self.handles["gear"].inbox.append(msg)
+        elif ids.is_pdu1(pgn):
+            for h in self.handles.values():
+                h.inbox.append(msg)
+
+    def _dispatch_samples(self, recv_sample: Callable[[float], tuple[float, bytes] | None],
+                          timeout: float) -> int:
+        """`dispatch`'s reading on a bus of whole samples (Zenoh): every sample waiting (up to `timeout` s
+        for the first) taken apart here; a `can.Message` (the one `recv` would have given: arrival time,
+        channel) only of the frames `_route` hands to a device. A frame that is not a plain extended data
+        frame (remote, error, FD, 11-bit, malformed) and the rest of its sample go through the bus's own
+        parser (`bus.transports.zenoh_bus.unpack_frames`), as `recv` would. The frames read."""
+        gear_in = self.handles["gear"].inbox
+        channel = self._rx_channel
+        n = 0
+        got = recv_sample(timeout)
+        while got is not None:
+            t, payload = got
+            size = len(payload)
+            off = 0
+            while off < size:
+                if size - off >= 6:
+                    can_id, length, flags = _unpack_sample_header(payload, off)
+                    end = off + 6 + length
+                    if (not flags and can_id & _SAMPLE_KIND_MASK == _SAMPLE_EFF and length <= 8
+                            and end <= size):
+                        n += 1
+                        aid = can_id & _SAMPLE_ID_MASK
+                        pgn = ids.pgn_of(aid)
+                        if pgn == PGN_RUDDER:
+                            gear_in.append(extended_message(aid, payload[off + 6:end], channel, t, True))
+                        elif ids.is_pdu1(pgn):
+                            msg = extended_message(aid, payload[off + 6:end], channel, t, True)
+                            for h in self.handles.values():
+                                h.inbox.append(msg)
+                        off = end
+                        continue
+                n += self._route_rest(payload[off:], channel, t)
+                break
+            got = recv_sample(0.0)
+        return n
+
+    def _route_rest(self, payload: bytes, channel: str | None, t: float) -> int:
+        """The part of a sample `_dispatch_samples` does not read itself, through the bus's own parser."""
+        from bus.transports.zenoh_bus import unpack_frames
+
+        msgs, bad = unpack_frames(payload, channel, t)
+        stats = getattr(self.bus, "stats", None)
+        if bad and isinstance(stats, dict):
+            stats["rx_malformed"] = stats.get("rx_malformed", 0) + 1
+        for msg in msgs:
+            self._route(msg)
+        return len(msgs)
 
     def _on_rudder(self, m: Any) -> None:
         raw = m.raw

@@ -122,6 +122,10 @@ class N2kNode:
         channel: str | None = None,
     ) -> None:
         self.bus = can_bus
+        sf = getattr(can_bus, "send_frame", None)
+        #: the bus's `send_frame(aid, data) -> bool` (`bus.observed.ObservedBus`, `ZenohBus`): a frame sent
+        #: without a `can.Message` when no listener of this node looks at it
+        self._send_frame_raw: Callable[[int, bytes], bool] | None = sf if callable(sf) else None
         self.name = name
         self.product_info = product_info if product_info is not None else ProductInfo()
         self.clock = clock
@@ -211,6 +215,19 @@ class N2kNode:
         aid = self._ids.get(key)
         if aid is None:
             aid = self._ids[key] = ids.compose(prio, pgn, src, dst)  # checked once, then cached
+        sf = self._send_frame_raw
+        if sf is not None and not self.listeners:
+            # nobody here looks at the frame: its identifier and data straight to the bus (Zenoh: packed into
+            # the sample), no `can.Message` (False: the bus has an observer or cannot; the Message path)
+            try:
+                sent = sf(aid, data)
+            except can.CanError as exc:
+                self._counters["tx_errors"] += 1
+                log.warning("CAN send failed for PGN %d: %s", pgn, exc)
+                return False
+            if sent:
+                self._counters["tx_frames"] += 1
+                return True
         msg = tx_message(aid, data, self.channel, self.clock())
         try:
             self.bus.send(msg)

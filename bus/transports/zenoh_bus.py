@@ -392,6 +392,39 @@ class ZenohBus(can.BusABC):
             return pack_frame(payload)
         return bytes(payload)
 
+    def recv_sample(self, timeout: float | None = 0.0) -> tuple[float, bytes] | None:
+        """The next received sample as (arrival time, its frames back to back in the module docstring's
+        layout), for a reader that takes frames apart itself and makes a `can.Message` only of the frames it
+        keeps (the plant node's lockstep dispatch: `PlantNode.dispatch`). `recv_packed` with the arrival
+        time a `recv` would have stamped on each frame; the same rules (no software filters, no validation,
+        `stats["rx_packed"]`)."""
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
+        pending = self._pending
+        if pending:
+            t0 = pending[0].timestamp
+            out = b"".join(pack_frame(m) for m in pending)
+            pending.clear()
+            return t0, out
+        try:
+            if timeout is None:
+                t, payload = self._rx.get()
+            elif timeout <= 0:
+                t, payload = self._rx.get_nowait()
+            else:
+                t, payload = self._rx.get(True, timeout)
+        except queue.Empty:
+            return None
+        self.stats["rx_packed"] += 1
+        if isinstance(payload, can.Message):
+            return t, pack_frame(payload)
+        return t, bytes(payload)
+
+    @property
+    def rx_channel(self) -> str:
+        """The channel name received frames carry (`can.Message.channel`)."""
+        return self._channel
+
     def recv(self, timeout: float | None = None) -> can.Message | None:
         """python-can's `BusABC.recv` without its generic loop when no filter is set (the nodes' case): the
         rest of a burst straight from `_pending`, else `_recv_internal` until a frame or the timeout. The
@@ -432,6 +465,20 @@ class ZenohBus(can.BusABC):
             for m in own:
                 m.is_rx = False
                 self._enqueue(m)
+
+    def send_frame(self, arbitration_id: int, data: bytes) -> bool:
+        """Send an extended data frame (29-bit `arbitration_id`, at most 8 `data` bytes) given as its parts,
+        without a `can.Message`: the same sample bytes as `send` of that frame, held by `hold()` like it.
+        False (nothing sent) when this bus also receives its own frames (they come back as Messages): the
+        caller sends a `can.Message` instead. The nodes' frames take this path when nothing observes them
+        (`bus.observed.ObservedBus.send_frame`, `bus.n2k.node.N2kNode`)."""
+        if self._is_shutdown:
+            raise can.CanOperationError("the zenoh bus is shut down")
+        if self.receive_own_messages:
+            return False
+        self._send_payload(_pack_header((arbitration_id & CAN_EFF_MASK) | CAN_EFF_FLAG, len(data), 0) + data,
+                           1)
+        return True
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if self._is_shutdown:

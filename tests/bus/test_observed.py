@@ -92,3 +92,58 @@ def test_no_bus_or_node_method_is_swapped_on_a_live_object() -> None:
     bad = [b for part in ("bus", "firmware", "plant_emulator", "stand")
            for p in sorted((ROOT / part).rglob("*.py")) for b in swapped_methods(p)]
     assert bad == []
+
+
+class _FrameBus(can.BusABC):
+    """A bus with `send_frame`: what a node sends by its parts and what it sends as Messages."""
+
+    def __init__(self) -> None:
+        super().__init__(channel="frames")
+        self.parts: list[tuple[int, bytes]] = []
+        self.messages: list[can.Message] = []
+
+    def send_frame(self, arbitration_id: int, data: bytes) -> bool:
+        self.parts.append((arbitration_id, data))
+        return True
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.messages.append(msg)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return None, False
+
+
+def test_a_frame_nobody_observes_goes_by_its_parts_an_observed_one_as_a_message() -> None:
+    """`ObservedBus.send_frame` and `N2kNode`: with no `on_send` observer and no node listener the frame
+    leaves as (identifier, data) through the inner bus's `send_frame`; with either, as a `can.Message`
+    (the observers see it); the same identifier and bytes both ways."""
+    t = [0.0]
+    inner = _FrameBus()
+    handle = ObservedBus(inner)
+    node = N2kNode(handle, make_name("panel", 0x0C0010), 30, clock=lambda: t[0], heartbeat_interval=None)
+    node.start()
+    t[0] = 1.0
+    node.poll(0.0)
+    assert node.claimed and inner.parts and not inner.messages  # the claim went by its parts
+    claim = inner.parts[-1]
+    inner.parts.clear()
+    assert node.send_payload(127245, b"\x00\x01\x02\x03\x04\x05\x06\x07")
+    assert len(inner.parts) == 1 and not inner.messages
+    parts = inner.parts.pop()
+    seen: list[can.Message] = []
+    handle.on_send.append(seen.append)
+    assert node.send_payload(127245, b"\x00\x01\x02\x03\x04\x05\x06\x07")
+    assert not inner.parts and len(inner.messages) == 1 and seen == inner.messages
+    m = inner.messages.pop()
+    assert (m.arbitration_id, bytes(m.data), m.is_extended_id) == (*parts, True)
+    handle.on_send.clear()
+    heard: list[can.Message] = []
+    node.listeners.append(type("L", (), {"on_message_received": lambda self, msg: heard.append(msg)})())
+    assert node.send_payload(127245, b"\x00\x01\x02\x03\x04\x05\x06\x07")
+    assert not inner.parts and len(heard) == 1 and heard == inner.messages
+    assert node.counters["tx_frames"] == 4 and claim[0] >> 8 & 0x3FFFF == 0xEEFF
+    plain = ObservedBus(can.Bus(interface="virtual", channel="no-parts"), owns_inner=True)
+    assert plain.send_frame(1, b"") is False
+    plain.shutdown()
+    handle.shutdown()
+    inner.shutdown()

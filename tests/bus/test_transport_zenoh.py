@@ -606,3 +606,46 @@ def test_received_frames_are_the_messages_pythoncan_builds_and_recv_keeps_its_co
     a.flush()
     assert b.recv(TIMEOUT).arbitration_id == 0x09F10101 and b.recv(0.1) is None
     caplog.set_level(logging.WARNING)
+
+
+def test_send_frame_sends_the_bytes_of_send_and_recv_sample_gives_a_sample_with_its_arrival(pair):
+    """`send_frame(aid, data)` (no `can.Message`) puts the same sample bytes as `send` of that frame, held
+    by `hold()` alike; `recv_sample` gives a sample's bytes with the arrival time `recv` stamps."""
+    a, b = pair
+    frames = [(0x09F11210, bytes(range(8))), (0x1DEFFF0A, b""), (0x0DF11A14, b"\x05\x06")]
+    a.hold()
+    for aid, data in frames:
+        a.send(can.Message(arbitration_id=aid, data=data))
+    by_message = b"".join(a._held)
+    a._held = []
+    for aid, data in frames:
+        assert a.send_frame(aid, data) is True
+    assert b"".join(a._held) == by_message
+    a.flush()
+    assert a.stats["tx"] == 3 and a.stats["tx_samples"] == 1
+    got = b.recv_sample(TIMEOUT)
+    assert got is not None and got[1] == by_message and abs(got[0] - time.time()) < 60
+    assert b.stats["rx_packed"] == 1 and b.recv_sample(0.05) is None
+    a.send_frame(*frames[0])  # not held: a sample by itself
+    m = b.recv(TIMEOUT)
+    assert (m.arbitration_id, bytes(m.data), m.is_extended_id) == (frames[0][0], frames[0][1], True)
+    # the rest of a sample `recv` took apart comes back packed, stamped with its arrival
+    a.hold()
+    for aid, data in frames:
+        a.send_frame(aid, data)
+    a.flush()
+    first = b.recv(TIMEOUT)
+    t, rest = b.recv_sample(TIMEOUT)
+    assert first.arbitration_id == frames[0][0] and t == first.timestamp
+    assert rest == by_message[len(pack_frame(first)):]
+    assert b.rx_channel == "t"
+    own = ZenohBus("t", listen=endpoint(), receive_own_messages=True)
+    try:
+        assert own.send_frame(*frames[0]) is False  # its own frames come back as Messages: send() them
+    finally:
+        own.shutdown()
+    own.shutdown()
+    with pytest.raises(can.CanOperationError):
+        own.send_frame(*frames[0])
+    with pytest.raises(can.CanOperationError):
+        own.recv_sample(0.0)
