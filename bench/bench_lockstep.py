@@ -7,6 +7,7 @@ the NMEA 2000 bus load of the default wiring at real time.
     .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
     .venv/bin/python bench/bench_lockstep.py --only firmware [--pairs 3]   # the Python node vs the C node
     .venv/bin/python bench/bench_lockstep.py --only firmware --baseline main   # main's tree, this one
+    .venv/bin/python bench/bench_lockstep.py --only interleaved --baseline main --pairs 10
     .venv/bin/python bench/bench_lockstep.py --only paths --baseline main   # a revision's tree vs this one
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
@@ -30,6 +31,10 @@ the NMEA 2000 bus load of the default wiring at real time.
    transport alone, in rounds of the three; each share against the transport of its round. With
    `--baseline REV`: REV's tree and this checkout in alternating rounds (each round a child process of its
    tree measuring the transport alone and the nodes), the transport's ticks/s of every round printed.
+6. `--only interleaved` (issue 17): the transport alone and the node pairs (`--nodes`, of `--baseline REV`'s
+   tree and of this checkout) in alternating blocks of `--block` ticks, `--pairs` rounds, all alive at
+   once: the same load for each (one after the other, runs of a few seconds compare different machines
+   here); each share against the transport alone over the same rounds.
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -94,7 +99,11 @@ def transport_baseline(ticks: int) -> dict[str, float]:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import bench_zenoh
 
-    r = bench_zenoh.measure_bus(500, ticks, express=False)
+    try:
+        r = bench_zenoh.measure_bus(500, ticks, express=False)
+    except bench_zenoh.ChildExited as exc:  # seen twice on this loaded machine: measure once more
+        print(f"note: the transport alone measured again ({exc})", file=sys.stderr)
+        r = bench_zenoh.measure_bus(500, ticks, express=False)
     return {"ticks_per_s": r["lockstep"]["ticks_per_second"], "rtt_us_median": r["rtt"]["median_us"],
             "rtt_us_p99": r["rtt"]["p99_us"]}
 
@@ -324,8 +333,15 @@ def firmwares_beside(baseline: str, ticks: int, pairs: int, as_json: bool,
                     "--pairs", "1", "--zenoh-ticks", str(ticks), "--json"]
             if way is None:
                 args += ["--nodes", ",".join(nodes)]
-            out = subprocess.run(args, cwd=str(root), env=env, capture_output=True, text=True, check=True,
-                                 timeout=1800)
+            for attempt in (1, 2):  # a round of the baseline's bench can hang on an echo child that died
+                try:
+                    out = subprocess.run(args, cwd=str(root), env=env, capture_output=True, text=True,
+                                         check=True, timeout=120 + ticks * 0.2)
+                    break
+                except subprocess.TimeoutExpired:
+                    print(f"note: round {k + 1} of {name} timed out (attempt {attempt})", file=sys.stderr)
+                    if attempt == 2:
+                        raise
             got = json.loads(out.stdout.strip().splitlines()[-1])["firmware"]
             row: dict[str, Any] = {"round": k + 1, "way": name, "load": os.getloadavg()[0],
                                    "transport": got["transport"]["ticks_per_s"]}
@@ -371,13 +387,139 @@ def firmwares_beside(baseline: str, ticks: int, pairs: int, as_json: bool,
     return 0
 
 
+def interleaved(baseline: str | None, block: int, rounds: int, as_json: bool,
+                nodes: tuple[str, ...] = ("c",)) -> int:
+    """The transport alone and the node pairs in alternating blocks of `block` ticks, `rounds` times, all
+    of them alive at once (this machine's load moves by a factor of two within seconds: runs one after the
+    other compare different machines). The transport alone is `bench_zenoh`'s lockstep exchange (one frame
+    each way, python-can over ZenohBus, a child process echoing), here, in this process; each node pair is a
+    child `bench/lockstep_blocks.py` (the plant node) with its `autopilot run`, importing the code under test
+    from its tree: `baseline`'s (`side_by_side`, its compiled frame path built) and this checkout's."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_zenoh
+    import can
+
+    from bus.transports.zenoh_bus import ZenohBus
+
+    here = Path(__file__).resolve().parents[1]
+    trees: list[tuple[str, Path]] = []
+    if baseline is not None:
+        import side_by_side
+
+        trees.append((baseline, side_by_side.checkout(baseline)))
+    trees.append(("this", here))
+    kids: dict[str, subprocess.Popen[str]] = {}
+    wall: dict[str, float] = {"transport": 0.0}
+    cpu_p: dict[str, float] = {}
+    cpu_a: dict[str, float] = {}
+    missed: dict[str, int] = {}
+    per_round: list[dict[str, float]] = []
+    tbus: ZenohBus | None = None
+    echo: subprocess.Popen[str] | None = None
+    try:
+        for name, tree in trees:
+            for fw in nodes:
+                key = f"{name}/{fw}"
+                kid = subprocess.Popen(
+                    [sys.executable, str(here / "bench" / "lockstep_blocks.py"), "--firmware", fw],
+                    cwd=str(tree), env={**os.environ, **NEW_PATH, "PYTHONPATH": str(tree)}, text=True,
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+                assert kid.stdout is not None
+                line = kid.stdout.readline().strip()
+                if line != "ready":
+                    raise RuntimeError(f"{key}: the plant node's child did not start ({line!r})")
+                kids[key] = kid
+                wall[key], cpu_p[key], cpu_a[key], missed[key] = 0.0, 0.0, 0.0, 0
+        # the echo child after the node pairs have booted (it stops after 10 s without a frame)
+        ep = f"tcp/127.0.0.1:{bench_zenoh.free_port()}"
+        tbus = ZenohBus(bench_zenoh.CHANNEL, listen=ep)
+        echo = bench_zenoh.spawn("--role", "bus", "--endpoint", ep)
+        if not tbus.wait_for_receivers(10.0):
+            raise RuntimeError("the transport's echo child never subscribed")
+        k = 0
+        for r in range(max(1, rounds)):
+            row: dict[str, float] = {"round": r + 1, "load": os.getloadavg()[0]}
+            t0 = time.perf_counter()
+            for _ in range(block):
+                tick = k.to_bytes(4, "little")
+                k += 1
+                tbus.send(can.Message(arbitration_id=bench_zenoh.SYSTIME_ID, data=tick + b"\xff\xff\xff\x00"))
+                m = tbus.recv(bench_zenoh.RECV_TIMEOUT)
+                while m is not None and bytes(m.data[:4]) != tick:  # a late echo of an earlier tick
+                    m = tbus.recv(bench_zenoh.RECV_TIMEOUT)
+                if m is None:
+                    raise RuntimeError("the transport's echo child did not answer")
+            dt = time.perf_counter() - t0
+            wall["transport"] += dt
+            row["transport"] = block / dt
+            order = list(kids.items())
+            if r % 2:  # every other round the other way round: no pair always runs right after another
+                order.reverse()
+            for key, kid in order:
+                assert kid.stdin is not None and kid.stdout is not None
+                kid.stdin.write(f"{block}\n")
+                kid.stdin.flush()
+                got = json.loads(kid.stdout.readline())
+                wall[key] += got["wall_s"]
+                cpu_p[key] += got["cpu_plant_s"]
+                cpu_a[key] += got["cpu_autopilot_s"]
+                missed[key] += got["missed"]
+                row[key] = block / got["wall_s"]
+            per_round.append(row)
+            if not as_json:
+                parts = "; ".join(f"{key} {row[key]:.0f} = {100 * row[key] / row['transport']:.0f} %"
+                                  for key in kids)
+                print(f"round {r + 1:2d} (load {row['load']:.1f}): the transport alone "
+                      f"{row['transport']:.0f} ticks/s; {parts}", flush=True)
+        tbus.send(can.Message(arbitration_id=bench_zenoh.STOP_ID, data=b""))
+    finally:
+        for kid in kids.values():
+            try:
+                if kid.stdin is not None:
+                    kid.stdin.write("quit\n")
+                    kid.stdin.flush()
+                kid.wait(timeout=20)
+            except (OSError, subprocess.TimeoutExpired):
+                kid.kill()
+        if echo is not None:
+            bench_zenoh.finish(echo)
+        if tbus is not None:
+            tbus.shutdown()
+    n = block * max(1, rounds)
+    tr = n / wall["transport"]
+    summary: dict[str, dict[str, float]] = {"transport": {"ticks_per_s": tr}}
+    for key in kids:
+        t = n / wall[key]
+        shares = [row[key] / row["transport"] for row in per_round]
+        summary[key] = {"ticks_per_s": t, "of_transport": t / tr, "of_transport_round_median":
+                        statistics.median(shares), "of_transport_min": min(shares),
+                        "of_transport_max": max(shares), "cpu_us_per_tick_plant": cpu_p[key] / n * 1e6,
+                        "cpu_us_per_tick_autopilot": cpu_a[key] / n * 1e6, "missed_ticks": missed[key]}
+    if as_json:
+        print(json.dumps({"interleaved": summary, "rounds": per_round, "block": block,
+                          "baseline": baseline}))
+        return 0
+    print(f"all {max(1, rounds)} rounds of {block} ticks each (every kind in every round, one after the "
+          f"other), all-NMEA 2000: the transport alone {tr:.0f} ticks/s")
+    for key in kids:
+        r = summary[key]
+        print(f"  {key:>16s}: {r['ticks_per_s']:6.0f} ticks/s = {100 * r['of_transport']:.0f} % of the "
+              f"transport alone (rounds {100 * r['of_transport_min']:.0f}-{100 * r['of_transport_max']:.0f} "
+              f"%, median {100 * r['of_transport_round_median']:.0f} %); CPU per tick plant "
+              f"{r['cpu_us_per_tick_plant']:.0f} us, autopilot {r['cpu_us_per_tick_autopilot']:.0f} us; "
+              f"missed {r['missed_ticks']:.0f}")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--zenoh-ticks", type=int, default=3000)
     ap.add_argument("--pairs", type=int, default=3, help="two-process runs of each kind, alternating")
     ap.add_argument("--realtime", type=float, default=20.0)
-    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths", "firmware"),
+    ap.add_argument("--block", type=int, default=250, help="with --only interleaved: ticks per block")
+    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths", "firmware", "interleaved"),
                     help="firmware: the autopilot process as the Python node and as the C node (`autopilot "
                          "run --firmware c`), all-NMEA 2000, beside the transport alone, --pairs rounds")
     ap.add_argument("--profile", metavar="PREFIX", help=argparse.SUPPRESS)  # cProfile of the plant side
@@ -392,10 +534,14 @@ def main() -> int:
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
     if a.only == "paths":
         return paths(a.zenoh_ticks, a.pairs, a.json, a.baseline)
-    if a.only == "firmware":
+    if a.only in ("firmware", "interleaved"):
         nodes = tuple(n for n in a.nodes.split(",") if n)
         if not nodes or any(n not in ("python", "c") for n in nodes):
             ap.error("--nodes: python, c or python,c")
+        if a.only == "interleaved":
+            if a.block < 10:
+                ap.error("--block >= 10")
+            return interleaved(a.baseline, a.block, a.pairs, a.json, nodes)
         if a.baseline is not None:
             return firmwares_beside(a.baseline, a.zenoh_ticks, a.pairs, a.json, nodes)
         return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile, nodes)

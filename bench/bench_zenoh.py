@@ -135,6 +135,16 @@ def spawn(*args: str) -> subprocess.Popen[str]:
     return proc
 
 
+class ChildExited(RuntimeError):
+    """The other process of an exchange is gone (every later tick would wait out its receive timeout)."""
+
+
+def _check_child(proc: subprocess.Popen[str]) -> None:
+    code = proc.poll()
+    if code is not None:
+        raise ChildExited(f"the echoing child exited (code {code}) during the exchange")
+
+
 def finish(proc: subprocess.Popen[str]) -> None:
     try:
         proc.wait(timeout=10)
@@ -165,6 +175,7 @@ def measure_bus(n: int, ticks: int, express: bool, warmup: int = 50) -> dict[str
             dt = time.perf_counter() - t0
             if m is None or bytes(m.data) != data:
                 lost += 1
+                _check_child(proc)
                 continue
             if i >= warmup:
                 rtts.append(dt)
@@ -184,6 +195,7 @@ def measure_bus(n: int, ticks: int, express: bool, warmup: int = 50) -> dict[str
                 while got < answers:
                     m = bus.recv(RECV_TIMEOUT)
                     if m is None:
+                        _check_child(proc)
                         break
                     got += 1
                     if m.arbitration_id == RUDDER_ORDER_ID and bytes(m.data[:4]) == tick:

@@ -406,13 +406,16 @@ class ZenohBus(can.BusABC):
             out = b"".join(pack_frame(m) for m in pending)
             pending.clear()
             return t0, out
+        rx = self._rx
         try:
             if timeout is None:
-                t, payload = self._rx.get()
+                t, payload = rx.get()
             elif timeout <= 0:
-                t, payload = self._rx.get_nowait()
+                if rx.empty():  # the lockstep reader asks often when nothing is there: no exception then
+                    return None
+                t, payload = rx.get_nowait()
             else:
-                t, payload = self._rx.get(True, timeout)
+                t, payload = rx.get(True, timeout)
         except queue.Empty:
             return None
         self.stats["rx_packed"] += 1
