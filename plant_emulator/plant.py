@@ -335,5 +335,14 @@ class Plant:
             raise ValueError(f"unknown failure target {target!r}")
 
     @property
+    def wave_yaw(self) -> float | None:
+        """The wave-frequency part of the heading (rad, `Sea.wave_yaw`), or None when the sea has none (calm,
+        the `gauss-markov` wave model): the heading's low-frequency part is `state.heading - wave_yaw`."""
+        sea = self.sea
+        if sea.wave_sigma == 0.0:
+            return None
+        return -sea.wave_sigma * sea.wave_z2
+
+    @property
     def length(self) -> float:
         return self.ship.length

@@ -252,8 +252,10 @@ class Sea:
         self.wave_peak = peak_frequency(s.wave_height) if self.resonator else 0.0
         self.wave_k = self.wave_peak * self.wave_peak / G
         self.wave_to = self.wind_from + math.pi
-        self.wave_gain = (math.radians(WAVE_YAW_DEG_PER_M * s.wave_height) * inertia
-                          if self.resonator and s.wave_yaw_std > 0.0 else 0.0)
+        # sigma_psi (rad): the standard deviation of the wave-frequency heading (`wave_yaw`)
+        self.wave_sigma = (math.radians(WAVE_YAW_DEG_PER_M * s.wave_height)
+                           if self.resonator and s.wave_yaw_std > 0.0 else 0.0)
+        self.wave_gain = self.wave_sigma * inertia
         self.wave_z1 = 0.0
         self.wave_z2 = 0.0
         self.encounter = 0.0  # rad/s, the last step's encounter frequency (resonator)
@@ -266,6 +268,17 @@ class Sea:
         # no wind and no waves: the loads are the constant `still` (current only)
         self.quiet = s.wind_speed == 0.0 and s.gust_std == 0.0 and s.wave_yaw_std == 0.0
         self.still = Loads(0.0, 0.0, 0.0, 0.0, self.current_n, self.current_e)
+
+    @property
+    def wave_yaw(self) -> float:
+        """The wave-frequency heading (rad) the resonator's moment gives the ship now: the yaw inertia's
+        answer to the moment sigma_psi I w_e^2 z2, narrow-band at w_e, is -sigma_psi z2 (psi'' = M / I; for
+        z2 at w_e, psi = -M / (I w_e^2)). Fossen's split of the heading into its low-frequency part (what the
+        rudder governs) and this wave-frequency part (which no autopilot removes): the stand's
+        `heading_lf_deg` is the heading minus it. The ship's own yaw damping adds a lag of about 10-15 deg
+        at w_e that this leaves in the low-frequency heading (about a fifth of sigma_psi). 0 without the
+        resonator's waves (`wave_sigma` 0)."""
+        return -self.wave_sigma * self.wave_z2
 
     def _normal(self) -> float:
         if self._i >= self._noise.size:

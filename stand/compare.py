@@ -25,6 +25,8 @@ ROWS = (
     ("heading_rms_deg", "heading error RMS, straight legs [deg]", 1, "{:.3f}"),
     ("heading_max_deg", "heading error max, straight legs [deg]", 1, "{:.2f}"),
     ("max_overshoot_deg", "largest overshoot at a course change [deg]", 1, "{:.2f}"),
+    ("max_overshoot_lf_deg", "largest overshoot of the low-frequency heading (wave yaw left out) [deg]", 1,
+     "{:.2f}"),
     ("mean_overshoot_deg", "mean overshoot at a course change [deg]", 1, "{:.2f}"),
     ("max_rudder_deg", "max rudder angle [deg]", 1, "{:.2f}"),
     ("max_rudder_rate_deg_s", "max rudder rate [deg/s]", 1, "{:.2f}"),
@@ -40,6 +42,8 @@ ROWS = (
     ("off_heading_alarms", "off-heading alarms raised", 1, "{:.0f}"),
 )
 
+# rows shown only when a run has the figure (a sea with wave-frequency yaw: stand.metrics.LF_COLUMN)
+OPTIONAL_ROWS = frozenset({"max_overshoot_lf_deg"})
 
 SETUP_NAMES = {"switching_rule": "switching", "autopilot_rudder_limit_deg": "autopilot rudder limit [deg]"}
 
@@ -111,6 +115,8 @@ def table(a: dict[str, Any], b: dict[str, Any], la: str, lb: str) -> list[str]:
     rows = [f"| | {la} | {lb} | B − A |", "|---|---|---|---|"]
     for key, name, scale, fmt in ROWS:
         va, vb = a.get(key), b.get(key)
+        if key in OPTIONAL_ROWS and va is None and vb is None:
+            continue
         d = "–"
         if isinstance(va, int | float) and isinstance(vb, int | float):
             d = fmt.format((vb - va) * scale)

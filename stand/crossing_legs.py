@@ -76,7 +76,11 @@ def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[
         offsets.append(offset)
         cols = M.read_csv(folder / "timeseries.csv")
         cols["t"] = [t + offset for t in cols["t"]]
-        rec.rows.extend(zip(*(cols[c] for c in M.COLUMNS), strict=True))
+        if rec.lf is None:
+            rec.lf = M.LF_COLUMN in cols  # the legs share one sea: all have the column or none
+        if rec.lf and M.LF_COLUMN not in cols:
+            cols[M.LF_COLUMN] = list(cols["heading_deg"])
+        rec.rows.extend(zip(*(cols[c] for c in rec.column_names()), strict=True))
         rec.ticks += int(m.get("ticks", 0))
         rec.max_rudder = max(rec.max_rudder, (m.get("max_rudder_deg") or 0.0) / DEG)
         rec.max_rudder_order = max(rec.max_rudder_order, (m.get("max_rudder_order_deg") or 0.0) / DEG)

@@ -63,6 +63,9 @@ COLUMNS = (
     "leg",
     "speed_order_m_s",
 )
+#: the heading's low-frequency part (the plant's heading without its wave-frequency yaw, `Plant.wave_yaw`):
+#: a column after COLUMNS, only in runs whose sea has a wave-frequency yaw (the `resonator` wave model's)
+LF_COLUMN = "heading_lf_deg"
 
 
 def wrap180(deg: float) -> float:
@@ -163,6 +166,11 @@ class Recorder:
     _last_order: float | None = None
     _last_order_t: float | None = None
     orders: list[dict[str, Any]] = field(default_factory=list)
+    #: the rows carry LF_COLUMN (the snapshots carry `heading_lf`; decided at the first row)
+    lf: bool | None = None
+
+    def column_names(self) -> tuple[str, ...]:
+        return COLUMNS + (LF_COLUMN,) if self.lf else COLUMNS
 
     def order(self, t: float, kind: str, value: float) -> None:
         """An order of the heading to steer as the operator (or navigator) gave it: kind "heading" (absolute,
@@ -255,8 +263,9 @@ class Recorder:
         mode = snap.get("mode")
         err = wrap180(hd - hts) if engaged(mode) and hd == hd and hts == hts else math.nan
         ctrl = snap.get("controller")
-        self.rows.append(
-            (
+        if self.lf is None:
+            self.lf = "heading_lf" in snap
+        row: tuple[Any, ...] = (
                 round(float(snap.get("t", 0.0)), 3),
                 hd % 360.0 if hd == hd else hd,
                 hts % 360.0 if hts == hts else hts,
@@ -274,21 +283,25 @@ class Recorder:
                 leg,
                 _f(speed_order),
             )
-        )
+        if self.lf:
+            lf = _deg(snap.get("heading_lf"))
+            row += (lf % 360.0 if lf == lf else lf,)
+        self.rows.append(row)
 
     # --- output ------------------------------------------------------------------------------------------
 
     def columns(self) -> dict[str, list[Any]]:
-        cols: dict[str, list[Any]] = {c: [] for c in COLUMNS}
+        names = self.column_names()
+        cols: dict[str, list[Any]] = {c: [] for c in names}
         for row in self.rows:
-            for c, v in zip(COLUMNS, row, strict=True):
+            for c, v in zip(names, row, strict=True):
                 cols[c].append(v)
         return cols
 
     def write_csv(self, path: Path) -> None:
         with path.open("w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
-            w.writerow(COLUMNS)
+            w.writerow(self.column_names())
             for row in self.rows:
                 w.writerow(
                     [
@@ -299,11 +312,13 @@ class Recorder:
 
 
 def read_csv(path: Path) -> dict[str, list[Any]]:
-    """timeseries.csv back into columns (numbers as float, mode as str)."""
-    cols: dict[str, list[Any]] = {c: [] for c in COLUMNS}
+    """timeseries.csv back into columns (numbers as float, mode as str); LF_COLUMN when the file has it."""
     with path.open(encoding="utf-8") as fh:
-        for row in csv.DictReader(fh):
-            for c in COLUMNS:
+        reader = csv.DictReader(fh)
+        names = COLUMNS + (LF_COLUMN,) if LF_COLUMN in (reader.fieldnames or ()) else COLUMNS
+        cols: dict[str, list[Any]] = {c: [] for c in names}
+        for row in reader:
+            for c in names:
                 v = row.get(c, "")
                 if c == "mode":
                     cols[c].append(v)
@@ -582,6 +597,26 @@ def heading_orders(
     return out, small
 
 
+def with_lf_overshoot(changes: list[dict[str, Any]],
+                      lf_changes: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The course changes with `overshoot_lf_deg` after `overshoot_deg`: the overshoot of the heading's
+    low-frequency part (LF_COLUMN; `lf_changes`: heading_orders of the same orders on it, change for change).
+
+    Fossen's split of the heading: its low-frequency part is the manoeuvre the control law governs, the
+    wave-frequency yaw on top of it is the sea's, which no autopilot removes (its wave filter keeps the rudder
+    from answering it); IMO's overshoot (MSC.64(67)) is the manoeuvre's. The raw overshoot (the measured
+    heading, wave yaw included) stays `overshoot_deg`."""
+    out = []
+    for c, lc in zip(changes, lf_changes, strict=True):
+        e: dict[str, Any] = {}
+        for k, v in c.items():
+            e[k] = v
+            if k == "overshoot_deg":
+                e["overshoot_lf_deg"] = lc["overshoot_deg"]
+        out.append(e)
+    return out
+
+
 def course_changes(
     t: list[float],
     hts: list[float],
@@ -754,11 +789,17 @@ def compute(
             }
         )
     changes, small = heading_orders(t, hts, hd, err, rec.orders, cols["setpoint_deg"])
+    lf = cols.get(LF_COLUMN)
+    if lf is not None:
+        changes = with_lf_overshoot(changes, heading_orders(t, hts, lf, err, rec.orders,
+                                                            cols["setpoint_deg"])[0])
     straight = [e for e, m in zip(err, mask, strict=True) if m]
     metrics: dict[str, Any] = {
         "legs": out_legs,
         "course_changes": changes,
         "max_overshoot_deg": _r(max((c["overshoot_deg"] for c in changes), default=0.0)),
+        **({"max_overshoot_lf_deg": _r(max((c["overshoot_lf_deg"] for c in changes), default=0.0))}
+           if lf is not None else {}),
         "heading_rms_deg": _r(_rms(straight)),
         "heading_max_deg": _r(max((abs(e) for e in straight), default=None) if straight else None),
         "max_rudder_deg": _r(rec.max_rudder * DEG),
@@ -824,6 +865,8 @@ def leg_details(
         ]
         lg["course_changes"] = len(cc)
         lg["max_overshoot_deg"] = max((c["overshoot_deg"] for c in cc), default=None)
+        if "max_overshoot_lf_deg" in metrics:
+            lg["max_overshoot_lf_deg"] = max((c["overshoot_lf_deg"] for c in cc), default=None)
         if "reaims" in metrics:
             ra = [r["overshoot_deg"] for r in metrics["reaims"]
                   if legs and legs[i]["t_start"] <= r["t_s"] < (legs[i]["t_end"] or math.inf)]

@@ -80,6 +80,11 @@ def legs_table(metrics: Mapping[str, Any], paper: bool = True) -> list[str]:
             "largest overshoot at a course change [deg]",
             [_v(lg.get("max_overshoot_deg"), "{:.2f}") for lg in legs],
         )
+    if "max_overshoot_lf_deg" in (legs[0] if legs else {}):
+        row(
+            "largest overshoot of the low-frequency heading (wave yaw left out) [deg]",
+            [_v(lg.get("max_overshoot_lf_deg"), "{:.2f}") for lg in legs],
+        )
     row("rudder: mean absolute angle [deg]", [_v(lg.get("rudder_mean_abs_deg"), "{:.2f}") for lg in legs])
     row("rudder: total travel [deg]", [_v(lg.get("rudder_travel_deg"), "{:.0f}") for lg in legs])
     row("controllers used", [", ".join(str(c) for c in lg.get("controllers_used", [])) or "–" for lg in legs])
@@ -162,7 +167,9 @@ def write_report(
         f"- heading error on straight legs: RMS {_v(metrics.get('heading_rms_deg'))} deg, "
         f"max {_v(metrics.get('heading_max_deg'))} deg",
         f"- course changes: {len(metrics.get('course_changes', []))}, largest overshoot "
-        f"{_v(metrics.get('max_overshoot_deg'))} deg",
+        f"{_v(metrics.get('max_overshoot_deg'))} deg"
+        + (f" (of the heading's low-frequency part, the wave yaw left out: "
+           f"{_v(metrics.get('max_overshoot_lf_deg'))} deg)" if "max_overshoot_lf_deg" in metrics else ""),
         f"- rudder: max angle {_v(metrics.get('max_rudder_deg'))} deg, max rate "
         f"{_v(metrics.get('max_rudder_rate_deg_s'))} deg/s, mean abs. angle "
         f"{_v(metrics.get('rudder_mean_abs_deg'))} deg, total travel "
@@ -180,10 +187,13 @@ def write_report(
     changes = metrics.get("course_changes", [])
     lines += ["## Course changes", ""]
     if changes:
+        # the low-frequency heading's overshoot beside the raw one, in a sea with wave-frequency yaw
+        lf = "overshoot_lf_deg" in changes[0]
         lines += [
-            "| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | settled after [s] "
-            "| within 1° after [s] | turned [deg] |",
-            "|---|---|---|---|---|---|---|---|",
+            "| t [h] | from [deg] | to [deg] | change [deg] | overshoot [deg] | "
+            + ("overshoot, low-frequency heading [deg] | " if lf else "")
+            + "settled after [s] | within 1° after [s] | turned [deg] |",
+            "|---|---|---|---|---|---|---|---|" + ("---|" if lf else ""),
         ]
         for c in changes:
             turned = _v(c.get("turned_deg"), "{:+.1f}")
@@ -191,8 +201,9 @@ def write_report(
                 turned += " (not the ordered way)"
             lines.append(
                 f"| {c['t_s'] / 3600:.3f} | {c['from_deg']:.1f} | {c['to_deg']:.1f} | "
-                f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | {_v(c.get('settle_s'), '{:.0f}')} | "
-                f"{_v(c.get('within_1deg_s'), '{:.0f}')} | {turned} |"
+                f"{c['change_deg']:+.1f} | {c['overshoot_deg']:.2f} | "
+                + (f"{_v(c.get('overshoot_lf_deg'), '{:.2f}')} | " if lf else "")
+                + f"{_v(c.get('settle_s'), '{:.0f}')} | {_v(c.get('within_1deg_s'), '{:.0f}')} | {turned} |"
             )
     else:
         lines.append("none")

@@ -40,7 +40,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypedDict
+from typing import Any, NotRequired, TypedDict
 
 import can
 
@@ -84,6 +84,9 @@ class Snapshot(TypedDict):
     alarms_unacked: int | None
     lat: float
     lon: float
+    #: the heading's low-frequency part (the heading without the plant's wave-frequency yaw,
+    #: `Plant.wave_yaw`): only when the sea has a wave-frequency yaw (the `resonator` wave model's waves)
+    heading_lf: NotRequired[float]
 
 
 #: (step, config, boot alarms) -> the step function the in-process autopilot node uses
@@ -668,7 +671,7 @@ class Stand:
         s = self.plant.state
         st = self.panel.status
         ext = self.panel.ext
-        return {
+        snap: Snapshot = {
             "t": self._sim_t,
             "heading": s.heading,
             "setpoint": ext.get("setpoint_rad"),
@@ -684,6 +687,10 @@ class Stand:
             "lat": s.lat,
             "lon": s.lon,
         }
+        wf = self.plant.wave_yaw
+        if wf is not None:
+            snap["heading_lf"] = (s.heading - wf) % (2.0 * math.pi)
+        return snap
 
     def counters(self) -> dict[str, Any]:
         out: dict[str, Any] = {"plant": dict(self.plant_node.counters),

@@ -94,3 +94,33 @@ def test_calm_water_and_unknown_models() -> None:
     assert Sea(0).quiet and Sea(0, wave_model="gauss-markov").quiet
     with pytest.raises(ValueError, match="wave model"):
         Sea(4, wave_model="jonswap")
+
+
+@pytest.mark.parametrize("kernel", ["python", "compiled"])
+def test_the_low_frequency_heading_leaves_the_wave_yaw_out(kernel: str) -> None:
+    """`Plant.wave_yaw` (the resonator's wave-frequency heading, -sigma_psi z2): the heading without it keeps
+    little of the heading's power in the wave band (0.4-1.5 rad/s), with the kernel or without; none in calm
+    water or on the old broadband sea (no wave-frequency part to split off)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    p = Plant(PlantConfig(model="container", sea=6, seed=3, heading=math.radians(45.0), speed=7.0,
+                          kernel=kernel))
+    raw = np.empty(6000)
+    wf = np.empty(6000)
+    for k in range(raw.size):
+        p.step(0.0 if k == 0 else None)
+        raw[k] = p.state.heading
+        w = p.wave_yaw
+        assert w is not None
+        wf[k] = w
+    sos = butter(4, [0.4 / (math.pi / H), 1.5 / (math.pi / H)], "bandpass", output="sos")
+    band_raw = sosfiltfilt(sos, np.unwrap(raw))[600:]
+    band_lf = sosfiltfilt(sos, np.unwrap(raw) - wf)[600:]
+    band_wf = sosfiltfilt(sos, wf)[600:]
+    assert math.degrees(float(wf.std())) == pytest.approx(0.5, rel=0.15)  # sigma_psi in sea state 6
+    # most of the band's power goes with it (the rest: the wave drift's and the gusts' broadband moments, and
+    # the yaw damping's lag at w_e), and what stays is hardly the resonator's
+    assert band_lf.std() < 0.5 * band_raw.std()
+    assert abs(np.corrcoef(band_lf, band_wf)[0, 1]) < 0.3
+    assert Plant(PlantConfig(model="container", sea=0)).wave_yaw is None
+    assert Plant(PlantConfig(model="container", sea=6, wave_model="gauss-markov")).wave_yaw is None

@@ -293,3 +293,58 @@ def test_a_fault_cleared_without_acknowledge_shows_its_clear_time(tmp_path):
     assert [s for _, s in hl] == ["raised", "cleared"], hl  # no acknowledge in the scenario
     (raised, _), (cleared, _) = hl
     assert 20.0 < raised < 22.5 and 23.0 <= cleared < 25.0, hl  # the gyro was back at 23 s
+
+
+def _lf_run(wave_amp: float, wave_w: float = 0.6, lf_over: float = 0.3) -> M.Recorder:
+    """A +45 deg change whose low-frequency heading goes `lf_over` past the new heading, with wave yaw of
+    amplitude `wave_amp` on top (1 s samples), through the Recorder as the stand's snapshots carry it."""
+    lf = _turn(45.0, over=lf_over, n_turn=200, n_hold=1200)
+    rec = M.Recorder()
+    for k, h in enumerate(lf):
+        wf = wave_amp * math.sin(wave_w * k)
+        rec.tick({"t": float(k), "heading": math.radians(h + wf), "heading_lf": math.radians(h),
+                  "heading_to_steer": math.radians(90.0 if k < 11 else 135.0), "mode": 1})
+    rec.order(10.0, "heading", 135.0)
+    return rec
+
+
+def test_the_low_frequency_heading_overshoot_beside_the_raw_one(tmp_path):
+    # issue 12 in a seaway: the raw overshoot is the manoeuvre's plus the wave yaw at its peak; the
+    # low-frequency heading's (the plant's heading without its wave-frequency yaw) is the manoeuvre's alone
+    rec = _lf_run(wave_amp=1.5)
+    m = M.compute(rec, sim_time_s=float(len(rec.rows)))
+    (c,) = m["course_changes"]
+    assert c["overshoot_deg"] == pytest.approx(1.8, abs=0.05)  # 0.3 + the wave's 1.5
+    assert c["overshoot_lf_deg"] == pytest.approx(0.3, abs=0.01)
+    assert list(c)[list(c).index("overshoot_deg") + 1] == "overshoot_lf_deg"
+    assert m["max_overshoot_lf_deg"] == pytest.approx(0.3, abs=0.01)
+    # the column round-trips through timeseries.csv, after the others
+    rec.write_csv(tmp_path / "timeseries.csv")
+    header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header == [*M.COLUMNS, M.LF_COLUMN]
+    cols = M.read_csv(tmp_path / "timeseries.csv")
+    assert cols[M.LF_COLUMN][-1] == pytest.approx(135.0, abs=1e-3)
+    # a run without wave yaw (calm, the old sea) has neither the column nor the figure
+    calm = M.Recorder()
+    for k, h in enumerate(_turn(45.0, over=0.3)):
+        calm.tick({"t": float(k), "heading": math.radians(h), "mode": 1,
+                   "heading_to_steer": math.radians(90.0 if k < 11 else 135.0)})
+    mc = M.compute(calm, sim_time_s=600.0)
+    assert "max_overshoot_lf_deg" not in mc and "overshoot_lf_deg" not in mc["course_changes"][0]
+    assert calm.column_names() == M.COLUMNS
+
+
+def test_report_and_compare_show_the_low_frequency_overshoot(tmp_path):
+    from stand import compare as C
+    from stand import report as RP
+
+    metrics = M.compute(_lf_run(wave_amp=1.5), sim_time_s=1400.0)
+    text = RP.write_report(tmp_path, metrics, title="t", setup={}, plots=[]).read_text()
+    assert "wave yaw left out: 0.30 deg)" in text
+    assert "| overshoot [deg] | overshoot, low-frequency heading [deg] |" in text
+    assert "| 1.80 | 0.30 |" in text
+    rows = C.table({**metrics, "n_alarms": 0}, {**metrics, "n_alarms": 0}, "a", "b")
+    assert any(r.startswith("| largest overshoot of the low-frequency heading") and "| 0.30 |" in r
+               for r in rows)
+    calm = {"max_overshoot_deg": 0.3, "n_alarms": 0}
+    assert not any("low-frequency" in r for r in C.table(calm, calm, "a", "b"))
