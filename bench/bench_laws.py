@@ -1,6 +1,7 @@
 """The control laws side by side on issue 12's scenarios (stand/scenarios/law-*.toml): runs each scenario
 with the paper's law and, when the stand offers it (`stand run --law`), the planned one, in one run of this
-script, then prints one table (scenario, law, largest overshoot, off-heading alarms, heading RMS on straight
+script, then prints one table (scenario, law, largest overshoot, the low-frequency heading's in a sea with
+wave-frequency yaw (the wave yaw left out: docs/stand.md), off-heading alarms, heading RMS on straight
 legs, rudder travel per hour, the largest rudder order rate from tick to tick, slowest change to within
 1 deg for good, changes not in the ordered direction) and writes `stand compare` of each pair (compare.md
 and overlaid plots) beside the run folders.
@@ -93,6 +94,9 @@ def figures(m: dict[str, Any]) -> dict[str, Any]:
     return {
         "changes": len(ch),
         "max_overshoot_deg": max((c["overshoot_deg"] for c in ch), default=None),
+        # the low-frequency heading's (the wave yaw left out), in a sea with wave-frequency yaw
+        "max_overshoot_lf_deg": max((c["overshoot_lf_deg"] for c in ch if "overshoot_lf_deg" in c),
+                                    default=None),
         "off_heading_alarms": m.get(
             "off_heading_alarms", sum(1 for a in raised if a.get("alarm") == "off_heading")
         ),
@@ -113,9 +117,9 @@ def _f(v: Any, fmt: str) -> str:
 
 
 HEADER = (
-    "| scenario | law | changes | max overshoot [deg] | off-heading alarms | heading RMS straight [deg] | "
-    "rudder travel [deg/h] | max order rate [deg/s] | slowest to within 1° for good [min] | "
-    "never within 1° | not the ordered way | alarms |\n|" + "---|" * 12
+    "| scenario | law | changes | max overshoot [deg] | LF overshoot [deg] | off-heading alarms | "
+    "heading RMS straight [deg] | rudder travel [deg/h] | max order rate [deg/s] | "
+    "slowest to within 1° for good [min] | never within 1° | not the ordered way | alarms |\n|" + "---|" * 13
 )
 
 
@@ -123,6 +127,7 @@ def row(name: str, law: str, f: dict[str, Any]) -> str:
     within = f["within_1deg_max_s"]
     return (
         f"| {name} | {law} | {f['changes']} | {_f(f['max_overshoot_deg'], '{:.2f}')} | "
+        f"{_f(f.get('max_overshoot_lf_deg'), '{:.2f}')} | "
         f"{f['off_heading_alarms']} | {_f(f['heading_rms_deg'], '{:.3f}')} | "
         f"{_f(f['rudder_travel_deg_h'], '{:.0f}')} | {_f(f['max_order_rate_deg_s'], '{:.1f}')} | "
         f"{_f(within / 60.0 if within is not None else None, '{:.1f}')} | "

@@ -57,5 +57,11 @@ def test_table_only(bl, tmp_path, capsys):  # type: ignore[no-untyped-def]
     (folder / "metrics.json").write_text(json.dumps(METRICS))
     assert bl.main(["--out", str(tmp_path), "--only", "law-presses", "--laws", "paper", "--table-only"]) == 0
     out = capsys.readouterr().out
-    assert "| law-presses | paper | 2 | 1.50 | 1 | 0.250 | 150 | 2.5 | 10.0 | 1 | 1 | off_heading |" in out
+    # the low-frequency heading's overshoot: "–" in a run without wave-frequency yaw
+    assert "| law-presses | paper | 2 | 1.50 | – | 1 | 0.250 | 150 | 2.5 | 10.0 | 1 | 1 | off_heading |" \
+        in out
+    lf = {**METRICS, "course_changes": [{**c, "overshoot_lf_deg": 0.4} for c in METRICS["course_changes"]]}
+    (folder / "metrics.json").write_text(json.dumps(lf))
+    assert bl.main(["--out", str(tmp_path), "--only", "law-presses", "--laws", "paper", "--table-only"]) == 0
+    assert "| law-presses | paper | 2 | 1.50 | 0.40 | 1 |" in capsys.readouterr().out
     assert bl.main(["--only", "nope", "--table-only"]) == 2
