@@ -472,7 +472,7 @@ class Stand:
             # the MCU (firmware/pil.py): the image's own bank and period; no NMEA 0183 port
             cmd = [sys.executable, "-m", "firmware.cli", "pil", "--can", ap_can, "--clock", cfg.clock,
                    "--accept-from", f"name:0x{_panel_name():016X}",
-                   "--idle-timeout", f"{max(5.0, 2.0 * cfg.answer_timeout + 1.0):g}", "--json"]
+                   "--idle-timeout", f"{_idle_timeout(cfg.answer_timeout):g}", "--json"]
             if cfg.settings_file:
                 cmd += ["--settings", cfg.settings_file]
             cmd += cfg.autopilot_extra
@@ -485,8 +485,8 @@ class Stand:
         cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", ap_can, "--nmea", ap_nmea,
                "--heading-from", src, "--speed-from", src, "--clock", cfg.clock, "--ts", str(cfg.ts),
                "--bank", bank, "--accept-from", f"name:0x{_panel_name():016X}",
-               # the autopilot stops after this long without System Time: above the plant's answer wait
-               "--idle-timeout", f"{max(5.0, 2.0 * cfg.answer_timeout + 1.0):g}", "--json"]
+               # the autopilot stops after this long without System Time (an orphan's end, _idle_timeout)
+               "--idle-timeout", f"{_idle_timeout(cfg.answer_timeout):g}", "--json"]
         if cfg.beta is not None:
             cmd += ["--beta", str(cfg.beta)]
         if cfg.settings_file:
@@ -702,10 +702,10 @@ class Stand:
             if p.poll() is None:
                 p.terminate()
             try:
-                outb, _ = p.communicate(timeout=10)
+                outb, _ = p.communicate(timeout=STOP_WAIT_S)
             except subprocess.TimeoutExpired:
                 p.kill()  # what it printed before the kill is still read below
-                outb, _ = p.communicate(timeout=10)
+                outb, _ = p.communicate(timeout=STOP_WAIT_S)
             text = outb.decode(errors="replace").strip().splitlines() if outb else []
             if text:
                 import json
@@ -736,6 +736,23 @@ class Stand:
 
 #: what `StandConfig.autopilot` takes: the Python node, the MCU on QEMU, the C node on the host
 AUTOPILOTS = ("node", "pil", "c")
+
+#: wall s an autopilot process the stand starts may go without System Time before it stops by itself. The
+#: stand stops it at close (SIGTERM), so this only ends an orphan: generous, because on a loaded machine the
+#: stand's own process can stall for seconds between two ticks (5 s stopped the autopilot mid-run in CI at
+#: load 13, its summary then counting a single tick), and a wait just above the answer timeout is timing
+STAND_IDLE_TIMEOUT_S = 60.0
+
+#: wall s the stand waits for an autopilot process to print its summary and exit once stopped (and again
+#: after a kill); only a slow process's shutdown (Zenoh's session at load) reaches it
+STOP_WAIT_S = 60.0
+
+
+def _idle_timeout(answer_timeout: float) -> float:
+    """`--idle-timeout` of an autopilot process the stand starts: above the plant's answer wait, and never
+    under STAND_IDLE_TIMEOUT_S."""
+    return max(STAND_IDLE_TIMEOUT_S, 2.0 * answer_timeout + 1.0)
+
 
 #: wall s the stand waits for the MCU's answer to a lockstep tick before it counts the tick missed
 PIL_ANSWER_TIMEOUT = 5.0

@@ -232,7 +232,7 @@ def test_plant_restart_mid_run_over_zenoh(tmp_path):
         s.watch_plant()
         new.start()
         # short waits: the fresh devices send nothing before their claims are done (250 ms), so the first
-        # tick has no System Time and no answer (a wait past 5 s would stop the idle autopilot)
+        # tick has no System Time and no answer (each wait costs the whole answer timeout)
         s.config.answer_timeout = 0.5
         for _ in range(20):  # fresh claims (250 ms), then the gear asks who is who
             _run_checked(s, TS, orders, alarms, rate_check=False)

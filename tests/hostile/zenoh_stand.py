@@ -35,8 +35,8 @@ from stand.rig import Stand, StandConfig
 from tests.hostile.test_hostile_faults import TS, _free_port, _run_checked
 
 SYNC_WALL = 10.0  # wall s the barrier waits for the panel's copy of the autopilot's frames
-# wall s the plant waits for an answer when no fault is on: long, but below `autopilot run --idle-timeout 5`
-# (the stand's setting), past which an autopilot without System Time stops
+# wall s the plant waits for an answer when no fault is on: long, but well below the stand's `autopilot run
+# --idle-timeout` (stand.rig.STAND_IDLE_TIMEOUT_S), past which an autopilot without System Time stops
 GENEROUS = 4.0
 
 

@@ -92,3 +92,22 @@ def test_a_command_on_every_tick_lands_on_that_tick_over_zenoh(tmp_path):
     first = next((k for k, (a, b) in enumerate(zip(embedded, zenoh, strict=True)) if a != b), None)
     assert first is None, f"tick {first}: order {zenoh[first]} over Zenoh, {embedded[first]} embedded"
     assert len(set(embedded)) > 10  # the commands did move the rudder
+
+
+def test_a_stall_of_the_stand_between_two_ticks_does_not_stop_its_autopilot_process(tmp_path):
+    """On a loaded machine the stand's process can stall for seconds between two ticks (CI at load 13: the
+    autopilot process stopped by its idle timeout of 5 s after the first tick, its summary counting one tick
+    and every later tick waiting out the answer timeout). The stand's autopilot process must outlast such a
+    stall: it is stopped by the stand at close, not by a wait just above the answer timeout."""
+    import time
+
+    s = _stand(tmp_path / "z", external=True)
+    try:
+        s.run(1.0)
+        time.sleep(7.0)  # the stall: longer than the old idle timeout of max(5, 2 x answer timeout + 1) s
+        s.run(2.0)
+        counters = s.counters()
+    finally:
+        summary = s.close()
+    assert counters["plant"]["missed_ticks"] == 0, counters["plant"]
+    assert summary is not None and summary["ticks"] >= 6, summary  # ts 0.5: 2 + 4 System Times, all taken
