@@ -8,9 +8,14 @@
 2. the PIL scenario (hil_tests/pil.toml, 1000 lockstep ticks): the wall time of its replay into the MCU
    beside the stand run with the Python node in process, and the orders compared;
 3. the MCU's instructions per tick (QEMU -icount shift=0: busy SysTick counts x 40, the interrupt
-   handlers and the SLCAN line's receive included), the largest single wake-up, the image's flash and RAM.
+   handlers and the SLCAN line's receive included), the largest single wake-up, the image's flash and RAM;
+4. (`--route-burst`) the tick with the chart plotter's longest route burst (129285, 128 frames,
+   `firmware.hal.c_node.route_burst_batches`) on the M4, the node on the host test board's HAL
+   (`m4_replay`, -icount), this tree's node beside the baseline's, and both PIL images' flash and RAM
+   (`--route-only`: that row alone).
 
     .venv/bin/python bench/bench_pil.py [--frames N] [--no-icount] [--baseline REF | --no-baseline]
+                                        [--route-burst | --route-only]
 """
 
 from __future__ import annotations
@@ -67,6 +72,23 @@ def baseline_images(ref: str, into: Path) -> tuple[Path, Path]:
     return c_dir / "build" / "pil" / "autopilot.elf", c_dir / "build" / "pil" / "stub.elf"
 
 
+def route_burst(label: str, c_dir: Path) -> dict[str, Any]:
+    """The route burst's tick on the M4 (`c_dir`'s node, app_replay.elf) and `c_dir`'s PIL image size."""
+    from firmware.hal import c_node
+
+    subprocess.run(["make", "-s", "-C", str(c_dir), "app-replay-m4", "pil"], check=True, capture_output=True)
+    elf = c_dir / "build" / "m4" / "app_replay.elf"
+    batches, at = c_node.route_burst_batches()
+    quiet = [list(b) for b in batches]
+    quiet[at] = [f for f in batches[at] if (f[0] >> 8) & 0x3FFFF != 129285]
+    burst, rest = c_node.m4_replay(batches, elf=elf), c_node.m4_replay(quiet, elf=elf)
+    flash, ram = pil.image_size(c_dir / "build" / "pil" / "autopilot.elf")
+    return {"label": label, "burst_tick": burst.stats["instr_per_poll_max"],
+            "quiet_max": rest.stats["instr_per_poll_max"], "tick_mean": rest.stats["instr_per_tick_mean"],
+            "frames": sum(1 for f in batches[at] if (f[0] >> 8) & 0x3FFFF == 129285), "sent": burst.sent,
+            "flash": flash, "ram": ram}
+
+
 def figures(label: str, image: Path, stub: Path, node: Path, tmp: Path, frames: int, icount: bool,
             path: dict[str, bool], repeat: int) -> dict[str, Any]:
     out: dict[str, Any] = {"label": label}
@@ -98,7 +120,27 @@ def main() -> int:
                     help=f"the git ref whose image runs beside this tree's (default {BASELINE})")
     ap.add_argument("--no-baseline", action="store_true", help="this tree's image only")
     ap.add_argument("--repeat", type=int, default=2, help="replays timed per row, the best kept (default 2)")
+    ap.add_argument("--route-burst", action="store_true", help="also the route burst's tick, both nodes")
+    ap.add_argument("--route-only", action="store_true", help="only the route burst's tick and the sizes")
     args = ap.parse_args()
+    if args.route_burst or args.route_only:
+        with tempfile.TemporaryDirectory(prefix="bench-pil-route-") as rtmp:
+            rows = []
+            if not args.no_baseline:
+                tar = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline, "firmware/c"],
+                                     capture_output=True, check=True).stdout
+                with tarfile.open(fileobj=BytesIO(tar)) as tf:
+                    tf.extractall(rtmp, filter="data")
+                rows.append(route_burst(f"baseline {args.baseline}", Path(rtmp) / "firmware" / "c"))
+            rows.append(route_burst("this tree", pil.C_DIR))
+            for r in rows:
+                print(f"{r['label']}: a tick with a route burst of {r['frames']} frames: {r['burst_tick']} "
+                      f"instructions (without the burst: at most {r['quiet_max']} a poll, {r['tick_mean']} a "
+                      f"tick on the mean); PIL image flash {r['flash']} B, RAM {r['ram']} B")
+            if len(rows) == 2:
+                print(f"frames sent equal: {rows[0]['sent'] == rows[1]['sent']}")
+        if args.route_only:
+            return 0
     subprocess.run(["make", "-s", "-C", str(pil.C_DIR), "pil", "pil-stub"], check=True, capture_output=True)
     tmp_dir = tempfile.TemporaryDirectory(prefix="bench-pil-")
     tmp = Path(tmp_dir.name)

@@ -56,7 +56,7 @@ SYSTEM_TIME = 126992
 #: ISO requests and acknowledgements, group functions) what the bridge passes to the MCU, as the stand's
 #: in-process handles filter (stand/rig.py `_ACCEPT`) and a CAN controller's acceptance filters would: the
 #: serial line carries what the node needs, not the GNSS's fast packets
-MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 129283, 129284, 65301})
+MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 129283, 129284, 129285, 65301})
 
 
 class PilError(Exception):

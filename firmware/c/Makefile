@@ -168,8 +168,12 @@ build/m4/ap_run.elf: $(M4_OBJ) m4/link.ld
 ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc-sections
 # -fno-tree-loop-distribute-patterns: no loop turned into a call of the C library (a shifting loop into
 # newlib's memmove: 254 B of flash for one table insert)
+# -flto (pilburst, gcc 12.2's link-time optimisation at -Os; PIL_LTO= without it): the board, the node and the
+# core optimised as one program (calls between units inlined or specialised, unused paths dropped): the
+# mps2-an386 image 32,944 -> 32,308 B of flash, 8 B less RAM; the outputs the same (firmware/c/run-pil)
+PIL_LTO     ?= -flto
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
-               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns $(M4_SIZE_FLAGS)
+               -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns $(M4_SIZE_FLAGS) $(PIL_LTO)
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)

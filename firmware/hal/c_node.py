@@ -463,19 +463,21 @@ def replay_input(batches: Sequence[Sequence[Frame]], *, lockstep: bool = True, a
 
 
 def m4_replay(batches: Sequence[Sequence[Frame]], *, lockstep: bool = True, accept_any: bool = False,
-              names: Sequence[int] = (), timeout: float = 600.0) -> M4Replay:
+              names: Sequence[int] = (), timeout: float = 600.0, elf: Path | None = None) -> M4Replay:
     """Run the node on the M4 under QEMU over `batches` (every batch non-empty); needs qemu-system-arm and
-    the arm-none-eabi toolchain (`make -C firmware/c app-replay-m4`)."""
+    the arm-none-eabi toolchain (`make -C firmware/c app-replay-m4`); `elf`: another tree's app_replay.elf
+    (a baseline: bench/bench_pil.py), not rebuilt."""
     import json
 
-    build("app-replay-m4")
+    if elf is None:
+        build("app-replay-m4")
     with tempfile.TemporaryDirectory(prefix="apm4-") as tmp:
         fin, fout = Path(tmp) / "in.bin", Path(tmp) / "out.bin"
         fin.write_bytes(replay_input(batches, lockstep=lockstep, accept_any=accept_any, names=names))
         args = f"arg=app_replay,arg={fin},arg={fout}"
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
                "-icount", "shift=0", "-semihosting-config", f"enable=on,target=native,{args}",
-               "-kernel", str(M4_REPLAY)]
+               "-kernel", str(elf or M4_REPLAY)]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if r.returncode != 0:
             raise RuntimeError(f"app_replay on QEMU failed ({r.returncode}): {(r.stdout + r.stderr)[-800:]}")
@@ -493,6 +495,45 @@ def m4_replay(batches: Sequence[Sequence[Frame]], *, lockstep: bool = True, acce
         sent.append(frames)
     stats = json.loads(r.stdout.strip().splitlines()[-1])
     return M4Replay(sent, stats)
+
+
+def route_burst_batches(n_waypoints: int = 48, *, before: int = 10,
+                        after: int = 5) -> tuple[list[list[Frame]], int]:
+    """A lockstep run around the chart plotter's longest route burst: the plotter's claim, `before` ticks of
+    the sensors (System Time, heading, rate of turn, rudder feedback, speed), then a tick whose batch carries
+    the route of `n_waypoints` waypoints named as the stand's plotter names them (WP000, ...: 12 to a
+    223-byte message, so 48 of them are 4 messages of 32 frames, the most a route sends: 128 frames)
+    encoded by the plotter's own `route_messages` and sent as its node's fast packets, then `after` ticks.
+    The batches and the index of the burst's batch (issue 16: a route burst's tick <= 20,000 M4
+    instructions)."""
+    from bus.devices.plotter import PLOTTER_ADDRESS, PLOTTER_NAME, ChartPlotter, RoutePoint
+    from bus.n2k import ids, pgns
+    from bus.n2k.fastpacket import FastPacketSender
+
+    route = [RoutePoint(f"WP{i:03d}", 43.6 + 0.001 * i, 9.1 + 0.002 * i) for i in range(n_waypoints)]
+    with can.Bus(interface="virtual", channel="route-burst", receive_own_messages=False) as vbus:
+        msgs = ChartPlotter(vbus, lambda: 0.0, route).route_messages()
+    sender = FastPacketSender()
+    burst = [(ids.compose(6, pgns.ROUTE_WP_PGN, PLOTTER_ADDRESS, 255), fr)
+             for p in msgs for fr in sender.frames(pgns.ROUTE_WP_PGN, p)]
+
+    def tick(k: int) -> list[Frame]:
+        sid = k % 250
+        fields: list[tuple[int, int, int, dict[str, int]]] = [
+            (3, 126992, 1, {"sid": sid, "source": 0, "date": 20000, "time": 1000 * k}),  # 0.1 s a tick
+            (2, 127250, 1, {"sid": sid, "heading": 15708, "reference": 0}),
+            (2, 127251, 1, {"sid": sid, "rate": 0}),
+            (2, 127245, 3, {"instance": 0, "position": 0}),
+            (2, 128259, 2, {"sid": sid, "speedWaterReferenced": 700})]
+        return [(ids.compose(prio, pgn, src, 255), pgns.encode_raw(pgn, f)) for prio, pgn, src, f in fields]
+
+    batches: list[list[Frame]] = [[(ids.compose(6, 60928, PLOTTER_ADDRESS, 255),
+                                    PLOTTER_NAME.value.to_bytes(8, "little"))]]
+    batches += [tick(k) for k in range(1, before + 1)]
+    burst_at = len(batches)
+    batches.append(burst + tick(before + 1))
+    batches += [tick(k) for k in range(before + 2, before + 2 + after)]
+    return batches, burst_at
 
 
 def host_sent(batches: Sequence[Sequence[Frame]], c: CNode) -> list[list[Frame]]:

@@ -2,6 +2,8 @@
  * (FastPacketSender) and in (Reassembler, strict, every discard counted), ISO request 59904 answered
  * (60928, 126996, 126464) or NAK'd (59392), heartbeat 126993, the PGN list; a port of bus/n2k/node.py
  * N2kNode on ap_hal_can_*, statement for statement, with its counters. */
+#include <string.h>
+
 #include "ap_app_int.h"
 
 #define CLAIM_WAIT 0.25
@@ -43,6 +45,16 @@ typedef struct {
     uint8_t data[6u + 31u * 7u];
 } fp_partial_t;
 static fp_partial_t fp[FP_SLOTS];
+/* the slot the last fast-packet frame went on into (its message not complete), that frame's identifier and
+ * the first byte the message's next frame has (sequence | counter): that frame takes ap_n2k_on_frame's short
+ * path (fp_next_frame). Let go (p = 0) when a slot is, and when the node's address or its claim's idleness
+ * changes (claim(), the address given up, init, clear): the own-frame and destination checks the last
+ * frame passed then hold for the next. */
+static struct {
+    fp_partial_t *p;
+    uint32_t id;
+    uint8_t d0;
+} fp_next;
 
 static const struct { uint32_t pgn; uint16_t len; uint8_t fast; } pgn_rows[AP_N_PGNS] = AP_PGN_ROWS;
 static const uint32_t fast_extra[AP_N_FAST_EXTRA] = AP_FAST_EXTRA;
@@ -60,6 +72,7 @@ void ap_n2k_clear(void)
     n_tx_pgns = 0u;
     seq_htc = seq_info = seq_list = seq_other = 0u;
     ap_zero(fp, sizeof fp);
+    ap_zero(&fp_next, sizeof fp_next);
 }
 
 uint8_t ap_n2k_address(void) { return address; }
@@ -67,9 +80,15 @@ uint8_t ap_n2k_claimed(void) { return (uint8_t)(state == ST_CLAIMED); }
 
 /* the row of `pgn` in the table, -1 if it has none: a binary search (firmware/hal/c_tables.py writes the
  * rows sorted by PGN) */
+static struct { uint32_t pgn; int row; } row_cache = {0xFFFFFFFFu, -1}; /* the last PGN looked up */
+
 static int pgn_row(uint32_t pgn)
 {
     unsigned lo = 0u, hi = AP_N_PGNS;
+    if (pgn == row_cache.pgn) { /* a burst of one PGN (129285's fast packets): the search once */
+        return row_cache.row;
+    }
+    row_cache.pgn = pgn;
     while (lo < hi) {
         unsigned mid = (lo + hi) / 2u;
         if (pgn_rows[mid].pgn < pgn) {
@@ -78,7 +97,8 @@ static int pgn_row(uint32_t pgn)
             hi = mid;
         }
     }
-    return lo < AP_N_PGNS && pgn_rows[lo].pgn == pgn ? (int)lo : -1;
+    row_cache.row = lo < AP_N_PGNS && pgn_rows[lo].pgn == pgn ? (int)lo : -1;
+    return row_cache.row;
 }
 
 static int pgn_length_at(int row) { return row >= 0 ? (int)pgn_rows[row].len : -1; }
@@ -284,6 +304,7 @@ static void claim(void)
 {
     t_claim = ap_now;
     state = ST_CLAIMING;
+    fp_next.p = 0;
     CNT(claims_sent);
     send_claim_from(address);
 }
@@ -294,6 +315,7 @@ void ap_n2k_init(uint64_t name, uint8_t preferred_address)
     preferred = preferred_address <= AP_MAX_ADDRESS ? preferred_address : AP_DEFAULT_ADDRESS;
     address = preferred;
     state = ST_IDLE;
+    fp_next.p = 0;
     /* N2kNode._tx_pgns at start: the claim, the ISO acknowledgement, product information, the PGN list,
      * the heartbeat */
     n_tx_pgns = 0u;
@@ -368,6 +390,7 @@ static void on_claim(uint8_t src, uint64_t name)
         if (!free_address(&a)) {
             state = ST_CANNOT;
             address = AP_NULL_ADDR;
+            fp_next.p = 0;
             CNT(claims_sent);
             send_claim_from(AP_NULL_ADDR);
             return;
@@ -452,15 +475,30 @@ static int chunk_eq(const fp_partial_t *p, unsigned counter, const uint8_t *d, u
 static void fp_drop(fp_partial_t *p, int reason)
 {
     p->used = 0u;
+    fp_next.p = 0; /* a slot is let go only here, on completion (fp_push) and at a clear */
     ap_app_counters[reason]++;
 }
 
-/* 1 with the whole payload in buf/len */
-static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8_t *buf, uint16_t *len)
+/* a and b the same instant (the same bits): the clock did not move, so a - b is 0 and no timeout can have
+ * passed; an integer test instead of libgcc's soft double subtraction and comparison on every frame */
+static int same_time(double a, double b)
+{
+    uint64_t x, y;
+    memcpy(&x, &a, sizeof x);
+    memcpy(&y, &b, sizeof y);
+    return x == y;
+}
+
+static int timed_out(double t_last) { return !same_time(ap_now, t_last) && ap_now - t_last > FP_TIMEOUT; }
+
+/* the whole payload (len bytes) when this frame completes a message, else 0; it points into the frame or
+ * into the slot's buffer and stays valid until the next frame (no copy of up to 223 bytes) */
+static const uint8_t *fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint16_t *len)
 {
     uint8_t seq, counter;
     fp_partial_t *p;
     unsigned i;
+    fp_next.p = 0;
     if (n < 1u) {
         CNT(fp_bad_length);
         return 0;
@@ -468,7 +506,7 @@ static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8
     seq = (uint8_t)(d[0] >> 5);
     counter = (uint8_t)(d[0] & 0x1Fu);
     p = fp_find(src, pgn);
-    if (p != 0 && ap_now - p->t_last > FP_TIMEOUT) {
+    if (p != 0 && timed_out(p->t_last)) {
         fp_drop(p, AP_CNT_fp_timeout);
         p = 0;
     }
@@ -495,12 +533,9 @@ static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8
                 CNT(fp_bad_length);
                 return 0;
             }
-            for (i = 0u; i < length; ++i) {
-                buf[i] = d[2u + i];
-            }
             *len = length;
             CNT(fp_delivered);
-            return 1;
+            return d + 2;
         }
         if (n - 2u < 6u) {
             CNT(fp_bad_length);
@@ -533,6 +568,8 @@ static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8
         for (i = 0u; i < 6u; ++i) {
             p->data[i] = d[2u + i];
         }
+        fp_next.p = p;
+        fp_next.d0 = (uint8_t)(d[0] + 1u); /* counter 1 */
         return 0;
     }
     if (p == 0) {
@@ -565,13 +602,19 @@ static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8
         unsigned off = 6u + 7u * (counter - 1u);
         unsigned k;
         /* the frames before the last are whole; the last may be short (the payload comes up short) */
-        for (k = 0u; k + 1u < n; ++k) {
-            p->data[off + k] = d[1u + k];
+        if (n == 8u) {
+            memcpy(&p->data[off], d + 1, 7u);
+        } else {
+            for (k = 0u; k + 1u < n; ++k) {
+                p->data[off + k] = d[1u + k];
+            }
         }
         p->next_frame++;
         p->t_last = ap_now;
         if (p->next_frame < p->nframes) {
             /* a short last-but-not-last is refused above; remember a short chunk's size by its frame */
+            fp_next.p = p;
+            fp_next.d0 = (uint8_t)(d[0] + 1u); /* counter + 1 <= 31: within the counter's 5 bits */
             return 0;
         }
         p->used = 0u;
@@ -579,12 +622,9 @@ static int fp_push(uint8_t src, uint32_t pgn, const uint8_t *d, uint8_t n, uint8
             CNT(fp_bad_length);
             return 0;
         }
-        for (i = 0u; i < p->length; ++i) {
-            buf[i] = p->data[i];
-        }
         *len = p->length;
         CNT(fp_delivered);
-        return 1;
+        return p->data;
     }
 }
 
@@ -592,7 +632,7 @@ static void fp_expire(void)
 {
     unsigned i;
     for (i = 0u; i < FP_SLOTS; ++i) {
-        if (fp[i].used && ap_now - fp[i].t_last > FP_TIMEOUT) {
+        if (fp[i].used && timed_out(fp[i].t_last)) {
             fp_drop(&fp[i], AP_CNT_fp_timeout);
         }
     }
@@ -642,14 +682,39 @@ void ap_n2k_tick(void)
 
 /* ---- frames in (N2kNode.on_frame) ---- */
 
-int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
+/* The next frame of the message the last fast-packet frame went on (a route's burst: up to 4 x 32 frames
+ * of 129285): a whole frame with that frame's identifier, the next counter of the same sequence, not the
+ * last, the clock where it was; 1 when taken here, with what the full path does to such a frame
+ * (rx_frames counted, the 7 bytes kept, the next frame awaited; t_last already holds these bits of ap_now),
+ * in about 35 instructions instead of 125. 0: ap_n2k_on_frame's full path decides. */
+static int fp_next_frame(uint32_t id, const ap_can_frame_t *f)
+{
+    fp_partial_t *p = fp_next.p;
+    unsigned d0 = f->data[0], nf = d0 & 0x1Fu;
+    if (p == 0 || id != fp_next.id || f->len < 8u || d0 != fp_next.d0 || nf + 1u >= p->nframes ||
+        !same_time(ap_now, p->t_last)) {
+        return 0;
+    }
+    CNT(rx_frames);
+    memcpy(&p->data[7u * nf - 1u], f->data + 1, 7u); /* 6 + 7 (nf - 1) */
+    p->next_frame = (uint8_t)(nf + 1u);
+    fp_next.d0 = (uint8_t)(d0 + 1u);
+    return 1;
+}
+
+#if defined(__GNUC__)
+#define FULL_PATH __attribute__((noinline)) /* its prologue (9 registers, the stack frame) not on the short path */
+#else
+#define FULL_PATH
+#endif
+
+static FULL_PATH int on_frame_full(const ap_can_frame_t *f, ap_msg_t *msg)
 {
     uint32_t id = f->id & 0x1FFFFFFFu;
     uint8_t src = (uint8_t)(id & 0xFFu);
     uint8_t dst;
     uint32_t pgn;
     uint8_t n = f->len <= 8u ? f->len : 8u;
-    uint8_t buf[FP_MAX_PAYLOAD];
     const uint8_t *payload = f->data;
     uint16_t len = n;
     int plen, row;
@@ -684,10 +749,11 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
     }
     row = pgn_row(pgn);
     if (is_fast_at(pgn, row)) {
-        if (!fp_push(src, pgn, f->data, n, buf, &len)) {
+        payload = fp_push(src, pgn, f->data, n, &len);
+        if (payload == 0) {
+            fp_next.id = id; /* fp_next.p: the slot it went on into, if any */
             return 0;
         }
-        payload = buf;
     }
     if (pgn == PGN_ISO_REQUEST) {
         if (len >= 3u) {
@@ -714,10 +780,19 @@ int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
     msg->pgn = pgn;
     msg->src = src;
     msg->len = (uint8_t)(len < AP_MSG_MAX ? len : AP_MSG_MAX);
-    for (i = 0u; i < msg->len; ++i) {
-        msg->data[i] = payload[i];
+    if (msg->len == 8u) { /* a single frame: one copy of 8 bytes, not a byte loop */
+        memcpy(msg->data, payload, 8u);
+    } else {
+        for (i = 0u; i < msg->len; ++i) {
+            msg->data[i] = payload[i];
+        }
     }
     /* 129284: the next leg from the route as it is now (destination waypoint number at byte 20) */
     msg->bnx = pgn == PGN_NAV ? ap_route_next_leg(ap_get_u32(payload + 20)) : AP_ROUTE_NO_LEG;
     return 1;
+}
+
+int ap_n2k_on_frame(const ap_can_frame_t *f, ap_msg_t *msg)
+{
+    return fp_next_frame(f->id & 0x1FFFFFFFu, f) ? 0 : on_frame_full(f, msg);
 }

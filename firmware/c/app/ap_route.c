@@ -42,6 +42,7 @@ static int32_t atan_at(int i) { return i < ATAN_TABLE ? atan_q30[i] : (int32_t)1
 
 static struct {
     uint8_t n;
+    uint8_t unsorted; /* 0 while the ids held rise strictly (the plotter's: 0, 1, 2, ... in order) */
     uint16_t id[AP_ROUTE_MAX];
     int32_t lat[AP_ROUTE_MAX];
     int32_t lon[AP_ROUTE_MAX];
@@ -197,9 +198,18 @@ int ap_route_bearing(int32_t lat1, int32_t lon1, int32_t lat2, int32_t lon2, uin
 
 /* ---- the table (route.py RouteTable) ---- */
 
+/* the index of waypoint `id`, -1 when the table has none; ids are unique in the table. Without a search
+ * for the plotter's routes: its waypoint ids are their places in the route, so waypoint `id` is at index
+ * `id` of a table filled in order, and while the ids rise strictly one above the last is not held. */
 static int find(uint32_t id)
 {
     unsigned i;
+    if (id < route.n && route.id[id] == id) {
+        return (int)id;
+    }
+    if (!route.unsorted && (route.n == 0u || id > route.id[route.n - 1u])) {
+        return -1;
+    }
     for (i = 0u; i < route.n; ++i) {
         if (route.id[i] == id) {
             return (int)i;
@@ -211,10 +221,15 @@ static int find(uint32_t id)
 /* 0 when the waypoint is new and the table is full */
 static int put(uint16_t id, int32_t lat, int32_t lon)
 {
-    int i = find(id);
+    unsigned n = route.n;
+    /* the next of a rising route (the plotter's) is new: appended without find() */
+    int i = (!route.unsorted && (n == 0u || id > route.id[n - 1u])) ? -1 : find(id);
     if (i < 0) {
         if (route.n >= AP_ROUTE_MAX) {
             return 0;
+        }
+        if (route.n > 0u && id <= route.id[route.n - 1u]) {
+            route.unsorted = 1u;
         }
         i = (int)route.n++;
         route.id[i] = id;
@@ -255,51 +270,61 @@ static long lau_end(const uint8_t *p, uint16_t n, long i)
     return i + (long)len;
 }
 
+/* the index after the waypoints when the payload decodes as decode_route_wp would, else -1 (a string cut
+ * short or with a bad control byte, fewer bytes than nItems waypoints): lau_end's checks and the position's
+ * 8 bytes in one test a waypoint */
+static long wps_end(const uint8_t *p, uint16_t n, uint32_t items)
+{
+    long i = lau_end(p, n, 9);
+    uint32_t k;
+    if (i < 0) {
+        return -1;
+    }
+    i += 1; /* reserved */
+    for (k = 0u; k < items; ++k) {
+        long len;
+        if (i + 4 > (long)n) { /* the id, the name's length and control bytes */
+            return -1;
+        }
+        len = p[i + 2];
+        if (len < 2 || p[i + 3] > 1u || i + 2 + len + 8 > (long)n) {
+            return -1;
+        }
+        i += 2 + len + 8;
+    }
+    return i;
+}
+
 /* the payload decoded first (nothing changes when it does not), then the waypoints applied in order */
 void ap_route_feed(const uint8_t *p, uint16_t n)
 {
     uint32_t items = ap_get_u16(p + 2), k;
     long i;
-    int pass;
     if (items == 0xFFFFu) {
         items = 0u;
     }
-    for (pass = 0; pass < 2; ++pass) {
-        i = lau_end(p, n, 9);
-        if (i < 0) {
-            CNT(n2k_undecodable);
-            return;
-        }
-        i += 1; /* reserved */
-        if (pass == 1 && ap_get_u16(p) == 0u) {
-            route.n = 0u; /* Start RPS# 0: a new route */
-        }
-        for (k = 0u; k < items; ++k) {
-            uint16_t id;
-            int32_t lat, lon;
-            if (i + 2 > (long)n) {
-                CNT(n2k_undecodable);
-                return;
-            }
-            id = ap_get_u16(p + i);
-            i = lau_end(p, n, i + 2);
-            if (i < 0 || i + 8 > (long)n) {
-                CNT(n2k_undecodable);
-                return;
-            }
-            lat = (int32_t)ap_get_u32(p + i);
-            lon = (int32_t)ap_get_u32(p + i + 4);
-            i += 8;
-            if (pass == 0) {
-                continue;
-            }
-            if (id == WP_ID_NA || lat == POS_NA || lon == POS_NA) {
-                CNT(route_na);
-            } else if (lat < -LAT_MAX || lat > LAT_MAX || lon < -LON_MAX || lon > LON_MAX) {
-                CNT(route_range);
-            } else if (!put(id, lat, lon)) {
-                CNT(route_full);
-            }
+    if (wps_end(p, n, items) < 0) {
+        CNT(n2k_undecodable);
+        return;
+    }
+    if (ap_get_u16(p) == 0u) {
+        route.n = 0u; /* Start RPS# 0: a new route */
+        route.unsorted = 0u;
+    }
+    i = lau_end(p, n, 9) + 1; /* the name, the reserved byte */
+    for (k = 0u; k < items; ++k) {
+        uint16_t id = ap_get_u16(p + i);
+        int32_t lat, lon;
+        i += 2 + (long)p[i + 2]; /* the name (checked above: within the payload) */
+        lat = (int32_t)ap_get_u32(p + i);
+        lon = (int32_t)ap_get_u32(p + i + 4);
+        i += 8;
+        if (id == WP_ID_NA || lat == POS_NA || lon == POS_NA) {
+            CNT(route_na);
+        } else if (lat < -LAT_MAX || lat > LAT_MAX || lon < -LON_MAX || lon > LON_MAX) {
+            CNT(route_range);
+        } else if (!put(id, lat, lon)) {
+            CNT(route_full);
         }
     }
     CNT(acc_route);

@@ -130,8 +130,9 @@ static void filter(uint32_t bank, uint32_t ext_id, uint32_t ext_mask)
     CAN_FR2(bank) = (ext_mask << 3) | 4u;
 }
 
+/* 4 + 10 banks: CAN1's 14 (the reset split of the 28 with CAN2) */
 static const uint32_t pdu2_pgns[] = {126992u, 127237u, 127245u, 127250u, 127251u, 128259u, 129283u, 129284u,
-                                     65301u};
+                                     129285u, 65301u};
 
 static void can_filters(void)
 {
