@@ -59,6 +59,26 @@ SYSTEM_TIME = 126992
 MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 129283, 129284, 129285, 65301})
 
 
+def app_counter_names(n: int) -> list[str]:
+    """The names of the C node's n counters, in the order of AP_APP_COUNTERS (firmware/c/app/ap_app.h; the
+    NMEA 0183 port's among them when the image has the port, AP_N0183): ValueError when neither count is n."""
+    import re
+
+    text = (C_DIR / "app" / "ap_app.h").read_text()
+    pair = re.compile(r'X\((\w+), "([^"]+)"\)')
+    at = text.index("#define AP_N0183_COUNTERS(X)")
+    port = [m[1] for m in pair.findall(text[at:text.index("#else", at)])]
+    body = text[text.index("#define AP_APP_COUNTERS(X)"):text.index("#define AP_APP_COUNTER_ENUM")]
+    head, tail = ([m[1] for m in pair.findall(part)] for part in body.split("AP_N0183_COUNTERS(X)"))
+    names = head, port, tail
+    for with_port in (False, True):
+        got = head + (port if with_port else []) + tail
+        if len(got) == n:
+            return got
+    raise ValueError(f"{n} counters: not the C node's ({len(names[0]) + len(names[2])} or "
+                     f"{sum(map(len, names))})")
+
+
 class PilError(Exception):
     """The image cannot be built or run here (one line: what is missing and how to get it)."""
 
@@ -188,7 +208,9 @@ class Mcu:
                 time.sleep(0.05)
 
     def board_report(self, wait: float = 3.0) -> dict[str, Any]:
-        """The board's and the application's counters, printed on the SLCAN close (wait for them)."""
+        """The board's and the application's counters, printed on the SLCAN close (wait for them); the
+        image prints the application's as values in the order of its counters (no names in its flash):
+        named here from firmware/c/app/ap_app.h (`app_counter_names`)."""
         deadline = time.monotonic() + wait
         out: dict[str, Any] = {}
         while time.monotonic() < deadline:
@@ -196,9 +218,12 @@ class Mcu:
                 for key in ("pil-board", "pil-app"):
                     if line.startswith(key + ": "):
                         try:
-                            out[key] = json.loads(line[len(key) + 2:])
+                            v = json.loads(line[len(key) + 2:])
                         except ValueError:
-                            pass
+                            continue
+                        if isinstance(v, list):
+                            v = dict(zip(app_counter_names(len(v)), v, strict=True))
+                        out[key] = v
             if "pil-board" in out and ("pil-app" in out or self.image.name == STUB.name):
                 break
             time.sleep(0.02)

@@ -22,9 +22,11 @@
 
 uint32_t ap_app_counters[AP_CNT_COUNT];
 
+#if AP_COUNTER_NAMES
 #define AP_APP_COUNTER_NAME(id, name) name,
 static const char *const counter_names[AP_CNT_COUNT] = {AP_APP_COUNTERS(AP_APP_COUNTER_NAME)};
 #undef AP_APP_COUNTER_NAME
+#endif
 
 static ap_config_t cfg;
 static ap_state_t st;
@@ -45,7 +47,9 @@ static uint64_t ms_total;
 
 static ap_msg_t msgq[MSGQ_LEN];
 
+#if AP_COUNTER_NAMES
 const char *ap_app_counter_name(int i) { return (i >= 0 && i < AP_CNT_COUNT) ? counter_names[i] : ""; }
+#endif
 uint8_t ap_app_address(void) { return ap_n2k_address(); }
 uint8_t ap_app_claimed(void) { return ap_n2k_claimed(); }
 const ap_outputs_t *ap_app_outputs(void) { return &out; }

@@ -111,7 +111,15 @@ enum { AP_APP_COUNTERS(AP_APP_COUNTER_ENUM) AP_CNT_COUNT };
 #undef AP_APP_COUNTER_ENUM
 
 extern uint32_t ap_app_counters[AP_CNT_COUNT];
+/* The counters' names (1.4 KB of strings): in the harness's builds; the board images leave them out
+ * (-DAP_COUNTER_NAMES=0: the board prints the values in this order and firmware/pil.py names them from this
+ * header, app_counter_names) */
+#ifndef AP_COUNTER_NAMES
+#define AP_COUNTER_NAMES 1
+#endif
+#if AP_COUNTER_NAMES
 const char *ap_app_counter_name(int i);
+#endif
 
 /* The node's address (254 when it cannot claim) and 1 once the claim has completed. */
 uint8_t ap_app_address(void);

@@ -485,8 +485,21 @@ void slcan_on_close(void)
     p = put_s(p, "}\n");
     *p = '\0';
     ap_board_log(out);
-    /* the application's counters, when it has them (the stub has none) */
-    if (ap_app_counters != 0 && ap_app_counter_name != 0) {
+    /* the application's counters, when it has them (the stub has none): their values in the order of
+     * AP_APP_COUNTERS (the image has no names: firmware/pil.py names them), or by name */
+    if (ap_app_counters != 0 && ap_app_counter_name == 0) {
+        ap_board_log("pil-app: [");
+        for (int i = 0; i < AP_CNT_COUNT; ++i) {
+            p = out;
+            if (i > 0) {
+                p = put_s(p, ", ");
+            }
+            p = put_u(p, ap_app_counters[i]);
+            *p = '\0';
+            ap_board_log(out);
+        }
+        ap_board_log("]\n");
+    } else if (ap_app_counters != 0) {
         ap_board_log("pil-app: {");
         for (int i = 0; i < AP_CNT_COUNT; ++i) {
             p = out;
