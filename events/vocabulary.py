@@ -96,7 +96,10 @@ ACTIONS: dict[str, Action] = {a.name: a for a in (
     Action("rudder_limit", (Param("limit_deg", "deg", lo=0.5, hi=45.0, required=True),), PANEL,
            "rudder limit (127237 rudderLimit)"),
     Action("trial", (Param("amplitude_deg", "deg", lo=0.0, hi=5.0,
-                           what="PRBS rudder amplitude (default 0: the autopilot's 1 deg)"),), PANEL,
+                           what="PRBS rudder amplitude (default 0: the autopilot's 1 deg)"),
+                     Param("levels", kind="int", lo=1, hi=2,
+                           what="1 (default) or 2: the two-level PRBS (the amplitude and 3 times it)")),
+           PANEL,
            "start the sea trial (65301 command 3; in AUTO): the autopilot's TRIAL mode, then STANDBY by "
            "itself"),
     Action("radius", (Param("radius_m", "m", lo=50.0, hi=30000.0, required=True),), PANEL,

@@ -104,14 +104,15 @@ def read_series(path: Path) -> Series:
 
 
 def identify(paths: Iterable[str | Path], spread_check: bool = True,
-             nonlinear: bool = True) -> tuple[list[Point], list[str]]:
+             nonlinear: bool = True, weather: bool = True) -> tuple[list[Point], list[str]]:
     """Every log: the points that identified (sorted by speed) and the refusals (one line each);
-    `spread_check`, `nonlinear` as `identify_series` (False: the identification before the refits, or
-    before the cubic model, for the benches)."""
+    `spread_check`, `nonlinear`, `weather` as `identify_series` (False: the identification before the
+    refits, the cubic model or the weather model, for the benches)."""
     points, errors = [], []
     for p in log_files(paths):
         try:
-            points.append(identify_series(read_series(p), spread_check=spread_check, nonlinear=nonlinear))
+            points.append(identify_series(read_series(p), spread_check=spread_check, nonlinear=nonlinear,
+                                          weather=weather))
         except IdentifyError as exc:
             errors.append(str(exc))
     points.sort(key=lambda q: q.speed)

@@ -417,8 +417,10 @@ class Twin:
         return 1 if b else -1
 
     def _trial_start(self, arg: int) -> None:
-        amp = ctr.TRIAL_AMP if arg == 0 else arg
+        amp = ctr.TRIAL_AMP if arg == 0 else abs(arg)
         self.tamp = _iclamp(amp, ctr.TRIAL_AMP_MIN, ctr.TRIAL_AMP_MAX) * WIRE_RAD
+        if arg < 0:  # the two-level PRBS: negative (the flag)
+            self.tamp = -self.tamp
         self.mode = cio.MODE_TRIAL
         self.tph, self.tcnt, self.tbit = ctr.TRIAL_PRBS, 0, 0
         self.tsec = max(1, min(1000, int(1000 // self.cfg.ts_ms)))
@@ -449,6 +451,8 @@ class Twin:
                 self.tsg = self._trial_sign()
         if self.tph == ctr.TRIAL_PRBS:
             amp = self.tamp
+            if amp < 0:  # the two-level PRBS: the LFSR's level bit
+                amp = -amp * (ctr.TRIAL_LEVEL2 if self.tlf & ctr.TRIAL_LEVEL_BIT else 1)
             if self.tsg > 0 and ew > ctr.TRIAL_BOUND:
                 self.tsg = -1
             elif self.tsg < 0 and ew < -ctr.TRIAL_BOUND:

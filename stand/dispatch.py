@@ -141,7 +141,11 @@ class EventDispatcher:
             officer.order("ack", None, "acknowledge alarms")
         elif a == "trial":
             amp = float(p.get("amplitude_deg", 0.0))
-            officer.order("trial", amp, f"sea trial (amplitude {amp:g} deg)" if amp else "sea trial")
+            levels = int(p.get("levels", 1))
+            text = f"sea trial (amplitude {amp:g} deg)" if amp else "sea trial"
+            if levels == 2:
+                text += ", two-level PRBS"
+            officer.order("trial", (amp, levels) if levels == 2 else amp, text)
         elif a == "fault":
             self._fault(e)
         elif a == "clear":

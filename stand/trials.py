@@ -59,6 +59,9 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--amplitude", type=number(0.0, 5.0, unit="deg"), default=0.0, metavar="DEG",
                    help="PRBS rudder amplitude, deg (default 0: the autopilot's 1 deg; from 1.5 deg "
                    "autopilot identify fits the nonlinear (cubic) model over the PRBS and the relay)")
+    p.add_argument("--levels", type=int, choices=(1, 2), default=1,
+                   help="1 (default): a PRBS of one amplitude; 2: the two-level PRBS, each bit at the "
+                   "amplitude or 3 times it (the LFSR chooses; the cubic term apart from K in one trial)")
     p.add_argument("--bank", help="the autopilot's bank while it steadies (default: paper for the paper "
                    "plant, linearized for the container ship)")
     p.add_argument("--seed", type=int, default=1,
@@ -93,7 +96,7 @@ def parse_speeds(text: str, u_nom: float) -> list[float]:
 
 def scenario_text(plant: str, speed: float, *, sea: int = 0, current_kn: float = 0.0,
                   current_dir: float = 120.0, amplitude_deg: float = 0.0, seed: int = 1,
-                  bank: str | None = None) -> str:
+                  bank: str | None = None, levels: int = 1) -> str:
     """The scenario of one speed's trial (TOML, the stand's scenario language)."""
     bank = bank or ("paper" if plant == "paper" else "linearized")
     dur = SETTLE_S + TRIAL_MAX_S + TAIL_S
@@ -128,7 +131,12 @@ def scenario_text(plant: str, speed: float, *, sea: int = 0, current_kn: float =
     lines += [
         "[[event]]", "t = 0", 'action = "stw"', f"speed_m_s = {speed:g}", "",
         "[[event]]", "t = 0", 'action = "engage"', f"heading_deg = {HEADING_DEG:g}", "",
-        "[[event]]", f"t = {SETTLE_S:g}", 'action = "trial"', f"amplitude_deg = {amplitude_deg:g}", "",
+        "[[event]]", f"t = {SETTLE_S:g}", 'action = "trial"', f"amplitude_deg = {amplitude_deg:g}",
+    ]
+    if levels != 1:
+        lines.append(f"levels = {levels}")
+    lines += [
+        "",
     ]
     return "\n".join(lines)
 
@@ -168,7 +176,8 @@ def run(args: argparse.Namespace) -> int:
     runs = []
     for i, u in enumerate(speeds):
         text = scenario_text(args.plant, u, sea=sea, current_kn=current, current_dir=args.current_dir,
-                             amplitude_deg=args.amplitude, seed=args.seed + i, bank=bank)
+                             amplitude_deg=args.amplitude, seed=args.seed + i, bank=bank,
+                             levels=args.levels)
         sc = S.loads(text, f"trial-{u:g}.toml")
         apply_autopilot_overrides(sc, argparse.Namespace(bank=None, beta=None, switching=None,
                                                          logs=args.logs, log_every=args.log_every))
@@ -185,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
             break
     summary = {"plant": args.plant, "sea_state": sea, "current_kn": current,
                "current_dir_deg": args.current_dir,
-               "amplitude_deg": args.amplitude or 1.0, "settle_s": SETTLE_S, "trial_max_s": TRIAL_MAX_S,
+               "amplitude_deg": args.amplitude or 1.0, "levels": args.levels, "settle_s": SETTLE_S, "trial_max_s": TRIAL_MAX_S,
                "speeds": runs, "wall_time_s": round(time.monotonic() - t0, 1)}
     (out / "trials.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     if args.json:

@@ -49,7 +49,7 @@ class Panel(Protocol):
     def change_heading(self, rad: float) -> Any: ...
     def set_rudder_limit(self, rad: float) -> Any: ...
     def ack(self) -> Any: ...
-    def trial(self, amplitude: float = 0.0) -> Any: ...
+    def trial(self, amplitude: float = 0.0, levels: int = 1) -> Any: ...
 
 
 class StandAPI(Protocol):
@@ -176,7 +176,8 @@ class WatchOfficer:
         elif name == "ack":
             panel.ack()
         elif name == "trial":
-            panel.trial(float(arg or 0.0) * RAD)
+            amp, levels = arg if isinstance(arg, tuple) else (arg, 1)
+            panel.trial(float(amp or 0.0) * RAD, int(levels))
         self.note(text)
 
     # ---- the watch --------------------------------------------------------------------------------------

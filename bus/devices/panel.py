@@ -74,6 +74,7 @@ CONFIRM_S = 1.0  # a command not shown by the status after this long (panel cloc
 RESENDS = 4  # at most this many times; then it is given up (`notes`, `unconfirmed`)
 _ENGAGED = (1, 2, 5)  # 65300 modes AUTO, TURN, NAV
 _TRIAL = 4  # 65300 mode TRIAL (the sea trial, firmware/core/trial.py)
+_TRIAL_AMP_DEFAULT = 175  # the trial's default amplitude, 0.0001 rad (firmware/core/trial.py TRIAL_AMP)
 _NAV = 5  # 65300 mode NAV (track control, issue 19: firmware.core.io MODE_NAV)
 _STEERING_TO_MODE = {0: 0, 3: 1, 4: 1, 2: 3}  # 127237 steering mode -> core mode (before the first 65300)
 
@@ -329,13 +330,18 @@ class BridgePanel:
                                         f"(heading {target * _RES * 180 / math.pi:.1f} deg)")
         return ok
 
-    def trial(self, amplitude: float = 0.0) -> bool:
+    def trial(self, amplitude: float = 0.0, levels: int = 1) -> bool:
         """Start the sea trial (65301 command 3, `proprietary.CMD_TRIAL`): the autopilot, in AUTO, applies
         its trial pattern and hands back to STANDBY by itself; `amplitude` the PRBS rudder amplitude in rad
-        (0: the autopilot's default, 1 deg). Confirmed by the 65300 mode TRIAL."""
+        (0: the autopilot's default, 1 deg); `levels` 2: the two-level PRBS (the amplitude and three times it;
+        the command's argument negative). Confirmed by the 65300 mode TRIAL."""
         if not 0.0 <= amplitude <= math.radians(5.0):
             raise ValueError(f"trial amplitude {amplitude!r} rad outside [0, 5 deg]")
+        if levels not in (1, 2):
+            raise ValueError(f"trial levels {levels!r}: 1 or 2")
         raw = _wire(amplitude)
+        if levels == 2:
+            raw = -(raw or _TRIAL_AMP_DEFAULT)
 
         def send() -> bool:
             return self.node.send_payload(proprietary.COMMAND_PGN,

@@ -250,7 +250,7 @@ uint16_t age_after(uint16_t age, uint8_t fresh)
     return (uint16_t)(fresh != 0 ? 0 : (age < AP_AGE_MAX ? age + 1 : age));
 }
 
-AP_SIZE_NOINLINE static int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
+AP_SIZE_NOINLINE int32_t count_up(int32_t n) { return n < 0 ? 0 : (n < AP_COUNT_MAX ? n + 1 : AP_COUNT_MAX); }
 
 AP_SIZE_NOINLINE static int schedule(const ap_config_t *cfg, ap_state_t *st)
 {

@@ -25,6 +25,8 @@
 
 /* ap_core.c: an input's age after a tick (0 when fresh, else one more up to AGE_MAX) */
 uint16_t age_after(uint16_t age, uint8_t fresh);
+/* ap_core.c: a tick counter's next value, clamp(n + 1, 0, COUNT_MAX) (also TRIAL's tcnt) */
+int32_t count_up(int32_t n);
 
 /* ap_angle.c: firmware/core/angle.py */
 int32_t norm_wire(int32_t h);

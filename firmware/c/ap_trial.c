@@ -15,6 +15,9 @@ AP_NOINLINE void trial_start(const ap_config_t *cfg, ap_state_t *st, int32_t arg
 {
     int32_t lim = st->rudder_limit;
     int32_t amp = arg;
+    if (amp < 0) { /* the two-level PRBS: |arg| (clamp(arg, -MAX, MAX) negated, no overflow) */
+        amp = amp < -AP_TRIAL_AMP_MAX ? AP_TRIAL_AMP_MAX : -amp;
+    }
     if (amp == 0) {
         amp = AP_TRIAL_AMP;
     }
@@ -23,8 +26,9 @@ AP_NOINLINE void trial_start(const ap_config_t *cfg, ap_state_t *st, int32_t arg
     st->tph = AP_TRIAL_PRBS;
     st->tcnt = 0;
     st->tbit = 0;
-    st->tamp = (int16_t)amp;
-    st->tsec = (uint16_t)ap_clamp32((int32_t)ap_div_trunc(1000, cfg->ts_ms), 1, 1000); /* <= 1000 */
+    st->tamp = (int16_t)(arg < 0 ? -amp : amp); /* the two-level PRBS: negative (the flag) */
+    /* div_trunc(1000, ts_ms) in 32 bits (both non-negative; 0 for ts_ms = 0 as div_trunc): no 64-bit call */
+    st->tsec = (uint16_t)ap_clamp32(cfg->ts_ms != 0u ? 1000 / (int32_t)cfg->ts_ms : 0, 1, 1000);
     /* sat16(rshift_round(integ, ISHIFT + FINE_SHIFT)): |integ| <= FINE(rudder_max) << ISHIFT < 2^43 (always clamped
      * so), the rounded value within int16 already */
     st->tbias = (int16_t)ap_clamp32((int32_t)ap_round64(st->integ, AP_ISHIFT + AP_FINE_SHIFT), -lim, lim);
@@ -49,7 +53,7 @@ int32_t trial_step(ap_state_t *st, int heading_ok)
     if (heading_ok == 0) {
         trial_abort(st);
     }
-    st->tcnt = st->tcnt < 0 ? 0 : (st->tcnt < AP_COUNT_MAX ? st->tcnt + 1 : AP_COUNT_MAX);
+    st->tcnt = count_up(st->tcnt);
     if (heading_ok != 0) {
         e = diff_fine(FINE(st->heading), FINE(st->thdg));
     }
@@ -66,6 +70,12 @@ int32_t trial_step(ap_state_t *st, int heading_ok)
     }
     if (st->tph == AP_TRIAL_PRBS) {
         amp = st->tamp;
+        if (amp < 0) { /* the two-level PRBS: the LFSR's level bit */
+            amp = -amp;
+            if ((st->tlf & AP_TRIAL_LEVEL_BIT) != 0u) {
+                amp *= AP_TRIAL_LEVEL2;
+            }
+        }
         bound = FINE(AP_TRIAL_BOUND);
         if (st->tsg > 0 && e > bound) {
             st->tsg = -1;
@@ -91,7 +101,7 @@ int32_t trial_step(ap_state_t *st, int heading_ok)
             st->tcnt = 0;
         }
     } else {
-        /* |tbias| <= lim, |amp| <= 1745: the sum fits int32 */
+        /* |tbias| <= lim, |amp| <= 3 * 873: the sum fits int32 */
         st->order = (int16_t)ap_clamp32(st->tbias + st->tsg * amp, -lim, lim);
     }
     st->u = FINE(st->order);

@@ -433,7 +433,8 @@ def trial_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
     """Sea trials (``MODE_TRIAL``, firmware/core/trial.py) on the design's Nomoto ship at a steady speed:
     engage, the TRIAL command (default, small, large or out-of-range amplitudes), then either the whole
     trial to its hand-back to STANDBY, or an abort by a lost heading or by an operator command at a random
-    tick (STANDBY, a heading, a change, TRIAL again, ENGAGE, OVERRIDE, and the non-aborting ACK and limits);
+    tick (STANDBY, a heading, a change, TRIAL again, ENGAGE, OVERRIDE, and the non-aborting ACK and limits;
+    a negative amplitude: the two-level PRBS);
     then the next trial. Needs the lockstep (the Python core's rudder order of the previous tick)."""
     from firmware.design.banks import paper_bank
     from firmware.design.sim import NomotoShip
@@ -462,7 +463,7 @@ def trial_sequences(rng: random.Random, n: int, ls: Lockstep | None = None) -> I
             abort_kind = rng.choice(aborts)
             abort_at = trial_at + rng.randint(1, rng.choice((300, 5500))) if abort_kind != "none" else -1
         elif k == trial_at:
-            cmd, arg = io.CMD_TRIAL, rng.choice((0, 0, 175, 350, 10, -5, 2000, 40000))
+            cmd, arg = io.CMD_TRIAL, rng.choice((0, 0, 175, 350, 10, -5, 2000, 40000, -175, -524, -873, -40000))
         elif k == abort_at and abort_kind == "lost":
             lost = rng.randint(5, 40)
         elif k == abort_at:

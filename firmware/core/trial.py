@@ -1,7 +1,8 @@
 """The TRIAL mode (``MODE_TRIAL``): the sea-trial rudder pattern the autopilot applies for commissioning.
 
 Started by the panel's TRIAL command (65301 command 3, ``CMD_TRIAL``; its argument the PRBS amplitude in
-0.0001 rad, 0 = ``TRIAL_AMP``) in AUTO with a valid heading; refused otherwise. Phases (``State.tph``):
+0.0001 rad, 0 = ``TRIAL_AMP``; a negative argument: the two-level PRBS, at -arg and ``TRIAL_LEVEL2`` times it)
+in AUTO with a valid heading; refused otherwise. Phases (``State.tph``):
 
 1. ``TRIAL_PRBS``: a pseudo-random binary rudder sequence of ``TRIAL_BITS`` bits, ``TRIAL_HOLD_S`` each
    (7-bit LFSR x^7 + x^6 + 1 from ``TRIAL_SEED``: runs of 1 to 4 bits, 8 ones in 16), ±amplitude about the
@@ -9,7 +10,12 @@ Started by the panel's TRIAL command (65301 command 3, ``CMD_TRIAL``; its argume
    (K, T) is what a heading keeper needs; a ±1 deg PRBS with 30 s holds excites the slow yaw pole and stays
    in the linear range (docs/firmware.md "The TRIAL mode" says why not a zig-zag). Heading excursion
    bounded: a bit that would take the heading further than ``TRIAL_BOUND`` from the held heading
-   (``thdg``) is inverted while it would.
+   (``thdg``) is inverted while it would. The two-level PRBS (a negative argument; ``tamp`` < 0 holds
+   -amplitude): a bit's amplitude is the amplitude or ``TRIAL_LEVEL2`` times it, chosen by bit
+   ``TRIAL_LEVEL_BIT`` of the LFSR (the sign six bits earlier: 7 of the 16 bits at the higher level, 9 at
+   the lower, both signs at both), so one trial sees the yaw at two amplitudes (1 and 3 deg from the
+   default): the nonlinear (cubic) term apart from K without the relay's 10 deg. No state of its own (C
+   State stays 256 B); the order is clamped to the rudder limit as before.
 2. ``TRIAL_RELAY``: a short relay (zig-zag) at ``TRIAL_RELAY_AMP`` about the same bias, switching when the
    heading passes ``±TRIAL_RELAY_BOUND``, for ``TRIAL_SWITCHES`` switches or ``TRIAL_RELAY_S``: the
    large-amplitude turn rate the turn planner needs (K at a second amplitude).
@@ -44,6 +50,8 @@ TRIAL_RELAY_BOUND = 1745  # relay switching heading, 0.0001 rad (10 deg)
 TRIAL_SWITCHES = 3  # relay switches
 TRIAL_RELAY_S = 100  # s at most in the relay
 TRIAL_END_S = 10  # s of midships before STANDBY
+TRIAL_LEVEL2 = 3  # the two-level PRBS: the higher level over the lower
+TRIAL_LEVEL_BIT = 64  # the two-level PRBS: the LFSR's bit that chooses the higher level
 
 
 def _lfsr(st: State) -> int:
@@ -59,10 +67,14 @@ def _lfsr(st: State) -> int:
 def start(cfg: Config, st: State, arg: int) -> None:
     """CMD_TRIAL in AUTO with a valid heading (the caller checks): phase 1 from the present heading."""
     lim = st.rudder_limit
-    amp = arg
+    amp = clamp(arg, -TRIAL_AMP_MAX, TRIAL_AMP_MAX)
+    if amp < 0:
+        amp = -amp
     if amp == 0:
         amp = TRIAL_AMP
     amp = clamp(amp, TRIAL_AMP_MIN, TRIAL_AMP_MAX)
+    if arg < 0:  # two-level: negative (its sign the pattern's flag)
+        amp = -amp
     st.mode = MODE_TRIAL
     st.tph = TRIAL_PRBS
     st.tcnt = 0
@@ -106,6 +118,10 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
             st.tsg = _lfsr(st)
     if st.tph == TRIAL_PRBS:
         amp = st.tamp
+        if amp < 0:  # the two-level PRBS: the LFSR's level bit
+            amp = -amp
+            if (st.tlf & TRIAL_LEVEL_BIT) != 0:
+                amp = amp * TRIAL_LEVEL2
         bound = TRIAL_BOUND << FINE_SHIFT
         if st.tsg > 0 and e > bound:
             st.tsg = -1

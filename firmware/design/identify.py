@@ -27,7 +27,7 @@ take (the `firmware.design.banks` format; T1, T2, T3, offset_deg and K_turn as e
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -86,6 +86,11 @@ class Fit:
     # d = rudder - offset; K, T (and T1, T2, T3) are then its small-signal model (the alpha -> 0 limit)
     alpha: float | None = None  # s^2/rad^2
     alpha_ci: tuple[float, float] | None = None
+    # the weather model (`fit_weather`): the wind's weathervane stiffness (1/s: -c (psi - psi0) beside the
+    # cubic) and the slowly varying yaw disturbance's knots (rudder-equivalent, a random walk)
+    stiffness: float | None = None
+    stiffness_ci: tuple[float, float] | None = None
+    bias_knots: int = 0
 
     @property
     def nonlinear(self) -> bool:
@@ -134,6 +139,8 @@ class Point:
 def _model_name(b: Fit) -> str:
     if b.order == 1:
         return "1st"
+    if b.stiffness is not None:
+        return "2nd+cubic+weather"
     return "2nd+cubic" if b.nonlinear else "2nd"
 
 
@@ -313,22 +320,29 @@ def _discrete(K: float, T1: float, T2: float | None = None, T3: float = 0.0) -> 
     return np.ravel(bd), np.ravel(ad)
 
 
-def _cubic_loop(ylin: np.ndarray, a1: float, a2: float, c1: float, c2: float, alpha: float) -> np.ndarray:
-    """r = ylin + P(q) (-alpha r^3), P strictly proper (no direct term): one explicit pass."""
+def _cubic_loop(ylin: np.ndarray, a1: float, a2: float, c1: float, c2: float, alpha: float,
+                stiff: float, dt: float) -> np.ndarray:
+    """r = ylin + P(q) (-alpha r^3 - stiff psi), P strictly proper (no direct term), psi the rate's
+    trapezoidal integral from 0: one explicit pass."""
     n = len(ylin)
     r = np.empty(n)
     z1 = 0.0
     z2 = 0.0
     u1 = 0.0
     u2 = 0.0
+    psi = 0.0
+    rp = 0.0
     for k in range(n):
         z = -a1 * z1 - a2 * z2 + c1 * u1 + c2 * u2
         rk = ylin[k] + z
         r[k] = rk
+        if k > 0:
+            psi += 0.5 * (rk + rp) * dt
+        rp = rk
         z2 = z1
         z1 = z
         u2 = u1
-        u1 = -alpha * rk * rk * rk
+        u1 = -alpha * rk * rk * rk - stiff * psi
     return r
 
 
@@ -355,16 +369,35 @@ def _poles(T1: float, T2: float) -> tuple[np.ndarray, np.ndarray]:
     return np.ravel(bd), np.ravel(ad)
 
 
+def bias_track(n: int, knots: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The slowly varying yaw disturbance (rudder-equivalent, rad) on a grid of n steps: piecewise linear
+    through 0 at the window's start and `knots` evenly spaced to its end (the random walk's values)."""
+    m = len(knots)
+    if m == 0:
+        return np.zeros(n)
+    tk = np.linspace(0.0, float(n - 1), m + 1)
+    return np.interp(np.arange(n, dtype=float), tk, np.concatenate(([0.0], np.asarray(knots, dtype=float))))
+
+
 def simulate(params: Sequence[float] | np.ndarray, order: int,
              rudder: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(heading, rate) of the model from the rudder: params (K, T[, T2, T3], offset, psi0, r0), or the
     nonlinear second order's (K, T1, T2, T3, alpha, offset, psi0, r0): the linear response plus the cubic
-    term -alpha r^3 through the poles (held over a grid step)."""
+    term -alpha r^3 through the poles (held over a grid step); or the weather model's (K, T1, T2, T3, alpha,
+    c, offset, psi0, r0, b_1 .. b_m): the same with the wind's weathervane stiffness -c (psi - psi0) beside
+    the cubic (c in 1/s: the rate per radian off the trial's heading) and the slowly varying yaw disturbance
+    `bias_track(b)` on the rudder (rad; `fit_weather`)."""
     global _LOOP
     alpha = 0.0
+    stiff = 0.0
+    bias: np.ndarray | None = None
     if order == 1:
         K, T, off, psi0, r0 = params
         b, a = _discrete(K, T)
+    elif len(params) >= 9:
+        K, T1, T2, T3, alpha, stiff, off, psi0, r0 = params[:9]
+        b, a = _discrete(K, T1, T2, T3)
+        bias = bias_track(len(rudder), params[9:])
     elif len(params) == 8:
         K, T1, T2, T3, alpha, off, psi0, r0 = params
         b, a = _discrete(K, T1, T2, T3)
@@ -372,13 +405,15 @@ def simulate(params: Sequence[float] | np.ndarray, order: int,
         K, T1, T2, T3, off, psi0, r0 = params
         b, a = _discrete(K, T1, T2, T3)
     x = rudder - off
+    if bias is not None:
+        x = x - bias
     r = _lfilter(b, a, x, r0 / K)
-    if alpha != 0.0:
+    if alpha != 0.0 or stiff != 0.0:
         bp, ap = _poles(T1, T2)
         if _LOOP is None:
             _LOOP = _compiled_loop()
         r = np.asarray(_LOOP(np.ascontiguousarray(r, dtype=float), float(ap[1]), float(ap[2]), float(bp[1]),
-                             float(bp[2]), float(alpha)))
+                             float(bp[2]), float(alpha), float(stiff), DT))
         if not np.all(np.isfinite(r)):
             r = np.where(np.isfinite(r), r, 1e3)
     psi = psi0 + np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * DT)))
@@ -402,9 +437,11 @@ def _neff(res: np.ndarray) -> float:
 
 
 def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Sequence[float],
-         fixed: dict[int, float] | None = None,
-         max_nfev: int = 400) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Least squares on the heading; returns (params, covariance of the free ones, residual)."""
+         fixed: dict[int, float] | None = None, max_nfev: int = 400,
+         prior: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least squares on the heading; returns (params, covariance of the free ones, residual). `prior`: extra
+    residual rows of the full parameter vector (a random walk's increments, weighted), part of the objective
+    and of the Jacobian, not of the residual returned or its variance."""
     from scipy.optimize import least_squares
 
     fixed = fixed or {}
@@ -419,15 +456,18 @@ def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Se
         return out
 
     def resid(p: np.ndarray) -> np.ndarray:
-        psi, _ = simulate(full(p), order, w.rudder)
-        return psi - w.heading
+        q = full(p)
+        psi, _ = simulate(q, order, w.rudder)
+        if prior is None:
+            return psi - w.heading
+        return np.concatenate((psi - w.heading, prior(np.asarray(q))))
 
     p0 = np.array([x0[i] for i in free])
     lo_f = np.array([lo[i] for i in free])
     hi_f = np.array([hi[i] for i in free])
     p0 = np.clip(p0, lo_f + 1e-12 * np.abs(lo_f), hi_f - 1e-12 * np.abs(hi_f))
     res = least_squares(resid, p0, bounds=(lo_f, hi_f), x_scale="jac", max_nfev=max_nfev)
-    r = res.fun
+    r = res.fun[: len(w.heading)]
     n, k = len(r), len(free)
     J = res.jac
     try:
@@ -613,13 +653,17 @@ ALPHA_MAX = 1e7  # s^2/rad^2: the cubic term's bound (the container ship's spira
 
 
 def prbs_amplitude(w: Window) -> float:
-    """The PRBS's rudder amplitude (rad): half the spread between the two rudder levels (the medians of the
-    samples above and below the mean; the mean lies between them)."""
+    """The PRBS's rudder amplitude (rad): half the spread between its outer rudder levels (the medians of the
+    samples above and below the mean; of the outer third of each side where the PRBS has two levels: the
+    larger, from 7 of its 16 bits)."""
     d = w.rudder - float(np.mean(w.rudder))
     hi, lo = d[d > 0], d[d < 0]
     if len(hi) < 10 or len(lo) < 10:
         return 0.0
-    return 0.5 * (float(np.median(hi)) - float(np.median(lo)))
+    amp = 0.5 * (float(np.median(hi)) - float(np.median(lo)))
+    hi3, lo3 = hi[hi >= np.percentile(hi, 67)], lo[lo <= np.percentile(lo, 33)]
+    outer = 0.5 * (float(np.median(hi3)) - float(np.median(lo3)))
+    return outer if outer > 1.6 * amp else amp  # two levels: the outer third well outside the median
 
 
 def fit_second_nl(w: Window, second: Fit) -> Fit | None:
@@ -646,6 +690,63 @@ def fit_second_nl(w: Window, second: Fit) -> Fit | None:
     fit = Fit(2, K2, Teq, off2, _ci(K2, cov[0, 0]), _ci(Teq, float(g @ cov[:4, :4] @ g)), math.degrees(rms),
               T1, T2, T3, params=tuple(float(x) for x in p), alpha=alpha)
     fit.alpha_ci = _ci(alpha, float(cov[4, 4]))
+    return fit
+
+
+BIAS_KNOT_S = 60.0  # s between the slowly varying disturbance's knots (the random walk's step)
+BIAS_STEP_DEG = 0.3  # the random walk's standard deviation a knot step, rudder-equivalent degrees (its prior)
+STIFF_MAX = 0.01  # 1/s: the weathervane stiffness's bound either way (a 10 deg heading error: 0.1 deg/s)
+
+
+def _weather_bounds(m: int) -> tuple[list[float], list[float]]:
+    blim = math.radians(10.0)
+    return ([1e-4, 1.0, 0.05, 0.0, 0.0, -STIFF_MAX, -0.6, -1e3, -0.5] + [-blim] * m,
+            [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, STIFF_MAX, 0.6, 1e3, 0.5] + [blim] * m)
+
+
+def _walk_prior(m: int, weight: float) -> Callable[[np.ndarray], np.ndarray]:
+    """The random walk's increments b_j - b_(j-1) (b_0 = 0) times `weight`: its Gaussian prior as least-squares
+    rows."""
+
+    def rows(q: np.ndarray) -> np.ndarray:
+        b = np.concatenate(([0.0], q[9:9 + m]))
+        return weight * np.diff(b)
+
+    return rows
+
+
+def fit_weather(w: Window, nl: Fit, knot_s: float | None = BIAS_KNOT_S) -> Fit | None:
+    """The nonlinear second order with the weather in the model: the wind's weathervane stiffness c (a steady
+    wind's yaw moment grows with the heading's offset from the trial's: T1 T2 r'' + (T1 + T2) r' + r +
+    alpha r^3 + c (psi - psi0) = K (d + T3 d' - b(t))) and the slowly varying yaw disturbance b(t) (the
+    gusts' and the waves' slow part: a random walk of ``BIAS_STEP_DEG`` a knot, piecewise linear through a
+    knot every `knot_s`, estimated with the fit under its prior), by output error on the heading, started from
+    the nonlinear fit `nl`. A seaway's disturbance left out of the model biases K and T (the fit follows it
+    with the parameters); taken in, it is estimated beside them and its uncertainty widens their intervals
+    (the Jacobian holds the knots too). `knot_s` None: the stiffness alone (no disturbance knots)."""
+    if not nl.nonlinear or len(nl.params) != 8:
+        return None
+    n = len(w.rudder)
+    m = 0 if knot_s is None else max(1, int(round((n - 1) * DT / knot_s)))
+    K, T1, T2, T3, alpha, off, psi0, r0 = (float(x) for x in nl.params)
+    sig_e = max(math.radians(nl.rms_deg), w.heading_noise, 1e-5)
+    prior = _walk_prior(m, sig_e / math.radians(BIAS_STEP_DEG))
+    lo, hi = _weather_bounds(m)
+    x0 = [K, T1, T2, T3, alpha, 0.0, off, psi0, r0] + [0.0] * m
+    try:
+        p, cov, res = _fit(w, 2, x0, lo, hi, prior=prior)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    rms = float(np.sqrt(np.mean(res ** 2)))
+    K2, T1, T2, T3, alpha, c, off2 = (float(x) for x in p[:7])
+    if T2 > T1:
+        T1, T2 = T2, T1
+    Teq = T1 + T2 - T3
+    g = np.array([0.0, 1.0, 1.0, -1.0])
+    fit = Fit(2, K2, Teq, off2, _ci(K2, cov[0, 0]), _ci(Teq, float(g @ cov[:4, :4] @ g)), math.degrees(rms),
+              T1, T2, T3, params=tuple(float(x) for x in p), alpha=alpha, stiffness=c, bias_knots=m)
+    fit.alpha_ci = _ci(alpha, float(cov[4, 4]))
+    fit.stiffness_ci = _ci(c, float(cov[5, 5]))
     return fit
 
 
@@ -695,9 +796,14 @@ NOISE_FLOOR = 1.5  # a fit residual up to this many times the heading sensor's n
 def refit(w: Window, fit: Fit) -> Fit | None:
     """The model of `fit` fitted again by output error on `w`'s heading, started from `fit`'s parameters."""
     p = list(fit.params)
+    prior = None
     if fit.order == 1:
         lo = [1e-4, 1.0, -0.6, -1e3, -0.5]
         hi = [5.0, 3000.0, 0.6, 1e3, 0.5]
+    elif fit.stiffness is not None:
+        lo, hi = _weather_bounds(fit.bias_knots)
+        sig_e = max(math.radians(fit.rms_deg), w.heading_noise, 1e-5)
+        prior = _walk_prior(fit.bias_knots, sig_e / math.radians(BIAS_STEP_DEG))
     elif fit.nonlinear:
         lo = [1e-4, 1.0, 0.05, 0.0, 0.0, -0.6, -1e3, -0.5]
         hi = [5.0, 5000.0, 500.0, 1000.0, ALPHA_MAX, 0.6, 1e3, 0.5]
@@ -705,13 +811,16 @@ def refit(w: Window, fit: Fit) -> Fit | None:
         lo = [1e-4, 1.0, 0.05, 0.0, -0.6, -1e3, -0.5]
         hi = [5.0, 5000.0, 500.0, 1000.0, 0.6, 1e3, 0.5]
     try:
-        q, _, res = _fit(w, fit.order, p, lo, hi, max_nfev=SPREAD_NFEV)
+        q, _, res = _fit(w, fit.order, p, lo, hi, max_nfev=SPREAD_NFEV, prior=prior)
     except (ValueError, np.linalg.LinAlgError):
         return None
     rms = math.degrees(float(np.sqrt(np.mean(res ** 2))))
     if fit.order == 1:
         return Fit(1, float(q[0]), float(q[1]), float(q[2]), (0.0, 0.0), (0.0, 0.0), rms, params=tuple(q))
     T1, T2, T3 = sorted((float(q[1]), float(q[2])), reverse=True) + [float(q[3])]
+    if fit.stiffness is not None:
+        return Fit(2, float(q[0]), T1 + T2 - T3, float(q[6]), (0.0, 0.0), (0.0, 0.0), rms, T1, T2, T3,
+                   params=tuple(q), alpha=float(q[4]), stiffness=float(q[5]), bias_knots=fit.bias_knots)
     if fit.nonlinear:
         return Fit(2, float(q[0]), T1 + T2 - T3, float(q[5]), (0.0, 0.0), (0.0, 0.0), rms, T1, T2, T3,
                    params=tuple(q), alpha=float(q[4]))
@@ -726,7 +835,12 @@ def spread(w: Window, fit: Fit, replicas: int = SPREAD_REPLICAS) -> tuple[tuple[
     shifted round the window (a block of the disturbance moved against the PRBS), fitted again. The
     Jacobian's intervals assume a residual that is noise; in a seaway it is the disturbance's own heading
     wander, which the fit partly follows (K and T trade against it), and only a refit shows how much."""
-    psi, _ = simulate(fit.params, fit.order, w.rudder)
+    start = fit
+    if fit.stiffness is not None:
+        # the weather model: its estimated slow disturbance is the log's disturbance too, shifted with the
+        # residual (the replicas start from no disturbance: it is found again, not given)
+        start = Fit(**{**fit.__dict__, "params": tuple(fit.params[:9]) + (0.0,) * fit.bias_knots})
+    psi, _ = simulate(start.params, fit.order, w.rudder)
     e = w.heading - psi
     de = np.diff(e)
     n = len(de)
@@ -734,7 +848,7 @@ def spread(w: Window, fit: Fit, replicas: int = SPREAD_REPLICAS) -> tuple[tuple[
     for i in range(replicas):
         shift = (i + 1) * n // (replicas + 1)
         star = psi + np.concatenate(([e[0]], e[0] + np.cumsum(np.roll(de, shift))))
-        f = refit(Window(w.t, w.t0, star, w.rot, w.rudder, w.stw, w.heading_noise), fit)
+        f = refit(Window(w.t, w.t0, star, w.rot, w.rudder, w.stw, w.heading_noise), start)
         # a replica that runs off to a pole at the bounds (K and T growing together: the heading's wander
         # read as an integrator) counts as a failed identification
         ks.append(f.K if f is not None else math.inf)
@@ -859,10 +973,13 @@ def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[flo
             f"{100 * MAX_T_SPREAD:.0f} % identify){crb}")
 
 
-def identify_series(s: Series, spread_check: bool = True, nonlinear: bool = True) -> Point:
+def identify_series(s: Series, spread_check: bool = True, nonlinear: bool = True,
+                    weather: bool = True) -> Point:
     """One log's measurements -> its point (IdentifyError when they cannot identify). `spread_check`
     False: without the refits under the log's own residual (the identification before them, for the
-    bench's side-by-side figures); `nonlinear` False: without the cubic model (main before it)."""
+    bench's side-by-side figures); `nonlinear` False: without the cubic model (main before it); `weather`
+    False: without the weather model (`fit_weather`, tried where the nonlinear fit's residual is above the
+    heading sensor's noise: main before it)."""
     name = s.source
     (a, b), relay = trial_windows(s)
     w = window(s, a, b, "PRBS" if relay is not None or s.mode else "log")
@@ -897,6 +1014,17 @@ def identify_series(s: Series, spread_check: bool = True, nonlinear: bool = True
         if nl is not None and nl.K_ci[0] > 0 and nl.T > 0:
             best = nl
             w = wn
+            if weather:
+                # the weather in the model: the slowly varying disturbance where the residual is more than
+                # the sensor's noise, the wind's stiffness kept where it is significant (its 95 % interval
+                # off 0) or the disturbance is in the model
+                noisy = nl.rms_deg > NOISE_FLOOR * math.degrees(w.heading_noise)
+                wf = fit_weather(w, nl, BIAS_KNOT_S if noisy else None)
+                ci = wf.stiffness_ci if wf is not None else None
+                if (wf is not None and ci is not None and wf.K_ci[0] > 0 and wf.T > 0
+                        and (noisy or ci[0] > 0 or ci[1] < 0)):
+                    best = wf
+                    nl = wf
     if spread_check and best.rms_deg > NOISE_FLOOR * math.degrees(w.heading_noise):
         # the residual is a disturbance, not the sensor's noise: how far it moves the estimate decides
         k_ci, t_ci = spread(w, best)

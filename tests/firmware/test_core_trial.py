@@ -15,11 +15,16 @@ SECOND = 10  # ticks at Ts = 0.1 s
 
 
 def _prbs_signs(n: int) -> list[int]:
+    return [s for s, _ in _prbs_bits(n)]
+
+
+def _prbs_bits(n: int) -> list[tuple[int, int]]:
+    """(sign, level bit) of each PRBS bit: the level bit is the LFSR's TRIAL_LEVEL_BIT after the step."""
     lf, out = trial.TRIAL_SEED, []
     for _ in range(n):
         b = ((lf >> 6) ^ (lf >> 5)) & 1
         lf = ((lf << 1) | b) & 127
-        out.append(1 if b else -1)
+        out.append((1 if b else -1, 1 if lf & trial.TRIAL_LEVEL_BIT else 0))
     return out
 
 
@@ -176,15 +181,46 @@ def test_engage_and_override_leave_the_trial_at_once_ack_does_not() -> None:
 
 
 def test_amplitude_argument_clamped() -> None:
-    for arg, amp in ((0, trial.TRIAL_AMP), (10, trial.TRIAL_AMP_MIN), (-400, trial.TRIAL_AMP_MIN),
-                     (40000, trial.TRIAL_AMP_MAX), (350, 350)):
+    # a negative argument: the two-level PRBS, its (lower) amplitude kept negative
+    for arg, amp in ((0, trial.TRIAL_AMP), (10, trial.TRIAL_AMP_MIN), (-400, -400), (-10, -trial.TRIAL_AMP_MIN),
+                     (40000, trial.TRIAL_AMP_MAX), (350, 350), (-40000, -trial.TRIAL_AMP_MAX),
+                     (-2147483648, -trial.TRIAL_AMP_MAX)):
         s = Ship()
         s.engaged(10)
         s.tick(io.CMD_TRIAL, arg)
         assert s.d.st.tamp == amp
 
 
-def test_twin_follows_the_core_through_a_trial() -> None:
+def test_two_level_prbs_two_amplitudes_in_one_trial() -> None:
+    """CMD_TRIAL with -amplitude: each 30 s bit at the amplitude or three times it (the LFSR's level bit),
+    both signs at both levels, then the relay and the end as before, within 10 minutes."""
+    s = Ship(helm=math.radians(-1.5))
+    s.engaged(300)
+    bias = round(s.d.st.integ / (1 << (io.ISHIFT + io.FINE_SHIFT)))
+    out = s.tick(io.CMD_TRIAL, -100)  # 0.57 deg and 1.7 deg (the heading bound never reached)
+    assert out.mode == io.MODE_TRIAL
+    orders, modes = [out.rudder_order], [out.mode]
+    for _ in range(600 * SECOND):
+        out = s.tick()
+        orders.append(out.rudder_order)
+        modes.append(out.mode)
+    hold = trial.TRIAL_HOLD_S * SECOND
+    levels = {0: 100, 1: 3 * 100}
+    seen = set()
+    for i, (sign, lv) in enumerate(_prbs_bits(trial.TRIAL_BITS)):
+        seg = orders[i * hold + 2: (i + 1) * hold - 1]
+        assert set(seg) == {bias + sign * levels[lv]}, i
+        seen.add((sign, lv))
+    assert seen == {(1, 0), (1, 1), (-1, 0), (-1, 1)}
+    assert sum(lv for _, lv in _prbs_bits(trial.TRIAL_BITS)) == 7  # 7 bits high, 9 low
+    relay = orders[trial.TRIAL_BITS * hold + 1]
+    assert abs(relay - bias) == trial.TRIAL_RELAY_AMP
+    end = modes.index(io.MODE_STANDBY)
+    assert end <= 600 * SECOND and s.d.out.rudder_order_valid == 0
+
+
+@pytest.mark.parametrize("arg", [0, -175])
+def test_twin_follows_the_core_through_a_trial(arg: int) -> None:
     s = Ship(helm=math.radians(-1.0))
     twin = Twin(s.d.design)
     cmds = {5: io.CMD_ENGAGE, 1500: io.CMD_TRIAL}
@@ -196,8 +232,8 @@ def test_twin_follows_the_core_through_a_trial() -> None:
         rudder = round(s.ship.delta * 1e4)
         rot = round(s.ship.r / 3.125e-8)
         cmd = cmds.get(k, 0)
-        twin.step_si(heading * 1e-4, d.stw * 0.01, rudder * 1e-4, rot * 3.125e-8, cmd, 0)
-        out = s.tick(cmd, 0)
+        twin.step_si(heading * 1e-4, d.stw * 0.01, rudder * 1e-4, rot * 3.125e-8, cmd, arg)
+        out = s.tick(cmd, arg)
         if twin.mode != out.mode:
             modes_differ += 1
         elif out.mode == io.MODE_TRIAL:

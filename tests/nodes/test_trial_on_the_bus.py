@@ -37,3 +37,29 @@ def test_panel_starts_the_trial_the_status_shows_it_standby_aborts_it(tmp_path):
         assert s.snapshot()["mode"] == core_io.MODE_STANDBY
     finally:
         s.close()
+
+
+def test_the_panel_starts_the_two_level_prbs_with_a_negative_argument(tmp_path):
+    """issue 15 (identsea): `trial(amplitude, levels=2)` sends -amplitude (65301 command 3): the core's
+    two-level PRBS, each bit at the amplitude or three times it; levels other than 1 and 2 are refused."""
+    import pytest
+
+    s = Stand(StandConfig(plant="paper", run_dir=tmp_path, seed=5))
+    try:
+        with pytest.raises(ValueError):
+            s.panel.trial(0.0035, levels=3)
+        s.run(1.0)
+        s.panel.engage()
+        s.run(30.0)
+        s.panel.trial(0.0035, levels=2)
+        s.run(2.0)
+        assert s.snapshot()["mode"] == core_io.MODE_TRIAL
+        assert s.autopilot.state.tamp == -35  # the two-level flag: the amplitude kept negative
+        seen = set()
+        s.run(13.0)  # mid-bit: 15 s into each 30 s bit
+        for _ in range(trial.TRIAL_BITS):
+            seen.add(round(abs(s.snapshot()["rudder_order"] - s.autopilot.state.tbias * 1e-4), 4))
+            s.run(float(trial.TRIAL_HOLD_S))
+        assert seen <= {0.0035, 0.0105} and len(seen) == 2
+    finally:
+        s.close()

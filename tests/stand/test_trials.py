@@ -14,6 +14,16 @@ from stand.cli import main as stand
 from stand.trials import parse_speeds
 
 
+def test_the_two_level_trial_is_in_the_scenario():
+    from stand import scenario as S
+    from stand import trials as TR
+
+    sc = S.loads(TR.scenario_text("container", 7.0, amplitude_deg=1.0, levels=2), "t.toml")
+    ev = [e for e in sc.events if e.action == "trial"]
+    assert len(ev) == 1 and ev[0].params["levels"] == 2 and ev[0].params["amplitude_deg"] == 1.0
+    assert "levels" not in TR.scenario_text("container", 7.0)
+
+
 def test_speeds_parse_and_bad_ones_are_refused(capsys):
     assert parse_speeds("3.5, 0.8u,1.5U", 7.0) == [3.5, 5.6, 10.5]
     for bad in ("", "7,,8", "fast", "30", "7,7"):

@@ -122,6 +122,8 @@
 #define AP_TRIAL_SWITCHES 3
 #define AP_TRIAL_RELAY_S 100
 #define AP_TRIAL_END_S 10
+#define AP_TRIAL_LEVEL2 3
+#define AP_TRIAL_LEVEL_BIT 64
 /* firmware.core.track */
 #define AP_NAV_CORDIC 12
 #define AP_NAV_XMAX 16777216
