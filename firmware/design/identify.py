@@ -128,6 +128,10 @@ class Point:
         if b.alpha is not None:
             out["alpha"] = b.alpha  # s^2/rad^2: r + alpha r^3 = K (d - offset) in steady turning
             out["alpha_ci"] = list(b.alpha_ci) if b.alpha_ci is not None else None
+        if b.stiffness is not None:  # the weather model: the wind's weathervane stiffness, 1/s
+            out["stiffness"] = b.stiffness
+            out["stiffness_ci"] = list(b.stiffness_ci) if b.stiffness_ci is not None else None
+            out["disturbance_knots"] = b.bias_knots
         if self.bound is not None:
             out["crb_K_pct"] = self.bound.K_pct
             out["crb_T_pct"] = self.bound.T_pct
@@ -1110,6 +1114,12 @@ def text(points: Sequence[Point]) -> str:
                        f"its small-signal model); steady turn at 10 deg "
                        f"{math.degrees(steady_rate(b, math.radians(10.0))):.3f} deg/s "
                        f"(linear K d: {math.degrees(b.K * math.radians(10.0)):.3f})")
+            if b.stiffness is not None:
+                sc = b.stiffness_ci or (math.nan, math.nan)
+                out.append(f"        weather: the wind's weathervane stiffness {b.stiffness:.3g} 1/s "
+                           f"[{sc[0]:.3g} {sc[1]:.3g}]"
+                           + (f", a slowly varying yaw disturbance through {b.bias_knots} knots"
+                              if b.bias_knots else ""))
             if p.linear is not None:
                 lf = p.linear
                 out.append(f"        linear second order: K {lf.K:.5f}, T {lf.T:.1f} s, "

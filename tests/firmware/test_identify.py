@@ -33,9 +33,11 @@ class CubicShip:
     """`NomotoShip`'s interface (order, delta, psi, r, advance) for the nonlinear second order; states r and
     y = T1 T2 r' - K T3 d (no derivative of the rudder needed), Euler at 0.02 s."""
 
-    def __init__(self, K: float, T1: float, T2: float, T3: float, alpha: float, psi: float = 1.0) -> None:
+    def __init__(self, K: float, T1: float, T2: float, T3: float, alpha: float, psi: float = 1.0,
+                 stiffness: float = 0.0) -> None:
         self.K, self.T1, self.T2, self.T3, self.alpha = K, T1, T2, T3, alpha
         self.psi, self.r, self.delta, self.order = psi, 0.0, 0.0, 0.0
+        self.stiffness, self.psi_ref = stiffness, psi  # a steady wind's weathervane stiffness, 1/s
         self.y = 0.0
         self.gear = NomotoShip(K=K, T=100.0)  # its rudder gear's limits
 
@@ -50,7 +52,8 @@ class CubicShip:
             d = self.delta + disturbance
             r = self.r
             dr = (self.y + self.K * self.T3 * d) / t12
-            dy = self.K * d - (self.T1 + self.T2) * dr - r - self.alpha * r ** 3
+            dy = (self.K * d - (self.T1 + self.T2) * dr - r - self.alpha * r ** 3
+                  - self.stiffness * (self.psi - self.psi_ref))
             self.psi += r * h
             self.r = r + dr * h
             self.y += dy * h
@@ -59,16 +62,18 @@ class CubicShip:
 def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift: float = 0.0,
               gap: tuple[float, float] | None = None, seconds: float = 1000.0, noise: float = 0.0,
               helm_deg: float = 0.0, seed: int = 1, gust_deg: float = 0.0, amp_deg: float = 0.0,
-              cubic: bool = False) -> Path:
+              cubic: bool = False, stiffness: float = 0.0) -> Path:
     """The core steering a first-order Nomoto ship (K_SHIP, T_SHIP), its bus as a candump log: 127250,
     127251, 128259 from the sensors, 127245 Position from the gear, 65300 from the autopilot. `gust_deg`: a
     yaw disturbance in rudder degrees (standard deviation) with the 20 s correlation of the wind's gusts
-    (a first-order Gauss-Markov process), on top of the constant `helm_deg`."""
+    (a first-order Gauss-Markov process), on top of the constant `helm_deg`. A negative `amp_deg`: the
+    two-level PRBS (CMD_TRIAL's negative argument) at |amp_deg| and 3 times it; `stiffness` (1/s, the cubic
+    ship): a steady wind's weathervane stiffness, a yaw rate -stiffness (psi - psi_0) in the model."""
     rng = random.Random(seed)
     gust, a = 0.0, math.exp(-0.1 / 20.0)
     d = Driver(law=1)
     d.follow = False
-    ship: NomotoShip | CubicShip = (CubicShip(NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA) if cubic
+    ship: NomotoShip | CubicShip = (CubicShip(NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA, stiffness=stiffness) if cubic
                                     else NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0))
     arg = round(math.radians(amp_deg) * 1e4)  # CMD_TRIAL's argument: the PRBS amplitude (0 = 1 deg)
     lines = []
@@ -315,3 +320,43 @@ def test_a_gusty_log_with_a_larger_prbs_is_still_refused_clearly(tmp_path, capsy
     assert cap.out == ""
     assert ("drowns the trial's excitation" in cap.err or "too little excitation" in cap.err)
     assert len(cap.err.strip().splitlines()) == 1
+
+
+def test_a_two_level_prbs_with_the_winds_stiffness_gives_k_t_alpha_and_the_stiffness(tmp_path, capsys):
+    """issue 15 (identsea): the two-level PRBS (1 and 3 deg in one trial) on the nonlinear ship with a steady
+    wind's weathervane stiffness (0.002 1/s: 0.1 deg/s at 3 deg off the trial's heading): the model without
+    the stiffness (main's) reads K 11 % and T 22 % low; the weather model gives K, T, alpha and the stiffness
+    back within the goal, its intervals holding the true values."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    c = 0.002
+    log = write_log(tmp_path / "trial-7" / "candump.log.gz", cubic=True, amp_deg=-1.0, noise=0.0009,
+                    helm_deg=-1.0, stiffness=c)
+    s = logs.read_series(log)
+    t_true = NL_T1 + NL_T2 - NL_T3
+    old = ident.identify_series(s, weather=False).best  # the cubic model alone, as main fits it
+    assert old.stiffness is None and (old.K < 0.95 * NL_K or old.T < 0.9 * t_true)
+    pt = ident.identify_series(s)
+    b = pt.best
+    assert pt.amplitude_deg == pytest.approx(3.0, abs=0.1)  # the outer level of the two
+    assert b.stiffness is not None and b.stiffness_ci is not None
+    assert b.K == pytest.approx(NL_K, rel=0.05) and b.K_ci[0] < NL_K < b.K_ci[1]
+    assert b.T == pytest.approx(t_true, rel=0.10) and b.T_ci[0] < t_true < b.T_ci[1]
+    assert b.alpha == pytest.approx(NL_ALPHA, rel=0.5)
+    assert b.stiffness == pytest.approx(c, rel=0.25) and b.stiffness_ci[0] < c < b.stiffness_ci[1]
+    assert main(["identify", str(log.parent), "--json"]) == 0
+    p = json.loads(capsys.readouterr().out)["points"][0]
+    assert p["model"] == "2nd+cubic+weather" and p["stiffness"] == pytest.approx(b.stiffness)
+
+
+def test_a_calm_two_level_log_keeps_the_cubic_model_without_the_weather(tmp_path):
+    """No wind, no disturbance: the stiffness is not significant and no disturbance is in the residual, so the
+    cubic model is kept as it is (K and T within 1 %)."""
+    from firmware import identify as logs
+    from firmware.design import identify as ident
+
+    log = write_log(tmp_path / "candump.log", cubic=True, amp_deg=-1.0, noise=0.0009, helm_deg=-1.0)
+    b = ident.identify_series(logs.read_series(log)).best
+    assert b.nonlinear and b.stiffness is None
+    assert b.K == pytest.approx(NL_K, rel=0.01) and b.T == pytest.approx(NL_T1 + NL_T2 - NL_T3, rel=0.02)
