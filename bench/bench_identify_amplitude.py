@@ -145,6 +145,10 @@ def main() -> int:
                     refused[v] += e
                     data.setdefault(key, {})[v] = {
                         "points": r, "refused": e, "identify_wall_s": round(w, 1)}
+                    print(f"  {key} {v}: " + "; ".join(
+                        f"{q['speed']:.2f} K {q['K_err_pct']:+.1f} % T {q['T_err_pct']:+.1f} % {q['model']}"
+                        for q in r) + "".join(f"; refused: {x[-90:]}" for x in e) + f" ({w:.0f} s)",
+                        file=sys.stderr, flush=True)
                 data[key]["trials_wall_s"] = round(wall, 1)
                 nlogs += len(RATIOS)
                 for rr in RATIOS:
@@ -168,7 +172,7 @@ def main() -> int:
                     rows.append(f"| {sea_txt} | {ptxt} | {seed} | {u:.2f} | {cells[0]} | {cells[1]} | "
                                 f"{crb} |")
                 print(f"sea {sea} PRBS {ptxt} seed {seed}: trials {wall:.0f} s wall, identify "
-                      + ", ".join(f"{v} {data[f'sea{sea}-amp{amp:g}-seed{seed}'][v]['identify_wall_s']:.0f} s"
+                      + ", ".join(f"{v} {data[key][v]['identify_wall_s']:.0f} s"
                                   for v, _ in VERSIONS), file=sys.stderr)
             for v, _ in VERSIONS:
                 r = per[v]

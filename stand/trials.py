@@ -194,7 +194,8 @@ def run(args: argparse.Namespace) -> int:
             break
     summary = {"plant": args.plant, "sea_state": sea, "current_kn": current,
                "current_dir_deg": args.current_dir,
-               "amplitude_deg": args.amplitude or 1.0, "levels": args.levels, "settle_s": SETTLE_S, "trial_max_s": TRIAL_MAX_S,
+               "amplitude_deg": args.amplitude or 1.0, "levels": args.levels, "settle_s": SETTLE_S,
+               "trial_max_s": TRIAL_MAX_S,
                "speeds": runs, "wall_time_s": round(time.monotonic() - t0, 1)}
     (out / "trials.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     if args.json:

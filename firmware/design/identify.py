@@ -442,7 +442,8 @@ def _neff(res: np.ndarray) -> float:
 
 def _fit(w: Window, order: int, x0: Sequence[float], lo: Sequence[float], hi: Sequence[float],
          fixed: dict[int, float] | None = None, max_nfev: int = 400,
-         prior: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+         prior: Callable[[np.ndarray], np.ndarray] | None = None
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Least squares on the heading; returns (params, covariance of the free ones, residual). `prior`: extra
     residual rows of the full parameter vector (a random walk's increments, weighted), part of the objective
     and of the Jacobian, not of the residual returned or its variance."""
@@ -709,8 +710,8 @@ def _weather_bounds(m: int) -> tuple[list[float], list[float]]:
 
 
 def _walk_prior(m: int, weight: float) -> Callable[[np.ndarray], np.ndarray]:
-    """The random walk's increments b_j - b_(j-1) (b_0 = 0) times `weight`: its Gaussian prior as least-squares
-    rows."""
+    """The random walk's increments b_j - b_(j-1) (b_0 = 0) times `weight`: its Gaussian prior as
+    least-squares rows."""
 
     def rows(q: np.ndarray) -> np.ndarray:
         b = np.concatenate(([0.0], q[9:9 + m]))

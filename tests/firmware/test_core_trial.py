@@ -182,8 +182,9 @@ def test_engage_and_override_leave_the_trial_at_once_ack_does_not() -> None:
 
 def test_amplitude_argument_clamped() -> None:
     # a negative argument: the two-level PRBS, its (lower) amplitude kept negative
-    for arg, amp in ((0, trial.TRIAL_AMP), (10, trial.TRIAL_AMP_MIN), (-400, -400), (-10, -trial.TRIAL_AMP_MIN),
-                     (40000, trial.TRIAL_AMP_MAX), (350, 350), (-40000, -trial.TRIAL_AMP_MAX),
+    for arg, amp in ((0, trial.TRIAL_AMP), (10, trial.TRIAL_AMP_MIN), (-400, -400),
+                     (-10, -trial.TRIAL_AMP_MIN), (40000, trial.TRIAL_AMP_MAX), (350, 350),
+                     (-40000, -trial.TRIAL_AMP_MAX),
                      (-2147483648, -trial.TRIAL_AMP_MAX)):
         s = Ship()
         s.engaged(10)

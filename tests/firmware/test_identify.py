@@ -73,8 +73,8 @@ def write_log(path: Path, *, trial: bool = True, speed: float = 7.0, speed_drift
     gust, a = 0.0, math.exp(-0.1 / 20.0)
     d = Driver(law=1)
     d.follow = False
-    ship: NomotoShip | CubicShip = (CubicShip(NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA, stiffness=stiffness) if cubic
-                                    else NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0))
+    ship: NomotoShip | CubicShip = (CubicShip(NL_K, NL_T1, NL_T2, NL_T3, NL_ALPHA, stiffness=stiffness)
+                                    if cubic else NomotoShip(K=K_SHIP, T=T_SHIP, psi=1.0))
     arg = round(math.radians(amp_deg) * 1e4)  # CMD_TRIAL's argument: the PRBS amplitude (0 = 1 deg)
     lines = []
     t0 = 1_780_000_000.0
