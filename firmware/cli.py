@@ -216,7 +216,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from firmware.design import identify as ident
 
     try:
-        points, errors = logs.identify(args.logs)
+        points, errors = logs.identify(args.logs, weather=args.weather)
     except ident.IdentifyError as exc:
         raise UsageError(str(exc)) from None
     if errors:  # refused: no numbers, a clear message (one line per log)
@@ -308,6 +308,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--u-nom", type=number(0.1, 50.0, unit="m/s"), default=7.0,
                    help="the bank's nominal speed, m/s (default 7.0)")
     p.add_argument("--plot", type=Path, metavar="DIR", help="plots of measured against predicted yaw rate")
+    p.add_argument("--weather", action="store_true",
+                   help="the weather model on a larger PRBS (1.5 deg or more): the wind's weathervane "
+                   "stiffness and a slowly varying yaw disturbance in the cubic model (off by default: on "
+                   "the container ship's calm +-3 deg trials it costs 12-23 %% of K at 8.4-10.5 m/s)")
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("settings", help="show (or change with --set) what a settings store file holds",

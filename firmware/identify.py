@@ -104,7 +104,7 @@ def read_series(path: Path) -> Series:
 
 
 def identify(paths: Iterable[str | Path], spread_check: bool = True,
-             nonlinear: bool = True, weather: bool = True) -> tuple[list[Point], list[str]]:
+             nonlinear: bool = True, weather: bool = False) -> tuple[list[Point], list[str]]:
     """Every log: the points that identified (sorted by speed) and the refusals (one line each);
     `spread_check`, `nonlinear`, `weather` as `identify_series` (False: the identification before the
     refits, the cubic model or the weather model, for the benches)."""

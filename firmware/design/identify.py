@@ -979,12 +979,13 @@ def check_spread(name: str, fit: Fit, k_ci: tuple[float, float], t_ci: tuple[flo
 
 
 def identify_series(s: Series, spread_check: bool = True, nonlinear: bool = True,
-                    weather: bool = True) -> Point:
+                    weather: bool = False) -> Point:
     """One log's measurements -> its point (IdentifyError when they cannot identify). `spread_check`
     False: without the refits under the log's own residual (the identification before them, for the
     bench's side-by-side figures); `nonlinear` False: without the cubic model (main before it); `weather`
-    False: without the weather model (`fit_weather`, tried where the nonlinear fit's residual is above the
-    heading sensor's noise: main before it)."""
+    True: the weather model (`fit_weather`) tried after the cubic one (`autopilot identify --weather`; off
+    by default: on the container ship's calm +-3 deg trials it takes 12-23 % off K at 8.4-10.5 m/s, where
+    the cubic's own model error puts the residual above the sensor's noise)."""
     name = s.source
     (a, b), relay = trial_windows(s)
     w = window(s, a, b, "PRBS" if relay is not None or s.mode else "log")

@@ -335,9 +335,9 @@ def test_a_two_level_prbs_with_the_winds_stiffness_gives_k_t_alpha_and_the_stiff
                     helm_deg=-1.0, stiffness=c)
     s = logs.read_series(log)
     t_true = NL_T1 + NL_T2 - NL_T3
-    old = ident.identify_series(s, weather=False).best  # the cubic model alone, as main fits it
+    old = ident.identify_series(s).best  # the cubic model alone (the default), as main fits it
     assert old.stiffness is None and (old.K < 0.95 * NL_K or old.T < 0.9 * t_true)
-    pt = ident.identify_series(s)
+    pt = ident.identify_series(s, weather=True)
     b = pt.best
     assert pt.amplitude_deg == pytest.approx(3.0, abs=0.1)  # the outer level of the two
     assert b.stiffness is not None and b.stiffness_ci is not None
@@ -345,7 +345,7 @@ def test_a_two_level_prbs_with_the_winds_stiffness_gives_k_t_alpha_and_the_stiff
     assert b.T == pytest.approx(t_true, rel=0.10) and b.T_ci[0] < t_true < b.T_ci[1]
     assert b.alpha == pytest.approx(NL_ALPHA, rel=0.5)
     assert b.stiffness == pytest.approx(c, rel=0.25) and b.stiffness_ci[0] < c < b.stiffness_ci[1]
-    assert main(["identify", str(log.parent), "--json"]) == 0
+    assert main(["identify", str(log.parent), "--json", "--weather"]) == 0
     p = json.loads(capsys.readouterr().out)["points"][0]
     assert p["model"] == "2nd+cubic+weather" and p["stiffness"] == pytest.approx(b.stiffness)
 
@@ -357,6 +357,6 @@ def test_a_calm_two_level_log_keeps_the_cubic_model_without_the_weather(tmp_path
     from firmware.design import identify as ident
 
     log = write_log(tmp_path / "candump.log", cubic=True, amp_deg=-1.0, noise=0.0009, helm_deg=-1.0)
-    b = ident.identify_series(logs.read_series(log)).best
+    b = ident.identify_series(logs.read_series(log), weather=True).best
     assert b.nonlinear and b.stiffness is None
     assert b.K == pytest.approx(NL_K, rel=0.01) and b.T == pytest.approx(NL_T1 + NL_T2 - NL_T3, rel=0.02)
