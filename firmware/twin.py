@@ -288,6 +288,8 @@ class Twin:
                 bt, e = self.ntk, self._new_leg_xte()
                 if abs(_wrap(self.btk - self.ntk)) < ctk.NAV_LEG_TOL * WIRE_RAD:
                     self.ntr = ctk.NTR_TRACK
+                else:  # not sequenced yet: aimed NAV_AFTER beyond the new leg (track.step)
+                    e += (ctk.NAV_AFTER if _wrap(self.ntk - self.nob) > 0 else -ctk.NAV_AFTER) / 100.0
             corr = _clamp(math.atan2(e, dl), -ctk.NAV_LOS_MAX * FINE_RAD, ctk.NAV_LOS_MAX * FINE_RAD)
             if self.heading_ok and self.ntr == ctk.NTR_TRACK and abs(e) < dl / (1 << ctk.NAV_BAND_SHIFT):
                 ki = cfg.ni_m[p] / 2.0 ** cfg.ni_s[p] * FINE_RAD * 100.0  # rad per tick per m
@@ -319,8 +321,10 @@ class Twin:
 
     def _ramp_s(self, r: float) -> float:
         """track.ramp_ticks in seconds: half the time the reference builds the rate r up at a_max."""
-        g = self.d.planned[self.point]  # the active point's a_max (track.amax_nav)
-        amax = max(1e-12, ACCEL_FRACTION * g.K / g.T * self.rudder_limit)
+        # the point's a_max times (U / U_p)**2, at most its cap (track.amax_nav)
+        g = self.d.planned[self.point]
+        q = min(self.stw / max(self.d.bank.points[self.point].speed, 1e-3), ctk.NAV_AQ_MAX / 256.0)
+        amax = max(1e-12, min(ACCEL_FRACTION * g.K / g.T * self.rudder_limit * q * q, self.acap[self.point]))
         return min(abs(r) / (2.0 * amax), ctk.NAV_RAMP_MAX * self.ts)
 
     def _along_ratio(self) -> float:
@@ -337,7 +341,9 @@ class Twin:
             return
         y = self._new_leg_xte() * (1.0 if self.rem >= 0 else -1.0)
         phi = _wrap(self.heading - self.nob)
-        slip = ctk.NAV_SLIP / 1000.0 * self.cfg.nld[self.point] * _clamp(self.rr, -rs, rs)
+        # the drift angle on the arc, NAV_SLIP / 1000 L / R, the turn's way (track.turn_step)
+        slip = ctk.NAV_SLIP / 1000.0 * self.cfg.nl0[self.point] / self.radius_w
+        slip = slip if self.rem >= 0 else -slip
         crab = self.nbo * math.cos(phi) + self.nrho * math.sin(phi) + slip
         rho = abs(_wrap(self.ntk - (self.heading - crab)))
         eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk

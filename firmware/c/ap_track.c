@@ -71,22 +71,21 @@ static int32_t nav_div32(int32_t a, int32_t b)
 }
 
 /* the current along the leg from two fixes in a row, low-passed into st->nrt outside a NAV turn
-   (track._along_current) */
-static void nav_along_current(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st)
+   (track._along_current; btk, bwp, dwp: the fix's, clamped as nav_ages latches them) */
+static void nav_along_current(const ap_config_t *cfg, ap_state_t *st, int32_t btk, int32_t bwp, int32_t dwp)
 {
     int32_t ds, v, u, c;
     if (st->nav_age >= cfg->nav_timeout || st->nav_age >= AP_NCA_AGE_MAX || st->ntr != AP_NTR_TRACK ||
         st->stw == 0) {
         return;
     }
-    if (ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1) != st->btk) {
+    if (btk != st->btk) {
         return;
     }
-    ds = ap_clamp32(st->dwp - ap_clamp32(in->dwp, 0, AP_NAV_XMAX), -AP_NCA_DS_MAX, AP_NCA_DS_MAX); /* 0..2^24 */
+    ds = ap_clamp32(st->dwp - dwp, -AP_NCA_DS_MAX, AP_NCA_DS_MAX); /* 0..2^24 */
     /* |ds| 1000 2^8 <= 2^31 - 1; (nav_age + 1) ts_ms <= 2^8 2^16 */
     v = nav_div32(ds * (1000 << AP_NCA_Q), ((int32_t)st->nav_age + 1) * cfg->ts_ms);
-    u = ap_mul_shift32(st->stw, nav_cos_q14((int32_t)st->heading - ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1)),
-                       14 - AP_NCA_Q);
+    u = ap_mul_shift32(st->stw, nav_cos_q14((int32_t)st->heading - bwp), 14 - AP_NCA_Q);
     c = ap_sub32(v, u);
     if (ap_abs32(c) > AP_NCA_MAX) { /* a jump of the position or the waypoint, not a current */
         return;
@@ -102,10 +101,12 @@ void nav_ages(const ap_config_t *cfg, const ap_inputs_t *in, ap_state_t *st)
     }
     st->xte_age = age_after(st->xte_age, in->xte_fresh);
     if (in->nav_fresh != 0) {
-        nav_along_current(cfg, in, st);
-        st->btk = (uint16_t)ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1);
-        st->bwp = (uint16_t)ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
-        st->dwp = ap_clamp32(in->dwp, 0, AP_NAV_XMAX);
+        int32_t btk = ap_clamp32(in->btk, 0, AP_HEADING_FULL - 1), bwp = ap_clamp32(in->bwp, 0, AP_HEADING_FULL - 1);
+        int32_t dwp = ap_clamp32(in->dwp, 0, AP_NAV_XMAX);
+        nav_along_current(cfg, st, btk, bwp, dwp);
+        st->btk = (uint16_t)btk;
+        st->bwp = (uint16_t)bwp;
+        st->dwp = dwp;
         st->bnx = (uint16_t)ap_clamp32(in->bnx, 0, AP_HEADING_FULL - 1);
         st->nxv = in->bnx_ok != 0 ? 1 : 0;
         st->narr = (uint8_t)(in->arrival & (AP_NAV_ARRIVAL | AP_NAV_PERPENDICULAR));
@@ -167,10 +168,17 @@ static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
     return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
 }
 
-/* the reference's a_max at the active working point (track.amax_nav) */
+/* the reference's a_max at the speed: the active point's times (U / U_p)^2, at most its cap (track.amax_nav) */
 static int32_t nav_amax(const ap_config_t *cfg, const ap_state_t *st)
 {
-    return ap_mul_shift32(st->rudder_limit, cfg->am_m[st->point], cfg->am_s[st->point]);
+    int p = st->point;
+    int32_t q = ((int32_t)st->stw << 8) / ((int32_t)cfg->us[p] | 1); /* U / U_p, Q8: stw 2^8 < 2^24 */
+    int32_t a;
+    if (q > AP_NAV_AQ_MAX) {
+        q = AP_NAV_AQ_MAX;
+    }
+    a = ap_mul_shift32(ap_mul_shift32(st->rudder_limit, cfg->am_m[p], cfg->am_s[p]), q * q, 16);
+    return a > cfg->ac[p] ? cfg->ac[p] : a;
 }
 
 /* half the time the reference builds the rate r up at amax, ticks (track.ramp_ticks) */
@@ -242,7 +250,7 @@ static int32_t nav_crab_onto_new(const ap_config_t *cfg, const ap_state_t *st, i
 static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
-    int32_t y, crab, yd, eps, corr, phi;
+    int32_t y, crab, yd, eps, corr, phi, dr;
     if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
         if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
             st->nrt = rs;
@@ -250,17 +258,18 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
         return;
     }
     y = nav_new_leg_xte(st);
+    /* the ship's drift angle on the arc, NAV_SLIP / 1000 L / R (0.0001 rad; a constant of the turn) */
+    dr = (int32_t)cfg->nl0[st->point] * AP_NAV_SLIP * 10 / ((int32_t)st->radius | 1); /* > 0: truncation */
     if (st->rem < 0) { /* a turn to port */
         y = -y;
+        dr = -dr;
     }
     /* the crab: the old leg's current across (nbo) and along it (nbeta in the turn) resolved at the angle turned, and
-       the ship's drift angle in the turn (NAV_SLIP / 1000 nld r, r the reference's rate within U/R) */
+       the drift angle */
     phi = (int32_t)st->heading - st->nob;
-    /* each term well within 2^27 (nbo 16 wire, |nbeta| <= nbmax, |rr| <= rs): the plain sum */
+    /* each term well within 2^27 (nbo 16 wire, |nbeta| <= nbmax, |dr| < 2^20): the plain sum */
     crab = ap_mul_shift32(st->nbo, nav_cos_q14(phi), 10) +
-           ap_mul_shift32(st->nbeta, nav_sin_q14(phi), 14 + AP_FINE_SHIFT) +
-           nav_div32(ap_mul_shift32(ap_clamp32(st->rr, -rs, rs), (int32_t)cfg->nld[st->point] * AP_NAV_SLIP, 20),
-                     cfg->ts_ms);
+           ap_mul_shift32(st->nbeta, nav_sin_q14(phi), 14 + AP_FINE_SHIFT) + dr;
     yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
                   st->nbk * 100);
     eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
@@ -323,6 +332,8 @@ uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
             e = nav_new_leg_xte(st);
             if (ap_abs32(nav_diff_wire(st->btk, st->ntk)) < AP_NAV_LEG_TOL) {
                 st->ntr = AP_NTR_TRACK;
+            } else { /* not sequenced yet: aimed NAV_AFTER beyond the new leg (track.step) */
+                e = e + (nav_diff_wire(st->ntk, st->nob) > 0 ? AP_NAV_AFTER : -AP_NAV_AFTER);
             }
         }
         corr = ap_clamp32(nav_atan2(e, dl), -AP_NAV_LOS_MAX, AP_NAV_LOS_MAX);

@@ -18,17 +18,19 @@ the other inputs (``ages``). Per tick in MODE_NAV (``step``, before the planned 
    waypoint, from bearing and distance) is ``eps = y - R (1 - cos a)`` short of the arc (a = the course
    change); the wheel-over point is ``eps <= lead sin a`` (``R tan(a/2) + lead`` before the waypoint on the
    old track), ``lead = U (nld + h)``: the ship's lag behind the reference (0.15 T per point) and half the
-   time ``h`` the reference takes to build the rate U/R up at its a_max (``ramp_ticks``, at the set radius
-   and the speed, a 32-bit division); the early course-change warning one minute before it
-   (ALARM_COURSE_CHANGE), the wheel-over alarm from it (ALARM_WHEEL_OVER, while the turn lasts). The turn:
-   the planned law turns to the next leg's bearing, in the turn's direction, at U/R until its rate has
+   time ``h`` the reference takes to build the rate U/R up at its a_max (``amax_nav``: at the speed;
+   ``ramp_ticks``, at the set radius and the speed, a 32-bit division); the early course-change warning
+   one minute before it (ALARM_COURSE_CHANGE), the wheel-over alarm from it (ALARM_WHEEL_OVER, while the
+   turn lasts). The turn: the planned law turns to the next leg's bearing, in the turn's direction, at U/R until its rate has
    built up; from then on, with each fix, at ``U/R (1 - k atan(eps / D))`` (``st.nrt``, read by
    ``planned.turn_rate``): eps from the course still to turn (the heading less the old leg's crab angle,
    resolved at the angle turned), aimed ``nbk`` inside (the reference's braking at the end runs the ship
    that much farther), slower when short of the arc, faster when beyond, so that it comes onto the new
    leg's bearing on the new leg. It ends when the reference has arrived; until the plotter's track is the
    new leg (within ``NAV_LEG_TOL``) the line of sight steers the new leg from the waypoint's geometry, the
-   integral held.
+   integral held, aimed ``NAV_AFTER`` beyond it (a ship that ended a 90 deg turn inside the new leg would
+   never cross the perpendicular a plotter sequences at). The crab in the turn includes the ship's drift
+   angle on the arc, 0.38 L / R (``NAV_SLIP``).
 4. End of track (arrival circle entered or perpendicular passed, no next leg): MODE_AUTO on the track's
    bearing, ALARM_END_OF_TRACK until acknowledged.
 5. Alarms while in NAV: cross-track error beyond the operator's limit, course difference (heading - track
@@ -92,7 +94,9 @@ NTR_TURN = 1  # turning onto the next leg
 NAV_ARC_SHIFT = 21  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 2**(25.29 - this), about 20
 NAV_ARC_MIN_SHIFT = 2  # the turn's rate on the arc within U/R / 2**this .. U/R * 2**this
 NTR_AFTER = 2  # the turn done, the plotter not yet on the new leg: the new leg from the waypoint's geometry
-NAV_SLIP = 300  # the ship's drift angle in a turn taken as NAV_SLIP / 1000 nld (s) times the reference's rate
+NAV_SLIP = 380  # the ship's drift angle on the arc: NAV_SLIP / 1000 L / R rad (L: nl0, the ship's length)
+NAV_AQ_MAX = 1024  # the speed over the point's (Q8) taken as at most 4 in amax_nav (its square within int32)
+NAV_AFTER = 1500  # cm: after a turn, until the plotter has sequenced, the new leg aimed this far beyond
 NCA_Q = 8  # State.nrt outside a NAV turn, the current along the leg: 0.01 m/s Q8
 NCA_SHIFT = 5  # the along-track current's filter: 2**-5 of each fix's difference (about 32 fixes)
 NCA_DS_MAX = 8000  # cm: a fix's along-track progress taken as at most this (ds 256000 within int32)
@@ -238,10 +242,20 @@ def _lookahead(cfg: Config, st: State) -> int:
 
 
 def amax_nav(cfg: Config, st: State) -> int:
-    """The reference's a_max at the active working point (planned._reference interpolates it with the speed;
-    the wheel-over lead and the turn's end take the point's: one product; >= 0)."""
+    """The reference's a_max at the measured speed: the active point's times (U / U_p)**2 (the rudder's yaw
+    moment goes with U**2: the design's a_max per U**2 is 141, 139, 137, 134 at the four points), at most the
+    point's cap ``cfg.ac`` (as planned._reference; >= 0). The active point's a_max alone (before change N at
+    navturns) is the one at the point's speed: at 7 m/s on the point of 8.4 m/s 1.44 times the reference's,
+    the build-up h 19 s against 28 s, the wheel-over point 60 m late on the old track and the ship 30-45 m
+    beyond the arc when its rate had built up."""
     p = st.point
-    return mul_shift32(st.rudder_limit, cfg.am_m[p], cfg.am_s[p])
+    q = div_trunc(st.stw << 8, cfg.us[p] | 1)  # U / U_p, Q8
+    if q > NAV_AQ_MAX:
+        q = NAV_AQ_MAX
+    a = mul_shift32(mul_shift32(st.rudder_limit, cfg.am_m[p], cfg.am_s[p]), q * q, 16)
+    if a > cfg.ac[p]:
+        a = cfg.ac[p]
+    return a
 
 
 def ramp_ticks(r: int, amax: int) -> int:
@@ -336,18 +350,23 @@ def turn_step(cfg: Config, st: State) -> None:
             st.nrt = rs
         return
     y = new_leg_xte(st)
-    if st.rem < 0:  # a turn to port (the reference's angle still to turn keeps the turn's sign)
-        y = -y
     # the ship's course over ground: its heading less its crab angle. The old leg's current resolved at the
     # angle turned so far phi: across it (the integral's crab nbo) at cos phi, along it (nbeta in the turn:
     # the current along the old leg over U) at sin phi
     # (cos / sin of a difference within a turn either way: _cos_q14_wire / _sin_q14_wire take it as it is);
-    # and the ship's drift angle in the turn: its course lags the heading by NAV_SLIP / 1000 nld r (r the
-    # reference's rate, at most the arc's U/R: a faster turn does not look farther behind; one division)
+    # and the ship's drift angle on the arc: its course lags the heading by NAV_SLIP / 1000 L / R (the steady
+    # turn's beta = 0.38 r L / U at r = U / R: measured 9-10 s times r at 6.6 m/s). A constant of the turn,
+    # not the reference's rate: the drift taken from the rate fed back (a slower rate, less drift, the
+    # course looked farther on, the arc's rate slower still: a loop gain k U 0.38 L sin(rho) / (D U) of 2.6
+    # at this coefficient, 1 at the old 0.3 nld r, which made the arc's rate swing between U/4R and 4U/R)
+    dr = div_trunc(cfg.nl0[st.point] * NAV_SLIP * 10, st.radius | 1)  # 0.0001 rad
+    if st.rem < 0:  # a turn to port (the reference's angle still to turn keeps the turn's sign)
+        y = -y
+        dr = -dr
     phi = st.heading - st.nob
     crab = add32(add32(mul_shift32(st.nbo, _cos_q14_wire(phi), 10),  # nbo: 16 wire units
                        mul_shift32(st.nbeta, _sin_q14_wire(phi), 14 + FINE_SHIFT)),  # nbeta: fine
-                 div_trunc(mul_shift32(clamp(st.rr, -rs, rs), cfg.nld[st.point] * NAV_SLIP, 20), cfg.ts_ms))
+                 dr)
     yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
                st.nbk * 100)
     eps = sub32(y, yd)  # |y| <= 2**24, 0 <= yd < 2**23: within atan2_fine's int32 rounds
@@ -408,6 +427,12 @@ def step(cfg: Config, st: State, heading_ok: int) -> int:
             e = new_leg_xte(st)
             if abs32(_diff_wire(st.btk, st.ntk)) < NAV_LEG_TOL:
                 st.ntr = NTR_TRACK
+            elif _diff_wire(st.ntk, st.nob) > 0:
+                # not sequenced yet: the new leg aimed NAV_AFTER beyond (to the turn's outside), so that a
+                # ship that ended a turn of 90 deg inside the new leg crosses the plotter's perpendicular
+                e = e + NAV_AFTER
+            else:
+                e = e - NAV_AFTER
         corr = clamp(atan2_fine(e, dl), -NAV_LOS_MAX, NAV_LOS_MAX)
         if heading_ok != 0 and st.ntr == NTR_TRACK and abs32(e) < (dl >> NAV_BAND_SHIFT):
             p = st.point

@@ -192,26 +192,32 @@ def test_the_float_twin_keeps_the_track_as_the_core() -> None:
         assert abs(rc - rt) <= max(3.0, 0.3 * rc), (leg, rc, rt)
 
 
-def _two_turns(seed: int) -> list[float]:
-    """A route of two turns in a row (+30 deg after a 3 km leg, then -60 deg after 5 km) with the 0.5 kn
-    current along the first leg (bench/bench_nav.py's route has it along its legs 1-3): the overshoot of each
-    new track, from the plotter's switch to it until the next turn's wheel-over point."""
-    turns = ((0.0, 3000.0), (30.0, 5000.0), (-60.0, 3000.0))
+def _route_overshoots(turns: tuple[tuple[float, float], ...], seed: int,
+                      current_set: float | None = 0.0) -> list[float]:
+    """The route of ``turns`` ((turn deg, leg m), the first leg's turn 0) at 7 m/s on the 2000 m radius: the
+    overshoot of each new track, from the plotter's switch to it until the next turn's wheel-over point."""
     pts, b = [(0.0, 0.0)], 0.0
     for turn, length in turns:
         b += math.radians(turn)
         pts.append((pts[-1][0] + length * math.cos(b), pts[-1][1] + length * math.sin(b)))
-    r = navsim.run(pts, speed=7.0, seconds=11000.0 / 7.0 * 1.05, radius=2000, current_set=0.0, seed=seed)
+    seconds = sum(length for _, length in turns) / 7.0 * 1.05
+    r = navsim.run(pts, speed=7.0, seconds=seconds, radius=2000, current_set=current_set, seed=seed)
     x, leg, ntr = np.array(r.xte), np.array(r.leg), np.array(r.ntr)
     nav, k = np.array(r.mode) == io.MODE_NAV, np.arange(len(r.xte))
     out = []
-    for i in (1, 2):
+    for i in range(1, len(turns)):
         start = int(np.flatnonzero(leg == i)[0])
         done = int(np.flatnonzero((ntr != track.NTR_TURN) & (k > start))[0])  # this turn ended
         nxt = np.flatnonzero((ntr == track.NTR_TURN) & (k > done))  # the next one's wheel-over
         m = (k >= start) & (k < (int(nxt[0]) if nxt.size else len(x))) & (leg == i) & nav
         out.append(max(0.0, float(np.max(-math.copysign(1.0, turns[i][0]) * x[m]))))
     return out
+
+
+def _two_turns(seed: int) -> list[float]:
+    """A route of two turns in a row (+30 deg after a 3 km leg, then -60 deg after 5 km) with the 0.5 kn
+    current along the first leg (bench/bench_nav.py's route has it along its legs 1-3)."""
+    return _route_overshoots(((0.0, 3000.0), (30.0, 5000.0), (-60.0, 3000.0)), seed)
 
 
 @pytest.mark.parametrize("seed", [19, 42])
@@ -221,4 +227,17 @@ def test_consecutive_turns_with_a_current_along_the_legs(seed: int) -> None:
     cross-track integral does not see, and the ship's drift angle in the turn. Main a11cb61: 28-30 and
     28-33 m."""
     over = _two_turns(seed)
+    assert max(over) <= 20.0, over
+
+
+@pytest.mark.parametrize("seed", [19, 42])
+def test_bench_nav_route_takes_each_new_track_within_20_m(seed: int) -> None:
+    """Issue 19: bench/bench_nav.py's route (4 legs of 5 km, +90, +30, -60 deg; 0.5 kn set east: across the
+    first leg, along the second, 30 deg off the last two), each new track taken with <= 20 m overshoot. Main
+    dbf2c16: 10.9 / 23.0 / 27.2 m (seed 19), 5.9 / 23.6 / 23.1 m (seed 42): the wheel-over point from the
+    active point's a_max (the reference builds its rate up 1.44 times slower at 7 m/s than at the point's
+    8.4 m/s: the turn began 60 m late) and the drift angle 0.3 nld r (the ship's is 0.38 L / R, 2.4 times
+    that) left the ship 20-45 m beyond the arc through the turn (track.amax_nav, track.turn_step)."""
+    over = _route_overshoots(((0.0, 5000.0), (90.0, 5000.0), (30.0, 5000.0), (-60.0, 5000.0)), seed,
+                             current_set=None)
     assert max(over) <= 20.0, over

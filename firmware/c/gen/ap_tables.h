@@ -141,7 +141,9 @@
 #define AP_NAV_ARC_SHIFT 21
 #define AP_NAV_ARC_MIN_SHIFT 2
 #define AP_NTR_AFTER 2
-#define AP_NAV_SLIP 300
+#define AP_NAV_SLIP 380
+#define AP_NAV_AQ_MAX 1024
+#define AP_NAV_AFTER 1500
 #define AP_NCA_Q 8
 #define AP_NCA_SHIFT 5
 #define AP_NCA_DS_MAX 8000
