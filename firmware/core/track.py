@@ -19,18 +19,18 @@ the other inputs (``ages``). Per tick in MODE_NAV (``step``, before the planned 
    change); the wheel-over point is ``eps <= lead sin a`` (``R tan(a/2) + lead`` before the waypoint on the
    old track), ``lead = U (nld + h)``: the ship's lag behind the reference (0.15 T per point) and half the
    time ``h`` the reference takes to build the rate U/R up at its a_max (``amax_nav``: at the speed;
-   ``ramp_ticks``, at the set radius and the speed, a 32-bit division); the early course-change warning
-   one minute before it (ALARM_COURSE_CHANGE), the wheel-over alarm from it (ALARM_WHEEL_OVER, while the
-   turn lasts). The turn: the planned law turns to the next leg's bearing, in the turn's direction, at U/R until its rate has
-   built up; from then on, with each fix, at ``U/R (1 - k atan(eps / D))`` (``st.nrt``, read by
+   ``ramp_ticks``, at the set radius and the speed, a 32-bit division); the early course-change warning one
+   minute before it (ALARM_COURSE_CHANGE), the wheel-over alarm from it (ALARM_WHEEL_OVER, while the turn
+   lasts). The turn: the planned law turns to the next leg's bearing, in the turn's direction, at U/R until
+   its rate has built up; from then on, with each fix, at ``U/R (1 - k atan(eps / D))`` (``st.nrt``, read by
    ``planned.turn_rate``): eps from the course still to turn (the heading less the old leg's crab angle,
-   resolved at the angle turned), aimed ``nbk`` inside (the reference's braking at the end runs the ship
-   that much farther), slower when short of the arc, faster when beyond, so that it comes onto the new
-   leg's bearing on the new leg. It ends when the reference has arrived; until the plotter's track is the
-   new leg (within ``NAV_LEG_TOL``) the line of sight steers the new leg from the waypoint's geometry, the
-   integral held, aimed ``NAV_AFTER`` beyond it (a ship that ended a 90 deg turn inside the new leg would
-   never cross the perpendicular a plotter sequences at). The crab in the turn includes the ship's drift
-   angle on the arc, 0.38 L / R (``NAV_SLIP``).
+   resolved at the angle turned), aimed ``nbk`` inside (the reference's braking at the end runs the ship that
+   much farther), slower when short of the arc, faster when beyond, so that it comes onto the new leg's
+   bearing on the new leg. It ends when the reference has arrived; until the plotter's track is the new leg
+   (within ``NAV_LEG_TOL``) the line of sight steers the new leg from the waypoint's geometry, the integral
+   held, aimed ``NAV_AFTER`` beyond it (a ship that ended a 90 deg turn inside the new leg would never cross
+   the perpendicular a plotter sequences at). The crab in the turn includes the ship's drift angle on the arc,
+   0.38 L / R (``NAV_SLIP``).
 4. End of track (arrival circle entered or perpendicular passed, no next leg): MODE_AUTO on the track's
    bearing, ALARM_END_OF_TRACK until acknowledged.
 5. Alarms while in NAV: cross-track error beyond the operator's limit, course difference (heading - track
