@@ -259,9 +259,12 @@ class Twin:
             a = min(abs(d), ctk.NAV_TURN_MAX * WIRE_RAD)
             y = self.dwp * math.sin(_wrap(self.bnx - self.bwp)) * (1.0 if d >= 0 else -1.0)
             eps = y - self.radius_w * (1.0 - math.cos(a))  # track.wheel_over: short of the arc's start
-            lead = self.stw * (cfg.nld[p] + self._ramp_s(self.stw / self.radius_w))
+            # the rate the reference builds up: U/R, or its rate at the rudder limit (track.rmax_nav)
+            g = self.d.planned[p]
+            q = min(self.stw / max(self.d.bank.points[p].speed, 1e-3), ctk.NAV_AQ_MAX / 256.0)
+            rs = min(self.stw / self.radius_w, RATE_FRACTION * g.K * self.rudder_limit * q)
+            lead = self.stw * (cfg.nld[p] + self._ramp_s(rs))
             if eps <= lead * math.sin(a):
-                rs = self.stw / self.radius_w
                 self.nbk = min(255.0, lead * rs * self._ramp_s(rs) / 2.0)
                 d = _wrap(self.bnx - self.btk)
                 self.ntr, self.ntk = ctk.NTR_TURN, self.bnx

@@ -168,16 +168,19 @@ static int32_t nav_lookahead(const ap_config_t *cfg, const ap_state_t *st)
     return ap_clamp32((int32_t)cfg->nl0[p] * 100 + (int32_t)st->stw * cfg->nlt[p], AP_NAV_DMIN, AP_NAV_XMAX);
 }
 
+/* the speed over the active point's, Q8, at most NAV_AQ_MAX (track._speed_q) */
+static int32_t nav_speed_q(const ap_config_t *cfg, const ap_state_t *st)
+{
+    int32_t q = ((int32_t)st->stw << 8) / ((int32_t)cfg->us[st->point] | 1); /* stw 2^8 < 2^24 */
+    return q > AP_NAV_AQ_MAX ? AP_NAV_AQ_MAX : q;
+}
+
 /* the reference's a_max at the speed: the active point's times (U / U_p)^2, at most its cap (track.amax_nav) */
 static int32_t nav_amax(const ap_config_t *cfg, const ap_state_t *st)
 {
     int p = st->point;
-    int32_t q = ((int32_t)st->stw << 8) / ((int32_t)cfg->us[p] | 1); /* U / U_p, Q8: stw 2^8 < 2^24 */
-    int32_t a;
-    if (q > AP_NAV_AQ_MAX) {
-        q = AP_NAV_AQ_MAX;
-    }
-    a = ap_mul_shift32(ap_mul_shift32(st->rudder_limit, cfg->am_m[p], cfg->am_s[p]), q * q, 16);
+    int32_t q = nav_speed_q(cfg, st);
+    int32_t a = ap_mul_shift32(ap_mul_shift32(st->rudder_limit, cfg->am_m[p], cfg->am_s[p]), q * q, 16);
     return a > cfg->ac[p] ? cfg->ac[p] : a;
 }
 
@@ -194,7 +197,7 @@ static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
     int32_t d = nav_diff_wire(st->bnx, st->btk);
     int32_t a = ap_abs32(d), s;
     int32_t y = nav_leg_xte(st, st->bnx);
-    int32_t eps, ramp, lead, rs;
+    int32_t eps, eps2, ramp, lead, rs;
     if (a > AP_NAV_TURN_MAX) {
         a = AP_NAV_TURN_MAX;
     }
@@ -204,6 +207,12 @@ static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
     }
     eps = ap_sub32(y, ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14(a)), 100, 14));
     rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
+    /* the rate the reference builds up: U/R, or its rate at the rudder limit (track.rmax_nav) */
+    eps2 = ap_mul_shift32(ap_mul_shift32(st->rudder_limit, cfg->rm_m[st->point], cfg->rm_s[st->point]),
+                          nav_speed_q(cfg, st), 8);
+    if (eps2 < rs) {
+        rs = eps2;
+    }
     ramp = nav_ramp_ticks(rs, nav_amax(cfg, st));
     /* cm: stw * nld < 2^26; (stw * ramp >> 10) * (ts * 1049 >> 10) < 2^19 * 2^10: the sum fits int32 */
     lead = (int32_t)st->stw * cfg->nld[st->point] + (((int32_t)st->stw * ramp) >> 10) * (((int32_t)cfg->ts_ms * 1049) >> 10);
@@ -267,9 +276,8 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
     /* the crab: the old leg's current across (nbo) and along it (nbeta in the turn) resolved at the angle turned, and
        the drift angle */
     phi = (int32_t)st->heading - st->nob;
-    /* each term well within 2^27 (nbo 16 wire, |nbeta| <= nbmax, |dr| < 2^20): the plain sum */
-    crab = ap_mul_shift32(st->nbo, nav_cos_q14(phi), 10) +
-           ap_mul_shift32(st->nbeta, nav_sin_q14(phi), 14 + AP_FINE_SHIFT) + dr;
+    /* the old leg's current at phi as nav_crab_onto_new resolves it (fine, within nbmax), then wire: |dr| < 2^20 */
+    crab = (nav_crab_onto_new(cfg, st, phi) >> AP_FINE_SHIFT) + dr;
     yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
                   st->nbk * 100);
     eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */

@@ -241,6 +241,14 @@ def _lookahead(cfg: Config, st: State) -> int:
     return clamp(cfg.nl0[p] * 100 + st.stw * cfg.nlt[p], NAV_DMIN, NAV_XMAX)
 
 
+def _speed_q(cfg: Config, st: State) -> int:
+    """The speed over the active point's, Q8, at most NAV_AQ_MAX."""
+    q = div_trunc(st.stw << 8, cfg.us[st.point] | 1)
+    if q > NAV_AQ_MAX:
+        q = NAV_AQ_MAX
+    return q
+
+
 def amax_nav(cfg: Config, st: State) -> int:
     """The reference's a_max at the measured speed: the active point's times (U / U_p)**2 (the rudder's yaw
     moment goes with U**2: the design's a_max per U**2 is 141, 139, 137, 134 at the four points), at most the
@@ -249,13 +257,20 @@ def amax_nav(cfg: Config, st: State) -> int:
     the build-up h 19 s against 28 s, the wheel-over point 60 m late on the old track and the ship 30-45 m
     beyond the arc when its rate had built up."""
     p = st.point
-    q = div_trunc(st.stw << 8, cfg.us[p] | 1)  # U / U_p, Q8
-    if q > NAV_AQ_MAX:
-        q = NAV_AQ_MAX
+    q = _speed_q(cfg, st)
     a = mul_shift32(mul_shift32(st.rudder_limit, cfg.am_m[p], cfg.am_s[p]), q * q, 16)
     if a > cfg.ac[p]:
         a = cfg.ac[p]
     return a
+
+
+def rmax_nav(cfg: Config, st: State) -> int:
+    """The reference's rate at the rudder limit at the measured speed: the active point's r_max times U / U_p
+    (the steady rate at a rudder goes with U: 12,100-13,600 per m/s at the four points; >= 0). A radius the
+    rudder cannot make: the reference builds its rate up to this, not to U/R (the lead and the turn's end
+    from U/R put the wheel-over point of a 300 m radius at 7 m/s 1.6 km before the waypoint)."""
+    p = st.point
+    return mul_shift32(mul_shift32(st.rudder_limit, cfg.rm_m[p], cfg.rm_s[p]), _speed_q(cfg, st), 8)
 
 
 def ramp_ticks(r: int, amax: int) -> int:
@@ -290,6 +305,9 @@ def wheel_over(cfg: Config, st: State) -> int:
         y = -y
     eps = sub32(y, mul_shift32(st.radius * (16384 - _cos_q14_wire(a)), 100, 14))
     rs = mul_shift32(st.stw, st.rad_k, RAD_SHIFT)
+    r = rmax_nav(cfg, st)  # the rate the reference builds up: U/R, or less where the rudder cannot make it
+    if r < rs:
+        rs = r
     ramp = ramp_ticks(rs, amax_nav(cfg, st))
     lead = st.stw * cfg.nld[st.point] + ((st.stw * ramp) >> 10) * ((cfg.ts_ms * 1049) >> 10)  # cm
     if eps <= mul_shift32(lead, s, 14):
@@ -364,9 +382,7 @@ def turn_step(cfg: Config, st: State) -> None:
         y = -y
         dr = -dr
     phi = st.heading - st.nob
-    crab = add32(add32(mul_shift32(st.nbo, _cos_q14_wire(phi), 10),  # nbo: 16 wire units
-                       mul_shift32(st.nbeta, _sin_q14_wire(phi), 14 + FINE_SHIFT)),  # nbeta: fine
-                 dr)
+    crab = add32(_crab_onto_new(cfg, st, phi) >> FINE_SHIFT, dr)  # (within nbmax, as on the new leg)
     yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
                st.nbk * 100)
     eps = sub32(y, yd)  # |y| <= 2**24, 0 <= yd < 2**23: within atan2_fine's int32 rounds
