@@ -223,8 +223,10 @@ def test_cortex_m4_flash_within_budget() -> None:
     heading = sum(v for k, v in units.items() if k not in ("ap_track.o", "ap_trial.o"))
     assert heading <= 8192, units
     # the whole core (issue 19's NAV included): 10,438 B after corebudget; 10,896 B with tracknav's
-    # consecutive NAV turns (ap_track.o +458 B; lead merge): gate 10,900, no more
-    assert sum(units.values()) <= 10900, units
+    # consecutive NAV turns (ap_track.o +458 B; lead merge); identsea's two-level PRBS (ap_trial.o +18 B) and
+    # navturns' lead at the speed and drift angle (ap_track.o +36 B): 10,910 B (lead merge): gate 10,920, no
+    # more (the whole core has no issue budget of its own; the heading control's 8 KiB above is issue 12's)
+    assert sum(units.values()) <= 10920, units
 
 
 def test_python_core_is_what_the_port_follows() -> None:
