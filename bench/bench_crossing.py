@@ -150,7 +150,7 @@ def side_by_side(args: argparse.Namespace) -> int:
     ways = [sbs.Way("today", sbs.checkout(args.baseline)), sbs.Way("new")]
     if args.with_python:
         ways.append(sbs.Way("new-python", None, ["--core", "python"]))
-    if args.with_c_node:  # the C node as the autopilot (issue 17): all-NMEA 2000 wiring, so other results
+    if args.with_c_node:  # the C node as the autopilot (issue 17), in process on the same (default) wiring
         ways.append(sbs.Way("new-c-node", None, ["--autopilot", "c"]))
     work = Path(tempfile.mkdtemp(prefix="bench-crossing-"))
     print(f"crossing ({'paper' if args.paper else 'container'}, scale {scale:g}), today = {args.baseline}, "
@@ -228,7 +228,7 @@ def main() -> int:
                     help=f"today's path: a revision (default {sbs.BASELINE})")
     ap.add_argument("--with-python", action="store_true", help="also the new code with --core python")
     ap.add_argument("--with-c-node", action="store_true",
-                    help="also the new code with --autopilot c (the C node in process; all-NMEA 2000 wiring)")
+                    help="also the new code with --autopilot c (the C node in process, the default wiring)")
     ap.add_argument("--single", action="store_true", help="one crossing of this checkout in this process")
     ap.add_argument(
         "--zenoh", action="store_true",

@@ -19,16 +19,19 @@ it is the board's CAN driver.
 * **The bus.** On a `ZenohBus` a tick's frames leave as one sample and a received sample goes to the C node
   in one call (`ZenohBus.recv_packed` / `send_packed`: the sample's bytes, no `can.Message` per frame); on
   any other python-can bus (socketcan, virtual, ...) frame by frame.
-* **What it supports.** The all-NMEA 2000 wiring (heading, rate of turn and speed from 127250, 127251,
-  128259): the C node has no NMEA 0183 port. Commands accepted by NAME (up to 4), by address (up to 4) or
-  from any source.
+* **What it supports.** As its own process the all-NMEA 2000 wiring (heading, rate of turn and speed from
+  127250, 127251, 128259). In the stand's process also heading and speed as NMEA 0183 (`ports`: the
+  in-process line ports it reads, the board's second UART, `ap_app_params_t.n0183_sensors`,
+  `app/ap_n0183.c`): every line waiting is handed to the node before its poll, as `AutopilotNode.service`
+  reads its ports before the bus. The C node sends no NMEA 0183 (no HTD, TXT or ALR). Commands accepted by
+  NAME (up to 4), by address (up to 4) or from any source.
 """
 
 from __future__ import annotations
 
 import ctypes
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +117,7 @@ class CAppNode:
                  policy: AcceptPolicy | None = None, address: int = 20, unique: int = 0x0A0001,
                  settings_path: str | Path | None = None, lib: Path | None = None,
                  clock: Callable[[], float] | None = None, board_clock: bool = False,
-                 direct: bool = False) -> None:
+                 direct: bool = False, ports: Sequence[Any] = ()) -> None:
         pol = policy or AcceptPolicy()
         self.bus = bus
         self.lockstep = lockstep
@@ -125,8 +128,13 @@ class CAppNode:
             nv = self.settings.image
         else:  # no store: the defaults, as the Python node without --settings (no settings alarm)
             nv = defaults_image()
+        #: NMEA 0183 line ports (`read_lines`) of heading and speed: the board's second UART
+        self.ports = list(ports)
         self.c = CNode(lockstep=lockstep, address=address, unique=unique, accept_any=pol.any,
-                       names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib)
+                       names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib,
+                       n0183=bool(self.ports))
+        self._push_line = self.c.lib.host_push_line
+        self.lines_in = 0
         self.c.set_config(cfg)
         #: lockstep on `clock` (the stand's simulated clock, as its in-process Python node), not System Time
         self.board_clock = bool(board_clock and lockstep and clock is not None)
@@ -262,9 +270,23 @@ class CAppNode:
                 if self.settings.sync(c):
                     self.settings_saves += 1
 
+    def _read_lines(self) -> None:
+        """Every line waiting on the NMEA 0183 ports into the board's line queue (the node reads them at
+        the start of its poll, before the bus)."""
+        push = self._push_line
+        for p in self.ports:
+            lines = p.read_lines()
+            for line in lines:
+                b = line.encode("latin-1", "replace")
+                if push(b, len(b)) != 0:
+                    raise RuntimeError("the host board's NMEA 0183 line queue is full")
+            self.lines_in += len(lines)
+
     def service(self, timeout: float = 0.0) -> int:
-        """Read what waits on the bus (up to `timeout` s for the first frame), poll the node, send what it
-        sent; the ticks it stepped."""
+        """Read what waits on the NMEA 0183 ports and on the bus (up to `timeout` s for the first frame),
+        poll the node, send what it sent; the ticks it stepped."""
+        if self.ports:
+            self._read_lines()
         if self.direct:
             if timeout > 0:  # wait for the first frame, which then waits in the board's queue
                 m = self.bus.recv(timeout)
@@ -341,6 +363,7 @@ class CAppNode:
             "frames_in": self.frames_in,
             "frames_out": self.frames_out,
             "rx_malformed": self.rx_malformed,
+            "lines_in": self.lines_in,
             "accept_from": self.policy.describe(),
         }
         res.update(out)

@@ -275,9 +275,15 @@ class Stand:
             p_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
             self._hub = hub
             p_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
-            if cfg.autopilot == "c":  # the C node has no NMEA 0183 port: nobody reads the plant's sentences
-                self._ports = [p_sens, p_panel]
-                a_sens = a_panel = None
+            if cfg.autopilot == "c":  # the C node: heading and speed on its NMEA 0183 input (n0183 wiring);
+                # it sends no sentences and takes no commands there (no panel port of its own)
+                a_panel = None
+                if src == "n0183":
+                    a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
+                    self._ports = [p_sens, a_sens, p_panel]
+                else:  # all-NMEA 2000: nobody reads the plant's (GNSS) sentences
+                    a_sens = None
+                    self._ports = [p_sens, p_panel]
             else:
                 a_sens = _TappedPort(open_line_port(f"local:{hub}-sensors"), self.tap)
                 a_panel = _TappedPort(open_line_port(f"local:{hub}-panel"), self.tap)
@@ -315,6 +321,8 @@ class Stand:
             if cfg.nav_port:
                 ap_ports.append(_TappedPort(open_line_port(cfg.nav_port), self.tap))
                 self._ports.append(ap_ports[-1])
+            #: the C node's NMEA 0183 input: the sensor port on the NMEA 0183 wiring
+            self._c_ports = [a_sens] if cfg.autopilot == "c" and a_sens is not None else []
             self._ap_args: dict[str, Any] = dict(
                 can_bus=self.buses["autopilot"], ports=ap_ports, clock=self.clock,
                 lockstep=self.lockstep, heading_from=src, speed_from=src, policy=policy)
@@ -394,7 +402,7 @@ class Stand:
         pol = AcceptPolicy.parse([f"name:0x{_panel_name():016X}"])
         return CAppNode(a["can_bus"], self.core_config, lockstep=self.lockstep, policy=pol,
                         settings_path=self.config.settings_file, lib=lib, clock=self.clock, board_clock=True,
-                        direct=True)
+                        direct=True, ports=self._c_ports)
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
     def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
@@ -766,18 +774,22 @@ def _pil_config(cfg: StandConfig) -> None:
 
 
 def _c_node_config(cfg: StandConfig) -> None:
-    """The stand's settings for the C node (`autopilot = "c"`: firmware/c/app on the host board): the
-    all-NMEA 2000 wiring and panel (it has no NMEA 0183 port), its own C build of the integer core; any bank
+    """The stand's settings for the C node (`autopilot = "c"`: firmware/c/app on the host board): in process
+    either wiring (NMEA 0183 heading and speed on its second UART, `firmware.c_app.CAppNode(ports=...)`), as
+    its own process (`autopilot run --firmware c`) the all-NMEA 2000 wiring; the panel on NMEA 2000 (the
+    node takes no commands and sends nothing on NMEA 0183); its own C build of the integer core; any bank
     (its configuration reaches the node as a blob, `firmware.c_app`)."""
-    if cfg.wiring != "n2k":
-        raise StandError("the C node has no NMEA 0183 port: it needs the all-NMEA 2000 wiring "
-                         "([bus] wiring = \"n2k\")")
+    embedded = cfg.can.split(":")[0] in ("inproc", "virtual") and cfg.nmea.startswith("local")
+    if cfg.wiring != "n2k" and not embedded:
+        raise StandError("the C node as its own process (autopilot run --firmware c) reads no NMEA 0183: it "
+                         "needs the all-NMEA 2000 wiring ([bus] wiring = \"n2k\"); in process it takes both")
     if cfg.panel_via != "n2k":
         raise StandError("the C node takes the panel's commands over NMEA 2000 only (panel_via n2k)")
     if cfg.core not in ("fixed", "c"):
         raise StandError(f"the C node runs its own C build of the integer core (no --core {cfg.core})")
     if cfg.nav_port or cfg.gnss_port or (cfg.plotter_route is not None and cfg.plotter_via != "n2k"):
-        raise StandError("the C node has no NMEA 0183 port (no nav_port, gnss_port or NMEA 0183 plotter)")
+        raise StandError("the C node reads only heading and speed on NMEA 0183 (no nav_port, gnss_port or "
+                         "NMEA 0183 plotter)")
 
 
 def _acceptance(pgns: set[int]) -> Any:

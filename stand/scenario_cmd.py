@@ -63,7 +63,7 @@ def add_core_options(p: argparse.ArgumentParser) -> None:
         "(`autopilot pil`: its SLCAN line on the stand's bus, Zenoh on a free port unless --can names a bus; "
         "all-NMEA 2000 wiring; the image's paper bank: --bank paper or the paper plant) | c: the C node "
         "(firmware/c/app, the whole firmware in C, on the host: in process through ctypes, or `autopilot "
-        "run --firmware c` when --can names a bus; all-NMEA 2000 wiring, any bank)",
+        "run --firmware c` when --can names a bus, then all-NMEA 2000 wiring; any bank)",
     )
     p.add_argument(
         "--law",
