@@ -30,6 +30,7 @@ it is the board's CAN driver.
 from __future__ import annotations
 
 import ctypes
+import struct
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -37,6 +38,7 @@ from typing import Any
 
 import can
 
+from bus.can_message import extended_message
 from bus.cli_common import UsageError
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
@@ -48,6 +50,13 @@ FIRMWARES = ("python", "c")
 FIRMWARE_HELP = ("the autopilot firmware: python (the Python node, firmware/node.py: default) | c (the C "
                  "node, firmware/c/app on the host board through ctypes: all-NMEA 2000 wiring only)")
 ACCEPT_MAX = 4
+#: a packed frame's head (`host_push_packed` / `host_take_packed`, the Zenoh sample's layout): the SocketCAN
+#: id with bit 31 = extended, the data length, the flags
+_HEAD = struct.Struct(">IBB")
+_EFF = 0x80000000
+#: the most frames handed to the node in one batch: fewer than its message queue per poll (`MSGQ_LEN` 16
+#: in app/ap_app.c), so that it takes every one of them in this poll, as it would have through its driver
+BATCH_MAX = 15
 
 
 class CAppUnavailable(RuntimeError):
@@ -159,8 +168,17 @@ class CAppNode:
         #: number per frame), instead of frames handed in before a poll and taken after it
         self.direct = direct
         self._io_error: BaseException | None = None
+        #: with `direct`: `batch()` True when the bus under the node does nothing to a frame and holds few
+        #: (the stand's fault injector idle, at most `BATCH_MAX` frames waiting): then the frames waiting go
+        #: to the node in one call before its poll and the frames it sent leave after it, in order (the
+        #: board's queue and log) instead of one driver callback each: the same frames in the same order
+        #: on the wire and into the node, with no fault to draw a random number in between
+        self.batch: Callable[[], bool] | None = None
+        self._io_on = False
+        self._batched = False
         if direct:
-            self.c.set_io(RX_FN(self._rx_cb), TX_FN(self._tx_cb))
+            self._io = (RX_FN(self._rx_cb), TX_FN(self._tx_cb))
+            self._set_io(True)
 
     def close(self) -> None:
         self.c.close()
@@ -178,6 +196,47 @@ class CAppNode:
         self._send()
 
     # ---- the driver ---------------------------------------------------------------------------------
+    def _set_io(self, on: bool) -> None:
+        """The board's CAN driver: this side's callbacks (on) or the board's queue and log (off)."""
+        if on != self._io_on:
+            self._io_on = on
+            if on:
+                self.c.set_io(*self._io)
+            else:
+                self.c.lib.host_set_io(None, None)
+
+    def _push_batch(self) -> None:
+        """Every frame waiting on the bus into the board's queue, packed, in one call."""
+        recv = self.bus.recv
+        head = _HEAD.pack
+        parts: list[bytes | bytearray] = []
+        m = recv(0.0)
+        while m is not None:
+            if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                d = m.data
+                parts.append(head(m.arbitration_id | _EFF, len(d), 0))
+                parts.append(d)
+            m = recv(0.0)
+        if parts:
+            if self.c.push_packed(b"".join(parts)) < 0:
+                raise RuntimeError("the host board's receive queue is full")
+            self.frames_in += len(parts) // 2
+
+    def _send_batch(self) -> None:
+        """The frames the node sent in its poll (the board's log), onto the bus in order."""
+        data, k = self.c.take_packed()
+        if k:
+            send = self.bus.send
+            unpack = _HEAD.unpack_from
+            off = 0
+            for _ in range(k):
+                aid, n, _flags = unpack(data, off)
+                off += 6
+                # what `_tx_cb` sends: can.Message(arbitration_id=, is_extended_id=True, data=)
+                send(extended_message(aid & 0x1FFFFFFF, data[off:off + n], None, 0.0, True))
+                off += n
+            self.frames_out += k
+
     def _rx_cb(self, fp: Any) -> int:
         try:
             recv = self.bus.recv
@@ -242,7 +301,9 @@ class CAppNode:
     def _send(self) -> None:
         c = self.c
         sp = self._send_packed
-        if sp is not None:
+        if self._batched:
+            self._send_batch()
+        elif sp is not None:
             data, k = c.take_packed()
             if k:
                 sp(data, k)
@@ -287,7 +348,13 @@ class CAppNode:
         poll the node, send what it sent; the ticks it stepped."""
         if self.ports:
             self._read_lines()
-        if self.direct:
+        batch = self.batch
+        self._batched = self.direct and timeout <= 0 and batch is not None and batch()
+        if self._batched:
+            self._set_io(False)
+            self._push_batch()
+        elif self.direct:
+            self._set_io(True)
             if timeout > 0:  # wait for the first frame, which then waits in the board's queue
                 m = self.bus.recv(timeout)
                 if m is not None and m.is_extended_id and not (m.is_remote_frame or m.is_error_frame

@@ -1,8 +1,11 @@
-"""`stand crossing --legs parallel`: the legs as separate voyages, side by side on the campaign engine.
+"""`stand crossing --legs parallel`: the legs as separate voyages, side by side in processes of their own.
 
 The ship calls at each port, so each leg is its own voyage from its port (the scenario's `[route] leg`, as
-`stand crossing --leg N`): a task each on the local workers of the campaign engine (`stand.campaign.engine`,
-a Dask `LocalCluster` on loopback), each leg's run folder `leg1/`, `leg2/`, `leg3/` side by side in the
+`stand crossing --leg N`): a process each, forked from this one once it has imported and warmed what a leg
+runs (`warm`: the stand, the plant's compiled kernels, the C core or the C node, the plots), so that a leg
+starts at once, with nothing but its own voyage to run (issue 17; where `fork` is not available, the local
+workers of the campaign engine, `stand.campaign.engine`, a Dask `LocalCluster` on loopback, as before: each
+worker imports the stand again). Each leg's run folder `leg1/`, `leg2/`, `leg3/` is side by side in the
 crossing's folder with its own logs, plots and report. The crossing's own files are then made from the legs
 as today's (`--legs serial`: one run, the legs one after the other): `timeseries.csv` (the legs' in a row,
 each leg's time after the previous one's end), `metrics.json` (the legs' rows as each leg measured them; the
@@ -13,8 +16,14 @@ legs beside the paper. The bus logs stay in the legs' folders.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+import multiprocessing
+import os
+import signal
 import time
+import traceback
+from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -43,27 +52,136 @@ def _shift(items: list[dict[str, Any]], dt: float, key: str = "t_s") -> list[dic
     return [{**x, key: round(float(x[key]) + dt, 3)} if key in x else dict(x) for x in items]
 
 
+#: how the legs run side by side: `fork` (processes forked after `warm`, where the OS has fork) | `dask`
+#: (the campaign engine's local workers, each importing the stand anew); `STAND_LEGS_ENGINE` picks one
+ENGINES = ("fork", "dask")
+
+
+def engine_choice() -> str:
+    """`STAND_LEGS_ENGINE` if set (fork | dask), else fork where the OS has it, else dask."""
+    got = os.environ.get("STAND_LEGS_ENGINE", "")
+    if got in ENGINES:
+        return got
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "dask"
+
+
+def warm(sc: Scenario) -> None:
+    """Import and load once, before the legs are forked, what each leg would otherwise load for itself: a
+    stand of the scenario's plant and autopilot ticked a few times (the stand, the bus, the plant's numba
+    kernels from their cache, the C core's or the C node's library built and loaded), the plots and the
+    report (matplotlib). Nothing of it is left running (no thread, no open bus or port): the fork copies
+    a quiet process."""
+    from stand import plots, report, rig  # noqa: F401  (matplotlib's import, once)
+    from stand.rig import Stand, StandConfig
+
+    kw: dict[str, Any] = {"plant": sc.plant, "core": sc.core, "autopilot": sc.autopilot, "wiring": sc.wiring,
+                          "sea": sc.sea_state}
+    if sc.autopilot == "pil":  # the MCU is a process of its own: nothing of it to warm here
+        kw["autopilot"] = "node"
+    try:
+        s = Stand(StandConfig(**kw))
+    except Exception:  # the leg itself will say what is wrong, in its own words
+        return
+    try:
+        for _ in range(5):
+            s.tick()
+    finally:
+        s.close()
+        # a leg's stand is then the first of its process, as in `stand crossing --leg N` (its in-process
+        # ports are named by the process and that number: the leg's folder stays that command's)
+        rig._ids = itertools.count(1)
+
+
+def _leg_child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    """A forked leg: run it, send back ("ok", metrics) or ("error", the exception or its text)."""
+    try:
+        res = fn(*args)
+        conn.send(("ok", res))
+    except BaseException as exc:  # the parent raises it (a leg's KeyboardInterrupt is in its metrics)
+        try:
+            conn.send(("error", exc))
+        except Exception:  # not picklable: its text
+            text = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+            conn.send(("error", RuntimeError(text)))
+    finally:
+        conn.close()
+
+
+def run_forked(calls: list[tuple[Callable[..., Any], tuple[Any, ...]]]) -> list[Any]:
+    """Each call in a process of its own forked from this one, all at once; their results in order (the first
+    leg's exception raised once all have ended). Ctrl-C / SIGTERM here is passed on to the legs, which write
+    their run folders up to there (`drive.run`) and return."""
+    ctx = multiprocessing.get_context("fork")
+    procs, conns = [], []
+    for fn, args in calls:
+        recv_end, send_end = ctx.Pipe(duplex=False)
+        p = ctx.Process(target=_leg_child, args=(send_end, fn, args), daemon=False)
+        p.start()
+        send_end.close()
+        procs.append(p)
+        conns.append(recv_end)
+    results: list[Any] = [None] * len(calls)
+    waiting = set(range(len(calls)))
+    while waiting:
+        try:
+            for k in sorted(waiting):
+                c = conns[k]
+                if c.poll(0.2):
+                    try:
+                        results[k] = c.recv()
+                    except EOFError:  # the leg's process died without an answer
+                        results[k] = ("error", RuntimeError(f"leg {k + 1}: its process ended without a "
+                                                            f"result (exit {procs[k].exitcode})"))
+                    waiting.discard(k)
+                elif not procs[k].is_alive() and not c.poll(0):
+                    results[k] = ("error", RuntimeError(f"leg {k + 1}: its process ended without a result "
+                                                        f"(exit {procs[k].exitcode})"))
+                    waiting.discard(k)
+        except KeyboardInterrupt:
+            for k in waiting:
+                pid = procs[k].pid
+                if pid is not None and procs[k].is_alive():
+                    os.kill(pid, signal.SIGTERM)  # drive.install_sigterm: a KeyboardInterrupt there
+    for p in procs:
+        p.join()
+    for c in conns:
+        c.close()
+    for status, value in results:
+        if status != "ok":
+            raise value
+    return [value for _, value in results]
+
+
 def run_parallel(sc: Scenario, out: Path, setup: drive.RunSetup,
                  workers: int | None = None) -> dict[str, Any]:
-    """Run the legs as tasks on a local cluster, then write the crossing's folder from them."""
-    from stand.campaign.engine import open_engine
-
+    """Run the legs side by side (forked processes, or tasks on a local cluster: `engine_choice`), then
+    write the crossing's folder from them."""
     legs = leg_scenarios(sc)
     out.mkdir(parents=True, exist_ok=True)
     drive.clear_run_folder(out)
     wall0 = time.perf_counter()
     leg_setup = dataclasses.replace(setup, progress=False)
-    with ExitStack() as stack:
-        client, _, _ = open_engine(None, workers or min(len(legs), 3), stack)
-        futures = [client.submit(drive.run, lg, out / f"leg{k}", leg_setup, key=f"crossing-leg{k}-{id(out)}",
-                                 pure=False) for k, lg in enumerate(legs, start=1)]
-        results = [f.result() for f in futures]
+    engine = engine_choice()
+    if engine == "fork":
+        warm(sc)
+        results = run_forked([(drive.run, (lg, out / f"leg{k}", leg_setup))
+                              for k, lg in enumerate(legs, start=1)])
+    else:
+        from stand.campaign.engine import open_engine
+
+        with ExitStack() as stack:
+            client, _, _ = open_engine(None, workers or min(len(legs), 3), stack)
+            futures = [client.submit(drive.run, lg, out / f"leg{k}", leg_setup,
+                                     key=f"crossing-leg{k}-{id(out)}", pure=False)
+                       for k, lg in enumerate(legs, start=1)]
+            results = [f.result() for f in futures]
     wall = time.perf_counter() - wall0
-    return merge(sc, out, [out / f"leg{k}" for k in range(1, len(legs) + 1)], results, wall, setup)
+    return merge(sc, out, [out / f"leg{k}" for k in range(1, len(legs) + 1)], results, wall, setup,
+                 engine=engine)
 
 
 def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[str, Any]], wall: float,
-          setup: drive.RunSetup) -> dict[str, Any]:
+          setup: drive.RunSetup, engine: str = "dask") -> dict[str, Any]:
     """The crossing's folder from its legs' (timeseries, metrics, plots, report)."""
     from stand.scenario import dumps
 
@@ -103,6 +221,7 @@ def merge(sc: Scenario, out: Path, folders: list[Path], legs_metrics: list[dict[
         interrupted=any(m.get("interrupted") for m in legs_metrics),
         events=rec.events[:2000],
         legs_mode="parallel",
+        legs_engine=engine,
         leg_folders=[f.name for f in folders],
         leg_wall_time_s=[m.get("wall_time_s") for m in legs_metrics],
         stand_stats=[m.get("stand_stats") for m in legs_metrics],

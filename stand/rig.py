@@ -400,9 +400,13 @@ class Stand:
             raise StandError(str(exc)) from None
         a = self._ap_args
         pol = AcceptPolicy.parse([f"name:0x{_panel_name():016X}"])
-        return CAppNode(a["can_bus"], self.core_config, lockstep=self.lockstep, policy=pol,
+        node = CAppNode(a["can_bus"], self.core_config, lockstep=self.lockstep, policy=pol,
                         settings_path=self.config.settings_file, lib=lib, clock=self.clock, board_clock=True,
                         direct=True, ports=self._c_ports)
+        raw = self._raw.get("autopilot")
+        if raw is not None:
+            node.batch = _batch_when_idle(self.buses["autopilot"], raw)
+        return node
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
     def _core(self, stored: Any, boot_alarms: int) -> tuple[core_io.Config, dict[str, Any]]:
@@ -790,6 +794,21 @@ def _c_node_config(cfg: StandConfig) -> None:
     if cfg.nav_port or cfg.gnss_port or (cfg.plotter_route is not None and cfg.plotter_via != "n2k"):
         raise StandError("the C node reads only heading and speed on NMEA 0183 (no nav_port, gnss_port or "
                          "NMEA 0183 plotter)")
+
+
+def _batch_when_idle(fb: FaultyBus, raw: InProcessBus) -> Callable[[], bool]:
+    """`CAppNode.batch` on the stand's in-process bus: the C node's frames go in and out in one call each
+    while the fault section of its handle holds nothing and draws nothing (no fault set, nothing delayed,
+    held or ready, no receive filter) and few frames wait (`firmware.c_app.BATCH_MAX`: the node takes
+    every one of them in this poll), so that the batches are exactly what the driver's callbacks would
+    have passed, in the same order."""
+    from firmware.c_app import BATCH_MAX
+
+    def batch() -> bool:
+        return not (fb.active or fb._tx_delayed or fb._rx_delayed or fb._rx_ready or fb._filters
+                    or fb._tx_held is not None or fb._rx_held is not None) and raw.pending() <= BATCH_MAX
+
+    return batch
 
 
 def _acceptance(pgns: set[int]) -> Any:

@@ -1,12 +1,18 @@
-"""`stand crossing --legs parallel` (issue 17): each leg its own voyage from its port, side by side on the
-campaign engine's local workers; each leg's run folder is the one `stand crossing --leg N` writes, and the
-crossing's folder (time series, metrics, plots, report) is made from the three."""
+"""`stand crossing --legs parallel` (issue 17): each leg its own voyage from its port, side by side in
+processes forked once the stand is warm (or on the campaign engine's local workers); each leg's run folder is
+the one `stand crossing --leg N` writes, and the crossing's folder (time series, metrics, plots, report) is
+made from the three."""
 
 from __future__ import annotations
 
+import gzip
 import json
+import os
+import re
 
-from stand import cli
+import pytest
+
+from stand import cli, crossing_legs
 from stand import metrics as M
 from stand.campaign.task import metrics_digest
 
@@ -20,6 +26,7 @@ def test_legs_side_by_side_equal_each_leg_alone(tmp_path, capsys):
     assert rc == 0
     m = json.loads(capsys.readouterr().out)
     assert m["legs_mode"] == "parallel" and m["leg_folders"] == ["leg1", "leg2", "leg3"]
+    assert m["legs_engine"] == "fork"  # forked once warm: no Dask worker importing the stand again
     assert [lg["from"] for lg in m["legs"]] == ["Oran", "Barcelona", "La Spezia"]
     assert [lg["run_folder"] for lg in m["legs"]] == ["leg1", "leg2", "leg3"]
     legs = [json.loads((out / f"leg{k}" / "metrics.json").read_text()) for k in (1, 2, 3)]
@@ -39,6 +46,11 @@ def test_legs_side_by_side_equal_each_leg_alone(tmp_path, capsys):
     assert cli.main(["crossing", "--duration-scale", SCALE, "--leg", "2", "--out", str(alone), "--json",
                      "--no-progress"]) == 0
     assert metrics_digest(json.loads(capsys.readouterr().out)) == metrics_digest(legs[1])
+    # and its bus logs byte for byte (the in-process ports named as in a process of its own)
+    for log in ("candump.log.gz", "nmea0183.log.gz"):
+        a, b = (re.sub(rb"stand-\d+-", b"stand-PID-", gzip.decompress((d / log).read_bytes()))
+                for d in (out / "leg2", alone))
+        assert a == b, log
 
 
 def test_legs_parallel_refuses_real_transports(tmp_path, capsys):
@@ -71,3 +83,18 @@ def test_legs_side_by_side_in_track_mode_keep_the_track_section(tmp_path, capsys
     assert len(t) == sum(len((out / f"leg{k}" / "track.csv").read_text().splitlines()) - 1 for k in (1, 2, 3))
     assert all(b >= a for a, b in zip(t, t[1:], strict=False))
     assert "cross-track plots are in" in (out / "report.md").read_text()
+
+
+def _leg_fails(k: int) -> int:
+    if k == 2:
+        raise ValueError("leg 2 ran aground")
+    return os.getpid()
+
+
+def test_forked_legs_return_in_order_and_raise_a_legs_error() -> None:
+    """The legs' processes: each result in its leg's place, each from a process of its own; a leg's error
+    raised in the parent once every leg has ended."""
+    pids = crossing_legs.run_forked([(os.getpid, ()), (os.getpid, ())])
+    assert len(set(pids)) == 2 and os.getpid() not in pids
+    with pytest.raises(ValueError, match="aground"):
+        crossing_legs.run_forked([(_leg_fails, (k,)) for k in (1, 2, 3)])
