@@ -5,6 +5,8 @@ real-time factor of `stand crossing` (each a child process; the two alternate, `
     .venv/bin/python bench/bench_crossing.py --duration-scale 0.05 --repeat 3
     .venv/bin/python bench/bench_crossing.py --full             # the whole default voyage (~102.8 h), both
     .venv/bin/python bench/bench_crossing.py --with-python      # also the new code on the Python core
+    .venv/bin/python bench/bench_crossing.py --with-c-node --with-parallel --baseline main --repeat 2
+                                                                # the C node serial and legs side by side
     .venv/bin/python bench/bench_crossing.py --baseline REV     # today's path = another revision
     .venv/bin/python bench/bench_crossing.py --single [--zenoh] # one crossing in this process, as before
     .venv/bin/python bench/bench_crossing.py --profile 3000     # where the time of one tick goes
@@ -142,6 +144,9 @@ def combine(folders: list[Path], plots_dir: Path | None) -> None:
 
 
 FULL_SIM_H = 102.8  # the default crossing's simulated time (README)
+#: the legs' shares of the whole voyage by their route length (366, 384, 444 NM: `stand.route.CROSSING`)
+LEG_SHARE = (0.307, 0.322, 0.372)
+CORES = 2  # the machine the README's goal names
 
 
 def side_by_side(args: argparse.Namespace) -> int:
@@ -152,6 +157,10 @@ def side_by_side(args: argparse.Namespace) -> int:
         ways.append(sbs.Way("new-python", None, ["--core", "python"]))
     if args.with_c_node:  # the C node as the autopilot (issue 17), in process on the same (default) wiring
         ways.append(sbs.Way("new-c-node", None, ["--autopilot", "c"]))
+    if args.with_parallel:  # the legs side by side (--legs parallel), the C node as the autopilot
+        ways.append(sbs.Way("new-c-par", None, ["--autopilot", "c", "--legs", "parallel"]))
+    if args.with_old_parallel:  # the baseline's --legs parallel (its engine), its default autopilot
+        ways.append(sbs.Way("today-par", ways[0].tree, ["--legs", "parallel"]))
     work = Path(tempfile.mkdtemp(prefix="bench-crossing-"))
     print(f"crossing ({'paper' if args.paper else 'container'}, scale {scale:g}), today = {args.baseline}, "
           f"{args.repeat} alternating run(s) each, load {sbs.load_average()}")
@@ -186,8 +195,20 @@ def side_by_side(args: argparse.Namespace) -> int:
               "fixed overhead once):")
         for label, r in rows.items():
             fixed = r["wall"] - r["loop_wall"]
-            print(f"    {label:10s} ~{r['loop_wall'] * k + fixed:,.0f} s wall, ~{r['loop_cpu'] * k:,.0f} s "
-                  f"loop CPU (fixed overhead {fixed:.1f} s wall)")
+            m = got[label][0].metrics
+            kk = FULL_SIM_H * 3600.0 / m["sim_time_s"]  # each way's own simulated time (legs apart: longer)
+            cpu = r["loop_cpu"] * kk
+            if m.get("legs_mode") == "parallel":
+                # quiet machine, 2 cores: the legs' CPU over the cores, but never less than the longest
+                # leg's own (its share of the voyage by distance, `LEG_SHARE`); the command's CPU beyond the
+                # loop (start-up, plots, the merge) once
+                quiet = max(cpu / CORES, cpu * max(LEG_SHARE)) + (r["cpu"] - r["loop_cpu"])
+                note = f"legs side by side: ~{quiet:,.0f} s wall on a quiet {CORES}-core machine"
+            else:
+                quiet = cpu + (r["cpu"] - r["loop_cpu"])
+                note = f"serial: ~{quiet:,.0f} s wall on a quiet machine (its CPU)"
+            print(f"    {label:10s} ~{r['loop_wall'] * kk + fixed:,.0f} s wall here, ~{cpu:,.0f} s "
+                  f"loop CPU (fixed overhead {fixed:.1f} s wall); {note}")
     print(f"  run folders under {work}")
     return 0
 
@@ -229,6 +250,10 @@ def main() -> int:
     ap.add_argument("--with-python", action="store_true", help="also the new code with --core python")
     ap.add_argument("--with-c-node", action="store_true",
                     help="also the new code with --autopilot c (the C node in process, the default wiring)")
+    ap.add_argument("--with-parallel", action="store_true",
+                    help="also the new code with --autopilot c --legs parallel (the legs side by side)")
+    ap.add_argument("--with-old-parallel", action="store_true",
+                    help="also the baseline with --legs parallel (its engine)")
     ap.add_argument("--single", action="store_true", help="one crossing of this checkout in this process")
     ap.add_argument(
         "--zenoh", action="store_true",

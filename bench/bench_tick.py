@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_tick.py                    # main as today's path, 4 rounds of 3000 ticks
     .venv/bin/python bench/bench_tick.py --baseline REV --rounds 6 --ticks 5000
     .venv/bin/python bench/bench_tick.py --pure             # also this checkout's pure-Python path
-    .venv/bin/python bench/bench_tick.py --c-node           # also all-NMEA 2000: Python node vs C node
+    .venv/bin/python bench/bench_tick.py --c-node           # also the C node (baseline's, this one's)
 
 Each path is a child process (the tree of `--baseline`, with its compiled frame path built as
 `scripts/setup` builds it, run by this virtualenv's Python; then this checkout), alternating, `--rounds`
@@ -12,8 +12,9 @@ the run folder's gz logs) engaged and turning; the CPU per tick (`stand.tick()` 
 of five chunks (the machine is shared: the least disturbed chunk is the closest to the code's own cost).
 A whole crossing's CPU varies by a third from run to run on a loaded machine (`bench_crossing.py`); this
 is the steadier figure for a change of the tick's cost. `--c-node` adds the same rig on the all-NMEA 2000
-wiring twice, with the Python node and with the C node (`StandConfig.autopilot = "c"`: firmware/c/app in
-process through ctypes) as the autopilot.
+wiring with the Python node (n2k-py), with the baseline's C node (today-c) and with this checkout's
+(n2k-c; `StandConfig.autopilot = "c"`: firmware/c/app in process through ctypes), and this checkout's C
+node on the default wiring (c: NMEA 0183 heading and speed).
 """
 
 from __future__ import annotations
@@ -85,7 +86,9 @@ def main() -> int:
         ways.append(("new-pure", None, True, {}))
     if args.c_node:
         ways += [("n2k-py", None, False, {"wiring": "n2k"}),
-                 ("n2k-c", None, False, {"wiring": "n2k", "autopilot": "c"})]
+                 ("today-c", tree, False, {"wiring": "n2k", "autopilot": "c"}),
+                 ("n2k-c", None, False, {"wiring": "n2k", "autopilot": "c"}),
+                 ("c", None, False, {"autopilot": "c"})]
     print(f"CPU per stand tick, today = {args.baseline}, {args.rounds} alternating rounds of {args.ticks} "
           f"ticks, load {sbs.load_average()}")
     got: dict[str, list[float]] = {w[0]: [] for w in ways}

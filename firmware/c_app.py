@@ -176,6 +176,7 @@ class CAppNode:
         self.batch: Callable[[], bool] | None = None
         self._io_on = False
         self._batched = False
+        self.batches = 0  #: services run batched (`batch`)
         if direct:
             self._io = (RX_FN(self._rx_cb), TX_FN(self._tx_cb))
             self._set_io(True)
@@ -351,6 +352,7 @@ class CAppNode:
         batch = self.batch
         self._batched = self.direct and timeout <= 0 and batch is not None and batch()
         if self._batched:
+            self.batches += 1
             self._set_io(False)
             self._push_batch()
         elif self.direct:

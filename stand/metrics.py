@@ -98,6 +98,8 @@ def engaged(mode: Any) -> bool:
 
 def alarm_bits(alarms: Any) -> int:
     """Alarms as a bit mask (an int from the firmware core, or a list/str of names)."""
+    if alarms.__class__ is int:  # the stand's every tick: the mask off the bus (65300)
+        return alarms  # type: ignore[no-any-return]
     if alarms is None:
         return 0
     if isinstance(alarms, bool):

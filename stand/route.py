@@ -261,6 +261,8 @@ class Navigator:
     _heading: float | None = None
     _speed: float | None = None
     _leg_m: list[float] = field(default_factory=list)
+    #: `inverse` between two waypoints, kept (the route's own geodesics: the same floats every update)
+    _seg: dict[tuple[float, float, float, float], tuple[float, float, float]] = field(default_factory=dict)
     _last: tuple[float, float] | None = None
     _abeam: tuple[Waypoint, float] | None = None  # a port left at the wheel-over, and the closest yet to it
 
@@ -276,6 +278,14 @@ class Navigator:
         first = self.waypoints[0]
         self.legs.append(LegRecord(0, first.name, self._next_port_name(0), self._leg_m[0], 0.0))
 
+    def _between(self, a: Waypoint, b: Waypoint) -> tuple[float, float, float]:
+        """`inverse(a, b)` of two waypoints, computed once (geographiclib's `Inverse` is a pure function)."""
+        key = (a.lat, a.lon, b.lat, b.lon)
+        got = self._seg.get(key)
+        if got is None:
+            got = self._seg[key] = inverse(a.lat, a.lon, b.lat, b.lon)
+        return got
+
     def arrival_m(self, i: int) -> float:
         """The distance from waypoint i at which the navigator takes it as reached (the wheel-over point)."""
         if self.turn_radius_m is not None and i == len(self.waypoints) - 1:
@@ -283,8 +293,8 @@ class Navigator:
         if self.turn_radius_m is None or not 0 < i < len(self.waypoints) - 1:
             return self.arrival_radius_m
         a, b, c = self.waypoints[i - 1], self.waypoints[i], self.waypoints[i + 1]
-        d_in, _, course_in = inverse(a.lat, a.lon, b.lat, b.lon)
-        d_out, course_out, _ = inverse(b.lat, b.lon, c.lat, c.lon)
+        d_in, _, course_in = self._between(a, b)
+        d_out, course_out, _ = self._between(b, c)
         change = abs((course_out - course_in + 180.0) % 360.0 - 180.0)
         wheel_over = self.turn_radius_m * math.tan(math.radians(min(change, 150.0)) / 2.0)
         return max(self.arrival_radius_m, min(wheel_over, 0.45 * d_in, 0.45 * d_out))
@@ -370,7 +380,7 @@ class Navigator:
                 # on the segment; the bearing from the wheel-over point would be off by the turn's geometry
                 # and need re-aims while the ship turns)
                 a, b = self.waypoints[self.target - 1], self.waypoints[self.target]
-                order.heading_deg = round(inverse(a.lat, a.lon, b.lat, b.lon)[1], 1) % 360.0
+                order.heading_deg = round(self._between(a, b)[1], 1) % 360.0
                 self._heading = order.heading_deg
             elif note or self._heading is None or (steady and dist > 3 * self.arrival_radius_m):
                 order.heading_deg = round(bearing, 1) % 360.0
@@ -405,8 +415,7 @@ class Navigator:
         total = inverse(lat, lon, wp.lat, wp.lon)[0]
         i = self.target
         while not self.waypoints[i].port and i < len(self.waypoints) - 1:
-            a, b = self.waypoints[i], self.waypoints[i + 1]
-            total += inverse(a.lat, a.lon, b.lat, b.lon)[0]
+            total += self._between(self.waypoints[i], self.waypoints[i + 1])[0]
             i += 1
         return total
 

@@ -87,3 +87,44 @@ def test_what_the_c_node_cannot_do_is_one_line(change, word) -> None:
     kw = {"plant": "container", "wiring": "n2k", "autopilot": "c", **change}
     with pytest.raises(StandError, match=word):
         Stand(StandConfig(**kw))
+
+
+def _faulty_run(run_dir: Path, autopilot: str) -> tuple[str, list[int]]:
+    """A bus fault on the autopilot's handle (loss, then delay and reordering) between calm stretches."""
+    run_dir.mkdir(parents=True)
+    s = Stand(StandConfig(plant="container", seed=3, sea=3, run_dir=run_dir, logs="plain",
+                          autopilot=autopilot))
+    batches = []
+    try:
+        s.panel.engage()
+        s.tick()
+        s.panel.set_heading(math.radians(25.0))
+        for k in range(500):
+            if k == 100:
+                s.inject("bus", loss=0.3)
+            if k == 160:
+                s.clear("bus")
+            if k == 250:
+                s.inject("bus", delay=0.25, reorder=0.2)
+            if k == 330:
+                s.clear("bus")
+            s.tick()
+            batches.append(getattr(s.autopilot, "batches", 0))
+    finally:
+        s.close()
+    return read_log_text(run_dir / "candump.log"), batches
+
+
+def test_c_node_batches_its_frames_while_the_bus_is_idle_and_not_under_a_fault(tmp_path) -> None:
+    """In process the C node's frames go in and out in one call each while its handle's fault section is
+    idle (`CAppNode.batch`), through its board's driver frame by frame while a fault is set (the fault
+    injector draws a random number per frame in the Python node's order): the bus log is the Python
+    node's byte for byte either way."""
+    log_py, _ = _faulty_run(tmp_path / "py", "node")
+    log_c, batches = _faulty_run(tmp_path / "c", "c")
+    assert log_c == log_py
+    assert batches[99] >= 90  # batched before the fault
+    assert batches[158] == batches[100]  # not one batch under the loss
+    assert batches[245] - batches[170] >= 70  # batched again once it cleared
+    assert batches[320] == batches[252]  # nor under the delay and reordering
+    assert batches[-1] - batches[340] >= 150
