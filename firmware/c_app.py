@@ -174,6 +174,9 @@ class CAppNode:
         #: board's queue and log) instead of one driver callback each: the same frames in the same order
         #: on the wire and into the node, with no fault to draw a random number in between
         self.batch: Callable[[], bool] | None = None
+        #: with `batch`: the queue under the bus's pass-through layers (the in-process bus's own deque of
+        #: received frames), read directly while batched (None: `bus.recv`)
+        self.batch_queue: Any = None
         self._io_on = False
         self._batched = False
         self.batches = 0  #: services run batched (`batch`)
@@ -208,16 +211,25 @@ class CAppNode:
 
     def _push_batch(self) -> None:
         """Every frame waiting on the bus into the board's queue, packed, in one call."""
-        recv = self.bus.recv
         head = _HEAD.pack
         parts: list[bytes | bytearray] = []
-        m = recv(0.0)
-        while m is not None:
-            if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
-                d = m.data
-                parts.append(head(m.arbitration_id | _EFF, len(d), 0))
-                parts.append(d)
+        q = self.batch_queue
+        if q is not None:
+            while q:
+                m = q.popleft()
+                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                    d = m.data
+                    parts.append(head(m.arbitration_id | _EFF, len(d), 0))
+                    parts.append(d)
+        else:
+            recv = self.bus.recv
             m = recv(0.0)
+            while m is not None:
+                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                    d = m.data
+                    parts.append(head(m.arbitration_id | _EFF, len(d), 0))
+                    parts.append(d)
+                m = recv(0.0)
         if parts:
             if self.c.push_packed(b"".join(parts)) < 0:
                 raise RuntimeError("the host board's receive queue is full")

@@ -406,6 +406,7 @@ class Stand:
         raw = self._raw.get("autopilot")
         if raw is not None:
             node.batch = _batch_when_idle(self.buses["autopilot"], raw)
+            node.batch_queue = raw._queue  # under the idle fault section and the unobserved ObservedBus
         return node
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
@@ -799,14 +800,18 @@ def _c_node_config(cfg: StandConfig) -> None:
 def _batch_when_idle(fb: FaultyBus, raw: InProcessBus) -> Callable[[], bool]:
     """`CAppNode.batch` on the stand's in-process bus: the C node's frames go in and out in one call each
     while the fault section of its handle holds nothing and draws nothing (no fault set, nothing delayed,
-    held or ready, no receive filter) and few frames wait (`firmware.c_app.BATCH_MAX`: the node takes
-    every one of them in this poll), so that the batches are exactly what the driver's callbacks would
-    have passed, in the same order."""
+    held or ready, no receive filter, nobody observing what it receives: its frames are then read off the
+    in-process bus's queue directly, `CAppNode.batch_queue`) and few frames wait
+    (`firmware.c_app.BATCH_MAX`: the node takes every one of them in this poll), so that the batches are
+    exactly what the driver's callbacks would have passed, in the same order."""
     from firmware.c_app import BATCH_MAX
+
+    obs = _observed(fb)
 
     def batch() -> bool:
         return not (fb.active or fb._tx_delayed or fb._rx_delayed or fb._rx_ready or fb._filters
-                    or fb._tx_held is not None or fb._rx_held is not None) and raw.pending() <= BATCH_MAX
+                    or fb._tx_held is not None or fb._rx_held is not None or obs.on_recv or obs.shared
+                    or raw._filters) and raw.pending() <= BATCH_MAX
 
     return batch
 
