@@ -19,21 +19,26 @@ it is the board's CAN driver.
 * **The bus.** On a `ZenohBus` a tick's frames leave as one sample and a received sample goes to the C node
   in one call (`ZenohBus.recv_packed` / `send_packed`: the sample's bytes, no `can.Message` per frame); on
   any other python-can bus (socketcan, virtual, ...) frame by frame.
-* **What it supports.** The all-NMEA 2000 wiring (heading, rate of turn and speed from 127250, 127251,
-  128259): the C node has no NMEA 0183 port. Commands accepted by NAME (up to 4), by address (up to 4) or
-  from any source.
+* **What it supports.** As its own process the all-NMEA 2000 wiring (heading, rate of turn and speed from
+  127250, 127251, 128259). In the stand's process also heading and speed as NMEA 0183 (`ports`: the
+  in-process line ports it reads, the board's second UART, `ap_app_params_t.n0183_sensors`,
+  `app/ap_n0183.c`): every line waiting is handed to the node before its poll, as `AutopilotNode.service`
+  reads its ports before the bus. The C node sends no NMEA 0183 (no HTD, TXT or ALR). Commands accepted by
+  NAME (up to 4), by address (up to 4) or from any source.
 """
 
 from __future__ import annotations
 
 import ctypes
+import struct
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import can
 
+from bus.can_message import extended_message
 from bus.cli_common import UsageError
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
@@ -45,6 +50,13 @@ FIRMWARES = ("python", "c")
 FIRMWARE_HELP = ("the autopilot firmware: python (the Python node, firmware/node.py: default) | c (the C "
                  "node, firmware/c/app on the host board through ctypes: all-NMEA 2000 wiring only)")
 ACCEPT_MAX = 4
+#: a packed frame's head (`host_push_packed` / `host_take_packed`, the Zenoh sample's layout): the SocketCAN
+#: id with bit 31 = extended, the data length, the flags
+_HEAD = struct.Struct(">IBB")
+_EFF = 0x80000000
+#: the most frames handed to the node in one batch: fewer than its message queue per poll (`MSGQ_LEN` 16
+#: in app/ap_app.c), so that it takes every one of them in this poll, as it would have through its driver
+BATCH_MAX = 15
 
 
 class CAppUnavailable(RuntimeError):
@@ -114,7 +126,7 @@ class CAppNode:
                  policy: AcceptPolicy | None = None, address: int = 20, unique: int = 0x0A0001,
                  settings_path: str | Path | None = None, lib: Path | None = None,
                  clock: Callable[[], float] | None = None, board_clock: bool = False,
-                 direct: bool = False) -> None:
+                 direct: bool = False, ports: Sequence[Any] = ()) -> None:
         pol = policy or AcceptPolicy()
         self.bus = bus
         self.lockstep = lockstep
@@ -125,8 +137,13 @@ class CAppNode:
             nv = self.settings.image
         else:  # no store: the defaults, as the Python node without --settings (no settings alarm)
             nv = defaults_image()
+        #: NMEA 0183 line ports (`read_lines`) of heading and speed: the board's second UART
+        self.ports = list(ports)
         self.c = CNode(lockstep=lockstep, address=address, unique=unique, accept_any=pol.any,
-                       names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib)
+                       names=sorted(pol.names), addrs=sorted(pol.addresses), nv=nv, lib=lib,
+                       n0183=bool(self.ports))
+        self._push_line = self.c.lib.host_push_line
+        self.lines_in = 0
         self.c.set_config(cfg)
         #: lockstep on `clock` (the stand's simulated clock, as its in-process Python node), not System Time
         self.board_clock = bool(board_clock and lockstep and clock is not None)
@@ -151,8 +168,21 @@ class CAppNode:
         #: number per frame), instead of frames handed in before a poll and taken after it
         self.direct = direct
         self._io_error: BaseException | None = None
+        #: with `direct`: `batch()` True when the bus under the node does nothing to a frame and holds few
+        #: (the stand's fault injector idle, at most `BATCH_MAX` frames waiting): then the frames waiting go
+        #: to the node in one call before its poll and the frames it sent leave after it, in order (the
+        #: board's queue and log) instead of one driver callback each: the same frames in the same order
+        #: on the wire and into the node, with no fault to draw a random number in between
+        self.batch: Callable[[], bool] | None = None
+        #: with `batch`: the queue under the bus's pass-through layers (the in-process bus's own deque of
+        #: received frames), read directly while batched (None: `bus.recv`)
+        self.batch_queue: Any = None
+        self._io_on = False
+        self._batched = False
+        self.batches = 0  #: services run batched (`batch`)
         if direct:
-            self.c.set_io(RX_FN(self._rx_cb), TX_FN(self._tx_cb))
+            self._io = (RX_FN(self._rx_cb), TX_FN(self._tx_cb))
+            self._set_io(True)
 
     def close(self) -> None:
         self.c.close()
@@ -170,6 +200,56 @@ class CAppNode:
         self._send()
 
     # ---- the driver ---------------------------------------------------------------------------------
+    def _set_io(self, on: bool) -> None:
+        """The board's CAN driver: this side's callbacks (on) or the board's queue and log (off)."""
+        if on != self._io_on:
+            self._io_on = on
+            if on:
+                self.c.set_io(*self._io)
+            else:
+                self.c.lib.host_set_io(None, None)
+
+    def _push_batch(self) -> None:
+        """Every frame waiting on the bus into the board's queue, packed, in one call."""
+        head = _HEAD.pack
+        parts: list[bytes | bytearray] = []
+        q = self.batch_queue
+        if q is not None:
+            while q:
+                m = q.popleft()
+                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                    d = m.data
+                    parts.append(head(m.arbitration_id | _EFF, len(d), 0))
+                    parts.append(d)
+        else:
+            recv = self.bus.recv
+            m = recv(0.0)
+            while m is not None:
+                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
+                    d = m.data
+                    parts.append(head(m.arbitration_id | _EFF, len(d), 0))
+                    parts.append(d)
+                m = recv(0.0)
+        if parts:
+            if self.c.push_packed(b"".join(parts)) < 0:
+                raise RuntimeError("the host board's receive queue is full")
+            self.frames_in += len(parts) // 2
+
+    def _send_batch(self) -> None:
+        """The frames the node sent in its poll (the board's log), onto the bus in order."""
+        data, k = self.c.take_packed()
+        if k:
+            send = self.bus.send
+            unpack = _HEAD.unpack_from
+            off = 0
+            for _ in range(k):
+                aid, n, _flags = unpack(data, off)
+                off += 6
+                # what `_tx_cb` sends: can.Message(arbitration_id=, is_extended_id=True, data=)
+                send(extended_message(aid & 0x1FFFFFFF, data[off:off + n], None, 0.0, True))
+                off += n
+            self.frames_out += k
+
     def _rx_cb(self, fp: Any) -> int:
         try:
             recv = self.bus.recv
@@ -234,7 +314,9 @@ class CAppNode:
     def _send(self) -> None:
         c = self.c
         sp = self._send_packed
-        if sp is not None:
+        if self._batched:
+            self._send_batch()
+        elif sp is not None:
             data, k = c.take_packed()
             if k:
                 sp(data, k)
@@ -262,10 +344,31 @@ class CAppNode:
                 if self.settings.sync(c):
                     self.settings_saves += 1
 
+    def _read_lines(self) -> None:
+        """Every line waiting on the NMEA 0183 ports into the board's line queue (the node reads them at
+        the start of its poll, before the bus)."""
+        push = self._push_line
+        for p in self.ports:
+            lines = p.read_lines()
+            for line in lines:
+                b = line.encode("latin-1", "replace")
+                if push(b, len(b)) != 0:
+                    raise RuntimeError("the host board's NMEA 0183 line queue is full")
+            self.lines_in += len(lines)
+
     def service(self, timeout: float = 0.0) -> int:
-        """Read what waits on the bus (up to `timeout` s for the first frame), poll the node, send what it
-        sent; the ticks it stepped."""
-        if self.direct:
+        """Read what waits on the NMEA 0183 ports and on the bus (up to `timeout` s for the first frame),
+        poll the node, send what it sent; the ticks it stepped."""
+        if self.ports:
+            self._read_lines()
+        batch = self.batch
+        self._batched = self.direct and timeout <= 0 and batch is not None and batch()
+        if self._batched:
+            self.batches += 1
+            self._set_io(False)
+            self._push_batch()
+        elif self.direct:
+            self._set_io(True)
             if timeout > 0:  # wait for the first frame, which then waits in the board's queue
                 m = self.bus.recv(timeout)
                 if m is not None and m.is_extended_id and not (m.is_remote_frame or m.is_error_frame
@@ -341,6 +444,7 @@ class CAppNode:
             "frames_in": self.frames_in,
             "frames_out": self.frames_out,
             "rx_malformed": self.rx_malformed,
+            "lines_in": self.lines_in,
             "accept_from": self.policy.describe(),
         }
         res.update(out)
