@@ -59,6 +59,12 @@ SYSTEM_TIME = 126992
 MCU_PGNS = frozenset({126992, 127237, 127245, 127250, 127251, 128259, 129283, 129284, 129285, 65301})
 
 
+#: the mps2-an386 board's counters, in the order it prints them on the SLCAN close (board.c slcan_on_close)
+BOARD_COUNTERS = ("busy_counts", "max_wake_counts", "counts_per_ms", "wakes", "timer_ticks", "rx_frames",
+                  "tx_frames", "rx_dropped", "tx_dropped", "not_extended", "bad_lines", "uart_overruns",
+                  "nv_writes", "app_ticks")
+
+
 def app_counter_names(n: int) -> list[str]:
     """The names of the C node's n counters, in the order of AP_APP_COUNTERS (firmware/c/app/ap_app.h; the
     NMEA 0183 port's among them when the image has the port, AP_N0183): ValueError when neither count is n."""
@@ -126,9 +132,13 @@ def free_port() -> int:
 
 def mcu_args(clock: str = "realtime", address: int | None = None, unique: int | None = None,
              accept_from: Sequence[str] = (), nv: str | Path | None = None,
-             nv_tear: int | None = None) -> list[str]:
-    """The image's command line (board/mps2_an386/board.c: semihosting, from QEMU's -append)."""
+             nv_tear: int | None = None, n0183: bool = False) -> list[str]:
+    """The image's command line (board/mps2_an386/board.c: semihosting, from QEMU's -append); `n0183`:
+    heading, rate of turn and speed from NMEA 0183 on UART1 (`Mcu(nmea=True)`), in lockstep with the
+    `$PSSTK` marker wait (the Python node's --marker)."""
     args = ["--clock", clock]
+    if n0183:
+        args += ["--n0183", "on"] + (["--marker", "on"] if clock == "lockstep" else [])
     if address is not None:
         args += ["--address", str(address)]
     if unique is not None:
@@ -154,10 +164,13 @@ class Mcu:
 
     def __init__(self, image: Path = IMAGE, args: Sequence[str] = (), icount: bool = False,
                  timeout: float = 60.0, nodelay: bool = True, qemu_extra: Sequence[str] = (),
-                 host_nodelay: bool = True, single_thread: bool = True) -> None:
+                 host_nodelay: bool = True, single_thread: bool = True, nmea: bool = False) -> None:
         self.image = image
         self.host_nodelay = host_nodelay
         self.port = free_port()
+        #: UART1 (QEMU's second -serial): NMEA 0183 lines in (`send_lines`), the image's --n0183 on
+        self.nmea_port = free_port() if nmea else None
+        self.nmea: socket.socket | None = None
         cmd = ["qemu-system-arm", "-M", "mps2-an386", "-display", "none", "-monitor", "none",
                # semihosting's console on a stdio chardev: unbuffered (QEMU's own stdout is a buffered pipe)
                "-chardev", "stdio,id=semihost,signal=off",
@@ -166,6 +179,8 @@ class Mcu:
                "-serial",
                f"tcp:127.0.0.1:{self.port},server=on,wait=off,nodelay={'on' if nodelay else 'off'}",
                "-kernel", str(image), "-append", " ".join(args)]
+        if self.nmea_port is not None:
+            cmd += ["-serial", f"tcp:127.0.0.1:{self.nmea_port},server=on,wait=off,nodelay=on"]
         # one TCG thread for the one core: multi-threaded TCG hands the I/O lock between the vCPU and the main
         # loop once a byte of the line (bench/bench_pil.py: fewer ticks/s, more of QEMU's CPU a tick)
         if single_thread:
@@ -181,6 +196,25 @@ class Mcu:
         self._reader.start()
         self.bus: can.BusABC = self._open(timeout)
         self.closed = False
+        if self.nmea_port is not None:
+            deadline = time.monotonic() + timeout
+            while self.nmea is None:
+                try:
+                    self.nmea = socket.create_connection(("127.0.0.1", self.nmea_port), timeout=5.0)
+                    self.nmea.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                except OSError as exc:
+                    if time.monotonic() > deadline:
+                        self.close()
+                        raise PilError(f"the MCU's NMEA 0183 port 127.0.0.1:{self.nmea_port} did not open "
+                                       f"within {timeout:g} s: {exc}") from None
+                    time.sleep(0.05)
+
+    def send_lines(self, lines: Sequence[str]) -> None:
+        """NMEA 0183 sentences to UART1, each with CR LF, in one write."""
+        if self.nmea is None:
+            raise PilError("this MCU has no NMEA 0183 port (Mcu(nmea=True))")
+        if lines:
+            self.nmea.sendall("".join(f"{ln}\r\n" for ln in lines).encode("ascii", "replace"))
 
     def _read_stdout(self) -> None:
         assert self.proc.stdout is not None
@@ -222,7 +256,8 @@ class Mcu:
                         except ValueError:
                             continue
                         if isinstance(v, list):
-                            v = dict(zip(app_counter_names(len(v)), v, strict=True))
+                            names = BOARD_COUNTERS if key == "pil-board" else app_counter_names(len(v))
+                            v = dict(zip(names, v, strict=True))
                         out[key] = v
             if "pil-board" in out and ("pil-app" in out or self.image.name == STUB.name):
                 break
@@ -236,6 +271,8 @@ class Mcu:
             return {}
         self.closed = True
         report: dict[str, Any] = {}
+        if self.nmea is not None:
+            self.nmea.close()
         try:
             self.bus.shutdown()  # sends C: the board prints its counters
             report = self.board_report()
@@ -250,7 +287,8 @@ class Mcu:
             self.proc.wait(5)
         self._reader.join(2)
         report["exit"] = self.proc.returncode
-        report["log"] = [ln for ln in self.lines if not ln.startswith(("pil-board: {", "pil-app: {"))]
+        report["log"] = [ln for ln in self.lines
+                         if not ln.startswith(("pil-board: {", "pil-app: {", "pil-board: [", "pil-app: ["))]
         return report
 
     def send_many(self, msgs: Sequence[can.Message]) -> None:
@@ -440,11 +478,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--idle-timeout", type=number(0, 86400, lo_open=True, unit="s"), default=10.0,
                    help="lockstep: stop when no System Time arrives for this long, s (default 10; "
                         "before the first one at least 60)")
-    # accepted for the command line of `autopilot run` (the stand passes them): the MCU's own values
-    p.add_argument("--heading-from", choices=("n2k",), default="n2k",
-                   help="the MCU takes the heading from NMEA 2000 (127250, 127251) only")
-    p.add_argument("--speed-from", choices=("n2k",), default="n2k",
-                   help="the MCU takes the speed through water from NMEA 2000 (128259) only")
+    # as `autopilot run`'s: the NMEA 0183 port is the image's UART1 (QEMU's second -serial), fed from --nmea
+    p.add_argument("--nmea", metavar="SPEC",
+                   help="the NMEA 0183 port whose sentences go to the MCU's UART1 (with --heading-from n0183 "
+                        "--speed-from n0183): udp:HOST:PORT | tcp:HOST:PORT | tcp-server:HOST:PORT | "
+                        "zenoh[:ENDPOINT] | ... as `autopilot run --nmea` (default udp:127.0.0.1:10110)")
+    p.add_argument("--heading-from", choices=("n0183", "n2k"), default="n2k",
+                   help="n2k: 127250 and 127251 (default); n0183: HDT/THS and ROT on --nmea (UART1)")
+    p.add_argument("--speed-from", choices=("n0183", "n2k"), default="n2k",
+                   help="n2k: 128259 (default); n0183: VHW on --nmea (the MCU takes both from one source)")
     p.add_argument("--ts", type=number(0, 86400, lo_open=True, unit="s"), default=0.1,
                    help="task period, s: the image's (0.1, the generated tables'); another value is refused")
     p.add_argument("--json", action="store_true", help="print a JSON summary at exit")
@@ -464,18 +506,35 @@ def run_cli(args: argparse.Namespace) -> int:
             raise UsageError(f"--settings {store}: is a folder (the store is a file)")
         if not store.parent.is_dir():
             raise UsageError(f"--settings {store}: no folder {store.parent}")
+    if args.heading_from != args.speed_from:
+        raise UsageError(f"--heading-from {args.heading_from} --speed-from {args.speed_from}: the MCU takes "
+                         "the heading and the speed from one source (both n0183 or both n2k)")
+    n0183 = args.heading_from == "n0183"
+    if args.nmea is not None and not n0183:
+        raise UsageError(f"--nmea {args.nmea}: needs --heading-from n0183 --speed-from n0183")
     image = Path(args.image) if args.image else (STUB if args.stub else IMAGE)
     try:
         image = build(image)
         argv = mcu_args(args.clock, args.address, args.unique, args.accept_from, args.settings,
-                        args.nv_tear)
+                        args.nv_tear, n0183=n0183)
     except PilError as exc:
         raise UsageError(str(exc)) from None
     from bus.transports.can_spec import open_can
+    from bus.transports.nmea_ports import open_line_port
+
+    port = None
+    if n0183:
+        spec = args.nmea or "udp:127.0.0.1:10110"
+        try:
+            port = open_line_port(spec, bind=True)
+        except (ValueError, OSError) as exc:
+            raise UsageError(f"--nmea {spec}: {exc}") from None
 
     try:
         bus = open_can(args.can)
     except (ValueError, OSError, can.CanError) as exc:
+        if port is not None:
+            port.close()
         raise UsageError(can_open_error(args.can, exc)) from None
     stopping = [False]
 
@@ -486,10 +545,23 @@ def run_cli(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     try:
         try:
-            mcu = Mcu(image, argv, icount=args.icount)
+            mcu = Mcu(image, argv, icount=args.icount, nmea=port is not None)
         except PilError as exc:
             raise UsageError(str(exc)) from None
         bridge = Bridge(mcu.bus, bus, None if args.all_frames else MCU_PGNS)
+        if port is not None:  # the port's sentences to UART1 as they come (the plant's tick marker with them)
+            line_port = port
+
+            def _lines() -> None:
+                while not stopping[0] and not mcu.closed:
+                    try:
+                        got = line_port.wait_lines(0.05)
+                        if got:
+                            mcu.send_lines(got)
+                    except (OSError, ValueError):
+                        return
+
+            threading.Thread(target=_lines, name="pil-nmea", daemon=True).start()
         lockstep = args.clock == "lockstep"
         try:
             while not stopping[0]:
@@ -516,6 +588,8 @@ def run_cli(args: argparse.Namespace) -> int:
                   f"from it", file=sys.stderr, flush=True)
     finally:
         bus.shutdown()
+        if port is not None:
+            port.close()
         signal.signal(signal.SIGTERM, saved[0])  # in-process (main(argv), tests): the caller's handlers back
         signal.signal(signal.SIGINT, saved[1])
     if report.get("exit") not in (0, None, -15, 143) and not stopping[0]:
@@ -542,6 +616,39 @@ def run_frames(run_dir: Path, autopilot: int = 20) -> tuple[list[list[Frame]], l
         if msg is not None and msg.is_extended_id and msg.arbitration_id & 0xFF == autopilot:
             sent.append((msg.arbitration_id, bytes(msg.data)))
     return candump_batches(text, autopilot), sent
+
+
+def run_lines(run_dir: Path, batches: Sequence[Sequence[Frame]]) -> list[list[str]]:
+    """A recorded lockstep run folder of the default wiring: per batch of `run_frames`, the plant's NMEA
+    0183 sentences of its tick (the sensor line's, stamped with the batch's System Time; the autopilot's
+    own, talker AG, left out) and then the tick marker `$PSSTK,<sid>` that the plant sends after them over
+    a link of their own (the in-process stand sends none): the MCU's marker wait steps on it."""
+    from bus.logfiles import read_log_text
+
+    by_t: dict[int, list[str]] = {}
+    for raw in read_log_text(run_dir / "nmea0183.log").splitlines():
+        parts = raw.split(" ", 2)
+        if len(parts) < 3 or not parts[1].endswith("-sensors") or parts[2].startswith("$AG"):
+            continue
+        try:
+            t = round(float(parts[0].strip("()")) * 1e4)
+        except ValueError:
+            continue
+        by_t.setdefault(t, []).append(parts[2])
+    out: list[list[str]] = []
+    for b in batches:
+        times = [d for aid, d in b if ids.pgn_of(aid) == SYSTEM_TIME and len(d) >= 8]
+        if not times:
+            out.append([])
+            continue
+        d = times[-1]
+        t = int.from_bytes(d[2:4], "little") * 864_000_000 + int.from_bytes(d[4:8], "little")
+        body = f"PSSTK,{d[0]}"
+        x = 0
+        for c in body.encode():
+            x ^= c
+        out.append(by_t.pop(t, []) + [f"${body}*{x:02X}"])
+    return out
 
 
 class Replay:
@@ -583,15 +690,20 @@ def _cpu_of(pid: int) -> float | None:
 def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Sequence[str] = (),
            icount: bool = False, timeout: float = 60.0, accept: frozenset[int] | None = MCU_PGNS,
            progress: Any = None, qemu_extra: Sequence[str] = (), batch: bool = True,
-           host_nodelay: bool = True, single_thread: bool = True) -> Replay:
+           host_nodelay: bool = True, single_thread: bool = True,
+           lines: Sequence[Sequence[str]] | None = None) -> Replay:
     """Boot the MCU in lockstep, send it each batch over SLCAN (the frames its acceptance filter passes),
     and after each batch that ends with a System Time wait for its answer (the tick's 127245) before the
     next: the lockstep of the stand, with the recorded plant in the plant's place. When the MCU does not
-    answer within `timeout` s the replay ends there (`Replay.error`)."""
+    answer within `timeout` s the replay ends there (`Replay.error`). `lines`: per batch, the NMEA 0183
+    sentences sent to UART1 before its frames (`run_lines`; the image then runs with --n0183 on and the
+    marker wait: the step waits for the tick's $PSSTK however the two links interleave)."""
     res = Replay()
     t0 = time.monotonic()
+    if lines is not None and "--n0183" not in args:
+        args = [*args, "--n0183", "on", "--marker", "on"]
     with Mcu(build(image), ["--clock", "lockstep", *args], icount=icount, qemu_extra=qemu_extra,
-             host_nodelay=host_nodelay, single_thread=single_thread) as mcu:
+             host_nodelay=host_nodelay, single_thread=single_thread, nmea=lines is not None) as mcu:
         bus = mcu.bus
 
         def take(block_until_order: bool) -> bool:
@@ -611,6 +723,8 @@ def replay(batches: Sequence[Sequence[Frame]], *, image: Path = IMAGE, args: Seq
         for i, frames in enumerate(batches):
             ticked = False
             out = []
+            if lines is not None and i < len(lines):
+                mcu.send_lines(lines[i])
             for aid, data in frames:
                 pgn = ids.pgn_of(aid)
                 if accept is not None and not (ids.is_pdu1(pgn) or pgn in accept):

@@ -371,8 +371,8 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         initial.setdefault("lon", wps[0].lon)
         a, b = wps[0], wps[1] if len(wps) > 1 else wps[0]
         initial.setdefault("heading_deg", R.inverse(a.lat, a.lon, b.lat, b.lon)[1])
-    if sc.autopilot in ("pil", "c"):
-        sc.wiring = "n2k"  # the MCU's and the C node's only wiring (stand.rig): the folder says what ran
+    if sc.autopilot == "c":
+        sc.wiring = "n2k"  # the C node's only wiring (stand.rig): the folder says what ran
     (out_dir / "scenario.toml").write_text(dumps(sc), encoding="utf-8")
 
     factory = setup.stand_factory or make_stand

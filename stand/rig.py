@@ -469,9 +469,12 @@ class Stand:
         ap_can = _resolved(_peer_spec(cfg.can), _link_of(chan_plant))
         bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")
         if cfg.autopilot == "pil":
-            # the MCU (firmware/pil.py): the image's own bank and period; no NMEA 0183 port
+            # the MCU (firmware/pil.py): the image's own bank and period; its NMEA 0183 port is UART1
             cmd = [sys.executable, "-m", "firmware.cli", "pil", "--can", ap_can, "--clock", cfg.clock,
                    "--accept-from", f"name:0x{_panel_name():016X}",
+                   # the default wiring: the sensor line's sentences to the image's UART1
+                   *(["--nmea", ap_nmea, "--heading-from", "n0183", "--speed-from", "n0183"]
+                     if src == "n0183" else []),
                    "--idle-timeout", f"{max(5.0, 2.0 * cfg.answer_timeout + 1.0):g}", "--json"]
             if cfg.settings_file:
                 cmd += ["--settings", cfg.settings_file]
@@ -743,12 +746,13 @@ PIL_ANSWER_TIMEOUT = 5.0
 
 def _pil_config(cfg: StandConfig) -> None:
     """The stand's settings for the MCU (`autopilot = "pil"`): a real transport for its process (Zenoh on a
-    port the system picks unless `can` names one), all-NMEA 2000 wiring (the image has no NMEA 0183 port),
-    the image's bank and period (its generated tables: `firmware/c/gen/ap_tables.h`)."""
+    port the system picks unless `can` names one), either wiring (the default: heading, rate of turn and
+    speed as NMEA 0183 on the image's UART1, `autopilot pil --nmea`), the image's bank and period (its
+    generated tables: `firmware/c/gen/ap_tables.h`)."""
     if cfg.can.split(":")[0] in ("inproc", "virtual"):
         cfg.can = "zenoh:tcp/127.0.0.1:0"
-    if cfg.wiring != "n2k":
-        cfg.wiring = "n2k"  # heading, rate of turn and speed as 127250, 127251, 128259
+    if cfg.wiring != "n2k" and cfg.nmea.startswith("local"):
+        cfg.nmea = "zenoh:tcp/127.0.0.1:0"  # the sensor line to the MCU's process (its UART1), as the bus
     if cfg.panel_via != "n2k":
         raise StandError("the MCU takes the panel's commands over NMEA 2000 only (panel_via n2k)")
     bank = cfg.bank or ("paper" if cfg.plant == "paper" else "linearized")

@@ -174,7 +174,7 @@ ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc
 PIL_LTO     ?= -flto
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
                -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns $(M4_SIZE_FLAGS) $(PIL_LTO) \
-               -DAP_COUNTER_NAMES=0
+               -DAP_COUNTER_NAMES=0 -DAP_N0183=1
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)

@@ -110,6 +110,11 @@ typedef struct {
     uint8_t n0183_sensors;       /* 1: heading, rate of turn and speed from NMEA 0183 (ap_hal_n0183_read;
                                     the Python node's --heading-from n0183 --speed-from n0183: 127250,
                                     127251 and 128259 then ignored); 0: all NMEA 2000 (the default) */
+    uint8_t wait_marker;         /* lockstep with n0183_sensors over a link of its own (the Python node's
+                                    wait_marker, `autopilot pil --nmea`): before the step on a System Time
+                                    of SID s, its tick's sentences are read up to the plant's $PSSTK,s
+                                    (at most 1 s, ap_hal_millis); a newer tick's marker first: not stepped
+                                    on (time.superseded). 0: no wait (the default) */
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
  * 0x0A0001, accept nothing, config 0: the generated table, clock_s 0: the System Time's clock). */

@@ -1,6 +1,6 @@
 """`stand run --autopilot pil`: the firmware image on QEMU as the stand's autopilot process (its SLCAN line
-bridged onto the stand's Zenoh bus by `autopilot pil`), closed loop in lockstep; and the one-line refusals
-of what the image cannot run."""
+bridged onto the stand's Zenoh bus by `autopilot pil`, on the default wiring its UART1 fed with the sensor
+line's NMEA 0183), closed loop in lockstep; and the one-line refusals of what the image cannot run."""
 
 from __future__ import annotations
 
@@ -66,5 +66,8 @@ def test_a_closed_loop_run_on_the_mcu_answers_every_tick(tmp_path: Path) -> None
     m = json.loads((out / "metrics.json").read_text())
     assert m["ticks"] == 50 and m["stand_stats"]["plant"]["missed_ticks"] == 0
     assert m["stand_stats"]["plant"]["orders"] >= 40  # engaged at 0.5 s: an order each tick after
-    assert m["wiring"] == "n2k" and m["autopilot"].startswith("pil")
-    assert 'wiring = "n2k"' in (out / "scenario.toml").read_text()
+    # the default wiring: heading, rate of turn and speed as NMEA 0183 on the image's UART1 (the plant's
+    # sentences and tick markers through `autopilot pil --nmea`; no 127250 on the bus to steer by)
+    assert m["wiring"] == "n0183" and m["autopilot"].startswith("pil")
+    assert 'wiring = "n0183"' in (out / "scenario.toml").read_text()
+    assert m["stand_stats"]["plant"]["sentences_out"] >= 150

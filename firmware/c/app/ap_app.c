@@ -44,6 +44,10 @@ static volatile uint8_t tick_due;
 static volatile uint8_t tick_overrun;
 static uint32_t ms_last;
 static uint64_t ms_total;
+#if AP_N0183
+static uint32_t marker_waits_failed; /* AutopilotNode.marker_waits_failed */
+uint32_t ap_app_marker_waits_failed(void) { return marker_waits_failed; }
+#endif
 
 static ap_msg_t msgq[MSGQ_LEN];
 
@@ -122,11 +126,18 @@ static void clear(void)
     tick_due = tick_overrun = 0u;
     ms_last = 0u;
     ms_total = 0u;
+#if AP_N0183
+    marker_waits_failed = 0u;
+#endif
     ap_zero(msgq, sizeof msgq);
     ap_n2k_clear();
     ap_in_clear();
     ap_route_clear();
     ap_settings_clear();
+#if AP_N0183
+    ap_zero(ap_n0183_markers, sizeof ap_n0183_markers);
+    ap_n0183_n_markers = 0u;
+#endif
 }
 
 void ap_app_boot(void)
@@ -142,6 +153,7 @@ void ap_app_boot(void)
     params.n_accept_names = 0u;
     params.n_accept_addrs = 0u;
     params.n0183_sensors = 0u;
+    params.wait_marker = 0u;
     for (i = 0u; i < AP_ACCEPT_MAX; ++i) {
         params.accept_names[i] = 0u;
         params.accept_addrs[i] = 0u;
@@ -333,6 +345,60 @@ static int queued_pgn(uint32_t pgn)
            pgn == PGN_HTC || pgn == PGN_COMMAND || pgn == PGN_XTE || pgn == PGN_NAV;
 }
 
+#if AP_N0183
+/* the NMEA 0183 port's lines, as AutopilotNode.read_nmea (at most 64 a call) */
+static void read_n0183(void)
+{
+    char line[96];
+    unsigned len, k = 0u;
+    while (k++ < 64u && (len = ap_hal_n0183_read(line, sizeof line)) > 0u) {
+        ap_n0183_line(line, len);
+    }
+}
+
+/* AutopilotNode._marker_state: -1 a newer tick's marker has come, 1 tick sid's has (taken, with the older
+ * ones), 0 not yet */
+static int marker_state(unsigned sid)
+{
+    unsigned i, found = 0u, n = ap_n0183_n_markers;
+    for (i = 0u; i < n; ++i) {
+        unsigned d = (ap_n0183_markers[i] + 253u - sid % 253u) % 253u;
+        if (d == 0u) {
+            found = 1u;
+        } else if (d < 127u) {
+            return -1;
+        }
+    }
+    if (!found) {
+        return 0;
+    }
+    for (i = 0u; ap_n0183_markers[i] != sid % 253u; ++i) {
+    }
+    n -= i + 1u; /* the older ones and this one taken */
+    for (found = 0u; found < n; ++found) {
+        ap_n0183_markers[found] = ap_n0183_markers[found + i + 1u];
+    }
+    ap_n0183_n_markers = (uint8_t)n;
+    return 1;
+}
+
+/* AutopilotNode._await_marker: 0 when a newer tick's marker came first (not stepped on); after 1 s without
+ * it the step goes ahead */
+static int await_marker(unsigned sid)
+{
+    uint32_t t0 = ap_hal_millis();
+    int s;
+    while ((s = marker_state(sid)) == 0) {
+        if ((uint32_t)(ap_hal_millis() - t0) > 1000u) {
+            marker_waits_failed++;
+            return 1;
+        }
+        read_n0183();
+    }
+    return s > 0;
+}
+#endif
+
 int ap_app_poll(void)
 {
     ap_can_frame_t f;
@@ -346,11 +412,7 @@ int ap_app_poll(void)
     }
 #if AP_N0183
     if (params.n0183_sensors) { /* the NMEA 0183 port first, as AutopilotNode.service (read_nmea) */
-        char line[96];
-        unsigned len, k = 0u;
-        while (k++ < 64u && (len = ap_hal_n0183_read(line, sizeof line)) > 0u) {
-            ap_n0183_line(line, len);
-        }
+        read_n0183();
     }
 #endif
     ap_n2k_tick();
@@ -408,6 +470,12 @@ int ap_app_poll(void)
             if (params.clock_s == 0) {
                 ap_now = t;
             }
+#if AP_N0183
+            if (params.wait_marker && params.n0183_sensors && !await_marker(m->data[0])) {
+                CNT(time_superseded);
+                continue;
+            }
+#endif
             t_stepped = t;
             step();
             steps++;

@@ -121,6 +121,11 @@ extern uint32_t ap_app_counters[AP_CNT_COUNT];
 const char *ap_app_counter_name(int i);
 #endif
 
+#if AP_N0183
+/* lockstep marker waits that ran out (AutopilotNode.marker_waits_failed; ap_hal_params wait_marker) */
+uint32_t ap_app_marker_waits_failed(void);
+#endif
+
 /* The node's address (254 when it cannot claim) and 1 once the claim has completed. */
 uint8_t ap_app_address(void);
 uint8_t ap_app_claimed(void);

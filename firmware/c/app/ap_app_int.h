@@ -130,6 +130,9 @@ void ap_in_offer_stw(uint16_t v);
 
 /* ---- ap_n0183.c: firmware/hal/n0183_in.py (the sensor sentences) ---- */
 void ap_n0183_line(const char *line, unsigned len);
+/* the lockstep tick markers read lately ($PSSTK,<n>: n % 253, oldest first, the last 16: n0183_in.markers) */
+extern uint8_t ap_n0183_markers[16];
+extern uint8_t ap_n0183_n_markers;
 
 /* ---- ap_route.c: firmware/hal/route.py (the route from 129285, the next leg's bearing) ---- */
 #define AP_ROUTE_NO_LEG 0xFFFFu

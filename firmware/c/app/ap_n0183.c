@@ -12,6 +12,9 @@
 #if AP_N0183
 
 #define MAX_LEN 82u /* including CR LF */
+
+uint8_t ap_n0183_markers[16];
+uint8_t ap_n0183_n_markers;
 #define MAX_FIELDS 20u
 #define E4 10000
 #define INT_DIGITS_MAX 9
@@ -228,7 +231,20 @@ void ap_n0183_line(const char *line, unsigned len)
                 return;
             }
         }
-        return; /* the tick marker: the C node steps on System Time */
+        {
+            uint32_t v = 0u; /* n % 253 (the node's wait compares (n - sid) % 253) */
+            for (k = 0u; k < f[1].n; ++k) {
+                v = (v * 10u + (uint32_t)(f[1].p[k] - '0')) % 253u;
+            }
+            if (ap_n0183_n_markers == 16u) { /* a deque of 16: the oldest goes */
+                for (k = 1u; k < 16u; ++k) {
+                    ap_n0183_markers[k - 1u] = ap_n0183_markers[k];
+                }
+                ap_n0183_n_markers = 15u;
+            }
+            ap_n0183_markers[ap_n0183_n_markers++] = (uint8_t)v;
+        }
+        return; /* the tick marker (the node's marker wait in lockstep: ap_app.c) */
     }
     if (f[0].n != 5u) {
         CNT(n0183_address);

@@ -77,18 +77,23 @@ static void bel(void)
     reply("\a", 1u);
 }
 
-/* The value of each character as a hex digit, 0x10 for anything else: one load a digit, and one test of
- * the OR of a field's digits (table-driven: no branch per character). */
+/* The value of each character as a hex digit, 0x10 for anything else: one compare and one load a digit,
+ * and one test of the OR of a field's digits (table-driven: no branch per character). The table covers
+ * '0'..'f' only (55 bytes instead of 256: the PIL image's flash, pilburst). */
 #define H_ 0x10u
 #define H_ROW H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_, H_
-static const uint8_t hexv[256] = {
-    H_ROW, H_ROW, H_ROW,
+static const uint8_t hexv_t[55] = {
     0u, 1u, 2u, 3u, 4u, 5u, 6u, 7u, 8u, 9u, H_, H_, H_, H_, H_, H_,           /* 0x30 '0'..'9' */
     H_, 10u, 11u, 12u, 13u, 14u, 15u, H_, H_, H_, H_, H_, H_, H_, H_, H_,     /* 0x40 'A'..'F' */
-    H_ROW,
-    H_, 10u, 11u, 12u, 13u, 14u, 15u, H_, H_, H_, H_, H_, H_, H_, H_, H_,     /* 0x60 'a'..'f' */
-    H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW, H_ROW};
+    H_ROW,                                                                    /* 0x50 */
+    H_, 10u, 11u, 12u, 13u, 14u, 15u};                                        /* 0x60 'a'..'f' */
 #undef H_ROW
+static inline uint32_t hexv_of(uint8_t c)
+{
+    uint32_t k = (uint32_t)c - 0x30u;
+    return k < sizeof hexv_t ? hexv_t[k] : H_;
+}
+#define hexv_at(c) hexv_of(c)
 
 /* A data frame line p[0..n-1]: T (idlen 8) or t (idlen 3). 0 ok (frame filled), -1 malformed. */
 static int parse_frame(const uint8_t *p, uint32_t n, uint32_t idlen, ap_can_frame_t *f)
@@ -100,11 +105,11 @@ static int parse_frame(const uint8_t *p, uint32_t n, uint32_t idlen, ap_can_fram
     }
     bad = 0u;
     for (i = 1u; i <= idlen; ++i) {
-        uint32_t v = hexv[p[i]];
+        uint32_t v = hexv_at(p[i]);
         bad |= v;
         id = (id << 4) | v;
     }
-    dlc = hexv[p[1u + idlen]];
+    dlc = hexv_at(p[1u + idlen]);
     if ((bad & H_) != 0u || dlc > 8u || n != 2u + idlen + 2u * dlc) {
         return -1;
     }
@@ -113,7 +118,7 @@ static int parse_frame(const uint8_t *p, uint32_t n, uint32_t idlen, ap_can_fram
     }
     d = &p[2u + idlen];
     for (i = 0u; i < dlc; ++i) {
-        uint32_t hi = hexv[d[2u * i]], lo = hexv[d[2u * i + 1u]];
+        uint32_t hi = hexv_at(d[2u * i]), lo = hexv_at(d[2u * i + 1u]);
         bad |= hi | lo;
         f->data[i] = (uint8_t)((hi << 4) | lo);
     }

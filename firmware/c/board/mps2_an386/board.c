@@ -64,7 +64,22 @@ static void sh_exit(uint32_t status)
 void ap_board_log(const char *text) { (void)semihost(SYS_WRITE0, text); }
 
 /* ---- the command line ---- */
-static char cmdline[256];
+/* The command line is read at boot only (the options, the settings file): with the NMEA 0183 port its
+ * 256 bytes then hold the port's line slots (n0183_rx, below), started after ap_app_boot */
+#define N1_SLOTS 3u  /* lines received and not yet read */
+#define N1_LEN 84u   /* a slot: up to 83 characters before the LF (an NMEA 0183 line: at most 82 with CR LF) */
+typedef struct {
+    volatile uint32_t head; /* lines completed (the interrupt) */
+    volatile uint32_t tail; /* lines read (ap_hal_n0183_read) */
+    uint32_t fill;          /* characters of the line being received */
+    uint8_t n[N1_SLOTS];    /* each complete line's length (N1_LEN with its last byte not CR: too long) */
+    char buf[N1_SLOTS][N1_LEN];
+} n0183_rx_t;
+static union {
+    char cmdline[256];
+    n0183_rx_t n1;
+} boot_ram;
+#define cmdline (boot_ram.cmdline)
 static uint32_t cmdline_len;
 
 static void cmdline_read(void)
@@ -178,6 +193,16 @@ void ap_hal_params(ap_app_params_t *p)
     if ((v = ap_board_option("unique")) != 0 && parse_u64(v) <= 0x1FFFFFu) {
         p->unique_number = (uint32_t)parse_u64(v);
     }
+#if AP_N0183
+    /* --n0183 on: heading, rate of turn and speed from NMEA 0183 on UART1; --marker on: lockstep waits for
+     * each tick's $PSSTK (autopilot pil --nmea) */
+    if ((v = ap_board_option("n0183")) != 0 && starts(v, "on")) {
+        p->n0183_sensors = 1u;
+    }
+    if ((v = ap_board_option("marker")) != 0 && starts(v, "on")) {
+        p->wait_marker = 1u;
+    }
+#endif
     /* every --accept-from */
     while (i < cmdline_len) {
         const char *w = &cmdline[i];
@@ -310,13 +335,86 @@ int ap_hal_can_send(const ap_can_frame_t *frame)
     return r;
 }
 
-/* NMEA 0183 in: this board has no second UART wired yet (the all-NMEA 2000 wiring) */
+#if AP_N0183
+/* ---- UART1: NMEA 0183 in (QEMU's second -serial), a line at a time ----
+ * The receive interrupt gathers each line up to its LF in a slot; a line too long for its slot keeps its
+ * first N1_LEN characters, the last made a non-CR byte, so that the parser counts it n0183.too_long. With
+ * every slot full the byte stays in the UART (QEMU takes no more from the socket) until a line is read. */
+#define UART1_BASE 0x40005000u
+#define U1_DATA REG(UART1_BASE + 0x00u)
+#define U1_STATE REG(UART1_BASE + 0x04u)
+#define U1_CTRL REG(UART1_BASE + 0x08u)
+#define U1_INTSTATUS REG(UART1_BASE + 0x0Cu)
+#define U1_BAUDDIV REG(UART1_BASE + 0x10u)
+#define UART1_RX_IRQ 2u
+static volatile uint8_t n1_on, n1_stalled;
+#define n1 (boot_ram.n1)
+
+void uart1_rx_handler(void);
+void uart1_rx_handler(void)
+{
+    uint32_t head = n1.head, n = n1.fill;
+    U1_INTSTATUS = 2u;
+    while ((U1_STATE & 2u) != 0u) {
+        char *slot = n1.buf[head % N1_SLOTS];
+        uint32_t b;
+        if (head - n1.tail >= N1_SLOTS) {
+            n1_stalled = 1u;
+            break;
+        }
+        b = U1_DATA & 0xFFu;
+        if (b == '\n') {
+            if (n != 0u) { /* an empty line is no line */
+                n1.n[head % N1_SLOTS] = (uint8_t)n;
+                head++;
+                n = 0u;
+            }
+        } else if (n < N1_LEN) {
+            slot[n++] = (char)b;
+        } else {
+            slot[N1_LEN - 1u] = '~'; /* too long: not stripped as a CR */
+        }
+    }
+    n1.fill = n;
+    n1.head = head;
+}
+
+static void n0183_start(void)
+{
+    n1.head = n1.tail = n1.fill = 0u; /* the command line's bytes are not read again */
+    U1_BAUDDIV = 16u;
+    U1_CTRL = 0x2u | 0x8u; /* receive and its interrupt */
+    NVIC_ISER0 = 1u << UART1_RX_IRQ;
+    n1_on = 1u;
+}
+
+unsigned ap_hal_n0183_read(char *buf, unsigned max)
+{
+    uint32_t t = n1.tail, k, len, i;
+    if (!n1_on || t == n1.head) {
+        return 0u;
+    }
+    k = t % N1_SLOTS;
+    len = n1.n[k] < max ? n1.n[k] : max;
+    for (i = 0u; i < len; ++i) {
+        buf[i] = n1.buf[k][i];
+    }
+    n1.tail = t + 1u;
+    if (n1_stalled) {
+        n1_stalled = 0u;
+        NVIC_ISPR0 = 1u << UART1_RX_IRQ;
+    }
+    return len;
+}
+#else
+/* NMEA 0183 in: the image without the port (AP_N0183 0: the all-NMEA 2000 wiring) */
 unsigned ap_hal_n0183_read(char *buf, unsigned max)
 {
     (void)buf;
     (void)max;
     return 0u;
 }
+#endif
 
 int ap_hal_can_receive(ap_can_frame_t *frame)
 {
@@ -454,37 +552,36 @@ void slcan_on_close(void)
     const slcan_stats_t *s = slcan_stats();
     char out[320];
     char *p = out;
-    p = put_s(p, "pil-board: {\"busy_counts\": ");
-    p = put_u(p, ap_board_now() - boot_counts - idle_counts);
-    p = put_s(p, ", \"max_wake_counts\": ");
-    p = put_u(p, max_wake_counts);
-    p = put_s(p, ", \"counts_per_ms\": ");
-    p = put_u(p, COUNTS_PER_MS);
-    p = put_s(p, ", \"wakes\": ");
-    p = put_u(p, wakes);
-    p = put_s(p, ", \"timer_ticks\": ");
-    p = put_u(p, ticks);
-    p = put_s(p, ", \"rx_frames\": ");
-    p = put_u(p, s->rx_frames);
-    p = put_s(p, ", \"tx_frames\": ");
-    p = put_u(p, s->tx_frames);
-    p = put_s(p, ", \"rx_dropped\": ");
-    p = put_u(p, s->rx_dropped);
-    p = put_s(p, ", \"tx_dropped\": ");
-    p = put_u(p, s->tx_dropped);
-    p = put_s(p, ", \"not_extended\": ");
-    p = put_u(p, s->not_extended);
-    p = put_s(p, ", \"bad_lines\": ");
-    p = put_u(p, s->bad_lines);
-    p = put_s(p, ", \"uart_overruns\": ");
-    p = put_u(p, uart_overruns);
-    p = put_s(p, ", \"nv_writes\": ");
-    p = put_u(p, nv_writes);
-    p = put_s(p, ", \"app_ticks\": ");
-    p = put_u(p, app_ticks);
-    p = put_s(p, "}\n");
+    /* the board's counters as values, in the order of firmware/pil.py BOARD_COUNTERS (no key strings in
+     * the flash): busy, max_wake, counts_per_ms, wakes, timer_ticks, the SLCAN line's rx/tx frames,
+     * rx/tx dropped, not_extended, bad_lines, uart_overruns, nv_writes, app_ticks */
+    const uint64_t v[] = {ap_board_now() - boot_counts - idle_counts, max_wake_counts, COUNTS_PER_MS, wakes,
+                          ticks, s->rx_frames, s->tx_frames, s->rx_dropped, s->tx_dropped, s->not_extended,
+                          s->bad_lines, uart_overruns, nv_writes, app_ticks};
+    p = put_s(p, "pil-board: [");
+    for (unsigned i = 0u; i < sizeof v / sizeof v[0]; ++i) {
+        if (i > 0u) {
+            p = put_s(p, ", ");
+        }
+        p = put_u(p, v[i]);
+    }
+    p = put_s(p, "]\n");
     *p = '\0';
     ap_board_log(out);
+#ifdef AP_STACK_PAINT
+    {
+        extern uint32_t __stack_bottom, __stack;
+        const uint32_t *w = &__stack_bottom;
+        while (*w == 0xDEADBEEFu) {
+            ++w;
+        }
+        p = put_s(out, "pil-board: stack used ");
+        p = put_u(p, (uint64_t)((uintptr_t)&__stack - (uintptr_t)w));
+        p = put_s(p, " B\n");
+        *p = '\0';
+        ap_board_log(out);
+    }
+#endif
     /* the application's counters, when it has them (the stub has none): their values in the order of
      * AP_APP_COUNTERS (the image has no names: firmware/pil.py names them), or by name */
     if (ap_app_counters != 0 && ap_app_counter_name == 0) {
@@ -542,6 +639,9 @@ int main(void)
         __asm__ volatile("cpsie i" ::: "memory");
     }
     ap_app_boot();
+#if AP_N0183
+    n0183_start(); /* the command line is read: its RAM becomes the port's line slots */
+#endif
     boot_counts = ap_board_now();
     uint32_t wraps_seen = systick_wraps;
     for (;;) {
@@ -598,8 +698,16 @@ int main(void)
 void reset_handler(void);
 void fault_handler(void);
 
+#ifdef AP_STACK_PAINT
+extern uint32_t __stack_bottom;
+#endif
 void reset_handler(void)
 {
+#ifdef AP_STACK_PAINT /* a measurement build: the stack's untouched words reported at the SLCAN close */
+    for (volatile uint32_t *w = &__stack_bottom; w < &__stack - 64; ++w) {
+        *w = 0xDEADBEEFu;
+    }
+#endif
     crt0_init();
     (void)main();
     sh_exit(0u);
@@ -611,7 +719,7 @@ void fault_handler(void)
     sh_exit(4u);
 }
 
-__attribute__((section(".vectors"), used)) static void (*const vector_table[16 + 1])(void) = {
+__attribute__((section(".vectors"), used)) static void (*const vector_table[16 + 1 + 2 * AP_N0183])(void) = {
     (void (*)(void))(&__stack), /* initial SP */
     reset_handler,              /* reset */
     fault_handler,              /* NMI */
@@ -626,4 +734,8 @@ __attribute__((section(".vectors"), used)) static void (*const vector_table[16 +
     fault_handler,              /* PendSV */
     systick_handler,            /* SysTick */
     uart0_rx_handler,           /* IRQ 0: UART0 receive */
+#if AP_N0183
+    fault_handler,              /* IRQ 1: UART0 transmit (not enabled) */
+    uart1_rx_handler,           /* IRQ 2: UART1 receive, NMEA 0183 */
+#endif
 };

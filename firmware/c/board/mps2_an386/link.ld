@@ -9,7 +9,10 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
 }
 
-AP_STACK = DEFINED(AP_STACK) ? AP_STACK : 2048;
+/* 1.5 KiB (pilburst; was 2 KiB): the deepest stack measured is 824 B (`make pil PIL_DEFS=-DAP_STACK_PAINT`:
+ * the stack painted at reset, its untouched words counted at the SLCAN close; the PIL scenario on both
+ * wirings, the boot, the claims, the plant's requests, the NMEA 0183 port) */
+AP_STACK = DEFINED(AP_STACK) ? AP_STACK : 1536;
 
 SECTIONS
 {
