@@ -172,9 +172,12 @@ ARM_LD      := -mcpu=cortex-m4 -mthumb -nostartfiles --specs=nano.specs -Wl,--gc
 # core optimised as one program (calls between units inlined or specialised, unused paths dropped): the
 # mps2-an386 image 32,944 -> 32,308 B of flash, 8 B less RAM; the outputs the same (firmware/c/run-pil)
 PIL_LTO     ?= -flto
+# the NMEA 0183 port (UART1 on mps2-an386, the default wiring; pilburst): +2,692 B of flash; PIL_N0183=0 leaves
+# it out (the all-NMEA 2000 image: 29,976 B)
+PIL_N0183   ?= 1
 CFLAGS_PIL  := $(WARN) -mcpu=cortex-m4 -mthumb -Os -ffunction-sections -fdata-sections -Igen -I. -Iboard \
                -Iapp -DAP_TARGET_M4 -fno-tree-loop-distribute-patterns $(M4_SIZE_FLAGS) $(PIL_LTO) \
-               -DAP_COUNTER_NAMES=0 -DAP_N0183=1
+               -DAP_COUNTER_NAMES=0 -DAP_N0183=$(PIL_N0183)
 # the application: firmware/c/app/*.c (APP_SRC: the node) with the control core; the stub without app/
 PIL_APP     := $(if $(APP_SRC),$(APP_SRC) $(CORE_SRC),board/stub_app.c)
 PIL_HDR     := $(HEADERS) $(wildcard board/*.h app/*.h)
