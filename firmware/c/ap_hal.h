@@ -115,6 +115,10 @@ typedef struct {
                                     of SID s, its tick's sentences are read up to the plant's $PSSTK,s
                                     (at most 1 s, ap_hal_millis); a newer tick's marker first: not stepped
                                     on (time.superseded). 0: no wait (the default) */
+    uint16_t marker_timeout_ms;  /* how long that wait lasts at most (0: 1000, the Python node's
+                                    marker_timeout; the mps2-an386 board: 5000, the stand's wait for the
+                                    MCU's answer, as QEMU's two serial links can drift apart by over a
+                                    second on a loaded machine) */
 } ap_app_params_t;
 /* Fill *p (the application has set every field to its default first: real time, address 20, unique
  * 0x0A0001, accept nothing, config 0: the generated table, clock_s 0: the System Time's clock). */

@@ -154,6 +154,7 @@ void ap_app_boot(void)
     params.n_accept_addrs = 0u;
     params.n0183_sensors = 0u;
     params.wait_marker = 0u;
+    params.marker_timeout_ms = 0u;
     for (i = 0u; i < AP_ACCEPT_MAX; ++i) {
         params.accept_names[i] = 0u;
         params.accept_addrs[i] = 0u;
@@ -382,14 +383,14 @@ static int marker_state(unsigned sid)
     return 1;
 }
 
-/* AutopilotNode._await_marker: 0 when a newer tick's marker came first (not stepped on); after 1 s without
- * it the step goes ahead */
+/* AutopilotNode._await_marker: 0 when a newer tick's marker came first (not stepped on); after
+ * marker_timeout_ms (1 s) without it the step goes ahead */
 static int await_marker(unsigned sid)
 {
-    uint32_t t0 = ap_hal_millis();
+    uint32_t t0 = ap_hal_millis(), limit = params.marker_timeout_ms ? params.marker_timeout_ms : 1000u;
     int s;
     while ((s = marker_state(sid)) == 0) {
-        if ((uint32_t)(ap_hal_millis() - t0) > 1000u) {
+        if ((uint32_t)(ap_hal_millis() - t0) > limit) {
             marker_waits_failed++;
             return 1;
         }

@@ -201,6 +201,7 @@ void ap_hal_params(ap_app_params_t *p)
     }
     if ((v = ap_board_option("marker")) != 0 && starts(v, "on")) {
         p->wait_marker = 1u;
+        p->marker_timeout_ms = 5000u; /* QEMU's two sockets may drift apart by a second under load */
     }
 #endif
     /* every --accept-from */
