@@ -6,6 +6,8 @@ the NMEA 2000 bus load of the default wiring at real time.
     .venv/bin/python bench/bench_lockstep.py --only inprocess|zenoh|busload
     .venv/bin/python bench/bench_lockstep.py --only paths [--pairs 3]   # issue 17: old path vs new
     .venv/bin/python bench/bench_lockstep.py --only firmware [--pairs 3]   # the Python node vs the C node
+    .venv/bin/python bench/bench_lockstep.py --only firmware --baseline main   # main's tree, this one
+    .venv/bin/python bench/bench_lockstep.py --only interleaved --baseline main --pairs 10
     .venv/bin/python bench/bench_lockstep.py --only paths --baseline main   # a revision's tree vs this one
 
 1. In process (`Stand`, lockstep, container ship, every frame and sentence encoded and decoded, candump
@@ -26,7 +28,13 @@ the NMEA 2000 bus load of the default wiring at real time.
    the same child.
 5. `--only firmware` (issue 17): item 2 (all-NMEA 2000) with the autopilot process as the Python node and
    as the C node (`autopilot run --firmware c`: firmware/c/app on the host board through ctypes), with the
-   transport alone, in rounds of the three; each share against the transport of its round.
+   transport alone, in rounds of the three; each share against the transport of its round. With
+   `--baseline REV`: REV's tree and this checkout in alternating rounds (each round a child process of its
+   tree measuring the transport alone and the nodes), the transport's ticks/s of every round printed.
+6. `--only interleaved` (issue 17): the transport alone and the node pairs (`--nodes`, of `--baseline REV`'s
+   tree and of this checkout) in alternating blocks of `--block` ticks, `--pairs` rounds, all alive at
+   once: the same load for each (one after the other, runs of a few seconds compare different machines
+   here); each share against the transport alone over the same rounds.
 3. Bus load: an in-process real-time run (`--realtime` s of wall time) with the candump tap, measured by
    `bus.busload` (exact frame lengths, bit stuffing included) against 250 kbit/s.
 """
@@ -91,7 +99,11 @@ def transport_baseline(ticks: int) -> dict[str, float]:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import bench_zenoh
 
-    r = bench_zenoh.measure_bus(500, ticks, express=False)
+    try:
+        r = bench_zenoh.measure_bus(500, ticks, express=False)
+    except bench_zenoh.ChildExited as exc:  # seen twice on this loaded machine: measure once more
+        print(f"note: the transport alone measured again ({exc})", file=sys.stderr)
+        r = bench_zenoh.measure_bus(500, ticks, express=False)
     return {"ticks_per_s": r["lockstep"]["ticks_per_second"], "rtt_us_median": r["rtt"]["median_us"],
             "rtt_us_p99": r["rtt"]["p99_us"]}
 
@@ -255,20 +267,21 @@ def paths(ticks: int, pairs: int, as_json: bool, baseline: str | None = None) ->
     return 0
 
 
-def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None) -> int:
+def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None,
+              nodes: tuple[str, ...] = ("python", "c")) -> int:
     """The autopilot process as the Python node and as the C node (`autopilot run --firmware c`), all-NMEA
     2000 wiring, beside the transport alone: `pairs` rounds of (transport, Python, C), each share taken
     against the transport of its own round."""
-    rows: dict[str, list[dict[str, float]]] = {"transport": [], "python": [], "c": []}
+    rows: dict[str, list[dict[str, float]]] = {"transport": [], **{fw: [] for fw in nodes}}
     for k in range(max(1, pairs)):
         rows["transport"].append(transport_baseline(ticks))
-        for fw in ("python", "c"):
+        for fw in nodes:
             prof = f"{profile}.{fw}.{k}" if profile else None
             rows[fw].append(zenoh_two_process(ticks, "n2k", True, fw, prof))
     base = [r["ticks_per_s"] for r in rows["transport"]]
     summary: dict[str, dict[str, float]] = {
         "transport": {"ticks_per_s": statistics.median(base), "min": min(base), "max": max(base)}}
-    for fw in ("python", "c"):
+    for fw in nodes:
         t = [r["ticks_per_s"] for r in rows[fw]]
         summary[fw] = {
             "ticks_per_s": statistics.median(t), "min": min(t), "max": max(t),
@@ -286,6 +299,8 @@ def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None)
           f"alone, the Python node, the C node in each round); load average {os.getloadavg()[0]:.1f}")
     print(f"  the transport alone: {tr['ticks_per_s']:6.0f} ticks/s median ({tr['min']:.0f}-{tr['max']:.0f})")
     for fw, label in (("python", "autopilot = Python node"), ("c", "autopilot = C node (--firmware c)")):
+        if fw not in summary:
+            continue
         r = summary[fw]
         print(f"  {label:34s}: {r['ticks_per_s']:6.0f} ticks/s median ({r['min']:.0f}-{r['max']:.0f}) = "
               f"{100 * r['of_transport']:.0f} % of the transport alone; tick median "
@@ -296,26 +311,240 @@ def firmwares(ticks: int, pairs: int, as_json: bool, profile: str | None = None)
     return 0
 
 
+def firmwares_beside(baseline: str, ticks: int, pairs: int, as_json: bool,
+                     nodes: tuple[str, ...] = ("python", "c")) -> int:
+    """`--only firmware` on a baseline revision's tree (its compiled frame path built: `side_by_side`) and
+    on this checkout, alternating round by round, each round a child process of its tree that measures the
+    transport alone and then the nodes (both of its processes that tree's code); every share is taken
+    against the transport of its own round, and the transport's ticks/s of each round are printed."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import side_by_side
+
+    tree = side_by_side.checkout(baseline)
+    ways: list[tuple[str, Path | None]] = [(baseline, tree), ("this", None)]
+    rounds: list[dict[str, Any]] = []
+    for k in range(max(1, pairs)):
+        for name, way in ways:
+            root = way if way is not None else Path(__file__).resolve().parents[1]
+            env = {**os.environ, **NEW_PATH}
+            if way is not None:
+                env["PYTHONPATH"] = str(way)
+            args = [sys.executable, str(root / "bench" / "bench_lockstep.py"), "--only", "firmware",
+                    "--pairs", "1", "--zenoh-ticks", str(ticks), "--json"]
+            if way is None:
+                args += ["--nodes", ",".join(nodes)]
+            for attempt in (1, 2):  # a round of the baseline's bench can hang on an echo child that died
+                try:
+                    out = subprocess.run(args, cwd=str(root), env=env, capture_output=True, text=True,
+                                         check=True, timeout=120 + ticks * 0.2)
+                    break
+                except subprocess.TimeoutExpired:
+                    print(f"note: round {k + 1} of {name} timed out (attempt {attempt})", file=sys.stderr)
+                    if attempt == 2:
+                        raise
+            got = json.loads(out.stdout.strip().splitlines()[-1])["firmware"]
+            row: dict[str, Any] = {"round": k + 1, "way": name, "load": os.getloadavg()[0],
+                                   "transport": got["transport"]["ticks_per_s"]}
+            for fw in nodes:
+                r = got[fw]
+                row[fw] = {key: r[key] for key in ("ticks_per_s", "of_transport", "cpu_us_per_tick_plant",
+                                                   "cpu_us_per_tick_autopilot", "tick_us_median",
+                                                   "missed_ticks")}
+            rounds.append(row)
+            if not as_json:
+                parts = "; ".join(
+                    f"{fw} node {row[fw]['ticks_per_s']:.0f} ticks/s = {100 * row[fw]['of_transport']:.0f} % "
+                    f"(CPU per tick plant {row[fw]['cpu_us_per_tick_plant']:.0f} us, autopilot "
+                    f"{row[fw]['cpu_us_per_tick_autopilot']:.0f} us)" for fw in nodes)
+                print(f"round {k + 1} {name:>8s} (load {row['load']:.1f}): the transport alone "
+                      f"{row['transport']:.0f} ticks/s; {parts}", flush=True)
+    summary: dict[str, dict[str, Any]] = {}
+    for name, _ in ways:
+        rs = [r for r in rounds if r["way"] == name]
+        summary[name] = {"transport": statistics.median(r["transport"] for r in rs)}
+        for fw in nodes:
+            summary[name][fw] = {key: statistics.median(r[fw][key] for r in rs)
+                                 for key in ("ticks_per_s", "of_transport", "cpu_us_per_tick_plant",
+                                             "cpu_us_per_tick_autopilot")}
+            summary[name][fw]["of_transport_min"] = min(r[fw]["of_transport"] for r in rs)
+            summary[name][fw]["of_transport_max"] = max(r[fw]["of_transport"] for r in rs)
+    if as_json:
+        print(json.dumps({"firmware_beside": summary, "rounds": rounds, "baseline": baseline,
+                          "ticks": ticks}))
+        return 0
+    print(f"medians of {max(1, pairs)} alternating rounds of {ticks} ticks, {baseline} against this "
+          "checkout:")
+    for name, _ in ways:
+        r = summary[name]
+        parts = "; ".join(
+            f"{fw} node {r[fw]['ticks_per_s']:.0f} ticks/s = {100 * r[fw]['of_transport']:.0f} % "
+            f"({100 * r[fw]['of_transport_min']:.0f}-{100 * r[fw]['of_transport_max']:.0f} %), CPU per tick "
+            f"plant {r[fw]['cpu_us_per_tick_plant']:.0f} us, "
+            f"autopilot {r[fw]['cpu_us_per_tick_autopilot']:.0f} us"
+            for fw in nodes)
+        print(f"  {name:>8s}: the transport alone {r['transport']:.0f} ticks/s; {parts}")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
+def interleaved(baseline: str | None, block: int, rounds: int, as_json: bool,
+                nodes: tuple[str, ...] = ("c",)) -> int:
+    """The transport alone and the node pairs in alternating blocks of `block` ticks, `rounds` times, all
+    of them alive at once (this machine's load moves by a factor of two within seconds: runs one after the
+    other compare different machines). The transport alone is `bench_zenoh`'s lockstep exchange (one frame
+    each way, python-can over ZenohBus, a child process echoing), here, in this process; each node pair is a
+    child `bench/lockstep_blocks.py` (the plant node) with its `autopilot run`, importing the code under test
+    from its tree: `baseline`'s (`side_by_side`, its compiled frame path built) and this checkout's."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_zenoh
+    import can
+
+    from bus.transports.zenoh_bus import ZenohBus
+
+    here = Path(__file__).resolve().parents[1]
+    trees: list[tuple[str, Path]] = []
+    if baseline is not None:
+        import side_by_side
+
+        trees.append((baseline, side_by_side.checkout(baseline)))
+    trees.append(("this", here))
+    kids: dict[str, subprocess.Popen[str]] = {}
+    wall: dict[str, float] = {"transport": 0.0}
+    cpu_p: dict[str, float] = {}
+    cpu_a: dict[str, float] = {}
+    missed: dict[str, int] = {}
+    per_round: list[dict[str, float]] = []
+    tbus: ZenohBus | None = None
+    echo: subprocess.Popen[str] | None = None
+    try:
+        for name, tree in trees:
+            for fw in nodes:
+                key = f"{name}/{fw}"
+                kid = subprocess.Popen(
+                    [sys.executable, str(here / "bench" / "lockstep_blocks.py"), "--firmware", fw],
+                    cwd=str(tree), env={**os.environ, **NEW_PATH, "PYTHONPATH": str(tree)}, text=True,
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+                assert kid.stdout is not None
+                line = kid.stdout.readline().strip()
+                if line != "ready":
+                    raise RuntimeError(f"{key}: the plant node's child did not start ({line!r})")
+                kids[key] = kid
+                wall[key], cpu_p[key], cpu_a[key], missed[key] = 0.0, 0.0, 0.0, 0
+        # the echo child after the node pairs have booted (it stops after 10 s without a frame)
+        ep = f"tcp/127.0.0.1:{bench_zenoh.free_port()}"
+        tbus = ZenohBus(bench_zenoh.CHANNEL, listen=ep)
+        echo = bench_zenoh.spawn("--role", "bus", "--endpoint", ep)
+        if not tbus.wait_for_receivers(10.0):
+            raise RuntimeError("the transport's echo child never subscribed")
+        k = 0
+        for r in range(max(1, rounds)):
+            row: dict[str, float] = {"round": r + 1, "load": os.getloadavg()[0]}
+            t0 = time.perf_counter()
+            for _ in range(block):
+                tick = k.to_bytes(4, "little")
+                k += 1
+                tbus.send(can.Message(arbitration_id=bench_zenoh.SYSTIME_ID, data=tick + b"\xff\xff\xff\x00"))
+                m = tbus.recv(bench_zenoh.RECV_TIMEOUT)
+                while m is not None and bytes(m.data[:4]) != tick:  # a late echo of an earlier tick
+                    m = tbus.recv(bench_zenoh.RECV_TIMEOUT)
+                if m is None:
+                    raise RuntimeError("the transport's echo child did not answer")
+            dt = time.perf_counter() - t0
+            wall["transport"] += dt
+            row["transport"] = block / dt
+            order = list(kids.items())
+            if r % 2:  # every other round the other way round: no pair always runs right after another
+                order.reverse()
+            for key, kid in order:
+                assert kid.stdin is not None and kid.stdout is not None
+                kid.stdin.write(f"{block}\n")
+                kid.stdin.flush()
+                got = json.loads(kid.stdout.readline())
+                wall[key] += got["wall_s"]
+                cpu_p[key] += got["cpu_plant_s"]
+                cpu_a[key] += got["cpu_autopilot_s"]
+                missed[key] += got["missed"]
+                row[key] = block / got["wall_s"]
+            per_round.append(row)
+            if not as_json:
+                parts = "; ".join(f"{key} {row[key]:.0f} = {100 * row[key] / row['transport']:.0f} %"
+                                  for key in kids)
+                print(f"round {r + 1:2d} (load {row['load']:.1f}): the transport alone "
+                      f"{row['transport']:.0f} ticks/s; {parts}", flush=True)
+        tbus.send(can.Message(arbitration_id=bench_zenoh.STOP_ID, data=b""))
+    finally:
+        for kid in kids.values():
+            try:
+                if kid.stdin is not None:
+                    kid.stdin.write("quit\n")
+                    kid.stdin.flush()
+                kid.wait(timeout=20)
+            except (OSError, subprocess.TimeoutExpired):
+                kid.kill()
+        if echo is not None:
+            bench_zenoh.finish(echo)
+        if tbus is not None:
+            tbus.shutdown()
+    n = block * max(1, rounds)
+    tr = n / wall["transport"]
+    summary: dict[str, dict[str, float]] = {"transport": {"ticks_per_s": tr}}
+    for key in kids:
+        t = n / wall[key]
+        shares = [row[key] / row["transport"] for row in per_round]
+        summary[key] = {"ticks_per_s": t, "of_transport": t / tr, "of_transport_round_median":
+                        statistics.median(shares), "of_transport_min": min(shares),
+                        "of_transport_max": max(shares), "cpu_us_per_tick_plant": cpu_p[key] / n * 1e6,
+                        "cpu_us_per_tick_autopilot": cpu_a[key] / n * 1e6, "missed_ticks": missed[key]}
+    if as_json:
+        print(json.dumps({"interleaved": summary, "rounds": per_round, "block": block,
+                          "baseline": baseline}))
+        return 0
+    print(f"all {max(1, rounds)} rounds of {block} ticks each (every kind in every round, one after the "
+          f"other), all-NMEA 2000: the transport alone {tr:.0f} ticks/s")
+    for key in kids:
+        r = summary[key]
+        print(f"  {key:>16s}: {r['ticks_per_s']:6.0f} ticks/s = {100 * r['of_transport']:.0f} % of the "
+              f"transport alone (rounds {100 * r['of_transport_min']:.0f}-{100 * r['of_transport_max']:.0f} "
+              f"%, median {100 * r['of_transport_round_median']:.0f} %); CPU per tick plant "
+              f"{r['cpu_us_per_tick_plant']:.0f} us, autopilot {r['cpu_us_per_tick_autopilot']:.0f} us; "
+              f"missed {r['missed_ticks']:.0f}")
+    print("(issue 17 goal: >= 70 % of the transport alone)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--zenoh-ticks", type=int, default=3000)
     ap.add_argument("--pairs", type=int, default=3, help="two-process runs of each kind, alternating")
     ap.add_argument("--realtime", type=float, default=20.0)
-    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths", "firmware"),
+    ap.add_argument("--block", type=int, default=250, help="with --only interleaved: ticks per block")
+    ap.add_argument("--only", choices=("inprocess", "zenoh", "busload", "paths", "firmware", "interleaved"),
                     help="firmware: the autopilot process as the Python node and as the C node (`autopilot "
                          "run --firmware c`), all-NMEA 2000, beside the transport alone, --pairs rounds")
     ap.add_argument("--profile", metavar="PREFIX", help=argparse.SUPPRESS)  # cProfile of the plant side
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--baseline", metavar="REV",
-                    help="with --only paths: the old path is this revision's tree")
+                    help="with --only paths: the old path is this revision's tree; with --only firmware: "
+                         "this revision's tree and this checkout in alternating rounds")
+    ap.add_argument("--nodes", default="python,c",
+                    help="with --only firmware: the autopilot processes to run (python,c; default both)")
     ap.add_argument("--batched-only", action="store_true", help=argparse.SUPPRESS)  # a child of --only paths
     a = ap.parse_args()
     res: dict[str, object] = {"cpus": os.cpu_count(), "loadavg_1min": os.getloadavg()[0]}
     if a.only == "paths":
         return paths(a.zenoh_ticks, a.pairs, a.json, a.baseline)
-    if a.only == "firmware":
-        return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile)
+    if a.only in ("firmware", "interleaved"):
+        nodes = tuple(n for n in a.nodes.split(",") if n)
+        if not nodes or any(n not in ("python", "c") for n in nodes):
+            ap.error("--nodes: python, c or python,c")
+        if a.only == "interleaved":
+            if a.block < 10:
+                ap.error("--block >= 10")
+            return interleaved(a.baseline, a.block, a.pairs, a.json, nodes)
+        if a.baseline is not None:
+            return firmwares_beside(a.baseline, a.zenoh_ticks, a.pairs, a.json, nodes)
+        return firmwares(a.zenoh_ticks, a.pairs, a.json, a.profile, nodes)
     if a.only in (None, "inprocess"):
         rows = {}
         for can, wiring in (("inproc", "n0183"), ("virtual", "n0183"), ("inproc", "n2k"), ("virtual", "n2k")):
