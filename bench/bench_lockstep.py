@@ -56,6 +56,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench_util import boot_until_claimed, free_port, proc_cpu  # noqa: E402  (bench/ is first on sys.path)
+
 from bus.busload import NMEA2000_BITRATE, bus_load  # noqa: E402
 from stand.rig import Stand, StandConfig  # noqa: E402
 
@@ -76,22 +78,6 @@ def inprocess(ticks: int, can: str, wiring: str) -> dict[str, float]:
     assert s.counters()["plant"]["missed_ticks"] == 0
     s.close()
     return {"wall": ticks / dt, "cpu": ticks / dc}
-
-
-def _free_port(kind: int = socket.SOCK_STREAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as so:
-        so.bind(("127.0.0.1", 0))
-        return int(so.getsockname()[1])
-
-
-def _proc_cpu(pid: int) -> float:
-    """CPU seconds (user + system) of a process so far, from /proc (Linux); NaN elsewhere."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return math.nan
 
 
 def transport_baseline(ticks: int) -> dict[str, float]:
@@ -116,9 +102,9 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True, firmware: str
     from plant_emulator.node import PlantNode
     from plant_emulator.plant import Plant, PlantConfig
 
-    zport = _free_port()
+    zport = free_port()
     can_spec = f"zenoh:tcp/127.0.0.1:{zport}"
-    nmea_spec = f"udp:127.0.0.1:{_free_port(socket.SOCK_DGRAM)}"
+    nmea_spec = f"udp:127.0.0.1:{free_port(socket.SOCK_DGRAM)}"
     bus = open_can(can_spec, batch=batch)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
@@ -131,18 +117,8 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True, firmware: str
     node = PlantNode(Plant(PlantConfig(model="container")), bus, port, heading_from=wiring, speed_from=wiring,
                      marker=wiring == "n0183", answer_timeout=1.0)
     try:
-        node.sim_t = -0.5
-        node.start()
-        deadline = time.monotonic() + 60
-        last = 0.0
-        while node.sim_t < 0.0 or node.autopilot_address() is None:
-            node.sim_t = min(0.0, node.sim_t + 0.1)
-            if node.gear.claimed and time.monotonic() - last > 0.2:
-                node.request_claims()
-                last = time.monotonic()
-            node.dispatch(0.02)
-            if time.monotonic() > deadline:
-                raise RuntimeError("the autopilot process did not claim an address")
+        if not boot_until_claimed(node, None, 60.0):
+            raise RuntimeError("the autopilot process did not claim an address")
         for _ in range(200):  # warm-up
             node.lockstep_tick()
         missed0 = node.counters["missed_ticks"]
@@ -153,7 +129,7 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True, firmware: str
 
             prof = cProfile.Profile()
             prof.enable()
-        c0, ac0 = time.process_time(), _proc_cpu(ap.pid)
+        c0, ac0 = time.process_time(), proc_cpu(ap.pid)
         t0 = time.perf_counter()
         for _ in range(ticks):
             a = time.perf_counter()
@@ -163,7 +139,7 @@ def zenoh_two_process(ticks: int, wiring: str, batch: bool = True, firmware: str
         if prof is not None and profile:
             prof.disable()
             prof.dump_stats(profile)
-        cpu_plant, cpu_ap = time.process_time() - c0, _proc_cpu(ap.pid) - ac0
+        cpu_plant, cpu_ap = time.process_time() - c0, proc_cpu(ap.pid) - ac0
         missed = node.counters["missed_ticks"] - missed0
     finally:
         ap.terminate()

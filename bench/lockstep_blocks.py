@@ -15,27 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
-import socket
 import subprocess
 import sys
 import time
 
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as so:
-        so.bind(("127.0.0.1", 0))
-        return int(so.getsockname()[1])
-
-
-def _proc_cpu(pid: int) -> float:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return math.nan
+from bench_util import boot_until_claimed, free_port, proc_cpu  # bench/ is first on sys.path
 
 
 def main() -> int:
@@ -46,7 +30,7 @@ def main() -> int:
     from plant_emulator.node import PlantNode
     from plant_emulator.plant import Plant, PlantConfig
 
-    spec = f"zenoh:tcp/127.0.0.1:{_free_port()}"
+    spec = f"zenoh:tcp/127.0.0.1:{free_port()}"
     bus = open_can(spec, batch=True)
     proc = subprocess.Popen(
         [sys.executable, "-m", "firmware.cli", "run", "--can", spec, "--nmea", "none",
@@ -56,19 +40,9 @@ def main() -> int:
     node = PlantNode(Plant(PlantConfig(model="container")), bus, None, heading_from="n2k", speed_from="n2k",
                      answer_timeout=1.0)
     try:
-        node.sim_t = -0.5
-        node.start()
-        deadline = time.monotonic() + 120
-        last = 0.0
-        while node.sim_t < 0.0 or node.autopilot_address() is None:
-            node.sim_t = min(0.0, node.sim_t + 0.1)
-            if node.gear.claimed and time.monotonic() - last > 0.2:
-                node.request_claims()
-                last = time.monotonic()
-            node.dispatch(0.02)
-            if time.monotonic() > deadline or proc.poll() is not None:
-                print("no autopilot", flush=True)
-                return 1
+        if not boot_until_claimed(node, proc, 120.0):
+            print("no autopilot", flush=True)
+            return 1
         for _ in range(200):
             node.lockstep_tick()
         print("ready", flush=True)
@@ -78,13 +52,13 @@ def main() -> int:
                 break
             n = int(cmd)
             missed0 = node.counters["missed_ticks"]
-            c0, ac0 = time.process_time(), _proc_cpu(proc.pid)
+            c0, ac0 = time.process_time(), proc_cpu(proc.pid)
             t0 = time.perf_counter()
             for _ in range(n):
                 node.lockstep_tick()
             wall = time.perf_counter() - t0
             print(json.dumps({"wall_s": wall, "cpu_plant_s": time.process_time() - c0,
-                              "cpu_autopilot_s": _proc_cpu(proc.pid) - ac0,
+                              "cpu_autopilot_s": proc_cpu(proc.pid) - ac0,
                               "missed": node.counters["missed_ticks"] - missed0}), flush=True)
     finally:
         proc.terminate()

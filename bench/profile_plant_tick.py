@@ -35,6 +35,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench_util import boot_until_claimed, free_port  # noqa: E402  (bench/ is first on sys.path)
+
 _ns = time.thread_time_ns
 
 
@@ -120,12 +122,6 @@ def staged_lockstep_tick(node: Any, st: Stages) -> None:
     st.ticks += 1
 
 
-def _free_port(kind: int = socket.SOCK_STREAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as so:
-        so.bind(("127.0.0.1", 0))
-        return int(so.getsockname()[1])
-
-
 def zenoh(ticks: int, wiring: str, prof: int, sea: int, firmware: str = "python") -> None:
     """The plant node of `ship-plant run` over Zenoh beside an autopilot process (bench_lockstep's pair)."""
     from bus.transports.can_spec import open_can
@@ -133,8 +129,8 @@ def zenoh(ticks: int, wiring: str, prof: int, sea: int, firmware: str = "python"
     from plant_emulator.node import PlantNode
     from plant_emulator.plant import Plant, PlantConfig
 
-    can_spec = f"zenoh:tcp/127.0.0.1:{_free_port()}"
-    nmea_spec = f"udp:127.0.0.1:{_free_port(socket.SOCK_DGRAM)}"
+    can_spec = f"zenoh:tcp/127.0.0.1:{free_port()}"
+    nmea_spec = f"udp:127.0.0.1:{free_port(socket.SOCK_DGRAM)}"
     bus = open_can(can_spec, batch=True)
     port = open_line_port(nmea_spec) if wiring == "n0183" else None
     ap = subprocess.Popen(
@@ -146,18 +142,8 @@ def zenoh(ticks: int, wiring: str, prof: int, sea: int, firmware: str = "python"
                      port, heading_from=wiring, speed_from=wiring, marker=wiring == "n0183",
                      answer_timeout=1.0)
     try:
-        node.sim_t = -0.5
-        node.start()
-        deadline = time.monotonic() + 60
-        last = 0.0
-        while node.sim_t < 0.0 or node.autopilot_address() is None:
-            node.sim_t = min(0.0, node.sim_t + 0.1)
-            if node.gear.claimed and time.monotonic() - last > 0.2:
-                node.request_claims()
-                last = time.monotonic()
-            node.dispatch(0.02)
-            if time.monotonic() > deadline:
-                raise RuntimeError("the autopilot process did not claim an address")
+        if not boot_until_claimed(node, None, 60.0):
+            raise RuntimeError("the autopilot process did not claim an address")
         for _ in range(200):
             node.lockstep_tick()
         _measure(f"lockstep over Zenoh, {wiring} wiring, sea state {sea}, the autopilot process the "

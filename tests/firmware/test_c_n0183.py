@@ -48,14 +48,6 @@ def test_decimal_text_rules() -> None:
     assert N.rot_from_e4(-34377468) == -wire.ROT_MAX and N.rot_from_e4(-40_000_001) is None
 
 
-@pytest.fixture(scope="module")
-def lib() -> Path:
-    try:
-        return c_node.build()
-    except (OSError, RuntimeError) as exc:  # no C compiler
-        pytest.skip(f"C node does not build: {exc}")
-
-
 def _line(body: str, cs: str | None = None) -> str:
     return f"${body}*{reduce(xor, body.encode('latin-1'), 0):02X}" if cs is None else f"${body}*{cs}"
 

@@ -26,14 +26,6 @@ PANEL = PANEL_NAME.value
 Frame = tuple[int, bytes]
 
 
-@pytest.fixture(scope="module")
-def lib() -> Path:
-    try:
-        return c_node.build()
-    except (OSError, RuntimeError) as exc:  # no C compiler
-        pytest.skip(f"C node does not build: {exc}")
-
-
 def pair(**kw: object) -> tuple[c_node.CNode, c_node.PyNode]:
     return c_node.CNode(**kw), c_node.PyNode(**kw)  # type: ignore[arg-type]
 

@@ -15,14 +15,6 @@ from firmware import pil
 from firmware.hal import c_node
 
 
-@pytest.fixture(scope="module")
-def lib() -> Path:
-    try:
-        return c_node.build()
-    except (OSError, RuntimeError) as exc:  # no C compiler
-        pytest.skip(f"C node does not build: {exc}")
-
-
 def test_counter_names_from_the_header_are_the_host_builds(lib: Path) -> None:
     c = c_node.CNode()
     try:

@@ -24,14 +24,6 @@ needs_m4 = pytest.mark.skipif(
     reason="arm-none-eabi-gcc, qemu-system-arm or make missing")
 
 
-@pytest.fixture(scope="module")
-def lib() -> Path:
-    try:
-        return c_node.build()
-    except (OSError, RuntimeError) as exc:  # no C compiler
-        pytest.skip(f"C node does not build: {exc}")
-
-
 def test_the_burst_is_the_longest_a_route_sends() -> None:
     batches, at = c_node.route_burst_batches()
     burst = [f for f in batches[at] if (f[0] >> 8) & 0x3FFFF == ROUTE_PGN]
