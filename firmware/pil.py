@@ -274,8 +274,14 @@ class Mcu:
         if self.nmea is not None:
             self.nmea.close()
         try:
-            self.bus.shutdown()  # sends C: the board prints its counters
-            report = self.board_report()
+            # C on the line with the socket still open, the counters collected, then the socket closed:
+            # python-can's shutdown writes C and closes at once, and a socket closed with unread bytes in
+            # its receive queue (the MCU's frames, always in real time) resets the connection, so that
+            # QEMU's queue loses the bytes the UART has not yet taken (a byte at a time: the C's CR)
+            if not send_close(self.bus):
+                self.bus.shutdown()
+            report = self.board_report(10.0)  # a deadline: back at once when the counters are
+            self.bus.shutdown()  # its C answered BEL: the line is closed already
         except (OSError, can.CanError):
             pass
         if self.proc.poll() is None:
@@ -300,6 +306,18 @@ class Mcu:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def send_close(bus: can.BusABC) -> bool:
+    """The SLCAN close (C) on python-can's slcan `bus`, its socket left open (Mcu.close). False: not an
+    slcan bus (nothing sent)."""
+    port = getattr(bus, "serialPortOrig", None)
+    if port is None:
+        return False
+    with _send_lock:
+        port.write(b"C\r")
+        port.flush()
+    return True
 
 
 def set_nodelay(bus: can.BusABC) -> bool:

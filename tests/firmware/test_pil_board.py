@@ -222,6 +222,33 @@ def test_stub_echoes_frames_byte_for_byte_and_ticks() -> None:
 
 
 @needs_qemu
+@needs_qemu
+def test_the_node_prints_its_counters_at_a_real_time_close_without_host_traffic() -> None:
+    """Real time, the host only listening, then Mcu.close() while the MCU is sending (at the first frame of
+    a 127237 fast packet, its other frames on the way), three times: the counters come back each time.
+    python-can's shutdown alone writes C and closes the socket at once; closed with the MCU's bytes unread,
+    it resets the connection and QEMU loses what the UART had not yet taken (a byte at a time: the C's
+    CR): no counters, in about two closes of three (issue 16's regression, in every image since the first)."""
+    from bus.n2k import ids
+
+    image = pil.build(pil.IMAGE)
+    for _ in range(3):
+        with pil.Mcu(image, pil.mcu_args("realtime")) as mcu:
+            deadline = time.monotonic() + 60.0
+            n = 0
+            while time.monotonic() < deadline:
+                m = mcu.bus.recv(0.5)
+                if m is None:
+                    continue
+                n += 1
+                if n >= 5 and ids.pgn_of(m.arbitration_id) == 127237 and m.data[0] & 0x1F == 0:
+                    break
+            rep = mcu.close()
+        assert n >= 5 and "pil-board" in rep and "pil-app" in rep, rep
+        assert rep["pil-board"]["rx_frames"] == 0 and rep["pil-board"]["tx_frames"] >= n, rep["pil-board"]
+        assert rep["pil-app"]["node.ticks"] >= 1, rep["pil-app"]
+
+
 def test_stub_takes_a_burst_of_lines_without_losing_one() -> None:
     """200 frames written at once (far more than the board's 8 line slots): when every slot is full the
     UART interrupt leaves the byte in the data register and QEMU takes no more from the socket until the

@@ -86,11 +86,10 @@ def test_the_port_counts_bad_lines_as_the_python_hal() -> None:
                     heading = int.from_bytes(p[19:21], "little")
         rep = mcu.close()
     assert heading == 15708  # 90.00 deg in 1e-4 rad: the sentence reached the core
-    # the counters as the board prints them at the SLCAN close (in real time they do not always come back
-    # within the close's wait: checked when they do; the lockstep replay above checks them every run)
+    # the counters as the board prints them at the SLCAN close (Mcu.close: the C before the socket closes)
     app = rep.get("pil-app")
-    if app is not None:
-        assert app["n0183.too_long"] == 1 and app["n0183.checksum"] == 2 and app["accepted.heading"] >= 1, app
+    assert app is not None, rep
+    assert app["n0183.too_long"] == 1 and app["n0183.checksum"] == 2 and app["accepted.heading"] >= 1, app
 
 
 @pytest.mark.parametrize("argv,fragment", [
