@@ -27,7 +27,8 @@ EVENT_TOPIC = "stand-campaign"  # the scheduler's event log: one "start" per att
 FOLDER_MODES = ("keep", "gather", "none")
 # the metrics results.csv has of each run (metrics.json has them all)
 METRICS = (
-    "max_overshoot_deg", "heading_rms_deg", "heading_max_deg", "max_rudder_deg", "rudder_mean_abs_deg",
+    "max_overshoot_deg", "max_overshoot_lf_deg", "heading_rms_deg", "heading_max_deg", "max_rudder_deg",
+    "rudder_mean_abs_deg",
     "rudder_travel_deg", "rudder_travel_deg_h", "max_rudder_order_rate_deg_s", "switches",
     "off_heading_alarms", "alarms_raised", "changes_not_as_ordered", "within_1deg_max_s", "sim_time_s",
     "ticks",

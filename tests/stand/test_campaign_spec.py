@@ -116,3 +116,14 @@ def test_results_follow_the_campaign_order_of_now():
     got = RS.ordered(other, rows)
     assert [r["id"] for r in got] == [r.id for r in other.runs]
     assert [r["index"] for r in got] == list(range(len(other.runs)))
+
+
+def test_results_rows_carry_the_low_frequency_overshoot_beside_the_raw_one() -> None:
+    """A campaign over seaways judges course changes on the low-frequency heading too (seaturn's metric):
+    results.csv has it beside the raw overshoot, empty where the run has no wave yaw."""
+    from stand.campaign.task import METRICS, row_of
+
+    assert METRICS.index("max_overshoot_lf_deg") == METRICS.index("max_overshoot_deg") + 1
+    row = row_of({"max_overshoot_deg": 2.61, "max_overshoot_lf_deg": 2.32, "alarms": []})
+    assert row["max_overshoot_deg"] == 2.61 and row["max_overshoot_lf_deg"] == 2.32
+    assert row_of({"max_overshoot_deg": 0.3, "alarms": []})["max_overshoot_lf_deg"] is None
