@@ -384,8 +384,9 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
 
         tstate = {"nav": T.has_nav()}
         make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
-        # the plotter's arrival circles are the navigator's (where the run's legs turn)
-        route = T.plotter_route(wps, navigator(sc, wps, u_nom_of(sc)))
+        # the plotter's arrival circles are the navigator's (where the run's legs turn), at a turn within
+        # what lets the core's wheel-over come first (stand.track.arrival_bounds_m)
+        route = T.plotter_route(wps, navigator(sc, wps, u_nom_of(sc)), sc.turn_radius_m)
         stand: StandAPI = make(sc, out_dir, initial, plotter_route=route, plotter_via=sc.plotter)
     else:
         stand = factory(sc, out_dir, initial)

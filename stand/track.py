@@ -34,12 +34,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from bus.devices.plotter import ChartPlotter, RoutePoint, inverse, track_fix
+from bus.devices.plotter import ARRIVAL_M, ChartPlotter, RoutePoint, inverse, track_fix
 from stand import route as R
 
 TURN_MIN_DEG = 20.0
 TURN_ZONE_EXTRA_M = 500.0
 TRACK_FILE = "track.csv"
+ARC_MARGIN_M = 100.0  #: m beyond the arc's nearest approach to its waypoint: a turn's smallest circle
+ARRIVAL_MIN_M = 50.0  #: m: a plotter's smallest arrival circle
 
 
 def has_nav() -> bool:
@@ -49,12 +51,38 @@ def has_nav() -> bool:
     return hasattr(io, "MODE_NAV")
 
 
-def plotter_route(wps: Sequence[R.Waypoint], nav: R.Navigator | None = None) -> list[RoutePoint]:
+def plotter_route(wps: Sequence[R.Waypoint], nav: R.Navigator | None = None,
+                  radius_m: float | None = None) -> list[RoutePoint]:
     """The stand's route as the plotter's: each waypoint's name and position, and its arrival circle that of
     the run's navigator (`Navigator.arrival_m`: the scenario's arrival radius or, on a shortened route, the
-    wheel-over distance of the turn there), so that the plotter advances where the run's legs turn."""
-    return [RoutePoint(w.name, w.lat, w.lon, None if nav is None else nav.arrival_m(i))
-            for i, w in enumerate(wps)]
+    wheel-over distance of the turn there), so that the plotter advances where the run's legs turn.
+
+    With the set radius of the turns (`radius_m`, track mode) the circle at a turn is kept within
+    `arrival_bounds_m` (issue 19, plotarc): no larger than the arc's start R tan(a/2), so that the ship
+    reaches the core's wheel-over point (R tan(a/2) plus its lead) before the plotter advances to the next
+    leg, and no smaller than the arc's nearest approach to the waypoint plus `ARC_MARGIN_M`, so that a ship
+    on the arc enters it (a turn of 90 deg or more never crosses the perpendicular through the waypoint)."""
+    circles = [None if nav is None else nav.arrival_m(i) for i in range(len(wps))]
+    if radius_m is not None and len(wps) > 2:
+        pts = [RoutePoint(w.name, w.lat, w.lon) for w in wps]
+        for i, change in enumerate(course_changes_deg(pts)):
+            if 0 < i < len(wps) - 1:
+                lo, hi = arrival_bounds_m(change, radius_m)
+                c = circles[i]
+                circles[i] = min(hi, max(lo, ARRIVAL_M if c is None else c))
+    return [RoutePoint(w.name, w.lat, w.lon, circles[i]) for i, w in enumerate(wps)]
+
+
+def arrival_bounds_m(change_deg: float, radius_m: float) -> tuple[float, float]:
+    """The plotter's arrival circle at a turn of `change_deg` on the arc of `radius_m` (m): (lowest, highest).
+    The highest is the arc's start, R tan(a/2) from the waypoint (the core's wheel-over point is its lead
+    before it); the lowest the arc's nearest approach R (1/cos(a/2) - 1) plus `ARC_MARGIN_M`, or
+    `ARRIVAL_MIN_M` (a plotter's smallest circle), but never above the highest (a small turn: the plotter
+    then advances at the perpendicular through the waypoint, which the arc crosses mid-turn)."""
+    half = math.radians(min(abs(change_deg), 150.0)) / 2.0
+    hi = radius_m * math.tan(half)
+    lo = max(ARRIVAL_MIN_M, radius_m * (1.0 / math.cos(half) - 1.0) + ARC_MARGIN_M)
+    return min(lo, hi), hi
 
 
 def course_changes_deg(route: Sequence[RoutePoint]) -> list[float]:
@@ -291,4 +319,5 @@ def watch(officer: Any, sc: Any, state: dict[str, Any]) -> None:
                      "headings steer (heading mode)")
 
 
-__all__ = ["TRACK_FILE", "TrackMeter", "has_nav", "leg_metrics", "plot", "plotter_route", "summary", "watch"]
+__all__ = ["TRACK_FILE", "TrackMeter", "arrival_bounds_m", "has_nav", "leg_metrics", "plot", "plotter_route",
+           "summary", "watch"]

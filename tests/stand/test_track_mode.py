@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import gzip
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -181,3 +182,97 @@ def test_turn_overshoot_counts_only_beyond_the_new_track():
     meter.rows[3:] = [(3.0, 0, 2, 5.0, 300.0, 38.0, 5.1, 0.0)]  # never across: no overshoot
     _, turns = T.leg_metrics(meter, 1, 500.0, [])
     assert turns[0]["overshoot_m"] == 0.0
+
+
+def _plotter_switch(route, radius_m: float, change_deg: float, on_arc: bool):
+    """Sail a ship towards route[1] along the old leg (on_arc: then on the arc of radius_m tangent to both
+    legs, from R tan(a/2) before the waypoint) in 5 m steps, fixes into the plotter; the distance along the
+    old leg still to go to the waypoint when the plotter advanced (None: never)."""
+    import can
+    from geographiclib.geodesic import Geodesic
+
+    from bus.devices.plotter import ChartPlotter
+
+    g = Geodesic.WGS84
+    a, b = route[0], route[1]
+    t = [0.0]
+    bus = can.Bus(interface="virtual", channel="plotarc-switch-test", receive_own_messages=False)
+    try:
+        p = ChartPlotter(bus, lambda: t[0], route)
+        inv = g.Inverse(a.lat, a.lon, b.lat, b.lon)
+        length, course = inv["s12"], inv["azi2"]
+        tan_pt = length - radius_m * math.tan(math.radians(abs(change_deg)) / 2.0)
+        s = 0.0
+        while s < length + 2000.0:
+            if not on_arc or s <= tan_pt:
+                q = g.Direct(b.lat, b.lon, course, s - length)  # on the old leg (s - length < 0: before b)
+                togo = length - s
+            else:
+                phi = min((s - tan_pt) / radius_m, math.radians(abs(change_deg)))
+                side = math.copysign(1.0, change_deg)
+                x = radius_m * math.sin(phi)  # along the old leg from the arc's start
+                y = radius_m * (1.0 - math.cos(phi))  # towards the turn's inside
+                togo = length - tan_pt - x
+                q0 = g.Direct(b.lat, b.lon, course, -togo)
+                q = g.Direct(q0["lat2"], q0["lon2"], course + side * 90.0, y)
+            t[0] += 1.0
+            p.lat, p.lon, p.fix_t = q["lat2"], q["lon2"], t[0]  # a fix, as service() takes one off the bus
+            p._update()
+            if p.advances:
+                return togo
+            s += 5.0
+        return None
+    finally:
+        bus.shutdown()
+
+
+def test_shortened_route_plotter_switches_after_the_core_wheel_over():
+    """Issue 19 (plotarc): on a shortened route the plotter's arrival circle was the navigator's (the
+    scenario's circle shrunk with the route, 1 km here), so a ship on the old track reached it before the
+    core's wheel-over point (R tan(a/2) plus its lead before the waypoint): the plotter advanced early and
+    the line of sight alone took the turn (the crossing's leg 3 at 0.1: 260 m beyond the new track). Now the
+    circle at a turn is at most R tan(a/2): the switch comes after the core's wheel-over whatever its lead."""
+    from geographiclib.geodesic import Geodesic
+
+    from stand import route as R
+    from stand import track as T
+
+    radius = 1300.0
+    wps = [R.Waypoint("A", 38.0, 5.0), R.Waypoint("B", 38.0, 5.1)]
+    gd = Geodesic.WGS84
+    inv = gd.Inverse(38.0, 5.0, 38.0, 5.1)
+    c = gd.Direct(38.0, 5.1, inv["azi2"] + 22.6, 6000.0)
+    wps.append(R.Waypoint("C", c["lat2"], c["lon2"]))
+    nav = R.Navigator(list(wps), arrival_radius_m=R.short_arrival_m(wps, 0.1, 2000.0), turn_radius_m=radius)
+    route = T.plotter_route(wps, nav, radius)
+    change = T.course_changes_deg(route)[1]
+    assert change == pytest.approx(22.6, abs=0.05)
+    arc_start = radius * math.tan(math.radians(change) / 2.0)
+    togo = _plotter_switch(route, radius, change, on_arc=False)
+    assert togo is not None and togo <= arc_start + 5.0, (togo, arc_start)
+    # the old route's circle (the navigator's alone) switched 1 km before the waypoint, 740 m early
+    assert T.plotter_route(wps, nav)[1].arrival_m == pytest.approx(1000.0)
+
+
+@pytest.mark.parametrize("change", [90.0, 120.0, -60.0])
+def test_turn_arrival_circle_is_entered_on_the_arc(change):
+    """The arrival circle at a turn is no smaller than the arc's nearest approach to the waypoint plus a
+    margin (a turn of 90 deg or more never crosses the perpendicular through it): a ship on the arc of the
+    set radius enters it, mid-turn, after the arc's start (track-sea4-current's 500 m circle for its 90 deg
+    turn on 1500 m was 121 m inside the arc's nearest approach)."""
+    from geographiclib.geodesic import Geodesic
+
+    from stand import route as R
+    from stand import track as T
+
+    g = Geodesic.WGS84
+    radius = 1500.0
+    inv = g.Inverse(38.0, 5.0, 38.0, 5.2)
+    c = g.Direct(38.0, 5.2, inv["azi2"] + change, 8000.0)
+    wps = [R.Waypoint("A", 38.0, 5.0), R.Waypoint("B", 38.0, 5.2), R.Waypoint("C", c["lat2"], c["lon2"])]
+    nav = R.Navigator(list(wps), arrival_radius_m=500.0)
+    route = T.plotter_route(wps, nav, radius)
+    lo, hi = T.arrival_bounds_m(change, radius)
+    assert lo <= route[1].arrival_m <= hi
+    togo = _plotter_switch(route, radius, change, on_arc=True)
+    assert togo is not None and togo < radius * math.tan(math.radians(abs(change)) / 2.0)
