@@ -30,7 +30,6 @@ it is the board's CAN driver.
 from __future__ import annotations
 
 import ctypes
-import struct
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -40,6 +39,7 @@ import can
 
 from bus.can_message import extended_message
 from bus.cli_common import UsageError
+from bus.packed_frames import CAN_EFF_FLAG, CAN_EFF_MASK, HEADER
 from firmware.core import io as core_io
 from firmware.hal.accept import AcceptPolicy
 from firmware.hal.c_node import RX_FN, TX_FN, CNode, build
@@ -50,10 +50,10 @@ FIRMWARES = ("python", "c")
 FIRMWARE_HELP = ("the autopilot firmware: python (the Python node, firmware/node.py: default) | c (the C "
                  "node, firmware/c/app on the host board through ctypes: all-NMEA 2000 wiring only)")
 ACCEPT_MAX = 4
-#: a packed frame's head (`host_push_packed` / `host_take_packed`, the Zenoh sample's layout): the SocketCAN
-#: id with bit 31 = extended, the data length, the flags
-_HEAD = struct.Struct(">IBB")
-_EFF = 0x80000000
+#: a packed frame's head (`host_push_packed` / `host_take_packed`: `bus.packed_frames`, the Zenoh sample's
+#: layout): the SocketCAN id with bit 31 = extended, the data length, the flags
+_HEAD = HEADER
+_EFF = CAN_EFF_FLAG
 #: the most frames handed to the node in one batch: fewer than its message queue per poll (`MSGQ_LEN` 16
 #: in app/ap_app.c), so that it takes every one of them in this poll, as it would have through its driver
 BATCH_MAX = 15
@@ -246,7 +246,7 @@ class CAppNode:
                 aid, n, _flags = unpack(data, off)
                 off += 6
                 # what `_tx_cb` sends: can.Message(arbitration_id=, is_extended_id=True, data=)
-                send(extended_message(aid & 0x1FFFFFFF, data[off:off + n], None, 0.0, True))
+                send(extended_message(aid & CAN_EFF_MASK, data[off:off + n], None, 0.0, True))
                 off += n
             self.frames_out += k
 

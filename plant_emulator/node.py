@@ -34,7 +34,6 @@ order); step the plant to t_{k+1}.
 from __future__ import annotations
 
 import math
-import struct
 import time
 from collections.abc import Callable
 from typing import Any
@@ -48,6 +47,7 @@ from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
 from bus.observed import ObservedBus
+from bus.packed_frames import CAN_EFF_FLAG, CAN_EFF_MASK, CAN_KIND_MASK, HEADER
 
 from .plant import Plant
 from .sensors import Gnss
@@ -120,13 +120,8 @@ _ORDER_NA = na_value(_ORDER)  # "no order"
 _ORDER_MAX = max_valid(_ORDER)
 _ORDER_RES = _ORDER.resolution
 _DIRECTION_NA = na_value(_RUDDER.field("directionOrder"))
-# a received Zenoh sample (`bus.transports.zenoh_bus`: frames back to back, each a big-endian can_id (bit 31
-# extended, 30 remote, 29 error), a length and a flags byte, then the data): what `dispatch` reads itself
-_SAMPLE_HEADER = struct.Struct(">IBB")
-_unpack_sample_header = _SAMPLE_HEADER.unpack_from
-_SAMPLE_KIND_MASK = 0xE0000000  # the EFF, RTR and ERR bits of can_id
-_SAMPLE_EFF = 0x80000000
-_SAMPLE_ID_MASK = 0x1FFFFFFF
+# a received Zenoh sample (frames back to back in `bus.packed_frames`' layout): what `dispatch` reads itself
+_unpack_sample_header = HEADER.unpack_from
 
 
 class PlantNode:
@@ -433,10 +428,10 @@ class PlantNode:
                 if size - off >= 6:
                     can_id, length, flags = _unpack_sample_header(payload, off)
                     end = off + 6 + length
-                    if (not flags and can_id & _SAMPLE_KIND_MASK == _SAMPLE_EFF and length <= 8
+                    if (not flags and can_id & CAN_KIND_MASK == CAN_EFF_FLAG and length <= 8
                             and end <= size):
                         n += 1
-                        aid = can_id & _SAMPLE_ID_MASK
+                        aid = can_id & CAN_EFF_MASK
                         pgn = ids.pgn_of(aid)
                         if pgn == PGN_RUDDER:
                             gear_in.append(extended_message(aid, payload[off + 6:end], channel, t, True))

@@ -6,7 +6,7 @@ tool works on it::
     python -m can.logger -i zenoh -c vcan0 --bus-kwargs connect=tcp/127.0.0.1:7447
 
 Each frame is published under the key ``<key_prefix>/<channel>`` (default ``stand/can/<channel>``), packed
-as (all big-endian)::
+as (all big-endian; the layout's owner is `bus.packed_frames`)::
 
     offset  size  field
     0       4     can_id: bits 0..28 identifier, bit 31 extended (EFF), bit 30 remote (RTR),
@@ -39,7 +39,6 @@ from __future__ import annotations
 import logging
 import os
 import queue
-import struct
 import threading
 import time
 from collections import deque
@@ -50,6 +49,19 @@ import zenoh
 from can.typechecking import CanFilters
 
 from bus.can_message import extended_message
+from bus.packed_frames import (  # the sample's layout (module docstring): its owner
+    CAN_EFF_FLAG,
+    CAN_EFF_MASK,
+    CAN_ERR_FLAG,
+    CAN_KIND_MASK,
+    CAN_RTR_FLAG,
+    CAN_SFF_MASK,
+    FLAG_BRS,
+    FLAG_ESI,
+    FLAG_FD,
+    HEADER,
+    HEADER_SIZE,
+)
 from bus.transports.zenoh_config import (
     LocalMembers,
     SharedSession,
@@ -71,20 +83,9 @@ DEFAULT_CHANNEL = "vcan0"
 DEFAULT_KEY_PREFIX = "stand/can"
 BATCH_ENV = "STAND_ZENOH_BATCH"  #: the default of ``batch=`` when set (0 or 1)
 
-CAN_EFF_FLAG = 0x80000000
-CAN_RTR_FLAG = 0x40000000
-CAN_ERR_FLAG = 0x20000000
-CAN_EFF_MASK = 0x1FFFFFFF
-CAN_SFF_MASK = 0x000007FF
-
-FLAG_FD = 0x01
-FLAG_BRS = 0x02
-FLAG_ESI = 0x04
-
-_HEADER = struct.Struct(">IBB")
-HEADER_SIZE = _HEADER.size  # 6
+_HEADER = HEADER
 _unpack_header = _HEADER.unpack_from
-_FAST_MASK = CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG
+_FAST_MASK = CAN_KIND_MASK
 
 
 _pack_header = _HEADER.pack
