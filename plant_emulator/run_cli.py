@@ -337,8 +337,8 @@ def _alarm_names() -> dict[int, str]:
     return {1 << bit: name for bit, name in BITLOOKUPS["STEERING_STAND_ALARM"].items()}
 
 
-def _open_panel(args: argparse.Namespace, clock: Any,
-                pending: EchoWatch) -> tuple[Any, ObservedBus, can.BusABC]:
+def _open_panel(args: argparse.Namespace, clock: Any, pending: EchoWatch,
+                tick_s: float | None) -> tuple[Any, ObservedBus, can.BusABC]:
     """The bridge panel on its own handle of the bus: it notes every frame it sends in `pending` (until the
     plant's handle has seen it come back); the caller adds an `on_recv` observer (the `PanelWatch`)."""
     from bus.devices.panel import BridgePanel
@@ -349,7 +349,7 @@ def _open_panel(args: argparse.Namespace, clock: Any,
     except (ValueError, OSError, can.CanError) as exc:
         raise UsageError(can_open_error(args.can, exc) + " (bridge panel)") from None
     handle = ObservedBus(real, on_send=[pending.sent], name="panel")
-    return BridgePanel(handle, clock, args.autopilot_name), handle, real
+    return BridgePanel(handle, clock, args.autopilot_name, tick_s=tick_s), handle, real
 
 
 # ---- the run -------------------------------------------------------------------------------------------
@@ -404,13 +404,17 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                              speed_from=args.speed_from, autopilot_name=args.autopilot_name,
                              clock=lambda: time.time(), lockstep=False)
         if wants_panel:
-            panel, panel_handle, panel_bus = _open_panel(args, node.clock, pending)
+            panel, panel_handle, panel_bus = _open_panel(args, node.clock, pending,
+                                                         args.ts if lockstep else None)
             panel.keep_history = False
             watch = PanelWatch(panel, _alarm_names(), ts=node.ts, lockstep=lockstep,
                                sim_time=lambda: node.sim_t)
             panel_handle.on_recv.append(watch.on_frame)
         # the boot, the address claims and the panel's settle: the plant-side session (session.py)
-        session = PlantSession(node, panel, pending=pending, wall=args.answer_timeout)
+        # status_sync: after each tick the panel's view has every answer the gear has (`catch_up`), so that
+        # its follow-up judges the autopilot's status, not its own handle's lag (a flake under load)
+        session = PlantSession(node, panel, pending=pending, wall=args.answer_timeout,
+                               status_sync=lockstep and panel is not None)
         player = EventPlayer(events, node, panel)
         if lockstep:
             try:
@@ -436,6 +440,7 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                 if due:
                     session.settle()
                 node.lockstep_tick()
+                session.catch_up()
                 _service_panel()
             wall = time.monotonic() - t_run0
         else:
@@ -476,6 +481,8 @@ def _run(args: argparse.Namespace, plant: Plant, events: list[Event] | None = No
                              "applied": len(player.applied), "operator_commands": player.commands,
                              "settle_waits": session.command_waits,
                              "settle_timeouts": session.settle_timeouts,
+                             "status_waits": session.status_waits,
+                             "wait_timeouts": session.timeouts,
                              "log": player.applied}
         if watch is not None:
             summary["panel"] = watch.summary()

@@ -257,6 +257,9 @@ class Stand:
         if cfg.gnss_port and cfg.wiring != "n0183":
             raise StandError("gnss_port needs the NMEA 0183 wiring (the plant's GNSS sentences)")
         self._procs: list[subprocess.Popen[bytes]] = []
+        #: how the autopilot process ended (`close`): return code, the lines of its stdout, whether its
+        #: summary was among them; None before close or without a process
+        self.autopilot_exit: dict[str, Any] | None = None
         self.buses: dict[str, FaultyBus] = {}
         #: an autopilot process in lockstep: the panel kept in step with the ticks (`PlantSession.settle`,
         #: `catch_up`); None otherwise
@@ -469,7 +472,8 @@ class Stand:
         self._ports = [port]
         self.autopilot = None
         self.core_config = None
-        self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value)
+        self.panel = BridgePanel(self.buses["panel"], self.clock, AUTOPILOT_NAME.value,
+                                 tick_s=cfg.ts if self.lockstep else None)
         marker = self.lockstep and src == "n0183" and not nmea_spec.startswith("local")
         self.plant_node = PlantNode(self.plant, self.buses["plant"], port, clock=self.clock, ts=cfg.ts,
                                     heading_from=src, speed_from=src, marker=marker,
@@ -730,13 +734,15 @@ class Stand:
                 p.kill()  # what it printed before the kill is still read below
                 outb, _ = p.communicate(timeout=STOP_WAIT_S)
             text = outb.decode(errors="replace").strip().splitlines() if outb else []
-            if text:
-                import json
-
-                try:
-                    summary = json.loads(text[-1])
-                except ValueError:
-                    summary = None
+            summary = _last_json_object(text)
+            # what the stand saw of the process's end, for a report or a test that found no summary
+            self.autopilot_exit = {"returncode": p.returncode, "stdout_lines": len(text),
+                                   "stdout_tail": [ln[:200] for ln in text[-3:]],
+                                   "summary": summary is not None}
+            err = self.run_dir / "autopilot.stderr" if self.run_dir else None
+            if err is not None and err.exists():
+                self.autopilot_exit["stderr_tail"] = [
+                    ln[:200] for ln in err.read_text(errors="replace").strip().splitlines()[-3:]]
         self._procs.clear()
         if self.config.autopilot == "c" and self.autopilot is not None:
             self.autopilot.close()  # the C node's private copy of its library
@@ -755,6 +761,23 @@ class Stand:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _last_json_object(lines: list[str]) -> dict[str, Any] | None:
+    """The autopilot process's `--json` summary: the last line of its stdout that is a JSON object (a line a
+    library printed after it, e.g. at its transport's shutdown, does not hide it)."""
+    import json
+
+    for line in reversed(lines):
+        line = line.strip()
+        if line.startswith("{"):
+            try:
+                obj = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(obj, dict):
+                return obj
+    return None
 
 
 #: what `StandConfig.autopilot` takes: the Python node, the MCU on QEMU, the C node on the host

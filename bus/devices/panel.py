@@ -21,7 +21,10 @@ per control period by its host (the stand at each tick, `ship-plant run` before 
 each refresh), sends again a command that the status has not confirmed `confirm_s` (1 s: four of the
 autopilot's status periods) after it was sent, at most `resends` (4) times, then gives it up and says so in
 `notes`; it sends at most one command per period, none in a period in which the operator pressed a button
-(the core takes one command per tick). The time is the panel's clock: in a stand, the simulated time of the
+(the core takes one command per tick). In lockstep (`tick_s`) the window is at least two ticks: the status
+of a tick leaves after its answer, so only the next tick's answer vouches that it is in (the host catches the
+panel's view up with the autopilot's answers after each tick: `plant_emulator.session.PlantSession.catch_up`).
+The time is the panel's clock: in a stand, the simulated time of the
 ticks, so that a lockstep run stays deterministic. What confirms what:
 
 * engage / standby / sea trial: the mode of the 65300 status extension (the 127237 steering mode before
@@ -127,7 +130,7 @@ class BridgePanel:
     def __init__(self, can_bus: can.BusABC, clock: Callable[[], float], autopilot_name: Name | int, *,
                  port: Any = None, via: str = "n2k", name: Any = PANEL_NAME,
                  address: int = PANEL_ADDRESS, confirm_s: float = CONFIRM_S,
-                 resends: int = RESENDS) -> None:
+                 resends: int = RESENDS, tick_s: float | None = None) -> None:
         if via not in ("n2k", "n0183"):
             raise ValueError("via must be n2k or n0183")
         if via == "n0183" and port is None:
@@ -150,7 +153,9 @@ class BridgePanel:
         self.history: list[dict[str, Any]] = []  # (t, controller, mode) at each change, from 65300
         self.keep_history = True
         self.status_raw: dict[str, int] = {}  # the last 127237 from the autopilot, wire units
-        self.confirm_s = confirm_s
+        # in lockstep (`tick_s`: the tick) a tick's status leaves after its answer, so the status that shows
+        # a command sent before tick k is certain to be in only once the answer of tick k+1 is: two ticks
+        self.confirm_s = confirm_s if tick_s is None else max(confirm_s, 2.0 * tick_s)
         self.resends = resends  # 0: no follow-up
         self.resent = 0
         self.confirmed_after_resend = 0

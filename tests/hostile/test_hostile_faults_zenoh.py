@@ -42,6 +42,9 @@ from tests.hostile.zenoh_stand import (
 )
 
 ANY_ALARM = HL | SL | SF | HF
+#: wall s a tick may take on average after a fault clears: under the 1 s that a marker wait timing out at every
+#: tick costs, and far above a tick's own wall time, even on a loaded machine
+PACE_BOUND_S = 0.9
 
 
 @dataclass
@@ -140,8 +143,9 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
         t0 = time.monotonic()
         _run_checked(s, 5.0, orders, alarms, rate_check)
         pace = (time.monotonic() - t0) / (5.0 / TS)
-        # the ticks back to their pace once cleared (a marker wait timing out at every tick costs 1 s)
-        assert pace < 0.5, f"{fault}: {pace:.2f} s per tick after the fault cleared"
+        # the ticks back to their pace once cleared (a marker wait timing out at every tick costs 1 s: the bound
+        # is under that, and far above a tick's wall time on a loaded machine, a few ms)
+        assert pace < PACE_BOUND_S, f"{fault}: {pace:.2f} s per tick after the fault cleared"
         s.panel.ack()
         missed_before = s.counters()["plant"]["missed_ticks"]
         t0 = time.monotonic()
@@ -169,9 +173,9 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
     assert missed == 0, f"{fault}: {missed} missed ticks after the fault cleared"
     # and in step: the plant closes each tick with the autopilot's answer to that tick, not the one before
     assert not behind, f"{fault}: the plant took each answer a tick late (an answer still came after the run)"
-    assert wall_per_tick < 0.5, f"{fault}: {wall_per_tick:.2f} s per tick after the fault cleared " \
+    assert wall_per_tick < PACE_BOUND_S, f"{fault}: {wall_per_tick:.2f} s per tick after the fault cleared " \
                                 f"(marker waits failed: {(summary or {}).get('marker_waits_failed')})"
-    assert summary is not None and summary["ticks"] > 0
+    assert summary is not None and summary["ticks"] > 0, s.autopilot_exit
     assert max(abs(o) for o in orders) <= LIMIT + 1e-4
     assert summary["hal"]["ignored_commands"] == {}, "a panel command was ignored"
     assert s.sync_timeouts == 0, "the panel's view fell behind the lockstep"

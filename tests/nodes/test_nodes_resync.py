@@ -31,6 +31,10 @@ from firmware.node import PREFETCH_WAIT, AutopilotNode, build_config, build_desi
 TIME_ID = ids.compose(3, 126992, 13)
 DAY = 20_000
 T0 = 1.0  # s: the autopilot's address claim (250 ms of its clock) is done by the first tick
+#: the rig's marker wait (wall s), and what counts as no wait: half of it, far above a service round's own
+#: wall time on a loaded machine (the tests tell a wait that runs out from none, never time a fast path)
+MARKER_TIMEOUT_S = 2.0
+NO_WAIT_S = 1.0
 
 
 def nmea(body: str) -> str:
@@ -49,7 +53,7 @@ def stepped(r: Rig) -> float:
 
 
 class Rig:
-    def __init__(self, marker_timeout: float = 0.3, **kw) -> None:
+    def __init__(self, marker_timeout: float = MARKER_TIMEOUT_S, **kw) -> None:
         chan = f"resync-{uuid.uuid4().hex[:8]}"
         self.plant_bus = can.Bus(interface="virtual", channel=chan)
         self.ap_bus = can.Bus(interface="virtual", channel=chan)
@@ -167,7 +171,7 @@ def test_held_back_time_frame_does_not_leave_the_autopilot_a_tick_behind(rig):
     rig.plant_bus.send(time_frame(5))
     n, wall = rig.service()
     assert n == 0, "stepped on a tick the plant has given up"
-    assert wall < 0.2, f"waited {wall:.2f} s for a marker that had come and gone"
+    assert wall < NO_WAIT_S, f"waited {wall:.2f} s for a marker that had come and gone"
     assert rig.answers() == 0
     rig.plant_bus.send(time_frame(6))
     assert rig.service()[0] == 1
@@ -180,7 +184,7 @@ def test_held_back_time_frame_does_not_leave_the_autopilot_a_tick_behind(rig):
         assert rig.service()[0] == 1
         assert rig.answers() == 1
         assert stepped(rig) == pytest.approx(T0 + 0.1 * k)
-    assert time.monotonic() - t < 1.0
+    assert time.monotonic() - t < 13 * NO_WAIT_S  # a marker wait at every tick: 13 s
     assert rig.ap.marker_waits_failed == 0
     assert rig.ap.latch.counters()["dropped"].get("time.superseded") == 1
 
@@ -194,14 +198,14 @@ def test_duplicated_and_reordered_time_frames_and_markers(rig):
     rig.plant_bus.send(time_frame(2))
     rig.marker(2)
     n, wall = rig.service()
-    assert n == 0 and wall < 0.2
+    assert n == 0 and wall < NO_WAIT_S
     # tick 3, with a late duplicate of marker 2 after marker 3 (which hid marker 3 from `last_marker`)
     rig.sentences(3)
     rig.plant_bus.send(time_frame(3))
     rig.marker(3)
     rig.marker(2)
     n, wall = rig.service()
-    assert n == 1 and wall < 0.2
+    assert n == 1 and wall < NO_WAIT_S
     # two System Times in one batch (the plant gave up tick 4): only the newest is stepped on
     rig.sentences(4)
     rig.plant_bus.send(time_frame(4))
@@ -210,7 +214,7 @@ def test_duplicated_and_reordered_time_frames_and_markers(rig):
     rig.plant_bus.send(time_frame(5))
     rig.marker(5)
     n, wall = rig.service()
-    assert n == 1 and wall < 0.2
+    assert n == 1 and wall < NO_WAIT_S
     assert stepped(rig) == pytest.approx(T0 + 0.5)
     # reordered: 126992(4) again after tick 5: older than the last step, dropped
     rig.plant_bus.send(time_frame(4))

@@ -83,7 +83,8 @@ def test_timeline_engage_heading_change_dropout_over_zenoh():
     assert ps["ticks"] == 80 and ps["missed_ticks"] == 0 and ps["orders_ignored"] == 0
     ev = ps["events"]
     assert ev["given"] == 4 and ev["applied"] == 5 and ev["operator_commands"] == 3
-    assert ev["settle_timeouts"] == 0
+    assert ev["settle_timeouts"] == 0 and ev["wait_timeouts"] == 0
+    assert ps["panel"]["follow_up"]["resent"] == 0, ps["panel"]["follow_up_notes"]
     assert [e["t"] for e in ev["log"]] == [1.0, 3.0, 15.0, 18.0, 25.0]
 
     panel = ps["panel"]

@@ -160,3 +160,28 @@ def test_fault_bus_loss_steers_its_commanded_heading(tmp_path):
     last = dict(zip(head, rows[-1].split(","), strict=True))
     assert abs(float(last["heading_deg"]) - 120.0) < 2.0
     assert "sent again" in (tmp_path / "report.md").read_text()
+
+
+@pytest.mark.parametrize("tick_s, first_resend_at", [(None, 1.0), (0.1, 1.0), (0.5, 1.0), (1.0, 2.0),
+                                                      (2.0, 4.0)])
+def test_in_lockstep_a_command_waits_two_ticks_for_its_status(tick_s, first_resend_at):
+    """A tick's status leaves after its answer, so in lockstep the status showing a command sent before tick
+    k is certain to be in only with the answer of tick k+1: the follow-up waits at least two ticks (it sent
+    the engage again at 1 s with 1 s ticks, where the status of the engage's tick is late by design)."""
+    import can
+
+    from bus.devices.panel import BridgePanel
+
+    now = [0.0]
+    bus = can.Bus(interface="virtual", channel="panel-follow-up-tick", receive_own_messages=False)
+    try:
+        p = BridgePanel(bus, lambda: now[0], 0x1234, tick_s=tick_s)
+        p.engage()  # nobody answers: the status never shows it
+        step = tick_s or 0.5
+        while not p.follow_up():
+            assert now[0] < 10.0
+            now[0] = round(now[0] + step, 9)
+        assert now[0] == pytest.approx(first_resend_at)
+        assert p.resent == 1
+    finally:
+        bus.shutdown()
