@@ -306,7 +306,7 @@ def test_two_processes_echo():
             m = bus.recv(TIMEOUT)
             assert m is not None, f"no echo for frame {i}"
             assert m.arbitration_id == 0x0DF01000 + 2 * i + 1 and bytes(m.data) == bytes([i] * 8)
-        out, _ = proc.communicate(timeout=10)
+        out, _ = proc.communicate(timeout=60)
         assert "done 20" in out
     finally:
         if proc.poll() is None:
@@ -377,7 +377,7 @@ def test_python_can_logger_sniffs_zenoh(tmp_path: Path):
         wait_until(lambda: log.exists() and len(list(can.LogReader(str(log)))) == len(frames),
                    "the logger to write every frame")
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=10)
+        proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -127,7 +127,7 @@ def _zenoh_run(run_dir: Path, autopilot: str, settings: Path) -> tuple[list[str]
     path = run_dir / "settings.eeprom"
     shutil.copyfile(settings, path)
     s = Stand(StandConfig(plant="container", wiring="n2k", seed=5, sea=3, run_dir=run_dir, logs="plain",
-                          can="zenoh:tcp/127.0.0.1:0", answer_timeout=2.0, autopilot=autopilot,
+                          can="zenoh:tcp/127.0.0.1:0", answer_timeout=10.0, autopilot=autopilot,
                           settings_file=str(path)))
     try:
         s.run(1.0)

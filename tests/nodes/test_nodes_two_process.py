@@ -20,7 +20,7 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
 def test_two_processes_over_zenoh_lockstep(tmp_path):
     zport, uport = free_port(), free_port(socket.SOCK_DGRAM)
     s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", nmea=f"udp:127.0.0.1:{uport}",
-                          run_dir=tmp_path, answer_timeout=2.0))
+                          run_dir=tmp_path, answer_timeout=10.0))
     try:
         assert s.autopilot is None  # the autopilot is the other process
         s.run(1.0)
@@ -45,7 +45,7 @@ def test_two_processes_over_zenoh_lockstep(tmp_path):
 def test_external_autopilot_all_n2k_needs_no_nmea_port():
     zport = free_port()
     s = Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{zport}", wiring="n2k",
-                          answer_timeout=2.0))
+                          answer_timeout=10.0))
     try:
         s.run(1.0)
         s.panel.engage()

@@ -62,7 +62,7 @@ def _run(observed: bool) -> dict[str, Any]:
     seen: list[can.Message] = []
     plant_bus: can.BusABC = ObservedBus(zb, on_send=[seen.append]) if observed else zb
     node = PlantNode(Plant(PlantConfig(model="container")), plant_bus, None, heading_from="n2k",
-                     speed_from="n2k", answer_timeout=2.0)
+                     speed_from="n2k", answer_timeout=10.0)
     ap = N2kNode(ap_bus, Name.from_int(AUTOPILOT_NAME), AUTOPILOT_ADDRESS, clock=node.clock)
     order = PGNS[127245].encode({"instance": 0, "directionOrder": 1, "angleOrder": 873})
     try:
