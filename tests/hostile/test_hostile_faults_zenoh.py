@@ -42,8 +42,8 @@ from tests.hostile.zenoh_stand import (
 )
 
 ANY_ALARM = HL | SL | SF | HF
-#: wall s a tick may take on average after a fault clears: under the 1 s that a marker wait timing out at every
-#: tick costs, and far above a tick's own wall time, even on a loaded machine
+#: wall s a tick may take on average after a fault clears: under the 1 s that a marker wait timing out at
+#: every tick costs, and far above a tick's own wall time, even on a loaded machine
 PACE_BOUND_S = 0.9
 
 
@@ -143,8 +143,8 @@ def test_fault_over_zenoh_with_the_autopilot_in_its_own_process(fault, tmp_path)
         t0 = time.monotonic()
         _run_checked(s, 5.0, orders, alarms, rate_check)
         pace = (time.monotonic() - t0) / (5.0 / TS)
-        # the ticks back to their pace once cleared (a marker wait timing out at every tick costs 1 s: the bound
-        # is under that, and far above a tick's wall time on a loaded machine, a few ms)
+        # the ticks back to their pace once cleared (a marker wait timing out at every tick costs 1 s: the
+        # bound is under that, and far above a tick's wall time on a loaded machine, a few ms)
         assert pace < PACE_BOUND_S, f"{fault}: {pace:.2f} s per tick after the fault cleared"
         s.panel.ack()
         missed_before = s.counters()["plant"]["missed_ticks"]
