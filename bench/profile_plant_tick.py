@@ -162,13 +162,14 @@ def zenoh(ticks: int, wiring: str, prof: int, sea: int, firmware: str = "python"
         bus.shutdown()
 
 
-def embedded(ticks: int, prof: int) -> None:
-    """The crossing's rig (bench_tick.py's): the plant node's stages inside `Stand.tick`."""
+def embedded(ticks: int, prof: int, autopilot: str = "python") -> None:
+    """The crossing's rig (bench_tick.py's): the plant node's stages inside `Stand.tick` (`autopilot`: the
+    Python node or the C node in process, `--autopilot c`)."""
     from stand.rig import Stand, StandConfig
 
     with tempfile.TemporaryDirectory() as d:
         s = Stand(StandConfig(plant="container", run_dir=Path(d), speed=7.0, heading=1.5, lat=38.0, lon=5.0,
-                              sea=4))
+                              sea=4, autopilot=autopilot))
         s.panel.engage()
         for _ in range(10):
             s.tick()
@@ -184,7 +185,7 @@ def embedded(ticks: int, prof: int) -> None:
             t = _ns()
             s.autopilot.service(0.0)
             t1 = _ns()
-            st.add("autopilot (HAL + C core)", t1 - t)
+            st.add("autopilot (the C node)" if autopilot == "c" else "autopilot (HAL + C core)", t1 - t)
             raw_panel = s._raw.get("panel")
             if raw_panel is None or raw_panel.pending() or pn.k % 10 == 0:
                 s.panel.service(0.0)
@@ -208,8 +209,9 @@ def embedded(ticks: int, prof: int) -> None:
             s.tick()
             s.snapshot()
 
-        _measure("embedded stand (the crossing's rig, sea state 4, the C core, gz logs)", staged, plain,
-                 ticks, prof)
+        who = "the C node" if autopilot == "c" else "the C core"
+        _measure(f"embedded stand (the crossing's rig, sea state 4, {who}, gz logs)", staged, plain, ticks,
+                 prof)
         s.close()
 
 
@@ -249,6 +251,8 @@ def main() -> int:
     ap.add_argument("--sea", type=int, default=4, help="sea state of the Zenoh pair's plant (default 4)")
     ap.add_argument("--firmware", choices=("python", "c"), default="python",
                     help="the autopilot process: the Python node or the C node (--firmware c)")
+    ap.add_argument("--autopilot", choices=("python", "c"), default="python",
+                    help="the embedded stand's autopilot: the Python node or the C node in process")
     ap.add_argument("--cprofile", type=int, default=0, metavar="N", help="also cProfile: the N top functions")
     a = ap.parse_args()
     if a.ticks < 10:
@@ -260,7 +264,7 @@ def main() -> int:
             ap.error("--firmware c takes --wiring n2k (the C node reads no NMEA 0183 port here)")
         zenoh(a.ticks, a.wiring, a.cprofile, a.sea, a.firmware)
     if a.only in (None, "embedded"):
-        embedded(a.ticks, a.cprofile)
+        embedded(a.ticks, a.cprofile, a.autopilot)
     return 0
 
 

@@ -30,12 +30,14 @@ import pynmea2
 
 from bus.nmea0183_text import checksum as checksum
 from bus.nmea0183_text import deg360 as _deg360
+from bus.nmea0183_text import hdt_measured as _hdt_measured
 from bus.nmea0183_text import hhmmss as _hhmmss
 from bus.nmea0183_text import latlon as _latlon
 from bus.nmea0183_text import line as _line
 from bus.nmea0183_text import measured as _measured
 from bus.nmea0183_text import measured_heading as _measured_heading
 from bus.nmea0183_text import num as _num
+from bus.nmea0183_text import rot_measured as _rot_measured
 
 __all__ = [
     "NmeaError",
@@ -441,7 +443,7 @@ def build(talker: str, formatter: str, fields: Sequence[object]) -> str:
 def hdt(heading: float, talker: str = "HE", *, measured: bool = False) -> str:
     """``$HEHDT,x.xx,T``; heading in rad true. `measured`: as the gyro measured it (`_measured_heading`)."""
     if measured:
-        return _line(talker + "HDT", (_measured_heading(heading, 2), "T"))
+        return _hdt_measured(heading, talker)
     return build(talker, "HDT", [_deg360(heading), "T"])
 
 
@@ -453,8 +455,7 @@ def rot(rate: float | None, talker: str = "HE", *, measured: bool = False) -> st
     """``$HEROT,x.x,A``; rate in rad/s (positive: bow to starboard), sent in degrees per minute.
     `measured`: as measured (`_measured`), status A."""
     if measured:
-        dpm = None if rate is None else math.degrees(rate) * 60.0
-        return _line(talker + "ROT", (_measured(dpm, 2) or "", "A"))
+        return _rot_measured(rate, talker)
     if rate is None or not math.isfinite(rate):
         return build(talker, "ROT", [None, "V"])
     return build(talker, "ROT", [_num(math.degrees(rate) * 60.0, 2), "A"])

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-__all__ = ["checksum", "line"]
+__all__ = ["checksum", "line", "hdt_measured", "rot_measured"]
 
 
 def checksum(body: str) -> int:
@@ -57,6 +57,18 @@ def measured_heading(rad: float, nd: int) -> str:
     if s[0] in "-3" and s.startswith(("-0.", "360.")) and float(s) in (0.0, 360.0):
         return f"{0.0:.{nd}f}"
     return s
+
+
+def hdt_measured(heading: float, talker: str = "HE") -> str:
+    """``$HEHDT,x.xx,T`` as the gyro measured it (`bus.nmea0183.hdt(..., measured=True)`; here for the plant
+    node's gyro, which sends it and `rot_measured`'s ROT every tick: one compiled call each)."""
+    return line(talker + "HDT", (measured_heading(heading, 2), "T"))
+
+
+def rot_measured(rate: float | None, talker: str = "HE") -> str:
+    """``$HEROT,x.xx,A``, the rate (rad/s) in degrees per minute as measured (`bus.nmea0183.rot`)."""
+    dpm = None if rate is None else math.degrees(rate) * 60.0
+    return line(talker + "ROT", (measured(dpm, 2) or "", "A"))
 
 
 def latlon(value: float, width: int, pos: str, neg: str, carry: bool = True) -> tuple[str, str]:

@@ -12,8 +12,11 @@ the stand and the plant use it for:
   ticks it off when it comes back;
 * the plant's dispatcher: one handle per NMEA 2000 device on one shared bus (`shared=True`).
 
-A frame nobody observes may leave without a `can.Message` (`send_frame`: its identifier and data, when the
-inner bus has a `send_frame`, as `ZenohBus` does): the nodes' frames over Zenoh, with no tap on the handle.
+A frame nobody observes as a Message may leave without a `can.Message` (`send_frame`: its identifier and data,
+when the inner bus has a `send_frame`, as `ZenohBus` and the stand's `InProcessBus` do): the nodes' frames
+over Zenoh, with no tap on the handle. Observers of a frame's parts (`on_send_frame`, `f(arbitration_id,
+data)`: the stand's candump tap) see every frame sent either way, so they do not hold a frame to the
+Message path.
 
 Sends are not filtered or changed; receive filters set on this handle are not applied (the inner bus has
 its own). `shutdown()` shuts the inner bus down only when `owns_inner` (a handle that wraps a bus shared
@@ -27,9 +30,11 @@ from collections.abc import Callable, Iterable
 
 import can
 
-__all__ = ["Observer", "ObservedBus"]
+__all__ = ["FrameObserver", "Observer", "ObservedBus"]
 
 Observer = Callable[[can.Message], object]
+#: an observer of a sent frame's parts: `f(arbitration_id, data)`
+FrameObserver = Callable[[int, bytes | bytearray], object]
 
 
 class ObservedBus(can.BusABC):
@@ -37,9 +42,11 @@ class ObservedBus(can.BusABC):
 
     def __init__(self, inner: can.BusABC, *, on_send: Iterable[Observer] = (),
                  on_recv: Iterable[Observer] = (), shared: bool = False, owns_inner: bool = False,
-                 name: str | None = None) -> None:
+                 name: str | None = None, on_send_frame: Iterable[FrameObserver] = ()) -> None:
         self.inner = inner
         self.on_send: list[Observer] = list(on_send)
+        #: observers of every frame sent (by `send` or `send_frame`), given its identifier and data
+        self.on_send_frame: list[FrameObserver] = list(on_send_frame)
         self.on_recv: list[Observer] = list(on_recv)
         self.shared = shared
         #: with `shared`: the frames a dispatcher has read off the inner bus for this handle
@@ -56,15 +63,23 @@ class ObservedBus(can.BusABC):
         self.inner.send(msg, timeout)
         for observe in self.on_send:
             observe(msg)
+        if self.on_send_frame:
+            aid, data = msg.arbitration_id, msg.data
+            for observe_frame in self.on_send_frame:
+                observe_frame(aid, data)
 
     def send_frame(self, arbitration_id: int, data: bytes) -> bool:
         """An extended data frame sent by its parts, without a `can.Message`, when no `on_send` observer
-        would see it and the inner bus takes frames so (`ZenohBus.send_frame`); False (nothing sent): send a
-        Message with `send`."""
+        would see it and the inner bus takes frames so (`ZenohBus.send_frame`, `InProcessBus.send_frame`),
+        shown to the `on_send_frame` observers; False (nothing sent): send a Message with `send`."""
         sf = self._inner_send_frame
         if sf is None or self.on_send:
             return False
-        return sf(arbitration_id, data)
+        if not sf(arbitration_id, data):
+            return False
+        for observe_frame in self.on_send_frame:
+            observe_frame(arbitration_id, data)
+        return True
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         if self.shared:

@@ -174,9 +174,9 @@ class CAppNode:
         #: board's queue and log) instead of one driver callback each: the same frames in the same order
         #: on the wire and into the node, with no fault to draw a random number in between
         self.batch: Callable[[], bool] | None = None
-        #: with `batch`: the queue under the bus's pass-through layers (the in-process bus's own deque of
-        #: received frames), read directly while batched (None: `bus.recv`)
-        self.batch_queue: Any = None
+        #: with `batch`: the frames waiting under the bus's pass-through layers, taken packed (the in-process
+        #: bus's `take_packed`: `bus.packed_frames`' layout and their number), else None (`bus.recv`)
+        self.batch_take: Callable[[], tuple[bytes, int]] | None = None
         self._io_on = False
         self._batched = False
         self.batches = 0  #: services run batched (`batch`)
@@ -211,17 +211,12 @@ class CAppNode:
 
     def _push_batch(self) -> None:
         """Every frame waiting on the bus into the board's queue, packed, in one call."""
-        head = _HEAD.pack
-        parts: list[bytes | bytearray] = []
-        q = self.batch_queue
-        if q is not None:
-            while q:
-                m = q.popleft()
-                if m.is_extended_id and not (m.is_remote_frame or m.is_error_frame or m.is_fd):
-                    d = m.data
-                    parts.append(head(m.arbitration_id | _EFF, len(d), 0))
-                    parts.append(d)
+        take = self.batch_take
+        if take is not None:
+            data, k = take()
         else:
+            head = _HEAD.pack
+            parts: list[bytes | bytearray] = []
             recv = self.bus.recv
             m = recv(0.0)
             while m is not None:
@@ -230,23 +225,29 @@ class CAppNode:
                     parts.append(head(m.arbitration_id | _EFF, len(d), 0))
                     parts.append(d)
                 m = recv(0.0)
-        if parts:
-            if self.c.push_packed(b"".join(parts)) < 0:
+            data, k = b"".join(parts), len(parts) // 2
+        if k:
+            if self.c.push_packed(data) < 0:
                 raise RuntimeError("the host board's receive queue is full")
-            self.frames_in += len(parts) // 2
+            self.frames_in += k
 
     def _send_batch(self) -> None:
-        """The frames the node sent in its poll (the board's log), onto the bus in order."""
+        """The frames the node sent in its poll (the board's log), onto the bus in order: by their parts
+        where the bus takes them so (`send_frame`: the stand's idle handle), else as `can.Message`s."""
         data, k = self.c.take_packed()
         if k:
-            send = self.bus.send
+            bus = self.bus
+            send = bus.send
+            sf = getattr(bus, "send_frame", None)
             unpack = _HEAD.unpack_from
             off = 0
             for _ in range(k):
                 aid, n, _flags = unpack(data, off)
                 off += 6
+                frame = data[off:off + n]
                 # what `_tx_cb` sends: can.Message(arbitration_id=, is_extended_id=True, data=)
-                send(extended_message(aid & CAN_EFF_MASK, data[off:off + n], None, 0.0, True))
+                if sf is None or not sf(aid & CAN_EFF_MASK, frame):
+                    send(extended_message(aid & CAN_EFF_MASK, frame, None, 0.0, True))
                 off += n
             self.frames_out += k
 

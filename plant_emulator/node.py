@@ -46,6 +46,7 @@ from bus.n2k import ids, systime
 from bus.n2k.claim import Name, make_name
 from bus.n2k.node import N2kNode, ProductInfo
 from bus.n2k.pgns import PGNS, Field, error_value, max_valid, min_valid, na_value
+from bus.nmea0183_text import hdt_measured, rot_measured
 from bus.observed import ObservedBus
 from bus.packed_frames import CAN_EFF_FLAG, CAN_EFF_MASK, CAN_KIND_MASK, HEADER
 
@@ -252,9 +253,9 @@ class PlantNode:
             node.send_payload(127250, _HEADING.encode({"sid": sid, "heading": _raw(hdg, _Q_HEADING),
                                                        "reference": 0}))
             node.send_payload(127251, _ROT.encode({"sid": sid, "rate": _raw(rot, _Q_ROT)}))
-        if self.port is not None and not self.heading_n2k:
-            self._say(nmea0183.hdt(hdg, measured=True))
-            self._say(nmea0183.rot(rot, measured=True))
+        if self.port is not None and not self.heading_n2k:  # nmea0183.hdt / rot(..., measured=True)
+            self._say(hdt_measured(hdg))
+            self._say(rot_measured(rot))
 
     def _pub_log(self, v: dict[str, float]) -> None:
         stw = v["stw"]

@@ -39,6 +39,9 @@ class FaultyBus(can.BusABC):
         self._tx_held: can.Message | None = None
         self._rx_held: can.Message | None = None
         self._rx_ready: list[can.Message] = []
+        sf = getattr(inner, "send_frame", None)
+        #: the inner bus's `send_frame(aid, data) -> bool`, if it has one (`send_frame` passes through to it)
+        self._inner_send_frame: Callable[[int, bytes], bool] | None = sf if callable(sf) else None
         super().__init__(channel=getattr(inner, "channel_info", "faulty"), **kwargs)
         self.channel_info = f"faulty({getattr(inner, 'channel_info', '?')})"
 
@@ -119,6 +122,17 @@ class FaultyBus(can.BusABC):
         self.pump()
         for m in self._apply(msg, self._tx_delayed, rx=False):
             self.inner.send(m, timeout)
+
+    def send_frame(self, arbitration_id: int, data: bytes) -> bool:
+        """An extended data frame by its parts (`bus.observed.ObservedBus.send_frame`), passed through to the
+        inner bus's `send_frame` while no fault acts on what this handle sends (`send`'s pass-through: no
+        random number is drawn for it either way); False (nothing sent): send a Message with `send`."""
+        sf = self._inner_send_frame
+        if sf is None or (self.active and self.direction != "rx"):
+            return False
+        if self._tx_delayed:
+            self.pump()
+        return sf(arbitration_id, data)
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         if not self.active and not self._rx_ready and not self._rx_delayed and not self._filters:

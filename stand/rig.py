@@ -164,9 +164,15 @@ def _tapped(inner: can.BusABC, clock: Any, seed: int, tap: Tap, rx: bool = False
     """A role's handle: the fault-injecting `FaultyBus` over an `ObservedBus` that hands every frame it puts
     on the wire to the tap (after the fault section, as candump on the bus would see them); with `rx`,
     every frame it takes off the wire too (before any receive-side fault): with an autopilot process, the
-    plant's handle is the stand's only view of the autopilot's and the panel's frames."""
-    return FaultyBus(ObservedBus(inner, on_send=[tap.frame], on_recv=[tap.frame] if rx else [],
-                                 owns_inner=True), clock, seed)
+    plant's handle is the stand's only view of the autopilot's and the panel's frames. On the in-process
+    bus the tap takes a frame's parts (`Tap.frame_parts`), so a node's frame goes down the handle without a
+    `can.Message` while the fault section is idle (`send_frame`, issue 17)."""
+    if isinstance(inner, InProcessBus):  # its frames may go by their parts (no can.Message), tapped so too
+        observed = ObservedBus(inner, on_send_frame=[tap.frame_parts], on_recv=[tap.frame] if rx else [],
+                               owns_inner=True)
+    else:
+        observed = ObservedBus(inner, on_send=[tap.frame], on_recv=[tap.frame] if rx else [], owns_inner=True)
+    return FaultyBus(observed, clock, seed)
 
 
 def _observed(bus: can.BusABC) -> ObservedBus:
@@ -409,7 +415,8 @@ class Stand:
         raw = self._raw.get("autopilot")
         if raw is not None:
             node.batch = _batch_when_idle(self.buses["autopilot"], raw)
-            node.batch_queue = raw._queue  # under the idle fault section and the unobserved ObservedBus
+            # under the idle fault section and the unobserved ObservedBus: the frames packed off the queue
+            node.batch_take = raw.take_packed
         return node
 
     # ---- the autopilot's core -----------------------------------------------------------------------------
@@ -829,7 +836,7 @@ def _batch_when_idle(fb: FaultyBus, raw: InProcessBus) -> Callable[[], bool]:
     """`CAppNode.batch` on the stand's in-process bus: the C node's frames go in and out in one call each
     while the fault section of its handle holds nothing and draws nothing (no fault set, nothing delayed,
     held or ready, no receive filter, nobody observing what it receives: its frames are then read off the
-    in-process bus's queue directly, `CAppNode.batch_queue`) and few frames wait
+    in-process bus's queue directly, packed, `CAppNode.batch_take`) and few frames wait
     (`firmware.c_app.BATCH_MAX`: the node takes every one of them in this poll), so that the batches are
     exactly what the driver's callbacks would have passed, in the same order."""
     from firmware.c_app import BATCH_MAX

@@ -11,6 +11,7 @@ from typing import Any
 
 import can
 
+from bus.can_message import extended_message
 from bus.logfiles import LOGS_GZ, RunLogWriter, candump_id, candump_time
 
 
@@ -48,6 +49,19 @@ class Tap:
         self.frames += 1
         for listener in self.listeners:
             listener.on_message_received(msg)
+        self._candump(msg.arbitration_id, msg.data)
+
+    def frame_parts(self, arbitration_id: int, data: bytes | bytearray) -> None:
+        """`frame` for a frame sent by its parts (`bus.observed.ObservedBus.on_send_frame`): the same line; a
+        listener is given the frame's `can.Message` (an extended data frame at the tap's clock, as sent)."""
+        self.frames += 1
+        if self.listeners:
+            msg = extended_message(arbitration_id, bytes(data), None, self.clock(), False)
+            for listener in self.listeners:
+                listener.on_message_received(msg)
+        self._candump(arbitration_id, data)
+
+    def _candump(self, aid: int, data: bytes | bytearray) -> None:
         fh = self.can_fh
         if fh is not None:
             now = self.clock()
@@ -57,11 +71,10 @@ class Tap:
                 fh.pump()
             if not self._can_head:
                 return
-            aid = msg.arbitration_id
             ident = self._ids.get(aid)
             if ident is None:
                 ident = self._ids[aid] = candump_id(aid) + "#"
-            fh.write(self._can_head + ident + msg.data.hex().upper() + "\n")
+            fh.write(self._can_head + ident + data.hex().upper() + "\n")
 
     def sentence(self, port: str, line: str) -> None:
         """`(t) PORT SENTENCE`."""
@@ -108,6 +121,15 @@ class _TappedPort:
     def write_line(self, line: str) -> None:
         self.port.write_line(line)
         self._tap.sentence(self.name, line)
+
+    def write_lines(self, lines: list[str]) -> None:
+        """A tick's sentences in one write (the plant node's `write_lines`), logged in order as `write_line`
+        logs them (the same `nmea0183.log`)."""
+        self.port.write_lines(lines)
+        sentence = self._tap.sentence
+        name = self.name
+        for line in lines:
+            sentence(name, line)
 
     def close(self) -> None:
         self.port.close()

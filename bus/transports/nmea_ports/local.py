@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from collections import deque
 
-from bus.transports.nmea_ports.base import DEFAULT_MAX_LINE, LineAssembler, NmeaPort, PortClosedError
+from bus.transports.nmea_ports.base import (
+    DEFAULT_MAX_LINE,
+    LineAssembler,
+    NmeaPort,
+    PortClosedError,
+    encode_line,
+)
 
 _LOCAL: dict[str, list[LocalPort]] = {}  # name -> the open ports of that name
 
@@ -38,6 +44,26 @@ class LocalPort(NmeaPort):
         for port in others:
             port._inbox.append(data)
         return bool(others)
+
+    def send_lines(self, lines: list[str]) -> None:
+        """Several sentences in order, as one write of their bytes to each other port (what `send_line` for
+        each would put there, in one piece: the receiver's line assembler splits it); the counters as
+        `send_line`'s. A line that cannot be encoded raises after the lines before it were sent."""
+        if self._closed:
+            raise PortClosedError(f"{self.describe()} is closed")
+        chunks: list[bytes] = []
+        try:
+            for line in lines:
+                chunks.append(encode_line(line))
+        finally:
+            if chunks:
+                data = b"".join(chunks)
+                stats = self.stats
+                if self._send(data):
+                    stats["tx_lines"] += len(chunks)
+                    stats["tx_bytes"] += len(data)
+                else:
+                    stats["tx_dropped"] += len(chunks)
 
     def send_bytes(self, data: bytes) -> None:
         """Raw bytes to the other ports of this name (for tests of garbage and split lines)."""
