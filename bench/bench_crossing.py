@@ -7,6 +7,8 @@ real-time factor of `stand crossing` (each a child process; the two alternate, `
     .venv/bin/python bench/bench_crossing.py --with-python      # also the new code on the Python core
     .venv/bin/python bench/bench_crossing.py --with-c-node --with-parallel --baseline main --repeat 2
                                                                 # the C node serial and legs side by side
+    .venv/bin/python bench/bench_crossing.py --with-old-c-node --with-c-node --baseline main --repeat 2
+                                                                # the C node, the baseline's beside this one
     .venv/bin/python bench/bench_crossing.py --baseline REV     # today's path = another revision
     .venv/bin/python bench/bench_crossing.py --single [--zenoh] # one crossing in this process, as before
     .venv/bin/python bench/bench_crossing.py --profile 3000     # where the time of one tick goes
@@ -155,6 +157,8 @@ def side_by_side(args: argparse.Namespace) -> int:
     ways = [sbs.Way("today", sbs.checkout(args.baseline)), sbs.Way("new")]
     if args.with_python:
         ways.append(sbs.Way("new-python", None, ["--core", "python"]))
+    if args.with_old_c_node:  # the baseline's C node (its in-process bus, plant node and taps)
+        ways.append(sbs.Way("today-c-node", ways[0].tree, ["--autopilot", "c"]))
     if args.with_c_node:  # the C node as the autopilot (issue 17), in process on the same (default) wiring
         ways.append(sbs.Way("new-c-node", None, ["--autopilot", "c"]))
     if args.with_parallel:  # the legs side by side (--legs parallel), the C node as the autopilot
@@ -250,6 +254,8 @@ def main() -> int:
     ap.add_argument("--with-python", action="store_true", help="also the new code with --core python")
     ap.add_argument("--with-c-node", action="store_true",
                     help="also the new code with --autopilot c (the C node in process, the default wiring)")
+    ap.add_argument("--with-old-c-node", action="store_true",
+                    help="also the baseline with --autopilot c (its C node in process)")
     ap.add_argument("--with-parallel", action="store_true",
                     help="also the new code with --autopilot c --legs parallel (the legs side by side)")
     ap.add_argument("--with-old-parallel", action="store_true",
