@@ -13,8 +13,8 @@ of five chunks (the machine is shared: the least disturbed chunk is the closest 
 A whole crossing's CPU varies by a third from run to run on a loaded machine (`bench_crossing.py`); this
 is the steadier figure for a change of the tick's cost. `--c-node` adds the same rig on the all-NMEA 2000
 wiring with the Python node (n2k-py), with the baseline's C node (today-c) and with this checkout's
-(n2k-c; `StandConfig.autopilot = "c"`: firmware/c/app in process through ctypes), and this checkout's C
-node on the default wiring (c: NMEA 0183 heading and speed).
+(n2k-c; `StandConfig.autopilot = "c"`: firmware/c/app in process through ctypes), and the C node on the
+default wiring (NMEA 0183 heading and speed): the baseline's (today-c0) and this checkout's (c).
 """
 
 from __future__ import annotations
@@ -88,6 +88,7 @@ def main() -> int:
         ways += [("n2k-py", None, False, {"wiring": "n2k"}),
                  ("today-c", tree, False, {"wiring": "n2k", "autopilot": "c"}),
                  ("n2k-c", None, False, {"wiring": "n2k", "autopilot": "c"}),
+                 ("today-c0", tree, False, {"autopilot": "c"}),
                  ("c", None, False, {"autopilot": "c"})]
     print(f"CPU per stand tick, today = {args.baseline}, {args.rounds} alternating rounds of {args.ticks} "
           f"ticks, load {sbs.load_average()}")
