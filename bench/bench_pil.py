@@ -9,18 +9,23 @@
    beside the stand run with the Python node in process, and the orders compared;
 3. the MCU's instructions per tick (QEMU -icount shift=0: busy SysTick counts x 40, the interrupt
    handlers and the SLCAN line's receive included), the largest single wake-up, the image's flash and RAM;
-4. (`--route-burst`) the tick with the chart plotter's longest route burst (129285, 128 frames,
+4. (`--wirings`) the MCU's instructions per tick on both wirings (all-NMEA 2000: hil_tests/pil.toml; the
+   default, NMEA 0183 heading and speed into UART1 with the tick marker wait: hil_tests/pil-n0183.toml),
+   this tree's image beside the baseline's, alternating, each run's 127245 orders compared with the Python
+   node's (`--wirings-only`: that table alone; `--ticks N`: the first N ticks of each);
+5. (`--route-burst`) the tick with the chart plotter's longest route burst (129285, 128 frames,
    `firmware.hal.c_node.route_burst_batches`) on the M4, the node on the host test board's HAL
    (`m4_replay`, -icount), this tree's node beside the baseline's, and both PIL images' flash and RAM
    (`--route-only`: that row alone).
 
     .venv/bin/python bench/bench_pil.py [--frames N] [--no-icount] [--baseline REF | --no-baseline]
-                                        [--route-burst | --route-only]
+                                        [--route-burst | --route-only] [--wirings | --wirings-only]
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -35,6 +40,7 @@ import can
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bus.n2k import ids  # noqa: E402
 from firmware import pil  # noqa: E402
 
 BASELINE = "8a47187"
@@ -89,6 +95,68 @@ def route_burst(label: str, c_dir: Path) -> dict[str, Any]:
             "flash": flash, "ram": ram}
 
 
+def wiring_icount(image: Path, run: Path, tmp: Path, n0183: bool, ticks: int | None) -> dict[str, Any]:
+    """One replay of a recorded lockstep run into `image` under -icount: instructions per tick (mean: busy
+    SysTick counts x 40 / ticks; max: the largest wake-up), the orders compared with the Python node's."""
+    from bus.devices.panel import PANEL_NAME
+
+    batches, py_sent = pil.run_frames(run)
+    lines = pil.run_lines(run, batches) if n0183 else None
+    if ticks is not None:  # the first `ticks` System Times
+        seen, cut = 0, len(batches)
+        for i, b in enumerate(batches):
+            seen += any(ids.pgn_of(aid) == pil.SYSTEM_TIME for aid, _ in b)
+            if seen >= ticks:
+                cut = i + 1
+                break
+        batches = batches[:cut]
+        lines = None if lines is None else lines[:cut]
+    nv = tmp / "mcu.eeprom"
+    shutil.copy(run / "settings.eeprom", nv)
+    args = pil.mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv, n0183=n0183)[2:]
+    t0 = time.monotonic()
+    rep = pil.replay(batches, image=image, args=args, icount=True, lines=lines, timeout=120.0)
+    wall = time.monotonic() - t0
+    py_orders = [f for f in py_sent if ids.pgn_of(f[0]) == pil.RUDDER][:len(rep.orders)]
+    mism = sum(1 for a, b in zip(rep.orders, py_orders, strict=True) if a != b)
+    ipt = rep.instructions_per_tick()
+    board = rep.report.get("pil-board") or {}
+    app = rep.report.get("pil-app") or {}
+    return {"ticks": rep.ticks, "orders": len(rep.orders), "mismatches": mism, "error": rep.error,
+            "mean": None if ipt is None else round(ipt),
+            "max": board.get("max_wake_counts", 0) * pil.INSTRUCTIONS_PER_COUNT,
+            "waits_failed": app.get("time.superseded"), "wall_s": round(wall, 1),
+            "qemu_cpu_s": None if rep.qemu_cpu_s is None else round(rep.qemu_cpu_s, 1),
+            "host_cpu_s": round(rep.host_cpu_s, 1)}
+
+
+def wirings(baseline: str | None, ticks: int | None) -> None:
+    """The instructions per tick on both wirings, this tree's image beside `baseline`'s, alternating."""
+    with tempfile.TemporaryDirectory(prefix="bench-pil-wirings-") as tdir:
+        tmp = Path(tdir)
+        subprocess.run(["make", "-s", "-C", str(pil.C_DIR), "pil"], check=True, capture_output=True)
+        images = [("this tree", pil.IMAGE)]
+        if baseline is not None:
+            images.insert(0, (f"baseline {baseline}", baseline_images(baseline, tmp / "base")[0]))
+        runs = {}
+        for name in ("pil", "pil-n0183"):
+            runs[name] = tmp / name
+            scenario = ROOT / "hil_tests" / f"{name}.toml"
+            subprocess.run([sys.executable, "-m", "stand.cli", "run", str(scenario), "--out", str(runs[name]),
+                            "--no-progress"], check=True, capture_output=True)
+        for name, n0183 in (("pil", False), ("pil-n0183", True)):
+            wiring = "default (NMEA 0183 into UART1, marker wait)" if n0183 else "all-NMEA 2000"
+            for label, image in images:
+                r = wiring_icount(image, runs[name], tmp, n0183, ticks)
+                flash, ram = pil.image_size(image)
+                print(f"{wiring}, {label}: {r['ticks']} ticks, {r['orders']} orders, {r['mismatches']} "
+                      f"mismatches{'; ' + r['error'] if r['error'] else ''}; instructions per tick "
+                      f"{r['mean']} mean, {r['max']} max (the largest wake-up); time.superseded "
+                      f"{r['waits_failed']}; wall {r['wall_s']} s, CPU QEMU {r['qemu_cpu_s']} s, "
+                      f"this process {r['host_cpu_s']} s; "
+                      f"flash {flash} B, RAM {ram} B", flush=True)
+
+
 def figures(label: str, image: Path, stub: Path, node: Path, tmp: Path, frames: int, icount: bool,
             path: dict[str, bool], repeat: int) -> dict[str, Any]:
     out: dict[str, Any] = {"label": label}
@@ -122,7 +190,19 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=2, help="replays timed per row, the best kept (default 2)")
     ap.add_argument("--route-burst", action="store_true", help="also the route burst's tick, both nodes")
     ap.add_argument("--route-only", action="store_true", help="only the route burst's tick and the sizes")
+    ap.add_argument("--wirings", action="store_true",
+                    help="also the instructions per tick on both wirings (all-NMEA 2000, NMEA 0183), both "
+                         "images (--baseline main for main's)")
+    ap.add_argument("--wirings-only", action="store_true", help="only that table")
+    ap.add_argument("--ticks", type=int, default=None, metavar="N",
+                    help="with --wirings: the first N ticks of each run (default all 1000)")
     args = ap.parse_args()
+    if args.ticks is not None and args.ticks < 1:
+        ap.error("--ticks: at least 1")
+    if args.wirings or args.wirings_only:
+        wirings(None if args.no_baseline else args.baseline, args.ticks)
+        if args.wirings_only:
+            return 0
     if args.route_burst or args.route_only:
         with tempfile.TemporaryDirectory(prefix="bench-pil-route-") as rtmp:
             rows = []

@@ -4,7 +4,10 @@ program counter mapped to its function and source file, and the run cut into wak
 `wfi`). Prints instructions per tick by source file and by function, the wake-ups per tick and the
 largest one. A profile, not a figure of the README (the figure is bench/bench_pil.py's -icount count).
 
-    .venv/bin/python bench/profile_pil.py [--ticks N] [--image ELF] [--top K] [--json]
+    .venv/bin/python bench/profile_pil.py [--ticks N] [--image ELF] [--top K] [--json] [--n0183]
+
+`--n0183`: the default wiring (hil_tests/pil-n0183.toml: heading and speed as NMEA 0183 into UART1, the
+tick marker wait), as tests/firmware/test_pil_n0183.py replays it.
 """
 
 from __future__ import annotations
@@ -30,10 +33,12 @@ from firmware import pil  # noqa: E402
 C = pil.C_DIR
 #: the image's sources (Makefile MPS2_SRC + PIL_APP): a function's file is found by compiling each alone
 SOURCES = ["board/mps2_an386/board.c", "board/slcan.c", "app/ap_app.c", "app/ap_n2k.c", "app/ap_hal_in.c",
-           "app/ap_settings.c", "ap_core.c", "ap_angle.c", "ap_pid.c", "ap_planned.c", "ap_track.c",
+           "app/ap_settings.c", "app/ap_route.c", "app/ap_n0183.c", "ap_core.c", "ap_angle.c", "ap_pid.c",
+           "ap_planned.c", "ap_track.c",
            "ap_trial.c", "ap_config.c", "ap_fixed.c"]
 FLAGS = ["-std=c99", "-mcpu=cortex-m4", "-mthumb", "-Os", "-ffunction-sections", "-fdata-sections", "-Igen",
-         "-I.", "-Iboard", "-Iapp", "-DAP_TARGET_M4", "-fno-reorder-blocks"]  # + the Makefile's M4_SIZE_FLAGS
+         "-I.", "-Iboard", "-Iapp", "-DAP_TARGET_M4", "-fno-reorder-blocks",  # + the Makefile's M4_SIZE_FLAGS
+         "-DAP_N0183=1"]  # the image's PIL_N0183
 
 
 def symbols(elf: Path) -> tuple[list[int], list[str], dict[str, int]]:
@@ -83,6 +88,8 @@ class Trace:
         self.wfi = set(wfi)
         self.pcs: Counter[int] = Counter()
         self.wakes: list[int] = []
+        self.largest: Counter[int] = Counter()  # the largest wake-up's program counters (after the first)
+        self.largest_at = 0  # its index among the wake-ups
         self.steps = 0
         self.total = 0
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -92,6 +99,7 @@ class Trace:
         counting = False
         pcs = self.pcs
         wake = 0
+        cur: Counter[int] = Counter()
         with open(self.fifo, "rb") as fh:
             for raw in fh:
                 if not raw.startswith(b"Trace"):
@@ -108,11 +116,15 @@ class Trace:
                     self.start_pc = -1
                     continue
                 pcs[pc] += 1
+                cur[pc] += 1
                 wake += 1
                 if pc == self.step_pc:
                     self.steps += 1
                 if pc in self.wfi:
                     self.wakes.append(wake)
+                    if len(self.wakes) > 1 and wake > sum(self.largest.values()):
+                        self.largest, self.largest_at = cur, len(self.wakes) - 1
+                    cur = Counter()
                     wake = 0
         self.total = sum(pcs.values())
 
@@ -124,6 +136,8 @@ def main() -> int:
     ap.add_argument("--run", type=Path, help="a run folder of hil_tests/pil.toml (default: made now)")
     ap.add_argument("--top", type=int, default=25, help="functions listed (default 25)")
     ap.add_argument("--json", action="store_true", help="one JSON object")
+    ap.add_argument("--n0183", action="store_true",
+                    help="the default wiring: hil_tests/pil-n0183.toml, its sentences into UART1")
     args = ap.parse_args()
     if args.image == pil.IMAGE:
         pil.build(pil.IMAGE)
@@ -134,7 +148,7 @@ def main() -> int:
     run = args.run
     if run is None:
         run = tmp / "node"
-        scenario = str(ROOT / "hil_tests" / "pil.toml")
+        scenario = str(ROOT / "hil_tests" / ("pil-n0183.toml" if args.n0183 else "pil.toml"))
         subprocess.run([sys.executable, "-m", "stand.cli", "run", scenario, "--out", str(run),
                         "--no-progress"],
                        check=True, capture_output=True)
@@ -147,16 +161,20 @@ def main() -> int:
             if ticks == args.ticks:
                 break
     batches = batches[:cut + 1]
+    lines = pil.run_lines(run, batches) if args.n0183 else None
     fifo = tmp / "exec.fifo"
     os.mkfifo(fifo)
-    trace = Trace(fifo, starts, addr["ap_step"], addr["slcan_on_close"], addr["ap_step"],
+    # the core's step (ap_step; with -flto inlined into the node's step)
+    step = addr["ap_step"] if "ap_step" in addr else addr["step"]
+    trace = Trace(fifo, starts, step, addr["slcan_on_close"], step,
                   wfi_address(args.image))
     from bus.devices.panel import PANEL_NAME
 
     nv = tmp / "mcu.eeprom"
     shutil.copy(run / "settings.eeprom", nv)
-    margs = pil.mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv)[2:]
-    rep = pil.replay(batches, image=args.image, args=margs, icount=True, timeout=600.0,
+    margs = pil.mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv,
+                         n0183=args.n0183)[2:]
+    rep = pil.replay(batches, image=args.image, args=margs, icount=True, timeout=600.0, lines=lines,
                      qemu_extra=["-singlestep", "-d", "exec,nochain", "-D", str(fifo)])
     trace.thread.join(600)
     by_fn: Counter[str] = Counter()
@@ -169,6 +187,10 @@ def main() -> int:
     steps = max(1, trace.steps)
     # the wake-ups after the first step (the first is counted from ap_step's entry)
     wakes = trace.wakes[1:]
+    big: Counter[str] = Counter()
+    for pc, n in trace.largest.items():
+        i = bisect.bisect_right(starts, pc) - 1
+        big[names[i] if i >= 0 else "?"] += n
     out: dict[str, Any] = {
         "ticks": trace.steps, "replayed_ticks": rep.ticks, "instructions": trace.total,
         "instructions_per_tick": round(trace.total / steps),
@@ -178,6 +200,7 @@ def main() -> int:
         "mean_wake": round(sum(wakes) / len(wakes)) if wakes else 0,
         "by_file": {k: round(v / steps) for k, v in by_file.most_common()},
         "by_function": {k: round(v / steps) for k, v in by_fn.most_common(args.top)},
+        "largest_wake_at": trace.largest_at, "largest_wake_by_function": dict(big.most_common(8)),
     }
     tmp_dir.cleanup()
     if args.json:
@@ -192,6 +215,9 @@ def main() -> int:
     print("by function:")
     for k, v in out["by_function"].items():
         print(f"  {v:8d}  {k}  ({where.get(k, 'libgcc/libc')})")
+    print(f"the largest wake-up (number {out['largest_wake_at']} of {len(wakes) + 1}) by function:")
+    for k, v in out["largest_wake_by_function"].items():
+        print(f"  {v:8d}  {k}")
     return 0
 
 

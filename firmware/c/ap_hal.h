@@ -52,6 +52,15 @@ int ap_hal_can_receive(ap_can_frame_t *frame);
  * board without the port returns 0. */
 unsigned ap_hal_n0183_read(char *buf, unsigned max);
 
+/* Sleep until an NMEA 0183 line is waiting (ap_hal_n0183_read would return it) or the timer has ticked
+ * (ap_hal_millis may have passed the caller's deadline); at once when a line already waits (checked with
+ * the interrupts masked, so that a line completed just before the sleep still wakes it); may return
+ * early. The application's wait inside a poll (the lockstep marker wait, AP_N0183: read, check,
+ * ap_hal_idle(), again) idles instead of spinning. The MCU boards: wfi (mps2-an386: until its UART1 has a
+ * line or SysTick wraps, the time asleep counted as idle as its main loop's; STM32F4: one wfi); a host
+ * board: nothing (return at once). */
+void ap_hal_idle(void);
+
 /* ---- the task timer ---- */
 
 /* Start a periodic interrupt every period_ms (cfg.ts_ms, 100 ms for the default bank) that calls

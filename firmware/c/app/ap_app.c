@@ -384,7 +384,8 @@ static int marker_state(unsigned sid)
 }
 
 /* AutopilotNode._await_marker: 0 when a newer tick's marker came first (not stepped on); after
- * marker_timeout_ms (1 s) without it the step goes ahead */
+ * marker_timeout_ms (1 s) without it the step goes ahead. Between the reads the board idles
+ * (ap_hal_idle: wfi until the UART's or SysTick's interrupt), so that the wait is no busy work */
 static int await_marker(unsigned sid)
 {
     uint32_t t0 = ap_hal_millis(), limit = params.marker_timeout_ms ? params.marker_timeout_ms : 1000u;
@@ -394,6 +395,7 @@ static int await_marker(unsigned sid)
             marker_waits_failed++;
             return 1;
         }
+        ap_hal_idle();
         read_n0183();
     }
     return s > 0;

@@ -283,4 +283,5 @@ int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
     return 0;
 }
 uint32_t ap_hal_millis(void) { return millis; }
+void ap_hal_idle(void) {} /* nothing to wait for: the harness moves the clock */
 void ap_hal_params(ap_app_params_t *p) { *p = host_params; }

@@ -20,6 +20,7 @@ uint16_t ap_hal_nv_size(void) { return 128u; }
 int ap_hal_nv_read(uint16_t offset, uint8_t *buf, uint16_t n) { (void)offset; (void)buf; (void)n; return -1; }
 int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n) { (void)offset; (void)buf; (void)n; return 0; }
 uint32_t ap_hal_millis(void) { return *(volatile uint32_t *)0xE000E018u; }
+void ap_hal_idle(void) {}
 void ap_hal_params(ap_app_params_t *p) { p->lockstep = 1u; }
 
 int main(void)

@@ -137,16 +137,6 @@ const char *ap_board_option(const char *name)
     return 0;
 }
 
-static uint32_t parse_u32(const char *s)
-{
-    uint32_t v = 0u;
-    while (s != 0 && *s >= '0' && *s <= '9') {
-        v = v * 10u + (uint32_t)(*s - '0');
-        ++s;
-    }
-    return v;
-}
-
 static uint64_t parse_u64(const char *s)
 {
     uint64_t v = 0u;
@@ -229,6 +219,23 @@ void ap_hal_params(ap_app_params_t *p)
 #define SYSTICK_FREE_RUN_MS 500u
 #define SYSTICK_CSR_ON 7u /* processor clock, interrupt, enable */
 #include "cortexm_systick.h"
+
+/* ---- sleep: with the interrupts masked, wfi, the time asleep counted as idle (the board's busy figure is
+ * the time since boot minus it), then the interrupt that woke it taken and the interrupts masked again. At
+ * most one SysTick wrap falls in a sleep (the wrap itself wakes it): the down-counter read higher after the
+ * sleep than before it has reloaded once. ---- */
+static uint64_t idle_counts;
+static void sleep_masked(void)
+{
+    uint32_t s0 = SYST_CVR, s1;
+#ifndef AP_NO_WFI
+    __asm__ volatile("wfi" ::: "memory");
+#endif
+    s1 = SYST_CVR;
+    idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
+    __asm__ volatile("cpsie i" ::: "memory");
+    __asm__ volatile("cpsid i" ::: "memory");
+}
 
 /* ---- UART0: the receive interrupt cuts the bytes into line slots; transmit from the SLCAN buffer ----
  *
@@ -407,7 +414,27 @@ unsigned ap_hal_n0183_read(char *buf, unsigned max)
     }
     return len;
 }
+#endif
+
+/* the node's wait inside a poll (the marker wait): asleep until a line of UART1 is complete or SysTick
+ * wraps (the wait's timeout is read from the clock), as the main loop sleeps until a line of UART0: a byte
+ * that ends no line costs its interrupt and sleep_masked only */
+void ap_hal_idle(void)
+{
+    uint32_t w = systick_wraps;
+    __asm__ volatile("cpsid i" ::: "memory");
+#if AP_N0183
+    while (n1.head == n1.tail && systick_wraps == w) {
+        sleep_masked();
+    }
 #else
+    (void)w;
+    sleep_masked();
+#endif
+    __asm__ volatile("cpsie i" ::: "memory");
+}
+
+#if !AP_N0183
 /* NMEA 0183 in: the image without the port (AP_N0183 0: the all-NMEA 2000 wiring) */
 unsigned ap_hal_n0183_read(char *buf, unsigned max)
 {
@@ -438,7 +465,7 @@ static void nv_init(void)
     for (i = 0u; i < NV_SIZE; ++i) {
         nv[i] = 0xFFu;
     }
-    nv_tear_at = parse_u32(ap_board_option("nv-tear"));
+    nv_tear_at = (uint32_t)parse_u64(ap_board_option("nv-tear")); /* the one number parser */
     if (path == 0) {
         return;
     }
@@ -520,7 +547,7 @@ int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
 }
 
 /* ---- counters, printed on the SLCAN close ---- */
-static uint64_t boot_counts, idle_counts, max_wake_counts;
+static uint64_t boot_counts, max_wake_counts;
 static uint32_t wakes, ticks, app_ticks;
 /* weak: a board test links the stub application, which has no counters */
 extern uint32_t ap_app_counters[AP_CNT_COUNT] __attribute__((weak));
@@ -650,22 +677,16 @@ int main(void)
          * comes with one), nothing queued out. Checked with the interrupts masked, so that one arriving
          * between the check and wfi still wakes it; the handler runs at cpsie and the loop checks again
          * (a wake-up for a byte that ends no line costs this loop and the handler only). The time asleep
-         * is counted with the interrupts masked, so busy = the time since boot - the time asleep includes
-         * the interrupt handlers. At most one SysTick wrap falls in a sleep (the wrap itself wakes it):
-         * the down-counter read higher after the sleep than before it has reloaded once. */
+         * is counted with the interrupts masked (sleep_masked), so busy = the time since boot - the time
+         * asleep includes the interrupt handlers. */
         __asm__ volatile("cpsid i" ::: "memory");
         while (rx.head == rx.tail && systick_wraps == wraps_seen && slcan_tx_pending() == 0u) {
-            uint32_t s0 = SYST_CVR, s1;
-#ifndef AP_NO_WFI
-            __asm__ volatile("wfi" ::: "memory");
-#endif
-            s1 = SYST_CVR;
-            idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
-            __asm__ volatile("cpsie i" ::: "memory");
-            __asm__ volatile("cpsid i" ::: "memory");
+            sleep_masked();
         }
         __asm__ volatile("cpsie i" ::: "memory");
-        /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out */
+        /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out; the
+         * node's own waits asleep (ap_hal_idle) are not the wake-up's work */
+        uint64_t i0 = idle_counts;
         uint32_t w0 = systick_wraps, c0 = SYST_CVR;
         int more;
         wraps_seen = w0;
@@ -687,7 +708,7 @@ int main(void)
         } while (more);
         wakes++;
         uint32_t w1 = systick_wraps, c1 = SYST_CVR;
-        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
+        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1 - (idle_counts - i0);
         if (busy > max_wake_counts) {
             max_wake_counts = busy;
         }

@@ -260,6 +260,9 @@ unsigned ap_hal_n0183_read(char *buf, unsigned max)
     return 0u;
 }
 
+/* the node's wait inside a poll: asleep until an interrupt (CAN, SysTick); no NMEA 0183 line ever waits */
+void ap_hal_idle(void) { __asm__ volatile("wfi" ::: "memory"); }
+
 int ap_hal_can_receive(ap_can_frame_t *frame)
 {
     if (rxq_tail == rxq_head) {
