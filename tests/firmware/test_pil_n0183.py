@@ -38,7 +38,8 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pil.Replay, li
     nv = out.parent / "mcu.eeprom"
     shutil.copy(out / "settings.eeprom", nv)
     args = pil.mcu_args("lockstep", accept_from=[f"name:0x{PANEL_NAME.value:016X}"], nv=nv, n0183=True)[2:]
-    return out, pil.replay(batches, args=args, lines=lines, timeout=120.0), lines
+    # -icount: the instructions counted (the board's busy SysTick counts x 40)
+    return out, pil.replay(batches, args=args, lines=lines, timeout=120.0, icount=True), lines
 
 
 def _by_pgn(frames: list[pil.Frame], pgn: int) -> list[pil.Frame]:
@@ -62,6 +63,20 @@ def test_every_rudder_order_on_the_default_wiring_equals_the_python_node(runs) -
     assert app["n0183.checksum"] == 0 and app["n0183.framing"] == 0 and app["n0183.too_long"] == 0
     board = rep.report["pil-board"]
     assert board["rx_dropped"] == 0 and board["uart_overruns"] == 0
+
+
+def test_the_mcu_takes_at_most_20000_instructions_per_tick_on_the_default_wiring(runs) -> None:  # type: ignore[no-untyped-def]
+    """Issue 16's goal on the default wiring, under QEMU -icount (busy SysTick counts x 40 per tick: the
+    node, the core, both UARTs' interrupts, the sentences parsed): the marker wait sleeps (ap_hal_idle:
+    wfi until UART1 has a line, the time asleep not counted) instead of spinning in the poll until the
+    tick's $PSSTK came (main 06f4024: 330,000-410,000 a tick on the mean, its largest wake-up 14-25
+    million). Measured 18,500 on the mean (all-NMEA 2000: 14,000); the largest wake-up, the tick with the
+    GNSS's 1 Hz sentences (528 bytes, an interrupt a byte), 57,000: reported, not gated."""
+    _, rep, _ = runs
+    ipt = rep.instructions_per_tick()
+    assert ipt is not None and 1000 < ipt <= 20_000, ipt
+    # the wait's time asleep is out of the largest wake-up too (main: millions)
+    assert rep.report["pil-board"]["max_wake_counts"] * pil.INSTRUCTIONS_PER_COUNT <= 200_000
 
 
 def test_the_port_counts_bad_lines_as_the_python_hal() -> None:

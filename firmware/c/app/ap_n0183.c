@@ -2,11 +2,11 @@
  * (split_sentence: framing, checksum, length, printable ASCII; the address and the talker) and of its
  * sensor sentences HDT, THS, ROT, VHW, with firmware/hal/n0183_num.py's integer numbers (no strtod, no
  * floating point): the same wire values and the same counters (n0183.*, heading.*, rot.*, stw.*) as the
- * Python HAL. The lockstep tick marker $PSSTK,<sid> is read (a bad one counted n0183.fields); the node
- * does not wait for it (the C node steps on System Time). Commands (HTC, ACN) and the plotter's XTE /
- * APB / RMB over NMEA 0183 are not read here: counted n0183.unread. Built with AP_N0183 = 1 (the host test
- * board: make app-lib, fuzz); the PIL and STM32F4 images leave it out (their all-NMEA 2000 wiring:
- * 2.3 KB of flash that the 32 KiB image does not have room for beside the rest). */
+ * Python HAL. The lockstep tick marker $PSSTK,<sid> is read (a bad one counted n0183.fields) into the
+ * markers the node's marker wait looks for (ap_app.c await_marker, with wait_marker). Commands (HTC, ACN)
+ * and the plotter's XTE / APB / RMB over NMEA 0183 are not read here: counted n0183.unread. Built with
+ * AP_N0183 = 1: the host test board (make app-lib, fuzz) and the mps2-an386 image (PIL_N0183, UART1); the
+ * STM32F4 image leaves it out (its all-NMEA 2000 wiring). */
 #include "ap_app_int.h"
 
 #if AP_N0183
@@ -192,8 +192,21 @@ void ap_n0183_line(const char *line, unsigned len)
         CNT(n0183_framing);
         return;
     }
-    for (i = 1u; i < star; ++i) {
+    /* one pass: the characters checked and summed, the fields cut (used only once the sum is right) */
+    start = 1u;
+    for (i = 1u;; ++i) {
         char c = line[i];
+        if (i == star || c == ',') {
+            if (nf < MAX_FIELDS) {
+                f[nf].p = line + start;
+                f[nf].n = i - start;
+            }
+            nf++;
+            start = i + 1u;
+            if (i == star) {
+                break;
+            }
+        }
         if (c < 0x20 || c > 0x7E || c == '$' || c == '!') {
             CNT(n0183_framing);
             return;
@@ -203,17 +216,6 @@ void ap_n0183_line(const char *line, unsigned len)
     if (x != (uint8_t)((hex_val(line[star + 1u]) << 4) | hex_val(line[star + 2u]))) {
         CNT(n0183_checksum);
         return;
-    }
-    start = 1u;
-    for (i = 1u; i <= star; ++i) {
-        if (i == star || line[i] == ',') {
-            if (nf < MAX_FIELDS) {
-                f[nf].p = line + start;
-                f[nf].n = i - start;
-            }
-            nf++;
-            start = i + 1u;
-        }
     }
     if (nf > MAX_FIELDS) {
         nf = MAX_FIELDS; /* an 82-character line has at most 40; the sensors' use at most 8 */

@@ -66,7 +66,7 @@ void ap_board_log(const char *text) { (void)semihost(SYS_WRITE0, text); }
 /* ---- the command line ---- */
 /* The command line is read at boot only (the options, the settings file): with the NMEA 0183 port its
  * 256 bytes then hold the port's line slots (n0183_rx, below), started after ap_app_boot */
-#define N1_SLOTS 3u  /* lines received and not yet read */
+#define N1_SLOTS 4u  /* lines received and not yet read (a power of two: no division a byte) */
 #define N1_LEN 84u   /* a slot: up to 83 characters before the LF (an NMEA 0183 line: at most 82 with CR LF) */
 typedef struct {
     volatile uint32_t head; /* lines completed (the interrupt) */
@@ -220,21 +220,28 @@ void ap_hal_params(ap_app_params_t *p)
 #define SYSTICK_CSR_ON 7u /* processor clock, interrupt, enable */
 #include "cortexm_systick.h"
 
-/* ---- sleep: with the interrupts masked, wfi, the time asleep counted as idle (the board's busy figure is
- * the time since boot minus it), then the interrupt that woke it taken and the interrupts masked again. At
- * most one SysTick wrap falls in a sleep (the wrap itself wakes it): the down-counter read higher after the
- * sleep than before it has reloaded once. ---- */
+/* ---- sleep: asleep while the line slots (head, tail) hold no line, SysTick has not wrapped since `wraps`
+ * and nothing waits to be sent; checked with the interrupts masked, so that one arriving between the check
+ * and wfi still wakes it; the handler runs at cpsie and the loop checks again (a wake-up for a byte that
+ * ends no line costs this loop and the handler only). The time asleep is counted as idle (the board's busy
+ * figure is the time since boot minus it, interrupt handlers included). At most one SysTick wrap falls in a
+ * sleep (the wrap itself wakes it): the down-counter read higher after the sleep than before it has
+ * reloaded once. The main loop sleeps on UART0's slots, the node's marker wait (ap_hal_idle) on UART1's. */
 static uint64_t idle_counts;
-static void sleep_masked(void)
+static void sleep_while_idle(const volatile uint32_t *head, const volatile uint32_t *tail, uint32_t wraps)
 {
-    uint32_t s0 = SYST_CVR, s1;
-#ifndef AP_NO_WFI
-    __asm__ volatile("wfi" ::: "memory");
-#endif
-    s1 = SYST_CVR;
-    idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
-    __asm__ volatile("cpsie i" ::: "memory");
     __asm__ volatile("cpsid i" ::: "memory");
+    while (*head == *tail && systick_wraps == wraps && slcan_tx_pending() == 0u) {
+        uint32_t s0 = SYST_CVR, s1;
+#ifndef AP_NO_WFI
+        __asm__ volatile("wfi" ::: "memory");
+#endif
+        s1 = SYST_CVR;
+        idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
+        __asm__ volatile("cpsie i" ::: "memory");
+        __asm__ volatile("cpsid i" ::: "memory");
+    }
+    __asm__ volatile("cpsie i" ::: "memory");
 }
 
 /* ---- UART0: the receive interrupt cuts the bytes into line slots; transmit from the SLCAN buffer ----
@@ -416,22 +423,14 @@ unsigned ap_hal_n0183_read(char *buf, unsigned max)
 }
 #endif
 
-/* the node's wait inside a poll (the marker wait): asleep until a line of UART1 is complete or SysTick
- * wraps (the wait's timeout is read from the clock), as the main loop sleeps until a line of UART0: a byte
- * that ends no line costs its interrupt and sleep_masked only */
+/* the node's wait inside a poll (the marker wait): the queued bytes out, then asleep until a line of UART1
+ * is complete or SysTick wraps (the wait's timeout is read from the clock), as the main loop sleeps */
 void ap_hal_idle(void)
 {
-    uint32_t w = systick_wraps;
-    __asm__ volatile("cpsid i" ::: "memory");
 #if AP_N0183
-    while (n1.head == n1.tail && systick_wraps == w) {
-        sleep_masked();
-    }
-#else
-    (void)w;
-    sleep_masked();
+    uart_tx();
+    sleep_while_idle(&n1.head, &n1.tail, systick_wraps);
 #endif
-    __asm__ volatile("cpsie i" ::: "memory");
 }
 
 #if !AP_N0183
@@ -660,30 +659,21 @@ int main(void)
         while (slcan_stats()->open == 0u && line_take(&f) >= 0) {
         }
         uart_tx();
-        __asm__ volatile("cpsid i" ::: "memory");
-        if (rx.tail == rx.head && slcan_tx_pending() == 0u) {
-            __asm__ volatile("wfi" ::: "memory");
+        if (slcan_stats()->open == 0u) { /* open: boots at once */
+            sleep_while_idle(&rx.head, &rx.tail, systick_wraps);
         }
-        __asm__ volatile("cpsie i" ::: "memory");
     }
     ap_app_boot();
 #if AP_N0183
     n0183_start(); /* the command line is read: its RAM becomes the port's line slots */
 #endif
     boot_counts = ap_board_now();
+    idle_counts = 0u; /* busy and idle from here */
     uint32_t wraps_seen = systick_wraps;
     for (;;) {
         /* Sleep while there is nothing to do: no complete line, no SysTick wrap (the task timer's tick
-         * comes with one), nothing queued out. Checked with the interrupts masked, so that one arriving
-         * between the check and wfi still wakes it; the handler runs at cpsie and the loop checks again
-         * (a wake-up for a byte that ends no line costs this loop and the handler only). The time asleep
-         * is counted with the interrupts masked (sleep_masked), so busy = the time since boot - the time
-         * asleep includes the interrupt handlers. */
-        __asm__ volatile("cpsid i" ::: "memory");
-        while (rx.head == rx.tail && systick_wraps == wraps_seen && slcan_tx_pending() == 0u) {
-            sleep_masked();
-        }
-        __asm__ volatile("cpsie i" ::: "memory");
+         * comes with one), nothing queued out */
+        sleep_while_idle(&rx.head, &rx.tail, wraps_seen);
         /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out; the
          * node's own waits asleep (ap_hal_idle) are not the wake-up's work */
         uint64_t i0 = idle_counts;
