@@ -6,6 +6,10 @@ order the autopilot sent, byte for byte and in order (the loop is closed: one or
 track, and every later frame, differ).
 
     .venv/bin/python bench/bench_pil_crossing.py [--duration-scale F | --quick] [--leg N] [--out DIR] [--json]
+                                                 [--wiring n2k|n0183]
+
+`--wiring n0183`: both on the stand's default wiring instead (heading, rate of turn and speed as NMEA 0183:
+the sensor line into the MCU's UART1 through `autopilot pil --nmea`, the tick marker wait).
 
 Last line: `pil crossing: N orders, M mismatches; MCU wall W s (T ticks/s), Python node wall V s`.
 Exit 0 with no mismatch, 1 otherwise, 2 on a usage error.
@@ -45,7 +49,7 @@ def orders(run_dir: Path) -> list[tuple[int, bytes]]:
     return by_src.get(20, [])
 
 
-def run_crossing(argv: list[str], out: Path, wiring_n2k: bool) -> dict[str, Any]:
+def run_crossing(argv: list[str], out: Path, wiring_n2k: bool = True) -> dict[str, Any]:
     from stand import crossing, drive
 
     p = argparse.ArgumentParser()
@@ -66,6 +70,8 @@ def main() -> int:
     ap.add_argument("--leg", type=int, choices=(1, 2, 3), help="one leg only")
     ap.add_argument("--out", type=Path, help="keep the two run folders here (python/, pil/)")
     ap.add_argument("--json", action="store_true", help="one JSON object")
+    ap.add_argument("--wiring", choices=("n2k", "n0183"), default="n2k",
+                    help="n2k: all-NMEA 2000 (default); n0183: the stand's default wiring, NMEA 0183 sensors")
     args = ap.parse_args()
     if args.duration_scale is not None and not 0.0 < args.duration_scale <= 1.0:
         print("bench_pil_crossing: --duration-scale must be in (0, 1]", file=sys.stderr)
@@ -76,8 +82,9 @@ def main() -> int:
         argv += ["--leg", str(args.leg)]
     tmp = tempfile.TemporaryDirectory(prefix="pil-crossing-")
     base = args.out or Path(tmp.name)
-    py_m = run_crossing(argv, base / "python", wiring_n2k=True)
-    mcu_m = run_crossing([*argv, "--autopilot", "pil"], base / "pil", wiring_n2k=True)
+    n2k = args.wiring == "n2k"
+    py_m = run_crossing(argv, base / "python", wiring_n2k=n2k)
+    mcu_m = run_crossing([*argv, "--autopilot", "pil"], base / "pil", wiring_n2k=n2k)
     py_o, mcu_o = orders(base / "python"), orders(base / "pil")
     mism = sum(1 for a, b in zip(py_o, mcu_o, strict=False) if a != b) + abs(len(py_o) - len(mcu_o))
     first = next((i for i, (a, b) in enumerate(zip(py_o, mcu_o, strict=False)) if a != b), None)
@@ -86,11 +93,13 @@ def main() -> int:
     out = {"orders": len(py_o), "mcu_orders": len(mcu_o), "mismatches": mism, "first_mismatch": first,
            "python_wall_s": round(float(py_m["wall_time_s"]), 1), "mcu_wall_s": round(mcu_wall, 1),
            "sim_time_s": mcu_m.get("sim_time_s"), "ticks": ticks,
-           "mcu_ticks_per_s": round(ticks / mcu_wall, 1) if mcu_wall > 0 else None, "args": argv}
+           "mcu_ticks_per_s": round(ticks / mcu_wall, 1) if mcu_wall > 0 else None, "args": argv,
+           "wiring": args.wiring}
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"pil crossing ({' '.join(argv)}): {out['orders']} orders, {mism} mismatches"
+        print(f"pil crossing ({' '.join(argv)}, wiring {args.wiring}): {out['orders']} orders, "
+              f"{mism} mismatches"
               + (f" (the first at order {first})" if first is not None else "")
               + f"; MCU wall {out['mcu_wall_s']} s ({out['mcu_ticks_per_s']} ticks/s), Python node wall "
               f"{out['python_wall_s']} s")
