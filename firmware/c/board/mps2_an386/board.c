@@ -66,7 +66,7 @@ void ap_board_log(const char *text) { (void)semihost(SYS_WRITE0, text); }
 /* ---- the command line ---- */
 /* The command line is read at boot only (the options, the settings file): with the NMEA 0183 port its
  * 256 bytes then hold the port's line slots (n0183_rx, below), started after ap_app_boot */
-#define N1_SLOTS 3u  /* lines received and not yet read */
+#define N1_SLOTS 4u  /* lines received and not yet read (a power of two: no division a byte) */
 #define N1_LEN 84u   /* a slot: up to 83 characters before the LF (an NMEA 0183 line: at most 82 with CR LF) */
 typedef struct {
     volatile uint32_t head; /* lines completed (the interrupt) */
@@ -135,16 +135,6 @@ const char *ap_board_option(const char *name)
         i += n + 1u;
     }
     return 0;
-}
-
-static uint32_t parse_u32(const char *s)
-{
-    uint32_t v = 0u;
-    while (s != 0 && *s >= '0' && *s <= '9') {
-        v = v * 10u + (uint32_t)(*s - '0');
-        ++s;
-    }
-    return v;
 }
 
 static uint64_t parse_u64(const char *s)
@@ -229,6 +219,30 @@ void ap_hal_params(ap_app_params_t *p)
 #define SYSTICK_FREE_RUN_MS 500u
 #define SYSTICK_CSR_ON 7u /* processor clock, interrupt, enable */
 #include "cortexm_systick.h"
+
+/* ---- sleep: asleep while the line slots (head, tail) hold no line, SysTick has not wrapped since `wraps`
+ * and nothing waits to be sent; checked with the interrupts masked, so that one arriving between the check
+ * and wfi still wakes it; the handler runs at cpsie and the loop checks again (a wake-up for a byte that
+ * ends no line costs this loop and the handler only). The time asleep is counted as idle (the board's busy
+ * figure is the time since boot minus it, interrupt handlers included). At most one SysTick wrap falls in a
+ * sleep (the wrap itself wakes it): the down-counter read higher after the sleep than before it has
+ * reloaded once. The main loop sleeps on UART0's slots, the node's marker wait (ap_hal_idle) on UART1's. */
+static uint64_t idle_counts;
+static void sleep_while_idle(const volatile uint32_t *head, const volatile uint32_t *tail, uint32_t wraps)
+{
+    __asm__ volatile("cpsid i" ::: "memory");
+    while (*head == *tail && systick_wraps == wraps && slcan_tx_pending() == 0u) {
+        uint32_t s0 = SYST_CVR, s1;
+#ifndef AP_NO_WFI
+        __asm__ volatile("wfi" ::: "memory");
+#endif
+        s1 = SYST_CVR;
+        idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
+        __asm__ volatile("cpsie i" ::: "memory");
+        __asm__ volatile("cpsid i" ::: "memory");
+    }
+    __asm__ volatile("cpsie i" ::: "memory");
+}
 
 /* ---- UART0: the receive interrupt cuts the bytes into line slots; transmit from the SLCAN buffer ----
  *
@@ -407,7 +421,19 @@ unsigned ap_hal_n0183_read(char *buf, unsigned max)
     }
     return len;
 }
-#else
+#endif
+
+/* the node's wait inside a poll (the marker wait): the queued bytes out, then asleep until a line of UART1
+ * is complete or SysTick wraps (the wait's timeout is read from the clock), as the main loop sleeps */
+void ap_hal_idle(void)
+{
+#if AP_N0183
+    uart_tx();
+    sleep_while_idle(&n1.head, &n1.tail, systick_wraps);
+#endif
+}
+
+#if !AP_N0183
 /* NMEA 0183 in: the image without the port (AP_N0183 0: the all-NMEA 2000 wiring) */
 unsigned ap_hal_n0183_read(char *buf, unsigned max)
 {
@@ -438,7 +464,7 @@ static void nv_init(void)
     for (i = 0u; i < NV_SIZE; ++i) {
         nv[i] = 0xFFu;
     }
-    nv_tear_at = parse_u32(ap_board_option("nv-tear"));
+    nv_tear_at = (uint32_t)parse_u64(ap_board_option("nv-tear")); /* the one number parser */
     if (path == 0) {
         return;
     }
@@ -520,7 +546,7 @@ int ap_hal_nv_write(uint16_t offset, const uint8_t *buf, uint16_t n)
 }
 
 /* ---- counters, printed on the SLCAN close ---- */
-static uint64_t boot_counts, idle_counts, max_wake_counts;
+static uint64_t boot_counts, max_wake_counts;
 static uint32_t wakes, ticks, app_ticks;
 /* weak: a board test links the stub application, which has no counters */
 extern uint32_t ap_app_counters[AP_CNT_COUNT] __attribute__((weak));
@@ -633,39 +659,24 @@ int main(void)
         while (slcan_stats()->open == 0u && line_take(&f) >= 0) {
         }
         uart_tx();
-        __asm__ volatile("cpsid i" ::: "memory");
-        if (rx.tail == rx.head && slcan_tx_pending() == 0u) {
-            __asm__ volatile("wfi" ::: "memory");
+        if (slcan_stats()->open == 0u) { /* open: boots at once */
+            sleep_while_idle(&rx.head, &rx.tail, systick_wraps);
         }
-        __asm__ volatile("cpsie i" ::: "memory");
     }
     ap_app_boot();
 #if AP_N0183
     n0183_start(); /* the command line is read: its RAM becomes the port's line slots */
 #endif
     boot_counts = ap_board_now();
+    idle_counts = 0u; /* busy and idle from here */
     uint32_t wraps_seen = systick_wraps;
     for (;;) {
         /* Sleep while there is nothing to do: no complete line, no SysTick wrap (the task timer's tick
-         * comes with one), nothing queued out. Checked with the interrupts masked, so that one arriving
-         * between the check and wfi still wakes it; the handler runs at cpsie and the loop checks again
-         * (a wake-up for a byte that ends no line costs this loop and the handler only). The time asleep
-         * is counted with the interrupts masked, so busy = the time since boot - the time asleep includes
-         * the interrupt handlers. At most one SysTick wrap falls in a sleep (the wrap itself wakes it):
-         * the down-counter read higher after the sleep than before it has reloaded once. */
-        __asm__ volatile("cpsid i" ::: "memory");
-        while (rx.head == rx.tail && systick_wraps == wraps_seen && slcan_tx_pending() == 0u) {
-            uint32_t s0 = SYST_CVR, s1;
-#ifndef AP_NO_WFI
-            __asm__ volatile("wfi" ::: "memory");
-#endif
-            s1 = SYST_CVR;
-            idle_counts += s1 > s0 ? s0 + (systick_reload + 1u) - s1 : s0 - s1;
-            __asm__ volatile("cpsie i" ::: "memory");
-            __asm__ volatile("cpsid i" ::: "memory");
-        }
-        __asm__ volatile("cpsie i" ::: "memory");
-        /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out */
+         * comes with one), nothing queued out */
+        sleep_while_idle(&rx.head, &rx.tail, wraps_seen);
+        /* the work: the node polls (lines into frames, lockstep steps), the timer's tick, bytes out; the
+         * node's own waits asleep (ap_hal_idle) are not the wake-up's work */
+        uint64_t i0 = idle_counts;
         uint32_t w0 = systick_wraps, c0 = SYST_CVR;
         int more;
         wraps_seen = w0;
@@ -687,7 +698,7 @@ int main(void)
         } while (more);
         wakes++;
         uint32_t w1 = systick_wraps, c1 = SYST_CVR;
-        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1;
+        uint64_t busy = (uint64_t)(w1 - w0) * ((uint64_t)systick_reload + 1u) + c0 - c1 - (idle_counts - i0);
         if (busy > max_wake_counts) {
             max_wake_counts = busy;
         }
