@@ -44,6 +44,7 @@ from .container import MAX_ROLL, rk4_step_geo
 from .engine import N_MIN_RPM, STW_KP, STW_TI, Engine
 from .geo import radii
 from .nomoto import _nomoto_step
+from .nomoto import yaw_inertia as _nomoto_inertia
 from .sea import CN, CX, CY, RHO_AIR, Sea, encounter_frequency, resonator_step
 from .sensors import Gnss, Gyro, Reading, RudderSensor, Sensor, SpeedLog
 from .steering_gear import SteeringGear, advance
@@ -67,6 +68,8 @@ TAKEN, DUE, PTR, PTR_P, SAMPLED = 49, 50, 51, 52, 53
 # the wave resonator (sea.py, wave_model "resonator"): on, peak w0, w0^2/g, the waves' travel direction,
 # sigma_psi * I, the unit state z1 z2, the last encounter frequency
 S_RES, S_W0, S_WK, S_WTO, S_WGAIN, S_Z1, S_Z2, S_ENC = 54, 55, 56, 57, 58, 59, 60, 61
+# the moment's inertia at the present speed (the paper plant: `Sea.inertia_nomoto`) and sigma_psi
+S_WNOM, S_WSIG = 62, 63
 SENSOR0, SENSOR_SLOTS, N_SENSORS = 64, 24, 4
 # per sensor (base SENSOR0 + j * SENSOR_SLOTS): present, period, ideal, 6 parameters, k, block start,
 # index, their pending values, 6 outputs
@@ -333,7 +336,8 @@ def step(w: np.ndarray, sea_noise: np.ndarray, noise: np.ndarray) -> int:
                 z1, z2 = _resonator_jit(w[S_Z1], w[S_Z2], we, h, x2, x3)
                 w[S_Z1] = z1
                 w[S_Z2] = z2
-                moment += w[S_WGAIN] * we * we * z2
+                gain = w[S_WSIG] * _nomoto_inertia(w[0]) if w[S_WNOM] != 0.0 else w[S_WGAIN]
+                moment += gain * we * we * z2
         w[S_MOMENT] = moment
         fn = moment
         if wind > 0.0:
@@ -401,6 +405,7 @@ class CompiledStep:
         w[S_FROM], w[S_AF], w[S_AL] = sea.wind_from, sea.area_front, sea.area_lateral
         w[S_RES] = 1.0 if sea.resonator else 0.0
         w[S_W0], w[S_WK], w[S_WTO], w[S_WGAIN] = sea.wave_peak, sea.wave_k, sea.wave_to, sea.wave_gain
+        w[S_WNOM], w[S_WSIG] = (1.0 if sea.inertia_nomoto else 0.0), sea.wave_sigma
         w[S_ZW], w[S_LEN] = sea.z_wind, sea.length
         # the sea's stream from where the reference stands (its first loads were drawn in Python)
         self.sea_noise = np.array(sea._noise[sea._i:], dtype=float)

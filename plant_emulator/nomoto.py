@@ -19,7 +19,8 @@ a first-order lag of `SPEED_TIME_CONSTANT` s towards the steady speed of the sha
 propeller law, steady speed = U_nom * rpm / `RPM_AT_U_NOM`; no sway, no roll. Wind and wave yaw moments
 act through an equivalent rudder angle delta_w = N / (1/2 rho L^3 U^2 N_delta') with Lcontainer's
 N_delta' = 0.00126 (the paper's ship has no published rudder derivative); a current adds to the ground
-velocity.
+velocity. A moment so meets the inertia c u^2 T / K (`yaw_inertia`), which Table 1 makes change with speed:
+the sea sizes its wave moment with it at the present speed (docs/plant.md, "The sea on the paper plant").
 """
 
 from __future__ import annotations
@@ -108,6 +109,19 @@ def speed_table() -> SpeedTable:
 
 _NO_POS = np.zeros(2)
 _HALF_RHO_L3_ND = 0.5 * RHO_PAPER * L_PAPER**3 * N_DELTA_PRIMED
+
+
+@njit
+def yaw_inertia(speed: float) -> float:
+    """The plant's effective yaw inertia (kg m^2) at `speed` m/s, as a yaw moment N meets it: N enters as the
+    equivalent rudder N / (c u^2) (c = 1/2 rho L^3 N_delta'), and T r' + r = K delta, so r' = N K / (c u^2 T):
+    I = c u^2 T / K. Table 1's K/T hardly changes with speed (0.0019-0.0031 1/s^2) while c u^2 does (with
+    u^2), so I does: 1.05e11 at 0.4-0.5 U_nom, 5.2e11 at U_nom, 9.1e11 at 1.5 U_nom (a hull's own inertia
+    would not change; the paper's models give no other). The sea's wave moment is sized with it at the
+    present speed (`plant_emulator.sea.Sea`, `yaw_inertia="nomoto"`), so that its wave yaw is the sea
+    state's at every speed."""
+    k, t = nomoto_parameters(speed)
+    return _HALF_RHO_L3_ND * speed * speed * t / k
 
 
 @njit

@@ -136,16 +136,12 @@ class PlantState(tuple):  # type: ignore[type-arg]
         return "PlantState(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
 
 
-def _yaw_inertia(model: str) -> float | None:
-    """The ship's effective yaw inertia for the wave moment (kg m^2): the container ship's from its length
-    (`plant_emulator.sea.YAW_INERTIA_175`); the paper plant's from its Nomoto model at U_nom (the moment
-    enters as an equivalent rudder fn / (c u^2), r' = K delta / T: I = c U^2 T / K)."""
-    if model == "container":
-        return None
-    from .nomoto import _HALF_RHO_L3_ND, nomoto_parameters
-
-    k, t = nomoto_parameters(U_NOM)
-    return _HALF_RHO_L3_ND * U_NOM * U_NOM * t / k
+def _yaw_inertia(model: str) -> float | str | None:
+    """The ship's effective yaw inertia for the wave moment: the container ship's from its length (None:
+    `plant_emulator.sea.YAW_INERTIA_175` scaled); the paper plant's from its Nomoto model at the present
+    speed (``"nomoto"``: `plant_emulator.nomoto.yaw_inertia`; the moment enters as an equivalent rudder
+    fn / (c u^2), r' = K delta / T: I = c u^2 T / K, which Table 1 makes change with speed)."""
+    return None if model == "container" else "nomoto"
 
 
 class Plant:

@@ -28,7 +28,10 @@
     wave-frequency heading is `WAVE_YAW_DEG_PER_M` (0.1 deg) per metre of Hs (sea state 4: 0.19 deg,
     sea state 6: 0.5 deg, a significant yaw amplitude 2 sigma of about 1 deg), so the moment's standard
     deviation is sigma_psi I w_e^2 with I the ship's effective yaw inertia (`yaw_inertia`, kg m^2: the
-    container ship's 0.5 rho L^5 / a_rn, 7.3e10; the paper plant's at U_nom). Plus the slowly varying wave
+    container ship's 0.5 rho L^5 / a_rn, 7.3e10; the paper plant's, ``"nomoto"``, at the present speed:
+    `nomoto.yaw_inertia`, 1.05e11 at 0.4 U_nom to 5.2e11 at U_nom; held at its U_nom value, as before
+    issue 12's seapaper, the paper plant's wave yaw was 5 times the sea state's at the harbour speed 0.4
+    U_nom and the run's low-frequency heading kept most of it). Plus the slowly varying wave
     drift: the old Gauss-Markov moment at `DRIFT_SHARE` (a quarter) of its standard deviation.
     Exact discretisation of the resonator at the present w_e every step (transition matrix Phi and the
     noise's covariance Q = P - Phi P Phi^T of the stationary P), two normals per step.
@@ -50,6 +53,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .container import Loads
+from .nomoto import U_NOM
+from .nomoto import yaw_inertia as nomoto_yaw_inertia
 from .steering_gear import check_finite
 
 RHO_AIR = 1.225
@@ -224,7 +229,7 @@ class Sea:
         seed: int = 0,
         ship_length: float = 175.0,
         wave_model: str = WAVE_MODELS[0],
-        yaw_inertia: float | None = None,
+        yaw_inertia: float | str | None = None,
     ) -> None:
         if wave_model not in WAVE_MODELS:
             raise ValueError(f"unknown wave model {wave_model!r} (choose from {', '.join(WAVE_MODELS)})")
@@ -248,7 +253,13 @@ class Sea:
         share = DRIFT_SHARE if self.resonator else 1.0
         self.wave = _GaussMarkov(s.wave_yaw_std * scale * share, s.wave_time)
         # the resonator: peak frequency, w0^2/g, the waves' travel direction, sigma_psi * I, its state
-        inertia = YAW_INERTIA_175 * (ship_length / 175.0) ** 5 if yaw_inertia is None else yaw_inertia
+        # "nomoto": the paper plant's inertia at the present speed (`nomoto.yaw_inertia`), which changes with
+        # speed (its Table 1); `wave_gain` then holds it at U_nom, for the record
+        self.inertia_nomoto = yaw_inertia == "nomoto"
+        if isinstance(yaw_inertia, str) and not self.inertia_nomoto:
+            raise ValueError(f"unknown yaw inertia {yaw_inertia!r} (a number in kg m^2, or 'nomoto')")
+        inertia = (YAW_INERTIA_175 * (ship_length / 175.0) ** 5 if yaw_inertia is None
+                   else nomoto_yaw_inertia(U_NOM) if isinstance(yaw_inertia, str) else yaw_inertia)
         self.wave_peak = peak_frequency(s.wave_height) if self.resonator else 0.0
         self.wave_k = self.wave_peak * self.wave_peak / G
         self.wave_to = self.wind_from + math.pi
@@ -304,7 +315,9 @@ class Sea:
                 we = encounter_frequency(self.wave_peak, float(u), float(self.wave_to - psi))
                 self.encounter = we
                 self.wave_z1, self.wave_z2 = resonator_step(self.wave_z1, self.wave_z2, we, h, n1, n2)
-                self.wave_moment += self.wave_gain * we * we * self.wave_z2
+                gain = (self.wave_sigma * nomoto_yaw_inertia(float(u)) if self.inertia_nomoto
+                        else self.wave_gain)
+                self.wave_moment += gain * we * we * self.wave_z2
         fx = fy = fk = 0.0
         fn = self.wave_moment
         if wind > 0.0:

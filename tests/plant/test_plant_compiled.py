@@ -70,6 +70,9 @@ CASES = {
                                                      "seed": 9},
     "old wave model, sea 6": {"sea": 6, "wave_model": "gauss-markov", "seed": 7},
     "paper plant, old wave model": {"model": "paper", "sea": 4, "wave_model": "gauss-markov", "seed": 3},
+    # the wave moment through the paper plant's inertia at its present speed (`nomoto.yaw_inertia`)
+    "paper plant, sea 4, harbour speed": {"model": "paper", "sea": 4, "speed": 5.1, "wind_from": 1.0,
+                                          "seed": 5},
 }
 
 
