@@ -48,10 +48,12 @@ def held_inertia() -> Iterator[None]:
         P._yaw_inertia = old  # type: ignore
 
 
-def wave_band_yaw_deg(model: str, speed: float, waves_off_bow_deg: float, sea: int, seed: int = 3) -> float:
+def wave_band_yaw_deg(model: str, speed: float, waves_off_bow_deg: float, sea: int, seed: int = 3,
+                      wave_model: str = "resonator") -> float:
     hdg = math.radians(90.0)
     p = P.Plant(P.PlantConfig(model=model, sea=sea, seed=seed, speed=speed, heading=hdg, wind_speed=0.0,
-                              wind_from=hdg + math.radians(waves_off_bow_deg), ideal_sensors=True))
+                              wind_from=hdg + math.radians(waves_off_bow_deg), ideal_sensors=True,
+                              wave_model=wave_model))
     psi = np.empty(12_000)
     for k in range(psi.size):
         p.step(0.0 if k == 0 else None)
@@ -103,6 +105,12 @@ def main() -> None:
                 if model == "paper":
                     with held_inertia():
                         row[f"{name}_before"] = round(wave_band_yaw_deg(model, u, off, a.sea), 3)
+            # the old sea (gauss-markov): broadband, its moment's standard deviation as rudder
+            row["beam_gauss_markov"] = round(
+                wave_band_yaw_deg(model, u, 90.0, a.sea, wave_model="gauss-markov"), 3)
+            length = 230.66 if model == "paper" else 175.0
+            row["gauss_markov_rudder_deg"] = round(math.degrees(
+                SEA_STATES[a.sea].wave_yaw_std * (length / 175.0) ** 3 / rudder_moment(model, u)), 2)
             helm, drift = wind_helm_deg(model, u, a.sea, a.wind)
             row.update(wind_helm_deg=round(helm, 2), drift_sigma_rudder_deg=round(drift, 3),
                        gear_limit_deg=GEAR_LIMIT_DEG[model])
@@ -112,14 +120,16 @@ def main() -> None:
         return
     print(f"sea state {a.sea}: sigma_psi {sigma:.3f} deg (0.1 deg per metre of H_s); wind {a.wind:g} m/s")
     print("model     U/Unom  u m/s  c u^2 [Nm/rad]  inertia now / before [kg m^2] | wave-band yaw [deg] "
-          "head, beam, following: now (before) | wind helm max [deg], drift sigma [deg rudder], gear")
+          "head, beam, following: now (before); old sea beam | wind helm max [deg], drift sigma [deg "
+          "rudder], old sea's moment sigma [deg rudder], gear")
     for row in out["rows"]:
         yaw = ", ".join(f"{row[n + '_now']:.2f}"
                         + (f" ({row[n + '_before']:.2f})" if n + "_before" in row else "")
                         for n in ("head", "beam", "following"))
         inertia = row["inertia_now"] + (f" / {row['inertia_before']}" if "inertia_before" in row else "")
         print(f"{row['model']:9s} {row['ratio']:5.2f} {row['u']:6.2f}  {row['c_u2']:>14s}  {inertia:>21s} | "
-              f"{yaw} | {row['wind_helm_deg']:.2f}, {row['drift_sigma_rudder_deg']:.3f}, "
+              f"{yaw}; {row['beam_gauss_markov']:.2f} | {row['wind_helm_deg']:.2f}, "
+              f"{row['drift_sigma_rudder_deg']:.3f}, {row['gauss_markov_rudder_deg']:.2f}, "
               f"±{row['gear_limit_deg']:g}")
 
 
