@@ -5,6 +5,7 @@ until a signal, the duration or the tick count, the summary."""
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import signal
 import sys
 from collections.abc import Callable
@@ -162,6 +163,8 @@ def _serve(node: Any, args: argparse.Namespace, lockstep: bool,
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
+    # SIGUSR1: every thread's stack on stderr (a supervisor asks before it kills a process that did not stop)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     node.start()
     if lockstep:
         node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])

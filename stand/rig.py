@@ -34,6 +34,7 @@ import itertools
 import math
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -738,7 +739,14 @@ class Stand:
             try:
                 outb, _ = p.communicate(timeout=STOP_WAIT_S)
             except subprocess.TimeoutExpired:
-                p.kill()  # what it printed before the kill is still read below
+                # not stopped: its threads' stacks into autopilot.stderr first (`autopilot run` registers
+                # faulthandler on SIGUSR1), then the kill; what it printed before is still read below
+                p.send_signal(signal.SIGUSR1)
+                try:
+                    p.wait(timeout=2.0)
+                except subprocess.TimeoutExpired:
+                    pass
+                p.kill()
                 outb, _ = p.communicate(timeout=STOP_WAIT_S)
             text = outb.decode(errors="replace").strip().splitlines() if outb else []
             summary = _last_json_object(text)
@@ -748,8 +756,9 @@ class Stand:
                                    "summary": summary is not None}
             err = self.run_dir / "autopilot.stderr" if self.run_dir else None
             if err is not None and err.exists():
+                keep = 3 if p.returncode == 0 else 60  # a killed process: its stacks (above)
                 self.autopilot_exit["stderr_tail"] = [
-                    ln[:200] for ln in err.read_text(errors="replace").strip().splitlines()[-3:]]
+                    ln[:200] for ln in err.read_text(errors="replace").strip().splitlines()[-keep:]]
         self._procs.clear()
         if self.config.autopilot == "c" and self.autopilot is not None:
             self.autopilot.close()  # the C node's private copy of its library

@@ -66,3 +66,47 @@ def test_external_autopilot_with_local_nmea_and_0183_wiring_is_refused():
 
     with pytest.raises(StandError):
         Stand(StandConfig(plant="paper", can=f"zenoh:tcp/127.0.0.1:{free_port()}", nmea="local"))
+
+
+
+def _catches(pid: int, signum: int) -> bool:
+    """The process has a handler for `signum` (/proc/PID/status SigCgt)."""
+    from pathlib import Path
+
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    return False
+
+
+def test_an_autopilot_process_dumps_its_stacks_on_sigusr1_and_still_stops_on_sigterm_with_its_summary():
+    """A supervisor (the stand's close) that finds the process not stopped asks for its threads' stacks
+    (SIGUSR1, faulthandler) before it kills it: the process keeps running after the dump, and SIGTERM still
+    ends it with its one JSON summary."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "firmware.cli", "run", "--can", "virtual:sigusr1-test", "--nmea", "none",
+           "--heading-from", "n2k", "--speed-from", "n2k", "--clock", "lockstep", "--json"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120.0
+        while not (_catches(p.pid, signal.SIGUSR1) and _catches(p.pid, signal.SIGTERM)):
+            assert p.poll() is None and time.monotonic() < deadline, p.stderr.read().decode()  # type: ignore[union-attr]
+            time.sleep(0.1)
+        p.send_signal(signal.SIGUSR1)
+        time.sleep(0.5)  # not a timing assumption: the checks below hold whenever the dump is written
+        assert p.poll() is None  # still running after the dump
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err.decode()
+        assert b"most recent call first" in err
+        lines = out.decode().strip().splitlines()
+        assert len(lines) == 1 and json.loads(lines[0])["ticks"] == 0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
