@@ -351,6 +351,8 @@ class Twin:
         rho = abs(_wrap(self.ntk - (self.heading - crab)))
         eps = y - self.radius_w * (1.0 - math.cos(rho)) - self.nbk
         corr = math.atan2(eps, self._lookahead_m())
+        if math.cos(rho) > ctk.NAV_ARC_COS / 16384.0:  # the turn's last 30 deg: the gain 2**NAV_ARC_LOW times
+            corr = corr * (1 << ctk.NAV_ARC_LOW)
         r = rs * (1.0 - corr / FINE_RAD / 2.0 ** ctk.NAV_ARC_SHIFT)
         k = 1 << ctk.NAV_ARC_MIN_SHIFT
         self.nrt = _clamp(r, rs / k, rs * k)

@@ -192,9 +192,8 @@ static int32_t nav_ramp_ticks(int32_t r, int32_t amax)
 
 /* 2 at the wheel-over point of the turn onto the next leg, 1 within NAV_WARN_S of it, else 0
    (track.wheel_over: eps = y - R (1 - cos a) against lead sin a, on the arc tangent to both legs) */
-static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
+static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st, int32_t d)
 {
-    int32_t d = nav_diff_wire(st->bnx, st->btk);
     int32_t a = ap_abs32(d), s;
     int32_t y = nav_leg_xte(st, st->bnx);
     int32_t eps, eps2, ramp, lead, rs;
@@ -218,7 +217,7 @@ static int nav_wheel_over(const ap_config_t *cfg, ap_state_t *st)
     lead = (int32_t)st->stw * cfg->nld[st->point] + (((int32_t)st->stw * ramp) >> 10) * (((int32_t)cfg->ts_ms * 1049) >> 10);
     if (eps <= ap_mul_shift32(lead, s, 14)) {
         /* the turn's end aimed inside by phi lead / 2 (track.wheel_over) */
-        eps = ap_mul_shift32(lead, ap_mul_shift32(rs, ramp * 537, AP_RQ + 16), 26); /* >= 0 */
+        eps = ap_mul_shift32(lead, ap_mul_shift32(rs, ramp * AP_NAV_BK, AP_RQ + 16), 26); /* >= 0 */
         st->nbk = (uint8_t)(eps > 255 ? 255 : eps);
         return 2;
     }
@@ -259,7 +258,7 @@ static int32_t nav_crab_onto_new(const ap_config_t *cfg, const ap_state_t *st, i
 static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
 {
     int32_t rs = ap_mul_shift32(st->stw, st->rad_k, AP_RAD_SHIFT);
-    int32_t y, crab, yd, eps, corr, phi, dr;
+    int32_t y, crab, yd, eps, corr, phi, dr, c;
     if (st->nrt == 0) { /* the reference still building its rate up (at U/R) */
         if (ap_abs32(st->rr) >= rs - (rs >> 4)) {
             st->nrt = rs;
@@ -278,10 +277,13 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
     phi = (int32_t)st->heading - st->nob;
     /* the old leg's current at phi as nav_crab_onto_new resolves it (fine, within nbmax), then wire: |dr| < 2^20 */
     crab = (nav_crab_onto_new(cfg, st, phi) >> AP_FINE_SHIFT) + dr;
-    yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - nav_cos_q14((int32_t)st->ntk - st->heading + crab)), 100, 14),
-                  st->nbk * 100);
+    c = nav_cos_q14((int32_t)st->ntk - st->heading + crab); /* of the course still to turn */
+    yd = ap_add32(ap_mul_shift32((int32_t)st->radius * (16384 - c), 100, 14), st->nbk * 100);
     eps = ap_sub32(y, yd); /* |y| <= 2^24, yd < 2^23: within nav_atan2's rounds */
     corr = nav_atan2(eps, nav_lookahead(cfg, st));
+    if (c > AP_NAV_ARC_COS) { /* the turn's last 30 deg: the gain 2^NAV_ARC_LOW times (|corr| < 2^27) */
+        corr = corr * (1 << AP_NAV_ARC_LOW);
+    }
     /* within U/R / 4 .. 4 U/R (the reference caps it at the rudder limit's rate) */
     st->nrt = ap_clamp32(ap_sub32(rs, ap_mul_shift32(rs, corr, AP_NAV_ARC_SHIFT)), rs >> AP_NAV_ARC_MIN_SHIFT,
                          ap_lshift32(rs, AP_NAV_ARC_MIN_SHIFT));
@@ -290,6 +292,7 @@ static void nav_turn_step(const ap_config_t *cfg, ap_state_t *st)
 uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
 {
     uint16_t al = 0;
+    int32_t d;
     if (!nav_position_ok(cfg, st)) {
         nav_leave(st);
         st->nev = (uint8_t)(st->nev | AP_NEV_LOST);
@@ -311,11 +314,9 @@ uint16_t nav_step(const ap_config_t *cfg, ap_state_t *st, int heading_ok)
         } else if (st->nav_age == 0) {
             nav_turn_step(cfg, st); /* with each fix the plotter sends */
         }
-    } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 &&
-               ap_abs32(nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
-        int w = nav_wheel_over(cfg, st);
+    } else if (st->ntr == AP_NTR_TRACK && st->nxv != 0 && ap_abs32(d = nav_diff_wire(st->bnx, st->btk)) >= AP_NAV_TURN_MIN) {
+        int w = nav_wheel_over(cfg, st, d);
         if (w == 2) {
-            int32_t d = nav_diff_wire(st->bnx, st->btk);
             st->ntr = AP_NTR_TURN;
             st->ntk = st->bnx;
             /* the integral onto the new leg: the current seen on the old leg across it (its crab) and along

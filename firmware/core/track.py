@@ -91,11 +91,14 @@ NEV_END = 1
 NEV_LOST = 2
 NTR_TRACK = 0  # State.ntr: keeping the track
 NTR_TURN = 1  # turning onto the next leg
-NAV_ARC_SHIFT = 21  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 2**(25.29 - this), about 20
+NAV_ARC_SHIFT = 23  # the arc's rate correction: U/R (1 - k atan(eps / D)), k = 2**(25.29 - this), about 4.9
+NAV_ARC_COS = 14189  # Q14 cos 30 deg: within the turn's last 30 deg (the course still to turn) ...
+NAV_ARC_LOW = 2  # ... k is 2**this times more (about 20; the loop's authority goes with sin of that course)
 NAV_ARC_MIN_SHIFT = 2  # the turn's rate on the arc within U/R / 2**this .. U/R * 2**this
 NTR_AFTER = 2  # the turn done, the plotter not yet on the new leg: the new leg from the waypoint's geometry
 NAV_SLIP = 380  # the ship's drift angle on the arc: NAV_SLIP / 1000 L / R rad (L: nl0, the ship's length)
 NAV_AQ_MAX = 1024  # the speed over the point's (Q8) taken as at most 4 in amax_nav (its square within int32)
+NAV_BK = 537  # wheel_over: the turn's end aimed phi lead / 2 inside the arc (0.0082 / 2**26 in units of 2**-16)
 NAV_AFTER = 1500  # cm: after a turn, until the plotter has sequenced, the new leg aimed this far beyond
 NCA_Q = 8  # State.nrt outside a NAV turn, the current along the leg: 0.01 m/s Q8
 NCA_SHIFT = 5  # the along-track current's filter: 2**-5 of each fix's difference (about 32 fixes)
@@ -312,7 +315,7 @@ def wheel_over(cfg: Config, st: State) -> int:
     lead = st.stw * cfg.nld[st.point] + ((st.stw * ramp) >> 10) * ((cfg.ts_ms * 1049) >> 10)  # cm
     if eps <= mul_shift32(lead, s, 14):
         # phi lead / 2 in m, phi = rs ramp in fine (1 rad = 2**25.29 fine): lead phi 0.0082 / 2**26
-        st.nbk = min(mul_shift32(lead, mul_shift32(rs, ramp * 537, RQ + 16), 26), 255)  # >= 0
+        st.nbk = min(mul_shift32(lead, mul_shift32(rs, ramp * NAV_BK, RQ + 16), 26), 255)  # >= 0
         return 2
     if eps <= mul_shift32(lead + st.stw * NAV_WARN_S, s, 14):
         return 1
@@ -383,10 +386,12 @@ def turn_step(cfg: Config, st: State) -> None:
         dr = -dr
     phi = st.heading - st.nob
     crab = add32(_crab_onto_new(cfg, st, phi) >> FINE_SHIFT, dr)  # (within nbmax, as on the new leg)
-    yd = add32(mul_shift32(st.radius * (16384 - _cos_q14_wire(st.ntk - st.heading + crab)), 100, 14),
-               st.nbk * 100)
+    c = _cos_q14_wire(st.ntk - st.heading + crab)  # of the course still to turn
+    yd = add32(mul_shift32(st.radius * (16384 - c), 100, 14), st.nbk * 100)
     eps = sub32(y, yd)  # |y| <= 2**24, 0 <= yd < 2**23: within atan2_fine's int32 rounds
     corr = atan2_fine(eps, _lookahead(cfg, st))
+    if c > NAV_ARC_COS:  # the turn's last 30 deg: the gain 2**NAV_ARC_LOW times (|corr| < 2**27 before)
+        corr = corr * (1 << NAV_ARC_LOW)
     # between U/R / 4 and 4 U/R (the reference caps it at the rudder limit's rate at the present speed)
     st.nrt = clamp(sub32(rs, mul_shift32(rs, corr, NAV_ARC_SHIFT)), rs >> NAV_ARC_MIN_SHIFT,
                    lshift32(rs, NAV_ARC_MIN_SHIFT))

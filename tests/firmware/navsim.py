@@ -13,6 +13,7 @@ waypoint from the wheel-over distance R tan(change / 2), turns in radius mode).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from firmware.core import Inputs, Outputs, State, io, reset, step
@@ -87,10 +88,13 @@ def run(route: list[tuple[float, float]], speed: float = 7.0, seconds: float = 1
         cmds: dict[int, tuple[int, int]] | None = None,
         settings_changes: dict[str, int] | None = None, bank: str = "linearized",
         cfg_changes: dict[str, object] | None = None, twin: bool = False,
-        wave_model: str = "gauss-markov") -> Run:
+        wave_model: str = "gauss-markov", speed_orders: dict[float, float] | None = None,
+        arrival_radius: float = 185.0, probe: Callable[[int, State, object], None] | None = None) -> Run:
     """Steer the route; ``current_set`` default: across the first leg, to starboard of it. The NAV figures
     were designed on the sea before issue 12's sea model (``wave_model`` "gauss-markov"; on the realistic
-    "resonator" sea the straight leg at 10.5 m/s keeps 12.4 m RMS, not 10: seamodel's report)."""
+    "resonator" sea the straight leg at 10.5 m/s keeps 12.4 m RMS, not 10: seamodel's report).
+    ``speed_orders``: the telegraph's new speed (m/s) at these times (s), as a scenario's speed events;
+    ``arrival_radius``: the plotter's (m); ``probe(k, st, plant_state)`` after each tick (analysis)."""
     a, b = route[0], route[1]
     btk0 = bearing(b[0] - a[0], b[1] - a[1])
     sc = {"rudder_limit": 1745, "gear_rate": 50, "weather": 8, "radius": radius}
@@ -109,12 +113,13 @@ def run(route: list[tuple[float, float]], speed: float = 7.0, seconds: float = 1
     plant = Plant(PlantConfig(model="container", steering="mss", speed=speed, heading=btk0, sea=sea,
                               seed=seed, wave_model=wave_model,
                               current_set=cs % (2 * math.pi), current_drift=current_kn * KNOT))
-    plotter = Plotter(route)
+    plotter = Plotter(route, arrival_radius)
     r = Run()
     n_ticks = int(seconds / d.ts)
     per_s = int(round(1.0 / d.ts))
     s = plant.state
     cmds = dict(cmds or {})
+    orders = {int(round(ts / d.ts)): v for ts, v in (speed_orders or {}).items()}
     target = 1  # the navigator's next waypoint (heading mode)
     ordered: float | None = None
     for k in range(n_ticks):
@@ -164,7 +169,9 @@ def run(route: list[tuple[float, float]], speed: float = 7.0, seconds: float = 1
             inp.cmd, inp.cmd_arg = cmds[k]
         step_fn(cfg, st, inp, out)
         order = out.rudder_order * WIRE if out.rudder_order_valid else None
-        s = plant.step(order, speed_order=speed if k == 0 else None)
+        s = plant.step(order, speed_order=speed if k == 0 else orders.get(k))
+        if probe is not None:
+            probe(k, st, s)
         r.t.append(t)
         r.north.append(s.north)
         r.east.append(s.east)

@@ -241,3 +241,43 @@ def test_bench_nav_route_takes_each_new_track_within_20_m(seed: int) -> None:
     over = _route_overshoots(((0.0, 5000.0), (90.0, 5000.0), (30.0, 5000.0), (-60.0, 5000.0)), seed,
                              current_set=None)
     assert max(over) <= 20.0, over
+
+
+def _slowing_turn(seed: int) -> tuple[float, float, float]:
+    """stand/scenarios/track-sea4-current's turn in navsim: 7 m/s east, 0.5 kn setting north (across), the
+    +90 deg turn onto south on 1500 m, the telegraph to 4.5 m/s when the ship is three quarters round, on
+    issue 12's resonator sea, the plotter's arrival circle at the turn 721 m (the stand's, plotarc). Legs of
+    6 km (the scenario's 20 km cut short). Returns the radius fitted over 30-70 % of the heading change, the
+    overshoot of the new track (the farthest beyond it once crossed, within 3 R of the waypoint) and the
+    largest distance from the new track on its straight part (from R + 500 m after the waypoint)."""
+    leg = 6000.0
+    pts = [(0.0, 0.0), (0.0, leg), (-leg, leg)]
+    t_slow = 880.0  # the scenario's 48:00, its first leg 20 km: 200 s before the reference's turn ends
+    r = navsim.run(pts, speed=7.0, seconds=t_slow + leg / 4.5 + 60.0, radius=1500, current_set=0.0, seed=seed,
+                   wave_model="resonator", speed_orders={t_slow: 4.5}, arrival_radius=721.0)
+    n, e, t = np.array(r.north), np.array(r.east), np.array(r.t)
+    h = np.unwrap(np.array(r.heading))
+    frac = (h - math.pi / 2) / (math.pi / 2)
+    mid = (frac >= 0.3) & (frac <= 0.7) & (t > 300.0)
+    radius = navsim.fit_radius(list(e[mid]), list(n[mid]))
+    beyond = e - leg  # east of the new (southbound) track: beyond it, on the turn's outside
+    new = (n < 0.0) & (n > -4500.0) & (t > 300.0)
+    crossed = np.flatnonzero(new & (beyond >= 0.0))
+    over = float(np.max(beyond[crossed[0]:][new[crossed[0]:]])) if crossed.size else 0.0
+    straight = float(np.max(np.abs(beyond[(n < -2000.0) & (n > -leg)])))
+    return radius, max(0.0, over), straight
+
+
+@pytest.mark.parametrize("seed", [19, 7])
+def test_turn_in_sea_state_4_with_a_cross_current_and_slowing_keeps_the_arc(seed: int) -> None:
+    """Issue 19, track-sea4-current (README): the turn on the set radius within 10 %, the new track taken
+    with <= 20 m overshoot, its straight part within 30 m. The arc's rate correction at k about 20 all
+    through the turn (main e52b4c2) swung the rate between U/4R and 4 U/R (its loop time constant D / (k U
+    sin rho), 3 s, against the reference's build-up and the ship's lag of tens of seconds): the track bent
+    off the arc, the turn ended off the new track and the line of sight's integral wound up coming back
+    (main: seed 19 +8.8 %, 64 m overshoot; the stand's run +29.2 %, 40.2 m, 39.4 m). k is now about 5 until
+    the last 30 deg of the turn, 20 within them (track.turn_step)."""
+    radius, over, straight = _slowing_turn(seed)
+    assert abs(radius - 1500.0) <= 150.0, radius
+    assert over <= 20.0, over
+    assert straight <= 30.0, straight

@@ -140,11 +140,14 @@
 #define AP_NEV_END 1
 #define AP_NEV_LOST 2
 #define AP_NTR_TRACK 0
-#define AP_NAV_ARC_SHIFT 21
+#define AP_NAV_ARC_SHIFT 23
+#define AP_NAV_ARC_COS 14189
+#define AP_NAV_ARC_LOW 2
 #define AP_NAV_ARC_MIN_SHIFT 2
 #define AP_NTR_AFTER 2
 #define AP_NAV_SLIP 380
 #define AP_NAV_AQ_MAX 1024
+#define AP_NAV_BK 537
 #define AP_NAV_AFTER 1500
 #define AP_NCA_Q 8
 #define AP_NCA_SHIFT 5
