@@ -383,6 +383,14 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
         from stand import track as T
 
         tstate = {"nav": T.has_nav()}
+        if tstate["nav"]:  # a set radius the rudder cannot make at the run's speed: widened, and said so
+            from firmware.node import build_config
+
+            asked = sc.turn_radius_m
+            note = T.widen_radius(sc, build_config(sc.bank, sc.beta, sc.ts, autopilot_settings(sc)))
+            if note:
+                tstate["asked"] = asked
+                setup.notes.append(note)
         make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
         # the plotter's arrival circles are the navigator's (where the run's legs turn), at a turn within
         # what lets the core's wheel-over come first (stand.track.arrival_bounds_m)

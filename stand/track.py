@@ -85,6 +85,45 @@ def arrival_bounds_m(change_deg: float, radius_m: float) -> tuple[float, float]:
     return min(lo, hi), hi
 
 
+RADIUS_RATE_FRACTION = 0.8  #: a widened radius asks for this fraction of the reference's rate at the limit
+
+
+def feasible_radius_m(cfg: Any, speed_m_s: float) -> float:
+    """The smallest radius the autopilot's NAV turn makes at `speed_m_s` (m): the speed over the rate the
+    planned law's reference turns at with the rudder at its limit (`firmware.core.track.rmax_nav`: the
+    working point's r_max = 0.4 K limit, K the point's at this speed, on the core's `cfg` with its boot
+    rudder limit), at RADIUS_RATE_FRACTION of it (the arc's rate correction needs room above U/R). A set
+    radius under it: the reference turns at its cap, not at U/R, the wheel-over point is the set radius's,
+    and the ship ends beyond the new track (300 m at 7 m/s: 545 m)."""
+    from firmware.core import State, bank, io, track
+    from firmware.core.fixed import clamp
+
+    st = State()
+    st.stw = max(1, int(round(speed_m_s * 100.0)))
+    st.point = bank.indicated_point(cfg, 0, st.stw, 0)
+    st.rudder_limit = clamp(cfg.rudder_limit, io.RUDDER_LIMIT_MIN, cfg.rudder_max)
+    r = track.rmax_nav(cfg, st)  # Q(RQ) fine per tick
+    rate = r / float(1 << (io.RQ + io.FINE_SHIFT)) * 1e-4 / (cfg.ts_ms / 1000.0)  # rad/s
+    return math.inf if rate <= 0.0 else speed_m_s / (RADIUS_RATE_FRACTION * rate)
+
+
+def widen_radius(sc: Any, cfg: Any) -> str | None:
+    """Track mode: a set radius (`sc.turn_radius_m`) under what the rudder makes at the run's highest ordered
+    speed (`feasible_radius_m`) is widened to that (rounded up to 10 m, in `sc`: the officer's preset, the
+    plotter's circles, the metrics' set radius) and said so (the returned note; None: not widened)."""
+    speeds = [float(v) for v in [sc.initial.get("speed_m_s")] +
+              [e.params.get("speed_m_s") for e in sc.events if e.action == "speed"] if v]
+    if not sc.turn_radius_m or not speeds:
+        return None
+    u = max(speeds)
+    need = math.ceil(feasible_radius_m(cfg, u) / 10.0) * 10.0
+    if not math.isfinite(need) or need <= sc.turn_radius_m:
+        return None
+    asked, sc.turn_radius_m = sc.turn_radius_m, need
+    return (f"Track: the set radius {asked:g} m is under what the rudder makes at {u:g} m/s (the reference's "
+            f"rate at the rudder limit, at {RADIUS_RATE_FRACTION:g} of it): the turns are on {need:g} m.")
+
+
 def course_changes_deg(route: Sequence[RoutePoint]) -> list[float]:
     """The course change at each waypoint (deg, + starboard): the next leg's initial course against the
     leg's final one; 0 at the first and the last."""
@@ -299,7 +338,9 @@ def watch(officer: Any, sc: Any, state: dict[str, Any]) -> None:
 
     if not state.get("radius") and sc.turn_radius_m:
         state["radius"] = True
-        officer.order("set_radius", float(sc.turn_radius_m), f"track: preset radius {sc.turn_radius_m:g} m")
+        wide = f" (widened from {state['asked']:g} m)" if state.get("asked") else ""
+        officer.order("set_radius", float(sc.turn_radius_m),
+                      f"track: preset radius {sc.turn_radius_m:g} m{wide}")
     if not state.get("nav"):
         return
     mode = officer.last.get("mode")
@@ -319,5 +360,5 @@ def watch(officer: Any, sc: Any, state: dict[str, Any]) -> None:
                      "headings steer (heading mode)")
 
 
-__all__ = ["TRACK_FILE", "TrackMeter", "arrival_bounds_m", "has_nav", "leg_metrics", "plot", "plotter_route",
-           "summary", "watch"]
+__all__ = ["TRACK_FILE", "TrackMeter", "arrival_bounds_m", "feasible_radius_m", "has_nav", "leg_metrics",
+           "plot", "plotter_route", "summary", "watch", "widen_radius"]

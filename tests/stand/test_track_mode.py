@@ -276,3 +276,20 @@ def test_turn_arrival_circle_is_entered_on_the_arc(change):
     assert lo <= route[1].arrival_m <= hi
     togo = _plotter_switch(route, radius, change, on_arc=True)
     assert togo is not None and togo < radius * math.tan(math.radians(abs(change)) / 2.0)
+
+
+def test_a_radius_the_rudder_cannot_make_is_widened_and_said_so(tmp_path):
+    """Issue 19: the route above sets 300 m at 7 m/s, under what the 10 deg rudder makes (the reference's
+    rate at the limit: about 800 m at its full rate). The NAV turn then ran at the reference's cap with the
+    wheel-over point of 300 m and ended 545 m beyond the new track (navturns). Now the run widens the radius
+    to the feasible one (stand.track.feasible_radius_m, at 0.8 of that rate), says so in the report's notes
+    and the officer's preset, and the turn takes the new track within 20 m on it."""
+    out, m = _run(tmp_path)
+    from stand.track import feasible_radius_m  # noqa: F401  (the function the widening uses)
+
+    turns = m["track"]["turns"]
+    assert turns and 900.0 <= turns[0]["radius_set_m"] <= 1200.0, turns
+    assert turns[0]["overshoot_m"] <= 20.0, turns
+    assert abs(turns[0]["radius_error_pct"]) <= 10.0, turns
+    assert any("widened from 300 m" in e["event"] for e in m["events"]), m["events"]
+    assert "under what the rudder makes" in (out / "report.md").read_text()
