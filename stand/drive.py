@@ -390,6 +390,15 @@ def _run(sc: Scenario, out_dir: Path, setup: RunSetup) -> dict[str, Any]:
             note = T.widen_radius(sc, build_config(sc.bank, sc.beta, sc.ts, autopilot_settings(sc)))
             if note:
                 tstate["asked"] = asked
+                # the navigator sequences at its arrival circle: at least the wider arc's nearest approach to
+                # its waypoint + 100 m (the plotter's circles are kept so, stand.track.arrival_bounds_m)
+                lo = max((T.arrival_bounds_m(c, sc.turn_radius_m or 0.0)[0]
+                          for c in T.course_changes_deg(T.plotter_route(wps)) if abs(c) >= T.TURN_MIN_DEG),
+                         default=0.0)
+                if lo > sc.arrival_radius_m:
+                    note += (f" The navigator's arrival circle {sc.arrival_radius_m:g} m is "
+                             f"{math.ceil(lo):g} m (the arc's nearest approach to its waypoint + 100 m).")
+                    sc.arrival_radius_m = float(math.ceil(lo))
                 setup.notes.append(note)
         make: Any = factory  # make_stand (or a factory taking StandConfig settings as keywords)
         # the plotter's arrival circles are the navigator's (where the run's legs turn), at a turn within
