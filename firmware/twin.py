@@ -699,7 +699,8 @@ class Twin:
             if cruise and v * rr > 0 and abs(gap) <= amax * ts * 2 ** planned.CRUISE_SHIFT:
                 dv = gap / 2 ** planned.CRUISE_SHIFT  # cruising near r_max: the gap closed smoothly
             else:
-                dv = _clamp(gap, -amax * ts, amax * ts)
+                a = amax * ts * (2 ** planned.HOLD_SHIFT if hold else 1)  # waiting: down to the ship's faster
+                dv = _clamp(gap, -a, a)
             if hold and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
                 dv = 0.0
             nr = rr + dv
@@ -708,7 +709,7 @@ class Twin:
                 self.pr, self.rem, nr = (self.pr + rem) % TWO_PI, 0.0, 0.0
             else:
                 self.pr, self.rem = (self.pr + step) % TWO_PI, rem - step
-            acc = (nr - rr) / ts
+            acc = 0.0 if hold else (nr - rr) / ts  # waiting: no acceleration feedforward
             self.rr = nr
             turning = self.rem != 0 or self.rr != 0
             e = _wrap(self.pr - self.heading)

@@ -255,7 +255,8 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
             dv = gap;
         }
     } else {
-        dv = ap_clamp32(gap, -amax, amax);
+        int s = hold != 0 ? AP_HOLD_SHIFT : 0; /* waiting: down to the ship's rate faster */
+        dv = ap_clamp32(gap >> s, -amax, amax) * (1 << s); /* arithmetic >> (ap_fixed.h); |dv| < 2^31 */
     }
     if (hold != 0 && ((dv > 0 && rr >= 0) || (dv < 0 && rr <= 0))) {
         dv = 0;
@@ -271,6 +272,9 @@ static int32_t planned_reference(const ap_config_t *cfg, ap_state_t *st, int32_t
         st->rem = ap_sub32(rem, stepf);
     }
     st->rr = nr;
+    if (hold != 0) {
+        rr = nr; /* waiting: no acceleration feedforward */
+    }
     return ap_sub32(nr, rr);
 }
 

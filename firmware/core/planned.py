@@ -71,6 +71,9 @@ VF_Q = 8  # the filtered speed through water (st.vf): 0.01 m/s in Q8
 CRUISE_SHIFT = 4  # cruising near r_max: the reference rate closes 1/2**4 of its gap per tick
 NOTCH_SHIFT = 30  # the sea law's wave filter: its coefficients Config.nf, nq, ng in Q30 (core change 14)
 PULL_SHIFT = 15  # the sea law: the weather helm follows the helm observer's within 2**(PULL_SHIFT - 8) ticks
+# the reference waiting for a ship at its rudder limit comes down to the ship's rate at 2**HOLD_SHIFT a_max
+# (at a_max it trailed a ship slowing in a seaway, 10 deg behind: issue 12, the crossing's leg 2)
+HOLD_SHIFT = 2
 NTR_TURN = 1  # track.NTR_TURN, State.ntr in a NAV turn onto the next leg (track imports this module)
 # the brake planned at the speed the ship will have when it brakes (a falling speed: _brake_accel)
 TREND_DB = 8 << VF_Q  # the speed trend vf2 - vf (0.01 m/s Q(VF_Q)) below which the speed counts as steady
@@ -278,7 +281,12 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
     """One step of the reference model; returns its acceleration (Q(RQ) fine per tick^2).
 
     ``hold`` = 1: the rudder is at its limit in the turning direction: the reference rate may not grow, and
-    it comes down to the ship's measured rate ``rm`` (the reference waits for a ship that cannot follow).
+    it comes down to the ship's measured rate ``rm`` at 2**HOLD_SHIFT a_max (the reference waits for a ship
+    that cannot follow), with no acceleration returned (no feedforward of the wait: it pushed the order off
+    the stop, the reference ran on and the wait was lost). Issue 12, the crossing's leg 2 (-97.2 deg at the
+    Gulf of La Spezia's mouth, the ship slowing from 5.2 to 2.4 m/s with the wind on the bow in sea state 4):
+    coming down at a_max the rate trailed the ship's falling one, the ship fell 10.7 deg behind the reference
+    with the rudder on its stop and raised the off-heading alarm; now 4.4-5 deg (law-cross-mouth).
     """
     lim = st.rudder_limit
     rmax = at_speed(lim, cfg.rm_m, cfg.rm_s, seg)
@@ -318,7 +326,10 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
         if dv == 0:
             dv = gap
     else:
-        dv = clamp(gap, -amax, amax)
+        s = 0
+        if hold != 0:
+            s = HOLD_SHIFT  # waiting: down to the ship's rate 2**HOLD_SHIFT times faster
+        dv = clamp(gap >> s, -amax, amax) * (1 << s)
     if hold != 0 and ((dv > 0 and rr >= 0) or (dv < 0 and rr <= 0)):
         dv = 0
     nr = add32(rr, dv)
@@ -331,6 +342,8 @@ def _reference(cfg: Config, st: State, seg: int, hold: int, rm: int) -> int:
         st.pr = norm_fine(st.pr + stepf)
         st.rem = sub32(rem, stepf)
     st.rr = nr
+    if hold != 0:
+        rr = nr  # waiting: no acceleration feedforward (the rudder is on its stop)
     return sub32(nr, rr)
 
 

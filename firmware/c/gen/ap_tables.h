@@ -97,6 +97,7 @@
 #define AP_CRUISE_SHIFT 4
 #define AP_NOTCH_SHIFT 30
 #define AP_PULL_SHIFT 15
+#define AP_HOLD_SHIFT 2
 #define AP_NTR_TURN 1
 #define AP_TREND_DB 2048
 #define AP_TREND_MAX 65536
