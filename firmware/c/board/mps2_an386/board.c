@@ -65,7 +65,8 @@ void ap_board_log(const char *text) { (void)semihost(SYS_WRITE0, text); }
 
 /* ---- the command line ---- */
 /* The command line is read at boot only (the options, the settings file): with the NMEA 0183 port its
- * 256 bytes then hold the port's line slots (n0183_rx, below), started after ap_app_boot */
+ * 256 bytes then hold the port's line slots (n0183_rx, below: 352 bytes, the union's size), started after
+ * ap_app_boot */
 #define N1_SLOTS 4u  /* lines received and not yet read (a power of two: no division a byte) */
 #define N1_LEN 84u   /* a slot: up to 83 characters before the LF (an NMEA 0183 line: at most 82 with CR LF) */
 typedef struct {
