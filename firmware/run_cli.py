@@ -164,7 +164,11 @@ def _serve(node: Any, args: argparse.Namespace, lockstep: bool,
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
     # SIGUSR1: every thread's stack on stderr (a supervisor asks before it kills a process that did not stop)
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # (a process of its own only: called in process, e.g. under pytest's capture, stderr may have no file)
+    try:
+        faulthandler.register(signal.SIGUSR1, file=sys.stderr.fileno(), all_threads=True)
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation is an OSError and a ValueError
+        pass
     node.start()
     if lockstep:
         node.run_lockstep(args.idle_timeout, args.ticks, lambda: stopping[0])
