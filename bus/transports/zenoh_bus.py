@@ -6,20 +6,13 @@ tool works on it::
     python -m can.logger -i zenoh -c vcan0 --bus-kwargs connect=tcp/127.0.0.1:7447
 
 Each frame is published under the key ``<key_prefix>/<channel>`` (default ``stand/can/<channel>``), packed
-as (all big-endian; the layout's owner is `bus.packed_frames`)::
-
-    offset  size  field
-    0       4     can_id: bits 0..28 identifier, bit 31 extended (EFF), bit 30 remote (RTR),
-                  bit 29 error frame (ERR) -- the SocketCAN ``can_id`` layout
-    4       1     data length in bytes (0..8, or 0..64 for CAN FD)
-    5       1     flags: bit 0 CAN FD, bit 1 bit-rate switch (BRS), bit 2 error-state indicator (ESI)
-    6       n     data
-
-so a classic 8-byte frame is 14 bytes. A sample carries one frame, or several packed back to back (a burst
-sent between `hold()` and `flush()`: a lockstep tick's frames leave as one sample, which costs Zenoh and
-both processes one hand-over instead of one per frame); the receiver delivers them one by one, in order,
-with the sample's arrival time, so python-can's tools see the frames exactly as sent. A sample that does
-not parse is dropped from the first frame that does not (counted in ``stats["rx_malformed"]``); the frames
+in `bus.packed_frames`'s layout (its owner, where the table of fields is): a 6-byte big-endian header (the
+SocketCAN ``can_id`` with its EFF / RTR / ERR bits, the data length, the FD / BRS / ESI flags), then the
+data, so a classic 8-byte frame is 14 bytes. A sample carries one frame, or several packed back to back (a
+burst sent between `hold()` and `flush()`: a lockstep tick's frames leave as one sample, which costs Zenoh
+and both processes one hand-over instead of one per frame); the receiver delivers them one by one, in order,
+with the sample's arrival time, so python-can's tools see the frames exactly as sent. A sample that does not
+parse is dropped from the first frame that does not (counted in ``stats["rx_malformed"]``); the frames
 before it are delivered.
 
 Semantics follow SocketCAN: a bus does not receive its own frames unless ``receive_own_messages=True``
